@@ -31,9 +31,6 @@ set(TRAV_TARGET_NOT_MET
   pipeline_test:PipelineAcceptance.Dropoff
   pipeline_test:PipelineAcceptance.DropoffLowerLevelIsNeverTraversable
   pipeline_test:PipelineBadInput.NaNAndInfSprinkledInDepthAreNotGround
-  allocation_test:Allocation.EachStageSteadyState
-  allocation_test:Allocation.PipelineSteadyStateIndoor
-  allocation_test:Allocation.PipelineSteadyStateOutdoor
   live_run_test:LiveRun.RawLatencyUnder50msAt30fps)
 
 foreach(src ${TRAV_TEST_SOURCES})

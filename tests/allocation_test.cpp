@@ -109,6 +109,35 @@ TEST(Allocation, EachStageSteadyState) {
   }
 }
 
+// The grower on two threads (one cv::parallel_for_ per phase) allocates nothing either: its task
+// lambdas fit std::function's small buffer, and its image preparation is its own.
+TEST(Allocation, GrowerTwoThreadsSteadyState) {
+  const std::vector<FrameSet> frames = grab_frames("school_road", 4);
+  SimSource src("school_road");
+  const Calibration& calib = src.calibration();
+  Pipeline pipeline(calib, Pipeline::Params::outdoor());
+  for (const FrameSet& f : frames) pipeline.process(f);
+  const FrameSet& f = frames.back();
+  const Pipeline::FrameResult& r = pipeline.process(f);
+  ASSERT_EQ(r.status, Status::Ok) << r.reason;
+  const cv::Mat cloud = r.cloud->clone();
+  const cv::Mat prelim = r.prelim_mask.clone();
+  const Plane plane = r.plane;
+  const Eigen::Matrix3f R = r.attitude.R_world_camera;
+  const float h = static_cast<float>(calib.camera_height);
+  SeededRegionGrower::Params p = SeededRegionGrower::outdoor();
+  p.num_threads = 2;
+  SeededRegionGrower grower(p);
+  SeededRegionGrower::Workspace ws;
+  SeededRegionGrower::Result grown;
+  const SeededRegionGrower::Input in{f.color, prelim, cloud, f.depth, plane, calib.color, R, h};
+  for (int i = 0; i < 3; ++i) grower(in, ws, grown);  // warm-up (and OpenCV's pool started)
+  CountAllocations c;
+  for (int i = 0; i < 10; ++i) grower(in, ws, grown);
+  EXPECT_EQ(c.count(), 0) << "SeededRegionGrower with num_threads = 2 allocates in steady state";
+  EXPECT_GT(grown.expanded_px, 0);
+}
+
 TEST(Allocation, PipelineSteadyStateIndoor) {
   expect_no_steady_state_allocation("office", Pipeline::Params::indoor());
 }

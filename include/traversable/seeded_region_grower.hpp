@@ -44,7 +44,7 @@ class TRAV_EXPORT SeededRegionGrower {
     float max_depth_step_ratio = 0.06f;///< > 0: |dz|/z between neighbours that stops growth
     float max_range_m = 30.f;          ///< m, > 0: ray-plane intersections farther than this are not grown
     int blur_ksize = 5;                ///< odd >= 1: Gaussian blur before HSV (texture noise)
-    int num_threads = 1;               ///< 1..2: 2 runs HSV and grey+Canny as two parallel tasks
+    int num_threads = 1;               ///< 1..2: 2 runs the image preparation and labels as two parallel tasks
     /// [0, 0.1]: a colour bin of the seed colour model counts only when it holds at least this
     /// fraction of the (non-edge) seed pixels; rejects a few mislabelled seeds (e.g. the foot of a
     /// low obstacle) without needing a unimodal floor.
@@ -82,6 +82,11 @@ class TRAV_EXPORT SeededRegionGrower {
   static constexpr int kGreyBins = 64;
   struct Workspace {
     cv::Mat blurred, hsv, gray, edges, height_above;
+    /// Scratch of the blur and Canny: per-task row buffers, Canny's 0/1/2 map (1 px border) and its
+    /// hysteresis stack (W*H offsets)
+    std::array<cv::Mat, 2> blur_rows, sobel_rows;
+    cv::Mat edge_map;
+    std::vector<std::int32_t> edge_stack;
     /// CV_8UC1 per-pixel label: barrier / has-depth / visited bits, computed once per frame so the
     /// growth loop rejects most candidates with one byte read
     cv::Mat label;

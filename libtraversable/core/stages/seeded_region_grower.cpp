@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <sstream>
 #include <string>
@@ -9,6 +10,7 @@
 #include <opencv2/core/utility.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "stages/edge_detect.hpp"
 #include "traversable/errors.hpp"
 
 namespace trav {
@@ -122,6 +124,26 @@ constexpr std::uint8_t kBarrier = 1;   // never grown into
 constexpr std::uint8_t kHasDepth = 2;  // has a world point (within the ground tolerance)
 constexpr std::uint8_t kVisited = 4;   // in the region (seed or grown)
 
+// Runs f(0) and f(1), on two threads of OpenCV's pool when asked, else one after the other: the same
+// split either way, so the result does not depend on the thread count. cv::parallel_for_ takes a
+// std::function: a lambda capturing one pointer fits its small-object buffer, a wider capture would
+// be heap-allocated on every call.
+template <typename F>
+void two_tasks(int num_threads, const F& f) {
+  if (num_threads < 2) {
+    f(0);
+    f(1);
+    return;
+  }
+  const F* fp = &f;
+  cv::parallel_for_(
+      cv::Range(0, 2),
+      [fp](const cv::Range& r) {
+        for (int i = r.start; i < r.end; ++i) (*fp)(i);
+      },
+      2);
+}
+
 // Chroma (max - min of RGB) on 0..255 from HSV: C = S * V / 255.
 inline int chroma(const std::uint8_t* hsv) { return (hsv[1] * hsv[2] + 127) / 255; }
 
@@ -151,13 +173,6 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
   const int H = in.color.rows;
   const int N = W * H;
 
-  // --- Per-frame images: blur, HSV, grey, Canny (OpenCV). HSV_FULL puts hue on 0..255 for 360 deg,
-  // twice the resolution of the 0..180 scale.
-  if (P.blur_ksize > 1) {
-    cv::GaussianBlur(in.color, ws.blurred, cv::Size(P.blur_ksize, P.blur_ksize), 0.0);
-  } else {
-    in.color.copyTo(ws.blurred);
-  }
 
   // --- Per-pixel labels, one pass: height above the plane (NaN where no point) and the barrier bit
   // (Canny edges join it in the seed pass below):
@@ -189,14 +204,14 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
   std::uint8_t* obst_run = shadow + W;
   std::uint8_t* ground_run = shadow + 2 * W;
   const int shadow_run = P.shadow_run_px;
-  auto label_task = [&] {
+  auto label_task = [&](int u0, int u1) {
     for (int v = H - 1; v >= 0; --v) {
       const float* c = in.cloud.ptr<float>(v);
       float* h = ws.height_above.ptr<float>(v);
       std::uint8_t* lab = ws.label.ptr<std::uint8_t>(v);
       const Eigen::Vector3f r0 = R * Eigen::Vector3f(-cx * ifx, (v - cy) * ify, 1.f);
       const float nr0 = n.dot(r0), dnr = n.dot(du);
-      for (int u = 0; u < W; ++u) {
+      for (int u = u0; u < u1; ++u) {
         const float hu = n.x() * c[3 * u] + n.y() * c[3 * u + 1] + n.z() * c[3 * u + 2] + d;
         h[u] = hu;
         bool barrier;
@@ -226,30 +241,56 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
       }
     }
   };
-  auto hsv_task = [&] {
-    cv::cvtColor(ws.blurred, ws.hsv, cv::COLOR_BGR2HSV_FULL);
-    label_task();
-  };
-  auto edge_task = [&] {
-    cv::cvtColor(ws.blurred, ws.gray, cv::COLOR_BGR2GRAY);
-    cv::Canny(ws.gray, ws.edges, P.canny_low, P.canny_high, 3, false);
-  };
-  if (P.num_threads >= 2) {
-    // Two independent tasks (Canny is the longest stage); OpenCV runs nested parallel regions
-    // serially inside each. Edges join the labels afterwards, in the seed pass.
-    cv::parallel_for_(cv::Range(0, 2), [&](const cv::Range& r) {
-      for (int i = r.start; i < r.end; ++i) {
-        if (i == 0) {
-          hsv_task();
-        } else {
-          edge_task();
-        }
-      }
-    }, 2);
-  } else {
-    hsv_task();
-    edge_task();
+  // --- Per-frame images: blur, grey, HSV, Canny. HSV_FULL puts hue on 0..255 for 360 deg, twice
+  // the resolution of the 0..180 scale. Blur, grey and Canny are edge_detect.hpp's allocation-free,
+  // bit-identical versions of cv::GaussianBlur, cvtColor(GRAY) and cv::Canny(..., 3, false); HSV is
+  // OpenCV's cvtColor, called on chunks of rows of each band (no allocation into a sized output).
+  // Two bands of rows are the two tasks: phase 1 blur + grey + HSV, phase 2 Sobel + non-maximum
+  // suppression (it reads grey rows of the other band) with the label pass (one half of the columns
+  // each), then hysteresis on the whole map and the edge image.
+  ws.blurred.create(H, W, CV_8UC3);
+  ws.gray.create(H, W, CV_8UC1);
+  ws.hsv.create(H, W, CV_8UC3);
+  ws.edges.create(H, W, CV_8UC1);
+  detail::canny_prepare_map(in.color.size(), ws.edge_map);
+  if (ws.edge_stack.size() < static_cast<std::size_t>(N)) ws.edge_stack.resize(static_cast<std::size_t>(N));
+  int canny_lo = 0, canny_hi = 0;
+  detail::canny_thresholds(P.canny_low, P.canny_high, canny_lo, canny_hi);
+  const bool exact_blur = detail::blur_is_exact(P.blur_ksize);
+  if (!exact_blur) {
+    // Kernels of 9 px and more are computed from sigma in OpenCV; they are left to it (this path
+    // allocates per call: not the presets').
+    cv::GaussianBlur(in.color, ws.blurred, cv::Size(P.blur_ksize, P.blur_ksize), 0.0);
   }
+  const int band_end[3] = {0, H / 2, H};
+  int strong_n[2] = {0, 0};
+  auto prep_task = [&](int t) {
+    const int r0 = band_end[t], r1 = band_end[t + 1];
+    if (exact_blur) {
+      detail::blur_bgr_rows(in.color, P.blur_ksize, r0, r1, ws.blur_rows[t], ws.blurred, ws.gray);
+    } else {
+      detail::grey_rows(ws.blurred, r0, r1, ws.gray);
+    }
+    constexpr int kChunk = 32;  // rows per cvtColor call: its input stays in cache
+    for (int r = r0; r < r1; r += kChunk) {
+      const cv::Range rows(r, std::min(r + kChunk, r1));
+      cv::Mat hsv_rows = ws.hsv.rowRange(rows);
+      cv::cvtColor(ws.blurred.rowRange(rows), hsv_rows, cv::COLOR_BGR2HSV_FULL);
+    }
+  };
+  auto edge_label_task = [&](int t) {
+    strong_n[t] = detail::canny_nms_rows(ws.gray, canny_lo, canny_hi, band_end[t], band_end[t + 1],
+                                         ws.sobel_rows[t], ws.edge_map, ws.edge_stack.data() + band_end[t] * W);
+    label_task(t == 0 ? 0 : W / 2, t == 0 ? W / 2 : W);
+  };
+  two_tasks(P.num_threads, prep_task);
+  two_tasks(P.num_threads, edge_label_task);
+  // The two bands' strong pixels, contiguous, seed the hysteresis (each band holds at most its
+  // pixels, so band 1's list starts beyond band 0's).
+  std::int32_t* strong = ws.edge_stack.data();
+  std::memmove(strong + strong_n[0], strong + band_end[1] * W, sizeof(std::int32_t) * static_cast<std::size_t>(strong_n[1]));
+  detail::canny_hysteresis(ws.edge_map, strong, strong_n[0] + strong_n[1]);
+  detail::canny_edges_rows(ws.edge_map, 0, H, ws.edges);
 
   out.traversable.create(H, W, CV_8UC1);
   out.expanded.create(H, W, CV_8UC1);
