@@ -7,6 +7,7 @@
 #include <sstream>
 #include <string>
 
+#include <opencv2/core/hal/intrin.hpp>
 #include <opencv2/core/utility.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -197,47 +198,123 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
   const bool camera_above = cam_above > 0.f;  // else no ray meets the plane ahead
   const float cam2 = cam_above * cam_above;
   // Column state for the occlusion shadow: [0, W) shadow flag, [W, 2W) obstacle run, [2W, 3W) ground
-  // run. Rows are labelled bottom-up so each column is scanned from near to far.
-  if (ws.column_state.size() < static_cast<std::size_t>(3 * W)) ws.column_state.resize(static_cast<std::size_t>(3 * W));
+  // run; [3W, 4W) the pixel codes of the row being labelled. Rows are labelled bottom-up so each
+  // column is scanned from near to far.
+  if (ws.column_state.size() < static_cast<std::size_t>(4 * W)) ws.column_state.resize(static_cast<std::size_t>(4 * W));
   std::fill(ws.column_state.begin(), ws.column_state.begin() + 3 * W, std::uint8_t{0});
   std::uint8_t* shadow = ws.column_state.data();
   std::uint8_t* obst_run = shadow + W;
   std::uint8_t* ground_run = shadow + 2 * W;
   const int shadow_run = P.shadow_run_px;
+  // Per row two loops without branches, so that they run on vectors (one pixel-serial loop with
+  // the branches below cost more than Canny): the floating-point one classifies each pixel (code:
+  // 0 no depth and ray on the ground within range, 1 no depth otherwise, 2 depth on the plane, 3
+  // depth off it), with OpenCV's universal intrinsics because the compiler does not vectorise the
+  // 3-channel cloud reads together with the byte output; the byte one (plain code, compiler
+  // vectorised) runs the per-column shadow state and writes the label. Same decisions as a
+  // pixel-by-pixel scan.
+  std::uint8_t* code = shadow + 3 * W;
+  const float dnr = n.dot(du);
+  auto classify = [&](const float* c, float* h, int u, float nr0, const Eigen::Vector3f& r0) {
+    const float hu = n.x() * c[3 * u] + n.y() * c[3 * u + 1] + n.z() * c[3 * u + 2] + d;
+    h[u] = hu;
+    // Ground point t (rx, ry) with t = cam_above / -n.r; its squared horizontal range
+    // t^2 (rx^2 + ry^2) is compared multiplied through by (n.r)^2: no division per pixel.
+    const float fu = static_cast<float>(u);
+    const float nr = nr0 + fu * dnr;
+    const float rx = r0.x() + fu * du.x(), ry = r0.y() + fu * du.y();
+    const float lhs = cam2 * (rx * rx + ry * ry), nr2 = nr * nr;
+    const bool ray_ok = camera_above && nr < -1e-6f && lhs <= max_range2 * nr2 && lhs >= min_range2 * nr2;
+    code[u] = static_cast<std::uint8_t>(hu == hu ? (std::fabs(hu) > tol ? 3 : 2) : (ray_ok ? 0 : 1));
+  };
+  // Shadow thresholds compared in unsigned: 256 (never reached) when the shadow is disabled.
+  const unsigned S = shadow_run > 0 ? static_cast<unsigned>(shadow_run) : 256u;
   auto label_task = [&](int u0, int u1) {
+    // Local copies: through the closure's references the compiler would reload them per pixel.
+    std::uint8_t* const code_row = code;
+    std::uint8_t* const sh_col = shadow;
+    std::uint8_t* const obst_col = obst_run;
+    std::uint8_t* const ground_col = ground_run;
+    const unsigned S_run = S;
     for (int v = H - 1; v >= 0; --v) {
       const float* c = in.cloud.ptr<float>(v);
       float* h = ws.height_above.ptr<float>(v);
       std::uint8_t* lab = ws.label.ptr<std::uint8_t>(v);
       const Eigen::Vector3f r0 = R * Eigen::Vector3f(-cx * ifx, (v - cy) * ify, 1.f);
-      const float nr0 = n.dot(r0), dnr = n.dot(du);
-      for (int u = u0; u < u1; ++u) {
-        const float hu = n.x() * c[3 * u] + n.y() * c[3 * u + 1] + n.z() * c[3 * u + 2] + d;
-        h[u] = hu;
-        bool barrier;
-        std::uint8_t depth_bit = 0;
-        if (hu == hu) {
-          barrier = std::fabs(hu) > tol;
-          depth_bit = kHasDepth;
-          if (shadow_run > 0) {
-            std::uint8_t& own = barrier ? obst_run[u] : ground_run[u];
-            std::uint8_t& other = barrier ? ground_run[u] : obst_run[u];
-            other = 0;
-            if (own < 255) ++own;
-            if (own >= shadow_run) shadow[u] = barrier ? 1 : 0;
+      const float nr0 = n.dot(r0);
+      int u = u0;
+#if CV_SIMD128
+      {
+        using namespace cv;  // the universal intrinsics (cv::v_*)
+        const v_float32x4 vnx = v_setall_f32(n.x()), vny = v_setall_f32(n.y()), vnz = v_setall_f32(n.z());
+        const v_float32x4 vd = v_setall_f32(d), vtol = v_setall_f32(tol), vnr0 = v_setall_f32(nr0);
+        const v_float32x4 vdnr = v_setall_f32(dnr), vr0x = v_setall_f32(r0.x()), vr0y = v_setall_f32(r0.y());
+        const v_float32x4 vdux = v_setall_f32(du.x()), vduy = v_setall_f32(du.y()), vcam2 = v_setall_f32(cam2);
+        const v_float32x4 vmax2 = v_setall_f32(max_range2), vmin2 = v_setall_f32(min_range2);
+        const v_float32x4 vhorizon = v_setall_f32(-1e-6f);
+        const v_int32x4 iota(0, 1, 2, 3), zero = v_setzero_s32(), one = v_setall_s32(1), two = v_setall_s32(2),
+                        three = v_setall_s32(3), above = v_setall_s32(camera_above ? -1 : 0);
+        for (; u + 8 <= u1; u += 8) {
+          v_int32x4 codes[2];
+          for (int k = 0; k < 2; ++k) {
+            const int uk = u + 4 * k;
+            v_float32x4 px, py, pz;
+            v_load_deinterleave(c + 3 * uk, px, py, pz);
+            const v_float32x4 hu = vnx * px + vny * py + vnz * pz + vd;
+            v_store(h + uk, hu);
+            const v_float32x4 fu = v_cvt_f32(v_setall_s32(uk) + iota);
+            const v_float32x4 nr = vnr0 + fu * vdnr;
+            const v_float32x4 rx = vr0x + fu * vdux, ry = vr0y + fu * vduy;
+            const v_float32x4 lhs = vcam2 * (rx * rx + ry * ry), nr2 = nr * nr;
+            const v_int32x4 ray_ok = v_reinterpret_as_s32((nr < vhorizon) & (lhs <= vmax2 * nr2) & (lhs >= vmin2 * nr2)) & above;
+            const v_int32x4 valid = v_reinterpret_as_s32(hu == hu);
+            const v_int32x4 off = v_reinterpret_as_s32(v_abs(hu) > vtol);
+            codes[k] = v_select(valid, v_select(off, three, two), v_select(ray_ok, zero, one));
           }
-        } else if (shadow[u]) {
-          barrier = true;  // seen only past an obstacle in this column: no colour-only growth
-        } else {
-          // Ground point t (rx, ry) with t = cam_above / -n.r; its squared horizontal range
-          // t^2 (rx^2 + ry^2) is compared multiplied through by (n.r)^2: no division per pixel.
-          const float fu = static_cast<float>(u);
-          const float nr = nr0 + fu * dnr;
-          const float rx = r0.x() + fu * du.x(), ry = r0.y() + fu * du.y();
-          const float lhs = cam2 * (rx * rx + ry * ry), nr2 = nr * nr;
-          barrier = !(camera_above && nr < -1e-6f && lhs <= max_range2 * nr2 && lhs >= min_range2 * nr2);
+          v_pack_u_store(code_row + u, v_pack(codes[0], codes[1]));
         }
-        lab[u] = static_cast<std::uint8_t>((barrier ? kBarrier : 0) | depth_bit);
+      }
+#endif
+      for (; u < u1; ++u) classify(c, h, u, nr0, r0);
+      u = u0;
+#if CV_SIMD128
+      {
+        using namespace cv;  // the universal intrinsics (cv::v_*)
+        const v_uint8x16 one = v_setall_u8(1), two = v_setall_u8(2), three = v_setall_u8(3);
+        const v_uint8x16 s_run = v_setall_u8(static_cast<std::uint8_t>(std::min(S_run, 255u)));
+        const v_uint8x16 track = v_setall_u8(S_run <= 255u ? 0xff : 0);  // shadow enabled
+        for (; u + 16 <= u1; u += 16) {
+          const v_uint8x16 k = v_load(code_row + u);
+          const v_uint8x16 valid = k > one, off = k == three, on = k == two;
+          const v_uint8x16 sh = v_load(sh_col + u) > v_setzero_u8();
+          const v_uint8x16 barrier = off | ((sh | (k == one)) & ~valid);
+          v_store(lab + u, (barrier & one) | (valid & two));
+          const v_uint8x16 o = v_load(obst_col + u), g = v_load(ground_col + u);
+          const v_uint8x16 o2 = v_select(off, o + one, o & ~valid);  // + saturates at 255
+          const v_uint8x16 g2 = v_select(on, g + one, g & ~valid);
+          v_store(obst_col + u, o2);
+          v_store(ground_col + u, g2);
+          const v_uint8x16 set = off & (o2 >= s_run) & track, clear = on & (g2 >= s_run) & track;
+          v_store(sh_col + u, (sh | set) & ~clear & one);
+        }
+      }
+#endif
+      for (; u < u1; ++u) {
+        const unsigned k = code_row[u];
+        const unsigned valid = k >> 1, off = valid & k & 1u, on = valid & ~k & 1u;
+        const unsigned sh = sh_col[u];
+        // Without depth: a barrier if seen only past an obstacle in this column (no colour-only
+        // growth there) or if its ray misses the ground within range.
+        const unsigned barrier = off | ((valid ^ 1u) & (sh | (k & 1u)));
+        lab[u] = static_cast<std::uint8_t>((barrier ? kBarrier : 0) | (valid ? kHasDepth : 0));
+        // Depth on the plane resets the obstacle run and extends the ground run, off it the other
+        // way round; a run of S takes the column out of / into the shadow (runs saturate at 255).
+        const unsigned o = obst_col[u], g = ground_col[u];
+        const unsigned o2 = off ? o + (o != 255u) : (valid ? 0u : o);
+        const unsigned g2 = on ? g + (g != 255u) : (valid ? 0u : g);
+        obst_col[u] = static_cast<std::uint8_t>(o2);
+        ground_col[u] = static_cast<std::uint8_t>(g2);
+        sh_col[u] = static_cast<std::uint8_t>((sh | (off & (o2 >= S_run))) & ~(on & (g2 >= S_run)) & 1u);
       }
     }
   };
