@@ -379,6 +379,10 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
   const float* hab = ws.height_above.ptr<float>();
   const float* depth = in.depth.ptr<float>();
 
+  // Canny edges join the barrier bit in one vectorised pass, not pixel by pixel in the seed pass.
+  const int n_px = N;
+  for (int i = 0; i < n_px; ++i) label[i] = static_cast<std::uint8_t>(label[i] | (edges[i] & kBarrier));
+
   const int sat_gate = static_cast<int>(std::ceil(P.saturation_gate * 255.f));
   const int val_min = static_cast<int>(std::ceil(P.value_min * 255.f));
   auto hue_defined = [&](const std::uint8_t* px) { return px[1] >= sat_gate && px[2] >= val_min; };
@@ -391,15 +395,22 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
   ws.hue_hist.fill(0);
   ws.grey_hist.fill(0);
   int n_model = 0, n_hue = 0;
-  // One pass: edge pixels become barriers; seeds enter the queue in raster order (deterministic) and
-  // the seed colour histograms.
+  // One pass: seeds enter the queue in raster order (deterministic) and the seed colour histograms.
+  // Runs of 8 non-seed pixels are skipped with one 8-byte read (most of the image is not seed).
   if (ws.queue.size() < static_cast<std::size_t>(N)) ws.queue.resize(static_cast<std::size_t>(N));
   std::int32_t* queue = ws.queue.data();
   int head = 0, tail = 0;
   for (int v = 0; v < H; ++v) {
     for (int u = 0; u < W; ++u) {
       const int i = v * W + u;
-      if (edges[i]) label[i] |= kBarrier;
+      if (u + 8 <= W) {
+        std::uint64_t word;
+        std::memcpy(&word, prelim + i, 8);
+        if (word == 0) {
+          u += 7;
+          continue;
+        }
+      }
       if (!prelim[i]) continue;
       label[i] |= kVisited;
       // A seed whose 4-neighbours are all seeds could grow nothing: not queued.
@@ -489,15 +500,30 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
 
   // --- Expanded part and counts.
   std::uint8_t* exp = out.expanded.ptr<std::uint8_t>();
+  // Branch-free on bytes so that the compiler vectorises it (counts summed per row in 32 bits). The
+  // row length is copied: W escapes into the task closures, and byte stores could alias it.
+  static_assert(kHasDepth == 2 && kVisited == 4, "bit positions used below");
   int trav_px = 0, exp_px = 0, exp_nd = 0;
-  for (int i = 0; i < N; ++i) {
-    const bool t = (label[i] & kVisited) != 0;
-    const bool x = t && !prelim[i];
-    trav[i] = t ? 255 : 0;
-    exp[i] = x ? 255 : 0;
-    trav_px += t;
-    exp_px += x;
-    exp_nd += x && !(label[i] & kHasDepth);
+  const int row_len = W;
+  for (int v = 0; v < H; ++v) {
+    const std::uint8_t* lr = label + v * row_len;
+    const std::uint8_t* pr = prelim + v * row_len;
+    std::uint8_t* tr = trav + v * row_len;
+    std::uint8_t* er = exp + v * row_len;
+    unsigned nt = 0, nx = 0, nnd = 0;
+    for (int u = 0; u < row_len; ++u) {
+      const unsigned l = lr[u];
+      const unsigned t = (l >> 2) & 1u;
+      const unsigned x = t & static_cast<unsigned>(pr[u] == 0);
+      tr[u] = static_cast<std::uint8_t>(0u - t);
+      er[u] = static_cast<std::uint8_t>(0u - x);
+      nt += t;
+      nx += x;
+      nnd += x & ~(l >> 1) & 1u;
+    }
+    trav_px += static_cast<int>(nt);
+    exp_px += static_cast<int>(nx);
+    exp_nd += static_cast<int>(nnd);
   }
   out.trav_px = trav_px;
   out.expanded_px = exp_px;
