@@ -1,6 +1,7 @@
 // SeededRegionGrower at 640x480 beside its peers, in one binary, on a real frame (TUM office, the
 // open3d sample: grey floor between chairs, far floor without depth):
 //  - ours: blur + HSV + Canny + seed model + growth with height/depth/edge barriers (1 and 2 threads);
+//  - the image preparation alone, ours and OpenCV's (blur, HSV, grey, Canny);
 //  - cv::floodFill on HSV with the Canny edges as its mask (the same blur/HSV/Canny work, one seed,
 //    one global tolerance, no geometry);
 //  - pcl::RegionGrowingRGB at 160x120 (every 4th pixel of the organised cloud; its own k-d tree).
@@ -22,6 +23,7 @@
 #include <pcl/segmentation/region_growing_rgb.h>
 
 #include "bench_util.hpp"
+#include "stages/edge_detect.hpp"
 #include "traversable/seeded_region_grower.hpp"
 
 namespace {
@@ -127,8 +129,6 @@ BENCHMARK(BM_SeededRegionGrower)->Arg(1)->Arg(2)->MeasureProcessCPUTime()->Unit(
 
 // Peer: the same image work followed by cv::floodFill from one floor seed, hue/sat/value tolerance
 // (6 deg, 40, 40 on 0..255 scales), the Canny edges as the fill barrier (floodFill's mask).
-// Peer: the same image work followed by cv::floodFill from one floor seed, hue/sat/value tolerance
-// (6 deg, 40, 40 on 0..255 scales), the Canny edges as the fill barrier (floodFill's mask).
 void BM_FloodFillHsvCanny(benchmark::State& state) {
   const Scene& s = scene();
   cv::Mat blurred, hsv, grey, edges, mask(482, 642, CV_8UC1);
@@ -153,6 +153,55 @@ void BM_FloodFillHsvCanny(benchmark::State& state) {
   state.counters["filled_px"] = filled;
 }
 BENCHMARK(BM_FloodFillHsvCanny)->MeasureProcessCPUTime()->Unit(benchmark::kMillisecond)->MinTime(1.0);
+
+// The grower's image preparation alone, one thread: our blur + grey (edge_detect.hpp), OpenCV's
+// HSV, our Canny; beside the OpenCV calls it replaced (bit-identical output, tests/edge_detect_test).
+// OpenCV's Canny and cvtColor may use the 2-thread pool internally: CPU time is the process's.
+void BM_ImagePrepOurs(benchmark::State& state) {
+  const Scene& s = scene();
+  cv::Mat blurred(480, 640, CV_8UC3), grey(480, 640, CV_8UC1), hsv(480, 640, CV_8UC3), edges(480, 640, CV_8UC1);
+  cv::Mat blur_rows, sobel_rows, map;
+  std::vector<std::int32_t> stack(640 * 480);
+  int low = 0, high = 0;
+  trav::detail::canny_thresholds(40, 110, low, high);
+  auto run = [&] {
+    trav::detail::blur_bgr_rows(s.color, 5, 0, 480, blur_rows, blurred, grey);
+    cv::cvtColor(blurred, hsv, cv::COLOR_BGR2HSV_FULL);
+    trav::detail::canny_prepare_map(grey.size(), map);
+    const int n = trav::detail::canny_nms_rows(grey, low, high, 0, 480, sobel_rows, map, stack.data());
+    trav::detail::canny_hysteresis(map, stack.data(), n);
+    trav::detail::canny_edges_rows(map, 0, 480, edges);
+  };
+  run();  // warm-up: buffers sized
+  trav::bench::PageFaultCounter pf;
+  for (auto _ : state) {
+    run();
+    benchmark::DoNotOptimize(edges.data);
+  }
+  pf.report(state);
+  state.counters["edge_px"] = cv::countNonZero(edges);
+}
+BENCHMARK(BM_ImagePrepOurs)->MeasureProcessCPUTime()->Unit(benchmark::kMillisecond)->MinTime(1.0);
+
+void BM_ImagePrepOpenCv(benchmark::State& state) {
+  const Scene& s = scene();
+  cv::Mat blurred, grey, hsv, edges;
+  auto run = [&] {
+    cv::GaussianBlur(s.color, blurred, cv::Size(5, 5), 0.0);
+    cv::cvtColor(blurred, hsv, cv::COLOR_BGR2HSV_FULL);
+    cv::cvtColor(blurred, grey, cv::COLOR_BGR2GRAY);
+    cv::Canny(grey, edges, 40, 110, 3, false);
+  };
+  run();  // warm-up: buffers sized
+  trav::bench::PageFaultCounter pf;
+  for (auto _ : state) {
+    run();
+    benchmark::DoNotOptimize(edges.data);
+  }
+  pf.report(state);
+  state.counters["edge_px"] = cv::countNonZero(edges);
+}
+BENCHMARK(BM_ImagePrepOpenCv)->MeasureProcessCPUTime()->Unit(benchmark::kMillisecond)->MinTime(1.0);
 
 // Peer: PCL RegionGrowingRGB on the 160x120 subsample (colour + distance criteria, no normals).
 void BM_PclRegionGrowingRgb160x120(benchmark::State& state) {

@@ -229,7 +229,9 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
   };
   // Shadow thresholds compared in unsigned: 256 (never reached) when the shadow is disabled.
   const unsigned S = shadow_run > 0 ? static_cast<unsigned>(shadow_run) : 256u;
-  auto label_task = [&](int u0, int u1) {
+  // W and H are captured by value in the task lambdas: their closures escape into cv::parallel_for_,
+  // and an escaped W, H would be reloaded after every byte store of the growth loop below.
+  auto label_task = [&, H](int u0, int u1) {
     // Local copies: through the closure's references the compiler would reload them per pixel.
     std::uint8_t* const code_row = code;
     std::uint8_t* const sh_col = shadow;
@@ -355,7 +357,7 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
       cv::cvtColor(ws.blurred.rowRange(rows), hsv_rows, cv::COLOR_BGR2HSV_FULL);
     }
   };
-  auto edge_label_task = [&](int t) {
+  auto edge_label_task = [&, W](int t) {
     strong_n[t] = detail::canny_nms_rows(ws.gray, canny_lo, canny_hi, band_end[t], band_end[t + 1],
                                          ws.sobel_rows[t], ws.edge_map, ws.edge_stack.data() + band_end[t] * W);
     label_task(t == 0 ? 0 : W / 2, t == 0 ? W / 2 : W);
