@@ -105,6 +105,23 @@ TEST(EdgeDetect, BlurAndGreyAreBitIdenticalToOpenCv) {
   }
 }
 
+TEST(EdgeDetect, GreyIsBitIdenticalToOpenCvForEveryColour) {
+  // All 2^24 BGR colours, 1/16 of them per image (B's high bits fixed): the grey weights are the
+  // one piece not pinned down by the real frames alone.
+  cv::Mat img(256, 256 * 16, CV_8UC3), ref, blurred, ours;
+  long differ = 0;
+  for (int b_hi = 0; b_hi < 16; ++b_hi) {
+    for (int g = 0; g < 256; ++g)
+      for (int k = 0; k < 256 * 16; ++k)
+        img.at<cv::Vec3b>(g, k) = cv::Vec3b(static_cast<uchar>(b_hi * 16 + k / 256), static_cast<uchar>(g),
+                                            static_cast<uchar>(k % 256));
+    cv::cvtColor(img, ref, cv::COLOR_BGR2GRAY);
+    our_blur(img, 1, 1, blurred, ours);  // ksize 1: a copy, then grey
+    differ += cv::countNonZero(ours != ref);
+  }
+  EXPECT_EQ(differ, 0);
+}
+
 TEST(EdgeDetect, CannyIsBitIdenticalToOpenCvL1Aperture3) {
   long edge_px = 0, total_px = 0;
   for (const auto& [name, img] : all_frames()) {
