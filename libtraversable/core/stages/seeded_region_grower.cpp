@@ -345,14 +345,14 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
   int strong_n[2] = {0, 0};
   auto prep_task = [&](int t) {
     const int r0 = band_end[t], r1 = band_end[t + 1];
-    if (exact_blur) {
-      detail::blur_bgr_rows(in.color, P.blur_ksize, r0, r1, ws.blur_rows[t], ws.blurred, ws.gray);
-    } else {
-      detail::grey_rows(ws.blurred, r0, r1, ws.gray);
-    }
-    constexpr int kChunk = 32;  // rows per cvtColor call: its input stays in cache
+    constexpr int kChunk = 32;  // rows blurred then converted: the blurred rows are still in cache
     for (int r = r0; r < r1; r += kChunk) {
       const cv::Range rows(r, std::min(r + kChunk, r1));
+      if (exact_blur) {
+        detail::blur_bgr_rows(in.color, P.blur_ksize, rows.start, rows.end, ws.blur_rows[t], ws.blurred, ws.gray);
+      } else {
+        detail::grey_rows(ws.blurred, rows.start, rows.end, ws.gray);
+      }
       cv::Mat hsv_rows = ws.hsv.rowRange(rows);
       cv::cvtColor(ws.blurred.rowRange(rows), hsv_rows, cv::COLOR_BGR2HSV_FULL);
     }
