@@ -415,10 +415,14 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
       }
       if (!prelim[i]) continue;
       label[i] |= kVisited;
-      // A seed whose 4-neighbours are all seeds could grow nothing: not queued.
-      const bool interior = u > 0 && u + 1 < W && v > 0 && v + 1 < H && prelim[i - 1] && prelim[i + 1] &&
-                            prelim[i - W] && prelim[i + W];
-      if (!interior) queue[tail++] = (v << 16) | u;
+      // A seed whose 4-neighbours are all seeds could grow nothing: not queued. Branch-free inside
+      // the image (the neighbour tests mispredicted along every region boundary): the slot is
+      // always written, the tail advances only for a boundary seed (it never passes N - 1 here).
+      bool interior = false;
+      if (u > 0 && u + 1 < W && v > 0 && v + 1 < H)
+        interior = (prelim[i - 1] & prelim[i + 1] & prelim[i - W] & prelim[i + W]) != 0;
+      queue[tail] = (v << 16) | u;
+      tail += interior ? 0 : 1;
       if (edges[i]) continue;  // edge pixels carry blended colours: not in the model
       const std::uint8_t* px = hsv + 3 * i;
       if (hue_defined(px)) {
