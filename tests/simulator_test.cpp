@@ -331,6 +331,27 @@ TEST(Simulator, ObstaclesCastContactShadowsOnTheFloor) {
   EXPECT_LT(at_base, 0.93 * away);
 }
 
+// Indoor point lights are hidden by a table top from the floor under it (hard shadows), and the top
+// hides part of the ambient light (its form factor): the floor under a desk is darker than open
+// floor at the same distance, as in any real office. Before, only contact shadows at obstacle bases
+// were rendered and the floor under the desks was lit like open floor.
+TEST(Simulator, TableTopsShadeTheFloorUnderThem) {
+  SimSource s("office", still());
+  const FrameSet f = grab_index(s, 0);
+  const SimPose p = s.pose_at(f.stamp);
+  cv::Mat grey;
+  cv::cvtColor(f.color, grey, cv::COLOR_BGR2GRAY);
+  auto brightness = [&](const Eigen::Vector3d& x, bool traversable) {
+    const Eigen::Vector3d px = project(p, x);
+    const cv::Rect r(static_cast<int>(px.x()) - 2, static_cast<int>(px.y()) - 1, 5, 3);
+    EXPECT_EQ(cv::countNonZero(f.gt_mask(r)), traversable ? r.area() : 0) << "floor at " << x.transpose();
+    return cv::mean(grey(r))[0];
+  };
+  // Left desk: top x -2.9..-1.4, y 5.5..7.0 at 0.74 m. Open floor beside it at the same range.
+  const double under = brightness({-2.3, 6.3, 0.0}, false), open = brightness({-0.3, 6.6, 0.0}, true);
+  EXPECT_LT(under, 0.8 * open) << under << " vs " << open;
+}
+
 // Scene points of a frame's pixels, for level checks.
 struct Level {
   int traversable = 0, total = 0;

@@ -27,6 +27,8 @@ constexpr double kEdgeJump = 0.04;       // relative depth jump counted as a dis
 constexpr double kShadowEps = 0.05;      // px, tolerance of the shadow test on smooth surfaces
 constexpr double kAoRadius = 0.35;       // m, reach of the contact shadow at the base of a wall or obstacle
 constexpr double kAoStrength = 0.55;     // occlusion right at the base
+constexpr double kPi = 3.14159265358979323846;
+constexpr double kOverheadReach = 3.0;   // m: overhead slabs up to this far above a floor point shade it
 
 // Random streams of one frame.
 enum Stream : std::uint64_t { kColorNoise = 1, kDepthDrop, kDepthNoise, kHoles, kIrLeft, kIrRight };
@@ -86,7 +88,26 @@ Renderer::Renderer(const Scene& scene, const CameraIntrinsics& intrinsics, const
   build_ao_grid();
 }
 
+bool Renderer::light_visible(const Eigen::Vector3d& p, const Eigen::Vector3d& light) const {
+  // The segment from p to the light, cut at each overhead box's bottom face (boxes here are
+  // axis-aligned, and the light is above them): blocked when it passes through that face.
+  for (int i : overhead_) {
+    const Primitive& q = scene_.prims[static_cast<std::size_t>(i)];
+    const double z = q.box_lo.z();
+    if (z <= p.z() + 1e-3 || z >= light.z()) continue;
+    const double t = (z - p.z()) / (light.z() - p.z());
+    const double x = p.x() + t * (light.x() - p.x()), y = p.y() + t * (light.y() - p.y());
+    if (x >= q.box_lo.x() && x <= q.box_hi.x() && y >= q.box_lo.y() && y <= q.box_hi.y()) return false;
+  }
+  return true;
+}
+
 void Renderer::build_ao_grid() {
+  overhead_.clear();
+  for (std::size_t i = 0; i < scene_.prims.size(); ++i) {
+    const Primitive& p = scene_.prims[i];
+    if (p.kind != Kind::Ground && p.shape == Shape::Box && p.box_lo.z() > 0.1) overhead_.push_back(static_cast<int>(i));
+  }
   std::vector<int> casters;
   double bx0 = kInf, by0 = kInf, bx1 = -kInf, by1 = -kInf;
   for (std::size_t i = 0; i < scene_.prims.size(); ++i) {
@@ -122,6 +143,36 @@ void Renderer::build_ao_grid() {
   for (const std::vector<int>& c : cells) g.items.insert(g.items.end(), c.begin(), c.end());
 }
 
+namespace {
+// Form factor from a differential upward-facing area to a parallel rectangle [0, a] x [0, b] at
+// height c whose corner is straight above it.
+double corner_form_factor(double a, double b, double c) {
+  if (a <= 0.0 || b <= 0.0) return 0.0;
+  const double A = a / c, B = b / c;
+  const double sa = std::sqrt(1.0 + A * A), sb = std::sqrt(1.0 + B * B);
+  return (A / sa * std::atan(B / sa) + B / sb * std::atan(A / sb)) / (2.0 * kPi);
+}
+// Signed extent split: the rectangle [lo, hi] seen from x is [x, hi] minus [x, lo] (either may be
+// empty); the form factor of [lo, hi] is the sum over the sign combinations.
+double rect_form_factor(double x, double y, double lo_x, double hi_x, double lo_y, double hi_y, double c) {
+  double f = 0.0;
+  const double ex[2] = {hi_x - x, lo_x - x}, ey[2] = {hi_y - y, lo_y - y};
+  for (int i = 0; i < 2; ++i) {
+    for (int j = 0; j < 2; ++j) {
+      const double sx = (i == 0 ? 1.0 : -1.0), sy = (j == 0 ? 1.0 : -1.0);
+      const double a = std::abs(ex[i]), b = std::abs(ey[j]);
+      const double sgn_a = ex[i] >= 0.0 ? 1.0 : -1.0, sgn_b = ey[j] >= 0.0 ? 1.0 : -1.0;
+      f += sx * sy * sgn_a * sgn_b * corner_form_factor(a, b, c);
+    }
+  }
+  return std::max(0.0, f);
+}
+}  // namespace
+
+double Renderer::overhead_form_factor(const Eigen::Vector3d& p, const Primitive& q) const {
+  return rect_form_factor(p.x(), p.y(), q.box_lo.x(), q.box_hi.x(), q.box_lo.y(), q.box_hi.y(), q.box_lo.z() - p.z());
+}
+
 float Renderer::ambient_occlusion(const Eigen::Vector3d& p, const Eigen::Vector3d& n) const {
   // A cheap stand-in for ambient occlusion (no hemisphere sampling): the sky/ceiling seen from a
   // point shrinks near a surface rising beside it, so darken with the horizontal distance d to the
@@ -133,9 +184,17 @@ float Renderer::ambient_occlusion(const Eigen::Vector3d& p, const Eigen::Vector3
   const int j = static_cast<int>(std::floor((p.y() - g.y0) / g.cell));
   if (i < 0 || j < 0 || i >= g.nx || j >= g.ny) return 1.f;
   const std::size_t c = static_cast<std::size_t>(j) * g.nx + i;
-  double occ = 0.0;
+  double occ = 0.0, overhead = 0.0;
   for (int k = g.start[c]; k < g.start[c + 1]; ++k) {
     const Primitive& q = scene_.prims[static_cast<std::size_t>(g.items[static_cast<std::size_t>(k)])];
+    if (q.shape == Shape::Box && q.box_lo.z() > p.z() + 0.05 && q.box_lo.z() < p.z() + kOverheadReach) {
+      // An overhead slab (a table top, a shelf) hides part of the ceiling / sky from the floor under
+      // it: the share of a uniform hemisphere's irradiance it blocks is its form factor seen from
+      // the point (a parallel rectangle: the standard closed form, summed over the four corner
+      // rectangles split at the foot point, signed when the point is outside).
+      overhead += overhead_form_factor(p, q);
+      continue;
+    }
     if (q.box_hi.z() < p.z() + 0.05 || q.box_lo.z() > p.z() + 0.05) continue;
     double d = 0.0;
     // Thin casters (legs, poles) hide little of the sky: their reach shrinks with their size.
@@ -160,7 +219,7 @@ float Renderer::ambient_occlusion(const Eigen::Vector3d& p, const Eigen::Vector3
       occ += kAoStrength * f * f;
     }
   }
-  return static_cast<float>(std::max(0.35, 1.0 - occ));
+  return static_cast<float>(std::max(0.35, 1.0 - occ) * (1.0 - std::min(overhead, 0.8)));
 }
 
 void Renderer::build_shadow_grid() {
@@ -484,7 +543,7 @@ Eigen::Vector3f Renderer::irradiance(const Eigen::Vector3d& p, const Eigen::Vect
     const Eigen::Vector3d to = l.pos - p;
     const double d2 = to.squaredNorm();
     const double c = n.dot(to) / std::sqrt(d2);
-    if (c > 0.0) lights += static_cast<float>(l.intensity * c / (1.0 + d2 / f2));
+    if (c > 0.0 && light_visible(p, l.pos)) lights += static_cast<float>(l.intensity * c / (1.0 + d2 / f2));
   }
   // The ceiling lights are wide sources: partly hidden by the same walls.
   return e + scene_.light_color * (lights * (0.5f + 0.5f * ao));

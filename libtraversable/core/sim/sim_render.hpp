@@ -79,6 +79,8 @@ class Renderer {
   // Ambient occlusion of a point on a horizontal surface by the walls and obstacles rising next to
   // it (contact shadows at their bases), in (0, 1].
   float ambient_occlusion(const Eigen::Vector3d& p, const Eigen::Vector3d& n) const;
+  /// Share of the upper hemisphere's (cosine-weighted) irradiance an overhead box hides from p.
+  double overhead_form_factor(const Eigen::Vector3d& p, const Primitive& q) const;
   void build_ao_grid();
   float to_display(float linear) const;
 
@@ -112,6 +114,11 @@ class Renderer {
     int nx = 0, ny = 0;
     std::vector<int> start, items;
   } ao_;
+  /// Boxes that float above the ground (table tops, shelves, a chair back): they shade the floor
+  /// under them from the point lights (hard shadows) and from the ambient term (form factor).
+  std::vector<int> overhead_;
+  /// Share of the point lights' direct light reaching p past the overhead boxes, per light in 0/1.
+  bool light_visible(const Eigen::Vector3d& p, const Eigen::Vector3d& light) const;
 };
 
 }  // namespace trav::sim
