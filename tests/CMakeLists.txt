@@ -26,11 +26,6 @@ include(TravOptionalTargets)
 # assertions and run in CI (which prints their result, label `target-not-met`), but do not gate it.
 # Each is named in its issue's note; when its target is met it leaves this list.
 set(TRAV_TARGET_NOT_MET
-  pipeline_test:PipelineAcceptance.Office
-  pipeline_test:PipelineAcceptance.Corridor
-  pipeline_test:PipelineAcceptance.Dropoff
-  pipeline_test:PipelineAcceptance.DropoffLowerLevelIsNeverTraversable
-  pipeline_test:PipelineBadInput.NaNAndInfSprinkledInDepthAreNotGround
   allocation_test:Allocation.EachStageSteadyState
   allocation_test:Allocation.PipelineSteadyStateIndoor
   allocation_test:Allocation.PipelineSteadyStateOutdoor

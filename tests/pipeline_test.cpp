@@ -1,6 +1,7 @@
 // End-to-end behaviour of the structure-mode pipeline on simulator scenes (acceptance figures of
 // issue 2) and on bad input.
 #include <cmath>
+#include <iostream>
 #include <limits>
 
 #include <gtest/gtest.h>
@@ -58,28 +59,48 @@ TEST(PipelineAcceptance, SchoolRoad) { expect_acceptance("school_road", Pipeline
 TEST(PipelineAcceptance, Playground) { expect_acceptance("playground", Pipeline::Params::outdoor()); }
 TEST(PipelineAcceptance, Dropoff) { expect_acceptance("dropoff", Pipeline::Params::indoor()); }
 
+// The stairs down and the lower floor beyond the drop-off edge (5 m ahead, beyond the depth range
+// at first) are never traversable, in any frame. A surface point is "lower level" when its true
+// depth (gt_depth) puts it more than 10 cm below the ground plane the pipeline found (checked
+// against the scene's floor: camera height within 5 cm, level within 2 degrees).
 TEST(PipelineAcceptance, DropoffLowerLevelIsNeverTraversable) {
   SimOptions o;
-  o.frames = 20;
+  o.frames = 30;
   o.render_stereo = false;
   SimSource src("dropoff", o);
-  Pipeline pipeline(src.calibration(), Pipeline::Params::indoor());
+  const Calibration& calib = src.calibration();
+  Pipeline pipeline(calib, Pipeline::Params::indoor());
   FrameSet f;
-  long fp = 0, gt_zero_with_true_depth = 0;
+  long lower = 0, lower_trav = 0, lower_no_depth = 0;
   while (src.grab(f) == FrameSetSource::Grab::Ok) {
     const Pipeline::FrameResult& r = pipeline.process(f);
-    for (int v = 0; v < f.gt_mask.rows; ++v) {
-      for (int u = 0; u < f.gt_mask.cols; ++u) {
-        if (f.gt_mask.at<std::uint8_t>(v, u) == 0 && f.gt_depth.at<float>(v, u) > 0.f) {
-          ++gt_zero_with_true_depth;
-          fp += r.traversable.at<std::uint8_t>(v, u) != 0;
-        }
+    ASSERT_EQ(r.status, Status::Ok) << r.reason;
+    EXPECT_LT(r.plane.inclination_deg(), 2.f);
+    const float cam_h = r.plane.height_of(Eigen::Vector3f(0.f, 0.f, static_cast<float>(calib.camera_height)));
+    EXPECT_NEAR(cam_h, calib.camera_height, 0.05);
+    const Eigen::Matrix3f& R = r.attitude.R_world_camera;
+    const CameraIntrinsics& K = calib.color;
+    for (int v = 0; v < f.gt_depth.rows; ++v) {
+      for (int u = 0; u < f.gt_depth.cols; ++u) {
+        const float z = f.gt_depth.at<float>(v, u);
+        if (!(z > 0.f)) continue;
+        const Eigen::Vector3f X(static_cast<float>((u - K.cx) / K.fx) * z, static_cast<float>((v - K.cy) / K.fy) * z, z);
+        const Eigen::Vector3f p = R * X + Eigen::Vector3f(0.f, 0.f, static_cast<float>(calib.camera_height));
+        if (r.plane.height_of(p) > -0.10f) continue;
+        ++lower;
+        lower_no_depth += !(f.depth.at<float>(v, u) > 0.f);
+        lower_trav += r.traversable.at<std::uint8_t>(v, u) != 0;
       }
     }
   }
-  ASSERT_GT(gt_zero_with_true_depth, 0);
-  // Less than 1 % of the non-traversable surface (lower level, walls, obstacles) is ever called traversable.
-  EXPECT_LT(static_cast<double>(fp) / static_cast<double>(gt_zero_with_true_depth), 0.01);
+  ASSERT_GT(lower, 100000) << "the lower level must be in view";
+  ASSERT_GT(lower_no_depth, lower / 2) << "and mostly beyond the depth range, where only colour speaks";
+  // Zero tolerance would be one stray pixel from failing on noise; 1 in 10 000 is none in practice
+  // (measured 0; before soft edges stopped colour-only growth at the far edge, 3-25 k lower-level
+  // pixels per frame were called traversable).
+  std::cout << "dropoff lower level: " << lower_trav << " of " << lower << " px traversable (" << lower_no_depth
+            << " without sensor depth)\n";
+  EXPECT_LE(static_cast<double>(lower_trav), 1e-4 * static_cast<double>(lower)) << lower_trav << " of " << lower;
 }
 
 TEST(PipelineDeterminism, SameInputSameOutput) {

@@ -28,6 +28,7 @@ struct RealFrame {
   std::vector<cv::Rect> fit_floor;                 // floor regions used to derive gravity (the fake IMU)
   std::vector<std::pair<cv::Rect, double>> floor;  // each must be at least this fraction traversable
   std::vector<cv::Rect> obstacles;                 // must be <= 2 % traversable
+  std::vector<cv::Rect> under_desk = {};           // floor under a desk top: must be <= 8 % traversable
 };
 
 std::string data(const std::string& rel) { return std::string(TRAV_DATA_DIR) + "/" + rel; }
@@ -119,6 +120,11 @@ void run_real_frame(const RealFrame& rf) {
   for (const cv::Rect& ob : rf.obstacles) {
     EXPECT_LE(fraction_in(r.traversable, ob), 0.02) << "obstacle region " << ob;
   }
+  for (const cv::Rect& ud : rf.under_desk) {
+    // measured 0.038 (office) and 0.040 (desk): the rest lies in 0.1 m clearance cells at the top's
+    // edges that hold too few points of it; without head clearance 0.9 of it was traversable
+    EXPECT_LE(fraction_in(r.traversable, ud), 0.08) << "floor under a desk top " << ud;
+  }
   if (const char* dir = std::getenv("TRAV_TEST_DUMP_DIR")) {
     cv::Mat vis = color.clone();
     vis.setTo(cv::Scalar(60, 200, 60), r.prelim_mask);
@@ -139,9 +145,14 @@ TEST(RealFrames, TumOfficeGreyFloorBetweenChairs) {
        1.0 / 5000.0,
        {640, 480, 535.4, 539.2, 320.1, 247.6, {}},
        {cv::Rect(250, 400, 120, 70), cv::Rect(560, 380, 70, 80)},
-       {{cv::Rect(260, 405, 100, 60), 0.9}, {cv::Rect(570, 400, 60, 60), 0.9}, {cv::Rect(250, 300, 60, 40), 0.8}},
+       {{cv::Rect(260, 405, 100, 60), 0.9}, {cv::Rect(570, 400, 60, 60), 0.9}},
        {cv::Rect(410, 240, 100, 50), cv::Rect(60, 215, 220, 25), cv::Rect(100, 40, 180, 150),
-        cv::Rect(330, 30, 130, 90)}});
+        cv::Rect(330, 30, 130, 90)},
+       // Between the chairs, under the desk: measured from this frame's depth (column 280), the desk
+       // top is 0.70 m above the floor from 1.86 to 2.29 m ahead, and this floor lies 2.17-2.55 m
+       // ahead, up to the partition's foot. (It was once expected traversable; head clearance is
+       // what a walker needs.)
+       {cv::Rect(250, 300, 60, 40)}});
 }
 
 // TUM fr2 desk in a hall: grey concrete floor behind and beside a desk whose top is a horizontal plane
@@ -154,8 +165,11 @@ TEST(RealFrames, TumDeskConcreteFloorNotTheTable) {
        1.0 / 5000.0,
        {640, 480, 520.9, 521.0, 325.1, 249.7, {}},
        {cv::Rect(500, 110, 120, 80)},
-       {{cv::Rect(100, 432, 280, 28), 0.9}, {cv::Rect(500, 120, 100, 60), 0.9}, {cv::Rect(440, 50, 140, 60), 0.6}},
-       {cv::Rect(30, 300, 560, 70), cv::Rect(240, 100, 140, 120)}});
+       {{cv::Rect(500, 120, 100, 60), 0.9}, {cv::Rect(440, 50, 140, 60), 0.6}},
+       {cv::Rect(30, 300, 560, 70), cv::Rect(240, 100, 140, 120)},
+       // The floor strip below the desk's near edge is under the desk top (0.85 m above the floor at
+       // 0.79-1.16 m ahead; the strip's floor is 1.25-1.47 m ahead), measured from this frame's depth.
+       {cv::Rect(100, 432, 280, 28)}});
 }
 
 }  // namespace

@@ -27,12 +27,13 @@ namespace {
 constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
 
 // ---------------------------------------------------------------- synthetic scene ray caster
-enum Surface : std::uint8_t { kNone = 0, kFloor, kLower, kWall, kBox, kBox2 };
+enum Surface : std::uint8_t { kNone = 0, kFloor, kLower, kWall, kBox, kBox2, kTable };
 
 struct Box {
   float x0, x1, y0, y1, top;
   cv::Vec3b bgr;
   Surface id;
+  float bottom = 0.f;  // > 0: a slab floating above the floor (a table top)
 };
 
 struct Scene {
@@ -43,6 +44,7 @@ struct Scene {
   cv::Vec3b floor_bgr{60, 160, 60};
   float floor_end_y = 1e9f;     // floor z = 0 for y < floor_end_y; beyond: lower level z = -drop
   float drop = 0.f;
+  cv::Vec3b lower_bgr{60, 160, 60};  // colour of the lower level
   float wall_y = 1e9f;          // vertical wall at y = wall_y
   cv::Vec3b wall_bgr{185, 180, 175};
   cv::Vec3b sky_bgr{60, 160, 60};
@@ -112,7 +114,7 @@ Rendered render(const Scene& sc) {
         if (sc.drop > 0 && y2 >= sc.floor_end_y && t2 < best) {
           best = t2;
           id = kLower;
-          col = sc.floor_bgr;
+          col = sc.lower_bgr;
         }
       }
       if (sc.wall_y < 1e8f && r.y() > 0) {
@@ -126,7 +128,7 @@ Rendered render(const Scene& sc) {
       for (const Box& b : sc.boxes) {
         // slab test against the axis-aligned box [x0,x1] x [y0,y1] x [0,top]
         float t0 = 0.f, t1 = 1e9f;
-        const float lo[3] = {b.x0, b.y0, 0.f}, hi[3] = {b.x1, b.y1, b.top};
+        const float lo[3] = {b.x0, b.y0, b.bottom}, hi[3] = {b.x1, b.y1, b.top};
         bool hit = true;
         for (int k = 0; k < 3 && hit; ++k) {
           if (std::fabs(r[k]) < 1e-9f) {
@@ -210,6 +212,71 @@ Count count(const Rendered& r, const cv::Mat& mask, Surface id, DepthSel sel = D
 
 // ---------------------------------------------------------------- synthetic tests
 
+// Floor pixels whose floor point lies inside [x0, x1] x [y0, y1] (the footprint of a slab above).
+Count count_floor_in(const Rendered& r, const cv::Mat& mask, float x0, float x1, float y0, float y1) {
+  Count c;
+  for (int v = 0; v < mask.rows; ++v) {
+    for (int u = 0; u < mask.cols; ++u) {
+      if (r.surface.at<std::uint8_t>(v, u) != kFloor) continue;
+      const cv::Vec3f p = r.cloud.at<cv::Vec3f>(v, u);
+      float x = p[0], y = p[1];
+      if (!(p[0] == p[0])) {  // no depth: the floor point from the ray (floor_y is the y of the ray-plane point)
+        y = r.floor_y.at<float>(v, u);
+        const float range = r.floor_range.at<float>(v, u);
+        x = std::copysign(std::sqrt(std::max(0.f, range * range - y * y)), static_cast<float>(u - r.K.cx));
+      }
+      if (x < x0 || x > x1 || y < y0 || y > y1) continue;
+      ++c.total;
+      c.grown += mask.at<std::uint8_t>(v, u) != 0;
+    }
+  }
+  return c;
+}
+
+// Head clearance: a table top 0.72-0.75 m above the floor, 1.2 m wide, 2.2-3.0 m ahead, well inside
+// the depth range. The floor seen under it (between the camera and its far edge, below the top's
+// front edge in the image) has depth and lies on the plane, so height alone calls it ground; a
+// walker's head would hit the top. With clearance on, none of it may be traversable; the floor in
+// front of the table and beside it stays traversable; with clearance off (the control) the floor
+// under it is grown, so the rule is what removes it.
+TEST(SeededRegionGrower, FloorUnderATableTopIsNotTraversable) {
+  Scene sc;
+  sc.pitch_deg = 30.f;
+  sc.depth_max = 6.f;
+  sc.wall_y = 6.f;
+  sc.boxes.push_back({-0.6f, 0.6f, 2.2f, 3.0f, 0.75f, {40, 90, 150}, kTable, 0.72f});
+  const Rendered r = render(sc);
+  const Grown on = grow(r, SeededRegionGrower::indoor());
+  const Count under = count_floor_in(r, on.res.traversable, -0.55f, 0.55f, 2.25f, 2.95f);
+  ASSERT_GT(under.total, 2000) << "the floor under the table must be visible for the test to mean anything";
+  EXPECT_LE(under.frac(), 0.02) << under.grown << " of " << under.total;
+  // In front of the table and beside it (0.2 m clear of its footprint, to leave the 0.1 m grid cells
+  // and the edge blur out of it).
+  const Count front = count_floor_in(r, on.res.traversable, -1.5f, 1.5f, 1.0f, 2.0f);
+  const Count side = count_floor_in(r, on.res.traversable, 0.8f, 2.0f, 2.2f, 3.0f);
+  EXPECT_GT(front.frac(), 0.97);
+  EXPECT_GT(side.frac(), 0.95);
+  auto off = SeededRegionGrower::indoor();
+  off.head_clearance_m = 0.f;
+  const Grown control = grow(r, off);
+  EXPECT_GT(count_floor_in(r, control.res.traversable, -0.55f, 0.55f, 2.25f, 2.95f).frac(), 0.9);
+}
+
+// A wall and a box standing on the floor reach down to it: the floor in front of them (where depth
+// noise would smear their points) is not taken for "under something".
+TEST(SeededRegionGrower, ClearanceKeepsTheFloorInFrontOfWallsAndBoxes) {
+  Scene sc;
+  sc.pitch_deg = 30.f;
+  sc.depth_max = 6.f;
+  sc.wall_y = 3.6f;
+  sc.boxes.push_back({0.5f, 1.1f, 2.0f, 2.6f, 1.2f, {40, 90, 150}, kBox});
+  const Rendered r = render(sc);
+  const Grown g = grow(r, SeededRegionGrower::indoor());
+  EXPECT_GT(count_floor_in(r, g.res.traversable, -1.5f, 1.5f, 3.1f, 3.5f).frac(), 0.9) << "floor before the wall";
+  EXPECT_GT(count_floor_in(r, g.res.traversable, -0.6f, 0.3f, 1.8f, 2.6f).frac(), 0.9) << "floor beside the box";
+}
+
+
 TEST(SeededRegionGrower, ColouredFloorExpandsPastDepthRangeAndStopsAtTheWall) {
   Scene sc;
   sc.wall_y = 9.f;
@@ -239,9 +306,12 @@ TEST(SeededRegionGrower, SameHueObstacleIsFencedByItsEdge) {
   ASSERT_GT(box.total, 3000);
   EXPECT_LT(box.frac(), 0.02);
   EXPECT_GT(count(r, run.res.traversable, kFloor, DepthSel::Without).frac(), 0.9);
-  // Without edges the same hue would let the growth in: the edge is what fences it.
+  // Without edges (Canny and soft edges) the same hue would let the growth in: the edge is what
+  // fences it.
   auto p = SeededRegionGrower::indoor();
   p.canny_low = p.canny_high = 1e5;
+  p.soft_edge_value = 0.f;
+  p.colour_only_barrier_margin = false;
   const Grown no_edges = grow(r, p);
   EXPECT_GT(count(r, no_edges.res.traversable, kBox).frac(), 0.5);
 }
@@ -282,6 +352,33 @@ TEST(SeededRegionGrower, DropOffToALowerLevelIsNotGrown) {
   ASSERT_GT(count(r, r.surface, kLower, DepthSel::With).grown, 1000);  // lower level has depth near the edge
   EXPECT_EQ(lower.grown, 0);
   EXPECT_GT(count(r, run.res.traversable, kFloor).frac(), 0.97);
+}
+
+// A drop-off beyond the depth range, on a grey floor (hue undefined): the lower level is 18 grey
+// levels darker (lit less), a step the 5x5 blur spreads to ~5 levels per pixel, under both Canny's
+// low threshold and the neighbour-to-neighbour test. The soft edge (value step over 4 px) is what
+// stops colour-only growth at the edge: the control without it grows most of the lower level.
+TEST(SeededRegionGrower, FarDropOffEdgeBeyondDepthRangeStopsColourOnlyGrowth) {
+  Scene sc;
+  sc.floor_bgr = {150, 150, 150};
+  sc.lower_bgr = {132, 132, 132};
+  sc.sky_bgr = {150, 150, 150};
+  sc.floor_end_y = 6.f;
+  sc.drop = 0.5f;
+  sc.depth_max = 4.f;
+  sc.noise_sigma = 2.0;
+  const Rendered r = render(sc);
+  const Grown run = grow(r, SeededRegionGrower::indoor());
+  const Count lower = count(r, run.res.traversable, kLower);
+  ASSERT_GT(lower.total, 20000);
+  ASSERT_EQ(count(r, r.surface, kLower, DepthSel::With).total, 0) << "the edge must be beyond the depth range";
+  EXPECT_LT(lower.frac(), 0.01);
+  // the upper floor without depth up to the edge is still reached
+  EXPECT_GT(count(r, run.res.traversable, kFloor, DepthSel::Without).frac(), 0.9);
+  auto off = SeededRegionGrower::indoor();
+  off.soft_edge_value = 0.f;
+  off.colour_only_barrier_margin = false;
+  EXPECT_GT(count(r, grow(r, off).res.traversable, kLower).frac(), 0.5);
 }
 
 TEST(SeededRegionGrower, PlatformTopBeyondDepthRangeIsInTheOcclusionShadow) {
@@ -492,6 +589,8 @@ struct RealFrame {
   cv::Mat color, depth;
   CameraIntrinsics K;
   std::vector<cv::Rect> fit, floor, not_floor;
+  /// floor under a desk top (head clearance): visible, on the plane, and not traversable
+  std::vector<cv::Rect> under_desk;
 };
 struct RealGeometry {
   cv::Mat cloud, prelim;
@@ -601,7 +700,7 @@ RealFrame load_rgbd(const std::string& name, const std::string& color, const std
 }
 
 struct RealOutcome {
-  double floor = 0, not_floor = 0;
+  double floor = 0, not_floor = 0, under_desk = 0;
   int expanded_no_depth = 0, high_grown = 0;
 };
 
@@ -614,6 +713,7 @@ RealOutcome grow_real(const RealFrame& f, const SeededRegionGrower::Params& p) {
   RealOutcome o;
   o.floor = fraction_set(res.traversable, f.floor);
   o.not_floor = fraction_set(res.traversable, f.not_floor);
+  o.under_desk = fraction_set(res.traversable, f.under_desk);
   o.expanded_no_depth = res.expanded_no_depth_px;
   for (int v = 0; v < f.depth.rows; ++v) {
     for (int u = 0; u < f.depth.cols; ++u) {
@@ -632,12 +732,21 @@ TEST(SeededRegionGrowerRealFrames, TumDeskGreyConcreteHall) {
   RealFrame f = load_rgbd("tum_desk/1", "rgbd_slambook_tum_desk/1.png", "rgbd_slambook_tum_desk/1_depth.png",
                           1.0 / 5000, intrinsics(640, 480, 520.9, 521.0, 325.1, 249.7));
   f.fit = {{420, 40, 200, 100}, {200, 452, 300, 25}};
-  f.floor = {{420, 40, 200, 100}, {200, 452, 300, 25}, {250, 30, 150, 50}};
+  f.floor = {{420, 40, 200, 100}, {250, 30, 150, 50}};
+  // The floor strip at the bottom lies under the desk top: measured from this frame's depth, the top
+  // is 0.85 m above the floor at 0.79-1.16 m ahead (column 240) and the strip's floor at 1.25-1.47 m,
+  // behind the top's front edge; head clearance (2 m) rules it out.
+  f.under_desk = {{200, 452, 300, 25}};
   f.not_floor = {{0, 0, 55, 50}, {200, 0, 400, 20}, {20, 300, 600, 100}};
   const RealOutcome o = grow_real(f, SeededRegionGrower::indoor());
-  EXPECT_GT(o.floor, 0.55);       // measured 0.62 (0.72 without the occlusion shadow)
-  EXPECT_LT(o.not_floor, 0.005);  // measured 0.0008
-  EXPECT_GT(o.expanded_no_depth, 20000);  // the far hall floor without depth: measured 25 k px
+  // measured 0.49. Before soft edges, the barrier margin and head clearance: 0.62 over these two
+  // rectangles plus the strip under the desk (0.89 of it grown then).
+  EXPECT_GT(o.floor, 0.42);
+  EXPECT_LT(o.under_desk, 0.02);  // measured 0
+  EXPECT_LT(o.not_floor, 0.005);  // measured 0.0002
+  // The far hall floor without depth: measured 15 k px (25 k px before soft edges and the barrier
+  // margin, which stop colour-only growth at faint steps; docs/stages/grower_and_sonifier.md).
+  EXPECT_GT(o.expanded_no_depth, 12000);
   EXPECT_EQ(o.high_grown, 0);
   // hue-only on this grey floor reaches much less of it
   auto hue_only = SeededRegionGrower::indoor();
@@ -654,9 +763,9 @@ TEST(SeededRegionGrowerRealFrames, TumOfficeFloorBetweenChairs) {
   f.floor = {{250, 420, 120, 50}, {560, 300, 70, 100}, {0, 300, 20, 100}};
   f.not_floor = {{90, 110, 220, 90}, {330, 20, 240, 130}, {0, 0, 40, 60}};
   const RealOutcome o = grow_real(f, SeededRegionGrower::indoor());
-  EXPECT_GT(o.floor, 0.75);      // measured 0.80
+  EXPECT_GT(o.floor, 0.7);       // measured 0.76 (0.80 before soft edges, barrier margin, clearance)
   EXPECT_LT(o.not_floor, 0.005);  // measured 0 (0.0024 without the occlusion shadow)
-  EXPECT_GT(o.expanded_no_depth, 20000);  // measured 28 k px
+  EXPECT_GT(o.expanded_no_depth, 12000);  // measured 15 k px (28 k px before soft edges and the barrier margin)
   EXPECT_EQ(o.high_grown, 0);
 }
 
@@ -669,9 +778,9 @@ TEST(SeededRegionGrowerRealFrames, NyuHomeCarpet) {
   // the carpet's hue with no edge between them, IS grown: see docs/stages/grower_and_sonifier.md.)
   f.not_floor = {{300, 20, 140, 140}, {400, 300, 200, 150}};
   const RealOutcome o = grow_real(f, SeededRegionGrower::indoor());
-  EXPECT_GT(o.floor, 0.95);      // measured 1.0
-  EXPECT_LT(o.not_floor, 0.03);  // measured 0.007
-  EXPECT_GT(o.expanded_no_depth, 7000);  // measured 9.6 k px
+  EXPECT_GT(o.floor, 0.93);      // measured 0.956 (1.0 without head clearance: see the stage doc)
+  EXPECT_LT(o.not_floor, 0.03);  // measured 0.004
+  EXPECT_GT(o.expanded_no_depth, 4000);  // measured 5.4 k px (9.6 k px before soft edges and the barrier margin)
   EXPECT_EQ(o.high_grown, 0);
 }
 

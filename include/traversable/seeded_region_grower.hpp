@@ -58,6 +58,28 @@ class TRAV_EXPORT SeededRegionGrower {
     /// consecutive ground pixels follow; pixels *without* depth in that state never grow (the far
     /// part of a platform top, a box top beyond the depth range). 0 disables.
     int shadow_run_px = 3;
+    /// [0, 1], 0 disables: soft edges. A pixel without depth is a barrier when its HSV value changes
+    /// by more than this across `soft_edge_span_px` (horizontally or vertically). The blur spreads
+    /// a real boundary over several pixels, so Canny (per-pixel gradient) and the
+    /// neighbour-to-neighbour test both miss the far edge of a drop-off or the foot of a
+    /// floor-coloured obstacle; shading on a floor changes far less over a few pixels.
+    /// 0.04 (~10 grey levels) chosen on the simulator scenes: docs/stages/grower_and_sonifier.md.
+    float soft_edge_value = 0.04f;
+    int soft_edge_span_px = 4;  ///< px, even, [2, 16]: baseline of the soft-edge difference
+    /// Colour-only growth keeps one pixel away from every barrier (closes the one- and two-pixel
+    /// gaps Canny leaves where an obstacle's silhouette meets floor of the same shade).
+    bool colour_only_barrier_margin = true;
+    /// m, 0 or [overhang_min_height_m + 0.1, 3]: head clearance. Ground under something that is
+    /// between overhang_min_height_m and this height above the plane (a table top, a shelf, a low
+    /// beam) is not traversable, whether the ground pixel has depth (it is then not a seed either)
+    /// or reaches the ground by its ray. 0 disables.
+    float head_clearance_m = 2.0f;
+    /// m, > ground_height_tol_m: world points from this height up to head_clearance_m are
+    /// overhead structure. A grid cell counts as overhung when it holds at least
+    /// `overhang_min_points` of them and at most one in eight points between the ground tolerance
+    /// and this height (a wall or a box reaches down to the floor; a table top leaves a gap).
+    float overhang_min_height_m = 0.5f;
+    int overhang_min_points = 4;  ///< [1, 1000]: points (of a 1-in-4 subsample) that make a cell overhung
   };
   struct Input {
     const cv::Mat& color;        ///< CV_8UC3 BGR
@@ -80,12 +102,18 @@ class TRAV_EXPORT SeededRegionGrower {
   /// Hue: 128 bins over 360 deg; grey: 64 x 64 bins over (value, chroma), both 0..255.
   static constexpr int kHueBins = 128;
   static constexpr int kGreyBins = 64;
+  /// Head-clearance grid: x in [-12.8, 12.8) m, y (forward) in [0, 25.6) m, 0.1 m cells.
+  static constexpr int kOverhangCells = 256;
+  static constexpr float kOverhangCellM = 0.1f;
   struct Workspace {
     cv::Mat blurred, hsv, gray, edges, height_above;
     /// CV_8UC1 per-pixel label: barrier / has-depth / visited bits, computed once per frame so the
     /// growth loop rejects most candidates with one byte read
     cv::Mat label;
     std::vector<std::uint8_t> column_state;  ///< per image column: shadow flag and run counters
+    /// Head-clearance grid over the ground ahead, kOverhangCells^2 cells of kOverhangCellM: counts of
+    /// overhead points (high) and of low obstacle points (low) per cell.
+    std::vector<std::uint16_t> overhang_high, overhang_low;
     std::vector<std::int32_t> queue;
     std::array<int, kHueBins> hue_hist{};
     std::array<int, kGreyBins * kGreyBins> grey_hist{};

@@ -46,6 +46,15 @@ std::vector<std::string> validate(const SeededRegionGrower::Params& p) {
   check(pr, p.seed_model_min_fraction >= 0.f && p.seed_model_min_fraction <= 0.1f, "seed_model_min_fraction",
         p.seed_model_min_fraction, "in [0, 0.1]");
   check(pr, p.shadow_run_px >= 0 && p.shadow_run_px <= 64, "shadow_run_px", p.shadow_run_px, "in [0, 64]");
+  check(pr, p.soft_edge_value >= 0.f && p.soft_edge_value <= 1.f, "soft_edge_value", p.soft_edge_value, "in [0, 1]");
+  check(pr, p.soft_edge_span_px >= 2 && p.soft_edge_span_px <= 16 && p.soft_edge_span_px % 2 == 0, "soft_edge_span_px",
+        p.soft_edge_span_px, "even and in [2, 16]");
+  check(pr, p.overhang_min_height_m > p.ground_height_tol_m && p.overhang_min_height_m < 2.9f, "overhang_min_height_m",
+        p.overhang_min_height_m, "> ground_height_tol_m and < 2.9");
+  check(pr, p.head_clearance_m == 0.f || (p.head_clearance_m >= p.overhang_min_height_m + 0.1f && p.head_clearance_m <= 3.f),
+        "head_clearance_m", p.head_clearance_m, "0 (off) or in [overhang_min_height_m + 0.1, 3]");
+  check(pr, p.overhang_min_points >= 1 && p.overhang_min_points <= 1000, "overhang_min_points", p.overhang_min_points,
+        "in [1, 1000]");
   check(pr, p.no_depth_min_range_m >= 0.f && p.no_depth_min_range_m < p.max_range_m, "no_depth_min_range_m",
         p.no_depth_min_range_m, ">= 0 and < max_range_m");
   return pr;
@@ -121,6 +130,7 @@ void build_grey_lut(const std::array<int, SeededRegionGrower::kGreyBins * Seeded
 constexpr std::uint8_t kBarrier = 1;   // never grown into
 constexpr std::uint8_t kHasDepth = 2;  // has a world point (within the ground tolerance)
 constexpr std::uint8_t kVisited = 4;   // in the region (seed or grown)
+constexpr std::uint8_t kOverhung = 8;  // ground under overhead structure: barrier, and never a seed
 
 // Chroma (max - min of RGB) on 0..255 from HSV: C = S * V / 255.
 inline int chroma(const std::uint8_t* hsv) { return (hsv[1] * hsv[2] + 127) / 255; }
@@ -138,6 +148,11 @@ SeededRegionGrower::Params SeededRegionGrower::indoor() {
 
 SeededRegionGrower::Params SeededRegionGrower::outdoor() {
   Params p;
+  // Soft edges and the barrier margin stop colour-only growth at faint boundaries; on real asphalt
+  // (KITTI um_000000) they cut the far ego-lane recall from 0.93 to 0.68 / 0.79, while the outdoor
+  // simulator scenes meet their precision without them (docs/stages/grower_and_sonifier.md).
+  p.soft_edge_value = 0.f;
+  p.colour_only_barrier_margin = false;
   p.ground_height_tol_m = 0.08f;  // rougher ground, noisier long-range depth
   p.max_height_step_m = 0.05f;
   p.max_range_m = 40.f;
@@ -189,7 +204,93 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
   std::uint8_t* obst_run = shadow + W;
   std::uint8_t* ground_run = shadow + 2 * W;
   const int shadow_run = P.shadow_run_px;
+  // Soft edges for colour-only pixels: the value (HSV V) changes by more than soft_edge_value
+  // across a baseline of 2 * soft pixels, horizontally or vertically. The blur spreads a
+  // real boundary (the far edge of a drop-off, the foot of a floor-coloured bin beyond the depth
+  // range) over several pixels, so neither Canny (gradient per pixel below its low threshold) nor
+  // the neighbour-to-neighbour colour test stops growth there; shading gradients on a floor change
+  // far less over 2 * soft pixels. Pixels with depth never use it (height decides there).
+  const int soft = P.soft_edge_value > 0.f ? P.soft_edge_span_px / 2 : 0;
+  const int soft_thr = static_cast<int>(std::lround(P.soft_edge_value * 255.f));
+  const std::uint8_t* hsv_data = nullptr;  // set once HSV exists (label_task runs after cvtColor)
+  auto soft_edge = [&](int u, int v) {
+    // Signed differences averaged over 5 pixels along the edge direction: a boundary keeps its
+    // full step, texture and sensor noise average down.
+    const int reach = soft + 2;
+    int dh = 0, dv = 0;
+    if (u >= reach && u + reach < W && v >= reach && v + reach < H) {
+      const std::uint8_t* c0 = hsv_data + 3 * (v * W + u) + 2;
+      const int sx = 3 * soft, sy = 3 * soft * W;
+      for (int k = -2; k <= 2; ++k) {
+        const std::uint8_t* row = c0 + 3 * k * W;
+        dh += static_cast<int>(row[sx]) - static_cast<int>(row[-sx]);
+        const std::uint8_t* col = c0 + 3 * k;
+        dv += static_cast<int>(col[sy]) - static_cast<int>(col[-sy]);
+      }
+    } else {
+      // Within `reach` of the image border: the same sums with coordinates clamped into the image,
+      // so that a boundary reaching the border still stops growth there.
+      auto val = [&](int x, int y) {
+        x = std::clamp(x, 0, W - 1);
+        y = std::clamp(y, 0, H - 1);
+        return static_cast<int>(hsv_data[3 * (y * W + x) + 2]);
+      };
+      for (int k = -2; k <= 2; ++k) {
+        dh += val(u + soft, v + k) - val(u - soft, v + k);
+        dv += val(u + k, v + soft) - val(u + k, v - soft);
+      }
+    }
+    return std::max(std::abs(dh), std::abs(dv)) > 5 * soft_thr;
+  };
+  // --- Head clearance (DESIGN.md: head-level hazards). One pass over a 1-in-4 subsample of the
+  // cloud counts, per 0.1 m ground cell, points between overhang_min_height_m and head_clearance_m
+  // (high) and points between the ground tolerance and overhang_min_height_m (low). A cell with
+  // enough high points and few low ones has something overhead with free space under it: a table
+  // top, a shelf. Walls and boxes reach down to the floor and fill `low` too, so the floor in front
+  // of them (where depth noise smears their points) is not affected.
+  const bool clearance = P.head_clearance_m > 0.f;
+  constexpr int GC = kOverhangCells;
+  constexpr float inv_cell = 1.f / kOverhangCellM;
+  constexpr float gx0 = -0.5f * GC * kOverhangCellM;
+  auto cell_of = [&](float x, float y) -> int {
+    const float fx = (x - gx0) * inv_cell, fy = y * inv_cell;
+    if (!(fx >= 0.f && fy >= 0.f && fx < static_cast<float>(GC) && fy < static_cast<float>(GC))) return -1;
+    return static_cast<int>(fy) * GC + static_cast<int>(fx);
+  };
+  if (clearance) {
+    if (ws.overhang_high.size() != static_cast<std::size_t>(GC * GC)) {
+      ws.overhang_high.assign(static_cast<std::size_t>(GC * GC), 0);
+      ws.overhang_low.assign(static_cast<std::size_t>(GC * GC), 0);
+    } else {
+      std::fill(ws.overhang_high.begin(), ws.overhang_high.end(), std::uint16_t{0});
+      std::fill(ws.overhang_low.begin(), ws.overhang_low.end(), std::uint16_t{0});
+    }
+    const float h_over = P.overhang_min_height_m, h_head = P.head_clearance_m;
+    for (int v = 0; v < H; v += 2) {
+      const float* c = in.cloud.ptr<float>(v);
+      for (int u = 0; u < W; u += 2) {
+        const float* pt = c + 3 * u;
+        const float hu = n.x() * pt[0] + n.y() * pt[1] + n.z() * pt[2] + d;
+        if (!(hu > tol && hu < h_head)) continue;  // also skips NaN
+        const int cell = cell_of(pt[0], pt[1]);
+        if (cell < 0) continue;
+        std::uint16_t& k = hu >= h_over ? ws.overhang_high[static_cast<std::size_t>(cell)]
+                                        : ws.overhang_low[static_cast<std::size_t>(cell)];
+        if (k < 65535) ++k;
+      }
+    }
+  }
+  const std::uint16_t* oh_high = clearance ? ws.overhang_high.data() : nullptr;
+  const std::uint16_t* oh_low = clearance ? ws.overhang_low.data() : nullptr;
+  const int oh_min = P.overhang_min_points;
+  auto overhung = [&](float x, float y) {
+    const int cell = cell_of(x, y);
+    if (cell < 0) return false;
+    const int hi = oh_high[cell];
+    return hi >= oh_min && 8 * static_cast<int>(oh_low[cell]) <= hi;
+  };
   auto label_task = [&] {
+    hsv_data = ws.hsv.ptr<std::uint8_t>();
     for (int v = H - 1; v >= 0; --v) {
       const float* c = in.cloud.ptr<float>(v);
       float* h = ws.height_above.ptr<float>(v);
@@ -200,10 +301,14 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
         const float hu = n.x() * c[3 * u] + n.y() * c[3 * u + 1] + n.z() * c[3 * u + 2] + d;
         h[u] = hu;
         bool barrier;
-        std::uint8_t depth_bit = 0;
+        std::uint8_t depth_bit = 0, over_bit = 0;
         if (hu == hu) {
           barrier = std::fabs(hu) > tol;
           depth_bit = kHasDepth;
+          if (!barrier && clearance && overhung(c[3 * u], c[3 * u + 1])) {
+            barrier = true;
+            over_bit = kOverhung;
+          }
           if (shadow_run > 0) {
             std::uint8_t& own = barrier ? obst_run[u] : ground_run[u];
             std::uint8_t& other = barrier ? ground_run[u] : obst_run[u];
@@ -221,8 +326,16 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
           const float rx = r0.x() + fu * du.x(), ry = r0.y() + fu * du.y();
           const float lhs = cam2 * (rx * rx + ry * ry), nr2 = nr * nr;
           barrier = !(camera_above && nr < -1e-6f && lhs <= max_range2 * nr2 && lhs >= min_range2 * nr2);
+          if (!barrier && soft > 0) barrier = soft_edge(u, v);
+          if (!barrier && clearance) {
+            const float t = cam_above / -nr;  // ray parameter of the ground point
+            if (overhung(t * rx, t * ry)) {
+              barrier = true;
+              over_bit = kOverhung;
+            }
+          }
         }
-        lab[u] = static_cast<std::uint8_t>((barrier ? kBarrier : 0) | depth_bit);
+        lab[u] = static_cast<std::uint8_t>((barrier ? kBarrier : 0) | depth_bit | over_bit);
       }
     }
   };
@@ -282,7 +395,7 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
     for (int u = 0; u < W; ++u) {
       const int i = v * W + u;
       if (edges[i]) label[i] |= kBarrier;
-      if (!prelim[i]) continue;
+      if (!prelim[i] || (label[i] & kOverhung)) continue;
       label[i] |= kVisited;
       // A seed whose 4-neighbours are all seeds could grow nothing: not queued.
       const bool interior = u > 0 && u + 1 < W && v > 0 && v + 1 < H && prelim[i - 1] && prelim[i + 1] &&
@@ -343,6 +456,7 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
   // Its seeds were queued above.
   const float step = P.max_height_step_m;
   const float ratio = P.max_depth_step_ratio;
+  const bool gap_close = P.colour_only_barrier_margin;
   auto try_grow = [&](int p, std::uint8_t lp, const Parent& pc, int q, int uq, int vq) {
     const std::uint8_t lq = label[q];
     if (lq & (kBarrier | kVisited)) return;
@@ -353,6 +467,13 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
       if (zp > 0.f && zq > 0.f && std::fabs(zq - zp) > ratio * std::min(zp, zq)) return;
     }
     if (!colour_ok(pc, q, loose)) return;
+    if (!loose && gap_close) {
+      // Colour-only growth keeps one pixel away from any barrier: closes the one- and two-pixel
+      // gaps Canny leaves where an obstacle's silhouette meets floor of the same shade.
+      const bool near_barrier = (uq > 0 && (label[q - 1] & kBarrier)) || (uq + 1 < W && (label[q + 1] & kBarrier)) ||
+                                (vq > 0 && (label[q - W] & kBarrier)) || (vq + 1 < H && (label[q + W] & kBarrier));
+      if (near_barrier) return;
+    }
     label[q] = static_cast<std::uint8_t>(lq | kVisited);
     queue[tail++] = (vq << 16) | uq;
   };
