@@ -11,6 +11,7 @@
 /// Safety (DESIGN.md): a frame whose status is not Ok has an all-zero traversable mask and every
 /// cue Unknown; nothing is ever reported traversable from data we do not have.
 
+#include <limits>
 #include <memory>
 #include <string>
 #include <vector>
@@ -43,6 +44,11 @@ class TRAV_EXPORT Pipeline {
     /// Put the DepthEnhancer in front of the transformer (stereo/dual modes need it).
     bool use_enhancer = false;
     DepthEnhancer::Params enhancer;
+    /// px, >= 0: disparity noise of the stereo matcher on good pixels. Stereo depth farther than
+    /// 0.5 * grow.ground_height_tol_m * f * B / (sigma * camera_height) (its ground-height error
+    /// would exceed half the tolerance) is not used to find or grow the ground; colour decides there.
+    /// 0 uses all stereo depth. 0.2 chosen on the simulator (docs/stages/depth_enhancer.md).
+    float stereo_disparity_sigma_px = 0.2f;
     std::string matcher = "elas";  ///< "elas" (ours, after Geiger 2010) or "sgbm"
     StereoParams stereo;           ///< matcher parameters
 
@@ -105,7 +111,8 @@ class TRAV_EXPORT Pipeline {
   std::unique_ptr<DepthEnhancer> enhancer_;
   DepthEnhancer::Workspace enhance_ws_;
   DepthEnhancer::Result enhanced_;
-  cv::Mat measured_depth_, measured_mask_;
+  cv::Mat measured_depth_;
+  float stereo_trusted_depth_m_ = std::numeric_limits<float>::infinity();
   WorldFrameTransformer::Result measured_world_;
   DirectionSonifier sonifier_;
 

@@ -107,6 +107,7 @@ std::vector<Section> sections(Pipeline::Params& p) {
       {"pipeline",
        {{"min_valid_depth_fraction", T::Float, &p.min_valid_depth_fraction},
         {"previous_plane_frames", T::Int, &p.previous_plane_frames},
+        {"stereo_disparity_sigma_px", T::Float, &p.stereo_disparity_sigma_px},
         {"matcher", T::String, &p.matcher}}},
       {"enhance",
        {{"densify", T::Bool, &p.enhancer.densify},

@@ -33,6 +33,11 @@ std::vector<std::string> validate_pipeline(const Pipeline::Params& p) {
     os << "Pipeline::Params::previous_plane_frames = " << p.previous_plane_frames << ": must be >= 0";
     problems.push_back(os.str());
   }
+  if (!(p.stereo_disparity_sigma_px >= 0.f && p.stereo_disparity_sigma_px <= 10.f)) {
+    std::ostringstream os;
+    os << "Pipeline::Params::stereo_disparity_sigma_px = " << p.stereo_disparity_sigma_px << ": must be in [0, 10]";
+    problems.push_back(os.str());
+  }
   return problems;
 }
 
@@ -87,6 +92,13 @@ Pipeline::Pipeline(const Calibration& calib, Params params, LogSink* log)
     enhancer_ = std::make_unique<DepthEnhancer>(params_.enhancer, calib_, params_.matcher, params_.stereo);
   }
   K_ = calib_.color;
+  // Height error of a stereo ground point at depth z: sigma_z * (h / z) with sigma_z = z^2 sigma_d / (f B),
+  // i.e. z sigma_d h / (f B); trusted while that is <= half the grower's ground tolerance.
+  if (calib_.stereo.present && params_.stereo_disparity_sigma_px > 0.f) {
+    stereo_trusted_depth_m_ = static_cast<float>(0.5 * params_.grow.ground_height_tol_m * calib_.stereo.rectified.fx *
+                                                 calib_.stereo.baseline /
+                                                 (params_.stereo_disparity_sigma_px * calib_.camera_height));
+  }
   result_.cues.reserve(static_cast<std::size_t>(params_.sonify.sectors));
 }
 
@@ -189,11 +201,22 @@ const Pipeline::FrameResult& Pipeline::process(const FrameSet& frame) {
       return finish();
     }
     depth = &enhanced_.depth;
-    // RANSAC gets measured depth only: filled pixels never decide where the ground is.
+    // RANSAC and the grower get measured depth only: filled pixels never decide where the ground
+    // is, and stereo depth only where its expected height error is within half the grower's ground
+    // tolerance (stereo_trusted_depth_m_, fixed at construction). Farther stereo pixels are left to
+    // colour, as beyond a depth sensor's range; the sonifier still uses all of it for distances.
     measured_depth_.create(enhanced_.depth.size(), CV_32FC1);
-    detail::zero(measured_depth_);  // 0.0f is all-zero bytes
-    cv::compare(enhanced_.source, static_cast<int>(DepthSource::Filled), measured_mask_, cv::CMP_NE);
-    enhanced_.depth.copyTo(measured_depth_, measured_mask_);
+    const float zmax = stereo_trusted_depth_m_;
+    for (int v = 0; v < measured_depth_.rows; ++v) {
+      const float* src = enhanced_.depth.ptr<float>(v);
+      const std::uint8_t* kind = enhanced_.source.ptr<std::uint8_t>(v);
+      float* dst = measured_depth_.ptr<float>(v);
+      for (int u = 0; u < measured_depth_.cols; ++u) {
+        const bool keep = kind[u] == static_cast<std::uint8_t>(DepthSource::Sensor) ||
+                          (kind[u] == static_cast<std::uint8_t>(DepthSource::Stereo) && src[u] <= zmax);
+        dst[u] = keep ? src[u] : 0.f;
+      }
+    }
   }
   r.depth = depth;
 
@@ -236,7 +259,12 @@ const Pipeline::FrameResult& Pipeline::process(const FrameSet& frame) {
 
   // 5. Expansion by seeded region growing.
   t0 = Clock::now();
-  grower_({frame.color, ground_.ground_mask, world_.cloud, *depth, ground_.plane, K_,
+  // The grower, like RANSAC, sees measured depth only (sensor or stereo): a filled pixel is an
+  // interpolation and must neither confirm ground (loose colour threshold) nor act as a height
+  // barrier; there colour decides, with the strict threshold, as beyond the depth range.
+  const cv::Mat& grow_cloud = enhancer_ ? measured_world_.cloud : world_.cloud;
+  const cv::Mat& grow_depth = enhancer_ ? measured_depth_ : *depth;
+  grower_({frame.color, ground_.ground_mask, grow_cloud, grow_depth, ground_.plane, K_,
            r.attitude.R_world_camera, static_cast<float>(calib_.camera_height)},
           grow_ws_, grown_);
   r.ms.grow = ms_since(t0);
