@@ -103,6 +103,36 @@ TEST(PipelineAcceptance, DropoffLowerLevelIsNeverTraversable) {
   EXPECT_LE(static_cast<double>(lower_trav), 1e-4 * static_cast<double>(lower)) << lower_trav << " of " << lower;
 }
 
+// Dual mode: far stereo depth is noisy in height; the ground stages use it only up to the depth where
+// its expected height error reaches half the tolerance (3.2 m here) and leave the rest to colour.
+// Measured on 6 corridor frames: expansion error 0.03-0.04 with the rule, 0.21 using all stereo depth.
+TEST(PipelineModes, DualModeLeavesFarStereoDepthToColour) {
+  auto run = [](float sigma_px) {
+    SimOptions o;
+    o.frames = 6;
+    SimSource src("corridor", o);
+    Pipeline::Params p = Pipeline::Params::indoor();
+    p.set_mode("dual");
+    p.stereo_disparity_sigma_px = sigma_px;
+    Pipeline pipeline(src.calibration(), p);
+    ScoreSummary s;
+    FrameSet f;
+    while (src.grab(f) == FrameSetSource::Grab::Ok) {
+      const Pipeline::FrameResult& r = pipeline.process(f);
+      s.add(score_frame(r.traversable, r.expanded, f.gt_mask, f.depth, r.status));
+    }
+    return s;
+  };
+  const ScoreSummary with_rule = run(0.2f);
+  SCOPED_TRACE(with_rule.to_json());
+  EXPECT_EQ(with_rule.detection_rate(), 1.0);
+  EXPECT_LE(with_rule.expansion_error(), 0.06);
+  EXPECT_GE(with_rule.precision(), 0.97);
+  EXPECT_GE(with_rule.recall_without_depth(), 0.85);
+  // The control: all stereo depth, however far, used as a measurement.
+  EXPECT_GT(run(0.f).expansion_error(), 0.12);
+}
+
 TEST(PipelineDeterminism, SameInputSameOutput) {
   SimOptions o;
   o.frames = 5;
