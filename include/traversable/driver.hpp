@@ -38,6 +38,8 @@ struct DriverEvent {
     SourceGone,   ///< the source reported Gone (final)
     SourceError,  ///< a grab failed (message says why); the stream continues
     Unmatched,    ///< a reference frame could not be completed (SensorSync answered Never)
+    ReopenFailed,  ///< LiveRunner: reopening the gone sensors failed (message says why); retried
+    Reopened,      ///< LiveRunner: the sensors were reopened; a new driver runs
   };
   Kind kind = Kind::NoData;
   StreamId stream = StreamId::Color;  ///< for Unmatched: the reference stream
@@ -94,6 +96,12 @@ class TRAV_EXPORT Driver {
   void spin();
   /// Thread-safe; makes spin() return soon.
   void stop();
+  /// Optional, set before spin(): called with every FrameSet the sync completes (Ready), in order,
+  /// *before* the queue (so frames the queue later drops reach it too), on the thread that
+  /// completed it (a capture thread, or the caller's in sequential mode), never concurrently with
+  /// itself. It must not block: the capture threads wait for it. LiveRunner hands the frames to a
+  /// LiveRecorder this way (trav-run --record while live).
+  void set_frame_tap(FrameCallback tap);
 
   struct Stats {
     std::uint64_t delivered = 0;      ///< FrameSets given to the callback

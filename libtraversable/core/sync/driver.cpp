@@ -16,6 +16,8 @@ const char* to_string(DriverEvent::Kind kind) {
     case DriverEvent::Kind::SourceGone: return "source_gone";
     case DriverEvent::Kind::SourceError: return "source_error";
     case DriverEvent::Kind::Unmatched: return "unmatched";
+    case DriverEvent::Kind::ReopenFailed: return "reopen_failed";
+    case DriverEvent::Kind::Reopened: return "reopened";
   }
   return "?";
 }
@@ -61,6 +63,7 @@ struct Driver::Impl {
   SensorSet sensors;
   SensorSync& sync;
   FrameCallback on_frame;
+  FrameCallback tap;  // set before spin(); called under drain_mutex
   EventCallback on_event;
   Clock clock;
   BoundedQueue<FrameSet> queue;
@@ -121,6 +124,7 @@ struct Driver::Impl {
         if (sync.finished()) return;
         continue;
       }
+      if (tap && !run_tap(drain_set)) return;
       if (direct) {
         deliver(drain_set);
         if (stop.load()) return;
@@ -187,6 +191,22 @@ struct Driver::Impl {
     } catch (const std::exception& e) {
       r.message = name + ": " + e.what();
       return SourceStatus::Gone;
+    }
+  }
+
+  // Like a failed frame callback, a throwing tap stops the run (spin() rethrows it).
+  bool run_tap(const FrameSet& fs) {
+    try {
+      tap(fs);
+      return true;
+    } catch (...) {
+      {
+        std::lock_guard<std::mutex> lock(error_mutex);
+        if (!callback_error) callback_error = std::current_exception();
+      }
+      stop.store(true);
+      queue.close();
+      return false;
     }
   }
 
@@ -339,6 +359,8 @@ void Driver::spin() {
   }
   if (e) std::rethrow_exception(e);
 }
+
+void Driver::set_frame_tap(FrameCallback tap) { impl_->tap = std::move(tap); }
 
 void Driver::stop() {
   impl_->stop.store(true);

@@ -1,0 +1,83 @@
+#pragma once
+/// \file live_recorder.hpp
+/// Recording while live (`trav-run --source <live> --record DIR`, docs/live_run.md). Writing one
+/// 640x480 colour + depth frame costs ~24 ms of CPU (PNG level 1, docs/formats.md), most of a 30 fps
+/// period, so it cannot run on the pipeline thread. LiveRecorder owns one writer thread behind a
+/// bounded queue of preallocated FrameSets:
+///
+///   driver (the thread that completed a FrameSet) --offer(): copy into a free slot--> queue
+///        --> writer thread: RecordingWriter::write (images first, list lines after)
+///
+/// offer() never waits for the writer: when every slot is full the frame is *dropped*, counted,
+/// logged (LogSink, Warn, first drop and every 30th after) and listed in DIR/dropped.txt, so a
+/// recording never loses frames silently. The recording format and its crash tolerance are
+/// RecordingWriter's (docs/formats.md); dropped.txt is an extra file a reader may ignore.
+///
+/// The thread is started by start() and joined by finish() (or the destructor): the owner
+/// (LiveRunner) decides when. Not a stage: no stage starts a thread.
+
+#include <atomic>
+#include <cstddef>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "traversable/calibration.hpp"
+#include "traversable/export.hpp"
+#include "traversable/log.hpp"
+#include "traversable/recording.hpp"
+#include "traversable/types.hpp"
+
+namespace trav {
+
+class TRAV_EXPORT LiveRecorder {
+ public:
+  struct Params {
+    /// FrameSets waiting for the writer, [1, 256]. Each holds its images (~2.1 MB at 640x480
+    /// colour + depth), allocated once. 16 (~0.5 s at 30 fps) rides out a slow fsync or a burst of
+    /// load; a disk or CPU that is slower on average drops frames whatever the depth.
+    std::size_t queue_capacity = 16;
+    RecordingWriter::Options writer{};
+    /// Every violated rule, "LiveRecorder::Params::field = value: must be ..."; empty when valid.
+    std::vector<std::string> validate() const;
+  };
+
+  /// Creates the recording (RecordingWriter: folder, calib.yaml) and DIR/dropped.txt, and
+  /// allocates the queue. Throws ConfigError (Params) or InputError (folder, as RecordingWriter).
+  LiveRecorder(const std::string& dir, const Calibration& calib, Params params,
+               LogSink* log = nullptr);
+  ~LiveRecorder();  ///< finish(), swallowing errors
+  LiveRecorder(const LiveRecorder&) = delete;
+  LiveRecorder& operator=(const LiveRecorder&) = delete;
+
+  /// Starts the writer thread. Callable once.
+  void start();
+  /// Any thread, never concurrently with itself (the Driver calls it under its drain lock): copies
+  /// `frame` into a free slot (no allocation once the slots have their buffers) or, when none is
+  /// free, drops it (counted, listed in dropped.txt). Never waits for the disk. A frame with
+  /// `error` set is not recorded (counted as rejected). After finish(), frames are dropped.
+  void offer(const FrameSet& frame);
+  /// Writes what is queued, joins the thread, lists every dropped frame in dropped.txt, closes
+  /// the recording. Idempotent. Errors of the writer (disk full ...) are not thrown: they stop the
+  /// recording, are logged, and are in stats().error.
+  void finish();
+
+  struct Stats {
+    std::uint64_t offered = 0;   ///< frames given to offer()
+    std::uint64_t written = 0;   ///< frames in the recording
+    std::uint64_t dropped = 0;   ///< frames not recorded because the queue was full (or after an error)
+    std::uint64_t rejected = 0;  ///< frames with an error (nothing to record)
+    std::size_t max_queued = 0;  ///< most frames waiting at once
+    std::string error;           ///< the writer's error that stopped the recording; empty if none
+  };
+  Stats stats() const;
+  const std::string& dir() const;
+  std::size_t queue_capacity() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace trav

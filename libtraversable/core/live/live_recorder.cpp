@@ -1,0 +1,283 @@
+// LiveRecorder: RecordingWriter on its own thread behind a bounded queue that never blocks the
+// driver; frames that do not fit are dropped, counted, logged and listed in DIR/dropped.txt.
+#include "traversable/live_recorder.hpp"
+
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cinttypes>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <mutex>
+#include <sstream>
+#include <thread>
+
+#include "traversable/bounded_queue.hpp"
+#include "traversable/errors.hpp"
+
+namespace trav {
+
+namespace {
+
+constexpr std::size_t kMaxListedDrops = 4096;  // pending drop stamps kept between two writer wake-ups
+
+// "<seconds>.<9 digits>", the canonical stamp of the recording format (docs/formats.md).
+void format_stamp(Timestamp t, char (&buf)[40]) {
+  const long long s = static_cast<long long>(t / kNanosPerSecond);
+  const long long ns = static_cast<long long>(t % kNanosPerSecond);
+  std::snprintf(buf, sizeof buf, "%lld.%09lld", s, ns < 0 ? -ns : ns);
+}
+
+// Deep copy into `dst`'s existing buffers (cv::Mat::copyTo reallocates only when the size or type
+// changes, i.e. never in a steady live run).
+void copy_frame(const FrameSet& src, FrameSet& dst) {
+  dst.index = src.index;
+  dst.stamp = src.stamp;
+  dst.stamp_str = src.stamp_str;
+  src.color.copyTo(dst.color);
+  src.depth.copyTo(dst.depth);
+  dst.depth_stamp = src.depth_stamp;
+  src.ir_left.copyTo(dst.ir_left);
+  src.ir_right.copyTo(dst.ir_right);
+  dst.stereo_stamp = src.stereo_stamp;
+  dst.imu.assign(src.imu.begin(), src.imu.end());
+  src.gt_mask.copyTo(dst.gt_mask);
+  dst.gt_depth.release();  // not recorded (docs/formats.md)
+  dst.gt_disparity.release();
+  dst.error.clear();
+}
+
+}  // namespace
+
+std::vector<std::string> LiveRecorder::Params::validate() const {
+  std::vector<std::string> p;
+  if (queue_capacity < 1 || queue_capacity > 256) {
+    std::ostringstream os;
+    os << "LiveRecorder::Params::queue_capacity = " << queue_capacity << ": must be in [1, 256]";
+    p.push_back(os.str());
+  }
+  for (const std::string& s : writer.validate()) p.push_back("LiveRecorder::Params::writer: " + s);
+  return p;
+}
+
+struct LiveRecorder::Impl {
+  std::string dir;
+  Params params;
+  LogSink* log;
+  RecordingWriter writer;
+  BoundedQueue<FrameSet> queue;
+  FrameSet scratch;  // offer()'s copy; exchanged with a free slot on push
+  int dropped_fd = -1;
+
+  mutable std::mutex mutex;  // guards everything below (never held across disk I/O by offer())
+  Stats stats;
+  std::vector<Timestamp> drops_pending, drops_writing;
+  std::uint64_t drops_unlisted = 0;  // dropped while drops_pending was full: counted, not listed
+  bool finished = false;
+  bool started = false;
+  std::atomic<bool> failed{false};
+  std::thread thread;
+
+  Impl(const std::string& d, const Calibration& calib, Params p, LogSink* l)
+      : dir(d),
+        params(std::move(p)),
+        log(l),
+        writer(d, calib, params.writer),
+        queue(params.queue_capacity, OverflowPolicy::DropNewest) {
+    drops_pending.reserve(kMaxListedDrops);
+    drops_writing.reserve(kMaxListedDrops);
+    const std::string path = (std::filesystem::path(dir) / "dropped.txt").string();
+    dropped_fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_APPEND | O_CLOEXEC, 0644);
+    if (dropped_fd < 0) {
+      throw InputError("recording " + dir + ": cannot create " + path + " (" + std::strerror(errno) +
+                       ")");
+    }
+    const std::string header =
+        "# frames captured live but NOT recorded: the writer could not keep up (queue of " +
+        std::to_string(params.queue_capacity) +
+        " frames full) or had failed\n# timestamp reason; no lines below = no frame was dropped\n";
+    append(header.data(), header.size());
+  }
+
+  ~Impl() {
+    if (dropped_fd >= 0) ::close(dropped_fd);
+  }
+
+  // One write() per call, so a crash leaves whole lines (the reader of this file is a human).
+  void append(const char* data, std::size_t size) {
+    while (size > 0) {
+      const ssize_t n = ::write(dropped_fd, data, size);
+      if (n < 0 && errno == EINTR) continue;
+      if (n <= 0) return;  // best effort: the counts are also in stats and the log
+      data += n;
+      size -= static_cast<std::size_t>(n);
+    }
+  }
+
+  void note_drop(Timestamp stamp, std::uint64_t total) {
+    // Caller holds mutex.
+    if (drops_pending.size() < drops_pending.capacity()) {
+      drops_pending.push_back(stamp);
+    } else {
+      ++drops_unlisted;
+    }
+    if (total == 1 || total % 30 == 0) {
+      // Logging from the producer's thread: the sink is the app's (stderr), no disk wait.
+      std::ostringstream os;
+      os << "recording " << dir << ": the writer cannot keep up, " << total
+         << " frame(s) dropped so far (queue of " << params.queue_capacity
+         << " full); dropped stamps are listed in dropped.txt";
+      log_to(log, LogLevel::Warn, "LiveRecorder", os.str());
+    }
+  }
+
+  void flush_drop_list() {
+    std::uint64_t unlisted = 0;
+    {
+      std::lock_guard<std::mutex> lock(mutex);
+      drops_writing.swap(drops_pending);
+      unlisted = drops_unlisted;
+      drops_unlisted = 0;
+    }
+    const char* reason = failed.load() ? "writer_failed" : "queue_full";
+    std::string lines;
+    char stamp[40];
+    for (const Timestamp t : drops_writing) {
+      format_stamp(t, stamp);
+      lines += stamp;
+      lines += ' ';
+      lines += reason;
+      lines += '\n';
+    }
+    if (unlisted > 0) {
+      lines += "# and " + std::to_string(unlisted) + " more dropped frame(s) whose stamps were not kept\n";
+    }
+    if (!lines.empty()) append(lines.data(), lines.size());
+    drops_writing.clear();
+  }
+
+  void loop() {
+    FrameSet fs;
+    for (;;) {
+      const auto r = queue.pop(fs, std::chrono::milliseconds(50));
+      if (r == BoundedQueue<FrameSet>::PopResult::Closed) break;
+      if (r == BoundedQueue<FrameSet>::PopResult::Popped && !failed.load()) {
+        try {
+          writer.write(fs);
+          std::lock_guard<std::mutex> lock(mutex);
+          ++stats.written;
+        } catch (const std::exception& e) {
+          failed.store(true);
+          {
+            std::lock_guard<std::mutex> lock(mutex);
+            stats.error = e.what();
+            ++stats.dropped;
+            note_drop(fs.stamp, stats.dropped);
+          }
+          log_to(log, LogLevel::Error, "LiveRecorder",
+                 std::string("recording stopped: ") + e.what() +
+                     "; later frames are dropped (listed in dropped.txt)");
+        }
+      } else if (r == BoundedQueue<FrameSet>::PopResult::Popped) {
+        std::lock_guard<std::mutex> lock(mutex);
+        ++stats.dropped;
+        note_drop(fs.stamp, stats.dropped);
+      }
+      flush_drop_list();
+    }
+    flush_drop_list();
+  }
+};
+
+LiveRecorder::LiveRecorder(const std::string& dir, const Calibration& calib, Params params,
+                           LogSink* log) {
+  throw_if_problems("LiveRecorder", params.validate());
+  impl_ = std::make_unique<Impl>(dir, calib, std::move(params), log);
+}
+
+LiveRecorder::~LiveRecorder() {
+  try {
+    finish();
+  } catch (...) {
+    // A destructor must not throw; finish() reports through stats() and the log.
+  }
+}
+
+void LiveRecorder::start() {
+  Impl& m = *impl_;
+  std::lock_guard<std::mutex> lock(m.mutex);
+  if (m.started) throw ConfigError("LiveRecorder::start: called twice");
+  m.started = true;
+  m.thread = std::thread([&m] { m.loop(); });
+}
+
+void LiveRecorder::offer(const FrameSet& frame) {
+  Impl& m = *impl_;
+  {
+    std::lock_guard<std::mutex> lock(m.mutex);
+    ++m.stats.offered;
+    if (!frame.error.empty()) {
+      ++m.stats.rejected;
+      return;
+    }
+    // Only offer() pushes and it never runs concurrently with itself, so a queue that is not
+    // full now still has a free slot at the push below (the writer only takes elements out).
+    if (m.finished || m.failed.load() || m.queue.size() >= m.queue.capacity()) {
+      ++m.stats.dropped;
+      m.note_drop(frame.stamp, m.stats.dropped);
+      return;
+    }
+  }
+  copy_frame(frame, m.scratch);
+  const auto r = m.queue.push(m.scratch);
+  std::lock_guard<std::mutex> lock(m.mutex);
+  if (r != BoundedQueue<FrameSet>::PushResult::Pushed) {
+    ++m.stats.dropped;
+    m.note_drop(frame.stamp, m.stats.dropped);
+    return;
+  }
+  m.stats.max_queued = std::max(m.stats.max_queued, m.queue.size());
+}
+
+void LiveRecorder::finish() {
+  Impl& m = *impl_;
+  {
+    std::lock_guard<std::mutex> lock(m.mutex);
+    if (m.finished) return;
+    m.finished = true;
+  }
+  m.queue.close();  // the writer drains what is queued, then sees Closed
+  if (m.thread.joinable()) {
+    m.thread.join();
+  } else {
+    // Never started: write what is queued here.
+    m.loop();
+  }
+  try {
+    m.writer.close();
+  } catch (const std::exception& e) {
+    std::lock_guard<std::mutex> lock(m.mutex);
+    if (m.stats.error.empty()) m.stats.error = e.what();
+    log_to(m.log, LogLevel::Error, "LiveRecorder", std::string("closing the recording: ") + e.what());
+  }
+  const Stats s = stats();
+  std::ostringstream os;
+  os << "# end: " << s.written << " frames recorded, " << s.dropped << " dropped, of " << s.offered
+     << " offered\n";
+  const std::string tail = os.str();
+  m.append(tail.data(), tail.size());
+  ::fsync(m.dropped_fd);
+}
+
+LiveRecorder::Stats LiveRecorder::stats() const {
+  std::lock_guard<std::mutex> lock(impl_->mutex);
+  return impl_->stats;
+}
+
+const std::string& LiveRecorder::dir() const { return impl_->dir; }
+std::size_t LiveRecorder::queue_capacity() const { return impl_->params.queue_capacity; }
+
+}  // namespace trav
