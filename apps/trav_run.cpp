@@ -93,6 +93,18 @@ int main(int argc, char** argv) {
   double seconds = 0.0;
   app.add_option("--imu", imu, "live IMU (runs live): lpms:/dev/ttyUSB0 | mpu6050:/dev/i2c-1 | text:/dev/ttyX");
   app.add_option("--seconds", seconds, "live sources (sim-live:NAME, cameras): run this long, 0 = until Ctrl-C");
+  int record_queue = 16, record_png = 1, reopen_first_ms = 100, reopen_max_ms = 1000, reopen_attempts = 0;
+  bool no_reopen = false;
+  app.add_option("--record-queue", record_queue, "live --record: frames queued for the writer thread before it drops")
+      ->capture_default_str();
+  app.add_option("--record-png", record_png, "live --record: PNG level 0..9 (0 costs less CPU, ~2.7x the disk)")
+      ->capture_default_str();
+  app.add_option("--reopen-first-ms", reopen_first_ms, "live: first delay before reopening a camera that went, ms")
+      ->capture_default_str();
+  app.add_option("--reopen-max-ms", reopen_max_ms, "live: the reopen backoff doubles up to this, ms")->capture_default_str();
+  app.add_option("--reopen-attempts", reopen_attempts, "live: failed reopen attempts in a row that end the run, 0 = no limit")
+      ->capture_default_str();
+  app.add_flag("--no-reopen", no_reopen, "live: do not reopen a camera that went (Gone)");
   app.add_flag("--realtime", realtime, "playback: pace frames by their timestamps (default: as fast as possible)");
   app.add_option("--start-index", start_index, "playback: begin at this frame index")->check(CLI::NonNegativeNumber);
   app.add_option("--start-stamp", start_stamp, "playback: begin at the first frame at or after this stamp (seconds)")
@@ -103,7 +115,23 @@ int main(int argc, char** argv) {
 
   trav::app::StderrLog log(verbose ? trav::LogLevel::Info : trav::LogLevel::Warn);
   if (trav::app::is_live_source(source) || !imu.empty()) {  // live sensors: docs/live_run.md
-    return trav::app::run_live({source, imu, calib, config, preset, wav_path, seconds, verbose}, &log);
+    trav::app::LiveOptions lo;
+    lo.source = source;
+    lo.imu = imu;
+    lo.calib = calib;
+    lo.config = config;
+    lo.preset = preset;
+    lo.wav_path = wav_path;
+    lo.seconds = seconds;
+    lo.verbose = verbose;
+    lo.record_dir = record_dir;
+    lo.record_queue = record_queue;
+    lo.record_png = record_png;
+    lo.reopen = !no_reopen;
+    lo.reopen_first_ms = reopen_first_ms;
+    lo.reopen_max_ms = reopen_max_ms;
+    lo.reopen_attempts = reopen_attempts;
+    return trav::app::run_live(lo, &log);
   }
   try {
     const bool stereo_mode = mode == "stereo" || mode == "dual";

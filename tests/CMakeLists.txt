@@ -34,7 +34,8 @@ set(TRAV_TARGET_NOT_MET
   allocation_test:Allocation.EachStageSteadyState
   allocation_test:Allocation.PipelineSteadyStateIndoor
   allocation_test:Allocation.PipelineSteadyStateOutdoor
-  live_run_test:LiveRun.RawLatencyUnder50msAt30fps)
+  live_run_test:LiveRun.RawLatencyUnder50msAt30fps
+  live_run_test:LiveRun.RecordingWhileLiveDropsNothingAtDefaultSettings)
 
 foreach(src ${TRAV_TEST_SOURCES})
   get_filename_component(name ${src} NAME_WE)

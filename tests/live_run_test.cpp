@@ -10,12 +10,16 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
 #include <memory>
 #include <mutex>
 #include <thread>
 #include <vector>
 
 #include "traversable/errors.hpp"
+#include "traversable/recording.hpp"
 
 namespace {
 
@@ -284,6 +288,186 @@ TEST_F(LiveRun, StarvedPipelineDropsFramesAndNeverQueuesThemUp) {
   EXPECT_LT(trav::quantile(late_part, 1.0), 400.0) << "no growth over the run";
 }
 
+// --record while live (4 s at 30 fps, PNG level `png`): the run's report, the number of colour
+// frames the sync received, and the recording's folder (removed by the caller).
+struct RecordRun {
+  trav::LiveRunner::Report report;
+  std::uint64_t captured = 0;
+  std::filesystem::path dir;
+  int listed_drops = 0;  // non-comment lines of dropped.txt
+};
+
+RecordRun record_live(const trav::SimLiveRig& rig, const char* name, int png) {
+  namespace fs = std::filesystem;
+  RecordRun out;
+  out.dir = fs::temp_directory_path() / (std::string("trav_live_run_") + name);
+  fs::remove_all(out.dir);
+  trav::LiveRunner::Params p;
+  p.record_dir = out.dir.string();
+  p.record.writer.png_compression = png;
+  trav::Pipeline pipeline(rig.calibration(), trav::Pipeline::Params::indoor());
+  const Timestamp start = trav::steady_now() + 50'000'000;
+  trav::LiveRunner runner(p, pipeline, rig.sync_params(), rig.open(start, {}),
+                          [](const std::vector<trav::Cue>&, bool) {});
+  runner.run(std::chrono::nanoseconds(trav::from_seconds(4.0) + 50'000'000));
+  out.report = runner.report();
+  out.captured = runner.driver().sync().health(trav::StreamId::Color).received;
+  const trav::LiveRunner::Report& r = out.report;
+  std::printf("[%s] processed %llu, latency median %.1f ms, p95 %.1f ms; writer per frame %.1f ms "
+              "CPU, %.1f ms wall (PNG level %d)\n",
+              name, static_cast<unsigned long long>(r.processed), r.median_ms(), r.p95_ms(),
+              1e3 * r.recorder.write_cpu_s / std::max<double>(1.0, r.recorder.written),
+              1e3 * r.recorder.write_wall_s / std::max<double>(1.0, r.recorder.written), png);
+  std::printf("[%s] colour frames captured %llu, frame sets completed %llu, written %llu, dropped "
+              "%llu, max queued %zu of %zu\n",
+              name, static_cast<unsigned long long>(out.captured),
+              static_cast<unsigned long long>(r.completed),
+              static_cast<unsigned long long>(r.recorder.written),
+              static_cast<unsigned long long>(r.recorder.dropped), r.recorder.max_queued,
+              trav::LiveRecorder::Params{}.queue_capacity);
+  std::ifstream dropped(out.dir / "dropped.txt");
+  std::string line;
+  while (std::getline(dropped, line)) out.listed_drops += !line.empty() && line[0] != '#';
+  return out;
+}
+
+// The recorder runs on its own thread; every FrameSet the sync completed is either in the
+// recording or counted and listed as dropped, and the recording reads back. Gating: holds at any
+// load (drops are allowed here, silent ones are not).
+TEST_F(LiveRun, RecordingWhileLiveAccountsForEveryCompletedFrame) {
+  const RecordRun run = record_live(*rig_, "record", 1);
+  const trav::LiveRunner::Report& r = run.report;
+  ASSERT_TRUE(r.recording);
+  EXPECT_GE(run.captured, 110u) << "4 s at 30 fps";
+  EXPECT_EQ(r.recorder.offered, r.completed) << "the tap sees every completed frame set";
+  EXPECT_EQ(r.recorder.written + r.recorder.dropped, r.completed);
+  EXPECT_EQ(static_cast<std::uint64_t>(run.listed_drops), r.recorder.dropped)
+      << "each dropped frame is listed in dropped.txt";
+  EXPECT_TRUE(r.recorder.error.empty()) << r.recorder.error;
+  EXPECT_LE(r.recorder.max_queued, trav::LiveRecorder::Params{}.queue_capacity);
+  // Even on this loaded machine the writer keeps most frames (it got >= 46 % of them at load 5).
+  EXPECT_GE(r.recorder.written, r.completed / 3);
+  EXPECT_LT(r.median_ms(), 100.0) << "the pipeline's latency stays within the clean run's bound";
+  trav::RecordingSource back(run.dir.string());
+  EXPECT_EQ(back.size().value_or(0), r.recorder.written);
+  trav::FrameSet f;
+  ASSERT_EQ(back.grab(f), trav::FrameSetSource::Grab::Ok);
+  ASSERT_EQ(back.grab(f), trav::FrameSetSource::Grab::Ok);  // the first has no earlier IMU sample
+  EXPECT_FALSE(f.depth.empty());
+  EXPECT_FALSE(f.imu.empty());
+  std::filesystem::remove_all(run.dir);
+}
+
+// The policy as stated: no frame dropped at the default settings (PNG level 1, ~24-30 ms
+// of CPU per frame, 0.75-0.9 of a core at 30 fps). Met when the writer gets its core; on this
+// shared machine at load average ~5 the writer's 27-32 ms of CPU took 46-94 ms of wall time and
+// 12-57 % of the frames were dropped (docs/live_run.md). Label target-not-met: shown, not gating.
+TEST_F(LiveRun, RecordingWhileLiveDropsNothingAtDefaultSettings) {
+  const RecordRun run = record_live(*rig_, "record-default", 1);
+  const trav::LiveRunner::Report& r = run.report;
+  EXPECT_EQ(r.recorder.dropped, 0u);
+  EXPECT_EQ(r.recorder.written, r.completed);
+  EXPECT_GE(r.completed + 2, run.captured);
+  std::filesystem::remove_all(run.dir);
+}
+
+// A camera that reports Gone (unplugged for good, from those source objects) is reopened with a
+// backoff; the attempts fail while the device is away, the audio stays *no data*, and frames are
+// judged again once it is back.
+TEST_F(LiveRun, GoneCameraIsReopenedWithBackoffWhenItComesBack) {
+  trav::SimLiveFaults f;
+  f.unplug_at_s = 1.0;
+  f.unplug_is_gone = true;
+  f.replug_at_s = 2.0;  // the device is back from here on: reopen() succeeds
+  trav::LiveRunner::Params p;
+  p.reopen_first_delay = std::chrono::milliseconds(100);
+  p.reopen_max_delay = std::chrono::milliseconds(400);
+  trav::Pipeline pipeline(rig_->calibration(), trav::Pipeline::Params::indoor());
+  Recorder rec;
+  const Timestamp start = trav::steady_now() + 50'000'000;
+  bool first = true;
+  trav::LiveRunner::SensorFactory open = [&]() {
+    if (first) {
+      first = false;
+      return rig_->open(start, f);
+    }
+    return rig_->reopen(start, f);
+  };
+  trav::LiveRunner runner(p, pipeline, rig_->sync_params(), open, rec.audio_hook(),
+                          rec.result_hook());
+  runner.run(std::chrono::nanoseconds(trav::from_seconds(3.5) + 50'000'000));
+  const trav::LiveRunner::Report r = runner.report();
+  const std::vector<AudioCall> calls = rec.calls();
+  print("reopen", r);
+  const Timestamp unplug = start + trav::from_seconds(1.0), replug = start + trav::from_seconds(2.0);
+  auto on = std::find_if(calls.begin(), calls.end(),
+                         [&](const AudioCall& c) { return c.at >= unplug && c.no_data; });
+  ASSERT_NE(on, calls.end());
+  std::printf("[reopen] no data %.1f ms after the camera went; %llu failed attempt(s)\n",
+              static_cast<double>(on->at - unplug) * 1e-6,
+              static_cast<unsigned long long>(r.reopen_failures));
+  EXPECT_LT(on->at - unplug, 200'000'000);
+  // Backoff 100, 200, 400, 400 ms ... from ~1.0 s: attempts at ~1.1, 1.3, 1.7 s fail (device
+  // away until 2.0 s), ~2.1 s succeeds.
+  EXPECT_GE(r.reopen_failures, 2u);
+  EXPECT_LE(r.reopen_failures, 5u);
+  ASSERT_EQ(r.reopened_at.size(), 1u);
+  const double reopened_ms = static_cast<double>(r.reopened_at[0] - replug) * 1e-6;
+  std::printf("[reopen] reopened %.1f ms after the device came back\n", reopened_ms);
+  EXPECT_GE(r.reopened_at[0], replug);
+  EXPECT_LT(reopened_ms, 400.0 + 100.0) << "within one backoff step (max 400 ms) of its return";
+  // No data from the Gone until after the reopen, then judged again.
+  for (auto c = on; c != calls.end() && c->at < r.reopened_at[0]; ++c) EXPECT_TRUE(c->no_data);
+  auto off = std::find_if(on, calls.end(), [](const AudioCall& c) { return !c.no_data; });
+  ASSERT_NE(off, calls.end()) << "the audio never left no data after the reopen";
+  std::printf("[reopen] audio out of no data %.1f ms after the reopen\n",
+              static_cast<double>(off->at - r.reopened_at[0]) * 1e-6);
+  EXPECT_LT(off->at - r.reopened_at[0], 300'000'000);
+  const auto ok_after =
+      std::count_if(off, calls.end(), [](const AudioCall& c) { return c.any_ok && !c.no_data; });
+  EXPECT_GE(ok_after, 10) << "frames are judged again after the reopen";
+  const auto& ev = r.events;
+  EXPECT_TRUE(std::any_of(ev.begin(), ev.end(), [](const trav::DriverEvent& e) {
+    return e.kind == trav::DriverEvent::Kind::ReopenFailed &&
+           e.message.find("camera not present") != std::string::npos;
+  }));
+}
+
+TEST_F(LiveRun, ReopenGivesUpAfterMaxAttempts) {
+  trav::SimLiveFaults f;
+  f.unplug_at_s = 0.5;
+  f.unplug_is_gone = true;  // never back
+  trav::LiveRunner::Params p;
+  p.reopen_first_delay = std::chrono::milliseconds(50);
+  p.reopen_max_delay = std::chrono::milliseconds(100);
+  p.reopen_max_attempts = 3;
+  trav::Pipeline pipeline(rig_->calibration(), trav::Pipeline::Params::indoor());
+  Recorder rec;
+  const Timestamp start = trav::steady_now() + 50'000'000;
+  bool first = true;
+  trav::LiveRunner runner(
+      p, pipeline, rig_->sync_params(),
+      [&]() {
+        if (first) {
+          first = false;
+          return rig_->open(start, f);
+        }
+        return rig_->reopen(start, f);
+      },
+      rec.audio_hook(), rec.result_hook());
+  const auto t0 = std::chrono::steady_clock::now();
+  runner.run(std::chrono::seconds(10));
+  const double took = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const trav::LiveRunner::Report r = runner.report();
+  EXPECT_EQ(r.reopen_failures, 3u);
+  EXPECT_TRUE(r.reopened_at.empty());
+  // 0.5 s + 50 + 100 + 100 ms of backoff: the run ends long before its 10 s.
+  EXPECT_LT(took, 3.0);
+  const std::vector<AudioCall> calls = rec.calls();
+  ASSERT_FALSE(calls.empty());
+  EXPECT_TRUE(calls.back().no_data);
+}
+
 TEST(LiveRunParams, FaultsAndParamsAreValidated) {
   trav::SimLiveFaults f;
   f.replug_at_s = 1.0;  // no unplug before it
@@ -296,6 +480,18 @@ TEST(LiveRunParams, FaultsAndParamsAreValidated) {
   trav::LiveRunner::Params p;
   p.max_samples = 0;
   EXPECT_EQ(p.validate().size(), 1u);
+  p.max_samples = 10;
+  p.reopen_first_delay = std::chrono::milliseconds(0);
+  p.reopen_max_attempts = -1;
+  p.record_dir = "x";
+  p.record.queue_capacity = 0;
+  const auto rp_problems = p.validate();
+  ASSERT_EQ(rp_problems.size(), 3u);
+  EXPECT_NE(rp_problems[0].find("LiveRunner::Params::record: LiveRecorder::Params::queue_capacity"),
+            std::string::npos)
+      << rp_problems[0];
+  EXPECT_NE(rp_problems[1].find("reopen_first_delay = 0 ms"), std::string::npos) << rp_problems[1];
+  EXPECT_NE(rp_problems[2].find("reopen_max_attempts = -1"), std::string::npos) << rp_problems[2];
   trav::SimLiveRig::Params rp;
   rp.loop_frames = 1;
   EXPECT_THROW(trav::SimLiveRig{rp}, trav::ConfigError);

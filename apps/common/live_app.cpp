@@ -92,6 +92,25 @@ void parse_sim_live(const std::string& uri, std::string& scene, SimLiveFaults& f
   }
 }
 
+#ifdef TRAV_LIVE_HAVE_CAMERAS
+// The camera's streams as a SensorSet; `sync` (first open only) gets the device's rates.
+SensorSet open_camera_set(const std::string& uri, LogSink* log, SensorSync::Params* sync) {
+  hw::CameraStreams cam = hw::open_camera(uri, log);
+  if (cam.color && cam.depth && !cam.depth_registered) {
+    throw InputError("source '" + uri +
+                     "': depth is not registered to colour by the device; live mode needs "
+                     "hardware registration");
+  }
+  if (sync != nullptr) {
+    sync->color.rate_hz = sync->depth.rate_hz = sync->stereo.rate_hz = sync->imu.rate_hz = 0.0;
+    cam.apply_rates(*sync);
+  }
+  SensorSet set;
+  cam.move_into(set);
+  return set;
+}
+#endif
+
 Calibration calibration_from(const std::string& calib) {
   const std::vector<std::string> presets = calibration_preset_names();
   if (std::find(presets.begin(), presets.end(), calib) != presets.end())
@@ -212,7 +231,19 @@ bool is_live_source(const std::string& uri) {
 
 int run_live(const LiveOptions& o, LogSink* log) {
   try {
-    // 1. Sensors.
+    // 0. The runner's options first: a bad value is reported before anything slow starts.
+    LiveRunner::Params runner_params;
+    runner_params.log = log;
+    runner_params.record_dir = o.record_dir;
+    runner_params.record.queue_capacity = static_cast<std::size_t>(std::max(o.record_queue, 0));
+    runner_params.record.writer.png_compression = o.record_png;
+    runner_params.reopen_first_delay = std::chrono::milliseconds(o.reopen_first_ms);
+    runner_params.reopen_max_delay = std::chrono::milliseconds(o.reopen_max_ms);
+    runner_params.reopen_max_attempts = o.reopen_attempts;
+    throw_if_problems("trav-run", runner_params.validate());
+
+    // 1. Sensors. The first set is opened here (its rates decide the sync); the factory below
+    // hands it over once and opens the devices again after a camera reported Gone.
     SensorSet sensors;
     SensorSync::Params sync;
     Calibration calib;
@@ -241,15 +272,7 @@ int run_live(const LiveOptions& o, LogSink* log) {
         throw ConfigError("source '" + o.source +
                           "': a live camera needs --calib (calib.yaml or preset)");
       calib = calibration_from(o.calib);
-      hw::CameraStreams cam = hw::open_camera(o.source, log);
-      if (cam.color && cam.depth && !cam.depth_registered) {
-        throw InputError("source '" + o.source +
-                         "': depth is not registered to colour by the device; live mode needs "
-                         "hardware registration");
-      }
-      sync.color.rate_hz = sync.depth.rate_hz = sync.stereo.rate_hz = sync.imu.rate_hz = 0.0;
-      cam.apply_rates(sync);
-      cam.move_into(sensors);
+      sensors = open_camera_set(o.source, log, &sync);
 #else
       throw ConfigError("source '" + o.source +
                         "': not a live source this build can open (sim-live:NAME)");
@@ -283,20 +306,52 @@ int run_live(const LiveOptions& o, LogSink* log) {
 #endif
     LiveRunner::EventHook events = [&o](const DriverEvent& e) {
       if (o.verbose || e.kind == DriverEvent::Kind::NoData ||
-          e.kind == DriverEvent::Kind::DataResumed || e.kind == DriverEvent::Kind::SourceGone) {
+          e.kind == DriverEvent::Kind::DataResumed || e.kind == DriverEvent::Kind::SourceGone ||
+          e.kind == DriverEvent::Kind::Reopened || e.kind == DriverEvent::Kind::ReopenFailed) {
         std::fprintf(stderr, "[event] %s %s: %s\n", to_string(e.kind), to_string(e.stream),
                      e.message.c_str());
       }
     };
     // The simulated sensors start now (plus a little), after the slow set-up above (sound font,
     // pipeline), so that their first frames are not born late.
+    const Timestamp sim_start = steady_now() + 50'000'000;
     if (rig) {
-      SensorSet sim = rig->open(steady_now() + 50'000'000, sim_faults);
+      SensorSet sim = rig->open(sim_start, sim_faults);
       sensors.color = std::move(sim.color);
       sensors.depth = std::move(sim.depth);
       if (!sensors.imu) sensors.imu = std::move(sim.imu);
     }
-    LiveRunner runner(LiveRunner::Params{}, pipeline, sync, std::move(sensors), hook, {}, events);
+    // Reopening: the first call hands over the set opened above, later calls open the devices
+    // again (they throw while the device is away; LiveRunner retries with its backoff).
+    auto first = std::make_shared<SensorSet>(std::move(sensors));
+    LiveRunner::SensorFactory factory = [&, first]() -> SensorSet {
+      if (first->color || first->depth || first->stereo || first->imu) return std::move(*first);
+      SensorSet set;
+      if (rig) {
+        set = rig->reopen(sim_start, sim_faults);
+      } else {
+#ifdef TRAV_LIVE_HAVE_CAMERAS
+        set = open_camera_set(o.source, log, nullptr);
+#endif
+      }
+#ifdef TRAV_HAVE_HW
+      if (!o.imu.empty()) {
+        double rate = 0.0;
+        set.imu = open_imu(o.imu, rate);
+      }
+#endif
+      return set;
+    };
+    std::unique_ptr<LiveRunner> runner_ptr =
+        o.reopen ? std::make_unique<LiveRunner>(runner_params, pipeline, sync, factory, hook,
+                                                LiveRunner::ResultHook{}, events)
+                 : std::make_unique<LiveRunner>(runner_params, pipeline, sync, factory(), hook,
+                                                LiveRunner::ResultHook{}, events);
+    LiveRunner& runner = *runner_ptr;
+    if (!o.record_dir.empty()) {
+      std::printf("recording to %s (writer thread, queue of %d frames, PNG level %d)\n",
+                  o.record_dir.c_str(), o.record_queue, o.record_png);
+    }
 
     // 4. Run.
     std::signal(SIGINT, on_signal);
@@ -331,6 +386,22 @@ int run_live(const LiveOptions& o, LogSink* log) {
                 static_cast<unsigned long long>(r.late));
     std::printf("no-data switches: %zu on, %zu off (the first on is the start)\n",
                 r.no_data_on.size(), r.no_data_off.size());
+    if (!r.reopened_at.empty() || r.reopen_failures > 0) {
+      std::printf("reopened: %zu time(s), %llu failed attempt(s)\n", r.reopened_at.size(),
+                  static_cast<unsigned long long>(r.reopen_failures));
+    }
+    if (r.recording) {
+      const LiveRecorder::Stats& rs = r.recorder;
+      std::printf("recording: %s: %llu frames written of %llu completed, %llu dropped%s; writer "
+                  "%.1f ms CPU / %.1f ms wall per frame\n",
+                  o.record_dir.c_str(), static_cast<unsigned long long>(rs.written),
+                  static_cast<unsigned long long>(r.completed),
+                  static_cast<unsigned long long>(rs.dropped),
+                  rs.dropped > 0 ? " (the writer could not keep up: listed in dropped.txt)" : "",
+                  rs.written > 0 ? 1e3 * rs.write_cpu_s / static_cast<double>(rs.written) : 0.0,
+                  rs.written > 0 ? 1e3 * rs.write_wall_s / static_cast<double>(rs.written) : 0.0);
+      if (!rs.error.empty()) std::fprintf(stderr, "trav-run: recording failed: %s\n", rs.error.c_str());
+    }
     if (!o.wav_path.empty()) std::printf("audio file: %s\n", o.wav_path.c_str());
     if (r.processed == 0) {
       std::fprintf(stderr, "trav-run: error: %s delivered no frames\n", o.source.c_str());

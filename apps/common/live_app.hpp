@@ -19,6 +19,15 @@ struct LiveOptions {
   std::string wav_path;  ///< also write the audio, in real time, to this WAV file
   double seconds = 0.0;  ///< run length; 0 = until Ctrl-C or every source is gone
   bool verbose = false;  ///< print every driver event
+  /// Also record every frame set the sync completes to this folder (rec:DIR), on a writer thread.
+  std::string record_dir;
+  int record_queue = 16;  ///< frames the recorder may hold before it drops (LiveRecorder::Params)
+  int record_png = 1;     ///< PNG level of the recording, 0..9 (0: ~35 % less CPU, ~2.7x the bytes)
+  /// Reopening a camera that reported Gone: first delay and backoff cap, ms; attempts (0 = no limit).
+  int reopen_first_ms = 100;
+  int reopen_max_ms = 1000;
+  int reopen_attempts = 0;
+  bool reopen = true;  ///< false: a Gone camera is not reopened (the run ends when all are gone)
 };
 
 /// True for the URIs run_live() handles: "sim-live:..." and, when built with trav::hw, camera URIs.

@@ -69,6 +69,8 @@ class TRAV_EXPORT LiveRecorder {
     std::uint64_t dropped = 0;   ///< frames not recorded because the queue was full (or after an error)
     std::uint64_t rejected = 0;  ///< frames with an error (nothing to record)
     std::size_t max_queued = 0;  ///< most frames waiting at once
+    double write_cpu_s = 0.0;    ///< writer thread CPU time spent in RecordingWriter::write, s
+    double write_wall_s = 0.0;   ///< wall time of those writes, s (much larger: waiting for a core or the disk)
     std::string error;           ///< the writer's error that stopped the recording; empty if none
   };
   Stats stats() const;

@@ -23,6 +23,8 @@
 #include "traversable/direction_sonifier.hpp"
 #include "traversable/driver.hpp"
 #include "traversable/export.hpp"
+#include "traversable/live_recorder.hpp"
+#include "traversable/log.hpp"
 #include "traversable/pipeline.hpp"
 #include "traversable/sensor_source.hpp"
 #include "traversable/sensor_sync.hpp"
@@ -39,8 +41,10 @@ struct SimLiveFaults {
   double unplug_at_s = -1.0;
   /// s, > unplug_at_s: the camera delivers again (the first frame due at or after this time).
   double replug_at_s = -1.0;
-  /// true: the unplugged camera answers Gone (final, replug_at_s is not allowed), as a backend that
-  /// detects the disconnect; false: it answers NotYet until replugged.
+  /// true: the unplugged camera answers Gone (final for those source objects), as a backend that
+  /// detects the disconnect; with replug_at_s set, SimLiveRig::reopen() gives fresh sources from
+  /// then on (the device is back) and throws InputError before. false: it answers NotYet until
+  /// replugged.
   bool unplug_is_gone = false;
   /// s: the IMU stops delivering (samples due meanwhile are never measured).
   double imu_stall_at_s = -1.0;
@@ -82,6 +86,11 @@ class TRAV_EXPORT SimLiveRig {
   /// Each call gives independent sources sharing the rendered loop (they keep it alive). Throws
   /// ConfigError for inconsistent faults (see validate_faults()).
   SensorSet open(Timestamp start = 0, const SimLiveFaults& faults = {}) const;
+  /// What reopening the device gives, for sources opened with open(start, faults): before
+  /// start + faults.replug_at_s (or always, when there is no replug) InputError "sim-live: camera
+  /// not present ..."; from then on fresh sources with time zero now and no faults. A
+  /// LiveRunner::SensorFactory for the unplug-as-Gone fault.
+  SensorSet reopen(Timestamp start, const SimLiveFaults& faults) const;
   /// Every inconsistent fault time, "SimLiveFaults::field = value: must be ..."; empty when valid.
   static std::vector<std::string> validate_faults(const SimLiveFaults& faults);
   /// SensorSync::Params::structure() with the rig's camera and IMU rates.
@@ -119,6 +128,19 @@ class TRAV_EXPORT LiveRunner {
     bool close_on_reach = true;
     /// Processed frames whose latency is kept (preallocated), [1, 10'000'000].
     std::size_t max_samples = 1 << 16;
+    /// Record every FrameSet the sync completes (before the driver queue, so also those the queue
+    /// drops) to this folder while live, with a LiveRecorder on its own thread; empty = off.
+    std::string record_dir;
+    LiveRecorder::Params record{};
+    /// Reopening the sensors after a camera stream reported Gone (only with the SensorFactory
+    /// constructor): the first attempt `reopen_first_delay` after the Gone, then the delay doubles
+    /// up to `reopen_max_delay`; `reopen_max_attempts` failed attempts in a row end the run (0 =
+    /// keep trying until the run ends). The audio says *no data* meanwhile.
+    std::chrono::milliseconds reopen_first_delay{100};  ///< [1, 60000]
+    std::chrono::milliseconds reopen_max_delay{1000};   ///< [first delay, 60000]
+    int reopen_max_attempts = 0;                        ///< >= 0
+    /// Warnings of the recorder and of reopening; may be null.
+    LogSink* log = nullptr;
     std::vector<std::string> validate() const;
     static Driver::Params live_driver();
   };
@@ -132,16 +154,27 @@ class TRAV_EXPORT LiveRunner {
   /// Optional: every driver event, after the runner reacted to it (any driver thread).
   using EventHook = std::function<void(const DriverEvent& event)>;
 
+  /// Opens the sensors; called once at construction and again after a camera stream reported
+  /// Gone (with the backoff of Params). Throws (InputError, ...) when the device is not there.
+  using SensorFactory = std::function<SensorSet()>;
+
   /// `pipeline` must outlive the runner. Throws ConfigError (Params, Driver or SensorSync Params,
-  /// or a SensorSet that does not match the sync's streams) and when `audio` is empty.
+  /// or a SensorSet that does not match the sync's streams) and when `audio` is empty; InputError
+  /// when the recording folder cannot be created. A Gone source is not reopened.
   LiveRunner(Params params, Pipeline& pipeline, SensorSync::Params sync, SensorSet sensors,
+             AudioHook audio, ResultHook on_result = {}, EventHook on_event = {});
+  /// As above, the sensors from `open` (called here first; its exceptions propagate), reopened
+  /// after a camera stream reports Gone.
+  LiveRunner(Params params, Pipeline& pipeline, SensorSync::Params sync, SensorFactory open,
              AudioHook audio, ResultHook on_result = {}, EventHook on_event = {});
   ~LiveRunner();
   LiveRunner(const LiveRunner&) = delete;
   LiveRunner& operator=(const LiveRunner&) = delete;
 
   /// Runs until `duration` has passed on the steady clock (<= 0: no limit), stop(), `*interrupt`
-  /// becomes true (checked every 10 ms; for a signal handler's flag), or every source is gone.
+  /// becomes true (checked every 10 ms; for a signal handler's flag), or every source is gone (and
+  /// is not reopened, or reopen_max_attempts failed). With a recording, what is queued is written
+  /// before it returns.
   /// Blocks; the Driver's threads (one per source + the pipeline thread) run meanwhile and are
   /// joined before it returns. Callable once. Rethrows an exception from the pipeline or a hook.
   void run(std::chrono::nanoseconds duration, const std::atomic<bool>* interrupt = nullptr);
@@ -169,16 +202,25 @@ class TRAV_EXPORT LiveRunner {
     std::uint64_t max_backlog = 0;
     std::vector<Timestamp> no_data_on;   ///< steady ns when the audio switched to no data
     std::vector<Timestamp> no_data_off;  ///< steady ns when it switched back
-    std::vector<DriverEvent> events;     ///< every driver event, in order
+    std::vector<DriverEvent> events;     ///< every driver event (and reopen attempts), in order
+    std::vector<Timestamp> reopened_at;  ///< steady ns of each successful reopen
+    std::uint64_t reopen_failures = 0;   ///< failed reopen attempts
+    /// FrameSets completed by the sync (every driver of the run), all handed to the recorder.
+    std::uint64_t completed = 0;
+    bool recording = false;         ///< Params::record_dir was set
+    LiveRecorder::Stats recorder{};  ///< final after run()
     double median_ms() const;            ///< of latency_ms; NaN when empty
     double p95_ms() const;
     double max_ms() const;
   };
   /// A copy of the report so far (thread-safe; complete after run()).
   Report report() const;
+  /// The current driver (a reopen replaces it; do not keep the reference across run()).
   const Driver& driver() const;
 
  private:
+  void init(Params params, Pipeline& pipeline, SensorSync::Params sync, AudioHook audio,
+            ResultHook on_result, EventHook on_event);
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };

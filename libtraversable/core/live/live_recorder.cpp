@@ -10,6 +10,7 @@
 #include <cinttypes>
 #include <cstdio>
 #include <cstring>
+#include <ctime>
 #include <filesystem>
 #include <mutex>
 #include <sstream>
@@ -17,10 +18,17 @@
 
 #include "traversable/bounded_queue.hpp"
 #include "traversable/errors.hpp"
+#include "traversable/sensor_source.hpp"
 
 namespace trav {
 
 namespace {
+
+double thread_cpu_s() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
 
 constexpr std::size_t kMaxListedDrops = 4096;  // pending drop stamps kept between two writer wake-ups
 
@@ -166,9 +174,15 @@ struct LiveRecorder::Impl {
       if (r == BoundedQueue<FrameSet>::PopResult::Closed) break;
       if (r == BoundedQueue<FrameSet>::PopResult::Popped && !failed.load()) {
         try {
+          const double cpu0 = thread_cpu_s();
+          const Timestamp wall0 = steady_now();
           writer.write(fs);
+          const double cpu = thread_cpu_s() - cpu0;
+          const Timestamp wall = steady_now() - wall0;
           std::lock_guard<std::mutex> lock(mutex);
           ++stats.written;
+          stats.write_cpu_s += cpu;
+          stats.write_wall_s += to_seconds(wall);
         } catch (const std::exception& e) {
           failed.store(true);
           {

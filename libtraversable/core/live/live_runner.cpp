@@ -1,6 +1,7 @@
 // LiveRunner: Driver + Pipeline + audio hook, with the no-data / unknown policies of DESIGN.md
 // safety rule 2 and per-frame latency bookkeeping.
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <condition_variable>
 #include <ctime>
@@ -51,6 +52,26 @@ std::vector<std::string> LiveRunner::Params::validate() const {
     p.push_back(os.str());
   }
   for (const std::string& s : driver.validate()) p.push_back("LiveRunner::Params::driver: " + s);
+  if (!record_dir.empty()) {
+    for (const std::string& s : record.validate()) p.push_back("LiveRunner::Params::record: " + s);
+  }
+  std::ostringstream os;
+  if (reopen_first_delay.count() < 1 || reopen_first_delay.count() > 60000) {
+    os << "LiveRunner::Params::reopen_first_delay = " << reopen_first_delay.count()
+       << " ms: must be in [1, 60000]";
+    p.push_back(os.str());
+    os.str("");
+  }
+  if (reopen_max_delay < reopen_first_delay || reopen_max_delay.count() > 60000) {
+    os << "LiveRunner::Params::reopen_max_delay = " << reopen_max_delay.count()
+       << " ms: must be in [reopen_first_delay, 60000]";
+    p.push_back(os.str());
+    os.str("");
+  }
+  if (reopen_max_attempts < 0) {
+    os << "LiveRunner::Params::reopen_max_attempts = " << reopen_max_attempts << ": must be >= 0";
+    p.push_back(os.str());
+  }
   return p;
 }
 
@@ -60,7 +81,15 @@ struct LiveRunner::Impl {
   AudioHook audio;
   ResultHook on_result;
   EventHook on_event;
+  SensorSync::Params sync_params;
+  SensorFactory factory;  // empty: a Gone source is not reopened
+  std::unique_ptr<LiveRecorder> recorder;
+  mutable std::mutex driver_mutex;  // guards `driver` against replacement (reopen) while read
   std::unique_ptr<Driver> driver;
+  std::atomic<bool> reopen_wanted{false};  // a camera stream reported Gone
+  Driver::Stats previous;                  // summed over the drivers a reopen replaced
+  std::uint64_t previous_completed = 0;
+  std::array<StreamHealth, kStreamCount> previous_health{};
 
   // Audio state; the audio hook is only ever called with this held, so it never runs twice at once.
   std::mutex audio_mutex;
@@ -80,12 +109,13 @@ struct LiveRunner::Impl {
   std::mutex error_mutex;
   std::exception_ptr error;
 
-  Impl(Params p, Pipeline& pl, AudioHook a, ResultHook r, EventHook e)
+  Impl(Params p, Pipeline& pl, AudioHook a, ResultHook r, EventHook e, SensorSync::Params sync)
       : params(std::move(p)),
         pipeline(pl),
         audio(std::move(a)),
         on_result(std::move(r)),
-        on_event(std::move(e)) {
+        on_event(std::move(e)),
+        sync_params(sync) {
     // Until the first frame, every sector's direction is the centre of its equal share of the
     // horizontal FOV (the DirectionSonifier's sectors).
     const int sectors = pipeline.params().sonify.sectors;
@@ -113,9 +143,105 @@ struct LiveRunner::Impl {
 
   void request_stop() {
     stop_requested.store(true);
-    if (driver) driver->stop();
+    {
+      std::lock_guard<std::mutex> lock(driver_mutex);
+      if (driver) driver->stop();
+    }
     { std::lock_guard<std::mutex> lock(wake_mutex); }
     wake.notify_all();
+  }
+
+  // A driver for `sensors`, wired to this runner (and to the recorder).
+  std::unique_ptr<Driver> make_driver(SensorSet sensors) {
+    auto d = std::make_unique<Driver>(
+        params.driver, sync_params, std::move(sensors), [this](const FrameSet& fs) { frame(fs); },
+        [this](const DriverEvent& e) { event(e); });
+    d->set_frame_tap([this](const FrameSet& fs) {
+      ++completed;
+      if (recorder) recorder->offer(fs);
+    });
+    return d;
+  }
+  std::atomic<std::uint64_t> completed{0};
+
+  // Runner-side events (reopening), reported like the driver's.
+  void runner_event(DriverEvent::Kind kind, std::string message) {
+    DriverEvent e;
+    e.kind = kind;
+    e.stream = StreamId::Color;
+    e.at = steady_now();
+    e.message = std::move(message);
+    {
+      std::lock_guard<std::mutex> lock(report_mutex);
+      report.events.push_back(e);
+      if (kind == DriverEvent::Kind::Reopened) report.reopened_at.push_back(e.at);
+      if (kind == DriverEvent::Kind::ReopenFailed) ++report.reopen_failures;
+    }
+    log_to(params.log, kind == DriverEvent::Kind::Reopened ? LogLevel::Info : LogLevel::Warn,
+           "LiveRunner", e.message);
+    if (on_event) on_event(e);
+  }
+
+  // Waits `d` unless the run is stopped meanwhile; false when stopped.
+  bool sleep_unless_stopped(std::chrono::milliseconds d) {
+    std::unique_lock<std::mutex> lock(wake_mutex);
+    return !wake.wait_for(lock, d, [this] { return stop_requested.load(); });
+  }
+
+  // After a camera stream reported Gone: the old driver has stopped; open the sensors again with
+  // the backoff of Params and swap in a new driver. False when the run ends instead.
+  bool reopen() {
+    {
+      // The old driver's sources are closed first: a device handle still open could make the
+      // reopen fail (exclusive USB devices).
+      std::lock_guard<std::mutex> lock(driver_mutex);
+      accumulate(*driver);
+      driver.reset();
+    }
+    std::chrono::milliseconds delay = params.reopen_first_delay;
+    for (int attempt = 1;; ++attempt) {
+      if (!sleep_unless_stopped(delay)) return false;
+      try {
+        SensorSet sensors = factory();
+        std::unique_ptr<Driver> fresh = make_driver(std::move(sensors));
+        {
+          std::lock_guard<std::mutex> lock(audio_mutex);
+          // The new driver's watchdog starts afresh; the audio stays *no data* until its first
+          // frame is processed (frame() switches it back, as at the start of the run).
+          stale_mask = 0;
+          first_frame_seen = false;
+        }
+        {
+          std::lock_guard<std::mutex> lock(driver_mutex);
+          driver = std::move(fresh);
+        }
+        reopen_wanted.store(false);
+        runner_event(DriverEvent::Kind::Reopened,
+                     "sensors reopened after " + std::to_string(attempt) + " attempt(s)");
+        return true;
+      } catch (const std::exception& e) {
+        runner_event(DriverEvent::Kind::ReopenFailed,
+                     "reopening the sensors (attempt " + std::to_string(attempt) +
+                         "): " + e.what() + "; next attempt in " +
+                         std::to_string(std::min(2 * delay, params.reopen_max_delay).count()) +
+                         " ms");
+        if (params.reopen_max_attempts > 0 && attempt >= params.reopen_max_attempts) return false;
+        delay = std::min(2 * delay, params.reopen_max_delay);
+      }
+    }
+  }
+
+  // Caller holds driver_mutex; the driver has stopped.
+  void accumulate(const Driver& d) {
+    const Driver::Stats st = d.stats();
+    previous.delivered += st.delivered;
+    previous.queue_dropped += st.queue_dropped;
+    previous.unmatched += st.unmatched;
+    for (std::size_t i = 0; i < kStreamCount; ++i) {
+      const StreamHealth h = d.sync().health(static_cast<StreamId>(i));
+      previous_health[i].overflow += h.overflow;
+      previous_health[i].late += h.late;
+    }
   }
 
   bool counts_for_audio(StreamId id) const {
@@ -186,6 +312,20 @@ struct LiveRunner::Impl {
         std::lock_guard<std::mutex> lock(report_mutex);
         report.events.push_back(e);
       }
+      if (e.kind == DriverEvent::Kind::SourceGone && e.stream != StreamId::Imu) {
+        {
+          // No data at once (the watchdog would say it at its next check).
+          std::lock_guard<std::mutex> lock(audio_mutex);
+          stale_mask |= 1u << static_cast<unsigned>(e.stream);
+          if (!no_data) set_no_data(true, steady_now());
+        }
+        if (factory && !reopen_wanted.exchange(true)) {
+          // This driver is done: stop it (its threads end; run() reopens on the spinner thread).
+          // Called on a capture thread of that driver, which stop() does not join.
+          std::lock_guard<std::mutex> lock(driver_mutex);
+          if (driver) driver->stop();
+        }
+      }
       if (counts_for_audio(e.stream) &&
           (e.kind == DriverEvent::Kind::NoData || e.kind == DriverEvent::Kind::DataResumed)) {
         std::lock_guard<std::mutex> lock(audio_mutex);
@@ -210,20 +350,39 @@ struct LiveRunner::Impl {
 LiveRunner::LiveRunner(Params params, Pipeline& pipeline, SensorSync::Params sync,
                        SensorSet sensors, AudioHook audio, ResultHook on_result,
                        EventHook on_event) {
+  init(std::move(params), pipeline, sync, std::move(audio), std::move(on_result),
+       std::move(on_event));
+  impl_->driver = impl_->make_driver(std::move(sensors));
+}
+
+LiveRunner::LiveRunner(Params params, Pipeline& pipeline, SensorSync::Params sync,
+                       SensorFactory open, AudioHook audio, ResultHook on_result,
+                       EventHook on_event) {
+  if (!open) throw ConfigError("LiveRunner: the sensor factory is empty");
+  init(std::move(params), pipeline, sync, std::move(audio), std::move(on_result),
+       std::move(on_event));
+  impl_->factory = std::move(open);
+  impl_->driver = impl_->make_driver(impl_->factory());
+}
+
+void LiveRunner::init(Params params, Pipeline& pipeline, SensorSync::Params sync, AudioHook audio,
+                      ResultHook on_result, EventHook on_event) {
   throw_if_problems("LiveRunner", params.validate());
   if (!audio) throw ConfigError("LiveRunner: the audio hook is empty");
   if (params.close_on_reach) sync.close_on_reach = true;
   impl_ = std::make_unique<Impl>(params, pipeline, std::move(audio), std::move(on_result),
-                                 std::move(on_event));
-  Impl* impl = impl_.get();
-  impl_->driver = std::make_unique<Driver>(
-      params.driver, sync, std::move(sensors), [impl](const FrameSet& fs) { impl->frame(fs); },
-      [impl](const DriverEvent& e) { impl->event(e); });
+                                 std::move(on_event), sync);
+  if (!params.record_dir.empty()) {
+    impl_->recorder = std::make_unique<LiveRecorder>(params.record_dir, pipeline.calibration(),
+                                                     params.record, params.log);
+    impl_->report.recording = true;
+  }
 }
 
 LiveRunner::~LiveRunner() {
   if (impl_ && impl_->driver) impl_->driver->stop();
 }
+
 
 void LiveRunner::run(std::chrono::nanoseconds duration, const std::atomic<bool>* interrupt) {
   Impl& m = *impl_;
@@ -232,10 +391,16 @@ void LiveRunner::run(std::chrono::nanoseconds duration, const std::atomic<bool>*
     std::lock_guard<std::mutex> lock(m.audio_mutex);
     m.set_no_data(true, steady_now());  // nothing judged yet
   }
-  // The caller's thread keeps the clock and the interrupt flag; the driver spins on its own thread.
+  if (m.recorder) m.recorder->start();
+  // The caller's thread keeps the clock and the interrupt flag; the driver spins on its own thread
+  // and, after a camera stream went Gone, reopens the sensors there and spins the new driver.
   std::thread spinner([&m] {
     try {
-      m.driver->spin();
+      for (;;) {
+        m.driver->spin();
+        if (m.stop_requested.load() || !m.factory || !m.reopen_wanted.load()) break;
+        if (!m.reopen()) break;
+      }
     } catch (...) {
       std::lock_guard<std::mutex> lock(m.error_mutex);
       if (!m.error) m.error = std::current_exception();
@@ -257,21 +422,24 @@ void LiveRunner::run(std::chrono::nanoseconds duration, const std::atomic<bool>*
     if (interrupt != nullptr && interrupt->load()) break;
     if (steady_now() >= end) break;
   }
-  m.driver->stop();
+  m.request_stop();  // also wakes a reopen backoff
   spinner.join();
+  if (m.recorder) m.recorder->finish();  // writes what is queued
 
-  const Driver::Stats st = m.driver->stats();
   {
+    std::lock_guard<std::mutex> dl(m.driver_mutex);
+    if (m.driver) m.accumulate(*m.driver);  // (a failed reopen leaves no driver)
     std::lock_guard<std::mutex> lock(m.report_mutex);
-    m.report.queue_dropped = st.queue_dropped;
-    m.report.unmatched = st.unmatched;
+    m.report.queue_dropped = m.previous.queue_dropped;
+    m.report.unmatched = m.previous.unmatched;
     m.report.ring_dropped = 0;
     m.report.late = 0;
     for (std::size_t i = 0; i < kStreamCount; ++i) {
-      const StreamHealth h = m.driver->sync().health(static_cast<StreamId>(i));
-      m.report.ring_dropped += h.overflow;
-      m.report.late += h.late;
+      m.report.ring_dropped += m.previous_health[i].overflow;
+      m.report.late += m.previous_health[i].late;
     }
+    m.report.completed = m.completed.load();
+    if (m.recorder) m.report.recorder = m.recorder->stats();
   }
   std::exception_ptr e;
   {
@@ -288,6 +456,12 @@ LiveRunner::Report LiveRunner::report() const {
   return impl_->report;
 }
 
-const Driver& LiveRunner::driver() const { return *impl_->driver; }
+const Driver& LiveRunner::driver() const {
+  std::lock_guard<std::mutex> lock(impl_->driver_mutex);
+  if (!impl_->driver) {
+    throw ConfigError("LiveRunner::driver: none (the sensors went and could not be reopened)");
+  }
+  return *impl_->driver;
+}
 
 }  // namespace trav

@@ -56,6 +56,8 @@ class SimLiveImage final : public ImageStreamSource {
     for (;;) {
       const Timestamp due = start_ + static_cast<Timestamp>(next_) * clip_->period;
       const double due_s = to_seconds(due - start_);
+      // Gone is final for this object even when the device comes back (replug): reopen() then
+      // gives new sources.
       if (in_window(due_s, f.unplug_at_s, f.unplug_is_gone ? -1.0 : f.replug_at_s)) {
         if (f.unplug_is_gone) {
           // The device is lost at the unplug instant, not before: wait for it like a frame.
@@ -191,10 +193,6 @@ std::vector<std::string> SimLiveRig::validate_faults(const SimLiveFaults& f) {
     p.push_back(
         violation("SimLiveFaults::replug_at_s", f.replug_at_s, "> unplug_at_s (an unplug first)"));
   }
-  if (f.unplug_is_gone && f.replug_at_s >= 0.0) {
-    p.push_back(violation("SimLiveFaults::replug_at_s", f.replug_at_s,
-                          "< 0 when unplug_is_gone (Gone is final)"));
-  }
   if (f.imu_resume_at_s >= 0.0 &&
       !(f.imu_stall_at_s >= 0.0 && f.imu_resume_at_s > f.imu_stall_at_s)) {
     p.push_back(violation("SimLiveFaults::imu_resume_at_s", f.imu_resume_at_s,
@@ -254,6 +252,23 @@ SensorSet SimLiveRig::open(Timestamp start, const SimLiveFaults& faults) const {
   set.depth = std::make_unique<SimLiveImage<Clip>>(clip_, StreamKind::Depth, start, faults);
   set.imu = std::make_unique<SimLiveImu<Clip>>(clip_, start, faults);
   return set;
+}
+
+SensorSet SimLiveRig::reopen(Timestamp start, const SimLiveFaults& faults) const {
+  throw_if_problems("SimLiveRig::reopen", validate_faults(faults));
+  const Timestamp now = steady_now();
+  if (faults.unplug_at_s >= 0.0 &&
+      (faults.replug_at_s < 0.0 || now < start + from_seconds(faults.replug_at_s))) {
+    std::ostringstream os;
+    os << "sim-live: camera not present (unplugged at " << faults.unplug_at_s << " s";
+    if (faults.replug_at_s >= 0.0) {
+      os << ", back at " << faults.replug_at_s << " s; now " << to_seconds(now - start) << " s)";
+    } else {
+      os << ", never back)";
+    }
+    throw InputError(os.str());
+  }
+  return open(now, SimLiveFaults{});
 }
 
 SensorSync::Params SimLiveRig::sync_params() const {
