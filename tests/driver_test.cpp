@@ -322,6 +322,75 @@ TEST(Driver, AThrowingPipelineCallbackStopsTheRunAndIsRethrown) {
   }
 }
 
+// Dual mode: the callback sees the period's earlier 30 fps depth frame with its 15 fps stereo
+// frame, threaded (through the queue) exactly as sequentially; the frame tap sees every completed
+// FrameSet before the queue.
+TEST(Driver, DualModeCallbackSeesTheSecondDepthFrameOfThePeriod) {
+  const int pairs = 20;
+  std::vector<StreamFrame> stereo, depth;
+  std::vector<ImuSample> imu;
+  for (int i = 0; i < pairs; ++i) {
+    StreamFrame f;
+    f.stamp = kT0 + Timestamp{i} * 66'666'667;
+    f.image = cv::Mat(48, 64, CV_8UC1, cv::Scalar(i));
+    f.right = cv::Mat(48, 64, CV_8UC1, cv::Scalar(100 + i));
+    stereo.push_back(f);
+  }
+  for (int i = 0; i < 2 * pairs + 1; ++i) {
+    StreamFrame d;
+    d.stamp = kT0 + Timestamp{i} * 33'333'333 - 33'333'333 + 1 * kMs;
+    d.image = cv::Mat(48, 64, CV_32FC1, cv::Scalar(1.0 + 0.01 * i));
+    depth.push_back(d);
+  }
+  for (Timestamp k = 0; k < Timestamp{pairs} * 66'666'667 / 5'000'000 + 4; ++k) {
+    ImuSample m;
+    m.stamp = kT0 - 40 * kMs + k * 5 * kMs;
+    m.accel = Eigen::Vector3f(0.f, -kGravity, 0.f);
+    imu.push_back(m);
+  }
+  struct Seen {
+    Timestamp stamp, depth_stamp;
+    std::size_t count;
+    Timestamp earlier;
+    float earlier_value;
+  };
+  for (const Driver::Mode mode : {Driver::Mode::Sequential, Driver::Mode::Threaded}) {
+    SensorSet s;
+    s.stereo = std::make_unique<MemoryImageStream>(StreamKind::Stereo, cv::Size(64, 48), stereo);
+    s.depth = std::make_unique<MemoryImageStream>(StreamKind::Depth, cv::Size(64, 48), depth);
+    s.imu = std::make_unique<MemoryImuSource>(imu);
+    Driver::Params p = Driver::Params::playback();
+    p.mode = mode;
+    std::vector<Seen> seen;
+    std::size_t tapped = 0;
+    Driver d(p, SensorSync::Params::dual(), std::move(s),
+             Driver::PeriodFrameCallback([&](const FrameSet& fs, const DepthPeriod& period) {
+               Seen x{fs.stamp, fs.depth_stamp, period.count, 0, 0.f};
+               if (period.count >= 1) {
+                 x.earlier = period.stamp[0];
+                 x.earlier_value = period.depth[0].at<float>(0, 0);
+               }
+               seen.push_back(x);
+             }));
+    d.set_frame_tap([&](const FrameSet&) { ++tapped; });
+    d.spin();
+    SCOPED_TRACE(mode == Driver::Mode::Threaded ? "threaded" : "sequential");
+    ASSERT_GE(seen.size(), static_cast<std::size_t>(pairs - 2));
+    EXPECT_EQ(tapped, seen.size()) << "lossless: every completed FrameSet is delivered";
+    for (const Seen& x : seen) {
+      // Stereo pair i at t: depth frame 2i+1 at t + 1 ms in the FrameSet, frame 2i (one 30 fps
+      // period earlier) in the DepthPeriod.
+      ASSERT_EQ(x.count, 1u) << "frame at " << x.stamp;
+      // (66'666'667 vs 2 x 33'333'333 ns: the stamps drift by 1 ns per pair.)
+      EXPECT_NEAR(static_cast<double>(x.depth_stamp), static_cast<double>(x.stamp + kMs), 100.0);
+      EXPECT_NEAR(static_cast<double>(x.earlier), static_cast<double>(x.stamp + kMs - 33'333'333),
+                  100.0);
+      const int i = static_cast<int>((x.stamp - kT0) / 66'666'667);
+      EXPECT_FLOAT_EQ(x.earlier_value, static_cast<float>(1.0 + 0.01 * (2 * i)));
+    }
+  }
+}
+
 TEST(Driver, ParamsViolationsAreAllReported) {
   Driver::Params p;
   p.queue_capacity = 0;

@@ -72,6 +72,9 @@ class TRAV_EXPORT Driver {
   };
 
   using FrameCallback = std::function<void(const FrameSet&)>;
+  /// Also sees dual mode's earlier depth frames of the reference period (SensorSync slots 1..,
+  /// `period.count` = 0 outside dual mode); they travel with the FrameSet through the queue.
+  using PeriodFrameCallback = std::function<void(const FrameSet&, const DepthPeriod& period)>;
   using EventCallback = std::function<void(const DriverEvent&)>;
   /// Driver clock (ns); default steady_now. Tests inject a fake one.
   using Clock = std::function<Timestamp()>;
@@ -80,6 +83,9 @@ class TRAV_EXPORT Driver {
   /// enabled streams). Callbacks run on the pipeline thread (Threaded) or the caller's (Sequential);
   /// the event callback may also run on a capture thread for SourceGone/SourceError.
   Driver(Params params, SensorSync::Params sync, SensorSet sensors, FrameCallback on_frame,
+         EventCallback on_event = {}, Clock clock = {});
+  /// As above, the callback also given the DepthPeriod (dual mode's second depth frame).
+  Driver(Params params, SensorSync::Params sync, SensorSet sensors, PeriodFrameCallback on_frame,
          EventCallback on_event = {}, Clock clock = {});
   ~Driver();  ///< stops and joins
   Driver(const Driver&) = delete;

@@ -62,18 +62,25 @@ struct Driver::Impl {
   Params params;
   SensorSet sensors;
   SensorSync& sync;
-  FrameCallback on_frame;
+  PeriodFrameCallback on_frame;
   FrameCallback tap;  // set before spin(); called under drain_mutex
   EventCallback on_event;
   Clock clock;
-  BoundedQueue<FrameSet> queue;
+  // A FrameSet travels with its DepthPeriod (dual mode's earlier depth frames); both are
+  // exchanged with the slots, so their buffers circulate.
+  struct Item {
+    FrameSet set;
+    DepthPeriod period;
+  };
+  BoundedQueue<Item> queue;
   std::unique_ptr<detail::SensorPump> pump;  // sequential mode
 
   std::atomic<bool> stop{false};
   std::mutex drain_mutex;  // pop-from-sync + push-to-queue is one step, so FrameSets keep their order
   std::mutex event_mutex;  // callbacks for events never run concurrently
-  FrameSet drain_set;      // guarded by drain_mutex
-  DepthPeriod drain_period;
+  Item drain_item;         // guarded by drain_mutex
+  FrameSet& drain_set = drain_item.set;
+  DepthPeriod& drain_period = drain_item.period;
   std::array<std::atomic<Timestamp>, kStreamCount> last_arrival{};
   std::array<std::atomic<bool>, kStreamCount> gone{};
   std::array<bool, kStreamCount> stale{};  // watchdog thread only
@@ -82,7 +89,7 @@ struct Driver::Impl {
   std::mutex error_mutex;
   std::exception_ptr callback_error;  // first exception thrown by on_frame, rethrown by spin()
 
-  Impl(Driver& d, Params p, SensorSync& s, SensorSet sens, FrameCallback f, EventCallback e, Clock c)
+  Impl(Driver& d, Params p, SensorSync& s, SensorSet sens, PeriodFrameCallback f, EventCallback e, Clock c)
       : self(d),
         params(p),
         sensors(std::move(sens)),
@@ -126,9 +133,9 @@ struct Driver::Impl {
       }
       if (tap && !run_tap(drain_set)) return;
       if (direct) {
-        deliver(drain_set);
+        deliver(drain_item);
         if (stop.load()) return;
-      } else if (queue.push(drain_set) == BoundedQueue<FrameSet>::PushResult::Closed) {
+      } else if (queue.push(drain_item) == BoundedQueue<Item>::PushResult::Closed) {
         return;
       }
     }
@@ -210,9 +217,9 @@ struct Driver::Impl {
     }
   }
 
-  void deliver(const FrameSet& fs) {
+  void deliver(const Item& item) {
     try {
-      on_frame(fs);
+      on_frame(item.set, item.period);
       ++delivered;
     } catch (...) {
       {
@@ -268,13 +275,13 @@ struct Driver::Impl {
   }
 
   void pipeline_loop() {
-    FrameSet fs;
+    Item fs;
     for (;;) {
       const auto r = queue.pop(fs, params.poll_period);
-      if (r == BoundedQueue<FrameSet>::PopResult::Closed) break;
+      if (r == BoundedQueue<Item>::PopResult::Closed) break;
       // After stop() (or a failed callback) what is still queued is not delivered.
       if (stop.load()) break;
-      if (r == BoundedQueue<FrameSet>::PopResult::Popped) deliver(fs);
+      if (r == BoundedQueue<Item>::PopResult::Popped) deliver(fs);
       watchdog();
     }
     watchdog();
@@ -316,7 +323,15 @@ struct Driver::Impl {
 };
 
 Driver::Driver(Params params, SensorSync::Params sync, SensorSet sensors, FrameCallback on_frame,
-               EventCallback on_event, Clock clock) {
+               EventCallback on_event, Clock clock)
+    : Driver(params, sync, std::move(sensors),
+             on_frame ? PeriodFrameCallback([f = std::move(on_frame)](const FrameSet& fs,
+                                                                     const DepthPeriod&) { f(fs); })
+                      : PeriodFrameCallback(),
+             std::move(on_event), std::move(clock)) {}
+
+Driver::Driver(Params params, SensorSync::Params sync, SensorSet sensors,
+               PeriodFrameCallback on_frame, EventCallback on_event, Clock clock) {
   throw_if_problems("Driver", params.validate());
   if (!on_frame) throw ConfigError("Driver: the frame callback is empty");
   if (params.lossless) {
