@@ -95,6 +95,11 @@ int main(int argc, char** argv) {
   app.add_option("--seconds", seconds, "live sources (sim-live:NAME, cameras): run this long, 0 = until Ctrl-C");
   int record_queue = 16, record_png = 1, reopen_first_ms = 100, reopen_max_ms = 1000, reopen_attempts = 0;
   bool no_reopen = false;
+  int rt_priority = 0;
+  app.add_option("--rt-priority", rt_priority,
+                 "live: SCHED_FIFO priority 1..99 for the pipeline and audio threads (0 = normal; refused without "
+                 "CAP_SYS_NICE / rtprio limit, said and ignored)")
+      ->capture_default_str();
   app.add_option("--record-queue", record_queue, "live --record: frames queued for the writer thread before it drops")
       ->capture_default_str();
   app.add_option("--record-png", record_png, "live --record: PNG level 0..9 (0 costs less CPU, ~2.7x the disk)")
@@ -131,6 +136,7 @@ int main(int argc, char** argv) {
     lo.reopen_first_ms = reopen_first_ms;
     lo.reopen_max_ms = reopen_max_ms;
     lo.reopen_attempts = reopen_attempts;
+    lo.rt_priority = rt_priority;
     return trav::app::run_live(lo, &log);
   }
   try {

@@ -1,9 +1,13 @@
 #include "common/live_app.hpp"
 
+#include <pthread.h>
+#include <sched.h>
+
 #include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <csignal>
+#include <cstring>
 #include <cstdio>
 #include <map>
 #include <memory>
@@ -150,7 +154,8 @@ std::unique_ptr<ImuSource> open_imu(const std::string& uri, double& rate_hz) {
 // default device when there is one, and/or to a WAV file.
 class LiveAudio {
  public:
-  LiveAudio(const std::string& wav_path) : renderer_(AudioRenderer::Params::yang2016()) {
+  LiveAudio(const std::string& wav_path, int rt_priority)
+      : renderer_(AudioRenderer::Params::yang2016()), rt_priority_(rt_priority) {
     try {
       DeviceSink::Params p;
       p.sample_rate_hz = renderer_.sample_rate_hz();
@@ -182,10 +187,25 @@ class LiveAudio {
     if (wav_) wav_->close();
   }
 
- private:
   static constexpr std::size_t kChunk = 1024;
 
+  // What came of the SCHED_FIFO request (after start(); empty when not asked).
+  std::string realtime_status() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return rt_status_;
+  }
+
+ private:
   void loop() {
+    if (rt_priority_ > 0) {
+      sched_param sp{};
+      sp.sched_priority = rt_priority_;
+      const int err = pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp);
+      std::lock_guard<std::mutex> lock(mutex_);
+      rt_status_ = err == 0 ? "SCHED_FIFO priority " + std::to_string(rt_priority_)
+                            : std::string("not granted: ") + std::strerror(err) +
+                                  " (needs CAP_SYS_NICE or an rtprio limit)";
+    }
     const auto t0 = std::chrono::steady_clock::now();
     std::int64_t rendered = 0;
     while (running_.load()) {
@@ -216,6 +236,8 @@ class LiveAudio {
   std::vector<float> buffer_;
   std::atomic<bool> running_{false};
   std::thread thread_;
+  int rt_priority_ = 0;
+  std::string rt_status_;
 };
 #endif
 
@@ -240,6 +262,7 @@ int run_live(const LiveOptions& o, LogSink* log) {
     runner_params.reopen_first_delay = std::chrono::milliseconds(o.reopen_first_ms);
     runner_params.reopen_max_delay = std::chrono::milliseconds(o.reopen_max_ms);
     runner_params.reopen_max_attempts = o.reopen_attempts;
+    runner_params.driver.realtime_priority = o.rt_priority;
     throw_if_problems("trav-run", runner_params.validate());
 
     // 1. Sensors. The first set is opened here (its rates decide the sync); the factory below
@@ -296,7 +319,7 @@ int run_live(const LiveOptions& o, LogSink* log) {
 
     // 3. Audio.
 #ifdef TRAV_HAVE_AUDIO
-    LiveAudio audio(o.wav_path);
+    LiveAudio audio(o.wav_path, o.rt_priority);
     LiveRunner::AudioHook hook = [&audio](const std::vector<Cue>& cues, bool no_data) {
       audio.update(cues, no_data);
     };
@@ -386,6 +409,14 @@ int run_live(const LiveOptions& o, LogSink* log) {
                 static_cast<unsigned long long>(r.late));
     std::printf("no-data switches: %zu on, %zu off (the first on is the start)\n",
                 r.no_data_on.size(), r.no_data_off.size());
+    if (o.rt_priority > 0) {
+      std::printf("real-time priority: pipeline thread %s\n", r.realtime.c_str());
+#ifdef TRAV_HAVE_AUDIO
+      const std::string a = audio.realtime_status();
+      std::printf("real-time priority: audio thread %s\n",
+                  a.empty() ? "not started (no audio output)" : a.c_str());
+#endif
+    }
     if (!r.reopened_at.empty() || r.reopen_failures > 0) {
       std::printf("reopened: %zu time(s), %llu failed attempt(s)\n", r.reopened_at.size(),
                   static_cast<unsigned long long>(r.reopen_failures));

@@ -27,7 +27,10 @@ struct LiveOptions {
   int reopen_first_ms = 100;
   int reopen_max_ms = 1000;
   int reopen_attempts = 0;
-  bool reopen = true;  ///< false: a Gone camera is not reopened (the run ends when all are gone)
+  bool reopen = true;
+  /// SCHED_FIFO priority for the pipeline and audio threads, [1, 99]; 0 = normal scheduling.
+  /// Refused without CAP_SYS_NICE / RLIMIT_RTPRIO: said in one line, the run goes on.
+  int rt_priority = 0;  ///< false: a Gone camera is not reopened (the run ends when all are gone)
 };
 
 /// True for the URIs run_live() handles: "sim-live:..." and, when built with trav::hw, camera URIs.

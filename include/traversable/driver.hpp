@@ -65,6 +65,10 @@ class TRAV_EXPORT Driver {
     std::chrono::milliseconds stale_after{150};
     /// Grab timeout of the capture loops and period of the watchdog, ms, [1, 100].
     std::chrono::milliseconds poll_period{20};
+    /// Threaded: ask for SCHED_FIFO at this priority, [1, 99], for the pipeline thread; 0 = do not
+    /// ask (default). Refused without CAP_SYS_NICE or an RLIMIT_RTPRIO >= it: the thread keeps
+    /// the normal policy and realtime_status() says why (never fatal).
+    int realtime_priority = 0;
 
     static Params live();      ///< threaded, DropOldest
     static Params playback();  ///< threaded, lossless
@@ -116,6 +120,9 @@ class TRAV_EXPORT Driver {
     std::uint64_t forced_drops = 0;   ///< samples dropped by a stuck sequential Block push
   };
   Stats stats() const;
+  /// What came of Params::realtime_priority once the pipeline thread started: empty (not asked or
+  /// not started yet), "SCHED_FIFO priority N", or "not granted: <reason>".
+  std::string realtime_status() const;
   /// True while some stream is in NoData.
   bool no_data() const { return no_data_count_.load() > 0; }
   const SensorSync& sync() const { return *sync_; }

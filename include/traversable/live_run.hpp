@@ -207,6 +207,8 @@ class TRAV_EXPORT LiveRunner {
     std::uint64_t reopen_failures = 0;   ///< failed reopen attempts
     /// FrameSets completed by the sync (every driver of the run), all handed to the recorder.
     std::uint64_t completed = 0;
+    /// Driver::realtime_status() of the (last) driver: what came of driver.realtime_priority.
+    std::string realtime;
     bool recording = false;         ///< Params::record_dir was set
     LiveRecorder::Stats recorder{};  ///< final after run()
     double median_ms() const;            ///< of latency_ms; NaN when empty

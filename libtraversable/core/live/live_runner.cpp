@@ -429,6 +429,7 @@ void LiveRunner::run(std::chrono::nanoseconds duration, const std::atomic<bool>*
   {
     std::lock_guard<std::mutex> dl(m.driver_mutex);
     if (m.driver) m.accumulate(*m.driver);  // (a failed reopen leaves no driver)
+    const std::string rt = m.driver ? m.driver->realtime_status() : std::string();
     std::lock_guard<std::mutex> lock(m.report_mutex);
     m.report.queue_dropped = m.previous.queue_dropped;
     m.report.unmatched = m.previous.unmatched;
@@ -439,6 +440,7 @@ void LiveRunner::run(std::chrono::nanoseconds duration, const std::atomic<bool>*
       m.report.late += m.previous_health[i].late;
     }
     m.report.completed = m.completed.load();
+    m.report.realtime = rt;
     if (m.recorder) m.report.recorder = m.recorder->stats();
   }
   std::exception_ptr e;

@@ -1,5 +1,11 @@
 #include "traversable/driver.hpp"
 
+#include <pthread.h>
+#include <sched.h>
+#include <sys/resource.h>
+
+#include <cerrno>
+#include <cstring>
 #include <exception>
 #include <mutex>
 #include <sstream>
@@ -46,6 +52,11 @@ std::vector<std::string> Driver::Params::validate() const {
   }
   if (poll_period.count() < 1 || poll_period.count() > 100) {
     os << "Driver::Params::poll_period = " << poll_period.count() << " ms: must be in [1, 100]";
+    problems.push_back(os.str());
+    os.str("");
+  }
+  if (realtime_priority < 0 || realtime_priority > 99) {
+    os << "Driver::Params::realtime_priority = " << realtime_priority << ": must be in [0, 99]";
     problems.push_back(os.str());
     os.str("");
   }
@@ -274,7 +285,34 @@ struct Driver::Impl {
     }
   }
 
+  std::mutex rt_mutex;
+  std::string rt_status;
+
+  // SCHED_FIFO for the calling thread when Params ask for it; the outcome goes to rt_status.
+  void request_realtime() {
+    if (params.realtime_priority <= 0) return;
+    sched_param sp{};
+    sp.sched_priority = params.realtime_priority;
+    const int err = pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp);
+    std::ostringstream os;
+    if (err == 0) {
+      os << "SCHED_FIFO priority " << params.realtime_priority;
+    } else {
+      rlimit lim{};
+      getrlimit(RLIMIT_RTPRIO, &lim);
+      os << "not granted: SCHED_FIFO priority " << params.realtime_priority << ": "
+         << std::strerror(err) << " (needs CAP_SYS_NICE or RLIMIT_RTPRIO >= "
+         << params.realtime_priority << "; this process's limit is "
+         << (lim.rlim_cur == RLIM_INFINITY ? std::string("unlimited")
+                                           : std::to_string(lim.rlim_cur))
+         << ")";
+    }
+    std::lock_guard<std::mutex> lock(rt_mutex);
+    rt_status = os.str();
+  }
+
   void pipeline_loop() {
+    request_realtime();
     Item fs;
     for (;;) {
       const auto r = queue.pop(fs, params.poll_period);
@@ -380,6 +418,11 @@ void Driver::set_frame_tap(FrameCallback tap) { impl_->tap = std::move(tap); }
 void Driver::stop() {
   impl_->stop.store(true);
   impl_->queue.close();
+}
+
+std::string Driver::realtime_status() const {
+  std::lock_guard<std::mutex> lock(impl_->rt_mutex);
+  return impl_->rt_status;
 }
 
 Driver::Stats Driver::stats() const {
