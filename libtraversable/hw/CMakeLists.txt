@@ -26,6 +26,26 @@ if(realsense2_FOUND)
   list(APPEND TRAV_HW_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/camera_realsense.cpp)
 endif()
 message(STATUS "trav::hw: librealsense2 backend ${TRAV_HW_HAVE_REALSENSE2}")
+# Without an installed librealsense2, CI still compiles the backend against the real headers
+# (scripts/fetch-realsense.sh headers: librealsense 2.13.0 from npm's node-librealsense package):
+# an object library in `all`, built with the project's warnings, never linked.
+set(TRAV_REALSENSE_HEADERS "" CACHE PATH
+    "librealsense2 include dir (holding librealsense2/rs.hpp): compile, not link, the RealSense backend against it when find_package(realsense2) fails")
+if(TRAV_REALSENSE_HEADERS AND NOT TRAV_HW_HAVE_REALSENSE2)
+  if(NOT EXISTS "${TRAV_REALSENSE_HEADERS}/librealsense2/rs.hpp")
+    message(FATAL_ERROR "TRAV_REALSENSE_HEADERS=${TRAV_REALSENSE_HEADERS}: no librealsense2/rs.hpp there")
+  endif()
+  add_library(traversable_hw_realsense_compile_check OBJECT ${CMAKE_CURRENT_SOURCE_DIR}/camera_realsense.cpp)
+  target_include_directories(traversable_hw_realsense_compile_check SYSTEM PRIVATE ${TRAV_REALSENSE_HEADERS})
+  target_include_directories(traversable_hw_realsense_compile_check PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_link_libraries(traversable_hw_realsense_compile_check PRIVATE trav::traversable)
+  target_compile_definitions(traversable_hw_realsense_compile_check PRIVATE TRAV_HW_HAVE_REALSENSE2=1)
+  if(NOT BUILD_SHARED_LIBS)
+    target_compile_definitions(traversable_hw_realsense_compile_check PRIVATE TRAV_HW_STATIC_DEFINE)
+  endif()
+  trav_set_warnings(traversable_hw_realsense_compile_check)
+  message(STATUS "trav::hw: librealsense2 backend compile-only against ${TRAV_REALSENSE_HEADERS} (not linked, not in the library)")
+endif()
 
 add_library(traversable_hw ${TRAV_HW_SOURCES})
 add_library(trav::hw ALIAS traversable_hw)

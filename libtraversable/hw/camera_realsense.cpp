@@ -2,11 +2,14 @@
 // pair and the motion module, behind ImageStreamSource / ImuSource. Compiled only when
 // find_package(realsense2) succeeded (see libtraversable/hw/CMakeLists.txt and docs/hardware.md).
 //
-// librealsense2 delivers frames on its own thread through the pipeline callback (the library adds
-// no thread of its own: the callback runs on librealsense's). The callback stamps each frame on
-// arrival, maps the device timestamp onto the steady clock and queues the frame handle per stream;
-// each stream's grab() waits on its queue. Images are converted in grab(), on the caller's thread,
-// so librealsense's thread only queues handles (and aligns when asked).
+// Where librealsense2 has the pipeline callback (`pipeline::start(config, callback)`, detected at
+// compile time), frames arrive on librealsense's own thread (the library adds no thread of its
+// own): the callback stamps each frame on arrival, maps the device timestamp onto the steady clock
+// and queues the frame handle per stream; each stream's grab() waits on its queue. Older versions
+// (2.13, the oldest this was compiled against: docs/hardware.md) have no pipeline callback; there
+// the streams' grab() calls take turns polling the pipeline (`poll_for_frames`) on the caller's
+// thread and hand every frameset to the same code. Images are converted in grab(), on the
+// caller's thread, so librealsense's thread only queues handles (and aligns when asked).
 #include "camera_realsense.hpp"
 
 #include <librealsense2/rs.hpp>
@@ -17,11 +20,29 @@
 #include <memory>
 #include <mutex>
 #include <sstream>
+#include <thread>
+#include <type_traits>
+#include <utility>
 
 #include "traversable/errors.hpp"
 
 namespace trav::hw {
 namespace {
+
+// librealsense2 2.13's rs2::device and rs2::sensor declare a copy assignment but no copy
+// constructor, so every copy of one warns with -Wdeprecated-copy (an error here); later versions
+// declare both. The copies are the library's intended use (handles to a shared device).
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic ignored "-Wdeprecated-copy"
+#endif
+
+// Does this librealsense2 have pipeline::start(config, callback)? (Not in 2.13.)
+template <typename Pipe, typename = void>
+struct HasCallbackStart : std::false_type {};
+template <typename Pipe>
+struct HasCallbackStart<Pipe, std::void_t<decltype(std::declval<Pipe&>().start(
+                                  std::declval<const rs2::config&>(),
+                                  std::declval<void (*)(rs2::frame)>()))>> : std::true_type {};
 
 constexpr std::size_t kVideoQueue = 4;    // frames per video stream; the oldest is dropped beyond
 constexpr std::size_t kImuQueue = 2048;   // samples, ~5 s of a 400 Hz gyro
@@ -69,7 +90,7 @@ struct Shared {
 
   // The motion module sends accel and gyro as separate frames at different rates; each gyro
   // sample goes out with the latest accel sample (the slower, smoother signal).
-  void on_motion(const rs2::motion_frame& f, Timestamp arrival) {
+  void on_motion(rs2::motion_frame f, Timestamp arrival) {  // by value: non-const in 2.13
     const rs2_vector d = f.get_motion_data();
     const Eigen::Vector3f v(d.x, d.y, d.z);
     const rs2_stream type = f.get_profile().stream_type();
@@ -88,6 +109,50 @@ struct Shared {
     s.has_gyro = true;
     imu.push_back(s);
     if (imu.size() > kImuQueue) imu.pop_front();
+  }
+
+  // Pull mode (no pipeline callback): set by open_realsense; grab() polls through it.
+  rs2::pipeline* pull = nullptr;
+  std::mutex pull_mutex;  // one poller at a time
+
+  // Pull mode: until `ready()` (checked under m) or `deadline`, whichever capture thread holds
+  // pull_mutex polls the pipeline and dispatches what arrives; the others wait on cv. Caller
+  // holds `lock` (on m); returns ready().
+  template <typename Ready>
+  bool wait_pull(std::unique_lock<std::mutex>& lock, Timestamp deadline, Ready ready) {
+    while (!ready()) {
+      if (steady_now() >= deadline) return false;
+      lock.unlock();
+      {
+        std::unique_lock<std::mutex> pl(pull_mutex, std::try_to_lock);
+        if (pl.owns_lock()) {
+          rs2::frameset fs;
+          bool got = false;
+          try {
+            got = pull->poll_for_frames(&fs);
+          } catch (const rs2::error& e) {
+            std::lock_guard<std::mutex> g(m);
+            gone = true;
+            gone_reason = std::string("polling frames failed: ") + e.what();
+          }
+          if (got) {
+            on_frame(fs);
+          } else {
+            std::this_thread::sleep_for(std::chrono::milliseconds(1));
+          }
+        }
+      }
+      lock.lock();
+      if (!ready()) cv.wait_for(lock, std::chrono::milliseconds(2));
+    }
+    return true;
+  }
+
+  // Waits (callback mode) or pulls (pull mode) until ready() or the timeout; caller holds lock.
+  template <typename Ready>
+  bool wait(std::unique_lock<std::mutex>& lock, std::chrono::nanoseconds timeout, Ready ready) {
+    if (pull != nullptr) return wait_pull(lock, steady_now() + timeout.count(), ready);
+    return cv.wait_for(lock, timeout, ready);
   }
 
   void on_frame(const rs2::frame& f) {
@@ -149,7 +214,7 @@ class RealSenseStream final : public ImageStreamSource {
     {
       std::unique_lock<std::mutex> lock(sh_->m);
       Shared::Video& v = sh_->video[slot_];
-      if (!sh_->cv.wait_for(lock, timeout, [&] { return !v.q.empty() || sh_->gone; })) {
+      if (!sh_->wait(lock, timeout, [&] { return !v.q.empty() || sh_->gone; })) {
         if (sh_->callback_error.empty()) return SourceStatus::NotYet;
         set_error(describe() + ": librealsense2 callback failed: " + sh_->callback_error);
         sh_->callback_error.clear();
@@ -203,7 +268,7 @@ class RealSenseImu final : public ImuSource {
  protected:
   SourceStatus do_grab(std::vector<ImuSample>& out, std::chrono::nanoseconds timeout) override {
     std::unique_lock<std::mutex> lock(sh_->m);
-    if (!sh_->cv.wait_for(lock, timeout, [&] { return !sh_->imu.empty() || sh_->gone; })) return SourceStatus::NotYet;
+    if (!sh_->wait(lock, timeout, [&] { return !sh_->imu.empty() || sh_->gone; })) return SourceStatus::NotYet;
     if (sh_->imu.empty()) {
       set_error(describe() + ": " + sh_->gone_reason);
       return SourceStatus::Gone;
@@ -218,6 +283,31 @@ class RealSenseImu final : public ImuSource {
   std::shared_ptr<Shared> sh_;
   std::string name_;
 };
+
+// Starts streaming: with the callback where librealsense2 has it, else in pull mode (the streams'
+// grab() polls). A template so that the branch this librealsense2 lacks is never instantiated.
+template <typename Pipe>
+rs2::pipeline_profile start_pipeline(Pipe& pipe, const rs2::config& cfg,
+                                     const std::shared_ptr<Shared>& sh) {
+  if constexpr (HasCallbackStart<Pipe>::value) {
+    std::weak_ptr<Shared> weak_frames = sh;
+    return pipe.start(cfg, [weak_frames](rs2::frame f) {
+      std::shared_ptr<Shared> s = weak_frames.lock();
+      if (!s) return;
+      try {
+        s->on_frame(f);
+      } catch (const std::exception& e) {
+        // Nothing may escape into librealsense's thread; the next grab sees a gap, not a crash.
+        std::lock_guard<std::mutex> lock(s->m);
+        s->callback_error = e.what();
+      }
+    });
+  } else {
+    rs2::pipeline_profile profile = pipe.start(cfg);
+    sh->pull = &pipe;  // the Device (which owns pipe) outlives every stream holding sh
+    return profile;
+  }
+}
 
 std::string mode_text(const RealSenseParams& p) {
   std::ostringstream os;
@@ -259,8 +349,14 @@ CameraStreams open_realsense(const RealSenseParams& p, LogSink* log) {
                        " devices enumerated:" + all + ")");
     }
     serial = chosen.supports(RS2_CAMERA_INFO_SERIAL_NUMBER) ? chosen.get_info(RS2_CAMERA_INFO_SERIAL_NUMBER) : "";
+    // A motion module is a sensor offering accel/gyro profiles (rs2::motion_sensor, the newer
+    // way to ask, is not in 2.13).
     bool has_motion = false;
-    for (const rs2::sensor& s : chosen.query_sensors()) has_motion = has_motion || s.is<rs2::motion_sensor>();
+    for (const rs2::sensor& s : chosen.query_sensors()) {
+      for (const rs2::stream_profile& sp : s.get_stream_profiles()) {
+        has_motion = has_motion || sp.stream_type() == RS2_STREAM_ACCEL || sp.stream_type() == RS2_STREAM_GYRO;
+      }
+    }
     if (p.imu == RealSenseParams::Imu::Required && !has_motion) {
       throw InputError("realsense:" + serial + ": imu=1 requested but this device has no motion module");
     }
@@ -299,18 +395,7 @@ CameraStreams open_realsense(const RealSenseParams& p, LogSink* log) {
       }
     });
 
-    std::weak_ptr<Shared> weak_frames = sh;
-    const rs2::pipeline_profile profile = dev->pipe.start(cfg, [weak_frames](rs2::frame f) {
-      std::shared_ptr<Shared> s = weak_frames.lock();
-      if (!s) return;
-      try {
-        s->on_frame(f);
-      } catch (const std::exception& e) {
-        // Nothing may escape into librealsense's thread; the next grab sees a gap, not a crash.
-        std::lock_guard<std::mutex> lock(s->m);
-        s->callback_error = e.what();
-      }
-    });
+    const rs2::pipeline_profile profile = start_pipeline(dev->pipe, cfg, sh);
     dev->started = true;
 
     const double scale = p.depth ? static_cast<double>(profile.get_device().first<rs2::depth_sensor>().get_depth_scale()) : 0.001;
