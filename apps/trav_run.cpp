@@ -93,7 +93,7 @@ int main(int argc, char** argv) {
   double seconds = 0.0;
   app.add_option("--imu", imu, "live IMU (runs live): lpms:/dev/ttyUSB0 | mpu6050:/dev/i2c-1 | text:/dev/ttyX");
   app.add_option("--seconds", seconds, "live sources (sim-live:NAME, cameras): run this long, 0 = until Ctrl-C");
-  int record_queue = 16, record_png = 1, reopen_first_ms = 100, reopen_max_ms = 1000, reopen_attempts = 0;
+  int record_queue = 16, record_png = 0, reopen_first_ms = 100, reopen_max_ms = 1000, reopen_attempts = 0;
   bool no_reopen = false;
   int rt_priority = 0;
   app.add_option("--rt-priority", rt_priority,
@@ -102,7 +102,7 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--record-queue", record_queue, "live --record: frames queued for the writer thread before it drops")
       ->capture_default_str();
-  app.add_option("--record-png", record_png, "live --record: PNG level 0..9 (0 costs less CPU, ~2.7x the disk)")
+  app.add_option("--record-png", record_png, "live --record: PNG level 0..9 (1: ~2.7x fewer bytes for ~1.7x the CPU per frame)")
       ->capture_default_str();
   app.add_option("--reopen-first-ms", reopen_first_ms, "live: first delay before reopening a camera that went, ms")
       ->capture_default_str();

@@ -304,7 +304,8 @@ RecordRun record_live(const trav::SimLiveRig& rig, const char* name, int png) {
   fs::remove_all(out.dir);
   trav::LiveRunner::Params p;
   p.record_dir = out.dir.string();
-  p.record.writer.png_compression = png;
+  if (png >= 0) p.record.writer.png_compression = png;  // else the live default (level 0)
+  png = p.record.writer.png_compression;
   trav::Pipeline pipeline(rig.calibration(), trav::Pipeline::Params::indoor());
   const Timestamp start = trav::steady_now() + 50'000'000;
   trav::LiveRunner runner(p, pipeline, rig.sync_params(), rig.open(start, {}),
@@ -333,7 +334,8 @@ RecordRun record_live(const trav::SimLiveRig& rig, const char* name, int png) {
 
 // The recorder runs on its own thread; every FrameSet the sync completed is either in the
 // recording or counted and listed as dropped, and the recording reads back. Gating: holds at any
-// load (drops are allowed here, silent ones are not).
+// load (drops are allowed here, silent ones are not); PNG level 1, the costlier one, so that drops
+// are likely on this machine and their accounting is exercised.
 TEST_F(LiveRun, RecordingWhileLiveAccountsForEveryCompletedFrame) {
   const RecordRun run = record_live(*rig_, "record", 1);
   const trav::LiveRunner::Report& r = run.report;
@@ -345,8 +347,9 @@ TEST_F(LiveRun, RecordingWhileLiveAccountsForEveryCompletedFrame) {
       << "each dropped frame is listed in dropped.txt";
   EXPECT_TRUE(r.recorder.error.empty()) << r.recorder.error;
   EXPECT_LE(r.recorder.max_queued, trav::LiveRecorder::Params{}.queue_capacity);
-  // Even on this loaded machine the writer keeps most frames (it got >= 46 % of them at load 5).
-  EXPECT_GE(r.recorder.written, r.completed / 3);
+  // Even on this loaded machine the writer keeps a good part at level 1 (44-100 % of the frames
+  // at load averages 5-8): a writer that stalls or dies would not.
+  EXPECT_GE(r.recorder.written, r.completed / 4);
   EXPECT_LT(r.median_ms(), 100.0) << "the pipeline's latency stays within the clean run's bound";
   trav::RecordingSource back(run.dir.string());
   EXPECT_EQ(back.size().value_or(0), r.recorder.written);
@@ -358,12 +361,12 @@ TEST_F(LiveRun, RecordingWhileLiveAccountsForEveryCompletedFrame) {
   std::filesystem::remove_all(run.dir);
 }
 
-// The policy as stated: no frame dropped at the default settings (PNG level 1, ~24-30 ms
-// of CPU per frame, 0.75-0.9 of a core at 30 fps). Met when the writer gets its core; on this
-// shared machine at load average ~5 the writer's 27-32 ms of CPU took 46-94 ms of wall time and
-// 12-57 % of the frames were dropped (docs/live_run.md). Label target-not-met: shown, not gating.
+// The policy as stated: no frame dropped under normal load, at the live default (PNG level
+// 0: ~17 ms of CPU per frame, ~0.5 of a core at 30 fps). Measured with trav-run at load average 8:
+// 179 of 179 frames written, twice (level 1: 23-42 % dropped). Label target-not-met (shown, not
+// gating) while it depends on how loaded this shared machine is (docs/live_run.md).
 TEST_F(LiveRun, RecordingWhileLiveDropsNothingAtDefaultSettings) {
-  const RecordRun run = record_live(*rig_, "record-default", 1);
+  const RecordRun run = record_live(*rig_, "record-default", -1);
   const trav::LiveRunner::Report& r = run.report;
   EXPECT_EQ(r.recorder.dropped, 0u);
   EXPECT_EQ(r.recorder.written, r.completed);

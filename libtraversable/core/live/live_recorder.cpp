@@ -60,6 +60,12 @@ void copy_frame(const FrameSet& src, FrameSet& dst) {
 
 }  // namespace
 
+RecordingWriter::Options LiveRecorder::Params::default_writer() {
+  RecordingWriter::Options o;
+  o.png_compression = 0;
+  return o;
+}
+
 std::vector<std::string> LiveRecorder::Params::validate() const {
   std::vector<std::string> p;
   if (queue_capacity < 1 || queue_capacity > 256) {
