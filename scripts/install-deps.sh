@@ -12,6 +12,7 @@ PKGS=(
   libcli11-dev nlohmann-json3-dev
   libfluidsynth-dev libopenal-dev timgm6mb-soundfont
   libopenni2-dev
+  libusb-1.0-0-dev
   sox python3
 )
 missing=()
