@@ -223,6 +223,48 @@ TEST(LargeScaleMatcher, DeterministicAcrossThreadCountsAndReusesBuffers) {
   EXPECT_EQ(cv::norm(d1, d2, cv::NORM_INF), 0.0);
 }
 
+// The dense step has an AVX2 path (8 pixels per group, chosen at run time) and a portable 128-bit
+// path (4 pixels); both must give the same disparities to the last bit, also for sizes that are
+// not multiples of the group or cell width, a minimum disparity > 0, more than 64 disparities (two
+// mask words) and the cheaper right map of active_ir().
+TEST(LargeScaleMatcher, Avx2AndPortablePathsAreBitIdentical) {
+#if defined(__x86_64__) && defined(__GNUC__)
+  if (!__builtin_cpu_supports("avx2")) GTEST_SKIP() << "CPU without AVX2: only one path runs";
+#else
+  GTEST_SKIP() << "not x86-64: only the portable path exists";
+#endif
+  struct Case {
+    cv::Size size;
+    int min_d, num_d;
+    bool active;
+  };
+  const Case cases[] = {{{640, 480}, 0, 64, false}, {{640, 480}, 0, 64, true},
+                        {{333, 251}, 5, 40, false}, {{403, 197}, 0, 96, false},
+                        {{403, 197}, 0, 96, true}};
+  for (const Case& c : cases) {
+    const auto pair = test::render_synthetic_pair(c.size, 0.03, 0.02, c.min_d + 8.0, 11,
+                                                  cv::Rect(c.size.width / 3, c.size.height / 3,
+                                                           c.size.width / 4, c.size.height / 4),
+                                                  c.min_d + c.num_d - 8.0);
+    LargeScaleMatcher::Params p =
+        c.active ? LargeScaleMatcher::Params::active_ir() : LargeScaleMatcher::Params::passive();
+    p.min_disparity = c.min_d;
+    p.num_disparities = c.num_d;
+    LargeScaleMatcher::Params q = p;
+    q.allow_avx2 = false;
+    LargeScaleMatcher with(p), without(q);
+    StereoMatcher::Workspace w1, w2;
+    cv::Mat d1, d2;
+    with.compute(pair.left, pair.right, w1, d1);
+    without.compute(pair.left, pair.right, w2, d2);
+    const std::string what = std::to_string(c.size.width) + "x" + std::to_string(c.size.height) +
+                             " d " + std::to_string(c.min_d) + "+" + std::to_string(c.num_d) +
+                             (c.active ? " active_ir" : " passive");
+    EXPECT_GT(cv::countNonZero(d1 >= 0.f), c.size.area() / 2) << what;
+    EXPECT_EQ(cv::norm(d1, d2, cv::NORM_INF), 0.0) << what;
+  }
+}
+
 // Steady state: after one warm-up frame of a size, compute() allocates nothing, with one thread and
 // with two (the descriptor Sobel, the triangulation and the thread split are all workspace-backed).
 TEST(LargeScaleMatcher, SteadyStateFramesAllocateNothing) {

@@ -82,6 +82,9 @@ class TRAV_EXPORT LargeScaleMatcher final : public StereoMatcher {
     int num_disparities = 64;  ///< >= 2: disparities searched are [min, min + num - 1]
     /// [1, 8]: row bands per step, run through cv::parallel_for_ (OpenCV's pool; 2 by default)
     int num_threads = 2;
+    /// x86-64: score the dense step with AVX2 when the CPU has it (checked at run time); false =
+    /// the portable 128-bit path. Both give bit-identical disparities (tested); only speed differs.
+    bool allow_avx2 = true;
     // --- support points (paper: "support points")
     int support_step = 8;         ///< px, [2, 32]: grid step of candidate support points
     float support_ratio = 0.85f;  ///< (0, 1): uniqueness, best SAD / second-best SAD must be below

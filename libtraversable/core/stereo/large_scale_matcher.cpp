@@ -14,6 +14,10 @@
 #include "traversable/errors.hpp"
 #include "traversable/stereo_matcher.hpp"
 
+#if defined(__x86_64__) && defined(__GNUC__)
+#include <immintrin.h>  // AVX2 intrinsics, used only inside target("avx2") functions
+#endif
+
 namespace trav {
 namespace {
 
@@ -90,6 +94,7 @@ struct ElasScratch final : StereoMatcher::Workspace::Scratch {
   // step looks the prior up without abs/min.
   std::vector<int> prior_signed;
   int prior_zero = 0;
+  int lanes = 0;  // pixels per group of the vectorised dense step: 8 (AVX2), 4 (128-bit SIMD), 0
 };
 
 // --- SAD of two 16-byte descriptors: the innermost operation (psadbw on SSE2, vabd on NEON).
@@ -609,6 +614,267 @@ void build_candidates(const LargeScaleMatcher::Params& p, const ElasScratch& s, 
   }
 }
 
+// --- Step 5, vectorised across pixels: a row segment of up to kMaxLanes pixels that share one
+// grid cell is scored together, one candidate disparity for all of them per step. The partners of
+// consecutive pixels at one disparity are consecutive descriptors, so a step is a few contiguous
+// loads and psadbw, and the per-pixel bookkeeping (validity, prior offset, window, d_hi) is done
+// in vector lanes once per group. The candidate set of every pixel is exactly the one of the
+// per-pixel loop (its cell's grid vector and its own prior window, both cut at its d_hi): the
+// group loops over the union and masks, per lane, the disparities a pixel does not have, so the
+// output is bit-identical (same keys, same ties). Written by hand: no library scores sparse
+// per-pixel candidate sets.
+constexpr int kMaxLanes = 8;
+
+// What a group needs besides its row pointers; fixed per dense pass.
+struct GroupConsts {
+  int dmin, dmax, cols, radius, match_texture, mu_q_lo, mu_q_hi;
+};
+
+// Result per pixel of a group (pixel order): packed key (INT_MAX = no disparity), d_hi and
+// round(8 mu) for the sub-pixel fit.
+struct GroupResult {
+  alignas(32) int best[kMaxLanes];
+  alignas(32) int d_hi[kMaxLanes];
+  alignas(32) int muq[kMaxLanes];
+};
+
+// Candidate bits of word w of the group: the cell's grid vector or the union of the lanes' windows
+// [wlo, whi], cut at the largest d_hi of the group `top` (all relative to dmin).
+inline std::uint64_t group_bits(const std::uint64_t* cell_mask, int w, int wlo, int whi, int top) {
+  auto range = [w](int a, int b) -> std::uint64_t {  // bits [a, b] in word w
+    a = std::max(a, 64 * w);
+    b = std::min(b, 64 * w + 63);
+    if (a > b) return 0;
+    const int n = b - a + 1;
+    return (n == 64 ? ~std::uint64_t{0} : ((std::uint64_t{1} << n) - 1)) << (a - 64 * w);
+  };
+  return (cell_mask[w] | range(wlo, whi)) & range(0, top);
+}
+
+#if CV_SIMD128
+// SADs of four descriptors a[0..3] against the four consecutive descriptors at p.
+inline cv::v_int32x4 sad4_lanes(const DescReg a[4], const std::uint8_t* p) {
+#if defined(__SSE2__)
+  const __m128i s0 = _mm_sad_epu8(a[0].val, _mm_loadu_si128(reinterpret_cast<const __m128i*>(p)));
+  const __m128i s1 =
+      _mm_sad_epu8(a[1].val, _mm_loadu_si128(reinterpret_cast<const __m128i*>(p + 16)));
+  const __m128i s2 =
+      _mm_sad_epu8(a[2].val, _mm_loadu_si128(reinterpret_cast<const __m128i*>(p + 32)));
+  const __m128i s3 =
+      _mm_sad_epu8(a[3].val, _mm_loadu_si128(reinterpret_cast<const __m128i*>(p + 48)));
+  const __m128i s01 = _mm_add_epi32(_mm_unpacklo_epi64(s0, s1), _mm_unpackhi_epi64(s0, s1));
+  const __m128i s23 = _mm_add_epi32(_mm_unpacklo_epi64(s2, s3), _mm_unpackhi_epi64(s2, s3));
+  return cv::v_int32x4(_mm_castps_si128(
+      _mm_shuffle_ps(_mm_castsi128_ps(s01), _mm_castsi128_ps(s23), _MM_SHUFFLE(2, 0, 2, 0))));
+#else
+  return cv::v_int32x4(sad16(a[0], p), sad16(a[1], p + 16), sad16(a[2], p + 32),
+                       sad16(a[3], p + 48));
+#endif
+}
+
+// Four pixels [u0, u0 + n) with 128-bit universal intrinsics (SSE2, NEON, ...). `right`: the
+// partner of pixel u at disparity d is u + d in the other image (else u - d); the right pass only
+// scores pixels a left pixel claimed. Row pointers: self/other descriptors, prior mean, texture,
+// claims (right pass only). Loads may reach up to 3 pixels past the row end (see dense_match).
+template <bool right>
+void score_group4(const std::uint8_t* self, const std::uint8_t* other, const float* mu_row,
+                  const std::uint16_t* t, const cv::Vec2s* claims, int u0, int n,
+                  const int* prior_zero, const std::uint64_t* cell_mask, int nw,
+                  const GroupConsts& c, GroupResult& out) {
+  using cv::v_int32x4;
+  const v_int32x4 idx(0, 1, 2, 3);
+  const v_int32x4 u = cv::v_setall_s32(u0) + idx;
+  const cv::v_float32x4 mu = cv::v_load(mu_row + u0);
+  v_int32x4 valid = (cv::v_setall_s32(n) > idx) &
+                    cv::v_reinterpret_as_s32(mu >= cv::v_setzero_f32()) &
+                    (cv::v_reinterpret_as_s32(cv::v_load_expand(t + u0)) >
+                     cv::v_setall_s32(c.match_texture - 1));
+  if (right) {
+    const v_int32x4 cl = cv::v_load(reinterpret_cast<const int*>(claims + u0));
+    valid = valid & (cv::v_shr<16>(cv::v_shl<16>(cl)) > cv::v_setall_s32(-1));
+  }
+  const v_int32x4 d_hi = cv::v_min(
+      cv::v_setall_s32(c.dmax),
+      right ? cv::v_setall_s32(c.cols - kBorder - 1) - u : u - cv::v_setall_s32(kBorder));
+  const v_int32x4 vdmin = cv::v_setall_s32(c.dmin);
+  valid = valid & (d_hi > vdmin - cv::v_setall_s32(1));
+  if (!cv::v_check_any(valid)) {
+    cv::v_store(out.best, cv::v_setall_s32(INT_MAX));
+    return;
+  }
+  const v_int32x4 imax = cv::v_setall_s32(INT_MAX), imin = cv::v_setall_s32(INT_MIN);
+  const v_int32x4 muq = cv::v_select(
+      valid,
+      cv::v_min(cv::v_max(cv::v_trunc(mu * cv::v_setall_f32(float(kPriorSteps)) +
+                                      cv::v_setall_f32(0.5f)),
+                          cv::v_setall_s32(c.mu_q_lo)),
+                cv::v_setall_s32(c.mu_q_hi)),
+      cv::v_setall_s32(c.mu_q_lo));
+  const v_int32x4 dc = cv::v_trunc(mu + cv::v_setall_f32(0.5f));
+  const v_int32x4 r = cv::v_setall_s32(c.radius);
+  const v_int32x4 lo = cv::v_max(vdmin, dc - r), hi = cv::v_min(d_hi, dc + r);
+  const v_int32x4 win = valid & ~(lo > hi);
+  const v_int32x4 one = cv::v_setall_s32(1);
+  const v_int32x4 lm1[2] = {cv::v_select(valid, vdmin - one, imax),
+                            cv::v_select(win, lo - one, imax)};
+  const v_int32x4 hp1[2] = {cv::v_select(valid, d_hi + one, imin),
+                            cv::v_select(win, hi + one, imin)};
+  const int wlo = cv::v_reduce_min(cv::v_select(win, lo, imax)) - c.dmin;
+  const int whi = cv::v_reduce_max(cv::v_select(win, hi, imin)) - c.dmin;
+  const int top = cv::v_reduce_max(cv::v_select(valid, d_hi, imin)) - c.dmin;
+  cv::v_store(out.d_hi, d_hi);
+  cv::v_store(out.muq, muq);
+  int q_off[4];
+  cv::v_store(q_off, muq);
+  const int* pr[4] = {prior_zero - q_off[0], prior_zero - q_off[1], prior_zero - q_off[2],
+                      prior_zero - q_off[3]};
+  const std::uint8_t* a_ptr = self + u0 * kDescBytes;
+  const DescReg a[4] = {load_desc(a_ptr), load_desc(a_ptr + 16), load_desc(a_ptr + 32),
+                        load_desc(a_ptr + 48)};
+  const std::uint8_t* base = other + u0 * kDescBytes;
+  constexpr int stride = right ? kDescBytes : -kDescBytes;
+  v_int32x4 best = imax;
+  for (int w = 0; w < nw; ++w) {
+    const std::uint64_t list = cell_mask[w];
+    for (std::uint64_t m = group_bits(cell_mask, w, wlo, whi, top); m != 0; m &= m - 1) {
+      const int b = 64 * w + __builtin_ctzll(m), d = c.dmin + b;
+      const int window_only = static_cast<int>(((list >> (b & 63)) & 1u) ^ 1u);
+      const v_int32x4 vd = cv::v_setall_s32(d);
+      const v_int32x4 ok = (vd > lm1[window_only]) & (hp1[window_only] > vd);
+      const v_int32x4 sad = sad4_lanes(a, base + d * stride);
+      const int q = d * kPriorSteps;
+      const v_int32x4 prior(pr[0][q], pr[1][q], pr[2][q], pr[3][q]);
+      const v_int32x4 key = cv::v_shl<kKeyBits>(sad + prior) | vd;
+      best = cv::v_min(best, cv::v_select(ok, key, imax));
+    }
+  }
+  cv::v_store(out.best, cv::v_select(valid, best, imax));
+}
+#endif
+
+#if defined(__x86_64__) && defined(__GNUC__)
+#define TRAV_ELAS_AVX2 1
+// Eight pixels with AVX2, the same steps as score_group4. Compiled for AVX2 only in this function
+// and called only when the CPU has it (checked at run time, see compute), so the library still
+// runs on SSE2-only x86-64. vpsadbw on 256 bits scores two pixels per instruction; the fold of the
+// four results leaves the pixels in the lane order 0 2 4 6 1 3 5 7, so the per-pixel inputs are
+// permuted into that order once per group and the results back at the end, nothing per candidate.
+// The prior is one vpgatherdd. Loads may reach up to 7 pixels past the row end.
+template <bool right>
+__attribute__((target("avx2"))) void score_group8_avx2(
+    const std::uint8_t* self, const std::uint8_t* other, const float* mu_row,
+    const std::uint16_t* t, const cv::Vec2s* claims, int u0, int n, const int* prior_zero,
+    const std::uint64_t* cell_mask, int nw, const GroupConsts& c, GroupResult& out) {
+  const __m256i order = _mm256_setr_epi32(0, 2, 4, 6, 1, 3, 5, 7);  // lane j holds pixel order[j]
+  const __m256i back = _mm256_setr_epi32(0, 4, 1, 5, 2, 6, 3, 7);   // pixel i is in lane back[i]
+  const __m256i imax = _mm256_set1_epi32(INT_MAX), imin = _mm256_set1_epi32(INT_MIN);
+  const __m256i one = _mm256_set1_epi32(1);
+  const __m256i u = _mm256_add_epi32(_mm256_set1_epi32(u0), order);
+  const __m256 mu = _mm256_permutevar8x32_ps(_mm256_loadu_ps(mu_row + u0), order);
+  const __m256i tex = _mm256_permutevar8x32_epi32(
+      _mm256_cvtepu16_epi32(_mm_loadu_si128(reinterpret_cast<const __m128i*>(t + u0))), order);
+  __m256i valid = _mm256_and_si256(
+      _mm256_cmpgt_epi32(_mm256_set1_epi32(n), order),
+      _mm256_and_si256(_mm256_castps_si256(_mm256_cmp_ps(mu, _mm256_setzero_ps(), _CMP_GE_OQ)),
+                       _mm256_cmpgt_epi32(tex, _mm256_set1_epi32(c.match_texture - 1))));
+  if (right) {
+    const __m256i cl = _mm256_permutevar8x32_epi32(
+        _mm256_loadu_si256(reinterpret_cast<const __m256i*>(claims + u0)), order);
+    valid = _mm256_and_si256(
+        valid, _mm256_cmpgt_epi32(_mm256_srai_epi32(_mm256_slli_epi32(cl, 16), 16),
+                                  _mm256_set1_epi32(-1)));
+  }
+  const __m256i d_hi = _mm256_min_epi32(
+      _mm256_set1_epi32(c.dmax), right ? _mm256_sub_epi32(_mm256_set1_epi32(c.cols - kBorder - 1), u)
+                                       : _mm256_sub_epi32(u, _mm256_set1_epi32(kBorder)));
+  const __m256i vdmin = _mm256_set1_epi32(c.dmin);
+  valid = _mm256_and_si256(valid, _mm256_cmpgt_epi32(d_hi, _mm256_sub_epi32(vdmin, one)));
+  if (_mm256_testz_si256(valid, valid)) {
+    _mm256_store_si256(reinterpret_cast<__m256i*>(out.best), imax);
+    return;
+  }
+  const __m256i muq = _mm256_blendv_epi8(
+      _mm256_set1_epi32(c.mu_q_lo),
+      _mm256_min_epi32(
+          _mm256_max_epi32(_mm256_cvttps_epi32(_mm256_add_ps(
+                               _mm256_mul_ps(mu, _mm256_set1_ps(float(kPriorSteps))),
+                               _mm256_set1_ps(0.5f))),
+                           _mm256_set1_epi32(c.mu_q_lo)),
+          _mm256_set1_epi32(c.mu_q_hi)),
+      valid);
+  const __m256i dc = _mm256_cvttps_epi32(_mm256_add_ps(mu, _mm256_set1_ps(0.5f)));
+  const __m256i r = _mm256_set1_epi32(c.radius);
+  const __m256i lo = _mm256_max_epi32(vdmin, _mm256_sub_epi32(dc, r));
+  const __m256i hi = _mm256_min_epi32(d_hi, _mm256_add_epi32(dc, r));
+  const __m256i win = _mm256_andnot_si256(_mm256_cmpgt_epi32(lo, hi), valid);
+  const __m256i lm1[2] = {_mm256_blendv_epi8(imax, _mm256_sub_epi32(vdmin, one), valid),
+                          _mm256_blendv_epi8(imax, _mm256_sub_epi32(lo, one), win)};
+  const __m256i hp1[2] = {_mm256_blendv_epi8(imin, _mm256_add_epi32(d_hi, one), valid),
+                          _mm256_blendv_epi8(imin, _mm256_add_epi32(hi, one), win)};
+  alignas(32) int lo_a[8], hi_a[8], top_a[8];
+  _mm256_store_si256(reinterpret_cast<__m256i*>(lo_a), _mm256_blendv_epi8(imax, lo, win));
+  _mm256_store_si256(reinterpret_cast<__m256i*>(hi_a), _mm256_blendv_epi8(imin, hi, win));
+  _mm256_store_si256(reinterpret_cast<__m256i*>(top_a), _mm256_blendv_epi8(imin, d_hi, valid));
+  int wlo = INT_MAX, whi = INT_MIN, top = INT_MIN;
+  for (int j = 0; j < 8; ++j) {
+    wlo = std::min(wlo, lo_a[j]);
+    whi = std::max(whi, hi_a[j]);
+    top = std::max(top, top_a[j]);
+  }
+  if (wlo != INT_MAX) {
+    wlo -= c.dmin;
+    whi -= c.dmin;
+  }
+  top -= c.dmin;
+  _mm256_store_si256(reinterpret_cast<__m256i*>(out.d_hi), _mm256_permutevar8x32_epi32(d_hi, back));
+  _mm256_store_si256(reinterpret_cast<__m256i*>(out.muq), _mm256_permutevar8x32_epi32(muq, back));
+  const std::uint8_t* a_ptr = self + u0 * kDescBytes;
+  __m256i a[4];
+  for (int k = 0; k < 4; ++k)
+    a[k] = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(a_ptr + 32 * k));
+  const std::uint8_t* base = other + u0 * kDescBytes;
+  constexpr int stride = right ? kDescBytes : -kDescBytes;
+  __m256i best = imax;
+  for (int w = 0; w < nw; ++w) {
+    const std::uint64_t list = cell_mask[w];
+    for (std::uint64_t m = group_bits(cell_mask, w, wlo, whi, top); m != 0; m &= m - 1) {
+      const int b = 64 * w + __builtin_ctzll(m), d = c.dmin + b;
+      const int window_only = static_cast<int>(((list >> (b & 63)) & 1u) ^ 1u);
+      const __m256i vd = _mm256_set1_epi32(d);
+      const __m256i ok = _mm256_and_si256(_mm256_cmpgt_epi32(vd, lm1[window_only]),
+                                          _mm256_cmpgt_epi32(hp1[window_only], vd));
+      const std::uint8_t* p = base + d * stride;
+      const __m256i s0 =
+          _mm256_sad_epu8(a[0], _mm256_loadu_si256(reinterpret_cast<const __m256i*>(p)));
+      const __m256i s1 =
+          _mm256_sad_epu8(a[1], _mm256_loadu_si256(reinterpret_cast<const __m256i*>(p + 32)));
+      const __m256i s2 =
+          _mm256_sad_epu8(a[2], _mm256_loadu_si256(reinterpret_cast<const __m256i*>(p + 64)));
+      const __m256i s3 =
+          _mm256_sad_epu8(a[3], _mm256_loadu_si256(reinterpret_cast<const __m256i*>(p + 96)));
+      // s_k holds pixels 2k (low 128 bits) and 2k+1 (high), each as two 64-bit half sums.
+      const __m256i s01 =
+          _mm256_add_epi32(_mm256_unpacklo_epi64(s0, s1), _mm256_unpackhi_epi64(s0, s1));
+      const __m256i s23 =
+          _mm256_add_epi32(_mm256_unpacklo_epi64(s2, s3), _mm256_unpackhi_epi64(s2, s3));
+      const __m256i sad = _mm256_castps_si256(_mm256_shuffle_ps(
+          _mm256_castsi256_ps(s01), _mm256_castsi256_ps(s23), _MM_SHUFFLE(2, 0, 2, 0)));
+      const __m256i qi = _mm256_sub_epi32(_mm256_set1_epi32(d * kPriorSteps), muq);
+      const __m256i prior = _mm256_i32gather_epi32(prior_zero, qi, 4);
+      const __m256i key =
+          _mm256_or_si256(_mm256_slli_epi32(_mm256_add_epi32(sad, prior), kKeyBits), vd);
+      best = _mm256_min_epi32(best, _mm256_blendv_epi8(imax, key, ok));
+    }
+  }
+  _mm256_store_si256(reinterpret_cast<__m256i*>(out.best),
+                     _mm256_permutevar8x32_epi32(_mm256_blendv_epi8(imax, best, valid), back));
+}
+
+bool cpu_has_avx2() { return __builtin_cpu_supports("avx2") != 0; }
+#else
+bool cpu_has_avx2() { return false; }
+#endif
+
 // --- Step 5: MAP disparity per pixel (energy (E)): argmin_d  SAD(f_l, f_r(d)) + prior(|d - mu|) /
 // beta, over d in round(mu) +- prior_radius and the cell's grid vector. For the right image
 // (`right`), the candidates are either its own grid vector (p.lr_full_search, as in the paper) or
@@ -634,6 +900,9 @@ void dense_match(const LargeScaleMatcher::Params& p, ElasScratch& s, cv::Mat& di
   const int mu_q_lo = dmin * kPriorSteps - 2 * kPriorSteps;
   const int mu_q_hi = dmax * kPriorSteps + 2 * kPriorSteps;
   const int* prior_zero = s.prior_signed.data() + s.prior_zero;
+  // Pixels per group of the vectorised path (0 = per-pixel loop only).
+  const int lanes = s.lanes;
+  const GroupConsts gc{dmin, dmax, cols, radius, p.match_texture, mu_q_lo, mu_q_hi};
   disp.create(rows, cols, CV_32F);
   for_row_bands(rows, p.num_threads, [&](int r0, int r1) {
     for (int v = r0; v < r1; ++v) {
@@ -649,6 +918,65 @@ void dense_match(const LargeScaleMatcher::Params& p, ElasScratch& s, cv::Mat& di
       cv::Vec2s* claims = s.claims.ptr<cv::Vec2s>(v);
       if (!right) std::fill(claims, claims + cols, cv::Vec2s(-1, -1));
       const bool border_row = v < kBorder || v >= rows - kBorder;
+      // Sub-pixel refinement and the claims of a scored pixel (both paths below).
+      auto finish = [&](int u, int best_key, int d_hi, int mu_q) {
+        const int best_d = best_key & ((1 << kKeyBits) - 1);
+        const int best = best_key >> kKeyBits;
+        float result = static_cast<float>(best_d);
+        // The right map only feeds the left-right check (tolerance >= 1 px): integer disparities
+        // do.
+        if (p.subpixel && !right && best_d > dmin && best_d < d_hi) {
+          // Parabola through the costs at d - 1, d, d + 1.
+          const DescReg a = load_desc(self + u * kDescBytes);
+          const std::uint8_t* base = other + u * kDescBytes;
+          const int* prior = prior_zero - mu_q;
+          constexpr int stride = dir * kDescBytes;
+          auto cost = [&](int d) { return sad16(a, base + d * stride) + prior[d * kPriorSteps]; };
+          const int cm = cost(best_d - 1), cp = cost(best_d + 1);
+          const int denom = cm - 2 * best + cp;
+          if (denom > 0) result += std::clamp(0.5f * float(cm - cp) / float(denom), -0.5f, 0.5f);
+        }
+        out[u] = result;
+        if (!right) {
+          // Rounded as the left-right check rounds, so the pixel it reads is the one claimed.
+          const int rd = static_cast<int>(result + 0.5f);
+          if (u - rd >= 0) {
+            cv::Vec2s& c = claims[u - rd];
+            if (c[0] < 0) {
+              c[0] = static_cast<short>(rd);
+            } else if (c[0] != rd && c[1] < 0) {
+              c[1] = static_cast<short>(rd);
+            }
+          }
+        }
+      };
+      if (lanes > 0 && !use_claims) {
+        std::fill(out, out + cols, kInvalidDisparity);
+        if (border_row) continue;
+        // Groups of `lanes` pixels inside one grid cell (see score_group4). Descriptor rows are one
+        // continuous buffer and v is at least kBorder rows from the top and bottom, so the loads
+        // of a group that reach past the row ends stay inside the buffer; those lanes are masked.
+        for (int cs = 0; cs < cols; cs += gs) {
+          const int ce = std::min(cols, cs + gs);
+          const std::uint64_t* cell_mask =
+              cand.mask.data() + (cell_row + static_cast<std::size_t>(cs / gs)) * nw;
+          for (int u0 = cs; u0 < ce; u0 += lanes) {
+            const int n = std::min(lanes, ce - u0);
+            GroupResult g;
+#if TRAV_ELAS_AVX2
+            if (lanes == 8)
+              score_group8_avx2<right>(self, other, mu_row, t, claims, u0, n, prior_zero,
+                                       cell_mask, nw, gc, g);
+            else
+#endif
+              score_group4<right>(self, other, mu_row, t, claims, u0, n, prior_zero, cell_mask,
+                                  nw, gc, g);
+            for (int i = 0; i < n; ++i)
+              if (g.best[i] != INT_MAX) finish(u0 + i, g.best[i], g.d_hi[i], g.muq[i]);
+          }
+        }
+        continue;
+      }
       for (int u = 0; u < cols; ++u) {
         out[u] = kInvalidDisparity;
         const float mu = mu_row[u];
@@ -718,31 +1046,7 @@ void dense_match(const LargeScaleMatcher::Params& p, ElasScratch& s, cv::Mat& di
         }
         if (use_claims)
           for (int d = lo; d <= hi; ++d) score(d);
-        if (best_key == INT_MAX) continue;
-        const int best_d = best_key & ((1 << kKeyBits) - 1);
-        const int best = best_key >> kKeyBits;
-        float result = static_cast<float>(best_d);
-        // The right map only feeds the left-right check (tolerance >= 1 px): integer disparities
-        // do.
-        if (p.subpixel && !right && best_d > dmin && best_d < d_hi) {
-          // Parabola through the costs at d - 1, d, d + 1.
-          const int cm = cost(best_d - 1), cp = cost(best_d + 1);
-          const int denom = cm - 2 * best + cp;
-          if (denom > 0) result += std::clamp(0.5f * float(cm - cp) / float(denom), -0.5f, 0.5f);
-        }
-        out[u] = result;
-        if (!right) {
-          // Rounded as the left-right check rounds, so the pixel it reads is the one claimed.
-          const int rd = static_cast<int>(result + 0.5f);
-          if (u - rd >= 0) {
-            cv::Vec2s& c = claims[u - rd];
-            if (c[0] < 0) {
-              c[0] = static_cast<short>(rd);
-            } else if (c[0] != rd && c[1] < 0) {
-              c[1] = static_cast<short>(rd);
-            }
-          }
-        }
+        if (best_key != INT_MAX) finish(u, best_key, d_hi, mu_q);
       }
     }
   });
@@ -927,6 +1231,9 @@ void LargeScaleMatcher::compute(const cv::Mat& left, const cv::Mat& right, Works
     for (int i = -half; i <= half; ++i)
       fresh->prior_signed[static_cast<std::size_t>(half + i)] =
           fresh->prior_cost[static_cast<std::size_t>(std::min(std::abs(i), n - 1))];
+#if CV_SIMD128
+    fresh->lanes = p.allow_avx2 && cpu_has_avx2() ? 8 : 4;
+#endif
     s = fresh.get();
     ws.scratch = std::move(fresh);
   }
