@@ -10,6 +10,8 @@
 #include <cmath>
 #include <cstdint>
 #include <cstdlib>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <string>
 
@@ -262,6 +264,50 @@ TEST(LargeScaleMatcher, Avx2AndPortablePathsAreBitIdentical) {
                              (c.active ? " active_ir" : " passive");
     EXPECT_GT(cv::countNonZero(d1 >= 0.f), c.size.area() / 2) << what;
     EXPECT_EQ(cv::norm(d1, d2, cv::NORM_INF), 0.0) << what;
+  }
+}
+
+// The speckle filter is our own (band-parallel union-find over row runs); it must remove exactly
+// the regions cv::filterSpeckles removes (4-connected, neighbours within speckle_diff, at most
+// speckle_size pixels), with any number of row bands. Real pair: the Middlebury motorcycle crop,
+// which leaves thousands of speckle pixels.
+TEST(LargeScaleMatcher, SpeckleFilterRemovesWhatCvFilterSpecklesRemoves) {
+  const std::string root = std::string(TRAV_DATA_DIR) + "/stereo_middlebury/motorcycle_2014/";
+  const cv::Mat l = test::grey(cv::imread(root + "motorcycle_left.png", cv::IMREAD_COLOR));
+  const cv::Mat r = test::grey(cv::imread(root + "motorcycle_right.png", cv::IMREAD_COLOR));
+  ASSERT_GE(l.cols, 690) << "motorcycle pair missing in " << root;
+  const cv::Rect crop(50, 10, 640, 480);
+  const cv::Mat left = l(crop).clone(), right = r(crop).clone();
+  for (int threads : {1, 2, 3}) {
+    LargeScaleMatcher::Params p = LargeScaleMatcher::Params::passive();
+    p.num_threads = threads;
+    p.gap_width = 0;  // nothing after the speckle filter
+    p.adaptive_mean = false;
+    LargeScaleMatcher::Params raw_p = p;
+    raw_p.speckle_size = 0;
+    LargeScaleMatcher ours(p), raw(raw_p);
+    StereoMatcher::Workspace w1, w2;
+    cv::Mat filtered, unfiltered;
+    ours.compute(left, right, w1, filtered);
+    raw.compute(left, right, w2, unfiltered);
+    // The reference: cv::filterSpeckles on the same 1/16 px copy, invalid = -16.
+    cv::Mat d16(unfiltered.size(), CV_16S);
+    for (int v = 0; v < d16.rows; ++v)
+      for (int u = 0; u < d16.cols; ++u) {
+        const float d = unfiltered.at<float>(v, u);
+        d16.at<short>(v, u) = d < 0.f ? short(-16) : static_cast<short>(d * 16.f + 0.5f);
+      }
+    cv::filterSpeckles(d16, -16, p.speckle_size, p.speckle_diff * 16.0);
+    int removed = 0, mismatched = 0;
+    for (int v = 0; v < d16.rows; ++v)
+      for (int u = 0; u < d16.cols; ++u) {
+        const float before = unfiltered.at<float>(v, u), after = filtered.at<float>(v, u);
+        const bool kept_ref = d16.at<short>(v, u) != -16;
+        removed += before >= 0.f && !kept_ref;
+        mismatched += kept_ref ? after != before : after >= 0.f;
+      }
+    EXPECT_GT(removed, 2000) << threads << " threads: the pair must have speckles to remove";
+    EXPECT_EQ(mismatched, 0) << threads << " threads, " << removed << " removed by OpenCV";
   }
 }
 

@@ -87,7 +87,9 @@ struct ElasScratch final : StereoMatcher::Workspace::Scratch {
   } cand_l, cand_r;
   cv::Mat disp_l, disp_r;       // CV_32F dense MAP disparities
   cv::Mat claims;               // CV_16SC2 per right pixel: up to 2 disparities left pixels chose
-  cv::Mat d16, speckle_buf;     // fixed-point copy for cv::filterSpeckles and its buffer
+  cv::Mat d16;                  // 1/16 px fixed-point copy for the speckle filter, -16 = invalid
+  cv::Mat speckle_label;        // CV_32S: run of each pixel (index of its first pixel), -1 invalid
+  std::vector<int> speckle_parent, speckle_size;  // union-find over runs, size valid at roots
   cv::Mat tmp;                  // CV_32F scratch of the adaptive mean
   std::vector<int> prior_cost;  // prior (P) in SAD units per 1/8 px of |d - mu|
   // prior_cost mirrored: prior_signed[prior_zero + i] = prior_cost[min(|i|, last)], so the dense
@@ -1083,16 +1085,110 @@ void left_right_check(const LargeScaleMatcher::Params& p, const cv::Mat& dl, con
   });
 }
 
-// --- Step 7a: speckle removal with cv::filterSpeckles on a 1/16 px fixed-point copy.
+// --- Step 7a: speckle removal on the 1/16 px fixed-point copy: 4-connected regions of valid
+// pixels whose neighbours differ by at most speckle_diff, removed when they have at most
+// speckle_size pixels - the regions and the rule of cv::filterSpeckles (same output, checked on
+// all Middlebury pairs). Written by hand because cv::filterSpeckles is serial and costs about 70
+// instructions per pixel (a flood fill with an explicit stack): here row runs are labelled and
+// joined with union-find (union by size, so every root knows its region's size) in the caller's
+// row bands, only the links across band boundaries are made serially.
+namespace speckle {
+
+inline int find(std::vector<int>& parent, int x) {
+  while (parent[static_cast<std::size_t>(x)] != x) {
+    int& px = parent[static_cast<std::size_t>(x)];
+    px = parent[static_cast<std::size_t>(px)];  // path halving
+    x = px;
+  }
+  return x;
+}
+
+// Root without path compression: safe while other bands read the same trees.
+inline int root(const std::vector<int>& parent, int x) {
+  while (parent[static_cast<std::size_t>(x)] != x) x = parent[static_cast<std::size_t>(x)];
+  return x;
+}
+
+inline void unite(std::vector<int>& parent, std::vector<int>& size, int a, int b) {
+  a = find(parent, a);
+  b = find(parent, b);
+  if (a == b) return;
+  if (size[static_cast<std::size_t>(a)] < size[static_cast<std::size_t>(b)]) std::swap(a, b);
+  parent[static_cast<std::size_t>(b)] = a;
+  size[static_cast<std::size_t>(a)] += size[static_cast<std::size_t>(b)];
+}
+
+// Joins the runs of row v with those of row v - 1 where vertically adjacent pixels are close.
+inline void link_rows(const cv::Mat& d16, const cv::Mat& label, int v, int diff,
+                      std::vector<int>& parent, std::vector<int>& size) {
+  const short* a = d16.ptr<short>(v);
+  const short* b = d16.ptr<short>(v - 1);
+  const int* la = label.ptr<int>(v);
+  const int* lb = label.ptr<int>(v - 1);
+  int last_a = -1, last_b = -1;
+  for (int u = 0; u < d16.cols; ++u) {
+    if (la[u] < 0 || lb[u] < 0 || std::abs(int(a[u]) - int(b[u])) > diff) continue;
+    if (la[u] == last_a && lb[u] == last_b) continue;  // same two runs as just joined
+    last_a = la[u];
+    last_b = lb[u];
+    unite(parent, size, la[u], lb[u]);
+  }
+}
+
+}  // namespace speckle
+
 void remove_speckles(const LargeScaleMatcher::Params& p, ElasScratch& s, cv::Mat& disp) {
   if (p.speckle_size <= 0) return;
-  cv::filterSpeckles(s.d16, -16, p.speckle_size, p.speckle_diff * 16.0, s.speckle_buf);
-  for_row_bands(disp.rows, p.num_threads, [&](int r0, int r1) {
+  const int rows = disp.rows, cols = disp.cols;
+  const int diff = static_cast<short>(p.speckle_diff * 16.0);  // cv::filterSpeckles' cast
+  const int invalid = -16;
+  s.speckle_label.create(rows, cols, CV_32S);
+  const std::size_t n = static_cast<std::size_t>(rows) * static_cast<std::size_t>(cols);
+  s.speckle_parent.resize(n);  // no reallocation after the first frame of this size
+  s.speckle_size.resize(n);
+  std::vector<int>& parent = s.speckle_parent;
+  std::vector<int>& size = s.speckle_size;
+  const int bands = std::max(1, std::min(p.num_threads, rows));
+  // Runs of each row (a run is identified by the index of its first pixel) and the links between
+  // the rows of one band; every band touches only its own runs.
+  for_row_bands(rows, bands, [&](int r0, int r1) {
+    for (int v = r0; v < r1; ++v) {
+      const short* d = s.d16.ptr<short>(v);
+      int* l = s.speckle_label.ptr<int>(v);
+      const int row0 = v * cols;
+      int run = -1;
+      for (int u = 0; u < cols; ++u) {
+        if (d[u] == invalid) {
+          l[u] = run = -1;
+          continue;
+        }
+        if (run < 0 || std::abs(int(d[u]) - int(d[u - 1])) > diff) {
+          run = row0 + u;
+          parent[static_cast<std::size_t>(run)] = run;
+          size[static_cast<std::size_t>(run)] = 0;
+        }
+        ++size[static_cast<std::size_t>(run)];
+        l[u] = run;
+      }
+      if (v > r0) speckle::link_rows(s.d16, s.speckle_label, v, diff, parent, size);
+    }
+  });
+  for (int b = 1; b < bands; ++b)  // band boundaries, as for_row_bands splits the rows
+    speckle::link_rows(s.d16, s.speckle_label, rows * b / bands, diff, parent, size);
+  for_row_bands(rows, bands, [&](int r0, int r1) {
     for (int v = r0; v < r1; ++v) {
       float* d = disp.ptr<float>(v);
-      const short* o = s.d16.ptr<short>(v);
-      for (int u = 0; u < disp.cols; ++u)
-        if (o[u] == -16) d[u] = kInvalidDisparity;
+      const int* l = s.speckle_label.ptr<int>(v);
+      int last = -1;
+      bool small = false;
+      for (int u = 0; u < cols; ++u) {
+        if (l[u] < 0) continue;
+        if (l[u] != last) {
+          last = l[u];
+          small = size[static_cast<std::size_t>(speckle::root(parent, last))] <= p.speckle_size;
+        }
+        if (small) d[u] = kInvalidDisparity;
+      }
     }
   });
 }
