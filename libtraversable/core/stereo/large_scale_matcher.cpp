@@ -626,10 +626,12 @@ void build_candidates(const LargeScaleMatcher::Params& p, const ElasScratch& s, 
 // output is bit-identical (same keys, same ties). Written by hand: no library scores sparse
 // per-pixel candidate sets.
 constexpr int kMaxLanes = 8;
+constexpr int kMaxMaskWords = (1024 + 63) / 64;  // num_disparities <= 1024
 
 // What a group needs besides its row pointers; fixed per dense pass.
 struct GroupConsts {
   int dmin, dmax, cols, radius, match_texture, mu_q_lo, mu_q_hi;
+  bool subpixel;
 };
 
 // Result per pixel of a group (pixel order): packed key (INT_MAX = no disparity), d_hi and
@@ -638,6 +640,10 @@ struct GroupResult {
   alignas(32) int best[kMaxLanes];
   alignas(32) int d_hi[kMaxLanes];
   alignas(32) int muq[kMaxLanes];
+  // Set by a backend that also did the sub-pixel fit: the final disparity per pixel (valid where
+  // best != INT_MAX).
+  bool refined = false;
+  alignas(32) float disp[kMaxLanes];
 };
 
 // Candidate bits of word w of the group: the cell's grid vector or the union of the lanes' windows
@@ -678,7 +684,7 @@ inline cv::v_int32x4 sad4_lanes(const DescReg a[4], const std::uint8_t* p) {
 // partner of pixel u at disparity d is u + d in the other image (else u - d); the right pass only
 // scores pixels a left pixel claimed. Row pointers: self/other descriptors, prior mean, texture,
 // claims (right pass only). Loads may reach up to 3 pixels past the row end (see dense_match).
-template <bool right>
+template <bool right, bool by_claims>
 void score_group4(const std::uint8_t* self, const std::uint8_t* other, const float* mu_row,
                   const std::uint16_t* t, const cv::Vec2s* claims, int u0, int n,
                   const int* prior_zero, const std::uint64_t* cell_mask, int nw,
@@ -723,7 +729,24 @@ void score_group4(const std::uint8_t* self, const std::uint8_t* other, const flo
                             cv::v_select(win, hi + one, imin)};
   const int wlo = cv::v_reduce_min(cv::v_select(win, lo, imax)) - c.dmin;
   const int whi = cv::v_reduce_max(cv::v_select(win, hi, imin)) - c.dmin;
-  const int top = cv::v_reduce_max(cv::v_select(valid, d_hi, imin)) - c.dmin;
+  // by_claims (right pass of lr_full_search = false): the candidates are the pixel's window plus
+  // the (at most two) disparities left pixels claimed for it, each if within [dmin, d_hi].
+  v_int32x4 claim0 = cv::v_setall_s32(-1), claim1 = claim0;
+  std::uint64_t claim_bits[kMaxMaskWords] = {};
+  int top = cv::v_reduce_max(cv::v_select(valid, d_hi, imin)) - c.dmin;
+  if (by_claims) {
+    const v_int32x4 cl = cv::v_load(reinterpret_cast<const int*>(claims + u0));
+    const v_int32x4 c0 = cv::v_shr<16>(cv::v_shl<16>(cl)), c1 = cv::v_shr<16>(cl);
+    const v_int32x4 m1 = cv::v_setall_s32(-1);
+    claim0 = cv::v_select(valid & (c0 > vdmin - one) & (d_hi + one > c0), c0, m1);
+    claim1 = cv::v_select(valid & (c1 > vdmin - one) & (d_hi + one > c1), c1, m1);
+    int cs[8];
+    cv::v_store(cs, claim0);
+    cv::v_store(cs + 4, claim1);
+    for (const int d : cs)
+      if (d >= 0) claim_bits[(d - c.dmin) >> 6] |= std::uint64_t{1} << ((d - c.dmin) & 63);
+    cell_mask = claim_bits;
+  }
   cv::v_store(out.d_hi, d_hi);
   cv::v_store(out.muq, muq);
   int q_off[4];
@@ -742,7 +765,9 @@ void score_group4(const std::uint8_t* self, const std::uint8_t* other, const flo
       const int b = 64 * w + __builtin_ctzll(m), d = c.dmin + b;
       const int window_only = static_cast<int>(((list >> (b & 63)) & 1u) ^ 1u);
       const v_int32x4 vd = cv::v_setall_s32(d);
-      const v_int32x4 ok = (vd > lm1[window_only]) & (hp1[window_only] > vd);
+      const v_int32x4 ok =
+          by_claims ? ((vd > lm1[1]) & (hp1[1] > vd)) | (vd == claim0) | (vd == claim1)
+                    : (vd > lm1[window_only]) & (hp1[window_only] > vd);
       const v_int32x4 sad = sad4_lanes(a, base + d * stride);
       const int q = d * kPriorSteps;
       const v_int32x4 prior(pr[0][q], pr[1][q], pr[2][q], pr[3][q]);
@@ -762,7 +787,26 @@ void score_group4(const std::uint8_t* self, const std::uint8_t* other, const flo
 // four results leaves the pixels in the lane order 0 2 4 6 1 3 5 7, so the per-pixel inputs are
 // permuted into that order once per group and the results back at the end, nothing per candidate.
 // The prior is one vpgatherdd. Loads may reach up to 7 pixels past the row end.
-template <bool right>
+// Four vpsadbw results s_k, each holding pixels 2k (low 128 bits) and 2k+1 (high) as two 64-bit
+// half sums, folded into one vector of eight 32-bit SADs in the lane order 0 2 4 6 1 3 5 7.
+__attribute__((target("avx2"))) inline __m256i avx2_fold_sads(const __m256i* s) {
+  const __m256i s01 =
+      _mm256_add_epi32(_mm256_unpacklo_epi64(s[0], s[1]), _mm256_unpackhi_epi64(s[0], s[1]));
+  const __m256i s23 =
+      _mm256_add_epi32(_mm256_unpacklo_epi64(s[2], s[3]), _mm256_unpackhi_epi64(s[2], s[3]));
+  return _mm256_castps_si256(_mm256_shuffle_ps(_mm256_castsi256_ps(s01), _mm256_castsi256_ps(s23),
+                                               _MM_SHUFFLE(2, 0, 2, 0)));
+}
+
+// Two 16-byte descriptors in the low and high half of one register.
+__attribute__((target("avx2"))) inline __m256i avx2_load_pair(const std::uint8_t* lo,
+                                                              const std::uint8_t* hi) {
+  return _mm256_inserti128_si256(
+      _mm256_castsi128_si256(_mm_loadu_si128(reinterpret_cast<const __m128i*>(lo))),
+      _mm_loadu_si128(reinterpret_cast<const __m128i*>(hi)), 1);
+}
+
+template <bool right, bool by_claims>
 __attribute__((target("avx2"))) void score_group8_avx2(
     const std::uint8_t* self, const std::uint8_t* other, const float* mu_row,
     const std::uint16_t* t, const cv::Vec2s* claims, int u0, int n, const int* prior_zero,
@@ -779,8 +823,9 @@ __attribute__((target("avx2"))) void score_group8_avx2(
       _mm256_cmpgt_epi32(_mm256_set1_epi32(n), order),
       _mm256_and_si256(_mm256_castps_si256(_mm256_cmp_ps(mu, _mm256_setzero_ps(), _CMP_GE_OQ)),
                        _mm256_cmpgt_epi32(tex, _mm256_set1_epi32(c.match_texture - 1))));
+  __m256i cl = _mm256_setzero_si256();
   if (right) {
-    const __m256i cl = _mm256_permutevar8x32_epi32(
+    cl = _mm256_permutevar8x32_epi32(
         _mm256_loadu_si256(reinterpret_cast<const __m256i*>(claims + u0)), order);
     valid = _mm256_and_si256(
         valid, _mm256_cmpgt_epi32(_mm256_srai_epi32(_mm256_slli_epi32(cl, 16), 16),
@@ -828,6 +873,27 @@ __attribute__((target("avx2"))) void score_group8_avx2(
     whi -= c.dmin;
   }
   top -= c.dmin;
+  // by_claims: as in score_group4.
+  __m256i claim0 = _mm256_set1_epi32(-1), claim1 = claim0;
+  std::uint64_t claim_bits[kMaxMaskWords] = {};
+  if (by_claims) {
+    const __m256i c0 = _mm256_srai_epi32(_mm256_slli_epi32(cl, 16), 16);
+    const __m256i c1 = _mm256_srai_epi32(cl, 16);
+    const __m256i lo_ok = _mm256_sub_epi32(vdmin, one), hi_ok = _mm256_add_epi32(d_hi, one);
+    const __m256i ok0 = _mm256_and_si256(
+        valid, _mm256_and_si256(_mm256_cmpgt_epi32(c0, lo_ok), _mm256_cmpgt_epi32(hi_ok, c0)));
+    const __m256i ok1 = _mm256_and_si256(
+        valid, _mm256_and_si256(_mm256_cmpgt_epi32(c1, lo_ok), _mm256_cmpgt_epi32(hi_ok, c1)));
+    claim0 = _mm256_blendv_epi8(claim0, c0, ok0);
+    claim1 = _mm256_blendv_epi8(claim1, c1, ok1);
+    alignas(32) int cs[16];
+    _mm256_store_si256(reinterpret_cast<__m256i*>(cs), claim0);
+    _mm256_store_si256(reinterpret_cast<__m256i*>(cs + 8), claim1);
+    for (int k = 0; k < 16; ++k)
+      if (cs[k] >= 0)
+        claim_bits[(cs[k] - c.dmin) >> 6] |= std::uint64_t{1} << ((cs[k] - c.dmin) & 63);
+    cell_mask = claim_bits;
+  }
   _mm256_store_si256(reinterpret_cast<__m256i*>(out.d_hi), _mm256_permutevar8x32_epi32(d_hi, back));
   _mm256_store_si256(reinterpret_cast<__m256i*>(out.muq), _mm256_permutevar8x32_epi32(muq, back));
   const std::uint8_t* a_ptr = self + u0 * kDescBytes;
@@ -843,8 +909,13 @@ __attribute__((target("avx2"))) void score_group8_avx2(
       const int b = 64 * w + __builtin_ctzll(m), d = c.dmin + b;
       const int window_only = static_cast<int>(((list >> (b & 63)) & 1u) ^ 1u);
       const __m256i vd = _mm256_set1_epi32(d);
-      const __m256i ok = _mm256_and_si256(_mm256_cmpgt_epi32(vd, lm1[window_only]),
-                                          _mm256_cmpgt_epi32(hp1[window_only], vd));
+      const __m256i ok =
+          by_claims
+              ? _mm256_or_si256(
+                    _mm256_and_si256(_mm256_cmpgt_epi32(vd, lm1[1]), _mm256_cmpgt_epi32(hp1[1], vd)),
+                    _mm256_or_si256(_mm256_cmpeq_epi32(vd, claim0), _mm256_cmpeq_epi32(vd, claim1)))
+              : _mm256_and_si256(_mm256_cmpgt_epi32(vd, lm1[window_only]),
+                                 _mm256_cmpgt_epi32(hp1[window_only], vd));
       const std::uint8_t* p = base + d * stride;
       const __m256i s0 =
           _mm256_sad_epu8(a[0], _mm256_loadu_si256(reinterpret_cast<const __m256i*>(p)));
@@ -854,13 +925,8 @@ __attribute__((target("avx2"))) void score_group8_avx2(
           _mm256_sad_epu8(a[2], _mm256_loadu_si256(reinterpret_cast<const __m256i*>(p + 64)));
       const __m256i s3 =
           _mm256_sad_epu8(a[3], _mm256_loadu_si256(reinterpret_cast<const __m256i*>(p + 96)));
-      // s_k holds pixels 2k (low 128 bits) and 2k+1 (high), each as two 64-bit half sums.
-      const __m256i s01 =
-          _mm256_add_epi32(_mm256_unpacklo_epi64(s0, s1), _mm256_unpackhi_epi64(s0, s1));
-      const __m256i s23 =
-          _mm256_add_epi32(_mm256_unpacklo_epi64(s2, s3), _mm256_unpackhi_epi64(s2, s3));
-      const __m256i sad = _mm256_castps_si256(_mm256_shuffle_ps(
-          _mm256_castsi256_ps(s01), _mm256_castsi256_ps(s23), _MM_SHUFFLE(2, 0, 2, 0)));
+      const __m256i sv[4] = {s0, s1, s2, s3};
+      const __m256i sad = avx2_fold_sads(sv);
       const __m256i qi = _mm256_sub_epi32(_mm256_set1_epi32(d * kPriorSteps), muq);
       const __m256i prior = _mm256_i32gather_epi32(prior_zero, qi, 4);
       const __m256i key =
@@ -868,8 +934,51 @@ __attribute__((target("avx2"))) void score_group8_avx2(
       best = _mm256_min_epi32(best, _mm256_blendv_epi8(imax, key, ok));
     }
   }
-  _mm256_store_si256(reinterpret_cast<__m256i*>(out.best),
-                     _mm256_permutevar8x32_epi32(_mm256_blendv_epi8(imax, best, valid), back));
+  best = _mm256_blendv_epi8(imax, best, valid);
+  _mm256_store_si256(reinterpret_cast<__m256i*>(out.best), _mm256_permutevar8x32_epi32(best, back));
+  // Sub-pixel fit in lanes too: the parabola through E(d*-1), E(d*), E(d*+1), with the same float
+  // operations in the same order as the scalar finish() (so the same result to the bit).
+  const __m256i has = _mm256_cmpgt_epi32(imax, best);
+  const __m256i bd = _mm256_and_si256(best, _mm256_set1_epi32((1 << kKeyBits) - 1));
+  __m256 result = _mm256_cvtepi32_ps(bd);
+  if (c.subpixel && !right) {
+    const __m256i need = _mm256_and_si256(
+        has, _mm256_and_si256(_mm256_cmpgt_epi32(bd, vdmin), _mm256_cmpgt_epi32(d_hi, bd)));
+    if (!_mm256_testz_si256(need, need)) {
+      // Lanes without a fit read at dmin + 1 +- 1, which every lane may read.
+      const __m256i bds = _mm256_blendv_epi8(_mm256_add_epi32(vdmin, one), bd, need);
+      alignas(32) int bda[8];
+      _mm256_store_si256(reinterpret_cast<__m256i*>(bda), bds);
+      constexpr int kBack[8] = {0, 4, 1, 5, 2, 6, 3, 7};  // = back
+      __m256i sm[4], sp[4];
+      for (int k = 0; k < 4; ++k) {
+        const int d0 = bda[kBack[2 * k]], d1 = bda[kBack[2 * k + 1]];
+        const std::uint8_t* q0 = base + 32 * k;
+        const std::uint8_t* q1 = q0 + 16;
+        sm[k] = _mm256_sad_epu8(a[k], avx2_load_pair(q0 + (d0 - 1) * stride, q1 + (d1 - 1) * stride));
+        sp[k] = _mm256_sad_epu8(a[k], avx2_load_pair(q0 + (d0 + 1) * stride, q1 + (d1 + 1) * stride));
+      }
+      const __m256i q8 = _mm256_sub_epi32(_mm256_slli_epi32(bds, 3), muq);  // 8 d* - round(8 mu)
+      const __m256i eight = _mm256_set1_epi32(kPriorSteps);
+      const __m256i cm = _mm256_add_epi32(
+          avx2_fold_sads(sm), _mm256_i32gather_epi32(prior_zero, _mm256_sub_epi32(q8, eight), 4));
+      const __m256i cp = _mm256_add_epi32(
+          avx2_fold_sads(sp), _mm256_i32gather_epi32(prior_zero, _mm256_add_epi32(q8, eight), 4));
+      const __m256i bc = _mm256_srai_epi32(best, kKeyBits);
+      const __m256i denom = _mm256_add_epi32(_mm256_sub_epi32(cm, _mm256_slli_epi32(bc, 1)), cp);
+      const __m256 off = _mm256_min_ps(
+          _mm256_max_ps(_mm256_div_ps(_mm256_mul_ps(_mm256_set1_ps(0.5f),
+                                                    _mm256_cvtepi32_ps(_mm256_sub_epi32(cm, cp))),
+                                      _mm256_cvtepi32_ps(denom)),
+                        _mm256_set1_ps(-0.5f)),
+          _mm256_set1_ps(0.5f));
+      const __m256i apply =
+          _mm256_and_si256(need, _mm256_cmpgt_epi32(denom, _mm256_setzero_si256()));
+      result = _mm256_blendv_ps(result, _mm256_add_ps(result, off), _mm256_castsi256_ps(apply));
+    }
+  }
+  _mm256_store_ps(out.disp, _mm256_permutevar8x32_ps(result, back));
+  out.refined = true;
 }
 
 bool cpu_has_avx2() { return __builtin_cpu_supports("avx2") != 0; }
@@ -904,7 +1013,7 @@ void dense_match(const LargeScaleMatcher::Params& p, ElasScratch& s, cv::Mat& di
   const int* prior_zero = s.prior_signed.data() + s.prior_zero;
   // Pixels per group of the vectorised path (0 = per-pixel loop only).
   const int lanes = s.lanes;
-  const GroupConsts gc{dmin, dmax, cols, radius, p.match_texture, mu_q_lo, mu_q_hi};
+  const GroupConsts gc{dmin, dmax, cols, radius, p.match_texture, mu_q_lo, mu_q_hi, p.subpixel};
   disp.create(rows, cols, CV_32F);
   for_row_bands(rows, p.num_threads, [&](int r0, int r1) {
     for (int v = r0; v < r1; ++v) {
@@ -920,7 +1029,23 @@ void dense_match(const LargeScaleMatcher::Params& p, ElasScratch& s, cv::Mat& di
       cv::Vec2s* claims = s.claims.ptr<cv::Vec2s>(v);
       if (!right) std::fill(claims, claims + cols, cv::Vec2s(-1, -1));
       const bool border_row = v < kBorder || v >= rows - kBorder;
-      // Sub-pixel refinement and the claims of a scored pixel (both paths below).
+      // Output and claims of a scored pixel.
+      auto record = [&](int u, float result) {
+        out[u] = result;
+        if (!right) {
+          // Rounded as the left-right check rounds, so the pixel it reads is the one claimed.
+          const int rd = static_cast<int>(result + 0.5f);
+          if (u - rd >= 0) {
+            cv::Vec2s& c = claims[u - rd];
+            if (c[0] < 0) {
+              c[0] = static_cast<short>(rd);
+            } else if (c[0] != rd && c[1] < 0) {
+              c[1] = static_cast<short>(rd);
+            }
+          }
+        }
+      };
+      // Sub-pixel refinement, then record() (both paths below).
       auto finish = [&](int u, int best_key, int d_hi, int mu_q) {
         const int best_d = best_key & ((1 << kKeyBits) - 1);
         const int best = best_key >> kKeyBits;
@@ -938,21 +1063,9 @@ void dense_match(const LargeScaleMatcher::Params& p, ElasScratch& s, cv::Mat& di
           const int denom = cm - 2 * best + cp;
           if (denom > 0) result += std::clamp(0.5f * float(cm - cp) / float(denom), -0.5f, 0.5f);
         }
-        out[u] = result;
-        if (!right) {
-          // Rounded as the left-right check rounds, so the pixel it reads is the one claimed.
-          const int rd = static_cast<int>(result + 0.5f);
-          if (u - rd >= 0) {
-            cv::Vec2s& c = claims[u - rd];
-            if (c[0] < 0) {
-              c[0] = static_cast<short>(rd);
-            } else if (c[0] != rd && c[1] < 0) {
-              c[1] = static_cast<short>(rd);
-            }
-          }
-        }
+        record(u, result);
       };
-      if (lanes > 0 && !use_claims) {
+      if (lanes > 0) {
         std::fill(out, out + cols, kInvalidDisparity);
         if (border_row) continue;
         // Groups of `lanes` pixels inside one grid cell (see score_group4). Descriptor rows are one
@@ -961,20 +1074,33 @@ void dense_match(const LargeScaleMatcher::Params& p, ElasScratch& s, cv::Mat& di
         for (int cs = 0; cs < cols; cs += gs) {
           const int ce = std::min(cols, cs + gs);
           const std::uint64_t* cell_mask =
-              cand.mask.data() + (cell_row + static_cast<std::size_t>(cs / gs)) * nw;
+              use_claims ? nullptr
+                         : cand.mask.data() + (cell_row + static_cast<std::size_t>(cs / gs)) * nw;
           for (int u0 = cs; u0 < ce; u0 += lanes) {
             const int n = std::min(lanes, ce - u0);
             GroupResult g;
 #if TRAV_ELAS_AVX2
-            if (lanes == 8)
-              score_group8_avx2<right>(self, other, mu_row, t, claims, u0, n, prior_zero,
-                                       cell_mask, nw, gc, g);
+            if (lanes == 8 && use_claims)
+              score_group8_avx2<right, right>(self, other, mu_row, t, claims, u0, n, prior_zero,
+                                              cell_mask, nw, gc, g);
+            else if (lanes == 8)
+              score_group8_avx2<right, false>(self, other, mu_row, t, claims, u0, n, prior_zero,
+                                              cell_mask, nw, gc, g);
             else
 #endif
-              score_group4<right>(self, other, mu_row, t, claims, u0, n, prior_zero, cell_mask,
-                                  nw, gc, g);
-            for (int i = 0; i < n; ++i)
-              if (g.best[i] != INT_MAX) finish(u0 + i, g.best[i], g.d_hi[i], g.muq[i]);
+                if (use_claims)
+              score_group4<right, right>(self, other, mu_row, t, claims, u0, n, prior_zero,
+                                         cell_mask, nw, gc, g);
+            else
+              score_group4<right, false>(self, other, mu_row, t, claims, u0, n, prior_zero,
+                                         cell_mask, nw, gc, g);
+            for (int i = 0; i < n; ++i) {
+              if (g.best[i] == INT_MAX) continue;
+              if (g.refined)
+                record(u0 + i, g.disp[i]);
+              else
+                finish(u0 + i, g.best[i], g.d_hi[i], g.muq[i]);
+            }
           }
         }
         continue;
@@ -1340,7 +1466,8 @@ void LargeScaleMatcher::compute(const cv::Mat& left, const cv::Mat& right, Works
   find_support_points(p, *s, rows, cols);
   build_prior(p, *s, rows, cols);
   build_candidates(p, *s, rows, cols, false, s->cand_l);
-  build_candidates(p, *s, rows, cols, true, s->cand_r);
+  // The right grid vector is only searched by the paper's full right map.
+  if (p.lr_full_search) build_candidates(p, *s, rows, cols, true, s->cand_r);
   s->claims.create(rows, cols, CV_16SC2);
   dense_match<false>(p, *s, s->disp_l);
   dense_match<true>(p, *s, s->disp_r);
