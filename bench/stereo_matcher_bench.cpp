@@ -101,6 +101,41 @@ void BM_Sgbm3Way_RandomDot(benchmark::State& s) {
   run(s, sgbm(trav::SgbmMatcher::Mode::ThreeWay), randomdot());
 }
 
+// Ours and SGBM 3-way alternately in one loop, each frame's process CPU time booked to the matcher
+// that ran it: on a shared machine the load changes between separate benchmarks, so this ratio
+// (SGBM CPU / ours CPU, same frames, same minutes) is the one to quote. Arg: 0 = passive(),
+// 1 = active_ir(); arg 2: 0 = motorcycle, 1 = randomdot.
+void BM_OursVsSgbm3Way(benchmark::State& state) {
+  const trav::LargeScaleMatcher o = ours(state.range(0) == 0 ? "passive" : "active_ir");
+  const trav::SgbmMatcher g = sgbm(trav::SgbmMatcher::Mode::ThreeWay);
+  const Pair& pair = state.range(1) == 0 ? motorcycle() : randomdot();
+  trav::StereoMatcher::Workspace wo, wg;
+  cv::Mat disp;
+  o.compute(pair.left, pair.right, wo, disp);
+  g.compute(pair.left, pair.right, wg, disp);
+  double ours_ms = 0.0, sgbm_ms = 0.0;
+  for (auto _ : state) {
+    double t0 = process_cpu_ms();
+    o.compute(pair.left, pair.right, wo, disp);
+    const double t1 = process_cpu_ms();
+    g.compute(pair.left, pair.right, wg, disp);
+    ours_ms += t1 - t0;
+    sgbm_ms += process_cpu_ms() - t1;
+    benchmark::DoNotOptimize(disp.data);
+  }
+  const double n = static_cast<double>(state.iterations() > 0 ? state.iterations() : 1);
+  state.counters["ours_cpu_ms"] = ours_ms / n;
+  state.counters["sgbm_cpu_ms"] = sgbm_ms / n;
+  state.counters["sgbm_over_ours"] = ours_ms > 0.0 ? sgbm_ms / ours_ms : 0.0;
+}
+BENCHMARK(BM_OursVsSgbm3Way)
+    ->Args({0, 0})
+    ->Args({1, 0})
+    ->Args({0, 1})
+    ->Args({1, 1})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+
 BENCHMARK(BM_Ours_Passive_Motorcycle)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_Ours_ActiveIr_Motorcycle)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_Sgbm3Way_Motorcycle)->Unit(benchmark::kMillisecond)->UseRealTime();
