@@ -5,6 +5,8 @@
 #include <cstdint>
 #include <sstream>
 
+#include <opencv2/core/hal/intrin.hpp>
+
 #include "traversable/errors.hpp"
 #include "mat_util.hpp"
 
@@ -91,23 +93,61 @@ void DepthRegistration::operator()(const Input& in, Workspace& ws, Result& out) 
   for (int v = 0; v < ha; ++v) {
     const float* d = in.depth.ptr<float>(v);
     const float* ray = ws.rays.ptr<float>(v);
-    // Steps 1-3 without branches so the compiler vectorises them; invalid points get z = 0.
-    for (int u = 0; u < wa; ++u) {
+    // Steps 1-3 without branches; invalid points get z = 0. By hand with universal intrinsics,
+    // 4 points per step: GCC does not vectorise this loop ("control flow in loop", measured with
+    // -fopt-info-vec), and it was the largest serial part of the dual-mode frame (~39M
+    // instructions). Same operations in the same order as the scalar tail, so the same values.
+    int u = 0;
+#if CV_SIMD128
+    {
+      using cv::v_float32x4;
+      const v_float32x4 vzmin = cv::v_setall_f32(zmin), vzmax = cv::v_setall_f32(zmax);
+      const v_float32x4 zero = cv::v_setzero_f32(), one = cv::v_setall_f32(1.f),
+                        minus1 = cv::v_setall_f32(-1.f);
+      const v_float32x4 a00 = cv::v_setall_f32(r00), a01 = cv::v_setall_f32(r01),
+                        a02 = cv::v_setall_f32(r02), b0 = cv::v_setall_f32(t0);
+      const v_float32x4 a10 = cv::v_setall_f32(r10), a11 = cv::v_setall_f32(r11),
+                        a12 = cv::v_setall_f32(r12), b1 = cv::v_setall_f32(t1);
+      const v_float32x4 a20 = cv::v_setall_f32(r20), a21 = cv::v_setall_f32(r21),
+                        a22 = cv::v_setall_f32(r22), b2 = cv::v_setall_f32(t2);
+      const v_float32x4 vfx = cv::v_setall_f32(fx), vfy = cv::v_setall_f32(fy),
+                        vcx = cv::v_setall_f32(cx), vcy = cv::v_setall_f32(cy);
+      for (; u + 4 <= wa; u += 4) {
+        const v_float32x4 z = cv::v_load(d + u);
+        v_float32x4 rx, ry;
+        cv::v_load_deinterleave(ray + 2 * u, rx, ry);
+        const v_float32x4 ok = (z >= vzmin) & (z <= vzmax);
+        const v_float32x4 zz = cv::v_select(ok, z, zero);
+        const v_float32x4 x = rx * zz, y = ry * zz;
+        const v_float32x4 qx = a00 * x + a01 * y + a02 * zz + b0;
+        const v_float32x4 qy = a10 * x + a11 * y + a12 * zz + b1;
+        const v_float32x4 qz = a20 * x + a21 * y + a22 * zz + b2;
+        const v_float32x4 in_range = ok & (qz >= vzmin) & (qz <= vzmax);
+        const v_float32x4 inv = cv::v_select(in_range, one, zero) / cv::v_select(in_range, qz, one);
+        cv::v_store(pu + u, vfx * qx * inv + vcx);
+        cv::v_store(pv + u, vfy * qy * inv + vcy);
+        cv::v_store(pz + u, cv::v_select(in_range, qz, cv::v_select(ok, minus1, zero)));
+      }
+    }
+#endif
+    for (; u < wa; ++u) {
       const float z = d[u];
-      const bool ok = z >= zmin && z <= zmax;  // false for NaN
+      const bool ok = (z >= zmin) & (z <= zmax);  // false for NaN
       const float zz = ok ? z : 0.f;
       const float x = ray[2 * u] * zz, y = ray[2 * u + 1] * zz;
       const float qx = r00 * x + r01 * y + r02 * zz + t0;
       const float qy = r10 * x + r11 * y + r12 * zz + t1;
       const float qz = r20 * x + r21 * y + r22 * zz + t2;
-      const bool in_range = ok && qz >= zmin && qz <= zmax;
-      const float inv = in_range ? 1.f / qz : 0.f;
+      const bool in_range = ok & (qz >= zmin) & (qz <= zmax);
+      // The division is unconditional (of 1 or 0 by a safe divisor): a conditional division
+      // kept GCC from vectorising the loop ("control flow in loop"). Same values as before.
+      const float inv = (in_range ? 1.f : 0.f) / (in_range ? qz : 1.f);
       pu[u] = fx * qx * inv + cx;
       pv[u] = fy * qy * inv + cy;
       pz[u] = in_range ? qz : (ok ? -1.f : 0.f);
     }
     // Steps 4-5: round and keep the nearest depth per target pixel (a scatter: scalar).
-    for (int u = 0; u < wa; ++u) {
+    for (u = 0; u < wa; ++u) {
       const float z = pz[u];
       if (z == 0.f) continue;
       if (z < 0.f || !(pu[u] >= -0.5f && pu[u] < umax && pv[u] >= -0.5f && pv[u] < vmax)) {
