@@ -1253,8 +1253,8 @@ inline void link_rows(const cv::Mat& d16, const cv::Mat& label, int v, int diff,
   const int* lb = label.ptr<int>(v - 1);
   int last_a = -1, last_b = -1;
   for (int u = 0; u < d16.cols; ++u) {
+    if (la[u] == last_a && lb[u] == last_b) continue;  // same two runs as just joined (cheapest)
     if (la[u] < 0 || lb[u] < 0 || std::abs(int(a[u]) - int(b[u])) > diff) continue;
-    if (la[u] == last_a && lb[u] == last_b) continue;  // same two runs as just joined
     last_a = la[u];
     last_b = lb[u];
     unite(parent, size, la[u], lb[u]);
@@ -1282,20 +1282,26 @@ void remove_speckles(const LargeScaleMatcher::Params& p, ElasScratch& s, cv::Mat
       const short* d = s.d16.ptr<short>(v);
       int* l = s.speckle_label.ptr<int>(v);
       const int row0 = v * cols;
+      // A run's size is written when it ends (not counted per pixel: a read-modify-write of one
+      // memory cell per pixel is a store-forwarding chain).
       int run = -1;
+      auto close = [&](int u_end) {
+        if (run >= 0) size[static_cast<std::size_t>(run)] = row0 + u_end - run;
+      };
       for (int u = 0; u < cols; ++u) {
         if (d[u] == invalid) {
+          close(u);
           l[u] = run = -1;
           continue;
         }
         if (run < 0 || std::abs(int(d[u]) - int(d[u - 1])) > diff) {
+          close(u);
           run = row0 + u;
           parent[static_cast<std::size_t>(run)] = run;
-          size[static_cast<std::size_t>(run)] = 0;
         }
-        ++size[static_cast<std::size_t>(run)];
         l[u] = run;
       }
+      close(cols);
       if (v > r0) speckle::link_rows(s.d16, s.speckle_label, v, diff, parent, size);
     }
   });
