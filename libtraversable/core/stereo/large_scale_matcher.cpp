@@ -90,6 +90,7 @@ struct ElasScratch final : StereoMatcher::Workspace::Scratch {
   cv::Mat d16;                  // 1/16 px fixed-point copy for the speckle filter, -16 = invalid
   cv::Mat speckle_label;        // CV_32S: run of each pixel (index of its first pixel), -1 invalid
   std::vector<int> speckle_parent, speckle_size;  // union-find over runs, size valid at roots
+  std::vector<int> gap_last;    // per column: last valid row (column pass of the gap filling)
   cv::Mat tmp;                  // CV_32F scratch of the adaptive mean
   std::vector<int> prior_cost;  // prior (P) in SAD units per 1/8 px of |d - mu|
   // prior_cost mirrored: prior_signed[prior_zero + i] = prior_cost[min(|i|, last)], so the dense
@@ -1347,7 +1348,7 @@ void fill_line(int n, int max_gap, float disc, At at) {
   }
 }
 
-void interpolate_gaps(const LargeScaleMatcher::Params& p, cv::Mat& disp) {
+void interpolate_gaps(const LargeScaleMatcher::Params& p, ElasScratch& s, cv::Mat& disp) {
   if (p.gap_width <= 0) return;
   const int rows = disp.rows, cols = disp.cols;
   for_row_bands(rows, p.num_threads, [&](int r0, int r1) {
@@ -1356,10 +1357,35 @@ void interpolate_gaps(const LargeScaleMatcher::Params& p, cv::Mat& disp) {
       fill_line(cols, p.gap_width, p.gap_disc, [d](int i) -> float& { return d[i]; });
     }
   });
+  // Columns: the same rule as fill_line, walked row by row with the last valid row of every column
+  // kept in `gap_last` (a column walk touched a new cache line per pixel). A gap is filled when
+  // its lower end is reached; the filled pixels are above the current row and never read again by
+  // their column, so the result equals fill_line per column.
+  s.gap_last.resize(static_cast<std::size_t>(cols));
+  int* last = s.gap_last.data();
+  const int max_gap = p.gap_width;
+  const float disc = p.gap_disc;
   for_row_bands(cols, p.num_threads, [&](int c0, int c1) {
-    for (int u = c0; u < c1; ++u)
-      fill_line(rows, p.gap_width, p.gap_disc,
-                [&disp, u](int i) -> float& { return disp.ptr<float>(i)[u]; });
+    std::fill(last + c0, last + c1, -1);
+    for (int v = 0; v < rows; ++v) {
+      const float* row = disp.ptr<float>(v);
+      for (int u = c0; u < c1; ++u) {
+        const float b = row[u];
+        if (b < 0.f) continue;
+        const int l = last[u];
+        last[u] = v;
+        const int gap = v - l - 1;
+        if (l < 0 || gap <= 0 || gap > max_gap) continue;
+        const float a = disp.ptr<float>(l)[u];
+        if (std::abs(a - b) <= disc) {
+          for (int k = 1; k <= gap; ++k)
+            disp.ptr<float>(l + k)[u] = a + (b - a) * float(k) / float(gap + 1);
+        } else {
+          const float m = std::min(a, b);
+          for (int k = 1; k <= gap; ++k) disp.ptr<float>(l + k)[u] = m;
+        }
+      }
+    }
   });
 }
 
@@ -1479,7 +1505,7 @@ void LargeScaleMatcher::compute(const cv::Mat& left, const cv::Mat& right, Works
   dense_match<true>(p, *s, s->disp_r);
   left_right_check(p, s->disp_l, s->disp_r, disparity, s->d16);
   remove_speckles(p, *s, disparity);
-  interpolate_gaps(p, disparity);
+  interpolate_gaps(p, *s, disparity);
   adaptive_mean(p, *s, disparity);
 }
 
