@@ -38,6 +38,8 @@ struct DriverEvent {
     SourceGone,   ///< the source reported Gone (final)
     SourceError,  ///< a grab failed (message says why); the stream continues
     Unmatched,    ///< a reference frame could not be completed (SensorSync answered Never)
+    ReopenFailed,  ///< LiveRunner: reopening the gone sensors failed (message says why); retried
+    Reopened,      ///< LiveRunner: the sensors were reopened; a new driver runs
   };
   Kind kind = Kind::NoData;
   StreamId stream = StreamId::Color;  ///< for Unmatched: the reference stream
@@ -63,6 +65,10 @@ class TRAV_EXPORT Driver {
     std::chrono::milliseconds stale_after{150};
     /// Grab timeout of the capture loops and period of the watchdog, ms, [1, 100].
     std::chrono::milliseconds poll_period{20};
+    /// Threaded: ask for SCHED_FIFO at this priority, [1, 99], for the pipeline thread; 0 = do not
+    /// ask (default). Refused without CAP_SYS_NICE or an RLIMIT_RTPRIO >= it: the thread keeps
+    /// the normal policy and realtime_status() says why (never fatal).
+    int realtime_priority = 0;
 
     static Params live();      ///< threaded, DropOldest
     static Params playback();  ///< threaded, lossless
@@ -70,6 +76,9 @@ class TRAV_EXPORT Driver {
   };
 
   using FrameCallback = std::function<void(const FrameSet&)>;
+  /// Also sees dual mode's earlier depth frames of the reference period (SensorSync slots 1..,
+  /// `period.count` = 0 outside dual mode); they travel with the FrameSet through the queue.
+  using PeriodFrameCallback = std::function<void(const FrameSet&, const DepthPeriod& period)>;
   using EventCallback = std::function<void(const DriverEvent&)>;
   /// Driver clock (ns); default steady_now. Tests inject a fake one.
   using Clock = std::function<Timestamp()>;
@@ -78,6 +87,9 @@ class TRAV_EXPORT Driver {
   /// enabled streams). Callbacks run on the pipeline thread (Threaded) or the caller's (Sequential);
   /// the event callback may also run on a capture thread for SourceGone/SourceError.
   Driver(Params params, SensorSync::Params sync, SensorSet sensors, FrameCallback on_frame,
+         EventCallback on_event = {}, Clock clock = {});
+  /// As above, the callback also given the DepthPeriod (dual mode's second depth frame).
+  Driver(Params params, SensorSync::Params sync, SensorSet sensors, PeriodFrameCallback on_frame,
          EventCallback on_event = {}, Clock clock = {});
   ~Driver();  ///< stops and joins
   Driver(const Driver&) = delete;
@@ -94,6 +106,12 @@ class TRAV_EXPORT Driver {
   void spin();
   /// Thread-safe; makes spin() return soon.
   void stop();
+  /// Optional, set before spin(): called with every FrameSet the sync completes (Ready), in order,
+  /// *before* the queue (so frames the queue later drops reach it too), on the thread that
+  /// completed it (a capture thread, or the caller's in sequential mode), never concurrently with
+  /// itself. It must not block: the capture threads wait for it. LiveRunner hands the frames to a
+  /// LiveRecorder this way (trav-run --record while live).
+  void set_frame_tap(FrameCallback tap);
 
   struct Stats {
     std::uint64_t delivered = 0;      ///< FrameSets given to the callback
@@ -102,6 +120,9 @@ class TRAV_EXPORT Driver {
     std::uint64_t forced_drops = 0;   ///< samples dropped by a stuck sequential Block push
   };
   Stats stats() const;
+  /// What came of Params::realtime_priority once the pipeline thread started: empty (not asked or
+  /// not started yet), "SCHED_FIFO priority N", or "not granted: <reason>".
+  std::string realtime_status() const;
   /// True while some stream is in NoData.
   bool no_data() const { return no_data_count_.load() > 0; }
   const SensorSync& sync() const { return *sync_; }

@@ -49,6 +49,15 @@ std::vector<std::string> validate(const SeededRegionGrower::Params& p) {
   check(pr, p.seed_model_min_fraction >= 0.f && p.seed_model_min_fraction <= 0.1f, "seed_model_min_fraction",
         p.seed_model_min_fraction, "in [0, 0.1]");
   check(pr, p.shadow_run_px >= 0 && p.shadow_run_px <= 64, "shadow_run_px", p.shadow_run_px, "in [0, 64]");
+  check(pr, p.soft_edge_value >= 0.f && p.soft_edge_value <= 1.f, "soft_edge_value", p.soft_edge_value, "in [0, 1]");
+  check(pr, p.soft_edge_span_px >= 2 && p.soft_edge_span_px <= 16 && p.soft_edge_span_px % 2 == 0, "soft_edge_span_px",
+        p.soft_edge_span_px, "even and in [2, 16]");
+  check(pr, p.overhang_min_height_m > p.ground_height_tol_m && p.overhang_min_height_m < 2.9f, "overhang_min_height_m",
+        p.overhang_min_height_m, "> ground_height_tol_m and < 2.9");
+  check(pr, p.head_clearance_m == 0.f || (p.head_clearance_m >= p.overhang_min_height_m + 0.1f && p.head_clearance_m <= 3.f),
+        "head_clearance_m", p.head_clearance_m, "0 (off) or in [overhang_min_height_m + 0.1, 3]");
+  check(pr, p.overhang_min_points >= 1 && p.overhang_min_points <= 1000, "overhang_min_points", p.overhang_min_points,
+        "in [1, 1000]");
   check(pr, p.no_depth_min_range_m >= 0.f && p.no_depth_min_range_m < p.max_range_m, "no_depth_min_range_m",
         p.no_depth_min_range_m, ">= 0 and < max_range_m");
   return pr;
@@ -124,6 +133,7 @@ void build_grey_lut(const std::array<int, SeededRegionGrower::kGreyBins * Seeded
 constexpr std::uint8_t kBarrier = 1;   // never grown into
 constexpr std::uint8_t kHasDepth = 2;  // has a world point (within the ground tolerance)
 constexpr std::uint8_t kVisited = 4;   // in the region (seed or grown)
+constexpr std::uint8_t kOverhung = 8;  // ground under overhead structure: barrier, and never a seed
 
 // Runs f(0) and f(1), on two threads of OpenCV's pool when asked, else one after the other: the same
 // split either way, so the result does not depend on the thread count. cv::parallel_for_ takes a
@@ -161,6 +171,11 @@ SeededRegionGrower::Params SeededRegionGrower::indoor() {
 
 SeededRegionGrower::Params SeededRegionGrower::outdoor() {
   Params p;
+  // Soft edges and the barrier margin stop colour-only growth at faint boundaries; on real asphalt
+  // (KITTI um_000000) they cut the far ego-lane recall from 0.93 to 0.68 / 0.79, while the outdoor
+  // simulator scenes meet their precision without them (docs/stages/grower_and_sonifier.md).
+  p.soft_edge_value = 0.f;
+  p.colour_only_barrier_margin = false;
   p.ground_height_tol_m = 0.08f;  // rougher ground, noisier long-range depth
   p.max_height_step_m = 0.05f;
   p.max_range_m = 40.f;
@@ -206,6 +221,91 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
   std::uint8_t* obst_run = shadow + W;
   std::uint8_t* ground_run = shadow + 2 * W;
   const int shadow_run = P.shadow_run_px;
+  // Soft edges for colour-only pixels: the value (HSV V) changes by more than soft_edge_value
+  // across a baseline of 2 * soft pixels, horizontally or vertically. The blur spreads a
+  // real boundary (the far edge of a drop-off, the foot of a floor-coloured bin beyond the depth
+  // range) over several pixels, so neither Canny (gradient per pixel below its low threshold) nor
+  // the neighbour-to-neighbour colour test stops growth there; shading gradients on a floor change
+  // far less over 2 * soft pixels. Pixels with depth never use it (height decides there).
+  const int soft = P.soft_edge_value > 0.f ? P.soft_edge_span_px / 2 : 0;
+  const int soft_thr = static_cast<int>(std::lround(P.soft_edge_value * 255.f));
+  const std::uint8_t* hsv_data = nullptr;  // set once HSV is sized (the label pass runs after it)
+  auto soft_edge = [&, W, H](int u, int v) {
+    // Signed differences averaged over 5 pixels along the edge direction: a boundary keeps its
+    // full step, texture and sensor noise average down.
+    const int reach = soft + 2;
+    int dh = 0, dv = 0;
+    if (u >= reach && u + reach < W && v >= reach && v + reach < H) {
+      const std::uint8_t* c0 = hsv_data + 3 * (v * W + u) + 2;
+      const int sx = 3 * soft, sy = 3 * soft * W;
+      for (int k = -2; k <= 2; ++k) {
+        const std::uint8_t* row = c0 + 3 * k * W;
+        dh += static_cast<int>(row[sx]) - static_cast<int>(row[-sx]);
+        const std::uint8_t* col = c0 + 3 * k;
+        dv += static_cast<int>(col[sy]) - static_cast<int>(col[-sy]);
+      }
+    } else {
+      // Within `reach` of the image border: the same sums with coordinates clamped into the image,
+      // so that a boundary reaching the border still stops growth there.
+      auto val = [&](int x, int y) {
+        x = std::clamp(x, 0, W - 1);
+        y = std::clamp(y, 0, H - 1);
+        return static_cast<int>(hsv_data[3 * (y * W + x) + 2]);
+      };
+      for (int k = -2; k <= 2; ++k) {
+        dh += val(u + soft, v + k) - val(u - soft, v + k);
+        dv += val(u + k, v + soft) - val(u + k, v - soft);
+      }
+    }
+    return std::max(std::abs(dh), std::abs(dv)) > 5 * soft_thr;
+  };
+  // --- Head clearance (DESIGN.md: head-level hazards). One pass over a 1-in-4 subsample of the
+  // cloud counts, per 0.1 m ground cell, points between overhang_min_height_m and head_clearance_m
+  // (high) and points between the ground tolerance and overhang_min_height_m (low). A cell with
+  // enough high points and few low ones has something overhead with free space under it: a table
+  // top, a shelf. Walls and boxes reach down to the floor and fill `low` too, so the floor in front
+  // of them (where depth noise smears their points) is not affected.
+  const bool clearance = P.head_clearance_m > 0.f;
+  constexpr int GC = kOverhangCells;
+  constexpr float inv_cell = 1.f / kOverhangCellM;
+  constexpr float gx0 = -0.5f * GC * kOverhangCellM;
+  auto cell_of = [&](float x, float y) -> int {
+    const float fx = (x - gx0) * inv_cell, fy = y * inv_cell;
+    if (!(fx >= 0.f && fy >= 0.f && fx < static_cast<float>(GC) && fy < static_cast<float>(GC))) return -1;
+    return static_cast<int>(fy) * GC + static_cast<int>(fx);
+  };
+  if (clearance) {
+    if (ws.overhang_high.size() != static_cast<std::size_t>(GC * GC)) {
+      ws.overhang_high.assign(static_cast<std::size_t>(GC * GC), 0);
+      ws.overhang_low.assign(static_cast<std::size_t>(GC * GC), 0);
+    } else {
+      std::fill(ws.overhang_high.begin(), ws.overhang_high.end(), std::uint16_t{0});
+      std::fill(ws.overhang_low.begin(), ws.overhang_low.end(), std::uint16_t{0});
+    }
+    const float h_over = P.overhang_min_height_m, h_head = P.head_clearance_m;
+    for (int v = 0; v < H; v += 2) {
+      const float* c = in.cloud.ptr<float>(v);
+      for (int u = 0; u < W; u += 2) {
+        const float* pt = c + 3 * u;
+        const float hu = n.x() * pt[0] + n.y() * pt[1] + n.z() * pt[2] + d;
+        if (!(hu > tol && hu < h_head)) continue;  // also skips NaN
+        const int cell = cell_of(pt[0], pt[1]);
+        if (cell < 0) continue;
+        std::uint16_t& k = hu >= h_over ? ws.overhang_high[static_cast<std::size_t>(cell)]
+                                        : ws.overhang_low[static_cast<std::size_t>(cell)];
+        if (k < 65535) ++k;
+      }
+    }
+  }
+  const std::uint16_t* oh_high = clearance ? ws.overhang_high.data() : nullptr;
+  const std::uint16_t* oh_low = clearance ? ws.overhang_low.data() : nullptr;
+  const int oh_min = P.overhang_min_points;
+  auto overhung = [&](float x, float y) {
+    const int cell = cell_of(x, y);
+    if (cell < 0) return false;
+    const int hi = oh_high[cell];
+    return hi >= oh_min && 8 * static_cast<int>(oh_low[cell]) <= hi;
+  };
   // Per row two loops without branches, so that they run on vectors (one pixel-serial loop with
   // the branches below cost more than Canny): the floating-point one classifies each pixel (code:
   // 0 no depth and ray on the ground within range, 1 no depth otherwise, 2 depth on the plane, 3
@@ -214,6 +314,8 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
   // vectorised) runs the per-column shadow state and writes the label. Same decisions as a
   // pixel-by-pixel scan.
   std::uint8_t* code = shadow + 3 * W;
+  constexpr std::uint8_t kCodeOverhung = 4;  // code flag: barrier because of head clearance
+  const bool refine = clearance || soft > 0;
   const float dnr = n.dot(du);
   auto classify = [&](const float* c, float* h, int u, float nr0, const Eigen::Vector3f& r0) {
     const float hu = n.x() * c[3 * u] + n.y() * c[3 * u + 1] + n.z() * c[3 * u + 2] + d;
@@ -278,19 +380,44 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
       }
 #endif
       for (; u < u1; ++u) classify(c, h, u, nr0, r0);
+      if (refine) {
+        // Rules with a per-pixel look-up, scalar and only where they apply: head clearance for
+        // depth pixels on the plane (they become barriers, off the plane for the shadow state) and,
+        // for pixels without depth outside the shadow whose ray meets the ground, soft edges then
+        // head clearance at their ground point.
+        for (u = u0; u < u1; ++u) {
+          const std::uint8_t k = code_row[u];
+          if (k == 2) {
+            if (clearance && overhung(c[3 * u], c[3 * u + 1])) code_row[u] = 3 | kCodeOverhung;
+          } else if (k == 0 && !sh_col[u]) {
+            if (soft > 0 && soft_edge(u, v)) {
+              code_row[u] = 1;
+            } else if (clearance) {
+              const float fu = static_cast<float>(u);
+              const float nr = nr0 + fu * dnr;
+              const float rx = r0.x() + fu * du.x(), ry = r0.y() + fu * du.y();
+              const float t = cam_above / -nr;  // ray parameter of the ground point
+              if (overhung(t * rx, t * ry)) code_row[u] = 1 | kCodeOverhung;
+            }
+          }
+        }
+      }
       u = u0;
 #if CV_SIMD128
       {
         using namespace cv;  // the universal intrinsics (cv::v_*)
         const v_uint8x16 one = v_setall_u8(1), two = v_setall_u8(2), three = v_setall_u8(3);
+        const v_uint8x16 over_code = v_setall_u8(kCodeOverhung), over_bit = v_setall_u8(kOverhung);
         const v_uint8x16 s_run = v_setall_u8(static_cast<std::uint8_t>(std::min(S_run, 255u)));
         const v_uint8x16 track = v_setall_u8(S_run <= 255u ? 0xff : 0);  // shadow enabled
         for (; u + 16 <= u1; u += 16) {
-          const v_uint8x16 k = v_load(code_row + u);
+          const v_uint8x16 kc = v_load(code_row + u);
+          const v_uint8x16 k = kc & three;
+          const v_uint8x16 over = (kc & over_code) == over_code;
           const v_uint8x16 valid = k > one, off = k == three, on = k == two;
           const v_uint8x16 sh = v_load(sh_col + u) > v_setzero_u8();
           const v_uint8x16 barrier = off | ((sh | (k == one)) & ~valid);
-          v_store(lab + u, (barrier & one) | (valid & two));
+          v_store(lab + u, (barrier & one) | (valid & two) | (over & over_bit));
           const v_uint8x16 o = v_load(obst_col + u), g = v_load(ground_col + u);
           const v_uint8x16 o2 = v_select(off, o + one, o & ~valid);  // + saturates at 255
           const v_uint8x16 g2 = v_select(on, g + one, g & ~valid);
@@ -302,13 +429,15 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
       }
 #endif
       for (; u < u1; ++u) {
-        const unsigned k = code_row[u];
+        const unsigned kc = code_row[u];
+        const unsigned k = kc & 3u;
         const unsigned valid = k >> 1, off = valid & k & 1u, on = valid & ~k & 1u;
         const unsigned sh = sh_col[u];
         // Without depth: a barrier if seen only past an obstacle in this column (no colour-only
         // growth there) or if its ray misses the ground within range.
         const unsigned barrier = off | ((valid ^ 1u) & (sh | (k & 1u)));
-        lab[u] = static_cast<std::uint8_t>((barrier ? kBarrier : 0) | (valid ? kHasDepth : 0));
+        lab[u] = static_cast<std::uint8_t>((barrier ? kBarrier : 0) | (valid ? kHasDepth : 0) |
+                                           ((kc & kCodeOverhung) ? kOverhung : 0));
         // Depth on the plane resets the obstacle run and extends the ground run, off it the other
         // way round; a run of S takes the column out of / into the shadow (runs saturate at 255).
         const unsigned o = obst_col[u], g = ground_col[u];
@@ -330,6 +459,7 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
   ws.blurred.create(H, W, CV_8UC3);
   ws.gray.create(H, W, CV_8UC1);
   ws.hsv.create(H, W, CV_8UC3);
+  hsv_data = ws.hsv.ptr<std::uint8_t>();
   ws.edges.create(H, W, CV_8UC1);
   detail::canny_prepare_map(in.color.size(), ws.edge_map);
   if (ws.edge_stack.size() < static_cast<std::size_t>(N)) ws.edge_stack.resize(static_cast<std::size_t>(N));
@@ -413,7 +543,7 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
           continue;
         }
       }
-      if (!prelim[i]) continue;
+      if (!prelim[i] || (label[i] & kOverhung)) continue;
       label[i] |= kVisited;
       // A seed whose 4-neighbours are all seeds could grow nothing: not queued. Branch-free inside
       // the image (the neighbour tests mispredicted along every region boundary): the slot is
@@ -478,6 +608,7 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
   // Its seeds were queued above.
   const float step = P.max_height_step_m;
   const float ratio = P.max_depth_step_ratio;
+  const bool gap_close = P.colour_only_barrier_margin;
   auto try_grow = [&](int p, std::uint8_t lp, const Parent& pc, int q, int uq, int vq) {
     const std::uint8_t lq = label[q];
     if (lq & (kBarrier | kVisited)) return;
@@ -488,6 +619,13 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
       if (zp > 0.f && zq > 0.f && std::fabs(zq - zp) > ratio * std::min(zp, zq)) return;
     }
     if (!colour_ok(pc, q, loose)) return;
+    if (!loose && gap_close) {
+      // Colour-only growth keeps one pixel away from any barrier: closes the one- and two-pixel
+      // gaps Canny leaves where an obstacle's silhouette meets floor of the same shade.
+      const bool near_barrier = (uq > 0 && (label[q - 1] & kBarrier)) || (uq + 1 < W && (label[q + 1] & kBarrier)) ||
+                                (vq > 0 && (label[q - W] & kBarrier)) || (vq + 1 < H && (label[q + W] & kBarrier));
+      if (near_barrier) return;
+    }
     label[q] = static_cast<std::uint8_t>(lq | kVisited);
     queue[tail++] = (vq << 16) | uq;
   };

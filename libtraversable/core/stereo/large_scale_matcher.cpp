@@ -14,6 +14,10 @@
 #include "traversable/errors.hpp"
 #include "traversable/stereo_matcher.hpp"
 
+#if defined(__x86_64__) && defined(__GNUC__)
+#include <immintrin.h>  // AVX2 intrinsics, used only inside target("avx2") functions
+#endif
+
 namespace trav {
 namespace {
 
@@ -83,13 +87,17 @@ struct ElasScratch final : StereoMatcher::Workspace::Scratch {
   } cand_l, cand_r;
   cv::Mat disp_l, disp_r;       // CV_32F dense MAP disparities
   cv::Mat claims;               // CV_16SC2 per right pixel: up to 2 disparities left pixels chose
-  cv::Mat d16, speckle_buf;     // fixed-point copy for cv::filterSpeckles and its buffer
+  cv::Mat d16;                  // 1/16 px fixed-point copy for the speckle filter, -16 = invalid
+  cv::Mat speckle_label;        // CV_32S: run of each pixel (index of its first pixel), -1 invalid
+  std::vector<int> speckle_parent, speckle_size;  // union-find over runs, size valid at roots
+  std::vector<int> gap_last;    // per column: last valid row (column pass of the gap filling)
   cv::Mat tmp;                  // CV_32F scratch of the adaptive mean
   std::vector<int> prior_cost;  // prior (P) in SAD units per 1/8 px of |d - mu|
   // prior_cost mirrored: prior_signed[prior_zero + i] = prior_cost[min(|i|, last)], so the dense
   // step looks the prior up without abs/min.
   std::vector<int> prior_signed;
   int prior_zero = 0;
+  int lanes = 0;  // pixels per group of the vectorised dense step: 8 (AVX2), 4 (128-bit SIMD), 0
 };
 
 // --- SAD of two 16-byte descriptors: the innermost operation (psadbw on SSE2, vabd on NEON).
@@ -609,6 +617,376 @@ void build_candidates(const LargeScaleMatcher::Params& p, const ElasScratch& s, 
   }
 }
 
+// --- Step 5, vectorised across pixels: a row segment of up to kMaxLanes pixels that share one
+// grid cell is scored together, one candidate disparity for all of them per step. The partners of
+// consecutive pixels at one disparity are consecutive descriptors, so a step is a few contiguous
+// loads and psadbw, and the per-pixel bookkeeping (validity, prior offset, window, d_hi) is done
+// in vector lanes once per group. The candidate set of every pixel is exactly the one of the
+// per-pixel loop (its cell's grid vector and its own prior window, both cut at its d_hi): the
+// group loops over the union and masks, per lane, the disparities a pixel does not have, so the
+// output is bit-identical (same keys, same ties). Written by hand: no library scores sparse
+// per-pixel candidate sets.
+constexpr int kMaxLanes = 8;
+constexpr int kMaxMaskWords = (1024 + 63) / 64;  // num_disparities <= 1024
+
+// What a group needs besides its row pointers; fixed per dense pass.
+struct GroupConsts {
+  int dmin, dmax, cols, radius, match_texture, mu_q_lo, mu_q_hi;
+  bool subpixel;
+};
+
+// Result per pixel of a group (pixel order): packed key (INT_MAX = no disparity), d_hi and
+// round(8 mu) for the sub-pixel fit.
+struct GroupResult {
+  alignas(32) int best[kMaxLanes];
+  alignas(32) int d_hi[kMaxLanes];
+  alignas(32) int muq[kMaxLanes];
+  // Set by a backend that also did the sub-pixel fit: the final disparity per pixel (valid where
+  // best != INT_MAX).
+  bool refined = false;
+  alignas(32) float disp[kMaxLanes];
+};
+
+// Candidate bits of word w of the group: the cell's grid vector or the union of the lanes' windows
+// [wlo, whi], cut at the largest d_hi of the group `top` (all relative to dmin).
+inline std::uint64_t group_bits(const std::uint64_t* cell_mask, int w, int wlo, int whi, int top) {
+  auto range = [w](int a, int b) -> std::uint64_t {  // bits [a, b] in word w
+    a = std::max(a, 64 * w);
+    b = std::min(b, 64 * w + 63);
+    if (a > b) return 0;
+    const int n = b - a + 1;
+    return (n == 64 ? ~std::uint64_t{0} : ((std::uint64_t{1} << n) - 1)) << (a - 64 * w);
+  };
+  return (cell_mask[w] | range(wlo, whi)) & range(0, top);
+}
+
+#if CV_SIMD128
+// SADs of four descriptors a[0..3] against the four consecutive descriptors at p.
+inline cv::v_int32x4 sad4_lanes(const DescReg a[4], const std::uint8_t* p) {
+#if defined(__SSE2__)
+  const __m128i s0 = _mm_sad_epu8(a[0].val, _mm_loadu_si128(reinterpret_cast<const __m128i*>(p)));
+  const __m128i s1 =
+      _mm_sad_epu8(a[1].val, _mm_loadu_si128(reinterpret_cast<const __m128i*>(p + 16)));
+  const __m128i s2 =
+      _mm_sad_epu8(a[2].val, _mm_loadu_si128(reinterpret_cast<const __m128i*>(p + 32)));
+  const __m128i s3 =
+      _mm_sad_epu8(a[3].val, _mm_loadu_si128(reinterpret_cast<const __m128i*>(p + 48)));
+  const __m128i s01 = _mm_add_epi32(_mm_unpacklo_epi64(s0, s1), _mm_unpackhi_epi64(s0, s1));
+  const __m128i s23 = _mm_add_epi32(_mm_unpacklo_epi64(s2, s3), _mm_unpackhi_epi64(s2, s3));
+  return cv::v_int32x4(_mm_castps_si128(
+      _mm_shuffle_ps(_mm_castsi128_ps(s01), _mm_castsi128_ps(s23), _MM_SHUFFLE(2, 0, 2, 0))));
+#else
+  return cv::v_int32x4(sad16(a[0], p), sad16(a[1], p + 16), sad16(a[2], p + 32),
+                       sad16(a[3], p + 48));
+#endif
+}
+
+// Four pixels [u0, u0 + n) with 128-bit universal intrinsics (SSE2, NEON, ...). `right`: the
+// partner of pixel u at disparity d is u + d in the other image (else u - d); the right pass only
+// scores pixels a left pixel claimed. Row pointers: self/other descriptors, prior mean, texture,
+// claims (right pass only). Loads may reach up to 3 pixels past the row end (see dense_match).
+template <bool right, bool by_claims>
+void score_group4(const std::uint8_t* self, const std::uint8_t* other, const float* mu_row,
+                  const std::uint16_t* t, const cv::Vec2s* claims, int u0, int n,
+                  const int* prior_zero, const std::uint64_t* cell_mask, int nw,
+                  const GroupConsts& c, GroupResult& out) {
+  using cv::v_int32x4;
+  const v_int32x4 idx(0, 1, 2, 3);
+  const v_int32x4 u = cv::v_setall_s32(u0) + idx;
+  const cv::v_float32x4 mu = cv::v_load(mu_row + u0);
+  v_int32x4 valid = (cv::v_setall_s32(n) > idx) &
+                    cv::v_reinterpret_as_s32(mu >= cv::v_setzero_f32()) &
+                    (cv::v_reinterpret_as_s32(cv::v_load_expand(t + u0)) >
+                     cv::v_setall_s32(c.match_texture - 1));
+  if (right) {
+    const v_int32x4 cl = cv::v_load(reinterpret_cast<const int*>(claims + u0));
+    valid = valid & (cv::v_shr<16>(cv::v_shl<16>(cl)) > cv::v_setall_s32(-1));
+  }
+  const v_int32x4 d_hi = cv::v_min(
+      cv::v_setall_s32(c.dmax),
+      right ? cv::v_setall_s32(c.cols - kBorder - 1) - u : u - cv::v_setall_s32(kBorder));
+  const v_int32x4 vdmin = cv::v_setall_s32(c.dmin);
+  valid = valid & (d_hi > vdmin - cv::v_setall_s32(1));
+  if (!cv::v_check_any(valid)) {
+    cv::v_store(out.best, cv::v_setall_s32(INT_MAX));
+    return;
+  }
+  const v_int32x4 imax = cv::v_setall_s32(INT_MAX), imin = cv::v_setall_s32(INT_MIN);
+  const v_int32x4 muq = cv::v_select(
+      valid,
+      cv::v_min(cv::v_max(cv::v_trunc(mu * cv::v_setall_f32(float(kPriorSteps)) +
+                                      cv::v_setall_f32(0.5f)),
+                          cv::v_setall_s32(c.mu_q_lo)),
+                cv::v_setall_s32(c.mu_q_hi)),
+      cv::v_setall_s32(c.mu_q_lo));
+  const v_int32x4 dc = cv::v_trunc(mu + cv::v_setall_f32(0.5f));
+  const v_int32x4 r = cv::v_setall_s32(c.radius);
+  const v_int32x4 lo = cv::v_max(vdmin, dc - r), hi = cv::v_min(d_hi, dc + r);
+  const v_int32x4 win = valid & ~(lo > hi);
+  const v_int32x4 one = cv::v_setall_s32(1);
+  const v_int32x4 lm1[2] = {cv::v_select(valid, vdmin - one, imax),
+                            cv::v_select(win, lo - one, imax)};
+  const v_int32x4 hp1[2] = {cv::v_select(valid, d_hi + one, imin),
+                            cv::v_select(win, hi + one, imin)};
+  const int wlo = cv::v_reduce_min(cv::v_select(win, lo, imax)) - c.dmin;
+  const int whi = cv::v_reduce_max(cv::v_select(win, hi, imin)) - c.dmin;
+  // by_claims (right pass of lr_full_search = false): the candidates are the pixel's window plus
+  // the (at most two) disparities left pixels claimed for it, each if within [dmin, d_hi].
+  v_int32x4 claim0 = cv::v_setall_s32(-1), claim1 = claim0;
+  std::uint64_t claim_bits[kMaxMaskWords] = {};
+  int top = cv::v_reduce_max(cv::v_select(valid, d_hi, imin)) - c.dmin;
+  if (by_claims) {
+    const v_int32x4 cl = cv::v_load(reinterpret_cast<const int*>(claims + u0));
+    const v_int32x4 c0 = cv::v_shr<16>(cv::v_shl<16>(cl)), c1 = cv::v_shr<16>(cl);
+    const v_int32x4 m1 = cv::v_setall_s32(-1);
+    claim0 = cv::v_select(valid & (c0 > vdmin - one) & (d_hi + one > c0), c0, m1);
+    claim1 = cv::v_select(valid & (c1 > vdmin - one) & (d_hi + one > c1), c1, m1);
+    int cs[8];
+    cv::v_store(cs, claim0);
+    cv::v_store(cs + 4, claim1);
+    for (const int d : cs)
+      if (d >= 0) claim_bits[(d - c.dmin) >> 6] |= std::uint64_t{1} << ((d - c.dmin) & 63);
+    cell_mask = claim_bits;
+  }
+  cv::v_store(out.d_hi, d_hi);
+  cv::v_store(out.muq, muq);
+  int q_off[4];
+  cv::v_store(q_off, muq);
+  const int* pr[4] = {prior_zero - q_off[0], prior_zero - q_off[1], prior_zero - q_off[2],
+                      prior_zero - q_off[3]};
+  const std::uint8_t* a_ptr = self + u0 * kDescBytes;
+  const DescReg a[4] = {load_desc(a_ptr), load_desc(a_ptr + 16), load_desc(a_ptr + 32),
+                        load_desc(a_ptr + 48)};
+  const std::uint8_t* base = other + u0 * kDescBytes;
+  constexpr int stride = right ? kDescBytes : -kDescBytes;
+  v_int32x4 best = imax;
+  for (int w = 0; w < nw; ++w) {
+    const std::uint64_t list = cell_mask[w];
+    for (std::uint64_t m = group_bits(cell_mask, w, wlo, whi, top); m != 0; m &= m - 1) {
+      const int b = 64 * w + __builtin_ctzll(m), d = c.dmin + b;
+      const int window_only = static_cast<int>(((list >> (b & 63)) & 1u) ^ 1u);
+      const v_int32x4 vd = cv::v_setall_s32(d);
+      const v_int32x4 ok =
+          by_claims ? ((vd > lm1[1]) & (hp1[1] > vd)) | (vd == claim0) | (vd == claim1)
+                    : (vd > lm1[window_only]) & (hp1[window_only] > vd);
+      const v_int32x4 sad = sad4_lanes(a, base + d * stride);
+      const int q = d * kPriorSteps;
+      const v_int32x4 prior(pr[0][q], pr[1][q], pr[2][q], pr[3][q]);
+      const v_int32x4 key = cv::v_shl<kKeyBits>(sad + prior) | vd;
+      best = cv::v_min(best, cv::v_select(ok, key, imax));
+    }
+  }
+  cv::v_store(out.best, cv::v_select(valid, best, imax));
+}
+#endif
+
+#if defined(__x86_64__) && defined(__GNUC__)
+#define TRAV_ELAS_AVX2 1
+// Eight pixels with AVX2, the same steps as score_group4. Compiled for AVX2 only in this function
+// and called only when the CPU has it (checked at run time, see compute), so the library still
+// runs on SSE2-only x86-64. vpsadbw on 256 bits scores two pixels per instruction; the fold of the
+// four results leaves the pixels in the lane order 0 2 4 6 1 3 5 7, so the per-pixel inputs are
+// permuted into that order once per group and the results back at the end, nothing per candidate.
+// The prior is one vpgatherdd. Loads may reach up to 7 pixels past the row end.
+// Four vpsadbw results s_k, each holding pixels 2k (low 128 bits) and 2k+1 (high) as two 64-bit
+// half sums, folded into one vector of eight 32-bit SADs in the lane order 0 2 4 6 1 3 5 7.
+__attribute__((target("avx2"))) inline __m256i avx2_fold_sads(const __m256i* s) {
+  const __m256i s01 =
+      _mm256_add_epi32(_mm256_unpacklo_epi64(s[0], s[1]), _mm256_unpackhi_epi64(s[0], s[1]));
+  const __m256i s23 =
+      _mm256_add_epi32(_mm256_unpacklo_epi64(s[2], s[3]), _mm256_unpackhi_epi64(s[2], s[3]));
+  return _mm256_castps_si256(_mm256_shuffle_ps(_mm256_castsi256_ps(s01), _mm256_castsi256_ps(s23),
+                                               _MM_SHUFFLE(2, 0, 2, 0)));
+}
+
+// Two 16-byte descriptors in the low and high half of one register.
+__attribute__((target("avx2"))) inline __m256i avx2_load_pair(const std::uint8_t* lo,
+                                                              const std::uint8_t* hi) {
+  return _mm256_inserti128_si256(
+      _mm256_castsi128_si256(_mm_loadu_si128(reinterpret_cast<const __m128i*>(lo))),
+      _mm_loadu_si128(reinterpret_cast<const __m128i*>(hi)), 1);
+}
+
+template <bool right, bool by_claims>
+__attribute__((target("avx2"))) void score_group8_avx2(
+    const std::uint8_t* self, const std::uint8_t* other, const float* mu_row,
+    const std::uint16_t* t, const cv::Vec2s* claims, int u0, int n, const int* prior_zero,
+    const std::uint64_t* cell_mask, int nw, const GroupConsts& c, GroupResult& out) {
+  const __m256i order = _mm256_setr_epi32(0, 2, 4, 6, 1, 3, 5, 7);  // lane j holds pixel order[j]
+  const __m256i back = _mm256_setr_epi32(0, 4, 1, 5, 2, 6, 3, 7);   // pixel i is in lane back[i]
+  const __m256i imax = _mm256_set1_epi32(INT_MAX), imin = _mm256_set1_epi32(INT_MIN);
+  const __m256i one = _mm256_set1_epi32(1);
+  const __m256i u = _mm256_add_epi32(_mm256_set1_epi32(u0), order);
+  const __m256 mu = _mm256_permutevar8x32_ps(_mm256_loadu_ps(mu_row + u0), order);
+  const __m256i tex = _mm256_permutevar8x32_epi32(
+      _mm256_cvtepu16_epi32(_mm_loadu_si128(reinterpret_cast<const __m128i*>(t + u0))), order);
+  __m256i valid = _mm256_and_si256(
+      _mm256_cmpgt_epi32(_mm256_set1_epi32(n), order),
+      _mm256_and_si256(_mm256_castps_si256(_mm256_cmp_ps(mu, _mm256_setzero_ps(), _CMP_GE_OQ)),
+                       _mm256_cmpgt_epi32(tex, _mm256_set1_epi32(c.match_texture - 1))));
+  __m256i cl = _mm256_setzero_si256();
+  if (right) {
+    cl = _mm256_permutevar8x32_epi32(
+        _mm256_loadu_si256(reinterpret_cast<const __m256i*>(claims + u0)), order);
+    valid = _mm256_and_si256(
+        valid, _mm256_cmpgt_epi32(_mm256_srai_epi32(_mm256_slli_epi32(cl, 16), 16),
+                                  _mm256_set1_epi32(-1)));
+  }
+  const __m256i d_hi = _mm256_min_epi32(
+      _mm256_set1_epi32(c.dmax), right ? _mm256_sub_epi32(_mm256_set1_epi32(c.cols - kBorder - 1), u)
+                                       : _mm256_sub_epi32(u, _mm256_set1_epi32(kBorder)));
+  const __m256i vdmin = _mm256_set1_epi32(c.dmin);
+  valid = _mm256_and_si256(valid, _mm256_cmpgt_epi32(d_hi, _mm256_sub_epi32(vdmin, one)));
+  if (_mm256_testz_si256(valid, valid)) {
+    _mm256_store_si256(reinterpret_cast<__m256i*>(out.best), imax);
+    return;
+  }
+  const __m256i muq = _mm256_blendv_epi8(
+      _mm256_set1_epi32(c.mu_q_lo),
+      _mm256_min_epi32(
+          _mm256_max_epi32(_mm256_cvttps_epi32(_mm256_add_ps(
+                               _mm256_mul_ps(mu, _mm256_set1_ps(float(kPriorSteps))),
+                               _mm256_set1_ps(0.5f))),
+                           _mm256_set1_epi32(c.mu_q_lo)),
+          _mm256_set1_epi32(c.mu_q_hi)),
+      valid);
+  const __m256i dc = _mm256_cvttps_epi32(_mm256_add_ps(mu, _mm256_set1_ps(0.5f)));
+  const __m256i r = _mm256_set1_epi32(c.radius);
+  const __m256i lo = _mm256_max_epi32(vdmin, _mm256_sub_epi32(dc, r));
+  const __m256i hi = _mm256_min_epi32(d_hi, _mm256_add_epi32(dc, r));
+  const __m256i win = _mm256_andnot_si256(_mm256_cmpgt_epi32(lo, hi), valid);
+  const __m256i lm1[2] = {_mm256_blendv_epi8(imax, _mm256_sub_epi32(vdmin, one), valid),
+                          _mm256_blendv_epi8(imax, _mm256_sub_epi32(lo, one), win)};
+  const __m256i hp1[2] = {_mm256_blendv_epi8(imin, _mm256_add_epi32(d_hi, one), valid),
+                          _mm256_blendv_epi8(imin, _mm256_add_epi32(hi, one), win)};
+  alignas(32) int lo_a[8], hi_a[8], top_a[8];
+  _mm256_store_si256(reinterpret_cast<__m256i*>(lo_a), _mm256_blendv_epi8(imax, lo, win));
+  _mm256_store_si256(reinterpret_cast<__m256i*>(hi_a), _mm256_blendv_epi8(imin, hi, win));
+  _mm256_store_si256(reinterpret_cast<__m256i*>(top_a), _mm256_blendv_epi8(imin, d_hi, valid));
+  int wlo = INT_MAX, whi = INT_MIN, top = INT_MIN;
+  for (int j = 0; j < 8; ++j) {
+    wlo = std::min(wlo, lo_a[j]);
+    whi = std::max(whi, hi_a[j]);
+    top = std::max(top, top_a[j]);
+  }
+  if (wlo != INT_MAX) {
+    wlo -= c.dmin;
+    whi -= c.dmin;
+  }
+  top -= c.dmin;
+  // by_claims: as in score_group4.
+  __m256i claim0 = _mm256_set1_epi32(-1), claim1 = claim0;
+  std::uint64_t claim_bits[kMaxMaskWords] = {};
+  if (by_claims) {
+    const __m256i c0 = _mm256_srai_epi32(_mm256_slli_epi32(cl, 16), 16);
+    const __m256i c1 = _mm256_srai_epi32(cl, 16);
+    const __m256i lo_ok = _mm256_sub_epi32(vdmin, one), hi_ok = _mm256_add_epi32(d_hi, one);
+    const __m256i ok0 = _mm256_and_si256(
+        valid, _mm256_and_si256(_mm256_cmpgt_epi32(c0, lo_ok), _mm256_cmpgt_epi32(hi_ok, c0)));
+    const __m256i ok1 = _mm256_and_si256(
+        valid, _mm256_and_si256(_mm256_cmpgt_epi32(c1, lo_ok), _mm256_cmpgt_epi32(hi_ok, c1)));
+    claim0 = _mm256_blendv_epi8(claim0, c0, ok0);
+    claim1 = _mm256_blendv_epi8(claim1, c1, ok1);
+    alignas(32) int cs[16];
+    _mm256_store_si256(reinterpret_cast<__m256i*>(cs), claim0);
+    _mm256_store_si256(reinterpret_cast<__m256i*>(cs + 8), claim1);
+    for (int k = 0; k < 16; ++k)
+      if (cs[k] >= 0)
+        claim_bits[(cs[k] - c.dmin) >> 6] |= std::uint64_t{1} << ((cs[k] - c.dmin) & 63);
+    cell_mask = claim_bits;
+  }
+  _mm256_store_si256(reinterpret_cast<__m256i*>(out.d_hi), _mm256_permutevar8x32_epi32(d_hi, back));
+  _mm256_store_si256(reinterpret_cast<__m256i*>(out.muq), _mm256_permutevar8x32_epi32(muq, back));
+  const std::uint8_t* a_ptr = self + u0 * kDescBytes;
+  __m256i a[4];
+  for (int k = 0; k < 4; ++k)
+    a[k] = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(a_ptr + 32 * k));
+  const std::uint8_t* base = other + u0 * kDescBytes;
+  constexpr int stride = right ? kDescBytes : -kDescBytes;
+  __m256i best = imax;
+  for (int w = 0; w < nw; ++w) {
+    const std::uint64_t list = cell_mask[w];
+    for (std::uint64_t m = group_bits(cell_mask, w, wlo, whi, top); m != 0; m &= m - 1) {
+      const int b = 64 * w + __builtin_ctzll(m), d = c.dmin + b;
+      const int window_only = static_cast<int>(((list >> (b & 63)) & 1u) ^ 1u);
+      const __m256i vd = _mm256_set1_epi32(d);
+      const __m256i ok =
+          by_claims
+              ? _mm256_or_si256(
+                    _mm256_and_si256(_mm256_cmpgt_epi32(vd, lm1[1]), _mm256_cmpgt_epi32(hp1[1], vd)),
+                    _mm256_or_si256(_mm256_cmpeq_epi32(vd, claim0), _mm256_cmpeq_epi32(vd, claim1)))
+              : _mm256_and_si256(_mm256_cmpgt_epi32(vd, lm1[window_only]),
+                                 _mm256_cmpgt_epi32(hp1[window_only], vd));
+      const std::uint8_t* p = base + d * stride;
+      const __m256i s0 =
+          _mm256_sad_epu8(a[0], _mm256_loadu_si256(reinterpret_cast<const __m256i*>(p)));
+      const __m256i s1 =
+          _mm256_sad_epu8(a[1], _mm256_loadu_si256(reinterpret_cast<const __m256i*>(p + 32)));
+      const __m256i s2 =
+          _mm256_sad_epu8(a[2], _mm256_loadu_si256(reinterpret_cast<const __m256i*>(p + 64)));
+      const __m256i s3 =
+          _mm256_sad_epu8(a[3], _mm256_loadu_si256(reinterpret_cast<const __m256i*>(p + 96)));
+      const __m256i sv[4] = {s0, s1, s2, s3};
+      const __m256i sad = avx2_fold_sads(sv);
+      const __m256i qi = _mm256_sub_epi32(_mm256_set1_epi32(d * kPriorSteps), muq);
+      const __m256i prior = _mm256_i32gather_epi32(prior_zero, qi, 4);
+      const __m256i key =
+          _mm256_or_si256(_mm256_slli_epi32(_mm256_add_epi32(sad, prior), kKeyBits), vd);
+      best = _mm256_min_epi32(best, _mm256_blendv_epi8(imax, key, ok));
+    }
+  }
+  best = _mm256_blendv_epi8(imax, best, valid);
+  _mm256_store_si256(reinterpret_cast<__m256i*>(out.best), _mm256_permutevar8x32_epi32(best, back));
+  // Sub-pixel fit in lanes too: the parabola through E(d*-1), E(d*), E(d*+1), with the same float
+  // operations in the same order as the scalar finish() (so the same result to the bit).
+  const __m256i has = _mm256_cmpgt_epi32(imax, best);
+  const __m256i bd = _mm256_and_si256(best, _mm256_set1_epi32((1 << kKeyBits) - 1));
+  __m256 result = _mm256_cvtepi32_ps(bd);
+  if (c.subpixel && !right) {
+    const __m256i need = _mm256_and_si256(
+        has, _mm256_and_si256(_mm256_cmpgt_epi32(bd, vdmin), _mm256_cmpgt_epi32(d_hi, bd)));
+    if (!_mm256_testz_si256(need, need)) {
+      // Lanes without a fit read at dmin + 1 +- 1, which every lane may read.
+      const __m256i bds = _mm256_blendv_epi8(_mm256_add_epi32(vdmin, one), bd, need);
+      alignas(32) int bda[8];
+      _mm256_store_si256(reinterpret_cast<__m256i*>(bda), bds);
+      constexpr int kBack[8] = {0, 4, 1, 5, 2, 6, 3, 7};  // = back
+      __m256i sm[4], sp[4];
+      for (int k = 0; k < 4; ++k) {
+        const int d0 = bda[kBack[2 * k]], d1 = bda[kBack[2 * k + 1]];
+        const std::uint8_t* q0 = base + 32 * k;
+        const std::uint8_t* q1 = q0 + 16;
+        sm[k] = _mm256_sad_epu8(a[k], avx2_load_pair(q0 + (d0 - 1) * stride, q1 + (d1 - 1) * stride));
+        sp[k] = _mm256_sad_epu8(a[k], avx2_load_pair(q0 + (d0 + 1) * stride, q1 + (d1 + 1) * stride));
+      }
+      const __m256i q8 = _mm256_sub_epi32(_mm256_slli_epi32(bds, 3), muq);  // 8 d* - round(8 mu)
+      const __m256i eight = _mm256_set1_epi32(kPriorSteps);
+      const __m256i cm = _mm256_add_epi32(
+          avx2_fold_sads(sm), _mm256_i32gather_epi32(prior_zero, _mm256_sub_epi32(q8, eight), 4));
+      const __m256i cp = _mm256_add_epi32(
+          avx2_fold_sads(sp), _mm256_i32gather_epi32(prior_zero, _mm256_add_epi32(q8, eight), 4));
+      const __m256i bc = _mm256_srai_epi32(best, kKeyBits);
+      const __m256i denom = _mm256_add_epi32(_mm256_sub_epi32(cm, _mm256_slli_epi32(bc, 1)), cp);
+      const __m256 off = _mm256_min_ps(
+          _mm256_max_ps(_mm256_div_ps(_mm256_mul_ps(_mm256_set1_ps(0.5f),
+                                                    _mm256_cvtepi32_ps(_mm256_sub_epi32(cm, cp))),
+                                      _mm256_cvtepi32_ps(denom)),
+                        _mm256_set1_ps(-0.5f)),
+          _mm256_set1_ps(0.5f));
+      const __m256i apply =
+          _mm256_and_si256(need, _mm256_cmpgt_epi32(denom, _mm256_setzero_si256()));
+      result = _mm256_blendv_ps(result, _mm256_add_ps(result, off), _mm256_castsi256_ps(apply));
+    }
+  }
+  _mm256_store_ps(out.disp, _mm256_permutevar8x32_ps(result, back));
+  out.refined = true;
+}
+
+bool cpu_has_avx2() { return __builtin_cpu_supports("avx2") != 0; }
+#else
+bool cpu_has_avx2() { return false; }
+#endif
+
 // --- Step 5: MAP disparity per pixel (energy (E)): argmin_d  SAD(f_l, f_r(d)) + prior(|d - mu|) /
 // beta, over d in round(mu) +- prior_radius and the cell's grid vector. For the right image
 // (`right`), the candidates are either its own grid vector (p.lr_full_search, as in the paper) or
@@ -634,6 +1012,9 @@ void dense_match(const LargeScaleMatcher::Params& p, ElasScratch& s, cv::Mat& di
   const int mu_q_lo = dmin * kPriorSteps - 2 * kPriorSteps;
   const int mu_q_hi = dmax * kPriorSteps + 2 * kPriorSteps;
   const int* prior_zero = s.prior_signed.data() + s.prior_zero;
+  // Pixels per group of the vectorised path (0 = per-pixel loop only).
+  const int lanes = s.lanes;
+  const GroupConsts gc{dmin, dmax, cols, radius, p.match_texture, mu_q_lo, mu_q_hi, p.subpixel};
   disp.create(rows, cols, CV_32F);
   for_row_bands(rows, p.num_threads, [&](int r0, int r1) {
     for (int v = r0; v < r1; ++v) {
@@ -649,6 +1030,82 @@ void dense_match(const LargeScaleMatcher::Params& p, ElasScratch& s, cv::Mat& di
       cv::Vec2s* claims = s.claims.ptr<cv::Vec2s>(v);
       if (!right) std::fill(claims, claims + cols, cv::Vec2s(-1, -1));
       const bool border_row = v < kBorder || v >= rows - kBorder;
+      // Output and claims of a scored pixel.
+      auto record = [&](int u, float result) {
+        out[u] = result;
+        if (!right) {
+          // Rounded as the left-right check rounds, so the pixel it reads is the one claimed.
+          const int rd = static_cast<int>(result + 0.5f);
+          if (u - rd >= 0) {
+            cv::Vec2s& c = claims[u - rd];
+            if (c[0] < 0) {
+              c[0] = static_cast<short>(rd);
+            } else if (c[0] != rd && c[1] < 0) {
+              c[1] = static_cast<short>(rd);
+            }
+          }
+        }
+      };
+      // Sub-pixel refinement, then record() (both paths below).
+      auto finish = [&](int u, int best_key, int d_hi, int mu_q) {
+        const int best_d = best_key & ((1 << kKeyBits) - 1);
+        const int best = best_key >> kKeyBits;
+        float result = static_cast<float>(best_d);
+        // The right map only feeds the left-right check (tolerance >= 1 px): integer disparities
+        // do.
+        if (p.subpixel && !right && best_d > dmin && best_d < d_hi) {
+          // Parabola through the costs at d - 1, d, d + 1.
+          const DescReg a = load_desc(self + u * kDescBytes);
+          const std::uint8_t* base = other + u * kDescBytes;
+          const int* prior = prior_zero - mu_q;
+          constexpr int stride = dir * kDescBytes;
+          auto cost = [&](int d) { return sad16(a, base + d * stride) + prior[d * kPriorSteps]; };
+          const int cm = cost(best_d - 1), cp = cost(best_d + 1);
+          const int denom = cm - 2 * best + cp;
+          if (denom > 0) result += std::clamp(0.5f * float(cm - cp) / float(denom), -0.5f, 0.5f);
+        }
+        record(u, result);
+      };
+      if (lanes > 0) {
+        std::fill(out, out + cols, kInvalidDisparity);
+        if (border_row) continue;
+        // Groups of `lanes` pixels inside one grid cell (see score_group4). Descriptor rows are one
+        // continuous buffer and v is at least kBorder rows from the top and bottom, so the loads
+        // of a group that reach past the row ends stay inside the buffer; those lanes are masked.
+        for (int cs = 0; cs < cols; cs += gs) {
+          const int ce = std::min(cols, cs + gs);
+          const std::uint64_t* cell_mask =
+              use_claims ? nullptr
+                         : cand.mask.data() + (cell_row + static_cast<std::size_t>(cs / gs)) * nw;
+          for (int u0 = cs; u0 < ce; u0 += lanes) {
+            const int n = std::min(lanes, ce - u0);
+            GroupResult g;
+#if TRAV_ELAS_AVX2
+            if (lanes == 8 && use_claims)
+              score_group8_avx2<right, right>(self, other, mu_row, t, claims, u0, n, prior_zero,
+                                              cell_mask, nw, gc, g);
+            else if (lanes == 8)
+              score_group8_avx2<right, false>(self, other, mu_row, t, claims, u0, n, prior_zero,
+                                              cell_mask, nw, gc, g);
+            else
+#endif
+                if (use_claims)
+              score_group4<right, right>(self, other, mu_row, t, claims, u0, n, prior_zero,
+                                         cell_mask, nw, gc, g);
+            else
+              score_group4<right, false>(self, other, mu_row, t, claims, u0, n, prior_zero,
+                                         cell_mask, nw, gc, g);
+            for (int i = 0; i < n; ++i) {
+              if (g.best[i] == INT_MAX) continue;
+              if (g.refined)
+                record(u0 + i, g.disp[i]);
+              else
+                finish(u0 + i, g.best[i], g.d_hi[i], g.muq[i]);
+            }
+          }
+        }
+        continue;
+      }
       for (int u = 0; u < cols; ++u) {
         out[u] = kInvalidDisparity;
         const float mu = mu_row[u];
@@ -718,31 +1175,7 @@ void dense_match(const LargeScaleMatcher::Params& p, ElasScratch& s, cv::Mat& di
         }
         if (use_claims)
           for (int d = lo; d <= hi; ++d) score(d);
-        if (best_key == INT_MAX) continue;
-        const int best_d = best_key & ((1 << kKeyBits) - 1);
-        const int best = best_key >> kKeyBits;
-        float result = static_cast<float>(best_d);
-        // The right map only feeds the left-right check (tolerance >= 1 px): integer disparities
-        // do.
-        if (p.subpixel && !right && best_d > dmin && best_d < d_hi) {
-          // Parabola through the costs at d - 1, d, d + 1.
-          const int cm = cost(best_d - 1), cp = cost(best_d + 1);
-          const int denom = cm - 2 * best + cp;
-          if (denom > 0) result += std::clamp(0.5f * float(cm - cp) / float(denom), -0.5f, 0.5f);
-        }
-        out[u] = result;
-        if (!right) {
-          // Rounded as the left-right check rounds, so the pixel it reads is the one claimed.
-          const int rd = static_cast<int>(result + 0.5f);
-          if (u - rd >= 0) {
-            cv::Vec2s& c = claims[u - rd];
-            if (c[0] < 0) {
-              c[0] = static_cast<short>(rd);
-            } else if (c[0] != rd && c[1] < 0) {
-              c[1] = static_cast<short>(rd);
-            }
-          }
-        }
+        if (best_key != INT_MAX) finish(u, best_key, d_hi, mu_q);
       }
     }
   });
@@ -779,16 +1212,116 @@ void left_right_check(const LargeScaleMatcher::Params& p, const cv::Mat& dl, con
   });
 }
 
-// --- Step 7a: speckle removal with cv::filterSpeckles on a 1/16 px fixed-point copy.
+// --- Step 7a: speckle removal on the 1/16 px fixed-point copy: 4-connected regions of valid
+// pixels whose neighbours differ by at most speckle_diff, removed when they have at most
+// speckle_size pixels - the regions and the rule of cv::filterSpeckles (same output, checked on
+// all Middlebury pairs). Written by hand because cv::filterSpeckles is serial and costs about 70
+// instructions per pixel (a flood fill with an explicit stack): here row runs are labelled and
+// joined with union-find (union by size, so every root knows its region's size) in the caller's
+// row bands, only the links across band boundaries are made serially.
+namespace speckle {
+
+inline int find(std::vector<int>& parent, int x) {
+  while (parent[static_cast<std::size_t>(x)] != x) {
+    int& px = parent[static_cast<std::size_t>(x)];
+    px = parent[static_cast<std::size_t>(px)];  // path halving
+    x = px;
+  }
+  return x;
+}
+
+// Root without path compression: safe while other bands read the same trees.
+inline int root(const std::vector<int>& parent, int x) {
+  while (parent[static_cast<std::size_t>(x)] != x) x = parent[static_cast<std::size_t>(x)];
+  return x;
+}
+
+inline void unite(std::vector<int>& parent, std::vector<int>& size, int a, int b) {
+  a = find(parent, a);
+  b = find(parent, b);
+  if (a == b) return;
+  if (size[static_cast<std::size_t>(a)] < size[static_cast<std::size_t>(b)]) std::swap(a, b);
+  parent[static_cast<std::size_t>(b)] = a;
+  size[static_cast<std::size_t>(a)] += size[static_cast<std::size_t>(b)];
+}
+
+// Joins the runs of row v with those of row v - 1 where vertically adjacent pixels are close.
+inline void link_rows(const cv::Mat& d16, const cv::Mat& label, int v, int diff,
+                      std::vector<int>& parent, std::vector<int>& size) {
+  const short* a = d16.ptr<short>(v);
+  const short* b = d16.ptr<short>(v - 1);
+  const int* la = label.ptr<int>(v);
+  const int* lb = label.ptr<int>(v - 1);
+  int last_a = -1, last_b = -1;
+  for (int u = 0; u < d16.cols; ++u) {
+    if (la[u] == last_a && lb[u] == last_b) continue;  // same two runs as just joined (cheapest)
+    if (la[u] < 0 || lb[u] < 0 || std::abs(int(a[u]) - int(b[u])) > diff) continue;
+    last_a = la[u];
+    last_b = lb[u];
+    unite(parent, size, la[u], lb[u]);
+  }
+}
+
+}  // namespace speckle
+
 void remove_speckles(const LargeScaleMatcher::Params& p, ElasScratch& s, cv::Mat& disp) {
   if (p.speckle_size <= 0) return;
-  cv::filterSpeckles(s.d16, -16, p.speckle_size, p.speckle_diff * 16.0, s.speckle_buf);
-  for_row_bands(disp.rows, p.num_threads, [&](int r0, int r1) {
+  const int rows = disp.rows, cols = disp.cols;
+  const int diff = static_cast<short>(p.speckle_diff * 16.0);  // cv::filterSpeckles' cast
+  const int invalid = -16;
+  s.speckle_label.create(rows, cols, CV_32S);
+  const std::size_t n = static_cast<std::size_t>(rows) * static_cast<std::size_t>(cols);
+  s.speckle_parent.resize(n);  // no reallocation after the first frame of this size
+  s.speckle_size.resize(n);
+  std::vector<int>& parent = s.speckle_parent;
+  std::vector<int>& size = s.speckle_size;
+  const int bands = std::max(1, std::min(p.num_threads, rows));
+  // Runs of each row (a run is identified by the index of its first pixel) and the links between
+  // the rows of one band; every band touches only its own runs.
+  for_row_bands(rows, bands, [&](int r0, int r1) {
+    for (int v = r0; v < r1; ++v) {
+      const short* d = s.d16.ptr<short>(v);
+      int* l = s.speckle_label.ptr<int>(v);
+      const int row0 = v * cols;
+      // A run's size is written when it ends (not counted per pixel: a read-modify-write of one
+      // memory cell per pixel is a store-forwarding chain).
+      int run = -1;
+      auto close = [&](int u_end) {
+        if (run >= 0) size[static_cast<std::size_t>(run)] = row0 + u_end - run;
+      };
+      for (int u = 0; u < cols; ++u) {
+        if (d[u] == invalid) {
+          close(u);
+          l[u] = run = -1;
+          continue;
+        }
+        if (run < 0 || std::abs(int(d[u]) - int(d[u - 1])) > diff) {
+          close(u);
+          run = row0 + u;
+          parent[static_cast<std::size_t>(run)] = run;
+        }
+        l[u] = run;
+      }
+      close(cols);
+      if (v > r0) speckle::link_rows(s.d16, s.speckle_label, v, diff, parent, size);
+    }
+  });
+  for (int b = 1; b < bands; ++b)  // band boundaries, as for_row_bands splits the rows
+    speckle::link_rows(s.d16, s.speckle_label, rows * b / bands, diff, parent, size);
+  for_row_bands(rows, bands, [&](int r0, int r1) {
     for (int v = r0; v < r1; ++v) {
       float* d = disp.ptr<float>(v);
-      const short* o = s.d16.ptr<short>(v);
-      for (int u = 0; u < disp.cols; ++u)
-        if (o[u] == -16) d[u] = kInvalidDisparity;
+      const int* l = s.speckle_label.ptr<int>(v);
+      int last = -1;
+      bool small = false;
+      for (int u = 0; u < cols; ++u) {
+        if (l[u] < 0) continue;
+        if (l[u] != last) {
+          last = l[u];
+          small = size[static_cast<std::size_t>(speckle::root(parent, last))] <= p.speckle_size;
+        }
+        if (small) d[u] = kInvalidDisparity;
+      }
     }
   });
 }
@@ -815,7 +1348,7 @@ void fill_line(int n, int max_gap, float disc, At at) {
   }
 }
 
-void interpolate_gaps(const LargeScaleMatcher::Params& p, cv::Mat& disp) {
+void interpolate_gaps(const LargeScaleMatcher::Params& p, ElasScratch& s, cv::Mat& disp) {
   if (p.gap_width <= 0) return;
   const int rows = disp.rows, cols = disp.cols;
   for_row_bands(rows, p.num_threads, [&](int r0, int r1) {
@@ -824,10 +1357,35 @@ void interpolate_gaps(const LargeScaleMatcher::Params& p, cv::Mat& disp) {
       fill_line(cols, p.gap_width, p.gap_disc, [d](int i) -> float& { return d[i]; });
     }
   });
+  // Columns: the same rule as fill_line, walked row by row with the last valid row of every column
+  // kept in `gap_last` (a column walk touched a new cache line per pixel). A gap is filled when
+  // its lower end is reached; the filled pixels are above the current row and never read again by
+  // their column, so the result equals fill_line per column.
+  s.gap_last.resize(static_cast<std::size_t>(cols));
+  int* last = s.gap_last.data();
+  const int max_gap = p.gap_width;
+  const float disc = p.gap_disc;
   for_row_bands(cols, p.num_threads, [&](int c0, int c1) {
-    for (int u = c0; u < c1; ++u)
-      fill_line(rows, p.gap_width, p.gap_disc,
-                [&disp, u](int i) -> float& { return disp.ptr<float>(i)[u]; });
+    std::fill(last + c0, last + c1, -1);
+    for (int v = 0; v < rows; ++v) {
+      const float* row = disp.ptr<float>(v);
+      for (int u = c0; u < c1; ++u) {
+        const float b = row[u];
+        if (b < 0.f) continue;
+        const int l = last[u];
+        last[u] = v;
+        const int gap = v - l - 1;
+        if (l < 0 || gap <= 0 || gap > max_gap) continue;
+        const float a = disp.ptr<float>(l)[u];
+        if (std::abs(a - b) <= disc) {
+          for (int k = 1; k <= gap; ++k)
+            disp.ptr<float>(l + k)[u] = a + (b - a) * float(k) / float(gap + 1);
+        } else {
+          const float m = std::min(a, b);
+          for (int k = 1; k <= gap; ++k) disp.ptr<float>(l + k)[u] = m;
+        }
+      }
+    }
   });
 }
 
@@ -927,6 +1485,9 @@ void LargeScaleMatcher::compute(const cv::Mat& left, const cv::Mat& right, Works
     for (int i = -half; i <= half; ++i)
       fresh->prior_signed[static_cast<std::size_t>(half + i)] =
           fresh->prior_cost[static_cast<std::size_t>(std::min(std::abs(i), n - 1))];
+#if CV_SIMD128
+    fresh->lanes = p.allow_avx2 && cpu_has_avx2() ? 8 : 4;
+#endif
     s = fresh.get();
     ws.scratch = std::move(fresh);
   }
@@ -937,13 +1498,14 @@ void LargeScaleMatcher::compute(const cv::Mat& left, const cv::Mat& right, Works
   find_support_points(p, *s, rows, cols);
   build_prior(p, *s, rows, cols);
   build_candidates(p, *s, rows, cols, false, s->cand_l);
-  build_candidates(p, *s, rows, cols, true, s->cand_r);
+  // The right grid vector is only searched by the paper's full right map.
+  if (p.lr_full_search) build_candidates(p, *s, rows, cols, true, s->cand_r);
   s->claims.create(rows, cols, CV_16SC2);
   dense_match<false>(p, *s, s->disp_l);
   dense_match<true>(p, *s, s->disp_r);
   left_right_check(p, s->disp_l, s->disp_r, disparity, s->d16);
   remove_speckles(p, *s, disparity);
-  interpolate_gaps(p, disparity);
+  interpolate_gaps(p, *s, disparity);
   adaptive_mean(p, *s, disparity);
 }
 

@@ -1,5 +1,11 @@
 #include "traversable/driver.hpp"
 
+#include <pthread.h>
+#include <sched.h>
+#include <sys/resource.h>
+
+#include <cerrno>
+#include <cstring>
 #include <exception>
 #include <mutex>
 #include <sstream>
@@ -16,6 +22,8 @@ const char* to_string(DriverEvent::Kind kind) {
     case DriverEvent::Kind::SourceGone: return "source_gone";
     case DriverEvent::Kind::SourceError: return "source_error";
     case DriverEvent::Kind::Unmatched: return "unmatched";
+    case DriverEvent::Kind::ReopenFailed: return "reopen_failed";
+    case DriverEvent::Kind::Reopened: return "reopened";
   }
   return "?";
 }
@@ -47,6 +55,11 @@ std::vector<std::string> Driver::Params::validate() const {
     problems.push_back(os.str());
     os.str("");
   }
+  if (realtime_priority < 0 || realtime_priority > 99) {
+    os << "Driver::Params::realtime_priority = " << realtime_priority << ": must be in [0, 99]";
+    problems.push_back(os.str());
+    os.str("");
+  }
   if (stale_after.count() + poll_period.count() > 200) {
     os << "Driver::Params::stale_after + poll_period = " << stale_after.count() + poll_period.count()
        << " ms: must be <= 200 (no data must be reported within 200 ms)";
@@ -60,17 +73,25 @@ struct Driver::Impl {
   Params params;
   SensorSet sensors;
   SensorSync& sync;
-  FrameCallback on_frame;
+  PeriodFrameCallback on_frame;
+  FrameCallback tap;  // set before spin(); called under drain_mutex
   EventCallback on_event;
   Clock clock;
-  BoundedQueue<FrameSet> queue;
+  // A FrameSet travels with its DepthPeriod (dual mode's earlier depth frames); both are
+  // exchanged with the slots, so their buffers circulate.
+  struct Item {
+    FrameSet set;
+    DepthPeriod period;
+  };
+  BoundedQueue<Item> queue;
   std::unique_ptr<detail::SensorPump> pump;  // sequential mode
 
   std::atomic<bool> stop{false};
   std::mutex drain_mutex;  // pop-from-sync + push-to-queue is one step, so FrameSets keep their order
   std::mutex event_mutex;  // callbacks for events never run concurrently
-  FrameSet drain_set;      // guarded by drain_mutex
-  DepthPeriod drain_period;
+  Item drain_item;         // guarded by drain_mutex
+  FrameSet& drain_set = drain_item.set;
+  DepthPeriod& drain_period = drain_item.period;
   std::array<std::atomic<Timestamp>, kStreamCount> last_arrival{};
   std::array<std::atomic<bool>, kStreamCount> gone{};
   std::array<bool, kStreamCount> stale{};  // watchdog thread only
@@ -79,7 +100,7 @@ struct Driver::Impl {
   std::mutex error_mutex;
   std::exception_ptr callback_error;  // first exception thrown by on_frame, rethrown by spin()
 
-  Impl(Driver& d, Params p, SensorSync& s, SensorSet sens, FrameCallback f, EventCallback e, Clock c)
+  Impl(Driver& d, Params p, SensorSync& s, SensorSet sens, PeriodFrameCallback f, EventCallback e, Clock c)
       : self(d),
         params(p),
         sensors(std::move(sens)),
@@ -121,10 +142,11 @@ struct Driver::Impl {
         if (sync.finished()) return;
         continue;
       }
+      if (tap && !run_tap(drain_set)) return;
       if (direct) {
-        deliver(drain_set);
+        deliver(drain_item);
         if (stop.load()) return;
-      } else if (queue.push(drain_set) == BoundedQueue<FrameSet>::PushResult::Closed) {
+      } else if (queue.push(drain_item) == BoundedQueue<Item>::PushResult::Closed) {
         return;
       }
     }
@@ -190,9 +212,25 @@ struct Driver::Impl {
     }
   }
 
-  void deliver(const FrameSet& fs) {
+  // Like a failed frame callback, a throwing tap stops the run (spin() rethrows it).
+  bool run_tap(const FrameSet& fs) {
     try {
-      on_frame(fs);
+      tap(fs);
+      return true;
+    } catch (...) {
+      {
+        std::lock_guard<std::mutex> lock(error_mutex);
+        if (!callback_error) callback_error = std::current_exception();
+      }
+      stop.store(true);
+      queue.close();
+      return false;
+    }
+  }
+
+  void deliver(const Item& item) {
+    try {
+      on_frame(item.set, item.period);
       ++delivered;
     } catch (...) {
       {
@@ -247,14 +285,41 @@ struct Driver::Impl {
     }
   }
 
+  std::mutex rt_mutex;
+  std::string rt_status;
+
+  // SCHED_FIFO for the calling thread when Params ask for it; the outcome goes to rt_status.
+  void request_realtime() {
+    if (params.realtime_priority <= 0) return;
+    sched_param sp{};
+    sp.sched_priority = params.realtime_priority;
+    const int err = pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp);
+    std::ostringstream os;
+    if (err == 0) {
+      os << "SCHED_FIFO priority " << params.realtime_priority;
+    } else {
+      rlimit lim{};
+      getrlimit(RLIMIT_RTPRIO, &lim);
+      os << "not granted: SCHED_FIFO priority " << params.realtime_priority << ": "
+         << std::strerror(err) << " (needs CAP_SYS_NICE or RLIMIT_RTPRIO >= "
+         << params.realtime_priority << "; this process's limit is "
+         << (lim.rlim_cur == RLIM_INFINITY ? std::string("unlimited")
+                                           : std::to_string(lim.rlim_cur))
+         << ")";
+    }
+    std::lock_guard<std::mutex> lock(rt_mutex);
+    rt_status = os.str();
+  }
+
   void pipeline_loop() {
-    FrameSet fs;
+    request_realtime();
+    Item fs;
     for (;;) {
       const auto r = queue.pop(fs, params.poll_period);
-      if (r == BoundedQueue<FrameSet>::PopResult::Closed) break;
+      if (r == BoundedQueue<Item>::PopResult::Closed) break;
       // After stop() (or a failed callback) what is still queued is not delivered.
       if (stop.load()) break;
-      if (r == BoundedQueue<FrameSet>::PopResult::Popped) deliver(fs);
+      if (r == BoundedQueue<Item>::PopResult::Popped) deliver(fs);
       watchdog();
     }
     watchdog();
@@ -296,7 +361,15 @@ struct Driver::Impl {
 };
 
 Driver::Driver(Params params, SensorSync::Params sync, SensorSet sensors, FrameCallback on_frame,
-               EventCallback on_event, Clock clock) {
+               EventCallback on_event, Clock clock)
+    : Driver(params, sync, std::move(sensors),
+             on_frame ? PeriodFrameCallback([f = std::move(on_frame)](const FrameSet& fs,
+                                                                     const DepthPeriod&) { f(fs); })
+                      : PeriodFrameCallback(),
+             std::move(on_event), std::move(clock)) {}
+
+Driver::Driver(Params params, SensorSync::Params sync, SensorSet sensors,
+               PeriodFrameCallback on_frame, EventCallback on_event, Clock clock) {
   throw_if_problems("Driver", params.validate());
   if (!on_frame) throw ConfigError("Driver: the frame callback is empty");
   if (params.lossless) {
@@ -340,9 +413,16 @@ void Driver::spin() {
   if (e) std::rethrow_exception(e);
 }
 
+void Driver::set_frame_tap(FrameCallback tap) { impl_->tap = std::move(tap); }
+
 void Driver::stop() {
   impl_->stop.store(true);
   impl_->queue.close();
+}
+
+std::string Driver::realtime_status() const {
+  std::lock_guard<std::mutex> lock(impl_->rt_mutex);
+  return impl_->rt_status;
 }
 
 Driver::Stats Driver::stats() const {
