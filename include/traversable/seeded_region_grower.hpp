@@ -119,6 +119,7 @@ class TRAV_EXPORT SeededRegionGrower {
     /// Head-clearance grid over the ground ahead, kOverhangCells^2 cells of kOverhangCellM: counts of
     /// overhead points (high) and of low obstacle points (low) per cell.
     std::vector<std::uint16_t> overhang_high, overhang_low;
+    std::vector<std::uint8_t> overhang_flag;  ///< per cell: 1 = overhung
     std::vector<std::int32_t> queue;
     std::array<int, kHueBins> hue_hist{};
     std::array<int, kGreyBins * kGreyBins> grey_hist{};

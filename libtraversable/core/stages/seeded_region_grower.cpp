@@ -297,14 +297,27 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
       }
     }
   }
-  const std::uint16_t* oh_high = clearance ? ws.overhang_high.data() : nullptr;
-  const std::uint16_t* oh_low = clearance ? ws.overhang_low.data() : nullptr;
-  const int oh_min = P.overhang_min_points;
+  // One byte per cell (overhung or not), and whether any cell is: most frames have nothing
+  // overhead, and then the per-pixel look-ups below are skipped altogether.
+  bool any_overhung = false;
+  if (clearance) {
+    if (ws.overhang_flag.size() != static_cast<std::size_t>(GC * GC)) ws.overhang_flag.assign(static_cast<std::size_t>(GC * GC), 0);
+    const int oh_min = P.overhang_min_points;
+    const std::uint16_t* hi = ws.overhang_high.data();
+    const std::uint16_t* lo = ws.overhang_low.data();
+    std::uint8_t* flag = ws.overhang_flag.data();
+    unsigned any = 0;
+    for (int c = 0; c < GC * GC; ++c) {
+      const unsigned f = (hi[c] >= oh_min) & (8 * static_cast<int>(lo[c]) <= hi[c]);
+      flag[c] = static_cast<std::uint8_t>(f);
+      any |= f;
+    }
+    any_overhung = any != 0;
+  }
+  const std::uint8_t* oh_flag = any_overhung ? ws.overhang_flag.data() : nullptr;
   auto overhung = [&](float x, float y) {
     const int cell = cell_of(x, y);
-    if (cell < 0) return false;
-    const int hi = oh_high[cell];
-    return hi >= oh_min && 8 * static_cast<int>(oh_low[cell]) <= hi;
+    return cell >= 0 && oh_flag[cell] != 0;
   };
   // Per row two loops without branches, so that they run on vectors (one pixel-serial loop with
   // the branches below cost more than Canny): the floating-point one classifies each pixel (code:
@@ -315,7 +328,7 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
   // pixel-by-pixel scan.
   std::uint8_t* code = shadow + 3 * W;
   constexpr std::uint8_t kCodeOverhung = 4;  // code flag: barrier because of head clearance
-  const bool refine = clearance || soft > 0;
+  const bool refine = any_overhung || soft > 0;
   const float dnr = n.dot(du);
   auto classify = [&](const float* c, float* h, int u, float nr0, const Eigen::Vector3f& r0) {
     const float hu = n.x() * c[3 * u] + n.y() * c[3 * u + 1] + n.z() * c[3 * u + 2] + d;
@@ -388,11 +401,11 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
         for (u = u0; u < u1; ++u) {
           const std::uint8_t k = code_row[u];
           if (k == 2) {
-            if (clearance && overhung(c[3 * u], c[3 * u + 1])) code_row[u] = 3 | kCodeOverhung;
+            if (any_overhung && overhung(c[3 * u], c[3 * u + 1])) code_row[u] = 3 | kCodeOverhung;
           } else if (k == 0 && !sh_col[u]) {
             if (soft > 0 && soft_edge(u, v)) {
               code_row[u] = 1;
-            } else if (clearance) {
+            } else if (any_overhung) {
               const float fu = static_cast<float>(u);
               const float nr = nr0 + fu * dnr;
               const float rx = r0.x() + fu * du.x(), ry = r0.y() + fu * du.y();
