@@ -107,6 +107,9 @@ class TRAV_EXPORT SeededRegionGrower {
   static constexpr float kOverhangCellM = 0.1f;
   struct Workspace {
     cv::Mat blurred, hsv, gray, edges, height_above;
+    /// Soft edges: HSV value as its own plane (CV_8UC1) and its 5-tap vertical / horizontal sums
+    /// (CV_16SC1, coordinates clamped at the border).
+    cv::Mat value, value_colsum, value_rowsum;
     /// Scratch of the blur and Canny: per-task row buffers, Canny's 0/1/2 map (1 px border) and its
     /// hysteresis stack (W*H offsets)
     std::array<cv::Mat, 2> blur_rows, sobel_rows;

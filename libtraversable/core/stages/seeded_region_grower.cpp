@@ -229,35 +229,45 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
   // far less over 2 * soft pixels. Pixels with depth never use it (height decides there).
   const int soft = P.soft_edge_value > 0.f ? P.soft_edge_span_px / 2 : 0;
   const int soft_thr = static_cast<int>(std::lround(P.soft_edge_value * 255.f));
-  const std::uint8_t* hsv_data = nullptr;  // set once HSV is sized (the label pass runs after it)
+  // Each sum is a difference of two 5-tap box sums (along the edge) of the value plane, computed
+  // once per frame for all pixels (vectorised; box_sums below), so a test is 4 reads. Same result
+  // as summing the 20 values per pixel, borders included (coordinates clamped into the image).
+  const std::int16_t* colsum = nullptr;  // set once the sums exist (the label pass runs after them)
+  const std::int16_t* rowsum = nullptr;
   auto soft_edge = [&, W, H](int u, int v) {
-    // Signed differences averaged over 5 pixels along the edge direction: a boundary keeps its
-    // full step, texture and sensor noise average down.
-    const int reach = soft + 2;
-    int dh = 0, dv = 0;
-    if (u >= reach && u + reach < W && v >= reach && v + reach < H) {
-      const std::uint8_t* c0 = hsv_data + 3 * (v * W + u) + 2;
-      const int sx = 3 * soft, sy = 3 * soft * W;
-      for (int k = -2; k <= 2; ++k) {
-        const std::uint8_t* row = c0 + 3 * k * W;
-        dh += static_cast<int>(row[sx]) - static_cast<int>(row[-sx]);
-        const std::uint8_t* col = c0 + 3 * k;
-        dv += static_cast<int>(col[sy]) - static_cast<int>(col[-sy]);
+    const int ur = std::min(u + soft, W - 1), ul = std::max(u - soft, 0);
+    const int vd = std::min(v + soft, H - 1), vu = std::max(v - soft, 0);
+    const int dh = colsum[v * W + ur] - colsum[v * W + ul];
+    const int dv = rowsum[vd * W + u] - rowsum[vu * W + u];
+    return std::max(std::abs(dh), std::abs(dv)) > 5 * soft_thr;
+  };
+  // Vertical and horizontal 5-tap sums of the value plane over columns [u0, u1), all rows.
+  auto box_sums = [&, W, H](int u0, int u1) {
+    const std::uint8_t* val = ws.value.ptr<std::uint8_t>();
+    for (int v = 0; v < H; ++v) {
+      const std::uint8_t* r[5];
+      for (int k = 0; k < 5; ++k) r[k] = val + std::clamp(v + k - 2, 0, H - 1) * W;
+      std::int16_t* cs = ws.value_colsum.ptr<std::int16_t>(v);
+      for (int u = u0; u < u1; ++u) {
+        cs[u] = static_cast<std::int16_t>(r[0][u] + r[1][u] + r[2][u] + r[3][u] + r[4][u]);
       }
-    } else {
-      // Within `reach` of the image border: the same sums with coordinates clamped into the image,
-      // so that a boundary reaching the border still stops growth there.
-      auto val = [&](int x, int y) {
-        x = std::clamp(x, 0, W - 1);
-        y = std::clamp(y, 0, H - 1);
-        return static_cast<int>(hsv_data[3 * (y * W + x) + 2]);
-      };
-      for (int k = -2; k <= 2; ++k) {
-        dh += val(u + soft, v + k) - val(u - soft, v + k);
-        dv += val(u + k, v + soft) - val(u + k, v - soft);
+      const std::uint8_t* row = val + v * W;
+      std::int16_t* rs = ws.value_rowsum.ptr<std::int16_t>(v);
+      const int a0 = std::max(u0, 2), a1 = std::min(u1, W - 2);
+      for (int u = u0; u < a0; ++u) {
+        int sum = 0;
+        for (int k = -2; k <= 2; ++k) sum += row[std::clamp(u + k, 0, W - 1)];
+        rs[u] = static_cast<std::int16_t>(sum);
+      }
+      for (int u = a0; u < a1; ++u) {
+        rs[u] = static_cast<std::int16_t>(row[u - 2] + row[u - 1] + row[u] + row[u + 1] + row[u + 2]);
+      }
+      for (int u = std::max(a1, u0); u < u1; ++u) {
+        int sum = 0;
+        for (int k = -2; k <= 2; ++k) sum += row[std::clamp(u + k, 0, W - 1)];
+        rs[u] = static_cast<std::int16_t>(sum);
       }
     }
-    return std::max(std::abs(dh), std::abs(dv)) > 5 * soft_thr;
   };
   // --- Head clearance (DESIGN.md: head-level hazards). One pass over a 1-in-4 subsample of the
   // cloud counts, per 0.1 m ground cell, points between overhang_min_height_m and head_clearance_m
@@ -472,7 +482,13 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
   ws.blurred.create(H, W, CV_8UC3);
   ws.gray.create(H, W, CV_8UC1);
   ws.hsv.create(H, W, CV_8UC3);
-  hsv_data = ws.hsv.ptr<std::uint8_t>();
+  if (soft > 0) {
+    ws.value.create(H, W, CV_8UC1);
+    ws.value_colsum.create(H, W, CV_16SC1);
+    ws.value_rowsum.create(H, W, CV_16SC1);
+    colsum = ws.value_colsum.ptr<std::int16_t>();
+    rowsum = ws.value_rowsum.ptr<std::int16_t>();
+  }
   ws.edges.create(H, W, CV_8UC1);
   detail::canny_prepare_map(in.color.size(), ws.edge_map);
   if (ws.edge_stack.size() < static_cast<std::size_t>(N)) ws.edge_stack.resize(static_cast<std::size_t>(N));
@@ -498,6 +514,13 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
       }
       cv::Mat hsv_rows = ws.hsv.rowRange(rows);
       cv::cvtColor(ws.blurred.rowRange(rows), hsv_rows, cv::COLOR_BGR2HSV_FULL);
+      if (soft > 0) {
+        for (int y = rows.start; y < rows.end; ++y) {
+          const std::uint8_t* hp = ws.hsv.ptr<std::uint8_t>(y);
+          std::uint8_t* vp = ws.value.ptr<std::uint8_t>(y);
+          for (int x = 0; x < W; ++x) vp[x] = hp[3 * x + 2];
+        }
+      }
     }
   };
   auto edge_label_task = [&, W](int t) {
@@ -506,6 +529,9 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
     label_task(t == 0 ? 0 : W / 2, t == 0 ? W / 2 : W);
   };
   two_tasks(P.num_threads, prep_task);
+  // The soft-edge sums are complete before any label pass reads them (a pixel's test reads the
+  // column sums `soft` columns to either side, across the split between the two label halves).
+  if (soft > 0) two_tasks(P.num_threads, [&, W](int t) { box_sums(t == 0 ? 0 : W / 2, t == 0 ? W / 2 : W); });
   two_tasks(P.num_threads, edge_label_task);
   // The two bands' strong pixels, contiguous, seed the hysteresis (each band holds at most its
   // pixels, so band 1's list starts beyond band 0's).
