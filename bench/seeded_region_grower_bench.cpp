@@ -157,6 +157,19 @@ BENCHMARK(BM_FloodFillHsvCanny)->MeasureProcessCPUTime()->Unit(benchmark::kMilli
 // The grower's image preparation alone, one thread: our blur + grey (edge_detect.hpp), OpenCV's
 // HSV, our Canny; beside the OpenCV calls it replaced (bit-identical output, tests/edge_detect_test).
 // OpenCV's Canny and cvtColor may use the 2-thread pool internally: CPU time is the process's.
+// Times one image preparation (`run` fills `edges`) after a warm-up that sizes its buffers.
+template <typename Run>
+void time_image_prep(benchmark::State& state, Run& run, const cv::Mat& edges) {
+  run();  // warm-up: buffers sized
+  trav::bench::PageFaultCounter pf;
+  for (auto _ : state) {
+    run();
+    benchmark::DoNotOptimize(edges.data);
+  }
+  pf.report(state);
+  state.counters["edge_px"] = cv::countNonZero(edges);
+}
+
 void BM_ImagePrepOurs(benchmark::State& state) {
   const Scene& s = scene();
   cv::Mat blurred(480, 640, CV_8UC3), grey(480, 640, CV_8UC1), hsv(480, 640, CV_8UC3), edges(480, 640, CV_8UC1);
@@ -172,14 +185,7 @@ void BM_ImagePrepOurs(benchmark::State& state) {
     trav::detail::canny_hysteresis(map, stack.data(), n);
     trav::detail::canny_edges_rows(map, 0, 480, edges);
   };
-  run();  // warm-up: buffers sized
-  trav::bench::PageFaultCounter pf;
-  for (auto _ : state) {
-    run();
-    benchmark::DoNotOptimize(edges.data);
-  }
-  pf.report(state);
-  state.counters["edge_px"] = cv::countNonZero(edges);
+  time_image_prep(state, run, edges);
 }
 BENCHMARK(BM_ImagePrepOurs)->MeasureProcessCPUTime()->Unit(benchmark::kMillisecond)->MinTime(1.0);
 
@@ -192,14 +198,7 @@ void BM_ImagePrepOpenCv(benchmark::State& state) {
     cv::cvtColor(blurred, grey, cv::COLOR_BGR2GRAY);
     cv::Canny(grey, edges, 40, 110, 3, false);
   };
-  run();  // warm-up: buffers sized
-  trav::bench::PageFaultCounter pf;
-  for (auto _ : state) {
-    run();
-    benchmark::DoNotOptimize(edges.data);
-  }
-  pf.report(state);
-  state.counters["edge_px"] = cv::countNonZero(edges);
+  time_image_prep(state, run, edges);
 }
 BENCHMARK(BM_ImagePrepOpenCv)->MeasureProcessCPUTime()->Unit(benchmark::kMillisecond)->MinTime(1.0);
 

@@ -32,6 +32,33 @@ std::vector<FrameSet> grab_frames(const std::string& scene, int n) {
   return frames;
 }
 
+// The inputs of each stage for the last of `n` simulator frames, taken from a real pipeline run
+// after a warm-up: the stage tests below call the stages on these on their own.
+struct StageInputs {
+  std::vector<FrameSet> frames;
+  Calibration calib;
+  cv::Mat cloud, prelim, trav;
+  Plane plane;
+  Eigen::Matrix3f R = Eigen::Matrix3f::Identity();
+  float h = 0.f;
+  const FrameSet& frame() const { return frames.back(); }
+};
+
+void stage_inputs(const std::string& scene, int n, const Pipeline::Params& params, StageInputs& in) {
+  in.frames = grab_frames(scene, n);
+  in.calib = SimSource(scene).calibration();
+  Pipeline pipeline(in.calib, params);
+  for (const FrameSet& f : in.frames) pipeline.process(f);
+  const Pipeline::FrameResult& r = pipeline.process(in.frame());
+  ASSERT_EQ(r.status, Status::Ok) << r.reason;
+  in.cloud = r.cloud->clone();
+  in.prelim = r.prelim_mask.clone();
+  in.trav = r.traversable.clone();
+  in.plane = r.plane;
+  in.R = r.attitude.R_world_camera;
+  in.h = static_cast<float>(in.calib.camera_height);
+}
+
 TEST(Allocation, InterposerCountsAllocations) {
   // The test would pass vacuously if the interposition did not work: prove that it does.
   CountAllocations c;
@@ -59,20 +86,14 @@ void expect_no_steady_state_allocation(const std::string& scene, const Pipeline:
 
 // Each stage on its own, fed with the inputs of a real pipeline frame: names the stage that allocates.
 TEST(Allocation, EachStageSteadyState) {
-  const std::vector<FrameSet> frames = grab_frames("office", 6);
-  SimSource src("office");
-  const Calibration& calib = src.calibration();
-  Pipeline pipeline(calib, Pipeline::Params::indoor());
-  for (const FrameSet& f : frames) pipeline.process(f);
-  const FrameSet& f = frames.back();
-  const Pipeline::FrameResult& r = pipeline.process(f);
-  ASSERT_EQ(r.status, Status::Ok) << r.reason;
-  const cv::Mat cloud = r.cloud->clone();
-  const cv::Mat prelim = r.prelim_mask.clone();
-  const cv::Mat trav = r.traversable.clone();
-  const Plane plane = r.plane;
-  const Eigen::Matrix3f R = r.attitude.R_world_camera;
-  const float h = static_cast<float>(calib.camera_height);
+  StageInputs in;
+  ASSERT_NO_FATAL_FAILURE(stage_inputs("office", 6, Pipeline::Params::indoor(), in));
+  const FrameSet& f = in.frame();
+  const Calibration& calib = in.calib;
+  const cv::Mat &cloud = in.cloud, &prelim = in.prelim, &trav = in.trav;
+  const Plane& plane = in.plane;
+  const Eigen::Matrix3f& R = in.R;
+  const float h = in.h;
   const Pipeline::Params p = Pipeline::Params::indoor();
 
   AttitudeEstimator att(p.attitude);
@@ -112,25 +133,15 @@ TEST(Allocation, EachStageSteadyState) {
 // The grower on two threads (one cv::parallel_for_ per phase) allocates nothing either: its task
 // lambdas fit std::function's small buffer, and its image preparation is its own.
 TEST(Allocation, GrowerTwoThreadsSteadyState) {
-  const std::vector<FrameSet> frames = grab_frames("school_road", 4);
-  SimSource src("school_road");
-  const Calibration& calib = src.calibration();
-  Pipeline pipeline(calib, Pipeline::Params::outdoor());
-  for (const FrameSet& f : frames) pipeline.process(f);
-  const FrameSet& f = frames.back();
-  const Pipeline::FrameResult& r = pipeline.process(f);
-  ASSERT_EQ(r.status, Status::Ok) << r.reason;
-  const cv::Mat cloud = r.cloud->clone();
-  const cv::Mat prelim = r.prelim_mask.clone();
-  const Plane plane = r.plane;
-  const Eigen::Matrix3f R = r.attitude.R_world_camera;
-  const float h = static_cast<float>(calib.camera_height);
+  StageInputs si;
+  ASSERT_NO_FATAL_FAILURE(stage_inputs("school_road", 4, Pipeline::Params::outdoor(), si));
+  const FrameSet& f = si.frame();
   SeededRegionGrower::Params p = SeededRegionGrower::outdoor();
   p.num_threads = 2;
   SeededRegionGrower grower(p);
   SeededRegionGrower::Workspace ws;
   SeededRegionGrower::Result grown;
-  const SeededRegionGrower::Input in{f.color, prelim, cloud, f.depth, plane, calib.color, R, h};
+  const SeededRegionGrower::Input in{f.color, si.prelim, si.cloud, f.depth, si.plane, si.calib.color, si.R, si.h};
   for (int i = 0; i < 3; ++i) grower(in, ws, grown);  // warm-up (and OpenCV's pool started)
   CountAllocations c;
   for (int i = 0; i < 10; ++i) grower(in, ws, grown);
