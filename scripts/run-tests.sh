@@ -3,7 +3,9 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install-deps.sh
-cmake --preset release
+# Tests and benches explicitly ON: the options are cached, and a build folder first configured by
+# quickstart.sh (which turns them off) would otherwise keep them off and find no tests.
+cmake --preset release -DTRAV_DEVELOPER_MODE=ON -DTRAV_BUILD_TESTS=ON -DTRAV_BUILD_BENCH=ON
 cmake --build --preset release
 # First, the tests of targets not met yet (named in the issue notes): run and shown, not gating.
 ctest --preset target-not-met ||
