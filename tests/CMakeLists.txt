@@ -3,6 +3,13 @@ include(GoogleTest)
 
 # Real data shipped beside the project (never needed by the library or trav-run).
 set(TRAV_DATA_DIR "${PROJECT_SOURCE_DIR}/../shared/data" CACHE PATH "Folder of the real test data sets")
+# Many tests read real frames from it: without it they would fail one by one with unreadable-file
+# errors, so say so once, here, with the fix.
+if(NOT EXISTS "${TRAV_DATA_DIR}/README.md")
+  message(FATAL_ERROR "TRAV_DATA_DIR = ${TRAV_DATA_DIR}: no data sets there (README.md missing). "
+                      "The tests read real frames from ../shared/data beside the checkout; pass "
+                      "-DTRAV_DATA_DIR=<folder> to point elsewhere, or -DTRAV_BUILD_TESTS=OFF.")
+endif()
 
 # Every tests/*_test.cpp is its own executable: one broken test file does not stop the others building.
 file(GLOB TRAV_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
