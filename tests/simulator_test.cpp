@@ -2,6 +2,7 @@
 // depth noise model, ground truth, IMU physics and the stereo pair.
 #include <algorithm>
 #include <cmath>
+#include <iostream>
 #include <numeric>
 #include <string>
 #include <vector>
@@ -696,6 +697,54 @@ TEST(Simulator, ActivePairShowsProjectedDotsThatFadeWithRange) {
   const double near_energy = cv::mean(abs_lap, near_mask)[0];
   const double far_energy = cv::mean(abs_lap, far_mask)[0];
   EXPECT_GT(near_energy, 2.0 * far_energy);
+}
+
+// Outdoor pavements carry centimetre-scale grain, as real ones do: the band-pass texture of the
+// passive left image (Gaussian sigma 1 px minus a 9x9 box of it, RMS over the ground seen at
+// 3.5-9 mm per pixel, i.e. about 2-5 m) reaches the level measured on the real road images in
+// ../shared/data (5.0-5.7 DN KITTI odometry 00, 5.7-6.7 DN libelas urban1/4, 10.4 DN PCL car pair).
+// Without the grain the sidewalk of school_road had 1.7-2.4 DN, about its own sensor noise, and
+// passive stereo on it was wrong by > 1 px at 41 % of pixels (docs/simulator.md, "Materials").
+TEST(Simulator, OutdoorPavementHasTheGrainOfRealRoads) {
+  for (const std::string scene : {"school_road", "playground", "open_field"}) {
+    SimOptions o;
+    o.frames = 2;
+    o.render_stereo = true;
+    o.passive_stereo = true;
+    SimSource src(scene, o);
+    const double fx = src.calibration().color.fx;
+    double sum2 = 0.0;
+    long n = 0;
+    FrameSet f;
+    while (src.grab(f) == FrameSetSource::Grab::Ok) {
+      cv::Mat grey, g1, bp;
+      f.ir_left.convertTo(grey, CV_32F);
+      cv::GaussianBlur(grey, g1, cv::Size(0, 0), 1.0);
+      cv::blur(g1, bp, cv::Size(9, 9));
+      bp = g1 - bp;
+      // Ground seen at 3.5-9 mm per pixel, eroded so that no window straddles another surface (the
+      // mask is the colour camera's, 2.5 cm beside the left one).
+      cv::Mat ground(f.gt_mask.size(), CV_8UC1, cv::Scalar(0));
+      for (int v = 0; v < ground.rows; ++v)
+        for (int u = 0; u < ground.cols; ++u) {
+          const double mm = f.gt_depth.at<float>(v, u) * 1000.0 / fx;
+          ground.at<std::uint8_t>(v, u) = f.gt_mask.at<std::uint8_t>(v, u) && mm >= 3.5 && mm < 9.0 ? 255 : 0;
+        }
+      cv::erode(ground, ground, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(15, 15)));
+      for (int v = 0; v < ground.rows; ++v)
+        for (int u = 0; u < ground.cols; ++u)
+          if (ground.at<std::uint8_t>(v, u)) {
+            sum2 += static_cast<double>(bp.at<float>(v, u)) * bp.at<float>(v, u);
+            ++n;
+          }
+    }
+    ASSERT_GT(n, 50000) << scene;
+    const double rms = std::sqrt(sum2 / static_cast<double>(n));
+    std::cout << scene << ": band-pass texture of the ground at 3.5-9 mm/px " << rms << " DN\n";
+    // 4 DN: below every real road measured, twice the sidewalk without grain.
+    EXPECT_GE(rms, 4.0) << scene;
+    EXPECT_LE(rms, 12.0) << scene << ": rougher than any real road measured";
+  }
 }
 
 }  // namespace

@@ -54,6 +54,13 @@ inline float lod(float scale, double footprint) {
   return std::clamp(static_cast<float>((scale / footprint - 1.0) * 0.5), 0.f, 1.f);
 }
 
+// Side of a square with the area of a pixel's footprint at range r (m) and incidence cosine c:
+// (r / f) x (r / (f c)). The octaves fade with the long axis r / (f c) (isotropic, which erases
+// texture at grazing incidence in both directions although only one is undersampled); the grain
+// fades with this, so that the horizontal texture a camera resolves on the ground ahead (and which
+// a stereo matcher, searching along rows, needs) survives to the range a real pavement shows it.
+inline double grain_footprint_of(double r, double fx, double c) { return r / (fx * std::sqrt(std::max(c, 0.04))); }
+
 inline std::uint8_t clamp_u8(float x) {
   return static_cast<std::uint8_t>(std::clamp(x + 0.5f, 0.f, 255.f));
 }
@@ -476,7 +483,7 @@ Eigen::Vector3d Renderer::normal(const Hit& hit, const Eigen::Vector3d& p) const
 }
 
 Eigen::Vector3f Renderer::albedo(const Material& m, const Eigen::Vector3d& p, const Eigen::Vector3d& n,
-                                 double footprint) const {
+                                 double footprint, double grain_footprint) const {
   double s = 0.0, t = 0.0;
   surface_coords(p, n, s, t);
   float lum = 1.f;
@@ -485,6 +492,12 @@ Eigen::Vector3f Renderer::albedo(const Material& m, const Eigen::Vector3d& p, co
     const float w = lod(m.scale[k], footprint);
     if (w <= 0.f) continue;
     lum += m.amp[k] * w * value_noise(s / m.scale[k], t / m.scale[k], m.seed + 101u * static_cast<std::uint32_t>(k));
+  }
+  float scale = m.grain_scale;
+  for (int k = 0; k < m.grain_octaves; ++k, scale *= 0.5f) {
+    const float w = lod(scale, grain_footprint);
+    if (w <= 0.f) break;  // every finer octave is faded out too
+    lum += m.grain_amp * w * value_noise(s / scale, t / scale, m.seed + 977u + 131u * static_cast<std::uint32_t>(k));
   }
   Eigen::Vector3f col = m.albedo * lum;
   if (m.chroma_amp > 0.f) {
@@ -683,7 +696,7 @@ void Renderer::color_row(const View& view, int v, std::size_t frame, Row& row, c
       if (cos_inc > 0.0) n = -n;  // two-sided rectangles: face the viewer
       cos_inc = std::abs(cos_inc);
       const double footprint = h.t * len / (K_.fx * std::max(cos_inc, 0.2));
-      radiance = albedo(m, x, n, footprint).cwiseProduct(irradiance(x, n));
+      radiance = albedo(m, x, n, footprint, grain_footprint_of(h.t * len, K_.fx, cos_inc)).cwiseProduct(irradiance(x, n));
       g_row[u] = static_cast<float>(h.t);
       m_row[u] = traversable(h, x, view.o) ? 255 : 0;
       // Material part of the structured-light dropout: grazing incidence, dark (in IR) and shiny
@@ -825,7 +838,9 @@ void Renderer::stereo_row(const View& left, const View& right, const View& proje
           }
           value = ir_gain_ * m.ir_albedo * texture * e;
         } else {
-          const Eigen::Vector3f s = albedo(m, x, n, footprint).cwiseProduct(irradiance(x, n)) * scene_.exposure;
+          const Eigen::Vector3f s =
+              albedo(m, x, n, footprint, grain_footprint_of(h.t * len, K_.fx, std::abs(cos_view))).cwiseProduct(irradiance(x, n)) *
+              scene_.exposure;
           value = 0.299f * to_display(s.x()) + 0.587f * to_display(s.y()) + 0.114f * to_display(s.z());
         }
       }

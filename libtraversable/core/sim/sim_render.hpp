@@ -66,8 +66,10 @@ class Renderer {
   bool intersect(const Eigen::Vector3d& o, const Eigen::Vector3d& d, const Eigen::Vector3d& inv,
                  const int* list, int n, int u, const std::vector<ScreenRect>& rects, Hit& hit) const;
   Eigen::Vector3d normal(const Hit& hit, const Eigen::Vector3d& p) const;
+  // `footprint`: the long axis of the pixel's footprint on the surface (m), which fades the
+  // octaves; `grain_footprint`: the side of a square of the footprint's area, which fades the grain.
   Eigen::Vector3f albedo(const Material& m, const Eigen::Vector3d& p, const Eigen::Vector3d& n,
-                         double footprint) const;
+                         double footprint, double grain_footprint) const;
   float ir_texture(const Material& m, const Eigen::Vector3d& p, const Eigen::Vector3d& n, double footprint) const;
   Eigen::Vector3f irradiance(const Eigen::Vector3d& p, const Eigen::Vector3d& n) const;
   Eigen::Vector3f sky(const Eigen::Vector3d& d) const;

@@ -17,6 +17,12 @@ struct Material {
   Eigen::Vector3f albedo{0.5f, 0.5f, 0.5f};  // linear RGB reflectance
   float amp[3] = {0.f, 0.f, 0.f};             // relative luminance noise per octave
   float scale[3] = {1.f, 1.f, 1.f};           // m, wavelength of each octave
+  // Grain: `grain_octaves` luminance octaves of equal amplitude `grain_amp`, wavelengths
+  // grain_scale, grain_scale / 2, ... (aggregate in concrete and asphalt, rubber granules): the
+  // centimetre-scale texture real pavements show at 2-10 m (docs/simulator.md, "Materials").
+  float grain_amp = 0.f;
+  float grain_scale = 0.04f;                  // m, coarsest grain wavelength
+  int grain_octaves = 0;
   float chroma_amp = 0.f;                     // relative per-channel noise
   float chroma_scale = 0.5f;                  // m
   float tile_u = 0.f, tile_v = 0.f;           // m, tile period (0 = no tiles)

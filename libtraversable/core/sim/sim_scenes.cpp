@@ -9,6 +9,15 @@
 namespace trav::sim {
 namespace {
 
+// Grain of outdoor pavements (concrete and asphalt aggregate, rubber granules, plaza tiles): three
+// octaves of 4, 2 and 1 cm at this relative luminance amplitude each. Calibrated on real road
+// images: the band-pass texture (Gaussian sigma 1 px minus a 9x9 box of it, RMS over the ground)
+// of the real pavements in ../shared/data is 5.0-5.7 DN (KITTI odometry 00, 6-22 m), 5.7-6.7 DN
+// (libelas urban1/urban4), 10.4 DN (PCL car pair); the simulator's sidewalk had 1.7-2.4 DN, about
+// the level of its own sensor noise, and 4.8-6.2 DN with this grain (footprint 3.5-9 mm per px).
+// Without it passive stereo on the outdoor scenes failed (docs/simulator.md, "Materials").
+constexpr float kPavementGrain = 0.3f;
+
 float srgb_to_linear(float c) { return std::pow(std::clamp(c, 0.f, 1.f), 2.2f); }
 Eigen::Vector3f lin(float r, float g, float b) { return {srgb_to_linear(r), srgb_to_linear(g), srgb_to_linear(b)}; }
 
@@ -18,6 +27,10 @@ struct M {
   M(float r, float g, float b) { m.albedo = lin(r, g, b); }
   M& noise(float a0, float s0, float a1 = 0.f, float s1 = 1.f, float a2 = 0.f, float s2 = 1.f) {
     m.amp[0] = a0; m.scale[0] = s0; m.amp[1] = a1; m.scale[1] = s1; m.amp[2] = a2; m.scale[2] = s2;
+    return *this;
+  }
+  M& grain(float a, float coarsest, int octaves) {
+    m.grain_amp = a; m.grain_scale = coarsest; m.grain_octaves = octaves;
     return *this;
   }
   M& chroma(float a, float s) { m.chroma_amp = a; m.chroma_scale = s; return *this; }
@@ -239,9 +252,9 @@ void school_road(Scene& s) {
   s.ir_ambient = 1.5f;
   Builder b(s);
   const int concrete = b.mat(M(0.62f, 0.61f, 0.58f).noise(0.04f, 1.0f, 0.05f, 0.12f, 0.08f, 0.008f)
-                                 .tiles(0.5f, 0.5f, 0.008f, 0.45f, 0.44f, 0.42f, 0.04f).ir(0.5f));
+                                 .tiles(0.5f, 0.5f, 0.008f, 0.45f, 0.44f, 0.42f, 0.04f).grain(kPavementGrain, 0.04f, 3).ir(0.5f));
   const int granite = b.mat(M(0.56f, 0.56f, 0.57f).noise(0.03f, 0.5f, 0.10f, 0.02f).ir(0.5f));
-  const int asphalt = b.mat(M(0.36f, 0.36f, 0.37f).noise(0.06f, 2.0f, 0.05f, 0.3f, 0.15f, 0.01f).ir(0.25f));
+  const int asphalt = b.mat(M(0.36f, 0.36f, 0.37f).noise(0.06f, 2.0f, 0.05f, 0.3f, 0.15f, 0.01f).grain(kPavementGrain, 0.04f, 3).ir(0.25f));
   const int paint = b.mat(M(0.90f, 0.90f, 0.87f).noise(0.04f, 0.5f, 0.06f, 0.01f).ir(0.8f));
   const int grass = b.mat(M(0.30f, 0.48f, 0.18f).noise(0.12f, 0.5f, 0.15f, 0.05f, 0.25f, 0.008f).chroma(0.08f, 0.4f).ir(0.6f));
   const int brick = b.mat(M(0.66f, 0.40f, 0.30f).noise(0.04f, 1.0f, 0.05f, 0.02f)
@@ -286,7 +299,7 @@ void playground(Scene& s) {
   s.exposure = 0.95f;
   s.ir_ambient = 1.5f;
   Builder b(s);
-  const int rubber = b.mat(M(0.70f, 0.30f, 0.22f).noise(0.04f, 1.0f, 0.05f, 0.1f, 0.15f, 0.005f).chroma(0.03f, 0.5f).ir(0.4f));
+  const int rubber = b.mat(M(0.70f, 0.30f, 0.22f).noise(0.04f, 1.0f, 0.05f, 0.1f, 0.15f, 0.005f).grain(kPavementGrain, 0.04f, 3).chroma(0.03f, 0.5f).ir(0.4f));
   const int line = b.mat(M(0.92f, 0.92f, 0.90f).noise(0.03f, 0.3f, 0.05f, 0.005f).ir(0.8f));
   const int grass = b.mat(M(0.32f, 0.50f, 0.19f).noise(0.12f, 0.5f, 0.15f, 0.05f, 0.25f, 0.008f).chroma(0.08f, 0.4f).ir(0.6f));
   const int wood = b.mat(M(0.55f, 0.40f, 0.25f).noise(0.08f, 0.2f, 0.04f, 0.02f).ir(0.45f));
@@ -400,7 +413,7 @@ void open_field(Scene& s) {
   s.ir_ambient = 1.5f;
   Builder b(s);
   const int plaza = b.mat(M(0.66f, 0.64f, 0.60f).noise(0.04f, 2.0f, 0.05f, 0.15f, 0.08f, 0.01f)
-                              .tiles(1.0f, 1.0f, 0.01f, 0.5f, 0.49f, 0.46f, 0.03f).ir(0.5f));
+                              .tiles(1.0f, 1.0f, 0.01f, 0.5f, 0.49f, 0.46f, 0.03f).grain(kPavementGrain, 0.04f, 3).ir(0.5f));
   const int planter = b.mat(M(0.50f, 0.50f, 0.52f).noise(0.03f, 0.3f).ir(0.5f));
   const int steel = b.mat(M(0.45f, 0.47f, 0.50f).noise(0.03f, 0.2f).ir(0.4f).spec(0.5f));
   b.ground(-40.0, 40.0, -10.0, 80.0, 0.0, plaza, 0);
