@@ -133,6 +133,53 @@ TEST(PipelineModes, DualModeLeavesFarStereoDepthToColour) {
   EXPECT_GT(run(0.f).expansion_error(), 0.12);
 }
 
+// Stereo mode outdoors (passive pair + IMU, no depth sensor): the ground is found in every frame
+// with the structure-mode safety figures. Before session 3 the detection rate here was 0 (school_road
+// precision 0.921, playground recall 0.34): the simulator's pavements had no centimetre-scale
+// texture, so passive matching was wrong by > 1 px at 41 % of pixels (simulator_test,
+// OutdoorPavementHasTheGrainOfRealRoads), and passive stereo was trusted as far as active IR stereo
+// (stereo_disparity_sigma_px 0.2 -> 5.4 m outdoors) although its ground disparity error is 0.28-0.34
+// px at 3-5 m. Measured (15 frames): school_road 0.993 precision / 0.013 expansion error / DR 1,
+// playground 0.990 / 0.024 / DR 1.
+ScoreSummary run_stereo_outdoor(const std::string& scene, int frames, float sigma_px) {
+  SimOptions o;
+  o.frames = frames;
+  o.seed = 7;
+  o.render_stereo = true;
+  o.passive_stereo = true;
+  SimSource src(scene, o);
+  Pipeline::Params p = Pipeline::Params::outdoor();
+  p.set_mode("stereo", true);
+  EXPECT_FLOAT_EQ(p.stereo_disparity_sigma_px, 0.3f) << "set_mode sets the passive-pair figure";
+  if (sigma_px >= 0.f) p.stereo_disparity_sigma_px = sigma_px;
+  Pipeline pipeline(src.calibration(), p);
+  ScoreSummary s;
+  FrameSet f;
+  while (src.grab(f) == FrameSetSource::Grab::Ok) {
+    const Pipeline::FrameResult& r = pipeline.process(f);
+    s.add(score_frame(r.traversable, r.expanded, f.gt_mask, f.depth, r.status));
+  }
+  return s;
+}
+
+TEST(PipelineModes, StereoModeFindsOutdoorGroundOnThePassivePair) {
+  for (const std::string scene : {"school_road", "playground"}) {
+    const ScoreSummary s = run_stereo_outdoor(scene, 15, -1.f);
+    SCOPED_TRACE(scene + " " + s.to_json());
+    EXPECT_EQ(s.gt_frames, 15);
+    EXPECT_GE(s.detection_rate(), 0.95);
+    EXPECT_GE(s.precision(), 0.97);
+    EXPECT_LE(s.expansion_error(), 0.05);
+    // Stereo depth covers the near ground; the colour expansion beyond it must still happen.
+    EXPECT_GE(s.recall(), 0.7);
+  }
+  // The control: passive stereo trusted as far as active IR stereo (0.2 px -> 5.4 m) puts false
+  // ground on the road beside the sidewalk (measured precision 0.943, expansion error 0.18).
+  const ScoreSummary control = run_stereo_outdoor("school_road", 15, 0.2f);
+  SCOPED_TRACE("control " + control.to_json());
+  EXPECT_LT(control.precision(), 0.96);
+}
+
 TEST(PipelineDeterminism, SameInputSameOutput) {
   SimOptions o;
   o.frames = 5;

@@ -47,7 +47,10 @@ class TRAV_EXPORT Pipeline {
     /// px, >= 0: disparity noise of the stereo matcher on good pixels. Stereo depth farther than
     /// 0.5 * grow.ground_height_tol_m * f * B / (sigma * camera_height) (its ground-height error
     /// would exceed half the tolerance) is not used to find or grow the ground; colour decides there.
-    /// 0 uses all stereo depth. 0.2 chosen on the simulator (docs/stages/depth_enhancer.md).
+    /// 0 uses all stereo depth. 0.2 for active IR pairs (measured: our matcher's robust disparity
+    /// error is 0.14-0.17 px on the simulator's indoor floors at 0-5 m and 0.20-0.23 px on the
+    /// Middlebury pairs); set_mode() sets 0.3 for passive pairs (0.28-0.34 px on the simulator's
+    /// outdoor ground at 3-5 m, where the limit falls). docs/stages/depth_enhancer.md.
     float stereo_disparity_sigma_px = 0.2f;
     std::string matcher = "elas";  ///< "elas" (ours, after Geiger 2010) or "sgbm"
     StereoParams stereo;           ///< matcher parameters
@@ -55,7 +58,8 @@ class TRAV_EXPORT Pipeline {
     static Params indoor();
     static Params outdoor();
     /// `mode`: "structure", "structure+densify", "stereo" or "dual"; sets use_enhancer/enhancer and,
-    /// for passive outdoor pairs, the matcher preset. Throws ConfigError for an unknown mode.
+    /// for passive outdoor pairs, the matcher preset and stereo_disparity_sigma_px = 0.3. Throws
+    /// ConfigError for an unknown mode.
     void set_mode(const std::string& mode, bool passive_stereo = false);
   };
 

@@ -58,7 +58,16 @@ void Pipeline::Params::set_mode(const std::string& mode, bool passive_stereo) {
   } else {
     throw ConfigError("mode '" + mode + "': must be structure, structure+densify, stereo or dual");
   }
-  if (passive_stereo) stereo.preset = "passive";
+  if (passive_stereo) {
+    stereo.preset = "passive";
+    // Passive pairs match less precisely than active ones on the ground ahead (slanted, natural
+    // texture, no dots): our matcher's robust disparity error on the simulator's outdoor ground at
+    // 3-5 m is 0.28-0.34 px (0.14-0.17 px with the active pair indoors). With 0.2 the ground stages
+    // trusted passive stereo to 5.4 m outdoors, where its heights are off by 8-14 cm on average:
+    // school_road stereo mode precision 0.943, expansion error 0.18; with 0.3 (3.6 m) 0.994 / 0.012
+    // (docs/stages/depth_enhancer.md).
+    stereo_disparity_sigma_px = 0.3f;
+  }
 }
 
 Pipeline::Params Pipeline::Params::indoor() {
