@@ -57,6 +57,26 @@ TEST(PipelineParams, PartialFileOverridesPreset) {
   EXPECT_FLOAT_EQ(q.transform.max_depth_m, Pipeline::Params::outdoor().transform.max_depth_m);
 }
 
+// Regression: a params.yaml that names the passive matcher preset but not
+// pipeline.stereo_disparity_sigma_px used to keep the active-IR figure (0.2 px), which trusts passive
+// stereo ground to 5.4 m instead of 3.6 m outdoors (school_road stereo-mode precision 0.943 instead of
+// 0.993, docs/stages/depth_enhancer.md). The figure now follows the preset unless set explicitly.
+TEST(PipelineParams, PassivePresetInAFileGetsThePassiveDisparityNoise) {
+  const Pipeline::Params a = load_pipeline_params(
+      write_temp("passive.yaml", "%YAML:1.0\npreset: outdoor\nmode: stereo\nstereo:\n  preset: passive\n"));
+  EXPECT_FLOAT_EQ(a.effective_stereo_disparity_sigma_px(), 0.3f);
+  const Pipeline::Params b =
+      load_pipeline_params(write_temp("active.yaml", "%YAML:1.0\npreset: indoor\nmode: dual\n"));
+  EXPECT_FLOAT_EQ(b.effective_stereo_disparity_sigma_px(), 0.2f);
+  const Pipeline::Params c = load_pipeline_params(write_temp(
+      "explicit.yaml", "%YAML:1.0\nstereo:\n  preset: passive\npipeline:\n  stereo_disparity_sigma_px: 0.25\n"));
+  EXPECT_FLOAT_EQ(c.effective_stereo_disparity_sigma_px(), 0.25f);
+  // set_mode with a passive pair resolves the same way.
+  Pipeline::Params d = Pipeline::Params::outdoor();
+  d.set_mode("stereo", true);
+  EXPECT_FLOAT_EQ(d.effective_stereo_disparity_sigma_px(), 0.3f);
+}
+
 TEST(PipelineParams, EveryProblemIsListedAtOnce) {
   const std::string path = write_temp("bad.yaml",
                                       "%YAML:1.0\n"

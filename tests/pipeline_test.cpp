@@ -150,7 +150,7 @@ ScoreSummary run_stereo_outdoor(const std::string& scene, int frames, float sigm
   SimSource src(scene, o);
   Pipeline::Params p = Pipeline::Params::outdoor();
   p.set_mode("stereo", true);
-  EXPECT_FLOAT_EQ(p.stereo_disparity_sigma_px, 0.3f) << "set_mode sets the passive-pair figure";
+  EXPECT_FLOAT_EQ(p.effective_stereo_disparity_sigma_px(), 0.3f) << "a passive pair gets the passive figure";
   if (sigma_px >= 0.f) p.stereo_disparity_sigma_px = sigma_px;
   Pipeline pipeline(src.calibration(), p);
   ScoreSummary s;

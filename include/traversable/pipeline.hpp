@@ -49,18 +49,25 @@ class TRAV_EXPORT Pipeline {
     /// would exceed half the tolerance) is not used to find or grow the ground; colour decides there.
     /// 0 uses all stereo depth. 0.2 for active IR pairs (measured: our matcher's robust disparity
     /// error is 0.14-0.17 px on the simulator's indoor floors at 0-5 m and 0.20-0.23 px on the
-    /// Middlebury pairs); set_mode() sets 0.3 for passive pairs (0.28-0.34 px on the simulator's
-    /// outdoor ground at 3-5 m, where the limit falls). docs/stages/depth_enhancer.md.
-    float stereo_disparity_sigma_px = 0.2f;
+    /// Middlebury pairs); 0.3 for passive pairs (0.28-0.34 px on the simulator's outdoor ground at
+    /// 3-5 m, where the limit falls). docs/stages/depth_enhancer.md.
+    /// kAutoSigma (the default): chosen from stereo.preset when the Pipeline is built, 0.3 for
+    /// "passive" and 0.2 otherwise, so a params.yaml that only names the passive preset gets the
+    /// passive figure; see effective_stereo_disparity_sigma_px().
+    static constexpr float kAutoSigma = -1.f;
+    float stereo_disparity_sigma_px = kAutoSigma;
     std::string matcher = "elas";  ///< "elas" (ours, after Geiger 2010) or "sgbm"
     StereoParams stereo;           ///< matcher parameters
 
     static Params indoor();
     static Params outdoor();
     /// `mode`: "structure", "structure+densify", "stereo" or "dual"; sets use_enhancer/enhancer and,
-    /// for passive outdoor pairs, the matcher preset and stereo_disparity_sigma_px = 0.3. Throws
+    /// for passive outdoor pairs, the matcher preset "passive" (whose automatic
+    /// stereo_disparity_sigma_px is 0.3). Throws
     /// ConfigError for an unknown mode.
     void set_mode(const std::string& mode, bool passive_stereo = false);
+    /// stereo_disparity_sigma_px with kAutoSigma resolved from stereo.preset.
+    float effective_stereo_disparity_sigma_px() const;
   };
 
   /// Milliseconds per stage for one frame (steady clock).

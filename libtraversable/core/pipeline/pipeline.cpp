@@ -33,9 +33,11 @@ std::vector<std::string> validate_pipeline(const Pipeline::Params& p) {
     os << "Pipeline::Params::previous_plane_frames = " << p.previous_plane_frames << ": must be >= 0";
     problems.push_back(os.str());
   }
-  if (!(p.stereo_disparity_sigma_px >= 0.f && p.stereo_disparity_sigma_px <= 10.f)) {
+  if (!(p.stereo_disparity_sigma_px == Pipeline::Params::kAutoSigma ||
+        (p.stereo_disparity_sigma_px >= 0.f && p.stereo_disparity_sigma_px <= 10.f))) {
     std::ostringstream os;
-    os << "Pipeline::Params::stereo_disparity_sigma_px = " << p.stereo_disparity_sigma_px << ": must be in [0, 10]";
+    os << "Pipeline::Params::stereo_disparity_sigma_px = " << p.stereo_disparity_sigma_px
+       << ": must be in [0, 10], or -1 for automatic (from stereo.preset)";
     problems.push_back(os.str());
   }
   return problems;
@@ -60,14 +62,19 @@ void Pipeline::Params::set_mode(const std::string& mode, bool passive_stereo) {
   }
   if (passive_stereo) {
     stereo.preset = "passive";
-    // Passive pairs match less precisely than active ones on the ground ahead (slanted, natural
-    // texture, no dots): our matcher's robust disparity error on the simulator's outdoor ground at
-    // 3-5 m is 0.28-0.34 px (0.14-0.17 px with the active pair indoors). With 0.2 the ground stages
-    // trusted passive stereo to 5.4 m outdoors, where its heights are off by 8-14 cm on average:
-    // school_road stereo mode precision 0.943, expansion error 0.18; with 0.3 (3.6 m) 0.994 / 0.012
-    // (docs/stages/depth_enhancer.md).
-    stereo_disparity_sigma_px = 0.3f;
+    stereo_disparity_sigma_px = kAutoSigma;  // resolves to the passive figure, 0.3
   }
+}
+
+float Pipeline::Params::effective_stereo_disparity_sigma_px() const {
+  if (stereo_disparity_sigma_px != kAutoSigma) return stereo_disparity_sigma_px;
+  // Passive pairs match less precisely than active ones on the ground ahead (slanted, natural
+  // texture, no dots): our matcher's robust disparity error on the simulator's outdoor ground at
+  // 3-5 m is 0.28-0.34 px (0.14-0.17 px with the active pair indoors). With 0.2 the ground stages
+  // trusted passive stereo to 5.4 m outdoors, where its heights are off by 8-14 cm on average:
+  // school_road stereo mode precision 0.943, expansion error 0.18; with 0.3 (3.6 m) 0.994 / 0.012
+  // (docs/stages/depth_enhancer.md).
+  return stereo.preset == "passive" ? 0.3f : 0.2f;
 }
 
 Pipeline::Params Pipeline::Params::indoor() {
@@ -103,10 +110,10 @@ Pipeline::Pipeline(const Calibration& calib, Params params, LogSink* log)
   K_ = calib_.color;
   // Height error of a stereo ground point at depth z: sigma_z * (h / z) with sigma_z = z^2 sigma_d / (f B),
   // i.e. z sigma_d h / (f B); trusted while that is <= half the grower's ground tolerance.
-  if (calib_.stereo.present && params_.stereo_disparity_sigma_px > 0.f) {
+  const float sigma_px = params_.effective_stereo_disparity_sigma_px();
+  if (calib_.stereo.present && sigma_px > 0.f) {
     stereo_trusted_depth_m_ = static_cast<float>(0.5 * params_.grow.ground_height_tol_m * calib_.stereo.rectified.fx *
-                                                 calib_.stereo.baseline /
-                                                 (params_.stereo_disparity_sigma_px * calib_.camera_height));
+                                                 calib_.stereo.baseline / (sigma_px * calib_.camera_height));
   }
   result_.cues.reserve(static_cast<std::size_t>(params_.sonify.sectors));
 }
