@@ -288,15 +288,22 @@ TEST_F(LiveRun, StarvedPipelineDropsFramesAndNeverQueuesThemUp) {
   EXPECT_LE(r.report.processed, 50u);
   EXPECT_LE(r.report.max_backlog, capacity + 2)
       << "decided but unserved FrameSets stay within the queue";
-  // Each frame waits for at most the capacity's callbacks ahead of it: <= 3 x 70 ms + processing.
-  // A growing queue would reach > 1 s within 3 s.
-  EXPECT_LT(r.report.max_ms(), 400.0);
+  // Each frame waits for at most the capacity's callbacks ahead of it (each 70 ms + its processing),
+  // then its own processing, plus up to two frame periods in the sync: ~200 ms on a quiet machine.
+  // The processing term is the run's own worst case, so a machine whose cores are busy elsewhere
+  // (processing 30-60 ms instead of 9) does not fail the test (it did once at 402.5 ms against a
+  // fixed 400 ms at load 5); a growing queue would still reach > 1 s within 3 s.
+  const double worst_process = trav::quantile(r.report.process_ms, 1.0);
+  const double bound = static_cast<double>(capacity + 1) * (70.0 + worst_process) + 2 * 33.4 + 50.0;
+  std::printf("[starved] latency bound %.1f ms (worst processing %.1f ms)\n", bound, worst_process);
+  ASSERT_LT(bound, 1000.0) << "processing alone took " << worst_process << " ms: the machine is too busy to judge";
+  EXPECT_LT(r.report.max_ms(), bound);
   std::vector<double> late_part;
   for (std::size_t i = 0; i < r.report.latency_ms.size(); ++i) {
     if (r.report.frame_stamps[i] >= at(r, 2.0)) late_part.push_back(r.report.latency_ms[i]);
   }
   ASSERT_GE(late_part.size(), 5u);
-  EXPECT_LT(trav::quantile(late_part, 1.0), 400.0) << "no growth over the run";
+  EXPECT_LT(trav::quantile(late_part, 1.0), bound) << "no growth over the run";
 }
 
 // --record while live (4 s at 30 fps, PNG level `png`): the run's report, the number of colour
