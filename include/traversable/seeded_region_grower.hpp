@@ -118,7 +118,7 @@ class TRAV_EXPORT SeededRegionGrower {
     /// CV_8UC1 per-pixel label: barrier / has-depth / visited bits, computed once per frame so the
     /// growth loop rejects most candidates with one byte read
     cv::Mat label;
-    std::vector<std::uint8_t> column_state;  ///< per image column: shadow flag and run counters
+    std::vector<std::uint8_t> column_state;  ///< per image column: shadow flag and run counters; row scratch
     /// Head-clearance grid over the ground ahead, kOverhangCells^2 cells of kOverhangCellM: counts of
     /// overhead points (high) and of low obstacle points (low) per cell.
     std::vector<std::uint16_t> overhang_high, overhang_low;

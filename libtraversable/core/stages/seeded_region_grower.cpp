@@ -213,9 +213,9 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
   const bool camera_above = cam_above > 0.f;  // else no ray meets the plane ahead
   const float cam2 = cam_above * cam_above;
   // Column state for the occlusion shadow: [0, W) shadow flag, [W, 2W) obstacle run, [2W, 3W) ground
-  // run; [3W, 4W) the pixel codes of the row being labelled. Rows are labelled bottom-up so each
-  // column is scanned from near to far.
-  if (ws.column_state.size() < static_cast<std::size_t>(4 * W)) ws.column_state.resize(static_cast<std::size_t>(4 * W));
+  // run; [3W, 6W) per-pixel scratch of the row being labelled (codes, overhung flags, soft edges).
+  // Rows are labelled bottom-up so each column is scanned from near to far.
+  if (ws.column_state.size() < static_cast<std::size_t>(6 * W)) ws.column_state.resize(static_cast<std::size_t>(6 * W));
   std::fill(ws.column_state.begin(), ws.column_state.begin() + 3 * W, std::uint8_t{0});
   std::uint8_t* shadow = ws.column_state.data();
   std::uint8_t* obst_run = shadow + W;
@@ -234,13 +234,6 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
   // as summing the 20 values per pixel, borders included (coordinates clamped into the image).
   const std::int16_t* colsum = nullptr;  // set once the sums exist (the label pass runs after them)
   const std::int16_t* rowsum = nullptr;
-  auto soft_edge = [&, W, H](int u, int v) {
-    const int ur = std::min(u + soft, W - 1), ul = std::max(u - soft, 0);
-    const int vd = std::min(v + soft, H - 1), vu = std::max(v - soft, 0);
-    const int dh = colsum[v * W + ur] - colsum[v * W + ul];
-    const int dv = rowsum[vd * W + u] - rowsum[vu * W + u];
-    return std::max(std::abs(dh), std::abs(dv)) > 5 * soft_thr;
-  };
   // Vertical and horizontal 5-tap sums of the value plane over columns [u0, u1), all rows.
   auto box_sums = [&, W, H](int u0, int u1) {
     const std::uint8_t* val = ws.value.ptr<std::uint8_t>();
@@ -311,7 +304,8 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
   // overhead, and then the per-pixel look-ups below are skipped altogether.
   bool any_overhung = false;
   if (clearance) {
-    if (ws.overhang_flag.size() != static_cast<std::size_t>(GC * GC)) ws.overhang_flag.assign(static_cast<std::size_t>(GC * GC), 0);
+    // One extra cell, never overhung, for ground points outside the grid.
+    if (ws.overhang_flag.size() != static_cast<std::size_t>(GC * GC + 1)) ws.overhang_flag.assign(static_cast<std::size_t>(GC * GC + 1), 0);
     const int oh_min = P.overhang_min_points;
     const std::uint16_t* hi = ws.overhang_high.data();
     const std::uint16_t* lo = ws.overhang_low.data();
@@ -325,18 +319,22 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
     any_overhung = any != 0;
   }
   const std::uint8_t* oh_flag = any_overhung ? ws.overhang_flag.data() : nullptr;
-  auto overhung = [&](float x, float y) {
+  // Cell of a ground point, or the grid's extra cell GC * GC (never overhung) outside the grid.
+  auto cell_or_none = [&](float x, float y) {
     const int cell = cell_of(x, y);
-    return cell >= 0 && oh_flag[cell] != 0;
+    return cell >= 0 ? cell : GC * GC;
   };
-  // Per row two loops without branches, so that they run on vectors (one pixel-serial loop with
-  // the branches below cost more than Canny): the floating-point one classifies each pixel (code:
-  // 0 no depth and ray on the ground within range, 1 no depth otherwise, 2 depth on the plane, 3
-  // depth off it), with OpenCV's universal intrinsics because the compiler does not vectorise the
-  // 3-channel cloud reads together with the byte output; the byte one (plain code, compiler
-  // vectorised) runs the per-column shadow state and writes the label. Same decisions as a
-  // pixel-by-pixel scan.
+  // Per row three loops without branches, so that they run on vectors (one pixel-serial loop with
+  // branches cost more than Canny): the floating-point one classifies each pixel (code: 0 no depth
+  // and ray on the ground within range, 1 no depth otherwise, 2 depth on the plane, 3 depth off it)
+  // and, when some cell is overhung, looks up the cell of its ground point; a 16-bit one tests
+  // soft edges; the byte one applies those two rules, runs the per-column shadow state and writes
+  // the label. OpenCV's universal intrinsics, because the compiler does not vectorise the 3-channel
+  // cloud reads together with the byte output. Same decisions, with the same floating-point
+  // operations, as the pixel-by-pixel scalar tails.
   std::uint8_t* code = shadow + 3 * W;
+  std::uint8_t* over_row = shadow + 4 * W;  // per pixel of the row: 1 = ground point overhung
+  std::uint8_t* soft_row = shadow + 5 * W;  // per pixel of the row: 0xff = soft edge
   constexpr std::uint8_t kCodeOverhung = 4;  // code flag: barrier because of head clearance
   const bool refine = any_overhung || soft > 0;
   const float dnr = n.dot(du);
@@ -350,19 +348,36 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
     const float rx = r0.x() + fu * du.x(), ry = r0.y() + fu * du.y();
     const float lhs = cam2 * (rx * rx + ry * ry), nr2 = nr * nr;
     const bool ray_ok = camera_above && nr < -1e-6f && lhs <= max_range2 * nr2 && lhs >= min_range2 * nr2;
-    code[u] = static_cast<std::uint8_t>(hu == hu ? (std::fabs(hu) > tol ? 3 : 2) : (ray_ok ? 0 : 1));
+    const bool valid = hu == hu;
+    code[u] = static_cast<std::uint8_t>(valid ? (std::fabs(hu) > tol ? 3 : 2) : (ray_ok ? 0 : 1));
+    if (any_overhung) {
+      const float t = cam_above / -nr;  // ray parameter of the ground point (used where ray_ok)
+      over_row[u] = oh_flag[valid ? cell_or_none(c[3 * u], c[3 * u + 1]) : cell_or_none(t * rx, t * ry)];
+    }
+  };
+  // Soft edge of pixel (u, v) of a row, scalar (image borders: coordinates clamped).
+  const int soft_sum_thr = 5 * soft_thr;
+  auto soft_edge = [&, W, H](int u, int v) {
+    const int ur = std::min(u + soft, W - 1), ul = std::max(u - soft, 0);
+    const int vd = std::min(v + soft, H - 1), vu = std::max(v - soft, 0);
+    const int dh = colsum[v * W + ur] - colsum[v * W + ul];
+    const int dv = rowsum[vd * W + u] - rowsum[vu * W + u];
+    return std::max(std::abs(dh), std::abs(dv)) > soft_sum_thr;
   };
   // Shadow thresholds compared in unsigned: 256 (never reached) when the shadow is disabled.
   const unsigned S = shadow_run > 0 ? static_cast<unsigned>(shadow_run) : 256u;
   // W and H are captured by value in the task lambdas: their closures escape into cv::parallel_for_,
   // and an escaped W, H would be reloaded after every byte store of the growth loop below.
-  auto label_task = [&, H](int u0, int u1) {
+  auto label_task = [&, W, H](int u0, int u1) {
     // Local copies: through the closure's references the compiler would reload them per pixel.
     std::uint8_t* const code_row = code;
+    std::uint8_t* const over_px = over_row;
+    std::uint8_t* const soft_px = soft_row;
     std::uint8_t* const sh_col = shadow;
     std::uint8_t* const obst_col = obst_run;
     std::uint8_t* const ground_col = ground_run;
     const unsigned S_run = S;
+    const bool with_over = any_overhung, with_soft = soft > 0;
     for (int v = H - 1; v >= 0; --v) {
       const float* c = in.cloud.ptr<float>(v);
       float* h = ws.height_above.ptr<float>(v);
@@ -378,9 +393,12 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
         const v_float32x4 vdnr = v_setall_f32(dnr), vr0x = v_setall_f32(r0.x()), vr0y = v_setall_f32(r0.y());
         const v_float32x4 vdux = v_setall_f32(du.x()), vduy = v_setall_f32(du.y()), vcam2 = v_setall_f32(cam2);
         const v_float32x4 vmax2 = v_setall_f32(max_range2), vmin2 = v_setall_f32(min_range2);
-        const v_float32x4 vhorizon = v_setall_f32(-1e-6f);
+        const v_float32x4 vhorizon = v_setall_f32(-1e-6f), vcam = v_setall_f32(cam_above);
+        const v_float32x4 vgx0 = v_setall_f32(gx0), vinv = v_setall_f32(inv_cell), vzero = v_setzero_f32();
+        const v_float32x4 vgc = v_setall_f32(static_cast<float>(GC));
         const v_int32x4 iota(0, 1, 2, 3), zero = v_setzero_s32(), one = v_setall_s32(1), two = v_setall_s32(2),
-                        three = v_setall_s32(3), above = v_setall_s32(camera_above ? -1 : 0);
+                        three = v_setall_s32(3), above = v_setall_s32(camera_above ? -1 : 0),
+                        none = v_setall_s32(GC * GC);
         for (; u + 8 <= u1; u += 8) {
           v_int32x4 codes[2];
           for (int k = 0; k < 2; ++k) {
@@ -394,51 +412,76 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
             const v_float32x4 rx = vr0x + fu * vdux, ry = vr0y + fu * vduy;
             const v_float32x4 lhs = vcam2 * (rx * rx + ry * ry), nr2 = nr * nr;
             const v_int32x4 ray_ok = v_reinterpret_as_s32((nr < vhorizon) & (lhs <= vmax2 * nr2) & (lhs >= vmin2 * nr2)) & above;
-            const v_int32x4 valid = v_reinterpret_as_s32(hu == hu);
+            const v_float32x4 valid_f = hu == hu;
+            const v_int32x4 valid = v_reinterpret_as_s32(valid_f);
             const v_int32x4 off = v_reinterpret_as_s32(v_abs(hu) > vtol);
             codes[k] = v_select(valid, v_select(off, three, two), v_select(ray_ok, zero, one));
+            if (with_over) {
+              // cell_of() on the ground point, 4 at a time; the flags are then read one by one.
+              const v_float32x4 t = vcam / (vzero - nr);
+              const v_float32x4 gx = v_select(valid_f, px, t * rx), gy = v_select(valid_f, py, t * ry);
+              const v_float32x4 fx = (gx - vgx0) * vinv, fy = gy * vinv;
+              const v_int32x4 inside = v_reinterpret_as_s32((fx >= vzero) & (fy >= vzero) & (fx < vgc) & (fy < vgc));
+              static_assert(GC == 256, "cell index below is (row << 8) + column");
+              const v_int32x4 cell = v_select(inside, (v_trunc(fy) << 8) + v_trunc(fx), none);
+              int idx[4];
+              v_store(idx, cell);
+              for (int j = 0; j < 4; ++j) over_px[uk + j] = oh_flag[idx[j]];
+            }
           }
           v_pack_u_store(code_row + u, v_pack(codes[0], codes[1]));
         }
       }
 #endif
       for (; u < u1; ++u) classify(c, h, u, nr0, r0);
-      if (refine) {
-        // Rules with a per-pixel look-up, scalar and only where they apply: head clearance for
-        // depth pixels on the plane (they become barriers, off the plane for the shadow state) and,
-        // for pixels without depth outside the shadow whose ray meets the ground, soft edges then
-        // head clearance at their ground point.
-        for (u = u0; u < u1; ++u) {
-          const std::uint8_t k = code_row[u];
-          if (k == 2) {
-            if (any_overhung && overhung(c[3 * u], c[3 * u + 1])) code_row[u] = 3 | kCodeOverhung;
-          } else if (k == 0 && !sh_col[u]) {
-            if (soft > 0 && soft_edge(u, v)) {
-              code_row[u] = 1;
-            } else if (any_overhung) {
-              const float fu = static_cast<float>(u);
-              const float nr = nr0 + fu * dnr;
-              const float rx = r0.x() + fu * du.x(), ry = r0.y() + fu * du.y();
-              const float t = cam_above / -nr;  // ray parameter of the ground point
-              if (overhung(t * rx, t * ry)) code_row[u] = 1 | kCodeOverhung;
-            }
-          }
+      if (with_soft) {
+        // Soft-edge test of every pixel of the row (only pixels without depth outside the shadow
+        // use it); clamped coordinates near the left and right borders, scalar there.
+        const std::int16_t* cs = colsum + v * W;
+        const std::int16_t* rs_down = rowsum + std::min(v + soft, H - 1) * W;
+        const std::int16_t* rs_up = rowsum + std::max(v - soft, 0) * W;
+        const int a0 = std::max(u0, soft), a1 = std::min(u1, W - soft);
+        for (u = u0; u < std::min(a0, u1); ++u) soft_px[u] = soft_edge(u, v) ? 0xff : 0;
+        u = std::max(a0, u0);
+#if CV_SIMD128
+        {
+          using namespace cv;
+          const v_uint16x8 thr = v_setall_u16(static_cast<std::uint16_t>(soft_sum_thr));
+          auto test8 = [&](int x) {
+            const v_int16x8 dh = v_load(cs + x + soft) - v_load(cs + x - soft);
+            const v_int16x8 dv = v_load(rs_down + x) - v_load(rs_up + x);
+            return v_max(v_abs(dh), v_abs(dv)) > thr;
+          };
+          for (; u + 16 <= a1; u += 16) v_store(soft_px + u, v_pack(test8(u), test8(u + 8)));
         }
+#endif
+        for (; u < u1; ++u) soft_px[u] = soft_edge(u, v) ? 0xff : 0;
       }
       u = u0;
 #if CV_SIMD128
       {
         using namespace cv;  // the universal intrinsics (cv::v_*)
-        const v_uint8x16 one = v_setall_u8(1), two = v_setall_u8(2), three = v_setall_u8(3);
+        const v_uint8x16 zero = v_setzero_u8(), one = v_setall_u8(1), two = v_setall_u8(2), three = v_setall_u8(3);
         const v_uint8x16 over_code = v_setall_u8(kCodeOverhung), over_bit = v_setall_u8(kOverhung);
+        const v_uint8x16 on_over = v_setall_u8(3 | kCodeOverhung), free_over = v_setall_u8(1 | kCodeOverhung);
         const v_uint8x16 s_run = v_setall_u8(static_cast<std::uint8_t>(std::min(S_run, 255u)));
         const v_uint8x16 track = v_setall_u8(S_run <= 255u ? 0xff : 0);  // shadow enabled
         for (; u + 16 <= u1; u += 16) {
-          const v_uint8x16 kc = v_load(code_row + u);
+          v_uint8x16 kc = v_load(code_row + u);
+          const v_uint8x16 sh = v_load(sh_col + u) > zero;
+          if (refine) {
+            // Head clearance: a depth pixel on the plane under overhead structure counts as off
+            // the plane (barrier; obstacle for the shadow state). A pixel without depth outside
+            // the shadow whose ray meets the ground: a barrier at a soft edge, else if overhung.
+            const v_uint8x16 ov = with_over ? v_load(over_px + u) > zero : zero;
+            const v_uint8x16 se = with_soft ? v_load(soft_px + u) : zero;
+            const v_uint8x16 free = (kc == zero) & ~sh;
+            kc = v_select(ov & (kc == two), on_over, kc);
+            kc = v_select(free & se, one, v_select(free & ov, free_over, kc));
+          }
           const v_uint8x16 k = kc & three;
           const v_uint8x16 over = (kc & over_code) == over_code;
           const v_uint8x16 valid = k > one, off = k == three, on = k == two;
-          const v_uint8x16 sh = v_load(sh_col + u) > v_setzero_u8();
           const v_uint8x16 barrier = off | ((sh | (k == one)) & ~valid);
           v_store(lab + u, (barrier & one) | (valid & two) | (over & over_bit));
           const v_uint8x16 o = v_load(obst_col + u), g = v_load(ground_col + u);
@@ -452,10 +495,21 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
       }
 #endif
       for (; u < u1; ++u) {
-        const unsigned kc = code_row[u];
+        unsigned kc = code_row[u];
+        const unsigned sh = sh_col[u];
+        if (refine) {
+          if (kc == 2 && with_over && over_px[u]) {
+            kc = 3 | kCodeOverhung;
+          } else if (kc == 0 && !sh) {
+            if (with_soft && soft_px[u]) {
+              kc = 1;
+            } else if (with_over && over_px[u]) {
+              kc = 1 | kCodeOverhung;
+            }
+          }
+        }
         const unsigned k = kc & 3u;
         const unsigned valid = k >> 1, off = valid & k & 1u, on = valid & ~k & 1u;
-        const unsigned sh = sh_col[u];
         // Without depth: a barrier if seen only past an obstacle in this column (no colour-only
         // growth there) or if its ray misses the ground within range.
         const unsigned barrier = off | ((valid ^ 1u) & (sh | (k & 1u)));
