@@ -124,8 +124,9 @@ class TRAV_EXPORT SeededRegionGrower {
     std::vector<std::uint16_t> overhang_high, overhang_low;
     std::vector<std::uint8_t> overhang_flag;  ///< per cell: 1 = overhung
     std::vector<std::int32_t> queue;
-    std::array<int, kHueBins> hue_hist{};
-    std::array<int, kGreyBins * kGreyBins> grey_hist{};
+    /// Seed colour histograms of the two row bands of the seed pass (band 0's then hold the sum).
+    std::array<std::array<int, kHueBins>, 2> hue_hist{};
+    std::array<std::array<int, kGreyBins * kGreyBins>, 2> grey_hist{};
     std::array<std::uint8_t, kGreyBins * kGreyBins> grey_tmp{};
     std::array<std::uint8_t, 256> hue_ok_loose{}, hue_ok_strict{};  ///< indexed by hue 0..255
     std::array<std::uint8_t, kGreyBins * kGreyBins> grey_ok_loose{}, grey_ok_strict{};

@@ -134,6 +134,7 @@ constexpr std::uint8_t kBarrier = 1;   // never grown into
 constexpr std::uint8_t kHasDepth = 2;  // has a world point (within the ground tolerance)
 constexpr std::uint8_t kVisited = 4;   // in the region (seed or grown)
 constexpr std::uint8_t kOverhung = 8;  // ground under overhead structure: barrier, and never a seed
+constexpr std::uint8_t kBlock = 16;    // no depth and next to a barrier: never grown into (barrier margin)
 
 // Runs f(0) and f(1), on two threads of OpenCV's pool when asked, else one after the other: the same
 // split either way, so the result does not depend on the thread count. cv::parallel_for_ takes a
@@ -286,18 +287,39 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
       std::fill(ws.overhang_low.begin(), ws.overhang_low.end(), std::uint16_t{0});
     }
     const float h_over = P.overhang_min_height_m, h_head = P.head_clearance_m;
+    auto count_point = [&](const float* pt) {
+      const float hu = n.x() * pt[0] + n.y() * pt[1] + n.z() * pt[2] + d;
+      if (!(hu > tol && hu < h_head)) return;  // also skips NaN
+      const int cell = cell_of(pt[0], pt[1]);
+      if (cell < 0) return;
+      std::uint16_t& k = hu >= h_over ? ws.overhang_high[static_cast<std::size_t>(cell)]
+                                      : ws.overhang_low[static_cast<std::size_t>(cell)];
+      if (k < 65535) ++k;
+    };
     for (int v = 0; v < H; v += 2) {
       const float* c = in.cloud.ptr<float>(v);
-      for (int u = 0; u < W; u += 2) {
-        const float* pt = c + 3 * u;
-        const float hu = n.x() * pt[0] + n.y() * pt[1] + n.z() * pt[2] + d;
-        if (!(hu > tol && hu < h_head)) continue;  // also skips NaN
-        const int cell = cell_of(pt[0], pt[1]);
-        if (cell < 0) continue;
-        std::uint16_t& k = hu >= h_over ? ws.overhang_high[static_cast<std::size_t>(cell)]
-                                        : ws.overhang_low[static_cast<std::size_t>(cell)];
-        if (k < 65535) ++k;
+      int u = 0;
+#if CV_SIMD128
+      {
+        // Most points are floor (or none): a vector test of 8 pixels finds blocks without any
+        // point in the height band, and only the others are counted point by point (the band is
+        // widened by 1 mm here so that the exact scalar test decides every point in it).
+        using namespace cv;
+        const v_float32x4 vnx = v_setall_f32(n.x()), vny = v_setall_f32(n.y()), vnz = v_setall_f32(n.z());
+        const v_float32x4 vd = v_setall_f32(d), lo = v_setall_f32(tol - 1e-3f), hi = v_setall_f32(h_head + 1e-3f);
+        const v_uint32x4 even(0xffffffffu, 0u, 0xffffffffu, 0u);  // the 1-in-4 subsample: even columns
+        for (; u + 8 <= W; u += 8) {
+          v_float32x4 px, py, pz, qx, qy, qz;
+          v_load_deinterleave(c + 3 * u, px, py, pz);
+          v_load_deinterleave(c + 3 * u + 12, qx, qy, qz);
+          const v_float32x4 hp = vnx * px + vny * py + vnz * pz + vd, hq = vnx * qx + vny * qy + vnz * qz + vd;
+          const v_uint32x4 band = (v_reinterpret_as_u32((hp > lo) & (hp < hi)) | v_reinterpret_as_u32((hq > lo) & (hq < hi))) & even;
+          if (!v_check_any(band)) continue;
+          for (int k = 0; k < 8; k += 2) count_point(c + 3 * (u + k));
+        }
       }
+#endif
+      for (; u < W; u += 2) count_point(c + 3 * u);
     }
   }
   // One byte per cell (overhung or not), and whether any cell is: most frames have nothing
@@ -604,9 +626,51 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
   const float* hab = ws.height_above.ptr<float>();
   const float* depth = in.depth.ptr<float>();
 
-  // Canny edges join the barrier bit in one vectorised pass, not pixel by pixel in the seed pass.
-  const int n_px = N;
-  for (int i = 0; i < n_px; ++i) label[i] = static_cast<std::uint8_t>(label[i] | (edges[i] & kBarrier));
+  // Canny edges join the barrier bit, and (margin rule) pixels without depth next to a barrier get
+  // the block bit, in one vectorised pass; row v-1 is final when row v is done, row v+1 is OR-ed
+  // with its edges on the fly.
+  const bool gap_close = P.colour_only_barrier_margin;
+  {
+    auto final_barrier = [&](int i) { return (label[i] | edges[i]) & kBarrier; };
+    for (int v = 0; v < H; ++v) {
+      std::uint8_t* lr = label + v * W;
+      const std::uint8_t* er = edges + v * W;
+      if (!gap_close) {
+        for (int u = 0; u < W; ++u) lr[u] = static_cast<std::uint8_t>(lr[u] | (er[u] & kBarrier));
+        continue;
+      }
+      // Scalar where a neighbour is outside the image; the previous pixel of the row is already final.
+      auto one_px = [&](int u) {
+        const int i = v * W + u;
+        const unsigned near = (u > 0 ? label[i - 1] & kBarrier : 0u) | (u + 1 < W ? final_barrier(i + 1) : 0u) |
+                              (v > 0 ? label[i - W] & kBarrier : 0u) | (v + 1 < H ? final_barrier(i + W) : 0u);
+        const unsigned l = label[i] | (edges[i] & kBarrier);
+        label[i] = static_cast<std::uint8_t>(l | ((near && !(l & kHasDepth)) ? kBlock : 0u));
+      };
+      int u = 0;
+      if (v > 0 && v + 1 < H) {
+        if (W > 0) one_px(0);
+        u = 1;
+#if CV_SIMD128
+        using namespace cv;
+        const v_uint8x16 bar = v_setall_u8(kBarrier), dep = v_setall_u8(kHasDepth), blk = v_setall_u8(kBlock);
+        const v_uint8x16 zero = v_setzero_u8();
+        for (; u + 17 <= W; u += 16) {
+          const std::uint8_t* l0 = lr + u;
+          const v_uint8x16 self = v_load(l0) | (v_load(er + u) & bar);
+          // left neighbours: the first is final already, the others get their edges here
+          const v_uint8x16 left = v_load(l0 - 1) | v_load(er + u - 1);
+          const v_uint8x16 right = v_load(l0 + 1) | v_load(er + u + 1);
+          const v_uint8x16 up = v_load(l0 - W);
+          const v_uint8x16 down = v_load(l0 + W) | v_load(er + u + W);
+          const v_uint8x16 near = ((left | right | up | down) & bar) > zero;
+          v_store(lr + u, self | (near & ((self & dep) == zero) & blk));
+        }
+#endif
+      }
+      for (; u < W; ++u) one_px(u);
+    }
+  }
 
   const int sat_gate = static_cast<int>(std::ceil(P.saturation_gate * 255.f));
   const int val_min = static_cast<int>(std::ceil(P.value_min * 255.f));
@@ -617,45 +681,100 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
   // (bounded drift: a slow gradient cannot walk the region off the floor's colours, which a
   // neighbour-only test allows; a histogram rather than one mean keeps patterned or two-tone floors).
   // Yang 2016 compares with the seed; the histogram is that seed comparison made multi-modal.
-  ws.hue_hist.fill(0);
-  ws.grey_hist.fill(0);
-  int n_model = 0, n_hue = 0;
-  // One pass: seeds enter the queue in raster order (deterministic) and the seed colour histograms.
-  // Runs of 8 non-seed pixels are skipped with one 8-byte read (most of the image is not seed).
+  // One pass per row band (the two tasks): seeds are marked, boundary seeds enter the band's queue
+  // segment in raster order, and the seed colours the band's histograms; the segments are then
+  // joined in band order (the queue in raster order, deterministic) and the histograms summed.
   if (ws.queue.size() < static_cast<std::size_t>(N)) ws.queue.resize(static_cast<std::size_t>(N));
   std::int32_t* queue = ws.queue.data();
-  int head = 0, tail = 0;
-  for (int v = 0; v < H; ++v) {
-    for (int u = 0; u < W; ++u) {
-      const int i = v * W + u;
-      if (u + 8 <= W) {
-        std::uint64_t word;
-        std::memcpy(&word, prelim + i, 8);
-        if (word == 0) {
-          u += 7;
-          continue;
+  int seeds_n[2] = {0, 0}, model_n[2] = {0, 0}, hue_n[2] = {0, 0};
+  auto seed_task = [&, W, H](int t) {
+    int* hue_h = ws.hue_hist[t].data();
+    int* grey_h = ws.grey_hist[t].data();
+    std::fill(hue_h, hue_h + kHueBins, 0);
+    std::fill(grey_h, grey_h + kGreyBins * kGreyBins, 0);
+    std::int32_t* q = queue + band_end[t] * W;
+    int nq = 0, nm = 0, nh = 0;
+    auto model_px = [&](const std::uint8_t* px) {
+      if (hue_defined(px)) {
+        ++hue_h[px[0] * kHueBins / 256];
+        ++nh;
+      }
+      ++grey_h[(px[2] >> 2) * kGreyBins + (chroma(px) >> 2)];
+      ++nm;
+    };
+    for (int v = band_end[t]; v < band_end[t + 1]; ++v) {
+      const bool inner_row = v > 0 && v + 1 < H;
+      auto seed_px = [&](int u) {
+        const int i = v * W + u;
+        if (!prelim[i] || (label[i] & kOverhung)) return;
+        label[i] |= kVisited;
+        // A seed whose 4-neighbours are all seeds could grow nothing: not queued.
+        const bool interior = inner_row && u > 0 && u + 1 < W &&
+                              (prelim[i - 1] & prelim[i + 1] & prelim[i - W] & prelim[i + W]) != 0;
+        if (!interior) q[nq++] = (v << 16) | u;
+        if (!edges[i]) model_px(hsv + 3 * i);  // edge pixels carry blended colours: not in the model
+      };
+      int u = 0;
+#if CV_SIMD128
+      if (inner_row && W >= 18) {
+        // 16 pixels at a time inside the image: most blocks hold no seed at all (one test), the
+        // others are marked and classified on vectors; queue entries and histogram counts are then
+        // written lane by lane in raster order (the same as the scalar pass).
+        using namespace cv;
+        seed_px(0);
+        u = 1;
+        const v_uint8x16 zero = v_setzero_u8(), over = v_setall_u8(kOverhung), vis = v_setall_u8(kVisited);
+        const v_uint8x16 sat_min = v_setall_u8(static_cast<std::uint8_t>(sat_gate));
+        const v_uint8x16 v_min = v_setall_u8(static_cast<std::uint8_t>(val_min));
+        const v_uint16x8 c127 = v_setall_u16(127), magic = v_setall_u16(0x8081);  // x / 255 = x * 0x8081 >> 23
+        alignas(16) std::uint8_t hue[16];
+        alignas(16) std::uint16_t grey_bin[16];
+        for (; u + 17 <= W; u += 16) {
+          const int i = v * W + u;
+          const v_uint8x16 p = v_load(prelim + i);
+          if (!v_check_any(p > zero)) continue;
+          const v_uint8x16 l = v_load(label + i);
+          const v_uint8x16 seed = (p > zero) & ((l & over) == zero);
+          const int seed_bits = v_signmask(seed);
+          if (!seed_bits) continue;
+          v_store(label + i, l | (seed & vis));
+          const v_uint8x16 inner =
+              (v_load(prelim + i - 1) & v_load(prelim + i + 1) & v_load(prelim + i - W) & v_load(prelim + i + W)) > zero;
+          for (int bits = v_signmask(seed & ~inner); bits; bits &= bits - 1) q[nq++] = (v << 16) | (u + __builtin_ctz(bits));
+          const int model_bits = v_signmask(seed & (v_load(edges + i) == zero));
+          if (!model_bits) continue;
+          v_uint8x16 hh, ss, vv;
+          v_load_deinterleave(hsv + 3 * i, hh, ss, vv);
+          const int hue_bits = v_signmask((ss >= sat_min) & (vv >= v_min)) & model_bits;
+          v_store(hue, hh);
+          v_uint16x8 s0, s1, v0, v1;
+          v_expand(ss, s0, s1);
+          v_expand(vv, v0, v1);
+          const v_uint16x8 c0 = v_shr<7>(v_mul_hi(s0 * v0 + c127, magic)), c1 = v_shr<7>(v_mul_hi(s1 * v1 + c127, magic));
+          v_store(grey_bin, v_shl<6>(v_shr<2>(v0)) + v_shr<2>(c0));  // (value >> 2) * kGreyBins + (chroma >> 2)
+          v_store(grey_bin + 8, v_shl<6>(v_shr<2>(v1)) + v_shr<2>(c1));
+          for (int bits = model_bits; bits; bits &= bits - 1) ++grey_h[grey_bin[__builtin_ctz(bits)]];
+          for (int bits = hue_bits; bits; bits &= bits - 1) ++hue_h[hue[__builtin_ctz(bits)] >> 1];  // * kHueBins / 256
+          nm += __builtin_popcount(static_cast<unsigned>(model_bits));
+          nh += __builtin_popcount(static_cast<unsigned>(hue_bits));
         }
       }
-      if (!prelim[i] || (label[i] & kOverhung)) continue;
-      label[i] |= kVisited;
-      // A seed whose 4-neighbours are all seeds could grow nothing: not queued. Branch-free inside
-      // the image (the neighbour tests mispredicted along every region boundary): the slot is
-      // always written, the tail advances only for a boundary seed (it never passes N - 1 here).
-      bool interior = false;
-      if (u > 0 && u + 1 < W && v > 0 && v + 1 < H)
-        interior = (prelim[i - 1] & prelim[i + 1] & prelim[i - W] & prelim[i + W]) != 0;
-      queue[tail] = (v << 16) | u;
-      tail += interior ? 0 : 1;
-      if (edges[i]) continue;  // edge pixels carry blended colours: not in the model
-      const std::uint8_t* px = hsv + 3 * i;
-      if (hue_defined(px)) {
-        ++ws.hue_hist[px[0] * kHueBins / 256];
-        ++n_hue;
-      }
-      ++ws.grey_hist[(px[2] >> 2) * kGreyBins + (chroma(px) >> 2)];
-      ++n_model;
+#endif
+      for (; u < W; ++u) seed_px(u);
     }
-  }
+    seeds_n[t] = nq;
+    model_n[t] = nm;
+    hue_n[t] = nh;
+  };
+  static_assert(kHueBins == 128 && kGreyBins == 64, "bin arithmetic of the vector seed pass");
+  two_tasks(P.num_threads, seed_task);
+  std::memmove(queue + seeds_n[0], queue + band_end[1] * W, sizeof(std::int32_t) * static_cast<std::size_t>(seeds_n[1]));
+  int head = 0, tail = seeds_n[0] + seeds_n[1];
+  const int n_model = model_n[0] + model_n[1], n_hue = hue_n[0] + hue_n[1];
+  auto& hue_hist = ws.hue_hist[0];
+  auto& grey_hist = ws.grey_hist[0];
+  for (int b = 0; b < kHueBins; ++b) hue_hist[b] += ws.hue_hist[1][b];
+  for (int b = 0; b < kGreyBins * kGreyBins; ++b) grey_hist[b] += ws.grey_hist[1][b];
   const int min_grey = std::max(1, static_cast<int>(std::ceil(P.seed_model_min_fraction * n_model)));
   const int min_hue = std::max(1, static_cast<int>(std::ceil(P.seed_model_min_fraction * n_hue)));
   // Thresholds on the 0..255 scales; model tables dilate by the threshold in bins (rounded up, so the
@@ -664,10 +783,10 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
   const int hue_strict = static_cast<int>(std::lround(P.hue_strict_deg * 256.f / 360.f));
   const int grey_loose = static_cast<int>(std::lround(P.grey_loose * 255.f));
   const int grey_strict = static_cast<int>(std::lround(P.grey_strict * 255.f));
-  build_hue_lut(ws.hue_hist, min_hue, (hue_loose + 1) / 2, ws.hue_ok_loose);
-  build_hue_lut(ws.hue_hist, min_hue, (hue_strict + 1) / 2, ws.hue_ok_strict);
-  build_grey_lut(ws.grey_hist, min_grey, (grey_loose + 3) / 4, ws.grey_tmp, ws.grey_ok_loose);
-  build_grey_lut(ws.grey_hist, min_grey, (grey_strict + 3) / 4, ws.grey_tmp, ws.grey_ok_strict);
+  build_hue_lut(hue_hist, min_hue, (hue_loose + 1) / 2, ws.hue_ok_loose);
+  build_hue_lut(hue_hist, min_hue, (hue_strict + 1) / 2, ws.hue_ok_strict);
+  build_grey_lut(grey_hist, min_grey, (grey_loose + 3) / 4, ws.grey_tmp, ws.grey_ok_loose);
+  build_grey_lut(grey_hist, min_grey, (grey_strict + 3) / 4, ws.grey_tmp, ws.grey_ok_strict);
   if (n_hue == 0) {
     ws.hue_ok_loose.fill(0);
     ws.hue_ok_strict.fill(0);
@@ -701,10 +820,12 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
   // Its seeds were queued above.
   const float step = P.max_height_step_m;
   const float ratio = P.max_depth_step_ratio;
-  const bool gap_close = P.colour_only_barrier_margin;
   auto try_grow = [&](int p, std::uint8_t lp, const Parent& pc, int q, int uq, int vq) {
     const std::uint8_t lq = label[q];
-    if (lq & (kBarrier | kVisited)) return;
+    // kBlock: colour-only growth keeps one pixel away from any barrier (the margin rule, bit set
+    // above): closes the one- and two-pixel gaps Canny leaves where an obstacle's silhouette meets
+    // floor of the same shade.
+    if (lq & (kBarrier | kVisited | kBlock)) return;
     const bool loose = (lq & kHasDepth) != 0;
     if (loose && (lp & kHasDepth)) {
       if (std::fabs(hab[q] - hab[p]) > step) return;
@@ -712,13 +833,6 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
       if (zp > 0.f && zq > 0.f && std::fabs(zq - zp) > ratio * std::min(zp, zq)) return;
     }
     if (!colour_ok(pc, q, loose)) return;
-    if (!loose && gap_close) {
-      // Colour-only growth keeps one pixel away from any barrier: closes the one- and two-pixel
-      // gaps Canny leaves where an obstacle's silhouette meets floor of the same shade.
-      const bool near_barrier = (uq > 0 && (label[q - 1] & kBarrier)) || (uq + 1 < W && (label[q + 1] & kBarrier)) ||
-                                (vq > 0 && (label[q - W] & kBarrier)) || (vq + 1 < H && (label[q + W] & kBarrier));
-      if (near_barrier) return;
-    }
     label[q] = static_cast<std::uint8_t>(lq | kVisited);
     queue[tail++] = (vq << 16) | uq;
   };
