@@ -107,6 +107,8 @@ class TRAV_EXPORT SeededRegionGrower {
   static constexpr float kOverhangCellM = 0.1f;
   struct Workspace {
     cv::Mat blurred, hsv, gray, edges, height_above;
+    /// CV_32SC1 per pixel: hue, value, chroma and "hue defined" bytes (the growth's colour tests)
+    cv::Mat colour_word;
     /// Soft edges: HSV value as its own plane (CV_8UC1) and its 5-tap vertical / horizontal sums
     /// (CV_16SC1, coordinates clamped at the border).
     cv::Mat value, value_colsum, value_rowsum;

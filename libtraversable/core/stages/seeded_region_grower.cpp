@@ -325,6 +325,9 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
   // One byte per cell (overhung or not), and whether any cell is: most frames have nothing
   // overhead, and then the per-pixel look-ups below are skipped altogether.
   bool any_overhung = false;
+  // Bounding box of the overhung cells, [x0, x1) x [y0, y1) in cells: ground points outside it
+  // need no look-up.
+  int over_box[4] = {GC, 0, GC, 0};
   if (clearance) {
     // One extra cell, never overhung, for ground points outside the grid.
     if (ws.overhang_flag.size() != static_cast<std::size_t>(GC * GC + 1)) ws.overhang_flag.assign(static_cast<std::size_t>(GC * GC + 1), 0);
@@ -332,13 +335,23 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
     const std::uint16_t* hi = ws.overhang_high.data();
     const std::uint16_t* lo = ws.overhang_low.data();
     std::uint8_t* flag = ws.overhang_flag.data();
-    unsigned any = 0;
-    for (int c = 0; c < GC * GC; ++c) {
-      const unsigned f = (hi[c] >= oh_min) & (8 * static_cast<int>(lo[c]) <= hi[c]);
-      flag[c] = static_cast<std::uint8_t>(f);
-      any |= f;
+    for (int y = 0; y < GC; ++y) {
+      unsigned row_any = 0;
+      for (int x = y * GC; x < (y + 1) * GC; ++x) {
+        const unsigned f = (hi[x] >= oh_min) & (8 * static_cast<int>(lo[x]) <= hi[x]);
+        flag[x] = static_cast<std::uint8_t>(f);
+        row_any |= f;
+      }
+      if (!row_any) continue;
+      any_overhung = true;
+      over_box[2] = std::min(over_box[2], y);
+      over_box[3] = y + 1;
+      for (int x = 0; x < GC; ++x) {
+        if (!flag[y * GC + x]) continue;
+        over_box[0] = std::min(over_box[0], x);
+        over_box[1] = std::max(over_box[1], x + 1);
+      }
     }
-    any_overhung = any != 0;
   }
   const std::uint8_t* oh_flag = any_overhung ? ws.overhang_flag.data() : nullptr;
   // Cell of a ground point, or the grid's extra cell GC * GC (never overhung) outside the grid.
@@ -417,7 +430,10 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
         const v_float32x4 vmax2 = v_setall_f32(max_range2), vmin2 = v_setall_f32(min_range2);
         const v_float32x4 vhorizon = v_setall_f32(-1e-6f), vcam = v_setall_f32(cam_above);
         const v_float32x4 vgx0 = v_setall_f32(gx0), vinv = v_setall_f32(inv_cell), vzero = v_setzero_f32();
-        const v_float32x4 vgc = v_setall_f32(static_cast<float>(GC));
+        // A ground point's cell is in the box exactly when fx in [x0, x1) and fy in [y0, y1) (fx, fy
+        // as in cell_of, truncated there): outside it the cell is never overhung.
+        const v_float32x4 bx0 = v_setall_f32(static_cast<float>(over_box[0])), bx1 = v_setall_f32(static_cast<float>(over_box[1]));
+        const v_float32x4 by0 = v_setall_f32(static_cast<float>(over_box[2])), by1 = v_setall_f32(static_cast<float>(over_box[3]));
         const v_int32x4 iota(0, 1, 2, 3), zero = v_setzero_s32(), one = v_setall_s32(1), two = v_setall_s32(2),
                         three = v_setall_s32(3), above = v_setall_s32(camera_above ? -1 : 0),
                         none = v_setall_s32(GC * GC);
@@ -443,7 +459,11 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
               const v_float32x4 t = vcam / (vzero - nr);
               const v_float32x4 gx = v_select(valid_f, px, t * rx), gy = v_select(valid_f, py, t * ry);
               const v_float32x4 fx = (gx - vgx0) * vinv, fy = gy * vinv;
-              const v_int32x4 inside = v_reinterpret_as_s32((fx >= vzero) & (fy >= vzero) & (fx < vgc) & (fy < vgc));
+              const v_int32x4 inside = v_reinterpret_as_s32((fx >= bx0) & (fy >= by0) & (fx < bx1) & (fy < by1));
+              if (!v_check_any(inside)) {
+                std::memset(over_px + uk, 0, 4);
+                continue;
+              }
               static_assert(GC == 256, "cell index below is (row << 8) + column");
               const v_int32x4 cell = v_select(inside, (v_trunc(fy) << 8) + v_trunc(fx), none);
               int idx[4];
@@ -558,6 +578,7 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
   ws.blurred.create(H, W, CV_8UC3);
   ws.gray.create(H, W, CV_8UC1);
   ws.hsv.create(H, W, CV_8UC3);
+  ws.colour_word.create(H, W, CV_32SC1);
   if (soft > 0) {
     ws.value.create(H, W, CV_8UC1);
     ws.value_colsum.create(H, W, CV_16SC1);
@@ -576,6 +597,9 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
     // allocates per call: not the presets').
     cv::GaussianBlur(in.color, ws.blurred, cv::Size(P.blur_ksize, P.blur_ksize), 0.0);
   }
+  const int sat_gate = static_cast<int>(std::ceil(P.saturation_gate * 255.f));
+  const int val_min = static_cast<int>(std::ceil(P.value_min * 255.f));
+  auto hue_defined = [&](const std::uint8_t* px) { return px[1] >= sat_gate && px[2] >= val_min; };
   const int band_end[3] = {0, H / 2, H};
   int strong_n[2] = {0, 0};
   auto prep_task = [&](int t) {
@@ -590,11 +614,37 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
       }
       cv::Mat hsv_rows = ws.hsv.rowRange(rows);
       cv::cvtColor(ws.blurred.rowRange(rows), hsv_rows, cv::COLOR_BGR2HSV_FULL);
-      if (soft > 0) {
-        for (int y = rows.start; y < rows.end; ++y) {
-          const std::uint8_t* hp = ws.hsv.ptr<std::uint8_t>(y);
-          std::uint8_t* vp = ws.value.ptr<std::uint8_t>(y);
-          for (int x = 0; x < W; ++x) vp[x] = hp[3 * x + 2];
+      // Per pixel one 32-bit colour word for the growth (hue, value, chroma, hue defined: one read
+      // per candidate instead of three bytes and a division) and, for soft edges, the value plane.
+      for (int y = rows.start; y < rows.end; ++y) {
+        const std::uint8_t* hp = ws.hsv.ptr<std::uint8_t>(y);
+        std::uint8_t* vp = soft > 0 ? ws.value.ptr<std::uint8_t>(y) : nullptr;
+        std::uint8_t* cw = ws.colour_word.ptr<std::uint8_t>(y);
+        int x = 0;
+#if CV_SIMD128
+        using namespace cv;
+        const v_uint8x16 sat_min = v_setall_u8(static_cast<std::uint8_t>(sat_gate));
+        const v_uint8x16 v_min = v_setall_u8(static_cast<std::uint8_t>(val_min)), one = v_setall_u8(1);
+        const v_uint16x8 c127 = v_setall_u16(127), magic = v_setall_u16(0x8081);  // x / 255 = x * 0x8081 >> 23
+        for (; x + 16 <= W; x += 16) {
+          v_uint8x16 hh, ss, vv;
+          v_load_deinterleave(hp + 3 * x, hh, ss, vv);
+          if (vp) v_store(vp + x, vv);
+          v_uint16x8 s0, s1, v0, v1;
+          v_expand(ss, s0, s1);
+          v_expand(vv, v0, v1);
+          const v_uint8x16 cc = v_pack(v_shr<7>(v_mul_hi(s0 * v0 + c127, magic)), v_shr<7>(v_mul_hi(s1 * v1 + c127, magic)));
+          const v_uint8x16 def = (ss >= sat_min) & (vv >= v_min) & one;
+          v_store_interleave(cw + 4 * x, hh, vv, cc, def);
+        }
+#endif
+        for (; x < W; ++x) {
+          const std::uint8_t* px = hp + 3 * x;
+          if (vp) vp[x] = px[2];
+          cw[4 * x] = px[0];
+          cw[4 * x + 1] = px[2];
+          cw[4 * x + 2] = static_cast<std::uint8_t>(chroma(px));
+          cw[4 * x + 3] = hue_defined(px) ? 1 : 0;
         }
       }
     }
@@ -672,9 +722,6 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
     }
   }
 
-  const int sat_gate = static_cast<int>(std::ceil(P.saturation_gate * 255.f));
-  const int val_min = static_cast<int>(std::ceil(P.value_min * 255.f));
-  auto hue_defined = [&](const std::uint8_t* px) { return px[1] >= sat_gate && px[2] >= val_min; };
 
   // --- Seed colour model. Each candidate is compared twice: with the pixel it grows from (local
   // continuity, stops at soft boundaries Canny misses) and with the colour distribution of the seeds
@@ -792,26 +839,31 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
     ws.hue_ok_strict.fill(0);
   }
 
-  // Colour of the pixel a candidate grows from, computed once per queue pop.
+  // Colour of the pixel a candidate grows from, decoded once per queue pop.
   struct Parent {
     int hue, value, chroma;
     bool hue_defined;
   };
+  // Colour words: byte 0 hue, 1 value, 2 chroma, 3 hue defined (0/1); little-endian here too.
+  const std::uint32_t* colour = reinterpret_cast<const std::uint32_t*>(ws.colour_word.ptr<std::int32_t>());
+  auto decode = [](std::uint32_t w) {
+    return Parent{static_cast<int>(w & 0xffu), static_cast<int>((w >> 8) & 0xffu), static_cast<int>((w >> 16) & 0xffu),
+                  (w >> 24) != 0};
+  };
   // Colour test of candidate q against its parent and the seed model; `loose` where depth confirms
   // ground, strict where only colour is known.
   auto colour_ok = [&](const Parent& a, int q, bool loose) {
-    const std::uint8_t* b = hsv + 3 * q;
-    if (a.hue_defined && hue_defined(b)) {
-      int dh = std::abs(a.hue - static_cast<int>(b[0]));
+    const Parent b = decode(colour[q]);
+    if (a.hue_defined && b.hue_defined) {
+      int dh = std::abs(a.hue - b.hue);
       dh = std::min(dh, 256 - dh);
       if (dh > (loose ? hue_loose : hue_strict)) return false;
-      return (loose ? ws.hue_ok_loose : ws.hue_ok_strict)[b[0]] != 0;
+      return (loose ? ws.hue_ok_loose : ws.hue_ok_strict)[b.hue] != 0;
     }
     // Hue undefined on either side (grey floors, asphalt, dark pixels): value and chroma, Chebyshev.
-    const int cb = chroma(b);
-    const int dg = std::max(std::abs(a.value - static_cast<int>(b[2])), std::abs(a.chroma - cb));
+    const int dg = std::max(std::abs(a.value - b.value), std::abs(a.chroma - b.chroma));
     if (dg > (loose ? grey_loose : grey_strict)) return false;
-    return (loose ? ws.grey_ok_loose : ws.grey_ok_strict)[(b[2] >> 2) * kGreyBins + (cb >> 2)] != 0;
+    return (loose ? ws.grey_ok_loose : ws.grey_ok_strict)[(b.value >> 2) * kGreyBins + (b.chroma >> 2)] != 0;
   };
 
   // --- Breadth-first growth. Hand-written: cv::floodFill has one global tolerance and no per-pixel
@@ -841,8 +893,7 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
     const int u = e & 0xffff, v = e >> 16;
     const int p = v * W + u;
     const std::uint8_t lp = label[p];
-    const std::uint8_t* a = hsv + 3 * p;
-    const Parent pc{a[0], a[2], chroma(a), hue_defined(a)};
+    const Parent pc = decode(colour[p]);
     if (u > 0) try_grow(p, lp, pc, p - 1, u - 1, v);
     if (u + 1 < W) try_grow(p, lp, pc, p + 1, u + 1, v);
     if (v > 0) try_grow(p, lp, pc, p - W, u, v - 1);
