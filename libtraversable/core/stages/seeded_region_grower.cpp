@@ -109,23 +109,31 @@ void build_hue_lut(const std::array<int, SeededRegionGrower::kHueBins>& hist, in
   for (int h = 0; h < 256; ++h) lut[h] = ok[h * n / 256];
 }
 
-// Chebyshev dilation of the occupied (value, chroma) bins by `r` bins: two separable max passes.
+// Chebyshev dilation of the occupied (value, chroma) bins by `r` bins: two separable passes, each a
+// sliding count of occupied bins over the window (linear in the table size, whatever r).
 // Hand-written because the tables are 64x64 bytes; cv::dilate would allocate a kernel per call.
 void build_grey_lut(const std::array<int, SeededRegionGrower::kGreyBins * SeededRegionGrower::kGreyBins>& hist,
                     int min_count, int r, std::array<std::uint8_t, 4096>& tmp, std::array<std::uint8_t, 4096>& lut) {
   constexpr int n = SeededRegionGrower::kGreyBins;
+  // Along c: occupied bins within [c - r, c + r] of row v.
   for (int v = 0; v < n; ++v) {
+    const int* h = hist.data() + v * n;
+    int count = 0;
+    for (int k = 0; k < std::min(r, n); ++k) count += h[k] >= min_count;
     for (int c = 0; c < n; ++c) {
-      std::uint8_t m = 0;
-      for (int k = std::max(0, c - r); k <= std::min(n - 1, c + r) && !m; ++k) m = hist[v * n + k] >= min_count;
-      tmp[v * n + c] = m;
+      if (c + r < n) count += h[c + r] >= min_count;
+      if (c - r - 1 >= 0) count -= h[c - r - 1] >= min_count;
+      tmp[v * n + c] = count > 0;
     }
   }
-  for (int v = 0; v < n; ++v) {
-    for (int c = 0; c < n; ++c) {
-      std::uint8_t m = 0;
-      for (int k = std::max(0, v - r); k <= std::min(n - 1, v + r) && !m; ++k) m = tmp[k * n + c];
-      lut[v * n + c] = m;
+  // Along v, on the first pass's result.
+  for (int c = 0; c < n; ++c) {
+    int count = 0;
+    for (int k = 0; k < std::min(r, n); ++k) count += tmp[k * n + c];
+    for (int v = 0; v < n; ++v) {
+      if (v + r < n) count += tmp[(v + r) * n + c];
+      if (v - r - 1 >= 0) count -= tmp[(v - r - 1) * n + c];
+      lut[v * n + c] = count > 0;
     }
   }
 }
