@@ -286,25 +286,29 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
     if (!(fx >= 0.f && fy >= 0.f && fx < static_cast<float>(GC) && fy < static_cast<float>(GC))) return -1;
     return static_cast<int>(fy) * GC + static_cast<int>(fx);
   };
-  if (clearance) {
-    if (ws.overhang_high.size() != static_cast<std::size_t>(GC * GC)) {
-      ws.overhang_high.assign(static_cast<std::size_t>(GC * GC), 0);
-      ws.overhang_low.assign(static_cast<std::size_t>(GC * GC), 0);
-    } else {
-      std::fill(ws.overhang_high.begin(), ws.overhang_high.end(), std::uint16_t{0});
-      std::fill(ws.overhang_low.begin(), ws.overhang_low.end(), std::uint16_t{0});
-    }
+  // Two tasks (row bands of the subsample, run with the image preparation), each counting into
+  // its own half of the count arrays; the halves are summed in the flag pass (saturating, as one
+  // serial count would).
+  if (clearance && ws.overhang_high.size() != static_cast<std::size_t>(2 * GC * GC)) {
+    ws.overhang_high.assign(static_cast<std::size_t>(2 * GC * GC), 0);
+    ws.overhang_low.assign(static_cast<std::size_t>(2 * GC * GC), 0);
+  }
+  auto grid_task = [&, W, H](int t) {
+    std::uint16_t* high = ws.overhang_high.data() + t * GC * GC;
+    std::uint16_t* low = ws.overhang_low.data() + t * GC * GC;
+    std::fill(high, high + GC * GC, std::uint16_t{0});
+    std::fill(low, low + GC * GC, std::uint16_t{0});
     const float h_over = P.overhang_min_height_m, h_head = P.head_clearance_m;
     auto count_point = [&](const float* pt) {
       const float hu = n.x() * pt[0] + n.y() * pt[1] + n.z() * pt[2] + d;
       if (!(hu > tol && hu < h_head)) return;  // also skips NaN
       const int cell = cell_of(pt[0], pt[1]);
       if (cell < 0) return;
-      std::uint16_t& k = hu >= h_over ? ws.overhang_high[static_cast<std::size_t>(cell)]
-                                      : ws.overhang_low[static_cast<std::size_t>(cell)];
+      std::uint16_t& k = hu >= h_over ? high[cell] : low[cell];
       if (k < 65535) ++k;
     };
-    for (int v = 0; v < H; v += 2) {
+    const int v_end = t == 0 ? H / 2 : H;
+    for (int v = t == 0 ? 0 : (H / 2 + 1) / 2 * 2; v < v_end; v += 2) {  // even rows of the band
       const float* c = in.cloud.ptr<float>(v);
       int u = 0;
 #if CV_SIMD128
@@ -329,23 +333,29 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
 #endif
       for (; u < W; u += 2) count_point(c + 3 * u);
     }
-  }
+  };
   // One byte per cell (overhung or not), and whether any cell is: most frames have nothing
   // overhead, and then the per-pixel look-ups below are skipped altogether.
   bool any_overhung = false;
   // Bounding box of the overhung cells, [x0, x1) x [y0, y1) in cells: ground points outside it
   // need no look-up.
   int over_box[4] = {GC, 0, GC, 0};
-  if (clearance) {
-    // One extra cell, never overhung, for ground points outside the grid.
-    if (ws.overhang_flag.size() != static_cast<std::size_t>(GC * GC + 1)) ws.overhang_flag.assign(static_cast<std::size_t>(GC * GC + 1), 0);
+  const std::uint8_t* oh_flag = nullptr;
+  // One extra cell, never overhung, for ground points outside the grid.
+  if (clearance && ws.overhang_flag.size() != static_cast<std::size_t>(GC * GC + 1))
+    ws.overhang_flag.assign(static_cast<std::size_t>(GC * GC + 1), 0);
+  auto flag_pass = [&] {
     const int oh_min = P.overhang_min_points;
-    const std::uint16_t* hi = ws.overhang_high.data();
-    const std::uint16_t* lo = ws.overhang_low.data();
+    std::uint16_t* hi = ws.overhang_high.data();
+    std::uint16_t* lo = ws.overhang_low.data();
+    const std::uint16_t* hi1 = hi + GC * GC;
+    const std::uint16_t* lo1 = lo + GC * GC;
     std::uint8_t* flag = ws.overhang_flag.data();
     for (int y = 0; y < GC; ++y) {
       unsigned row_any = 0;
       for (int x = y * GC; x < (y + 1) * GC; ++x) {
+        hi[x] = static_cast<std::uint16_t>(std::min(65535, hi[x] + hi1[x]));
+        lo[x] = static_cast<std::uint16_t>(std::min(65535, lo[x] + lo1[x]));
         const unsigned f = (hi[x] >= oh_min) & (8 * static_cast<int>(lo[x]) <= hi[x]);
         flag[x] = static_cast<std::uint8_t>(f);
         row_any |= f;
@@ -360,8 +370,8 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
         over_box[1] = std::max(over_box[1], x + 1);
       }
     }
-  }
-  const std::uint8_t* oh_flag = any_overhung ? ws.overhang_flag.data() : nullptr;
+    oh_flag = any_overhung ? ws.overhang_flag.data() : nullptr;
+  };
   // Cell of a ground point, or the grid's extra cell GC * GC (never overhung) outside the grid.
   auto cell_or_none = [&](float x, float y) {
     const int cell = cell_of(x, y);
@@ -379,7 +389,6 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
   std::uint8_t* over_row = shadow + 4 * W;  // per pixel of the row: 1 = ground point overhung
   std::uint8_t* soft_row = shadow + 5 * W;  // per pixel of the row: 0xff = soft edge
   constexpr std::uint8_t kCodeOverhung = 4;  // code flag: barrier because of head clearance
-  const bool refine = any_overhung || soft > 0;
   const float dnr = n.dot(du);
   auto classify = [&](const float* c, float* h, int u, float nr0, const Eigen::Vector3f& r0) {
     const float hu = n.x() * c[3 * u] + n.y() * c[3 * u + 1] + n.z() * c[3 * u + 2] + d;
@@ -421,6 +430,7 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
     std::uint8_t* const ground_col = ground_run;
     const unsigned S_run = S;
     const bool with_over = any_overhung, with_soft = soft > 0;
+    const bool refine = with_over || with_soft;
     for (int v = H - 1; v >= 0; --v) {
       const float* c = in.cloud.ptr<float>(v);
       float* h = ws.height_above.ptr<float>(v);
@@ -662,7 +672,12 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
                                          ws.sobel_rows[t], ws.edge_map, ws.edge_stack.data() + band_end[t] * W);
     label_task(t == 0 ? 0 : W / 2, t == 0 ? W / 2 : W);
   };
-  two_tasks(P.num_threads, prep_task);
+  // Phase 1: the head-clearance counts and the image preparation of each band; then the flags.
+  two_tasks(P.num_threads, [&](int t) {
+    if (clearance) grid_task(t);
+    prep_task(t);
+  });
+  if (clearance) flag_pass();
   // The soft-edge sums are complete before any label pass reads them (a pixel's test reads the
   // column sums `soft` columns to either side, across the split between the two label halves).
   if (soft > 0) two_tasks(P.num_threads, [&, W](int t) { box_sums(t == 0 ? 0 : W / 2, t == 0 ? W / 2 : W); });
