@@ -44,7 +44,7 @@ class TRAV_EXPORT SeededRegionGrower {
     float max_depth_step_ratio = 0.06f;///< > 0: |dz|/z between neighbours that stops growth
     float max_range_m = 30.f;          ///< m, > 0: ray-plane intersections farther than this are not grown
     int blur_ksize = 5;                ///< odd >= 1: Gaussian blur before HSV (texture noise)
-    int num_threads = 1;               ///< 1..2: 2 runs the image preparation and labels as two parallel tasks
+    int num_threads = 1;               ///< 1..2: 2 runs the image preparation, labels and seed pass as two parallel tasks
     /// [0, 0.1]: a colour bin of the seed colour model counts only when it holds at least this
     /// fraction of the (non-edge) seed pixels; rejects a few mislabelled seeds (e.g. the foot of a
     /// low obstacle) without needing a unimodal floor.
