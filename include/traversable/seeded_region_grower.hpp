@@ -44,7 +44,7 @@ class TRAV_EXPORT SeededRegionGrower {
     float max_depth_step_ratio = 0.06f;///< > 0: |dz|/z between neighbours that stops growth
     float max_range_m = 30.f;          ///< m, > 0: ray-plane intersections farther than this are not grown
     int blur_ksize = 5;                ///< odd >= 1: Gaussian blur before HSV (texture noise)
-    int num_threads = 1;               ///< 1..2: 2 runs the image preparation and labels as two parallel tasks
+    int num_threads = 1;               ///< 1..2: 2 runs the image preparation, labels and seed pass as two parallel tasks
     /// [0, 0.1]: a colour bin of the seed colour model counts only when it holds at least this
     /// fraction of the (non-edge) seed pixels; rejects a few mislabelled seeds (e.g. the foot of a
     /// low obstacle) without needing a unimodal floor.
@@ -107,6 +107,8 @@ class TRAV_EXPORT SeededRegionGrower {
   static constexpr float kOverhangCellM = 0.1f;
   struct Workspace {
     cv::Mat blurred, hsv, gray, edges, height_above;
+    /// CV_32SC1 per pixel: hue, value, chroma and "hue defined" bytes (the growth's colour tests)
+    cv::Mat colour_word;
     /// Soft edges: HSV value as its own plane (CV_8UC1) and its 5-tap vertical / horizontal sums
     /// (CV_16SC1, coordinates clamped at the border).
     cv::Mat value, value_colsum, value_rowsum;
@@ -118,14 +120,15 @@ class TRAV_EXPORT SeededRegionGrower {
     /// CV_8UC1 per-pixel label: barrier / has-depth / visited bits, computed once per frame so the
     /// growth loop rejects most candidates with one byte read
     cv::Mat label;
-    std::vector<std::uint8_t> column_state;  ///< per image column: shadow flag and run counters
+    std::vector<std::uint8_t> column_state;  ///< per image column: shadow flag and run counters; row scratch
     /// Head-clearance grid over the ground ahead, kOverhangCells^2 cells of kOverhangCellM: counts of
     /// overhead points (high) and of low obstacle points (low) per cell.
     std::vector<std::uint16_t> overhang_high, overhang_low;
     std::vector<std::uint8_t> overhang_flag;  ///< per cell: 1 = overhung
     std::vector<std::int32_t> queue;
-    std::array<int, kHueBins> hue_hist{};
-    std::array<int, kGreyBins * kGreyBins> grey_hist{};
+    /// Seed colour histograms of the two row bands of the seed pass (band 0's then hold the sum).
+    std::array<std::array<int, kHueBins>, 2> hue_hist{};
+    std::array<std::array<int, kGreyBins * kGreyBins>, 2> grey_hist{};
     std::array<std::uint8_t, kGreyBins * kGreyBins> grey_tmp{};
     std::array<std::uint8_t, 256> hue_ok_loose{}, hue_ok_strict{};  ///< indexed by hue 0..255
     std::array<std::uint8_t, kGreyBins * kGreyBins> grey_ok_loose{}, grey_ok_strict{};

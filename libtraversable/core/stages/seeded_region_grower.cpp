@@ -109,23 +109,31 @@ void build_hue_lut(const std::array<int, SeededRegionGrower::kHueBins>& hist, in
   for (int h = 0; h < 256; ++h) lut[h] = ok[h * n / 256];
 }
 
-// Chebyshev dilation of the occupied (value, chroma) bins by `r` bins: two separable max passes.
+// Chebyshev dilation of the occupied (value, chroma) bins by `r` bins: two separable passes, each a
+// sliding count of occupied bins over the window (linear in the table size, whatever r).
 // Hand-written because the tables are 64x64 bytes; cv::dilate would allocate a kernel per call.
 void build_grey_lut(const std::array<int, SeededRegionGrower::kGreyBins * SeededRegionGrower::kGreyBins>& hist,
                     int min_count, int r, std::array<std::uint8_t, 4096>& tmp, std::array<std::uint8_t, 4096>& lut) {
   constexpr int n = SeededRegionGrower::kGreyBins;
+  // Along c: occupied bins within [c - r, c + r] of row v.
   for (int v = 0; v < n; ++v) {
+    const int* h = hist.data() + v * n;
+    int count = 0;
+    for (int k = 0; k < std::min(r, n); ++k) count += h[k] >= min_count;
     for (int c = 0; c < n; ++c) {
-      std::uint8_t m = 0;
-      for (int k = std::max(0, c - r); k <= std::min(n - 1, c + r) && !m; ++k) m = hist[v * n + k] >= min_count;
-      tmp[v * n + c] = m;
+      if (c + r < n) count += h[c + r] >= min_count;
+      if (c - r - 1 >= 0) count -= h[c - r - 1] >= min_count;
+      tmp[v * n + c] = count > 0;
     }
   }
-  for (int v = 0; v < n; ++v) {
-    for (int c = 0; c < n; ++c) {
-      std::uint8_t m = 0;
-      for (int k = std::max(0, v - r); k <= std::min(n - 1, v + r) && !m; ++k) m = tmp[k * n + c];
-      lut[v * n + c] = m;
+  // Along v, on the first pass's result.
+  for (int c = 0; c < n; ++c) {
+    int count = 0;
+    for (int k = 0; k < std::min(r, n); ++k) count += tmp[k * n + c];
+    for (int v = 0; v < n; ++v) {
+      if (v + r < n) count += tmp[(v + r) * n + c];
+      if (v - r - 1 >= 0) count -= tmp[(v - r - 1) * n + c];
+      lut[v * n + c] = count > 0;
     }
   }
 }
@@ -134,6 +142,7 @@ constexpr std::uint8_t kBarrier = 1;   // never grown into
 constexpr std::uint8_t kHasDepth = 2;  // has a world point (within the ground tolerance)
 constexpr std::uint8_t kVisited = 4;   // in the region (seed or grown)
 constexpr std::uint8_t kOverhung = 8;  // ground under overhead structure: barrier, and never a seed
+constexpr std::uint8_t kBlock = 16;    // no depth and next to a barrier: never grown into (barrier margin)
 
 // Runs f(0) and f(1), on two threads of OpenCV's pool when asked, else one after the other: the same
 // split either way, so the result does not depend on the thread count. cv::parallel_for_ takes a
@@ -213,9 +222,9 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
   const bool camera_above = cam_above > 0.f;  // else no ray meets the plane ahead
   const float cam2 = cam_above * cam_above;
   // Column state for the occlusion shadow: [0, W) shadow flag, [W, 2W) obstacle run, [2W, 3W) ground
-  // run; [3W, 4W) the pixel codes of the row being labelled. Rows are labelled bottom-up so each
-  // column is scanned from near to far.
-  if (ws.column_state.size() < static_cast<std::size_t>(4 * W)) ws.column_state.resize(static_cast<std::size_t>(4 * W));
+  // run; [3W, 6W) per-pixel scratch of the row being labelled (codes, overhung flags, soft edges).
+  // Rows are labelled bottom-up so each column is scanned from near to far.
+  if (ws.column_state.size() < static_cast<std::size_t>(6 * W)) ws.column_state.resize(static_cast<std::size_t>(6 * W));
   std::fill(ws.column_state.begin(), ws.column_state.begin() + 3 * W, std::uint8_t{0});
   std::uint8_t* shadow = ws.column_state.data();
   std::uint8_t* obst_run = shadow + W;
@@ -234,13 +243,6 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
   // as summing the 20 values per pixel, borders included (coordinates clamped into the image).
   const std::int16_t* colsum = nullptr;  // set once the sums exist (the label pass runs after them)
   const std::int16_t* rowsum = nullptr;
-  auto soft_edge = [&, W, H](int u, int v) {
-    const int ur = std::min(u + soft, W - 1), ul = std::max(u - soft, 0);
-    const int vd = std::min(v + soft, H - 1), vu = std::max(v - soft, 0);
-    const int dh = colsum[v * W + ur] - colsum[v * W + ul];
-    const int dv = rowsum[vd * W + u] - rowsum[vu * W + u];
-    return std::max(std::abs(dh), std::abs(dv)) > 5 * soft_thr;
-  };
   // Vertical and horizontal 5-tap sums of the value plane over columns [u0, u1), all rows.
   auto box_sums = [&, W, H](int u0, int u1) {
     const std::uint8_t* val = ws.value.ptr<std::uint8_t>();
@@ -284,61 +286,109 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
     if (!(fx >= 0.f && fy >= 0.f && fx < static_cast<float>(GC) && fy < static_cast<float>(GC))) return -1;
     return static_cast<int>(fy) * GC + static_cast<int>(fx);
   };
-  if (clearance) {
-    if (ws.overhang_high.size() != static_cast<std::size_t>(GC * GC)) {
-      ws.overhang_high.assign(static_cast<std::size_t>(GC * GC), 0);
-      ws.overhang_low.assign(static_cast<std::size_t>(GC * GC), 0);
-    } else {
-      std::fill(ws.overhang_high.begin(), ws.overhang_high.end(), std::uint16_t{0});
-      std::fill(ws.overhang_low.begin(), ws.overhang_low.end(), std::uint16_t{0});
-    }
-    const float h_over = P.overhang_min_height_m, h_head = P.head_clearance_m;
-    for (int v = 0; v < H; v += 2) {
-      const float* c = in.cloud.ptr<float>(v);
-      for (int u = 0; u < W; u += 2) {
-        const float* pt = c + 3 * u;
-        const float hu = n.x() * pt[0] + n.y() * pt[1] + n.z() * pt[2] + d;
-        if (!(hu > tol && hu < h_head)) continue;  // also skips NaN
-        const int cell = cell_of(pt[0], pt[1]);
-        if (cell < 0) continue;
-        std::uint16_t& k = hu >= h_over ? ws.overhang_high[static_cast<std::size_t>(cell)]
-                                        : ws.overhang_low[static_cast<std::size_t>(cell)];
-        if (k < 65535) ++k;
-      }
-    }
+  // Two tasks (row bands of the subsample, run with the image preparation), each counting into
+  // its own half of the count arrays; the halves are summed in the flag pass (saturating, as one
+  // serial count would).
+  if (clearance && ws.overhang_high.size() != static_cast<std::size_t>(2 * GC * GC)) {
+    ws.overhang_high.assign(static_cast<std::size_t>(2 * GC * GC), 0);
+    ws.overhang_low.assign(static_cast<std::size_t>(2 * GC * GC), 0);
   }
+  auto grid_task = [&, W, H](int t) {
+    std::uint16_t* high = ws.overhang_high.data() + t * GC * GC;
+    std::uint16_t* low = ws.overhang_low.data() + t * GC * GC;
+    std::fill(high, high + GC * GC, std::uint16_t{0});
+    std::fill(low, low + GC * GC, std::uint16_t{0});
+    const float h_over = P.overhang_min_height_m, h_head = P.head_clearance_m;
+    auto count_point = [&](const float* pt) {
+      const float hu = n.x() * pt[0] + n.y() * pt[1] + n.z() * pt[2] + d;
+      if (!(hu > tol && hu < h_head)) return;  // also skips NaN
+      const int cell = cell_of(pt[0], pt[1]);
+      if (cell < 0) return;
+      std::uint16_t& k = hu >= h_over ? high[cell] : low[cell];
+      if (k < 65535) ++k;
+    };
+    const int v_end = t == 0 ? H / 2 : H;
+    for (int v = t == 0 ? 0 : (H / 2 + 1) / 2 * 2; v < v_end; v += 2) {  // even rows of the band
+      const float* c = in.cloud.ptr<float>(v);
+      int u = 0;
+#if CV_SIMD128
+      {
+        // Most points are floor (or none): a vector test of 8 pixels finds blocks without any
+        // point in the height band, and only the others are counted point by point (the band is
+        // widened by 1 mm here so that the exact scalar test decides every point in it).
+        using namespace cv;
+        const v_float32x4 vnx = v_setall_f32(n.x()), vny = v_setall_f32(n.y()), vnz = v_setall_f32(n.z());
+        const v_float32x4 vd = v_setall_f32(d), lo = v_setall_f32(tol - 1e-3f), hi = v_setall_f32(h_head + 1e-3f);
+        const v_uint32x4 even(0xffffffffu, 0u, 0xffffffffu, 0u);  // the 1-in-4 subsample: even columns
+        for (; u + 8 <= W; u += 8) {
+          v_float32x4 px, py, pz, qx, qy, qz;
+          v_load_deinterleave(c + 3 * u, px, py, pz);
+          v_load_deinterleave(c + 3 * u + 12, qx, qy, qz);
+          const v_float32x4 hp = vnx * px + vny * py + vnz * pz + vd, hq = vnx * qx + vny * qy + vnz * qz + vd;
+          const v_uint32x4 band = (v_reinterpret_as_u32((hp > lo) & (hp < hi)) | v_reinterpret_as_u32((hq > lo) & (hq < hi))) & even;
+          if (!v_check_any(band)) continue;
+          for (int k = 0; k < 8; k += 2) count_point(c + 3 * (u + k));
+        }
+      }
+#endif
+      for (; u < W; u += 2) count_point(c + 3 * u);
+    }
+  };
   // One byte per cell (overhung or not), and whether any cell is: most frames have nothing
   // overhead, and then the per-pixel look-ups below are skipped altogether.
   bool any_overhung = false;
-  if (clearance) {
-    if (ws.overhang_flag.size() != static_cast<std::size_t>(GC * GC)) ws.overhang_flag.assign(static_cast<std::size_t>(GC * GC), 0);
+  // Bounding box of the overhung cells, [x0, x1) x [y0, y1) in cells: ground points outside it
+  // need no look-up.
+  int over_box[4] = {GC, 0, GC, 0};
+  const std::uint8_t* oh_flag = nullptr;
+  // One extra cell, never overhung, for ground points outside the grid.
+  if (clearance && ws.overhang_flag.size() != static_cast<std::size_t>(GC * GC + 1))
+    ws.overhang_flag.assign(static_cast<std::size_t>(GC * GC + 1), 0);
+  auto flag_pass = [&] {
     const int oh_min = P.overhang_min_points;
-    const std::uint16_t* hi = ws.overhang_high.data();
-    const std::uint16_t* lo = ws.overhang_low.data();
+    std::uint16_t* hi = ws.overhang_high.data();
+    std::uint16_t* lo = ws.overhang_low.data();
+    const std::uint16_t* hi1 = hi + GC * GC;
+    const std::uint16_t* lo1 = lo + GC * GC;
     std::uint8_t* flag = ws.overhang_flag.data();
-    unsigned any = 0;
-    for (int c = 0; c < GC * GC; ++c) {
-      const unsigned f = (hi[c] >= oh_min) & (8 * static_cast<int>(lo[c]) <= hi[c]);
-      flag[c] = static_cast<std::uint8_t>(f);
-      any |= f;
+    for (int y = 0; y < GC; ++y) {
+      unsigned row_any = 0;
+      for (int x = y * GC; x < (y + 1) * GC; ++x) {
+        hi[x] = static_cast<std::uint16_t>(std::min(65535, hi[x] + hi1[x]));
+        lo[x] = static_cast<std::uint16_t>(std::min(65535, lo[x] + lo1[x]));
+        const unsigned f = (hi[x] >= oh_min) & (8 * static_cast<int>(lo[x]) <= hi[x]);
+        flag[x] = static_cast<std::uint8_t>(f);
+        row_any |= f;
+      }
+      if (!row_any) continue;
+      any_overhung = true;
+      over_box[2] = std::min(over_box[2], y);
+      over_box[3] = y + 1;
+      for (int x = 0; x < GC; ++x) {
+        if (!flag[y * GC + x]) continue;
+        over_box[0] = std::min(over_box[0], x);
+        over_box[1] = std::max(over_box[1], x + 1);
+      }
     }
-    any_overhung = any != 0;
-  }
-  const std::uint8_t* oh_flag = any_overhung ? ws.overhang_flag.data() : nullptr;
-  auto overhung = [&](float x, float y) {
-    const int cell = cell_of(x, y);
-    return cell >= 0 && oh_flag[cell] != 0;
+    oh_flag = any_overhung ? ws.overhang_flag.data() : nullptr;
   };
-  // Per row two loops without branches, so that they run on vectors (one pixel-serial loop with
-  // the branches below cost more than Canny): the floating-point one classifies each pixel (code:
-  // 0 no depth and ray on the ground within range, 1 no depth otherwise, 2 depth on the plane, 3
-  // depth off it), with OpenCV's universal intrinsics because the compiler does not vectorise the
-  // 3-channel cloud reads together with the byte output; the byte one (plain code, compiler
-  // vectorised) runs the per-column shadow state and writes the label. Same decisions as a
-  // pixel-by-pixel scan.
+  // Cell of a ground point, or the grid's extra cell GC * GC (never overhung) outside the grid.
+  auto cell_or_none = [&](float x, float y) {
+    const int cell = cell_of(x, y);
+    return cell >= 0 ? cell : GC * GC;
+  };
+  // Per row three loops without branches, so that they run on vectors (one pixel-serial loop with
+  // branches cost more than Canny): the floating-point one classifies each pixel (code: 0 no depth
+  // and ray on the ground within range, 1 no depth otherwise, 2 depth on the plane, 3 depth off it)
+  // and, when some cell is overhung, looks up the cell of its ground point; a 16-bit one tests
+  // soft edges; the byte one applies those two rules, runs the per-column shadow state and writes
+  // the label. OpenCV's universal intrinsics, because the compiler does not vectorise the 3-channel
+  // cloud reads together with the byte output. Same decisions, with the same floating-point
+  // operations, as the pixel-by-pixel scalar tails.
   std::uint8_t* code = shadow + 3 * W;
+  std::uint8_t* over_row = shadow + 4 * W;  // per pixel of the row: 1 = ground point overhung
+  std::uint8_t* soft_row = shadow + 5 * W;  // per pixel of the row: 0xff = soft edge
   constexpr std::uint8_t kCodeOverhung = 4;  // code flag: barrier because of head clearance
-  const bool refine = any_overhung || soft > 0;
   const float dnr = n.dot(du);
   auto classify = [&](const float* c, float* h, int u, float nr0, const Eigen::Vector3f& r0) {
     const float hu = n.x() * c[3 * u] + n.y() * c[3 * u + 1] + n.z() * c[3 * u + 2] + d;
@@ -350,19 +400,37 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
     const float rx = r0.x() + fu * du.x(), ry = r0.y() + fu * du.y();
     const float lhs = cam2 * (rx * rx + ry * ry), nr2 = nr * nr;
     const bool ray_ok = camera_above && nr < -1e-6f && lhs <= max_range2 * nr2 && lhs >= min_range2 * nr2;
-    code[u] = static_cast<std::uint8_t>(hu == hu ? (std::fabs(hu) > tol ? 3 : 2) : (ray_ok ? 0 : 1));
+    const bool valid = hu == hu;
+    code[u] = static_cast<std::uint8_t>(valid ? (std::fabs(hu) > tol ? 3 : 2) : (ray_ok ? 0 : 1));
+    if (any_overhung) {
+      const float t = cam_above / -nr;  // ray parameter of the ground point (used where ray_ok)
+      over_row[u] = oh_flag[valid ? cell_or_none(c[3 * u], c[3 * u + 1]) : cell_or_none(t * rx, t * ry)];
+    }
+  };
+  // Soft edge of pixel (u, v) of a row, scalar (image borders: coordinates clamped).
+  const int soft_sum_thr = 5 * soft_thr;
+  auto soft_edge = [&, W, H](int u, int v) {
+    const int ur = std::min(u + soft, W - 1), ul = std::max(u - soft, 0);
+    const int vd = std::min(v + soft, H - 1), vu = std::max(v - soft, 0);
+    const int dh = colsum[v * W + ur] - colsum[v * W + ul];
+    const int dv = rowsum[vd * W + u] - rowsum[vu * W + u];
+    return std::max(std::abs(dh), std::abs(dv)) > soft_sum_thr;
   };
   // Shadow thresholds compared in unsigned: 256 (never reached) when the shadow is disabled.
   const unsigned S = shadow_run > 0 ? static_cast<unsigned>(shadow_run) : 256u;
   // W and H are captured by value in the task lambdas: their closures escape into cv::parallel_for_,
   // and an escaped W, H would be reloaded after every byte store of the growth loop below.
-  auto label_task = [&, H](int u0, int u1) {
+  auto label_task = [&, W, H](int u0, int u1) {
     // Local copies: through the closure's references the compiler would reload them per pixel.
     std::uint8_t* const code_row = code;
+    std::uint8_t* const over_px = over_row;
+    std::uint8_t* const soft_px = soft_row;
     std::uint8_t* const sh_col = shadow;
     std::uint8_t* const obst_col = obst_run;
     std::uint8_t* const ground_col = ground_run;
     const unsigned S_run = S;
+    const bool with_over = any_overhung, with_soft = soft > 0;
+    const bool refine = with_over || with_soft;
     for (int v = H - 1; v >= 0; --v) {
       const float* c = in.cloud.ptr<float>(v);
       float* h = ws.height_above.ptr<float>(v);
@@ -378,9 +446,15 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
         const v_float32x4 vdnr = v_setall_f32(dnr), vr0x = v_setall_f32(r0.x()), vr0y = v_setall_f32(r0.y());
         const v_float32x4 vdux = v_setall_f32(du.x()), vduy = v_setall_f32(du.y()), vcam2 = v_setall_f32(cam2);
         const v_float32x4 vmax2 = v_setall_f32(max_range2), vmin2 = v_setall_f32(min_range2);
-        const v_float32x4 vhorizon = v_setall_f32(-1e-6f);
+        const v_float32x4 vhorizon = v_setall_f32(-1e-6f), vcam = v_setall_f32(cam_above);
+        const v_float32x4 vgx0 = v_setall_f32(gx0), vinv = v_setall_f32(inv_cell), vzero = v_setzero_f32();
+        // A ground point's cell is in the box exactly when fx in [x0, x1) and fy in [y0, y1) (fx, fy
+        // as in cell_of, truncated there): outside it the cell is never overhung.
+        const v_float32x4 bx0 = v_setall_f32(static_cast<float>(over_box[0])), bx1 = v_setall_f32(static_cast<float>(over_box[1]));
+        const v_float32x4 by0 = v_setall_f32(static_cast<float>(over_box[2])), by1 = v_setall_f32(static_cast<float>(over_box[3]));
         const v_int32x4 iota(0, 1, 2, 3), zero = v_setzero_s32(), one = v_setall_s32(1), two = v_setall_s32(2),
-                        three = v_setall_s32(3), above = v_setall_s32(camera_above ? -1 : 0);
+                        three = v_setall_s32(3), above = v_setall_s32(camera_above ? -1 : 0),
+                        none = v_setall_s32(GC * GC);
         for (; u + 8 <= u1; u += 8) {
           v_int32x4 codes[2];
           for (int k = 0; k < 2; ++k) {
@@ -394,51 +468,80 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
             const v_float32x4 rx = vr0x + fu * vdux, ry = vr0y + fu * vduy;
             const v_float32x4 lhs = vcam2 * (rx * rx + ry * ry), nr2 = nr * nr;
             const v_int32x4 ray_ok = v_reinterpret_as_s32((nr < vhorizon) & (lhs <= vmax2 * nr2) & (lhs >= vmin2 * nr2)) & above;
-            const v_int32x4 valid = v_reinterpret_as_s32(hu == hu);
+            const v_float32x4 valid_f = hu == hu;
+            const v_int32x4 valid = v_reinterpret_as_s32(valid_f);
             const v_int32x4 off = v_reinterpret_as_s32(v_abs(hu) > vtol);
             codes[k] = v_select(valid, v_select(off, three, two), v_select(ray_ok, zero, one));
+            if (with_over) {
+              // cell_of() on the ground point, 4 at a time; the flags are then read one by one.
+              const v_float32x4 t = vcam / (vzero - nr);
+              const v_float32x4 gx = v_select(valid_f, px, t * rx), gy = v_select(valid_f, py, t * ry);
+              const v_float32x4 fx = (gx - vgx0) * vinv, fy = gy * vinv;
+              const v_int32x4 inside = v_reinterpret_as_s32((fx >= bx0) & (fy >= by0) & (fx < bx1) & (fy < by1));
+              if (!v_check_any(inside)) {
+                std::memset(over_px + uk, 0, 4);
+                continue;
+              }
+              static_assert(GC == 256, "cell index below is (row << 8) + column");
+              const v_int32x4 cell = v_select(inside, (v_trunc(fy) << 8) + v_trunc(fx), none);
+              int idx[4];
+              v_store(idx, cell);
+              for (int j = 0; j < 4; ++j) over_px[uk + j] = oh_flag[idx[j]];
+            }
           }
           v_pack_u_store(code_row + u, v_pack(codes[0], codes[1]));
         }
       }
 #endif
       for (; u < u1; ++u) classify(c, h, u, nr0, r0);
-      if (refine) {
-        // Rules with a per-pixel look-up, scalar and only where they apply: head clearance for
-        // depth pixels on the plane (they become barriers, off the plane for the shadow state) and,
-        // for pixels without depth outside the shadow whose ray meets the ground, soft edges then
-        // head clearance at their ground point.
-        for (u = u0; u < u1; ++u) {
-          const std::uint8_t k = code_row[u];
-          if (k == 2) {
-            if (any_overhung && overhung(c[3 * u], c[3 * u + 1])) code_row[u] = 3 | kCodeOverhung;
-          } else if (k == 0 && !sh_col[u]) {
-            if (soft > 0 && soft_edge(u, v)) {
-              code_row[u] = 1;
-            } else if (any_overhung) {
-              const float fu = static_cast<float>(u);
-              const float nr = nr0 + fu * dnr;
-              const float rx = r0.x() + fu * du.x(), ry = r0.y() + fu * du.y();
-              const float t = cam_above / -nr;  // ray parameter of the ground point
-              if (overhung(t * rx, t * ry)) code_row[u] = 1 | kCodeOverhung;
-            }
-          }
+      if (with_soft) {
+        // Soft-edge test of every pixel of the row (only pixels without depth outside the shadow
+        // use it); clamped coordinates near the left and right borders, scalar there.
+        const std::int16_t* cs = colsum + v * W;
+        const std::int16_t* rs_down = rowsum + std::min(v + soft, H - 1) * W;
+        const std::int16_t* rs_up = rowsum + std::max(v - soft, 0) * W;
+        const int a0 = std::max(u0, soft), a1 = std::min(u1, W - soft);
+        for (u = u0; u < std::min(a0, u1); ++u) soft_px[u] = soft_edge(u, v) ? 0xff : 0;
+        u = std::max(a0, u0);
+#if CV_SIMD128
+        {
+          using namespace cv;
+          const v_uint16x8 thr = v_setall_u16(static_cast<std::uint16_t>(soft_sum_thr));
+          auto test8 = [&](int x) {
+            const v_int16x8 dh = v_load(cs + x + soft) - v_load(cs + x - soft);
+            const v_int16x8 dv = v_load(rs_down + x) - v_load(rs_up + x);
+            return v_max(v_abs(dh), v_abs(dv)) > thr;
+          };
+          for (; u + 16 <= a1; u += 16) v_store(soft_px + u, v_pack(test8(u), test8(u + 8)));
         }
+#endif
+        for (; u < u1; ++u) soft_px[u] = soft_edge(u, v) ? 0xff : 0;
       }
       u = u0;
 #if CV_SIMD128
       {
         using namespace cv;  // the universal intrinsics (cv::v_*)
-        const v_uint8x16 one = v_setall_u8(1), two = v_setall_u8(2), three = v_setall_u8(3);
+        const v_uint8x16 zero = v_setzero_u8(), one = v_setall_u8(1), two = v_setall_u8(2), three = v_setall_u8(3);
         const v_uint8x16 over_code = v_setall_u8(kCodeOverhung), over_bit = v_setall_u8(kOverhung);
+        const v_uint8x16 on_over = v_setall_u8(3 | kCodeOverhung), free_over = v_setall_u8(1 | kCodeOverhung);
         const v_uint8x16 s_run = v_setall_u8(static_cast<std::uint8_t>(std::min(S_run, 255u)));
         const v_uint8x16 track = v_setall_u8(S_run <= 255u ? 0xff : 0);  // shadow enabled
         for (; u + 16 <= u1; u += 16) {
-          const v_uint8x16 kc = v_load(code_row + u);
+          v_uint8x16 kc = v_load(code_row + u);
+          const v_uint8x16 sh = v_load(sh_col + u) > zero;
+          if (refine) {
+            // Head clearance: a depth pixel on the plane under overhead structure counts as off
+            // the plane (barrier; obstacle for the shadow state). A pixel without depth outside
+            // the shadow whose ray meets the ground: a barrier at a soft edge, else if overhung.
+            const v_uint8x16 ov = with_over ? v_load(over_px + u) > zero : zero;
+            const v_uint8x16 se = with_soft ? v_load(soft_px + u) : zero;
+            const v_uint8x16 free = (kc == zero) & ~sh;
+            kc = v_select(ov & (kc == two), on_over, kc);
+            kc = v_select(free & se, one, v_select(free & ov, free_over, kc));
+          }
           const v_uint8x16 k = kc & three;
           const v_uint8x16 over = (kc & over_code) == over_code;
           const v_uint8x16 valid = k > one, off = k == three, on = k == two;
-          const v_uint8x16 sh = v_load(sh_col + u) > v_setzero_u8();
           const v_uint8x16 barrier = off | ((sh | (k == one)) & ~valid);
           v_store(lab + u, (barrier & one) | (valid & two) | (over & over_bit));
           const v_uint8x16 o = v_load(obst_col + u), g = v_load(ground_col + u);
@@ -452,10 +555,21 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
       }
 #endif
       for (; u < u1; ++u) {
-        const unsigned kc = code_row[u];
+        unsigned kc = code_row[u];
+        const unsigned sh = sh_col[u];
+        if (refine) {
+          if (kc == 2 && with_over && over_px[u]) {
+            kc = 3 | kCodeOverhung;
+          } else if (kc == 0 && !sh) {
+            if (with_soft && soft_px[u]) {
+              kc = 1;
+            } else if (with_over && over_px[u]) {
+              kc = 1 | kCodeOverhung;
+            }
+          }
+        }
         const unsigned k = kc & 3u;
         const unsigned valid = k >> 1, off = valid & k & 1u, on = valid & ~k & 1u;
-        const unsigned sh = sh_col[u];
         // Without depth: a barrier if seen only past an obstacle in this column (no colour-only
         // growth there) or if its ray misses the ground within range.
         const unsigned barrier = off | ((valid ^ 1u) & (sh | (k & 1u)));
@@ -482,6 +596,7 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
   ws.blurred.create(H, W, CV_8UC3);
   ws.gray.create(H, W, CV_8UC1);
   ws.hsv.create(H, W, CV_8UC3);
+  ws.colour_word.create(H, W, CV_32SC1);
   if (soft > 0) {
     ws.value.create(H, W, CV_8UC1);
     ws.value_colsum.create(H, W, CV_16SC1);
@@ -500,6 +615,9 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
     // allocates per call: not the presets').
     cv::GaussianBlur(in.color, ws.blurred, cv::Size(P.blur_ksize, P.blur_ksize), 0.0);
   }
+  const int sat_gate = static_cast<int>(std::ceil(P.saturation_gate * 255.f));
+  const int val_min = static_cast<int>(std::ceil(P.value_min * 255.f));
+  auto hue_defined = [&](const std::uint8_t* px) { return px[1] >= sat_gate && px[2] >= val_min; };
   const int band_end[3] = {0, H / 2, H};
   int strong_n[2] = {0, 0};
   auto prep_task = [&](int t) {
@@ -514,11 +632,37 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
       }
       cv::Mat hsv_rows = ws.hsv.rowRange(rows);
       cv::cvtColor(ws.blurred.rowRange(rows), hsv_rows, cv::COLOR_BGR2HSV_FULL);
-      if (soft > 0) {
-        for (int y = rows.start; y < rows.end; ++y) {
-          const std::uint8_t* hp = ws.hsv.ptr<std::uint8_t>(y);
-          std::uint8_t* vp = ws.value.ptr<std::uint8_t>(y);
-          for (int x = 0; x < W; ++x) vp[x] = hp[3 * x + 2];
+      // Per pixel one 32-bit colour word for the growth (hue, value, chroma, hue defined: one read
+      // per candidate instead of three bytes and a division) and, for soft edges, the value plane.
+      for (int y = rows.start; y < rows.end; ++y) {
+        const std::uint8_t* hp = ws.hsv.ptr<std::uint8_t>(y);
+        std::uint8_t* vp = soft > 0 ? ws.value.ptr<std::uint8_t>(y) : nullptr;
+        std::uint8_t* cw = ws.colour_word.ptr<std::uint8_t>(y);
+        int x = 0;
+#if CV_SIMD128
+        using namespace cv;
+        const v_uint8x16 sat_min = v_setall_u8(static_cast<std::uint8_t>(sat_gate));
+        const v_uint8x16 v_min = v_setall_u8(static_cast<std::uint8_t>(val_min)), one = v_setall_u8(1);
+        const v_uint16x8 c127 = v_setall_u16(127), magic = v_setall_u16(0x8081);  // x / 255 = x * 0x8081 >> 23
+        for (; x + 16 <= W; x += 16) {
+          v_uint8x16 hh, ss, vv;
+          v_load_deinterleave(hp + 3 * x, hh, ss, vv);
+          if (vp) v_store(vp + x, vv);
+          v_uint16x8 s0, s1, v0, v1;
+          v_expand(ss, s0, s1);
+          v_expand(vv, v0, v1);
+          const v_uint8x16 cc = v_pack(v_shr<7>(v_mul_hi(s0 * v0 + c127, magic)), v_shr<7>(v_mul_hi(s1 * v1 + c127, magic)));
+          const v_uint8x16 def = (ss >= sat_min) & (vv >= v_min) & one;
+          v_store_interleave(cw + 4 * x, hh, vv, cc, def);
+        }
+#endif
+        for (; x < W; ++x) {
+          const std::uint8_t* px = hp + 3 * x;
+          if (vp) vp[x] = px[2];
+          cw[4 * x] = px[0];
+          cw[4 * x + 1] = px[2];
+          cw[4 * x + 2] = static_cast<std::uint8_t>(chroma(px));
+          cw[4 * x + 3] = hue_defined(px) ? 1 : 0;
         }
       }
     }
@@ -528,7 +672,12 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
                                          ws.sobel_rows[t], ws.edge_map, ws.edge_stack.data() + band_end[t] * W);
     label_task(t == 0 ? 0 : W / 2, t == 0 ? W / 2 : W);
   };
-  two_tasks(P.num_threads, prep_task);
+  // Phase 1: the head-clearance counts and the image preparation of each band; then the flags.
+  two_tasks(P.num_threads, [&](int t) {
+    if (clearance) grid_task(t);
+    prep_task(t);
+  });
+  if (clearance) flag_pass();
   // The soft-edge sums are complete before any label pass reads them (a pixel's test reads the
   // column sums `soft` columns to either side, across the split between the two label halves).
   if (soft > 0) two_tasks(P.num_threads, [&, W](int t) { box_sums(t == 0 ? 0 : W / 2, t == 0 ? W / 2 : W); });
@@ -550,58 +699,152 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
   const float* hab = ws.height_above.ptr<float>();
   const float* depth = in.depth.ptr<float>();
 
-  // Canny edges join the barrier bit in one vectorised pass, not pixel by pixel in the seed pass.
-  const int n_px = N;
-  for (int i = 0; i < n_px; ++i) label[i] = static_cast<std::uint8_t>(label[i] | (edges[i] & kBarrier));
+  // Canny edges join the barrier bit, and (margin rule) pixels without depth next to a barrier get
+  // the block bit, in one vectorised pass; row v-1 is final when row v is done, row v+1 is OR-ed
+  // with its edges on the fly.
+  const bool gap_close = P.colour_only_barrier_margin;
+  {
+    auto final_barrier = [&](int i) { return (label[i] | edges[i]) & kBarrier; };
+    for (int v = 0; v < H; ++v) {
+      std::uint8_t* lr = label + v * W;
+      const std::uint8_t* er = edges + v * W;
+      if (!gap_close) {
+        for (int u = 0; u < W; ++u) lr[u] = static_cast<std::uint8_t>(lr[u] | (er[u] & kBarrier));
+        continue;
+      }
+      // Scalar where a neighbour is outside the image; the previous pixel of the row is already final.
+      auto one_px = [&](int u) {
+        const int i = v * W + u;
+        const unsigned near = (u > 0 ? label[i - 1] & kBarrier : 0u) | (u + 1 < W ? final_barrier(i + 1) : 0u) |
+                              (v > 0 ? label[i - W] & kBarrier : 0u) | (v + 1 < H ? final_barrier(i + W) : 0u);
+        const unsigned l = label[i] | (edges[i] & kBarrier);
+        label[i] = static_cast<std::uint8_t>(l | ((near && !(l & kHasDepth)) ? kBlock : 0u));
+      };
+      int u = 0;
+      if (v > 0 && v + 1 < H) {
+        if (W > 0) one_px(0);
+        u = 1;
+#if CV_SIMD128
+        using namespace cv;
+        const v_uint8x16 bar = v_setall_u8(kBarrier), dep = v_setall_u8(kHasDepth), blk = v_setall_u8(kBlock);
+        const v_uint8x16 zero = v_setzero_u8();
+        for (; u + 17 <= W; u += 16) {
+          const std::uint8_t* l0 = lr + u;
+          const v_uint8x16 self = v_load(l0) | (v_load(er + u) & bar);
+          // left neighbours: the first is final already, the others get their edges here
+          const v_uint8x16 left = v_load(l0 - 1) | v_load(er + u - 1);
+          const v_uint8x16 right = v_load(l0 + 1) | v_load(er + u + 1);
+          const v_uint8x16 up = v_load(l0 - W);
+          const v_uint8x16 down = v_load(l0 + W) | v_load(er + u + W);
+          const v_uint8x16 near = ((left | right | up | down) & bar) > zero;
+          v_store(lr + u, self | (near & ((self & dep) == zero) & blk));
+        }
+#endif
+      }
+      for (; u < W; ++u) one_px(u);
+    }
+  }
 
-  const int sat_gate = static_cast<int>(std::ceil(P.saturation_gate * 255.f));
-  const int val_min = static_cast<int>(std::ceil(P.value_min * 255.f));
-  auto hue_defined = [&](const std::uint8_t* px) { return px[1] >= sat_gate && px[2] >= val_min; };
 
   // --- Seed colour model. Each candidate is compared twice: with the pixel it grows from (local
   // continuity, stops at soft boundaries Canny misses) and with the colour distribution of the seeds
   // (bounded drift: a slow gradient cannot walk the region off the floor's colours, which a
   // neighbour-only test allows; a histogram rather than one mean keeps patterned or two-tone floors).
   // Yang 2016 compares with the seed; the histogram is that seed comparison made multi-modal.
-  ws.hue_hist.fill(0);
-  ws.grey_hist.fill(0);
-  int n_model = 0, n_hue = 0;
-  // One pass: seeds enter the queue in raster order (deterministic) and the seed colour histograms.
-  // Runs of 8 non-seed pixels are skipped with one 8-byte read (most of the image is not seed).
+  // One pass per row band (the two tasks): seeds are marked, boundary seeds enter the band's queue
+  // segment in raster order, and the seed colours the band's histograms; the segments are then
+  // joined in band order (the queue in raster order, deterministic) and the histograms summed.
   if (ws.queue.size() < static_cast<std::size_t>(N)) ws.queue.resize(static_cast<std::size_t>(N));
   std::int32_t* queue = ws.queue.data();
-  int head = 0, tail = 0;
-  for (int v = 0; v < H; ++v) {
-    for (int u = 0; u < W; ++u) {
-      const int i = v * W + u;
-      if (u + 8 <= W) {
-        std::uint64_t word;
-        std::memcpy(&word, prelim + i, 8);
-        if (word == 0) {
-          u += 7;
-          continue;
+  int seeds_n[2] = {0, 0}, model_n[2] = {0, 0}, hue_n[2] = {0, 0};
+  auto seed_task = [&, W, H](int t) {
+    int* hue_h = ws.hue_hist[t].data();
+    int* grey_h = ws.grey_hist[t].data();
+    std::fill(hue_h, hue_h + kHueBins, 0);
+    std::fill(grey_h, grey_h + kGreyBins * kGreyBins, 0);
+    std::int32_t* q = queue + band_end[t] * W;
+    int nq = 0, nm = 0, nh = 0;
+    auto model_px = [&](const std::uint8_t* px) {
+      if (hue_defined(px)) {
+        ++hue_h[px[0] * kHueBins / 256];
+        ++nh;
+      }
+      ++grey_h[(px[2] >> 2) * kGreyBins + (chroma(px) >> 2)];
+      ++nm;
+    };
+    for (int v = band_end[t]; v < band_end[t + 1]; ++v) {
+      const bool inner_row = v > 0 && v + 1 < H;
+      auto seed_px = [&](int u) {
+        const int i = v * W + u;
+        if (!prelim[i] || (label[i] & kOverhung)) return;
+        label[i] |= kVisited;
+        // A seed whose 4-neighbours are all seeds could grow nothing: not queued.
+        const bool interior = inner_row && u > 0 && u + 1 < W &&
+                              (prelim[i - 1] & prelim[i + 1] & prelim[i - W] & prelim[i + W]) != 0;
+        if (!interior) q[nq++] = (v << 16) | u;
+        if (!edges[i]) model_px(hsv + 3 * i);  // edge pixels carry blended colours: not in the model
+      };
+      int u = 0;
+#if CV_SIMD128
+      if (inner_row && W >= 18) {
+        // 16 pixels at a time inside the image: most blocks hold no seed at all (one test), the
+        // others are marked and classified on vectors; queue entries and histogram counts are then
+        // written lane by lane in raster order (the same as the scalar pass).
+        using namespace cv;
+        seed_px(0);
+        u = 1;
+        const v_uint8x16 zero = v_setzero_u8(), over = v_setall_u8(kOverhung), vis = v_setall_u8(kVisited);
+        const v_uint8x16 sat_min = v_setall_u8(static_cast<std::uint8_t>(sat_gate));
+        const v_uint8x16 v_min = v_setall_u8(static_cast<std::uint8_t>(val_min));
+        const v_uint16x8 c127 = v_setall_u16(127), magic = v_setall_u16(0x8081);  // x / 255 = x * 0x8081 >> 23
+        alignas(16) std::uint8_t hue[16];
+        alignas(16) std::uint16_t grey_bin[16];
+        for (; u + 17 <= W; u += 16) {
+          const int i = v * W + u;
+          const v_uint8x16 p = v_load(prelim + i);
+          if (!v_check_any(p > zero)) continue;
+          const v_uint8x16 l = v_load(label + i);
+          const v_uint8x16 seed = (p > zero) & ((l & over) == zero);
+          const int seed_bits = v_signmask(seed);
+          if (!seed_bits) continue;
+          v_store(label + i, l | (seed & vis));
+          const v_uint8x16 inner =
+              (v_load(prelim + i - 1) & v_load(prelim + i + 1) & v_load(prelim + i - W) & v_load(prelim + i + W)) > zero;
+          for (int bits = v_signmask(seed & ~inner); bits; bits &= bits - 1) q[nq++] = (v << 16) | (u + __builtin_ctz(bits));
+          const int model_bits = v_signmask(seed & (v_load(edges + i) == zero));
+          if (!model_bits) continue;
+          v_uint8x16 hh, ss, vv;
+          v_load_deinterleave(hsv + 3 * i, hh, ss, vv);
+          const int hue_bits = v_signmask((ss >= sat_min) & (vv >= v_min)) & model_bits;
+          v_store(hue, hh);
+          v_uint16x8 s0, s1, v0, v1;
+          v_expand(ss, s0, s1);
+          v_expand(vv, v0, v1);
+          const v_uint16x8 c0 = v_shr<7>(v_mul_hi(s0 * v0 + c127, magic)), c1 = v_shr<7>(v_mul_hi(s1 * v1 + c127, magic));
+          v_store(grey_bin, v_shl<6>(v_shr<2>(v0)) + v_shr<2>(c0));  // (value >> 2) * kGreyBins + (chroma >> 2)
+          v_store(grey_bin + 8, v_shl<6>(v_shr<2>(v1)) + v_shr<2>(c1));
+          for (int bits = model_bits; bits; bits &= bits - 1) ++grey_h[grey_bin[__builtin_ctz(bits)]];
+          for (int bits = hue_bits; bits; bits &= bits - 1) ++hue_h[hue[__builtin_ctz(bits)] >> 1];  // * kHueBins / 256
+          nm += __builtin_popcount(static_cast<unsigned>(model_bits));
+          nh += __builtin_popcount(static_cast<unsigned>(hue_bits));
         }
       }
-      if (!prelim[i] || (label[i] & kOverhung)) continue;
-      label[i] |= kVisited;
-      // A seed whose 4-neighbours are all seeds could grow nothing: not queued. Branch-free inside
-      // the image (the neighbour tests mispredicted along every region boundary): the slot is
-      // always written, the tail advances only for a boundary seed (it never passes N - 1 here).
-      bool interior = false;
-      if (u > 0 && u + 1 < W && v > 0 && v + 1 < H)
-        interior = (prelim[i - 1] & prelim[i + 1] & prelim[i - W] & prelim[i + W]) != 0;
-      queue[tail] = (v << 16) | u;
-      tail += interior ? 0 : 1;
-      if (edges[i]) continue;  // edge pixels carry blended colours: not in the model
-      const std::uint8_t* px = hsv + 3 * i;
-      if (hue_defined(px)) {
-        ++ws.hue_hist[px[0] * kHueBins / 256];
-        ++n_hue;
-      }
-      ++ws.grey_hist[(px[2] >> 2) * kGreyBins + (chroma(px) >> 2)];
-      ++n_model;
+#endif
+      for (; u < W; ++u) seed_px(u);
     }
-  }
+    seeds_n[t] = nq;
+    model_n[t] = nm;
+    hue_n[t] = nh;
+  };
+  static_assert(kHueBins == 128 && kGreyBins == 64, "bin arithmetic of the vector seed pass");
+  two_tasks(P.num_threads, seed_task);
+  std::memmove(queue + seeds_n[0], queue + band_end[1] * W, sizeof(std::int32_t) * static_cast<std::size_t>(seeds_n[1]));
+  int head = 0, tail = seeds_n[0] + seeds_n[1];
+  const int n_model = model_n[0] + model_n[1], n_hue = hue_n[0] + hue_n[1];
+  auto& hue_hist = ws.hue_hist[0];
+  auto& grey_hist = ws.grey_hist[0];
+  for (int b = 0; b < kHueBins; ++b) hue_hist[b] += ws.hue_hist[1][b];
+  for (int b = 0; b < kGreyBins * kGreyBins; ++b) grey_hist[b] += ws.grey_hist[1][b];
   const int min_grey = std::max(1, static_cast<int>(std::ceil(P.seed_model_min_fraction * n_model)));
   const int min_hue = std::max(1, static_cast<int>(std::ceil(P.seed_model_min_fraction * n_hue)));
   // Thresholds on the 0..255 scales; model tables dilate by the threshold in bins (rounded up, so the
@@ -610,35 +853,40 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
   const int hue_strict = static_cast<int>(std::lround(P.hue_strict_deg * 256.f / 360.f));
   const int grey_loose = static_cast<int>(std::lround(P.grey_loose * 255.f));
   const int grey_strict = static_cast<int>(std::lround(P.grey_strict * 255.f));
-  build_hue_lut(ws.hue_hist, min_hue, (hue_loose + 1) / 2, ws.hue_ok_loose);
-  build_hue_lut(ws.hue_hist, min_hue, (hue_strict + 1) / 2, ws.hue_ok_strict);
-  build_grey_lut(ws.grey_hist, min_grey, (grey_loose + 3) / 4, ws.grey_tmp, ws.grey_ok_loose);
-  build_grey_lut(ws.grey_hist, min_grey, (grey_strict + 3) / 4, ws.grey_tmp, ws.grey_ok_strict);
+  build_hue_lut(hue_hist, min_hue, (hue_loose + 1) / 2, ws.hue_ok_loose);
+  build_hue_lut(hue_hist, min_hue, (hue_strict + 1) / 2, ws.hue_ok_strict);
+  build_grey_lut(grey_hist, min_grey, (grey_loose + 3) / 4, ws.grey_tmp, ws.grey_ok_loose);
+  build_grey_lut(grey_hist, min_grey, (grey_strict + 3) / 4, ws.grey_tmp, ws.grey_ok_strict);
   if (n_hue == 0) {
     ws.hue_ok_loose.fill(0);
     ws.hue_ok_strict.fill(0);
   }
 
-  // Colour of the pixel a candidate grows from, computed once per queue pop.
+  // Colour of the pixel a candidate grows from, decoded once per queue pop.
   struct Parent {
     int hue, value, chroma;
     bool hue_defined;
   };
+  // Colour words: byte 0 hue, 1 value, 2 chroma, 3 hue defined (0/1); little-endian here too.
+  const std::uint32_t* colour = reinterpret_cast<const std::uint32_t*>(ws.colour_word.ptr<std::int32_t>());
+  auto decode = [](std::uint32_t w) {
+    return Parent{static_cast<int>(w & 0xffu), static_cast<int>((w >> 8) & 0xffu), static_cast<int>((w >> 16) & 0xffu),
+                  (w >> 24) != 0};
+  };
   // Colour test of candidate q against its parent and the seed model; `loose` where depth confirms
   // ground, strict where only colour is known.
   auto colour_ok = [&](const Parent& a, int q, bool loose) {
-    const std::uint8_t* b = hsv + 3 * q;
-    if (a.hue_defined && hue_defined(b)) {
-      int dh = std::abs(a.hue - static_cast<int>(b[0]));
+    const Parent b = decode(colour[q]);
+    if (a.hue_defined && b.hue_defined) {
+      int dh = std::abs(a.hue - b.hue);
       dh = std::min(dh, 256 - dh);
       if (dh > (loose ? hue_loose : hue_strict)) return false;
-      return (loose ? ws.hue_ok_loose : ws.hue_ok_strict)[b[0]] != 0;
+      return (loose ? ws.hue_ok_loose : ws.hue_ok_strict)[b.hue] != 0;
     }
     // Hue undefined on either side (grey floors, asphalt, dark pixels): value and chroma, Chebyshev.
-    const int cb = chroma(b);
-    const int dg = std::max(std::abs(a.value - static_cast<int>(b[2])), std::abs(a.chroma - cb));
+    const int dg = std::max(std::abs(a.value - b.value), std::abs(a.chroma - b.chroma));
     if (dg > (loose ? grey_loose : grey_strict)) return false;
-    return (loose ? ws.grey_ok_loose : ws.grey_ok_strict)[(b[2] >> 2) * kGreyBins + (cb >> 2)] != 0;
+    return (loose ? ws.grey_ok_loose : ws.grey_ok_strict)[(b.value >> 2) * kGreyBins + (b.chroma >> 2)] != 0;
   };
 
   // --- Breadth-first growth. Hand-written: cv::floodFill has one global tolerance and no per-pixel
@@ -647,10 +895,12 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
   // Its seeds were queued above.
   const float step = P.max_height_step_m;
   const float ratio = P.max_depth_step_ratio;
-  const bool gap_close = P.colour_only_barrier_margin;
   auto try_grow = [&](int p, std::uint8_t lp, const Parent& pc, int q, int uq, int vq) {
     const std::uint8_t lq = label[q];
-    if (lq & (kBarrier | kVisited)) return;
+    // kBlock: colour-only growth keeps one pixel away from any barrier (the margin rule, bit set
+    // above): closes the one- and two-pixel gaps Canny leaves where an obstacle's silhouette meets
+    // floor of the same shade.
+    if (lq & (kBarrier | kVisited | kBlock)) return;
     const bool loose = (lq & kHasDepth) != 0;
     if (loose && (lp & kHasDepth)) {
       if (std::fabs(hab[q] - hab[p]) > step) return;
@@ -658,13 +908,6 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
       if (zp > 0.f && zq > 0.f && std::fabs(zq - zp) > ratio * std::min(zp, zq)) return;
     }
     if (!colour_ok(pc, q, loose)) return;
-    if (!loose && gap_close) {
-      // Colour-only growth keeps one pixel away from any barrier: closes the one- and two-pixel
-      // gaps Canny leaves where an obstacle's silhouette meets floor of the same shade.
-      const bool near_barrier = (uq > 0 && (label[q - 1] & kBarrier)) || (uq + 1 < W && (label[q + 1] & kBarrier)) ||
-                                (vq > 0 && (label[q - W] & kBarrier)) || (vq + 1 < H && (label[q + W] & kBarrier));
-      if (near_barrier) return;
-    }
     label[q] = static_cast<std::uint8_t>(lq | kVisited);
     queue[tail++] = (vq << 16) | uq;
   };
@@ -673,8 +916,7 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
     const int u = e & 0xffff, v = e >> 16;
     const int p = v * W + u;
     const std::uint8_t lp = label[p];
-    const std::uint8_t* a = hsv + 3 * p;
-    const Parent pc{a[0], a[2], chroma(a), hue_defined(a)};
+    const Parent pc = decode(colour[p]);
     if (u > 0) try_grow(p, lp, pc, p - 1, u - 1, v);
     if (u + 1 < W) try_grow(p, lp, pc, p + 1, u + 1, v);
     if (v > 0) try_grow(p, lp, pc, p - W, u, v - 1);
