@@ -6,9 +6,12 @@
 // Page faults per frame are reported: the steady state must be zero for our matcher.
 #include <sys/resource.h>
 
+#include <algorithm>
+#include <chrono>
 #include <opencv2/imgcodecs.hpp>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 #include "../tests/middlebury_io.hpp"
 #include "bench_util.hpp"
@@ -101,10 +104,13 @@ void BM_Sgbm3Way_RandomDot(benchmark::State& s) {
   run(s, sgbm(trav::SgbmMatcher::Mode::ThreeWay), randomdot());
 }
 
-// Ours and SGBM 3-way alternately in one loop, each frame's process CPU time booked to the matcher
-// that ran it: on a shared machine the load changes between separate benchmarks, so this ratio
-// (SGBM CPU / ours CPU, same frames, same minutes) is the one to quote. Arg: 0 = passive(),
-// 1 = active_ir(); arg 2: 0 = motorcycle, 1 = randomdot.
+// Ours and SGBM 3-way alternately in one loop, each frame's process CPU time and wall time booked
+// to the matcher that ran it: on a shared machine the load changes between separate benchmarks, so
+// these ratios (SGBM / ours, same frames, same minutes) are the ones to quote. The target is in
+// wall time with 2 threads; `sgbm_over_ours_wall_median` is the median over frames of the per-frame
+// wall ratio (one frame of SGBM against the frame of ours just before it), which a burst of other
+// load on the machine moves least. Arg: 0 = passive(), 1 = active_ir(); arg 2: 0 = motorcycle,
+// 1 = randomdot.
 void BM_OursVsSgbm3Way(benchmark::State& state) {
   const trav::LargeScaleMatcher o = ours(state.range(0) == 0 ? "passive" : "active_ir");
   const trav::SgbmMatcher g = sgbm(trav::SgbmMatcher::Mode::ThreeWay);
@@ -113,20 +119,37 @@ void BM_OursVsSgbm3Way(benchmark::State& state) {
   cv::Mat disp;
   o.compute(pair.left, pair.right, wo, disp);
   g.compute(pair.left, pair.right, wg, disp);
-  double ours_ms = 0.0, sgbm_ms = 0.0;
+  using Clock = std::chrono::steady_clock;
+  auto ms = [](Clock::duration d) { return std::chrono::duration<double, std::milli>(d).count(); };
+  double ours_ms = 0.0, sgbm_ms = 0.0, ours_wall = 0.0, sgbm_wall = 0.0;
+  std::vector<double> ratios;
+  ratios.reserve(4096);
   for (auto _ : state) {
-    double t0 = process_cpu_ms();
+    const double t0 = process_cpu_ms();
+    const Clock::time_point w0 = Clock::now();
     o.compute(pair.left, pair.right, wo, disp);
     const double t1 = process_cpu_ms();
+    const Clock::time_point w1 = Clock::now();
     g.compute(pair.left, pair.right, wg, disp);
+    const Clock::time_point w2 = Clock::now();
     ours_ms += t1 - t0;
     sgbm_ms += process_cpu_ms() - t1;
+    ours_wall += ms(w1 - w0);
+    sgbm_wall += ms(w2 - w1);
+    if (ratios.size() < ratios.capacity()) ratios.push_back(ms(w2 - w1) / ms(w1 - w0));
     benchmark::DoNotOptimize(disp.data);
   }
   const double n = static_cast<double>(state.iterations() > 0 ? state.iterations() : 1);
   state.counters["ours_cpu_ms"] = ours_ms / n;
   state.counters["sgbm_cpu_ms"] = sgbm_ms / n;
   state.counters["sgbm_over_ours"] = ours_ms > 0.0 ? sgbm_ms / ours_ms : 0.0;
+  state.counters["ours_wall_ms"] = ours_wall / n;
+  state.counters["sgbm_wall_ms"] = sgbm_wall / n;
+  state.counters["sgbm_over_ours_wall"] = ours_wall > 0.0 ? sgbm_wall / ours_wall : 0.0;
+  if (!ratios.empty()) {
+    std::nth_element(ratios.begin(), ratios.begin() + ratios.size() / 2, ratios.end());
+    state.counters["sgbm_over_ours_wall_median"] = ratios[ratios.size() / 2];
+  }
 }
 BENCHMARK(BM_OursVsSgbm3Way)
     ->Args({0, 0})
