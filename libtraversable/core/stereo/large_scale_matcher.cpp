@@ -5,6 +5,7 @@
 #include <climits>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core/hal/intrin.hpp>
 #include <opencv2/imgproc.hpp>
@@ -75,6 +76,7 @@ struct ElasScratch final : StereoMatcher::Workspace::Scratch {
   cv::Mat support_keep;  // CV_32S, after the consistency filter
   std::vector<SupportPoint> support;  // every support point (feeds the grid vectors)
   std::vector<SupportPoint> mesh;     // non-redundant support points + corners (the triangulation)
+  std::size_t first_corner = 0;       // mesh[first_corner..] are the added image corners
   Triangulation subdiv;
   std::vector<cv::Vec6f> triangles;
   std::vector<std::uint8_t> edge_visited;  // triangle walk mark, one per quad-edge direction
@@ -267,84 +269,97 @@ void sobel_rows(const cv::Mat& img, cv::Mat& du, cv::Mat& dv, int r0, int r1) {
   }
 }
 
-void compute_descriptors(const cv::Mat& img, cv::Mat& du, cv::Mat& dv, cv::Mat& desc, cv::Mat& tex,
-                         int bands) {
-  const int rows = img.rows, cols = img.cols;
-  du.create(rows, cols, CV_8U);
-  dv.create(rows, cols, CV_8U);
-  for_row_bands(rows, bands, [&](int r0, int r1) { sobel_rows(img, du, dv, r0, r1); });
-  desc.create(rows, cols * kDescBytes, CV_8U);
-  tex.create(rows, cols, CV_16U);
-  for_row_bands(rows, bands, [&](int r0, int r1) {
-    for (int v = r0; v < r1; ++v) {
-      std::uint8_t* out = desc.ptr<std::uint8_t>(v);
-      std::uint16_t* t = tex.ptr<std::uint16_t>(v);
-      if (v < kBorder || v >= rows - kBorder) {
-        std::fill(out, out + cols * kDescBytes, std::uint8_t{128});
-        std::fill(t, t + cols, std::uint16_t{0});
-        continue;
-      }
-      const std::uint8_t* rows_du[5];
-      const std::uint8_t* rows_dv[5];
-      for (int k = 0; k < 5; ++k) {
-        rows_du[k] = du.ptr<std::uint8_t>(v + k - 2);
-        rows_dv[k] = dv.ptr<std::uint8_t>(v + k - 2);
-      }
-      std::fill(out, out + kBorder * kDescBytes, std::uint8_t{128});
-      std::fill(out + (cols - kBorder) * kDescBytes, out + cols * kDescBytes, std::uint8_t{128});
-      std::fill(t, t + kBorder, std::uint16_t{0});
-      std::fill(t + cols - kBorder, t + cols, std::uint16_t{0});
-      const std::uint8_t* src[kDescBytes];
-      for (int k = 0; k < kDescBytes; ++k)
-        src[k] = (kPattern[k][0] != 0 ? rows_dv : rows_du)[kPattern[k][2] + 2] + kPattern[k][1];
-      int u = kBorder;
+// Descriptor and texture of row v (du, dv must hold rows v - 2 .. v + 2).
+void descriptor_row(const cv::Mat& du, const cv::Mat& dv, cv::Mat& desc, cv::Mat& tex, int v) {
+  const int rows = du.rows, cols = du.cols;
+  std::uint8_t* out = desc.ptr<std::uint8_t>(v);
+  std::uint16_t* t = tex.ptr<std::uint16_t>(v);
+  if (v < kBorder || v >= rows - kBorder) {
+    std::fill(out, out + cols * kDescBytes, std::uint8_t{128});
+    std::fill(t, t + cols, std::uint16_t{0});
+    return;
+  }
+  const std::uint8_t* rows_du[5];
+  const std::uint8_t* rows_dv[5];
+  for (int k = 0; k < 5; ++k) {
+    rows_du[k] = du.ptr<std::uint8_t>(v + k - 2);
+    rows_dv[k] = dv.ptr<std::uint8_t>(v + k - 2);
+  }
+  std::fill(out, out + kBorder * kDescBytes, std::uint8_t{128});
+  std::fill(out + (cols - kBorder) * kDescBytes, out + cols * kDescBytes, std::uint8_t{128});
+  std::fill(t, t + kBorder, std::uint16_t{0});
+  std::fill(t + cols - kBorder, t + cols, std::uint16_t{0});
+  const std::uint8_t* src[kDescBytes];
+  for (int k = 0; k < kDescBytes; ++k)
+    src[k] = (kPattern[k][0] != 0 ? rows_dv : rows_du)[kPattern[k][2] + 2] + kPattern[k][1];
+  int u = kBorder;
 #if CV_SIMD128
-      // 16 pixels at a time: load 16 consecutive responses of each pattern entry and transpose the
-      // 16x16 byte block so that each pixel's 16 samples become one contiguous descriptor.
-      const cv::v_uint8x16 centre = cv::v_setall_u8(128);
-      for (; u + 16 + kBorder <= cols; u += 16) {
-        cv::v_uint8x16 x[16], y[16], w[16];
-        for (int k = 0; k < 16; ++k) x[k] = cv::v_load(src[k] + u);
-        for (int i = 0; i < 8; ++i) cv::v_zip(x[2 * i], x[2 * i + 1], y[i], y[i + 8]);
-        cv::v_uint16x8 z[16];
-        for (int h = 0; h < 2; ++h)
-          for (int i = 0; i < 4; ++i)
-            cv::v_zip(cv::v_reinterpret_as_u16(y[8 * h + 2 * i]),
-                      cv::v_reinterpret_as_u16(y[8 * h + 2 * i + 1]), z[8 * h + i],
-                      z[8 * h + i + 4]);
-        for (int b = 0; b < 16; b += 4) {
-          cv::v_uint32x4 lo0, hi0, lo1, hi1;
-          cv::v_zip(cv::v_reinterpret_as_u32(z[b]), cv::v_reinterpret_as_u32(z[b + 1]), lo0, hi0);
-          cv::v_zip(cv::v_reinterpret_as_u32(z[b + 2]), cv::v_reinterpret_as_u32(z[b + 3]), lo1,
-                    hi1);
-          w[b] = cv::v_reinterpret_as_u8(lo0);
-          w[b + 1] = cv::v_reinterpret_as_u8(hi0);
-          w[b + 2] = cv::v_reinterpret_as_u8(lo1);
-          w[b + 3] = cv::v_reinterpret_as_u8(hi1);
-        }
-        for (int b = 0; b < 16; b += 4) {
-          cv::v_uint8x16 d0, d1, d2, d3;
-          cv::v_recombine(w[b], w[b + 2], d0, d1);
-          cv::v_recombine(w[b + 1], w[b + 3], d2, d3);
-          const cv::v_uint8x16 d[4] = {d0, d1, d2, d3};
-          for (int j = 0; j < 4; ++j) {
-            cv::v_store(out + (u + b + j) * kDescBytes, d[j]);
-            t[u + b + j] = static_cast<std::uint16_t>(cv::v_reduce_sad(d[j], centre));
-          }
-        }
-      }
-#endif
-      for (; u < cols - kBorder; ++u) {
-        std::uint8_t* o = out + u * kDescBytes;
-        int texture = 0;
-        for (int k = 0; k < kDescBytes; ++k) {
-          o[k] = src[k][u];
-          texture += std::abs(int(o[k]) - 128);
-        }
-        t[u] = static_cast<std::uint16_t>(texture);
+  // 16 pixels at a time: load 16 consecutive responses of each pattern entry and transpose the
+  // 16x16 byte block so that each pixel's 16 samples become one contiguous descriptor.
+  const cv::v_uint8x16 centre = cv::v_setall_u8(128);
+  for (; u + 16 + kBorder <= cols; u += 16) {
+    cv::v_uint8x16 x[16], y[16], w[16];
+    for (int k = 0; k < 16; ++k) x[k] = cv::v_load(src[k] + u);
+    for (int i = 0; i < 8; ++i) cv::v_zip(x[2 * i], x[2 * i + 1], y[i], y[i + 8]);
+    cv::v_uint16x8 z[16];
+    for (int h = 0; h < 2; ++h)
+      for (int i = 0; i < 4; ++i)
+        cv::v_zip(cv::v_reinterpret_as_u16(y[8 * h + 2 * i]),
+                  cv::v_reinterpret_as_u16(y[8 * h + 2 * i + 1]), z[8 * h + i],
+                  z[8 * h + i + 4]);
+    for (int b = 0; b < 16; b += 4) {
+      cv::v_uint32x4 lo0, hi0, lo1, hi1;
+      cv::v_zip(cv::v_reinterpret_as_u32(z[b]), cv::v_reinterpret_as_u32(z[b + 1]), lo0, hi0);
+      cv::v_zip(cv::v_reinterpret_as_u32(z[b + 2]), cv::v_reinterpret_as_u32(z[b + 3]), lo1,
+                hi1);
+      w[b] = cv::v_reinterpret_as_u8(lo0);
+      w[b + 1] = cv::v_reinterpret_as_u8(hi0);
+      w[b + 2] = cv::v_reinterpret_as_u8(lo1);
+      w[b + 3] = cv::v_reinterpret_as_u8(hi1);
+    }
+    for (int b = 0; b < 16; b += 4) {
+      cv::v_uint8x16 d0, d1, d2, d3;
+      cv::v_recombine(w[b], w[b + 2], d0, d1);
+      cv::v_recombine(w[b + 1], w[b + 3], d2, d3);
+      const cv::v_uint8x16 d[4] = {d0, d1, d2, d3};
+      for (int j = 0; j < 4; ++j) {
+        cv::v_store(out + (u + b + j) * kDescBytes, d[j]);
+        t[u + b + j] = static_cast<std::uint16_t>(cv::v_reduce_sad(d[j], centre));
       }
     }
-  });
+  }
+#endif
+  for (; u < cols - kBorder; ++u) {
+    std::uint8_t* o = out + u * kDescBytes;
+    int texture = 0;
+    for (int k = 0; k < kDescBytes; ++k) {
+      o[k] = src[k][u];
+      texture += std::abs(int(o[k]) - 128);
+    }
+    t[u] = static_cast<std::uint16_t>(texture);
+  }
+}
+
+// Support points read descriptors of the grid rows only (v = gy * step + step / 2); every other
+// row is needed only by the dense step, so it is computed while the triangulation runs.
+bool is_support_row(int v, int step, int rows) {
+  return v % step == step / 2 && v / step < rows / step;
+}
+
+// Sobel responses of every row, then the descriptors of the support rows of one image; buffers are
+// created by the caller.
+void descriptors_for_support(const cv::Mat& img, cv::Mat& du, cv::Mat& dv, cv::Mat& desc,
+                             cv::Mat& tex, int step) {
+  sobel_rows(img, du, dv, 0, img.rows);
+  for (int v = step / 2; v < img.rows; v += step)
+    if (is_support_row(v, step, img.rows)) descriptor_row(du, dv, desc, tex, v);
+}
+
+// The descriptors of the remaining rows.
+void descriptors_rest(const cv::Mat& du, const cv::Mat& dv, cv::Mat& desc, cv::Mat& tex,
+                      int step) {
+  for (int v = 0; v < du.rows; ++v)
+    if (!is_support_row(v, step, du.rows)) descriptor_row(du, dv, desc, tex, v);
 }
 
 // Best disparity of descriptor `a` against row `other` (of the other image), direction -1 for a
@@ -505,15 +520,13 @@ void fill_no_prior(cv::Mat& mu) {
   for (int v = 0; v < mu.rows; ++v) std::fill_n(mu.ptr<float>(v), mu.cols, -1.f);
 }
 
-void build_prior(const LargeScaleMatcher::Params& p, ElasScratch& s, int rows, int cols) {
-  s.mu_l.create(rows, cols, CV_32F);
-  s.mu_r.create(rows, cols, CV_32F);
-  if (s.mesh.size() < 3) {
-    fill_no_prior(s.mu_l);
-    fill_no_prior(s.mu_r);
-    return;
-  }
-  const std::size_t first_corner = s.mesh.size();
+// Delaunay triangulation of the mesh (serial: cv::Subdiv2D inserts one point at a time). The
+// caller runs it concurrently with work that does not need it (see compute()). Fewer than 3
+// points: no triangle, and mu keeps "no prior" everywhere.
+void triangulate(const LargeScaleMatcher::Params& p, ElasScratch& s, int rows, int cols) {
+  s.triangles.clear();
+  s.first_corner = s.mesh.size();
+  if (s.mesh.size() < 3) return;
   if (p.add_corners) {
     // Extend the mesh to the image corners with the disparity of the nearest support point, so that
     // every pixel has a prior.
@@ -521,7 +534,7 @@ void build_prior(const LargeScaleMatcher::Params& p, ElasScratch& s, int rows, i
     for (const auto& c : corners) {
       long best = LONG_MAX;
       int d = 0;
-      for (std::size_t i = 0; i < first_corner; ++i) {
+      for (std::size_t i = 0; i < s.first_corner; ++i) {
         const SupportPoint& sp = s.mesh[i];
         const long dist = long(sp.u - c[0]) * (sp.u - c[0]) + long(sp.v - c[1]) * (sp.v - c[1]);
         if (dist < best) {
@@ -536,9 +549,14 @@ void build_prior(const LargeScaleMatcher::Params& p, ElasScratch& s, int rows, i
   for (const SupportPoint& sp : s.mesh)
     s.subdiv.insert(cv::Point2f(static_cast<float>(sp.u), static_cast<float>(sp.v)));
   s.subdiv.triangles(s.triangles, s.edge_visited);
+}
+
+// Rasterises the triangles into mu_l (side 0) or mu_r (side 1); mu must already hold "no prior".
+void rasterise_prior(const LargeScaleMatcher::Params& p, ElasScratch& s, int side) {
   // Subdiv2D returns vertex coordinates only; support points sit on integer grid positions, so
   // their disparity is looked up in the grid (or the corner list).
   const int step = p.support_step;
+  const std::size_t first_corner = s.first_corner;
   auto disparity_at = [&](float fx, float fy) -> int {
     const int u = cvRound(fx), v = cvRound(fy);
     const int gx = (u - step / 2) / step, gy = (v - step / 2) / step;
@@ -551,29 +569,23 @@ void build_prior(const LargeScaleMatcher::Params& p, ElasScratch& s, int rows, i
       if (s.mesh[i].u == u && s.mesh[i].v == v) return s.mesh[i].d;
     return -1;
   };
-  // Left and right priors are independent: one task each.
-  for_row_bands(2, p.num_threads > 1 ? 2 : 1, [&](int side0, int side1) {
-    for (int side = side0; side < side1; ++side) {
-      fill_no_prior(side == 0 ? s.mu_l : s.mu_r);
-      for (const cv::Vec6f& t : s.triangles) {
-        float x[3] = {t[0], t[2], t[4]}, y[3] = {t[1], t[3], t[5]}, d[3];
-        bool ok = true;
-        for (int k = 0; k < 3; ++k) {
-          const int dk = disparity_at(x[k], y[k]);
-          ok = ok && dk >= 0;
-          d[k] = static_cast<float>(dk);
-        }
-        if (!ok) continue;
-        if (side == 0) {
-          rasterise_triangle(x, y, d, s.mu_l);
-        } else {
-          // The same support point (u, v, d) appears in the right image at (u - d, v).
-          const float xr[3] = {x[0] - d[0], x[1] - d[1], x[2] - d[2]};
-          rasterise_triangle(xr, y, d, s.mu_r);
-        }
-      }
+  for (const cv::Vec6f& t : s.triangles) {
+    float x[3] = {t[0], t[2], t[4]}, y[3] = {t[1], t[3], t[5]}, d[3];
+    bool ok = true;
+    for (int k = 0; k < 3; ++k) {
+      const int dk = disparity_at(x[k], y[k]);
+      ok = ok && dk >= 0;
+      d[k] = static_cast<float>(dk);
     }
-  });
+    if (!ok) continue;
+    if (side == 0) {
+      rasterise_triangle(x, y, d, s.mu_l);
+    } else {
+      // The same support point (u, v, d) appears in the right image at (u - d, v).
+      const float xr[3] = {x[0] - d[0], x[1] - d[1], x[2] - d[2]};
+      rasterise_triangle(xr, y, d, s.mu_r);
+    }
+  }
 }
 
 // --- Step 4: grid vector of candidate disparities: every support point adds
@@ -993,9 +1005,12 @@ bool cpu_has_avx2() { return false; }
 // the disparities the left map proposes for that right pixel (s.claims). Right pixels that no left
 // pixel maps to are never read by the left-right check and are skipped.
 // The side is a template parameter so that the partner offset (+-16 bytes per disparity) and the
-// side-specific branches are compile-time constants in the per-candidate code.
+// side-specific branches are compile-time constants in the per-candidate code. Computes rows
+// [r0, r1) of the map; disp and s.claims are created by the caller, and the left pass of a row
+// must precede its right pass (the right pass reads the row's claims of that row only).
 template <bool right>
-void dense_match(const LargeScaleMatcher::Params& p, ElasScratch& s, cv::Mat& disp) {
+void dense_rows(const LargeScaleMatcher::Params& p, ElasScratch& s, cv::Mat& disp, int r0,
+                int r1) {
   const cv::Mat& desc_self = right ? s.desc_r : s.desc_l;
   const cv::Mat& desc_other = right ? s.desc_l : s.desc_r;
   const cv::Mat& tex = right ? s.tex_r : s.tex_l;
@@ -1015,201 +1030,195 @@ void dense_match(const LargeScaleMatcher::Params& p, ElasScratch& s, cv::Mat& di
   // Pixels per group of the vectorised path (0 = per-pixel loop only).
   const int lanes = s.lanes;
   const GroupConsts gc{dmin, dmax, cols, radius, p.match_texture, mu_q_lo, mu_q_hi, p.subpixel};
-  disp.create(rows, cols, CV_32F);
-  for_row_bands(rows, p.num_threads, [&](int r0, int r1) {
-    for (int v = r0; v < r1; ++v) {
-      float* out = disp.ptr<float>(v);
-      const std::uint8_t* self = desc_self.ptr<std::uint8_t>(v);
-      const std::uint8_t* other = desc_other.ptr<std::uint8_t>(v);
-      const std::uint16_t* t = tex.ptr<std::uint16_t>(v);
-      const float* mu_row = mu_img.ptr<float>(v);
-      const std::size_t cell_row = static_cast<std::size_t>(v / gs) * cw;
-      // The left pass records, per right pixel x = u - round(d), up to two distinct disparities
-      // that left pixels assign to it (two surfaces meet there at an occlusion boundary); the right
-      // pass only visits these pixels and, with lr_full_search = false, searches these disparities.
-      cv::Vec2s* claims = s.claims.ptr<cv::Vec2s>(v);
-      if (!right) std::fill(claims, claims + cols, cv::Vec2s(-1, -1));
-      const bool border_row = v < kBorder || v >= rows - kBorder;
-      // Output and claims of a scored pixel.
-      auto record = [&](int u, float result) {
-        out[u] = result;
-        if (!right) {
-          // Rounded as the left-right check rounds, so the pixel it reads is the one claimed.
-          const int rd = static_cast<int>(result + 0.5f);
-          if (u - rd >= 0) {
-            cv::Vec2s& c = claims[u - rd];
-            if (c[0] < 0) {
-              c[0] = static_cast<short>(rd);
-            } else if (c[0] != rd && c[1] < 0) {
-              c[1] = static_cast<short>(rd);
-            }
+  for (int v = r0; v < r1; ++v) {
+    float* out = disp.ptr<float>(v);
+    const std::uint8_t* self = desc_self.ptr<std::uint8_t>(v);
+    const std::uint8_t* other = desc_other.ptr<std::uint8_t>(v);
+    const std::uint16_t* t = tex.ptr<std::uint16_t>(v);
+    const float* mu_row = mu_img.ptr<float>(v);
+    const std::size_t cell_row = static_cast<std::size_t>(v / gs) * cw;
+    // The left pass records, per right pixel x = u - round(d), up to two distinct disparities
+    // that left pixels assign to it (two surfaces meet there at an occlusion boundary); the right
+    // pass only visits these pixels and, with lr_full_search = false, searches these disparities.
+    cv::Vec2s* claims = s.claims.ptr<cv::Vec2s>(v);
+    if (!right) std::fill(claims, claims + cols, cv::Vec2s(-1, -1));
+    const bool border_row = v < kBorder || v >= rows - kBorder;
+    // Output and claims of a scored pixel.
+    auto record = [&](int u, float result) {
+      out[u] = result;
+      if (!right) {
+        // Rounded as the left-right check rounds, so the pixel it reads is the one claimed.
+        const int rd = static_cast<int>(result + 0.5f);
+        if (u - rd >= 0) {
+          cv::Vec2s& c = claims[u - rd];
+          if (c[0] < 0) {
+            c[0] = static_cast<short>(rd);
+          } else if (c[0] != rd && c[1] < 0) {
+            c[1] = static_cast<short>(rd);
           }
         }
-      };
-      // Sub-pixel refinement, then record() (both paths below).
-      auto finish = [&](int u, int best_key, int d_hi, int mu_q) {
-        const int best_d = best_key & ((1 << kKeyBits) - 1);
-        const int best = best_key >> kKeyBits;
-        float result = static_cast<float>(best_d);
-        // The right map only feeds the left-right check (tolerance >= 1 px): integer disparities
-        // do.
-        if (p.subpixel && !right && best_d > dmin && best_d < d_hi) {
-          // Parabola through the costs at d - 1, d, d + 1.
-          const DescReg a = load_desc(self + u * kDescBytes);
-          const std::uint8_t* base = other + u * kDescBytes;
-          const int* prior = prior_zero - mu_q;
-          constexpr int stride = dir * kDescBytes;
-          auto cost = [&](int d) { return sad16(a, base + d * stride) + prior[d * kPriorSteps]; };
-          const int cm = cost(best_d - 1), cp = cost(best_d + 1);
-          const int denom = cm - 2 * best + cp;
-          if (denom > 0) result += std::clamp(0.5f * float(cm - cp) / float(denom), -0.5f, 0.5f);
-        }
-        record(u, result);
-      };
-      if (lanes > 0) {
-        std::fill(out, out + cols, kInvalidDisparity);
-        if (border_row) continue;
-        // Groups of `lanes` pixels inside one grid cell (see score_group4). Descriptor rows are one
-        // continuous buffer and v is at least kBorder rows from the top and bottom, so the loads
-        // of a group that reach past the row ends stay inside the buffer; those lanes are masked.
-        for (int cs = 0; cs < cols; cs += gs) {
-          const int ce = std::min(cols, cs + gs);
-          const std::uint64_t* cell_mask =
-              use_claims ? nullptr
-                         : cand.mask.data() + (cell_row + static_cast<std::size_t>(cs / gs)) * nw;
-          for (int u0 = cs; u0 < ce; u0 += lanes) {
-            const int n = std::min(lanes, ce - u0);
-            GroupResult g;
-#if TRAV_ELAS_AVX2
-            if (lanes == 8 && use_claims)
-              score_group8_avx2<right, right>(self, other, mu_row, t, claims, u0, n, prior_zero,
-                                              cell_mask, nw, gc, g);
-            else if (lanes == 8)
-              score_group8_avx2<right, false>(self, other, mu_row, t, claims, u0, n, prior_zero,
-                                              cell_mask, nw, gc, g);
-            else
-#endif
-                if (use_claims)
-              score_group4<right, right>(self, other, mu_row, t, claims, u0, n, prior_zero,
-                                         cell_mask, nw, gc, g);
-            else
-              score_group4<right, false>(self, other, mu_row, t, claims, u0, n, prior_zero,
-                                         cell_mask, nw, gc, g);
-            for (int i = 0; i < n; ++i) {
-              if (g.best[i] == INT_MAX) continue;
-              if (g.refined)
-                record(u0 + i, g.disp[i]);
-              else
-                finish(u0 + i, g.best[i], g.d_hi[i], g.muq[i]);
-            }
-          }
-        }
-        continue;
       }
-      for (int u = 0; u < cols; ++u) {
-        out[u] = kInvalidDisparity;
-        const float mu = mu_row[u];
-        if (mu < 0.f || t[u] < p.match_texture || border_row) continue;
-        if (right && claims[u][0] < 0) continue;
-        // Disparities whose partner pixel has a descriptor: x = u + dir * d in [kBorder, cols -
-        // kBorder).
-        const int d_hi = std::min(dmax, right ? cols - kBorder - 1 - u : u - kBorder);
-        if (d_hi < dmin) continue;
-        const int mu_q = std::clamp(static_cast<int>(mu * kPriorSteps + 0.5f), mu_q_lo, mu_q_hi);
-        const int* prior = prior_zero - mu_q;  // prior[d * kPriorSteps] = prior(|d - mu|)
-        const int dc = static_cast<int>(mu + 0.5f);
-        const int lo = std::max(dmin, dc - radius), hi = std::min(d_hi, dc + radius);
+    };
+    // Sub-pixel refinement, then record() (both paths below).
+    auto finish = [&](int u, int best_key, int d_hi, int mu_q) {
+      const int best_d = best_key & ((1 << kKeyBits) - 1);
+      const int best = best_key >> kKeyBits;
+      float result = static_cast<float>(best_d);
+      // The right map only feeds the left-right check (tolerance >= 1 px): integer disparities
+      // do.
+      if (p.subpixel && !right && best_d > dmin && best_d < d_hi) {
+        // Parabola through the costs at d - 1, d, d + 1.
         const DescReg a = load_desc(self + u * kDescBytes);
         const std::uint8_t* base = other + u * kDescBytes;
+        const int* prior = prior_zero - mu_q;
         constexpr int stride = dir * kDescBytes;
-        // Branch-free argmin: cost and disparity packed into one key (cost in the high bits), so
-        // the minimum key is the best disparity (ties go to the smaller one); the candidate set is
-        // the grid vector (or the claims) united with the prior window, each disparity once.
-        int best_key = INT_MAX;
         auto cost = [&](int d) { return sad16(a, base + d * stride) + prior[d * kPriorSteps]; };
-        auto score = [&](int d) { best_key = std::min(best_key, (cost(d) << kKeyBits) | d); };
-        const std::uint64_t* cell_mask = nullptr;
-        if (use_claims) {
-          const cv::Vec2s c = claims[u];
-          for (int k = 0; k < 2; ++k)
-            if (c[k] >= dmin && c[k] <= d_hi && (c[k] < lo || c[k] > hi)) score(c[k]);
-        } else {
-          const std::size_t cell = cell_row + static_cast<std::size_t>(u / gs);
-          cell_mask = cand.mask.data() + cell * nw;
-          const int* cl = cand.list.data() + cell * ls;
-          const int* q = cl + 1;
-          int n = cl[0];
-          while (n > 0 && q[n - 1] > d_hi) --n;  // sorted: only pixels near the border cut it
-          int k = 0;
-#if CV_SIMD128
-          // An uncut list is padded with repeats of its last entry: score whole groups of four
-          // (a repeat gives the same key again and cannot change the minimum).
-          const int n4 = n == cl[0] ? (n + 3) & ~3 : n & ~3;
-          // Grid vector four disparities at a time (SAD, prior, key and min in vector lanes): the
-          // dense step is most of the frame time.
-          cv::v_int32x4 best4 = cv::v_setall_s32(INT_MAX);
-          for (; k < n4; k += 4) {
-            const cv::v_int32x4 sad = sad4(a, base + q[k] * stride, base + q[k + 1] * stride,
-                                           base + q[k + 2] * stride, base + q[k + 3] * stride);
-            const cv::v_int32x4 pr(prior[q[k] * kPriorSteps], prior[q[k + 1] * kPriorSteps],
-                                   prior[q[k + 2] * kPriorSteps], prior[q[k + 3] * kPriorSteps]);
-            best4 = cv::v_min(best4, cv::v_shl<kKeyBits>(sad + pr) | cv::v_load(q + k));
-          }
-          best_key = cv::v_reduce_min(best4);
+        const int cm = cost(best_d - 1), cp = cost(best_d + 1);
+        const int denom = cm - 2 * best + cp;
+        if (denom > 0) result += std::clamp(0.5f * float(cm - cp) / float(denom), -0.5f, 0.5f);
+      }
+      record(u, result);
+    };
+    if (lanes > 0) {
+      std::fill(out, out + cols, kInvalidDisparity);
+      if (border_row) continue;
+      // Groups of `lanes` pixels inside one grid cell (see score_group4). Descriptor rows are one
+      // continuous buffer and v is at least kBorder rows from the top and bottom, so the loads
+      // of a group that reach past the row ends stay inside the buffer; those lanes are masked.
+      for (int cs = 0; cs < cols; cs += gs) {
+        const int ce = std::min(cols, cs + gs);
+        const std::uint64_t* cell_mask =
+            use_claims ? nullptr
+                       : cand.mask.data() + (cell_row + static_cast<std::size_t>(cs / gs)) * nw;
+        for (int u0 = cs; u0 < ce; u0 += lanes) {
+          const int n = std::min(lanes, ce - u0);
+          GroupResult g;
+#if TRAV_ELAS_AVX2
+          if (lanes == 8 && use_claims)
+            score_group8_avx2<right, right>(self, other, mu_row, t, claims, u0, n, prior_zero,
+                                            cell_mask, nw, gc, g);
+          else if (lanes == 8)
+            score_group8_avx2<right, false>(self, other, mu_row, t, claims, u0, n, prior_zero,
+                                            cell_mask, nw, gc, g);
+          else
 #endif
-          for (; k < n; ++k) score(q[k]);
-          // Window disparities not already in the grid vector (as a bit set when the range fits
-          // one word, the usual case).
-          if (nw == 1) {
-            if (lo <= hi) {
-              const std::uint64_t window = ((std::uint64_t{2} << (hi - lo)) - 1) << (lo - dmin);
-              for (std::uint64_t m = window & ~cell_mask[0]; m != 0; m &= m - 1)
-                score(dmin + __builtin_ctzll(m));
-            }
-          } else {
-            for (int d = lo; d <= hi; ++d) {
-              const int b = d - dmin;
-              if (((cell_mask[b >> 6] >> (b & 63)) & 1u) == 0) score(d);
-            }
+              if (use_claims)
+            score_group4<right, right>(self, other, mu_row, t, claims, u0, n, prior_zero,
+                                       cell_mask, nw, gc, g);
+          else
+            score_group4<right, false>(self, other, mu_row, t, claims, u0, n, prior_zero,
+                                       cell_mask, nw, gc, g);
+          for (int i = 0; i < n; ++i) {
+            if (g.best[i] == INT_MAX) continue;
+            if (g.refined)
+              record(u0 + i, g.disp[i]);
+            else
+              finish(u0 + i, g.best[i], g.d_hi[i], g.muq[i]);
           }
         }
-        if (use_claims)
-          for (int d = lo; d <= hi; ++d) score(d);
-        if (best_key != INT_MAX) finish(u, best_key, d_hi, mu_q);
       }
+      continue;
     }
-  });
+    for (int u = 0; u < cols; ++u) {
+      out[u] = kInvalidDisparity;
+      const float mu = mu_row[u];
+      if (mu < 0.f || t[u] < p.match_texture || border_row) continue;
+      if (right && claims[u][0] < 0) continue;
+      // Disparities whose partner pixel has a descriptor: x = u + dir * d in [kBorder, cols -
+      // kBorder).
+      const int d_hi = std::min(dmax, right ? cols - kBorder - 1 - u : u - kBorder);
+      if (d_hi < dmin) continue;
+      const int mu_q = std::clamp(static_cast<int>(mu * kPriorSteps + 0.5f), mu_q_lo, mu_q_hi);
+      const int* prior = prior_zero - mu_q;  // prior[d * kPriorSteps] = prior(|d - mu|)
+      const int dc = static_cast<int>(mu + 0.5f);
+      const int lo = std::max(dmin, dc - radius), hi = std::min(d_hi, dc + radius);
+      const DescReg a = load_desc(self + u * kDescBytes);
+      const std::uint8_t* base = other + u * kDescBytes;
+      constexpr int stride = dir * kDescBytes;
+      // Branch-free argmin: cost and disparity packed into one key (cost in the high bits), so
+      // the minimum key is the best disparity (ties go to the smaller one); the candidate set is
+      // the grid vector (or the claims) united with the prior window, each disparity once.
+      int best_key = INT_MAX;
+      auto cost = [&](int d) { return sad16(a, base + d * stride) + prior[d * kPriorSteps]; };
+      auto score = [&](int d) { best_key = std::min(best_key, (cost(d) << kKeyBits) | d); };
+      const std::uint64_t* cell_mask = nullptr;
+      if (use_claims) {
+        const cv::Vec2s c = claims[u];
+        for (int k = 0; k < 2; ++k)
+          if (c[k] >= dmin && c[k] <= d_hi && (c[k] < lo || c[k] > hi)) score(c[k]);
+      } else {
+        const std::size_t cell = cell_row + static_cast<std::size_t>(u / gs);
+        cell_mask = cand.mask.data() + cell * nw;
+        const int* cl = cand.list.data() + cell * ls;
+        const int* q = cl + 1;
+        int n = cl[0];
+        while (n > 0 && q[n - 1] > d_hi) --n;  // sorted: only pixels near the border cut it
+        int k = 0;
+#if CV_SIMD128
+        // An uncut list is padded with repeats of its last entry: score whole groups of four
+        // (a repeat gives the same key again and cannot change the minimum).
+        const int n4 = n == cl[0] ? (n + 3) & ~3 : n & ~3;
+        // Grid vector four disparities at a time (SAD, prior, key and min in vector lanes): the
+        // dense step is most of the frame time.
+        cv::v_int32x4 best4 = cv::v_setall_s32(INT_MAX);
+        for (; k < n4; k += 4) {
+          const cv::v_int32x4 sad = sad4(a, base + q[k] * stride, base + q[k + 1] * stride,
+                                         base + q[k + 2] * stride, base + q[k + 3] * stride);
+          const cv::v_int32x4 pr(prior[q[k] * kPriorSteps], prior[q[k + 1] * kPriorSteps],
+                                 prior[q[k + 2] * kPriorSteps], prior[q[k + 3] * kPriorSteps]);
+          best4 = cv::v_min(best4, cv::v_shl<kKeyBits>(sad + pr) | cv::v_load(q + k));
+        }
+        best_key = cv::v_reduce_min(best4);
+#endif
+        for (; k < n; ++k) score(q[k]);
+        // Window disparities not already in the grid vector (as a bit set when the range fits
+        // one word, the usual case).
+        if (nw == 1) {
+          if (lo <= hi) {
+            const std::uint64_t window = ((std::uint64_t{2} << (hi - lo)) - 1) << (lo - dmin);
+            for (std::uint64_t m = window & ~cell_mask[0]; m != 0; m &= m - 1)
+              score(dmin + __builtin_ctzll(m));
+          }
+        } else {
+          for (int d = lo; d <= hi; ++d) {
+            const int b = d - dmin;
+            if (((cell_mask[b >> 6] >> (b & 63)) & 1u) == 0) score(d);
+          }
+        }
+      }
+      if (use_claims)
+        for (int d = lo; d <= hi; ++d) score(d);
+      if (best_key != INT_MAX) finish(u, best_key, d_hi, mu_q);
+    }
+  }
 }
 
 // --- Step 6: left-right consistency: the right map must see the same surface.
 // Also writes the 1/16 px fixed-point copy the speckle filter reads (-16 = invalid).
-void left_right_check(const LargeScaleMatcher::Params& p, const cv::Mat& dl, const cv::Mat& dr,
-                      cv::Mat& out, cv::Mat& d16) {
-  const int rows = dl.rows, cols = dl.cols;
-  out.create(rows, cols, CV_32F);
-  d16.create(rows, cols, CV_16S);
+// Rows [r0, r1); out and d16 are created by the caller.
+void left_right_rows(const LargeScaleMatcher::Params& p, const cv::Mat& dl, const cv::Mat& dr,
+                     cv::Mat& out, cv::Mat& d16, int r0, int r1) {
+  const int cols = dl.cols;
   const float tol = static_cast<float>(p.lr_threshold);
-  for_row_bands(rows, p.num_threads, [&](int r0, int r1) {
-    for (int v = r0; v < r1; ++v) {
-      const float* l = dl.ptr<float>(v);
-      const float* r = dr.ptr<float>(v);
-      float* o = out.ptr<float>(v);
-      short* o16 = d16.ptr<short>(v);
-      for (int u = 0; u < cols; ++u) {
-        o[u] = kInvalidDisparity;
-        o16[u] = -16;
-        const float d = l[u];
-        if (d < 0.f) continue;
-        const int ur = static_cast<int>(u - d + 0.5f);
-        if (ur < 0 || ur >= cols) continue;
-        const float d2 = r[ur];
-        if (d2 >= 0.f && std::abs(d2 - d) <= tol) {
-          o[u] = d;
-          o16[u] = static_cast<short>(d * 16.f + 0.5f);
-        }
+  for (int v = r0; v < r1; ++v) {
+    const float* l = dl.ptr<float>(v);
+    const float* r = dr.ptr<float>(v);
+    float* o = out.ptr<float>(v);
+    short* o16 = d16.ptr<short>(v);
+    for (int u = 0; u < cols; ++u) {
+      o[u] = kInvalidDisparity;
+      o16[u] = -16;
+      const float d = l[u];
+      if (d < 0.f) continue;
+      const int ur = static_cast<int>(u - d + 0.5f);
+      if (ur < 0 || ur >= cols) continue;
+      const float d2 = r[ur];
+      if (d2 >= 0.f && std::abs(d2 - d) <= tol) {
+        o[u] = d;
+        o16[u] = static_cast<short>(d * 16.f + 0.5f);
       }
     }
-  });
+  }
 }
 
 // --- Step 7a: speckle removal on the 1/16 px fixed-point copy: 4-connected regions of valid
@@ -1264,66 +1273,72 @@ inline void link_rows(const cv::Mat& d16, const cv::Mat& label, int v, int diff,
 
 }  // namespace speckle
 
-void remove_speckles(const LargeScaleMatcher::Params& p, ElasScratch& s, cv::Mat& disp) {
-  if (p.speckle_size <= 0) return;
-  const int rows = disp.rows, cols = disp.cols;
+// Pass 1, rows [r0, r1) of one band: runs of each row (a run is identified by the index of its
+// first pixel) and the links between the rows of the band; every band touches only its own runs.
+// s.speckle_label, speckle_parent and speckle_size are sized by the caller.
+void speckle_runs(const LargeScaleMatcher::Params& p, ElasScratch& s, int r0, int r1) {
+  const int cols = s.d16.cols;
   const int diff = static_cast<short>(p.speckle_diff * 16.0);  // cv::filterSpeckles' cast
   const int invalid = -16;
-  s.speckle_label.create(rows, cols, CV_32S);
-  const std::size_t n = static_cast<std::size_t>(rows) * static_cast<std::size_t>(cols);
-  s.speckle_parent.resize(n);  // no reallocation after the first frame of this size
-  s.speckle_size.resize(n);
   std::vector<int>& parent = s.speckle_parent;
   std::vector<int>& size = s.speckle_size;
-  const int bands = std::max(1, std::min(p.num_threads, rows));
-  // Runs of each row (a run is identified by the index of its first pixel) and the links between
-  // the rows of one band; every band touches only its own runs.
-  for_row_bands(rows, bands, [&](int r0, int r1) {
-    for (int v = r0; v < r1; ++v) {
-      const short* d = s.d16.ptr<short>(v);
-      int* l = s.speckle_label.ptr<int>(v);
-      const int row0 = v * cols;
-      // A run's size is written when it ends (not counted per pixel: a read-modify-write of one
-      // memory cell per pixel is a store-forwarding chain).
-      int run = -1;
-      auto close = [&](int u_end) {
-        if (run >= 0) size[static_cast<std::size_t>(run)] = row0 + u_end - run;
-      };
-      for (int u = 0; u < cols; ++u) {
-        if (d[u] == invalid) {
-          close(u);
-          l[u] = run = -1;
-          continue;
-        }
-        if (run < 0 || std::abs(int(d[u]) - int(d[u - 1])) > diff) {
-          close(u);
-          run = row0 + u;
-          parent[static_cast<std::size_t>(run)] = run;
-        }
-        l[u] = run;
+  for (int v = r0; v < r1; ++v) {
+    const short* d = s.d16.ptr<short>(v);
+    int* l = s.speckle_label.ptr<int>(v);
+    const int row0 = v * cols;
+    // A run's size is written when it ends (not counted per pixel: a read-modify-write of one
+    // memory cell per pixel is a store-forwarding chain).
+    int run = -1;
+    auto close = [&](int u_end) {
+      if (run >= 0) size[static_cast<std::size_t>(run)] = row0 + u_end - run;
+    };
+    for (int u = 0; u < cols; ++u) {
+      if (d[u] == invalid) {
+        close(u);
+        l[u] = run = -1;
+        continue;
       }
-      close(cols);
-      if (v > r0) speckle::link_rows(s.d16, s.speckle_label, v, diff, parent, size);
-    }
-  });
-  for (int b = 1; b < bands; ++b)  // band boundaries, as for_row_bands splits the rows
-    speckle::link_rows(s.d16, s.speckle_label, rows * b / bands, diff, parent, size);
-  for_row_bands(rows, bands, [&](int r0, int r1) {
-    for (int v = r0; v < r1; ++v) {
-      float* d = disp.ptr<float>(v);
-      const int* l = s.speckle_label.ptr<int>(v);
-      int last = -1;
-      bool small = false;
-      for (int u = 0; u < cols; ++u) {
-        if (l[u] < 0) continue;
-        if (l[u] != last) {
-          last = l[u];
-          small = size[static_cast<std::size_t>(speckle::root(parent, last))] <= p.speckle_size;
-        }
-        if (small) d[u] = kInvalidDisparity;
+      if (run < 0 || std::abs(int(d[u]) - int(d[u - 1])) > diff) {
+        close(u);
+        run = row0 + u;
+        parent[static_cast<std::size_t>(run)] = run;
       }
+      l[u] = run;
     }
-  });
+    close(cols);
+    if (v > r0) speckle::link_rows(s.d16, s.speckle_label, v, diff, parent, size);
+  }
+}
+
+// Pass 2 (serial, after every band's pass 1): the links across the band boundaries, as
+// for_row_bands splits `rows` into `bands`.
+void speckle_link_bands(const LargeScaleMatcher::Params& p, ElasScratch& s, int bands) {
+  const int rows = s.d16.rows;
+  const int diff = static_cast<short>(p.speckle_diff * 16.0);
+  for (int b = 1; b < bands; ++b)
+    speckle::link_rows(s.d16, s.speckle_label, rows * b / bands, diff, s.speckle_parent,
+                       s.speckle_size);
+}
+
+// Pass 3, rows [r0, r1): invalidates the pixels of small regions.
+void speckle_apply(const LargeScaleMatcher::Params& p, const ElasScratch& s, cv::Mat& disp,
+                   int r0, int r1) {
+  const int cols = disp.cols;
+  for (int v = r0; v < r1; ++v) {
+    float* d = disp.ptr<float>(v);
+    const int* l = s.speckle_label.ptr<int>(v);
+    int last = -1;
+    bool small = false;
+    for (int u = 0; u < cols; ++u) {
+      if (l[u] < 0) continue;
+      if (l[u] != last) {
+        last = l[u];
+        small = s.speckle_size[static_cast<std::size_t>(speckle::root(s.speckle_parent, last))] <=
+                p.speckle_size;
+      }
+      if (small) d[u] = kInvalidDisparity;
+    }
+  }
 }
 
 // --- Step 7b: gap interpolation along rows, then columns. Gaps between two similar disparities are
@@ -1348,93 +1363,100 @@ void fill_line(int n, int max_gap, float disc, At at) {
   }
 }
 
-void interpolate_gaps(const LargeScaleMatcher::Params& p, ElasScratch& s, cv::Mat& disp) {
-  if (p.gap_width <= 0) return;
-  const int rows = disp.rows, cols = disp.cols;
-  for_row_bands(rows, p.num_threads, [&](int r0, int r1) {
-    for (int v = r0; v < r1; ++v) {
-      float* d = disp.ptr<float>(v);
-      fill_line(cols, p.gap_width, p.gap_disc, [d](int i) -> float& { return d[i]; });
-    }
-  });
-  // Columns: the same rule as fill_line, walked row by row with the last valid row of every column
-  // kept in `gap_last` (a column walk touched a new cache line per pixel). A gap is filled when
-  // its lower end is reached; the filled pixels are above the current row and never read again by
-  // their column, so the result equals fill_line per column.
-  s.gap_last.resize(static_cast<std::size_t>(cols));
+// Row pass, rows [r0, r1).
+void gap_rows(const LargeScaleMatcher::Params& p, cv::Mat& disp, int r0, int r1) {
+  for (int v = r0; v < r1; ++v) {
+    float* d = disp.ptr<float>(v);
+    fill_line(disp.cols, p.gap_width, p.gap_disc, [d](int i) -> float& { return d[i]; });
+  }
+}
+
+// Column pass, columns [c0, c1) (after the row pass of every row): the same rule as fill_line,
+// walked row by row with the last valid row of every column kept in `gap_last` (a column walk
+// touched a new cache line per pixel). A gap is filled when its lower end is reached; the filled
+// pixels are above the current row and never read again by their column, so the result equals
+// fill_line per column. When `copy` is not null, the finished columns are also copied into it
+// (the adaptive mean's input): a row is final once the walk is more than gap_width rows past it,
+// so it is copied while still in cache.
+void gap_columns(const LargeScaleMatcher::Params& p, ElasScratch& s, cv::Mat& disp, cv::Mat* copy,
+                 int c0, int c1) {
+  const int rows = disp.rows;
   int* last = s.gap_last.data();
   const int max_gap = p.gap_width;
   const float disc = p.gap_disc;
-  for_row_bands(cols, p.num_threads, [&](int c0, int c1) {
-    std::fill(last + c0, last + c1, -1);
-    for (int v = 0; v < rows; ++v) {
-      const float* row = disp.ptr<float>(v);
-      for (int u = c0; u < c1; ++u) {
-        const float b = row[u];
-        if (b < 0.f) continue;
-        const int l = last[u];
-        last[u] = v;
-        const int gap = v - l - 1;
-        if (l < 0 || gap <= 0 || gap > max_gap) continue;
-        const float a = disp.ptr<float>(l)[u];
-        if (std::abs(a - b) <= disc) {
-          for (int k = 1; k <= gap; ++k)
-            disp.ptr<float>(l + k)[u] = a + (b - a) * float(k) / float(gap + 1);
-        } else {
-          const float m = std::min(a, b);
-          for (int k = 1; k <= gap; ++k) disp.ptr<float>(l + k)[u] = m;
-        }
+  const std::size_t bytes = static_cast<std::size_t>(c1 - c0) * sizeof(float);
+  auto copy_row = [&](int v) {
+    std::memcpy(copy->ptr<float>(v) + c0, disp.ptr<float>(v) + c0, bytes);
+  };
+  std::fill(last + c0, last + c1, -1);
+  for (int v = 0; v < rows; ++v) {
+    const float* row = disp.ptr<float>(v);
+    for (int u = c0; u < c1; ++u) {
+      const float b = row[u];
+      if (b < 0.f) continue;
+      const int l = last[u];
+      last[u] = v;
+      const int gap = v - l - 1;
+      if (l < 0 || gap <= 0 || gap > max_gap) continue;
+      const float a = disp.ptr<float>(l)[u];
+      if (std::abs(a - b) <= disc) {
+        for (int k = 1; k <= gap; ++k)
+          disp.ptr<float>(l + k)[u] = a + (b - a) * float(k) / float(gap + 1);
+      } else {
+        const float m = std::min(a, b);
+        for (int k = 1; k <= gap; ++k) disp.ptr<float>(l + k)[u] = m;
       }
     }
-  });
+    if (copy != nullptr && v > max_gap) copy_row(v - max_gap - 1);
+  }
+  if (copy != nullptr)
+    for (int v = std::max(0, rows - max_gap - 1); v < rows; ++v) copy_row(v);
 }
 
 // --- Step 7c: adaptive mean: 3x3 mean over the neighbours within mean_diff of the centre, which
 // smooths the integer-step noise on surfaces without blurring depth edges.
-void adaptive_mean(const LargeScaleMatcher::Params& p, ElasScratch& s, cv::Mat& disp) {
-  if (!p.adaptive_mean) return;
+// Rows [r0, r1), reading s.tmp (a copy of disp).
+void adaptive_mean_rows(const LargeScaleMatcher::Params& p, const ElasScratch& s, cv::Mat& disp,
+                        int r0, int r1) {
   const int rows = disp.rows, cols = disp.cols;
-  disp.copyTo(s.tmp);
   const float bound = p.mean_diff;  // a local: a float member could alias the float output rows
-  for_row_bands(rows, p.num_threads, [&](int r0, int r1) {
-    for (int v = std::max(1, r0); v < std::min(rows - 1, r1); ++v) {
-      const float* up = s.tmp.ptr<float>(v - 1);
-      const float* mid = s.tmp.ptr<float>(v);
-      const float* dn = s.tmp.ptr<float>(v + 1);
-      float* o = disp.ptr<float>(v);
-      int u = 1;
+  for (int v = std::max(1, r0); v < std::min(rows - 1, r1); ++v) {
+    const float* up = s.tmp.ptr<float>(v - 1);
+    const float* mid = s.tmp.ptr<float>(v);
+    const float* dn = s.tmp.ptr<float>(v + 1);
+    float* o = disp.ptr<float>(v);
+    int u = 1;
 #if CV_SIMD128
-      // GCC does not vectorise the 9-neighbour masked sum by itself: 4 pixels per step by hand.
-      const cv::v_float32x4 zero = cv::v_setzero_f32(), one = cv::v_setall_f32(1.f),
-                            vb = cv::v_setall_f32(bound);
-      for (; u + 4 <= cols - 1; u += 4) {
-        const cv::v_float32x4 c = cv::v_load(mid + u);
-        cv::v_float32x4 sum = zero, n = zero;
-        for (const float* r : {up, mid, dn})
-          for (int k = -1; k <= 1; ++k) {
-            const cv::v_float32x4 x = cv::v_load(r + u + k);
-            const cv::v_float32x4 m = (x >= zero) & (cv::v_abs(x - c) <= vb);
-            sum += x & m;
-            n += one & m;
-          }
-        cv::v_store(o + u, cv::v_select(c >= zero, sum / n, c));
-      }
-#endif
-      for (; u < cols - 1; ++u) {
-        const float c = mid[u];
-        float sum = 0.f, n = 0.f;
+    // GCC does not vectorise the 9-neighbour masked sum by itself: 4 pixels per step by hand.
+    const cv::v_float32x4 zero = cv::v_setzero_f32(), one = cv::v_setall_f32(1.f),
+                          vb = cv::v_setall_f32(bound);
+    for (; u + 4 <= cols - 1; u += 4) {
+      const cv::v_float32x4 c = cv::v_load(mid + u);
+      cv::v_float32x4 sum = zero, n = zero;
+      for (const float* r : {up, mid, dn})
         for (int k = -1; k <= 1; ++k) {
-          const float xs[3] = {up[u + k], mid[u + k], dn[u + k]};
-          for (const float x : xs) {
-            const float w = (x >= 0.f && std::abs(x - c) <= bound) ? 1.f : 0.f;
-            sum += w * x;
-            n += w;
-          }
+          const cv::v_float32x4 x = cv::v_load(r + u + k);
+          const cv::v_float32x4 m = (x >= zero) & (cv::v_abs(x - c) <= vb);
+          sum += x & m;
+          n += one & m;
         }
-        o[u] = c >= 0.f ? sum / n : c;
-      }
+      cv::v_store(o + u, cv::v_select(c >= zero, sum / n, c));
     }
-  });
+#endif
+    for (; u < cols - 1; ++u) {
+      const float c = mid[u];
+      float sum = 0.f, n = 0.f;
+      for (int k = -1; k <= 1; ++k) {
+        const float xs[3] = {up[u + k], mid[u + k], dn[u + k]};
+        for (const float x : xs) {
+          const float w = (x >= 0.f && std::abs(x - c) <= bound) ? 1.f : 0.f;
+          sum += w * x;
+          n += w;
+        }
+      }
+      o[u] = c >= 0.f ? sum / n : c;
+    }
+  }
 }
 
 }  // namespace
@@ -1493,20 +1515,89 @@ void LargeScaleMatcher::compute(const cv::Mat& left, const cv::Mat& right, Works
   }
   const Params& p = params_;
   const int rows = left.rows, cols = left.cols;
-  compute_descriptors(left, s->du_l, s->dv_l, s->desc_l, s->tex_l, p.num_threads);
-  compute_descriptors(right, s->du_r, s->dv_r, s->desc_r, s->tex_r, p.num_threads);
+  const int step = p.support_step;
+  // The steps are split into tasks for the caller's pool (for_row_bands); two tasks run side by
+  // side where two independent pieces of work exist, so the second core does not idle through a
+  // serial step. With num_threads = 1 the tasks run one after the other, in the same order.
+  const int pair_tasks = p.num_threads > 1 ? 2 : 1;
+  auto for_both = [&](const auto& task) {  // task(0) and task(1), concurrently if allowed
+    for_row_bands(2, pair_tasks, [&](int t0, int t1) {
+      for (int t = t0; t < t1; ++t) task(t);
+    });
+  };
+  for (cv::Mat* m : {&s->du_l, &s->dv_l, &s->du_r, &s->dv_r}) m->create(rows, cols, CV_8U);
+  for (cv::Mat* m : {&s->desc_l, &s->desc_r}) m->create(rows, cols * kDescBytes, CV_8U);
+  for (cv::Mat* m : {&s->tex_l, &s->tex_r}) m->create(rows, cols, CV_16U);
+  // Step 1, first part: Sobel responses and the descriptors of the support rows, one task per
+  // image (equal work, no band boundary).
+  for_both([&](int t) {
+    if (t == 0) {
+      descriptors_for_support(left, s->du_l, s->dv_l, s->desc_l, s->tex_l, step);
+    } else {
+      descriptors_for_support(right, s->du_r, s->dv_r, s->desc_r, s->tex_r, step);
+    }
+  });
   find_support_points(p, *s, rows, cols);
-  build_prior(p, *s, rows, cols);
-  build_candidates(p, *s, rows, cols, false, s->cand_l);
-  // The right grid vector is only searched by the paper's full right map.
-  if (p.lr_full_search) build_candidates(p, *s, rows, cols, true, s->cand_r);
+  // Step 3a, the Delaunay triangulation, is serial inside cv::Subdiv2D: it runs as one task while
+  // the other computes what does not depend on it - the descriptors of the remaining rows (step
+  // 1), the grid vectors (step 4) and the "no prior" fill of mu (step 3b).
+  s->mu_l.create(rows, cols, CV_32F);
+  s->mu_r.create(rows, cols, CV_32F);
+  for_both([&](int t) {
+    if (t == 0) {
+      triangulate(p, *s, rows, cols);
+      return;
+    }
+    descriptors_rest(s->du_l, s->dv_l, s->desc_l, s->tex_l, step);
+    descriptors_rest(s->du_r, s->dv_r, s->desc_r, s->tex_r, step);
+    build_candidates(p, *s, rows, cols, false, s->cand_l);
+    // The right grid vector is only searched by the paper's full right map.
+    if (p.lr_full_search) build_candidates(p, *s, rows, cols, true, s->cand_r);
+    fill_no_prior(s->mu_l);
+    fill_no_prior(s->mu_r);
+  });
+  // Step 3b: left and right priors are independent, one task each.
+  for_both([&](int side) { rasterise_prior(p, *s, side); });
   s->claims.create(rows, cols, CV_16SC2);
-  dense_match<false>(p, *s, s->disp_l);
-  dense_match<true>(p, *s, s->disp_r);
-  left_right_check(p, s->disp_l, s->disp_r, disparity, s->d16);
-  remove_speckles(p, *s, disparity);
-  interpolate_gaps(p, *s, disparity);
-  adaptive_mean(p, *s, disparity);
+  for (cv::Mat* m : {&s->disp_l, &s->disp_r, &disparity}) m->create(rows, cols, CV_32F);
+  s->d16.create(rows, cols, CV_16S);
+  const bool speckles = p.speckle_size > 0, gaps = p.gap_width > 0;
+  if (speckles) {
+    s->speckle_label.create(rows, cols, CV_32S);
+    const std::size_t n = static_cast<std::size_t>(rows) * static_cast<std::size_t>(cols);
+    s->speckle_parent.resize(n);  // no reallocation after the first frame of this size
+    s->speckle_size.resize(n);
+  }
+  const int bands = std::max(1, std::min(p.num_threads, rows));
+  // Steps 5 (left, then right map), 6 and the first speckle pass read and write only the rows of
+  // their band: one parallel region, so each band's work is balanced over the sum of the steps
+  // and there is one join instead of four.
+  for_row_bands(rows, bands, [&](int r0, int r1) {
+    dense_rows<false>(p, *s, s->disp_l, r0, r1);
+    dense_rows<true>(p, *s, s->disp_r, r0, r1);
+    left_right_rows(p, s->disp_l, s->disp_r, disparity, s->d16, r0, r1);
+    if (speckles) speckle_runs(p, *s, r0, r1);
+  });
+  // Step 7a, the links across bands, then 7a's removal and 7b's row pass (row-local again).
+  if (speckles) speckle_link_bands(p, *s, bands);
+  if (speckles || gaps)
+    for_row_bands(rows, bands, [&](int r0, int r1) {
+      if (speckles) speckle_apply(p, *s, disparity, r0, r1);
+      if (gaps) gap_rows(p, disparity, r0, r1);
+    });
+  // Step 7b's column pass also writes the adaptive mean's input copy; 7c.
+  if (p.adaptive_mean) s->tmp.create(rows, cols, CV_32F);
+  cv::Mat* mean_input = p.adaptive_mean ? &s->tmp : nullptr;
+  if (gaps) {
+    s->gap_last.resize(static_cast<std::size_t>(cols));
+    for_row_bands(cols, p.num_threads,
+                  [&](int c0, int c1) { gap_columns(p, *s, disparity, mean_input, c0, c1); });
+  } else if (p.adaptive_mean) {
+    disparity.copyTo(s->tmp);
+  }
+  if (p.adaptive_mean)
+    for_row_bands(rows, bands,
+                  [&](int r0, int r1) { adaptive_mean_rows(p, *s, disparity, r0, r1); });
 }
 
 }  // namespace trav
