@@ -510,7 +510,19 @@ void rasterise_triangle(const float x[3], const float y[3], const float d[3], cv
     const int u1 = std::min(cols - 1, static_cast<int>(std::floor(std::max(xl, xs) + 1e-4f)));
     float* m = mu.ptr<float>(v);
     const float row_c = b * fv + c;
-    for (int u = u0; u <= u1; ++u) m[u] = std::max(m[u], a * static_cast<float>(u) + row_c);
+    int u = u0;
+#if CV_SIMD128
+    // GCC leaves this loop scalar (8 instructions per pixel, ~5M per frame for both priors). The
+    // vector form does the same float operations (a separate multiply and add, no fused
+    // multiply-add) and v_max(plane, m) keeps m on ties as std::max(m, plane) does: identical mu.
+    const cv::v_float32x4 va = cv::v_setall_f32(a), vc = cv::v_setall_f32(row_c);
+    const cv::v_float32x4 step4 = cv::v_setall_f32(4.f);
+    cv::v_float32x4 fu(static_cast<float>(u), static_cast<float>(u + 1),
+                       static_cast<float>(u + 2), static_cast<float>(u + 3));
+    for (; u + 3 <= u1; u += 4, fu += step4)
+      cv::v_store(m + u, cv::v_max(va * fu + vc, cv::v_load(m + u)));
+#endif
+    for (; u <= u1; ++u) m[u] = std::max(m[u], a * static_cast<float>(u) + row_c);
   }
 }
 
