@@ -445,14 +445,18 @@ void find_support_points(const LargeScaleMatcher::Params& p, ElasScratch& s, int
         out[gx] = -1;
         const int d = in[gx];
         if (d < 0) continue;
+        // Only "at least incon_min_support" matters, so the count stops there: in textured areas
+        // that is reached within the first rows of the (2w + 1)^2 window (about 7M instructions
+        // per frame fewer on motorcycle, on the path to the serial triangulation).
         int agree = 0;
-        for (int y = std::max(0, gy - w); y <= std::min(gh - 1, gy + w); ++y) {
+        const int need = p.incon_min_support;
+        for (int y = std::max(0, gy - w); y <= std::min(gh - 1, gy + w) && agree < need; ++y) {
           const int* r = s.support_grid.ptr<int>(y);
           for (int x = std::max(0, gx - w); x <= std::min(gw - 1, gx + w); ++x)
             if ((y != gy || x != gx) && r[x] >= 0 && std::abs(r[x] - d) <= p.incon_threshold)
               ++agree;
         }
-        if (agree >= p.incon_min_support) out[gx] = d;
+        if (agree >= need) out[gx] = d;
       }
     }
   });
@@ -502,27 +506,58 @@ void rasterise_triangle(const float x[3], const float y[3], const float d[3], cv
   auto edge_x = [&](int ia, int ib, float v) {
     return y[ib] == y[ia] ? x[ib] : x[ia] + (v - y[ia]) * (x[ib] - x[ia]) / (y[ib] - y[ia]);
   };
-  for (int v = v0; v <= v1; ++v) {
+  auto span = [&](int v, int u0, int u1) {
+    float* m = mu.ptr<float>(v);
+    const float row_c = b * static_cast<float>(v) + c;
+    int u = u0;
+#if CV_SIMD128
+    // Spans are short (triangles of an 8 px grid: ~3 px per row on motorcycle), so whole spans
+    // go in masked groups of four. Same float operations as the scalar line (a separate multiply
+    // and add, no fused multiply-add); v_max(plane, m) keeps m on ties as std::max(m, plane)
+    // does. Lanes past the span write their old value back: each prior has one writer.
+    const cv::v_float32x4 va = cv::v_setall_f32(a), vc = cv::v_setall_f32(row_c);
+    const cv::v_int32x4 lane(0, 1, 2, 3);
+    for (; u <= u1 && u + 4 <= cols; u += 4) {
+      const cv::v_float32x4 fu = cv::v_cvt_f32(cv::v_setall_s32(u) + lane);
+      const cv::v_float32x4 old = cv::v_load(m + u);
+      const cv::v_float32x4 inside =
+          cv::v_reinterpret_as_f32(lane < cv::v_setall_s32(u1 - u + 1));
+      cv::v_store(m + u, cv::v_select(inside, cv::v_max(va * fu + vc, old), old));
+    }
+#endif
+    for (; u <= u1; ++u) m[u] = std::max(m[u], a * static_cast<float>(u) + row_c);
+  };
+  int v = v0;
+#if CV_SIMD128
+  // The span ends of four rows at once (the per-row divisions, ceil and floor were most of the
+  // cost): lane by lane the same operations as edge_x and the scalar bounds below; v_floor and
+  // v_ceil are exact for these magnitudes.
+  const cv::v_float32x4 y1v = cv::v_setall_f32(y[i1]);
+  auto edge_x4 = [&](int ia, int ib, const cv::v_float32x4& fv) {
+    if (y[ib] == y[ia]) return cv::v_setall_f32(x[ib]);
+    return cv::v_setall_f32(x[ia]) + (fv - cv::v_setall_f32(y[ia])) *
+                                         cv::v_setall_f32(x[ib] - x[ia]) /
+                                         cv::v_setall_f32(y[ib] - y[ia]);
+  };
+  const cv::v_float32x4 eps = cv::v_setall_f32(1e-4f);
+  const cv::v_int32x4 zero = cv::v_setzero_s32(), last_col = cv::v_setall_s32(cols - 1);
+  for (; v + 3 <= v1; v += 4) {
+    const cv::v_float32x4 fv = cv::v_cvt_f32(cv::v_int32x4(v, v + 1, v + 2, v + 3));
+    const cv::v_float32x4 xl = edge_x4(i0, i2, fv);
+    const cv::v_float32x4 xs = cv::v_select(fv <= y1v, edge_x4(i0, i1, fv), edge_x4(i1, i2, fv));
+    alignas(16) int lo[4], hi[4];
+    cv::v_store_aligned(lo, cv::v_max(zero, cv::v_ceil(cv::v_min(xl, xs) - eps)));
+    cv::v_store_aligned(hi, cv::v_min(last_col, cv::v_floor(cv::v_max(xl, xs) + eps)));
+    for (int k = 0; k < 4; ++k) span(v + k, lo[k], hi[k]);
+  }
+#endif
+  for (; v <= v1; ++v) {
     const float fv = static_cast<float>(v);
     const float xl = edge_x(i0, i2, fv);
     const float xs = fv <= y[i1] ? edge_x(i0, i1, fv) : edge_x(i1, i2, fv);
     const int u0 = std::max(0, static_cast<int>(std::ceil(std::min(xl, xs) - 1e-4f)));
     const int u1 = std::min(cols - 1, static_cast<int>(std::floor(std::max(xl, xs) + 1e-4f)));
-    float* m = mu.ptr<float>(v);
-    const float row_c = b * fv + c;
-    int u = u0;
-#if CV_SIMD128
-    // GCC leaves this loop scalar (8 instructions per pixel, ~5M per frame for both priors). The
-    // vector form does the same float operations (a separate multiply and add, no fused
-    // multiply-add) and v_max(plane, m) keeps m on ties as std::max(m, plane) does: identical mu.
-    const cv::v_float32x4 va = cv::v_setall_f32(a), vc = cv::v_setall_f32(row_c);
-    const cv::v_float32x4 step4 = cv::v_setall_f32(4.f);
-    cv::v_float32x4 fu(static_cast<float>(u), static_cast<float>(u + 1),
-                       static_cast<float>(u + 2), static_cast<float>(u + 3));
-    for (; u + 3 <= u1; u += 4, fu += step4)
-      cv::v_store(m + u, cv::v_max(va * fu + vc, cv::v_load(m + u)));
-#endif
-    for (; u <= u1; ++u) m[u] = std::max(m[u], a * static_cast<float>(u) + row_c);
+    span(v, u0, u1);
   }
 }
 
