@@ -1462,6 +1462,34 @@ void gap_columns(const LargeScaleMatcher::Params& p, ElasScratch& s, cv::Mat& di
 
 // --- Step 7c: adaptive mean: 3x3 mean over the neighbours within mean_diff of the centre, which
 // smooths the integer-step noise on surfaces without blurring depth edges.
+#if TRAV_ELAS_AVX2
+// The adaptive mean's 4-lane loop below on 8 lanes (AVX2 CPUs only, see compute): the same
+// operations in the same order per pixel, so the same floats. Returns the first pixel not done.
+__attribute__((target("avx2"))) int adaptive_mean_avx2(const float* up, const float* mid,
+                                                       const float* dn, float* o, int cols,
+                                                       float bound) {
+  const __m256 zero = _mm256_setzero_ps(), one = _mm256_set1_ps(1.f), vb = _mm256_set1_ps(bound);
+  const __m256 sign = _mm256_set1_ps(-0.f);
+  int u = 1;
+  for (; u + 8 <= cols - 1; u += 8) {
+    const __m256 c = _mm256_loadu_ps(mid + u);
+    __m256 sum = zero, n = zero;
+    for (const float* r : {up, mid, dn})
+      for (int k = -1; k <= 1; ++k) {
+        const __m256 x = _mm256_loadu_ps(r + u + k);
+        const __m256 m =
+            _mm256_and_ps(_mm256_cmp_ps(x, zero, _CMP_GE_OQ),
+                          _mm256_cmp_ps(_mm256_andnot_ps(sign, _mm256_sub_ps(x, c)), vb, _CMP_LE_OQ));
+        sum = _mm256_add_ps(sum, _mm256_and_ps(x, m));
+        n = _mm256_add_ps(n, _mm256_and_ps(one, m));
+      }
+    _mm256_storeu_ps(o + u, _mm256_blendv_ps(c, _mm256_div_ps(sum, n),
+                                             _mm256_cmp_ps(c, zero, _CMP_GE_OQ)));
+  }
+  return u;
+}
+#endif
+
 // Rows [r0, r1), reading s.tmp (a copy of disp).
 void adaptive_mean_rows(const LargeScaleMatcher::Params& p, const ElasScratch& s, cv::Mat& disp,
                         int r0, int r1) {
@@ -1473,6 +1501,9 @@ void adaptive_mean_rows(const LargeScaleMatcher::Params& p, const ElasScratch& s
     const float* dn = s.tmp.ptr<float>(v + 1);
     float* o = disp.ptr<float>(v);
     int u = 1;
+#if TRAV_ELAS_AVX2
+    if (s.lanes == 8) u = adaptive_mean_avx2(up, mid, dn, o, cols, bound);
+#endif
 #if CV_SIMD128
     // GCC does not vectorise the 9-neighbour masked sum by itself: 4 pixels per step by hand.
     const cv::v_float32x4 zero = cv::v_setzero_f32(), one = cv::v_setall_f32(1.f),
