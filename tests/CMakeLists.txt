@@ -34,7 +34,8 @@ include(TravOptionalTargets)
 # Each is named in its issue's note; when its target is met it leaves this list.
 set(TRAV_TARGET_NOT_MET
   live_run_test:LiveRun.RawLatencyUnder50msAt30fps
-  live_run_test:LiveRun.RecordingWhileLiveDropsNothingAtDefaultSettings)
+  live_run_test:LiveRun.RecordingWhileLiveDropsNothingAtDefaultSettings
+  pipeline_test:PipelineAcceptance.Steps)
 
 foreach(src ${TRAV_TEST_SOURCES})
   get_filename_component(name ${src} NAME_WE)

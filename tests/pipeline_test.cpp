@@ -103,6 +103,57 @@ TEST(PipelineAcceptance, DropoffLowerLevelIsNeverTraversable) {
   EXPECT_LE(static_cast<double>(lower_trav), 1e-4 * static_cast<double>(lower)) << lower_trav << " of " << lower;
 }
 
+// The extra scenes steps and open_field, held to the same figures (issue 2: the pipeline is also
+// scored on scenes it was not tuned on). open_field was at precision 0.961 / expansion error 0.077
+// while the grower claimed ground to 40 m outdoors: 90 % of its false positives were the plaza
+// 25-40 m away, which the GT horizon (25 m, docs/simulator.md) does not call traversable and which
+// the image cannot vouch for (a 0.14 m curb spans < 3 px there). steps is listed in
+// TRAV_TARGET_NOT_MET: the side walls beside the stairs, beyond the depth range and of the floor's
+// own stone, are grown through a faint floor/wall crease (docs/stages/grower_and_sonifier.md).
+TEST(PipelineAcceptance, OpenField) { expect_acceptance("open_field", Pipeline::Params::outdoor()); }
+TEST(PipelineAcceptance, Steps) { expect_acceptance("steps", Pipeline::Params::indoor()); }
+
+// Nothing farther than the grower's max_range_m (horizontal range of the TRUE surface point, from
+// gt_depth and the true pose) is called traversable: the estimated plane and attitude may stretch
+// the ray-plane range a little, hence 10 % slack. Before the 25 m limit (40 m outdoors) open_field
+// had ~9 k px per frame at 25-39 m.
+TEST(PipelineAcceptance, OpenFieldClaimsNothingBeyondMaxRange) {
+  SimOptions o;
+  o.frames = 10;
+  o.seed = 7;
+  o.render_stereo = false;
+  SimSource src("open_field", o);
+  const Pipeline::Params params = Pipeline::Params::outdoor();
+  const double limit = 1.1 * params.grow.max_range_m;
+  ASSERT_LE(params.grow.max_range_m, 25.f);
+  Pipeline pipeline(src.calibration(), params);
+  const CameraIntrinsics& K = src.calibration().color;
+  FrameSet f;
+  long beyond_ground = 0, beyond_trav = 0, trav = 0;
+  while (src.grab(f) == FrameSetSource::Grab::Ok) {
+    const Pipeline::FrameResult& r = pipeline.process(f);
+    ASSERT_EQ(r.status, Status::Ok) << r.reason;
+    const SimPose pose = src.pose_at(f.stamp);
+    for (int v = 0; v < f.gt_depth.rows; ++v) {
+      for (int u = 0; u < f.gt_depth.cols; ++u) {
+        const float z = f.gt_depth.at<float>(v, u);
+        if (!(z > 0.f)) continue;
+        const Eigen::Vector3d X((u - K.cx) / K.fx * z, (v - K.cy) / K.fy * z, z);
+        const Eigen::Vector3d d = pose.R_world_camera * X;
+        const bool t = r.traversable.at<std::uint8_t>(v, u) != 0;
+        trav += t;
+        if (std::hypot(d.x(), d.y()) <= limit || std::abs(pose.position.z() + d.z()) > 0.02) continue;
+        ++beyond_ground;
+        beyond_trav += t;
+      }
+    }
+  }
+  ASSERT_GT(beyond_ground, 10 * 5000) << "the plaza must run on beyond the limit";
+  std::cout << "open_field beyond " << limit << " m: " << beyond_trav << " of " << beyond_ground
+            << " ground px traversable (" << trav << " traversable in all)\n";
+  EXPECT_LE(static_cast<double>(beyond_trav), 1e-3 * static_cast<double>(trav));
+}
+
 // Dual mode: far stereo depth is noisy in height; the ground stages use it only up to the depth where
 // its expected height error reaches half the tolerance (3.2 m here) and leave the rest to colour.
 // Measured on 6 corridor frames: expansion error 0.03-0.04 with the rule, 0.21 using all stereo depth.

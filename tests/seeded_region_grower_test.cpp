@@ -786,8 +786,11 @@ TEST(SeededRegionGrowerRealFrames, NyuHomeCarpet) {
 
 // KITTI road: monocular colour + the ground-truth road plane (Tr_cam_to_road). Seeds are the
 // ego-lane GT pixels nearer than 10 m, given their ray-plane point as if a depth sensor had measured
-// them; nothing else has depth. Recall is measured on the ego-lane pixels beyond 10 m.
+// them; nothing else has depth. Recall is measured on the ego-lane pixels from 10 m to the outdoor
+// max_range_m (25 m): beyond it the grower claims nothing by design (a 0.14 m curb spans < 3 px
+// there; docs/stages/grower_and_sonifier.md), and the ego-lane pixels there must stay ungrown.
 TEST(SeededRegionGrowerRealFrames, KittiAsphaltEgoLaneRecall) {
+  const float max_range = SeededRegionGrower::outdoor().max_range_m;
   const std::string dir = std::string(TRAV_DATA_DIR) + "/road_kitti_lane_gt/training/";
   const cv::Mat color = cv::imread(dir + "image_2/um_000000.png", cv::IMREAD_COLOR);
   const cv::Mat gt = cv::imread(dir + "gt_image_2/um_lane_000000.png", cv::IMREAD_COLOR);
@@ -810,6 +813,7 @@ TEST(SeededRegionGrowerRealFrames, KittiAsphaltEgoLaneRecall) {
   const CameraIntrinsics K = intrinsics(color.cols, color.rows, 721.5377, 721.5377, 609.5593, 172.854);
   cv::Mat cloud(color.size(), CV_32FC3, cv::Scalar::all(kNaN)), depth(color.size(), CV_32FC1, cv::Scalar(0));
   cv::Mat prelim(color.size(), CV_8UC1, cv::Scalar(0)), ego_far(color.size(), CV_8UC1, cv::Scalar(0));
+  cv::Mat ego_beyond(color.size(), CV_8UC1, cv::Scalar(0));
   for (int v = 0; v < color.rows; ++v) {
     for (int u = 0; u < color.cols; ++u) {
       const cv::Vec3b g = gt.at<cv::Vec3b>(v, u);
@@ -818,18 +822,23 @@ TEST(SeededRegionGrowerRealFrames, KittiAsphaltEgoLaneRecall) {
                                                      static_cast<float>((v - K.cy) / K.fy), 1.f);
       if (!ego || r.z() >= 0) continue;
       const float t = h / -r.z();
-      if (std::hypot(t * r.x(), t * r.y()) < 10.f) {
+      const float range = std::hypot(t * r.x(), t * r.y());
+      if (range < 10.f) {
         prelim.at<std::uint8_t>(v, u) = 255;
         cloud.at<cv::Vec3f>(v, u) = cv::Vec3f(t * r.x(), t * r.y(), 0.f);
         depth.at<float>(v, u) = t;
-      } else {
+      } else if (range <= max_range) {
         ego_far.at<std::uint8_t>(v, u) = 255;
+      } else {
+        ego_beyond.at<std::uint8_t>(v, u) = 255;
       }
     }
   }
   ASSERT_GT(cv::countNonZero(prelim), 10000);
   ASSERT_GT(cv::countNonZero(ego_far), 10000);
+  ASSERT_GT(cv::countNonZero(ego_beyond), 500);  // the lane really runs on past max_range_m
   const Plane plane;
+  int beyond_grown = -1;
   auto recall = [&](const SeededRegionGrower::Params& p, double* not_road) {
     SeededRegionGrower g(p);
     SeededRegionGrower::Workspace ws;
@@ -837,19 +846,21 @@ TEST(SeededRegionGrowerRealFrames, KittiAsphaltEgoLaneRecall) {
     g({color, prelim, cloud, depth, plane, K, R, h}, ws, res);
     // grass strip left of the tram tracks, brick wall, wall behind the cyclist
     *not_road = fraction_set(res.traversable, {{0, 215, 330, 25}, {640, 185, 100, 30}, {1100, 240, 140, 30}});
+    beyond_grown = cv::countNonZero(res.traversable & ego_beyond);
     return static_cast<double>(cv::countNonZero(res.traversable & ego_far)) / cv::countNonZero(ego_far);
   };
   double not_road = 1;
   const double r_out = recall(SeededRegionGrower::outdoor(), &not_road);
-  std::cout << "kitti um_000000: far ego-lane recall " << r_out << ", not-road grown " << not_road << "\n";
-  EXPECT_GT(r_out, 0.85);  // measured 0.93
+  std::cout << "kitti um_000000: far ego-lane recall " << r_out << ", not-road grown " << not_road << ", beyond max range grown " << beyond_grown << " of " << cv::countNonZero(ego_beyond) << "\n";
+  EXPECT_GT(r_out, 0.85);  // measured 0.986 (0.93 over the whole lane beyond 10 m when max_range_m was 40)
   EXPECT_LT(not_road, 0.005);  // measured 0
+  EXPECT_LE(beyond_grown, 40);  // measured 0
   auto hue_only = SeededRegionGrower::outdoor();
   hue_only.saturation_gate = 0.f;
   hue_only.value_min = 0.f;
   const double r_hue = recall(hue_only, &not_road);
   std::cout << "kitti um_000000 hue-only: far ego-lane recall " << r_hue << "\n";
-  EXPECT_LT(r_hue, 0.7);  // measured 0.55
+  EXPECT_LT(r_hue, 0.7);  // measured 0.58
 }
 
 }  // namespace

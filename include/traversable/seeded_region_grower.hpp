@@ -42,7 +42,11 @@ class TRAV_EXPORT SeededRegionGrower {
     float ground_height_tol_m = 0.05f; ///< m, > 0: height above plane for a depth pixel to be ground
     float max_height_step_m = 0.03f;   ///< m, > 0: height jump between neighbours that stops growth
     float max_depth_step_ratio = 0.06f;///< > 0: |dz|/z between neighbours that stops growth
-    float max_range_m = 30.f;          ///< m, > 0: ray-plane intersections farther than this are not grown
+    /// m, > 0: ray-plane intersections farther than this (horizontal range) are not grown. 25 m:
+    /// beyond it a 0.14 m curb spans < 3 px at fx 575 (the blur and Canny cannot show it), one image
+    /// row spans > 0.7 m of ground at 1.5 m camera height, and 0.5 deg of attitude error moves the
+    /// ray-plane range by > 14 %, so growth there would be unverified (was 30, outdoor 40).
+    float max_range_m = 25.f;
     int blur_ksize = 5;                ///< odd >= 1: Gaussian blur before HSV (texture noise)
     int num_threads = 1;               ///< 1..2: 2 runs the image preparation and labels as two parallel tasks
     /// [0, 0.1]: a colour bin of the seed colour model counts only when it holds at least this

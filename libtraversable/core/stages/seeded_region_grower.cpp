@@ -178,7 +178,8 @@ SeededRegionGrower::Params SeededRegionGrower::outdoor() {
   p.colour_only_barrier_margin = false;
   p.ground_height_tol_m = 0.08f;  // rougher ground, noisier long-range depth
   p.max_height_step_m = 0.05f;
-  p.max_range_m = 40.f;
+  // max_range_m stays at the default 25 m (it was 40 here): see the header; 40 m made 90 % of the
+  // false positives on sim:open_field (plaza 25-40 m away).
   return p;
 }
 
