@@ -37,6 +37,7 @@ set(TRAV_TARGET_NOT_MET
   live_run_test:LiveRun.RecordingWhileLiveDropsNothingAtDefaultSettings
   pipeline_test:PipelineAcceptance.Steps)
 
+set(TRAV_WALL_CLOCK_TESTS live_run_test)
 foreach(src ${TRAV_TEST_SOURCES})
   get_filename_component(name ${src} NAME_WE)
   trav_requires_missing_target(${src} missing)
@@ -47,6 +48,13 @@ foreach(src ${TRAV_TEST_SOURCES})
   add_executable(${name} ${src})
   target_link_libraries(${name} PRIVATE ${TRAV_TEST_LIBS} trav_test_support GTest::gmock GTest::gtest_main)
   trav_set_warnings(${name})
+  # Tests that judge wall-clock latency of live runs (threads, sleeps, 30 fps sources) run alone:
+  # with ctest's 2 jobs on 2 cores another test's CPU load made them fail at random (a 402 ms
+  # latency against 400 ms, a replug seen late) while they passed every time run by themselves.
+  set(serial "")
+  if(name IN_LIST TRAV_WALL_CLOCK_TESTS)
+    set(serial RUN_SERIAL TRUE)
+  endif()
   set(gap "")
   foreach(entry ${TRAV_TARGET_NOT_MET})
     if(entry MATCHES "^${name}:(.*)$")
@@ -56,11 +64,11 @@ foreach(src ${TRAV_TEST_SOURCES})
   if(gap)
     string(REPLACE ";" ":" gap_filter "${gap}")
     gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 TEST_FILTER "-${gap_filter}"
-                         PROPERTIES TIMEOUT 600 LABELS unit WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+                         PROPERTIES TIMEOUT 600 LABELS unit ${serial} WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
     gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 TEST_FILTER "${gap_filter}" TEST_PREFIX "target-not-met."
-                         PROPERTIES TIMEOUT 600 LABELS target-not-met WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+                         PROPERTIES TIMEOUT 600 LABELS target-not-met ${serial} WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
   else()
-    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600 LABELS unit
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600 LABELS unit ${serial}
                          WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
   endif()
 endforeach()
