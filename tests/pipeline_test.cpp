@@ -42,6 +42,7 @@ void expect_acceptance(const std::string& scene, const Pipeline::Params& params)
   const SceneRun run = run_scene(scene, 30, params);
   const ScoreSummary& s = run.scores;
   SCOPED_TRACE(scene + " " + s.to_json());
+  std::cout << "acceptance " << scene << " " << s.to_json() << "\n";  // the figures the notes quote
   ASSERT_EQ(run.frames, 30);
   ASSERT_GT(s.gt_frames, 25) << "the scene must show ground in almost every frame";
   // Issue 2's acceptance figures.
