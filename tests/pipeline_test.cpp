@@ -155,6 +155,18 @@ TEST(PipelineAcceptance, OpenFieldClaimsNothingBeyondMaxRange) {
   EXPECT_LE(static_cast<double>(beyond_trav), 1e-3 * static_cast<double>(trav));
 }
 
+// Every frame of `src` through a pipeline built with `p`, scored against the source's GT masks.
+ScoreSummary score_source(SimSource& src, const Pipeline::Params& p) {
+  Pipeline pipeline(src.calibration(), p);
+  ScoreSummary s;
+  FrameSet f;
+  while (src.grab(f) == FrameSetSource::Grab::Ok) {
+    const Pipeline::FrameResult& r = pipeline.process(f);
+    s.add(score_frame(r.traversable, r.expanded, f.gt_mask, f.depth, r.status));
+  }
+  return s;
+}
+
 // Dual mode: far stereo depth is noisy in height; the ground stages use it only up to the depth where
 // its expected height error reaches half the tolerance (3.2 m here) and leave the rest to colour.
 // Measured on 6 corridor frames: expansion error 0.03-0.04 with the rule, 0.21 using all stereo depth.
@@ -166,14 +178,7 @@ TEST(PipelineModes, DualModeLeavesFarStereoDepthToColour) {
     Pipeline::Params p = Pipeline::Params::indoor();
     p.set_mode("dual");
     p.stereo_disparity_sigma_px = sigma_px;
-    Pipeline pipeline(src.calibration(), p);
-    ScoreSummary s;
-    FrameSet f;
-    while (src.grab(f) == FrameSetSource::Grab::Ok) {
-      const Pipeline::FrameResult& r = pipeline.process(f);
-      s.add(score_frame(r.traversable, r.expanded, f.gt_mask, f.depth, r.status));
-    }
-    return s;
+    return score_source(src, p);
   };
   const ScoreSummary with_rule = run(0.2f);
   SCOPED_TRACE(with_rule.to_json());
@@ -203,20 +208,13 @@ ScoreSummary run_stereo_outdoor(const std::string& scene, int frames, float sigm
   Pipeline::Params p = Pipeline::Params::outdoor();
   p.set_mode("stereo", true);
   EXPECT_FLOAT_EQ(p.effective_stereo_disparity_sigma_px(), 0.3f) << "a passive pair gets the passive figure";
-  if (sigma_px >= 0.f) p.stereo_disparity_sigma_px = sigma_px;
-  Pipeline pipeline(src.calibration(), p);
-  ScoreSummary s;
-  FrameSet f;
-  while (src.grab(f) == FrameSetSource::Grab::Ok) {
-    const Pipeline::FrameResult& r = pipeline.process(f);
-    s.add(score_frame(r.traversable, r.expanded, f.gt_mask, f.depth, r.status));
-  }
-  return s;
+  p.stereo_disparity_sigma_px = sigma_px;
+  return score_source(src, p);
 }
 
 TEST(PipelineModes, StereoModeFindsOutdoorGroundOnThePassivePair) {
   for (const std::string scene : {"school_road", "playground"}) {
-    const ScoreSummary s = run_stereo_outdoor(scene, 15, -1.f);
+    const ScoreSummary s = run_stereo_outdoor(scene, 15, Pipeline::Params::kAutoSigma);
     SCOPED_TRACE(scene + " " + s.to_json());
     EXPECT_EQ(s.gt_frames, 15);
     EXPECT_GE(s.detection_rate(), 0.95);
