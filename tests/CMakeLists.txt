@@ -2,13 +2,21 @@ find_package(GTest REQUIRED)
 include(GoogleTest)
 
 # Real data shipped beside the project (never needed by the library or trav-run).
-set(TRAV_DATA_DIR "${PROJECT_SOURCE_DIR}/../shared/data" CACHE PATH "Folder of the real test data sets")
+# ../shared/data beside the checkout, or the TRAV_DATA_DIR environment variable for a clone elsewhere
+# (`TRAV_DATA_DIR=/path/to/shared/data bash scripts/run-tests.sh`).
+if(DEFINED ENV{TRAV_DATA_DIR})
+  set(trav_default_data_dir "$ENV{TRAV_DATA_DIR}")
+else()
+  set(trav_default_data_dir "${PROJECT_SOURCE_DIR}/../shared/data")
+endif()
+set(TRAV_DATA_DIR "${trav_default_data_dir}" CACHE PATH "Folder of the real test data sets")
 # Many tests read real frames from it: without it they would fail one by one with unreadable-file
 # errors, so say so once, here, with the fix.
 if(NOT EXISTS "${TRAV_DATA_DIR}/README.md")
   message(FATAL_ERROR "TRAV_DATA_DIR = ${TRAV_DATA_DIR}: no data sets there (README.md missing). "
                       "The tests read real frames from ../shared/data beside the checkout; pass "
-                      "-DTRAV_DATA_DIR=<folder> to point elsewhere, or -DTRAV_BUILD_TESTS=OFF.")
+                      "-DTRAV_DATA_DIR=<folder> (or the environment variable TRAV_DATA_DIR) to point "
+                      "elsewhere, or -DTRAV_BUILD_TESTS=OFF.")
 endif()
 
 # Every tests/*_test.cpp is its own executable: one broken test file does not stop the others building.
