@@ -44,7 +44,7 @@ class TRAV_EXPORT Pipeline {
     /// Put the DepthEnhancer in front of the transformer (stereo/dual modes need it).
     bool use_enhancer = false;
     DepthEnhancer::Params enhancer;
-    /// px, >= 0: disparity noise of the stereo matcher on good pixels. Stereo depth farther than
+    /// px, >= 0 (or kAutoSigma, the default): disparity noise of the stereo matcher on good pixels. Stereo depth farther than
     /// 0.5 * grow.ground_height_tol_m * f * B / (sigma * camera_height) (its ground-height error
     /// would exceed half the tolerance) is not used to find or grow the ground; colour decides there.
     /// 0 uses all stereo depth. 0.2 for active IR pairs (measured: our matcher's robust disparity
@@ -63,8 +63,7 @@ class TRAV_EXPORT Pipeline {
     static Params outdoor();
     /// `mode`: "structure", "structure+densify", "stereo" or "dual"; sets use_enhancer/enhancer and,
     /// for passive outdoor pairs, the matcher preset "passive" (whose automatic
-    /// stereo_disparity_sigma_px is 0.3). Throws
-    /// ConfigError for an unknown mode.
+    /// stereo_disparity_sigma_px is 0.3). Throws ConfigError for an unknown mode.
     void set_mode(const std::string& mode, bool passive_stereo = false);
     /// stereo_disparity_sigma_px with kAutoSigma resolved from stereo.preset.
     float effective_stereo_disparity_sigma_px() const;
