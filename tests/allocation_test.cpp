@@ -149,6 +149,36 @@ TEST(Allocation, GrowerTwoThreadsSteadyState) {
   EXPECT_GT(grown.expanded_px, 0);
 }
 
+// The wall barrier on sim:steps, where its polygons are drawn every frame (the side walls run on
+// beyond the depth range), and the grower taking it as a barrier: neither allocates.
+TEST(Allocation, WallBarrierSteadyState) {
+  StageInputs si;
+  ASSERT_NO_FATAL_FAILURE(stage_inputs("steps", 8, Pipeline::Params::indoor(), si));
+  const FrameSet& f = si.frame();
+  const Pipeline::Params p = Pipeline::Params::indoor();
+  VerticalPlaneBarrier walls(p.walls);
+  VerticalPlaneBarrier::Workspace ws;
+  VerticalPlaneBarrier::Result res;
+  SeededRegionGrower grower(p.grow);
+  SeededRegionGrower::Workspace gws;
+  SeededRegionGrower::Result grown;
+  SeededRegionGrower::Input gin{f.color, si.prelim, si.cloud, f.depth, si.plane, si.calib.color, si.R, si.h};
+  gin.barrier = &res.barrier;
+  auto run = [&] {
+    walls({si.cloud, f.depth, si.plane, si.calib.color, si.R, si.h}, ws, res);
+    grower(gin, gws, grown);
+  };
+  for (int i = 0; i < 3; ++i) run();
+  ASSERT_GT(res.barrier_px, 1000) << "the test needs walls beyond the depth range";
+  CountAllocations c;
+  for (int i = 0; i < 10; ++i) run();
+  EXPECT_EQ(c.count(), 0) << "VerticalPlaneBarrier + grower with its barrier allocate in steady state";
+}
+
+TEST(Allocation, PipelineSteadyStateSteps) {
+  expect_no_steady_state_allocation("steps", Pipeline::Params::indoor());
+}
+
 TEST(Allocation, PipelineSteadyStateIndoor) {
   expect_no_steady_state_allocation("office", Pipeline::Params::indoor());
 }

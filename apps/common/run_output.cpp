@@ -57,7 +57,8 @@ nlohmann::ordered_json frame_record(const std::string& stamp, const Pipeline::Fr
   ms["enhance"] = round3(r.ms.enhance);
   ms["transform"] = round3(r.ms.transform);
   ms["ransac"] = round3(r.ms.ransac);
-  ms["grow"] = round3(r.ms.grow);
+  // The wall barrier is part of the growing step here (DESIGN.md fixes these keys).
+  ms["grow"] = round3(r.ms.walls + r.ms.grow);
   ms["sonify"] = round3(r.ms.sonify);
   ms["total"] = round3(r.ms.total + sync_ms);
   j["ms"] = std::move(ms);
@@ -167,7 +168,7 @@ void RunStats::add(const Pipeline::FrameResult& r, double sync_ms) {
   ms_["enhance"].push_back(r.ms.enhance);
   ms_["transform"].push_back(r.ms.transform);
   ms_["ransac"].push_back(r.ms.ransac);
-  ms_["grow"].push_back(r.ms.grow);
+  ms_["grow"].push_back(r.ms.walls + r.ms.grow);
   ms_["sonify"].push_back(r.ms.sonify);
   ms_["total"].push_back(r.ms.total + sync_ms);
 }

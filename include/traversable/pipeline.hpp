@@ -1,7 +1,8 @@
 #pragma once
 /// \file pipeline.hpp
 /// The traversable-area pipeline (Yang 2016): [depth enhancement ->] attitude -> world cloud ->
-/// RANSAC ground -> seeded region growing -> direction cues.
+/// RANSAC ground -> walls beyond the depth range (VerticalPlaneBarrier) -> seeded region growing ->
+/// direction cues.
 /// Modes: structure (sensor depth as it comes), or with the DepthEnhancer in front: structure +
 /// densification, stereo (depth from the stereo pair), dual (stereo fused with sensor depth).
 /// With the enhancer, RANSAC sees only *measured* depth (sensor or stereo); the grower sees the
@@ -25,6 +26,7 @@
 #include "traversable/log.hpp"
 #include "traversable/seeded_region_grower.hpp"
 #include "traversable/types.hpp"
+#include "traversable/vertical_plane_barrier.hpp"
 #include "traversable/world_frame_transformer.hpp"
 
 namespace trav {
@@ -36,6 +38,8 @@ class TRAV_EXPORT Pipeline {
     WorldFrameTransformer::Params transform;
     GroundRansac::Params ransac;
     SeededRegionGrower::Params grow;
+    /// Walls beyond the depth range: no-depth pixels that see a wall are barriers for the grower.
+    VerticalPlaneBarrier::Params walls;
     DirectionSonifier::Params sonify;
     /// [0, 1]: a frame with a smaller fraction of valid depth pixels is InsufficientDepth.
     float min_valid_depth_fraction = 0.02f;
@@ -69,9 +73,10 @@ class TRAV_EXPORT Pipeline {
     float effective_stereo_disparity_sigma_px() const;
   };
 
-  /// Milliseconds per stage for one frame (steady clock).
+  /// Milliseconds per stage for one frame (steady clock). `walls` is the VerticalPlaneBarrier
+  /// (trav-run's frames.jsonl counts it in "grow").
   struct StageTimes {
-    double sync = 0, enhance = 0, transform = 0, ransac = 0, grow = 0, sonify = 0, total = 0;
+    double sync = 0, enhance = 0, transform = 0, ransac = 0, walls = 0, grow = 0, sonify = 0, total = 0;
   };
 
   struct FrameResult {
@@ -87,6 +92,7 @@ class TRAV_EXPORT Pipeline {
     int trav_px = 0;
     int expanded_px = 0;
     int expanded_no_depth_px = 0;
+    int wall_barrier_px = 0;       ///< no-depth pixels barred as walls beyond the depth range
     cv::Mat prelim_mask;           ///< CV_8UC1 255 = preliminary ground (RANSAC inliers)
     cv::Mat traversable;           ///< CV_8UC1 255 = traversable; all 0 unless status Ok
     cv::Mat expanded;              ///< CV_8UC1 255 = traversable and not preliminary
@@ -118,6 +124,7 @@ class TRAV_EXPORT Pipeline {
   WorldFrameTransformer transform_;
   GroundRansac ransac_;
   SeededRegionGrower grower_;
+  VerticalPlaneBarrier walls_;
   std::unique_ptr<DepthEnhancer> enhancer_;
   DepthEnhancer::Workspace enhance_ws_;
   DepthEnhancer::Result enhanced_;
@@ -131,6 +138,8 @@ class TRAV_EXPORT Pipeline {
   WorldFrameTransformer::Result world_;
   GroundRansac::Workspace ransac_ws_;
   GroundRansac::Result ground_;
+  VerticalPlaneBarrier::Workspace walls_ws_;
+  VerticalPlaneBarrier::Result walls_res_;
   SeededRegionGrower::Workspace grow_ws_;
   SeededRegionGrower::Result grown_;
   DirectionSonifier::Workspace sonify_ws_;

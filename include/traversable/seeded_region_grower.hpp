@@ -94,6 +94,10 @@ class TRAV_EXPORT SeededRegionGrower {
     const CameraIntrinsics& K;   ///< colour intrinsics (for ray-plane intersection)
     const Eigen::Matrix3f& R_world_camera;
     float camera_height_m;
+    /// Optional CV_8UC1 of the colour size, non-zero = never grown into (joins the Canny edges as a
+    /// barrier, barrier margin included; seeds stay seeds): VerticalPlaneBarrier's walls beyond the
+    /// depth range. nullptr: none.
+    const cv::Mat* barrier = nullptr;
   };
   struct Result {
     cv::Mat traversable;  ///< CV_8UC1 255 = traversable (prelim + expanded)

@@ -18,4 +18,5 @@
 #include "traversable/simulator.hpp"
 #include "traversable/tum_source.hpp"
 #include "traversable/types.hpp"
+#include "traversable/vertical_plane_barrier.hpp"
 #include "traversable/world_frame_transformer.hpp"

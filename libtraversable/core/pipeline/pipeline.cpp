@@ -101,6 +101,7 @@ Pipeline::Pipeline(const Calibration& calib, Params params, LogSink* log)
       transform_(params_.transform),
       ransac_(params_.ransac),
       grower_(params_.grow),
+      walls_(params_.walls),
       sonifier_(params_.sonify) {
   throw_if_problems("calibration", validate(calib_));
   throw_if_problems("pipeline parameters", validate_pipeline(params_));
@@ -158,7 +159,7 @@ const Pipeline::FrameResult& Pipeline::process(const FrameSet& frame) {
   r.ms = StageTimes{};
   r.reason.clear();
   r.has_plane = false;
-  r.valid_depth_px = r.prelim_px = 0;
+  r.valid_depth_px = r.prelim_px = r.wall_barrier_px = 0;
   r.depth = &frame.depth;
   r.density = DepthEnhancer::Density{};
   r.prelim_mask = cv::Mat();
@@ -273,16 +274,24 @@ const Pipeline::FrameResult& Pipeline::process(const FrameSet& frame) {
   have_previous_plane_ = true;
   previous_plane_age_ = 0;
 
-  // 5. Expansion by seeded region growing.
-  t0 = Clock::now();
+  // 5. Walls beyond the depth range, then expansion by seeded region growing.
   // The grower, like RANSAC, sees measured depth only (sensor or stereo): a filled pixel is an
   // interpolation and must neither confirm ground (loose colour threshold) nor act as a height
   // barrier; there colour decides, with the strict threshold, as beyond the depth range.
+  // The wall stage sees the same depth: it bars exactly pixels the grower would judge by colour.
   const cv::Mat& grow_cloud = enhancer_ ? measured_world_.cloud : world_.cloud;
   const cv::Mat& grow_depth = enhancer_ ? measured_depth_ : *depth;
-  grower_({frame.color, ground_.ground_mask, grow_cloud, grow_depth, ground_.plane, K_,
-           r.attitude.R_world_camera, static_cast<float>(calib_.camera_height)},
-          grow_ws_, grown_);
+  t0 = Clock::now();
+  walls_({grow_cloud, grow_depth, ground_.plane, K_, r.attitude.R_world_camera,
+          static_cast<float>(calib_.camera_height)},
+         walls_ws_, walls_res_);
+  r.ms.walls = ms_since(t0);
+  r.wall_barrier_px = walls_res_.barrier_px;
+  t0 = Clock::now();
+  SeededRegionGrower::Input grow_in{frame.color, ground_.ground_mask, grow_cloud, grow_depth, ground_.plane, K_,
+                                    r.attitude.R_world_camera, static_cast<float>(calib_.camera_height)};
+  grow_in.barrier = walls_res_.barrier_px > 0 ? &walls_res_.barrier : nullptr;
+  grower_(grow_in, grow_ws_, grown_);
   r.ms.grow = ms_since(t0);
   r.traversable = grown_.traversable;
   r.expanded = grown_.expanded;

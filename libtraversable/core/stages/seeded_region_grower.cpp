@@ -94,6 +94,12 @@ void check_input(const SeededRegionGrower::Input& in) {
   require(in.color.isContinuous() && in.prelim_mask.isContinuous() && in.cloud.isContinuous() &&
               in.depth.isContinuous(),
           [&] { return "images must be continuous (no ROI views)"; });
+  if (in.barrier) {
+    require(in.barrier->type() == CV_8UC1 && in.barrier->size() == sz, [&] {
+      return "barrier mask must be CV_8UC1 of the colour size " + size_str(in.color) + ", got " +
+             size_str(*in.barrier);
+    });
+  }
 }
 
 // Circular dilation of the occupied hue bins by `r` bins, expanded to a 256-entry LUT on the
@@ -689,6 +695,10 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
   std::memmove(strong + strong_n[0], strong + band_end[1] * W, sizeof(std::int32_t) * static_cast<std::size_t>(strong_n[1]));
   detail::canny_hysteresis(ws.edge_map, strong, strong_n[0] + strong_n[1]);
   detail::canny_edges_rows(ws.edge_map, 0, H, ws.edges);
+  // External barrier (walls beyond the depth range, VerticalPlaneBarrier): it joins the edges, so the
+  // merge pass below makes it a barrier with the same margin; seeds under it stay traversable (the
+  // wall barrier holds only pixels without depth, which are never seeds).
+  if (in.barrier) cv::bitwise_or(ws.edges, *in.barrier, ws.edges);
 
   out.traversable.create(H, W, CV_8UC1);
   out.expanded.create(H, W, CV_8UC1);
