@@ -42,8 +42,7 @@ include(TravOptionalTargets)
 # Each is named in its issue's note; when its target is met it leaves this list.
 set(TRAV_TARGET_NOT_MET
   live_run_test:LiveRun.RawLatencyUnder50msAt30fps
-  live_run_test:LiveRun.RecordingWhileLiveDropsNothingAtDefaultSettings
-  pipeline_test:PipelineAcceptance.Steps)
+  live_run_test:LiveRun.RecordingWhileLiveDropsNothingAtDefaultSettings)
 
 set(TRAV_WALL_CLOCK_TESTS live_run_test)
 foreach(src ${TRAV_TEST_SOURCES})

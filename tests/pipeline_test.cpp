@@ -108,9 +108,10 @@ TEST(PipelineAcceptance, DropoffLowerLevelIsNeverTraversable) {
 // scored on scenes it was not tuned on). open_field was at precision 0.961 / expansion error 0.077
 // while the grower claimed ground to 40 m outdoors: 90 % of its false positives were the plaza
 // 25-40 m away, which the GT horizon (25 m, docs/simulator.md) does not call traversable and which
-// the image cannot vouch for (a 0.14 m curb spans < 3 px there). steps is listed in
-// TRAV_TARGET_NOT_MET: the side walls beside the stairs, beyond the depth range and of the floor's
-// own stone, are grown through a faint floor/wall crease (docs/stages/grower_and_sonifier.md).
+// the image cannot vouch for (a 0.14 m curb spans < 3 px there). steps was at precision 0.964 /
+// expansion error 0.131 / DR 0.93 while colour-only growth climbed the side walls beside the stairs,
+// beyond the depth range and of the floor's own stone; VerticalPlaneBarrier bars them from their
+// near, measured part (0.996 / 0.013 / 1.0; docs/stages/grower_and_sonifier.md).
 TEST(PipelineAcceptance, OpenField) { expect_acceptance("open_field", Pipeline::Params::outdoor()); }
 TEST(PipelineAcceptance, Steps) { expect_acceptance("steps", Pipeline::Params::indoor()); }
 
