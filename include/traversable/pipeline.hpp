@@ -93,6 +93,9 @@ class TRAV_EXPORT Pipeline {
     int expanded_px = 0;
     int expanded_no_depth_px = 0;
     int wall_barrier_px = 0;       ///< no-depth pixels barred as walls beyond the depth range
+    /// The VerticalPlaneBarrier's walls and mask of this frame (owned by the pipeline); nullptr
+    /// unless the frame got as far as growing.
+    const VerticalPlaneBarrier::Result* walls = nullptr;
     cv::Mat prelim_mask;           ///< CV_8UC1 255 = preliminary ground (RANSAC inliers)
     cv::Mat traversable;           ///< CV_8UC1 255 = traversable; all 0 unless status Ok
     cv::Mat expanded;              ///< CV_8UC1 255 = traversable and not preliminary

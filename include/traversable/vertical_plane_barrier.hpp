@@ -60,6 +60,9 @@ class TRAV_EXPORT VerticalPlaneBarrier {
     /// height (+- noise), a curb 0.14 m and a stair riser 0.16 m (those are the grower's height
     /// test's business, and their lines would bar the floor behind a kerb).
     float min_vertical_extent_m = 0.25f;
+    /// 1..1000: sampled points a vertical cell needs. A wall seen from 1-4 m puts 25-300 samples
+    /// (step 2) in each 0.1 m cell; scattered off-ground noise (passive stereo on grass) a few.
+    int min_cell_points = 8;
     /// px, 1..8: every this-many-th pixel in u and v is read.
     int sample_step = 2;
     /// m, (0, 0.5]: distance of a cell's mean point from the wall line for it to be an inlier (a
@@ -73,6 +76,13 @@ class TRAV_EXPORT VerticalPlaneBarrier {
     /// m, >= kCellM: gap between inlier cells that splits a line into segments (two cabinets in a
     /// row are two planes).
     float max_gap_m = 0.3f;
+    /// m, (line_tolerance_m, 2]: and [0, 10]: a wall is thin. Vertical cells beside a segment
+    /// (farther from its line than line_tolerance_m, within max_thickness_m, along its span) may
+    /// number at most max_beside_fraction x its inlier cells; a line through a cluster (a chair's
+    /// back, seat and legs seen with stereo depth: lines at 35-55 deg through it, 10-13 cells) is
+    /// no wall.
+    float max_thickness_m = 0.3f;
+    float max_beside_fraction = 0.25f;
     int ransac_iterations = 64;  ///< 1..10000: line hypotheses per plane
     /// m, [0, 1]: the barrier's top is the wall's highest measured point plus this (one grid cell;
     /// seen from farther away the rays to the far wall meet it lower, not higher), and its bottom,
@@ -92,6 +102,10 @@ class TRAV_EXPORT VerticalPlaneBarrier {
     /// 25 deg pitch). A face turned towards the camera (a box front, a chair back, the arc of a tree
     /// trunk) lies at about one depth: its sideways continuation would have been measured.
     float min_recession = 0.5f;
+    /// [0, 1]: an extended wall is dropped when more than this fraction of the measured pixels in
+    /// its image polygon (and at least 8 of every 4th) are points *behind* it, beyond the observed
+    /// segment: the view passes where the wall would be. 0.05 allows depth noise at the crease.
+    float max_seen_through = 0.05f;
   };
   struct Input {
     const cv::Mat& cloud;        ///< CV_32FC3 world cloud, NaN = no point
@@ -100,6 +114,10 @@ class TRAV_EXPORT VerticalPlaneBarrier {
     const CameraIntrinsics& K;   ///< colour intrinsics (same size)
     const Eigen::Matrix3f& R_world_camera;
     float camera_height_m;
+    /// Optional CV_32FC3 world cloud of *all* the depth the frame has (same size), when `cloud`
+    /// holds only the trusted part (stereo and dual modes: far stereo depth is left out). Used only
+    /// to drop an extended wall that points are seen through (max_seen_through); nullptr: `cloud`.
+    const cv::Mat* all_cloud = nullptr;
   };
   /// One vertical plane n.x * x + n.y * y = c (world, metres; n unit), with its extents.
   struct Wall {

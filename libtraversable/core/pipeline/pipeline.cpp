@@ -160,6 +160,7 @@ const Pipeline::FrameResult& Pipeline::process(const FrameSet& frame) {
   r.reason.clear();
   r.has_plane = false;
   r.valid_depth_px = r.prelim_px = r.wall_barrier_px = 0;
+  r.walls = nullptr;
   r.depth = &frame.depth;
   r.density = DepthEnhancer::Density{};
   r.prelim_mask = cv::Mat();
@@ -282,11 +283,13 @@ const Pipeline::FrameResult& Pipeline::process(const FrameSet& frame) {
   const cv::Mat& grow_cloud = enhancer_ ? measured_world_.cloud : world_.cloud;
   const cv::Mat& grow_depth = enhancer_ ? measured_depth_ : *depth;
   t0 = Clock::now();
-  walls_({grow_cloud, grow_depth, ground_.plane, K_, r.attitude.R_world_camera,
-          static_cast<float>(calib_.camera_height)},
-         walls_ws_, walls_res_);
+  VerticalPlaneBarrier::Input walls_in{grow_cloud, grow_depth, ground_.plane, K_, r.attitude.R_world_camera,
+                                      static_cast<float>(calib_.camera_height)};
+  if (enhancer_) walls_in.all_cloud = &world_.cloud;  // far stereo can still veto a wall seen through
+  walls_(walls_in, walls_ws_, walls_res_);
   r.ms.walls = ms_since(t0);
   r.wall_barrier_px = walls_res_.barrier_px;
+  r.walls = &walls_res_;
   t0 = Clock::now();
   SeededRegionGrower::Input grow_in{frame.color, ground_.ground_mask, grow_cloud, grow_depth, ground_.plane, K_,
                                     r.attitude.R_world_camera, static_cast<float>(calib_.camera_height)};

@@ -43,10 +43,15 @@ std::vector<std::string> validate(const VerticalPlaneBarrier::Params& p) {
   check(pr, p.max_height_m > p.min_height_m + p.min_vertical_extent_m, "max_height_m", p.max_height_m,
         "> min_height_m + min_vertical_extent_m");
   check(pr, p.sample_step >= 1 && p.sample_step <= 8, "sample_step", p.sample_step, "in [1, 8]");
+  check(pr, p.min_cell_points >= 1 && p.min_cell_points <= 1000, "min_cell_points", p.min_cell_points, "in [1, 1000]");
   check(pr, p.line_tolerance_m > 0.f && p.line_tolerance_m <= 0.5f, "line_tolerance_m", p.line_tolerance_m,
         "in (0, 0.5]");
   check(pr, p.min_length_m > 0.f, "min_length_m", p.min_length_m, "> 0");
   check(pr, p.max_gap_m >= kCell, "max_gap_m", p.max_gap_m, ">= 0.1 (one grid cell)");
+  check(pr, p.max_thickness_m > p.line_tolerance_m && p.max_thickness_m <= 2.f, "max_thickness_m", p.max_thickness_m,
+        "in (line_tolerance_m, 2]");
+  check(pr, p.max_beside_fraction >= 0.f && p.max_beside_fraction <= 10.f, "max_beside_fraction",
+        p.max_beside_fraction, "in [0, 10]");
   check(pr, p.ransac_iterations >= 1 && p.ransac_iterations <= 10000, "ransac_iterations", p.ransac_iterations,
         "in [1, 10000]");
   check(pr, p.end_margin_m >= 0.f && p.end_margin_m <= 1.f, "end_margin_m", p.end_margin_m, "in [0, 1]");
@@ -54,6 +59,8 @@ std::vector<std::string> validate(const VerticalPlaneBarrier::Params& p) {
         "in (0, 2]");
   check(pr, p.max_range_m > 0.f, "max_range_m", p.max_range_m, "> 0");
   check(pr, p.range_margin >= 0.f && p.range_margin < 1.f, "range_margin", p.range_margin, "in [0, 1)");
+  check(pr, p.max_seen_through >= 0.f && p.max_seen_through <= 1.f, "max_seen_through", p.max_seen_through,
+        "in [0, 1]");
   check(pr, p.min_recession >= 0.f && p.min_recession <= 1.f, "min_recession", p.min_recession, "in [0, 1]");
   return pr;
 }
@@ -75,6 +82,9 @@ void check_input(const VerticalPlaneBarrier::Input& in) {
     return "intrinsics " + std::to_string(in.K.width) + "x" + std::to_string(in.K.height) +
            " (fx, fy > 0) must match the cloud size " + size_str(in.cloud);
   });
+  require(!in.all_cloud || (in.all_cloud->type() == CV_32FC3 && in.all_cloud->size() == in.cloud.size()), [&] {
+    return "all_cloud must be CV_32FC3 of the cloud size " + size_str(in.cloud) + ", got " + size_str(*in.all_cloud);
+  });
   require(std::isfinite(in.camera_height_m) && in.plane.n.allFinite() && std::isfinite(in.plane.d) &&
               std::fabs(in.plane.n.z()) > 0.5f,
           [&] { return "camera height and plane must be finite, the plane within 60 deg of level"; });
@@ -94,18 +104,18 @@ struct Rng {
 
 bool valid_depth(float z) { return z > 0.f && std::isfinite(z); }
 
-// Scanline fill (255) of the convex polygon (u[i], v[i]), pixel centres at integer coordinates;
-// grows the bounding box [r0, r1] x [c0, c1] of the pixels filled. Hand-written: cv::fillConvexPoly
-// copies the vertices into a std::vector per call (OpenCV 4.6), a per-frame allocation.
-void fill_convex(const float* u, const float* v, int n, cv::Mat& mask, int& r0, int& r1, int& c0, int& c1) {
+// Rows of the convex polygon (u[i], v[i]), pixel centres at integer coordinates, every `step`-th row:
+// f(row, first column, last column) for each non-empty span inside the image.
+template <typename F>
+void for_each_span(const float* u, const float* v, int n, int rows, int cols, int step, F&& f) {
   float vmin = v[0], vmax = v[0];
   for (int i = 1; i < n; ++i) {
     vmin = std::min(vmin, v[i]);
     vmax = std::max(vmax, v[i]);
   }
   const int row0 = std::max(0, static_cast<int>(std::ceil(vmin)));
-  const int row1 = std::min(mask.rows - 1, static_cast<int>(std::floor(vmax)));
-  for (int r = row0; r <= row1; ++r) {
+  const int row1 = std::min(rows - 1, static_cast<int>(std::floor(vmax)));
+  for (int r = row0; r <= row1; r += step) {
     const float y = static_cast<float>(r);
     float xl = std::numeric_limits<float>::max(), xr = -std::numeric_limits<float>::max();
     for (int i = 0; i < n; ++i) {
@@ -118,14 +128,22 @@ void fill_convex(const float* u, const float* v, int n, cv::Mat& mask, int& r0, 
     }
     if (!(xl <= xr)) continue;
     const int a = std::max(0, static_cast<int>(std::ceil(xl)));
-    const int b = std::min(mask.cols - 1, static_cast<int>(std::floor(xr)));
-    if (a > b) continue;
+    const int b = std::min(cols - 1, static_cast<int>(std::floor(xr)));
+    if (a <= b) f(r, a, b);
+  }
+}
+
+// Scanline fill (255) of a convex polygon; grows the bounding box [r0, r1] x [c0, c1] of the pixels
+// filled. Hand-written: cv::fillConvexPoly copies the vertices into a std::vector per call (OpenCV
+// 4.6), a per-frame allocation.
+void fill_convex(const float* u, const float* v, int n, cv::Mat& mask, int& r0, int& r1, int& c0, int& c1) {
+  for_each_span(u, v, n, mask.rows, mask.cols, 1, [&](int r, int a, int b) {
     std::memset(mask.ptr<std::uint8_t>(r) + a, 255, static_cast<std::size_t>(b - a + 1));
     r0 = std::min(r0, r);
     r1 = std::max(r1, r);
     c0 = std::min(c0, a);
     c1 = std::max(c1, b);
-  }
+  });
 }
 
 }  // namespace
@@ -202,7 +220,7 @@ void VerticalPlaneBarrier::operator()(const Input& in, Workspace& ws, Result& ou
 #endif
     for (; u < W; u += step) add_point(c + 3 * u);
   }
-  // Vertical cells: points over at least min_vertical_extent_m of height (and 3 of them).
+  // Vertical cells: min_cell_points points over at least min_vertical_extent_m of height.
   ws.pts.clear();
   ws.heights.clear();
   if (ws.pts.capacity() < ws.touched.size()) {
@@ -211,7 +229,7 @@ void VerticalPlaneBarrier::operator()(const Input& in, Workspace& ws, Result& ou
   }
   for (const std::int32_t idx : ws.touched) {
     Cell& cell = ws.grid[static_cast<std::size_t>(idx)];
-    if (cell.n >= 3 && cell.h_max - cell.h_min >= P.min_vertical_extent_m) {
+    if (cell.n >= P.min_cell_points && cell.h_max - cell.h_min >= P.min_vertical_extent_m) {
       ws.pts.emplace_back(cell.sx / static_cast<float>(cell.n), cell.sy / static_cast<float>(cell.n));
       ws.heights.emplace_back(cell.h_min, cell.h_max);
     }
@@ -329,7 +347,18 @@ void VerticalPlaneBarrier::operator()(const Input& in, Workspace& ws, Result& ou
       w.h_max = std::max(w.h_max, ws.heights[static_cast<std::size_t>(i)].y());
     }
     // Cells are 0.1 m: a run of k cells covers ~k * 0.1 m of wall.
-    if (s1 - s0 + kCell < P.min_length_m || best1 - best0 + 1 < 3) continue;
+    const int run_cells = best1 - best0 + 1;
+    if (s1 - s0 + kCell < P.min_length_m || run_cells < 3) continue;
+    // A wall is thin: beside the segment (within max_thickness_m of the line, outside the inlier
+    // band) there is little other vertical structure. A line through a cluster (a chair's back,
+    // seat and legs; a table's panel and legs) has many cells beside it.
+    int beside = 0;
+    for (int i = 0; i < nv; ++i) {
+      const Eigen::Vector2f& q = ws.pts[static_cast<std::size_t>(i)];
+      const float off = std::fabs(best_n.dot(q) - best_c), s = dir.dot(q - centroid);
+      beside += off > tol && off <= P.max_thickness_m && s >= s0 && s <= s1;
+    }
+    if (static_cast<float>(beside) > P.max_beside_fraction * static_cast<float>(run_cells)) continue;
     w.normal = best_n;
     w.dir = dir;
     w.origin = centroid;
@@ -473,6 +502,34 @@ void VerticalPlaneBarrier::operator()(const Input& in, Workspace& ws, Result& ou
     for (int i = 0; i < nc; ++i) {
       pu[i] = std::clamp(fx * clipped[i].x() / clipped[i].z() + cx, -kLim, kLim);
       pv[i] = std::clamp(fy * clipped[i].y() / clipped[i].z() + cy, -kLim, kLim);
+    }
+    // The whole extension must be consistent with a wall there, not only the probes at its end:
+    // measured points seen through it (behind the plane, beside the observed segment) mean the
+    // wall is not there (passive stereo's scattered errors on grass made a 1.3 m "wall" whose
+    // extension swept the verge; sim:school_road, stereo mode, where the stereo depth beyond the
+    // trusted range shows the verge behind it). Every 2nd row and column.
+    const float side_cam = -w.normal.dot(w.origin);  // n.(camera xy = 0) - c
+    const cv::Mat& seen_cloud = in.all_cloud ? *in.all_cloud : in.cloud;
+    int measured = 0, behind = 0;
+    for_each_span(pu, pv, nc, H, W, 2, [&](int r, int ua, int ub) {
+      const float* cr = seen_cloud.ptr<float>(r);
+      for (int uu = ua; uu <= ub; uu += 2) {
+        const float* p = cr + 3 * uu;
+        if (!(p[0] == p[0])) continue;
+        ++measured;
+        const Eigen::Vector2f q(p[0], p[1]);
+        const float side = w.normal.dot(q - w.origin), s_q = w.dir.dot(q - w.origin);
+        const bool beyond = (w.extended_max && s_q > w.s_max) || (w.extended_min && s_q < w.s_min);
+        // Clearly behind: by more than the tolerance and 8 % of the point's range (far stereo
+        // puts the wall's own points on both sides of its plane).
+        const float margin = std::max(P.line_tolerance_m, 0.08f * q.norm());
+        behind += beyond && side * side_cam < 0.f && std::fabs(side) > margin;
+      }
+    });
+    if (behind >= 8 && static_cast<float>(behind) > P.max_seen_through * static_cast<float>(measured)) {
+      w.extended_min = w.extended_max = false;
+      w.bar_min = w.bar_max = 0.f;
+      continue;
     }
     fill_convex(pu, pv, nc, ws.poly, row_min, row_max, col_min, col_max);
   }
