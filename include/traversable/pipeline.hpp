@@ -155,8 +155,9 @@ class TRAV_EXPORT Pipeline {
 };
 
 /// Reads a params.yaml (OpenCV FileStorage YAML) over `base`: sections `attitude`, `transform`,
-/// `ransac`, `grow`, `sonify`, `pipeline`, each with the Params field names. Unknown sections or
-/// keys and wrong types are errors; all problems are listed in one ConfigError naming the file.
+/// `ransac`, `walls`, `grow`, `sonify`, `pipeline` (and `enhance`, `stereo`), each with the Params
+/// field names. Unknown sections or keys and wrong types are errors; all problems are listed in one
+/// ConfigError naming the file.
 /// `preset: indoor|outdoor` at top level selects the base.
 TRAV_EXPORT Pipeline::Params load_pipeline_params(const std::string& path);
 /// Writes every field (the effective configuration) as params.yaml.
