@@ -1,9 +1,9 @@
-// VerticalPlaneBarrier at 640x480 on simulator frames, beside the stage it serves (the grower) on the
-// same frame in the same binary: its cost as a fraction of the grower's is the figure that compares on
-// a loaded machine. Inputs are those of a real pipeline run (cloud, depth, plane, attitude after 8
-// frames). sim:steps: two side walls run on beyond the depth range, so both are fitted, extended and
-// drawn every frame; sim:office: vertical structure (walls, chair, cabinet) but no extended end,
-// the cheap path. Counters: walls, barrier px, faults/frame.
+// VerticalPlaneBarrier at 640x480 on simulator frames, beside the stage it serves (the grower) on
+// the same frame in the same binary: its cost as a fraction of the grower's is the figure that
+// compares on a loaded machine. Inputs are those of a real pipeline run (cloud, depth, plane,
+// attitude after 8 frames). sim:steps: two side walls run on beyond the depth range, so both are
+// fitted, extended and drawn every frame; sim:office: vertical structure (walls, chair, cabinet)
+// but no extended end, the cheap path. Counters: walls, barrier px, faults/frame.
 #include <string>
 
 #include "bench_util.hpp"
@@ -51,7 +51,8 @@ void BM_VerticalPlaneBarrier(benchmark::State& state, const std::string& scene) 
   const trav::VerticalPlaneBarrier stage(trav::Pipeline::Params::indoor().walls);
   trav::VerticalPlaneBarrier::Workspace ws;
   trav::VerticalPlaneBarrier::Result res;
-  const trav::VerticalPlaneBarrier::Input vin{in.cloud, in.frame.depth, in.plane, in.calib.color, in.R, in.h};
+  const trav::VerticalPlaneBarrier::Input vin{in.cloud,       in.frame.depth, in.plane,
+                                              in.calib.color, in.R,           in.h};
   stage(vin, ws, res);  // warm-up: buffers sized
   trav::bench::PageFaultCounter pf;
   for (auto _ : state) {
@@ -74,7 +75,8 @@ void BM_GrowerSameFrame(benchmark::State& state, const std::string& scene) {
   const trav::SeededRegionGrower grower(p.grow);
   trav::SeededRegionGrower::Workspace gws;
   trav::SeededRegionGrower::Result grown;
-  trav::SeededRegionGrower::Input gin{in.frame.color, in.prelim, in.cloud, in.frame.depth, in.plane, in.calib.color, in.R, in.h};
+  trav::SeededRegionGrower::Input gin{in.frame.color, in.prelim,      in.cloud, in.frame.depth,
+                                      in.plane,       in.calib.color, in.R,     in.h};
   gin.barrier = &res.barrier;
   grower(gin, gws, grown);
   trav::bench::PageFaultCounter pf;
@@ -85,8 +87,10 @@ void BM_GrowerSameFrame(benchmark::State& state, const std::string& scene) {
   pf.report(state);
 }
 
-BENCHMARK_CAPTURE(BM_VerticalPlaneBarrier, steps, std::string("steps"))->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(BM_VerticalPlaneBarrier, office, std::string("office"))->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_VerticalPlaneBarrier, steps, std::string("steps"))
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_VerticalPlaneBarrier, office, std::string("office"))
+    ->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_GrowerSameFrame, steps, std::string("steps"))->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_GrowerSameFrame, office, std::string("office"))->Unit(benchmark::kMillisecond);
 

@@ -1,15 +1,16 @@
-// VerticalPlaneBarrier: known geometry in, known answer out. A floor with walls beside it is ray-cast
-// analytically (camera 1.5 m above the floor, pitched down 25 deg, depth only to 4 m camera-z), so the
-// near part of each wall has depth and its far part has colour only: the case the stage exists for.
+// VerticalPlaneBarrier: known geometry in, known answer out. A floor with walls beside it is
+// ray-cast analytically (camera 1.5 m above the floor, pitched down 25 deg, depth only to 4 m
+// camera-z), so the near part of each wall has depth and its far part has colour only: the case the
+// stage exists for.
 #include "traversable/vertical_plane_barrier.hpp"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
 
 #include <cmath>
 #include <iostream>
 #include <limits>
 #include <vector>
-
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
 
 #include "traversable/errors.hpp"
 #include "traversable/seeded_region_grower.hpp"
@@ -64,8 +65,9 @@ Rendered render(const Scene& sc) {
   for (int v = 0; v < 480; ++v) {
     for (int u = 0; u < 640; ++u) {
       // camera-frame ray with z = 1: the hit parameter t is the camera depth
-      const Eigen::Vector3f r = out.R * Eigen::Vector3f(static_cast<float>((u - out.K.cx) / out.K.fx),
-                                                         static_cast<float>((v - out.K.cy) / out.K.fy), 1.f);
+      const Eigen::Vector3f r =
+          out.R * Eigen::Vector3f(static_cast<float>((u - out.K.cx) / out.K.fx),
+                                  static_cast<float>((v - out.K.cy) / out.K.fy), 1.f);
       float best = 1e9f;
       Surface id = kNone;
       if (r.z() < 0) {
@@ -106,14 +108,16 @@ Rendered render(const Scene& sc) {
       }
       const Eigen::Vector3f q = c + best * r;
       const bool valid = id != kNone && best <= sc.depth_max;
-      const std::uint8_t g = static_cast<std::uint8_t>(std::clamp(sc.grey + static_cast<int>(rng.gaussian(3.0)), 0, 255));
+      const std::uint8_t g = static_cast<std::uint8_t>(
+          std::clamp(sc.grey + static_cast<int>(rng.gaussian(3.0)), 0, 255));
       out.color.at<cv::Vec3b>(v, u) = cv::Vec3b(g, g, g);
       out.surface.at<std::uint8_t>(v, u) = id;
       // depth noise as a structured-light sensor's at this range (sigma ~ 1.5 mm * z^2)
       const float z = valid ? best * (1.f + static_cast<float>(rng.gaussian(0.0015 * best))) : 0.f;
       out.depth.at<float>(v, u) = z;
       const Eigen::Vector3f qn = c + (valid ? z : 0.f) * r;
-      out.cloud.at<cv::Vec3f>(v, u) = valid ? cv::Vec3f(qn.x(), qn.y(), qn.z()) : cv::Vec3f(kNaN, kNaN, kNaN);
+      out.cloud.at<cv::Vec3f>(v, u) =
+          valid ? cv::Vec3f(qn.x(), qn.y(), qn.z()) : cv::Vec3f(kNaN, kNaN, kNaN);
       out.prelim.at<std::uint8_t>(v, u) = valid && std::fabs(q.z()) < 0.03f ? 255 : 0;
     }
   }
@@ -132,7 +136,9 @@ void bar(const Rendered& r, BarRun& run, VerticalPlaneBarrier::Params p = {}) {
 
 struct Count {
   long total = 0, hit = 0;
-  double frac() const { return total > 0 ? static_cast<double>(hit) / static_cast<double>(total) : 0.0; }
+  double frac() const {
+    return total > 0 ? static_cast<double>(hit) / static_cast<double>(total) : 0.0;
+  }
 };
 // Pixels of `id` without depth, and how many of them are set in `mask`.
 Count no_depth(const Rendered& r, const cv::Mat& mask, Surface id) {
@@ -148,7 +154,8 @@ Count no_depth(const Rendered& r, const cv::Mat& mask, Surface id) {
 }
 
 // A corridor 3 m wide: both walls run from behind the camera to 20 m, their near part inside the
-// depth range. The ray-plane test must bar (nearly) all of their no-depth pixels and no floor pixel.
+// depth range. The ray-plane test must bar (nearly) all of their no-depth pixels and no floor
+// pixel.
 TEST(VerticalPlaneBarrier, WallsBeyondTheDepthRangeAreBarredFloorIsNot) {
   Scene sc;
   sc.walls.push_back({-1.5f, -1.f, 20.f, 3.f});
@@ -160,29 +167,33 @@ TEST(VerticalPlaneBarrier, WallsBeyondTheDepthRangeAreBarredFloorIsNot) {
   for (int k = 0; k < 2; ++k) {
     const VerticalPlaneBarrier::Wall& w = run.res.walls[static_cast<std::size_t>(k)];
     EXPECT_NEAR(std::fabs(w.normal.x()), 1.f, 0.01f);
-    EXPECT_NEAR(std::fabs(w.normal.dot(w.origin)), 1.5f, 0.03f) << "wall " << k << " at the wrong x";
+    EXPECT_NEAR(std::fabs(w.normal.dot(w.origin)), 1.5f, 0.03f)
+        << "wall " << k << " at the wrong x";
     // dir's sign is the fit's: the far end is the one with the larger y.
     const bool far_is_max = (w.origin + w.dir * w.s_max).y() > (w.origin + w.dir * w.s_min).y();
-    EXPECT_TRUE(far_is_max ? w.extended_max : w.extended_min) << "the far end is cut by the depth range";
-    EXPECT_FALSE(far_is_max ? w.extended_min : w.extended_max) << "the near end leaves the image, not the range";
+    EXPECT_TRUE(far_is_max ? w.extended_max : w.extended_min)
+        << "the far end is cut by the depth range";
+    EXPECT_FALSE(far_is_max ? w.extended_min : w.extended_max)
+        << "the near end leaves the image, not the range";
   }
   EXPECT_NEAR(run.res.depth_reach_m, 4.f, 0.1f);
   const Count wall = no_depth(r, run.res.barrier, kWall);
   const Count floor = no_depth(r, run.res.barrier, kFloor);
-  std::cout << "walls beyond range: " << wall.hit << " of " << wall.total << " barred; floor without depth "
-            << floor.hit << " of " << floor.total << "\n";
+  std::cout << "walls beyond range: " << wall.hit << " of " << wall.total
+            << " barred; floor without depth " << floor.hit << " of " << floor.total << "\n";
   ASSERT_GT(wall.total, 20000) << "the far walls must be in view";
   ASSERT_GT(floor.total, 20000);
   // Below the top of the barrier (highest measured point + 0.1 m) every far wall pixel's ray meets
   // the fitted plane first; the few left are above it, near the image's top corners.
   EXPECT_GE(wall.frac(), 0.97);
-  // The fitted line is within a centimetre or two of the wall: about one pixel of floor per row along
-  // the far creases (measured 173 of 42 k, 0.4 %).
+  // The fitted line is within a centimetre or two of the wall: about one pixel of floor per row
+  // along the far creases (measured 173 of 42 k, 0.4 %).
   EXPECT_LE(floor.frac(), 0.005);
   // Pixels with depth are never in the mask: height decides there.
   long with_depth_barred = 0;
   for (int v = 0; v < 480; ++v)
-    for (int u = 0; u < 640; ++u) with_depth_barred += r.depth.at<float>(v, u) > 0.f && run.res.barrier.at<std::uint8_t>(v, u);
+    for (int u = 0; u < 640; ++u)
+      with_depth_barred += r.depth.at<float>(v, u) > 0.f && run.res.barrier.at<std::uint8_t>(v, u);
   EXPECT_EQ(with_depth_barred, 0);
 }
 
@@ -223,8 +234,10 @@ TEST(VerticalPlaneBarrier, GrowerDoesNotClimbFloorColouredWallsBeyondRange) {
   grower(in, gws, without);
   in.barrier = &run.res.barrier;
   grower(in, gws, with);
-  const Count wall0 = no_depth(r, without.traversable, kWall), wall1 = no_depth(r, with.traversable, kWall);
-  const Count floor0 = no_depth(r, without.traversable, kFloor), floor1 = no_depth(r, with.traversable, kFloor);
+  const Count wall0 = no_depth(r, without.traversable, kWall),
+              wall1 = no_depth(r, with.traversable, kWall);
+  const Count floor0 = no_depth(r, without.traversable, kFloor),
+              floor1 = no_depth(r, with.traversable, kFloor);
   std::cout << "far wall grown: " << wall0.frac() << " without the barrier, " << wall1.frac()
             << " with; far floor grown " << floor0.frac() << " / " << floor1.frac() << "\n";
   ASSERT_GT(wall0.frac(), 0.5) << "the control: without the barrier the walls are grown";
@@ -261,7 +274,8 @@ TEST(VerticalPlaneBarrier, BadParamsAreListedAtConstruction) {
     FAIL() << "expected ConfigError";
   } catch (const ConfigError& e) {
     const std::string msg = e.what();
-    EXPECT_THAT(msg, ::testing::HasSubstr("VerticalPlaneBarrier::Params::max_planes = 9: must be in [0, 8]"));
+    EXPECT_THAT(msg, ::testing::HasSubstr(
+                         "VerticalPlaneBarrier::Params::max_planes = 9: must be in [0, 8]"));
     EXPECT_THAT(msg, ::testing::HasSubstr("min_height_m = -1"));
     EXPECT_THAT(msg, ::testing::HasSubstr("line_tolerance_m = nan"));
   }
@@ -277,7 +291,8 @@ TEST(VerticalPlaneBarrier, BadInputIsAnInputErrorNamingIt) {
     stage({r.cloud, small_depth, r.plane, r.K, r.R, r.h}, run.ws, run.res);
     FAIL() << "expected InputError";
   } catch (const InputError& e) {
-    EXPECT_THAT(e.what(), ::testing::HasSubstr("depth must be CV_32FC1 of the cloud size 640x480, got 320x240"));
+    EXPECT_THAT(e.what(), ::testing::HasSubstr(
+                              "depth must be CV_32FC1 of the cloud size 640x480, got 320x240"));
   }
   const cv::Mat grey(480, 640, CV_8UC1, cv::Scalar(0));
   EXPECT_THROW(stage({grey, r.depth, r.plane, r.K, r.R, r.h}, run.ws, run.res), InputError);
@@ -295,7 +310,9 @@ TEST(VerticalPlaneBarrier, BadInputIsAnInputErrorNamingIt) {
     grower(in, gws, out);
     FAIL() << "expected InputError";
   } catch (const InputError& e) {
-    EXPECT_THAT(e.what(), ::testing::HasSubstr("barrier mask must be CV_8UC1 of the colour size 640x480, got 320x240"));
+    EXPECT_THAT(e.what(),
+                ::testing::HasSubstr(
+                    "barrier mask must be CV_8UC1 of the colour size 640x480, got 320x240"));
   }
 }
 

@@ -1,6 +1,7 @@
 #pragma once
 /// \file vertical_plane_barrier.hpp
-/// Walls beyond the depth range: which pixels *without* depth look at a wall rather than at the floor.
+/// Walls beyond the depth range: which pixels *without* depth look at a wall rather than at the
+/// floor.
 ///
 /// A wall of the floor's own colour whose far part lies beyond the depth sensor's range cannot be
 /// told from floor by colour, and a single no-depth pixel has no height. But the near part of the
@@ -22,15 +23,14 @@
 ///
 /// Frames: world frame of WorldFrameTransformer (z up, y forward, camera centre at (0, 0, h)),
 /// heights measured from the given ground plane. Deterministic: the line RANSAC uses its own fixed
-/// seed, so the same input gives the same mask. docs/stages/grower_and_sonifier.md, "Walls beyond the
-/// depth range".
-
-#include <array>
-#include <cstdint>
-#include <vector>
+/// seed, so the same input gives the same mask. docs/stages/grower_and_sonifier.md, "Walls beyond
+/// the depth range".
 
 #include <Eigen/Core>
+#include <array>
+#include <cstdint>
 #include <opencv2/core.hpp>
+#include <vector>
 
 #include "traversable/calibration.hpp"
 #include "traversable/export.hpp"
@@ -97,10 +97,10 @@ class TRAV_EXPORT VerticalPlaneBarrier {
     /// (1 - range_margin) x the frame's depth reach. 0.1: the end cell is 0.1 m long and its points
     /// spread over the wall's heights, so its corners lie a few % either side of the cut.
     float range_margin = 0.1f;
-    /// [0, 1]: ...and only when the wall runs away from the camera there, its camera depth growing by
-    /// at least this many metres per metre along it (0.5: within ~55 deg of the view direction at
-    /// 25 deg pitch). A face turned towards the camera (a box front, a chair back, the arc of a tree
-    /// trunk) lies at about one depth: its sideways continuation would have been measured.
+    /// [0, 1]: ...and only when the wall runs away from the camera there, its camera depth growing
+    /// by at least this many metres per metre along it (0.5: within ~55 deg of the view direction
+    /// at 25 deg pitch). A face turned towards the camera (a box front, a chair back, the arc of a
+    /// tree trunk) lies at about one depth: its sideways continuation would have been measured.
     float min_recession = 0.5f;
     /// [0, 1]: an extended wall is dropped when more than this fraction of the measured pixels in
     /// its image polygon (and at least 8 of every 4th) are points *behind* it, beyond the observed
@@ -108,10 +108,10 @@ class TRAV_EXPORT VerticalPlaneBarrier {
     float max_seen_through = 0.05f;
   };
   struct Input {
-    const cv::Mat& cloud;        ///< CV_32FC3 world cloud, NaN = no point
-    const cv::Mat& depth;        ///< CV_32FC1 m, 0/NaN = none (same size)
-    const Plane& plane;          ///< ground plane in the world frame
-    const CameraIntrinsics& K;   ///< colour intrinsics (same size)
+    const cv::Mat& cloud;       ///< CV_32FC3 world cloud, NaN = no point
+    const cv::Mat& depth;       ///< CV_32FC1 m, 0/NaN = none (same size)
+    const Plane& plane;         ///< ground plane in the world frame
+    const CameraIntrinsics& K;  ///< colour intrinsics (same size)
     const Eigen::Matrix3f& R_world_camera;
     float camera_height_m;
     /// Optional CV_32FC3 world cloud of *all* the depth the frame has (same size), when `cloud`
@@ -123,10 +123,13 @@ class TRAV_EXPORT VerticalPlaneBarrier {
   struct Wall {
     Eigen::Vector2f normal = Eigen::Vector2f::UnitX();
     Eigen::Vector2f dir = Eigen::Vector2f::UnitY();  ///< along the wall
-    Eigen::Vector2f origin = Eigen::Vector2f::Zero();  ///< a point on the line (centroid of the inliers)
-    float s_min = 0, s_max = 0;          ///< m along dir from origin: observed inlier span
-    float bar_min = 0, bar_max = 0;      ///< m along dir: span of the barrier (0, 0: no extended end, no barrier)
-    bool extended_min = false, extended_max = false;  ///< end cut by the depth range: continued to max_range_m
+    Eigen::Vector2f origin =
+        Eigen::Vector2f::Zero();  ///< a point on the line (centroid of the inliers)
+    float s_min = 0, s_max = 0;   ///< m along dir from origin: observed inlier span
+    float bar_min = 0,
+          bar_max = 0;  ///< m along dir: span of the barrier (0, 0: no extended end, no barrier)
+    bool extended_min = false,
+         extended_max = false;           ///< end cut by the depth range: continued to max_range_m
     float h_min = 0, h_max = 0;          ///< m above the ground: observed heights
     float bar_h_min = 0, bar_h_max = 0;  ///< m above the ground: heights used for the barrier
     int cells = 0;                       ///< inlier grid cells of the segment
@@ -137,7 +140,7 @@ class TRAV_EXPORT VerticalPlaneBarrier {
     std::array<Wall, kMaxPlanes> walls{};
     int num_walls = 0;
     int barrier_px = 0;
-    int vertical_cells = 0;  ///< grid cells that held vertical structure
+    int vertical_cells = 0;   ///< grid cells that held vertical structure
     float depth_reach_m = 0;  ///< m: depth reached by the farthest measurements of the frame
   };
   struct Cell {
@@ -145,14 +148,15 @@ class TRAV_EXPORT VerticalPlaneBarrier {
     int n = 0;
   };
   struct Workspace {
-    std::vector<Cell> grid;               ///< kGridCells^2, cleared through `touched`
-    std::vector<std::int32_t> touched;    ///< cells written this frame
-    std::vector<Eigen::Vector2f> pts;     ///< mean points of the vertical cells
-    std::vector<Eigen::Vector2f> heights; ///< (min, max) height of the vertical cells
-    std::vector<std::uint8_t> used;       ///< vertical cell taken by a wall already
-    std::vector<std::int32_t> free_cells; ///< vertical cells not taken yet (the RANSAC samples these)
+    std::vector<Cell> grid;                ///< kGridCells^2, cleared through `touched`
+    std::vector<std::int32_t> touched;     ///< cells written this frame
+    std::vector<Eigen::Vector2f> pts;      ///< mean points of the vertical cells
+    std::vector<Eigen::Vector2f> heights;  ///< (min, max) height of the vertical cells
+    std::vector<std::uint8_t> used;        ///< vertical cell taken by a wall already
+    std::vector<std::int32_t>
+        free_cells;  ///< vertical cells not taken yet (the RANSAC samples these)
     std::vector<std::pair<float, int>> order;  ///< (s, cell) of a line's inliers, sorted
-    cv::Mat poly;                          ///< CV_8UC1 scratch: the walls' image polygons
+    cv::Mat poly;                              ///< CV_8UC1 scratch: the walls' image polygons
     std::array<int, kReachBins> depth_hist{};
   };
 

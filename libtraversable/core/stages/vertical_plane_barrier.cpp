@@ -4,10 +4,9 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <opencv2/core/hal/intrin.hpp>
 #include <sstream>
 #include <string>
-
-#include <opencv2/core/hal/intrin.hpp>
 
 #include "mat_util.hpp"
 #include "traversable/errors.hpp"
@@ -27,7 +26,8 @@ constexpr float kReachInvBin = 20.f;  // 0.05 m bins
 constexpr int kReachSamples = 16;
 
 template <typename T>
-void check(std::vector<std::string>& problems, bool ok, const char* field, T value, const char* rule) {
+void check(std::vector<std::string>& problems, bool ok, const char* field, T value,
+           const char* rule) {
   if (ok) return;
   std::ostringstream os;
   os << kCtx << field << " = " << value << ": must be " << rule;
@@ -36,32 +36,36 @@ void check(std::vector<std::string>& problems, bool ok, const char* field, T val
 
 std::vector<std::string> validate(const VerticalPlaneBarrier::Params& p) {
   std::vector<std::string> pr;
-  check(pr, p.max_planes >= 0 && p.max_planes <= VerticalPlaneBarrier::kMaxPlanes, "max_planes", p.max_planes,
-        "in [0, 8]");
+  check(pr, p.max_planes >= 0 && p.max_planes <= VerticalPlaneBarrier::kMaxPlanes, "max_planes",
+        p.max_planes, "in [0, 8]");
   check(pr, p.min_height_m > 0.f, "min_height_m", p.min_height_m, "> 0");
   check(pr, p.min_vertical_extent_m > 0.f, "min_vertical_extent_m", p.min_vertical_extent_m, "> 0");
-  check(pr, p.max_height_m > p.min_height_m + p.min_vertical_extent_m, "max_height_m", p.max_height_m,
-        "> min_height_m + min_vertical_extent_m");
+  check(pr, p.max_height_m > p.min_height_m + p.min_vertical_extent_m, "max_height_m",
+        p.max_height_m, "> min_height_m + min_vertical_extent_m");
   check(pr, p.sample_step >= 1 && p.sample_step <= 8, "sample_step", p.sample_step, "in [1, 8]");
-  check(pr, p.min_cell_points >= 1 && p.min_cell_points <= 1000, "min_cell_points", p.min_cell_points, "in [1, 1000]");
-  check(pr, p.line_tolerance_m > 0.f && p.line_tolerance_m <= 0.5f, "line_tolerance_m", p.line_tolerance_m,
-        "in (0, 0.5]");
+  check(pr, p.min_cell_points >= 1 && p.min_cell_points <= 1000, "min_cell_points",
+        p.min_cell_points, "in [1, 1000]");
+  check(pr, p.line_tolerance_m > 0.f && p.line_tolerance_m <= 0.5f, "line_tolerance_m",
+        p.line_tolerance_m, "in (0, 0.5]");
   check(pr, p.min_length_m > 0.f, "min_length_m", p.min_length_m, "> 0");
   check(pr, p.max_gap_m >= kCell, "max_gap_m", p.max_gap_m, ">= 0.1 (one grid cell)");
-  check(pr, p.max_thickness_m > p.line_tolerance_m && p.max_thickness_m <= 2.f, "max_thickness_m", p.max_thickness_m,
-        "in (line_tolerance_m, 2]");
+  check(pr, p.max_thickness_m > p.line_tolerance_m && p.max_thickness_m <= 2.f, "max_thickness_m",
+        p.max_thickness_m, "in (line_tolerance_m, 2]");
   check(pr, p.max_beside_fraction >= 0.f && p.max_beside_fraction <= 10.f, "max_beside_fraction",
         p.max_beside_fraction, "in [0, 10]");
-  check(pr, p.ransac_iterations >= 1 && p.ransac_iterations <= 10000, "ransac_iterations", p.ransac_iterations,
-        "in [1, 10000]");
-  check(pr, p.end_margin_m >= 0.f && p.end_margin_m <= 1.f, "end_margin_m", p.end_margin_m, "in [0, 1]");
-  check(pr, p.probe_distance_m > 0.f && p.probe_distance_m <= 2.f, "probe_distance_m", p.probe_distance_m,
-        "in (0, 2]");
-  check(pr, p.max_range_m > 0.f, "max_range_m", p.max_range_m, "> 0");
-  check(pr, p.range_margin >= 0.f && p.range_margin < 1.f, "range_margin", p.range_margin, "in [0, 1)");
-  check(pr, p.max_seen_through >= 0.f && p.max_seen_through <= 1.f, "max_seen_through", p.max_seen_through,
+  check(pr, p.ransac_iterations >= 1 && p.ransac_iterations <= 10000, "ransac_iterations",
+        p.ransac_iterations, "in [1, 10000]");
+  check(pr, p.end_margin_m >= 0.f && p.end_margin_m <= 1.f, "end_margin_m", p.end_margin_m,
         "in [0, 1]");
-  check(pr, p.min_recession >= 0.f && p.min_recession <= 1.f, "min_recession", p.min_recession, "in [0, 1]");
+  check(pr, p.probe_distance_m > 0.f && p.probe_distance_m <= 2.f, "probe_distance_m",
+        p.probe_distance_m, "in (0, 2]");
+  check(pr, p.max_range_m > 0.f, "max_range_m", p.max_range_m, "> 0");
+  check(pr, p.range_margin >= 0.f && p.range_margin < 1.f, "range_margin", p.range_margin,
+        "in [0, 1)");
+  check(pr, p.max_seen_through >= 0.f && p.max_seen_through <= 1.f, "max_seen_through",
+        p.max_seen_through, "in [0, 1]");
+  check(pr, p.min_recession >= 0.f && p.min_recession <= 1.f, "min_recession", p.min_recession,
+        "in [0, 1]");
   return pr;
 }
 
@@ -70,24 +74,32 @@ void require(bool ok, Message&& what) {
   if (!ok) throw InputError("VerticalPlaneBarrier: " + std::string(what()));
 }
 
-std::string size_str(const cv::Mat& m) { return std::to_string(m.cols) + "x" + std::to_string(m.rows); }
+std::string size_str(const cv::Mat& m) {
+  return std::to_string(m.cols) + "x" + std::to_string(m.rows);
+}
 
 void check_input(const VerticalPlaneBarrier::Input& in) {
   require(!in.cloud.empty() && in.cloud.type() == CV_32FC3,
           [&] { return "cloud must be a non-empty CV_32FC3 world cloud"; });
   require(in.depth.type() == CV_32FC1 && in.depth.size() == in.cloud.size(), [&] {
-    return "depth must be CV_32FC1 of the cloud size " + size_str(in.cloud) + ", got " + size_str(in.depth);
+    return "depth must be CV_32FC1 of the cloud size " + size_str(in.cloud) + ", got " +
+           size_str(in.depth);
   });
-  require(in.K.width == in.cloud.cols && in.K.height == in.cloud.rows && in.K.fx > 0 && in.K.fy > 0, [&] {
-    return "intrinsics " + std::to_string(in.K.width) + "x" + std::to_string(in.K.height) +
-           " (fx, fy > 0) must match the cloud size " + size_str(in.cloud);
-  });
-  require(!in.all_cloud || (in.all_cloud->type() == CV_32FC3 && in.all_cloud->size() == in.cloud.size()), [&] {
-    return "all_cloud must be CV_32FC3 of the cloud size " + size_str(in.cloud) + ", got " + size_str(*in.all_cloud);
-  });
-  require(std::isfinite(in.camera_height_m) && in.plane.n.allFinite() && std::isfinite(in.plane.d) &&
-              std::fabs(in.plane.n.z()) > 0.5f,
-          [&] { return "camera height and plane must be finite, the plane within 60 deg of level"; });
+  require(in.K.width == in.cloud.cols && in.K.height == in.cloud.rows && in.K.fx > 0 && in.K.fy > 0,
+          [&] {
+            return "intrinsics " + std::to_string(in.K.width) + "x" + std::to_string(in.K.height) +
+                   " (fx, fy > 0) must match the cloud size " + size_str(in.cloud);
+          });
+  require(!in.all_cloud ||
+              (in.all_cloud->type() == CV_32FC3 && in.all_cloud->size() == in.cloud.size()),
+          [&] {
+            return "all_cloud must be CV_32FC3 of the cloud size " + size_str(in.cloud) + ", got " +
+                   size_str(*in.all_cloud);
+          });
+  require(
+      std::isfinite(in.camera_height_m) && in.plane.n.allFinite() && std::isfinite(in.plane.d) &&
+          std::fabs(in.plane.n.z()) > 0.5f,
+      [&] { return "camera height and plane must be finite, the plane within 60 deg of level"; });
 }
 
 // Deterministic generator of the line RANSAC (xorshift32; a fixed seed per frame: the same input
@@ -104,8 +116,8 @@ struct Rng {
 
 bool valid_depth(float z) { return z > 0.f && std::isfinite(z); }
 
-// Rows of the convex polygon (u[i], v[i]), pixel centres at integer coordinates, every `step`-th row:
-// f(row, first column, last column) for each non-empty span inside the image.
+// Rows of the convex polygon (u[i], v[i]), pixel centres at integer coordinates, every `step`-th
+// row: f(row, first column, last column) for each non-empty span inside the image.
 template <typename F>
 void for_each_span(const float* u, const float* v, int n, int rows, int cols, int step, F&& f) {
   float vmin = v[0], vmax = v[0];
@@ -136,7 +148,8 @@ void for_each_span(const float* u, const float* v, int n, int rows, int cols, in
 // Scanline fill (255) of a convex polygon; grows the bounding box [r0, r1] x [c0, c1] of the pixels
 // filled. Hand-written: cv::fillConvexPoly copies the vertices into a std::vector per call (OpenCV
 // 4.6), a per-frame allocation.
-void fill_convex(const float* u, const float* v, int n, cv::Mat& mask, int& r0, int& r1, int& c0, int& c1) {
+void fill_convex(const float* u, const float* v, int n, cv::Mat& mask, int& r0, int& r1, int& c0,
+                 int& c1) {
   for_each_span(u, v, n, mask.rows, mask.cols, 1, [&](int r, int a, int b) {
     std::memset(mask.ptr<std::uint8_t>(r) + a, 255, static_cast<std::size_t>(b - a + 1));
     r0 = std::min(r0, r);
@@ -170,8 +183,10 @@ void VerticalPlaneBarrier::operator()(const Input& in, Workspace& ws, Result& ou
   // --- 1. Floor-plan grid of the off-ground points: per 0.1 m cell the mean (x, y) and the height
   // range. Only the cells written are cleared afterwards (the grid is 1.3 MB; a frame touches a few
   // thousand cells).
-  if (ws.grid.size() != static_cast<std::size_t>(GC * GC)) ws.grid.assign(static_cast<std::size_t>(GC * GC), Cell{});
-  if (ws.touched.capacity() < static_cast<std::size_t>(GC * GC)) ws.touched.reserve(static_cast<std::size_t>(GC * GC));
+  if (ws.grid.size() != static_cast<std::size_t>(GC * GC))
+    ws.grid.assign(static_cast<std::size_t>(GC * GC), Cell{});
+  if (ws.touched.capacity() < static_cast<std::size_t>(GC * GC))
+    ws.touched.reserve(static_cast<std::size_t>(GC * GC));
   ws.touched.clear();
   const float h_lo = P.min_height_m, h_hi = P.max_height_m;
   const float inv_cell = 1.f / kCell;
@@ -179,7 +194,8 @@ void VerticalPlaneBarrier::operator()(const Input& in, Workspace& ws, Result& ou
     const float h = n.x() * p[0] + n.y() * p[1] + n.z() * p[2] + d;
     if (!(h >= h_lo && h <= h_hi)) return;  // also NaN (no point)
     const float gx = (p[0] - kGridX0) * inv_cell, gy = (p[1] - kGridY0) * inv_cell;
-    if (!(gx >= 0.f && gy >= 0.f && gx < static_cast<float>(GC) && gy < static_cast<float>(GC))) return;
+    if (!(gx >= 0.f && gy >= 0.f && gx < static_cast<float>(GC) && gy < static_cast<float>(GC)))
+      return;
     const int idx = static_cast<int>(gy) * GC + static_cast<int>(gx);
     Cell& cell = ws.grid[static_cast<std::size_t>(idx)];
     if (cell.n == 0) {
@@ -203,16 +219,20 @@ void VerticalPlaneBarrier::operator()(const Input& in, Workspace& ws, Result& ou
       // point in the height band is skipped with one test (the band widened by 1 mm so that the
       // scalar test decides every point in it).
       using namespace cv;
-      const v_float32x4 vnx = v_setall_f32(n.x()), vny = v_setall_f32(n.y()), vnz = v_setall_f32(n.z());
-      const v_float32x4 vd = v_setall_f32(d), lo = v_setall_f32(h_lo - 1e-3f), hi = v_setall_f32(h_hi + 1e-3f);
+      const v_float32x4 vnx = v_setall_f32(n.x()), vny = v_setall_f32(n.y()),
+                        vnz = v_setall_f32(n.z());
+      const v_float32x4 vd = v_setall_f32(d), lo = v_setall_f32(h_lo - 1e-3f),
+                        hi = v_setall_f32(h_hi + 1e-3f);
       const v_uint32x4 even(0xffffffffu, 0u, 0xffffffffu, 0u);
       for (; u + 8 <= W; u += 8) {
         v_float32x4 px, py, pz, qx, qy, qz;
         v_load_deinterleave(c + 3 * u, px, py, pz);
         v_load_deinterleave(c + 3 * u + 12, qx, qy, qz);
-        const v_float32x4 hp = vnx * px + vny * py + vnz * pz + vd, hq = vnx * qx + vny * qy + vnz * qz + vd;
-        const v_uint32x4 band =
-            (v_reinterpret_as_u32((hp > lo) & (hp < hi)) | v_reinterpret_as_u32((hq > lo) & (hq < hi))) & even;
+        const v_float32x4 hp = vnx * px + vny * py + vnz * pz + vd,
+                          hq = vnx * qx + vny * qy + vnz * qz + vd;
+        const v_uint32x4 band = (v_reinterpret_as_u32((hp > lo) & (hp < hi)) |
+                                 v_reinterpret_as_u32((hq > lo) & (hq < hi))) &
+                                even;
         if (!v_check_any(band)) continue;
         for (int k = 0; k < 8; k += 2) add_point(c + 3 * (u + k));
       }
@@ -230,7 +250,8 @@ void VerticalPlaneBarrier::operator()(const Input& in, Workspace& ws, Result& ou
   for (const std::int32_t idx : ws.touched) {
     Cell& cell = ws.grid[static_cast<std::size_t>(idx)];
     if (cell.n >= P.min_cell_points && cell.h_max - cell.h_min >= P.min_vertical_extent_m) {
-      ws.pts.emplace_back(cell.sx / static_cast<float>(cell.n), cell.sy / static_cast<float>(cell.n));
+      ws.pts.emplace_back(cell.sx / static_cast<float>(cell.n),
+                          cell.sy / static_cast<float>(cell.n));
       ws.heights.emplace_back(cell.h_min, cell.h_max);
     }
     cell = Cell{};
@@ -249,7 +270,8 @@ void VerticalPlaneBarrier::operator()(const Input& in, Workspace& ws, Result& ou
     ws.free_cells.reserve(static_cast<std::size_t>(GC * GC));
   }
   ws.used.assign(static_cast<std::size_t>(nv), 0);
-  if (ws.order.capacity() < static_cast<std::size_t>(nv)) ws.order.reserve(static_cast<std::size_t>(GC * GC));
+  if (ws.order.capacity() < static_cast<std::size_t>(nv))
+    ws.order.reserve(static_cast<std::size_t>(GC * GC));
   Rng rng;
   const float tol = P.line_tolerance_m;
   const float min_sep2 = 4.f * kCell * kCell;  // hypothesis cells at least 0.2 m apart
@@ -267,14 +289,16 @@ void VerticalPlaneBarrier::operator()(const Input& in, Workspace& ws, Result& ou
       const int a = ws.free_cells[static_cast<std::size_t>(rng.below(free_n))];
       const int b = ws.free_cells[static_cast<std::size_t>(rng.below(free_n))];
       if (a == b) continue;
-      const Eigen::Vector2f pa = ws.pts[static_cast<std::size_t>(a)], pb = ws.pts[static_cast<std::size_t>(b)];
+      const Eigen::Vector2f pa = ws.pts[static_cast<std::size_t>(a)],
+                            pb = ws.pts[static_cast<std::size_t>(b)];
       const Eigen::Vector2f dab = pb - pa;
       if (dab.squaredNorm() < min_sep2) continue;
       const Eigen::Vector2f nn = Eigen::Vector2f(-dab.y(), dab.x()).normalized();
       const float cc = nn.dot(pa);
       int count = 0;
       for (int i = 0; i < nv; ++i) {
-        count += ws.used[static_cast<std::size_t>(i)] == 0 && std::fabs(nn.dot(ws.pts[static_cast<std::size_t>(i)]) - cc) <= tol;
+        count += ws.used[static_cast<std::size_t>(i)] == 0 &&
+                 std::fabs(nn.dot(ws.pts[static_cast<std::size_t>(i)]) - cc) <= tol;
       }
       if (count > best) {
         best = count;
@@ -290,7 +314,8 @@ void VerticalPlaneBarrier::operator()(const Input& in, Workspace& ws, Result& ou
       int k = 0;
       for (int i = 0; i < nv; ++i) {
         const Eigen::Vector2f& q = ws.pts[static_cast<std::size_t>(i)];
-        if (ws.used[static_cast<std::size_t>(i)] || std::fabs(best_n.dot(q) - best_c) > tol) continue;
+        if (ws.used[static_cast<std::size_t>(i)] || std::fabs(best_n.dot(q) - best_c) > tol)
+          continue;
         m += q;
         ++k;
       }
@@ -299,7 +324,8 @@ void VerticalPlaneBarrier::operator()(const Input& in, Workspace& ws, Result& ou
       float sxx = 0, sxy = 0, syy = 0;
       for (int i = 0; i < nv; ++i) {
         const Eigen::Vector2f& q = ws.pts[static_cast<std::size_t>(i)];
-        if (ws.used[static_cast<std::size_t>(i)] || std::fabs(best_n.dot(q) - best_c) > tol) continue;
+        if (ws.used[static_cast<std::size_t>(i)] || std::fabs(best_n.dot(q) - best_c) > tol)
+          continue;
         const Eigen::Vector2f e = q - m;
         sxx += e.x() * e.x();
         sxy += e.x() * e.y();
@@ -324,10 +350,14 @@ void VerticalPlaneBarrier::operator()(const Input& in, Workspace& ws, Result& ou
     int run0 = 0, best0 = 0, best1 = 0;  // [best0, best1] indices into order
     for (int k = 1; k <= static_cast<int>(ws.order.size()); ++k) {
       const bool split = k == static_cast<int>(ws.order.size()) ||
-                         ws.order[static_cast<std::size_t>(k)].first - ws.order[static_cast<std::size_t>(k - 1)].first > P.max_gap_m;
+                         ws.order[static_cast<std::size_t>(k)].first -
+                                 ws.order[static_cast<std::size_t>(k - 1)].first >
+                             P.max_gap_m;
       if (!split) continue;
-      const float len = ws.order[static_cast<std::size_t>(k - 1)].first - ws.order[static_cast<std::size_t>(run0)].first;
-      const float best_len = ws.order[static_cast<std::size_t>(best1)].first - ws.order[static_cast<std::size_t>(best0)].first;
+      const float len = ws.order[static_cast<std::size_t>(k - 1)].first -
+                        ws.order[static_cast<std::size_t>(run0)].first;
+      const float best_len = ws.order[static_cast<std::size_t>(best1)].first -
+                             ws.order[static_cast<std::size_t>(best0)].first;
       if (len > best_len) {
         best0 = run0;
         best1 = k - 1;
@@ -335,7 +365,8 @@ void VerticalPlaneBarrier::operator()(const Input& in, Workspace& ws, Result& ou
       run0 = k;
     }
     if (ws.order.empty()) break;
-    const float s0 = ws.order[static_cast<std::size_t>(best0)].first, s1 = ws.order[static_cast<std::size_t>(best1)].first;
+    const float s0 = ws.order[static_cast<std::size_t>(best0)].first,
+                s1 = ws.order[static_cast<std::size_t>(best1)].first;
     // The run's cells are taken either way (a failed line must not be found again).
     Wall w;
     w.h_min = 1e9f;
@@ -358,7 +389,8 @@ void VerticalPlaneBarrier::operator()(const Input& in, Workspace& ws, Result& ou
       const float off = std::fabs(best_n.dot(q) - best_c), s = dir.dot(q - centroid);
       beside += off > tol && off <= P.max_thickness_m && s >= s0 && s <= s1;
     }
-    if (static_cast<float>(beside) > P.max_beside_fraction * static_cast<float>(run_cells)) continue;
+    if (static_cast<float>(beside) > P.max_beside_fraction * static_cast<float>(run_cells))
+      continue;
     w.normal = best_n;
     w.dir = dir;
     w.origin = centroid;
@@ -378,7 +410,9 @@ void VerticalPlaneBarrier::operator()(const Input& in, Workspace& ws, Result& ou
     const float* zr = in.depth.ptr<float>(v);
     for (int u = 0; u < W; u += 4) {
       const float z = zr[u];
-      if (valid_depth(z)) ++hist[static_cast<std::size_t>(std::min(kReachBins - 1, static_cast<int>(z * kReachInvBin)))];
+      if (valid_depth(z))
+        ++hist[static_cast<std::size_t>(
+            std::min(kReachBins - 1, static_cast<int>(z * kReachInvBin)))];
     }
   }
   float reach = 0.f;
@@ -407,13 +441,16 @@ void VerticalPlaneBarrier::operator()(const Input& in, Workspace& ws, Result& ou
     const float s_end = sign > 0 ? w.s_max : w.s_min;
     int contradicted = 0;
     for (int k = 1; k <= 2; ++k) {
-      const Eigen::Vector2f xy = w.origin + w.dir * (s_end + sign * P.probe_distance_m * 0.5f * static_cast<float>(k));
+      const Eigen::Vector2f xy =
+          w.origin + w.dir * (s_end + sign * P.probe_distance_m * 0.5f * static_cast<float>(k));
       for (int j = 1; j <= 3; ++j) {
         const float hh = w.h_min + (w.h_max - w.h_min) * 0.25f * static_cast<float>(j);
         const Eigen::Vector3f pc = Rt * (world_at(xy, hh) - cam);
         if (pc.z() < 0.1f) continue;
         const float u = fx * pc.x() / pc.z() + cx, v = fy * pc.y() / pc.z() + cy;
-        if (!(u >= 2.f && v >= 2.f && u < static_cast<float>(W - 2) && v < static_cast<float>(H - 2))) continue;
+        if (!(u >= 2.f && v >= 2.f && u < static_cast<float>(W - 2) &&
+              v < static_cast<float>(H - 2)))
+          continue;
         const int iu = static_cast<int>(u), iv = static_cast<int>(v);
         int behind = 0, measured = 0;
         for (int dv = -2; dv <= 2; dv += 2) {
@@ -437,7 +474,9 @@ void VerticalPlaneBarrier::operator()(const Input& in, Workspace& ws, Result& ou
   // wall ends: the back of a chair at 3.7 m (4 m reach) whose sides show the room beyond the range;
   // a box front at the range limit, which faces the camera and so lies at one depth (measured
   // on sim:office and sim:dropoff: without these two tests they barred 4-35 k px of floor a frame).
-  auto camera_z = [&](const Eigen::Vector2f& xy, float hh) { return (Rt * (world_at(xy, hh) - cam)).z(); };
+  auto camera_z = [&](const Eigen::Vector2f& xy, float hh) {
+    return (Rt * (world_at(xy, hh) - cam)).z();
+  };
   auto range_limited = [&](const Wall& w, float sign) {
     const float s_end = sign > 0 ? w.s_max : w.s_min;
     const Eigen::Vector2f e = w.origin + w.dir * s_end;
@@ -480,12 +519,14 @@ void VerticalPlaneBarrier::operator()(const Input& in, Workspace& ws, Result& ou
     }
     w.bar_max = w.extended_max ? extend_to_range(w, 1.f) : w.s_max;
     w.bar_min = w.extended_min ? extend_to_range(w, -1.f) : w.s_min;
-    // Standing on the floor (its lowest points are at the lowest height collected): from the ground.
+    // Standing on the floor (its lowest points are at the lowest height collected): from the
+    // ground.
     w.bar_h_min = w.h_min <= P.min_height_m + 0.1f ? 0.f : std::max(0.f, w.h_min - P.end_margin_m);
     w.bar_h_max = w.h_max + P.end_margin_m;
     const Eigen::Vector2f a = w.origin + w.dir * w.bar_min, b = w.origin + w.dir * w.bar_max;
-    const Eigen::Vector3f quad[4] = {Rt * (world_at(a, w.bar_h_min) - cam), Rt * (world_at(b, w.bar_h_min) - cam),
-                                     Rt * (world_at(b, w.bar_h_max) - cam), Rt * (world_at(a, w.bar_h_max) - cam)};
+    const Eigen::Vector3f quad[4] = {
+        Rt * (world_at(a, w.bar_h_min) - cam), Rt * (world_at(b, w.bar_h_min) - cam),
+        Rt * (world_at(b, w.bar_h_max) - cam), Rt * (world_at(a, w.bar_h_max) - cam)};
     // Sutherland-Hodgman against z >= kNear: at most 5 vertices.
     Eigen::Vector3f clipped[8];
     int nc = 0;
@@ -526,7 +567,8 @@ void VerticalPlaneBarrier::operator()(const Input& in, Workspace& ws, Result& ou
         behind += beyond && side * side_cam < 0.f && std::fabs(side) > margin;
       }
     });
-    if (behind >= 8 && static_cast<float>(behind) > P.max_seen_through * static_cast<float>(measured)) {
+    if (behind >= 8 &&
+        static_cast<float>(behind) > P.max_seen_through * static_cast<float>(measured)) {
       w.extended_min = w.extended_max = false;
       w.bar_min = w.bar_max = 0.f;
       continue;
@@ -544,7 +586,8 @@ void VerticalPlaneBarrier::operator()(const Input& in, Workspace& ws, Result& ou
     {
       // 16 pixels at a time; blocks outside every polygon (most of the box) are one test.
       using namespace cv;
-      const v_float32x4 zero = v_setzero_f32(), fmax = v_setall_f32(std::numeric_limits<float>::max());
+      const v_float32x4 zero = v_setzero_f32(),
+                        fmax = v_setall_f32(std::numeric_limits<float>::max());
       const v_uint8x16 none8 = v_setzero_u8();
       for (; u + 16 <= col_max + 1; u += 16) {
         const v_uint8x16 pv = v_load(pr + u);
@@ -557,19 +600,22 @@ void VerticalPlaneBarrier::operator()(const Input& in, Workspace& ws, Result& ou
         const v_uint8x16 measured = v_pack(v_pack(ok[0], ok[1]), v_pack(ok[2], ok[3]));
         const v_uint8x16 bar = (pv > none8) & ~measured;
         v_store(br + u, bar);
-        row_count += static_cast<unsigned>(__builtin_popcount(static_cast<unsigned>(v_signmask(bar))));
+        row_count +=
+            static_cast<unsigned>(__builtin_popcount(static_cast<unsigned>(v_signmask(bar))));
       }
     }
 #endif
     // Scalar tail: no depth = not in (0, FLT_MAX], NaN included.
     for (; u <= col_max; ++u) {
       const float z = dr[u];
-      const unsigned none = static_cast<unsigned>(!(z > 0.f && z <= std::numeric_limits<float>::max()));
+      const unsigned none =
+          static_cast<unsigned>(!(z > 0.f && z <= std::numeric_limits<float>::max()));
       const unsigned bar = static_cast<unsigned>(pr[u] != 0) & none;
       br[u] = static_cast<std::uint8_t>(0u - bar);
       row_count += bar;
     }
-    if (col_max >= col_min) std::memset(pr + col_min, 0, static_cast<std::size_t>(col_max - col_min + 1));
+    if (col_max >= col_min)
+      std::memset(pr + col_min, 0, static_cast<std::size_t>(col_max - col_min + 1));
     count += static_cast<int>(row_count);
   }
   out.barrier_px = count;
