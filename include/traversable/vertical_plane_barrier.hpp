@@ -55,7 +55,7 @@ class TRAV_EXPORT VerticalPlaneBarrier {
     float min_height_m = 0.10f;
     /// m, > min_height_m + min_vertical_extent_m: higher points are ignored (ceilings, lamps).
     float max_height_m = 2.2f;
-    /// m, > 0: a floor cell is *vertical structure* when its points span at least this height. 0.3:
+    /// m, > 0: a floor cell is *vertical structure* when its points span at least this height. 0.25:
     /// a wall seen from 1-4 m spans metres per cell; a tread, a box top or a table top spans one
     /// height (+- noise), a curb 0.14 m and a stair riser 0.16 m (those are the grower's height
     /// test's business, and their lines would bar the floor behind a kerb).
