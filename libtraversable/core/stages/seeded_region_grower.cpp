@@ -225,11 +225,18 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
   // Column state for the occlusion shadow: [0, W) shadow flag, [W, 2W) obstacle run, [2W, 3W) ground
   // run; [3W, 6W) per-pixel scratch of the row being labelled (codes, overhung flags, soft edges).
   // Rows are labelled bottom-up so each column is scanned from near to far.
-  if (ws.column_state.size() < static_cast<std::size_t>(6 * W)) ws.column_state.resize(static_cast<std::size_t>(6 * W));
-  std::fill(ws.column_state.begin(), ws.column_state.begin() + 3 * W, std::uint8_t{0});
-  std::uint8_t* shadow = ws.column_state.data();
-  std::uint8_t* obst_run = shadow + W;
-  std::uint8_t* ground_run = shadow + 2 * W;
+  // With two threads the label pass's tasks own the two column halves [0, u_split) and [u_split, W)
+  // of these six arrays and write them once per image row: each array starts on a 64-byte cache line
+  // and u_split is a multiple of 64 (for W >= 128), so that no line is written by both cores (a
+  // shared line bounced between them six times per row).
+  const int cs_stride = (W + 63) / 64 * 64;
+  const int u_split = W >= 128 ? W / 2 / 64 * 64 : W / 2;
+  if (ws.column_state.size() < static_cast<std::size_t>(6 * cs_stride + 63))
+    ws.column_state.resize(static_cast<std::size_t>(6 * cs_stride + 63));
+  std::uint8_t* shadow = ws.column_state.data() + (64 - reinterpret_cast<std::uintptr_t>(ws.column_state.data()) % 64) % 64;
+  std::fill(shadow, shadow + 3 * cs_stride, std::uint8_t{0});
+  std::uint8_t* obst_run = shadow + cs_stride;
+  std::uint8_t* ground_run = shadow + 2 * cs_stride;
   const int shadow_run = P.shadow_run_px;
   // Soft edges for colour-only pixels: the value (HSV V) changes by more than soft_edge_value
   // across a baseline of 2 * soft pixels, horizontally or vertically. The blur spreads a
@@ -386,9 +393,9 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
   // the label. OpenCV's universal intrinsics, because the compiler does not vectorise the 3-channel
   // cloud reads together with the byte output. Same decisions, with the same floating-point
   // operations, as the pixel-by-pixel scalar tails.
-  std::uint8_t* code = shadow + 3 * W;
-  std::uint8_t* over_row = shadow + 4 * W;  // per pixel of the row: 1 = ground point overhung
-  std::uint8_t* soft_row = shadow + 5 * W;  // per pixel of the row: 0xff = soft edge
+  std::uint8_t* code = shadow + 3 * cs_stride;
+  std::uint8_t* over_row = shadow + 4 * cs_stride;  // per pixel of the row: 1 = ground point overhung
+  std::uint8_t* soft_row = shadow + 5 * cs_stride;  // per pixel of the row: 0xff = soft edge
   constexpr std::uint8_t kCodeOverhung = 4;  // code flag: barrier because of head clearance
   const float dnr = n.dot(du);
   auto classify = [&](const float* c, float* h, int u, float nr0, const Eigen::Vector3f& r0) {
@@ -478,7 +485,11 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
               const v_float32x4 t = vcam / (vzero - nr);
               const v_float32x4 gx = v_select(valid_f, px, t * rx), gy = v_select(valid_f, py, t * ry);
               const v_float32x4 fx = (gx - vgx0) * vinv, fy = gy * vinv;
-              const v_int32x4 inside = v_reinterpret_as_s32((fx >= bx0) & (fy >= by0) & (fx < bx1) & (fy < by1));
+              // Only codes 0 (no depth, ray on the ground) and 2 (depth on the plane) read the flag
+              // in the byte loop below: pixels off the plane or without a ground ray need no look-up.
+              const v_int32x4 used = (codes[k] == zero) | (codes[k] == two);
+              const v_int32x4 inside =
+                  used & v_reinterpret_as_s32((fx >= bx0) & (fy >= by0) & (fx < bx1) & (fy < by1));
               if (!v_check_any(inside)) {
                 std::memset(over_px + uk, 0, 4);
                 continue;
@@ -671,7 +682,7 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
   auto edge_label_task = [&, W](int t) {
     strong_n[t] = detail::canny_nms_rows(ws.gray, canny_lo, canny_hi, band_end[t], band_end[t + 1],
                                          ws.sobel_rows[t], ws.edge_map, ws.edge_stack.data() + band_end[t] * W);
-    label_task(t == 0 ? 0 : W / 2, t == 0 ? W / 2 : W);
+    label_task(t == 0 ? 0 : u_split, t == 0 ? u_split : W);
   };
   // Phase 1: the head-clearance counts and the image preparation of each band; then the flags.
   two_tasks(P.num_threads, [&](int t) {
@@ -681,7 +692,7 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
   if (clearance) flag_pass();
   // The soft-edge sums are complete before any label pass reads them (a pixel's test reads the
   // column sums `soft` columns to either side, across the split between the two label halves).
-  if (soft > 0) two_tasks(P.num_threads, [&, W](int t) { box_sums(t == 0 ? 0 : W / 2, t == 0 ? W / 2 : W); });
+  if (soft > 0) two_tasks(P.num_threads, [&, W](int t) { box_sums(t == 0 ? 0 : u_split, t == 0 ? u_split : W); });
   two_tasks(P.num_threads, edge_label_task);
   // The two bands' strong pixels, contiguous, seed the hysteresis (each band holds at most its
   // pixels, so band 1's list starts beyond band 0's).
