@@ -699,7 +699,6 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
   std::int32_t* strong = ws.edge_stack.data();
   std::memmove(strong + strong_n[0], strong + band_end[1] * W, sizeof(std::int32_t) * static_cast<std::size_t>(strong_n[1]));
   detail::canny_hysteresis(ws.edge_map, strong, strong_n[0] + strong_n[1]);
-  detail::canny_edges_rows(ws.edge_map, 0, H, ws.edges);
 
   out.traversable.create(H, W, CV_8UC1);
   out.expanded.create(H, W, CV_8UC1);
@@ -712,23 +711,28 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
   const float* depth = in.depth.ptr<float>();
 
   // Canny edges join the barrier bit, and (margin rule) pixels without depth next to a barrier get
-  // the block bit, in one vectorised pass; row v-1 is final when row v is done, row v+1 is OR-ed
-  // with its edges on the fly.
+  // the block bit, in one vectorised pass over rows [r0, r1). A neighbour's barrier bit is read as
+  // (label | edge) & kBarrier, which is the same before and after that neighbour's own row was
+  // merged, so the result does not depend on the order of the rows. The two seed tasks below run it
+  // on their bands except the two rows at the split, [m0, m1), which read a row of the other band:
+  // those are merged after the tasks (they only add kBarrier / kBlock bits, which the seed pass
+  // neither reads nor writes). No byte is written by one task while the other reads it.
   const bool gap_close = P.colour_only_barrier_margin;
-  {
+  const int m0 = std::max(0, H / 2 - 1), m1 = std::min(H, H / 2 + 1);
+  auto edge_merge_rows = [&, W, H](int r0, int r1) {
     auto final_barrier = [&](int i) { return (label[i] | edges[i]) & kBarrier; };
-    for (int v = 0; v < H; ++v) {
+    for (int v = r0; v < r1; ++v) {
       std::uint8_t* lr = label + v * W;
       const std::uint8_t* er = edges + v * W;
       if (!gap_close) {
         for (int u = 0; u < W; ++u) lr[u] = static_cast<std::uint8_t>(lr[u] | (er[u] & kBarrier));
         continue;
       }
-      // Scalar where a neighbour is outside the image; the previous pixel of the row is already final.
+      // Scalar where a neighbour is outside the image.
       auto one_px = [&](int u) {
         const int i = v * W + u;
-        const unsigned near = (u > 0 ? label[i - 1] & kBarrier : 0u) | (u + 1 < W ? final_barrier(i + 1) : 0u) |
-                              (v > 0 ? label[i - W] & kBarrier : 0u) | (v + 1 < H ? final_barrier(i + W) : 0u);
+        const unsigned near = (u > 0 ? final_barrier(i - 1) : 0u) | (u + 1 < W ? final_barrier(i + 1) : 0u) |
+                              (v > 0 ? final_barrier(i - W) : 0u) | (v + 1 < H ? final_barrier(i + W) : 0u);
         const unsigned l = label[i] | (edges[i] & kBarrier);
         label[i] = static_cast<std::uint8_t>(l | ((near && !(l & kHasDepth)) ? kBlock : 0u));
       };
@@ -743,10 +747,9 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
         for (; u + 17 <= W; u += 16) {
           const std::uint8_t* l0 = lr + u;
           const v_uint8x16 self = v_load(l0) | (v_load(er + u) & bar);
-          // left neighbours: the first is final already, the others get their edges here
           const v_uint8x16 left = v_load(l0 - 1) | v_load(er + u - 1);
           const v_uint8x16 right = v_load(l0 + 1) | v_load(er + u + 1);
-          const v_uint8x16 up = v_load(l0 - W);
+          const v_uint8x16 up = v_load(l0 - W) | v_load(er + u - W);
           const v_uint8x16 down = v_load(l0 + W) | v_load(er + u + W);
           const v_uint8x16 near = ((left | right | up | down) & bar) > zero;
           v_store(lr + u, self | (near & ((self & dep) == zero) & blk));
@@ -755,8 +758,7 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
       }
       for (; u < W; ++u) one_px(u);
     }
-  }
-
+  };
 
   // --- Seed colour model. Each candidate is compared twice: with the pixel it grows from (local
   // continuity, stops at soft boundaries Canny misses) and with the colour distribution of the seeds
@@ -776,6 +778,13 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
     std::fill(grey_h, grey_h + kGreyBins * kGreyBins, 0);
     std::int32_t* q = queue + band_end[t] * W;
     int nq = 0, nm = 0, nh = 0;
+    // The band's edge image, then its edge merge (all but the rows at the split, see above).
+    detail::canny_edges_rows(ws.edge_map, band_end[t], band_end[t + 1], ws.edges);
+    if (gap_close) {
+      edge_merge_rows(t == 0 ? 0 : m1, t == 0 ? m0 : H);
+    } else {
+      edge_merge_rows(band_end[t], band_end[t + 1]);  // row-local: the whole band
+    }
     auto model_px = [&](const std::uint8_t* px) {
       if (hue_defined(px)) {
         ++hue_h[px[0] * kHueBins / 256];
@@ -850,6 +859,7 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
   };
   static_assert(kHueBins == 128 && kGreyBins == 64, "bin arithmetic of the vector seed pass");
   two_tasks(P.num_threads, seed_task);
+  if (gap_close) edge_merge_rows(m0, m1);
   std::memmove(queue + seeds_n[0], queue + band_end[1] * W, sizeof(std::int32_t) * static_cast<std::size_t>(seeds_n[1]));
   int head = 0, tail = seeds_n[0] + seeds_n[1];
   const int n_model = model_n[0] + model_n[1], n_hue = hue_n[0] + hue_n[1];
