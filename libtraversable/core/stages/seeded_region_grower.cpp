@@ -766,9 +766,11 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
   // neighbour-only test allows; a histogram rather than one mean keeps patterned or two-tone floors).
   // Yang 2016 compares with the seed; the histogram is that seed comparison made multi-modal.
   // One pass per row band (the two tasks): seeds are marked, boundary seeds enter the band's queue
-  // segment in raster order, and the seed colours the band's histograms; the segments are then
-  // joined in band order (the queue in raster order, deterministic) and the histograms summed.
-  if (ws.queue.size() < static_cast<std::size_t>(N)) ws.queue.resize(static_cast<std::size_t>(N));
+  // segment in raster order, and the seed colours the band's histograms (then summed); each band
+  // grows from its own segment (below).
+  // N slots for the bands' queue segments (band t's from band_end[t] * W, at most its pixel count)
+  // and 2 W for the growth's crossing lists (below).
+  if (ws.queue.size() < static_cast<std::size_t>(N + 2 * W)) ws.queue.resize(static_cast<std::size_t>(N + 2 * W));
   std::int32_t* queue = ws.queue.data();
   int seeds_n[2] = {0, 0}, model_n[2] = {0, 0}, hue_n[2] = {0, 0};
   auto seed_task = [&, W, H](int t) {
@@ -860,8 +862,6 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
   static_assert(kHueBins == 128 && kGreyBins == 64, "bin arithmetic of the vector seed pass");
   two_tasks(P.num_threads, seed_task);
   if (gap_close) edge_merge_rows(m0, m1);
-  std::memmove(queue + seeds_n[0], queue + band_end[1] * W, sizeof(std::int32_t) * static_cast<std::size_t>(seeds_n[1]));
-  int head = 0, tail = seeds_n[0] + seeds_n[1];
   const int n_model = model_n[0] + model_n[1], n_hue = hue_n[0] + hue_n[1];
   auto& hue_hist = ws.hue_hist[0];
   auto& grey_hist = ws.grey_hist[0];
@@ -891,90 +891,156 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
   };
   // Colour words: byte 0 hue, 1 value, 2 chroma, 3 hue defined (0/1); little-endian here too.
   const std::uint32_t* colour = reinterpret_cast<const std::uint32_t*>(ws.colour_word.ptr<std::int32_t>());
-  auto decode = [](std::uint32_t w) {
-    return Parent{static_cast<int>(w & 0xffu), static_cast<int>((w >> 8) & 0xffu), static_cast<int>((w >> 16) & 0xffu),
-                  (w >> 24) != 0};
-  };
-  // Colour test of candidate q against its parent and the seed model; `loose` where depth confirms
-  // ground, strict where only colour is known.
-  auto colour_ok = [&](const Parent& a, int q, bool loose) {
-    const Parent b = decode(colour[q]);
-    if (a.hue_defined && b.hue_defined) {
-      int dh = std::abs(a.hue - b.hue);
-      dh = std::min(dh, 256 - dh);
-      if (dh > (loose ? hue_loose : hue_strict)) return false;
-      return (loose ? ws.hue_ok_loose : ws.hue_ok_strict)[b.hue] != 0;
-    }
-    // Hue undefined on either side (grey floors, asphalt, dark pixels): value and chroma, Chebyshev.
-    const int dg = std::max(std::abs(a.value - b.value), std::abs(a.chroma - b.chroma));
-    if (dg > (loose ? grey_loose : grey_strict)) return false;
-    return (loose ? ws.grey_ok_loose : ws.grey_ok_strict)[(b.value >> 2) * kGreyBins + (b.chroma >> 2)] != 0;
-  };
 
   // --- Breadth-first growth. Hand-written: cv::floodFill has one global tolerance and no per-pixel
   // choice between loose/strict thresholds, nor barriers from height, depth steps or an edge map.
-  // The queue holds packed (v << 16 | u); every pixel enters at most once, so N slots suffice.
-  // Its seeds were queued above.
-  const float step = P.max_height_step_m;
-  const float ratio = P.max_depth_step_ratio;
-  auto try_grow = [&](int p, std::uint8_t lp, const Parent& pc, int q, int uq, int vq) {
-    const std::uint8_t lq = label[q];
-    // kBlock: colour-only growth keeps one pixel away from any barrier (the margin rule, bit set
-    // above): closes the one- and two-pixel gaps Canny leaves where an obstacle's silhouette meets
-    // floor of the same shade.
-    if (lq & (kBarrier | kVisited | kBlock)) return;
-    const bool loose = (lq & kHasDepth) != 0;
-    if (loose && (lp & kHasDepth)) {
-      if (std::fabs(hab[q] - hab[p]) > step) return;
-      const float zp = depth[p], zq = depth[q];
-      if (zp > 0.f && zq > 0.f && std::fabs(zq - zp) > ratio * std::min(zp, zq)) return;
+  // Queue entries are packed (v << 16 | u); every pixel enters at most once.
+  // Whether a candidate joins depends only on it and the pixel it grows from (their labels other than
+  // the visited bit, heights, depths and colours, and the seed model, none of which changes during
+  // growth), never on the order of the visits: the region is the set of pixels reachable from the
+  // seeds through accepted steps. So the two seed bands grow as two tasks: band t grows only into its
+  // own rows, from its queue segment (its seeds, queued above, then what it grows); a candidate across
+  // the split is not tested there: its parent goes to the band's crossing list, and the other band
+  // tests it in the next round. Rounds repeat until one sends nothing across (a pixel of a row at the
+  // split crosses at most once: at most W entries per band). Same mask whatever the thread count.
+  std::int32_t* const cross = queue + N;  // band t's crossing list: cross + t * W
+  int q_head[2] = {0, 0}, q_tail[2] = {seeds_n[0], seeds_n[1]}, cross_n[2] = {0, 0};
+  int inbox_begin[2] = {0, 0}, inbox_end[2] = {0, 0};  // band t's share of the other band's list
+  auto grow_task = [&](int t) {
+    // Everything the loop reads, as locals: the closure escapes into cv::parallel_for_, and through
+    // it every value would be reloaded after each byte store to the labels.
+    std::uint8_t* const lab = label;
+    const std::uint32_t* const col = colour;
+    const float* const hgt = hab;
+    const float* const dep = depth;
+    const int w = W, h = H, r0 = band_end[t], r1 = band_end[t + 1];
+    std::int32_t* const qb = queue + r0 * w;
+    std::int32_t* const out_list = cross + t * w;
+    const std::int32_t* const in_list = cross + (1 - t) * w;
+    const float step = P.max_height_step_m, ratio = P.max_depth_step_ratio;
+    const int hue_l = hue_loose, hue_s = hue_strict, grey_l = grey_loose, grey_s = grey_strict;
+    const std::uint8_t* const hue_ok_l = ws.hue_ok_loose.data();
+    const std::uint8_t* const hue_ok_s = ws.hue_ok_strict.data();
+    const std::uint8_t* const grey_ok_l = ws.grey_ok_loose.data();
+    const std::uint8_t* const grey_ok_s = ws.grey_ok_strict.data();
+    int head = q_head[t], tail = q_tail[t], n_out = cross_n[t];
+    auto decode = [](std::uint32_t word) {
+      return Parent{static_cast<int>(word & 0xffu), static_cast<int>((word >> 8) & 0xffu),
+                    static_cast<int>((word >> 16) & 0xffu), (word >> 24) != 0};
+    };
+    // Colour test of candidate q against its parent and the seed model; `loose` where depth confirms
+    // ground, strict where only colour is known.
+    auto colour_ok = [&](const Parent& a, int q, bool loose) {
+      const Parent b = decode(col[q]);
+      if (a.hue_defined && b.hue_defined) {
+        int dh = std::abs(a.hue - b.hue);
+        dh = std::min(dh, 256 - dh);
+        if (dh > (loose ? hue_l : hue_s)) return false;
+        return (loose ? hue_ok_l : hue_ok_s)[b.hue] != 0;
+      }
+      // Hue undefined on either side (grey floors, asphalt, dark pixels): value and chroma, Chebyshev.
+      const int dg = std::max(std::abs(a.value - b.value), std::abs(a.chroma - b.chroma));
+      if (dg > (loose ? grey_l : grey_s)) return false;
+      return (loose ? grey_ok_l : grey_ok_s)[(b.value >> 2) * kGreyBins + (b.chroma >> 2)] != 0;
+    };
+    auto try_grow = [&](int p, std::uint8_t lp, const Parent& pc, int q, int uq, int vq) {
+      const std::uint8_t lq = lab[q];
+      // kBlock: colour-only growth keeps one pixel away from any barrier (the margin rule, bit set
+      // above): closes the one- and two-pixel gaps Canny leaves where an obstacle's silhouette meets
+      // floor of the same shade.
+      if (lq & (kBarrier | kVisited | kBlock)) return;
+      const bool loose = (lq & kHasDepth) != 0;
+      if (loose && (lp & kHasDepth)) {
+        if (std::fabs(hgt[q] - hgt[p]) > step) return;
+        const float zp = dep[p], zq = dep[q];
+        if (zp > 0.f && zq > 0.f && std::fabs(zq - zp) > ratio * std::min(zp, zq)) return;
+      }
+      if (!colour_ok(pc, q, loose)) return;
+      lab[q] = static_cast<std::uint8_t>(lq | kVisited);
+      qb[tail++] = (vq << 16) | uq;
+    };
+    // Candidates the other band sent in the last round: the parent is in the row next to this band
+    // (visited, so the other band no longer writes its label).
+    for (int k = inbox_begin[t]; k < inbox_end[t]; ++k) {
+      const std::int32_t e = in_list[k];
+      const int u = e & 0xffff, v = e >> 16;
+      const int p = v * w + u, vq = t == 0 ? v - 1 : v + 1;
+      try_grow(p, lab[p], decode(col[p]), vq * w + u, u, vq);
     }
-    if (!colour_ok(pc, q, loose)) return;
-    label[q] = static_cast<std::uint8_t>(lq | kVisited);
-    queue[tail++] = (vq << 16) | uq;
+    while (head < tail) {
+      const std::int32_t e = qb[head++];
+      const int u = e & 0xffff, v = e >> 16;
+      const int p = v * w + u;
+      const std::uint8_t lp = lab[p];
+      const Parent pc = decode(col[p]);
+      if (u > 0) try_grow(p, lp, pc, p - 1, u - 1, v);
+      if (u + 1 < w) try_grow(p, lp, pc, p + 1, u + 1, v);
+      if (v > r0) {
+        try_grow(p, lp, pc, p - w, u, v - 1);
+      } else if (v > 0) {
+        out_list[n_out++] = e;  // band 1's first row: the candidate above is band 0's
+      }
+      if (v + 1 < r1) {
+        try_grow(p, lp, pc, p + w, u, v + 1);
+      } else if (v + 1 < h) {
+        out_list[n_out++] = e;  // band 0's last row: the candidate below is band 1's
+      }
+    }
+    q_head[t] = head;
+    q_tail[t] = tail;
+    cross_n[t] = n_out;
   };
-  while (head < tail) {
-    const std::int32_t e = queue[head++];
-    const int u = e & 0xffff, v = e >> 16;
-    const int p = v * W + u;
-    const std::uint8_t lp = label[p];
-    const Parent pc = decode(colour[p]);
-    if (u > 0) try_grow(p, lp, pc, p - 1, u - 1, v);
-    if (u + 1 < W) try_grow(p, lp, pc, p + 1, u + 1, v);
-    if (v > 0) try_grow(p, lp, pc, p - W, u, v - 1);
-    if (v + 1 < H) try_grow(p, lp, pc, p + W, u, v + 1);
+  for (;;) {
+    two_tasks(P.num_threads, grow_task);
+    // Next round: each band tests what the other sent in this one.
+    inbox_begin[0] = inbox_end[0];
+    inbox_end[0] = cross_n[1];
+    inbox_begin[1] = inbox_end[1];
+    inbox_end[1] = cross_n[0];
+    if (inbox_begin[0] == inbox_end[0] && inbox_begin[1] == inbox_end[1]) break;
   }
 
-  // --- Expanded part and counts.
+  // --- Traversable and expanded masks and counts, per row band (the two tasks).
   std::uint8_t* exp = out.expanded.ptr<std::uint8_t>();
-  // Branch-free on bytes so that the compiler vectorises it (counts summed per row in 32 bits). The
-  // row length is copied: W escapes into the task closures, and byte stores could alias it.
   static_assert(kHasDepth == 2 && kVisited == 4, "bit positions used below");
-  int trav_px = 0, exp_px = 0, exp_nd = 0;
-  const int row_len = W;
-  for (int v = 0; v < H; ++v) {
-    const std::uint8_t* lr = label + v * row_len;
-    const std::uint8_t* pr = prelim + v * row_len;
-    std::uint8_t* tr = trav + v * row_len;
-    std::uint8_t* er = exp + v * row_len;
-    unsigned nt = 0, nx = 0, nnd = 0;
-    for (int u = 0; u < row_len; ++u) {
-      const unsigned l = lr[u];
-      const unsigned t = (l >> 2) & 1u;
-      const unsigned x = t & static_cast<unsigned>(pr[u] == 0);
-      tr[u] = static_cast<std::uint8_t>(0u - t);
-      er[u] = static_cast<std::uint8_t>(0u - x);
-      nt += t;
-      nx += x;
-      nnd += x & ~(l >> 1) & 1u;
+  int counts[2][3] = {};
+  auto output_task = [&](int t) {
+    // Branch-free on bytes so that the compiler vectorises it (counts summed per row in 32 bits).
+    // Locals: byte stores through the escaped closure's references could alias them.
+    const int row_len = W, v0 = band_end[t], v1 = band_end[t + 1];
+    const std::uint8_t* const lab = label;
+    const std::uint8_t* const pre = prelim;
+    std::uint8_t* const trv = trav;
+    std::uint8_t* const xp = exp;
+    int trav_px = 0, exp_px = 0, exp_nd = 0;
+    for (int v = v0; v < v1; ++v) {
+      const std::uint8_t* lr = lab + v * row_len;
+      const std::uint8_t* pr = pre + v * row_len;
+      std::uint8_t* tr = trv + v * row_len;
+      std::uint8_t* er = xp + v * row_len;
+      unsigned nt = 0, nx = 0, nnd = 0;
+      for (int u = 0; u < row_len; ++u) {
+        const unsigned l = lr[u];
+        const unsigned tv = (l >> 2) & 1u;
+        const unsigned x = tv & static_cast<unsigned>(pr[u] == 0);
+        tr[u] = static_cast<std::uint8_t>(0u - tv);
+        er[u] = static_cast<std::uint8_t>(0u - x);
+        nt += tv;
+        nx += x;
+        nnd += x & ~(l >> 1) & 1u;
+      }
+      trav_px += static_cast<int>(nt);
+      exp_px += static_cast<int>(nx);
+      exp_nd += static_cast<int>(nnd);
     }
-    trav_px += static_cast<int>(nt);
-    exp_px += static_cast<int>(nx);
-    exp_nd += static_cast<int>(nnd);
-  }
-  out.trav_px = trav_px;
-  out.expanded_px = exp_px;
-  out.expanded_no_depth_px = exp_nd;
+    counts[t][0] = trav_px;
+    counts[t][1] = exp_px;
+    counts[t][2] = exp_nd;
+  };
+  two_tasks(P.num_threads, output_task);
+  out.trav_px = counts[0][0] + counts[1][0];
+  out.expanded_px = counts[0][1] + counts[1][1];
+  out.expanded_no_depth_px = counts[0][2] + counts[1][2];
 }
 
 }  // namespace trav
