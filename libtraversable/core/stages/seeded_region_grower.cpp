@@ -699,6 +699,7 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
   std::int32_t* strong = ws.edge_stack.data();
   std::memmove(strong + strong_n[0], strong + band_end[1] * W, sizeof(std::int32_t) * static_cast<std::size_t>(strong_n[1]));
   detail::canny_hysteresis(ws.edge_map, strong, strong_n[0] + strong_n[1]);
+  detail::canny_edges_rows(ws.edge_map, 0, H, ws.edges);
 
   out.traversable.create(H, W, CV_8UC1);
   out.expanded.create(H, W, CV_8UC1);
@@ -711,21 +712,21 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
   const float* depth = in.depth.ptr<float>();
 
   // Canny edges join the barrier bit, and (margin rule) pixels without depth next to a barrier get
-  // the block bit, in one vectorised pass over rows [r0, r1). A neighbour's barrier bit is read as
-  // (label | edge) & kBarrier, which is the same before and after that neighbour's own row was
-  // merged, so the result does not depend on the order of the rows. The two seed tasks below run it
-  // on their bands except the two rows at the split, [m0, m1), which read a row of the other band:
-  // those are merged after the tasks (they only add kBarrier / kBlock bits, which the seed pass
-  // neither reads nor writes). No byte is written by one task while the other reads it.
+  // the block bit, in one vectorised pass over columns [c0, c1) of every row. A neighbour's barrier
+  // bit is read as (label | edge) & kBarrier, which is the same before and after that neighbour was
+  // merged, so the result does not depend on the order of the pixels. The two seed tasks below run it
+  // on their column halves except the two columns at the split, [mc0, mc1), which read a column of
+  // the other half: those are merged after the tasks (they only add kBarrier / kBlock bits, which the
+  // seed pass neither reads nor writes). No byte is written by one task while the other reads it.
   const bool gap_close = P.colour_only_barrier_margin;
-  const int m0 = std::max(0, H / 2 - 1), m1 = std::min(H, H / 2 + 1);
-  auto edge_merge_rows = [&, W, H](int r0, int r1) {
+  const int mc0 = std::max(0, u_split - 1), mc1 = std::min(W, u_split + 1);
+  auto edge_merge_cols = [&, W, H](int c0, int c1) {
     auto final_barrier = [&](int i) { return (label[i] | edges[i]) & kBarrier; };
-    for (int v = r0; v < r1; ++v) {
+    for (int v = 0; v < H; ++v) {
       std::uint8_t* lr = label + v * W;
       const std::uint8_t* er = edges + v * W;
       if (!gap_close) {
-        for (int u = 0; u < W; ++u) lr[u] = static_cast<std::uint8_t>(lr[u] | (er[u] & kBarrier));
+        for (int u = c0; u < c1; ++u) lr[u] = static_cast<std::uint8_t>(lr[u] | (er[u] & kBarrier));
         continue;
       }
       // Scalar where a neighbour is outside the image.
@@ -736,15 +737,14 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
         const unsigned l = label[i] | (edges[i] & kBarrier);
         label[i] = static_cast<std::uint8_t>(l | ((near && !(l & kHasDepth)) ? kBlock : 0u));
       };
-      int u = 0;
+      int u = c0;
       if (v > 0 && v + 1 < H) {
-        if (W > 0) one_px(0);
-        u = 1;
+        if (u == 0 && u < c1) one_px(u++);
 #if CV_SIMD128
         using namespace cv;
         const v_uint8x16 bar = v_setall_u8(kBarrier), dep = v_setall_u8(kHasDepth), blk = v_setall_u8(kBlock);
         const v_uint8x16 zero = v_setzero_u8();
-        for (; u + 17 <= W; u += 16) {
+        for (; u + 16 <= c1 && u + 17 <= W; u += 16) {
           const std::uint8_t* l0 = lr + u;
           const v_uint8x16 self = v_load(l0) | (v_load(er + u) & bar);
           const v_uint8x16 left = v_load(l0 - 1) | v_load(er + u - 1);
@@ -756,7 +756,7 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
         }
 #endif
       }
-      for (; u < W; ++u) one_px(u);
+      for (; u < c1; ++u) one_px(u);
     }
   };
 
@@ -765,12 +765,15 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
   // (bounded drift: a slow gradient cannot walk the region off the floor's colours, which a
   // neighbour-only test allows; a histogram rather than one mean keeps patterned or two-tone floors).
   // Yang 2016 compares with the seed; the histogram is that seed comparison made multi-modal.
-  // One pass per row band (the two tasks): seeds are marked, boundary seeds enter the band's queue
-  // segment in raster order, and the seed colours the band's histograms (then summed); each band
-  // grows from its own segment (below).
-  // N slots for the bands' queue segments (band t's from band_end[t] * W, at most its pixel count)
-  // and 2 W for the growth's crossing lists (below).
-  if (ws.queue.size() < static_cast<std::size_t>(N + 2 * W)) ws.queue.resize(static_cast<std::size_t>(N + 2 * W));
+  // One pass per column half [0, u_split), [u_split, W) (the two tasks; the floor usually spans
+  // both halves, while a row split leaves most of it in the lower band): seeds are marked, boundary
+  // seeds enter the half's queue segment in raster order, and the seed colours the half's histograms
+  // (then summed); each half grows from its own segment (below).
+  // N slots for the halves' queue segments (half t's from col_base[t], at most its pixel count) and
+  // 2 H for the growth's crossing lists (below).
+  if (ws.queue.size() < static_cast<std::size_t>(N + 2 * H)) ws.queue.resize(static_cast<std::size_t>(N + 2 * H));
+  const int col_end[3] = {0, u_split, W};
+  const int col_base[2] = {0, H * u_split};
   std::int32_t* queue = ws.queue.data();
   int seeds_n[2] = {0, 0}, model_n[2] = {0, 0}, hue_n[2] = {0, 0};
   auto seed_task = [&, W, H](int t) {
@@ -778,14 +781,14 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
     int* grey_h = ws.grey_hist[t].data();
     std::fill(hue_h, hue_h + kHueBins, 0);
     std::fill(grey_h, grey_h + kGreyBins * kGreyBins, 0);
-    std::int32_t* q = queue + band_end[t] * W;
+    std::int32_t* q = queue + col_base[t];
     int nq = 0, nm = 0, nh = 0;
-    // The band's edge image, then its edge merge (all but the rows at the split, see above).
-    detail::canny_edges_rows(ws.edge_map, band_end[t], band_end[t + 1], ws.edges);
+    const int c0 = col_end[t], c1 = col_end[t + 1];
+    // The half's edge merge (all but the columns at the split, see above).
     if (gap_close) {
-      edge_merge_rows(t == 0 ? 0 : m1, t == 0 ? m0 : H);
+      edge_merge_cols(t == 0 ? 0 : mc1, t == 0 ? mc0 : W);
     } else {
-      edge_merge_rows(band_end[t], band_end[t + 1]);  // row-local: the whole band
+      edge_merge_cols(c0, c1);  // pixel-local: the whole half
     }
     auto model_px = [&](const std::uint8_t* px) {
       if (hue_defined(px)) {
@@ -795,7 +798,7 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
       ++grey_h[(px[2] >> 2) * kGreyBins + (chroma(px) >> 2)];
       ++nm;
     };
-    for (int v = band_end[t]; v < band_end[t + 1]; ++v) {
+    for (int v = 0; v < H; ++v) {
       const bool inner_row = v > 0 && v + 1 < H;
       auto seed_px = [&](int u) {
         const int i = v * W + u;
@@ -807,22 +810,21 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
         if (!interior) q[nq++] = (v << 16) | u;
         if (!edges[i]) model_px(hsv + 3 * i);  // edge pixels carry blended colours: not in the model
       };
-      int u = 0;
+      int u = c0;
 #if CV_SIMD128
       if (inner_row && W >= 18) {
         // 16 pixels at a time inside the image: most blocks hold no seed at all (one test), the
         // others are marked and classified on vectors; queue entries and histogram counts are then
         // written lane by lane in raster order (the same as the scalar pass).
         using namespace cv;
-        seed_px(0);
-        u = 1;
+        if (u == 0 && u < c1) seed_px(u++);
         const v_uint8x16 zero = v_setzero_u8(), over = v_setall_u8(kOverhung), vis = v_setall_u8(kVisited);
         const v_uint8x16 sat_min = v_setall_u8(static_cast<std::uint8_t>(sat_gate));
         const v_uint8x16 v_min = v_setall_u8(static_cast<std::uint8_t>(val_min));
         const v_uint16x8 c127 = v_setall_u16(127), magic = v_setall_u16(0x8081);  // x / 255 = x * 0x8081 >> 23
         alignas(16) std::uint8_t hue[16];
         alignas(16) std::uint16_t grey_bin[16];
-        for (; u + 17 <= W; u += 16) {
+        for (; u + 16 <= c1 && u + 17 <= W; u += 16) {
           const int i = v * W + u;
           const v_uint8x16 p = v_load(prelim + i);
           if (!v_check_any(p > zero)) continue;
@@ -853,7 +855,7 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
         }
       }
 #endif
-      for (; u < W; ++u) seed_px(u);
+      for (; u < c1; ++u) seed_px(u);
     }
     seeds_n[t] = nq;
     model_n[t] = nm;
@@ -861,7 +863,7 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
   };
   static_assert(kHueBins == 128 && kGreyBins == 64, "bin arithmetic of the vector seed pass");
   two_tasks(P.num_threads, seed_task);
-  if (gap_close) edge_merge_rows(m0, m1);
+  if (gap_close) edge_merge_cols(mc0, mc1);
   const int n_model = model_n[0] + model_n[1], n_hue = hue_n[0] + hue_n[1];
   auto& hue_hist = ws.hue_hist[0];
   auto& grey_hist = ws.grey_hist[0];
@@ -898,14 +900,15 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
   // Whether a candidate joins depends only on it and the pixel it grows from (their labels other than
   // the visited bit, heights, depths and colours, and the seed model, none of which changes during
   // growth), never on the order of the visits: the region is the set of pixels reachable from the
-  // seeds through accepted steps. So the two seed bands grow as two tasks: band t grows only into its
-  // own rows, from its queue segment (its seeds, queued above, then what it grows); a candidate across
-  // the split is not tested there: its parent goes to the band's crossing list, and the other band
-  // tests it in the next round. Rounds repeat until one sends nothing across (a pixel of a row at the
-  // split crosses at most once: at most W entries per band). Same mask whatever the thread count.
-  std::int32_t* const cross = queue + N;  // band t's crossing list: cross + t * W
+  // seeds through accepted steps. So the two seed halves grow as two tasks: half t grows only into
+  // its own columns, from its queue segment (its seeds, queued above, then what it grows); a
+  // candidate across the split is not tested there: its parent goes to the half's crossing list, and
+  // the other half tests it in the next round. Rounds repeat until one sends nothing across (a pixel
+  // of a column at the split crosses at most once: at most H entries per half). Same mask whatever
+  // the thread count.
+  std::int32_t* const cross = queue + N;  // half t's crossing list: cross + t * H
   int q_head[2] = {0, 0}, q_tail[2] = {seeds_n[0], seeds_n[1]}, cross_n[2] = {0, 0};
-  int inbox_begin[2] = {0, 0}, inbox_end[2] = {0, 0};  // band t's share of the other band's list
+  int inbox_begin[2] = {0, 0}, inbox_end[2] = {0, 0};  // half t's share of the other half's list
   auto grow_task = [&](int t) {
     // Everything the loop reads, as locals: the closure escapes into cv::parallel_for_, and through
     // it every value would be reloaded after each byte store to the labels.
@@ -913,10 +916,10 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
     const std::uint32_t* const col = colour;
     const float* const hgt = hab;
     const float* const dep = depth;
-    const int w = W, h = H, r0 = band_end[t], r1 = band_end[t + 1];
-    std::int32_t* const qb = queue + r0 * w;
-    std::int32_t* const out_list = cross + t * w;
-    const std::int32_t* const in_list = cross + (1 - t) * w;
+    const int w = W, h = H, c0 = col_end[t], c1 = col_end[t + 1];
+    std::int32_t* const qb = queue + col_base[t];
+    std::int32_t* const out_list = cross + t * h;
+    const std::int32_t* const in_list = cross + (1 - t) * h;
     const float step = P.max_height_step_m, ratio = P.max_depth_step_ratio;
     const int hue_l = hue_loose, hue_s = hue_strict, grey_l = grey_loose, grey_s = grey_strict;
     const std::uint8_t* const hue_ok_l = ws.hue_ok_loose.data();
@@ -959,13 +962,13 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
       lab[q] = static_cast<std::uint8_t>(lq | kVisited);
       qb[tail++] = (vq << 16) | uq;
     };
-    // Candidates the other band sent in the last round: the parent is in the row next to this band
-    // (visited, so the other band no longer writes its label).
+    // Candidates the other half sent in the last round: the parent is in the column next to this
+    // half (visited, so the other half no longer writes its label).
     for (int k = inbox_begin[t]; k < inbox_end[t]; ++k) {
       const std::int32_t e = in_list[k];
       const int u = e & 0xffff, v = e >> 16;
-      const int p = v * w + u, vq = t == 0 ? v - 1 : v + 1;
-      try_grow(p, lab[p], decode(col[p]), vq * w + u, u, vq);
+      const int p = v * w + u, uq = t == 0 ? u - 1 : u + 1;
+      try_grow(p, lab[p], decode(col[p]), v * w + uq, uq, v);
     }
     while (head < tail) {
       const std::int32_t e = qb[head++];
@@ -973,18 +976,18 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
       const int p = v * w + u;
       const std::uint8_t lp = lab[p];
       const Parent pc = decode(col[p]);
-      if (u > 0) try_grow(p, lp, pc, p - 1, u - 1, v);
-      if (u + 1 < w) try_grow(p, lp, pc, p + 1, u + 1, v);
-      if (v > r0) {
-        try_grow(p, lp, pc, p - w, u, v - 1);
-      } else if (v > 0) {
-        out_list[n_out++] = e;  // band 1's first row: the candidate above is band 0's
+      if (u > c0) {
+        try_grow(p, lp, pc, p - 1, u - 1, v);
+      } else if (u > 0) {
+        out_list[n_out++] = e;  // half 1's first column: the candidate to the left is half 0's
       }
-      if (v + 1 < r1) {
-        try_grow(p, lp, pc, p + w, u, v + 1);
-      } else if (v + 1 < h) {
-        out_list[n_out++] = e;  // band 0's last row: the candidate below is band 1's
+      if (u + 1 < c1) {
+        try_grow(p, lp, pc, p + 1, u + 1, v);
+      } else if (u + 1 < w) {
+        out_list[n_out++] = e;  // half 0's last column: the candidate to the right is half 1's
       }
+      if (v > 0) try_grow(p, lp, pc, p - w, u, v - 1);
+      if (v + 1 < h) try_grow(p, lp, pc, p + w, u, v + 1);
     }
     q_head[t] = head;
     q_tail[t] = tail;
@@ -992,7 +995,7 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
   };
   for (;;) {
     two_tasks(P.num_threads, grow_task);
-    // Next round: each band tests what the other sent in this one.
+    // Next round: each half tests what the other sent in this one.
     inbox_begin[0] = inbox_end[0];
     inbox_end[0] = cross_n[1];
     inbox_begin[1] = inbox_end[1];
