@@ -607,7 +607,9 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
   // each), then hysteresis on the whole map and the edge image.
   ws.blurred.create(H, W, CV_8UC3);
   ws.gray.create(H, W, CV_8UC1);
-  ws.hsv.create(H, W, CV_8UC3);
+  // HSV rows live only for their chunk (below): kChunk rows per task.
+  constexpr int kChunk = 32;  // rows blurred then converted: the blurred rows are still in cache
+  ws.hsv.create(2 * kChunk, W, CV_8UC3);
   ws.colour_word.create(H, W, CV_32SC1);
   if (soft > 0) {
     ws.value.create(H, W, CV_8UC1);
@@ -634,7 +636,6 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
   int strong_n[2] = {0, 0};
   auto prep_task = [&](int t) {
     const int r0 = band_end[t], r1 = band_end[t + 1];
-    constexpr int kChunk = 32;  // rows blurred then converted: the blurred rows are still in cache
     for (int r = r0; r < r1; r += kChunk) {
       const cv::Range rows(r, std::min(r + kChunk, r1));
       if (exact_blur) {
@@ -642,12 +643,15 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
       } else {
         detail::grey_rows(ws.blurred, rows.start, rows.end, ws.gray);
       }
-      cv::Mat hsv_rows = ws.hsv.rowRange(rows);
+      // The HSV rows are read only by the colour-word pass right below (the seed pass reads the
+      // words): converted into this task's chunk buffer, not into a full image (0.9 MB less written
+      // and read back per frame).
+      cv::Mat hsv_rows = ws.hsv.rowRange(t * kChunk, t * kChunk + rows.size());
       cv::cvtColor(ws.blurred.rowRange(rows), hsv_rows, cv::COLOR_BGR2HSV_FULL);
       // Per pixel one 32-bit colour word for the growth (hue, value, chroma, hue defined: one read
       // per candidate instead of three bytes and a division) and, for soft edges, the value plane.
       for (int y = rows.start; y < rows.end; ++y) {
-        const std::uint8_t* hp = ws.hsv.ptr<std::uint8_t>(y);
+        const std::uint8_t* hp = hsv_rows.ptr<std::uint8_t>(y - rows.start);
         std::uint8_t* vp = soft > 0 ? ws.value.ptr<std::uint8_t>(y) : nullptr;
         std::uint8_t* cw = ws.colour_word.ptr<std::uint8_t>(y);
         int x = 0;
@@ -707,7 +711,7 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
   std::uint8_t* label = ws.label.ptr<std::uint8_t>();
   const std::uint8_t* prelim = in.prelim_mask.ptr<std::uint8_t>();
   const std::uint8_t* edges = ws.edges.ptr<std::uint8_t>();
-  const std::uint8_t* hsv = ws.hsv.ptr<std::uint8_t>();
+  const std::uint8_t* cword = ws.colour_word.ptr<std::uint8_t>();  // hue, value, chroma, hue defined
   const float* hab = ws.height_above.ptr<float>();
   const float* depth = in.depth.ptr<float>();
 
@@ -790,12 +794,13 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
     } else {
       edge_merge_cols(c0, c1);  // pixel-local: the whole half
     }
-    auto model_px = [&](const std::uint8_t* px) {
-      if (hue_defined(px)) {
-        ++hue_h[px[0] * kHueBins / 256];
+    // From the pixel's colour word: hue, value, chroma, hue defined.
+    auto model_px = [&](const std::uint8_t* cw) {
+      if (cw[3]) {
+        ++hue_h[cw[0] * kHueBins / 256];
         ++nh;
       }
-      ++grey_h[(px[2] >> 2) * kGreyBins + (chroma(px) >> 2)];
+      ++grey_h[(cw[1] >> 2) * kGreyBins + (cw[2] >> 2)];
       ++nm;
     };
     for (int v = 0; v < H; ++v) {
@@ -808,7 +813,7 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
         const bool interior = inner_row && u > 0 && u + 1 < W &&
                               (prelim[i - 1] & prelim[i + 1] & prelim[i - W] & prelim[i + W]) != 0;
         if (!interior) q[nq++] = (v << 16) | u;
-        if (!edges[i]) model_px(hsv + 3 * i);  // edge pixels carry blended colours: not in the model
+        if (!edges[i]) model_px(cword + 4 * i);  // edge pixels carry blended colours: not in the model
       };
       int u = c0;
 #if CV_SIMD128
@@ -819,9 +824,6 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
         using namespace cv;
         if (u == 0 && u < c1) seed_px(u++);
         const v_uint8x16 zero = v_setzero_u8(), over = v_setall_u8(kOverhung), vis = v_setall_u8(kVisited);
-        const v_uint8x16 sat_min = v_setall_u8(static_cast<std::uint8_t>(sat_gate));
-        const v_uint8x16 v_min = v_setall_u8(static_cast<std::uint8_t>(val_min));
-        const v_uint16x8 c127 = v_setall_u16(127), magic = v_setall_u16(0x8081);  // x / 255 = x * 0x8081 >> 23
         alignas(16) std::uint8_t hue[16];
         alignas(16) std::uint16_t grey_bin[16];
         for (; u + 16 <= c1 && u + 17 <= W; u += 16) {
@@ -838,16 +840,15 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
           for (int bits = v_signmask(seed & ~inner); bits; bits &= bits - 1) q[nq++] = (v << 16) | (u + __builtin_ctz(bits));
           const int model_bits = v_signmask(seed & (v_load(edges + i) == zero));
           if (!model_bits) continue;
-          v_uint8x16 hh, ss, vv;
-          v_load_deinterleave(hsv + 3 * i, hh, ss, vv);
-          const int hue_bits = v_signmask((ss >= sat_min) & (vv >= v_min)) & model_bits;
+          v_uint8x16 hh, vv, cc, def;
+          v_load_deinterleave(cword + 4 * i, hh, vv, cc, def);  // the colour words
+          const int hue_bits = v_signmask(def > zero) & model_bits;
           v_store(hue, hh);
-          v_uint16x8 s0, s1, v0, v1;
-          v_expand(ss, s0, s1);
+          v_uint16x8 v0, v1, k0, k1;
           v_expand(vv, v0, v1);
-          const v_uint16x8 c0 = v_shr<7>(v_mul_hi(s0 * v0 + c127, magic)), c1 = v_shr<7>(v_mul_hi(s1 * v1 + c127, magic));
-          v_store(grey_bin, v_shl<6>(v_shr<2>(v0)) + v_shr<2>(c0));  // (value >> 2) * kGreyBins + (chroma >> 2)
-          v_store(grey_bin + 8, v_shl<6>(v_shr<2>(v1)) + v_shr<2>(c1));
+          v_expand(cc, k0, k1);
+          v_store(grey_bin, v_shl<6>(v_shr<2>(v0)) + v_shr<2>(k0));  // (value >> 2) * kGreyBins + (chroma >> 2)
+          v_store(grey_bin + 8, v_shl<6>(v_shr<2>(v1)) + v_shr<2>(k1));
           for (int bits = model_bits; bits; bits &= bits - 1) ++grey_h[grey_bin[__builtin_ctz(bits)]];
           for (int bits = hue_bits; bits; bits &= bits - 1) ++hue_h[hue[__builtin_ctz(bits)] >> 1];  // * kHueBins / 256
           nm += __builtin_popcount(static_cast<unsigned>(model_bits));
