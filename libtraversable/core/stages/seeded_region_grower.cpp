@@ -247,24 +247,30 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
   const int soft = P.soft_edge_value > 0.f ? P.soft_edge_span_px / 2 : 0;
   const int soft_thr = static_cast<int>(std::lround(P.soft_edge_value * 255.f));
   // Each sum is a difference of two 5-tap box sums (along the edge) of the value plane, computed
-  // once per frame for all pixels (vectorised; box_sums below), so a test is 4 reads. Same result
+  // once per frame for all pixels (vectorised; col_sums / row_sums below), so a test is 4 reads. Same result
   // as summing the 20 values per pixel, borders included (coordinates clamped into the image).
   const std::int16_t* colsum = nullptr;  // set once the sums exist (the label pass runs after them)
   const std::int16_t* rowsum = nullptr;
-  // Vertical and horizontal 5-tap sums of the value plane over columns [u0, u1), all rows.
-  auto box_sums = [&, W, H](int u0, int u1) {
+  // Vertical 5-tap sums of the value plane (rows [v0, v1), all columns; rows v - 2 .. v + 2 are read,
+  // clamped into the image) and horizontal ones (row-local).
+  auto col_sums = [&, W, H](int v0, int v1) {
     const std::uint8_t* val = ws.value.ptr<std::uint8_t>();
-    for (int v = 0; v < H; ++v) {
+    for (int v = v0; v < v1; ++v) {
       const std::uint8_t* r[5];
       for (int k = 0; k < 5; ++k) r[k] = val + std::clamp(v + k - 2, 0, H - 1) * W;
       std::int16_t* cs = ws.value_colsum.ptr<std::int16_t>(v);
-      for (int u = u0; u < u1; ++u) {
+      for (int u = 0; u < W; ++u) {
         cs[u] = static_cast<std::int16_t>(r[0][u] + r[1][u] + r[2][u] + r[3][u] + r[4][u]);
       }
+    }
+  };
+  auto row_sums = [&, W](int v0, int v1) {
+    const std::uint8_t* val = ws.value.ptr<std::uint8_t>();
+    for (int v = v0; v < v1; ++v) {
       const std::uint8_t* row = val + v * W;
       std::int16_t* rs = ws.value_rowsum.ptr<std::int16_t>(v);
-      const int a0 = std::max(u0, 2), a1 = std::min(u1, W - 2);
-      for (int u = u0; u < a0; ++u) {
+      const int a0 = std::min(2, W), a1 = std::max(a0, W - 2);
+      for (int u = 0; u < a0; ++u) {
         int sum = 0;
         for (int k = -2; k <= 2; ++k) sum += row[std::clamp(u + k, 0, W - 1)];
         rs[u] = static_cast<std::int16_t>(sum);
@@ -272,7 +278,7 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
       for (int u = a0; u < a1; ++u) {
         rs[u] = static_cast<std::int16_t>(row[u - 2] + row[u - 1] + row[u] + row[u + 1] + row[u + 2]);
       }
-      for (int u = std::max(a1, u0); u < u1; ++u) {
+      for (int u = a1; u < W; ++u) {
         int sum = 0;
         for (int k = -2; k <= 2; ++k) sum += row[std::clamp(u + k, 0, W - 1)];
         rs[u] = static_cast<std::int16_t>(sum);
@@ -688,15 +694,21 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
                                          ws.sobel_rows[t], ws.edge_map, ws.edge_stack.data() + band_end[t] * W);
     label_task(t == 0 ? 0 : u_split, t == 0 ? u_split : W);
   };
-  // Phase 1: the head-clearance counts and the image preparation of each band; then the flags.
+  // Phase 1: the head-clearance counts and the image preparation of each band, with the band's
+  // soft-edge sums (the vertical ones for rows whose 5 rows lie in the band or are clamped at the
+  // image border); then the flags and the vertical sums of the 4 rows at the split. All sums are
+  // complete before any label pass reads them.
+  const int split_sums0 = std::max(0, band_end[1] - 2), split_sums1 = std::min(H, band_end[1] + 2);
   two_tasks(P.num_threads, [&](int t) {
     if (clearance) grid_task(t);
     prep_task(t);
+    if (soft > 0) {
+      row_sums(band_end[t], band_end[t + 1]);
+      col_sums(t == 0 ? 0 : split_sums1, t == 0 ? split_sums0 : H);
+    }
   });
   if (clearance) flag_pass();
-  // The soft-edge sums are complete before any label pass reads them (a pixel's test reads the
-  // column sums `soft` columns to either side, across the split between the two label halves).
-  if (soft > 0) two_tasks(P.num_threads, [&, W](int t) { box_sums(t == 0 ? 0 : u_split, t == 0 ? u_split : W); });
+  if (soft > 0) col_sums(split_sums0, split_sums1);
   two_tasks(P.num_threads, edge_label_task);
   // The two bands' strong pixels, contiguous, seed the hysteresis (each band holds at most its
   // pixels, so band 1's list starts beyond band 0's).
