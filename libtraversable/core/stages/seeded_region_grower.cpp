@@ -617,6 +617,13 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
   constexpr int kChunk = 32;  // rows blurred then converted: the blurred rows are still in cache
   ws.hsv.create(2 * kChunk, W, CV_8UC3);
   ws.colour_word.create(H, W, CV_32SC1);
+  // The output masks are cleared per band in the preparation tasks; the seed pass and the growth
+  // then write 255 where a pixel joins (no separate output pass over the labels).
+  // The passes index the masks as one array: a caller's ROI view is replaced by an own buffer.
+  if (!out.traversable.isContinuous()) out.traversable.release();
+  if (!out.expanded.isContinuous()) out.expanded.release();
+  out.traversable.create(H, W, CV_8UC1);
+  out.expanded.create(H, W, CV_8UC1);
   if (soft > 0) {
     ws.value.create(H, W, CV_8UC1);
     ws.value_colsum.create(H, W, CV_16SC1);
@@ -642,6 +649,8 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
   int strong_n[2] = {0, 0};
   auto prep_task = [&](int t) {
     const int r0 = band_end[t], r1 = band_end[t + 1];
+    std::memset(out.traversable.ptr(r0), 0, static_cast<std::size_t>(r1 - r0) * static_cast<std::size_t>(W));
+    std::memset(out.expanded.ptr(r0), 0, static_cast<std::size_t>(r1 - r0) * static_cast<std::size_t>(W));
     for (int r = r0; r < r1; r += kChunk) {
       const cv::Range rows(r, std::min(r + kChunk, r1));
       if (exact_blur) {
@@ -717,9 +726,8 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
   detail::canny_hysteresis(ws.edge_map, strong, strong_n[0] + strong_n[1]);
   detail::canny_edges_rows(ws.edge_map, 0, H, ws.edges);
 
-  out.traversable.create(H, W, CV_8UC1);
-  out.expanded.create(H, W, CV_8UC1);
   std::uint8_t* trav = out.traversable.ptr<std::uint8_t>();
+  std::uint8_t* exp = out.expanded.ptr<std::uint8_t>();
   std::uint8_t* label = ws.label.ptr<std::uint8_t>();
   const std::uint8_t* prelim = in.prelim_mask.ptr<std::uint8_t>();
   const std::uint8_t* edges = ws.edges.ptr<std::uint8_t>();
@@ -791,14 +799,14 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
   const int col_end[3] = {0, u_split, W};
   const int col_base[2] = {0, H * u_split};
   std::int32_t* queue = ws.queue.data();
-  int seeds_n[2] = {0, 0}, model_n[2] = {0, 0}, hue_n[2] = {0, 0};
+  int seeds_n[2] = {0, 0}, model_n[2] = {0, 0}, hue_n[2] = {0, 0}, seeds_all[2] = {0, 0};
   auto seed_task = [&, W, H](int t) {
     int* hue_h = ws.hue_hist[t].data();
     int* grey_h = ws.grey_hist[t].data();
     std::fill(hue_h, hue_h + kHueBins, 0);
     std::fill(grey_h, grey_h + kGreyBins * kGreyBins, 0);
     std::int32_t* q = queue + col_base[t];
-    int nq = 0, nm = 0, nh = 0;
+    int nq = 0, nm = 0, nh = 0, ns = 0;
     const int c0 = col_end[t], c1 = col_end[t + 1];
     // The half's edge merge (all but the columns at the split, see above).
     if (gap_close) {
@@ -821,6 +829,8 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
         const int i = v * W + u;
         if (!prelim[i] || (label[i] & kOverhung)) return;
         label[i] |= kVisited;
+        trav[i] = 255;
+        ++ns;
         // A seed whose 4-neighbours are all seeds could grow nothing: not queued.
         const bool interior = inner_row && u > 0 && u + 1 < W &&
                               (prelim[i - 1] & prelim[i + 1] & prelim[i - W] & prelim[i + W]) != 0;
@@ -847,6 +857,8 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
           const int seed_bits = v_signmask(seed);
           if (!seed_bits) continue;
           v_store(label + i, l | (seed & vis));
+          v_store(trav + i, seed);
+          ns += __builtin_popcount(static_cast<unsigned>(seed_bits));
           const v_uint8x16 inner =
               (v_load(prelim + i - 1) & v_load(prelim + i + 1) & v_load(prelim + i - W) & v_load(prelim + i + W)) > zero;
           for (int bits = v_signmask(seed & ~inner); bits; bits &= bits - 1) q[nq++] = (v << 16) | (u + __builtin_ctz(bits));
@@ -871,6 +883,7 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
       for (; u < c1; ++u) seed_px(u);
     }
     seeds_n[t] = nq;
+    seeds_all[t] = ns;
     model_n[t] = nm;
     hue_n[t] = nh;
   };
@@ -921,11 +934,14 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
   // the thread count.
   std::int32_t* const cross = queue + N;  // half t's crossing list: cross + t * H
   int q_head[2] = {0, 0}, q_tail[2] = {seeds_n[0], seeds_n[1]}, cross_n[2] = {0, 0};
+  int grown[2] = {0, 0}, grown_no_depth[2] = {0, 0};  // per half, over all rounds
   int inbox_begin[2] = {0, 0}, inbox_end[2] = {0, 0};  // half t's share of the other half's list
   auto grow_task = [&](int t) {
     // Everything the loop reads, as locals: the closure escapes into cv::parallel_for_, and through
     // it every value would be reloaded after each byte store to the labels.
     std::uint8_t* const lab = label;
+    std::uint8_t* const trv = trav;
+    std::uint8_t* const xp = exp;
     const std::uint32_t* const col = colour;
     const float* const hgt = hab;
     const float* const dep = depth;
@@ -939,7 +955,8 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
     const std::uint8_t* const hue_ok_s = ws.hue_ok_strict.data();
     const std::uint8_t* const grey_ok_l = ws.grey_ok_loose.data();
     const std::uint8_t* const grey_ok_s = ws.grey_ok_strict.data();
-    int head = q_head[t], tail = q_tail[t], n_out = cross_n[t];
+    int head = q_head[t], tail = q_tail[t], n_out = cross_n[t], n_nd = grown_no_depth[t];
+    const int tail0 = tail;
     auto decode = [](std::uint32_t word) {
       return Parent{static_cast<int>(word & 0xffu), static_cast<int>((word >> 8) & 0xffu),
                     static_cast<int>((word >> 16) & 0xffu), (word >> 24) != 0};
@@ -973,6 +990,10 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
       }
       if (!colour_ok(pc, q, loose)) return;
       lab[q] = static_cast<std::uint8_t>(lq | kVisited);
+      // Grown pixels are never preliminary ground (those are seeds, or overhung and barriers).
+      trv[q] = 255;
+      xp[q] = 255;
+      n_nd += !loose;
       qb[tail++] = (vq << 16) | uq;
     };
     // Candidates the other half sent in the last round: the parent is in the column next to this
@@ -1005,6 +1026,8 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
     q_head[t] = head;
     q_tail[t] = tail;
     cross_n[t] = n_out;
+    grown[t] += tail - tail0;
+    grown_no_depth[t] = n_nd;
   };
   for (;;) {
     two_tasks(P.num_threads, grow_task);
@@ -1016,47 +1039,10 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
     if (inbox_begin[0] == inbox_end[0] && inbox_begin[1] == inbox_end[1]) break;
   }
 
-  // --- Traversable and expanded masks and counts, per row band (the two tasks).
-  std::uint8_t* exp = out.expanded.ptr<std::uint8_t>();
-  static_assert(kHasDepth == 2 && kVisited == 4, "bit positions used below");
-  int counts[2][3] = {};
-  auto output_task = [&](int t) {
-    // Branch-free on bytes so that the compiler vectorises it (counts summed per row in 32 bits).
-    // Locals: byte stores through the escaped closure's references could alias them.
-    const int row_len = W, v0 = band_end[t], v1 = band_end[t + 1];
-    const std::uint8_t* const lab = label;
-    const std::uint8_t* const pre = prelim;
-    std::uint8_t* const trv = trav;
-    std::uint8_t* const xp = exp;
-    int trav_px = 0, exp_px = 0, exp_nd = 0;
-    for (int v = v0; v < v1; ++v) {
-      const std::uint8_t* lr = lab + v * row_len;
-      const std::uint8_t* pr = pre + v * row_len;
-      std::uint8_t* tr = trv + v * row_len;
-      std::uint8_t* er = xp + v * row_len;
-      unsigned nt = 0, nx = 0, nnd = 0;
-      for (int u = 0; u < row_len; ++u) {
-        const unsigned l = lr[u];
-        const unsigned tv = (l >> 2) & 1u;
-        const unsigned x = tv & static_cast<unsigned>(pr[u] == 0);
-        tr[u] = static_cast<std::uint8_t>(0u - tv);
-        er[u] = static_cast<std::uint8_t>(0u - x);
-        nt += tv;
-        nx += x;
-        nnd += x & ~(l >> 1) & 1u;
-      }
-      trav_px += static_cast<int>(nt);
-      exp_px += static_cast<int>(nx);
-      exp_nd += static_cast<int>(nnd);
-    }
-    counts[t][0] = trav_px;
-    counts[t][1] = exp_px;
-    counts[t][2] = exp_nd;
-  };
-  two_tasks(P.num_threads, output_task);
-  out.trav_px = counts[0][0] + counts[1][0];
-  out.expanded_px = counts[0][1] + counts[1][1];
-  out.expanded_no_depth_px = counts[0][2] + counts[1][2];
+  // --- Counts (the masks were written by the seed pass and the growth).
+  out.trav_px = seeds_all[0] + seeds_all[1] + grown[0] + grown[1];
+  out.expanded_px = grown[0] + grown[1];
+  out.expanded_no_depth_px = grown_no_depth[0] + grown_no_depth[1];
 }
 
 }  // namespace trav
