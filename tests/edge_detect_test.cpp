@@ -75,18 +75,33 @@ void our_blur(const cv::Mat& src, int k, int bands, cv::Mat& blurred, cv::Mat& g
     detail::blur_bgr_rows(src, k, src.rows * b / bands, src.rows * (b + 1) / bands, scratch, blurred, gray);
 }
 
-void our_canny(const cv::Mat& gray, double lo, double hi, int bands, cv::Mat& edges) {
+// banded_hysteresis: each band runs its own hysteresis and edge rows (as the grower's tasks do), then
+// canny_hysteresis_cross completes what crosses between bands; else one hysteresis over the map.
+void our_canny(const cv::Mat& gray, double lo, double hi, int bands, cv::Mat& edges, bool banded_hysteresis = false) {
   int low = 0, high = 0;
   detail::canny_thresholds(lo, hi, low, high);
   cv::Mat map, scratch;
   detail::canny_prepare_map(gray.size(), map);
   std::vector<std::int32_t> stack(gray.total());
+  edges.create(gray.size(), CV_8UC1);
+  if (banded_hysteresis) {
+    std::vector<std::vector<std::int32_t>> cross(bands, std::vector<std::int32_t>(6 * gray.cols));
+    std::vector<int> n_cross(bands, 0);
+    for (int b = 0; b < bands; ++b) {
+      const int r0 = gray.rows * b / bands, r1 = gray.rows * (b + 1) / bands;
+      std::int32_t* st = stack.data() + r0 * gray.cols;
+      const int n = detail::canny_nms_rows(gray, low, high, r0, r1, scratch, map, st);
+      n_cross[b] = detail::canny_hysteresis_band(map, r0, r1, st, n, cross[b].data());
+      detail::canny_edges_rows(map, r0, r1, edges);
+    }
+    for (int b = 0; b < bands; ++b) detail::canny_hysteresis_cross(map, cross[b].data(), n_cross[b], stack.data(), edges);
+    return;
+  }
   int n = 0;
   for (int b = 0; b < bands; ++b)
     n += detail::canny_nms_rows(gray, low, high, gray.rows * b / bands, gray.rows * (b + 1) / bands, scratch, map,
                                 stack.data() + n);
   detail::canny_hysteresis(map, stack.data(), n);
-  edges.create(gray.size(), CV_8UC1);
   detail::canny_edges_rows(map, 0, gray.rows, edges);
 }
 
@@ -131,12 +146,16 @@ TEST(EdgeDetect, CannyIsBitIdenticalToOpenCvL1Aperture3) {
     // The grower's defaults, the swept ones of the stage doc, and swapped thresholds.
     const double th[][2] = {{40, 110}, {20, 60}, {60, 150}, {110, 40}, {40.7, 110.2}};
     for (const auto& t : th) {
+      cv::Mat ref;
+      cv::Canny(gray, ref, t[0], t[1], 3, false);
       for (const int bands : {1, 2, 3}) {
-        cv::Mat ref, ours;
-        cv::Canny(gray, ref, t[0], t[1], 3, false);
+        cv::Mat ours, ours_banded;
         our_canny(gray, t[0], t[1], bands, ours);
         EXPECT_EQ(cv::countNonZero(ours != ref), 0)
             << name << " thresholds " << t[0] << "/" << t[1] << " bands " << bands;
+        our_canny(gray, t[0], t[1], bands, ours_banded, true);
+        EXPECT_EQ(cv::countNonZero(ours_banded != ref), 0)
+            << name << " thresholds " << t[0] << "/" << t[1] << " bands " << bands << ", hysteresis per band";
         if (bands == 1 && t[0] == 40 && t[1] == 110) {
           edge_px += cv::countNonZero(ref);
           total_px += static_cast<long>(ref.total());

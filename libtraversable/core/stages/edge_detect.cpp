@@ -302,6 +302,61 @@ void canny_hysteresis(cv::Mat& map, std::int32_t* stack, int n) {
   }
 }
 
+int canny_hysteresis_band(cv::Mat& map, int r0, int r1, std::int32_t* stack, int n, std::int32_t* cross) {
+  std::uint8_t* m = map.ptr<std::uint8_t>();
+  const int H = map.rows - 2;
+  const std::ptrdiff_t st = static_cast<std::ptrdiff_t>(map.step[0]);
+  const std::ptrdiff_t nb[8] = {-1, 1, -st - 1, -st, -st + 1, st - 1, st, st + 1};
+  // Map offsets of the band's first and last rows; their neighbours in the rows just outside the
+  // band belong to another band (unless that row is the map's border, which is never weak).
+  const std::ptrdiff_t first_end = (r0 + 2) * st, last_begin = r1 * st;
+  const bool other_above = r0 > 0, other_below = r1 < H;
+  int nc = 0;
+  while (n > 0) {
+    const std::ptrdiff_t p = stack[--n];
+    const bool up_out = other_above && p < first_end, down_out = other_below && p >= last_begin;
+    for (int k = 0; k < 8; ++k) {
+      const std::ptrdiff_t o = nb[k];
+      if ((k >= 2 && k < 5 && up_out) || (k >= 5 && down_out)) {
+        cross[nc++] = static_cast<std::int32_t>(p + o);  // the other band's pixel: not read here
+        continue;
+      }
+      if (m[p + o] == 0) {
+        m[p + o] = 2;
+        stack[n++] = static_cast<std::int32_t>(p + o);
+      }
+    }
+  }
+  return nc;
+}
+
+void canny_hysteresis_cross(cv::Mat& map, const std::int32_t* cross, int n_cross, std::int32_t* stack, cv::Mat& edges) {
+  std::uint8_t* m = map.ptr<std::uint8_t>();
+  const std::ptrdiff_t st = static_cast<std::ptrdiff_t>(map.step[0]);
+  const std::ptrdiff_t nb[8] = {-1, 1, -st - 1, -st, -st + 1, st - 1, st, st + 1};
+  auto promote = [&](std::ptrdiff_t q) {
+    m[q] = 2;
+    edges.ptr<std::uint8_t>(static_cast<int>(q / st) - 1)[q % st - 1] = 255;
+  };
+  int n = 0;
+  for (int k = 0; k < n_cross; ++k) {
+    const std::ptrdiff_t q = cross[k];
+    if (m[q] == 0) {
+      promote(q);
+      stack[n++] = static_cast<std::int32_t>(q);
+    }
+  }
+  while (n > 0) {
+    const std::ptrdiff_t p = stack[--n];
+    for (const std::ptrdiff_t o : nb) {
+      if (m[p + o] == 0) {
+        promote(p + o);
+        stack[n++] = static_cast<std::int32_t>(p + o);
+      }
+    }
+  }
+}
+
 void canny_edges_rows(const cv::Mat& map, int r0, int r1, cv::Mat& edges) {
   const int W = edges.cols;
   for (int r = r0; r < r1; ++r) {

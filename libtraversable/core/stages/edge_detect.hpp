@@ -51,6 +51,20 @@ int canny_nms_rows(const cv::Mat& gray, int low, int high, int r0, int r1, cv::M
 /// enters at most once).
 void canny_hysteresis(cv::Mat& map, std::int32_t* stack, int n);
 
+/// Hysteresis restricted to one band of rows [r0, r1) (the rows of its canny_nms_rows call), so that
+/// bands can run it in parallel: from the `n` strong offsets in `stack`, every weak pixel of the band
+/// 8-connected to a strong one *within the band* becomes strong. Pixels of the rows just outside the
+/// band (another band's; the map border is never weak) are not read: their offsets are written to
+/// `cross` (room for 6 * cols) and their count returned. `stack` has room for the band's pixels.
+/// After all bands (and their canny_edges_rows), canny_hysteresis_cross completes the result.
+int canny_hysteresis_band(cv::Mat& map, int r0, int r1, std::int32_t* stack, int n, std::int32_t* cross);
+
+/// Completes banded hysteresis: each of the `n_cross` offsets still weak becomes strong, and so does
+/// every weak pixel 8-connected to one, anywhere in the map; each is also set (255) in `edges`. The
+/// result equals canny_hysteresis on all strong pixels (the strong set is the weak pixels connected
+/// to a strong one, whatever the order of the visits). `stack` has room for the map's pixels.
+void canny_hysteresis_cross(cv::Mat& map, const std::int32_t* cross, int n_cross, std::int32_t* stack, cv::Mat& edges);
+
 /// Rows [r0, r1) of the final edge image (255 = edge) from the map.
 void canny_edges_rows(const cv::Mat& map, int r0, int r1, cv::Mat& edges);
 

@@ -633,7 +633,10 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
   }
   ws.edges.create(H, W, CV_8UC1);
   detail::canny_prepare_map(in.color.size(), ws.edge_map);
-  if (ws.edge_stack.size() < static_cast<std::size_t>(N)) ws.edge_stack.resize(static_cast<std::size_t>(N));
+  // N offsets for the bands' strong pixels and hysteresis stacks (band t's from band_end[t] * W),
+  // then 6 W per band for the offsets its hysteresis leaves to the other band.
+  if (ws.edge_stack.size() < static_cast<std::size_t>(N + 12 * W)) ws.edge_stack.resize(static_cast<std::size_t>(N + 12 * W));
+  int edge_cross_n[2] = {0, 0};
   int canny_lo = 0, canny_hi = 0;
   detail::canny_thresholds(P.canny_low, P.canny_high, canny_lo, canny_hi);
   const bool exact_blur = detail::blur_is_exact(P.blur_ksize);
@@ -698,9 +701,16 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
       }
     }
   };
+  // Sobel + non-maximum suppression of the band's rows, then hysteresis within the band and the
+  // band's edge image (pixels it would reach in the other band are left for after the tasks), then
+  // this task's half of the label pass.
   auto edge_label_task = [&, W](int t) {
+    std::int32_t* stack = ws.edge_stack.data() + band_end[t] * W;
     strong_n[t] = detail::canny_nms_rows(ws.gray, canny_lo, canny_hi, band_end[t], band_end[t + 1],
-                                         ws.sobel_rows[t], ws.edge_map, ws.edge_stack.data() + band_end[t] * W);
+                                         ws.sobel_rows[t], ws.edge_map, stack);
+    edge_cross_n[t] = detail::canny_hysteresis_band(ws.edge_map, band_end[t], band_end[t + 1], stack, strong_n[t],
+                                                    ws.edge_stack.data() + N + t * 6 * W);
+    detail::canny_edges_rows(ws.edge_map, band_end[t], band_end[t + 1], ws.edges);
     label_task(t == 0 ? 0 : u_split, t == 0 ? u_split : W);
   };
   // Phase 1: the head-clearance counts and the image preparation of each band, with the band's
@@ -719,12 +729,11 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
   if (clearance) flag_pass();
   if (soft > 0) col_sums(split_sums0, split_sums1);
   two_tasks(P.num_threads, edge_label_task);
-  // The two bands' strong pixels, contiguous, seed the hysteresis (each band holds at most its
-  // pixels, so band 1's list starts beyond band 0's).
-  std::int32_t* strong = ws.edge_stack.data();
-  std::memmove(strong + strong_n[0], strong + band_end[1] * W, sizeof(std::int32_t) * static_cast<std::size_t>(strong_n[1]));
-  detail::canny_hysteresis(ws.edge_map, strong, strong_n[0] + strong_n[1]);
-  detail::canny_edges_rows(ws.edge_map, 0, H, ws.edges);
+  // Hysteresis across the split: edges one band reached at its border continue in the other (same
+  // edges as one hysteresis over the whole map, edge_detect.hpp).
+  for (int t = 0; t < 2; ++t)
+    detail::canny_hysteresis_cross(ws.edge_map, ws.edge_stack.data() + N + t * 6 * W, edge_cross_n[t],
+                                   ws.edge_stack.data(), ws.edges);
 
   std::uint8_t* trav = out.traversable.ptr<std::uint8_t>();
   std::uint8_t* exp = out.expanded.ptr<std::uint8_t>();
