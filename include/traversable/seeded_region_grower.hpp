@@ -13,8 +13,9 @@
 /// Each candidate is compared with the pixel it grows from *and* with the seeds' colour histogram
 /// (hue; value x chroma), so a slow gradient cannot drift the region off the floor's colours.
 /// Algorithm, parameters and measurements: docs/stages/grower_and_sonifier.md.
-/// Growth is breadth-first over 4-neighbours from seed pixels in raster order: the same input gives
-/// the same mask.
+/// Growth is breadth-first over 4-neighbours from the seed pixels; whether a pixel joins depends only
+/// on it and the pixel it grows from, so the region is the set reachable from the seeds and the same
+/// input gives the same mask (whatever the visiting order or the thread count).
 
 #include <array>
 #include <cstdint>
@@ -48,7 +49,9 @@ class TRAV_EXPORT SeededRegionGrower {
     /// ray-plane range by > 14 %, so growth there would be unverified (was 30, outdoor 40).
     float max_range_m = 25.f;
     int blur_ksize = 5;                ///< odd >= 1: Gaussian blur before HSV (texture noise)
-    int num_threads = 1;               ///< 1..2: 2 runs the image preparation, labels and seed pass as two parallel tasks
+    /// 1..2: 2 runs every pass (image preparation, Canny, labels, seed pass, growth) as two parallel
+    /// tasks; the masks are the same for 1 and 2 (docs/stages/grower_and_sonifier.md, session 4).
+    int num_threads = 1;
     /// [0, 0.1]: a colour bin of the seed colour model counts only when it holds at least this
     /// fraction of the (non-edge) seed pixels; rejects a few mislabelled seeds (e.g. the foot of a
     /// low obstacle) without needing a unimodal floor.
@@ -110,6 +113,7 @@ class TRAV_EXPORT SeededRegionGrower {
   static constexpr int kOverhangCells = 256;
   static constexpr float kOverhangCellM = 0.1f;
   struct Workspace {
+    /// hsv: 32 rows per task only (converted and consumed chunk by chunk); the others full size
     cv::Mat blurred, hsv, gray, edges, height_above;
     /// CV_32SC1 per pixel: hue, value, chroma and "hue defined" bytes (the growth's colour tests)
     cv::Mat colour_word;
@@ -117,20 +121,23 @@ class TRAV_EXPORT SeededRegionGrower {
     /// (CV_16SC1, coordinates clamped at the border).
     cv::Mat value, value_colsum, value_rowsum;
     /// Scratch of the blur and Canny: per-task row buffers, Canny's 0/1/2 map (1 px border) and its
-    /// hysteresis stack (W*H offsets)
+    /// hysteresis stacks (W*H offsets, one segment per row band, then 6 W per band for the offsets
+    /// that cross to the other band)
     std::array<cv::Mat, 2> blur_rows, sobel_rows;
     cv::Mat edge_map;
     std::vector<std::int32_t> edge_stack;
     /// CV_8UC1 per-pixel label: barrier / has-depth / visited bits, computed once per frame so the
     /// growth loop rejects most candidates with one byte read
     cv::Mat label;
-    std::vector<std::uint8_t> column_state;  ///< per image column: shadow flag and run counters; row scratch
+    /// per image column: shadow flag and run counters; row scratch (64-byte aligned rows inside)
+    std::vector<std::uint8_t> column_state;
     /// Head-clearance grid over the ground ahead, kOverhangCells^2 cells of kOverhangCellM: counts of
     /// overhead points (high) and of low obstacle points (low) per cell.
     std::vector<std::uint16_t> overhang_high, overhang_low;
     std::vector<std::uint8_t> overhang_flag;  ///< per cell: 1 = overhung
+    /// Growth queue: W*H entries, one segment per column half, then 2 H for the crossing lists
     std::vector<std::int32_t> queue;
-    /// Seed colour histograms of the two row bands of the seed pass (band 0's then hold the sum).
+    /// Seed colour histograms of the two column halves of the seed pass (half 0's then hold the sum).
     std::array<std::array<int, kHueBins>, 2> hue_hist{};
     std::array<std::array<int, kGreyBins * kGreyBins>, 2> grey_hist{};
     std::array<std::uint8_t, kGreyBins * kGreyBins> grey_tmp{};
