@@ -752,7 +752,13 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
   // the other half: those are merged after the tasks (they only add kBarrier / kBlock bits, which the
   // seed pass neither reads nor writes). No byte is written by one task while the other reads it.
   const bool gap_close = P.colour_only_barrier_margin;
-  const int mc0 = std::max(0, u_split - 1), mc1 = std::min(W, u_split + 1);
+  // Column split of the edge merge, the seed pass and the growth: the label halves' split with 2
+  // threads; with 1, no split (part 0 is the whole image, part 1 empty: no boundary columns, no
+  // crossings; measured 2-3 % less thread CPU on the simulator frames than two halves in a row).
+  // The masks are the same either way (the region is what is reachable from the seeds).
+  const int part_split = P.num_threads >= 2 ? u_split : W;
+  const int mc0 = part_split < W ? std::max(0, part_split - 1) : W;
+  const int mc1 = part_split < W ? std::min(W, part_split + 1) : W;
   auto edge_merge_cols = [&, W, H](int c0, int c1) {
     auto final_barrier = [&](int i) { return (label[i] | edges[i]) & kBarrier; };
     for (int v = 0; v < H; ++v) {
@@ -798,15 +804,15 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
   // (bounded drift: a slow gradient cannot walk the region off the floor's colours, which a
   // neighbour-only test allows; a histogram rather than one mean keeps patterned or two-tone floors).
   // Yang 2016 compares with the seed; the histogram is that seed comparison made multi-modal.
-  // One pass per column half [0, u_split), [u_split, W) (the two tasks; the floor usually spans
+  // One pass per column half [0, part_split), [part_split, W) (the two tasks; the floor usually spans
   // both halves, while a row split leaves most of it in the lower band): seeds are marked, boundary
   // seeds enter the half's queue segment in raster order, and the seed colours the half's histograms
   // (then summed); each half grows from its own segment (below).
   // N slots for the halves' queue segments (half t's from col_base[t], at most its pixel count) and
   // 2 H for the growth's crossing lists (below).
   if (ws.queue.size() < static_cast<std::size_t>(N + 2 * H)) ws.queue.resize(static_cast<std::size_t>(N + 2 * H));
-  const int col_end[3] = {0, u_split, W};
-  const int col_base[2] = {0, H * u_split};
+  const int col_end[3] = {0, part_split, W};
+  const int col_base[2] = {0, H * part_split};
   std::int32_t* queue = ws.queue.data();
   int seeds_n[2] = {0, 0}, model_n[2] = {0, 0}, hue_n[2] = {0, 0}, seeds_all[2] = {0, 0};
   auto seed_task = [&, W, H](int t) {
