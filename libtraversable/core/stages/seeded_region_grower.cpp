@@ -231,11 +231,18 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
   // Column state for the occlusion shadow: [0, W) shadow flag, [W, 2W) obstacle run, [2W, 3W) ground
   // run; [3W, 6W) per-pixel scratch of the row being labelled (codes, overhung flags, soft edges).
   // Rows are labelled bottom-up so each column is scanned from near to far.
-  if (ws.column_state.size() < static_cast<std::size_t>(6 * W)) ws.column_state.resize(static_cast<std::size_t>(6 * W));
-  std::fill(ws.column_state.begin(), ws.column_state.begin() + 3 * W, std::uint8_t{0});
-  std::uint8_t* shadow = ws.column_state.data();
-  std::uint8_t* obst_run = shadow + W;
-  std::uint8_t* ground_run = shadow + 2 * W;
+  // With two threads the label pass's tasks own the two column halves [0, u_split) and [u_split, W)
+  // of these six arrays and write them once per image row: each array starts on a 64-byte cache line
+  // and u_split is a multiple of 64 (for W >= 128), so that no line is written by both cores (a
+  // shared line bounced between them six times per row).
+  const int cs_stride = (W + 63) / 64 * 64;
+  const int u_split = W >= 128 ? W / 2 / 64 * 64 : W / 2;
+  if (ws.column_state.size() < static_cast<std::size_t>(6 * cs_stride + 63))
+    ws.column_state.resize(static_cast<std::size_t>(6 * cs_stride + 63));
+  std::uint8_t* shadow = ws.column_state.data() + (64 - reinterpret_cast<std::uintptr_t>(ws.column_state.data()) % 64) % 64;
+  std::fill(shadow, shadow + 3 * cs_stride, std::uint8_t{0});
+  std::uint8_t* obst_run = shadow + cs_stride;
+  std::uint8_t* ground_run = shadow + 2 * cs_stride;
   const int shadow_run = P.shadow_run_px;
   // Soft edges for colour-only pixels: the value (HSV V) changes by more than soft_edge_value
   // across a baseline of 2 * soft pixels, horizontally or vertically. The blur spreads a
@@ -246,24 +253,30 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
   const int soft = P.soft_edge_value > 0.f ? P.soft_edge_span_px / 2 : 0;
   const int soft_thr = static_cast<int>(std::lround(P.soft_edge_value * 255.f));
   // Each sum is a difference of two 5-tap box sums (along the edge) of the value plane, computed
-  // once per frame for all pixels (vectorised; box_sums below), so a test is 4 reads. Same result
+  // once per frame for all pixels (vectorised; col_sums / row_sums below), so a test is 4 reads. Same result
   // as summing the 20 values per pixel, borders included (coordinates clamped into the image).
   const std::int16_t* colsum = nullptr;  // set once the sums exist (the label pass runs after them)
   const std::int16_t* rowsum = nullptr;
-  // Vertical and horizontal 5-tap sums of the value plane over columns [u0, u1), all rows.
-  auto box_sums = [&, W, H](int u0, int u1) {
+  // Vertical 5-tap sums of the value plane (rows [v0, v1), all columns; rows v - 2 .. v + 2 are read,
+  // clamped into the image) and horizontal ones (row-local).
+  auto col_sums = [&, W, H](int v0, int v1) {
     const std::uint8_t* val = ws.value.ptr<std::uint8_t>();
-    for (int v = 0; v < H; ++v) {
+    for (int v = v0; v < v1; ++v) {
       const std::uint8_t* r[5];
       for (int k = 0; k < 5; ++k) r[k] = val + std::clamp(v + k - 2, 0, H - 1) * W;
       std::int16_t* cs = ws.value_colsum.ptr<std::int16_t>(v);
-      for (int u = u0; u < u1; ++u) {
+      for (int u = 0; u < W; ++u) {
         cs[u] = static_cast<std::int16_t>(r[0][u] + r[1][u] + r[2][u] + r[3][u] + r[4][u]);
       }
+    }
+  };
+  auto row_sums = [&, W](int v0, int v1) {
+    const std::uint8_t* val = ws.value.ptr<std::uint8_t>();
+    for (int v = v0; v < v1; ++v) {
       const std::uint8_t* row = val + v * W;
       std::int16_t* rs = ws.value_rowsum.ptr<std::int16_t>(v);
-      const int a0 = std::max(u0, 2), a1 = std::min(u1, W - 2);
-      for (int u = u0; u < a0; ++u) {
+      const int a0 = std::min(2, W), a1 = std::max(a0, W - 2);
+      for (int u = 0; u < a0; ++u) {
         int sum = 0;
         for (int k = -2; k <= 2; ++k) sum += row[std::clamp(u + k, 0, W - 1)];
         rs[u] = static_cast<std::int16_t>(sum);
@@ -271,7 +284,7 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
       for (int u = a0; u < a1; ++u) {
         rs[u] = static_cast<std::int16_t>(row[u - 2] + row[u - 1] + row[u] + row[u + 1] + row[u + 2]);
       }
-      for (int u = std::max(a1, u0); u < u1; ++u) {
+      for (int u = a1; u < W; ++u) {
         int sum = 0;
         for (int k = -2; k <= 2; ++k) sum += row[std::clamp(u + k, 0, W - 1)];
         rs[u] = static_cast<std::int16_t>(sum);
@@ -392,9 +405,9 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
   // the label. OpenCV's universal intrinsics, because the compiler does not vectorise the 3-channel
   // cloud reads together with the byte output. Same decisions, with the same floating-point
   // operations, as the pixel-by-pixel scalar tails.
-  std::uint8_t* code = shadow + 3 * W;
-  std::uint8_t* over_row = shadow + 4 * W;  // per pixel of the row: 1 = ground point overhung
-  std::uint8_t* soft_row = shadow + 5 * W;  // per pixel of the row: 0xff = soft edge
+  std::uint8_t* code = shadow + 3 * cs_stride;
+  std::uint8_t* over_row = shadow + 4 * cs_stride;  // per pixel of the row: 1 = ground point overhung
+  std::uint8_t* soft_row = shadow + 5 * cs_stride;  // per pixel of the row: 0xff = soft edge
   constexpr std::uint8_t kCodeOverhung = 4;  // code flag: barrier because of head clearance
   const float dnr = n.dot(du);
   auto classify = [&](const float* c, float* h, int u, float nr0, const Eigen::Vector3f& r0) {
@@ -484,7 +497,11 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
               const v_float32x4 t = vcam / (vzero - nr);
               const v_float32x4 gx = v_select(valid_f, px, t * rx), gy = v_select(valid_f, py, t * ry);
               const v_float32x4 fx = (gx - vgx0) * vinv, fy = gy * vinv;
-              const v_int32x4 inside = v_reinterpret_as_s32((fx >= bx0) & (fy >= by0) & (fx < bx1) & (fy < by1));
+              // Only codes 0 (no depth, ray on the ground) and 2 (depth on the plane) read the flag
+              // in the byte loop below: pixels off the plane or without a ground ray need no look-up.
+              const v_int32x4 used = (codes[k] == zero) | (codes[k] == two);
+              const v_int32x4 inside =
+                  used & v_reinterpret_as_s32((fx >= bx0) & (fy >= by0) & (fx < bx1) & (fy < by1));
               if (!v_check_any(inside)) {
                 std::memset(over_px + uk, 0, 4);
                 continue;
@@ -602,8 +619,17 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
   // each), then hysteresis on the whole map and the edge image.
   ws.blurred.create(H, W, CV_8UC3);
   ws.gray.create(H, W, CV_8UC1);
-  ws.hsv.create(H, W, CV_8UC3);
+  // HSV rows live only for their chunk (below): kChunk rows per task.
+  constexpr int kChunk = 32;  // rows blurred then converted: the blurred rows are still in cache
+  ws.hsv.create(2 * kChunk, W, CV_8UC3);
   ws.colour_word.create(H, W, CV_32SC1);
+  // The output masks are cleared per band in the preparation tasks; the seed pass and the growth
+  // then write 255 where a pixel joins (no separate output pass over the labels).
+  // The passes index the masks as one array: a caller's ROI view is replaced by an own buffer.
+  if (!out.traversable.isContinuous()) out.traversable.release();
+  if (!out.expanded.isContinuous()) out.expanded.release();
+  out.traversable.create(H, W, CV_8UC1);
+  out.expanded.create(H, W, CV_8UC1);
   if (soft > 0) {
     ws.value.create(H, W, CV_8UC1);
     ws.value_colsum.create(H, W, CV_16SC1);
@@ -613,7 +639,10 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
   }
   ws.edges.create(H, W, CV_8UC1);
   detail::canny_prepare_map(in.color.size(), ws.edge_map);
-  if (ws.edge_stack.size() < static_cast<std::size_t>(N)) ws.edge_stack.resize(static_cast<std::size_t>(N));
+  // N offsets for the bands' strong pixels and hysteresis stacks (band t's from band_end[t] * W),
+  // then 6 W per band for the offsets its hysteresis leaves to the other band.
+  if (ws.edge_stack.size() < static_cast<std::size_t>(N + 12 * W)) ws.edge_stack.resize(static_cast<std::size_t>(N + 12 * W));
+  int edge_cross_n[2] = {0, 0};
   int canny_lo = 0, canny_hi = 0;
   detail::canny_thresholds(P.canny_low, P.canny_high, canny_lo, canny_hi);
   const bool exact_blur = detail::blur_is_exact(P.blur_ksize);
@@ -629,7 +658,8 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
   int strong_n[2] = {0, 0};
   auto prep_task = [&](int t) {
     const int r0 = band_end[t], r1 = band_end[t + 1];
-    constexpr int kChunk = 32;  // rows blurred then converted: the blurred rows are still in cache
+    std::memset(out.traversable.ptr(r0), 0, static_cast<std::size_t>(r1 - r0) * static_cast<std::size_t>(W));
+    std::memset(out.expanded.ptr(r0), 0, static_cast<std::size_t>(r1 - r0) * static_cast<std::size_t>(W));
     for (int r = r0; r < r1; r += kChunk) {
       const cv::Range rows(r, std::min(r + kChunk, r1));
       if (exact_blur) {
@@ -637,12 +667,15 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
       } else {
         detail::grey_rows(ws.blurred, rows.start, rows.end, ws.gray);
       }
-      cv::Mat hsv_rows = ws.hsv.rowRange(rows);
+      // The HSV rows are read only by the colour-word pass right below (the seed pass reads the
+      // words): converted into this task's chunk buffer, not into a full image (0.9 MB less written
+      // and read back per frame).
+      cv::Mat hsv_rows = ws.hsv.rowRange(t * kChunk, t * kChunk + rows.size());
       cv::cvtColor(ws.blurred.rowRange(rows), hsv_rows, cv::COLOR_BGR2HSV_FULL);
       // Per pixel one 32-bit colour word for the growth (hue, value, chroma, hue defined: one read
       // per candidate instead of three bytes and a division) and, for soft edges, the value plane.
       for (int y = rows.start; y < rows.end; ++y) {
-        const std::uint8_t* hp = ws.hsv.ptr<std::uint8_t>(y);
+        const std::uint8_t* hp = hsv_rows.ptr<std::uint8_t>(y - rows.start);
         std::uint8_t* vp = soft > 0 ? ws.value.ptr<std::uint8_t>(y) : nullptr;
         std::uint8_t* cw = ws.colour_word.ptr<std::uint8_t>(y);
         int x = 0;
@@ -674,143 +707,173 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
       }
     }
   };
+  // Sobel + non-maximum suppression of the band's rows, then hysteresis within the band and the
+  // band's edge image (pixels it would reach in the other band are left for after the tasks), then
+  // this task's half of the label pass.
   auto edge_label_task = [&, W](int t) {
+    std::int32_t* stack = ws.edge_stack.data() + band_end[t] * W;
     strong_n[t] = detail::canny_nms_rows(ws.gray, canny_lo, canny_hi, band_end[t], band_end[t + 1],
-                                         ws.sobel_rows[t], ws.edge_map, ws.edge_stack.data() + band_end[t] * W);
-    label_task(t == 0 ? 0 : W / 2, t == 0 ? W / 2 : W);
+                                         ws.sobel_rows[t], ws.edge_map, stack);
+    edge_cross_n[t] = detail::canny_hysteresis_band(ws.edge_map, band_end[t], band_end[t + 1], stack, strong_n[t],
+                                                    ws.edge_stack.data() + N + t * 6 * W);
+    detail::canny_edges_rows(ws.edge_map, band_end[t], band_end[t + 1], ws.edges);
+    label_task(t == 0 ? 0 : u_split, t == 0 ? u_split : W);
   };
-  // Phase 1: the head-clearance counts and the image preparation of each band; then the flags.
+  // Phase 1: the head-clearance counts and the image preparation of each band, with the band's
+  // soft-edge sums (the vertical ones for rows whose 5 rows lie in the band or are clamped at the
+  // image border); then the flags and the vertical sums of the 4 rows at the split. All sums are
+  // complete before any label pass reads them.
+  const int split_sums0 = std::max(0, band_end[1] - 2), split_sums1 = std::min(H, band_end[1] + 2);
   two_tasks(P.num_threads, [&](int t) {
     if (clearance) grid_task(t);
     prep_task(t);
+    if (soft > 0) {
+      row_sums(band_end[t], band_end[t + 1]);
+      col_sums(t == 0 ? 0 : split_sums1, t == 0 ? split_sums0 : H);
+    }
   });
   if (clearance) flag_pass();
-  // The soft-edge sums are complete before any label pass reads them (a pixel's test reads the
-  // column sums `soft` columns to either side, across the split between the two label halves).
-  if (soft > 0) two_tasks(P.num_threads, [&, W](int t) { box_sums(t == 0 ? 0 : W / 2, t == 0 ? W / 2 : W); });
+  if (soft > 0) col_sums(split_sums0, split_sums1);
   two_tasks(P.num_threads, edge_label_task);
-  // The two bands' strong pixels, contiguous, seed the hysteresis (each band holds at most its
-  // pixels, so band 1's list starts beyond band 0's).
-  std::int32_t* strong = ws.edge_stack.data();
-  std::memmove(strong + strong_n[0], strong + band_end[1] * W, sizeof(std::int32_t) * static_cast<std::size_t>(strong_n[1]));
-  detail::canny_hysteresis(ws.edge_map, strong, strong_n[0] + strong_n[1]);
-  detail::canny_edges_rows(ws.edge_map, 0, H, ws.edges);
-  // External barrier (walls beyond the depth range, VerticalPlaneBarrier): it joins the edges, so the
-  // merge pass below makes it a barrier with the same margin; seeds under it stay traversable (the
-  // wall barrier holds only pixels without depth, which are never seeds).
+  // Hysteresis across the split: edges one band reached at its border continue in the other (same
+  // edges as one hysteresis over the whole map, edge_detect.hpp).
+  for (int t = 0; t < 2; ++t)
+    detail::canny_hysteresis_cross(ws.edge_map, ws.edge_stack.data() + N + t * 6 * W, edge_cross_n[t],
+                                   ws.edge_stack.data(), ws.edges);
+  // External barrier (walls beyond the depth range, VerticalPlaneBarrier): it joins the finished
+  // edge image, so the edge merge below makes it a barrier with the same margin; seeds under it stay
+  // traversable (the wall barrier holds only pixels without depth, which are never seeds).
   if (in.barrier) cv::bitwise_or(ws.edges, *in.barrier, ws.edges);
 
-  out.traversable.create(H, W, CV_8UC1);
-  out.expanded.create(H, W, CV_8UC1);
   std::uint8_t* trav = out.traversable.ptr<std::uint8_t>();
+  std::uint8_t* exp = out.expanded.ptr<std::uint8_t>();
   std::uint8_t* label = ws.label.ptr<std::uint8_t>();
   const std::uint8_t* prelim = in.prelim_mask.ptr<std::uint8_t>();
   const std::uint8_t* edges = ws.edges.ptr<std::uint8_t>();
-  const std::uint8_t* hsv = ws.hsv.ptr<std::uint8_t>();
+  const std::uint8_t* cword = ws.colour_word.ptr<std::uint8_t>();  // hue, value, chroma, hue defined
   const float* hab = ws.height_above.ptr<float>();
   const float* depth = in.depth.ptr<float>();
 
   // Canny edges join the barrier bit, and (margin rule) pixels without depth next to a barrier get
-  // the block bit, in one vectorised pass; row v-1 is final when row v is done, row v+1 is OR-ed
-  // with its edges on the fly.
+  // the block bit, in one vectorised pass over columns [c0, c1) of every row. A neighbour's barrier
+  // bit is read as (label | edge) & kBarrier, which is the same before and after that neighbour was
+  // merged, so the result does not depend on the order of the pixels. The two seed tasks below run it
+  // on their column halves except the two columns at the split, [mc0, mc1), which read a column of
+  // the other half: those are merged after the tasks (they only add kBarrier / kBlock bits, which the
+  // seed pass neither reads nor writes). No byte is written by one task while the other reads it.
   const bool gap_close = P.colour_only_barrier_margin;
-  {
+  // Column split of the edge merge, the seed pass and the growth: the label halves' split with 2
+  // threads; with 1, no split (part 0 is the whole image, part 1 empty: no boundary columns, no
+  // crossings; measured 2-3 % less thread CPU on the simulator frames than two halves in a row).
+  // The masks are the same either way (the region is what is reachable from the seeds).
+  const int part_split = P.num_threads >= 2 ? u_split : W;
+  const int mc0 = part_split < W ? std::max(0, part_split - 1) : W;
+  const int mc1 = part_split < W ? std::min(W, part_split + 1) : W;
+  auto edge_merge_cols = [&, W, H](int c0, int c1) {
     auto final_barrier = [&](int i) { return (label[i] | edges[i]) & kBarrier; };
     for (int v = 0; v < H; ++v) {
       std::uint8_t* lr = label + v * W;
       const std::uint8_t* er = edges + v * W;
       if (!gap_close) {
-        for (int u = 0; u < W; ++u) lr[u] = static_cast<std::uint8_t>(lr[u] | (er[u] & kBarrier));
+        for (int u = c0; u < c1; ++u) lr[u] = static_cast<std::uint8_t>(lr[u] | (er[u] & kBarrier));
         continue;
       }
-      // Scalar where a neighbour is outside the image; the previous pixel of the row is already final.
+      // Scalar where a neighbour is outside the image.
       auto one_px = [&](int u) {
         const int i = v * W + u;
-        const unsigned near = (u > 0 ? label[i - 1] & kBarrier : 0u) | (u + 1 < W ? final_barrier(i + 1) : 0u) |
-                              (v > 0 ? label[i - W] & kBarrier : 0u) | (v + 1 < H ? final_barrier(i + W) : 0u);
+        const unsigned near = (u > 0 ? final_barrier(i - 1) : 0u) | (u + 1 < W ? final_barrier(i + 1) : 0u) |
+                              (v > 0 ? final_barrier(i - W) : 0u) | (v + 1 < H ? final_barrier(i + W) : 0u);
         const unsigned l = label[i] | (edges[i] & kBarrier);
         label[i] = static_cast<std::uint8_t>(l | ((near && !(l & kHasDepth)) ? kBlock : 0u));
       };
-      int u = 0;
+      int u = c0;
       if (v > 0 && v + 1 < H) {
-        if (W > 0) one_px(0);
-        u = 1;
+        if (u == 0 && u < c1) one_px(u++);
 #if CV_SIMD128
         using namespace cv;
         const v_uint8x16 bar = v_setall_u8(kBarrier), dep = v_setall_u8(kHasDepth), blk = v_setall_u8(kBlock);
         const v_uint8x16 zero = v_setzero_u8();
-        for (; u + 17 <= W; u += 16) {
+        for (; u + 16 <= c1 && u + 17 <= W; u += 16) {
           const std::uint8_t* l0 = lr + u;
           const v_uint8x16 self = v_load(l0) | (v_load(er + u) & bar);
-          // left neighbours: the first is final already, the others get their edges here
           const v_uint8x16 left = v_load(l0 - 1) | v_load(er + u - 1);
           const v_uint8x16 right = v_load(l0 + 1) | v_load(er + u + 1);
-          const v_uint8x16 up = v_load(l0 - W);
+          const v_uint8x16 up = v_load(l0 - W) | v_load(er + u - W);
           const v_uint8x16 down = v_load(l0 + W) | v_load(er + u + W);
           const v_uint8x16 near = ((left | right | up | down) & bar) > zero;
           v_store(lr + u, self | (near & ((self & dep) == zero) & blk));
         }
 #endif
       }
-      for (; u < W; ++u) one_px(u);
+      for (; u < c1; ++u) one_px(u);
     }
-  }
-
+  };
 
   // --- Seed colour model. Each candidate is compared twice: with the pixel it grows from (local
   // continuity, stops at soft boundaries Canny misses) and with the colour distribution of the seeds
   // (bounded drift: a slow gradient cannot walk the region off the floor's colours, which a
   // neighbour-only test allows; a histogram rather than one mean keeps patterned or two-tone floors).
   // Yang 2016 compares with the seed; the histogram is that seed comparison made multi-modal.
-  // One pass per row band (the two tasks): seeds are marked, boundary seeds enter the band's queue
-  // segment in raster order, and the seed colours the band's histograms; the segments are then
-  // joined in band order (the queue in raster order, deterministic) and the histograms summed.
-  if (ws.queue.size() < static_cast<std::size_t>(N)) ws.queue.resize(static_cast<std::size_t>(N));
+  // One pass per column half [0, part_split), [part_split, W) (the two tasks; the floor usually spans
+  // both halves, while a row split leaves most of it in the lower band): seeds are marked, boundary
+  // seeds enter the half's queue segment in raster order, and the seed colours the half's histograms
+  // (then summed); each half grows from its own segment (below).
+  // N slots for the halves' queue segments (half t's from col_base[t], at most its pixel count) and
+  // 2 H for the growth's crossing lists (below).
+  if (ws.queue.size() < static_cast<std::size_t>(N + 2 * H)) ws.queue.resize(static_cast<std::size_t>(N + 2 * H));
+  const int col_end[3] = {0, part_split, W};
+  const int col_base[2] = {0, H * part_split};
   std::int32_t* queue = ws.queue.data();
-  int seeds_n[2] = {0, 0}, model_n[2] = {0, 0}, hue_n[2] = {0, 0};
+  int seeds_n[2] = {0, 0}, model_n[2] = {0, 0}, hue_n[2] = {0, 0}, seeds_all[2] = {0, 0};
   auto seed_task = [&, W, H](int t) {
     int* hue_h = ws.hue_hist[t].data();
     int* grey_h = ws.grey_hist[t].data();
     std::fill(hue_h, hue_h + kHueBins, 0);
     std::fill(grey_h, grey_h + kGreyBins * kGreyBins, 0);
-    std::int32_t* q = queue + band_end[t] * W;
-    int nq = 0, nm = 0, nh = 0;
-    auto model_px = [&](const std::uint8_t* px) {
-      if (hue_defined(px)) {
-        ++hue_h[px[0] * kHueBins / 256];
+    std::int32_t* q = queue + col_base[t];
+    int nq = 0, nm = 0, nh = 0, ns = 0;
+    const int c0 = col_end[t], c1 = col_end[t + 1];
+    // The half's edge merge (all but the columns at the split, see above).
+    if (gap_close) {
+      edge_merge_cols(t == 0 ? 0 : mc1, t == 0 ? mc0 : W);
+    } else {
+      edge_merge_cols(c0, c1);  // pixel-local: the whole half
+    }
+    // From the pixel's colour word: hue, value, chroma, hue defined.
+    auto model_px = [&](const std::uint8_t* cw) {
+      if (cw[3]) {
+        ++hue_h[cw[0] * kHueBins / 256];
         ++nh;
       }
-      ++grey_h[(px[2] >> 2) * kGreyBins + (chroma(px) >> 2)];
+      ++grey_h[(cw[1] >> 2) * kGreyBins + (cw[2] >> 2)];
       ++nm;
     };
-    for (int v = band_end[t]; v < band_end[t + 1]; ++v) {
+    for (int v = 0; v < H; ++v) {
       const bool inner_row = v > 0 && v + 1 < H;
       auto seed_px = [&](int u) {
         const int i = v * W + u;
         if (!prelim[i] || (label[i] & kOverhung)) return;
         label[i] |= kVisited;
+        trav[i] = 255;
+        ++ns;
         // A seed whose 4-neighbours are all seeds could grow nothing: not queued.
         const bool interior = inner_row && u > 0 && u + 1 < W &&
                               (prelim[i - 1] & prelim[i + 1] & prelim[i - W] & prelim[i + W]) != 0;
         if (!interior) q[nq++] = (v << 16) | u;
-        if (!edges[i]) model_px(hsv + 3 * i);  // edge pixels carry blended colours: not in the model
+        if (!edges[i]) model_px(cword + 4 * i);  // edge pixels carry blended colours: not in the model
       };
-      int u = 0;
+      int u = c0;
 #if CV_SIMD128
       if (inner_row && W >= 18) {
         // 16 pixels at a time inside the image: most blocks hold no seed at all (one test), the
         // others are marked and classified on vectors; queue entries and histogram counts are then
         // written lane by lane in raster order (the same as the scalar pass).
         using namespace cv;
-        seed_px(0);
-        u = 1;
+        if (u == 0 && u < c1) seed_px(u++);
         const v_uint8x16 zero = v_setzero_u8(), over = v_setall_u8(kOverhung), vis = v_setall_u8(kVisited);
-        const v_uint8x16 sat_min = v_setall_u8(static_cast<std::uint8_t>(sat_gate));
-        const v_uint8x16 v_min = v_setall_u8(static_cast<std::uint8_t>(val_min));
-        const v_uint16x8 c127 = v_setall_u16(127), magic = v_setall_u16(0x8081);  // x / 255 = x * 0x8081 >> 23
         alignas(16) std::uint8_t hue[16];
         alignas(16) std::uint16_t grey_bin[16];
-        for (; u + 17 <= W; u += 16) {
+        for (; u + 16 <= c1 && u + 17 <= W; u += 16) {
           const int i = v * W + u;
           const v_uint8x16 p = v_load(prelim + i);
           if (!v_check_any(p > zero)) continue;
@@ -819,21 +882,22 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
           const int seed_bits = v_signmask(seed);
           if (!seed_bits) continue;
           v_store(label + i, l | (seed & vis));
+          v_store(trav + i, seed);
+          ns += __builtin_popcount(static_cast<unsigned>(seed_bits));
           const v_uint8x16 inner =
               (v_load(prelim + i - 1) & v_load(prelim + i + 1) & v_load(prelim + i - W) & v_load(prelim + i + W)) > zero;
           for (int bits = v_signmask(seed & ~inner); bits; bits &= bits - 1) q[nq++] = (v << 16) | (u + __builtin_ctz(bits));
           const int model_bits = v_signmask(seed & (v_load(edges + i) == zero));
           if (!model_bits) continue;
-          v_uint8x16 hh, ss, vv;
-          v_load_deinterleave(hsv + 3 * i, hh, ss, vv);
-          const int hue_bits = v_signmask((ss >= sat_min) & (vv >= v_min)) & model_bits;
+          v_uint8x16 hh, vv, cc, def;
+          v_load_deinterleave(cword + 4 * i, hh, vv, cc, def);  // the colour words
+          const int hue_bits = v_signmask(def > zero) & model_bits;
           v_store(hue, hh);
-          v_uint16x8 s0, s1, v0, v1;
-          v_expand(ss, s0, s1);
+          v_uint16x8 v0, v1, k0, k1;
           v_expand(vv, v0, v1);
-          const v_uint16x8 c0 = v_shr<7>(v_mul_hi(s0 * v0 + c127, magic)), c1 = v_shr<7>(v_mul_hi(s1 * v1 + c127, magic));
-          v_store(grey_bin, v_shl<6>(v_shr<2>(v0)) + v_shr<2>(c0));  // (value >> 2) * kGreyBins + (chroma >> 2)
-          v_store(grey_bin + 8, v_shl<6>(v_shr<2>(v1)) + v_shr<2>(c1));
+          v_expand(cc, k0, k1);
+          v_store(grey_bin, v_shl<6>(v_shr<2>(v0)) + v_shr<2>(k0));  // (value >> 2) * kGreyBins + (chroma >> 2)
+          v_store(grey_bin + 8, v_shl<6>(v_shr<2>(v1)) + v_shr<2>(k1));
           for (int bits = model_bits; bits; bits &= bits - 1) ++grey_h[grey_bin[__builtin_ctz(bits)]];
           for (int bits = hue_bits; bits; bits &= bits - 1) ++hue_h[hue[__builtin_ctz(bits)] >> 1];  // * kHueBins / 256
           nm += __builtin_popcount(static_cast<unsigned>(model_bits));
@@ -841,16 +905,16 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
         }
       }
 #endif
-      for (; u < W; ++u) seed_px(u);
+      for (; u < c1; ++u) seed_px(u);
     }
     seeds_n[t] = nq;
+    seeds_all[t] = ns;
     model_n[t] = nm;
     hue_n[t] = nh;
   };
   static_assert(kHueBins == 128 && kGreyBins == 64, "bin arithmetic of the vector seed pass");
   two_tasks(P.num_threads, seed_task);
-  std::memmove(queue + seeds_n[0], queue + band_end[1] * W, sizeof(std::int32_t) * static_cast<std::size_t>(seeds_n[1]));
-  int head = 0, tail = seeds_n[0] + seeds_n[1];
+  if (gap_close) edge_merge_cols(mc0, mc1);
   const int n_model = model_n[0] + model_n[1], n_hue = hue_n[0] + hue_n[1];
   auto& hue_hist = ws.hue_hist[0];
   auto& grey_hist = ws.grey_hist[0];
@@ -880,90 +944,130 @@ void SeededRegionGrower::operator()(const Input& in, Workspace& ws, Result& out)
   };
   // Colour words: byte 0 hue, 1 value, 2 chroma, 3 hue defined (0/1); little-endian here too.
   const std::uint32_t* colour = reinterpret_cast<const std::uint32_t*>(ws.colour_word.ptr<std::int32_t>());
-  auto decode = [](std::uint32_t w) {
-    return Parent{static_cast<int>(w & 0xffu), static_cast<int>((w >> 8) & 0xffu), static_cast<int>((w >> 16) & 0xffu),
-                  (w >> 24) != 0};
-  };
-  // Colour test of candidate q against its parent and the seed model; `loose` where depth confirms
-  // ground, strict where only colour is known.
-  auto colour_ok = [&](const Parent& a, int q, bool loose) {
-    const Parent b = decode(colour[q]);
-    if (a.hue_defined && b.hue_defined) {
-      int dh = std::abs(a.hue - b.hue);
-      dh = std::min(dh, 256 - dh);
-      if (dh > (loose ? hue_loose : hue_strict)) return false;
-      return (loose ? ws.hue_ok_loose : ws.hue_ok_strict)[b.hue] != 0;
-    }
-    // Hue undefined on either side (grey floors, asphalt, dark pixels): value and chroma, Chebyshev.
-    const int dg = std::max(std::abs(a.value - b.value), std::abs(a.chroma - b.chroma));
-    if (dg > (loose ? grey_loose : grey_strict)) return false;
-    return (loose ? ws.grey_ok_loose : ws.grey_ok_strict)[(b.value >> 2) * kGreyBins + (b.chroma >> 2)] != 0;
-  };
 
   // --- Breadth-first growth. Hand-written: cv::floodFill has one global tolerance and no per-pixel
   // choice between loose/strict thresholds, nor barriers from height, depth steps or an edge map.
-  // The queue holds packed (v << 16 | u); every pixel enters at most once, so N slots suffice.
-  // Its seeds were queued above.
-  const float step = P.max_height_step_m;
-  const float ratio = P.max_depth_step_ratio;
-  auto try_grow = [&](int p, std::uint8_t lp, const Parent& pc, int q, int uq, int vq) {
-    const std::uint8_t lq = label[q];
-    // kBlock: colour-only growth keeps one pixel away from any barrier (the margin rule, bit set
-    // above): closes the one- and two-pixel gaps Canny leaves where an obstacle's silhouette meets
-    // floor of the same shade.
-    if (lq & (kBarrier | kVisited | kBlock)) return;
-    const bool loose = (lq & kHasDepth) != 0;
-    if (loose && (lp & kHasDepth)) {
-      if (std::fabs(hab[q] - hab[p]) > step) return;
-      const float zp = depth[p], zq = depth[q];
-      if (zp > 0.f && zq > 0.f && std::fabs(zq - zp) > ratio * std::min(zp, zq)) return;
+  // Queue entries are packed (v << 16 | u); every pixel enters at most once.
+  // Whether a candidate joins depends only on it and the pixel it grows from (their labels other than
+  // the visited bit, heights, depths and colours, and the seed model, none of which changes during
+  // growth), never on the order of the visits: the region is the set of pixels reachable from the
+  // seeds through accepted steps. So the two seed halves grow as two tasks: half t grows only into
+  // its own columns, from its queue segment (its seeds, queued above, then what it grows); a
+  // candidate across the split is not tested there: its parent goes to the half's crossing list, and
+  // the other half tests it in the next round. Rounds repeat until one sends nothing across (a pixel
+  // of a column at the split crosses at most once: at most H entries per half). Same mask whatever
+  // the thread count.
+  std::int32_t* const cross = queue + N;  // half t's crossing list: cross + t * H
+  int q_head[2] = {0, 0}, q_tail[2] = {seeds_n[0], seeds_n[1]}, cross_n[2] = {0, 0};
+  int grown[2] = {0, 0}, grown_no_depth[2] = {0, 0};  // per half, over all rounds
+  int inbox_begin[2] = {0, 0}, inbox_end[2] = {0, 0};  // half t's share of the other half's list
+  auto grow_task = [&](int t) {
+    // Everything the loop reads, as locals: the closure escapes into cv::parallel_for_, and through
+    // it every value would be reloaded after each byte store to the labels.
+    std::uint8_t* const lab = label;
+    std::uint8_t* const trv = trav;
+    std::uint8_t* const xp = exp;
+    const std::uint32_t* const col = colour;
+    const float* const hgt = hab;
+    const float* const dep = depth;
+    const int w = W, h = H, c0 = col_end[t], c1 = col_end[t + 1];
+    std::int32_t* const qb = queue + col_base[t];
+    std::int32_t* const out_list = cross + t * h;
+    const std::int32_t* const in_list = cross + (1 - t) * h;
+    const float step = P.max_height_step_m, ratio = P.max_depth_step_ratio;
+    const int hue_l = hue_loose, hue_s = hue_strict, grey_l = grey_loose, grey_s = grey_strict;
+    const std::uint8_t* const hue_ok_l = ws.hue_ok_loose.data();
+    const std::uint8_t* const hue_ok_s = ws.hue_ok_strict.data();
+    const std::uint8_t* const grey_ok_l = ws.grey_ok_loose.data();
+    const std::uint8_t* const grey_ok_s = ws.grey_ok_strict.data();
+    int head = q_head[t], tail = q_tail[t], n_out = cross_n[t], n_nd = grown_no_depth[t];
+    const int tail0 = tail;
+    auto decode = [](std::uint32_t word) {
+      return Parent{static_cast<int>(word & 0xffu), static_cast<int>((word >> 8) & 0xffu),
+                    static_cast<int>((word >> 16) & 0xffu), (word >> 24) != 0};
+    };
+    // Colour test of candidate q against its parent and the seed model; `loose` where depth confirms
+    // ground, strict where only colour is known.
+    auto colour_ok = [&](const Parent& a, int q, bool loose) {
+      const Parent b = decode(col[q]);
+      if (a.hue_defined && b.hue_defined) {
+        int dh = std::abs(a.hue - b.hue);
+        dh = std::min(dh, 256 - dh);
+        if (dh > (loose ? hue_l : hue_s)) return false;
+        return (loose ? hue_ok_l : hue_ok_s)[b.hue] != 0;
+      }
+      // Hue undefined on either side (grey floors, asphalt, dark pixels): value and chroma, Chebyshev.
+      const int dg = std::max(std::abs(a.value - b.value), std::abs(a.chroma - b.chroma));
+      if (dg > (loose ? grey_l : grey_s)) return false;
+      return (loose ? grey_ok_l : grey_ok_s)[(b.value >> 2) * kGreyBins + (b.chroma >> 2)] != 0;
+    };
+    auto try_grow = [&](int p, std::uint8_t lp, const Parent& pc, int q, int uq, int vq) {
+      const std::uint8_t lq = lab[q];
+      // kBlock: colour-only growth keeps one pixel away from any barrier (the margin rule, bit set
+      // above): closes the one- and two-pixel gaps Canny leaves where an obstacle's silhouette meets
+      // floor of the same shade.
+      if (lq & (kBarrier | kVisited | kBlock)) return;
+      const bool loose = (lq & kHasDepth) != 0;
+      if (loose && (lp & kHasDepth)) {
+        if (std::fabs(hgt[q] - hgt[p]) > step) return;
+        const float zp = dep[p], zq = dep[q];
+        if (zp > 0.f && zq > 0.f && std::fabs(zq - zp) > ratio * std::min(zp, zq)) return;
+      }
+      if (!colour_ok(pc, q, loose)) return;
+      lab[q] = static_cast<std::uint8_t>(lq | kVisited);
+      // Grown pixels are never preliminary ground (those are seeds, or overhung and barriers).
+      trv[q] = 255;
+      xp[q] = 255;
+      n_nd += !loose;
+      qb[tail++] = (vq << 16) | uq;
+    };
+    // Candidates the other half sent in the last round: the parent is in the column next to this
+    // half (visited, so the other half no longer writes its label).
+    for (int k = inbox_begin[t]; k < inbox_end[t]; ++k) {
+      const std::int32_t e = in_list[k];
+      const int u = e & 0xffff, v = e >> 16;
+      const int p = v * w + u, uq = t == 0 ? u - 1 : u + 1;
+      try_grow(p, lab[p], decode(col[p]), v * w + uq, uq, v);
     }
-    if (!colour_ok(pc, q, loose)) return;
-    label[q] = static_cast<std::uint8_t>(lq | kVisited);
-    queue[tail++] = (vq << 16) | uq;
+    while (head < tail) {
+      const std::int32_t e = qb[head++];
+      const int u = e & 0xffff, v = e >> 16;
+      const int p = v * w + u;
+      const std::uint8_t lp = lab[p];
+      const Parent pc = decode(col[p]);
+      if (u > c0) {
+        try_grow(p, lp, pc, p - 1, u - 1, v);
+      } else if (u > 0) {
+        out_list[n_out++] = e;  // half 1's first column: the candidate to the left is half 0's
+      }
+      if (u + 1 < c1) {
+        try_grow(p, lp, pc, p + 1, u + 1, v);
+      } else if (u + 1 < w) {
+        out_list[n_out++] = e;  // half 0's last column: the candidate to the right is half 1's
+      }
+      if (v > 0) try_grow(p, lp, pc, p - w, u, v - 1);
+      if (v + 1 < h) try_grow(p, lp, pc, p + w, u, v + 1);
+    }
+    q_head[t] = head;
+    q_tail[t] = tail;
+    cross_n[t] = n_out;
+    grown[t] += tail - tail0;
+    grown_no_depth[t] = n_nd;
   };
-  while (head < tail) {
-    const std::int32_t e = queue[head++];
-    const int u = e & 0xffff, v = e >> 16;
-    const int p = v * W + u;
-    const std::uint8_t lp = label[p];
-    const Parent pc = decode(colour[p]);
-    if (u > 0) try_grow(p, lp, pc, p - 1, u - 1, v);
-    if (u + 1 < W) try_grow(p, lp, pc, p + 1, u + 1, v);
-    if (v > 0) try_grow(p, lp, pc, p - W, u, v - 1);
-    if (v + 1 < H) try_grow(p, lp, pc, p + W, u, v + 1);
+  for (;;) {
+    two_tasks(P.num_threads, grow_task);
+    // Next round: each half tests what the other sent in this one.
+    inbox_begin[0] = inbox_end[0];
+    inbox_end[0] = cross_n[1];
+    inbox_begin[1] = inbox_end[1];
+    inbox_end[1] = cross_n[0];
+    if (inbox_begin[0] == inbox_end[0] && inbox_begin[1] == inbox_end[1]) break;
   }
 
-  // --- Expanded part and counts.
-  std::uint8_t* exp = out.expanded.ptr<std::uint8_t>();
-  // Branch-free on bytes so that the compiler vectorises it (counts summed per row in 32 bits). The
-  // row length is copied: W escapes into the task closures, and byte stores could alias it.
-  static_assert(kHasDepth == 2 && kVisited == 4, "bit positions used below");
-  int trav_px = 0, exp_px = 0, exp_nd = 0;
-  const int row_len = W;
-  for (int v = 0; v < H; ++v) {
-    const std::uint8_t* lr = label + v * row_len;
-    const std::uint8_t* pr = prelim + v * row_len;
-    std::uint8_t* tr = trav + v * row_len;
-    std::uint8_t* er = exp + v * row_len;
-    unsigned nt = 0, nx = 0, nnd = 0;
-    for (int u = 0; u < row_len; ++u) {
-      const unsigned l = lr[u];
-      const unsigned t = (l >> 2) & 1u;
-      const unsigned x = t & static_cast<unsigned>(pr[u] == 0);
-      tr[u] = static_cast<std::uint8_t>(0u - t);
-      er[u] = static_cast<std::uint8_t>(0u - x);
-      nt += t;
-      nx += x;
-      nnd += x & ~(l >> 1) & 1u;
-    }
-    trav_px += static_cast<int>(nt);
-    exp_px += static_cast<int>(nx);
-    exp_nd += static_cast<int>(nnd);
-  }
-  out.trav_px = trav_px;
-  out.expanded_px = exp_px;
-  out.expanded_no_depth_px = exp_nd;
+  // --- Counts (the masks were written by the seed pass and the growth).
+  out.trav_px = seeds_all[0] + seeds_all[1] + grown[0] + grown[1];
+  out.expanded_px = grown[0] + grown[1];
+  out.expanded_no_depth_px = grown_no_depth[0] + grown_no_depth[1];
 }
 
 }  // namespace trav
