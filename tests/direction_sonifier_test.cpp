@@ -12,6 +12,7 @@
 #include <gtest/gtest.h>
 
 #include "traversable/errors.hpp"
+#include "synthetic_camera.hpp"
 
 namespace trav {
 namespace {
@@ -37,16 +38,9 @@ struct Frame {
 
 Frame render(const Corridor& c) {
   Frame f;
-  f.K.width = 640;
-  f.K.height = 480;
-  f.K.fx = f.K.fy = 525.0;
-  f.K.cx = 319.5;
-  f.K.cy = 239.5;
+  f.K = test::vga_intrinsics();
   f.camera_height = c.camera_height;
-  const float p = c.pitch_deg * static_cast<float>(M_PI) / 180.f;
-  f.R.col(0) = Eigen::Vector3f(1, 0, 0);
-  f.R.col(1) = Eigen::Vector3f(0, -std::sin(p), -std::cos(p));
-  f.R.col(2) = Eigen::Vector3f(0, std::cos(p), -std::sin(p));
+  f.R = test::pitched_camera(c.pitch_deg);
   f.mask.create(480, 640, CV_8UC1);
   f.cloud.create(480, 640, CV_32FC3);
   const Eigen::Vector3f o(0, 0, c.camera_height);

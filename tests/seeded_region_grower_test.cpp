@@ -20,6 +20,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "traversable/errors.hpp"
+#include "synthetic_camera.hpp"
 
 namespace trav {
 namespace {
@@ -62,16 +63,6 @@ struct Rendered {
   float camera_height = 1.5f;
 };
 
-Eigen::Matrix3f pitched_camera(float pitch_deg) {
-  const float p = pitch_deg * static_cast<float>(M_PI) / 180.f;
-  Eigen::Matrix3f R;
-  // columns: camera x (right), y (down), z (forward) in the world frame (x right, y forward, z up)
-  R.col(0) = Eigen::Vector3f(1, 0, 0);
-  R.col(1) = Eigen::Vector3f(0, -std::sin(p), -std::cos(p));
-  R.col(2) = Eigen::Vector3f(0, std::cos(p), -std::sin(p));
-  return R;
-}
-
 Rendered render(const Scene& sc) {
   Rendered out;
   out.K.width = sc.width;
@@ -79,7 +70,7 @@ Rendered render(const Scene& sc) {
   out.K.fx = out.K.fy = 525.0;
   out.K.cx = 319.5;
   out.K.cy = 239.5;
-  out.R = pitched_camera(sc.pitch_deg);
+  out.R = test::pitched_camera(sc.pitch_deg);
   out.camera_height = sc.camera_height;
   out.color.create(sc.height, sc.width, CV_8UC3);
   out.depth.create(sc.height, sc.width, CV_32FC1);

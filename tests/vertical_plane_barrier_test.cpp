@@ -14,6 +14,7 @@
 
 #include "traversable/errors.hpp"
 #include "traversable/seeded_region_grower.hpp"
+#include "synthetic_camera.hpp"
 
 namespace trav {
 namespace {
@@ -44,17 +45,19 @@ struct Rendered {
   float h = 1.5f;
 };
 
+// A corridor 3 m wide: both walls (3 m high) run from behind the camera to 20 m, their near part
+// inside the depth range.
+Scene corridor_3m() {
+  Scene sc;
+  sc.walls.push_back({-1.5f, -1.f, 20.f, 3.f});
+  sc.walls.push_back({1.5f, -1.f, 20.f, 3.f});
+  return sc;
+}
+
 Rendered render(const Scene& sc) {
   Rendered out;
-  out.K.width = 640;
-  out.K.height = 480;
-  out.K.fx = out.K.fy = 525.0;
-  out.K.cx = 319.5;
-  out.K.cy = 239.5;
-  const float p = 25.f * static_cast<float>(M_PI) / 180.f;
-  out.R.col(0) = Eigen::Vector3f(1, 0, 0);
-  out.R.col(1) = Eigen::Vector3f(0, -std::sin(p), -std::cos(p));
-  out.R.col(2) = Eigen::Vector3f(0, std::cos(p), -std::sin(p));
+  out.K = test::vga_intrinsics();
+  out.R = test::pitched_camera(25.f);
   out.color.create(480, 640, CV_8UC3);
   out.depth.create(480, 640, CV_32FC1);
   out.cloud.create(480, 640, CV_32FC3);
@@ -157,9 +160,7 @@ Count no_depth(const Rendered& r, const cv::Mat& mask, Surface id) {
 // depth range. The ray-plane test must bar (nearly) all of their no-depth pixels and no floor
 // pixel.
 TEST(VerticalPlaneBarrier, WallsBeyondTheDepthRangeAreBarredFloorIsNot) {
-  Scene sc;
-  sc.walls.push_back({-1.5f, -1.f, 20.f, 3.f});
-  sc.walls.push_back({1.5f, -1.f, 20.f, 3.f});
+  const Scene sc = corridor_3m();
   const Rendered r = render(sc);
   BarRun run;
   bar(r, run);
@@ -221,9 +222,7 @@ TEST(VerticalPlaneBarrier, WallsEndingWithinRangeAndFacesAtTheLimitAreNotExtende
 // The grower with the barrier: wall and floor of one colour, no crease edge. Without the barrier
 // colour-only growth climbs the far walls; with it, it keeps to the floor.
 TEST(VerticalPlaneBarrier, GrowerDoesNotClimbFloorColouredWallsBeyondRange) {
-  Scene sc;
-  sc.walls.push_back({-1.5f, -1.f, 20.f, 3.f});
-  sc.walls.push_back({1.5f, -1.f, 20.f, 3.f});
+  const Scene sc = corridor_3m();
   const Rendered r = render(sc);
   BarRun run;
   bar(r, run);
@@ -246,9 +245,7 @@ TEST(VerticalPlaneBarrier, GrowerDoesNotClimbFloorColouredWallsBeyondRange) {
 }
 
 TEST(VerticalPlaneBarrier, DisabledAndDeterministic) {
-  Scene sc;
-  sc.walls.push_back({-1.5f, -1.f, 20.f, 3.f});
-  sc.walls.push_back({1.5f, -1.f, 20.f, 3.f});
+  const Scene sc = corridor_3m();
   const Rendered r = render(sc);
   BarRun a, b, off;
   bar(r, a);
