@@ -40,6 +40,11 @@ struct DepthCalibration {
   bool registered_to_color = true;  ///< depth pixels already correspond to colour pixels
   CameraIntrinsics intrinsics;      ///< depth camera intrinsics, used when !registered_to_color
   Eigen::Matrix4d T_color_depth = Eigen::Matrix4d::Identity();  ///< depth frame -> colour frame, metres
+  /// m, `depth.range_m: [min, max]` (optional): depth along the optical axis the sensor measures,
+  /// 0 < min < max <= 100. Default [0.4, 5.0]: the Structure Sensor of Sound of Vision (Table III:
+  /// head-level objects from its 0.4 m minimum, far limit 5 m). Presets: tum-* [0.5, 4.5] (Kinect v1),
+  /// sim [0.4, 4.0] (the simulator's indoor model). Used by EncodableSpace.
+  std::array<double, 2> range_m{0.4, 5.0};
 };
 
 /// A stereo pair (IR or passive). `present` is false when calib.yaml has no `stereo` section.
@@ -55,6 +60,9 @@ struct StereoCalibration {
   CameraIntrinsics left_raw, right_raw;
   Eigen::Matrix3d R_right_left = Eigen::Matrix3d::Identity();  ///< rotation left -> right
   Eigen::Vector3d t_right_left = Eigen::Vector3d::Zero();      ///< translation left -> right, metres
+  /// m, `stereo.range_m: [min, max]` (optional): depth range in which stereo depth is used and
+  /// encodable, 0 < min < max <= 100. Default [0.4, 10.0]: Sound of Vision's stereo camera (Table III).
+  std::array<double, 2> range_m{0.4, 10.0};
 };
 
 struct Calibration {

@@ -11,6 +11,7 @@
 #include "traversable/evaluation.hpp"
 #include "traversable/frame_set_source.hpp"
 #include "traversable/ground_ransac.hpp"
+#include "traversable/hazards.hpp"
 #include "traversable/log.hpp"
 #include "traversable/pipeline.hpp"
 #include "traversable/recording.hpp"

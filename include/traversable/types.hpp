@@ -19,6 +19,7 @@
 #include <opencv2/core.hpp>
 
 #include "traversable/export.hpp"
+#include "traversable/hazards.hpp"
 
 namespace trav {
 
@@ -82,6 +83,8 @@ struct FrameSet {
   cv::Mat gt_mask;              ///< CV_8UC1 ground truth, 255 traversable, 0 not; empty when unknown
   cv::Mat gt_depth;             ///< CV_32FC1 true depth registered to colour (simulator only), may be empty
   cv::Mat gt_disparity;         ///< CV_32FC1 true disparity of ir_left, px, 0 = none (simulator only)
+  /// True virtual scan from the noise-free geometry (simulator only); bins() == 0 when unknown.
+  VirtualScan gt_scan;
   std::string error;            ///< non-empty when the frame could not be read (then images may be empty)
 };
 

@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "traversable/calibration.hpp"
+#include "traversable/hazards.hpp"
 #include "traversable/log.hpp"
 
 namespace trav {
@@ -29,6 +30,24 @@ const char* to_string(LogLevel level) {
     case LogLevel::Info: return "info";
     case LogLevel::Warn: return "warn";
     case LogLevel::Error: return "error";
+  }
+  return "?";
+}
+
+const char* to_string(HazardSource s) {
+  switch (s) {
+    case HazardSource::Depth: return "depth";
+    case HazardSource::Stereo: return "stereo";
+    case HazardSource::Fused: return "fused";
+  }
+  return "?";
+}
+
+const char* to_string(HazardKind k) {
+  switch (k) {
+    case HazardKind::Body: return "body";
+    case HazardKind::Head: return "head";
+    case HazardKind::Dropoff: return "dropoff";
   }
   return "?";
 }

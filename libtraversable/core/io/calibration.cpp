@@ -72,6 +72,15 @@ void check_rigid(const Eigen::Matrix4d& T, const std::string& key, std::vector<s
   check_rotation(T.topLeftCorner<3, 3>(), key + " rotation part", problems);
 }
 
+void check_range(const std::array<double, 2>& range, const std::string& key, std::vector<std::string>& problems) {
+  if (!(range[0] > 0.0 && range[1] > range[0] && range[1] <= 100.0)) {
+    std::ostringstream os;
+    os.precision(10);
+    os << key << " = [" << range[0] << ", " << range[1] << "]: must satisfy 0 < min < max <= 100 m";
+    problems.push_back(os.str());
+  }
+}
+
 template <typename T>
 std::string kv(const std::string& key, T value) {
   std::ostringstream os;
@@ -282,7 +291,7 @@ Calibration parse_root(Reader& r, const cv::FileNode& root) {
   }
 
   if (r.section(root, "", "depth", true, n)) {
-    r.check_keys(n, "depth", {"scale", "registered_to_color", TRAV_INTRINSIC_KEYS, "T_color_depth"});
+    r.check_keys(n, "depth", {"scale", "registered_to_color", TRAV_INTRINSIC_KEYS, "T_color_depth", "range_m"});
     r.get_double(n, "depth", "scale", true, c.depth.scale);
     const bool have_reg = r.get_bool(n, "depth", "registered_to_color", true, c.depth.registered_to_color);
     // Depth in its own camera needs that camera and where it sits; registered depth may carry them
@@ -291,6 +300,8 @@ Calibration parse_root(Reader& r, const cv::FileNode& root) {
     read_intrinsics(r, n, "depth", need_own, c.depth.intrinsics);
     double T[16];
     if (r.get_numbers(n, "depth", "T_color_depth", need_own, 16, T)) c.depth.T_color_depth = to_matrix4(T);
+    double range[2];
+    if (r.get_numbers(n, "depth", "range_m", false, 2, range)) c.depth.range_m = {range[0], range[1]};
   } else {
     r.bad.insert("depth");
   }
@@ -299,7 +310,7 @@ Calibration parse_root(Reader& r, const cv::FileNode& root) {
     StereoCalibration& s = c.stereo;
     s.present = true;
     r.check_keys(n, "stereo", {"baseline", "width", "height", "fx", "fy", "cx", "cy", "T_color_left", "left",
-                               "right", "R_right_left", "t_right_left"});
+                               "right", "R_right_left", "t_right_left", "range_m"});
     r.get_double(n, "stereo", "baseline", true, s.baseline);
     r.get_int(n, "stereo", "width", true, s.rectified.width);
     r.get_int(n, "stereo", "height", true, s.rectified.height);
@@ -309,6 +320,8 @@ Calibration parse_root(Reader& r, const cv::FileNode& root) {
     r.get_double(n, "stereo", "cy", true, s.rectified.cy);
     double T[16];
     if (r.get_numbers(n, "stereo", "T_color_left", false, 16, T)) s.T_color_left = to_matrix4(T);
+    double range[2];
+    if (r.get_numbers(n, "stereo", "range_m", false, 2, range)) s.range_m = {range[0], range[1]};
     // Raw calibration: all four keys or none.
     const char* const raw_keys[4] = {"left", "right", "R_right_left", "t_right_left"};
     int raw_count = 0;
@@ -408,7 +421,8 @@ bool operator==(const CameraIntrinsics& a, const CameraIntrinsics& b) { return s
 bool operator==(const Calibration& a, const Calibration& b) {
   if (!same_intrinsics(a.color, b.color)) return false;
   if (a.depth.scale != b.depth.scale || a.depth.registered_to_color != b.depth.registered_to_color ||
-      !same_intrinsics(a.depth.intrinsics, b.depth.intrinsics) || a.depth.T_color_depth != b.depth.T_color_depth) {
+      !same_intrinsics(a.depth.intrinsics, b.depth.intrinsics) || a.depth.T_color_depth != b.depth.T_color_depth ||
+      a.depth.range_m != b.depth.range_m) {
     return false;
   }
   if (a.stereo.present != b.stereo.present) return false;
@@ -416,7 +430,7 @@ bool operator==(const Calibration& a, const Calibration& b) {
     const StereoCalibration& s = a.stereo;
     const StereoCalibration& t = b.stereo;
     if (s.baseline != t.baseline || !same_intrinsics(s.rectified, t.rectified) || s.T_color_left != t.T_color_left ||
-        s.has_raw != t.has_raw) {
+        s.has_raw != t.has_raw || s.range_m != t.range_m) {
       return false;
     }
     if (s.has_raw && (!same_intrinsics(s.left_raw, t.left_raw) || !same_intrinsics(s.right_raw, t.right_raw) ||
@@ -437,6 +451,7 @@ std::vector<std::string> validate(const Calibration& calib) {
     check_intrinsics(d.intrinsics, "depth", problems);
     check_rigid(d.T_color_depth, "depth.T_color_depth", problems);
   }
+  check_range(d.range_m, "depth.range_m", problems);
 
   const StereoCalibration& s = calib.stereo;
   if (s.present) {
@@ -446,6 +461,7 @@ std::vector<std::string> validate(const Calibration& calib) {
     check_intrinsics(s.rectified, "stereo", problems);
     if (s.rectified.has_distortion()) problems.push_back("stereo: rectified intrinsics must have no distortion");
     check_rigid(s.T_color_left, "stereo.T_color_left", problems);
+    check_range(s.range_m, "stereo.range_m", problems);
     if (s.has_raw) {
       check_intrinsics(s.left_raw, "stereo.left", problems);
       check_intrinsics(s.right_raw, "stereo.right", problems);
@@ -521,6 +537,7 @@ void save_calibration(const Calibration& calib, const std::string& path) {
     const Eigen::Matrix<double, 4, 4, Eigen::RowMajor> T = d.T_color_depth;
     os << ",\n         T_color_depth: " << fmt_matrix(T.data(), 16);
   }
+  if (d.range_m != DepthCalibration{}.range_m) os << ",\n         range_m: " << fmt_matrix(d.range_m.data(), 2);
   os << " }\n";
 
   const StereoCalibration& s = calib.stereo;
@@ -529,6 +546,7 @@ void save_calibration(const Calibration& calib, const std::string& path) {
     emit_intrinsics(os, s.rectified, true);
     const Eigen::Matrix<double, 4, 4, Eigen::RowMajor> T = s.T_color_left;
     os << ",\n          T_color_left: " << fmt_matrix(T.data(), 16);
+    if (s.range_m != StereoCalibration{}.range_m) os << ",\n          range_m: " << fmt_matrix(s.range_m.data(), 2);
     if (s.has_raw) {
       os << ",\n          left: { ";
       emit_intrinsics(os, s.left_raw, true);
@@ -578,6 +596,7 @@ Calibration calibration_preset(const std::string& name) {
     }
     c.depth.scale = 1.0 / 5000.0;
     c.depth.registered_to_color = true;
+    c.depth.range_m = {0.5, 4.5};  // Kinect v1's documented depth range
     // The Kinect accelerometer logged by TUM reports specific force in axes x left, y up, z forward
     // (fr1/desk, camera looking down at a desk, reads ~(-0.08, +7.24, -6.66) m/s^2): a half turn about
     // the optical axis from the OpenCV camera frame. docs/formats.md explains the evidence.
@@ -588,6 +607,7 @@ Calibration calibration_preset(const std::string& name) {
     c.color = intrinsics(640, 480, 575.0, 575.0, 319.5, 239.5);
     c.depth.scale = 0.001;
     c.depth.registered_to_color = true;
+    c.depth.range_m = {0.4, 4.0};  // SimDepthModel's indoor range (outdoor scenes: 0.5-6 m)
     c.stereo.present = true;
     c.stereo.baseline = 0.07;
     c.stereo.rectified = c.color;
