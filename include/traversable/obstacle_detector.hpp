@@ -1,0 +1,254 @@
+#pragma once
+/// \file obstacle_detector.hpp
+/// What stands in the way of the walker: body obstacles, head-level overhangs
+/// and drop-offs, as an obstacle list and a virtual scan (DESIGN.md, "Contracts
+/// for what comes after the ground").
+///
+/// Method: histogram segmentation in a polar occupancy grid of the world frame
+/// (Sound of Vision's "histogram segmentation", done on the world cloud rather
+/// than on the disparity image so that heights come from the ground plane).
+/// Every `sample_step`-th pixel is put in a cell (bearing bin x range bin) and
+/// counted by height band above the ground plane:
+///  - body: [body_min_height_m, h + body_above_camera_m] (h = camera height
+///  above the plane);
+///  - head band: [h - head_below_camera_m, h + body_above_camera_m], with the
+///  cell's lowest point
+///    above head_free_below_m (an overhang has free space below it down to 0.5
+///    m);
+///  - ground: |height| <= ground tolerance; below: height < -dropoff_depth_m.
+/// Thresholds widen with the depth noise of each point's source (sensor: a + b
+/// z^2; stereo: z^2 sigma_d / (f B)) mapped to a height error (x h / slant
+/// range), so noise on distant ground is neither an obstacle nor a drop-off.
+/// Filled depth (DepthSource::Filled) is never counted: an interpolation is no
+/// evidence of an obstacle. A cell is occupied only with enough points (support
+/// scaled with 1 / range: a surface of fixed size covers fewer pixels farther
+/// away), so dropouts and flying pixels make no phantom obstacles.
+///
+/// Every sample (with or without depth) is also cast onto the ground plane
+/// along its ray: the cell it lands in *expected* a return there. Coverage
+/// (measured / expected) decides whether a bin can be judged, and a run of
+/// expected-but-missing returns right after measured ground ("the ground ends
+/// early inside the depth range") is a drop-off edge, like ground points below
+/// the plane.
+///
+/// Per bin: nearest body (any occupied body cell), nearest overhang (a run of
+/// head cells, not just behind a body cell of the same bin -- the top of a tall
+/// box seen from above is no overhang -- at least head_min_depth_m deep),
+/// nearest drop-off edge (the last ground before the fall). Objects:
+/// 8-connected components of the occupied cells (body and head separately),
+/// drop-offs as runs of adjacent bins with edges at similar distance. Tracking
+/// over frames (caller-owned State): stable ids by kind, bearing and distance
+/// gating; an obstacle measured at >= memory_seen_far_m that disappears within
+/// memory_margin_m of the nearest distance the sensor sees for its kind (the
+/// sensor's min range; d1 for drop-offs) is kept for memory_frames frames with
+/// age_frames > 0, its bearing turned by the IMU's yaw change (Sound of
+/// Vision's "memorising").
+///
+/// Unknown: every bin of a frame whose input status is not Ok, whose ground
+/// plane is missing or whose encodable limits are unknown (stale IMU); else a
+/// bin without an obstacle is unknown unless at least min_coverage of the
+/// samples expected on the ground between d1 and d2 (or the drop-off) returned
+/// depth. Nothing outside the encodable space is ever reported free.
+///
+/// The stage also writes a barrier mask for the SeededRegionGrower: samples
+/// whose ground position lies in a standing obstacle's cell, or beyond a
+/// drop-off edge. docs/stages/obstacles.md.
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <opencv2/core.hpp>
+#include <string>
+#include <vector>
+
+#include "traversable/calibration.hpp"
+#include "traversable/export.hpp"
+#include "traversable/hazards.hpp"
+#include "traversable/types.hpp"
+
+namespace trav {
+
+class TRAV_EXPORT ObstacleDetector {
+public:
+  static constexpr int kMaxBins = 180;      ///< bearing bins
+  static constexpr int kMaxRangeBins = 400; ///< range bins
+  static constexpr int kMaxObstacles =
+      64; ///< capacity of the obstacle list and the tracks
+
+  struct Params {
+    float bin_deg = 2.f;      ///< deg, (0, 10]: width of a scan bin
+    float range_bin_m = 0.1f; ///< m, [0.02, 0.5]: depth of a histogram cell
+    float max_range_m =
+        10.f; ///< m, (0, 40]: histogram extent (d2 of the frame caps reports)
+    int sample_step =
+        2; ///< px, 1..4: every this-many-th pixel in u and v is read
+    /// m, (0, 1): lowest surface that counts as a body obstacle (DESIGN.md:
+    /// 0.15)
+    float body_min_height_m = 0.15f;
+    /// m, [0, 1]: highest body surface above the camera (DESIGN.md: h + 0.3)
+    float body_above_camera_m = 0.3f;
+    /// m, (0, h): head band starts this far below the camera (DESIGN.md: h -
+    /// 0.5)
+    float head_below_camera_m = 0.5f;
+    /// m, [body_min_height_m, 2]: an overhang has no surface between this and
+    /// its underside
+    float head_free_below_m = 0.5f;
+    /// m, [0, 1]: an overhang is at least this deep along the bin (DESIGN.md:
+    /// 0.15; a poster or a thin hanging panel seen face on is a body obstacle
+    /// only)
+    float head_min_depth_m = 0.15f;
+    /// m, (0, 1): the ground falls away by more than this at a drop-off
+    /// (DESIGN.md: 0.10)
+    float dropoff_depth_m = 0.10f;
+    /// m, (0, body_min_height_m): |height| within this is ground (before noise
+    /// widening)
+    float ground_tol_m = 0.05f;
+    /// >= 0: thresholds are widened to this many height-noise sigmas of the
+    /// point's depth source
+    float noise_sigmas = 3.f;
+    float depth_noise_a_m =
+        0.002f; ///< m, >= 0: sensor depth noise sigma = a + b z^2
+    float depth_noise_b_per_m =
+        0.0014f; ///< 1/m, >= 0 (Khoshelham & Elberink 2012: ~0.0014)
+    /// >= 1: an occupied cell needs at least max(min_points, min_points_at_1m /
+    /// range) samples. A surface 0.3 m tall across a 2 deg bin puts ~700 /
+    /// range samples (fx 525, step 2) in its cells, so 40 / range keeps a
+    /// factor > 10 for real obstacles; 6: a far cell of ground holds only 5-30
+    /// samples, and 3 noisy ones in it made phantoms (stereo at 6.5 m, tests).
+    int min_points = 6;
+    float min_points_at_1m =
+        40.f; ///< >= 0 (at sample_step 2; scaled by (2 / step)^2)
+    /// [0, 1): ...and when it has too few body points above head_free_below_m,
+    /// its low body points must be at least this fraction of its low, ground
+    /// and below-ground points (the noise tail of a cell of ground is a small
+    /// fraction of it; a low obstacle fills its cells)
+    float min_body_fraction = 0.25f;
+    /// m, [0, 2]: gap in range bridged when grouping cells into one object
+    float merge_gap_m = 0.2f;
+    /// (0, 1]: a cell of ground is observed when this fraction of the samples
+    /// expected on it returned depth (or hit something nearer)
+    float min_coverage = 0.5f;
+    /// m, [0, 2]: a bin without an obstacle is judged when the unobserved cells
+    /// between d1 and its far limit (d2, or its drop-off edge) add up to at
+    /// most this length (an obstacle deeper than this in an unobserved stretch
+    /// would be missed)
+    float max_unobserved_m = 0.3f;
+    int min_expected =
+        8; ///< >= 1: ...and at least this many samples were expected
+    /// m, [0.1, 5]: a run of missing returns at least this long right after
+    /// measured ground, inside the depth range, is a drop-off edge (the ground
+    /// ends early)
+    float ground_end_gap_m = 0.5f;
+    float ground_end_max_coverage =
+        0.15f; ///< [0, 1): ...with at most this fraction returned
+    /// [0, 0.5]: a bin's body distance is this quantile of the ranges of its
+    /// nearest object's points within four depth sigmas (0: the nearest point;
+    /// depth noise puts single points several sigma in front of a surface)
+    float near_quantile = 0.05f;
+    /// [0, 1): a sample without depth is expected to return only where its
+    /// ground point lies within (1 - range_margin) x the depth range's far end
+    /// (d2)
+    float range_margin = 0.1f;
+    /// m, [0, 2]: drop-off edges of adjacent bins within this are one drop-off
+    /// object
+    float dropoff_merge_m = 0.4f;
+    // Tracking.
+    float track_gate_deg = 8.f; ///< deg, > 0: bearing gate of a track match
+    float track_gate_m = 0.6f;  ///< m, > 0: distance gate of a track match
+    int memory_frames =
+        20; ///< 0..300: frames a memorised obstacle is kept (0 disables)
+    float memory_seen_far_m =
+        1.0f; ///< m, >= 0: memorised only when once measured this far
+    float memory_margin_m =
+        0.5f; ///< m, >= 0: ...and last seen this close to its blind limit
+    /// Write the grower barrier (standing obstacles' cells and the ground
+    /// beyond drop-offs).
+    bool write_barrier = true;
+    /// m, >= 0: a body cell bars the grower only when its lowest point is this
+    /// close to the ground (standing on it; an overhang is the grower's
+    /// head-clearance business)
+    float barrier_max_bottom_m = 0.3f;
+
+    /// Lists every violated rule (empty when valid).
+    std::vector<std::string> validate() const;
+  };
+
+  struct Input {
+    const cv::Mat &
+        cloud; ///< CV_32FC3 world cloud (WorldFrameTransformer), NaN = no point
+    /// CV_8UC1 DepthSource per pixel (same size), or nullptr: every point is
+    /// sensor depth
+    const cv::Mat *source = nullptr;
+    /// ground plane, nullptr when lost (the scan is then all unknown)
+    const Plane *plane = nullptr;
+    const EncodableLimits &limits; ///< of this frame; !known -> all unknown
+    const CameraIntrinsics &K;     ///< colour intrinsics (bearings, rays)
+    const Eigen::Matrix3f &R_world_camera;
+    float camera_height_m =
+        1.5f; ///< nominal rig height (the cloud's camera centre z)
+    HazardSource kind =
+        HazardSource::Depth; ///< reported as each obstacle's source
+    Status status =
+        Status::Ok; ///< the frame's status so far; not Ok -> all unknown
+    float sensor_min_range_m =
+        0.4f; ///< m: the depth sensor's nearest range (memorising)
+    /// px*m: f * B of the stereo pair for the stereo noise model (0: no stereo)
+    float stereo_fB = 0.f;
+    float stereo_sigma_px = 0.2f; ///< px: disparity noise of the matcher
+    float yaw_change_deg =
+        0.f; ///< deg: heading turned right since the previous frame (IMU)
+  };
+
+  struct Cell {
+    std::int32_t n_body = 0, n_low = 0, n_head = 0, n_ground = 0, n_below = 0,
+                 n_exp = 0, n_meas = 0;
+    float r_body = 0, r_head_min = 0, r_head_max = 0;
+    float z_body_min = 0, z_body_max = 0, z_upper_min = 0;
+    float r_ground_max = 0, r_below_min = 0, z_below_min = 0;
+  };
+  struct Track {
+    Obstacle last; ///< last report (age_frames counts frames since measured)
+    bool seen_far = false; ///< once measured at >= memory_seen_far_m
+    bool matched = false;
+  };
+  /// Caller-owned tracking state (one per stream); reset() forgets every track.
+  struct State {
+    std::vector<Track> tracks;
+    int next_id = 1;
+    void reset() {
+      tracks.clear();
+      next_id = 1;
+    }
+  };
+  struct Workspace {
+    std::vector<Cell> cells; ///< bins x range bins
+    std::vector<std::int32_t>
+        sample_cell; ///< per sample: cell of its ground position, -1 none
+    std::vector<std::uint8_t>
+        flags; ///< per cell: occupied / head / barrier bits
+    std::vector<std::int16_t> label; ///< per cell: component
+    std::vector<std::int32_t> stack;
+    std::vector<float> thr;         ///< per range bin and source: thresholds
+    std::vector<float> drop_bottom; ///< per bin: depth of the fall (m, < 0)
+    std::vector<Obstacle> found;    ///< this frame's measured obstacles
+  };
+  struct Result {
+    Status status = Status::NotReady;
+    std::vector<Obstacle> obstacles; ///< measured and memorised, nearest first
+    VirtualScan scan;
+    cv::Mat barrier; ///< CV_8UC1 255 = never grown into (colour size)
+    int barrier_px = 0;
+    int valid_samples = 0; ///< samples with measured (not filled) depth
+  };
+
+  explicit ObstacleDetector(Params params);
+  const Params &params() const { return params_; }
+  /// Throws InputError when the cloud or the source map has the wrong type or
+  /// size.
+  void operator()(const Input &in, Workspace &ws, State &state,
+                  Result &out) const;
+
+private:
+  Params params_;
+};
+
+} // namespace trav

@@ -1,0 +1,774 @@
+#include "traversable/obstacle_detector.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <sstream>
+#include <string>
+
+#include "mat_util.hpp"
+#include "traversable/depth_disparity_fusion.hpp"
+#include "traversable/errors.hpp"
+
+namespace trav {
+namespace {
+
+constexpr const char *kCtx = "ObstacleDetector::Params::";
+constexpr float kPi = 3.14159265358979323846f;
+constexpr float kRadToDeg = 180.f / kPi;
+constexpr float kInf = std::numeric_limits<float>::infinity();
+
+// Cell flags.
+constexpr std::uint8_t kOcc = 1;      // enough body points
+constexpr std::uint8_t kHeadCand = 2; // head-band points with free space below
+constexpr std::uint8_t kHead = 4;     // part of an overhang
+constexpr std::uint8_t kBar = 8;      // bars the grower
+
+// Threshold table layout per (source, range bin).
+constexpr int kThrBody = 0, kThrGround = 1, kThrBelow = 2, kThrSupport = 3,
+              kThrSigmaZ = 4, kThrN = 5;
+
+template <typename T>
+void check(std::vector<std::string> &pr, bool ok, const char *field, T value,
+           const char *rule) {
+  if (ok)
+    return;
+  std::ostringstream os;
+  os << kCtx << field << " = " << value << ": must be " << rule;
+  pr.push_back(os.str());
+}
+
+// atan2 in degrees with a minimax polynomial (max error 0.0006 deg). std::atan2
+// costs ~20 ns per call; the stage calls it for ~77 000 samples a frame, which
+// alone would take the 1.5 ms budget.
+inline float atan2_deg(float y, float x) {
+  const float ax = std::fabs(x), ay = std::fabs(y);
+  const float mx = std::max(ax, ay);
+  if (mx == 0.f)
+    return 0.f;
+  const float a = std::min(ax, ay) / mx;
+  const float s = a * a;
+  float r = ((-0.0464964749f * s + 0.15931422f) * s - 0.327622764f) * s * a + a;
+  if (ay > ax)
+    r = 1.57079637f - r;
+  if (x < 0.f)
+    r = kPi - r;
+  if (y < 0.f)
+    r = -r;
+  return r * kRadToDeg;
+}
+
+} // namespace
+
+std::vector<std::string> ObstacleDetector::Params::validate() const {
+  std::vector<std::string> pr;
+  check(pr, bin_deg > 0.f && bin_deg <= 10.f, "bin_deg", bin_deg, "in (0, 10]");
+  check(pr, range_bin_m >= 0.02f && range_bin_m <= 0.5f, "range_bin_m",
+        range_bin_m, "in [0.02, 0.5]");
+  check(pr, max_range_m > 0.f && max_range_m <= 40.f, "max_range_m",
+        max_range_m, "in (0, 40]");
+  check(pr, sample_step >= 1 && sample_step <= 4, "sample_step", sample_step,
+        "in [1, 4]");
+  check(pr, body_min_height_m > 0.f && body_min_height_m < 1.f,
+        "body_min_height_m", body_min_height_m, "in (0, 1)");
+  check(pr, body_above_camera_m >= 0.f && body_above_camera_m <= 1.f,
+        "body_above_camera_m", body_above_camera_m, "in [0, 1]");
+  check(pr, head_below_camera_m > 0.f && head_below_camera_m <= 2.f,
+        "head_below_camera_m", head_below_camera_m, "in (0, 2]");
+  check(pr, head_free_below_m >= body_min_height_m && head_free_below_m <= 2.f,
+        "head_free_below_m", head_free_below_m, "in [body_min_height_m, 2]");
+  check(pr, head_min_depth_m >= 0.f && head_min_depth_m <= 1.f,
+        "head_min_depth_m", head_min_depth_m, "in [0, 1]");
+  check(pr, dropoff_depth_m > 0.f && dropoff_depth_m < 1.f, "dropoff_depth_m",
+        dropoff_depth_m, "in (0, 1)");
+  check(pr, ground_tol_m > 0.f && ground_tol_m < body_min_height_m,
+        "ground_tol_m", ground_tol_m, "in (0, body_min_height_m)");
+  check(pr, noise_sigmas >= 0.f && noise_sigmas <= 10.f, "noise_sigmas",
+        noise_sigmas, "in [0, 10]");
+  check(pr, depth_noise_a_m >= 0.f, "depth_noise_a_m", depth_noise_a_m, ">= 0");
+  check(pr, depth_noise_b_per_m >= 0.f, "depth_noise_b_per_m",
+        depth_noise_b_per_m, ">= 0");
+  check(pr, min_points >= 1 && min_points <= 1000, "min_points", min_points,
+        "in [1, 1000]");
+  check(pr, min_points_at_1m >= 0.f && min_points_at_1m <= 10000.f,
+        "min_points_at_1m", min_points_at_1m, "in [0, 10000]");
+  check(pr, merge_gap_m >= 0.f && merge_gap_m <= 2.f, "merge_gap_m",
+        merge_gap_m, "in [0, 2]");
+  check(pr, min_coverage > 0.f && min_coverage <= 1.f, "min_coverage",
+        min_coverage, "in (0, 1]");
+  check(pr, min_body_fraction >= 0.f && min_body_fraction < 1.f,
+        "min_body_fraction", min_body_fraction, "in [0, 1)");
+  check(pr, max_unobserved_m >= 0.f && max_unobserved_m <= 2.f,
+        "max_unobserved_m", max_unobserved_m, "in [0, 2]");
+  check(pr, min_expected >= 1, "min_expected", min_expected, ">= 1");
+  check(pr, ground_end_gap_m >= 0.1f && ground_end_gap_m <= 5.f,
+        "ground_end_gap_m", ground_end_gap_m, "in [0.1, 5]");
+  check(pr, ground_end_max_coverage >= 0.f && ground_end_max_coverage < 1.f,
+        "ground_end_max_coverage", ground_end_max_coverage, "in [0, 1)");
+  check(pr, near_quantile >= 0.f && near_quantile <= 0.5f, "near_quantile",
+        near_quantile, "in [0, 0.5]");
+  check(pr, range_margin >= 0.f && range_margin < 1.f, "range_margin",
+        range_margin, "in [0, 1)");
+  check(pr, dropoff_merge_m >= 0.f && dropoff_merge_m <= 2.f, "dropoff_merge_m",
+        dropoff_merge_m, "in [0, 2]");
+  check(pr, track_gate_deg > 0.f && track_gate_deg <= 90.f, "track_gate_deg",
+        track_gate_deg, "in (0, 90]");
+  check(pr, track_gate_m > 0.f, "track_gate_m", track_gate_m, "> 0");
+  check(pr, memory_frames >= 0 && memory_frames <= 300, "memory_frames",
+        memory_frames, "in [0, 300]");
+  check(pr, memory_seen_far_m >= 0.f, "memory_seen_far_m", memory_seen_far_m,
+        ">= 0");
+  check(pr, memory_margin_m >= 0.f, "memory_margin_m", memory_margin_m, ">= 0");
+  check(pr, barrier_max_bottom_m >= 0.f, "barrier_max_bottom_m",
+        barrier_max_bottom_m, ">= 0");
+  return pr;
+}
+
+ObstacleDetector::ObstacleDetector(Params params) : params_(std::move(params)) {
+  throw_if_problems("obstacle detector parameters", params_.validate());
+}
+
+namespace {
+
+// Ages every track by one frame and keeps only those the memorising rule keeps
+// (no measurement matched them this frame). Bearings turn with the heading (IMU
+// yaw).
+void age_tracks(const ObstacleDetector::Params &P,
+                const ObstacleDetector::Input &in,
+                ObstacleDetector::State &st) {
+  auto &tr = st.tracks;
+  for (std::size_t i = 0; i < tr.size();) {
+    ObstacleDetector::Track &t = tr[i];
+    if (!t.matched) {
+      const float blind = t.last.kind == HazardKind::Dropoff
+                              ? (in.limits.known ? in.limits.d1_m : 0.f)
+                              : in.sensor_min_range_m;
+      const bool keep = P.memory_frames > 0 && t.seen_far &&
+                        t.last.distance_m <= blind + P.memory_margin_m &&
+                        t.last.age_frames < P.memory_frames;
+      if (!keep) {
+        tr[i] = tr.back();
+        tr.pop_back();
+        continue;
+      }
+      ++t.last.age_frames;
+      t.last.distance_m = std::min(t.last.distance_m, blind);
+    }
+    ++i;
+  }
+}
+
+} // namespace
+
+void ObstacleDetector::operator()(const Input &in, Workspace &ws, State &st,
+                                  Result &out) const {
+  const Params &P = params_;
+  const CameraIntrinsics &K = in.K;
+  if (in.cloud.type() != CV_32FC3 || in.cloud.cols != K.width ||
+      in.cloud.rows != K.height) {
+    std::ostringstream os;
+    os << "ObstacleDetector: cloud is " << in.cloud.cols << "x" << in.cloud.rows
+       << " type " << in.cloud.type() << ", expected " << K.width << "x"
+       << K.height << " CV_32FC3";
+    throw InputError(os.str());
+  }
+  if (in.source &&
+      (in.source->type() != CV_8UC1 || in.source->size() != in.cloud.size())) {
+    std::ostringstream os;
+    os << "ObstacleDetector: depth source map is " << in.source->cols << "x"
+       << in.source->rows << " type " << in.source->type() << ", expected "
+       << K.width << "x" << K.height << " CV_8UC1";
+    throw InputError(os.str());
+  }
+
+  // Scan geometry from the intrinsics.
+  const BearingRange br = nominal_bearings(K.fx, K.cx, K.width);
+  const int nb = std::min(
+      kMaxBins,
+      static_cast<int>(std::ceil((br.to_deg - br.from_deg) / P.bin_deg)));
+  const int nk =
+      std::min(kMaxRangeBins,
+               static_cast<int>(std::ceil(P.max_range_m / P.range_bin_m)));
+  out.scan.reset(nb, br.from_deg, P.bin_deg);
+  out.obstacles.clear();
+  out.obstacles.reserve(2 * kMaxObstacles);
+  out.barrier_px = 0;
+  out.valid_samples = 0;
+  if (P.write_barrier) {
+    out.barrier.create(K.height, K.width, CV_8UC1);
+    detail::zero(out.barrier);
+  }
+  if (st.tracks.capacity() < static_cast<std::size_t>(kMaxObstacles))
+    st.tracks.reserve(kMaxObstacles);
+  for (Track &t : st.tracks) {
+    t.matched = false;
+    t.last.bearing_deg -= in.yaw_change_deg;
+    t.last.from_deg -= in.yaw_change_deg;
+    t.last.to_deg -= in.yaw_change_deg;
+  }
+
+  // Frames that cannot be judged: every bin unknown, no obstacles (tracks age).
+  if (in.status != Status::Ok || in.plane == nullptr || !in.limits.known) {
+    out.status = in.status != Status::Ok ? in.status
+                 : in.plane == nullptr   ? Status::NoGround
+                                         : Status::StaleImu;
+    age_tracks(P, in, st);
+    return;
+  }
+
+  const Plane &pl = *in.plane;
+  const Eigen::Vector3f c(0.f, 0.f, in.camera_height_m);
+  const float c_height = pl.height_of(c); // camera height above the plane
+  const float d1 = in.limits.d1_m, d2 = std::min(in.limits.d2_m, P.max_range_m);
+  // A ground point beyond (1 - range_margin) x the depth range may fall outside
+  // it with noise or a slightly lower surface: its missing return is no
+  // evidence.
+  const float d2_expect = in.limits.d2_m * (1.f - P.range_margin);
+  const float dr = P.range_bin_m, inv_dr = 1.f / dr;
+  const float inv_bin = 1.f / P.bin_deg;
+  const float from_deg = br.from_deg;
+  const float body_top = c_height + P.body_above_camera_m;
+  const float head_bottom = c_height - P.head_below_camera_m;
+
+  // Per range bin and depth source: thresholds widened by the height noise, and
+  // the support.
+  ws.thr.resize(static_cast<std::size_t>(2 * nk * kThrN));
+  const float step_scale =
+      4.f / static_cast<float>(P.sample_step * P.sample_step);
+  for (int s = 0; s < 2; ++s) {
+    for (int k = 0; k < nk; ++k) {
+      const float r = (static_cast<float>(k) + 0.5f) * dr;
+      const float slant = std::sqrt(r * r + c_height * c_height);
+      float sigma_z = P.depth_noise_a_m + P.depth_noise_b_per_m * slant * slant;
+      if (s == 1 && in.stereo_fB > 0.f)
+        sigma_z = slant * slant * in.stereo_sigma_px / in.stereo_fB;
+      const float sigma_h =
+          P.noise_sigmas * sigma_z * std::max(c_height, 0.1f) / slant;
+      float *t = &ws.thr[static_cast<std::size_t>((s * nk + k) * kThrN)];
+      t[kThrBody] = std::max(P.body_min_height_m, sigma_h);
+      t[kThrGround] = std::max(P.ground_tol_m, sigma_h);
+      t[kThrBelow] = std::max(P.dropoff_depth_m, sigma_h);
+      t[kThrSigmaZ] = sigma_z;
+      t[kThrSupport] =
+          std::max(static_cast<float>(P.min_points),
+                   P.min_points_at_1m * step_scale / std::max(r, 0.3f));
+    }
+  }
+
+  const std::size_t ncells = static_cast<std::size_t>(nb * nk);
+  if (ws.cells.size() != ncells)
+    ws.cells.resize(ncells);
+  std::fill(ws.cells.begin(), ws.cells.end(), Cell{});
+  const int step = P.sample_step;
+  const int su = (K.width + step - 1) / step, sv = (K.height + step - 1) / step;
+  ws.sample_cell.resize(static_cast<std::size_t>(su * sv));
+
+  // Ray of a pixel without depth: R * ((u - cx) / fx, (v - cy) / fy, 1)
+  // (undistorted model; the stage needs the cell, 0.1 m x 2 deg, not sub-pixel
+  // rays).
+  const Eigen::Matrix3f &R = in.R_world_camera;
+  const Eigen::Vector3f nR0 = R.transpose() * pl.n; // n . (R e_i)
+  const float plane_c =
+      pl.n.dot(c) + pl.d; // height of the camera centre above the plane
+  const float ifx = static_cast<float>(1.0 / K.fx),
+              ify = static_cast<float>(1.0 / K.fy);
+  const float cx = static_cast<float>(K.cx), cy = static_cast<float>(K.cy);
+  const std::uint8_t kFilled = static_cast<std::uint8_t>(DepthSource::Filled);
+  const std::uint8_t kNoneSrc = static_cast<std::uint8_t>(DepthSource::None);
+  const std::uint8_t kStereoSrc =
+      static_cast<std::uint8_t>(DepthSource::Stereo);
+
+  auto cell_of = [&](float x, float y, float *range) -> int {
+    const float r = std::sqrt(x * x + y * y);
+    *range = r;
+    const float fb = (atan2_deg(x, y) - from_deg) * inv_bin;
+    if (!(fb >= 0.f) || fb >= static_cast<float>(nb))
+      return -1;
+    const int k = static_cast<int>(r * inv_dr);
+    if (k >= nk)
+      return -1;
+    return static_cast<int>(fb) * nk + k;
+  };
+
+  int valid = 0;
+  std::int32_t *sc = ws.sample_cell.data();
+  for (int v = 0; v < K.height; v += step) {
+    const cv::Vec3f *row = in.cloud.ptr<cv::Vec3f>(v);
+    const std::uint8_t *srow =
+        in.source ? in.source->ptr<std::uint8_t>(v) : nullptr;
+    const float yn = (static_cast<float>(v) - cy) * ify;
+    for (int u = 0; u < K.width; u += step, ++sc) {
+      const cv::Vec3f &p = row[u];
+      const std::uint8_t src =
+          srow ? srow[u] : static_cast<std::uint8_t>(DepthSource::Sensor);
+      *sc = -1;
+      if (std::isfinite(p[0]) && src != kFilled && src != kNoneSrc) {
+        ++valid;
+        float r;
+        const int ci = cell_of(p[0], p[1], &r);
+        *sc = ci;
+        if (ci >= 0) {
+          Cell &cl = ws.cells[static_cast<std::size_t>(ci)];
+          const int k = ci % nk;
+          const float *t = &ws.thr[static_cast<std::size_t>(
+              ((src == kStereoSrc) * nk + k) * kThrN)];
+          const float hgt =
+              pl.n.x() * p[0] + pl.n.y() * p[1] + pl.n.z() * p[2] + pl.d;
+          if (hgt >= t[kThrBody] && hgt <= body_top) {
+            if (cl.n_body++ == 0) {
+              cl.r_body = r;
+              cl.z_body_min = cl.z_body_max = hgt;
+              cl.z_upper_min = kInf;
+            } else {
+              cl.r_body = std::min(cl.r_body, r);
+              cl.z_body_min = std::min(cl.z_body_min, hgt);
+              cl.z_body_max = std::max(cl.z_body_max, hgt);
+            }
+            if (hgt >= P.head_free_below_m) {
+              cl.z_upper_min = std::min(cl.z_upper_min, hgt);
+            } else {
+              ++cl.n_low;
+            }
+            if (hgt >= head_bottom) {
+              if (cl.n_head++ == 0) {
+                cl.r_head_min = cl.r_head_max = r;
+              } else {
+                cl.r_head_min = std::min(cl.r_head_min, r);
+                cl.r_head_max = std::max(cl.r_head_max, r);
+              }
+            }
+          } else if (std::fabs(hgt) <= t[kThrGround]) {
+            cl.r_ground_max =
+                cl.n_ground++ == 0 ? r : std::max(cl.r_ground_max, r);
+          } else if (hgt < -t[kThrBelow]) {
+            if (cl.n_below++ == 0) {
+              cl.r_below_min = r;
+              cl.z_below_min = hgt;
+            } else {
+              cl.r_below_min = std::min(cl.r_below_min, r);
+              cl.z_below_min = std::min(cl.z_below_min, hgt);
+            }
+          }
+        }
+        // Where its ray meets the ground plane: a return was expected there,
+        // and came.
+        const float dx = p[0], dy = p[1], dz = p[2] - c.z();
+        const float den = pl.n.x() * dx + pl.n.y() * dy + pl.n.z() * dz;
+        if (den < 0.f) {
+          const float tt = -plane_c / den;
+          float rh;
+          const int hi = cell_of(tt * dx, tt * dy, &rh);
+          if (hi >= 0) {
+            ++ws.cells[static_cast<std::size_t>(hi)].n_exp;
+            ++ws.cells[static_cast<std::size_t>(hi)].n_meas;
+          }
+        }
+      } else {
+        const float xn = (static_cast<float>(u) - cx) * ifx;
+        const float den = nR0.x() * xn + nR0.y() * yn + nR0.z();
+        if (den < 0.f) {
+          const float tt =
+              -plane_c / den; // camera depth of the ground point (ray z = 1)
+          if (tt <= d2_expect) {
+            const float wx = tt * (R(0, 0) * xn + R(0, 1) * yn + R(0, 2));
+            const float wy = tt * (R(1, 0) * xn + R(1, 1) * yn + R(1, 2));
+            float rh;
+            const int hi = cell_of(wx, wy, &rh);
+            if (hi >= 0)
+              ++ws.cells[static_cast<std::size_t>(hi)].n_exp;
+            *sc = hi;
+          }
+        }
+      }
+    }
+  }
+  out.valid_samples = valid;
+
+  // Per bin: occupied cells, overhangs, nearest body / head / drop-off,
+  // unknown.
+  ws.flags.resize(ncells);
+  std::fill(ws.flags.begin(), ws.flags.end(), std::uint8_t{0});
+  ws.drop_bottom.resize(static_cast<std::size_t>(nb));
+  const int k_d2 = std::min(nk, static_cast<int>(std::ceil(d2 * inv_dr)));
+  const int k_d1 = std::min(nk, static_cast<int>(d1 * inv_dr));
+  const int gap_bins =
+      static_cast<int>(std::ceil(P.merge_gap_m * inv_dr - 1e-4f));
+  for (int b = 0; b < nb; ++b) {
+    Cell *col = &ws.cells[static_cast<std::size_t>(b * nk)];
+    std::uint8_t *fl = &ws.flags[static_cast<std::size_t>(b * nk)];
+    for (int k = 0; k < k_d2; ++k) {
+      const float support =
+          ws.thr[static_cast<std::size_t>(k * kThrN + kThrSupport)];
+      const Cell &cl = col[k];
+      const float low = static_cast<float>(cl.n_low);
+      const float low_all =
+          static_cast<float>(cl.n_low + cl.n_ground + cl.n_below);
+      // Points above head_free_below_m are out of reach of ground noise:
+      // min_points suffices (the top of a shelf seen at a grazing angle spreads
+      // few samples over many cells). The low band needs the range-scaled
+      // support and must fill a fair part of its cell.
+      const float min_pts = static_cast<float>(P.min_points);
+      const bool occupied =
+          static_cast<float>(cl.n_body - cl.n_low) >= min_pts ||
+          (static_cast<float>(cl.n_low) >= support &&
+           low >= P.min_body_fraction * low_all);
+      if (occupied && cl.r_body <= d2) {
+        fl[k] |= kOcc;
+        if (static_cast<float>(cl.n_head) >= min_pts &&
+            cl.z_upper_min >= head_bottom - 1e-3f)
+          fl[k] |= kHeadCand;
+      }
+    }
+    // Overhang runs: consecutive head candidates (one-cell gaps bridged), not
+    // right behind a non-head body cell, deep enough.
+    for (int k = 0; k < k_d2;) {
+      if (!(fl[k] & kHeadCand)) {
+        ++k;
+        continue;
+      }
+      int k_end = k; // last candidate of the run
+      float rmin = col[k].r_head_min, rmax = col[k].r_head_max;
+      for (int j = k + 1; j < k_d2 && j <= k_end + 2; ++j) {
+        if (fl[j] & kHeadCand) {
+          k_end = j;
+          rmin = std::min(rmin, col[j].r_head_min);
+          rmax = std::max(rmax, col[j].r_head_max);
+        } else if (fl[j] & kOcc) {
+          break;
+        }
+      }
+      bool behind_body = false;
+      for (int j = std::max(0, k - 3); j < k; ++j)
+        behind_body |= (fl[j] & kOcc) && !(fl[j] & kHeadCand);
+      if (!behind_body && rmax - rmin >= P.head_min_depth_m) {
+        for (int j = k; j <= k_end; ++j)
+          if (fl[j] & kHeadCand)
+            fl[j] |= kHead;
+      }
+      k = k_end + 1;
+    }
+
+    float body = kInf, head = kInf;
+    int k_body = k_d2; // first standing (non-overhang) body cell: the view of
+                       // the floor ends there
+    const int sigma_src =
+        in.kind == HazardSource::Stereo && in.stereo_fB > 0.f ? 1 : 0;
+    for (int k = 0; k < k_d2; ++k) {
+      if (!(fl[k] & kOcc))
+        continue;
+      if (body == kInf) {
+        // Distance of the nearest body: the near_quantile of its points' ranges
+        // over the cells within four depth sigmas behind the first occupied one
+        // (which noise may have put 3 sigma in front of the surface) (linear
+        // within a cell), never nearer than that cell's nearest point. The
+        // nearest single point would follow the noise (stereo at 4 m: sigma
+        // 0.15 m, the nearest of ~300 points lies 3 sigma in front).
+        const float sz = ws.thr[static_cast<std::size_t>(
+            (sigma_src * nk + k) * kThrN + kThrSigmaZ)];
+        const int k_end = std::min(
+            k_d2, k + 1 + static_cast<int>(std::ceil(4.f * sz * inv_dr)));
+        int total = 0;
+        for (int j = k; j < k_end; ++j)
+          total += col[j].n_body;
+        const float target = P.near_quantile * static_cast<float>(total);
+        float acc = 0.f, r_q = col[k].r_body;
+        for (int j = k; j < k_end; ++j) {
+          const float n = static_cast<float>(col[j].n_body);
+          if (n > 0.f && acc + n >= target) {
+            const float lo =
+                j == k ? col[k].r_body : static_cast<float>(j) * dr;
+            const float hi = static_cast<float>(j + 1) * dr;
+            r_q = lo + (hi - lo) * std::max(0.f, target - acc) / n;
+            break;
+          }
+          acc += n;
+        }
+        body = std::max(col[k].r_body, r_q);
+      }
+      if (fl[k] & kHead) {
+        head = std::min(head, col[k].r_head_min);
+      } else if (k_body == k_d2) {
+        k_body = k;
+      }
+      if (body < kInf && head < kInf)
+        break;
+      if (body < kInf && k > k_body + 2)
+        break; // the nearest body is found; heads behind it hide
+    }
+
+    // Drop-off: ground points below the plane after measured ground, or
+    // measured ground followed by a run of missing returns inside the depth
+    // range.
+    float drop = kInf, drop_bottom = -P.dropoff_depth_m;
+    float g_last = -1.f;
+    int run_exp = 0, run_meas = 0;
+    bool ending_broken = false;
+    for (int k = 0; k < k_body; ++k) {
+      const Cell &cl = col[k];
+      const float support =
+          ws.thr[static_cast<std::size_t>(k * kThrN + kThrSupport)];
+      if (static_cast<float>(cl.n_below) >= support) {
+        drop = (g_last > 0.f && g_last < cl.r_below_min)
+                   ? g_last
+                   : std::min(cl.r_below_min, d1);
+        drop_bottom = cl.z_below_min;
+        break;
+      }
+      if (static_cast<float>(cl.n_ground) >= support) {
+        g_last = cl.r_ground_max;
+        run_exp = run_meas = 0;
+        ending_broken = false;
+        continue;
+      }
+      if (g_last > 0.f && !ending_broken) {
+        run_exp += cl.n_exp;
+        run_meas += cl.n_meas;
+        const float run_len = static_cast<float>(k + 1) * dr - g_last;
+        if (run_len >= P.ground_end_gap_m && run_exp >= P.min_expected &&
+            static_cast<float>(run_meas) <=
+                P.ground_end_max_coverage * static_cast<float>(run_exp)) {
+          drop = g_last;
+          break;
+        }
+        // Returns that are not ground (low clutter, a slightly lower floor)
+        // right after the ground: the ground did not end there (only a new
+        // stretch of ground re-opens the rule).
+        if (cl.n_exp >= 2 && cl.n_meas * 2 >= cl.n_exp)
+          ending_broken = true;
+      }
+    }
+
+    // Judged? Something measured within d2 is; otherwise the ground between d1
+    // and the far limit (d2, or the drop-off edge) must have returned depth
+    // where it was expected.
+    bool known = body < kInf;
+    if (!known) {
+      const float far = drop < kInf ? drop : d2;
+      const int k_far = std::min(nk, static_cast<int>(std::ceil(far * inv_dr)));
+      // Coverage per cell, summed as range length: pixel counts would let the
+      // near ground (many pixels per cell) vouch for the far ground (few).
+      int e = 0, unobserved = 0;
+      for (int k = k_d1; k < k_far; ++k) {
+        const Cell &cl = col[k];
+        e += cl.n_exp;
+        unobserved +=
+            cl.n_exp >= 2 && static_cast<float>(cl.n_meas) <
+                                 P.min_coverage * static_cast<float>(cl.n_exp);
+      }
+      known = e >= P.min_expected &&
+              static_cast<float>(unobserved) * dr <= P.max_unobserved_m + 1e-4f;
+    }
+    out.scan.body[static_cast<std::size_t>(b)] = body;
+    out.scan.head[static_cast<std::size_t>(b)] = head;
+    out.scan.dropoff[static_cast<std::size_t>(b)] = drop;
+    out.scan.unknown[static_cast<std::size_t>(b)] = known ? 0 : 1;
+    ws.drop_bottom[static_cast<std::size_t>(b)] = drop_bottom;
+
+    if (P.write_barrier) {
+      for (int k = 0; k < k_d2; ++k)
+        if ((fl[k] & kOcc) && !(fl[k] & kHead) &&
+            col[k].z_body_min <= P.barrier_max_bottom_m)
+          fl[k] |= kBar;
+      if (drop < kInf)
+        for (int k = std::min(nk, static_cast<int>(drop * inv_dr) + 1); k < nk;
+             ++k)
+          fl[k] |= kBar;
+    }
+  }
+
+  // Objects: connected components of standing-body cells and of overhang cells.
+  ws.found.clear();
+  ws.found.reserve(kMaxObstacles);
+  ws.label.resize(ncells);
+  std::fill(ws.label.begin(), ws.label.end(), std::int16_t{0});
+  ws.stack.reserve(ncells);
+  for (int pass = 0; pass < 2; ++pass) {
+    const bool heads = pass == 1;
+    auto is_type = [&](std::size_t i) {
+      const std::uint8_t f = ws.flags[i];
+      return (f & kOcc) && (((f & kHead) != 0) == heads);
+    };
+    for (std::size_t seed = 0; seed < ncells; ++seed) {
+      if (ws.label[seed] != 0 || !is_type(seed))
+        continue;
+      ws.stack.clear();
+      ws.stack.push_back(static_cast<std::int32_t>(seed));
+      ws.label[seed] = 1;
+      int b_min = nb, b_max = -1;
+      float r_min = kInf, z_min = kInf, z_max = -kInf;
+      while (!ws.stack.empty()) {
+        const int ci = ws.stack.back();
+        ws.stack.pop_back();
+        const int b = ci / nk, k = ci % nk;
+        const Cell &cl = ws.cells[static_cast<std::size_t>(ci)];
+        b_min = std::min(b_min, b);
+        b_max = std::max(b_max, b);
+        r_min = std::min(r_min, heads ? cl.r_head_min : cl.r_body);
+        z_min = std::min(z_min, heads ? cl.z_upper_min : cl.z_body_min);
+        z_max = std::max(z_max, cl.z_body_max);
+        for (int db = -1; db <= 1; ++db) {
+          const int bb = b + db;
+          if (bb < 0 || bb >= nb)
+            continue;
+          for (int dk = -gap_bins - 1; dk <= gap_bins + 1; ++dk) {
+            const int kk = k + dk;
+            if (kk < 0 || kk >= nk)
+              continue;
+            const std::size_t ni = static_cast<std::size_t>(bb * nk + kk);
+            if (ws.label[ni] != 0 || !is_type(ni))
+              continue;
+            ws.label[ni] = 1;
+            ws.stack.push_back(static_cast<std::int32_t>(ni));
+          }
+        }
+      }
+      if (ws.found.size() >= static_cast<std::size_t>(kMaxObstacles))
+        continue;
+      Obstacle o;
+      o.kind = heads ? HazardKind::Head : HazardKind::Body;
+      o.from_deg = from_deg + static_cast<float>(b_min) * P.bin_deg;
+      o.to_deg = from_deg + static_cast<float>(b_max + 1) * P.bin_deg;
+      o.bearing_deg = 0.5f * (o.from_deg + o.to_deg);
+      o.distance_m = r_min;
+      o.width_m =
+          2.f * r_min * std::tan(0.5f * (o.to_deg - o.from_deg) / kRadToDeg);
+      o.bottom_m = z_min;
+      o.top_m = z_max;
+      o.source = in.kind;
+      ws.found.push_back(o);
+    }
+  }
+  // Drop-offs: runs of adjacent bins whose edges lie at similar distances.
+  for (int b = 0; b < nb;) {
+    const float e0 = out.scan.dropoff[static_cast<std::size_t>(b)];
+    if (!(e0 < kInf)) {
+      ++b;
+      continue;
+    }
+    int b_end = b;
+    float dmin = e0, bottom = ws.drop_bottom[static_cast<std::size_t>(b)],
+          prev = e0;
+    while (b_end + 1 < nb) {
+      const float e = out.scan.dropoff[static_cast<std::size_t>(b_end + 1)];
+      if (!(e < kInf) || std::fabs(e - prev) > P.dropoff_merge_m)
+        break;
+      ++b_end;
+      prev = e;
+      dmin = std::min(dmin, e);
+      bottom =
+          std::min(bottom, ws.drop_bottom[static_cast<std::size_t>(b_end)]);
+    }
+    if (ws.found.size() < static_cast<std::size_t>(kMaxObstacles)) {
+      Obstacle o;
+      o.kind = HazardKind::Dropoff;
+      o.from_deg = from_deg + static_cast<float>(b) * P.bin_deg;
+      o.to_deg = from_deg + static_cast<float>(b_end + 1) * P.bin_deg;
+      o.bearing_deg = 0.5f * (o.from_deg + o.to_deg);
+      o.distance_m = dmin;
+      o.width_m =
+          2.f * dmin * std::tan(0.5f * (o.to_deg - o.from_deg) / kRadToDeg);
+      o.bottom_m = bottom;
+      o.top_m = 0.f;
+      o.source = in.kind;
+      ws.found.push_back(o);
+    }
+    b = b_end + 1;
+  }
+  std::sort(ws.found.begin(), ws.found.end(),
+            [](const Obstacle &a, const Obstacle &b) {
+              return a.distance_m < b.distance_m;
+            });
+
+  // Tracking: nearest obstacles first take the closest track of their kind
+  // within the gates.
+  for (Obstacle &o : ws.found) {
+    int best = -1;
+    float best_cost = kInf;
+    for (std::size_t j = 0; j < st.tracks.size(); ++j) {
+      const Track &t = st.tracks[j];
+      if (t.matched || t.last.kind != o.kind)
+        continue;
+      const float dd = std::fabs(t.last.distance_m - o.distance_m);
+      const bool overlap = o.from_deg - P.track_gate_deg <= t.last.to_deg &&
+                           t.last.from_deg - P.track_gate_deg <= o.to_deg;
+      if (dd > P.track_gate_m || !overlap)
+        continue;
+      const float cost =
+          std::fabs(t.last.bearing_deg - o.bearing_deg) / P.track_gate_deg +
+          dd / P.track_gate_m;
+      if (cost < best_cost) {
+        best_cost = cost;
+        best = static_cast<int>(j);
+      }
+    }
+    if (best >= 0) {
+      Track &t = st.tracks[static_cast<std::size_t>(best)];
+      o.id = t.last.id;
+      t.last = o;
+      t.matched = true;
+      t.seen_far |= o.distance_m >= P.memory_seen_far_m;
+    } else if (st.tracks.size() < static_cast<std::size_t>(kMaxObstacles)) {
+      o.id = st.next_id++;
+      Track t;
+      t.last = o;
+      t.matched = true;
+      t.seen_far = o.distance_m >= P.memory_seen_far_m;
+      st.tracks.push_back(t);
+    } else {
+      o.id = st.next_id++; // untracked (track list full): a fresh id each frame
+    }
+    out.obstacles.push_back(o);
+  }
+  age_tracks(P, in, st);
+  // Memorised obstacles (went into the sensor's blind zone): reported with age
+  // > 0, and in the scan.
+  for (const Track &t : st.tracks) {
+    if (t.matched)
+      continue;
+    out.obstacles.push_back(t.last);
+    const int b0 = std::max(
+        0, out.scan.bin_of(std::max(t.last.from_deg, out.scan.from_deg)));
+    const float to = std::min(t.last.to_deg, out.scan.from_deg +
+                                                 out.scan.bin_deg * nb - 1e-3f);
+    const int b1 = out.scan.bin_of(to);
+    for (int b = b0; b1 >= 0 && b <= b1; ++b) {
+      const std::size_t i = static_cast<std::size_t>(b);
+      float &slot = t.last.kind == HazardKind::Dropoff ? out.scan.dropoff[i]
+                    : t.last.kind == HazardKind::Head  ? out.scan.head[i]
+                                                       : out.scan.body[i];
+      slot = std::min(slot, t.last.distance_m);
+      if (t.last.kind != HazardKind::Dropoff) {
+        out.scan.body[i] = std::min(out.scan.body[i], t.last.distance_m);
+        out.scan.unknown[i] = 0;
+      }
+    }
+  }
+
+  // Grower barrier at the sample grid, each sample covering its step x step
+  // block.
+  if (P.write_barrier) {
+    const std::int32_t *s = ws.sample_cell.data();
+    int n = 0;
+    for (int v = 0; v < K.height; v += step) {
+      for (int u = 0; u < K.width; u += step, ++s) {
+        if (*s < 0 || !(ws.flags[static_cast<std::size_t>(*s)] & kBar))
+          continue;
+        for (int dv = 0; dv < step && v + dv < K.height; ++dv) {
+          std::uint8_t *row = out.barrier.ptr<std::uint8_t>(v + dv);
+          for (int du = 0; du < step && u + du < K.width; ++du)
+            row[u + du] = 255;
+        }
+        ++n;
+      }
+    }
+    out.barrier_px = n * step * step;
+  }
+  out.status = valid > 0 ? Status::Ok : Status::InsufficientDepth;
+  if (valid == 0) {
+    // No depth at all: nothing can be judged, whatever coverage said.
+    std::fill(out.scan.unknown.begin(), out.scan.unknown.end(),
+              std::uint8_t{1});
+  }
+}
+
+} // namespace trav
