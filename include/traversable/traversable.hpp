@@ -7,6 +7,7 @@
 #include "traversable/attitude_estimator.hpp"
 #include "traversable/calibration.hpp"
 #include "traversable/direction_sonifier.hpp"
+#include "traversable/encodable_space.hpp"
 #include "traversable/errors.hpp"
 #include "traversable/evaluation.hpp"
 #include "traversable/frame_set_source.hpp"
