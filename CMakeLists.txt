@@ -25,6 +25,9 @@ set(CMAKE_CXX_VISIBILITY_PRESET hidden)
 set(CMAKE_VISIBILITY_INLINES_HIDDEN ON)
 
 list(APPEND CMAKE_MODULE_PATH ${PROJECT_SOURCE_DIR}/cmake)
+# Before any add_subdirectory: the subdirectories' install rules use CMAKE_INSTALL_INCLUDEDIR etc.,
+# which are empty (and so resolve to /traversable, outside the prefix) until this is included.
+include(GNUInstallDirs)
 include(TravWarnings)
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)

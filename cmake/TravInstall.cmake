@@ -1,4 +1,3 @@
-include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
 
 set(TRAV_INSTALL_TARGETS traversable)
@@ -14,10 +13,40 @@ install(TARGETS ${TRAV_INSTALL_TARGETS}
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
         RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR}
         INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
-install(DIRECTORY ${PROJECT_SOURCE_DIR}/include/traversable
-        DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
-install(FILES ${PROJECT_BINARY_DIR}/include/traversable/export.hpp
+
+# Headers per target: an install without trav::hw or trav::audio has no header that includes their
+# missing export header (hw_export.hpp / audio_export.hpp) or their private dependencies.
+set(TRAV_HW_HEADERS camera_backends.hpp imu_backends.hpp openni2_backend.hpp uvc_stereo.hpp)
+set(TRAV_AUDIO_HEADERS audio_renderer.hpp)
+set(TRAV_PCL_HEADERS pcl_interop.hpp)
+set(trav_optional_headers ${TRAV_HW_HEADERS} ${TRAV_AUDIO_HEADERS} ${TRAV_PCL_HEADERS})
+set(trav_core_headers "")
+file(GLOB trav_all_headers RELATIVE ${PROJECT_SOURCE_DIR}/include/traversable
+     ${PROJECT_SOURCE_DIR}/include/traversable/*.hpp)
+foreach(h ${trav_all_headers})
+  if(NOT h IN_LIST trav_optional_headers)
+    list(APPEND trav_core_headers ${PROJECT_SOURCE_DIR}/include/traversable/${h})
+  endif()
+endforeach()
+install(FILES ${trav_core_headers} ${PROJECT_BINARY_DIR}/include/traversable/export.hpp
         DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/traversable)
+foreach(pair "traversable_hw;TRAV_HW_HEADERS" "traversable_audio;TRAV_AUDIO_HEADERS" "traversable_pcl;TRAV_PCL_HEADERS")
+  list(GET pair 0 target)
+  list(GET pair 1 var)
+  if(TARGET ${target})
+    list(TRANSFORM ${var} PREPEND ${PROJECT_SOURCE_DIR}/include/traversable/ OUTPUT_VARIABLE files)
+    install(FILES ${files} DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/traversable)
+  endif()
+endforeach()
+
+# What the package config must find: the core's OpenCV modules (public core, link-only others of the
+# static archive), plus videoio when trav::hw is installed (its headers include it).
+set(TRAV_CONFIG_OPENCV_COMPONENTS core imgproc imgcodecs calib3d ximgproc)
+if(TARGET traversable_hw)
+  list(APPEND TRAV_CONFIG_OPENCV_COMPONENTS videoio)
+endif()
+list(JOIN TRAV_CONFIG_OPENCV_COMPONENTS " " TRAV_CONFIG_OPENCV_COMPONENTS)
+
 install(EXPORT traversableTargets
         NAMESPACE trav::
         DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/traversable)

@@ -20,8 +20,12 @@ target_include_directories(traversable
          $<BUILD_INTERFACE:${PROJECT_BINARY_DIR}/include>
          $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/core)
+# Public headers include only opencv2/core.hpp: opencv_core is PUBLIC, the modules the sources use
+# are PRIVATE (a static archive still carries them to the consumer's link line as link-only; the
+# package config finds them).
 target_link_libraries(traversable
-  PUBLIC Eigen3::Eigen ${OpenCV_LIBS} Threads::Threads)
+  PUBLIC Eigen3::Eigen opencv_core Threads::Threads
+  PRIVATE opencv_imgproc opencv_imgcodecs opencv_calib3d opencv_ximgproc)
 target_compile_features(traversable PUBLIC cxx_std_17)
 if(NOT BUILD_SHARED_LIBS)
   target_compile_definitions(traversable PUBLIC TRAV_STATIC_DEFINE)

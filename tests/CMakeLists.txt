@@ -21,7 +21,7 @@ endif()
 
 # Every tests/*_test.cpp is its own executable: one broken test file does not stop the others building.
 file(GLOB TRAV_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
-set(TRAV_TEST_LIBS trav::traversable)
+set(TRAV_TEST_LIBS trav::traversable ${OpenCV_LIBS})
 foreach(t trav::pcl trav::audio trav::hw)
   if(TARGET ${t})
     list(APPEND TRAV_TEST_LIBS ${t})
@@ -101,10 +101,27 @@ if(TARGET middlebury_test)
   target_link_libraries(middlebury_test PRIVATE ZLIB::ZLIB)
 endif()
 
-# find_package(traversable CONFIG) from an installed tree, by a tiny consumer project.
+# find_package(traversable CONFIG) from an installed tree, by tiny consumer projects: core only, core +
+# hw, core + audio (the optional ones where this build has them). The install goes through DESTDIR, so
+# the test also sees any file that would land outside the prefix.
+set(trav_consumers core)
+foreach(pair "trav::hw;hw" "trav::audio;audio")
+  list(GET pair 0 target)
+  list(GET pair 1 short)
+  if(TARGET ${target})
+    list(APPEND trav_consumers ${short})
+  endif()
+endforeach()
+set(trav_consumer_link_dirs "")
+if(TARGET realsense2::realsense2)
+  # The installed static trav::hw names librealsense2 by plain name; ours is not in a system folder.
+  set(trav_consumer_link_dirs "$<TARGET_FILE_DIR:realsense2::realsense2>")
+endif()
 add_test(NAME install.find_package_consumer
          COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${PROJECT_BINARY_DIR}
                  -DSRC=${CMAKE_CURRENT_SOURCE_DIR}/install/consumer
                  -DWORK=${CMAKE_CURRENT_BINARY_DIR}/install-consumer
+                 "-DCONSUMERS=${trav_consumers}"
+                 "-DLINK_DIRS=${trav_consumer_link_dirs}"
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/install/run_consumer.cmake)
 set_tests_properties(install.find_package_consumer PROPERTIES TIMEOUT 900)

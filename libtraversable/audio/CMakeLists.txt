@@ -19,6 +19,7 @@ install(FILES ${PROJECT_BINARY_DIR}/include/traversable/audio_export.hpp
 
 target_link_libraries(traversable_audio
   PUBLIC trav::traversable
+  PRIVATE opencv_imgproc
   PRIVATE $<BUILD_INTERFACE:PkgConfig::TRAV_FLUIDSYNTH>
           $<BUILD_INTERFACE:PkgConfig::TRAV_OPENAL>
           $<BUILD_INTERFACE:PkgConfig::TRAV_SNDFILE>)

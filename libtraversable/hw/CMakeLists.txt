@@ -57,7 +57,7 @@ generate_export_header(traversable_hw
 install(FILES ${PROJECT_BINARY_DIR}/include/traversable/hw_export.hpp
         DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/traversable)
 
-target_link_libraries(traversable_hw PUBLIC trav::traversable)
+target_link_libraries(traversable_hw PUBLIC trav::traversable opencv_videoio PRIVATE opencv_imgproc opencv_imgcodecs)
 target_include_directories(traversable_hw PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 if(TRAV_HW_HAVE_OPENNI2)
   target_link_libraries(traversable_hw PRIVATE $<BUILD_INTERFACE:PkgConfig::TRAV_OPENNI2>)
@@ -80,5 +80,6 @@ set_target_properties(traversable_hw PROPERTIES
   VERSION ${PROJECT_VERSION}
   SOVERSION ${PROJECT_VERSION_MAJOR}.${PROJECT_VERSION_MINOR}
   OUTPUT_NAME traversable_hw
+  EXPORT_NAME hw   # installed package: trav::hw, the same name as in the build tree
   POSITION_INDEPENDENT_CODE ON)
 trav_set_warnings(traversable_hw)

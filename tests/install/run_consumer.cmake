@@ -1,5 +1,7 @@
-# Installs the build tree into a fresh prefix, builds the consumer against it, and runs it.
+# Installs the build tree into a fresh prefix (through DESTDIR), checks that nothing was written
+# outside the prefix, then builds and runs each consumer against it.
 # -DBUILD_DIR=<project build dir> -DSRC=<consumer source> -DWORK=<scratch dir>
+# -DCONSUMERS=<core;hw;audio subset> -DLINK_DIRS=<extra link folders for the consumers>
 file(REMOVE_RECURSE ${WORK})
 file(MAKE_DIRECTORY ${WORK})
 function(run)
@@ -9,7 +11,26 @@ function(run)
   endif()
   message(STATUS "${out}")
 endfunction()
-run(${CMAKE_COMMAND} --install ${BUILD_DIR} --prefix ${WORK}/prefix --component Unspecified)
-run(${CMAKE_COMMAND} -S ${SRC} -B ${WORK}/build -DCMAKE_PREFIX_PATH=${WORK}/prefix -DCMAKE_BUILD_TYPE=Release)
-run(${CMAKE_COMMAND} --build ${WORK}/build)
-run(${WORK}/build/consumer)
+
+set(root ${WORK}/root)
+set(prefix /trav-prefix)
+run(${CMAKE_COMMAND} -E env DESTDIR=${root}
+    ${CMAKE_COMMAND} --install ${BUILD_DIR} --prefix ${prefix} --component Unspecified)
+file(GLOB_RECURSE installed LIST_DIRECTORIES false RELATIVE ${root} ${root}/*)
+list(LENGTH installed count)
+if(count EQUAL 0)
+  message(FATAL_ERROR "the install wrote no file")
+endif()
+foreach(f ${installed})
+  if(NOT f MATCHES "^trav-prefix/")
+    message(FATAL_ERROR "installed outside the prefix ${prefix}: /${f}")
+  endif()
+endforeach()
+message(STATUS "${count} files installed, all under the prefix")
+
+foreach(c ${CONSUMERS})
+  run(${CMAKE_COMMAND} -S ${SRC} -B ${WORK}/build-${c} -DCMAKE_PREFIX_PATH=${root}${prefix}
+      -DCMAKE_BUILD_TYPE=Release -DCONSUMER=${c} "-DLINK_DIRS=${LINK_DIRS}")
+  run(${CMAKE_COMMAND} --build ${WORK}/build-${c})
+  run(${WORK}/build-${c}/consumer)
+endforeach()

@@ -1,7 +1,16 @@
-# A tiny consumer of the installed package: proves find_package(traversable CONFIG) works from an
-# installed tree, with only the public dependencies found by the package's config file.
+# Tiny consumers of the installed package: prove find_package(traversable CONFIG) works from an
+# installed tree with only what the package's config file finds. CONSUMER = core | hw | audio.
 cmake_minimum_required(VERSION 3.22)
 project(trav_consumer LANGUAGES CXX)
+set(CONSUMER core CACHE STRING "core, hw or audio")
+set(LINK_DIRS "" CACHE STRING "extra link folders (a librealsense2 outside the system folders)")
 find_package(traversable CONFIG REQUIRED)
-add_executable(consumer main.cpp)
-target_link_libraries(consumer PRIVATE trav::traversable)
+if(LINK_DIRS)
+  link_directories(${LINK_DIRS})
+endif()
+add_executable(consumer main_${CONSUMER}.cpp)
+if(CONSUMER STREQUAL "core")
+  target_link_libraries(consumer PRIVATE trav::traversable)
+else()
+  target_link_libraries(consumer PRIVATE trav::${CONSUMER})
+endif()
