@@ -175,6 +175,27 @@ TEST(Allocation, WallBarrierSteadyState) {
   EXPECT_EQ(c.count(), 0) << "VerticalPlaneBarrier + grower with its barrier allocate in steady state";
 }
 
+// The obstacle detector (scan, objects, tracks, barrier) on a real pipeline frame of sim:steps (its
+// drop-off and walls put cells, components and barrier pixels in every frame).
+TEST(Allocation, ObstacleDetectorSteadyState) {
+  StageInputs si;
+  ASSERT_NO_FATAL_FAILURE(stage_inputs("steps", 6, Pipeline::Params::indoor(), si));
+  const Pipeline::Params p = Pipeline::Params::indoor();
+  ObstacleDetector det(p.obstacles);
+  ObstacleDetector::Workspace ws;
+  ObstacleDetector::State st;
+  ObstacleDetector::Result res;
+  EncodableLimits L = EncodableSpace()(si.calib.color, si.calib.depth.range_m, si.R, si.h);
+  ObstacleDetector::Input in{si.cloud, nullptr, &si.plane, L, si.calib.color, si.R};
+  in.camera_height_m = si.h;
+  for (int i = 0; i < 3; ++i) det(in, ws, st, res);
+  ASSERT_GT(res.obstacles.size(), 0u) << "the test needs obstacles";
+  ASSERT_GT(res.barrier_px, 0);
+  CountAllocations c;
+  for (int i = 0; i < 10; ++i) det(in, ws, st, res);
+  EXPECT_EQ(c.count(), 0) << "ObstacleDetector allocates in steady state";
+}
+
 TEST(Allocation, PipelineSteadyStateSteps) {
   expect_no_steady_state_allocation("steps", Pipeline::Params::indoor());
 }

@@ -22,38 +22,34 @@ constexpr float kH = 1.5f;
 constexpr float kPitch = 25.f;
 
 struct Box {
-  Eigen::Vector3f lo, hi; // world, m
+  Eigen::Vector3f lo, hi;  // world, m
 };
 
 struct Scene {
   std::vector<Box> boxes;
-  float drop_y = 1e9f; // floor is at drop_z for y > drop_y
+  float drop_y = 1e9f;  // floor is at drop_z for y > drop_y
   float drop_z = 0.f;
   float hole_y0 = 1e9f,
-        hole_y1 = 1e9f; // no floor (no return) for y in [hole_y0, hole_y1)
-  float floor_max_range = 1e9f; // no floor beyond this horizontal range
+        hole_y1 = 1e9f;          // no floor (no return) for y in [hole_y0, hole_y1)
+  float floor_max_range = 1e9f;  // no floor beyond this horizontal range
 };
 
 // Ray parameter (camera depth: the ray's camera z is 1) of the nearest hit, 0
 // for none.
-float cast(const Scene &s, const Eigen::Vector3f &c, const Eigen::Vector3f &d) {
+float cast(const Scene& s, const Eigen::Vector3f& c, const Eigen::Vector3f& d) {
   float best = std::numeric_limits<float>::infinity();
   auto floor_hit = [&](float z, float y_min, float y_max) {
-    if (d.z() >= 0.f)
-      return;
+    if (d.z() >= 0.f) return;
     const float t = (z - c.z()) / d.z();
     const Eigen::Vector3f p = c + t * d;
-    if (p.y() < y_min || p.y() >= y_max)
-      return;
-    if (p.y() >= s.hole_y0 && p.y() < s.hole_y1)
-      return;
-    if (std::hypot(p.x(), p.y()) > s.floor_max_range)
-      return;
+    if (p.y() < y_min || p.y() >= y_max) return;
+    if (p.y() >= s.hole_y0 && p.y() < s.hole_y1) return;
+    if (std::hypot(p.x(), p.y()) > s.floor_max_range) return;
     best = std::min(best, t);
   };
   floor_hit(0.f, -1e9f, s.drop_y);
   floor_hit(s.drop_z, s.drop_y, 1e9f);
-  for (const Box &b : s.boxes) {
+  for (const Box& b : s.boxes) {
     float t0 = 0.f, t1 = std::numeric_limits<float>::infinity();
     bool hit = true;
     for (int a = 0; a < 3 && hit; ++a) {
@@ -62,22 +58,20 @@ float cast(const Scene &s, const Eigen::Vector3f &c, const Eigen::Vector3f &d) {
         continue;
       }
       float ta = (b.lo[a] - c[a]) / d[a], tb = (b.hi[a] - c[a]) / d[a];
-      if (ta > tb)
-        std::swap(ta, tb);
+      if (ta > tb) std::swap(ta, tb);
       t0 = std::max(t0, ta);
       t1 = std::min(t1, tb);
       hit = t0 <= t1;
     }
-    if (hit && t0 > 0.f)
-      best = std::min(best, t0);
+    if (hit && t0 > 0.f) best = std::min(best, t0);
   }
   return std::isfinite(best) ? best : 0.f;
 }
 
 struct Noise {
-  float a = 0.f, b = 0.f;                       // sensor sigma = a + b z^2
-  float stereo_fB = 0.f, stereo_sigma_px = 0.f; // stereo sigma = z^2 sigma / fB
-  float dropout = 0.f; // fraction of pixels without depth
+  float a = 0.f, b = 0.f;                        // sensor sigma = a + b z^2
+  float stereo_fB = 0.f, stereo_sigma_px = 0.f;  // stereo sigma = z^2 sigma / fB
+  float dropout = 0.f;                           // fraction of pixels without depth
   unsigned seed = 1;
 };
 
@@ -87,7 +81,7 @@ struct Frame {
   cv::Mat depth, cloud, source;
 };
 
-Frame render(const Scene &s, const Noise &n = {}, float max_depth = 5.f) {
+Frame render(const Scene& s, const Noise& n = {}, float max_depth = 5.f) {
   Frame f;
   f.depth.create(f.K.height, f.K.width, CV_32FC1);
   std::mt19937 rng(n.seed);
@@ -96,18 +90,14 @@ Frame render(const Scene &s, const Noise &n = {}, float max_depth = 5.f) {
   const Eigen::Vector3f c(0, 0, kH);
   for (int v = 0; v < f.K.height; ++v) {
     for (int u = 0; u < f.K.width; ++u) {
-      const Eigen::Vector3f ray((u - f.K.cx) / f.K.fx, (v - f.K.cy) / f.K.fy,
-                                1.0);
+      const Eigen::Vector3f ray((u - f.K.cx) / f.K.fx, (v - f.K.cy) / f.K.fy, 1.0);
       float z = cast(s, c, f.R * ray);
-      if (z > max_depth || z < 0.4f)
-        z = 0.f;
+      if (z > max_depth || z < 0.4f) z = 0.f;
       if (z > 0.f) {
-        const float sigma = n.stereo_fB > 0.f
-                                ? z * z * n.stereo_sigma_px / n.stereo_fB
-                                : n.a + n.b * z * z;
+        const float sigma =
+            n.stereo_fB > 0.f ? z * z * n.stereo_sigma_px / n.stereo_fB : n.a + n.b * z * z;
         z += sigma * g(rng);
-        if (n.dropout > 0.f && uni(rng) < n.dropout)
-          z = 0.f;
+        if (n.dropout > 0.f && uni(rng) < n.dropout) z = 0.f;
       }
       f.depth.at<float>(v, u) = z;
     }
@@ -139,13 +129,13 @@ struct Detect {
   ObstacleDetector::Workspace ws;
   ObstacleDetector::State st;
   ObstacleDetector::Result res;
-  Plane plane; // z = 0
+  Plane plane;  // z = 0
   explicit Detect(ObstacleDetector::Params p = {}) : det(p) {}
-  const ObstacleDetector::Result &
-  operator()(const Frame &f, const EncodableLimits &L = limits(),
-             const Plane *pl = nullptr, const cv::Mat *src = nullptr,
-             float yaw = 0.f, HazardSource kind = HazardSource::Depth,
-             float fB = 0.f) {
+  const ObstacleDetector::Result& operator()(const Frame& f, const EncodableLimits& L = limits(),
+                                             const Plane* pl = nullptr,
+                                             const cv::Mat* src = nullptr, float yaw = 0.f,
+                                             HazardSource kind = HazardSource::Depth,
+                                             float fB = 0.f) {
     ObstacleDetector::Input in{f.cloud, src, pl ? pl : &plane, L, f.K, f.R};
     in.camera_height_m = kH;
     in.yaw_change_deg = yaw;
@@ -157,21 +147,20 @@ struct Detect {
 };
 
 // Bins whose whole span lies within [lo, hi] degrees.
-std::vector<int> bins_within(const VirtualScan &s, float lo, float hi) {
+std::vector<int> bins_within(const VirtualScan& s, float lo, float hi) {
   std::vector<int> out;
   for (int i = 0; i < s.bins(); ++i)
-    if (s.from_deg + i * s.bin_deg >= lo &&
-        s.from_deg + (i + 1) * s.bin_deg <= hi)
+    if (s.from_deg + i * s.bin_deg >= lo && s.from_deg + (i + 1) * s.bin_deg <= hi)
       out.push_back(i);
   return out;
 }
 
 TEST(ObstacleDetector, FlatFloorIsKnownAndClear) {
   Detect run;
-  const auto &r = run(render({}));
+  const auto& r = run(render({}));
   ASSERT_EQ(r.status, Status::Ok);
   ASSERT_EQ(r.scan.bins(),
-            32); // 2 deg bins over the 62.7 deg HFOV of fx 525 at 640 px (ceil)
+            32);  // 2 deg bins over the 62.7 deg HFOV of fx 525 at 640 px (ceil)
   for (int i = 0; i < r.scan.bins(); ++i) {
     EXPECT_EQ(r.scan.unknown[i], 0) << i;
     EXPECT_EQ(r.scan.body[i], VirtualScan::kNone) << i;
@@ -186,7 +175,7 @@ TEST(ObstacleDetector, BoxAheadIsABodyObstacleAtItsDistance) {
   Scene s;
   s.boxes.push_back({{-0.3f, 2.0f, 0.f}, {0.3f, 2.5f, 0.8f}});
   Detect run;
-  const auto &r = run(render(s));
+  const auto& r = run(render(s));
   ASSERT_EQ(r.status, Status::Ok);
   // Bins entirely inside the box's face (+-8.5 deg at 2 m): its distance
   // (nearest point 2.0 m in the centre, 2.0 / cos(bearing) at the bin edges,
@@ -196,21 +185,19 @@ TEST(ObstacleDetector, BoxAheadIsABodyObstacleAtItsDistance) {
   for (int i : inside) {
     EXPECT_EQ(r.scan.unknown[i], 0);
     EXPECT_NEAR(r.scan.body[i], 2.0f, 0.06f) << "bin " << i;
-    EXPECT_EQ(r.scan.head[i], VirtualScan::kNone)
-        << "a box standing on the floor is no overhang";
+    EXPECT_EQ(r.scan.head[i], VirtualScan::kNone) << "a box standing on the floor is no overhang";
     EXPECT_EQ(r.scan.dropoff[i], VirtualScan::kNone);
   }
   // Far off to the side: clear.
-  for (int i : bins_within(r.scan, 15.f, 40.f))
-    EXPECT_EQ(r.scan.body[i], VirtualScan::kNone) << i;
+  for (int i : bins_within(r.scan, 15.f, 40.f)) EXPECT_EQ(r.scan.body[i], VirtualScan::kNone) << i;
   ASSERT_EQ(r.obstacles.size(), 1u);
-  const Obstacle &o = r.obstacles[0];
+  const Obstacle& o = r.obstacles[0];
   EXPECT_EQ(o.kind, HazardKind::Body);
   EXPECT_NEAR(o.distance_m, 2.0f, 0.05f);
   EXPECT_NEAR(o.bearing_deg, 0.f, 2.f);
   EXPECT_NEAR(o.width_m, 0.6f, 0.2f);
   EXPECT_NEAR(o.bottom_m, 0.15f,
-              0.03f); // the lowest surface that counts as body
+              0.03f);  // the lowest surface that counts as body
   EXPECT_NEAR(o.top_m, 0.8f, 0.03f);
   EXPECT_GE(o.id, 1);
   EXPECT_EQ(o.age_frames, 0);
@@ -227,7 +214,7 @@ TEST(ObstacleDetector, OverhangAtHeadHeightIsHead) {
   // band from 1.0 m).
   s.boxes.push_back({{-0.4f, 2.0f, 1.2f}, {0.4f, 2.6f, 1.3f}});
   Detect run;
-  const auto &r = run(render(s));
+  const auto& r = run(render(s));
   const auto inside = bins_within(r.scan, -10.f, 10.f);
   ASSERT_GE(inside.size(), 6u);
   for (int i : inside) {
@@ -244,18 +231,13 @@ TEST(ObstacleDetector, OverhangAtHeadHeightIsHead) {
 
 TEST(ObstacleDetector, TallBoxTopAndWallPosterAreNoOverhang) {
   Scene s;
-  s.boxes.push_back(
-      {{-0.4f, 2.0f, 0.f}, {0.4f, 2.8f, 1.2f}}); // a counter seen from above
-  s.boxes.push_back(
-      {{1.5f, 1.0f, 0.f}, {1.6f, 6.f, 2.5f}}); // a wall on the right
-  s.boxes.push_back(
-      {{1.45f, 2.5f, 1.1f}, {1.5f, 3.2f, 1.6f}}); // a poster on it
+  s.boxes.push_back({{-0.4f, 2.0f, 0.f}, {0.4f, 2.8f, 1.2f}});   // a counter seen from above
+  s.boxes.push_back({{1.5f, 1.0f, 0.f}, {1.6f, 6.f, 2.5f}});     // a wall on the right
+  s.boxes.push_back({{1.45f, 2.5f, 1.1f}, {1.5f, 3.2f, 1.6f}});  // a poster on it
   Detect run;
-  const auto &r = run(render(s));
-  for (int i = 0; i < r.scan.bins(); ++i)
-    EXPECT_EQ(r.scan.head[i], VirtualScan::kNone) << i;
-  for (int i : bins_within(r.scan, -10.f, 10.f))
-    EXPECT_NEAR(r.scan.body[i], 2.0f, 0.07f) << i;
+  const auto& r = run(render(s));
+  for (int i = 0; i < r.scan.bins(); ++i) EXPECT_EQ(r.scan.head[i], VirtualScan::kNone) << i;
+  for (int i : bins_within(r.scan, -10.f, 10.f)) EXPECT_NEAR(r.scan.body[i], 2.0f, 0.07f) << i;
 }
 
 TEST(ObstacleDetector, StepDownIsADropoffAtItsEdge) {
@@ -263,27 +245,23 @@ TEST(ObstacleDetector, StepDownIsADropoffAtItsEdge) {
   s.drop_y = 3.0f;
   s.drop_z = -0.3f;
   Detect run;
-  const auto &r = run(render(s));
+  const auto& r = run(render(s));
   const auto centre = bins_within(r.scan, -20.f, 20.f);
   for (int i : centre) {
-    const float edge = 3.0f / std::cos(r.scan.centre_deg(i) *
-                                       static_cast<float>(M_PI) / 180.f);
-    EXPECT_NEAR(r.scan.dropoff[i], edge, std::max(0.15f, 0.1f * edge))
-        << "bin " << i;
+    const float edge = 3.0f / std::cos(r.scan.centre_deg(i) * static_cast<float>(M_PI) / 180.f);
+    EXPECT_NEAR(r.scan.dropoff[i], edge, std::max(0.15f, 0.1f * edge)) << "bin " << i;
     EXPECT_EQ(r.scan.body[i], VirtualScan::kNone) << i;
     EXPECT_EQ(r.scan.unknown[i], 0) << i;
   }
   int drops = 0;
-  for (const Obstacle &o : r.obstacles) {
-    if (o.kind != HazardKind::Dropoff)
-      continue;
+  for (const Obstacle& o : r.obstacles) {
+    if (o.kind != HazardKind::Dropoff) continue;
     ++drops;
     EXPECT_NEAR(o.distance_m, 3.0f, 0.15f);
     EXPECT_NEAR(o.bottom_m, -0.3f, 0.05f);
   }
   EXPECT_EQ(drops, 1);
-  EXPECT_GT(r.barrier_px, 0)
-      << "the ground beyond a drop-off edge bars the grower";
+  EXPECT_GT(r.barrier_px, 0) << "the ground beyond a drop-off edge bars the grower";
 }
 
 TEST(ObstacleDetector, KerbDownOf12cmIsFoundAndA6cmStepIsNot) {
@@ -292,30 +270,27 @@ TEST(ObstacleDetector, KerbDownOf12cmIsFoundAndA6cmStepIsNot) {
     s.drop_y = 2.5f;
     s.drop_z = -fall;
     Detect run;
-    const auto &r = run(render(s, {0.002f, 0.0014f, 0, 0, 0.f, 5}));
+    const auto& r = run(render(s, {0.002f, 0.0014f, 0, 0, 0.f, 5}));
     int found = 0;
     const auto centre = bins_within(r.scan, -10.f, 10.f);
-    for (int i : centre)
-      found += r.scan.dropoff[i] < 3.0f;
+    for (int i : centre) found += r.scan.dropoff[i] < 3.0f;
     if (fall > 0.1f) {
       EXPECT_EQ(found, static_cast<int>(centre.size())) << "kerb " << fall;
     } else {
-      EXPECT_EQ(found, 0) << "a " << fall
-                          << " m step is no drop-off (> 0.10 m)";
+      EXPECT_EQ(found, 0) << "a " << fall << " m step is no drop-off (> 0.10 m)";
     }
   }
 }
 
 TEST(ObstacleDetector, GroundEndingEarlyInsideTheRangeIsADropoff) {
   Scene s;
-  s.hole_y0 = 2.5f; // nothing returns from 2.5 to 4.5 m ahead (a pit deeper
-                    // than the range)
+  s.hole_y0 = 2.5f;  // nothing returns from 2.5 to 4.5 m ahead (a pit deeper
+                     // than the range)
   s.hole_y1 = 4.5f;
   Detect run;
-  const auto &r = run(render(s));
+  const auto& r = run(render(s));
   for (int i : bins_within(r.scan, -15.f, 15.f)) {
-    const float edge = 2.5f / std::cos(r.scan.centre_deg(i) *
-                                       static_cast<float>(M_PI) / 180.f);
+    const float edge = 2.5f / std::cos(r.scan.centre_deg(i) * static_cast<float>(M_PI) / 180.f);
     EXPECT_NEAR(r.scan.dropoff[i], edge, 0.15f) << "bin " << i;
   }
 }
@@ -324,16 +299,14 @@ TEST(ObstacleDetector, NoisyFloorWithDropoutsMakesNoPhantoms) {
   for (unsigned seed : {1u, 2u, 3u}) {
     Noise n;
     n.a = 0.002f;
-    n.b = 0.0030f; // twice the Kinect figure
+    n.b = 0.0030f;  // twice the Kinect figure
     n.dropout = 0.05f;
     n.seed = seed;
     Detect run;
-    const auto &r = run(render({}, n));
+    const auto& r = run(render({}, n));
     for (int i = 0; i < r.scan.bins(); ++i) {
-      EXPECT_EQ(r.scan.body[i], VirtualScan::kNone)
-          << "seed " << seed << " bin " << i;
-      EXPECT_EQ(r.scan.dropoff[i], VirtualScan::kNone)
-          << "seed " << seed << " bin " << i;
+      EXPECT_EQ(r.scan.body[i], VirtualScan::kNone) << "seed " << seed << " bin " << i;
+      EXPECT_EQ(r.scan.dropoff[i], VirtualScan::kNone) << "seed " << seed << " bin " << i;
       EXPECT_EQ(r.scan.unknown[i], 0) << "seed " << seed << " bin " << i;
     }
     EXPECT_TRUE(r.obstacles.empty()) << "seed " << seed;
@@ -349,16 +322,12 @@ TEST(ObstacleDetector, StereoNoiseGrowingWithZSquaredMakesNoPhantoms) {
   for (unsigned seed : {4u, 5u}) {
     n.seed = seed;
     const Frame f = render({}, n, 8.f);
-    cv::Mat src(f.depth.size(), CV_8UC1,
-                cv::Scalar(static_cast<int>(DepthSource::Stereo)));
+    cv::Mat src(f.depth.size(), CV_8UC1, cv::Scalar(static_cast<int>(DepthSource::Stereo)));
     Detect run;
-    const auto &r = run(f, limits(8.f), nullptr, &src, 0.f,
-                        HazardSource::Stereo, n.stereo_fB);
+    const auto& r = run(f, limits(8.f), nullptr, &src, 0.f, HazardSource::Stereo, n.stereo_fB);
     for (int i = 0; i < r.scan.bins(); ++i) {
-      EXPECT_EQ(r.scan.body[i], VirtualScan::kNone)
-          << "seed " << seed << " bin " << i;
-      EXPECT_EQ(r.scan.dropoff[i], VirtualScan::kNone)
-          << "seed " << seed << " bin " << i;
+      EXPECT_EQ(r.scan.body[i], VirtualScan::kNone) << "seed " << seed << " bin " << i;
+      EXPECT_EQ(r.scan.dropoff[i], VirtualScan::kNone) << "seed " << seed << " bin " << i;
     }
     // ...and the widened thresholds still see a real obstacle in the same
     // noise: a box at 4 m (stereo sigma_z 0.15 m there), within the issue's
@@ -367,13 +336,12 @@ TEST(ObstacleDetector, StereoNoiseGrowingWithZSquaredMakesNoPhantoms) {
     s.boxes.push_back({{-0.4f, 4.0f, 0.f}, {0.4f, 4.4f, 1.0f}});
     const Frame fb = render(s, n, 8.f);
     Detect with_box;
-    const auto &rb = with_box(fb, limits(8.f), nullptr, &src, 0.f,
-                              HazardSource::Stereo, n.stereo_fB);
+    const auto& rb =
+        with_box(fb, limits(8.f), nullptr, &src, 0.f, HazardSource::Stereo, n.stereo_fB);
     const auto inside = bins_within(rb.scan, -5.f, 5.f);
     ASSERT_GE(inside.size(), 4u);
     for (int i : inside)
-      EXPECT_NEAR(rb.scan.body[i], 4.0f, 0.4f)
-          << "seed " << seed << " bin " << i;
+      EXPECT_NEAR(rb.scan.body[i], 4.0f, 0.4f) << "seed " << seed << " bin " << i;
     ASSERT_FALSE(rb.obstacles.empty());
     EXPECT_EQ(rb.obstacles[0].source, HazardSource::Stereo);
   }
@@ -384,24 +352,19 @@ TEST(ObstacleDetector, FilledDepthIsNeverAnObstacleByItself) {
   s.boxes.push_back({{-0.3f, 2.0f, 0.f}, {0.3f, 2.5f, 0.8f}});
   const Frame f = render(s);
   // Mark every pixel of the box as filled (e.g. the densifier invented it).
-  cv::Mat src(f.depth.size(), CV_8UC1,
-              cv::Scalar(static_cast<int>(DepthSource::Sensor)));
+  cv::Mat src(f.depth.size(), CV_8UC1, cv::Scalar(static_cast<int>(DepthSource::Sensor)));
   for (int v = 0; v < f.cloud.rows; ++v)
     for (int u = 0; u < f.cloud.cols; ++u)
       if (f.cloud.at<cv::Vec3f>(v, u)[2] > 0.1f)
-        src.at<std::uint8_t>(v, u) =
-            static_cast<std::uint8_t>(DepthSource::Filled);
+        src.at<std::uint8_t>(v, u) = static_cast<std::uint8_t>(DepthSource::Filled);
   Detect run;
-  const auto &r = run(f, limits(), nullptr, &src);
-  for (const Obstacle &o : r.obstacles)
-    EXPECT_NE(o.kind, HazardKind::Body);
-  for (int i = 0; i < r.scan.bins(); ++i)
-    EXPECT_EQ(r.scan.body[i], VirtualScan::kNone) << i;
+  const auto& r = run(f, limits(), nullptr, &src);
+  for (const Obstacle& o : r.obstacles) EXPECT_NE(o.kind, HazardKind::Body);
+  for (int i = 0; i < r.scan.bins(); ++i) EXPECT_EQ(r.scan.body[i], VirtualScan::kNone) << i;
   // Behind the filled box the floor is not measured: those bins are unknown,
   // not clear.
   int unknown_centre = 0;
-  for (int i : bins_within(r.scan, -6.f, 6.f))
-    unknown_centre += r.scan.unknown[i];
+  for (int i : bins_within(r.scan, -6.f, 6.f)) unknown_centre += r.scan.unknown[i];
   EXPECT_GT(unknown_centre, 0);
 }
 
@@ -415,15 +378,14 @@ TEST(ObstacleDetector, ZeroAndNaNDepthAreNoMeasurement) {
     for (int u = 0; u < f.cloud.cols / 2 - 60; ++u)
       f.cloud.at<cv::Vec3f>(v, u) = cv::Vec3f(NAN, NAN, NAN);
   Detect run;
-  const auto &r = run(f);
+  const auto& r = run(f);
   for (int i : bins_within(r.scan, -40.f, -12.f)) {
     EXPECT_EQ(r.scan.unknown[i], 1) << i;
     EXPECT_EQ(r.scan.body[i], VirtualScan::kNone) << i;
     EXPECT_EQ(r.scan.dropoff[i], VirtualScan::kNone)
         << "missing depth beside the wearer is no drop-off" << i;
   }
-  for (int i : bins_within(r.scan, -6.f, 6.f))
-    EXPECT_NEAR(r.scan.body[i], 2.0f, 0.06f);
+  for (int i : bins_within(r.scan, -6.f, 6.f)) EXPECT_NEAR(r.scan.body[i], 2.0f, 0.06f);
 }
 
 TEST(ObstacleDetector, LostGroundPlaneMakesEveryBinUnknown) {
@@ -439,8 +401,7 @@ TEST(ObstacleDetector, LostGroundPlaneMakesEveryBinUnknown) {
   det(in, ws, st, r);
   EXPECT_EQ(r.status, Status::NoGround);
   ASSERT_EQ(r.scan.bins(), 32);
-  for (int i = 0; i < r.scan.bins(); ++i)
-    EXPECT_EQ(r.scan.unknown[i], 1) << i;
+  for (int i = 0; i < r.scan.bins(); ++i) EXPECT_EQ(r.scan.unknown[i], 1) << i;
   EXPECT_TRUE(r.obstacles.empty());
   // A frame whose status is already not Ok (e.g. RANSAC said SteepGround)
   // likewise.
@@ -449,20 +410,18 @@ TEST(ObstacleDetector, LostGroundPlaneMakesEveryBinUnknown) {
   in.status = Status::SteepGround;
   det(in, ws, st, r);
   EXPECT_EQ(r.status, Status::SteepGround);
-  for (int i = 0; i < r.scan.bins(); ++i)
-    EXPECT_EQ(r.scan.unknown[i], 1) << i;
+  for (int i = 0; i < r.scan.bins(); ++i) EXPECT_EQ(r.scan.unknown[i], 1) << i;
 }
 
 TEST(ObstacleDetector, StaleImuUnknownTiltMakesEveryBinUnknown) {
   Scene s;
   s.boxes.push_back({{-0.3f, 2.0f, 0.f}, {0.3f, 2.5f, 0.8f}});
   EncodableLimits L = limits();
-  L.known = false; // EncodableSpace without a tilt
+  L.known = false;  // EncodableSpace without a tilt
   Detect run;
-  const auto &r = run(render(s), L);
+  const auto& r = run(render(s), L);
   EXPECT_EQ(r.status, Status::StaleImu);
-  for (int i = 0; i < r.scan.bins(); ++i)
-    EXPECT_EQ(r.scan.unknown[i], 1) << i;
+  for (int i = 0; i < r.scan.bins(); ++i) EXPECT_EQ(r.scan.unknown[i], 1) << i;
   EXPECT_TRUE(r.obstacles.empty());
 }
 
@@ -470,7 +429,7 @@ TEST(ObstacleDetector, NoDepthAtAllIsInsufficientAndUnknown) {
   Frame f = render({});
   f.cloud.setTo(cv::Scalar(NAN, NAN, NAN));
   Detect run;
-  const auto &r = run(f);
+  const auto& r = run(f);
   EXPECT_EQ(r.status, Status::InsufficientDepth);
   for (int i = 0; i < r.scan.bins(); ++i) {
     EXPECT_EQ(r.scan.unknown[i], 1) << i;
@@ -490,8 +449,7 @@ TEST(ObstacleDetector, WrongCloudTypeIsAnInputError) {
   Plane pl;
   EXPECT_THROW(det({bad, nullptr, &pl, L, f.K, f.R}, ws, st, r), InputError);
   cv::Mat small_src(10, 10, CV_8UC1);
-  EXPECT_THROW(det({f.cloud, &small_src, &pl, L, f.K, f.R}, ws, st, r),
-               InputError);
+  EXPECT_THROW(det({f.cloud, &small_src, &pl, L, f.K, f.R}, ws, st, r), InputError);
 }
 
 TEST(ObstacleDetector, ParamsAreValidatedWithFieldNames) {
@@ -501,18 +459,16 @@ TEST(ObstacleDetector, ParamsAreValidatedWithFieldNames) {
   try {
     ObstacleDetector det(p);
     FAIL() << "invalid params accepted";
-  } catch (const ConfigError &e) {
+  } catch (const ConfigError& e) {
     const std::string m = e.what();
-    EXPECT_NE(
-        m.find("ObstacleDetector::Params::bin_deg = 0: must be in (0, 10]"),
-        std::string::npos)
+    EXPECT_NE(m.find("ObstacleDetector::Params::bin_deg = 0: must be in (0, 10]"),
+              std::string::npos)
         << m;
     EXPECT_NE(m.find("min_coverage = 2"), std::string::npos) << m;
   }
 }
 
-TEST(ObstacleDetector,
-     TracksKeepIdsAndMemoriseWhatGoesNearerThanTheMinimumRange) {
+TEST(ObstacleDetector, TracksKeepIdsAndMemoriseWhatGoesNearerThanTheMinimumRange) {
   ObstacleDetector::Params p;
   p.memory_frames = 10;
   Detect run(p);
@@ -524,21 +480,19 @@ TEST(ObstacleDetector,
     const float x = d * std::tan(15.f * static_cast<float>(M_PI) / 180.f);
     Scene s;
     s.boxes.push_back({{x - 0.1f, d, 0.f}, {x + 0.1f, d + 0.2f, 1.8f}});
-    const auto &r = run(render(s));
+    const auto& r = run(render(s));
     ASSERT_EQ(r.obstacles.size(), 1u) << "frame " << i;
-    if (i == 0)
-      id = r.obstacles[0].id;
+    if (i == 0) id = r.obstacles[0].id;
     EXPECT_EQ(r.obstacles[0].id, id) << "frame " << i;
     EXPECT_EQ(r.obstacles[0].age_frames, 0);
-    EXPECT_NEAR(r.obstacles[0].distance_m, std::hypot(d, x) - 0.0f, 0.3f)
-        << "frame " << i;
+    EXPECT_NEAR(r.obstacles[0].distance_m, std::hypot(d, x) - 0.0f, 0.3f) << "frame " << i;
   }
   // It goes into the blind zone (nothing measured any more); the wearer turns 3
   // deg right a frame.
   for (int i = 1; i <= 10; ++i) {
-    const auto &r = run(render({}), limits(), nullptr, nullptr, 3.f);
+    const auto& r = run(render({}), limits(), nullptr, nullptr, 3.f);
     ASSERT_EQ(r.obstacles.size(), 1u) << "memorised frame " << i;
-    const Obstacle &o = r.obstacles[0];
+    const Obstacle& o = r.obstacles[0];
     EXPECT_EQ(o.id, id);
     EXPECT_EQ(o.age_frames, i);
     EXPECT_LE(o.distance_m, 0.4f);
@@ -546,11 +500,10 @@ TEST(ObstacleDetector,
         << "bearing follows the IMU yaw";
     const int b = r.scan.bin_of(o.bearing_deg);
     if (b >= 0) {
-      EXPECT_LE(r.scan.body[b], 0.4f)
-          << "the memorised obstacle is in the scan";
+      EXPECT_LE(r.scan.body[b], 0.4f) << "the memorised obstacle is in the scan";
     }
   }
-  const auto &gone = run(render({}));
+  const auto& gone = run(render({}));
   EXPECT_TRUE(gone.obstacles.empty()) << "kept for memory_frames only";
 }
 
@@ -563,5 +516,5 @@ TEST(ObstacleDetector, ObjectVanishingFarAwayIsNotMemorised) {
       << "a person walking away at 3 m is gone, not kept";
 }
 
-} // namespace
-} // namespace trav
+}  // namespace
+}  // namespace trav

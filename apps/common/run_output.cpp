@@ -1,6 +1,7 @@
 #include "common/run_output.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <iomanip>
@@ -65,6 +66,47 @@ nlohmann::ordered_json frame_record(const std::string& stamp, const Pipeline::Fr
   if (!r.reason.empty()) j["reason"] = r.reason;
   j["expanded_px"] = r.expanded_px;
   j["valid_depth_px"] = r.valid_depth_px;
+  // DESIGN.md, "Contracts for what comes after the ground": null for unknown limits and kNone.
+  const auto metres = [](float v) -> nlohmann::ordered_json {
+    if (!std::isfinite(v)) return nullptr;
+    return round3(v);
+  };
+  nlohmann::ordered_json enc;
+  enc["d1_m"] = r.encodable.known ? metres(r.encodable.d1_m) : nullptr;
+  enc["d2_m"] = r.encodable.known ? metres(r.encodable.d2_m) : nullptr;
+  enc["head_min_m"] = r.encodable.known ? metres(r.encodable.head_min_m) : nullptr;
+  j["encodable"] = std::move(enc);
+  nlohmann::ordered_json scan;
+  scan["from_deg"] = round3(r.scan.from_deg);
+  scan["bin_deg"] = round3(r.scan.bin_deg);
+  const auto bins = [&](const std::vector<float>& v) {
+    nlohmann::ordered_json a = nlohmann::ordered_json::array();
+    for (float x : v) a.push_back(metres(x));
+    return a;
+  };
+  scan["body"] = bins(r.scan.body);
+  scan["head"] = bins(r.scan.head);
+  scan["dropoff"] = bins(r.scan.dropoff);
+  nlohmann::ordered_json unknown = nlohmann::ordered_json::array();
+  for (std::uint8_t u : r.scan.unknown) unknown.push_back(u != 0);
+  scan["unknown"] = std::move(unknown);
+  j["scan"] = std::move(scan);
+  nlohmann::ordered_json obstacles = nlohmann::ordered_json::array();
+  for (const Obstacle& o : r.obstacles) {
+    nlohmann::ordered_json oj;
+    oj["id"] = o.id;
+    oj["kind"] = to_string(o.kind);
+    oj["bearing_deg"] = round3(o.bearing_deg);
+    oj["from_deg"] = round3(o.from_deg);
+    oj["to_deg"] = round3(o.to_deg);
+    oj["distance_m"] = round3(o.distance_m);
+    oj["width_m"] = round3(o.width_m);
+    oj["bottom_m"] = round3(o.bottom_m);
+    oj["top_m"] = round3(o.top_m);
+    oj["source"] = to_string(o.source);
+    obstacles.push_back(std::move(oj));
+  }
+  j["obstacles"] = std::move(obstacles);
   return j;
 }
 
@@ -77,6 +119,81 @@ std::string frame_file_stem(const FrameSet& f) {
   if (safe) return s;
   return "frame_" + std::to_string(f.index);
 }
+
+namespace {
+
+cv::Scalar kind_colour(HazardKind k) {
+  switch (k) {
+    case HazardKind::Body: return {40, 40, 240};     // red
+    case HazardKind::Head: return {240, 40, 240};    // magenta
+    case HazardKind::Dropoff: return {0, 230, 255};  // yellow
+  }
+  return {255, 255, 255};
+}
+
+// Obstacles as kind-coloured boxes with their distance (the box is the projection of the obstacle's
+// bearing span at its nearest distance between its bottom and top), and the scan as a top-down strip
+// in the top-right corner: the camera at the bottom centre, one ray per bin to d2 (grey = unknown),
+// body red, head magenta, drop-off yellow.
+void draw_hazards(const Pipeline::FrameResult& r, const CameraIntrinsics& K, cv::Mat& out) {
+  constexpr double kDeg = 3.14159265358979323846 / 180.0;
+  const float h = r.encodable.known && r.encodable.camera_height_m > 0.f ? r.encodable.camera_height_m : 1.5f;
+  const Eigen::Matrix3f Rt = r.attitude.R_world_camera.transpose();
+  for (const Obstacle& o : r.obstacles) {
+    std::vector<cv::Point> pts;
+    for (float b : {o.from_deg, o.to_deg}) {
+      for (float z : {o.bottom_m, o.top_m}) {
+        const Eigen::Vector3f pw(o.distance_m * static_cast<float>(std::sin(b * kDeg)),
+                                 o.distance_m * static_cast<float>(std::cos(b * kDeg)), z - h);
+        const Eigen::Vector3f pc = Rt * pw;
+        if (pc.z() < 0.05f) continue;
+        pts.emplace_back(static_cast<int>(K.fx * pc.x() / pc.z() + K.cx), static_cast<int>(K.fy * pc.y() / pc.z() + K.cy));
+      }
+    }
+    if (pts.size() < 2) continue;
+    const cv::Rect box = cv::boundingRect(pts) & cv::Rect(0, 0, out.cols, out.rows);
+    if (box.area() <= 0) continue;
+    const cv::Scalar col = kind_colour(o.kind);
+    cv::rectangle(out, box, col, o.age_frames > 0 ? 1 : 2);
+    std::ostringstream lab;
+    lab << std::fixed << std::setprecision(1) << o.distance_m << "m";
+    if (o.age_frames > 0) lab << " (mem)";
+    const cv::Point at(box.x + 2, std::max(12, box.y - 4));
+    cv::putText(out, lab.str(), at, cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(0, 0, 0), 3);
+    cv::putText(out, lab.str(), at, cv::FONT_HERSHEY_SIMPLEX, 0.45, col, 1);
+  }
+  const VirtualScan& s = r.scan;
+  if (s.bins() == 0) return;
+  const float d2 = r.encodable.known && r.encodable.d2_m > 0.f ? r.encodable.d2_m : 5.f;
+  const int sw = 180, sh = 110;
+  const cv::Rect strip(out.cols - sw - 4, 28, sw, sh);
+  if ((strip & cv::Rect(0, 0, out.cols, out.rows)) != strip) return;
+  cv::Mat roi = out(strip);
+  roi *= 0.35;
+  const float scale = static_cast<float>(sh - 8) / d2;
+  const cv::Point2f origin(sw * 0.5f, sh - 4.f);
+  const auto at = [&](float bearing, float dist) {
+    return cv::Point(static_cast<int>(origin.x + dist * scale * static_cast<float>(std::sin(bearing * kDeg))),
+                     static_cast<int>(origin.y - dist * scale * static_cast<float>(std::cos(bearing * kDeg))));
+  };
+  for (int i = 0; i < s.bins(); ++i) {
+    const std::size_t k = static_cast<std::size_t>(i);
+    const float b = s.centre_deg(i);
+    const bool unknown = s.unknown[k] != 0;
+    const float reach = std::isfinite(s.body[k]) ? std::min(s.body[k], d2) : d2;
+    cv::line(roi, at(b, 0.f), at(b, reach), unknown ? cv::Scalar(120, 120, 120) : cv::Scalar(60, 160, 60), 1);
+    if (std::isfinite(s.body[k])) cv::circle(roi, at(b, std::min(s.body[k], d2)), 2, kind_colour(HazardKind::Body), cv::FILLED);
+    if (std::isfinite(s.head[k])) cv::circle(roi, at(b, std::min(s.head[k], d2)), 2, kind_colour(HazardKind::Head), cv::FILLED);
+    if (std::isfinite(s.dropoff[k]))
+      cv::circle(roi, at(b, std::min(s.dropoff[k], d2)), 2, kind_colour(HazardKind::Dropoff), cv::FILLED);
+  }
+  cv::rectangle(out, strip, cv::Scalar(255, 255, 255), 1);
+  std::ostringstream lab;
+  lab << "scan to " << std::fixed << std::setprecision(0) << d2 << " m";
+  cv::putText(out, lab.str(), {strip.x + 4, strip.y + 14}, cv::FONT_HERSHEY_SIMPLEX, 0.4, cv::Scalar(255, 255, 255), 1);
+}
+
+}  // namespace
 
 void draw_overlay(const cv::Mat& color, const Pipeline::FrameResult& r, const CameraIntrinsics& K, cv::Mat& out) {
   if (color.empty()) {
@@ -108,6 +225,7 @@ void draw_overlay(const cv::Mat& color, const Pipeline::FrameResult& r, const Ca
   if (!r.reason.empty()) head << ": " << r.reason;
   cv::putText(out, head.str().substr(0, 80), {8, 20}, cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 0, 0), 3);
   cv::putText(out, head.str().substr(0, 80), {8, 20}, cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(255, 255, 255), 1);
+  draw_hazards(r, K, out);
   // Cues: one bar per sector along the bottom, height = gain, label = length/width.
   const int n = static_cast<int>(r.cues.size());
   if (n == 0) return;
@@ -170,6 +288,7 @@ void RunStats::add(const Pipeline::FrameResult& r, double sync_ms) {
   ms_["ransac"].push_back(r.ms.ransac);
   ms_["grow"].push_back(r.ms.walls + r.ms.grow);
   ms_["sonify"].push_back(r.ms.sonify);
+  ms_["obstacles"].push_back(r.ms.obstacles);
   ms_["total"].push_back(r.ms.total + sync_ms);
 }
 
@@ -184,7 +303,7 @@ nlohmann::ordered_json RunStats::to_json(double wall_s) const {
   j["wall_s"] = round3(wall_s);
   j["fps"] = wall_s > 0 ? round3(static_cast<double>(frames_) / wall_s) : 0.0;
   nlohmann::ordered_json med;
-  for (const char* k : {"sync", "enhance", "transform", "ransac", "grow", "sonify", "total"}) {
+  for (const char* k : {"sync", "enhance", "transform", "ransac", "grow", "sonify", "obstacles", "total"}) {
     const auto it = ms_.find(k);
     med[k] = it == ms_.end() ? 0.0 : round3(median(it->second));
   }
@@ -199,7 +318,7 @@ std::string RunStats::to_text(double wall_s) const {
   os << "frames: " << frames_ << "  wall: " << wall_s << " s  fps (incl. source and output): "
      << (wall_s > 0 ? static_cast<double>(frames_) / wall_s : 0.0) << "\n";
   os << "median ms:";
-  for (const char* k : {"transform", "ransac", "grow", "sonify", "total"}) {
+  for (const char* k : {"transform", "ransac", "grow", "sonify", "obstacles", "total"}) {
     const auto it = ms_.find(k);
     os << "  " << k << " " << std::setprecision(3) << (it == ms_.end() ? 0.0 : median(it->second));
   }

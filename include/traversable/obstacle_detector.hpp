@@ -68,19 +68,16 @@
 namespace trav {
 
 class TRAV_EXPORT ObstacleDetector {
-public:
-  static constexpr int kMaxBins = 180;      ///< bearing bins
-  static constexpr int kMaxRangeBins = 400; ///< range bins
-  static constexpr int kMaxObstacles =
-      64; ///< capacity of the obstacle list and the tracks
+ public:
+  static constexpr int kMaxBins = 180;       ///< bearing bins
+  static constexpr int kMaxRangeBins = 400;  ///< range bins
+  static constexpr int kMaxObstacles = 64;   ///< capacity of the obstacle list and the tracks
 
   struct Params {
-    float bin_deg = 2.f;      ///< deg, (0, 10]: width of a scan bin
-    float range_bin_m = 0.1f; ///< m, [0.02, 0.5]: depth of a histogram cell
-    float max_range_m =
-        10.f; ///< m, (0, 40]: histogram extent (d2 of the frame caps reports)
-    int sample_step =
-        2; ///< px, 1..4: every this-many-th pixel in u and v is read
+    float bin_deg = 2.f;       ///< deg, (0, 10]: width of a scan bin
+    float range_bin_m = 0.1f;  ///< m, [0.02, 0.5]: depth of a histogram cell
+    float max_range_m = 10.f;  ///< m, (0, 40]: histogram extent (d2 of the frame caps reports)
+    int sample_step = 2;       ///< px, 1..4: every this-many-th pixel in u and v is read
     /// m, (0, 1): lowest surface that counts as a body obstacle (DESIGN.md:
     /// 0.15)
     float body_min_height_m = 0.15f;
@@ -105,18 +102,15 @@ public:
     /// >= 0: thresholds are widened to this many height-noise sigmas of the
     /// point's depth source
     float noise_sigmas = 3.f;
-    float depth_noise_a_m =
-        0.002f; ///< m, >= 0: sensor depth noise sigma = a + b z^2
-    float depth_noise_b_per_m =
-        0.0014f; ///< 1/m, >= 0 (Khoshelham & Elberink 2012: ~0.0014)
+    float depth_noise_a_m = 0.002f;       ///< m, >= 0: sensor depth noise sigma = a + b z^2
+    float depth_noise_b_per_m = 0.0014f;  ///< 1/m, >= 0 (Khoshelham & Elberink 2012: ~0.0014)
     /// >= 1: an occupied cell needs at least max(min_points, min_points_at_1m /
     /// range) samples. A surface 0.3 m tall across a 2 deg bin puts ~700 /
     /// range samples (fx 525, step 2) in its cells, so 40 / range keeps a
     /// factor > 10 for real obstacles; 6: a far cell of ground holds only 5-30
     /// samples, and 3 noisy ones in it made phantoms (stereo at 6.5 m, tests).
     int min_points = 6;
-    float min_points_at_1m =
-        40.f; ///< >= 0 (at sample_step 2; scaled by (2 / step)^2)
+    float min_points_at_1m = 40.f;  ///< >= 0 (at sample_step 2; scaled by (2 / step)^2)
     /// [0, 1): ...and when it has too few body points above head_free_below_m,
     /// its low body points must be at least this fraction of its low, ground
     /// and below-ground points (the noise tail of a cell of ground is a small
@@ -132,14 +126,12 @@ public:
     /// most this length (an obstacle deeper than this in an unobserved stretch
     /// would be missed)
     float max_unobserved_m = 0.3f;
-    int min_expected =
-        8; ///< >= 1: ...and at least this many samples were expected
+    int min_expected = 8;  ///< >= 1: ...and at least this many samples were expected
     /// m, [0.1, 5]: a run of missing returns at least this long right after
     /// measured ground, inside the depth range, is a drop-off edge (the ground
     /// ends early)
     float ground_end_gap_m = 0.5f;
-    float ground_end_max_coverage =
-        0.15f; ///< [0, 1): ...with at most this fraction returned
+    float ground_end_max_coverage = 0.15f;  ///< [0, 1): ...with at most this fraction returned
     /// [0, 0.5]: a bin's body distance is this quantile of the ranges of its
     /// nearest object's points within four depth sigmas (0: the nearest point;
     /// depth noise puts single points several sigma in front of a surface)
@@ -152,14 +144,11 @@ public:
     /// object
     float dropoff_merge_m = 0.4f;
     // Tracking.
-    float track_gate_deg = 8.f; ///< deg, > 0: bearing gate of a track match
-    float track_gate_m = 0.6f;  ///< m, > 0: distance gate of a track match
-    int memory_frames =
-        20; ///< 0..300: frames a memorised obstacle is kept (0 disables)
-    float memory_seen_far_m =
-        1.0f; ///< m, >= 0: memorised only when once measured this far
-    float memory_margin_m =
-        0.5f; ///< m, >= 0: ...and last seen this close to its blind limit
+    float track_gate_deg = 8.f;      ///< deg, > 0: bearing gate of a track match
+    float track_gate_m = 0.6f;       ///< m, > 0: distance gate of a track match
+    int memory_frames = 20;          ///< 0..300: frames a memorised obstacle is kept (0 disables)
+    float memory_seen_far_m = 1.0f;  ///< m, >= 0: memorised only when once measured this far
+    float memory_margin_m = 0.5f;    ///< m, >= 0: ...and last seen this close to its blind limit
     /// Write the grower barrier (standing obstacles' cells and the ground
     /// beyond drop-offs).
     bool write_barrier = true;
@@ -167,47 +156,47 @@ public:
     /// close to the ground (standing on it; an overhang is the grower's
     /// head-clearance business)
     float barrier_max_bottom_m = 0.3f;
+    /// [1, 100]: a cell bars the grower only with this many times the support (points of any
+    /// height): 4 keeps every real obstacle of the tests and sim scenes (hundreds of points per
+    /// cell) and leaves out cells of a few stereo mismatches (sim:corridor dual mode, 6 frames:
+    /// recall without depth 0.83 with 1, 0.89 with 4, 0.92 without the barrier; expansion error
+    /// 0.011 with either factor, 0.034 without; docs/stages/obstacles.md)
+    float barrier_support_factor = 4.f;
 
     /// Lists every violated rule (empty when valid).
     std::vector<std::string> validate() const;
   };
 
   struct Input {
-    const cv::Mat &
-        cloud; ///< CV_32FC3 world cloud (WorldFrameTransformer), NaN = no point
+    const cv::Mat& cloud;  ///< CV_32FC3 world cloud (WorldFrameTransformer), NaN = no point
     /// CV_8UC1 DepthSource per pixel (same size), or nullptr: every point is
     /// sensor depth
-    const cv::Mat *source = nullptr;
+    const cv::Mat* source = nullptr;
     /// ground plane, nullptr when lost (the scan is then all unknown)
-    const Plane *plane = nullptr;
-    const EncodableLimits &limits; ///< of this frame; !known -> all unknown
-    const CameraIntrinsics &K;     ///< colour intrinsics (bearings, rays)
-    const Eigen::Matrix3f &R_world_camera;
-    float camera_height_m =
-        1.5f; ///< nominal rig height (the cloud's camera centre z)
-    HazardSource kind =
-        HazardSource::Depth; ///< reported as each obstacle's source
-    Status status =
-        Status::Ok; ///< the frame's status so far; not Ok -> all unknown
-    float sensor_min_range_m =
-        0.4f; ///< m: the depth sensor's nearest range (memorising)
+    const Plane* plane = nullptr;
+    const EncodableLimits& limits;  ///< of this frame; !known -> all unknown
+    const CameraIntrinsics& K;      ///< colour intrinsics (bearings, rays)
+    const Eigen::Matrix3f& R_world_camera;
+    float camera_height_m = 1.5f;             ///< nominal rig height (the cloud's camera centre z)
+    HazardSource kind = HazardSource::Depth;  ///< reported as each obstacle's source
+    Status status = Status::Ok;               ///< the frame's status so far; not Ok -> all unknown
+    float sensor_min_range_m = 0.4f;          ///< m: the depth sensor's nearest range (memorising)
     /// px*m: f * B of the stereo pair for the stereo noise model (0: no stereo)
     float stereo_fB = 0.f;
-    float stereo_sigma_px = 0.2f; ///< px: disparity noise of the matcher
-    float yaw_change_deg =
-        0.f; ///< deg: heading turned right since the previous frame (IMU)
+    float stereo_sigma_px = 0.2f;  ///< px: disparity noise of the matcher
+    float yaw_change_deg = 0.f;    ///< deg: heading turned right since the previous frame (IMU)
   };
 
   struct Cell {
-    std::int32_t n_body = 0, n_low = 0, n_head = 0, n_ground = 0, n_below = 0,
-                 n_exp = 0, n_meas = 0;
+    std::int32_t n_body = 0, n_low = 0, n_head = 0, n_ground = 0, n_below = 0, n_exp = 0,
+                 n_meas = 0;
     float r_body = 0, r_head_min = 0, r_head_max = 0;
     float z_body_min = 0, z_body_max = 0, z_upper_min = 0;
     float r_ground_max = 0, r_below_min = 0, z_below_min = 0;
   };
   struct Track {
-    Obstacle last; ///< last report (age_frames counts frames since measured)
-    bool seen_far = false; ///< once measured at >= memory_seen_far_m
+    Obstacle last;          ///< last report (age_frames counts frames since measured)
+    bool seen_far = false;  ///< once measured at >= memory_seen_far_m
     bool matched = false;
   };
   /// Caller-owned tracking state (one per stream); reset() forgets every track.
@@ -220,35 +209,35 @@ public:
     }
   };
   struct Workspace {
-    std::vector<Cell> cells; ///< bins x range bins
-    std::vector<std::int32_t>
-        sample_cell; ///< per sample: cell of its ground position, -1 none
-    std::vector<std::uint8_t>
-        flags; ///< per cell: occupied / head / barrier bits
-    std::vector<std::int16_t> label; ///< per cell: component
+    std::vector<Cell> cells;                ///< bins x range bins
+    std::vector<std::int32_t> sample_cell;  ///< per sample: cell of its ground position, -1 none
+    std::vector<float> sample_t;            ///< per sample without depth: depth of its ground point
+    std::vector<std::int32_t> reach_hist;   ///< camera depths of the measured samples, 0.05 m bins
+    std::vector<std::uint8_t> flags;        ///< per cell: occupied / head / barrier bits
+    std::vector<std::int16_t> label;        ///< per cell: component
     std::vector<std::int32_t> stack;
-    std::vector<float> thr;         ///< per range bin and source: thresholds
-    std::vector<float> drop_bottom; ///< per bin: depth of the fall (m, < 0)
-    std::vector<Obstacle> found;    ///< this frame's measured obstacles
+    std::vector<float> thr;          ///< per range bin and source: thresholds
+    std::vector<float> drop_bottom;  ///< per bin: depth of the fall (m, < 0)
+    std::vector<Obstacle> found;     ///< this frame's measured obstacles
   };
   struct Result {
     Status status = Status::NotReady;
-    std::vector<Obstacle> obstacles; ///< measured and memorised, nearest first
+    std::vector<Obstacle> obstacles;  ///< measured and memorised, nearest first
     VirtualScan scan;
-    cv::Mat barrier; ///< CV_8UC1 255 = never grown into (colour size)
+    cv::Mat barrier;  ///< CV_8UC1 255 = never grown into (colour size)
     int barrier_px = 0;
-    int valid_samples = 0; ///< samples with measured (not filled) depth
+    int valid_samples = 0;      ///< samples with measured (not filled) depth
+    float depth_reach_m = 0.f;  ///< m: camera depth the frame's farthest measurements reach
   };
 
   explicit ObstacleDetector(Params params);
-  const Params &params() const { return params_; }
+  const Params& params() const { return params_; }
   /// Throws InputError when the cloud or the source map has the wrong type or
   /// size.
-  void operator()(const Input &in, Workspace &ws, State &state,
-                  Result &out) const;
+  void operator()(const Input& in, Workspace& ws, State& state, Result& out) const;
 
-private:
+ private:
   Params params_;
 };
 
-} // namespace trav
+}  // namespace trav

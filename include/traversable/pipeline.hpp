@@ -1,8 +1,9 @@
 #pragma once
 /// \file pipeline.hpp
 /// The traversable-area pipeline (Yang 2016): [depth enhancement ->] attitude -> world cloud ->
-/// RANSAC ground -> walls beyond the depth range (VerticalPlaneBarrier) -> seeded region growing ->
-/// direction cues.
+/// RANSAC ground -> encodable space -> obstacles, overhangs and drop-offs (ObstacleDetector) ->
+/// walls beyond the depth range (VerticalPlaneBarrier) -> seeded region growing (barred by the walls
+/// and by the obstacles' and drop-offs' cells) -> direction cues.
 /// Modes: structure (sensor depth as it comes), or with the DepthEnhancer in front: structure +
 /// densification, stereo (depth from the stereo pair), dual (stereo fused with sensor depth).
 /// With the enhancer, RANSAC sees only *measured* depth (sensor or stereo); the grower sees the
@@ -12,6 +13,7 @@
 /// Safety (DESIGN.md): a frame whose status is not Ok has an all-zero traversable mask and every
 /// cue Unknown; nothing is ever reported traversable from data we do not have.
 
+#include <array>
 #include <limits>
 #include <memory>
 #include <string>
@@ -21,9 +23,11 @@
 #include "traversable/calibration.hpp"
 #include "traversable/depth_enhancer.hpp"
 #include "traversable/direction_sonifier.hpp"
+#include "traversable/encodable_space.hpp"
 #include "traversable/export.hpp"
 #include "traversable/ground_ransac.hpp"
 #include "traversable/log.hpp"
+#include "traversable/obstacle_detector.hpp"
 #include "traversable/seeded_region_grower.hpp"
 #include "traversable/types.hpp"
 #include "traversable/vertical_plane_barrier.hpp"
@@ -41,6 +45,9 @@ class TRAV_EXPORT Pipeline {
     /// Walls beyond the depth range: no-depth pixels that see a wall are barriers for the grower.
     VerticalPlaneBarrier::Params walls;
     DirectionSonifier::Params sonify;
+    /// Obstacles, overhangs and drop-offs (params.yaml section `obstacles`); their cells bar the
+    /// grower (write_barrier).
+    ObstacleDetector::Params obstacles;
     /// [0, 1]: a frame with a smaller fraction of valid depth pixels is InsufficientDepth.
     float min_valid_depth_fraction = 0.02f;
     /// Frames a plane may be carried as the RANSAC prior; 0 disables the prior.
@@ -74,9 +81,11 @@ class TRAV_EXPORT Pipeline {
   };
 
   /// Milliseconds per stage for one frame (steady clock). `walls` is the VerticalPlaneBarrier
-  /// (trav-run's frames.jsonl counts it in "grow").
+  /// (trav-run's frames.jsonl counts it in "grow"); `obstacles` the EncodableSpace and the
+  /// ObstacleDetector.
   struct StageTimes {
-    double sync = 0, enhance = 0, transform = 0, ransac = 0, walls = 0, grow = 0, sonify = 0, total = 0;
+    double sync = 0, enhance = 0, transform = 0, ransac = 0, walls = 0, grow = 0, sonify = 0, obstacles = 0,
+           total = 0;
   };
 
   struct FrameResult {
@@ -101,6 +110,13 @@ class TRAV_EXPORT Pipeline {
     cv::Mat expanded;              ///< CV_8UC1 255 = traversable and not preliminary
     const cv::Mat* cloud = nullptr;  ///< world cloud of this frame (CV_32FC3), owned by the pipeline
     std::vector<Cue> cues;         ///< params.sonify.sectors cues
+    /// The frame's encodable space (known = false when the attitude is not: stale or no IMU).
+    EncodableLimits encodable;
+    /// The virtual scan; every bin unknown unless status is Ok.
+    VirtualScan scan;
+    /// Obstacles, overhangs and drop-offs (measured and memorised); empty unless status is Ok.
+    std::vector<Obstacle> obstacles;
+    int obstacle_barrier_px = 0;   ///< pixels the obstacles and drop-offs bar for the grower
     StageTimes ms;
   };
 
@@ -119,6 +135,8 @@ class TRAV_EXPORT Pipeline {
 
  private:
   void fail(Status status, std::string reason);
+  void detect_obstacles(const FrameSet& frame, Status status);
+  float yaw_change_deg(const FrameSet& frame, const Eigen::Matrix3f& R_world_camera) const;
 
   Calibration calib_;
   Params params_;
@@ -135,6 +153,16 @@ class TRAV_EXPORT Pipeline {
   float stereo_trusted_depth_m_ = std::numeric_limits<float>::infinity();
   WorldFrameTransformer::Result measured_world_;
   DirectionSonifier sonifier_;
+  EncodableSpace encodable_;
+  ObstacleDetector obstacles_;
+  ObstacleDetector::Workspace obstacles_ws_;
+  ObstacleDetector::State obstacles_state_;
+  ObstacleDetector::Result obstacles_res_;
+  cv::Mat barrier_;  ///< walls | obstacles, the grower's barrier
+  const FrameSet* frame_ = nullptr;  ///< the frame being processed
+  HazardSource hazard_source_ = HazardSource::Depth;
+  std::array<double, 2> range_m_{0.4, 5.0};
+  float stereo_fB_ = 0.f;
 
   CameraIntrinsics K_;
   AttitudeEstimator::State attitude_state_;
@@ -155,7 +183,7 @@ class TRAV_EXPORT Pipeline {
 };
 
 /// Reads a params.yaml (OpenCV FileStorage YAML) over `base`: sections `attitude`, `transform`,
-/// `ransac`, `walls`, `grow`, `sonify`, `pipeline` (and `enhance`, `stereo`), each with the Params
+/// `ransac`, `walls`, `grow`, `sonify`, `obstacles`, `pipeline` (and `enhance`, `stereo`), each with the Params
 /// field names. Unknown sections or keys and wrong types are errors; all problems are listed in one
 /// ConfigError naming the file.
 /// `preset: indoor|outdoor` at top level selects the base.

@@ -102,7 +102,8 @@ Pipeline::Pipeline(const Calibration& calib, Params params, LogSink* log)
       ransac_(params_.ransac),
       grower_(params_.grow),
       walls_(params_.walls),
-      sonifier_(params_.sonify) {
+      sonifier_(params_.sonify),
+      obstacles_(params_.obstacles) {
   throw_if_problems("calibration", validate(calib_));
   throw_if_problems("pipeline parameters", validate_pipeline(params_));
   if (params_.use_enhancer) {
@@ -117,10 +118,69 @@ Pipeline::Pipeline(const Calibration& calib, Params params, LogSink* log)
                                                  calib_.stereo.baseline / (sigma_px * calib_.camera_height));
   }
   result_.cues.reserve(static_cast<std::size_t>(params_.sonify.sectors));
+  // The depth the obstacle stage sees, its range and its noise model follow the mode.
+  const DepthEnhancer::Mode mode = enhancer_ ? params_.enhancer.mode : DepthEnhancer::Mode::Sensor;
+  range_m_ = calib_.depth.range_m;
+  if (mode != DepthEnhancer::Mode::Sensor) {
+    hazard_source_ = mode == DepthEnhancer::Mode::Stereo ? HazardSource::Stereo : HazardSource::Fused;
+    range_m_ = mode == DepthEnhancer::Mode::Stereo
+                   ? calib_.stereo.range_m
+                   : std::array<double, 2>{std::min(calib_.depth.range_m[0], calib_.stereo.range_m[0]),
+                                           std::max(calib_.depth.range_m[1], calib_.stereo.range_m[1])};
+    stereo_fB_ = static_cast<float>(calib_.stereo.rectified.fx * calib_.stereo.baseline);
+  }
+  result_.obstacles.reserve(2 * ObstacleDetector::kMaxObstacles);
+}
+
+// The IMU's heading change over the frame's samples, degrees, positive = turned right (for the
+// obstacle tracks' bearings): gyro rotated into the world, its vertical component integrated.
+float Pipeline::yaw_change_deg(const FrameSet& frame, const Eigen::Matrix3f& R_world_camera) const {
+  const std::vector<ImuSample>& imu = frame.imu;
+  if (imu.size() < 2) return 0.f;
+  const Eigen::Vector3f up_in_imu =
+      (R_world_camera * calib_.R_camera_imu.cast<float>()).transpose() * Eigen::Vector3f::UnitZ();
+  double yaw = 0.0;
+  int n = 0;
+  for (std::size_t i = 1; i < imu.size(); ++i) {
+    if (!imu[i].has_gyro) continue;
+    const double dt = to_seconds(imu[i].stamp - imu[i - 1].stamp);
+    if (!(dt > 0.0 && dt < 0.1)) continue;
+    yaw += static_cast<double>(up_in_imu.dot(imu[i].gyro)) * dt;
+    ++n;
+  }
+  if (n == 0) return 0.f;
+  // The first sample's interval (from the previous frame's last sample) is not in this frame's set:
+  // scale by the mean interval.
+  yaw *= static_cast<double>(n + 1) / static_cast<double>(n);
+  return static_cast<float>(-yaw * 180.0 / 3.14159265358979323846);  // counter-clockwise = left
+}
+
+void Pipeline::detect_obstacles(const FrameSet& frame, Status status) {
+  FrameResult& r = result_;
+  const auto t0 = Clock::now();
+  ObstacleDetector::Input in{world_.cloud, enhancer_ ? &enhanced_.source : nullptr, r.has_plane ? &r.plane : nullptr,
+                             r.encodable, K_, r.attitude.R_world_camera};
+  in.camera_height_m = static_cast<float>(calib_.camera_height);
+  in.kind = hazard_source_;
+  in.status = status;
+  in.sensor_min_range_m = static_cast<float>(range_m_[0]);
+  in.stereo_fB = stereo_fB_;
+  in.stereo_sigma_px = params_.effective_stereo_disparity_sigma_px();
+  in.yaw_change_deg = status == Status::Ok || r.attitude.status == Status::Ok
+                          ? yaw_change_deg(frame, r.attitude.R_world_camera)
+                          : 0.f;
+  obstacles_(in, obstacles_ws_, obstacles_state_, obstacles_res_);
+  r.scan = obstacles_res_.scan;  // capacity reused
+  r.obstacles.clear();
+  if (status == Status::Ok)
+    r.obstacles.insert(r.obstacles.end(), obstacles_res_.obstacles.begin(), obstacles_res_.obstacles.end());
+  r.obstacle_barrier_px = status == Status::Ok ? obstacles_res_.barrier_px : 0;
+  r.ms.obstacles += ms_since(t0);
 }
 
 void Pipeline::reset() {
   attitude_state_.reset();
+  obstacles_state_.reset();
   sonify_state_.reset();
   have_previous_plane_ = false;
   previous_plane_age_ = 0;
@@ -130,6 +190,9 @@ void Pipeline::fail(Status status, std::string reason) {
   FrameResult& r = result_;
   r.status = status;
   r.reason = std::move(reason);
+  // The scan says unknown in every bin and there are no obstacles (never empty-and-clear); the
+  // detector ages its tracks.
+  detect_obstacles(*frame_, status);
   r.trav_px = r.expanded_px = r.expanded_no_depth_px = 0;
   // Safety rule 1: nothing is traversable in a frame we could not judge. The masks keep the colour
   // size (an output writer always has an image to write) and are cleared. The preliminary mask is
@@ -156,8 +219,10 @@ void Pipeline::fail(Status status, std::string reason) {
 const Pipeline::FrameResult& Pipeline::process(const FrameSet& frame) {
   const auto t_start = Clock::now();
   FrameResult& r = result_;
+  frame_ = &frame;
   r.ms = StageTimes{};
   r.reason.clear();
+  r.encodable = EncodableLimits{};  // unknown until the attitude is
   r.has_plane = false;
   r.valid_depth_px = r.prelim_px = r.wall_barrier_px = 0;
   r.walls = nullptr;
@@ -204,6 +269,11 @@ const Pipeline::FrameResult& Pipeline::process(const FrameSet& frame) {
   if (r.attitude.status != Status::Ok) {
     fail(r.attitude.status, std::string("attitude: ") + to_string(r.attitude.status));
     return finish();
+  }
+  {
+    const auto te = Clock::now();
+    r.encodable = encodable_(K_, range_m_, r.attitude.R_world_camera, static_cast<float>(calib_.camera_height));
+    r.ms.obstacles = ms_since(te);
   }
 
   // 2. Depth enhancement (stereo / dual / densification), when configured.
@@ -275,7 +345,11 @@ const Pipeline::FrameResult& Pipeline::process(const FrameSet& frame) {
   have_previous_plane_ = true;
   previous_plane_age_ = 0;
 
-  // 5. Walls beyond the depth range, then expansion by seeded region growing.
+  // 5. Obstacles, overhangs and drop-offs on all the depth (filled pixels are never an obstacle by
+  // themselves; the detector reads the source map).
+  detect_obstacles(frame, Status::Ok);
+
+  // 6. Walls beyond the depth range, then expansion by seeded region growing.
   // The grower, like RANSAC, sees measured depth only (sensor or stereo): a filled pixel is an
   // interpolation and must neither confirm ground (loose colour threshold) nor act as a height
   // barrier; there colour decides, with the strict threshold, as beyond the depth range.
@@ -293,7 +367,23 @@ const Pipeline::FrameResult& Pipeline::process(const FrameSet& frame) {
   t0 = Clock::now();
   SeededRegionGrower::Input grow_in{frame.color, ground_.ground_mask, grow_cloud, grow_depth, ground_.plane, K_,
                                     r.attitude.R_world_camera, static_cast<float>(calib_.camera_height)};
-  grow_in.barrier = walls_res_.barrier_px > 0 ? &walls_res_.barrier : nullptr;
+  // The grower's barrier: the walls beyond the depth range and the obstacles' and drop-offs' cells.
+  const cv::Mat* barrier = nullptr;
+  if (obstacles_res_.barrier_px > 0 && walls_res_.barrier_px > 0) {
+    barrier_.create(walls_res_.barrier.size(), CV_8UC1);
+    for (int v = 0; v < barrier_.rows; ++v) {
+      const std::uint8_t* a = walls_res_.barrier.ptr<std::uint8_t>(v);
+      const std::uint8_t* b = obstacles_res_.barrier.ptr<std::uint8_t>(v);
+      std::uint8_t* o = barrier_.ptr<std::uint8_t>(v);
+      for (int u = 0; u < barrier_.cols; ++u) o[u] = a[u] | b[u];
+    }
+    barrier = &barrier_;
+  } else if (obstacles_res_.barrier_px > 0) {
+    barrier = &obstacles_res_.barrier;
+  } else if (walls_res_.barrier_px > 0) {
+    barrier = &walls_res_.barrier;
+  }
+  grow_in.barrier = barrier;
   grower_(grow_in, grow_ws_, grown_);
   r.ms.grow = ms_since(t0);
   r.traversable = grown_.traversable;
@@ -302,7 +392,7 @@ const Pipeline::FrameResult& Pipeline::process(const FrameSet& frame) {
   r.expanded_px = grown_.expanded_px;
   r.expanded_no_depth_px = grown_.expanded_no_depth_px;
 
-  // 6. Direction cues.
+  // 7. Direction cues.
   t0 = Clock::now();
   sonifier_({grown_.traversable, world_.cloud, ground_.plane, K_, r.attitude.R_world_camera,
              static_cast<float>(calib_.camera_height), Status::Ok},

@@ -13,26 +13,28 @@
 namespace trav {
 namespace {
 
-constexpr const char *kCtx = "ObstacleDetector::Params::";
+constexpr const char* kCtx = "ObstacleDetector::Params::";
 constexpr float kPi = 3.14159265358979323846f;
 constexpr float kRadToDeg = 180.f / kPi;
 constexpr float kInf = std::numeric_limits<float>::infinity();
+// Depth reach histogram: 0.05 m bins to 40 m; the reach is the depth this many samples reach.
+constexpr int kReachBins = 800;
+constexpr float kReachInvBin = 20.f;
+constexpr int kReachSamples = 16;
 
 // Cell flags.
-constexpr std::uint8_t kOcc = 1;      // enough body points
-constexpr std::uint8_t kHeadCand = 2; // head-band points with free space below
-constexpr std::uint8_t kHead = 4;     // part of an overhang
-constexpr std::uint8_t kBar = 8;      // bars the grower
+constexpr std::uint8_t kOcc = 1;       // enough body points
+constexpr std::uint8_t kHeadCand = 2;  // head-band points with free space below
+constexpr std::uint8_t kHead = 4;      // part of an overhang
+constexpr std::uint8_t kBar = 8;       // bars the grower
 
 // Threshold table layout per (source, range bin).
-constexpr int kThrBody = 0, kThrGround = 1, kThrBelow = 2, kThrSupport = 3,
-              kThrSigmaZ = 4, kThrN = 5;
+constexpr int kThrBody = 0, kThrGround = 1, kThrBelow = 2, kThrSupport = 3, kThrSigmaZ = 4,
+              kThrN = 5;
 
 template <typename T>
-void check(std::vector<std::string> &pr, bool ok, const char *field, T value,
-           const char *rule) {
-  if (ok)
-    return;
+void check(std::vector<std::string>& pr, bool ok, const char* field, T value, const char* rule) {
+  if (ok) return;
   std::ostringstream os;
   os << kCtx << field << " = " << value << ": must be " << rule;
   pr.push_back(os.str());
@@ -44,83 +46,72 @@ void check(std::vector<std::string> &pr, bool ok, const char *field, T value,
 inline float atan2_deg(float y, float x) {
   const float ax = std::fabs(x), ay = std::fabs(y);
   const float mx = std::max(ax, ay);
-  if (mx == 0.f)
-    return 0.f;
+  if (mx == 0.f) return 0.f;
   const float a = std::min(ax, ay) / mx;
   const float s = a * a;
   float r = ((-0.0464964749f * s + 0.15931422f) * s - 0.327622764f) * s * a + a;
-  if (ay > ax)
-    r = 1.57079637f - r;
-  if (x < 0.f)
-    r = kPi - r;
-  if (y < 0.f)
-    r = -r;
+  if (ay > ax) r = 1.57079637f - r;
+  if (x < 0.f) r = kPi - r;
+  if (y < 0.f) r = -r;
   return r * kRadToDeg;
 }
 
-} // namespace
+}  // namespace
 
 std::vector<std::string> ObstacleDetector::Params::validate() const {
   std::vector<std::string> pr;
   check(pr, bin_deg > 0.f && bin_deg <= 10.f, "bin_deg", bin_deg, "in (0, 10]");
-  check(pr, range_bin_m >= 0.02f && range_bin_m <= 0.5f, "range_bin_m",
-        range_bin_m, "in [0.02, 0.5]");
-  check(pr, max_range_m > 0.f && max_range_m <= 40.f, "max_range_m",
-        max_range_m, "in (0, 40]");
-  check(pr, sample_step >= 1 && sample_step <= 4, "sample_step", sample_step,
-        "in [1, 4]");
-  check(pr, body_min_height_m > 0.f && body_min_height_m < 1.f,
-        "body_min_height_m", body_min_height_m, "in (0, 1)");
-  check(pr, body_above_camera_m >= 0.f && body_above_camera_m <= 1.f,
-        "body_above_camera_m", body_above_camera_m, "in [0, 1]");
-  check(pr, head_below_camera_m > 0.f && head_below_camera_m <= 2.f,
-        "head_below_camera_m", head_below_camera_m, "in (0, 2]");
-  check(pr, head_free_below_m >= body_min_height_m && head_free_below_m <= 2.f,
-        "head_free_below_m", head_free_below_m, "in [body_min_height_m, 2]");
-  check(pr, head_min_depth_m >= 0.f && head_min_depth_m <= 1.f,
-        "head_min_depth_m", head_min_depth_m, "in [0, 1]");
-  check(pr, dropoff_depth_m > 0.f && dropoff_depth_m < 1.f, "dropoff_depth_m",
-        dropoff_depth_m, "in (0, 1)");
-  check(pr, ground_tol_m > 0.f && ground_tol_m < body_min_height_m,
-        "ground_tol_m", ground_tol_m, "in (0, body_min_height_m)");
-  check(pr, noise_sigmas >= 0.f && noise_sigmas <= 10.f, "noise_sigmas",
-        noise_sigmas, "in [0, 10]");
+  check(pr, range_bin_m >= 0.02f && range_bin_m <= 0.5f, "range_bin_m", range_bin_m,
+        "in [0.02, 0.5]");
+  check(pr, max_range_m > 0.f && max_range_m <= 40.f, "max_range_m", max_range_m, "in (0, 40]");
+  check(pr, sample_step >= 1 && sample_step <= 4, "sample_step", sample_step, "in [1, 4]");
+  check(pr, body_min_height_m > 0.f && body_min_height_m < 1.f, "body_min_height_m",
+        body_min_height_m, "in (0, 1)");
+  check(pr, body_above_camera_m >= 0.f && body_above_camera_m <= 1.f, "body_above_camera_m",
+        body_above_camera_m, "in [0, 1]");
+  check(pr, head_below_camera_m > 0.f && head_below_camera_m <= 2.f, "head_below_camera_m",
+        head_below_camera_m, "in (0, 2]");
+  check(pr, head_free_below_m >= body_min_height_m && head_free_below_m <= 2.f, "head_free_below_m",
+        head_free_below_m, "in [body_min_height_m, 2]");
+  check(pr, head_min_depth_m >= 0.f && head_min_depth_m <= 1.f, "head_min_depth_m",
+        head_min_depth_m, "in [0, 1]");
+  check(pr, dropoff_depth_m > 0.f && dropoff_depth_m < 1.f, "dropoff_depth_m", dropoff_depth_m,
+        "in (0, 1)");
+  check(pr, ground_tol_m > 0.f && ground_tol_m < body_min_height_m, "ground_tol_m", ground_tol_m,
+        "in (0, body_min_height_m)");
+  check(pr, noise_sigmas >= 0.f && noise_sigmas <= 10.f, "noise_sigmas", noise_sigmas,
+        "in [0, 10]");
   check(pr, depth_noise_a_m >= 0.f, "depth_noise_a_m", depth_noise_a_m, ">= 0");
-  check(pr, depth_noise_b_per_m >= 0.f, "depth_noise_b_per_m",
-        depth_noise_b_per_m, ">= 0");
-  check(pr, min_points >= 1 && min_points <= 1000, "min_points", min_points,
-        "in [1, 1000]");
-  check(pr, min_points_at_1m >= 0.f && min_points_at_1m <= 10000.f,
-        "min_points_at_1m", min_points_at_1m, "in [0, 10000]");
-  check(pr, merge_gap_m >= 0.f && merge_gap_m <= 2.f, "merge_gap_m",
-        merge_gap_m, "in [0, 2]");
-  check(pr, min_coverage > 0.f && min_coverage <= 1.f, "min_coverage",
-        min_coverage, "in (0, 1]");
-  check(pr, min_body_fraction >= 0.f && min_body_fraction < 1.f,
-        "min_body_fraction", min_body_fraction, "in [0, 1)");
-  check(pr, max_unobserved_m >= 0.f && max_unobserved_m <= 2.f,
-        "max_unobserved_m", max_unobserved_m, "in [0, 2]");
+  check(pr, depth_noise_b_per_m >= 0.f, "depth_noise_b_per_m", depth_noise_b_per_m, ">= 0");
+  check(pr, min_points >= 1 && min_points <= 1000, "min_points", min_points, "in [1, 1000]");
+  check(pr, min_points_at_1m >= 0.f && min_points_at_1m <= 10000.f, "min_points_at_1m",
+        min_points_at_1m, "in [0, 10000]");
+  check(pr, merge_gap_m >= 0.f && merge_gap_m <= 2.f, "merge_gap_m", merge_gap_m, "in [0, 2]");
+  check(pr, min_coverage > 0.f && min_coverage <= 1.f, "min_coverage", min_coverage, "in (0, 1]");
+  check(pr, min_body_fraction >= 0.f && min_body_fraction < 1.f, "min_body_fraction",
+        min_body_fraction, "in [0, 1)");
+  check(pr, max_unobserved_m >= 0.f && max_unobserved_m <= 2.f, "max_unobserved_m",
+        max_unobserved_m, "in [0, 2]");
   check(pr, min_expected >= 1, "min_expected", min_expected, ">= 1");
-  check(pr, ground_end_gap_m >= 0.1f && ground_end_gap_m <= 5.f,
-        "ground_end_gap_m", ground_end_gap_m, "in [0.1, 5]");
+  check(pr, ground_end_gap_m >= 0.1f && ground_end_gap_m <= 5.f, "ground_end_gap_m",
+        ground_end_gap_m, "in [0.1, 5]");
   check(pr, ground_end_max_coverage >= 0.f && ground_end_max_coverage < 1.f,
         "ground_end_max_coverage", ground_end_max_coverage, "in [0, 1)");
-  check(pr, near_quantile >= 0.f && near_quantile <= 0.5f, "near_quantile",
-        near_quantile, "in [0, 0.5]");
-  check(pr, range_margin >= 0.f && range_margin < 1.f, "range_margin",
-        range_margin, "in [0, 1)");
-  check(pr, dropoff_merge_m >= 0.f && dropoff_merge_m <= 2.f, "dropoff_merge_m",
-        dropoff_merge_m, "in [0, 2]");
-  check(pr, track_gate_deg > 0.f && track_gate_deg <= 90.f, "track_gate_deg",
-        track_gate_deg, "in (0, 90]");
+  check(pr, near_quantile >= 0.f && near_quantile <= 0.5f, "near_quantile", near_quantile,
+        "in [0, 0.5]");
+  check(pr, range_margin >= 0.f && range_margin < 1.f, "range_margin", range_margin, "in [0, 1)");
+  check(pr, dropoff_merge_m >= 0.f && dropoff_merge_m <= 2.f, "dropoff_merge_m", dropoff_merge_m,
+        "in [0, 2]");
+  check(pr, track_gate_deg > 0.f && track_gate_deg <= 90.f, "track_gate_deg", track_gate_deg,
+        "in (0, 90]");
   check(pr, track_gate_m > 0.f, "track_gate_m", track_gate_m, "> 0");
-  check(pr, memory_frames >= 0 && memory_frames <= 300, "memory_frames",
-        memory_frames, "in [0, 300]");
-  check(pr, memory_seen_far_m >= 0.f, "memory_seen_far_m", memory_seen_far_m,
-        ">= 0");
+  check(pr, memory_frames >= 0 && memory_frames <= 300, "memory_frames", memory_frames,
+        "in [0, 300]");
+  check(pr, memory_seen_far_m >= 0.f, "memory_seen_far_m", memory_seen_far_m, ">= 0");
   check(pr, memory_margin_m >= 0.f, "memory_margin_m", memory_margin_m, ">= 0");
-  check(pr, barrier_max_bottom_m >= 0.f, "barrier_max_bottom_m",
-        barrier_max_bottom_m, ">= 0");
+  check(pr, barrier_support_factor >= 1.f && barrier_support_factor <= 100.f,
+        "barrier_support_factor", barrier_support_factor, "in [1, 100]");
+  check(pr, barrier_max_bottom_m >= 0.f, "barrier_max_bottom_m", barrier_max_bottom_m, ">= 0");
   return pr;
 }
 
@@ -133,12 +124,11 @@ namespace {
 // Ages every track by one frame and keeps only those the memorising rule keeps
 // (no measurement matched them this frame). Bearings turn with the heading (IMU
 // yaw).
-void age_tracks(const ObstacleDetector::Params &P,
-                const ObstacleDetector::Input &in,
-                ObstacleDetector::State &st) {
-  auto &tr = st.tracks;
+void age_tracks(const ObstacleDetector::Params& P, const ObstacleDetector::Input& in,
+                ObstacleDetector::State& st) {
+  auto& tr = st.tracks;
   for (std::size_t i = 0; i < tr.size();) {
-    ObstacleDetector::Track &t = tr[i];
+    ObstacleDetector::Track& t = tr[i];
     if (!t.matched) {
       const float blind = t.last.kind == HazardKind::Dropoff
                               ? (in.limits.known ? in.limits.d1_m : 0.f)
@@ -158,37 +148,31 @@ void age_tracks(const ObstacleDetector::Params &P,
   }
 }
 
-} // namespace
+}  // namespace
 
-void ObstacleDetector::operator()(const Input &in, Workspace &ws, State &st,
-                                  Result &out) const {
-  const Params &P = params_;
-  const CameraIntrinsics &K = in.K;
-  if (in.cloud.type() != CV_32FC3 || in.cloud.cols != K.width ||
-      in.cloud.rows != K.height) {
+void ObstacleDetector::operator()(const Input& in, Workspace& ws, State& st, Result& out) const {
+  const Params& P = params_;
+  const CameraIntrinsics& K = in.K;
+  if (in.cloud.type() != CV_32FC3 || in.cloud.cols != K.width || in.cloud.rows != K.height) {
     std::ostringstream os;
-    os << "ObstacleDetector: cloud is " << in.cloud.cols << "x" << in.cloud.rows
-       << " type " << in.cloud.type() << ", expected " << K.width << "x"
-       << K.height << " CV_32FC3";
+    os << "ObstacleDetector: cloud is " << in.cloud.cols << "x" << in.cloud.rows << " type "
+       << in.cloud.type() << ", expected " << K.width << "x" << K.height << " CV_32FC3";
     throw InputError(os.str());
   }
-  if (in.source &&
-      (in.source->type() != CV_8UC1 || in.source->size() != in.cloud.size())) {
+  if (in.source && (in.source->type() != CV_8UC1 || in.source->size() != in.cloud.size())) {
     std::ostringstream os;
-    os << "ObstacleDetector: depth source map is " << in.source->cols << "x"
-       << in.source->rows << " type " << in.source->type() << ", expected "
-       << K.width << "x" << K.height << " CV_8UC1";
+    os << "ObstacleDetector: depth source map is " << in.source->cols << "x" << in.source->rows
+       << " type " << in.source->type() << ", expected " << K.width << "x" << K.height
+       << " CV_8UC1";
     throw InputError(os.str());
   }
 
   // Scan geometry from the intrinsics.
   const BearingRange br = nominal_bearings(K.fx, K.cx, K.width);
-  const int nb = std::min(
-      kMaxBins,
-      static_cast<int>(std::ceil((br.to_deg - br.from_deg) / P.bin_deg)));
+  const int nb =
+      std::min(kMaxBins, static_cast<int>(std::ceil((br.to_deg - br.from_deg) / P.bin_deg)));
   const int nk =
-      std::min(kMaxRangeBins,
-               static_cast<int>(std::ceil(P.max_range_m / P.range_bin_m)));
+      std::min(kMaxRangeBins, static_cast<int>(std::ceil(P.max_range_m / P.range_bin_m)));
   out.scan.reset(nb, br.from_deg, P.bin_deg);
   out.obstacles.clear();
   out.obstacles.reserve(2 * kMaxObstacles);
@@ -200,7 +184,7 @@ void ObstacleDetector::operator()(const Input &in, Workspace &ws, State &st,
   }
   if (st.tracks.capacity() < static_cast<std::size_t>(kMaxObstacles))
     st.tracks.reserve(kMaxObstacles);
-  for (Track &t : st.tracks) {
+  for (Track& t : st.tracks) {
     t.matched = false;
     t.last.bearing_deg -= in.yaw_change_deg;
     t.last.from_deg -= in.yaw_change_deg;
@@ -216,9 +200,9 @@ void ObstacleDetector::operator()(const Input &in, Workspace &ws, State &st,
     return;
   }
 
-  const Plane &pl = *in.plane;
+  const Plane& pl = *in.plane;
   const Eigen::Vector3f c(0.f, 0.f, in.camera_height_m);
-  const float c_height = pl.height_of(c); // camera height above the plane
+  const float c_height = pl.height_of(c);  // camera height above the plane
   const float d1 = in.limits.d1_m, d2 = std::min(in.limits.d2_m, P.max_range_m);
   // A ground point beyond (1 - range_margin) x the depth range may fall outside
   // it with noise or a slightly lower surface: its missing return is no
@@ -233,31 +217,26 @@ void ObstacleDetector::operator()(const Input &in, Workspace &ws, State &st,
   // Per range bin and depth source: thresholds widened by the height noise, and
   // the support.
   ws.thr.resize(static_cast<std::size_t>(2 * nk * kThrN));
-  const float step_scale =
-      4.f / static_cast<float>(P.sample_step * P.sample_step);
+  const float step_scale = 4.f / static_cast<float>(P.sample_step * P.sample_step);
   for (int s = 0; s < 2; ++s) {
     for (int k = 0; k < nk; ++k) {
       const float r = (static_cast<float>(k) + 0.5f) * dr;
       const float slant = std::sqrt(r * r + c_height * c_height);
       float sigma_z = P.depth_noise_a_m + P.depth_noise_b_per_m * slant * slant;
-      if (s == 1 && in.stereo_fB > 0.f)
-        sigma_z = slant * slant * in.stereo_sigma_px / in.stereo_fB;
-      const float sigma_h =
-          P.noise_sigmas * sigma_z * std::max(c_height, 0.1f) / slant;
-      float *t = &ws.thr[static_cast<std::size_t>((s * nk + k) * kThrN)];
+      if (s == 1 && in.stereo_fB > 0.f) sigma_z = slant * slant * in.stereo_sigma_px / in.stereo_fB;
+      const float sigma_h = P.noise_sigmas * sigma_z * std::max(c_height, 0.1f) / slant;
+      float* t = &ws.thr[static_cast<std::size_t>((s * nk + k) * kThrN)];
       t[kThrBody] = std::max(P.body_min_height_m, sigma_h);
       t[kThrGround] = std::max(P.ground_tol_m, sigma_h);
       t[kThrBelow] = std::max(P.dropoff_depth_m, sigma_h);
       t[kThrSigmaZ] = sigma_z;
-      t[kThrSupport] =
-          std::max(static_cast<float>(P.min_points),
-                   P.min_points_at_1m * step_scale / std::max(r, 0.3f));
+      t[kThrSupport] = std::max(static_cast<float>(P.min_points),
+                                P.min_points_at_1m * step_scale / std::max(r, 0.3f));
     }
   }
 
   const std::size_t ncells = static_cast<std::size_t>(nb * nk);
-  if (ws.cells.size() != ncells)
-    ws.cells.resize(ncells);
+  if (ws.cells.size() != ncells) ws.cells.resize(ncells);
   std::fill(ws.cells.begin(), ws.cells.end(), Cell{});
   const int step = P.sample_step;
   const int su = (K.width + step - 1) / step, sv = (K.height + step - 1) / step;
@@ -266,54 +245,57 @@ void ObstacleDetector::operator()(const Input &in, Workspace &ws, State &st,
   // Ray of a pixel without depth: R * ((u - cx) / fx, (v - cy) / fy, 1)
   // (undistorted model; the stage needs the cell, 0.1 m x 2 deg, not sub-pixel
   // rays).
-  const Eigen::Matrix3f &R = in.R_world_camera;
-  const Eigen::Vector3f nR0 = R.transpose() * pl.n; // n . (R e_i)
-  const float plane_c =
-      pl.n.dot(c) + pl.d; // height of the camera centre above the plane
-  const float ifx = static_cast<float>(1.0 / K.fx),
-              ify = static_cast<float>(1.0 / K.fy);
+  const Eigen::Matrix3f& R = in.R_world_camera;
+  const Eigen::Vector3f nR0 = R.transpose() * pl.n;  // n . (R e_i)
+  const float plane_c = pl.n.dot(c) + pl.d;          // height of the camera centre above the plane
+  const float ifx = static_cast<float>(1.0 / K.fx), ify = static_cast<float>(1.0 / K.fy);
   const float cx = static_cast<float>(K.cx), cy = static_cast<float>(K.cy);
   const std::uint8_t kFilled = static_cast<std::uint8_t>(DepthSource::Filled);
   const std::uint8_t kNoneSrc = static_cast<std::uint8_t>(DepthSource::None);
-  const std::uint8_t kStereoSrc =
-      static_cast<std::uint8_t>(DepthSource::Stereo);
+  const std::uint8_t kStereoSrc = static_cast<std::uint8_t>(DepthSource::Stereo);
 
-  auto cell_of = [&](float x, float y, float *range) -> int {
+  auto cell_of = [&](float x, float y, float* range) -> int {
     const float r = std::sqrt(x * x + y * y);
     *range = r;
     const float fb = (atan2_deg(x, y) - from_deg) * inv_bin;
-    if (!(fb >= 0.f) || fb >= static_cast<float>(nb))
-      return -1;
+    if (!(fb >= 0.f) || fb >= static_cast<float>(nb)) return -1;
     const int k = static_cast<int>(r * inv_dr);
-    if (k >= nk)
-      return -1;
+    if (k >= nk) return -1;
     return static_cast<int>(fb) * nk + k;
   };
 
   int valid = 0;
-  std::int32_t *sc = ws.sample_cell.data();
+  std::int32_t* sc = ws.sample_cell.data();
+  ws.sample_t.resize(ws.sample_cell.size());
+  float* stp = ws.sample_t.data();
+  ws.reach_hist.resize(kReachBins);
+  std::fill(ws.reach_hist.begin(), ws.reach_hist.end(), 0);
+  const Eigen::Vector3f axis = R.col(2);  // optical axis in the world
   for (int v = 0; v < K.height; v += step) {
-    const cv::Vec3f *row = in.cloud.ptr<cv::Vec3f>(v);
-    const std::uint8_t *srow =
-        in.source ? in.source->ptr<std::uint8_t>(v) : nullptr;
+    const cv::Vec3f* row = in.cloud.ptr<cv::Vec3f>(v);
+    const std::uint8_t* srow = in.source ? in.source->ptr<std::uint8_t>(v) : nullptr;
     const float yn = (static_cast<float>(v) - cy) * ify;
-    for (int u = 0; u < K.width; u += step, ++sc) {
-      const cv::Vec3f &p = row[u];
-      const std::uint8_t src =
-          srow ? srow[u] : static_cast<std::uint8_t>(DepthSource::Sensor);
+    for (int u = 0; u < K.width; u += step, ++sc, ++stp) {
+      const cv::Vec3f& p = row[u];
+      const std::uint8_t src = srow ? srow[u] : static_cast<std::uint8_t>(DepthSource::Sensor);
       *sc = -1;
+      *stp = -1.f;
       if (std::isfinite(p[0]) && src != kFilled && src != kNoneSrc) {
         ++valid;
+        {
+          const float zc = axis.x() * p[0] + axis.y() * p[1] + axis.z() * (p[2] - c.z());
+          const int hb = std::min(kReachBins - 1, std::max(0, static_cast<int>(zc * kReachInvBin)));
+          ++ws.reach_hist[static_cast<std::size_t>(hb)];
+        }
         float r;
         const int ci = cell_of(p[0], p[1], &r);
         *sc = ci;
         if (ci >= 0) {
-          Cell &cl = ws.cells[static_cast<std::size_t>(ci)];
+          Cell& cl = ws.cells[static_cast<std::size_t>(ci)];
           const int k = ci % nk;
-          const float *t = &ws.thr[static_cast<std::size_t>(
-              ((src == kStereoSrc) * nk + k) * kThrN)];
-          const float hgt =
-              pl.n.x() * p[0] + pl.n.y() * p[1] + pl.n.z() * p[2] + pl.d;
+          const float* t =
+              &ws.thr[static_cast<std::size_t>(((src == kStereoSrc) * nk + k) * kThrN)];
+          const float hgt = pl.n.x() * p[0] + pl.n.y() * p[1] + pl.n.z() * p[2] + pl.d;
           if (hgt >= t[kThrBody] && hgt <= body_top) {
             if (cl.n_body++ == 0) {
               cl.r_body = r;
@@ -338,8 +320,7 @@ void ObstacleDetector::operator()(const Input &in, Workspace &ws, State &st,
               }
             }
           } else if (std::fabs(hgt) <= t[kThrGround]) {
-            cl.r_ground_max =
-                cl.n_ground++ == 0 ? r : std::max(cl.r_ground_max, r);
+            cl.r_ground_max = cl.n_ground++ == 0 ? r : std::max(cl.r_ground_max, r);
           } else if (hgt < -t[kThrBelow]) {
             if (cl.n_below++ == 0) {
               cl.r_below_min = r;
@@ -367,22 +348,37 @@ void ObstacleDetector::operator()(const Input &in, Workspace &ws, State &st,
         const float xn = (static_cast<float>(u) - cx) * ifx;
         const float den = nR0.x() * xn + nR0.y() * yn + nR0.z();
         if (den < 0.f) {
-          const float tt =
-              -plane_c / den; // camera depth of the ground point (ray z = 1)
+          const float tt = -plane_c / den;  // camera depth of the ground point (ray z = 1)
           if (tt <= d2_expect) {
             const float wx = tt * (R(0, 0) * xn + R(0, 1) * yn + R(0, 2));
             const float wy = tt * (R(1, 0) * xn + R(1, 1) * yn + R(1, 2));
             float rh;
-            const int hi = cell_of(wx, wy, &rh);
-            if (hi >= 0)
-              ++ws.cells[static_cast<std::size_t>(hi)].n_exp;
-            *sc = hi;
+            *sc = cell_of(wx, wy, &rh);
+            *stp = tt;  // counted as expected once the frame's depth reach is known
           }
         }
       }
     }
   }
   out.valid_samples = valid;
+
+  // The frame's depth reach: the camera depth that kReachSamples measured samples reach or exceed
+  // (a sensor's real reach falls short of its nominal range on dark or far surfaces, and a
+  // simulator's may differ from the calibration's). A missing return is expected only within it.
+  {
+    int acc = 0, bin = kReachBins - 1;
+    for (; bin > 0; --bin) {
+      acc += ws.reach_hist[static_cast<std::size_t>(bin)];
+      if (acc >= kReachSamples) break;
+    }
+    out.depth_reach_m = static_cast<float>(bin) / kReachInvBin;
+    const float limit = std::min(d2_expect, out.depth_reach_m * (1.f - P.range_margin));
+    const std::int32_t* c2 = ws.sample_cell.data();
+    const float* t2 = ws.sample_t.data();
+    for (std::size_t i = 0; i < ws.sample_t.size(); ++i)
+      if (t2[i] > 0.f && t2[i] <= limit && c2[i] >= 0)
+        ++ws.cells[static_cast<std::size_t>(c2[i])].n_exp;
+  }
 
   // Per bin: occupied cells, overhangs, nearest body / head / drop-off,
   // unknown.
@@ -391,18 +387,15 @@ void ObstacleDetector::operator()(const Input &in, Workspace &ws, State &st,
   ws.drop_bottom.resize(static_cast<std::size_t>(nb));
   const int k_d2 = std::min(nk, static_cast<int>(std::ceil(d2 * inv_dr)));
   const int k_d1 = std::min(nk, static_cast<int>(d1 * inv_dr));
-  const int gap_bins =
-      static_cast<int>(std::ceil(P.merge_gap_m * inv_dr - 1e-4f));
+  const int gap_bins = static_cast<int>(std::ceil(P.merge_gap_m * inv_dr - 1e-4f));
   for (int b = 0; b < nb; ++b) {
-    Cell *col = &ws.cells[static_cast<std::size_t>(b * nk)];
-    std::uint8_t *fl = &ws.flags[static_cast<std::size_t>(b * nk)];
+    Cell* col = &ws.cells[static_cast<std::size_t>(b * nk)];
+    std::uint8_t* fl = &ws.flags[static_cast<std::size_t>(b * nk)];
     for (int k = 0; k < k_d2; ++k) {
-      const float support =
-          ws.thr[static_cast<std::size_t>(k * kThrN + kThrSupport)];
-      const Cell &cl = col[k];
+      const float support = ws.thr[static_cast<std::size_t>(k * kThrN + kThrSupport)];
+      const Cell& cl = col[k];
       const float low = static_cast<float>(cl.n_low);
-      const float low_all =
-          static_cast<float>(cl.n_low + cl.n_ground + cl.n_below);
+      const float low_all = static_cast<float>(cl.n_low + cl.n_ground + cl.n_below);
       // Points above head_free_below_m are out of reach of ground noise:
       // min_points suffices (the top of a shelf seen at a grazing angle spreads
       // few samples over many cells). The low band needs the range-scaled
@@ -410,12 +403,10 @@ void ObstacleDetector::operator()(const Input &in, Workspace &ws, State &st,
       const float min_pts = static_cast<float>(P.min_points);
       const bool occupied =
           static_cast<float>(cl.n_body - cl.n_low) >= min_pts ||
-          (static_cast<float>(cl.n_low) >= support &&
-           low >= P.min_body_fraction * low_all);
+          (static_cast<float>(cl.n_low) >= support && low >= P.min_body_fraction * low_all);
       if (occupied && cl.r_body <= d2) {
         fl[k] |= kOcc;
-        if (static_cast<float>(cl.n_head) >= min_pts &&
-            cl.z_upper_min >= head_bottom - 1e-3f)
+        if (static_cast<float>(cl.n_head) >= min_pts && cl.z_upper_min >= head_bottom - 1e-3f)
           fl[k] |= kHeadCand;
       }
     }
@@ -426,7 +417,7 @@ void ObstacleDetector::operator()(const Input &in, Workspace &ws, State &st,
         ++k;
         continue;
       }
-      int k_end = k; // last candidate of the run
+      int k_end = k;  // last candidate of the run
       float rmin = col[k].r_head_min, rmax = col[k].r_head_max;
       for (int j = k + 1; j < k_d2 && j <= k_end + 2; ++j) {
         if (fl[j] & kHeadCand) {
@@ -442,20 +433,17 @@ void ObstacleDetector::operator()(const Input &in, Workspace &ws, State &st,
         behind_body |= (fl[j] & kOcc) && !(fl[j] & kHeadCand);
       if (!behind_body && rmax - rmin >= P.head_min_depth_m) {
         for (int j = k; j <= k_end; ++j)
-          if (fl[j] & kHeadCand)
-            fl[j] |= kHead;
+          if (fl[j] & kHeadCand) fl[j] |= kHead;
       }
       k = k_end + 1;
     }
 
     float body = kInf, head = kInf;
-    int k_body = k_d2; // first standing (non-overhang) body cell: the view of
-                       // the floor ends there
-    const int sigma_src =
-        in.kind == HazardSource::Stereo && in.stereo_fB > 0.f ? 1 : 0;
+    int k_body = k_d2;  // first standing (non-overhang) body cell: the view of
+                        // the floor ends there
+    const int sigma_src = in.kind == HazardSource::Stereo && in.stereo_fB > 0.f ? 1 : 0;
     for (int k = 0; k < k_d2; ++k) {
-      if (!(fl[k] & kOcc))
-        continue;
+      if (!(fl[k] & kOcc)) continue;
       if (body == kInf) {
         // Distance of the nearest body: the near_quantile of its points' ranges
         // over the cells within four depth sigmas behind the first occupied one
@@ -463,20 +451,17 @@ void ObstacleDetector::operator()(const Input &in, Workspace &ws, State &st,
         // within a cell), never nearer than that cell's nearest point. The
         // nearest single point would follow the noise (stereo at 4 m: sigma
         // 0.15 m, the nearest of ~300 points lies 3 sigma in front).
-        const float sz = ws.thr[static_cast<std::size_t>(
-            (sigma_src * nk + k) * kThrN + kThrSigmaZ)];
-        const int k_end = std::min(
-            k_d2, k + 1 + static_cast<int>(std::ceil(4.f * sz * inv_dr)));
+        const float sz =
+            ws.thr[static_cast<std::size_t>((sigma_src * nk + k) * kThrN + kThrSigmaZ)];
+        const int k_end = std::min(k_d2, k + 1 + static_cast<int>(std::ceil(4.f * sz * inv_dr)));
         int total = 0;
-        for (int j = k; j < k_end; ++j)
-          total += col[j].n_body;
+        for (int j = k; j < k_end; ++j) total += col[j].n_body;
         const float target = P.near_quantile * static_cast<float>(total);
         float acc = 0.f, r_q = col[k].r_body;
         for (int j = k; j < k_end; ++j) {
           const float n = static_cast<float>(col[j].n_body);
           if (n > 0.f && acc + n >= target) {
-            const float lo =
-                j == k ? col[k].r_body : static_cast<float>(j) * dr;
+            const float lo = j == k ? col[k].r_body : static_cast<float>(j) * dr;
             const float hi = static_cast<float>(j + 1) * dr;
             r_q = lo + (hi - lo) * std::max(0.f, target - acc) / n;
             break;
@@ -490,10 +475,8 @@ void ObstacleDetector::operator()(const Input &in, Workspace &ws, State &st,
       } else if (k_body == k_d2) {
         k_body = k;
       }
-      if (body < kInf && head < kInf)
-        break;
-      if (body < kInf && k > k_body + 2)
-        break; // the nearest body is found; heads behind it hide
+      if (body < kInf && head < kInf) break;
+      if (body < kInf && k > k_body + 2) break;  // the nearest body is found; heads behind it hide
     }
 
     // Drop-off: ground points below the plane after measured ground, or
@@ -504,13 +487,10 @@ void ObstacleDetector::operator()(const Input &in, Workspace &ws, State &st,
     int run_exp = 0, run_meas = 0;
     bool ending_broken = false;
     for (int k = 0; k < k_body; ++k) {
-      const Cell &cl = col[k];
-      const float support =
-          ws.thr[static_cast<std::size_t>(k * kThrN + kThrSupport)];
+      const Cell& cl = col[k];
+      const float support = ws.thr[static_cast<std::size_t>(k * kThrN + kThrSupport)];
       if (static_cast<float>(cl.n_below) >= support) {
-        drop = (g_last > 0.f && g_last < cl.r_below_min)
-                   ? g_last
-                   : std::min(cl.r_below_min, d1);
+        drop = (g_last > 0.f && g_last < cl.r_below_min) ? g_last : std::min(cl.r_below_min, d1);
         drop_bottom = cl.z_below_min;
         break;
       }
@@ -533,8 +513,7 @@ void ObstacleDetector::operator()(const Input &in, Workspace &ws, State &st,
         // Returns that are not ground (low clutter, a slightly lower floor)
         // right after the ground: the ground did not end there (only a new
         // stretch of ground re-opens the rule).
-        if (cl.n_exp >= 2 && cl.n_meas * 2 >= cl.n_exp)
-          ending_broken = true;
+        if (cl.n_exp >= 2 && cl.n_meas * 2 >= cl.n_exp) ending_broken = true;
       }
     }
 
@@ -549,14 +528,13 @@ void ObstacleDetector::operator()(const Input &in, Workspace &ws, State &st,
       // near ground (many pixels per cell) vouch for the far ground (few).
       int e = 0, unobserved = 0;
       for (int k = k_d1; k < k_far; ++k) {
-        const Cell &cl = col[k];
+        const Cell& cl = col[k];
         e += cl.n_exp;
-        unobserved +=
-            cl.n_exp >= 2 && static_cast<float>(cl.n_meas) <
-                                 P.min_coverage * static_cast<float>(cl.n_exp);
+        unobserved += cl.n_exp >= 2 &&
+                      static_cast<float>(cl.n_meas) < P.min_coverage * static_cast<float>(cl.n_exp);
       }
-      known = e >= P.min_expected &&
-              static_cast<float>(unobserved) * dr <= P.max_unobserved_m + 1e-4f;
+      known =
+          e >= P.min_expected && static_cast<float>(unobserved) * dr <= P.max_unobserved_m + 1e-4f;
     }
     out.scan.body[static_cast<std::size_t>(b)] = body;
     out.scan.head[static_cast<std::size_t>(b)] = head;
@@ -565,14 +543,17 @@ void ObstacleDetector::operator()(const Input &in, Workspace &ws, State &st,
     ws.drop_bottom[static_cast<std::size_t>(b)] = drop_bottom;
 
     if (P.write_barrier) {
-      for (int k = 0; k < k_d2; ++k)
-        if ((fl[k] & kOcc) && !(fl[k] & kHead) &&
-            col[k].z_body_min <= P.barrier_max_bottom_m)
+      // Only well-supported cells bar: a cell that just passes the support (a few stereo
+      // mismatches at 5-7 m) may stay in the scan as a cautious "near", but must not cut the
+      // ground behind it out of the traversable area.
+      for (int k = 0; k < k_d2; ++k) {
+        const float support = ws.thr[static_cast<std::size_t>(k * kThrN + kThrSupport)];
+        if ((fl[k] & kOcc) && !(fl[k] & kHead) && col[k].z_body_min <= P.barrier_max_bottom_m &&
+            static_cast<float>(col[k].n_body) >= P.barrier_support_factor * support)
           fl[k] |= kBar;
+      }
       if (drop < kInf)
-        for (int k = std::min(nk, static_cast<int>(drop * inv_dr) + 1); k < nk;
-             ++k)
-          fl[k] |= kBar;
+        for (int k = std::min(nk, static_cast<int>(drop * inv_dr) + 1); k < nk; ++k) fl[k] |= kBar;
     }
   }
 
@@ -589,8 +570,7 @@ void ObstacleDetector::operator()(const Input &in, Workspace &ws, State &st,
       return (f & kOcc) && (((f & kHead) != 0) == heads);
     };
     for (std::size_t seed = 0; seed < ncells; ++seed) {
-      if (ws.label[seed] != 0 || !is_type(seed))
-        continue;
+      if (ws.label[seed] != 0 || !is_type(seed)) continue;
       ws.stack.clear();
       ws.stack.push_back(static_cast<std::int32_t>(seed));
       ws.label[seed] = 1;
@@ -600,7 +580,7 @@ void ObstacleDetector::operator()(const Input &in, Workspace &ws, State &st,
         const int ci = ws.stack.back();
         ws.stack.pop_back();
         const int b = ci / nk, k = ci % nk;
-        const Cell &cl = ws.cells[static_cast<std::size_t>(ci)];
+        const Cell& cl = ws.cells[static_cast<std::size_t>(ci)];
         b_min = std::min(b_min, b);
         b_max = std::max(b_max, b);
         r_min = std::min(r_min, heads ? cl.r_head_min : cl.r_body);
@@ -608,30 +588,25 @@ void ObstacleDetector::operator()(const Input &in, Workspace &ws, State &st,
         z_max = std::max(z_max, cl.z_body_max);
         for (int db = -1; db <= 1; ++db) {
           const int bb = b + db;
-          if (bb < 0 || bb >= nb)
-            continue;
+          if (bb < 0 || bb >= nb) continue;
           for (int dk = -gap_bins - 1; dk <= gap_bins + 1; ++dk) {
             const int kk = k + dk;
-            if (kk < 0 || kk >= nk)
-              continue;
+            if (kk < 0 || kk >= nk) continue;
             const std::size_t ni = static_cast<std::size_t>(bb * nk + kk);
-            if (ws.label[ni] != 0 || !is_type(ni))
-              continue;
+            if (ws.label[ni] != 0 || !is_type(ni)) continue;
             ws.label[ni] = 1;
             ws.stack.push_back(static_cast<std::int32_t>(ni));
           }
         }
       }
-      if (ws.found.size() >= static_cast<std::size_t>(kMaxObstacles))
-        continue;
+      if (ws.found.size() >= static_cast<std::size_t>(kMaxObstacles)) continue;
       Obstacle o;
       o.kind = heads ? HazardKind::Head : HazardKind::Body;
       o.from_deg = from_deg + static_cast<float>(b_min) * P.bin_deg;
       o.to_deg = from_deg + static_cast<float>(b_max + 1) * P.bin_deg;
       o.bearing_deg = 0.5f * (o.from_deg + o.to_deg);
       o.distance_m = r_min;
-      o.width_m =
-          2.f * r_min * std::tan(0.5f * (o.to_deg - o.from_deg) / kRadToDeg);
+      o.width_m = 2.f * r_min * std::tan(0.5f * (o.to_deg - o.from_deg) / kRadToDeg);
       o.bottom_m = z_min;
       o.top_m = z_max;
       o.source = in.kind;
@@ -646,17 +621,14 @@ void ObstacleDetector::operator()(const Input &in, Workspace &ws, State &st,
       continue;
     }
     int b_end = b;
-    float dmin = e0, bottom = ws.drop_bottom[static_cast<std::size_t>(b)],
-          prev = e0;
+    float dmin = e0, bottom = ws.drop_bottom[static_cast<std::size_t>(b)], prev = e0;
     while (b_end + 1 < nb) {
       const float e = out.scan.dropoff[static_cast<std::size_t>(b_end + 1)];
-      if (!(e < kInf) || std::fabs(e - prev) > P.dropoff_merge_m)
-        break;
+      if (!(e < kInf) || std::fabs(e - prev) > P.dropoff_merge_m) break;
       ++b_end;
       prev = e;
       dmin = std::min(dmin, e);
-      bottom =
-          std::min(bottom, ws.drop_bottom[static_cast<std::size_t>(b_end)]);
+      bottom = std::min(bottom, ws.drop_bottom[static_cast<std::size_t>(b_end)]);
     }
     if (ws.found.size() < static_cast<std::size_t>(kMaxObstacles)) {
       Obstacle o;
@@ -665,8 +637,7 @@ void ObstacleDetector::operator()(const Input &in, Workspace &ws, State &st,
       o.to_deg = from_deg + static_cast<float>(b_end + 1) * P.bin_deg;
       o.bearing_deg = 0.5f * (o.from_deg + o.to_deg);
       o.distance_m = dmin;
-      o.width_m =
-          2.f * dmin * std::tan(0.5f * (o.to_deg - o.from_deg) / kRadToDeg);
+      o.width_m = 2.f * dmin * std::tan(0.5f * (o.to_deg - o.from_deg) / kRadToDeg);
       o.bottom_m = bottom;
       o.top_m = 0.f;
       o.source = in.kind;
@@ -675,34 +646,29 @@ void ObstacleDetector::operator()(const Input &in, Workspace &ws, State &st,
     b = b_end + 1;
   }
   std::sort(ws.found.begin(), ws.found.end(),
-            [](const Obstacle &a, const Obstacle &b) {
-              return a.distance_m < b.distance_m;
-            });
+            [](const Obstacle& a, const Obstacle& b) { return a.distance_m < b.distance_m; });
 
   // Tracking: nearest obstacles first take the closest track of their kind
   // within the gates.
-  for (Obstacle &o : ws.found) {
+  for (Obstacle& o : ws.found) {
     int best = -1;
     float best_cost = kInf;
     for (std::size_t j = 0; j < st.tracks.size(); ++j) {
-      const Track &t = st.tracks[j];
-      if (t.matched || t.last.kind != o.kind)
-        continue;
+      const Track& t = st.tracks[j];
+      if (t.matched || t.last.kind != o.kind) continue;
       const float dd = std::fabs(t.last.distance_m - o.distance_m);
       const bool overlap = o.from_deg - P.track_gate_deg <= t.last.to_deg &&
                            t.last.from_deg - P.track_gate_deg <= o.to_deg;
-      if (dd > P.track_gate_m || !overlap)
-        continue;
+      if (dd > P.track_gate_m || !overlap) continue;
       const float cost =
-          std::fabs(t.last.bearing_deg - o.bearing_deg) / P.track_gate_deg +
-          dd / P.track_gate_m;
+          std::fabs(t.last.bearing_deg - o.bearing_deg) / P.track_gate_deg + dd / P.track_gate_m;
       if (cost < best_cost) {
         best_cost = cost;
         best = static_cast<int>(j);
       }
     }
     if (best >= 0) {
-      Track &t = st.tracks[static_cast<std::size_t>(best)];
+      Track& t = st.tracks[static_cast<std::size_t>(best)];
       o.id = t.last.id;
       t.last = o;
       t.matched = true;
@@ -715,25 +681,22 @@ void ObstacleDetector::operator()(const Input &in, Workspace &ws, State &st,
       t.seen_far = o.distance_m >= P.memory_seen_far_m;
       st.tracks.push_back(t);
     } else {
-      o.id = st.next_id++; // untracked (track list full): a fresh id each frame
+      o.id = st.next_id++;  // untracked (track list full): a fresh id each frame
     }
     out.obstacles.push_back(o);
   }
   age_tracks(P, in, st);
   // Memorised obstacles (went into the sensor's blind zone): reported with age
   // > 0, and in the scan.
-  for (const Track &t : st.tracks) {
-    if (t.matched)
-      continue;
+  for (const Track& t : st.tracks) {
+    if (t.matched) continue;
     out.obstacles.push_back(t.last);
-    const int b0 = std::max(
-        0, out.scan.bin_of(std::max(t.last.from_deg, out.scan.from_deg)));
-    const float to = std::min(t.last.to_deg, out.scan.from_deg +
-                                                 out.scan.bin_deg * nb - 1e-3f);
+    const int b0 = std::max(0, out.scan.bin_of(std::max(t.last.from_deg, out.scan.from_deg)));
+    const float to = std::min(t.last.to_deg, out.scan.from_deg + out.scan.bin_deg * nb - 1e-3f);
     const int b1 = out.scan.bin_of(to);
     for (int b = b0; b1 >= 0 && b <= b1; ++b) {
       const std::size_t i = static_cast<std::size_t>(b);
-      float &slot = t.last.kind == HazardKind::Dropoff ? out.scan.dropoff[i]
+      float& slot = t.last.kind == HazardKind::Dropoff ? out.scan.dropoff[i]
                     : t.last.kind == HazardKind::Head  ? out.scan.head[i]
                                                        : out.scan.body[i];
       slot = std::min(slot, t.last.distance_m);
@@ -747,16 +710,14 @@ void ObstacleDetector::operator()(const Input &in, Workspace &ws, State &st,
   // Grower barrier at the sample grid, each sample covering its step x step
   // block.
   if (P.write_barrier) {
-    const std::int32_t *s = ws.sample_cell.data();
+    const std::int32_t* s = ws.sample_cell.data();
     int n = 0;
     for (int v = 0; v < K.height; v += step) {
       for (int u = 0; u < K.width; u += step, ++s) {
-        if (*s < 0 || !(ws.flags[static_cast<std::size_t>(*s)] & kBar))
-          continue;
+        if (*s < 0 || !(ws.flags[static_cast<std::size_t>(*s)] & kBar)) continue;
         for (int dv = 0; dv < step && v + dv < K.height; ++dv) {
-          std::uint8_t *row = out.barrier.ptr<std::uint8_t>(v + dv);
-          for (int du = 0; du < step && u + du < K.width; ++du)
-            row[u + du] = 255;
+          std::uint8_t* row = out.barrier.ptr<std::uint8_t>(v + dv);
+          for (int du = 0; du < step && u + du < K.width; ++du) row[u + du] = 255;
         }
         ++n;
       }
@@ -766,9 +727,8 @@ void ObstacleDetector::operator()(const Input &in, Workspace &ws, State &st,
   out.status = valid > 0 ? Status::Ok : Status::InsufficientDepth;
   if (valid == 0) {
     // No depth at all: nothing can be judged, whatever coverage said.
-    std::fill(out.scan.unknown.begin(), out.scan.unknown.end(),
-              std::uint8_t{1});
+    std::fill(out.scan.unknown.begin(), out.scan.unknown.end(), std::uint8_t{1});
   }
 }
 
-} // namespace trav
+}  // namespace trav
