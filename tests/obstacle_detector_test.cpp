@@ -171,6 +171,20 @@ TEST(ObstacleDetector, FlatFloorIsKnownAndClear) {
   EXPECT_EQ(r.barrier_px, 0);
 }
 
+TEST(ObstacleDetector, DepthReachingShortOfD2LeavesClearBinsUnknown) {
+  // The sensor returns nothing beyond 3.5 m although the limits say 5 m: "nothing within 5 m"
+  // is not known, so bins without an obstacle are unknown; a box at 2 m is still reported.
+  Scene s;
+  s.boxes.push_back({{-0.3f, 2.0f, 0.f}, {0.3f, 2.5f, 0.8f}});
+  Detect run;
+  const auto& r = run(render(s, {}, 3.5f));
+  for (int i : bins_within(r.scan, -6.f, 6.f)) {
+    EXPECT_EQ(r.scan.unknown[i], 0) << i;
+    EXPECT_NEAR(r.scan.body[i], 2.0f, 0.06f) << i;
+  }
+  for (int i : bins_within(r.scan, 15.f, 40.f)) EXPECT_EQ(r.scan.unknown[i], 1) << i;
+}
+
 TEST(ObstacleDetector, BoxAheadIsABodyObstacleAtItsDistance) {
   Scene s;
   s.boxes.push_back({{-0.3f, 2.0f, 0.f}, {0.3f, 2.5f, 0.8f}});
@@ -410,6 +424,15 @@ TEST(ObstacleDetector, LostGroundPlaneMakesEveryBinUnknown) {
   in.status = Status::SteepGround;
   det(in, ws, st, r);
   EXPECT_EQ(r.status, Status::SteepGround);
+  for (int i = 0; i < r.scan.bins(); ++i) EXPECT_EQ(r.scan.unknown[i], 1) << i;
+  // ...even without a cloud at all (the pipeline failed before making one: no throw, all unknown).
+  const cv::Mat none;
+  in.status = Status::StaleImu;
+  ObstacleDetector::Input empty{none, nullptr, nullptr, L, f.K, f.R};
+  empty.status = Status::StaleImu;
+  ASSERT_NO_THROW(det(empty, ws, st, r));
+  EXPECT_EQ(r.status, Status::StaleImu);
+  ASSERT_EQ(r.scan.bins(), 32);
   for (int i = 0; i < r.scan.bins(); ++i) EXPECT_EQ(r.scan.unknown[i], 1) << i;
 }
 

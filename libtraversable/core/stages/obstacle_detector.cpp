@@ -153,13 +153,17 @@ void age_tracks(const ObstacleDetector::Params& P, const ObstacleDetector::Input
 void ObstacleDetector::operator()(const Input& in, Workspace& ws, State& st, Result& out) const {
   const Params& P = params_;
   const CameraIntrinsics& K = in.K;
-  if (in.cloud.type() != CV_32FC3 || in.cloud.cols != K.width || in.cloud.rows != K.height) {
+  // A frame already judged unusable may come without a cloud: it is not read then.
+  const bool judged = in.status == Status::Ok;
+  if (judged &&
+      (in.cloud.type() != CV_32FC3 || in.cloud.cols != K.width || in.cloud.rows != K.height)) {
     std::ostringstream os;
     os << "ObstacleDetector: cloud is " << in.cloud.cols << "x" << in.cloud.rows << " type "
        << in.cloud.type() << ", expected " << K.width << "x" << K.height << " CV_32FC3";
     throw InputError(os.str());
   }
-  if (in.source && (in.source->type() != CV_8UC1 || in.source->size() != in.cloud.size())) {
+  if (judged && in.source &&
+      (in.source->type() != CV_8UC1 || in.source->size() != in.cloud.size())) {
     std::ostringstream os;
     os << "ObstacleDetector: depth source map is " << in.source->cols << "x" << in.source->rows
        << " type " << in.source->type() << ", expected " << K.width << "x" << K.height
@@ -526,15 +530,19 @@ void ObstacleDetector::operator()(const Input& in, Workspace& ws, State& st, Res
       const int k_far = std::min(nk, static_cast<int>(std::ceil(far * inv_dr)));
       // Coverage per cell, summed as range length: pixel counts would let the
       // near ground (many pixels per cell) vouch for the far ground (few).
-      int e = 0, unobserved = 0;
+      int e = 0, unobserved = 0, k_seen = -1;
       for (int k = k_d1; k < k_far; ++k) {
         const Cell& cl = col[k];
         e += cl.n_exp;
         unobserved += cl.n_exp >= 2 &&
                       static_cast<float>(cl.n_meas) < P.min_coverage * static_cast<float>(cl.n_exp);
+        if (cl.n_meas > 0) k_seen = k;
       }
-      known =
-          e >= P.min_expected && static_cast<float>(unobserved) * dr <= P.max_unobserved_m + 1e-4f;
+      // ...and the measurements must reach the far limit: where the depth reaches less far than d2
+      // (a dark floor, a sensor short of its nominal range), "nothing within d2" is not known.
+      const bool reaches = static_cast<float>(k_seen + 1) * dr >= far * (1.f - P.range_margin);
+      known = reaches && e >= P.min_expected &&
+              static_cast<float>(unobserved) * dr <= P.max_unobserved_m + 1e-4f;
     }
     out.scan.body[static_cast<std::size_t>(b)] = body;
     out.scan.head[static_cast<std::size_t>(b)] = head;

@@ -1,0 +1,140 @@
+// ObstacleDetector beside PCL's EuclideanClusterExtraction of the above-ground cloud, in the same
+// binary, on the same 640x480 world clouds (simulator frames after a real pipeline run: cloud,
+// ground plane, attitude and encodable limits of that frame), 2 threads at most.
+//  - ours: the whole stage (polar histogram of every 2nd pixel, scan, objects, tracking, barrier);
+//  - PCL: the points between 0.15 m and h + 0.3 m above the plane at the same sampling (every 2nd
+//    pixel), a KdTree and EuclideanClusterExtraction at 0.1 m tolerance (our cell size), at least
+//    20 points a cluster: it only segments (no scan, no overhang or drop-off test).
+// Counters: obstacles (ours) / clusters (PCL), faults/frame.
+#include <pcl/point_cloud.h>
+#include <pcl/point_types.h>
+#include <pcl/search/kdtree.h>
+#include <pcl/segmentation/extract_clusters.h>
+
+#include <string>
+#include <vector>
+
+#include "bench_util.hpp"
+#include "traversable/encodable_space.hpp"
+#include "traversable/obstacle_detector.hpp"
+#include "traversable/pcl_interop.hpp"  // PCL builds only (the peer): left out without trav::pcl
+#include "traversable/pipeline.hpp"
+#include "traversable/simulator.hpp"
+
+namespace {
+
+struct Input {
+  trav::Calibration calib;
+  cv::Mat cloud;
+  trav::Plane plane;
+  Eigen::Matrix3f R = Eigen::Matrix3f::Identity();
+  trav::EncodableLimits limits;
+  float h = 1.5f;
+};
+
+Input input_of(const std::string& scene, bool outdoor) {
+  trav::SimOptions o;
+  o.frames = 8;
+  o.render_stereo = false;
+  trav::SimSource src(scene, o);
+  Input in;
+  in.calib = src.calibration();
+  trav::Pipeline pipeline(
+      in.calib, outdoor ? trav::Pipeline::Params::outdoor() : trav::Pipeline::Params::indoor());
+  trav::FrameSet f;
+  while (src.grab(f) == trav::FrameSetSource::Grab::Ok) {
+    const auto& r = pipeline.process(f);
+    if (r.status != trav::Status::Ok) continue;
+    in.cloud = r.cloud->clone();
+    in.plane = r.plane;
+    in.R = r.attitude.R_world_camera;
+    in.limits = r.encodable;
+  }
+  in.h = static_cast<float>(in.calib.camera_height);
+  return in;
+}
+
+void BM_ObstacleDetector(benchmark::State& state, const std::string& scene, bool outdoor) {
+  const Input in = input_of(scene, outdoor);
+  if (in.cloud.empty()) {
+    state.SkipWithError("no Ok frame");
+    return;
+  }
+  const trav::ObstacleDetector det(trav::ObstacleDetector::Params{});
+  trav::ObstacleDetector::Workspace ws;
+  trav::ObstacleDetector::State st;
+  trav::ObstacleDetector::Result res;
+  trav::ObstacleDetector::Input di{in.cloud, nullptr, &in.plane, in.limits, in.calib.color, in.R};
+  di.camera_height_m = in.h;
+  for (int i = 0; i < 3; ++i) det(di, ws, st, res);
+  trav::bench::PageFaultCounter pf;
+  for (auto _ : state) {
+    det(di, ws, st, res);
+    benchmark::DoNotOptimize(res.scan.body.data());
+  }
+  pf.report(state);
+  state.counters["obstacles"] = static_cast<double>(res.obstacles.size());
+}
+
+void BM_PclEuclideanClusters(benchmark::State& state, const std::string& scene, bool outdoor) {
+  const Input in = input_of(scene, outdoor);
+  if (in.cloud.empty()) {
+    state.SkipWithError("no Ok frame");
+    return;
+  }
+  pcl::PointCloud<pcl::PointXYZ>::Ptr above(new pcl::PointCloud<pcl::PointXYZ>);
+  above->reserve(static_cast<std::size_t>(in.cloud.total() / 4));
+  pcl::search::KdTree<pcl::PointXYZ>::Ptr tree(new pcl::search::KdTree<pcl::PointXYZ>);
+  std::vector<pcl::PointIndices> clusters;
+  const float top = in.plane.height_of(Eigen::Vector3f(0, 0, in.h)) + 0.3f;
+  std::size_t n_clusters = 0;
+  trav::bench::PageFaultCounter pf;
+  for (auto _ : state) {
+    above->clear();
+    for (int v = 0; v < in.cloud.rows; v += 2) {
+      const cv::Vec3f* row = in.cloud.ptr<cv::Vec3f>(v);
+      for (int u = 0; u < in.cloud.cols; u += 2) {
+        const cv::Vec3f& p = row[u];
+        if (!std::isfinite(p[0])) continue;
+        const float hgt = in.plane.height_of(Eigen::Vector3f(p[0], p[1], p[2]));
+        if (hgt >= 0.15f && hgt <= top) above->push_back(pcl::PointXYZ(p[0], p[1], p[2]));
+      }
+    }
+    clusters.clear();
+    tree->setInputCloud(above);
+    pcl::EuclideanClusterExtraction<pcl::PointXYZ> ec;
+    ec.setClusterTolerance(0.1);
+    ec.setMinClusterSize(20);
+    ec.setSearchMethod(tree);
+    ec.setInputCloud(above);
+    ec.extract(clusters);
+    n_clusters = clusters.size();
+    benchmark::DoNotOptimize(clusters.data());
+  }
+  pf.report(state);
+  state.counters["clusters"] = static_cast<double>(n_clusters);
+  state.counters["points"] = static_cast<double>(above->size());
+}
+
+BENCHMARK_CAPTURE(BM_ObstacleDetector, office, std::string("office"), false)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK_CAPTURE(BM_PclEuclideanClusters, office, std::string("office"), false)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK_CAPTURE(BM_ObstacleDetector, steps, std::string("steps"), false)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK_CAPTURE(BM_PclEuclideanClusters, steps, std::string("steps"), false)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK_CAPTURE(BM_ObstacleDetector, school_road, std::string("school_road"), true)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK_CAPTURE(BM_PclEuclideanClusters, school_road, std::string("school_road"), true)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+
+}  // namespace
+
+TRAV_BENCHMARK_MAIN();
