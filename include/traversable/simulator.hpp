@@ -12,7 +12,8 @@
 ///  - the rectified IR stereo pair (active: projected dots; or passive: texture only) with the true
 ///    disparity of the left image;
 ///  - IMU samples (200 Hz) of a walking, swaying head: specific force and body rates with noise;
-///  - ground truth: traversable mask and noise-free depth.
+///  - ground truth: traversable mask, noise-free depth and the virtual scan (nearest body, overhang
+///    and drop-off per bearing bin, trav::VirtualScan) computed from the analytic geometry.
 /// The same options (seed included) give bit-identical frames, in any order (seek) and with any
 /// number of threads.
 
@@ -65,6 +66,13 @@ struct SimOptions {
   /// default, a harder test for colour region growing (shadow edges across the ground)
   bool sun_shadows = false;
   int num_threads = 2;          ///< rows are rendered by at most this many cv::parallel_for_ stripes, [1, 16]
+  /// Fill FrameSet::gt_scan: the ground-truth virtual scan of every frame from the noise-free
+  /// geometry (docs/simulator.md, "Ground-truth scan"); false leaves gt_scan with 0 bins.
+  bool ground_truth_scan = true;
+  double scan_bin_deg = 2.0;    ///< deg, width of the ground-truth scan's bearing bins, (0, 30]
+  /// m, the truth's far limit d2: bins with nothing of a kind nearer than this hold kNone, (0, 100].
+  /// 10 m: the stereo camera's far limit in Sound of Vision (Table III), beyond every sensor's d2.
+  double d2_truth_m = 10.0;
   SimDepthModel depth_model;    ///< used when depth_noise (the range limits always apply)
 };
 
@@ -75,7 +83,8 @@ struct SimPose {
   Eigen::Vector3d position = Eigen::Vector3d::Zero();            ///< m, camera centre in the scene
 };
 
-/// The built-in scene names: office, corridor, school_road, playground, dropoff, steps, open_field.
+/// The built-in scene names: office, corridor, school_road, playground, dropoff, steps, open_field,
+/// and the hazard scenes (docs/simulator.md).
 TRAV_EXPORT std::vector<std::string> sim_scene_names();
 
 class TRAV_EXPORT SimSource : public FrameSetSource {

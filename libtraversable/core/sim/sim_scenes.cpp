@@ -4,6 +4,7 @@
 
 #include <Eigen/Geometry>
 
+#include "sim/sim_builder.hpp"
 #include "sim/sim_scene.hpp"
 
 namespace trav::sim {
@@ -17,148 +18,6 @@ namespace {
 // the level of its own sensor noise, and 4.8-6.2 DN with this grain (footprint 3.5-9 mm per px).
 // Without it passive stereo on the outdoor scenes failed (docs/simulator.md, "Materials").
 constexpr float kPavementGrain = 0.3f;
-
-float srgb_to_linear(float c) { return std::pow(std::clamp(c, 0.f, 1.f), 2.2f); }
-Eigen::Vector3f lin(float r, float g, float b) { return {srgb_to_linear(r), srgb_to_linear(g), srgb_to_linear(b)}; }
-
-// Fluent material authoring: M(sRGB).noise(...).tiles(...).ir(...).
-struct M {
-  Material m;
-  M(float r, float g, float b) { m.albedo = lin(r, g, b); }
-  M& noise(float a0, float s0, float a1 = 0.f, float s1 = 1.f, float a2 = 0.f, float s2 = 1.f) {
-    m.amp[0] = a0; m.scale[0] = s0; m.amp[1] = a1; m.scale[1] = s1; m.amp[2] = a2; m.scale[2] = s2;
-    return *this;
-  }
-  M& grain(float a, float coarsest, int octaves) {
-    m.grain_amp = a; m.grain_scale = coarsest; m.grain_octaves = octaves;
-    return *this;
-  }
-  M& chroma(float a, float s) { m.chroma_amp = a; m.chroma_scale = s; return *this; }
-  M& tiles(float u, float v, float grout_w, float gr, float gg, float gb, float jitter) {
-    m.tile_u = u; m.tile_v = v; m.grout_w = grout_w; m.grout = lin(gr, gg, gb); m.tile_jitter = jitter;
-    return *this;
-  }
-  M& ir(float a) { m.ir_albedo = a; return *this; }
-  M& spec(float s) { m.specular = s; return *this; }
-};
-
-class Builder {
- public:
-  explicit Builder(Scene& s) : s_(s) {}
-
-  int mat(const M& m) {
-    s_.materials.push_back(m.m);
-    s_.materials.back().seed = 0x1234567u + 7919u * static_cast<std::uint32_t>(s_.materials.size());
-    return static_cast<int>(s_.materials.size()) - 1;
-  }
-  // Horizontal walkable rectangle at height z.
-  void ground(double x0, double x1, double y0, double y1, double z, int m, int level) {
-    rect({x0, y0, z}, {x1 - x0, 0, 0}, {0, y1 - y0, 0}, m, Kind::Ground, level);
-  }
-  void rect(const Eigen::Vector3d& p0, const Eigen::Vector3d& eu, const Eigen::Vector3d& ev, int m,
-            Kind kind = Kind::Wall, int level = 0) {
-    Primitive p;
-    p.shape = Shape::Rect;
-    p.kind = kind;
-    p.material = m;
-    p.level = level;
-    p.p0 = p0;
-    p.eu = eu;
-    p.ev = ev;
-    add(p);
-  }
-  // Vertical wall from (x0, y0) to (x1, y1), z in [z0, z1].
-  void wall(double x0, double y0, double x1, double y1, double z0, double z1, int m) {
-    rect({x0, y0, z0}, {x1 - x0, y1 - y0, 0}, {0, 0, z1 - z0}, m, Kind::Wall);
-  }
-  void box(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi, int m, Kind kind = Kind::Obstacle,
-           bool footprint = true) {
-    Primitive p;
-    p.shape = Shape::Box;
-    p.kind = kind;
-    p.material = m;
-    p.lo = lo;
-    p.hi = hi;
-    add(p, footprint && kind == Kind::Obstacle);
-  }
-  // A box whose top face is walkable ground of `level` (steps, curbs, platforms).
-  void ground_box(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi, int m, int level) {
-    Primitive p;
-    p.shape = Shape::Box;
-    p.kind = Kind::Wall;
-    p.material = m;
-    p.lo = lo;
-    p.hi = hi;
-    p.top_is_ground = true;
-    p.level = level;
-    add(p);
-  }
-  void cylinder(double x, double y, double r, double z0, double z1, int m) {
-    Primitive p;
-    p.shape = Shape::Cylinder;
-    p.kind = Kind::Obstacle;
-    p.material = m;
-    p.lo = {x, y, z0};
-    p.hi = {x, y, z1};
-    p.r = r;
-    add(p, true);
-  }
-  void sphere(double x, double y, double z, double r, int m, bool footprint) {
-    Primitive p;
-    p.shape = Shape::Sphere;
-    p.kind = Kind::Obstacle;
-    p.material = m;
-    p.lo = {x, y, z};
-    p.r = r;
-    add(p, footprint);
-  }
-  // A table: top slab on four legs (the ground under the top is not traversable).
-  void table(double x0, double x1, double y0, double y1, double top_z, int top_m, int leg_m) {
-    box({x0, y0, top_z - 0.04}, {x1, y1, top_z}, top_m);
-    const double r = 0.025, e = 0.05;
-    cylinder(x0 + e, y0 + e, r, 0.0, top_z - 0.04, leg_m);
-    cylinder(x1 - e, y0 + e, r, 0.0, top_z - 0.04, leg_m);
-    cylinder(x0 + e, y1 - e, r, 0.0, top_z - 0.04, leg_m);
-    cylinder(x1 - e, y1 - e, r, 0.0, top_z - 0.04, leg_m);
-  }
-  // Closed room: four walls and a ceiling (indoor scenes).
-  void room(double x0, double x1, double y0, double y1, double z0, double z1, int wall_m, int ceiling_m) {
-    wall(x0, y0, x0, y1, z0, z1, wall_m);
-    wall(x1, y0, x1, y1, z0, z1, wall_m);
-    wall(x0, y0, x1, y0, z0, z1, wall_m);
-    wall(x0, y1, x1, y1, z0, z1, wall_m);
-    rect({x0, y0, z1}, {x1 - x0, 0, 0}, {0, y1 - y0, 0}, ceiling_m, Kind::Wall);
-  }
-  void light(double x, double y, double z, float intensity) { s_.lights.push_back({{x, y, z}, intensity}); }
-
- private:
-  void add(Primitive p, bool footprint = false) {
-    if (p.shape == Shape::Rect) {
-      p.ulen = p.eu.norm();
-      p.vlen = p.ev.norm();
-      p.uh = p.eu / p.ulen;
-      p.vh = p.ev / p.vlen;
-      p.n = p.eu.cross(p.ev).normalized();
-      p.c = p.n.dot(p.p0);
-      const Eigen::Vector3d a = p.p0, b = p.p0 + p.eu, c = p.p0 + p.ev, d = p.p0 + p.eu + p.ev;
-      p.box_lo = a.cwiseMin(b).cwiseMin(c).cwiseMin(d);
-      p.box_hi = a.cwiseMax(b).cwiseMax(c).cwiseMax(d);
-    } else if (p.shape == Shape::Box) {
-      p.box_lo = p.lo;
-      p.box_hi = p.hi;
-    } else if (p.shape == Shape::Cylinder) {
-      p.box_lo = {p.lo.x() - p.r, p.lo.y() - p.r, p.lo.z()};
-      p.box_hi = {p.lo.x() + p.r, p.lo.y() + p.r, p.hi.z()};
-    } else {
-      p.box_lo = p.lo - Eigen::Vector3d::Constant(p.r);
-      p.box_hi = p.lo + Eigen::Vector3d::Constant(p.r);
-    }
-    s_.prims.push_back(p);
-    if (footprint) s_.footprints.push_back(static_cast<int>(s_.prims.size()) - 1);
-  }
-
-  Scene& s_;
-};
 
 void office(Scene& s) {
   s.outdoor = false;
@@ -423,10 +282,73 @@ void open_field(Scene& s) {
   b.cylinder(-6.0, 30.0, 0.08, 0.0, 3.5, steel);
 }
 
+
+// A furnished room full of the hazards a cane misses (issue 10): a sign hanging across the path at
+// head height, wall-mounted shelves and an upper cabinet with its door open, and floor clutter.
+void hazard_room(Scene& s) {
+  s.outdoor = false;
+  s.camera_height = 1.60;
+  s.pitch_deg = 18.0;
+  s.pitch_var_deg = 3.0;
+  s.yaw_deg = 1.0;
+  s.start = {0.0, 0.0};
+  s.walk_length = 4.0;
+  s.ambient = 0.32f;
+  s.light_color = {1.0f, 0.96f, 0.90f};
+  s.exposure = 1.05f;
+  Builder b(s);
+  const int floor = b.mat(M(0.55f, 0.44f, 0.32f).noise(0.05f, 0.8f, 0.06f, 0.1f, 0.08f, 0.01f)
+                              .tiles(1.2f, 0.15f, 0.003f, 0.35f, 0.27f, 0.18f, 0.06f).ir(0.45f));  // parquet
+  const int wall = b.mat(M(0.84f, 0.83f, 0.78f).noise(0.02f, 1.0f, 0.02f, 0.05f).ir(0.7f));
+  const int ceiling = b.mat(M(0.93f, 0.93f, 0.92f).noise(0.01f, 0.6f).ir(0.7f));
+  const int wood = b.mat(M(0.60f, 0.43f, 0.27f).noise(0.08f, 0.25f, 0.05f, 0.03f).ir(0.45f));
+  const int white = b.mat(M(0.88f, 0.88f, 0.86f).noise(0.02f, 0.3f).ir(0.6f));
+  const int metal = b.mat(M(0.25f, 0.25f, 0.27f).noise(0.02f, 0.2f).ir(0.25f).spec(0.4f));
+  const int sign = b.mat(M(0.15f, 0.45f, 0.25f).noise(0.02f, 0.2f).ir(0.5f));
+  const int cardboard = b.mat(M(0.64f, 0.49f, 0.31f).noise(0.04f, 0.3f, 0.04f, 0.02f).ir(0.6f));
+  const int fabric = b.mat(M(0.20f, 0.22f, 0.40f).noise(0.06f, 0.1f, 0.05f, 0.02f).chroma(0.05f, 0.1f).ir(0.35f));
+  const int poster = b.mat(M(0.80f, 0.30f, 0.20f).noise(0.3f, 0.15f, 0.2f, 0.04f).chroma(0.3f, 0.1f).ir(0.5f));
+  const int books = b.mat(M(0.45f, 0.25f, 0.22f).noise(0.25f, 0.05f, 0.1f, 0.3f).chroma(0.3f, 0.04f).ir(0.4f));
+  const double w = 1.8;
+  b.ground(-w, w, -1.5, 8.0, 0.0, floor, 0);
+  b.room(-w, w, -1.5, 8.0, 0.0, 2.6, wall, ceiling);
+  b.light(0.0, 1.0, 2.55, 1.2f);
+  b.light(0.0, 4.5, 2.55, 1.2f);
+  b.light(0.0, 7.5, 2.55, 1.0f);
+  // Sign hanging across the path on two rods: its bottom edge 0.2 m below the camera.
+  b.box({-0.5, 3.60, 1.40}, {0.3, 3.63, 1.70}, sign);
+  for (double x : {-0.45, 0.25}) b.cylinder(x, 3.615, 0.005, 1.70, 2.6, metal);
+  // Table and a chair (legs, seat, back) beside the path.
+  b.table(0.5, 1.5, 2.0, 2.9, 0.74, wood, metal);
+  for (double x : {0.48, 0.82})
+    for (double y : {1.22, 1.58}) b.cylinder(x, y, 0.015, 0.0, 0.45, metal);
+  b.box({0.45, 1.2, 0.45}, {0.85, 1.6, 0.48}, fabric);
+  b.box({0.82, 1.2, 0.48}, {0.85, 1.6, 0.90}, fabric);
+  // Floor clutter: a carton and a bag left near the path, a low pile of books (below the 0.15 m of a
+  // body obstacle: a trip, not a collision).
+  b.box({-0.55, 1.80, 0.0}, {-0.25, 2.05, 0.22}, cardboard);
+  b.box({-0.95, 2.60, 0.0}, {-0.60, 2.76, 0.32}, fabric);
+  b.box({-0.86, 2.66, 0.32}, {-0.69, 2.70, 0.42}, fabric);  // the bag's handle
+  b.box({0.10, 2.55, 0.0}, {0.35, 2.75, 0.10}, books);
+  // Wall-mounted shelves on the right (two boards, 0.35 m deep, end panels), nothing below them.
+  for (double z : {1.25, 1.65}) b.box({w - 0.35, 4.0, z}, {w, 5.2, z + 0.025}, wood, Kind::Obstacle, false);
+  for (double y : {4.0, 5.18}) b.box({w - 0.35, y, 1.25}, {w, y + 0.02, 1.675}, wood, Kind::Obstacle, false);
+  b.box({w - 0.30, 4.1, 1.275}, {w - 0.05, 4.9, 1.50}, books, Kind::Obstacle, false);
+  // Upper cabinet on the left wall with its door swung open into the room.
+  b.box({-w, 4.6, 1.35}, {-w + 0.35, 5.4, 2.05}, white, Kind::Obstacle, false);
+  b.box({-w + 0.35, 5.38, 1.35}, {-w + 0.75, 5.40, 2.05}, white, Kind::Obstacle, false);
+  // A poster on the left wall and a door frame on the right: flat on the wall, not overhangs.
+  b.box({-w, 2.5, 1.2}, {-w + 0.005, 3.3, 1.8}, poster, Kind::Wall);
+  b.rect({w - 0.01, 6.2, 0.0}, {0, 0.9, 0}, {0, 0, 2.05}, wood);
+  b.box({w - 0.04, 6.12, 0.0}, {w, 6.2, 2.12}, white, Kind::Wall);
+  b.box({w - 0.04, 7.1, 0.0}, {w, 7.18, 2.12}, white, Kind::Wall);
+  b.box({w - 0.04, 6.12, 2.05}, {w, 7.18, 2.12}, white, Kind::Wall);
+}
+
 }  // namespace
 
 std::vector<std::string> scene_names() {
-  return {"office", "corridor", "school_road", "playground", "dropoff", "steps", "open_field"};
+  return {"office", "corridor", "school_road", "playground", "dropoff", "steps", "open_field", "hazard_room"};
 }
 
 bool build_scene(const std::string& name, Scene& scene) {
@@ -439,6 +361,7 @@ bool build_scene(const std::string& name, Scene& scene) {
   else if (name == "dropoff") dropoff(scene);
   else if (name == "steps") steps_scene(scene);
   else if (name == "open_field") open_field(scene);
+  else if (name == "hazard_room") hazard_room(scene);
   else return false;
   return true;
 }

@@ -9,6 +9,7 @@
 #include "sim/sim_noise.hpp"
 #include "sim/sim_render.hpp"
 #include "sim/sim_scene.hpp"
+#include "sim/sim_truth.hpp"
 #include "traversable/errors.hpp"
 
 namespace trav {
@@ -69,6 +70,10 @@ std::vector<std::string> validate_options(const SimOptions& o) {
   if (!(o.fps > 0.0 && o.fps <= 1000.0)) p.push_back("SimOptions::fps = " + num(o.fps) + ": must be in (0, 1000]");
   if (!(o.imu_rate_hz >= o.fps && o.imu_rate_hz <= 10000.0))
     p.push_back("SimOptions::imu_rate_hz = " + num(o.imu_rate_hz) + ": must be in [fps, 10000]");
+  if (!(o.scan_bin_deg > 0.0 && o.scan_bin_deg <= 30.0))
+    p.push_back("SimOptions::scan_bin_deg = " + num(o.scan_bin_deg) + ": must be in (0, 30]");
+  if (!(o.d2_truth_m > 0.0 && o.d2_truth_m <= 100.0))
+    p.push_back("SimOptions::d2_truth_m = " + num(o.d2_truth_m) + ": must be in (0, 100]");
   if (o.num_threads < 1 || o.num_threads > 16)
     p.push_back("SimOptions::num_threads = " + std::to_string(o.num_threads) + ": must be in [1, 16]");
   const SimDepthModel& m = o.depth_model;
@@ -103,6 +108,7 @@ struct SimSource::Impl {
   std::size_t next = 0;
   Eigen::Vector3d accel_bias, gyro_bias;
   std::unique_ptr<sim::Renderer> renderer;
+  std::unique_ptr<sim::TruthScanner> truth;
 
   // Position with the walk unwrapped (the walk restarts at `start` every walk_length metres; the
   // restart is a jump in position only, so derivatives come from the unwrapped curve).
@@ -199,6 +205,10 @@ SimSource::SimSource(const std::string& scene, SimOptions options) : impl_(std::
     impl_->gyro_bias[i] = kGyroBias * (2.0 * sim::uniform(key, 3u + static_cast<std::uint64_t>(i)) - 1.0);
   }
   impl_->renderer = std::make_unique<sim::Renderer>(impl_->scene, impl_->calib.color, options);
+  if (options.ground_truth_scan) {
+    impl_->truth = std::make_unique<sim::TruthScanner>(impl_->scene, impl_->calib.color, options.scan_bin_deg,
+                                                       options.d2_truth_m);
+  }
 }
 
 SimSource::~SimSource() = default;
@@ -238,6 +248,11 @@ FrameSetSource::Grab SimSource::do_grab(FrameSet& out) {
     out.ir_right.release();
     out.gt_disparity.release();
     out.stereo_stamp = 0;
+  }
+  if (m.truth) {
+    m.truth->compute(pose, out.gt_scan);
+  } else {
+    out.gt_scan.reset(0, 0.f, 0.f);
   }
   // IMU samples with stamp in (previous frame, this frame]; frame 0 gets one frame period.
   const Timestamp prev = i == 0 ? out.stamp - (m.stamp_of(1) - m.stamp_of(0)) : m.stamp_of(i - 1);

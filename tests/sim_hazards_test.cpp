@@ -1,0 +1,389 @@
+// Tests of the simulator's ground-truth virtual scan (sim/sim_truth.hpp,
+// docs/simulator.md "Ground-truth scan") on hand-built scenes with answers
+// worked out by hand, and of the hazard scenes' truth over their sequences.
+#include <algorithm>
+#include <cmath>
+#include <random>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+
+#include "sim/sim_builder.hpp"
+#include "sim/sim_scene.hpp"
+#include "sim/sim_truth.hpp"
+#include "traversable/errors.hpp"
+#include "traversable/hazards.hpp"
+#include "traversable/simulator.hpp"
+
+namespace trav {
+namespace {
+
+constexpr double kDeg = M_PI / 180.0;
+constexpr float kNone = VirtualScan::kNone;
+
+CameraIntrinsics vga() {
+  CameraIntrinsics k;
+  k.width = 640;
+  k.height = 480;
+  k.fx = k.fy = 575.0;
+  k.cx = 319.5;
+  k.cy = 239.5;
+  return k;
+}
+
+// Camera at (x, y, height) looking along +y rotated by `yaw_deg` (positive =
+// towards -x, as the simulator's heading), pitched down by `pitch_deg`.
+SimPose camera(double x, double y, double height, double pitch_deg = 20.0,
+               double yaw_deg = 0.0) {
+  const double p = pitch_deg * kDeg;
+  Eigen::Matrix3d base;
+  base.col(0) = Eigen::Vector3d(1.0, 0.0, 0.0);
+  base.col(1) = Eigen::Vector3d(0.0, -std::sin(p), -std::cos(p));
+  base.col(2) = Eigen::Vector3d(0.0, std::cos(p), -std::sin(p));
+  SimPose pose;
+  pose.R_world_camera =
+      Eigen::AngleAxisd(yaw_deg * kDeg, Eigen::Vector3d::UnitZ())
+          .toRotationMatrix() *
+      base;
+  pose.position = {x, y, height};
+  return pose;
+}
+
+// A scene with a large level-0 floor (and whatever `more` adds).
+struct TestScene {
+  sim::Scene scene;
+  sim::Builder b{scene};
+  int m = 0;
+  TestScene() {
+    scene.camera_height = 1.5;
+    m = b.mat(sim::M(0.5f, 0.5f, 0.5f));
+    b.ground(-30.0, 30.0, -30.0, 30.0, 0.0, m, 0);
+  }
+  VirtualScan scan(const SimPose &pose, double bin_deg = 2.0,
+                   double d2 = 10.0) {
+    sim::TruthScanner t(scene, vga(), bin_deg, d2);
+    VirtualScan s;
+    t.compute(pose, s);
+    return s;
+  }
+};
+
+int bin_at(const VirtualScan &s, double bearing_deg) {
+  return s.bin_of(static_cast<float>(bearing_deg));
+}
+
+// Nearest point, inside bin i, of the segment y = Y0, x in [x0, x1] (a face
+// seen head-on).
+double face_in_bin(const VirtualScan &s, int i, double Y0, double x0,
+                   double x1) {
+  const double a0 = (s.from_deg + i * s.bin_deg) * kDeg,
+               a1 = (s.from_deg + (i + 1) * s.bin_deg) * kDeg;
+  const double lo = std::max(x0, Y0 * std::tan(a0)),
+               hi = std::min(x1, Y0 * std::tan(a1));
+  if (lo > hi)
+    return kNone;
+  const double x = std::clamp(0.0, lo, hi);
+  return std::hypot(x, Y0);
+}
+
+TEST(SimTruth, BinsCoverTheNominalFovOfTheColourCamera) {
+  TestScene t;
+  const VirtualScan s = t.scan(camera(0, 0, 1.5));
+  const BearingRange br = nominal_bearings(575.0, 319.5, 640);
+  EXPECT_FLOAT_EQ(s.from_deg, br.from_deg);
+  EXPECT_NEAR(s.from_deg, -29.09, 0.01); // atan(320 / 575)
+  EXPECT_FLOAT_EQ(s.bin_deg, 2.f);
+  EXPECT_EQ(s.bins(), 30); // ceil(58.18 / 2)
+  EXPECT_GE(s.from_deg + s.bins() * s.bin_deg, br.to_deg);
+  const VirtualScan s5 = t.scan(camera(0, 0, 1.5), 5.0);
+  EXPECT_EQ(s5.bins(), 12);
+}
+
+TEST(SimTruth, LevelEmptyFloorHasNothingAnywhereAndIsKnown) {
+  TestScene t; // the floor's edges are 30 m away, beyond d2
+  const VirtualScan s = t.scan(camera(0.3, -2.0, 1.5, 25.0, 10.0));
+  ASSERT_EQ(s.bins(), 30);
+  for (int i = 0; i < s.bins(); ++i) {
+    EXPECT_EQ(s.body[i], kNone) << i;
+    EXPECT_EQ(s.head[i], kNone) << i;
+    EXPECT_EQ(s.dropoff[i], kNone) << i;
+    EXPECT_EQ(s.unknown[i], 0) << i;
+  }
+}
+
+TEST(SimTruth,
+     BoxAheadGivesItsFaceDistanceAndObjectsToTheRightHavePositiveBearing) {
+  TestScene t;
+  t.b.box({-0.1, 3.0, 0.0}, {0.1, 3.3, 0.8},
+          t.m); // straight ahead, front face at 3 m
+  t.b.box({2.0, 4.0, 0.0}, {2.5, 4.4, 1.0},
+          t.m); // to the right: bearings 24.2..32.0 deg
+  const VirtualScan s = t.scan(camera(0, 0, 1.5));
+  const int ahead = bin_at(s, 0.0);
+  EXPECT_NEAR(s.body[ahead], 3.0, 0.01);
+  // The right box: every bin its front face (y = 4, x in [2, 2.5]) falls in
+  // gets the face's nearest point in that bin, worked out here from the bin
+  // edges.
+  int right_bins = 0;
+  for (int i = 0; i < s.bins(); ++i) {
+    const double want = face_in_bin(s, i, 4.0, 2.0, 2.5);
+    if (want == kNone)
+      continue;
+    ++right_bins;
+    EXPECT_GT(s.centre_deg(i), 20.f)
+        << "an object at +x must be at a positive bearing";
+    EXPECT_NEAR(s.body[i], want, 0.01) << "bin " << i;
+  }
+  EXPECT_GE(right_bins, 2);
+  // Nothing on the left half.
+  for (int i = 0; i < bin_at(s, -2.0); ++i)
+    EXPECT_EQ(s.body[i], kNone) << i;
+  // Turning the head right by 10 deg moves the box 10 deg to the left in the
+  // scan.
+  const VirtualScan r = t.scan(camera(0, 0, 1.5, 20.0, -10.0));
+  // The bin holding local bearing -10 spans world bearings [-1.09, 0.91]: the
+  // face's point (0, 3).
+  EXPECT_NEAR(r.body[bin_at(r, -10.0)], 3.0, 0.01);
+  EXPECT_EQ(r.body[bin_at(r, 0.0)], kNone);
+}
+
+TEST(SimTruth, BodyIgnoresWhatIsBelowTheAnkleOrAboveTheHead) {
+  TestScene t;
+  t.b.box({-0.3, 2.0, 0.0}, {0.3, 2.3, 0.14},
+          t.m); // 14 cm: below the 0.15 m of a body obstacle
+  t.b.box({-0.3, 3.0, 1.85}, {0.3, 3.3, 2.2},
+          t.m); // bottom 0.35 m above a 1.5 m camera
+  t.b.box({-0.3, 4.0, 1.75}, {0.3, 4.3, 2.2},
+          t.m); // bottom 0.25 m above: body (and head)
+  const VirtualScan s = t.scan(camera(0, 0, 1.5));
+  EXPECT_NEAR(s.body[bin_at(s, 0.0)], 4.0, 0.01);
+  EXPECT_NEAR(s.head[bin_at(s, 0.0)], 4.0, 0.01);
+}
+
+TEST(SimTruth, ThinPoleIsNeverMissedWhereverItStands) {
+  // Exact wedge intersection: a 5 cm pole anywhere in the FOV gives, in the bin
+  // of its centre's bearing, its near surface |c| - r (the nearest point along
+  // that bearing's ray or the bin edge).
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> bearing(-28.5, 28.5), range(0.6, 9.5);
+  int checked = 0;
+  for (int k = 0; k < 60; ++k) {
+    TestScene t;
+    const double a = bearing(rng) * kDeg, d = range(rng);
+    const double x = d * std::sin(a), y = d * std::cos(a);
+    t.b.cylinder(x, y, 0.025, 0.0, 1.2, t.m);
+    const VirtualScan s = t.scan(camera(0, 0, 1.5));
+    const int i = bin_at(s, a / kDeg);
+    ASSERT_GE(i, 0);
+    EXPECT_NEAR(s.body[i], d - 0.025, 1e-4)
+        << "pole at " << a / kDeg << " deg, " << d << " m";
+    // Exactly the bins its angular extent overlaps see it.
+    const double half = std::asin(0.025 / d) / kDeg;
+    const int first = bin_at(s, a / kDeg - half),
+              last = bin_at(s, a / kDeg + half);
+    for (int j = 0; j < s.bins(); ++j)
+      EXPECT_EQ(s.body[j] != kNone, j >= first && j <= last) << j;
+    ++checked;
+  }
+  // Straddling a bin edge exactly: both bins see it, at the distance along the
+  // edge ray.
+  TestScene t;
+  const double edge =
+      (nominal_bearings(575.0, 319.5, 640).from_deg + 15 * 2.0) *
+      kDeg; // bin 15's left edge
+  t.b.cylinder(8.0 * std::sin(edge), 8.0 * std::cos(edge), 0.025, 0.0, 1.2,
+               t.m);
+  const VirtualScan s = t.scan(camera(0, 0, 1.5));
+  EXPECT_NEAR(s.body[14], 8.0 - 0.025, 2e-3);
+  EXPECT_NEAR(s.body[15], 8.0 - 0.025, 2e-3);
+  EXPECT_EQ(checked, 60);
+}
+
+// A wall across the path at y = 4 with things on it.
+struct WallScene : TestScene {
+  WallScene() { b.wall(-3.0, 4.0, 3.0, 4.0, 0.0, 2.5, m); }
+};
+
+TEST(SimTruth, ShelfAtHeadHeightIsAnOverhangFromItsFront) {
+  WallScene t;
+  t.b.box({-0.5, 3.65, 1.30}, {0.5, 4.0, 1.33}, t.m, sim::Kind::Obstacle,
+          false); // 0.35 m deep
+  const VirtualScan s = t.scan(camera(0, 0, 1.5));
+  const int i = bin_at(s, 0.0);
+  EXPECT_NEAR(s.head[i], 3.65, 0.01);
+  EXPECT_NEAR(s.body[i], 3.65, 0.01);
+  // Bins outside the shelf: the wall is a body, not a head.
+  const int j = bin_at(s, -20.0);
+  EXPECT_NEAR(s.body[j], face_in_bin(s, j, 4.0, -3.0, 3.0), 0.01);
+  EXPECT_EQ(s.head[j], kNone);
+}
+
+TEST(SimTruth, PosterOrFrameOnAWallIsNoOverhang) {
+  WallScene t;
+  t.b.box({-0.5, 3.995, 1.2}, {0.5, 4.0, 1.8}, t.m,
+          sim::Kind::Wall); // poster, 5 mm
+  t.b.box({0.8, 3.96, 0.0}, {0.88, 4.0, 2.1}, t.m,
+          sim::Kind::Wall); // door jamb
+  t.b.box({0.8, 3.96, 2.03}, {1.8, 4.0, 2.1}, t.m,
+          sim::Kind::Wall); // lintel, above the head
+  t.b.box({-2.0, 3.90, 1.2}, {-1.5, 4.0, 1.6}, t.m, sim::Kind::Obstacle,
+          false); // 10 cm: too shallow
+  const VirtualScan s = t.scan(camera(0, 0, 1.5));
+  for (int i = 0; i < s.bins(); ++i)
+    EXPECT_EQ(s.head[i], kNone) << i;
+  EXPECT_NEAR(s.body[bin_at(s, 0.0)], 3.995, 0.01);
+}
+
+TEST(SimTruth, OverhangNeedsFreeSpaceDownToHalfAMetre) {
+  TestScene t;
+  // A box on a thin stand: the stand is within 0.15 m of the box's centre, its
+  // rim is not.
+  t.b.box({-0.4, 3.0, 1.2}, {0.4, 3.8, 1.5}, t.m);
+  t.b.cylinder(0.0, 3.4, 0.03, 0.0, 1.2, t.m);
+  // A cabinet standing on the floor up to head height: no free space under it
+  // (bearings 18..28).
+  t.b.box({1.0, 3.0, 0.0}, {1.6, 3.4, 1.7}, t.m);
+  // A box whose bottom is 0.4 m above the floor: the cane would hit it (body,
+  // not head).
+  t.b.box({-1.6, 3.0, 0.4}, {-1.0, 3.4, 1.6}, t.m);
+  const VirtualScan s = t.scan(camera(0, 0, 1.5));
+  EXPECT_NEAR(s.head[bin_at(s, 0.0)], 3.0, 0.01);
+  for (int i = 0; i < s.bins(); ++i) {
+    if (s.centre_deg(i) > 30.0 || std::abs(s.centre_deg(i)) < 10.0)
+      continue;
+    EXPECT_EQ(s.head[i], kNone) << i;
+  }
+  const int c = bin_at(s, std::atan2(1.3, 3.0) / kDeg);
+  EXPECT_NEAR(s.body[c], face_in_bin(s, c, 3.0, 1.0, 1.6), 0.01);
+  const int l = bin_at(s, -std::atan2(1.3, 3.0) / kDeg);
+  EXPECT_NEAR(s.body[l], face_in_bin(s, l, 3.0, -1.6, -1.0), 0.01);
+}
+
+TEST(SimTruth, OpenCabinetDoorSticksOutAsAnOverhang) {
+  // Upper cabinet on a wall at x = 1.2 (right), its door swung open towards the
+  // walker: a thin vertical panel from the cabinet front (x = 0.85) to x = 0.45
+  // at y = 3, z 1.3..2.0.
+  TestScene t;
+  t.b.wall(1.2, -5.0, 1.2, 10.0, 0.0, 2.5, t.m);
+  t.b.box({0.85, 3.0, 1.3}, {1.2, 3.8, 2.0}, t.m, sim::Kind::Obstacle, false);
+  t.b.box({0.45, 2.98, 1.3}, {0.85, 3.0, 2.0}, t.m, sim::Kind::Obstacle, false);
+  const VirtualScan s = t.scan(camera(0, 0, 1.5));
+  // The door's free edge at (0.45, 2.98): bearing 8.6 deg, 3.01 m.
+  const int i = bin_at(s, std::atan2(0.45, 2.98) / kDeg + 0.01);
+  EXPECT_NEAR(s.head[i], std::hypot(0.45, 2.98), 0.01);
+}
+
+TEST(SimTruth, KerbDownIsADropoffAndStepsUpOrShallowStepsAreNot) {
+  sim::Scene scene;
+  scene.camera_height = 1.5;
+  sim::Builder b(scene);
+  const int m = b.mat(sim::M(0.5f, 0.5f, 0.5f));
+  b.ground(-1.0, 1.0, -5.0, 3.0, 0.0, m,
+           0); // the wearer's pavement ends at y = 3 ...
+  b.ground(-1.0, 1.0, 3.0, 20.0, -0.14, m, 1); // ... 14 cm above the road
+  b.ground(1.0, 3.0, -5.0, 20.0, -0.08, m,
+           2); // on the right, 8 cm lower: not a drop-off
+  b.ground_box({-3.0, -5.0, 0.0}, {-1.0, 20.0, 0.16}, m,
+               3); // on the left, a step up
+  sim::TruthScanner tr(scene, vga(), 2.0, 10.0);
+  VirtualScan s;
+  tr.compute(camera(0, 0, 1.5), s);
+  EXPECT_NEAR(s.dropoff[bin_at(s, 0.0)], 3.0, 0.01);
+  // Bin edges at +-1 deg: the kerb's nearest point in each bin is on the line y
+  // = 3.
+  for (int i = 0; i < s.bins(); ++i) {
+    const double want = face_in_bin(s, i, 3.0, -1.0, 1.0);
+    if (want == kNone) {
+      EXPECT_EQ(s.dropoff[i], kNone) << i;
+    } else {
+      EXPECT_NEAR(s.dropoff[i], want, 0.01) << i;
+    }
+  }
+  // The step up on the left is a body (0.16 m >= 0.15), the right side's 8 cm
+  // drop is nothing. Bin 0 meets the step's face x = -1 nearest along its left
+  // edge ray.
+  EXPECT_NEAR(s.body[0], 1.0 / std::sin(-s.from_deg * kDeg), 0.01);
+  EXPECT_EQ(s.body[s.bins() - 1], kNone);
+}
+
+TEST(SimTruth, HoleEdgeIsADropoffAndWallsCloseEdges) {
+  sim::Scene scene;
+  scene.camera_height = 1.5;
+  sim::Builder b(scene);
+  const int m = b.mat(sim::M(0.5f, 0.5f, 0.5f));
+  // A corridor floor (walls on both sides) with a 1 m x 1 m hole at y in [4,
+  // 5].
+  b.ground(-1.0, 1.0, -5.0, 4.0, 0.0, m, 0);
+  b.ground(-1.0, 1.0, 5.0, 20.0, 0.0, m, 0);
+  b.ground(-1.0, -0.5, 4.0, 5.0, 0.0, m, 0);
+  b.ground(0.5, 1.0, 4.0, 5.0, 0.0, m, 0);
+  b.ground(-0.5, 0.5, 4.0, 5.0, -0.6, m, 1); // the bottom of the hole
+  for (double x : {-0.5, 0.5})
+    b.wall(x, 4.0, x, 5.0, -0.6, 0.0, m);
+  for (double y : {4.0, 5.0})
+    b.wall(-0.5, y, 0.5, y, -0.6, 0.0, m);
+  b.wall(-1.0, -5.0, -1.0, 20.0, 0.0, 2.5, m);
+  b.wall(1.0, -5.0, 1.0, 20.0, 0.0, 2.5, m);
+  sim::TruthScanner tr(scene, vga(), 2.0, 10.0);
+  VirtualScan s;
+  tr.compute(camera(0, 0, 1.5), s);
+  EXPECT_NEAR(s.dropoff[bin_at(s, 0.0)], 4.0, 0.01);
+  // The corridor walls close the floor's long edges: beyond the hole's bearings
+  // nothing drops.
+  for (int i = 0; i < s.bins(); ++i) {
+    const double lo = s.from_deg + i * s.bin_deg,
+                 hi = lo + s.bin_deg; // hole: bearings -7.13..7.13
+    if (lo > 7.2 || hi < -7.2) {
+      EXPECT_EQ(s.dropoff[i], kNone) << i;
+    }
+  }
+  EXPECT_GE(tr.dropoff_segments(), 4u); // the hole's four rims
+}
+
+TEST(SimTruth, StairsDownGiveTheTopEdgeAndHeightsFollowTheCamera) {
+  sim::Scene scene;
+  scene.camera_height = 1.5;
+  ASSERT_TRUE(
+      sim::build_scene("dropoff", scene)); // edge of the flight at y = 5
+  sim::TruthScanner tr(scene, vga(), 2.0, 10.0);
+  VirtualScan s;
+  tr.compute(camera(0.2, 1.0, 1.5, 28.0), s);
+  EXPECT_NEAR(s.dropoff[bin_at(s, 0.0)], 4.0, 0.01);
+  EXPECT_DOUBLE_EQ(tr.ground_height(0.0, 0.0), 0.0);
+  EXPECT_DOUBLE_EQ(tr.ground_height(-2.0, 2.0),
+                   0.0); // the platform is level 1, not the wearer's
+}
+
+TEST(SimTruth, SimSourceFillsTheScanDeterministicallyAndOnlyWhenAsked) {
+  SimOptions o;
+  o.frames = 12;
+  o.render_stereo = false;
+  SimSource a("hazard_room", o), b("hazard_room", o);
+  FrameSet fa, fb;
+  for (int k = 0; k < 12; ++k) {
+    ASSERT_EQ(a.grab(fa), FrameSetSource::Grab::Ok);
+    ASSERT_EQ(b.grab(fb), FrameSetSource::Grab::Ok);
+  }
+  ASSERT_EQ(fa.gt_scan.bins(), 30);
+  EXPECT_EQ(fa.gt_scan.body, fb.gt_scan.body);
+  EXPECT_EQ(fa.gt_scan.head, fb.gt_scan.head);
+  EXPECT_EQ(fa.gt_scan.dropoff, fb.gt_scan.dropoff);
+  SimSource d("hazard_room", o);
+  ASSERT_TRUE(d.seek(11));
+  ASSERT_EQ(d.grab(fb), FrameSetSource::Grab::Ok);
+  EXPECT_EQ(fa.gt_scan.body, fb.gt_scan.body);
+  EXPECT_EQ(fa.gt_scan.head, fb.gt_scan.head);
+  o.ground_truth_scan = false;
+  SimSource c("hazard_room", o);
+  ASSERT_EQ(c.grab(fa), FrameSetSource::Grab::Ok);
+  EXPECT_EQ(fa.gt_scan.bins(), 0);
+  o.ground_truth_scan = true;
+  o.scan_bin_deg = 0.0;
+  EXPECT_THROW(SimSource("hazard_room", o), ConfigError);
+}
+
+} // namespace
+} // namespace trav
