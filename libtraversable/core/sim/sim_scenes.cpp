@@ -292,7 +292,7 @@ void hazard_room(Scene& s) {
   s.pitch_var_deg = 3.0;
   s.yaw_deg = 1.0;
   s.start = {0.0, 0.0};
-  s.walk_length = 4.0;
+  s.walk_length = 3.2;  // the walk starts over before the wearer reaches the sign
   s.ambient = 0.32f;
   s.light_color = {1.0f, 0.96f, 0.90f};
   s.exposure = 1.05f;
@@ -345,10 +345,140 @@ void hazard_room(Scene& s) {
   b.box({w - 0.04, 6.12, 2.05}, {w, 7.18, 2.12}, white, Kind::Wall);
 }
 
+// A shopping street (issue 10): a lamp post, a sign post and bollards on the pavement, a shop
+// awning and a low branch at head height, a kerb down along the road and across the path at the
+// crossing ahead, a car parked at the kerb.
+void hazard_street(Scene& s) {
+  s.outdoor = true;
+  s.camera_height = 1.60;
+  s.pitch_deg = 15.0;
+  s.pitch_var_deg = 3.0;
+  s.yaw_deg = 2.0;
+  s.start = {0.0, 0.0};
+  s.walk_length = 3.2;  // the walk starts over before the wearer reaches the branch
+  s.ambient = 0.40f;
+  s.ambient_color = {0.92f, 0.96f, 1.06f};
+  s.light_color = {1.0f, 0.97f, 0.92f};
+  s.sun = 0.75f;
+  s.sun_dir = Eigen::Vector3d(0.4, 0.3, 0.85).normalized();
+  s.ir_ambient = 1.5f;
+  Builder b(s);
+  const int paving = b.mat(M(0.64f, 0.62f, 0.58f).noise(0.04f, 1.0f, 0.05f, 0.12f, 0.08f, 0.008f)
+                               .tiles(0.4f, 0.4f, 0.006f, 0.46f, 0.45f, 0.42f, 0.05f).grain(kPavementGrain, 0.04f, 3).ir(0.5f));
+  const int granite = b.mat(M(0.52f, 0.52f, 0.54f).noise(0.03f, 0.5f, 0.10f, 0.02f).ir(0.5f));
+  const int asphalt = b.mat(M(0.34f, 0.34f, 0.35f).noise(0.06f, 2.0f, 0.05f, 0.3f, 0.15f, 0.01f).grain(kPavementGrain, 0.04f, 3).ir(0.25f));
+  const int paint = b.mat(M(0.90f, 0.90f, 0.87f).noise(0.04f, 0.5f, 0.06f, 0.01f).ir(0.8f));
+  const int shop = b.mat(M(0.78f, 0.70f, 0.58f).noise(0.04f, 1.0f, 0.04f, 0.05f).tiles(0.3f, 0.1f, 0.008f, 0.6f, 0.58f, 0.55f, 0.05f).ir(0.5f));
+  const int glass = b.mat(M(0.20f, 0.24f, 0.28f).noise(0.02f, 0.5f).ir(0.15f).spec(0.6f));
+  const int canvas = b.mat(M(0.70f, 0.15f, 0.12f).noise(0.05f, 0.2f).tiles(0.25f, 10.0f, 0.125f, 0.9f, 0.88f, 0.85f, 0.0f).ir(0.5f));
+  const int steel = b.mat(M(0.40f, 0.42f, 0.45f).noise(0.03f, 0.2f).ir(0.4f).spec(0.5f));
+  const int bollard = b.mat(M(0.18f, 0.18f, 0.20f).noise(0.03f, 0.2f).ir(0.3f));
+  const int sign = b.mat(M(0.15f, 0.30f, 0.70f).noise(0.02f, 0.3f).ir(0.5f));
+  const int bark = b.mat(M(0.30f, 0.22f, 0.15f).noise(0.15f, 0.1f, 0.1f, 0.02f).ir(0.4f));
+  const int leaves = b.mat(M(0.20f, 0.38f, 0.15f).noise(0.2f, 0.3f, 0.2f, 0.05f).chroma(0.1f, 0.2f).ir(0.6f));
+  const int car = b.mat(M(0.55f, 0.08f, 0.08f).noise(0.02f, 0.5f).ir(0.5f).spec(0.4f));
+  const int tyre = b.mat(M(0.06f, 0.06f, 0.06f).noise(0.03f, 0.1f).ir(0.05f));
+  const int far_house = b.mat(M(0.85f, 0.82f, 0.74f).noise(0.05f, 2.0f).tiles(1.5f, 1.2f, 0.3f, 0.3f, 0.35f, 0.45f, 0.0f).ir(0.5f));
+  const double kerb = -0.14, edge_x = 1.5, edge_y = 5.5;
+  // Pavement (level 0) with granite kerb stones along the road and at the crossing ahead.
+  b.ground(-2.5, edge_x - 0.15, -5.0, edge_y - 0.15, 0.0, paving, 0);
+  b.ground_box({edge_x - 0.15, -5.0, kerb}, {edge_x, edge_y, 0.0}, granite, 0);
+  b.ground_box({-2.5, edge_y - 0.15, kerb}, {edge_x - 0.15, edge_y, 0.0}, granite, 0);
+  // The road a kerb below: along the right and across the path at the crossing.
+  b.ground(edge_x, 9.0, -5.0, 40.0, kerb, asphalt, 2);
+  b.ground(-12.0, edge_x, edge_y, 14.0, kerb, asphalt, 2);
+  for (double x = -2.0; x < 1.4; x += 1.0) b.ground(x, x + 0.5, edge_y + 0.5, edge_y + 4.5, kerb + 0.002, paint, 2);
+  b.ground_box({-12.0, 14.0, kerb}, {9.0, 14.15, 0.0}, granite, 3);
+  b.ground(-12.0, 9.0, 14.15, 40.0, 0.0, paving, 3);  // the far pavement
+  // Shop fronts on the left, closing the pavement; the building's corner at the crossing.
+  b.wall(-2.5, -5.0, -2.5, edge_y, 0.0, 4.0, shop);
+  b.rect({-2.49, -0.5, 0.3}, {0, 3.5, 0}, {0, 0, 1.9}, glass);
+  b.wall(-12.0, edge_y, -2.5, edge_y, 0.0, 4.0, shop);
+  b.wall(-12.0, 40.0, 9.0, 40.0, 0.0, 8.0, far_house);
+  b.wall(9.0, -5.0, 9.0, 40.0, 0.0, 6.0, far_house);
+  // A cafe awning over the shop window: canvas at 2.25 m with a valance hanging to 1.7 m, 1.6 m out.
+  b.box({-2.5, 2.6, 2.22}, {-0.9, 4.9, 2.26}, canvas, Kind::Obstacle, false);
+  b.box({-0.92, 2.6, 1.70}, {-0.90, 4.9, 2.22}, canvas, Kind::Obstacle, false);
+  // A tree at the kerb with a low branch reaching across the pavement at head height.
+  b.cylinder(1.15, 3.4, 0.14, 0.0, 2.6, bark);
+  b.sphere(1.15, 3.4, 3.6, 1.2, leaves, false);
+  b.box({-0.45, 3.36, 1.63}, {1.02, 3.44, 1.71}, bark, Kind::Obstacle, false);
+  // Lamp post near the kerb, a sign post (its plate above head height), bollards at the crossing.
+  b.cylinder(1.2, 0.8, 0.07, 0.0, 4.5, steel);
+  b.cylinder(-0.6, 2.2, 0.035, 0.0, 2.6, steel);
+  b.box({-0.9, 2.18, 2.05}, {-0.3, 2.22, 2.55}, sign, Kind::Obstacle, false);
+  for (double x : {-1.9, -0.85, 0.45}) b.cylinder(x, edge_y - 0.35, 0.09, 0.0, 0.95, bollard);
+  // A car parked at the kerb (body, cabin, wheels), its nose past the crossing line.
+  const double cz = kerb;
+  b.box({1.85, 1.0, cz + 0.28}, {3.6, 5.4, cz + 0.95}, car);
+  b.box({1.95, 2.0, cz + 0.95}, {3.5, 4.3, cz + 1.45}, glass);
+  for (double y : {1.6, 4.6})
+    for (double x : {1.85, 3.35}) b.box({x, y - 0.32, cz}, {x + 0.25, y + 0.32, cz + 0.28}, tyre);
+}
+
+// A hall with drops: an open floor hatch beside the path, the edge of a stage on the right, and a
+// flight of stairs down across the way ahead, with a bin and a chair about.
+void hazard_stairs(Scene& s) {
+  s.outdoor = false;
+  s.camera_height = 1.55;
+  s.pitch_deg = 24.0;
+  s.pitch_var_deg = 3.0;
+  s.yaw_deg = -1.0;
+  s.start = {0.0, 0.0};
+  s.walk_length = 3.4;  // the walk starts over 0.8 m before the stairs
+  s.ambient = 0.33f;
+  s.light_color = {1.0f, 0.97f, 0.92f};
+  s.exposure = 1.05f;
+  Builder b(s);
+  const int floor = b.mat(M(0.50f, 0.52f, 0.50f).noise(0.03f, 1.0f, 0.04f, 0.1f, 0.07f, 0.008f)
+                              .tiles(0.5f, 0.5f, 0.004f, 0.40f, 0.41f, 0.40f, 0.03f).ir(0.5f));
+  const int stage = b.mat(M(0.35f, 0.24f, 0.16f).noise(0.06f, 0.5f, 0.05f, 0.05f).tiles(2.0f, 0.12f, 0.003f, 0.2f, 0.14f, 0.1f, 0.05f).ir(0.4f));
+  const int pit = b.mat(M(0.30f, 0.30f, 0.30f).noise(0.05f, 0.3f).ir(0.4f));
+  const int wall = b.mat(M(0.82f, 0.80f, 0.75f).noise(0.02f, 0.8f, 0.02f, 0.04f).ir(0.7f));
+  const int ceiling = b.mat(M(0.90f, 0.90f, 0.90f).noise(0.01f, 0.5f).ir(0.7f));
+  const int nosing = b.mat(M(0.85f, 0.75f, 0.15f).noise(0.02f, 0.2f).ir(0.6f));
+  const int bin = b.mat(M(0.25f, 0.40f, 0.30f).noise(0.03f, 0.2f).ir(0.4f));
+  const int metal = b.mat(M(0.25f, 0.25f, 0.27f).noise(0.02f, 0.2f).ir(0.25f).spec(0.4f));
+  const int seat = b.mat(M(0.55f, 0.20f, 0.15f).noise(0.04f, 0.1f).ir(0.4f));
+  const double x0 = -2.5, x1 = 1.2, y0 = -2.0, edge = 4.2;
+  // Hall floor (level 0) around an open hatch of 0.6 x 0.6 m at x in [-0.95, -0.35], y in [2.0, 2.6].
+  const double hx0 = -0.95, hx1 = -0.35, hy0 = 2.0, hy1 = 2.6, depth = 0.9;
+  b.ground(x0, x1, y0, hy0, 0.0, floor, 0);
+  b.ground(x0, x1, hy1, edge, 0.0, floor, 0);
+  b.ground(x0, hx0, hy0, hy1, 0.0, floor, 0);
+  b.ground(hx1, x1, hy0, hy1, 0.0, floor, 0);
+  b.ground(hx0, hx1, hy0, hy1, -depth, pit, 1);
+  for (double x : {hx0, hx1}) b.wall(x, hy0, x, hy1, -depth, 0.0, pit);
+  for (double y : {hy0, hy1}) b.wall(hx0, y, hx1, y, -depth, 0.0, pit);
+  // The hall floor ends on the right at the edge of a sunken stage area 0.45 m lower.
+  b.ground(x1, 4.0, y0, 12.0, -0.45, stage, 2);
+  b.wall(x1, y0, x1, edge, -0.45, 0.0, floor);
+  b.wall(x1, edge, x1, 12.0, -0.17 * 8, -0.45, wall);  // the stairwell's side below the stage
+  // Stairs down across the whole hall (8 risers of 0.17 m, 0.28 m treads, yellow nosings).
+  const double riser = 0.17, tread = 0.28;
+  const int steps = 8;
+  const double low = -riser * steps;
+  for (int k = 1; k <= steps; ++k) {
+    b.ground_box({x0, edge + tread * (k - 1), low - 0.05}, {x1, edge + tread * k, -riser * k}, floor, 10 + k);
+    b.ground(x0, x1, edge + tread * (k - 1), edge + tread * (k - 1) + 0.05, -riser * k + 0.001, nosing, 10 + k);
+  }
+  b.ground(x0, x1, edge + tread * steps, 12.0, low, floor, 30);
+  b.room(x0, 4.0, y0, 12.0, low, 3.4, wall, ceiling);
+  // Clutter: a waste bin and a chair on the hall floor.
+  b.cylinder(0.75, 1.2, 0.2, 0.0, 0.65, bin);
+  for (double x : {-1.9, -1.5})
+    for (double y : {3.0, 3.4}) b.cylinder(x, y, 0.015, 0.0, 0.45, metal);
+  b.box({-1.95, 2.95, 0.45}, {-1.45, 3.45, 0.48}, seat);
+  b.box({-1.95, 3.42, 0.48}, {-1.45, 3.45, 0.9}, seat);
+  b.light(0.0, 0.0, 3.3, 1.4f);
+  b.light(0.0, 4.0, 3.3, 1.4f);
+  b.light(0.0, 8.0, 3.3, 1.6f);
+}
+
 }  // namespace
 
 std::vector<std::string> scene_names() {
-  return {"office", "corridor", "school_road", "playground", "dropoff", "steps", "open_field", "hazard_room"};
+  return {"office", "corridor", "school_road", "playground", "dropoff", "steps", "open_field", "hazard_room", "hazard_street", "hazard_stairs"};
 }
 
 bool build_scene(const std::string& name, Scene& scene) {
@@ -362,6 +492,8 @@ bool build_scene(const std::string& name, Scene& scene) {
   else if (name == "steps") steps_scene(scene);
   else if (name == "open_field") open_field(scene);
   else if (name == "hazard_room") hazard_room(scene);
+  else if (name == "hazard_street") hazard_street(scene);
+  else if (name == "hazard_stairs") hazard_stairs(scene);
   else return false;
   return true;
 }
