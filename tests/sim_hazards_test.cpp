@@ -1,20 +1,21 @@
 // Tests of the simulator's ground-truth virtual scan (sim/sim_truth.hpp,
 // docs/simulator.md "Ground-truth scan") on hand-built scenes with answers
 // worked out by hand, and of the hazard scenes' truth over their sequences.
-#include <algorithm>
-#include <cmath>
-#include <random>
-#include <string>
-#include <vector>
-
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+#include <iostream>
+#include <random>
+#include <string>
+#include <vector>
 
 #include "sim/sim_builder.hpp"
 #include "sim/sim_scene.hpp"
 #include "sim/sim_truth.hpp"
 #include "traversable/errors.hpp"
+#include "traversable/evaluation.hpp"
 #include "traversable/hazards.hpp"
 #include "traversable/simulator.hpp"
 
@@ -36,8 +37,7 @@ CameraIntrinsics vga() {
 
 // Camera at (x, y, height) looking along +y rotated by `yaw_deg` (positive =
 // towards -x, as the simulator's heading), pitched down by `pitch_deg`.
-SimPose camera(double x, double y, double height, double pitch_deg = 20.0,
-               double yaw_deg = 0.0) {
+SimPose camera(double x, double y, double height, double pitch_deg = 20.0, double yaw_deg = 0.0) {
   const double p = pitch_deg * kDeg;
   Eigen::Matrix3d base;
   base.col(0) = Eigen::Vector3d(1.0, 0.0, 0.0);
@@ -45,9 +45,7 @@ SimPose camera(double x, double y, double height, double pitch_deg = 20.0,
   base.col(2) = Eigen::Vector3d(0.0, std::cos(p), -std::sin(p));
   SimPose pose;
   pose.R_world_camera =
-      Eigen::AngleAxisd(yaw_deg * kDeg, Eigen::Vector3d::UnitZ())
-          .toRotationMatrix() *
-      base;
+      Eigen::AngleAxisd(yaw_deg * kDeg, Eigen::Vector3d::UnitZ()).toRotationMatrix() * base;
   pose.position = {x, y, height};
   return pose;
 }
@@ -62,8 +60,7 @@ struct TestScene {
     m = b.mat(sim::M(0.5f, 0.5f, 0.5f));
     b.ground(-30.0, 30.0, -30.0, 30.0, 0.0, m, 0);
   }
-  VirtualScan scan(const SimPose &pose, double bin_deg = 2.0,
-                   double d2 = 10.0) {
+  VirtualScan scan(const SimPose& pose, double bin_deg = 2.0, double d2 = 10.0) {
     sim::TruthScanner t(scene, vga(), bin_deg, d2);
     VirtualScan s;
     t.compute(pose, s);
@@ -71,20 +68,17 @@ struct TestScene {
   }
 };
 
-int bin_at(const VirtualScan &s, double bearing_deg) {
+int bin_at(const VirtualScan& s, double bearing_deg) {
   return s.bin_of(static_cast<float>(bearing_deg));
 }
 
 // Nearest point, inside bin i, of the segment y = Y0, x in [x0, x1] (a face
 // seen head-on).
-double face_in_bin(const VirtualScan &s, int i, double Y0, double x0,
-                   double x1) {
+double face_in_bin(const VirtualScan& s, int i, double Y0, double x0, double x1) {
   const double a0 = (s.from_deg + i * s.bin_deg) * kDeg,
                a1 = (s.from_deg + (i + 1) * s.bin_deg) * kDeg;
-  const double lo = std::max(x0, Y0 * std::tan(a0)),
-               hi = std::min(x1, Y0 * std::tan(a1));
-  if (lo > hi)
-    return kNone;
+  const double lo = std::max(x0, Y0 * std::tan(a0)), hi = std::min(x1, Y0 * std::tan(a1));
+  if (lo > hi) return kNone;
   const double x = std::clamp(0.0, lo, hi);
   return std::hypot(x, Y0);
 }
@@ -94,16 +88,16 @@ TEST(SimTruth, BinsCoverTheNominalFovOfTheColourCamera) {
   const VirtualScan s = t.scan(camera(0, 0, 1.5));
   const BearingRange br = nominal_bearings(575.0, 319.5, 640);
   EXPECT_FLOAT_EQ(s.from_deg, br.from_deg);
-  EXPECT_NEAR(s.from_deg, -29.09, 0.01); // atan(320 / 575)
+  EXPECT_NEAR(s.from_deg, -29.09, 0.01);  // atan(320 / 575)
   EXPECT_FLOAT_EQ(s.bin_deg, 2.f);
-  EXPECT_EQ(s.bins(), 30); // ceil(58.18 / 2)
+  EXPECT_EQ(s.bins(), 30);  // ceil(58.18 / 2)
   EXPECT_GE(s.from_deg + s.bins() * s.bin_deg, br.to_deg);
   const VirtualScan s5 = t.scan(camera(0, 0, 1.5), 5.0);
   EXPECT_EQ(s5.bins(), 12);
 }
 
 TEST(SimTruth, LevelEmptyFloorHasNothingAnywhereAndIsKnown) {
-  TestScene t; // the floor's edges are 30 m away, beyond d2
+  TestScene t;  // the floor's edges are 30 m away, beyond d2
   const VirtualScan s = t.scan(camera(0.3, -2.0, 1.5, 25.0, 10.0));
   ASSERT_EQ(s.bins(), 30);
   for (int i = 0; i < s.bins(); ++i) {
@@ -114,13 +108,12 @@ TEST(SimTruth, LevelEmptyFloorHasNothingAnywhereAndIsKnown) {
   }
 }
 
-TEST(SimTruth,
-     BoxAheadGivesItsFaceDistanceAndObjectsToTheRightHavePositiveBearing) {
+TEST(SimTruth, BoxAheadGivesItsFaceDistanceAndObjectsToTheRightHavePositiveBearing) {
   TestScene t;
   t.b.box({-0.1, 3.0, 0.0}, {0.1, 3.3, 0.8},
-          t.m); // straight ahead, front face at 3 m
+          t.m);  // straight ahead, front face at 3 m
   t.b.box({2.0, 4.0, 0.0}, {2.5, 4.4, 1.0},
-          t.m); // to the right: bearings 24.2..32.0 deg
+          t.m);  // to the right: bearings 24.2..32.0 deg
   const VirtualScan s = t.scan(camera(0, 0, 1.5));
   const int ahead = bin_at(s, 0.0);
   EXPECT_NEAR(s.body[ahead], 3.0, 0.01);
@@ -130,17 +123,14 @@ TEST(SimTruth,
   int right_bins = 0;
   for (int i = 0; i < s.bins(); ++i) {
     const double want = face_in_bin(s, i, 4.0, 2.0, 2.5);
-    if (want == kNone)
-      continue;
+    if (want == kNone) continue;
     ++right_bins;
-    EXPECT_GT(s.centre_deg(i), 20.f)
-        << "an object at +x must be at a positive bearing";
+    EXPECT_GT(s.centre_deg(i), 20.f) << "an object at +x must be at a positive bearing";
     EXPECT_NEAR(s.body[i], want, 0.01) << "bin " << i;
   }
   EXPECT_GE(right_bins, 2);
   // Nothing on the left half.
-  for (int i = 0; i < bin_at(s, -2.0); ++i)
-    EXPECT_EQ(s.body[i], kNone) << i;
+  for (int i = 0; i < bin_at(s, -2.0); ++i) EXPECT_EQ(s.body[i], kNone) << i;
   // Turning the head right by 10 deg moves the box 10 deg to the left in the
   // scan.
   const VirtualScan r = t.scan(camera(0, 0, 1.5, 20.0, -10.0));
@@ -153,11 +143,11 @@ TEST(SimTruth,
 TEST(SimTruth, BodyIgnoresWhatIsBelowTheAnkleOrAboveTheHead) {
   TestScene t;
   t.b.box({-0.3, 2.0, 0.0}, {0.3, 2.3, 0.14},
-          t.m); // 14 cm: below the 0.15 m of a body obstacle
+          t.m);  // 14 cm: below the 0.15 m of a body obstacle
   t.b.box({-0.3, 3.0, 1.85}, {0.3, 3.3, 2.2},
-          t.m); // bottom 0.35 m above a 1.5 m camera
+          t.m);  // bottom 0.35 m above a 1.5 m camera
   t.b.box({-0.3, 4.0, 1.75}, {0.3, 4.3, 2.2},
-          t.m); // bottom 0.25 m above: body (and head)
+          t.m);  // bottom 0.25 m above: body (and head)
   const VirtualScan s = t.scan(camera(0, 0, 1.5));
   EXPECT_NEAR(s.body[bin_at(s, 0.0)], 4.0, 0.01);
   EXPECT_NEAR(s.head[bin_at(s, 0.0)], 4.0, 0.01);
@@ -178,24 +168,19 @@ TEST(SimTruth, ThinPoleIsNeverMissedWhereverItStands) {
     const VirtualScan s = t.scan(camera(0, 0, 1.5));
     const int i = bin_at(s, a / kDeg);
     ASSERT_GE(i, 0);
-    EXPECT_NEAR(s.body[i], d - 0.025, 1e-4)
-        << "pole at " << a / kDeg << " deg, " << d << " m";
+    EXPECT_NEAR(s.body[i], d - 0.025, 1e-4) << "pole at " << a / kDeg << " deg, " << d << " m";
     // Exactly the bins its angular extent overlaps see it.
     const double half = std::asin(0.025 / d) / kDeg;
-    const int first = bin_at(s, a / kDeg - half),
-              last = bin_at(s, a / kDeg + half);
-    for (int j = 0; j < s.bins(); ++j)
-      EXPECT_EQ(s.body[j] != kNone, j >= first && j <= last) << j;
+    const int first = bin_at(s, a / kDeg - half), last = bin_at(s, a / kDeg + half);
+    for (int j = 0; j < s.bins(); ++j) EXPECT_EQ(s.body[j] != kNone, j >= first && j <= last) << j;
     ++checked;
   }
   // Straddling a bin edge exactly: both bins see it, at the distance along the
   // edge ray.
   TestScene t;
   const double edge =
-      (nominal_bearings(575.0, 319.5, 640).from_deg + 15 * 2.0) *
-      kDeg; // bin 15's left edge
-  t.b.cylinder(8.0 * std::sin(edge), 8.0 * std::cos(edge), 0.025, 0.0, 1.2,
-               t.m);
+      (nominal_bearings(575.0, 319.5, 640).from_deg + 15 * 2.0) * kDeg;  // bin 15's left edge
+  t.b.cylinder(8.0 * std::sin(edge), 8.0 * std::cos(edge), 0.025, 0.0, 1.2, t.m);
   const VirtualScan s = t.scan(camera(0, 0, 1.5));
   EXPECT_NEAR(s.body[14], 8.0 - 0.025, 2e-3);
   EXPECT_NEAR(s.body[15], 8.0 - 0.025, 2e-3);
@@ -210,7 +195,7 @@ struct WallScene : TestScene {
 TEST(SimTruth, ShelfAtHeadHeightIsAnOverhangFromItsFront) {
   WallScene t;
   t.b.box({-0.5, 3.65, 1.30}, {0.5, 4.0, 1.33}, t.m, sim::Kind::Obstacle,
-          false); // 0.35 m deep
+          false);  // 0.35 m deep
   const VirtualScan s = t.scan(camera(0, 0, 1.5));
   const int i = bin_at(s, 0.0);
   EXPECT_NEAR(s.head[i], 3.65, 0.01);
@@ -224,16 +209,15 @@ TEST(SimTruth, ShelfAtHeadHeightIsAnOverhangFromItsFront) {
 TEST(SimTruth, PosterOrFrameOnAWallIsNoOverhang) {
   WallScene t;
   t.b.box({-0.5, 3.995, 1.2}, {0.5, 4.0, 1.8}, t.m,
-          sim::Kind::Wall); // poster, 5 mm
+          sim::Kind::Wall);  // poster, 5 mm
   t.b.box({0.8, 3.96, 0.0}, {0.88, 4.0, 2.1}, t.m,
-          sim::Kind::Wall); // door jamb
+          sim::Kind::Wall);  // door jamb
   t.b.box({0.8, 3.96, 2.03}, {1.8, 4.0, 2.1}, t.m,
-          sim::Kind::Wall); // lintel, above the head
+          sim::Kind::Wall);  // lintel, above the head
   t.b.box({-2.0, 3.90, 1.2}, {-1.5, 4.0, 1.6}, t.m, sim::Kind::Obstacle,
-          false); // 10 cm: too shallow
+          false);  // 10 cm: too shallow
   const VirtualScan s = t.scan(camera(0, 0, 1.5));
-  for (int i = 0; i < s.bins(); ++i)
-    EXPECT_EQ(s.head[i], kNone) << i;
+  for (int i = 0; i < s.bins(); ++i) EXPECT_EQ(s.head[i], kNone) << i;
   EXPECT_NEAR(s.body[bin_at(s, 0.0)], 3.995, 0.01);
 }
 
@@ -252,8 +236,7 @@ TEST(SimTruth, OverhangNeedsFreeSpaceDownToHalfAMetre) {
   const VirtualScan s = t.scan(camera(0, 0, 1.5));
   EXPECT_NEAR(s.head[bin_at(s, 0.0)], 3.0, 0.01);
   for (int i = 0; i < s.bins(); ++i) {
-    if (s.centre_deg(i) > 30.0 || std::abs(s.centre_deg(i)) < 10.0)
-      continue;
+    if (s.centre_deg(i) > 30.0 || std::abs(s.centre_deg(i)) < 10.0) continue;
     EXPECT_EQ(s.head[i], kNone) << i;
   }
   const int c = bin_at(s, std::atan2(1.3, 3.0) / kDeg);
@@ -282,12 +265,12 @@ TEST(SimTruth, KerbDownIsADropoffAndStepsUpOrShallowStepsAreNot) {
   sim::Builder b(scene);
   const int m = b.mat(sim::M(0.5f, 0.5f, 0.5f));
   b.ground(-1.0, 1.0, -5.0, 3.0, 0.0, m,
-           0); // the wearer's pavement ends at y = 3 ...
-  b.ground(-1.0, 1.0, 3.0, 20.0, -0.14, m, 1); // ... 14 cm above the road
+           0);                                  // the wearer's pavement ends at y = 3 ...
+  b.ground(-1.0, 1.0, 3.0, 20.0, -0.14, m, 1);  // ... 14 cm above the road
   b.ground(1.0, 3.0, -5.0, 20.0, -0.08, m,
-           2); // on the right, 8 cm lower: not a drop-off
+           2);  // on the right, 8 cm lower: not a drop-off
   b.ground_box({-3.0, -5.0, 0.0}, {-1.0, 20.0, 0.16}, m,
-               3); // on the left, a step up
+               3);  // on the left, a step up
   sim::TruthScanner tr(scene, vga(), 2.0, 10.0);
   VirtualScan s;
   tr.compute(camera(0, 0, 1.5), s);
@@ -320,11 +303,9 @@ TEST(SimTruth, HoleEdgeIsADropoffAndWallsCloseEdges) {
   b.ground(-1.0, 1.0, 5.0, 20.0, 0.0, m, 0);
   b.ground(-1.0, -0.5, 4.0, 5.0, 0.0, m, 0);
   b.ground(0.5, 1.0, 4.0, 5.0, 0.0, m, 0);
-  b.ground(-0.5, 0.5, 4.0, 5.0, -0.6, m, 1); // the bottom of the hole
-  for (double x : {-0.5, 0.5})
-    b.wall(x, 4.0, x, 5.0, -0.6, 0.0, m);
-  for (double y : {4.0, 5.0})
-    b.wall(-0.5, y, 0.5, y, -0.6, 0.0, m);
+  b.ground(-0.5, 0.5, 4.0, 5.0, -0.6, m, 1);  // the bottom of the hole
+  for (double x : {-0.5, 0.5}) b.wall(x, 4.0, x, 5.0, -0.6, 0.0, m);
+  for (double y : {4.0, 5.0}) b.wall(-0.5, y, 0.5, y, -0.6, 0.0, m);
   b.wall(-1.0, -5.0, -1.0, 20.0, 0.0, 2.5, m);
   b.wall(1.0, -5.0, 1.0, 20.0, 0.0, 2.5, m);
   sim::TruthScanner tr(scene, vga(), 2.0, 10.0);
@@ -335,26 +316,25 @@ TEST(SimTruth, HoleEdgeIsADropoffAndWallsCloseEdges) {
   // nothing drops.
   for (int i = 0; i < s.bins(); ++i) {
     const double lo = s.from_deg + i * s.bin_deg,
-                 hi = lo + s.bin_deg; // hole: bearings -7.13..7.13
+                 hi = lo + s.bin_deg;  // hole: bearings -7.13..7.13
     if (lo > 7.2 || hi < -7.2) {
       EXPECT_EQ(s.dropoff[i], kNone) << i;
     }
   }
-  EXPECT_GE(tr.dropoff_segments(), 4u); // the hole's four rims
+  EXPECT_GE(tr.dropoff_segments(), 4u);  // the hole's four rims
 }
 
 TEST(SimTruth, StairsDownGiveTheTopEdgeAndHeightsFollowTheCamera) {
   sim::Scene scene;
   scene.camera_height = 1.5;
-  ASSERT_TRUE(
-      sim::build_scene("dropoff", scene)); // edge of the flight at y = 5
+  ASSERT_TRUE(sim::build_scene("dropoff", scene));  // edge of the flight at y = 5
   sim::TruthScanner tr(scene, vga(), 2.0, 10.0);
   VirtualScan s;
   tr.compute(camera(0.2, 1.0, 1.5, 28.0), s);
   EXPECT_NEAR(s.dropoff[bin_at(s, 0.0)], 4.0, 0.01);
   EXPECT_DOUBLE_EQ(tr.ground_height(0.0, 0.0), 0.0);
   EXPECT_DOUBLE_EQ(tr.ground_height(-2.0, 2.0),
-                   0.0); // the platform is level 1, not the wearer's
+                   0.0);  // the platform is level 1, not the wearer's
 }
 
 TEST(SimTruth, SimSourceFillsTheScanDeterministicallyAndOnlyWhenAsked) {
@@ -385,5 +365,98 @@ TEST(SimTruth, SimSourceFillsTheScanDeterministicallyAndOnlyWhenAsked) {
   EXPECT_THROW(SimSource("hazard_room", o), ConfigError);
 }
 
-} // namespace
-} // namespace trav
+// The truth of a hazard scene's 90-frame walk, from the poses alone (no rendering).
+std::vector<VirtualScan> walk_truth(const std::string& name) {
+  SimOptions o;
+  SimSource src(name, o);
+  sim::Scene scene;
+  EXPECT_TRUE(sim::build_scene(name, scene));
+  sim::TruthScanner tr(scene, src.calibration().color, o.scan_bin_deg, o.d2_truth_m);
+  std::vector<VirtualScan> out(static_cast<std::size_t>(o.frames));
+  for (std::size_t i = 0; i < out.size(); ++i) tr.compute(src.pose_at(src.stamp_of(i)), out[i]);
+  return out;
+}
+
+struct Range {
+  float lo = kNone, hi = 0.f;
+  long bins = 0;
+};
+Range range_of(const std::vector<VirtualScan>& walk, std::vector<float> VirtualScan::*kind) {
+  Range r;
+  for (const VirtualScan& s : walk) {
+    for (float d : s.*kind) {
+      if (d == kNone) continue;
+      r.lo = std::min(r.lo, d);
+      r.hi = std::max(r.hi, d);
+      ++r.bins;
+    }
+  }
+  return r;
+}
+
+TEST(SimTruth, HazardScenesShowTheirHazardsFromNearAndFar) {
+  // Over the 90-frame walk each scene's hazards come from beyond 3.5 m to within about a metre.
+  const auto room = walk_truth("hazard_room");
+  const Range room_head = range_of(room, &VirtualScan::head);
+  EXPECT_LT(room_head.lo, 0.8f);  // the hanging sign, walked up to
+  EXPECT_GT(room_head.hi, 4.5f);  // the shelves and the cabinet door
+  EXPECT_EQ(range_of(room, &VirtualScan::dropoff).bins, 0);
+  EXPECT_LT(range_of(room, &VirtualScan::body).lo, 0.9f);  // the carton passed by
+
+  const auto street = walk_truth("hazard_street");
+  const Range street_head = range_of(street, &VirtualScan::head);
+  EXPECT_LT(street_head.lo, 0.5f);  // the branch
+  EXPECT_GT(street_head.hi, 3.0f);
+  const Range street_drop = range_of(street, &VirtualScan::dropoff);
+  EXPECT_LT(street_drop.lo, 2.6f);  // the crossing's kerb, 5.5 m from the start
+  EXPECT_GT(street_drop.hi, 5.4f);
+
+  const auto stairs = walk_truth("hazard_stairs");
+  const Range stairs_drop = range_of(stairs, &VirtualScan::dropoff);
+  EXPECT_LT(stairs_drop.lo, 1.0f);  // the hatch passed beside
+  EXPECT_GT(stairs_drop.hi, 4.0f);  // the stairs from the start
+  EXPECT_EQ(range_of(stairs, &VirtualScan::head).bins, 0);
+  // The stairs' top edge straight ahead at the end of the walk: 4.2 m - the distance walked.
+  SimSource src("hazard_stairs", SimOptions{});
+  const double y = src.pose_at(src.stamp_of(89)).position.y();
+  const VirtualScan& last = stairs.back();
+  EXPECT_NEAR(last.dropoff[static_cast<std::size_t>(last.bin_of(0.f))], 4.2 - y, 0.02);
+}
+
+TEST(SimTruth, TrivialScansScoreAtTheExtremesOnEveryHazardScene) {
+  // The scorer discriminates on real scenes: the truth itself is perfect, "all unknown" gets
+  // nothing right and nothing dangerous, "all clear" is the dangerous error in every judged bin.
+  for (const std::string name : {"hazard_room", "hazard_street", "hazard_stairs"}) {
+    ScanScore perfect, unknown, clear;
+    for (const VirtualScan& t : walk_truth(name)) {
+      perfect.add(score_scan(t, t));
+      VirtualScan u;
+      u.reset(t.bins(), t.from_deg, t.bin_deg);
+      unknown.add(score_scan(u, t));
+      std::fill(u.unknown.begin(), u.unknown.end(), std::uint8_t{0});
+      clear.add(score_scan(u, t));
+    }
+    EXPECT_GT(perfect.body_bins, name == "hazard_stairs" ? 50 : 1000) << name;
+    EXPECT_DOUBLE_EQ(perfect.body_within_rate(), 1.0) << name;
+    EXPECT_DOUBLE_EQ(perfect.false_near_rate(), 0.0) << name;
+    EXPECT_DOUBLE_EQ(unknown.body_unknown_rate(), 1.0) << name;
+    EXPECT_DOUBLE_EQ(unknown.body_farther_rate(), 0.0) << name;
+    EXPECT_DOUBLE_EQ(clear.body_farther_rate(), 1.0) << name;
+    EXPECT_DOUBLE_EQ(clear.false_near_rate(), 0.0) << name;
+    if (name != "hazard_stairs") {
+      EXPECT_GT(perfect.head_bins, 100) << name;
+      EXPECT_DOUBLE_EQ(perfect.head_detection_rate(), 1.0) << name;
+      EXPECT_DOUBLE_EQ(clear.head_detection_rate(), 0.0) << name;
+    }
+    if (name != "hazard_room") {
+      EXPECT_GT(perfect.dropoff_bins, 100) << name;
+      EXPECT_DOUBLE_EQ(unknown.dropoff_detection_rate(), 0.0) << name;
+    }
+    std::cout << name << " perfect " << perfect.to_json() << "\n"
+              << name << " all-unknown " << unknown.to_json() << "\n"
+              << name << " all-clear " << clear.to_json() << "\n";
+  }
+}
+
+}  // namespace
+}  // namespace trav

@@ -18,6 +18,7 @@
 #include <opencv2/core.hpp>
 
 #include "traversable/export.hpp"
+#include "traversable/hazards.hpp"
 #include "traversable/types.hpp"
 
 namespace trav {
@@ -58,5 +59,46 @@ struct TRAV_EXPORT ScoreSummary {
   /// One JSON object with every figure ({"frames": ..., "detection_rate": ...}).
   std::string to_json() const;
 };
+
+/// Scoring a predicted virtual scan against the simulator's ground-truth scan (docs/evaluation.md,
+/// "Virtual scan"). Each truth bin i is compared with the predicted bin holding the truth bin's
+/// centre bearing (a predicted scan with another layout is fine; a truth bin no predicted bin
+/// covers counts as predicted unknown). tol(t) = max(kScanTolAbs, kScanTolRel * t).
+///  - body, over bins with truth body t <= kScanBodyRange: within = the prediction is known and
+///    |p - t| <= tol(t); farther = known and p > t + tol(t) (kNone counts as farther: the dangerous
+///    error); nearer = known and p < t - tol(t); unknown = marked unknown.
+///  - head and dropoff, over bins with truth t <= kScanHazardRange: detected = known and
+///    |p - t| <= tol(t); unknown = marked unknown.
+///  - false near, over every truth bin whose prediction is known: per kind, the prediction p is
+///    within that kind's range (body kScanBodyRange, head/dropoff kScanHazardRange) and
+///    p < t - tol(t) (with t = kNone: any such report); "any" = at least one kind is.
+/// Rates are over sums of bins pooled over the frames; NaN (null in JSON) when nothing was judged.
+constexpr float kScanBodyRange = 4.f;    ///< m, body bins judged when the truth is this near
+constexpr float kScanHazardRange = 3.f;  ///< m, head / dropoff bins judged when this near
+constexpr float kScanTolAbs = 0.15f;     ///< m
+constexpr float kScanTolRel = 0.10f;     ///< of the true distance
+
+struct TRAV_EXPORT ScanScore {
+  long frames = 0;
+  long body_bins = 0, body_within = 0, body_farther = 0, body_nearer = 0, body_unknown = 0;
+  long head_bins = 0, head_detected = 0, head_unknown = 0;
+  long dropoff_bins = 0, dropoff_detected = 0, dropoff_unknown = 0;
+  long known_bins = 0;  ///< truth bins whose prediction is known (the false-near denominator)
+  long false_near_body = 0, false_near_head = 0, false_near_dropoff = 0, false_near_any = 0;
+
+  void add(const ScanScore& s);  ///< pools another frame's (or sequence's) counts
+  double body_within_rate() const;    ///< body_within / body_bins (target >= 0.90)
+  double body_farther_rate() const;   ///< body_farther / body_bins (target <= 0.02)
+  double body_unknown_rate() const;   ///< body_unknown / body_bins
+  double head_detection_rate() const;     ///< head_detected / head_bins (target >= 0.85)
+  double dropoff_detection_rate() const;  ///< dropoff_detected / dropoff_bins (target >= 0.85)
+  double false_near_rate() const;  ///< false_near_any / known_bins (target <= 0.05)
+  /// One JSON object with every count and rate (NaN rates as null).
+  std::string to_json() const;
+};
+
+/// Scores one frame's predicted scan against its truth. Throws InputError when either scan's
+/// vectors differ in length, its bin width is not > 0, or the truth has no bins.
+TRAV_EXPORT ScanScore score_scan(const VirtualScan& predicted, const VirtualScan& truth);
 
 }  // namespace trav

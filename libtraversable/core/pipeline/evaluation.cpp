@@ -1,6 +1,8 @@
 #include "traversable/evaluation.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <sstream>
 
 #include "traversable/errors.hpp"
@@ -114,6 +116,149 @@ std::string ScoreSummary::to_json() const {
      << ", \"recall_without_depth\": " << recall_without_depth() << ", \"tp\": " << tp << ", \"fp\": " << fp
      << ", \"fn\": " << fn << ", \"gt_without_depth\": " << gt_without_depth << ", \"expanded\": " << expanded
      << ", \"expanded_wrong\": " << expanded_wrong << "}";
+  return os.str();
+}
+
+namespace {
+
+void check_scan(const VirtualScan& s, const char* name) {
+  const std::size_t n = s.body.size();
+  if (s.head.size() != n || s.dropoff.size() != n || s.unknown.size() != n) {
+    std::ostringstream os;
+    os << name << " scan has " << n << " body, " << s.head.size() << " head, " << s.dropoff.size()
+       << " dropoff and " << s.unknown.size() << " unknown bins: they must be equal";
+    throw InputError(os.str());
+  }
+  if (n > 0 && !(s.bin_deg > 0.f)) {
+    throw InputError(std::string(name) + " scan has bin_deg = " + std::to_string(s.bin_deg) + ": must be > 0");
+  }
+}
+
+double rate(long num, long den) {
+  return den > 0 ? static_cast<double>(num) / static_cast<double>(den)
+                 : std::numeric_limits<double>::quiet_NaN();
+}
+
+float tolerance(float t) { return std::max(kScanTolAbs, kScanTolRel * t); }
+
+// A report nearer than the truth by more than the tolerance, within the kind's range.
+bool false_near(float p, float t, float range) {
+  if (!(p <= range)) return false;
+  if (t == VirtualScan::kNone) return true;
+  return p < t - tolerance(t);
+}
+
+}  // namespace
+
+ScanScore score_scan(const VirtualScan& predicted, const VirtualScan& truth) {
+  check_scan(predicted, "predicted");
+  check_scan(truth, "ground-truth");
+  if (truth.bins() == 0) throw InputError("ground-truth scan has no bins");
+  ScanScore s;
+  s.frames = 1;
+  for (int i = 0; i < truth.bins(); ++i) {
+    const int j = predicted.bin_of(truth.centre_deg(i));
+    const auto ui = static_cast<std::size_t>(i);
+    const bool unknown = j < 0 || predicted.unknown[static_cast<std::size_t>(j)] != 0;
+    const float tb = truth.body[ui], th = truth.head[ui], td = truth.dropoff[ui];
+    const float pb = unknown ? VirtualScan::kNone : predicted.body[static_cast<std::size_t>(j)];
+    const float ph = unknown ? VirtualScan::kNone : predicted.head[static_cast<std::size_t>(j)];
+    const float pd = unknown ? VirtualScan::kNone : predicted.dropoff[static_cast<std::size_t>(j)];
+    if (tb <= kScanBodyRange) {
+      ++s.body_bins;
+      if (unknown) {
+        ++s.body_unknown;
+      } else if (pb > tb + tolerance(tb)) {
+        ++s.body_farther;
+      } else if (pb < tb - tolerance(tb)) {
+        ++s.body_nearer;
+      } else {
+        ++s.body_within;
+      }
+    }
+    if (th <= kScanHazardRange) {
+      ++s.head_bins;
+      if (unknown) {
+        ++s.head_unknown;
+      } else if (std::abs(ph - th) <= tolerance(th)) {
+        ++s.head_detected;
+      }
+    }
+    if (td <= kScanHazardRange) {
+      ++s.dropoff_bins;
+      if (unknown) {
+        ++s.dropoff_unknown;
+      } else if (std::abs(pd - td) <= tolerance(td)) {
+        ++s.dropoff_detected;
+      }
+    }
+    if (!unknown) {
+      ++s.known_bins;
+      const bool fb = false_near(pb, tb, kScanBodyRange);
+      const bool fh = false_near(ph, th, kScanHazardRange);
+      const bool fd = false_near(pd, td, kScanHazardRange);
+      s.false_near_body += fb;
+      s.false_near_head += fh;
+      s.false_near_dropoff += fd;
+      s.false_near_any += fb || fh || fd;
+    }
+  }
+  return s;
+}
+
+void ScanScore::add(const ScanScore& o) {
+  frames += o.frames;
+  body_bins += o.body_bins;
+  body_within += o.body_within;
+  body_farther += o.body_farther;
+  body_nearer += o.body_nearer;
+  body_unknown += o.body_unknown;
+  head_bins += o.head_bins;
+  head_detected += o.head_detected;
+  head_unknown += o.head_unknown;
+  dropoff_bins += o.dropoff_bins;
+  dropoff_detected += o.dropoff_detected;
+  dropoff_unknown += o.dropoff_unknown;
+  known_bins += o.known_bins;
+  false_near_body += o.false_near_body;
+  false_near_head += o.false_near_head;
+  false_near_dropoff += o.false_near_dropoff;
+  false_near_any += o.false_near_any;
+}
+
+double ScanScore::body_within_rate() const { return rate(body_within, body_bins); }
+double ScanScore::body_farther_rate() const { return rate(body_farther, body_bins); }
+double ScanScore::body_unknown_rate() const { return rate(body_unknown, body_bins); }
+double ScanScore::head_detection_rate() const { return rate(head_detected, head_bins); }
+double ScanScore::dropoff_detection_rate() const { return rate(dropoff_detected, dropoff_bins); }
+double ScanScore::false_near_rate() const { return rate(false_near_any, known_bins); }
+
+std::string ScanScore::to_json() const {
+  std::ostringstream os;
+  os.precision(6);
+  auto r = [&os](const char* key, double v) {
+    os << ", \"" << key << "\": ";
+    if (std::isnan(v)) {
+      os << "null";
+    } else {
+      os << v;
+    }
+  };
+  os << "{\"frames\": " << frames << ", \"body_bins\": " << body_bins << ", \"body_within\": " << body_within
+     << ", \"body_farther\": " << body_farther << ", \"body_nearer\": " << body_nearer
+     << ", \"body_unknown\": " << body_unknown << ", \"head_bins\": " << head_bins
+     << ", \"head_detected\": " << head_detected << ", \"head_unknown\": " << head_unknown
+     << ", \"dropoff_bins\": " << dropoff_bins << ", \"dropoff_detected\": " << dropoff_detected
+     << ", \"dropoff_unknown\": " << dropoff_unknown << ", \"known_bins\": " << known_bins
+     << ", \"false_near_body\": " << false_near_body << ", \"false_near_head\": " << false_near_head
+     << ", \"false_near_dropoff\": " << false_near_dropoff << ", \"false_near_any\": " << false_near_any;
+  r("body_within_rate", body_within_rate());
+  r("body_farther_rate", body_farther_rate());
+  r("body_unknown_rate", body_unknown_rate());
+  r("head_detection_rate", head_detection_rate());
+  r("dropoff_detection_rate", dropoff_detection_rate());
+  r("false_near_rate", false_near_rate());
+  os << "}";
   return os.str();
 }
 

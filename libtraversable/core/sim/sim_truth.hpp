@@ -30,10 +30,9 @@
 //    body polygons.
 // Distances beyond d2 are VirtualScan::kNone; unknown is 0 everywhere (the
 // truth knows every bin).
+#include <Eigen/Core>
 #include <cstddef>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "sim/sim_scene.hpp"
 #include "traversable/calibration.hpp"
@@ -44,29 +43,23 @@
 namespace trav::sim {
 
 // Margins of the definitions (DESIGN.md), metres.
-constexpr double kBodyBottom =
-    0.15; // body: surfaces from this above the ground ...
-constexpr double kAboveHead =
-    0.3; // ... to this above the camera (head: same top)
-constexpr double kHeadBelow = 0.5; // head: from this below the camera
-constexpr double kCaneClear =
-    0.5; // head: free space below it down to this above the ground
-constexpr double kHeadDepth =
-    0.15; // head: at least this far from what stands below it
-constexpr double kDropMin =
-    0.10; // dropoff: the ground falls away by more than this
-constexpr double kEdgeProbe = 0.02; // dropoff: probe this far outside an edge
-constexpr double kHeadStep = 0.005; // head: boundary sample spacing
-constexpr double kHeadGrid = 0.01;  // head: interior grid spacing
-constexpr double kEdgeStep = 0.005; // dropoff: edge probe spacing
+constexpr double kBodyBottom = 0.15;  // body: surfaces from this above the ground ...
+constexpr double kAboveHead = 0.3;    // ... to this above the camera (head: same top)
+constexpr double kHeadBelow = 0.5;    // head: from this below the camera
+constexpr double kCaneClear = 0.5;    // head: free space below it down to this above the ground
+constexpr double kHeadDepth = 0.15;   // head: at least this far from what stands below it
+constexpr double kDropMin = 0.10;     // dropoff: the ground falls away by more than this
+constexpr double kEdgeProbe = 0.02;   // dropoff: probe this far outside an edge
+constexpr double kHeadStep = 0.005;   // head: boundary sample spacing
+constexpr double kHeadGrid = 0.01;    // head: interior grid spacing
+constexpr double kEdgeStep = 0.005;   // dropoff: edge probe spacing
 
 class TRAV_EXPORT TruthScanner {
-public:
+ public:
   // Bins over the nominal horizontal FOV of `intrinsics`
   // (trav::nominal_bearings): bin 0 starts at its left edge, ceil(HFOV /
   // bin_deg) bins (the last one may reach past the right edge).
-  TruthScanner(const Scene &scene, const CameraIntrinsics &intrinsics,
-               double bin_deg, double d2_m);
+  TruthScanner(const Scene &scene, const CameraIntrinsics &intrinsics, double bin_deg, double d2_m);
 
   // Fills `out` for the camera at `pose`. No allocation after the first call
   // (the head samples and drop-off edges are rebuilt only when the ground
@@ -84,14 +77,14 @@ public:
   std::size_t head_samples() const { return head_.size(); }
   std::size_t dropoff_segments() const { return drops_.size(); }
 
-private:
+ private:
   struct HeadSample {
     Eigen::Vector2d xy;
-    float zlo, zhi; // the primitive's vertical extent there
+    float zlo, zhi;  // the primitive's vertical extent there
   };
-  struct HeadGroup { // the samples of one overhanging primitive
+  struct HeadGroup {  // the samples of one overhanging primitive
     std::size_t begin = 0, end = 0;
-    Eigen::Vector2d lo, hi; // horizontal bounding box
+    Eigen::Vector2d lo, hi;  // horizontal bounding box
   };
   struct Segment {
     Eigen::Vector2d a, b;
@@ -105,7 +98,7 @@ private:
   float bin_deg_ = 0.f;
   double d2_ = 10.0;
   std::vector<double> edge_sin_,
-      edge_cos_; // bearing of bin edge k = from + k * bin, k in [0, n]
+      edge_cos_;  // bearing of bin edge k = from + k * bin, k in [0, n]
   double cached_g_ = 0.0;
   bool built_ = false;
   std::vector<HeadSample> head_;
@@ -113,4 +106,4 @@ private:
   std::vector<Segment> drops_;
 };
 
-} // namespace trav::sim
+}  // namespace trav::sim
