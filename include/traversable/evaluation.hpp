@@ -1,6 +1,7 @@
 #pragma once
 /// \file evaluation.hpp
-/// Scoring traversable masks against ground truth (docs/evaluation.md defines every metric).
+/// Scoring traversable masks and virtual scans against ground truth (docs/evaluation.md defines
+/// every metric).
 ///
 /// Per frame, with GT mask G (255 = traversable), output T, its expanded part E (T minus the
 /// preliminary RANSAC ground) and the sensor depth D:

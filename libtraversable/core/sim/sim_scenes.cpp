@@ -331,12 +331,13 @@ void hazard_room(Scene& s) {
   b.box({-0.86, 2.66, 0.32}, {-0.69, 2.70, 0.42}, fabric);  // the bag's handle
   b.box({0.10, 2.55, 0.0}, {0.35, 2.75, 0.10}, books);
   // Wall-mounted shelves on the right (two boards, 0.35 m deep, end panels), nothing below them.
-  for (double z : {1.25, 1.65}) b.box({w - 0.35, 4.0, z}, {w, 5.2, z + 0.025}, wood, Kind::Obstacle, false);
-  for (double y : {4.0, 5.18}) b.box({w - 0.35, y, 1.25}, {w, y + 0.02, 1.675}, wood, Kind::Obstacle, false);
-  b.box({w - 0.30, 4.1, 1.275}, {w - 0.05, 4.9, 1.50}, books, Kind::Obstacle, false);
+  // Like every obstacle lower than 2 m, the hazards make the floor under them non-traversable.
+  for (double z : {1.25, 1.65}) b.box({w - 0.35, 4.0, z}, {w, 5.2, z + 0.025}, wood);
+  for (double y : {4.0, 5.18}) b.box({w - 0.35, y, 1.25}, {w, y + 0.02, 1.675}, wood);
+  b.box({w - 0.30, 4.1, 1.275}, {w - 0.05, 4.9, 1.50}, books);
   // Upper cabinet on the left wall with its door swung open into the room.
-  b.box({-w, 4.6, 1.35}, {-w + 0.35, 5.4, 2.05}, white, Kind::Obstacle, false);
-  b.box({-w + 0.35, 5.38, 1.35}, {-w + 0.75, 5.40, 2.05}, white, Kind::Obstacle, false);
+  b.box({-w, 4.6, 1.35}, {-w + 0.35, 5.4, 2.05}, white);
+  b.box({-w + 0.35, 5.38, 1.35}, {-w + 0.75, 5.40, 2.05}, white);
   // A poster on the left wall and a door frame on the right: flat on the wall, not overhangs.
   b.box({-w, 2.5, 1.2}, {-w + 0.005, 3.3, 1.8}, poster, Kind::Wall);
   b.rect({w - 0.01, 6.2, 0.0}, {0, 0.9, 0}, {0, 0, 2.05}, wood);
@@ -397,16 +398,16 @@ void hazard_street(Scene& s) {
   b.wall(-12.0, 40.0, 9.0, 40.0, 0.0, 8.0, far_house);
   b.wall(9.0, -5.0, 9.0, 40.0, 0.0, 6.0, far_house);
   // A cafe awning over the shop window: canvas at 2.25 m with a valance hanging to 1.7 m, 1.6 m out.
-  b.box({-2.5, 2.6, 2.22}, {-0.9, 4.9, 2.26}, canvas, Kind::Obstacle, false);
-  b.box({-0.92, 2.6, 1.70}, {-0.90, 4.9, 2.22}, canvas, Kind::Obstacle, false);
+  b.box({-2.5, 2.6, 2.22}, {-0.9, 4.9, 2.26}, canvas);
+  b.box({-0.92, 2.6, 1.70}, {-0.90, 4.9, 2.22}, canvas);
   // A tree at the kerb with a low branch reaching across the pavement at head height.
   b.cylinder(1.15, 3.4, 0.14, 0.0, 2.6, bark);
   b.sphere(1.15, 3.4, 3.6, 1.2, leaves, false);
-  b.box({-0.45, 3.36, 1.63}, {1.02, 3.44, 1.71}, bark, Kind::Obstacle, false);
+  b.box({-0.45, 3.36, 1.63}, {1.02, 3.44, 1.71}, bark);
   // Lamp post near the kerb, a sign post (its plate above head height), bollards at the crossing.
   b.cylinder(1.2, 0.8, 0.07, 0.0, 4.5, steel);
   b.cylinder(-0.6, 2.2, 0.035, 0.0, 2.6, steel);
-  b.box({-0.9, 2.18, 2.05}, {-0.3, 2.22, 2.55}, sign, Kind::Obstacle, false);
+  b.box({-0.9, 2.18, 2.05}, {-0.3, 2.22, 2.55}, sign);
   for (double x : {-1.9, -0.85, 0.45}) b.cylinder(x, edge_y - 0.35, 0.09, 0.0, 0.95, bollard);
   // A car parked at the kerb (body, cabin, wheels), its nose past the crossing line.
   const double cz = kerb;
