@@ -18,6 +18,8 @@
 #include "traversable/evaluation.hpp"
 #include "traversable/hazards.hpp"
 #include "traversable/simulator.hpp"
+// Last: it defines malloc and friends for the whole test executable.
+#include "malloc_counter.hpp"
 
 namespace trav {
 namespace {
@@ -455,6 +457,26 @@ TEST(SimTruth, TrivialScansScoreAtTheExtremesOnEveryHazardScene) {
     std::cout << name << " perfect " << perfect.to_json() << "\n"
               << name << " all-unknown " << unknown.to_json() << "\n"
               << name << " all-clear " << clear.to_json() << "\n";
+  }
+}
+
+TEST(SimTruth, ComputingTheScanAllocatesNothingAfterTheFirstFrame) {
+  for (const std::string name : {"hazard_room", "hazard_street", "hazard_stairs"}) {
+    SimOptions o;
+    SimSource src(name, o);
+    sim::Scene scene;
+    ASSERT_TRUE(sim::build_scene(name, scene));
+    sim::TruthScanner tr(scene, src.calibration().color, o.scan_bin_deg, o.d2_truth_m);
+    VirtualScan s;
+    tr.compute(src.pose_at(src.stamp_of(0)), s);  // builds the hazard geometry, sizes the bins
+    long allocations = 0;
+    {
+      test::CountAllocations count;
+      for (std::size_t i = 1; i < 90; ++i) tr.compute(src.pose_at(src.stamp_of(i)), s);
+      allocations = count.count();
+    }
+    EXPECT_EQ(allocations, 0) << name;
+    EXPECT_GT(tr.head_samples() + tr.dropoff_segments(), 0u) << name;
   }
 }
 
