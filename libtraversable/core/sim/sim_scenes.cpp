@@ -445,7 +445,7 @@ void hazard_stairs(Scene& s) {
   // Hall floor (level 0) around an open hatch of 0.6 x 0.6 m at x in [-0.95, -0.35], y in [2.0, 2.6].
   const double hx0 = -0.95, hx1 = -0.35, hy0 = 2.0, hy1 = 2.6, depth = 0.9;
   b.ground(x0, x1, y0, hy0, 0.0, floor, 0);
-  b.ground(x0, x1, hy1, edge, 0.0, floor, 0);
+  b.ground(x0, x1, hy1, edge - 0.05, 0.0, floor, 0);
   b.ground(x0, hx0, hy0, hy1, 0.0, floor, 0);
   b.ground(hx1, x1, hy0, hy1, 0.0, floor, 0);
   b.ground(hx0, hx1, hy0, hy1, -depth, pit, 1);
@@ -461,8 +461,9 @@ void hazard_stairs(Scene& s) {
   const double low = -riser * steps;
   for (int k = 1; k <= steps; ++k) {
     b.ground_box({x0, edge + tread * (k - 1), low - 0.05}, {x1, edge + tread * k, -riser * k}, floor, 10 + k);
-    b.ground(x0, x1, edge + tread * (k - 1), edge + tread * (k - 1) + 0.05, -riser * k + 0.001, nosing, 10 + k);
+    b.ground(x0, x1, edge + tread * k - 0.05, edge + tread * k, -riser * k + 0.001, nosing, 10 + k);
   }
+  b.ground(x0, x1, edge - 0.05, edge, 0.001, nosing, 0);  // the top edge's nosing, on the hall floor
   b.ground(x0, x1, edge + tread * steps, 12.0, low, floor, 30);
   b.room(x0, 4.0, y0, 12.0, low, 3.4, wall, ceiling);
   // Clutter: a waste bin and a chair on the hall floor.
