@@ -13,9 +13,8 @@ constexpr double kDeg = 3.14159265358979323846 / 180.0;
 constexpr double kPi = 3.14159265358979323846;
 constexpr int kMaxVerts = 16;
 
-// A primitive's horizontal cross-section over a height interval: a convex
-// polygon (possibly degenerate: a segment for a vertical rectangle) or a disc.
-// World x/y.
+// A primitive's horizontal cross-section over a height interval: a convex polygon (possibly
+// degenerate: a segment for a vertical rectangle) or a disc. World x/y.
 struct Foot {
   bool disc = false;
   int n = 0;
@@ -24,14 +23,13 @@ struct Foot {
   double r = 0.0;
 };
 
-// Cuts a planar polygon (3-D vertices) to z >= lo (sign = +1) or z <= hi (sign
-// = -1).
-int clip_z(const std::array<Eigen::Vector3d, kMaxVerts> &in, int n, double z, double sign,
-           std::array<Eigen::Vector3d, kMaxVerts> &out) {
+// Cuts a planar polygon (3-D vertices) to z >= lo (sign = +1) or z <= hi (sign = -1).
+int clip_z(const std::array<Eigen::Vector3d, kMaxVerts>& in, int n, double z, double sign,
+           std::array<Eigen::Vector3d, kMaxVerts>& out) {
   int m = 0;
   for (int i = 0; i < n; ++i) {
-    const Eigen::Vector3d &a = in[static_cast<std::size_t>(i)];
-    const Eigen::Vector3d &b = in[static_cast<std::size_t>((i + 1) % n)];
+    const Eigen::Vector3d& a = in[static_cast<std::size_t>(i)];
+    const Eigen::Vector3d& b = in[static_cast<std::size_t>((i + 1) % n)];
     const double fa = sign * (a.z() - z), fb = sign * (b.z() - z);
     if (fa >= 0.0 && m < kMaxVerts) out[static_cast<std::size_t>(m++)] = a;
     if ((fa >= 0.0) != (fb >= 0.0) && m < kMaxVerts) {
@@ -42,9 +40,8 @@ int clip_z(const std::array<Eigen::Vector3d, kMaxVerts> &in, int n, double z, do
   return m;
 }
 
-// Cross-section of primitive `p` over lo <= z <= hi; false when it does not
-// reach the interval.
-bool footprint(const Primitive &p, double lo, double hi, Foot &f) {
+// Cross-section of primitive `p` over lo <= z <= hi; false when it does not reach the interval.
+bool footprint(const Primitive& p, double lo, double hi, Foot& f) {
   if (p.box_hi.z() < lo || p.box_lo.z() > hi) return false;
   f.disc = false;
   f.n = 0;
@@ -87,26 +84,26 @@ bool footprint(const Primitive &p, double lo, double hi, Foot &f) {
   return false;
 }
 
-double point_segment(const Eigen::Vector2d &p, const Eigen::Vector2d &a, const Eigen::Vector2d &b) {
+double point_segment(const Eigen::Vector2d& p, const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
   const Eigen::Vector2d ab = b - a;
   const double l2 = ab.squaredNorm();
   const double s = l2 > 0.0 ? std::clamp((p - a).dot(ab) / l2, 0.0, 1.0) : 0.0;
   return (p - (a + s * ab)).norm();
 }
 
-double cross2(const Eigen::Vector2d &a, const Eigen::Vector2d &b) {
+double cross2(const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
   return a.x() * b.y() - a.y() * b.x();
 }
 
 // Horizontal distance from p to a footprint (0 inside).
-double distance_to(const Foot &f, const Eigen::Vector2d &p) {
+double distance_to(const Foot& f, const Eigen::Vector2d& p) {
   if (f.disc) return std::max(0.0, (p - f.c).norm() - f.r);
   if (f.n == 1) return (p - f.v[0]).norm();
   double d = kInf;
   int pos = 0, neg = 0;
   for (int i = 0; i < f.n; ++i) {
-    const Eigen::Vector2d &a = f.v[static_cast<std::size_t>(i)];
-    const Eigen::Vector2d &b = f.v[static_cast<std::size_t>((i + 1) % f.n)];
+    const Eigen::Vector2d& a = f.v[static_cast<std::size_t>(i)];
+    const Eigen::Vector2d& b = f.v[static_cast<std::size_t>((i + 1) % f.n)];
     d = std::min(d, point_segment(p, a, b));
     const double c = cross2(b - a, p - a);
     pos += c > 1e-12;
@@ -116,12 +113,12 @@ double distance_to(const Foot &f, const Eigen::Vector2d &p) {
   return d;
 }
 
-bool inside(const Foot &f, const Eigen::Vector2d &p) {
+bool inside(const Foot& f, const Eigen::Vector2d& p) {
   if (f.disc) return (p - f.c).norm() <= f.r;
   return f.n >= 3 && distance_to(f, p) == 0.0;
 }
 
-double polygon_area(const Foot &f) {
+double polygon_area(const Foot& f) {
   if (f.disc) return kPi * f.r * f.r;
   double a = 0.0;
   for (int i = 0; i < f.n; ++i)
@@ -130,8 +127,8 @@ double polygon_area(const Foot &f) {
 }
 
 // Horizontal distance from p to the bounding box [lo, hi].
-double box_distance(const Eigen::Vector2d &p, const Eigen::Vector2d &lo,
-                    const Eigen::Vector2d &hi) {
+double box_distance(const Eigen::Vector2d& p, const Eigen::Vector2d& lo,
+                    const Eigen::Vector2d& hi) {
   const double dx = std::max({lo.x() - p.x(), 0.0, p.x() - hi.x()});
   const double dy = std::max({lo.y() - p.y(), 0.0, p.y() - hi.y()});
   return std::hypot(dx, dy);
@@ -140,25 +137,25 @@ double box_distance(const Eigen::Vector2d &p, const Eigen::Vector2d &lo,
 // The scan's horizontal frame: origin below the camera, y forward, x right.
 struct Local {
   Eigen::Vector2d o, fwd, right;
-  Eigen::Vector2d operator()(const Eigen::Vector2d &w) const {
+  Eigen::Vector2d operator()(const Eigen::Vector2d& w) const {
     const Eigen::Vector2d d = w - o;
     return {d.dot(right), d.dot(fwd)};
   }
 };
 
-// Nearest distance from the origin of a convex polygon (local coordinates,
-// possibly degenerate) inside the wedge between bearings with (sin, cos) (s0,
-// c0) and (s1, c1), s0/c0 the left edge. Half-planes: bearing >= a0 <=> X cos
-// a0 - Y sin a0 >= 0; bearing <= a1 <=> Y sin a1 - X cos a1 >= 0.
-double polygon_in_wedge(const std::array<Eigen::Vector2d, kMaxVerts> &in, int n, double s0,
+// Nearest distance from the origin of a convex polygon (local coordinates, possibly degenerate)
+// inside the wedge between bearings with (sin, cos) (s0, c0) and (s1, c1), s0/c0 the left edge.
+// Half-planes: bearing >= a0 <=> X cos a0 - Y sin a0 >= 0; bearing <= a1 <=> Y sin a1 - X cos a1 >=
+// 0.
+double polygon_in_wedge(const std::array<Eigen::Vector2d, kMaxVerts>& in, int n, double s0,
                         double c0, double s1, double c1) {
   std::array<Eigen::Vector2d, kMaxVerts> a, b;
-  auto clip = [](const std::array<Eigen::Vector2d, kMaxVerts> &src, int m, double kx, double ky,
-                 std::array<Eigen::Vector2d, kMaxVerts> &dst) {
+  auto clip = [](const std::array<Eigen::Vector2d, kMaxVerts>& src, int m, double kx, double ky,
+                 std::array<Eigen::Vector2d, kMaxVerts>& dst) {
     int k = 0;
     for (int i = 0; i < m; ++i) {
-      const Eigen::Vector2d &p = src[static_cast<std::size_t>(i)];
-      const Eigen::Vector2d &q = src[static_cast<std::size_t>((i + 1) % m)];
+      const Eigen::Vector2d& p = src[static_cast<std::size_t>(i)];
+      const Eigen::Vector2d& q = src[static_cast<std::size_t>((i + 1) % m)];
       const double fp = kx * p.x() + ky * p.y(), fq = kx * q.x() + ky * q.y();
       if (fp >= 0.0 && k < kMaxVerts) dst[static_cast<std::size_t>(k++)] = p;
       if ((fp >= 0.0) != (fq >= 0.0) && k < kMaxVerts) {
@@ -182,11 +179,10 @@ double polygon_in_wedge(const std::array<Eigen::Vector2d, kMaxVerts> &in, int n,
   return d;
 }
 
-// Nearest distance of a disc (local centre c, radius r) inside the same wedge.
-// The nearest point of the disc is along its centre's bearing; when that
-// bearing is outside the wedge, the nearest point of disc and wedge lies on one
-// of the wedge's two boundary rays.
-double disc_in_wedge(const Eigen::Vector2d &c, double r, double s0, double c0, double s1,
+// Nearest distance of a disc (local centre c, radius r) inside the same wedge. The nearest point of
+// the disc is along its centre's bearing; when that bearing is outside the wedge, the nearest point
+// of disc and wedge lies on one of the wedge's two boundary rays.
+double disc_in_wedge(const Eigen::Vector2d& c, double r, double s0, double c0, double s1,
                      double c1) {
   const double dc = c.norm();
   if (dc <= r) return 0.0;
@@ -201,7 +197,7 @@ double disc_in_wedge(const Eigen::Vector2d &c, double r, double s0, double c0, d
   return best;
 }
 
-bool is_level0_face(const Primitive &p, double &z, Foot &f) {
+bool is_level0_face(const Primitive& p, double& z, Foot& f) {
   if (p.level != 0) return false;
   if (p.shape == Shape::Rect && p.kind == Kind::Ground && std::abs(p.n.z()) > 0.999) {
     z = p.p0.z();
@@ -221,13 +217,15 @@ bool is_level0_face(const Primitive &p, double &z, Foot &f) {
   return false;
 }
 
-// Top of the highest surface at (x, y) that is not above `zmax` (a foot
-// stepping there lands on it); -inf where there is none. Vertical rectangles
-// are walls, handled by the caller.
-double surface_below(const Scene &s, const Eigen::Vector2d &p, double zmax) {
+// Top of the highest surface at (x, y) that is not above `zmax` (a foot stepping there lands on
+// it); -inf where there is none. Vertical rectangles are walls, handled by the caller. `near`: the
+// primitives that can be there.
+double surface_below(const Scene& s, const std::vector<int>& near, const Eigen::Vector2d& p,
+                     double zmax) {
   double best = -kInf;
   Foot f;
-  for (const Primitive &q : s.prims) {
+  for (const int j : near) {
+    const Primitive& q = s.prims[static_cast<std::size_t>(j)];
     if (q.box_lo.z() > zmax) continue;
     double top = -kInf;
     if (q.shape == Shape::Rect) {
@@ -245,7 +243,7 @@ double surface_below(const Scene &s, const Eigen::Vector2d &p, double zmax) {
 
 }  // namespace
 
-TruthScanner::TruthScanner(const Scene &scene, const CameraIntrinsics &intrinsics, double bin_deg,
+TruthScanner::TruthScanner(const Scene& scene, const CameraIntrinsics& intrinsics, double bin_deg,
                            double d2_m)
     : scene_(scene), d2_(d2_m) {
   const BearingRange br = nominal_bearings(intrinsics.fx, intrinsics.cx, intrinsics.width);
@@ -265,7 +263,7 @@ double TruthScanner::ground_height(double x, double y) const {
   double best = -kInf;
   Foot f;
   double z = 0.0;
-  for (const Primitive &p : scene_.prims) {
+  for (const Primitive& p : scene_.prims) {
     if (!is_level0_face(p, z, f) || z <= best) continue;
     if (inside(f, {x, y})) best = z;
   }
@@ -277,14 +275,13 @@ void TruthScanner::build_hazards(double g) {
   groups_.clear();
   drops_.clear();
   const double H = scene_.camera_height;
-  // Head: primitives that start at least kCaneClear above the ground and reach
-  // the head slab of the scene's camera height (+-0.1 m for the bob; the
-  // per-frame test uses the exact slab).
+  // Head: primitives that start at least kCaneClear above the ground and reach the head slab of the
+  // scene's camera height (+-0.1 m for the bob; the per-frame test uses the exact slab).
   const double slab_lo = g + H - kHeadBelow - 0.1, slab_hi = g + H + kAboveHead + 0.1;
   Foot c, s;
   std::vector<Foot> supports;
   for (std::size_t i = 0; i < scene_.prims.size(); ++i) {
-    const Primitive &p = scene_.prims[i];
+    const Primitive& p = scene_.prims[i];
     if (p.kind == Kind::Ground) continue;
     const double bottom = p.box_lo.z();
     if (bottom < g + kCaneClear - 1e-9 || p.box_lo.z() > slab_hi || p.box_hi.z() < slab_lo)
@@ -304,15 +301,15 @@ void TruthScanner::build_hazards(double g) {
     supports.clear();
     for (std::size_t j = 0; j < scene_.prims.size(); ++j) {
       if (j == i) continue;
-      const Primitive &q = scene_.prims[j];
+      const Primitive& q = scene_.prims[j];
       if (q.box_hi.z() < g + kCaneClear || q.box_lo.z() >= bottom) continue;
       if (q.box_lo.x() > hi.x() + kHeadDepth || q.box_hi.x() < lo.x() - kHeadDepth ||
           q.box_lo.y() > hi.y() + kHeadDepth || q.box_hi.y() < lo.y() - kHeadDepth)
         continue;
       if (footprint(q, g + kCaneClear, bottom, s)) supports.push_back(s);
     }
-    auto allowed = [&](const Eigen::Vector2d &x) {
-      for (const Foot &f : supports)
+    auto allowed = [&](const Eigen::Vector2d& x) {
+      for (const Foot& f : supports)
         if (distance_to(f, x) < kHeadDepth - 1e-9) return false;
       return true;
     };
@@ -321,14 +318,13 @@ void TruthScanner::build_hazards(double g) {
     grp.lo = lo;
     grp.hi = hi;
     const auto zlo = static_cast<float>(p.box_lo.z()), zhi = static_cast<float>(p.box_hi.z());
-    auto add = [&](const Eigen::Vector2d &x) {
+    auto add = [&](const Eigen::Vector2d& x) {
       if (allowed(x)) head_.push_back({x, zlo, zhi});
     };
-    // The nearest point of a region inside a wedge whose apex is outside it
-    // lies on its boundary (moving a point towards the apex keeps it in the
-    // wedge), so the boundary of the footprint sampled at kHeadStep gives the
-    // nearest overhang within that; where something stands below, the region's
-    // boundary also runs inside the footprint, and a kHeadGrid grid covers it.
+    // The nearest point of a region inside a wedge whose apex is outside it lies on its boundary
+    // (moving a point towards the apex keeps it in the wedge), so the boundary of the footprint
+    // sampled at kHeadStep gives the nearest overhang within that; where something stands below,
+    // the region's boundary also runs inside the footprint, and a kHeadGrid grid covers it.
     if (c.disc) {
       const int m = std::max(8, static_cast<int>(std::ceil(2.0 * kPi * c.r / kHeadStep)));
       for (int k = 0; k < m; ++k) {
@@ -359,9 +355,10 @@ void TruthScanner::build_hazards(double g) {
 
   // Drop-offs: edges of the level-0 ground.
   Foot face, fq;
+  std::vector<int> near;
   double z = 0.0;
   for (std::size_t i = 0; i < scene_.prims.size(); ++i) {
-    const Primitive &p = scene_.prims[i];
+    const Primitive& p = scene_.prims[i];
     if (!is_level0_face(p, z, face) || std::abs(z - g) > 0.05) continue;
     Eigen::Vector2d centre = Eigen::Vector2d::Zero();
     for (int k = 0; k < face.n; ++k) centre += face.v[static_cast<std::size_t>(k)] / face.n;
@@ -375,15 +372,27 @@ void TruthScanner::build_hazards(double g) {
       if (out.dot(0.5 * (a + b) - centre) < 0.0) out = -out;
       const int m = std::max(1, static_cast<int>(std::ceil(len / kEdgeStep)));
       const double step = len / m;
+      // Only primitives whose footprint comes within a few cm of the edge can close or catch it.
+      const Eigen::Vector2d elo = a.cwiseMin(b).array() - 2.0 * kEdgeProbe;
+      const Eigen::Vector2d ehi = a.cwiseMax(b).array() + 2.0 * kEdgeProbe;
+      near.clear();
+      for (std::size_t j = 0; j < scene_.prims.size(); ++j) {
+        const Primitive& w = scene_.prims[j];
+        if (w.box_lo.x() > ehi.x() || w.box_hi.x() < elo.x() || w.box_lo.y() > ehi.y() ||
+            w.box_hi.y() < elo.y())
+          continue;
+        near.push_back(static_cast<int>(j));
+      }
       int run = -1;
       for (int s2 = 0; s2 <= m; ++s2) {
         bool drop = false;
         if (s2 < m) {
           const Eigen::Vector2d q = a + t * ((s2 + 0.5) * step);
           bool blocked = false;
-          for (std::size_t j = 0; j < scene_.prims.size() && !blocked; ++j) {
+          for (std::size_t n = 0; n < near.size() && !blocked; ++n) {
+            const auto j = static_cast<std::size_t>(near[n]);
             if (j == i) continue;
-            const Primitive &w = scene_.prims[j];
+            const Primitive& w = scene_.prims[j];
             if (w.kind == Kind::Ground || w.box_hi.z() <= g + 0.02 || w.box_lo.z() >= g + kDropMin)
               continue;
             if (box_distance(q, w.box_lo.head<2>(), w.box_hi.head<2>()) > kEdgeProbe) continue;
@@ -391,7 +400,7 @@ void TruthScanner::build_hazards(double g) {
               blocked = true;
           }
           if (!blocked) {
-            const double top = surface_below(scene_, q + kEdgeProbe * out, g + kDropMin);
+            const double top = surface_below(scene_, near, q + kEdgeProbe * out, g + kDropMin);
             drop = g - top > kDropMin;
           }
         }
@@ -407,8 +416,8 @@ void TruthScanner::build_hazards(double g) {
   built_ = true;
 }
 
-void TruthScanner::compute(const SimPose &pose, VirtualScan &out) {
-  const Eigen::Vector3d &cam = pose.position;
+void TruthScanner::compute(const SimPose& pose, VirtualScan& out) {
+  const Eigen::Vector3d& cam = pose.position;
   const double g = ground_height(cam.x(), cam.y());
   if (!built_ || std::abs(g - cached_g_) > 1e-3) build_hazards(g);
   const double h = cam.z() - g;
@@ -424,14 +433,14 @@ void TruthScanner::compute(const SimPose &pose, VirtualScan &out) {
   out.reset(n_, from_deg_, bin_deg_);
   std::fill(out.unknown.begin(), out.unknown.end(), std::uint8_t{0});
   const auto n = static_cast<std::size_t>(n_);
-  auto update = [](float &slot, double d) {
+  auto update = [](float& slot, double d) {
     if (d < static_cast<double>(slot)) slot = static_cast<float>(d);
   };
 
   // Body.
   Foot fp;
   std::array<Eigen::Vector2d, kMaxVerts> loc;
-  for (const Primitive &p : scene_.prims) {
+  for (const Primitive& p : scene_.prims) {
     if (box_distance(L.o, p.box_lo.head<2>(), p.box_hi.head<2>()) > d2_) continue;
     if (!footprint(p, g + kBodyBottom, g + h + kAboveHead, fp)) continue;
     if (fp.disc) {
@@ -450,10 +459,10 @@ void TruthScanner::compute(const SimPose &pose, VirtualScan &out) {
 
   // Head.
   const double head_lo = g + h - kHeadBelow, head_hi = g + h + kAboveHead;
-  for (const HeadGroup &grp : groups_) {
+  for (const HeadGroup& grp : groups_) {
     if (box_distance(L.o, grp.lo, grp.hi) > d2_) continue;
     for (std::size_t k = grp.begin; k < grp.end; ++k) {
-      const HeadSample &hs = head_[k];
+      const HeadSample& hs = head_[k];
       if (hs.zhi < head_lo || hs.zlo > head_hi) continue;
       const Eigen::Vector2d q = L(hs.xy);
       const double d = q.norm();
@@ -464,7 +473,7 @@ void TruthScanner::compute(const SimPose &pose, VirtualScan &out) {
   }
 
   // Drop-off edges.
-  for (const Segment &sg : drops_) {
+  for (const Segment& sg : drops_) {
     if (box_distance(L.o, sg.a.cwiseMin(sg.b), sg.a.cwiseMax(sg.b)) > d2_) continue;
     loc[0] = L(sg.a);
     loc[1] = L(sg.b);
