@@ -89,10 +89,14 @@ class TRAV_EXPORT ObstacleDetector {
     /// m, [body_min_height_m, 2]: an overhang has no surface between this and
     /// its underside
     float head_free_below_m = 0.5f;
-    /// m, [0, 1]: an overhang is at least this deep along the bin (DESIGN.md:
-    /// 0.15; a poster or a thin hanging panel seen face on is a body obstacle
-    /// only)
+    /// m, [0, 1]: an overhang reaches at least this far beyond anything standing below it
+    /// (DESIGN.md's "at least 0.15 m deep", read as the simulator's truth reads it: the top of a
+    /// tall box or a shelf on a cabinet is no overhang; a hanging sign with nothing below is)
     float head_min_depth_m = 0.15f;
+    /// m, [0, 1]: a bin's nearest body whose lowest point seen is within this of the lower edge of
+    /// the view at its range (or in the image's two lowest sample rows) may reach nearer out of
+    /// view: the bin keeps the distance seen and is unknown
+    float cut_margin_m = 0.1f;
     /// m, (0, 1): the ground falls away by more than this at a drop-off
     /// (DESIGN.md: 0.10)
     float dropoff_depth_m = 0.10f;
@@ -189,7 +193,7 @@ class TRAV_EXPORT ObstacleDetector {
 
   struct Cell {
     std::int32_t n_body = 0, n_low = 0, n_head = 0, n_ground = 0, n_below = 0, n_exp = 0,
-                 n_meas = 0;
+                 n_meas = 0, n_cut = 0;
     float r_body = 0, r_head_min = 0, r_head_max = 0;
     float z_body_min = 0, z_body_max = 0, z_upper_min = 0;
     float r_ground_max = 0, r_below_min = 0, z_below_min = 0;

@@ -157,6 +157,7 @@ std::vector<Section> sections(Pipeline::Params& p) {
         {"memory_seen_far_m", T::Float, &o.memory_seen_far_m},
         {"memory_margin_m", T::Float, &o.memory_margin_m},
         {"write_barrier", T::Bool, &o.write_barrier},
+        {"cut_margin_m", T::Float, &o.cut_margin_m},
         {"barrier_max_bottom_m", T::Float, &o.barrier_max_bottom_m},
         {"barrier_support_factor", T::Float, &o.barrier_support_factor}}},
       {"pipeline",

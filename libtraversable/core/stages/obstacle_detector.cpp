@@ -111,6 +111,7 @@ std::vector<std::string> ObstacleDetector::Params::validate() const {
   check(pr, memory_margin_m >= 0.f, "memory_margin_m", memory_margin_m, ">= 0");
   check(pr, barrier_support_factor >= 1.f && barrier_support_factor <= 100.f,
         "barrier_support_factor", barrier_support_factor, "in [1, 100]");
+  check(pr, cut_margin_m >= 0.f && cut_margin_m <= 1.f, "cut_margin_m", cut_margin_m, "in [0, 1]");
   check(pr, barrier_max_bottom_m >= 0.f, "barrier_max_bottom_m", barrier_max_bottom_m, ">= 0");
   return pr;
 }
@@ -279,6 +280,9 @@ void ObstacleDetector::operator()(const Input& in, Workspace& ws, State& st, Res
     const cv::Vec3f* row = in.cloud.ptr<cv::Vec3f>(v);
     const std::uint8_t* srow = in.source ? in.source->ptr<std::uint8_t>(v) : nullptr;
     const float yn = (static_cast<float>(v) - cy) * ify;
+    // The two lowest sample rows: a body seen there is cut by the image's lower edge and may
+    // reach nearer than it is seen.
+    const int bottom_rows = v + 2 * step >= K.height ? 1 : 0;
     for (int u = 0; u < K.width; u += step, ++sc, ++stp) {
       const cv::Vec3f& p = row[u];
       const std::uint8_t src = srow ? srow[u] : static_cast<std::uint8_t>(DepthSource::Sensor);
@@ -301,6 +305,7 @@ void ObstacleDetector::operator()(const Input& in, Workspace& ws, State& st, Res
               &ws.thr[static_cast<std::size_t>(((src == kStereoSrc) * nk + k) * kThrN)];
           const float hgt = pl.n.x() * p[0] + pl.n.y() * p[1] + pl.n.z() * p[2] + pl.d;
           if (hgt >= t[kThrBody] && hgt <= body_top) {
+            cl.n_cut += bottom_rows;
             if (cl.n_body++ == 0) {
               cl.r_body = r;
               cl.z_body_min = cl.z_body_max = hgt;
@@ -414,32 +419,37 @@ void ObstacleDetector::operator()(const Input& in, Workspace& ws, State& st, Res
           fl[k] |= kHeadCand;
       }
     }
-    // Overhang runs: consecutive head candidates (one-cell gaps bridged), not
-    // right behind a non-head body cell, deep enough.
-    for (int k = 0; k < k_d2;) {
-      if (!(fl[k] & kHeadCand)) {
-        ++k;
-        continue;
+    // Overhang cells: head candidates with no standing body (an occupied cell that is no head
+    // candidate) within head_min_depth_m nearer or farther in the bin. Near what rises below it, it
+    // is that thing's top, a shelf on it or a poster on a wall, not an overhang the cane passes
+    // under (the simulator's truth: the overhang region of a primitive minus 0.15 m around whatever
+    // rises below it).
+    {
+      const int behind =
+          std::max(1, static_cast<int>(std::ceil(P.head_min_depth_m * inv_dr - 1e-4f)));
+      for (int k = 0; k < k_d2; ++k) {
+        if (!(fl[k] & kHeadCand)) continue;
+        bool near_body = false;
+        for (int j2 = std::max(0, k - behind); j2 <= std::min(k_d2 - 1, k + behind); ++j2)
+          near_body |= (fl[j2] & kOcc) && !(fl[j2] & kHeadCand);
+        if (!near_body) fl[k] |= kHead;
       }
-      int k_end = k;  // last candidate of the run
-      float rmin = col[k].r_head_min, rmax = col[k].r_head_max;
-      for (int j = k + 1; j < k_d2 && j <= k_end + 2; ++j) {
-        if (fl[j] & kHeadCand) {
-          k_end = j;
-          rmin = std::min(rmin, col[j].r_head_min);
-          rmax = std::max(rmax, col[j].r_head_max);
-        } else if (fl[j] & kOcc) {
-          break;
+      // A run of head candidates that starts right behind a standing body is the top of that body
+      // seen from above (a counter, a tall box: the rest of it is hidden below its top).
+      for (int k = 0; k < k_d2;) {
+        if (!(fl[k] & kHeadCand)) {
+          ++k;
+          continue;
         }
+        int k_end = k;
+        while (k_end + 1 < k_d2 && (fl[k_end + 1] & kHeadCand)) ++k_end;
+        bool after_body = false;
+        for (int j2 = std::max(0, k - behind - 1); j2 < k; ++j2)
+          after_body |= (fl[j2] & kOcc) && !(fl[j2] & kHeadCand);
+        if (after_body)
+          for (int j2 = k; j2 <= k_end; ++j2) fl[j2] &= static_cast<std::uint8_t>(~kHead);
+        k = k_end + 1;
       }
-      bool behind_body = false;
-      for (int j = std::max(0, k - 3); j < k; ++j)
-        behind_body |= (fl[j] & kOcc) && !(fl[j] & kHeadCand);
-      if (!behind_body && rmax - rmin >= P.head_min_depth_m) {
-        for (int j = k; j <= k_end; ++j)
-          if (fl[j] & kHeadCand) fl[j] |= kHead;
-      }
-      k = k_end + 1;
     }
 
     float body = kInf, head = kInf;
@@ -481,6 +491,21 @@ void ObstacleDetector::operator()(const Input& in, Workspace& ws, State& st, Res
       }
       if (body < kInf && head < kInf) break;
       if (body < kInf && k > k_body + 2) break;  // the nearest body is found; heads behind it hide
+    }
+
+    // A nearest body cut by the image's lower edge (its nearest part below the field of view):
+    // the bin keeps the distance seen but is unknown, the true nearest may be nearer.
+    // The same when its lowest point seen lies on the lower edge of the view: nearer than
+    // d1 (h - z) / h (straight ahead) nothing lower than z is seen.
+    bool cut = false;
+    if (body < kInf) {
+      const int k0 = static_cast<int>(body * inv_dr);
+      for (int k = std::max(0, k0 - 1); k < std::min(k_d2, k0 + 3); ++k) {
+        if (!(fl[k] & kOcc)) continue;
+        const float z_view = c_height * (1.f - col[k].r_body / std::max(d1, 0.1f));
+        cut |= col[k].n_cut > 0 ||
+               (z_view > P.body_min_height_m && col[k].z_body_min <= z_view + P.cut_margin_m);
+      }
     }
 
     // Drop-off: ground points below the plane after measured ground, or
@@ -547,7 +572,7 @@ void ObstacleDetector::operator()(const Input& in, Workspace& ws, State& st, Res
     out.scan.body[static_cast<std::size_t>(b)] = body;
     out.scan.head[static_cast<std::size_t>(b)] = head;
     out.scan.dropoff[static_cast<std::size_t>(b)] = drop;
-    out.scan.unknown[static_cast<std::size_t>(b)] = known ? 0 : 1;
+    out.scan.unknown[static_cast<std::size_t>(b)] = known && !cut ? 0 : 1;
     ws.drop_bottom[static_cast<std::size_t>(b)] = drop_bottom;
 
     if (P.write_barrier) {

@@ -1,0 +1,97 @@
+// Issue 10's scan figures of the whole pipeline (EncodableSpace + ObstacleDetector) on the
+// simulator's hazard scenes, against their ground-truth scans (FrameSet::gt_scan, score_scan), per
+// scene and mode. Targets (docs/evaluation.md, "Virtual scan"): body bins within 4 m >= 90 % within
+// max(0.15 m, 10 %) and <= 2 % farther (the dangerous error); head and drop-off bins within 3 m
+// detected >= 85 %; false near <= 5 %. Tests whose figure is not reached are listed in
+// tests/CMakeLists.txt as target-not-met (they keep their assertions and print their figures).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <iostream>
+#include <string>
+
+#include "traversable/evaluation.hpp"
+#include "traversable/pipeline.hpp"
+#include "traversable/simulator.hpp"
+
+namespace trav {
+namespace {
+
+ScanScore run_scene(const std::string& scene, const std::string& mode, int frames, bool outdoor) {
+  SimOptions o;
+  o.frames = frames;
+  o.seed = 7;
+  o.render_stereo = mode != "structure";
+  SimSource src(scene, o);
+  Pipeline::Params p = outdoor ? Pipeline::Params::outdoor() : Pipeline::Params::indoor();
+  p.set_mode(mode);
+  Pipeline pipeline(src.calibration(), p);
+  ScanScore total;
+  FrameSet f;
+  long ok = 0;
+  while (src.grab(f) == FrameSetSource::Grab::Ok) {
+    const Pipeline::FrameResult& r = pipeline.process(f);
+    ok += r.status == Status::Ok;
+    if (f.gt_scan.bins() == 0) continue;
+    total.add(score_scan(r.scan, f.gt_scan));
+  }
+  std::cout << "scan " << scene << " " << mode << " ok " << ok << "/" << frames << " "
+            << total.to_json() << "\n";  // the figures the notes quote
+  return total;
+}
+
+void expect_figures(const ScanScore& s, bool body, bool head, bool dropoff) {
+  SCOPED_TRACE(s.to_json());
+  EXPECT_GT(s.frames, 0);
+  if (body) {
+    ASSERT_GT(s.body_bins, 0);
+    EXPECT_GE(s.body_within_rate(), 0.90);
+    EXPECT_LE(s.body_farther_rate(), 0.02);
+  }
+  if (head) {
+    ASSERT_GT(s.head_bins, 0);
+    EXPECT_GE(s.head_detection_rate(), 0.85);
+  }
+  if (dropoff) {
+    ASSERT_GT(s.dropoff_bins, 0);
+    EXPECT_GE(s.dropoff_detection_rate(), 0.85);
+  }
+  EXPECT_LE(s.false_near_rate(), 0.05);
+}
+
+// The dangerous error alone (a body reported farther than it is, or not at all, in a bin judged
+// known): every scene and mode must keep it at the target, whatever else is missed.
+void expect_safe(const ScanScore& s) {
+  SCOPED_TRACE(s.to_json());
+  ASSERT_GT(s.body_bins, 0);
+  EXPECT_LE(s.body_farther_rate(), 0.02);
+}
+
+TEST(PipelineHazards, RoomStructure) {
+  const ScanScore s = run_scene("hazard_room", "structure", 30, false);
+  expect_figures(s, true, true, false);
+}
+TEST(PipelineHazards, StreetStructure) {
+  const ScanScore s = run_scene("hazard_street", "structure", 30, true);
+  expect_figures(s, true, true, true);
+}
+TEST(PipelineHazards, StairsStructure) {
+  const ScanScore s = run_scene("hazard_stairs", "structure", 30, false);
+  expect_figures(s, true, false, true);
+}
+TEST(PipelineHazards, RoomStereo) {
+  const ScanScore s = run_scene("hazard_room", "stereo", 12, false);
+  expect_figures(s, true, true, false);
+}
+TEST(PipelineHazards, StairsDual) {
+  const ScanScore s = run_scene("hazard_stairs", "dual", 12, false);
+  expect_figures(s, true, false, true);
+}
+TEST(PipelineHazards, DangerousErrorEveryScene) {
+  expect_safe(run_scene("hazard_room", "structure", 15, false));
+  expect_safe(run_scene("hazard_street", "structure", 15, true));
+  expect_safe(run_scene("hazard_stairs", "structure", 15, false));
+}
+
+}  // namespace
+}  // namespace trav
