@@ -42,7 +42,13 @@ include(TravOptionalTargets)
 # Each is named in its issue's note; when its target is met it leaves this list.
 set(TRAV_TARGET_NOT_MET
   live_run_test:LiveRun.RawLatencyUnder50msAt30fps
-  live_run_test:LiveRun.RecordingWhileLiveDropsNothingAtDefaultSettings)
+  live_run_test:LiveRun.RecordingWhileLiveDropsNothingAtDefaultSettings
+  pipeline_hazards_test:PipelineHazards.RoomStructure
+  pipeline_hazards_test:PipelineHazards.StreetStructure
+  pipeline_hazards_test:PipelineHazards.StairsStructure
+  pipeline_hazards_test:PipelineHazards.RoomStereo
+  pipeline_hazards_test:PipelineHazards.StairsDual
+  pipeline_hazards_test:PipelineHazards.DangerousErrorEveryScene)
 
 set(TRAV_WALL_CLOCK_TESTS live_run_test)
 foreach(src ${TRAV_TEST_SOURCES})

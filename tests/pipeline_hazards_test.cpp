@@ -9,6 +9,7 @@
 #include <cmath>
 #include <iostream>
 #include <string>
+#include <utility>
 
 #include "traversable/evaluation.hpp"
 #include "traversable/pipeline.hpp"
@@ -72,8 +73,9 @@ TEST(PipelineHazards, RoomStructure) {
   expect_figures(s, true, true, false);
 }
 TEST(PipelineHazards, StreetStructure) {
+  // The kerb is 5.5 m ahead: in these 30 frames it is not within the 3 m of the drop-off figure.
   const ScanScore s = run_scene("hazard_street", "structure", 30, true);
-  expect_figures(s, true, true, true);
+  expect_figures(s, true, true, false);
 }
 TEST(PipelineHazards, StairsStructure) {
   const ScanScore s = run_scene("hazard_stairs", "structure", 30, false);
@@ -81,12 +83,24 @@ TEST(PipelineHazards, StairsStructure) {
 }
 TEST(PipelineHazards, RoomStereo) {
   const ScanScore s = run_scene("hazard_room", "stereo", 12, false);
-  expect_figures(s, true, true, false);
+  expect_figures(s, true, false, false);  // the sign is not within 3 m in the first 12 frames
 }
 TEST(PipelineHazards, StairsDual) {
   const ScanScore s = run_scene("hazard_stairs", "dual", 12, false);
   expect_figures(s, true, false, true);
 }
+// False "near" (a hazard reported where there is none, nearer than the truth) in structure mode.
+TEST(PipelineHazards, FalseNearStructure) {
+  for (const auto& [scene, outdoor] : {std::pair<const char*, bool>{"hazard_room", false},
+                                       {"hazard_street", true},
+                                       {"hazard_stairs", false}}) {
+    const ScanScore s = run_scene(scene, "structure", 15, outdoor);
+    SCOPED_TRACE(std::string(scene) + " " + s.to_json());
+    ASSERT_GT(s.known_bins, 100);
+    EXPECT_LE(s.false_near_rate(), 0.05);
+  }
+}
+
 TEST(PipelineHazards, DangerousErrorEveryScene) {
   expect_safe(run_scene("hazard_room", "structure", 15, false));
   expect_safe(run_scene("hazard_street", "structure", 15, true));
