@@ -5,10 +5,10 @@
 #include <cmath>
 #include <limits>
 
-#include <Eigen/Geometry>
 #include <gtest/gtest.h>
 
 #include "traversable/errors.hpp"
+#include "synthetic_camera.hpp"
 
 namespace trav {
 namespace {
@@ -19,13 +19,7 @@ constexpr float kNone = VirtualScan::kNone;
 // Camera -> world for a downward pitch `tilt_deg` and a roll `roll_deg` about the optical axis (right
 // side down positive).
 Eigen::Matrix3f attitude(double tilt_deg, double roll_deg) {
-  const double t = tilt_deg * kPi / 180.0;
-  Eigen::Matrix3d P;
-  P.col(0) = Eigen::Vector3d(1, 0, 0);
-  P.col(1) = Eigen::Vector3d(0, -std::sin(t), -std::cos(t));
-  P.col(2) = Eigen::Vector3d(0, std::cos(t), -std::sin(t));
-  const Eigen::Matrix3d Rz = Eigen::AngleAxisd(roll_deg * kPi / 180.0, Eigen::Vector3d::UnitZ()).toRotationMatrix();
-  return (P * Rz).cast<float>();
+  return test::rolled_camera(static_cast<float>(tilt_deg), static_cast<float>(roll_deg));
 }
 
 CameraIntrinsics sim_camera() {
@@ -122,8 +116,7 @@ TEST(EncodableSpace, RollMovesTheNearGroundAtTheSides) {
   const float left = space.ground_near_m(K, {0.4, 4.0}, R, 1.5f, -20.f);
   const float right = space.ground_near_m(K, {0.4, 4.0}, R, 1.5f, 20.f);
   EXPECT_LT(right, left - 0.2f);
-  EXPECT_NEAR(EncodableSpace::roll_deg(R), std::asin(std::sin(10.0 * kPi / 180) * std::cos(20.0 * kPi / 180)) * 180 / kPi,
-              1e-3);
+  EXPECT_NEAR(EncodableSpace::roll_deg(R), 10.0, 1e-3);  // the rotation about the optical axis
   EXPECT_NEAR(EncodableSpace::tilt_deg(R), 20.0, 1e-3);
 }
 

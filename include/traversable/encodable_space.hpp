@@ -92,8 +92,9 @@ class TRAV_EXPORT EncodableSpace {
   /// ConfigError outside [0.5, 2.5] m.
   static double camera_height_for_user(double user_height_m);
 
-  /// Measured tilt (downward pitch of the optical axis, deg) and roll (right side down positive, deg)
-  /// of an attitude; NaN when R is not finite.
+  /// Measured tilt (downward pitch of the optical axis, deg) and roll (rotation about the optical
+  /// axis, right side down positive, deg) of an attitude R = Yaw * Pitch(tilt) * Rz(roll); NaN when R
+  /// is not finite.
   static float tilt_deg(const Eigen::Matrix3f& R_world_camera);
   static float roll_deg(const Eigen::Matrix3f& R_world_camera);
 

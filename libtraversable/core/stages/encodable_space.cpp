@@ -161,8 +161,10 @@ float EncodableSpace::tilt_deg(const Eigen::Matrix3f& R) {
 
 float EncodableSpace::roll_deg(const Eigen::Matrix3f& R) {
   if (!R.allFinite()) return std::numeric_limits<float>::quiet_NaN();
-  // Camera x (image right) in the world: its downward component is the right side going down.
-  return static_cast<float>(std::asin(std::clamp(-static_cast<double>(R(2, 0)), -1.0, 1.0)) * kDeg);
+  // R = Yaw * Pitch(tilt) * Rz(roll) (yaw about world up, the pitch about the camera's x, the roll
+  // about the optical axis): the camera's x and y axes then have world-up components
+  // -sin(roll) cos(tilt) and -cos(roll) cos(tilt).
+  return static_cast<float>(std::atan2(-static_cast<double>(R(2, 0)), -static_cast<double>(R(2, 1))) * kDeg);
 }
 
 float EncodableSpace::ground_near_m(const CameraIntrinsics& K, const std::array<double, 2>& range_m,
