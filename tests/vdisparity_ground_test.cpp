@@ -1,0 +1,388 @@
+// VDisparityGround on analytic disparity maps of a known ground (pitch, height, roll), the two roll
+// compensations and the two line fits against each other, the roll sign, no-IMU behaviour, walls,
+// bad input, the cross-check with GroundRansac, and real stereo (KITTI odometry, camera ~1.65 m).
+#include "traversable/vdisparity_ground.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <random>
+
+#include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
+
+#include "synthetic_camera.hpp"
+#include "traversable/encodable_space.hpp"
+#include "traversable/errors.hpp"
+#include "traversable/ground_ransac.hpp"
+#include "traversable/stereo_matcher.hpp"
+#include "traversable/world_frame_transformer.hpp"
+
+namespace trav {
+namespace {
+
+constexpr double kB = 0.07;  // the simulator's baseline
+using Method = VDisparityGround::RollCompensation;
+using Fit = VDisparityGround::LineFit;
+
+CameraIntrinsics camera() {
+  CameraIntrinsics K = test::vga_intrinsics();
+  K.fx = K.fy = 575.0;
+  return K;
+}
+
+VDisparityGround::Camera vd_camera(const CameraIntrinsics& K, double baseline = kB) {
+  return {K.fx, K.fy, K.cx, K.cy, baseline};
+}
+
+// Disparity of a level ground `h` below a camera with attitude R, optionally a wall (a vertical plane
+// `wall_y` m ahead, facing the camera) standing on it. `wall_px` marks wall pixels more than 0.15 m
+// above the ground. Depth also fills `depth` (for the RANSAC cross-check).
+struct Scene {
+  cv::Mat disparity, depth, wall_px, ground_px;
+};
+Scene render(const CameraIntrinsics& K, const Eigen::Matrix3f& R, double h, double noise_px,
+             double wall_y = -1.0, unsigned seed = 7) {
+  Scene s;
+  s.disparity.create(K.height, K.width, CV_32FC1);
+  s.depth.create(K.height, K.width, CV_32FC1);
+  s.wall_px = cv::Mat::zeros(K.height, K.width, CV_8UC1);
+  s.ground_px = cv::Mat::zeros(K.height, K.width, CV_8UC1);
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> n(0.0, noise_px);
+  for (int v = 0; v < K.height; ++v) {
+    for (int u = 0; u < K.width; ++u) {
+      const Eigen::Vector3d c((u - K.cx) / K.fx, (v - K.cy) / K.fy, 1.0);
+      const Eigen::Vector3d d = R.cast<double>() * c;  // world direction per unit depth
+      double z = -1.0;
+      bool wall = false;
+      if (d.z() < 0.0) z = h / -d.z();
+      if (wall_y > 0.0 && d.y() > 0.0) {
+        const double zw = wall_y / d.y();
+        if (z < 0.0 || zw < z) {
+          z = zw;
+          wall = h + zw * d.z() > 0.15;  // height of the hit above the ground
+        }
+      }
+      float disp = -1.f;
+      if (z > 0.0) {
+        disp = static_cast<float>(K.fx * kB / z + (noise_px > 0 ? n(rng) : 0.0));
+        if (wall) s.wall_px.at<std::uint8_t>(v, u) = 255;
+        else if (!(wall_y > 0.0 && d.y() > 0.0 && wall_y / d.y() <= z + 1e-9)) s.ground_px.at<std::uint8_t>(v, u) = 255;
+      }
+      s.disparity.at<float>(v, u) = disp > 0.3f ? disp : -1.f;
+      s.depth.at<float>(v, u) = z > 0.0 ? static_cast<float>(z) : 0.f;
+    }
+  }
+  return s;
+}
+
+constexpr float kNoImu = std::numeric_limits<float>::quiet_NaN();
+
+VDisparityGround::Result run(const Scene& s, const CameraIntrinsics& K, float roll_deg,
+                             VDisparityGround::Params p = {}, float pitch_deg = kNoImu) {
+  const VDisparityGround vd(p);
+  VDisparityGround::Workspace ws;
+  VDisparityGround::Result out;
+  vd({s.disparity, vd_camera(K), roll_deg, pitch_deg}, ws, out);
+  return out;
+}
+
+// Fraction of `truth` pixels that the mask holds.
+double covered(const cv::Mat& mask, const cv::Mat& truth) {
+  const int t = cv::countNonZero(truth);
+  cv::Mat both;
+  cv::bitwise_and(mask, truth, both);
+  return t > 0 ? static_cast<double>(cv::countNonZero(both)) / t : 0.0;
+}
+
+// Ground-row spread: RMS, over the ground pixels of a noise-free disparity image, of the distance
+// (rows) between a pixel's compensated row and the row the TRUE ground line d = a v' + b gives for
+// its disparity. Exact: the row remapped by the header's formula; Rotate: the pixel's row in the
+// rotated image (the workspace keeps it). 0 = every ground pixel lands on the line.
+double ground_row_spread(const cv::Mat& disparity, const cv::Mat& ground, const CameraIntrinsics& K,
+                         double pitch_deg, double h, double roll_deg, bool rotated) {
+  const double t = pitch_deg * M_PI / 180.0, r = roll_deg * M_PI / 180.0;
+  const double a = K.fx * kB * std::cos(t) / (h * K.fy);
+  const double b = K.fx * kB * std::sin(t) / h - a * K.cy;
+  double s2 = 0;
+  long n = 0;
+  for (int v = 0; v < disparity.rows; ++v) {
+    for (int u = 0; u < disparity.cols; ++u) {
+      const float d = disparity.at<float>(v, u);
+      if (!(d > 1.f) || (!rotated && ground.at<std::uint8_t>(v, u) == 0)) continue;
+      const double vr = rotated ? v : K.cy + K.fy * (std::sin(r) * (u - K.cx) / K.fx + std::cos(r) * (v - K.cy) / K.fy);
+      const double dr = vr - (d - b) / a;
+      if (rotated && std::abs(dr) > 20.0) continue;  // not ground (the rotated image has no mask)
+      s2 += dr * dr;
+      ++n;
+    }
+  }
+  return n > 0 ? std::sqrt(s2 / n) : 1e9;
+}
+
+TEST(VDisparityGround, RecoversPitchAndHeightOfALevelGround) {
+  const CameraIntrinsics K = camera();
+  for (const auto& [pitch, h] : {std::pair{20.0, 1.5}, std::pair{10.0, 1.2}, std::pair{35.0, 1.75}}) {
+    const Scene s = render(K, test::pitched_camera(static_cast<float>(pitch)), h, 0.15);
+    for (Fit fit : {Fit::Ransac, Fit::Hough}) {
+      SCOPED_TRACE(testing::Message() << "pitch " << pitch << " h " << h << " fit " << static_cast<int>(fit));
+      VDisparityGround::Params p;
+      p.fit = fit;
+      const VDisparityGround::Result r = run(s, K, 0.f, p);
+      ASSERT_EQ(r.status, Status::Ok) << r.reason;
+      EXPECT_TRUE(r.roll_compensated);
+      EXPECT_NEAR(r.pitch_deg, pitch, 0.3);
+      EXPECT_NEAR(r.camera_height_m, h, 0.02 * h);
+      EXPECT_GT(covered(r.ground_mask, s.ground_px), 0.95);
+      EXPECT_NEAR(r.horizon_row, K.cy - K.fy * std::tan(pitch * M_PI / 180.0), 3.0);
+    }
+  }
+}
+
+TEST(VDisparityGround, BothRollCompensationsRecoverTheGroundUpTo30Degrees) {
+  const CameraIntrinsics K = camera();
+  std::printf("| roll deg | exact: row spread px | rotate (cubic): row spread px | exact pitch err | rotate pitch err |\n");
+  for (float roll : {0.f, 10.f, 20.f, 30.f}) {
+    const Eigen::Matrix3f R = test::rolled_camera(20.f, roll);
+    const Scene clean = render(K, R, 1.5, 0.0);
+    const Scene s = render(K, R, 1.5, 0.1);
+    const float measured_roll = EncodableSpace::roll_deg(R);  // what the pipeline passes
+    EXPECT_NEAR(measured_roll, roll, 1e-3);
+    double spread[2] = {0, 0}, perr[2] = {0, 0};
+    int k = 0;
+    for (Method m : {Method::Exact, Method::Rotate}) {
+      SCOPED_TRACE(testing::Message() << "roll " << roll << " method " << static_cast<int>(m));
+      VDisparityGround::Params p;
+      p.roll_compensation = m;
+      const VDisparityGround vd(p);
+      VDisparityGround::Workspace ws;
+      VDisparityGround::Result r;
+      vd({s.disparity, vd_camera(K), measured_roll, 20.f}, ws, r);
+      ASSERT_EQ(r.status, Status::Ok) << r.reason;
+      EXPECT_NEAR(r.pitch_deg, 20.0, 0.5);  // the un-rolled pitch of R_pitch * Rz(roll)
+      EXPECT_NEAR(r.camera_height_m, 1.5, 0.04);
+      EXPECT_GT(covered(r.ground_mask, s.ground_px), 0.93);
+      perr[k] = std::abs(r.pitch_deg - 20.0);
+      // The spread of the method itself, on the noise-free image.
+      VDisparityGround::Result rc;
+      vd({clean.disparity, vd_camera(K), measured_roll, 20.f}, ws, rc);
+      spread[k] = m == Method::Exact || roll == 0.f
+                      ? ground_row_spread(clean.disparity, clean.ground_px, K, 20.0, 1.5, roll, false)
+                      : ground_row_spread(ws.rotated, clean.ground_px, K, 20.0, 1.5, roll, true);
+      ++k;
+    }
+    std::printf("| %4.0f | %.3f | %.3f | %.3f | %.3f |\n", roll, spread[0], spread[1], perr[0], perr[1]);
+    EXPECT_LT(spread[0], 0.01);             // exact: every ground pixel on its row
+    EXPECT_LE(spread[0], spread[1] + 1e-9);  // resampling never does better
+  }
+}
+
+TEST(VDisparityGround, RollSignIsPinned) {
+  // Right side down by 15 deg: compensating with +15 collapses the ground onto one line; -15
+  // doubles the roll instead and smears it over many rows.
+  const CameraIntrinsics K = camera();
+  const Eigen::Matrix3f R = test::rolled_camera(20.f, 15.f);
+  EXPECT_GT(EncodableSpace::roll_deg(R), 14.f);  // the attitude's roll is positive for right side down
+  const Scene s = render(K, R, 1.5, 0.1);
+  const VDisparityGround::Result right = run(s, K, 15.f, {}, 20.f);
+  const VDisparityGround::Result wrong = run(s, K, -15.f, {}, 20.f);
+  ASSERT_EQ(right.status, Status::Ok);
+  EXPECT_GT(covered(right.ground_mask, s.ground_px), 0.95);
+  if (wrong.status == Status::Ok) {
+    EXPECT_LT(covered(wrong.ground_mask, s.ground_px), 0.5);
+  }
+}
+
+TEST(VDisparityGround, WithoutImuItEstimatesOrWidensAndSaysSoOrRefuses) {
+  const CameraIntrinsics K = camera();
+  const Scene s = render(K, test::rolled_camera(20.f, 5.f), 1.5, 0.1);
+  // Roll taken as a known 0: the 5 deg roll leaves the sides of the ground out.
+  const VDisparityGround::Result level = run(s, K, 0.f);
+  ASSERT_EQ(level.status, Status::Ok);
+  EXPECT_LT(covered(level.ground_mask, s.ground_px), 0.8);
+
+  const VDisparityGround::Result estimated = run(s, K, kNoImu);
+  ASSERT_EQ(estimated.status, Status::Ok) << estimated.reason;
+  EXPECT_FALSE(estimated.roll_compensated);
+  EXPECT_TRUE(estimated.roll_estimated);
+  EXPECT_NEAR(estimated.roll_deg, 5.0, 0.3);
+  EXPECT_NEAR(estimated.camera_height_m, 1.5, 0.03);
+  EXPECT_GT(covered(estimated.ground_mask, s.ground_px), 0.95);
+
+  VDisparityGround::Params widen;
+  widen.no_roll = VDisparityGround::NoRollPolicy::Widen;
+  const VDisparityGround::Result widened = run(s, K, kNoImu, widen);
+  ASSERT_EQ(widened.status, Status::Ok) << widened.reason;
+  EXPECT_FALSE(widened.roll_compensated);
+  EXPECT_FALSE(widened.roll_estimated);
+  EXPECT_GT(covered(widened.ground_mask, s.ground_px), covered(level.ground_mask, s.ground_px) + 0.1);
+
+  VDisparityGround::Params refuse;
+  refuse.no_roll = VDisparityGround::NoRollPolicy::Refuse;
+  const VDisparityGround::Result refused = run(s, K, kNoImu, refuse);
+  EXPECT_EQ(refused.status, Status::NoImu);
+  EXPECT_EQ(cv::countNonZero(refused.ground_mask), 0);
+}
+
+TEST(VDisparityGround, AWallIsNotGround) {
+  const CameraIntrinsics K = camera();
+  const Scene s = render(K, test::pitched_camera(15.f), 1.5, 0.15, /*wall_y=*/4.0);
+  ASSERT_GT(cv::countNonZero(s.wall_px), 20000);
+  const VDisparityGround::Result r = run(s, K, 0.f, {}, 15.f);
+  ASSERT_EQ(r.status, Status::Ok) << r.reason;
+  EXPECT_NEAR(r.pitch_deg, 15.0, 0.5);
+  EXPECT_NEAR(r.camera_height_m, 1.5, 0.05);
+  EXPECT_LT(covered(r.ground_mask, s.wall_px), 0.02);
+  EXPECT_GT(covered(r.ground_mask, s.ground_px), 0.9);
+}
+
+TEST(VDisparityGround, NoGroundAndBadInputAreReported) {
+  const CameraIntrinsics K = camera();
+  // A camera pitched 30 deg up sees only a wall 2 m ahead. In v-disparity that wall is exactly a
+  // ground seen from a camera pitched 60 deg down at 2 m: only the IMU's pitch tells them apart.
+  const Scene wall = render(K, test::pitched_camera(-30.f), 1.5, 0.1, 2.0);
+  ASSERT_EQ(cv::countNonZero(wall.ground_px), 0);
+  const VDisparityGround::Result r = run(wall, K, 0.f, {}, -30.f);
+  EXPECT_EQ(r.status, Status::NoGround) << r.reason;
+  EXPECT_EQ(cv::countNonZero(r.ground_mask), 0);
+
+  const cv::Mat none(K.height, K.width, CV_32FC1, cv::Scalar(-1.f));
+  Scene empty;
+  empty.disparity = none;
+  EXPECT_EQ(run(empty, K, 0.f).status, Status::InsufficientDepth);
+  Scene nan;
+  nan.disparity = cv::Mat(K.height, K.width, CV_32FC1, cv::Scalar(std::numeric_limits<float>::quiet_NaN()));
+  EXPECT_EQ(run(nan, K, 0.f).status, Status::InsufficientDepth);
+
+  const VDisparityGround vd({});
+  VDisparityGround::Workspace ws;
+  VDisparityGround::Result out;
+  const cv::Mat u8(K.height, K.width, CV_8UC1, cv::Scalar(10));
+  EXPECT_THROW(vd({u8, vd_camera(K), 0.f}, ws, out), InputError);
+  EXPECT_THROW(vd({none, vd_camera(K, 0.0), 0.f}, ws, out), InputError);
+
+  VDisparityGround::Params bad;
+  bad.max_disparity = 2;
+  bad.min_height_m = 5.f;
+  try {
+    VDisparityGround v(bad);
+    FAIL();
+  } catch (const ConfigError& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("max_disparity = 2"), std::string::npos) << m;
+    EXPECT_NE(m.find("min_height_m = 5"), std::string::npos) << m;
+  }
+}
+
+TEST(VDisparityGround, TwoThreadsGiveTheSameResult) {
+  const CameraIntrinsics K = camera();
+  const Scene s = render(K, test::rolled_camera(25.f, 7.f), 1.6, 0.2, 5.0);
+  VDisparityGround::Params p1, p2;
+  p2.num_threads = 2;
+  const VDisparityGround::Result a = run(s, K, 7.f, p1, 25.f);
+  const VDisparityGround::Result b = run(s, K, 7.f, p2, 25.f);
+  ASSERT_EQ(a.status, Status::Ok);
+  EXPECT_EQ(a.slope, b.slope);
+  EXPECT_EQ(a.intercept, b.intercept);
+  EXPECT_EQ(cv::norm(a.ground_mask, b.ground_mask, cv::NORM_L1), 0.0);
+}
+
+TEST(VDisparityGround, AgreesWithGroundRansacOnTheSameFrame) {
+  const CameraIntrinsics K = camera();
+  const Eigen::Matrix3f R = test::rolled_camera(22.f, 5.f);
+  const Scene s = render(K, R, 1.5, 0.1, 6.0);
+  const VDisparityGround::Result vd = run(s, K, EncodableSpace::roll_deg(R), {}, EncodableSpace::tilt_deg(R));
+  ASSERT_EQ(vd.status, Status::Ok);
+
+  WorldFrameTransformer transform({});
+  WorldFrameTransformer::Result world;
+  transform({s.depth, K, R, 1.5f}, world);
+  GroundRansac ransac(GroundRansac::indoor());
+  GroundRansac::Workspace rws;
+  GroundRansac::Result ground;
+  ransac({world.cloud, nullptr}, rws, ground);
+  ASSERT_EQ(ground.status, Status::Ok);
+  const GroundAgreement g = compare_grounds(vd, ground.plane, R, 1.5f);
+  EXPECT_TRUE(g.agree);
+  EXPECT_LT(g.angle_deg, 0.5f);
+  EXPECT_LT(std::abs(g.height_diff_m), 0.03f);
+  // An attitude 8 deg off (a bad IMU) makes them disagree: a status, never a silent choice.
+  const GroundAgreement off = compare_grounds(vd, ground.plane, test::rolled_camera(30.f, 5.f), 1.5f);
+  EXPECT_FALSE(off.agree);
+  EXPECT_GT(off.angle_deg, 7.f);
+}
+
+TEST(VDisparityGroundReal, KittiStreetHasTheRigsHeightAndALevelPitch) {
+  // KITTI odometry 00: the camera is about 1.65 m above the road, nearly level (README).
+  const std::string data = TRAV_DATA_DIR;
+  const cv::Mat left = cv::imread(data + "/stereo_kitti_odometry_pair/left.png", cv::IMREAD_GRAYSCALE);
+  const cv::Mat right = cv::imread(data + "/stereo_kitti_odometry_pair/right.png", cv::IMREAD_GRAYSCALE);
+  ASSERT_FALSE(left.empty() || right.empty());
+  for (const char* kind : {"elas", "sgbm"}) {
+    SCOPED_TRACE(kind);
+    StereoParams sp;
+    sp.num_disparities = 96;
+    sp.preset = "passive";
+    const auto matcher = make_stereo_matcher(kind, sp);
+    StereoMatcher::Workspace mws;
+    cv::Mat disparity;
+    matcher->compute(left, right, mws, disparity);
+    VDisparityGround::Params p;
+    p.max_disparity = 96;
+    p.max_pitch_deg = 30.f;
+    const VDisparityGround vd(p);
+    VDisparityGround::Workspace ws;
+    VDisparityGround::Result r;
+    // No IMU with this pair: the stage estimates the roll from the data (the road is cambered and
+    // the car rolled by about a degree: with the roll taken as a known 0, the left half of the road
+    // falls outside the tolerance).
+    vd({disparity, {718.856, 718.856, 607.1928, 185.2157, 0.537}, kNoImu, kNoImu}, ws, r);
+    EXPECT_FALSE(r.roll_compensated);
+    EXPECT_TRUE(r.roll_estimated);
+    std::printf("KITTI %s: estimated roll %.2f deg\n", kind, r.roll_deg);
+    ASSERT_EQ(r.status, Status::Ok) << r.reason;
+    std::printf("KITTI %s: pitch %.2f deg, height %.3f m, inlier rows %d, ground px %d\n", kind, r.pitch_deg,
+                r.camera_height_m, r.inlier_rows, r.ground_px);
+    EXPECT_NEAR(r.camera_height_m, 1.65, 0.15);
+    EXPECT_NEAR(r.pitch_deg, 0.0, 3.0);
+    // The road fills most of the lower half: most of the bottom quarter's valid pixels are ground.
+    const cv::Rect bottom(0, left.rows * 3 / 4, left.cols, left.rows / 4);
+    const cv::Mat valid = disparity(bottom) > 0.f;
+    EXPECT_GT(static_cast<double>(cv::countNonZero(r.ground_mask(bottom))) / cv::countNonZero(valid), 0.6);
+  }
+}
+
+}  // namespace
+}  // namespace trav
+
+// Last include of this file (it replaces malloc; see the header).
+#include "malloc_counter.hpp"
+
+namespace trav {
+namespace {
+
+// The default (Exact) path. Rotate does not qualify: cv::warpAffine allocates its block buffers on
+// every call (about 300 allocations a frame at 640x480 in OpenCV 4.6); it is kept as the paper's
+// method, measured against Exact (docs/stages/vdisparity_ground.md).
+TEST(VDisparityGround, SteadyStateAllocatesNothing) {
+  const CameraIntrinsics K = camera();
+  const Scene s = render(K, test::rolled_camera(20.f, 6.f), 1.5, 0.15, 5.0);
+  for (Method m : {Method::Exact}) {
+    for (int threads : {1, 2}) {
+      VDisparityGround::Params p;
+      p.roll_compensation = m;
+      p.num_threads = threads;
+      const VDisparityGround vd(p);
+      VDisparityGround::Workspace ws;
+      VDisparityGround::Result r;
+      for (int i = 0; i < 3; ++i) vd({s.disparity, vd_camera(K), 6.f, 20.f}, ws, r);  // warm-up
+      ASSERT_EQ(r.status, Status::Ok);
+      test::CountAllocations count;
+      for (int i = 0; i < 5; ++i) vd({s.disparity, vd_camera(K), 6.f, 20.f}, ws, r);
+      EXPECT_EQ(count.count(), 0) << "method " << static_cast<int>(m) << " threads " << threads;
+    }
+  }
+}
+
+}  // namespace
+}  // namespace trav
