@@ -352,6 +352,68 @@ TEST(VDisparityGroundReal, KittiStreetHasTheRigsHeightAndALevelPitch) {
   }
 }
 
+// Pairs without calibration (libelas urban, PCL car pair): an assumed camera (f = 700 px, B = 0.5 m)
+// scales height and pitch, not which pixels lie on the line, so only the masks are judged, against
+// rectangles labelled by hand on the left images (road, facades, cars, cyclists, the car's bonnet).
+struct Region {
+  cv::Rect rect;
+  double min_fraction, max_fraction;  // of the region's valid-disparity pixels marked ground
+  const char* what;
+};
+
+TEST(VDisparityGroundReal, UncalibratedStreetPairsFindTheRoadAndNotTheObstacles) {
+  const std::string data = TRAV_DATA_DIR;
+  struct Case {
+    std::string left, right;
+    int disparities;
+    std::vector<Region> regions;
+  };
+  const std::vector<Case> cases = {
+      {"/stereo_libelas_urban/urban1_left.png", "/stereo_libelas_urban/urban1_right.png", 128,
+       {{{350, 300, 450, 85}, 0.8, 1.0, "tram-track road"},
+        {{1000, 0, 340, 200}, 0.0, 0.01, "facade"},
+        {{225, 150, 230, 35}, 0.0, 0.1, "parked cars (bodies above the wheels)"}}},
+      {"/stereo_libelas_urban/urban4_left.png", "/stereo_libelas_urban/urban4_right.png", 128,
+       {{{500, 300, 500, 85}, 0.8, 1.0, "road"},
+        {{200, 140, 100, 120}, 0.0, 0.05, "cyclist"},
+        {{290, 150, 180, 110}, 0.0, 0.1, "parked car"}}},
+      {"/stereo_pcl_car_pair/stereo_left.png", "/stereo_pcl_car_pair/stereo_right.png", 64,
+       {{{0, 230, 640, 90}, 0.3, 1.0, "paved area"},
+        {{200, 380, 360, 99}, 0.0, 0.05, "bonnet"},
+        {{150, 0, 350, 150}, 0.0, 0.01, "tree and sky"}}},
+  };
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.left);
+    const cv::Mat left = cv::imread(data + c.left, cv::IMREAD_GRAYSCALE);
+    const cv::Mat right = cv::imread(data + c.right, cv::IMREAD_GRAYSCALE);
+    ASSERT_FALSE(left.empty() || right.empty());
+    StereoParams sp;
+    sp.num_disparities = c.disparities;
+    sp.preset = "passive";
+    const auto matcher = make_stereo_matcher("elas", sp);
+    StereoMatcher::Workspace mws;
+    cv::Mat disparity;
+    matcher->compute(left, right, mws, disparity);
+    VDisparityGround::Params p;
+    p.max_disparity = c.disparities;
+    p.min_height_m = 0.1f;  // the assumed f B scales the height
+    p.max_height_m = 10.f;
+    const VDisparityGround vd(p);
+    VDisparityGround::Workspace ws;
+    VDisparityGround::Result r;
+    vd({disparity, {700.0, 700.0, left.cols / 2.0, left.rows / 2.0, 0.5}, kNoImu, kNoImu}, ws, r);
+    ASSERT_EQ(r.status, Status::Ok) << r.reason;
+    for (const Region& g : c.regions) {
+      const cv::Mat valid = disparity(g.rect) > 0.f;
+      const int n = cv::countNonZero(valid);
+      ASSERT_GT(n, 100) << g.what;
+      const double f = static_cast<double>(cv::countNonZero(r.ground_mask(g.rect))) / n;
+      EXPECT_GE(f, g.min_fraction) << g.what;
+      EXPECT_LE(f, g.max_fraction) << g.what;
+    }
+  }
+}
+
 }  // namespace
 }  // namespace trav
 
