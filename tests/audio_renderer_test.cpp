@@ -21,6 +21,7 @@
 #include <thread>
 #include <vector>
 
+#include "audio_test_util.hpp"
 #include "traversable/errors.hpp"
 
 // Counts every C++ allocation of this process so a test can show that update() and render() make
@@ -194,7 +195,7 @@ TEST(AudioRendererParams, NoDataNeverFailsOnGarbageCues) {
   EXPECT_NO_THROW(r.update({}, true));
   render(r, r.latency_frames());
   const auto m = mono(render(r, 8192));
-  EXPECT_NEAR(fundamental_hz(m, 480, 2048), midi_hz(p.no_data_note_high),
+  EXPECT_NEAR(audio_test::fundamental_padded_hz(m, 480, 2048), midi_hz(p.no_data_note_high),
               0.02 * midi_hz(p.no_data_note_high));
 }
 
@@ -311,11 +312,13 @@ TEST(AudioRenderer, FundamentalFollowsPitch) {
 struct Signature {
   double duty;                 // fraction of 5 ms frames within 20 dB of the loudest
   double crest;                // peak / RMS
-  double f0_first, f0_second;  // fundamentals in the first and second half of a period
+  double f0_first, f0_second;  // fundamentals in the first and second half of a period (Ok) or
+                               // of the first two pulses of a burst (no data)
+  double onsets_per_s;         // envelope onsets per second
   double max_lr_diff;          // max |L - R|
 };
 
-Signature signature(const Stereo& s, const AudioRenderer::Params& p) {
+Signature signature(const Stereo& s, const AudioRenderer::Params& p, bool trill = false) {
   const auto m = mono(s);
   Signature g{};
   g.duty = duty_cycle(m);
@@ -326,18 +329,25 @@ Signature signature(const Stereo& s, const AudioRenderer::Params& p) {
     peak = std::max(peak, std::abs(v));
   }
   g.crest = peak / std::sqrt(acc / double(m.size()));
-  // Period boundaries are sample-exact multiples of the (64-rounded) period from the pattern start;
-  // analyse 2048 frames starting 10 ms into each half period of the second full period.
+  // Period boundaries are sample-exact multiples of the (64-rounded) period from the pattern start.
+  // f0_first/f0_second: 2048 frames from 10 ms into each half of the second period (an Ok tone),
+  // or into the first and second pulse of the second no-data burst (2 periods each).
   const auto period =
       static_cast<std::size_t>(std::lround(p.period_ms * kRate / 1000.0 / 64.0) * 64);
-  g.f0_first = fundamental_hz(m, period + 480, 2048);
-  g.f0_second = fundamental_hz(m, period + period / 2 + 480, 2048);
+  const auto pulse =
+      static_cast<std::size_t>(std::lround(p.no_data_pulse_ms * kRate / 1000.0 / 64.0) * 64);
+  g.f0_first = trill ? audio_test::fundamental_padded_hz(m, 2 * period + 240, 1536)
+                     : fundamental_hz(m, period + 480, 2048);
+  g.f0_second = trill ? audio_test::fundamental_padded_hz(m, 2 * period + pulse + 240, 1536)
+                      : fundamental_hz(m, period + period / 2 + 480, 2048);
   for (std::size_t i = 0; i < m.size(); ++i)
     g.max_lr_diff = std::max(g.max_lr_diff, double(std::abs(s[2 * i] - s[2 * i + 1])));
+  g.onsets_per_s = double(audio_test::onsets(s, 0, s.size() / 2).size()) /
+                   (double(s.size() / 2) / kRate);
   return g;
 }
 
-// Unknown (woodblock ticks), no data (two alternating tones inside the head) and an Ok tone are
+// Unknown (woodblock ticks), no data (a low trill inside the head) and an Ok tone are
 // told apart by simple features, and none of them is silence.
 TEST(AudioRenderer, UnknownAndNoDataAreDistinctFromEachOtherAndFromOk) {
   const AudioRenderer::Params p;
@@ -355,27 +365,32 @@ TEST(AudioRenderer, UnknownAndNoDataAreDistinctFromEachOtherAndFromOk) {
   unknown[1].state = CueState::Unknown;
   const Stereo s_ok = capture(ok, false), s_unknown = capture(unknown, false);
   const Stereo s_no_data = capture(ok, true);  // stale sensors override a "clear" cue
-  const Signature a = signature(s_ok, p), b = signature(s_unknown, p), c = signature(s_no_data, p);
-  std::printf("ok:      duty %.2f crest %.1f f0 %.0f/%.0f Hz max|L-R| %.4f rms %.4f\n", a.duty,
-              a.crest, a.f0_first, a.f0_second, a.max_lr_diff, rms(s_ok, 0, 0, kRate));
-  std::printf("unknown: duty %.2f crest %.1f f0 %.0f/%.0f Hz max|L-R| %.4f rms %.4f\n", b.duty,
-              b.crest, b.f0_first, b.f0_second, b.max_lr_diff, rms(s_unknown, 0, 0, kRate));
-  std::printf("no data: duty %.2f crest %.1f f0 %.0f/%.0f Hz max|L-R| %.4f rms %.4f\n", c.duty,
-              c.crest, c.f0_first, c.f0_second, c.max_lr_diff, rms(s_no_data, 0, 0, kRate));
+  const Signature a = signature(s_ok, p), b = signature(s_unknown, p),
+                  c = signature(s_no_data, p, true);
+  for (const auto& [name, g] : {std::pair<const char*, const Signature&>{"ok", a},
+                                {"unknown", b},
+                                {"no data", c}})
+    std::printf("%-8s duty %.2f crest %.1f f0 %.0f/%.0f Hz onsets %.1f/s max|L-R| %.4f\n", name,
+                g.duty, g.crest, g.f0_first, g.f0_second, g.onsets_per_s, g.max_lr_diff);
 
   // None is silence: each is at least 1/4 of the Ok tone's level.
   EXPECT_GT(rms(s_unknown, 0, 0, kRate), 0.25 * rms(s_ok, 0, 0, kRate));
   EXPECT_GT(rms(s_no_data, 0, 0, kRate), 0.25 * rms(s_ok, 0, 0, kRate));
   // Tones are continuous, ticks are sparse and impulsive.
   EXPECT_GT(a.duty, 0.8);
-  EXPECT_GT(c.duty, 0.8);
   EXPECT_LT(b.duty, 0.35);
   EXPECT_GT(b.crest, 2.0 * a.crest);
   EXPECT_GT(b.crest, 2.0 * c.crest);
-  // An Ok tone holds one pitch through a period; no data alternates its two notes.
+  // An Ok tone holds one pitch through a period; no data trills between its two notes, both below
+  // the cues' default pitch range (220-880 Hz), so neither is the pitch of any cue (issue 14: the
+  // old alarm's A5 was every wide path's pitch).
   EXPECT_NEAR(a.f0_first, a.f0_second, 0.02 * a.f0_first);
   EXPECT_NEAR(c.f0_first, midi_hz(p.no_data_note_high), 0.02 * midi_hz(p.no_data_note_high));
   EXPECT_NEAR(c.f0_second, midi_hz(p.no_data_note_low), 0.02 * midi_hz(p.no_data_note_low));
+  EXPECT_LT(std::max(c.f0_first, c.f0_second), 220.0 / std::pow(2.0, 3.0 / 12.0));
+  // Rhythm: the trill's onsets come at least twice as fast as the Ok cue's (6 in 450 ms, then
+  // 150 ms of silence; the Ok tone: one per 300 ms).
+  EXPECT_GT(c.onsets_per_s, 2.0 * a.onsets_per_s);
   // No data is identical in both ears (not spatialised); the Ok cue at -15 deg and the unknown
   // sector at -15 deg are not.
   EXPECT_EQ(c.max_lr_diff, 0.0);

@@ -18,9 +18,18 @@
 ///    profile may set `blocked_level` > 0 for a quiet low note instead.
 ///  - Unknown cue: `unknown_ticks` woodblock ticks per period at the sector's azimuth (never
 ///    silence).
-///  - No data (stale sensors, update(..., true)): every sector falls silent and a two-tone
-///    alternating pattern plays inside the head (identical in both ears, not spatialised), so it
-///    can be told apart from any direction's sound and from "all blocked" silence.
+///  - No data (stale sensors, update(..., true)): every sector and hazard falls silent and a fast
+///    low square-wave trill plays inside the head (identical in both ears, not spatialised), below
+///    the cues' pitch range and with a rhythm no cue has, so it can be told apart from any
+///    direction's sound, from a hazard and from "all blocked" silence.
+///  - Hazards (update_hazards()): a head-level overhang or a drop-off within
+///  HazardParams::warning_m
+///    gets a bell ping (head: one high note; drop-off: a falling pair) at its bearing, above the
+///    cues' pitch range, repeated faster the nearer it is; the path instruments duck while a hazard
+///    sounds.
+///  - Loudness: each sector's instrument is equalised per note (BS.1770 K-weighted loudness of a
+///    calibration note rendered offline at construction), so equal gain = equal loudness in every
+///    direction.
 ///
 /// Threads: the renderer starts none. OpenAL Soft starts one idle event thread per context, and
 /// FluidSynth's sound-font loader leaves an idle OpenMP (libgomp) pool (OMP_NUM_THREADS=1 avoids
@@ -35,6 +44,7 @@
 
 #include "traversable/audio_export.hpp"
 #include "traversable/direction_sonifier.hpp"
+#include "traversable/hazards.hpp"
 
 namespace trav {
 
@@ -55,6 +65,58 @@ class TRAV_AUDIO_EXPORT AudioRenderer {
     Off,      ///< OpenAL's stereo panning only
   };
 
+  /// How hazards map to sound (Hu et al. 2020: no single mapping suits everyone, so it is a
+  /// profile). Urgency x in [0, 1] = 1 - (distance - near_m) / (warning distance - near_m),
+  /// clamped: 0 at the warning distance, 1 at near_m and nearer.
+  struct HazardParams {
+    /// m, [0.5, 10]: a Head or Dropoff obstacle sounds when its distance_m <= warning_m.
+    float warning_m = 3.f;
+    /// m, [0, warning_m]: a Body obstacle sounds when its distance_m <= body_warning_m. 0 (the
+    /// default) = never: the direction cues already carry the free path length towards every
+    /// obstacle; only what the cues cannot show (an overhang above the ground the cues judge, the
+    /// ground ending) gets a hazard sound.
+    float body_warning_m = 0.f;
+    /// m, [0, 0.5 * warning_m], < body_warning_m when that is > 0: distance of maximum urgency.
+    float near_m = 0.5f;
+    /// ms: repetition interval at urgency 0 ([200, 2000]) and 1 ([2 * ping_ms + 20,
+    /// interval_far_ms]); linear in urgency, re-read at every onset.
+    float interval_far_ms = 700.f;
+    float interval_near_ms = 140.f;
+    /// ms, [20, 100]: length of one ping (the drop-off figure is two pings).
+    float ping_ms = 50.f;
+    /// [0, 1]: amplitude (times master_gain) at urgency 0 and 1, linear in urgency.
+    float level_far = 0.5f;
+    float level_near = 0.5f;
+    /// semitones, [0, 12]: pitch rise at urgency 1 (rounded to semitones; 0 = fixed pitch).
+    float pitch_rise_semitones = 0.f;
+    /// dB, [0, 40]: attenuation of the path cues (tones and Unknown ticks) while any hazard sounds,
+    /// so a hazard is never masked by the instruments.
+    float duck_db = 12.f;
+    /// [1, 3]: hazards sounding at once (the nearest ones).
+    int max_hazards = 2;
+    /// GM program of the pings ([0, 127]; 9 = Glockenspiel: bright, impulsive, above the cues).
+    int program = 9;
+    /// MIDI notes, each [0, 108] (room for the pitch rise): the Head ping, the Body ping, and the
+    /// drop-off's falling pair (dropoff_note + 7, then dropoff_note).
+    int head_note = 96;
+    int body_note = 89;
+    int dropoff_note = 84;
+
+    /// Profile "beacon" (default): urgency is carried by rate alone (700 ms at the warning distance
+    /// to 140 ms at 0.5 m, like a parking sensor); fixed pitch and level.
+    static HazardParams beacon() { return HazardParams{}; }
+    /// Profile "redundant": rate as beacon, plus pitch (+7 semitones) and level (0.3 -> 0.7) rising
+    /// with urgency, and a deeper duck (18 dB): three cues for listeners who find rate alone weak.
+    static HazardParams redundant() {
+      HazardParams h;
+      h.pitch_rise_semitones = 7.f;
+      h.level_far = 0.3f;
+      h.level_near = 0.7f;
+      h.duck_db = 18.f;
+      return h;
+    }
+  };
+
   /// The "profile": instruments, mappings, update rate, levels. Defaults = Params::yang2016().
   struct Params {
     /// SoundFont 2 file with General MIDI presets; must be readable.
@@ -68,6 +130,7 @@ class TRAV_AUDIO_EXPORT AudioRenderer {
     /// Default: nylon guitar, clarinet, choir "aah", violin, French horn - five instrument families
     /// (plucked, reed, voice, bowed, brass) whose fundamental is clear over 220-880 Hz
     /// (docs/audio.md; TimGM6mb's flute and organ presets were dropped: their octave is ambiguous).
+    /// for_sectors() gives the documented choice for 1..7 sectors.
     std::vector<int> programs = {24, 71, 52, 40, 60};
     /// [0, 127]: MIDI velocity of every tone. Loudness is carried by amplitude, not velocity, so
     /// the gain -> level curve is exact and the timbre of a sector does not change with path
@@ -113,14 +176,33 @@ class TRAV_AUDIO_EXPORT AudioRenderer {
     float unknown_tick_spacing_ms = 90.f;
     /// [0, 1]: amplitude (times master_gain) of the Unknown ticks.
     float unknown_level = 0.35f;
-    /// GM program of the no-data tones ([0, 127]; 80 = Square Lead).
+    /// GM program of the no-data trill ([0, 127]; 80 = Square Lead: a buzzy timbre no cue has).
     int no_data_program = 80;
-    /// [0, 127]: first no-data note (at the start of each period; 81 = A5).
-    int no_data_note_high = 81;
-    /// [0, 127], != no_data_note_high: second no-data note (at half the period; 76 = E5).
-    int no_data_note_low = 76;
-    /// [0, 1]: amplitude (times master_gain) of the no-data tones.
+    /// [0, 127]: the trill's two notes, alternating (50 = D3, 45 = A2: below the cues' default
+    /// 220-880 Hz, and far below the hazards).
+    int no_data_note_high = 50;
+    /// [0, 127], != no_data_note_high.
+    int no_data_note_low = 45;
+    /// [2, 12]: trill pulses per burst; a burst starts every 2 * period_ms.
+    int no_data_pulses = 6;
+    /// ms, [40, 150]: pulse spacing (onset to onset); each pulse sounds for half of it.
+    /// no_data_pulses * no_data_pulse_ms must leave >= 100 ms of silence in 2 * period_ms.
+    float no_data_pulse_ms = 75.f;
+    /// [0, 1]: amplitude (times master_gain) of the no-data trill.
     float no_data_level = 0.35f;
+    /// Equalise each sector's instrument per note (BS.1770 K-weighted loudness of one note
+    /// rendered alone at construction) so equal gain sounds equally loud in every direction.
+    bool equalise_loudness = true;
+    /// MIDI notes in [note_min, note_max], min <= max: the calibrated notes (default 57..81 =
+    /// A3..A5, the sonifier's default 220-880 Hz); other notes use the nearest calibrated note's
+    /// gain.
+    int equalise_note_min = 57;
+    int equalise_note_max = 81;
+    /// LUFS, [-60, 0]: K-weighted loudness of one sector at amplitude 1 (before master_gain) after
+    /// equalisation, measured on the mono signal given to the spatialiser.
+    float equalise_target_lufs = -16.f;
+    /// The hazard channel (update_hazards()); a profile.
+    HazardParams hazards;
     /// Frames rendered per internal step, multiple of 64 in [64, 4096]. Sets the latency:
     /// latency_frames() = 2 * block_frames (+ frames of a block not yet handed out).
     int block_frames = 256;
@@ -132,6 +214,13 @@ class TRAV_AUDIO_EXPORT AudioRenderer {
 
     /// Yang 2016's five-instrument stereophonic profile (the defaults).
     static Params yang2016() { return Params{}; }
+    /// yang2016() with `sectors` cues and the documented instruments for that count, left to
+    /// right (docs/audio.md): from the seven [piano 0, guitar 24, clarinet 71, choir 52, violin
+    /// 40, horn 60, accordion 21]: 1 = choir; 2 = clarinet, violin; 3 = guitar, choir, horn; 4 =
+    /// guitar, clarinet, violin, horn; 5 = the default; 6 = the seven without the choir; 7 = all.
+    /// Outside [1, 7] the Params come back with no programs, so validate() (and construction)
+    /// report "sectors = N: must be in [1, 7]".
+    static Params for_sectors(int sectors);
     /// Every violation, "AudioRenderer::Params::field = value: must be ..."; empty when valid.
     std::vector<std::string> validate() const;
   };
@@ -155,6 +244,25 @@ class TRAV_AUDIO_EXPORT AudioRenderer {
   /// level change starts at the next rendered block; an Ok cue's new pitch is heard at its next
   /// onset (so notes never bend mid-way).
   void update(const std::vector<Cue>& cues, bool no_data);
+
+  /// Sets the hazard sounds from now on (cheap, no allocation). From `obstacles` (any order, any
+  /// kinds) the Head and Dropoff ones within hazards.warning_m and the Body ones within
+  /// hazards.body_warning_m are candidates; the nearest hazards.max_hazards of them sound, each at
+  /// its bearing (times azimuth_scale, clamped to +-90 deg), a voice following an obstacle by id.
+  /// An empty list silences the channel. An obstacle with a non-finite bearing or a negative or
+  /// non-finite distance is an InputError (and nothing changes). While update(..., true) has the
+  /// no-data sound on, hazards are silent and the list is dropped (it is as stale as the cues):
+  /// call update_hazards() after update() every frame.
+  void update_hazards(const std::vector<Obstacle>& obstacles);
+
+  /// Loudness equalisation applied to `sector`'s tone at MIDI `note`, dB (0 with
+  /// equalise_loudness off); throws std::out_of_range outside [0, sectors) x [0, 127].
+  float equalisation_db(int sector, int note) const;
+  /// K-weighted loudness (LUFS) of `sector`'s calibration note at MIDI `note` before equalisation,
+  /// at amplitude 1; NaN outside the calibrated notes or with equalise_loudness off.
+  float measured_loudness_lufs(int sector, int note) const;
+  /// Hazards sounding now (after the last update()/update_hazards()).
+  int active_hazards() const;
 
   /// Renders the next `frames` frames of interleaved stereo float audio (L, R, L, R, ...) at
   /// sample_rate_hz(). No allocation after construction.
