@@ -342,8 +342,8 @@ Signature signature(const Stereo& s, const AudioRenderer::Params& p, bool trill 
                       : fundamental_hz(m, period + period / 2 + 480, 2048);
   for (std::size_t i = 0; i < m.size(); ++i)
     g.max_lr_diff = std::max(g.max_lr_diff, double(std::abs(s[2 * i] - s[2 * i + 1])));
-  g.onsets_per_s = double(audio_test::onsets(s, 0, s.size() / 2).size()) /
-                   (double(s.size() / 2) / kRate);
+  g.onsets_per_s =
+      double(audio_test::onsets(s, 0, s.size() / 2).size()) / (double(s.size() / 2) / kRate);
   return g;
 }
 
@@ -367,9 +367,8 @@ TEST(AudioRenderer, UnknownAndNoDataAreDistinctFromEachOtherAndFromOk) {
   const Stereo s_no_data = capture(ok, true);  // stale sensors override a "clear" cue
   const Signature a = signature(s_ok, p), b = signature(s_unknown, p),
                   c = signature(s_no_data, p, true);
-  for (const auto& [name, g] : {std::pair<const char*, const Signature&>{"ok", a},
-                                {"unknown", b},
-                                {"no data", c}})
+  for (const auto& [name, g] :
+       {std::pair<const char*, const Signature&>{"ok", a}, {"unknown", b}, {"no data", c}})
     std::printf("%-8s duty %.2f crest %.1f f0 %.0f/%.0f Hz onsets %.1f/s max|L-R| %.4f\n", name,
                 g.duty, g.crest, g.f0_first, g.f0_second, g.onsets_per_s, g.max_lr_diff);
 

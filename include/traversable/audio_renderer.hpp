@@ -84,14 +84,17 @@ class TRAV_AUDIO_EXPORT AudioRenderer {
     float interval_near_ms = 140.f;
     /// ms, [20, 100]: length of one ping (the drop-off figure is two pings).
     float ping_ms = 50.f;
-    /// [0, 1]: amplitude (times master_gain) at urgency 0 and 1, linear in urgency.
-    float level_far = 0.5f;
-    float level_near = 0.5f;
+    /// [0, 1]: amplitude (times master_gain) at urgency 0 and 1, linear in urgency. At 1 a ping
+    /// stands >= 6 dB above five full-gain path cues ducked by 18 dB (broadband, in the nearer
+    /// ear),
+    /// >= 10 dB above 1 kHz (tests/audio_hazards_test.cpp).
+    float level_far = 1.f;
+    float level_near = 1.f;
     /// semitones, [0, 12]: pitch rise at urgency 1 (rounded to semitones; 0 = fixed pitch).
     float pitch_rise_semitones = 0.f;
     /// dB, [0, 40]: attenuation of the path cues (tones and Unknown ticks) while any hazard sounds,
     /// so a hazard is never masked by the instruments.
-    float duck_db = 12.f;
+    float duck_db = 18.f;
     /// [1, 3]: hazards sounding at once (the nearest ones).
     int max_hazards = 2;
     /// GM program of the pings ([0, 127]; 9 = Glockenspiel: bright, impulsive, above the cues).
@@ -105,14 +108,15 @@ class TRAV_AUDIO_EXPORT AudioRenderer {
     /// Profile "beacon" (default): urgency is carried by rate alone (700 ms at the warning distance
     /// to 140 ms at 0.5 m, like a parking sensor); fixed pitch and level.
     static HazardParams beacon() { return HazardParams{}; }
-    /// Profile "redundant": rate as beacon, plus pitch (+7 semitones) and level (0.3 -> 0.7) rising
-    /// with urgency, and a deeper duck (18 dB): three cues for listeners who find rate alone weak.
+    /// Profile "redundant": rate as beacon, plus pitch (+7 semitones) and level (0.5 -> 1, +6 dB)
+    /// rising with urgency, and a deeper duck (24 dB): three cues for listeners who find rate alone
+    /// weak.
     static HazardParams redundant() {
       HazardParams h;
       h.pitch_rise_semitones = 7.f;
-      h.level_far = 0.3f;
-      h.level_near = 0.7f;
-      h.duck_db = 18.f;
+      h.level_far = 0.5f;
+      h.level_near = 1.f;
+      h.duck_db = 24.f;
       return h;
     }
   };
