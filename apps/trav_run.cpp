@@ -175,7 +175,15 @@ int main(int argc, char** argv) {
     std::vector<float> audio_buf;
     trav::Timestamp last_audio_stamp = 0;
     if (!wav_path.empty()) {
-      audio = std::make_unique<trav::AudioRenderer>(trav::AudioRenderer::Params::yang2016());
+      // The instrument profile follows the sonifier's sector count (1..7); any other count is
+      // refused here, before the first frame, with the reason.
+      try {
+        audio = std::make_unique<trav::AudioRenderer>(
+            trav::AudioRenderer::Params::for_sectors(params.sonify.sectors));
+      } catch (const trav::ConfigError& e) {
+        throw trav::ConfigError("--wav with sonify.sectors = " +
+                                std::to_string(params.sonify.sectors) + ": " + e.what());
+      }
       wav = std::make_unique<trav::WavFileSink>(wav_path, audio->sample_rate_hz());
     }
 #endif

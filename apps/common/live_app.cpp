@@ -154,8 +154,9 @@ std::unique_ptr<ImuSource> open_imu(const std::string& uri, double& rate_hz) {
 // default device when there is one, and/or to a WAV file.
 class LiveAudio {
  public:
-  LiveAudio(const std::string& wav_path, int rt_priority)
-      : renderer_(AudioRenderer::Params::yang2016()), rt_priority_(rt_priority) {
+  // The instrument profile follows the sonifier's sector count (Params::for_sectors: 1..7).
+  LiveAudio(const std::string& wav_path, int rt_priority, int sectors)
+      : renderer_(make_renderer(sectors)), rt_priority_(rt_priority) {
     try {
       DeviceSink::Params p;
       p.sample_rate_hz = renderer_.sample_rate_hz();
@@ -170,6 +171,14 @@ class LiveAudio {
     buffer_.resize(2 * kChunk);
   }
   ~LiveAudio() { stop(); }
+
+  static AudioRenderer make_renderer(int sectors) {
+    try {
+      return AudioRenderer(AudioRenderer::Params::for_sectors(sectors));
+    } catch (const ConfigError& e) {
+      throw ConfigError("sonify.sectors = " + std::to_string(sectors) + ": " + e.what());
+    }
+  }
 
   void update(const std::vector<Cue>& cues, bool no_data) {
     std::lock_guard<std::mutex> lock(mutex_);
@@ -319,7 +328,7 @@ int run_live(const LiveOptions& o, LogSink* log) {
 
     // 3. Audio.
 #ifdef TRAV_HAVE_AUDIO
-    LiveAudio audio(o.wav_path, o.rt_priority);
+    LiveAudio audio(o.wav_path, o.rt_priority, params.sonify.sectors);
     LiveRunner::AudioHook hook = [&audio](const std::vector<Cue>& cues, bool no_data) {
       audio.update(cues, no_data);
     };
