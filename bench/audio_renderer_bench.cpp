@@ -25,7 +25,8 @@ std::vector<Cue> scene(int kind) {
 }
 
 // range(0): layout (0 shared, 1 per sector); range(1): block_frames; range(2): scene (0 five Ok
-// tones, 1 five Unknown, 2 no data).
+// tones, 1 five Unknown, 2 no data, 3 five Ok tones + two hazards approaching, update_hazards()
+// every call).
 void BM_UpdateRender10ms(benchmark::State& state) {
   AudioRenderer::Params p;
   p.synth_layout = state.range(0) == 0 ? AudioRenderer::SynthLayout::SharedSynth
@@ -33,20 +34,30 @@ void BM_UpdateRender10ms(benchmark::State& state) {
   p.block_frames = static_cast<int>(state.range(1));
   AudioRenderer r(p);
   const int kind = static_cast<int>(state.range(2));
-  std::vector<Cue> cues = scene(kind == 2 ? 0 : kind);
+  std::vector<Cue> cues = scene(kind >= 2 ? 0 : kind);
+  std::vector<trav::Obstacle> obstacles(kind == 3 ? 2 : 0);
+  for (std::size_t i = 0; i < obstacles.size(); ++i) {
+    obstacles[i].id = static_cast<int>(i) + 1;
+    obstacles[i].kind = i == 0 ? trav::HazardKind::Head : trav::HazardKind::Dropoff;
+    obstacles[i].bearing_deg = i == 0 ? -20.f : 15.f;
+    obstacles[i].distance_m = 2.f;
+  }
   const bool no_data = kind == 2;
   constexpr std::size_t kFrames = 480;
   std::vector<float> out(2 * kFrames);
   for (int warm = 0; warm < 100; ++warm) {  // one second: every buffer and voice in use once
     r.update(cues, no_data);
+    r.update_hazards(obstacles);
     r.render(out.data(), kFrames);
   }
   int k = 0;
   trav::bench::PageFaultCounter pf;
   for (auto _ : state) {
     cues[static_cast<std::size_t>(k % 5)].gain = 0.2f + 0.1f * static_cast<float>(k % 8);
+    for (trav::Obstacle& o : obstacles) o.distance_m = 0.5f + 0.025f * static_cast<float>(k % 100);
     ++k;
     r.update(cues, no_data);
+    r.update_hazards(obstacles);
     r.render(out.data(), kFrames);
     benchmark::DoNotOptimize(out.data());
   }
@@ -57,7 +68,8 @@ void BM_UpdateRender10ms(benchmark::State& state) {
   state.SetLabel(std::string(state.range(0) == 0 ? "shared synth" : "synth per sector") + ", " +
                  (kind == 0   ? "5 ok tones"
                   : kind == 1 ? "5 unknown"
-                              : "no data"));
+                  : kind == 2 ? "no data"
+                              : "5 ok tones + 2 hazards"));
 }
 BENCHMARK(BM_UpdateRender10ms)
     ->ArgNames({"layout", "block", "scene"})
@@ -67,6 +79,7 @@ BENCHMARK(BM_UpdateRender10ms)
     ->Args({0, 1024, 0})
     ->Args({0, 256, 1})
     ->Args({0, 256, 2})
+    ->Args({0, 256, 3})
     ->Unit(benchmark::kMicrosecond)
     ->Repetitions(5)
     ->ReportAggregatesOnly(true);
