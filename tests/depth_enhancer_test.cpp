@@ -11,6 +11,7 @@
 #include <utility>
 #include <vector>
 
+#include <Eigen/Geometry>
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
 
@@ -367,8 +368,33 @@ TEST(DepthEnhancer, BadInputGivesStatusesAndConfigErrors) {
   stereo(f, ws, out);
   EXPECT_EQ(out.status, Status::InsufficientDepth);
   EXPECT_EQ(cv::countNonZero(out.depth), 0);
+  // One eye black (covered lens) or saturated (sun in the lens): not matched, with the reason, and
+  // never a depth made from it.
+  for (const auto& [value, word] : {std::pair{0, "black"}, std::pair{255, "saturated"}}) {
+    for (int eye = 0; eye < 2; ++eye) {
+      f = s.frame;
+      (eye == 0 ? f.ir_left : f.ir_right) = cv::Mat(H, W, CV_8UC1, cv::Scalar(value));
+      stereo(f, ws, out);
+      EXPECT_EQ(out.status, Status::BadFrame) << word << " eye " << eye;
+      EXPECT_NE(out.message.find(word), std::string::npos) << out.message;
+      EXPECT_NE(out.message.find(eye == 0 ? "left" : "right"), std::string::npos) << out.message;
+      EXPECT_EQ(cv::countNonZero(out.depth), 0);
+    }
+  }
+  // A dim but textured eye (an IR image in a dark room) is still matched.
+  f = s.frame;
+  f.ir_left = s.frame.ir_left / 8 + 5;
+  f.ir_right = s.frame.ir_right / 8 + 5;
+  stereo(f, ws, out);
+  EXPECT_NE(out.status, Status::BadFrame) << out.message;
   // Dual mode degrades to the stream that is there, and says so.
   const DepthEnhancer dual(DepthEnhancer::Params::dual(), s.calib, "sgbm", stereo_params());
+  f = s.frame;
+  f.ir_right = cv::Mat(H, W, CV_8UC1, cv::Scalar(255));
+  dual(f, ws, out);
+  EXPECT_EQ(out.status, Status::Ok);
+  EXPECT_FALSE(out.used_stereo);
+  EXPECT_NE(out.message.find("saturated"), std::string::npos) << out.message;
   f = s.frame;
   f.depth.release();
   dual(f, ws, out);
@@ -396,6 +422,28 @@ TEST(DepthEnhancer, BadInputGivesStatusesAndConfigErrors) {
   EXPECT_THROW(DepthEnhancer(DepthEnhancer::Params::dual(), no_stereo, "elas"), ConfigError);
   EXPECT_THROW(DepthEnhancer(DepthEnhancer::Params::dual(), s.calib, nullptr), ConfigError);
   EXPECT_NO_THROW(DepthEnhancer(DepthEnhancer::Params::sensor_only(), no_stereo, nullptr));
+  // A raw calibration that cannot be rectified: cameras turned away from each other, or a vertical
+  // pair. A ConfigError at construction, never garbage disparity per frame.
+  Calibration apart = s.calib;
+  apart.stereo.has_raw = true;
+  apart.stereo.left_raw = apart.stereo.right_raw = make_K();
+  apart.stereo.R_right_left = Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  apart.stereo.t_right_left = Eigen::Vector3d(-kB, 0, 0);
+  try {
+    DepthEnhancer e(DepthEnhancer::Params::stereo_only(), apart, "sgbm", stereo_params());
+    FAIL() << "expected ConfigError";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("valid in both views"), std::string::npos) << e.what();
+  }
+  Calibration vertical = apart;
+  vertical.stereo.R_right_left = Eigen::Matrix3d::Identity();
+  vertical.stereo.t_right_left = Eigen::Vector3d(0, -kB, 0);
+  try {
+    DepthEnhancer e(DepthEnhancer::Params::stereo_only(), vertical, "sgbm", stereo_params());
+    FAIL() << "expected ConfigError";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("vertical"), std::string::npos) << e.what();
+  }
   // Disparity range wider than the rectified image.
   Calibration narrow = s.calib;
   narrow.stereo.rectified.width = 48;

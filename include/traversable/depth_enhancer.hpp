@@ -81,6 +81,11 @@ class TRAV_EXPORT DepthEnhancer {
     /// Params::range_limit_m): beyond it the sensor is blind, the holes are not dropouts.
     float sensor_max_range_m = 4.0f;
     float min_density = 0.05f;        ///< [0, 1]: output valid fraction below this -> InsufficientDepth
+    /// (0, 1]: an eye of the stereo pair with more than this fraction of its pixels black (<= 8) or
+    /// saturated (>= 247) is not matched (a covered lens, a dead camera, the sun in the lens): stereo
+    /// mode gives BadFrame with the reason, dual mode falls back to the sensor and says so. Real
+    /// active-IR images in the dark are mostly dim, not black; 1 disables the check.
+    float max_clipped_fraction = 0.8f;
     DepthRegistration::Params registration;  ///< stereo depth -> colour (its range is overridden
                                              ///< by min/max_depth_m)
     GuidedDensifier::Params densifier;       ///< its range is overridden by min/max_depth_m

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <sstream>
+#include <string>
+#include <vector>
 
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
@@ -86,6 +88,41 @@ const DepthEnhancer::Params& validated(const DepthEnhancer::Params& p) {
 // ---------------------------------------------------------------------------------------------
 // StereoRectifier
 
+namespace {
+
+// A stereo eye that is mostly black or saturated cannot be matched (DepthEnhancer::Params::
+// max_clipped_fraction); every 4th pixel of every 4th row is enough to tell.
+std::string clipped_eye(const cv::Mat& left, const cv::Mat& right, float max_fraction) {
+  if (!(max_fraction < 1.f)) return {};
+  for (int eye = 0; eye < 2; ++eye) {
+    const cv::Mat& m = eye == 0 ? left : right;
+    long dark = 0, bright = 0, n = 0;
+    for (int v = 0; v < m.rows; v += 4) {
+      const std::uint8_t* row = m.ptr<std::uint8_t>(v);
+      for (int u = 0; u < m.cols; u += 4, ++n) {
+        dark += row[u] <= 8;
+        bright += row[u] >= 247;
+      }
+    }
+    if (n == 0) continue;
+    const char* name = eye == 0 ? "left" : "right";
+    const double fd = static_cast<double>(dark) / n, fb = static_cast<double>(bright) / n;
+    std::ostringstream os;
+    os.precision(3);
+    if (fd > max_fraction) {
+      os << name << " stereo image is black: " << 100.0 * fd << " % of pixels <= 8 (covered lens or dead camera)";
+      return os.str();
+    }
+    if (fb > max_fraction) {
+      os << name << " stereo image is saturated: " << 100.0 * fb << " % of pixels >= 247 (sun in the lens?)";
+      return os.str();
+    }
+  }
+  return {};
+}
+
+}  // namespace
+
 StereoRectifier::StereoRectifier(const StereoCalibration& s) {
   throw_if_problems("StereoRectifier", check_stereo(s));
   if (!s.has_raw) {
@@ -106,8 +143,30 @@ StereoRectifier::StereoRectifier(const StereoCalibration& s) {
   }
   cv::Mat R1, R2, P1, P2, Q;
   const cv::Mat K1(s.left_raw.K()), K2(s.right_raw.K());
+  cv::Rect roi1, roi2;
   cv::stereoRectify(K1, dist_of(s.left_raw), K2, dist_of(s.right_raw), input_size_, cv::Mat(R),
-                    cv::Mat(t), R1, R2, P1, P2, Q, cv::CALIB_ZERO_DISPARITY, 0.0, out_size);
+                    cv::Mat(t), R1, R2, P1, P2, Q, cv::CALIB_ZERO_DISPARITY, 0.0, out_size, &roi1, &roi2);
+  // A raw calibration that cannot be rectified into a horizontal pair with overlapping views is a
+  // configuration error: matching its images would give garbage disparity, never an honest "none".
+  std::vector<std::string> problems;
+  if (!P1.empty() && !P2.empty() && std::abs(P2.at<double>(1, 3)) > 1e-6 * std::abs(P2.at<double>(0, 0)) &&
+      std::abs(P2.at<double>(1, 3)) > std::abs(P2.at<double>(0, 3))) {
+    problems.push_back("stereo: the raw pair is vertical (t_right_left mostly along y): only horizontal pairs are matched");
+  }
+  const double area = static_cast<double>(out_size.area());
+  const double valid = std::min(roi1.area(), roi2.area()) / (area > 0 ? area : 1.0);
+  if (!(valid >= 0.25)) {
+    std::ostringstream os;
+    os.precision(3);
+    os << "stereo: rectification leaves " << 100.0 * valid
+       << " % of the image valid in both views (R_right_left / t_right_left do not describe overlapping cameras)";
+    problems.push_back(os.str());
+  }
+  if (!(P1.at<double>(0, 0) > 0.0) || !std::isfinite(P1.at<double>(0, 0)) ||
+      !(-P2.at<double>(0, 3) / P2.at<double>(0, 0) > 0.0)) {
+    problems.push_back("stereo: rectification gives no positive focal length and baseline (is the right camera on the right?)");
+  }
+  throw_if_problems("StereoRectifier", problems);
   // Fixed-point maps (CV_16SC2 + CV_16UC1): the fastest form for cv::remap.
   cv::initUndistortRectifyMap(K1, dist_of(s.left_raw), R1, P1, out_size, CV_16SC2, map_l1_, map_l2_);
   cv::initUndistortRectifyMap(K2, dist_of(s.right_raw), R2, P2, out_size, CV_16SC2, map_r1_, map_r2_);
@@ -166,6 +225,8 @@ std::vector<std::string> DepthEnhancer::Params::validate() const {
     p.push_back(field("sensor_max_range_m", sensor_max_range_m) + "must be >= 0");
   if (!(min_density >= 0.f && min_density <= 1.f))
     p.push_back(field("min_density", min_density) + "must be in [0, 1]");
+  if (!(max_clipped_fraction > 0.f && max_clipped_fraction <= 1.f))
+    p.push_back(field("max_clipped_fraction", max_clipped_fraction) + "must be in (0, 1]");
   // Nested stages with the range this enhancer gives them.
   if (p.empty()) {
     for (auto& s : reg_params(*this).validate()) p.push_back("registration: " + s);
@@ -285,6 +346,8 @@ void DepthEnhancer::operator()(const FrameSet& frame, Workspace& ws, Result& out
     else if (l.size() != in)
       why = "stereo pair is " + size_str(l) + ", calibration says " + std::to_string(in.width) + "x" +
             std::to_string(in.height);
+    else
+      why = clipped_eye(l, r, params_.max_clipped_fraction);
     if (!why.empty()) {
       if (params_.mode == Mode::Stereo || !use_sensor) return fail(Status::BadFrame, why);
       note(why + "; stereo not used");
