@@ -65,12 +65,13 @@ class TRAV_EXPORT EncodableSpace {
   /// height `camera_height_m` above the ground. `known` is false (every distance 0) when the attitude
   /// is not a finite rotation or the height is not positive, i.e. when the tilt is unknown. A
   /// distance that does not exist (no ground in view, head level never seen) is VirtualScan::kNone.
-  /// About 1 µs; allocates nothing.
+  /// A few µs (bench/encodable_space_bench.cpp); allocates nothing.
   EncodableLimits operator()(const CameraIntrinsics& K, const std::array<double, 2>& range_m,
                              const Eigen::Matrix3f& R_world_camera, float camera_height_m,
                              float bearing_deg = 0.f) const;
 
-  /// Only d1 at `bearing_deg` (kNone when no ground is in view there): for per-bin use by the scan.
+  /// Only d1 at `bearing_deg` (kNone when no ground is in view there): for per-bin use by the scan;
+  /// about 1 µs a bearing.
   float ground_near_m(const CameraIntrinsics& K, const std::array<double, 2>& range_m,
                       const Eigen::Matrix3f& R_world_camera, float camera_height_m,
                       float bearing_deg) const;

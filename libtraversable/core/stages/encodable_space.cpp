@@ -28,6 +28,7 @@ std::string str(double v) {
 struct HalfPlane {
   bool any = false;  // some ray of the half-plane crosses the image
   double theta_min = 0.0, theta_max = 0.0;
+  double tan_min = 0.0, tan_max = 0.0;
   double fa = 0.0;  // forward direction . optical axis
   double ua = 0.0;  // up . optical axis
 };
@@ -70,14 +71,17 @@ class View {
     h.any = true;
     h.theta_max = edge(start, kLimit);
     h.theta_min = edge(start, -kLimit);
+    h.tan_max = std::tan(h.theta_max);
+    h.tan_min = std::tan(h.theta_min);
     return h;
   }
 
  private:
-  // The last inside angle between `in` (inside) and `out` (the limit), by bisection to ~1e-9 rad.
+  // The last inside angle between `in` (inside) and `out` (the limit), by bisection to ~2e-7 rad
+  // (0.02 mm at 100 m; each step costs a sin and a cos).
   double edge(double in, double out) const {
     if (inside(out)) return out;
-    for (int i = 0; i < 48; ++i) {
+    for (int i = 0; i < 23; ++i) {
       const double mid = 0.5 * (in + out);
       (inside(mid) ? in : out) = mid;
     }
@@ -103,12 +107,12 @@ Interval visible(const HalfPlane& h, double delta, const std::array<double, 2>& 
   // Field of view: depression theta = atan2(-delta, x) inside [theta_min, theta_max].
   if (delta < 0.0) {  // below the camera: theta falls from 90 deg (x -> 0) to 0 (x -> inf)
     if (h.theta_max <= 0.0) return {1.0, 0.0};
-    iv.lo = std::max(iv.lo, -delta / std::tan(h.theta_max));
-    if (h.theta_min > 0.0) iv.hi = std::min(iv.hi, -delta / std::tan(h.theta_min));
+    iv.lo = std::max(iv.lo, -delta / h.tan_max);
+    if (h.theta_min > 0.0) iv.hi = std::min(iv.hi, -delta / h.tan_min);
   } else if (delta > 0.0) {  // above: theta rises from -90 deg to 0
     if (h.theta_min >= 0.0) return {1.0, 0.0};
-    iv.lo = std::max(iv.lo, delta / std::tan(-h.theta_min));
-    if (h.theta_max < 0.0) iv.hi = std::min(iv.hi, delta / std::tan(-h.theta_max));
+    iv.lo = std::max(iv.lo, delta / -h.tan_min);
+    if (h.theta_max < 0.0) iv.hi = std::min(iv.hi, delta / -h.tan_max);
   } else if (!(h.theta_min <= 0.0 && h.theta_max >= 0.0)) {
     return {1.0, 0.0};
   }
