@@ -460,6 +460,65 @@ TEST(SimTruth, TrivialScansScoreAtTheExtremesOnEveryHazardScene) {
   }
 }
 
+TEST(SimTruth, RenderedTrueDepthNeverShowsABodyNearerThanTheTruthAndMostlyShowsIt) {
+  // Two independent computations of the same geometry: the renderer's per-pixel ray casts
+  // (gt_depth) and the truth's wedge geometry. No visible point in the body slab may lie nearer
+  // than its bin's truth, and where the nearest body is in view, the nearest visible point is it.
+  for (const std::string name : {"hazard_room", "hazard_street", "hazard_stairs", "office"}) {
+    SimOptions o;
+    o.frames = 61;
+    o.render_stereo = false;
+    o.depth_noise = false;
+    const CameraIntrinsics K = SimSource(name, o).calibration().color;
+    sim::Scene scene;
+    ASSERT_TRUE(sim::build_scene(name, scene));
+    sim::TruthScanner tr(scene, K, o.scan_bin_deg, o.d2_truth_m);
+    long judged = 0, matched = 0;
+    for (std::size_t i : {0u, 30u, 60u}) {
+      SimSource fresh(name, o);  // grab() wants increasing stamps: a new source per frame
+      ASSERT_TRUE(fresh.seek(i));
+      FrameSet f;
+      ASSERT_EQ(fresh.grab(f), FrameSetSource::Grab::Ok) << f.error;
+      const SimPose pose = fresh.pose_at(f.stamp);
+      const VirtualScan& t = f.gt_scan;
+      const double g = tr.ground_height(pose.position.x(), pose.position.y());
+      const double h = pose.position.z() - g;
+      Eigen::Vector2d fwd = pose.R_world_camera.col(2).head<2>().normalized();
+      const Eigen::Vector2d right(fwd.y(), -fwd.x());
+      std::vector<float> seen(static_cast<std::size_t>(t.bins()), kNone);
+      for (int v = 0; v < K.height; ++v) {
+        for (int u = 0; u < K.width; ++u) {
+          const float z = f.gt_depth.at<float>(v, u);
+          if (!(z > 0.f)) continue;
+          const Eigen::Vector3d p =
+              pose.position + z * (pose.R_world_camera *
+                                   Eigen::Vector3d((u - K.cx) / K.fx, (v - K.cy) / K.fy, 1.0));
+          const double height = p.z() - g;
+          if (height < 0.15 + 0.01 || height > h + 0.3 - 0.01) continue;
+          const Eigen::Vector2d d = p.head<2>() - pose.position.head<2>();
+          const double x = d.dot(right), y = d.dot(fwd);
+          const int b = t.bin_of(static_cast<float>(std::atan2(x, y) / kDeg));
+          if (b < 0) continue;
+          const auto sb = static_cast<std::size_t>(b);
+          seen[sb] = std::min(seen[sb], static_cast<float>(std::hypot(x, y)));
+        }
+      }
+      for (int b = 0; b < t.bins(); ++b) {
+        const auto sb = static_cast<std::size_t>(b);
+        if (seen[sb] > o.d2_truth_m) continue;  // nothing visible within d2
+        EXPECT_GE(seen[sb], t.body[sb] - 0.005f) << name << " frame " << i << " bin " << b;
+        if (t.body[sb] > 4.f) continue;
+        ++judged;
+        matched += seen[sb] <= t.body[sb] + 0.03f;
+      }
+    }
+    EXPECT_GT(judged, name == "hazard_stairs" ? 5 : 40) << name;  // the hall is nearly empty
+    EXPECT_GT(static_cast<double>(matched), 0.6 * static_cast<double>(judged)) << name;
+    std::cout << name << ": nearest visible body = truth (3 cm) in " << matched << " of " << judged
+              << " bins\n";
+  }
+}
+
 TEST(SimTruth, ComputingTheScanAllocatesNothingAfterTheFirstFrame) {
   for (const std::string name : {"hazard_room", "hazard_street", "hazard_stairs"}) {
     SimOptions o;
