@@ -330,6 +330,11 @@ void ObstacleDetector::operator()(const Input& in, Workspace& ws, State& st, Res
             }
           } else if (std::fabs(hgt) <= t[kThrGround]) {
             cl.r_ground_max = cl.n_ground++ == 0 ? r : std::max(cl.r_ground_max, r);
+            // A ground point is (within a few cm) where its own ray meets the plane: count it
+            // there, without a second bearing and range (most samples are ground).
+            ++cl.n_exp;
+            ++cl.n_meas;
+            continue;
           } else if (hgt < -t[kThrBelow]) {
             if (cl.n_below++ == 0) {
               cl.r_below_min = r;
