@@ -590,8 +590,14 @@ void ObstacleDetector::operator()(const Input& in, Workspace& ws, State& st, Res
             static_cast<float>(col[k].n_body) >= P.barrier_support_factor * support)
           fl[k] |= kBar;
       }
-      if (drop < kInf)
-        for (int k = std::min(nk, static_cast<int>(drop * inv_dr) + 1); k < nk; ++k) fl[k] |= kBar;
+      // Beyond a drop-off edge: every cell without measured ground of the wearer's level (the far
+      // side of a hatch, where that ground resumes, stays growable).
+      if (drop < kInf) {
+        for (int k = std::min(nk, static_cast<int>(drop * inv_dr) + 1); k < nk; ++k) {
+          const float support = ws.thr[static_cast<std::size_t>(k * kThrN + kThrSupport)];
+          if (static_cast<float>(col[k].n_ground) < support) fl[k] |= kBar;
+        }
+      }
     }
   }
 
