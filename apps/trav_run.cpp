@@ -214,6 +214,8 @@ int main(int argc, char** argv) {
     trav::app::RunStats stats;
     trav::ScoreSummary scores;
     bool have_gt = false;
+    trav::ScanScore scan_scores;  // issue 10's scan figures, when the source has a true scan
+    bool have_gt_scan = false;
     trav::FrameSet frame;
     std::size_t done = 0;
     const auto t_run = Clock::now();
@@ -260,6 +262,10 @@ int main(int argc, char** argv) {
         have_gt = true;
         scores.add(trav::score_frame(r.traversable, r.expanded, frame.gt_mask, frame.depth, r.status));
       }
+      if (frame.gt_scan.bins() > 0 && r.scan.bins() > 0) {
+        have_gt_scan = true;
+        scan_scores.add(trav::score_scan(r.scan, frame.gt_scan));
+      }
       ++done;
       if (show_progress) progress(done, total);
     }
@@ -274,6 +280,7 @@ int main(int argc, char** argv) {
     summary["source"] = src->describe();
     summary["run"] = stats.to_json(wall_s);
     if (have_gt) summary["evaluation"] = nlohmann::ordered_json::parse(scores.to_json());
+    if (have_gt_scan) summary["scan_evaluation"] = nlohmann::ordered_json::parse(scan_scores.to_json());
     const std::string summary_path = (std::filesystem::path(out_dir) / "summary.json").string();
     std::ofstream(summary_path) << summary.dump(2) << "\n";
 
@@ -283,6 +290,14 @@ int main(int argc, char** argv) {
                   "  (with depth %.3f, without depth %.3f)\n",
                   scores.detection_rate(), scores.expansion_error(), scores.iou(), scores.precision(),
                   scores.recall(), scores.recall_with_depth(), scores.recall_without_depth());
+    }
+    if (have_gt_scan) {
+      // NaN (nothing of that kind within range in the run) prints as nan.
+      std::printf("scan vs truth: body within %.3f  farther %.3f  unknown %.3f  head %.3f  drop-off %.3f"
+                  "  false near %.3f\n",
+                  scan_scores.body_within_rate(), scan_scores.body_farther_rate(), scan_scores.body_unknown_rate(),
+                  scan_scores.head_detection_rate(), scan_scores.dropoff_detection_rate(),
+                  scan_scores.false_near_rate());
     }
     std::cout << "results: " << std::filesystem::absolute(out_dir).string() << " (masks/, frames.jsonl, summary.json"
               << (overlay ? ", overlay/" : "") << ")\n";

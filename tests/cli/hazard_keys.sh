@@ -4,6 +4,9 @@
 source "$(dirname "$0")/lib.sh"
 "$BIN/trav-run" -q --source sim:dropoff -n 30 --overlay -o run > out.txt 2> err.txt
 check "overlay written" test "$(ls run/overlay | wc -l)" -eq 30
+"$BIN/trav-run" --source sim:hazard_room -n 4 -o room > room.txt 2>&1
+check "the summary reports the scan figures against the truth" grep -q "^scan vs truth: body within" room.txt
+check "summary.json has scan_evaluation" python3 -c "import json,sys; j=json.load(open('room/summary.json')); assert j['scan_evaluation']['body_bins'] > 0"
 check "encodable/scan/obstacles keys as DESIGN.md fixes them" python3 - run <<'PY'
 import json, math, os, sys
 out = sys.argv[1]
