@@ -199,6 +199,11 @@ SimSource::SimSource(const std::string& scene, SimOptions options) : impl_(std::
   throw_if_problems("sim:" + scene, problems);
   impl_->opt = options;
   impl_->calib = sim_calibration();
+  // The depth range the calibration states is the one the sensor model renders (EncodableSpace,
+  // ObstacleDetector: beyond it a missing return is the sensor's limit, not a drop-off).
+  const SimDepthModel& dm = options.depth_model;
+  impl_->calib.depth.range_m = impl_->scene.outdoor ? std::array<double, 2>{dm.outdoor_min_range_m, dm.outdoor_max_range_m}
+                                                    : std::array<double, 2>{dm.min_range_m, dm.max_range_m};
   const std::uint64_t key = sim::stream_key(options.seed, 0x5eedULL, 99);
   for (int i = 0; i < 3; ++i) {
     impl_->accel_bias[i] = kAccelBias * (2.0 * sim::uniform(key, static_cast<std::uint64_t>(i)) - 1.0);
