@@ -2,6 +2,8 @@
 
 #include "traversable/calibration.hpp"
 
+#include <sys/stat.h>
+
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -346,6 +348,87 @@ TEST(Calibration, ValidateAcceptsHandTypedRotations) {
   c.R_camera_imu = Eigen::Vector3d(1, 1, -1).asDiagonal();
   ASSERT_EQ(validate(c).size(), 1u);
   EXPECT_THAT(validate(c)[0], HasSubstr("det = -1"));
+}
+
+// --- Hostile input (issue 14): each of these crashed, hung, wrapped or exhausted memory before the
+// guard in front of cv::FileStorage (libtraversable/core/io/yaml_guard.hpp).
+
+TEST(CalibrationHostile, DeepFlowNestingIsRefusedNotAStackOverflow) {
+  const std::string text = "%YAML:1.0\na: " + std::string(80000, '[') + "\n";
+  EXPECT_THAT(error_of(text), AllOf(HasSubstr("calib.yaml: malformed YAML: line 2"), HasSubstr("nested more than 8")));
+  // Eight levels are still read (and then judged by the calibration rules).
+  EXPECT_THAT(error_of("%YAML:1.0\ncolor: [[[[[[[[1]]]]]]]]\n"), Not(HasSubstr("nested")));
+}
+
+TEST(CalibrationHostile, ParserExceptionsBecomeAMalformedYamlError) {
+  for (const char* text : {"%YAML:1.0\ncolor: { : 1 }\n", "color: { : 1 }\n", "%YAML:1.0\ncolor: {:}\n"}) {
+    EXPECT_THAT(error_of(text), HasSubstr("calib.yaml: malformed YAML")) << text;
+  }
+}
+
+TEST(CalibrationHostile, TheNineByteHangIsRefused) {
+  for (const char* text : {"   -h\n0\n\n", "%YAML:1.0\n   -h\n0\n\n", "    - h\nb\n\n", "- 1\n"}) {
+    EXPECT_THAT(error_of(text), HasSubstr("must be a map of sections")) << text;
+  }
+}
+
+TEST(CalibrationHostile, IntegersDoNotWrap) {
+  const std::string base = "depth: { scale: 0.0002, registered_to_color: 1 }\n";
+  EXPECT_THAT(error_of("color: { width: 4294967936, height: 480, fx: 5, fy: 5, cx: 3, cy: 2 }\n" + base),
+              AllOf(HasSubstr("line 1: integer '4294967936' is out of range"), Not(HasSubstr("width = 640"))));
+  EXPECT_THAT(error_of("color: { width: 0x100000280, height: 480 }\n"), HasSubstr("out of range"));
+  EXPECT_THAT(error_of("color: { width: -2147483649, height: 480 }\n"), HasSubstr("out of range"));
+  EXPECT_THAT(error_of("color: { width: 0640, height: 480 }\n"), HasSubstr("leading zero"));
+  // Reals and words that contain digits are not integers.
+  EXPECT_THAT(error_of("color: { width: 99999999999.5 }\n"), Not(HasSubstr("out of range")));
+}
+
+TEST(CalibrationHostile, ImageSizeIsBoundedBeforeAnythingIsAllocated) {
+  const std::string tail = "depth: { scale: 0.0002, registered_to_color: 1 }\nrig: { camera_height: 1.5 }\n";
+  const std::string huge = "color: { width: 2147483647, height: 2147483647, fx: 5, fy: 5, cx: 3, cy: 2 }\n" + tail;
+  EXPECT_THAT(error_of(huge), AllOf(HasSubstr("color.width = 2147483647: must be in [1, 4096] px"),
+                                    HasSubstr("color.height = 2147483647: must be in [1, 4096] px")));
+  EXPECT_THAT(error_of("color: { width: 100000, height: 100000, fx: 5, fy: 5, cx: 3, cy: 2 }\n" + tail),
+              HasSubstr("color.width = 100000: must be in [1, 4096] px"));
+  const Calibration ok =
+      parse_calibration("color: { width: 4096, height: 4096, fx: 5, fy: 5, cx: 3, cy: 2 }\n" + tail, "calib.yaml");
+  EXPECT_EQ(ok.color.width, kMaxImageSide);
+}
+
+TEST(CalibrationHostile, ControlBytesAreRefused) {
+  std::string text = "color: { width: 640 }\n";
+  text[17] = '\0';
+  EXPECT_THAT(error_of(text), HasSubstr("line 1: control character (byte 0)"));
+  EXPECT_THAT(error_of("color: \"a\x01" "b\"\n"), HasSubstr("line 1: control character (byte 1)"));
+}
+
+TEST(CalibrationHostile, DeviceFifoAndHugeFilesAreRefusedWithoutReading) {
+  EXPECT_THROW(
+      {
+        try {
+          load_calibration("/dev/zero");
+        } catch (const ConfigError& e) {
+          EXPECT_STREQ(e.what(), "/dev/zero: calibration file is not a regular file");
+          throw;
+        }
+      },
+      ConfigError);
+  const fs::path dir = temp_dir("fifo");
+  const std::string fifo = (dir / "calib.yaml").string();
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  EXPECT_THROW(load_calibration(fifo), ConfigError);  // returns at once: nothing opens the FIFO
+  const std::string big = (dir / "big.yaml").string();
+  {
+    std::ofstream out(big);
+    out << kMinimal;
+    for (int i = 0; i < 30000; ++i) out << "# padding padding\n";
+  }
+  try {
+    load_calibration(big);
+    ADD_FAILURE() << "a 540 kB calib.yaml was accepted";
+  } catch (const ConfigError& e) {
+    EXPECT_THAT(e.what(), HasSubstr("is too large"));
+  }
 }
 
 }  // namespace

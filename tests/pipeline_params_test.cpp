@@ -116,5 +116,18 @@ TEST(PipelineParams, OutOfRangeValuesAreRejectedByTheStageAtConstruction) {
   }
 }
 
+
+// The same guard as calib.yaml (libtraversable/core/io/yaml_guard.hpp), issue 14.
+TEST(PipelineParams, HostileFilesGetAFileAndReasonNeverACrashOrHang) {
+  EXPECT_THAT(load_error(write_temp("deep.yaml", "%YAML:1.0\nransac: " + std::string(80000, '[') + "\n")),
+              HasSubstr("deep.yaml: malformed YAML: line 2: [ ] / { } nested more than 8 deep"));
+  EXPECT_THAT(load_error(write_temp("flowmap.yaml", "%YAML:1.0\nransac: { : 1 }\n")), HasSubstr("flowmap.yaml: malformed YAML"));
+  EXPECT_THAT(load_error(write_temp("hang.yaml", "   -h\n0\n\n")), HasSubstr("must be a map of sections"));
+  EXPECT_THAT(load_error(write_temp("wrap.yaml", "%YAML:1.0\nransac:\n  iterations: 4294967336\n")),
+              HasSubstr("wrap.yaml: malformed YAML: line 3: integer '4294967336' is out of range"));
+  EXPECT_EQ(load_error("/dev/zero"), "/dev/zero: parameter file is not a regular file");
+  EXPECT_THAT(load_error("/nonexistent/params.yaml"), HasSubstr("/nonexistent/params.yaml: cannot open parameter file"));
+}
+
 }  // namespace
 }  // namespace trav

@@ -15,10 +15,15 @@
 
 namespace trav {
 
+/// Largest image side calib.yaml accepts (px), checked before any image buffer is sized from it:
+/// 4096 covers every depth, stereo and colour camera the library is used with (<= 1920 today) while
+/// keeping one 16-bit frame under 32 MB. Images read from files are held to the same bound.
+constexpr int kMaxImageSide = 4096;
+
 /// Pinhole intrinsics with optional OpenCV radial-tangential distortion.
 struct CameraIntrinsics {
-  int width = 0;    ///< px, > 0
-  int height = 0;   ///< px, > 0
+  int width = 0;    ///< px, in [1, kMaxImageSide]
+  int height = 0;   ///< px, in [1, kMaxImageSide]
   double fx = 0.0;  ///< px, > 0
   double fy = 0.0;  ///< px, > 0
   double cx = 0.0;  ///< px, principal point, inside the image

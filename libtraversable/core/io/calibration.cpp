@@ -1,4 +1,4 @@
-// calib.yaml: reading (cv::FileStorage), validation, writing, presets. Format: docs/formats.md.
+// calib.yaml: reading (cv::FileStorage behind io/yaml_guard.hpp, which says why), validation, writing, presets. Format: docs/formats.md.
 
 #include "traversable/calibration.hpp"
 
@@ -13,6 +13,7 @@
 
 #include <Eigen/LU>
 
+#include "io/yaml_guard.hpp"
 #include "traversable/errors.hpp"
 
 namespace trav {
@@ -90,8 +91,9 @@ std::string kv(const std::string& key, T value) {
 }
 
 void check_intrinsics(const CameraIntrinsics& c, const std::string& p, std::vector<std::string>& problems) {
-  if (c.width <= 0) problems.push_back(kv(p + ".width", c.width) + ": must be > 0 px");
-  if (c.height <= 0) problems.push_back(kv(p + ".height", c.height) + ": must be > 0 px");
+  const std::string side = ": must be in [1, " + std::to_string(kMaxImageSide) + "] px";
+  if (c.width <= 0 || c.width > kMaxImageSide) problems.push_back(kv(p + ".width", c.width) + side);
+  if (c.height <= 0 || c.height > kMaxImageSide) problems.push_back(kv(p + ".height", c.height) + side);
   if (!(c.fx > 0.0) || !finite(c.fx)) problems.push_back(kv(p + ".fx", c.fx) + ": must be > 0 px");
   if (!(c.fy > 0.0) || !finite(c.fy)) problems.push_back(kv(p + ".fy", c.fy) + ": must be > 0 px");
   // The principal point range is only meaningful for a valid size (a bad size is reported above).
@@ -373,20 +375,6 @@ bool already_reported(const std::string& p, const std::set<std::string>& bad) {
   return false;
 }
 
-// Reads a whole file; throws ConfigError naming the file and the system's reason.
-std::string read_file(const std::string& path) {
-  errno = 0;
-  std::ifstream in(path, std::ios::binary);
-  if (!in) {
-    const int e = errno;
-    throw ConfigError(path + ": cannot open calibration file (" + (e != 0 ? std::strerror(e) : "unknown reason") + ")");
-  }
-  std::ostringstream os;
-  os << in.rdbuf();
-  if (in.bad()) throw ConfigError(path + ": cannot read calibration file");
-  return os.str();
-}
-
 void emit_intrinsics(std::ostringstream& os, const CameraIntrinsics& c, bool with_size) {
   if (with_size) os << "width: " << c.width << ", height: " << c.height << ", ";
   os << "fx: " << fmt(c.fx) << ", fy: " << fmt(c.fy) << ", cx: " << fmt(c.cx) << ", cy: " << fmt(c.cy);
@@ -484,6 +472,8 @@ Calibration parse_calibration(const std::string& yaml_text, const std::string& c
   // file without it is still accepted.
   const bool has_directive = yaml_text.compare(0, 5, "%YAML") == 0;
   const std::string text = has_directive ? yaml_text : "%YAML:1.0\n" + yaml_text;
+  const std::string guard = io::yaml_guard_problem(yaml_text);
+  if (!guard.empty()) throw ConfigError(context + ": malformed YAML: " + guard);
 
   cv::FileStorage fs;
   try {
@@ -501,6 +491,9 @@ Calibration parse_calibration(const std::string& yaml_text, const std::string& c
       reason = "line " + std::to_string(has_directive ? line : line - 1) + ": " + rest;
     }
     throw ConfigError(context + ": malformed YAML: " + reason);
+  } catch (const std::exception& e) {
+    // OpenCV 4.6 lets std::length_error out of some malformed flow maps ("color: { : 1 }").
+    throw ConfigError(context + ": malformed YAML: the parser failed (" + e.what() + ")");
   }
   if (!fs.isOpened()) throw ConfigError(context + ": malformed YAML: OpenCV could not parse it");
   const cv::FileNode root = fs.root();
@@ -515,7 +508,9 @@ Calibration parse_calibration(const std::string& yaml_text, const std::string& c
   return c;
 }
 
-Calibration load_calibration(const std::string& path) { return parse_calibration(read_file(path), path); }
+Calibration load_calibration(const std::string& path) {
+  return parse_calibration(io::read_yaml_file(path, "calibration file"), path);
+}
 
 void save_calibration(const Calibration& calib, const std::string& path) {
   // Written by hand rather than with cv::FileStorage so that numbers come out in their shortest exact

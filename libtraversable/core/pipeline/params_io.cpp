@@ -7,6 +7,7 @@
 
 #include <opencv2/core/persistence.hpp>
 
+#include "io/yaml_guard.hpp"
 #include "traversable/errors.hpp"
 #include "traversable/pipeline.hpp"
 
@@ -219,13 +220,22 @@ std::string describe_node(const cv::FileNode& n) {
 }  // namespace
 
 Pipeline::Params load_pipeline_params(const std::string& path) {
-  std::ifstream probe(path);
-  if (!probe) throw ConfigError(path + ": cannot open parameter file");
+  // The same guard as calib.yaml (io/yaml_guard.hpp says what it refuses and why): a regular file
+  // of bounded size, read once, checked, then parsed from memory.
+  const std::string text = io::read_yaml_file(path, "parameter file");
+  const std::string guard = io::yaml_guard_problem(text);
+  if (!guard.empty()) throw ConfigError(path + ": malformed YAML: " + guard);
   cv::FileStorage fs;
   try {
-    fs.open(path, cv::FileStorage::READ | cv::FileStorage::FORMAT_YAML);
+    // From memory OpenCV needs the directive to choose YAML; a file without it is accepted, as for
+    // calib.yaml.
+    const bool has_directive = text.compare(0, 5, "%YAML") == 0;
+    fs.open(has_directive ? text : "%YAML:1.0\n" + text,
+            cv::FileStorage::READ | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_YAML);
   } catch (const cv::Exception& e) {
     throw ConfigError(path + ": malformed YAML (" + e.err + ")");
+  } catch (const std::exception& e) {
+    throw ConfigError(path + ": malformed YAML: the parser failed (" + std::string(e.what()) + ")");
   }
   if (!fs.isOpened()) throw ConfigError(path + ": not a readable OpenCV YAML file (does it start with %YAML:1.0?)");
 
