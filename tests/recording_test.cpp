@@ -7,6 +7,7 @@
 #include <fstream>
 #include <limits>
 #include <random>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -337,6 +338,46 @@ TEST(Recording, TumSequenceRecordedAndPlayedBackIsUnchanged) {
   EXPECT_EQ(a.imu.size(), 1u);
   fs::remove_all(tum);
   fs::remove_all(rec);
+}
+
+// Issue 14: a wrong image type in a recording (a file replaced by hand, a writer bug) is that
+// frame's error, judged from the PNG header before decoding; the frames around it still play.
+TEST(Recording, WrongImageTypesAreFrameErrors) {
+  const fs::path dir = fresh_dir("types");
+  const Frames frames(4);
+  {
+    RecordingWriter w(dir.string(), calibration_preset("sim"));
+    for (const FrameSet& f : frames.all()) w.write(f);
+  }
+  const auto file_of = [&](const char* list, std::size_t i) {
+    std::istringstream in(read_text(dir / list));
+    std::string line, stamp, file;
+    std::size_t k = 0;
+    while (std::getline(in, line)) {
+      if (line.empty() || line[0] == '#') continue;
+      if (k++ == i) {
+        std::istringstream(line) >> stamp >> file;
+        return dir / file;
+      }
+    }
+    ADD_FAILURE() << list << " has no line " << i;
+    return dir;
+  };
+  // Frame 0: colour is a depth PNG; frame 1: depth is 8-bit; frame 2: left IR has 3 channels.
+  fs::copy_file(file_of("depth.txt", 0), file_of("rgb.txt", 0), fs::copy_options::overwrite_existing);
+  cv::imwrite(file_of("depth.txt", 1).string(), cv::Mat(480, 640, CV_8UC1, cv::Scalar(3)));
+  cv::imwrite(file_of("ir_left.txt", 2).string(), frames.all()[2].color);
+  RecordingSource src(dir.string());
+  FrameSet got;
+  ASSERT_EQ(src.grab(got), FrameSetSource::Grab::FrameError);
+  EXPECT_THAT(got.error, HasSubstr(".png: colour image must be 8-bit colour (3 channels), got 16-bit with 1 channel(s)"));
+  ASSERT_EQ(src.grab(got), FrameSetSource::Grab::FrameError);
+  EXPECT_THAT(got.error, HasSubstr(".png: depth image must be 16-bit single-channel, got 8-bit with 1 channel(s)"));
+  ASSERT_EQ(src.grab(got), FrameSetSource::Grab::FrameError);
+  EXPECT_THAT(got.error, HasSubstr(".png: left stereo image must be 8-bit single-channel, got 8-bit with 3 channel(s)"));
+  ASSERT_EQ(src.grab(got), FrameSetSource::Grab::Ok) << got.error;
+  EXPECT_EQ(src.grab(got), FrameSetSource::Grab::End);
+  fs::remove_all(dir);
 }
 
 TEST(Recording, WriterRejectsBadFramesWithoutWritingThem) {

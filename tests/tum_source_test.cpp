@@ -325,6 +325,56 @@ TEST_F(TumFolder, EightBitDepthAndWrongColourSizeAreFrameErrors) {
   ASSERT_EQ(src.grab(f), FrameSetSource::Grab::Ok) << f.error;
 }
 
+// A PNG signature and IHDR claiming `w` x `h` 8-bit RGB, followed by garbage: never decoded.
+std::string png_header_only(std::uint32_t w, std::uint32_t h) {
+  std::string s("\x89PNG\r\n\x1a\n\0\0\0\x0dIHDR", 16);
+  for (std::uint32_t v : {w, h}) {
+    for (int sh = 24; sh >= 0; sh -= 8) s += static_cast<char>((v >> sh) & 0xff);
+  }
+  s += std::string("\x08\x02\0\0\0", 5);
+  return s + std::string(64, 'x');
+}
+
+// Issue 14: every wrong image type in a TUM folder is that frame's error, read from the PNG header
+// before decoding (a 16-bit depth PNG listed as colour used to be converted to BGR and processed).
+TEST_F(TumFolder, WrongImageTypesAreFrameErrorsFromThePngHeader) {
+  // Frame 0: the colour file is a depth PNG. Frame 1: the depth file is a colour PNG.
+  // Frame 2: the colour file is an 8-bit grey PNG.
+  fs::copy_file(kFrames[0].depth, dir_ / "rgb" / (std::string(kColorStamps[0]) + ".png"),
+                fs::copy_options::overwrite_existing);
+  fs::copy_file(kFrames[1].color, dir_ / "depth" / (std::string(kDepthStamps[1]) + ".png"),
+                fs::copy_options::overwrite_existing);
+  cv::Mat grey;
+  cv::cvtColor(cv::imread(kFrames[2].color), grey, cv::COLOR_BGR2GRAY);
+  cv::imwrite((dir_ / "rgb" / (std::string(kColorStamps[2]) + ".png")).string(), grey);
+  TumSource src(dir_.string());
+  FrameSet f;
+  ASSERT_EQ(src.grab(f), FrameSetSource::Grab::FrameError);
+  EXPECT_THAT(f.error, HasSubstr(".png: colour image must be 8-bit colour (3 channels), got 16-bit with 1 channel(s)"));
+  EXPECT_TRUE(f.color.empty());
+  ASSERT_EQ(src.grab(f), FrameSetSource::Grab::FrameError);
+  EXPECT_THAT(f.error, HasSubstr(".png: depth image must be 16-bit single-channel, got 8-bit with 3 channel(s)"));
+  EXPECT_TRUE(f.depth.empty());
+  ASSERT_EQ(src.grab(f), FrameSetSource::Grab::FrameError);
+  EXPECT_THAT(f.error, HasSubstr(".png: colour image must be 8-bit colour (3 channels), got 8-bit with 1 channel(s)"));
+  EXPECT_EQ(src.grab(f), FrameSetSource::Grab::End);
+}
+
+TEST_F(TumFolder, HugePngHeadersAreRefusedBeforeDecoding) {
+  write_text(dir_ / "rgb" / (std::string(kColorStamps[0]) + ".png"), png_header_only(100000, 100000));
+  write_text(dir_ / "rgb" / (std::string(kColorStamps[1]) + ".png"), png_header_only(20000, 20000));
+  write_text(dir_ / "rgb" / (std::string(kColorStamps[2]) + ".png"), png_header_only(0, 480));
+  TumSource src(dir_.string());
+  FrameSet f;
+  ASSERT_EQ(src.grab(f), FrameSetSource::Grab::FrameError);
+  EXPECT_THAT(f.error, HasSubstr(".png: colour image is 100000x100000 by its PNG header, larger than 4096 px a side (not decoded)"));
+  ASSERT_EQ(src.grab(f), FrameSetSource::Grab::FrameError);
+  EXPECT_THAT(f.error, HasSubstr(".png: colour image is 20000x20000 by its PNG header"));
+  ASSERT_EQ(src.grab(f), FrameSetSource::Grab::FrameError);
+  EXPECT_THAT(f.error, HasSubstr(".png: cannot read colour image (corrupt or not an image)"));
+  EXPECT_EQ(src.grab(f), FrameSetSource::Grab::End);
+}
+
 TEST_F(TumFolder, GroundTruthMasksAndTrajectory) {
   fs::create_directories(dir_ / "gt");
   cv::Mat mask(480, 640, CV_8UC1, cv::Scalar(0));

@@ -4,6 +4,7 @@
 #include <cerrno>
 #include <charconv>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
@@ -280,6 +281,71 @@ void Sequence::scan_ground_truth() {
   }
 }
 
+namespace {
+
+// What a PNG's IHDR chunk says (PNG spec, section 11.2.2), read before decoding so that a header
+// claiming 100000x100000 px or the wrong pixel type costs 33 bytes, not gigabytes and seconds.
+struct PngHeader {
+  bool is_png = false;
+  bool valid = false;
+  std::uint32_t width = 0, height = 0;
+  int bit_depth = 0;
+  int channels = 0;  // as decoded by OpenCV with IMREAD_UNCHANGED (palette: 3)
+};
+
+PngHeader read_png_header(const std::string& path) {
+  PngHeader h;
+  unsigned char b[33];
+  std::ifstream in(path, std::ios::binary);
+  in.read(reinterpret_cast<char*>(b), sizeof b);
+  const std::size_t got = static_cast<std::size_t>(in.gcount());
+  static const unsigned char kSig[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
+  if (got < 8 || std::memcmp(b, kSig, 8) != 0) return h;
+  h.is_png = true;
+  if (got < 33 || std::memcmp(b + 12, "IHDR", 4) != 0) return h;
+  const auto be32 = [&](int o) {
+    return (std::uint32_t{b[o]} << 24) | (std::uint32_t{b[o + 1]} << 16) | (std::uint32_t{b[o + 2]} << 8) | b[o + 3];
+  };
+  h.width = be32(16);
+  h.height = be32(20);
+  h.bit_depth = b[24];
+  switch (b[25]) {
+    case 0: h.channels = 1; break;
+    case 2: h.channels = 3; break;
+    case 3: h.channels = 3; break;
+    case 4: h.channels = 2; break;
+    case 6: h.channels = 4; break;
+    default: return h;
+  }
+  h.valid = h.width > 0 && h.height > 0;
+  return h;
+}
+
+const char* type_words(int type) {
+  switch (type) {
+    case CV_16UC1: return "16-bit single-channel";
+    case CV_8UC1: return "8-bit single-channel";
+    case CV_8UC3: return "8-bit colour (3 channels)";
+  }
+  return "?";
+}
+
+// The header's pixel type against what the caller needs; "" if it fits. A colour image may be a
+// palette or RGBA PNG (OpenCV converts both to BGR), never greyscale (a depth or IR image listed as
+// colour) nor 16-bit; single-channel images must be greyscale PNGs of the right bit depth.
+std::string header_type_problem(const PngHeader& h, int type) {
+  bool ok = false;
+  if (type == CV_8UC3) ok = h.bit_depth == 8 && h.channels >= 3;
+  if (type == CV_8UC1) ok = h.bit_depth <= 8 && h.channels == 1;
+  if (type == CV_16UC1) ok = h.bit_depth == 16 && h.channels == 1;
+  if (ok) return {};
+  std::ostringstream os;
+  os << "must be " << type_words(type) << ", got " << h.bit_depth << "-bit with " << h.channels << " channel(s)";
+  return os.str();
+}
+
+}  // namespace
+
 std::string Sequence::read_image(const std::string& file, int flags, int type, int width, int height,
                                  const char* what, cv::Mat& out) {
   const std::string path = (fs::path(dir) / file).string();
@@ -289,7 +355,31 @@ std::string Sequence::read_image(const std::string& file, int flags, int type, i
     out.release();
     return path + ": cannot read " + what + " (file missing)";
   }
-  out = cv::imread(path, flags);
+  const PngHeader h = read_png_header(path);
+  if (h.is_png) {
+    std::ostringstream os;
+    if (!h.valid) {
+      os << path << ": cannot read " << what << " (corrupt or not an image)";
+    } else if (h.width > static_cast<std::uint32_t>(kMaxImageSide) || h.height > static_cast<std::uint32_t>(kMaxImageSide)) {
+      os << path << ": " << what << " is " << h.width << "x" << h.height << " by its PNG header, larger than "
+         << kMaxImageSide << " px a side (not decoded)";
+    } else if (const std::string why = header_type_problem(h, type); !why.empty()) {
+      os << path << ": " << what << " " << why;
+    } else if (width > 0 && (h.width != static_cast<std::uint32_t>(width) || h.height != static_cast<std::uint32_t>(height))) {
+      os << path << ": " << what << " is " << h.width << "x" << h.height << ", calibration says " << width << "x" << height;
+    }
+    if (!os.str().empty()) {
+      out.release();
+      return os.str();
+    }
+  }
+  try {
+    out = cv::imread(path, flags);
+  } catch (const std::exception& e) {
+    // OpenCV throws (rather than returning empty) on a size above its own pixel limit, e.g. a JPEG.
+    out.release();
+    return path + ": cannot read " + what + " (" + e.what() + ")";
+  }
   if (out.empty()) return path + ": cannot read " + what + " (corrupt or not an image)";
   if (out.type() != type) {
     std::ostringstream os;
@@ -299,7 +389,8 @@ std::string Sequence::read_image(const std::string& file, int flags, int type, i
     out.release();
     return os.str();
   }
-  if (width > 0 && (out.cols != width || out.rows != height)) {
+  if (out.cols > kMaxImageSide || out.rows > kMaxImageSide ||
+      (width > 0 && (out.cols != width || out.rows != height))) {
     std::ostringstream os;
     os << path << ": " << what << " is " << out.cols << "x" << out.rows << ", calibration says " << width << "x"
        << height;
