@@ -13,6 +13,7 @@
 #include <cstring>
 #include <deque>
 #include <fstream>
+#include <limits>
 #include <thread>
 
 #include "traversable/errors.hpp"
@@ -422,6 +423,40 @@ TEST(TextImuSource, ReplaysALogFileWithItsOwnStampsThenGone) {
   EXPECT_EQ(s[1].stamp - s[0].stamp, 10'000'000);
   EXPECT_NEAR(s[0].accel.y(), -9.6973f, 1e-5f);
   EXPECT_EQ(last, SourceStatus::Gone);
+}
+
+// Issue 14: one garbled line with a huge or hugely negative stamp overflowed int64 nanoseconds in
+// the parser and in DeviceClockMapper (arrival - device). Now such a line is a bad line.
+TEST(TextImuSource, StampsOutsideTheDocumentedRangeAreBadLines) {
+  const std::string path = ::testing::TempDir() + "imu_text_huge.txt";
+  {
+    std::ofstream f(path);
+    f << "10.000 0 9.8 0\n999999999999.999999999 0 9.8 0\n-99999999999 0 9.8 0\n4000000001 0 9.8 0\n"
+         "-4000000000 0 9.8 0\n10.010 0 9.8 0\n";
+  }
+  TextImuSource::Params p;
+  p.map_to_steady = true;  // through the clock mapper, as a live device
+  TextImuSource src(path, p);
+  SourceStatus last = SourceStatus::Ok;
+  const std::vector<ImuSample> s = grab_n(src, 6, &last);
+  EXPECT_EQ(src.bad_lines(), 3u);  // 12 digits, 11 digits, 4000000001 s
+  EXPECT_EQ(last, SourceStatus::Gone);
+}
+
+TEST(DeviceClockMapper, ExtremeDeviceStampsSaturateInsteadOfOverflowing) {
+  DeviceClockMapper m;
+  const Timestamp big = std::numeric_limits<Timestamp>::max();
+  const Timestamp small = std::numeric_limits<Timestamp>::min();
+  // arrival - device = 1e9 - min saturates at max (it would wrap to min + 1e9), so the output is
+  // min + max = -1 rather than a wrapped sum.
+  EXPECT_EQ(m.map(small, 1'000'000'000), -1);
+  EXPECT_EQ(m.offset(), big);
+  // The min-filter takes the smaller difference 2e9 - max: the output is the arrival time again.
+  EXPECT_EQ(m.map(big, 2'000'000'000), 2'000'000'000);
+  EXPECT_EQ(m.resets(), 0u);
+  // max -> 0 is a clock restart (last_device - reset_after does not overflow either).
+  EXPECT_EQ(m.map(0, 3'000'000'000), 3'000'000'000);
+  EXPECT_EQ(m.resets(), 1u);
 }
 
 TEST(TextImuSource, DisconnectIsGone) {

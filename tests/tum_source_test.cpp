@@ -252,6 +252,15 @@ TEST_F(TumFolder, MalformedLinesNameFileAndLine) {
   EXPECT_EQ(error_of(), (dir_ / "rgb.txt").string() + ":7: expected 'timestamp filename', got 3 fields");
   write_text(dir_ / "rgb.txt", rgb + "1311868164,463181 rgb/x.png\n");
   EXPECT_THAT(error_of(), HasSubstr("rgb.txt:7: timestamp '1311868164,463181' is not decimal seconds"));
+  // Issue 14: 10 digits above 9e9 s overflowed seconds * 1e9 (UB; in release the next valid stamp
+  // was then reported as going backwards).
+  write_text(dir_ / "rgb.txt", rgb + "9999999999.5 rgb/x.png\n");
+  EXPECT_THAT(error_of(), HasSubstr("rgb.txt:7: timestamp '9999999999.5' is not decimal seconds in [0, 9000000000]"));
+  write_text(dir_ / "rgb.txt", rgb);
+  const std::string acc = read_text(dir_ / "accelerometer.txt");
+  write_text(dir_ / "accelerometer.txt", acc + "9223372036.9 0 9.8 0\n");
+  EXPECT_THAT(error_of(), HasSubstr("accelerometer.txt:30: timestamp '9223372036.9' is not decimal seconds in"));
+  write_text(dir_ / "accelerometer.txt", acc);
   write_text(dir_ / "rgb.txt", rgb);
   write_text(dir_ / "accelerometer.txt", "1311868164.300000 0.1 9.8 0.2\n1311868164.310000 0.1 x 0.2\n");
   EXPECT_EQ(error_of(), (dir_ / "accelerometer.txt").string() + ":2: ay 'x' is not a finite number");

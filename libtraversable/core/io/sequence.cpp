@@ -63,7 +63,8 @@ Timestamp stamp_field(const std::string& path, int line, std::string_view token)
   Timestamp t = 0;
   if (!parse_stamp(token, t)) {
     line_error(path, line,
-               "timestamp '" + std::string(token) + "' is not decimal seconds (digits, optional '.' and up to 9 digits)");
+               "timestamp '" + std::string(token) +
+                   "' is not decimal seconds in [0, 9000000000] (digits, optional '.' and up to 9 digits)");
   }
   return t;
 }
@@ -98,10 +99,12 @@ bool parse_stamp(std::string_view text, Timestamp& out) {
   if (dot != std::string_view::npos && frac.empty()) return false;
   for (char ch : whole) if (ch < '0' || ch > '9') return false;
   for (char ch : frac) if (ch < '0' || ch > '9') return false;
-  // 9.2e9 s fit in int64 nanoseconds; reject more than 10 integer digits to stay far from overflow.
+  // int64 nanoseconds end at 9.22e9 s: more than 10 digits, or 10 digits above kMaxStampSeconds,
+  // would overflow s * 1e9 (and a valid later stamp then read as "goes backwards").
   if (whole.size() > 10) return false;
   std::int64_t s = 0;
   std::from_chars(whole.data(), whole.data() + whole.size(), s);
+  if (s > kMaxStampSeconds) return false;
   std::int64_t ns = 0;
   for (std::size_t i = 0; i < 9; ++i) ns = ns * 10 + (i < frac.size() ? frac[i] - '0' : 0);
   out = s * kNanosPerSecond + ns;

@@ -3,6 +3,7 @@
 // stamps, stream association, IMU windows, per-frame image loading with per-frame errors.
 
 #include <cstddef>
+#include <cstdint>
 #include <set>
 #include <string>
 #include <string_view>
@@ -16,8 +17,12 @@
 
 namespace trav::io {
 
-/// Parses decimal seconds ("1305031102.175304", at most 9 fractional digits, no sign, no exponent)
-/// exactly into nanoseconds. Going through a double would lose ~100 ns at Unix-epoch magnitudes.
+/// Largest stamp a list file may carry, s (year 2255 as Unix time): keeps stamp * 1e9 and stamp
+/// differences inside int64 nanoseconds.
+constexpr std::int64_t kMaxStampSeconds = 9'000'000'000;
+/// Parses decimal seconds ("1305031102.175304", at most 9 fractional digits, no sign, no exponent,
+/// at most kMaxStampSeconds) exactly into nanoseconds. Going through a double would lose ~100 ns at
+/// Unix-epoch magnitudes.
 bool parse_stamp(std::string_view text, Timestamp& out);
 /// "<seconds>.<9 digits>", the inverse of parse_stamp for t >= 0.
 std::string format_stamp(Timestamp t);

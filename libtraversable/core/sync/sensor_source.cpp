@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <sstream>
 #include <thread>
 
@@ -121,6 +122,21 @@ SourceStatus ImuSource::grab(std::vector<ImuSample>& out, std::chrono::nanosecon
   return s;
 }
 
+namespace {
+constexpr Timestamp kMaxTimestamp = std::numeric_limits<Timestamp>::max();
+constexpr Timestamp kMinTimestamp = std::numeric_limits<Timestamp>::min();
+Timestamp sat_sub(Timestamp a, Timestamp b) {
+  Timestamp r = 0;
+  if (__builtin_sub_overflow(a, b, &r)) return b < 0 ? kMaxTimestamp : kMinTimestamp;
+  return r;
+}
+Timestamp sat_add(Timestamp a, Timestamp b) {
+  Timestamp r = 0;
+  if (__builtin_add_overflow(a, b, &r)) return b > 0 ? kMaxTimestamp : kMinTimestamp;
+  return r;
+}
+}  // namespace
+
 DeviceClockMapper::DeviceClockMapper() : DeviceClockMapper(Params{}) {}
 
 DeviceClockMapper::DeviceClockMapper(Params params) : params_(params) {
@@ -138,7 +154,7 @@ DeviceClockMapper::DeviceClockMapper(Params params) : params_(params) {
 }
 
 Timestamp DeviceClockMapper::map(Timestamp device, Timestamp arrival) {
-  if (have_last_ && device < last_device_ - params_.reset_after) {
+  if (have_last_ && device < sat_sub(last_device_, params_.reset_after)) {
     // The device clock restarted: the old offsets describe another epoch.
     count_ = 0;
     next_ = 0;
@@ -146,14 +162,16 @@ Timestamp DeviceClockMapper::map(Timestamp device, Timestamp arrival) {
   }
   have_last_ = true;
   last_device_ = device;
-  diffs_[next_] = arrival - device;
+  // Saturating: a garbled device stamp (a large negative one, say) must not overflow; it is a
+  // wrong offset for one window, never undefined behaviour.
+  diffs_[next_] = sat_sub(arrival, device);
   next_ = (next_ + 1) % diffs_.size();
   count_ = std::min(count_ + 1, diffs_.size());
   // The window is small (<= 4096) and this runs once per sample; a linear scan keeps the memory
   // fixed and the code obvious.
   offset_ = *std::min_element(diffs_.begin(), diffs_.begin() + static_cast<std::ptrdiff_t>(count_));
-  Timestamp out = device + offset_;
-  if (last_out_ != 0 && out <= last_out_) out = last_out_ + 1;
+  Timestamp out = sat_add(device, offset_);
+  if (last_out_ != 0 && out <= last_out_) out = last_out_ == kMaxTimestamp ? last_out_ : last_out_ + 1;
   last_out_ = out;
   return out;
 }

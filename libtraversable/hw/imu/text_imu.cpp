@@ -9,7 +9,9 @@ namespace trav::hw {
 
 namespace {
 
-// Parses "[-]seconds[.fraction]" exactly to nanoseconds: a double holds only ~0.2 us at today's
+constexpr Timestamp kMaxTextImuSeconds = 4'000'000'000;
+
+// Parses "[-]seconds[.fraction]" (|seconds| <= kMaxTextImuSeconds) exactly to nanoseconds: a double holds only ~0.2 us at today's
 // epoch seconds (1.3e9), which would make 10 ms steps come out as 9.99987 ms.
 bool parse_stamp(const char*& p, Timestamp& out) {
   while (*p == ' ' || *p == '\t') ++p;
@@ -19,9 +21,11 @@ bool parse_stamp(const char*& p, Timestamp& out) {
   Timestamp sec = 0;
   int digits = 0;
   while (*p >= '0' && *p <= '9') {
-    if (++digits > 12) return false;
+    if (++digits > 10) return false;
     sec = sec * 10 + (*p++ - '0');
   }
+  // |stamp| <= 4e9 s keeps the nanoseconds (and DeviceClockMapper's arrival - device) in int64.
+  if (sec > kMaxTextImuSeconds) return false;
   Timestamp frac = 0;
   int frac_digits = 0;
   if (*p == '.') {
