@@ -5,6 +5,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -116,7 +117,33 @@ int main(int argc, char** argv) {
       ->excludes("--start-index");
   app.add_flag("--quiet,-q", quiet, "no progress bar");
   app.add_flag("--verbose,-v", verbose, "log per-frame problems");
-  CLI11_PARSE(app, argc, argv);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::Success& e) {  // --help
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    // CLI11's own codes (104-109) are not trav-run's: a bad flag value is a configuration error.
+    app.exit(e);
+    return 2;
+  }
+  // Options CLI11 cannot bound: checked before anything is opened or written (docs/errors.md).
+  {
+    std::string bad;
+    if (app.count("--start-stamp") > 0 &&
+        !(std::isfinite(start_stamp) && start_stamp >= 0.0 && start_stamp <= 9e9)) {
+      bad = "--start-stamp " + CLI::detail::to_string(start_stamp) + ": must be seconds in [0, 9e9]";
+    } else if (!(std::isfinite(seconds) && seconds >= 0.0 && seconds <= 1e7)) {
+      bad = "--seconds " + CLI::detail::to_string(seconds) + ": must be in [0, 1e7] s (0 = until Ctrl-C)";
+    } else if (out_dir.empty()) {
+      bad = "--out: must name a folder (an empty name would write into the current one)";
+    } else {
+      bad = trav::app::overwrite_problem(out_dir, {config, calib}, wav_path, record_dir);
+    }
+    if (!bad.empty()) {
+      std::fprintf(stderr, "trav-run: error: %s\n", bad.c_str());
+      return 2;
+    }
+  }
 
   trav::app::StderrLog log(verbose ? trav::LogLevel::Info : trav::LogLevel::Warn);
   if (trav::app::is_live_source(source) || !imu.empty()) {  // live sensors: docs/live_run.md

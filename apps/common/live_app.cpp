@@ -1,11 +1,13 @@
 #include "common/live_app.hpp"
 
+#include <cmath>
 #include <pthread.h>
 #include <sched.h>
 
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <csignal>
 #include <cstring>
 #include <cstdio>
@@ -50,7 +52,14 @@ double number(const std::string& uri, const std::string& key, const std::string&
   try {
     std::size_t used = 0;
     const double v = std::stod(value, &used);
-    if (used == value.size()) return v;
+    // Fault times are seconds into the run and counts are small: a bound keeps "replug=inf" (a
+    // run that never ends and ignores --seconds) and int casts of 1e300 out.
+    if (used == value.size() && std::isfinite(v) && std::abs(v) <= 1e6) return v;
+    if (used == value.size()) {
+      throw ConfigError("source '" + uri + "': option " + key + "=" + value + " must be finite, in [-1e6, 1e6]");
+    }
+  } catch (const ConfigError&) {
+    throw;
   } catch (const std::exception&) {
   }
   throw ConfigError("source '" + uri + "': option " + key + "=" + value + " is not a number");

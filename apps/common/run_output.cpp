@@ -130,6 +130,31 @@ void draw_overlay(const cv::Mat& color, const Pipeline::FrameResult& r, const Ca
   }
 }
 
+std::string overwrite_problem(const std::string& out_dir, const std::vector<std::string>& inputs,
+                              const std::string& wav_path, const std::string& record_dir) {
+  std::error_code ec;
+  const auto norm = [&](const std::string& p) { return fs::weakly_canonical(fs::absolute(p, ec), ec); };
+  const fs::path out = norm(out_dir);
+  // What the run writes: files by name, folders by prefix.
+  std::vector<fs::path> files = {out / "params.yaml", out / "frames.jsonl", out / "summary.json"};
+  std::vector<fs::path> folders = {out / "masks", out / "overlay"};
+  if (!wav_path.empty()) files.push_back(norm(wav_path));
+  if (!record_dir.empty()) folders.push_back(norm(record_dir));
+  for (const std::string& in : inputs) {
+    if (in.empty() || !fs::exists(in, ec)) continue;  // a preset name, or reported when opened
+    const fs::path r = norm(in);
+    const auto inside = [&](const fs::path& dir) {
+      const auto mismatch = std::mismatch(dir.begin(), dir.end(), r.begin(), r.end());
+      return mismatch.first == dir.end();
+    };
+    bool hit = false;
+    for (const fs::path& f : files) hit = hit || f == r;
+    for (const fs::path& d : folders) hit = hit || inside(d);
+    if (hit) return in + ": the run would overwrite this file it reads (choose another --out, --wav or --record)";
+  }
+  return {};
+}
+
 RunWriter::RunWriter(const std::string& dir, bool overlay) : dir_(dir), overlay_(overlay) {
   std::error_code ec;
   fs::create_directories(fs::path(dir) / "masks", ec);

@@ -26,6 +26,12 @@ void draw_overlay(const cv::Mat& color, const Pipeline::FrameResult& r, const Ca
 /// name, else "frame_<index>".
 std::string frame_file_stem(const FrameSet& f);
 
+/// "" if a run writing into `out_dir` (params.yaml, frames.jsonl, summary.json, masks/, overlay/)
+/// and to `wav_path` / `record_dir` overwrites none of the files it reads (`inputs`: --config,
+/// --calib; empty entries and preset names are skipped); else why, naming the option.
+std::string overwrite_problem(const std::string& out_dir, const std::vector<std::string>& inputs,
+                              const std::string& wav_path, const std::string& record_dir);
+
 class RunWriter {
  public:
   /// Creates DIR, DIR/masks (and DIR/overlay). Throws InputError when DIR cannot be created/written.
