@@ -188,6 +188,31 @@ TEST_F(LiveRecorderTest, DiskThatCannotKeepUpDropsFramesExplicitlyAndNeverBlocks
   fs::remove_all(dir);
 }
 
+// Issue 14: a live --record under load lost frame sets the sync could not complete and said so only
+// as a count on stdout. The runner passes each one's stamp on (Driver's Unmatched event).
+TEST_F(LiveRecorderTest, FramesTheSyncCouldNotCompleteAreListedInDroppedTxt) {
+  const fs::path dir = fresh_dir("unmatched");
+  {
+    trav::LiveRecorder rec(dir.string(), calib_, {});
+    rec.start();
+    rec.offer(frame(0));
+    rec.note_unmatched(frame(1).stamp);
+    rec.offer(frame(2));
+    rec.finish();
+    rec.note_unmatched(frame(3).stamp);  // after finish: counted, not listed (the file is closed)
+    EXPECT_EQ(rec.stats().written, 2u);
+    EXPECT_EQ(rec.stats().unmatched, 2u);
+  }
+  const std::vector<std::string> listed = data_lines(dir / "dropped.txt");
+  ASSERT_EQ(listed.size(), 1u);
+  EXPECT_EQ(listed[0], "1000.033333333 unmatched");
+  std::ifstream in(dir / "dropped.txt");
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  EXPECT_NE(text.find("# end: 2 frames recorded, 0 dropped, of 2 offered; also listed: 1 unmatched by the sync, 0 with a frame error"),
+            std::string::npos)
+      << text;
+}
+
 TEST_F(LiveRecorderTest, FramesWithAnErrorAreNotRecordedAndBadParamsAreRefused) {
   const fs::path dir = fresh_dir("errors");
   {
@@ -204,6 +229,11 @@ TEST_F(LiveRecorderTest, FramesWithAnErrorAreNotRecordedAndBadParamsAreRefused) 
     rec.offer(frame(2));  // after finish: dropped, counted
     EXPECT_EQ(rec.stats().dropped, 1u);
   }
+  // Issue 14: the frame with an error is listed in dropped.txt with its reason, like any frame
+  // captured and not recorded.
+  const std::vector<std::string> listed = data_lines(dir / "dropped.txt");
+  ASSERT_EQ(listed.size(), 1u);
+  EXPECT_EQ(listed[0], "1000.000000000 frame_error");
   trav::LiveRecorder::Params p;
   p.queue_capacity = 0;
   p.writer.png_compression = 12;

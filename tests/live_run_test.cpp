@@ -312,7 +312,9 @@ struct RecordRun {
   trav::LiveRunner::Report report;
   std::uint64_t captured = 0;
   std::filesystem::path dir;
-  int listed_drops = 0;  // non-comment lines of dropped.txt
+  int listed_drops = 0;      // lines of dropped.txt for frames the writer dropped
+  int listed_unmatched = 0;  // lines of dropped.txt for frame sets the sync could not complete
+  int listed_other = 0;      // any other data line
 };
 
 RecordRun record_live(const trav::SimLiveRig& rig, const char* name, int png) {
@@ -346,7 +348,13 @@ RecordRun record_live(const trav::SimLiveRig& rig, const char* name, int png) {
               trav::LiveRecorder::Params{}.queue_capacity);
   std::ifstream dropped(out.dir / "dropped.txt");
   std::string line;
-  while (std::getline(dropped, line)) out.listed_drops += !line.empty() && line[0] != '#';
+  while (std::getline(dropped, line)) {
+    if (line.empty() || line[0] == '#') continue;
+    const std::string why = line.substr(line.find(' ') + 1);
+    if (why == "queue_full" || why == "writer_failed") ++out.listed_drops;
+    else if (why == "unmatched") ++out.listed_unmatched;
+    else ++out.listed_other;
+  }
   return out;
 }
 
@@ -363,6 +371,11 @@ TEST_F(LiveRun, RecordingWhileLiveAccountsForEveryCompletedFrame) {
   EXPECT_EQ(r.recorder.written + r.recorder.dropped, r.completed);
   EXPECT_EQ(static_cast<std::uint64_t>(run.listed_drops), r.recorder.dropped)
       << "each dropped frame is listed in dropped.txt";
+  // Frames captured but never completed by the sync are listed too (issue 14: they were only a
+  // count on stdout); no source goes away in this run, so every unmatched frame has its stamp.
+  EXPECT_EQ(static_cast<std::uint64_t>(run.listed_unmatched), r.unmatched);
+  EXPECT_EQ(r.recorder.unmatched, r.unmatched);
+  EXPECT_EQ(run.listed_other, 0);
   EXPECT_TRUE(r.recorder.error.empty()) << r.recorder.error;
   EXPECT_LE(r.recorder.max_queued, trav::LiveRecorder::Params{}.queue_capacity);
   // Even on this loaded machine the writer keeps a good part at level 1 (44-100 % of the frames

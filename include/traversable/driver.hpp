@@ -45,6 +45,7 @@ struct DriverEvent {
   StreamId stream = StreamId::Color;  ///< for Unmatched: the reference stream
   Timestamp at = 0;                   ///< driver clock, ns
   std::string message;
+  Timestamp stamp = 0;  ///< Unmatched: the reference frame's capture stamp, ns (0 = none, stream gone)
 };
 TRAV_EXPORT const char* to_string(DriverEvent::Kind kind);
 

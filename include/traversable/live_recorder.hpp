@@ -10,7 +10,9 @@
 ///
 /// offer() never waits for the writer: when every slot is full the frame is *dropped*, counted,
 /// logged (LogSink, Warn, first drop and every 30th after) and listed in DIR/dropped.txt, so a
-/// recording never loses frames silently. The recording format and its crash tolerance are
+/// recording never loses frames silently. Frames captured but not recorded for another reason are
+/// listed there too: `unmatched` (the sync could not complete them, note_unmatched()) and
+/// `frame_error` (offered with an error). The recording format and its crash tolerance are
 /// RecordingWriter's (docs/formats.md); dropped.txt is an extra file a reader may ignore.
 ///
 /// The thread is started by start() and joined by finish() (or the destructor): the owner
@@ -64,6 +66,10 @@ class TRAV_EXPORT LiveRecorder {
   /// free, drops it (counted, listed in dropped.txt). Never waits for the disk. A frame with
   /// `error` set is not recorded (counted as rejected). After finish(), frames are dropped.
   void offer(const FrameSet& frame);
+  /// Any thread: a frame captured live that never reached offer() because the sync could not
+  /// complete it (Driver's Unmatched event). Listed in dropped.txt as `<stamp> unmatched` and
+  /// counted in Stats::unmatched; never waits for the disk.
+  void note_unmatched(Timestamp stamp);
   /// Writes what is queued, joins the thread, lists every dropped frame in dropped.txt, closes
   /// the recording. Idempotent. Errors of the writer (disk full ...) are not thrown: they stop the
   /// recording, are logged, and are in stats().error.
@@ -73,7 +79,8 @@ class TRAV_EXPORT LiveRecorder {
     std::uint64_t offered = 0;   ///< frames given to offer()
     std::uint64_t written = 0;   ///< frames in the recording
     std::uint64_t dropped = 0;   ///< frames not recorded because the queue was full (or after an error)
-    std::uint64_t rejected = 0;  ///< frames with an error (nothing to record)
+    std::uint64_t rejected = 0;  ///< frames with an error (nothing to record), listed as frame_error
+    std::uint64_t unmatched = 0; ///< note_unmatched() calls, listed as unmatched
     std::size_t max_queued = 0;  ///< most frames waiting at once
     double write_cpu_s = 0.0;    ///< writer thread CPU time spent in RecordingWriter::write, s
     double write_wall_s = 0.0;   ///< wall time of those writes, s (much larger: waiting for a core or the disk)

@@ -16,7 +16,9 @@ check "the run reports written / completed / dropped" test -n "$written" -a -n "
 check "3 s at 30 fps completes most of its 90 frame sets (>= 45 on a loaded machine)" test "${completed:-0}" -ge 45
 check "written + dropped = completed" test $((written + dropped)) -eq "${completed:-0}"
 check "rgb.txt holds the written frames" test "$(grep -vc '^#' rec/rgb.txt)" -eq "${written:-0}"
-check "dropped.txt lists the dropped frames" test "$(grep -vc '^#' rec/dropped.txt || true)" -eq "${dropped:-0}"
+check "dropped.txt lists the dropped frames" test "$(grep -c ' \(queue_full\|writer_failed\)$' rec/dropped.txt || true)" -eq "${dropped:-0}"
+unmatched=$(sed -n 's/.*unmatched frames \([0-9]*\).*/\1/p' out.txt)
+check "dropped.txt lists the frames the sync could not complete (${unmatched:-?} unmatched)" test "$(grep -c ' unmatched$' rec/dropped.txt || true)" -eq "${unmatched:--1}"
 check "dropped.txt ends with the totals" grep -q "^# end: $written frames recorded, $dropped dropped" rec/dropped.txt
 if [ "${dropped:-0}" -gt 0 ]; then
   check "drops are said on stderr" grep -q "the writer cannot keep up" err.txt

@@ -88,7 +88,8 @@ struct LiveRecorder::Impl {
 
   mutable std::mutex mutex;  // guards everything below (never held across disk I/O by offer())
   Stats stats;
-  std::vector<Timestamp> drops_pending, drops_writing;
+  enum class Why : std::uint8_t { QueueFull, WriterFailed, Unmatched, FrameError };
+  std::vector<std::pair<Timestamp, Why>> drops_pending, drops_writing;
   std::uint64_t drops_unlisted = 0;  // dropped while drops_pending was full: counted, not listed
   bool finished = false;
   bool started = false;
@@ -110,9 +111,10 @@ struct LiveRecorder::Impl {
                        ")");
     }
     const std::string header =
-        "# frames captured live but NOT recorded: the writer could not keep up (queue of " +
+        "# frames captured live but NOT recorded: queue_full (the writer could not keep up, queue of " +
         std::to_string(params.queue_capacity) +
-        " frames full) or had failed\n# timestamp reason; no lines below = no frame was dropped\n";
+        " frames), writer_failed, unmatched (the sync could not complete the frame set), frame_error\n"
+        "# timestamp reason; no lines below = no frame was lost\n";
     append(header.data(), header.size());
   }
 
@@ -131,13 +133,18 @@ struct LiveRecorder::Impl {
     }
   }
 
-  void note_drop(Timestamp stamp, std::uint64_t total) {
-    // Caller holds mutex.
+  // Caller holds mutex.
+  void list(Timestamp stamp, Why why) {
     if (drops_pending.size() < drops_pending.capacity()) {
-      drops_pending.push_back(stamp);
+      drops_pending.emplace_back(stamp, why);
     } else {
       ++drops_unlisted;
     }
+  }
+
+  void note_drop(Timestamp stamp, std::uint64_t total) {
+    // Caller holds mutex.
+    list(stamp, failed.load() ? Why::WriterFailed : Why::QueueFull);
     if (total == 1 || total % 30 == 0) {
       // Logging from the producer's thread: the sink is the app's (stderr), no disk wait.
       std::ostringstream os;
@@ -156,14 +163,14 @@ struct LiveRecorder::Impl {
       unlisted = drops_unlisted;
       drops_unlisted = 0;
     }
-    const char* reason = failed.load() ? "writer_failed" : "queue_full";
+    static const char* const kWhy[4] = {"queue_full", "writer_failed", "unmatched", "frame_error"};
     std::string lines;
     char stamp[40];
-    for (const Timestamp t : drops_writing) {
+    for (const auto& [t, why] : drops_writing) {
       format_stamp(t, stamp);
       lines += stamp;
       lines += ' ';
-      lines += reason;
+      lines += kWhy[static_cast<int>(why)];
       lines += '\n';
     }
     if (unlisted > 0) {
@@ -241,6 +248,7 @@ void LiveRecorder::offer(const FrameSet& frame) {
     ++m.stats.offered;
     if (!frame.error.empty()) {
       ++m.stats.rejected;
+      m.list(frame.stamp, Impl::Why::FrameError);
       return;
     }
     // Only offer() pushes and it never runs concurrently with itself, so a queue that is not
@@ -260,6 +268,13 @@ void LiveRecorder::offer(const FrameSet& frame) {
     return;
   }
   m.stats.max_queued = std::max(m.stats.max_queued, m.queue.size());
+}
+
+void LiveRecorder::note_unmatched(Timestamp stamp) {
+  Impl& m = *impl_;
+  std::lock_guard<std::mutex> lock(m.mutex);
+  ++m.stats.unmatched;
+  m.list(stamp, Impl::Why::Unmatched);
 }
 
 void LiveRecorder::finish() {
@@ -283,10 +298,12 @@ void LiveRecorder::finish() {
     if (m.stats.error.empty()) m.stats.error = e.what();
     log_to(m.log, LogLevel::Error, "LiveRecorder", std::string("closing the recording: ") + e.what());
   }
+  m.flush_drop_list();  // what note_unmatched() listed after the writer's last flush
   const Stats s = stats();
   std::ostringstream os;
   os << "# end: " << s.written << " frames recorded, " << s.dropped << " dropped, of " << s.offered
-     << " offered\n";
+     << " offered; also listed: " << s.unmatched << " unmatched by the sync, " << s.rejected
+     << " with a frame error\n";
   const std::string tail = os.str();
   m.append(tail.data(), tail.size());
   ::fsync(m.dropped_fd);

@@ -312,6 +312,7 @@ struct LiveRunner::Impl {
         std::lock_guard<std::mutex> lock(report_mutex);
         report.events.push_back(e);
       }
+      if (e.kind == DriverEvent::Kind::Unmatched && recorder && e.stamp != 0) recorder->note_unmatched(e.stamp);
       if (e.kind == DriverEvent::Kind::SourceGone && e.stream != StreamId::Imu) {
         {
           // No data at once (the watchdog would say it at its next check).

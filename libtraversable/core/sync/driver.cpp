@@ -118,13 +118,14 @@ struct Driver::Impl {
 
   bool present(StreamId id) const { return pump->present(id); }
 
-  void emit(DriverEvent::Kind kind, StreamId id, std::string message) {
+  void emit(DriverEvent::Kind kind, StreamId id, std::string message, Timestamp stamp = 0) {
     if (!on_event) return;
     DriverEvent e;
     e.kind = kind;
     e.stream = id;
     e.at = clock();
     e.message = std::move(message);
+    e.stamp = stamp;
     std::lock_guard<std::mutex> lock(event_mutex);
     on_event(e);
   }
@@ -138,7 +139,9 @@ struct Driver::Impl {
       if (a == SensorSync::Answer::Never) {
         if (sync.finished() && drain_set.stamp_str.empty()) return;
         ++unmatched;
-        emit(DriverEvent::Kind::Unmatched, sync.reference(), drain_set.error);
+        // The stamp lets a live --record list the frame in dropped.txt (captured, never written).
+        emit(DriverEvent::Kind::Unmatched, sync.reference(), drain_set.error,
+             drain_set.stamp_str.empty() ? 0 : drain_set.stamp);
         if (sync.finished()) return;
         continue;
       }
