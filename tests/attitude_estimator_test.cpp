@@ -160,6 +160,32 @@ TEST(AttitudeEstimator, OldOrFutureSamplesAreStale) {
   EXPECT_EQ(res.status, Status::Ok);
 }
 
+// Issue 14: one gyro spike in a recording's imu.txt made R NaN, and WorldFrameTransformer then
+// ended the whole run. A rate no gyro reports is a bad sample: the attitude stays a finite rotation
+// at the accelerometer's answer and the frames after it are Ok.
+TEST(AttitudeEstimator, AGyroSpikeIsARejectedSampleNeverANonFiniteAttitude) {
+  AttitudeEstimator::Params P;
+  const AttitudeEstimator est(P);
+  const Eigen::Matrix3f R = AttitudeEstimator::from_pitch_roll(-20.f, 5.f);
+  std::mt19937 rng(3);
+  AttitudeEstimator::State st;
+  AttitudeEstimator::Result res;
+  Timestamp t = 1'000'000'000;
+  for (int frame = 0; frame < 12; ++frame, t += 33'000'000) {
+    std::vector<ImuSample> w = window_at_rest(R, P.R_camera_imu, t, 7, 0.f, rng);
+    for (ImuSample& s : w) {
+      s.has_gyro = true;
+      s.gyro.setZero();
+    }
+    if (frame == 5) w[3].gyro = Eigen::Vector3f(3e38f, -3e38f, 1e30f);  // finite, absurd
+    if (frame == 6) w[2].gyro = Eigen::Vector3f(500.f, 0.f, 0.f);       // 28 600 deg/s
+    est(w, t, st, res);
+    ASSERT_TRUE(res.R_world_camera.allFinite()) << "frame " << frame;
+    EXPECT_EQ(res.status, Status::Ok) << "frame " << frame;
+    EXPECT_LT(angle_deg(up_of(res.R_world_camera), up_of(R)), 0.5f) << "frame " << frame;
+  }
+}
+
 TEST(AttitudeEstimator, FreeFallAndNaNAreBadImu) {
   const AttitudeEstimator est({});
   AttitudeEstimator::State st;

@@ -144,6 +144,13 @@ void AttitudeEstimator::operator()(const std::vector<ImuSample>& samples, Timest
     return finite(a) && std::abs(a.norm() - kGravity) <= P.accel_norm_tolerance;
   };
 
+  // A rate no MEMS gyro reports (full scales end at 2000 deg/s = 35 rad/s) is a bad sample, not a
+  // rotation: one such spike in a recording used to turn R into NaN and end the run.
+  constexpr float kMaxGyroRadS = 70.f;
+  auto gyro_usable = [&](const ImuSample& s) {
+    return s.has_gyro && finite(s.gyro) && s.gyro.cwiseAbs().maxCoeff() <= kMaxGyroRadS;
+  };
+
   // Mean specific force of the window in the camera frame: the accelerometer-only gravity estimate.
   Eigen::Vector3f mean = Eigen::Vector3f::Zero();
   int n_accel = 0;
@@ -153,7 +160,7 @@ void AttitudeEstimator::operator()(const std::vector<ImuSample>& samples, Timest
       mean += s.accel;
       ++n_accel;
     }
-    any_gyro = any_gyro || (s.has_gyro && finite(s.gyro));
+    any_gyro = any_gyro || gyro_usable(s);
   }
   const bool mean_ok = n_accel > 0 && accel_usable(mean / static_cast<float>(n_accel));
   if (n_accel > 0) mean = Rci * (mean / static_cast<float>(n_accel));
@@ -200,7 +207,7 @@ void AttitudeEstimator::operator()(const std::vector<ImuSample>& samples, Timest
     if (s.stamp <= prev) continue;  // already consumed in an earlier window
     const float dt = static_cast<float>(to_seconds(s.stamp - prev));
     prev = s.stamp;
-    if (s.has_gyro && finite(s.gyro)) {
+    if (gyro_usable(s)) {
       const Eigen::Vector3f w = Rci * s.gyro - state.gyro_bias;
       const float angle = w.norm() * dt;
       if (angle > 0.f) R = R * Eigen::AngleAxisf(angle, w.normalized()).toRotationMatrix();
@@ -223,6 +230,12 @@ void AttitudeEstimator::operator()(const std::vector<ImuSample>& samples, Timest
       state.last_accel_fix = s.stamp;
     }
     ++used;
+  }
+  if (!R.allFinite()) {
+    // Belt and braces after the sample checks above: a state that is not a rotation is dropped
+    // (the filter restarts from the accelerometer) and this frame's attitude is unknown.
+    state.reset();
+    return fail(Status::BadImu);
   }
   if (used == 0) {
     // Nothing new in this window (duplicate delivery); keep the state but count the window's
