@@ -4,6 +4,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include "traversable/calibration.hpp"
 #include "traversable/errors.hpp"
 #include "traversable/pipeline.hpp"
 
@@ -127,6 +128,33 @@ TEST(PipelineParams, HostileFilesGetAFileAndReasonNeverACrashOrHang) {
               HasSubstr("wrap.yaml: malformed YAML: line 3: integer '4294967336' is out of range"));
   EXPECT_EQ(load_error("/dev/zero"), "/dev/zero: parameter file is not a regular file");
   EXPECT_THAT(load_error("/nonexistent/params.yaml"), HasSubstr("/nonexistent/params.yaml: cannot open parameter file"));
+}
+
+
+// Issue 14: parameters had no upper bounds; each of these was accepted (and cost seconds per frame,
+// a bad_alloc or an integer overflow in the matcher).
+TEST(PipelineParams, UpperBoundsAreChecked) {
+  const auto error_of = [](const Pipeline::Params& p) -> std::string {
+    try {
+      Pipeline pipeline(calibration_preset("sim"), p);
+    } catch (const ConfigError& e) {
+      return e.what();
+    }
+    return "no error";
+  };
+  Pipeline::Params p = Pipeline::Params::indoor();
+  p.ransac.iterations = 20000000;
+  EXPECT_THAT(error_of(p), HasSubstr("GroundRansac::Params::iterations = 20000000: must be in [1, 10000]"));
+  p = Pipeline::Params::indoor();
+  p.ransac.iterations = 10000;
+  EXPECT_EQ(error_of(p), "no error");
+  p = Pipeline::Params::outdoor();
+  p.set_mode("stereo");
+  p.stereo.min_disparity = 2147483647;
+  EXPECT_THAT(error_of(p), HasSubstr("min_disparity = 2.14748e+09: must be in [0, 1024]"));
+  p = Pipeline::Params::indoor();
+  p.previous_plane_frames = 1000000;
+  EXPECT_THAT(error_of(p), HasSubstr("previous_plane_frames = 1000000: must be in [0, 300]"));
 }
 
 }  // namespace

@@ -29,7 +29,7 @@ namespace trav {
 class TRAV_EXPORT GroundRansac {
  public:
   struct Params {
-    float inlier_threshold_m = 0.03f;     ///< m, > 0: |height above plane| for an inlier
+    float inlier_threshold_m = 0.03f;     ///< m, (0, 0.5]: |height above plane| for an inlier
     /// deg, (0, 45]: walkable slope. Sampled planes steeper than this + sample_inclination_margin_deg
     /// are rejected before counting; a refitted plane steeper than this -> Status::SteepGround.
     float max_inclination_deg = 10.0f;
@@ -37,12 +37,12 @@ class TRAV_EXPORT GroundRansac {
     /// walkable limit is still fitted and reported as SteepGround (with its plane) instead of
     /// vanishing as NoGround. 0 = reject sampled planes at max_inclination_deg exactly.
     float sample_inclination_margin_deg = 10.0f;
-    float candidate_band_m = 0.35f;       ///< m, > 0: height pre-filter half-width around expected ground
-    int iterations = 100;                 ///< >= 1: RANSAC hypotheses (rejected ones count)
-    int subsample_step = 4;               ///< >= 1: grid step (px) of the candidate subsample
-    int min_candidates = 200;             ///< >= 3: fewer candidates -> InsufficientDepth
+    float candidate_band_m = 0.35f;       ///< m, (0, 3]: height pre-filter half-width around expected ground
+    int iterations = 100;                 ///< [1, 10000]: RANSAC hypotheses (rejected ones count)
+    int subsample_step = 4;               ///< [1, 64]: grid step (px) of the candidate subsample
+    int min_candidates = 200;             ///< [3, 1e6]: fewer candidates -> InsufficientDepth
     float min_inlier_fraction = 0.05f;    ///< (0, 1]: best plane's inliers / subsampled valid points
-    int min_inliers = 150;                ///< >= 3: absolute minimum inliers (subsample) for a plane
+    int min_inliers = 150;                ///< [3, 1e6]: absolute minimum inliers (subsample) for a plane
     std::uint64_t seed = 0x7261767eULL;   ///< RNG seed; same seed + input -> same plane
     bool use_previous_plane = true;       ///< also score the previous plane as a hypothesis
     /// 0..5: least-squares refits on all full-resolution inliers, each re-selecting the inliers of

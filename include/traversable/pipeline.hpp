@@ -43,7 +43,7 @@ class TRAV_EXPORT Pipeline {
     DirectionSonifier::Params sonify;
     /// [0, 1]: a frame with a smaller fraction of valid depth pixels is InsufficientDepth.
     float min_valid_depth_fraction = 0.02f;
-    /// Frames a plane may be carried as the RANSAC prior; 0 disables the prior.
+    /// [0, 300]: frames a plane may be carried as the RANSAC prior (10 s at 30 fps); 0 disables it.
     int previous_plane_frames = 5;
     /// Put the DepthEnhancer in front of the transformer (stereo/dual modes need it).
     bool use_enhancer = false;

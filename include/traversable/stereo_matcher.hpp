@@ -78,7 +78,7 @@ class TRAV_EXPORT LargeScaleMatcher final : public StereoMatcher {
  public:
   struct Params {
     // --- disparity range and threads
-    int min_disparity = 0;     ///< px, >= 0: smallest disparity searched
+    int min_disparity = 0;     ///< px, [0, 1024]: smallest disparity searched
     int num_disparities = 64;  ///< >= 2: disparities searched are [min, min + num - 1]
     /// [1, 8]: row bands per step, run through cv::parallel_for_ (OpenCV's pool; 2 by default)
     int num_threads = 2;
@@ -144,8 +144,8 @@ class TRAV_EXPORT SgbmMatcher final : public StereoMatcher {
  public:
   enum class Mode { Sgbm, HH, ThreeWay };  ///< cv::StereoSGBM::MODE_SGBM, MODE_HH, MODE_SGBM_3WAY
   struct Params {
-    int min_disparity = 0;     ///< px, >= 0
-    int num_disparities = 64;  ///< > 0 and divisible by 16 (cv::StereoSGBM requirement)
+    int min_disparity = 0;     ///< px, [0, 1024]
+    int num_disparities = 64;  ///< [16, 1024], divisible by 16 (cv::StereoSGBM requirement)
     int block_size = 5;        ///< odd, [1, 11]: matched block side, px
     int p1 = 0;                ///< >= 0: penalty for +-1 disparity changes; 0 = 8 * block_size^2
     int p2 = 0;  ///< >= 0, > p1 when set: penalty for larger changes; 0 = 32 * block_size^2
@@ -172,8 +172,8 @@ class TRAV_EXPORT SgbmMatcher final : public StereoMatcher {
 
 /// The few settings trav-run / calib.yaml choose a matcher with.
 struct StereoParams {
-  int min_disparity = 0;             ///< px, >= 0
-  int num_disparities = 64;          ///< "elas": >= 2; "sgbm": divisible by 16
+  int min_disparity = 0;             ///< px, [0, 1024]
+  int num_disparities = 64;          ///< [2, 1024]; "sgbm": >= 16 and divisible by 16
   int num_threads = 2;               ///< "elas" only; SGBM uses OpenCV's pool
   std::string preset = "active_ir";  ///< "elas": "active_ir" | "passive"
   std::string sgbm_mode = "3way";    ///< "sgbm": "sgbm" | "hh" | "3way"

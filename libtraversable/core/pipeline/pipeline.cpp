@@ -28,9 +28,9 @@ std::vector<std::string> validate_pipeline(const Pipeline::Params& p) {
     os << "Pipeline::Params::min_valid_depth_fraction = " << p.min_valid_depth_fraction << ": must be in [0, 1]";
     problems.push_back(os.str());
   }
-  if (p.previous_plane_frames < 0) {
+  if (p.previous_plane_frames < 0 || p.previous_plane_frames > 300) {
     std::ostringstream os;
-    os << "Pipeline::Params::previous_plane_frames = " << p.previous_plane_frames << ": must be >= 0";
+    os << "Pipeline::Params::previous_plane_frames = " << p.previous_plane_frames << ": must be in [0, 300]";
     problems.push_back(os.str());
   }
   if (!(p.stereo_disparity_sigma_px == Pipeline::Params::kAutoSigma ||

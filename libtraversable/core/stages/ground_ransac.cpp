@@ -240,30 +240,33 @@ GroundRansac::GroundRansac(Params params) : params_(params) {
   const Params& P = params_;
   std::vector<std::string> problems;
   const std::string p = "GroundRansac::Params::";
-  if (!(P.inlier_threshold_m > 0.f) || !std::isfinite(P.inlier_threshold_m))
-    problems.push_back(p + "inlier_threshold_m = " + str(P.inlier_threshold_m) + ": must be > 0");
+  if (!(P.inlier_threshold_m > 0.f && P.inlier_threshold_m <= 0.5f))
+    problems.push_back(p + "inlier_threshold_m = " + str(P.inlier_threshold_m) + ": must be in (0, 0.5]");
   if (!(P.max_inclination_deg > 0.f && P.max_inclination_deg <= 45.f))
     problems.push_back(p + "max_inclination_deg = " + str(P.max_inclination_deg) +
                        ": must be in (0, 45]");
-  if (!(P.candidate_band_m > 0.f) || !std::isfinite(P.candidate_band_m))
-    problems.push_back(p + "candidate_band_m = " + str(P.candidate_band_m) + ": must be > 0");
+  if (!(P.candidate_band_m > 0.f && P.candidate_band_m <= 3.f))
+    problems.push_back(p + "candidate_band_m = " + str(P.candidate_band_m) + ": must be in (0, 3]");
   else if (P.candidate_band_m < P.inlier_threshold_m)
     problems.push_back(p + "candidate_band_m = " + str(P.candidate_band_m) +
                        ": must be >= inlier_threshold_m (" + str(P.inlier_threshold_m) + ")");
   if (!(P.sample_inclination_margin_deg >= 0.f && P.sample_inclination_margin_deg <= 45.f))
     problems.push_back(p + "sample_inclination_margin_deg = " +
                        str(P.sample_inclination_margin_deg) + ": must be in [0, 45]");
-  if (P.iterations < 1)
-    problems.push_back(p + "iterations = " + str(P.iterations) + ": must be >= 1");
-  if (P.subsample_step < 1)
-    problems.push_back(p + "subsample_step = " + str(P.subsample_step) + ": must be >= 1");
-  if (P.min_candidates < 3)
-    problems.push_back(p + "min_candidates = " + str(P.min_candidates) + ": must be >= 3");
+  // Upper bounds (issue 14): 20 000 000 iterations took 12 s a frame and 2^31 - 1 ended in
+  // bad_alloc; 10 000 is 100x the default. A candidate or inlier count above 10^6 cannot be met
+  // by any image the library accepts at the default subsample.
+  if (P.iterations < 1 || P.iterations > 10000)
+    problems.push_back(p + "iterations = " + str(P.iterations) + ": must be in [1, 10000]");
+  if (P.subsample_step < 1 || P.subsample_step > 64)
+    problems.push_back(p + "subsample_step = " + str(P.subsample_step) + ": must be in [1, 64]");
+  if (P.min_candidates < 3 || P.min_candidates > 1000000)
+    problems.push_back(p + "min_candidates = " + str(P.min_candidates) + ": must be in [3, 1000000]");
   if (!(P.min_inlier_fraction > 0.f && P.min_inlier_fraction <= 1.f))
     problems.push_back(p + "min_inlier_fraction = " + str(P.min_inlier_fraction) +
                        ": must be in (0, 1]");
-  if (P.min_inliers < 3)
-    problems.push_back(p + "min_inliers = " + str(P.min_inliers) + ": must be >= 3");
+  if (P.min_inliers < 3 || P.min_inliers > 1000000)
+    problems.push_back(p + "min_inliers = " + str(P.min_inliers) + ": must be in [3, 1000000]");
   if (P.refit_iterations < 0 || P.refit_iterations > 5)
     problems.push_back(p + "refit_iterations = " + str(P.refit_iterations) + ": must be in [0, 5]");
   if (P.num_threads < 1 || P.num_threads > 2)

@@ -153,7 +153,8 @@ void check_params(const LargeScaleMatcher::Params& p) {
     os << "LargeScaleMatcher::Params::" << field << " = " << value << ": must be " << rule;
     problems.push_back(os.str());
   };
-  if (p.min_disparity < 0) bad("min_disparity", p.min_disparity, ">= 0");
+  // Upper bound (issue 14): 2^31 - 1 was accepted and overflowed min + num in the matcher.
+  if (p.min_disparity < 0 || p.min_disparity > 1024) bad("min_disparity", p.min_disparity, "in [0, 1024]");
   if (p.num_disparities < 2 || p.num_disparities > 1024)
     bad("num_disparities", p.num_disparities, "in [2, 1024]");
   if (p.num_threads < 1 || p.num_threads > 8) bad("num_threads", p.num_threads, "in [1, 8]");

@@ -80,9 +80,10 @@ SgbmMatcher::SgbmMatcher(Params params) : params_(params) {
     problems.push_back(os.str());
   };
   const Params& p = params_;
-  if (p.min_disparity < 0) bad("min_disparity", p.min_disparity, ">= 0");
-  if (p.num_disparities <= 0 || p.num_disparities % 16 != 0)
-    bad("num_disparities", p.num_disparities, "> 0 and divisible by 16");
+  // Upper bounds (issue 14): 2^31 - 1 overflowed min + num in the matcher.
+  if (p.min_disparity < 0 || p.min_disparity > 1024) bad("min_disparity", p.min_disparity, "in [0, 1024]");
+  if (p.num_disparities <= 0 || p.num_disparities > 1024 || p.num_disparities % 16 != 0)
+    bad("num_disparities", p.num_disparities, "in [16, 1024] and divisible by 16");
   if (p.block_size < 1 || p.block_size > 11 || p.block_size % 2 == 0)
     bad("block_size", p.block_size, "odd and in [1, 11]");
   if (p.p1 < 0) bad("p1", p.p1, ">= 0");
