@@ -13,6 +13,7 @@ option(TRAV_BUILD_APPS "Build trav-run and the other applications" ON)
 option(TRAV_WITH_PCL "Build the PCL interop target trav::pcl" ON)
 option(TRAV_WITH_AUDIO "Build the spatial audio target trav::audio (FluidSynth + OpenAL)" ON)
 option(TRAV_WITH_HW "Build hardware backends trav::hw (OpenNI2, V4L2, serial/I2C IMUs)" ON)
+option(TRAV_BUILD_FUZZ "Build the libFuzzer harnesses in tests/fuzz (clang; the `fuzz` preset)" OFF)
 
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -54,6 +55,10 @@ endif()
 
 if(TRAV_BUILD_BENCH)
   add_subdirectory(bench)
+endif()
+
+if(TRAV_BUILD_FUZZ)
+  add_subdirectory(tests/fuzz)
 endif()
 
 include(TravInstall)

@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Installs every Debian 12 package libtraversable needs to build, test and run.
+# Installs every Debian 12 package libtraversable needs to build, test and run (clang and its
+# runtime libraries: libFuzzer and the sanitizers of the `fuzz` preset, scripts/run-fuzz.sh).
 # Idempotent; run as root (or with sudo available). Nothing is downloaded from outside Debian.
 set -euo pipefail
 SUDO=""
@@ -14,6 +15,7 @@ PKGS=(
   libopenni2-dev
   libusb-1.0-0-dev
   sox python3
+  clang libclang-rt-dev
 )
 missing=()
 for p in "${PKGS[@]}"; do

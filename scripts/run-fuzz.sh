@@ -1,0 +1,51 @@
+#!/usr/bin/env bash
+# Builds the libFuzzer harnesses (the `fuzz` preset: clang, ASan + UBSan) and runs each for a
+# bounded time from its seed corpus in tests/fuzz/corpus/<harness>/. Fails on any crash, hang
+# (one input taking more than 10 s), leak, out-of-memory (> 2 GB) or sanitizer report, and prints
+# the executions run per harness. tests/fuzz/README.md explains the harnesses.
+#   FUZZ_SECONDS=45 (per harness)  FUZZ_ONLY=calibration_fuzz (one harness)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+seconds="${FUZZ_SECONDS:-45}"
+start=$(date +%s)
+cmake --preset fuzz >/dev/null
+cmake --build --preset fuzz
+built=$(date +%s)
+echo "run-fuzz: harnesses built in $((built - start)) s"
+work="$(mktemp -d "${TMPDIR:-/tmp}/trav-fuzz.XXXXXX")"
+trap 'rm -rf "$work"' EXIT
+export ASAN_OPTIONS="detect_leaks=1:abort_on_error=0:allocator_may_return_null=0"
+export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1"
+failed=0
+total=0
+for seeds in tests/fuzz/corpus/*/; do
+  name="$(basename "$seeds")"
+  if [ -n "${FUZZ_ONLY:-}" ] && [ "$name" != "$FUZZ_ONLY" ]; then continue; fi
+  bin="build/fuzz/tests/fuzz/$name"
+  if [ ! -x "$bin" ]; then
+    echo "run-fuzz: $name not built (its target is missing from this build)"; failed=1; continue
+  fi
+  mkdir -p "$work/$name/corpus" "$work/$name/artifacts"
+  set +e
+  # New inputs go to the scratch corpus; the seeds in the repository are only read.
+  "$bin" -max_total_time="$seconds" -timeout=10 -rss_limit_mb=2048 -max_len=8192 \
+    -print_final_stats=1 -artifact_prefix="$work/$name/artifacts/" \
+    "$work/$name/corpus" "$seeds" >"$work/$name/log" 2>&1
+  rc=$?
+  set -e
+  execs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$work/$name/log" | tail -n 1)
+  total=$((total + ${execs:-0}))
+  if [ "$rc" -ne 0 ]; then
+    echo "run-fuzz: FAIL $name (exit $rc) after ${execs:-?} executions:"
+    grep -E "ERROR|SUMMARY|runtime error|Test unit written|timeout|out-of-memory" "$work/$name/log" | head -n 20
+    for a in "$work/$name"/artifacts/*; do
+      [ -e "$a" ] || continue
+      echo "  reproducer ($(stat -c %s "$a") bytes): $(head -c 200 "$a" | od -An -c | head -n 4 | tr -s ' ')"
+    done
+    failed=1
+  else
+    echo "run-fuzz: ok   $name: ${execs:-?} executions in ${seconds} s, corpus $(ls "$work/$name/corpus" | wc -l) inputs"
+  fi
+done
+echo "run-fuzz: $total executions in total, $(( $(date +%s) - start )) s including the build"
+exit "$failed"

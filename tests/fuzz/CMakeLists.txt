@@ -1,0 +1,20 @@
+# libFuzzer harnesses, one per parser (tests/fuzz/README.md). Built by the `fuzz` preset (clang,
+# the whole project instrumented with -fsanitize=fuzzer-no-link,address,undefined) and run by
+# scripts/run-fuzz.sh, which CI calls.
+if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+  message(FATAL_ERROR "TRAV_BUILD_FUZZ needs clang (libFuzzer): configure with the `fuzz` preset")
+endif()
+set(TRAV_FUZZ_TARGETS calibration_fuzz params_fuzz lists_fuzz recording_fuzz)
+if(TARGET trav::hw)
+  list(APPEND TRAV_FUZZ_TARGETS imu_text_fuzz imu_lpms_fuzz imu_mpu6050_fuzz source_uri_fuzz)
+endif()
+foreach(name ${TRAV_FUZZ_TARGETS})
+  add_executable(${name} ${name}.cpp)
+  target_link_libraries(${name} PRIVATE trav::traversable)
+  if(name MATCHES "^(imu_|source_uri)")
+    target_link_libraries(${name} PRIVATE trav::hw)
+  endif()
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/libtraversable/core)
+  target_link_options(${name} PRIVATE -fsanitize=fuzzer)
+endforeach()
+add_custom_target(fuzz DEPENDS ${TRAV_FUZZ_TARGETS})

@@ -1,0 +1,1 @@
+color: { width: 4294967936, height: 0x1e0 }
