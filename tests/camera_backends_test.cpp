@@ -341,6 +341,34 @@ TEST(SideBySideReplay, EurocFolderSplitsIntoTheOriginalLeftAndRightExactly) {
   EXPECT_NE(cam.stereo->last_error().find("end of the replay after 6 frames"), std::string::npos);
 }
 
+// Issue 14: wrong image types in the side-by-side replay. A 16-bit frame (a depth PNG) and a PNG
+// whose header claims 100000x100000 px (OpenCV throws) are that frame's Error; the replay goes on.
+TEST(SideBySideReplay, WrongTypesAndHugeHeadersAreFrameErrorsNotFatal) {
+  const std::string dir = fresh_dir("sbs_types");
+  const cv::Mat good(10, 16, CV_8UC1, cv::Scalar(7));
+  ASSERT_TRUE(cv::imwrite(dir + "/0.png", good));
+  ASSERT_TRUE(cv::imwrite(dir + "/1.png", cv::Mat(10, 16, CV_16UC1, cv::Scalar(1000))));
+  {
+    std::ofstream out(dir + "/2.png", std::ios::binary);
+    const unsigned char hdr[] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n', 0, 0, 0, 13, 'I', 'H', 'D', 'R',
+                                 0, 1, 0x86, 0xa0, 0, 1, 0x86, 0xa0, 8, 0, 0, 0, 0};
+    out.write(reinterpret_cast<const char*>(hdr), sizeof hdr);
+    out << std::string(64, 'x');
+  }
+  ASSERT_TRUE(cv::imwrite(dir + "/3.png", good));
+  CameraStreams cam = open_camera("sbs:" + dir + "?fps=0");
+  ASSERT_TRUE(cam.stereo);
+  StreamFrame f;
+  ASSERT_EQ(cam.stereo->grab(f, 10ms), SourceStatus::Ok) << cam.stereo->last_error();
+  EXPECT_EQ(cam.stereo->grab(f, 10ms), SourceStatus::Error);
+  EXPECT_NE(cam.stereo->last_error().find("frame 2"), std::string::npos) << cam.stereo->last_error();
+  EXPECT_EQ(cam.stereo->grab(f, 10ms), SourceStatus::Error);
+  EXPECT_NE(cam.stereo->last_error().find("frame 3 cannot be read"), std::string::npos) << cam.stereo->last_error();
+  ASSERT_EQ(cam.stereo->grab(f, 10ms), SourceStatus::Ok) << cam.stereo->last_error();
+  EXPECT_EQ(cv::norm(f.image, good(cv::Rect(0, 0, 8, 10)), cv::NORM_INF), 0.0);
+  EXPECT_EQ(cam.stereo->grab(f, 10ms), SourceStatus::Gone);
+}
+
 TEST(SideBySideReplay, MiddleburyColourPairIsConvertedToGreyPerEye) {
   const std::string teddy = std::string(TRAV_DATA_DIR) + "/stereo_middlebury/teddy/";
   const cv::Mat l = cv::imread(teddy + "im2.png"), r = cv::imread(teddy + "im6.png");

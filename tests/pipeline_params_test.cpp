@@ -157,5 +157,15 @@ TEST(PipelineParams, UpperBoundsAreChecked) {
   EXPECT_THAT(error_of(p), HasSubstr("previous_plane_frames = 1000000: must be in [0, 300]"));
 }
 
+
+// Found by the params fuzzer (tests/fuzz/params_fuzz.cpp): cv::FileNode::keys() asserted on an
+// empty document and the cv::Exception escaped as an internal error.
+TEST(PipelineParams, AnEmptyFileIsAMalformedYamlError) {
+  EXPECT_EQ(load_error(write_temp("empty.yaml", "")),
+            (fs::temp_directory_path() / "trav_params_test" / "empty.yaml").string() +
+                ": malformed YAML: expected a map of sections (preset, mode, ransac, ...), got an empty document");
+  EXPECT_THAT(load_error(write_temp("comments.yaml", "%YAML:1.0\n# nothing here\n")), HasSubstr("got an empty document"));
+}
+
 }  // namespace
 }  // namespace trav

@@ -365,7 +365,13 @@ bool SideBySideReplaySource::read_next(cv::Mat& sbs) {
     if (next_ >= files_.size()) return false;
     // IMREAD_UNCHANGED keeps grey frames grey (no round trip through BGR); 16-bit files are
     // refused by the type check in split_side_by_side.
-    sbs = cv::imread(files_[next_++], cv::IMREAD_UNCHANGED);
+    try {
+      sbs = cv::imread(files_[next_++], cv::IMREAD_UNCHANGED);
+    } catch (const cv::Exception&) {
+      // OpenCV throws on a header above its pixel limit (a 100000x100000 PNG): that frame cannot
+      // be read, the replay goes on (do_grab reports it as an Error).
+      sbs.release();
+    }
     return true;
   }
   return video_.read(sbs);

@@ -242,6 +242,12 @@ Pipeline::Params load_pipeline_params(const std::string& path) {
   std::vector<std::string> problems;
   Pipeline::Params params;
   const cv::FileNode root = fs.root();
+  // Found by tests/fuzz/params_fuzz.cpp: an empty file (or one of comments only) has no map at
+  // the root, and FileNode::keys() then threw cv::Exception, ending trav-run as an internal error.
+  if (!root.isMap()) {
+    throw ConfigError(path + ": malformed YAML: expected a map of sections (preset, mode, ransac, ...), got " +
+                      (root.empty() || root.isNone() ? std::string("an empty document") : describe_node(root)));
+  }
   const cv::FileNode preset = root["preset"];
   if (!preset.empty()) {
     const std::string name = preset.isString() ? static_cast<std::string>(preset) : std::string();
