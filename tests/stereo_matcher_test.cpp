@@ -395,7 +395,7 @@ TEST(StereoMatcher, BadParamsThrowConfigErrorNamingEveryField) {
   } catch (const ConfigError& e) {
     const std::string what = e.what();
     EXPECT_NE(
-        what.find("SgbmMatcher::Params::num_disparities = 40: must be > 0 and divisible by 16"),
+        what.find("SgbmMatcher::Params::num_disparities = 40: must be in [16, 1024] and divisible by 16"),
         std::string::npos)
         << what;
     EXPECT_NE(what.find("block_size = 4"), std::string::npos) << what;
