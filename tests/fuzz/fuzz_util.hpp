@@ -23,7 +23,8 @@ inline const std::string& scratch_dir() {
 }
 
 /// Writes `size` bytes to scratch_dir()/name and returns the path.
-inline std::string write_scratch(const std::string& name, const std::uint8_t* data, std::size_t size) {
+inline std::string write_scratch(const std::string& name, const std::uint8_t* data,
+                                 std::size_t size) {
   const std::string path = scratch_dir() + "/" + name;
   std::ofstream out(path, std::ios::binary | std::ios::trunc);
   out.write(reinterpret_cast<const char*>(data), static_cast<std::streamsize>(size));

@@ -24,9 +24,15 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
         trav::io::median_period(l);
         break;
       }
-      case 1: trav::io::read_imu_list(path, true, rules); break;
-      case 2: trav::io::read_imu_list(path, false, rules); break;
-      case 3: trav::io::read_pose_list(path, rules); break;
+      case 1:
+        trav::io::read_imu_list(path, true, rules);
+        break;
+      case 2:
+        trav::io::read_imu_list(path, false, rules);
+        break;
+      case 3:
+        trav::io::read_pose_list(path, rules);
+        break;
     }
   } catch (const trav::InputError&) {
   }

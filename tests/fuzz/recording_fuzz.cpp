@@ -25,9 +25,10 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   std::filesystem::create_directories(dir);
   const char* const names[4] = {"rgb.txt", "depth.txt", "imu.txt", "calib.yaml"};
   for (int k = 0; k < 4; ++k) {
-    trav::fuzz::write_scratch(std::string("rec/") + names[k],
-                              reinterpret_cast<const std::uint8_t*>(parts[static_cast<std::size_t>(k)].data()),
-                              parts[static_cast<std::size_t>(k)].size());
+    trav::fuzz::write_scratch(
+        std::string("rec/") + names[k],
+        reinterpret_cast<const std::uint8_t*>(parts[static_cast<std::size_t>(k)].data()),
+        parts[static_cast<std::size_t>(k)].size());
   }
   try {
     trav::RecordingSource src(dir);
