@@ -4,6 +4,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include "traversable/calibration.hpp"
 #include "traversable/errors.hpp"
 #include "traversable/pipeline.hpp"
 
@@ -114,6 +115,56 @@ TEST(PipelineParams, OutOfRangeValuesAreRejectedByTheStageAtConstruction) {
     EXPECT_THAT(e.what(), HasSubstr("inlier_threshold_m"));
     EXPECT_THAT(e.what(), HasSubstr("-0.02"));
   }
+}
+
+
+// The same guard as calib.yaml (libtraversable/core/io/yaml_guard.hpp), issue 14.
+TEST(PipelineParams, HostileFilesGetAFileAndReasonNeverACrashOrHang) {
+  EXPECT_THAT(load_error(write_temp("deep.yaml", "%YAML:1.0\nransac: " + std::string(80000, '[') + "\n")),
+              HasSubstr("deep.yaml: malformed YAML: line 2: [ ] / { } nested more than 8 deep"));
+  EXPECT_THAT(load_error(write_temp("flowmap.yaml", "%YAML:1.0\nransac: { : 1 }\n")), HasSubstr("flowmap.yaml: malformed YAML"));
+  EXPECT_THAT(load_error(write_temp("hang.yaml", "   -h\n0\n\n")), HasSubstr("must be a map of sections"));
+  EXPECT_THAT(load_error(write_temp("wrap.yaml", "%YAML:1.0\nransac:\n  iterations: 4294967336\n")),
+              HasSubstr("wrap.yaml: malformed YAML: line 3: integer '4294967336' is out of range"));
+  EXPECT_EQ(load_error("/dev/zero"), "/dev/zero: parameter file is not a regular file");
+  EXPECT_THAT(load_error("/nonexistent/params.yaml"), HasSubstr("/nonexistent/params.yaml: cannot open parameter file"));
+}
+
+
+// Issue 14: parameters had no upper bounds; each of these was accepted (and cost seconds per frame,
+// a bad_alloc or an integer overflow in the matcher).
+TEST(PipelineParams, UpperBoundsAreChecked) {
+  const auto error_of = [](const Pipeline::Params& p) -> std::string {
+    try {
+      Pipeline pipeline(calibration_preset("sim"), p);
+    } catch (const ConfigError& e) {
+      return e.what();
+    }
+    return "no error";
+  };
+  Pipeline::Params p = Pipeline::Params::indoor();
+  p.ransac.iterations = 20000000;
+  EXPECT_THAT(error_of(p), HasSubstr("GroundRansac::Params::iterations = 20000000: must be in [1, 10000]"));
+  p = Pipeline::Params::indoor();
+  p.ransac.iterations = 10000;
+  EXPECT_EQ(error_of(p), "no error");
+  p = Pipeline::Params::outdoor();
+  p.set_mode("stereo");
+  p.stereo.min_disparity = 2147483647;
+  EXPECT_THAT(error_of(p), HasSubstr("min_disparity = 2.14748e+09: must be in [0, 1024]"));
+  p = Pipeline::Params::indoor();
+  p.previous_plane_frames = 1000000;
+  EXPECT_THAT(error_of(p), HasSubstr("previous_plane_frames = 1000000: must be in [0, 300]"));
+}
+
+
+// Found by the params fuzzer (tests/fuzz/params_fuzz.cpp): cv::FileNode::keys() asserted on an
+// empty document and the cv::Exception escaped as an internal error.
+TEST(PipelineParams, AnEmptyFileIsAMalformedYamlError) {
+  EXPECT_EQ(load_error(write_temp("empty.yaml", "")),
+            (fs::temp_directory_path() / "trav_params_test" / "empty.yaml").string() +
+                ": malformed YAML: expected a map of sections (preset, mode, ransac, ...), got an empty document");
+  EXPECT_THAT(load_error(write_temp("comments.yaml", "%YAML:1.0\n# nothing here\n")), HasSubstr("got an empty document"));
 }
 
 }  // namespace
