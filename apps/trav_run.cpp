@@ -275,6 +275,7 @@ int main(int argc, char** argv) {
         // an IMU stall gives Unknown cues, as in the live path; docs/live_run.md).
         const bool no_data = r.status == trav::Status::BadFrame;
         audio->update(r.cues, no_data);
+        audio->update_hazards(r.obstacles);  // overhangs and drop-offs (none unless the frame is Ok)
         const double dt = last_audio_stamp == 0 || frame.stamp <= last_audio_stamp
                               ? 1.0 / 30.0
                               : std::min(0.5, trav::to_seconds(frame.stamp - last_audio_stamp));

@@ -28,7 +28,9 @@ for seeds in tests/fuzz/corpus/*/; do
   mkdir -p "$work/$name/corpus" "$work/$name/artifacts"
   set +e
   # New inputs go to the scratch corpus; the seeds in the repository are only read.
-  "$bin" -max_total_time="$seconds" -timeout=10 -rss_limit_mb=2048 -max_len=8192 \
+  # A fixed seed: CI explores the same input sequence on every run (a slower machine a prefix of it),
+  # so a submission cannot fail on an input nobody has seen; FUZZ_SEED explores further.
+  "$bin" -seed="${FUZZ_SEED:-1}" -max_total_time="$seconds" -timeout=10 -rss_limit_mb=2048 -max_len=8192 \
     -print_final_stats=1 -artifact_prefix="$work/$name/artifacts/" \
     "$work/$name/corpus" "$seeds" >"$work/$name/log" 2>&1
   rc=$?

@@ -193,6 +193,11 @@ class LiveAudio {
     std::lock_guard<std::mutex> lock(mutex_);
     renderer_.update(cues, no_data);
   }
+  /// The hazard channel: after update(), every frame (an empty list silences it).
+  void update_hazards(const std::vector<Obstacle>& obstacles) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    renderer_.update_hazards(obstacles);
+  }
 
   void start() {
     if (!device_ && !wav_) return;
@@ -341,9 +346,15 @@ int run_live(const LiveOptions& o, LogSink* log) {
     LiveRunner::AudioHook hook = [&audio](const std::vector<Cue>& cues, bool no_data) {
       audio.update(cues, no_data);
     };
+    // The runner calls this after the audio hook, on the pipeline thread, with the frame's result:
+    // the overhangs and drop-offs of that frame (none when it is not Ok) drive the hazard channel.
+    LiveRunner::ResultHook result_hook = [&audio](const FrameSet&, const Pipeline::FrameResult& r) {
+      audio.update_hazards(r.obstacles);
+    };
 #else
     std::printf("audio: this build has no trav::audio; running silent\n");
     LiveRunner::AudioHook hook = [](const std::vector<Cue>&, bool) {};
+    LiveRunner::ResultHook result_hook{};
 #endif
     LiveRunner::EventHook events = [&o](const DriverEvent& e) {
       if (o.verbose || e.kind == DriverEvent::Kind::NoData ||
@@ -385,9 +396,9 @@ int run_live(const LiveOptions& o, LogSink* log) {
     };
     std::unique_ptr<LiveRunner> runner_ptr =
         o.reopen ? std::make_unique<LiveRunner>(runner_params, pipeline, sync, factory, hook,
-                                                LiveRunner::ResultHook{}, events)
+                                                result_hook, events)
                  : std::make_unique<LiveRunner>(runner_params, pipeline, sync, factory(), hook,
-                                                LiveRunner::ResultHook{}, events);
+                                                result_hook, events);
     LiveRunner& runner = *runner_ptr;
     if (!o.record_dir.empty()) {
       std::printf("recording to %s (writer thread, queue of %d frames, PNG level %d)\n",
