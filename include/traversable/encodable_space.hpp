@@ -72,9 +72,9 @@ class TRAV_EXPORT EncodableSpace {
 
   /// Only d1 at `bearing_deg` (kNone when no ground is in view there): for per-bin use by the scan;
   /// about 1 µs a bearing.
-  float ground_near_m(const CameraIntrinsics& K, const std::array<double, 2>& range_m,
-                      const Eigen::Matrix3f& R_world_camera, float camera_height_m,
-                      float bearing_deg) const;
+  static float ground_near_m(const CameraIntrinsics& K, const std::array<double, 2>& range_m,
+                             const Eigen::Matrix3f& R_world_camera, float camera_height_m,
+                             float bearing_deg);
 
   /// The paper's model: a camera of vertical FOV `vfov_deg` (centred principal point, no roll),
   /// tilted `tilt_deg` down, at `camera_height_m`, straight ahead.

@@ -173,7 +173,7 @@ float EncodableSpace::roll_deg(const Eigen::Matrix3f& R) {
 
 float EncodableSpace::ground_near_m(const CameraIntrinsics& K, const std::array<double, 2>& range_m,
                                     const Eigen::Matrix3f& R_world_camera, float camera_height_m,
-                                    float bearing_deg) const {
+                                    float bearing_deg) {
   if (!usable_attitude(R_world_camera, camera_height_m)) return kNone;
   const Eigen::Matrix3d R = R_world_camera.cast<double>();
   const HalfPlane hp = View(K, R, bearing_deg / kDeg).solve(R);

@@ -1,5 +1,7 @@
 #include "traversable/obstacle_detector.hpp"
 
+#include "traversable/encodable_space.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -400,7 +402,6 @@ void ObstacleDetector::operator()(const Input& in, Workspace& ws, State& st, Res
   std::fill(ws.flags.begin(), ws.flags.end(), std::uint8_t{0});
   ws.drop_bottom.resize(static_cast<std::size_t>(nb));
   const int k_d2 = std::min(nk, static_cast<int>(std::ceil(d2 * inv_dr)));
-  const int k_d1 = std::min(nk, static_cast<int>(d1 * inv_dr));
   const int gap_bins = static_cast<int>(std::ceil(P.merge_gap_m * inv_dr - 1e-4f));
   for (int b = 0; b < nb; ++b) {
     Cell* col = &ws.cells[static_cast<std::size_t>(b * nk)];
@@ -502,12 +503,18 @@ void ObstacleDetector::operator()(const Input& in, Workspace& ws, State& st, Res
     // the bin keeps the distance seen but is unknown, the true nearest may be nearer.
     // The same when its lowest point seen lies on the lower edge of the view: nearer than
     // d1 (h - z) / h (straight ahead) nothing lower than z is seen.
+    // d1 of this bin's bearing: at the sides of a pitched (and rolled) camera the lower edge of the
+    // view meets the ground farther out than straight ahead, so low objects there are cut sooner.
+    const float d1_bin = EncodableSpace::ground_near_m(
+        in.K, {in.sensor_min_range_m, std::max(d2, in.sensor_min_range_m + 0.01f)}, in.R_world_camera,
+        c_height, out.scan.centre_deg(b));
+    const float d1_b = d1_bin < kInf ? d1_bin : d1;
     bool cut = false;
     if (body < kInf) {
       const int k0 = static_cast<int>(body * inv_dr);
       for (int k = std::max(0, k0 - 1); k < std::min(k_d2, k0 + 3); ++k) {
         if (!(fl[k] & kOcc)) continue;
-        const float z_view = c_height * (1.f - col[k].r_body / std::max(d1, 0.1f));
+        const float z_view = c_height * (1.f - col[k].r_body / std::max(d1_b, 0.1f));
         cut |= col[k].n_cut > 0 ||
                (z_view > P.body_min_height_m && col[k].z_body_min <= z_view + P.cut_margin_m);
       }
@@ -561,7 +568,8 @@ void ObstacleDetector::operator()(const Input& in, Workspace& ws, State& st, Res
       // Coverage per cell, summed as range length: pixel counts would let the
       // near ground (many pixels per cell) vouch for the far ground (few).
       int e = 0, unobserved = 0, k_seen = -1;
-      for (int k = k_d1; k < k_far; ++k) {
+      const int k_d1_b = std::min(nk, static_cast<int>(d1_b * inv_dr));
+      for (int k = k_d1_b; k < k_far; ++k) {
         const Cell& cl = col[k];
         e += cl.n_exp;
         unobserved += cl.n_exp >= 2 &&
