@@ -14,7 +14,7 @@ foreach(t trav::audio trav::hw)
 endforeach()
 trav_set_warnings(trav_app_common)
 
-foreach(app trav-run trav-eval)
+foreach(app trav-run trav-eval trav-calibrate)
   string(REPLACE "-" "_" src ${app})
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${src}.cpp)
     add_executable(${app} ${src}.cpp)

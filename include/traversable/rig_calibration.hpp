@@ -1,0 +1,201 @@
+#pragma once
+/// \file rig_calibration.hpp
+/// Chessboard calibration of a rig (`trav::calibration`): corner detection, per-view quality,
+/// ROS-camera_calibration-style coverage, single-camera and pairwise stereo calibration, and the
+/// `calib.yaml` the pipeline reads (docs/calibration.md). Offline: nothing here is on a per-frame
+/// path; OpenCV may use its own worker threads inside a call (cv::setNumThreads governs them).
+///
+/// Camera roles (DESIGN.md "Contracts"): `left`, `right` (the stereo pair), `ir` (the depth
+/// camera: structured-light depth lives in its IR camera's frame), `color` (optional; without it
+/// the colour camera is the rectified left camera).
+///
+/// Frames: OpenCV camera frames, metres. A pair result (R, t) maps a point of camera `a` into
+/// camera `b`: p_b = R p_a + t (cv::stereoCalibrate's convention with a = first camera).
+
+#include <array>
+#include <map>
+#include <opencv2/core.hpp>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "traversable/calibration.hpp"
+#include "traversable/export.hpp"
+
+namespace trav::calibration {
+
+/// A planar chessboard.
+struct TRAV_EXPORT Board {
+  cv::Size inner_corners;  ///< inner corners (columns x rows), each >= 3; e.g. 9x6
+  double square_m = 0.0;   ///< m, side of one square, in (0, 1]
+  std::vector<std::string> validate() const;
+  /// Board-frame corners (z = 0), row by row, in the order the detectors report them.
+  std::vector<cv::Point3f> object_points() const;
+  /// Parses "COLSxROWS" ("9x6"); throws ConfigError naming `text` and the rule.
+  static cv::Size parse_size(const std::string& text);
+};
+
+/// ROS camera_calibration's per-view parameters, each in [0, 1]: board centre position across
+/// the image (x, y; shrunk by half the board size so large boards are not penalised), apparent
+/// size sqrt(board area / image area), and skew min(1, 2 |pi/2 - angle at the top-right corner|).
+struct ViewParams {
+  double x = 0.0, y = 0.0, size = 0.0, skew = 0.0;
+};
+TRAV_EXPORT ViewParams view_params(const std::vector<cv::Point2f>& corners, cv::Size inner_corners,
+                                   cv::Size image_size);
+
+/// One image's detection.
+struct ViewDetection {
+  std::string view;     ///< view name (file stem without the camera prefix)
+  cv::Size image_size;  ///< px
+  bool found = false;   ///< every inner corner found
+  std::string method;   ///< "sb" (findChessboardCornersSB), "classic" (+ cornerSubPix), ""
+  std::vector<cv::Point2f> corners;  ///< px, row by row, corner 0 next to a dark square
+  double edge_width_px =
+      0.0;               ///< cv::estimateChessboardSharpness: mean edge width, smaller = sharper
+  bool blurred = false;  ///< edge_width_px > Params::max_edge_width_px
+  ViewParams params;     ///< coverage parameters of this view
+  std::string reason;    ///< why not found, or why flagged
+};
+
+/// Finds the board: findChessboardCornersSB first (sub-pixel accurate by construction), then the
+/// classic detector refined with cornerSubPix. Corner order is made canonical (corner 0 next to a
+/// dark square) so that the two detectors and the cameras of a pair agree; boards whose two
+/// diagonal corners have the same colour (cols + rows even) cannot be disambiguated.
+class TRAV_EXPORT CornerDetector {
+ public:
+  struct Params {
+    Board board;
+    bool use_sb = true;        ///< try findChessboardCornersSB first
+    bool sb_accuracy = false;  ///< SB with CALIB_CB_ACCURACY (2x upsampled refinement, ~3x slower)
+    /// Refine SB's corners with cornerSubPix (window from the local square size, at most
+    /// subpix_half_window_px); a corner that moves by more than 0.5 px keeps SB's position.
+    bool sb_subpix = true;
+    bool classic_fallback = true;    ///< then findChessboardCorners + cornerSubPix
+    int subpix_half_window_px = 5;   ///< px, cornerSubPix half window, in [2, 15]
+    double max_edge_width_px = 4.0;  ///< px, > 1: views with wider edges are flagged as blurred
+    std::vector<std::string> validate() const;
+  };
+  explicit CornerDetector(Params params);
+  const Params& params() const { return params_; }
+  /// `image`: CV_8UC1 or CV_8UC3 (BGR). Throws InputError for an empty image or another type.
+  ViewDetection operator()(const cv::Mat& image, const std::string& view = "") const;
+
+ private:
+  Params params_;
+};
+
+/// Coverage of a set of kept views, ROS camera_calibration's rule: a view is kept only if the L1
+/// distance of its ViewParams to every kept view's exceeds `min_distance`; progress per parameter
+/// is (max - min) / range with ranges x 0.7, y 0.7, size 0.4, skew 0.5 (size and skew measured from
+/// 0), capped at 1. Good enough when every bar is full or >= `enough_views` views are kept.
+class TRAV_EXPORT Coverage {
+ public:
+  struct Params {
+    double min_distance = 0.2;  ///< L1 distance in ViewParams space, >= 0
+    int enough_views = 40;      ///< >= 1
+    std::vector<std::string> validate() const;
+  };
+  Coverage() : Coverage(Params{}) {}
+  explicit Coverage(Params params);
+  /// Keeps `p` if it differs enough from the views kept so far; returns whether it was kept.
+  bool offer(const ViewParams& p);
+  /// Adds `p` whatever its distance (used to report the coverage of a fixed set of views).
+  void add(const ViewParams& p) { kept_.push_back(p); }
+  /// Progress bars x, y, size, skew in [0, 1].
+  std::array<double, 4> progress() const;
+  bool good_enough() const;
+  std::size_t size() const { return kept_.size(); }
+
+ private:
+  Params params_;
+  std::vector<ViewParams> kept_;
+};
+
+/// A view left out of a solve, and why.
+struct Rejection {
+  std::string camera, view, reason;
+};
+
+/// Single-camera calibration (cv::calibrateCameraExtended) with one round of outlier rejection:
+/// views whose RMS error exceeds max(reject_factor x median, reject_min_px) are rejected and the
+/// camera is solved again without them (docs/calibration.md).
+class TRAV_EXPORT MonoCalibrator {
+ public:
+  struct Params {
+    Board board;
+    int flags = 0;               ///< cv::CALIB_* flags for calibrateCameraExtended
+    double reject_factor = 3.0;  ///< >= 1: rejection threshold as a multiple of the median error
+    double reject_min_px = 0.5;  ///< px, >= 0: views below this are never rejected
+    int min_views = 6;           ///< >= 3: fewer usable views is an InputError
+    double min_tilt_deg = 10.0;  ///< deg, >= 0: some view must tilt the board this much, else the
+                                 ///< poses are degenerate (focal length not observable)
+    double max_rel_focal_std =
+        0.02;  ///< > 0: fx standard deviation / fx above this is an InputError
+    std::vector<std::string> validate() const;
+  };
+  struct Result {
+    std::string camera;
+    CameraIntrinsics intrinsics;
+    double rms_px = 0.0;          ///< RMS reprojection error of the final solve
+    double initial_rms_px = 0.0;  ///< RMS of the first solve, over every detected view
+    std::map<std::string, double> per_view_px;  ///< final solve; rejected views: first solve
+    std::vector<std::string> used_views;        ///< views of the final solve
+    std::vector<cv::Vec3d> rvecs, tvecs;        ///< board -> camera per used view
+    std::array<double, 4> focal_centre_std{};   ///< standard deviations of fx, fy, cx, cy (px)
+    std::vector<Rejection> rejected;            ///< outliers (the not-found views are not listed)
+    std::array<double, 4> coverage{};           ///< Coverage::progress() of the used views
+    double max_tilt_deg = 0.0;                  ///< largest board tilt from fronto-parallel
+  };
+  explicit MonoCalibrator(Params params);
+  const Params& params() const { return params_; }
+  /// `views`: detections of one camera (not-found views are skipped). Throws InputError when the
+  /// views have different sizes, too few boards were found, or the poses are degenerate.
+  Result operator()(const std::string& camera, const std::vector<ViewDetection>& views) const;
+
+ private:
+  Params params_;
+};
+
+/// Extrinsics of camera b relative to camera a (cv::stereoCalibrateExtended with the mono
+/// intrinsics fixed), over the views both cameras used.
+struct PairResult {
+  std::string a, b;
+  cv::Matx33d R = cv::Matx33d::eye();  ///< p_b = R p_a + t
+  cv::Vec3d t;                         ///< m
+  double rms_px = 0.0;                 ///< RMS reprojection error over both cameras
+  double epipolar_px = 0.0;  ///< mean distance of undistorted points to their epipolar lines
+  std::map<std::string, double> per_view_px;
+  std::vector<std::string> views;
+  double baseline_m() const { return cv::norm(t); }
+};
+/// Throws InputError when fewer than `min_views` views are shared by both solves.
+TRAV_EXPORT PairResult calibrate_pair(const MonoCalibrator::Result& a,
+                                      const std::vector<ViewDetection>& a_views,
+                                      const MonoCalibrator::Result& b,
+                                      const std::vector<ViewDetection>& b_views, const Board& board,
+                                      int min_views = 5);
+
+/// The whole rig.
+struct RigParams {
+  MonoCalibrator::Params mono;  ///< its `board` is the rig's board
+  double depth_scale = 0.001;   ///< m per depth unit written to depth.scale, in (0, 1]
+  double camera_height = 1.5;   ///< m, rig.camera_height, in (0, 3]
+  std::vector<std::string> validate() const;
+};
+struct RigResult {
+  std::map<std::string, MonoCalibrator::Result> cameras;  ///< by role
+  PairResult left_right;
+  std::optional<PairResult> left_ir, right_ir, left_color;
+  std::vector<Rejection> rejected;  ///< outliers and views without a board
+  std::vector<std::string> warnings;
+  Calibration calib;  ///< what calib.yaml holds; passes trav::validate
+};
+/// `views` by role ("left", "right" required; "ir", "color" optional). Mono solves, then
+/// left-right, left-ir, right-ir and left-color with fixed intrinsics, then cv::stereoRectify
+/// (CALIB_ZERO_DISPARITY, alpha 0: the call the pipeline's StereoRectifier makes) for the
+/// rectified keys. Throws InputError / ConfigError naming the camera and the reason.
+TRAV_EXPORT RigResult calibrate_rig(const std::map<std::string, std::vector<ViewDetection>>& views,
+                                    const RigParams& params);
+
+}  // namespace trav::calibration
