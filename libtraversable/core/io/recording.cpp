@@ -57,10 +57,8 @@ RecordingSource::RecordingSource(const std::string& dir, const std::string& cali
   } else {
     throw ConfigError("recording folder " + dir + " has no calib.yaml (every recording has one; --calib replaces it)");
   }
-  if (!s.calib.depth.registered_to_color) {
-    throw ConfigError("recording folder " + dir + ": calibration has depth.registered_to_color = 0, but recorded "
-                      "depth is registered to colour");
-  }
+  // Depth with depth.registered_to_color = 0 (a calibrated Structure-Sensor rig records it in the
+  // IR camera) is registered to colour frame by frame (io::Sequence::read).
 
   // A recording cut off while a line was being appended ends in a line without '\n': ignore it.
   io::ListRules rules;

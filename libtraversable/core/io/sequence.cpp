@@ -335,10 +335,19 @@ FrameSetSource::Grab Sequence::read(std::size_t index, FrameSet& out) {
   }
   if (problem.empty() && depth_of[index] >= 0) {
     const ImageEntry& d = depth[static_cast<std::size_t>(depth_of[index])];
-    problem = read_image(d.file, cv::IMREAD_UNCHANGED, CV_16UC1, c.width, c.height, "depth image", raw_depth_);
+    const bool own = !calib.depth.registered_to_color;
+    const CameraIntrinsics& dk = own ? calib.depth.intrinsics : c;
+    problem = read_image(d.file, cv::IMREAD_UNCHANGED, CV_16UC1, dk.width, dk.height, "depth image", raw_depth_);
     if (problem.empty()) {
       // 0 stays 0 (no measurement): the scale is a pure multiplication.
-      raw_depth_.convertTo(out.depth, CV_32F, calib.depth.scale);
+      if (own) {
+        if (!registration_) registration_ = std::make_unique<DepthRegistration>(DepthRegistration::Params{});
+        raw_depth_.convertTo(depth_m_, CV_32F, calib.depth.scale);
+        (*registration_)({depth_m_, calib.depth.intrinsics, c, calib.depth.T_color_depth}, reg_ws_, reg_out_);
+        reg_out_.depth.copyTo(out.depth);
+      } else {
+        raw_depth_.convertTo(out.depth, CV_32F, calib.depth.scale);
+      }
       out.depth_stamp = d.stamp;
     }
   }

@@ -3,12 +3,14 @@
 // stamps, stream association, IMU windows, per-frame image loading with per-frame errors.
 
 #include <cstddef>
+#include <memory>
 #include <set>
 #include <string>
 #include <string_view>
 #include <vector>
 
 #include "traversable/calibration.hpp"
+#include "traversable/depth_registration.hpp"
 #include "traversable/frame_set_source.hpp"
 #include "traversable/log.hpp"
 #include "traversable/tum_source.hpp"
@@ -84,6 +86,12 @@ class Sequence {
 
  private:
   cv::Mat raw_depth_;  // uint16 buffer reused between frames
+  // Depth recorded in its own camera (depth.registered_to_color = 0) is registered to colour here,
+  // with the pipeline's z-buffered DepthRegistration; buffers reused between frames.
+  std::unique_ptr<DepthRegistration> registration_;
+  DepthRegistration::Workspace reg_ws_;
+  DepthRegistration::Result reg_out_;
+  cv::Mat depth_m_;
   std::string read_image(const std::string& file, int flags, int type, int width, int height, const char* what,
                          cv::Mat& out);
 };

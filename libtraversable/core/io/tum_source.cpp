@@ -41,10 +41,8 @@ TumSource::TumSource(const std::string& dir, const std::string& calib_override, 
   } else {
     throw ConfigError("TUM folder " + dir + " has no calib.yaml; pass --calib tum-fr1|tum-fr2|tum-fr3 or a calib.yaml");
   }
-  if (!s.calib.depth.registered_to_color) {
-    throw ConfigError("TUM folder " + dir +
-                      ": calibration has depth.registered_to_color = 0, but TUM depth is registered to colour");
-  }
+  // Depth with depth.registered_to_color = 0 is in its own camera (depth.intrinsics) and is
+  // registered to colour frame by frame (io::Sequence::read).
 
   // TUM lists as distributed end with '\n'; a last line without one is still a line.
   const io::ListRules rules;
