@@ -11,13 +11,17 @@
 #include <iostream>
 #include <map>
 #include <nlohmann/json.hpp>
+#include <opencv2/core/utility.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <optional>
 #include <set>
 #include <sstream>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "traversable/calibration.hpp"
+#include "traversable/encodable_space.hpp"
 #include "traversable/errors.hpp"
 #include "traversable/rig_calibration.hpp"
 
@@ -96,13 +100,27 @@ std::string read_text(const std::string& path) {
 
 double r4(double v) { return std::round(v * 1e4) / 1e4; }
 
+// "ax,ay,az" (m/s^2) -> vector; throws ConfigError naming the option.
+Eigen::Vector3d parse_accel(const std::string& text) {
+  Eigen::Vector3d a;
+  char c1 = 0, c2 = 0;
+  std::istringstream is(text);
+  if (!(is >> a[0] >> c1 >> a[1] >> c2 >> a[2]) || c1 != ',' || c2 != ',' ||
+      !(is >> std::ws).eof() || !a.allFinite() || a.norm() < 5.0 || a.norm() > 15.0) {
+    throw trav::ConfigError("--accel \"" + text +
+                            "\": expected ax,ay,az in m/s^2 of the IMU at rest (|a| about 9.81)");
+  }
+  return a;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   CLI::App app{"trav-calibrate: chessboard calibration of the rig (left/right stereo, IR, colour)"};
   std::map<std::string, std::string> dirs;
   std::string board_text, out_path, report_path;
-  double square = 0.0, depth_scale = 0.001, camera_height = 1.5;
+  double square = 0.0, depth_scale = 0.001, camera_height = 1.5, user_height = 0.0;
+  std::string accel_text;
   bool quiet = false;
   app.add_option("--left", dirs["left"], "folder of left-camera views")->required();
   app.add_option("--right", dirs["right"], "folder of right-camera views")->required();
@@ -113,9 +131,16 @@ int main(int argc, char** argv) {
   app.add_option("--square", square, "square size, metres")->required();
   app.add_option("--depth-scale", depth_scale, "metres per depth unit written to depth.scale")
       ->capture_default_str();
-  app.add_option("--camera-height", camera_height,
-                 "rig.camera_height written to calib.yaml, metres")
-      ->capture_default_str();
+  auto* height_opt = app.add_option("--camera-height", camera_height,
+                                    "rig.camera_height written to calib.yaml, metres")
+                         ->capture_default_str();
+  app.add_option("--user-height", user_height,
+                 "wearer's height, metres: rig.camera_height from it (eye height) and the "
+                 "encodable-space figures")
+      ->excludes(height_opt);
+  app.add_option(
+      "--accel", accel_text,
+      "accelerometer at rest as worn, \"ax,ay,az\" m/s^2 in the IMU frame: the measured tilt");
   app.add_option("--out", out_path, "calib.yaml to write")->required();
   app.add_option("--report", report_path, "report.json to write");
   app.add_flag("--quiet,-q", quiet, "no summary on stdout");
@@ -126,7 +151,11 @@ int main(int argc, char** argv) {
     rp.mono.board.inner_corners = tc::Board::parse_size(board_text);
     rp.mono.board.square_m = square;
     rp.depth_scale = depth_scale;
+    if (user_height != 0.0)
+      camera_height = trav::EncodableSpace::camera_height_for_user(user_height);
     rp.camera_height = camera_height;
+    std::optional<Eigen::Vector3d> accel;
+    if (!accel_text.empty()) accel = parse_accel(accel_text);
     trav::throw_if_problems("trav-calibrate", rp.validate());
     tc::CornerDetector::Params dp;
     dp.board = rp.mono.board;
@@ -164,14 +193,28 @@ int main(int argc, char** argv) {
       }
     }
 
+    // Images are read first (a corrupt one stops the run before any work), then detected on two
+    // threads (the app owns them; the detector is const and shared).
     std::map<std::string, std::vector<tc::ViewDetection>> views;
+    cv::setNumThreads(2);
     for (const auto& [role, f] : files) {
+      std::vector<cv::Mat> imgs;
+      std::vector<std::string> names;
       for (const auto& [v, p] : f) {
-        const cv::Mat img = cv::imread(p.string(), cv::IMREAD_GRAYSCALE);
+        cv::Mat img = cv::imread(p.string(), cv::IMREAD_GRAYSCALE);
         if (img.empty())
           throw trav::InputError(p.string() + ": cannot read the image (missing or corrupt)");
-        views[role].push_back(detect(img, v));
+        imgs.push_back(img);
+        names.push_back(v);
       }
+      std::vector<tc::ViewDetection>& out = views[role];
+      out.resize(imgs.size());
+      cv::parallel_for_(cv::Range(0, static_cast<int>(imgs.size())), [&](const cv::Range& r) {
+        for (int i = r.start; i < r.end; ++i) {
+          const std::size_t k = static_cast<std::size_t>(i);
+          out[k] = detect(imgs[k], names[k]);
+        }
+      });
     }
 
     const tc::RigResult rig = tc::calibrate_rig(views, rp);
@@ -210,6 +253,58 @@ int main(int argc, char** argv) {
       rej.push_back({{"camera", r.camera}, {"view", r.view}, {"reason", r.reason}});
     rep["rejected"] = rej;
 
+    // Tilt and the encodable space (Sound of Vision Table III) of each depth-giving sensor: the
+    // rectified stereo pair and, with --ir, the depth (IR) camera, with their calib.yaml ranges.
+    struct Sensor {
+      std::string name;
+      trav::CameraIntrinsics K;
+      std::array<double, 2> range;
+    };
+    std::vector<Sensor> sensors{{"stereo", rig.calib.stereo.rectified, rig.calib.stereo.range_m}};
+    if (!rig.calib.depth.registered_to_color) {
+      sensors.push_back({"depth", rig.calib.depth.intrinsics, rig.calib.depth.range_m});
+    }
+    std::vector<double> vfovs;
+    for (const Sensor& s : sensors) vfovs.push_back(s.K.vfov_deg());
+    const double recommended = trav::EncodableSpace::recommended_tilt_deg(vfovs);
+    const trav::EncodableSpace space;
+    double measured = std::nan("");
+    if (accel) {
+      // An accelerometer at rest reads +g along world up (DESIGN.md); the optical axis (camera z)
+      // dips below the horizontal by asin(-up_z).
+      const Eigen::Vector3d up = (rig.calib.R_camera_imu * *accel).normalized();
+      measured = std::asin(std::clamp(-up.z(), -1.0, 1.0)) * 180.0 / CV_PI;
+    }
+    nlohmann::json tilt;
+    tilt["camera_height_m"] = r4(camera_height);
+    tilt["recommended_deg"] = r4(recommended);
+    tilt["measured_deg"] = accel ? nlohmann::json(r4(measured)) : nlohmann::json(nullptr);
+    const auto num = [](float v) {
+      return std::isfinite(v) ? nlohmann::json(r4(v)) : nlohmann::json(nullptr);
+    };
+    nlohmann::json per = nlohmann::json::object();
+    for (const Sensor& s : sensors) {
+      nlohmann::json j;
+      j["vfov_deg"] = r4(s.K.vfov_deg());
+      const std::pair<const char*, double> at[2] = {{"at_recommended", recommended},
+                                                    {"at_measured", measured}};
+      for (const auto& [key, deg] : at) {
+        if (std::isnan(deg)) {
+          j[key] = nullptr;
+          continue;
+        }
+        const trav::EncodableLimits e =
+            space.from_vfov(s.K.vfov_deg(), s.range, camera_height, deg);
+        j[key] = {{"d1_m", num(e.d1_m)}, {"d2_m", num(e.d2_m)}, {"head_min_m", num(e.head_min_m)}};
+      }
+      per[s.name] = j;
+    }
+    tilt["sensors"] = per;
+    // Gravity alone, from image folders, gives no IMU-to-camera rotation: that needs accelerometer
+    // readings in two or more board-relative poses (not captured by the folder mode).
+    tilt["R_camera_imu"] = "not observable from image folders: identity written";
+    rep["tilt"] = tilt;
+
     if (!report_path.empty()) write_atomically(report_path, rep.dump(2) + "\n");
     write_atomically(out_path, yaml_text);
 
@@ -234,6 +329,16 @@ int main(int argc, char** argv) {
       if (rig.left_color) pair(*rig.left_color);
       for (const tc::Rejection& r : rig.rejected) {
         std::cout << "rejected " << r.camera << " view " << r.view << ": " << r.reason << "\n";
+      }
+      std::cout << "camera height " << camera_height << " m, recommended tilt " << recommended
+                << " deg";
+      if (accel) std::cout << ", measured tilt " << measured << " deg";
+      std::cout << "\n";
+      for (const auto& [name, j] : rep["tilt"]["sensors"].items()) {
+        const auto& e = j[accel ? "at_measured" : "at_recommended"];
+        std::cout << "  " << name << " (VFOV " << j["vfov_deg"].get<double>() << " deg) at the "
+                  << (accel ? "measured" : "recommended") << " tilt: d1 " << e["d1_m"] << " m, d2 "
+                  << e["d2_m"] << " m, head level from " << e["head_min_m"] << " m\n";
       }
       std::cout << "wrote " << out_path << (report_path.empty() ? "" : " and " + report_path)
                 << "\n";

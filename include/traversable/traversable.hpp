@@ -16,6 +16,7 @@
 #include "traversable/log.hpp"
 #include "traversable/pipeline.hpp"
 #include "traversable/recording.hpp"
+#include "traversable/rig_calibration.hpp"
 #include "traversable/seeded_region_grower.hpp"
 #include "traversable/simulator.hpp"
 #include "traversable/tum_source.hpp"

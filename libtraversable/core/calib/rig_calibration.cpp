@@ -151,7 +151,8 @@ MonoCalibrator::Result MonoCalibrator::operator()(const std::string& camera,
   if (static_cast<int>(found.size()) < params_.min_views) {
     std::ostringstream os;
     os << "camera " << camera << ": chessboard found in " << found.size() << " of " << views.size()
-       << " views, at least " << params_.min_views << " are needed";
+       << " views, at least " << params_.min_views
+       << " are needed (does --board count the inner corners of the board in these images?)";
     throw InputError(os.str());
   }
 
@@ -387,8 +388,8 @@ RigResult calibrate_rig(const std::map<std::string, std::vector<ViewDetection>>&
     c.depth.T_color_depth = T_color_raw * inverse_rigid(rigid(out.left_ir->R, out.left_ir->t));
     if (ir.intrinsics.has_distortion()) {
       out.warnings.push_back(
-          "ir: depth.intrinsics carry lens distortion; DepthRegistration ignores distortion, so "
-          "depth images must come undistorted from the sensor (Structure Sensor / OpenNI do)");
+          "ir: depth.intrinsics carry lens distortion, which DepthRegistration ignores: the "
+          "depth images must be undistorted ones");
     }
   } else {
     c.depth.registered_to_color = true;
