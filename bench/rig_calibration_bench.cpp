@@ -1,0 +1,117 @@
+// Speed of chessboard calibration on OpenCV's real stereo views (9x6, 640x480, shared/data):
+//  - corner detection per image: ours (findChessboardCornersSB + classic fallback, canonical order,
+//    sharpness) beside the peers findChessboardCornersSB alone and OpenCV's calibration-sample path
+//    (findChessboardCorners + 11x11 cornerSubPix);
+//  - a 40-view stereo calibration end to end (80 detections, 2 mono solves with rejection, the
+//    stereo solve, rectification), the 13 real pairs repeated as 40 views.
+// Data folder: TRAV_DATA_DIR from the environment, else ../shared/data beside the source tree.
+#include <cstdlib>
+#include <map>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "bench_util.hpp"
+#include "traversable/rig_calibration.hpp"
+
+namespace {
+
+namespace tc = trav::calibration;
+
+const char* const kViews[] = {"01", "02", "03", "04", "05", "06", "07",
+                              "08", "09", "11", "12", "13", "14"};
+
+std::string data_dir() {
+  const char* env = std::getenv("TRAV_DATA_DIR");
+  return env != nullptr ? env : TRAV_DATA_DIR;
+}
+
+const std::map<std::string, std::vector<cv::Mat>>& images() {
+  static const auto m = [] {
+    std::map<std::string, std::vector<cv::Mat>> out;
+    for (const char* cam : {"left", "right"}) {
+      for (const char* v : kViews) {
+        const std::string p = data_dir() + "/calib_opencv_chessboard/" + cam + v + ".jpg";
+        cv::Mat img = cv::imread(p, cv::IMREAD_GRAYSCALE);
+        if (img.empty()) throw std::runtime_error("cannot read " + p + " (set TRAV_DATA_DIR)");
+        out[cam].push_back(img);
+      }
+    }
+    return out;
+  }();
+  return m;
+}
+
+tc::Board board() {
+  tc::Board b;
+  b.inner_corners = {9, 6};
+  b.square_m = 0.025;
+  return b;
+}
+
+void BM_CornerDetect_Ours(benchmark::State& state) {
+  tc::CornerDetector::Params p;
+  p.board = board();
+  const tc::CornerDetector detect(p);
+  const auto& imgs = images().at("left");
+  std::size_t i = 0;
+  for (auto _ : state) {
+    tc::ViewDetection d = detect(imgs[i++ % imgs.size()], "v");
+    benchmark::DoNotOptimize(d.corners.data());
+  }
+}
+BENCHMARK(BM_CornerDetect_Ours)->Unit(benchmark::kMillisecond);
+
+void BM_CornerDetect_PeerSB(benchmark::State& state) {
+  const auto& imgs = images().at("left");
+  std::size_t i = 0;
+  std::vector<cv::Point2f> c;
+  for (auto _ : state) {
+    const bool ok = cv::findChessboardCornersSB(imgs[i++ % imgs.size()], {9, 6}, c);
+    benchmark::DoNotOptimize(ok);
+  }
+}
+BENCHMARK(BM_CornerDetect_PeerSB)->Unit(benchmark::kMillisecond);
+
+void BM_CornerDetect_PeerClassicSubPix(benchmark::State& state) {
+  const auto& imgs = images().at("left");
+  std::size_t i = 0;
+  std::vector<cv::Point2f> c;
+  for (auto _ : state) {
+    const cv::Mat& m = imgs[i++ % imgs.size()];
+    if (cv::findChessboardCorners(m, {9, 6}, c,
+                                  cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE)) {
+      cv::cornerSubPix(m, c, {11, 11}, {-1, -1},
+                       {cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 30, 0.0001});
+    }
+    benchmark::DoNotOptimize(c.data());
+  }
+}
+BENCHMARK(BM_CornerDetect_PeerClassicSubPix)->Unit(benchmark::kMillisecond);
+
+void BM_StereoCalibration40Views(benchmark::State& state) {
+  tc::CornerDetector::Params dp;
+  dp.board = board();
+  const tc::CornerDetector detect(dp);
+  tc::RigParams rp;
+  rp.mono.board = board();
+  for (auto _ : state) {
+    std::map<std::string, std::vector<tc::ViewDetection>> views;
+    for (const auto& [cam, imgs] : images()) {
+      for (int k = 0; k < 40; ++k) {
+        views[cam].push_back(
+            detect(imgs[static_cast<std::size_t>(k) % imgs.size()], std::to_string(k)));
+      }
+    }
+    const tc::RigResult r = tc::calibrate_rig(views, rp);
+    benchmark::DoNotOptimize(r.left_right.rms_px);
+  }
+}
+BENCHMARK(BM_StereoCalibration40Views)->Unit(benchmark::kSecond)->Iterations(1);
+
+}  // namespace
+
+TRAV_BENCHMARK_MAIN()
