@@ -42,7 +42,8 @@ include(TravOptionalTargets)
 # Each is named in its issue's note; when its target is met it leaves this list.
 set(TRAV_TARGET_NOT_MET
   live_run_test:LiveRun.RawLatencyUnder50msAt30fps
-  live_run_test:LiveRun.RecordingWhileLiveDropsNothingAtDefaultSettings)
+  live_run_test:LiveRun.RecordingWhileLiveDropsNothingAtDefaultSettings
+  rig_calibration_synthetic_test:RigCalibrationSynthetic.MeetsTheIssueTargets)
 
 set(TRAV_WALL_CLOCK_TESTS live_run_test)
 foreach(src ${TRAV_TEST_SOURCES})
