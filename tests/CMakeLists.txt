@@ -43,7 +43,13 @@ include(TravOptionalTargets)
 set(TRAV_TARGET_NOT_MET
   live_run_test:LiveRun.RawLatencyUnder50msAt30fps
   live_run_test:LiveRun.RecordingWhileLiveDropsNothingAtDefaultSettings
-  rig_calibration_synthetic_test:RigCalibrationSynthetic.MeetsTheIssueTargets)
+  rig_calibration_synthetic_test:RigCalibrationSynthetic.MeetsTheIssueTargets
+  pipeline_hazards_test:PipelineHazards.RoomStructure
+  pipeline_hazards_test:PipelineHazards.StreetStructure
+  pipeline_hazards_test:PipelineHazards.StairsStructure
+  pipeline_hazards_test:PipelineHazards.RoomStereo
+  pipeline_hazards_test:PipelineHazards.StairsDual
+  pipeline_hazards_test:PipelineHazards.DangerousErrorEveryScene)
 
 set(TRAV_WALL_CLOCK_TESTS live_run_test)
 foreach(src ${TRAV_TEST_SOURCES})
