@@ -1,0 +1,357 @@
+// trav-calibrate: chessboard calibration of a rig from image folders (DESIGN.md "Contracts";
+// docs/calibration.md). Exit codes: 0 written, 2 bad input or configuration (nothing written),
+// 1 internal error.
+#include <CLI/CLI.hpp>
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <iomanip>
+#include <iostream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <opencv2/core/utility.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <optional>
+#include <set>
+#include <sstream>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "traversable/calibration.hpp"
+#include "traversable/encodable_space.hpp"
+#include "traversable/errors.hpp"
+#include "traversable/rig_calibration.hpp"
+
+namespace fs = std::filesystem;
+namespace tc = trav::calibration;
+
+namespace {
+
+std::string lower(std::string s) {
+  std::transform(s.begin(), s.end(), s.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  return s;
+}
+
+bool is_image(const fs::path& p) {
+  static const std::set<std::string> ext{".png", ".jpg", ".jpeg", ".bmp",
+                                         ".pgm", ".ppm", ".tif",  ".tiff"};
+  return ext.count(lower(p.extension().string())) != 0;
+}
+
+// The images of one camera, by view name. Views are paired across folders by file stem; when some
+// stems start with the role ("left01.jpg", "ir_7.png"), only those are this camera's and the prefix
+// (and a following '_' or '-') is dropped, so one folder can hold several cameras' views.
+std::map<std::string, fs::path> list_views(const std::string& role, const std::string& dir) {
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec))
+    throw trav::InputError("--" + role + " " + dir + ": not a folder");
+  std::vector<fs::path> files;
+  for (const auto& e : fs::directory_iterator(dir, ec)) {
+    if (e.is_regular_file() && is_image(e.path())) files.push_back(e.path());
+  }
+  const bool prefixed = std::any_of(files.begin(), files.end(), [&](const fs::path& p) {
+    return lower(p.stem().string()).rfind(role, 0) == 0;
+  });
+  std::map<std::string, fs::path> out;
+  for (const fs::path& p : files) {
+    std::string stem = p.stem().string();
+    if (prefixed) {
+      if (lower(stem).rfind(role, 0) != 0) continue;
+      stem = stem.substr(role.size());
+      if (!stem.empty() && (stem[0] == '_' || stem[0] == '-')) stem = stem.substr(1);
+    }
+    if (stem.empty()) continue;
+    if (!out.emplace(stem, p).second) {
+      throw trav::InputError("--" + role + " " + dir + ": two images for view " + stem + " (" +
+                             out[stem].filename().string() + ", " + p.filename().string() + ")");
+    }
+  }
+  if (out.empty())
+    throw trav::InputError("--" + role + " " + dir + ": no images (.png, .jpg, ...)");
+  return out;
+}
+
+// Writes `text` to `path` through a temporary file renamed into place: a failed run leaves no
+// half-written file, and an existing file is only replaced by a complete one.
+void write_atomically(const std::string& path, const std::string& text) {
+  const std::string tmp = path + ".tmp";
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    if (!out) throw trav::InputError(path + ": cannot write");
+    out << text;
+    out.flush();
+    if (!out) throw trav::InputError(path + ": error while writing");
+  }
+  std::error_code ec;
+  fs::rename(tmp, path, ec);
+  if (ec) throw trav::InputError(path + ": cannot write (" + ec.message() + ")");
+}
+
+std::string read_text(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream os;
+  os << in.rdbuf();
+  return os.str();
+}
+
+double r4(double v) { return std::round(v * 1e4) / 1e4; }
+
+// "ax,ay,az" (m/s^2) -> vector; throws ConfigError naming the option.
+Eigen::Vector3d parse_accel(const std::string& text) {
+  Eigen::Vector3d a;
+  char c1 = 0, c2 = 0;
+  std::istringstream is(text);
+  if (!(is >> a[0] >> c1 >> a[1] >> c2 >> a[2]) || c1 != ',' || c2 != ',' ||
+      !(is >> std::ws).eof() || !a.allFinite() || a.norm() < 5.0 || a.norm() > 15.0) {
+    throw trav::ConfigError("--accel \"" + text +
+                            "\": expected ax,ay,az in m/s^2 of the IMU at rest (|a| about 9.81)");
+  }
+  return a;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"trav-calibrate: chessboard calibration of the rig (left/right stereo, IR, colour)"};
+  std::map<std::string, std::string> dirs;
+  std::string board_text, out_path, report_path;
+  double square = 0.0, depth_scale = 0.001, camera_height = 1.5, user_height = 0.0;
+  std::string accel_text;
+  bool quiet = false;
+  app.add_option("--left", dirs["left"], "folder of left-camera views")->required();
+  app.add_option("--right", dirs["right"], "folder of right-camera views")->required();
+  app.add_option("--ir", dirs["ir"], "folder of IR (depth) camera views");
+  app.add_option("--color", dirs["color"],
+                 "folder of colour camera views (when it is not the left camera)");
+  app.add_option("--board", board_text, "inner corners COLSxROWS, e.g. 9x6")->required();
+  app.add_option("--square", square, "square size, metres")->required();
+  app.add_option("--depth-scale", depth_scale, "metres per depth unit written to depth.scale")
+      ->capture_default_str();
+  auto* height_opt = app.add_option("--camera-height", camera_height,
+                                    "rig.camera_height written to calib.yaml, metres")
+                         ->capture_default_str();
+  app.add_option("--user-height", user_height,
+                 "wearer's height, metres: rig.camera_height from it (eye height) and the "
+                 "encodable-space figures")
+      ->excludes(height_opt);
+  app.add_option(
+      "--accel", accel_text,
+      "accelerometer at rest as worn, \"ax,ay,az\" m/s^2 in the IMU frame: the measured tilt");
+  app.add_option("--out", out_path, "calib.yaml to write")->required();
+  app.add_option("--report", report_path, "report.json to write");
+  app.add_flag("--quiet,-q", quiet, "no summary on stdout");
+  CLI11_PARSE(app, argc, argv);
+
+  try {
+    tc::RigParams rp;
+    rp.mono.board.inner_corners = tc::Board::parse_size(board_text);
+    rp.mono.board.square_m = square;
+    rp.depth_scale = depth_scale;
+    if (user_height != 0.0)
+      camera_height = trav::EncodableSpace::camera_height_for_user(user_height);
+    rp.camera_height = camera_height;
+    std::optional<Eigen::Vector3d> accel;
+    if (!accel_text.empty()) accel = parse_accel(accel_text);
+    trav::throw_if_problems("trav-calibrate", rp.validate());
+    tc::CornerDetector::Params dp;
+    dp.board = rp.mono.board;
+    const tc::CornerDetector detect(dp);
+
+    std::map<std::string, std::map<std::string, fs::path>> files;
+    for (const auto& [role, dir] : dirs) {
+      if (!dir.empty()) files[role] = list_views(role, dir);
+    }
+    std::vector<std::string> warnings;
+    // Views are paired by name: say which a camera lacks.
+    const auto& left = files.at("left");
+    for (const auto& [role, f] : files) {
+      if (role == "left") continue;
+      std::vector<std::string> missing, extra;
+      for (const auto& [v, p] : left)
+        if (f.count(v) == 0) missing.push_back(v);
+      for (const auto& [v, p] : f)
+        if (left.count(v) == 0) extra.push_back(v);
+      const auto join = [](const std::vector<std::string>& v) {
+        std::string s;
+        for (const auto& x : v) s += (s.empty() ? "" : ", ") + x;
+        return s;
+      };
+      if (!missing.empty()) {
+        warnings.push_back(role + ": no image for view(s) " + join(missing) +
+                           " of the left folder; "
+                           "those views calibrate the left camera only");
+      }
+      if (!extra.empty()) {
+        warnings.push_back(role + ": view(s) " + join(extra) +
+                           " have no left image; they calibrate "
+                           "the " +
+                           role + " camera only");
+      }
+    }
+
+    // Images are read first (a corrupt one stops the run before any work), then detected on two
+    // threads (the app owns them; the detector is const and shared).
+    std::map<std::string, std::vector<tc::ViewDetection>> views;
+    cv::setNumThreads(2);
+    for (const auto& [role, f] : files) {
+      std::vector<cv::Mat> imgs;
+      std::vector<std::string> names;
+      for (const auto& [v, p] : f) {
+        cv::Mat img = cv::imread(p.string(), cv::IMREAD_GRAYSCALE);
+        if (img.empty())
+          throw trav::InputError(p.string() + ": cannot read the image (missing or corrupt)");
+        imgs.push_back(img);
+        names.push_back(v);
+      }
+      std::vector<tc::ViewDetection>& out = views[role];
+      out.resize(imgs.size());
+      cv::parallel_for_(cv::Range(0, static_cast<int>(imgs.size())), [&](const cv::Range& r) {
+        for (int i = r.start; i < r.end; ++i) {
+          const std::size_t k = static_cast<std::size_t>(i);
+          out[k] = detect(imgs[k], names[k]);
+        }
+      });
+    }
+
+    const tc::RigResult rig = tc::calibrate_rig(views, rp);
+    warnings.insert(warnings.end(), rig.warnings.begin(), rig.warnings.end());
+
+    // calib.yaml: through save_calibration (the library's writer) into a temporary file, checked by
+    // loading it back, then renamed into place.
+    const std::string tmp_yaml = out_path + ".tmp";
+    trav::save_calibration(rig.calib, tmp_yaml);
+    if (trav::load_calibration(tmp_yaml) != rig.calib) {
+      throw std::runtime_error(out_path + ": the written calibration does not load back unchanged");
+    }
+    const std::string yaml_text = read_text(tmp_yaml);
+    std::error_code ec;
+    fs::remove(tmp_yaml, ec);
+
+    nlohmann::json rep;
+    rep["cameras"] = nlohmann::json::object();
+    for (const auto& [role, r] : rig.cameras) {
+      nlohmann::json cam;
+      cam["rms_px"] = r4(r.rms_px);
+      nlohmann::json pv = nlohmann::json::object();
+      for (const auto& [v, e] : r.per_view_px) pv[v] = r4(e);
+      cam["per_view_px"] = pv;
+      cam["coverage"] = {{"x", r4(r.coverage[0])},
+                         {"y", r4(r.coverage[1])},
+                         {"size", r4(r.coverage[2])},
+                         {"skew", r4(r.coverage[3])}};
+      rep["cameras"][role] = cam;
+    }
+    rep["stereo"] = {{"rms_px", r4(rig.left_right.rms_px)},
+                     {"epipolar_px", r4(rig.left_right.epipolar_px)},
+                     {"baseline_m", std::round(rig.left_right.baseline_m() * 1e6) / 1e6}};
+    nlohmann::json rej = nlohmann::json::array();
+    for (const tc::Rejection& r : rig.rejected)
+      rej.push_back({{"camera", r.camera}, {"view", r.view}, {"reason", r.reason}});
+    rep["rejected"] = rej;
+
+    // Tilt and the encodable space (Sound of Vision Table III) of each depth-giving sensor: the
+    // rectified stereo pair and, with --ir, the depth (IR) camera, with their calib.yaml ranges.
+    struct Sensor {
+      std::string name;
+      trav::CameraIntrinsics K;
+      std::array<double, 2> range;
+    };
+    std::vector<Sensor> sensors{{"stereo", rig.calib.stereo.rectified, rig.calib.stereo.range_m}};
+    if (!rig.calib.depth.registered_to_color) {
+      sensors.push_back({"depth", rig.calib.depth.intrinsics, rig.calib.depth.range_m});
+    }
+    std::vector<double> vfovs;
+    for (const Sensor& s : sensors) vfovs.push_back(s.K.vfov_deg());
+    const double recommended = trav::EncodableSpace::recommended_tilt_deg(vfovs);
+    const trav::EncodableSpace space;
+    double measured = std::nan("");
+    if (accel) {
+      // An accelerometer at rest reads +g along world up (DESIGN.md); the optical axis (camera z)
+      // dips below the horizontal by asin(-up_z).
+      const Eigen::Vector3d up = (rig.calib.R_camera_imu * *accel).normalized();
+      measured = std::asin(std::clamp(-up.z(), -1.0, 1.0)) * 180.0 / CV_PI;
+    }
+    nlohmann::json tilt;
+    tilt["camera_height_m"] = r4(camera_height);
+    tilt["recommended_deg"] = r4(recommended);
+    tilt["measured_deg"] = accel ? nlohmann::json(r4(measured)) : nlohmann::json(nullptr);
+    const auto num = [](float v) {
+      return std::isfinite(v) ? nlohmann::json(r4(v)) : nlohmann::json(nullptr);
+    };
+    nlohmann::json per = nlohmann::json::object();
+    for (const Sensor& s : sensors) {
+      nlohmann::json j;
+      j["vfov_deg"] = r4(s.K.vfov_deg());
+      const std::pair<const char*, double> at[2] = {{"at_recommended", recommended},
+                                                    {"at_measured", measured}};
+      for (const auto& [key, deg] : at) {
+        if (std::isnan(deg)) {
+          j[key] = nullptr;
+          continue;
+        }
+        const trav::EncodableLimits e =
+            space.from_vfov(s.K.vfov_deg(), s.range, camera_height, deg);
+        j[key] = {{"d1_m", num(e.d1_m)}, {"d2_m", num(e.d2_m)}, {"head_min_m", num(e.head_min_m)}};
+      }
+      per[s.name] = j;
+    }
+    tilt["sensors"] = per;
+    // Gravity alone, from image folders, gives no IMU-to-camera rotation: that needs accelerometer
+    // readings in two or more board-relative poses (not captured by the folder mode).
+    tilt["R_camera_imu"] = "not observable from image folders: identity written";
+    rep["tilt"] = tilt;
+
+    if (!report_path.empty()) write_atomically(report_path, rep.dump(2) + "\n");
+    write_atomically(out_path, yaml_text);
+
+    for (const std::string& w : warnings) std::cerr << "trav-calibrate: warning: " << w << "\n";
+    if (!quiet) {
+      std::cout << std::fixed << std::setprecision(3);
+      for (const auto& [role, r] : rig.cameras) {
+        std::cout << role << ": " << r.used_views.size() << " views, RMS " << r.rms_px << " px, fx "
+                  << r.intrinsics.fx << " fy " << r.intrinsics.fy << " cx " << r.intrinsics.cx
+                  << " cy " << r.intrinsics.cy << ", coverage x " << r.coverage[0] << " y "
+                  << r.coverage[1] << " size " << r.coverage[2] << " skew " << r.coverage[3]
+                  << "\n";
+      }
+      const auto pair = [](const tc::PairResult& p) {
+        std::cout << p.a << "-" << p.b << ": " << p.views.size() << " views, RMS " << p.rms_px
+                  << " px, epipolar " << p.epipolar_px << " px, baseline "
+                  << p.baseline_m() * 1000.0 << " mm\n";
+      };
+      pair(rig.left_right);
+      if (rig.left_ir) pair(*rig.left_ir);
+      if (rig.right_ir) pair(*rig.right_ir);
+      if (rig.left_color) pair(*rig.left_color);
+      for (const tc::Rejection& r : rig.rejected) {
+        std::cout << "rejected " << r.camera << " view " << r.view << ": " << r.reason << "\n";
+      }
+      std::cout << "camera height " << camera_height << " m, recommended tilt " << recommended
+                << " deg";
+      if (accel) std::cout << ", measured tilt " << measured << " deg";
+      std::cout << "\n";
+      for (const auto& [name, j] : rep["tilt"]["sensors"].items()) {
+        const auto& e = j[accel ? "at_measured" : "at_recommended"];
+        std::cout << "  " << name << " (VFOV " << j["vfov_deg"].get<double>() << " deg) at the "
+                  << (accel ? "measured" : "recommended") << " tilt: d1 " << e["d1_m"] << " m, d2 "
+                  << e["d2_m"] << " m, head level from " << e["head_min_m"] << " m\n";
+      }
+      std::cout << "wrote " << out_path << (report_path.empty() ? "" : " and " + report_path)
+                << "\n";
+    }
+    return 0;
+  } catch (const trav::ConfigError& e) {
+    std::cerr << "trav-calibrate: error: " << e.what() << "\n";
+    return 2;
+  } catch (const trav::InputError& e) {
+    std::cerr << "trav-calibrate: error: " << e.what() << "\n";
+    return 2;
+  } catch (const std::exception& e) {
+    std::cerr << "trav-calibrate: internal error: " << e.what() << "\n";
+    return 1;
+  }
+}
