@@ -41,8 +41,13 @@ void operator delete(void* p, std::size_t) noexcept { std::free(p); }
 namespace trav {
 namespace {
 
-constexpr int kRate = 48000;
-using Stereo = std::vector<float>;
+using audio_test::kRate;
+using audio_test::Stereo;
+using audio_test::fundamental_hz;
+using audio_test::midi_hz;
+using audio_test::mono;
+using audio_test::render;
+using audio_test::rms;
 
 std::vector<Cue> scene(CueState state) {
   std::vector<Cue> cues(5);
@@ -64,60 +69,10 @@ Cue ok_cue(float azimuth_deg, float gain, float pitch_hz) {
   return c;
 }
 
-Stereo render(AudioRenderer& r, std::size_t frames) {
-  Stereo out(2 * frames);
-  r.render(out.data(), frames);
-  return out;
-}
-
-double rms(const Stereo& s, int channel, std::size_t from, std::size_t to) {
-  double acc = 0;
-  for (std::size_t i = from; i < to; ++i) acc += double(s[2 * i + channel]) * s[2 * i + channel];
-  return std::sqrt(acc / double(to - from));
-}
-
 double level_difference_db(const Stereo& s, std::size_t from, std::size_t to) {
   return 20.0 * std::log10(rms(s, 0, from, to) / rms(s, 1, from, to));
 }
 
-std::vector<float> mono(const Stereo& s) {
-  std::vector<float> m(s.size() / 2);
-  for (std::size_t i = 0; i < m.size(); ++i) m[i] = s[2 * i] + s[2 * i + 1];
-  return m;
-}
-
-// Fundamental by harmonic summation: the candidate f whose first five harmonics carry the most
-// spectral magnitude (Hann window, cv::dft). A plain spectral peak would report the 2nd or 3rd
-// harmonic of instruments whose fundamental is weak; the sum does not.
-double fundamental_hz(const std::vector<float>& m, std::size_t from, int n) {
-  cv::Mat x(1, n, CV_32F);
-  for (int i = 0; i < n; ++i)
-    x.at<float>(0, i) = m[from + static_cast<std::size_t>(i)] *
-                        static_cast<float>(0.5 - 0.5 * std::cos(2.0 * CV_PI * i / (n - 1)));
-  cv::Mat spectrum;
-  cv::dft(x, spectrum, cv::DFT_COMPLEX_OUTPUT);
-  std::vector<float> mag(static_cast<std::size_t>(n / 2));
-  for (int k = 0; k < n / 2; ++k) {
-    const cv::Vec2f c = spectrum.at<cv::Vec2f>(0, k);
-    mag[static_cast<std::size_t>(k)] = std::hypot(c[0], c[1]);
-  }
-  double best = 0, best_f = 0;
-  for (double f = 60.0; f < 2000.0; f *= 1.0025) {
-    double sum = 0;
-    for (int h = 1; h <= 5; ++h) {
-      const auto k = static_cast<std::size_t>(std::lround(h * f * n / kRate));
-      if (k + 1 >= mag.size()) break;
-      sum += std::max({mag[k - 1], mag[k], mag[k + 1]});
-    }
-    if (sum > best) {
-      best = sum;
-      best_f = f;
-    }
-  }
-  return best_f;
-}
-
-double midi_hz(int note) { return 440.0 * std::pow(2.0, (note - 69) / 12.0); }
 
 // Fraction of 5 ms frames whose RMS is within 20 dB of the loudest frame: ~1 for tones, small for
 // percussive ticks.
