@@ -119,16 +119,10 @@ foreach(pair "trav::hw;hw" "trav::audio;audio")
     list(APPEND trav_consumers ${short})
   endif()
 endforeach()
-set(trav_consumer_link_dirs "")
-if(TARGET realsense2::realsense2)
-  # The installed static trav::hw names librealsense2 by plain name; ours is not in a system folder.
-  set(trav_consumer_link_dirs "$<TARGET_FILE_DIR:realsense2::realsense2>")
-endif()
 add_test(NAME install.find_package_consumer
          COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${PROJECT_BINARY_DIR}
                  -DSRC=${CMAKE_CURRENT_SOURCE_DIR}/install/consumer
                  -DWORK=${CMAKE_CURRENT_BINARY_DIR}/install-consumer
                  "-DCONSUMERS=${trav_consumers}"
-                 "-DLINK_DIRS=${trav_consumer_link_dirs}"
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/install/run_consumer.cmake)
 set_tests_properties(install.find_package_consumer PROPERTIES TIMEOUT 900)

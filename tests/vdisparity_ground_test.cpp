@@ -437,7 +437,10 @@ TEST(VDisparityGround, SteadyStateAllocatesNothing) {
       const VDisparityGround vd(p);
       VDisparityGround::Workspace ws;
       VDisparityGround::Result r;
-      for (int i = 0; i < 3; ++i) vd({s.disparity, vd_camera(K), 6.f, 20.f}, ws, r);  // warm-up
+      // Warm-up: long enough (~15-30 ms) for OpenCV's pool to have started its worker, whose first
+      // job allocates its thread-local state (a fresh test process with 3 frames of 0.7 ms counted
+      // those 3 allocations under a loaded CI run).
+      for (int i = 0; i < 30; ++i) vd({s.disparity, vd_camera(K), 6.f, 20.f}, ws, r);
       ASSERT_EQ(r.status, Status::Ok);
       test::CountAllocations count;
       for (int i = 0; i < 5; ++i) vd({s.disparity, vd_camera(K), 6.f, 20.f}, ws, r);

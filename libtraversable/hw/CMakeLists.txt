@@ -70,7 +70,11 @@ if(TRAV_HW_HAVE_REALSENSE2)
   target_link_libraries(traversable_hw PRIVATE $<BUILD_INTERFACE:realsense2::realsense2>)
   target_compile_definitions(traversable_hw PUBLIC TRAV_HW_HAVE_REALSENSE2=1)
   if(NOT BUILD_SHARED_LIBS)
-    target_link_libraries(traversable_hw INTERFACE "$<INSTALL_INTERFACE:realsense2>")
+    # The installed static archive needs librealsense2 at the consumer's link step. It is usually
+    # not in a system folder (built from source, docs/hardware.md), so it is named by its full path
+    # (which also gives the consumer's build an RPATH to it), not as -lrealsense2.
+    get_target_property(trav_realsense_location realsense2::realsense2 LOCATION)
+    target_link_libraries(traversable_hw INTERFACE "$<INSTALL_INTERFACE:${trav_realsense_location}>")
   endif()
 endif()
 if(NOT BUILD_SHARED_LIBS)

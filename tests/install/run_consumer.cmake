@@ -1,7 +1,7 @@
 # Installs the build tree into a fresh prefix (through DESTDIR), checks that nothing was written
 # outside the prefix, then builds and runs each consumer against it.
 # -DBUILD_DIR=<project build dir> -DSRC=<consumer source> -DWORK=<scratch dir>
-# -DCONSUMERS=<core;hw;audio subset> -DLINK_DIRS=<extra link folders for the consumers>
+# -DCONSUMERS=<core;hw;audio subset>
 file(REMOVE_RECURSE ${WORK})
 file(MAKE_DIRECTORY ${WORK})
 function(run)
@@ -30,7 +30,7 @@ message(STATUS "${count} files installed, all under the prefix")
 
 foreach(c ${CONSUMERS})
   run(${CMAKE_COMMAND} -S ${SRC} -B ${WORK}/build-${c} -DCMAKE_PREFIX_PATH=${root}${prefix}
-      -DCMAKE_BUILD_TYPE=Release -DCONSUMER=${c} "-DLINK_DIRS=${LINK_DIRS}")
+      -DCMAKE_BUILD_TYPE=Release -DCONSUMER=${c})
   run(${CMAKE_COMMAND} --build ${WORK}/build-${c})
   run(${WORK}/build-${c}/consumer)
 endforeach()
