@@ -15,17 +15,7 @@
 #include "traversable/audio_renderer.hpp"
 #include "traversable/errors.hpp"
 
-// Counts every C++ allocation of this process (as in audio_renderer_test.cpp) so a test can show
-// that update_hazards() makes none.
-#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
-static std::atomic<long> g_allocations{0};
-void* operator new(std::size_t n) {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(n == 0 ? 1 : n)) return p;
-  throw std::bad_alloc();
-}
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+#include "new_counter.hpp"
 
 namespace trav {
 namespace {

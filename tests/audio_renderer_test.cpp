@@ -24,19 +24,7 @@
 #include "audio_test_util.hpp"
 #include "traversable/errors.hpp"
 
-// Counts every C++ allocation of this process so a test can show that update() and render() make
-// none in steady state (FluidSynth and OpenAL Soft are C libraries with their own allocators;
-// bench/audio_renderer_bench.cpp reports page faults for the whole path).
-// GCC cannot see that the replaced operator new below pairs with the replaced delete (malloc/free).
-#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
-static std::atomic<long> g_allocations{0};
-void* operator new(std::size_t n) {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(n == 0 ? 1 : n)) return p;
-  throw std::bad_alloc();
-}
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+#include "new_counter.hpp"
 
 namespace trav {
 namespace {

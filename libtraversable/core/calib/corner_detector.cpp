@@ -6,17 +6,13 @@
 
 #include "traversable/errors.hpp"
 #include "traversable/rig_calibration.hpp"
+#include "calib_text.hpp"
 
 namespace trav::calibration {
 
 namespace {
 
-template <typename T>
-std::string kv(const std::string& field, const T& value) {
-  std::ostringstream os;
-  os << field << " = " << value;
-  return os.str();
-}
+using detail::kv;
 
 double angle_at(const cv::Point2d& a, const cv::Point2d& b, const cv::Point2d& c) {
   const cv::Point2d ab = a - b, cb = c - b;

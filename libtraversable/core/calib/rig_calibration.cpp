@@ -7,17 +7,13 @@
 #include <sstream>
 
 #include "traversable/errors.hpp"
+#include "calib_text.hpp"
 
 namespace trav::calibration {
 
 namespace {
 
-template <typename T>
-std::string kv(const std::string& field, const T& value) {
-  std::ostringstream os;
-  os << field << " = " << value;
-  return os.str();
-}
+using detail::kv;
 
 std::string px(double v) {
   std::ostringstream os;
