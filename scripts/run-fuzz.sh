@@ -39,7 +39,7 @@ for seeds in tests/fuzz/corpus/*/; do
   total=$((total + ${execs:-0}))
   if [ "$rc" -ne 0 ]; then
     echo "run-fuzz: FAIL $name (exit $rc) after ${execs:-?} executions:"
-    grep -E "ERROR|SUMMARY|runtime error|Test unit written|timeout|out-of-memory" "$work/$name/log" | head -n 20
+    grep -E "ERROR|SUMMARY|runtime error|Test unit written|timeout|out-of-memory|terminate called|what\(\)|^    #[0-9]+ .* in trav::" "$work/$name/log" | head -n 20
     for a in "$work/$name"/artifacts/*; do
       [ -e "$a" ] || continue
       echo "  reproducer ($(stat -c %s "$a") bytes): $(head -c 200 "$a" | od -An -c | head -n 4 | tr -s ' ')"

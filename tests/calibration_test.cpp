@@ -125,6 +125,18 @@ TEST(Calibration, NonIntegerWidthIsATypeError) {
   EXPECT_THAT(msg, HasSubstr("color.width: expected an integer, got the real number 640.5"));
 }
 
+// Regression (fuzzing, calibration_fuzz in CI): a registered depth camera's own intrinsics are kept
+// for the record and not validated, so "fx: 1e400" (inf) was accepted; saving that calibration wrote
+// "inf", which does not read back. Every number must be finite wherever it stands.
+TEST(Calibration, NonFiniteNumbersAreRefusedEvenWhereNotValidated) {
+  const std::string msg = error_of(
+      "color: { width: 640, height: 480, fx: 525, fy: 525, cx: 319.5, cy: 239.5 }\n"
+      "depth: { scale: 0.0002, registered_to_color: 1, fx: 1e400,\n"
+      "         T_color_depth: [1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, -1e999, 0, 0, 0, 1] }\n");
+  EXPECT_THAT(msg, HasSubstr("depth.fx: must be a finite number (read as inf or nan)"));
+  EXPECT_THAT(msg, HasSubstr("depth.T_color_depth[11]: must be a finite number"));
+}
+
 TEST(Calibration, NegativeCameraHeight) {
   const std::string msg = error_of(std::string(kMinimal).replace(std::string(kMinimal).find("1.50"), 4, "-1.5"));
   EXPECT_THAT(msg, HasSubstr("rig.camera_height = -1.5: must be in (0, 3] m"));

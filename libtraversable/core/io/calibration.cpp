@@ -167,7 +167,9 @@ class Reader {
       wrong_type(full, n, "a number");
       return false;
     }
-    out = static_cast<double>(n);
+    const double v = static_cast<double>(n);
+    if (!std::isfinite(v)) return not_finite(full);
+    out = v;
     return true;
   }
 
@@ -230,8 +232,18 @@ class Reader {
         return false;
       }
       out[i] = static_cast<double>(e);
+      if (!std::isfinite(out[i])) return not_finite(full + "[" + std::to_string(i) + "]");
     }
     return true;
+  }
+
+  // Every number in the file must be finite, including those kept only for the record (a registered
+  // depth camera's own intrinsics), which validate() does not check: "1e400" reads as inf, and a
+  // calibration holding one could not be saved and read back.
+  bool not_finite(const std::string& full) {
+    problems.push_back(full + ": must be a finite number (read as inf or nan)");
+    bad.insert(full);
+    return false;
   }
 
   void missing(const std::string& full) {
