@@ -25,6 +25,21 @@ endif()
 set(CMAKE_CXX_VISIBILITY_PRESET hidden)
 set(CMAKE_VISIBILITY_INLINES_HIDDEN ON)
 
+# Sanitizer builds (the `sanitize` and `tsan` presets, scripts/run-sanitizers.sh): every target of
+# the project, tests and apps included, is compiled and linked with -fsanitize=<list>. Tests read the
+# kind of build from the compiler's own macros (tests/sanitizer_build.hpp) to scale wall-clock bounds.
+set(TRAV_SANITIZE "" CACHE STRING
+    "Build with these sanitizers, e.g. address,undefined or thread (empty: none)")
+if(TRAV_SANITIZE)
+  set(trav_sanitize_flags -fsanitize=${TRAV_SANITIZE} -fno-omit-frame-pointer)
+  if(TRAV_SANITIZE MATCHES "undefined")
+    # A UBSan report fails the test that triggered it instead of scrolling past in its output.
+    list(APPEND trav_sanitize_flags -fno-sanitize-recover=undefined)
+  endif()
+  add_compile_options(${trav_sanitize_flags})
+  add_link_options(-fsanitize=${TRAV_SANITIZE})
+endif()
+
 list(APPEND CMAKE_MODULE_PATH ${PROJECT_SOURCE_DIR}/cmake)
 # Before any add_subdirectory: the subdirectories' install rules use CMAKE_INSTALL_INCLUDEDIR etc.,
 # which are empty (and so resolve to /traversable, outside the prefix) until this is included.

@@ -52,8 +52,13 @@ set(TRAV_TARGET_NOT_MET
   pipeline_hazards_test:PipelineHazards.DangerousErrorEveryScene)
 
 set(TRAV_WALL_CLOCK_TESTS live_run_test)
+# Only these test executables (empty: all): the `tsan` preset builds the threaded tests alone.
+set(TRAV_TESTS_ONLY "" CACHE STRING "Build only these test executables, e.g. driver_test;live_run_test")
 foreach(src ${TRAV_TEST_SOURCES})
   get_filename_component(name ${src} NAME_WE)
+  if(TRAV_TESTS_ONLY AND NOT name IN_LIST TRAV_TESTS_ONLY)
+    continue()
+  endif()
   trav_requires_missing_target(${src} missing)
   if(missing)
     message(STATUS "${name}: left out, this build has no ${missing}")
@@ -92,7 +97,7 @@ endforeach()
 # Command-line behaviour of the apps (exit codes, messages) is tested by scripts.
 file(GLOB TRAV_CLI_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.sh)
 list(FILTER TRAV_CLI_TESTS EXCLUDE REGEX "/lib\\.sh$")
-if(NOT TARGET trav-run)
+if(NOT TARGET trav-run OR TRAV_TESTS_ONLY)
   set(TRAV_CLI_TESTS "")
 endif()
 foreach(script ${TRAV_CLI_TESTS})
@@ -119,10 +124,13 @@ foreach(pair "trav::hw;hw" "trav::audio;audio")
     list(APPEND trav_consumers ${short})
   endif()
 endforeach()
-add_test(NAME install.find_package_consumer
-         COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${PROJECT_BINARY_DIR}
-                 -DSRC=${CMAKE_CURRENT_SOURCE_DIR}/install/consumer
-                 -DWORK=${CMAKE_CURRENT_BINARY_DIR}/install-consumer
-                 "-DCONSUMERS=${trav_consumers}"
-                 -P ${CMAKE_CURRENT_SOURCE_DIR}/install/run_consumer.cmake)
-set_tests_properties(install.find_package_consumer PROPERTIES TIMEOUT 900)
+if(NOT TRAV_TESTS_ONLY)
+  add_test(NAME install.find_package_consumer
+           COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${PROJECT_BINARY_DIR}
+                   -DSRC=${CMAKE_CURRENT_SOURCE_DIR}/install/consumer
+                   -DWORK=${CMAKE_CURRENT_BINARY_DIR}/install-consumer
+                   "-DCONSUMERS=${trav_consumers}"
+                   -DCXX=${CMAKE_CXX_COMPILER} "-DSANITIZE=${TRAV_SANITIZE}"
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/install/run_consumer.cmake)
+  set_tests_properties(install.find_package_consumer PROPERTIES TIMEOUT 900)
+endif()

@@ -1,20 +1,21 @@
 #pragma once
 // Counts heap allocations of the whole process, for steady-state "allocates nothing" tests.
 // Include it in exactly one source file of a test executable, after every other include (system
-// headers such as Eigen's mm_malloc.h redeclare these functions): it defines malloc and friends, which
-// glibc then resolves every allocation of the process to (the library's, OpenCV's, libstdc++'s
-// operator new), forwarding to glibc's own __libc_* entry points.
+// headers such as Eigen's mm_malloc.h redeclare these functions).
+//
+// Ordinary builds: it defines malloc and friends, which glibc then resolves every allocation of the
+// process to (the library's, OpenCV's, libstdc++'s operator new), forwarding to glibc's own __libc_*
+// entry points.
+// Sanitizer builds (tests/sanitizer_build.hpp): ASan and TSan own malloc (a second definition would
+// bypass their allocator, and their shadow memory with it), so the counter registers a malloc hook
+// with the sanitizer's allocator instead (__sanitizer_install_malloc_and_free_hooks), which sees the
+// same allocations: every malloc, calloc, realloc, aligned allocation and operator new of the process.
+#include "sanitizer_build.hpp"
+
 #include <malloc.h>
 
 #include <atomic>
 #include <cstddef>
-
-extern "C" {
-void* __libc_malloc(size_t);
-void* __libc_calloc(size_t, size_t);
-void* __libc_realloc(void*, size_t);
-void* __libc_memalign(size_t, size_t);
-}
 
 namespace trav::test {
 
@@ -38,6 +39,30 @@ class CountAllocations {
   long count() const { return g_allocations.load(); }
 };
 
+}  // namespace trav::test
+
+#if defined(TRAV_TEST_ASAN) || defined(TRAV_TEST_TSAN)
+extern "C" int __sanitizer_install_malloc_and_free_hooks(void (*malloc_hook)(const volatile void*,
+                                                                             size_t),
+                                                         void (*free_hook)(const volatile void*));
+namespace trav::test {
+inline void sanitizer_malloc_hook(const volatile void*, size_t) { count_allocation(); }
+inline void sanitizer_free_hook(const volatile void*) {}
+// Registered before main(), as the sanitizers ask; 0 means the allocator refused the hook, and
+// without it every allocation test would pass vacuously.
+inline const int g_hook_installed =
+    __sanitizer_install_malloc_and_free_hooks(sanitizer_malloc_hook, sanitizer_free_hook);
+inline bool counter_installed() { return g_hook_installed != 0; }
+}  // namespace trav::test
+#else
+extern "C" {
+void* __libc_malloc(size_t);
+void* __libc_calloc(size_t, size_t);
+void* __libc_realloc(void*, size_t);
+void* __libc_memalign(size_t, size_t);
+}
+namespace trav::test {
+inline bool counter_installed() { return true; }
 }  // namespace trav::test
 
 extern "C" {
@@ -69,3 +94,4 @@ int posix_memalign(void** out, size_t a, size_t n) {
   return 0;
 }
 }
+#endif

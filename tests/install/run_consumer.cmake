@@ -1,7 +1,7 @@
 # Installs the build tree into a fresh prefix (through DESTDIR), checks that nothing was written
 # outside the prefix, then builds and runs each consumer against it.
 # -DBUILD_DIR=<project build dir> -DSRC=<consumer source> -DWORK=<scratch dir>
-# -DCONSUMERS=<core;hw;audio subset>
+# -DCONSUMERS=<core;hw;audio subset> -DCXX=<the build's compiler> -DSANITIZE=<its TRAV_SANITIZE>
 file(REMOVE_RECURSE ${WORK})
 file(MAKE_DIRECTORY ${WORK})
 function(run)
@@ -28,9 +28,16 @@ foreach(f ${installed})
 endforeach()
 message(STATUS "${count} files installed, all under the prefix")
 
+# A sanitizer build installs an instrumented library: its consumer links the same sanitizer runtime
+# (the sanitize preset's consumer test failed to link without it), with the same compiler.
+set(consumer_flags -DCMAKE_CXX_COMPILER=${CXX})
+if(SANITIZE)
+  list(APPEND consumer_flags -DCMAKE_CXX_FLAGS=-fsanitize=${SANITIZE}
+       -DCMAKE_EXE_LINKER_FLAGS=-fsanitize=${SANITIZE})
+endif()
 foreach(c ${CONSUMERS})
   run(${CMAKE_COMMAND} -S ${SRC} -B ${WORK}/build-${c} -DCMAKE_PREFIX_PATH=${root}${prefix}
-      -DCMAKE_BUILD_TYPE=Release -DCONSUMER=${c})
+      -DCMAKE_BUILD_TYPE=Release -DCONSUMER=${c} ${consumer_flags})
   run(${CMAKE_COMMAND} --build ${WORK}/build-${c})
   run(${WORK}/build-${c}/consumer)
 endforeach()

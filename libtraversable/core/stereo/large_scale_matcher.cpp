@@ -291,8 +291,12 @@ void descriptor_row(const cv::Mat& du, const cv::Mat& dv, cv::Mat& desc, cv::Mat
   std::fill(t, t + kBorder, std::uint16_t{0});
   std::fill(t + cols - kBorder, t + cols, std::uint16_t{0});
   const std::uint8_t* src[kDescBytes];
-  for (int k = 0; k < kDescBytes; ++k)
-    src[k] = (kPattern[k][0] != 0 ? rows_dv : rows_du)[kPattern[k][2] + 2] + kPattern[k][1];
+  for (int k = 0; k < kDescBytes; ++k) {
+    // The row table chosen through a pointer, not as an array-typed ?: subscripted directly: GCC 12's
+    // -fsanitize=bounds reports the latter out of bounds for valid indices (a false positive).
+    const std::uint8_t* const* table = kPattern[k][0] != 0 ? rows_dv : rows_du;
+    src[k] = table[kPattern[k][2] + 2] + kPattern[k][1];
+  }
   int u = kBorder;
 #if CV_SIMD128
   // 16 pixels at a time: load 16 consecutive responses of each pattern entry and transpose the
