@@ -39,4 +39,10 @@ inline constexpr double kWallClockScale = 1.0;
 inline constexpr const char* kSanitizerName = "none";
 #endif
 
+/// A wall-clock bound of a live run (ms) in this build: the release-build bound times
+/// kWallClockScale. Use it only for bounds on elapsed real time, never for counts or verdicts.
+inline constexpr double wall_clock_ms(double release_bound_ms) {
+  return release_bound_ms * kWallClockScale;
+}
+
 }  // namespace trav::test
