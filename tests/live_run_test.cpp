@@ -20,6 +20,7 @@
 
 #include "traversable/errors.hpp"
 #include "traversable/recording.hpp"
+#include "sanitizer_build.hpp"
 
 namespace {
 
@@ -134,6 +135,7 @@ std::unique_ptr<trav::SimLiveRig> LiveRun::rig_;
 TEST_F(LiveRun, LatencyFromCaptureToAudioIsBoundedAt30fps) {
   const Run r = run(3.0, {});
   print("latency", r.report);
+  TRAV_SKIP_REAL_TIME_ASSERTIONS_UNDER_SANITIZERS();
   // 3 s at 30 fps = 90 frames; a loaded machine may drop some, but most must be processed.
   EXPECT_GE(r.report.processed, 60u);
   EXPECT_GE(r.report.ok_frames, r.report.processed / 2) << "the office scene is walkable";
@@ -175,6 +177,7 @@ TEST_F(LiveRun, UnpluggedCameraSaysNoDataWithin200msAndRecoversOnReplug) {
   f.replug_at_s = 2.0;
   const Run r = run(3.0, f);
   print("unplug", r.report);
+  TRAV_SKIP_REAL_TIME_ASSERTIONS_UNDER_SANITIZERS();
   const Timestamp unplug = at(r, 1.0), replug = at(r, 2.0);
   // The first no-data call after the unplug.
   auto on = std::find_if(r.calls.begin(), r.calls.end(),
@@ -242,6 +245,8 @@ TEST_F(LiveRun, ImuStallMakesEveryCueUnknownNeverTheLastOk) {
   }
   std::printf("[imu stall] ok before %ld, unknown frames in the stall %ld, ok after %ld\n",
               ok_before, judged_in_stall, ok_after);
+  // Every frame in the stall was Unknown (above); how many frames there were is real time.
+  TRAV_SKIP_REAL_TIME_ASSERTIONS_UNDER_SANITIZERS();
   EXPECT_GE(ok_before, 10);
   EXPECT_GE(judged_in_stall, 10) << "frames keep coming during the stall, each one Unknown";
   EXPECT_GE(ok_after, 5);
@@ -253,6 +258,7 @@ TEST_F(LiveRun, BurstOfLateFramesIsDroppedAndLatencyStaysBounded) {
   f.late_burst_frames = 4;  // 133 ms held, under the 150 ms no-data bound
   const Run r = run(3.0, f);
   print("late burst", r.report);
+  TRAV_SKIP_REAL_TIME_ASSERTIONS_UNDER_SANITIZERS();
   EXPECT_GE(r.report.queue_dropped, 1u)
       << "a clump of 4 FrameSets cannot all pass a 1-slot DropOldest queue";
   // A held frame waits at most the burst (133 ms) plus one normal latency; margin for the load.
@@ -282,6 +288,7 @@ TEST_F(LiveRun, StarvedPipelineDropsFramesAndNeverQueuesThemUp) {
   // The callback sleeps 70 ms per frame: ~12 of 30 fps can be served.
   const Run r = run(3.0, {}, 70ms);
   print("starved", r.report);
+  TRAV_SKIP_REAL_TIME_ASSERTIONS_UNDER_SANITIZERS();
   const std::uint64_t capacity = trav::LiveRunner::Params::live_driver().queue_capacity;
   EXPECT_GE(r.report.queue_dropped + r.report.ring_dropped, 30u)
       << "about half of 90 frames cannot be served";
@@ -381,7 +388,9 @@ TEST_F(LiveRun, RecordingWhileLiveAccountsForEveryCompletedFrame) {
   // Even on this loaded machine the writer keeps a good part at level 1 (44-100 % of the frames
   // at load averages 5-8): a writer that stalls or dies would not.
   EXPECT_GE(r.recorder.written, r.completed / 4);
-  EXPECT_LT(r.median_ms(), 100.0) << "the pipeline's latency stays within the clean run's bound";
+  if (!trav::test::kSanitizerBuild) {  // real time (tests/sanitizer_build.hpp)
+    EXPECT_LT(r.median_ms(), 100.0) << "the pipeline's latency stays within the clean run's bound";
+  }
   trav::RecordingSource back(run.dir.string());
   EXPECT_EQ(back.size().value_or(0), r.recorder.written);
   trav::FrameSet f;
@@ -433,6 +442,7 @@ TEST_F(LiveRun, GoneCameraIsReopenedWithBackoffWhenItComesBack) {
   const trav::LiveRunner::Report r = runner.report();
   const std::vector<AudioCall> calls = rec.calls();
   print("reopen", r);
+  TRAV_SKIP_REAL_TIME_ASSERTIONS_UNDER_SANITIZERS();
   const Timestamp unplug = start + trav::from_seconds(1.0), replug = start + trav::from_seconds(2.0);
   auto on = std::find_if(calls.begin(), calls.end(),
                          [&](const AudioCall& c) { return c.at >= unplug && c.no_data; });

@@ -3,11 +3,16 @@
 // __SANITIZE_ADDRESS__ / __SANITIZE_THREAD__, clang answers __has_feature): the `sanitize` preset
 // (ASan + UBSan) and the `tsan` preset, scripts/run-sanitizers.sh.
 //
-// Sanitizers make every memory access several times slower (ASan ~2-3x, TSan ~5-15x, more on a
-// loaded 2-core machine), so a test that bounds wall-clock time of a live run (a latency, a watchdog
-// reaction, a frame rate) cannot hold its release-build bound there. Such a test scales its bound by
-// kWallClockScale and says so; every other assertion (what is detected, what is dropped, which error)
-// is the same in every build.
+// Sanitizers make the pipeline several times slower: under ASan + UBSan a live-run frame takes
+// ~80 ms of CPU (release: ~11-17 ms), so a 30 fps live run cannot be served in real time and its
+// real-time assertions (latency bounds, frames processed per second, watchdog reaction in ms, frames
+// judged after a fault) cannot hold in any form. A live-run test therefore runs its whole scenario in
+// every build -- the sanitizers judge the threads, queues and fault paths it exercises, and any report
+// fails the test -- and in a sanitizer build stops before its real-time assertions with
+// TRAV_SKIP_REAL_TIME_ASSERTIONS_UNDER_SANITIZERS() (reported as skipped, with the reason). The
+// release build (`ctest --preset release`) keeps every real-time assertion.
+#include <gtest/gtest.h>
+
 #if defined(__SANITIZE_ADDRESS__)
 #define TRAV_TEST_ASAN 1
 #endif
@@ -27,22 +32,21 @@ namespace trav::test {
 
 #if defined(TRAV_TEST_TSAN)
 inline constexpr bool kSanitizerBuild = true;
-inline constexpr double kWallClockScale = 10.0;
 inline constexpr const char* kSanitizerName = "ThreadSanitizer";
 #elif defined(TRAV_TEST_ASAN)
 inline constexpr bool kSanitizerBuild = true;
-inline constexpr double kWallClockScale = 4.0;
 inline constexpr const char* kSanitizerName = "AddressSanitizer";
 #else
 inline constexpr bool kSanitizerBuild = false;
-inline constexpr double kWallClockScale = 1.0;
 inline constexpr const char* kSanitizerName = "none";
 #endif
 
-/// A wall-clock bound of a live run (ms) in this build: the release-build bound times
-/// kWallClockScale. Use it only for bounds on elapsed real time, never for counts or verdicts.
-inline constexpr double wall_clock_ms(double release_bound_ms) {
-  return release_bound_ms * kWallClockScale;
-}
-
 }  // namespace trav::test
+
+// In a test body, after a live run and before its real-time assertions (see the top of this file).
+#define TRAV_SKIP_REAL_TIME_ASSERTIONS_UNDER_SANITIZERS()                                           \
+  do {                                                                                              \
+    if (::trav::test::kSanitizerBuild)                                                              \
+      GTEST_SKIP() << "the run passed under " << ::trav::test::kSanitizerName                       \
+                   << "; its real-time assertions need a release build (tests/sanitizer_build.hpp)"; \
+  } while (false)

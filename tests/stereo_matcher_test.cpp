@@ -241,6 +241,8 @@ TEST(LargeScaleMatcher, Avx2AndPortablePathsAreBitIdentical) {
     bool active;
   };
   const Case cases[] = {{{640, 480}, 0, 64, false}, {{640, 480}, 0, 64, true},
+                        // min_disparity 5: groups without any window made the portable path
+                        // compute INT_MIN - 5 (signed overflow, found by the sanitize preset).
                         {{333, 251}, 5, 40, false}, {{403, 197}, 0, 96, false},
                         {{403, 197}, 0, 96, true}};
   for (const Case& c : cases) {

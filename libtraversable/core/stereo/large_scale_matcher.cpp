@@ -792,8 +792,15 @@ void score_group4(const std::uint8_t* self, const std::uint8_t* other, const flo
                             cv::v_select(win, lo - one, imax)};
   const v_int32x4 hp1[2] = {cv::v_select(valid, d_hi + one, imin),
                             cv::v_select(win, hi + one, imin)};
-  const int wlo = cv::v_reduce_min(cv::v_select(win, lo, imax)) - c.dmin;
-  const int whi = cv::v_reduce_max(cv::v_select(win, hi, imin)) - c.dmin;
+  // No lane with a window leaves [INT_MAX, INT_MIN] (an empty range): subtracting dmin from those
+  // overflowed (UBSan, min_disparity 5), so only real windows are made relative to dmin, as in the
+  // AVX2 path.
+  int wlo = cv::v_reduce_min(cv::v_select(win, lo, imax));
+  int whi = cv::v_reduce_max(cv::v_select(win, hi, imin));
+  if (wlo != INT_MAX) {
+    wlo -= c.dmin;
+    whi -= c.dmin;
+  }
   // by_claims (right pass of lr_full_search = false): the candidates are the pixel's window plus
   // the (at most two) disparities left pixels claimed for it, each if within [dmin, d_hi].
   v_int32x4 claim0 = cv::v_setall_s32(-1), claim1 = claim0;
