@@ -384,6 +384,27 @@ TEST(CalibrationHostile, TheNineByteHangIsRefused) {
   }
 }
 
+// Regression (fuzzing, calibration_fuzz with another seed): OpenCV 4.6 loops forever on
+// "a: 1\n...-\nb: 1". The guard now lets through only the line forms our files use.
+TEST(CalibrationHostile, OnlyTheLineFormsOurFilesUseReachTheParser) {
+  const std::string head = "color: { width: 640, height: 480, fx: 5, fy: 5, cx: 3, cy: 2 }\n";
+  EXPECT_THAT(error_of(head + "...-\ndepth: 1\n"), HasSubstr("line 2: document markers ('...') are not allowed"));
+  EXPECT_THAT(error_of("color:\n  wi: 1\n...-\n: 0.2624\n  "), HasSubstr("line 3: document markers"));
+  EXPECT_THAT(error_of(head + ": 0.2\n"), HasSubstr("line 2: expected 'name: value' or '- item'"));
+  EXPECT_THAT(error_of(head + "---\ndepth: 1\n"), HasSubstr("line 2: '---' is allowed only before the first section"));
+  EXPECT_THAT(error_of(head + "depth: [1,\n...\n]\n"), HasSubstr("line 3: document markers ('---', '...') inside"));
+  EXPECT_THAT(error_of(head + "%TAG ! x\n"), HasSubstr("line 2: only a '%YAML' directive"));
+  for (const char* v : {"&a 1", "*a", "!!opencv-matrix", "|", ">", "? x"}) {
+    EXPECT_THAT(error_of(head + "depth: { scale: " + v + " }\n"), HasSubstr("starts a YAML feature these files do not use")) << v;
+  }
+  // What save_calibration writes and hand-written block lists are still read.
+  const Calibration c = parse_calibration(
+      "%YAML:1.0\n---\n# comment\n" + head +
+          "depth:\n  scale: 0.001\n  registered_to_color: 1\n  range_m:\n    - 0.5\n    - 4.0\nrig: { camera_height: 1.5 }\n",
+      "calib.yaml");
+  EXPECT_DOUBLE_EQ(c.depth.range_m[1], 4.0);
+}
+
 TEST(CalibrationHostile, IntegersDoNotWrap) {
   const std::string base = "depth: { scale: 0.0002, registered_to_color: 1 }\n";
   EXPECT_THAT(error_of("color: { width: 4294967936, height: 480, fx: 5, fy: 5, cx: 3, cy: 2 }\n" + base),

@@ -24,6 +24,36 @@ bool is_separator(char c) {
          c == ']' || c == '{' || c == '}' || c == '#';
 }
 
+bool rest_is_blank(const std::string& text, std::size_t i) {
+  while (i < text.size() && (text[i] == ' ' || text[i] == '\t' || text[i] == '\r')) ++i;
+  return i >= text.size() || text[i] == '\n' || text[i] == '#';
+}
+
+// "name:" followed by a space, a tab or the end of the line.
+bool is_key_line(const std::string& text, std::size_t i) {
+  if (i >= text.size() || !is_key_start(text[i])) return false;
+  while (i < text.size() && is_key_char(text[i])) ++i;
+  while (i < text.size() && (text[i] == ' ' || text[i] == '\t')) ++i;
+  if (i >= text.size() || text[i] != ':') return false;
+  ++i;
+  return i >= text.size() || text[i] == ' ' || text[i] == '\t' || text[i] == '\r' || text[i] == '\n';
+}
+
+// "-" followed by a space, a tab or the end of the line (a block sequence item).
+bool is_item_line(const std::string& text, std::size_t i) {
+  if (i >= text.size() || text[i] != '-') return false;
+  ++i;
+  return i >= text.size() || text[i] == ' ' || text[i] == '\t' || text[i] == '\r' || text[i] == '\n';
+}
+
+// YAML's indicators for anchors, aliases, tags, block scalars, complex keys and reserved
+// characters: none appears in our files, and each opens a part of OpenCV's reader we have no need
+// to expose.
+bool is_yaml_indicator(char c) {
+  return c == '&' || c == '*' || c == '!' || c == '|' || c == '>' || c == '?' || c == '@' ||
+         c == '`' || c == '%';
+}
+
 // A token OpenCV would read with strtol(…, 0) as an int ("640", "-3", "0x280"): checks it fits
 // int32 and is not an octal number in disguise. Returns the problem or "".
 std::string check_integer(std::string_view tok) {
@@ -103,21 +133,34 @@ std::string yaml_guard_problem(const std::string& text) {
     const std::size_t start = i + indent;
     const char first = start < n ? text[start] : '\n';
     const bool blank = first == '\n' || first == '\r' || first == '#';
+    if (!blank && depth > 0 &&
+        (text.compare(start, 3, "---") == 0 || text.compare(start, 3, "...") == 0)) {
+      return at_line("document markers ('---', '...') inside [ ] / { } are not allowed");
+    }
     if (!blank && depth == 0) {
       if (indent > static_cast<std::size_t>(kMaxIndent)) {
         return at_line("indented more than " + std::to_string(kMaxIndent) + " columns");
       }
-      const bool directive = indent == 0 && first == '%';
-      const bool marker =
-          indent == 0 && (text.compare(start, 3, "---") == 0 || text.compare(start, 3, "...") == 0);
-      if (!seen_content && !directive && !marker) {
+      // Block context: only the line forms our two files use are let through (a whitelist, not a
+      // list of known hangs): the %YAML directive and one '---' before any content, 'name: ...'
+      // and '- ...'. The rest of YAML (document end markers, complex keys, keys without a name)
+      // is refused; OpenCV loops forever on some of it ("a: 1\n...-\nb: 1", found by fuzzing).
+      const bool directive = first == '%';
+      const bool marker = text.compare(start, 3, "---") == 0 && rest_is_blank(text, start + 3);
+      if (directive || marker) {
+        if (indent != 0 || seen_content || (directive && text.compare(start, 5, "%YAML") != 0)) {
+          return at_line(directive ? "only a '%YAML' directive on the first lines is allowed"
+                                   : "'---' is allowed only before the first section");
+        }
+      } else if (text.compare(start, 3, "...") == 0) {
+        return at_line("document markers ('...') are not allowed");
+      } else if (!seen_content) {
         // OpenCV loops forever on some documents whose root is not a map starting in column 0.
-        std::size_t k = start;
-        while (k < n && is_key_char(text[k])) ++k;
-        while (k < n && (text[k] == ' ' || text[k] == '\t')) ++k;
-        if (indent != 0 || !is_key_start(first) || k >= n || text[k] != ':') {
+        if (indent != 0 || !is_key_line(text, start)) {
           return at_line("the file must be a map of sections, each 'name:' starting in column 1");
         }
+      } else if (!is_key_line(text, start) && !is_item_line(text, start)) {
+        return at_line("expected 'name: value' or '- item'");
       }
       seen_content = seen_content || (!directive && !marker);
       if (directive || marker) {
@@ -169,6 +212,11 @@ std::string yaml_guard_problem(const std::string& text) {
         while (k < n && !is_separator(text[k]) && static_cast<unsigned char>(text[k]) >= 0x20 &&
                text[k] != 0x7f)
           ++k;
+        if (is_yaml_indicator(c)) {
+          return at_line(std::string("'") + c +
+                         "' starts a YAML feature these files do not use (anchor, alias, tag, "
+                         "block scalar or complex key)");
+        }
         const std::string why = check_integer(std::string_view(text).substr(i, k - i));
         if (!why.empty()) return at_line(why);
         i = k;

@@ -10,9 +10,13 @@
 //       -> flow brackets nested at most kMaxFlowDepth, lines indented at most kMaxIndent columns;
 //   - malformed flow maps ("color: { : 1 }") throw std::length_error from inside the parser
 //       -> every exception is caught and reported as "<file>: malformed YAML: ...";
-//   - a document whose root is indented ("   -h\n0\n\n", 9 bytes) loops forever
-//       -> the first content line must start in column 0 with a key ("name:"): both files are
-//          maps of sections, so nothing valid is refused;
+//   - a document whose root is indented ("   -h\n0\n\n", 9 bytes) loops forever, and so does a
+//     document end marker followed by more text ("a: 1\n...-\nb: 1", found by fuzzing)
+//       -> a whitelist of line forms, not a list of known hangs: outside [ ] / { } a line is blank,
+//          a comment, the %YAML directive or '---' before any content, 'name: ...' or '- ...';
+//          the first content line is 'name:' in column 0 (both files are maps of sections);
+//          YAML's indicators (& * ! | > ? @ ` %) may not start a value; nothing our files use is
+//          refused;
 //   - integers are read with strtol and cast to int: 4294967936 silently becomes 640
 //       -> every plain integer token must fit in int32 (0x.. hex included);
 // plus the file itself: a regular file of at most kMaxYamlBytes (/dev/zero, a FIFO, a 1 GB file are
