@@ -1,6 +1,22 @@
 find_package(benchmark REQUIRED)
-# Every bench/*_bench.cpp is its own executable. Peers (PCL, OpenCV) are linked here, never into the core.
-file(GLOB TRAV_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_bench.cpp)
+# Every benchmark file is its own executable. Peers (PCL, OpenCV) are linked here, never into the core.
+set(TRAV_BENCH_SOURCES
+  audio_renderer_bench.cpp
+  depth_enhancer_bench.cpp
+  direction_sonifier_bench.cpp
+  encodable_space_bench.cpp
+  ground_ransac_bench.cpp
+  obstacle_detector_bench.cpp
+  pipeline_bench.cpp
+  recording_bench.cpp
+  rig_calibration_bench.cpp
+  seeded_region_grower_bench.cpp
+  sensor_sync_bench.cpp
+  sim_truth_bench.cpp
+  stereo_matcher_bench.cpp
+  vdisparity_ground_bench.cpp
+  vertical_plane_barrier_bench.cpp
+  world_frame_transformer_bench.cpp)
 set(TRAV_BENCH_LIBS trav::traversable)
 foreach(t trav::pcl trav::audio trav::hw)
   if(TARGET ${t})

@@ -19,13 +19,49 @@ install(TARGETS ${TRAV_INSTALL_TARGETS}
 set(TRAV_HW_HEADERS camera_backends.hpp imu_backends.hpp openni2_backend.hpp uvc_stereo.hpp)
 set(TRAV_AUDIO_HEADERS audio_renderer.hpp)
 set(TRAV_PCL_HEADERS pcl_interop.hpp)
-set(trav_optional_headers ${TRAV_HW_HEADERS} ${TRAV_AUDIO_HEADERS} ${TRAV_PCL_HEADERS})
-set(trav_core_headers "")
-file(GLOB trav_all_headers RELATIVE ${PROJECT_SOURCE_DIR}/include/traversable
+# Listed explicitly, like the sources; configuring fails if a public header is in no list (it would
+# silently be missing from every install).
+set(TRAV_CORE_HEADERS
+  attitude_estimator.hpp
+  bounded_queue.hpp
+  calibration.hpp
+  depth_disparity_fusion.hpp
+  depth_enhancer.hpp
+  depth_registration.hpp
+  direction_sonifier.hpp
+  driver.hpp
+  encodable_space.hpp
+  errors.hpp
+  evaluation.hpp
+  frame_set_source.hpp
+  ground_ransac.hpp
+  guided_densifier.hpp
+  hazards.hpp
+  live_recorder.hpp
+  live_run.hpp
+  log.hpp
+  obstacle_detector.hpp
+  pipeline.hpp
+  recording.hpp
+  rig_calibration.hpp
+  seeded_region_grower.hpp
+  sensor_source.hpp
+  sensor_sync.hpp
+  simulator.hpp
+  stereo_matcher.hpp
+  traversable.hpp
+  tum_source.hpp
+  types.hpp
+  vdisparity_ground.hpp
+  vertical_plane_barrier.hpp
+  world_frame_transformer.hpp)
+list(TRANSFORM TRAV_CORE_HEADERS PREPEND ${PROJECT_SOURCE_DIR}/include/traversable/ OUTPUT_VARIABLE trav_core_headers)
+file(GLOB trav_header_check RELATIVE ${PROJECT_SOURCE_DIR}/include/traversable
      ${PROJECT_SOURCE_DIR}/include/traversable/*.hpp)
-foreach(h ${trav_all_headers})
-  if(NOT h IN_LIST trav_optional_headers)
-    list(APPEND trav_core_headers ${PROJECT_SOURCE_DIR}/include/traversable/${h})
+foreach(h ${trav_header_check})
+  if(NOT h IN_LIST TRAV_CORE_HEADERS AND NOT h IN_LIST TRAV_HW_HEADERS AND NOT h IN_LIST TRAV_AUDIO_HEADERS
+     AND NOT h IN_LIST TRAV_PCL_HEADERS)
+    message(FATAL_ERROR "include/traversable/${h} is in no header list of cmake/TravInstall.cmake")
   endif()
 endforeach()
 install(FILES ${trav_core_headers} ${PROJECT_BINARY_DIR}/include/traversable/export.hpp

@@ -1,12 +1,50 @@
 # Core library: everything a firmware build needs, with Eigen and OpenCV as its only public dependencies.
-# Sources are globbed per folder (CONFIGURE_DEPENDS re-globs on every build) so that stages can be
-# added by separate people without all of them editing one source list.
-file(GLOB_RECURSE TRAV_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/core/*.cpp)
-# Developer escape hatch: leave matching sources out of a local build (e.g. a folder mid-rewrite).
-set(TRAV_CORE_EXCLUDE "" CACHE STRING "Regex of core sources to leave out of this build (developers only)")
-if(TRAV_CORE_EXCLUDE)
-  list(FILTER TRAV_CORE_SOURCES EXCLUDE REGEX "${TRAV_CORE_EXCLUDE}")
-endif()
+# Sources are listed explicitly: a file is in the library because someone put it here, not because it
+# happens to sit in the folder.
+set(TRAV_CORE_SOURCES
+  core/calib/corner_detector.cpp
+  core/calib/rig_calibration.cpp
+  core/enhance/depth_disparity_fusion.cpp
+  core/enhance/depth_enhancer.cpp
+  core/enhance/depth_registration.cpp
+  core/enhance/guided_densifier.cpp
+  core/errors.cpp
+  core/frame_set_source.cpp
+  core/io/calibration.cpp
+  core/io/recording.cpp
+  core/io/sequence.cpp
+  core/io/tum_source.cpp
+  core/io/yaml_guard.cpp
+  core/live/live_recorder.cpp
+  core/live/live_runner.cpp
+  core/live/sim_live.cpp
+  core/pipeline/evaluation.cpp
+  core/pipeline/params_io.cpp
+  core/pipeline/pipeline.cpp
+  core/pipeline/sources.cpp
+  core/sim/sim_render.cpp
+  core/sim/sim_scenes.cpp
+  core/sim/sim_truth.cpp
+  core/sim/simulator.cpp
+  core/stages/attitude_estimator.cpp
+  core/stages/direction_sonifier.cpp
+  core/stages/edge_detect.cpp
+  core/stages/encodable_space.cpp
+  core/stages/ground_ransac.cpp
+  core/stages/obstacle_detector.cpp
+  core/stages/seeded_region_grower.cpp
+  core/stages/vdisparity_ground.cpp
+  core/stages/vertical_plane_barrier.cpp
+  core/stages/world_frame_transformer.cpp
+  core/stereo/large_scale_matcher.cpp
+  core/stereo/stereo_matcher.cpp
+  core/sync/driver.cpp
+  core/sync/sensor_pump.cpp
+  core/sync/sensor_source.cpp
+  core/sync/sensor_sync.cpp
+  core/sync/synced_source.cpp
+  core/types.cpp
+)
 add_library(traversable ${TRAV_CORE_SOURCES})
 add_library(trav::traversable ALIAS traversable)
 

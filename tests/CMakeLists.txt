@@ -19,8 +19,51 @@ if(NOT EXISTS "${TRAV_DATA_DIR}/README.md")
                       "elsewhere, or -DTRAV_BUILD_TESTS=OFF.")
 endif()
 
-# Every tests/*_test.cpp is its own executable: one broken test file does not stop the others building.
-file(GLOB TRAV_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
+# Every test file is its own executable: one broken test file does not stop the others building.
+set(TRAV_TEST_SOURCES
+  allocation_test.cpp
+  attitude_estimator_test.cpp
+  audio_fairness_test.cpp
+  audio_hazards_test.cpp
+  audio_renderer_test.cpp
+  calibration_test.cpp
+  camera_backends_test.cpp
+  depth_disparity_fusion_test.cpp
+  depth_enhancer_test.cpp
+  depth_registration_test.cpp
+  direction_sonifier_test.cpp
+  driver_test.cpp
+  edge_detect_test.cpp
+  encodable_space_test.cpp
+  evaluation_test.cpp
+  frame_set_source_test.cpp
+  ground_ransac_test.cpp
+  guided_densifier_test.cpp
+  imu_backends_test.cpp
+  live_recorder_test.cpp
+  live_run_test.cpp
+  middlebury_test.cpp
+  obstacle_detector_real_test.cpp
+  obstacle_detector_test.cpp
+  pcl_interop_test.cpp
+  pipeline_hazards_test.cpp
+  pipeline_params_test.cpp
+  pipeline_test.cpp
+  real_frames_test.cpp
+  recording_test.cpp
+  rig_calibration_synthetic_test.cpp
+  rig_calibration_test.cpp
+  seeded_region_grower_test.cpp
+  sensor_sync_test.cpp
+  sim_hazards_test.cpp
+  simulator_test.cpp
+  source_conformance_test.cpp
+  stereo_matcher_test.cpp
+  tum_source_test.cpp
+  unregistered_depth_test.cpp
+  vdisparity_ground_test.cpp
+  vertical_plane_barrier_test.cpp
+  world_frame_transformer_test.cpp)
 set(TRAV_TEST_LIBS trav::traversable ${OpenCV_LIBS})
 foreach(t trav::pcl trav::audio trav::hw)
   if(TARGET ${t})
@@ -90,15 +133,22 @@ endforeach()
 
 
 # Command-line behaviour of the apps (exit codes, messages) is tested by scripts.
-file(GLOB TRAV_CLI_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.sh)
-list(FILTER TRAV_CLI_TESTS EXCLUDE REGEX "/lib\\.sh$")
+set(TRAV_CLI_TESTS
+  cli/audio_sectors.sh
+  cli/bad_inputs.sh
+  cli/calibrate.sh
+  cli/default_run.sh
+  cli/hazard_keys.sh
+  cli/live_record.sh
+  cli/live_rt.sh
+  cli/playback.sh)
 if(NOT TARGET trav-run)
   set(TRAV_CLI_TESTS "")
 endif()
 foreach(script ${TRAV_CLI_TESTS})
   get_filename_component(name ${script} NAME_WE)
   add_test(NAME cli.${name}
-           COMMAND bash ${script} $<TARGET_FILE_DIR:trav-run> ${TRAV_DATA_DIR} ${CMAKE_CURRENT_BINARY_DIR}/cli-${name})
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/${script} $<TARGET_FILE_DIR:trav-run> ${TRAV_DATA_DIR} ${CMAKE_CURRENT_BINARY_DIR}/cli-${name})
   set_tests_properties(cli.${name} PROPERTIES TIMEOUT 600)
 endforeach()
 

@@ -6,7 +6,9 @@ pkg_check_modules(TRAV_FLUIDSYNTH REQUIRED IMPORTED_TARGET fluidsynth>=2.0)
 pkg_check_modules(TRAV_OPENAL REQUIRED IMPORTED_TARGET openal>=1.19)
 pkg_check_modules(TRAV_SNDFILE REQUIRED IMPORTED_TARGET sndfile)
 
-file(GLOB_RECURSE TRAV_AUDIO_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+set(TRAV_AUDIO_SOURCES
+  audio_renderer.cpp
+  audio_sinks.cpp)
 add_library(traversable_audio ${TRAV_AUDIO_SOURCES})
 add_library(trav::audio ALIAS traversable_audio)
 

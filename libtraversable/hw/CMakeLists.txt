@@ -1,8 +1,12 @@
 # trav::hw: hardware backends behind the ImageStreamSource / ImuSource interfaces. Serial and I2C
 # IMUs need only POSIX/Linux headers, the UVC stereo camera OpenCV videoio (a core dependency); OpenNI2 is built only where its development package is found
 # (pkg-config `libopenni2`), so the target builds everywhere.
-file(GLOB TRAV_HW_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/imu/*.cpp
-                               ${CMAKE_CURRENT_SOURCE_DIR}/uvc/*.cpp)
+set(TRAV_HW_SOURCES
+  imu/lpms.cpp
+  imu/mpu6050.cpp
+  imu/serial_port.cpp
+  imu/text_imu.cpp
+  uvc/uvc_stereo.cpp)
 
 find_package(PkgConfig QUIET)
 set(TRAV_HW_HAVE_OPENNI2 OFF)
@@ -10,20 +14,19 @@ if(PkgConfig_FOUND)
   pkg_check_modules(TRAV_OPENNI2 QUIET IMPORTED_TARGET libopenni2)
   if(TRAV_OPENNI2_FOUND)
     set(TRAV_HW_HAVE_OPENNI2 ON)
-    file(GLOB TRAV_HW_OPENNI2_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/openni2/*.cpp)
-    list(APPEND TRAV_HW_SOURCES ${TRAV_HW_OPENNI2_SOURCES})
+    list(APPEND TRAV_HW_SOURCES openni2/openni2_backend.cpp)
   endif()
 endif()
 message(STATUS "trav::hw: OpenNI2 backend ${TRAV_HW_HAVE_OPENNI2}")
 
 # Camera URIs (open_camera) and the side-by-side replay twin; the RealSense backend only where
 # librealsense2's CMake package is found (it is not packaged in Debian 12; docs/hardware.md).
-list(APPEND TRAV_HW_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/camera_backends.cpp)
+list(APPEND TRAV_HW_SOURCES camera_backends.cpp)
 find_package(realsense2 QUIET)
 set(TRAV_HW_HAVE_REALSENSE2 OFF)
 if(realsense2_FOUND)
   set(TRAV_HW_HAVE_REALSENSE2 ON)
-  list(APPEND TRAV_HW_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/camera_realsense.cpp)
+  list(APPEND TRAV_HW_SOURCES camera_realsense.cpp)
 endif()
 message(STATUS "trav::hw: librealsense2 backend ${TRAV_HW_HAVE_REALSENSE2}")
 # Without an installed librealsense2, CI still compiles the backend against the real headers
