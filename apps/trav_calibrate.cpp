@@ -113,6 +113,32 @@ Eigen::Vector3d parse_accel(const std::string& text) {
   return a;
 }
 
+// --gravity FILE: "<view> ax ay az" per line (m/s^2, IMU frame, at rest), '#' comments.
+std::vector<tc::GravityReading> parse_gravity(const std::string& path) {
+  std::error_code ec;
+  if (!fs::is_regular_file(path, ec))
+    throw trav::ConfigError("--gravity " + path + ": not a readable regular file");
+  if (fs::file_size(path, ec) > 1024 * 1024)
+    throw trav::ConfigError("--gravity " + path + ": larger than 1 MB, not a list of readings");
+  std::ifstream in(path);
+  std::vector<tc::GravityReading> out;
+  std::string line;
+  for (int n = 1; std::getline(in, line); ++n) {
+    const std::size_t hash = line.find('#');
+    if (hash != std::string::npos) line.resize(hash);
+    std::istringstream is(line);
+    tc::GravityReading r;
+    if (!(is >> r.view)) continue;  // blank
+    if (!(is >> r.accel[0] >> r.accel[1] >> r.accel[2]) || !(is >> std::ws).eof()) {
+      throw trav::ConfigError("--gravity " + path + ":" + std::to_string(n) +
+                              ": expected '<view> ax ay az' (m/s^2 at rest)");
+    }
+    out.push_back(r);
+  }
+  if (out.empty()) throw trav::ConfigError("--gravity " + path + ": no readings");
+  return out;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -120,7 +146,7 @@ int main(int argc, char** argv) {
   std::map<std::string, std::string> dirs;
   std::string board_text, out_path, report_path;
   double square = 0.0, depth_scale = 0.001, camera_height = 1.5, user_height = 0.0;
-  std::string accel_text;
+  std::string accel_text, gravity_path;
   bool quiet = false;
   app.add_option("--left", dirs["left"], "folder of left-camera views")->required();
   app.add_option("--right", dirs["right"], "folder of right-camera views")->required();
@@ -141,6 +167,9 @@ int main(int argc, char** argv) {
   app.add_option(
       "--accel", accel_text,
       "accelerometer at rest as worn, \"ax,ay,az\" m/s^2 in the IMU frame: the measured tilt");
+  app.add_option("--gravity", gravity_path,
+                 "accelerometer at rest per view, lines \"<view> ax ay az\" (m/s^2, IMU frame), "
+                 "the board fixed in the world: imu.R_camera_imu from them");
   app.add_option("--out", out_path, "calib.yaml to write")->required();
   app.add_option("--report", report_path, "report.json to write");
   app.add_flag("--quiet,-q", quiet, "no summary on stdout");
@@ -156,6 +185,7 @@ int main(int argc, char** argv) {
     rp.camera_height = camera_height;
     std::optional<Eigen::Vector3d> accel;
     if (!accel_text.empty()) accel = parse_accel(accel_text);
+    if (!gravity_path.empty()) rp.gravity = parse_gravity(gravity_path);
     trav::throw_if_problems("trav-calibrate", rp.validate());
     tc::CornerDetector::Params dp;
     dp.board = rp.mono.board;
@@ -300,9 +330,17 @@ int main(int argc, char** argv) {
       per[s.name] = j;
     }
     tilt["sensors"] = per;
-    // Gravity alone, from image folders, gives no IMU-to-camera rotation: that needs accelerometer
-    // readings in two or more board-relative poses (not captured by the folder mode).
-    tilt["R_camera_imu"] = "not observable from image folders: identity written";
+    // The IMU-to-camera rotation needs accelerometer readings in three or more board-relative poses
+    // (--gravity); image folders alone do not observe it.
+    if (rig.imu) {
+      tilt["R_camera_imu"] = {{"source", "gravity"},
+                              {"views", rig.imu->views.size()},
+                              {"residual_rms_deg", r4(rig.imu->residual_rms_deg)},
+                              {"residual_max_deg", r4(rig.imu->residual_max_deg)},
+                              {"spread_deg", r4(rig.imu->spread_deg)}};
+    } else {
+      tilt["R_camera_imu"] = "not observable from image folders without --gravity: identity written";
+    }
     rep["tilt"] = tilt;
 
     if (!report_path.empty()) write_atomically(report_path, rep.dump(2) + "\n");

@@ -3,6 +3,7 @@
 # happens to sit in the folder.
 set(TRAV_CORE_SOURCES
   core/calib/corner_detector.cpp
+  core/calib/imu_alignment.cpp
   core/calib/rig_calibration.cpp
   core/enhance/depth_disparity_fusion.cpp
   core/enhance/depth_enhancer.cpp

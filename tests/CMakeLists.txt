@@ -39,6 +39,7 @@ set(TRAV_TEST_SOURCES
   frame_set_source_test.cpp
   ground_ransac_test.cpp
   guided_densifier_test.cpp
+  imu_alignment_test.cpp
   imu_backends_test.cpp
   live_recorder_test.cpp
   live_run_test.cpp

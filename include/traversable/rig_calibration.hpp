@@ -176,17 +176,57 @@ TRAV_EXPORT PairResult calibrate_pair(const MonoCalibrator::Result& a,
                                       const std::vector<ViewDetection>& b_views, const Board& board,
                                       int min_views = 5);
 
+/// One accelerometer reading at rest, in the IMU frame (m/s^2; DESIGN.md: +g along world up),
+/// taken while the rig held view `view` of a board that stayed fixed in the world.
+struct GravityReading {
+  std::string view;
+  cv::Vec3d accel;
+};
+
+/// The IMU-to-camera rotation from gravity (docs/calibration.md). World up is one fixed direction u
+/// in the board's frame, so for every view i with board rotation R_i (from the camera's solve):
+/// R_camera_imu * a_i / |a_i| = R_i * u. Two views leave a one-parameter family of solutions (the
+/// dot products a_i . a_j fix only one degree of freedom of u), so three or more are needed, in
+/// poses that differ in tilt relative to gravity, not only in heading about it.
+struct ImuAlignmentParams {
+  int min_views = 3;               ///< >= 3
+  double min_spread_deg = 15.0;    ///< the camera's up directions must span at least this
+  double max_residual_deg = 1.0;   ///< RMS angle between R a_i and R_i u; above: something moved
+                                   ///< (readings at rest are good to ~0.2 deg)
+  double accel_tolerance = 0.15;   ///< |a| within (1 +- this) g, else the reading was not at rest
+  std::vector<std::string> validate() const;
+};
+struct ImuAlignment {
+  cv::Matx33d R_camera_imu = cv::Matx33d::eye();  ///< p_camera = R p_imu (calib.yaml imu.R_camera_imu)
+  cv::Vec3d up_in_board;                          ///< unit, world up in the board frame
+  std::vector<std::string> views;                 ///< views used (pose and reading)
+  double residual_rms_deg = 0.0, residual_max_deg = 0.0;
+  double spread_deg = 0.0;  ///< largest angle between two views' up directions in the camera
+};
+/// Throws InputError naming the reason when fewer than `min_views` views have both a pose in
+/// `camera` and a reading, a reading is not finite or not at rest, the poses do not observe the
+/// rotation (spread too small, or a second solution fits as well), or the residual is too large.
+TRAV_EXPORT ImuAlignment align_imu_to_camera(const MonoCalibrator::Result& camera,
+                                             const std::vector<GravityReading>& readings,
+                                             const ImuAlignmentParams& params = {});
+
 /// The whole rig.
 struct RigParams {
   MonoCalibrator::Params mono;  ///< its `board` is the rig's board
   double depth_scale = 0.001;   ///< m per depth unit written to depth.scale, in (0, 1]
   double camera_height = 1.5;   ///< m, rig.camera_height, in (0, 3]
+  /// Accelerometer readings at rest per view (board fixed in the world): with them imu.R_camera_imu
+  /// is solved from the left camera's poses (align_imu_to_camera) and carried into the colour
+  /// frame; without them it is written as identity and reported as not observed.
+  std::vector<GravityReading> gravity;
+  ImuAlignmentParams imu;
   std::vector<std::string> validate() const;
 };
 struct RigResult {
   std::map<std::string, MonoCalibrator::Result> cameras;  ///< by role
   PairResult left_right;
   std::optional<PairResult> left_ir, right_ir, left_color;
+  std::optional<ImuAlignment> imu;  ///< R_camera_imu there is the raw left camera's; calib's is colour's
   std::vector<Rejection> rejected;  ///< outliers and views without a board
   std::vector<std::string> warnings;
   Calibration calib;  ///< what calib.yaml holds; passes trav::validate

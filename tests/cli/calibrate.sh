@@ -76,6 +76,14 @@ expect_calib_fatal "a malformed board" "expected COLSxROWS" -- --left "$D" --rig
 expect_calib_fatal "a negative square" "square_m = -0.025" -- --left "$D" --right "$D" --board 9x6 --square -0.025
 expect_calib_fatal "an accelerometer reading that is not gravity" "--accel" -- --left "$D" --right "$D" \
   --board 9x6 --square 0.025 --accel 0,1,2
+printf '01 0 -9.8 0.3\n03 0.1 -9.7 x\n' > gravity_bad.txt
+expect_calib_fatal "a malformed --gravity line, with its line number" "gravity_bad.txt:2: expected '<view> ax ay az'" -- \
+  --left "$D" --right "$D" --board 9x6 --square 0.025 --gravity gravity_bad.txt
+printf '# two poses leave a family of rotations\n01 0 -9.8 0.3\n03 0.4 -9.7 1.0\n' > gravity_two.txt
+expect_calib_fatal "two gravity readings do not give the IMU rotation" "2 views have both a board pose and a reading, at least 3" -- \
+  --left "$D" --right "$D" --board 9x6 --square 0.025 --gravity gravity_two.txt
+check "without --gravity the report says R_camera_imu was not observed" \
+  jq -e '.tilt.R_camera_imu | test("not observable from image folders without --gravity")' report.json
 expect_calib_fatal "a missing folder" "/nonexistent: not a folder" -- --left "$D" --right /nonexistent --board 9x6 --square 0.025
 mkdir few; for v in 01 03 04; do ln -s "$D/left$v.jpg" "few/left$v.jpg"; done
 expect_calib_fatal "too few views" "camera left: chessboard found in 3 of 3 views, at least 6" -- \

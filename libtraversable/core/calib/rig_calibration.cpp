@@ -297,6 +297,7 @@ std::vector<std::string> RigParams::validate() const {
     p.push_back(kv("RigParams::depth_scale", depth_scale) + ": must be in (0, 1] m per unit");
   if (!(camera_height > 0.0 && camera_height <= 3.0))
     p.push_back(kv("RigParams::camera_height", camera_height) + ": must be in (0, 3] m");
+  for (const std::string& q : imu.validate()) p.push_back("RigParams::imu." + q);
   return p;
 }
 
@@ -394,6 +395,15 @@ RigResult calibrate_rig(const std::map<std::string, std::vector<ViewDetection>>&
         "--ir views");
   }
   c.camera_height = params.camera_height;
+  if (!params.gravity.empty()) {
+    // p_left = R_left_imu p_imu, and the colour camera sees p_color = R_color_left_raw p_left.
+    out.imu = align_imu_to_camera(L, params.gravity, params.imu);
+    const Eigen::Matrix3d R_color_raw = T_color_raw.topLeftCorner<3, 3>();
+    Eigen::Matrix3d R_left_imu;
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j) R_left_imu(i, j) = out.imu->R_camera_imu(i, j);
+    c.R_camera_imu = R_color_raw * R_left_imu;
+  }
 
   const std::vector<std::string> problems = trav::validate(c);
   if (!problems.empty())
