@@ -48,11 +48,10 @@ extern "C" int __sanitizer_install_malloc_and_free_hooks(void (*malloc_hook)(con
 namespace trav::test {
 inline void sanitizer_malloc_hook(const volatile void*, size_t) { count_allocation(); }
 inline void sanitizer_free_hook(const volatile void*) {}
-// Registered before main(), as the sanitizers ask; 0 means the allocator refused the hook, and
-// without it every allocation test would pass vacuously.
+// Registered before main(), as the sanitizers ask. Without the hook every allocation test would
+// pass vacuously: Allocation.InterposerCountsAllocations fails then.
 inline const int g_hook_installed =
     __sanitizer_install_malloc_and_free_hooks(sanitizer_malloc_hook, sanitizer_free_hook);
-inline bool counter_installed() { return g_hook_installed != 0; }
 }  // namespace trav::test
 #else
 extern "C" {
@@ -61,10 +60,6 @@ void* __libc_calloc(size_t, size_t);
 void* __libc_realloc(void*, size_t);
 void* __libc_memalign(size_t, size_t);
 }
-namespace trav::test {
-inline bool counter_installed() { return true; }
-}  // namespace trav::test
-
 extern "C" {
 void* malloc(size_t n) {
   trav::test::count_allocation();
