@@ -1,9 +1,11 @@
-// trav-calibrate: chessboard calibration of a rig from image folders (DESIGN.md "Contracts";
-// docs/calibration.md). Exit codes: 0 written, 2 bad input or configuration (nothing written),
+// trav-calibrate: chessboard calibration of a rig from image folders, or from a live stereo camera
+// whose kept views are written to folders first (DESIGN.md "Contracts"; docs/calibration.md). Exit codes: 0 written, 2 bad input or configuration (nothing written),
 // 1 internal error.
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <cctype>
+#include <chrono>
+#include <cstdio>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -24,6 +26,9 @@
 #include "traversable/encodable_space.hpp"
 #include "traversable/errors.hpp"
 #include "traversable/rig_calibration.hpp"
+#ifdef TRAV_HAVE_HW
+#include "traversable/camera_backends.hpp"
+#endif
 
 namespace fs = std::filesystem;
 namespace tc = trav::calibration;
@@ -139,6 +144,81 @@ std::vector<tc::GravityReading> parse_gravity(const std::string& path) {
   return out;
 }
 
+struct CaptureOptions {
+  std::string source, dir;
+  double seconds = 600.0;
+  int still_frames = 3;
+  bool quiet = false;
+};
+
+std::string bars(const std::array<double, 4>& p) {
+  std::ostringstream os;
+  const char* names[4] = {"x", "y", "size", "skew"};
+  for (int i = 0; i < 4; ++i) {
+    const int full = static_cast<int>(std::lround(std::clamp(p[static_cast<std::size_t>(i)], 0.0, 1.0) * 10));
+    os << (i ? "  " : "") << names[i] << " [" << std::string(static_cast<std::size_t>(full), '#')
+       << std::string(static_cast<std::size_t>(10 - full), '.') << "]";
+  }
+  return os.str();
+}
+
+// Live capture: frames of the stereo camera `o.source` through ViewCollector; every kept pair is
+// written to o.dir/left/NN.png and o.dir/right/NN.png (so the run can be replayed from those
+// folders), with the coverage bars on stdout. Ends when the coverage is good enough, the stream
+// ends, or after o.seconds. Returns the number of views kept.
+int capture_views(const CaptureOptions& o, const tc::Board& board) {
+#ifndef TRAV_HAVE_HW
+  (void)board;
+  throw trav::ConfigError("--source " + o.source + ": this build has no camera backends (trav::hw)");
+#else
+  trav::hw::CameraStreams cam = trav::hw::open_camera(o.source);
+  if (!cam.stereo) {
+    throw trav::ConfigError("--source " + o.source +
+                            ": the camera has no stereo stream (calibration needs the left/right pair)");
+  }
+  for (const char* role : {"left", "right"}) {
+    const fs::path d = fs::path(o.dir) / role;
+    std::error_code ec;
+    fs::create_directories(d, ec);
+    if (ec) throw trav::InputError("--capture " + o.dir + ": cannot create " + d.string() + " (" + ec.message() + ")");
+    if (!fs::is_empty(d, ec)) {
+      throw trav::InputError("--capture " + d.string() +
+                             ": not empty (the views of an earlier capture would be mixed in)");
+    }
+  }
+  tc::ViewCollector::Params vp;
+  vp.detector.board = board;
+  vp.still_frames = o.still_frames;
+  tc::ViewCollector collect(vp);
+  trav::StreamFrame f;
+  const auto start = std::chrono::steady_clock::now();
+  int frame = 0;
+  while (std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() < o.seconds) {
+    const trav::SourceStatus st = cam.stereo->grab(f, std::chrono::milliseconds(500));
+    if (st == trav::SourceStatus::Gone) break;
+    if (st != trav::SourceStatus::Ok) continue;
+    ++frame;
+    char name[16];
+    std::snprintf(name, sizeof name, "%02zu", collect.kept() + 1);
+    const tc::ViewCollector::Decision d = collect.offer(f.image, f.right, name);
+    if (d.kept) {
+      for (const auto& [role, img] : {std::pair<const char*, const cv::Mat&>{"left", f.image},
+                                      std::pair<const char*, const cv::Mat&>{"right", f.right}}) {
+        const std::string path = (fs::path(o.dir) / role / (std::string(name) + ".png")).string();
+        if (!cv::imwrite(path, img)) throw trav::InputError(path + ": cannot write the view");
+      }
+      if (!o.quiet) std::cout << "view " << name << " kept (frame " << frame << ")  " << bars(d.progress) << "\n";
+    }
+    if (d.good_enough) {
+      if (!o.quiet) std::cout << "coverage good enough after " << collect.kept() << " views\n";
+      break;
+    }
+  }
+  if (!o.quiet) std::cout << "capture: " << frame << " frames, " << collect.kept() << " views kept\n";
+  return static_cast<int>(collect.kept());
+#endif
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -148,8 +228,24 @@ int main(int argc, char** argv) {
   double square = 0.0, depth_scale = 0.001, camera_height = 1.5, user_height = 0.0;
   std::string accel_text, gravity_path;
   bool quiet = false;
-  app.add_option("--left", dirs["left"], "folder of left-camera views")->required();
-  app.add_option("--right", dirs["right"], "folder of right-camera views")->required();
+  CaptureOptions cap;
+  auto* left_opt = app.add_option("--left", dirs["left"], "folder of left-camera views");
+  auto* right_opt = app.add_option("--right", dirs["right"], "folder of right-camera views");
+  auto* source_opt = app.add_option(
+      "--source", cap.source,
+      "live stereo camera (a camera URI as in trav-run: uvc-stereo:..., sbs:..., realsense:...): "
+      "capture the views first");
+  auto* capture_opt = app.add_option("--capture", cap.dir,
+                                     "with --source: folder the kept views are written to (DIR/left, DIR/right)");
+  app.add_option("--seconds", cap.seconds, "with --source: stop capturing after this long")
+      ->check(CLI::Range(1.0, 3600.0))
+      ->capture_default_str();
+  app.add_option("--still-frames", cap.still_frames,
+                 "with --source: consecutive frames the board must be still before a view is kept")
+      ->check(CLI::Range(1, 300))
+      ->capture_default_str();
+  source_opt->needs(capture_opt)->excludes(left_opt)->excludes(right_opt);
+  capture_opt->needs(source_opt);
   app.add_option("--ir", dirs["ir"], "folder of IR (depth) camera views");
   app.add_option("--color", dirs["color"],
                  "folder of colour camera views (when it is not the left camera)");
@@ -174,6 +270,12 @@ int main(int argc, char** argv) {
   app.add_option("--report", report_path, "report.json to write");
   app.add_flag("--quiet,-q", quiet, "no summary on stdout");
   CLI11_PARSE(app, argc, argv);
+  if (cap.source.empty() && (dirs["left"].empty() || dirs["right"].empty())) {
+    std::cerr << "trav-calibrate: --left and --right (image folders) or --source and --capture (a "
+                 "live stereo camera) are required\n";
+    return 2;
+  }
+  cap.quiet = quiet;
 
   try {
     tc::RigParams rp;
@@ -191,6 +293,12 @@ int main(int argc, char** argv) {
     dp.board = rp.mono.board;
     const tc::CornerDetector detect(dp);
 
+    if (!cap.source.empty()) {
+      if (capture_views(cap, rp.mono.board) == 0)
+        throw trav::InputError("--source " + cap.source + ": no view kept (no still, sharp board seen in both eyes)");
+      dirs["left"] = (fs::path(cap.dir) / "left").string();
+      dirs["right"] = (fs::path(cap.dir) / "right").string();
+    }
     std::map<std::string, std::map<std::string, fs::path>> files;
     for (const auto& [role, dir] : dirs) {
       if (!dir.empty()) files[role] = list_views(role, dir);

@@ -62,6 +62,7 @@ set(TRAV_TEST_SOURCES
   stereo_matcher_test.cpp
   tum_source_test.cpp
   unregistered_depth_test.cpp
+  view_collector_test.cpp
   vdisparity_ground_test.cpp
   vertical_plane_barrier_test.cpp
   world_frame_transformer_test.cpp)
@@ -152,6 +153,12 @@ foreach(script ${TRAV_CLI_TESTS})
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/${script} $<TARGET_FILE_DIR:trav-run> ${TRAV_DATA_DIR} ${CMAKE_CURRENT_BINARY_DIR}/cli-${name})
   set_tests_properties(cli.${name} PROPERTIES TIMEOUT 600)
 endforeach()
+
+# view_collector_test runs trav-calibrate --source on the stereo camera's replay twin (trav::hw).
+if(TARGET view_collector_test AND TARGET trav-calibrate AND TARGET trav::hw)
+  target_compile_definitions(view_collector_test PRIVATE TRAV_TEST_HAVE_CALIBRATE_APP=1)
+  add_dependencies(view_collector_test trav-calibrate)
+endif()
 
 # middlebury_test reads the motorcycle ground truth from a numpy .npz (a zip of raw Deflate data).
 if(TARGET middlebury_test)

@@ -112,6 +112,41 @@ class TRAV_EXPORT Coverage {
   std::vector<ViewParams> kept_;
 };
 
+/// Live capture (trav-calibrate --source): decides, frame by frame of a stereo stream, which views
+/// to keep. A pair is kept when the board is found in both eyes, neither is blurred, the board has
+/// been still (every corner within `still_px` of the previous frame's, in both eyes) for
+/// `still_frames` consecutive frames (motion blur and a rolling shutter bias a moving board), and
+/// the left view differs enough from those kept (Coverage's rule). Offline and deterministic: the
+/// caller owns the stream, the clock and the files.
+class TRAV_EXPORT ViewCollector {
+ public:
+  struct Params {
+    CornerDetector::Params detector;  ///< its board is the rig's board
+    Coverage::Params coverage;
+    int still_frames = 3;   ///< >= 1: consecutive frames with the board still (1 = no check)
+    double still_px = 1.0;  ///< px, > 0: largest corner motion between frames that counts as still
+    std::vector<std::string> validate() const;
+  };
+  struct Decision {
+    bool kept = false;
+    std::string reason;                    ///< why not kept ("no board in right", "moving", ...)
+    ViewDetection left, right;             ///< this frame's detections
+    std::array<double, 4> progress{};      ///< coverage bars after this frame
+    bool good_enough = false;              ///< Coverage::good_enough after this frame
+  };
+  explicit ViewCollector(Params params);
+  /// One stereo frame (CV_8UC1 or CV_8UC3 each). `view` names it if kept.
+  Decision offer(const cv::Mat& left, const cv::Mat& right, const std::string& view);
+  std::size_t kept() const { return coverage_.size(); }
+
+ private:
+  Params params_;
+  CornerDetector detector_;
+  Coverage coverage_;
+  std::vector<cv::Point2f> last_left_, last_right_;
+  int still_ = 0;
+};
+
 /// A view left out of a solve, and why.
 struct Rejection {
   std::string camera, view, reason;
