@@ -4,12 +4,12 @@
 // headers such as Eigen's mm_malloc.h redeclare these functions).
 //
 // Ordinary builds: it defines malloc and friends, which glibc then resolves every allocation of the
-// process to (the library's, OpenCV's, libstdc++'s operator new), forwarding to glibc's own __libc_*
-// entry points.
-// Sanitizer builds (tests/sanitizer_build.hpp): ASan and TSan own malloc (a second definition would
-// bypass their allocator, and their shadow memory with it), so the counter registers a malloc hook
-// with the sanitizer's allocator instead (__sanitizer_install_malloc_and_free_hooks), which sees the
-// same allocations: every malloc, calloc, realloc, aligned allocation and operator new of the process.
+// process to (the library's, OpenCV's, libstdc++'s operator new), forwarding to glibc's own
+// __libc_* entry points. Sanitizer builds (tests/sanitizer_build.hpp): ASan and TSan own malloc (a
+// second definition would bypass their allocator, and their shadow memory with it), so the counter
+// registers a malloc hook with the sanitizer's allocator instead
+// (__sanitizer_install_malloc_and_free_hooks), which sees the same allocations: every malloc,
+// calloc, realloc, aligned allocation and operator new of the process.
 #include "sanitizer_build.hpp"
 
 #include <malloc.h>
@@ -23,7 +23,8 @@ inline std::atomic<bool> g_counting{false};
 inline std::atomic<long> g_allocations{0};
 
 inline void count_allocation() {
-  if (g_counting.load(std::memory_order_relaxed)) g_allocations.fetch_add(1, std::memory_order_relaxed);
+  if (g_counting.load(std::memory_order_relaxed))
+    g_allocations.fetch_add(1, std::memory_order_relaxed);
 }
 
 /// Counts allocations from construction to destruction (or to count()).

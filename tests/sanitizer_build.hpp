@@ -5,12 +5,12 @@
 //
 // Sanitizers make the pipeline several times slower: under ASan + UBSan a live-run frame takes
 // ~80 ms of CPU (release: ~11-17 ms), so a 30 fps live run cannot be served in real time and its
-// real-time assertions (latency bounds, frames processed per second, watchdog reaction in ms, frames
-// judged after a fault) cannot hold in any form. A live-run test therefore runs its whole scenario in
-// every build -- the sanitizers judge the threads, queues and fault paths it exercises, and any report
-// fails the test -- and in a sanitizer build stops before its real-time assertions with
-// TRAV_SKIP_REAL_TIME_ASSERTIONS_UNDER_SANITIZERS() (reported as skipped, with the reason). The
-// release build (`ctest --preset release`) keeps every real-time assertion.
+// real-time assertions (latency bounds, frames processed per second, watchdog reaction in ms,
+// frames judged after a fault) cannot hold in any form. A live-run test therefore runs its whole
+// scenario in every build -- the sanitizers judge the threads, queues and fault paths it exercises,
+// and any report fails the test -- and in a sanitizer build stops before its real-time assertions
+// with TRAV_SKIP_REAL_TIME_ASSERTIONS_UNDER_SANITIZERS() (reported as skipped, with the reason).
+// The release build (`ctest --preset release`) keeps every real-time assertion.
 #include <gtest/gtest.h>
 
 #if defined(__SANITIZE_ADDRESS__)
@@ -44,9 +44,10 @@ inline constexpr const char* kSanitizerName = "none";
 }  // namespace trav::test
 
 // In a test body, after a live run and before its real-time assertions (see the top of this file).
-#define TRAV_SKIP_REAL_TIME_ASSERTIONS_UNDER_SANITIZERS()                                           \
-  do {                                                                                              \
-    if (::trav::test::kSanitizerBuild)                                                              \
-      GTEST_SKIP() << "the run passed under " << ::trav::test::kSanitizerName                       \
-                   << "; its real-time assertions need a release build (tests/sanitizer_build.hpp)"; \
+#define TRAV_SKIP_REAL_TIME_ASSERTIONS_UNDER_SANITIZERS()                                   \
+  do {                                                                                      \
+    if (::trav::test::kSanitizerBuild)                                                      \
+      GTEST_SKIP()                                                                          \
+          << "the run passed under " << ::trav::test::kSanitizerName                        \
+          << "; its real-time assertions need a release build (tests/sanitizer_build.hpp)"; \
   } while (false)
