@@ -79,14 +79,13 @@ const tc::Board& board() {
 // Renders the board seen by camera c, the board at `pose` in the left camera's frame. Only the
 // board's bounding box (from its projected outline, with a margin) is ray-cast; the rest is the
 // background. Rows are split over OpenCV's worker threads.
-cv::Mat render(const TrueCamera& c, const Pose& pose, cv::RNG& rng) {
+// Bounding box in camera c's image (pixels) of the board's outline with its white margin, projected
+// through the true lens and sampled along the edges.
+cv::Rect2d outline_box(const TrueCamera& c, const Pose& pose) {
   const cv::Matx33d R = c.R_cam_left * pose.R;
   const cv::Vec3d t = c.R_cam_left * pose.t + c.t_cam_left;
-  const cv::Vec3d n(R(0, 2), R(1, 2), R(2, 2));
-  const double nt = n.dot(t);
   const double sq = board().square_m;
   const int cols = board().inner_corners.width, rows = board().inner_corners.height;
-  // Board outline (with its white margin) projected through the true lens, sampled along the edges.
   std::vector<cv::Point3d> outline;
   for (int k = 0; k <= 20; ++k) {
     const double a = k / 20.0;
@@ -100,19 +99,31 @@ cv::Mat render(const TrueCamera& c, const Pose& pose, cv::RNG& rng) {
   cv::Rodrigues(R, rv);
   std::vector<cv::Point2d> proj;
   cv::projectPoints(outline, rv, t, c.K, c.D, proj);
+  double u0 = 1e9, v0 = 1e9, u1 = -1e9, v1 = -1e9;
+  for (const cv::Point2d& p : proj) {
+    u0 = std::min(u0, p.x);
+    v0 = std::min(v0, p.y);
+    u1 = std::max(u1, p.x);
+    v1 = std::max(v1, p.y);
+  }
+  return {u0, v0, u1 - u0, v1 - v0};
+}
+
+cv::Mat render(const TrueCamera& c, const Pose& pose, cv::RNG& rng) {
+  const cv::Matx33d R = c.R_cam_left * pose.R;
+  const cv::Vec3d t = c.R_cam_left * pose.t + c.t_cam_left;
+  const cv::Vec3d n(R(0, 2), R(1, 2), R(2, 2));
+  const double nt = n.dot(t);
+  const double sq = board().square_m;
+  const int cols = board().inner_corners.width, rows = board().inner_corners.height;
+  const cv::Rect2d outline = outline_box(c, pose);
   cv::Rect box;
   {
-    double u0 = 1e9, v0 = 1e9, u1 = -1e9, v1 = -1e9;
-    for (const cv::Point2d& p : proj) {
-      u0 = std::min(u0, p.x);
-      v0 = std::min(v0, p.y);
-      u1 = std::max(u1, p.x);
-      v1 = std::max(v1, p.y);
-    }
     const cv::Rect all(0, 0, kImage.width * kSuper, kImage.height * kSuper);
-    box = cv::Rect(
-              cv::Point(static_cast<int>((u0 - 3) * kSuper), static_cast<int>((v0 - 3) * kSuper)),
-              cv::Point(static_cast<int>((u1 + 4) * kSuper), static_cast<int>((v1 + 4) * kSuper))) &
+    box = cv::Rect(cv::Point(static_cast<int>((outline.x - 3) * kSuper),
+                             static_cast<int>((outline.y - 3) * kSuper)),
+                   cv::Point(static_cast<int>((outline.br().x + 4) * kSuper),
+                             static_cast<int>((outline.br().y + 4) * kSuper))) &
           all;
   }
   cv::Mat hi(c.rays.size(), CV_8UC1, cv::Scalar(110));  // background
@@ -164,8 +175,32 @@ std::string view_name(int k) {
   return b;
 }
 
-// 30 views: 26 over the FOV at 0.8-2.2 m tilted up to ~40 deg, 5 of them blurred, plus 4 with the
-// board partly outside the left image.
+// The board (rotation R in the left camera, its centre at depth z in camera c) pushed into one
+// corner (sx, sy = -1 or +1) of camera c's image, its white margin `margin` px from both edges:
+// the distortion model is only known where corners were seen, and the targets hold over the whole
+// FOV, image corners included.
+Pose place_in_corner(const TrueCamera& c, const cv::Matx33d& R, double z, int sx, int sy,
+                     double margin) {
+  const double bw = (board().inner_corners.width - 1) * board().square_m;
+  const double bh = (board().inner_corners.height - 1) * board().square_m;
+  const cv::Matx33d Kinv = c.K.inv();
+  double u = sx < 0 ? 150.0 : kImage.width - 150.0, v = sy < 0 ? 120.0 : kImage.height - 120.0;
+  Pose p;
+  p.R = R;
+  for (int it = 0; it < 12; ++it) {
+    const cv::Vec3d centre_c = z * (Kinv * cv::Vec3d(u, v, 1.0));
+    const cv::Vec3d centre = c.R_cam_left.t() * (centre_c - c.t_cam_left);
+    p.t = centre - R * cv::Vec3d(bw / 2, bh / 2, 0);
+    const cv::Rect2d b = outline_box(c, p);
+    u += sx < 0 ? margin - b.x : (kImage.width - 1 - margin) - b.br().x;
+    v += sy < 0 ? margin - b.y : (kImage.height - 1 - margin) - b.br().y;
+  }
+  return p;
+}
+
+// 36 views: 16 pushed into the image corners (two per corner of the left image, one per corner of
+// the right and of the IR image), 16 over the FOV at 0.8-2.2 m tilted up to ~40 deg (3 of them
+// blurred), and 4 with the board partly outside the left image.
 const Rig& rig() {
   static const Rig r = [] {
     Rig g;
@@ -196,19 +231,29 @@ const Rig& rig() {
     const double bw = (board().inner_corners.width - 1) * board().square_m;
     const double bh = (board().inner_corners.height - 1) * board().square_m;
     const cv::Matx33d Kinv = L.K.inv();
-    for (int k = 0; k < 30; ++k) {
-      const bool partial = k >= 26;
+    for (int k = 0; k < 16; ++k) {
+      // Views 0-7 for the left camera's corners, 8-11 the right's, 12-15 the IR camera's.
+      const TrueCamera& c = g.cams[k < 8 ? 0 : (k < 12 ? 1 : 2)];
+      const int corner = k % 4;
+      const double z = rng.uniform(0.9, 1.8);
+      const cv::Matx33d R =
+          rot(rng.uniform(-30.0, 30.0), rng.uniform(-30.0, 30.0), rng.uniform(-15.0, 15.0));
+      g.poses.push_back(place_in_corner(c, R, z, corner % 2 ? 1 : -1, corner / 2 ? 1 : -1, 4.0));
+    }
+    for (int k = 16; k < 36; ++k) {
+      const bool partial = k >= 32;
       const double z = rng.uniform(0.8, 2.2);
       // Board centre at a pixel spread over the image (beyond its edge for the partial views).
-      const double u = partial ? (k % 2 ? -20.0 : 660.0) : 80.0 + 480.0 * ((k * 7) % 26) / 25.0;
-      const double v = partial ? 100.0 + 90.0 * (k - 26) : 70.0 + 340.0 * ((k * 11) % 26) / 25.0;
+      const int m = k - 16;
+      const double u = partial ? (k % 2 ? -20.0 : 660.0) : 80.0 + 480.0 * ((m * 7) % 16) / 15.0;
+      const double v = partial ? 100.0 + 90.0 * (k - 32) : 70.0 + 340.0 * ((m * 11) % 16) / 15.0;
       const cv::Vec3d centre = z * (Kinv * cv::Vec3d(u, v, 1.0));
       const cv::Matx33d R =
           rot(rng.uniform(-40.0, 40.0), rng.uniform(-40.0, 40.0), rng.uniform(-20.0, 20.0));
       Pose p;
       p.R = R;
       p.t = centre - R * cv::Vec3d(bw / 2, bh / 2, 0);
-      p.blurred = !partial && k % 6 == 1;
+      p.blurred = !partial && m % 6 == 1;
       g.poses.push_back(p);
       if (partial) g.partial.push_back(view_name(k));
     }
@@ -238,10 +283,22 @@ const Rig& rig() {
   return r;
 }
 
+// The IMU on the rig (p_left = R p_imu), and world up in the board frame (the board hung on a wall,
+// its y axis pointing down it, leaning back a little).
+const cv::Matx33d kLeftImu = rot(2.0, -3.0, 91.0);
+const cv::Vec3d kUpInBoard = cv::normalize(cv::Vec3d(0.05, -0.99, 0.08));
+
 const tc::RigResult& solved() {
   static const tc::RigResult r = [] {
     tc::RigParams p;
     p.mono.board = board();
+    // An accelerometer reading at rest per view, 0.02 m/s^2 of noise per axis.
+    cv::RNG noise(11);
+    for (std::size_t k = 0; k < rig().poses.size(); ++k) {
+      cv::Vec3d a = kLeftImu.t() * (rig().poses[k].R * kUpInBoard) * 9.80665;
+      for (int i = 0; i < 3; ++i) a[i] += noise.gaussian(0.02);
+      p.gravity.push_back({view_name(static_cast<int>(k)), a});
+    }
     return tc::calibrate_rig(rig().views, p);
   }();
   return r;
@@ -389,7 +446,7 @@ const std::vector<Accuracy>& accuracy() {
 
 }  // namespace
 
-// The gate: what the solve must reach on these renders (30 views, corners 0.05-0.12 px from the
+// The gate: what the solve must reach on these renders (36 views, corners 0.05-0.12 px from the
 // truth). The intrinsics must agree with the truth within 4 of the standard deviations the solve
 // reports (an unbiased solve; a biased renderer, corner order or model would fail it), the pair
 // extrinsics within 5 mm / 0.3 deg, the baseline within 1 mm.
@@ -413,6 +470,21 @@ TEST(RigCalibrationSynthetic, DetectsSolvesAndWritesTheRigCloseToTheTruth) {
               r.left_right.rms_px, r.left_right.epipolar_px, 1000 * r.left_right.baseline_m(),
               1000 * cv::norm(R.t_cam_left));
   EXPECT_LT(r.left_right.epipolar_px, 0.2);
+  // The IMU rotation from the readings, in the left camera and carried into colour (the rectified
+  // left camera: colour <- raw left is T_color_depth's rotation times the true left -> ir one).
+  ASSERT_TRUE(r.imu.has_value());
+  EXPECT_LT(angle_deg(r.imu->R_camera_imu, kLeftImu), 0.5);
+  const TrueCamera& I = rig().cams[2];
+  cv::Matx33d R_color_ir;
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) R_color_ir(i, j) = r.calib.depth.T_color_depth(i, j);
+  cv::Matx33d R_color_imu;
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) R_color_imu(i, j) = r.calib.R_camera_imu(i, j);
+  EXPECT_LT(angle_deg(R_color_imu, R_color_ir * I.R_cam_left * kLeftImu), 0.6);
+  std::printf("IMU: %zu views, residual RMS %.3f deg, error %.3f deg (left), %.3f deg (colour)\n",
+              r.imu->views.size(), r.imu->residual_rms_deg, angle_deg(r.imu->R_camera_imu, kLeftImu),
+              angle_deg(R_color_imu, R_color_ir * I.R_cam_left * kLeftImu));
 }
 
 // Issue 12's targets: projections within 0.1 px mean / 0.3 px max, baseline within 1 mm,
