@@ -33,13 +33,6 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-bool outdoor_source(const std::string& uri) {
-  for (const char* s : {"sim:school_road", "sim:playground", "sim:open_field"}) {
-    if (uri.rfind(s, 0) == 0) return true;
-  }
-  return false;
-}
-
 void progress(std::size_t done, std::optional<std::size_t> total) {
   if (!total || *total == 0) {
     std::fprintf(stderr, "\rframes: %zu", done);
@@ -168,14 +161,18 @@ int main(int argc, char** argv) {
   }
   try {
     const bool stereo_mode = mode == "stereo" || mode == "dual";
-    const bool outdoor = preset == "outdoor" || (preset == "auto" && outdoor_source(source));
+    const bool outdoor =
+        preset == "outdoor" || (preset == "auto" && trav::app::sources().hints(source).outdoor());
     std::string uri = source;
     if (stereo_mode && uri.rfind("sim:", 0) == 0 && uri.find("stereo=") == std::string::npos) {
       // The simulator renders its stereo pair only on request; outdoor scenes get a passive pair.
       uri += uri.find('?') == std::string::npos ? "?" : "&";
       uri += outdoor ? "stereo=1&passive=1" : "stereo=1";
     }
-    std::unique_ptr<trav::FrameSetSource> src = trav::open_source(uri, calib, &log);
+    trav::SourceRegistry::Context ctx;
+    ctx.calib = calib;
+    ctx.log = &log;
+    std::unique_ptr<trav::FrameSetSource> src = trav::app::sources().open_playback(uri, ctx);
     trav::Pipeline::Params params;
     if (!config.empty()) {
       params = trav::load_pipeline_params(config);
@@ -220,10 +217,7 @@ int main(int argc, char** argv) {
     }
     if (start_stamp >= 0.0) {
       const trav::Timestamp t = trav::from_seconds(start_stamp);
-      bool ok = false;
-      if (auto* rec = dynamic_cast<trav::RecordingSource*>(src.get())) ok = rec->seek_stamp(t);
-      else if (auto* tum = dynamic_cast<trav::TumSource*>(src.get())) ok = tum->seek_stamp(t);
-      if (!ok) {
+      if (!src->seek_stamp(t)) {
         throw trav::ConfigError("--start-stamp " + std::to_string(start_stamp) + ": " + src->describe() +
                                 " has no frame at or after it, or cannot seek by stamp");
       }

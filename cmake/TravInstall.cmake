@@ -16,7 +16,7 @@ install(TARGETS ${TRAV_INSTALL_TARGETS}
 
 # Headers per target: an install without trav::hw or trav::audio has no header that includes their
 # missing export header (hw_export.hpp / audio_export.hpp) or their private dependencies.
-set(TRAV_HW_HEADERS camera_backends.hpp imu_backends.hpp openni2_backend.hpp uvc_stereo.hpp)
+set(TRAV_HW_HEADERS camera_backends.hpp hw_sources.hpp imu_backends.hpp openni2_backend.hpp uvc_stereo.hpp)
 set(TRAV_AUDIO_HEADERS audio_renderer.hpp)
 set(TRAV_PCL_HEADERS pcl_interop.hpp)
 set(trav_optional_headers ${TRAV_HW_HEADERS} ${TRAV_AUDIO_HEADERS} ${TRAV_PCL_HEADERS})

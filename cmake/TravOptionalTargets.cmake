@@ -6,7 +6,8 @@ function(trav_requires_missing_target src out)
   file(STRINGS ${src} includes REGEX "^#include [<\"]traversable/")
   set(missing "")
   foreach(pair "audio_renderer.hpp|trav::audio" "pcl_interop.hpp|trav::pcl"
-               "imu_backends.hpp|trav::hw" "camera_backends.hpp|trav::hw" "hw_export.hpp|trav::hw")
+               "imu_backends.hpp|trav::hw" "camera_backends.hpp|trav::hw" "hw_export.hpp|trav::hw"
+               "hw_sources.hpp|trav::hw")
     string(REPLACE "|" ";" pair_list ${pair})
     list(GET pair_list 0 header)
     list(GET pair_list 1 target)

@@ -25,12 +25,9 @@
 #ifdef TRAV_HAVE_AUDIO
 #include "traversable/audio_renderer.hpp"
 #endif
+#include "traversable/source_registry.hpp"
 #ifdef TRAV_HAVE_HW
-#include "traversable/imu_backends.hpp"
-#if __has_include("traversable/camera_backends.hpp")
-#include "traversable/camera_backends.hpp"
-#define TRAV_LIVE_HAVE_CAMERAS 1
-#endif
+#include "traversable/hw_sources.hpp"
 #endif
 
 namespace trav::app {
@@ -39,124 +36,6 @@ namespace {
 
 std::atomic<bool> g_interrupted{false};  // set by SIGINT/SIGTERM; a signal handler needs a global
 extern "C" void on_signal(int) { g_interrupted.store(true); }
-
-bool starts_with(const std::string& s, const std::string& prefix) {
-  return s.rfind(prefix, 0) == 0;
-}
-
-bool outdoor_scene(const std::string& name) {
-  return name == "school_road" || name == "playground" || name == "open_field";
-}
-
-double number(const std::string& uri, const std::string& key, const std::string& value) {
-  try {
-    std::size_t used = 0;
-    const double v = std::stod(value, &used);
-    // Fault times are seconds into the run and counts are small: a bound keeps "replug=inf" (a
-    // run that never ends and ignores --seconds) and int casts of 1e300 out.
-    if (used == value.size() && std::isfinite(v) && std::abs(v) <= 1e6) return v;
-    if (used == value.size()) {
-      throw ConfigError("source '" + uri + "': option " + key + "=" + value + " must be finite, in [-1e6, 1e6]");
-    }
-  } catch (const ConfigError&) {
-    throw;
-  } catch (const std::exception&) {
-  }
-  throw ConfigError("source '" + uri + "': option " + key + "=" + value + " is not a number");
-}
-
-// "sim-live:office?unplug=1&replug=2" -> scene + faults + loop length.
-void parse_sim_live(const std::string& uri, std::string& scene, SimLiveFaults& faults,
-                    int& loop_frames) {
-  std::string rest = uri.substr(std::string("sim-live:").size());
-  const std::size_t q = rest.find('?');
-  scene = rest.substr(0, q);
-  if (scene.empty()) scene = "office";
-  if (q == std::string::npos) return;
-  std::stringstream opts(rest.substr(q + 1));
-  std::string kv;
-  while (std::getline(opts, kv, '&')) {
-    const std::size_t eq = kv.find('=');
-    if (eq == std::string::npos)
-      throw ConfigError("source '" + uri + "': option '" + kv + "' is not key=value");
-    const std::string k = kv.substr(0, eq), v = kv.substr(eq + 1);
-    const double x = number(uri, k, v);
-    if (k == "unplug")
-      faults.unplug_at_s = x;
-    else if (k == "replug")
-      faults.replug_at_s = x;
-    else if (k == "gone")
-      faults.unplug_is_gone = x != 0.0;
-    else if (k == "imu_stall")
-      faults.imu_stall_at_s = x;
-    else if (k == "imu_resume")
-      faults.imu_resume_at_s = x;
-    else if (k == "burst_at")
-      faults.late_burst_at_s = x;
-    else if (k == "burst_frames")
-      faults.late_burst_frames = static_cast<int>(x);
-    else if (k == "loop")
-      loop_frames = static_cast<int>(x);
-    else {
-      throw ConfigError(
-          "source '" + uri + "': unknown option '" + k +
-          "' (known: unplug, replug, gone, imu_stall, imu_resume, burst_at, burst_frames, loop)");
-    }
-  }
-}
-
-#ifdef TRAV_LIVE_HAVE_CAMERAS
-// The camera's streams as a SensorSet; `sync` (first open only) gets the device's rates.
-SensorSet open_camera_set(const std::string& uri, LogSink* log, SensorSync::Params* sync) {
-  hw::CameraStreams cam = hw::open_camera(uri, log);
-  if (cam.color && cam.depth && !cam.depth_registered) {
-    throw InputError("source '" + uri +
-                     "': depth is not registered to colour by the device; live mode needs "
-                     "hardware registration");
-  }
-  if (sync != nullptr) {
-    sync->color.rate_hz = sync->depth.rate_hz = sync->stereo.rate_hz = sync->imu.rate_hz = 0.0;
-    cam.apply_rates(*sync);
-  }
-  SensorSet set;
-  cam.move_into(set);
-  return set;
-}
-#endif
-
-Calibration calibration_from(const std::string& calib) {
-  const std::vector<std::string> presets = calibration_preset_names();
-  if (std::find(presets.begin(), presets.end(), calib) != presets.end())
-    return calibration_preset(calib);
-  return load_calibration(calib);
-}
-
-#ifdef TRAV_HAVE_HW
-// --imu lpms:PATH | mpu6050:PATH | text:PATH.
-std::unique_ptr<ImuSource> open_imu(const std::string& uri, double& rate_hz) {
-  const std::size_t colon = uri.find(':');
-  const std::string scheme = uri.substr(0, colon);
-  const std::string path = colon == std::string::npos ? std::string() : uri.substr(colon + 1);
-  if (path.empty())
-    throw ConfigError("--imu '" + uri + "': expected lpms:PATH, mpu6050:PATH or text:PATH");
-  if (scheme == "lpms") {
-    rate_hz = 100.0;
-    return std::make_unique<hw::LpmsSource>(path, hw::LpmsSource::Params{});
-  }
-  if (scheme == "mpu6050") {
-    hw::Mpu6050Source::Params p;
-    rate_hz = p.sample_rate_hz;
-    constexpr std::uint8_t kMpuAddress = 0x68;  // AD0 low, the breakout-board default
-    return std::make_unique<hw::Mpu6050Source>(std::make_unique<hw::I2cDevBus>(path, kMpuAddress),
-                                               p);
-  }
-  if (scheme == "text") {
-    rate_hz = 100.0;
-    return std::make_unique<hw::TextImuSource>(path, hw::TextImuSource::Params{});
-  }
-  throw ConfigError("--imu '" + uri + "': unknown scheme '" + scheme + "' (lpms, mpu6050, text)");
-}
-#endif
 
 #ifdef TRAV_HAVE_AUDIO
 // The audio parameters set by the runner, rendered in real time on a thread of the app: to the
@@ -266,12 +145,21 @@ class LiveAudio {
 
 }  // namespace
 
-bool is_live_source(const std::string& uri) {
-  if (starts_with(uri, "sim-live:")) return true;
-#ifdef TRAV_LIVE_HAVE_CAMERAS
-  if (hw::is_camera_uri(uri)) return true;
+const SourceRegistry& sources() {
+  // Built once, on first use (not a static initialiser of a static library: the linker would drop
+  // it); core's schemes plus trav::hw's when this build has it.
+  static const SourceRegistry registry = [] {
+#ifdef TRAV_HAVE_HW
+    return hw::all_sources();
+#else
+    return SourceRegistry::core();
 #endif
-  return false;
+  }();
+  return registry;
+}
+
+bool is_live_source(const std::string& uri) {
+  return sources().kind(uri) == SourceRegistry::Kind::Live;
 }
 
 int run_live(const LiveOptions& o, LogSink* log) {
@@ -288,50 +176,28 @@ int run_live(const LiveOptions& o, LogSink* log) {
     runner_params.driver.realtime_priority = o.rt_priority;
     throw_if_problems("trav-run", runner_params.validate());
 
-    // 1. Sensors. The first set is opened here (its rates decide the sync); the factory below
-    // hands it over once and opens the devices again after a camera reported Gone.
-    SensorSet sensors;
-    SensorSync::Params sync;
-    Calibration calib;
-    std::unique_ptr<SimLiveRig> rig;
-    SimLiveFaults sim_faults;
-    bool outdoor = o.preset == "outdoor";
-    if (starts_with(o.source, "sim-live:")) {
-      SimLiveRig::Params rp;
-      SimLiveFaults faults;
-      parse_sim_live(o.source, rp.scene, faults, rp.loop_frames);
-      outdoor = outdoor || (o.preset == "auto" && outdoor_scene(rp.scene));
-      std::printf("sim-live:%s: rendering %d frames to replay live...\n", rp.scene.c_str(),
-                  rp.loop_frames);
-      std::fflush(stdout);
-      rig = std::make_unique<SimLiveRig>(rp);
-      sync = rig->sync_params();
-      calib = o.calib.empty() ? rig->calibration() : calibration_from(o.calib);
-      sim_faults = faults;
-    } else if (!is_live_source(o.source)) {
+    // 1. Sensors, from the registry: the sync parameters, calibration and hints come with them.
+    if (!is_live_source(o.source)) {
       throw ConfigError("--imu '" + o.imu +
-                        "' needs a live --source (sim-live:NAME or a camera URI), not '" +
-                        o.source + "'");
-    } else {
-#ifdef TRAV_LIVE_HAVE_CAMERAS
-      if (o.calib.empty())
-        throw ConfigError("source '" + o.source +
-                          "': a live camera needs --calib (calib.yaml or preset)");
-      calib = calibration_from(o.calib);
-      sensors = open_camera_set(o.source, log, &sync);
-#else
-      throw ConfigError("source '" + o.source +
-                        "': not a live source this build can open (sim-live:NAME)");
-#endif
+                        "' needs a live --source (" + sources().usage(SourceRegistry::Kind::Live) +
+                        "), not '" + o.source + "'");
     }
+    SourceRegistry::Context ctx;
+    ctx.calib = o.calib;
+    ctx.log = log;
+    ctx.progress = [](const std::string& what) {
+      std::printf("%s\n", what.c_str());
+      std::fflush(stdout);
+    };
+    SourceRegistry::LiveSensors live = sources().open_live(o.source, ctx);
+    SensorSync::Params sync = live.sync;
+    const Calibration& calib = live.calibration;
+    const bool outdoor = o.preset == "outdoor" || (o.preset == "auto" && live.hints.outdoor());
+    std::unique_ptr<ImuSource> imu;
     if (!o.imu.empty()) {
-#ifdef TRAV_HAVE_HW
-      double rate = 0.0;
-      sensors.imu = open_imu(o.imu, rate);  // replaces the source's own IMU
-      sync.imu.rate_hz = rate;
-#else
-      throw ConfigError("--imu '" + o.imu + "': this build has no hardware backends (trav::hw)");
-#endif
+      SourceRegistry::Imu i = sources().open_imu(o.imu, ctx);  // replaces the source's own IMU
+      imu = std::move(i.source);
+      sync.imu.rate_hz = i.rate_hz;
     }
 
     // 2. Pipeline.
@@ -366,32 +232,15 @@ int run_live(const LiveOptions& o, LogSink* log) {
     };
     // The simulated sensors start now (plus a little), after the slow set-up above (sound font,
     // pipeline), so that their first frames are not born late.
-    const Timestamp sim_start = steady_now() + 50'000'000;
-    if (rig) {
-      SensorSet sim = rig->open(sim_start, sim_faults);
-      sensors.color = std::move(sim.color);
-      sensors.depth = std::move(sim.depth);
-      if (!sensors.imu) sensors.imu = std::move(sim.imu);
-    }
+    SensorSet sensors = live.open(steady_now() + 50'000'000);
+    if (imu) sensors.imu = std::move(imu);
     // Reopening: the first call hands over the set opened above, later calls open the devices
     // again (they throw while the device is away; LiveRunner retries with its backoff).
     auto first = std::make_shared<SensorSet>(std::move(sensors));
     LiveRunner::SensorFactory factory = [&, first]() -> SensorSet {
       if (first->color || first->depth || first->stereo || first->imu) return std::move(*first);
-      SensorSet set;
-      if (rig) {
-        set = rig->reopen(sim_start, sim_faults);
-      } else {
-#ifdef TRAV_LIVE_HAVE_CAMERAS
-        set = open_camera_set(o.source, log, nullptr);
-#endif
-      }
-#ifdef TRAV_HAVE_HW
-      if (!o.imu.empty()) {
-        double rate = 0.0;
-        set.imu = open_imu(o.imu, rate);
-      }
-#endif
+      SensorSet set = live.reopen();
+      if (!o.imu.empty()) set.imu = sources().open_imu(o.imu, ctx).source;
       return set;
     };
     std::unique_ptr<LiveRunner> runner_ptr =

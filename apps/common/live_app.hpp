@@ -4,6 +4,7 @@
 #include <string>
 
 #include "traversable/log.hpp"
+#include "traversable/source_registry.hpp"
 
 namespace trav::app {
 
@@ -33,7 +34,11 @@ struct LiveOptions {
   int rt_priority = 0;  ///< false: a Gone camera is not reopened (the run ends when all are gone)
 };
 
-/// True for the URIs run_live() handles: "sim-live:..." and, when built with trav::hw, camera URIs.
+/// Every source this build can open: SourceRegistry::core(), plus trav::hw's cameras and IMUs when
+/// built with it.
+const SourceRegistry& sources();
+
+/// True for the URIs run_live() handles: the registry's live schemes ("sim-live:...", cameras).
 bool is_live_source(const std::string& uri);
 
 /// Runs live and prints latency (median / p95 / max), drops and no-data switches. Exit code: 0 when

@@ -40,8 +40,12 @@ class TRAV_EXPORT FrameSetSource {
   virtual std::string describe() const = 0;
   /// Number of frames when known (playback), nullopt for live sources.
   virtual std::optional<std::size_t> size() const { return std::nullopt; }
-  /// Moves so that the next grab() returns frame `index`. Returns false if not seekable / out of range.
+  /// Moves so that the next grab() returns frame `index`. Returns false (and does not move) if the
+  /// source cannot seek (live) or `index` is out of range.
   virtual bool seek(std::size_t index) { (void)index; return false; }
+  /// Moves to the first frame whose stamp is >= `stamp` (ns). Returns false (and does not move) if
+  /// there is none or the source cannot seek by stamp (live sources, the simulator).
+  virtual bool seek_stamp(Timestamp stamp) { (void)stamp; return false; }
   /// True when the frames carry ground-truth masks.
   virtual bool has_ground_truth() const { return false; }
 
@@ -57,8 +61,8 @@ class TRAV_EXPORT FrameSetSource {
   Timestamp last_stamp_ = 0;
 };
 
-/// Opens "sim:NAME", "tum:DIR", "rec:DIR" (and, when built with trav::hw, live URIs registered by
-/// that target). `calib_override` (a calib.yaml path or a preset name, may be empty) replaces the
+/// Opens the playback URIs "sim:NAME", "tum:DIR", "rec:DIR": SourceRegistry::core().open_playback()
+/// (source_registry.hpp, which also opens live sources and those of trav::hw). `calib_override` (a calib.yaml path or a preset name, may be empty) replaces the
 /// source's own calibration; a TUM folder without calib.yaml needs it. Throws ConfigError/InputError
 /// naming the URI and the reason.
 TRAV_EXPORT std::unique_ptr<FrameSetSource> open_source(const std::string& uri,

@@ -87,6 +87,15 @@ struct SimPose {
 /// and the hazard scenes (docs/simulator.md).
 TRAV_EXPORT std::vector<std::string> sim_scene_names();
 
+/// What a built-in scene is, without rendering it: the metadata parameter selection reads
+/// (SourceRegistry::hints(), trav-run --preset auto).
+struct SimSceneInfo {
+  std::string name;
+  bool outdoor = false;  ///< sky, sunlight, outdoor depth range (SimSource::outdoor())
+};
+/// The scene called `name` (without "sim:"), nullopt for a name not in sim_scene_names().
+TRAV_EXPORT std::optional<SimSceneInfo> sim_scene_info(const std::string& name);
+
 class TRAV_EXPORT SimSource : public FrameSetSource {
  public:
   /// `scene` is one of sim_scene_names() (without the "sim:" prefix). Throws ConfigError listing the

@@ -67,9 +67,7 @@ class TRAV_EXPORT TumSource : public FrameSetSource {
   std::string describe() const override;  ///< "tum:<dir>"
   std::optional<std::size_t> size() const override;
   bool seek(std::size_t index) override;
-  /// Moves to the first frame whose stamp is >= `stamp` (ns). Returns false (and does not move) if
-  /// there is none.
-  bool seek_stamp(Timestamp stamp);
+  bool seek_stamp(Timestamp stamp) override;
   bool has_ground_truth() const override;
 
   /// groundtruth.txt, empty when the folder has none.

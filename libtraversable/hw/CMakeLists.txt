@@ -18,7 +18,7 @@ message(STATUS "trav::hw: OpenNI2 backend ${TRAV_HW_HAVE_OPENNI2}")
 
 # Camera URIs (open_camera) and the side-by-side replay twin; the RealSense backend only where
 # librealsense2's CMake package is found (it is not packaged in Debian 12; docs/hardware.md).
-list(APPEND TRAV_HW_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/camera_backends.cpp)
+list(APPEND TRAV_HW_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/camera_backends.cpp ${CMAKE_CURRENT_SOURCE_DIR}/hw_sources.cpp)
 find_package(realsense2 QUIET)
 set(TRAV_HW_HAVE_REALSENSE2 OFF)
 if(realsense2_FOUND)

@@ -17,6 +17,7 @@
 #include "camera_realsense.hpp"
 #include "traversable/errors.hpp"
 #include "traversable/openni2_backend.hpp"
+#include "traversable/source_registry.hpp"
 #include "traversable/uvc_stereo.hpp"
 
 namespace trav::hw {
@@ -202,22 +203,12 @@ bool image_extension(const fs::path& p) {
 }  // namespace
 
 CameraUri parse_camera_uri(const std::string& uri) {
+  // The one source grammar (source_registry.hpp, docs/formats.md "Source URIs").
+  SourceUri s = parse_source_uri(uri);
   CameraUri u;
-  const std::size_t q = uri.find('?');
-  const std::string head = uri.substr(0, q);
-  const std::size_t colon = head.find(':');
-  u.scheme = head.substr(0, colon);
-  if (colon != std::string::npos) u.target = head.substr(colon + 1);
-  if (u.scheme.empty()) throw ConfigError("camera '" + uri + "': no scheme (expected openni2, uvc-stereo, sbs or realsense)");
-  if (q != std::string::npos) {
-    std::stringstream ss(uri.substr(q + 1));
-    std::string item;
-    while (std::getline(ss, item, '&')) {
-      const std::size_t eq = item.find('=');
-      if (eq == std::string::npos || eq == 0) throw ConfigError(uri + ": option '" + item + "' must be key=value");
-      u.options[item.substr(0, eq)] = item.substr(eq + 1);
-    }
-  }
+  u.scheme = std::move(s.scheme);
+  u.target = std::move(s.target);
+  u.options = std::move(s.options);
   return u;
 }
 

@@ -101,6 +101,14 @@ std::vector<std::string> validate_options(const SimOptions& o) {
 
 std::vector<std::string> sim_scene_names() { return sim::scene_names(); }
 
+std::optional<SimSceneInfo> sim_scene_info(const std::string& name) {
+  // The scene builders are the one place a scene's facts live; building one is a few hundred
+  // primitives, no rendering.
+  sim::Scene scene;
+  if (!sim::build_scene(name, scene)) return std::nullopt;
+  return SimSceneInfo{name, scene.outdoor};
+}
+
 struct SimSource::Impl {
   SimOptions opt;
   sim::Scene scene;
