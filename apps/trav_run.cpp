@@ -66,7 +66,7 @@ int main(int argc, char** argv) {
   bool quiet = false;
   bool verbose = false;
   app.add_option("--source,-s", source, "sim:NAME | tum:DIR | rec:DIR | sim-live:NAME | live camera URI")->capture_default_str();
-  app.add_option("--out,-o", out_dir, "output folder (masks/, frames.jsonl, summary.json)")->capture_default_str();
+  app.add_option("--out,-o", out_dir, "output folder (masks/, frames.jsonl, summary.json); live sources: only when given")->capture_default_str();
   app.add_option("--config,-c", config, "params.yaml with stage parameters");
   app.add_option("--calib", calib, "calib.yaml or a preset name (tum-fr1, tum-fr2, tum-fr3, sim) overriding the source's");
   app.add_option("--preset", preset, "parameter preset when no --config: auto, indoor, outdoor")
@@ -147,6 +147,8 @@ int main(int argc, char** argv) {
     lo.config = config;
     lo.preset = preset;
     lo.wav_path = wav_path;
+    if (app.count("--out") > 0) lo.out_dir = out_dir;  // live writes per-frame outputs only when asked
+    lo.overlay = overlay;
     lo.seconds = seconds;
     lo.verbose = verbose;
     lo.record_dir = record_dir;
@@ -185,8 +187,7 @@ int main(int argc, char** argv) {
     }
     if (!matcher.empty()) params.matcher = matcher;
     trav::Pipeline pipeline(src->calibration(), params, &log);
-    trav::app::RunWriter writer(out_dir, overlay);
-    trav::save_pipeline_params(params, (std::filesystem::path(out_dir) / "params.yaml").string());
+    trav::app::RunOutputs outputs(out_dir, overlay, src->calibration().color, params);
     std::unique_ptr<trav::RecordingWriter> recorder;
     if (!record_dir.empty()) {
       recorder = std::make_unique<trav::RecordingWriter>(record_dir, src->calibration());
@@ -232,11 +233,6 @@ int main(int argc, char** argv) {
       total = static_cast<std::size_t>(max_frames);
     }
     const bool show_progress = !quiet && isatty(STDERR_FILENO);
-    trav::app::RunStats stats;
-    trav::ScoreSummary scores;
-    bool have_gt = false;
-    trav::ScanScore scan_scores;  // issue 10's scan figures, when the source has a true scan
-    bool have_gt_scan = false;
     trav::FrameSet frame;
     std::size_t done = 0;
     const auto t_run = Clock::now();
@@ -261,8 +257,7 @@ int main(int argc, char** argv) {
         recorder->write(frame);
       }
       const trav::Pipeline::FrameResult& r = pipeline.process(frame);
-      writer.write(frame, r, src->calibration().color, sync_ms);
-      stats.add(r, sync_ms);
+      outputs.add(frame, r, sync_ms);
 #ifdef TRAV_HAVE_AUDIO
       if (audio) {
         // No data (the frame could not be read) sounds different from unknown (read, but not judgeable:
@@ -280,14 +275,6 @@ int main(int argc, char** argv) {
         wav->write(audio_buf.data(), n);
       }
 #endif
-      if (!frame.gt_mask.empty()) {
-        have_gt = true;
-        scores.add(trav::score_frame(r.traversable, r.expanded, frame.gt_mask, frame.depth, r.status));
-      }
-      if (frame.gt_scan.bins() > 0 && r.scan.bins() > 0) {
-        have_gt_scan = true;
-        scan_scores.add(trav::score_scan(r.scan, frame.gt_scan));
-      }
       ++done;
       if (show_progress) progress(done, total);
     }
@@ -298,29 +285,9 @@ int main(int argc, char** argv) {
 #endif
     const double wall_s = std::chrono::duration<double>(Clock::now() - t_run).count();
 
-    nlohmann::ordered_json summary;
-    summary["source"] = src->describe();
-    summary["run"] = stats.to_json(wall_s);
-    if (have_gt) summary["evaluation"] = nlohmann::ordered_json::parse(scores.to_json());
-    if (have_gt_scan) summary["scan_evaluation"] = nlohmann::ordered_json::parse(scan_scores.to_json());
-    const std::string summary_path = (std::filesystem::path(out_dir) / "summary.json").string();
-    std::ofstream(summary_path) << summary.dump(2) << "\n";
-
-    std::cout << "trav-run: " << src->describe() << "\n" << stats.to_text(wall_s);
-    if (have_gt) {
-      std::printf("ground truth: detection rate %.3f  expansion error %.3f  IoU %.3f  precision %.3f  recall %.3f"
-                  "  (with depth %.3f, without depth %.3f)\n",
-                  scores.detection_rate(), scores.expansion_error(), scores.iou(), scores.precision(),
-                  scores.recall(), scores.recall_with_depth(), scores.recall_without_depth());
-    }
-    if (have_gt_scan) {
-      // NaN (nothing of that kind within range in the run) prints as nan.
-      std::printf("scan vs truth: body within %.3f  farther %.3f  unknown %.3f  head %.3f  drop-off %.3f"
-                  "  false near %.3f\n",
-                  scan_scores.body_within_rate(), scan_scores.body_farther_rate(), scan_scores.body_unknown_rate(),
-                  scan_scores.head_detection_rate(), scan_scores.dropoff_detection_rate(),
-                  scan_scores.false_near_rate());
-    }
+    outputs.write_summary(src->describe(), wall_s);
+    const trav::app::RunStats& stats = outputs.stats();
+    std::cout << "trav-run: " << src->describe() << "\n" << stats.to_text(wall_s) << outputs.truth_text();
     std::cout << "results: " << std::filesystem::absolute(out_dir).string() << " (masks/, frames.jsonl, summary.json"
               << (overlay ? ", overlay/" : "") << ")\n";
     if (!wav_path.empty()) std::cout << "audio: " << std::filesystem::absolute(wav_path).string() << "\n";

@@ -1,5 +1,7 @@
 #include "common/live_app.hpp"
 
+#include "common/run_output.hpp"
+
 #include <cmath>
 #include <pthread.h>
 #include <sched.h>
@@ -9,6 +11,7 @@
 #include <chrono>
 #include <cmath>
 #include <csignal>
+#include <filesystem>
 #include <cstring>
 #include <cstdio>
 #include <map>
@@ -143,6 +146,17 @@ class LiveAudio {
 };
 #endif
 
+// One processed frame into the run's outputs; the first failure is kept and stops the writing.
+void add_output(RunOutputs& outputs, std::string& error, const FrameSet& f,
+                const Pipeline::FrameResult& r) {
+  if (!error.empty()) return;
+  try {
+    outputs.add(f, r, 0.0);
+  } catch (const std::exception& e) {
+    error = e.what();
+  }
+}
+
 }  // namespace
 
 const SourceRegistry& sources() {
@@ -205,6 +219,11 @@ int run_live(const LiveOptions& o, LogSink* log) {
                               : outdoor         ? Pipeline::Params::outdoor()
                                                 : Pipeline::Params::indoor();
     Pipeline pipeline(calib, params, log);
+    // The outputs every run writes (run_output.hpp), fed from the pipeline thread. A write failure
+    // (disk full) stops the writing, not the run (the wearer keeps the audio); it is reported at
+    // the end and makes the exit code 2.
+    RunOutputs outputs(o.out_dir, o.overlay, calib.color, params);
+    std::string output_error;
 
     // 3. Audio.
 #ifdef TRAV_HAVE_AUDIO
@@ -214,13 +233,16 @@ int run_live(const LiveOptions& o, LogSink* log) {
     };
     // The runner calls this after the audio hook, on the pipeline thread, with the frame's result:
     // the overhangs and drop-offs of that frame (none when it is not Ok) drive the hazard channel.
-    LiveRunner::ResultHook result_hook = [&audio](const FrameSet&, const Pipeline::FrameResult& r) {
+    LiveRunner::ResultHook result_hook = [&](const FrameSet& f, const Pipeline::FrameResult& r) {
       audio.update_hazards(r.obstacles);
+      add_output(outputs, output_error, f, r);
     };
 #else
     std::printf("audio: this build has no trav::audio; running silent\n");
     LiveRunner::AudioHook hook = [](const std::vector<Cue>&, bool) {};
-    LiveRunner::ResultHook result_hook{};
+    LiveRunner::ResultHook result_hook = [&](const FrameSet& f, const Pipeline::FrameResult& r) {
+      add_output(outputs, output_error, f, r);
+    };
 #endif
     LiveRunner::EventHook events = [&o](const DriverEvent& e) {
       if (o.verbose || e.kind == DriverEvent::Kind::NoData ||
@@ -266,8 +288,11 @@ int run_live(const LiveOptions& o, LogSink* log) {
 #ifdef TRAV_HAVE_AUDIO
     audio.start();
 #endif
+    const auto t_run = std::chrono::steady_clock::now();
     runner.run(std::chrono::nanoseconds(o.seconds > 0 ? from_seconds(o.seconds) : 0),
                &g_interrupted);
+    const double wall_s =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t_run).count();
 #ifdef TRAV_HAVE_AUDIO
     audio.stop();
 #endif
@@ -312,6 +337,17 @@ int run_live(const LiveOptions& o, LogSink* log) {
       if (!rs.error.empty()) std::fprintf(stderr, "trav-run: recording failed: %s\n", rs.error.c_str());
     }
     if (!o.wav_path.empty()) std::printf("audio file: %s\n", o.wav_path.c_str());
+    if (!o.out_dir.empty()) {
+      if (output_error.empty()) outputs.write_summary(o.source, wall_s);
+      std::printf("%s", outputs.truth_text().c_str());
+      std::printf("results: %s (masks/, frames.jsonl, summary.json%s)\n",
+                  std::filesystem::absolute(o.out_dir).string().c_str(), o.overlay ? ", overlay/" : "");
+    }
+    if (!output_error.empty()) {
+      std::fprintf(stderr, "trav-run: error: %s (the per-frame outputs stopped there)\n",
+                   output_error.c_str());
+      return 2;
+    }
     if (r.processed == 0) {
       std::fprintf(stderr, "trav-run: error: %s delivered no frames\n", o.source.c_str());
       return 1;

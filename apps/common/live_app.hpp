@@ -18,6 +18,10 @@ struct LiveOptions {
   std::string config;  ///< params.yaml, else the indoor/outdoor preset
   std::string preset = "auto";
   std::string wav_path;  ///< also write the audio, in real time, to this WAV file
+  /// --out given: the per-frame outputs of every run (RunOutputs: frames.jsonl, masks/, overlay/,
+  /// params.yaml, summary.json), written on the pipeline thread; empty = none (live default).
+  std::string out_dir;
+  bool overlay = false;
   double seconds = 0.0;  ///< run length; 0 = until Ctrl-C or every source is gone
   bool verbose = false;  ///< print every driver event
   /// Also record every frame set the sync completes to this folder (rec:DIR), on a writer thread.

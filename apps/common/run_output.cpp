@@ -353,4 +353,62 @@ std::string RunStats::to_text(double wall_s) const {
   return os.str();
 }
 
+RunOutputs::RunOutputs(const std::string& dir, bool overlay, const CameraIntrinsics& K,
+                       const Pipeline::Params& params)
+    : dir_(dir), K_(K) {
+  if (dir_.empty()) return;
+  writer_ = std::make_unique<RunWriter>(dir_, overlay);
+  save_pipeline_params(params, (fs::path(dir_) / "params.yaml").string());
+}
+
+void RunOutputs::add(const FrameSet& frame, const Pipeline::FrameResult& r, double sync_ms) {
+  if (writer_) writer_->write(frame, r, K_, sync_ms);
+  stats_.add(r, sync_ms);
+  if (!frame.gt_mask.empty()) {
+    have_gt_ = true;
+    scores_.add(score_frame(r.traversable, r.expanded, frame.gt_mask, frame.depth, r.status));
+  }
+  if (frame.gt_scan.bins() > 0 && r.scan.bins() > 0) {
+    have_gt_scan_ = true;
+    scan_scores_.add(score_scan(r.scan, frame.gt_scan));
+  }
+}
+
+void RunOutputs::write_summary(const std::string& source, double wall_s) const {
+  if (dir_.empty()) return;
+  nlohmann::ordered_json summary;
+  summary["source"] = source;
+  summary["run"] = stats_.to_json(wall_s);
+  if (have_gt_) summary["evaluation"] = nlohmann::ordered_json::parse(scores_.to_json());
+  if (have_gt_scan_) summary["scan_evaluation"] = nlohmann::ordered_json::parse(scan_scores_.to_json());
+  const std::string path = (fs::path(dir_) / "summary.json").string();
+  std::ofstream out(path);
+  out << summary.dump(2) << "\n";
+  if (!out) throw InputError(path + ": write failed");
+}
+
+std::string RunOutputs::truth_text() const {
+  std::string out;
+  char line[512];
+  if (have_gt_) {
+    std::snprintf(line, sizeof line,
+                  "ground truth: detection rate %.3f  expansion error %.3f  IoU %.3f  precision %.3f  recall %.3f"
+                  "  (with depth %.3f, without depth %.3f)\n",
+                  scores_.detection_rate(), scores_.expansion_error(), scores_.iou(), scores_.precision(),
+                  scores_.recall(), scores_.recall_with_depth(), scores_.recall_without_depth());
+    out += line;
+  }
+  if (have_gt_scan_) {
+    // NaN (nothing of that kind within range in the run) prints as nan.
+    std::snprintf(line, sizeof line,
+                  "scan vs truth: body within %.3f  farther %.3f  unknown %.3f  head %.3f  drop-off %.3f"
+                  "  false near %.3f\n",
+                  scan_scores_.body_within_rate(), scan_scores_.body_farther_rate(),
+                  scan_scores_.body_unknown_rate(), scan_scores_.head_detection_rate(),
+                  scan_scores_.dropoff_detection_rate(), scan_scores_.false_near_rate());
+    out += line;
+  }
+  return out;
+}
+
 }  // namespace trav::app

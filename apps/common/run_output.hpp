@@ -3,6 +3,7 @@
 // DIR/frames.jsonl, optional DIR/overlay/<stamp>.png, DIR/summary.json.
 #include <fstream>
 #include <map>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -60,6 +61,37 @@ class RunStats {
   long frames_ = 0;
   std::map<std::string, long> statuses_;
   std::map<std::string, std::vector<double>> ms_;
+};
+
+/// What every run writes and counts per processed frame, offline and live alike (one place, so a
+/// per-frame output added here reaches both): with a folder, DIR/params.yaml at construction, then
+/// per frame a frames.jsonl line, masks/<stem>.png (and overlay/<stem>.png), and at the end
+/// summary.json; always the run statistics and the ground-truth scores when frames carry truth.
+/// add() is called from one thread at a time (the offline loop, or LiveRunner's pipeline thread).
+class RunOutputs {
+ public:
+  /// `dir` empty: nothing is written, only counted. Throws InputError when DIR cannot be written.
+  RunOutputs(const std::string& dir, bool overlay, const CameraIntrinsics& K, const Pipeline::Params& params);
+  /// `sync_ms`: the time the source took to deliver the frame (0 live: the sync runs on its own
+  /// thread, capture-to-result latency is in LiveRunner's report).
+  void add(const FrameSet& frame, const Pipeline::FrameResult& r, double sync_ms);
+  /// DIR/summary.json: the source, the run statistics, and the evaluations when there was truth.
+  void write_summary(const std::string& source, double wall_s) const;
+  /// The "ground truth: ..." and "scan vs truth: ..." lines (each ending in a newline) for the
+  /// frames that had truth; empty when none had.
+  std::string truth_text() const;
+  const RunStats& stats() const { return stats_; }
+  const std::string& dir() const { return dir_; }
+
+ private:
+  std::string dir_;
+  CameraIntrinsics K_;
+  std::unique_ptr<RunWriter> writer_;
+  RunStats stats_;
+  ScoreSummary scores_;
+  bool have_gt_ = false;
+  ScanScore scan_scores_;  // issue 10's scan figures, when the source has a true scan
+  bool have_gt_scan_ = false;
 };
 
 }  // namespace trav::app
