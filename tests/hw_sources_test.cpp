@@ -24,9 +24,9 @@ using namespace std::chrono_literals;
 namespace fs = std::filesystem;
 
 fs::path fresh_dir(const std::string& tag) {
-  const fs::path p = fs::temp_directory_path() /
-                     ("trav_hw_sources_test_" + tag + "_" +
-                      ::testing::UnitTest::GetInstance()->current_test_info()->name());
+  const fs::path p =
+      fs::temp_directory_path() / ("trav_hw_sources_test_" + tag + "_" +
+                                   ::testing::UnitTest::GetInstance()->current_test_info()->name());
   fs::remove_all(p);
   fs::create_directories(p);
   return p;
@@ -44,15 +44,17 @@ std::string config_error(F f) {
 
 TEST(HwSources, RegisteredOnlyByTheExplicitCallAndOnlyOnce) {
   SourceRegistry r = SourceRegistry::core();
-  for (const char* uri : {"openni2", "uvc-stereo:/dev/video0", "sbs:/tmp", "realsense", "lpms:/dev/ttyUSB0",
-                          "mpu6050:/dev/i2c-1", "text:/dev/ttyACM0"}) {
+  for (const char* uri : {"openni2", "uvc-stereo:/dev/video0", "sbs:/tmp", "realsense",
+                          "lpms:/dev/ttyUSB0", "mpu6050:/dev/i2c-1", "text:/dev/ttyACM0"}) {
     EXPECT_FALSE(r.kind(uri).has_value()) << uri << " is there before hw::register_sources()";
   }
   hw::register_sources(r);
   EXPECT_EQ(r.schemes(SourceRegistry::Kind::Live),
             (std::vector<std::string>{"openni2", "realsense", "sbs", "sim-live", "uvc-stereo"}));
-  EXPECT_EQ(r.schemes(SourceRegistry::Kind::Imu), (std::vector<std::string>{"lpms", "mpu6050", "text"}));
-  EXPECT_EQ(r.schemes(SourceRegistry::Kind::Playback), (std::vector<std::string>{"rec", "sim", "tum"}));
+  EXPECT_EQ(r.schemes(SourceRegistry::Kind::Imu),
+            (std::vector<std::string>{"lpms", "mpu6050", "text"}));
+  EXPECT_EQ(r.schemes(SourceRegistry::Kind::Playback),
+            (std::vector<std::string>{"rec", "sim", "tum"}));
   EXPECT_EQ(r.kind("realsense?ir=1"), SourceRegistry::Kind::Live);
   EXPECT_EQ(r.kind("text:/dev/ttyACM0"), SourceRegistry::Kind::Imu);
   // Cameras cannot tell where they are.
@@ -104,11 +106,16 @@ TEST(HwSources, CameraAndImuRefusalsNameTheUriAndTheReason) {
   const SourceRegistry r = hw::all_sources();
   SourceRegistry::Context ctx;
   ctx.calib = "sim";
-  EXPECT_THAT(config_error([&] { r.open_live("uvc-stereo:/dev/video0?width=641", ctx); }), HasSubstr("width"));
-  EXPECT_THAT(config_error([&] { r.open_live("sbs:/tmp?fps=1&fps=2", ctx); }), HasSubstr("option 'fps' given twice"));
-  EXPECT_THAT(config_error([&] { r.open_imu("lpms:"); }), HasSubstr("nothing after 'lpms:' (lpms:PATH)"));
-  EXPECT_THAT(config_error([&] { r.open_imu("text:/dev/x?baud=9600"); }), HasSubstr("unknown option 'baud'"));
-  EXPECT_THAT(config_error([&] { r.open_imu("sbs:/tmp"); }), HasSubstr("'sbs:' is a live source, not an IMU"));
+  EXPECT_THAT(config_error([&] { r.open_live("uvc-stereo:/dev/video0?width=641", ctx); }),
+              HasSubstr("width"));
+  EXPECT_THAT(config_error([&] { r.open_live("sbs:/tmp?fps=1&fps=2", ctx); }),
+              HasSubstr("option 'fps' given twice"));
+  EXPECT_THAT(config_error([&] { r.open_imu("lpms:"); }),
+              HasSubstr("nothing after 'lpms:' (lpms:PATH)"));
+  EXPECT_THAT(config_error([&] { r.open_imu("text:/dev/x?baud=9600"); }),
+              HasSubstr("unknown option 'baud'"));
+  EXPECT_THAT(config_error([&] { r.open_imu("sbs:/tmp"); }),
+              HasSubstr("'sbs:' is a live source, not an IMU"));
   EXPECT_THROW(r.open_imu("text:/nonexistent/trav/imu"), InputError);
   EXPECT_THROW(r.open_live("sbs:/nonexistent/trav/replay", ctx), InputError);
 }

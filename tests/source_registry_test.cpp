@@ -5,8 +5,8 @@
 // use, without knowing the source's type).
 #include "traversable/source_registry.hpp"
 
-#include <gtest/gtest.h>
 #include <gmock/gmock.h>
+#include <gtest/gtest.h>
 
 #include <filesystem>
 #include <fstream>
@@ -24,9 +24,9 @@ using ::testing::HasSubstr;
 namespace fs = std::filesystem;
 
 fs::path fresh_dir(const std::string& tag) {
-  const fs::path p = fs::temp_directory_path() /
-                     ("trav_registry_test_" + tag + "_" +
-                      ::testing::UnitTest::GetInstance()->current_test_info()->name());
+  const fs::path p =
+      fs::temp_directory_path() / ("trav_registry_test_" + tag + "_" +
+                                   ::testing::UnitTest::GetInstance()->current_test_info()->name());
   fs::remove_all(p);
   return p;
 }
@@ -98,7 +98,8 @@ TEST(SourceUriGrammar, MalformedUrisAreConfigErrorsSayingWhy) {
   };
   for (const Case& c : cases) {
     const std::string msg = config_error([&] { parse_source_uri(c.uri); });
-    EXPECT_THAT(msg, AllOf(HasSubstr("source '" + std::string(c.uri) + "'"), HasSubstr(c.why))) << c.uri;
+    EXPECT_THAT(msg, AllOf(HasSubstr("source '" + std::string(c.uri) + "'"), HasSubstr(c.why)))
+        << c.uri;
   }
 }
 
@@ -132,7 +133,8 @@ TEST(UriOptionsReader, ReadsTypedValuesAndCollectsEveryProblem) {
 
 TEST(SourceRegistryCore, HasCoreSchemesOfTheirKindAndNoHardware) {
   const SourceRegistry r = SourceRegistry::core();
-  EXPECT_EQ(r.schemes(SourceRegistry::Kind::Playback), (std::vector<std::string>{"rec", "sim", "tum"}));
+  EXPECT_EQ(r.schemes(SourceRegistry::Kind::Playback),
+            (std::vector<std::string>{"rec", "sim", "tum"}));
   EXPECT_EQ(r.schemes(SourceRegistry::Kind::Live), (std::vector<std::string>{"sim-live"}));
   EXPECT_TRUE(r.schemes(SourceRegistry::Kind::Imu).empty());
   EXPECT_EQ(r.kind("sim:office"), SourceRegistry::Kind::Playback);
@@ -193,7 +195,8 @@ TEST(SourceRegistryCore, SimRefusesBadOptionsCalibAndUnknownScenesByName) {
   std::string msg = config_error([&] { r.open_playback("sim:office?frames=abc&fog=1&walking=2"); });
   EXPECT_THAT(msg, HasSubstr("option frames=abc is not an integer"));
   EXPECT_THAT(msg, HasSubstr("option walking=2 must be 0 or 1"));
-  EXPECT_THAT(msg, HasSubstr("unknown option 'fog' (known: frames, fps, seed, imu_rate, walking, stereo, passive, noise)"));
+  EXPECT_THAT(msg, HasSubstr("unknown option 'fog' (known: frames, fps, seed, imu_rate, walking, "
+                             "stereo, passive, noise)"));
   SourceRegistry::Context ctx;
   ctx.calib = "tum-fr1";
   EXPECT_THAT(config_error([&] { r.open_playback("sim:office", ctx); }), HasSubstr("drop --calib"));
@@ -270,7 +273,8 @@ TEST(SourceRegistryCore, SimLiveGivesSensorsSyncCalibrationAndHints) {
   std::vector<std::string> said;
   SourceRegistry::Context ctx;
   ctx.progress = [&said](const std::string& s) { said.push_back(s); };
-  SourceRegistry::LiveSensors live = r.open_live("sim-live:school_road?loop=2&unplug=1&replug=2", ctx);
+  SourceRegistry::LiveSensors live =
+      r.open_live("sim-live:school_road?loop=2&unplug=1&replug=2", ctx);
   ASSERT_EQ(said.size(), 1u);
   EXPECT_EQ(said[0], "sim-live:school_road: rendering 2 frames to replay live...");
   EXPECT_EQ(live.hints.environment, ScenarioHints::Environment::Outdoor);
@@ -301,8 +305,10 @@ TEST(SourceRegistryCore, SimLiveRefusesBadFaultsBeforeRendering) {
   EXPECT_THAT(config_error([&] { r.open_live("sim-live:office?unplug=1&replug=inf", ctx); }),
               HasSubstr("option replug=inf must be finite, in [-1000000, 1000000]"));
   EXPECT_THAT(config_error([&] { r.open_live("sim-live:office?lag=1", ctx); }),
-              HasSubstr("unknown option 'lag' (known: unplug, replug, gone, imu_stall, imu_resume, burst_at, burst_frames, loop)"));
-  EXPECT_THAT(config_error([&] { r.open_live("sim-live:office?unplug=2&replug=1", ctx); }), HasSubstr("replug_at_s"));
+              HasSubstr("unknown option 'lag' (known: unplug, replug, gone, imu_stall, imu_resume, "
+                        "burst_at, burst_frames, loop)"));
+  EXPECT_THAT(config_error([&] { r.open_live("sim-live:office?unplug=2&replug=1", ctx); }),
+              HasSubstr("replug_at_s"));
   EXPECT_FALSE(rendered);
 }
 
@@ -312,7 +318,8 @@ TEST(ScenarioHintsFromTheRegistry, ComeFromTheSimulatorsSceneMetadata) {
   EXPECT_EQ(r.hints("sim:office").environment, ScenarioHints::Environment::Indoor);
   EXPECT_EQ(r.hints("sim:office").scene, "office");
   EXPECT_EQ(r.hints("sim-live:open_field").environment, ScenarioHints::Environment::Outdoor);
-  EXPECT_EQ(r.hints("sim:moon").environment, ScenarioHints::Environment::Unknown);  // opening says why
+  EXPECT_EQ(r.hints("sim:moon").environment,
+            ScenarioHints::Environment::Unknown);  // opening says why
   EXPECT_EQ(r.hints("tum:/data/seq").environment, ScenarioHints::Environment::Unknown);
   EXPECT_EQ(r.hints("rec:/data/rec").scene, "");
   EXPECT_THROW(r.hints("sim:office?frames"), ConfigError);
@@ -341,20 +348,28 @@ TEST(ScenarioHintsFromTheRegistry, SceneMetadataMatchesTheRenderedSceneForEveryS
 TEST(SourceRegistryCustom, SchemesAreRegisteredOnceWithAValidName) {
   SourceRegistry r;
   int opened = 0;
-  r.add_playback("fake", "fake:NAME", [&opened](const SourceUri& u, const SourceRegistry::Context&) {
-    ++opened;
-    return SourceRegistry::core().open_playback("sim:" + u.target + "?frames=1");
-  });
+  r.add_playback("fake", "fake:NAME",
+                 [&opened](const SourceUri& u, const SourceRegistry::Context&) {
+                   ++opened;
+                   return SourceRegistry::core().open_playback("sim:" + u.target + "?frames=1");
+                 });
   EXPECT_EQ(r.kind("fake:office"), SourceRegistry::Kind::Playback);
   EXPECT_EQ(r.open_playback("fake:office")->describe(), "sim:office");
   EXPECT_EQ(opened, 1);
-  EXPECT_EQ(r.hints("fake:office").environment, ScenarioHints::Environment::Unknown);  // no hints given
+  EXPECT_EQ(r.hints("fake:office").environment,
+            ScenarioHints::Environment::Unknown);  // no hints given
   EXPECT_EQ(r.usage(SourceRegistry::Kind::Playback), "fake:NAME");
-  const auto any = [](const SourceUri&, const SourceRegistry::Context&) -> std::unique_ptr<FrameSetSource> { return nullptr; };
-  EXPECT_THAT(config_error([&] { r.add_playback("fake", "", any); }), HasSubstr("'fake' is registered already"));
-  EXPECT_THAT(config_error([&] { r.add_playback("no:colon", "", any); }), HasSubstr("may hold only"));
+  const auto any = [](const SourceUri&,
+                      const SourceRegistry::Context&) -> std::unique_ptr<FrameSetSource> {
+    return nullptr;
+  };
+  EXPECT_THAT(config_error([&] { r.add_playback("fake", "", any); }),
+              HasSubstr("'fake' is registered already"));
+  EXPECT_THAT(config_error([&] { r.add_playback("no:colon", "", any); }),
+              HasSubstr("may hold only"));
   EXPECT_THAT(config_error([&] { r.add_playback("", "", any); }), HasSubstr("no scheme"));
-  EXPECT_THAT(config_error([&] { r.add_playback("empty", "", {}); }), HasSubstr("without an opener"));
+  EXPECT_THAT(config_error([&] { r.add_playback("empty", "", {}); }),
+              HasSubstr("without an opener"));
 }
 
 }  // namespace

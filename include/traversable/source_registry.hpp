@@ -84,7 +84,6 @@ struct SourceContext {
   std::function<void(const std::string&)> progress;
 };
 
-
 class TRAV_EXPORT SourceRegistry {
  public:
   using Context = SourceContext;
@@ -111,7 +110,8 @@ class TRAV_EXPORT SourceRegistry {
 
   enum class Kind { Playback, Live, Imu };
 
-  using PlaybackOpener = std::function<std::unique_ptr<FrameSetSource>(const SourceUri&, const Context&)>;
+  using PlaybackOpener =
+      std::function<std::unique_ptr<FrameSetSource>(const SourceUri&, const Context&)>;
   using LiveOpener = std::function<LiveSensors(const SourceUri&, const Context&)>;
   using ImuOpener = std::function<Imu(const SourceUri&, const Context&)>;
   /// Hints from the URI alone (nothing opened); a scheme without one gives Environment::Unknown.
@@ -141,7 +141,8 @@ class TRAV_EXPORT SourceRegistry {
   /// Opens a playback URI. Throws ConfigError for a malformed URI, an unknown scheme (naming it
   /// and listing the known ones), a scheme of another kind, or a bad option; InputError/ConfigError
   /// from the source itself.
-  std::unique_ptr<FrameSetSource> open_playback(const std::string& uri, const Context& ctx = {}) const;
+  std::unique_ptr<FrameSetSource> open_playback(const std::string& uri,
+                                                const Context& ctx = {}) const;
   /// Opens a live URI (same errors as open_playback()).
   LiveSensors open_live(const std::string& uri, const Context& ctx = {}) const;
   /// Opens an IMU URI (same errors).

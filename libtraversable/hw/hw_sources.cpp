@@ -18,7 +18,8 @@ namespace {
 
 Calibration calibration_from(const std::string& calib) {
   const std::vector<std::string> presets = calibration_preset_names();
-  if (std::find(presets.begin(), presets.end(), calib) != presets.end()) return calibration_preset(calib);
+  if (std::find(presets.begin(), presets.end(), calib) != presets.end())
+    return calibration_preset(calib);
   return load_calibration(calib);
 }
 
@@ -39,7 +40,8 @@ SensorSet open_camera_set(const std::string& uri, LogSink* log, SensorSync::Para
   return set;
 }
 
-SourceRegistry::LiveSensors open_camera_live(const SourceUri& u, const SourceRegistry::Context& ctx) {
+SourceRegistry::LiveSensors open_camera_live(const SourceUri& u,
+                                             const SourceRegistry::Context& ctx) {
   if (ctx.calib.empty()) {
     throw ConfigError("source '" + u.uri + "': a live camera needs --calib (calib.yaml or preset)");
   }
@@ -57,7 +59,8 @@ SourceRegistry::LiveSensors open_camera_live(const SourceUri& u, const SourceReg
 
 SourceRegistry::Imu open_imu(const SourceUri& u, const SourceRegistry::Context&) {
   if (u.target.empty()) {
-    throw ConfigError("source '" + u.uri + "': nothing after '" + u.scheme + ":' (" + u.scheme + ":PATH)");
+    throw ConfigError("source '" + u.uri + "': nothing after '" + u.scheme + ":' (" + u.scheme +
+                      ":PATH)");
   }
   UriOptions(u, {}).throw_if_problems();
   SourceRegistry::Imu imu;
@@ -68,7 +71,8 @@ SourceRegistry::Imu open_imu(const SourceUri& u, const SourceRegistry::Context&)
     Mpu6050Source::Params p;
     imu.rate_hz = p.sample_rate_hz;
     constexpr std::uint8_t kMpuAddress = 0x68;  // AD0 low, the breakout-board default
-    imu.source = std::make_unique<Mpu6050Source>(std::make_unique<I2cDevBus>(u.target, kMpuAddress), p);
+    imu.source =
+        std::make_unique<Mpu6050Source>(std::make_unique<I2cDevBus>(u.target, kMpuAddress), p);
   } else {
     imu.rate_hz = 100.0;
     imu.source = std::make_unique<TextImuSource>(u.target, TextImuSource::Params{});
@@ -79,11 +83,15 @@ SourceRegistry::Imu open_imu(const SourceUri& u, const SourceRegistry::Context&)
 }  // namespace
 
 void register_sources(SourceRegistry& registry) {
-  registry.add_live("openni2", "openni2[:URI][?width=W&height=H&fps=F&color=0|1&depth=0|1&registration=0|1]",
+  registry.add_live("openni2",
+                    "openni2[:URI][?width=W&height=H&fps=F&color=0|1&depth=0|1&registration=0|1]",
                     open_camera_live);
-  registry.add_live("uvc-stereo", "uvc-stereo:/dev/videoN[?width=W&height=H&fps=F]", open_camera_live);
+  registry.add_live("uvc-stereo", "uvc-stereo:/dev/videoN[?width=W&height=H&fps=F]",
+                    open_camera_live);
   registry.add_live("sbs", "sbs:PATH[?fps=F]", open_camera_live);
-  registry.add_live("realsense", "realsense[:SERIAL][?width=W&height=H&fps=F&color=0|1&depth=0|1&ir=0|1&imu=auto|0|1&align=0|1]",
+  registry.add_live("realsense",
+                    "realsense[:SERIAL][?width=W&height=H&fps=F&color=0|1&depth=0|1&ir=0|1&imu="
+                    "auto|0|1&align=0|1]",
                     open_camera_live);
   registry.add_imu("lpms", "lpms:PATH", open_imu);
   registry.add_imu("mpu6050", "mpu6050:PATH", open_imu);

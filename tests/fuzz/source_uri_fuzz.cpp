@@ -33,7 +33,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       o.throw_if_problems();
     } catch (const trav::ConfigError&) {
     }
-    // Hints build a simulator scene for sim:/sim-live: (no rendering); other schemes answer Unknown.
+    // Hints build a simulator scene for sim:/sim-live: (no rendering); other schemes answer
+    // Unknown.
     try {
       (void)registry.hints(uri);
     } catch (const trav::ConfigError&) {

@@ -39,7 +39,8 @@ std::string scheme_of(const std::string& uri) { return uri.substr(0, uri.find_fi
 // "" when `s` is a scheme by the grammar, else why not.
 std::string scheme_problem(const std::string& s) {
   if (s.empty()) return "no scheme";
-  if (!std::isalpha(static_cast<unsigned char>(s[0]))) return "scheme '" + s + "' must start with a letter";
+  if (!std::isalpha(static_cast<unsigned char>(s[0])))
+    return "scheme '" + s + "' must start with a letter";
   for (const char c : s) {
     const auto u = static_cast<unsigned char>(c);
     if (!(std::isalnum(u) || c == '-' || c == '_')) {
@@ -65,7 +66,8 @@ ScenarioHints sim_hints(const SourceUri& u, const std::string& fallback_scene) {
   ScenarioHints h;
   h.scene = u.target.empty() ? fallback_scene : u.target;
   if (const std::optional<SimSceneInfo> info = sim_scene_info(h.scene)) {
-    h.environment = info->outdoor ? ScenarioHints::Environment::Outdoor : ScenarioHints::Environment::Indoor;
+    h.environment =
+        info->outdoor ? ScenarioHints::Environment::Outdoor : ScenarioHints::Environment::Indoor;
   }
   return h;
 }
@@ -73,8 +75,12 @@ ScenarioHints sim_hints(const SourceUri& u, const std::string& fallback_scene) {
 // ---- core's schemes
 
 std::unique_ptr<FrameSetSource> open_sim(const SourceUri& u, const SourceRegistry::Context& ctx) {
-  if (u.target.empty()) throw ConfigError("source '" + u.uri + "': nothing after 'sim:' (sim:NAME, NAME one of " + join(sim_scene_names()) + ")");
-  if (!ctx.calib.empty()) throw ConfigError("source '" + u.uri + "': the simulator has its own calibration; drop --calib");
+  if (u.target.empty())
+    throw ConfigError("source '" + u.uri + "': nothing after 'sim:' (sim:NAME, NAME one of " +
+                      join(sim_scene_names()) + ")");
+  if (!ctx.calib.empty())
+    throw ConfigError("source '" + u.uri +
+                      "': the simulator has its own calibration; drop --calib");
   UriOptions opt(u, {"frames", "fps", "seed", "imu_rate", "walking", "stereo", "passive", "noise"});
   SimOptions o;
   o.frames = static_cast<int>(opt.integer("frames", o.frames, 0, 10'000'000));
@@ -82,7 +88,8 @@ std::unique_ptr<FrameSetSource> open_sim(const SourceUri& u, const SourceRegistr
   o.seed = static_cast<std::uint64_t>(opt.integer("seed", static_cast<long>(o.seed), 0, 1L << 53));
   o.imu_rate_hz = opt.number("imu_rate", o.imu_rate_hz, -1e6, 1e6);
   o.walking = opt.flag("walking", o.walking);
-  // Structure mode does not need the stereo pair; render it only when asked (it costs a second render).
+  // Structure mode does not need the stereo pair; render it only when asked (it costs a second
+  // render).
   o.render_stereo = opt.flag("stereo", false);
   o.passive_stereo = opt.flag("passive", o.passive_stereo);
   o.depth_noise = opt.flag("noise", o.depth_noise);
@@ -108,7 +115,8 @@ SourceRegistry::LiveSensors open_sim_live(const SourceUri& u, const SourceRegist
   // Fault times are seconds into the run and counts are small: the bound keeps "replug=inf" (a run
   // that never ends and ignores --seconds) and int casts of 1e300 out.
   constexpr double kBound = 1e6;
-  UriOptions opt(u, {"unplug", "replug", "gone", "imu_stall", "imu_resume", "burst_at", "burst_frames", "loop"});
+  UriOptions opt(u, {"unplug", "replug", "gone", "imu_stall", "imu_resume", "burst_at",
+                     "burst_frames", "loop"});
   SimLiveRig::Params rp;
   rp.scene = u.target.empty() ? "office" : u.target;
   SimLiveFaults f;
@@ -118,13 +126,15 @@ SourceRegistry::LiveSensors open_sim_live(const SourceUri& u, const SourceRegist
   f.imu_stall_at_s = opt.number("imu_stall", f.imu_stall_at_s, -kBound, kBound);
   f.imu_resume_at_s = opt.number("imu_resume", f.imu_resume_at_s, -kBound, kBound);
   f.late_burst_at_s = opt.number("burst_at", f.late_burst_at_s, -kBound, kBound);
-  f.late_burst_frames = static_cast<int>(opt.integer("burst_frames", f.late_burst_frames, -1'000'000, 1'000'000));
+  f.late_burst_frames =
+      static_cast<int>(opt.integer("burst_frames", f.late_burst_frames, -1'000'000, 1'000'000));
   rp.loop_frames = static_cast<int>(opt.integer("loop", rp.loop_frames, -1'000'000, 1'000'000));
   opt.throw_if_problems();
   throw_if_problems("source '" + u.uri + "'", SimLiveRig::validate_faults(f));
 
   if (ctx.progress) {
-    ctx.progress("sim-live:" + rp.scene + ": rendering " + std::to_string(rp.loop_frames) + " frames to replay live...");
+    ctx.progress("sim-live:" + rp.scene + ": rendering " + std::to_string(rp.loop_frames) +
+                 " frames to replay live...");
   }
   auto rig = std::make_shared<const SimLiveRig>(rp);
   SourceRegistry::LiveSensors live;
@@ -157,7 +167,9 @@ std::vector<std::string> SourceUri::unknown_options(const std::vector<std::strin
     bool ok = false;
     for (const std::string& n : known) ok = ok || n == k;
     if (!ok) {
-      out.push_back("unknown option '" + k + "'" + (known.empty() ? std::string(" (this scheme takes none)") : " (known: " + join(known) + ")"));
+      out.push_back("unknown option '" + k + "'" +
+                    (known.empty() ? std::string(" (this scheme takes none)")
+                                   : " (known: " + join(known) + ")"));
     }
   }
   return out;
@@ -168,7 +180,9 @@ SourceUri parse_source_uri(const std::string& uri) {
   u.uri = uri;
   u.scheme = scheme_of(uri);
   const std::string bad = scheme_problem(u.scheme);
-  if (!bad.empty()) throw ConfigError("source '" + uri + "': " + bad + " (expected scheme[:target][?key=value&...])");
+  if (!bad.empty())
+    throw ConfigError("source '" + uri + "': " + bad +
+                      " (expected scheme[:target][?key=value&...])");
   const std::size_t q = uri.find('?');
   const std::string head = uri.substr(0, q);
   if (head.size() > u.scheme.size()) u.target = head.substr(u.scheme.size() + 1);
@@ -177,10 +191,13 @@ SourceUri parse_source_uri(const std::string& uri) {
   std::size_t begin = 0;
   while (true) {
     const std::size_t end = query.find('&', begin);
-    const std::string item = query.substr(begin, end == std::string::npos ? std::string::npos : end - begin);
+    const std::string item =
+        query.substr(begin, end == std::string::npos ? std::string::npos : end - begin);
     const std::size_t eq = item.find('=');
-    if (item.empty()) throw ConfigError("source '" + uri + "': empty option (options are key=value joined by '&')");
-    if (eq == std::string::npos || eq == 0) throw ConfigError("source '" + uri + "': option '" + item + "' must be key=value");
+    if (item.empty())
+      throw ConfigError("source '" + uri + "': empty option (options are key=value joined by '&')");
+    if (eq == std::string::npos || eq == 0)
+      throw ConfigError("source '" + uri + "': option '" + item + "' must be key=value");
     const std::string key = item.substr(0, eq);
     if (!u.options.emplace(key, item.substr(eq + 1)).second) {
       throw ConfigError("source '" + uri + "': option '" + key + "' given twice");
@@ -191,7 +208,8 @@ SourceUri parse_source_uri(const std::string& uri) {
   return u;
 }
 
-UriOptions::UriOptions(const SourceUri& u, std::vector<std::string> known) : u_(u), problems_(u.unknown_options(known)) {}
+UriOptions::UriOptions(const SourceUri& u, std::vector<std::string> known)
+    : u_(u), problems_(u.unknown_options(known)) {}
 
 double UriOptions::number(const std::string& key, double fallback, double lo, double hi) {
   const auto it = u_.options.find(key);
@@ -199,12 +217,14 @@ double UriOptions::number(const std::string& key, double fallback, double lo, do
   const std::string& v = it->second;
   char* end = nullptr;
   const double x = std::strtod(v.c_str(), &end);
-  if (v.empty() || end == nullptr || *end != '\0' || std::isspace(static_cast<unsigned char>(v[0]))) {
+  if (v.empty() || end == nullptr || *end != '\0' ||
+      std::isspace(static_cast<unsigned char>(v[0]))) {
     problems_.push_back("option " + key + "=" + v + " is not a number");
     return fallback;
   }
   if (!(std::isfinite(x) && x >= lo && x <= hi)) {
-    problems_.push_back("option " + key + "=" + v + " must be finite, in [" + format_number(lo) + ", " + format_number(hi) + "]");
+    problems_.push_back("option " + key + "=" + v + " must be finite, in [" + format_number(lo) +
+                        ", " + format_number(hi) + "]");
     return fallback;
   }
   return x;
@@ -217,12 +237,14 @@ long UriOptions::integer(const std::string& key, long fallback, long lo, long hi
   char* end = nullptr;
   errno = 0;
   const long x = std::strtol(v.c_str(), &end, 10);
-  if (v.empty() || end == nullptr || *end != '\0' || std::isspace(static_cast<unsigned char>(v[0])) || errno == ERANGE) {
+  if (v.empty() || end == nullptr || *end != '\0' ||
+      std::isspace(static_cast<unsigned char>(v[0])) || errno == ERANGE) {
     problems_.push_back("option " + key + "=" + v + " is not an integer");
     return fallback;
   }
   if (x < lo || x > hi) {
-    problems_.push_back("option " + key + "=" + v + " must be in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
+    problems_.push_back("option " + key + "=" + v + " must be in [" + std::to_string(lo) + ", " +
+                        std::to_string(hi) + "]");
     return fallback;
   }
   return x;
@@ -237,17 +259,23 @@ bool UriOptions::flag(const std::string& key, bool fallback) {
   return fallback;
 }
 
-void UriOptions::throw_if_problems() const { trav::throw_if_problems("source '" + u_.uri + "'", problems_); }
+void UriOptions::throw_if_problems() const {
+  trav::throw_if_problems("source '" + u_.uri + "'", problems_);
+}
 
 // ---- registry
 
 SourceRegistry SourceRegistry::core() {
   SourceRegistry r;
-  r.add_playback("sim", "sim:NAME[?frames=N&fps=F&seed=N&imu_rate=F&walking=0|1&stereo=0|1&passive=0|1&noise=0|1]", open_sim,
-                 [](const SourceUri& u) { return sim_hints(u, ""); });
+  r.add_playback(
+      "sim",
+      "sim:NAME[?frames=N&fps=F&seed=N&imu_rate=F&walking=0|1&stereo=0|1&passive=0|1&noise=0|1]",
+      open_sim, [](const SourceUri& u) { return sim_hints(u, ""); });
   r.add_playback("tum", "tum:DIR", open_tum);
   r.add_playback("rec", "rec:DIR", open_rec);
-  r.add_live("sim-live", "sim-live:NAME[?unplug=S&replug=S&gone=0|1&imu_stall=S&imu_resume=S&burst_at=S&burst_frames=N&loop=N]",
+  r.add_live("sim-live",
+             "sim-live:NAME[?unplug=S&replug=S&gone=0|1&imu_stall=S&imu_resume=S&burst_at=S&burst_"
+             "frames=N&loop=N]",
              open_sim_live, [](const SourceUri& u) { return sim_hints(u, "office"); });
   return r;
 }
@@ -255,24 +283,30 @@ SourceRegistry SourceRegistry::core() {
 void SourceRegistry::add(const std::string& scheme, Entry e) {
   const std::string bad = scheme_problem(scheme);
   if (!bad.empty()) throw ConfigError("SourceRegistry: " + bad);
-  if (entries_.count(scheme) > 0) throw ConfigError("SourceRegistry: scheme '" + scheme + "' is registered already");
+  if (entries_.count(scheme) > 0)
+    throw ConfigError("SourceRegistry: scheme '" + scheme + "' is registered already");
   entries_.emplace(scheme, std::move(e));
 }
 
-void SourceRegistry::add_playback(const std::string& scheme, const std::string& usage, PlaybackOpener open, HintsFn hints) {
-  if (!open) throw ConfigError("SourceRegistry: scheme '" + scheme + "' registered without an opener");
+void SourceRegistry::add_playback(const std::string& scheme, const std::string& usage,
+                                  PlaybackOpener open, HintsFn hints) {
+  if (!open)
+    throw ConfigError("SourceRegistry: scheme '" + scheme + "' registered without an opener");
   Entry e{Kind::Playback, usage, std::move(open), {}, {}, std::move(hints)};
   add(scheme, std::move(e));
 }
 
-void SourceRegistry::add_live(const std::string& scheme, const std::string& usage, LiveOpener open, HintsFn hints) {
-  if (!open) throw ConfigError("SourceRegistry: scheme '" + scheme + "' registered without an opener");
+void SourceRegistry::add_live(const std::string& scheme, const std::string& usage, LiveOpener open,
+                              HintsFn hints) {
+  if (!open)
+    throw ConfigError("SourceRegistry: scheme '" + scheme + "' registered without an opener");
   Entry e{Kind::Live, usage, {}, std::move(open), {}, std::move(hints)};
   add(scheme, std::move(e));
 }
 
 void SourceRegistry::add_imu(const std::string& scheme, const std::string& usage, ImuOpener open) {
-  if (!open) throw ConfigError("SourceRegistry: scheme '" + scheme + "' registered without an opener");
+  if (!open)
+    throw ConfigError("SourceRegistry: scheme '" + scheme + "' registered without an opener");
   Entry e{Kind::Imu, usage, {}, {}, std::move(open), {}};
   add(scheme, std::move(e));
 }
@@ -304,21 +338,24 @@ const SourceRegistry::Entry& SourceRegistry::find(const SourceUri& u, Kind kind)
   if (it == entries_.end()) {
     std::vector<std::string> all;
     for (const auto& [s, e] : entries_) all.push_back(s);
-    throw ConfigError("source '" + u.uri + "': unknown scheme '" + u.scheme + "' (known: " + join(all) + "; " + kind_name(kind) +
-                      " is " + usage(kind) + ")");
+    throw ConfigError("source '" + u.uri + "': unknown scheme '" + u.scheme + "' (known: " +
+                      join(all) + "; " + kind_name(kind) + " is " + usage(kind) + ")");
   }
   if (it->second.kind != kind) {
-    throw ConfigError("source '" + u.uri + "': '" + u.scheme + ":' is " + kind_name(it->second.kind) + ", not " + kind_name(kind));
+    throw ConfigError("source '" + u.uri + "': '" + u.scheme + ":' is " +
+                      kind_name(it->second.kind) + ", not " + kind_name(kind));
   }
   return it->second;
 }
 
-std::unique_ptr<FrameSetSource> SourceRegistry::open_playback(const std::string& uri, const Context& ctx) const {
+std::unique_ptr<FrameSetSource> SourceRegistry::open_playback(const std::string& uri,
+                                                              const Context& ctx) const {
   const SourceUri u = parse_source_uri(uri);
   return find(u, Kind::Playback).playback(u, ctx);
 }
 
-SourceRegistry::LiveSensors SourceRegistry::open_live(const std::string& uri, const Context& ctx) const {
+SourceRegistry::LiveSensors SourceRegistry::open_live(const std::string& uri,
+                                                      const Context& ctx) const {
   const SourceUri u = parse_source_uri(uri);
   return find(u, Kind::Live).live(u, ctx);
 }
@@ -334,13 +371,15 @@ ScenarioHints SourceRegistry::hints(const std::string& uri) const {
   if (it == entries_.end()) {
     std::vector<std::string> all;
     for (const auto& [s, e] : entries_) all.push_back(s);
-    throw ConfigError("source '" + uri + "': unknown scheme '" + u.scheme + "' (known: " + join(all) + ")");
+    throw ConfigError("source '" + uri + "': unknown scheme '" + u.scheme +
+                      "' (known: " + join(all) + ")");
   }
   return it->second.hints ? it->second.hints(u) : ScenarioHints{};
 }
 
 // The library's one-call entry point for playback (frame_set_source.hpp): core's schemes only.
-std::unique_ptr<FrameSetSource> open_source(const std::string& uri, const std::string& calib_override, LogSink* log) {
+std::unique_ptr<FrameSetSource> open_source(const std::string& uri,
+                                            const std::string& calib_override, LogSink* log) {
   SourceRegistry::Context ctx;
   ctx.calib = calib_override;
   ctx.log = log;
