@@ -92,7 +92,9 @@ class TRAV_EXPORT SourceRegistry {
   /// pipeline is built, so that simulated sensors are not born late) and reopen() (after a camera
   /// stream reported Gone; throws while the device is away).
   struct LiveSensors {
-    SensorSync::Params sync;  ///< the device's rates, SensorSync::Params::structure() policy
+    /// Sync parameters: the default policy (SensorSync::Params{}; sim-live: the rig's
+    /// sync_params()) with the rates of the streams the device has, 0 for those it has not.
+    SensorSync::Params sync;
     Calibration calibration;  ///< the source's own, or Context::calib's when given
     ScenarioHints hints;
     /// Hands over the sensors; `start`: the instant simulated sensors start (steady clock, ns),
