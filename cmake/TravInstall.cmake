@@ -16,7 +16,7 @@ install(TARGETS ${TRAV_INSTALL_TARGETS}
 
 # Headers per target: an install without trav::hw or trav::audio has no header that includes their
 # missing export header (hw_export.hpp / audio_export.hpp) or their private dependencies.
-set(TRAV_HW_HEADERS camera_backends.hpp imu_backends.hpp openni2_backend.hpp uvc_stereo.hpp)
+set(TRAV_HW_HEADERS camera_backends.hpp hw_sources.hpp imu_backends.hpp openni2_backend.hpp uvc_stereo.hpp)
 set(TRAV_AUDIO_HEADERS audio_renderer.hpp)
 set(TRAV_PCL_HEADERS pcl_interop.hpp)
 # Listed explicitly, like the sources; configuring fails if a public header is in no list (it would
@@ -44,10 +44,12 @@ set(TRAV_CORE_HEADERS
   pipeline.hpp
   recording.hpp
   rig_calibration.hpp
+  scenario_hints.hpp
   seeded_region_grower.hpp
   sensor_source.hpp
   sensor_sync.hpp
   simulator.hpp
+  source_registry.hpp
   stereo_matcher.hpp
   traversable.hpp
   tum_source.hpp

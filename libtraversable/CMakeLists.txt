@@ -15,6 +15,7 @@ set(TRAV_CORE_SOURCES
   core/io/calibration.cpp
   core/io/recording.cpp
   core/io/sequence.cpp
+  core/io/source_registry.cpp
   core/io/tum_source.cpp
   core/io/yaml_guard.cpp
   core/live/live_recorder.cpp
@@ -23,7 +24,6 @@ set(TRAV_CORE_SOURCES
   core/pipeline/evaluation.cpp
   core/pipeline/params_io.cpp
   core/pipeline/pipeline.cpp
-  core/pipeline/sources.cpp
   core/sim/sim_render.cpp
   core/sim/sim_scenes.cpp
   core/sim/sim_truth.cpp

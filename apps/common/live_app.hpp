@@ -4,6 +4,7 @@
 #include <string>
 
 #include "traversable/log.hpp"
+#include "traversable/source_registry.hpp"
 
 namespace trav::app {
 
@@ -17,6 +18,10 @@ struct LiveOptions {
   std::string config;  ///< params.yaml, else the indoor/outdoor preset
   std::string preset = "auto";
   std::string wav_path;  ///< also write the audio, in real time, to this WAV file
+  /// --out given: the per-frame outputs of every run (RunOutputs: frames.jsonl, masks/, overlay/,
+  /// params.yaml, summary.json), written on the pipeline thread; empty = none (live default).
+  std::string out_dir;
+  bool overlay = false;
   double seconds = 0.0;  ///< run length; 0 = until Ctrl-C or every source is gone
   bool verbose = false;  ///< print every driver event
   /// Also record every frame set the sync completes to this folder (rec:DIR), on a writer thread.
@@ -33,7 +38,11 @@ struct LiveOptions {
   int rt_priority = 0;  ///< false: a Gone camera is not reopened (the run ends when all are gone)
 };
 
-/// True for the URIs run_live() handles: "sim-live:..." and, when built with trav::hw, camera URIs.
+/// Every source this build can open: SourceRegistry::core(), plus trav::hw's cameras and IMUs when
+/// built with it.
+const SourceRegistry& sources();
+
+/// True for the URIs run_live() handles: the registry's live schemes ("sim-live:...", cameras).
 bool is_live_source(const std::string& uri);
 
 /// Runs live and prints latency (median / p95 / max), drops and no-data switches. Exit code: 0 when
