@@ -5,6 +5,7 @@
 /// missing or invalid key is reported at once in one trav::ConfigError.
 
 #include <array>
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -68,7 +69,15 @@ struct StereoCalibration {
   /// m, `stereo.range_m: [min, max]` (optional): depth range in which stereo depth is used and
   /// encodable, 0 < min < max <= 100. Default [0.4, 10.0]: Sound of Vision's stereo camera (Table III).
   std::array<double, 2> range_m{0.4, 10.0};
+  /// `stereo.kind: active|passive` (optional): whether the pair sees a projected IR pattern (active)
+  /// or only the scene's own texture (passive). Unknown when absent; ScenarioSelector then picks
+  /// the matcher preset from the environment (outdoors the projector is drowned by sunlight).
+  enum class Kind : std::uint8_t { Unknown, Active, Passive };
+  Kind kind = Kind::Unknown;
 };
+
+/// Where the rig is used, when calib.yaml or a recording states it (`rig.environment`).
+enum class RigEnvironment : std::uint8_t { Unknown, Indoor, Outdoor };
 
 struct Calibration {
   CameraIntrinsics color;   ///< required
@@ -76,6 +85,9 @@ struct Calibration {
   StereoCalibration stereo; ///< optional
   Eigen::Matrix3d R_camera_imu = Eigen::Matrix3d::Identity();  ///< IMU frame -> colour camera frame
   double camera_height = 1.5;  ///< rig.camera_height: metres above ground when worn, in (0, 3]
+  /// `rig.environment: indoor|outdoor` (optional): stated by the recording or the user; it fixes
+  /// ScenarioSelector's indoor/outdoor decision (an explicit command-line preset still wins).
+  RigEnvironment environment = RigEnvironment::Unknown;
 };
 
 /// Exact, field-by-field equality (used by the save/load round-trip test). Stereo fields are compared

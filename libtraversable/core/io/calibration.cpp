@@ -188,6 +188,25 @@ class Reader {
     return true;
   }
 
+  // A word out of `allowed`; returns its index in `allowed`, or -1 (absent or wrong: then noted).
+  int get_word(const cv::FileNode& map, const std::string& prefix, const char* key,
+               std::initializer_list<const char*> allowed) {
+    const std::string full = prefix + "." + key;
+    const cv::FileNode n = map[key];
+    if (n.empty() || n.isNone()) return -1;
+    std::string list;
+    for (const char* a : allowed) list += list.empty() ? a : std::string("|") + a;
+    if (n.isString()) {
+      int i = 0;
+      for (const char* a : allowed) {
+        if (n.string() == a) return i;
+        ++i;
+      }
+    }
+    wrong_type(full, n, list);
+    return -1;
+  }
+
   bool get_bool(const cv::FileNode& map, const std::string& prefix, const char* key, bool required, bool& out) {
     const std::string full = prefix + "." + key;
     const cv::FileNode n = map[key];
@@ -324,7 +343,7 @@ Calibration parse_root(Reader& r, const cv::FileNode& root) {
     StereoCalibration& s = c.stereo;
     s.present = true;
     r.check_keys(n, "stereo", {"baseline", "width", "height", "fx", "fy", "cx", "cy", "T_color_left", "left",
-                               "right", "R_right_left", "t_right_left", "range_m"});
+                               "right", "R_right_left", "t_right_left", "range_m", "kind"});
     r.get_double(n, "stereo", "baseline", true, s.baseline);
     r.get_int(n, "stereo", "width", true, s.rectified.width);
     r.get_int(n, "stereo", "height", true, s.rectified.height);
@@ -336,6 +355,8 @@ Calibration parse_root(Reader& r, const cv::FileNode& root) {
     if (r.get_numbers(n, "stereo", "T_color_left", false, 16, T)) s.T_color_left = to_matrix4(T);
     double range[2];
     if (r.get_numbers(n, "stereo", "range_m", false, 2, range)) s.range_m = {range[0], range[1]};
+    const int kind = r.get_word(n, "stereo", "kind", {"active", "passive"});
+    if (kind >= 0) s.kind = kind == 0 ? StereoCalibration::Kind::Active : StereoCalibration::Kind::Passive;
     // Raw calibration: all four keys or none.
     const char* const raw_keys[4] = {"left", "right", "R_right_left", "t_right_left"};
     int raw_count = 0;
@@ -369,8 +390,10 @@ Calibration parse_root(Reader& r, const cv::FileNode& root) {
   }
 
   if (r.section(root, "", "rig", false, n)) {
-    r.check_keys(n, "rig", {"camera_height"});
+    r.check_keys(n, "rig", {"camera_height", "environment"});
     r.get_double(n, "rig", "camera_height", false, c.camera_height);
+    const int env = r.get_word(n, "rig", "environment", {"indoor", "outdoor"});
+    if (env >= 0) c.environment = env == 0 ? RigEnvironment::Indoor : RigEnvironment::Outdoor;
   }
   return c;
 }
@@ -430,7 +453,7 @@ bool operator==(const Calibration& a, const Calibration& b) {
     const StereoCalibration& s = a.stereo;
     const StereoCalibration& t = b.stereo;
     if (s.baseline != t.baseline || !same_intrinsics(s.rectified, t.rectified) || s.T_color_left != t.T_color_left ||
-        s.has_raw != t.has_raw || s.range_m != t.range_m) {
+        s.has_raw != t.has_raw || s.range_m != t.range_m || s.kind != t.kind) {
       return false;
     }
     if (s.has_raw && (!same_intrinsics(s.left_raw, t.left_raw) || !same_intrinsics(s.right_raw, t.right_raw) ||
@@ -438,7 +461,8 @@ bool operator==(const Calibration& a, const Calibration& b) {
       return false;
     }
   }
-  return a.R_camera_imu == b.R_camera_imu && a.camera_height == b.camera_height;
+  return a.R_camera_imu == b.R_camera_imu && a.camera_height == b.camera_height &&
+         a.environment == b.environment;
 }
 
 std::vector<std::string> validate(const Calibration& calib) {
@@ -554,6 +578,9 @@ void save_calibration(const Calibration& calib, const std::string& path) {
     const Eigen::Matrix<double, 4, 4, Eigen::RowMajor> T = s.T_color_left;
     os << ",\n          T_color_left: " << fmt_matrix(T.data(), 16);
     if (s.range_m != StereoCalibration{}.range_m) os << ",\n          range_m: " << fmt_matrix(s.range_m.data(), 2);
+    if (s.kind != StereoCalibration::Kind::Unknown) {
+      os << ",\n          kind: " << (s.kind == StereoCalibration::Kind::Active ? "active" : "passive");
+    }
     if (s.has_raw) {
       os << ",\n          left: { ";
       emit_intrinsics(os, s.left_raw, true);
@@ -568,7 +595,11 @@ void save_calibration(const Calibration& calib, const std::string& path) {
 
   const Eigen::Matrix<double, 3, 3, Eigen::RowMajor> R = calib.R_camera_imu;
   os << "imu: { R_camera_imu: " << fmt_matrix(R.data(), 9) << " }\n";
-  os << "rig: { camera_height: " << fmt(calib.camera_height) << " }\n";
+  os << "rig: { camera_height: " << fmt(calib.camera_height);
+  if (calib.environment != RigEnvironment::Unknown) {
+    os << ", environment: " << (calib.environment == RigEnvironment::Indoor ? "indoor" : "outdoor");
+  }
+  os << " }\n";
 
   errno = 0;
   std::ofstream out(path, std::ios::binary | std::ios::trunc);
