@@ -65,6 +65,16 @@ struct SimOptions {
   /// outdoor scenes: obstacles, trees and walls cast hard sun shadows (on any surface); off by
   /// default, a harder test for colour region growing (shadow edges across the ground)
   bool sun_shadows = false;
+  /// Illumination, (0, 1]: 1 = the scene's own light; below 1 the ambient light and the sun are
+  /// dimmed (dusk, a dark room). The colour camera at its highest gain shows the scene darker by
+  /// this factor with its noise amplified by 1/sqrt(light); a passive IR pair dims the same way,
+  /// an active pair keeps its projected dots (the structured-light sensor is its own light).
+  double light = 1.0;
+  /// [0, 1], outdoor scenes: sunlight drowns the structured-light pattern on sunlit surfaces, extra
+  /// dropout sun_washout * min(1, 1.5 cos(sun incidence)). 1: a Kinect-class sensor in direct sun
+  /// (almost no depth on sunlit ground). 0, the default: the sensor keeps working outdoors (the
+  /// structure-mode outdoor scenes assume it).
+  double sun_washout = 0.0;
   int num_threads = 2;          ///< rows are rendered by at most this many cv::parallel_for_ stripes, [1, 16]
   /// Fill FrameSet::gt_scan: the ground-truth virtual scan of every frame from the noise-free
   /// geometry (docs/simulator.md, "Ground-truth scan"); false leaves gt_scan with 0 bins.
@@ -117,6 +127,40 @@ class TRAV_EXPORT SimSource : public FrameSetSource {
  private:
   struct Impl;
   std::unique_ptr<Impl> impl_;
+};
+
+/// Simulator scenes played back to back as one sequence (`sim:office+school_road`): walking out of
+/// a door is an indoor scene followed by an outdoor one. Each part renders `options.frames` frames
+/// of its scene with the shared options (outdoor parts with a passive pair: sunlight drowns the
+/// projector); stamps and indices run on without a gap (1 s + index / fps), so the sequence looks
+/// like one recording. The calibration is the first part's (every scene has the same cameras; the
+/// depth range stated is the first part's).
+class TRAV_EXPORT SimSequenceSource : public FrameSetSource {
+ public:
+  /// `scenes`: at least one name of sim_scene_names(). Throws ConfigError as SimSource does.
+  SimSequenceSource(const std::vector<std::string>& scenes, SimOptions options = {});
+  ~SimSequenceSource() override;
+
+  const Calibration& calibration() const override;
+  std::string describe() const override;  ///< "sim:office+school_road"
+  std::optional<std::size_t> size() const override;
+  bool seek(std::size_t index) override;
+  bool has_ground_truth() const override { return true; }
+
+  /// Index of the first frame of part `k` (k < parts()).
+  std::size_t part_start(std::size_t k) const;
+  std::size_t parts() const;
+  /// The part that renders frame `index`.
+  const SimSource& part_of(std::size_t index) const;
+
+ protected:
+  Grab do_grab(FrameSet& out) override;
+
+ private:
+  std::vector<std::unique_ptr<SimSource>> parts_;
+  std::size_t next_ = 0;
+  std::size_t per_part_ = 0;
+  std::string name_;
 };
 
 }  // namespace trav

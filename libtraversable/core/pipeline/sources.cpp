@@ -46,11 +46,21 @@ std::unique_ptr<FrameSetSource> open_sim(const std::string& uri, const std::stri
     else if (k == "stereo") o.render_stereo = number(uri, k, v) != 0.0;
     else if (k == "passive") o.passive_stereo = number(uri, k, v) != 0.0;
     else if (k == "noise") o.depth_noise = number(uri, k, v) != 0.0;
-    else problems.push_back("unknown option '" + k + "' (known: frames, fps, seed, imu_rate, walking, stereo, passive, noise)");
+    else if (k == "light") o.light = number(uri, k, v);
+    else if (k == "sun") o.sun_washout = number(uri, k, v);
+    else problems.push_back("unknown option '" + k + "' (known: frames, fps, seed, imu_rate, walking, stereo, passive, noise, light, sun)");
   }
   throw_if_problems(uri, problems);
   // Structure mode does not need the stereo pair; render it only when asked (it costs a second render).
   if (opts.count("stereo") == 0) o.render_stereo = false;
+  // "office+school_road": the scenes back to back as one sequence (walking out of a door).
+  if (scene.find('+') != std::string::npos) {
+    std::vector<std::string> scenes;
+    std::stringstream ss(scene);
+    std::string part;
+    while (std::getline(ss, part, '+')) scenes.push_back(part);
+    return std::make_unique<SimSequenceSource>(scenes, o);
+  }
   return std::make_unique<SimSource>(scene, o);
 }
 

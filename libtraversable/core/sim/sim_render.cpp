@@ -675,6 +675,9 @@ void Renderer::color_row(const View& view, int v, std::size_t frame, Row& row, c
   const Eigen::Vector3d d0 = view.R * Eigen::Vector3d(-K_.cx / K_.fx, (v - K_.cy) / K_.fy, 1.0);
   const Eigen::Vector3d du = view.R.col(0) / K_.fx;
   const double r2max = K_.cx * K_.cx + K_.cy * K_.cy;
+  // SimOptions::light: a dimmer scene at the camera's highest gain (noise amplified with it).
+  const auto light = static_cast<float>(opt_.light);
+  const float color_noise = kColorNoiseDn / std::sqrt(light);
   const double dyv = v - K_.cy;
 
   for (int u = 0; u < w; ++u) {
@@ -705,16 +708,22 @@ void Renderer::color_row(const View& view, int v, std::size_t frame, Row& row, c
       float drop = m.specular;
       if (cos_inc < dm.grazing_cos) drop += static_cast<float>((dm.grazing_cos - cos_inc) / dm.grazing_cos);
       if (m.ir_albedo < 0.2f) drop += (0.2f - m.ir_albedo) * 4.f;
+      // SimOptions::sun_washout: sunlight drowns the projected pattern on sunlit surfaces.
+      if (scene_.outdoor && opt_.sun_washout > 0.0 && scene_.sun > 0.f) {
+        const double c_sun = n.dot(scene_.sun_dir);
+        if (c_sun > 0.0) drop += static_cast<float>(opt_.sun_washout * std::min(1.0, 1.5 * c_sun) * sun_visibility(x));
+      }
       row.drop[static_cast<std::size_t>(u)] = drop;
     }
     // Exposure with vignetting (cos^4-like fall-off approximated by 1 - 0.2 r^2).
     const double dxu = u - K_.cx;
-    const float gain = scene_.exposure * static_cast<float>(1.0 - 0.2 * (dxu * dxu + dyv * dyv) / r2max);
+    const float gain = scene_.exposure * light *
+                       static_cast<float>(1.0 - 0.2 * (dxu * dxu + dyv * dyv) / r2max);
     const std::uint64_t hn = mix64(k_color + static_cast<std::uint64_t>(v * w + u));
     const float n0 = fast_gaussian(hn), n1 = fast_gaussian(mix64(hn + 1)), n2 = fast_gaussian(mix64(hn + 2));
-    c_row[u] = cv::Vec3b(clamp_u8(to_display(radiance.z() * gain) + kColorNoiseDn * n2),
-                         clamp_u8(to_display(radiance.y() * gain) + kColorNoiseDn * n1),
-                         clamp_u8(to_display(radiance.x() * gain) + kColorNoiseDn * n0));
+    c_row[u] = cv::Vec3b(clamp_u8(to_display(radiance.z() * gain) + color_noise * n2),
+                         clamp_u8(to_display(radiance.y() * gain) + color_noise * n1),
+                         clamp_u8(to_display(radiance.x() * gain) + color_noise * n0));
   }
 
   // Depth: structured light, measured in the left IR camera with the pattern of the projector and
@@ -774,6 +783,7 @@ void Renderer::color_row(const View& view, int v, std::size_t frame, Row& row, c
 
 void Renderer::stereo_row(const View& left, const View& right, const View& projector, int v, std::size_t frame,
                           Row& row, cv::Mat& ir_left, cv::Mat& ir_right, cv::Mat& gt_disparity) const {
+  const auto light = static_cast<float>(opt_.light);
   const int w = K_.width;
   cast_row(left, v, row, row.hit[0]);
   cast_row(right, v, row, row.hit[1]);
@@ -805,7 +815,7 @@ void Renderer::stereo_row(const View& left, const View& right, const View& proje
         if (active) {
           value = scene_.outdoor ? 0.6f * kIrTargetOutdoor : 2.f;
         } else {
-          const Eigen::Vector3f s = sky(d) * scene_.exposure;
+          const Eigen::Vector3f s = sky(d) * (scene_.exposure * light);
           value = 0.299f * to_display(s.x()) + 0.587f * to_display(s.y()) + 0.114f * to_display(s.z());
         }
       } else {
@@ -821,7 +831,7 @@ void Renderer::stereo_row(const View& left, const View& right, const View& proje
           // Near-infrared: ambient (sunlight outdoors) on the surface's texture plus the projected dots,
           // falling off with the square of the projector distance.
           const float texture = ir_texture(m, x, n, footprint);
-          float e = scene_.ir_ambient;
+          float e = scene_.ir_ambient * light;
           if (scene_.outdoor) {
             const double c_sun = n.dot(scene_.sun_dir);
             e *= 0.4f + (c_sun > 0.0 ? static_cast<float>(c_sun) * sun_visibility(x) : 0.f);
@@ -840,7 +850,7 @@ void Renderer::stereo_row(const View& left, const View& right, const View& proje
         } else {
           const Eigen::Vector3f s =
               albedo(m, x, n, footprint, grain_footprint_of(h.t * len, K_.fx, std::abs(cos_view))).cwiseProduct(irradiance(x, n)) *
-              scene_.exposure;
+              (scene_.exposure * light);
           value = 0.299f * to_display(s.x()) + 0.587f * to_display(s.y()) + 0.114f * to_display(s.z());
         }
       }

@@ -1,5 +1,6 @@
 #include "traversable/simulator.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <sstream>
@@ -74,6 +75,9 @@ std::vector<std::string> validate_options(const SimOptions& o) {
     p.push_back("SimOptions::scan_bin_deg = " + num(o.scan_bin_deg) + ": must be in (0, 30]");
   if (!(o.d2_truth_m > 0.0 && o.d2_truth_m <= 100.0))
     p.push_back("SimOptions::d2_truth_m = " + num(o.d2_truth_m) + ": must be in (0, 100]");
+  if (!(o.light > 0.0 && o.light <= 1.0)) p.push_back("SimOptions::light = " + num(o.light) + ": must be in (0, 1]");
+  if (!(o.sun_washout >= 0.0 && o.sun_washout <= 1.0))
+    p.push_back("SimOptions::sun_washout = " + num(o.sun_washout) + ": must be in [0, 1]");
   if (o.num_threads < 1 || o.num_threads > 16)
     p.push_back("SimOptions::num_threads = " + std::to_string(o.num_threads) + ": must be in [1, 16]");
   const SimDepthModel& m = o.depth_model;
@@ -265,6 +269,63 @@ FrameSetSource::Grab SimSource::do_grab(FrameSet& out) {
   long long k = static_cast<long long>(std::floor(static_cast<double>(prev - kStart) * 1e-9 * m.opt.imu_rate_hz)) - 1;
   while (m.imu_stamp(k) <= prev) ++k;
   for (; m.imu_stamp(k) <= out.stamp; ++k) out.imu.push_back(m.imu_sample(k));
+  return Grab::Ok;
+}
+
+}  // namespace trav
+
+namespace trav {
+
+SimSequenceSource::SimSequenceSource(const std::vector<std::string>& scenes, SimOptions options) {
+  if (scenes.empty()) throw ConfigError("sim sequence: needs at least one scene");
+  for (const std::string& scene : scenes) {
+    SimOptions o = options;
+    // Outdoors the projected IR dots are lost in sunlight: the pair sees only the scene's texture.
+    parts_.push_back(std::make_unique<SimSource>(scene, o));
+    if (parts_.back()->outdoor() && o.render_stereo && !o.passive_stereo) {
+      o.passive_stereo = true;
+      parts_.back() = std::make_unique<SimSource>(scene, o);
+    }
+    name_ += (name_.empty() ? "sim:" : "+") + scene;
+  }
+  per_part_ = static_cast<std::size_t>(options.frames);
+}
+
+SimSequenceSource::~SimSequenceSource() = default;
+
+const Calibration& SimSequenceSource::calibration() const { return parts_.front()->calibration(); }
+std::string SimSequenceSource::describe() const { return name_; }
+std::optional<std::size_t> SimSequenceSource::size() const { return per_part_ * parts_.size(); }
+std::size_t SimSequenceSource::parts() const { return parts_.size(); }
+std::size_t SimSequenceSource::part_start(std::size_t k) const { return k * per_part_; }
+const SimSource& SimSequenceSource::part_of(std::size_t index) const {
+  return *parts_[std::min(index / per_part_, parts_.size() - 1)];
+}
+
+bool SimSequenceSource::seek(std::size_t index) {
+  if (index >= per_part_ * parts_.size()) return false;
+  next_ = index;
+  return true;
+}
+
+FrameSetSource::Grab SimSequenceSource::do_grab(FrameSet& out) {
+  if (next_ >= per_part_ * parts_.size()) return Grab::End;
+  const std::size_t g = next_++;
+  SimSource& part = *parts_[g / per_part_];
+  const std::size_t i = g % per_part_;
+  if (!part.seek(i)) return Grab::End;
+  const Grab r = part.grab(out);
+  if (r != Grab::Ok) return r;
+  // One clock for the whole sequence: frame g is at 1 s + g / fps, its IMU samples shifted with it.
+  const Timestamp shift = part.stamp_of(g) - part.stamp_of(i);
+  out.index = g;
+  out.stamp += shift;
+  out.depth_stamp += shift;
+  if (out.stereo_stamp != 0) out.stereo_stamp += shift;
+  for (ImuSample& s : out.imu) s.stamp += shift;
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.6f", to_seconds(out.stamp));
+  out.stamp_str = buf;
   return Grab::Ok;
 }
 
