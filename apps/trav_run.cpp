@@ -24,6 +24,7 @@
 #include "traversable/frame_set_source.hpp"
 #include "traversable/pipeline.hpp"
 #include "traversable/recording.hpp"
+#include "traversable/scenario_pipeline.hpp"
 #include "traversable/tum_source.hpp"
 #ifdef TRAV_HAVE_AUDIO
 #include "traversable/audio_renderer.hpp"
@@ -70,6 +71,7 @@ int main(int argc, char** argv) {
   double start_stamp = -1.0;
   long max_frames = -1;
   bool overlay = false;
+  bool dump_depth = false;
   bool quiet = false;
   bool verbose = false;
   app.add_option("--source,-s", source, "sim:NAME | tum:DIR | rec:DIR | sim-live:NAME | live camera URI")->capture_default_str();
@@ -79,13 +81,18 @@ int main(int argc, char** argv) {
   app.add_option("--preset", preset, "parameter preset when no --config: auto, indoor, outdoor")
       ->check(CLI::IsMember({"auto", "indoor", "outdoor"}))
       ->capture_default_str();
-  app.add_option("--mode,-m", mode, "structure | structure+densify | stereo | dual (DepthEnhancer in front)")
-      ->check(CLI::IsMember({"structure", "structure+densify", "stereo", "dual"}))
+  app.add_option("--mode,-m", mode,
+                 "structure | structure+densify | stereo | dual (DepthEnhancer in front) | auto (from the data, "
+                 "Table II)")
+      ->check(CLI::IsMember({"structure", "structure+densify", "stereo", "dual", "auto"}))
       ->capture_default_str();
   app.add_option("--matcher", matcher, "stereo matcher: elas (ours, after Geiger 2010) | sgbm (OpenCV)")
       ->check(CLI::IsMember({"elas", "sgbm"}));
   app.add_option("--frames,-n", max_frames, "process at most N frames")->check(CLI::PositiveNumber);
   app.add_flag("--overlay", overlay, "also write overlay images (DIR/overlay/<stamp>.png)");
+  app.add_flag("--dump-depth", dump_depth,
+               "also write the depth used (DIR/depth/<stamp>.png, uint16 mm) and its source per pixel "
+               "(DIR/depth_source/<stamp>.png: 0 none, 1 sensor, 2 stereo, 3 filled)");
   app.add_option("--record", record_dir, "also record the input as a rec: folder");
 #ifdef TRAV_HAVE_AUDIO
   app.add_option("--wav", wav_path, "render the five spatial cues to a stereo WAV file (offline, deterministic)");
@@ -167,13 +174,18 @@ int main(int argc, char** argv) {
     return trav::app::run_live(lo, &log);
   }
   try {
-    const bool stereo_mode = mode == "stereo" || mode == "dual";
+    const bool auto_mode = mode == "auto";
+    const bool stereo_mode = mode == "stereo" || mode == "dual" || auto_mode;
     const bool outdoor = preset == "outdoor" || (preset == "auto" && outdoor_source(source));
     std::string uri = source;
-    if (stereo_mode && uri.rfind("sim:", 0) == 0 && uri.find("stereo=") == std::string::npos) {
+    if (stereo_mode && uri.rfind("sim:", 0) == 0 && uri.find("stereo=") == std::string::npos &&
+        uri.find('+') == std::string::npos) {
       // The simulator renders its stereo pair only on request; outdoor scenes get a passive pair.
       uri += uri.find('?') == std::string::npos ? "?" : "&";
       uri += outdoor ? "stereo=1&passive=1" : "stereo=1";
+    }
+    if (stereo_mode && uri.find('+') != std::string::npos && uri.find("stereo=") == std::string::npos) {
+      uri += uri.find('?') == std::string::npos ? "?stereo=1" : "&stereo=1";  // sim:a+b: passive outdoors itself
     }
     std::unique_ptr<trav::FrameSetSource> src = trav::open_source(uri, calib, &log);
     trav::Pipeline::Params params;
@@ -183,12 +195,31 @@ int main(int argc, char** argv) {
       params = outdoor ? trav::Pipeline::Params::outdoor() : trav::Pipeline::Params::indoor();
     }
     // params.yaml decides the mode unless the command line names one.
-    if (config.empty() || app.count("--mode") > 0) {
+    if (!auto_mode && (config.empty() || app.count("--mode") > 0)) {
       params.set_mode(mode, outdoor && uri.find("passive=1") != std::string::npos);
     }
     if (!matcher.empty()) params.matcher = matcher;
-    trav::Pipeline pipeline(src->calibration(), params, &log);
-    trav::app::RunWriter writer(out_dir, overlay);
+    // --preset auto (without a params.yaml) and --mode auto: the ScenarioSelector decides from the
+    // data and the calibration's rig.environment / stereo.kind; an explicit flag wins.
+    const bool auto_preset = preset == "auto" && config.empty();
+    std::unique_ptr<trav::ScenarioPipeline> scenario_pipeline;
+    std::unique_ptr<trav::Pipeline> fixed_pipeline;
+    if (auto_preset || auto_mode) {
+      trav::ScenarioPipeline::Params sp;
+      sp.base = params;
+      sp.set_preset = auto_preset;
+      trav::ScenarioSelector::Hints hints = trav::ScenarioSelector::Hints::from_calibration(src->calibration());
+      if (preset != "auto") {
+        hints.env = preset == "outdoor" ? trav::SceneEnv::Outdoor : trav::SceneEnv::Indoor;
+        hints.env_source = "--preset";
+      }
+      if (!auto_mode) hints.mode = mode;  // --preset auto alone: the environment only
+      sp.matcher = matcher;
+      scenario_pipeline = std::make_unique<trav::ScenarioPipeline>(src->calibration(), sp, hints, &log);
+    } else {
+      fixed_pipeline = std::make_unique<trav::Pipeline>(src->calibration(), params, &log);
+    }
+    trav::app::RunWriter writer(out_dir, overlay, dump_depth);
     trav::save_pipeline_params(params, (std::filesystem::path(out_dir) / "params.yaml").string());
     std::unique_ptr<trav::RecordingWriter> recorder;
     if (!record_dir.empty()) {
@@ -245,6 +276,7 @@ int main(int argc, char** argv) {
     bool have_gt_scan = false;
     trav::FrameSet frame;
     std::size_t done = 0;
+    int scenario_switches = 0;
     const auto t_run = Clock::now();
     while (!total || done < *total) {
       const auto t0 = Clock::now();
@@ -266,7 +298,13 @@ int main(int argc, char** argv) {
       } else if (recorder) {
         recorder->write(frame);
       }
-      const trav::Pipeline::FrameResult& r = pipeline.process(frame);
+      const trav::Pipeline::FrameResult& r =
+          scenario_pipeline ? scenario_pipeline->process(frame) : fixed_pipeline->process(frame);
+      if (scenario_pipeline) {
+        const trav::ScenarioSelector::Result& sc = scenario_pipeline->scenario();
+        writer.set_scenario(trav::to_json(sc.scenario, sc.why));
+        if (sc.switched) ++scenario_switches;
+      }
       writer.write(frame, r, src->calibration().color, sync_ms);
       stats.add(r, sync_ms);
 #ifdef TRAV_HAVE_AUDIO
@@ -307,6 +345,14 @@ int main(int argc, char** argv) {
     nlohmann::ordered_json summary;
     summary["source"] = src->describe();
     summary["run"] = stats.to_json(wall_s);
+    if (scenario_pipeline) {
+      // The effective parameters are those of the last frame's scenario; frames.jsonl says which.
+      trav::save_pipeline_params(scenario_pipeline->pipeline_params(),
+                                 (std::filesystem::path(out_dir) / "params.yaml").string());
+      summary["scenario"] = nlohmann::ordered_json::parse(
+          trav::to_json(scenario_pipeline->scenario().scenario, scenario_pipeline->scenario().why));
+      summary["scenario"]["switches"] = scenario_switches;
+    }
     if (have_gt) summary["evaluation"] = nlohmann::ordered_json::parse(scores.to_json());
     if (have_gt_scan) summary["scan_evaluation"] = nlohmann::ordered_json::parse(scan_scores.to_json());
     const std::string summary_path = (std::filesystem::path(out_dir) / "summary.json").string();

@@ -44,6 +44,8 @@ set(TRAV_CORE_HEADERS
   pipeline.hpp
   recording.hpp
   rig_calibration.hpp
+  scenario_pipeline.hpp
+  scenario_selector.hpp
   seeded_region_grower.hpp
   sensor_source.hpp
   sensor_sync.hpp

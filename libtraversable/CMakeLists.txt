@@ -21,6 +21,7 @@ set(TRAV_CORE_SOURCES
   core/pipeline/evaluation.cpp
   core/pipeline/params_io.cpp
   core/pipeline/pipeline.cpp
+  core/pipeline/scenario_pipeline.cpp
   core/pipeline/sources.cpp
   core/sim/sim_render.cpp
   core/sim/sim_scenes.cpp
@@ -32,6 +33,7 @@ set(TRAV_CORE_SOURCES
   core/stages/encodable_space.cpp
   core/stages/ground_ransac.cpp
   core/stages/obstacle_detector.cpp
+  core/stages/scenario_selector.cpp
   core/stages/seeded_region_grower.cpp
   core/stages/vdisparity_ground.cpp
   core/stages/vertical_plane_barrier.cpp

@@ -53,6 +53,7 @@ set(TRAV_TEST_SOURCES
   recording_test.cpp
   rig_calibration_synthetic_test.cpp
   rig_calibration_test.cpp
+  scenario_selector_test.cpp
   seeded_region_grower_test.cpp
   sensor_sync_test.cpp
   sim_hazards_test.cpp
@@ -141,7 +142,8 @@ set(TRAV_CLI_TESTS
   cli/hazard_keys.sh
   cli/live_record.sh
   cli/live_rt.sh
-  cli/playback.sh)
+  cli/playback.sh
+  cli/scenario_depth.sh)
 if(NOT TARGET trav-run)
   set(TRAV_CLI_TESTS "")
 endif()

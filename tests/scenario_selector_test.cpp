@@ -8,6 +8,7 @@
 
 #include <gtest/gtest.h>
 #include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
 
 #include "traversable/errors.hpp"
 #include "traversable/scenario_pipeline.hpp"
@@ -72,12 +73,21 @@ TEST(ScenarioSelector, ParamsNameEveryViolation) {
 TEST(ScenarioSelector, SkyRule) {
   const ScenarioSelector sel;
   FrameSet f = room();
-  const int sky_rows = static_cast<int>(0.4 * kH * 0.12);          // 12 % of the sky region
+  const int sky_rows = static_cast<int>(0.4 * kH * 0.3);           // 30 % of the sky region
   f.color.rowRange(0, sky_rows).setTo(cv::Scalar(230, 190, 150));  // BGR clear sky
   f.depth.rowRange(0, sky_rows).setTo(0.f);
   ScenarioSelector::Measurements m = sel.measure(f);
-  EXPECT_NEAR(m.sky, 0.12, 0.01);
-  EXPECT_GE(m.outdoor_evidence, 0.79f);
+  EXPECT_NEAR(m.sky, 0.3125, 0.001);  // 15 of the 48 grid rows
+  EXPECT_NEAR(m.outdoor_evidence, 0.8f, 0.01f);
+  // Half-way between sky_none and sky_full: half the cue. 5 %, as indoor walls give: none.
+  FrameSet half = room();
+  half.color.rowRange(0, 34).setTo(cv::Scalar(230, 190, 150));  // 9 grid rows: 0.1875
+  half.depth.rowRange(0, 34).setTo(0.f);
+  EXPECT_NEAR(sel.measure(half).outdoor_evidence, 0.8f * (0.1875f - 0.1f) / 0.15f, 0.01f);
+  FrameSet little = room();
+  little.color.rowRange(0, 10).setTo(cv::Scalar(230, 190, 150));
+  little.depth.rowRange(0, 10).setTo(0.f);
+  EXPECT_EQ(sel.measure(little).outdoor_evidence, 0.f);
 
   FrameSet wall = f;
   wall.depth = cv::Mat(kH, kW, CV_32FC1, cv::Scalar(2.0f));  // measured: a wall, not the sky
@@ -186,8 +196,8 @@ TEST(ScenarioSelector, TableII) {
 TEST(ScenarioSelector, HintsWinOverTheData) {
   const ScenarioSelector sel;
   FrameSet f = room();
-  f.color.rowRange(0, 60).setTo(cv::Scalar(230, 190, 150));
-  f.depth.rowRange(0, 60).setTo(0.f);
+  f.color.rowRange(0, 100).setTo(cv::Scalar(230, 190, 150));
+  f.depth.rowRange(0, 100).setTo(0.f);
   add_stereo(f, 0.0);
   ScenarioSelector::State st;
   ScenarioSelector::Result r;
@@ -299,7 +309,7 @@ TEST(ScenarioSelector, WalkingOutOfADoorSwitchesOnce) {
   }
   EXPECT_EQ(st.switches, 1);
   EXPECT_GE(switched_at, 75);
-  EXPECT_LE(switched_at, 75 + 30);
+  EXPECT_LE(switched_at, 75 + 30);  // 0.84 s of smoothing lag for a step to 0.8 evidence
   std::printf("door at frame 75, switch at frame %d\n", switched_at);
   EXPECT_EQ(r.scenario.env, SceneEnv::Outdoor) << r.why;
   EXPECT_EQ(r.scenario.mode, "stereo");
@@ -339,6 +349,47 @@ TEST(ScenarioPipeline, RunsThePipelineOfTheDecision) {
   }
   EXPECT_GE(ok_in, 15);
   EXPECT_GE(ok_out, 10);
+}
+
+// Real frames the thresholds were not tuned on: indoor RGB-D (TUM, NYU, SUN RGB-D; Kinect-class
+// sensors) read as indoors in normal light, a KITTI road image (colour, no depth) as outdoors.
+TEST(ScenarioSelector, RealFrames) {
+  const std::string data = TRAV_DATA_DIR;
+  struct Case {
+    const char* color;
+    const char* depth;
+    bool outdoor;
+  };
+  const Case cases[] = {
+      {"rgbd_slambook_tum_desk/1.png", "rgbd_slambook_tum_desk/1_depth.png", false},
+      {"rgbd_slambook_tum_desk/2.png", "rgbd_slambook_tum_desk/2_depth.png", false},
+      {"rgbd_open3d_samples/tum/TUM_color.png", "rgbd_open3d_samples/tum/TUM_depth.png", false},
+      {"rgbd_open3d_samples/nyu/NYU_color.ppm", "rgbd_open3d_samples/nyu/NYU_depth.pgm", false},
+      {"rgbd_open3d_samples/sun/SUN_color.jpg", "rgbd_open3d_samples/sun/SUN_depth.png", false},
+      {"rgbd_slambook_nyu_home/color/1.png", "rgbd_slambook_nyu_home/depth/1.pgm", false},
+      {"rgbd_slambook_nyu_home/color/3.png", "rgbd_slambook_nyu_home/depth/3.pgm", false},
+      {"road_kitti_lane_gt/training/image_2/um_000000.png", nullptr, true},
+  };
+  const ScenarioSelector sel;
+  for (const Case& c : cases) {
+    FrameSet f;
+    f.color = cv::imread(data + "/" + c.color, cv::IMREAD_COLOR);
+    ASSERT_FALSE(f.color.empty()) << c.color;
+    if (c.depth != nullptr) {
+      const cv::Mat raw = cv::imread(data + "/" + c.depth, cv::IMREAD_ANYDEPTH);
+      ASSERT_FALSE(raw.empty()) << c.depth;
+      raw.convertTo(f.depth, CV_32FC1, 1e-3);  // validity is what counts here, not the scale
+    }
+    const ScenarioSelector::Measurements m = sel.measure(f);
+    std::printf("%-52s sky %.3f depth %.3f luma %.0f noise %.2f -> outdoor %.2f low %.2f\n",
+                c.color, m.sky, m.depth_valid, m.luma_dn, m.noise_dn, m.outdoor_evidence,
+                m.low_evidence);
+    if (c.outdoor) {
+      EXPECT_GE(m.outdoor_evidence, 0.5f) << c.color;
+    } else {
+      EXPECT_LT(m.outdoor_evidence, 0.35f) << c.color;
+    }
+  }
 }
 
 // calib.yaml: rig.environment and stereo.kind round-trip, and a wrong word is named.

@@ -1,6 +1,7 @@
 #include "common/run_output.hpp"
 
 #include <algorithm>
+#include <utility>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -64,6 +65,18 @@ nlohmann::ordered_json frame_record(const std::string& stamp, const Pipeline::Fr
   ms["total"] = round3(r.ms.total + sync_ms);
   j["ms"] = std::move(ms);
   if (!r.reason.empty()) j["reason"] = r.reason;
+  if (r.depth_source != nullptr) {
+    // The enhancer's density breakdown (shares of the colour image): sensor, stereo in the left
+    // rectified image, stereo registered to colour, fused, and the final (densified) depth.
+    nlohmann::ordered_json d;
+    d["sensor"] = round3(r.density.sensor);
+    d["stereo_left"] = round3(r.density.stereo_left);
+    d["stereo"] = round3(r.density.stereo);
+    d["fused"] = round3(r.density.fused);
+    d["final"] = round3(r.density.final);
+    d["in_range"] = round3(r.density.in_range);
+    j["density"] = std::move(d);
+  }
   j["expanded_px"] = r.expanded_px;
   j["valid_depth_px"] = r.valid_depth_px;
   // DESIGN.md, "Contracts for what comes after the ground": null for unknown limits and kNone.
@@ -273,10 +286,16 @@ std::string overwrite_problem(const std::string& out_dir, const std::vector<std:
   return {};
 }
 
-RunWriter::RunWriter(const std::string& dir, bool overlay) : dir_(dir), overlay_(overlay) {
+RunWriter::RunWriter(const std::string& dir, bool overlay, bool dump_depth)
+    : dir_(dir), overlay_(overlay), dump_depth_(dump_depth) {
   std::error_code ec;
   fs::create_directories(fs::path(dir) / "masks", ec);
   if (ec) throw InputError(dir + ": cannot create output folder (" + ec.message() + ")");
+  for (const char* sub : {"depth", "depth_source"}) {
+    if (!dump_depth_) break;
+    fs::create_directories(fs::path(dir) / sub, ec);
+    if (ec) throw InputError(dir + "/" + sub + ": cannot create folder (" + ec.message() + ")");
+  }
   if (overlay_) {
     fs::create_directories(fs::path(dir) / "overlay", ec);
     if (ec) throw InputError(dir + "/overlay: cannot create folder (" + ec.message() + ")");
@@ -290,12 +309,43 @@ void RunWriter::write(const FrameSet& frame, const Pipeline::FrameResult& r, con
                       double sync_ms) {
   const std::string stem = frame_file_stem(frame);
   const std::string stamp = frame.stamp_str.empty() ? stem : frame.stamp_str;
-  jsonl_ << frame_record(stamp, r, sync_ms).dump() << '\n';
+  nlohmann::ordered_json rec = frame_record(stamp, r, sync_ms);
+  if (!scenario_json_.empty()) rec["scenario"] = nlohmann::ordered_json::parse(scenario_json_);
+  jsonl_ << rec.dump() << '\n';
   jsonl_.flush();
   if (!jsonl_) throw InputError(dir_ + "/frames.jsonl: write failed (disk full?)");
   const std::string mask_path = (fs::path(dir_) / "masks" / (stem + ".png")).string();
   if (r.traversable.empty() || !cv::imwrite(mask_path, r.traversable, png_params_)) {
     throw InputError(mask_path + ": cannot write mask");
+  }
+  if (dump_depth_) {
+    // The depth every later stage used, in mm (uint16, 0 = none), and where each pixel came from.
+    const cv::Size size = frame.color.empty() ? cv::Size(K.width, K.height) : frame.color.size();
+    depth_mm_.create(size, CV_16UC1);
+    depth_src_.create(size, CV_8UC1);
+    depth_mm_.setTo(0);
+    depth_src_.setTo(0);
+    const cv::Mat* d = r.depth;
+    if (d != nullptr && !d->empty() && d->type() == CV_32FC1 && d->size() == size) {
+      const cv::Mat* src = r.depth_source;
+      const bool has_src = src != nullptr && src->size() == size && src->type() == CV_8UC1;
+      for (int v = 0; v < size.height; ++v) {
+        const float* z = d->ptr<float>(v);
+        const std::uint8_t* k = has_src ? src->ptr<std::uint8_t>(v) : nullptr;
+        auto* mm = depth_mm_.ptr<std::uint16_t>(v);
+        auto* out = depth_src_.ptr<std::uint8_t>(v);
+        for (int u = 0; u < size.width; ++u) {
+          if (!(z[u] > 0.f) || !std::isfinite(z[u])) continue;
+          mm[u] = static_cast<std::uint16_t>(std::min(65535.f, std::round(z[u] * 1000.f)));
+          out[u] = has_src ? k[u] : static_cast<std::uint8_t>(1);  // structure mode: the sensor's
+        }
+      }
+    }
+    for (const auto& [sub, img] : {std::pair<const char*, const cv::Mat*>{"depth", &depth_mm_},
+                                   std::pair<const char*, const cv::Mat*>{"depth_source", &depth_src_}}) {
+      const std::string path = (fs::path(dir_) / sub / (stem + ".png")).string();
+      if (!cv::imwrite(path, *img, png_params_)) throw InputError(path + ": cannot write " + sub);
+    }
   }
   if (overlay_) {
     draw_overlay(frame.color, r, K, overlay_img_);

@@ -35,13 +35,21 @@ std::string overwrite_problem(const std::string& out_dir, const std::vector<std:
 class RunWriter {
  public:
   /// Creates DIR, DIR/masks (and DIR/overlay). Throws InputError when DIR cannot be created/written.
-  RunWriter(const std::string& dir, bool overlay);
+  /// With `dump_depth` also DIR/depth/<stem>.png (uint16 mm, registered to colour, 0 = none) and
+  /// DIR/depth_source/<stem>.png (8-bit: 0 none, 1 sensor, 2 stereo, 3 filled), DESIGN.md.
+  RunWriter(const std::string& dir, bool overlay, bool dump_depth = false);
+  /// The "scenario" object (trav::to_json of the ScenarioSelector's decision) of the next frames'
+  /// lines; empty = no "scenario" key.
+  void set_scenario(std::string json) { scenario_json_ = std::move(json); }
   void write(const FrameSet& frame, const Pipeline::FrameResult& r, const CameraIntrinsics& K, double sync_ms);
   const std::string& dir() const { return dir_; }
 
  private:
   std::string dir_;
   bool overlay_;
+  bool dump_depth_ = false;
+  std::string scenario_json_;
+  cv::Mat depth_mm_, depth_src_;
   std::ofstream jsonl_;
   cv::Mat overlay_img_;
   std::vector<int> png_params_;

@@ -96,6 +96,9 @@ class TRAV_EXPORT Pipeline {
     AttitudeEstimator::Result attitude;
     int valid_depth_px = 0;
     const cv::Mat* depth = nullptr;  ///< the depth the pipeline used (enhanced when the enhancer ran)
+    /// CV_8UC1 DepthSource code of each pixel of *depth (0 none, 1 sensor, 2 stereo, 3 filled) when
+    /// the enhancer ran; nullptr otherwise (then every pixel with depth is the sensor's).
+    const cv::Mat* depth_source = nullptr;
     DepthEnhancer::Density density;  ///< when the enhancer ran
     int prelim_px = 0;
     int trav_px = 0;

@@ -29,6 +29,8 @@ class TRAV_EXPORT ScenarioPipeline {
     /// false: `base` is kept and only the mode and matcher preset follow the decision.
     bool set_preset = true;
     ScenarioSelector::Params selector;
+    /// Non-empty ("elas" | "sgbm"): the matcher of every scenario (--matcher).
+    std::string matcher;
   };
 
   /// Throws ConfigError when the selector's Params or the base are invalid.

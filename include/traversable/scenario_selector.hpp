@@ -74,8 +74,12 @@ class TRAV_EXPORT ScenarioSelector {
     /// at least this bright (an overcast sky saturates a camera exposed for the ground).
     int sky_grey_min_dn = 235;
     int sky_grey_chroma_dn = 12;  ///< DN, [0, 255]
-    /// (0, 1]: a sky share of the upper region at this value is a full sky cue.
-    float sky_full = 0.10f;
+    /// [0, sky_full): a sky share of the upper region up to this is no cue (indoors, white or
+    /// blue-cast walls and over-exposed ceilings without depth make 4-9 % on the TUM and NYU
+    /// frames of ../shared/data); the cue rises linearly to full at `sky_full` (a KITTI street
+    /// image: 31 %).
+    float sky_none = 0.10f;
+    float sky_full = 0.25f;  ///< (sky_none, 1]
     /// DN, [1, 255]: an IR pixel at or above this is saturated.
     int ir_saturation_dn = 250;
     /// (0, 1]: a saturated share of the IR image at this value is a full saturation cue.
@@ -169,7 +173,8 @@ class TRAV_EXPORT ScenarioSelector {
 };
 
 /// The frames.jsonl object of a decision: {"env": "indoor|outdoor", "light": "normal|low",
-/// "mode": "structure|stereo|dual", "stereo_preset": "none|active|passive", "why": "..."}.
+/// "mode": "structure|stereo|dual", "why": "..."} (the keys issue 11 fixes; the matcher preset
+/// is in `why`).
 TRAV_EXPORT std::string to_json(const Scenario& scenario, const std::string& why);
 
 /// Pipeline parameters for a decision: with `set_preset` the base is Params::indoor() or

@@ -134,7 +134,8 @@ class TRAV_EXPORT SimSource : public FrameSetSource {
 /// of its scene with the shared options (outdoor parts with a passive pair: sunlight drowns the
 /// projector); stamps and indices run on without a gap (1 s + index / fps), so the sequence looks
 /// like one recording. The calibration is the first part's (every scene has the same cameras; the
-/// depth range stated is the first part's).
+/// depth range stated is the first part's); its rig.environment is unknown when the parts are
+/// indoors and outdoors (a single SimSource states its scene's).
 class TRAV_EXPORT SimSequenceSource : public FrameSetSource {
  public:
   /// `scenes`: at least one name of sim_scene_names(). Throws ConfigError as SimSource does.
@@ -158,6 +159,7 @@ class TRAV_EXPORT SimSequenceSource : public FrameSetSource {
 
  private:
   std::vector<std::unique_ptr<SimSource>> parts_;
+  Calibration calib_;
   std::size_t next_ = 0;
   std::size_t per_part_ = 0;
   std::string name_;

@@ -17,6 +17,8 @@
 #include "traversable/pipeline.hpp"
 #include "traversable/recording.hpp"
 #include "traversable/rig_calibration.hpp"
+#include "traversable/scenario_pipeline.hpp"
+#include "traversable/scenario_selector.hpp"
 #include "traversable/seeded_region_grower.hpp"
 #include "traversable/simulator.hpp"
 #include "traversable/tum_source.hpp"

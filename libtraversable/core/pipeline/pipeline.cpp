@@ -227,6 +227,7 @@ const Pipeline::FrameResult& Pipeline::process(const FrameSet& frame) {
   r.valid_depth_px = r.prelim_px = r.wall_barrier_px = 0;
   r.walls = nullptr;
   r.depth = &frame.depth;
+  r.depth_source = nullptr;
   r.density = DepthEnhancer::Density{};
   r.prelim_mask = cv::Mat();
   r.cloud = &world_.cloud;
@@ -307,6 +308,7 @@ const Pipeline::FrameResult& Pipeline::process(const FrameSet& frame) {
     }
   }
   r.depth = depth;
+  if (enhancer_) r.depth_source = &enhanced_.source;
 
   // 3. World-frame cloud.
   t0 = Clock::now();

@@ -208,6 +208,8 @@ SimSource::SimSource(const std::string& scene, SimOptions options) : impl_(std::
   const SimDepthModel& dm = options.depth_model;
   impl_->calib.depth.range_m = impl_->scene.outdoor ? std::array<double, 2>{dm.outdoor_min_range_m, dm.outdoor_max_range_m}
                                                     : std::array<double, 2>{dm.min_range_m, dm.max_range_m};
+  // The simulator knows where its scene is: recording metadata (rig.environment) that says so.
+  impl_->calib.environment = impl_->scene.outdoor ? RigEnvironment::Outdoor : RigEnvironment::Indoor;
   const std::uint64_t key = sim::stream_key(options.seed, 0x5eedULL, 99);
   for (int i = 0; i < 3; ++i) {
     impl_->accel_bias[i] = kAccelBias * (2.0 * sim::uniform(key, static_cast<std::uint64_t>(i)) - 1.0);
@@ -289,11 +291,16 @@ SimSequenceSource::SimSequenceSource(const std::vector<std::string>& scenes, Sim
     name_ += (name_.empty() ? "sim:" : "+") + scene;
   }
   per_part_ = static_cast<std::size_t>(options.frames);
+  calib_ = parts_.front()->calibration();
+  bool mixed = false;
+  for (const auto& p : parts_) mixed = mixed || p->outdoor() != parts_.front()->outdoor();
+  // A sequence that walks out of a door is neither: its environment is left to be measured.
+  if (mixed) calib_.environment = RigEnvironment::Unknown;
 }
 
 SimSequenceSource::~SimSequenceSource() = default;
 
-const Calibration& SimSequenceSource::calibration() const { return parts_.front()->calibration(); }
+const Calibration& SimSequenceSource::calibration() const { return calib_; }
 std::string SimSequenceSource::describe() const { return name_; }
 std::optional<std::size_t> SimSequenceSource::size() const { return per_part_ * parts_.size(); }
 std::size_t SimSequenceSource::parts() const { return parts_.size(); }

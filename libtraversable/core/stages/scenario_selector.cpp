@@ -24,7 +24,9 @@ std::string num(double x) {
   return os.str();
 }
 
-bool known_mode(const std::string& m) { return m == "structure" || m == "stereo" || m == "dual"; }
+bool known_mode(const std::string& m) {
+  return m == "structure" || m == "structure+densify" || m == "stereo" || m == "dual";
+}
 
 }  // namespace
 
@@ -48,6 +50,10 @@ std::vector<std::string> ScenarioSelector::Params::validate() const {
   in("sky_grey_min_dn", sky_grey_min_dn, 0, 255, false);
   in("sky_grey_chroma_dn", sky_grey_chroma_dn, 0, 255, false);
   in("sky_full", sky_full, 0, 1, true);
+  if (!(std::isfinite(sky_none) && sky_none >= 0.f && sky_none < sky_full)) {
+    p.push_back(c + "sky_none = " + num(sky_none) + ": must be in [0, sky_full = " + num(sky_full) +
+                ")");
+  }
   in("ir_saturation_dn", ir_saturation_dn, 1, 255, false);
   in("ir_saturated_full", ir_saturated_full, 0, 1, true);
   in("depth_working", depth_working, 0, 1, false);
@@ -196,7 +202,7 @@ ScenarioSelector::Measurements ScenarioSelector::measure(const FrameSet& frame) 
 
   // Outdoor evidence: noisy OR of the cues this frame has.
   float none = 1.f;
-  if (m.has_color) none *= 1.f - P.w_sky * ramp(m.sky, 0.f, P.sky_full);
+  if (m.has_color) none *= 1.f - P.w_sky * ramp(m.sky, P.sky_none, P.sky_full);
   if (m.has_stereo) none *= 1.f - P.w_ir * ramp(m.ir_saturated, 0.f, P.ir_saturated_full);
   if (m.has_depth)
     none *= 1.f - P.w_depth * ramp(m.depth_valid, P.depth_working, P.depth_collapsed);
@@ -271,7 +277,7 @@ void ScenarioSelector::operator()(const FrameSet& frame, const Hints& hints, Sta
   Scenario next =
       table_ii(env, light, m.has_depth, m.has_stereo && hints.stereo_calibrated, hints.stereo_kind);
   if (known_mode(hints.mode)) next.mode = hints.mode;
-  if (next.mode == "structure") next.passive_stereo = false;
+  if (next.mode == "structure" || next.mode == "structure+densify") next.passive_stereo = false;
 
   out.switched = false;
   out.held = false;
@@ -282,7 +288,8 @@ void ScenarioSelector::operator()(const FrameSet& frame, const Hints& hints, Sta
   if (first) {
     state.current = next;
     state.initialised = true;
-    state.last_switch = frame.stamp;
+    // The first decision is not a switch: the first change may follow at once.
+    state.last_switch = frame.stamp - from_seconds(P.min_switch_interval_s);
   } else if (change) {
     if (to_seconds(frame.stamp - state.last_switch) >= P.min_switch_interval_s) {
       state.current = next;
@@ -338,8 +345,7 @@ std::string to_json(const Scenario& s, const std::string& why) {
   j += to_string(s.env);
   j += "\", \"light\": \"";
   j += to_string(s.light);
-  j += "\", \"mode\": \"" + s.mode + "\", \"stereo_preset\": \"";
-  j += s.mode == "structure" ? "none" : (s.passive_stereo ? "passive" : "active");
+  j += "\", \"mode\": \"" + s.mode;
   j += "\", \"why\": \"";
   for (const char ch : why) {
     if (ch == '"' || ch == '\\') {
