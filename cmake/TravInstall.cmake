@@ -45,6 +45,8 @@ set(TRAV_CORE_HEADERS
   recording.hpp
   rig_calibration.hpp
   scenario_hints.hpp
+  scenario_pipeline.hpp
+  scenario_selector.hpp
   seeded_region_grower.hpp
   sensor_source.hpp
   sensor_sync.hpp

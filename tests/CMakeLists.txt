@@ -55,6 +55,7 @@ set(TRAV_TEST_SOURCES
   recording_test.cpp
   rig_calibration_synthetic_test.cpp
   rig_calibration_test.cpp
+  scenario_selector_test.cpp
   seeded_region_grower_test.cpp
   sensor_sync_test.cpp
   sim_hazards_test.cpp
@@ -154,7 +155,8 @@ set(TRAV_CLI_TESTS
   cli/live_record.sh
   cli/live_rt.sh
   cli/playback.sh
-  cli/run_outputs.sh)
+  cli/run_outputs.sh
+  cli/scenario_depth.sh)
 if(NOT TARGET trav-run OR TRAV_TESTS_ONLY)
   set(TRAV_CLI_TESTS "")
 endif()

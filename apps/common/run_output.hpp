@@ -36,13 +36,21 @@ std::string overwrite_problem(const std::string& out_dir, const std::vector<std:
 class RunWriter {
  public:
   /// Creates DIR, DIR/masks (and DIR/overlay). Throws InputError when DIR cannot be created/written.
-  RunWriter(const std::string& dir, bool overlay);
+  /// With `dump_depth` also DIR/depth/<stem>.png (uint16 mm, registered to colour, 0 = none) and
+  /// DIR/depth_source/<stem>.png (8-bit: 0 none, 1 sensor, 2 stereo, 3 filled), DESIGN.md.
+  RunWriter(const std::string& dir, bool overlay, bool dump_depth = false);
+  /// The "scenario" object (trav::to_json of the ScenarioSelector's decision) of the next frames'
+  /// lines; empty = no "scenario" key.
+  void set_scenario(std::string json) { scenario_json_ = std::move(json); }
   void write(const FrameSet& frame, const Pipeline::FrameResult& r, const CameraIntrinsics& K, double sync_ms);
   const std::string& dir() const { return dir_; }
 
  private:
   std::string dir_;
   bool overlay_;
+  bool dump_depth_ = false;
+  std::string scenario_json_;
+  cv::Mat depth_mm_, depth_src_;
   std::ofstream jsonl_;
   cv::Mat overlay_img_;
   std::vector<int> png_params_;
@@ -71,7 +79,14 @@ class RunStats {
 class RunOutputs {
  public:
   /// `dir` empty: nothing is written, only counted. Throws InputError when DIR cannot be written.
-  RunOutputs(const std::string& dir, bool overlay, const CameraIntrinsics& K, const Pipeline::Params& params);
+  /// `dump_depth`: also DIR/depth/ and DIR/depth_source/ per frame (RunWriter).
+  RunOutputs(const std::string& dir, bool overlay, const CameraIntrinsics& K, const Pipeline::Params& params,
+             bool dump_depth = false);
+  /// The ScenarioSelector's decision (trav::to_json) for the next frames' "scenario" key and the
+  /// summary; `switched` counts a switch.
+  void set_scenario(const std::string& json, bool switched);
+  /// Rewrites DIR/params.yaml (a scenario run: the parameters of the last frame's scenario).
+  void save_params(const Pipeline::Params& params) const;
   /// `sync_ms`: the time the source took to deliver the frame (0 live: the sync runs on its own
   /// thread, capture-to-result latency is in LiveRunner's report).
   void add(const FrameSet& frame, const Pipeline::FrameResult& r, double sync_ms);
@@ -92,6 +107,8 @@ class RunOutputs {
   bool have_gt_ = false;
   ScanScore scan_scores_;  // issue 10's scan figures, when the source has a true scan
   bool have_gt_scan_ = false;
+  std::string scenario_json_;  // the last decision; empty without a ScenarioSelector
+  int scenario_switches_ = 0;
 };
 
 }  // namespace trav::app

@@ -8,6 +8,9 @@
 #include <cstdio>
 #include <cstdlib>
 #include <memory>
+#include <sstream>
+#include <string>
+#include <vector>
 #include <utility>
 
 #include "io/sequence.hpp"
@@ -81,7 +84,8 @@ std::unique_ptr<FrameSetSource> open_sim(const SourceUri& u, const SourceRegistr
   if (!ctx.calib.empty())
     throw ConfigError("source '" + u.uri +
                       "': the simulator has its own calibration; drop --calib");
-  UriOptions opt(u, {"frames", "fps", "seed", "imu_rate", "walking", "stereo", "passive", "noise"});
+  UriOptions opt(u, {"frames", "fps", "seed", "imu_rate", "walking", "stereo", "passive", "noise",
+                     "light", "sun"});
   SimOptions o;
   o.frames = static_cast<int>(opt.integer("frames", o.frames, 0, 10'000'000));
   o.fps = opt.number("fps", o.fps, -1e6, 1e6);
@@ -93,7 +97,18 @@ std::unique_ptr<FrameSetSource> open_sim(const SourceUri& u, const SourceRegistr
   o.render_stereo = opt.flag("stereo", false);
   o.passive_stereo = opt.flag("passive", o.passive_stereo);
   o.depth_noise = opt.flag("noise", o.depth_noise);
+  o.light = opt.number("light", o.light, 0.0, 1.0);
+  o.sun_washout = opt.number("sun", o.sun_washout, 0.0, 1.0);
   opt.throw_if_problems();
+  // "office+school_road": the scenes back to back as one sequence (walking out of a door); its
+  // environment is left to the data (hints: unknown).
+  if (u.target.find('+') != std::string::npos) {
+    std::vector<std::string> scenes;
+    std::stringstream ss(u.target);
+    std::string part;
+    while (std::getline(ss, part, '+')) scenes.push_back(part);
+    return std::make_unique<SimSequenceSource>(scenes, o);
+  }
   return std::make_unique<SimSource>(u.target, o);
 }
 
@@ -269,7 +284,8 @@ SourceRegistry SourceRegistry::core() {
   SourceRegistry r;
   r.add_playback(
       "sim",
-      "sim:NAME[?frames=N&fps=F&seed=N&imu_rate=F&walking=0|1&stereo=0|1&passive=0|1&noise=0|1]",
+      "sim:NAME[+NAME...][?frames=N&fps=F&seed=N&imu_rate=F&walking=0|1&stereo=0|1&passive=0|1&noise=0|1"
+      "&light=F&sun=F]",
       open_sim, [](const SourceUri& u) { return sim_hints(u, ""); });
   r.add_playback("tum", "tum:DIR", open_tum);
   r.add_playback("rec", "rec:DIR", open_rec);
