@@ -4,6 +4,7 @@
 // medians / 95th percentiles over a few seconds; the measured numbers are printed
 // (docs/live_run.md).
 #include "traversable/live_run.hpp"
+#include "traversable/sim_live.hpp"
 
 #include <gtest/gtest.h>
 

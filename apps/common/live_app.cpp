@@ -21,6 +21,7 @@
 #include "traversable/calibration.hpp"
 #include "traversable/errors.hpp"
 #include "traversable/live_run.hpp"
+#include "traversable/sim_live.hpp"
 #include "traversable/pipeline.hpp"
 #ifdef TRAV_HAVE_AUDIO
 #include "traversable/audio_renderer.hpp"

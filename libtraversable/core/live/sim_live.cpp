@@ -5,7 +5,7 @@
 #include <thread>
 
 #include "traversable/errors.hpp"
-#include "traversable/live_run.hpp"
+#include "traversable/sim_live.hpp"
 
 namespace trav {
 
