@@ -326,7 +326,7 @@ TEST(SeededRegionGrower, SameColourBoxWithDepthIsNeverGrown) {
   ASSERT_GT(high, 5000);
   EXPECT_EQ(high_grown, 0);
   // and the box really is invisible to colour: Canny finds (almost) nothing on its top face
-  const Count box = count(r, run.ws.edges, kBox);
+  const Count box = count(r, run.ws.edges(), kBox);
   EXPECT_LT(box.frac(), 0.01);
 }
 
@@ -492,12 +492,11 @@ TEST(SeededRegionGrower, DeterministicAndAllocationFreeInSteadyState) {
   SeededRegionGrower::Result a, b, c;
   g1(in, ws, a);
   const uchar* trav_data = a.traversable.data;
-  const uchar* hsv_data = ws.hsv.data;
-  const std::int32_t* queue_data = ws.queue.data();
-  g1(in, ws, a);  // same buffers reused
+  const uchar* edges_data = ws.edges().data;
+  ASSERT_NE(edges_data, nullptr);
+  g1(in, ws, a);  // same buffers reused (allocation_test.cpp counts that nothing is allocated)
   EXPECT_EQ(a.traversable.data, trav_data);
-  EXPECT_EQ(ws.hsv.data, hsv_data);
-  EXPECT_EQ(ws.queue.data(), queue_data);
+  EXPECT_EQ(ws.edges().data, edges_data);
   SeededRegionGrower::Workspace ws2;
   g1(in, ws2, b);
   g2(in, ws, c);

@@ -17,9 +17,7 @@
 /// on it and the pixel it grows from, so the region is the set reachable from the seeds and the same
 /// input gives the same mask (whatever the visiting order or the thread count).
 
-#include <array>
-#include <cstdint>
-#include <vector>
+#include <memory>
 
 #include <opencv2/core.hpp>
 
@@ -116,37 +114,25 @@ class TRAV_EXPORT SeededRegionGrower {
   /// Head-clearance grid: x in [-12.8, 12.8) m, y (forward) in [0, 25.6) m, 0.1 m cells.
   static constexpr int kOverhangCells = 256;
   static constexpr float kOverhangCellM = 0.1f;
-  struct Workspace {
-    /// hsv: 32 rows per task only (converted and consumed chunk by chunk); the others full size
-    cv::Mat blurred, hsv, gray, edges, height_above;
-    /// CV_32SC1 per pixel: hue, value, chroma and "hue defined" bytes (the growth's colour tests)
-    cv::Mat colour_word;
-    /// Soft edges: HSV value as its own plane (CV_8UC1) and its 5-tap vertical / horizontal sums
-    /// (CV_16SC1, coordinates clamped at the border).
-    cv::Mat value, value_colsum, value_rowsum;
-    /// Scratch of the blur and Canny: per-task row buffers, Canny's 0/1/2 map (1 px border) and its
-    /// hysteresis stacks (W*H offsets, one segment per row band, then 6 W per band for the offsets
-    /// that cross to the other band)
-    std::array<cv::Mat, 2> blur_rows, sobel_rows;
-    cv::Mat edge_map;
-    std::vector<std::int32_t> edge_stack;
-    /// CV_8UC1 per-pixel label: barrier / has-depth / visited bits, computed once per frame so the
-    /// growth loop rejects most candidates with one byte read
-    cv::Mat label;
-    /// per image column: shadow flag and run counters; row scratch (64-byte aligned rows inside)
-    std::vector<std::uint8_t> column_state;
-    /// Head-clearance grid over the ground ahead, kOverhangCells^2 cells of kOverhangCellM: counts of
-    /// overhead points (high) and of low obstacle points (low) per cell.
-    std::vector<std::uint16_t> overhang_high, overhang_low;
-    std::vector<std::uint8_t> overhang_flag;  ///< per cell: 1 = overhung
-    /// Growth queue: W*H entries, one segment per column half, then 2 H for the crossing lists
-    std::vector<std::int32_t> queue;
-    /// Seed colour histograms of the two column halves of the seed pass (half 0's then hold the sum).
-    std::array<std::array<int, kHueBins>, 2> hue_hist{};
-    std::array<std::array<int, kGreyBins * kGreyBins>, 2> grey_hist{};
-    std::array<std::uint8_t, kGreyBins * kGreyBins> grey_tmp{};
-    std::array<std::uint8_t, 256> hue_ok_loose{}, hue_ok_strict{};  ///< indexed by hue 0..255
-    std::array<std::uint8_t, kGreyBins * kGreyBins> grey_ok_loose{}, grey_ok_strict{};
+  /// Per-thread buffers of the grower (images, Canny stacks, labels, queues, colour tables),
+  /// sized on the first frame of a given size and reused: nothing is allocated after that. Opaque:
+  /// its layout is private to the library (not ABI). Movable, not copyable.
+  struct TRAV_EXPORT Workspace {
+    Workspace();
+    ~Workspace();
+    Workspace(Workspace&&) noexcept;
+    Workspace& operator=(Workspace&&) noexcept;
+    Workspace(const Workspace&) = delete;
+    Workspace& operator=(const Workspace&) = delete;
+    /// The last frame's barrier edges (Canny of the blurred image, with Input::barrier), CV_8UC1
+    /// 255 = edge; a view of the workspace's buffer (valid until the next frame); empty before the
+    /// first frame. For diagnostics and tests.
+    cv::Mat edges() const;
+    struct Scratch;  ///< defined in seeded_region_grower.cpp
+
+   private:
+    friend class SeededRegionGrower;
+    std::unique_ptr<Scratch> scratch_;
   };
 
   explicit SeededRegionGrower(Params params);
