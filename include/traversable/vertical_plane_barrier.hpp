@@ -28,9 +28,8 @@
 
 #include <Eigen/Core>
 #include <array>
-#include <cstdint>
+#include <memory>
 #include <opencv2/core.hpp>
-#include <vector>
 
 #include "traversable/calibration.hpp"
 #include "traversable/export.hpp"
@@ -143,21 +142,21 @@ class TRAV_EXPORT VerticalPlaneBarrier {
     int vertical_cells = 0;   ///< grid cells that held vertical structure
     float depth_reach_m = 0;  ///< m: depth reached by the farthest measurements of the frame
   };
-  struct Cell {
-    float sx = 0, sy = 0, h_min = 0, h_max = 0;
-    int n = 0;
-  };
-  struct Workspace {
-    std::vector<Cell> grid;                ///< kGridCells^2, cleared through `touched`
-    std::vector<std::int32_t> touched;     ///< cells written this frame
-    std::vector<Eigen::Vector2f> pts;      ///< mean points of the vertical cells
-    std::vector<Eigen::Vector2f> heights;  ///< (min, max) height of the vertical cells
-    std::vector<std::uint8_t> used;        ///< vertical cell taken by a wall already
-    std::vector<std::int32_t>
-        free_cells;  ///< vertical cells not taken yet (the RANSAC samples these)
-    std::vector<std::pair<float, int>> order;  ///< (s, cell) of a line's inliers, sorted
-    cv::Mat poly;                              ///< CV_8UC1 scratch: the walls' image polygons
-    std::array<int, kReachBins> depth_hist{};
+  /// Per-thread buffers of the stage (floor-plan grid, line RANSAC scratch, polygon mask), sized
+  /// on the first frame and reused: nothing is allocated after that. Opaque: its layout is private
+  /// to the library (not ABI). Movable, not copyable.
+  struct TRAV_EXPORT Workspace {
+    Workspace();
+    ~Workspace();
+    Workspace(Workspace&&) noexcept;
+    Workspace& operator=(Workspace&&) noexcept;
+    Workspace(const Workspace&) = delete;
+    Workspace& operator=(const Workspace&) = delete;
+    struct Scratch;  ///< defined in vertical_plane_barrier.cpp
+
+   private:
+    friend class VerticalPlaneBarrier;
+    std::unique_ptr<Scratch> scratch_;
   };
 
   explicit VerticalPlaneBarrier(Params params);
