@@ -21,6 +21,7 @@
 #include "traversable/uvc_stereo.hpp"
 
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/videoio.hpp>  // cv::CAP_IMAGES
 
 namespace trav {
 namespace {

@@ -23,7 +23,6 @@
 #include <vector>
 
 #include <opencv2/core.hpp>
-#include <opencv2/videoio.hpp>
 
 #include "traversable/calibration.hpp"
 #include "traversable/frame_set_source.hpp"
@@ -117,27 +116,19 @@ class TRAV_HW_EXPORT SideBySideReplaySource final : public ImageStreamSource {
   /// Reads the first frame to learn the size. Throws ConfigError (Params) or InputError (path
   /// missing, folder without images, unreadable video, or a first frame of odd width).
   explicit SideBySideReplaySource(Params params);
+  ~SideBySideReplaySource() override;
   StreamKind kind() const override { return StreamKind::Stereo; }
-  cv::Size frame_size() const override { return size_; }
-  std::string describe() const override { return "sbs:" + params_.path; }
+  cv::Size frame_size() const override;
+  std::string describe() const override;
   /// Frames in the folder; for a video the container's frame count (0 when it does not say).
-  std::size_t frames() const { return count_; }
+  std::size_t frames() const;
 
  protected:
   SourceStatus do_grab(StreamFrame& out, std::chrono::nanoseconds timeout) override;
 
  private:
-  bool read_next(cv::Mat& sbs);
-
-  Params params_;
-  std::vector<std::string> files_;  // folder mode; empty for a video
-  cv::VideoCapture video_;
-  std::size_t next_ = 0, count_ = 0;
-  cv::Mat sbs_;
-  bool have_first_ = false;
-  cv::Size size_;
-  Timestamp start_ = 0, last_stamp_ = 0;
-  std::uint64_t sequence_ = 0;
+  struct Impl;  // the file list or OpenCV video reader, and the replay state (camera_backends.cpp)
+  std::unique_ptr<Impl> impl_;
 };
 
 }  // namespace trav::hw

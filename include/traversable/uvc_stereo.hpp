@@ -11,10 +11,12 @@
 /// The split assumes a rectified pair; rectification from calib.yaml's raw stereo section is the
 /// DepthEnhancer's job.
 
+#include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
 
-#include <opencv2/videoio.hpp>
+#include <opencv2/core.hpp>
 
 #include "traversable/hw_export.hpp"
 #include "traversable/sensor_source.hpp"
@@ -27,9 +29,11 @@ TRAV_HW_EXPORT void split_side_by_side(const cv::Mat& sbs, cv::Mat& left, cv::Ma
 
 class TRAV_HW_EXPORT UvcStereoSource final : public ImageStreamSource {
  public:
+  /// cv::CAP_V4L2, spelled out so that this header does not pull in opencv2/videoio.hpp.
+  static constexpr int kApiV4l2 = 200;
   struct Params {
     std::string device = "/dev/video0";  ///< a V4L2 device path, or any name `api` understands
-    int api = cv::CAP_V4L2;              ///< OpenCV capture API (cv::CAP_IMAGES replays files)
+    int api = kApiV4l2;                  ///< OpenCV capture API (cv::CAP_IMAGES replays files)
     int width = 640;                     ///< px of ONE eye, > 0 (the sensor frame is 2 x width)
     int height = 480;                    ///< px, > 0
     int fps = 30;                        ///< requested rate, (0, 240]; the driver may pick another
@@ -38,19 +42,17 @@ class TRAV_HW_EXPORT UvcStereoSource final : public ImageStreamSource {
   /// Opens and configures the camera. Throws ConfigError (Params) or InputError (cannot open, or
   /// the first frame is not 2*width x height).
   explicit UvcStereoSource(Params params);
+  ~UvcStereoSource() override;
   StreamKind kind() const override { return StreamKind::Stereo; }
-  cv::Size frame_size() const override { return {params_.width, params_.height}; }
-  std::string describe() const override { return "uvc-stereo:" + params_.device; }
+  cv::Size frame_size() const override;
+  std::string describe() const override;
 
  protected:
   SourceStatus do_grab(StreamFrame& out, std::chrono::nanoseconds timeout) override;
 
  private:
-  Params params_;
-  cv::VideoCapture cap_;
-  cv::Mat sbs_;
-  bool have_first_ = false;  // the frame read at open to check the size
-  std::uint64_t sequence_ = 0;
+  struct Impl;  // OpenCV's VideoCapture and the frame read at open (uvc_stereo.cpp)
+  std::unique_ptr<Impl> impl_;
 };
 
 }  // namespace trav::hw

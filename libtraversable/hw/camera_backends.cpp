@@ -13,6 +13,7 @@
 #include <thread>
 
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/videoio.hpp>
 
 #include "camera_realsense.hpp"
 #include "traversable/errors.hpp"
@@ -329,38 +330,55 @@ std::vector<std::string> SideBySideReplaySource::Params::validate() const {
   return problems;
 }
 
-SideBySideReplaySource::SideBySideReplaySource(Params params) : params_(std::move(params)) {
-  throw_if_problems("SideBySideReplaySource", params_.validate());
+struct SideBySideReplaySource::Impl {
+  explicit Impl(Params p) : params_(std::move(p)) {}
+  bool read_next(cv::Mat& sbs);
+
+  Params params_;
+  std::vector<std::string> files_;  // folder mode; empty for a video
+  cv::VideoCapture video_;
+  std::size_t next_ = 0, count_ = 0;
+  cv::Mat sbs_;
+  bool have_first_ = false;
+  cv::Size size_;
+  Timestamp start_ = 0, last_stamp_ = 0;
+  std::uint64_t sequence_ = 0;
+};
+
+SideBySideReplaySource::SideBySideReplaySource(Params params)
+    : impl_(std::make_unique<Impl>(std::move(params))) {
+  Impl& m = *impl_;
+  throw_if_problems("SideBySideReplaySource", m.params_.validate());
   std::error_code ec;
-  const fs::path p(params_.path);
+  const fs::path p(m.params_.path);
   if (fs::is_directory(p, ec)) {
     for (const fs::directory_entry& e : fs::directory_iterator(p, ec)) {
-      if (e.is_regular_file(ec) && image_extension(e.path())) files_.push_back(e.path().string());
+      if (e.is_regular_file(ec) && image_extension(e.path())) m.files_.push_back(e.path().string());
     }
-    std::sort(files_.begin(), files_.end());
-    if (files_.empty()) throw InputError("sbs: " + params_.path + ": the folder holds no image files");
-    count_ = files_.size();
+    std::sort(m.files_.begin(), m.files_.end());
+    if (m.files_.empty()) throw InputError("sbs: " + m.params_.path + ": the folder holds no image files");
+    m.count_ = m.files_.size();
   } else if (fs::is_regular_file(p, ec)) {
-    if (!video_.open(params_.path, cv::CAP_ANY)) {
-      throw InputError("sbs: " + params_.path + ": OpenCV cannot read this video file");
+    if (!m.video_.open(m.params_.path, cv::CAP_ANY)) {
+      throw InputError("sbs: " + m.params_.path + ": OpenCV cannot read this video file");
     }
-    const double n = video_.get(cv::CAP_PROP_FRAME_COUNT);
-    count_ = n > 0.0 ? static_cast<std::size_t>(n) : 0;
+    const double n = m.video_.get(cv::CAP_PROP_FRAME_COUNT);
+    m.count_ = n > 0.0 ? static_cast<std::size_t>(n) : 0;
   } else {
-    throw InputError("sbs: " + params_.path + ": no such folder or file");
+    throw InputError("sbs: " + m.params_.path + ": no such folder or file");
   }
-  if (!read_next(sbs_) || sbs_.empty()) throw InputError("sbs: " + params_.path + ": the first frame cannot be read");
-  if (sbs_.cols % 2 != 0 || (sbs_.type() != CV_8UC1 && sbs_.type() != CV_8UC3)) {
+  if (!m.read_next(m.sbs_) || m.sbs_.empty()) throw InputError("sbs: " + m.params_.path + ": the first frame cannot be read");
+  if (m.sbs_.cols % 2 != 0 || (m.sbs_.type() != CV_8UC1 && m.sbs_.type() != CV_8UC3)) {
     std::ostringstream os;
-    os << "sbs: " << params_.path << ": the first frame is " << sbs_.cols << "x" << sbs_.rows << " of OpenCV type "
-       << sbs_.type() << "; a side-by-side frame needs an even width and 8-bit grey or BGR";
+    os << "sbs: " << m.params_.path << ": the first frame is " << m.sbs_.cols << "x" << m.sbs_.rows << " of OpenCV type "
+       << m.sbs_.type() << "; a side-by-side frame needs an even width and 8-bit grey or BGR";
     throw InputError(os.str());
   }
-  size_ = cv::Size(sbs_.cols / 2, sbs_.rows);
-  have_first_ = true;
+  m.size_ = cv::Size(m.sbs_.cols / 2, m.sbs_.rows);
+  m.have_first_ = true;
 }
 
-bool SideBySideReplaySource::read_next(cv::Mat& sbs) {
+bool SideBySideReplaySource::Impl::read_next(cv::Mat& sbs) {
   if (!files_.empty()) {
     if (next_ >= files_.size()) return false;
     // IMREAD_UNCHANGED keeps grey frames grey (no round trip through BGR); 16-bit files are
@@ -377,9 +395,15 @@ bool SideBySideReplaySource::read_next(cv::Mat& sbs) {
   return video_.read(sbs);
 }
 
+SideBySideReplaySource::~SideBySideReplaySource() = default;
+cv::Size SideBySideReplaySource::frame_size() const { return impl_->size_; }
+std::string SideBySideReplaySource::describe() const { return "sbs:" + impl_->params_.path; }
+std::size_t SideBySideReplaySource::frames() const { return impl_->count_; }
+
 SourceStatus SideBySideReplaySource::do_grab(StreamFrame& out, std::chrono::nanoseconds timeout) {
-  if (params_.fps > 0.0 && sequence_ > 0) {
-    const Timestamp due = start_ + static_cast<Timestamp>(std::llround(static_cast<double>(sequence_) * 1e9 / params_.fps));
+  Impl& m = *impl_;
+  if (m.params_.fps > 0.0 && m.sequence_ > 0) {
+    const Timestamp due = m.start_ + static_cast<Timestamp>(std::llround(static_cast<double>(m.sequence_) * 1e9 / m.params_.fps));
     Timestamp now = steady_now();
     if (now < due) {
       std::this_thread::sleep_for(std::min<std::chrono::nanoseconds>(timeout, std::chrono::nanoseconds(due - now)));
@@ -387,33 +411,33 @@ SourceStatus SideBySideReplaySource::do_grab(StreamFrame& out, std::chrono::nano
       if (now < due) return SourceStatus::NotYet;
     }
   }
-  if (!have_first_) {
-    if (!read_next(sbs_)) {
-      set_error(describe() + ": end of the replay after " + std::to_string(sequence_) + " frames");
+  if (!m.have_first_) {
+    if (!m.read_next(m.sbs_)) {
+      set_error(describe() + ": end of the replay after " + std::to_string(m.sequence_) + " frames");
       return SourceStatus::Gone;
     }
-    if (sbs_.empty()) {
-      set_error(describe() + ": frame " + std::to_string(sequence_ + 1) + " cannot be read");
-      ++sequence_;  // a broken file is skipped, the replay goes on
+    if (m.sbs_.empty()) {
+      set_error(describe() + ": frame " + std::to_string(m.sequence_ + 1) + " cannot be read");
+      ++m.sequence_;  // a broken file is skipped, the replay goes on
       return SourceStatus::Error;
     }
   }
-  have_first_ = false;
+  m.have_first_ = false;
   // Stamped when handed over, as the live UVC camera is; strictly increasing even if two grabs
   // fall in the same clock tick.
   const Timestamp now = steady_now();
-  if (sequence_ == 0) start_ = now;
-  out.stamp = std::max(now, last_stamp_ + 1);
-  last_stamp_ = out.stamp;
-  ++sequence_;
+  if (m.sequence_ == 0) m.start_ = now;
+  out.stamp = std::max(now, m.last_stamp_ + 1);
+  m.last_stamp_ = out.stamp;
+  ++m.sequence_;
   try {
-    split_side_by_side(sbs_, out.image, out.right);
+    split_side_by_side(m.sbs_, out.image, out.right);
   } catch (const InputError& e) {
-    set_error(describe() + ": frame " + std::to_string(sequence_) + ": " + e.what());
+    set_error(describe() + ": frame " + std::to_string(m.sequence_) + ": " + e.what());
     return SourceStatus::Error;
   }
   out.stamp_str.clear();
-  out.sequence = sequence_;
+  out.sequence = m.sequence_;
   return SourceStatus::Ok;
 }
 

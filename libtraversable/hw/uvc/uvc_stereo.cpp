@@ -3,6 +3,7 @@
 #include <sstream>
 
 #include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
 
 #include "traversable/errors.hpp"
 
@@ -42,45 +43,62 @@ std::vector<std::string> UvcStereoSource::Params::validate() const {
   return problems;
 }
 
-UvcStereoSource::UvcStereoSource(Params params) : params_(std::move(params)) {
-  throw_if_problems("UvcStereoSource", params_.validate());
-  if (!cap_.open(params_.device, params_.api)) {
-    throw InputError("uvc-stereo: cannot open " + params_.device + " (no such camera, or busy)");
+static_assert(UvcStereoSource::kApiV4l2 == cv::CAP_V4L2, "uvc_stereo.hpp spells out cv::CAP_V4L2");
+
+struct UvcStereoSource::Impl {
+  explicit Impl(Params p) : params_(std::move(p)) {}
+  Params params_;
+  cv::VideoCapture cap_;
+  cv::Mat sbs_;
+  bool have_first_ = false;  // the frame read at open to check the size
+  std::uint64_t sequence_ = 0;
+};
+
+UvcStereoSource::UvcStereoSource(Params params) : impl_(std::make_unique<Impl>(std::move(params))) {
+  Impl& m = *impl_;
+  throw_if_problems("UvcStereoSource", m.params_.validate());
+  if (!m.cap_.open(m.params_.device, m.params_.api)) {
+    throw InputError("uvc-stereo: cannot open " + m.params_.device + " (no such camera, or busy)");
   }
-  if (params_.api != cv::CAP_IMAGES) {
-    cap_.set(cv::CAP_PROP_FRAME_WIDTH, 2.0 * params_.width);
-    cap_.set(cv::CAP_PROP_FRAME_HEIGHT, params_.height);
-    cap_.set(cv::CAP_PROP_FPS, params_.fps);
+  if (m.params_.api != cv::CAP_IMAGES) {
+    m.cap_.set(cv::CAP_PROP_FRAME_WIDTH, 2.0 * m.params_.width);
+    m.cap_.set(cv::CAP_PROP_FRAME_HEIGHT, m.params_.height);
+    m.cap_.set(cv::CAP_PROP_FPS, m.params_.fps);
   }
   // The first frame tells whether the camera accepted the side-by-side size.
-  if (!cap_.read(sbs_) || sbs_.empty()) {
-    throw InputError("uvc-stereo: " + params_.device + " opened but delivered no frame");
+  if (!m.cap_.read(m.sbs_) || m.sbs_.empty()) {
+    throw InputError("uvc-stereo: " + m.params_.device + " opened but delivered no frame");
   }
-  if (sbs_.cols != 2 * params_.width || sbs_.rows != params_.height) {
+  if (m.sbs_.cols != 2 * m.params_.width || m.sbs_.rows != m.params_.height) {
     std::ostringstream os;
-    os << "uvc-stereo: " << params_.device << " delivers " << sbs_.cols << "x" << sbs_.rows
-       << ", expected a side-by-side " << 2 * params_.width << "x" << params_.height;
+    os << "uvc-stereo: " << m.params_.device << " delivers " << m.sbs_.cols << "x" << m.sbs_.rows
+       << ", expected a side-by-side " << 2 * m.params_.width << "x" << m.params_.height;
     throw InputError(os.str());
   }
-  have_first_ = true;
+  m.have_first_ = true;
 }
 
+UvcStereoSource::~UvcStereoSource() = default;
+cv::Size UvcStereoSource::frame_size() const { return {impl_->params_.width, impl_->params_.height}; }
+std::string UvcStereoSource::describe() const { return "uvc-stereo:" + impl_->params_.device; }
+
 SourceStatus UvcStereoSource::do_grab(StreamFrame& out, std::chrono::nanoseconds) {
-  if (!have_first_ && (!cap_.read(sbs_) || sbs_.empty())) {
+  Impl& m = *impl_;
+  if (!m.have_first_ && (!m.cap_.read(m.sbs_) || m.sbs_.empty())) {
     set_error(describe() + ": no more frames (camera unplugged or stream ended)");
     return SourceStatus::Gone;
   }
-  have_first_ = false;
+  m.have_first_ = false;
   const Timestamp now = steady_now();
   try {
-    split_side_by_side(sbs_, out.image, out.right);
+    split_side_by_side(m.sbs_, out.image, out.right);
   } catch (const InputError& e) {
     set_error(describe() + ": " + e.what());
     return SourceStatus::Error;
   }
   out.stamp = now;
   out.stamp_str.clear();
-  out.sequence = ++sequence_;
+  out.sequence = ++m.sequence_;
   return SourceStatus::Ok;
 }
 
