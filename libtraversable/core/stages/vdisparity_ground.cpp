@@ -1,5 +1,6 @@
-// VDisparityGround: the steps are those of the header (compensate roll -> histogram -> row peaks ->
-// line -> geometry and mask). Why the choices:
+// VDisparityGround: the steps are those of the header, one function each in fit():
+// compensate_roll -> accumulate_histogram -> find_row_peaks -> choose_line + refine_line ->
+// geometry and write_mask. Why the choices:
 //  - disparities are split linearly between their two neighbouring bins (weights in 1/16 px), so a
 //    row's peak has sub-pixel accuracy without a finer histogram (a noise-free plane would otherwise
 //    quantise every row to whole pixels);
@@ -224,72 +225,60 @@ void VDisparityGround::operator()(const Input& in, Workspace& ws, Result& out) c
   if (out.status == Status::Ok) out.reason = "no IMU: roll estimated from the ground's disparity";
 }
 
-void VDisparityGround::fit(const Input& in, float roll, bool widen, Workspace& ws, Result& out) const {
-  const Params& p = params_;
-  const cv::Mat& disp = in.disparity;
-  const Camera& cam = in.camera;
-  out.status = Status::NotReady;
-  out.reason = "";
-  out.rows_with_peak = out.inlier_rows = out.valid_px = out.ground_px = 0;
-  out.slope = out.intercept = out.pitch_deg = out.camera_height_m = out.horizon_row = 0.f;
-  out.normal_camera = Eigen::Vector3f::UnitY();
-  if (disp.empty()) {
-    out.ground_mask.release();
-    out.status = Status::InsufficientDepth;
-    out.reason = "empty disparity";
-    return;
-  }
-  out.ground_mask.create(disp.size(), CV_8UC1);
-  detail::zero(out.ground_mask);
-  out.roll_deg = roll;
-  const double sr = std::sin(roll / kDeg), cr = std::cos(roll / kDeg);
+namespace {
 
+using Params = VDisparityGround::Params;
+using Camera = VDisparityGround::Camera;
+using Workspace = VDisparityGround::Workspace;
+
+// 1. Rotate mode: resample the image first (the paper's way), then accumulate it as if level.
+// Returns the image to accumulate; remap_rows is false when it is already rotated.
+const cv::Mat& compensate_roll(const Params& p, const cv::Mat& disp, const Camera& cam, float roll,
+                               double sr, double cr, Workspace& ws, bool& remap_rows) {
+  remap_rows = true;
+  if (p.roll_compensation != VDisparityGround::RollCompensation::Rotate || roll == 0.f) return disp;
   const int W = disp.cols, H = disp.rows;
-  const int offset = row_offset(W, H);
+  ws.nan_disparity.create(disp.size(), CV_32FC1);
+  for (int v = 0; v < H; ++v) {
+    const float* s = disp.ptr<float>(v);
+    float* d = ws.nan_disparity.ptr<float>(v);
+    for (int u = 0; u < W; ++u) d[u] = s[u] > 0.f ? s[u] : std::numeric_limits<float>::quiet_NaN();
+  }
+  // dst(u', v') = src(u, v) with v' - cy = sin(roll) (u - cx) + cos(roll) (v - cy): a rotation by
+  // -roll in OpenCV's angle convention (counter-clockwise as displayed, y down).
+  ws.rotation.create(2, 3, CV_64FC1);
+  cv::Mat& M = ws.rotation;
+  M.at<double>(0, 0) = cr;
+  M.at<double>(0, 1) = -sr;
+  M.at<double>(0, 2) = cam.cx - cr * cam.cx + sr * cam.cy;
+  M.at<double>(1, 0) = sr;
+  M.at<double>(1, 1) = cr;
+  M.at<double>(1, 2) = cam.cy - sr * cam.cx - cr * cam.cy;
+  cv::warpAffine(ws.nan_disparity, ws.rotated, ws.rotation, disp.size(), cv::INTER_CUBIC,
+                 cv::BORDER_CONSTANT, cv::Scalar(std::numeric_limits<double>::quiet_NaN()));
+  remap_rows = false;
+  return ws.rotated;
+}
+
+// 2. Histogram (per-thread parts, summed in a fixed order) of `src`, each pixel's row remapped by
+// v' = cy + ky (v - cy) - kx (cx - u) + offset. Returns the valid pixels counted.
+// Hand-written rather than cv::calcHist: the row of each pixel is remapped by the roll, which no
+// OpenCV histogram call can do without a remapped image (that is the Rotate mode).
+int accumulate_histogram(const Params& p, const cv::Mat& src, const Camera& cam, int offset,
+                         double kx, double ky, Workspace& ws) {
+  const int W = src.cols, H = src.rows;
   const int rows = H + 2 * offset;
   const int D = p.max_disparity;
   const int parts = p.num_threads;
   ws.histogram.create(rows * parts, D, CV_32SC1);
   detail::zero(ws.histogram);
-
-  // Rotate mode: resample the image first (the paper's way), then accumulate it as if level.
-  const cv::Mat* src = &disp;
-  bool remap_rows = true;
-  if (p.roll_compensation == RollCompensation::Rotate && roll != 0.f) {
-    ws.nan_disparity.create(disp.size(), CV_32FC1);
-    for (int v = 0; v < H; ++v) {
-      const float* s = disp.ptr<float>(v);
-      float* d = ws.nan_disparity.ptr<float>(v);
-      for (int u = 0; u < W; ++u) d[u] = s[u] > 0.f ? s[u] : std::numeric_limits<float>::quiet_NaN();
-    }
-    // dst(u', v') = src(u, v) with v' - cy = sin(roll) (u - cx) + cos(roll) (v - cy): a rotation by
-    // -roll in OpenCV's angle convention (counter-clockwise as displayed, y down).
-    ws.rotation.create(2, 3, CV_64FC1);
-    cv::Mat& M = ws.rotation;
-    M.at<double>(0, 0) = cr;
-    M.at<double>(0, 1) = -sr;
-    M.at<double>(0, 2) = cam.cx - cr * cam.cx + sr * cam.cy;
-    M.at<double>(1, 0) = sr;
-    M.at<double>(1, 1) = cr;
-    M.at<double>(1, 2) = cam.cy - sr * cam.cx - cr * cam.cy;
-    cv::warpAffine(ws.nan_disparity, ws.rotated, ws.rotation, disp.size(), cv::INTER_CUBIC,
-                   cv::BORDER_CONSTANT, cv::Scalar(std::numeric_limits<double>::quiet_NaN()));
-    src = &ws.rotated;
-    remap_rows = false;
-  }
-  const double kx = remap_rows ? sr * cam.fy / cam.fx : 0.0;
-  const double ky = remap_rows ? cr : 1.0;
-
-  // 2. Histogram (per-thread parts, summed in a fixed order below).
   std::array<int, 2> valid_part{0, 0};
-  // Hand-written rather than cv::calcHist: the row of each pixel is remapped by the roll, which no
-  // OpenCV histogram call can do without a remapped image (that is the Rotate mode).
   const float qmax = static_cast<float>((D - 1) * kSub);
   auto accumulate = [&](int part, int v0, int v1) {
     std::int32_t* hist = ws.histogram.ptr<std::int32_t>(part * rows);
     int valid = 0;
     for (int v = v0; v < v1; ++v) {
-      const float* row = src->ptr<float>(v);
+      const float* row = src.ptr<float>(v);
       // v' + offset in 16.16 fixed point for u = 0 (+0.5 to round by truncation); += kx per column.
       const double v0r = cam.cy + ky * (v - cam.cy) - kx * cam.cx + offset + 0.5;
       std::int64_t r_fp = static_cast<std::int64_t>(std::floor(v0r * 65536.0));
@@ -319,14 +308,13 @@ void VDisparityGround::fit(const Input& in, float roll, bool widen, Workspace& w
     const std::int32_t* b = ws.histogram.ptr<std::int32_t>(rows);
     for (std::size_t i = 0, n = static_cast<std::size_t>(rows) * D; i < n; ++i) a[i] += b[i];
   }
-  out.valid_px = valid_part[0] + valid_part[1];
-  if (out.valid_px < std::max(1000, W * H / 100)) {
-    out.status = Status::InsufficientDepth;
-    out.reason = "too few valid disparities";
-    return;
-  }
+  return valid_part[0] + valid_part[1];
+}
 
-  // 3. Row peaks.
+// 3. Row peaks: per histogram row the dominant disparity (sub-bin centroid of the best bin and its
+// neighbours) when it has enough support; into ws.peak_row / peak_d / peak_w.
+void find_row_peaks(const Params& p, int rows, int offset, Workspace& ws) {
+  const int D = p.max_disparity;
   ws.peak_row.clear();
   ws.peak_d.clear();
   ws.peak_w.clear();
@@ -352,25 +340,23 @@ void VDisparityGround::fit(const Input& in, float roll, bool widen, Workspace& w
     ws.peak_d.push_back(static_cast<float>(moment / support));
     ws.peak_w.push_back(static_cast<float>(support) / kSub);
   }
-  out.rows_with_peak = static_cast<int>(ws.peak_row.size());
-  const int n = out.rows_with_peak;
-  if (n < p.min_inlier_rows) {
-    out.status = Status::NoGround;
-    out.reason = "too few histogram rows with a dominant disparity";
-    return;
-  }
+}
 
-  // 4. Line.
-  const float imu_pitch = in.pitch_deg;
-  Tolerance tol{p.inlier_tol_px, p.inlier_height_tol_m, 0.5 * (p.min_height_m + p.max_height_m), 0.0};
-  auto height_of = [&](const Line& l) {
-    double pitch = 0.0, height = 1.0;
-    geometry(l, cam, pitch, height);
-    return height;
-  };
-  Line best;
+double line_height(const Line& l, const Camera& cam) {
+  double pitch = 0.0, height = 1.0;
+  geometry(l, cam, pitch, height);
+  return height;
+}
+
+// 4a. The ground line through the row peaks: RANSAC (best inlier score of plausible two-row
+// hypotheses) or the first plausible Hough line of the thresholded histogram. Returns its score,
+// <= 0 when there is none.
+double choose_line(const Params& p, const Camera& cam, float imu_pitch, int rows, int offset,
+                   Workspace& ws, Tolerance& tol, Line& best) {
+  const int n = static_cast<int>(ws.peak_row.size());
+  const int D = p.max_disparity;
   double best_score = -1.0;
-  if (p.fit == LineFit::Ransac) {
+  if (p.fit == VDisparityGround::LineFit::Ransac) {
     detail::SplitMix64 rng{p.seed};
     for (int it = 0; it < p.ransac_iterations; ++it) {
       const int i = static_cast<int>(rng.below(static_cast<std::uint32_t>(n)));
@@ -381,45 +367,46 @@ void VDisparityGround::fit(const Input& in, float roll, bool widen, Workspace& w
       l.a = (ws.peak_d[j] - ws.peak_d[i]) / dv;
       l.b = ws.peak_d[i] - l.a * ws.peak_row[i];
       if (!plausible(l, cam, p, imu_pitch)) continue;
-      tol.h = height_of(l);
+      tol.h = line_height(l, cam);
       const double score = score_line(ws.peak_row, ws.peak_d, ws.peak_w, l.a, l.b, tol);
       if (score > best_score) {
         best_score = score;
         best = l;
       }
     }
-  } else {
-    // The thresholded histogram as an image: columns = disparity, rows = histogram rows.
-    ws.hough_image.create(rows, D, CV_8UC1);
-    for (int r = 0; r < rows; ++r) {
-      const std::int32_t* h = ws.histogram.ptr<std::int32_t>(0) + static_cast<std::size_t>(r) * D;
-      std::uint8_t* o = ws.hough_image.ptr<std::uint8_t>(r);
-      for (int b = 0; b < D; ++b) o[b] = h[b] >= p.min_row_support * kSub ? 255 : 0;
-    }
-    cv::HoughLines(ws.hough_image, ws.hough_lines, 1.0, kPi / 720.0, p.min_inlier_rows);
-    for (const cv::Vec3f& hl : ws.hough_lines) {  // sorted by votes, most first
-      const double rho = hl[0], t = hl[1];
-      if (std::abs(std::cos(t)) < 1e-6) continue;
-      // x cos t + y sin t = rho with x = disparity, y = histogram row = v' + offset.
-      Line l;
-      l.a = -std::tan(t);
-      l.b = rho / std::cos(t) - offset * std::tan(t);
-      if (!plausible(l, cam, p, imu_pitch)) continue;
-      best = l;
-      tol.h = height_of(l);
-      best_score = collect_inliers(ws.peak_row, ws.peak_d, ws.peak_w, l, tol, nullptr);
-      break;
-    }
+    return best_score;
   }
-  if (best_score <= 0.0) {
-    out.status = Status::NoGround;
-    out.reason = "no plausible ground line in the v-disparity histogram";
-    return;
+  // The thresholded histogram as an image: columns = disparity, rows = histogram rows.
+  ws.hough_image.create(rows, D, CV_8UC1);
+  for (int r = 0; r < rows; ++r) {
+    const std::int32_t* h = ws.histogram.ptr<std::int32_t>(0) + static_cast<std::size_t>(r) * D;
+    std::uint8_t* o = ws.hough_image.ptr<std::uint8_t>(r);
+    for (int b = 0; b < D; ++b) o[b] = h[b] >= p.min_row_support * kSub ? 255 : 0;
   }
-  // Least-squares refits on the inlier rows; without roll the tolerance widens by the smear a roll
-  // of max_uncompensated_roll_deg causes across the half-width.
+  cv::HoughLines(ws.hough_image, ws.hough_lines, 1.0, kPi / 720.0, p.min_inlier_rows);
+  for (const cv::Vec3f& hl : ws.hough_lines) {  // sorted by votes, most first
+    const double rho = hl[0], t = hl[1];
+    if (std::abs(std::cos(t)) < 1e-6) continue;
+    // x cos t + y sin t = rho with x = disparity, y = histogram row = v' + offset.
+    Line l;
+    l.a = -std::tan(t);
+    l.b = rho / std::cos(t) - offset * std::tan(t);
+    if (!plausible(l, cam, p, imu_pitch)) continue;
+    best = l;
+    tol.h = line_height(l, cam);
+    best_score = collect_inliers(ws.peak_row, ws.peak_d, ws.peak_w, l, tol, nullptr);
+    break;
+  }
+  return best_score;
+}
+
+// 4b. Least-squares refits on the inlier rows; without roll the tolerance widens by the smear a
+// roll of max_uncompensated_roll_deg causes across the half-width. Leaves the final inliers in
+// ws.inliers.
+void refine_line(const Params& p, const Camera& cam, float imu_pitch, int W, bool widen,
+                 Workspace& ws, Tolerance& tol, Line& best) {
   for (int k = 0; k < 3; ++k) {
-    tol.h = height_of(best);
+    tol.h = line_height(best, cam);
     collect_inliers(ws.peak_row, ws.peak_d, ws.peak_w, best, tol, &ws.inliers);
     Line l;
     if (static_cast<int>(ws.inliers.size()) < 2 || !refit(ws.peak_row, ws.peak_d, ws.peak_w, ws.inliers, l)) break;
@@ -427,28 +414,15 @@ void VDisparityGround::fit(const Input& in, float roll, bool widen, Workspace& w
     best = l;
     if (widen) tol.widen = best.a * 0.5 * W * std::tan(p.max_uncompensated_roll_deg / kDeg);
   }
-  tol.h = height_of(best);
+  tol.h = line_height(best, cam);
   collect_inliers(ws.peak_row, ws.peak_d, ws.peak_w, best, tol, &ws.inliers);
-  out.inlier_rows = static_cast<int>(ws.inliers.size());
-  if (out.inlier_rows < p.min_inlier_rows) {
-    out.status = Status::NoGround;
-    out.reason = "too few histogram rows on the ground line";
-    return;
-  }
+}
 
-  // 5. Geometry and mask.
-  double pitch = 0.0, height = 0.0;
-  geometry(best, cam, pitch, height);
-  out.slope = static_cast<float>(best.a);
-  out.intercept = static_cast<float>(best.b);
-  out.pitch_deg = static_cast<float>(pitch * kDeg);
-  out.camera_height_m = static_cast<float>(height);
-  out.horizon_row = static_cast<float>(-best.b / best.a);
-  out.normal_camera = Eigen::Vector3f(static_cast<float>(sr * std::cos(pitch)),
-                                      static_cast<float>(cr * std::cos(pitch)),
-                                      static_cast<float>(std::sin(pitch)));
-  const Tolerance mask_tol{p.mask_tol_px, p.mask_height_tol_m, height, tol.widen};
-  // The mask is in the original (unrotated) image: rows are always remapped exactly here.
+// 5. The ground mask (in the original, unrotated image: rows are always remapped exactly here) of
+// the pixels within mask_tol of the line. Returns the ground pixels.
+int write_mask(const Params& p, const cv::Mat& disp, const Camera& cam, const Line& best,
+               const Tolerance& mask_tol, double sr, double cr, cv::Mat& mask) {
+  const int W = disp.cols, H = disp.rows;
   const double mx = sr * cam.fy / cam.fx, my = cr;
   std::array<int, 2> ground_part{0, 0};
   // Branch-free per row (the compiler vectorises it): expected disparity e = a v' + b with v' linear
@@ -459,7 +433,7 @@ void VDisparityGround::fit(const Input& in, float roll, bool widen, Workspace& w
   auto mask_rows = [&](int part, int v0, int v1) {
     for (int v = v0; v < v1; ++v) {
       const float* row = disp.ptr<float>(v);
-      std::uint8_t* m = out.ground_mask.ptr<std::uint8_t>(v);
+      std::uint8_t* m = mask.ptr<std::uint8_t>(v);
       const float e0 = fa * static_cast<float>(cam.cy + my * (v - cam.cy) - mx * cam.cx) + fb;
       const float de = fa * static_cast<float>(mx);
       int u = 0;
@@ -491,17 +465,91 @@ void VDisparityGround::fit(const Input& in, float roll, bool widen, Workspace& w
         m[u] = d > 0.f && e > 0.f && std::abs(d - e) <= tol_u ? 255 : 0;
       }
     }
-    const int count = cv::countNonZero(out.ground_mask.rowRange(v0, v1));
+    const int count = cv::countNonZero(mask.rowRange(v0, v1));
     ground_part[part] = count;
   };
-  if (parts == 1) {
+  if (p.num_threads == 1) {
     mask_rows(0, 0, H);
   } else {
     cv::parallel_for_(cv::Range(0, 2), [&](const cv::Range& r) {
       for (int part = r.start; part < r.end; ++part) mask_rows(part, part * H / 2, (part + 1) * H / 2);
     }, 2);
   }
-  out.ground_px = ground_part[0] + ground_part[1];
+  return ground_part[0] + ground_part[1];
+}
+
+}  // namespace
+
+void VDisparityGround::fit(const Input& in, float roll, bool widen, Workspace& ws, Result& out) const {
+  const Params& p = params_;
+  const cv::Mat& disp = in.disparity;
+  const Camera& cam = in.camera;
+  out.status = Status::NotReady;
+  out.reason = "";
+  out.rows_with_peak = out.inlier_rows = out.valid_px = out.ground_px = 0;
+  out.slope = out.intercept = out.pitch_deg = out.camera_height_m = out.horizon_row = 0.f;
+  out.normal_camera = Eigen::Vector3f::UnitY();
+  if (disp.empty()) {
+    out.ground_mask.release();
+    out.status = Status::InsufficientDepth;
+    out.reason = "empty disparity";
+    return;
+  }
+  out.ground_mask.create(disp.size(), CV_8UC1);
+  detail::zero(out.ground_mask);
+  out.roll_deg = roll;
+  const double sr = std::sin(roll / kDeg), cr = std::cos(roll / kDeg);
+  const int W = disp.cols, H = disp.rows;
+  const int offset = row_offset(W, H);
+  const int rows = H + 2 * offset;
+
+  // 1-2. Roll compensation and the histogram.
+  bool remap_rows = true;
+  const cv::Mat& src = compensate_roll(p, disp, cam, roll, sr, cr, ws, remap_rows);
+  const double kx = remap_rows ? sr * cam.fy / cam.fx : 0.0;
+  const double ky = remap_rows ? cr : 1.0;
+  out.valid_px = accumulate_histogram(p, src, cam, offset, kx, ky, ws);
+  if (out.valid_px < std::max(1000, W * H / 100)) {
+    out.status = Status::InsufficientDepth;
+    out.reason = "too few valid disparities";
+    return;
+  }
+  // 3. Row peaks.
+  find_row_peaks(p, rows, offset, ws);
+  out.rows_with_peak = static_cast<int>(ws.peak_row.size());
+  if (out.rows_with_peak < p.min_inlier_rows) {
+    out.status = Status::NoGround;
+    out.reason = "too few histogram rows with a dominant disparity";
+    return;
+  }
+  // 4. Line.
+  Tolerance tol{p.inlier_tol_px, p.inlier_height_tol_m, 0.5 * (p.min_height_m + p.max_height_m), 0.0};
+  Line best;
+  if (choose_line(p, cam, in.pitch_deg, rows, offset, ws, tol, best) <= 0.0) {
+    out.status = Status::NoGround;
+    out.reason = "no plausible ground line in the v-disparity histogram";
+    return;
+  }
+  refine_line(p, cam, in.pitch_deg, W, widen, ws, tol, best);
+  out.inlier_rows = static_cast<int>(ws.inliers.size());
+  if (out.inlier_rows < p.min_inlier_rows) {
+    out.status = Status::NoGround;
+    out.reason = "too few histogram rows on the ground line";
+    return;
+  }
+  // 5. Geometry and mask.
+  double pitch = 0.0, height = 0.0;
+  geometry(best, cam, pitch, height);
+  out.slope = static_cast<float>(best.a);
+  out.intercept = static_cast<float>(best.b);
+  out.pitch_deg = static_cast<float>(pitch * kDeg);
+  out.camera_height_m = static_cast<float>(height);
+  out.horizon_row = static_cast<float>(-best.b / best.a);
+  out.normal_camera = Eigen::Vector3f(static_cast<float>(sr * std::cos(pitch)),
+                                      static_cast<float>(cr * std::cos(pitch)),
+                                      static_cast<float>(std::sin(pitch)));
+  const Tolerance mask_tol{p.mask_tol_px, p.mask_height_tol_m, height, tol.widen};
+  out.ground_px = write_mask(p, disp, cam, best, mask_tol, sr, cr, out.ground_mask);
   out.status = Status::Ok;
 }
 
