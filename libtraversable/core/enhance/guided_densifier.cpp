@@ -1,3 +1,8 @@
+// GuidedDensifier: the fast guided filter (He & Sun 2015, Alg. 2) on inverse depth as a normalised
+// convolution. operator() runs the steps: copy_measured (the measured pixels and (V/D, V)),
+// subsample, window_stats, box means, window_coefficients (He 2013 Eq. 19-20), box means of the
+// coefficients (Eq. 21), reach_and_bounds, fill_holes (joint-bilateral upsampling of the
+// coefficients into the holes within reach).
 #include "traversable/guided_densifier.hpp"
 
 #include <algorithm>
@@ -49,37 +54,25 @@ GuidedDensifier::GuidedDensifier(Params params) : params_(params) {
   throw_if_problems("GuidedDensifier", params_.validate());
 }
 
-void GuidedDensifier::operator()(const Input& in, Workspace& ws, Result& out) const {
-  if (in.depth.type() != CV_32FC1 || in.depth.empty())
-    throw InputError("GuidedDensifier: depth must be a non-empty CV_32FC1 image");
-  if ((in.guide.type() != CV_8UC3 && in.guide.type() != CV_8UC1) || in.guide.size() != in.depth.size()) {
-    std::ostringstream os;
-    os << "GuidedDensifier: guide must be CV_8UC3 or CV_8UC1 of the depth size " << in.depth.cols << "x"
-       << in.depth.rows << ", got type " << in.guide.type() << " " << in.guide.cols << "x" << in.guide.rows;
-    throw InputError(os.str());
-  }
-  if (!in.source.empty() && (in.source.type() != CV_8UC1 || in.source.size() != in.depth.size()))
-    throw InputError("GuidedDensifier: source map must be empty or CV_8UC1 of the depth size");
+namespace {
 
+using Params = GuidedDensifier::Params;
+using Workspace = GuidedDensifier::Workspace;
+constexpr float k255 = 1.f / 255.f;
+
+// 1. Full resolution: (V/D, V), the output's measured pixels and their source codes. The filter
+// averages inverse depth: on a plane 1/z is affine in (u, v), so a (weighted) mean of it is
+// exact to first order at the window's centroid, while a mean of z itself is biased on a floor
+// whose depth grows quadratically towards the horizon (measured: 3.1 % -> see docs).
+// Returns the measured pixels.
+int copy_measured(const Params& P, const GuidedDensifier::Input& in, Workspace& ws,
+                  GuidedDensifier::Result& out) {
   const int W = in.depth.cols, H = in.depth.rows;
-  const int s = params_.subsample;
-  const int wl = std::max(1, (W + s / 2) / s), hl = std::max(1, (H + s / 2) / s);
-  const float zmin = params_.min_depth_m, zmax = params_.max_depth_m;
-  const cv::Mat* guide = &in.guide;
-  if (in.guide.type() == CV_8UC1) {
-    cv::cvtColor(in.guide, ws.guide3, cv::COLOR_GRAY2BGR);
-    guide = &ws.guide3;
-  }
-
-  // Full resolution: (V/D, V), the output's measured pixels and their source codes. The filter
-  // averages inverse depth: on a plane 1/z is affine in (u, v), so a (weighted) mean of it is
-  // exact to first order at the window's centroid, while a mean of z itself is biased on a floor
-  // whose depth grows quadratically towards the horizon (measured: 3.1 % -> see docs).
+  const float zmin = P.min_depth_m, zmax = P.max_depth_m;
   ws.dv_full.create(H, W, CV_32FC2);
   out.depth.create(H, W, CV_32FC1);
   out.source.create(H, W, CV_8UC1);
   const auto kSensor = static_cast<std::uint8_t>(DepthSource::Sensor);
-  const auto kFilled = static_cast<std::uint8_t>(DepthSource::Filled);
   int n_valid = 0;
   for (int v = 0; v < H; ++v) {
     const float* d = in.depth.ptr<float>(v);
@@ -96,22 +89,12 @@ void GuidedDensifier::operator()(const Input& in, Workspace& ws, Result& out) co
       n_valid += ok;
     }
   }
-  out.input_valid_px = n_valid;
-  out.filled_px = 0;
-  out.reachable_holes_px = 0;
-  if (params_.max_fill_radius_px == 0 || n_valid == 0) {
-    out.valid_px = n_valid;
-    out.density_in_range = n_valid > 0 ? 1.f : 0.f;
-    return;
-  }
+  return n_valid;
+}
 
-  // Subsampled guide and inputs (He & Sun 2015, Alg. 2: f_subsample). INTER_AREA gives cell means:
-  // mean(V/D) and mean(V), so their ratio is the mean measured inverse depth of the cell.
-  cv::resize(*guide, ws.guide_lo, cv::Size(wl, hl), 0, 0, cv::INTER_AREA);
-  cv::resize(ws.dv_full, ws.dv_lo, cv::Size(wl, hl), 0, 0, cv::INTER_AREA);
-
+// 2. The products of the subsampled guide I and inputs p whose box means the filter needs.
+void window_stats(int wl, int hl, Workspace& ws) {
   ws.stats.create(hl, wl, CV_32FC(kStats));
-  constexpr float k255 = 1.f / 255.f;
   for (int y = 0; y < hl; ++y) {
     const std::uint8_t* g = ws.guide_lo.ptr<std::uint8_t>(y);
     const float* p = ws.dv_lo.ptr<float>(y);
@@ -125,14 +108,13 @@ void GuidedDensifier::operator()(const Input& in, Workspace& ws, Result& out) co
       st[14] = r * pd; st[15] = gr * pd; st[16] = b * pd;
     }
   }
-  const int rl = std::max(1, params_.radius_px / s);
-  const cv::Size box(2 * rl + 1, 2 * rl + 1);
-  cv::boxFilter(ws.stats, ws.stats_mean, -1, box, cv::Point(-1, -1), true, cv::BORDER_REFLECT);
+}
 
-  // Per-window linear coefficients, He 2013 Eq. 19-20 with a colour guide:
-  // a = (Sigma + eps U)^-1 cov(I, p), b = mean(p) - a . mean(I).
+// 3. Per-window linear coefficients, He 2013 Eq. 19-20 with a colour guide:
+// a = (Sigma + eps U)^-1 cov(I, p), b = mean(p) - a . mean(I).
+void window_coefficients(const Params& P, int wl, int hl, Workspace& ws) {
   ws.coef.create(hl, wl, CV_32FC(kCoef));
-  const float eps = params_.eps;
+  const float eps = P.eps;
   for (int y = 0; y < hl; ++y) {
     const float* m = ws.stats_mean.ptr<float>(y);
     float* c = ws.coef.ptr<float>(y);
@@ -156,11 +138,12 @@ void GuidedDensifier::operator()(const Input& in, Workspace& ws, Result& out) co
       c[4] = ad0; c[5] = ad1; c[6] = ad2; c[7] = mpd - (ad0 * mr + ad1 * mg + ad2 * mb);
     }
   }
-  // He 2013 Eq. 21: average the coefficients of all windows covering a pixel.
-  cv::boxFilter(ws.coef, ws.coef_mean, -1, box, cv::Point(-1, -1), true, cv::BORDER_REFLECT);
+}
 
-  // Reach of the measurements on the subsampled grid: a cell within ceil(R / s) cells of a cell
-  // with at least one measurement.
+// 4. Reach of the measurements on the subsampled grid: a cell within ceil(R / s) cells of a cell
+// with at least one measurement; and the depth bounds within the filter's support.
+void reach_and_bounds(const Params& P, int wl, int hl, int rl, Workspace& ws) {
+  const int s = P.subsample;
   ws.any_lo.create(hl, wl, CV_8UC1);
   for (int y = 0; y < hl; ++y) {
     const float* p = ws.dv_lo.ptr<float>(y);
@@ -188,11 +171,21 @@ void GuidedDensifier::operator()(const Input& in, Workspace& ws, Result& out) co
   cv::erode(ws.zmin_lo, ws.zmin_lo, ws.support_kernel, cv::Point(-1, -1), 1, cv::BORDER_REPLICATE);
   cv::dilate(ws.zmax_lo, ws.zmax_lo, ws.support_kernel, cv::Point(-1, -1), 1, cv::BORDER_REPLICATE);
 
-  const int kr = (params_.max_fill_radius_px + s - 1) / s;
+  const int kr = (P.max_fill_radius_px + s - 1) / s;
   if (ws.kernel.rows != 2 * kr + 1) ws.kernel = cv::Mat::ones(2 * kr + 1, 2 * kr + 1, CV_8UC1);
   cv::dilate(ws.any_lo, ws.reach, ws.kernel, cv::Point(-1, -1), 1, cv::BORDER_CONSTANT, cv::Scalar(0));
 
-  // Bilinear taps of the coefficient maps (He & Sun 2015, Alg. 2: f_upsample), full-res columns.
+}
+
+// 5. Holes filled (He & Sun 2015, Alg. 2: f_upsample): bilinear taps of the coefficient maps,
+// full-res columns, weighted by colour (joint-bilateral), within reach and the depth bounds.
+// Returns the filled pixels; `reachable` the holes within reach.
+int fill_holes(const Params& P, const cv::Mat& guide_full, int wl, int hl, Workspace& ws,
+               GuidedDensifier::Result& out, int& reachable_out) {
+  const int W = out.depth.cols, H = out.depth.rows;
+  const float zmin = P.min_depth_m, zmax = P.max_depth_m;
+  const cv::Mat* guide = &guide_full;
+  const auto kFilled = static_cast<std::uint8_t>(DepthSource::Filled);
   const float sx = static_cast<float>(wl) / static_cast<float>(W);
   const float sy = static_cast<float>(hl) / static_cast<float>(H);
   ws.x0.resize(static_cast<std::size_t>(W));
@@ -203,11 +196,11 @@ void GuidedDensifier::operator()(const Input& in, Workspace& ws, Result& out) co
     ws.x0[static_cast<std::size_t>(u)] = x0;
     ws.wx[static_cast<std::size_t>(u)] = wl > 1 ? xf - static_cast<float>(x0) : 0.f;
   }
-  const float min_conf = params_.min_confidence;
-  const float far_guard = params_.range_limit_m > 0.f ? params_.range_limit_m - params_.range_guard_m
+  const float min_conf = P.min_confidence;
+  const float far_guard = P.range_limit_m > 0.f ? P.range_limit_m - P.range_guard_m
                                                       : std::numeric_limits<float>::max();
   const float inv_sigma2 =
-      params_.edge_sigma > 0.f ? 1.f / (params_.edge_sigma * params_.edge_sigma) : 0.f;
+      P.edge_sigma > 0.f ? 1.f / (P.edge_sigma * P.edge_sigma) : 0.f;
   const int x1_off = wl > 1 ? kCoef : 0;
   int filled = 0, reachable = 0;
   for (int v = 0; v < H; ++v) {
@@ -263,6 +256,60 @@ void GuidedDensifier::operator()(const Input& in, Workspace& ws, Result& out) co
       ++filled;
     }
   }
+  reachable_out = reachable;
+  return filled;
+}
+
+}  // namespace
+
+void GuidedDensifier::operator()(const Input& in, Workspace& ws, Result& out) const {
+  if (in.depth.type() != CV_32FC1 || in.depth.empty())
+    throw InputError("GuidedDensifier: depth must be a non-empty CV_32FC1 image");
+  if ((in.guide.type() != CV_8UC3 && in.guide.type() != CV_8UC1) || in.guide.size() != in.depth.size()) {
+    std::ostringstream os;
+    os << "GuidedDensifier: guide must be CV_8UC3 or CV_8UC1 of the depth size " << in.depth.cols << "x"
+       << in.depth.rows << ", got type " << in.guide.type() << " " << in.guide.cols << "x" << in.guide.rows;
+    throw InputError(os.str());
+  }
+  if (!in.source.empty() && (in.source.type() != CV_8UC1 || in.source.size() != in.depth.size()))
+    throw InputError("GuidedDensifier: source map must be empty or CV_8UC1 of the depth size");
+
+  const int W = in.depth.cols, H = in.depth.rows;
+  const int s = params_.subsample;
+  const int wl = std::max(1, (W + s / 2) / s), hl = std::max(1, (H + s / 2) / s);
+  const cv::Mat* guide = &in.guide;
+  if (in.guide.type() == CV_8UC1) {
+    cv::cvtColor(in.guide, ws.guide3, cv::COLOR_GRAY2BGR);
+    guide = &ws.guide3;
+  }
+
+  const int n_valid = copy_measured(params_, in, ws, out);
+  out.input_valid_px = n_valid;
+  out.filled_px = 0;
+  out.reachable_holes_px = 0;
+  if (params_.max_fill_radius_px == 0 || n_valid == 0) {
+    out.valid_px = n_valid;
+    out.density_in_range = n_valid > 0 ? 1.f : 0.f;
+    return;
+  }
+
+  // Subsampled guide and inputs (He & Sun 2015, Alg. 2: f_subsample). INTER_AREA gives cell means:
+  // mean(V/D) and mean(V), so their ratio is the mean measured inverse depth of the cell.
+  cv::resize(*guide, ws.guide_lo, cv::Size(wl, hl), 0, 0, cv::INTER_AREA);
+  cv::resize(ws.dv_full, ws.dv_lo, cv::Size(wl, hl), 0, 0, cv::INTER_AREA);
+
+  window_stats(wl, hl, ws);
+  const int rl = std::max(1, params_.radius_px / s);
+  const cv::Size box(2 * rl + 1, 2 * rl + 1);
+  cv::boxFilter(ws.stats, ws.stats_mean, -1, box, cv::Point(-1, -1), true, cv::BORDER_REFLECT);
+
+  window_coefficients(params_, wl, hl, ws);
+  // He 2013 Eq. 21: average the coefficients of all windows covering a pixel.
+  cv::boxFilter(ws.coef, ws.coef_mean, -1, box, cv::Point(-1, -1), true, cv::BORDER_REFLECT);
+
+  reach_and_bounds(params_, wl, hl, rl, ws);
+  int reachable = 0;
+  const int filled = fill_holes(params_, *guide, wl, hl, ws, out, reachable);
   out.filled_px = filled;
   out.reachable_holes_px = reachable;
   out.valid_px = n_valid + filled;
