@@ -1,3 +1,7 @@
+// DepthRegistration: depth of camera a into camera b's image. operator() back-projects with the
+// cached rays (update_rays), transforms and projects each row (steps 1-3), keeps the nearest
+// depth per target pixel (steps 4-5), then close_cracks fills one-pixel cracks between agreeing
+// neighbours.
 #include "traversable/depth_registration.hpp"
 
 #include <algorithm>
@@ -45,6 +49,77 @@ DepthRegistration::DepthRegistration(Params params) : params_(params) {
   throw_if_problems("DepthRegistration", params_.validate());
 }
 
+namespace {
+
+// Back-projection rays ((u - cx) / fx, (v - cy) / fy) of camera a: they depend only on K_a, so they
+// are built once per intrinsics and reused every frame.
+void update_rays(const CameraIntrinsics& K, DepthRegistration::Workspace& ws) {
+  const int wa = K.width, ha = K.height;
+  const cv::Vec4d key(K.fx, K.fy, K.cx, K.cy);
+  if (ws.rays.empty() || ws.rays_key != key || ws.rays_size != cv::Size(wa, ha)) {
+    ws.rays.create(ha, wa, CV_32FC2);
+    for (int v = 0; v < ha; ++v) {
+      auto* r = ws.rays.ptr<cv::Vec2f>(v);
+      const float ry = static_cast<float>((v - K.cy) / K.fy);
+      for (int u = 0; u < wa; ++u)
+        r[u] = cv::Vec2f(static_cast<float>((u - K.cx) / K.fx), ry);
+    }
+    ws.rays_key = key;
+    ws.rays_size = cv::Size(wa, ha);
+  }
+}
+
+// Crack closing of the z-buffer `zbuf` into `depth` (a copy of it): a pixel between two agreeing
+// neighbours nearer than what it holds takes their mean; `filled` marks those pixels (255).
+// Returns their number.
+int close_cracks(const cv::Mat& zbuf, float tol, cv::Mat& depth, cv::Mat& filled) {
+  const int wb = zbuf.cols, hb = zbuf.rows;
+  int n = 0;
+  // A neighbour pair closes the pixel when both exist, agree, and are nearer than what the pixel
+  // holds (empty, or a background point seen through the crack).
+  auto closes = [tol](float a, float b, float c) {
+    if (a <= 0.f || b <= 0.f) return false;
+    const float lo = std::min(a, b), hi = std::max(a, b);
+    if (hi - lo > tol * lo) return false;
+    return c == 0.f || c > hi * (1.f + tol);
+  };
+  for (int v = 1; v + 1 < hb; ++v) {
+    const float* up = zbuf.ptr<float>(v - 1);
+    const float* mid = zbuf.ptr<float>(v);
+    const float* dn = zbuf.ptr<float>(v + 1);
+    float* o = depth.ptr<float>(v);
+    std::uint8_t* f = filled.ptr<std::uint8_t>(v);
+    for (int u = 1; u + 1 < wb; ++u) {
+      const float c = mid[u];
+      // Fast path for the common case, a measured pixel no farther than its neighbours: every
+      // pair needs c > (1 + tol) * (its farther member), so one near-enough neighbour per pair
+      // rules the pixel out.
+      if (c > 0.f) {
+        const float lim = c / (1.f + tol);
+        if (mid[u - 1] >= lim && up[u] >= lim && up[u - 1] >= lim && up[u + 1] >= lim) continue;
+      }
+      // Of the pairs that close the pixel (left/right, up/down, and the diagonals for where a
+      // row crack crosses a column crack) the nearest wins, as in the z-buffer: a pair of
+      // background points leaked through two cracks must not beat the foreground.
+      const float pairs[4][2] = {{mid[u - 1], mid[u + 1]}, {up[u], dn[u]},
+                                 {up[u - 1], dn[u + 1]}, {up[u + 1], dn[u - 1]}};
+      float best = 0.f;
+      for (const auto& pr : pairs) {
+        if (!closes(pr[0], pr[1], c)) continue;
+        const float m = 0.5f * (pr[0] + pr[1]);
+        if (best == 0.f || m < best) best = m;
+      }
+      if (best == 0.f) continue;
+      o[u] = best;
+      f[u] = 255;
+      ++n;
+    }
+  }
+  return n;
+}
+
+}  // namespace
+
 void DepthRegistration::operator()(const Input& in, Workspace& ws, Result& out) const {
   check_intrinsics(in.K_a, "K_a");
   check_intrinsics(in.K_b, "K_b");
@@ -57,19 +132,7 @@ void DepthRegistration::operator()(const Input& in, Workspace& ws, Result& out) 
   const int wa = in.K_a.width, ha = in.K_a.height;
   const int wb = in.K_b.width, hb = in.K_b.height;
 
-  // Back-projection rays depend only on K_a: built once per intrinsics, reused every frame.
-  const cv::Vec4d key(in.K_a.fx, in.K_a.fy, in.K_a.cx, in.K_a.cy);
-  if (ws.rays.empty() || ws.rays_key != key || ws.rays_size != cv::Size(wa, ha)) {
-    ws.rays.create(ha, wa, CV_32FC2);
-    for (int v = 0; v < ha; ++v) {
-      auto* r = ws.rays.ptr<cv::Vec2f>(v);
-      const float ry = static_cast<float>((v - in.K_a.cy) / in.K_a.fy);
-      for (int u = 0; u < wa; ++u)
-        r[u] = cv::Vec2f(static_cast<float>((u - in.K_a.cx) / in.K_a.fx), ry);
-    }
-    ws.rays_key = key;
-    ws.rays_size = cv::Size(wa, ha);
-  }
+  update_rays(in.K_a, ws);
   ws.row_u.resize(static_cast<std::size_t>(wa));
   ws.row_v.resize(static_cast<std::size_t>(wa));
   ws.row_z.resize(static_cast<std::size_t>(wa));
@@ -166,47 +229,7 @@ void DepthRegistration::operator()(const Input& in, Workspace& ws, Result& out) 
   out.dropped_px = dropped;
   if (params_.close_cracks) {
     zbuf.copyTo(out.depth);
-    const float tol = params_.crack_depth_tol;
-    // A neighbour pair closes the pixel when both exist, agree, and are nearer than what the pixel
-    // holds (empty, or a background point seen through the crack).
-    auto closes = [tol](float a, float b, float c) {
-      if (a <= 0.f || b <= 0.f) return false;
-      const float lo = std::min(a, b), hi = std::max(a, b);
-      if (hi - lo > tol * lo) return false;
-      return c == 0.f || c > hi * (1.f + tol);
-    };
-    for (int v = 1; v + 1 < hb; ++v) {
-      const float* up = zbuf.ptr<float>(v - 1);
-      const float* mid = zbuf.ptr<float>(v);
-      const float* dn = zbuf.ptr<float>(v + 1);
-      float* o = out.depth.ptr<float>(v);
-      std::uint8_t* f = out.filled.ptr<std::uint8_t>(v);
-      for (int u = 1; u + 1 < wb; ++u) {
-        const float c = mid[u];
-        // Fast path for the common case, a measured pixel no farther than its neighbours: every
-        // pair needs c > (1 + tol) * (its farther member), so one near-enough neighbour per pair
-        // rules the pixel out.
-        if (c > 0.f) {
-          const float lim = c / (1.f + tol);
-          if (mid[u - 1] >= lim && up[u] >= lim && up[u - 1] >= lim && up[u + 1] >= lim) continue;
-        }
-        // Of the pairs that close the pixel (left/right, up/down, and the diagonals for where a
-        // row crack crosses a column crack) the nearest wins, as in the z-buffer: a pair of
-        // background points leaked through two cracks must not beat the foreground.
-        const float pairs[4][2] = {{mid[u - 1], mid[u + 1]}, {up[u], dn[u]},
-                                   {up[u - 1], dn[u + 1]}, {up[u + 1], dn[u - 1]}};
-        float best = 0.f;
-        for (const auto& pr : pairs) {
-          if (!closes(pr[0], pr[1], c)) continue;
-          const float m = 0.5f * (pr[0] + pr[1]);
-          if (best == 0.f || m < best) best = m;
-        }
-        if (best == 0.f) continue;
-        o[u] = best;
-        f[u] = 255;
-        ++out.filled_px;
-      }
-    }
+    out.filled_px = close_cracks(zbuf, params_.crack_depth_tol, out.depth, out.filled);
   }
   out.valid_px = cv::countNonZero(out.depth);
 }
