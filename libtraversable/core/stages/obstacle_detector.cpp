@@ -1,3 +1,9 @@
+// ObstacleDetector (header: what and why). operator() runs the steps of Frame (one judged frame's
+// constants over the workspace): build_thresholds (per range bin and depth source), sample_cloud
+// (the sample grid into bearing x range cells, ground hits as expected returns), expected_returns
+// (the frame's depth reach), judge_bin per bearing bin (flag_cells, nearest_body, body_cut,
+// dropoff, judged_free, flag_barrier), find_objects and find_dropoffs, track and remember (the
+// tracks), write_barrier (the grower's barrier).
 #include "traversable/obstacle_detector.hpp"
 
 #include "traversable/encodable_space.hpp"
@@ -153,10 +159,13 @@ void age_tracks(const ObstacleDetector::Params& P, const ObstacleDetector::Input
 
 }  // namespace
 
-void ObstacleDetector::operator()(const Input& in, Workspace& ws, State& st, Result& out) const {
-  const Params& P = params_;
+namespace {
+
+constexpr int kMaxObstacles = ObstacleDetector::kMaxObstacles;
+
+// The input checks (a frame already judged unusable may come without a cloud: it is not read then).
+void check_input(const ObstacleDetector::Input& in) {
   const CameraIntrinsics& K = in.K;
-  // A frame already judged unusable may come without a cloud: it is not read then.
   const bool judged = in.status == Status::Ok;
   if (judged &&
       (in.cloud.type() != CV_32FC3 || in.cloud.cols != K.width || in.cloud.rows != K.height)) {
@@ -173,56 +182,108 @@ void ObstacleDetector::operator()(const Input& in, Workspace& ws, State& st, Res
        << " CV_8UC1";
     throw InputError(os.str());
   }
+}
 
-  // Scan geometry from the intrinsics.
-  const BearingRange br = nominal_bearings(K.fx, K.cx, K.width);
-  const int nb =
-      std::min(kMaxBins, static_cast<int>(std::ceil((br.to_deg - br.from_deg) / P.bin_deg)));
-  const int nk =
-      std::min(kMaxRangeBins, static_cast<int>(std::ceil(P.max_range_m / P.range_bin_m)));
-  out.scan.reset(nb, br.from_deg, P.bin_deg);
-  out.obstacles.clear();
-  out.obstacles.reserve(2 * kMaxObstacles);
-  out.barrier_px = 0;
-  out.valid_samples = 0;
-  if (P.write_barrier) {
-    out.barrier.create(K.height, K.width, CV_8UC1);
-    detail::zero(out.barrier);
+// One judged frame of the detector: its constants (from the ground plane, the limits and the
+// intrinsics) and the steps of operator() over the workspace.
+class Frame {
+ public:
+  using Cell = ObstacleDetector::Cell;
+  Frame(const ObstacleDetector::Params& P, const ObstacleDetector::Input& in,
+        ObstacleDetector::Workspace& ws, ObstacleDetector::State& st,
+        ObstacleDetector::Result& out, int nb, int nk, float from_deg);
+
+  void build_thresholds();
+  int sample_cloud();
+  void expected_returns();
+  void judge_bin(int b);
+  void find_objects();
+  void find_dropoffs();
+  void track();
+  void remember();
+  void write_barrier();
+
+ private:
+  int cell_of(float x, float y, float* range) const {
+    const float r = std::sqrt(x * x + y * y);
+    *range = r;
+    const float fb = (atan2_deg(x, y) - from_deg) * inv_bin;
+    if (!(fb >= 0.f) || fb >= static_cast<float>(nb)) return -1;
+    const int k = static_cast<int>(r * inv_dr);
+    if (k >= nk) return -1;
+    return static_cast<int>(fb) * nk + k;
   }
-  if (st.tracks.capacity() < static_cast<std::size_t>(kMaxObstacles))
-    st.tracks.reserve(kMaxObstacles);
-  for (Track& t : st.tracks) {
-    t.matched = false;
-    t.last.bearing_deg -= in.yaw_change_deg;
-    t.last.from_deg -= in.yaw_change_deg;
-    t.last.to_deg -= in.yaw_change_deg;
+  float thr(int s, int k, int which) const {
+    return ws.thr[static_cast<std::size_t>((s * nk + k) * kThrN + which)];
   }
+  bool add_point(Cell& cl, float hgt, float r, const float* t, int bottom_rows) const;
+  void flag_cells(int b);
+  void nearest_body(int b, float& body, float& head, int& k_body) const;
+  bool body_cut(int b, float body, float d1_b) const;
+  void dropoff(int b, int k_body, float& drop, float& drop_bottom) const;
+  bool judged_free(int b, float drop, float d1_b) const;
+  void flag_barrier(int b, float drop);
 
-  // Frames that cannot be judged: every bin unknown, no obstacles (tracks age).
-  if (in.status != Status::Ok || in.plane == nullptr || !in.limits.known) {
-    out.status = in.status != Status::Ok ? in.status
-                 : in.plane == nullptr   ? Status::NoGround
-                                         : Status::StaleImu;
-    age_tracks(P, in, st);
-    return;
-  }
+  const ObstacleDetector::Params& P;
+  const ObstacleDetector::Input& in;
+  ObstacleDetector::Workspace& ws;
+  ObstacleDetector::State& st;
+  ObstacleDetector::Result& out;
+  const CameraIntrinsics& K;
+  const int nb, nk;
+  const float from_deg;
+  const Plane& pl;
+  const Eigen::Vector3f c;
+  const Eigen::Matrix3f& R;
+  float c_height, d1, d2, d2_expect, dr, inv_dr, inv_bin, body_top, head_bottom;
+  Eigen::Vector3f nR0;
+  float plane_c, ifx, ify, cx, cy;
+  int step, k_d2, gap_bins;
+  std::size_t ncells;
+};
 
-  const Plane& pl = *in.plane;
-  const Eigen::Vector3f c(0.f, 0.f, in.camera_height_m);
-  const float c_height = pl.height_of(c);  // camera height above the plane
-  const float d1 = in.limits.d1_m, d2 = std::min(in.limits.d2_m, P.max_range_m);
-  // A ground point beyond (1 - range_margin) x the depth range may fall outside
-  // it with noise or a slightly lower surface: its missing return is no
-  // evidence.
-  const float d2_expect = in.limits.d2_m * (1.f - P.range_margin);
-  const float dr = P.range_bin_m, inv_dr = 1.f / dr;
-  const float inv_bin = 1.f / P.bin_deg;
-  const float from_deg = br.from_deg;
-  const float body_top = c_height + P.body_above_camera_m;
-  const float head_bottom = c_height - P.head_below_camera_m;
+Frame::Frame(const ObstacleDetector::Params& P_, const ObstacleDetector::Input& in_,
+             ObstacleDetector::Workspace& ws_, ObstacleDetector::State& st_,
+             ObstacleDetector::Result& out_, int nb_, int nk_, float from_deg_)
+    : P(P_),
+      in(in_),
+      ws(ws_),
+      st(st_),
+      out(out_),
+      K(in_.K),
+      nb(nb_),
+      nk(nk_),
+      from_deg(from_deg_),
+      pl(*in_.plane),
+      c(0.f, 0.f, in_.camera_height_m),
+      R(in_.R_world_camera) {
+  c_height = pl.height_of(c);  // camera height above the plane
+  d1 = in.limits.d1_m;
+  d2 = std::min(in.limits.d2_m, P.max_range_m);
+  // A ground point beyond (1 - range_margin) x the depth range may fall outside it with noise or a
+  // slightly lower surface: its missing return is no evidence.
+  d2_expect = in.limits.d2_m * (1.f - P.range_margin);
+  dr = P.range_bin_m;
+  inv_dr = 1.f / dr;
+  inv_bin = 1.f / P.bin_deg;
+  body_top = c_height + P.body_above_camera_m;
+  head_bottom = c_height - P.head_below_camera_m;
+  // Ray of a pixel without depth: R * ((u - cx) / fx, (v - cy) / fy, 1) (undistorted model; the
+  // stage needs the cell, 0.1 m x 2 deg, not sub-pixel rays).
+  nR0 = R.transpose() * pl.n;  // n . (R e_i)
+  plane_c = pl.n.dot(c) + pl.d;  // height of the camera centre above the plane
+  ifx = static_cast<float>(1.0 / K.fx);
+  ify = static_cast<float>(1.0 / K.fy);
+  cx = static_cast<float>(K.cx);
+  cy = static_cast<float>(K.cy);
+  step = P.sample_step;
+  k_d2 = std::min(nk, static_cast<int>(std::ceil(d2 * inv_dr)));
+  gap_bins = static_cast<int>(std::ceil(P.merge_gap_m * inv_dr - 1e-4f));
+  ncells = static_cast<std::size_t>(nb * nk);
+}
 
-  // Per range bin and depth source: thresholds widened by the height noise, and
-  // the support.
+// Per range bin and depth source: thresholds widened by the height noise, and the support.
+void Frame::build_thresholds() {
   ws.thr.resize(static_cast<std::size_t>(2 * nk * kThrN));
   const float step_scale = 4.f / static_cast<float>(P.sample_step * P.sample_step);
   for (int s = 0; s < 2; ++s) {
@@ -241,36 +302,65 @@ void ObstacleDetector::operator()(const Input& in, Workspace& ws, State& st, Res
                                 P.min_points_at_1m * step_scale / std::max(r, 0.3f));
     }
   }
+}
 
-  const std::size_t ncells = static_cast<std::size_t>(nb * nk);
+// A measured point of height hgt at range r into its cell (thresholds t). True for a ground point:
+// it is (within a few cm) where its own ray meets the plane, so it is counted there as an expected
+// and measured return, without a second bearing and range (most samples are ground).
+bool Frame::add_point(Cell& cl, float hgt, float r, const float* t, int bottom_rows) const {
+  if (hgt >= t[kThrBody] && hgt <= body_top) {
+    cl.n_cut += bottom_rows;
+    if (cl.n_body++ == 0) {
+      cl.r_body = r;
+      cl.z_body_min = cl.z_body_max = hgt;
+      cl.z_upper_min = kInf;
+    } else {
+      cl.r_body = std::min(cl.r_body, r);
+      cl.z_body_min = std::min(cl.z_body_min, hgt);
+      cl.z_body_max = std::max(cl.z_body_max, hgt);
+    }
+    if (hgt >= P.head_free_below_m) {
+      cl.z_upper_min = std::min(cl.z_upper_min, hgt);
+    } else {
+      ++cl.n_low;
+    }
+    if (hgt >= head_bottom) {
+      if (cl.n_head++ == 0) {
+        cl.r_head_min = cl.r_head_max = r;
+      } else {
+        cl.r_head_min = std::min(cl.r_head_min, r);
+        cl.r_head_max = std::max(cl.r_head_max, r);
+      }
+    }
+  } else if (std::fabs(hgt) <= t[kThrGround]) {
+    cl.r_ground_max = cl.n_ground++ == 0 ? r : std::max(cl.r_ground_max, r);
+    ++cl.n_exp;
+    ++cl.n_meas;
+    return true;
+  } else if (hgt < -t[kThrBelow]) {
+    if (cl.n_below++ == 0) {
+      cl.r_below_min = r;
+      cl.z_below_min = hgt;
+    } else {
+      cl.r_below_min = std::min(cl.r_below_min, r);
+      cl.z_below_min = std::min(cl.z_below_min, hgt);
+    }
+  }
+  return false;
+}
+
+// The sample grid (every step-th pixel): measured points into their cells and the depth reach
+// histogram, their ray's ground hit as an expected and measured return; pixels without depth
+// remember the cell and depth of their ground point (expected_returns). Returns the measured
+// samples.
+int Frame::sample_cloud() {
   if (ws.cells.size() != ncells) ws.cells.resize(ncells);
   std::fill(ws.cells.begin(), ws.cells.end(), Cell{});
-  const int step = P.sample_step;
   const int su = (K.width + step - 1) / step, sv = (K.height + step - 1) / step;
   ws.sample_cell.resize(static_cast<std::size_t>(su * sv));
-
-  // Ray of a pixel without depth: R * ((u - cx) / fx, (v - cy) / fy, 1)
-  // (undistorted model; the stage needs the cell, 0.1 m x 2 deg, not sub-pixel
-  // rays).
-  const Eigen::Matrix3f& R = in.R_world_camera;
-  const Eigen::Vector3f nR0 = R.transpose() * pl.n;  // n . (R e_i)
-  const float plane_c = pl.n.dot(c) + pl.d;          // height of the camera centre above the plane
-  const float ifx = static_cast<float>(1.0 / K.fx), ify = static_cast<float>(1.0 / K.fy);
-  const float cx = static_cast<float>(K.cx), cy = static_cast<float>(K.cy);
   const std::uint8_t kFilled = static_cast<std::uint8_t>(DepthSource::Filled);
   const std::uint8_t kNoneSrc = static_cast<std::uint8_t>(DepthSource::None);
   const std::uint8_t kStereoSrc = static_cast<std::uint8_t>(DepthSource::Stereo);
-
-  auto cell_of = [&](float x, float y, float* range) -> int {
-    const float r = std::sqrt(x * x + y * y);
-    *range = r;
-    const float fb = (atan2_deg(x, y) - from_deg) * inv_bin;
-    if (!(fb >= 0.f) || fb >= static_cast<float>(nb)) return -1;
-    const int k = static_cast<int>(r * inv_dr);
-    if (k >= nk) return -1;
-    return static_cast<int>(fb) * nk + k;
-  };
-
   int valid = 0;
   std::int32_t* sc = ws.sample_cell.data();
   ws.sample_t.resize(ws.sample_cell.size());
@@ -301,54 +391,13 @@ void ObstacleDetector::operator()(const Input& in, Workspace& ws, State& st, Res
         const int ci = cell_of(p[0], p[1], &r);
         *sc = ci;
         if (ci >= 0) {
-          Cell& cl = ws.cells[static_cast<std::size_t>(ci)];
           const int k = ci % nk;
           const float* t =
               &ws.thr[static_cast<std::size_t>(((src == kStereoSrc) * nk + k) * kThrN)];
           const float hgt = pl.n.x() * p[0] + pl.n.y() * p[1] + pl.n.z() * p[2] + pl.d;
-          if (hgt >= t[kThrBody] && hgt <= body_top) {
-            cl.n_cut += bottom_rows;
-            if (cl.n_body++ == 0) {
-              cl.r_body = r;
-              cl.z_body_min = cl.z_body_max = hgt;
-              cl.z_upper_min = kInf;
-            } else {
-              cl.r_body = std::min(cl.r_body, r);
-              cl.z_body_min = std::min(cl.z_body_min, hgt);
-              cl.z_body_max = std::max(cl.z_body_max, hgt);
-            }
-            if (hgt >= P.head_free_below_m) {
-              cl.z_upper_min = std::min(cl.z_upper_min, hgt);
-            } else {
-              ++cl.n_low;
-            }
-            if (hgt >= head_bottom) {
-              if (cl.n_head++ == 0) {
-                cl.r_head_min = cl.r_head_max = r;
-              } else {
-                cl.r_head_min = std::min(cl.r_head_min, r);
-                cl.r_head_max = std::max(cl.r_head_max, r);
-              }
-            }
-          } else if (std::fabs(hgt) <= t[kThrGround]) {
-            cl.r_ground_max = cl.n_ground++ == 0 ? r : std::max(cl.r_ground_max, r);
-            // A ground point is (within a few cm) where its own ray meets the plane: count it
-            // there, without a second bearing and range (most samples are ground).
-            ++cl.n_exp;
-            ++cl.n_meas;
-            continue;
-          } else if (hgt < -t[kThrBelow]) {
-            if (cl.n_below++ == 0) {
-              cl.r_below_min = r;
-              cl.z_below_min = hgt;
-            } else {
-              cl.r_below_min = std::min(cl.r_below_min, r);
-              cl.z_below_min = std::min(cl.z_below_min, hgt);
-            }
-          }
+          if (add_point(ws.cells[static_cast<std::size_t>(ci)], hgt, r, t, bottom_rows)) continue;
         }
-        // Where its ray meets the ground plane: a return was expected there,
-        // and came.
+        // Where its ray meets the ground plane: a return was expected there, and came.
         const float dx = p[0], dy = p[1], dz = p[2] - c.z();
         const float den = pl.n.x() * dx + pl.n.y() * dy + pl.n.z() * dz;
         if (den < 0.f) {
@@ -376,240 +425,256 @@ void ObstacleDetector::operator()(const Input& in, Workspace& ws, State& st, Res
       }
     }
   }
-  out.valid_samples = valid;
+  return valid;
+}
 
-  // The frame's depth reach: the camera depth that kReachSamples measured samples reach or exceed
-  // (a sensor's real reach falls short of its nominal range on dark or far surfaces, and a
-  // simulator's may differ from the calibration's). A missing return is expected only within it.
-  {
-    int acc = 0, bin = kReachBins - 1;
-    for (; bin > 0; --bin) {
-      acc += ws.reach_hist[static_cast<std::size_t>(bin)];
-      if (acc >= kReachSamples) break;
-    }
-    out.depth_reach_m = static_cast<float>(bin) / kReachInvBin;
-    const float limit = std::min(d2_expect, out.depth_reach_m * (1.f - P.range_margin));
-    const std::int32_t* c2 = ws.sample_cell.data();
-    const float* t2 = ws.sample_t.data();
-    for (std::size_t i = 0; i < ws.sample_t.size(); ++i)
-      if (t2[i] > 0.f && t2[i] <= limit && c2[i] >= 0)
-        ++ws.cells[static_cast<std::size_t>(c2[i])].n_exp;
+// The frame's depth reach: the camera depth that kReachSamples measured samples reach or exceed
+// (a sensor's real reach falls short of its nominal range on dark or far surfaces, and a
+// simulator's may differ from the calibration's). A missing return is expected only within it.
+void Frame::expected_returns() {
+  int acc = 0, bin = kReachBins - 1;
+  for (; bin > 0; --bin) {
+    acc += ws.reach_hist[static_cast<std::size_t>(bin)];
+    if (acc >= kReachSamples) break;
   }
+  out.depth_reach_m = static_cast<float>(bin) / kReachInvBin;
+  const float limit = std::min(d2_expect, out.depth_reach_m * (1.f - P.range_margin));
+  const std::int32_t* c2 = ws.sample_cell.data();
+  const float* t2 = ws.sample_t.data();
+  for (std::size_t i = 0; i < ws.sample_t.size(); ++i)
+    if (t2[i] > 0.f && t2[i] <= limit && c2[i] >= 0)
+      ++ws.cells[static_cast<std::size_t>(c2[i])].n_exp;
+}
 
-  // Per bin: occupied cells, overhangs, nearest body / head / drop-off,
-  // unknown.
-  ws.flags.resize(ncells);
-  std::fill(ws.flags.begin(), ws.flags.end(), std::uint8_t{0});
-  ws.drop_bottom.resize(static_cast<std::size_t>(nb));
-  const int k_d2 = std::min(nk, static_cast<int>(std::ceil(d2 * inv_dr)));
-  const int gap_bins = static_cast<int>(std::ceil(P.merge_gap_m * inv_dr - 1e-4f));
-  for (int b = 0; b < nb; ++b) {
-    Cell* col = &ws.cells[static_cast<std::size_t>(b * nk)];
-    std::uint8_t* fl = &ws.flags[static_cast<std::size_t>(b * nk)];
-    for (int k = 0; k < k_d2; ++k) {
-      const float support = ws.thr[static_cast<std::size_t>(k * kThrN + kThrSupport)];
-      const Cell& cl = col[k];
-      const float low = static_cast<float>(cl.n_low);
-      const float low_all = static_cast<float>(cl.n_low + cl.n_ground + cl.n_below);
-      // Points above head_free_below_m are out of reach of ground noise:
-      // min_points suffices (the top of a shelf seen at a grazing angle spreads
-      // few samples over many cells). The low band needs the range-scaled
-      // support and must fill a fair part of its cell.
-      const float min_pts = static_cast<float>(P.min_points);
-      const bool occupied =
-          static_cast<float>(cl.n_body - cl.n_low) >= min_pts ||
-          (static_cast<float>(cl.n_low) >= support && low >= P.min_body_fraction * low_all);
-      if (occupied && cl.r_body <= d2) {
-        fl[k] |= kOcc;
-        if (static_cast<float>(cl.n_head) >= min_pts && cl.z_upper_min >= head_bottom - 1e-3f)
-          fl[k] |= kHeadCand;
-      }
+// Bin b's cells: occupied, head candidates, overhangs.
+void Frame::flag_cells(int b) {
+  const Cell* col = &ws.cells[static_cast<std::size_t>(b * nk)];
+  std::uint8_t* fl = &ws.flags[static_cast<std::size_t>(b * nk)];
+  for (int k = 0; k < k_d2; ++k) {
+    const float support = ws.thr[static_cast<std::size_t>(k * kThrN + kThrSupport)];
+    const Cell& cl = col[k];
+    const float low = static_cast<float>(cl.n_low);
+    const float low_all = static_cast<float>(cl.n_low + cl.n_ground + cl.n_below);
+    // Points above head_free_below_m are out of reach of ground noise: min_points suffices (the
+    // top of a shelf seen at a grazing angle spreads few samples over many cells). The low band
+    // needs the range-scaled support and must fill a fair part of its cell.
+    const float min_pts = static_cast<float>(P.min_points);
+    const bool occupied =
+        static_cast<float>(cl.n_body - cl.n_low) >= min_pts ||
+        (static_cast<float>(cl.n_low) >= support && low >= P.min_body_fraction * low_all);
+    if (occupied && cl.r_body <= d2) {
+      fl[k] |= kOcc;
+      if (static_cast<float>(cl.n_head) >= min_pts && cl.z_upper_min >= head_bottom - 1e-3f)
+        fl[k] |= kHeadCand;
     }
-    // Overhang cells: head candidates with no standing body (an occupied cell that is no head
-    // candidate) within head_min_depth_m nearer or farther in the bin. Near what rises below it, it
-    // is that thing's top, a shelf on it or a poster on a wall, not an overhang the cane passes
-    // under (the simulator's truth: the overhang region of a primitive minus 0.15 m around whatever
-    // rises below it).
-    {
-      const int behind =
-          std::max(1, static_cast<int>(std::ceil(P.head_min_depth_m * inv_dr - 1e-4f)));
-      for (int k = 0; k < k_d2; ++k) {
-        if (!(fl[k] & kHeadCand)) continue;
-        bool near_body = false;
-        for (int j2 = std::max(0, k - behind); j2 <= std::min(k_d2 - 1, k + behind); ++j2)
-          near_body |= (fl[j2] & kOcc) && !(fl[j2] & kHeadCand);
-        if (!near_body) fl[k] |= kHead;
-      }
-      // A run of head candidates that starts right behind a standing body is the top of that body
-      // seen from above (a counter, a tall box: the rest of it is hidden below its top).
-      for (int k = 0; k < k_d2;) {
-        if (!(fl[k] & kHeadCand)) {
-          ++k;
-          continue;
-        }
-        int k_end = k;
-        while (k_end + 1 < k_d2 && (fl[k_end + 1] & kHeadCand)) ++k_end;
-        bool after_body = false;
-        for (int j2 = std::max(0, k - behind - 1); j2 < k; ++j2)
-          after_body |= (fl[j2] & kOcc) && !(fl[j2] & kHeadCand);
-        if (after_body)
-          for (int j2 = k; j2 <= k_end; ++j2) fl[j2] &= static_cast<std::uint8_t>(~kHead);
-        k = k_end + 1;
-      }
+  }
+  // Overhang cells: head candidates with no standing body (an occupied cell that is no head
+  // candidate) within head_min_depth_m nearer or farther in the bin. Near what rises below it, it
+  // is that thing's top, a shelf on it or a poster on a wall, not an overhang the cane passes
+  // under (the simulator's truth: the overhang region of a primitive minus 0.15 m around whatever
+  // rises below it).
+  const int behind = std::max(1, static_cast<int>(std::ceil(P.head_min_depth_m * inv_dr - 1e-4f)));
+  for (int k = 0; k < k_d2; ++k) {
+    if (!(fl[k] & kHeadCand)) continue;
+    bool near_body = false;
+    for (int j2 = std::max(0, k - behind); j2 <= std::min(k_d2 - 1, k + behind); ++j2)
+      near_body |= (fl[j2] & kOcc) && !(fl[j2] & kHeadCand);
+    if (!near_body) fl[k] |= kHead;
+  }
+  // A run of head candidates that starts right behind a standing body is the top of that body
+  // seen from above (a counter, a tall box: the rest of it is hidden below its top).
+  for (int k = 0; k < k_d2;) {
+    if (!(fl[k] & kHeadCand)) {
+      ++k;
+      continue;
     }
+    int k_end = k;
+    while (k_end + 1 < k_d2 && (fl[k_end + 1] & kHeadCand)) ++k_end;
+    bool after_body = false;
+    for (int j2 = std::max(0, k - behind - 1); j2 < k; ++j2)
+      after_body |= (fl[j2] & kOcc) && !(fl[j2] & kHeadCand);
+    if (after_body)
+      for (int j2 = k; j2 <= k_end; ++j2) fl[j2] &= static_cast<std::uint8_t>(~kHead);
+    k = k_end + 1;
+  }
+}
 
-    float body = kInf, head = kInf;
-    int k_body = k_d2;  // first standing (non-overhang) body cell: the view of
-                        // the floor ends there
-    const int sigma_src = in.kind == HazardSource::Stereo && in.stereo_fB > 0.f ? 1 : 0;
-    for (int k = 0; k < k_d2; ++k) {
-      if (!(fl[k] & kOcc)) continue;
-      if (body == kInf) {
-        // Distance of the nearest body: the near_quantile of its points' ranges
-        // over the cells within four depth sigmas behind the first occupied one
-        // (which noise may have put 3 sigma in front of the surface) (linear
-        // within a cell), never nearer than that cell's nearest point. The
-        // nearest single point would follow the noise (stereo at 4 m: sigma
-        // 0.15 m, the nearest of ~300 points lies 3 sigma in front).
-        const float sz =
-            ws.thr[static_cast<std::size_t>((sigma_src * nk + k) * kThrN + kThrSigmaZ)];
-        const int k_end = std::min(k_d2, k + 1 + static_cast<int>(std::ceil(4.f * sz * inv_dr)));
-        int total = 0;
-        for (int j = k; j < k_end; ++j) total += col[j].n_body;
-        const float target = P.near_quantile * static_cast<float>(total);
-        float acc = 0.f, r_q = col[k].r_body;
-        for (int j = k; j < k_end; ++j) {
-          const float n = static_cast<float>(col[j].n_body);
-          if (n > 0.f && acc + n >= target) {
-            const float lo = j == k ? col[k].r_body : static_cast<float>(j) * dr;
-            const float hi = static_cast<float>(j + 1) * dr;
-            r_q = lo + (hi - lo) * std::max(0.f, target - acc) / n;
-            break;
-          }
-          acc += n;
-        }
-        body = std::max(col[k].r_body, r_q);
-      }
-      if (fl[k] & kHead) {
-        head = std::min(head, col[k].r_head_min);
-      } else if (k_body == k_d2) {
-        k_body = k;
-      }
-      if (body < kInf && head < kInf) break;
-      if (body < kInf && k > k_body + 2) break;  // the nearest body is found; heads behind it hide
-    }
-
-    // A nearest body cut by the image's lower edge (its nearest part below the field of view):
-    // the bin keeps the distance seen but is unknown, the true nearest may be nearer.
-    // The same when its lowest point seen lies on the lower edge of the view: nearer than
-    // d1 (h - z) / h (straight ahead) nothing lower than z is seen.
-    // d1 of this bin's bearing: at the sides of a pitched (and rolled) camera the lower edge of the
-    // view meets the ground farther out than straight ahead, so low objects there are cut sooner.
-    const float d1_bin = EncodableSpace::ground_near_m(
-        in.K, {in.sensor_min_range_m, std::max(d2, in.sensor_min_range_m + 0.01f)}, in.R_world_camera,
-        c_height, out.scan.centre_deg(b));
-    const float d1_b = d1_bin < kInf ? d1_bin : d1;
-    bool cut = false;
-    if (body < kInf) {
-      const int k0 = static_cast<int>(body * inv_dr);
-      for (int k = std::max(0, k0 - 1); k < std::min(k_d2, k0 + 3); ++k) {
-        if (!(fl[k] & kOcc)) continue;
-        const float z_view = c_height * (1.f - col[k].r_body / std::max(d1_b, 0.1f));
-        cut |= col[k].n_cut > 0 ||
-               (z_view > P.body_min_height_m && col[k].z_body_min <= z_view + P.cut_margin_m);
-      }
-    }
-
-    // Drop-off: ground points below the plane after measured ground, or
-    // measured ground followed by a run of missing returns inside the depth
-    // range.
-    float drop = kInf, drop_bottom = -P.dropoff_depth_m;
-    float g_last = -1.f;
-    int run_exp = 0, run_meas = 0;
-    bool ending_broken = false;
-    for (int k = 0; k < k_body; ++k) {
-      const Cell& cl = col[k];
-      const float support = ws.thr[static_cast<std::size_t>(k * kThrN + kThrSupport)];
-      if (static_cast<float>(cl.n_below) >= support) {
-        drop = (g_last > 0.f && g_last < cl.r_below_min) ? g_last : std::min(cl.r_below_min, d1);
-        drop_bottom = cl.z_below_min;
-        break;
-      }
-      if (static_cast<float>(cl.n_ground) >= support) {
-        g_last = cl.r_ground_max;
-        run_exp = run_meas = 0;
-        ending_broken = false;
-        continue;
-      }
-      if (g_last > 0.f && !ending_broken) {
-        run_exp += cl.n_exp;
-        run_meas += cl.n_meas;
-        const float run_len = static_cast<float>(k + 1) * dr - g_last;
-        if (run_len >= P.ground_end_gap_m && run_exp >= P.min_expected &&
-            static_cast<float>(run_meas) <=
-                P.ground_end_max_coverage * static_cast<float>(run_exp)) {
-          drop = g_last;
+// Bin b's nearest body and head, and the first standing (non-overhang) body cell k_body: the view
+// of the floor ends there.
+void Frame::nearest_body(int b, float& body, float& head, int& k_body) const {
+  const Cell* col = &ws.cells[static_cast<std::size_t>(b * nk)];
+  const std::uint8_t* fl = &ws.flags[static_cast<std::size_t>(b * nk)];
+  body = kInf;
+  head = kInf;
+  k_body = k_d2;
+  const int sigma_src = in.kind == HazardSource::Stereo && in.stereo_fB > 0.f ? 1 : 0;
+  for (int k = 0; k < k_d2; ++k) {
+    if (!(fl[k] & kOcc)) continue;
+    if (body == kInf) {
+      // Distance of the nearest body: the near_quantile of its points' ranges over the cells
+      // within four depth sigmas behind the first occupied one (which noise may have put 3 sigma
+      // in front of the surface) (linear within a cell), never nearer than that cell's nearest
+      // point. The nearest single point would follow the noise (stereo at 4 m: sigma 0.15 m, the
+      // nearest of ~300 points lies 3 sigma in front).
+      const float sz = thr(sigma_src, k, kThrSigmaZ);
+      const int k_end = std::min(k_d2, k + 1 + static_cast<int>(std::ceil(4.f * sz * inv_dr)));
+      int total = 0;
+      for (int j = k; j < k_end; ++j) total += col[j].n_body;
+      const float target = P.near_quantile * static_cast<float>(total);
+      float acc = 0.f, r_q = col[k].r_body;
+      for (int j = k; j < k_end; ++j) {
+        const float n = static_cast<float>(col[j].n_body);
+        if (n > 0.f && acc + n >= target) {
+          const float lo = j == k ? col[k].r_body : static_cast<float>(j) * dr;
+          const float hi = static_cast<float>(j + 1) * dr;
+          r_q = lo + (hi - lo) * std::max(0.f, target - acc) / n;
           break;
         }
-        // Returns that are not ground (low clutter, a slightly lower floor)
-        // right after the ground: the ground did not end there (only a new
-        // stretch of ground re-opens the rule).
-        if (cl.n_exp >= 2 && cl.n_meas * 2 >= cl.n_exp) ending_broken = true;
+        acc += n;
       }
+      body = std::max(col[k].r_body, r_q);
     }
-
-    // Judged? Something measured within d2 is; otherwise the ground between d1
-    // and the far limit (d2, or the drop-off edge) must have returned depth
-    // where it was expected.
-    bool known = body < kInf;
-    if (!known) {
-      const float far = drop < kInf ? drop : d2;
-      const int k_far = std::min(nk, static_cast<int>(std::ceil(far * inv_dr)));
-      // Coverage per cell, summed as range length: pixel counts would let the
-      // near ground (many pixels per cell) vouch for the far ground (few).
-      int e = 0, unobserved = 0, k_seen = -1;
-      const int k_d1_b = std::min(nk, static_cast<int>(d1_b * inv_dr));
-      for (int k = k_d1_b; k < k_far; ++k) {
-        const Cell& cl = col[k];
-        e += cl.n_exp;
-        unobserved += cl.n_exp >= 2 &&
-                      static_cast<float>(cl.n_meas) < P.min_coverage * static_cast<float>(cl.n_exp);
-        if (cl.n_meas > 0) k_seen = k;
-      }
-      // ...and the measurements must reach the far limit: where the depth reaches less far than d2
-      // (a dark floor, a sensor short of its nominal range), "nothing within d2" is not known.
-      const bool reaches = static_cast<float>(k_seen + 1) * dr >= far * (1.f - P.range_margin);
-      known = reaches && e >= P.min_expected &&
-              static_cast<float>(unobserved) * dr <= P.max_unobserved_m + 1e-4f;
+    if (fl[k] & kHead) {
+      head = std::min(head, col[k].r_head_min);
+    } else if (k_body == k_d2) {
+      k_body = k;
     }
-    out.scan.body[static_cast<std::size_t>(b)] = body;
-    out.scan.head[static_cast<std::size_t>(b)] = head;
-    out.scan.dropoff[static_cast<std::size_t>(b)] = drop;
-    out.scan.unknown[static_cast<std::size_t>(b)] = known && !cut ? 0 : 1;
-    ws.drop_bottom[static_cast<std::size_t>(b)] = drop_bottom;
+    if (body < kInf && head < kInf) break;
+    if (body < kInf && k > k_body + 2) break;  // the nearest body is found; heads behind it hide
+  }
+}
 
-    if (P.write_barrier) {
-      // Only well-supported cells bar: a cell that just passes the support (a few stereo
-      // mismatches at 5-7 m) may stay in the scan as a cautious "near", but must not cut the
-      // ground behind it out of the traversable area.
-      for (int k = 0; k < k_d2; ++k) {
-        const float support = ws.thr[static_cast<std::size_t>(k * kThrN + kThrSupport)];
-        if ((fl[k] & kOcc) && !(fl[k] & kHead) && col[k].z_body_min <= P.barrier_max_bottom_m &&
-            static_cast<float>(col[k].n_body) >= P.barrier_support_factor * support)
-          fl[k] |= kBar;
+// A nearest body cut by the image's lower edge (its nearest part below the field of view): the bin
+// keeps the distance seen but is unknown, the true nearest may be nearer. The same when its lowest
+// point seen lies on the lower edge of the view: nearer than d1 (h - z) / h (straight ahead)
+// nothing lower than z is seen (d1_b: this bin's d1).
+bool Frame::body_cut(int b, float body, float d1_b) const {
+  if (!(body < kInf)) return false;
+  const Cell* col = &ws.cells[static_cast<std::size_t>(b * nk)];
+  const std::uint8_t* fl = &ws.flags[static_cast<std::size_t>(b * nk)];
+  bool cut = false;
+  const int k0 = static_cast<int>(body * inv_dr);
+  for (int k = std::max(0, k0 - 1); k < std::min(k_d2, k0 + 3); ++k) {
+    if (!(fl[k] & kOcc)) continue;
+    const float z_view = c_height * (1.f - col[k].r_body / std::max(d1_b, 0.1f));
+    cut |= col[k].n_cut > 0 ||
+           (z_view > P.body_min_height_m && col[k].z_body_min <= z_view + P.cut_margin_m);
+  }
+  return cut;
+}
+
+// Drop-off: ground points below the plane after measured ground, or measured ground followed by a
+// run of missing returns inside the depth range (before the first standing body k_body).
+void Frame::dropoff(int b, int k_body, float& drop, float& drop_bottom) const {
+  const Cell* col = &ws.cells[static_cast<std::size_t>(b * nk)];
+  drop = kInf;
+  drop_bottom = -P.dropoff_depth_m;
+  float g_last = -1.f;
+  int run_exp = 0, run_meas = 0;
+  bool ending_broken = false;
+  for (int k = 0; k < k_body; ++k) {
+    const Cell& cl = col[k];
+    const float support = ws.thr[static_cast<std::size_t>(k * kThrN + kThrSupport)];
+    if (static_cast<float>(cl.n_below) >= support) {
+      drop = (g_last > 0.f && g_last < cl.r_below_min) ? g_last : std::min(cl.r_below_min, d1);
+      drop_bottom = cl.z_below_min;
+      break;
+    }
+    if (static_cast<float>(cl.n_ground) >= support) {
+      g_last = cl.r_ground_max;
+      run_exp = run_meas = 0;
+      ending_broken = false;
+      continue;
+    }
+    if (g_last > 0.f && !ending_broken) {
+      run_exp += cl.n_exp;
+      run_meas += cl.n_meas;
+      const float run_len = static_cast<float>(k + 1) * dr - g_last;
+      if (run_len >= P.ground_end_gap_m && run_exp >= P.min_expected &&
+          static_cast<float>(run_meas) <= P.ground_end_max_coverage * static_cast<float>(run_exp)) {
+        drop = g_last;
+        break;
       }
-      // Beyond a drop-off edge: every cell without measured ground of the wearer's level (the far
-      // side of a hatch, where that ground resumes, stays growable).
-      if (drop < kInf) {
-        for (int k = std::min(nk, static_cast<int>(drop * inv_dr) + 1); k < nk; ++k) {
-          const float support = ws.thr[static_cast<std::size_t>(k * kThrN + kThrSupport)];
-          if (static_cast<float>(col[k].n_ground) < support) fl[k] |= kBar;
-        }
-      }
+      // Returns that are not ground (low clutter, a slightly lower floor) right after the ground:
+      // the ground did not end there (only a new stretch of ground re-opens the rule).
+      if (cl.n_exp >= 2 && cl.n_meas * 2 >= cl.n_exp) ending_broken = true;
     }
   }
+}
 
-  // Objects: connected components of standing-body cells and of overhang cells.
+// A bin with nothing measured within d2 is judged free only when the ground between d1 and the
+// far limit (d2, or the drop-off edge) returned depth where it was expected.
+bool Frame::judged_free(int b, float drop, float d1_b) const {
+  const Cell* col = &ws.cells[static_cast<std::size_t>(b * nk)];
+  const float far = drop < kInf ? drop : d2;
+  const int k_far = std::min(nk, static_cast<int>(std::ceil(far * inv_dr)));
+  // Coverage per cell, summed as range length: pixel counts would let the near ground (many
+  // pixels per cell) vouch for the far ground (few).
+  int e = 0, unobserved = 0, k_seen = -1;
+  const int k_d1_b = std::min(nk, static_cast<int>(d1_b * inv_dr));
+  for (int k = k_d1_b; k < k_far; ++k) {
+    const Cell& cl = col[k];
+    e += cl.n_exp;
+    unobserved += cl.n_exp >= 2 &&
+                  static_cast<float>(cl.n_meas) < P.min_coverage * static_cast<float>(cl.n_exp);
+    if (cl.n_meas > 0) k_seen = k;
+  }
+  // ...and the measurements must reach the far limit: where the depth reaches less far than d2
+  // (a dark floor, a sensor short of its nominal range), "nothing within d2" is not known.
+  const bool reaches = static_cast<float>(k_seen + 1) * dr >= far * (1.f - P.range_margin);
+  return reaches && e >= P.min_expected &&
+         static_cast<float>(unobserved) * dr <= P.max_unobserved_m + 1e-4f;
+}
+
+// Bin b's barrier cells. Only well-supported cells bar: a cell that just passes the support (a few
+// stereo mismatches at 5-7 m) may stay in the scan as a cautious "near", but must not cut the
+// ground behind it out of the traversable area.
+void Frame::flag_barrier(int b, float drop) {
+  const Cell* col = &ws.cells[static_cast<std::size_t>(b * nk)];
+  std::uint8_t* fl = &ws.flags[static_cast<std::size_t>(b * nk)];
+  for (int k = 0; k < k_d2; ++k) {
+    const float support = ws.thr[static_cast<std::size_t>(k * kThrN + kThrSupport)];
+    if ((fl[k] & kOcc) && !(fl[k] & kHead) && col[k].z_body_min <= P.barrier_max_bottom_m &&
+        static_cast<float>(col[k].n_body) >= P.barrier_support_factor * support)
+      fl[k] |= kBar;
+  }
+  // Beyond a drop-off edge: every cell without measured ground of the wearer's level (the far
+  // side of a hatch, where that ground resumes, stays growable).
+  if (drop < kInf) {
+    for (int k = std::min(nk, static_cast<int>(drop * inv_dr) + 1); k < nk; ++k) {
+      const float support = ws.thr[static_cast<std::size_t>(k * kThrN + kThrSupport)];
+      if (static_cast<float>(col[k].n_ground) < support) fl[k] |= kBar;
+    }
+  }
+}
+
+// Per bin: occupied cells, overhangs, nearest body / head / drop-off, unknown.
+void Frame::judge_bin(int b) {
+  flag_cells(b);
+  float body, head;
+  int k_body;
+  nearest_body(b, body, head, k_body);
+  // d1 of this bin's bearing: at the sides of a pitched (and rolled) camera the lower edge of the
+  // view meets the ground farther out than straight ahead, so low objects there are cut sooner.
+  const float d1_bin = EncodableSpace::ground_near_m(
+      in.K, {in.sensor_min_range_m, std::max(d2, in.sensor_min_range_m + 0.01f)}, in.R_world_camera,
+      c_height, out.scan.centre_deg(b));
+  const float d1_b = d1_bin < kInf ? d1_bin : d1;
+  const bool cut = body_cut(b, body, d1_b);
+  float drop, drop_bottom;
+  dropoff(b, k_body, drop, drop_bottom);
+  // Judged? Something measured within d2 is; otherwise the ground must vouch for the bin.
+  const bool known = body < kInf || judged_free(b, drop, d1_b);
+  out.scan.body[static_cast<std::size_t>(b)] = body;
+  out.scan.head[static_cast<std::size_t>(b)] = head;
+  out.scan.dropoff[static_cast<std::size_t>(b)] = drop;
+  out.scan.unknown[static_cast<std::size_t>(b)] = known && !cut ? 0 : 1;
+  ws.drop_bottom[static_cast<std::size_t>(b)] = drop_bottom;
+  if (P.write_barrier) flag_barrier(b, drop);
+}
+
+// Objects: connected components of standing-body cells and of overhang cells.
+void Frame::find_objects() {
   ws.found.clear();
   ws.found.reserve(kMaxObstacles);
   ws.label.resize(ncells);
@@ -665,7 +730,11 @@ void ObstacleDetector::operator()(const Input& in, Workspace& ws, State& st, Res
       ws.found.push_back(o);
     }
   }
-  // Drop-offs: runs of adjacent bins whose edges lie at similar distances.
+}
+
+// Drop-offs: runs of adjacent bins whose edges lie at similar distances; then every object found,
+// nearest first.
+void Frame::find_dropoffs() {
   for (int b = 0; b < nb;) {
     const float e0 = out.scan.dropoff[static_cast<std::size_t>(b)];
     if (!(e0 < kInf)) {
@@ -699,14 +768,15 @@ void ObstacleDetector::operator()(const Input& in, Workspace& ws, State& st, Res
   }
   std::sort(ws.found.begin(), ws.found.end(),
             [](const Obstacle& a, const Obstacle& b) { return a.distance_m < b.distance_m; });
+}
 
-  // Tracking: nearest obstacles first take the closest track of their kind
-  // within the gates.
+// Tracking: nearest obstacles first take the closest track of their kind within the gates.
+void Frame::track() {
   for (Obstacle& o : ws.found) {
     int best = -1;
     float best_cost = kInf;
     for (std::size_t j = 0; j < st.tracks.size(); ++j) {
-      const Track& t = st.tracks[j];
+      const ObstacleDetector::Track& t = st.tracks[j];
       if (t.matched || t.last.kind != o.kind) continue;
       const float dd = std::fabs(t.last.distance_m - o.distance_m);
       const bool overlap = o.from_deg - P.track_gate_deg <= t.last.to_deg &&
@@ -720,14 +790,14 @@ void ObstacleDetector::operator()(const Input& in, Workspace& ws, State& st, Res
       }
     }
     if (best >= 0) {
-      Track& t = st.tracks[static_cast<std::size_t>(best)];
+      ObstacleDetector::Track& t = st.tracks[static_cast<std::size_t>(best)];
       o.id = t.last.id;
       t.last = o;
       t.matched = true;
       t.seen_far |= o.distance_m >= P.memory_seen_far_m;
     } else if (st.tracks.size() < static_cast<std::size_t>(kMaxObstacles)) {
       o.id = st.next_id++;
-      Track t;
+      ObstacleDetector::Track t;
       t.last = o;
       t.matched = true;
       t.seen_far = o.distance_m >= P.memory_seen_far_m;
@@ -737,10 +807,11 @@ void ObstacleDetector::operator()(const Input& in, Workspace& ws, State& st, Res
     }
     out.obstacles.push_back(o);
   }
-  age_tracks(P, in, st);
-  // Memorised obstacles (went into the sensor's blind zone): reported with age
-  // > 0, and in the scan.
-  for (const Track& t : st.tracks) {
+}
+
+// Memorised obstacles (went into the sensor's blind zone): reported with age > 0, and in the scan.
+void Frame::remember() {
+  for (const ObstacleDetector::Track& t : st.tracks) {
     if (t.matched) continue;
     out.obstacles.push_back(t.last);
     const int b0 = std::max(0, out.scan.bin_of(std::max(t.last.from_deg, out.scan.from_deg)));
@@ -758,24 +829,81 @@ void ObstacleDetector::operator()(const Input& in, Workspace& ws, State& st, Res
       }
     }
   }
+}
 
-  // Grower barrier at the sample grid, each sample covering its step x step
-  // block.
-  if (P.write_barrier) {
-    const std::int32_t* s = ws.sample_cell.data();
-    int n = 0;
-    for (int v = 0; v < K.height; v += step) {
-      for (int u = 0; u < K.width; u += step, ++s) {
-        if (*s < 0 || !(ws.flags[static_cast<std::size_t>(*s)] & kBar)) continue;
-        for (int dv = 0; dv < step && v + dv < K.height; ++dv) {
-          std::uint8_t* row = out.barrier.ptr<std::uint8_t>(v + dv);
-          for (int du = 0; du < step && u + du < K.width; ++du) row[u + du] = 255;
-        }
-        ++n;
+// Grower barrier at the sample grid, each sample covering its step x step block.
+void Frame::write_barrier() {
+  const std::int32_t* s = ws.sample_cell.data();
+  int n = 0;
+  for (int v = 0; v < K.height; v += step) {
+    for (int u = 0; u < K.width; u += step, ++s) {
+      if (*s < 0 || !(ws.flags[static_cast<std::size_t>(*s)] & kBar)) continue;
+      for (int dv = 0; dv < step && v + dv < K.height; ++dv) {
+        std::uint8_t* row = out.barrier.ptr<std::uint8_t>(v + dv);
+        for (int du = 0; du < step && u + du < K.width; ++du) row[u + du] = 255;
       }
+      ++n;
     }
-    out.barrier_px = n * step * step;
   }
+  out.barrier_px = n * step * step;
+}
+
+}  // namespace
+
+void ObstacleDetector::operator()(const Input& in, Workspace& ws, State& st, Result& out) const {
+  const Params& P = params_;
+  const CameraIntrinsics& K = in.K;
+  check_input(in);
+  // Scan geometry from the intrinsics.
+  const BearingRange br = nominal_bearings(K.fx, K.cx, K.width);
+  const int nb =
+      std::min(kMaxBins, static_cast<int>(std::ceil((br.to_deg - br.from_deg) / P.bin_deg)));
+  const int nk =
+      std::min(kMaxRangeBins, static_cast<int>(std::ceil(P.max_range_m / P.range_bin_m)));
+  out.scan.reset(nb, br.from_deg, P.bin_deg);
+  out.obstacles.clear();
+  out.obstacles.reserve(2 * kMaxObstacles);
+  out.barrier_px = 0;
+  out.valid_samples = 0;
+  if (P.write_barrier) {
+    out.barrier.create(K.height, K.width, CV_8UC1);
+    detail::zero(out.barrier);
+  }
+  if (st.tracks.capacity() < static_cast<std::size_t>(kMaxObstacles))
+    st.tracks.reserve(kMaxObstacles);
+  for (Track& t : st.tracks) {
+    t.matched = false;
+    t.last.bearing_deg -= in.yaw_change_deg;
+    t.last.from_deg -= in.yaw_change_deg;
+    t.last.to_deg -= in.yaw_change_deg;
+  }
+  // Frames that cannot be judged: every bin unknown, no obstacles (tracks age).
+  if (in.status != Status::Ok || in.plane == nullptr || !in.limits.known) {
+    out.status = in.status != Status::Ok ? in.status
+                 : in.plane == nullptr   ? Status::NoGround
+                                         : Status::StaleImu;
+    age_tracks(P, in, st);
+    return;
+  }
+  Frame f(P, in, ws, st, out, nb, nk, br.from_deg);
+  // 1. Thresholds per range bin; 2. the sample grid into cells; 3. expected returns.
+  f.build_thresholds();
+  const int valid = f.sample_cloud();
+  out.valid_samples = valid;
+  f.expected_returns();
+  // 4. Each bearing bin judged.
+  ws.flags.resize(static_cast<std::size_t>(nb * nk));
+  std::fill(ws.flags.begin(), ws.flags.end(), std::uint8_t{0});
+  ws.drop_bottom.resize(static_cast<std::size_t>(nb));
+  for (int b = 0; b < nb; ++b) f.judge_bin(b);
+  // 5. Objects, drop-offs, tracking and memory.
+  f.find_objects();
+  f.find_dropoffs();
+  f.track();
+  age_tracks(P, in, st);
+  f.remember();
+  // 6. The grower's barrier.
+  if (P.write_barrier) f.write_barrier();
   out.status = valid > 0 ? Status::Ok : Status::InsufficientDepth;
   if (valid == 0) {
     // No depth at all: nothing can be judged, whatever coverage said.
