@@ -10,7 +10,8 @@
 //  5. seed_half (two column halves), merge_edges_at_split: edges merged into the labels (with the
 //     barrier margin), seeds marked and queued, seed colour histograms;
 //  6. build_seed_model: the histograms dilated into the loose / strict colour tables;
-//  7. grow_half in rounds (two column halves) until nothing crosses the split: breadth-first growth;
+//  7. grow_half in rounds (two column halves) until nothing crosses the split: breadth-first
+//     growth;
 //  8. write_counts.
 #include "traversable/seeded_region_grower.hpp"
 
