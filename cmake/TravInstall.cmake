@@ -47,6 +47,7 @@ set(TRAV_CORE_HEADERS
   seeded_region_grower.hpp
   sensor_source.hpp
   sensor_sync.hpp
+  sim_live.hpp
   simulator.hpp
   stereo_matcher.hpp
   traversable.hpp
@@ -76,7 +77,8 @@ foreach(pair "traversable_hw;TRAV_HW_HEADERS" "traversable_audio;TRAV_AUDIO_HEAD
 endforeach()
 
 # What the package config must find: the core's OpenCV modules (public core, link-only others of the
-# static archive), plus videoio when trav::hw is installed (its headers include it).
+# static archive), plus videoio when trav::hw is installed (its static archive links it; no public
+# header includes it since the backends keep their VideoCapture in an Impl).
 set(TRAV_CONFIG_OPENCV_COMPONENTS core imgproc imgcodecs calib3d ximgproc)
 if(TARGET traversable_hw)
   list(APPEND TRAV_CONFIG_OPENCV_COMPONENTS videoio)
