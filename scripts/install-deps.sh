@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Installs every Debian 12 package libtraversable needs to build, test and run (clang and its
-# runtime libraries: libFuzzer and the sanitizers of the `fuzz` preset, scripts/run-fuzz.sh).
+# runtime libraries: libFuzzer and the sanitizers of the `fuzz` preset, scripts/run-fuzz.sh;
+# clang-format and clang-tidy: scripts/check-format.sh and scripts/run-clang-tidy.sh).
 # Idempotent; run as root (or with sudo available). Nothing is downloaded from outside Debian.
 set -euo pipefail
 SUDO=""
@@ -16,6 +17,7 @@ PKGS=(
   libusb-1.0-0-dev
   sox python3
   clang libclang-rt-dev
+  clang-format clang-tidy
 )
 missing=()
 for p in "${PKGS[@]}"; do

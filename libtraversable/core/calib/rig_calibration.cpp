@@ -163,6 +163,7 @@ MonoCalibrator::Result MonoCalibrator::operator()(const std::string& camera,
   Solve first = run(found);
   r.initial_rms_px = first.rms;
   std::vector<double> errs;
+  errs.reserve(static_cast<std::size_t>(first.per_view.rows));
   for (int i = 0; i < first.per_view.rows; ++i) errs.push_back(first.per_view.at<double>(i));
   const double med = median(errs);
   const double limit = std::max(params_.reject_factor * med, params_.reject_min_px);
