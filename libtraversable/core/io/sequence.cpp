@@ -314,8 +314,10 @@ PngHeader read_png_header(const std::string& path) {
   h.bit_depth = b[24];
   switch (b[25]) {
     case 0: h.channels = 1; break;
-    case 2: h.channels = 3; break;
-    case 3: h.channels = 3; break;
+    case 2:  // RGB
+    case 3:  // palette, expanded to RGB
+      h.channels = 3;
+      break;
     case 4: h.channels = 2; break;
     case 6: h.channels = 4; break;
     default: return h;

@@ -68,8 +68,9 @@ std::string check_integer(std::string_view tok) {
   if (!hex && tok.size() - i > 1 && tok[i] == '0') {
     return "integer '" + std::string(tok) + "' has a leading zero (OpenCV would read it as octal)";
   }
-  // At most 11 significant characters can be in range; longer ones are out without converting.
-  bool out = tok.size() - i > (hex ? 10u : 10u);
+  // After the sign at most 10 characters can be in range (int32 has 10 decimal digits; "0x" and 8
+  // hex digits); longer ones are out without converting.
+  bool out = tok.size() - i > 10u;
   if (!out) {
     const std::string s(tok);
     errno = 0;
