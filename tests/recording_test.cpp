@@ -16,6 +16,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "io/sequence.hpp"
 #include "traversable/errors.hpp"
 #include "traversable/tum_source.hpp"
 
@@ -476,6 +477,29 @@ TEST(Recording, ReaderFatalErrorsNameTheFolderAndReason) {
   EXPECT_EQ(f.error, (dir / "rgb/1.png").string() + ": cannot read colour image (file missing)");
   ASSERT_EQ(f.imu.size(), 1u);
   fs::remove_all(dir);
+}
+
+// The library's one stamp formatter (io/sequence.hpp): the recording's "<s>.<9 digits>" (the
+// inverse of parse_stamp), the live sync's TUM-style 6 digits (truncated), and negative stamps with
+// their sign (the three copies it replaced printed -0.5 s as "0.500000000" or "0.-500000000").
+TEST(StampFormat, NineDigitsInvertParseStampSixTruncateAndNegativesKeepTheirSign) {
+  for (const Timestamp t : {Timestamp{0}, Timestamp{1}, Timestamp{999999999}, Timestamp{1000000000},
+                            Timestamp{1305031102175304000}, Timestamp{8999999999999999999}}) {
+    const std::string text = io::format_stamp(t);
+    Timestamp back = -1;
+    ASSERT_TRUE(io::parse_stamp(text, back)) << text;
+    EXPECT_EQ(back, t) << text;
+  }
+  EXPECT_EQ(io::format_stamp(1305031102175304999), "1305031102.175304999");
+  EXPECT_EQ(io::format_stamp(1305031102175304999, 6), "1305031102.175304");
+  EXPECT_EQ(io::format_stamp(1000000000, 6), "1.000000");
+  EXPECT_EQ(io::format_stamp(-500000000), "-0.500000000");
+  EXPECT_EQ(io::format_stamp(-1500000000, 6), "-1.500000");
+  EXPECT_EQ(io::format_stamp(std::numeric_limits<Timestamp>::min()), "-9223372036.854775808");
+  char small[8];
+  EXPECT_EQ(io::format_stamp(1305031102175304999, small, sizeof small),
+            7u);  // truncated, terminated
+  EXPECT_STREQ(small, "1305031");
 }
 
 }  // namespace

@@ -111,12 +111,26 @@ bool parse_stamp(std::string_view text, Timestamp& out) {
   return true;
 }
 
-std::string format_stamp(Timestamp t) {
-  const std::int64_t s = t / kNanosPerSecond;
-  const std::int64_t ns = t % kNanosPerSecond;
+std::size_t format_stamp(Timestamp t, char* buf, std::size_t size, int digits) {
+  if (size == 0) return 0;
+  digits = std::clamp(digits, 1, 9);
+  // On the magnitude as unsigned: -INT64_MIN does not fit int64.
+  const bool negative = t < 0;
+  const std::uint64_t a =
+      negative ? 0 - static_cast<std::uint64_t>(t) : static_cast<std::uint64_t>(t);
+  const std::uint64_t per_s = static_cast<std::uint64_t>(kNanosPerSecond);
+  std::uint64_t frac = a % per_s;
+  for (int i = digits; i < 9; ++i) frac /= 10;
+  const int n = std::snprintf(buf, size, "%s%llu.%0*llu", negative ? "-" : "",
+                              static_cast<unsigned long long>(a / per_s), digits,
+                              static_cast<unsigned long long>(frac));
+  return n < 0 ? 0 : std::min(static_cast<std::size_t>(n), size - 1);
+}
+
+std::string format_stamp(Timestamp t, int digits) {
   char buf[32];
-  std::snprintf(buf, sizeof buf, "%lld.%09lld", static_cast<long long>(s), static_cast<long long>(ns));
-  return buf;
+  const std::size_t n = format_stamp(t, buf, sizeof buf, digits);
+  return std::string(buf, n);
 }
 
 std::string read_text_file(const std::string& path) {

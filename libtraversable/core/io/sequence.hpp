@@ -26,8 +26,12 @@ constexpr std::int64_t kMaxStampSeconds = 9'000'000'000;
 /// at most kMaxStampSeconds) exactly into nanoseconds. Going through a double would lose ~100 ns at
 /// Unix-epoch magnitudes.
 bool parse_stamp(std::string_view text, Timestamp& out);
-/// "<seconds>.<9 digits>", the inverse of parse_stamp for t >= 0.
-std::string format_stamp(Timestamp t);
+/// The library's one stamp formatter: "<seconds>.<digits>" with `digits` (1..9) fractional digits,
+/// truncated (not rounded), with a leading '-' for t < 0. 9 digits (the recording format) is the
+/// inverse of parse_stamp for t >= 0; 6 is the TUM form of live FrameSet::stamp_str. Writes into
+/// `buf` (NUL-terminated, without allocating) and returns the length written.
+std::size_t format_stamp(Timestamp t, char* buf, std::size_t size, int digits = 9);
+std::string format_stamp(Timestamp t, int digits = 9);
 
 /// One line of an image list ("timestamp filename").
 struct ImageEntry {

@@ -16,6 +16,7 @@
 #include <sstream>
 #include <thread>
 
+#include "io/sequence.hpp"
 #include "traversable/bounded_queue.hpp"
 #include "traversable/errors.hpp"
 #include "traversable/sensor_source.hpp"
@@ -31,13 +32,6 @@ double thread_cpu_s() {
 }
 
 constexpr std::size_t kMaxListedDrops = 4096;  // pending drop stamps kept between two writer wake-ups
-
-// "<seconds>.<9 digits>", the canonical stamp of the recording format (docs/formats.md).
-void format_stamp(Timestamp t, char (&buf)[40]) {
-  const long long s = static_cast<long long>(t / kNanosPerSecond);
-  const long long ns = static_cast<long long>(t % kNanosPerSecond);
-  std::snprintf(buf, sizeof buf, "%lld.%09lld", s, ns < 0 ? -ns : ns);
-}
 
 // Deep copy into `dst`'s existing buffers (cv::Mat::copyTo reallocates only when the size or type
 // changes, i.e. never in a steady live run).
@@ -167,7 +161,7 @@ struct LiveRecorder::Impl {
     std::string lines;
     char stamp[40];
     for (const auto& [t, why] : drops_writing) {
-      format_stamp(t, stamp);
+      io::format_stamp(t, stamp, sizeof stamp);  // the recording format's "<s>.<9 digits>"
       lines += stamp;
       lines += ' ';
       lines += kWhy[static_cast<int>(why)];

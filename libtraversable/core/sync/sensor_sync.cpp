@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <sstream>
 
+#include "io/sequence.hpp"
 #include "traversable/errors.hpp"
 
 namespace trav {
@@ -23,15 +24,8 @@ namespace {
 
 std::size_t idx(StreamId id) { return static_cast<std::size_t>(id); }
 
-std::string format_stamp(Timestamp t) {
-  // TUM-style seconds with microseconds, the form FrameSet::stamp_str uses elsewhere.
-  char buf[32];
-  const long long sec = static_cast<long long>(t / kNanosPerSecond);
-  long long us = static_cast<long long>((t % kNanosPerSecond) / 1000);
-  if (t < 0 && us != 0) us = -us;
-  std::snprintf(buf, sizeof(buf), "%lld.%06lld", sec, us);
-  return buf;
-}
+// TUM-style seconds with microseconds, the form FrameSet::stamp_str uses elsewhere.
+std::string format_stamp(Timestamp t) { return io::format_stamp(t, 6); }
 
 }  // namespace
 
