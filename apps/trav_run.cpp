@@ -186,7 +186,7 @@ int main(int argc, char** argv) {
     if (config.empty() || app.count("--mode") > 0) {
       params.set_mode(mode, outdoor && uri.find("passive=1") != std::string::npos);
     }
-    if (!matcher.empty()) params.matcher = matcher;
+    if (!matcher.empty()) trav::from_string(matcher, params.matcher);  // CLI checked the name
     trav::Pipeline pipeline(src->calibration(), params, &log);
     trav::app::RunWriter writer(out_dir, overlay);
     trav::save_pipeline_params(params, (std::filesystem::path(out_dir) / "params.yaml").string());

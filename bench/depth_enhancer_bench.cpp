@@ -36,7 +36,7 @@ const Input& input() {
     // The densifier's real input: sensor depth fused with registered SGBM depth, before filling.
     DepthEnhancer::Params p = DepthEnhancer::Params::dual();
     p.densify = false;
-    const DepthEnhancer enh(p, i.calib, "sgbm");
+    const DepthEnhancer enh(p, i.calib, StereoKind::Sgbm);
     DepthEnhancer::Workspace ws;
     DepthEnhancer::Result r;
     enh(i.frame, ws, r);
@@ -121,7 +121,7 @@ BENCHMARK(BM_Registration_LeftToColour)->Unit(benchmark::kMillisecond)->MinTime(
 // Whole enhancer. Arg 0: matcher (0 = elas, 1 = sgbm 3-way); arg 1: mode (0 = dual, 1 = stereo).
 void BM_DepthEnhancer(benchmark::State& state) {
   const Input& in = input();
-  const char* kind = state.range(0) == 0 ? "elas" : "sgbm";
+  const StereoKind kind = state.range(0) == 0 ? StereoKind::Elas : StereoKind::Sgbm;
   DepthEnhancer::Params p = state.range(1) == 0 ? DepthEnhancer::Params::dual() : DepthEnhancer::Params::stereo_only();
   const DepthEnhancer enh(p, in.calib, kind);
   DepthEnhancer::Workspace ws;
@@ -135,9 +135,11 @@ void BM_DepthEnhancer(benchmark::State& state) {
   }
   pf.report(state);
   state.counters["fps"] = benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
-  state.SetLabel(std::string(kind) + (state.range(1) == 0 ? " dual" : " stereo") + ", density " +
-                 std::to_string(static_cast<int>(100.f * out.density.final + 0.5f)) + " %" +
-                 (out.status == Status::Ok ? "" : std::string(", ") + to_string(out.status) + ": " + out.message));
+  state.SetLabel(
+      std::string(to_string(kind)) + (state.range(1) == 0 ? " dual" : " stereo") + ", density " +
+      std::to_string(static_cast<int>(100.f * out.density.final + 0.5f)) + " %" +
+      (out.status == Status::Ok ? ""
+                                : std::string(", ") + to_string(out.status) + ": " + out.message));
 }
 BENCHMARK(BM_DepthEnhancer)->Args({0, 0})->Args({1, 0})->Args({0, 1})->Args({1, 1})
     ->Unit(benchmark::kMillisecond)->MinTime(2.0)->UseRealTime()->MeasureProcessCPUTime();

@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "params_range.hpp"
 #include "traversable/errors.hpp"
 
 namespace trav {
@@ -468,13 +469,32 @@ TEST(AttitudeEstimator, ParamsValidationNamesEveryViolation) {
   } catch (const ConfigError& e) {
     const std::string m = e.what();
     EXPECT_THAT(m,
-                ::testing::HasSubstr("AttitudeEstimator::Params::max_imu_age_s = -1: must be > 0"));
+                ::testing::HasSubstr("AttitudeEstimator::Params::max_imu_age_s = -1: must be in (0, 10]"));
     EXPECT_THAT(
-        m, ::testing::HasSubstr("AttitudeEstimator::Params::complementary_tau_s = 0: must be > 0"));
+        m, ::testing::HasSubstr("AttitudeEstimator::Params::complementary_tau_s = 0: must be in (0, 100]"));
     EXPECT_THAT(m, ::testing::HasSubstr("AttitudeEstimator::Params::accel_norm_tolerance = 20"));
     EXPECT_THAT(m, ::testing::HasSubstr("R_camera_imu"));
   }
   EXPECT_NO_THROW(AttitudeEstimator(AttitudeEstimator::Params{}));
+}
+
+// Every numeric field's documented range (attitude_estimator.hpp, docs/formats.md).
+TEST(AttitudeEstimator, EveryParameterHasBothBounds) {
+  using P = AttitudeEstimator::Params;
+  using test::above;
+  using test::expect_range;
+  P b;
+  expect_range(b, &P::max_imu_age_s, "max_imu_age_s", 1e-6, 0.0, 10.0, above(10.0), "in (0, 10]");
+  expect_range(b, &P::future_tolerance_s, "future_tolerance_s", 0.0, -1e-6, 1.0, above(1.0),
+               "in [0, 1]");
+  expect_range(b, &P::accel_norm_tolerance, "accel_norm_tolerance", 1e-3f, 0.f,
+               test::below(kGravity), kGravity, "in (0, 9.80665)");
+  expect_range(b, &P::complementary_tau_s, "complementary_tau_s", 1e-3f, 0.f, 100.f, above(100.f),
+               "in (0, 100]");
+  expect_range(b, &P::max_gyro_only_s, "max_gyro_only_s", 1e-3, 0.0, 60.0, above(60.0),
+               "in (0, 60]");
+  expect_range(b, &P::gyro_bias_tau_s, "gyro_bias_tau_s", 0.f, -1e-3f, 1000.f, above(1000.f),
+               "in [0, 1000] (0 = no bias estimate)");
 }
 
 }  // namespace

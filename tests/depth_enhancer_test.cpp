@@ -23,6 +23,7 @@
 #include <Eigen/LU>
 #include <opencv2/imgcodecs.hpp>
 
+#include "params_range.hpp"
 #include "traversable/depth_enhancer.hpp"
 #include "traversable/errors.hpp"
 #include "traversable/simulator.hpp"
@@ -198,6 +199,13 @@ class TrueDisparity final : public StereoMatcher {
   cv::Mat disparity_;
 };
 
+// The matchers by their params.yaml names (the test tables print them).
+StereoKind kind(const std::string& name) {
+  StereoKind k = StereoKind::Elas;
+  EXPECT_TRUE(from_string(name, k)) << name;
+  return k;
+}
+
 StereoParams stereo_params() {
   StereoParams p;
   p.num_disparities = 64;
@@ -210,9 +218,12 @@ TEST_P(DepthEnhancerMatchers, DensityGrowsSensorRematchedGuidedAndStaysAccurate)
   const Scene s = make_scene();
   DepthEnhancer::Workspace ws;
   DepthEnhancer::Result sensor, stereo, dual;
-  DepthEnhancer(DepthEnhancer::Params::sensor_only(), s.calib, GetParam(), stereo_params())(s.frame, ws, sensor);
-  DepthEnhancer(DepthEnhancer::Params::stereo_only(), s.calib, GetParam(), stereo_params())(s.frame, ws, stereo);
-  DepthEnhancer(DepthEnhancer::Params::dual(), s.calib, GetParam(), stereo_params())(s.frame, ws, dual);
+  DepthEnhancer(DepthEnhancer::Params::sensor_only(), s.calib, kind(GetParam()), stereo_params())(
+      s.frame, ws, sensor);
+  DepthEnhancer(DepthEnhancer::Params::stereo_only(), s.calib, kind(GetParam()), stereo_params())(
+      s.frame, ws, stereo);
+  DepthEnhancer(DepthEnhancer::Params::dual(), s.calib, kind(GetParam()), stereo_params())(
+      s.frame, ws, dual);
   ASSERT_EQ(sensor.status, Status::Ok) << sensor.message;
   ASSERT_EQ(stereo.status, Status::Ok) << stereo.message;
   ASSERT_EQ(dual.status, Status::Ok) << dual.message;
@@ -331,7 +342,8 @@ TEST(DepthEnhancer, RectifiesARawPairWithTheCalibration) {
   cv::absdiff(l, s.frame.ir_left, diff);
   EXPECT_LE(cv::norm(diff, cv::NORM_INF), 1.0);
   // And the whole enhancer runs through the remap path with the same result quality.
-  const DepthEnhancer enh(DepthEnhancer::Params::stereo_only(), s.calib, "sgbm", stereo_params());
+  const DepthEnhancer enh(DepthEnhancer::Params::stereo_only(), s.calib, StereoKind::Sgbm,
+                          stereo_params());
   DepthEnhancer::Workspace ws;
   DepthEnhancer::Result out;
   enh(s.frame, ws, out);
@@ -343,7 +355,8 @@ TEST(DepthEnhancer, BadInputGivesStatusesAndConfigErrors) {
   const Scene s = make_scene();
   DepthEnhancer::Workspace ws;
   DepthEnhancer::Result out;
-  const DepthEnhancer stereo(DepthEnhancer::Params::stereo_only(), s.calib, "sgbm", stereo_params());
+  const DepthEnhancer stereo(DepthEnhancer::Params::stereo_only(), s.calib, StereoKind::Sgbm,
+                             stereo_params());
   // Mismatched pair sizes.
   FrameSet f = s.frame;
   f.ir_right = s.frame.ir_right(cv::Rect(0, 0, W - 8, H)).clone();
@@ -388,7 +401,8 @@ TEST(DepthEnhancer, BadInputGivesStatusesAndConfigErrors) {
   stereo(f, ws, out);
   EXPECT_NE(out.status, Status::BadFrame) << out.message;
   // Dual mode degrades to the stream that is there, and says so.
-  const DepthEnhancer dual(DepthEnhancer::Params::dual(), s.calib, "sgbm", stereo_params());
+  const DepthEnhancer dual(DepthEnhancer::Params::dual(), s.calib, StereoKind::Sgbm,
+                           stereo_params());
   f = s.frame;
   f.ir_right = cv::Mat(H, W, CV_8UC1, cv::Scalar(255));
   dual(f, ws, out);
@@ -418,8 +432,10 @@ TEST(DepthEnhancer, BadInputGivesStatusesAndConfigErrors) {
   // Construction: stereo requested without a stereo calibration or without a matcher.
   Calibration no_stereo = s.calib;
   no_stereo.stereo = StereoCalibration{};
-  EXPECT_THROW(DepthEnhancer(DepthEnhancer::Params::stereo_only(), no_stereo, "sgbm"), ConfigError);
-  EXPECT_THROW(DepthEnhancer(DepthEnhancer::Params::dual(), no_stereo, "elas"), ConfigError);
+  EXPECT_THROW(DepthEnhancer(DepthEnhancer::Params::stereo_only(), no_stereo, StereoKind::Sgbm),
+               ConfigError);
+  EXPECT_THROW(DepthEnhancer(DepthEnhancer::Params::dual(), no_stereo, StereoKind::Elas),
+               ConfigError);
   EXPECT_THROW(DepthEnhancer(DepthEnhancer::Params::dual(), s.calib, nullptr), ConfigError);
   EXPECT_NO_THROW(DepthEnhancer(DepthEnhancer::Params::sensor_only(), no_stereo, nullptr));
   // A raw calibration that cannot be rectified: cameras turned away from each other, or a vertical
@@ -430,7 +446,7 @@ TEST(DepthEnhancer, BadInputGivesStatusesAndConfigErrors) {
   apart.stereo.R_right_left = Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitY()).toRotationMatrix();
   apart.stereo.t_right_left = Eigen::Vector3d(-kB, 0, 0);
   try {
-    DepthEnhancer e(DepthEnhancer::Params::stereo_only(), apart, "sgbm", stereo_params());
+    DepthEnhancer e(DepthEnhancer::Params::stereo_only(), apart, StereoKind::Sgbm, stereo_params());
     FAIL() << "expected ConfigError";
   } catch (const ConfigError& e) {
     EXPECT_NE(std::string(e.what()).find("valid in both views"), std::string::npos) << e.what();
@@ -439,7 +455,8 @@ TEST(DepthEnhancer, BadInputGivesStatusesAndConfigErrors) {
   vertical.stereo.R_right_left = Eigen::Matrix3d::Identity();
   vertical.stereo.t_right_left = Eigen::Vector3d(0, -kB, 0);
   try {
-    DepthEnhancer e(DepthEnhancer::Params::stereo_only(), vertical, "sgbm", stereo_params());
+    DepthEnhancer e(DepthEnhancer::Params::stereo_only(), vertical, StereoKind::Sgbm,
+                    stereo_params());
     FAIL() << "expected ConfigError";
   } catch (const ConfigError& e) {
     EXPECT_NE(std::string(e.what()).find("vertical"), std::string::npos) << e.what();
@@ -448,7 +465,8 @@ TEST(DepthEnhancer, BadInputGivesStatusesAndConfigErrors) {
   Calibration narrow = s.calib;
   narrow.stereo.rectified.width = 48;
   try {
-    DepthEnhancer e(DepthEnhancer::Params::stereo_only(), narrow, "sgbm", stereo_params());
+    DepthEnhancer e(DepthEnhancer::Params::stereo_only(), narrow, StereoKind::Sgbm,
+                    stereo_params());
     FAIL() << "expected ConfigError";
   } catch (const ConfigError& e) {
     EXPECT_NE(std::string(e.what()).find("does not fit the rectified width 48"), std::string::npos) << e.what();
@@ -462,7 +480,7 @@ TEST(DepthEnhancer, BadInputGivesStatusesAndConfigErrors) {
     FAIL() << "expected ConfigError";
   } catch (const ConfigError& e) {
     const std::string m = e.what();
-    EXPECT_NE(m.find("DepthEnhancer::Params::min_depth_m = 0: must be > 0"), std::string::npos) << m;
+    EXPECT_NE(m.find("DepthEnhancer::Params::min_depth_m = 0: must be in (0, 10]"), std::string::npos) << m;
     EXPECT_NE(m.find("min_density = 2"), std::string::npos) << m;
   }
   EXPECT_EQ(depth_enhancer_mode("dual"), DepthEnhancer::Mode::Dual);
@@ -489,7 +507,7 @@ SimRow run_sim(const std::string& scene, const char* matcher, std::size_t index)
   EXPECT_EQ(src.grab(f), FrameSetSource::Grab::Ok) << scene;
   DepthEnhancer::Params p = DepthEnhancer::Params::dual();
   if (src.outdoor()) p.sensor_max_range_m = 6.0f;
-  const DepthEnhancer enh(p, src.calibration(), matcher, stereo_params());
+  const DepthEnhancer enh(p, src.calibration(), kind(matcher), stereo_params());
   DepthEnhancer::Workspace ws;
   DepthEnhancer::Result out;
   enh(f, ws, out);
@@ -549,7 +567,7 @@ RealRow run_real(const std::string& name, const cv::Mat& left, const cv::Mat& ri
   c.stereo = st;
   DepthEnhancer::Params p = DepthEnhancer::Params::stereo_only();
   p.max_depth_m = max_depth_m;
-  const DepthEnhancer enh(p, c, matcher, stereo_params());
+  const DepthEnhancer enh(p, c, kind(matcher), stereo_params());
   FrameSet f;
   f.ir_left = left;
   f.ir_right = right;
@@ -645,6 +663,25 @@ TEST(DepthEnhancerReal, DensityOnRealStereoFrames) {
       EXPECT_GT(r->in_range, 0.8) << matcher;
     }
   }
+}
+
+// The fields params.yaml's `enhance` section sets, at their documented bounds (docs/formats.md).
+TEST(DepthEnhancer, EveryParameterHasBothBounds) {
+  using P = DepthEnhancer::Params;
+  using test::above;
+  using test::expect_range;
+  P b;
+  b.max_depth_m = 50.f;
+  expect_range(b, &P::min_depth_m, "min_depth_m", 1e-3f, 0.f, 10.f, above(10.f), "in (0, 10]");
+  P m = b;
+  m.min_depth_m = 0.2f;
+  expect_range(m, &P::max_depth_m, "max_depth_m", above(0.2f), 0.2f, 100.f, above(100.f),
+               "in (min_depth_m, 100]");
+  expect_range(b, &P::sensor_max_range_m, "sensor_max_range_m", 0.f, -1e-3f, 100.f, above(100.f),
+               "in [0, 100]");
+  expect_range(b, &P::min_density, "min_density", 0.f, -1e-3f, 1.f, above(1.f), "in [0, 1]");
+  expect_range(b, &P::max_clipped_fraction, "max_clipped_fraction", 1e-3f, 0.f, 1.f, above(1.f),
+               "in (0, 1]");
 }
 
 }  // namespace

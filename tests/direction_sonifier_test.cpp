@@ -11,8 +11,9 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
-#include "traversable/errors.hpp"
+#include "params_range.hpp"
 #include "synthetic_camera.hpp"
+#include "traversable/errors.hpp"
 
 namespace trav {
 namespace {
@@ -311,8 +312,10 @@ TEST(DirectionSonifier, ParamsAndInputValidation) {
     const std::string m = e.what();
     EXPECT_THAT(m, ::testing::HasSubstr("DirectionSonifier::Params::sectors = 0: must be in [1, 64]"));
     EXPECT_THAT(m, ::testing::HasSubstr("DirectionSonifier::Params::smoothing_alpha = 0: must be in (0, 1]"));
-    EXPECT_THAT(m, ::testing::HasSubstr("DirectionSonifier::Params::max_gap_m = -1: must be >= 0"));
-    EXPECT_THAT(m, ::testing::HasSubstr("DirectionSonifier::Params::unknown_after_frames = 0: must be >= 1"));
+    EXPECT_THAT(
+        m, ::testing::HasSubstr("DirectionSonifier::Params::max_gap_m = -1: must be in [0, 100]"));
+    EXPECT_THAT(m, ::testing::HasSubstr(
+                       "DirectionSonifier::Params::unknown_after_frames = 0: must be in [1, 300]"));
     EXPECT_THAT(m, ::testing::HasSubstr("DirectionSonifier::Params::sample_step = 0: must be in [1, 16]"));
   }
   Corridor c;
@@ -331,6 +334,43 @@ TEST(DirectionSonifier, ParamsAndInputValidation) {
                InputError);
   EXPECT_STREQ(to_string(CueState::Blocked), "blocked");
   EXPECT_STREQ(to_string(CueState::Ok), "ok");
+}
+
+// Every numeric field's documented range (direction_sonifier.hpp, docs/formats.md).
+TEST(DirectionSonifier, EveryParameterHasBothBounds) {
+  using P = DirectionSonifier::Params;
+  using test::above;
+  using test::expect_range;
+  P b;
+  expect_range(b, &P::sectors, "sectors", 1, 0, 64, 65, "in [1, 64]");
+  expect_range(b, &P::max_length_m, "max_length_m", 1e-3f, 0.f, 100.f, above(100.f), "in (0, 100]");
+  expect_range(b, &P::max_width_m, "max_width_m", 1e-3f, 0.f, 20.f, above(20.f), "in (0, 20]");
+  P r = b;
+  r.max_range_m = 10.f;  // <= 1000 bins of the smallest range_bin_m tried
+  expect_range(r, &P::range_bin_m, "range_bin_m", 0.01f, test::below(0.01f), 2.f, above(2.f),
+               "in [0.01, 2]");
+  expect_range(b, &P::max_gap_m, "max_gap_m", 0.f, -1e-3f, 100.f, above(100.f), "in [0, 100]");
+  expect_range(b, &P::gain_min, "gain_min", 0.f, -1e-3f, 1.f, above(1.f), "in [0, 1]");
+  expect_range(b, &P::gain_gamma, "gain_gamma", 1e-3f, 0.f, 10.f, above(10.f), "in (0, 10]");
+  expect_range(b, &P::pitch_min_hz, "pitch_min_hz", 20.f, test::below(20.f), 4000.f, above(4000.f),
+               "in [20, 4000]");
+  expect_range(b, &P::pitch_octaves, "pitch_octaves", 1e-3f, 0.f, 6.f, above(6.f), "in (0, 6]");
+  expect_range(b, &P::min_observed_fraction, "min_observed_fraction", 0.f, -1e-3f, 1.f, above(1.f),
+               "in [0, 1]");
+  expect_range(b, &P::smoothing_alpha, "smoothing_alpha", 1e-3f, 0.f, 1.f, above(1.f), "in (0, 1]");
+  expect_range(b, &P::hysteresis_m, "hysteresis_m", 0.f, -1e-3f, 10.f, above(10.f), "in [0, 10]");
+  expect_range(b, &P::unknown_after_frames, "unknown_after_frames", 1, 0, 300, 301, "in [1, 300]");
+  P m = b;
+  m.range_bin_m = 0.1f;  // 100 m is 1000 bins of 0.1 m
+  expect_range(m, &P::max_range_m, "max_range_m", above(0.1f), 0.1f, 100.f, above(100.f),
+               "> range_bin_m, <= 1000 range bins and <= 100");
+  expect_range(b, &P::angle_bin_deg, "angle_bin_deg", 0.25f, test::below(0.25f), 10.f, above(10.f),
+               "in [0.25, 10]");
+  expect_range(b, &P::sample_step, "sample_step", 1, 0, 16, 17, "in [1, 16]");
+  expect_range(b, &P::min_bin_fraction, "min_bin_fraction", 1e-3f, 0.f, 1.f, above(1.f),
+               "in (0, 1]");
+  expect_range(b, &P::width_hysteresis_m, "width_hysteresis_m", 0.f, -1e-3f, 10.f, above(10.f),
+               "in [0, 10]");
 }
 
 }  // namespace

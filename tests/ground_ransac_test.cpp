@@ -12,6 +12,7 @@
 #include <random>
 #include <vector>
 
+#include "params_range.hpp"
 #include "traversable/attitude_estimator.hpp"
 #include "traversable/errors.hpp"
 #include "traversable/world_frame_transformer.hpp"
@@ -512,6 +513,33 @@ TEST(GroundRansac, ParamsValidationNamesEveryViolation) {
   EXPECT_THROW(GroundRansac{Q}, ConfigError);
   EXPECT_NO_THROW(GroundRansac{GroundRansac::indoor()});
   EXPECT_NO_THROW(GroundRansac{GroundRansac::outdoor()});
+}
+
+// Every numeric field's documented range (ground_ransac.hpp, docs/formats.md), at its boundaries.
+TEST(GroundRansac, EveryParameterHasBothBounds) {
+  using P = GroundRansac::Params;
+  using test::above;
+  using test::expect_range;
+  P b;
+  b.inlier_threshold_m = 1e-4f;  // so that candidate_band_m's lower boundary is not below it
+  expect_range(b, &P::inlier_threshold_m, "inlier_threshold_m", 1e-4f, 0.f, 0.5f, above(0.5f),
+               "in (0, 0.5]");
+  expect_range(b, &P::max_inclination_deg, "max_inclination_deg", 1e-3f, 0.f, 45.f, above(45.f),
+               "in (0, 45]");
+  expect_range(b, &P::sample_inclination_margin_deg, "sample_inclination_margin_deg", 0.f, -1e-3f,
+               45.f, above(45.f), "in [0, 45]");
+  expect_range(b, &P::candidate_band_m, "candidate_band_m", 1e-4f, 0.f, 3.f, above(3.f),
+               "in (0, 3]");
+  expect_range(b, &P::iterations, "iterations", 1, 0, 10000, 10001, "in [1, 10000]");
+  expect_range(b, &P::subsample_step, "subsample_step", 1, 0, 64, 65, "in [1, 64]");
+  expect_range(b, &P::min_candidates, "min_candidates", 3, 2, 1000000, 1000001, "in [3, 1000000]");
+  expect_range(b, &P::min_inlier_fraction, "min_inlier_fraction", 1e-6f, 0.f, 1.f, above(1.f),
+               "in (0, 1]");
+  expect_range(b, &P::min_inliers, "min_inliers", 3, 2, 1000000, 1000001, "in [3, 1000000]");
+  expect_range(b, &P::refit_iterations, "refit_iterations", 0, -1, 5, 6, "in [0, 5]");
+  expect_range(b, &P::num_threads, "num_threads", 1, 0, 2, 3, "1 or 2");
+  EXPECT_TRUE(GroundRansac::indoor().validate().empty());
+  EXPECT_TRUE(GroundRansac::outdoor().validate().empty());
 }
 
 }  // namespace

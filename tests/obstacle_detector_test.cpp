@@ -10,6 +10,7 @@
 #include <random>
 #include <vector>
 
+#include "params_range.hpp"
 #include "synthetic_camera.hpp"
 #include "traversable/depth_disparity_fusion.hpp"
 #include "traversable/errors.hpp"
@@ -537,6 +538,28 @@ TEST(ObstacleDetector, ObjectVanishingFarAwayIsNotMemorised) {
   ASSERT_EQ(run(render(s)).obstacles.size(), 1u);
   EXPECT_TRUE(run(render({})).obstacles.empty())
       << "a person walking away at 3 m is gone, not kept";
+}
+
+// The bounds added for issue 14 (the others are in ParamsValidation above), at their boundaries.
+TEST(ObstacleDetector, EveryParameterHasBothBounds) {
+  using P = ObstacleDetector::Params;
+  using test::above;
+  using test::expect_range;
+  P b;
+  expect_range(b, &P::depth_noise_a_m, "depth_noise_a_m", 0.f, -1e-4f, 1.f, above(1.f),
+               "in [0, 1]");
+  expect_range(b, &P::depth_noise_b_per_m, "depth_noise_b_per_m", 0.f, -1e-4f, 1.f, above(1.f),
+               "in [0, 1]");
+  expect_range(b, &P::min_expected, "min_expected", 1, 0, 10000, 10001, "in [1, 10000]");
+  expect_range(b, &P::track_gate_m, "track_gate_m", 1e-3f, 0.f, 5.f, above(5.f), "in (0, 5]");
+  expect_range(b, &P::memory_seen_far_m, "memory_seen_far_m", 0.f, -1e-3f, 40.f, above(40.f),
+               "in [0, 40]");
+  expect_range(b, &P::memory_margin_m, "memory_margin_m", 0.f, -1e-3f, 5.f, above(5.f),
+               "in [0, 5]");
+  expect_range(b, &P::barrier_max_bottom_m, "barrier_max_bottom_m", 0.f, -1e-3f, 3.f, above(3.f),
+               "in [0, 3]");
+  expect_range(b, &P::memory_frames, "memory_frames", 0, -1, 300, 301, "in [0, 300]");
+  expect_range(b, &P::sample_step, "sample_step", 1, 0, 4, 5, "in [1, 4]");
 }
 
 }  // namespace

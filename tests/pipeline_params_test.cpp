@@ -105,18 +105,92 @@ TEST(PipelineParams, UnknownPresetIsAnError) {
   EXPECT_THAT(load_error(path), HasSubstr("preset = \"moon\": must be indoor or outdoor"));
 }
 
-TEST(PipelineParams, OutOfRangeValuesAreRejectedByTheStageAtConstruction) {
+TEST(PipelineParams, OutOfRangeValuesAreRejectedWhenTheFileIsRead) {
   const std::string path = write_temp("range.yaml", "%YAML:1.0\nransac:\n  inlier_threshold_m: -0.02\n");
-  const Pipeline::Params q = load_pipeline_params(path);  // types are fine ...
-  EXPECT_THROW(GroundRansac{q.ransac}, ConfigError);      // ... the stage's rules are not
+  EXPECT_EQ(load_error(path), path + ": ransac.inlier_threshold_m = -0.02: must be in (0, 0.5]");
+  // The stage refuses the same value on its own, with its own name.
+  GroundRansac::Params r;
+  r.inlier_threshold_m = -0.02f;
   try {
-    GroundRansac r{q.ransac};
+    GroundRansac g{r};
+    FAIL() << "expected ConfigError";
   } catch (const ConfigError& e) {
-    EXPECT_THAT(e.what(), HasSubstr("inlier_threshold_m"));
-    EXPECT_THAT(e.what(), HasSubstr("-0.02"));
+    EXPECT_THAT(
+        e.what(),
+        HasSubstr(
+            "GroundRansac: GroundRansac::Params::inlier_threshold_m = -0.02: must be in (0, 0.5]"));
   }
 }
 
+// Issue 15: a params.yaml gets *all* its problems in one ConfigError naming the file, type errors
+// and range errors of every section together, each with the key as written in the file.
+TEST(PipelineParams, EveryRangeProblemOfEverySectionIsListedWithItsKey) {
+  const std::string path = write_temp("ranges.yaml",
+                                      "%YAML:1.0\n"
+                                      "ransac:\n  iterations: 20000000\n  num_threads: 3\n"
+                                      "stereo:\n  min_disparity: 2147483647\n  preset: indoor\n"
+                                      "grow:\n  canny_high: 5000\n"
+                                      "walls:\n  max_range_m: 1000\n"
+                                      "sonify:\n  angle_bin_deg: 0.001\n"
+                                      "attitude:\n  max_imu_age_s: 0\n"
+                                      "transform:\n  max_depth_m: 1000\n"
+                                      "obstacles:\n  track_gate_m: 100\n"
+                                      "enhance:\n  max_depth_m: 1000000.0\n"
+                                      "pipeline:\n  previous_plane_frames: -1\n  matcher: bm\n");
+  const std::string msg = load_error(path);
+  EXPECT_EQ(msg.rfind(path + ": ", 0), 0u) << msg;
+  for (const char* want : {
+           "ransac.iterations = 20000000: must be in [1, 10000]",
+           "ransac.num_threads = 3: must be 1 or 2",
+           "stereo.min_disparity = 2147483647: must be in [0, 1024]",
+           "stereo.preset = \"indoor\": must be active_ir or passive",
+           "grow.canny_high = 5000: must be in [canny_low, 2000]",
+           "walls.max_range_m = 1000: must be in (0, 100]",
+           "sonify.angle_bin_deg = 0.001: must be in [0.25, 10]",
+           "attitude.max_imu_age_s = 0: must be in (0, 10]",
+           "transform.max_depth_m = 1000: must be in (min_depth_m (0.2), 100]",
+           "obstacles.track_gate_m = 100: must be in (0, 5]",
+           "enhance.max_depth_m = 1e+06: must be in (min_depth_m, 100]",
+           "pipeline.previous_plane_frames = -1: must be in [0, 300]",
+           "pipeline.matcher = \"bm\": must be elas or sgbm",
+       }) {
+    EXPECT_THAT(msg, HasSubstr(want));
+  }
+  // One message per problem, nothing else: 13 problems joined by "; ".
+  std::size_t joins = 0;
+  for (std::size_t at = msg.find("; "); at != std::string::npos; at = msg.find("; ", at + 1))
+    ++joins;
+  EXPECT_EQ(joins, 12u) << msg;
+}
+
+TEST(PipelineParams, ValidateLabelsEachSectionAndTheConstructorListsThemAll) {
+  Pipeline::Params p = Pipeline::Params::indoor();
+  EXPECT_TRUE(p.validate().empty());
+  EXPECT_TRUE(Pipeline::Params::outdoor().validate().empty());
+  p.ransac.iterations = 0;
+  p.grow.blur_ksize = 4;
+  p.sonify.sectors = 0;
+  p.walls.max_planes = 9;
+  p.min_valid_depth_fraction = 2.f;
+  p.stereo.num_disparities = 40;
+  p.matcher = StereoKind::Sgbm;
+  EXPECT_THAT(
+      p.validate(),
+      ::testing::ElementsAre(
+          "ransac.iterations = 0: must be in [1, 10000]",
+          "grow.blur_ksize = 4: must be odd and in [1, 31]",
+          "walls.max_planes = 9: must be in [0, 8]", "sonify.sectors = 0: must be in [1, 64]",
+          "pipeline.min_valid_depth_fraction = 2: must be in [0, 1]",
+          "stereo.num_disparities = 40: must be in [16, 1024] and divisible by 16 (sgbm)"));
+  try {
+    Pipeline pipeline(calibration_preset("sim"), p);
+    FAIL() << "expected ConfigError";
+  } catch (const ConfigError& e) {
+    const std::string what = e.what();
+    EXPECT_EQ(what.rfind("Pipeline::Params: ransac.iterations = 0", 0), 0u) << what;
+    EXPECT_THAT(what, HasSubstr("; stereo.num_disparities = 40"));
+  }
+}
 
 // The same guard as calib.yaml (libtraversable/core/io/yaml_guard.hpp), issue 14.
 TEST(PipelineParams, HostileFilesGetAFileAndReasonNeverACrashOrHang) {
@@ -144,17 +218,18 @@ TEST(PipelineParams, UpperBoundsAreChecked) {
   };
   Pipeline::Params p = Pipeline::Params::indoor();
   p.ransac.iterations = 20000000;
-  EXPECT_THAT(error_of(p), HasSubstr("GroundRansac::Params::iterations = 20000000: must be in [1, 10000]"));
+  EXPECT_THAT(error_of(p), HasSubstr("ransac.iterations = 20000000: must be in [1, 10000]"));
   p = Pipeline::Params::indoor();
   p.ransac.iterations = 10000;
   EXPECT_EQ(error_of(p), "no error");
   p = Pipeline::Params::outdoor();
   p.set_mode("stereo");
   p.stereo.min_disparity = 2147483647;
-  EXPECT_THAT(error_of(p), HasSubstr("min_disparity = 2.14748e+09: must be in [0, 1024]"));
+  EXPECT_THAT(error_of(p), HasSubstr("stereo.min_disparity = 2147483647: must be in [0, 1024]"));
   p = Pipeline::Params::indoor();
   p.previous_plane_frames = 1000000;
-  EXPECT_THAT(error_of(p), HasSubstr("previous_plane_frames = 1000000: must be in [0, 300]"));
+  EXPECT_THAT(error_of(p),
+              HasSubstr("pipeline.previous_plane_frames = 1000000: must be in [0, 300]"));
 }
 
 

@@ -19,8 +19,9 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "traversable/errors.hpp"
+#include "params_range.hpp"
 #include "synthetic_camera.hpp"
+#include "traversable/errors.hpp"
 
 namespace trav {
 namespace {
@@ -525,8 +526,8 @@ TEST(SeededRegionGrower, ParamsValidationNamesEveryViolation) {
     EXPECT_THAT(m, ::testing::HasSubstr("SeededRegionGrower::Params::grey_strict = 0.5: must be in (0, grey_loose]"));
     EXPECT_THAT(m, ::testing::HasSubstr("SeededRegionGrower::Params::blur_ksize = 4: must be odd"));
     EXPECT_THAT(m, ::testing::HasSubstr("SeededRegionGrower::Params::num_threads = 3"));
-    EXPECT_THAT(m, ::testing::HasSubstr("SeededRegionGrower::Params::canny_high = 10: must be >= canny_low"));
-    EXPECT_THAT(m, ::testing::HasSubstr("SeededRegionGrower::Params::max_range_m = 0: must be > 0"));
+    EXPECT_THAT(m, ::testing::HasSubstr("SeededRegionGrower::Params::canny_high = 10: must be in [canny_low, 2000]"));
+    EXPECT_THAT(m, ::testing::HasSubstr("SeededRegionGrower::Params::max_range_m = 0: must be in (0, 100]"));
     // hue_strict (6) > hue_loose (-1) is a consequence, also reported
     EXPECT_THAT(m, ::testing::HasSubstr("hue_strict_deg = 6"));
   }
@@ -852,6 +853,50 @@ TEST(SeededRegionGrowerRealFrames, KittiAsphaltEgoLaneRecall) {
   const double r_hue = recall(hue_only, &not_road);
   std::cout << "kitti um_000000 hue-only: far ego-lane recall " << r_hue << "\n";
   EXPECT_LT(r_hue, 0.7);  // measured 0.58
+}
+
+// Every numeric field's documented range (seeded_region_grower.hpp, docs/formats.md).
+TEST(SeededRegionGrower, EveryParameterHasBothBounds) {
+  using P = SeededRegionGrower::Params;
+  using test::above;
+  using test::expect_range;
+  P b;
+  expect_range(b, &P::hue_loose_deg, "hue_loose_deg", b.hue_strict_deg, 0.f, 90.f, above(90.f),
+               "in (0, 90]");
+  expect_range(b, &P::hue_strict_deg, "hue_strict_deg", 1e-3f, 0.f, b.hue_loose_deg,
+               above(b.hue_loose_deg), "in (0, hue_loose_deg]");
+  expect_range(b, &P::saturation_gate, "saturation_gate", 0.f, -1e-3f, 1.f, above(1.f),
+               "in [0, 1]");
+  expect_range(b, &P::value_min, "value_min", 0.f, -1e-3f, 1.f, above(1.f), "in [0, 1]");
+  expect_range(b, &P::grey_loose, "grey_loose", b.grey_strict, 0.f, 1.f, above(1.f), "in (0, 1]");
+  expect_range(b, &P::grey_strict, "grey_strict", 1e-3f, 0.f, b.grey_loose, above(b.grey_loose),
+               "in (0, grey_loose]");
+  P c = b;
+  c.canny_high = 2000.0;
+  expect_range(c, &P::canny_low, "canny_low", 0.0, -1e-3, 2000.0, above(2000.0), "in [0, 2000]");
+  expect_range(b, &P::canny_high, "canny_high", b.canny_low, test::below(b.canny_low), 2000.0,
+               above(2000.0), "in [canny_low, 2000]");
+  P h = b;
+  h.overhang_min_height_m = 1.5f;  // above every ground_height_tol_m tried
+  h.head_clearance_m = 0.f;
+  expect_range(h, &P::ground_height_tol_m, "ground_height_tol_m", 1e-4f, 0.f, 1.f, above(1.f),
+               "in (0, 1]");
+  expect_range(b, &P::max_height_step_m, "max_height_step_m", 1e-4f, 0.f, 1.f, above(1.f),
+               "in (0, 1]");
+  expect_range(b, &P::max_depth_step_ratio, "max_depth_step_ratio", 1e-4f, 0.f, 1.f, above(1.f),
+               "in (0, 1]");
+  expect_range(b, &P::max_range_m, "max_range_m", 1e-3f, 0.f, 100.f, above(100.f), "in (0, 100]");
+  expect_range(b, &P::blur_ksize, "blur_ksize", 1, -1, 31, 33, "odd and in [1, 31]");
+  expect_range(b, &P::num_threads, "num_threads", 1, 0, 2, 3, "in [1, 2]");
+  expect_range(b, &P::seed_model_min_fraction, "seed_model_min_fraction", 0.f, -1e-6f, 0.1f,
+               above(0.1f), "in [0, 0.1]");
+  expect_range(b, &P::shadow_run_px, "shadow_run_px", 0, -1, 64, 65, "in [0, 64]");
+  expect_range(b, &P::soft_edge_value, "soft_edge_value", 0.f, -1e-3f, 1.f, above(1.f),
+               "in [0, 1]");
+  expect_range(b, &P::soft_edge_span_px, "soft_edge_span_px", 2, 0, 16, 18, "even and in [2, 16]");
+  expect_range(b, &P::overhang_min_points, "overhang_min_points", 1, 0, 1000, 1001, "in [1, 1000]");
+  EXPECT_TRUE(SeededRegionGrower::indoor().validate().empty());
+  EXPECT_TRUE(SeededRegionGrower::outdoor().validate().empty());
 }
 
 }  // namespace

@@ -16,6 +16,7 @@
 #include <string>
 
 #include "middlebury_io.hpp"
+#include "params_range.hpp"
 #include "traversable/errors.hpp"
 // Last: it defines malloc and friends.
 #include "malloc_counter.hpp"
@@ -344,7 +345,7 @@ TEST(LargeScaleMatcher, SteadyStateFramesAllocateNothing) {
 
 TEST(StereoMatcher, BadInputThrowsInputError) {
   const auto pair = test::render_synthetic_pair(cv::Size(160, 120), 0.0, 0.0, 5.0, 7);
-  for (const char* kind : {"elas", "sgbm"}) {
+  for (const StereoKind kind : {StereoKind::Elas, StereoKind::Sgbm}) {
     StereoParams sp;
     sp.num_disparities = 32;
     const auto m = make_stereo_matcher(kind, sp);
@@ -353,21 +354,21 @@ TEST(StereoMatcher, BadInputThrowsInputError) {
     cv::cvtColor(pair.left, colour, cv::COLOR_GRAY2BGR);
     pair.left.convertTo(u16, CV_16U);
     cv::resize(pair.right, wide, cv::Size(170, 120));
-    EXPECT_THROW(m->compute(cv::Mat(), pair.right, ws, disp), InputError) << kind;
-    EXPECT_THROW(m->compute(pair.left, cv::Mat(), ws, disp), InputError) << kind;
-    EXPECT_THROW(m->compute(pair.left, wide, ws, disp), InputError) << kind;
-    EXPECT_THROW(m->compute(colour, colour, ws, disp), InputError) << kind;
-    EXPECT_THROW(m->compute(u16, u16, ws, disp), InputError) << kind;
+    EXPECT_THROW(m->compute(cv::Mat(), pair.right, ws, disp), InputError) << to_string(kind);
+    EXPECT_THROW(m->compute(pair.left, cv::Mat(), ws, disp), InputError) << to_string(kind);
+    EXPECT_THROW(m->compute(pair.left, wide, ws, disp), InputError) << to_string(kind);
+    EXPECT_THROW(m->compute(colour, colour, ws, disp), InputError) << to_string(kind);
+    EXPECT_THROW(m->compute(u16, u16, ws, disp), InputError) << to_string(kind);
     // 32 disparities on a 30 px wide pair: the range does not fit.
     EXPECT_THROW(m->compute(pair.left.colRange(0, 30), pair.right.colRange(0, 30), ws, disp),
                  InputError)
-        << kind;
+        << to_string(kind);
     try {
       m->compute(pair.left, wide, ws, disp);
     } catch (const InputError& e) {
       EXPECT_NE(std::string(e.what()).find("size"), std::string::npos) << e.what();
     }
-    EXPECT_NO_THROW(m->compute(pair.left, pair.right, ws, disp)) << kind;
+    EXPECT_NO_THROW(m->compute(pair.left, pair.right, ws, disp)) << to_string(kind);
   }
 }
 
@@ -402,23 +403,45 @@ TEST(StereoMatcher, BadParamsThrowConfigErrorNamingEveryField) {
   }
 }
 
-TEST(StereoMatcher, FactoryBuildsBothKindsAndRejectsUnknownNames) {
+TEST(StereoMatcher, FactoryBuildsBothKindsAndRejectsBadParams) {
   StereoParams sp;
-  EXPECT_EQ(make_stereo_matcher("elas", sp)->name(), "elas");
-  EXPECT_EQ(make_stereo_matcher("sgbm", sp)->name(), "sgbm");
-  EXPECT_EQ(make_stereo_matcher("sgbm", sp)->max_disparity(), 63);
-  sp.preset = "passive";
-  EXPECT_EQ(make_stereo_matcher("elas", sp)->max_disparity(), 63);
-  EXPECT_THROW(make_stereo_matcher("bm", sp), ConfigError);
-  sp.preset = "indoor";
-  EXPECT_THROW(make_stereo_matcher("elas", sp), ConfigError);
-  StereoParams bad_mode;
-  bad_mode.sgbm_mode = "5way";
-  EXPECT_THROW(make_stereo_matcher("sgbm", bad_mode), ConfigError);
+  EXPECT_EQ(make_stereo_matcher(StereoKind::Elas, sp)->name(), "elas");
+  EXPECT_EQ(make_stereo_matcher(StereoKind::Sgbm, sp)->name(), "sgbm");
+  EXPECT_EQ(make_stereo_matcher(StereoKind::Sgbm, sp)->max_disparity(), 63);
+  sp.preset = ElasPreset::Passive;
+  EXPECT_EQ(make_stereo_matcher(StereoKind::Elas, sp)->max_disparity(), 63);
   StereoParams bad_range;
   bad_range.num_disparities = 50;
-  EXPECT_THROW(make_stereo_matcher("sgbm", bad_range), ConfigError);
-  EXPECT_NO_THROW(make_stereo_matcher("elas", bad_range));
+  EXPECT_THROW(make_stereo_matcher(StereoKind::Sgbm, bad_range), ConfigError);
+  EXPECT_NO_THROW(make_stereo_matcher(StereoKind::Elas, bad_range));
+}
+
+TEST(StereoMatcher, SettingsRoundTripThroughTheirTextForms) {
+  for (const StereoKind k : {StereoKind::Elas, StereoKind::Sgbm}) {
+    StereoKind back = k == StereoKind::Elas ? StereoKind::Sgbm : StereoKind::Elas;
+    EXPECT_TRUE(from_string(to_string(k), back));
+    EXPECT_EQ(back, k);
+  }
+  for (const ElasPreset p : {ElasPreset::ActiveIr, ElasPreset::Passive}) {
+    ElasPreset back = p == ElasPreset::ActiveIr ? ElasPreset::Passive : ElasPreset::ActiveIr;
+    EXPECT_TRUE(from_string(to_string(p), back));
+    EXPECT_EQ(back, p);
+  }
+  for (const auto m :
+       {SgbmMatcher::Mode::Sgbm, SgbmMatcher::Mode::HH, SgbmMatcher::Mode::ThreeWay}) {
+    SgbmMatcher::Mode back =
+        m == SgbmMatcher::Mode::HH ? SgbmMatcher::Mode::Sgbm : SgbmMatcher::Mode::HH;
+    EXPECT_TRUE(from_string(to_string(m), back));
+    EXPECT_EQ(back, m);
+  }
+  StereoKind k = StereoKind::Sgbm;
+  EXPECT_FALSE(from_string("bm", k));
+  EXPECT_EQ(k, StereoKind::Sgbm);  // unchanged
+  ElasPreset p = ElasPreset::Passive;
+  EXPECT_FALSE(from_string("indoor", p));
+  SgbmMatcher::Mode m = SgbmMatcher::Mode::HH;
+  EXPECT_FALSE(from_string("5way", m));
+  EXPECT_EQ(m, SgbmMatcher::Mode::HH);
 }
 
 TEST(SgbmMatcher, ConvertsFixedPointToPixelsForEveryMode) {
@@ -438,6 +461,77 @@ TEST(SgbmMatcher, ConvertsFixedPointToPixelsForEveryMode) {
     EXPECT_GE(a.good(), 0.95) << int(mode);
     // No match -> exactly kInvalidDisparity; the left strip without partner pixels has none.
     EXPECT_EQ(disp.at<float>(120, 5), kInvalidDisparity);
+  }
+}
+
+// Every numeric field's documented range (stereo_matcher.hpp, docs/formats.md). Issue 14:
+// stereo.min_disparity = 2147483647 was accepted and overflowed min + num in the matchers.
+TEST(StereoMatcher, EveryParameterHasBothBounds) {
+  using test::above;
+  using test::expect_range;
+  {
+    using P = StereoParams;
+    const P b;
+    for (const StereoKind kind : {StereoKind::Elas, StereoKind::Sgbm}) {
+      SCOPED_TRACE(to_string(kind));
+      const auto v = [kind](const P& p) { return p.validate(kind); };
+      expect_range(b, &P::min_disparity, "min_disparity", 0, -1, 1024, 1025, "in [0, 1024]", v);
+      expect_range(b, &P::num_threads, "num_threads", 1, 0, 8, 9, "in [1, 8]", v);
+      expect_range(b, &P::block_size, "block_size", 1, -1, 11, 13, "odd and in [1, 11]", v);
+    }
+    expect_range(b, &P::num_disparities, "num_disparities", 2, 1, 1024, 1025, "in [2, 1024]",
+                 [](const P& p) { return p.validate(StereoKind::Elas); });
+    expect_range(b, &P::num_disparities, "num_disparities", 16, 0, 1024, 1040,
+                 "in [16, 1024] and divisible by 16 (sgbm)",
+                 [](const P& p) { return p.validate(StereoKind::Sgbm); });
+  }
+  {
+    using P = LargeScaleMatcher::Params;
+    const P b;
+    expect_range(b, &P::min_disparity, "min_disparity", 0, -1, 1024, 1025, "in [0, 1024]");
+    expect_range(b, &P::num_disparities, "num_disparities", 2, 1, 1024, 1025, "in [2, 1024]");
+    expect_range(b, &P::num_threads, "num_threads", 1, 0, 8, 9, "in [1, 8]");
+    expect_range(b, &P::support_step, "support_step", 2, 1, 32, 33, "in [2, 32]");
+    expect_range(b, &P::support_ratio, "support_ratio", 1e-3f, 0.f, test::below(1.f), 1.f,
+                 "in (0, 1)");
+    expect_range(b, &P::support_texture, "support_texture", 0, -1, 2048, 2049, "in [0, 2048]");
+    expect_range(b, &P::lr_threshold, "lr_threshold", 0, -1, 64, 65, "in [0, 64]");
+    expect_range(b, &P::incon_window, "incon_window", 1, 0, 64, 65, "in [1, 64]");
+    expect_range(b, &P::incon_threshold, "incon_threshold", 0, -1, 64, 65, "in [0, 64]");
+    expect_range(b, &P::incon_min_support, "incon_min_support", 0, -1, 1000, 1001, "in [0, 1000]");
+    expect_range(b, &P::grid_size, "grid_size", 4, 3, 256, 257, "in [4, 256]");
+    expect_range(b, &P::grid_radius, "grid_radius", 0, -1, 16, 17, "in [0, 16]");
+    expect_range(b, &P::beta, "beta", 1e-4f, 0.f, 100.f, above(100.f), "in (0, 100]");
+    expect_range(b, &P::gamma, "gamma", 0.f, -1e-3f, 1000.f, above(1000.f), "in [0, 1000]");
+    expect_range(b, &P::sigma, "sigma", 1e-3f, 0.f, 64.f, above(64.f), "in (0, 64]");
+    expect_range(b, &P::prior_radius, "prior_radius", 0, -1, 16, 17, "in [0, 16]");
+    expect_range(b, &P::match_texture, "match_texture", 0, -1, 2048, 2049, "in [0, 2048]");
+    expect_range(b, &P::speckle_size, "speckle_size", 0, -1, 1000000, 1000001, "in [0, 1000000]");
+    expect_range(b, &P::speckle_diff, "speckle_diff", 0.f, -1e-3f, 64.f, above(64.f), "in [0, 64]");
+    expect_range(b, &P::gap_width, "gap_width", 0, -1, 1024, 1025, "in [0, 1024]");
+    expect_range(b, &P::gap_disc, "gap_disc", 0.f, -1e-3f, 1024.f, above(1024.f), "in [0, 1024]");
+    expect_range(b, &P::mean_diff, "mean_diff", 1e-3f, 0.f, 64.f, above(64.f), "in (0, 64]");
+    EXPECT_TRUE(P::active_ir().validate().empty());
+    EXPECT_TRUE(P::passive().validate().empty());
+  }
+  {
+    using P = SgbmMatcher::Params;
+    P b;
+    expect_range(b, &P::min_disparity, "min_disparity", 0, -1, 1024, 1025, "in [0, 1024]");
+    expect_range(b, &P::num_disparities, "num_disparities", 16, 0, 1024, 1040,
+                 "in [16, 1024] and divisible by 16");
+    expect_range(b, &P::block_size, "block_size", 1, -1, 11, 13, "odd and in [1, 11]");
+    expect_range(b, &P::p1, "p1", 0, -1, 16384, 16385, "in [0, 16384]");
+    P q = b;
+    q.p1 = 1;
+    expect_range(q, &P::p2, "p2", 0, -1, 16384, 16385, "in [0, 16384]");
+    expect_range(b, &P::disp12_max_diff, "disp12_max_diff", -1, -2, 1024, 1025,
+                 "in [-1, 1024] (-1 = off)");
+    expect_range(b, &P::pre_filter_cap, "pre_filter_cap", 1, 0, 63, 64, "in [1, 63]");
+    expect_range(b, &P::uniqueness_ratio, "uniqueness_ratio", 0, -1, 100, 101, "in [0, 100]");
+    expect_range(b, &P::speckle_window_size, "speckle_window_size", 0, -1, 1000000, 1000001,
+                 "in [0, 1000000]");
+    expect_range(b, &P::speckle_range, "speckle_range", 0, -1, 64, 65, "in [0, 64]");
   }
 }
 

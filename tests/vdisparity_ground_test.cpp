@@ -318,11 +318,11 @@ TEST(VDisparityGroundReal, KittiStreetHasTheRigsHeightAndALevelPitch) {
   const cv::Mat left = cv::imread(data + "/stereo_kitti_odometry_pair/left.png", cv::IMREAD_GRAYSCALE);
   const cv::Mat right = cv::imread(data + "/stereo_kitti_odometry_pair/right.png", cv::IMREAD_GRAYSCALE);
   ASSERT_FALSE(left.empty() || right.empty());
-  for (const char* kind : {"elas", "sgbm"}) {
-    SCOPED_TRACE(kind);
+  for (const StereoKind kind : {StereoKind::Elas, StereoKind::Sgbm}) {
+    SCOPED_TRACE(to_string(kind));
     StereoParams sp;
     sp.num_disparities = 96;
-    sp.preset = "passive";
+    sp.preset = ElasPreset::Passive;
     const auto matcher = make_stereo_matcher(kind, sp);
     StereoMatcher::Workspace mws;
     cv::Mat disparity;
@@ -339,10 +339,10 @@ TEST(VDisparityGroundReal, KittiStreetHasTheRigsHeightAndALevelPitch) {
     vd({disparity, {718.856, 718.856, 607.1928, 185.2157, 0.537}, kNoImu, kNoImu}, ws, r);
     EXPECT_FALSE(r.roll_compensated);
     EXPECT_TRUE(r.roll_estimated);
-    std::printf("KITTI %s: estimated roll %.2f deg\n", kind, r.roll_deg);
+    std::printf("KITTI %s: estimated roll %.2f deg\n", to_string(kind), r.roll_deg);
     ASSERT_EQ(r.status, Status::Ok) << r.reason;
-    std::printf("KITTI %s: pitch %.2f deg, height %.3f m, inlier rows %d, ground px %d\n", kind, r.pitch_deg,
-                r.camera_height_m, r.inlier_rows, r.ground_px);
+    std::printf("KITTI %s: pitch %.2f deg, height %.3f m, inlier rows %d, ground px %d\n",
+                to_string(kind), r.pitch_deg, r.camera_height_m, r.inlier_rows, r.ground_px);
     EXPECT_NEAR(r.camera_height_m, 1.65, 0.15);
     EXPECT_NEAR(r.pitch_deg, 0.0, 3.0);
     // The road fills most of the lower half: most of the bottom quarter's valid pixels are ground.
@@ -389,8 +389,8 @@ TEST(VDisparityGroundReal, UncalibratedStreetPairsFindTheRoadAndNotTheObstacles)
     ASSERT_FALSE(left.empty() || right.empty());
     StereoParams sp;
     sp.num_disparities = c.disparities;
-    sp.preset = "passive";
-    const auto matcher = make_stereo_matcher("elas", sp);
+    sp.preset = ElasPreset::Passive;
+    const auto matcher = make_stereo_matcher(StereoKind::Elas, sp);
     StereoMatcher::Workspace mws;
     cv::Mat disparity;
     matcher->compute(left, right, mws, disparity);

@@ -12,9 +12,10 @@
 #include <limits>
 #include <vector>
 
+#include "params_range.hpp"
+#include "synthetic_camera.hpp"
 #include "traversable/errors.hpp"
 #include "traversable/seeded_region_grower.hpp"
-#include "synthetic_camera.hpp"
 
 namespace trav {
 namespace {
@@ -311,6 +312,51 @@ TEST(VerticalPlaneBarrier, BadInputIsAnInputErrorNamingIt) {
                 ::testing::HasSubstr(
                     "barrier mask must be CV_8UC1 of the colour size 640x480, got 320x240"));
   }
+}
+
+// Every numeric field's documented range (vertical_plane_barrier.hpp, docs/formats.md).
+TEST(VerticalPlaneBarrier, EveryParameterHasBothBounds) {
+  using P = VerticalPlaneBarrier::Params;
+  using test::above;
+  using test::expect_range;
+  P b;
+  b.max_height_m = 5.f;  // above min_height_m + min_vertical_extent_m for every value tried
+  b.min_vertical_extent_m = 0.25f;
+  expect_range(b, &P::max_planes, "max_planes", 0, -1, 8, 9, "in [0, 8]");
+  P h = b;
+  h.min_vertical_extent_m = 0.1f;
+  expect_range(h, &P::min_height_m, "min_height_m", 1e-3f, 0.f, 1.f, above(1.f), "in (0, 1]");
+  P e = b;
+  e.min_height_m = 0.1f;
+  expect_range(e, &P::min_vertical_extent_m, "min_vertical_extent_m", 1e-3f, 0.f, 2.f, above(2.f),
+               "in (0, 2]");
+  expect_range(b, &P::max_height_m, "max_height_m", above(b.min_height_m + b.min_vertical_extent_m),
+               b.min_height_m + b.min_vertical_extent_m, 5.f, above(5.f),
+               "> min_height_m + min_vertical_extent_m and <= 5");
+  expect_range(b, &P::sample_step, "sample_step", 1, 0, 8, 9, "in [1, 8]");
+  expect_range(b, &P::min_cell_points, "min_cell_points", 1, 0, 1000, 1001, "in [1, 1000]");
+  P t = b;
+  t.max_thickness_m = 2.f;
+  expect_range(t, &P::line_tolerance_m, "line_tolerance_m", 1e-3f, 0.f, 0.5f, above(0.5f),
+               "in (0, 0.5]");
+  expect_range(b, &P::min_length_m, "min_length_m", 1e-3f, 0.f, 10.f, above(10.f), "in (0, 10]");
+  expect_range(b, &P::max_gap_m, "max_gap_m", VerticalPlaneBarrier::kCellM,
+               test::below(VerticalPlaneBarrier::kCellM), 5.f, above(5.f),
+               "in [0.1 (one grid cell), 5]");
+  expect_range(b, &P::max_thickness_m, "max_thickness_m", above(b.line_tolerance_m),
+               b.line_tolerance_m, 2.f, above(2.f), "in (line_tolerance_m, 2]");
+  expect_range(b, &P::max_beside_fraction, "max_beside_fraction", 0.f, -1e-3f, 10.f, above(10.f),
+               "in [0, 10]");
+  expect_range(b, &P::ransac_iterations, "ransac_iterations", 1, 0, 10000, 10001, "in [1, 10000]");
+  expect_range(b, &P::end_margin_m, "end_margin_m", 0.f, -1e-3f, 1.f, above(1.f), "in [0, 1]");
+  expect_range(b, &P::probe_distance_m, "probe_distance_m", 1e-3f, 0.f, 2.f, above(2.f),
+               "in (0, 2]");
+  expect_range(b, &P::max_range_m, "max_range_m", 1e-3f, 0.f, 100.f, above(100.f), "in (0, 100]");
+  expect_range(b, &P::range_margin, "range_margin", 0.f, -1e-3f, test::below(1.f), 1.f,
+               "in [0, 1)");
+  expect_range(b, &P::max_seen_through, "max_seen_through", 0.f, -1e-3f, 1.f, above(1.f),
+               "in [0, 1]");
+  expect_range(b, &P::min_recession, "min_recession", 0.f, -1e-3f, 1.f, above(1.f), "in [0, 1]");
 }
 
 }  // namespace

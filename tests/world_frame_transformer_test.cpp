@@ -11,6 +11,7 @@
 #include <opencv2/calib3d.hpp>
 #include <tuple>
 
+#include "params_range.hpp"
 #include "traversable/attitude_estimator.hpp"
 #include "traversable/errors.hpp"
 
@@ -204,14 +205,29 @@ TEST(WorldFrameTransformer, ParamsValidationNamesEveryViolation) {
   } catch (const ConfigError& e) {
     const std::string m = e.what();
     EXPECT_THAT(
-        m, ::testing::HasSubstr("WorldFrameTransformer::Params::min_depth_m = -0.5: must be >= 0"));
+        m, ::testing::HasSubstr("WorldFrameTransformer::Params::min_depth_m = -0.5: must be in [0, 10]"));
     EXPECT_THAT(
         m,
         ::testing::HasSubstr(
-            "WorldFrameTransformer::Params::max_depth_m = -1: must be finite and > min_depth_m"));
+            "WorldFrameTransformer::Params::max_depth_m = -1: must be in (min_depth_m (-0.5), 100]"));
     EXPECT_THAT(
         m, ::testing::HasSubstr("WorldFrameTransformer::Params::num_threads = 3: must be 1 or 2"));
   }
+}
+
+// Every numeric field's documented range (world_frame_transformer.hpp, docs/formats.md).
+TEST(WorldFrameTransformer, EveryParameterHasBothBounds) {
+  using P = WorldFrameTransformer::Params;
+  using test::above;
+  using test::expect_range;
+  P b;
+  b.max_depth_m = 50.f;
+  expect_range(b, &P::min_depth_m, "min_depth_m", 0.f, -1e-3f, 10.f, above(10.f), "in [0, 10]");
+  P m = b;
+  m.min_depth_m = 0.2f;
+  expect_range(m, &P::max_depth_m, "max_depth_m", above(0.2f), 0.2f, 100.f, above(100.f),
+               "in (min_depth_m (0.2), 100]");
+  expect_range(b, &P::num_threads, "num_threads", 1, 0, 2, 3, "1 or 2");
 }
 
 }  // namespace

@@ -9,6 +9,7 @@
 /// the head-sway accelerations of walking. Yaw is not observable and not needed: world y is the
 /// horizontal projection of the optical axis (docs/architecture.md).
 
+#include <string>
 #include <vector>
 
 #include <Eigen/Core>
@@ -42,6 +43,9 @@ class TRAV_EXPORT AttitudeEstimator {
     /// filter); 0 disables it. MEMS gyros start with biases of several deg/s (EuRoC's ADIS16448:
     /// 4.6 deg/s), which without it would tilt the fused up vector by about bias * tau.
     float gyro_bias_tau_s = 1.0f;
+    /// Every violated rule, one message each ("AttitudeEstimator::Params::<field> = <value>: must
+    /// be <rule>"); empty when valid. The constructor throws ConfigError listing them all.
+    std::vector<std::string> validate() const;
   };
 
   /// Filter state, owned by the caller (one per stream); reset() restarts it.

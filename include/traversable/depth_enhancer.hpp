@@ -73,10 +73,10 @@ class TRAV_EXPORT DepthEnhancer {
   struct Params {
     Mode mode = Mode::Sensor;
     bool densify = true;              ///< run the GuidedDensifier (needs colour, or a grey guide)
-    float min_depth_m = 0.2f;         ///< m, > 0: stereo depth nearer than this is dropped
-    float max_depth_m = 20.0f;        ///< m, > min_depth_m: stereo depth farther than this is dropped
-                                      ///< (also the limit of fused and filled depth)
-    /// m, >= 0: far range limit of the depth sensor (structured light: ~4 m indoors; 0 = none).
+    float min_depth_m = 0.2f;         ///< m, (0, 10]: stereo depth nearer than this is dropped
+    float max_depth_m = 20.0f;        ///< m, (min_depth_m, 100]: stereo depth farther than this is
+                                ///< dropped (also the limit of fused and filled depth)
+    /// m, [0, 100]: far range limit of the depth sensor (structured light: ~4 m indoors; 0 = none).
     /// In Sensor mode the densifier does not fill next to depth this far (GuidedDensifier::
     /// Params::range_limit_m): beyond it the sensor is blind, the holes are not dropouts.
     float sensor_max_range_m = 4.0f;
@@ -131,7 +131,7 @@ class TRAV_EXPORT DepthEnhancer {
   /// a disparity range that does not fit the rectified width.
   DepthEnhancer(Params params, const Calibration& calib, const StereoMatcher* matcher);
   /// Owns a matcher made by make_stereo_matcher(kind, stereo).
-  DepthEnhancer(Params params, const Calibration& calib, const std::string& matcher_kind,
+  DepthEnhancer(Params params, const Calibration& calib, StereoKind matcher_kind,
                 const StereoParams& stereo = {});
   ~DepthEnhancer();
   DepthEnhancer(DepthEnhancer&&) noexcept;

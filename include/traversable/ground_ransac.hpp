@@ -16,6 +16,7 @@
 /// Algorithm, parameters and measurements: docs/stages/geometry.md.
 
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include <Eigen/Core>
@@ -52,6 +53,9 @@ class TRAV_EXPORT GroundRansac {
     /// 1..2: threads for inlier counting and the full-resolution passes (cv::parallel_for_). The
     /// result is bit-identical for 1 and 2 (fixed split, fixed reduction order).
     int num_threads = 1;
+    /// Every violated rule, one message each ("GroundRansac::Params::<field> = <value>: must be
+    /// <rule>"); empty when valid. The constructor throws ConfigError listing them all.
+    std::vector<std::string> validate() const;
   };
   struct Input {
     const cv::Mat& cloud;           ///< CV_32FC3 world cloud, NaN = none

@@ -83,7 +83,7 @@ class TRAV_EXPORT ObstacleDetector {
     float body_min_height_m = 0.15f;
     /// m, [0, 1]: highest body surface above the camera (DESIGN.md: h + 0.3)
     float body_above_camera_m = 0.3f;
-    /// m, (0, h): head band starts this far below the camera (DESIGN.md: h -
+    /// m, (0, 2] (and below h): head band starts this far below the camera (DESIGN.md: h -
     /// 0.5)
     float head_below_camera_m = 0.5f;
     /// m, [body_min_height_m, 2]: an overhang has no surface between this and
@@ -103,18 +103,18 @@ class TRAV_EXPORT ObstacleDetector {
     /// m, (0, body_min_height_m): |height| within this is ground (before noise
     /// widening)
     float ground_tol_m = 0.05f;
-    /// >= 0: thresholds are widened to this many height-noise sigmas of the
+    /// [0, 10]: thresholds are widened to this many height-noise sigmas of the
     /// point's depth source
     float noise_sigmas = 3.f;
-    float depth_noise_a_m = 0.002f;       ///< m, >= 0: sensor depth noise sigma = a + b z^2
-    float depth_noise_b_per_m = 0.0014f;  ///< 1/m, >= 0 (Khoshelham & Elberink 2012: ~0.0014)
-    /// >= 1: an occupied cell needs at least max(min_points, min_points_at_1m /
+    float depth_noise_a_m = 0.002f;       ///< m, [0, 1]: sensor depth noise sigma = a + b z^2
+    float depth_noise_b_per_m = 0.0014f;  ///< 1/m, [0, 1] (Khoshelham & Elberink 2012: ~0.0014)
+    /// [1, 1000]: an occupied cell needs at least max(min_points, min_points_at_1m /
     /// range) samples. A surface 0.3 m tall across a 2 deg bin puts ~700 /
     /// range samples (fx 525, step 2) in its cells, so 40 / range keeps a
     /// factor > 10 for real obstacles; 6: a far cell of ground holds only 5-30
     /// samples, and 3 noisy ones in it made phantoms (stereo at 6.5 m, tests).
     int min_points = 6;
-    float min_points_at_1m = 40.f;  ///< >= 0 (at sample_step 2; scaled by (2 / step)^2)
+    float min_points_at_1m = 40.f;  ///< [0, 10000] (at sample_step 2; scaled by (2 / step)^2)
     /// [0, 1): ...and when it has too few body points above head_free_below_m,
     /// its low body points must be at least this fraction of its low, ground
     /// and below-ground points (the noise tail of a cell of ground is a small
@@ -130,7 +130,7 @@ class TRAV_EXPORT ObstacleDetector {
     /// most this length (an obstacle deeper than this in an unobserved stretch
     /// would be missed)
     float max_unobserved_m = 0.3f;
-    int min_expected = 8;  ///< >= 1: ...and at least this many samples were expected
+    int min_expected = 8;  ///< [1, 10000]: ...and at least this many samples were expected
     /// m, [0.1, 5]: a run of missing returns at least this long right after
     /// measured ground, inside the depth range, is a drop-off edge (the ground
     /// ends early)
@@ -148,15 +148,15 @@ class TRAV_EXPORT ObstacleDetector {
     /// object
     float dropoff_merge_m = 0.4f;
     // Tracking.
-    float track_gate_deg = 8.f;      ///< deg, > 0: bearing gate of a track match
-    float track_gate_m = 0.6f;       ///< m, > 0: distance gate of a track match
+    float track_gate_deg = 8.f;      ///< deg, (0, 90]: bearing gate of a track match
+    float track_gate_m = 0.6f;       ///< m, (0, 5]: distance gate of a track match
     int memory_frames = 20;          ///< 0..300: frames a memorised obstacle is kept (0 disables)
-    float memory_seen_far_m = 1.0f;  ///< m, >= 0: memorised only when once measured this far
-    float memory_margin_m = 0.5f;    ///< m, >= 0: ...and last seen this close to its blind limit
+    float memory_seen_far_m = 1.0f;  ///< m, [0, 40]: memorised only when once measured this far
+    float memory_margin_m = 0.5f;    ///< m, [0, 5]: ...and last seen this close to its blind limit
     /// Write the grower barrier (standing obstacles' cells and the ground
     /// beyond drop-offs).
     bool write_barrier = true;
-    /// m, >= 0: a body cell bars the grower only when its lowest point is this
+    /// m, [0, 3]: a body cell bars the grower only when its lowest point is this
     /// close to the ground (standing on it; an overhang is the grower's
     /// head-clearance business)
     float barrier_max_bottom_m = 0.3f;

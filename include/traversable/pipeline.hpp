@@ -55,20 +55,20 @@ class TRAV_EXPORT Pipeline {
     /// Put the DepthEnhancer in front of the transformer (stereo/dual modes need it).
     bool use_enhancer = false;
     DepthEnhancer::Params enhancer;
-    /// px, >= 0 (or kAutoSigma, the default): disparity noise of the stereo matcher on good pixels. Stereo depth farther than
-    /// 0.5 * grow.ground_height_tol_m * f * B / (sigma * camera_height) (its ground-height error
-    /// would exceed half the tolerance) is not used to find or grow the ground; colour decides there.
-    /// 0 uses all stereo depth. 0.2 for active IR pairs (measured: our matcher's robust disparity
-    /// error is 0.14-0.17 px on the simulator's indoor floors at 0-5 m and 0.20-0.23 px on the
-    /// Middlebury pairs); 0.3 for passive pairs (0.28-0.34 px on the simulator's outdoor ground at
-    /// 3-5 m, where the limit falls). docs/stages/depth_enhancer.md.
-    /// kAutoSigma (the default): chosen from stereo.preset when the Pipeline is built, 0.3 for
-    /// "passive" and 0.2 otherwise, so a params.yaml that only names the passive preset gets the
-    /// passive figure; see effective_stereo_disparity_sigma_px().
+    /// px, [0, 10] (or kAutoSigma, the default): disparity noise of the stereo matcher on good
+    /// pixels. Stereo depth farther than 0.5 * grow.ground_height_tol_m * f * B / (sigma *
+    /// camera_height) (its ground-height error would exceed half the tolerance) is not used to find
+    /// or grow the ground; colour decides there. 0 uses all stereo depth. 0.2 for active IR pairs
+    /// (measured: our matcher's robust disparity error is 0.14-0.17 px on the simulator's indoor
+    /// floors at 0-5 m and 0.20-0.23 px on the Middlebury pairs); 0.3 for passive pairs (0.28-0.34
+    /// px on the simulator's outdoor ground at 3-5 m, where the limit falls).
+    /// docs/stages/depth_enhancer.md. kAutoSigma (the default): chosen from stereo.preset when the
+    /// Pipeline is built, 0.3 for "passive" and 0.2 otherwise, so a params.yaml that only names the
+    /// passive preset gets the passive figure; see effective_stereo_disparity_sigma_px().
     static constexpr float kAutoSigma = -1.f;
     float stereo_disparity_sigma_px = kAutoSigma;
-    std::string matcher = "elas";  ///< "elas" (ours, after Geiger 2010) or "sgbm"
-    StereoParams stereo;           ///< matcher parameters
+    StereoKind matcher = StereoKind::Elas;  ///< ours (after Geiger 2010) or OpenCV's SGBM
+    StereoParams stereo;                    ///< matcher parameters
 
     static Params indoor();
     static Params outdoor();
@@ -78,6 +78,11 @@ class TRAV_EXPORT Pipeline {
     void set_mode(const std::string& mode, bool passive_stereo = false);
     /// stereo_disparity_sigma_px with kAutoSigma resolved from stereo.preset.
     float effective_stereo_disparity_sigma_px() const;
+    /// Every problem of every section, each labelled with its params.yaml key
+    /// ("ransac.iterations = 20000000: must be in [1, 10000]", "pipeline.min_valid_depth_fraction
+    /// = 2: must be in [0, 1]"), the enhancer and the stereo matcher in every mode. The ranges
+    /// are listed in docs/formats.md ("params.yaml"). Empty when valid.
+    std::vector<std::string> validate() const;
   };
 
   /// Milliseconds per stage for one frame (steady clock). `walls` is the VerticalPlaneBarrier
@@ -120,7 +125,8 @@ class TRAV_EXPORT Pipeline {
     StageTimes ms;
   };
 
-  /// Throws ConfigError when any stage's Params are invalid or the calibration is.
+  /// Throws ConfigError when the calibration is invalid, or listing every problem of
+  /// params.validate().
   Pipeline(const Calibration& calib, Params params, LogSink* log = nullptr);
 
   /// Processes one frame. The returned reference stays valid until the next call; its buffers are

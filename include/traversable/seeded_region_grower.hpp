@@ -19,6 +19,7 @@
 
 #include <array>
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include <opencv2/core.hpp>
@@ -38,17 +39,20 @@ class TRAV_EXPORT SeededRegionGrower {
     float value_min = 0.12f;           ///< [0, 1]: below this value (dark) hue is not used
     float grey_loose = 0.10f;          ///< (0, 1]: value/chroma distance, height-confirmed
     float grey_strict = 0.05f;         ///< (0, grey_loose]: value/chroma distance, colour only
-    double canny_low = 40.0;           ///< Canny hysteresis low threshold, >= 0
-    double canny_high = 110.0;         ///< Canny high threshold, >= canny_low
-    float ground_height_tol_m = 0.05f; ///< m, > 0: height above plane for a depth pixel to be ground
-    float max_height_step_m = 0.03f;   ///< m, > 0: height jump between neighbours that stops growth
-    float max_depth_step_ratio = 0.06f;///< > 0: |dz|/z between neighbours that stops growth
-    /// m, > 0: ray-plane intersections farther than this (horizontal range) are not grown. 25 m:
-    /// beyond it a 0.14 m curb spans < 3 px at fx 575 (the blur and Canny cannot show it), one image
-    /// row spans > 0.7 m of ground at 1.5 m camera height, and 0.5 deg of attitude error moves the
-    /// ray-plane range by > 14 %, so growth there would be unverified (was 30, outdoor 40).
+    double canny_low = 40.0;           ///< [0, 2000]: Canny hysteresis low threshold
+    double canny_high = 110.0;         ///< [canny_low, 2000]: Canny high threshold
+    float ground_height_tol_m =
+        0.05f;  ///< m, (0, 1]: height above plane for a depth pixel to be ground
+    float max_height_step_m =
+        0.03f;  ///< m, (0, 1]: height jump between neighbours that stops growth
+    float max_depth_step_ratio = 0.06f;  ///< (0, 1]: |dz|/z between neighbours that stops growth
+    /// m, (0, 100]: ray-plane intersections farther than this (horizontal range) are not grown. 25
+    /// m: beyond it a 0.14 m curb spans < 3 px at fx 575 (the blur and Canny cannot show it), one
+    /// image row spans > 0.7 m of ground at 1.5 m camera height, and 0.5 deg of attitude error
+    /// moves the ray-plane range by > 14 %, so growth there would be unverified (was 30, outdoor
+    /// 40).
     float max_range_m = 25.f;
-    int blur_ksize = 5;                ///< odd >= 1: Gaussian blur before HSV (texture noise)
+    int blur_ksize = 5;  ///< odd, [1, 31]: Gaussian blur before HSV (texture noise)
     /// 1..2: 2 runs every pass (image preparation, Canny, labels, seed pass, growth) as two parallel
     /// tasks; the masks are the same for 1 and 2 (docs/stages/grower_and_sonifier.md, session 4).
     int num_threads = 1;
@@ -87,6 +91,9 @@ class TRAV_EXPORT SeededRegionGrower {
     /// and this height (a wall or a box reaches down to the floor; a table top leaves a gap).
     float overhang_min_height_m = 0.5f;
     int overhang_min_points = 4;  ///< [1, 1000]: points (of a 1-in-4 subsample) that make a cell overhung
+    /// Every violated rule, one message each ("SeededRegionGrower::Params::<field> = <value>: must
+    /// be <rule>"); empty when valid. The constructor throws ConfigError listing them all.
+    std::vector<std::string> validate() const;
   };
   struct Input {
     const cv::Mat& color;        ///< CV_8UC3 BGR

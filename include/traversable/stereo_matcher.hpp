@@ -26,9 +26,11 @@
 /// caller's Workspace (one per thread), so after the first frame of a given size nothing is
 /// allocated.
 
+#include <cstdint>
 #include <memory>
 #include <opencv2/core.hpp>
 #include <string>
+#include <vector>
 
 #include "traversable/export.hpp"
 
@@ -88,36 +90,40 @@ class TRAV_EXPORT LargeScaleMatcher final : public StereoMatcher {
     // --- support points (paper: "support points")
     int support_step = 8;         ///< px, [2, 32]: grid step of candidate support points
     float support_ratio = 0.85f;  ///< (0, 1): uniqueness, best SAD / second-best SAD must be below
-    /// >= 0: minimum descriptor texture of a support point (sum over the 16 pattern samples of
+    /// [0, 2048]: minimum descriptor texture of a support point (sum over the 16 pattern samples of
     /// |Sobel response|, Sobel responses saturated to +-128)
     int support_texture = 10;
-    int lr_threshold = 2;       ///< px, >= 0: left-right check tolerance (support points and dense)
-    int incon_window = 5;       ///< grid cells, >= 1: half-width of the consistency neighbourhood
-    int incon_threshold = 5;    ///< px, >= 0: neighbours closer than this in disparity agree
-    int incon_min_support = 5;  ///< >= 0: support points with fewer agreeing neighbours are dropped
+    int lr_threshold = 2;  ///< px, [0, 64]: left-right check tolerance (support points and dense)
+    int incon_window = 5;  ///< grid cells, [1, 64]: half-width of the consistency neighbourhood
+    int incon_threshold = 5;  ///< px, [0, 64]: neighbours closer than this in disparity agree
+    int incon_min_support =
+        5;  ///< [0, 1000]: support points with fewer agreeing neighbours are dropped
     bool add_corners = true;    ///< extend the triangulation to the image corners
     // --- dense matching (paper: generative model, MAP disparity; (P), (L), (E) in the stage doc)
-    int grid_size = 20;     ///< px, >= 4: cell size of the candidate-disparity grid vector
-    int grid_radius = 0;    ///< px, >= 0: each support disparity d adds d-r..d+r to its cells
-    float beta = 0.04f;     ///< > 0: weight of the SAD likelihood (L)
-    float gamma = 3.0f;     ///< >= 0: uniform part of the prior (P)
-    float sigma = 1.0f;     ///< px, > 0: std. dev. of the Gaussian part of the prior (P)
+    int grid_size = 20;     ///< px, [4, 256]: cell size of the candidate-disparity grid vector
+    int grid_radius = 0;    ///< px, [0, 16]: each support disparity d adds d-r..d+r to its cells
+    float beta = 0.04f;     ///< (0, 100]: weight of the SAD likelihood (L)
+    float gamma = 3.0f;     ///< [0, 1000]: uniform part of the prior (P)
+    float sigma = 1.0f;     ///< px, (0, 64]: std. dev. of the Gaussian part of the prior (P)
     int prior_radius = 1;   ///< px, [0, 16]: disparities within round(mu) +- radius are searched
-    int match_texture = 1;  ///< >= 0: pixels with less descriptor texture get no disparity
+    int match_texture = 1;  ///< [0, 2048]: pixels with less descriptor texture get no disparity
     bool subpixel = true;   ///< parabola fit of the cost around the minimum
     bool lr_full_search = true;  ///< right map for the left-right check: true = its own grid vector
                                  ///< (the paper); false = its prior window plus the disparities the
                                  ///< left map proposes for the pixel (cheaper)
     // --- post-processing (paper: "postprocessing")
-    /// px, >= 0: connected regions of similar disparity smaller than this are removed (0 = off)
+    /// px, [0, 1000000]: connected regions of similar disparity smaller than this are removed (0 =
+    /// off)
     int speckle_size = 200;
-    float speckle_diff = 1.0f;  ///< px, >= 0: max neighbour difference inside one speckle region
-    /// px, >= 0: row/column gaps up to this width are interpolated (0 = off)
+    float speckle_diff = 1.0f;  ///< px, [0, 64]: max neighbour difference inside one speckle region
+    /// px, [0, 1024]: row/column gaps up to this width are interpolated (0 = off)
     int gap_width = 3;
-    float gap_disc = 3.0f;      ///< px, >= 0: gap ends further apart than this are filled with the
-                                ///< smaller (background) disparity, closer ends linearly
+    float gap_disc = 3.0f;  ///< px, [0, 1024]: gap ends further apart than this are filled with the
+                            ///< smaller (background) disparity, closer ends linearly
     bool adaptive_mean = true;  ///< 3x3 mean over neighbours within mean_diff of the centre
-    float mean_diff = 2.0f;     ///< px, > 0: similarity bound of the adaptive mean
+    float mean_diff = 2.0f;     ///< px, (0, 64]: similarity bound of the adaptive mean
+    /// Every violated rule ("LargeScaleMatcher::Params::<field> = <value>: must be <rule>").
+    std::vector<std::string> validate() const;
 
     /// Active IR pairs (RealSense-like projected dots): 64 disparities, gaps up to 20 px filled,
     /// the cheaper right map for the left-right check.
@@ -147,15 +153,17 @@ class TRAV_EXPORT SgbmMatcher final : public StereoMatcher {
     int min_disparity = 0;     ///< px, [0, 1024]
     int num_disparities = 64;  ///< [16, 1024], divisible by 16 (cv::StereoSGBM requirement)
     int block_size = 5;        ///< odd, [1, 11]: matched block side, px
-    int p1 = 0;                ///< >= 0: penalty for +-1 disparity changes; 0 = 8 * block_size^2
-    int p2 = 0;  ///< >= 0, > p1 when set: penalty for larger changes; 0 = 32 * block_size^2
-    int disp12_max_diff = 1;        ///< px, < 0 disables: left-right check tolerance
+    int p1 = 0;  ///< [0, 16384]: penalty for +-1 disparity changes; 0 = 8 * block_size^2
+    int p2 = 0;  ///< [0, 16384], > p1 when set: penalty for larger changes; 0 = 32 * block_size^2
+    int disp12_max_diff = 1;        ///< px, [-1, 1024], -1 disables: left-right check tolerance
     int pre_filter_cap = 63;        ///< [1, 63]: clip of the x-derivative prefilter
     int uniqueness_ratio = 10;      ///< %, [0, 100]: margin the best cost must win by
-    int speckle_window_size = 100;  ///< px, >= 0: speckle filter region size (0 = off)
-    int speckle_range = 2;          ///< px, >= 0: max disparity variation inside a speckle region
+    int speckle_window_size = 100;  ///< px, [0, 1000000]: speckle filter region size (0 = off)
+    int speckle_range = 2;  ///< px, [0, 64]: max disparity variation inside a speckle region
     Mode mode =
         Mode::ThreeWay;  ///< 3WAY: fastest on 2 cores; HH: full 8 directions, much more memory
+    /// Every violated rule ("SgbmMatcher::Params::<field> = <value>: must be <rule>").
+    std::vector<std::string> validate() const;
   };
 
   explicit SgbmMatcher(Params params);
@@ -170,19 +178,40 @@ class TRAV_EXPORT SgbmMatcher final : public StereoMatcher {
   Params params_;
 };
 
-/// The few settings trav-run / calib.yaml choose a matcher with.
-struct StereoParams {
-  int min_disparity = 0;             ///< px, [0, 1024]
-  int num_disparities = 64;          ///< [2, 1024]; "sgbm": >= 16 and divisible by 16
-  int num_threads = 2;               ///< "elas" only; SGBM uses OpenCV's pool
-  std::string preset = "active_ir";  ///< "elas": "active_ir" | "passive"
-  std::string sgbm_mode = "3way";    ///< "sgbm": "sgbm" | "hh" | "3way"
-  int block_size = 5;                ///< "sgbm": odd block side, px
+/// The matchers make_stereo_matcher builds.
+enum class StereoKind : std::uint8_t {
+  Elas,  ///< LargeScaleMatcher (ours, after Geiger 2010); text "elas"
+  Sgbm,  ///< SgbmMatcher (OpenCV's StereoSGBM); text "sgbm"
+};
+/// The LargeScaleMatcher presets StereoParams choose between.
+enum class ElasPreset : std::uint8_t {
+  ActiveIr,  ///< LargeScaleMatcher::Params::active_ir(); text "active_ir"
+  Passive,   ///< LargeScaleMatcher::Params::passive(); text "passive"
+};
+/// Text forms (params.yaml, trav-run --matcher): "elas"/"sgbm", "active_ir"/"passive",
+/// "sgbm"/"hh"/"3way".
+TRAV_EXPORT const char* to_string(StereoKind kind);
+TRAV_EXPORT const char* to_string(ElasPreset preset);
+TRAV_EXPORT const char* to_string(SgbmMatcher::Mode mode);
+/// Parses a text form; false (out unchanged) for any other text.
+TRAV_EXPORT bool from_string(const std::string& text, StereoKind& out);
+TRAV_EXPORT bool from_string(const std::string& text, ElasPreset& out);
+TRAV_EXPORT bool from_string(const std::string& text, SgbmMatcher::Mode& out);
+
+/// The few settings trav-run / params.yaml choose a matcher with.
+struct TRAV_EXPORT StereoParams {
+  int min_disparity = 0;                     ///< px, [0, 1024]
+  int num_disparities = 64;                  ///< [2, 1024]; Sgbm: [16, 1024] and divisible by 16
+  int num_threads = 2;                       ///< [1, 8]; Elas only (SGBM uses OpenCV's pool)
+  ElasPreset preset = ElasPreset::ActiveIr;  ///< Elas only
+  SgbmMatcher::Mode sgbm_mode = SgbmMatcher::Mode::ThreeWay;  ///< Sgbm only
+  int block_size = 5;  ///< px, odd, [1, 11]; Sgbm only (checked for both)
+  /// Every violated rule for a matcher of `kind` ("StereoParams::<field> = <value>: must be ...").
+  std::vector<std::string> validate(StereoKind kind) const;
 };
 
-/// kind: "elas" | "sgbm". Throws ConfigError for an unknown kind, preset or mode, or invalid
-/// values.
-TRAV_EXPORT std::unique_ptr<StereoMatcher> make_stereo_matcher(const std::string& kind,
+/// Throws ConfigError listing every problem of `params` for `kind` (StereoParams::validate).
+TRAV_EXPORT std::unique_ptr<StereoMatcher> make_stereo_matcher(StereoKind kind,
                                                                const StereoParams& params);
 
 }  // namespace trav

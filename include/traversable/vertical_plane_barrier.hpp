@@ -30,6 +30,7 @@
 #include <array>
 #include <cstdint>
 #include <opencv2/core.hpp>
+#include <string>
 #include <vector>
 
 #include "traversable/calibration.hpp"
@@ -50,14 +51,15 @@ class TRAV_EXPORT VerticalPlaneBarrier {
   struct Params {
     /// 0..kMaxPlanes: vertical planes fitted per frame; 0 disables the stage (empty mask).
     int max_planes = 4;
-    /// m, > 0: points at least this high above the ground plane are structure. 0.10 = twice the
+    /// m, (0, 1]: points at least this high above the ground plane are structure. 0.10 = twice the
     /// grower's ground tolerance (floor noise never counts).
     float min_height_m = 0.10f;
-    /// m, > min_height_m + min_vertical_extent_m: higher points are ignored (ceilings, lamps).
+    /// m, > min_height_m + min_vertical_extent_m, <= 5: higher points are ignored (ceilings,
+    /// lamps).
     float max_height_m = 2.2f;
-    /// m, > 0: a floor cell is *vertical structure* when its points span at least this height. 0.25:
-    /// a wall seen from 1-4 m spans metres per cell; a tread, a box top or a table top spans one
-    /// height (+- noise), a curb 0.14 m and a stair riser 0.16 m (those are the grower's height
+    /// m, (0, 2]: a floor cell is *vertical structure* when its points span at least this height.
+    /// 0.25: a wall seen from 1-4 m spans metres per cell; a tread, a box top or a table top spans
+    /// one height (+- noise), a curb 0.14 m and a stair riser 0.16 m (those are the grower's height
     /// test's business, and their lines would bar the floor behind a kerb).
     float min_vertical_extent_m = 0.25f;
     /// 1..1000: sampled points a vertical cell needs. A wall seen from 1-4 m puts 25-300 samples
@@ -69,11 +71,11 @@ class TRAV_EXPORT VerticalPlaneBarrier {
     /// cell's mean lies within ~2 cm of the wall; 0.06 allows sensor noise at 4 m and 1-2 deg of
     /// yaw drift along a metre of wall).
     float line_tolerance_m = 0.06f;
-    /// m, > 0: shortest wall segment taken. The near part of a wall often shows only 0.5-1 m
+    /// m, (0, 10]: shortest wall segment taken. The near part of a wall often shows only 0.5-1 m
     /// between the image border and the depth limit (sim:steps: 0.6 m of the right wall in some
     /// frames); tree trunks and poles (< 0.4 m across) stay below it.
     float min_length_m = 0.5f;
-    /// m, >= kCellM: gap between inlier cells that splits a line into segments (two cabinets in a
+    /// m, [kCellM, 5]: gap between inlier cells that splits a line into segments (two cabinets in a
     /// row are two planes).
     float max_gap_m = 0.3f;
     /// m, (line_tolerance_m, 2]: and [0, 10]: a wall is thin. Vertical cells beside a segment
@@ -90,8 +92,8 @@ class TRAV_EXPORT VerticalPlaneBarrier {
     float end_margin_m = 0.1f;
     /// m, (0, 2]: the continuation probes sit this far (and half as far) beyond a segment's end.
     float probe_distance_m = 0.3f;
-    /// m, > 0: horizontal range from the camera to which an unobserved end is extended; 25 m is the
-    /// grower's max_range_m (nothing is grown farther).
+    /// m, (0, 100]: horizontal range from the camera to which an unobserved end is extended; 25 m
+    /// is the grower's max_range_m (nothing is grown farther).
     float max_range_m = 25.f;
     /// [0, 1): an end counts as cut by the sensor's range when its camera depth is at least
     /// (1 - range_margin) x the frame's depth reach. 0.1: the end cell is 0.1 m long and its points
@@ -106,6 +108,9 @@ class TRAV_EXPORT VerticalPlaneBarrier {
     /// its image polygon (and at least 8 of every 4th) are points *behind* it, beyond the observed
     /// segment: the view passes where the wall would be. 0.05 allows depth noise at the crease.
     float max_seen_through = 0.05f;
+    /// Every violated rule, one message each ("VerticalPlaneBarrier::Params::<field> = <value>:
+    /// must be <rule>"); empty when valid. The constructor throws ConfigError listing them all.
+    std::vector<std::string> validate() const;
   };
   struct Input {
     const cv::Mat& cloud;       ///< CV_32FC3 world cloud, NaN = no point

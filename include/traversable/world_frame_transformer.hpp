@@ -4,6 +4,9 @@
 /// For pixel (u, v) with depth z: p_c = z * ((u - cx)/fx, (v - cy)/fy, 1);
 /// p_w = R_world_camera * p_c + (0, 0, camera_height). Height = p_w.z (Yang 2016, Sec. 3.2).
 
+#include <string>
+#include <vector>
+
 #include <Eigen/Core>
 #include <opencv2/core.hpp>
 
@@ -19,6 +22,9 @@ class TRAV_EXPORT WorldFrameTransformer {
     float min_depth_m = 0.2f;   ///< m, >= 0: nearer depth is treated as no measurement
     float max_depth_m = 10.0f;  ///< m, > min_depth_m: farther depth is treated as no measurement
     int num_threads = 1;        ///< 1..2 (cv::parallel_for_ over rows when 2)
+    /// Every violated rule, one message each ("WorldFrameTransformer::Params::<field> = <value>:
+    /// must be <rule>"); empty when valid. The constructor throws ConfigError listing them all.
+    std::vector<std::string> validate() const;
   };
   struct Input {
     const cv::Mat& depth;                    ///< CV_32FC1 metres, 0/NaN = none, size of K

@@ -9,18 +9,13 @@
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "traversable/errors.hpp"
 #include "mat_util.hpp"
+#include "problems.hpp"
+#include "traversable/errors.hpp"
 
 namespace trav {
 
 namespace {
-
-std::string size_str(const cv::Mat& m) {
-  std::ostringstream os;
-  os << m.cols << "x" << m.rows << " " << cv::typeToString(m.type());
-  return os.str();
-}
 
 cv::Mat dist_of(const CameraIntrinsics& K) {
   return (cv::Mat_<double>(1, 5) << K.dist[0], K.dist[1], K.dist[2], K.dist[3], K.dist[4]);
@@ -213,20 +208,16 @@ DepthEnhancer::Mode depth_enhancer_mode(const std::string& name) {
 }
 
 std::vector<std::string> DepthEnhancer::Params::validate() const {
+  constexpr detail::Check check{"DepthEnhancer::Params::"};
   std::vector<std::string> p;
-  auto field = [](const char* name, double v) {
-    std::ostringstream os;
-    os << "DepthEnhancer::Params::" << name << " = " << v << ": ";
-    return os.str();
-  };
-  if (!(min_depth_m > 0.f)) p.push_back(field("min_depth_m", min_depth_m) + "must be > 0");
-  if (!(max_depth_m > min_depth_m)) p.push_back(field("max_depth_m", max_depth_m) + "must be > min_depth_m");
-  if (!(sensor_max_range_m >= 0.f))
-    p.push_back(field("sensor_max_range_m", sensor_max_range_m) + "must be >= 0");
-  if (!(min_density >= 0.f && min_density <= 1.f))
-    p.push_back(field("min_density", min_density) + "must be in [0, 1]");
-  if (!(max_clipped_fraction > 0.f && max_clipped_fraction <= 1.f))
-    p.push_back(field("max_clipped_fraction", max_clipped_fraction) + "must be in (0, 1]");
+  check(p, min_depth_m > 0.f && min_depth_m <= 10.f, "min_depth_m", min_depth_m, "in (0, 10]");
+  check(p, max_depth_m > min_depth_m && max_depth_m <= 100.f, "max_depth_m", max_depth_m,
+        "in (min_depth_m, 100]");
+  check(p, sensor_max_range_m >= 0.f && sensor_max_range_m <= 100.f, "sensor_max_range_m",
+        sensor_max_range_m, "in [0, 100]");
+  check(p, min_density >= 0.f && min_density <= 1.f, "min_density", min_density, "in [0, 1]");
+  check(p, max_clipped_fraction > 0.f && max_clipped_fraction <= 1.f, "max_clipped_fraction",
+        max_clipped_fraction, "in (0, 1]");
   // Nested stages with the range this enhancer gives them.
   if (p.empty()) {
     for (auto& s : reg_params(*this).validate()) p.push_back("registration: " + s);
@@ -261,7 +252,7 @@ DepthEnhancer::DepthEnhancer(Params params, const Calibration& calib, const Ster
   init(calib);
 }
 
-DepthEnhancer::DepthEnhancer(Params params, const Calibration& calib, const std::string& matcher_kind,
+DepthEnhancer::DepthEnhancer(Params params, const Calibration& calib, StereoKind matcher_kind,
                              const StereoParams& stereo)
     : params_(validated(params)),
       registration_(reg_params(params_)),
@@ -326,13 +317,16 @@ void DepthEnhancer::operator()(const FrameSet& frame, Workspace& ws, Result& out
   // Which inputs are usable for this frame.
   const bool has_color = !frame.color.empty();
   if (has_color && (frame.color.type() != CV_8UC3 || frame.color.size() != csize))
-    return fail(Status::BadFrame, "colour image is " + size_str(frame.color) + ", calibration says " +
-                                      std::to_string(csize.width) + "x" + std::to_string(csize.height) + " CV_8UC3");
+    return fail(Status::BadFrame, "colour image is " + detail::mat_str(frame.color) +
+                                      ", calibration says " + std::to_string(csize.width) + "x" +
+                                      std::to_string(csize.height) + " CV_8UC3");
   bool use_sensor = params_.mode != Mode::Stereo && !frame.depth.empty();
   bool use_stereo = params_.mode != Mode::Sensor && !frame.ir_left.empty() && !frame.ir_right.empty();
   if (use_sensor && (frame.depth.type() != CV_32FC1 || frame.depth.size() != csize)) {
-    if (params_.mode == Mode::Sensor) return fail(Status::BadFrame, "depth image is " + size_str(frame.depth) + ", expected the colour size in CV_32FC1");
-    note("depth image is " + size_str(frame.depth) + ", not used");
+    if (params_.mode == Mode::Sensor)
+      return fail(Status::BadFrame, "depth image is " + detail::mat_str(frame.depth) +
+                                        ", expected the colour size in CV_32FC1");
+    note("depth image is " + detail::mat_str(frame.depth) + ", not used");
     use_sensor = false;
   }
   if (use_stereo) {
@@ -340,12 +334,14 @@ void DepthEnhancer::operator()(const FrameSet& frame, Workspace& ws, Result& out
     const cv::Mat &l = frame.ir_left, &r = frame.ir_right;
     std::string why;
     if (l.type() != CV_8UC1 || r.type() != CV_8UC1)
-      why = "stereo pair must be CV_8UC1, got left " + size_str(l) + ", right " + size_str(r);
+      why = "stereo pair must be CV_8UC1, got left " + detail::mat_str(l) + ", right " +
+            detail::mat_str(r);
     else if (l.size() != r.size())
-      why = "stereo pair sizes differ: left " + size_str(l) + ", right " + size_str(r);
+      why =
+          "stereo pair sizes differ: left " + detail::mat_str(l) + ", right " + detail::mat_str(r);
     else if (l.size() != in)
-      why = "stereo pair is " + size_str(l) + ", calibration says " + std::to_string(in.width) + "x" +
-            std::to_string(in.height);
+      why = "stereo pair is " + detail::mat_str(l) + ", calibration says " +
+            std::to_string(in.width) + "x" + std::to_string(in.height);
     else
       why = clipped_eye(l, r, params_.max_clipped_fraction);
     if (!why.empty()) {

@@ -17,11 +17,25 @@ namespace {
 // One configurable field: its YAML name and where it lives. The table below is the single list of
 // what params.yaml may contain; loading and saving both walk it, so they cannot drift apart.
 struct Field {
-  enum class Type { Float, Double, Int, Bool, U64, String };
+  enum class Type { Float, Double, Int, Bool, U64, Enum };
   const char* name;
   Type type;
   void* ptr;
+  // Enum only: text -> value (false for unknown text), value -> text, and the accepted texts.
+  bool (*parse)(const std::string&, void*) = nullptr;
+  const char* (*print)(const void*) = nullptr;
+  const char* choices = nullptr;
 };
+
+// An enum setting keeps its text form in params.yaml (to_string / from_string of its type).
+template <typename E>
+Field enum_field(const char* name, E* ptr, const char* choices) {
+  Field f{name, Field::Type::Enum, ptr};
+  f.parse = [](const std::string& text, void* p) { return from_string(text, *static_cast<E*>(p)); };
+  f.print = [](const void* p) { return to_string(*static_cast<const E*>(p)); };
+  f.choices = choices;
+  return f;
+}
 struct Section {
   const char* name;
   std::vector<Field> fields;
@@ -165,7 +179,7 @@ std::vector<Section> sections(Pipeline::Params& p) {
        {{"min_valid_depth_fraction", T::Float, &p.min_valid_depth_fraction},
         {"previous_plane_frames", T::Int, &p.previous_plane_frames},
         {"stereo_disparity_sigma_px", T::Float, &p.stereo_disparity_sigma_px},
-        {"matcher", T::String, &p.matcher}}},
+        enum_field("matcher", &p.matcher, "elas or sgbm")}},
       {"enhance",
        {{"densify", T::Bool, &p.enhancer.densify},
         {"min_depth_m", T::Float, &p.enhancer.min_depth_m},
@@ -177,8 +191,8 @@ std::vector<Section> sections(Pipeline::Params& p) {
        {{"min_disparity", T::Int, &p.stereo.min_disparity},
         {"num_disparities", T::Int, &p.stereo.num_disparities},
         {"num_threads", T::Int, &p.stereo.num_threads},
-        {"preset", T::String, &p.stereo.preset},
-        {"sgbm_mode", T::String, &p.stereo.sgbm_mode},
+        enum_field("preset", &p.stereo.preset, "active_ir or passive"),
+        enum_field("sgbm_mode", &p.stereo.sgbm_mode, "3way, sgbm or hh"),
         {"block_size", T::Int, &p.stereo.block_size}}},
   };
 }
@@ -190,7 +204,8 @@ const char* type_name(T t) {
     case T::Int: return "an integer";
     case T::Bool: return "0/1 or true/false";
     case T::U64: return "a non-negative integer";
-    case T::String: return "a string";
+    case T::Enum:
+      return "a name";
   }
   return "?";
 }
@@ -217,9 +232,9 @@ std::string read_field(const cv::FileNode& node, const Field& f) {
       *static_cast<std::uint64_t*>(f.ptr) = static_cast<std::uint64_t>(static_cast<int>(node));
       return {};
     }
-    case T::String: {
-      if (!node.isString()) return std::string("must be ") + type_name(f.type);
-      *static_cast<std::string*>(f.ptr) = static_cast<std::string>(node);
+    case T::Enum: {
+      if (!node.isString() || !f.parse(static_cast<std::string>(node), f.ptr))
+        return std::string("must be ") + f.choices;
       return {};
     }
     case T::Bool: {
@@ -331,6 +346,10 @@ Pipeline::Params load_pipeline_params(const std::string& path) {
       if (!why.empty()) problems.push_back(std::string(s.name) + "." + f.name + " = " + describe_node(v) + ": " + why);
     }
   }
+  // Then the ranges and cross-field rules of every section, with the same "section.key" labels: the
+  // file gets all its problems in one error (a field that failed to parse above kept its default).
+  const std::vector<std::string> rules = params.validate();
+  problems.insert(problems.end(), rules.begin(), rules.end());
   throw_if_problems(path, problems);
   return params;
 }
@@ -359,7 +378,9 @@ void save_pipeline_params(const Pipeline::Params& params, const std::string& pat
         case T::Int: fs << *static_cast<int*>(f.ptr); break;
         case T::Bool: fs << (*static_cast<bool*>(f.ptr) ? 1 : 0); break;
         case T::U64: fs << static_cast<int>(*static_cast<std::uint64_t*>(f.ptr) & 0x7fffffffULL); break;
-        case T::String: fs << *static_cast<std::string*>(f.ptr); break;
+        case T::Enum:
+          fs << f.print(f.ptr);
+          break;
       }
     }
     fs << "}";

@@ -3,8 +3,9 @@
 #include <chrono>
 #include <sstream>
 
-#include "traversable/errors.hpp"
 #include "mat_util.hpp"
+#include "problems.hpp"
+#include "traversable/errors.hpp"
 
 namespace trav {
 namespace {
@@ -21,26 +22,11 @@ AttitudeEstimator::Params attitude_params(const Calibration& calib, AttitudeEsti
   return p;
 }
 
-std::vector<std::string> validate_pipeline(const Pipeline::Params& p) {
-  std::vector<std::string> problems;
-  if (!(p.min_valid_depth_fraction >= 0.f && p.min_valid_depth_fraction <= 1.f)) {
-    std::ostringstream os;
-    os << "Pipeline::Params::min_valid_depth_fraction = " << p.min_valid_depth_fraction << ": must be in [0, 1]";
-    problems.push_back(os.str());
-  }
-  if (p.previous_plane_frames < 0 || p.previous_plane_frames > 300) {
-    std::ostringstream os;
-    os << "Pipeline::Params::previous_plane_frames = " << p.previous_plane_frames << ": must be in [0, 300]";
-    problems.push_back(os.str());
-  }
-  if (!(p.stereo_disparity_sigma_px == Pipeline::Params::kAutoSigma ||
-        (p.stereo_disparity_sigma_px >= 0.f && p.stereo_disparity_sigma_px <= 10.f))) {
-    std::ostringstream os;
-    os << "Pipeline::Params::stereo_disparity_sigma_px = " << p.stereo_disparity_sigma_px
-       << ": must be in [0, 10], or -1 for automatic (from stereo.preset)";
-    problems.push_back(os.str());
-  }
-  return problems;
+// The Params, or ConfigError listing every problem of every section: checked before any stage is
+// built, so a bad configuration is reported whole, not one stage at a time.
+const Pipeline::Params& validated(const Pipeline::Params& p) {
+  throw_if_problems("Pipeline::Params", p.validate());
+  return p;
 }
 
 }  // namespace
@@ -61,7 +47,7 @@ void Pipeline::Params::set_mode(const std::string& mode, bool passive_stereo) {
     throw ConfigError("mode '" + mode + "': must be structure, structure+densify, stereo or dual");
   }
   if (passive_stereo) {
-    stereo.preset = "passive";
+    stereo.preset = ElasPreset::Passive;
     stereo_disparity_sigma_px = kAutoSigma;  // resolves to the passive figure, 0.3
   }
 }
@@ -74,7 +60,33 @@ float Pipeline::Params::effective_stereo_disparity_sigma_px() const {
   // trusted passive stereo to 5.4 m outdoors, where its heights are off by 8-14 cm on average:
   // school_road stereo mode precision 0.943, expansion error 0.18; with 0.3 (3.6 m) 0.994 / 0.012
   // (docs/stages/depth_enhancer.md).
-  return stereo.preset == "passive" ? 0.3f : 0.2f;
+  return stereo.preset == ElasPreset::Passive ? 0.3f : 0.2f;
+}
+
+std::vector<std::string> Pipeline::Params::validate() const {
+  using detail::append_section;
+  std::vector<std::string> pr;
+  append_section(pr, attitude.validate(), "AttitudeEstimator::Params::", "attitude");
+  append_section(pr, transform.validate(), "WorldFrameTransformer::Params::", "transform");
+  append_section(pr, ransac.validate(), "GroundRansac::Params::", "ransac");
+  append_section(pr, grow.validate(), "SeededRegionGrower::Params::", "grow");
+  append_section(pr, walls.validate(), "VerticalPlaneBarrier::Params::", "walls");
+  append_section(pr, sonify.validate(), "DirectionSonifier::Params::", "sonify");
+  append_section(pr, obstacles.validate(), "ObstacleDetector::Params::", "obstacles");
+  constexpr detail::Check check{"pipeline."};
+  check(pr, min_valid_depth_fraction >= 0.f && min_valid_depth_fraction <= 1.f,
+        "min_valid_depth_fraction", min_valid_depth_fraction, "in [0, 1]");
+  check(pr, previous_plane_frames >= 0 && previous_plane_frames <= 300, "previous_plane_frames",
+        previous_plane_frames, "in [0, 300]");
+  check(pr,
+        stereo_disparity_sigma_px == kAutoSigma ||
+            (stereo_disparity_sigma_px >= 0.f && stereo_disparity_sigma_px <= 10.f),
+        "stereo_disparity_sigma_px", stereo_disparity_sigma_px,
+        "in [0, 10], or -1 for automatic (from stereo.preset)");
+  // Checked in every mode: a value out of range is a mistake even where this mode ignores it.
+  append_section(pr, enhancer.validate(), "DepthEnhancer::Params::", "enhance");
+  append_section(pr, stereo.validate(matcher), "StereoParams::", "stereo");
+  return pr;
 }
 
 Pipeline::Params Pipeline::Params::indoor() {
@@ -95,7 +107,7 @@ Pipeline::Params Pipeline::Params::outdoor() {
 
 Pipeline::Pipeline(const Calibration& calib, Params params, LogSink* log)
     : calib_(calib),
-      params_(std::move(params)),
+      params_(validated(params)),
       log_(log),
       attitude_(attitude_params(calib, params_.attitude)),
       transform_(params_.transform),
@@ -105,7 +117,6 @@ Pipeline::Pipeline(const Calibration& calib, Params params, LogSink* log)
       sonifier_(params_.sonify),
       obstacles_(params_.obstacles) {
   throw_if_problems("calibration", validate(calib_));
-  throw_if_problems("pipeline parameters", validate_pipeline(params_));
   if (params_.use_enhancer) {
     enhancer_ = std::make_unique<DepthEnhancer>(params_.enhancer, calib_, params_.matcher, params_.stereo);
   }

@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "problems.hpp"
 #include "traversable/errors.hpp"
 
 namespace trav {
@@ -16,12 +17,7 @@ constexpr float kRadToDeg = 180.f / static_cast<float>(M_PI);
 
 bool finite(const Eigen::Vector3f& v) { return v.allFinite(); }
 
-template <typename T>
-std::string str(const T& v) {
-  std::ostringstream os;
-  os << v;
-  return os.str();
-}
+using detail::str;
 
 // Up in the camera frame is the third row of R_world_camera (world z expressed in camera axes).
 Eigen::Vector3f up_of(const Eigen::Matrix3f& R_world_camera) {
@@ -42,32 +38,34 @@ Eigen::Matrix3f partial_alignment(const Eigen::Vector3f& from, const Eigen::Vect
 
 }  // namespace
 
-AttitudeEstimator::AttitudeEstimator(Params params) : params_(std::move(params)) {
-  std::vector<std::string> problems;
-  const std::string p = "AttitudeEstimator::Params::";
-  const Eigen::Matrix3f& R = params_.R_camera_imu;
+std::vector<std::string> AttitudeEstimator::Params::validate() const {
+  constexpr detail::Check check{"AttitudeEstimator::Params::"};
+  std::vector<std::string> pr;
+  const Eigen::Matrix3f& R = R_camera_imu;
   if (!R.allFinite() ||
       (R.transpose() * R - Eigen::Matrix3f::Identity()).cwiseAbs().maxCoeff() > 1e-3f ||
       R.determinant() < 0.f) {
-    problems.push_back(p + "R_camera_imu: must be a rotation matrix (orthonormal, det = +1)");
+    pr.push_back(
+        "AttitudeEstimator::Params::R_camera_imu: must be a rotation matrix (orthonormal, det = "
+        "+1)");
   }
-  if (!(params_.max_imu_age_s > 0.0))
-    problems.push_back(p + "max_imu_age_s = " + str(params_.max_imu_age_s) + ": must be > 0");
-  if (!(params_.future_tolerance_s >= 0.0))
-    problems.push_back(p + "future_tolerance_s = " + str(params_.future_tolerance_s) +
-                       ": must be >= 0");
-  if (!(params_.accel_norm_tolerance > 0.f && params_.accel_norm_tolerance < kGravity))
-    problems.push_back(p + "accel_norm_tolerance = " + str(params_.accel_norm_tolerance) +
-                       ": must be in (0, " + str(kGravity) + ")");
-  if (!(params_.complementary_tau_s > 0.f))
-    problems.push_back(p + "complementary_tau_s = " + str(params_.complementary_tau_s) +
-                       ": must be > 0");
-  if (!(params_.max_gyro_only_s > 0.0))
-    problems.push_back(p + "max_gyro_only_s = " + str(params_.max_gyro_only_s) + ": must be > 0");
-  if (!(params_.gyro_bias_tau_s >= 0.f) || !std::isfinite(params_.gyro_bias_tau_s))
-    problems.push_back(p + "gyro_bias_tau_s = " + str(params_.gyro_bias_tau_s) +
-                       ": must be >= 0 (0 = no bias estimate)");
-  throw_if_problems("AttitudeEstimator", problems);
+  check(pr, max_imu_age_s > 0.0 && max_imu_age_s <= 10.0, "max_imu_age_s", max_imu_age_s,
+        "in (0, 10]");
+  check(pr, future_tolerance_s >= 0.0 && future_tolerance_s <= 1.0, "future_tolerance_s",
+        future_tolerance_s, "in [0, 1]");
+  check(pr, accel_norm_tolerance > 0.f && accel_norm_tolerance < kGravity, "accel_norm_tolerance",
+        accel_norm_tolerance, ("in (0, " + detail::str(kGravity) + ")").c_str());
+  check(pr, complementary_tau_s > 0.f && complementary_tau_s <= 100.f, "complementary_tau_s",
+        complementary_tau_s, "in (0, 100]");
+  check(pr, max_gyro_only_s > 0.0 && max_gyro_only_s <= 60.0, "max_gyro_only_s", max_gyro_only_s,
+        "in (0, 60]");
+  check(pr, gyro_bias_tau_s >= 0.f && gyro_bias_tau_s <= 1000.f, "gyro_bias_tau_s", gyro_bias_tau_s,
+        "in [0, 1000] (0 = no bias estimate)");
+  return pr;
+}
+
+AttitudeEstimator::AttitudeEstimator(Params params) : params_(std::move(params)) {
+  throw_if_problems("AttitudeEstimator", params_.validate());
 }
 
 Eigen::Matrix3f AttitudeEstimator::level_rotation() {

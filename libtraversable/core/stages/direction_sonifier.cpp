@@ -5,6 +5,7 @@
 #include <sstream>
 #include <string>
 
+#include "problems.hpp"
 #include "traversable/errors.hpp"
 
 namespace trav {
@@ -21,48 +22,56 @@ const char* to_string(CueState s) {
 namespace {
 
 constexpr float kPi = 3.14159265358979f;
+constexpr detail::Check check{"DirectionSonifier::Params::"};
 
-template <typename T>
-void check(std::vector<std::string>& problems, bool ok, const char* field, T value, const char* rule) {
-  if (ok) return;
-  std::ostringstream os;
-  os << "DirectionSonifier::Params::" << field << " = " << value << ": must be " << rule;
-  problems.push_back(os.str());
-}
+}  // namespace
 
-std::vector<std::string> validate(const DirectionSonifier::Params& p) {
+std::vector<std::string> DirectionSonifier::Params::validate() const {
+  const Params& p = *this;
   std::vector<std::string> pr;
   check(pr, p.sectors >= 1 && p.sectors <= 64, "sectors", p.sectors, "in [1, 64]");
-  check(pr, p.max_length_m > 0.f, "max_length_m", p.max_length_m, "> 0");
-  check(pr, p.max_width_m > 0.f, "max_width_m", p.max_width_m, "> 0");
-  check(pr, p.range_bin_m > 0.f, "range_bin_m", p.range_bin_m, "> 0");
-  check(pr, p.max_gap_m >= 0.f, "max_gap_m", p.max_gap_m, ">= 0");
+  check(pr, p.max_length_m > 0.f && p.max_length_m <= 100.f, "max_length_m", p.max_length_m,
+        "in (0, 100]");
+  check(pr, p.max_width_m > 0.f && p.max_width_m <= 20.f, "max_width_m", p.max_width_m,
+        "in (0, 20]");
+  // Lower bounds on the bins bound the polar grid (range bins x azimuth bins x 3 counters): at
+  // most 1000 x 720 x 3 int32, 8.6 MB, instead of an allocation as large as a tiny bin asks for.
+  check(pr, p.range_bin_m >= 0.01f && p.range_bin_m <= 2.f, "range_bin_m", p.range_bin_m,
+        "in [0.01, 2]");
+  check(pr, p.max_gap_m >= 0.f && p.max_gap_m <= 100.f, "max_gap_m", p.max_gap_m, "in [0, 100]");
   check(pr, p.gain_min >= 0.f && p.gain_min <= 1.f, "gain_min", p.gain_min, "in [0, 1]");
-  check(pr, p.gain_gamma > 0.f, "gain_gamma", p.gain_gamma, "> 0");
-  check(pr, p.pitch_min_hz > 0.f, "pitch_min_hz", p.pitch_min_hz, "> 0");
-  check(pr, p.pitch_octaves > 0.f, "pitch_octaves", p.pitch_octaves, "> 0");
+  check(pr, p.gain_gamma > 0.f && p.gain_gamma <= 10.f, "gain_gamma", p.gain_gamma, "in (0, 10]");
+  check(pr, p.pitch_min_hz >= 20.f && p.pitch_min_hz <= 4000.f, "pitch_min_hz", p.pitch_min_hz,
+        "in [20, 4000]");
+  check(pr, p.pitch_octaves > 0.f && p.pitch_octaves <= 6.f, "pitch_octaves", p.pitch_octaves,
+        "in (0, 6]");
   check(pr, p.min_observed_fraction >= 0.f && p.min_observed_fraction <= 1.f, "min_observed_fraction",
         p.min_observed_fraction, "in [0, 1]");
   check(pr, p.smoothing_alpha > 0.f && p.smoothing_alpha <= 1.f, "smoothing_alpha", p.smoothing_alpha, "in (0, 1]");
-  check(pr, p.hysteresis_m >= 0.f, "hysteresis_m", p.hysteresis_m, ">= 0");
-  check(pr, p.unknown_after_frames >= 1, "unknown_after_frames", p.unknown_after_frames, ">= 1");
-  check(pr, p.max_range_m > p.range_bin_m && p.max_range_m <= 1000.f * p.range_bin_m, "max_range_m",
-        p.max_range_m, "> range_bin_m and <= 1000 range bins");
-  check(pr, p.angle_bin_deg > 0.f && p.angle_bin_deg <= 10.f, "angle_bin_deg", p.angle_bin_deg, "in (0, 10]");
+  check(pr, p.hysteresis_m >= 0.f && p.hysteresis_m <= 10.f, "hysteresis_m", p.hysteresis_m,
+        "in [0, 10]");
+  check(pr, p.unknown_after_frames >= 1 && p.unknown_after_frames <= 300, "unknown_after_frames",
+        p.unknown_after_frames, "in [1, 300]");
+  check(pr,
+        p.max_range_m > p.range_bin_m && p.max_range_m <= 1000.f * p.range_bin_m &&
+            p.max_range_m <= 100.f,
+        "max_range_m", p.max_range_m, "> range_bin_m, <= 1000 range bins and <= 100");
+  check(pr, p.angle_bin_deg >= 0.25f && p.angle_bin_deg <= 10.f, "angle_bin_deg", p.angle_bin_deg,
+        "in [0.25, 10]");
   check(pr, p.sample_step >= 1 && p.sample_step <= 16, "sample_step", p.sample_step, "in [1, 16]");
   check(pr, p.min_bin_fraction > 0.f && p.min_bin_fraction <= 1.f, "min_bin_fraction", p.min_bin_fraction,
         "in (0, 1]");
-  check(pr, p.width_hysteresis_m >= 0.f, "width_hysteresis_m", p.width_hysteresis_m, ">= 0");
+  check(pr, p.width_hysteresis_m >= 0.f && p.width_hysteresis_m <= 10.f, "width_hysteresis_m",
+        p.width_hysteresis_m, "in [0, 10]");
   return pr;
 }
 
-// The message is built only on failure: the per-frame check must not allocate.
-template <typename Message>
-void require(bool ok, Message&& what) {
-  if (!ok) throw InputError("DirectionSonifier: " + std::string(what()));
-}
+namespace {
 
-std::string size_str(int w, int h) { return std::to_string(w) + "x" + std::to_string(h); }
+// The message is built only on failure: the per-frame check must not allocate.
+constexpr detail::Require require{"DirectionSonifier"};
+
+using detail::size_str;
 
 enum Kind { kTrav = 0, kObstacle = 1, kUnjudged = 2 };
 
@@ -76,7 +85,7 @@ struct Measure {
 }  // namespace
 
 DirectionSonifier::DirectionSonifier(Params params) : params_(params) {
-  throw_if_problems("DirectionSonifier", validate(params_));
+  throw_if_problems("DirectionSonifier", params_.validate());
 }
 
 void DirectionSonifier::operator()(const Input& in, Workspace& ws, State& state,

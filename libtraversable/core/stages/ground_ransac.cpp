@@ -10,21 +10,16 @@
 #include <string>
 #include <vector>
 
-#include "traversable/errors.hpp"
 #include "mat_util.hpp"
+#include "parallel.hpp"
+#include "problems.hpp"
 #include "rng.hpp"
+#include "traversable/errors.hpp"
 
 namespace trav {
 namespace {
 
 constexpr float kDegToRad = static_cast<float>(M_PI) / 180.f;
-
-template <typename T>
-std::string str(const T& v) {
-  std::ostringstream os;
-  os << v;
-  return os.str();
-}
 
 using detail::SplitMix64;
 
@@ -202,61 +197,45 @@ int count_inliers(const float* x, const float* y, const float* z, int n, const E
   return count;
 }
 
-// Runs f(0) and f(1) on two threads when asked, else one after the other: the same split either
-// way, so results do not depend on the thread count.
-template <typename F>
-void two_parts(int num_threads, F&& f) {
-  if (num_threads >= 2) {
-    cv::parallel_for_(
-        cv::Range(0, 2),
-        [&](const cv::Range& r) {
-          for (int i = r.start; i < r.end; ++i) f(i);
-        },
-        2);
-  } else {
-    f(0);
-    f(1);
-  }
-}
+using detail::two_tasks;
 
 }  // namespace
 
-GroundRansac::GroundRansac(Params params) : params_(params) {
-  const Params& P = params_;
-  std::vector<std::string> problems;
-  const std::string p = "GroundRansac::Params::";
-  if (!(P.inlier_threshold_m > 0.f && P.inlier_threshold_m <= 0.5f))
-    problems.push_back(p + "inlier_threshold_m = " + str(P.inlier_threshold_m) + ": must be in (0, 0.5]");
-  if (!(P.max_inclination_deg > 0.f && P.max_inclination_deg <= 45.f))
-    problems.push_back(p + "max_inclination_deg = " + str(P.max_inclination_deg) +
-                       ": must be in (0, 45]");
-  if (!(P.candidate_band_m > 0.f && P.candidate_band_m <= 3.f))
-    problems.push_back(p + "candidate_band_m = " + str(P.candidate_band_m) + ": must be in (0, 3]");
-  else if (P.candidate_band_m < P.inlier_threshold_m)
-    problems.push_back(p + "candidate_band_m = " + str(P.candidate_band_m) +
-                       ": must be >= inlier_threshold_m (" + str(P.inlier_threshold_m) + ")");
-  if (!(P.sample_inclination_margin_deg >= 0.f && P.sample_inclination_margin_deg <= 45.f))
-    problems.push_back(p + "sample_inclination_margin_deg = " +
-                       str(P.sample_inclination_margin_deg) + ": must be in [0, 45]");
+std::vector<std::string> GroundRansac::Params::validate() const {
+  constexpr detail::Check check{"GroundRansac::Params::"};
+  std::vector<std::string> pr;
+  check(pr, inlier_threshold_m > 0.f && inlier_threshold_m <= 0.5f, "inlier_threshold_m",
+        inlier_threshold_m, "in (0, 0.5]");
+  check(pr, max_inclination_deg > 0.f && max_inclination_deg <= 45.f, "max_inclination_deg",
+        max_inclination_deg, "in (0, 45]");
+  if (!(candidate_band_m > 0.f && candidate_band_m <= 3.f)) {
+    check(pr, false, "candidate_band_m", candidate_band_m, "in (0, 3]");
+  } else {
+    check(pr, candidate_band_m >= inlier_threshold_m, "candidate_band_m", candidate_band_m,
+          (">= inlier_threshold_m (" + detail::str(inlier_threshold_m) + ")").c_str());
+  }
+  check(pr, sample_inclination_margin_deg >= 0.f && sample_inclination_margin_deg <= 45.f,
+        "sample_inclination_margin_deg", sample_inclination_margin_deg, "in [0, 45]");
   // Upper bounds (issue 14): 20 000 000 iterations took 12 s a frame and 2^31 - 1 ended in
   // bad_alloc; 10 000 is 100x the default. A candidate or inlier count above 10^6 cannot be met
   // by any image the library accepts at the default subsample.
-  if (P.iterations < 1 || P.iterations > 10000)
-    problems.push_back(p + "iterations = " + str(P.iterations) + ": must be in [1, 10000]");
-  if (P.subsample_step < 1 || P.subsample_step > 64)
-    problems.push_back(p + "subsample_step = " + str(P.subsample_step) + ": must be in [1, 64]");
-  if (P.min_candidates < 3 || P.min_candidates > 1000000)
-    problems.push_back(p + "min_candidates = " + str(P.min_candidates) + ": must be in [3, 1000000]");
-  if (!(P.min_inlier_fraction > 0.f && P.min_inlier_fraction <= 1.f))
-    problems.push_back(p + "min_inlier_fraction = " + str(P.min_inlier_fraction) +
-                       ": must be in (0, 1]");
-  if (P.min_inliers < 3 || P.min_inliers > 1000000)
-    problems.push_back(p + "min_inliers = " + str(P.min_inliers) + ": must be in [3, 1000000]");
-  if (P.refit_iterations < 0 || P.refit_iterations > 5)
-    problems.push_back(p + "refit_iterations = " + str(P.refit_iterations) + ": must be in [0, 5]");
-  if (P.num_threads < 1 || P.num_threads > 2)
-    problems.push_back(p + "num_threads = " + str(P.num_threads) + ": must be 1 or 2");
-  throw_if_problems("GroundRansac", problems);
+  check(pr, iterations >= 1 && iterations <= 10000, "iterations", iterations, "in [1, 10000]");
+  check(pr, subsample_step >= 1 && subsample_step <= 64, "subsample_step", subsample_step,
+        "in [1, 64]");
+  check(pr, min_candidates >= 3 && min_candidates <= 1000000, "min_candidates", min_candidates,
+        "in [3, 1000000]");
+  check(pr, min_inlier_fraction > 0.f && min_inlier_fraction <= 1.f, "min_inlier_fraction",
+        min_inlier_fraction, "in (0, 1]");
+  check(pr, min_inliers >= 3 && min_inliers <= 1000000, "min_inliers", min_inliers,
+        "in [3, 1000000]");
+  check(pr, refit_iterations >= 0 && refit_iterations <= 5, "refit_iterations", refit_iterations,
+        "in [0, 5]");
+  check(pr, num_threads >= 1 && num_threads <= 2, "num_threads", num_threads, "1 or 2");
+  return pr;
+}
+
+GroundRansac::GroundRansac(Params params) : params_(params) {
+  throw_if_problems("GroundRansac", params_.validate());
 }
 
 GroundRansac::Params GroundRansac::indoor() {
@@ -282,8 +261,7 @@ void GroundRansac::operator()(const Input& in, Workspace& ws, Result& out) const
   const cv::Mat& cloud = in.cloud;
   if (cloud.empty() || cloud.type() != CV_32FC3)
     throw InputError("GroundRansac: cloud must be a non-empty CV_32FC3 world cloud (got type " +
-                     cv::typeToString(cloud.type()) + ", " + str(cloud.cols) + "x" +
-                     str(cloud.rows) + ")");
+                     cv::typeToString(cloud.type()) + ", " + detail::size_str(cloud) + ")");
   {
     const cv::Mat keep = out.ground_mask;  // keep the mask buffer, reset every other field
     out = Result{};
@@ -405,7 +383,7 @@ void GroundRansac::operator()(const Input& in, Workspace& ws, Result& out) const
 
   // 3. Inliers on the subsample, hypotheses split in two halves (one per thread).
   ws.scores.assign(static_cast<std::size_t>(nh), 0);
-  two_parts(P.num_threads, [&](int part) {
+  two_tasks(P.num_threads, [&](int part) {
     const int h0 = part == 0 ? 0 : nh / 2, h1 = part == 0 ? nh / 2 : nh;
     for (int h = h0; h < h1; ++h)
       ws.scores[static_cast<std::size_t>(h)] =
@@ -464,7 +442,7 @@ void GroundRansac::operator()(const Input& in, Workspace& ws, Result& out) const
   const int half = cloud.rows / 2;
   for (int it = 0; it < P.refit_iterations; ++it) {
     std::array<Moments, 2> parts;
-    two_parts(P.num_threads, [&](int part) {
+    two_tasks(P.num_threads, [&](int part) {
       parts[static_cast<std::size_t>(part)] =
           part == 0 ? accumulate_rows(cloud, 0, half, plane, thr, ref)
                     : accumulate_rows(cloud, half, cloud.rows, plane, thr, ref);
@@ -483,7 +461,7 @@ void GroundRansac::operator()(const Input& in, Workspace& ws, Result& out) const
 
   // 5. Preliminary ground mask at full resolution.
   std::array<int, 2> counts{0, 0};
-  two_parts(P.num_threads, [&](int part) {
+  two_tasks(P.num_threads, [&](int part) {
     counts[static_cast<std::size_t>(part)] =
         part == 0 ? mask_rows(cloud, out.ground_mask, 0, half, plane, thr)
                   : mask_rows(cloud, out.ground_mask, half, cloud.rows, plane, thr);

@@ -9,13 +9,14 @@
 #include <string>
 
 #include "mat_util.hpp"
+#include "problems.hpp"
 #include "traversable/depth_disparity_fusion.hpp"
 #include "traversable/errors.hpp"
 
 namespace trav {
 namespace {
 
-constexpr const char* kCtx = "ObstacleDetector::Params::";
+constexpr detail::Check check{"ObstacleDetector::Params::"};
 constexpr float kPi = 3.14159265358979323846f;
 constexpr float kRadToDeg = 180.f / kPi;
 constexpr float kInf = std::numeric_limits<float>::infinity();
@@ -33,14 +34,6 @@ constexpr std::uint8_t kBar = 8;       // bars the grower
 // Threshold table layout per (source, range bin).
 constexpr int kThrBody = 0, kThrGround = 1, kThrBelow = 2, kThrSupport = 3, kThrSigmaZ = 4,
               kThrN = 5;
-
-template <typename T>
-void check(std::vector<std::string>& pr, bool ok, const char* field, T value, const char* rule) {
-  if (ok) return;
-  std::ostringstream os;
-  os << kCtx << field << " = " << value << ": must be " << rule;
-  pr.push_back(os.str());
-}
 
 // atan2 in degrees with a minimax polynomial (max error 0.0006 deg). std::atan2
 // costs ~20 ns per call; the stage calls it for ~77 000 samples a frame, which
@@ -83,8 +76,10 @@ std::vector<std::string> ObstacleDetector::Params::validate() const {
         "in (0, body_min_height_m)");
   check(pr, noise_sigmas >= 0.f && noise_sigmas <= 10.f, "noise_sigmas", noise_sigmas,
         "in [0, 10]");
-  check(pr, depth_noise_a_m >= 0.f, "depth_noise_a_m", depth_noise_a_m, ">= 0");
-  check(pr, depth_noise_b_per_m >= 0.f, "depth_noise_b_per_m", depth_noise_b_per_m, ">= 0");
+  check(pr, depth_noise_a_m >= 0.f && depth_noise_a_m <= 1.f, "depth_noise_a_m", depth_noise_a_m,
+        "in [0, 1]");
+  check(pr, depth_noise_b_per_m >= 0.f && depth_noise_b_per_m <= 1.f, "depth_noise_b_per_m",
+        depth_noise_b_per_m, "in [0, 1]");
   check(pr, min_points >= 1 && min_points <= 1000, "min_points", min_points, "in [1, 1000]");
   check(pr, min_points_at_1m >= 0.f && min_points_at_1m <= 10000.f, "min_points_at_1m",
         min_points_at_1m, "in [0, 10000]");
@@ -94,7 +89,8 @@ std::vector<std::string> ObstacleDetector::Params::validate() const {
         min_body_fraction, "in [0, 1)");
   check(pr, max_unobserved_m >= 0.f && max_unobserved_m <= 2.f, "max_unobserved_m",
         max_unobserved_m, "in [0, 2]");
-  check(pr, min_expected >= 1, "min_expected", min_expected, ">= 1");
+  check(pr, min_expected >= 1 && min_expected <= 10000, "min_expected", min_expected,
+        "in [1, 10000]");
   check(pr, ground_end_gap_m >= 0.1f && ground_end_gap_m <= 5.f, "ground_end_gap_m",
         ground_end_gap_m, "in [0.1, 5]");
   check(pr, ground_end_max_coverage >= 0.f && ground_end_max_coverage < 1.f,
@@ -106,15 +102,18 @@ std::vector<std::string> ObstacleDetector::Params::validate() const {
         "in [0, 2]");
   check(pr, track_gate_deg > 0.f && track_gate_deg <= 90.f, "track_gate_deg", track_gate_deg,
         "in (0, 90]");
-  check(pr, track_gate_m > 0.f, "track_gate_m", track_gate_m, "> 0");
+  check(pr, track_gate_m > 0.f && track_gate_m <= 5.f, "track_gate_m", track_gate_m, "in (0, 5]");
   check(pr, memory_frames >= 0 && memory_frames <= 300, "memory_frames", memory_frames,
         "in [0, 300]");
-  check(pr, memory_seen_far_m >= 0.f, "memory_seen_far_m", memory_seen_far_m, ">= 0");
-  check(pr, memory_margin_m >= 0.f, "memory_margin_m", memory_margin_m, ">= 0");
+  check(pr, memory_seen_far_m >= 0.f && memory_seen_far_m <= 40.f, "memory_seen_far_m",
+        memory_seen_far_m, "in [0, 40]");
+  check(pr, memory_margin_m >= 0.f && memory_margin_m <= 5.f, "memory_margin_m", memory_margin_m,
+        "in [0, 5]");
   check(pr, barrier_support_factor >= 1.f && barrier_support_factor <= 100.f,
         "barrier_support_factor", barrier_support_factor, "in [1, 100]");
   check(pr, cut_margin_m >= 0.f && cut_margin_m <= 1.f, "cut_margin_m", cut_margin_m, "in [0, 1]");
-  check(pr, barrier_max_bottom_m >= 0.f, "barrier_max_bottom_m", barrier_max_bottom_m, ">= 0");
+  check(pr, barrier_max_bottom_m >= 0.f && barrier_max_bottom_m <= 3.f, "barrier_max_bottom_m",
+        barrier_max_bottom_m, "in [0, 3]");
   return pr;
 }
 

@@ -11,23 +11,19 @@
 #include <opencv2/core/utility.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "problems.hpp"
 #include "stages/edge_detect.hpp"
 #include "traversable/errors.hpp"
 
 namespace trav {
 namespace {
 
-constexpr const char* kCtx = "SeededRegionGrower::Params::";
+constexpr detail::Check check{"SeededRegionGrower::Params::"};
 
-template <typename T>
-void check(std::vector<std::string>& problems, bool ok, const char* field, T value, const char* rule) {
-  if (ok) return;
-  std::ostringstream os;
-  os << kCtx << field << " = " << value << ": must be " << rule;
-  problems.push_back(os.str());
-}
+}  // namespace
 
-std::vector<std::string> validate(const SeededRegionGrower::Params& p) {
+std::vector<std::string> SeededRegionGrower::Params::validate() const {
+  const Params& p = *this;
   std::vector<std::string> pr;
   // NaN fails every comparison below, so a NaN parameter is always reported.
   check(pr, p.hue_loose_deg > 0.f && p.hue_loose_deg <= 90.f, "hue_loose_deg", p.hue_loose_deg, "in (0, 90]");
@@ -37,12 +33,18 @@ std::vector<std::string> validate(const SeededRegionGrower::Params& p) {
   check(pr, p.value_min >= 0.f && p.value_min <= 1.f, "value_min", p.value_min, "in [0, 1]");
   check(pr, p.grey_loose > 0.f && p.grey_loose <= 1.f, "grey_loose", p.grey_loose, "in (0, 1]");
   check(pr, p.grey_strict > 0.f && p.grey_strict <= p.grey_loose, "grey_strict", p.grey_strict, "in (0, grey_loose]");
-  check(pr, p.canny_low >= 0.0, "canny_low", p.canny_low, ">= 0");
-  check(pr, p.canny_high >= p.canny_low, "canny_high", p.canny_high, ">= canny_low");
-  check(pr, p.ground_height_tol_m > 0.f, "ground_height_tol_m", p.ground_height_tol_m, "> 0");
-  check(pr, p.max_height_step_m > 0.f, "max_height_step_m", p.max_height_step_m, "> 0");
-  check(pr, p.max_depth_step_ratio > 0.f, "max_depth_step_ratio", p.max_depth_step_ratio, "> 0");
-  check(pr, p.max_range_m > 0.f, "max_range_m", p.max_range_m, "> 0");
+  // Canny on 8-bit images with a 3x3 Sobel: the L1 gradient never exceeds 2040.
+  check(pr, p.canny_low >= 0.0 && p.canny_low <= 2000.0, "canny_low", p.canny_low, "in [0, 2000]");
+  check(pr, p.canny_high >= p.canny_low && p.canny_high <= 2000.0, "canny_high", p.canny_high,
+        "in [canny_low, 2000]");
+  check(pr, p.ground_height_tol_m > 0.f && p.ground_height_tol_m <= 1.f, "ground_height_tol_m",
+        p.ground_height_tol_m, "in (0, 1]");
+  check(pr, p.max_height_step_m > 0.f && p.max_height_step_m <= 1.f, "max_height_step_m",
+        p.max_height_step_m, "in (0, 1]");
+  check(pr, p.max_depth_step_ratio > 0.f && p.max_depth_step_ratio <= 1.f, "max_depth_step_ratio",
+        p.max_depth_step_ratio, "in (0, 1]");
+  check(pr, p.max_range_m > 0.f && p.max_range_m <= 100.f, "max_range_m", p.max_range_m,
+        "in (0, 100]");
   check(pr, p.blur_ksize >= 1 && p.blur_ksize % 2 == 1 && p.blur_ksize <= 31, "blur_ksize", p.blur_ksize,
         "odd and in [1, 31]");
   check(pr, p.num_threads >= 1 && p.num_threads <= 2, "num_threads", p.num_threads, "in [1, 2]");
@@ -63,13 +65,12 @@ std::vector<std::string> validate(const SeededRegionGrower::Params& p) {
   return pr;
 }
 
-// The message is built only on failure: the per-frame check must not allocate.
-template <typename Message>
-void require(bool ok, Message&& what) {
-  if (!ok) throw InputError("SeededRegionGrower: " + std::string(what()));
-}
+namespace {
 
-std::string size_str(const cv::Mat& m) { return std::to_string(m.cols) + "x" + std::to_string(m.rows); }
+// The message is built only on failure: the per-frame check must not allocate.
+constexpr detail::Require require{"SeededRegionGrower"};
+
+using detail::size_str;
 
 void check_input(const SeededRegionGrower::Input& in) {
   require(!in.color.empty() && in.color.type() == CV_8UC3,
@@ -176,7 +177,7 @@ inline int chroma(const std::uint8_t* hsv) { return (hsv[1] * hsv[2] + 127) / 25
 }  // namespace
 
 SeededRegionGrower::SeededRegionGrower(Params params) : params_(params) {
-  throw_if_problems("SeededRegionGrower", validate(params_));
+  throw_if_problems("SeededRegionGrower", params_.validate());
 }
 
 SeededRegionGrower::Params SeededRegionGrower::indoor() {

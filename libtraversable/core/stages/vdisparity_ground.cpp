@@ -21,6 +21,8 @@
 #include <opencv2/imgproc.hpp>
 
 #include "mat_util.hpp"
+#include "parallel.hpp"
+#include "problems.hpp"
 #include "rng.hpp"
 #include "traversable/errors.hpp"
 
@@ -31,12 +33,7 @@ constexpr double kPi = 3.14159265358979323846;
 constexpr double kDeg = 180.0 / kPi;
 constexpr int kSub = 16;  // sub-bin weight units per pixel
 
-template <typename T>
-std::string str(const T& v) {
-  std::ostringstream os;
-  os << v;
-  return os.str();
-}
+using detail::str;
 
 struct Line {
   double a = 0.0, b = 0.0;
@@ -312,9 +309,7 @@ void VDisparityGround::fit(const Input& in, float roll, bool widen, Workspace& w
   if (parts == 1) {
     accumulate(0, 0, H);
   } else {
-    cv::parallel_for_(cv::Range(0, 2), [&](const cv::Range& r) {
-      for (int part = r.start; part < r.end; ++part) accumulate(part, part * H / 2, (part + 1) * H / 2);
-    }, 2);
+    detail::two_tasks(2, [&](int part) { accumulate(part, part * H / 2, (part + 1) * H / 2); });
     std::int32_t* a = ws.histogram.ptr<std::int32_t>(0);
     const std::int32_t* b = ws.histogram.ptr<std::int32_t>(rows);
     for (std::size_t i = 0, n = static_cast<std::size_t>(rows) * D; i < n; ++i) a[i] += b[i];
@@ -497,9 +492,7 @@ void VDisparityGround::fit(const Input& in, float roll, bool widen, Workspace& w
   if (parts == 1) {
     mask_rows(0, 0, H);
   } else {
-    cv::parallel_for_(cv::Range(0, 2), [&](const cv::Range& r) {
-      for (int part = r.start; part < r.end; ++part) mask_rows(part, part * H / 2, (part + 1) * H / 2);
-    }, 2);
+    detail::two_tasks(2, [&](int part) { mask_rows(part, part * H / 2, (part + 1) * H / 2); });
   }
   out.ground_px = ground_part[0] + ground_part[1];
   out.status = Status::Ok;

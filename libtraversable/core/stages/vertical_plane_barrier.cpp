@@ -9,12 +9,13 @@
 #include <string>
 
 #include "mat_util.hpp"
+#include "problems.hpp"
 #include "traversable/errors.hpp"
 
 namespace trav {
 namespace {
 
-constexpr const char* kCtx = "VerticalPlaneBarrier::Params::";
+constexpr detail::Check check{"VerticalPlaneBarrier::Params::"};
 constexpr int GC = VerticalPlaneBarrier::kGridCells;
 constexpr float kCell = VerticalPlaneBarrier::kCellM;
 constexpr float kGridX0 = -0.5f * GC * kCell;  // -12.8 m
@@ -25,30 +26,28 @@ constexpr float kReachInvBin = 20.f;  // 0.05 m bins
 // few measurements are noise or a stray reflection; ~0.1 % of the 19 200 samples at 640x480).
 constexpr int kReachSamples = 16;
 
-template <typename T>
-void check(std::vector<std::string>& problems, bool ok, const char* field, T value,
-           const char* rule) {
-  if (ok) return;
-  std::ostringstream os;
-  os << kCtx << field << " = " << value << ": must be " << rule;
-  problems.push_back(os.str());
-}
+}  // namespace
 
-std::vector<std::string> validate(const VerticalPlaneBarrier::Params& p) {
+std::vector<std::string> VerticalPlaneBarrier::Params::validate() const {
+  const Params& p = *this;
   std::vector<std::string> pr;
   check(pr, p.max_planes >= 0 && p.max_planes <= VerticalPlaneBarrier::kMaxPlanes, "max_planes",
         p.max_planes, "in [0, 8]");
-  check(pr, p.min_height_m > 0.f, "min_height_m", p.min_height_m, "> 0");
-  check(pr, p.min_vertical_extent_m > 0.f, "min_vertical_extent_m", p.min_vertical_extent_m, "> 0");
-  check(pr, p.max_height_m > p.min_height_m + p.min_vertical_extent_m, "max_height_m",
-        p.max_height_m, "> min_height_m + min_vertical_extent_m");
+  check(pr, p.min_height_m > 0.f && p.min_height_m <= 1.f, "min_height_m", p.min_height_m,
+        "in (0, 1]");
+  check(pr, p.min_vertical_extent_m > 0.f && p.min_vertical_extent_m <= 2.f,
+        "min_vertical_extent_m", p.min_vertical_extent_m, "in (0, 2]");
+  check(pr, p.max_height_m > p.min_height_m + p.min_vertical_extent_m && p.max_height_m <= 5.f,
+        "max_height_m", p.max_height_m, "> min_height_m + min_vertical_extent_m and <= 5");
   check(pr, p.sample_step >= 1 && p.sample_step <= 8, "sample_step", p.sample_step, "in [1, 8]");
   check(pr, p.min_cell_points >= 1 && p.min_cell_points <= 1000, "min_cell_points",
         p.min_cell_points, "in [1, 1000]");
   check(pr, p.line_tolerance_m > 0.f && p.line_tolerance_m <= 0.5f, "line_tolerance_m",
         p.line_tolerance_m, "in (0, 0.5]");
-  check(pr, p.min_length_m > 0.f, "min_length_m", p.min_length_m, "> 0");
-  check(pr, p.max_gap_m >= kCell, "max_gap_m", p.max_gap_m, ">= 0.1 (one grid cell)");
+  check(pr, p.min_length_m > 0.f && p.min_length_m <= 10.f, "min_length_m", p.min_length_m,
+        "in (0, 10]");
+  check(pr, p.max_gap_m >= kCell && p.max_gap_m <= 5.f, "max_gap_m", p.max_gap_m,
+        "in [0.1 (one grid cell), 5]");
   check(pr, p.max_thickness_m > p.line_tolerance_m && p.max_thickness_m <= 2.f, "max_thickness_m",
         p.max_thickness_m, "in (line_tolerance_m, 2]");
   check(pr, p.max_beside_fraction >= 0.f && p.max_beside_fraction <= 10.f, "max_beside_fraction",
@@ -59,7 +58,8 @@ std::vector<std::string> validate(const VerticalPlaneBarrier::Params& p) {
         "in [0, 1]");
   check(pr, p.probe_distance_m > 0.f && p.probe_distance_m <= 2.f, "probe_distance_m",
         p.probe_distance_m, "in (0, 2]");
-  check(pr, p.max_range_m > 0.f, "max_range_m", p.max_range_m, "> 0");
+  check(pr, p.max_range_m > 0.f && p.max_range_m <= 100.f, "max_range_m", p.max_range_m,
+        "in (0, 100]");
   check(pr, p.range_margin >= 0.f && p.range_margin < 1.f, "range_margin", p.range_margin,
         "in [0, 1)");
   check(pr, p.max_seen_through >= 0.f && p.max_seen_through <= 1.f, "max_seen_through",
@@ -69,14 +69,12 @@ std::vector<std::string> validate(const VerticalPlaneBarrier::Params& p) {
   return pr;
 }
 
-template <typename Message>
-void require(bool ok, Message&& what) {
-  if (!ok) throw InputError("VerticalPlaneBarrier: " + std::string(what()));
-}
+namespace {
 
-std::string size_str(const cv::Mat& m) {
-  return std::to_string(m.cols) + "x" + std::to_string(m.rows);
-}
+// The message is built only on failure: the per-frame check must not allocate.
+constexpr detail::Require require{"VerticalPlaneBarrier"};
+
+using detail::size_str;
 
 void check_input(const VerticalPlaneBarrier::Input& in) {
   require(!in.cloud.empty() && in.cloud.type() == CV_32FC3,
@@ -162,7 +160,7 @@ void fill_convex(const float* u, const float* v, int n, cv::Mat& mask, int& r0, 
 }  // namespace
 
 VerticalPlaneBarrier::VerticalPlaneBarrier(Params params) : params_(params) {
-  throw_if_problems("VerticalPlaneBarrier", validate(params_));
+  throw_if_problems("VerticalPlaneBarrier", params_.validate());
 }
 
 void VerticalPlaneBarrier::operator()(const Input& in, Workspace& ws, Result& out) const {

@@ -9,17 +9,14 @@
 #include <string>
 #include <vector>
 
+#include "parallel.hpp"
+#include "problems.hpp"
 #include "traversable/errors.hpp"
 
 namespace trav {
 namespace {
 
-template <typename T>
-std::string str(const T& v) {
-  std::ostringstream os;
-  os << v;
-  return os.str();
-}
+using detail::str;
 
 bool same_intrinsics(const CameraIntrinsics& a, const CameraIntrinsics& b) {
   return a.width == b.width && a.height == b.height && a.fx == b.fx && a.fy == b.fy &&
@@ -98,18 +95,18 @@ int transform_row_rays(const float* d, const cv::Vec2f* ray, float* xyz, float* 
 
 }  // namespace
 
+std::vector<std::string> WorldFrameTransformer::Params::validate() const {
+  constexpr detail::Check check{"WorldFrameTransformer::Params::"};
+  std::vector<std::string> pr;
+  check(pr, min_depth_m >= 0.f && min_depth_m <= 10.f, "min_depth_m", min_depth_m, "in [0, 10]");
+  check(pr, max_depth_m > min_depth_m && max_depth_m <= 100.f, "max_depth_m", max_depth_m,
+        ("in (min_depth_m (" + detail::str(min_depth_m) + "), 100]").c_str());
+  check(pr, num_threads >= 1 && num_threads <= 2, "num_threads", num_threads, "1 or 2");
+  return pr;
+}
+
 WorldFrameTransformer::WorldFrameTransformer(Params params) : params_(params) {
-  std::vector<std::string> problems;
-  const std::string p = "WorldFrameTransformer::Params::";
-  if (!(params_.min_depth_m >= 0.f) || !std::isfinite(params_.min_depth_m))
-    problems.push_back(p + "min_depth_m = " + str(params_.min_depth_m) +
-                       ": must be >= 0 and finite");
-  if (!(params_.max_depth_m > params_.min_depth_m) || !std::isfinite(params_.max_depth_m))
-    problems.push_back(p + "max_depth_m = " + str(params_.max_depth_m) +
-                       ": must be finite and > min_depth_m (" + str(params_.min_depth_m) + ")");
-  if (params_.num_threads < 1 || params_.num_threads > 2)
-    problems.push_back(p + "num_threads = " + str(params_.num_threads) + ": must be 1 or 2");
-  throw_if_problems("WorldFrameTransformer", problems);
+  throw_if_problems("WorldFrameTransformer", params_.validate());
 }
 
 void WorldFrameTransformer::operator()(const Input& in, Result& out) const {
@@ -172,13 +169,9 @@ void WorldFrameTransformer::operator()(const Input& in, Result& out) const {
   // Two stripes of rows on OpenCV's pool; counts go to fixed slots (no allocation, no atomics).
   std::array<int, 2> counts{0, 0};
   const int half = K.height / 2;
-  cv::parallel_for_(
-      cv::Range(0, 2),
-      [&](const cv::Range& r) {
-        for (int s = r.start; s < r.end; ++s)
-          counts[static_cast<std::size_t>(s)] = s == 0 ? rows(0, half) : rows(half, K.height);
-      },
-      2);
+  detail::two_tasks(2, [&](int s) {
+    counts[static_cast<std::size_t>(s)] = s == 0 ? rows(0, half) : rows(half, K.height);
+  });
   out.valid_px = counts[0] + counts[1];
 }
 

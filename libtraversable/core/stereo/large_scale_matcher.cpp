@@ -12,6 +12,7 @@
 #include <sstream>
 #include <vector>
 
+#include "problems.hpp"
 #include "traversable/errors.hpp"
 #include "traversable/stereo_matcher.hpp"
 
@@ -145,41 +146,6 @@ inline cv::v_int32x4 sad4(const DescReg& a, const std::uint8_t* p0, const std::u
 #endif
 }
 #endif
-
-void check_params(const LargeScaleMatcher::Params& p) {
-  std::vector<std::string> problems;
-  auto bad = [&](const std::string& field, double value, const std::string& rule) {
-    std::ostringstream os;
-    os << "LargeScaleMatcher::Params::" << field << " = " << value << ": must be " << rule;
-    problems.push_back(os.str());
-  };
-  // Upper bound (issue 14): 2^31 - 1 was accepted and overflowed min + num in the matcher.
-  if (p.min_disparity < 0 || p.min_disparity > 1024) bad("min_disparity", p.min_disparity, "in [0, 1024]");
-  if (p.num_disparities < 2 || p.num_disparities > 1024)
-    bad("num_disparities", p.num_disparities, "in [2, 1024]");
-  if (p.num_threads < 1 || p.num_threads > 8) bad("num_threads", p.num_threads, "in [1, 8]");
-  if (p.support_step < 2 || p.support_step > 32) bad("support_step", p.support_step, "in [2, 32]");
-  if (!(p.support_ratio > 0.f && p.support_ratio < 1.f))
-    bad("support_ratio", p.support_ratio, "in (0, 1)");
-  if (p.support_texture < 0) bad("support_texture", p.support_texture, ">= 0");
-  if (p.lr_threshold < 0) bad("lr_threshold", p.lr_threshold, ">= 0");
-  if (p.incon_window < 1) bad("incon_window", p.incon_window, ">= 1");
-  if (p.incon_threshold < 0) bad("incon_threshold", p.incon_threshold, ">= 0");
-  if (p.incon_min_support < 0) bad("incon_min_support", p.incon_min_support, ">= 0");
-  if (p.grid_size < 4) bad("grid_size", p.grid_size, ">= 4");
-  if (p.grid_radius < 0) bad("grid_radius", p.grid_radius, ">= 0");
-  if (!(p.beta > 0.f)) bad("beta", p.beta, "> 0");
-  if (!(p.gamma >= 0.f)) bad("gamma", p.gamma, ">= 0");
-  if (!(p.sigma > 0.f)) bad("sigma", p.sigma, "> 0");
-  if (p.prior_radius < 0 || p.prior_radius > 16) bad("prior_radius", p.prior_radius, "in [0, 16]");
-  if (p.match_texture < 0) bad("match_texture", p.match_texture, ">= 0");
-  if (p.speckle_size < 0) bad("speckle_size", p.speckle_size, ">= 0");
-  if (!(p.speckle_diff >= 0.f)) bad("speckle_diff", p.speckle_diff, ">= 0");
-  if (p.gap_width < 0) bad("gap_width", p.gap_width, ">= 0");
-  if (!(p.gap_disc >= 0.f)) bad("gap_disc", p.gap_disc, ">= 0");
-  if (!(p.mean_diff > 0.f)) bad("mean_diff", p.mean_diff, "> 0");
-  throw_if_problems("LargeScaleMatcher", problems);
-}
 
 // Runs body(row_begin, row_end) over `rows` split into `bands` bands with cv::parallel_for_ (the
 // caller's OpenCV pool; no thread of our own).
@@ -1558,7 +1524,43 @@ LargeScaleMatcher::Params LargeScaleMatcher::Params::passive() {
   return p;
 }
 
-LargeScaleMatcher::LargeScaleMatcher(Params params) : params_(params) { check_params(params_); }
+std::vector<std::string> LargeScaleMatcher::Params::validate() const {
+  constexpr detail::Check check{"LargeScaleMatcher::Params::"};
+  using detail::in_range;
+  std::vector<std::string> pr;
+  // Upper bounds (issue 14): 2^31 - 1 was accepted and overflowed min + num in the matcher. The
+  // others keep every cost and buffer size of a frame bounded (the grid vector holds up to
+  // num_disparities entries per cell; the prior table (num + 2) * 8 entries).
+  check(pr, in_range(min_disparity, 0, 1024), "min_disparity", min_disparity, "in [0, 1024]");
+  check(pr, in_range(num_disparities, 2, 1024), "num_disparities", num_disparities, "in [2, 1024]");
+  check(pr, in_range(num_threads, 1, 8), "num_threads", num_threads, "in [1, 8]");
+  check(pr, in_range(support_step, 2, 32), "support_step", support_step, "in [2, 32]");
+  check(pr, support_ratio > 0.f && support_ratio < 1.f, "support_ratio", support_ratio,
+        "in (0, 1)");
+  check(pr, in_range(support_texture, 0, 2048), "support_texture", support_texture, "in [0, 2048]");
+  check(pr, in_range(lr_threshold, 0, 64), "lr_threshold", lr_threshold, "in [0, 64]");
+  check(pr, in_range(incon_window, 1, 64), "incon_window", incon_window, "in [1, 64]");
+  check(pr, in_range(incon_threshold, 0, 64), "incon_threshold", incon_threshold, "in [0, 64]");
+  check(pr, in_range(incon_min_support, 0, 1000), "incon_min_support", incon_min_support,
+        "in [0, 1000]");
+  check(pr, in_range(grid_size, 4, 256), "grid_size", grid_size, "in [4, 256]");
+  check(pr, in_range(grid_radius, 0, 16), "grid_radius", grid_radius, "in [0, 16]");
+  check(pr, beta > 0.f && beta <= 100.f, "beta", beta, "in (0, 100]");
+  check(pr, in_range(gamma, 0.f, 1000.f), "gamma", gamma, "in [0, 1000]");
+  check(pr, sigma > 0.f && sigma <= 64.f, "sigma", sigma, "in (0, 64]");
+  check(pr, in_range(prior_radius, 0, 16), "prior_radius", prior_radius, "in [0, 16]");
+  check(pr, in_range(match_texture, 0, 2048), "match_texture", match_texture, "in [0, 2048]");
+  check(pr, in_range(speckle_size, 0, 1000000), "speckle_size", speckle_size, "in [0, 1000000]");
+  check(pr, in_range(speckle_diff, 0.f, 64.f), "speckle_diff", speckle_diff, "in [0, 64]");
+  check(pr, in_range(gap_width, 0, 1024), "gap_width", gap_width, "in [0, 1024]");
+  check(pr, in_range(gap_disc, 0.f, 1024.f), "gap_disc", gap_disc, "in [0, 1024]");
+  check(pr, mean_diff > 0.f && mean_diff <= 64.f, "mean_diff", mean_diff, "in (0, 64]");
+  return pr;
+}
+
+LargeScaleMatcher::LargeScaleMatcher(Params params) : params_(params) {
+  throw_if_problems("LargeScaleMatcher", params_.validate());
+}
 
 void LargeScaleMatcher::compute(const cv::Mat& left, const cv::Mat& right, Workspace& ws,
                                 cv::Mat& disparity) const {

@@ -4,6 +4,7 @@
 #include <sstream>
 #include <vector>
 
+#include "problems.hpp"
 #include "traversable/errors.hpp"
 
 namespace trav {
@@ -15,15 +16,7 @@ StereoMatcher::Workspace& StereoMatcher::Workspace::operator=(Workspace&&) noexc
 
 StereoMatcher::~StereoMatcher() = default;
 
-namespace {
-
-std::string describe(const cv::Mat& m) {
-  std::ostringstream os;
-  os << m.cols << "x" << m.rows << " type " << cv::typeToString(m.type());
-  return os.str();
-}
-
-}  // namespace
+using detail::mat_str;
 
 void StereoMatcher::check_input(const cv::Mat& left, const cv::Mat& right) const {
   const bool fits = !left.empty() && !right.empty() && left.type() == CV_8UC1 &&
@@ -35,10 +28,10 @@ void StereoMatcher::check_input(const cv::Mat& left, const cv::Mat& right) const
     throw InputError(who + ": " + (left.empty() ? "left" : "right") + " image is empty");
   if (left.type() != CV_8UC1 || right.type() != CV_8UC1)
     throw InputError(who + ": the pair must be 8-bit single channel (CV_8UC1), got left " +
-                     describe(left) + ", right " + describe(right));
+                     mat_str(left) + ", right " + mat_str(right));
   if (left.size() != right.size())
-    throw InputError(who + ": left and right differ in size (left " + describe(left) + ", right " +
-                     describe(right) + "); the pair must be rectified to one size");
+    throw InputError(who + ": left and right differ in size (left " + mat_str(left) + ", right " +
+                     mat_str(right) + "); the pair must be rectified to one size");
   if (max_disparity() >= left.cols)
     throw InputError(who + ": disparity range [" + std::to_string(min_disparity()) + ", " +
                      std::to_string(max_disparity()) + "] px does not fit the image width " +
@@ -72,31 +65,35 @@ int sgbm_mode(SgbmMatcher::Mode m) {
 
 }  // namespace
 
+std::vector<std::string> SgbmMatcher::Params::validate() const {
+  constexpr detail::Check check{"SgbmMatcher::Params::"};
+  using detail::in_range;
+  std::vector<std::string> pr;
+  // Upper bounds (issue 14): 2^31 - 1 overflowed min + num in the matcher. StereoSGBM adds P1 and
+  // P2 to 16-bit path costs: 16384 keeps them far from overflow (OpenCV's own example for colour
+  // blocks of 11 px uses 32 * 3 * 11^2 = 11616).
+  check(pr, in_range(min_disparity, 0, 1024), "min_disparity", min_disparity, "in [0, 1024]");
+  check(pr, in_range(num_disparities, 16, 1024) && num_disparities % 16 == 0, "num_disparities",
+        num_disparities, "in [16, 1024] and divisible by 16");
+  check(pr, in_range(block_size, 1, 11) && block_size % 2 == 1, "block_size", block_size,
+        "odd and in [1, 11]");
+  check(pr, in_range(p1, 0, 16384), "p1", p1, "in [0, 16384]");
+  check(pr, in_range(p2, 0, 16384), "p2", p2, "in [0, 16384]");
+  if (p2 > 0 && p2 <= (p1 > 0 ? p1 : 8 * block_size * block_size))
+    check(pr, false, "p2", p2, "> p1");
+  check(pr, in_range(disp12_max_diff, -1, 1024), "disp12_max_diff", disp12_max_diff,
+        "in [-1, 1024] (-1 = off)");
+  check(pr, in_range(pre_filter_cap, 1, 63), "pre_filter_cap", pre_filter_cap, "in [1, 63]");
+  check(pr, in_range(uniqueness_ratio, 0, 100), "uniqueness_ratio", uniqueness_ratio,
+        "in [0, 100]");
+  check(pr, in_range(speckle_window_size, 0, 1000000), "speckle_window_size", speckle_window_size,
+        "in [0, 1000000]");
+  check(pr, in_range(speckle_range, 0, 64), "speckle_range", speckle_range, "in [0, 64]");
+  return pr;
+}
+
 SgbmMatcher::SgbmMatcher(Params params) : params_(params) {
-  std::vector<std::string> problems;
-  auto bad = [&](const std::string& field, double value, const std::string& rule) {
-    std::ostringstream os;
-    os << "SgbmMatcher::Params::" << field << " = " << value << ": must be " << rule;
-    problems.push_back(os.str());
-  };
-  const Params& p = params_;
-  // Upper bounds (issue 14): 2^31 - 1 overflowed min + num in the matcher.
-  if (p.min_disparity < 0 || p.min_disparity > 1024) bad("min_disparity", p.min_disparity, "in [0, 1024]");
-  if (p.num_disparities <= 0 || p.num_disparities > 1024 || p.num_disparities % 16 != 0)
-    bad("num_disparities", p.num_disparities, "in [16, 1024] and divisible by 16");
-  if (p.block_size < 1 || p.block_size > 11 || p.block_size % 2 == 0)
-    bad("block_size", p.block_size, "odd and in [1, 11]");
-  if (p.p1 < 0) bad("p1", p.p1, ">= 0");
-  if (p.p2 < 0) bad("p2", p.p2, ">= 0");
-  if (p.p2 > 0 && p.p2 <= (p.p1 > 0 ? p.p1 : 8 * p.block_size * p.block_size))
-    bad("p2", p.p2, "> p1");
-  if (p.pre_filter_cap < 1 || p.pre_filter_cap > 63)
-    bad("pre_filter_cap", p.pre_filter_cap, "in [1, 63]");
-  if (p.uniqueness_ratio < 0 || p.uniqueness_ratio > 100)
-    bad("uniqueness_ratio", p.uniqueness_ratio, "in [0, 100]");
-  if (p.speckle_window_size < 0) bad("speckle_window_size", p.speckle_window_size, ">= 0");
-  if (p.speckle_range < 0) bad("speckle_range", p.speckle_range, ">= 0");
-  throw_if_problems("SgbmMatcher", problems);
+  throw_if_problems("SgbmMatcher", params_.validate());
 }
 
 void SgbmMatcher::compute(const cv::Mat& left, const cv::Mat& right, Workspace& ws,
@@ -133,41 +130,87 @@ void SgbmMatcher::compute(const cv::Mat& left, const cv::Mat& right, Workspace& 
 // ----------------------------------------------------------------------------------------------
 // factory
 
-std::unique_ptr<StereoMatcher> make_stereo_matcher(const std::string& kind,
-                                                   const StereoParams& params) {
-  if (kind == "elas") {
-    LargeScaleMatcher::Params p;
-    if (params.preset == "active_ir") {
-      p = LargeScaleMatcher::Params::active_ir();
-    } else if (params.preset == "passive") {
-      p = LargeScaleMatcher::Params::passive();
-    } else {
-      throw ConfigError("make_stereo_matcher: StereoParams::preset = \"" + params.preset +
-                        "\": must be \"active_ir\" or \"passive\"");
-    }
-    p.min_disparity = params.min_disparity;
-    p.num_disparities = params.num_disparities;
-    p.num_threads = params.num_threads;
-    return std::make_unique<LargeScaleMatcher>(p);
+const char* to_string(StereoKind kind) { return kind == StereoKind::Sgbm ? "sgbm" : "elas"; }
+const char* to_string(ElasPreset preset) {
+  return preset == ElasPreset::Passive ? "passive" : "active_ir";
+}
+const char* to_string(SgbmMatcher::Mode mode) {
+  switch (mode) {
+    case SgbmMatcher::Mode::Sgbm:
+      return "sgbm";
+    case SgbmMatcher::Mode::HH:
+      return "hh";
+    case SgbmMatcher::Mode::ThreeWay:
+      return "3way";
   }
-  if (kind == "sgbm") {
+  return "3way";
+}
+
+bool from_string(const std::string& text, StereoKind& out) {
+  if (text == "elas")
+    out = StereoKind::Elas;
+  else if (text == "sgbm")
+    out = StereoKind::Sgbm;
+  else
+    return false;
+  return true;
+}
+bool from_string(const std::string& text, ElasPreset& out) {
+  if (text == "active_ir")
+    out = ElasPreset::ActiveIr;
+  else if (text == "passive")
+    out = ElasPreset::Passive;
+  else
+    return false;
+  return true;
+}
+bool from_string(const std::string& text, SgbmMatcher::Mode& out) {
+  if (text == "3way")
+    out = SgbmMatcher::Mode::ThreeWay;
+  else if (text == "sgbm")
+    out = SgbmMatcher::Mode::Sgbm;
+  else if (text == "hh")
+    out = SgbmMatcher::Mode::HH;
+  else
+    return false;
+  return true;
+}
+
+std::vector<std::string> StereoParams::validate(StereoKind kind) const {
+  constexpr detail::Check check{"StereoParams::"};
+  using detail::in_range;
+  std::vector<std::string> pr;
+  check(pr, in_range(min_disparity, 0, 1024), "min_disparity", min_disparity, "in [0, 1024]");
+  if (kind == StereoKind::Sgbm) {
+    check(pr, in_range(num_disparities, 16, 1024) && num_disparities % 16 == 0, "num_disparities",
+          num_disparities, "in [16, 1024] and divisible by 16 (sgbm)");
+  } else {
+    check(pr, in_range(num_disparities, 2, 1024), "num_disparities", num_disparities,
+          "in [2, 1024]");
+  }
+  check(pr, in_range(num_threads, 1, 8), "num_threads", num_threads, "in [1, 8]");
+  check(pr, in_range(block_size, 1, 11) && block_size % 2 == 1, "block_size", block_size,
+        "odd and in [1, 11]");
+  return pr;
+}
+
+std::unique_ptr<StereoMatcher> make_stereo_matcher(StereoKind kind, const StereoParams& params) {
+  throw_if_problems("make_stereo_matcher", params.validate(kind));
+  if (kind == StereoKind::Sgbm) {
     SgbmMatcher::Params p;
-    if (params.sgbm_mode == "3way") {
-      p.mode = SgbmMatcher::Mode::ThreeWay;
-    } else if (params.sgbm_mode == "sgbm") {
-      p.mode = SgbmMatcher::Mode::Sgbm;
-    } else if (params.sgbm_mode == "hh") {
-      p.mode = SgbmMatcher::Mode::HH;
-    } else {
-      throw ConfigError("make_stereo_matcher: StereoParams::sgbm_mode = \"" + params.sgbm_mode +
-                        "\": must be \"3way\", \"sgbm\" or \"hh\"");
-    }
+    p.mode = params.sgbm_mode;
     p.min_disparity = params.min_disparity;
     p.num_disparities = params.num_disparities;
     p.block_size = params.block_size;
     return std::make_unique<SgbmMatcher>(p);
   }
-  throw ConfigError("make_stereo_matcher: kind = \"" + kind + "\": must be \"elas\" or \"sgbm\"");
+  LargeScaleMatcher::Params p = params.preset == ElasPreset::Passive
+                                    ? LargeScaleMatcher::Params::passive()
+                                    : LargeScaleMatcher::Params::active_ir();
+  p.min_disparity = params.min_disparity;
+  p.num_disparities = params.num_disparities;
+  p.num_threads = params.num_threads;
+  return std::make_unique<LargeScaleMatcher>(p);
 }
 
 }  // namespace trav
