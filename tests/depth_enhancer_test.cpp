@@ -675,8 +675,8 @@ TEST(DepthEnhancer, EveryParameterHasBothBounds) {
   expect_range(b, &P::min_depth_m, "min_depth_m", 1e-3f, 0.f, 10.f, above(10.f), "in (0, 10]");
   P m = b;
   m.min_depth_m = 0.2f;
-  expect_range(m, &P::max_depth_m, "max_depth_m", above(0.2f), 0.2f, 100.f, above(100.f),
-               "in (min_depth_m, 100]");
+  expect_range(m, &P::max_depth_m, "max_depth_m", above(0.2f), 0.2f, 1000.f, above(1000.f),
+               "in (min_depth_m, 1000]");
   expect_range(b, &P::sensor_max_range_m, "sensor_max_range_m", 0.f, -1e-3f, 100.f, above(100.f),
                "in [0, 100]");
   expect_range(b, &P::min_density, "min_density", 0.f, -1e-3f, 1.f, above(1.f), "in [0, 1]");

@@ -150,7 +150,7 @@ TEST(PipelineParams, EveryRangeProblemOfEverySectionIsListedWithItsKey) {
            "attitude.max_imu_age_s = 0: must be in (0, 10]",
            "transform.max_depth_m = 1000: must be in (min_depth_m (0.2), 100]",
            "obstacles.track_gate_m = 100: must be in (0, 5]",
-           "enhance.max_depth_m = 1e+06: must be in (min_depth_m, 100]",
+           "enhance.max_depth_m = 1e+06: must be in (min_depth_m, 1000]",
            "pipeline.previous_plane_frames = -1: must be in [0, 300]",
            "pipeline.matcher = \"bm\": must be elas or sgbm",
        }) {

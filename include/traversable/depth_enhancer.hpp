@@ -74,7 +74,7 @@ class TRAV_EXPORT DepthEnhancer {
     Mode mode = Mode::Sensor;
     bool densify = true;              ///< run the GuidedDensifier (needs colour, or a grey guide)
     float min_depth_m = 0.2f;         ///< m, (0, 10]: stereo depth nearer than this is dropped
-    float max_depth_m = 20.0f;        ///< m, (min_depth_m, 100]: stereo depth farther than this is
+    float max_depth_m = 20.0f;        ///< m, (min_depth_m, 1000]: stereo depth farther than this is
                                 ///< dropped (also the limit of fused and filled depth)
     /// m, [0, 100]: far range limit of the depth sensor (structured light: ~4 m indoors; 0 = none).
     /// In Sensor mode the densifier does not fill next to depth this far (GuidedDensifier::

@@ -211,8 +211,10 @@ std::vector<std::string> DepthEnhancer::Params::validate() const {
   constexpr detail::Check check{"DepthEnhancer::Params::"};
   std::vector<std::string> p;
   check(p, min_depth_m > 0.f && min_depth_m <= 10.f, "min_depth_m", min_depth_m, "in (0, 10]");
-  check(p, max_depth_m > min_depth_m && max_depth_m <= 100.f, "max_depth_m", max_depth_m,
-        "in (min_depth_m, 100]");
+  // A threshold only (no cost grows with it); 1000 m leaves room for an uncalibrated pair with an
+  // assumed f * B, whose depth scale is arbitrary (tests: the PCL car pair).
+  check(p, max_depth_m > min_depth_m && max_depth_m <= 1000.f, "max_depth_m", max_depth_m,
+        "in (min_depth_m, 1000]");
   check(p, sensor_max_range_m >= 0.f && sensor_max_range_m <= 100.f, "sensor_max_range_m",
         sensor_max_range_m, "in [0, 100]");
   check(p, min_density >= 0.f && min_density <= 1.f, "min_density", min_density, "in [0, 1]");
