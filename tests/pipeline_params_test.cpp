@@ -144,7 +144,7 @@ TEST(PipelineParams, EveryRangeProblemOfEverySectionIsListedWithItsKey) {
            "ransac.num_threads = 3: must be 1 or 2",
            "stereo.min_disparity = 2147483647: must be in [0, 1024]",
            "stereo.preset = \"indoor\": must be active_ir or passive",
-           "grow.canny_high = 5000: must be in [canny_low, 2000]",
+           "grow.canny_high = 5000: must be in [canny_low, 4096]",
            "walls.max_range_m = 1000: must be in (0, 100]",
            "sonify.angle_bin_deg = 0.001: must be in [0.25, 10]",
            "attitude.max_imu_age_s = 0: must be in (0, 10]",

@@ -301,7 +301,7 @@ TEST(SeededRegionGrower, SameHueObstacleIsFencedByItsEdge) {
   // Without edges (Canny and soft edges) the same hue would let the growth in: the edge is what
   // fences it.
   auto p = SeededRegionGrower::indoor();
-  p.canny_low = p.canny_high = 1e5;
+  p.canny_low = p.canny_high = 4096.0;  // above any gradient: no Canny edges
   p.soft_edge_value = 0.f;
   p.colour_only_barrier_margin = false;
   const Grown no_edges = grow(r, p);
@@ -526,7 +526,7 @@ TEST(SeededRegionGrower, ParamsValidationNamesEveryViolation) {
     EXPECT_THAT(m, ::testing::HasSubstr("SeededRegionGrower::Params::grey_strict = 0.5: must be in (0, grey_loose]"));
     EXPECT_THAT(m, ::testing::HasSubstr("SeededRegionGrower::Params::blur_ksize = 4: must be odd"));
     EXPECT_THAT(m, ::testing::HasSubstr("SeededRegionGrower::Params::num_threads = 3"));
-    EXPECT_THAT(m, ::testing::HasSubstr("SeededRegionGrower::Params::canny_high = 10: must be in [canny_low, 2000]"));
+    EXPECT_THAT(m, ::testing::HasSubstr("SeededRegionGrower::Params::canny_high = 10: must be in [canny_low, 4096]"));
     EXPECT_THAT(m, ::testing::HasSubstr("SeededRegionGrower::Params::max_range_m = 0: must be in (0, 100]"));
     // hue_strict (6) > hue_loose (-1) is a consequence, also reported
     EXPECT_THAT(m, ::testing::HasSubstr("hue_strict_deg = 6"));
@@ -872,10 +872,10 @@ TEST(SeededRegionGrower, EveryParameterHasBothBounds) {
   expect_range(b, &P::grey_strict, "grey_strict", 1e-3f, 0.f, b.grey_loose, above(b.grey_loose),
                "in (0, grey_loose]");
   P c = b;
-  c.canny_high = 2000.0;
-  expect_range(c, &P::canny_low, "canny_low", 0.0, -1e-3, 2000.0, above(2000.0), "in [0, 2000]");
-  expect_range(b, &P::canny_high, "canny_high", b.canny_low, test::below(b.canny_low), 2000.0,
-               above(2000.0), "in [canny_low, 2000]");
+  c.canny_high = 4096.0;
+  expect_range(c, &P::canny_low, "canny_low", 0.0, -1e-3, 4096.0, above(4096.0), "in [0, 4096]");
+  expect_range(b, &P::canny_high, "canny_high", b.canny_low, test::below(b.canny_low), 4096.0,
+               above(4096.0), "in [canny_low, 4096]");
   P h = b;
   h.overhang_min_height_m = 1.5f;  // above every ground_height_tol_m tried
   h.head_clearance_m = 0.f;

@@ -39,8 +39,8 @@ class TRAV_EXPORT SeededRegionGrower {
     float value_min = 0.12f;           ///< [0, 1]: below this value (dark) hue is not used
     float grey_loose = 0.10f;          ///< (0, 1]: value/chroma distance, height-confirmed
     float grey_strict = 0.05f;         ///< (0, grey_loose]: value/chroma distance, colour only
-    double canny_low = 40.0;           ///< [0, 2000]: Canny hysteresis low threshold
-    double canny_high = 110.0;         ///< [canny_low, 2000]: Canny high threshold
+    double canny_low = 40.0;           ///< [0, 4096]: Canny hysteresis low threshold
+    double canny_high = 110.0;         ///< [canny_low, 4096]: Canny high threshold
     float ground_height_tol_m =
         0.05f;  ///< m, (0, 1]: height above plane for a depth pixel to be ground
     float max_height_step_m =

@@ -33,10 +33,11 @@ std::vector<std::string> SeededRegionGrower::Params::validate() const {
   check(pr, p.value_min >= 0.f && p.value_min <= 1.f, "value_min", p.value_min, "in [0, 1]");
   check(pr, p.grey_loose > 0.f && p.grey_loose <= 1.f, "grey_loose", p.grey_loose, "in (0, 1]");
   check(pr, p.grey_strict > 0.f && p.grey_strict <= p.grey_loose, "grey_strict", p.grey_strict, "in (0, grey_loose]");
-  // Canny on 8-bit images with a 3x3 Sobel: the L1 gradient never exceeds 2040.
-  check(pr, p.canny_low >= 0.0 && p.canny_low <= 2000.0, "canny_low", p.canny_low, "in [0, 2000]");
-  check(pr, p.canny_high >= p.canny_low && p.canny_high <= 2000.0, "canny_high", p.canny_high,
-        "in [canny_low, 2000]");
+  // Canny on 8-bit images with a 3x3 Sobel: the L1 gradient never exceeds 2040, so 4096 is "no
+  // edges" (tests use it) and still bounded.
+  check(pr, p.canny_low >= 0.0 && p.canny_low <= 4096.0, "canny_low", p.canny_low, "in [0, 4096]");
+  check(pr, p.canny_high >= p.canny_low && p.canny_high <= 4096.0, "canny_high", p.canny_high,
+        "in [canny_low, 4096]");
   check(pr, p.ground_height_tol_m > 0.f && p.ground_height_tol_m <= 1.f, "ground_height_tol_m",
         p.ground_height_tol_m, "in (0, 1]");
   check(pr, p.max_height_step_m > 0.f && p.max_height_step_m <= 1.f, "max_height_step_m",
