@@ -197,7 +197,7 @@ int main(int argc, char** argv) {
     if (!auto_mode && (config.empty() || app.count("--mode") > 0)) {
       params.set_mode(mode, outdoor && uri.find("passive=1") != std::string::npos);
     }
-    if (!matcher.empty()) params.matcher = matcher;
+    if (!matcher.empty()) trav::from_string(matcher, params.matcher);  // CLI checked the name
     // --preset auto (without a params.yaml) and --mode auto: the ScenarioSelector decides from the
     // data and the calibration's rig.environment / stereo.kind; an explicit flag wins.
     const bool auto_preset = preset == "auto" && config.empty();

@@ -343,7 +343,7 @@ TEST(ScenarioPipeline, RunsThePipelineOfTheDecision) {
     }
     if (f.index == 39) {
       EXPECT_EQ(pipe.scenario().scenario.mode, "stereo");
-      EXPECT_EQ(pipe.pipeline_params().stereo.preset, "passive");
+      EXPECT_EQ(pipe.pipeline_params().stereo.preset, trav::ElasPreset::Passive);
     }
     if (r.status == Status::Ok) (outdoor_part ? ok_out : ok_in)++;
   }

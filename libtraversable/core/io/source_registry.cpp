@@ -16,6 +16,7 @@
 #include "io/sequence.hpp"
 #include "traversable/errors.hpp"
 #include "traversable/live_run.hpp"
+#include "traversable/sim_live.hpp"
 #include "traversable/recording.hpp"
 #include "traversable/simulator.hpp"
 #include "traversable/tum_source.hpp"

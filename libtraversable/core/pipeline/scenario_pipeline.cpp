@@ -2,6 +2,9 @@
 
 #include <utility>
 
+#include "traversable/errors.hpp"
+#include "traversable/stereo_matcher.hpp"
+
 namespace trav {
 
 ScenarioPipeline::ScenarioPipeline(const Calibration& calib, Params params,
@@ -12,6 +15,11 @@ ScenarioPipeline::ScenarioPipeline(const Calibration& calib, Params params,
       log_(log),
       selector_(params_.selector) {
   // Every scenario's pipeline is checked here, not at its first frame: a bad base fails at once.
+  StereoKind kind{};
+  if (!params_.matcher.empty() && !from_string(params_.matcher, kind)) {
+    throw ConfigError("ScenarioPipeline::Params::matcher = \"" + params_.matcher +
+                      "\": must be elas or sgbm");
+  }
   Pipeline check(calib_, params_.base, log_);
   (void)check;
   pipelines_.reserve(8);
@@ -29,7 +37,7 @@ Pipeline& ScenarioPipeline::pipeline_for(const Scenario& s) {
   e.scenario = s;
   e.params = params_.base;
   apply_scenario(s, params_.set_preset, e.params);
-  if (!params_.matcher.empty()) e.params.matcher = params_.matcher;
+  if (!params_.matcher.empty()) from_string(params_.matcher, e.params.matcher);  // checked in the constructor
   e.pipeline = std::make_unique<Pipeline>(calib_, e.params, log_);
   log_to(log_, LogLevel::Info, "ScenarioPipeline",
          std::string("built the ") + to_string(s.env) + " " + s.mode + " pipeline");
