@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <condition_variable>
 #include <future>
 #include <mutex>
@@ -223,17 +224,104 @@ TEST(Driver, NoDataIsReportedWithinTheStaleBoundAndRecoveryToo) {
     ASSERT_LT(clock.load(), 5 * kNanosPerSecond);
   }
   ASSERT_GE(events.size(), 3u);
-  // Frame 9 arrives at 297 ms; nothing until frame 20 at 660 ms.
+  // Frame 9 arrives at 297 ms; nothing until frame 20 at 660 ms. The bound is 3 periods of the
+  // 30 fps stream (100 ms, Params::stale_periods), sooner than stale_after.
   EXPECT_EQ(events[0].kind, DriverEvent::Kind::NoData);
   EXPECT_EQ(events[0].stream, StreamId::Color);
-  EXPECT_GT(events[0].at, 297 * kMs + 150 * kMs);
-  EXPECT_LE(events[0].at, 297 * kMs + 150 * kMs + 2 * kMs);
+  EXPECT_GT(events[0].at, 297 * kMs + 100 * kMs);
+  EXPECT_LE(events[0].at, 297 * kMs + 100 * kMs + 2 * kMs);
   EXPECT_EQ(events[1].kind, DriverEvent::Kind::DataResumed);
   EXPECT_GE(events[1].at, 660 * kMs);
   EXPECT_LE(events[1].at, 662 * kMs);
   EXPECT_TRUE(no_data_seen_during_gap);
   EXPECT_EQ(events[2].kind, DriverEvent::Kind::SourceGone);
   EXPECT_EQ(frames, 30u);
+}
+
+// stale_periods = 0: the fixed stale_after bound alone (150 ms after frame 9's 297 ms).
+TEST(Driver, NoDataBoundIsStaleAfterWithoutStalePeriods) {
+  std::atomic<Timestamp> clock{0};
+  SensorSet s;
+  s.color = std::make_unique<ClockedCamera>(clock, 40);
+  SensorSync::Params sp;
+  sp.color.rate_hz = 30.0;
+  Driver::Params p;
+  p.mode = Driver::Mode::Sequential;
+  p.stale_after = std::chrono::milliseconds(150);
+  p.stale_periods = 0;
+  p.poll_period = std::chrono::milliseconds(1);
+  std::vector<DriverEvent> events;
+  Driver d(
+      p, sp, std::move(s), [&](const FrameSet&) {}, [&](const DriverEvent& e) { events.push_back(e); },
+      [&] { return clock.load(); });
+  while (d.spin_once()) {
+    clock += kMs;
+    ASSERT_LT(clock.load(), 5 * kNanosPerSecond);
+  }
+  ASSERT_GE(events.size(), 1u);
+  EXPECT_EQ(events[0].kind, DriverEvent::Kind::NoData);
+  EXPECT_GT(events[0].at, 297 * kMs + 150 * kMs);
+  EXPECT_LE(events[0].at, 297 * kMs + 150 * kMs + 2 * kMs);
+}
+
+// A camera slower than its nominal rate (8 fps against 30): its period is learnt from the
+// intervals (up to stale_after), so after a few frames it is not reported NoData between frames;
+// a real gap still is, within 3 learnt periods (capped at stale_after).
+class SlowClockedCamera final : public ImageStreamSource {
+ public:
+  explicit SlowClockedCamera(const std::atomic<Timestamp>& clock) : clock_(clock) {}
+  StreamKind kind() const override { return StreamKind::Color; }
+  cv::Size frame_size() const override { return {4, 3}; }
+  std::string describe() const override { return "slow:color"; }
+
+ protected:
+  SourceStatus do_grab(StreamFrame& out, std::chrono::nanoseconds) override {
+    if (next_ >= 60) return SourceStatus::Gone;
+    if (next_ == 40) next_ = 45;  // frames 40..44 never come: a 0.75 s gap
+    const Timestamp due = static_cast<Timestamp>(next_) * 125 * kMs;
+    if (clock_.load() < due) return SourceStatus::NotYet;
+    out.stamp = kT0 + due;
+    out.image = cv::Mat(3, 4, CV_8UC3, cv::Scalar::all(next_));
+    ++next_;
+    return SourceStatus::Ok;
+  }
+
+ private:
+  const std::atomic<Timestamp>& clock_;
+  int next_ = 0;
+};
+
+TEST(Driver, ACameraSlowerThanItsNominalRateIsLearntNotFlapping) {
+  std::atomic<Timestamp> clock{0};
+  SensorSet s;
+  s.color = std::make_unique<SlowClockedCamera>(clock);
+  SensorSync::Params sp;
+  sp.color.rate_hz = 30.0;
+  Driver::Params p;
+  p.mode = Driver::Mode::Sequential;
+  p.poll_period = std::chrono::milliseconds(1);
+  std::vector<DriverEvent> events;
+  Driver d(
+      p, sp, std::move(s), [&](const FrameSet&) {}, [&](const DriverEvent& e) { events.push_back(e); },
+      [&] { return clock.load(); });
+  while (d.spin_once()) {
+    clock += kMs;
+    ASSERT_LT(clock.load(), 10 * kNanosPerSecond);
+  }
+  // Frames 20..39 (2.5 s .. 4.875 s, every 125 ms): the learnt bound (3 x 125 ms, capped at
+  // stale_after = 150 ms) is above the interval: no event. (The first intervals, against the
+  // nominal 100 ms bound, may flap: that is what learning ends.)
+  for (const DriverEvent& e : events) {
+    if (e.kind == DriverEvent::Kind::NoData) {
+      EXPECT_FALSE(e.at > 2500 * kMs && e.at < 4875 * kMs) << "flapping at " << e.at / kMs << " ms";
+    }
+  }
+  // The gap after frame 39 (4.875 s, next at 5.625 s): NoData within stale_after (150 ms).
+  const auto gap = std::find_if(events.begin(), events.end(), [](const DriverEvent& e) {
+    return e.kind == DriverEvent::Kind::NoData && e.at > 4875 * kMs;
+  });
+  ASSERT_NE(gap, events.end());
+  EXPECT_LE(gap->at, 4875 * kMs + 150 * kMs + 2 * kMs);
 }
 
 TEST(Driver, ThreadedWatchdogReportsAStalledCameraAndStopEndsSpin) {

@@ -2,13 +2,16 @@
 /// \file driver.hpp
 /// The driver owns the threads (the library's stages own none): one capture thread per source
 /// pushing into a SensorSync, and a pipeline thread that takes FrameSets from a bounded queue and
-/// calls the pipeline callback (the lead wires trav::Pipeline in). The pipeline thread also watches
-/// the streams on the driver's clock and reports *no data* when one stalls (DESIGN safety rule 2).
+/// calls the pipeline callback (the lead wires trav::Pipeline in). A watchdog watches the streams
+/// on the driver's clock and reports *no data* when one stalls (DESIGN safety rule 2).
 ///
 ///   capture(colour) ─┐
 ///   capture(depth)  ─┼─► SensorSync ──► BoundedQueue<FrameSet> (policy) ──► pipeline thread ──► callback
 ///   capture(stereo) ─┤    (rings)         capacity queue_capacity             + stale watchdog ──► events
 ///   capture(imu)    ─┘
+///
+/// Threaded, a watchdog thread of its own wakes at each stream's stale deadline, so a busy
+/// pipeline thread cannot delay *no data* (issue 14 §4).
 ///
 /// Sequential mode runs the same steps in the caller's thread: spin_once() reads one sample from the
 /// stream furthest behind in time, pushes it and hands every FrameSet that became ready straight to
@@ -40,12 +43,17 @@ struct DriverEvent {
     Unmatched,    ///< a reference frame could not be completed (SensorSync answered Never)
     ReopenFailed,  ///< LiveRunner: reopening the gone sensors failed (message says why); retried
     Reopened,      ///< LiveRunner: the sensors were reopened; a new driver runs
+    /// A reference-stream frame that was captured but will never be in a FrameSet: pushed out of
+    /// its full SensorSync ring (DropOldest) or refused as late, before the sync decided on it.
+    /// `stamp` is its capture stamp (a live --record lists it in dropped.txt).
+    Lost,
   };
   Kind kind = Kind::NoData;
   StreamId stream = StreamId::Color;  ///< for Unmatched: the reference stream
   Timestamp at = 0;                   ///< driver clock, ns
   std::string message;
-  Timestamp stamp = 0;  ///< Unmatched: the reference frame's capture stamp, ns (0 = none, stream gone)
+  /// Unmatched, Lost: the reference frame's capture stamp, ns (0 = none, stream gone).
+  Timestamp stamp = 0;
 };
 TRAV_EXPORT const char* to_string(DriverEvent::Kind kind);
 
@@ -64,7 +72,18 @@ class TRAV_EXPORT Driver {
     /// A stream with no data for this long is reported NoData, ms, (0, 10000]. stale_after +
     /// poll_period must be <= 200 ms so that *no data* is heard within 200 ms.
     std::chrono::milliseconds stale_after{150};
-    /// Grab timeout of the capture loops and period of the watchdog, ms, [1, 100].
+    /// A camera stream (colour, depth, stereo) is also reported NoData after this many of its own
+    /// frame periods without a frame, when that is sooner than stale_after: the period is the
+    /// longer of the nominal one (SensorSync::Params rate_hz) and the measured mean interval
+    /// between its frames (intervals up to stale_after count, so a camera slower than its nominal
+    /// rate is learnt instead of flapping), and the bound is never below kMinStalePeriodBound.
+    /// At 30 fps and 3 periods: 100 ms. 0 = stale_after only; [0, 100]. Not used when lossless
+    /// (a recording's pace is the pipeline's, not the camera's).
+    int stale_periods = 3;
+    static constexpr std::chrono::milliseconds kMinStalePeriodBound{60};
+    /// Grab timeout of the capture loops, ms, [1, 100]. The threaded watchdog has its own thread
+    /// that wakes at each stream's deadline (and at once on a Gone or a resumed stream); with an
+    /// injected clock, and in sequential mode, it checks every poll_period instead.
     std::chrono::milliseconds poll_period{20};
     /// Threaded: ask for SCHED_FIFO at this priority, [1, 99], for the pipeline thread; 0 = do not
     /// ask (default). Refused without CAP_SYS_NICE or an RLIMIT_RTPRIO >= it: the thread keeps
@@ -86,7 +105,8 @@ class TRAV_EXPORT Driver {
 
   /// Throws ConfigError (Params, SensorSync::Params, or the SensorSet not matching the sync's
   /// enabled streams). Callbacks run on the pipeline thread (Threaded) or the caller's (Sequential);
-  /// the event callback may also run on a capture thread for SourceGone/SourceError.
+  /// the event callback runs on the watchdog thread for NoData/DataResumed (Threaded), on a
+  /// capture thread for SourceGone/SourceError/Unmatched, never concurrently with itself.
   Driver(Params params, SensorSync::Params sync, SensorSet sensors, FrameCallback on_frame,
          EventCallback on_event = {}, Clock clock = {});
   /// As above, the callback also given the DepthPeriod (dual mode's second depth frame).

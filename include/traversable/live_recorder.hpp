@@ -70,6 +70,10 @@ class TRAV_EXPORT LiveRecorder {
   /// complete it (Driver's Unmatched event). Listed in dropped.txt as `<stamp> unmatched` and
   /// counted in Stats::unmatched; never waits for the disk.
   void note_unmatched(Timestamp stamp);
+  /// Any thread: a frame captured live that never reached the sync's decision (Driver's Lost
+  /// event): pushed out of a full sync ring (`late` false, listed as `sync_ring_full`) or refused
+  /// as late (`late` true, listed as `late`). Counted in Stats::lost; never waits for the disk.
+  void note_lost(Timestamp stamp, bool late);
   /// Writes what is queued, joins the thread, lists every dropped frame in dropped.txt, closes
   /// the recording. Idempotent. Errors of the writer (disk full ...) are not thrown: they stop the
   /// recording, are logged, and are in stats().error.
@@ -81,6 +85,7 @@ class TRAV_EXPORT LiveRecorder {
     std::uint64_t dropped = 0;   ///< frames not recorded because the queue was full (or after an error)
     std::uint64_t rejected = 0;  ///< frames with an error (nothing to record), listed as frame_error
     std::uint64_t unmatched = 0; ///< note_unmatched() calls, listed as unmatched
+    std::uint64_t lost = 0;      ///< note_lost() calls, listed as sync_ring_full or late
     std::size_t max_queued = 0;  ///< most frames waiting at once
     double write_cpu_s = 0.0;    ///< writer thread CPU time spent in RecordingWriter::write, s
     double write_wall_s = 0.0;   ///< wall time of those writes, s (much larger: waiting for a core or the disk)

@@ -150,7 +150,9 @@ class TRAV_EXPORT SensorSync {
 
   /// Copies `frame` into the stream's ring. `arrival` is the caller's clock at push (steady ns) for
   /// health; it does not influence matching.
-  PushResult push(StreamId id, const StreamFrame& frame, Timestamp arrival = 0);
+  /// `dropped_stamp` (optional): on DroppedOldest, the stamp of the frame pushed out of the ring.
+  PushResult push(StreamId id, const StreamFrame& frame, Timestamp arrival = 0,
+                  Timestamp* dropped_stamp = nullptr);
   PushResult push(const ImuSample& sample, Timestamp arrival = 0);
   /// The stream ended or its device is lost: windows waiting for it close now.
   void mark_gone(StreamId id);

@@ -88,7 +88,7 @@ struct LiveRecorder::Impl {
 
   mutable std::mutex mutex;  // guards everything below (never held across disk I/O by offer())
   Stats stats;
-  enum class Why : std::uint8_t { QueueFull, WriterFailed, Unmatched, FrameError };
+  enum class Why : std::uint8_t { QueueFull, WriterFailed, Unmatched, FrameError, SyncRingFull, Late };
   std::vector<std::pair<Timestamp, Why>> drops_pending, drops_writing;
   std::uint64_t drops_unlisted = 0;  // dropped while drops_pending was full: counted, not listed
   bool finished = false;
@@ -113,7 +113,9 @@ struct LiveRecorder::Impl {
     const std::string header =
         "# frames captured live but NOT recorded: queue_full (the writer could not keep up, queue of " +
         std::to_string(params.queue_capacity) +
-        " frames), writer_failed, unmatched (the sync could not complete the frame set), frame_error\n"
+        " frames), writer_failed, unmatched (the sync could not complete the frame set), frame_error,\n"
+        "# sync_ring_full (pushed out of the sync's full ring before it was matched), late (refused by "
+        "the sync as late)\n"
         "# timestamp reason; no lines below = no frame was lost\n";
     append(header.data(), header.size());
   }
@@ -163,7 +165,8 @@ struct LiveRecorder::Impl {
       unlisted = drops_unlisted;
       drops_unlisted = 0;
     }
-    static const char* const kWhy[4] = {"queue_full", "writer_failed", "unmatched", "frame_error"};
+    static const char* const kWhy[6] = {"queue_full",  "writer_failed",  "unmatched",
+                                        "frame_error", "sync_ring_full", "late"};
     std::string lines;
     char stamp[40];
     for (const auto& [t, why] : drops_writing) {
@@ -277,6 +280,13 @@ void LiveRecorder::note_unmatched(Timestamp stamp) {
   m.list(stamp, Impl::Why::Unmatched);
 }
 
+void LiveRecorder::note_lost(Timestamp stamp, bool late) {
+  Impl& m = *impl_;
+  std::lock_guard<std::mutex> lock(m.mutex);
+  ++m.stats.lost;
+  m.list(stamp, late ? Impl::Why::Late : Impl::Why::SyncRingFull);
+}
+
 void LiveRecorder::finish() {
   Impl& m = *impl_;
   {
@@ -303,7 +313,7 @@ void LiveRecorder::finish() {
   std::ostringstream os;
   os << "# end: " << s.written << " frames recorded, " << s.dropped << " dropped, of " << s.offered
      << " offered; also listed: " << s.unmatched << " unmatched by the sync, " << s.rejected
-     << " with a frame error\n";
+     << " with a frame error, " << s.lost << " lost before the sync decided\n";
   const std::string tail = os.str();
   m.append(tail.data(), tail.size());
   ::fsync(m.dropped_fd);

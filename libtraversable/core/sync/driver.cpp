@@ -4,9 +4,13 @@
 #include <sched.h>
 #include <sys/resource.h>
 
+#include <algorithm>
 #include <cerrno>
+#include <cmath>
+#include <condition_variable>
 #include <cstring>
 #include <exception>
+#include <limits>
 #include <mutex>
 #include <sstream>
 
@@ -24,6 +28,7 @@ const char* to_string(DriverEvent::Kind kind) {
     case DriverEvent::Kind::Unmatched: return "unmatched";
     case DriverEvent::Kind::ReopenFailed: return "reopen_failed";
     case DriverEvent::Kind::Reopened: return "reopened";
+    case DriverEvent::Kind::Lost: return "lost";
   }
   return "?";
 }
@@ -55,6 +60,11 @@ std::vector<std::string> Driver::Params::validate() const {
     problems.push_back(os.str());
     os.str("");
   }
+  if (stale_periods < 0 || stale_periods > 100) {
+    os << "Driver::Params::stale_periods = " << stale_periods << ": must be in [0, 100]";
+    problems.push_back(os.str());
+    os.str("");
+  }
   if (realtime_priority < 0 || realtime_priority > 99) {
     os << "Driver::Params::realtime_priority = " << realtime_priority << ": must be in [0, 99]";
     problems.push_back(os.str());
@@ -76,6 +86,7 @@ struct Driver::Impl {
   PeriodFrameCallback on_frame;
   FrameCallback tap;  // set before spin(); called under drain_mutex
   EventCallback on_event;
+  bool custom_clock = false;  // an injected clock (tests): the watchdog polls instead of waiting
   Clock clock;
   // A FrameSet travels with its DepthPeriod (dual mode's earlier depth frames); both are
   // exchanged with the slots, so their buffers circulate.
@@ -94,7 +105,20 @@ struct Driver::Impl {
   DepthPeriod& drain_period = drain_item.period;
   std::array<std::atomic<Timestamp>, kStreamCount> last_arrival{};
   std::array<std::atomic<bool>, kStreamCount> gone{};
-  std::array<bool, kStreamCount> stale{};  // watchdog thread only
+  std::array<bool, kStreamCount> stale{};  // watchdog only (one thread at a time)
+  // Per stream: the nominal frame period (ns, 0 = none or not a camera stream) and the mean
+  // measured interval between arrivals (ns, exponential average; capture thread of the stream
+  // writes, the watchdog reads).
+  std::array<Timestamp, kStreamCount> nominal_period{};
+  std::array<Timestamp, kStreamCount> nominal_bound{};  // stale_periods nominal periods, ns
+  std::array<std::atomic<Timestamp>, kStreamCount> mean_interval{};
+  std::array<std::atomic<bool>, kStreamCount> stale_flag{};  // mirrors `stale` for capture threads
+  // The threaded watchdog's wake-up: at the earliest stream deadline, or at once for a Gone, a
+  // stale stream's new data, or the end of the run.
+  std::mutex watch_mutex;
+  std::condition_variable watch_cv;
+  bool watch_poke = false;  // guarded by watch_mutex
+  bool watch_end = false;   // guarded by watch_mutex
   std::atomic<std::uint64_t> delivered{0}, unmatched{0};
   bool finished = false;  // sequential
   std::mutex error_mutex;
@@ -107,6 +131,7 @@ struct Driver::Impl {
         sync(s),
         on_frame(std::move(f)),
         on_event(std::move(e)),
+        custom_clock(static_cast<bool>(c)),
         clock(c ? std::move(c) : Clock(&steady_now)),
         queue(p.queue_capacity, p.lossless ? OverflowPolicy::Block : p.queue_policy) {
     // Validates the SensorSet against the sync in both modes; only sequential mode steps it.
@@ -114,6 +139,33 @@ struct Driver::Impl {
     const Timestamp now = clock();
     for (auto& a : last_arrival) a.store(now);
     for (auto& g : gone) g.store(false);
+    for (auto& flag : stale_flag) flag.store(false);
+    const std::array<const SensorSync::StreamParams*, 3> cams{&sync.params().color, &sync.params().depth,
+                                                              &sync.params().stereo};
+    for (std::size_t i = 0; i < cams.size(); ++i) {
+      const double hz = cams[i]->rate_hz;
+      nominal_period[i] = hz > 0.0 ? static_cast<Timestamp>(1e9 / hz) : 0;
+      nominal_bound[i] = hz > 0.0 ? std::llround(params.stale_periods * 1e9 / hz) : 0;
+      mean_interval[i].store(nominal_period[i]);
+    }
+  }
+
+  // How long stream i may go without data before it is NoData, ns (Params::stale_periods).
+  Timestamp stale_bound(std::size_t i) const {
+    const Timestamp cap = std::chrono::duration_cast<std::chrono::nanoseconds>(params.stale_after).count();
+    if (params.lossless || params.stale_periods <= 0 || nominal_period[i] <= 0) return cap;
+    const Timestamp learnt = static_cast<Timestamp>(params.stale_periods) * mean_interval[i].load();
+    const Timestamp floor =
+        std::chrono::duration_cast<std::chrono::nanoseconds>(Params::kMinStalePeriodBound).count();
+    return std::min(cap, std::max({floor, nominal_bound[i], learnt}));
+  }
+
+  void poke_watchdog() {
+    {
+      std::lock_guard<std::mutex> lock(watch_mutex);
+      watch_poke = true;
+    }
+    watch_cv.notify_one();
   }
 
   bool present(StreamId id) const { return pump->present(id); }
@@ -149,23 +201,31 @@ struct Driver::Impl {
       if (direct) {
         deliver(drain_item);
         if (stop.load()) return;
-      } else if (queue.push(drain_item) == BoundedQueue<Item>::PushResult::Closed) {
+      } else if (queue.push(drain_item) == BoundedQueue<Item>::PushResult::Closed && !tap) {
+        // Closed: the pipeline is done. With a tap, the rest is still decided and tapped (a live
+        // recording gets or lists every captured frame); without one there is nobody to give it to.
         return;
       }
     }
   }
 
-  void watchdog() {
+  // Checks every stream; returns the earliest driver-clock instant at which a stream that is not
+  // stale now becomes stale (max() when none).
+  Timestamp watchdog() {
     const Timestamp now = clock();
-    const Timestamp bound = std::chrono::duration_cast<std::chrono::nanoseconds>(params.stale_after).count();
+    Timestamp next = std::numeric_limits<Timestamp>::max();
     for (std::size_t i = 0; i < kStreamCount; ++i) {
       const auto id = static_cast<StreamId>(i);
       if (!present(id)) continue;
       const bool is_gone = gone[i].load();
-      const Timestamp age = now - last_arrival[i].load();
+      const Timestamp bound = stale_bound(i);
+      const Timestamp last = last_arrival[i].load();
+      const Timestamp age = now - last;
       const bool stale_now = is_gone || age > bound;
+      if (!stale_now) next = std::min(next, last + bound + 1);
       if (stale_now && !stale[i]) {
         stale[i] = true;
+        stale_flag[i].store(true);
         ++self.no_data_count_;
         std::ostringstream os;
         if (is_gone) {
@@ -176,18 +236,56 @@ struct Driver::Impl {
         emit(DriverEvent::Kind::NoData, id, os.str());
       } else if (!stale_now && stale[i]) {
         stale[i] = false;
+        stale_flag[i].store(false);
         --self.no_data_count_;
         emit(DriverEvent::Kind::DataResumed, id, std::string(to_string(id)) + " data flows again");
       }
+    }
+    return next;
+  }
+
+  // Threaded: the watchdog on its own thread, so that a pipeline callback that takes long (a slow
+  // frame, a loaded core) cannot delay *no data*. It sleeps until the earliest stream deadline on
+  // the steady clock; with an injected clock (tests) it checks every poll_period.
+  void watchdog_loop() {
+    for (;;) {
+      const Timestamp next = watchdog();
+      std::unique_lock<std::mutex> lock(watch_mutex);
+      if (watch_end) return;
+      const auto poll = std::chrono::steady_clock::now() + params.poll_period;
+      auto until = poll;
+      if (!custom_clock) {
+        // Driver clock = steady_now(): the deadline maps directly; still wake every 100 ms at the
+        // latest so that a stream with no deadline (all stale) is looked at now and then.
+        const Timestamp now = steady_now();
+        const Timestamp wait = next == std::numeric_limits<Timestamp>::max() ? 100'000'000
+                                                                             : std::min<Timestamp>(next - now, 100'000'000);
+        until = std::chrono::steady_clock::now() + std::chrono::nanoseconds(std::max<Timestamp>(wait, 0));
+      }
+      watch_cv.wait_until(lock, until, [this] { return watch_poke || watch_end; });
+      watch_poke = false;
+      if (watch_end) return;
     }
   }
 
   void on_report(const detail::SensorPump::Report& r, bool had_data) {
     const auto i = static_cast<std::size_t>(r.id);
-    if (had_data) last_arrival[i].store(clock());
+    if (had_data) {
+      const Timestamp now = clock();
+      const Timestamp interval = now - last_arrival[i].exchange(now);
+      // The measured frame period (Params::stale_periods): intervals up to stale_after count; a
+      // longer gap is a fault, not the camera's pace.
+      if (nominal_period[i] > 0 && interval > 0 &&
+          interval <= std::chrono::duration_cast<std::chrono::nanoseconds>(params.stale_after).count()) {
+        const Timestamp m = mean_interval[i].load();
+        mean_interval[i].store(m + (interval - m) / 8);
+      }
+      if (stale_flag[i].load()) poke_watchdog();
+    }
     if (r.status == SourceStatus::Error) emit(DriverEvent::Kind::SourceError, r.id, r.message);
     if (r.status == SourceStatus::Gone && !gone[i].exchange(true)) {
       emit(DriverEvent::Kind::SourceGone, r.id, r.message);
+      poke_watchdog();
     }
   }
 
@@ -254,7 +352,18 @@ struct Driver::Impl {
       if (r.message.empty() && r.status != SourceStatus::Ok) r.message = src->last_error();
       if (r.status == SourceStatus::Ok) {
         const Timestamp arrival = clock();
-        push_retry(id, [&] { return sync.push(id, f, arrival); });
+        Timestamp pushed_out = 0;
+        SensorSync::PushResult pr = SensorSync::PushResult::Accepted;
+        push_retry(id, [&] { return pr = sync.push(id, f, arrival, &pushed_out); });
+        // A reference frame that will never be in a FrameSet is reported with its stamp (a live
+        // --record lists it in dropped.txt): captured frames are never lost silently.
+        if (id == sync.reference()) {
+          if (pr == SensorSync::PushResult::DroppedOldest) {
+            emit(DriverEvent::Kind::Lost, id, "sync ring full: oldest frame dropped", pushed_out);
+          } else if (pr == SensorSync::PushResult::Late) {
+            emit(DriverEvent::Kind::Lost, id, "frame refused by the sync as late", f.stamp);
+          }
+        }
       }
       on_report(r, r.status == SourceStatus::Ok);
       if (r.status == SourceStatus::Gone) {
@@ -323,9 +432,7 @@ struct Driver::Impl {
       // After stop() (or a failed callback) what is still queued is not delivered.
       if (stop.load()) break;
       if (r == BoundedQueue<Item>::PopResult::Popped) deliver(fs);
-      watchdog();
     }
-    watchdog();
   }
 
   void run_threaded() {
@@ -338,10 +445,26 @@ struct Driver::Impl {
     }
     if (sensors.imu) captures.emplace_back([this] { capture_imu(sensors.imu.get()); });
     std::thread pipeline([this] { pipeline_loop(); });
+    std::thread watch([this] { watchdog_loop(); });
     for (auto& t : captures) t.join();
     drain(false);
+    if (tap) {
+      // The run is over: what the rings still hold is decided now (every stream ended), so that
+      // the tap sees every frame set and Unmatched names every other captured reference frame.
+      for (std::size_t i = 0; i < kStreamCount; ++i) {
+        if (present(static_cast<StreamId>(i))) sync.mark_gone(static_cast<StreamId>(i));
+      }
+      drain(false);
+    }
     queue.close();
     pipeline.join();
+    {
+      std::lock_guard<std::mutex> lock(watch_mutex);
+      watch_end = true;
+    }
+    watch_cv.notify_one();
+    watch.join();
+    watchdog();  // the final state (a stream that went meanwhile), on this thread
   }
 
   bool step_sequential() {

@@ -216,7 +216,8 @@ void SensorSync::note_sample(Stream& s, Timestamp t, Timestamp arrival) {
   if (arrival != 0) s.h.last_arrival = arrival;
 }
 
-SensorSync::PushResult SensorSync::push(StreamId id, const StreamFrame& frame, Timestamp arrival) {
+SensorSync::PushResult SensorSync::push(StreamId id, const StreamFrame& frame, Timestamp arrival,
+                                        Timestamp* dropped_stamp) {
   TRAV_ASSERT(id != StreamId::Imu, "image push on the IMU stream");
   std::lock_guard<std::mutex> lock(mutex_);
   Stream& s = *streams_[idx(id)];
@@ -245,6 +246,7 @@ SensorSync::PushResult SensorSync::push(StreamId id, const StreamFrame& frame, T
   PushResult result = PushResult::Accepted;
   if (s.count == s.cap) {
     if (params_.overflow == OverflowPolicy::DropOldest) {
+      if (dropped_stamp != nullptr) *dropped_stamp = s.stamp_at(0);
       s.pop_front();
       ++s.h.overflow;
       result = PushResult::DroppedOldest;
