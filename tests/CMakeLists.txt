@@ -51,7 +51,10 @@ set(TRAV_TARGET_NOT_MET
   pipeline_hazards_test:PipelineHazards.StairsDual
   pipeline_hazards_test:PipelineHazards.DangerousErrorEveryScene)
 
-set(TRAV_WALL_CLOCK_TESTS live_run_test)
+set(TRAV_WALL_CLOCK_TESTS live_run_test live_soak_test)
+# Long wall-clock runs (minutes): label `soak` instead of `unit` (still in the gating suite;
+# `ctest -L soak` runs them alone).
+set(TRAV_SOAK_TESTS live_soak_test)
 foreach(src ${TRAV_TEST_SOURCES})
   get_filename_component(name ${src} NAME_WE)
   trav_requires_missing_target(${src} missing)
@@ -82,7 +85,11 @@ foreach(src ${TRAV_TEST_SOURCES})
     gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 TEST_FILTER "${gap_filter}" TEST_PREFIX "target-not-met."
                          PROPERTIES TIMEOUT 600 LABELS target-not-met ${serial} WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
   else()
-    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600 LABELS unit ${serial}
+    set(label unit)
+    if(name IN_LIST TRAV_SOAK_TESTS)
+      set(label soak)
+    endif()
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600 LABELS ${label} ${serial}
                          WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
   endif()
 endforeach()

@@ -198,6 +198,69 @@ TEST_F(LiveRun, UnpluggedCameraSaysNoDataWithin200msAndRecoversOnReplug) {
   EXPECT_GE(ok_after, 10) << "frames are judged again after the replug";
 }
 
+// Issue 14 §4: the 200 ms no-data promise under load. A thread spins on every other core for the
+// whole run and the frame callback takes 100 ms longer per frame (a pipeline slowed by a loaded
+// core). Five camera faults (stalls, and unplugs with a reopen); each must reach the audio hook
+// within 135 ms: trav-run's audio path adds <= 61 ms (10 ms render loop + 10.7 ms renderer lead +
+// 40 ms device queue, docs/live_run.md). It fails with the watchdog on the pipeline thread (a slow
+// frame delays it by up to 100 ms) and with the 150 ms stale_after bound alone (stale_periods = 0).
+TEST_F(LiveRun, NoDataWithinBudgetWithABusyCoreAndASlowPipeline) {
+  using Kind = trav::SimLiveFault::Kind;
+  trav::SimLiveFaults f;
+  f.schedule = {{Kind::CameraStall, 1.0, 0.6, 0},
+                {Kind::CameraGone, 2.5, 0.8, 0},
+                {Kind::CameraStall, 4.6, 0.4, 0},
+                {Kind::CameraGone, 6.0, 0.6, 0},
+                {Kind::CameraStall, 8.0, 0.5, 0}};
+  std::atomic<bool> spin{true};
+  std::vector<std::thread> spinners;
+  const unsigned cores = std::max(2u, std::thread::hardware_concurrency());
+  for (unsigned i = 0; i + 1 < cores; ++i) {
+    spinners.emplace_back([&spin] {
+      volatile std::uint64_t x = 0;
+      while (spin.load(std::memory_order_relaxed)) x = x + 1;
+    });
+  }
+  trav::Pipeline pipeline(rig_->calibration(), trav::Pipeline::Params::indoor());
+  Recorder rec;
+  const Timestamp start = trav::steady_now() + 50'000'000;
+  bool first = true;
+  trav::LiveRunner::SensorFactory open = [&]() {
+    trav::SensorSet s = first ? rig_->open(start, f) : rig_->reopen(start, f);
+    first = false;
+    return s;
+  };
+  trav::LiveRunner runner({}, pipeline, rig_->sync_params(), open, rec.audio_hook(),
+                          rec.result_hook(100ms));
+  runner.run(std::chrono::nanoseconds(trav::from_seconds(9.5)));
+  spin.store(false);
+  for (auto& t : spinners) t.join();
+  const std::vector<AudioCall> calls = rec.calls();
+  print("busy", runner.report());
+  std::vector<double> delays;
+  for (const trav::SimLiveFault& q : f.schedule) {
+    const Timestamp at = start + trav::from_seconds(q.at_s);
+    const auto on = std::find_if(calls.begin(), calls.end(),
+                                 [&](const AudioCall& c) { return c.at >= at && c.no_data; });
+    ASSERT_NE(on, calls.end()) << trav::to_string(q.kind) << " at " << q.at_s << " s never heard";
+    const double ms = static_cast<double>(on->at - at) * 1e-6;
+    delays.push_back(ms);
+    std::printf("[busy] %s at %.1f s: no data after %.1f ms\n", trav::to_string(q.kind), q.at_s, ms);
+    EXPECT_LE(ms, 135.0) << trav::to_string(q.kind) << " at " << q.at_s << " s";
+    // Kept until the fault is over.
+    const auto off = std::find_if(on, calls.end(), [](const AudioCall& c) { return !c.no_data; });
+    ASSERT_NE(off, calls.end());
+    EXPECT_GE(off->at, start + trav::from_seconds(q.end_s(30.0)));
+    // A stalled stream resumes with every cue Unknown (never the answer from before the gap); a
+    // reopened camera's first call is the answer to its first new frame.
+    if (q.kind == Kind::CameraStall) {
+      EXPECT_TRUE(off->all_unknown);
+    }
+  }
+  std::printf("[busy] unplug -> no data: median %.1f ms, max %.1f ms over %zu faults\n",
+              trav::quantile(delays, 0.5), trav::quantile(delays, 1.0), delays.size());
+}
+
 TEST_F(LiveRun, CameraGoneSaysNoDataWithin200msAndStays) {
   trav::SimLiveFaults f;
   f.unplug_at_s = 1.0;

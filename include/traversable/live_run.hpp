@@ -33,6 +33,31 @@
 
 namespace trav {
 
+/// One fault of a SimLiveFaults::schedule; times are seconds after the sources' time zero.
+struct SimLiveFault {
+  enum class Kind : std::uint8_t {
+    /// The camera (colour and depth) delivers nothing in [at_s, at_s + duration_s): frames due
+    /// meanwhile are never captured, the sources answer NotYet (a USB stall), then go on.
+    CameraStall,
+    /// Unplug / replug: the camera's sources answer Gone at at_s (final for them);
+    /// SimLiveRig::reopen() refuses until at_s + duration_s, then gives sources that go on with
+    /// the same time zero and schedule.
+    CameraGone,
+    /// The IMU delivers nothing in [at_s, at_s + duration_s).
+    ImuStall,
+    /// The camera frames due in [at_s, at_s + frames periods) are held back, then delivered at
+    /// once with their capture stamps (a clump after a USB hiccup).
+    Burst,
+  };
+  Kind kind = Kind::CameraStall;
+  double at_s = 0.0;        ///< s, >= 0
+  double duration_s = 0.0;  ///< s, (0, 3600] (not Burst)
+  int frames = 0;           ///< Burst: [1, 30]
+  /// When the fault's effect on the camera or IMU ends, s (a Burst: at_s + frames / fps).
+  double end_s(double fps) const;
+};
+TRAV_EXPORT const char* to_string(SimLiveFault::Kind kind);
+
 /// Faults injected into the simulated live sensors. Times are seconds after the sources' time zero
 /// (SimLiveRig::open); a negative time means "never".
 struct SimLiveFaults {
@@ -55,6 +80,17 @@ struct SimLiveFaults {
   /// ... this many of them, [0, 30], then all are delivered at once (a clump) with their original
   /// capture stamps, as after a USB hiccup.
   int late_burst_frames = 0;
+  /// Any number of faults, sorted by at_s (the soak, tests/live_soak_test.cpp). Not combined with
+  /// the single faults above (validate_faults() refuses both at once).
+  std::vector<SimLiveFault> schedule;
+
+  /// A seeded random schedule over [first_s, seconds): faults one after another, each kind
+  /// equally likely (CameraStall 0.3-2 s, CameraGone 0.5-2.5 s, ImuStall 0.5-2.5 s, Burst 2-12
+  /// frames), separated by quiet gaps drawn from [min_gap_s, max_gap_s] after the previous
+  /// fault's end (so that each fault's effect, and the recovery from it, can be checked alone).
+  /// The same seed gives the same schedule.
+  static SimLiveFaults random(std::uint64_t seed, double seconds, double first_s = 2.0,
+                              double min_gap_s = 3.0, double max_gap_s = 9.0);
 };
 
 /// The simulator's frames as live sensors: an ImageStreamSource for colour, one for depth (30 fps
@@ -128,6 +164,10 @@ class TRAV_EXPORT LiveRunner {
     bool close_on_reach = true;
     /// Processed frames whose latency is kept (preallocated), [1, 10'000'000].
     std::size_t max_samples = 1 << 16;
+    /// Driver events, no-data switches and reopen instants kept in the Report (preallocated), each
+    /// list [1, 1'000'000]; later ones are counted (Report::events_not_kept), not kept, so that a
+    /// run of days does not grow (faults and unmatched frames keep coming).
+    std::size_t max_events = 4096;
     /// Record every FrameSet the sync completes (before the driver queue, so also those the queue
     /// drops) to this folder while live, with a LiveRecorder on its own thread; empty = off.
     std::string record_dir;
@@ -202,7 +242,11 @@ class TRAV_EXPORT LiveRunner {
     std::uint64_t max_backlog = 0;
     std::vector<Timestamp> no_data_on;   ///< steady ns when the audio switched to no data
     std::vector<Timestamp> no_data_off;  ///< steady ns when it switched back
-    std::vector<DriverEvent> events;     ///< every driver event (and reopen attempts), in order
+    std::vector<DriverEvent> events;     ///< driver events (and reopen attempts), in order
+    /// Events (or no-data switches, reopen instants) beyond Params::max_events: counted only.
+    std::uint64_t events_not_kept = 0;
+    /// Reference frames captured but lost before the sync decided (Driver Lost events).
+    std::uint64_t lost = 0;
     std::vector<Timestamp> reopened_at;  ///< steady ns of each successful reopen
     std::uint64_t reopen_failures = 0;   ///< failed reopen attempts
     /// FrameSets completed by the sync (every driver of the run), all handed to the recorder.

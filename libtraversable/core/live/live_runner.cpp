@@ -51,6 +51,11 @@ std::vector<std::string> LiveRunner::Params::validate() const {
     os << "LiveRunner::Params::max_samples = " << max_samples << ": must be in [1, 10000000]";
     p.push_back(os.str());
   }
+  if (max_events < 1 || max_events > 1'000'000) {
+    std::ostringstream os;
+    os << "LiveRunner::Params::max_events = " << max_events << ": must be in [1, 1000000]";
+    p.push_back(os.str());
+  }
   for (const std::string& s : driver.validate()) p.push_back("LiveRunner::Params::driver: " + s);
   if (!record_dir.empty()) {
     for (const std::string& s : record.validate()) p.push_back("LiveRunner::Params::record: " + s);
@@ -131,6 +136,21 @@ struct LiveRunner::Impl {
       v->reserve(params.max_samples);
     }
     report.frame_stamps.reserve(params.max_samples);
+    report.events.reserve(params.max_events);
+    report.no_data_on.reserve(params.max_events);
+    report.no_data_off.reserve(params.max_events);
+    report.reopened_at.reserve(params.max_events);
+  }
+
+  // Caller holds report_mutex. Keeps at most max_events entries in each list (no growth in a
+  // long run: the lists were reserved at construction).
+  template <typename T>
+  void keep(std::vector<T>& list, T value) {
+    if (list.size() < params.max_events) {
+      list.push_back(std::move(value));
+    } else {
+      ++report.events_not_kept;
+    }
   }
 
   void fail(std::exception_ptr e) {
@@ -173,8 +193,8 @@ struct LiveRunner::Impl {
     e.message = std::move(message);
     {
       std::lock_guard<std::mutex> lock(report_mutex);
-      report.events.push_back(e);
-      if (kind == DriverEvent::Kind::Reopened) report.reopened_at.push_back(e.at);
+      keep(report.events, e);
+      if (kind == DriverEvent::Kind::Reopened) keep(report.reopened_at, e.at);
       if (kind == DriverEvent::Kind::ReopenFailed) ++report.reopen_failures;
     }
     log_to(params.log, kind == DriverEvent::Kind::Reopened ? LogLevel::Info : LogLevel::Warn,
@@ -253,7 +273,7 @@ struct LiveRunner::Impl {
     no_data = value;
     audio(unknown, value);
     std::lock_guard<std::mutex> lock(report_mutex);
-    (value ? report.no_data_on : report.no_data_off).push_back(at);
+    keep(value ? report.no_data_on : report.no_data_off, at);
   }
 
   void frame(const FrameSet& fs) {
@@ -272,7 +292,7 @@ struct LiveRunner::Impl {
         if (stale_mask == 0) {
           no_data = false;
           std::lock_guard<std::mutex> rl(report_mutex);
-          report.no_data_off.push_back(steady_now());
+          keep(report.no_data_off, steady_now());
         }
       }
       if (no_data) {
@@ -310,9 +330,13 @@ struct LiveRunner::Impl {
     try {
       {
         std::lock_guard<std::mutex> lock(report_mutex);
-        report.events.push_back(e);
+        keep(report.events, e);
+        if (e.kind == DriverEvent::Kind::Lost) ++report.lost;
       }
       if (e.kind == DriverEvent::Kind::Unmatched && recorder && e.stamp != 0) recorder->note_unmatched(e.stamp);
+      if (e.kind == DriverEvent::Kind::Lost && recorder && e.stamp != 0) {
+        recorder->note_lost(e.stamp, e.message.find("late") != std::string::npos);
+      }
       if (e.kind == DriverEvent::Kind::SourceGone && e.stream != StreamId::Imu) {
         {
           // No data at once (the watchdog would say it at its next check).

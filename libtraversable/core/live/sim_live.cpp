@@ -4,6 +4,7 @@
 #include <sstream>
 #include <thread>
 
+#include "rng.hpp"
 #include "traversable/errors.hpp"
 #include "traversable/live_run.hpp"
 
@@ -22,6 +23,47 @@ bool in_window(double t_s, double from_s, double to_s) {
 
 }  // namespace
 
+double SimLiveFault::end_s(double fps) const {
+  return kind == Kind::Burst ? at_s + static_cast<double>(frames) / fps : at_s + duration_s;
+}
+
+const char* to_string(SimLiveFault::Kind kind) {
+  switch (kind) {
+    case SimLiveFault::Kind::CameraStall: return "camera_stall";
+    case SimLiveFault::Kind::CameraGone: return "camera_gone";
+    case SimLiveFault::Kind::ImuStall: return "imu_stall";
+    case SimLiveFault::Kind::Burst: return "burst";
+  }
+  return "?";
+}
+
+SimLiveFaults SimLiveFaults::random(std::uint64_t seed, double seconds, double first_s,
+                                    double min_gap_s, double max_gap_s) {
+  detail::SplitMix64 rng{seed};
+  auto uniform = [&rng](double lo, double hi) {
+    return lo + (hi - lo) * static_cast<double>(rng.next() >> 11) * 0x1.0p-53;
+  };
+  SimLiveFaults f;
+  double t = std::max(first_s, 0.0);
+  for (;;) {
+    SimLiveFault q;
+    q.kind = static_cast<SimLiveFault::Kind>(rng.below(4));
+    q.at_s = t;
+    switch (q.kind) {
+      case SimLiveFault::Kind::CameraStall: q.duration_s = uniform(0.3, 2.0); break;
+      case SimLiveFault::Kind::CameraGone: q.duration_s = uniform(0.5, 2.5); break;
+      case SimLiveFault::Kind::ImuStall: q.duration_s = uniform(0.5, 2.5); break;
+      case SimLiveFault::Kind::Burst: q.frames = 2 + static_cast<int>(rng.below(11)); break;
+    }
+    // A burst lasts frames / fps; 1 s bounds it for any rate >= 12 fps.
+    const double end = q.kind == SimLiveFault::Kind::Burst ? t + 1.0 : t + q.duration_s;
+    if (end >= seconds) break;
+    f.schedule.push_back(q);
+    t = end + uniform(min_gap_s, std::max(min_gap_s, max_gap_s));
+  }
+  return f;
+}
+
 struct SimLiveRig::Clip {
   Calibration calib;
   double fps = 30.0;
@@ -38,9 +80,16 @@ namespace {
 template <typename ClipT>
 class SimLiveImage final : public ImageStreamSource {
  public:
+  // `opened` (steady ns): when the device was (re)opened; frames start with the first one due at
+  // or after it, and only faults after it apply. 0 = at time zero.
   SimLiveImage(std::shared_ptr<const ClipT> clip, StreamKind kind, Timestamp start,
-               const SimLiveFaults& faults)
-      : clip_(std::move(clip)), kind_(kind), start_(start), faults_(faults) {}
+               const SimLiveFaults& faults, Timestamp opened = 0)
+      : clip_(std::move(clip)), kind_(kind), start_(start), faults_(faults) {
+    if (opened > start_) {
+      opened_s_ = to_seconds(opened - start_);
+      next_ = static_cast<std::uint64_t>((opened - start_ + clip_->period - 1) / clip_->period);
+    }
+  }
   StreamKind kind() const override { return kind_; }
   cv::Size frame_size() const override {
     return {clip_->calib.color.width, clip_->calib.color.height};
@@ -80,6 +129,33 @@ class SimLiveImage final : public ImageStreamSource {
         continue;
       }
       Timestamp release = due;
+      bool skip = false;
+      for (const SimLiveFault& q : f.schedule) {
+        if (q.at_s > due_s) break;  // sorted: no later fault touches this frame
+        if (q.kind == SimLiveFault::Kind::CameraGone && q.at_s > opened_s_) {
+          // Lost at the unplug instant (wait for it like a frame), final for this object.
+          const Timestamp at = start_ + from_seconds(q.at_s);
+          if (at > deadline) {
+            sleep_until_ns(deadline);
+            return SourceStatus::NotYet;
+          }
+          sleep_until_ns(at);
+          set_error(describe() + ": camera unplugged");
+          return SourceStatus::Gone;
+        }
+        if (q.kind == SimLiveFault::Kind::CameraStall && due_s < q.at_s + q.duration_s) {
+          const double first = std::ceil((q.at_s + q.duration_s) * clip_->fps - 1e-9);
+          next_ = std::max(next_ + 1, static_cast<std::uint64_t>(std::max(0.0, first)));
+          skip = true;
+          break;
+        }
+        if (q.kind == SimLiveFault::Kind::Burst) {
+          const Timestamp b0 = start_ + from_seconds(q.at_s);
+          const Timestamp b1 = b0 + static_cast<Timestamp>(q.frames) * clip_->period;
+          if (due >= b0 && due < b1) release = std::max(release, b1);
+        }
+      }
+      if (skip) continue;
       if (f.late_burst_frames > 0 && f.late_burst_at_s >= 0.0) {
         const Timestamp b0 = start_ + from_seconds(f.late_burst_at_s);
         const Timestamp b1 = b0 + static_cast<Timestamp>(f.late_burst_frames) * clip_->period;
@@ -107,14 +183,27 @@ class SimLiveImage final : public ImageStreamSource {
   StreamKind kind_;
   Timestamp start_;
   SimLiveFaults faults_;
+  double opened_s_ = -1.0;
   std::uint64_t next_ = 0;
 };
 
 template <typename ClipT>
 class SimLiveImu final : public ImuSource {
  public:
-  SimLiveImu(std::shared_ptr<const ClipT> clip, Timestamp start, const SimLiveFaults& faults)
-      : clip_(std::move(clip)), start_(start), faults_(faults) {}
+  SimLiveImu(std::shared_ptr<const ClipT> clip, Timestamp start, const SimLiveFaults& faults,
+             Timestamp opened = 0)
+      : clip_(std::move(clip)), start_(start), faults_(faults) {
+    if (opened > start_) {
+      // The first sample due after `opened`.
+      const Timestamp since = opened - start_;
+      const std::size_t n = clip_->imu.size();
+      const auto loops = static_cast<std::uint64_t>(since / clip_->loop);
+      const Timestamp within = since % clip_->loop;
+      std::size_t k = 0;
+      while (k < n && clip_->imu[k].stamp <= within) ++k;
+      next_ = loops * n + k;
+    }
+  }
   std::string describe() const override { return "sim-live:imu"; }
   bool has_gyro() const override { return true; }
 
@@ -126,7 +215,17 @@ class SimLiveImu final : public ImuSource {
       const std::size_t n = clip_->imu.size();
       const Timestamp due =
           start_ + static_cast<Timestamp>(next_ / n) * clip_->loop + clip_->imu[next_ % n].stamp;
-      if (in_window(to_seconds(due - start_), f.imu_stall_at_s, f.imu_resume_at_s)) {
+      const double due_s = to_seconds(due - start_);
+      bool stalled = false;
+      for (const SimLiveFault& q : f.schedule) {
+        if (q.at_s > due_s) break;
+        if (q.kind == SimLiveFault::Kind::ImuStall && due_s < q.at_s + q.duration_s) stalled = true;
+      }
+      if (stalled) {
+        ++next_;  // never measured
+        continue;
+      }
+      if (in_window(due_s, f.imu_stall_at_s, f.imu_resume_at_s)) {
         // Never measured: skip it (a stalled IMU that never resumes just waits).
         if (f.imu_resume_at_s < 0.0) {
           if (!out.empty()) return SourceStatus::Ok;
@@ -201,6 +300,24 @@ std::vector<std::string> SimLiveRig::validate_faults(const SimLiveFaults& f) {
   if (f.late_burst_frames < 0 || f.late_burst_frames > 30) {
     p.push_back(violation("SimLiveFaults::late_burst_frames", f.late_burst_frames, "in [0, 30]"));
   }
+  if (!f.schedule.empty() && (f.unplug_at_s >= 0.0 || f.imu_stall_at_s >= 0.0 ||
+                              (f.late_burst_at_s >= 0.0 && f.late_burst_frames > 0))) {
+    p.push_back("SimLiveFaults::schedule: not together with the single faults (unplug_at_s, "
+                "imu_stall_at_s, late_burst_at_s)");
+  }
+  for (std::size_t i = 0; i < f.schedule.size(); ++i) {
+    const SimLiveFault& q = f.schedule[i];
+    const std::string at = "SimLiveFaults::schedule[" + std::to_string(i) + "]";
+    if (!(q.at_s >= 0.0 && q.at_s <= 1e6)) p.push_back(violation(at + ".at_s", q.at_s, "in [0, 1e6]"));
+    if (i > 0 && q.at_s < f.schedule[i - 1].at_s) {
+      p.push_back(violation(at + ".at_s", q.at_s, ">= the previous fault's (sorted by time)"));
+    }
+    if (q.kind == SimLiveFault::Kind::Burst) {
+      if (q.frames < 1 || q.frames > 30) p.push_back(violation(at + ".frames", q.frames, "in [1, 30]"));
+    } else if (!(q.duration_s > 0.0 && q.duration_s <= 3600.0)) {
+      p.push_back(violation(at + ".duration_s", q.duration_s, "in (0, 3600]"));
+    }
+  }
   return p;
 }
 
@@ -257,6 +374,23 @@ SensorSet SimLiveRig::open(Timestamp start, const SimLiveFaults& faults) const {
 SensorSet SimLiveRig::reopen(Timestamp start, const SimLiveFaults& faults) const {
   throw_if_problems("SimLiveRig::reopen", validate_faults(faults));
   const Timestamp now = steady_now();
+  if (!faults.schedule.empty()) {
+    const double now_s = to_seconds(now - start);
+    for (const SimLiveFault& q : faults.schedule) {
+      if (q.kind == SimLiveFault::Kind::CameraGone && now_s >= q.at_s && now_s < q.end_s(clip_->fps)) {
+        std::ostringstream os;
+        os << "sim-live: camera not present (unplugged at " << q.at_s << " s, back at "
+           << q.end_s(clip_->fps) << " s; now " << now_s << " s)";
+        throw InputError(os.str());
+      }
+    }
+    // The device is back: the same time zero and schedule, from the first sample due now on.
+    SensorSet set;
+    set.color = std::make_unique<SimLiveImage<Clip>>(clip_, StreamKind::Color, start, faults, now);
+    set.depth = std::make_unique<SimLiveImage<Clip>>(clip_, StreamKind::Depth, start, faults, now);
+    set.imu = std::make_unique<SimLiveImu<Clip>>(clip_, start, faults, now);
+    return set;
+  }
   if (faults.unplug_at_s >= 0.0 &&
       (faults.replug_at_s < 0.0 || now < start + from_seconds(faults.replug_at_s))) {
     std::ostringstream os;
