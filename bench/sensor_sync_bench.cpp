@@ -111,7 +111,8 @@ BENCHMARK(BM_CopyFloorColorDepth)->Unit(benchmark::kMicrosecond);
 
 // Threaded driver, live defaults: a real-time 30 fps camera stops delivering (no disconnect); the
 // time from the last frame reaching the pipeline callback to the NoData event. The bound is
-// stale_after (150 ms) + one watchdog period (20 ms).
+// 3 frame periods (Driver::Params::stale_periods: 100 ms at 30 fps) + the watchdog thread's
+// wake-up.
 void BM_DriverNoDataLatency(benchmark::State& state) {
   for (auto _ : state) {
     std::vector<StreamFrame> frames;

@@ -358,6 +358,75 @@ TEST(Driver, ThreadedWatchdogReportsAStalledCameraAndStopEndsSpin) {
   EXPECT_GT(frames.load(), 0u);
 }
 
+// A depth camera that never delivers, then goes (after `gone_after` grabs).
+class SilentDepth final : public ImageStreamSource {
+ public:
+  explicit SilentDepth(int gone_after) : gone_after_(gone_after) {}
+  StreamKind kind() const override { return StreamKind::Depth; }
+  cv::Size frame_size() const override { return {4, 3}; }
+  std::string describe() const override { return "silent:depth"; }
+
+ protected:
+  SourceStatus do_grab(StreamFrame&, std::chrono::nanoseconds timeout) override {
+    if (++n_ > gone_after_) return SourceStatus::Gone;
+    std::this_thread::sleep_for(timeout);
+    return SourceStatus::NotYet;
+  }
+
+ private:
+  int gone_after_;
+  int n_ = 0;
+};
+
+// Issue 14 §4 "nothing lost silently": 40 colour frames pushed at once into a 2-frame ring while
+// depth never comes. Every one of them is accounted for: in a FrameSet the tap saw, Unmatched with
+// its stamp, or Lost (pushed out of the ring) with its stamp, each stamp exactly once; what the
+// rings still hold when the run ends is decided then.
+TEST(Driver, EveryCapturedReferenceFrameIsTappedUnmatchedOrLost) {
+  std::vector<StreamFrame> frames;
+  for (int i = 0; i < 40; ++i) {
+    StreamFrame f;
+    f.stamp = kT0 + Timestamp{i} * 33'333'333;
+    f.image = cv::Mat(3, 4, CV_8UC3, cv::Scalar::all(i));
+    frames.push_back(f);
+  }
+  SensorSet s;
+  s.color = std::make_unique<MemoryImageStream>(StreamKind::Color, cv::Size(4, 3), frames);
+  s.depth = std::make_unique<SilentDepth>(10);
+  SensorSync::Params sp;
+  sp.color.rate_hz = 30.0;
+  sp.color.capacity = 2;
+  sp.depth.rate_hz = 30.0;
+  std::mutex m;
+  std::vector<Timestamp> seen;
+  std::size_t lost = 0, unmatched = 0;
+  Driver d(
+      Driver::Params::live(), sp, std::move(s), [](const FrameSet&) {},
+      [&](const DriverEvent& e) {
+        std::lock_guard<std::mutex> lock(m);
+        if (e.kind == DriverEvent::Kind::Lost) {
+          ++lost;
+          seen.push_back(e.stamp);
+        } else if (e.kind == DriverEvent::Kind::Unmatched && e.stamp != 0) {
+          ++unmatched;
+          seen.push_back(e.stamp);
+        }
+      });
+  std::size_t tapped = 0;
+  d.set_frame_tap([&](const FrameSet& fs) {
+    std::lock_guard<std::mutex> lock(m);
+    ++tapped;
+    seen.push_back(fs.stamp);
+  });
+  d.spin();
+  std::sort(seen.begin(), seen.end());
+  EXPECT_GT(lost, 0u) << "the 2-frame ring must have overflowed";
+  EXPECT_EQ(std::adjacent_find(seen.begin(), seen.end()), seen.end()) << "a stamp twice";
+  ASSERT_EQ(seen.size(), frames.size()) << tapped << " tapped, " << unmatched << " unmatched, "
+                                        << lost << " lost";
+  for (std::size_t i = 0; i < frames.size(); ++i) EXPECT_EQ(seen[i], frames[i].stamp);
+}
+
 class ThrowingCamera final : public ImageStreamSource {
  public:
   StreamKind kind() const override { return StreamKind::Color; }

@@ -198,17 +198,22 @@ TEST_F(LiveRecorderTest, FramesTheSyncCouldNotCompleteAreListedInDroppedTxt) {
     rec.offer(frame(0));
     rec.note_unmatched(frame(1).stamp);
     rec.offer(frame(2));
+    rec.note_lost(frame(4).stamp, false);  // pushed out of a full sync ring
+    rec.note_lost(frame(5).stamp, true);   // refused by the sync as late
     rec.finish();
     rec.note_unmatched(frame(3).stamp);  // after finish: counted, not listed (the file is closed)
     EXPECT_EQ(rec.stats().written, 2u);
     EXPECT_EQ(rec.stats().unmatched, 2u);
+    EXPECT_EQ(rec.stats().lost, 2u);
   }
   const std::vector<std::string> listed = data_lines(dir / "dropped.txt");
-  ASSERT_EQ(listed.size(), 1u);
+  ASSERT_EQ(listed.size(), 3u);
   EXPECT_EQ(listed[0], "1000.033333333 unmatched");
+  EXPECT_EQ(listed[1], "1000.133333332 sync_ring_full");
+  EXPECT_EQ(listed[2], "1000.166666665 late");
   std::ifstream in(dir / "dropped.txt");
   const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  EXPECT_NE(text.find("# end: 2 frames recorded, 0 dropped, of 2 offered; also listed: 1 unmatched by the sync, 0 with a frame error"),
+  EXPECT_NE(text.find("# end: 2 frames recorded, 0 dropped, of 2 offered; also listed: 1 unmatched by the sync, 0 with a frame error, 2 lost before the sync decided"),
             std::string::npos)
       << text;
 }

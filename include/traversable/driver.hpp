@@ -85,8 +85,8 @@ class TRAV_EXPORT Driver {
     /// that wakes at each stream's deadline (and at once on a Gone or a resumed stream); with an
     /// injected clock, and in sequential mode, it checks every poll_period instead.
     std::chrono::milliseconds poll_period{20};
-    /// Threaded: ask for SCHED_FIFO at this priority, [1, 99], for the pipeline thread; 0 = do not
-    /// ask (default). Refused without CAP_SYS_NICE or an RLIMIT_RTPRIO >= it: the thread keeps
+    /// Threaded: ask for SCHED_FIFO at this priority, [1, 99], for the pipeline thread and the
+    /// watchdog thread; 0 = do not ask (default). Refused without CAP_SYS_NICE or an RLIMIT_RTPRIO >= it: the thread keeps
     /// the normal policy and realtime_status() says why (never fatal).
     int realtime_priority = 0;
 

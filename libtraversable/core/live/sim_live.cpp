@@ -130,7 +130,13 @@ class SimLiveImage final : public ImageStreamSource {
       }
       Timestamp release = due;
       bool skip = false;
-      for (const SimLiveFault& q : f.schedule) {
+      // Faults over before this frame are passed for good (frames come in time order), so a run
+      // of hours does not scan its whole past schedule per frame.
+      while (fault_from_ < f.schedule.size() && f.schedule[fault_from_].end_s(clip_->fps) <= due_s) {
+        ++fault_from_;
+      }
+      for (std::size_t k = fault_from_; k < f.schedule.size(); ++k) {
+        const SimLiveFault& q = f.schedule[k];
         if (q.at_s > due_s) break;  // sorted: no later fault touches this frame
         if (q.kind == SimLiveFault::Kind::CameraGone && q.at_s > opened_s_) {
           // Lost at the unplug instant (wait for it like a frame), final for this object.
@@ -184,6 +190,7 @@ class SimLiveImage final : public ImageStreamSource {
   Timestamp start_;
   SimLiveFaults faults_;
   double opened_s_ = -1.0;
+  std::size_t fault_from_ = 0;  // schedule entries before it are over
   std::uint64_t next_ = 0;
 };
 
@@ -217,7 +224,11 @@ class SimLiveImu final : public ImuSource {
           start_ + static_cast<Timestamp>(next_ / n) * clip_->loop + clip_->imu[next_ % n].stamp;
       const double due_s = to_seconds(due - start_);
       bool stalled = false;
-      for (const SimLiveFault& q : f.schedule) {
+      while (fault_from_ < f.schedule.size() && f.schedule[fault_from_].end_s(clip_->fps) <= due_s) {
+        ++fault_from_;
+      }
+      for (std::size_t k = fault_from_; k < f.schedule.size(); ++k) {
+        const SimLiveFault& q = f.schedule[k];
         if (q.at_s > due_s) break;
         if (q.kind == SimLiveFault::Kind::ImuStall && due_s < q.at_s + q.duration_s) stalled = true;
       }
@@ -257,6 +268,7 @@ class SimLiveImu final : public ImuSource {
   std::shared_ptr<const ClipT> clip_;
   Timestamp start_;
   SimLiveFaults faults_;
+  std::size_t fault_from_ = 0;  // schedule entries before it are over
   std::uint64_t next_ = 0;
 };
 

@@ -248,6 +248,14 @@ struct Driver::Impl {
   // frame, a loaded core) cannot delay *no data*. It sleeps until the earliest stream deadline on
   // the steady clock; with an injected clock (tests) it checks every poll_period.
   void watchdog_loop() {
+    if (params.realtime_priority > 0) {
+      // It sleeps nearly always; with the pipeline thread's SCHED_FIFO priority its wake-up at a
+      // deadline does not wait for a core either. A refusal is the pipeline thread's (same cause,
+      // reported by realtime_status()).
+      sched_param sp{};
+      sp.sched_priority = params.realtime_priority;
+      pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp);
+    }
     for (;;) {
       const Timestamp next = watchdog();
       std::unique_lock<std::mutex> lock(watch_mutex);
