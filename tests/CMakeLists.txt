@@ -42,6 +42,7 @@ set(TRAV_TEST_SOURCES
   imu_backends_test.cpp
   live_recorder_test.cpp
   live_run_test.cpp
+  live_soak_test.cpp
   middlebury_test.cpp
   obstacle_detector_real_test.cpp
   obstacle_detector_test.cpp
