@@ -143,12 +143,14 @@ class TRAV_EXPORT SimLiveRig {
 /// Driver + Pipeline + audio hook, with the wearer-facing policies:
 ///  - every processed frame's cues go to the audio hook at once (Pipeline statuses other than Ok
 ///    already make every cue Unknown, so an IMU stall is heard as *unknown*);
-///  - a camera stream in NoData (Driver watchdog: no data for stale_after) switches the audio to
-///    *no data* from the event callback, without waiting for a frame; DataResumed switches it back
+///  - a camera stream in NoData (Driver watchdog thread: no data for 3 frame periods, at most
+///    stale_after) switches the audio to *no data* from the event callback, without waiting for a
+///    frame (docs/live_run.md, "No data within 200 ms"); DataResumed switches it back
 ///    with every cue Unknown until the next frame is processed (never the last answer before the
 ///    gap);
 ///  - before the first frame the audio says *no data*.
-/// The audio hook runs on the driver's pipeline thread, never concurrently with itself.
+/// The audio hook runs on the driver's pipeline thread (frames) or the thread of the event
+/// (watchdog, capture), never concurrently with itself.
 class TRAV_EXPORT LiveRunner {
  public:
   struct Params {
