@@ -39,6 +39,7 @@ set(TRAV_TEST_SOURCES
   frame_set_source_test.cpp
   ground_ransac_test.cpp
   guided_densifier_test.cpp
+  imu_alignment_test.cpp
   imu_backends_test.cpp
   live_recorder_test.cpp
   live_run_test.cpp
@@ -62,6 +63,7 @@ set(TRAV_TEST_SOURCES
   stereo_matcher_test.cpp
   tum_source_test.cpp
   unregistered_depth_test.cpp
+  view_collector_test.cpp
   vdisparity_ground_test.cpp
   vertical_plane_barrier_test.cpp
   world_frame_transformer_test.cpp)
@@ -99,14 +101,22 @@ set(TRAV_WALL_CLOCK_TESTS live_run_test live_soak_test)
 # Long wall-clock runs (minutes): label `soak` instead of `unit` (still in the gating suite;
 # `ctest -L soak` runs them alone).
 set(TRAV_SOAK_TESTS live_soak_test)
+# Only these test executables (empty: all): the `tsan` preset builds the threaded tests alone.
+set(TRAV_TESTS_ONLY "" CACHE STRING "Build only these test executables, e.g. driver_test;live_run_test")
 foreach(src ${TRAV_TEST_SOURCES})
   get_filename_component(name ${src} NAME_WE)
+  if(TRAV_TESTS_ONLY AND NOT name IN_LIST TRAV_TESTS_ONLY)
+    continue()
+  endif()
   trav_requires_missing_target(${src} missing)
   if(missing)
     message(STATUS "${name}: left out, this build has no ${missing}")
     continue()
   endif()
   add_executable(${name} ${src})
+  if(TRAV_SANITIZE MATCHES "thread")
+    target_sources(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/sanitizers/opencv_serial.cpp)
+  endif()
   target_link_libraries(${name} PRIVATE ${TRAV_TEST_LIBS} trav_test_support GTest::gmock GTest::gtest_main)
   trav_set_warnings(${name})
   # Tests that judge wall-clock latency of live runs (threads, sleeps, 30 fps sources) run alone:
@@ -150,7 +160,7 @@ set(TRAV_CLI_TESTS
   cli/live_record.sh
   cli/live_rt.sh
   cli/playback.sh)
-if(NOT TARGET trav-run)
+if(NOT TARGET trav-run OR TRAV_TESTS_ONLY)
   set(TRAV_CLI_TESTS "")
 endif()
 foreach(script ${TRAV_CLI_TESTS})
@@ -159,6 +169,12 @@ foreach(script ${TRAV_CLI_TESTS})
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/${script} $<TARGET_FILE_DIR:trav-run> ${TRAV_DATA_DIR} ${CMAKE_CURRENT_BINARY_DIR}/cli-${name})
   set_tests_properties(cli.${name} PROPERTIES TIMEOUT 600)
 endforeach()
+
+# view_collector_test runs trav-calibrate --source on the stereo camera's replay twin (trav::hw).
+if(TARGET view_collector_test AND TARGET trav-calibrate AND TARGET trav::hw)
+  target_compile_definitions(view_collector_test PRIVATE TRAV_TEST_HAVE_CALIBRATE_APP=1)
+  add_dependencies(view_collector_test trav-calibrate)
+endif()
 
 # middlebury_test reads the motorcycle ground truth from a numpy .npz (a zip of raw Deflate data).
 if(TARGET middlebury_test)
@@ -177,10 +193,13 @@ foreach(pair "trav::hw;hw" "trav::audio;audio")
     list(APPEND trav_consumers ${short})
   endif()
 endforeach()
-add_test(NAME install.find_package_consumer
-         COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${PROJECT_BINARY_DIR}
-                 -DSRC=${CMAKE_CURRENT_SOURCE_DIR}/install/consumer
-                 -DWORK=${CMAKE_CURRENT_BINARY_DIR}/install-consumer
-                 "-DCONSUMERS=${trav_consumers}"
-                 -P ${CMAKE_CURRENT_SOURCE_DIR}/install/run_consumer.cmake)
-set_tests_properties(install.find_package_consumer PROPERTIES TIMEOUT 900)
+if(NOT TRAV_TESTS_ONLY)
+  add_test(NAME install.find_package_consumer
+           COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${PROJECT_BINARY_DIR}
+                   -DSRC=${CMAKE_CURRENT_SOURCE_DIR}/install/consumer
+                   -DWORK=${CMAKE_CURRENT_BINARY_DIR}/install-consumer
+                   "-DCONSUMERS=${trav_consumers}"
+                   -DCXX=${CMAKE_CXX_COMPILER} "-DSANITIZE=${TRAV_SANITIZE}"
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/install/run_consumer.cmake)
+  set_tests_properties(install.find_package_consumer PROPERTIES TIMEOUT 900)
+endif()

@@ -34,6 +34,7 @@
 #include <thread>
 #include <vector>
 
+#include "sanitizer_build.hpp"
 #include "traversable/errors.hpp"
 #include "traversable/live_run.hpp"
 
@@ -351,7 +352,49 @@ TEST(LiveSoak, RandomFaultsNoGrowthEveryFaultHeardRecordingComplete) {
       static_cast<unsigned long long>(r.recorder.dropped),
       static_cast<unsigned long long>(r.completed));
 
-  // 1. No growth. The first window is the warm-up; the second is the baseline.
+  // 1. The recording is complete: captured = written + listed, each exactly once.
+  ASSERT_EQ(captured.overflow, 0u);
+  std::multiset<long long> captured_us;
+  for (std::size_t i = 0; i < captured.n; ++i) captured_us.insert(captured.stamps[i] / 1000);
+  std::multiset<long long> accounted;
+  long long us = 0;
+  std::string line;
+  std::size_t written = 0, listed = 0;
+  {
+    std::ifstream rgb(dir / "rgb.txt");
+    while (std::getline(rgb, line)) {
+      if (parse_us(line, us)) {
+        accounted.insert(us);
+        ++written;
+      }
+    }
+    std::ifstream dropped(dir / "dropped.txt");
+    while (std::getline(dropped, line)) {
+      if (parse_us(line, us)) {
+        accounted.insert(us);
+        ++listed;
+      }
+    }
+  }
+  std::printf(
+      "[soak] recording: %zu colour frames captured, %zu written, %zu listed in dropped.txt\n",
+      captured.n, written, listed);
+  EXPECT_EQ(written, r.recorder.written);
+  std::vector<long long> missing, extra;
+  std::set_difference(captured_us.begin(), captured_us.end(), accounted.begin(), accounted.end(),
+                      std::back_inserter(missing));
+  std::set_difference(accounted.begin(), accounted.end(), captured_us.begin(), captured_us.end(),
+                      std::back_inserter(extra));
+  EXPECT_TRUE(missing.empty())
+      << missing.size() << " captured frames neither written nor listed, first at "
+      << (missing.empty() ? 0.0 : static_cast<double>(missing[0]) * 1e-6 - trav::to_seconds(start));
+  EXPECT_TRUE(extra.empty()) << extra.size() << " recorded/listed stamps never captured (or twice)";
+  // How much is written depends on the writer's core (docs/live_run.md); that it writes at all:
+  EXPECT_GT(written, captured.n / 20);
+  std::filesystem::remove_all(dir);
+  // The rest is real time (and resident memory, which ASan's quarantine grows by design).
+  TRAV_SKIP_REAL_TIME_ASSERTIONS_UNDER_SANITIZERS();
+  // 2. No growth. The first window is the warm-up; the second is the baseline.
   ASSERT_GE(rows.size(), 3u);
   const WindowRow& base = rows[1];
   const WindowRow& last = rows.back();
@@ -366,7 +409,7 @@ TEST(LiveSoak, RandomFaultsNoGrowthEveryFaultHeardRecordingComplete) {
   EXPECT_LE(last.p50, 2.0 * base.p50 + 30.0) << "latency grows";
   for (const WindowRow& w : rows) EXPECT_GT(w.frames, static_cast<std::size_t>(window_s * fps / 4));
 
-  // 2. Every fault heard as documented.
+  // 3. Every fault heard as documented.
   std::vector<Transition> tr(
       obs.transitions.begin(),
       obs.transitions.begin() + static_cast<std::ptrdiff_t>(obs.n_transitions));
@@ -421,47 +464,6 @@ TEST(LiveSoak, RandomFaultsNoGrowthEveryFaultHeardRecordingComplete) {
   EXPECT_GE(camera_faults, 2);
   EXPECT_GT(obs.imu_checked, 0u);
   EXPECT_EQ(obs.imu_violations, 0u) << "an Ok cue during an IMU loss";
-
-  // 3. The recording is complete: captured = written + listed, each exactly once.
-  ASSERT_EQ(captured.overflow, 0u);
-  std::multiset<long long> captured_us;
-  for (std::size_t i = 0; i < captured.n; ++i) captured_us.insert(captured.stamps[i] / 1000);
-  std::multiset<long long> accounted;
-  long long us = 0;
-  std::string line;
-  std::size_t written = 0, listed = 0;
-  {
-    std::ifstream rgb(dir / "rgb.txt");
-    while (std::getline(rgb, line)) {
-      if (parse_us(line, us)) {
-        accounted.insert(us);
-        ++written;
-      }
-    }
-    std::ifstream dropped(dir / "dropped.txt");
-    while (std::getline(dropped, line)) {
-      if (parse_us(line, us)) {
-        accounted.insert(us);
-        ++listed;
-      }
-    }
-  }
-  std::printf(
-      "[soak] recording: %zu colour frames captured, %zu written, %zu listed in dropped.txt\n",
-      captured.n, written, listed);
-  EXPECT_EQ(written, r.recorder.written);
-  std::vector<long long> missing, extra;
-  std::set_difference(captured_us.begin(), captured_us.end(), accounted.begin(), accounted.end(),
-                      std::back_inserter(missing));
-  std::set_difference(accounted.begin(), accounted.end(), captured_us.begin(), captured_us.end(),
-                      std::back_inserter(extra));
-  EXPECT_TRUE(missing.empty())
-      << missing.size() << " captured frames neither written nor listed, first at "
-      << (missing.empty() ? 0.0 : static_cast<double>(missing[0]) * 1e-6 - trav::to_seconds(start));
-  EXPECT_TRUE(extra.empty()) << extra.size() << " recorded/listed stamps never captured (or twice)";
-  // How much is written depends on the writer's core (docs/live_run.md); that it writes at all:
-  EXPECT_GT(written, captured.n / 20);
-  std::filesystem::remove_all(dir);
 }
 
 }  // namespace
