@@ -39,6 +39,7 @@ set(TRAV_TEST_SOURCES
   frame_set_source_test.cpp
   ground_ransac_test.cpp
   guided_densifier_test.cpp
+  hw_sources_test.cpp
   imu_alignment_test.cpp
   imu_backends_test.cpp
   live_recorder_test.cpp
@@ -60,6 +61,7 @@ set(TRAV_TEST_SOURCES
   sim_hazards_test.cpp
   simulator_test.cpp
   source_conformance_test.cpp
+  source_registry_test.cpp
   stereo_matcher_test.cpp
   tum_source_test.cpp
   unregistered_depth_test.cpp
@@ -159,7 +161,8 @@ set(TRAV_CLI_TESTS
   cli/hazard_keys.sh
   cli/live_record.sh
   cli/live_rt.sh
-  cli/playback.sh)
+  cli/playback.sh
+  cli/run_outputs.sh)
 if(NOT TARGET trav-run OR TRAV_TESTS_ONLY)
   set(TRAV_CLI_TESTS "")
 endif()
