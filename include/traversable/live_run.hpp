@@ -35,12 +35,14 @@ namespace trav {
 /// Driver + Pipeline + audio hook, with the wearer-facing policies:
 ///  - every processed frame's cues go to the audio hook at once (Pipeline statuses other than Ok
 ///    already make every cue Unknown, so an IMU stall is heard as *unknown*);
-///  - a camera stream in NoData (Driver watchdog: no data for stale_after) switches the audio to
-///    *no data* from the event callback, without waiting for a frame; DataResumed switches it back
+///  - a camera stream in NoData (Driver watchdog thread: no data for 3 frame periods, at most
+///    stale_after) switches the audio to *no data* from the event callback, without waiting for a
+///    frame (docs/live_run.md, "No data within 200 ms"); DataResumed switches it back
 ///    with every cue Unknown until the next frame is processed (never the last answer before the
 ///    gap);
 ///  - before the first frame the audio says *no data*.
-/// The audio hook runs on the driver's pipeline thread, never concurrently with itself.
+/// The audio hook runs on the driver's pipeline thread (frames) or the thread of the event
+/// (watchdog, capture), never concurrently with itself.
 class TRAV_EXPORT LiveRunner {
  public:
   struct Params {
@@ -56,6 +58,10 @@ class TRAV_EXPORT LiveRunner {
     bool close_on_reach = true;
     /// Processed frames whose latency is kept (preallocated), [1, 10'000'000].
     std::size_t max_samples = 1 << 16;
+    /// Driver events, no-data switches and reopen instants kept in the Report (preallocated), each
+    /// list [1, 1'000'000]; later ones are counted (Report::events_not_kept), not kept, so that a
+    /// run of days does not grow (faults and unmatched frames keep coming).
+    std::size_t max_events = 4096;
     /// Record every FrameSet the sync completes (before the driver queue, so also those the queue
     /// drops) to this folder while live, with a LiveRecorder on its own thread; empty = off.
     std::string record_dir;
@@ -130,7 +136,11 @@ class TRAV_EXPORT LiveRunner {
     std::uint64_t max_backlog = 0;
     std::vector<Timestamp> no_data_on;   ///< steady ns when the audio switched to no data
     std::vector<Timestamp> no_data_off;  ///< steady ns when it switched back
-    std::vector<DriverEvent> events;     ///< every driver event (and reopen attempts), in order
+    std::vector<DriverEvent> events;     ///< driver events (and reopen attempts), in order
+    /// Events (or no-data switches, reopen instants) beyond Params::max_events: counted only.
+    std::uint64_t events_not_kept = 0;
+    /// Reference frames captured but lost before the sync decided (Driver Lost events).
+    std::uint64_t lost = 0;
     std::vector<Timestamp> reopened_at;  ///< steady ns of each successful reopen
     std::uint64_t reopen_failures = 0;   ///< failed reopen attempts
     /// FrameSets completed by the sync (every driver of the run), all handed to the recorder.
