@@ -1,6 +1,7 @@
 // PlaneSegmenter: known geometry in, known answer out. Scenes of rectangles (floor, walls, a table
 // top, a step, a ramp) are ray-cast analytically from a camera 1.5 m above the floor pitched down
-// 20 deg (640x480, f = 525), with the sensor's depth noise (sigma = 0.002 m + 0.0014 z^2, seeded).
+// 20 deg (640x480, f = 525), with the sensor's depth noise (sigma = 0.002 m + 0.0014 z^2, seeded;
+// tests/rect_scene.hpp).
 // Each planted surface must be found once, with its normal within 2 deg and its offset within 0.03
 // m, labelled with the right orientation and role.
 #include "traversable/plane_segmenter.hpp"
@@ -10,74 +11,28 @@
 #include <Eigen/Geometry>
 
 #include <cmath>
-#include <cstdio>
-#include <cstdlib>
 #include <limits>
-#include <opencv2/imgcodecs.hpp>
 #include <vector>
 
-#include "malloc_counter.hpp"
-#include "synthetic_camera.hpp"
+#include "rect_scene.hpp"
 #include "traversable/depth_disparity_fusion.hpp"
 #include "traversable/errors.hpp"
+
+// Last: it defines malloc and friends (see the header).
+#include "malloc_counter.hpp"
 
 namespace trav {
 namespace {
 
 constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
-constexpr float kH = 1.5f;
+constexpr float kH = test::kSceneCameraHeight;
+using test::floor_rect;
+using test::front_wall;
+using test::Rect;
+using test::side_wall;
 
-// Rectangle o + a e1 + b e2, a, b in [0, 1].
-struct Rect {
-  Eigen::Vector3f o, e1, e2;
-  Eigen::Vector3f normal() const { return e1.cross(e2).normalized(); }
-};
-Rect floor_rect(float x0, float x1, float y0, float y1, float z = 0.f) {
-  return {{x0, y0, z}, {x1 - x0, 0, 0}, {0, y1 - y0, 0}};
-}
-// Wall facing -y (towards the camera) at y, x in [x0, x1], z in [z0, z1].
-Rect front_wall(float y, float x0, float x1, float z0, float z1) {
-  return {{x0, y, z0}, {x1 - x0, 0, 0}, {0, 0, z1 - z0}};
-}
-// Wall at x, y in [y0, y1], z in [z0, z1].
-Rect side_wall(float x, float y0, float y1, float z0, float z1) {
-  return {{x, y0, z0}, {0, y1 - y0, 0}, {0, 0, z1 - z0}};
-}
-
-cv::Mat render(const std::vector<Rect>& scene, unsigned seed, float noise_scale = 1.f) {
-  const CameraIntrinsics K = test::vga_intrinsics();
-  const Eigen::Matrix3f R = test::pitched_camera(20.f);
-  const Eigen::Vector3f c(0, 0, kH);
-  cv::Mat cloud(480, 640, CV_32FC3);
-  cv::RNG rng(seed);
-  for (int v = 0; v < 480; ++v) {
-    for (int u = 0; u < 640; ++u) {
-      const Eigen::Vector3f r = R * Eigen::Vector3f(static_cast<float>((u - K.cx) / K.fx),
-                                                    static_cast<float>((v - K.cy) / K.fy), 1.f);
-      float best = std::numeric_limits<float>::infinity();
-      for (const Rect& q : scene) {
-        const Eigen::Vector3f n = q.e1.cross(q.e2);
-        const float den = n.dot(r);
-        if (std::abs(den) < 1e-9f) continue;
-        const float t = n.dot(q.o - c) / den;
-        if (!(t > 0.05f) || t >= best) continue;
-        const Eigen::Vector3f p = c + t * r - q.o;
-        const float a = p.dot(q.e1) / q.e1.squaredNorm(), b = p.dot(q.e2) / q.e2.squaredNorm();
-        if (a >= 0.f && a <= 1.f && b >= 0.f && b <= 1.f) best = t;
-      }
-      auto& px = cloud.at<cv::Vec3f>(v, u);
-      if (!(best < 8.f)) {
-        px = cv::Vec3f(kNaN, kNaN, kNaN);
-        continue;
-      }
-      // t is the camera depth (the ray has z = 1 in the camera frame).
-      const float z = best + noise_scale * static_cast<float>(rng.gaussian(
-                                               0.002 + 0.0014 * static_cast<double>(best * best)));
-      const Eigen::Vector3f p = c + z * r;
-      px = cv::Vec3f(p.x(), p.y(), p.z());
-    }
-  }
-  return cloud;
+cv::Mat render(const std::vector<Rect>& scene, unsigned seed) {
+  return test::render_rects(scene, seed);
 }
 
 float angle_deg(const Eigen::Vector3f& a, const Eigen::Vector3f& b) {
@@ -245,13 +200,6 @@ TEST(PlaneSegmenter, LabelsMatchSurfaces) {
   PlaneSegmenter::Result res;
   seg({cloud, nullptr, nullptr, kH}, ws, res);
   ASSERT_GE(res.planes.size(), 2u);
-  if (std::getenv("PLANE_DEBUG")) {
-    cv::imwrite("/tmp/labels.png", res.labels * 40);
-    for (const auto& ps : res.planes)
-      std::printf("n %.3f %.3f %.3f c %.2f %.2f %.2f samples %d role %s\n", ps.n.x(), ps.n.y(),
-                  ps.n.z(), ps.centroid.x(), ps.centroid.y(), ps.centroid.z(), ps.samples,
-                  to_string(ps.role));
-  }
   EXPECT_EQ(res.labels.cols, 160);
   EXPECT_EQ(res.labels.rows, 120);
   for (std::size_t k = 0; k < res.planes.size(); ++k)
