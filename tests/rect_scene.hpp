@@ -35,12 +35,12 @@ inline Rect side_wall(float x, float y0, float y1, float z0, float z1) {
 }
 
 /// World cloud (CV_32FC3, NaN = no return beyond 8 m) of the scene; `camera` (optional) gets the
-/// same points in the camera frame.
+/// same points in the camera frame. The camera is pitched down by pitch_deg.
 inline cv::Mat render_rects(const std::vector<Rect>& scene, unsigned seed, float noise_scale = 1.f,
-                            cv::Mat* camera = nullptr) {
+                            cv::Mat* camera = nullptr, float pitch_deg = kScenePitchDeg) {
   constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
   const CameraIntrinsics K = vga_intrinsics();
-  const Eigen::Matrix3f R = pitched_camera(kScenePitchDeg);
+  const Eigen::Matrix3f R = pitched_camera(pitch_deg);
   const Eigen::Vector3f c(0, 0, kSceneCameraHeight);
   cv::Mat cloud(480, 640, CV_32FC3);
   if (camera) camera->create(480, 640, CV_32FC3);

@@ -1,0 +1,128 @@
+#pragma once
+/// \file door_detector.hpp
+/// Doorways in walls from depth (Sound of Vision's indoor scenario), as the `doors` list of
+/// DESIGN.md ("Contracts for what comes after the ground").
+///
+/// Physical model: a door is an opening in a wall plane (PlaneSegmenter's `Wall` surfaces),
+/// bounded by two jambs `min_width_m`..`max_width_m` apart, standing on the ground and reaching at
+/// least `min_height_m`, with a lintel (wall above the opening, below `max_height_m`). Per wall,
+/// every grid sample is placed on the wall's horizontal axis where its viewing ray crosses the
+/// plane: samples on the wall are *wall*, samples clearly behind it (`through_margin_m` plus three
+/// depth sigmas) are *through* (the view continues beyond the wall plane). Along the axis, in 0.04
+/// m bins over the height band [band_low_m, band_high_m], a run of through bins between wall bins
+/// on both sides is an opening; its jambs lie midway between the last wall and the first through
+/// sample; it must reach down to `max_sill_m` (a window or a niche does not stand on the floor) and
+/// have wall above it over at least half its width (corridor corners and pillars have none).
+///
+/// State from what is seen through the opening: **ajar** when a vertical plane at 15..80 deg to the
+/// wall fills at least `leaf_fraction` of the opening (a leaf turned on its hinge), **open** when
+/// the median depth beyond the wall plane is at least `min_open_depth_m`; a shallower recess is a
+/// niche or an open cabinet, not a door. A **closed** door (a leaf flush with the wall, a few cm
+/// recessed at most) is not told from the wall by depth at the sensor's noise (0.03 m at 3 m) and
+/// needs the colour image's lines: this stage does not report closed doors.
+///
+/// Distances and bearings follow hazards.hpp: bearing atan2(x, y) of the opening's centre on the
+/// wall plane at half its height, distance horizontal from the point below the camera.
+/// Tracking (caller-owned State): a door is reported once it was found in `confirm_frames`
+/// consecutive frames (gated by bearing and distance), its width and height the median of its last
+/// detections, and kept for `hold_frames` frames without a detection.
+/// Deterministic; no allocation per frame after warm-up. docs/stages/doors.md.
+
+#include <Eigen/Core>
+#include <array>
+#include <cstdint>
+#include <opencv2/core.hpp>
+#include <string>
+#include <vector>
+
+#include "traversable/export.hpp"
+#include "traversable/plane_segmenter.hpp"
+#include "traversable/types.hpp"
+
+namespace trav {
+
+enum class DoorState : std::uint8_t { Open, Closed, Ajar, Unknown };
+TRAV_EXPORT const char* to_string(DoorState s);  ///< "open" | "closed" | "ajar" | "unknown"
+
+/// One door ("doors" in frames.jsonl).
+struct Door {
+  float bearing_deg = 0.f;  ///< deg, centre of the opening (positive = right)
+  float distance_m =
+      0.f;               ///< m, horizontal distance to the centre of the opening in the wall plane
+  float width_m = 0.f;   ///< m, clear width jamb to jamb
+  float height_m = 0.f;  ///< m, floor to lintel
+  DoorState state = DoorState::Unknown;
+};
+
+class TRAV_EXPORT DoorDetector {
+ public:
+  static constexpr int kMaxBins = 512;  ///< axis bins per wall (20 m at 0.04 m)
+  static constexpr int kMaxDoors = 16;
+  static constexpr int kHistory = 5;  ///< detections a track keeps for its medians
+
+  struct Params {
+    float min_width_m = 0.6f;        ///< m, > 0: narrowest clear width of a door
+    float max_width_m = 1.3f;        ///< m, > min_width_m: widest
+    float min_height_m = 1.9f;       ///< m, > 0: lowest lintel
+    float max_height_m = 2.6f;       ///< m, > min_height_m: highest lintel (higher: a passage)
+    float max_sill_m = 0.3f;         ///< m, >= 0: the view through reaches down to this height
+    float band_low_m = 0.3f;         ///< m, >= 0: height band that classifies the axis bins ...
+    float band_high_m = 1.7f;        ///< m, > band_low_m: ... (below the lintel, above the floor)
+    float through_margin_m = 0.05f;  ///< m, > 0: through = behind the wall plane by this + 3 sigma
+    float depth_noise_a_m = 0.002f;  ///< m, >= 0: depth sigma = a + b z^2
+    float depth_noise_b_per_m = 0.0014f;  ///< 1/m, >= 0
+    float min_jamb_m = 0.12f;       ///< m, > 0: wall seen beside each jamb, at least this wide
+    float min_open_depth_m = 0.5f;  ///< m, > 0: open when the view continues this far behind
+    float leaf_fraction = 0.3f;     ///< (0, 1]: ajar when a leaf plane fills this much
+    int confirm_frames = 2;         ///< 1..10: consecutive detections before a door is reported
+    int hold_frames = 3;            ///< 0..30: frames a door is kept without a detection
+    float track_gate_deg = 6.f;     ///< deg, > 0
+    float track_gate_m = 0.5f;      ///< m, > 0
+
+    /// Lists every violated rule (empty when valid).
+    std::vector<std::string> validate() const;
+  };
+
+  struct Input {
+    const cv::Mat& cloud;  ///< CV_32FC3 world cloud, the one given to the PlaneSegmenter
+    const PlaneSegmenter::Result& planes;  ///< of this cloud (same sample_step)
+    int sample_step = 4;                   ///< the PlaneSegmenter's sample_step
+    const Plane* ground = nullptr;         ///< ground plane, nullptr: world z = 0
+    float camera_height_m = 1.5f;          ///< camera centre (0, 0, h)
+  };
+
+  struct Bin {
+    std::int32_t wall = 0, through = 0, leaf = 0, deep = 0, low_through = 0;
+    float wall_min_a = 0, wall_max_a = 0, thru_min_a = 0, thru_max_a = 0;
+    float lintel = 0;  ///< m, lowest wall above band_high_m (the lintel's underside), inf none
+  };
+  struct Workspace {
+    std::vector<Bin> bins;
+    std::vector<Door> found;
+  };
+  struct Track {
+    Door last;
+    std::array<float, kHistory> widths{}, heights{};
+    int n_hist = 0, hits = 0, misses = 0;
+    bool matched = false;
+  };
+  struct State {
+    std::vector<Track> tracks;
+    void reset() { tracks.clear(); }
+  };
+  struct Result {
+    Status status = Status::NotReady;  ///< the planes' status
+    std::vector<Door> doors;           ///< confirmed doors, nearest first
+    std::vector<Door> candidates;      ///< this frame's detections (before confirmation)
+  };
+
+  explicit DoorDetector(Params params);
+  const Params& params() const { return params_; }
+  /// Throws InputError when the cloud or the label grid does not match.
+  void operator()(const Input& in, Workspace& ws, State& state, Result& out) const;
+
+ private:
+  Params params_;
+};
+
+}  // namespace trav
