@@ -204,6 +204,12 @@ TEST(Allocation, PipelineSteadyStateIndoor) {
   expect_no_steady_state_allocation("office", Pipeline::Params::indoor());
 }
 
+TEST(Allocation, PipelineSteadyStateDoors) {
+  Pipeline::Params p = Pipeline::Params::indoor();
+  p.detect_doors = true;
+  expect_no_steady_state_allocation("corridor", p);
+}
+
 TEST(Allocation, PipelineSteadyStateOutdoor) {
   expect_no_steady_state_allocation("school_road", Pipeline::Params::outdoor());
 }

@@ -107,6 +107,23 @@ nlohmann::ordered_json frame_record(const std::string& stamp, const Pipeline::Fr
     obstacles.push_back(std::move(oj));
   }
   j["obstacles"] = std::move(obstacles);
+  // DESIGN.md's `doors`; null when the doors stage did not run (off in params.yaml, or the frame
+  // was not judged): "not looked" is not "no door".
+  if (r.doors_checked) {
+    nlohmann::ordered_json doors = nlohmann::ordered_json::array();
+    for (const Door& d : r.doors) {
+      nlohmann::ordered_json dj;
+      dj["bearing_deg"] = round3(d.bearing_deg);
+      dj["distance_m"] = round3(d.distance_m);
+      dj["width_m"] = round3(d.width_m);
+      dj["height_m"] = round3(d.height_m);
+      dj["state"] = to_string(d.state);
+      doors.push_back(std::move(dj));
+    }
+    j["doors"] = std::move(doors);
+  } else {
+    j["doors"] = nullptr;
+  }
   return j;
 }
 
@@ -314,6 +331,7 @@ void RunStats::add(const Pipeline::FrameResult& r, double sync_ms) {
   ms_["grow"].push_back(r.ms.walls + r.ms.grow);
   ms_["sonify"].push_back(r.ms.sonify);
   ms_["obstacles"].push_back(r.ms.obstacles);
+  ms_["doors"].push_back(r.ms.doors);
   ms_["total"].push_back(r.ms.total + sync_ms);
 }
 
@@ -328,7 +346,7 @@ nlohmann::ordered_json RunStats::to_json(double wall_s) const {
   j["wall_s"] = round3(wall_s);
   j["fps"] = wall_s > 0 ? round3(static_cast<double>(frames_) / wall_s) : 0.0;
   nlohmann::ordered_json med;
-  for (const char* k : {"sync", "enhance", "transform", "ransac", "grow", "sonify", "obstacles", "total"}) {
+  for (const char* k : {"sync", "enhance", "transform", "ransac", "grow", "sonify", "obstacles", "doors", "total"}) {
     const auto it = ms_.find(k);
     med[k] = it == ms_.end() ? 0.0 : round3(median(it->second));
   }

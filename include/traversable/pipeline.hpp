@@ -28,6 +28,8 @@
 #include "traversable/ground_ransac.hpp"
 #include "traversable/log.hpp"
 #include "traversable/obstacle_detector.hpp"
+#include "traversable/plane_segmenter.hpp"
+#include "traversable/door_detector.hpp"
 #include "traversable/seeded_region_grower.hpp"
 #include "traversable/types.hpp"
 #include "traversable/vertical_plane_barrier.hpp"
@@ -48,6 +50,11 @@ class TRAV_EXPORT Pipeline {
     /// Obstacles, overhangs and drop-offs (params.yaml section `obstacles`); their cells bar the
     /// grower (write_barrier).
     ObstacleDetector::Params obstacles;
+    /// Planar surfaces and doors (params.yaml section `doors`): off by default. Depth only: open
+    /// and ajar doors, no closed ones (docs/stages/doors.md); costs ~1.7 ms of CPU a frame.
+    bool detect_doors = false;
+    PlaneSegmenter::Params planes;
+    DoorDetector::Params doors;
     /// [0, 1]: a frame with a smaller fraction of valid depth pixels is InsufficientDepth.
     float min_valid_depth_fraction = 0.02f;
     /// [0, 300]: frames a plane may be carried as the RANSAC prior (10 s at 30 fps); 0 disables it.
@@ -85,6 +92,7 @@ class TRAV_EXPORT Pipeline {
   /// ObstacleDetector.
   struct StageTimes {
     double sync = 0, enhance = 0, transform = 0, ransac = 0, walls = 0, grow = 0, sonify = 0, obstacles = 0,
+           doors = 0,
            total = 0;
   };
 
@@ -117,6 +125,9 @@ class TRAV_EXPORT Pipeline {
     /// Obstacles, overhangs and drop-offs (measured and memorised); empty unless status is Ok.
     std::vector<Obstacle> obstacles;
     int obstacle_barrier_px = 0;   ///< pixels the obstacles and drop-offs bar for the grower
+    /// Doors (confirmed over frames); empty unless params.detect_doors and status is Ok.
+    std::vector<Door> doors;
+    bool doors_checked = false;  ///< the doors stage ran this frame (frames.jsonl: else null)
     StageTimes ms;
   };
 
@@ -136,6 +147,7 @@ class TRAV_EXPORT Pipeline {
  private:
   void fail(Status status, std::string reason);
   void detect_obstacles(const FrameSet& frame, Status status);
+  void detect_doors();
   float yaw_change_deg(const FrameSet& frame, const Eigen::Matrix3f& R_world_camera) const;
 
   Calibration calib_;
@@ -159,6 +171,13 @@ class TRAV_EXPORT Pipeline {
   ObstacleDetector::State obstacles_state_;
   ObstacleDetector::Result obstacles_res_;
   cv::Mat barrier_;  ///< walls | obstacles, the grower's barrier
+  PlaneSegmenter planes_;
+  PlaneSegmenter::Workspace planes_ws_;
+  PlaneSegmenter::Result planes_res_;
+  DoorDetector doors_;
+  DoorDetector::Workspace doors_ws_;
+  DoorDetector::State doors_state_;
+  DoorDetector::Result doors_res_;
   const FrameSet* frame_ = nullptr;  ///< the frame being processed
   HazardSource hazard_source_ = HazardSource::Depth;
   std::array<double, 2> range_m_{0.4, 5.0};

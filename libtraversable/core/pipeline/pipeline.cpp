@@ -103,7 +103,9 @@ Pipeline::Pipeline(const Calibration& calib, Params params, LogSink* log)
       grower_(params_.grow),
       walls_(params_.walls),
       sonifier_(params_.sonify),
-      obstacles_(params_.obstacles) {
+      obstacles_(params_.obstacles),
+      planes_(params_.planes),
+      doors_(params_.doors) {
   throw_if_problems("calibration", validate(calib_));
   throw_if_problems("pipeline parameters", validate_pipeline(params_));
   if (params_.use_enhancer) {
@@ -130,6 +132,7 @@ Pipeline::Pipeline(const Calibration& calib, Params params, LogSink* log)
     stereo_fB_ = static_cast<float>(calib_.stereo.rectified.fx * calib_.stereo.baseline);
   }
   result_.obstacles.reserve(2 * ObstacleDetector::kMaxObstacles);
+  result_.doors.reserve(DoorDetector::kMaxDoors);
 }
 
 // The IMU's heading change over the frame's samples, degrees, positive = turned right (for the
@@ -178,9 +181,22 @@ void Pipeline::detect_obstacles(const FrameSet& frame, Status status) {
   r.ms.obstacles += ms_since(t0);
 }
 
+void Pipeline::detect_doors() {
+  FrameResult& r = result_;
+  const auto t0 = Clock::now();
+  const float h = static_cast<float>(calib_.camera_height);
+  planes_({world_.cloud, enhancer_ ? &enhanced_.source : nullptr, &r.plane, h}, planes_ws_, planes_res_);
+  doors_({world_.cloud, planes_res_, params_.planes.sample_step, &r.plane, h}, doors_ws_, doors_state_, doors_res_);
+  r.doors.clear();
+  r.doors.insert(r.doors.end(), doors_res_.doors.begin(), doors_res_.doors.end());
+  r.doors_checked = true;
+  r.ms.doors = ms_since(t0);
+}
+
 void Pipeline::reset() {
   attitude_state_.reset();
   obstacles_state_.reset();
+  doors_state_.reset();
   sonify_state_.reset();
   have_previous_plane_ = false;
   previous_plane_age_ = 0;
@@ -230,6 +246,8 @@ const Pipeline::FrameResult& Pipeline::process(const FrameSet& frame) {
   r.density = DepthEnhancer::Density{};
   r.prelim_mask = cv::Mat();
   r.cloud = &world_.cloud;
+  r.doors.clear();  // a frame that fails before the doors stage reports none (never the last ones)
+  r.doors_checked = false;
 
   auto finish = [&]() -> const FrameResult& {
     r.ms.total = ms_since(t_start);
@@ -348,6 +366,7 @@ const Pipeline::FrameResult& Pipeline::process(const FrameSet& frame) {
   // 5. Obstacles, overhangs and drop-offs on all the depth (filled pixels are never an obstacle by
   // themselves; the detector reads the source map).
   detect_obstacles(frame, Status::Ok);
+  if (params_.detect_doors) detect_doors();
 
   // 6. Walls beyond the depth range, then expansion by seeded region growing.
   // The grower, like RANSAC, sees measured depth only (sensor or stereo): a filled pixel is an
