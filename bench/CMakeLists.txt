@@ -4,10 +4,12 @@ set(TRAV_BENCH_SOURCES
   audio_renderer_bench.cpp
   depth_enhancer_bench.cpp
   direction_sonifier_bench.cpp
+  door_detector_bench.cpp
   encodable_space_bench.cpp
   ground_ransac_bench.cpp
   obstacle_detector_bench.cpp
   pipeline_bench.cpp
+  plane_segmenter_bench.cpp
   recording_bench.cpp
   rig_calibration_bench.cpp
   seeded_region_grower_bench.cpp

@@ -29,6 +29,7 @@ set(TRAV_CORE_HEADERS
   depth_enhancer.hpp
   depth_registration.hpp
   direction_sonifier.hpp
+  door_detector.hpp
   driver.hpp
   encodable_space.hpp
   errors.hpp
@@ -42,6 +43,7 @@ set(TRAV_CORE_HEADERS
   log.hpp
   obstacle_detector.hpp
   pipeline.hpp
+  plane_segmenter.hpp
   recording.hpp
   rig_calibration.hpp
   seeded_region_grower.hpp

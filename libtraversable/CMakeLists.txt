@@ -28,10 +28,12 @@ set(TRAV_CORE_SOURCES
   core/sim/simulator.cpp
   core/stages/attitude_estimator.cpp
   core/stages/direction_sonifier.cpp
+  core/stages/door_detector.cpp
   core/stages/edge_detect.cpp
   core/stages/encodable_space.cpp
   core/stages/ground_ransac.cpp
   core/stages/obstacle_detector.cpp
+  core/stages/plane_segmenter.cpp
   core/stages/seeded_region_grower.cpp
   core/stages/vdisparity_ground.cpp
   core/stages/vertical_plane_barrier.cpp

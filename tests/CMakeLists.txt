@@ -32,6 +32,7 @@ set(TRAV_TEST_SOURCES
   depth_enhancer_test.cpp
   depth_registration_test.cpp
   direction_sonifier_test.cpp
+  door_detector_test.cpp
   driver_test.cpp
   edge_detect_test.cpp
   encodable_space_test.cpp
@@ -46,9 +47,11 @@ set(TRAV_TEST_SOURCES
   obstacle_detector_real_test.cpp
   obstacle_detector_test.cpp
   pcl_interop_test.cpp
+  pipeline_doors_test.cpp
   pipeline_hazards_test.cpp
   pipeline_params_test.cpp
   pipeline_test.cpp
+  plane_segmenter_test.cpp
   real_frames_test.cpp
   recording_test.cpp
   rig_calibration_synthetic_test.cpp
