@@ -291,8 +291,12 @@ void descriptor_row(const cv::Mat& du, const cv::Mat& dv, cv::Mat& desc, cv::Mat
   std::fill(t, t + kBorder, std::uint16_t{0});
   std::fill(t + cols - kBorder, t + cols, std::uint16_t{0});
   const std::uint8_t* src[kDescBytes];
-  for (int k = 0; k < kDescBytes; ++k)
-    src[k] = (kPattern[k][0] != 0 ? rows_dv : rows_du)[kPattern[k][2] + 2] + kPattern[k][1];
+  for (int k = 0; k < kDescBytes; ++k) {
+    // The row table chosen through a pointer, not as an array-typed ?: subscripted directly: GCC 12's
+    // -fsanitize=bounds reports the latter out of bounds for valid indices (a false positive).
+    const std::uint8_t* const* table = kPattern[k][0] != 0 ? rows_dv : rows_du;
+    src[k] = table[kPattern[k][2] + 2] + kPattern[k][1];
+  }
   int u = kBorder;
 #if CV_SIMD128
   // 16 pixels at a time: load 16 consecutive responses of each pattern entry and transpose the
@@ -788,8 +792,15 @@ void score_group4(const std::uint8_t* self, const std::uint8_t* other, const flo
                             cv::v_select(win, lo - one, imax)};
   const v_int32x4 hp1[2] = {cv::v_select(valid, d_hi + one, imin),
                             cv::v_select(win, hi + one, imin)};
-  const int wlo = cv::v_reduce_min(cv::v_select(win, lo, imax)) - c.dmin;
-  const int whi = cv::v_reduce_max(cv::v_select(win, hi, imin)) - c.dmin;
+  // No lane with a window leaves [INT_MAX, INT_MIN] (an empty range): subtracting dmin from those
+  // overflowed (UBSan, min_disparity 5), so only real windows are made relative to dmin, as in the
+  // AVX2 path.
+  int wlo = cv::v_reduce_min(cv::v_select(win, lo, imax));
+  int whi = cv::v_reduce_max(cv::v_select(win, hi, imin));
+  if (wlo != INT_MAX) {
+    wlo -= c.dmin;
+    whi -= c.dmin;
+  }
   // by_claims (right pass of lr_full_search = false): the candidates are the pixel's window plus
   // the (at most two) disparities left pixels claimed for it, each if within [dmin, d_hi].
   v_int32x4 claim0 = cv::v_setall_s32(-1), claim1 = claim0;
