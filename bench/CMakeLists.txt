@@ -4,10 +4,12 @@ set(TRAV_BENCH_SOURCES
   audio_renderer_bench.cpp
   depth_enhancer_bench.cpp
   direction_sonifier_bench.cpp
+  door_detector_bench.cpp
   encodable_space_bench.cpp
   ground_ransac_bench.cpp
   obstacle_detector_bench.cpp
   pipeline_bench.cpp
+  plane_segmenter_bench.cpp
   recording_bench.cpp
   rig_calibration_bench.cpp
   seeded_region_grower_bench.cpp
@@ -24,7 +26,7 @@ foreach(t trav::pcl trav::audio trav::hw)
   endif()
 endforeach()
 if(TRAV_WITH_PCL)
-  find_package(PCL 1.12 REQUIRED COMPONENTS common sample_consensus segmentation search kdtree)
+  find_package(PCL 1.12 REQUIRED COMPONENTS common sample_consensus segmentation search kdtree features)
 endif()
 include(TravOptionalTargets)
 # The tests' TRAV_DATA_DIR (cache or environment) when set: a worktree or clone elsewhere has no
@@ -49,6 +51,9 @@ foreach(src ${TRAV_BENCH_SOURCES})
   if(TRAV_WITH_PCL)
     target_include_directories(${name} SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
     target_link_libraries(${name} PRIVATE ${PCL_LIBRARIES})
+  endif()
+  if(name STREQUAL "plane_segmenter_bench")
+    target_link_libraries(${name} PRIVATE opencv_rgbd)  # the peer cv::rgbd::RgbdPlane (contrib)
   endif()
   target_compile_definitions(${name} PRIVATE TRAV_DATA_DIR="${trav_bench_data_dir}")
 endforeach()
