@@ -10,9 +10,10 @@ check "live: frames.jsonl records for the frames processed" \
   test "$(wc -l < live/frames.jsonl)" -eq "$(sed -n 's/^frames processed: \([0-9]*\).*/\1/p' live.txt)"
 check "live: at least 10 frames in 1.5 s" test "$(wc -l < live/frames.jsonl)" -ge 10
 # Same keys in the same order for an ok frame (DESIGN.md fixes them; a frame that is not ok adds
-# "reason"), offline and live.
-off_keys=$(jq -c 'select(.status == "ok") | keys_unsorted' off/frames.jsonl | head -n 1)
-live_keys=$(jq -c 'select(.status == "ok") | keys_unsorted' live/frames.jsonl | head -n 1)
+# "reason"), offline and live. "scenario" is left out: offline --preset auto runs the
+# ScenarioSelector, the live path does not run it yet (issue 11 §3).
+off_keys=$(jq -c -s '[.[] | select(.status == "ok")][0] | del(.scenario) | keys_unsorted' off/frames.jsonl)
+live_keys=$(jq -c -s '[.[] | select(.status == "ok")][0] | del(.scenario) | keys_unsorted' live/frames.jsonl)
 check "frames.jsonl keys of an ok frame are the same offline and live ($off_keys)" \
   test -n "$off_keys" -a "$off_keys" = "$live_keys"
 check "live: one mask per record" test "$(ls live/masks | wc -l)" -eq "$(wc -l < live/frames.jsonl)"
