@@ -196,7 +196,7 @@ TEST(SourceRegistryCore, SimRefusesBadOptionsCalibAndUnknownScenesByName) {
   EXPECT_THAT(msg, HasSubstr("option frames=abc is not an integer"));
   EXPECT_THAT(msg, HasSubstr("option walking=2 must be 0 or 1"));
   EXPECT_THAT(msg, HasSubstr("unknown option 'fog' (known: frames, fps, seed, imu_rate, walking, "
-                             "stereo, passive, noise)"));
+                             "stereo, passive, noise, light, sun)"));
   SourceRegistry::Context ctx;
   ctx.calib = "tum-fr1";
   EXPECT_THAT(config_error([&] { r.open_playback("sim:office", ctx); }), HasSubstr("drop --calib"));
