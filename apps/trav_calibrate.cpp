@@ -1,12 +1,12 @@
 // trav-calibrate: chessboard calibration of a rig from image folders, or from a live stereo camera
-// whose kept views are written to folders first (DESIGN.md "Contracts"; docs/calibration.md). Exit codes: 0 written, 2 bad input or configuration (nothing written),
-// 1 internal error.
+// whose kept views are written to folders first (DESIGN.md "Contracts"; docs/calibration.md). Exit
+// codes: 0 written, 2 bad input or configuration (nothing written), 1 internal error.
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <cctype>
 #include <chrono>
-#include <cstdio>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
@@ -155,7 +155,8 @@ std::string bars(const std::array<double, 4>& p) {
   std::ostringstream os;
   const char* names[4] = {"x", "y", "size", "skew"};
   for (int i = 0; i < 4; ++i) {
-    const int full = static_cast<int>(std::lround(std::clamp(p[static_cast<std::size_t>(i)], 0.0, 1.0) * 10));
+    const int full =
+        static_cast<int>(std::lround(std::clamp(p[static_cast<std::size_t>(i)], 0.0, 1.0) * 10));
     os << (i ? "  " : "") << names[i] << " [" << std::string(static_cast<std::size_t>(full), '#')
        << std::string(static_cast<std::size_t>(10 - full), '.') << "]";
   }
@@ -169,18 +170,22 @@ std::string bars(const std::array<double, 4>& p) {
 int capture_views(const CaptureOptions& o, const tc::Board& board) {
 #ifndef TRAV_HAVE_HW
   (void)board;
-  throw trav::ConfigError("--source " + o.source + ": this build has no camera backends (trav::hw)");
+  throw trav::ConfigError("--source " + o.source +
+                          ": this build has no camera backends (trav::hw)");
 #else
   trav::hw::CameraStreams cam = trav::hw::open_camera(o.source);
   if (!cam.stereo) {
-    throw trav::ConfigError("--source " + o.source +
-                            ": the camera has no stereo stream (calibration needs the left/right pair)");
+    throw trav::ConfigError(
+        "--source " + o.source +
+        ": the camera has no stereo stream (calibration needs the left/right pair)");
   }
   for (const char* role : {"left", "right"}) {
     const fs::path d = fs::path(o.dir) / role;
     std::error_code ec;
     fs::create_directories(d, ec);
-    if (ec) throw trav::InputError("--capture " + o.dir + ": cannot create " + d.string() + " (" + ec.message() + ")");
+    if (ec)
+      throw trav::InputError("--capture " + o.dir + ": cannot create " + d.string() + " (" +
+                             ec.message() + ")");
     if (!fs::is_empty(d, ec)) {
       throw trav::InputError("--capture " + d.string() +
                              ": not empty (the views of an earlier capture would be mixed in)");
@@ -193,7 +198,8 @@ int capture_views(const CaptureOptions& o, const tc::Board& board) {
   trav::StreamFrame f;
   const auto start = std::chrono::steady_clock::now();
   int frame = 0;
-  while (std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() < o.seconds) {
+  while (std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() <
+         o.seconds) {
     const trav::SourceStatus st = cam.stereo->grab(f, std::chrono::milliseconds(500));
     if (st == trav::SourceStatus::Gone) break;
     if (st != trav::SourceStatus::Ok) continue;
@@ -207,14 +213,17 @@ int capture_views(const CaptureOptions& o, const tc::Board& board) {
         const std::string path = (fs::path(o.dir) / role / (std::string(name) + ".png")).string();
         if (!cv::imwrite(path, img)) throw trav::InputError(path + ": cannot write the view");
       }
-      if (!o.quiet) std::cout << "view " << name << " kept (frame " << frame << ")  " << bars(d.progress) << "\n";
+      if (!o.quiet)
+        std::cout << "view " << name << " kept (frame " << frame << ")  " << bars(d.progress)
+                  << "\n";
     }
     if (d.good_enough) {
       if (!o.quiet) std::cout << "coverage good enough after " << collect.kept() << " views\n";
       break;
     }
   }
-  if (!o.quiet) std::cout << "capture: " << frame << " frames, " << collect.kept() << " views kept\n";
+  if (!o.quiet)
+    std::cout << "capture: " << frame << " frames, " << collect.kept() << " views kept\n";
   return static_cast<int>(collect.kept());
 #endif
 }
@@ -235,8 +244,9 @@ int main(int argc, char** argv) {
       "--source", cap.source,
       "live stereo camera (a camera URI as in trav-run: uvc-stereo:..., sbs:..., realsense:...): "
       "capture the views first");
-  auto* capture_opt = app.add_option("--capture", cap.dir,
-                                     "with --source: folder the kept views are written to (DIR/left, DIR/right)");
+  auto* capture_opt =
+      app.add_option("--capture", cap.dir,
+                     "with --source: folder the kept views are written to (DIR/left, DIR/right)");
   app.add_option("--seconds", cap.seconds, "with --source: stop capturing after this long")
       ->check(CLI::Range(1.0, 3600.0))
       ->capture_default_str();
@@ -295,7 +305,8 @@ int main(int argc, char** argv) {
 
     if (!cap.source.empty()) {
       if (capture_views(cap, rp.mono.board) == 0)
-        throw trav::InputError("--source " + cap.source + ": no view kept (no still, sharp board seen in both eyes)");
+        throw trav::InputError("--source " + cap.source +
+                               ": no view kept (no still, sharp board seen in both eyes)");
       dirs["left"] = (fs::path(cap.dir) / "left").string();
       dirs["right"] = (fs::path(cap.dir) / "right").string();
     }
@@ -447,7 +458,8 @@ int main(int argc, char** argv) {
                               {"residual_max_deg", r4(rig.imu->residual_max_deg)},
                               {"spread_deg", r4(rig.imu->spread_deg)}};
     } else {
-      tilt["R_camera_imu"] = "not observable from image folders without --gravity: identity written";
+      tilt["R_camera_imu"] =
+          "not observable from image folders without --gravity: identity written";
     }
     rep["tilt"] = tilt;
 

@@ -40,8 +40,8 @@ void progress(std::size_t done, std::optional<std::size_t> total) {
   } else {
     const int width = 40;
     const int filled = static_cast<int>(width * done / *total);
-    std::fprintf(stderr, "\r[%.*s%.*s] %zu/%zu", filled, "########################################", width - filled,
-                 "........................................", done, *total);
+    std::fprintf(stderr, "\r[%.*s%.*s] %zu/%zu", filled, "########################################",
+                 width - filled, "........................................", done, *total);
   }
   std::fflush(stderr);
 }
@@ -49,7 +49,9 @@ void progress(std::size_t done, std::optional<std::size_t> total) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"trav-run: find where the wearer can walk, expand it beyond the depth range, and say it as five cues"};
+  CLI::App app{
+      "trav-run: find where the wearer can walk, expand it beyond the depth range, and say it as "
+      "five cues"};
   std::string source = "sim:office";
   std::string out_dir = "trav-out";
   std::string config;
@@ -67,53 +69,77 @@ int main(int argc, char** argv) {
   bool dump_depth = false;
   bool quiet = false;
   bool verbose = false;
-  app.add_option("--source,-s", source, "sim:NAME | tum:DIR | rec:DIR | sim-live:NAME | live camera URI")->capture_default_str();
-  app.add_option("--out,-o", out_dir, "output folder (masks/, frames.jsonl, summary.json); live sources: only when given")->capture_default_str();
+  app.add_option("--source,-s", source,
+                 "sim:NAME | tum:DIR | rec:DIR | sim-live:NAME | live camera URI")
+      ->capture_default_str();
+  app.add_option(
+         "--out,-o", out_dir,
+         "output folder (masks/, frames.jsonl, summary.json); live sources: only when given")
+      ->capture_default_str();
   app.add_option("--config,-c", config, "params.yaml with stage parameters");
-  app.add_option("--calib", calib, "calib.yaml or a preset name (tum-fr1, tum-fr2, tum-fr3, sim) overriding the source's");
+  app.add_option(
+      "--calib", calib,
+      "calib.yaml or a preset name (tum-fr1, tum-fr2, tum-fr3, sim) overriding the source's");
   app.add_option("--preset", preset, "parameter preset when no --config: auto, indoor, outdoor")
       ->check(CLI::IsMember({"auto", "indoor", "outdoor"}))
       ->capture_default_str();
   app.add_option("--mode,-m", mode,
-                 "structure | structure+densify | stereo | dual (DepthEnhancer in front) | auto (from the data, "
+                 "structure | structure+densify | stereo | dual (DepthEnhancer in front) | auto "
+                 "(from the data, "
                  "Table II)")
       ->check(CLI::IsMember({"structure", "structure+densify", "stereo", "dual", "auto"}))
       ->capture_default_str();
-  app.add_option("--matcher", matcher, "stereo matcher: elas (ours, after Geiger 2010) | sgbm (OpenCV)")
+  app.add_option("--matcher", matcher,
+                 "stereo matcher: elas (ours, after Geiger 2010) | sgbm (OpenCV)")
       ->check(CLI::IsMember({"elas", "sgbm"}));
   app.add_option("--frames,-n", max_frames, "process at most N frames")->check(CLI::PositiveNumber);
   app.add_flag("--overlay", overlay, "also write overlay images (DIR/overlay/<stamp>.png)");
-  app.add_flag("--dump-depth", dump_depth,
-               "also write the depth used (DIR/depth/<stamp>.png, uint16 mm) and its source per pixel "
-               "(DIR/depth_source/<stamp>.png: 0 none, 1 sensor, 2 stereo, 3 filled)");
+  app.add_flag(
+      "--dump-depth", dump_depth,
+      "also write the depth used (DIR/depth/<stamp>.png, uint16 mm) and its source per pixel "
+      "(DIR/depth_source/<stamp>.png: 0 none, 1 sensor, 2 stereo, 3 filled)");
   app.add_option("--record", record_dir, "also record the input as a rec: folder");
 #ifdef TRAV_HAVE_AUDIO
-  app.add_option("--wav", wav_path, "render the five spatial cues to a stereo WAV file (offline, deterministic)");
+  app.add_option("--wav", wav_path,
+                 "render the five spatial cues to a stereo WAV file (offline, deterministic)");
 #endif
   std::string imu;
   double seconds = 0.0;
-  app.add_option("--imu", imu, "live IMU (runs live): lpms:/dev/ttyUSB0 | mpu6050:/dev/i2c-1 | text:/dev/ttyX");
-  app.add_option("--seconds", seconds, "live sources (sim-live:NAME, cameras): run this long, 0 = until Ctrl-C");
-  int record_queue = 16, record_png = 0, reopen_first_ms = 100, reopen_max_ms = 1000, reopen_attempts = 0;
+  app.add_option("--imu", imu,
+                 "live IMU (runs live): lpms:/dev/ttyUSB0 | mpu6050:/dev/i2c-1 | text:/dev/ttyX");
+  app.add_option("--seconds", seconds,
+                 "live sources (sim-live:NAME, cameras): run this long, 0 = until Ctrl-C");
+  int record_queue = 16, record_png = 0, reopen_first_ms = 100, reopen_max_ms = 1000,
+      reopen_attempts = 0;
   bool no_reopen = false;
   int rt_priority = 0;
   app.add_option("--rt-priority", rt_priority,
-                 "live: SCHED_FIFO priority 1..99 for the pipeline and audio threads (0 = normal; refused without "
+                 "live: SCHED_FIFO priority 1..99 for the pipeline and audio threads (0 = normal; "
+                 "refused without "
                  "CAP_SYS_NICE / rtprio limit, said and ignored)")
       ->capture_default_str();
-  app.add_option("--record-queue", record_queue, "live --record: frames queued for the writer thread before it drops")
+  app.add_option("--record-queue", record_queue,
+                 "live --record: frames queued for the writer thread before it drops")
       ->capture_default_str();
-  app.add_option("--record-png", record_png, "live --record: PNG level 0..9 (1: ~2.7x fewer bytes for ~1.7x the CPU per frame)")
+  app.add_option("--record-png", record_png,
+                 "live --record: PNG level 0..9 (1: ~2.7x fewer bytes for ~1.7x the CPU per frame)")
       ->capture_default_str();
-  app.add_option("--reopen-first-ms", reopen_first_ms, "live: first delay before reopening a camera that went, ms")
+  app.add_option("--reopen-first-ms", reopen_first_ms,
+                 "live: first delay before reopening a camera that went, ms")
       ->capture_default_str();
-  app.add_option("--reopen-max-ms", reopen_max_ms, "live: the reopen backoff doubles up to this, ms")->capture_default_str();
-  app.add_option("--reopen-attempts", reopen_attempts, "live: failed reopen attempts in a row that end the run, 0 = no limit")
+  app.add_option("--reopen-max-ms", reopen_max_ms,
+                 "live: the reopen backoff doubles up to this, ms")
+      ->capture_default_str();
+  app.add_option("--reopen-attempts", reopen_attempts,
+                 "live: failed reopen attempts in a row that end the run, 0 = no limit")
       ->capture_default_str();
   app.add_flag("--no-reopen", no_reopen, "live: do not reopen a camera that went (Gone)");
-  app.add_flag("--realtime", realtime, "playback: pace frames by their timestamps (default: as fast as possible)");
-  app.add_option("--start-index", start_index, "playback: begin at this frame index")->check(CLI::NonNegativeNumber);
-  app.add_option("--start-stamp", start_stamp, "playback: begin at the first frame at or after this stamp (seconds)")
+  app.add_flag("--realtime", realtime,
+               "playback: pace frames by their timestamps (default: as fast as possible)");
+  app.add_option("--start-index", start_index, "playback: begin at this frame index")
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--start-stamp", start_stamp,
+                 "playback: begin at the first frame at or after this stamp (seconds)")
       ->excludes("--start-index");
   app.add_flag("--quiet,-q", quiet, "no progress bar");
   app.add_flag("--verbose,-v", verbose, "log per-frame problems");
@@ -131,9 +157,11 @@ int main(int argc, char** argv) {
     std::string bad;
     if (app.count("--start-stamp") > 0 &&
         !(std::isfinite(start_stamp) && start_stamp >= 0.0 && start_stamp <= 9e9)) {
-      bad = "--start-stamp " + CLI::detail::to_string(start_stamp) + ": must be seconds in [0, 9e9]";
+      bad =
+          "--start-stamp " + CLI::detail::to_string(start_stamp) + ": must be seconds in [0, 9e9]";
     } else if (!(std::isfinite(seconds) && seconds >= 0.0 && seconds <= 1e7)) {
-      bad = "--seconds " + CLI::detail::to_string(seconds) + ": must be in [0, 1e7] s (0 = until Ctrl-C)";
+      bad = "--seconds " + CLI::detail::to_string(seconds) +
+            ": must be in [0, 1e7] s (0 = until Ctrl-C)";
     } else if (out_dir.empty()) {
       bad = "--out: must name a folder (an empty name would write into the current one)";
     } else {
@@ -154,7 +182,8 @@ int main(int argc, char** argv) {
     lo.config = config;
     lo.preset = preset;
     lo.wav_path = wav_path;
-    if (app.count("--out") > 0) lo.out_dir = out_dir;  // live writes per-frame outputs only when asked
+    if (app.count("--out") > 0)
+      lo.out_dir = out_dir;  // live writes per-frame outputs only when asked
     lo.overlay = overlay;
     lo.seconds = seconds;
     lo.verbose = verbose;
@@ -180,8 +209,10 @@ int main(int argc, char** argv) {
       uri += uri.find('?') == std::string::npos ? "?" : "&";
       uri += outdoor ? "stereo=1&passive=1" : "stereo=1";
     }
-    if (stereo_mode && uri.find('+') != std::string::npos && uri.find("stereo=") == std::string::npos) {
-      uri += uri.find('?') == std::string::npos ? "?stereo=1" : "&stereo=1";  // sim:a+b: passive outdoors itself
+    if (stereo_mode && uri.find('+') != std::string::npos &&
+        uri.find("stereo=") == std::string::npos) {
+      uri += uri.find('?') == std::string::npos ? "?stereo=1"
+                                                : "&stereo=1";  // sim:a+b: passive outdoors itself
     }
     trav::SourceRegistry::Context ctx;
     ctx.calib = calib;
@@ -207,14 +238,16 @@ int main(int argc, char** argv) {
       trav::ScenarioPipeline::Params sp;
       sp.base = params;
       sp.set_preset = auto_preset;
-      trav::ScenarioSelector::Hints hints = trav::ScenarioSelector::Hints::from_calibration(src->calibration());
+      trav::ScenarioSelector::Hints hints =
+          trav::ScenarioSelector::Hints::from_calibration(src->calibration());
       if (preset != "auto") {
         hints.env = preset == "outdoor" ? trav::SceneEnv::Outdoor : trav::SceneEnv::Indoor;
         hints.env_source = "--preset";
       }
       if (!auto_mode) hints.mode = mode;  // --preset auto alone: the environment only
       sp.matcher = matcher;
-      scenario_pipeline = std::make_unique<trav::ScenarioPipeline>(src->calibration(), sp, hints, &log);
+      scenario_pipeline =
+          std::make_unique<trav::ScenarioPipeline>(src->calibration(), sp, hints, &log);
     } else {
       fixed_pipeline = std::make_unique<trav::Pipeline>(src->calibration(), params, &log);
     }
@@ -225,7 +258,8 @@ int main(int argc, char** argv) {
     }
 
 #ifdef TRAV_HAVE_AUDIO
-    // Offline audio: the audio timeline follows the frame stamps, so a recording sounds as it happened.
+    // Offline audio: the audio timeline follows the frame stamps, so a recording sounds as it
+    // happened.
     std::unique_ptr<trav::AudioRenderer> audio;
     std::unique_ptr<trav::WavFileSink> wav;
     std::vector<float> audio_buf;
@@ -244,13 +278,15 @@ int main(int argc, char** argv) {
     }
 #endif
     if (start_index >= 0 && !src->seek(static_cast<std::size_t>(start_index))) {
-      throw trav::ConfigError("--start-index " + std::to_string(start_index) + ": " + src->describe() +
+      throw trav::ConfigError("--start-index " + std::to_string(start_index) + ": " +
+                              src->describe() +
                               " cannot seek there (not seekable or out of range)");
     }
     if (start_stamp >= 0.0) {
       const trav::Timestamp t = trav::from_seconds(start_stamp);
       if (!src->seek_stamp(t)) {
-        throw trav::ConfigError("--start-stamp " + std::to_string(start_stamp) + ": " + src->describe() +
+        throw trav::ConfigError("--start-stamp " + std::to_string(start_stamp) + ": " +
+                                src->describe() +
                                 " has no frame at or after it, or cannot seek by stamp");
       }
     }
@@ -278,11 +314,13 @@ int main(int argc, char** argv) {
           first_stamp = frame.stamp;
           first_wall = Clock::now();
         }
-        std::this_thread::sleep_until(first_wall + std::chrono::nanoseconds(frame.stamp - first_stamp));
+        std::this_thread::sleep_until(first_wall +
+                                      std::chrono::nanoseconds(frame.stamp - first_stamp));
       }
       if (g == trav::FrameSetSource::Grab::FrameError) {
-        log_to(&log, trav::LogLevel::Warn, "trav-run",
-               "frame " + std::to_string(frame.index) + " (" + frame.stamp_str + "): " + frame.error);
+        log_to(
+            &log, trav::LogLevel::Warn, "trav-run",
+            "frame " + std::to_string(frame.index) + " (" + frame.stamp_str + "): " + frame.error);
         if (frame.error.empty()) frame.error = "frame could not be read";
       } else if (recorder) {
         recorder->write(frame);
@@ -296,11 +334,12 @@ int main(int argc, char** argv) {
       outputs.add(frame, r, sync_ms);
 #ifdef TRAV_HAVE_AUDIO
       if (audio) {
-        // No data (the frame could not be read) sounds different from unknown (read, but not judgeable:
-        // an IMU stall gives Unknown cues, as in the live path; docs/live_run.md).
+        // No data (the frame could not be read) sounds different from unknown (read, but not
+        // judgeable: an IMU stall gives Unknown cues, as in the live path; docs/live_run.md).
         const bool no_data = r.status == trav::Status::BadFrame;
         audio->update(r.cues, no_data);
-        audio->update_hazards(r.obstacles);  // overhangs and drop-offs (none unless the frame is Ok)
+        audio->update_hazards(
+            r.obstacles);  // overhangs and drop-offs (none unless the frame is Ok)
         const double dt = last_audio_stamp == 0 || frame.stamp <= last_audio_stamp
                               ? 1.0 / 30.0
                               : std::min(0.5, trav::to_seconds(frame.stamp - last_audio_stamp));
@@ -326,11 +365,14 @@ int main(int argc, char** argv) {
     if (scenario_pipeline) outputs.save_params(scenario_pipeline->pipeline_params());
     outputs.write_summary(src->describe(), wall_s);
     const trav::app::RunStats& stats = outputs.stats();
-    std::cout << "trav-run: " << src->describe() << "\n" << stats.to_text(wall_s) << outputs.truth_text();
-    std::cout << "results: " << std::filesystem::absolute(out_dir).string() << " (masks/, frames.jsonl, summary.json"
-              << (overlay ? ", overlay/" : "") << ")\n";
-    if (!wav_path.empty()) std::cout << "audio: " << std::filesystem::absolute(wav_path).string() << "\n";
-    if (recorder) std::cout << "recording: " << std::filesystem::absolute(record_dir).string() << "\n";
+    std::cout << "trav-run: " << src->describe() << "\n"
+              << stats.to_text(wall_s) << outputs.truth_text();
+    std::cout << "results: " << std::filesystem::absolute(out_dir).string()
+              << " (masks/, frames.jsonl, summary.json" << (overlay ? ", overlay/" : "") << ")\n";
+    if (!wav_path.empty())
+      std::cout << "audio: " << std::filesystem::absolute(wav_path).string() << "\n";
+    if (recorder)
+      std::cout << "recording: " << std::filesystem::absolute(record_dir).string() << "\n";
     if (stats.frames() == 0) {
       std::cerr << "trav-run: error: " << src->describe() << " delivered no frames\n";
       return 1;

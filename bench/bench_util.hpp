@@ -23,8 +23,8 @@ class PageFaultCounter {
   PageFaultCounter() : start_(page_faults()) {}
   void report(benchmark::State& state) const {
     const double faults = static_cast<double>(page_faults() - start_);
-    state.counters["faults/frame"] =
-        benchmark::Counter(faults / static_cast<double>(state.iterations() > 0 ? state.iterations() : 1));
+    state.counters["faults/frame"] = benchmark::Counter(
+        faults / static_cast<double>(state.iterations() > 0 ? state.iterations() : 1));
   }
 
  private:
@@ -34,12 +34,12 @@ class PageFaultCounter {
 }  // namespace trav::bench
 
 /// Replaces BENCHMARK_MAIN(): pins OpenCV's pool to at most 2 threads before running.
-#define TRAV_BENCHMARK_MAIN()                                   \
-  int main(int argc, char** argv) {                             \
-    cv::setNumThreads(2);                                       \
-    ::benchmark::Initialize(&argc, argv);                       \
+#define TRAV_BENCHMARK_MAIN()                                           \
+  int main(int argc, char** argv) {                                     \
+    cv::setNumThreads(2);                                               \
+    ::benchmark::Initialize(&argc, argv);                               \
     if (::benchmark::ReportUnrecognizedArguments(argc, argv)) return 1; \
-    ::benchmark::RunSpecifiedBenchmarks();                      \
-    ::benchmark::Shutdown();                                    \
-    return 0;                                                   \
+    ::benchmark::RunSpecifiedBenchmarks();                              \
+    ::benchmark::Shutdown();                                            \
+    return 0;                                                           \
   }

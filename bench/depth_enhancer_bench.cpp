@@ -73,14 +73,16 @@ void BM_Densify_XimgprocGuidedFilter(benchmark::State& state) {
     for (int v = 0; v < dv.rows; ++v) {
       const float* d = in.fused_depth.ptr<float>(v);
       cv::Vec2f* o = dv.ptr<cv::Vec2f>(v);
-      for (int u = 0; u < dv.cols; ++u) o[u] = d[u] > 0.f ? cv::Vec2f(1.f / d[u], 1.f) : cv::Vec2f(0.f, 0.f);
+      for (int u = 0; u < dv.cols; ++u)
+        o[u] = d[u] > 0.f ? cv::Vec2f(1.f / d[u], 1.f) : cv::Vec2f(0.f, 0.f);
     }
     cv::ximgproc::guidedFilter(in.frame.color, dv, out, 16, 1e-3 * 255.0 * 255.0);
     for (int v = 0; v < dv.rows; ++v) {
       const cv::Vec2f* q = out.ptr<cv::Vec2f>(v);
       const float* d = in.fused_depth.ptr<float>(v);
       float* z = depth.ptr<float>(v);
-      for (int u = 0; u < dv.cols; ++u) z[u] = d[u] > 0.f ? d[u] : (q[u][1] > 0.1f && q[u][0] > 0.f ? q[u][1] / q[u][0] : 0.f);
+      for (int u = 0; u < dv.cols; ++u)
+        z[u] = d[u] > 0.f ? d[u] : (q[u][1] > 0.1f && q[u][0] > 0.f ? q[u][1] / q[u][0] : 0.f);
     }
   };
   run();
@@ -91,7 +93,10 @@ void BM_Densify_XimgprocGuidedFilter(benchmark::State& state) {
   }
   pf.report(state);
 }
-BENCHMARK(BM_Densify_XimgprocGuidedFilter)->Unit(benchmark::kMillisecond)->MinTime(1.0)->MeasureProcessCPUTime();
+BENCHMARK(BM_Densify_XimgprocGuidedFilter)
+    ->Unit(benchmark::kMillisecond)
+    ->MinTime(1.0)
+    ->MeasureProcessCPUTime();
 
 void BM_Registration_LeftToColour(benchmark::State& state) {
   const Input& in = input();
@@ -106,7 +111,8 @@ void BM_Registration_LeftToColour(benchmark::State& state) {
   const DepthRegistration reg{DepthRegistration::Params{}};
   DepthRegistration::Workspace ws;
   DepthRegistration::Result out;
-  const DepthRegistration::Input ri{depth, in.calib.stereo.rectified, in.calib.color, in.calib.stereo.T_color_left};
+  const DepthRegistration::Input ri{depth, in.calib.stereo.rectified, in.calib.color,
+                                    in.calib.stereo.T_color_left};
   reg(ri, ws, out);
   trav::bench::PageFaultCounter pf;
   for (auto _ : state) {
@@ -122,7 +128,8 @@ BENCHMARK(BM_Registration_LeftToColour)->Unit(benchmark::kMillisecond)->MinTime(
 void BM_DepthEnhancer(benchmark::State& state) {
   const Input& in = input();
   const StereoKind kind = state.range(0) == 0 ? StereoKind::Elas : StereoKind::Sgbm;
-  DepthEnhancer::Params p = state.range(1) == 0 ? DepthEnhancer::Params::dual() : DepthEnhancer::Params::stereo_only();
+  DepthEnhancer::Params p =
+      state.range(1) == 0 ? DepthEnhancer::Params::dual() : DepthEnhancer::Params::stereo_only();
   const DepthEnhancer enh(p, in.calib, kind);
   DepthEnhancer::Workspace ws;
   DepthEnhancer::Result out;
@@ -134,15 +141,23 @@ void BM_DepthEnhancer(benchmark::State& state) {
     benchmark::DoNotOptimize(out.depth.data);
   }
   pf.report(state);
-  state.counters["fps"] = benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
+  state.counters["fps"] =
+      benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
   state.SetLabel(
       std::string(to_string(kind)) + (state.range(1) == 0 ? " dual" : " stereo") + ", density " +
       std::to_string(static_cast<int>(100.f * out.density.final + 0.5f)) + " %" +
       (out.status == Status::Ok ? ""
                                 : std::string(", ") + to_string(out.status) + ": " + out.message));
 }
-BENCHMARK(BM_DepthEnhancer)->Args({0, 0})->Args({1, 0})->Args({0, 1})->Args({1, 1})
-    ->Unit(benchmark::kMillisecond)->MinTime(2.0)->UseRealTime()->MeasureProcessCPUTime();
+BENCHMARK(BM_DepthEnhancer)
+    ->Args({0, 0})
+    ->Args({1, 0})
+    ->Args({0, 1})
+    ->Args({1, 1})
+    ->Unit(benchmark::kMillisecond)
+    ->MinTime(2.0)
+    ->UseRealTime()
+    ->MeasureProcessCPUTime();
 
 // Sensor-only mode: the structure-mode cost of the enhancer (densification of sensor depth).
 void BM_DepthEnhancer_SensorOnly(benchmark::State& state) {
@@ -158,7 +173,10 @@ void BM_DepthEnhancer_SensorOnly(benchmark::State& state) {
   }
   pf.report(state);
 }
-BENCHMARK(BM_DepthEnhancer_SensorOnly)->Unit(benchmark::kMillisecond)->MinTime(1.0)->MeasureProcessCPUTime();
+BENCHMARK(BM_DepthEnhancer_SensorOnly)
+    ->Unit(benchmark::kMillisecond)
+    ->MinTime(1.0)
+    ->MeasureProcessCPUTime();
 
 }  // namespace
 

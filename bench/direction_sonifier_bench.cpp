@@ -35,8 +35,9 @@ const Frame& corridor() {
     const Eigen::Vector3f o(0, 0, 1.5f);
     for (int v = 0; v < 480; ++v)
       for (int u = 0; u < 640; ++u) {
-        const Eigen::Vector3f r = fr.R * Eigen::Vector3f(static_cast<float>((u - 319.5) / 525.0),
-                                                          static_cast<float>((v - 239.5) / 525.0), 1.f);
+        const Eigen::Vector3f r =
+            fr.R * Eigen::Vector3f(static_cast<float>((u - 319.5) / 525.0),
+                                   static_cast<float>((v - 239.5) / 525.0), 1.f);
         float best = 1e9f;
         bool floor = false;
         if (r.z() < 0) {
@@ -55,7 +56,8 @@ const Frame& corridor() {
         if (r.y() > 0) wall(8.f / r.y());
         const Eigen::Vector3f q = o + best * r;
         fr.mask.at<std::uint8_t>(v, u) = floor ? 255 : 0;
-        fr.cloud.at<cv::Vec3f>(v, u) = best <= 5.f ? cv::Vec3f(q.x(), q.y(), q.z()) : cv::Vec3f(nan, nan, nan);
+        fr.cloud.at<cv::Vec3f>(v, u) =
+            best <= 5.f ? cv::Vec3f(q.x(), q.y(), q.z()) : cv::Vec3f(nan, nan, nan);
       }
     return fr;
   }();
@@ -70,7 +72,8 @@ void BM_DirectionSonifier(benchmark::State& state) {
   trav::DirectionSonifier::Workspace ws;
   trav::DirectionSonifier::State st;
   std::vector<trav::Cue> cues;
-  const trav::DirectionSonifier::Input in{f.mask, f.cloud, f.plane, f.K, f.R, 1.5f, trav::Status::Ok};
+  const trav::DirectionSonifier::Input in{f.mask, f.cloud, f.plane,         f.K,
+                                          f.R,    1.5f,    trav::Status::Ok};
   sonifier(in, ws, st, cues);  // warm-up: buffers sized
   trav::bench::PageFaultCounter pf;
   for (auto _ : state) {
@@ -81,7 +84,14 @@ void BM_DirectionSonifier(benchmark::State& state) {
   state.counters["centre_length_m"] = cues[2].length_m;
   state.counters["centre_width_m"] = cues[2].width_m;
 }
-BENCHMARK(BM_DirectionSonifier)->Arg(1)->Arg(2)->Arg(3)->Arg(4)->MeasureProcessCPUTime()->Unit(benchmark::kMicrosecond)->MinTime(0.5);
+BENCHMARK(BM_DirectionSonifier)
+    ->Arg(1)
+    ->Arg(2)
+    ->Arg(3)
+    ->Arg(4)
+    ->MeasureProcessCPUTime()
+    ->Unit(benchmark::kMicrosecond)
+    ->MinTime(0.5);
 
 }  // namespace
 

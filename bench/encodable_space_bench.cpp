@@ -1,5 +1,5 @@
-// EncodableSpace per frame: the limits straight ahead (d1, d2, head level) and d1 for every bin of a
-// 2-degree scan, for a rolled and tilted 640x480 camera.
+// EncodableSpace per frame: the limits straight ahead (d1, d2, head level) and d1 for every bin of
+// a 2-degree scan, for a rolled and tilted 640x480 camera.
 #include <Eigen/Geometry>
 
 #include "bench_util.hpp"
@@ -46,7 +46,8 @@ void BM_GroundNearEveryBin(benchmark::State& state) {
   const int bins = static_cast<int>(std::ceil((b.to_deg - b.from_deg) / 2.f));
   for (auto _ : state) {
     float sum = 0.f;
-    for (int i = 0; i < bins; ++i) sum += space.ground_near_m(K, {0.4, 4.0}, R, 1.5f, b.from_deg + 2.f * i + 1.f);
+    for (int i = 0; i < bins; ++i)
+      sum += space.ground_near_m(K, {0.4, 4.0}, R, 1.5f, b.from_deg + 2.f * i + 1.f);
     benchmark::DoNotOptimize(sum);
   }
   state.counters["bins"] = bins;

@@ -24,13 +24,15 @@ std::vector<trav::FrameSet> frames_of(const std::string& scene, int n) {
   return out;
 }
 
-void BM_PipelineStructureMode(benchmark::State& state, const std::string& scene, bool outdoor, int grow_threads,
-                              bool walls = true) {
+void BM_PipelineStructureMode(benchmark::State& state, const std::string& scene, bool outdoor,
+                              int grow_threads, bool walls = true) {
   const std::vector<trav::FrameSet> frames = frames_of(scene, 16);
   trav::SimSource src(scene);
-  trav::Pipeline::Params params = outdoor ? trav::Pipeline::Params::outdoor() : trav::Pipeline::Params::indoor();
+  trav::Pipeline::Params params =
+      outdoor ? trav::Pipeline::Params::outdoor() : trav::Pipeline::Params::indoor();
   params.grow.num_threads = grow_threads;
-  if (!walls) params.walls.max_planes = 0;  // VerticalPlaneBarrier off: its cost, paired in this binary
+  if (!walls)
+    params.walls.max_planes = 0;  // VerticalPlaneBarrier off: its cost, paired in this binary
   trav::Pipeline pipeline(src.calibration(), params);
   for (const auto& f : frames) pipeline.process(f);  // warm-up: buffers sized, filters converged
   std::size_t i = 0;
@@ -43,19 +45,38 @@ void BM_PipelineStructureMode(benchmark::State& state, const std::string& scene,
     i = (i + 1) % frames.size();
   }
   pf.report(state);
-  state.counters["fps"] = benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
+  state.counters["fps"] =
+      benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
   state.counters["ok_fraction"] = static_cast<double>(ok) / static_cast<double>(state.iterations());
 }
 
-// The presets (grower on one thread), then the grower on two (SeededRegionGrower::Params::num_threads).
-BENCHMARK_CAPTURE(BM_PipelineStructureMode, office, std::string("office"), false, 1)->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK_CAPTURE(BM_PipelineStructureMode, corridor, std::string("corridor"), false, 1)->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK_CAPTURE(BM_PipelineStructureMode, school_road, std::string("school_road"), true, 1)->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK_CAPTURE(BM_PipelineStructureMode, steps, std::string("steps"), false, 1)->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK_CAPTURE(BM_PipelineStructureMode, office_walls_off, std::string("office"), false, 1, false)->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK_CAPTURE(BM_PipelineStructureMode, steps_walls_off, std::string("steps"), false, 1, false)->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK_CAPTURE(BM_PipelineStructureMode, office_grow2, std::string("office"), false, 2)->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK_CAPTURE(BM_PipelineStructureMode, school_road_grow2, std::string("school_road"), true, 2)->Unit(benchmark::kMillisecond)->UseRealTime();
+// The presets (grower on one thread), then the grower on two
+// (SeededRegionGrower::Params::num_threads).
+BENCHMARK_CAPTURE(BM_PipelineStructureMode, office, std::string("office"), false, 1)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK_CAPTURE(BM_PipelineStructureMode, corridor, std::string("corridor"), false, 1)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK_CAPTURE(BM_PipelineStructureMode, school_road, std::string("school_road"), true, 1)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK_CAPTURE(BM_PipelineStructureMode, steps, std::string("steps"), false, 1)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK_CAPTURE(BM_PipelineStructureMode, office_walls_off, std::string("office"), false, 1,
+                  false)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK_CAPTURE(BM_PipelineStructureMode, steps_walls_off, std::string("steps"), false, 1, false)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK_CAPTURE(BM_PipelineStructureMode, office_grow2, std::string("office"), false, 2)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK_CAPTURE(BM_PipelineStructureMode, school_road_grow2, std::string("school_road"), true, 2)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 
 }  // namespace
 

@@ -1,6 +1,7 @@
 // Cost of recording (trav-run --record) and of playback, 640x480, on the real TUM desk frame.
-// Arguments of BM_RecordingWrite: fsync every N frames (0 = never), PNG zlib level, stereo pair on/off.
-// A live structure-mode run at 30 fps leaves ~33 ms per frame; recording must fit beside the pipeline.
+// Arguments of BM_RecordingWrite: fsync every N frames (0 = never), PNG zlib level, stereo pair
+// on/off. A live structure-mode run at 30 fps leaves ~33 ms per frame; recording must fit beside
+// the pipeline.
 
 #include <filesystem>
 #include <string>
@@ -19,7 +20,8 @@ trav::FrameSet make_frame(bool stereo) {
   trav::FrameSet f;
   const std::string data = TRAV_DATA_DIR;
   f.color = cv::imread(data + "/rgbd_slambook_tum_desk/1.png", cv::IMREAD_COLOR);
-  cv::imread(data + "/rgbd_slambook_tum_desk/1_depth.png", cv::IMREAD_UNCHANGED).convertTo(f.depth, CV_32F, 1.0 / 5000);
+  cv::imread(data + "/rgbd_slambook_tum_desk/1_depth.png", cv::IMREAD_UNCHANGED)
+      .convertTo(f.depth, CV_32F, 1.0 / 5000);
   if (stereo) {
     cv::cvtColor(f.color, f.ir_left, cv::COLOR_BGR2GRAY);
     f.ir_right = f.ir_left.clone();
@@ -63,7 +65,8 @@ void BM_RecordingWrite(benchmark::State& state) {
   for (const auto& e : fs::recursive_directory_iterator(dir)) {
     if (e.is_regular_file()) bytes += e.file_size();
   }
-  state.counters["MB/frame"] = static_cast<double>(bytes) / 1e6 / static_cast<double>(state.iterations());
+  state.counters["MB/frame"] =
+      static_cast<double>(bytes) / 1e6 / static_cast<double>(state.iterations());
   fs::remove_all(dir);
 }
 BENCHMARK(BM_RecordingWrite)

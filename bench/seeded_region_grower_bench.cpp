@@ -1,6 +1,7 @@
 // SeededRegionGrower at 640x480 beside its peers, in one binary, on a real frame (TUM office, the
 // open3d sample: grey floor between chairs, far floor without depth):
-//  - ours: blur + HSV + Canny + seed model + growth with height/depth/edge barriers (1 and 2 threads);
+//  - ours: blur + HSV + Canny + seed model + growth with height/depth/edge barriers (1 and 2
+//  threads);
 //  - the image preparation alone, ours and OpenCV's (blur, HSV, grey, Canny);
 //  - cv::floodFill on HSV with the Canny edges as its mask (the same blur/HSV/Canny work, one seed,
 //    one global tolerance, no geometry);
@@ -14,13 +15,13 @@
 #include <string>
 #include <vector>
 
-#include <Eigen/Dense>
-#include <opencv2/imgcodecs.hpp>
-#include <opencv2/imgproc.hpp>
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
 #include <pcl/search/kdtree.h>
 #include <pcl/segmentation/region_growing_rgb.h>
+#include <Eigen/Dense>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "bench_util.hpp"
 #include "stages/edge_detect.hpp"
@@ -44,7 +45,8 @@ const Scene& scene() {
     Scene sc;
     const std::string dir = std::string(TRAV_DATA_DIR) + "/rgbd_open3d_samples/tum/";
     sc.color = cv::imread(dir + "TUM_color.png", cv::IMREAD_COLOR);
-    cv::imread(dir + "TUM_depth.png", cv::IMREAD_UNCHANGED).convertTo(sc.depth, CV_32FC1, 1.0 / 5000);
+    cv::imread(dir + "TUM_depth.png", cv::IMREAD_UNCHANGED)
+        .convertTo(sc.depth, CV_32FC1, 1.0 / 5000);
     sc.K.width = 640;
     sc.K.height = 480;
     sc.K.fx = 535.4;
@@ -97,7 +99,8 @@ const Scene& scene() {
           sc.prelim.at<std::uint8_t>(v, u) = 0;
           continue;
         }
-        const Eigen::Vector3f w = sc.R * Eigen::Vector3f(p[0], p[1], p[2]) + Eigen::Vector3f(0, 0, sc.height);
+        const Eigen::Vector3f w =
+            sc.R * Eigen::Vector3f(p[0], p[1], p[2]) + Eigen::Vector3f(0, 0, sc.height);
         sc.cloud.at<cv::Vec3f>(v, u) = cv::Vec3f(w.x(), w.y(), w.z());
         sc.prelim.at<std::uint8_t>(v, u) = std::fabs(w.z()) < 0.03f ? 255 : 0;
       }
@@ -114,7 +117,8 @@ void BM_SeededRegionGrower(benchmark::State& state) {
   const trav::SeededRegionGrower grower(p);
   trav::SeededRegionGrower::Workspace ws;
   trav::SeededRegionGrower::Result res;
-  const trav::SeededRegionGrower::Input in{s.color, s.prelim, s.cloud, s.depth, s.plane, s.K, s.R, s.height};
+  const trav::SeededRegionGrower::Input in{s.color, s.prelim, s.cloud, s.depth,
+                                           s.plane, s.K,      s.R,     s.height};
   grower(in, ws, res);  // warm-up: buffers sized
   trav::bench::PageFaultCounter pf;
   for (auto _ : state) {
@@ -125,7 +129,12 @@ void BM_SeededRegionGrower(benchmark::State& state) {
   state.counters["trav_px"] = res.trav_px;
   state.counters["expanded_no_depth_px"] = res.expanded_no_depth_px;
 }
-BENCHMARK(BM_SeededRegionGrower)->Arg(1)->Arg(2)->MeasureProcessCPUTime()->Unit(benchmark::kMillisecond)->MinTime(1.0);
+BENCHMARK(BM_SeededRegionGrower)
+    ->Arg(1)
+    ->Arg(2)
+    ->MeasureProcessCPUTime()
+    ->Unit(benchmark::kMillisecond)
+    ->MinTime(1.0);
 
 // Peer: the same image work followed by cv::floodFill from one floor seed, hue/sat/value tolerance
 // (6 deg, 40, 40 on 0..255 scales), the Canny edges as the fill barrier (floodFill's mask).
@@ -139,8 +148,8 @@ void BM_FloodFillHsvCanny(benchmark::State& state) {
     cv::Canny(grey, edges, 40, 110);
     mask.setTo(0);
     edges.copyTo(mask(cv::Rect(1, 1, 640, 480)));
-    return cv::floodFill(hsv, mask, s.seed, cv::Scalar(), nullptr, cv::Scalar(4, 40, 40), cv::Scalar(4, 40, 40),
-                         4 | cv::FLOODFILL_MASK_ONLY | (128 << 8));
+    return cv::floodFill(hsv, mask, s.seed, cv::Scalar(), nullptr, cv::Scalar(4, 40, 40),
+                         cv::Scalar(4, 40, 40), 4 | cv::FLOODFILL_MASK_ONLY | (128 << 8));
   };
   run();  // warm-up: buffers sized
   int filled = 0;
@@ -152,12 +161,16 @@ void BM_FloodFillHsvCanny(benchmark::State& state) {
   pf.report(state);
   state.counters["filled_px"] = filled;
 }
-BENCHMARK(BM_FloodFillHsvCanny)->MeasureProcessCPUTime()->Unit(benchmark::kMillisecond)->MinTime(1.0);
+BENCHMARK(BM_FloodFillHsvCanny)
+    ->MeasureProcessCPUTime()
+    ->Unit(benchmark::kMillisecond)
+    ->MinTime(1.0);
 
 // The grower's image preparation alone, one thread: our blur + grey (edge_detect.hpp), OpenCV's
-// HSV, our Canny; beside the OpenCV calls it replaced (bit-identical output, tests/edge_detect_test).
-// OpenCV's Canny and cvtColor may use the 2-thread pool internally: CPU time is the process's.
-// Times one image preparation (`run` fills `edges`) after a warm-up that sizes its buffers.
+// HSV, our Canny; beside the OpenCV calls it replaced (bit-identical output,
+// tests/edge_detect_test). OpenCV's Canny and cvtColor may use the 2-thread pool internally: CPU
+// time is the process's. Times one image preparation (`run` fills `edges`) after a warm-up that
+// sizes its buffers.
 template <typename Run>
 void time_image_prep(benchmark::State& state, Run& run, const cv::Mat& edges) {
   run();  // warm-up: buffers sized
@@ -172,7 +185,8 @@ void time_image_prep(benchmark::State& state, Run& run, const cv::Mat& edges) {
 
 void BM_ImagePrepOurs(benchmark::State& state) {
   const Scene& s = scene();
-  cv::Mat blurred(480, 640, CV_8UC3), grey(480, 640, CV_8UC1), hsv(480, 640, CV_8UC3), edges(480, 640, CV_8UC1);
+  cv::Mat blurred(480, 640, CV_8UC3), grey(480, 640, CV_8UC1), hsv(480, 640, CV_8UC3),
+      edges(480, 640, CV_8UC1);
   cv::Mat blur_rows, sobel_rows, map;
   std::vector<std::int32_t> stack(640 * 480);
   int low = 0, high = 0;
@@ -181,7 +195,8 @@ void BM_ImagePrepOurs(benchmark::State& state) {
     trav::detail::blur_bgr_rows(s.color, 5, 0, 480, blur_rows, blurred, grey);
     cv::cvtColor(blurred, hsv, cv::COLOR_BGR2HSV_FULL);
     trav::detail::canny_prepare_map(grey.size(), map);
-    const int n = trav::detail::canny_nms_rows(grey, low, high, 0, 480, sobel_rows, map, stack.data());
+    const int n =
+        trav::detail::canny_nms_rows(grey, low, high, 0, 480, sobel_rows, map, stack.data());
     trav::detail::canny_hysteresis(map, stack.data(), n);
     trav::detail::canny_edges_rows(map, 0, 480, edges);
   };
@@ -240,7 +255,10 @@ void BM_PclRegionGrowingRgb160x120(benchmark::State& state) {
   state.counters["points"] = static_cast<double>(cloud->size());
   state.counters["clusters"] = static_cast<double>(clusters);
 }
-BENCHMARK(BM_PclRegionGrowingRgb160x120)->MeasureProcessCPUTime()->Unit(benchmark::kMillisecond)->MinTime(2.0);
+BENCHMARK(BM_PclRegionGrowingRgb160x120)
+    ->MeasureProcessCPUTime()
+    ->Unit(benchmark::kMillisecond)
+    ->MinTime(2.0);
 
 }  // namespace
 

@@ -53,11 +53,13 @@ void BM_SensorSyncStructure(benchmark::State& state) {
     benchmark::DoNotOptimize(out.color.data);
   }
   pf.report(state);
-  state.counters["ready/frame"] = static_cast<double>(ready) / static_cast<double>(state.iterations() + 20);
+  state.counters["ready/frame"] =
+      static_cast<double>(ready) / static_cast<double>(state.iterations() + 20);
 }
 BENCHMARK(BM_SensorSyncStructure)->Unit(benchmark::kMicrosecond);
 
-// Dual mode: stereo pair at 15 fps (reference) + depth at 30 fps (two per stereo frame) + IMU 200 Hz.
+// Dual mode: stereo pair at 15 fps (reference) + depth at 30 fps (two per stereo frame) + IMU 200
+// Hz.
 void BM_SensorSyncDual(benchmark::State& state) {
   trav::SensorSync sync(trav::SensorSync::Params::dual());
   StreamFrame stereo = frame(CV_8UC1, 0), depth = frame(CV_32FC1, 0);
@@ -126,7 +128,8 @@ void BM_DriverNoDataLatency(benchmark::State& state) {
     ip.realtime = true;
     ip.stall_at_end = true;
     trav::SensorSet sensors;
-    sensors.color = std::make_unique<trav::MemoryImageStream>(trav::StreamKind::Color, cv::Size(64, 48), frames, ip);
+    sensors.color = std::make_unique<trav::MemoryImageStream>(trav::StreamKind::Color,
+                                                              cv::Size(64, 48), frames, ip);
     trav::SensorSync::Params sp;
     sp.color.rate_hz = 30.0;
     std::atomic<Timestamp> last_frame{0};
@@ -136,7 +139,8 @@ void BM_DriverNoDataLatency(benchmark::State& state) {
         trav::Driver::Params::live(), sp, std::move(sensors),
         [&](const trav::FrameSet&) { last_frame = trav::steady_now(); },
         [&](const trav::DriverEvent& e) {
-          if (e.kind == trav::DriverEvent::Kind::NoData && !done.exchange(true)) no_data.set_value(trav::steady_now());
+          if (e.kind == trav::DriverEvent::Kind::NoData && !done.exchange(true))
+            no_data.set_value(trav::steady_now());
         });
     std::thread runner([&] { d.spin(); });
     const Timestamp at = no_data.get_future().get();

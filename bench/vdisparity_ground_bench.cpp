@@ -50,7 +50,8 @@ trav::VDisparityGround::Params params_for(int variant, int threads) {
 
 void BM_VDisparityGround(benchmark::State& state) {
   const Frame& f = frame();
-  const trav::VDisparityGround vd(params_for(static_cast<int>(state.range(0)), static_cast<int>(state.range(1))));
+  const trav::VDisparityGround vd(
+      params_for(static_cast<int>(state.range(0)), static_cast<int>(state.range(1))));
   trav::VDisparityGround::Workspace ws;
   trav::VDisparityGround::Result r;
   vd({f.disparity, f.camera, f.roll, f.pitch}, ws, r);  // warm-up

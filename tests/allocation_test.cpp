@@ -44,7 +44,8 @@ struct StageInputs {
   const FrameSet& frame() const { return frames.back(); }
 };
 
-void stage_inputs(const std::string& scene, int n, const Pipeline::Params& params, StageInputs& in) {
+void stage_inputs(const std::string& scene, int n, const Pipeline::Params& params,
+                  StageInputs& in) {
   in.frames = grab_frames(scene, n);
   in.calib = SimSource(scene).calibration();
   Pipeline pipeline(in.calib, params);
@@ -77,14 +78,16 @@ void expect_no_steady_state_allocation(const std::string& scene, const Pipeline:
   long allocations = 0;
   {
     CountAllocations c;
-    for (int i = 12; i < 24; ++i) ok += pipeline.process(frames[static_cast<std::size_t>(i)]).status == Status::Ok;
+    for (int i = 12; i < 24; ++i)
+      ok += pipeline.process(frames[static_cast<std::size_t>(i)]).status == Status::Ok;
     allocations = c.count();
   }
   EXPECT_EQ(ok, 12) << "steady-state frames must be judged for the test to mean anything";
   EXPECT_EQ(allocations, 0) << scene << ": allocations in 12 steady-state frames";
 }
 
-// Each stage on its own, fed with the inputs of a real pipeline frame: names the stage that allocates.
+// Each stage on its own, fed with the inputs of a real pipeline frame: names the stage that
+// allocates.
 TEST(Allocation, EachStageSteadyState) {
   StageInputs in;
   ASSERT_NO_FATAL_FAILURE(stage_inputs("office", 6, Pipeline::Params::indoor(), in));
@@ -113,15 +116,25 @@ TEST(Allocation, EachStageSteadyState) {
   std::vector<Cue> cues;
   auto run = [&](int stage) {
     switch (stage) {
-      case 0: att(f.imu, f.stamp, att_state, att_out); break;
-      case 1: wft({f.depth, calib.color, R, h}, world); break;
-      case 2: ransac({cloud, &plane}, rws, ground); break;
-      case 3: grower({f.color, prelim, cloud, f.depth, plane, calib.color, R, h}, gws, grown); break;
-      case 4: sonifier({trav, cloud, plane, calib.color, R, h, Status::Ok}, sws, sstate, cues); break;
+      case 0:
+        att(f.imu, f.stamp, att_state, att_out);
+        break;
+      case 1:
+        wft({f.depth, calib.color, R, h}, world);
+        break;
+      case 2:
+        ransac({cloud, &plane}, rws, ground);
+        break;
+      case 3:
+        grower({f.color, prelim, cloud, f.depth, plane, calib.color, R, h}, gws, grown);
+        break;
+      case 4:
+        sonifier({trav, cloud, plane, calib.color, R, h, Status::Ok}, sws, sstate, cues);
+        break;
     }
   };
-  const char* names[] = {"AttitudeEstimator", "WorldFrameTransformer", "GroundRansac", "SeededRegionGrower",
-                         "DirectionSonifier"};
+  const char* names[] = {"AttitudeEstimator", "WorldFrameTransformer", "GroundRansac",
+                         "SeededRegionGrower", "DirectionSonifier"};
   for (int stage = 0; stage < 5; ++stage) {
     for (int i = 0; i < 3; ++i) run(stage);  // warm-up
     CountAllocations c;
@@ -141,7 +154,8 @@ TEST(Allocation, GrowerTwoThreadsSteadyState) {
   SeededRegionGrower grower(p);
   SeededRegionGrower::Workspace ws;
   SeededRegionGrower::Result grown;
-  const SeededRegionGrower::Input in{f.color, si.prelim, si.cloud, f.depth, si.plane, si.calib.color, si.R, si.h};
+  const SeededRegionGrower::Input in{f.color,  si.prelim,      si.cloud, f.depth,
+                                     si.plane, si.calib.color, si.R,     si.h};
   for (int i = 0; i < 3; ++i) grower(in, ws, grown);  // warm-up (and OpenCV's pool started)
   CountAllocations c;
   for (int i = 0; i < 10; ++i) grower(in, ws, grown);
@@ -162,7 +176,8 @@ TEST(Allocation, WallBarrierSteadyState) {
   SeededRegionGrower grower(p.grow);
   SeededRegionGrower::Workspace gws;
   SeededRegionGrower::Result grown;
-  SeededRegionGrower::Input gin{f.color, si.prelim, si.cloud, f.depth, si.plane, si.calib.color, si.R, si.h};
+  SeededRegionGrower::Input gin{f.color,  si.prelim,      si.cloud, f.depth,
+                                si.plane, si.calib.color, si.R,     si.h};
   gin.barrier = &res.barrier;
   auto run = [&] {
     walls({si.cloud, f.depth, si.plane, si.calib.color, si.R, si.h}, ws, res);
@@ -172,7 +187,8 @@ TEST(Allocation, WallBarrierSteadyState) {
   ASSERT_GT(res.barrier_px, 1000) << "the test needs walls beyond the depth range";
   CountAllocations c;
   for (int i = 0; i < 10; ++i) run();
-  EXPECT_EQ(c.count(), 0) << "VerticalPlaneBarrier + grower with its barrier allocate in steady state";
+  EXPECT_EQ(c.count(), 0)
+      << "VerticalPlaneBarrier + grower with its barrier allocate in steady state";
 }
 
 // The obstacle detector (scan, objects, tracks, barrier) on a real pipeline frame of sim:steps (its

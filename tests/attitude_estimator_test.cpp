@@ -468,10 +468,10 @@ TEST(AttitudeEstimator, ParamsValidationNamesEveryViolation) {
     FAIL() << "expected ConfigError";
   } catch (const ConfigError& e) {
     const std::string m = e.what();
-    EXPECT_THAT(m,
-                ::testing::HasSubstr("AttitudeEstimator::Params::max_imu_age_s = -1: must be in (0, 10]"));
-    EXPECT_THAT(
-        m, ::testing::HasSubstr("AttitudeEstimator::Params::complementary_tau_s = 0: must be in (0, 100]"));
+    EXPECT_THAT(m, ::testing::HasSubstr(
+                       "AttitudeEstimator::Params::max_imu_age_s = -1: must be in (0, 10]"));
+    EXPECT_THAT(m, ::testing::HasSubstr(
+                       "AttitudeEstimator::Params::complementary_tau_s = 0: must be in (0, 100]"));
     EXPECT_THAT(m, ::testing::HasSubstr("AttitudeEstimator::Params::accel_norm_tolerance = 20"));
     EXPECT_THAT(m, ::testing::HasSubstr("R_camera_imu"));
   }

@@ -29,13 +29,13 @@
 namespace trav {
 namespace {
 
-using audio_test::kRate;
-using audio_test::Stereo;
 using audio_test::fundamental_hz;
+using audio_test::kRate;
 using audio_test::midi_hz;
 using audio_test::mono;
 using audio_test::render;
 using audio_test::rms;
+using audio_test::Stereo;
 
 std::vector<Cue> scene(CueState state) {
   std::vector<Cue> cues(5);
@@ -60,7 +60,6 @@ Cue ok_cue(float azimuth_deg, float gain, float pitch_hz) {
 double level_difference_db(const Stereo& s, std::size_t from, std::size_t to) {
   return 20.0 * std::log10(rms(s, 0, from, to) / rms(s, 1, from, to));
 }
-
 
 // Fraction of 5 ms frames whose RMS is within 20 dB of the loudest frame: ~1 for tones, small for
 // percussive ticks.

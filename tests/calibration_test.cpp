@@ -66,9 +66,11 @@ TEST(Calibration, ParsesEverySectionInBlockStyle) {
       "%YAML:1.0\n"
       "color:\n  width: 640\n  height: 480\n  fx: 517.3\n  fy: 516.5\n  cx: 318.6\n  cy: 255.3\n"
       "  k1: 0.2624\n  k2: -0.9531\n  p1: -0.0054\n  p2: 0.0026\n  k3: 1.1633\n"
-      "depth:\n  scale: 0.001\n  registered_to_color: 0\n  width: 320\n  height: 240\n  fx: 290\n  fy: 291\n"
+      "depth:\n  scale: 0.001\n  registered_to_color: 0\n  width: 320\n  height: 240\n  fx: 290\n  "
+      "fy: 291\n"
       "  cx: 160\n  cy: 120\n  T_color_depth: [1,0,0,0.025, 0,1,0,0, 0,0,1,0, 0,0,0,1]\n"
-      "stereo:\n  baseline: 0.055\n  width: 640\n  height: 480\n  fx: 400\n  fy: 400\n  cx: 320\n  cy: 240\n"
+      "stereo:\n  baseline: 0.055\n  width: 640\n  height: 480\n  fx: 400\n  fy: 400\n  cx: 320\n  "
+      "cy: 240\n"
       "  T_color_left: [1,0,0,-0.02, 0,1,0,0, 0,0,1,0, 0,0,0,1]\n"
       "  left: { width: 640, height: 480, fx: 401, fy: 402, cx: 321, cy: 241, k1: -0.1 }\n"
       "  right: { width: 640, height: 480, fx: 403, fy: 404, cx: 322, cy: 242 }\n"
@@ -126,8 +128,8 @@ TEST(Calibration, NonIntegerWidthIsATypeError) {
 }
 
 // Regression (fuzzing, calibration_fuzz in CI): a registered depth camera's own intrinsics are kept
-// for the record and not validated, so "fx: 1e400" (inf) was accepted; saving that calibration wrote
-// "inf", which does not read back. Every number must be finite wherever it stands.
+// for the record and not validated, so "fx: 1e400" (inf) was accepted; saving that calibration
+// wrote "inf", which does not read back. Every number must be finite wherever it stands.
 TEST(Calibration, NonFiniteNumbersAreRefusedEvenWhereNotValidated) {
   const std::string msg = error_of(
       "color: { width: 640, height: 480, fx: 525, fy: 525, cx: 319.5, cy: 239.5 }\n"
@@ -138,7 +140,8 @@ TEST(Calibration, NonFiniteNumbersAreRefusedEvenWhereNotValidated) {
 }
 
 TEST(Calibration, NegativeCameraHeight) {
-  const std::string msg = error_of(std::string(kMinimal).replace(std::string(kMinimal).find("1.50"), 4, "-1.5"));
+  const std::string msg =
+      error_of(std::string(kMinimal).replace(std::string(kMinimal).find("1.50"), 4, "-1.5"));
   EXPECT_THAT(msg, HasSubstr("rig.camera_height = -1.5: must be in (0, 3] m"));
 }
 
@@ -149,11 +152,12 @@ TEST(Calibration, UnknownKeysAtAnyLevel) {
       "color: { width: 640, height: 480, fx: 525, fy: 525, cx: 319.5, cy: 239.5, fov: 60 }\n"
       "depth: { scale: 0.0002, registered_to_color: 1 }\n");
   EXPECT_THAT(msg, HasSubstr("color.fov: unknown key"));
-  msg = error_of(std::string(kMinimal) +
-                 "stereo: { baseline: 0.07, width: 640, height: 480, fx: 500, fy: 500, cx: 320, cy: 240,\n"
-                 "          left: { width: 640, height: 480, fx: 500, fy: 500, cx: 320, cy: 240, gain: 2 },\n"
-                 "          right: { width: 640, height: 480, fx: 500, fy: 500, cx: 320, cy: 240 },\n"
-                 "          R_right_left: [1,0,0, 0,1,0, 0,0,1], t_right_left: [-0.07, 0, 0] }\n");
+  msg = error_of(
+      std::string(kMinimal) +
+      "stereo: { baseline: 0.07, width: 640, height: 480, fx: 500, fy: 500, cx: 320, cy: 240,\n"
+      "          left: { width: 640, height: 480, fx: 500, fy: 500, cx: 320, cy: 240, gain: 2 },\n"
+      "          right: { width: 640, height: 480, fx: 500, fy: 500, cx: 320, cy: 240 },\n"
+      "          R_right_left: [1,0,0, 0,1,0, 0,0,1], t_right_left: [-0.07, 0, 0] }\n");
   EXPECT_THAT(msg, HasSubstr("stereo.left.gain: unknown key"));
 }
 
@@ -168,7 +172,8 @@ TEST(Calibration, SeveralProblemsAreListedAtOnce) {
   EXPECT_THAT(msg, AllOf(HasSubstr("multi.yaml: "), HasSubstr("color.height: missing (required)"),
                          HasSubstr("color.fx = -525: must be > 0 px"),
                          HasSubstr("color.cx = 900: must be inside the image [0, 640] px"),
-                         HasSubstr("depth.scale: missing (required)"), HasSubstr("depth.colour: unknown key"),
+                         HasSubstr("depth.scale: missing (required)"),
+                         HasSubstr("depth.colour: unknown key"),
                          HasSubstr("imu.R_camera_imu: must be a rotation matrix"),
                          HasSubstr("rig.camera_height = -1: must be in (0, 3] m")));
   // One message, problems separated by "; ".
@@ -177,14 +182,16 @@ TEST(Calibration, SeveralProblemsAreListedAtOnce) {
 
 TEST(Calibration, MissingSectionsAreAllListed) {
   const std::string msg = error_of("rig: { camera_height: 1.5 }\n", "empty.yaml");
-  EXPECT_THAT(msg, AllOf(HasSubstr("color: missing (required)"), HasSubstr("depth: missing (required)")));
+  EXPECT_THAT(
+      msg, AllOf(HasSubstr("color: missing (required)"), HasSubstr("depth: missing (required)")));
 }
 
 TEST(Calibration, UnregisteredDepthNeedsItsOwnCamera) {
   const std::string msg = error_of(
       "color: { width: 640, height: 480, fx: 525, fy: 525, cx: 319.5, cy: 239.5 }\n"
       "depth: { scale: 0.001, registered_to_color: 0, width: 640 }\n");
-  EXPECT_THAT(msg, AllOf(HasSubstr("depth.height: missing (required)"), HasSubstr("depth.fx: missing (required)"),
+  EXPECT_THAT(msg, AllOf(HasSubstr("depth.height: missing (required)"),
+                         HasSubstr("depth.fx: missing (required)"),
                          HasSubstr("depth.T_color_depth: missing (required)")));
   EXPECT_THAT(msg, Not(HasSubstr("depth.width")));
 }
@@ -204,21 +211,26 @@ TEST(Calibration, OutOfRangeValues) {
 
 TEST(Calibration, WrongShapesAndTypes) {
   const std::string msg = error_of(std::string(kMinimal) + "imu: { R_camera_imu: [1, 0, 0] }\n");
-  EXPECT_THAT(msg, HasSubstr("imu.R_camera_imu: expected a list of 9 numbers, got a list of 3 items"));
-  const std::string msg2 = error_of(std::string(kMinimal) + "imu: { R_camera_imu: [1,0,0, 0,one,0, 0,0,1] }\n");
+  EXPECT_THAT(msg,
+              HasSubstr("imu.R_camera_imu: expected a list of 9 numbers, got a list of 3 items"));
+  const std::string msg2 =
+      error_of(std::string(kMinimal) + "imu: { R_camera_imu: [1,0,0, 0,one,0, 0,0,1] }\n");
   EXPECT_THAT(msg2, HasSubstr("imu.R_camera_imu[4]: expected a number, got a string (\"one\")"));
   const std::string msg3 = error_of(
       "color: 5\n"
       "depth: { scale: 0.001, registered_to_color: 2 }\n");
-  EXPECT_THAT(msg3, AllOf(HasSubstr("color: expected a map of keys ({ ... }), got the integer 5"),
-                          HasSubstr("depth.registered_to_color: expected 0 or 1, got the integer 2")));
+  EXPECT_THAT(msg3,
+              AllOf(HasSubstr("color: expected a map of keys ({ ... }), got the integer 5"),
+                    HasSubstr("depth.registered_to_color: expected 0 or 1, got the integer 2")));
 }
 
 TEST(Calibration, IncompleteRawStereoListsWhatIsMissing) {
-  const std::string msg = error_of(std::string(kMinimal) +
-                                   "stereo: { baseline: 0.07, width: 640, height: 480, fx: 500, fy: 500, cx: 320,"
-                                   " cy: 240, R_right_left: [1,0,0, 0,1,0, 0,0,1] }\n");
-  EXPECT_THAT(msg, AllOf(HasSubstr("stereo.left: missing (required)"), HasSubstr("stereo.right: missing (required)"),
+  const std::string msg =
+      error_of(std::string(kMinimal) +
+               "stereo: { baseline: 0.07, width: 640, height: 480, fx: 500, fy: 500, cx: 320,"
+               " cy: 240, R_right_left: [1,0,0, 0,1,0, 0,0,1] }\n");
+  EXPECT_THAT(msg, AllOf(HasSubstr("stereo.left: missing (required)"),
+                         HasSubstr("stereo.right: missing (required)"),
                          HasSubstr("stereo.t_right_left: missing (required)")));
 }
 
@@ -243,7 +255,8 @@ TEST(Calibration, MissingFileNamesFileAndReason) {
     load_calibration("/nonexistent/dir/calib.yaml");
     FAIL() << "no error";
   } catch (const ConfigError& e) {
-    EXPECT_THAT(e.what(), HasSubstr("/nonexistent/dir/calib.yaml: cannot open calibration file (No such file or directory)"));
+    EXPECT_THAT(e.what(), HasSubstr("/nonexistent/dir/calib.yaml: cannot open calibration file (No "
+                                    "such file or directory)"));
   }
 }
 
@@ -284,7 +297,8 @@ TEST(Calibration, SaveLoadRoundTripsExactly) {
 }
 
 TEST(Calibration, SaveToUnwritablePathThrowsInputError) {
-  EXPECT_THROW(save_calibration(calibration_preset("sim"), "/nonexistent/dir/calib.yaml"), InputError);
+  EXPECT_THROW(save_calibration(calibration_preset("sim"), "/nonexistent/dir/calib.yaml"),
+               InputError);
 }
 
 TEST(Calibration, TumPresetsHaveThePublishedValues) {
@@ -311,7 +325,8 @@ TEST(Calibration, TumPresetsHaveThePublishedValues) {
     EXPECT_NEAR(c.color.fy, e.fy, 0.05) << e.name;
     EXPECT_NEAR(c.color.cx, e.cx, 0.05) << e.name;
     EXPECT_NEAR(c.color.cy, e.cy, 0.05) << e.name;
-    for (std::size_t i = 0; i < 5; ++i) EXPECT_NEAR(c.color.dist[i], e.d[i], 5e-5) << e.name << " d" << i;
+    for (std::size_t i = 0; i < 5; ++i)
+      EXPECT_NEAR(c.color.dist[i], e.d[i], 5e-5) << e.name << " d" << i;
     EXPECT_DOUBLE_EQ(c.depth.scale, 1.0 / 5000.0);
     EXPECT_TRUE(c.depth.registered_to_color);
     EXPECT_FALSE(c.stereo.present);
@@ -347,7 +362,8 @@ TEST(Calibration, UnknownPresetListsTheNames) {
     calibration_preset("kinect2");
     FAIL() << "no error";
   } catch (const ConfigError& e) {
-    EXPECT_THAT(e.what(), AllOf(HasSubstr("\"kinect2\""), HasSubstr("tum-fr1, tum-fr2, tum-fr3, sim")));
+    EXPECT_THAT(e.what(),
+                AllOf(HasSubstr("\"kinect2\""), HasSubstr("tum-fr1, tum-fr2, tum-fr3, sim")));
   }
 }
 
@@ -367,13 +383,15 @@ TEST(Calibration, ValidateAcceptsHandTypedRotations) {
 
 TEST(CalibrationHostile, DeepFlowNestingIsRefusedNotAStackOverflow) {
   const std::string text = "%YAML:1.0\na: " + std::string(80000, '[') + "\n";
-  EXPECT_THAT(error_of(text), AllOf(HasSubstr("calib.yaml: malformed YAML: line 2"), HasSubstr("nested more than 8")));
+  EXPECT_THAT(error_of(text), AllOf(HasSubstr("calib.yaml: malformed YAML: line 2"),
+                                    HasSubstr("nested more than 8")));
   // Eight levels are still read (and then judged by the calibration rules).
   EXPECT_THAT(error_of("%YAML:1.0\ncolor: [[[[[[[[1]]]]]]]]\n"), Not(HasSubstr("nested")));
 }
 
 TEST(CalibrationHostile, ParserExceptionsBecomeAMalformedYamlError) {
-  for (const char* text : {"%YAML:1.0\ncolor: { : 1 }\n", "color: { : 1 }\n", "%YAML:1.0\ncolor: {:}\n"}) {
+  for (const char* text :
+       {"%YAML:1.0\ncolor: { : 1 }\n", "color: { : 1 }\n", "%YAML:1.0\ncolor: {:}\n"}) {
     EXPECT_THAT(error_of(text), HasSubstr("calib.yaml: malformed YAML")) << text;
   }
 }
@@ -388,27 +406,36 @@ TEST(CalibrationHostile, TheNineByteHangIsRefused) {
 // "a: 1\n...-\nb: 1". The guard now lets through only the line forms our files use.
 TEST(CalibrationHostile, OnlyTheLineFormsOurFilesUseReachTheParser) {
   const std::string head = "color: { width: 640, height: 480, fx: 5, fy: 5, cx: 3, cy: 2 }\n";
-  EXPECT_THAT(error_of(head + "...-\ndepth: 1\n"), HasSubstr("line 2: document markers ('...') are not allowed"));
-  EXPECT_THAT(error_of("color:\n  wi: 1\n...-\n: 0.2624\n  "), HasSubstr("line 3: document markers"));
+  EXPECT_THAT(error_of(head + "...-\ndepth: 1\n"),
+              HasSubstr("line 2: document markers ('...') are not allowed"));
+  EXPECT_THAT(error_of("color:\n  wi: 1\n...-\n: 0.2624\n  "),
+              HasSubstr("line 3: document markers"));
   EXPECT_THAT(error_of(head + ": 0.2\n"), HasSubstr("line 2: expected 'name: value' or '- item'"));
-  EXPECT_THAT(error_of(head + "---\ndepth: 1\n"), HasSubstr("line 2: '---' is allowed only before the first section"));
-  EXPECT_THAT(error_of(head + "depth: [1,\n...\n]\n"), HasSubstr("line 3: document markers ('---', '...') inside"));
+  EXPECT_THAT(error_of(head + "---\ndepth: 1\n"),
+              HasSubstr("line 2: '---' is allowed only before the first section"));
+  EXPECT_THAT(error_of(head + "depth: [1,\n...\n]\n"),
+              HasSubstr("line 3: document markers ('---', '...') inside"));
   EXPECT_THAT(error_of(head + "%TAG ! x\n"), HasSubstr("line 2: only a '%YAML' directive"));
   for (const char* v : {"&a 1", "*a", "!!opencv-matrix", "|", ">", "? x"}) {
-    EXPECT_THAT(error_of(head + "depth: { scale: " + v + " }\n"), HasSubstr("starts a YAML feature these files do not use")) << v;
+    EXPECT_THAT(error_of(head + "depth: { scale: " + v + " }\n"),
+                HasSubstr("starts a YAML feature these files do not use"))
+        << v;
   }
   // What save_calibration writes and hand-written block lists are still read.
-  const Calibration c = parse_calibration(
-      "%YAML:1.0\n---\n# comment\n" + head +
-          "depth:\n  scale: 0.001\n  registered_to_color: 1\n  range_m:\n    - 0.5\n    - 4.0\nrig: { camera_height: 1.5 }\n",
-      "calib.yaml");
+  const Calibration c =
+      parse_calibration("%YAML:1.0\n---\n# comment\n" + head +
+                            "depth:\n  scale: 0.001\n  registered_to_color: 1\n  range_m:\n    - "
+                            "0.5\n    - 4.0\nrig: { camera_height: 1.5 }\n",
+                        "calib.yaml");
   EXPECT_DOUBLE_EQ(c.depth.range_m[1], 4.0);
 }
 
 TEST(CalibrationHostile, IntegersDoNotWrap) {
   const std::string base = "depth: { scale: 0.0002, registered_to_color: 1 }\n";
-  EXPECT_THAT(error_of("color: { width: 4294967936, height: 480, fx: 5, fy: 5, cx: 3, cy: 2 }\n" + base),
-              AllOf(HasSubstr("line 1: integer '4294967936' is out of range"), Not(HasSubstr("width = 640"))));
+  EXPECT_THAT(
+      error_of("color: { width: 4294967936, height: 480, fx: 5, fy: 5, cx: 3, cy: 2 }\n" + base),
+      AllOf(HasSubstr("line 1: integer '4294967936' is out of range"),
+            Not(HasSubstr("width = 640"))));
   EXPECT_THAT(error_of("color: { width: 0x100000280, height: 480 }\n"), HasSubstr("out of range"));
   EXPECT_THAT(error_of("color: { width: -2147483649, height: 480 }\n"), HasSubstr("out of range"));
   EXPECT_THAT(error_of("color: { width: 0640, height: 480 }\n"), HasSubstr("leading zero"));
@@ -417,14 +444,18 @@ TEST(CalibrationHostile, IntegersDoNotWrap) {
 }
 
 TEST(CalibrationHostile, ImageSizeIsBoundedBeforeAnythingIsAllocated) {
-  const std::string tail = "depth: { scale: 0.0002, registered_to_color: 1 }\nrig: { camera_height: 1.5 }\n";
-  const std::string huge = "color: { width: 2147483647, height: 2147483647, fx: 5, fy: 5, cx: 3, cy: 2 }\n" + tail;
-  EXPECT_THAT(error_of(huge), AllOf(HasSubstr("color.width = 2147483647: must be in [1, 4096] px"),
-                                    HasSubstr("color.height = 2147483647: must be in [1, 4096] px")));
-  EXPECT_THAT(error_of("color: { width: 100000, height: 100000, fx: 5, fy: 5, cx: 3, cy: 2 }\n" + tail),
-              HasSubstr("color.width = 100000: must be in [1, 4096] px"));
-  const Calibration ok =
-      parse_calibration("color: { width: 4096, height: 4096, fx: 5, fy: 5, cx: 3, cy: 2 }\n" + tail, "calib.yaml");
+  const std::string tail =
+      "depth: { scale: 0.0002, registered_to_color: 1 }\nrig: { camera_height: 1.5 }\n";
+  const std::string huge =
+      "color: { width: 2147483647, height: 2147483647, fx: 5, fy: 5, cx: 3, cy: 2 }\n" + tail;
+  EXPECT_THAT(error_of(huge),
+              AllOf(HasSubstr("color.width = 2147483647: must be in [1, 4096] px"),
+                    HasSubstr("color.height = 2147483647: must be in [1, 4096] px")));
+  EXPECT_THAT(
+      error_of("color: { width: 100000, height: 100000, fx: 5, fy: 5, cx: 3, cy: 2 }\n" + tail),
+      HasSubstr("color.width = 100000: must be in [1, 4096] px"));
+  const Calibration ok = parse_calibration(
+      "color: { width: 4096, height: 4096, fx: 5, fy: 5, cx: 3, cy: 2 }\n" + tail, "calib.yaml");
   EXPECT_EQ(ok.color.width, kMaxImageSide);
 }
 
@@ -432,7 +463,9 @@ TEST(CalibrationHostile, ControlBytesAreRefused) {
   std::string text = "color: { width: 640 }\n";
   text[17] = '\0';
   EXPECT_THAT(error_of(text), HasSubstr("line 1: control character (byte 0)"));
-  EXPECT_THAT(error_of("color: \"a\x01" "b\"\n"), HasSubstr("line 1: control character (byte 1)"));
+  EXPECT_THAT(error_of("color: \"a\x01"
+                       "b\"\n"),
+              HasSubstr("line 1: control character (byte 1)"));
 }
 
 TEST(CalibrationHostile, DeviceFifoAndHugeFilesAreRefusedWithoutReading) {

@@ -44,7 +44,8 @@ struct EurocPairs {
     for (const fs::path& p : files) {
       stamps.push_back(p.stem().string());
       left.push_back(cv::imread(p.string(), cv::IMREAD_GRAYSCALE));
-      right.push_back(cv::imread(kEuroc + "/cam1/data/" + p.filename().string(), cv::IMREAD_GRAYSCALE));
+      right.push_back(
+          cv::imread(kEuroc + "/cam1/data/" + p.filename().string(), cv::IMREAD_GRAYSCALE));
     }
   }
 };
@@ -101,15 +102,18 @@ TEST(CameraUri, SplitsSchemeTargetAndOptions) {
 
 TEST(CameraUri, BadOptionsAreConfigErrorsListingEveryProblem) {
   const std::string m = grab_error("uvc-stereo:/dev/video0?width=641&frobnicate=1&fps=x");
-  EXPECT_NE(m.find("unknown option 'frobnicate' (known: width, height, fps)"), std::string::npos) << m;
-  EXPECT_NE(m.find("width = 641: the side-by-side frame width must be even"), std::string::npos) << m;
+  EXPECT_NE(m.find("unknown option 'frobnicate' (known: width, height, fps)"), std::string::npos)
+      << m;
+  EXPECT_NE(m.find("width = 641: the side-by-side frame width must be even"), std::string::npos)
+      << m;
   EXPECT_NE(m.find("option fps=x is not an integer"), std::string::npos) << m;
   EXPECT_THROW(open_camera("uvc-stereo:/dev/video0?width=641"), ConfigError);
   EXPECT_THROW(open_camera("kinect2:abc"), ConfigError);
   EXPECT_NE(grab_error("kinect2:abc").find("unknown scheme 'kinect2'"), std::string::npos);
   EXPECT_THROW(open_camera("sbs:/tmp?fps=500"), ConfigError);
 #ifdef TRAV_HW_HAVE_OPENNI2
-  EXPECT_NE(grab_error("openni2?registration=maybe").find("registration=maybe must be 0/1"), std::string::npos);
+  EXPECT_NE(grab_error("openni2?registration=maybe").find("registration=maybe must be 0/1"),
+            std::string::npos);
 #endif
 }
 
@@ -120,7 +124,8 @@ TEST(CameraBackends, MissingDevicesAreClearInputErrors) {
     open_camera("uvc-stereo:/dev/video99");
     FAIL() << "expected InputError";
   } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("uvc-stereo: cannot open /dev/video99"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("uvc-stereo: cannot open /dev/video99"), std::string::npos)
+        << e.what();
   }
 #ifdef TRAV_HW_HAVE_OPENNI2
   // OpenNI2 is built here and no device is attached: both the first-device and the by-URI forms
@@ -147,15 +152,19 @@ TEST(CameraBackends, MissingDevicesAreClearInputErrors) {
 #ifdef TRAV_HW_HAVE_REALSENSE2
     EXPECT_NE(m.find("realsense: no device found (0 devices enumerated"), std::string::npos) << m;
 #else
-    EXPECT_NE(m.find("realsense: this build of trav::hw has no RealSense backend"), std::string::npos) << m;
+    EXPECT_NE(m.find("realsense: this build of trav::hw has no RealSense backend"),
+              std::string::npos)
+        << m;
 #endif
   }
-  EXPECT_NE(grab_error("sbs:/nonexistent/trav/replay").find("no such folder or file"), std::string::npos);
+  EXPECT_NE(grab_error("sbs:/nonexistent/trav/replay").find("no such folder or file"),
+            std::string::npos);
   const std::string empty = fresh_dir("sbs_empty");
   EXPECT_NE(grab_error("sbs:" + empty).find("holds no image files"), std::string::npos);
   const std::string odd = fresh_dir("sbs_odd");
   cv::imwrite(odd + "/0.png", cv::Mat(10, 15, CV_8UC1, cv::Scalar(3)));
-  EXPECT_NE(grab_error("sbs:" + odd).find("is 15x10 of OpenCV type 0; a side-by-side frame needs an even width"),
+  EXPECT_NE(grab_error("sbs:" + odd)
+                .find("is 15x10 of OpenCV type 0; a side-by-side frame needs an even width"),
             std::string::npos);
 }
 
@@ -172,7 +181,8 @@ TEST(DepthToMetres, KnownRawValuesBecomeMetresAndZeroStaysZero) {
   EXPECT_FLOAT_EQ(out.at<float>(2), 1.f);
   EXPECT_FLOAT_EQ(out.at<float>(3), 4.095f);
   EXPECT_FLOAT_EQ(out.at<float>(4), 65.535f);
-  // A RealSense D405 (0.1 mm units) and a padded device buffer: rows of 4 pixels in 6-pixel strides.
+  // A RealSense D405 (0.1 mm units) and a padded device buffer: rows of 4 pixels in 6-pixel
+  // strides.
   std::uint16_t padded[2 * 6] = {0, 10000, 2500, 7, 999, 999, 12345, 0, 1, 65535, 999, 999};
   const cv::Mat view(2, 4, CV_16UC1, padded, 6 * sizeof(std::uint16_t));
   depth_to_metres(view, 0.0001, out);
@@ -196,7 +206,8 @@ TEST(DeviceMs, FractionalMillisecondsRoundToNanoseconds) {
   EXPECT_EQ(device_ms_to_ns(0.0000004), 0);
   EXPECT_EQ(device_ms_to_ns(0.0000006), 1);
   // librealsense2 GLOBAL_TIME: epoch milliseconds; a double holds them to within 256 ns.
-  EXPECT_NEAR(static_cast<double>(device_ms_to_ns(1403715273262.142976)), 1.403715273262142976e18, 512.0);
+  EXPECT_NEAR(static_cast<double>(device_ms_to_ns(1403715273262.142976)), 1.403715273262142976e18,
+              512.0);
 }
 
 // ---------------------------------------------------------------- device clocks
@@ -223,7 +234,8 @@ ClockRun run_camera_clock(double ppm, int frames, int reset_at, unsigned seed) {
     if (k == reset_at) reset_t = t;
     const bool after_reset = reset_at >= 0 && k >= reset_at;
     const double since = static_cast<double>(after_reset ? t - reset_t : t - t0);
-    const double device_ns = (after_reset ? 0.0 : static_cast<double>(device0)) + since * (1.0 + ppm * 1e-6);
+    const double device_ns =
+        (after_reset ? 0.0 : static_cast<double>(device0)) + since * (1.0 + ppm * 1e-6);
     const Timestamp device_us = static_cast<Timestamp>(device_ns / 1000.0);
     const Timestamp arrival = t + kLatencyMin + jitter(rng);
     const Timestamp m = mapper.map(device_us * 1000, arrival);
@@ -248,7 +260,8 @@ double interval_stddev(const std::vector<Timestamp>& v, std::size_t from, std::s
 
 Timestamp max_abs_bias_error(const ClockRun& r, std::size_t from, std::size_t to) {
   Timestamp worst = 0;
-  for (std::size_t i = from; i < to; ++i) worst = std::max(worst, std::abs(r.error[i] - kLatencyMin));
+  for (std::size_t i = from; i < to; ++i)
+    worst = std::max(worst, std::abs(r.error[i] - kLatencyMin));
   return worst;
 }
 
@@ -261,7 +274,8 @@ TEST(CameraClockMapping, JitteryArrivalsGiveSmoothStampsAtTheMinimumLatency) {
   for (std::size_t i = 1; i < r.mapped.size(); ++i) ASSERT_GT(r.mapped[i], r.mapped[i - 1]) << i;
   // Arrival intervals jitter by ~2.4 ms (std of the difference of two 6 ms uniforms); mapped
   // intervals only by the offset estimate's rare steps.
-  const double arrival_sd = interval_stddev(r.arrival, 256, 900), mapped_sd = interval_stddev(r.mapped, 256, 900);
+  const double arrival_sd = interval_stddev(r.arrival, 256, 900),
+               mapped_sd = interval_stddev(r.mapped, 256, 900);
   EXPECT_GT(arrival_sd, 2.0e6);
   EXPECT_LT(mapped_sd, 0.05e6);
   EXPECT_EQ(r.resets, 0u);
@@ -272,14 +286,16 @@ TEST(CameraClockMapping, JitteryArrivalsGiveSmoothStampsAtTheMinimumLatency) {
 
 TEST(CameraClockMapping, ClockDriftOf100ppmStaysWithinTheWindowSpan) {
   // A slow device clock makes (arrival - device) grow, so the window's minimum is its oldest frame:
-  // the stamp lags by at most drift x window span = 1e-4 x 256 / 30 s = 0.85 ms (+ 0.3 ms as above).
-  // A fast one makes it shrink; the newest frames win and the error stays near the minimum latency.
+  // the stamp lags by at most drift x window span = 1e-4 x 256 / 30 s = 0.85 ms (+ 0.3 ms as
+  // above). A fast one makes it shrink; the newest frames win and the error stays near the minimum
+  // latency.
   for (const double ppm : {-100.0, 100.0}) {
     const ClockRun r = run_camera_clock(ppm, 1800, -1, 11);
     EXPECT_LT(max_abs_bias_error(r, 256, 1800), 1'150'000) << ppm << " ppm";
     RecordProperty(ppm < 0 ? "slow_bias_error_max_ns" : "fast_bias_error_max_ns",
                    static_cast<int>(max_abs_bias_error(r, 256, 1800)));
-    for (std::size_t i = 1; i < r.mapped.size(); ++i) ASSERT_GT(r.mapped[i], r.mapped[i - 1]) << ppm << " ppm, " << i;
+    for (std::size_t i = 1; i < r.mapped.size(); ++i)
+      ASSERT_GT(r.mapped[i], r.mapped[i - 1]) << ppm << " ppm, " << i;
   }
   // Without the window (a min over all time) the lag would grow with the run: 1e-4 x 60 s = 6 ms.
   const ClockRun slow = run_camera_clock(-100.0, 1800, -1, 11);
@@ -299,7 +315,8 @@ TEST(CameraClockMapping, ADeviceRebootRestartsTheEstimateAndStampsKeepIncreasing
   // ... and is as good as before once the window has refilled.
   EXPECT_LT(max_abs_bias_error(r, 450 + 256, 900), 300'000);
   RecordProperty("worst_error_10_frames_after_reboot_ns", static_cast<int>(worst_after));
-  RecordProperty("bias_error_max_after_refill_ns", static_cast<int>(max_abs_bias_error(r, 450 + 256, 900)));
+  RecordProperty("bias_error_max_after_refill_ns",
+                 static_cast<int>(max_abs_bias_error(r, 450 + 256, 900)));
 }
 
 // ---------------------------------------------------------------- side-by-side on real images
@@ -350,8 +367,9 @@ TEST(SideBySideReplay, WrongTypesAndHugeHeadersAreFrameErrorsNotFatal) {
   ASSERT_TRUE(cv::imwrite(dir + "/1.png", cv::Mat(10, 16, CV_16UC1, cv::Scalar(1000))));
   {
     std::ofstream out(dir + "/2.png", std::ios::binary);
-    const unsigned char hdr[] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n', 0, 0, 0, 13, 'I', 'H', 'D', 'R',
-                                 0, 1, 0x86, 0xa0, 0, 1, 0x86, 0xa0, 8, 0, 0, 0, 0};
+    const unsigned char hdr[] = {0x89, 'P', 'N',  'G',  '\r', '\n', 0x1a, '\n', 0,    0,
+                                 0,    13,  'I',  'H',  'D',  'R',  0,    1,    0x86, 0xa0,
+                                 0,    1,   0x86, 0xa0, 8,    0,    0,    0,    0};
     out.write(reinterpret_cast<const char*>(hdr), sizeof hdr);
     out << std::string(64, 'x');
   }
@@ -361,9 +379,11 @@ TEST(SideBySideReplay, WrongTypesAndHugeHeadersAreFrameErrorsNotFatal) {
   StreamFrame f;
   ASSERT_EQ(cam.stereo->grab(f, 10ms), SourceStatus::Ok) << cam.stereo->last_error();
   EXPECT_EQ(cam.stereo->grab(f, 10ms), SourceStatus::Error);
-  EXPECT_NE(cam.stereo->last_error().find("frame 2"), std::string::npos) << cam.stereo->last_error();
+  EXPECT_NE(cam.stereo->last_error().find("frame 2"), std::string::npos)
+      << cam.stereo->last_error();
   EXPECT_EQ(cam.stereo->grab(f, 10ms), SourceStatus::Error);
-  EXPECT_NE(cam.stereo->last_error().find("frame 3 cannot be read"), std::string::npos) << cam.stereo->last_error();
+  EXPECT_NE(cam.stereo->last_error().find("frame 3 cannot be read"), std::string::npos)
+      << cam.stereo->last_error();
   ASSERT_EQ(cam.stereo->grab(f, 10ms), SourceStatus::Ok) << cam.stereo->last_error();
   EXPECT_EQ(cv::norm(f.image, good(cv::Rect(0, 0, 8, 10)), cv::NORM_INF), 0.0);
   EXPECT_EQ(cam.stereo->grab(f, 10ms), SourceStatus::Gone);
@@ -506,7 +526,8 @@ TEST(UvcStereoOnRealFrames, EurocPairsThroughVideoCaptureSplitExactly) {
     UvcStereoSource wrong(p);
     FAIL() << "expected InputError";
   } catch (const InputError& ex) {
-    EXPECT_NE(std::string(ex.what()).find("delivers 1504x480, expected a side-by-side 1280x480"), std::string::npos)
+    EXPECT_NE(std::string(ex.what()).find("delivers 1504x480, expected a side-by-side 1280x480"),
+              std::string::npos)
         << ex.what();
   }
 }
@@ -525,7 +546,8 @@ TEST(CameraStreamsSet, MovesIntoFreeSlotsAndRefusesTakenOnes) {
   sp.stereo.rate_hz = 0.0;
   cam.apply_rates(sp);
   EXPECT_EQ(sp.stereo.rate_hz, 12.5);
-  EXPECT_EQ(sp.imu.rate_hz, SensorSync::Params::stereo_only().imu.rate_hz);  // no IMU here: untouched
+  EXPECT_EQ(sp.imu.rate_hz,
+            SensorSync::Params::stereo_only().imu.rate_hz);  // no IMU here: untouched
   SensorSet set;
   cam.move_into(set);
   ASSERT_TRUE(set.stereo);
@@ -535,7 +557,8 @@ TEST(CameraStreamsSet, MovesIntoFreeSlotsAndRefusesTakenOnes) {
     second.move_into(set);
     FAIL() << "expected ConfigError";
   } catch (const ConfigError& ex) {
-    EXPECT_NE(std::string(ex.what()).find("already has a stereo stream"), std::string::npos) << ex.what();
+    EXPECT_NE(std::string(ex.what()).find("already has a stereo stream"), std::string::npos)
+        << ex.what();
   }
   EXPECT_TRUE(second.stereo);  // nothing was moved
 }
@@ -576,7 +599,8 @@ TEST(CameraSource, ReplayedEurocPairsBecomeFrameSetsThroughSensorSync) {
   SensorSync::Params no_rate = SensorSync::Params::stereo_only();
   no_rate.imu.rate_hz = 0.0;
   try {
-    open_camera_source("sbs:" + dir, Calibration{}, no_rate, std::make_unique<MemoryImuSource>(std::vector<ImuSample>{}));
+    open_camera_source("sbs:" + dir, Calibration{}, no_rate,
+                       std::make_unique<MemoryImuSource>(std::vector<ImuSample>{}));
     FAIL() << "expected ConfigError";
   } catch (const ConfigError& ex) {
     EXPECT_NE(std::string(ex.what()).find("imu.rate_hz is 0"), std::string::npos) << ex.what();

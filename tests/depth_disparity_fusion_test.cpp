@@ -28,10 +28,10 @@ TEST(DepthDisparityFusion, ValidSensorDepthOverridesStereo) {
   //        measured stereo at col 2, nothing at col 3.
   const float nan = std::numeric_limits<float>::quiet_NaN();
   cv::Mat sensor = (cv::Mat_<float>(3, 4) << 1.0f, 1.1f, 1.2f, 1.3f,  //
-                    0.f, nan, 0.05f, 99.f,                              //
+                    0.f, nan, 0.05f, 99.f,                            //
                     2.0f, 0.f, 2.5f, 0.f);
   cv::Mat stereo = (cv::Mat_<float>(3, 4) << 1.5f, 1.6f, 0.f, nan,  //
-                    3.0f, 3.1f, 3.2f, 3.3f,                          //
+                    3.0f, 3.1f, 3.2f, 3.3f,                         //
                     0.f, 4.0f, 4.5f, -1.f);
   cv::Mat sensor_filled = (cv::Mat_<std::uint8_t>(3, 4) << 0, 0, 0, 0, 0, 0, 0, 0, 255, 0, 255, 0);
   cv::Mat stereo_filled = (cv::Mat_<std::uint8_t>(3, 4) << 0, 0, 0, 0, 0, 0, 0, 0, 0, 255, 0, 0);
@@ -39,7 +39,8 @@ TEST(DepthDisparityFusion, ValidSensorDepthOverridesStereo) {
   DepthDisparityFusion::Result out;
   fuse({sensor, stereo, sensor_filled, stereo_filled}, out);
 
-  const float want_d[3][4] = {{1.0f, 1.1f, 1.2f, 1.3f}, {3.0f, 3.1f, 3.2f, 3.3f}, {2.0f, 4.0f, 4.5f, 0.f}};
+  const float want_d[3][4] = {
+      {1.0f, 1.1f, 1.2f, 1.3f}, {3.0f, 3.1f, 3.2f, 3.3f}, {2.0f, 4.0f, 4.5f, 0.f}};
   const std::uint8_t want_s[3][4] = {{1, 1, 1, 1}, {2, 2, 2, 2}, {3, 3, 2, 0}};
   for (int v = 0; v < 3; ++v)
     for (int u = 0; u < 4; ++u) {

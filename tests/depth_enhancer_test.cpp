@@ -3,16 +3,16 @@
 // camera. Sensor depth is the true depth with a structured-light-like loss (range limit, blobs,
 // dropout). Checked: density sensor < re-matched < guided-filled, accuracy of every stage against
 // the true depth, both matchers, the registration path, raw-calibration rectification, statuses.
-#include <cmath>
 #include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <limits>
 #include <random>
 #include <utility>
 #include <vector>
 
-#include <Eigen/Geometry>
 #include <gtest/gtest.h>
+#include <Eigen/Geometry>
 #include <opencv2/imgproc.hpp>
 
 #include <cstdio>
@@ -59,7 +59,9 @@ double texture(const cv::Vec3d& p, int surface) {
   auto cell = [&](double s) {
     return (hash3(static_cast<std::int64_t>(std::floor(p[0] / s)) + surface * 7919,
                   static_cast<std::int64_t>(std::floor(p[1] / s)),
-                  static_cast<std::int64_t>(std::floor(p[2] / s))) & 0xFFFF) / 65535.0;
+                  static_cast<std::int64_t>(std::floor(p[2] / s))) &
+            0xFFFF) /
+           65535.0;
   };
   return 0.6 * cell(0.03) + 0.4 * cell(0.09);
 }
@@ -71,24 +73,36 @@ double cast(const cv::Vec3d& o, const cv::Vec3d& d, int& surface, cv::Vec3d& hit
   surface = -1;
   if (d[1] > 1e-9) {
     const double t = (1.2 - o[1]) / d[1];
-    if (t > 0 && t < best) { best = t; surface = 0; }
+    if (t > 0 && t < best) {
+      best = t;
+      surface = 0;
+    }
   }
   if (d[2] > 1e-9) {
     const double t = (6.0 - o[2]) / d[2];
-    if (t > 0 && t < best) { best = t; surface = 1; }
+    if (t > 0 && t < best) {
+      best = t;
+      surface = 1;
+    }
   }
   const cv::Vec3d lo(-0.4, 0.5, 2.2), hi(0.4, 1.2, 2.6);
   double t0 = 0, t1 = best;
   bool ok = true;
   for (int k = 0; k < 3 && ok; ++k) {
-    if (std::abs(d[k]) < 1e-12) { ok = o[k] >= lo[k] && o[k] <= hi[k]; continue; }
+    if (std::abs(d[k]) < 1e-12) {
+      ok = o[k] >= lo[k] && o[k] <= hi[k];
+      continue;
+    }
     double a = (lo[k] - o[k]) / d[k], b = (hi[k] - o[k]) / d[k];
     if (a > b) std::swap(a, b);
     t0 = std::max(t0, a);
     t1 = std::min(t1, b);
     ok = t0 <= t1;
   }
-  if (ok && t0 > 0 && t0 < best) { best = t0; surface = 2; }
+  if (ok && t0 > 0 && t0 < best) {
+    best = t0;
+    surface = 2;
+  }
   hit = o + best * d;
   return best;
 }
@@ -105,7 +119,8 @@ void render(const CameraIntrinsics& K, const cv::Vec3d& centre, cv::Mat& grey, c
       const double t = cast(centre, d, s, hit);
       depth.at<float>(v, u) = static_cast<float>(t);  // d has unit z: t is the depth
       const double shade = s == 0 ? 0.85 : (s == 1 ? 0.65 : 1.0);
-      grey.at<std::uint8_t>(v, u) = cv::saturate_cast<std::uint8_t>(30 + 200 * shade * texture(hit, s));
+      grey.at<std::uint8_t>(v, u) =
+          cv::saturate_cast<std::uint8_t>(30 + 200 * shade * texture(hit, s));
     }
 }
 
@@ -115,7 +130,8 @@ cv::Mat sensor_from(const cv::Mat& truth, std::uint32_t seed) {
   d.setTo(0.f, truth > 4.0f);
   std::mt19937 rng(seed);
   std::uniform_int_distribution<int> xu(0, W - 1), yu(0, H - 1), ru(4, 14);
-  for (int i = 0; i < 40; ++i) cv::circle(d, {xu(rng), yu(rng)}, ru(rng), cv::Scalar(0.f), cv::FILLED);
+  for (int i = 0; i < 40; ++i)
+    cv::circle(d, {xu(rng), yu(rng)}, ru(rng), cv::Scalar(0.f), cv::FILLED);
   std::bernoulli_distribution drop(0.10);
   for (int v = 0; v < H; ++v)
     for (int u = 0; u < W; ++u)
@@ -261,9 +277,10 @@ TEST_P(DepthEnhancerMatchers, DensityGrowsSensorRematchedGuidedAndStaysAccurate)
   EXPECT_EQ(cv::countNonZero(sensor.source == 1), cv::countNonZero(s.frame.depth));
   EXPECT_EQ(cv::countNonZero(sensor.source == 2), 0);
   EXPECT_GT(sensor.density.final, sensor.density.sensor);
-  // Dropout holes (truth inside the sensor's 4 m) are filled accurately. Holes whose truth is beyond
-  // the range (the 6 m wall above the 2.2 m box) look like dropouts next to the box: colour cannot
-  // tell them apart here, so up to max_fill_radius_px of box depth is invented there; count it.
+  // Dropout holes (truth inside the sensor's 4 m) are filled accurately. Holes whose truth is
+  // beyond the range (the 6 m wall above the 2.2 m box) look like dropouts next to the box: colour
+  // cannot tell them apart here, so up to max_fill_radius_px of box depth is invented there; count
+  // it.
   const cv::Mat in_range = (sensor.source == 3) & (s.truth < 4.0f);
   const cv::Mat beyond = (sensor.source == 3) & (s.truth >= 4.0f);
   const Errors e_sensor_filled = rel_errors(sensor.depth, s.truth, in_range);
@@ -300,7 +317,8 @@ TEST(DepthEnhancer, RegistersStereoDepthIntoAnOffsetColourCamera) {
   cv::Mat dl, gray_l, disp(H, W, CV_32FC1);
   render(make_K(), {0, 0, 0}, gray_l, dl);
   for (int v = 0; v < H; ++v)
-    for (int u = 0; u < W; ++u) disp.at<float>(v, u) = static_cast<float>(kF * kB) / dl.at<float>(v, u);
+    for (int u = 0; u < W; ++u)
+      disp.at<float>(v, u) = static_cast<float>(kF * kB) / dl.at<float>(v, u);
   const TrueDisparity truth_matcher(disp);
   DepthEnhancer::Result exact, unregistered;
   DepthEnhancer(p, s.calib, &truth_matcher)(s.frame, ws, exact);
@@ -319,8 +337,8 @@ TEST(DepthEnhancer, RegistersStereoDepthIntoAnOffsetColourCamera) {
     return static_cast<double>(bad) / std::max(n, 1);
   };
   EXPECT_GT(cv::countNonZero(exact.depth), W * H * 9 / 10);
-  EXPECT_LT(gross(exact.depth), 0.01);          // registered: < 1 % of pixels off by > 1 %
-  EXPECT_GT(gross(unregistered.depth), 0.10);   // the 2 cm height offset alone moves the floor
+  EXPECT_LT(gross(exact.depth), 0.01);         // registered: < 1 % of pixels off by > 1 %
+  EXPECT_GT(gross(unregistered.depth), 0.10);  // the 2 cm height offset alone moves the floor
 }
 
 TEST(DepthEnhancer, RectifiesARawPairWithTheCalibration) {
@@ -443,7 +461,8 @@ TEST(DepthEnhancer, BadInputGivesStatusesAndConfigErrors) {
   Calibration apart = s.calib;
   apart.stereo.has_raw = true;
   apart.stereo.left_raw = apart.stereo.right_raw = make_K();
-  apart.stereo.R_right_left = Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  apart.stereo.R_right_left =
+      Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitY()).toRotationMatrix();
   apart.stereo.t_right_left = Eigen::Vector3d(-kB, 0, 0);
   try {
     DepthEnhancer e(DepthEnhancer::Params::stereo_only(), apart, StereoKind::Sgbm, stereo_params());
@@ -469,7 +488,8 @@ TEST(DepthEnhancer, BadInputGivesStatusesAndConfigErrors) {
                     stereo_params());
     FAIL() << "expected ConfigError";
   } catch (const ConfigError& e) {
-    EXPECT_NE(std::string(e.what()).find("does not fit the rectified width 48"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("does not fit the rectified width 48"), std::string::npos)
+        << e.what();
   }
   // Bad params are all reported.
   DepthEnhancer::Params p;
@@ -480,7 +500,9 @@ TEST(DepthEnhancer, BadInputGivesStatusesAndConfigErrors) {
     FAIL() << "expected ConfigError";
   } catch (const ConfigError& e) {
     const std::string m = e.what();
-    EXPECT_NE(m.find("DepthEnhancer::Params::min_depth_m = 0: must be in (0, 10]"), std::string::npos) << m;
+    EXPECT_NE(m.find("DepthEnhancer::Params::min_depth_m = 0: must be in (0, 10]"),
+              std::string::npos)
+        << m;
     EXPECT_NE(m.find("min_density = 2"), std::string::npos) << m;
   }
   EXPECT_EQ(depth_enhancer_mode("dual"), DepthEnhancer::Mode::Dual);
@@ -520,16 +542,19 @@ SimRow run_sim(const std::string& scene, const char* matcher, std::size_t index)
   r.err_sensor = rel_errors(out.depth, f.gt_depth, (out.source == 1) & has_gt).median;
   r.err_stereo = rel_errors(out.depth, f.gt_depth, (out.source == 2) & has_gt).median;
   r.err_filled = rel_errors(out.depth, f.gt_depth, (out.source == 3) & has_gt).median;
-  std::printf("| sim:%s #%zu | %s | %.1f %% | %.1f %% | %.1f %% | %.2f %% | %.2f %% | %.2f %% |\n", scene.c_str(),
-              index, matcher, 100 * r.sensor, 100 * r.rematched, 100 * r.guided, 100 * r.err_sensor,
-              100 * r.err_stereo, 100 * r.err_filled);
+  std::printf("| sim:%s #%zu | %s | %.1f %% | %.1f %% | %.1f %% | %.2f %% | %.2f %% | %.2f %% |\n",
+              scene.c_str(), index, matcher, 100 * r.sensor, 100 * r.rematched, 100 * r.guided,
+              100 * r.err_sensor, 100 * r.err_stereo, 100 * r.err_filled);
   return r;
 }
 
 TEST(DepthEnhancerSim, DensityTableOnTheSimulatorScenes) {
-  std::printf("| input | matcher | sensor depth | + re-matching | + guided filter | median rel. error: sensor | stereo | filled |\n");
+  std::printf(
+      "| input | matcher | sensor depth | + re-matching | + guided filter | median rel. error: "
+      "sensor | stereo | filled |\n");
   for (const char* matcher : {"elas", "sgbm"})
-    for (const char* scene : {"office", "corridor", "steps", "dropoff", "school_road", "playground", "open_field"}) {
+    for (const char* scene :
+         {"office", "corridor", "steps", "dropoff", "school_road", "playground", "open_field"}) {
       const SimRow r = run_sim(scene, matcher, 15);
       const std::string sc = scene;
       EXPECT_LT(r.sensor + 0.1, r.rematched) << scene;
@@ -558,8 +583,8 @@ struct RealRow {
   double stereo_left = 0, guided = 0, in_range = 0;
 };
 
-RealRow run_real(const std::string& name, const cv::Mat& left, const cv::Mat& right, StereoCalibration st,
-                 const char* matcher, float max_depth_m) {
+RealRow run_real(const std::string& name, const cv::Mat& left, const cv::Mat& right,
+                 StereoCalibration st, const char* matcher, float max_depth_m) {
   Calibration c;
   const StereoRectifier rect(st);
   c.color = rect.rectified();
@@ -580,8 +605,8 @@ RealRow run_real(const std::string& name, const cv::Mat& left, const cv::Mat& ri
   r.stereo_left = out.density.stereo_left;
   r.guided = out.density.final;
   r.in_range = out.density.in_range;
-  std::printf("| %s | %s | - | %.1f %% | %.1f %% (%.1f %% of the reachable) |\n", name.c_str(), matcher,
-              100 * out.density.fused, 100 * r.guided, 100 * r.in_range);
+  std::printf("| %s | %s | - | %.1f %% | %.1f %% (%.1f %% of the reachable) |\n", name.c_str(),
+              matcher, 100 * out.density.fused, 100 * r.guided, 100 * r.in_range);
   return r;
 }
 
@@ -613,15 +638,17 @@ StereoCalibration euroc_calibration() {
     K.dist = d;
     return K;
   };
-  st.left_raw = cam(458.654, 457.296, 367.215, 248.375, {-0.28340811, 0.07395907, 0.00019359, 1.76187114e-05, 0});
-  st.right_raw = cam(457.587, 456.134, 379.999, 255.238, {-0.28368365, 0.07451284, -0.00010473, -3.55590700e-05, 0});
+  st.left_raw = cam(458.654, 457.296, 367.215, 248.375,
+                    {-0.28340811, 0.07395907, 0.00019359, 1.76187114e-05, 0});
+  st.right_raw = cam(457.587, 456.134, 379.999, 255.238,
+                     {-0.28368365, 0.07451284, -0.00010473, -3.55590700e-05, 0});
   Eigen::Matrix4d T_B_c0, T_B_c1;
   T_B_c0 << 0.0148655429818, -0.999880929698, 0.00414029679422, -0.0216401454975, 0.999557249008,
-      0.0149672133247, 0.025715529948, -0.064676986768, -0.0257744366974, 0.00375618835797, 0.999660727178,
-      0.00981073058949, 0, 0, 0, 1;
+      0.0149672133247, 0.025715529948, -0.064676986768, -0.0257744366974, 0.00375618835797,
+      0.999660727178, 0.00981073058949, 0, 0, 0, 1;
   T_B_c1 << 0.0125552670891, -0.999755099723, 0.0182237714554, -0.0198435579556, 0.999598781151,
-      0.0130119051815, 0.0251588363115, 0.0453689425024, -0.0253898008918, 0.0179005838253, 0.999517347078,
-      0.00786212447038, 0, 0, 0, 1;
+      0.0130119051815, 0.0251588363115, 0.0453689425024, -0.0253898008918, 0.0179005838253,
+      0.999517347078, 0.00786212447038, 0, 0, 0, 1;
   const Eigen::Matrix4d T_c1_c0 = T_B_c1.inverse() * T_B_c0;
   st.R_right_left = T_c1_c0.topLeftCorner<3, 3>();
   st.t_right_left = T_c1_c0.topRightCorner<3, 1>();
@@ -653,7 +680,8 @@ TEST(DepthEnhancerReal, DensityOnRealStereoFrames) {
   const StereoCalibration pcl_st = rectified_pair(640, 480, 700.0, 319.5, 239.5, 0.12);
   std::printf("| input | matcher | sensor depth | + re-matching | + guided filter |\n");
   for (const char* matcher : {"elas", "sgbm"}) {
-    const RealRow e = run_real("EuRoC V1_01 cam0/cam1 (raw, rectified here)", el, er, euroc_st, matcher, 20.f);
+    const RealRow e =
+        run_real("EuRoC V1_01 cam0/cam1 (raw, rectified here)", el, er, euroc_st, matcher, 20.f);
     const RealRow k = run_real("KITTI odometry 00 pair", kl, kr, kitti_st, matcher, 80.f);
     const RealRow c = run_real("PCL car pair", pl, pr, pcl_st, matcher, 1000.f);
     for (const RealRow* r : {&e, &k, &c}) {

@@ -66,7 +66,8 @@ Hit cast(const Eigen::Vector3d& o, const Eigen::Vector3d& dir, const Eigen::Vect
 }
 
 // Renders depth (and a box mask) in a camera with pose T_cam_a (A -> camera).
-void render(const CameraIntrinsics& K, const Eigen::Matrix4d& T_cam_a, cv::Mat& depth, cv::Mat& box) {
+void render(const CameraIntrinsics& K, const Eigen::Matrix4d& T_cam_a, cv::Mat& depth,
+            cv::Mat& box) {
   depth.create(K.height, K.width, CV_32FC1);
   box.create(K.height, K.width, CV_8UC1);
   const Eigen::Matrix4d T_a_cam = T_cam_a.inverse();
@@ -120,7 +121,8 @@ TEST(DepthRegistration, MatchesTheSceneRenderedInTheTargetCamera) {
       const Eigen::Vector4d pa = T_a_b * pb;
       const double ua = Ka.fx * pa.x() / pa.z() + Ka.cx, va = Ka.fy * pa.y() / pa.z() + Ka.cy;
       if (ua < 2 || va < 2 || ua > 637 || va > 477) continue;
-      const float za = da.at<float>(static_cast<int>(std::lround(va)), static_cast<int>(std::lround(ua)));
+      const float za =
+          da.at<float>(static_cast<int>(std::lround(va)), static_cast<int>(std::lround(ua)));
       const bool visible_in_a = std::abs(za - pa.z()) < 0.02;
       // Skip pixels next to a depth edge in B: there rounding legitimately picks either side.
       cv::Mat win = db(cv::Rect(u - 2, v - 2, 5, 5));
@@ -228,8 +230,10 @@ TEST(DepthRegistration, SimilarCamerasCloseOnePixelCracks) {
       if (!inner.at<std::uint8_t>(v, u)) continue;
       if (raw.depth.at<float>(v, u) == 0.f) ++raw_holes;
       const float r = closed.depth.at<float>(v, u);
-      if (r == 0.f) ++closed_holes;
-      else if (std::abs(r - db.at<float>(v, u)) > 0.01f) ++closed_bad;
+      if (r == 0.f)
+        ++closed_holes;
+      else if (std::abs(r - db.at<float>(v, u)) > 0.01f)
+        ++closed_bad;
     }
   EXPECT_GT(raw_holes, n / 20) << raw_holes << " of " << n;
   EXPECT_EQ(closed_holes + closed_bad, 0) << closed_holes << " holes, " << closed_bad << " bad";
@@ -273,7 +277,8 @@ TEST(DepthRegistration, RejectsBadParamsAndInput) {
     FAIL() << "expected ConfigError";
   } catch (const ConfigError& e) {
     const std::string m = e.what();
-    EXPECT_NE(m.find("DepthRegistration::Params::min_depth_m = -1: must be > 0"), std::string::npos) << m;
+    EXPECT_NE(m.find("DepthRegistration::Params::min_depth_m = -1: must be > 0"), std::string::npos)
+        << m;
     EXPECT_NE(m.find("crack_depth_tol = 2"), std::string::npos) << m;
   }
   const DepthRegistration reg{DepthRegistration::Params{}};

@@ -47,8 +47,9 @@ Frame render(const Corridor& c) {
   const Eigen::Vector3f o(0, 0, c.camera_height);
   for (int v = 0; v < 480; ++v) {
     for (int u = 0; u < 640; ++u) {
-      const Eigen::Vector3f r = f.R * Eigen::Vector3f(static_cast<float>((u - f.K.cx) / f.K.fx),
-                                                       static_cast<float>((v - f.K.cy) / f.K.fy), 1.f);
+      const Eigen::Vector3f r =
+          f.R * Eigen::Vector3f(static_cast<float>((u - f.K.cx) / f.K.fx),
+                                static_cast<float>((v - f.K.cy) / f.K.fy), 1.f);
       float best = 1e9f;
       bool floor = false;
       if (r.z() < 0) {
@@ -114,7 +115,8 @@ TEST(DirectionSonifier, StraightCorridorGivesItsLengthAndWidthInTheCentreSector)
       // width: edges quantised to one azimuth cell (1 deg) each side at the median range, plus the
       // cells where wall foot and floor share a cell
       const float median_range = 0.5f * (1.5f + length);
-      const float tol = 2.f * median_range * std::tan(p.angle_bin_deg * static_cast<float>(M_PI) / 180.f) + 0.1f;
+      const float tol =
+          2.f * median_range * std::tan(p.angle_bin_deg * static_cast<float>(M_PI) / 180.f) + 0.1f;
       EXPECT_NEAR(centre.width_m, width, tol) << "W " << width << " L " << length;
     }
   }
@@ -158,8 +160,10 @@ TEST(DirectionSonifier, GainRisesWithLengthAndPitchWithWidth) {
     EXPECT_GT(centre.gain, last_gain) << length;
     last_gain = centre.gain;
     const auto& p = s.sonifier.params();
-    EXPECT_NEAR(centre.gain, p.gain_min + (1 - p.gain_min) * std::pow(centre.length_m / p.max_length_m, p.gain_gamma),
-                1e-5f);
+    EXPECT_NEAR(
+        centre.gain,
+        p.gain_min + (1 - p.gain_min) * std::pow(centre.length_m / p.max_length_m, p.gain_gamma),
+        1e-5f);
   }
   float last_pitch = 0.f;
   for (const float width : {0.8f, 1.2f, 1.8f, 2.6f}) {
@@ -172,7 +176,9 @@ TEST(DirectionSonifier, GainRisesWithLengthAndPitchWithWidth) {
     EXPECT_GT(centre.pitch_hz, last_pitch) << width;
     last_pitch = centre.pitch_hz;
     const auto& p = s.sonifier.params();
-    EXPECT_NEAR(centre.pitch_hz, p.pitch_min_hz * std::exp2(p.pitch_octaves * centre.width_m / p.max_width_m), 1e-2f);
+    EXPECT_NEAR(centre.pitch_hz,
+                p.pitch_min_hz * std::exp2(p.pitch_octaves * centre.width_m / p.max_width_m),
+                1e-2f);
   }
 }
 
@@ -213,7 +219,8 @@ TEST(DirectionSonifier, UnknownFrameStatusMakesEveryCueUnknownAndNeverKeepsTheOl
   EXPECT_NEAR(d.cues[2].length_m, ok_length, 0.25f);
   // an unknown frame does not even need a valid mask
   const cv::Mat empty;
-  d.sonifier({empty, empty, f.plane, f.K, f.R, f.camera_height, Status::NoGround}, d.ws, d.state, d.cues);
+  d.sonifier({empty, empty, f.plane, f.K, f.R, f.camera_height, Status::NoGround}, d.ws, d.state,
+             d.cues);
   EXPECT_EQ(d.cues[0].state, CueState::Unknown);
 }
 
@@ -310,27 +317,33 @@ TEST(DirectionSonifier, ParamsAndInputValidation) {
     FAIL() << "no ConfigError";
   } catch (const ConfigError& e) {
     const std::string m = e.what();
-    EXPECT_THAT(m, ::testing::HasSubstr("DirectionSonifier::Params::sectors = 0: must be in [1, 64]"));
-    EXPECT_THAT(m, ::testing::HasSubstr("DirectionSonifier::Params::smoothing_alpha = 0: must be in (0, 1]"));
+    EXPECT_THAT(m,
+                ::testing::HasSubstr("DirectionSonifier::Params::sectors = 0: must be in [1, 64]"));
+    EXPECT_THAT(m, ::testing::HasSubstr(
+                       "DirectionSonifier::Params::smoothing_alpha = 0: must be in (0, 1]"));
     EXPECT_THAT(
         m, ::testing::HasSubstr("DirectionSonifier::Params::max_gap_m = -1: must be in [0, 100]"));
     EXPECT_THAT(m, ::testing::HasSubstr(
                        "DirectionSonifier::Params::unknown_after_frames = 0: must be in [1, 300]"));
-    EXPECT_THAT(m, ::testing::HasSubstr("DirectionSonifier::Params::sample_step = 0: must be in [1, 16]"));
+    EXPECT_THAT(
+        m, ::testing::HasSubstr("DirectionSonifier::Params::sample_step = 0: must be in [1, 16]"));
   }
   Corridor c;
   const Frame f = render(c);
   Sonify s(DirectionSonifier::Params{});
   const cv::Mat small(240, 320, CV_32FC3, cv::Scalar::all(kNaN));
   try {
-    s.sonifier({f.mask, small, f.plane, f.K, f.R, f.camera_height, Status::Ok}, s.ws, s.state, s.cues);
+    s.sonifier({f.mask, small, f.plane, f.K, f.R, f.camera_height, Status::Ok}, s.ws, s.state,
+               s.cues);
     FAIL() << "no InputError";
   } catch (const InputError& e) {
-    EXPECT_THAT(e.what(), ::testing::HasSubstr("cloud must be CV_32FC3 of the mask size 640x480, got 320x240"));
+    EXPECT_THAT(e.what(), ::testing::HasSubstr(
+                              "cloud must be CV_32FC3 of the mask size 640x480, got 320x240"));
   }
   cv::Mat mask16;
   f.mask.convertTo(mask16, CV_16UC1);
-  EXPECT_THROW(s.sonifier({mask16, f.cloud, f.plane, f.K, f.R, f.camera_height, Status::Ok}, s.ws, s.state, s.cues),
+  EXPECT_THROW(s.sonifier({mask16, f.cloud, f.plane, f.K, f.R, f.camera_height, Status::Ok}, s.ws,
+                          s.state, s.cues),
                InputError);
   EXPECT_STREQ(to_string(CueState::Blocked), "blocked");
   EXPECT_STREQ(to_string(CueState::Ok), "ok");

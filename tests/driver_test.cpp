@@ -56,7 +56,8 @@ Recording make_recording(int frames) {
   return r;
 }
 
-SensorSet sensors_from(const Recording& r, MemoryImageStream::Params ip = {}, MemoryImuSource::Params mp = {}) {
+SensorSet sensors_from(const Recording& r, MemoryImageStream::Params ip = {},
+                       MemoryImuSource::Params mp = {}) {
   SensorSet s;
   s.color = std::make_unique<MemoryImageStream>(StreamKind::Color, cv::Size(64, 48), r.color, ip);
   s.depth = std::make_unique<MemoryImageStream>(StreamKind::Depth, cv::Size(64, 48), r.depth, ip);
@@ -87,8 +88,8 @@ std::uint64_t hash_frame_set(const FrameSet& fs) {
   return h;
 }
 
-std::vector<std::uint64_t> run_driver(Driver::Mode mode, const Recording& rec, int callback_sleep_us,
-                                      Driver::Stats* stats = nullptr) {
+std::vector<std::uint64_t> run_driver(Driver::Mode mode, const Recording& rec,
+                                      int callback_sleep_us, Driver::Stats* stats = nullptr) {
   Driver::Params p = Driver::Params::playback();
   p.mode = mode;
   std::vector<std::uint64_t> hashes;
@@ -96,7 +97,8 @@ std::vector<std::uint64_t> run_driver(Driver::Mode mode, const Recording& rec, i
   sp.imu.rate_hz = 200.0;
   Driver d(p, sp, sensors_from(rec), [&](const FrameSet& fs) {
     hashes.push_back(hash_frame_set(fs));
-    if (callback_sleep_us > 0) std::this_thread::sleep_for(std::chrono::microseconds(callback_sleep_us));
+    if (callback_sleep_us > 0)
+      std::this_thread::sleep_for(std::chrono::microseconds(callback_sleep_us));
   });
   d.spin();
   if (stats != nullptr) *stats = d.stats();
@@ -109,7 +111,8 @@ TEST(Driver, ThreadedRecordingRunIsBitIdenticalToSequential) {
   const std::vector<std::uint64_t> seq = run_driver(Driver::Mode::Sequential, rec, 0, &seq_stats);
   const std::vector<std::uint64_t> thr = run_driver(Driver::Mode::Threaded, rec, 0, &thr_stats);
   // A slow pipeline makes the Block policies push back on the capture threads.
-  const std::vector<std::uint64_t> slow = run_driver(Driver::Mode::Threaded, rec, 2000, &slow_stats);
+  const std::vector<std::uint64_t> slow =
+      run_driver(Driver::Mode::Threaded, rec, 2000, &slow_stats);
   // 120 colour frames, 7 of them lost their depth frame (i % 17 == 5) and are answered Never.
   EXPECT_EQ(seq.size(), 113u);
   EXPECT_EQ(seq_stats.unmatched, 7u);
@@ -168,7 +171,8 @@ TEST(Driver, LiveQueueDropsOldestAndDeliversTheNewestWhenThePipelineIsStarved) {
   d.spin();
   const Driver::Stats s = d.stats();
   ASSERT_FALSE(delivered.empty());
-  EXPECT_EQ(delivered.back(), rec.color.back().stamp) << "the newest frame is never the one dropped";
+  EXPECT_EQ(delivered.back(), rec.color.back().stamp)
+      << "the newest frame is never the one dropped";
   EXPECT_GT(s.queue_dropped, 0u);
   // One frame in the callback, at most the queue's capacity waiting, plus the sets the last
   // capture thread decided after the release.
@@ -215,12 +219,13 @@ TEST(Driver, NoDataIsReportedWithinTheStaleBoundAndRecoveryToo) {
   std::vector<DriverEvent> events;
   std::size_t frames = 0;
   Driver d(
-      p, sp, std::move(s), [&](const FrameSet&) { ++frames; }, [&](const DriverEvent& e) { events.push_back(e); },
-      [&] { return clock.load(); });
+      p, sp, std::move(s), [&](const FrameSet&) { ++frames; },
+      [&](const DriverEvent& e) { events.push_back(e); }, [&] { return clock.load(); });
   bool no_data_seen_during_gap = false;
   while (d.spin_once()) {
     clock += kMs;  // 1 ms of driver time per step
-    if (clock.load() > 500 * kMs && clock.load() < 600 * kMs) no_data_seen_during_gap |= d.no_data();
+    if (clock.load() > 500 * kMs && clock.load() < 600 * kMs)
+      no_data_seen_during_gap |= d.no_data();
     ASSERT_LT(clock.load(), 5 * kNanosPerSecond);
   }
   ASSERT_GE(events.size(), 3u);
@@ -252,8 +257,8 @@ TEST(Driver, NoDataBoundIsStaleAfterWithoutStalePeriods) {
   p.poll_period = std::chrono::milliseconds(1);
   std::vector<DriverEvent> events;
   Driver d(
-      p, sp, std::move(s), [&](const FrameSet&) {}, [&](const DriverEvent& e) { events.push_back(e); },
-      [&] { return clock.load(); });
+      p, sp, std::move(s), [&](const FrameSet&) {},
+      [&](const DriverEvent& e) { events.push_back(e); }, [&] { return clock.load(); });
   while (d.spin_once()) {
     clock += kMs;
     ASSERT_LT(clock.load(), 5 * kNanosPerSecond);
@@ -302,8 +307,8 @@ TEST(Driver, ACameraSlowerThanItsNominalRateIsLearntNotFlapping) {
   p.poll_period = std::chrono::milliseconds(1);
   std::vector<DriverEvent> events;
   Driver d(
-      p, sp, std::move(s), [&](const FrameSet&) {}, [&](const DriverEvent& e) { events.push_back(e); },
-      [&] { return clock.load(); });
+      p, sp, std::move(s), [&](const FrameSet&) {},
+      [&](const DriverEvent& e) { events.push_back(e); }, [&] { return clock.load(); });
   while (d.spin_once()) {
     clock += kMs;
     ASSERT_LT(clock.load(), 10 * kNanosPerSecond);
@@ -340,14 +345,16 @@ TEST(Driver, ThreadedWatchdogReportsAStalledCameraAndStopEndsSpin) {
   Driver d(
       Driver::Params::live(), sp, sensors_from(rec, ip, mp), [&](const FrameSet&) { ++frames; },
       [&](const DriverEvent& e) {
-        if (e.kind == DriverEvent::Kind::NoData && !fulfilled.exchange(true)) first_no_data.set_value(e);
+        if (e.kind == DriverEvent::Kind::NoData && !fulfilled.exchange(true))
+          first_no_data.set_value(e);
       });
   std::thread runner([&] { d.spin(); });
   auto fut = first_no_data.get_future();
   const bool got = fut.wait_for(std::chrono::seconds(20)) == std::future_status::ready;
   // On a loaded machine an early scheduling hiccup may already have produced a NoData/DataResumed
   // pair; once every source has stalled for good the state must settle on no data.
-  for (int i = 0; i < 500 && !d.no_data(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  for (int i = 0; i < 500 && !d.no_data(); ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
   const bool no_data_at_stop = d.no_data();
   d.stop();
   runner.join();
@@ -422,8 +429,8 @@ TEST(Driver, EveryCapturedReferenceFrameIsTappedUnmatchedOrLost) {
   std::sort(seen.begin(), seen.end());
   EXPECT_GT(lost, 0u) << "the 2-frame ring must have overflowed";
   EXPECT_EQ(std::adjacent_find(seen.begin(), seen.end()), seen.end()) << "a stamp twice";
-  ASSERT_EQ(seen.size(), frames.size()) << tapped << " tapped, " << unmatched << " unmatched, "
-                                        << lost << " lost";
+  ASSERT_EQ(seen.size(), frames.size())
+      << tapped << " tapped, " << unmatched << " unmatched, " << lost << " lost";
   for (std::size_t i = 0; i < frames.size(); ++i) EXPECT_EQ(seen[i], frames[i].stamp);
 }
 
@@ -453,14 +460,17 @@ TEST(Driver, ABackendThrowingInACaptureThreadIsReportedGoneNotFatal) {
   std::vector<DriverEvent> events;
   std::size_t frames = 0;
   // Lossless so that all three good frames reach the callback whatever the thread timing.
-  Driver d(Driver::Params::playback(), sp, std::move(s), [&](const FrameSet&) { ++frames; },
-           [&](const DriverEvent& e) { events.push_back(e); });
+  Driver d(
+      Driver::Params::playback(), sp, std::move(s), [&](const FrameSet&) { ++frames; },
+      [&](const DriverEvent& e) { events.push_back(e); });
   d.spin();
   EXPECT_EQ(frames, 3u);
-  const auto gone = std::find_if(events.begin(), events.end(),
-                                 [](const DriverEvent& e) { return e.kind == DriverEvent::Kind::SourceGone; });
+  const auto gone = std::find_if(events.begin(), events.end(), [](const DriverEvent& e) {
+    return e.kind == DriverEvent::Kind::SourceGone;
+  });
   ASSERT_NE(gone, events.end());
-  EXPECT_NE(gone->message.find("throwing:color: sensor returned garbage"), std::string::npos) << gone->message;
+  EXPECT_NE(gone->message.find("throwing:color: sensor returned garbage"), std::string::npos)
+      << gone->message;
 }
 
 TEST(Driver, AThrowingPipelineCallbackStopsTheRunAndIsRethrown) {
@@ -557,9 +567,11 @@ TEST(Driver, ParamsViolationsAreAllReported) {
   ASSERT_EQ(problems.size(), 2u);
   EXPECT_EQ(problems[0], "Driver::Params::queue_capacity = 0: must be in [1, 64]");
   EXPECT_EQ(problems[1],
-            "Driver::Params::stale_after + poll_period = 210 ms: must be <= 200 (no data must be reported within 200 ms)");
+            "Driver::Params::stale_after + poll_period = 210 ms: must be <= 200 (no data must be "
+            "reported within 200 ms)");
   SensorSet s;  // no colour source for an enabled colour stream
-  EXPECT_THROW(Driver(Driver::Params{}, SensorSync::Params::structure(), std::move(s), [](const FrameSet&) {}),
+  EXPECT_THROW(Driver(Driver::Params{}, SensorSync::Params::structure(), std::move(s),
+                      [](const FrameSet&) {}),
                ConfigError);
 }
 
@@ -575,8 +587,10 @@ TEST(BoundedQueue, DropOldestKeepsTheNewestAndDropNewestTheOldest) {
   EXPECT_EQ(newest.dropped(), 7u);
   std::vector<int> got_oldest, got_newest;
   int v = 0;
-  while (oldest.pop(v, std::chrono::nanoseconds(0)) == BoundedQueue<int>::PopResult::Popped) got_oldest.push_back(v);
-  while (newest.pop(v, std::chrono::nanoseconds(0)) == BoundedQueue<int>::PopResult::Popped) got_newest.push_back(v);
+  while (oldest.pop(v, std::chrono::nanoseconds(0)) == BoundedQueue<int>::PopResult::Popped)
+    got_oldest.push_back(v);
+  while (newest.pop(v, std::chrono::nanoseconds(0)) == BoundedQueue<int>::PopResult::Popped)
+    got_newest.push_back(v);
   EXPECT_EQ(got_oldest, (std::vector<int>{7, 8, 9}));
   EXPECT_EQ(got_newest, (std::vector<int>{0, 1, 2}));
 }
@@ -613,7 +627,7 @@ TEST(BoundedQueue, ExchangeRecyclesBuffersInsteadOfReallocating) {
   BoundedQueue<cv::Mat> q(2, OverflowPolicy::DropOldest);
   cv::Mat a(480, 640, CV_8UC3), b;
   const uchar* a_data = a.data;
-  q.push(a);                 // a now holds the slot's previous (empty) value
+  q.push(a);  // a now holds the slot's previous (empty) value
   EXPECT_TRUE(a.empty());
   ASSERT_EQ(q.pop(b, std::chrono::nanoseconds(0)), BoundedQueue<cv::Mat>::PopResult::Popped);
   EXPECT_EQ(b.data, a_data);  // same buffer, no copy

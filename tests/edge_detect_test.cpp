@@ -1,7 +1,7 @@
-// The grower's hand-written blur + grey + Canny (libtraversable/core/stages/edge_detect.hpp) against
-// the OpenCV 4.6 calls they replace, on real frames of every indoor/outdoor set in ../shared/data,
-// simulator frames, and random-noise images (the densest edges, every gradient direction). They must
-// be bit-identical: the grower's masks then cannot change by the replacement.
+// The grower's hand-written blur + grey + Canny (libtraversable/core/stages/edge_detect.hpp)
+// against the OpenCV 4.6 calls they replace, on real frames of every indoor/outdoor set in
+// ../shared/data, simulator frames, and random-noise images (the densest edges, every gradient
+// direction). They must be bit-identical: the grower's masks then cannot change by the replacement.
 #include "stages/edge_detect.hpp"
 
 #include <string>
@@ -43,7 +43,8 @@ std::vector<std::pair<std::string, cv::Mat>> sim_frames() {
     o.render_stereo = false;
     SimSource src(scene, o);
     FrameSet f;
-    while (src.grab(f) == FrameSetSource::Grab::Ok) out.emplace_back(std::string("sim:") + scene, f.color.clone());
+    while (src.grab(f) == FrameSetSource::Grab::Ok)
+      out.emplace_back(std::string("sim:") + scene, f.color.clone());
   }
   return out;
 }
@@ -51,7 +52,8 @@ std::vector<std::pair<std::string, cv::Mat>> sim_frames() {
 std::vector<std::pair<std::string, cv::Mat>> noise_frames() {
   std::vector<std::pair<std::string, cv::Mat>> out;
   cv::RNG rng(7);
-  for (const cv::Size sz : {cv::Size(640, 480), cv::Size(33, 31), cv::Size(17, 9), cv::Size(5, 4)}) {
+  for (const cv::Size sz :
+       {cv::Size(640, 480), cv::Size(33, 31), cv::Size(17, 9), cv::Size(5, 4)}) {
     cv::Mat m(sz, CV_8UC3);
     rng.fill(m, cv::RNG::UNIFORM, 0, 256);
     out.emplace_back("noise " + std::to_string(sz.width) + "x" + std::to_string(sz.height), m);
@@ -72,12 +74,15 @@ void our_blur(const cv::Mat& src, int k, int bands, cv::Mat& blurred, cv::Mat& g
   gray.create(src.size(), CV_8UC1);
   cv::Mat scratch;
   for (int b = 0; b < bands; ++b)
-    detail::blur_bgr_rows(src, k, src.rows * b / bands, src.rows * (b + 1) / bands, scratch, blurred, gray);
+    detail::blur_bgr_rows(src, k, src.rows * b / bands, src.rows * (b + 1) / bands, scratch,
+                          blurred, gray);
 }
 
-// banded_hysteresis: each band runs its own hysteresis and edge rows (as the grower's tasks do), then
-// canny_hysteresis_cross completes what crosses between bands; else one hysteresis over the map.
-void our_canny(const cv::Mat& gray, double lo, double hi, int bands, cv::Mat& edges, bool banded_hysteresis = false) {
+// banded_hysteresis: each band runs its own hysteresis and edge rows (as the grower's tasks do),
+// then canny_hysteresis_cross completes what crosses between bands; else one hysteresis over the
+// map.
+void our_canny(const cv::Mat& gray, double lo, double hi, int bands, cv::Mat& edges,
+               bool banded_hysteresis = false) {
   int low = 0, high = 0;
   detail::canny_thresholds(lo, hi, low, high);
   cv::Mat map, scratch;
@@ -94,13 +99,14 @@ void our_canny(const cv::Mat& gray, double lo, double hi, int bands, cv::Mat& ed
       n_cross[b] = detail::canny_hysteresis_band(map, r0, r1, st, n, cross[b].data());
       detail::canny_edges_rows(map, r0, r1, edges);
     }
-    for (int b = 0; b < bands; ++b) detail::canny_hysteresis_cross(map, cross[b].data(), n_cross[b], stack.data(), edges);
+    for (int b = 0; b < bands; ++b)
+      detail::canny_hysteresis_cross(map, cross[b].data(), n_cross[b], stack.data(), edges);
     return;
   }
   int n = 0;
   for (int b = 0; b < bands; ++b)
-    n += detail::canny_nms_rows(gray, low, high, gray.rows * b / bands, gray.rows * (b + 1) / bands, scratch, map,
-                                stack.data() + n);
+    n += detail::canny_nms_rows(gray, low, high, gray.rows * b / bands, gray.rows * (b + 1) / bands,
+                                scratch, map, stack.data() + n);
   detail::canny_hysteresis(map, stack.data(), n);
   detail::canny_edges_rows(map, 0, gray.rows, edges);
 }
@@ -113,8 +119,10 @@ TEST(EdgeDetect, BlurAndGreyAreBitIdenticalToOpenCv) {
         cv::GaussianBlur(img, ref, cv::Size(k, k), 0.0);
         cv::cvtColor(ref, ref_gray, cv::COLOR_BGR2GRAY);
         our_blur(img, k, bands, ours, gray);
-        EXPECT_EQ(cv::norm(ours, ref, cv::NORM_INF), 0.0) << name << " ksize " << k << " bands " << bands;
-        EXPECT_EQ(cv::countNonZero(gray != ref_gray), 0) << name << " ksize " << k << " bands " << bands;
+        EXPECT_EQ(cv::norm(ours, ref, cv::NORM_INF), 0.0)
+            << name << " ksize " << k << " bands " << bands;
+        EXPECT_EQ(cv::countNonZero(gray != ref_gray), 0)
+            << name << " ksize " << k << " bands " << bands;
       }
     }
   }
@@ -128,8 +136,8 @@ TEST(EdgeDetect, GreyIsBitIdenticalToOpenCvForEveryColour) {
   for (int b_hi = 0; b_hi < 16; ++b_hi) {
     for (int g = 0; g < 256; ++g)
       for (int k = 0; k < 256 * 16; ++k)
-        img.at<cv::Vec3b>(g, k) = cv::Vec3b(static_cast<uchar>(b_hi * 16 + k / 256), static_cast<uchar>(g),
-                                            static_cast<uchar>(k % 256));
+        img.at<cv::Vec3b>(g, k) = cv::Vec3b(static_cast<uchar>(b_hi * 16 + k / 256),
+                                            static_cast<uchar>(g), static_cast<uchar>(k % 256));
     cv::cvtColor(img, ref, cv::COLOR_BGR2GRAY);
     our_blur(img, 1, 1, blurred, ours);  // ksize 1: a copy, then grey
     differ += cv::countNonZero(ours != ref);
@@ -155,7 +163,8 @@ TEST(EdgeDetect, CannyIsBitIdenticalToOpenCvL1Aperture3) {
             << name << " thresholds " << t[0] << "/" << t[1] << " bands " << bands;
         our_canny(gray, t[0], t[1], bands, ours_banded, true);
         EXPECT_EQ(cv::countNonZero(ours_banded != ref), 0)
-            << name << " thresholds " << t[0] << "/" << t[1] << " bands " << bands << ", hysteresis per band";
+            << name << " thresholds " << t[0] << "/" << t[1] << " bands " << bands
+            << ", hysteresis per band";
         if (bands == 1 && t[0] == 40 && t[1] == 110) {
           edge_px += cv::countNonZero(ref);
           total_px += static_cast<long>(ref.total());

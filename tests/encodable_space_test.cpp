@@ -7,8 +7,8 @@
 
 #include <gtest/gtest.h>
 
-#include "traversable/errors.hpp"
 #include "synthetic_camera.hpp"
+#include "traversable/errors.hpp"
 
 namespace trav {
 namespace {
@@ -16,8 +16,8 @@ namespace {
 constexpr double kPi = 3.14159265358979323846;
 constexpr float kNone = VirtualScan::kNone;
 
-// Camera -> world for a downward pitch `tilt_deg` and a roll `roll_deg` about the optical axis (right
-// side down positive).
+// Camera -> world for a downward pitch `tilt_deg` and a roll `roll_deg` about the optical axis
+// (right side down positive).
 Eigen::Matrix3f attitude(double tilt_deg, double roll_deg) {
   return test::rolled_camera(static_cast<float>(tilt_deg), static_cast<float>(roll_deg));
 }
@@ -32,15 +32,15 @@ CameraIntrinsics sim_camera() {
   return K;
 }
 
-// Independent check: every pixel's ray (sub-sampled 4x per pixel side at the image border, where the
-// extreme rays are) against the ground plane and against the head band, keeping those whose bearing
-// is within `tol_deg` of `bearing_deg` and whose depth is in range.
+// Independent check: every pixel's ray (sub-sampled 4x per pixel side at the image border, where
+// the extreme rays are) against the ground plane and against the head band, keeping those whose
+// bearing is within `tol_deg` of `bearing_deg` and whose depth is in range.
 struct Brute {
   double d1 = std::numeric_limits<double>::infinity();
   double head = std::numeric_limits<double>::infinity();
 };
-Brute brute_force(const CameraIntrinsics& K, const std::array<double, 2>& range, const Eigen::Matrix3f& Rf,
-                  double h, double bearing_deg, double tol_deg) {
+Brute brute_force(const CameraIntrinsics& K, const std::array<double, 2>& range,
+                  const Eigen::Matrix3f& Rf, double h, double bearing_deg, double tol_deg) {
   const Eigen::Matrix3d R = Rf.cast<double>();
   Brute b;
   for (double v = -0.5; v <= K.height - 0.5; v += 0.25) {
@@ -91,10 +91,12 @@ TEST(EncodableSpace, MatchesABruteForceRayCastWithRollAndTilt) {
   const EncodableSpace space;
   const CameraIntrinsics K = sim_camera();
   const std::array<double, 2> range{0.4, 4.0};
-  for (const auto& [tilt, roll] : {std::pair{20.0, 0.0}, std::pair{30.0, 10.0}, std::pair{15.0, -8.0}}) {
+  for (const auto& [tilt, roll] :
+       {std::pair{20.0, 0.0}, std::pair{30.0, 10.0}, std::pair{15.0, -8.0}}) {
     const Eigen::Matrix3f R = attitude(tilt, roll);
     for (double bearing : {-20.0, 0.0, 15.0}) {
-      SCOPED_TRACE(testing::Message() << "tilt " << tilt << " roll " << roll << " bearing " << bearing);
+      SCOPED_TRACE(testing::Message()
+                   << "tilt " << tilt << " roll " << roll << " bearing " << bearing);
       const EncodableLimits e = space(K, range, R, 1.5f, static_cast<float>(bearing));
       const Brute b = brute_force(K, range, R, 1.5, bearing, 0.15);
       ASSERT_TRUE(e.known);
@@ -102,7 +104,8 @@ TEST(EncodableSpace, MatchesABruteForceRayCastWithRollAndTilt) {
       // The brute force keeps rays within 0.15 deg of the bearing: its nearest ground can be ~1 %
       // nearer or farther than the exact half-plane's; plus the 1/4-px sampling.
       EXPECT_NEAR(e.d1_m, b.d1, 0.005 + 0.003 * b.d1);  // measured: within 2 mm
-      EXPECT_NEAR(space.ground_near_m(K, range, R, 1.5f, static_cast<float>(bearing)), e.d1_m, 1e-6);
+      EXPECT_NEAR(space.ground_near_m(K, range, R, 1.5f, static_cast<float>(bearing)), e.d1_m,
+                  1e-6);
       EXPECT_NEAR(e.head_min_m, std::max(range[0], b.head), 0.02 + 0.01 * b.head);
     }
   }

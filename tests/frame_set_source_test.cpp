@@ -52,13 +52,15 @@ TEST(FrameSetSource, PassesGoodFramesThrough) {
 }
 
 TEST(FrameSetSource, TimestampsGoingBackwardsAreAFrameErrorAndTheStreamContinues) {
-  ScriptedSource s({make_frame(10), make_frame(30), make_frame(20), make_frame(30), make_frame(40)});
+  ScriptedSource s(
+      {make_frame(10), make_frame(30), make_frame(20), make_frame(30), make_frame(40)});
   FrameSet f;
   EXPECT_EQ(s.grab(f), FrameSetSource::Grab::Ok);
   EXPECT_EQ(s.grab(f), FrameSetSource::Grab::Ok);
   EXPECT_EQ(s.grab(f), FrameSetSource::Grab::FrameError);
   EXPECT_THAT(f.error, HasSubstr("does not follow the previous one"));
-  EXPECT_EQ(s.grab(f), FrameSetSource::Grab::FrameError);  // a duplicate stamp is not "after" either
+  EXPECT_EQ(s.grab(f),
+            FrameSetSource::Grab::FrameError);  // a duplicate stamp is not "after" either
   EXPECT_EQ(s.grab(f), FrameSetSource::Grab::Ok);
   EXPECT_EQ(f.stamp, 40);
   EXPECT_TRUE(f.error.empty());

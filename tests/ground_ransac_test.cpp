@@ -494,16 +494,20 @@ TEST(GroundRansac, ParamsValidationNamesEveryViolation) {
     FAIL() << "expected ConfigError";
   } catch (const ConfigError& e) {
     const std::string m = e.what();
-    EXPECT_THAT(
-        m, ::testing::HasSubstr("GroundRansac::Params::inlier_threshold_m = -0.02: must be in (0, 0.5]"));
+    EXPECT_THAT(m, ::testing::HasSubstr(
+                       "GroundRansac::Params::inlier_threshold_m = -0.02: must be in (0, 0.5]"));
     EXPECT_THAT(m, ::testing::HasSubstr(
                        "GroundRansac::Params::max_inclination_deg = 60: must be in (0, 45]"));
-    EXPECT_THAT(m, ::testing::HasSubstr("GroundRansac::Params::iterations = 0: must be in [1, 10000]"));
-    EXPECT_THAT(m, ::testing::HasSubstr("GroundRansac::Params::subsample_step = 0: must be in [1, 64]"));
-    EXPECT_THAT(m, ::testing::HasSubstr("GroundRansac::Params::min_candidates = 2: must be in [3, 1000000]"));
+    EXPECT_THAT(
+        m, ::testing::HasSubstr("GroundRansac::Params::iterations = 0: must be in [1, 10000]"));
+    EXPECT_THAT(
+        m, ::testing::HasSubstr("GroundRansac::Params::subsample_step = 0: must be in [1, 64]"));
+    EXPECT_THAT(m, ::testing::HasSubstr(
+                       "GroundRansac::Params::min_candidates = 2: must be in [3, 1000000]"));
     EXPECT_THAT(m, ::testing::HasSubstr(
                        "GroundRansac::Params::min_inlier_fraction = 1.5: must be in (0, 1]"));
-    EXPECT_THAT(m, ::testing::HasSubstr("GroundRansac::Params::min_inliers = 1: must be in [3, 1000000]"));
+    EXPECT_THAT(
+        m, ::testing::HasSubstr("GroundRansac::Params::min_inliers = 1: must be in [3, 1000000]"));
     EXPECT_THAT(
         m, ::testing::HasSubstr("GroundRansac::Params::refit_iterations = 9: must be in [0, 5]"));
     EXPECT_THAT(m, ::testing::HasSubstr("GroundRansac::Params::num_threads = 0: must be 1 or 2"));

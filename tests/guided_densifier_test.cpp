@@ -37,11 +37,13 @@ cv::Mat texture(std::uint32_t seed, int lo, int hi) {
 }
 
 // Random round holes plus scattered single-pixel dropouts.
-cv::Mat punch_holes(const cv::Mat& depth, std::uint32_t seed, int n_holes, int max_r, double dropout) {
+cv::Mat punch_holes(const cv::Mat& depth, std::uint32_t seed, int n_holes, int max_r,
+                    double dropout) {
   cv::Mat d = depth.clone();
   std::mt19937 rng(seed);
   std::uniform_int_distribution<int> xu(0, W - 1), yu(0, H - 1), ru(2, max_r);
-  for (int i = 0; i < n_holes; ++i) cv::circle(d, {xu(rng), yu(rng)}, ru(rng), cv::Scalar(0.f), cv::FILLED);
+  for (int i = 0; i < n_holes; ++i)
+    cv::circle(d, {xu(rng), yu(rng)}, ru(rng), cv::Scalar(0.f), cv::FILLED);
   std::bernoulli_distribution drop(dropout);
   for (int v = 0; v < H; ++v)
     for (int u = 0; u < W; ++u)
@@ -205,8 +207,10 @@ TEST(GuidedDensifier, KeepsSourceCodesAndAcceptsAGreyGuide) {
   for (int v = 0; v < H; ++v)
     for (int u = 0; u < W; ++u) {
       const std::uint8_t s = out.source.at<std::uint8_t>(v, u);
-      if (sparse.at<float>(v, u) > 0.f) ASSERT_EQ(s, source.at<std::uint8_t>(v, u));
-      else ASSERT_EQ(s, 3);
+      if (sparse.at<float>(v, u) > 0.f)
+        ASSERT_EQ(s, source.at<std::uint8_t>(v, u));
+      else
+        ASSERT_EQ(s, 3);
     }
   cv::Mat err;
   cv::absdiff(out.depth, truth, err);
@@ -227,7 +231,9 @@ TEST(GuidedDensifier, RejectsBadParamsAndInput) {
     FAIL() << "expected ConfigError";
   } catch (const ConfigError& e) {
     const std::string m = e.what();
-    EXPECT_NE(m.find("GuidedDensifier::Params::radius_px = 1: must be in [2, 128]"), std::string::npos) << m;
+    EXPECT_NE(m.find("GuidedDensifier::Params::radius_px = 1: must be in [2, 128]"),
+              std::string::npos)
+        << m;
     EXPECT_NE(m.find("GuidedDensifier::Params::eps = 0: must be > 0"), std::string::npos) << m;
     EXPECT_NE(m.find("min_confidence = 1.5"), std::string::npos) << m;
   }

@@ -1,8 +1,8 @@
 // align_imu_to_camera against a known rig: a board fixed on a wall, world up known in its frame,
 // the rig held in poses tilted about different axes, the accelerometer read at rest through a
 // known IMU-to-camera rotation with noise. Angles are compared, not matrix entries.
-#include <gtest/gtest.h>
 #include <gmock/gmock.h>
+#include <gtest/gtest.h>
 
 #include <cmath>
 #include <opencv2/calib3d.hpp>
@@ -74,7 +74,8 @@ std::vector<cv::Matx33d> varied_poses(int n, double tilt, int seed) {
   cv::RNG rng(static_cast<std::uint64_t>(seed));
   std::vector<cv::Matx33d> poses;
   for (int i = 0; i < n; ++i)
-    poses.push_back(rot(rng.uniform(-tilt, tilt), rng.uniform(-tilt, tilt), rng.uniform(-tilt, tilt)));
+    poses.push_back(
+        rot(rng.uniform(-tilt, tilt), rng.uniform(-tilt, tilt), rng.uniform(-tilt, tilt)));
   return poses;
 }
 
@@ -92,8 +93,8 @@ std::string error_of(const Capture& c) {
 
 // 0.02 m/s^2 per axis is ~0.17 deg of direction noise per reading (a consumer MEMS accelerometer
 // averaged over a second at rest). The IMU's turn about up is seen only through the tilts (at most
-// 30 deg here), which scales its error by about 1 / sin(30 deg): 0.5 deg bounds the rotation and the
-// direction over three seeds of poses and noise (0.27-0.29 deg measured), none tuned.
+// 30 deg here), which scales its error by about 1 / sin(30 deg): 0.5 deg bounds the rotation and
+// the direction over three seeds of poses and noise (0.27-0.29 deg measured), none tuned.
 TEST(ImuAlignment, RecoversTheRotationFromEightTiltedPoses) {
   for (int seed : {1, 2, 3}) {
     const Capture c = capture(varied_poses(8, 30.0, seed), 0.02, seed);
@@ -118,7 +119,8 @@ TEST(ImuAlignment, TurningOnlyAboutTheVerticalIsNotObservable) {
   std::vector<cv::Matx33d> poses;
   const cv::Matx33d R0 = rot(10, -5, 3);
   for (double h : {-40.0, -15.0, 0.0, 20.0, 45.0}) poses.push_back(R0 * rot_about(kUp, h));
-  EXPECT_THAT(error_of(capture(poses, 0.0)), HasSubstr("not observable: the views' up directions span only"));
+  EXPECT_THAT(error_of(capture(poses, 0.0)),
+              HasSubstr("not observable: the views' up directions span only"));
 }
 
 TEST(ImuAlignment, TiltingAboutOneAxisOnlyLeavesASecondSolution) {

@@ -29,7 +29,8 @@ struct Pty {
   std::string path;
   Pty() {
     char name[128] = {};
-    if (::openpty(&master, &slave, name, nullptr, nullptr) != 0) throw std::runtime_error("openpty failed");
+    if (::openpty(&master, &slave, name, nullptr, nullptr) != 0)
+      throw std::runtime_error("openpty failed");
     path = name;
   }
   // Once the backend has the slave open the test's own slave fd is not needed; closing it means a
@@ -59,8 +60,9 @@ void put_f32(std::vector<std::uint8_t>& d, float f) {
 }
 
 // GET_SENSOR_DATA payload for the default fields: tick, gyro (deg/s), accel (g), quaternion wxyz.
-std::vector<std::uint8_t> lpms_packet(std::uint32_t tick, Eigen::Vector3f gyro_dps, Eigen::Vector3f accel_g,
-                                      Eigen::Vector4f q_wxyz, std::uint16_t id = 1) {
+std::vector<std::uint8_t> lpms_packet(std::uint32_t tick, Eigen::Vector3f gyro_dps,
+                                      Eigen::Vector3f accel_g, Eigen::Vector4f q_wxyz,
+                                      std::uint16_t id = 1) {
   std::vector<std::uint8_t> d;
   for (int i = 0; i < 4; ++i) d.push_back(static_cast<std::uint8_t>((tick >> (8 * i)) & 0xFF));
   for (int i = 0; i < 3; ++i) put_f32(d, gyro_dps[i]);
@@ -83,9 +85,10 @@ std::vector<ImuSample> grab_n(ImuSource& src, std::size_t n, SourceStatus* last 
 
 TEST(LpBus, EncodedFrameHasTheDocumentedLayoutAndChecksum) {
   const std::vector<std::uint8_t> f = LpBusParser::encode(0x0201, 0x0009, {0x10, 0x20});
-  const std::vector<std::uint8_t> expected{0x3A, 0x01, 0x02, 0x09, 0x00, 0x02, 0x00, 0x10, 0x20,
-                                           // LRC = 0x01 + 0x02 + 0x09 + 0x00 + 0x02 + 0x00 + 0x10 + 0x20
-                                           0x3E, 0x00, 0x0D, 0x0A};
+  const std::vector<std::uint8_t> expected{
+      0x3A, 0x01, 0x02, 0x09, 0x00, 0x02, 0x00, 0x10, 0x20,
+      // LRC = 0x01 + 0x02 + 0x09 + 0x00 + 0x02 + 0x00 + 0x10 + 0x20
+      0x3E, 0x00, 0x0D, 0x0A};
   EXPECT_EQ(f, expected);
 }
 
@@ -95,7 +98,8 @@ TEST(LpmsSource, DecodesValidPacketsIntoSiUnits) {
   pty.release_slave();
   std::vector<std::uint8_t> bytes;
   for (std::uint32_t k = 0; k < 5; ++k) {
-    const auto p = lpms_packet(100 + 5 * k, {90.f, 0.f, -45.f}, {0.f, 0.f, 1.f + 0.01f * k}, {1.f, 0.f, 0.f, 0.f});
+    const auto p = lpms_packet(100 + 5 * k, {90.f, 0.f, -45.f}, {0.f, 0.f, 1.f + 0.01f * k},
+                               {1.f, 0.f, 0.f, 0.f});
     bytes.insert(bytes.end(), p.begin(), p.end());
   }
   pty.write(bytes);
@@ -120,7 +124,8 @@ TEST(LpmsSource, CorruptedChecksumsAreSkippedAndCounted) {
   pty.release_slave();
   std::vector<std::uint8_t> bytes;
   for (std::uint32_t k = 0; k < 4; ++k) {
-    auto p = lpms_packet(10 * k, {0.f, 0.f, 0.f}, {0.f, 0.f, static_cast<float>(k)}, {1.f, 0.f, 0.f, 0.f});
+    auto p = lpms_packet(10 * k, {0.f, 0.f, 0.f}, {0.f, 0.f, static_cast<float>(k)},
+                         {1.f, 0.f, 0.f, 0.f});
     if (k == 1) p[20] ^= 0x40;  // a flipped bit inside the data
     bytes.insert(bytes.end(), p.begin(), p.end());
   }
@@ -160,7 +165,8 @@ TEST(LpmsSource, GarbageBeforeAHeaderIsSkippedIncludingFalseStartBytes) {
   LpmsSource src(pty.path, LpmsSource::Params{});
   pty.release_slave();
   // 5 plain garbage bytes, then a false start (0x3A followed by an absurd length), then a packet.
-  std::vector<std::uint8_t> bytes{0x00, 0xFF, 0x13, 0x37, 0x42, 0x3A, 0x01, 0x00, 0x09, 0x00, 0xFF, 0x7F};
+  std::vector<std::uint8_t> bytes{0x00, 0xFF, 0x13, 0x37, 0x42, 0x3A,
+                                  0x01, 0x00, 0x09, 0x00, 0xFF, 0x7F};
   const auto p = lpms_packet(1, {0.f, 0.f, 0.f}, {1.f, 0.f, 0.f}, {1.f, 0.f, 0.f, 0.f});
   bytes.insert(bytes.end(), p.begin(), p.end());
   pty.write(bytes);
@@ -175,7 +181,8 @@ TEST(LpmsSource, PacketsOfOtherSensorsOrCommandsAreIgnored) {
   Pty pty;
   LpmsSource src(pty.path, LpmsSource::Params{});
   pty.release_slave();
-  std::vector<std::uint8_t> bytes = lpms_packet(1, {0.f, 0.f, 0.f}, {1.f, 0.f, 0.f}, {1.f, 0.f, 0.f, 0.f}, 2);
+  std::vector<std::uint8_t> bytes =
+      lpms_packet(1, {0.f, 0.f, 0.f}, {1.f, 0.f, 0.f}, {1.f, 0.f, 0.f, 0.f}, 2);
   const auto ack = LpBusParser::encode(1, 0, {});
   const auto ok = lpms_packet(2, {0.f, 0.f, 0.f}, {0.f, 0.f, 1.f}, {1.f, 0.f, 0.f, 0.f});
   bytes.insert(bytes.end(), ack.begin(), ack.end());
@@ -219,9 +226,12 @@ TEST(LpmsSource, ParamsAndMissingPortAreReported) {
     LpmsSource s("/dev/ttyDOES_NOT_EXIST", LpmsSource::Params{});
     FAIL();
   } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("cannot open serial port /dev/ttyDOES_NOT_EXIST"), std::string::npos);
+    EXPECT_NE(std::string(e.what()).find("cannot open serial port /dev/ttyDOES_NOT_EXIST"),
+              std::string::npos);
   }
-  EXPECT_EQ(LpmsSource::payload_size(LpmsSource::kGyro | LpmsSource::kAccel | LpmsSource::kQuaternion), 4u + 40u);
+  EXPECT_EQ(
+      LpmsSource::payload_size(LpmsSource::kGyro | LpmsSource::kAccel | LpmsSource::kQuaternion),
+      4u + 40u);
 }
 
 TEST(DeviceClockMapper, MinFilterRecoversTheOffsetDespiteTransportLatency) {
@@ -303,9 +313,9 @@ TEST(Mpu6050Source, ConfiguresRangesRateAndFifo) {
   FakeMpu* fake = bus.get();
   Mpu6050Source src(std::move(bus), Mpu6050Source::Params{});
   EXPECT_EQ(fake->regs[mpu6050::kPwrMgmt1], 0x01);
-  EXPECT_EQ(fake->regs[mpu6050::kSmplrtDiv], 4);     // 1 kHz / (1 + 4) = 200 Hz
-  EXPECT_EQ(fake->regs[mpu6050::kGyroConfig], 0x08);  // FS_SEL = 1: +-500 deg/s
-  EXPECT_EQ(fake->regs[mpu6050::kAccelConfig], 0x08); // AFS_SEL = 1: +-4 g
+  EXPECT_EQ(fake->regs[mpu6050::kSmplrtDiv], 4);       // 1 kHz / (1 + 4) = 200 Hz
+  EXPECT_EQ(fake->regs[mpu6050::kGyroConfig], 0x08);   // FS_SEL = 1: +-500 deg/s
+  EXPECT_EQ(fake->regs[mpu6050::kAccelConfig], 0x08);  // AFS_SEL = 1: +-4 g
   EXPECT_EQ(fake->regs[mpu6050::kConfig], 3);
   EXPECT_EQ(fake->regs[mpu6050::kFifoEn], 0x78);
   EXPECT_EQ(fake->regs[mpu6050::kUserCtrl], mpu6050::kUserCtrlFifoEn);
@@ -317,14 +327,15 @@ TEST(Mpu6050Source, ReadsTheFifoWithScaleFactorsAndEvenlySpacedStamps) {
   auto bus = std::make_unique<FakeMpu>();
   FakeMpu* fake = bus.get();
   Mpu6050Source src(std::move(bus), Mpu6050Source::Params{});
-  for (int k = 0; k < 10; ++k) fake->add_sample({0, 4096, 8192}, {655, 0, static_cast<std::int16_t>(-131 * k)});
+  for (int k = 0; k < 10; ++k)
+    fake->add_sample({0, 4096, 8192}, {655, 0, static_cast<std::int16_t>(-131 * k)});
   std::vector<ImuSample> s;
   const Timestamp before = steady_now();
   ASSERT_EQ(src.grab(s, 10ms), SourceStatus::Ok);
   ASSERT_EQ(s.size(), 10u);
   EXPECT_NEAR(s[0].accel.y(), 0.5f * kGravity, 1e-4f);  // 4096 / 8192 LSB/g
   EXPECT_NEAR(s[0].accel.z(), kGravity, 1e-4f);
-  EXPECT_NEAR(s[0].gyro.x(), 10.0 * M_PI / 180.0, 1e-5);  // 655 / 65.5 = 10 deg/s
+  EXPECT_NEAR(s[0].gyro.x(), 10.0 * M_PI / 180.0, 1e-5);      // 655 / 65.5 = 10 deg/s
   EXPECT_NEAR(s[9].gyro.z(), -9 * 2.0 * M_PI / 180.0, 1e-5);  // -1179 / 65.5 = -18 deg/s
   for (std::size_t k = 1; k < s.size(); ++k) EXPECT_EQ(s[k].stamp - s[k - 1].stamp, 5'000'000);
   EXPECT_GE(s.back().stamp, before);
@@ -370,7 +381,8 @@ TEST(Mpu6050Source, RejectsAnotherChipAndBadParams) {
     Mpu6050Source src(std::move(bus), Mpu6050Source::Params{});
     FAIL();
   } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("WHO_AM_I = 0x70, expected 0x68"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("WHO_AM_I = 0x70, expected 0x68"), std::string::npos)
+        << e.what();
   }
   Mpu6050Source::Params p;
   p.accel_range_g = 3;
@@ -431,7 +443,8 @@ TEST(TextImuSource, StampsOutsideTheDocumentedRangeAreBadLines) {
   const std::string path = ::testing::TempDir() + "imu_text_huge.txt";
   {
     std::ofstream f(path);
-    f << "10.000 0 9.8 0\n999999999999.999999999 0 9.8 0\n-99999999999 0 9.8 0\n4000000001 0 9.8 0\n"
+    f << "10.000 0 9.8 0\n999999999999.999999999 0 9.8 0\n-99999999999 0 9.8 0\n4000000001 0 9.8 "
+         "0\n"
          "-4000000000 0 9.8 0\n10.010 0 9.8 0\n";
   }
   TextImuSource::Params p;

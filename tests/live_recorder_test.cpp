@@ -147,12 +147,11 @@ TEST_F(LiveRecorderTest, DiskThatCannotKeepUpDropsFramesExplicitlyAndNeverBlocks
   const double total_ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   const trav::LiveRecorder::Stats s = rec.stats();
-  std::printf("[flood] offered %llu, written %llu, dropped %llu, max queued %zu; offering took "
-              "%.1f ms (worst offer %.2f ms), writing until finish %.1f ms\n",
-              static_cast<unsigned long long>(s.offered),
-              static_cast<unsigned long long>(s.written),
-              static_cast<unsigned long long>(s.dropped), s.max_queued, offer_ms, worst_ms,
-              total_ms);
+  std::printf(
+      "[flood] offered %llu, written %llu, dropped %llu, max queued %zu; offering took "
+      "%.1f ms (worst offer %.2f ms), writing until finish %.1f ms\n",
+      static_cast<unsigned long long>(s.offered), static_cast<unsigned long long>(s.written),
+      static_cast<unsigned long long>(s.dropped), s.max_queued, offer_ms, worst_ms, total_ms);
   EXPECT_EQ(s.offered, 60u);
   EXPECT_EQ(s.written + s.dropped, 60u) << "every frame is either recorded or counted as dropped";
   EXPECT_GE(s.dropped, 30u);
@@ -213,7 +212,8 @@ TEST_F(LiveRecorderTest, FramesTheSyncCouldNotCompleteAreListedInDroppedTxt) {
   EXPECT_EQ(listed[2], "1000.166666665 late");
   std::ifstream in(dir / "dropped.txt");
   const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  EXPECT_NE(text.find("# end: 2 frames recorded, 0 dropped, of 2 offered; also listed: 1 unmatched by the sync, 0 with a frame error, 2 lost before the sync decided"),
+  EXPECT_NE(text.find("# end: 2 frames recorded, 0 dropped, of 2 offered; also listed: 1 unmatched "
+                      "by the sync, 0 with a frame error, 2 lost before the sync decided"),
             std::string::npos)
       << text;
 }

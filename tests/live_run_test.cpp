@@ -20,9 +20,9 @@
 #include <thread>
 #include <vector>
 
+#include "sanitizer_build.hpp"
 #include "traversable/errors.hpp"
 #include "traversable/recording.hpp"
-#include "sanitizer_build.hpp"
 
 namespace {
 
@@ -251,13 +251,14 @@ TEST_F(LiveRun, NoDataWithinBudgetWithABusyCoreAndASlowPipeline) {
     ASSERT_NE(on, calls.end()) << trav::to_string(q.kind) << " at " << q.at_s << " s never heard";
     const double ms = static_cast<double>(on->at - at) * 1e-6;
     delays.push_back(ms);
-    std::printf("[busy] %s at %.1f s: no data after %.1f ms\n", trav::to_string(q.kind), q.at_s, ms);
+    std::printf("[busy] %s at %.1f s: no data after %.1f ms\n", trav::to_string(q.kind), q.at_s,
+                ms);
     EXPECT_LE(ms, 135.0) << trav::to_string(q.kind) << " at " << q.at_s << " s";
     // Still no data when the fault ends (frames captured before it but handed over late on a
     // loaded machine may interrupt it for a moment, with every cue Unknown).
     const Timestamp end = start + trav::from_seconds(q.end_s(30.0));
-    const auto after_end = std::find_if(calls.begin(), calls.end(),
-                                        [&](const AudioCall& c) { return c.at >= end; });
+    const auto after_end =
+        std::find_if(calls.begin(), calls.end(), [&](const AudioCall& c) { return c.at >= end; });
     ASSERT_NE(after_end, calls.begin());
     EXPECT_TRUE(std::prev(after_end)->no_data) << "no data ended before the fault did";
     const auto off =
@@ -341,9 +342,11 @@ TEST_F(LiveRun, BurstOfLateFramesIsDroppedAndLatencyStaysBounded) {
   // and by the median after the burst below.
   double own_max = 0.0;
   for (std::size_t i = 0; i < r.report.latency_ms.size(); ++i) {
-    own_max = std::max(own_max, r.report.latency_ms[i] - (r.report.process_ms[i] - r.report.process_cpu_ms[i]));
+    own_max = std::max(
+        own_max, r.report.latency_ms[i] - (r.report.process_ms[i] - r.report.process_cpu_ms[i]));
   }
-  std::printf("[late burst] max latency %.1f ms, without the core wait %.1f ms\n", r.report.max_ms(), own_max);
+  std::printf("[late burst] max latency %.1f ms, without the core wait %.1f ms\n",
+              r.report.max_ms(), own_max);
   EXPECT_LT(own_max, 133.0 + 150.0);
   EXPECT_LT(r.report.max_ms(), 133.0 + 250.0);
   std::vector<double> after;
@@ -367,15 +370,16 @@ TEST_F(LiveRun, StarvedPipelineDropsFramesAndNeverQueuesThemUp) {
   EXPECT_LE(r.report.processed, 50u);
   EXPECT_LE(r.report.max_backlog, capacity + 2)
       << "decided but unserved FrameSets stay within the queue";
-  // Each frame waits for at most the capacity's callbacks ahead of it (each 70 ms + its processing),
-  // then its own processing, plus up to two frame periods in the sync: ~200 ms on a quiet machine.
-  // The processing term is the run's own worst case, so a machine whose cores are busy elsewhere
-  // (processing 30-60 ms instead of 9) does not fail the test (it did once at 402.5 ms against a
-  // fixed 400 ms at load 5); a growing queue would still reach > 1 s within 3 s.
+  // Each frame waits for at most the capacity's callbacks ahead of it (each 70 ms + its
+  // processing), then its own processing, plus up to two frame periods in the sync: ~200 ms on a
+  // quiet machine. The processing term is the run's own worst case, so a machine whose cores are
+  // busy elsewhere (processing 30-60 ms instead of 9) does not fail the test (it did once at 402.5
+  // ms against a fixed 400 ms at load 5); a growing queue would still reach > 1 s within 3 s.
   const double worst_process = trav::quantile(r.report.process_ms, 1.0);
   const double bound = static_cast<double>(capacity + 1) * (70.0 + worst_process) + 2 * 33.4 + 50.0;
   std::printf("[starved] latency bound %.1f ms (worst processing %.1f ms)\n", bound, worst_process);
-  ASSERT_LT(bound, 1000.0) << "processing alone took " << worst_process << " ms: the machine is too busy to judge";
+  ASSERT_LT(bound, 1000.0) << "processing alone took " << worst_process
+                           << " ms: the machine is too busy to judge";
   EXPECT_LT(r.report.max_ms(), bound);
   std::vector<double> late_part;
   for (std::size_t i = 0; i < r.report.latency_ms.size(); ++i) {
@@ -413,26 +417,31 @@ RecordRun record_live(const trav::SimLiveRig& rig, const char* name, int png) {
   out.report = runner.report();
   out.captured = runner.driver().sync().health(trav::StreamId::Color).received;
   const trav::LiveRunner::Report& r = out.report;
-  std::printf("[%s] processed %llu, latency median %.1f ms, p95 %.1f ms; writer per frame %.1f ms "
-              "CPU, %.1f ms wall (PNG level %d)\n",
-              name, static_cast<unsigned long long>(r.processed), r.median_ms(), r.p95_ms(),
-              1e3 * r.recorder.write_cpu_s / std::max<double>(1.0, r.recorder.written),
-              1e3 * r.recorder.write_wall_s / std::max<double>(1.0, r.recorder.written), png);
-  std::printf("[%s] colour frames captured %llu, frame sets completed %llu, written %llu, dropped "
-              "%llu, max queued %zu of %zu\n",
-              name, static_cast<unsigned long long>(out.captured),
-              static_cast<unsigned long long>(r.completed),
-              static_cast<unsigned long long>(r.recorder.written),
-              static_cast<unsigned long long>(r.recorder.dropped), r.recorder.max_queued,
-              trav::LiveRecorder::Params{}.queue_capacity);
+  std::printf(
+      "[%s] processed %llu, latency median %.1f ms, p95 %.1f ms; writer per frame %.1f ms "
+      "CPU, %.1f ms wall (PNG level %d)\n",
+      name, static_cast<unsigned long long>(r.processed), r.median_ms(), r.p95_ms(),
+      1e3 * r.recorder.write_cpu_s / std::max<double>(1.0, r.recorder.written),
+      1e3 * r.recorder.write_wall_s / std::max<double>(1.0, r.recorder.written), png);
+  std::printf(
+      "[%s] colour frames captured %llu, frame sets completed %llu, written %llu, dropped "
+      "%llu, max queued %zu of %zu\n",
+      name, static_cast<unsigned long long>(out.captured),
+      static_cast<unsigned long long>(r.completed),
+      static_cast<unsigned long long>(r.recorder.written),
+      static_cast<unsigned long long>(r.recorder.dropped), r.recorder.max_queued,
+      trav::LiveRecorder::Params{}.queue_capacity);
   std::ifstream dropped(out.dir / "dropped.txt");
   std::string line;
   while (std::getline(dropped, line)) {
     if (line.empty() || line[0] == '#') continue;
     const std::string why = line.substr(line.find(' ') + 1);
-    if (why == "queue_full" || why == "writer_failed") ++out.listed_drops;
-    else if (why == "unmatched") ++out.listed_unmatched;
-    else ++out.listed_other;
+    if (why == "queue_full" || why == "writer_failed")
+      ++out.listed_drops;
+    else if (why == "unmatched")
+      ++out.listed_unmatched;
+    else
+      ++out.listed_other;
   }
   return out;
 }
@@ -515,7 +524,8 @@ TEST_F(LiveRun, GoneCameraIsReopenedWithBackoffWhenItComesBack) {
   const std::vector<AudioCall> calls = rec.calls();
   print("reopen", r);
   TRAV_SKIP_REAL_TIME_ASSERTIONS_UNDER_SANITIZERS();
-  const Timestamp unplug = start + trav::from_seconds(1.0), replug = start + trav::from_seconds(2.0);
+  const Timestamp unplug = start + trav::from_seconds(1.0),
+                  replug = start + trav::from_seconds(2.0);
   auto on = std::find_if(calls.begin(), calls.end(),
                          [&](const AudioCall& c) { return c.at >= unplug && c.no_data; });
   ASSERT_NE(on, calls.end());

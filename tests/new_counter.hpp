@@ -1,7 +1,7 @@
 #pragma once
 // Counts every C++ allocation (operator new) of the test process, so an audio test can show that
-// update(), update_hazards() and render() make none in steady state. FluidSynth and OpenAL Soft are C
-// libraries with their own allocators (bench/audio_renderer_bench.cpp reports page faults for the
+// update(), update_hazards() and render() make none in steady state. FluidSynth and OpenAL Soft are
+// C libraries with their own allocators (bench/audio_renderer_bench.cpp reports page faults for the
 // whole path). Include it in exactly one source file of a test executable: it replaces the global
 // operator new and delete. (tests/malloc_counter.hpp counts malloc itself, for the core's tests.)
 #include <atomic>

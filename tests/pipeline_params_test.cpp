@@ -52,25 +52,28 @@ TEST(PipelineParams, RoundTripKeepsEveryField) {
 }
 
 TEST(PipelineParams, PartialFileOverridesPreset) {
-  const std::string path = write_temp("partial.yaml", "%YAML:1.0\npreset: outdoor\nransac:\n  iterations: 40\n");
+  const std::string path =
+      write_temp("partial.yaml", "%YAML:1.0\npreset: outdoor\nransac:\n  iterations: 40\n");
   const Pipeline::Params q = load_pipeline_params(path);
   EXPECT_EQ(q.ransac.iterations, 40);
   EXPECT_FLOAT_EQ(q.transform.max_depth_m, Pipeline::Params::outdoor().transform.max_depth_m);
 }
 
 // Regression: a params.yaml that names the passive matcher preset but not
-// pipeline.stereo_disparity_sigma_px used to keep the active-IR figure (0.2 px), which trusts passive
-// stereo ground to 5.4 m instead of 3.6 m outdoors (school_road stereo-mode precision 0.943 instead of
-// 0.993, docs/stages/depth_enhancer.md). The figure now follows the preset unless set explicitly.
+// pipeline.stereo_disparity_sigma_px used to keep the active-IR figure (0.2 px), which trusts
+// passive stereo ground to 5.4 m instead of 3.6 m outdoors (school_road stereo-mode precision 0.943
+// instead of 0.993, docs/stages/depth_enhancer.md). The figure now follows the preset unless set
+// explicitly.
 TEST(PipelineParams, PassivePresetInAFileGetsThePassiveDisparityNoise) {
-  const Pipeline::Params a = load_pipeline_params(
-      write_temp("passive.yaml", "%YAML:1.0\npreset: outdoor\nmode: stereo\nstereo:\n  preset: passive\n"));
+  const Pipeline::Params a = load_pipeline_params(write_temp(
+      "passive.yaml", "%YAML:1.0\npreset: outdoor\nmode: stereo\nstereo:\n  preset: passive\n"));
   EXPECT_FLOAT_EQ(a.effective_stereo_disparity_sigma_px(), 0.3f);
   const Pipeline::Params b =
       load_pipeline_params(write_temp("active.yaml", "%YAML:1.0\npreset: indoor\nmode: dual\n"));
   EXPECT_FLOAT_EQ(b.effective_stereo_disparity_sigma_px(), 0.2f);
   const Pipeline::Params c = load_pipeline_params(write_temp(
-      "explicit.yaml", "%YAML:1.0\nstereo:\n  preset: passive\npipeline:\n  stereo_disparity_sigma_px: 0.25\n"));
+      "explicit.yaml",
+      "%YAML:1.0\nstereo:\n  preset: passive\npipeline:\n  stereo_disparity_sigma_px: 0.25\n"));
   EXPECT_FLOAT_EQ(c.effective_stereo_disparity_sigma_px(), 0.25f);
   // set_mode with a passive pair resolves the same way.
   Pipeline::Params d = Pipeline::Params::outdoor();
@@ -95,7 +98,8 @@ TEST(PipelineParams, EveryProblemIsListedAtOnce) {
 }
 
 TEST(PipelineParams, MissingAndMalformedFilesNameTheFile) {
-  EXPECT_THAT(load_error("/nonexistent/params.yaml"), HasSubstr("/nonexistent/params.yaml: cannot open"));
+  EXPECT_THAT(load_error("/nonexistent/params.yaml"),
+              HasSubstr("/nonexistent/params.yaml: cannot open"));
   const std::string path = write_temp("malformed.yaml", "%YAML:1.0\nransac: {iterations: [1, 2\n");
   EXPECT_THAT(load_error(path), HasSubstr(path));
 }
@@ -106,7 +110,8 @@ TEST(PipelineParams, UnknownPresetIsAnError) {
 }
 
 TEST(PipelineParams, OutOfRangeValuesAreRejectedWhenTheFileIsRead) {
-  const std::string path = write_temp("range.yaml", "%YAML:1.0\nransac:\n  inlier_threshold_m: -0.02\n");
+  const std::string path =
+      write_temp("range.yaml", "%YAML:1.0\nransac:\n  inlier_threshold_m: -0.02\n");
   EXPECT_EQ(load_error(path), path + ": ransac.inlier_threshold_m = -0.02: must be in (0, 0.5]");
   // The stage refuses the same value on its own, with its own name.
   GroundRansac::Params r;
@@ -194,16 +199,19 @@ TEST(PipelineParams, ValidateLabelsEachSectionAndTheConstructorListsThemAll) {
 
 // The same guard as calib.yaml (libtraversable/core/io/yaml_guard.hpp), issue 14.
 TEST(PipelineParams, HostileFilesGetAFileAndReasonNeverACrashOrHang) {
-  EXPECT_THAT(load_error(write_temp("deep.yaml", "%YAML:1.0\nransac: " + std::string(80000, '[') + "\n")),
-              HasSubstr("deep.yaml: malformed YAML: line 2: [ ] / { } nested more than 8 deep"));
-  EXPECT_THAT(load_error(write_temp("flowmap.yaml", "%YAML:1.0\nransac: { : 1 }\n")), HasSubstr("flowmap.yaml: malformed YAML"));
-  EXPECT_THAT(load_error(write_temp("hang.yaml", "   -h\n0\n\n")), HasSubstr("must be a map of sections"));
+  EXPECT_THAT(
+      load_error(write_temp("deep.yaml", "%YAML:1.0\nransac: " + std::string(80000, '[') + "\n")),
+      HasSubstr("deep.yaml: malformed YAML: line 2: [ ] / { } nested more than 8 deep"));
+  EXPECT_THAT(load_error(write_temp("flowmap.yaml", "%YAML:1.0\nransac: { : 1 }\n")),
+              HasSubstr("flowmap.yaml: malformed YAML"));
+  EXPECT_THAT(load_error(write_temp("hang.yaml", "   -h\n0\n\n")),
+              HasSubstr("must be a map of sections"));
   EXPECT_THAT(load_error(write_temp("wrap.yaml", "%YAML:1.0\nransac:\n  iterations: 4294967336\n")),
               HasSubstr("wrap.yaml: malformed YAML: line 3: integer '4294967336' is out of range"));
   EXPECT_EQ(load_error("/dev/zero"), "/dev/zero: parameter file is not a regular file");
-  EXPECT_THAT(load_error("/nonexistent/params.yaml"), HasSubstr("/nonexistent/params.yaml: cannot open parameter file"));
+  EXPECT_THAT(load_error("/nonexistent/params.yaml"),
+              HasSubstr("/nonexistent/params.yaml: cannot open parameter file"));
 }
-
 
 // Issue 14: parameters had no upper bounds; each of these was accepted (and cost seconds per frame,
 // a bad_alloc or an integer overflow in the matcher).
@@ -232,14 +240,15 @@ TEST(PipelineParams, UpperBoundsAreChecked) {
               HasSubstr("pipeline.previous_plane_frames = 1000000: must be in [0, 300]"));
 }
 
-
 // Found by the params fuzzer (tests/fuzz/params_fuzz.cpp): cv::FileNode::keys() asserted on an
 // empty document and the cv::Exception escaped as an internal error.
 TEST(PipelineParams, AnEmptyFileIsAMalformedYamlError) {
   EXPECT_EQ(load_error(write_temp("empty.yaml", "")),
             (fs::temp_directory_path() / "trav_params_test" / "empty.yaml").string() +
-                ": malformed YAML: expected a map of sections (preset, mode, ransac, ...), got an empty document");
-  EXPECT_THAT(load_error(write_temp("comments.yaml", "%YAML:1.0\n# nothing here\n")), HasSubstr("got an empty document"));
+                ": malformed YAML: expected a map of sections (preset, mode, ransac, ...), got an "
+                "empty document");
+  EXPECT_THAT(load_error(write_temp("comments.yaml", "%YAML:1.0\n# nothing here\n")),
+              HasSubstr("got an empty document"));
 }
 
 }  // namespace

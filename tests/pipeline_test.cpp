@@ -20,7 +20,8 @@ struct SceneRun {
   long ok = 0, frames = 0;
 };
 
-SceneRun run_scene(const std::string& scene, int frames, const Pipeline::Params& params, std::uint64_t seed = 7) {
+SceneRun run_scene(const std::string& scene, int frames, const Pipeline::Params& params,
+                   std::uint64_t seed = 7) {
   SimOptions o;
   o.frames = frames;
   o.seed = seed;
@@ -56,8 +57,12 @@ void expect_acceptance(const std::string& scene, const Pipeline::Params& params)
 
 TEST(PipelineAcceptance, Office) { expect_acceptance("office", Pipeline::Params::indoor()); }
 TEST(PipelineAcceptance, Corridor) { expect_acceptance("corridor", Pipeline::Params::indoor()); }
-TEST(PipelineAcceptance, SchoolRoad) { expect_acceptance("school_road", Pipeline::Params::outdoor()); }
-TEST(PipelineAcceptance, Playground) { expect_acceptance("playground", Pipeline::Params::outdoor()); }
+TEST(PipelineAcceptance, SchoolRoad) {
+  expect_acceptance("school_road", Pipeline::Params::outdoor());
+}
+TEST(PipelineAcceptance, Playground) {
+  expect_acceptance("playground", Pipeline::Params::outdoor());
+}
 TEST(PipelineAcceptance, Dropoff) { expect_acceptance("dropoff", Pipeline::Params::indoor()); }
 
 // The stairs down and the lower floor beyond the drop-off edge (5 m ahead, beyond the depth range
@@ -77,7 +82,8 @@ TEST(PipelineAcceptance, DropoffLowerLevelIsNeverTraversable) {
     const Pipeline::FrameResult& r = pipeline.process(f);
     ASSERT_EQ(r.status, Status::Ok) << r.reason;
     EXPECT_LT(r.plane.inclination_deg(), 2.f);
-    const float cam_h = r.plane.height_of(Eigen::Vector3f(0.f, 0.f, static_cast<float>(calib.camera_height)));
+    const float cam_h =
+        r.plane.height_of(Eigen::Vector3f(0.f, 0.f, static_cast<float>(calib.camera_height)));
     EXPECT_NEAR(cam_h, calib.camera_height, 0.05);
     const Eigen::Matrix3f& R = r.attitude.R_world_camera;
     const CameraIntrinsics& K = calib.color;
@@ -85,8 +91,10 @@ TEST(PipelineAcceptance, DropoffLowerLevelIsNeverTraversable) {
       for (int u = 0; u < f.gt_depth.cols; ++u) {
         const float z = f.gt_depth.at<float>(v, u);
         if (!(z > 0.f)) continue;
-        const Eigen::Vector3f X(static_cast<float>((u - K.cx) / K.fx) * z, static_cast<float>((v - K.cy) / K.fy) * z, z);
-        const Eigen::Vector3f p = R * X + Eigen::Vector3f(0.f, 0.f, static_cast<float>(calib.camera_height));
+        const Eigen::Vector3f X(static_cast<float>((u - K.cx) / K.fx) * z,
+                                static_cast<float>((v - K.cy) / K.fy) * z, z);
+        const Eigen::Vector3f p =
+            R * X + Eigen::Vector3f(0.f, 0.f, static_cast<float>(calib.camera_height));
         if (r.plane.height_of(p) > -0.10f) continue;
         ++lower;
         lower_no_depth += !(f.depth.at<float>(v, u) > 0.f);
@@ -95,13 +103,15 @@ TEST(PipelineAcceptance, DropoffLowerLevelIsNeverTraversable) {
     }
   }
   ASSERT_GT(lower, 100000) << "the lower level must be in view";
-  ASSERT_GT(lower_no_depth, lower / 2) << "and mostly beyond the depth range, where only colour speaks";
+  ASSERT_GT(lower_no_depth, lower / 2)
+      << "and mostly beyond the depth range, where only colour speaks";
   // Zero tolerance would be one stray pixel from failing on noise; 1 in 10 000 is none in practice
   // (measured 0; before soft edges stopped colour-only growth at the far edge, 3-25 k lower-level
   // pixels per frame were called traversable).
-  std::cout << "dropoff lower level: " << lower_trav << " of " << lower << " px traversable (" << lower_no_depth
-            << " without sensor depth)\n";
-  EXPECT_LE(static_cast<double>(lower_trav), 1e-4 * static_cast<double>(lower)) << lower_trav << " of " << lower;
+  std::cout << "dropoff lower level: " << lower_trav << " of " << lower << " px traversable ("
+            << lower_no_depth << " without sensor depth)\n";
+  EXPECT_LE(static_cast<double>(lower_trav), 1e-4 * static_cast<double>(lower))
+      << lower_trav << " of " << lower;
 }
 
 // The extra scenes steps and open_field, held to the same figures (issue 2: the pipeline is also
@@ -109,10 +119,12 @@ TEST(PipelineAcceptance, DropoffLowerLevelIsNeverTraversable) {
 // while the grower claimed ground to 40 m outdoors: 90 % of its false positives were the plaza
 // 25-40 m away, which the GT horizon (25 m, docs/simulator.md) does not call traversable and which
 // the image cannot vouch for (a 0.14 m curb spans < 3 px there). steps was at precision 0.964 /
-// expansion error 0.131 / DR 0.93 while colour-only growth climbed the side walls beside the stairs,
-// beyond the depth range and of the floor's own stone; VerticalPlaneBarrier bars them from their
-// near, measured part (0.996 / 0.013 / 1.0; docs/stages/grower_and_sonifier.md).
-TEST(PipelineAcceptance, OpenField) { expect_acceptance("open_field", Pipeline::Params::outdoor()); }
+// expansion error 0.131 / DR 0.93 while colour-only growth climbed the side walls beside the
+// stairs, beyond the depth range and of the floor's own stone; VerticalPlaneBarrier bars them from
+// their near, measured part (0.996 / 0.013 / 1.0; docs/stages/grower_and_sonifier.md).
+TEST(PipelineAcceptance, OpenField) {
+  expect_acceptance("open_field", Pipeline::Params::outdoor());
+}
 TEST(PipelineAcceptance, Steps) { expect_acceptance("steps", Pipeline::Params::indoor()); }
 
 // Nothing farther than the grower's max_range_m (horizontal range of the TRUE surface point, from
@@ -144,7 +156,8 @@ TEST(PipelineAcceptance, OpenFieldClaimsNothingBeyondMaxRange) {
         const Eigen::Vector3d d = pose.R_world_camera * X;
         const bool t = r.traversable.at<std::uint8_t>(v, u) != 0;
         trav += t;
-        if (std::hypot(d.x(), d.y()) <= limit || std::abs(pose.position.z() + d.z()) > 0.02) continue;
+        if (std::hypot(d.x(), d.y()) <= limit || std::abs(pose.position.z() + d.z()) > 0.02)
+          continue;
         ++beyond_ground;
         beyond_trav += t;
       }
@@ -168,9 +181,10 @@ ScoreSummary score_source(SimSource& src, const Pipeline::Params& p) {
   return s;
 }
 
-// Dual mode: far stereo depth is noisy in height; the ground stages use it only up to the depth where
-// its expected height error reaches half the tolerance (3.2 m here) and leave the rest to colour.
-// Measured on 6 corridor frames: expansion error 0.03-0.04 with the rule, 0.21 using all stereo depth.
+// Dual mode: far stereo depth is noisy in height; the ground stages use it only up to the depth
+// where its expected height error reaches half the tolerance (3.2 m here) and leave the rest to
+// colour. Measured on 6 corridor frames: expansion error 0.03-0.04 with the rule, 0.21 using all
+// stereo depth.
 TEST(PipelineModes, DualModeLeavesFarStereoDepthToColour) {
   // The obstacle barrier is off here: it also stops growth on far stereo depth (this control's
   // expansion error is 0.06 with it), and the test isolates the depth rule.
@@ -191,13 +205,13 @@ TEST(PipelineModes, DualModeLeavesFarStereoDepthToColour) {
 }
 
 // Stereo mode outdoors (passive pair + IMU, no depth sensor): the ground is found in every frame
-// with the structure-mode safety figures. Before session 3 the detection rate here was 0 (school_road
-// precision 0.921, playground recall 0.34): the simulator's pavements had no centimetre-scale
-// texture, so passive matching was wrong by > 1 px at 41 % of pixels (simulator_test,
-// OutdoorPavementHasTheGrainOfRealRoads), and passive stereo was trusted as far as active IR stereo
-// (stereo_disparity_sigma_px 0.2 -> 5.4 m outdoors) although its ground disparity error is 0.28-0.34
-// px at 3-5 m. Measured (15 frames): school_road 0.993 precision / 0.013 expansion error / DR 1,
-// playground 0.990 / 0.024 / DR 1.
+// with the structure-mode safety figures. Before session 3 the detection rate here was 0
+// (school_road precision 0.921, playground recall 0.34): the simulator's pavements had no
+// centimetre-scale texture, so passive matching was wrong by > 1 px at 41 % of pixels
+// (simulator_test, OutdoorPavementHasTheGrainOfRealRoads), and passive stereo was trusted as far as
+// active IR stereo (stereo_disparity_sigma_px 0.2 -> 5.4 m outdoors) although its ground disparity
+// error is 0.28-0.34 px at 3-5 m. Measured (15 frames): school_road 0.993 precision / 0.013
+// expansion error / DR 1, playground 0.990 / 0.024 / DR 1.
 ScoreSummary run_stereo_outdoor(const std::string& scene, int frames, float sigma_px) {
   SimOptions o;
   o.frames = frames;
@@ -207,7 +221,8 @@ ScoreSummary run_stereo_outdoor(const std::string& scene, int frames, float sigm
   SimSource src(scene, o);
   Pipeline::Params p = Pipeline::Params::outdoor();
   p.set_mode("stereo", true);
-  EXPECT_FLOAT_EQ(p.effective_stereo_disparity_sigma_px(), 0.3f) << "a passive pair gets the passive figure";
+  EXPECT_FLOAT_EQ(p.effective_stereo_disparity_sigma_px(), 0.3f)
+      << "a passive pair gets the passive figure";
   p.stereo_disparity_sigma_px = sigma_px;
   // The control isolates the depth rule: the obstacle barrier alone lifts its precision to 0.98.
   if (sigma_px != Pipeline::Params::kAutoSigma) p.obstacles.write_barrier = false;
@@ -237,7 +252,8 @@ TEST(PipelineDeterminism, SameInputSameOutput) {
   o.frames = 5;
   o.render_stereo = false;
   SimSource a("corridor", o), b("corridor", o);
-  Pipeline pa(a.calibration(), Pipeline::Params::indoor()), pb(b.calibration(), Pipeline::Params::indoor());
+  Pipeline pa(a.calibration(), Pipeline::Params::indoor()),
+      pb(b.calibration(), Pipeline::Params::indoor());
   FrameSet fa, fb;
   while (a.grab(fa) == FrameSetSource::Grab::Ok) {
     ASSERT_EQ(b.grab(fb), FrameSetSource::Grab::Ok);
@@ -246,7 +262,8 @@ TEST(PipelineDeterminism, SameInputSameOutput) {
     ASSERT_EQ(ra.status, rb.status);
     EXPECT_EQ(cv::countNonZero(ra.traversable != rb.traversable), 0);
     EXPECT_EQ(ra.plane.d, rb.plane.d);
-    for (std::size_t i = 0; i < ra.cues.size(); ++i) EXPECT_EQ(ra.cues[i].length_m, rb.cues[i].length_m);
+    for (std::size_t i = 0; i < ra.cues.size(); ++i)
+      EXPECT_EQ(ra.cues[i].length_m, rb.cues[i].length_m);
   }
 }
 
@@ -293,7 +310,8 @@ TEST_F(PipelineBadInput, AllZeroDepth) {
 }
 
 TEST_F(PipelineBadInput, AllNaNDepth) {
-  frame_.depth = cv::Mat(frame_.depth.size(), CV_32FC1, cv::Scalar(std::numeric_limits<float>::quiet_NaN()));
+  frame_.depth =
+      cv::Mat(frame_.depth.size(), CV_32FC1, cv::Scalar(std::numeric_limits<float>::quiet_NaN()));
   expect_unknown(pipeline_->process(frame_), Status::InsufficientDepth);
 }
 
@@ -301,14 +319,16 @@ TEST_F(PipelineBadInput, NaNAndInfSprinkledInDepthAreNotGround) {
   cv::Mat d = frame_.depth.clone();
   for (int v = 0; v < d.rows; v += 3) {
     for (int u = 0; u < d.cols; u += 3) {
-      d.at<float>(v, u) = (u + v) % 2 ? std::numeric_limits<float>::quiet_NaN() : std::numeric_limits<float>::infinity();
+      d.at<float>(v, u) = (u + v) % 2 ? std::numeric_limits<float>::quiet_NaN()
+                                      : std::numeric_limits<float>::infinity();
     }
   }
   frame_.depth = d;
   const Pipeline::FrameResult& r = pipeline_->process(frame_);
   ASSERT_EQ(r.status, Status::Ok) << r.reason;
   // Precision against the ground truth is unharmed.
-  const FrameScore s = score_frame(r.traversable, r.expanded, frame_.gt_mask, frame_.depth, r.status);
+  const FrameScore s =
+      score_frame(r.traversable, r.expanded, frame_.gt_mask, frame_.depth, r.status);
   EXPECT_GE(s.precision(), 0.97);
 }
 

@@ -1,9 +1,9 @@
 // Regression tests on real RGB-D frames from ../shared/data (see its README for provenance).
 // These frames come without an IMU log, so each test builds the accelerometer samples a head-worn
 // IMU would have reported: gravity is taken from a least-squares plane fitted to a floor region
-// picked by hand in the image (named below; looked at in overlays), with 0.05 m/s^2 of deterministic noise. The
-// pipeline itself gets only colour, depth, intrinsics and those samples, and must find the floor, keep the picked floor
-// regions traversable and the picked obstacles not.
+// picked by hand in the image (named below; looked at in overlays), with 0.05 m/s^2 of
+// deterministic noise. The pipeline itself gets only colour, depth, intrinsics and those samples,
+// and must find the floor, keep the picked floor regions traversable and the picked obstacles not.
 //
 // Set TRAV_TEST_DUMP_DIR to write an overlay per frame for a person to look at.
 #include <gtest/gtest.h>
@@ -25,25 +25,28 @@ struct RealFrame {
   std::string color_path, depth_path;
   double depth_scale;  // metres per unit
   CameraIntrinsics K;
-  std::vector<cv::Rect> fit_floor;                 // floor regions used to derive gravity (the fake IMU)
-  std::vector<std::pair<cv::Rect, double>> floor;  // each must be at least this fraction traversable
-  std::vector<cv::Rect> obstacles;                 // must be <= 2 % traversable
-  std::vector<cv::Rect> under_desk = {};           // floor under a desk top: must be <= 8 % traversable
+  std::vector<cv::Rect> fit_floor;  // floor regions used to derive gravity (the fake IMU)
+  std::vector<std::pair<cv::Rect, double>>
+      floor;                              // each must be at least this fraction traversable
+  std::vector<cv::Rect> obstacles;        // must be <= 2 % traversable
+  std::vector<cv::Rect> under_desk = {};  // floor under a desk top: must be <= 8 % traversable
 };
 
 std::string data(const std::string& rel) { return std::string(TRAV_DATA_DIR) + "/" + rel; }
 
-// Plane through the valid depth pixels of `roi`: returns the unit normal pointing towards the camera
+// Plane through the valid depth pixels of `roi`: returns the unit normal pointing towards the
+// camera
 // (= world up in the camera frame) and the camera's height above the plane.
-bool fit_floor(const cv::Mat& depth, const CameraIntrinsics& K, const std::vector<cv::Rect>& rois, Eigen::Vector3f& up,
-               float& height) {
+bool fit_floor(const cv::Mat& depth, const CameraIntrinsics& K, const std::vector<cv::Rect>& rois,
+               Eigen::Vector3f& up, float& height) {
   std::vector<Eigen::Vector3f> pts;
   for (const cv::Rect& roi : rois)
     for (int v = roi.y; v < roi.y + roi.height; ++v) {
       for (int u = roi.x; u < roi.x + roi.width; ++u) {
         const float z = depth.at<float>(v, u);
         if (z > 0.f) {
-          pts.emplace_back(static_cast<float>((u - K.cx) / K.fx) * z, static_cast<float>((v - K.cy) / K.fy) * z, z);
+          pts.emplace_back(static_cast<float>((u - K.cx) / K.fx) * z,
+                           static_cast<float>((v - K.cy) / K.fy) * z, z);
         }
       }
     }
@@ -103,16 +106,20 @@ void run_real_frame(const RealFrame& rf) {
   Pipeline pipeline(calib, Pipeline::Params::indoor());
   const Pipeline::FrameResult& r = pipeline.process(f);
   ASSERT_EQ(r.status, Status::Ok) << r.reason;
-  SCOPED_TRACE("prelim " + std::to_string(r.prelim_px) + " traversable " + std::to_string(r.trav_px));
+  SCOPED_TRACE("prelim " + std::to_string(r.prelim_px) + " traversable " +
+               std::to_string(r.trav_px));
   // The plane found from the whole cloud agrees with the hand-fitted floor.
   const Eigen::Vector3f up_world = r.attitude.R_world_camera * up;
-  const float angle = std::acos(std::clamp(r.plane.n.dot(up_world.normalized()), -1.f, 1.f)) * 180.f / float(M_PI);
-  // A hand-picked patch of ~1 m at 2-4 m range has Kinect v1 noise of 1.5-4 cm, so its normal is only
-  // good to a few degrees: 5 degrees is the tolerance that noise defends.
+  const float angle =
+      std::acos(std::clamp(r.plane.n.dot(up_world.normalized()), -1.f, 1.f)) * 180.f / float(M_PI);
+  // A hand-picked patch of ~1 m at 2-4 m range has Kinect v1 noise of 1.5-4 cm, so its normal is
+  // only good to a few degrees: 5 degrees is the tolerance that noise defends.
   EXPECT_LT(angle, 5.0f) << "plane normal vs fitted floor normal, degrees; plane inclination "
-                         << r.plane.inclination_deg() << " d " << r.plane.d << " fitted height " << height;
+                         << r.plane.inclination_deg() << " d " << r.plane.d << " fitted height "
+                         << height;
   // Height of the camera above the found plane (camera at world (0, 0, camera_height)).
-  const float cam_h = r.plane.height_of(Eigen::Vector3f(0.f, 0.f, static_cast<float>(calib.camera_height)));
+  const float cam_h =
+      r.plane.height_of(Eigen::Vector3f(0.f, 0.f, static_cast<float>(calib.camera_height)));
   EXPECT_NEAR(cam_h, height, 0.08f);
   for (const auto& [fl, min_fraction] : rf.floor) {
     EXPECT_GE(fraction_in(r.traversable, fl), min_fraction) << "floor region " << fl;
@@ -138,38 +145,37 @@ void run_real_frame(const RealFrame& rf) {
 
 // TUM office (Kinect v1, grey floor in the lower third, two chairs, a desk). fr3 intrinsics.
 TEST(RealFrames, TumOfficeGreyFloorBetweenChairs) {
-  run_real_frame(
-      {"tum_office",
-       "rgbd_open3d_samples/tum/TUM_color.png",
-       "rgbd_open3d_samples/tum/TUM_depth.png",
-       1.0 / 5000.0,
-       {640, 480, 535.4, 539.2, 320.1, 247.6, {}},
-       {cv::Rect(250, 400, 120, 70), cv::Rect(560, 380, 70, 80)},
-       {{cv::Rect(260, 405, 100, 60), 0.9}, {cv::Rect(570, 400, 60, 60), 0.9}},
-       {cv::Rect(410, 240, 100, 50), cv::Rect(60, 215, 220, 25), cv::Rect(100, 40, 180, 150),
-        cv::Rect(330, 30, 130, 90)},
-       // Between the chairs, under the desk: measured from this frame's depth (column 280), the desk
-       // top is 0.70 m above the floor from 1.86 to 2.29 m ahead, and this floor lies 2.17-2.55 m
-       // ahead, up to the partition's foot. (It was once expected traversable; head clearance is
-       // what a walker needs.)
-       {cv::Rect(250, 300, 60, 40)}});
+  run_real_frame({"tum_office",
+                  "rgbd_open3d_samples/tum/TUM_color.png",
+                  "rgbd_open3d_samples/tum/TUM_depth.png",
+                  1.0 / 5000.0,
+                  {640, 480, 535.4, 539.2, 320.1, 247.6, {}},
+                  {cv::Rect(250, 400, 120, 70), cv::Rect(560, 380, 70, 80)},
+                  {{cv::Rect(260, 405, 100, 60), 0.9}, {cv::Rect(570, 400, 60, 60), 0.9}},
+                  {cv::Rect(410, 240, 100, 50), cv::Rect(60, 215, 220, 25),
+                   cv::Rect(100, 40, 180, 150), cv::Rect(330, 30, 130, 90)},
+                  // Between the chairs, under the desk: measured from this frame's depth (column
+                  // 280), the desk top is 0.70 m above the floor from 1.86 to 2.29 m ahead, and
+                  // this floor lies 2.17-2.55 m ahead, up to the partition's foot. (It was once
+                  // expected traversable; head clearance is what a walker needs.)
+                  {cv::Rect(250, 300, 60, 40)}});
 }
 
-// TUM fr2 desk in a hall: grey concrete floor behind and beside a desk whose top is a horizontal plane
-// at table height (it must not be taken for ground).
+// TUM fr2 desk in a hall: grey concrete floor behind and beside a desk whose top is a horizontal
+// plane at table height (it must not be taken for ground).
 TEST(RealFrames, TumDeskConcreteFloorNotTheTable) {
-  run_real_frame(
-      {"tum_desk",
-       "rgbd_slambook_tum_desk/1.png",
-       "rgbd_slambook_tum_desk/1_depth.png",
-       1.0 / 5000.0,
-       {640, 480, 520.9, 521.0, 325.1, 249.7, {}},
-       {cv::Rect(500, 110, 120, 80)},
-       {{cv::Rect(500, 120, 100, 60), 0.9}, {cv::Rect(440, 50, 140, 60), 0.6}},
-       {cv::Rect(30, 300, 560, 70), cv::Rect(240, 100, 140, 120)},
-       // The floor strip below the desk's near edge is under the desk top (0.85 m above the floor at
-       // 0.79-1.16 m ahead; the strip's floor is 1.25-1.47 m ahead), measured from this frame's depth.
-       {cv::Rect(100, 432, 280, 28)}});
+  run_real_frame({"tum_desk",
+                  "rgbd_slambook_tum_desk/1.png",
+                  "rgbd_slambook_tum_desk/1_depth.png",
+                  1.0 / 5000.0,
+                  {640, 480, 520.9, 521.0, 325.1, 249.7, {}},
+                  {cv::Rect(500, 110, 120, 80)},
+                  {{cv::Rect(500, 120, 100, 60), 0.9}, {cv::Rect(440, 50, 140, 60), 0.6}},
+                  {cv::Rect(30, 300, 560, 70), cv::Rect(240, 100, 140, 120)},
+                  // The floor strip below the desk's near edge is under the desk top (0.85 m above
+                  // the floor at 0.79-1.16 m ahead; the strip's floor is 1.25-1.47 m ahead),
+                  // measured from this frame's depth.
+                  {cv::Rect(100, 432, 280, 28)}});
 }
 
 }  // namespace

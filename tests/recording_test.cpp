@@ -29,8 +29,9 @@ namespace fs = std::filesystem;
 const std::string kData = TRAV_DATA_DIR;
 
 fs::path fresh_dir(const std::string& tag) {
-  const fs::path p = fs::temp_directory_path() /
-                     ("trav_rec_test_" + tag + "_" + ::testing::UnitTest::GetInstance()->current_test_info()->name());
+  const fs::path p =
+      fs::temp_directory_path() / ("trav_rec_test_" + tag + "_" +
+                                   ::testing::UnitTest::GetInstance()->current_test_info()->name());
   fs::remove_all(p);
   return p;
 }
@@ -45,14 +46,16 @@ void write_text(const fs::path& p, const std::string& text) {
   out << text;
 }
 
-// Synthetic frames at 30 Hz built on the real TUM desk frame: colour shifted per frame, depth in metres
-// from the real depth with NaN, +inf, negative and out-of-range pixels added, an IR pair, a gt mask,
-// and 200 Hz IMU with gyro whose windows overlap by one sample (the writer must not repeat it).
+// Synthetic frames at 30 Hz built on the real TUM desk frame: colour shifted per frame, depth in
+// metres from the real depth with NaN, +inf, negative and out-of-range pixels added, an IR pair, a
+// gt mask, and 200 Hz IMU with gyro whose windows overlap by one sample (the writer must not repeat
+// it).
 class Frames {
  public:
   explicit Frames(int n, bool with_stereo = true) {
     const cv::Mat color = cv::imread(kData + "/rgbd_slambook_tum_desk/1.png", cv::IMREAD_COLOR);
-    const cv::Mat raw = cv::imread(kData + "/rgbd_slambook_tum_desk/1_depth.png", cv::IMREAD_UNCHANGED);
+    const cv::Mat raw =
+        cv::imread(kData + "/rgbd_slambook_tum_desk/1_depth.png", cv::IMREAD_UNCHANGED);
     EXPECT_FALSE(color.empty());
     EXPECT_FALSE(raw.empty());
     std::mt19937 rng(7);
@@ -119,7 +122,8 @@ class Frames {
   std::vector<FrameSet> frames_;
 };
 
-void expect_same_frame(const FrameSet& got, const FrameSet& want, const std::vector<ImuSample>& imu, double scale) {
+void expect_same_frame(const FrameSet& got, const FrameSet& want, const std::vector<ImuSample>& imu,
+                       double scale) {
   EXPECT_EQ(got.stamp, want.stamp);
   EXPECT_EQ(got.stamp_str, want.stamp_str);
   ASSERT_EQ(got.color.type(), CV_8UC3);
@@ -138,7 +142,8 @@ void expect_same_frame(const FrameSet& got, const FrameSet& want, const std::vec
   EXPECT_EQ(got.depth.at<float>(10, 12), 0.f);
   EXPECT_FLOAT_EQ(got.depth.at<float>(10, 13), 65.535f);
   EXPECT_FLOAT_EQ(got.depth.at<float>(10, 14), 0.012f);
-  EXPECT_EQ(cv::countNonZero(got.depth == 0), cv::countNonZero(~valid) - 1);  // -1: the clamped pixel
+  EXPECT_EQ(cv::countNonZero(got.depth == 0),
+            cv::countNonZero(~valid) - 1);  // -1: the clamped pixel
   if (!want.ir_left.empty()) {
     EXPECT_EQ(got.stereo_stamp, want.stereo_stamp);
     ASSERT_EQ(got.ir_left.type(), CV_8UC1);
@@ -170,9 +175,12 @@ TEST(Recording, RoundTripGivesIdenticalFrames) {
   EXPECT_TRUE(fs::exists(dir / "calib.yaml"));
   EXPECT_TRUE(load_calibration((dir / "calib.yaml").string()) == calib);
   // TUM-compatible list lines, the stamp string kept.
-  EXPECT_THAT(read_text(dir / "rgb.txt"), HasSubstr("\n1311868164.363181 rgb/1311868164.363181.png\n"));
-  EXPECT_THAT(read_text(dir / "depth.txt"), HasSubstr("\n1311868164.367181000 depth/1311868164.367181000.png\n"));
-  const cv::Mat d16 = cv::imread((dir / "depth" / "1311868164.367181000.png").string(), cv::IMREAD_UNCHANGED);
+  EXPECT_THAT(read_text(dir / "rgb.txt"),
+              HasSubstr("\n1311868164.363181 rgb/1311868164.363181.png\n"));
+  EXPECT_THAT(read_text(dir / "depth.txt"),
+              HasSubstr("\n1311868164.367181000 depth/1311868164.367181000.png\n"));
+  const cv::Mat d16 =
+      cv::imread((dir / "depth" / "1311868164.367181000.png").string(), cv::IMREAD_UNCHANGED);
   EXPECT_EQ(d16.type(), CV_16UC1);
   EXPECT_EQ(d16.at<std::uint16_t>(10, 13), 65535);
 
@@ -208,7 +216,8 @@ TEST(Recording, InterruptedRecordingIsReadableUpToTheLastCompleteFrame) {
     RecordingWriter w(dir.string(), calib, o);
     for (const FrameSet& f : frames.all()) w.write(f);
   }
-  // The crash: the last rgb.txt and imu.txt lines cut mid-line, the last colour image never written.
+  // The crash: the last rgb.txt and imu.txt lines cut mid-line, the last colour image never
+  // written.
   for (const char* list : {"rgb.txt", "imu.txt"}) {
     const std::string text = read_text(dir / list);
     ASSERT_GT(text.size(), 20u);
@@ -301,14 +310,18 @@ TEST(Recording, TumSequenceRecordedAndPlayedBackIsUnchanged) {
   std::string rgb, depth;
   for (int i = 0; i < 2; ++i) {
     const std::string n = std::to_string(i + 1);
-    fs::copy_file(kData + "/rgbd_slambook_tum_desk/" + n + ".png", tum / "rgb" / (std::string(stamps[i]) + ".png"));
-    fs::copy_file(kData + "/rgbd_slambook_tum_desk/" + n + "_depth.png", tum / "depth" / (std::string(stamps[i]) + ".png"));
+    fs::copy_file(kData + "/rgbd_slambook_tum_desk/" + n + ".png",
+                  tum / "rgb" / (std::string(stamps[i]) + ".png"));
+    fs::copy_file(kData + "/rgbd_slambook_tum_desk/" + n + "_depth.png",
+                  tum / "depth" / (std::string(stamps[i]) + ".png"));
     rgb += std::string(stamps[i]) + " rgb/" + stamps[i] + ".png\n";
     depth += std::string(stamps[i]) + " depth/" + stamps[i] + ".png\n";
   }
   write_text(tum / "rgb.txt", rgb);
   write_text(tum / "depth.txt", depth);
-  write_text(tum / "accelerometer.txt", "1305031102.160000 -0.0838 7.2442 -6.6575\n1305031102.200000 -0.0841 7.2301 -6.6602\n");
+  write_text(
+      tum / "accelerometer.txt",
+      "1305031102.160000 -0.0838 7.2442 -6.6575\n1305031102.200000 -0.0841 7.2301 -6.6602\n");
 
   const fs::path rec = fresh_dir("tum_rec");
   TumSource in(tum.string(), "tum-fr2");
@@ -365,17 +378,26 @@ TEST(Recording, WrongImageTypesAreFrameErrors) {
     return dir;
   };
   // Frame 0: colour is a depth PNG; frame 1: depth is 8-bit; frame 2: left IR has 3 channels.
-  fs::copy_file(file_of("depth.txt", 0), file_of("rgb.txt", 0), fs::copy_options::overwrite_existing);
+  fs::copy_file(file_of("depth.txt", 0), file_of("rgb.txt", 0),
+                fs::copy_options::overwrite_existing);
   cv::imwrite(file_of("depth.txt", 1).string(), cv::Mat(480, 640, CV_8UC1, cv::Scalar(3)));
   cv::imwrite(file_of("ir_left.txt", 2).string(), frames.all()[2].color);
   RecordingSource src(dir.string());
   FrameSet got;
   ASSERT_EQ(src.grab(got), FrameSetSource::Grab::FrameError);
-  EXPECT_THAT(got.error, HasSubstr(".png: colour image must be 8-bit colour (3 channels), got 16-bit with 1 channel(s)"));
+  EXPECT_THAT(
+      got.error,
+      HasSubstr(
+          ".png: colour image must be 8-bit colour (3 channels), got 16-bit with 1 channel(s)"));
   ASSERT_EQ(src.grab(got), FrameSetSource::Grab::FrameError);
-  EXPECT_THAT(got.error, HasSubstr(".png: depth image must be 16-bit single-channel, got 8-bit with 1 channel(s)"));
+  EXPECT_THAT(
+      got.error,
+      HasSubstr(".png: depth image must be 16-bit single-channel, got 8-bit with 1 channel(s)"));
   ASSERT_EQ(src.grab(got), FrameSetSource::Grab::FrameError);
-  EXPECT_THAT(got.error, HasSubstr(".png: left stereo image must be 8-bit single-channel, got 8-bit with 3 channel(s)"));
+  EXPECT_THAT(
+      got.error,
+      HasSubstr(
+          ".png: left stereo image must be 8-bit single-channel, got 8-bit with 3 channel(s)"));
   ASSERT_EQ(src.grab(got), FrameSetSource::Grab::Ok) << got.error;
   EXPECT_EQ(src.grab(got), FrameSetSource::Grab::End);
   fs::remove_all(dir);
@@ -391,7 +413,8 @@ TEST(Recording, WriterRejectsBadFramesWithoutWritingThem) {
     w.write(f);
     FAIL() << "no error";
   } catch (const InputError& e) {
-    EXPECT_THAT(e.what(), HasSubstr("frame 1311868164.363181: depth image has OpenCV type 2, expected 5"));
+    EXPECT_THAT(e.what(),
+                HasSubstr("frame 1311868164.363181: depth image has OpenCV type 2, expected 5"));
   }
   EXPECT_FALSE(fs::exists(dir / "rgb"));
   w.write(frames.all()[1]);
@@ -414,8 +437,9 @@ TEST(Recording, WriterRejectsBadFramesWithoutWritingThem) {
     RecordingWriter again(dir.string(), calibration_preset("sim"));
     FAIL() << "no error";
   } catch (const InputError& e) {
-    EXPECT_EQ(std::string(e.what()), "recording folder " + dir.string() +
-                                         " already holds a recording (rgb.txt); choose another folder or allow overwrite");
+    EXPECT_EQ(std::string(e.what()),
+              "recording folder " + dir.string() +
+                  " already holds a recording (rgb.txt); choose another folder or allow overwrite");
   }
   RecordingWriter::Options o;
   o.overwrite = true;
@@ -432,14 +456,16 @@ TEST(Recording, WriterRejectsBadOptionsAndCalibration) {
     RecordingWriter w("/tmp/unused_trav_rec", calibration_preset("sim"), o);
     FAIL() << "no error";
   } catch (const ConfigError& e) {
-    EXPECT_THAT(e.what(), HasSubstr("RecordingWriter::Options::sync_every_frames = -1: must be >= 0; "
-                                    "RecordingWriter::Options::png_compression = 12: must be in [0, 9]"));
+    EXPECT_THAT(e.what(),
+                HasSubstr("RecordingWriter::Options::sync_every_frames = -1: must be >= 0; "
+                          "RecordingWriter::Options::png_compression = 12: must be in [0, 9]"));
   }
   Calibration c = calibration_preset("sim");
   c.camera_height = -1;
   EXPECT_THROW(RecordingWriter("/tmp/unused_trav_rec", c), ConfigError);
   EXPECT_FALSE(fs::exists("/tmp/unused_trav_rec"));
-  EXPECT_THROW(RecordingWriter("/proc/trav_rec_cannot_exist", calibration_preset("sim")), InputError);
+  EXPECT_THROW(RecordingWriter("/proc/trav_rec_cannot_exist", calibration_preset("sim")),
+               InputError);
 }
 
 TEST(Recording, ReaderFatalErrorsNameTheFolderAndReason) {
@@ -454,20 +480,25 @@ TEST(Recording, ReaderFatalErrorsNameTheFolderAndReason) {
   EXPECT_EQ(error_of("/nonexistent/rec"), "recording folder /nonexistent/rec does not exist");
   const fs::path dir = fresh_dir("fatal");
   fs::create_directories(dir);
-  EXPECT_EQ(error_of(dir.string()), "recording folder " + dir.string() +
-                                        " has no calib.yaml (every recording has one; --calib replaces it)");
+  EXPECT_EQ(error_of(dir.string()),
+            "recording folder " + dir.string() +
+                " has no calib.yaml (every recording has one; --calib replaces it)");
   EXPECT_THROW(RecordingSource(dir.string()), ConfigError);
   save_calibration(calibration_preset("sim"), (dir / "calib.yaml").string());
-  EXPECT_EQ(error_of(dir.string()), "recording folder " + dir.string() + " has neither rgb.txt nor ir_left.txt");
+  EXPECT_EQ(error_of(dir.string()),
+            "recording folder " + dir.string() + " has neither rgb.txt nor ir_left.txt");
   // A malformed complete line is fatal (only an unterminated last line is forgiven).
   write_text(dir / "rgb.txt", "1.0 rgb/1.png\n2.0\n3.0 rgb/3.png\n");
-  EXPECT_EQ(error_of(dir.string()), (dir / "rgb.txt").string() + ":2: expected 'timestamp filename', got 1 fields");
+  EXPECT_EQ(error_of(dir.string()),
+            (dir / "rgb.txt").string() + ":2: expected 'timestamp filename', got 1 fields");
   write_text(dir / "rgb.txt", "1.0 rgb/1.png\n");
   write_text(dir / "imu.txt", "0.99 0 -9.8 0 0.1 0.2\n");
-  EXPECT_EQ(error_of(dir.string()),
-            (dir / "imu.txt").string() + ":1: expected 'timestamp ax ay az [gx gy gz]', got 6 fields");
+  EXPECT_EQ(
+      error_of(dir.string()),
+      (dir / "imu.txt").string() + ":1: expected 'timestamp ax ay az [gx gy gz]', got 6 fields");
   write_text(dir / "imu.txt", "0.99 0 -9.8 0 0.1 0.2 0.3\n0.98 0 -9.8 0\n");
-  EXPECT_THAT(error_of(dir.string()), HasSubstr("imu.txt:2: timestamp 0.98 goes backwards (previous 0.99 at line 1)"));
+  EXPECT_THAT(error_of(dir.string()),
+              HasSubstr("imu.txt:2: timestamp 0.98 goes backwards (previous 0.99 at line 1)"));
   // A listed frame whose image is gone is a per-frame error.
   write_text(dir / "imu.txt", "0.99 0 -9.8 0 0.1 0.2 0.3\n");
   RecordingSource src(dir.string());

@@ -483,7 +483,8 @@ TEST(RigCalibrationSynthetic, DetectsSolvesAndWritesTheRigCloseToTheTruth) {
     for (int j = 0; j < 3; ++j) R_color_imu(i, j) = r.calib.R_camera_imu(i, j);
   EXPECT_LT(angle_deg(R_color_imu, R_color_ir * I.R_cam_left * kLeftImu), 0.6);
   std::printf("IMU: %zu views, residual RMS %.3f deg, error %.3f deg (left), %.3f deg (colour)\n",
-              r.imu->views.size(), r.imu->residual_rms_deg, angle_deg(r.imu->R_camera_imu, kLeftImu),
+              r.imu->views.size(), r.imu->residual_rms_deg,
+              angle_deg(r.imu->R_camera_imu, kLeftImu),
               angle_deg(R_color_imu, R_color_ir * I.R_cam_left * kLeftImu));
 }
 

@@ -1,21 +1,21 @@
 // SeededRegionGrower: known geometry in, known answer out.
-// Synthetic scenes are ray-cast analytically below (camera 1.5 m above a floor z = 0, pitched down),
-// with a depth range limit so that the far floor has colour but no depth: exactly the expansion the
-// stage exists for. Real frames from ../shared/data check the presets on grey concrete, carpet and
-// asphalt.
+// Synthetic scenes are ray-cast analytically below (camera 1.5 m above a floor z = 0, pitched
+// down), with a depth range limit so that the far floor has colour but no depth: exactly the
+// expansion the stage exists for. Real frames from ../shared/data check the presets on grey
+// concrete, carpet and asphalt.
 #include "traversable/seeded_region_grower.hpp"
 
 #include <cmath>
 #include <fstream>
 #include <iostream>
-#include <sstream>
 #include <limits>
+#include <sstream>
 #include <string>
 #include <vector>
 
-#include <Eigen/Dense>
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+#include <Eigen/Dense>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -41,13 +41,13 @@ struct Box {
 struct Scene {
   int width = 640, height = 480;
   float camera_height = 1.5f;
-  float pitch_deg = 25.f;       // optical axis below the horizontal
-  float depth_max = 4.f;        // camera-z beyond this: no depth
+  float pitch_deg = 25.f;  // optical axis below the horizontal
+  float depth_max = 4.f;   // camera-z beyond this: no depth
   cv::Vec3b floor_bgr{60, 160, 60};
-  float floor_end_y = 1e9f;     // floor z = 0 for y < floor_end_y; beyond: lower level z = -drop
+  float floor_end_y = 1e9f;  // floor z = 0 for y < floor_end_y; beyond: lower level z = -drop
   float drop = 0.f;
   cv::Vec3b lower_bgr{60, 160, 60};  // colour of the lower level
-  float wall_y = 1e9f;          // vertical wall at y = wall_y
+  float wall_y = 1e9f;               // vertical wall at y = wall_y
   cv::Vec3b wall_bgr{185, 180, 175};
   cv::Vec3b sky_bgr{60, 160, 60};
   std::vector<Box> boxes;
@@ -84,8 +84,9 @@ Rendered render(const Scene& sc) {
   for (int v = 0; v < sc.height; ++v) {
     for (int u = 0; u < sc.width; ++u) {
       // camera-frame ray with z = 1, so the hit parameter t is the camera depth
-      const Eigen::Vector3f r = out.R * Eigen::Vector3f(static_cast<float>((u - out.K.cx) / out.K.fx),
-                                                         static_cast<float>((v - out.K.cy) / out.K.fy), 1.f);
+      const Eigen::Vector3f r =
+          out.R * Eigen::Vector3f(static_cast<float>((u - out.K.cx) / out.K.fx),
+                                  static_cast<float>((v - out.K.cy) / out.K.fy), 1.f);
       float best = 1e9f;
       Surface id = kNone;
       cv::Vec3b col = sc.sky_bgr;
@@ -144,7 +145,8 @@ Rendered render(const Scene& sc) {
       const Eigen::Vector3f p = c + best * r;
       const bool valid = id != kNone && best <= sc.depth_max;
       out.depth.at<float>(v, u) = valid ? best : 0.f;
-      out.cloud.at<cv::Vec3f>(v, u) = valid ? cv::Vec3f(p.x(), p.y(), p.z()) : cv::Vec3f(kNaN, kNaN, kNaN);
+      out.cloud.at<cv::Vec3f>(v, u) =
+          valid ? cv::Vec3f(p.x(), p.y(), p.z()) : cv::Vec3f(kNaN, kNaN, kNaN);
       // what GroundRansac would return: depth pixels within 3 cm of the plane
       out.prelim.at<std::uint8_t>(v, u) = valid && std::fabs(p.z()) < 0.03f ? 255 : 0;
       // horizontal range of the ray-plane intersection (NaN above the horizon)
@@ -182,7 +184,8 @@ Grown grow(const Rendered& r, const SeededRegionGrower::Params& p) {
   return run;
 }
 
-// Pixels of `surface` == id (optionally restricted to depth / no-depth) and how many of them are grown.
+// Pixels of `surface` == id (optionally restricted to depth / no-depth) and how many of them are
+// grown.
 struct Count {
   int total = 0, grown = 0;
   double frac() const { return total > 0 ? static_cast<double>(grown) / total : 0.0; }
@@ -205,17 +208,20 @@ Count count(const Rendered& r, const cv::Mat& mask, Surface id, DepthSel sel = D
 // ---------------------------------------------------------------- synthetic tests
 
 // Floor pixels whose floor point lies inside [x0, x1] x [y0, y1] (the footprint of a slab above).
-Count count_floor_in(const Rendered& r, const cv::Mat& mask, float x0, float x1, float y0, float y1) {
+Count count_floor_in(const Rendered& r, const cv::Mat& mask, float x0, float x1, float y0,
+                     float y1) {
   Count c;
   for (int v = 0; v < mask.rows; ++v) {
     for (int u = 0; u < mask.cols; ++u) {
       if (r.surface.at<std::uint8_t>(v, u) != kFloor) continue;
       const cv::Vec3f p = r.cloud.at<cv::Vec3f>(v, u);
       float x = p[0], y = p[1];
-      if (!(p[0] == p[0])) {  // no depth: the floor point from the ray (floor_y is the y of the ray-plane point)
+      if (!(p[0] == p[0])) {  // no depth: the floor point from the ray (floor_y is the y of the
+                              // ray-plane point)
         y = r.floor_y.at<float>(v, u);
         const float range = r.floor_range.at<float>(v, u);
-        x = std::copysign(std::sqrt(std::max(0.f, range * range - y * y)), static_cast<float>(u - r.K.cx));
+        x = std::copysign(std::sqrt(std::max(0.f, range * range - y * y)),
+                          static_cast<float>(u - r.K.cx));
       }
       if (x < x0 || x > x1 || y < y0 || y > y1) continue;
       ++c.total;
@@ -240,10 +246,11 @@ TEST(SeededRegionGrower, FloorUnderATableTopIsNotTraversable) {
   const Rendered r = render(sc);
   const Grown on = grow(r, SeededRegionGrower::indoor());
   const Count under = count_floor_in(r, on.res.traversable, -0.55f, 0.55f, 2.25f, 2.95f);
-  ASSERT_GT(under.total, 2000) << "the floor under the table must be visible for the test to mean anything";
+  ASSERT_GT(under.total, 2000)
+      << "the floor under the table must be visible for the test to mean anything";
   EXPECT_LE(under.frac(), 0.02) << under.grown << " of " << under.total;
-  // In front of the table and beside it (0.2 m clear of its footprint, to leave the 0.1 m grid cells
-  // and the edge blur out of it).
+  // In front of the table and beside it (0.2 m clear of its footprint, to leave the 0.1 m grid
+  // cells and the edge blur out of it).
   const Count front = count_floor_in(r, on.res.traversable, -1.5f, 1.5f, 1.0f, 2.0f);
   const Count side = count_floor_in(r, on.res.traversable, 0.8f, 2.0f, 2.2f, 3.0f);
   EXPECT_GT(front.frac(), 0.97);
@@ -264,10 +271,11 @@ TEST(SeededRegionGrower, ClearanceKeepsTheFloorInFrontOfWallsAndBoxes) {
   sc.boxes.push_back({0.5f, 1.1f, 2.0f, 2.6f, 1.2f, {40, 90, 150}, kBox});
   const Rendered r = render(sc);
   const Grown g = grow(r, SeededRegionGrower::indoor());
-  EXPECT_GT(count_floor_in(r, g.res.traversable, -1.5f, 1.5f, 3.1f, 3.5f).frac(), 0.9) << "floor before the wall";
-  EXPECT_GT(count_floor_in(r, g.res.traversable, -0.6f, 0.3f, 1.8f, 2.6f).frac(), 0.9) << "floor beside the box";
+  EXPECT_GT(count_floor_in(r, g.res.traversable, -1.5f, 1.5f, 3.1f, 3.5f).frac(), 0.9)
+      << "floor before the wall";
+  EXPECT_GT(count_floor_in(r, g.res.traversable, -0.6f, 0.3f, 1.8f, 2.6f).frac(), 0.9)
+      << "floor beside the box";
 }
-
 
 TEST(SeededRegionGrower, ColouredFloorExpandsPastDepthRangeAndStopsAtTheWall) {
   Scene sc;
@@ -310,7 +318,8 @@ TEST(SeededRegionGrower, SameHueObstacleIsFencedByItsEdge) {
 
 TEST(SeededRegionGrower, SameColourBoxWithDepthIsNeverGrown) {
   Scene sc;
-  sc.boxes.push_back({-0.5f, 0.5f, 2.2f, 2.8f, 0.4f, sc.floor_bgr, kBox});  // identical colour: no edge
+  sc.boxes.push_back(
+      {-0.5f, 0.5f, 2.2f, 2.8f, 0.4f, sc.floor_bgr, kBox});  // identical colour: no edge
   const Rendered r = render(sc);
   const Grown run = grow(r, SeededRegionGrower::indoor());
   // Box pixels higher than the ground tolerance: never traversable, whatever the colour.
@@ -341,7 +350,8 @@ TEST(SeededRegionGrower, DropOffToALowerLevelIsNotGrown) {
   const Grown run = grow(r, SeededRegionGrower::indoor());
   const Count lower = count(r, run.res.traversable, kLower);
   ASSERT_GT(lower.total, 20000);
-  ASSERT_GT(count(r, r.surface, kLower, DepthSel::With).grown, 1000);  // lower level has depth near the edge
+  ASSERT_GT(count(r, r.surface, kLower, DepthSel::With).grown,
+            1000);  // lower level has depth near the edge
   EXPECT_EQ(lower.grown, 0);
   EXPECT_GT(count(r, run.res.traversable, kFloor).frac(), 0.97);
 }
@@ -363,7 +373,8 @@ TEST(SeededRegionGrower, FarDropOffEdgeBeyondDepthRangeStopsColourOnlyGrowth) {
   const Grown run = grow(r, SeededRegionGrower::indoor());
   const Count lower = count(r, run.res.traversable, kLower);
   ASSERT_GT(lower.total, 20000);
-  ASSERT_EQ(count(r, r.surface, kLower, DepthSel::With).total, 0) << "the edge must be beyond the depth range";
+  ASSERT_EQ(count(r, r.surface, kLower, DepthSel::With).total, 0)
+      << "the edge must be beyond the depth range";
   EXPECT_LT(lower.frac(), 0.01);
   // the upper floor without depth up to the edge is still reached
   EXPECT_GT(count(r, run.res.traversable, kFloor, DepthSel::Without).frac(), 0.9);
@@ -375,8 +386,9 @@ TEST(SeededRegionGrower, FarDropOffEdgeBeyondDepthRangeStopsColourOnlyGrowth) {
 
 TEST(SeededRegionGrower, PlatformTopBeyondDepthRangeIsInTheOcclusionShadow) {
   // A 0.3 m platform of the floor's colour straddling the depth limit: its front and near top have
-  // depth (off the plane: barriers); its far top has none and touches, in the image, the floor beside
-  // and behind it, also without depth. Only the column scan (depth obstacle below, nearer) stops it.
+  // depth (off the plane: barriers); its far top has none and touches, in the image, the floor
+  // beside and behind it, also without depth. Only the column scan (depth obstacle below, nearer)
+  // stops it.
   Scene sc;
   sc.boxes.push_back({-1.f, 1.f, 3.2f, 6.f, 0.3f, sc.floor_bgr, kBox});
   sc.wall_y = 12.f;
@@ -386,7 +398,8 @@ TEST(SeededRegionGrower, PlatformTopBeyondDepthRangeIsInTheOcclusionShadow) {
   ASSERT_GT(count(r, r.surface, kBox, DepthSel::With).total, 3000);
   const Grown run = grow(r, SeededRegionGrower::indoor());
   EXPECT_EQ(count(r, run.res.traversable, kBox, DepthSel::Without).grown, 0);
-  EXPECT_GT(count(r, run.res.traversable, kFloor, DepthSel::Without).frac(), 0.6);  // floor beside/behind
+  EXPECT_GT(count(r, run.res.traversable, kFloor, DepthSel::Without).frac(),
+            0.6);  // floor beside/behind
   auto off = SeededRegionGrower::indoor();
   off.shadow_run_px = 0;
   const Grown no_shadow = grow(r, off);
@@ -414,9 +427,9 @@ TEST(SeededRegionGrower, GreyLowSaturationFloorGrowsWhereHueOnlyFails) {
 }
 
 TEST(SeededRegionGrower, SlowGradientCannotDriftOutsideTheSeedColours) {
-  // The far floor brightens slowly (1.2 % per metre of range beyond 4.5 m, well under one grey level
-  // per pixel row) so every neighbour-to-neighbour step passes; the comparison with the seed colour
-  // model stops the growth once value leaves the seeds' range by more than grey_strict.
+  // The far floor brightens slowly (1.2 % per metre of range beyond 4.5 m, well under one grey
+  // level per pixel row) so every neighbour-to-neighbour step passes; the comparison with the seed
+  // colour model stops the growth once value leaves the seeds' range by more than grey_strict.
   Scene sc;
   sc.floor_bgr = cv::Vec3b(118, 120, 123);
   sc.noise_sigma = 1.0;
@@ -453,7 +466,8 @@ TEST(SeededRegionGrower, NoGrowthAboveTheHorizonOrBeyondMaxRange) {
   Scene sc;
   sc.pitch_deg = 10.f;  // horizon inside the image
   sc.noise_sigma = 2.0;
-  const Rendered r = render(sc);  // floor and "sky" share one colour: only geometry can separate them
+  const Rendered r =
+      render(sc);  // floor and "sky" share one colour: only geometry can separate them
   auto p = SeededRegionGrower::indoor();
   p.max_range_m = 12.f;
   const Grown run = grow(r, p);
@@ -484,7 +498,8 @@ TEST(SeededRegionGrower, DeterministicAndAllocationFreeInSteadyState) {
   sc.boxes.push_back({-0.5f, 0.5f, 2.2f, 2.8f, 0.4f, cv::Vec3b(40, 40, 200), kBox});
   sc.wall_y = 8.f;
   const Rendered r = render(sc);
-  const SeededRegionGrower::Input in{r.color, r.prelim, r.cloud, r.depth, r.plane, r.K, r.R, r.camera_height};
+  const SeededRegionGrower::Input in{r.color, r.prelim, r.cloud, r.depth,
+                                     r.plane, r.K,      r.R,     r.camera_height};
   SeededRegionGrower g1(SeededRegionGrower::indoor());
   auto p2 = SeededRegionGrower::indoor();
   p2.num_threads = 2;
@@ -521,12 +536,18 @@ TEST(SeededRegionGrower, ParamsValidationNamesEveryViolation) {
     FAIL() << "no ConfigError";
   } catch (const ConfigError& e) {
     const std::string m = e.what();
-    EXPECT_THAT(m, ::testing::HasSubstr("SeededRegionGrower::Params::hue_loose_deg = -1: must be in (0, 90]"));
-    EXPECT_THAT(m, ::testing::HasSubstr("SeededRegionGrower::Params::grey_strict = 0.5: must be in (0, grey_loose]"));
+    EXPECT_THAT(m, ::testing::HasSubstr(
+                       "SeededRegionGrower::Params::hue_loose_deg = -1: must be in (0, 90]"));
+    EXPECT_THAT(m,
+                ::testing::HasSubstr(
+                    "SeededRegionGrower::Params::grey_strict = 0.5: must be in (0, grey_loose]"));
     EXPECT_THAT(m, ::testing::HasSubstr("SeededRegionGrower::Params::blur_ksize = 4: must be odd"));
     EXPECT_THAT(m, ::testing::HasSubstr("SeededRegionGrower::Params::num_threads = 3"));
-    EXPECT_THAT(m, ::testing::HasSubstr("SeededRegionGrower::Params::canny_high = 10: must be in [canny_low, 4096]"));
-    EXPECT_THAT(m, ::testing::HasSubstr("SeededRegionGrower::Params::max_range_m = 0: must be in (0, 100]"));
+    EXPECT_THAT(m,
+                ::testing::HasSubstr(
+                    "SeededRegionGrower::Params::canny_high = 10: must be in [canny_low, 4096]"));
+    EXPECT_THAT(m, ::testing::HasSubstr(
+                       "SeededRegionGrower::Params::max_range_m = 0: must be in (0, 100]"));
     // hue_strict (6) > hue_loose (-1) is a consequence, also reported
     EXPECT_THAT(m, ::testing::HasSubstr("hue_strict_deg = 6"));
   }
@@ -548,26 +569,34 @@ TEST(SeededRegionGrower, SizeOrTypeMismatchIsAnInputError) {
   SeededRegionGrower g(SeededRegionGrower::indoor());
   SeededRegionGrower::Workspace ws;
   SeededRegionGrower::Result res;
-  EXPECT_NO_THROW(g({r.color, r.prelim, r.cloud, r.depth, r.plane, r.K, r.R, r.camera_height}, ws, res));
+  EXPECT_NO_THROW(
+      g({r.color, r.prelim, r.cloud, r.depth, r.plane, r.K, r.R, r.camera_height}, ws, res));
   const cv::Mat small_cloud(24, 32, CV_32FC3, cv::Scalar::all(0));
   try {
     g({r.color, r.prelim, small_cloud, r.depth, r.plane, r.K, r.R, r.camera_height}, ws, res);
     FAIL() << "no InputError";
   } catch (const InputError& e) {
-    EXPECT_THAT(e.what(), ::testing::HasSubstr("cloud must be CV_32FC3 of the colour size 64x48, got 32x24"));
+    EXPECT_THAT(e.what(),
+                ::testing::HasSubstr("cloud must be CV_32FC3 of the colour size 64x48, got 32x24"));
   }
   cv::Mat depth16;
   r.depth.convertTo(depth16, CV_16UC1);
-  EXPECT_THROW(g({r.color, r.prelim, r.cloud, depth16, r.plane, r.K, r.R, r.camera_height}, ws, res), InputError);
+  EXPECT_THROW(
+      g({r.color, r.prelim, r.cloud, depth16, r.plane, r.K, r.R, r.camera_height}, ws, res),
+      InputError);
   const cv::Mat grey_color(48, 64, CV_8UC1, cv::Scalar(0));
-  EXPECT_THROW(g({grey_color, r.prelim, r.cloud, r.depth, r.plane, r.K, r.R, r.camera_height}, ws, res), InputError);
+  EXPECT_THROW(
+      g({grey_color, r.prelim, r.cloud, r.depth, r.plane, r.K, r.R, r.camera_height}, ws, res),
+      InputError);
   const cv::Mat big_mask(96, 128, CV_8UC1, cv::Scalar(0));
-  EXPECT_THROW(g({r.color, big_mask, r.cloud, r.depth, r.plane, r.K, r.R, r.camera_height}, ws, res), InputError);
+  EXPECT_THROW(
+      g({r.color, big_mask, r.cloud, r.depth, r.plane, r.K, r.R, r.camera_height}, ws, res),
+      InputError);
   CameraIntrinsics K2 = r.K;
   K2.width = 640;
-  EXPECT_THROW(g({r.color, r.prelim, r.cloud, r.depth, r.plane, K2, r.R, r.camera_height}, ws, res), InputError);
+  EXPECT_THROW(g({r.color, r.prelim, r.cloud, r.depth, r.plane, K2, r.R, r.camera_height}, ws, res),
+               InputError);
 }
-
 
 // ---------------------------------------------------------------- real frames
 // Geometry for a real RGB-D frame without IMU: back-project the depth with the frame's intrinsics,
@@ -642,7 +671,8 @@ RealGeometry geometry_from_depth(const RealFrame& f) {
       if (r.contains({u, v})) return true;
     return false;
   });
-  for (int it = 0; it < 2; ++it) fit([&](int, int, const Eigen::Vector3d& p) { return std::fabs(n.dot(p) + d) < 0.03; });
+  for (int it = 0; it < 2; ++it)
+    fit([&](int, int, const Eigen::Vector3d& p) { return std::fabs(n.dot(p) + d) < 0.03; });
   EXPECT_GT(pts.size(), 5000u) << f.name;
   RealGeometry g;
   g.height = static_cast<float>(d);
@@ -677,8 +707,8 @@ double fraction_set(const cv::Mat& mask, const std::vector<cv::Rect>& rects) {
   return n > 0 ? static_cast<double>(k) / static_cast<double>(n) : 0.0;
 }
 
-RealFrame load_rgbd(const std::string& name, const std::string& color, const std::string& depth, double scale,
-                    const CameraIntrinsics& K) {
+RealFrame load_rgbd(const std::string& name, const std::string& color, const std::string& depth,
+                    double scale, const CameraIntrinsics& K) {
   RealFrame f;
   f.name = name;
   f.color = cv::imread(std::string(TRAV_DATA_DIR) + "/" + color, cv::IMREAD_COLOR);
@@ -709,7 +739,8 @@ RealOutcome grow_real(const RealFrame& f, const SeededRegionGrower::Params& p) {
   for (int v = 0; v < f.depth.rows; ++v) {
     for (int u = 0; u < f.depth.cols; ++u) {
       const float z = g.cloud.at<cv::Vec3f>(v, u)[2];
-      o.high_grown += res.traversable.at<std::uint8_t>(v, u) && std::fabs(z) > p.ground_height_tol_m;
+      o.high_grown +=
+          res.traversable.at<std::uint8_t>(v, u) && std::fabs(z) > p.ground_height_tol_m;
     }
   }
   std::cout << f.name << ": floor recall " << o.floor << ", not-floor grown " << o.not_floor
@@ -717,16 +748,17 @@ RealOutcome grow_real(const RealFrame& f, const SeededRegionGrower::Params& p) {
   return o;
 }
 
-// Rectangles (x, y, w, h) picked by eye: `floor` is visible floor (with or without depth), `not_floor`
-// is furniture, walls and panels.
+// Rectangles (x, y, w, h) picked by eye: `floor` is visible floor (with or without depth),
+// `not_floor` is furniture, walls and panels.
 TEST(SeededRegionGrowerRealFrames, TumDeskGreyConcreteHall) {
-  RealFrame f = load_rgbd("tum_desk/1", "rgbd_slambook_tum_desk/1.png", "rgbd_slambook_tum_desk/1_depth.png",
-                          1.0 / 5000, intrinsics(640, 480, 520.9, 521.0, 325.1, 249.7));
+  RealFrame f =
+      load_rgbd("tum_desk/1", "rgbd_slambook_tum_desk/1.png", "rgbd_slambook_tum_desk/1_depth.png",
+                1.0 / 5000, intrinsics(640, 480, 520.9, 521.0, 325.1, 249.7));
   f.fit = {{420, 40, 200, 100}, {200, 452, 300, 25}};
   f.floor = {{420, 40, 200, 100}, {250, 30, 150, 50}};
-  // The floor strip at the bottom lies under the desk top: measured from this frame's depth, the top
-  // is 0.85 m above the floor at 0.79-1.16 m ahead (column 240) and the strip's floor at 1.25-1.47 m,
-  // behind the top's front edge; head clearance (2 m) rules it out.
+  // The floor strip at the bottom lies under the desk top: measured from this frame's depth, the
+  // top is 0.85 m above the floor at 0.79-1.16 m ahead (column 240) and the strip's floor
+  // at 1.25-1.47 m, behind the top's front edge; head clearance (2 m) rules it out.
   f.under_desk = {{200, 452, 300, 25}};
   f.not_floor = {{0, 0, 55, 50}, {200, 0, 400, 20}, {20, 300, 600, 100}};
   const RealOutcome o = grow_real(f, SeededRegionGrower::indoor());
@@ -754,32 +786,36 @@ TEST(SeededRegionGrowerRealFrames, TumOfficeFloorBetweenChairs) {
   f.floor = {{250, 420, 120, 50}, {560, 300, 70, 100}, {0, 300, 20, 100}};
   f.not_floor = {{90, 110, 220, 90}, {330, 20, 240, 130}, {0, 0, 40, 60}};
   const RealOutcome o = grow_real(f, SeededRegionGrower::indoor());
-  EXPECT_GT(o.floor, 0.7);       // measured 0.76 (0.80 before soft edges, barrier margin, clearance)
+  EXPECT_GT(o.floor, 0.7);  // measured 0.76 (0.80 before soft edges, barrier margin, clearance)
   EXPECT_LT(o.not_floor, 0.005);  // measured 0 (0.0024 without the occlusion shadow)
-  EXPECT_GT(o.expanded_no_depth, 12000);  // measured 15 k px (28 k px before soft edges and the barrier margin)
+  EXPECT_GT(o.expanded_no_depth,
+            12000);  // measured 15 k px (28 k px before soft edges and the barrier margin)
   EXPECT_EQ(o.high_grown, 0);
 }
 
 TEST(SeededRegionGrowerRealFrames, NyuHomeCarpet) {
-  RealFrame f = load_rgbd("nyu_home/1", "rgbd_slambook_nyu_home/color/1.png", "rgbd_slambook_nyu_home/depth/1.pgm",
-                          1.0 / 1000, intrinsics(640, 480, 518.0, 519.0, 325.5, 253.5));
+  RealFrame f = load_rgbd("nyu_home/1", "rgbd_slambook_nyu_home/color/1.png",
+                          "rgbd_slambook_nyu_home/depth/1.pgm", 1.0 / 1000,
+                          intrinsics(640, 480, 518.0, 519.0, 325.5, 253.5));
   f.fit = {{40, 330, 150, 120}};
   f.floor = {{100, 330, 80, 110}, {60, 420, 200, 40}};
-  // curtains, and table + chairs. (The dark dresser at the left border, x < 40, which has no depth and
-  // the carpet's hue with no edge between them, IS grown: see docs/stages/grower_and_sonifier.md.)
+  // curtains, and table + chairs. (The dark dresser at the left border, x < 40, which has no depth
+  // and the carpet's hue with no edge between them, IS grown: see
+  // docs/stages/grower_and_sonifier.md.)
   f.not_floor = {{300, 20, 140, 140}, {400, 300, 200, 150}};
   const RealOutcome o = grow_real(f, SeededRegionGrower::indoor());
   EXPECT_GT(o.floor, 0.93);      // measured 0.956 (1.0 without head clearance: see the stage doc)
   EXPECT_LT(o.not_floor, 0.03);  // measured 0.004
-  EXPECT_GT(o.expanded_no_depth, 4000);  // measured 5.4 k px (9.6 k px before soft edges and the barrier margin)
+  EXPECT_GT(o.expanded_no_depth,
+            4000);  // measured 5.4 k px (9.6 k px before soft edges and the barrier margin)
   EXPECT_EQ(o.high_grown, 0);
 }
 
 // KITTI road: monocular colour + the ground-truth road plane (Tr_cam_to_road). Seeds are the
-// ego-lane GT pixels nearer than 10 m, given their ray-plane point as if a depth sensor had measured
-// them; nothing else has depth. Recall is measured on the ego-lane pixels from 10 m to the outdoor
-// max_range_m (25 m): beyond it the grower claims nothing by design (a 0.14 m curb spans < 3 px
-// there; docs/stages/grower_and_sonifier.md), and the ego-lane pixels there must stay ungrown.
+// ego-lane GT pixels nearer than 10 m, given their ray-plane point as if a depth sensor had
+// measured them; nothing else has depth. Recall is measured on the ego-lane pixels from 10 m to the
+// outdoor max_range_m (25 m): beyond it the grower claims nothing by design (a 0.14 m curb spans <
+// 3 px there; docs/stages/grower_and_sonifier.md), and the ego-lane pixels there must stay ungrown.
 TEST(SeededRegionGrowerRealFrames, KittiAsphaltEgoLaneRecall) {
   const float max_range = SeededRegionGrower::outdoor().max_range_m;
   const std::string dir = std::string(TRAV_DATA_DIR) + "/road_kitti_lane_gt/training/";
@@ -796,21 +832,25 @@ TEST(SeededRegionGrowerRealFrames, KittiAsphaltEgoLaneRecall) {
     for (int r = 0; r < 3; ++r)
       for (int c = 0; c < 4; ++c) is >> T(r, c);
   }
-  // The road frame's y axis points down (camera at y = -1.597 m): up in camera coordinates is -row 1.
+  // The road frame's y axis points down (camera at y = -1.597 m): up in camera coordinates is
+  // -row 1.
   const Eigen::Vector3f up = -T.block<1, 3>(1, 0).transpose();
   const float h = -T(1, 3);
   ASSERT_NEAR(h, 1.6f, 0.05f);
   const Eigen::Matrix3f R = world_from_up(up);
-  const CameraIntrinsics K = intrinsics(color.cols, color.rows, 721.5377, 721.5377, 609.5593, 172.854);
-  cv::Mat cloud(color.size(), CV_32FC3, cv::Scalar::all(kNaN)), depth(color.size(), CV_32FC1, cv::Scalar(0));
-  cv::Mat prelim(color.size(), CV_8UC1, cv::Scalar(0)), ego_far(color.size(), CV_8UC1, cv::Scalar(0));
+  const CameraIntrinsics K =
+      intrinsics(color.cols, color.rows, 721.5377, 721.5377, 609.5593, 172.854);
+  cv::Mat cloud(color.size(), CV_32FC3, cv::Scalar::all(kNaN)),
+      depth(color.size(), CV_32FC1, cv::Scalar(0));
+  cv::Mat prelim(color.size(), CV_8UC1, cv::Scalar(0)),
+      ego_far(color.size(), CV_8UC1, cv::Scalar(0));
   cv::Mat ego_beyond(color.size(), CV_8UC1, cv::Scalar(0));
   for (int v = 0; v < color.rows; ++v) {
     for (int u = 0; u < color.cols; ++u) {
       const cv::Vec3b g = gt.at<cv::Vec3b>(v, u);
       const bool ego = g[2] > 200 && g[0] > 200;  // magenta
       const Eigen::Vector3f r = R * Eigen::Vector3f(static_cast<float>((u - K.cx) / K.fx),
-                                                     static_cast<float>((v - K.cy) / K.fy), 1.f);
+                                                    static_cast<float>((v - K.cy) / K.fy), 1.f);
       if (!ego || r.z() >= 0) continue;
       const float t = h / -r.z();
       const float range = std::hypot(t * r.x(), t * r.y());
@@ -836,15 +876,20 @@ TEST(SeededRegionGrowerRealFrames, KittiAsphaltEgoLaneRecall) {
     SeededRegionGrower::Result res;
     g({color, prelim, cloud, depth, plane, K, R, h}, ws, res);
     // grass strip left of the tram tracks, brick wall, wall behind the cyclist
-    *not_road = fraction_set(res.traversable, {{0, 215, 330, 25}, {640, 185, 100, 30}, {1100, 240, 140, 30}});
+    *not_road = fraction_set(res.traversable,
+                             {{0, 215, 330, 25}, {640, 185, 100, 30}, {1100, 240, 140, 30}});
     beyond_grown = cv::countNonZero(res.traversable & ego_beyond);
-    return static_cast<double>(cv::countNonZero(res.traversable & ego_far)) / cv::countNonZero(ego_far);
+    return static_cast<double>(cv::countNonZero(res.traversable & ego_far)) /
+           cv::countNonZero(ego_far);
   };
   double not_road = 1;
   const double r_out = recall(SeededRegionGrower::outdoor(), &not_road);
-  std::cout << "kitti um_000000: far ego-lane recall " << r_out << ", not-road grown " << not_road << ", beyond max range grown " << beyond_grown << " of " << cv::countNonZero(ego_beyond) << "\n";
-  EXPECT_GT(r_out, 0.85);  // measured 0.986 (0.93 over the whole lane beyond 10 m when max_range_m was 40)
-  EXPECT_LT(not_road, 0.005);  // measured 0
+  std::cout << "kitti um_000000: far ego-lane recall " << r_out << ", not-road grown " << not_road
+            << ", beyond max range grown " << beyond_grown << " of " << cv::countNonZero(ego_beyond)
+            << "\n";
+  EXPECT_GT(r_out,
+            0.85);  // measured 0.986 (0.93 over the whole lane beyond 10 m when max_range_m was 40)
+  EXPECT_LT(not_road, 0.005);   // measured 0
   EXPECT_LE(beyond_grown, 40);  // measured 0
   auto hue_only = SeededRegionGrower::outdoor();
   hue_only.saturation_gate = 0.f;

@@ -20,13 +20,18 @@ StreamFrame make_frame(StreamId id, Timestamp t, int tag) {
   StreamFrame f;
   f.stamp = t;
   switch (id) {
-    case StreamId::Color: f.image = cv::Mat(3, 4, CV_8UC3, cv::Scalar::all(tag % 256)); break;
-    case StreamId::Depth: f.image = cv::Mat(3, 4, CV_32FC1, cv::Scalar(static_cast<double>(tag))); break;
+    case StreamId::Color:
+      f.image = cv::Mat(3, 4, CV_8UC3, cv::Scalar::all(tag % 256));
+      break;
+    case StreamId::Depth:
+      f.image = cv::Mat(3, 4, CV_32FC1, cv::Scalar(static_cast<double>(tag)));
+      break;
     case StreamId::Stereo:
       f.image = cv::Mat(3, 4, CV_8UC1, cv::Scalar(tag % 256));
       f.right = cv::Mat(3, 4, CV_8UC1, cv::Scalar((tag + 1) % 256));
       break;
-    case StreamId::Imu: break;
+    case StreamId::Imu:
+      break;
   }
   return f;
 }
@@ -109,11 +114,13 @@ void add_stream(std::vector<Item>& items, StreamId id, double hz, Timestamp offs
 }
 
 void sort_by_stamp(std::vector<Item>& items) {
-  std::stable_sort(items.begin(), items.end(), [](const Item& a, const Item& b) { return a.stamp < b.stamp; });
+  std::stable_sort(items.begin(), items.end(),
+                   [](const Item& a, const Item& b) { return a.stamp < b.stamp; });
 }
 
 std::size_t count(const std::vector<Out>& outs, SensorSync::Answer a) {
-  return static_cast<std::size_t>(std::count_if(outs.begin(), outs.end(), [&](const Out& o) { return o.answer == a; }));
+  return static_cast<std::size_t>(
+      std::count_if(outs.begin(), outs.end(), [&](const Out& o) { return o.answer == a; }));
 }
 
 TEST(SensorSync, StructureModeMatchesEveryColourFrameWithItsDepthAndImuPeriod) {
@@ -200,7 +207,8 @@ TEST(SensorSync, AnswersComeOneImuPeriodAfterTheFrameNotAFramePeriod) {
   }
   const std::vector<Timestamp> before = decision_delays(-2 * kMs);  // depth 2 ms before colour
   ASSERT_GE(before.size(), 28u);
-  for (Timestamp d : before) EXPECT_NEAR(static_cast<double>(d), 31.333e6, 0.01e6);  // next depth frame
+  for (Timestamp d : before)
+    EXPECT_NEAR(static_cast<double>(d), 31.333e6, 0.01e6);  // next depth frame
   // The conservative rule waits for the next depth frame even when depth follows colour, and gives
   // the same answers.
   const std::vector<Timestamp> late = decision_delays(1 * kMs, false);
@@ -215,8 +223,9 @@ TEST(SensorSync, JitterWithinAQuarterPeriodIsToleratedBeyondItIsNever) {
   // Depth jitter cycles through +-20 % of a period (inside the tolerance) except frames 7 and 17,
   // which are 30 % late (outside it).
   std::vector<Timestamp> jitter(20, 0);
-  for (std::size_t i = 0; i < jitter.size(); ++i) jitter[i] = (i % 2 == 0 ? 1 : -1) * 6'666'666;  // 20 %
-  jitter[7] = 10'000'000;   // 30 %
+  for (std::size_t i = 0; i < jitter.size(); ++i)
+    jitter[i] = (i % 2 == 0 ? 1 : -1) * 6'666'666;  // 20 %
+  jitter[7] = 10'000'000;                           // 30 %
   jitter[17] = 10'000'000;
   std::vector<Item> items;
   add_stream(items, StreamId::Color, 30, 0, 20);
@@ -308,11 +317,14 @@ TEST(SensorSync, DroppedDepthFramesAreNeverWhenRequiredAndEmptyWhenOptional) {
 TEST(SensorSync, DuplicatesAreRefusedAndCounted) {
   SensorSync::Params params = SensorSync::Params::structure();
   SensorSync sync(params);
-  EXPECT_EQ(sync.push(StreamId::Depth, make_frame(StreamId::Depth, kT0, 1)), SensorSync::PushResult::Accepted);
-  EXPECT_EQ(sync.push(StreamId::Depth, make_frame(StreamId::Depth, kT0, 1)), SensorSync::PushResult::Duplicate);
+  EXPECT_EQ(sync.push(StreamId::Depth, make_frame(StreamId::Depth, kT0, 1)),
+            SensorSync::PushResult::Accepted);
+  EXPECT_EQ(sync.push(StreamId::Depth, make_frame(StreamId::Depth, kT0, 1)),
+            SensorSync::PushResult::Duplicate);
   EXPECT_EQ(sync.push(make_imu(kT0)), SensorSync::PushResult::Accepted);
   EXPECT_EQ(sync.push(make_imu(kT0)), SensorSync::PushResult::Duplicate);
-  EXPECT_EQ(sync.push(StreamId::Stereo, make_frame(StreamId::Stereo, kT0, 1)), SensorSync::PushResult::Disabled);
+  EXPECT_EQ(sync.push(StreamId::Stereo, make_frame(StreamId::Stereo, kT0, 1)),
+            SensorSync::PushResult::Disabled);
   EXPECT_EQ(sync.health(StreamId::Depth).duplicates, 1u);
   EXPECT_EQ(sync.health(StreamId::Imu).duplicates, 1u);
   EXPECT_EQ(sync.held(StreamId::Depth), 1u);
@@ -341,7 +353,8 @@ TEST(SensorSync, ReorderedSamplesGiveTheSameFrameSetsAsInOrderOnes) {
   const std::vector<Out> reordered = run(b, shuffled);
   ASSERT_EQ(in_order.size(), reordered.size());
   std::size_t differing_positions = 0;
-  for (std::size_t i = 0; i < items.size(); ++i) differing_positions += items[i].stamp != shuffled[i].stamp;
+  for (std::size_t i = 0; i < items.size(); ++i)
+    differing_positions += items[i].stamp != shuffled[i].stamp;
   EXPECT_GT(differing_positions, 100u) << "the shuffle must actually reorder";
   for (std::size_t i = 0; i < in_order.size(); ++i) {
     EXPECT_EQ(in_order[i].answer, reordered[i].answer);
@@ -379,7 +392,8 @@ TEST(SensorSync, SamplesForAnAlreadyAnsweredPeriodAreLate) {
   const std::vector<Out> outs = run(sync, items, false);
   ASSERT_GE(outs.size(), 1u);
   EXPECT_EQ(sync.push(make_imu(kT0 - 5 * kMs)), SensorSync::PushResult::Late);
-  EXPECT_EQ(sync.push(StreamId::Color, make_frame(StreamId::Color, kT0 - kMs, 9)), SensorSync::PushResult::Late);
+  EXPECT_EQ(sync.push(StreamId::Color, make_frame(StreamId::Color, kT0 - kMs, 9)),
+            SensorSync::PushResult::Late);
   EXPECT_EQ(sync.health(StreamId::Imu).late, 1u);
   EXPECT_EQ(sync.health(StreamId::Color).late, 1u);
 }
@@ -476,7 +490,8 @@ TEST(SensorSync, ImuStallGivesFramesWithEmptyImuWindows) {
 TEST(SensorSync, RingsNeverGrowUnderAStalledReference) {
   SensorSync::Params params = SensorSync::Params::structure();
   SensorSync sync(params);
-  for (Timestamp i = 0; i < 10000; ++i) sync.push(make_imu(kT0 + i * 2'500'000));  // 400 Hz, no colour at all
+  for (Timestamp i = 0; i < 10000; ++i)
+    sync.push(make_imu(kT0 + i * 2'500'000));  // 400 Hz, no colour at all
   for (int i = 0; i < 100; ++i) {
     sync.push(StreamId::Depth, make_frame(StreamId::Depth, kT0 + Timestamp{i} * 33'333'333, i));
   }
@@ -533,8 +548,11 @@ TEST(SensorSync, ParamsViolationsAreAllReportedAtOnce) {
     FAIL() << "expected ConfigError";
   } catch (const ConfigError& e) {
     const std::string m = e.what();
-    EXPECT_NE(m.find("SensorSync::Params::color.rate_hz = -3: must be 0 or in (0, 2000]"), std::string::npos) << m;
-    EXPECT_NE(m.find("SensorSync::Params::tolerance = 0.7: must be in (0, 0.5]"), std::string::npos) << m;
+    EXPECT_NE(m.find("SensorSync::Params::color.rate_hz = -3: must be 0 or in (0, 2000]"),
+              std::string::npos)
+        << m;
+    EXPECT_NE(m.find("SensorSync::Params::tolerance = 0.7: must be in (0, 0.5]"), std::string::npos)
+        << m;
     EXPECT_NE(m.find("SensorSync::Params::imu.capacity = 1"), std::string::npos) << m;
   }
   try {

@@ -51,7 +51,9 @@ Eigen::Vector3d ray(const SimPose& p, double u, double v) {
 }
 
 // Scene point seen at pixel (u, v) with depth z.
-Eigen::Vector3d point(const SimPose& p, int u, int v, double z) { return p.position + z * ray(p, u, v); }
+Eigen::Vector3d point(const SimPose& p, int u, int v, double z) {
+  return p.position + z * ray(p, u, v);
+}
 
 // Pixel of a scene point (u, v) and its depth.
 Eigen::Vector3d project(const SimPose& p, const Eigen::Vector3d& x) {
@@ -143,7 +145,8 @@ TEST(Simulator, EverySceneRendersWithTheCalibratedSizesAndTypes) {
     EXPECT_EQ(f.ir_left.type(), CV_8UC1);
     EXPECT_EQ(f.ir_right.type(), CV_8UC1);
     EXPECT_EQ(f.gt_disparity.type(), CV_32FC1);
-    for (const cv::Mat* m : {&f.color, &f.depth, &f.gt_depth, &f.gt_mask, &f.ir_left, &f.ir_right, &f.gt_disparity}) {
+    for (const cv::Mat* m :
+         {&f.color, &f.depth, &f.gt_depth, &f.gt_mask, &f.ir_left, &f.ir_right, &f.gt_disparity}) {
       EXPECT_EQ(m->size(), size);
     }
     EXPECT_EQ(f.depth_stamp, f.stamp);
@@ -260,8 +263,8 @@ TEST(Simulator, GroundTruthDepthMatchesTheAnalyticFloor) {
   const SimPose p = s.pose_at(f.stamp);
   EXPECT_NEAR(p.position.z(), s.true_camera_height(), 1e-12);
   EXPECT_NEAR(s.true_camera_height(), 1.55, 1e-12);
-  // On a plane 1/z is affine in the pixel coordinates, so the harmonic mean of the four pixels around
-  // the principal point is the depth of the optical axis itself: h / sin(pitch).
+  // On a plane 1/z is affine in the pixel coordinates, so the harmonic mean of the four pixels
+  // around the principal point is the depth of the optical axis itself: h / sin(pitch).
   const double pitch = std::asin(-p.R_world_camera.col(2).z());
   EXPECT_GT(pitch * 180.0 / M_PI, 10.0);
   EXPECT_LT(pitch * 180.0 / M_PI, 35.0);
@@ -278,7 +281,8 @@ TEST(Simulator, GroundTruthDepthMatchesTheAnalyticFloor) {
     for (int u = 0; u < f.gt_mask.cols; u += 7) {
       if (f.gt_mask.at<std::uint8_t>(v, u) == 0) continue;
       const double expected = -p.position.z() / ray(p, u, v).z();
-      EXPECT_NEAR(f.gt_depth.at<float>(v, u), expected, 2e-6 * expected * expected + 1e-5) << u << "," << v;
+      EXPECT_NEAR(f.gt_depth.at<float>(v, u), expected, 2e-6 * expected * expected + 1e-5)
+          << u << "," << v;
       ++checked;
     }
   }
@@ -345,11 +349,13 @@ TEST(Simulator, TableTopsShadeTheFloorUnderThem) {
   auto brightness = [&](const Eigen::Vector3d& x, bool traversable) {
     const Eigen::Vector3d px = project(p, x);
     const cv::Rect r(static_cast<int>(px.x()) - 2, static_cast<int>(px.y()) - 1, 5, 3);
-    EXPECT_EQ(cv::countNonZero(f.gt_mask(r)), traversable ? r.area() : 0) << "floor at " << x.transpose();
+    EXPECT_EQ(cv::countNonZero(f.gt_mask(r)), traversable ? r.area() : 0)
+        << "floor at " << x.transpose();
     return cv::mean(grey(r))[0];
   };
   // Left desk: top x -2.9..-1.4, y 5.5..7.0 at 0.74 m. Open floor beside it at the same range.
-  const double under = brightness({-2.3, 6.3, 0.0}, false), open = brightness({-0.3, 6.6, 0.0}, true);
+  const double under = brightness({-2.3, 6.3, 0.0}, false),
+               open = brightness({-0.3, 6.6, 0.0}, true);
   EXPECT_LT(under, 0.8 * open) << under << " vs " << open;
 }
 
@@ -457,7 +463,8 @@ TEST(Simulator, DepthNoiseFollowsTheStructuredLightModel) {
   }
   EXPECT_GT(dropouts[1], dropouts[0] + 0.05) << "dropout grows with range";
   // The absolute noise grows with z^2: the far band's residuals are ~2.5x the near band's.
-  const double rms0 = std::sqrt(bands[0].sum2 / bands[0].measured), rms1 = std::sqrt(bands[1].sum2 / bands[1].measured);
+  const double rms0 = std::sqrt(bands[0].sum2 / bands[0].measured),
+               rms1 = std::sqrt(bands[1].sum2 / bands[1].measured);
   const double pred0 = std::sqrt(bands[0].sum_pred2 / bands[0].measured);
   const double pred1 = std::sqrt(bands[1].sum_pred2 / bands[1].measured);
   EXPECT_GT(pred1 / pred0, 2.0);
@@ -514,7 +521,8 @@ TEST(Simulator, DepthDropsAtDarkSurfacesAndDiscontinuities) {
   }
   ASSERT_GT(edge, 50);
   ASSERT_GT(other, 10000);
-  EXPECT_LT(static_cast<double>(edge_valid) / edge, static_cast<double>(other_valid) / other - 0.25);
+  EXPECT_LT(static_cast<double>(edge_valid) / edge,
+            static_cast<double>(other_valid) / other - 0.25);
 }
 
 TEST(Simulator, ImuSamplesAreOrderedInTheFramePeriodAndFollowThePhysics) {
@@ -544,7 +552,8 @@ TEST(Simulator, ImuSamplesAreOrderedInTheFramePeriodAndFollowThePhysics) {
       // Specific force = R^T (a + g up), with a from the true trajectory.
       const double h = 1e-3;
       const Timestamp dh = 1'000'000;
-      const SimPose p = s.pose_at(m.stamp), pm = s.pose_at(m.stamp - dh), pp = s.pose_at(m.stamp + dh);
+      const SimPose p = s.pose_at(m.stamp), pm = s.pose_at(m.stamp - dh),
+                    pp = s.pose_at(m.stamp + dh);
       const Eigen::Vector3d a = (pp.position - 2.0 * p.position + pm.position) / (h * h);
       const Eigen::Vector3d g_cam = p.R_world_camera.transpose() * Eigen::Vector3d(0, 0, kGravity);
       const Eigen::Vector3d expected = p.R_world_camera.transpose() * a + g_cam;
@@ -657,7 +666,8 @@ double warp_error(const FrameSet& f, float disparity_scale) {
   cv::Mat map_x(f.ir_left.size(), CV_32FC1), map_y(f.ir_left.size(), CV_32FC1);
   for (int v = 0; v < map_x.rows; ++v)
     for (int u = 0; u < map_x.cols; ++u) {
-      map_x.at<float>(v, u) = static_cast<float>(u) - disparity_scale * f.gt_disparity.at<float>(v, u);
+      map_x.at<float>(v, u) =
+          static_cast<float>(u) - disparity_scale * f.gt_disparity.at<float>(v, u);
       map_y.at<float>(v, u) = static_cast<float>(v);
     }
   cv::Mat warped;
@@ -728,7 +738,8 @@ TEST(Simulator, OutdoorPavementHasTheGrainOfRealRoads) {
       for (int v = 0; v < ground.rows; ++v)
         for (int u = 0; u < ground.cols; ++u) {
           const double mm = f.gt_depth.at<float>(v, u) * 1000.0 / fx;
-          ground.at<std::uint8_t>(v, u) = f.gt_mask.at<std::uint8_t>(v, u) && mm >= 3.5 && mm < 9.0 ? 255 : 0;
+          ground.at<std::uint8_t>(v, u) =
+              f.gt_mask.at<std::uint8_t>(v, u) && mm >= 3.5 && mm < 9.0 ? 255 : 0;
         }
       cv::erode(ground, ground, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(15, 15)));
       for (int v = 0; v < ground.rows; ++v)

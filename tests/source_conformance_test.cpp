@@ -55,7 +55,8 @@ struct TextLogCase {
     {
       std::ofstream f(path);
       for (const ImuSample& s : synthetic_imu()) {
-        f << s.stamp / kNanosPerSecond << "." << std::string(9 - std::to_string(s.stamp % kNanosPerSecond).size(), '0')
+        f << s.stamp / kNanosPerSecond << "."
+          << std::string(9 - std::to_string(s.stamp % kNanosPerSecond).size(), '0')
           << s.stamp % kNanosPerSecond << " 0 0 9.80665 0 0.01 0\n";
       }
     }
@@ -71,7 +72,8 @@ struct LpmsPtyCase {
   std::unique_ptr<ImuSource> src;
   LpmsPtyCase() {
     char name[128] = {};
-    if (::openpty(&master, &slave, name, nullptr, nullptr) != 0) throw std::runtime_error("openpty");
+    if (::openpty(&master, &slave, name, nullptr, nullptr) != 0)
+      throw std::runtime_error("openpty");
     src = std::make_unique<hw::LpmsSource>(name, hw::LpmsSource::Params{});
     ::close(slave);
     std::vector<std::uint8_t> bytes;
@@ -196,8 +198,12 @@ std::vector<StreamFrame> synthetic_frames(StreamKind kind, cv::Size size, int n)
     StreamFrame f;
     f.stamp = 2'000'000'000 + Timestamp{i} * 33'333'333;
     switch (kind) {
-      case StreamKind::Color: f.image = cv::Mat(size, CV_8UC3, cv::Scalar::all(i)); break;
-      case StreamKind::Depth: f.image = cv::Mat(size, CV_32FC1, cv::Scalar(1.0 + i)); break;
+      case StreamKind::Color:
+        f.image = cv::Mat(size, CV_8UC3, cv::Scalar::all(i));
+        break;
+      case StreamKind::Depth:
+        f.image = cv::Mat(size, CV_32FC1, cv::Scalar(1.0 + i));
+        break;
       case StreamKind::Stereo:
         f.image = cv::Mat(size, CV_8UC1, cv::Scalar(i));
         f.right = cv::Mat(size, CV_8UC1, cv::Scalar(i + 1));
@@ -212,8 +218,8 @@ template <StreamKind K>
 struct MemoryImageCase {
   static constexpr StreamKind kKind = K;
   cv::Size size{32, 24};
-  std::unique_ptr<ImageStreamSource> src =
-      std::make_unique<MemoryImageStream>(K, cv::Size(32, 24), synthetic_frames(K, cv::Size(32, 24), 12));
+  std::unique_ptr<ImageStreamSource> src = std::make_unique<MemoryImageStream>(
+      K, cv::Size(32, 24), synthetic_frames(K, cv::Size(32, 24), 12));
   static constexpr std::size_t kFrames = 12;
 };
 
@@ -255,8 +261,10 @@ struct SbsReplayCase {
     std::size_t n = 0;
     for (const auto& e : std::filesystem::directory_iterator(euroc + "cam0/data")) {
       cv::Mat sbs;
-      cv::hconcat(cv::imread(e.path().string(), cv::IMREAD_GRAYSCALE),
-                  cv::imread(euroc + "cam1/data/" + e.path().filename().string(), cv::IMREAD_GRAYSCALE), sbs);
+      cv::hconcat(
+          cv::imread(e.path().string(), cv::IMREAD_GRAYSCALE),
+          cv::imread(euroc + "cam1/data/" + e.path().filename().string(), cv::IMREAD_GRAYSCALE),
+          sbs);
       cv::imwrite(dir + "/" + e.path().filename().string(), sbs);
       ++n;
     }
@@ -270,8 +278,9 @@ class ImageSourceConformance : public ::testing::Test {
  protected:
   Case c;
 };
-using ImageCases = ::testing::Types<MemoryImageCase<StreamKind::Color>, MemoryImageCase<StreamKind::Depth>,
-                                    MemoryImageCase<StreamKind::Stereo>, UvcImagesCase, SbsReplayCase>;
+using ImageCases =
+    ::testing::Types<MemoryImageCase<StreamKind::Color>, MemoryImageCase<StreamKind::Depth>,
+                     MemoryImageCase<StreamKind::Stereo>, UvcImagesCase, SbsReplayCase>;
 TYPED_TEST_SUITE(ImageSourceConformance, ImageCases);
 
 TYPED_TEST(ImageSourceConformance, DeliversSizedFramesInStampOrderThenGoneForever) {
@@ -305,8 +314,9 @@ class BrokenCamera final : public ImageStreamSource {
  protected:
   SourceStatus do_grab(StreamFrame& out, std::chrono::nanoseconds) override {
     ++n_;
-    out.stamp = n_ == 3 ? 5 : 10 * n_;              // frame 3 goes back in time
-    out.image = cv::Mat(6, n_ == 2 ? 9 : 8, n_ == 4 ? CV_16UC1 : CV_32FC1, cv::Scalar(1));  // 2: wrong size, 4: type
+    out.stamp = n_ == 3 ? 5 : 10 * n_;  // frame 3 goes back in time
+    out.image = cv::Mat(6, n_ == 2 ? 9 : 8, n_ == 4 ? CV_16UC1 : CV_32FC1,
+                        cv::Scalar(1));  // 2: wrong size, 4: type
     return SourceStatus::Ok;
   }
 
@@ -319,9 +329,11 @@ TEST(ImageStreamSourceContract, WrongSizeTypeOrBackwardStampIsAnErrorNamingTheRe
   StreamFrame f;
   EXPECT_EQ(cam.grab(f, 1ms), SourceStatus::Ok);
   EXPECT_EQ(cam.grab(f, 1ms), SourceStatus::Error);
-  EXPECT_NE(cam.last_error().find("depth image is 9x6, stream says 8x6"), std::string::npos) << cam.last_error();
+  EXPECT_NE(cam.last_error().find("depth image is 9x6, stream says 8x6"), std::string::npos)
+      << cam.last_error();
   EXPECT_EQ(cam.grab(f, 1ms), SourceStatus::Error);
-  EXPECT_NE(cam.last_error().find("does not follow the previous one"), std::string::npos) << cam.last_error();
+  EXPECT_NE(cam.last_error().find("does not follow the previous one"), std::string::npos)
+      << cam.last_error();
   EXPECT_EQ(cam.grab(f, 1ms), SourceStatus::Error);
   EXPECT_NE(cam.last_error().find("OpenCV type"), std::string::npos) << cam.last_error();
   EXPECT_EQ(cam.grab(f, 1ms), SourceStatus::Ok);
@@ -413,7 +425,8 @@ TEST(UvcStereo, SplitsSideBySideFramesIntoGreyLeftAndRight) {
     hw::UvcStereoSource cam(p);
     FAIL() << "expected InputError";
   } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("uvc-stereo: cannot open /dev/video99"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("uvc-stereo: cannot open /dev/video99"), std::string::npos)
+        << e.what();
   }
 }
 

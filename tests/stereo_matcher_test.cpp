@@ -241,16 +241,18 @@ TEST(LargeScaleMatcher, Avx2AndPortablePathsAreBitIdentical) {
     int min_d, num_d;
     bool active;
   };
-  const Case cases[] = {{{640, 480}, 0, 64, false}, {{640, 480}, 0, 64, true},
+  const Case cases[] = {{{640, 480}, 0, 64, false},
+                        {{640, 480}, 0, 64, true},
                         // min_disparity 5: groups without any window made the portable path
                         // compute INT_MIN - 5 (signed overflow, found by the sanitize preset).
-                        {{333, 251}, 5, 40, false}, {{403, 197}, 0, 96, false},
+                        {{333, 251}, 5, 40, false},
+                        {{403, 197}, 0, 96, false},
                         {{403, 197}, 0, 96, true}};
   for (const Case& c : cases) {
-    const auto pair = test::render_synthetic_pair(c.size, 0.03, 0.02, c.min_d + 8.0, 11,
-                                                  cv::Rect(c.size.width / 3, c.size.height / 3,
-                                                           c.size.width / 4, c.size.height / 4),
-                                                  c.min_d + c.num_d - 8.0);
+    const auto pair = test::render_synthetic_pair(
+        c.size, 0.03, 0.02, c.min_d + 8.0, 11,
+        cv::Rect(c.size.width / 3, c.size.height / 3, c.size.width / 4, c.size.height / 4),
+        c.min_d + c.num_d - 8.0);
     LargeScaleMatcher::Params p =
         c.active ? LargeScaleMatcher::Params::active_ir() : LargeScaleMatcher::Params::passive();
     p.min_disparity = c.min_d;
@@ -339,7 +341,8 @@ TEST(LargeScaleMatcher, SteadyStateFramesAllocateNothing) {
         m.compute(pair.left, pair.right, ws, disp);
       }
       test::g_counting = false;
-      EXPECT_EQ(test::g_allocations.load(), 0) << "threads " << threads << ", gap_width " << p.gap_width;
+      EXPECT_EQ(test::g_allocations.load(), 0)
+          << "threads " << threads << ", gap_width " << p.gap_width;
       EXPECT_GT(cv::countNonZero(disp >= 0.f), 640 * 480 / 2);
     }
   }
@@ -398,7 +401,8 @@ TEST(StereoMatcher, BadParamsThrowConfigErrorNamingEveryField) {
   } catch (const ConfigError& e) {
     const std::string what = e.what();
     EXPECT_NE(
-        what.find("SgbmMatcher::Params::num_disparities = 40: must be in [16, 1024] and divisible by 16"),
+        what.find(
+            "SgbmMatcher::Params::num_disparities = 40: must be in [16, 1024] and divisible by 16"),
         std::string::npos)
         << what;
     EXPECT_NE(what.find("block_size = 4"), std::string::npos) << what;

@@ -30,8 +30,8 @@ inline Eigen::Matrix3f pitched_camera(float pitch_deg) {
   return R;
 }
 
-// Pitched down by pitch_deg and rolled about the optical axis by roll_deg (right side down positive:
-// the camera's x axis gains a downward component), R = R_pitch * Rz(roll).
+// Pitched down by pitch_deg and rolled about the optical axis by roll_deg (right side down
+// positive: the camera's x axis gains a downward component), R = R_pitch * Rz(roll).
 inline Eigen::Matrix3f rolled_camera(float pitch_deg, float roll_deg) {
   const float r = roll_deg * static_cast<float>(M_PI) / 180.f;
   Eigen::Matrix3f Rz;

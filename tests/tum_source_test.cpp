@@ -1,5 +1,5 @@
-// TumSource on a TUM folder built from the real TUM frames in the data folder, with synthetic stamps
-// and accelerometer log (the real frames come without them, see the data README).
+// TumSource on a TUM folder built from the real TUM frames in the data folder, with synthetic
+// stamps and accelerometer log (the real frames come without them, see the data README).
 
 #include "traversable/tum_source.hpp"
 
@@ -30,7 +30,8 @@ struct RealFrame {
 const RealFrame kFrames[] = {
     {kData + "/rgbd_slambook_tum_desk/1.png", kData + "/rgbd_slambook_tum_desk/1_depth.png"},
     {kData + "/rgbd_slambook_tum_desk/2.png", kData + "/rgbd_slambook_tum_desk/2_depth.png"},
-    {kData + "/rgbd_open3d_samples/tum/TUM_color.png", kData + "/rgbd_open3d_samples/tum/TUM_depth.png"},
+    {kData + "/rgbd_open3d_samples/tum/TUM_color.png",
+     kData + "/rgbd_open3d_samples/tum/TUM_depth.png"},
 };
 
 // Colour stamps 1/30 s apart; depth offsets +5 ms, +12 ms, +30 ms (the last one beyond TUM's 20 ms,
@@ -52,7 +53,9 @@ std::string read_text(const fs::path& p) {
 class TumFolder : public ::testing::Test {
  protected:
   void SetUp() override {
-    dir_ = fs::temp_directory_path() / ("trav_tum_test_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
+    dir_ = fs::temp_directory_path() /
+           ("trav_tum_test_" +
+            std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
     fs::remove_all(dir_);
     fs::create_directories(dir_ / "rgb");
     fs::create_directories(dir_ / "depth");
@@ -70,7 +73,8 @@ class TumFolder : public ::testing::Test {
     std::string acc = "# accelerometer data\n# file: 'synthetic'\n# timestamp ax ay az\n";
     for (int k = 0; k <= 25; ++k) {
       char line[128];
-      std::snprintf(line, sizeof line, "1311868164.%03d000 %.4f 9.8100 %d\n", 200 + 10 * k, k * 0.01, -k);
+      std::snprintf(line, sizeof line, "1311868164.%03d000 %.4f 9.8100 %d\n", 200 + 10 * k,
+                    k * 0.01, -k);
       acc += line;
     }
     write_text(dir_ / "accelerometer.txt", acc);
@@ -142,7 +146,8 @@ TEST_F(TumFolder, ReadsFramesInOrderWithExactStampsDepthAndImu) {
   ASSERT_EQ(f.imu.size(), 3u);
   EXPECT_EQ(f.imu.front().stamp, 1311868164370000000);
 
-  // Frame 2: depth 30 ms away: no depth (the pipeline says InsufficientDepth), the frame still comes.
+  // Frame 2: depth 30 ms away: no depth (the pipeline says InsufficientDepth), the frame still
+  // comes.
   ASSERT_EQ(src.grab(f), FrameSetSource::Grab::Ok) << f.error;
   EXPECT_EQ(f.stamp, kColorNs[2]);
   EXPECT_TRUE(f.depth.empty());
@@ -170,9 +175,10 @@ TEST_F(TumFolder, AssociationTolerance) {
 TEST_F(TumFolder, NearestDepthWinsWhenTwoAreInTolerance) {
   // A second depth frame 2 ms after colour frame 1 is nearer than the one at +12 ms.
   fs::copy_file(kFrames[2].depth, dir_ / "depth" / "1311868164.398514.png");
-  write_text(dir_ / "depth.txt", "1311868164.368181 depth/1311868164.368181.png\n"
-                                 "1311868164.398514 depth/1311868164.398514.png\n"
-                                 "1311868164.408514 depth/1311868164.408514.png\n");
+  write_text(dir_ / "depth.txt",
+             "1311868164.368181 depth/1311868164.368181.png\n"
+             "1311868164.398514 depth/1311868164.398514.png\n"
+             "1311868164.408514 depth/1311868164.408514.png\n");
   TumSource src(dir_.string());
   FrameSet f;
   ASSERT_EQ(src.grab(f), FrameSetSource::Grab::Ok);
@@ -218,7 +224,8 @@ TEST_F(TumFolder, CalibrationOverrideAndMissingCalibration) {
                      " has no calib.yaml; pass --calib tum-fr1|tum-fr2|tum-fr3 or a calib.yaml");
   EXPECT_THROW(TumSource(dir_.string()), ConfigError);
   EXPECT_EQ(error_of("tum-fr9"),
-            "calibration 'tum-fr9': neither a preset (tum-fr1, tum-fr2, tum-fr3, sim) nor an existing file");
+            "calibration 'tum-fr9': neither a preset (tum-fr1, tum-fr2, tum-fr3, sim) nor an "
+            "existing file");
 }
 
 TEST_F(TumFolder, BadCalibrationIsAConfigErrorNamingTheFile) {
@@ -227,8 +234,9 @@ TEST_F(TumFolder, BadCalibrationIsAConfigErrorNamingTheFile) {
              "depth: { scale: 0.0002, registered_to_color: 1 }\n"
              "rig: { camera_height: tall }\n");
   EXPECT_THROW(TumSource(dir_.string()), ConfigError);
-  EXPECT_THAT(error_of(), HasSubstr((dir_ / "calib.yaml").string() +
-                                    ": rig.camera_height: expected a number, got a string (\"tall\")"));
+  EXPECT_THAT(error_of(),
+              HasSubstr((dir_ / "calib.yaml").string() +
+                        ": rig.camera_height: expected a number, got a string (\"tall\")"));
 }
 
 TEST_F(TumFolder, MissingFolderAndLists) {
@@ -239,7 +247,8 @@ TEST_F(TumFolder, MissingFolderAndLists) {
     EXPECT_STREQ(e.what(), "TUM folder /nonexistent/tum/seq does not exist");
   }
   fs::remove(dir_ / "depth.txt");
-  EXPECT_EQ(error_of(), (dir_ / "depth.txt").string() + ": cannot open (No such file or directory)");
+  EXPECT_EQ(error_of(),
+            (dir_ / "depth.txt").string() + ": cannot open (No such file or directory)");
   fs::remove(dir_ / "rgb.txt");
   EXPECT_EQ(error_of(), (dir_ / "rgb.txt").string() + ": cannot open (No such file or directory)");
   fs::create_directory(dir_ / "rgb.txt");
@@ -249,41 +258,57 @@ TEST_F(TumFolder, MissingFolderAndLists) {
 TEST_F(TumFolder, MalformedLinesNameFileAndLine) {
   const std::string rgb = read_text(dir_ / "rgb.txt");
   write_text(dir_ / "rgb.txt", rgb + "1311868164.463181 rgb/x.png extra\n");
-  EXPECT_EQ(error_of(), (dir_ / "rgb.txt").string() + ":7: expected 'timestamp filename', got 3 fields");
+  EXPECT_EQ(error_of(),
+            (dir_ / "rgb.txt").string() + ":7: expected 'timestamp filename', got 3 fields");
   write_text(dir_ / "rgb.txt", rgb + "1311868164,463181 rgb/x.png\n");
-  EXPECT_THAT(error_of(), HasSubstr("rgb.txt:7: timestamp '1311868164,463181' is not decimal seconds"));
+  EXPECT_THAT(error_of(),
+              HasSubstr("rgb.txt:7: timestamp '1311868164,463181' is not decimal seconds"));
   // Issue 14: 10 digits above 9e9 s overflowed seconds * 1e9 (UB; in release the next valid stamp
   // was then reported as going backwards).
   write_text(dir_ / "rgb.txt", rgb + "9999999999.5 rgb/x.png\n");
-  EXPECT_THAT(error_of(), HasSubstr("rgb.txt:7: timestamp '9999999999.5' is not decimal seconds in [0, 9000000000]"));
+  EXPECT_THAT(
+      error_of(),
+      HasSubstr("rgb.txt:7: timestamp '9999999999.5' is not decimal seconds in [0, 9000000000]"));
   write_text(dir_ / "rgb.txt", rgb);
   const std::string acc = read_text(dir_ / "accelerometer.txt");
   write_text(dir_ / "accelerometer.txt", acc + "9223372036.9 0 9.8 0\n");
-  EXPECT_THAT(error_of(), HasSubstr("accelerometer.txt:30: timestamp '9223372036.9' is not decimal seconds in"));
+  EXPECT_THAT(
+      error_of(),
+      HasSubstr("accelerometer.txt:30: timestamp '9223372036.9' is not decimal seconds in"));
   write_text(dir_ / "accelerometer.txt", acc);
   write_text(dir_ / "rgb.txt", rgb);
-  write_text(dir_ / "accelerometer.txt", "1311868164.300000 0.1 9.8 0.2\n1311868164.310000 0.1 x 0.2\n");
-  EXPECT_EQ(error_of(), (dir_ / "accelerometer.txt").string() + ":2: ay 'x' is not a finite number");
+  write_text(dir_ / "accelerometer.txt",
+             "1311868164.300000 0.1 9.8 0.2\n1311868164.310000 0.1 x 0.2\n");
+  EXPECT_EQ(error_of(),
+            (dir_ / "accelerometer.txt").string() + ":2: ay 'x' is not a finite number");
   write_text(dir_ / "accelerometer.txt", "1311868164.300000 0.1 9.8\n");
-  EXPECT_EQ(error_of(), (dir_ / "accelerometer.txt").string() + ":1: expected 'timestamp ax ay az', got 3 fields");
+  EXPECT_EQ(error_of(), (dir_ / "accelerometer.txt").string() +
+                            ":1: expected 'timestamp ax ay az', got 3 fields");
 }
 
 TEST_F(TumFolder, TimestampsGoingBackwardsAreFatal) {
-  write_text(dir_ / "depth.txt", "1311868164.368181 depth/1311868164.368181.png\n"
-                                 "1311868164.408514 depth/1311868164.408514.png\n"
-                                 "1311868164.359847 depth/1311868164.459847.png\n");
+  write_text(dir_ / "depth.txt",
+             "1311868164.368181 depth/1311868164.368181.png\n"
+             "1311868164.408514 depth/1311868164.408514.png\n"
+             "1311868164.359847 depth/1311868164.459847.png\n");
   EXPECT_THROW(TumSource(dir_.string()), InputError);
-  EXPECT_EQ(error_of(), (dir_ / "depth.txt").string() +
-                            ":3: timestamp 1311868164.359847 goes backwards (previous 1311868164.408514 at line 2)");
-  write_text(dir_ / "accelerometer.txt", "1311868164.300000 0.1 9.8 0.2\n1311868164.290000 0.1 9.8 0.2\n");
+  EXPECT_EQ(
+      error_of(),
+      (dir_ / "depth.txt").string() +
+          ":3: timestamp 1311868164.359847 goes backwards (previous 1311868164.408514 at line 2)");
+  write_text(dir_ / "accelerometer.txt",
+             "1311868164.300000 0.1 9.8 0.2\n1311868164.290000 0.1 9.8 0.2\n");
   write_text(dir_ / "depth.txt", "1311868164.368181 depth/1311868164.368181.png\n");
-  EXPECT_EQ(error_of(), (dir_ / "accelerometer.txt").string() +
-                            ":2: timestamp 1311868164.290000 goes backwards (previous 1311868164.300000 at line 1)");
+  EXPECT_EQ(
+      error_of(),
+      (dir_ / "accelerometer.txt").string() +
+          ":2: timestamp 1311868164.290000 goes backwards (previous 1311868164.300000 at line 1)");
 }
 
 TEST_F(TumFolder, CommentsBlankLinesAndCrlfAreAccepted) {
-  write_text(dir_ / "rgb.txt", "# color images\r\n\r\n" + std::string(kColorStamps[0]) + " rgb/" + kColorStamps[0] +
-                                   ".png\r\n   # indented comment\n" + kColorStamps[1] + "\trgb/" + kColorStamps[1] +
+  write_text(dir_ / "rgb.txt", "# color images\r\n\r\n" + std::string(kColorStamps[0]) + " rgb/" +
+                                   kColorStamps[0] + ".png\r\n   # indented comment\n" +
+                                   kColorStamps[1] + "\trgb/" + kColorStamps[1] +
                                    ".png");  // no final newline: still a line in a TUM list
   TumSource src(dir_.string());
   EXPECT_EQ(src.size(), std::optional<std::size_t>(2));
@@ -296,7 +321,8 @@ TEST_F(TumFolder, BadFramesAreFrameErrorsAndTheRunGoesOn) {
   // Frame 0: colour file missing. Frame 1: depth is 320x240. Frame 2: colour file corrupt.
   fs::remove(dir_ / "rgb" / (std::string(kColorStamps[0]) + ".png"));
   cv::Mat small;
-  cv::resize(cv::imread(kFrames[1].depth, cv::IMREAD_UNCHANGED), small, cv::Size(320, 240), 0, 0, cv::INTER_NEAREST);
+  cv::resize(cv::imread(kFrames[1].depth, cv::IMREAD_UNCHANGED), small, cv::Size(320, 240), 0, 0,
+             cv::INTER_NEAREST);
   cv::imwrite((dir_ / "depth" / (std::string(kDepthStamps[1]) + ".png")).string(), small);
   write_text(dir_ / "rgb" / (std::string(kColorStamps[2]) + ".png"), "\x89PNG\r\n\x1a\n truncated");
 
@@ -305,16 +331,19 @@ TEST_F(TumFolder, BadFramesAreFrameErrorsAndTheRunGoesOn) {
   ASSERT_EQ(src.grab(f), FrameSetSource::Grab::FrameError);
   EXPECT_EQ(f.stamp_str, kColorStamps[0]);
   EXPECT_EQ(f.stamp, kColorNs[0]);
-  EXPECT_EQ(f.error, (dir_ / "rgb" / kColorStamps[0]).string() + ".png: cannot read colour image (file missing)");
+  EXPECT_EQ(f.error, (dir_ / "rgb" / kColorStamps[0]).string() +
+                         ".png: cannot read colour image (file missing)");
   EXPECT_TRUE(f.color.empty());
 
   ASSERT_EQ(src.grab(f), FrameSetSource::Grab::FrameError);
   EXPECT_EQ(f.stamp_str, kColorStamps[1]);
-  EXPECT_EQ(f.error, (dir_ / "depth" / kDepthStamps[1]).string() + ".png: depth image is 320x240, calibration says 640x480");
+  EXPECT_EQ(f.error, (dir_ / "depth" / kDepthStamps[1]).string() +
+                         ".png: depth image is 320x240, calibration says 640x480");
   EXPECT_TRUE(f.depth.empty());
 
   ASSERT_EQ(src.grab(f), FrameSetSource::Grab::FrameError);
-  EXPECT_EQ(f.error, (dir_ / "rgb" / kColorStamps[2]).string() + ".png: cannot read colour image (corrupt or not an image)");
+  EXPECT_EQ(f.error, (dir_ / "rgb" / kColorStamps[2]).string() +
+                         ".png: cannot read colour image (corrupt or not an image)");
   EXPECT_EQ(src.grab(f), FrameSetSource::Grab::End);
 }
 
@@ -328,7 +357,9 @@ TEST_F(TumFolder, EightBitDepthAndWrongColourSizeAreFrameErrors) {
   TumSource src(dir_.string());
   FrameSet f;
   ASSERT_EQ(src.grab(f), FrameSetSource::Grab::FrameError);
-  EXPECT_THAT(f.error, HasSubstr(".png: depth image must be 16-bit single-channel, got 8-bit with 1 channel(s)"));
+  EXPECT_THAT(
+      f.error,
+      HasSubstr(".png: depth image must be 16-bit single-channel, got 8-bit with 1 channel(s)"));
   ASSERT_EQ(src.grab(f), FrameSetSource::Grab::FrameError);
   EXPECT_THAT(f.error, HasSubstr(".png: colour image is 320x240, calibration says 640x480"));
   ASSERT_EQ(src.grab(f), FrameSetSource::Grab::Ok) << f.error;
@@ -359,24 +390,34 @@ TEST_F(TumFolder, WrongImageTypesAreFrameErrorsFromThePngHeader) {
   TumSource src(dir_.string());
   FrameSet f;
   ASSERT_EQ(src.grab(f), FrameSetSource::Grab::FrameError);
-  EXPECT_THAT(f.error, HasSubstr(".png: colour image must be 8-bit colour (3 channels), got 16-bit with 1 channel(s)"));
+  EXPECT_THAT(
+      f.error,
+      HasSubstr(
+          ".png: colour image must be 8-bit colour (3 channels), got 16-bit with 1 channel(s)"));
   EXPECT_TRUE(f.color.empty());
   ASSERT_EQ(src.grab(f), FrameSetSource::Grab::FrameError);
-  EXPECT_THAT(f.error, HasSubstr(".png: depth image must be 16-bit single-channel, got 8-bit with 3 channel(s)"));
+  EXPECT_THAT(
+      f.error,
+      HasSubstr(".png: depth image must be 16-bit single-channel, got 8-bit with 3 channel(s)"));
   EXPECT_TRUE(f.depth.empty());
   ASSERT_EQ(src.grab(f), FrameSetSource::Grab::FrameError);
-  EXPECT_THAT(f.error, HasSubstr(".png: colour image must be 8-bit colour (3 channels), got 8-bit with 1 channel(s)"));
+  EXPECT_THAT(
+      f.error,
+      HasSubstr(
+          ".png: colour image must be 8-bit colour (3 channels), got 8-bit with 1 channel(s)"));
   EXPECT_EQ(src.grab(f), FrameSetSource::Grab::End);
 }
 
 TEST_F(TumFolder, HugePngHeadersAreRefusedBeforeDecoding) {
-  write_text(dir_ / "rgb" / (std::string(kColorStamps[0]) + ".png"), png_header_only(100000, 100000));
+  write_text(dir_ / "rgb" / (std::string(kColorStamps[0]) + ".png"),
+             png_header_only(100000, 100000));
   write_text(dir_ / "rgb" / (std::string(kColorStamps[1]) + ".png"), png_header_only(20000, 20000));
   write_text(dir_ / "rgb" / (std::string(kColorStamps[2]) + ".png"), png_header_only(0, 480));
   TumSource src(dir_.string());
   FrameSet f;
   ASSERT_EQ(src.grab(f), FrameSetSource::Grab::FrameError);
-  EXPECT_THAT(f.error, HasSubstr(".png: colour image is 100000x100000 by its PNG header, larger than 4096 px a side (not decoded)"));
+  EXPECT_THAT(f.error, HasSubstr(".png: colour image is 100000x100000 by its PNG header, larger "
+                                 "than 4096 px a side (not decoded)"));
   ASSERT_EQ(src.grab(f), FrameSetSource::Grab::FrameError);
   EXPECT_THAT(f.error, HasSubstr(".png: colour image is 20000x20000 by its PNG header"));
   ASSERT_EQ(src.grab(f), FrameSetSource::Grab::FrameError);
@@ -411,8 +452,9 @@ TEST_F(TumFolder, BadOptionsAreAConfigError) {
   TumOptions o;
   o.max_association_dt_s = -1;
   o.imu_window_s = 0;
-  EXPECT_THAT(error_of("", o), HasSubstr("TumSource: TumOptions::max_association_dt_s = -1: must be in [0, 10] s; "
-                                         "TumOptions::imu_window_s = 0: must be in (0, 10] s"));
+  EXPECT_THAT(error_of("", o),
+              HasSubstr("TumSource: TumOptions::max_association_dt_s = -1: must be in [0, 10] s; "
+                        "TumOptions::imu_window_s = 0: must be in (0, 10] s"));
 }
 
 TEST_F(TumFolder, NoAccelerometerMeansNoImu) {

@@ -34,9 +34,9 @@ VDisparityGround::Camera vd_camera(const CameraIntrinsics& K, double baseline = 
   return {K.fx, K.fy, K.cx, K.cy, baseline};
 }
 
-// Disparity of a level ground `h` below a camera with attitude R, optionally a wall (a vertical plane
-// `wall_y` m ahead, facing the camera) standing on it. `wall_px` marks wall pixels more than 0.15 m
-// above the ground. Depth also fills `depth` (for the RANSAC cross-check).
+// Disparity of a level ground `h` below a camera with attitude R, optionally a wall (a vertical
+// plane `wall_y` m ahead, facing the camera) standing on it. `wall_px` marks wall pixels more than
+// 0.15 m above the ground. Depth also fills `depth` (for the RANSAC cross-check).
 struct Scene {
   cv::Mat disparity, depth, wall_px, ground_px;
 };
@@ -66,8 +66,10 @@ Scene render(const CameraIntrinsics& K, const Eigen::Matrix3f& R, double h, doub
       float disp = -1.f;
       if (z > 0.0) {
         disp = static_cast<float>(K.fx * kB / z + (noise_px > 0 ? n(rng) : 0.0));
-        if (wall) s.wall_px.at<std::uint8_t>(v, u) = 255;
-        else if (!(wall_y > 0.0 && d.y() > 0.0 && wall_y / d.y() <= z + 1e-9)) s.ground_px.at<std::uint8_t>(v, u) = 255;
+        if (wall)
+          s.wall_px.at<std::uint8_t>(v, u) = 255;
+        else if (!(wall_y > 0.0 && d.y() > 0.0 && wall_y / d.y() <= z + 1e-9))
+          s.ground_px.at<std::uint8_t>(v, u) = 255;
       }
       s.disparity.at<float>(v, u) = disp > 0.3f ? disp : -1.f;
       s.depth.at<float>(v, u) = z > 0.0 ? static_cast<float>(z) : 0.f;
@@ -110,7 +112,10 @@ double ground_row_spread(const cv::Mat& disparity, const cv::Mat& ground, const 
     for (int u = 0; u < disparity.cols; ++u) {
       const float d = disparity.at<float>(v, u);
       if (!(d > 1.f) || (!rotated && ground.at<std::uint8_t>(v, u) == 0)) continue;
-      const double vr = rotated ? v : K.cy + K.fy * (std::sin(r) * (u - K.cx) / K.fx + std::cos(r) * (v - K.cy) / K.fy);
+      const double vr =
+          rotated
+              ? v
+              : K.cy + K.fy * (std::sin(r) * (u - K.cx) / K.fx + std::cos(r) * (v - K.cy) / K.fy);
       const double dr = vr - (d - b) / a;
       if (rotated && std::abs(dr) > 20.0) continue;  // not ground (the rotated image has no mask)
       s2 += dr * dr;
@@ -122,10 +127,12 @@ double ground_row_spread(const cv::Mat& disparity, const cv::Mat& ground, const 
 
 TEST(VDisparityGround, RecoversPitchAndHeightOfALevelGround) {
   const CameraIntrinsics K = camera();
-  for (const auto& [pitch, h] : {std::pair{20.0, 1.5}, std::pair{10.0, 1.2}, std::pair{35.0, 1.75}}) {
+  for (const auto& [pitch, h] :
+       {std::pair{20.0, 1.5}, std::pair{10.0, 1.2}, std::pair{35.0, 1.75}}) {
     const Scene s = render(K, test::pitched_camera(static_cast<float>(pitch)), h, 0.15);
     for (Fit fit : {Fit::Ransac, Fit::Hough}) {
-      SCOPED_TRACE(testing::Message() << "pitch " << pitch << " h " << h << " fit " << static_cast<int>(fit));
+      SCOPED_TRACE(testing::Message()
+                   << "pitch " << pitch << " h " << h << " fit " << static_cast<int>(fit));
       VDisparityGround::Params p;
       p.fit = fit;
       const VDisparityGround::Result r = run(s, K, 0.f, p);
@@ -141,7 +148,9 @@ TEST(VDisparityGround, RecoversPitchAndHeightOfALevelGround) {
 
 TEST(VDisparityGround, BothRollCompensationsRecoverTheGroundUpTo30Degrees) {
   const CameraIntrinsics K = camera();
-  std::printf("| roll deg | exact: row spread px | rotate (cubic): row spread px | exact pitch err | rotate pitch err |\n");
+  std::printf(
+      "| roll deg | exact: row spread px | rotate (cubic): row spread px | exact pitch err | "
+      "rotate pitch err |\n");
   for (float roll : {0.f, 10.f, 20.f, 30.f}) {
     const Eigen::Matrix3f R = test::rolled_camera(20.f, roll);
     const Scene clean = render(K, R, 1.5, 0.0);
@@ -166,13 +175,15 @@ TEST(VDisparityGround, BothRollCompensationsRecoverTheGroundUpTo30Degrees) {
       // The spread of the method itself, on the noise-free image.
       VDisparityGround::Result rc;
       vd({clean.disparity, vd_camera(K), measured_roll, 20.f}, ws, rc);
-      spread[k] = m == Method::Exact || roll == 0.f
-                      ? ground_row_spread(clean.disparity, clean.ground_px, K, 20.0, 1.5, roll, false)
-                      : ground_row_spread(ws.rotated, clean.ground_px, K, 20.0, 1.5, roll, true);
+      spread[k] =
+          m == Method::Exact || roll == 0.f
+              ? ground_row_spread(clean.disparity, clean.ground_px, K, 20.0, 1.5, roll, false)
+              : ground_row_spread(ws.rotated, clean.ground_px, K, 20.0, 1.5, roll, true);
       ++k;
     }
-    std::printf("| %4.0f | %.3f | %.3f | %.3f | %.3f |\n", roll, spread[0], spread[1], perr[0], perr[1]);
-    EXPECT_LT(spread[0], 0.01);             // exact: every ground pixel on its row
+    std::printf("| %4.0f | %.3f | %.3f | %.3f | %.3f |\n", roll, spread[0], spread[1], perr[0],
+                perr[1]);
+    EXPECT_LT(spread[0], 0.01);              // exact: every ground pixel on its row
     EXPECT_LE(spread[0], spread[1] + 1e-9);  // resampling never does better
   }
 }
@@ -182,7 +193,8 @@ TEST(VDisparityGround, RollSignIsPinned) {
   // doubles the roll instead and smears it over many rows.
   const CameraIntrinsics K = camera();
   const Eigen::Matrix3f R = test::rolled_camera(20.f, 15.f);
-  EXPECT_GT(EncodableSpace::roll_deg(R), 14.f);  // the attitude's roll is positive for right side down
+  EXPECT_GT(EncodableSpace::roll_deg(R),
+            14.f);  // the attitude's roll is positive for right side down
   const Scene s = render(K, R, 1.5, 0.1);
   const VDisparityGround::Result right = run(s, K, 15.f, {}, 20.f);
   const VDisparityGround::Result wrong = run(s, K, -15.f, {}, 20.f);
@@ -215,7 +227,8 @@ TEST(VDisparityGround, WithoutImuItEstimatesOrWidensAndSaysSoOrRefuses) {
   ASSERT_EQ(widened.status, Status::Ok) << widened.reason;
   EXPECT_FALSE(widened.roll_compensated);
   EXPECT_FALSE(widened.roll_estimated);
-  EXPECT_GT(covered(widened.ground_mask, s.ground_px), covered(level.ground_mask, s.ground_px) + 0.1);
+  EXPECT_GT(covered(widened.ground_mask, s.ground_px),
+            covered(level.ground_mask, s.ground_px) + 0.1);
 
   VDisparityGround::Params refuse;
   refuse.no_roll = VDisparityGround::NoRollPolicy::Refuse;
@@ -251,7 +264,8 @@ TEST(VDisparityGround, NoGroundAndBadInputAreReported) {
   empty.disparity = none;
   EXPECT_EQ(run(empty, K, 0.f).status, Status::InsufficientDepth);
   Scene nan;
-  nan.disparity = cv::Mat(K.height, K.width, CV_32FC1, cv::Scalar(std::numeric_limits<float>::quiet_NaN()));
+  nan.disparity =
+      cv::Mat(K.height, K.width, CV_32FC1, cv::Scalar(std::numeric_limits<float>::quiet_NaN()));
   EXPECT_EQ(run(nan, K, 0.f).status, Status::InsufficientDepth);
 
   const VDisparityGround vd({});
@@ -291,7 +305,8 @@ TEST(VDisparityGround, AgreesWithGroundRansacOnTheSameFrame) {
   const CameraIntrinsics K = camera();
   const Eigen::Matrix3f R = test::rolled_camera(22.f, 5.f);
   const Scene s = render(K, R, 1.5, 0.1, 6.0);
-  const VDisparityGround::Result vd = run(s, K, EncodableSpace::roll_deg(R), {}, EncodableSpace::tilt_deg(R));
+  const VDisparityGround::Result vd =
+      run(s, K, EncodableSpace::roll_deg(R), {}, EncodableSpace::tilt_deg(R));
   ASSERT_EQ(vd.status, Status::Ok);
 
   WorldFrameTransformer transform({});
@@ -307,7 +322,8 @@ TEST(VDisparityGround, AgreesWithGroundRansacOnTheSameFrame) {
   EXPECT_LT(g.angle_deg, 0.5f);
   EXPECT_LT(std::abs(g.height_diff_m), 0.03f);
   // An attitude 8 deg off (a bad IMU) makes them disagree: a status, never a silent choice.
-  const GroundAgreement off = compare_grounds(vd, ground.plane, test::rolled_camera(30.f, 5.f), 1.5f);
+  const GroundAgreement off =
+      compare_grounds(vd, ground.plane, test::rolled_camera(30.f, 5.f), 1.5f);
   EXPECT_FALSE(off.agree);
   EXPECT_GT(off.angle_deg, 7.f);
 }
@@ -315,8 +331,10 @@ TEST(VDisparityGround, AgreesWithGroundRansacOnTheSameFrame) {
 TEST(VDisparityGroundReal, KittiStreetHasTheRigsHeightAndALevelPitch) {
   // KITTI odometry 00: the camera is about 1.65 m above the road, nearly level (README).
   const std::string data = TRAV_DATA_DIR;
-  const cv::Mat left = cv::imread(data + "/stereo_kitti_odometry_pair/left.png", cv::IMREAD_GRAYSCALE);
-  const cv::Mat right = cv::imread(data + "/stereo_kitti_odometry_pair/right.png", cv::IMREAD_GRAYSCALE);
+  const cv::Mat left =
+      cv::imread(data + "/stereo_kitti_odometry_pair/left.png", cv::IMREAD_GRAYSCALE);
+  const cv::Mat right =
+      cv::imread(data + "/stereo_kitti_odometry_pair/right.png", cv::IMREAD_GRAYSCALE);
   ASSERT_FALSE(left.empty() || right.empty());
   for (const StereoKind kind : {StereoKind::Elas, StereoKind::Sgbm}) {
     SCOPED_TRACE(to_string(kind));
@@ -348,13 +366,16 @@ TEST(VDisparityGroundReal, KittiStreetHasTheRigsHeightAndALevelPitch) {
     // The road fills most of the lower half: most of the bottom quarter's valid pixels are ground.
     const cv::Rect bottom(0, left.rows * 3 / 4, left.cols, left.rows / 4);
     const cv::Mat valid = disparity(bottom) > 0.f;
-    EXPECT_GT(static_cast<double>(cv::countNonZero(r.ground_mask(bottom))) / cv::countNonZero(valid), 0.6);
+    EXPECT_GT(
+        static_cast<double>(cv::countNonZero(r.ground_mask(bottom))) / cv::countNonZero(valid),
+        0.6);
   }
 }
 
-// Pairs without calibration (libelas urban, PCL car pair): an assumed camera (f = 700 px, B = 0.5 m)
-// scales height and pitch, not which pixels lie on the line, so only the masks are judged, against
-// rectangles labelled by hand on the left images (road, facades, cars, cyclists, the car's bonnet).
+// Pairs without calibration (libelas urban, PCL car pair): an assumed camera (f = 700 px, B = 0.5
+// m) scales height and pitch, not which pixels lie on the line, so only the masks are judged,
+// against rectangles labelled by hand on the left images (road, facades, cars, cyclists, the car's
+// bonnet).
 struct Region {
   cv::Rect rect;
   double min_fraction, max_fraction;  // of the region's valid-disparity pixels marked ground
@@ -369,15 +390,21 @@ TEST(VDisparityGroundReal, UncalibratedStreetPairsFindTheRoadAndNotTheObstacles)
     std::vector<Region> regions;
   };
   const std::vector<Case> cases = {
-      {"/stereo_libelas_urban/urban1_left.png", "/stereo_libelas_urban/urban1_right.png", 128,
+      {"/stereo_libelas_urban/urban1_left.png",
+       "/stereo_libelas_urban/urban1_right.png",
+       128,
        {{{350, 300, 450, 85}, 0.8, 1.0, "tram-track road"},
         {{1000, 0, 340, 200}, 0.0, 0.01, "facade"},
         {{225, 150, 230, 35}, 0.0, 0.1, "parked cars (bodies above the wheels)"}}},
-      {"/stereo_libelas_urban/urban4_left.png", "/stereo_libelas_urban/urban4_right.png", 128,
+      {"/stereo_libelas_urban/urban4_left.png",
+       "/stereo_libelas_urban/urban4_right.png",
+       128,
        {{{500, 300, 500, 85}, 0.8, 1.0, "road"},
         {{200, 140, 100, 120}, 0.0, 0.05, "cyclist"},
         {{290, 150, 180, 110}, 0.0, 0.1, "parked car"}}},
-      {"/stereo_pcl_car_pair/stereo_left.png", "/stereo_pcl_car_pair/stereo_right.png", 64,
+      {"/stereo_pcl_car_pair/stereo_left.png",
+       "/stereo_pcl_car_pair/stereo_right.png",
+       64,
        {{{0, 230, 640, 90}, 0.3, 1.0, "paved area"},
         {{200, 380, 360, 99}, 0.0, 0.05, "bonnet"},
         {{150, 0, 350, 150}, 0.0, 0.01, "tree and sky"}}},

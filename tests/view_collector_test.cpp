@@ -60,7 +60,8 @@ TEST(ViewCollector, AStillBoardIsKeptOnceAfterItsStillFrames) {
 TEST(ViewCollector, MovingBoardsAndOneEyeAloneAreNotKept) {
   tc::ViewCollector c(params(2));
   // A different view every frame: the board never holds still.
-  for (const std::string& v : kViews) EXPECT_FALSE(c.offer(view("left", v), view("right", v), v).kept) << v;
+  for (const std::string& v : kViews)
+    EXPECT_FALSE(c.offer(view("left", v), view("right", v), v).kept) << v;
   EXPECT_EQ(c.kept(), 0u);
   // The board in one eye only.
   const cv::Mat blank(480, 640, CV_8UC1, cv::Scalar(128));
@@ -110,18 +111,19 @@ TEST(ViewCollector, TravCalibrateCapturesFromTheStereoCameraTwin) {
       ASSERT_TRUE(cv::imwrite((dir / "sbs" / name).string(), sbs));
     }
   }
-  const std::string cmd = std::string(TRAV_BINARY_DIR) + "/apps/trav-calibrate --source sbs:" +
-                          (dir / "sbs").string() + " --capture " + (dir / "views").string() +
-                          " --board 9x6 --square 0.025 --out " + (dir / "calib.yaml").string() +
-                          " --report " + (dir / "report.json").string() + " > " +
-                          (dir / "out.txt").string() + " 2>&1";
+  const std::string cmd =
+      std::string(TRAV_BINARY_DIR) + "/apps/trav-calibrate --source sbs:" + (dir / "sbs").string() +
+      " --capture " + (dir / "views").string() + " --board 9x6 --square 0.025 --out " +
+      (dir / "calib.yaml").string() + " --report " + (dir / "report.json").string() + " > " +
+      (dir / "out.txt").string() + " 2>&1";
   ASSERT_EQ(std::system(cmd.c_str()), 0) << std::ifstream(dir / "out.txt").rdbuf();
   std::stringstream out;
   out << std::ifstream(dir / "out.txt").rdbuf();
   EXPECT_THAT(out.str(), HasSubstr("view 01 kept (frame 3)"));
   EXPECT_THAT(out.str(), HasSubstr("capture: 39 frames"));
   int written = 0;
-  for (const auto& e : fs::directory_iterator(dir / "views" / "left")) written += e.path().extension() == ".png";
+  for (const auto& e : fs::directory_iterator(dir / "views" / "left"))
+    written += e.path().extension() == ".png";
   EXPECT_GE(written, 8);
   EXPECT_TRUE(fs::exists(dir / "views" / "right" / "01.png"));
   const trav::Calibration c = trav::load_calibration((dir / "calib.yaml").string());
@@ -129,7 +131,8 @@ TEST(ViewCollector, TravCalibrateCapturesFromTheStereoCameraTwin) {
   EXPECT_NEAR(c.stereo.left_raw.fx, 535.0, 15.0);
   EXPECT_NEAR(c.stereo.baseline, 0.083, 0.004);
   // A second capture into the same folder is refused (views would be mixed).
-  const std::string again = cmd.substr(0, cmd.find(" > ")) + " > /dev/null 2> " + (dir / "err.txt").string();
+  const std::string again =
+      cmd.substr(0, cmd.find(" > ")) + " > /dev/null 2> " + (dir / "err.txt").string();
   EXPECT_NE(std::system(again.c_str()), 0);
   std::stringstream err;
   err << std::ifstream(dir / "err.txt").rdbuf();

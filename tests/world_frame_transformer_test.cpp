@@ -204,12 +204,10 @@ TEST(WorldFrameTransformer, ParamsValidationNamesEveryViolation) {
     FAIL() << "expected ConfigError";
   } catch (const ConfigError& e) {
     const std::string m = e.what();
-    EXPECT_THAT(
-        m, ::testing::HasSubstr("WorldFrameTransformer::Params::min_depth_m = -0.5: must be in [0, 10]"));
-    EXPECT_THAT(
-        m,
-        ::testing::HasSubstr(
-            "WorldFrameTransformer::Params::max_depth_m = -1: must be in (min_depth_m (-0.5), 100]"));
+    EXPECT_THAT(m, ::testing::HasSubstr(
+                       "WorldFrameTransformer::Params::min_depth_m = -0.5: must be in [0, 10]"));
+    EXPECT_THAT(m, ::testing::HasSubstr("WorldFrameTransformer::Params::max_depth_m = -1: must be "
+                                        "in (min_depth_m (-0.5), 100]"));
     EXPECT_THAT(
         m, ::testing::HasSubstr("WorldFrameTransformer::Params::num_threads = 3: must be 1 or 2"));
   }

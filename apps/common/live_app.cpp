@@ -2,18 +2,18 @@
 
 #include "common/run_output.hpp"
 
-#include <cmath>
 #include <pthread.h>
 #include <sched.h>
+#include <cmath>
 
 #include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
 #include <csignal>
-#include <filesystem>
-#include <cstring>
 #include <cstdio>
+#include <cstring>
+#include <filesystem>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -24,8 +24,8 @@
 #include "traversable/calibration.hpp"
 #include "traversable/errors.hpp"
 #include "traversable/live_run.hpp"
-#include "traversable/sim_live.hpp"
 #include "traversable/pipeline.hpp"
+#include "traversable/sim_live.hpp"
 #ifdef TRAV_HAVE_AUDIO
 #include "traversable/audio_renderer.hpp"
 #endif
@@ -193,9 +193,8 @@ int run_live(const LiveOptions& o, LogSink* log) {
 
     // 1. Sensors, from the registry: the sync parameters, calibration and hints come with them.
     if (!is_live_source(o.source)) {
-      throw ConfigError("--imu '" + o.imu +
-                        "' needs a live --source (" + sources().usage(SourceRegistry::Kind::Live) +
-                        "), not '" + o.source + "'");
+      throw ConfigError("--imu '" + o.imu + "' needs a live --source (" +
+                        sources().usage(SourceRegistry::Kind::Live) + "), not '" + o.source + "'");
     }
     SourceRegistry::Context ctx;
     ctx.calib = o.calib;
@@ -327,22 +326,24 @@ int run_live(const LiveOptions& o, LogSink* log) {
     }
     if (r.recording) {
       const LiveRecorder::Stats& rs = r.recorder;
-      std::printf("recording: %s: %llu frames written of %llu completed, %llu dropped%s; writer "
-                  "%.1f ms CPU / %.1f ms wall per frame\n",
-                  o.record_dir.c_str(), static_cast<unsigned long long>(rs.written),
-                  static_cast<unsigned long long>(r.completed),
-                  static_cast<unsigned long long>(rs.dropped),
-                  rs.dropped > 0 ? " (the writer could not keep up: listed in dropped.txt)" : "",
-                  rs.written > 0 ? 1e3 * rs.write_cpu_s / static_cast<double>(rs.written) : 0.0,
-                  rs.written > 0 ? 1e3 * rs.write_wall_s / static_cast<double>(rs.written) : 0.0);
-      if (!rs.error.empty()) std::fprintf(stderr, "trav-run: recording failed: %s\n", rs.error.c_str());
+      std::printf(
+          "recording: %s: %llu frames written of %llu completed, %llu dropped%s; writer "
+          "%.1f ms CPU / %.1f ms wall per frame\n",
+          o.record_dir.c_str(), static_cast<unsigned long long>(rs.written),
+          static_cast<unsigned long long>(r.completed), static_cast<unsigned long long>(rs.dropped),
+          rs.dropped > 0 ? " (the writer could not keep up: listed in dropped.txt)" : "",
+          rs.written > 0 ? 1e3 * rs.write_cpu_s / static_cast<double>(rs.written) : 0.0,
+          rs.written > 0 ? 1e3 * rs.write_wall_s / static_cast<double>(rs.written) : 0.0);
+      if (!rs.error.empty())
+        std::fprintf(stderr, "trav-run: recording failed: %s\n", rs.error.c_str());
     }
     if (!o.wav_path.empty()) std::printf("audio file: %s\n", o.wav_path.c_str());
     if (!o.out_dir.empty()) {
       if (output_error.empty()) outputs.write_summary(o.source, wall_s);
       std::printf("%s", outputs.truth_text().c_str());
       std::printf("results: %s (masks/, frames.jsonl, summary.json%s)\n",
-                  std::filesystem::absolute(o.out_dir).string().c_str(), o.overlay ? ", overlay/" : "");
+                  std::filesystem::absolute(o.out_dir).string().c_str(),
+                  o.overlay ? ", overlay/" : "");
     }
     if (!output_error.empty()) {
       std::fprintf(stderr, "trav-run: error: %s (the per-frame outputs stopped there)\n",

@@ -27,8 +27,9 @@ struct LiveOptions {
   /// Also record every frame set the sync completes to this folder (rec:DIR), on a writer thread.
   std::string record_dir;
   int record_queue = 16;  ///< frames the recorder may hold before it drops (LiveRecorder::Params)
-  int record_png = 0;     ///< PNG level of the recording, 0..9 (1: ~2.7x fewer bytes, ~1.7x the CPU)
-  /// Reopening a camera that reported Gone: first delay and backoff cap, ms; attempts (0 = no limit).
+  int record_png = 0;  ///< PNG level of the recording, 0..9 (1: ~2.7x fewer bytes, ~1.7x the CPU)
+  /// Reopening a camera that reported Gone: first delay and backoff cap, ms; attempts (0 = no
+  /// limit).
   int reopen_first_ms = 100;
   int reopen_max_ms = 1000;
   int reopen_attempts = 0;

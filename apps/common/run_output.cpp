@@ -1,12 +1,12 @@
 #include "common/run_output.hpp"
 
 #include <algorithm>
-#include <utility>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <iomanip>
 #include <sstream>
+#include <utility>
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -29,7 +29,8 @@ double median(std::vector<double> v) {
 
 }  // namespace
 
-nlohmann::ordered_json frame_record(const std::string& stamp, const Pipeline::FrameResult& r, double sync_ms) {
+nlohmann::ordered_json frame_record(const std::string& stamp, const Pipeline::FrameResult& r,
+                                    double sync_ms) {
   nlohmann::ordered_json j;
   j["stamp"] = stamp;
   j["status"] = to_string(r.status);
@@ -142,10 +143,11 @@ nlohmann::ordered_json frame_record(const std::string& stamp, const Pipeline::Fr
 
 std::string frame_file_stem(const FrameSet& f) {
   const std::string& s = f.stamp_str;
-  const bool safe = !s.empty() && s.size() < 128 && s.find("..") == std::string::npos &&
-                    std::all_of(s.begin(), s.end(), [](char c) {
-                      return std::isalnum(static_cast<unsigned char>(c)) || c == '.' || c == '_' || c == '-';
-                    });
+  const bool safe =
+      !s.empty() && s.size() < 128 && s.find("..") == std::string::npos &&
+      std::all_of(s.begin(), s.end(), [](char c) {
+        return std::isalnum(static_cast<unsigned char>(c)) || c == '.' || c == '_' || c == '-';
+      });
   if (safe) return s;
   return "frame_" + std::to_string(f.index);
 }
@@ -154,20 +156,24 @@ namespace {
 
 cv::Scalar kind_colour(HazardKind k) {
   switch (k) {
-    case HazardKind::Body: return {40, 40, 240};     // red
-    case HazardKind::Head: return {240, 40, 240};    // magenta
-    case HazardKind::Dropoff: return {0, 230, 255};  // yellow
+    case HazardKind::Body:
+      return {40, 40, 240};  // red
+    case HazardKind::Head:
+      return {240, 40, 240};  // magenta
+    case HazardKind::Dropoff:
+      return {0, 230, 255};  // yellow
   }
   return {255, 255, 255};
 }
 
 // Obstacles as kind-coloured boxes with their distance (the box is the projection of the obstacle's
-// bearing span at its nearest distance between its bottom and top), and the scan as a top-down strip
-// in the top-right corner: the camera at the bottom centre, one ray per bin to d2 (grey = unknown),
-// body red, head magenta, drop-off yellow.
+// bearing span at its nearest distance between its bottom and top), and the scan as a top-down
+// strip in the top-right corner: the camera at the bottom centre, one ray per bin to d2 (grey =
+// unknown), body red, head magenta, drop-off yellow.
 void draw_hazards(const Pipeline::FrameResult& r, const CameraIntrinsics& K, cv::Mat& out) {
   constexpr double kDeg = 3.14159265358979323846 / 180.0;
-  const float h = r.encodable.known && r.encodable.camera_height_m > 0.f ? r.encodable.camera_height_m : 1.5f;
+  const float h =
+      r.encodable.known && r.encodable.camera_height_m > 0.f ? r.encodable.camera_height_m : 1.5f;
   const Eigen::Matrix3f Rt = r.attitude.R_world_camera.transpose();
   for (const Obstacle& o : r.obstacles) {
     std::vector<cv::Point> pts;
@@ -177,7 +183,8 @@ void draw_hazards(const Pipeline::FrameResult& r, const CameraIntrinsics& K, cv:
                                  o.distance_m * static_cast<float>(std::cos(b * kDeg)), z - h);
         const Eigen::Vector3f pc = Rt * pw;
         if (pc.z() < 0.05f) continue;
-        pts.emplace_back(static_cast<int>(K.fx * pc.x() / pc.z() + K.cx), static_cast<int>(K.fy * pc.y() / pc.z() + K.cy));
+        pts.emplace_back(static_cast<int>(K.fx * pc.x() / pc.z() + K.cx),
+                         static_cast<int>(K.fy * pc.y() / pc.z() + K.cy));
       }
     }
     if (pts.size() < 2) continue;
@@ -203,29 +210,36 @@ void draw_hazards(const Pipeline::FrameResult& r, const CameraIntrinsics& K, cv:
   const float scale = static_cast<float>(sh - 8) / d2;
   const cv::Point2f origin(sw * 0.5f, sh - 4.f);
   const auto at = [&](float bearing, float dist) {
-    return cv::Point(static_cast<int>(origin.x + dist * scale * static_cast<float>(std::sin(bearing * kDeg))),
-                     static_cast<int>(origin.y - dist * scale * static_cast<float>(std::cos(bearing * kDeg))));
+    return cv::Point(
+        static_cast<int>(origin.x + dist * scale * static_cast<float>(std::sin(bearing * kDeg))),
+        static_cast<int>(origin.y - dist * scale * static_cast<float>(std::cos(bearing * kDeg))));
   };
   for (int i = 0; i < s.bins(); ++i) {
     const std::size_t k = static_cast<std::size_t>(i);
     const float b = s.centre_deg(i);
     const bool unknown = s.unknown[k] != 0;
     const float reach = std::isfinite(s.body[k]) ? std::min(s.body[k], d2) : d2;
-    cv::line(roi, at(b, 0.f), at(b, reach), unknown ? cv::Scalar(120, 120, 120) : cv::Scalar(60, 160, 60), 1);
-    if (std::isfinite(s.body[k])) cv::circle(roi, at(b, std::min(s.body[k], d2)), 2, kind_colour(HazardKind::Body), cv::FILLED);
-    if (std::isfinite(s.head[k])) cv::circle(roi, at(b, std::min(s.head[k], d2)), 2, kind_colour(HazardKind::Head), cv::FILLED);
+    cv::line(roi, at(b, 0.f), at(b, reach),
+             unknown ? cv::Scalar(120, 120, 120) : cv::Scalar(60, 160, 60), 1);
+    if (std::isfinite(s.body[k]))
+      cv::circle(roi, at(b, std::min(s.body[k], d2)), 2, kind_colour(HazardKind::Body), cv::FILLED);
+    if (std::isfinite(s.head[k]))
+      cv::circle(roi, at(b, std::min(s.head[k], d2)), 2, kind_colour(HazardKind::Head), cv::FILLED);
     if (std::isfinite(s.dropoff[k]))
-      cv::circle(roi, at(b, std::min(s.dropoff[k], d2)), 2, kind_colour(HazardKind::Dropoff), cv::FILLED);
+      cv::circle(roi, at(b, std::min(s.dropoff[k], d2)), 2, kind_colour(HazardKind::Dropoff),
+                 cv::FILLED);
   }
   cv::rectangle(out, strip, cv::Scalar(255, 255, 255), 1);
   std::ostringstream lab;
   lab << "scan to " << std::fixed << std::setprecision(0) << d2 << " m";
-  cv::putText(out, lab.str(), {strip.x + 4, strip.y + 14}, cv::FONT_HERSHEY_SIMPLEX, 0.4, cv::Scalar(255, 255, 255), 1);
+  cv::putText(out, lab.str(), {strip.x + 4, strip.y + 14}, cv::FONT_HERSHEY_SIMPLEX, 0.4,
+              cv::Scalar(255, 255, 255), 1);
 }
 
 }  // namespace
 
-void draw_overlay(const cv::Mat& color, const Pipeline::FrameResult& r, const CameraIntrinsics& K, cv::Mat& out) {
+void draw_overlay(const cv::Mat& color, const Pipeline::FrameResult& r, const CameraIntrinsics& K,
+                  cv::Mat& out) {
   if (color.empty()) {
     out.create(K.height, K.width, CV_8UC3);
     out.setTo(cv::Scalar(40, 40, 40));
@@ -243,7 +257,8 @@ void draw_overlay(const cv::Mat& color, const Pipeline::FrameResult& r, const Ca
   };
   if (r.status == Status::Ok) {
     cv::Mat prelim_trav;
-    if (!r.prelim_mask.empty() && !r.traversable.empty()) cv::bitwise_and(r.prelim_mask, r.traversable, prelim_trav);
+    if (!r.prelim_mask.empty() && !r.traversable.empty())
+      cv::bitwise_and(r.prelim_mask, r.traversable, prelim_trav);
     tint(prelim_trav, cv::Scalar(60, 200, 60));
     tint(r.expanded, cv::Scalar(230, 200, 40));
   } else {
@@ -253,8 +268,10 @@ void draw_overlay(const cv::Mat& color, const Pipeline::FrameResult& r, const Ca
   std::ostringstream head;
   head << to_string(r.status);
   if (!r.reason.empty()) head << ": " << r.reason;
-  cv::putText(out, head.str().substr(0, 80), {8, 20}, cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 0, 0), 3);
-  cv::putText(out, head.str().substr(0, 80), {8, 20}, cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(255, 255, 255), 1);
+  cv::putText(out, head.str().substr(0, 80), {8, 20}, cv::FONT_HERSHEY_SIMPLEX, 0.5,
+              cv::Scalar(0, 0, 0), 3);
+  cv::putText(out, head.str().substr(0, 80), {8, 20}, cv::FONT_HERSHEY_SIMPLEX, 0.5,
+              cv::Scalar(255, 255, 255), 1);
   draw_hazards(r, K, out);
   // Cues: one bar per sector along the bottom, height = gain, label = length/width.
   const int n = static_cast<int>(r.cues.size());
@@ -262,26 +279,33 @@ void draw_overlay(const cv::Mat& color, const Pipeline::FrameResult& r, const Ca
   const int w = out.cols / n;
   for (int i = 0; i < n; ++i) {
     const Cue& c = r.cues[static_cast<std::size_t>(i)];
-    const cv::Scalar col = c.state == CueState::Ok ? cv::Scalar(80, 220, 80)
+    const cv::Scalar col = c.state == CueState::Ok        ? cv::Scalar(80, 220, 80)
                            : c.state == CueState::Blocked ? cv::Scalar(90, 90, 220)
                                                           : cv::Scalar(0, 165, 255);
     const int bar = static_cast<int>(std::clamp(c.gain, 0.f, 1.f) * 80.f);
     const int x0 = i * w + 6;
     cv::rectangle(out, cv::Rect(x0, out.rows - 30 - bar, w - 12, bar), col, cv::FILLED);
     std::ostringstream lab;
-    if (c.state == CueState::Unknown) lab << "unknown";
-    else if (c.state == CueState::Blocked) lab << "blocked";
-    else lab << std::fixed << std::setprecision(1) << c.length_m << "m/" << c.width_m << "m";
-    cv::putText(out, lab.str(), {x0, out.rows - 10}, cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(0, 0, 0), 3);
+    if (c.state == CueState::Unknown)
+      lab << "unknown";
+    else if (c.state == CueState::Blocked)
+      lab << "blocked";
+    else
+      lab << std::fixed << std::setprecision(1) << c.length_m << "m/" << c.width_m << "m";
+    cv::putText(out, lab.str(), {x0, out.rows - 10}, cv::FONT_HERSHEY_SIMPLEX, 0.45,
+                cv::Scalar(0, 0, 0), 3);
     cv::putText(out, lab.str(), {x0, out.rows - 10}, cv::FONT_HERSHEY_SIMPLEX, 0.45, col, 1);
-    if (i > 0) cv::line(out, {i * w, out.rows - 120}, {i * w, out.rows}, cv::Scalar(255, 255, 255), 1);
+    if (i > 0)
+      cv::line(out, {i * w, out.rows - 120}, {i * w, out.rows}, cv::Scalar(255, 255, 255), 1);
   }
 }
 
 std::string overwrite_problem(const std::string& out_dir, const std::vector<std::string>& inputs,
                               const std::string& wav_path, const std::string& record_dir) {
   std::error_code ec;
-  const auto norm = [&](const std::string& p) { return fs::weakly_canonical(fs::absolute(p, ec), ec); };
+  const auto norm = [&](const std::string& p) {
+    return fs::weakly_canonical(fs::absolute(p, ec), ec);
+  };
   const fs::path out = norm(out_dir);
   // What the run writes: files by name, folders by prefix.
   std::vector<fs::path> files = {out / "params.yaml", out / "frames.jsonl", out / "summary.json"};
@@ -298,7 +322,10 @@ std::string overwrite_problem(const std::string& out_dir, const std::vector<std:
     bool hit = false;
     for (const fs::path& f : files) hit = hit || f == r;
     for (const fs::path& d : folders) hit = hit || inside(d);
-    if (hit) return in + ": the run would overwrite this file it reads (choose another --out, --wav or --record)";
+    if (hit)
+      return in +
+             ": the run would overwrite this file it reads (choose another --out, --wav or "
+             "--record)";
   }
   return {};
 }
@@ -322,8 +349,8 @@ RunWriter::RunWriter(const std::string& dir, bool overlay, bool dump_depth)
   png_params_ = {cv::IMWRITE_PNG_COMPRESSION, 1};
 }
 
-void RunWriter::write(const FrameSet& frame, const Pipeline::FrameResult& r, const CameraIntrinsics& K,
-                      double sync_ms) {
+void RunWriter::write(const FrameSet& frame, const Pipeline::FrameResult& r,
+                      const CameraIntrinsics& K, double sync_ms) {
   const std::string stem = frame_file_stem(frame);
   const std::string stamp = frame.stamp_str.empty() ? stem : frame.stamp_str;
   nlohmann::ordered_json rec = frame_record(stamp, r, sync_ms);
@@ -358,8 +385,9 @@ void RunWriter::write(const FrameSet& frame, const Pipeline::FrameResult& r, con
         }
       }
     }
-    for (const auto& [sub, img] : {std::pair<const char*, const cv::Mat*>{"depth", &depth_mm_},
-                                   std::pair<const char*, const cv::Mat*>{"depth_source", &depth_src_}}) {
+    for (const auto& [sub, img] :
+         {std::pair<const char*, const cv::Mat*>{"depth", &depth_mm_},
+          std::pair<const char*, const cv::Mat*>{"depth_source", &depth_src_}}) {
       const std::string path = (fs::path(dir_) / sub / (stem + ".png")).string();
       if (!cv::imwrite(path, *img, png_params_)) throw InputError(path + ": cannot write " + sub);
     }
@@ -367,7 +395,8 @@ void RunWriter::write(const FrameSet& frame, const Pipeline::FrameResult& r, con
   if (overlay_) {
     draw_overlay(frame.color, r, K, overlay_img_);
     const std::string path = (fs::path(dir_) / "overlay" / (stem + ".png")).string();
-    if (!cv::imwrite(path, overlay_img_, png_params_)) throw InputError(path + ": cannot write overlay");
+    if (!cv::imwrite(path, overlay_img_, png_params_))
+      throw InputError(path + ": cannot write overlay");
   }
 }
 
@@ -396,7 +425,8 @@ nlohmann::ordered_json RunStats::to_json(double wall_s) const {
   j["wall_s"] = round3(wall_s);
   j["fps"] = wall_s > 0 ? round3(static_cast<double>(frames_) / wall_s) : 0.0;
   nlohmann::ordered_json med;
-  for (const char* k : {"sync", "enhance", "transform", "ransac", "grow", "sonify", "obstacles", "doors", "total"}) {
+  for (const char* k : {"sync", "enhance", "transform", "ransac", "grow", "sonify", "obstacles",
+                        "doors", "total"}) {
     const auto it = ms_.find(k);
     med[k] = it == ms_.end() ? 0.0 : round3(median(it->second));
   }
@@ -459,7 +489,8 @@ void RunOutputs::write_summary(const std::string& source, double wall_s) const {
   summary["source"] = source;
   summary["run"] = stats_.to_json(wall_s);
   if (have_gt_) summary["evaluation"] = nlohmann::ordered_json::parse(scores_.to_json());
-  if (have_gt_scan_) summary["scan_evaluation"] = nlohmann::ordered_json::parse(scan_scores_.to_json());
+  if (have_gt_scan_)
+    summary["scan_evaluation"] = nlohmann::ordered_json::parse(scan_scores_.to_json());
   if (!scenario_json_.empty()) {
     summary["scenario"] = nlohmann::ordered_json::parse(scenario_json_);
     summary["scenario"]["switches"] = scenario_switches_;
@@ -475,20 +506,23 @@ std::string RunOutputs::truth_text() const {
   char line[512];
   if (have_gt_) {
     std::snprintf(line, sizeof line,
-                  "ground truth: detection rate %.3f  expansion error %.3f  IoU %.3f  precision %.3f  recall %.3f"
+                  "ground truth: detection rate %.3f  expansion error %.3f  IoU %.3f  precision "
+                  "%.3f  recall %.3f"
                   "  (with depth %.3f, without depth %.3f)\n",
-                  scores_.detection_rate(), scores_.expansion_error(), scores_.iou(), scores_.precision(),
-                  scores_.recall(), scores_.recall_with_depth(), scores_.recall_without_depth());
+                  scores_.detection_rate(), scores_.expansion_error(), scores_.iou(),
+                  scores_.precision(), scores_.recall(), scores_.recall_with_depth(),
+                  scores_.recall_without_depth());
     out += line;
   }
   if (have_gt_scan_) {
     // NaN (nothing of that kind within range in the run) prints as nan.
-    std::snprintf(line, sizeof line,
-                  "scan vs truth: body within %.3f  farther %.3f  unknown %.3f  head %.3f  drop-off %.3f"
-                  "  false near %.3f\n",
-                  scan_scores_.body_within_rate(), scan_scores_.body_farther_rate(),
-                  scan_scores_.body_unknown_rate(), scan_scores_.head_detection_rate(),
-                  scan_scores_.dropoff_detection_rate(), scan_scores_.false_near_rate());
+    std::snprintf(
+        line, sizeof line,
+        "scan vs truth: body within %.3f  farther %.3f  unknown %.3f  head %.3f  drop-off %.3f"
+        "  false near %.3f\n",
+        scan_scores_.body_within_rate(), scan_scores_.body_farther_rate(),
+        scan_scores_.body_unknown_rate(), scan_scores_.head_detection_rate(),
+        scan_scores_.dropoff_detection_rate(), scan_scores_.false_near_rate());
     out += line;
   }
   return out;

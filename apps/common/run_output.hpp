@@ -18,10 +18,13 @@ namespace trav::app {
 
 /// Per-frame record as one JSON object, keys in the documented order.
 /// `sync_ms` is the time the source took to deliver the frame (the pipeline does not see it).
-nlohmann::ordered_json frame_record(const std::string& stamp, const Pipeline::FrameResult& r, double sync_ms);
+nlohmann::ordered_json frame_record(const std::string& stamp, const Pipeline::FrameResult& r,
+                                    double sync_ms);
 
-/// Colour image with preliminary ground (green), expanded area (cyan), the cues and the status drawn.
-void draw_overlay(const cv::Mat& color, const Pipeline::FrameResult& r, const CameraIntrinsics& K, cv::Mat& out);
+/// Colour image with preliminary ground (green), expanded area (cyan), the cues and the status
+/// drawn.
+void draw_overlay(const cv::Mat& color, const Pipeline::FrameResult& r, const CameraIntrinsics& K,
+                  cv::Mat& out);
 
 /// A file name for a frame: the stamp string exactly as the source gave it when it is a safe file
 /// name, else "frame_<index>".
@@ -35,14 +38,16 @@ std::string overwrite_problem(const std::string& out_dir, const std::vector<std:
 
 class RunWriter {
  public:
-  /// Creates DIR, DIR/masks (and DIR/overlay). Throws InputError when DIR cannot be created/written.
-  /// With `dump_depth` also DIR/depth/<stem>.png (uint16 mm, registered to colour, 0 = none) and
-  /// DIR/depth_source/<stem>.png (8-bit: 0 none, 1 sensor, 2 stereo, 3 filled), DESIGN.md.
+  /// Creates DIR, DIR/masks (and DIR/overlay). Throws InputError when DIR cannot be
+  /// created/written. With `dump_depth` also DIR/depth/<stem>.png (uint16 mm, registered to colour,
+  /// 0 = none) and DIR/depth_source/<stem>.png (8-bit: 0 none, 1 sensor, 2 stereo, 3 filled),
+  /// DESIGN.md.
   RunWriter(const std::string& dir, bool overlay, bool dump_depth = false);
   /// The "scenario" object (trav::to_json of the ScenarioSelector's decision) of the next frames'
   /// lines; empty = no "scenario" key.
   void set_scenario(std::string json) { scenario_json_ = std::move(json); }
-  void write(const FrameSet& frame, const Pipeline::FrameResult& r, const CameraIntrinsics& K, double sync_ms);
+  void write(const FrameSet& frame, const Pipeline::FrameResult& r, const CameraIntrinsics& K,
+             double sync_ms);
   const std::string& dir() const { return dir_; }
 
  private:
@@ -80,8 +85,8 @@ class RunOutputs {
  public:
   /// `dir` empty: nothing is written, only counted. Throws InputError when DIR cannot be written.
   /// `dump_depth`: also DIR/depth/ and DIR/depth_source/ per frame (RunWriter).
-  RunOutputs(const std::string& dir, bool overlay, const CameraIntrinsics& K, const Pipeline::Params& params,
-             bool dump_depth = false);
+  RunOutputs(const std::string& dir, bool overlay, const CameraIntrinsics& K,
+             const Pipeline::Params& params, bool dump_depth = false);
   /// The ScenarioSelector's decision (trav::to_json) for the next frames' "scenario" key and the
   /// summary; `switched` counts a switch.
   void set_scenario(const std::string& json, bool switched);

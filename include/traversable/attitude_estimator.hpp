@@ -54,7 +54,8 @@ class TRAV_EXPORT AttitudeEstimator {
     Eigen::Quaternionf q_world_camera = Eigen::Quaternionf::Identity();
     Timestamp last_sample = 0;
     Timestamp last_accel_fix = 0;
-    /// rad/s, camera frame: estimated gyro bias (only its part perpendicular to gravity is observable).
+    /// rad/s, camera frame: estimated gyro bias (only its part perpendicular to gravity is
+    /// observable).
     Eigen::Vector3f gyro_bias = Eigen::Vector3f::Zero();
     void reset() { *this = State{}; }
   };
@@ -63,7 +64,8 @@ class TRAV_EXPORT AttitudeEstimator {
     Status status = Status::NotReady;
     Eigen::Matrix3f R_world_camera = Eigen::Matrix3f::Identity();
     float pitch_deg = 0.f;  ///< optical axis below horizontal is positive (looking down)
-    float roll_deg = 0.f;   ///< camera x axis rotation about the optical axis, right side down positive
+    float roll_deg =
+        0.f;  ///< camera x axis rotation about the optical axis, right side down positive
     Timestamp newest_sample = 0;
     int samples_used = 0;
   };
@@ -75,11 +77,13 @@ class TRAV_EXPORT AttitudeEstimator {
   void operator()(const std::vector<ImuSample>& samples, Timestamp frame_stamp, State& state,
                   Result& out) const;
 
-  /// The level-head rotation (camera looking horizontally): camera z -> world y, camera y -> -world z.
+  /// The level-head rotation (camera looking horizontally): camera z -> world y, camera y -> -world
+  /// z.
   static Eigen::Matrix3f level_rotation();
   /// R_world_camera from a unit up vector expressed in the camera frame.
   static Eigen::Matrix3f from_up_in_camera(const Eigen::Vector3f& up_camera);
-  /// R_world_camera for a camera pitched down by `pitch_deg` and rolled by `roll_deg` (test helper).
+  /// R_world_camera for a camera pitched down by `pitch_deg` and rolled by `roll_deg` (test
+  /// helper).
   static Eigen::Matrix3f from_pitch_roll(float pitch_deg, float roll_deg);
 
  private:

@@ -25,9 +25,12 @@ enum class OverflowPolicy : std::uint8_t {
 };
 inline const char* to_string(OverflowPolicy p) {
   switch (p) {
-    case OverflowPolicy::Block: return "block";
-    case OverflowPolicy::DropOldest: return "drop_oldest";
-    case OverflowPolicy::DropNewest: return "drop_newest";
+    case OverflowPolicy::Block:
+      return "block";
+    case OverflowPolicy::DropOldest:
+      return "drop_oldest";
+    case OverflowPolicy::DropNewest:
+      return "drop_newest";
   }
   return "?";
 }
@@ -75,11 +78,12 @@ class BoundedQueue {
     return result;
   }
 
-  /// Waits up to `timeout` for an element and exchanges it into `out`. Closed only once the queue is
-  /// closed *and* empty, so everything pushed before close() is still delivered.
+  /// Waits up to `timeout` for an element and exchanges it into `out`. Closed only once the queue
+  /// is closed *and* empty, so everything pushed before close() is still delivered.
   PopResult pop(T& out, std::chrono::nanoseconds timeout) {
     std::unique_lock<std::mutex> lock(mutex_);
-    if (!not_empty_.wait_for(lock, timeout, [&] { return closed_ || count_ > 0; })) return PopResult::Timeout;
+    if (!not_empty_.wait_for(lock, timeout, [&] { return closed_ || count_ > 0; }))
+      return PopResult::Timeout;
     if (count_ == 0) return PopResult::Closed;
     std::swap(slots_[head_], out);
     head_ = (head_ + 1) % slots_.size();

@@ -35,8 +35,8 @@ namespace trav::hw {
 
 /// A camera URI taken apart: "scheme[:target][?key=value&...]".
 struct CameraUri {
-  std::string scheme;                          ///< "openni2", "uvc-stereo", "sbs", "realsense"
-  std::string target;                          ///< device path, device URI, serial or file path; may be empty
+  std::string scheme;  ///< "openni2", "uvc-stereo", "sbs", "realsense"
+  std::string target;  ///< device path, device URI, serial or file path; may be empty
   std::map<std::string, std::string> options;  ///< key=value pairs after '?'
 };
 
@@ -76,28 +76,28 @@ struct CameraStreams {
 /// one Info line describing what was opened (and Warn when hardware registration is unavailable).
 TRAV_HW_EXPORT CameraStreams open_camera(const std::string& uri, LogSink* log = nullptr);
 
-/// A live FrameSetSource over one camera (and an optional separate IMU, e.g. from imu_backends.hpp):
-/// open_camera(uri) + SyncedSource, what `trav-run --source CAMERA_URI [--imu IMU_URI]` needs.
-/// `sync` gives the policy (tolerance, stall timeout, overflow, capacities; start from
-/// SensorSync::Params::structure(), stereo_only() or dual()); its rates are replaced by what the
-/// device offers: streams the camera does not have are switched off, the camera's rates set. The
-/// IMU is the camera's own when it has one and `imu` is null; with neither, the IMU stream is off
-/// (frames then carry no IMU window). `calib` describes the cameras (colour size is checked per
+/// A live FrameSetSource over one camera (and an optional separate IMU, e.g. from
+/// imu_backends.hpp): open_camera(uri) + SyncedSource, what `trav-run --source CAMERA_URI [--imu
+/// IMU_URI]` needs. `sync` gives the policy (tolerance, stall timeout, overflow, capacities; start
+/// from SensorSync::Params::structure(), stereo_only() or dual()); its rates are replaced by what
+/// the device offers: streams the camera does not have are switched off, the camera's rates set.
+/// The IMU is the camera's own when it has one and `imu` is null; with neither, the IMU stream is
+/// off (frames then carry no IMU window). `calib` describes the cameras (colour size is checked per
 /// frame). Throws what open_camera and SyncedSource throw, and ConfigError when both the camera
-/// and `imu` supply an IMU, or an IMU is present but sync.imu.rate_hz is 0 and the camera gave none.
-TRAV_HW_EXPORT std::unique_ptr<FrameSetSource> open_camera_source(const std::string& uri, const Calibration& calib,
-                                                                  SensorSync::Params sync,
-                                                                  std::unique_ptr<ImuSource> imu = nullptr,
-                                                                  LogSink* log = nullptr);
+/// and `imu` supply an IMU, or an IMU is present but sync.imu.rate_hz is 0 and the camera gave
+/// none.
+TRAV_HW_EXPORT std::unique_ptr<FrameSetSource> open_camera_source(
+    const std::string& uri, const Calibration& calib, SensorSync::Params sync,
+    std::unique_ptr<ImuSource> imu = nullptr, LogSink* log = nullptr);
 
-/// Raw depth in device units (CV_16UC1, any stride) to metres (CV_32FC1): out = raw * metres_per_unit,
-/// 0 ("no measurement") stays 0. OpenNI2's DEPTH_1_MM is 0.001, a RealSense reports its own
-/// depth scale (0.001 on D400, 0.0001 on D405). Throws InputError for another type or an empty
-/// image, ConfigError for a scale that is not in (0, 1].
+/// Raw depth in device units (CV_16UC1, any stride) to metres (CV_32FC1): out = raw *
+/// metres_per_unit, 0 ("no measurement") stays 0. OpenNI2's DEPTH_1_MM is 0.001, a RealSense
+/// reports its own depth scale (0.001 on D400, 0.0001 on D405). Throws InputError for another type
+/// or an empty image, ConfigError for a scale that is not in (0, 1].
 TRAV_HW_EXPORT void depth_to_metres(const cv::Mat& raw, double metres_per_unit, cv::Mat& out);
 
-/// A device timestamp in (fractional) milliseconds, as librealsense2 gives it, to ns, rounded to the
-/// nearest ns.
+/// A device timestamp in (fractional) milliseconds, as librealsense2 gives it, to ns, rounded to
+/// the nearest ns.
 TRAV_HW_EXPORT Timestamp device_ms_to_ns(double ms);
 
 /// Side-by-side stereo frames (left half = left eye) replayed from an image folder (every .png,

@@ -1,11 +1,11 @@
 #pragma once
 /// \file depth_disparity_fusion.hpp
-/// Fuses sensor (structured-light) depth with stereo depth in one pixel grid (Sound of Vision: valid
-/// sensor depth overrides stereo depth, because its error at short range is smaller and it does not
-/// suffer from stereo's matching errors on repetitive texture). Both inputs are depth images in
-/// metres in the same camera (here: registered to colour). The source of every output pixel is kept
-/// in a CV_8UC1 map with the DepthSource codes below, so later stages and the safety rules can tell
-/// measured from estimated depth.
+/// Fuses sensor (structured-light) depth with stereo depth in one pixel grid (Sound of Vision:
+/// valid sensor depth overrides stereo depth, because its error at short range is smaller and it
+/// does not suffer from stereo's matching errors on repetitive texture). Both inputs are depth
+/// images in metres in the same camera (here: registered to colour). The source of every output
+/// pixel is kept in a CV_8UC1 map with the DepthSource codes below, so later stages and the safety
+/// rules can tell measured from estimated depth.
 
 #include <cstdint>
 #include <string>
@@ -17,7 +17,8 @@
 
 namespace trav {
 
-/// Per-pixel source codes of the source map (CV_8UC1). Stable values: recordings and tests use them.
+/// Per-pixel source codes of the source map (CV_8UC1). Stable values: recordings and tests use
+/// them.
 enum class DepthSource : std::uint8_t {
   None = 0,    ///< no depth
   Sensor = 1,  ///< measured by the depth sensor

@@ -53,7 +53,8 @@ class TRAV_EXPORT StereoRectifier {
   const cv::Matx33d& R_rect_raw() const { return R1_; }
   bool remaps() const { return !map_l1_.empty(); }
   /// left/right: CV_8UC1 of input_size(). Outputs point at the inputs when no remap is needed.
-  void operator()(const cv::Mat& left, const cv::Mat& right, cv::Mat& left_rect, cv::Mat& right_rect) const;
+  void operator()(const cv::Mat& left, const cv::Mat& right, cv::Mat& left_rect,
+                  cv::Mat& right_rect) const;
 
  private:
   CameraIntrinsics rectified_;
@@ -72,19 +73,19 @@ class TRAV_EXPORT DepthEnhancer {
   };
   struct Params {
     Mode mode = Mode::Sensor;
-    bool densify = true;              ///< run the GuidedDensifier (needs colour, or a grey guide)
-    float min_depth_m = 0.2f;         ///< m, (0, 10]: stereo depth nearer than this is dropped
-    float max_depth_m = 20.0f;        ///< m, (min_depth_m, 1000]: stereo depth farther than this is
+    bool densify = true;        ///< run the GuidedDensifier (needs colour, or a grey guide)
+    float min_depth_m = 0.2f;   ///< m, (0, 10]: stereo depth nearer than this is dropped
+    float max_depth_m = 20.0f;  ///< m, (min_depth_m, 1000]: stereo depth farther than this is
                                 ///< dropped (also the limit of fused and filled depth)
     /// m, [0, 100]: far range limit of the depth sensor (structured light: ~4 m indoors; 0 = none).
     /// In Sensor mode the densifier does not fill next to depth this far (GuidedDensifier::
     /// Params::range_limit_m): beyond it the sensor is blind, the holes are not dropouts.
     float sensor_max_range_m = 4.0f;
-    float min_density = 0.05f;        ///< [0, 1]: output valid fraction below this -> InsufficientDepth
+    float min_density = 0.05f;  ///< [0, 1]: output valid fraction below this -> InsufficientDepth
     /// (0, 1]: an eye of the stereo pair with more than this fraction of its pixels black (<= 8) or
-    /// saturated (>= 247) is not matched (a covered lens, a dead camera, the sun in the lens): stereo
-    /// mode gives BadFrame with the reason, dual mode falls back to the sensor and says so. Real
-    /// active-IR images in the dark are mostly dim, not black; 1 disables the check.
+    /// saturated (>= 247) is not matched (a covered lens, a dead camera, the sun in the lens):
+    /// stereo mode gives BadFrame with the reason, dual mode falls back to the sensor and says so.
+    /// Real active-IR images in the dark are mostly dim, not black; 1 disables the check.
     float max_clipped_fraction = 0.8f;
     DepthRegistration::Params registration;  ///< stereo depth -> colour (its range is overridden
                                              ///< by min/max_depth_m)

@@ -7,17 +7,18 @@
 ///  4. round to the nearest pixel;
 ///  5. z-buffer: where several points land on one pixel the smallest depth (the nearer surface)
 ///     wins, because the farther one is occluded from B.
-/// Points behind B (z_b <= min_depth_m), outside [min_depth_m, max_depth_m] or outside B's image are
-/// dropped. Both intrinsics must describe undistorted (or rectified) images: distortion
+/// Points behind B (z_b <= min_depth_m), outside [min_depth_m, max_depth_m] or outside B's image
+/// are dropped. Both intrinsics must describe undistorted (or rectified) images: distortion
 /// coefficients are ignored.
 ///
 /// Forward warping leaves 1-px cracks where B sees a surface at a finer sampling than A did
 /// (B closer, larger focal length, or surfaces turned towards B), and through such cracks points of
 /// an occluded background leak into the foreground. With `close_cracks` a pixel is filled (or a
 /// leaked background pixel replaced) by the mean of two opposite neighbours (left/right, up/down,
-/// or a diagonal pair where a row crack crosses a column crack) that agree within `crack_depth_tol` and are nearer than the pixel. Such pixels are
-/// marked in Result::filled so later stages can treat them as filled, not measured.
-/// Cost: one pass over A (the projection loop vectorises) plus one pass over B.
+/// or a diagonal pair where a row crack crosses a column crack) that agree within `crack_depth_tol`
+/// and are nearer than the pixel. Such pixels are marked in Result::filled so later stages can
+/// treat them as filled, not measured. Cost: one pass over A (the projection loop vectorises) plus
+/// one pass over B.
 
 #include <string>
 #include <vector>
@@ -42,17 +43,17 @@ class TRAV_EXPORT DepthRegistration {
     std::vector<std::string> validate() const;
   };
   struct Input {
-    const cv::Mat& depth;            ///< CV_32FC1 metres in A, 0/NaN/negative = none, size of K_a
-    const CameraIntrinsics& K_a;     ///< intrinsics of the source image (size must match depth)
-    const CameraIntrinsics& K_b;     ///< intrinsics of the target image (output size)
-    const Eigen::Matrix4d& T_b_a;    ///< rigid transform A -> B, metres
+    const cv::Mat& depth;          ///< CV_32FC1 metres in A, 0/NaN/negative = none, size of K_a
+    const CameraIntrinsics& K_a;   ///< intrinsics of the source image (size must match depth)
+    const CameraIntrinsics& K_b;   ///< intrinsics of the target image (output size)
+    const Eigen::Matrix4d& T_b_a;  ///< rigid transform A -> B, metres
   };
   struct Result {
-    cv::Mat depth;        ///< CV_32FC1 metres in B's grid, 0 = none
-    cv::Mat filled;       ///< CV_8UC1, 255 where the depth came from crack closing, else 0
-    int valid_px = 0;     ///< pixels of `depth` > 0 (filled ones included)
-    int filled_px = 0;    ///< pixels filled by crack closing
-    int dropped_px = 0;   ///< valid source pixels that fell behind B, out of range or outside B
+    cv::Mat depth;       ///< CV_32FC1 metres in B's grid, 0 = none
+    cv::Mat filled;      ///< CV_8UC1, 255 where the depth came from crack closing, else 0
+    int valid_px = 0;    ///< pixels of `depth` > 0 (filled ones included)
+    int filled_px = 0;   ///< pixels filled by crack closing
+    int dropped_px = 0;  ///< valid source pixels that fell behind B, out of range or outside B
   };
   /// Scratch reused between frames: the back-projection rays of A, cached for the last K_a.
   struct Workspace {
@@ -60,7 +61,7 @@ class TRAV_EXPORT DepthRegistration {
     cv::Vec4d rays_key{};  ///< fx, fy, cx, cy the rays were built for
     cv::Size rays_size;
     std::vector<float> row_u, row_v, row_z;  ///< one row of projections
-    cv::Mat zbuf;          ///< CV_32FC1 z-buffer before crack closing
+    cv::Mat zbuf;                            ///< CV_32FC1 z-buffer before crack closing
   };
 
   explicit DepthRegistration(Params params);

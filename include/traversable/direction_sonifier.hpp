@@ -43,25 +43,26 @@ struct Cue {
 class TRAV_EXPORT DirectionSonifier {
  public:
   struct Params {
-    int sectors = 5;                  ///< [1, 64], Yang 2016 uses 5
-    float max_length_m = 10.f;        ///< m, (0, 100]: length at which gain saturates
-    float max_width_m = 3.f;          ///< m, (0, 20]: width at which pitch saturates
-    float range_bin_m = 0.25f;        ///< m, [0.01, 2]: range bin for length/width
-    float max_gap_m = 0.5f;           ///< m, [0, 100]: untraversable gap that ends a sector's path
-    float gain_min = 0.1f;            ///< [0, 1]: gain of a sector with the shortest non-zero length
+    int sectors = 5;             ///< [1, 64], Yang 2016 uses 5
+    float max_length_m = 10.f;   ///< m, (0, 100]: length at which gain saturates
+    float max_width_m = 3.f;     ///< m, (0, 20]: width at which pitch saturates
+    float range_bin_m = 0.25f;   ///< m, [0.01, 2]: range bin for length/width
+    float max_gap_m = 0.5f;      ///< m, [0, 100]: untraversable gap that ends a sector's path
+    float gain_min = 0.1f;       ///< [0, 1]: gain of a sector with the shortest non-zero length
     float gain_gamma = 1.0f;     ///< (0, 10]: gain = gain_min + (1-gain_min) * (L/max_length)^gamma
     float pitch_min_hz = 220.f;  ///< Hz, [20, 4000]: pitch at zero width
     float pitch_octaves = 2.f;   ///< (0, 6]: pitch = pitch_min * 2^(octaves * W/max_width)
-    float min_observed_fraction = 0.05f; ///< [0, 1]: sector pixels with ground info needed to judge it
-    float smoothing_alpha = 0.5f;     ///< (0, 1]: exponential smoothing weight of the new frame
-    float hysteresis_m = 0.3f;        ///< m, [0, 10]: length change smaller than this is ignored
+    float min_observed_fraction =
+        0.05f;                     ///< [0, 1]: sector pixels with ground info needed to judge it
+    float smoothing_alpha = 0.5f;  ///< (0, 1]: exponential smoothing weight of the new frame
+    float hysteresis_m = 0.3f;     ///< m, [0, 10]: length change smaller than this is ignored
     int unknown_after_frames =
         1;                     ///< [1, 300]: consecutive unknown frames before a cue says Unknown
     float max_range_m = 15.f;  ///< m, > range_bin_m, <= 1000 range bins, <= 100: ground points
                                ///< farther than this are ignored
     float angle_bin_deg =
-        1.f;  ///< deg, [0.25, 10]: azimuth resolution of the polar grid (for width)
-    int sample_step = 3;              ///< px, 1..16: every sample_step-th pixel in u and v is binned
+        1.f;              ///< deg, [0.25, 10]: azimuth resolution of the polar grid (for width)
+    int sample_step = 3;  ///< px, 1..16: every sample_step-th pixel in u and v is binned
     /// (0, 1]: a grid cell is free when its traversable samples are at least this fraction of its
     /// samples; a range bin ends the path at once when its depth-confirmed obstacle samples
     /// outnumber its traversable ones.
@@ -78,12 +79,15 @@ class TRAV_EXPORT DirectionSonifier {
     const CameraIntrinsics& K;
     const Eigen::Matrix3f& R_world_camera;
     float camera_height_m;
-    Status frame_status;         ///< not Ok -> every cue Unknown
+    Status frame_status;  ///< not Ok -> every cue Unknown
   };
   struct State {
     std::vector<Cue> smoothed;
     std::vector<int> unknown_run;
-    void reset() { smoothed.clear(); unknown_run.clear(); }
+    void reset() {
+      smoothed.clear();
+      unknown_run.clear();
+    }
   };
   struct Workspace {
     std::vector<float> bins;  ///< sectors x range bins: per-bin widths (m) for the median

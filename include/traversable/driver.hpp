@@ -6,17 +6,18 @@
 /// on the driver's clock and reports *no data* when one stalls (DESIGN safety rule 2).
 ///
 ///   capture(colour) ─┐
-///   capture(depth)  ─┼─► SensorSync ──► BoundedQueue<FrameSet> (policy) ──► pipeline thread ──► callback
-///   capture(stereo) ─┤    (rings)         capacity queue_capacity             + stale watchdog ──► events
-///   capture(imu)    ─┘
+///   capture(depth)  ─┼─► SensorSync ──► BoundedQueue<FrameSet> (policy) ──► pipeline thread ──►
+///   callback capture(stereo) ─┤    (rings)         capacity queue_capacity             + stale
+///   watchdog ──► events capture(imu)    ─┘
 ///
 /// Threaded, a watchdog thread of its own wakes at each stream's stale deadline, so a busy
 /// pipeline thread cannot delay *no data* (issue 14 §4).
 ///
-/// Sequential mode runs the same steps in the caller's thread: spin_once() reads one sample from the
-/// stream furthest behind in time, pushes it and hands every FrameSet that became ready straight to
-/// the callback. With `lossless` (recordings: Block policies, no data-time stall timeout) a threaded
-/// run delivers exactly the same FrameSets in the same order as a sequential run.
+/// Sequential mode runs the same steps in the caller's thread: spin_once() reads one sample from
+/// the stream furthest behind in time, pushes it and hands every FrameSet that became ready
+/// straight to the callback. With `lossless` (recordings: Block policies, no data-time stall
+/// timeout) a threaded run delivers exactly the same FrameSets in the same order as a sequential
+/// run.
 
 #include <atomic>
 #include <chrono>
@@ -36,11 +37,11 @@ namespace trav {
 /// Something the wearer's output must reflect (the audio says *no data* / *unknown*).
 struct DriverEvent {
   enum class Kind : std::uint8_t {
-    NoData,       ///< the stream has delivered nothing for stale_after (or is gone)
-    DataResumed,  ///< data flows again after NoData
-    SourceGone,   ///< the source reported Gone (final)
-    SourceError,  ///< a grab failed (message says why); the stream continues
-    Unmatched,    ///< a reference frame could not be completed (SensorSync answered Never)
+    NoData,        ///< the stream has delivered nothing for stale_after (or is gone)
+    DataResumed,   ///< data flows again after NoData
+    SourceGone,    ///< the source reported Gone (final)
+    SourceError,   ///< a grab failed (message says why); the stream continues
+    Unmatched,     ///< a reference frame could not be completed (SensorSync answered Never)
     ReopenFailed,  ///< LiveRunner: reopening the gone sensors failed (message says why); retried
     Reopened,      ///< LiveRunner: the sensors were reopened; a new driver runs
     /// A reference-stream frame that was captured but will never be in a FrameSet: pushed out of
@@ -86,8 +87,8 @@ class TRAV_EXPORT Driver {
     /// injected clock, and in sequential mode, it checks every poll_period instead.
     std::chrono::milliseconds poll_period{20};
     /// Threaded: ask for SCHED_FIFO at this priority, [1, 99], for the pipeline thread and the
-    /// watchdog thread; 0 = do not ask (default). Refused without CAP_SYS_NICE or an RLIMIT_RTPRIO >= it: the thread keeps
-    /// the normal policy and realtime_status() says why (never fatal).
+    /// watchdog thread; 0 = do not ask (default). Refused without CAP_SYS_NICE or an RLIMIT_RTPRIO
+    /// >= it: the thread keeps the normal policy and realtime_status() says why (never fatal).
     int realtime_priority = 0;
 
     static Params live();      ///< threaded, DropOldest
@@ -104,9 +105,10 @@ class TRAV_EXPORT Driver {
   using Clock = std::function<Timestamp()>;
 
   /// Throws ConfigError (Params, SensorSync::Params, or the SensorSet not matching the sync's
-  /// enabled streams). Callbacks run on the pipeline thread (Threaded) or the caller's (Sequential);
-  /// the event callback runs on the watchdog thread for NoData/DataResumed (Threaded), on a
-  /// capture thread for SourceGone/SourceError/Unmatched, never concurrently with itself.
+  /// enabled streams). Callbacks run on the pipeline thread (Threaded) or the caller's
+  /// (Sequential); the event callback runs on the watchdog thread for NoData/DataResumed
+  /// (Threaded), on a capture thread for SourceGone/SourceError/Unmatched, never concurrently with
+  /// itself.
   Driver(Params params, SensorSync::Params sync, SensorSet sensors, FrameCallback on_frame,
          EventCallback on_event = {}, Clock clock = {});
   /// As above, the callback also given the DepthPeriod (dual mode's second depth frame).
@@ -121,8 +123,8 @@ class TRAV_EXPORT Driver {
   bool spin_once();
   /// Runs to the end (every source gone and delivered) or until stop(). Threaded: starts the
   /// threads and joins them; Sequential: loops spin_once(). An exception from the frame callback
-  /// stops the run and is rethrown here (threaded: after every thread has been joined). Threaded, an
-  /// exception from a source's grab() marks that stream gone (SourceGone event with the message)
+  /// stops the run and is rethrown here (threaded: after every thread has been joined). Threaded,
+  /// an exception from a source's grab() marks that stream gone (SourceGone event with the message)
   /// and the run goes on; sequential, it propagates from spin_once() to the caller.
   void spin();
   /// Thread-safe; makes spin() return soon.

@@ -1,31 +1,34 @@
 #pragma once
 /// \file encodable_space.hpp
-/// The encodable space (Sound of Vision, Sec. "Encodable space", Table III): how near and how far the
-/// rig sees the ground and objects at head level, from the sensor's field of view and depth range,
-/// the camera height and the tilt **measured each frame** (the attitude from the IMU). What lies
-/// outside it is unknown, never free.
+/// The encodable space (Sound of Vision, Sec. "Encodable space", Table III): how near and how far
+/// the rig sees the ground and objects at head level, from the sensor's field of view and depth
+/// range, the camera height and the tilt **measured each frame** (the attitude from the IMU). What
+/// lies outside it is unknown, never free.
 ///
 /// Geometry (docs/stages/encodable_space.md). In the vertical half-plane at bearing b
 /// (world frame: z up, y the horizontal projection of the optical axis, bearing positive right) a
 /// point at horizontal distance x and height δ relative to the camera is *seen* when
-///  - its ray lies inside the image (pixel edges: u in [-0.5, width - 0.5], v in [-0.5, height - 0.5]),
-///    i.e. its depression angle θ = atan2(-δ, x) is inside [θ_min(b), θ_max(b)], the interval in which
-///    that half-plane's rays cross the image (an interval: a plane through the apex cuts the convex
-///    view pyramid in a convex wedge); found by bisection on the exact projection, so roll and any
-///    principal point are handled;
-///  - its depth along the optical axis, z = x (f·a) + δ (u·a) (f the bearing's horizontal direction,
+///  - its ray lies inside the image (pixel edges: u in [-0.5, width - 0.5], v in [-0.5, height -
+///  0.5]),
+///    i.e. its depression angle θ = atan2(-δ, x) is inside [θ_min(b), θ_max(b)], the interval in
+///    which that half-plane's rays cross the image (an interval: a plane through the apex cuts the
+///    convex view pyramid in a convex wedge); found by bisection on the exact projection, so roll
+///    and any principal point are handled;
+///  - its depth along the optical axis, z = x (f·a) + δ (u·a) (f the bearing's horizontal
+///  direction,
 ///    u up, a the optical axis, all in the world), is inside the depth range [min, max].
 /// Then, at bearing b:
 ///  - d1: the nearest seen ground point (δ = -h): the lower FOV edge's ground intersection
 ///    h / tan θ_max, pushed out to where the ground's depth reaches the range minimum;
-///  - d2: the farthest horizontal distance at which some point of a body obstacle (0.15 m to h + 0.3 m
-///    above the ground) is seen, capped at the range maximum (a horizontal distance beyond the sensor's
-///    range is never claimed, even where a tilted axis would allow it). Level camera or Table III's
-///    22.5° tilt: d2 = range maximum (5 m Structure Sensor, 10 m stereo);
+///  - d2: the farthest horizontal distance at which some point of a body obstacle (0.15 m to h +
+///  0.3 m
+///    above the ground) is seen, capped at the range maximum (a horizontal distance beyond the
+///    sensor's range is never claimed, even where a tilted axis would allow it). Level camera or
+///    Table III's 22.5° tilt: d2 = range maximum (5 m Structure Sensor, 10 m stereo);
 ///  - head_min: the nearest horizontal distance at which some point of an object at camera height
-///    ±0.3 m is seen, and never less than the range minimum (Table III: 0.4 m, "the sensors' minimum
-///    depth"; the exact nearest point can be a few cm nearer, so this errs on the safe side: nearer
-///    than head_min the rig may not see a head-level object).
+///    ±0.3 m is seen, and never less than the range minimum (Table III: 0.4 m, "the sensors'
+///    minimum depth"; the exact nearest point can be a few cm nearer, so this errs on the safe
+///    side: nearer than head_min the rig may not see a head-level object).
 /// Table III (camera 1.70 m, tilt 22.5°): d1 = 1.70 m (Structure Sensor, VFOV 45°) and 1.04 m
 /// (stereo, VFOV 72°), head level from 0.4 m, d2 5 m / 10 m; tests/encodable_space_test.cpp.
 
@@ -62,10 +65,10 @@ class TRAV_EXPORT EncodableSpace {
   /// The limits at bearing `bearing_deg` (0 = straight ahead) for a camera with intrinsics `K`
   /// (the distortion is ignored: the nominal pinhole FOV), depth range `range_m` = [min, max] along
   /// the optical axis, attitude `R_world_camera` (camera -> gravity-aligned world, z up) and camera
-  /// height `camera_height_m` above the ground. `known` is false (every distance 0) when the attitude
-  /// is not a finite rotation or the height is not positive, i.e. when the tilt is unknown. A
-  /// distance that does not exist (no ground in view, head level never seen) is VirtualScan::kNone.
-  /// A few µs (bench/encodable_space_bench.cpp); allocates nothing.
+  /// height `camera_height_m` above the ground. `known` is false (every distance 0) when the
+  /// attitude is not a finite rotation or the height is not positive, i.e. when the tilt is
+  /// unknown. A distance that does not exist (no ground in view, head level never seen) is
+  /// VirtualScan::kNone. A few µs (bench/encodable_space_bench.cpp); allocates nothing.
   EncodableLimits operator()(const CameraIntrinsics& K, const std::array<double, 2>& range_m,
                              const Eigen::Matrix3f& R_world_camera, float camera_height_m,
                              float bearing_deg = 0.f) const;
@@ -81,11 +84,11 @@ class TRAV_EXPORT EncodableSpace {
   EncodableLimits from_vfov(double vfov_deg, const std::array<double, 2>& range_m,
                             double camera_height_m, double tilt_deg) const;
 
-  /// The tilt Sound of Vision's rule recommends for a rig whose sensors have vertical FOVs `vfovs_deg`
-  /// (all on one headgear, so one tilt): the largest downward tilt (the nearest ground in view) at
-  /// which an object at camera height stays in every sensor's view, tilt = min_i(VFOV_i / 2). With the
-  /// Structure Sensor (45°) and the stereo camera (72°): 22.5°. Throws ConfigError for an empty list
-  /// or a FOV outside (0, 180).
+  /// The tilt Sound of Vision's rule recommends for a rig whose sensors have vertical FOVs
+  /// `vfovs_deg` (all on one headgear, so one tilt): the largest downward tilt (the nearest ground
+  /// in view) at which an object at camera height stays in every sensor's view, tilt = min_i(VFOV_i
+  /// / 2). With the Structure Sensor (45°) and the stereo camera (72°): 22.5°. Throws ConfigError
+  /// for an empty list or a FOV outside (0, 180).
   static double recommended_tilt_deg(const std::vector<double>& vfovs_deg);
 
   /// Height of a head-worn camera for a wearer `user_height_m` tall: eye height, 0.936 × stature
@@ -94,8 +97,8 @@ class TRAV_EXPORT EncodableSpace {
   static double camera_height_for_user(double user_height_m);
 
   /// Measured tilt (downward pitch of the optical axis, deg) and roll (rotation about the optical
-  /// axis, right side down positive, deg) of an attitude R = Yaw * Pitch(tilt) * Rz(roll); NaN when R
-  /// is not finite.
+  /// axis, right side down positive, deg) of an attitude R = Yaw * Pitch(tilt) * Rz(roll); NaN when
+  /// R is not finite.
   static float tilt_deg(const Eigen::Matrix3f& R_world_camera);
   static float roll_deg(const Eigen::Matrix3f& R_world_camera);
 

@@ -9,7 +9,8 @@
 ///  - recall split by whether the GT pixel has valid sensor depth (the expansion's job is the
 ///    pixels without depth).
 /// Over a sequence (pooled pixel counts):
-///  - Detection Rate (DR): fraction of frames with a GT traversable area (>= 1 % of the image) whose
+///  - Detection Rate (DR): fraction of frames with a GT traversable area (>= 1 % of the image)
+///  whose
 ///    detection is correct: status Ok, pixel precision >= 0.9 and recall >= 0.5 in that frame;
 ///  - Expansion Error (EE): expanded pixels that are not GT traversable / all expanded pixels;
 ///  - IoU = TP / (TP + FP + FN), precision = TP / (TP + FP), recall = TP / (TP + FN).
@@ -25,8 +26,8 @@
 namespace trav {
 
 struct FrameScore {
-  bool has_gt = false;          ///< the frame has a GT mask with >= 1 % traversable pixels
-  bool detected = false;        ///< counted as a correct detection for DR
+  bool has_gt = false;    ///< the frame has a GT mask with >= 1 % traversable pixels
+  bool detected = false;  ///< counted as a correct detection for DR
   Status status = Status::NotReady;
   long tp = 0, fp = 0, fn = 0;
   long gt_with_depth = 0, tp_with_depth = 0;
@@ -37,8 +38,8 @@ struct FrameScore {
   double iou() const { return tp + fp + fn > 0 ? double(tp) / double(tp + fp + fn) : 1.0; }
 };
 
-/// Scores one frame. `expanded` and `depth` may be empty (then EE / the depth split are not counted).
-/// Throws InputError when the non-empty images differ in size or type.
+/// Scores one frame. `expanded` and `depth` may be empty (then EE / the depth split are not
+/// counted). Throws InputError when the non-empty images differ in size or type.
 TRAV_EXPORT FrameScore score_frame(const cv::Mat& traversable, const cv::Mat& expanded,
                                    const cv::Mat& gt_mask, const cv::Mat& depth, Status status);
 
@@ -87,13 +88,13 @@ struct TRAV_EXPORT ScanScore {
   long known_bins = 0;  ///< truth bins whose prediction is known (the false-near denominator)
   long false_near_body = 0, false_near_head = 0, false_near_dropoff = 0, false_near_any = 0;
 
-  void add(const ScanScore& s);  ///< pools another frame's (or sequence's) counts
-  double body_within_rate() const;    ///< body_within / body_bins (target >= 0.90)
-  double body_farther_rate() const;   ///< body_farther / body_bins (target <= 0.02)
-  double body_unknown_rate() const;   ///< body_unknown / body_bins
+  void add(const ScanScore& s);           ///< pools another frame's (or sequence's) counts
+  double body_within_rate() const;        ///< body_within / body_bins (target >= 0.90)
+  double body_farther_rate() const;       ///< body_farther / body_bins (target <= 0.02)
+  double body_unknown_rate() const;       ///< body_unknown / body_bins
   double head_detection_rate() const;     ///< head_detected / head_bins (target >= 0.85)
   double dropoff_detection_rate() const;  ///< dropoff_detected / dropoff_bins (target >= 0.85)
-  double false_near_rate() const;  ///< false_near_any / known_bins (target <= 0.05)
+  double false_near_rate() const;         ///< false_near_any / known_bins (target <= 0.05)
   /// One JSON object with every count and rate (NaN rates as null).
   std::string to_json() const;
 };

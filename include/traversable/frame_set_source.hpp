@@ -42,10 +42,16 @@ class TRAV_EXPORT FrameSetSource {
   virtual std::optional<std::size_t> size() const { return std::nullopt; }
   /// Moves so that the next grab() returns frame `index`. Returns false (and does not move) if the
   /// source cannot seek (live) or `index` is out of range.
-  virtual bool seek(std::size_t index) { (void)index; return false; }
+  virtual bool seek(std::size_t index) {
+    (void)index;
+    return false;
+  }
   /// Moves to the first frame whose stamp is >= `stamp` (ns). Returns false (and does not move) if
   /// there is none or the source cannot seek by stamp (live sources, the simulator).
-  virtual bool seek_stamp(Timestamp stamp) { (void)stamp; return false; }
+  virtual bool seek_stamp(Timestamp stamp) {
+    (void)stamp;
+    return false;
+  }
   /// True when the frames carry ground-truth masks.
   virtual bool has_ground_truth() const { return false; }
 
@@ -62,9 +68,9 @@ class TRAV_EXPORT FrameSetSource {
 };
 
 /// Opens the playback URIs "sim:NAME", "tum:DIR", "rec:DIR": SourceRegistry::core().open_playback()
-/// (source_registry.hpp, which also opens live sources and those of trav::hw). `calib_override` (a calib.yaml path or a preset name, may be empty) replaces the
-/// source's own calibration; a TUM folder without calib.yaml needs it. Throws ConfigError/InputError
-/// naming the URI and the reason.
+/// (source_registry.hpp, which also opens live sources and those of trav::hw). `calib_override` (a
+/// calib.yaml path or a preset name, may be empty) replaces the source's own calibration; a TUM
+/// folder without calib.yaml needs it. Throws ConfigError/InputError naming the URI and the reason.
 TRAV_EXPORT std::unique_ptr<FrameSetSource> open_source(const std::string& uri,
                                                         const std::string& calib_override = "",
                                                         LogSink* log = nullptr);

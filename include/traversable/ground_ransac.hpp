@@ -5,15 +5,16 @@
 ///     (world z = 0, or the previous plane), on a grid subsample of the organised cloud;
 ///  2. RANSAC: sample 3 candidates, compute the plane normal and reject it by inclination against
 ///     world up *before* counting inliers (Yang 2016, Eq. for the normal angle);
-///  3. count inliers on the subsample; keep the best; optionally also score the previous frame's plane;
+///  3. count inliers on the subsample; keep the best; optionally also score the previous frame's
+///  plane;
 ///  4. least-squares refit on all inliers of the full-resolution cloud; preliminary ground mask =
 ///     pixels within `inlier_threshold_m` of the refitted plane.
 /// Deterministic for a given seed. Reports NoGround rather than guessing.
-/// Statuses: InsufficientDepth (fewer than `min_candidates` valid subsampled points), NoGround (depth
-/// but too few candidates at ground height, no hypothesis within the inclination limit, or the best
-/// one below `min_inliers` / `min_inlier_fraction`), SteepGround (the refitted plane is steeper than
-/// `max_inclination_deg`; the plane is reported, the mask is empty). The mask is empty unless Ok.
-/// Algorithm, parameters and measurements: docs/stages/geometry.md.
+/// Statuses: InsufficientDepth (fewer than `min_candidates` valid subsampled points), NoGround
+/// (depth but too few candidates at ground height, no hypothesis within the inclination limit, or
+/// the best one below `min_inliers` / `min_inlier_fraction`), SteepGround (the refitted plane is
+/// steeper than `max_inclination_deg`; the plane is reported, the mask is empty). The mask is empty
+/// unless Ok. Algorithm, parameters and measurements: docs/stages/geometry.md.
 
 #include <cstdint>
 #include <string>
@@ -30,22 +31,24 @@ namespace trav {
 class TRAV_EXPORT GroundRansac {
  public:
   struct Params {
-    float inlier_threshold_m = 0.03f;     ///< m, (0, 0.5]: |height above plane| for an inlier
-    /// deg, (0, 45]: walkable slope. Sampled planes steeper than this + sample_inclination_margin_deg
-    /// are rejected before counting; a refitted plane steeper than this -> Status::SteepGround.
+    float inlier_threshold_m = 0.03f;  ///< m, (0, 0.5]: |height above plane| for an inlier
+    /// deg, (0, 45]: walkable slope. Sampled planes steeper than this +
+    /// sample_inclination_margin_deg are rejected before counting; a refitted plane steeper than
+    /// this -> Status::SteepGround.
     float max_inclination_deg = 10.0f;
     /// deg, [0, 45]: extra slope allowed for *sampled* planes, so that a ramp a little beyond the
     /// walkable limit is still fitted and reported as SteepGround (with its plane) instead of
     /// vanishing as NoGround. 0 = reject sampled planes at max_inclination_deg exactly.
     float sample_inclination_margin_deg = 10.0f;
-    float candidate_band_m = 0.35f;       ///< m, (0, 3]: height pre-filter half-width around expected ground
-    int iterations = 100;                 ///< [1, 10000]: RANSAC hypotheses (rejected ones count)
-    int subsample_step = 4;               ///< [1, 64]: grid step (px) of the candidate subsample
-    int min_candidates = 200;             ///< [3, 1e6]: fewer candidates -> InsufficientDepth
-    float min_inlier_fraction = 0.05f;    ///< (0, 1]: best plane's inliers / subsampled valid points
-    int min_inliers = 150;                ///< [3, 1e6]: absolute minimum inliers (subsample) for a plane
-    std::uint64_t seed = 0x7261767eULL;   ///< RNG seed; same seed + input -> same plane
-    bool use_previous_plane = true;       ///< also score the previous plane as a hypothesis
+    float candidate_band_m =
+        0.35f;                 ///< m, (0, 3]: height pre-filter half-width around expected ground
+    int iterations = 100;      ///< [1, 10000]: RANSAC hypotheses (rejected ones count)
+    int subsample_step = 4;    ///< [1, 64]: grid step (px) of the candidate subsample
+    int min_candidates = 200;  ///< [3, 1e6]: fewer candidates -> InsufficientDepth
+    float min_inlier_fraction = 0.05f;  ///< (0, 1]: best plane's inliers / subsampled valid points
+    int min_inliers = 150;  ///< [3, 1e6]: absolute minimum inliers (subsample) for a plane
+    std::uint64_t seed = 0x7261767eULL;  ///< RNG seed; same seed + input -> same plane
+    bool use_previous_plane = true;      ///< also score the previous plane as a hypothesis
     /// 0..5: least-squares refits on all full-resolution inliers, each re-selecting the inliers of
     /// the previous fit; they start from a fit to the subsample inliers of the best hypothesis.
     /// 0 = keep the best 3-point hypothesis as it is.
@@ -58,28 +61,30 @@ class TRAV_EXPORT GroundRansac {
     std::vector<std::string> validate() const;
   };
   struct Input {
-    const cv::Mat& cloud;           ///< CV_32FC3 world cloud, NaN = none
+    const cv::Mat& cloud;             ///< CV_32FC3 world cloud, NaN = none
     const Plane* previous = nullptr;  ///< previous frame's plane (may be null)
   };
   struct Result {
     Status status = Status::NotReady;
     Plane plane;
-    cv::Mat ground_mask;            ///< CV_8UC1, 255 = preliminary ground
-    int prelim_px = 0;              ///< non-zero pixels of ground_mask
-    int candidates = 0;             ///< subsampled candidates after the height pre-filter
-    int inliers = 0;                ///< inliers of the best hypothesis on the subsample
-    float inlier_ratio = 0.f;       ///< inliers / candidates
-    int hypotheses_rejected = 0;    ///< sampled planes rejected by inclination (or degenerate)
-    int valid_subsampled = 0;       ///< subsampled pixels with a point (denominator of min_inlier_fraction)
-    bool used_previous = false;     ///< the previous plane won over every sampled hypothesis
+    cv::Mat ground_mask;          ///< CV_8UC1, 255 = preliminary ground
+    int prelim_px = 0;            ///< non-zero pixels of ground_mask
+    int candidates = 0;           ///< subsampled candidates after the height pre-filter
+    int inliers = 0;              ///< inliers of the best hypothesis on the subsample
+    float inlier_ratio = 0.f;     ///< inliers / candidates
+    int hypotheses_rejected = 0;  ///< sampled planes rejected by inclination (or degenerate)
+    int valid_subsampled =
+        0;  ///< subsampled pixels with a point (denominator of min_inlier_fraction)
+    bool used_previous = false;  ///< the previous plane won over every sampled hypothesis
   };
   /// Scratch reused between frames (no allocation after the first frame of a given size).
   struct Workspace {
     std::vector<Eigen::Vector3f> candidates;
-    std::vector<int> inlier_idx;      ///< candidate indices of the best hypothesis' inliers
-    std::vector<float> cx, cy, cz;    ///< the candidates again as structure of arrays (vectorised counting)
+    std::vector<int> inlier_idx;  ///< candidate indices of the best hypothesis' inliers
+    std::vector<float> cx, cy,
+        cz;  ///< the candidates again as structure of arrays (vectorised counting)
     std::vector<Eigen::Vector4f> hypotheses;  ///< (n, d) of the accepted hypotheses
-    std::vector<int> scores;          ///< inlier count per accepted hypothesis
+    std::vector<int> scores;                  ///< inlier count per accepted hypothesis
   };
 
   explicit GroundRansac(Params params);

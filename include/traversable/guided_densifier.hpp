@@ -15,20 +15,21 @@
 /// normalised box average. The coefficients (a, b) are computed on the guide and inputs subsampled
 /// by `subsample`, box-filtered, and applied with bilinear interpolation to the full-resolution
 /// guide (He & Sun 2015, Alg. 2) with colour-weighted taps (joint-bilateral upsampling, Kopf et
-/// al. 2007, so the model of the pixel's own side of an edge is used), which is what makes it cost < 1 ms here instead of the ~8 ms of
-/// the full-resolution colour guided filter.
+/// al. 2007, so the model of the pixel's own side of an edge is used), which is what makes it cost
+/// < 1 ms here instead of the ~8 ms of the full-resolution colour guided filter.
 ///
 /// Only holes are written: measured pixels keep their depth exactly. A hole is filled only when
 ///  - a measured pixel lies within `max_fill_radius_px` (Chebyshev distance, evaluated on the
 ///    subsampled grid, so the reach is quantised to `subsample` px), i.e. it is inside the
-///    measurable range of the sensor: large unmeasured regions (sky, out-of-range floor) stay empty;
+///    measurable range of the sensor: large unmeasured regions (sky, out-of-range floor) stay
+///    empty;
 ///  - the normalised confidence GF_I(V) >= `min_confidence`: the window held enough measurements;
 ///  - the result lies within [min_depth_m, max_depth_m], and, with a `range_limit_m`, no measured
 ///    depth in the support comes within `range_guard_m` of the sensor's far limit;
 /// A filled value is clamped to the range of measured (cell-mean) depth inside the filter support,
 /// so the linear model cannot overshoot beyond the surfaces around the hole.
-/// Filled pixels are coded DepthSource::Filled (3) in the source map; the safety rules treat them as
-/// estimated, never measured.
+/// Filled pixels are coded DepthSource::Filled (3) in the source map; the safety rules treat them
+/// as estimated, never measured.
 
 #include <cstdint>
 #include <string>
@@ -44,41 +45,41 @@ namespace trav {
 class TRAV_EXPORT GuidedDensifier {
  public:
   struct Params {
-    int radius_px = 16;              ///< px at full resolution, [2, 128]: guided-filter window radius
-    int subsample = 4;               ///< [1, 8]: subsampling factor s of the fast guided filter;
-                                     ///< radius_px / subsample must be >= 1
-    float eps = 1e-3f;               ///< > 0: regulariser on the guide in [0,1]^3 units (He 2013
-                                     ///< Eq. 19): smaller follows weaker colour edges
+    int radius_px = 16;  ///< px at full resolution, [2, 128]: guided-filter window radius
+    int subsample = 4;   ///< [1, 8]: subsampling factor s of the fast guided filter;
+                         ///< radius_px / subsample must be >= 1
+    float eps = 1e-3f;   ///< > 0: regulariser on the guide in [0,1]^3 units (He 2013
+                         ///< Eq. 19): smaller follows weaker colour edges
     /// >= 0, guide units ([0,1] per channel): colour distance at which a tap of the coefficient
     /// upsampling gets half weight (joint-bilateral upsampling); 0 = plain bilinear (He & Sun 2015)
     float edge_sigma = 0.05f;
-    float min_confidence = 0.1f;     ///< (0, 1]: GF(V) below this leaves the hole empty
-    int max_fill_radius_px = 24;     ///< px, >= 0: holes farther than this from a measurement stay
-                                     ///< empty (0 = no filling at all)
-    float min_depth_m = 0.1f;        ///< m, > 0: filled depth nearer than this is rejected
-    float max_depth_m = 40.0f;       ///< m, > min_depth_m: filled depth farther is rejected; measured
-                                     ///< depth outside [min, max] counts as a hole
+    float min_confidence = 0.1f;  ///< (0, 1]: GF(V) below this leaves the hole empty
+    int max_fill_radius_px = 24;  ///< px, >= 0: holes farther than this from a measurement stay
+                                  ///< empty (0 = no filling at all)
+    float min_depth_m = 0.1f;     ///< m, > 0: filled depth nearer than this is rejected
+    float max_depth_m = 40.0f;    ///< m, > min_depth_m: filled depth farther is rejected; measured
+                                  ///< depth outside [min, max] counts as a hole
     /// m, >= 0: the measuring sensor's far range limit (0 = none). A hole whose support holds
     /// measured depth within `range_guard_m` of it is left empty: past its far limit a sensor
     /// returns nothing, so such a hole is probably beyond the measurable range, not a dropout.
     float range_limit_m = 0.f;
-    float range_guard_m = 0.3f;      ///< m, >= 0: see range_limit_m
+    float range_guard_m = 0.3f;  ///< m, >= 0: see range_limit_m
     /// Every violated rule, "GuidedDensifier::Params::field = value: must be ...".
     std::vector<std::string> validate() const;
   };
   struct Input {
-    const cv::Mat& depth;   ///< CV_32FC1 m, 0/NaN = hole
-    const cv::Mat& guide;   ///< CV_8UC3 BGR or CV_8UC1 grey, same size
+    const cv::Mat& depth;  ///< CV_32FC1 m, 0/NaN = hole
+    const cv::Mat& guide;  ///< CV_8UC3 BGR or CV_8UC1 grey, same size
     /// CV_8UC1 DepthSource codes of `depth` (e.g. DepthDisparityFusion::Result::source), or empty:
     /// then every valid pixel is taken as Sensor.
     const cv::Mat& source;
   };
   struct Result {
-    cv::Mat depth;          ///< CV_32FC1 m, 0 = none; measured pixels unchanged
-    cv::Mat source;         ///< CV_8UC1 DepthSource codes; filled holes = Filled (3)
-    int input_valid_px = 0; ///< valid pixels of the input
-    int filled_px = 0;      ///< holes filled by this call
-    int valid_px = 0;       ///< valid pixels of the output
+    cv::Mat depth;               ///< CV_32FC1 m, 0 = none; measured pixels unchanged
+    cv::Mat source;              ///< CV_8UC1 DepthSource codes; filled holes = Filled (3)
+    int input_valid_px = 0;      ///< valid pixels of the input
+    int filled_px = 0;           ///< holes filled by this call
+    int valid_px = 0;            ///< valid pixels of the output
     int reachable_holes_px = 0;  ///< holes within max_fill_radius_px of a measurement
     /// valid_px / (input_valid_px + reachable_holes_px): 1 = every pixel inside the measurable
     /// range has depth.
@@ -86,21 +87,21 @@ class TRAV_EXPORT GuidedDensifier {
   };
   /// Scratch of the subsampled filter, reused between frames.
   struct Workspace {
-    cv::Mat guide3;      ///< CV_8UC3 copy of a grey guide
-    cv::Mat dv_full;     ///< CV_32FC2 (D*V, V) at full resolution
-    cv::Mat guide_lo;    ///< CV_8UC3 subsampled guide
-    cv::Mat dv_lo;       ///< CV_32FC2 subsampled (D*V, V)
-    cv::Mat stats;       ///< CV_32FC(16) products before box filtering
-    cv::Mat stats_mean;  ///< box-filtered products
-    cv::Mat coef;        ///< CV_32FC(8) (a_num rgb, b_num, a_den rgb, b_den)
-    cv::Mat coef_mean;   ///< box-filtered coefficients
-    cv::Mat reach;       ///< CV_8UC1 subsampled: a measurement within the fill radius
-    cv::Mat any_lo;      ///< CV_8UC1 subsampled: cell holds a measurement
-    cv::Mat kernel;      ///< dilation kernel of the reach
+    cv::Mat guide3;            ///< CV_8UC3 copy of a grey guide
+    cv::Mat dv_full;           ///< CV_32FC2 (D*V, V) at full resolution
+    cv::Mat guide_lo;          ///< CV_8UC3 subsampled guide
+    cv::Mat dv_lo;             ///< CV_32FC2 subsampled (D*V, V)
+    cv::Mat stats;             ///< CV_32FC(16) products before box filtering
+    cv::Mat stats_mean;        ///< box-filtered products
+    cv::Mat coef;              ///< CV_32FC(8) (a_num rgb, b_num, a_den rgb, b_den)
+    cv::Mat coef_mean;         ///< box-filtered coefficients
+    cv::Mat reach;             ///< CV_8UC1 subsampled: a measurement within the fill radius
+    cv::Mat any_lo;            ///< CV_8UC1 subsampled: cell holds a measurement
+    cv::Mat kernel;            ///< dilation kernel of the reach
     cv::Mat zmin_lo, zmax_lo;  ///< CV_32FC1 subsampled bounds of measured depth in the support
     cv::Mat support_kernel;    ///< min/max kernel of the filter support
-    std::vector<int> x0;        ///< per full-res column: left subsampled column of the bilinear tap
-    std::vector<float> wx;      ///< per full-res column: weight of the right tap
+    std::vector<int> x0;       ///< per full-res column: left subsampled column of the bilinear tap
+    std::vector<float> wx;     ///< per full-res column: weight of the right tap
   };
 
   explicit GuidedDensifier(Params params);

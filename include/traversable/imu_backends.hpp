@@ -38,7 +38,8 @@ class TRAV_HW_EXPORT SerialPort {
 
   enum class Read { Data, Timeout, Closed, Error };
   /// Reads at most `capacity` bytes into `buf` within `timeout`; `got` is set to the count.
-  Read read(std::uint8_t* buf, std::size_t capacity, std::size_t& got, std::chrono::nanoseconds timeout);
+  Read read(std::uint8_t* buf, std::size_t capacity, std::size_t& got,
+            std::chrono::nanoseconds timeout);
   /// Writes every byte or returns false.
   bool write(const std::uint8_t* data, std::size_t n);
   const std::string& path() const { return path_; }
@@ -99,14 +100,14 @@ class TRAV_HW_EXPORT LpmsSource final : public ImuSource {
     kLinearAccel = 1u << 6,
   };
   struct Params {
-    int baud = 115200;                  ///< serial rate, see SerialPort
-    std::uint16_t sensor_id = 1;        ///< packets from other ids are ignored; 0xFFFF = any
+    int baud = 115200;            ///< serial rate, see SerialPort
+    std::uint16_t sensor_id = 1;  ///< packets from other ids are ignored; 0xFFFF = any
     std::uint32_t fields = kGyro | kAccel | kQuaternion;  ///< must include kAccel
-    double timestamp_tick_s = 0.002;    ///< seconds per timestamp count, (0, 1]
+    double timestamp_tick_s = 0.002;                      ///< seconds per timestamp count, (0, 1]
     /// m/s^2 per accelerometer unit: the sensor reports g. Negative if the firmware reports gravity
     /// as -1 g at rest (ImuSample wants +g up, specific force).
     double accel_scale = 9.80665;
-    bool gyro_in_degrees = true;        ///< LPMS default output is deg/s; false = rad/s
+    bool gyro_in_degrees = true;  ///< LPMS default output is deg/s; false = rad/s
     /// Stamp samples with the device clock mapped onto the steady clock (true) or with the
     /// arrival time (false).
     bool use_device_clock = true;
@@ -183,8 +184,8 @@ constexpr std::uint8_t kFifoCountH = 0x72;
 constexpr std::uint8_t kFifoRW = 0x74;
 constexpr std::uint8_t kWhoAmI = 0x75;
 constexpr std::uint8_t kWhoAmIValue = 0x68;
-constexpr std::uint8_t kFifoOflowInt = 0x10;   ///< INT_STATUS bit 4
-constexpr std::uint8_t kUserCtrlFifoEn = 0x40; ///< USER_CTRL bit 6
+constexpr std::uint8_t kFifoOflowInt = 0x10;       ///< INT_STATUS bit 4
+constexpr std::uint8_t kUserCtrlFifoEn = 0x40;     ///< USER_CTRL bit 6
 constexpr std::uint8_t kUserCtrlFifoReset = 0x04;  ///< USER_CTRL bit 2
 constexpr std::uint8_t kFifoEnAccelGyro = 0x78;    ///< XG, YG, ZG, ACCEL -> 12 bytes per sample
 constexpr std::size_t kFifoSize = 1024;            ///< bytes
@@ -194,10 +195,10 @@ constexpr std::size_t kBytesPerSample = 12;        ///< accel xyz, gyro xyz, int
 class TRAV_HW_EXPORT Mpu6050Source final : public ImuSource {
  public:
   struct Params {
-    int accel_range_g = 4;        ///< full scale, one of 2, 4, 8, 16 (16384..2048 LSB/g)
-    int gyro_range_dps = 500;     ///< full scale, one of 250, 500, 1000, 2000 (131..16.4 LSB/(deg/s))
-    int dlpf = 3;                 ///< CONFIG.DLPF_CFG, [1, 6] (1 kHz internal rate)
-    int sample_rate_hz = 200;     ///< [4, 1000]; 1000 / (1 + SMPLRT_DIV) must hit it exactly
+    int accel_range_g = 4;     ///< full scale, one of 2, 4, 8, 16 (16384..2048 LSB/g)
+    int gyro_range_dps = 500;  ///< full scale, one of 250, 500, 1000, 2000 (131..16.4 LSB/(deg/s))
+    int dlpf = 3;              ///< CONFIG.DLPF_CFG, [1, 6] (1 kHz internal rate)
+    int sample_rate_hz = 200;  ///< [4, 1000]; 1000 / (1 + SMPLRT_DIV) must hit it exactly
     /// Consecutive bus errors after which the device counts as lost (Gone), [1, 100].
     int max_bus_errors = 3;
     std::vector<std::string> validate() const;

@@ -1,9 +1,9 @@
 #pragma once
 /// \file live_recorder.hpp
 /// Recording while live (`trav-run --source <live> --record DIR`, docs/live_run.md). Writing one
-/// 640x480 colour + depth frame costs ~24 ms of CPU (PNG level 1, docs/formats.md), most of a 30 fps
-/// period, so it cannot run on the pipeline thread. LiveRecorder owns one writer thread behind a
-/// bounded queue of preallocated FrameSets:
+/// 640x480 colour + depth frame costs ~24 ms of CPU (PNG level 1, docs/formats.md), most of a 30
+/// fps period, so it cannot run on the pipeline thread. LiveRecorder owns one writer thread behind
+/// a bounded queue of preallocated FrameSets:
 ///
 ///   driver (the thread that completed a FrameSet) --offer(): copy into a free slot--> queue
 ///        --> writer thread: RecordingWriter::write (images first, list lines after)
@@ -80,16 +80,19 @@ class TRAV_EXPORT LiveRecorder {
   void finish();
 
   struct Stats {
-    std::uint64_t offered = 0;   ///< frames given to offer()
-    std::uint64_t written = 0;   ///< frames in the recording
-    std::uint64_t dropped = 0;   ///< frames not recorded because the queue was full (or after an error)
-    std::uint64_t rejected = 0;  ///< frames with an error (nothing to record), listed as frame_error
-    std::uint64_t unmatched = 0; ///< note_unmatched() calls, listed as unmatched
-    std::uint64_t lost = 0;      ///< note_lost() calls, listed as sync_ring_full or late
-    std::size_t max_queued = 0;  ///< most frames waiting at once
-    double write_cpu_s = 0.0;    ///< writer thread CPU time spent in RecordingWriter::write, s
-    double write_wall_s = 0.0;   ///< wall time of those writes, s (much larger: waiting for a core or the disk)
-    std::string error;           ///< the writer's error that stopped the recording; empty if none
+    std::uint64_t offered = 0;  ///< frames given to offer()
+    std::uint64_t written = 0;  ///< frames in the recording
+    std::uint64_t dropped =
+        0;  ///< frames not recorded because the queue was full (or after an error)
+    std::uint64_t rejected =
+        0;  ///< frames with an error (nothing to record), listed as frame_error
+    std::uint64_t unmatched = 0;  ///< note_unmatched() calls, listed as unmatched
+    std::uint64_t lost = 0;       ///< note_lost() calls, listed as sync_ring_full or late
+    std::size_t max_queued = 0;   ///< most frames waiting at once
+    double write_cpu_s = 0.0;     ///< writer thread CPU time spent in RecordingWriter::write, s
+    double write_wall_s =
+        0.0;  ///< wall time of those writes, s (much larger: waiting for a core or the disk)
+    std::string error;  ///< the writer's error that stopped the recording; empty if none
   };
   Stats stats() const;
   const std::string& dir() const;

@@ -147,9 +147,9 @@ class TRAV_EXPORT LiveRunner {
     std::uint64_t completed = 0;
     /// Driver::realtime_status() of the (last) driver: what came of driver.realtime_priority.
     std::string realtime;
-    bool recording = false;         ///< Params::record_dir was set
+    bool recording = false;          ///< Params::record_dir was set
     LiveRecorder::Stats recorder{};  ///< final after run()
-    double median_ms() const;            ///< of latency_ms; NaN when empty
+    double median_ms() const;        ///< of latency_ms; NaN when empty
     double p95_ms() const;
     double max_ms() const;
   };

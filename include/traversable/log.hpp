@@ -22,7 +22,8 @@ class TRAV_EXPORT LogSink {
 };
 
 /// Logs through `sink` when it is not null.
-inline void log_to(LogSink* sink, LogLevel level, std::string_view component, std::string_view message) {
+inline void log_to(LogSink* sink, LogLevel level, std::string_view component,
+                   std::string_view message) {
   if (sink != nullptr) sink->log(level, component, message);
 }
 

@@ -30,19 +30,19 @@ namespace trav::hw {
 TRAV_HW_EXPORT std::vector<std::string> openni2_device_uris();
 
 struct OpenNI2Params {
-  std::string uri;          ///< device URI from openni2_device_uris(); empty = the first device
-  int width = 640;          ///< px, a mode the device offers (checked at open)
-  int height = 480;         ///< px
-  int fps = 30;             ///< frames per second, a mode the device offers
-  bool color = true;        ///< open the colour stream
-  bool depth = true;        ///< open the depth stream
-  bool registration = true; ///< ask for hardware depth-to-colour registration when supported
+  std::string uri;           ///< device URI from openni2_device_uris(); empty = the first device
+  int width = 640;           ///< px, a mode the device offers (checked at open)
+  int height = 480;          ///< px
+  int fps = 30;              ///< frames per second, a mode the device offers
+  bool color = true;         ///< open the colour stream
+  bool depth = true;         ///< open the depth stream
+  bool registration = true;  ///< ask for hardware depth-to-colour registration when supported
   std::vector<std::string> validate() const;
 };
 
 struct OpenNI2Streams {
-  std::string uri;          ///< the device actually opened
-  bool registered = false;  ///< depth is hardware-registered to colour
+  std::string uri;                           ///< the device actually opened
+  bool registered = false;                   ///< depth is hardware-registered to colour
   std::unique_ptr<ImageStreamSource> depth;  ///< null when not requested
   std::unique_ptr<ImageStreamSource> color;  ///< null when not requested
 };

@@ -2,13 +2,14 @@
 /// \file pipeline.hpp
 /// The traversable-area pipeline (Yang 2016): [depth enhancement ->] attitude -> world cloud ->
 /// RANSAC ground -> encodable space -> obstacles, overhangs and drop-offs (ObstacleDetector) ->
-/// walls beyond the depth range (VerticalPlaneBarrier) -> seeded region growing (barred by the walls
-/// and by the obstacles' and drop-offs' cells) -> direction cues.
-/// Modes: structure (sensor depth as it comes), or with the DepthEnhancer in front: structure +
-/// densification, stereo (depth from the stereo pair), dual (stereo fused with sensor depth).
-/// With the enhancer, RANSAC sees only *measured* depth (sensor or stereo); the grower sees the
-/// densified depth, whose filled pixels are only used to check heights (safety rule 1). Composes the stages, owns their workspaces and the
-/// per-stream state (attitude filter, previous plane, cue smoothing), and times each stage.
+/// walls beyond the depth range (VerticalPlaneBarrier) -> seeded region growing (barred by the
+/// walls and by the obstacles' and drop-offs' cells) -> direction cues. Modes: structure (sensor
+/// depth as it comes), or with the DepthEnhancer in front: structure + densification, stereo (depth
+/// from the stereo pair), dual (stereo fused with sensor depth). With the enhancer, RANSAC sees
+/// only *measured* depth (sensor or stereo); the grower sees the densified depth, whose filled
+/// pixels are only used to check heights (safety rule 1). Composes the stages, owns their
+/// workspaces and the per-stream state (attitude filter, previous plane, cue smoothing), and times
+/// each stage.
 ///
 /// Safety (DESIGN.md): a frame whose status is not Ok has an all-zero traversable mask and every
 /// cue Unknown; nothing is ever reported traversable from data we do not have.
@@ -23,13 +24,13 @@
 #include "traversable/calibration.hpp"
 #include "traversable/depth_enhancer.hpp"
 #include "traversable/direction_sonifier.hpp"
+#include "traversable/door_detector.hpp"
 #include "traversable/encodable_space.hpp"
 #include "traversable/export.hpp"
 #include "traversable/ground_ransac.hpp"
 #include "traversable/log.hpp"
 #include "traversable/obstacle_detector.hpp"
 #include "traversable/plane_segmenter.hpp"
-#include "traversable/door_detector.hpp"
 #include "traversable/seeded_region_grower.hpp"
 #include "traversable/types.hpp"
 #include "traversable/vertical_plane_barrier.hpp"
@@ -79,8 +80,8 @@ class TRAV_EXPORT Pipeline {
 
     static Params indoor();
     static Params outdoor();
-    /// `mode`: "structure", "structure+densify", "stereo" or "dual"; sets use_enhancer/enhancer and,
-    /// for passive outdoor pairs, the matcher preset "passive" (whose automatic
+    /// `mode`: "structure", "structure+densify", "stereo" or "dual"; sets use_enhancer/enhancer
+    /// and, for passive outdoor pairs, the matcher preset "passive" (whose automatic
     /// stereo_disparity_sigma_px is 0.3). Throws ConfigError for an unknown mode.
     void set_mode(const std::string& mode, bool passive_stereo = false);
     /// stereo_disparity_sigma_px with kAutoSigma resolved from stereo.preset.
@@ -96,19 +97,19 @@ class TRAV_EXPORT Pipeline {
   /// (trav-run's frames.jsonl counts it in "grow"); `obstacles` the EncodableSpace and the
   /// ObstacleDetector.
   struct StageTimes {
-    double sync = 0, enhance = 0, transform = 0, ransac = 0, walls = 0, grow = 0, sonify = 0, obstacles = 0,
-           doors = 0,
-           total = 0;
+    double sync = 0, enhance = 0, transform = 0, ransac = 0, walls = 0, grow = 0, sonify = 0,
+           obstacles = 0, doors = 0, total = 0;
   };
 
   struct FrameResult {
     Status status = Status::NotReady;
-    std::string reason;            ///< one line; empty when Ok
+    std::string reason;  ///< one line; empty when Ok
     bool has_plane = false;
-    Plane plane;                   ///< valid when has_plane
+    Plane plane;  ///< valid when has_plane
     AttitudeEstimator::Result attitude;
     int valid_depth_px = 0;
-    const cv::Mat* depth = nullptr;  ///< the depth the pipeline used (enhanced when the enhancer ran)
+    const cv::Mat* depth =
+        nullptr;  ///< the depth the pipeline used (enhanced when the enhancer ran)
     /// CV_8UC1 DepthSource code of each pixel of *depth (0 none, 1 sensor, 2 stereo, 3 filled) when
     /// the enhancer ran; nullptr otherwise (then every pixel with depth is the sensor's).
     const cv::Mat* depth_source = nullptr;
@@ -117,22 +118,23 @@ class TRAV_EXPORT Pipeline {
     int trav_px = 0;
     int expanded_px = 0;
     int expanded_no_depth_px = 0;
-    int wall_barrier_px = 0;       ///< no-depth pixels barred as walls beyond the depth range
+    int wall_barrier_px = 0;  ///< no-depth pixels barred as walls beyond the depth range
     /// The VerticalPlaneBarrier's walls and mask of this frame (owned by the pipeline); nullptr
     /// unless the frame got as far as growing.
     const VerticalPlaneBarrier::Result* walls = nullptr;
-    cv::Mat prelim_mask;           ///< CV_8UC1 255 = preliminary ground (RANSAC inliers)
-    cv::Mat traversable;           ///< CV_8UC1 255 = traversable; all 0 unless status Ok
-    cv::Mat expanded;              ///< CV_8UC1 255 = traversable and not preliminary
-    const cv::Mat* cloud = nullptr;  ///< world cloud of this frame (CV_32FC3), owned by the pipeline
-    std::vector<Cue> cues;         ///< params.sonify.sectors cues
+    cv::Mat prelim_mask;  ///< CV_8UC1 255 = preliminary ground (RANSAC inliers)
+    cv::Mat traversable;  ///< CV_8UC1 255 = traversable; all 0 unless status Ok
+    cv::Mat expanded;     ///< CV_8UC1 255 = traversable and not preliminary
+    const cv::Mat* cloud =
+        nullptr;            ///< world cloud of this frame (CV_32FC3), owned by the pipeline
+    std::vector<Cue> cues;  ///< params.sonify.sectors cues
     /// The frame's encodable space (known = false when the attitude is not: stale or no IMU).
     EncodableLimits encodable;
     /// The virtual scan; every bin unknown unless status is Ok.
     VirtualScan scan;
     /// Obstacles, overhangs and drop-offs (measured and memorised); empty unless status is Ok.
     std::vector<Obstacle> obstacles;
-    int obstacle_barrier_px = 0;   ///< pixels the obstacles and drop-offs bar for the grower
+    int obstacle_barrier_px = 0;  ///< pixels the obstacles and drop-offs bar for the grower
     /// Doors (confirmed over frames); empty unless params.detect_doors and status is Ok.
     std::vector<Door> doors;
     bool doors_checked = false;  ///< the doors stage ran this frame (frames.jsonl: else null)
@@ -211,10 +213,10 @@ class TRAV_EXPORT Pipeline {
 };
 
 /// Reads a params.yaml (OpenCV FileStorage YAML) over `base`: sections `attitude`, `transform`,
-/// `ransac`, `walls`, `grow`, `sonify`, `obstacles`, `pipeline` (and `enhance`, `stereo`), each with the Params
-/// field names. Unknown sections or keys and wrong types are errors; all problems are listed in one
-/// ConfigError naming the file.
-/// `preset: indoor|outdoor` at top level selects the base.
+/// `ransac`, `walls`, `grow`, `sonify`, `obstacles`, `pipeline` (and `enhance`, `stereo`), each
+/// with the Params field names. Unknown sections or keys and wrong types are errors; all problems
+/// are listed in one ConfigError naming the file. `preset: indoor|outdoor` at top level selects the
+/// base.
 TRAV_EXPORT Pipeline::Params load_pipeline_params(const std::string& path);
 /// Writes every field (the effective configuration) as params.yaml.
 TRAV_EXPORT void save_pipeline_params(const Pipeline::Params& params, const std::string& path);

@@ -129,10 +129,10 @@ class TRAV_EXPORT ViewCollector {
   };
   struct Decision {
     bool kept = false;
-    std::string reason;                    ///< why not kept ("no board in right", "moving", ...)
-    ViewDetection left, right;             ///< this frame's detections
-    std::array<double, 4> progress{};      ///< coverage bars after this frame
-    bool good_enough = false;              ///< Coverage::good_enough after this frame
+    std::string reason;                ///< why not kept ("no board in right", "moving", ...)
+    ViewDetection left, right;         ///< this frame's detections
+    std::array<double, 4> progress{};  ///< coverage bars after this frame
+    bool good_enough = false;          ///< Coverage::good_enough after this frame
   };
   explicit ViewCollector(Params params);
   /// One stereo frame (CV_8UC1 or CV_8UC3 each). `view` names it if kept.
@@ -224,17 +224,18 @@ struct GravityReading {
 /// dot products a_i . a_j fix only one degree of freedom of u), so three or more are needed, in
 /// poses that differ in tilt relative to gravity, not only in heading about it.
 struct ImuAlignmentParams {
-  int min_views = 3;               ///< >= 3
-  double min_spread_deg = 15.0;    ///< the camera's up directions must span at least this
-  double max_residual_deg = 1.0;   ///< RMS angle between R a_i and R_i u; above: something moved
-                                   ///< (readings at rest are good to ~0.2 deg)
-  double accel_tolerance = 0.15;   ///< |a| within (1 +- this) g, else the reading was not at rest
+  int min_views = 3;              ///< >= 3
+  double min_spread_deg = 15.0;   ///< the camera's up directions must span at least this
+  double max_residual_deg = 1.0;  ///< RMS angle between R a_i and R_i u; above: something moved
+                                  ///< (readings at rest are good to ~0.2 deg)
+  double accel_tolerance = 0.15;  ///< |a| within (1 +- this) g, else the reading was not at rest
   std::vector<std::string> validate() const;
 };
 struct ImuAlignment {
-  cv::Matx33d R_camera_imu = cv::Matx33d::eye();  ///< p_camera = R p_imu (calib.yaml imu.R_camera_imu)
-  cv::Vec3d up_in_board;                          ///< unit, world up in the board frame
-  std::vector<std::string> views;                 ///< views used (pose and reading)
+  cv::Matx33d R_camera_imu =
+      cv::Matx33d::eye();          ///< p_camera = R p_imu (calib.yaml imu.R_camera_imu)
+  cv::Vec3d up_in_board;           ///< unit, world up in the board frame
+  std::vector<std::string> views;  ///< views used (pose and reading)
   double residual_rms_deg = 0.0, residual_max_deg = 0.0;
   double spread_deg = 0.0;  ///< largest angle between two views' up directions in the camera
 };
@@ -261,7 +262,8 @@ struct RigResult {
   std::map<std::string, MonoCalibrator::Result> cameras;  ///< by role
   PairResult left_right;
   std::optional<PairResult> left_ir, right_ir, left_color;
-  std::optional<ImuAlignment> imu;  ///< R_camera_imu there is the raw left camera's; calib's is colour's
+  std::optional<ImuAlignment>
+      imu;  ///< R_camera_imu there is the raw left camera's; calib's is colour's
   std::vector<Rejection> rejected;  ///< outliers and views without a board
   std::vector<std::string> warnings;
   Calibration calib;  ///< what calib.yaml holds; passes trav::validate

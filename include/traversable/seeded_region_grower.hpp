@@ -6,20 +6,21 @@
 ///  - where it has depth: its height above the ground plane is within `ground_height_tol_m`, and
 ///    neither the height step nor the relative depth step to the pixel it grows from is a jump;
 ///    colour must match within the *loose* threshold (height confirms ground);
-///  - where it has no depth: colour must match within the *strict* threshold, and the pixel must lie
+///  - where it has no depth: colour must match within the *strict* threshold, and the pixel must
+///  lie
 ///    below the horizon of the ground plane (its ray meets the plane ahead of the camera).
 /// Colour match: hue difference where saturation and value are high enough for hue to mean
 /// anything; below the saturation gate a distance on value/chroma instead (grey floors, asphalt).
 /// Each candidate is compared with the pixel it grows from *and* with the seeds' colour histogram
 /// (hue; value x chroma), so a slow gradient cannot drift the region off the floor's colours.
 /// Algorithm, parameters and measurements: docs/stages/grower_and_sonifier.md.
-/// Growth is breadth-first over 4-neighbours from the seed pixels; whether a pixel joins depends only
-/// on it and the pixel it grows from, so the region is the set reachable from the seeds and the same
-/// input gives the same mask (whatever the visiting order or the thread count).
+/// Growth is breadth-first over 4-neighbours from the seed pixels; whether a pixel joins depends
+/// only on it and the pixel it grows from, so the region is the set reachable from the seeds and
+/// the same input gives the same mask (whatever the visiting order or the thread count).
 
-#include <memory>
 #include <array>
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -34,14 +35,14 @@ namespace trav {
 class TRAV_EXPORT SeededRegionGrower {
  public:
   struct Params {
-    float hue_loose_deg = 12.f;        ///< deg, (0, 90]: hue tolerance where height confirms ground
-    float hue_strict_deg = 6.f;        ///< deg, (0, hue_loose_deg]: hue tolerance with colour only
-    float saturation_gate = 0.18f;     ///< [0, 1]: below this saturation hue is not used
-    float value_min = 0.12f;           ///< [0, 1]: below this value (dark) hue is not used
-    float grey_loose = 0.10f;          ///< (0, 1]: value/chroma distance, height-confirmed
-    float grey_strict = 0.05f;         ///< (0, grey_loose]: value/chroma distance, colour only
-    double canny_low = 40.0;           ///< [0, 4096]: Canny hysteresis low threshold
-    double canny_high = 110.0;         ///< [canny_low, 4096]: Canny high threshold
+    float hue_loose_deg = 12.f;     ///< deg, (0, 90]: hue tolerance where height confirms ground
+    float hue_strict_deg = 6.f;     ///< deg, (0, hue_loose_deg]: hue tolerance with colour only
+    float saturation_gate = 0.18f;  ///< [0, 1]: below this saturation hue is not used
+    float value_min = 0.12f;        ///< [0, 1]: below this value (dark) hue is not used
+    float grey_loose = 0.10f;       ///< (0, 1]: value/chroma distance, height-confirmed
+    float grey_strict = 0.05f;      ///< (0, grey_loose]: value/chroma distance, colour only
+    double canny_low = 40.0;        ///< [0, 4096]: Canny hysteresis low threshold
+    double canny_high = 110.0;      ///< [canny_low, 4096]: Canny high threshold
     float ground_height_tol_m =
         0.05f;  ///< m, (0, 1]: height above plane for a depth pixel to be ground
     float max_height_step_m =
@@ -54,25 +55,27 @@ class TRAV_EXPORT SeededRegionGrower {
     /// 40).
     float max_range_m = 25.f;
     int blur_ksize = 5;  ///< odd, [1, 31]: Gaussian blur before HSV (texture noise)
-    /// 1..2: 2 runs every pass (image preparation, Canny, labels, seed pass, growth) as two parallel
-    /// tasks; the masks are the same for 1 and 2 (docs/stages/grower_and_sonifier.md, session 4).
+    /// 1..2: 2 runs every pass (image preparation, Canny, labels, seed pass, growth) as two
+    /// parallel tasks; the masks are the same for 1 and 2 (docs/stages/grower_and_sonifier.md,
+    /// session 4).
     int num_threads = 1;
     /// [0, 0.1]: a colour bin of the seed colour model counts only when it holds at least this
     /// fraction of the (non-edge) seed pixels; rejects a few mislabelled seeds (e.g. the foot of a
     /// low obstacle) without needing a unimodal floor.
     float seed_model_min_fraction = 0.0005f;
-    /// m, [0, max_range_m): a pixel *without* depth whose ray-plane range is shorter than this never
-    /// grows. Inside it the depth sensor should have seen the floor, so missing depth there means
-    /// something else (a dark or shiny object, the unregistered image border); 0 disables the rule.
+    /// m, [0, max_range_m): a pixel *without* depth whose ray-plane range is shorter than this
+    /// never grows. Inside it the depth sensor should have seen the floor, so missing depth there
+    /// means something else (a dark or shiny object, the unregistered image border); 0 disables the
+    /// rule.
     float no_depth_min_range_m = 0.f;
     /// px, 0..64: occlusion shadow. Scanning each image column from the bottom (near) up, this many
     /// consecutive depth pixels off the plane mark the column as "behind an obstacle" until as many
     /// consecutive ground pixels follow; pixels *without* depth in that state never grow (the far
     /// part of a platform top, a box top beyond the depth range). 0 disables.
     int shadow_run_px = 3;
-    /// [0, 1], 0 disables: soft edges. A pixel without depth is a barrier when its HSV value changes
-    /// by more than this across `soft_edge_span_px` (horizontally or vertically). The blur spreads
-    /// a real boundary over several pixels, so Canny (per-pixel gradient) and the
+    /// [0, 1], 0 disables: soft edges. A pixel without depth is a barrier when its HSV value
+    /// changes by more than this across `soft_edge_span_px` (horizontally or vertically). The blur
+    /// spreads a real boundary over several pixels, so Canny (per-pixel gradient) and the
     /// neighbour-to-neighbour test both miss the far edge of a drop-off or the foot of a
     /// floor-coloured obstacle; shading on a floor changes far less over a few pixels.
     /// 0.04 (~10 grey levels) chosen on the simulator scenes: docs/stages/grower_and_sonifier.md.
@@ -91,7 +94,8 @@ class TRAV_EXPORT SeededRegionGrower {
     /// `overhang_min_points` of them and at most one in eight points between the ground tolerance
     /// and this height (a wall or a box reaches down to the floor; a table top leaves a gap).
     float overhang_min_height_m = 0.5f;
-    int overhang_min_points = 4;  ///< [1, 1000]: points (of a 1-in-4 subsample) that make a cell overhung
+    int overhang_min_points =
+        4;  ///< [1, 1000]: points (of a 1-in-4 subsample) that make a cell overhung
     /// Every violated rule, one message each ("SeededRegionGrower::Params::<field> = <value>: must
     /// be <rule>"); empty when valid. The constructor throws ConfigError listing them all.
     std::vector<std::string> validate() const;

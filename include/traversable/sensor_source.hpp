@@ -1,12 +1,13 @@
 #pragma once
 /// \file sensor_source.hpp
-/// Live sensor streams before synchronisation: one camera stream (colour, depth or a stereo pair) or
-/// one IMU, each grabbed on its own (typically by its own capture thread in trav::Driver) and pushed
-/// into trav::SensorSync, which assembles FrameSets.
+/// Live sensor streams before synchronisation: one camera stream (colour, depth or a stereo pair)
+/// or one IMU, each grabbed on its own (typically by its own capture thread in trav::Driver) and
+/// pushed into trav::SensorSync, which assembles FrameSets.
 ///
 /// Non-virtual interface (STYLE.md): the public grab() checks what every backend must guarantee
 /// (strictly increasing timestamps, image type and size) and then calls the protected do_grab().
-/// Once a backend has reported Gone, grab() keeps answering Gone without touching the backend again.
+/// Once a backend has reported Gone, grab() keeps answering Gone without touching the backend
+/// again.
 ///
 /// Timestamps: steady-clock nanoseconds (std::chrono::steady_clock) at capture. A device that has
 /// its own clock is mapped onto the steady clock with DeviceClockMapper (below): the offset
@@ -45,10 +46,10 @@ TRAV_EXPORT const char* to_string(StreamKind kind);
 
 /// One frame of one camera stream.
 struct StreamFrame {
-  Timestamp stamp = 0;       ///< ns, steady clock at capture (device clock already mapped)
-  std::string stamp_str;     ///< the stamp as the device or recording gave it; may be empty
-  cv::Mat image;             ///< see StreamKind for the type
-  cv::Mat right;             ///< Stereo only: right image; empty otherwise
+  Timestamp stamp = 0;         ///< ns, steady clock at capture (device clock already mapped)
+  std::string stamp_str;       ///< the stamp as the device or recording gave it; may be empty
+  cv::Mat image;               ///< see StreamKind for the type
+  cv::Mat right;               ///< Stereo only: right image; empty otherwise
   std::uint64_t sequence = 0;  ///< device frame counter when known (0 = unknown)
 };
 
@@ -124,14 +125,14 @@ class TRAV_EXPORT ImuSource {
 };
 
 /// Maps a device clock onto the steady clock (see the file comment): offset = min over the last
-/// `window` samples of (arrival - device). The mapped stamps never go backwards: when a new, smaller
-/// offset appears the output is held at the previous stamp + 1 ns until it catches up. A device
-/// clock that jumps backwards by more than `reset_after` (device reboot, counter wrap) restarts the
-/// estimate.
+/// `window` samples of (arrival - device). The mapped stamps never go backwards: when a new,
+/// smaller offset appears the output is held at the previous stamp + 1 ns until it catches up. A
+/// device clock that jumps backwards by more than `reset_after` (device reboot, counter wrap)
+/// restarts the estimate.
 class TRAV_EXPORT DeviceClockMapper {
  public:
   struct Params {
-    std::size_t window = 256;  ///< samples in the min-filter, [1, 4096]
+    std::size_t window = 256;                 ///< samples in the min-filter, [1, 4096]
     Timestamp reset_after = kNanosPerSecond;  ///< ns, device-clock backward jump that restarts, > 0
   };
   DeviceClockMapper();

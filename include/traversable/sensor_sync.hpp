@@ -14,10 +14,10 @@
 ///    sample is at least as far past the slot centre as the best candidate is from it (so a frame
 ///    at or after the centre settles it at once; one just before it waits for the next frame;
 ///    with close_on_reach = false every slot waits for a frame past centre + tolerance), the
-///    IMU has a sample at or after t + imu_reorder_periods IMU periods, or the stream is gone or (live) has stalled longer than
-///    `stall_timeout` in data time. Each stream's samples arrive in stamp order from its source, so
-///    the decision depends on the data only, not on thread timing: that is what makes threaded and
-///    sequential runs identical.
+///    IMU has a sample at or after t + imu_reorder_periods IMU periods, or the stream is gone or
+///    (live) has stalled longer than `stall_timeout` in data time. Each stream's samples arrive in
+///    stamp order from its source, so the decision depends on the data only, not on thread timing:
+///    that is what makes threaded and sequential runs identical.
 ///
 /// Memory: one fixed-capacity ring per stream, allocated at construction; image buffers are copied
 /// into ring-owned buffers on push and *exchanged* with the caller's FrameSet on pop, so the steady
@@ -48,46 +48,48 @@ TRAV_EXPORT const char* to_string(StreamId id);
 /// Per-stream health, as reported by SensorSync::health().
 struct StreamHealth {
   bool enabled = false;
-  bool gone = false;             ///< mark_gone() was called
-  bool stalled = false;          ///< no sample for longer than stall_timeout in data time
-  std::uint64_t received = 0;    ///< samples accepted into the ring
-  std::uint64_t missed = 0;      ///< device drops estimated from stamp gaps (gap / period - 1)
-  std::uint64_t overflow = 0;    ///< samples discarded by the ring overflow policy
-  std::uint64_t late = 0;        ///< samples that arrived after their window was decided
-  std::uint64_t duplicates = 0;  ///< samples with a stamp already held
-  std::uint64_t clock_steps = 0; ///< stamp jumps larger than clock_step (either direction)
-  std::uint64_t flushed = 0;     ///< pending samples discarded by a backward clock step
-  std::uint64_t unmatched = 0;   ///< reference frames answered Never because of this stream
-  double rate_hz = 0.0;          ///< measured rate from stamp intervals (exponential average)
-  double worst_jitter = 0.0;     ///< max |interval - period| / period over intervals < 1.5 periods
-  Timestamp last_stamp = 0;      ///< newest sample stamp, ns (0 = none yet)
-  Timestamp last_arrival = 0;    ///< caller clock at the newest push, ns (0 = none yet)
+  bool gone = false;              ///< mark_gone() was called
+  bool stalled = false;           ///< no sample for longer than stall_timeout in data time
+  std::uint64_t received = 0;     ///< samples accepted into the ring
+  std::uint64_t missed = 0;       ///< device drops estimated from stamp gaps (gap / period - 1)
+  std::uint64_t overflow = 0;     ///< samples discarded by the ring overflow policy
+  std::uint64_t late = 0;         ///< samples that arrived after their window was decided
+  std::uint64_t duplicates = 0;   ///< samples with a stamp already held
+  std::uint64_t clock_steps = 0;  ///< stamp jumps larger than clock_step (either direction)
+  std::uint64_t flushed = 0;      ///< pending samples discarded by a backward clock step
+  std::uint64_t unmatched = 0;    ///< reference frames answered Never because of this stream
+  double rate_hz = 0.0;           ///< measured rate from stamp intervals (exponential average)
+  double worst_jitter = 0.0;      ///< max |interval - period| / period over intervals < 1.5 periods
+  Timestamp last_stamp = 0;       ///< newest sample stamp, ns (0 = none yet)
+  Timestamp last_arrival = 0;     ///< caller clock at the newest push, ns (0 = none yet)
   /// `now` - last_arrival, ns, on the caller's clock; -1 before the first sample.
-  Timestamp last_sample_age(Timestamp now) const { return last_arrival == 0 ? -1 : now - last_arrival; }
+  Timestamp last_sample_age(Timestamp now) const {
+    return last_arrival == 0 ? -1 : now - last_arrival;
+  }
 };
 
 /// Earlier depth frames of the reference period (dual mode), see the file comment.
 struct DepthPeriod {
   static constexpr std::size_t kMax = 4;
   std::size_t count = 0;
-  std::array<cv::Mat, kMax> depth;       ///< CV_32FC1 metres, slots 1..count
-  std::array<Timestamp, kMax> stamp{};   ///< ns
+  std::array<cv::Mat, kMax> depth;      ///< CV_32FC1 metres, slots 1..count
+  std::array<Timestamp, kMax> stamp{};  ///< ns
 };
 
 class TRAV_EXPORT SensorSync {
  public:
   /// One stream's configuration.
   struct StreamParams {
-    double rate_hz = 0.0;       ///< nominal rate, Hz; 0 = stream not used; else (0, 2000]
-    bool required = true;       ///< a reference frame without this stream is answered Never
-    std::size_t capacity = 8;   ///< ring size, samples, [2, 65536]
+    double rate_hz = 0.0;      ///< nominal rate, Hz; 0 = stream not used; else (0, 2000]
+    bool required = true;      ///< a reference frame without this stream is answered Never
+    std::size_t capacity = 8;  ///< ring size, samples, [2, 65536]
   };
   struct Params {
     StreamParams color{0.0, true, 8};
     StreamParams depth{0.0, true, 8};
     StreamParams stereo{0.0, true, 8};
-    /// The IMU is optional by default: a frame without IMU samples goes out with an empty window and
-    /// the pipeline reports NoImu (unknown), which is better than no answer at all.
+    /// The IMU is optional by default: a frame without IMU samples goes out with an empty window
+    /// and the pipeline reports NoImu (unknown), which is better than no answer at all.
     StreamParams imu{0.0, false, 1024};
     /// Fraction of a stream's period a matched frame may be away from its expected stamp, and the
     /// jitter tolerated before an interval counts as a gap, (0, 0.5].
@@ -157,8 +159,8 @@ class TRAV_EXPORT SensorSync {
   /// The stream ended or its device is lost: windows waiting for it close now.
   void mark_gone(StreamId id);
 
-  /// Answers for the oldest pending reference frame (see Answer). Ready exchanges image buffers with
-  /// `out` (do not keep out's previous image headers) and fills `period` when given.
+  /// Answers for the oldest pending reference frame (see Answer). Ready exchanges image buffers
+  /// with `out` (do not keep out's previous image headers) and fills `period` when given.
   Answer pop(FrameSet& out, DepthPeriod* period = nullptr);
 
   /// Waits until the stream's ring has space (or `timeout`); true when it has.

@@ -2,7 +2,8 @@
 /// \file sim_live.hpp
 /// The simulator's live twin (docs/live_run.md): the simulator's frames as live sensors, paced in
 /// real time on the steady clock, with injectable faults (unplug/replug, IMU stall, a clump of late
-/// frames, or a seeded random schedule of them for the soak). It gives a SensorSet for trav::LiveRunner (live_run.hpp) or a trav::Driver.
+/// frames, or a seeded random schedule of them for the soak). It gives a SensorSet for
+/// trav::LiveRunner (live_run.hpp) or a trav::Driver.
 
 #include <cstdint>
 #include <memory>

@@ -36,32 +36,36 @@ namespace trav {
 /// Structured-light depth sensor model (R200/Kinect-like). All distances are depth z along the
 /// colour camera's optical axis, metres. docs/simulator.md gives the formulas.
 struct SimDepthModel {
-  double min_range_m = 0.4;          ///< m, indoor: nearer than this there is no depth, > 0
-  double max_range_m = 4.0;          ///< m, indoor: farther than this there is no depth, > min_range_m
+  double min_range_m = 0.4;  ///< m, indoor: nearer than this there is no depth, > 0
+  double max_range_m = 4.0;  ///< m, indoor: farther than this there is no depth, > min_range_m
   double outdoor_min_range_m = 0.5;  ///< m, outdoor scenes, > 0
   double outdoor_max_range_m = 6.0;  ///< m, outdoor scenes, > outdoor_min_range_m
   double sigma_z_coeff = 1.5e-3;     ///< 1/m: sigma_z = sigma_z_coeff * z^2 (Gaussian), >= 0
   /// px: the sensor's disparity (fx * stereo baseline / z) is rounded to multiples of this, > 0
   double disparity_step_px = 1.0 / 16.0;
-  double random_dropout = 0.02;   ///< probability of a lone missing pixel anywhere in range, [0, 1]
-  double blob_holes = 0.02;       ///< fraction of the image lost to round holes of 2-6 px radius, [0, 0.3]
-  /// extra dropout probability at the far range limit, growing as ((z - min) / (max - min))^2, [0, 1]
+  double random_dropout = 0.02;  ///< probability of a lone missing pixel anywhere in range, [0, 1]
+  double blob_holes =
+      0.02;  ///< fraction of the image lost to round holes of 2-6 px radius, [0, 0.3]
+  /// extra dropout probability at the far range limit, growing as ((z - min) / (max - min))^2, [0,
+  /// 1]
   double range_dropout = 0.3;
   double outdoor_dropout = 0.15;  ///< extra dropout everywhere in outdoor scenes (sunlight), [0, 1]
   /// below this |cos| of the incidence angle, dropout rises linearly to 1 at grazing, [0, 1)
   double grazing_cos = 0.2;
-  double edge_dropout = 0.5;      ///< probability at a depth discontinuity (> 4 % of z), [0, 1]
+  double edge_dropout = 0.5;  ///< probability at a depth discontinuity (> 4 % of z), [0, 1]
 };
 
 struct SimOptions {
-  int frames = 90;              ///< frames in the sequence, >= 1
-  double fps = 30.0;            ///< colour/depth frame rate, Hz, in (0, 1000]
-  double imu_rate_hz = 200.0;   ///< accelerometer+gyro rate, Hz, in [fps, 10000]
-  std::uint64_t seed = 1;       ///< all noise is seeded: same options -> bit-identical frames
-  bool walking = true;          ///< walk forward ~1 m/s with head bob/sway; false = standing still
-  bool render_stereo = true;    ///< also render the IR stereo pair (active, projected dots) + gt_disparity
+  int frames = 90;             ///< frames in the sequence, >= 1
+  double fps = 30.0;           ///< colour/depth frame rate, Hz, in (0, 1000]
+  double imu_rate_hz = 200.0;  ///< accelerometer+gyro rate, Hz, in [fps, 10000]
+  std::uint64_t seed = 1;      ///< all noise is seeded: same options -> bit-identical frames
+  bool walking = true;         ///< walk forward ~1 m/s with head bob/sway; false = standing still
+  bool render_stereo =
+      true;  ///< also render the IR stereo pair (active, projected dots) + gt_disparity
   bool passive_stereo = false;  ///< render a passive (texture-only, no dots) pair instead (outdoor)
-  bool depth_noise = true;      ///< structured-light noise/range/dropout model on; false = perfect depth in range
+  bool depth_noise =
+      true;  ///< structured-light noise/range/dropout model on; false = perfect depth in range
   /// outdoor scenes: obstacles, trees and walls cast hard sun shadows (on any surface); off by
   /// default, a harder test for colour region growing (shadow edges across the ground)
   bool sun_shadows = false;
@@ -75,15 +79,17 @@ struct SimOptions {
   /// (almost no depth on sunlit ground). 0, the default: the sensor keeps working outdoors (the
   /// structure-mode outdoor scenes assume it).
   double sun_washout = 0.0;
-  int num_threads = 2;          ///< rows are rendered by at most this many cv::parallel_for_ stripes, [1, 16]
+  int num_threads =
+      2;  ///< rows are rendered by at most this many cv::parallel_for_ stripes, [1, 16]
   /// Fill FrameSet::gt_scan: the ground-truth virtual scan of every frame from the noise-free
   /// geometry (docs/simulator.md, "Ground-truth scan"); false leaves gt_scan with 0 bins.
   bool ground_truth_scan = true;
-  double scan_bin_deg = 2.0;    ///< deg, width of the ground-truth scan's bearing bins, (0, 30]
-  /// m, the truth's far limit d2: bins with nothing of a kind nearer than this hold kNone, (0, 100].
-  /// 10 m: the stereo camera's far limit in Sound of Vision (Table III), beyond every sensor's d2.
+  double scan_bin_deg = 2.0;  ///< deg, width of the ground-truth scan's bearing bins, (0, 30]
+  /// m, the truth's far limit d2: bins with nothing of a kind nearer than this hold kNone, (0,
+  /// 100]. 10 m: the stereo camera's far limit in Sound of Vision (Table III), beyond every
+  /// sensor's d2.
   double d2_truth_m = 10.0;
-  SimDepthModel depth_model;    ///< used when depth_noise (the range limits always apply)
+  SimDepthModel depth_model;  ///< used when depth_noise (the range limits always apply)
 };
 
 /// True pose of the colour camera (= IMU) at an instant, in the scene frame: z up, ground of the
@@ -108,8 +114,8 @@ TRAV_EXPORT std::optional<SimSceneInfo> sim_scene_info(const std::string& name);
 
 class TRAV_EXPORT SimSource : public FrameSetSource {
  public:
-  /// `scene` is one of sim_scene_names() (without the "sim:" prefix). Throws ConfigError listing the
-  /// valid names for an unknown scene, and naming every invalid option.
+  /// `scene` is one of sim_scene_names() (without the "sim:" prefix). Throws ConfigError listing
+  /// the valid names for an unknown scene, and naming every invalid option.
   explicit SimSource(const std::string& scene, SimOptions options = {});
   ~SimSource() override;
 

@@ -98,7 +98,7 @@ class TRAV_EXPORT LargeScaleMatcher final : public StereoMatcher {
     int incon_threshold = 5;  ///< px, [0, 64]: neighbours closer than this in disparity agree
     int incon_min_support =
         5;  ///< [0, 1000]: support points with fewer agreeing neighbours are dropped
-    bool add_corners = true;    ///< extend the triangulation to the image corners
+    bool add_corners = true;  ///< extend the triangulation to the image corners
     // --- dense matching (paper: generative model, MAP disparity; (P), (L), (E) in the stage doc)
     int grid_size = 20;     ///< px, [4, 256]: cell size of the candidate-disparity grid vector
     int grid_radius = 0;    ///< px, [0, 16]: each support disparity d adds d-r..d+r to its cells

@@ -2,8 +2,8 @@
 /// \file tum_source.hpp
 /// Reads a TUM RGB-D sequence folder as distributed (docs/formats.md, "TUM RGB-D sequences"):
 /// `rgb.txt`, `depth.txt`, optional `accelerometer.txt`, optional `groundtruth.txt`, optional
-/// `gt/<stamp>.png` traversability masks, and the intrinsics from `calib.yaml` beside them or from an
-/// override (a calib.yaml path or a preset name such as "tum-fr1").
+/// `gt/<stamp>.png` traversability masks, and the intrinsics from `calib.yaml` beside them or from
+/// an override (a calib.yaml path or a preset name such as "tum-fr1").
 ///
 /// Colour is the reference stream: every line of rgb.txt is one frame, in order. Each frame gets
 ///  - the depth frame with the nearest stamp when it is within TumOptions::max_association_dt_s
@@ -14,10 +14,11 @@
 ///  - `gt/<stamp_str>.png` when that file exists.
 /// Depth PNGs (uint16) become CV_32FC1 metres (value * depth.scale), 0 staying 0.
 ///
-/// Errors. At construction (fatal): a missing folder, a missing or unreadable list file, a malformed
-/// line ("rgb.txt:12: ..."), stamps not increasing within a list -> trav::InputError; no calib.yaml and
-/// no override, or a bad calib.yaml -> trav::ConfigError. Per frame (the run goes on): a missing or
-/// corrupt image, a wrong size or type -> Grab::FrameError with out.error and out.stamp_str set.
+/// Errors. At construction (fatal): a missing folder, a missing or unreadable list file, a
+/// malformed line ("rgb.txt:12: ..."), stamps not increasing within a list -> trav::InputError; no
+/// calib.yaml and no override, or a bad calib.yaml -> trav::ConfigError. Per frame (the run goes
+/// on): a missing or corrupt image, a wrong size or type -> Grab::FrameError with out.error and
+/// out.stamp_str set.
 
 #include <cstddef>
 #include <memory>
@@ -47,11 +48,13 @@ struct TumOptions {
   TRAV_EXPORT std::vector<std::string> validate() const;
 };
 
-/// One line of groundtruth.txt: pose of the colour camera's optical centre in the motion-capture frame.
+/// One line of groundtruth.txt: pose of the colour camera's optical centre in the motion-capture
+/// frame.
 struct TumPose {
-  Timestamp stamp = 0;                                       ///< ns
-  Eigen::Vector3d t = Eigen::Vector3d::Zero();               ///< m
-  Eigen::Quaterniond q = Eigen::Quaterniond::Identity();     ///< unit quaternion (file order qx qy qz qw)
+  Timestamp stamp = 0;                          ///< ns
+  Eigen::Vector3d t = Eigen::Vector3d::Zero();  ///< m
+  Eigen::Quaterniond q =
+      Eigen::Quaterniond::Identity();  ///< unit quaternion (file order qx qy qz qw)
 };
 
 class TRAV_EXPORT TumSource : public FrameSetSource {
@@ -59,8 +62,8 @@ class TRAV_EXPORT TumSource : public FrameSetSource {
   /// `dir`: the sequence folder. `calib_override`: a preset name (calibration_preset_names()) or a
   /// calib.yaml path; empty = `dir`/calib.yaml, which must then exist. `log` may be null; it hears
   /// about skipped optional files.
-  explicit TumSource(const std::string& dir, const std::string& calib_override = "", TumOptions options = {},
-                     LogSink* log = nullptr);
+  explicit TumSource(const std::string& dir, const std::string& calib_override = "",
+                     TumOptions options = {}, LogSink* log = nullptr);
   ~TumSource() override;
 
   const Calibration& calibration() const override;

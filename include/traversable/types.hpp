@@ -27,16 +27,19 @@ namespace trav {
 using Timestamp = std::int64_t;
 constexpr Timestamp kNanosPerSecond = 1'000'000'000;
 inline double to_seconds(Timestamp t) { return static_cast<double>(t) * 1e-9; }
-inline Timestamp from_seconds(double s) { return static_cast<Timestamp>(s * 1e9 + (s >= 0 ? 0.5 : -0.5)); }
+inline Timestamp from_seconds(double s) {
+  return static_cast<Timestamp>(s * 1e9 + (s >= 0 ? 0.5 : -0.5));
+}
 
 /// Standard gravity, m/s^2.
 constexpr float kGravity = 9.80665f;
 
 /// One inertial sample.
 struct ImuSample {
-  Timestamp stamp = 0;                         ///< ns, same clock as the image streams
-  Eigen::Vector3f accel = Eigen::Vector3f::Zero();  ///< m/s^2, IMU frame, specific force (+g up at rest)
-  Eigen::Vector3f gyro = Eigen::Vector3f::Zero();   ///< rad/s, IMU frame; valid only if has_gyro
+  Timestamp stamp = 0;  ///< ns, same clock as the image streams
+  Eigen::Vector3f accel =
+      Eigen::Vector3f::Zero();  ///< m/s^2, IMU frame, specific force (+g up at rest)
+  Eigen::Vector3f gyro = Eigen::Vector3f::Zero();  ///< rad/s, IMU frame; valid only if has_gyro
   bool has_gyro = false;
 };
 
@@ -67,25 +70,26 @@ struct Plane {
   TRAV_EXPORT float inclination_deg() const;
 };
 
-/// Everything the pipeline needs for one instant: a reference (colour) frame, the streams matched to
-/// it, and the IMU samples of the period that ended at the reference stamp.
-/// Images are shared-buffer cv::Mat headers; a source may reuse its buffers between grabs.
+/// Everything the pipeline needs for one instant: a reference (colour) frame, the streams matched
+/// to it, and the IMU samples of the period that ended at the reference stamp. Images are
+/// shared-buffer cv::Mat headers; a source may reuse its buffers between grabs.
 struct FrameSet {
-  std::size_t index = 0;        ///< 0-based position in the source
-  Timestamp stamp = 0;          ///< reference (colour) timestamp, ns
-  std::string stamp_str;        ///< the reference stamp exactly as the source gave it ("1305031102.175304")
-  cv::Mat color;                ///< CV_8UC3 BGR, calibration().color size; may be empty in stereo-only mode
-  cv::Mat depth;                ///< CV_32FC1 metres registered to colour, 0 = none; may be empty
-  Timestamp depth_stamp = 0;    ///< ns, of the depth frame matched to the reference
-  cv::Mat ir_left, ir_right;    ///< CV_8UC1 stereo pair (IR or passive), may be empty
-  Timestamp stereo_stamp = 0;   ///< ns
-  std::vector<ImuSample> imu;   ///< samples with stamp in (previous reference, stamp]; may be empty
-  cv::Mat gt_mask;              ///< CV_8UC1 ground truth, 255 traversable, 0 not; empty when unknown
-  cv::Mat gt_depth;             ///< CV_32FC1 true depth registered to colour (simulator only), may be empty
-  cv::Mat gt_disparity;         ///< CV_32FC1 true disparity of ir_left, px, 0 = none (simulator only)
+  std::size_t index = 0;  ///< 0-based position in the source
+  Timestamp stamp = 0;    ///< reference (colour) timestamp, ns
+  std::string
+      stamp_str;  ///< the reference stamp exactly as the source gave it ("1305031102.175304")
+  cv::Mat color;  ///< CV_8UC3 BGR, calibration().color size; may be empty in stereo-only mode
+  cv::Mat depth;  ///< CV_32FC1 metres registered to colour, 0 = none; may be empty
+  Timestamp depth_stamp = 0;   ///< ns, of the depth frame matched to the reference
+  cv::Mat ir_left, ir_right;   ///< CV_8UC1 stereo pair (IR or passive), may be empty
+  Timestamp stereo_stamp = 0;  ///< ns
+  std::vector<ImuSample> imu;  ///< samples with stamp in (previous reference, stamp]; may be empty
+  cv::Mat gt_mask;             ///< CV_8UC1 ground truth, 255 traversable, 0 not; empty when unknown
+  cv::Mat gt_depth;  ///< CV_32FC1 true depth registered to colour (simulator only), may be empty
+  cv::Mat gt_disparity;  ///< CV_32FC1 true disparity of ir_left, px, 0 = none (simulator only)
   /// True virtual scan from the noise-free geometry (simulator only); bins() == 0 when unknown.
   VirtualScan gt_scan;
-  std::string error;            ///< non-empty when the frame could not be read (then images may be empty)
+  std::string error;  ///< non-empty when the frame could not be read (then images may be empty)
 };
 
 }  // namespace trav

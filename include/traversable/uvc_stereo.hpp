@@ -7,9 +7,9 @@
 /// Timestamps: steady clock when the frame was handed over (V4L2 buffers are stamped on
 /// CLOCK_MONOTONIC, the clock steady_clock uses on Linux, but OpenCV does not expose them
 /// reliably, so the hand-over time is used; its latency is constant to within a frame).
-/// VideoCapture::read() blocks until a frame (V4L2's own select timeout); `timeout` is not honoured.
-/// The split assumes a rectified pair; rectification from calib.yaml's raw stereo section is the
-/// DepthEnhancer's job.
+/// VideoCapture::read() blocks until a frame (V4L2's own select timeout); `timeout` is not
+/// honoured. The split assumes a rectified pair; rectification from calib.yaml's raw stereo section
+/// is the DepthEnhancer's job.
 
 #include <cstdint>
 #include <memory>

@@ -19,7 +19,8 @@
 ///  2. the histogram H[v'][d] (1 px disparity bins, [0, max_disparity));
 ///  3. per row, the dominant disparity (peak bin, sub-bin by the weighted mean of the peak and its
 ///     neighbours) when the row has enough support;
-///  4. the line d = a v' + b through the row peaks: RANSAC on row pairs (rejecting slopes whose pitch
+///  4. the line d = a v' + b through the row peaks: RANSAC on row pairs (rejecting slopes whose
+///  pitch
 ///     or height is implausible before counting) or cv::HoughLines on the thresholded histogram
 ///     (LineFit::Hough), then a weighted least-squares refit on the inlier rows;
 ///  5. pitch, camera height, the camera-frame plane, and the ground mask: pixels whose disparity is
@@ -77,8 +78,8 @@ class TRAV_EXPORT VDisparityGround {
     float max_roll_deg = 45.f;
     /// px, >= 1: a row's peak counts only with at least this many pixels in its peak bins.
     int min_row_support = 12;
-    /// (0, 1]: ... and at least this fraction of the row's valid pixels (a row where the ground is a
-    /// sliver beside a wall is left out).
+    /// (0, 1]: ... and at least this fraction of the row's valid pixels (a row where the ground is
+    /// a sliver beside a wall is left out).
     float min_row_fraction = 0.15f;
     /// A row peak is an inlier when within max(inlier_tol_px, d * inlier_height_tol_m / h) of the
     /// line: a height offset dh above the ground changes a ground pixel's disparity by about
@@ -95,7 +96,8 @@ class TRAV_EXPORT VDisparityGround {
     /// pitched down; only the IMU tells them apart).
     float max_pitch_error_deg = 8.f;
     /// >= 1: RANSAC hypotheses. The ground holds most row peaks below the horizon (an inlier
-    /// fraction w >= 0.5 on every test scene), so 64 pairs miss it with probability (1 - w^2)^64 < 1e-7.
+    /// fraction w >= 0.5 on every test scene), so 64 pairs miss it with probability (1 - w^2)^64 <
+    /// 1e-7.
     int ransac_iterations = 64;
     std::uint64_t seed = 0x76646973ULL;  ///< RANSAC seed; same seed + input -> same line
     /// >= 2: fewer inlier rows -> NoGround.
@@ -143,17 +145,17 @@ class TRAV_EXPORT VDisparityGround {
     /// Ground plane in the (rolled) camera frame: normal_camera . X = camera_height_m for ground
     /// points; normal_camera is the unit normal pointing from the camera down to the ground.
     Eigen::Vector3f normal_camera = Eigen::Vector3f::UnitY();
-    int rows_with_peak = 0;            ///< histogram rows with a supported peak
-    int inlier_rows = 0;               ///< of those, on the line
-    int valid_px = 0;                  ///< pixels with a disparity
-    int ground_px = 0;                 ///< pixels in ground_mask
-    cv::Mat ground_mask;               ///< CV_8UC1 255 = ground, size of the disparity image
+    int rows_with_peak = 0;  ///< histogram rows with a supported peak
+    int inlier_rows = 0;     ///< of those, on the line
+    int valid_px = 0;        ///< pixels with a disparity
+    int ground_px = 0;       ///< pixels in ground_mask
+    cv::Mat ground_mask;     ///< CV_8UC1 255 = ground, size of the disparity image
   };
 
   /// Scratch reused between frames (no allocation after the first frame of a given size).
   struct Workspace {
     cv::Mat nan_disparity, rotated, rotation;  ///< Rotate mode
-    cv::Mat histogram;                         ///< CV_32SC1 (rows x max_disparity) + per-thread parts
+    cv::Mat histogram;  ///< CV_32SC1 (rows x max_disparity) + per-thread parts
     std::vector<float> peak_row, peak_d, peak_w;
     std::vector<int> inliers;
     cv::Mat hough_image;
@@ -162,7 +164,8 @@ class TRAV_EXPORT VDisparityGround {
 
   explicit VDisparityGround(Params params);
   const Params& params() const { return params_; }
-  /// Throws InputError for a disparity that is not CV_32FC1 or a camera with fx, fy or baseline <= 0.
+  /// Throws InputError for a disparity that is not CV_32FC1 or a camera with fx, fy or baseline <=
+  /// 0.
   void operator()(const Input& in, Workspace& ws, Result& out) const;
 
   /// The histogram's row offset: histogram row = compensated row + offset (rows above and below the
@@ -186,8 +189,10 @@ struct GroundAgreement {
 /// the nominal height at which the world cloud was built (the world origin is below the camera at
 /// that height). Agreement: angle <= max_angle_deg and |height_diff| <= max_height_m. A v-disparity
 /// result that is not Ok never agrees.
-TRAV_EXPORT GroundAgreement compare_grounds(const VDisparityGround::Result& vd, const Plane& ransac_world,
-                                            const Eigen::Matrix3f& R_world_camera, float camera_height_m,
-                                            float max_angle_deg = 3.f, float max_height_m = 0.10f);
+TRAV_EXPORT GroundAgreement compare_grounds(const VDisparityGround::Result& vd,
+                                            const Plane& ransac_world,
+                                            const Eigen::Matrix3f& R_world_camera,
+                                            float camera_height_m, float max_angle_deg = 3.f,
+                                            float max_height_m = 0.10f);
 
 }  // namespace trav

@@ -27,18 +27,18 @@ class TRAV_EXPORT WorldFrameTransformer {
     std::vector<std::string> validate() const;
   };
   struct Input {
-    const cv::Mat& depth;                    ///< CV_32FC1 metres, 0/NaN = none, size of K
-    const CameraIntrinsics& K;               ///< intrinsics of the depth image (registered = colour)
-    const Eigen::Matrix3f& R_world_camera;   ///< from AttitudeEstimator
-    float camera_height_m;                   ///< rig.camera_height
+    const cv::Mat& depth;                   ///< CV_32FC1 metres, 0/NaN = none, size of K
+    const CameraIntrinsics& K;              ///< intrinsics of the depth image (registered = colour)
+    const Eigen::Matrix3f& R_world_camera;  ///< from AttitudeEstimator
+    float camera_height_m;                  ///< rig.camera_height
   };
   struct Result {
-    cv::Mat cloud;    ///< CV_32FC3 world (x, y, z) m, NaN where no depth
-    cv::Mat height;   ///< CV_32FC1 world z m, NaN where no depth
-    int valid_px = 0; ///< pixels with a point
-    /// Cache for distorted intrinsics only: CV_32FC2 undistorted normalised ray (x/z, y/z) per pixel,
-    /// built by cv::undistortPoints on the first frame with `rays_for` intrinsics and reused after.
-    /// Empty (and unused) for undistorted intrinsics, whose rays are computed on the fly.
+    cv::Mat cloud;     ///< CV_32FC3 world (x, y, z) m, NaN where no depth
+    cv::Mat height;    ///< CV_32FC1 world z m, NaN where no depth
+    int valid_px = 0;  ///< pixels with a point
+    /// Cache for distorted intrinsics only: CV_32FC2 undistorted normalised ray (x/z, y/z) per
+    /// pixel, built by cv::undistortPoints on the first frame with `rays_for` intrinsics and reused
+    /// after. Empty (and unused) for undistorted intrinsics, whose rays are computed on the fly.
     cv::Mat rays;
     CameraIntrinsics rays_for;
   };

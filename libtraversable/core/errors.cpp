@@ -19,7 +19,8 @@ std::atomic<AssertHandler> g_handler{&default_handler};
 
 }  // namespace
 
-ConfigError ConfigError::from_problems(const std::string& context, const std::vector<std::string>& problems) {
+ConfigError ConfigError::from_problems(const std::string& context,
+                                       const std::vector<std::string>& problems) {
   std::ostringstream os;
   os << context << ": ";
   for (std::size_t i = 0; i < problems.size(); ++i) {

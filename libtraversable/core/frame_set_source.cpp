@@ -12,7 +12,8 @@ std::string check_image(const cv::Mat& m, const char* name, int type, int width,
   if (m.type() != type) {
     os << name << " has OpenCV type " << m.type() << ", expected " << type;
   } else if (width > 0 && (m.cols != width || m.rows != height)) {
-    os << name << " is " << m.cols << "x" << m.rows << ", calibration says " << width << "x" << height;
+    os << name << " is " << m.cols << "x" << m.rows << ", calibration says " << width << "x"
+       << height;
   }
   return os.str();
 }
@@ -25,7 +26,8 @@ FrameSetSource::Grab FrameSetSource::grab(FrameSet& out) {
   if (g != Grab::Ok) return g;
 
   const Calibration& c = calibration();
-  std::string problem = check_image(out.color, "colour image", CV_8UC3, c.color.width, c.color.height);
+  std::string problem =
+      check_image(out.color, "colour image", CV_8UC3, c.color.width, c.color.height);
   if (problem.empty()) {
     // Depth is registered to colour by the time it reaches a FrameSet.
     problem = check_image(out.depth, "depth image", CV_32FC1, c.color.width, c.color.height);
@@ -39,8 +41,8 @@ FrameSetSource::Grab FrameSetSource::grab(FrameSet& out) {
   }
   if (problem.empty() && have_last_ && out.stamp <= last_stamp_) {
     std::ostringstream os;
-    os << "timestamp " << out.stamp_str << " (" << out.stamp << " ns) does not follow the previous one ("
-       << last_stamp_ << " ns)";
+    os << "timestamp " << out.stamp_str << " (" << out.stamp
+       << " ns) does not follow the previous one (" << last_stamp_ << " ns)";
     problem = os.str();
   }
   if (!problem.empty()) {

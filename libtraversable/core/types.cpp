@@ -11,43 +11,62 @@ namespace trav {
 
 const char* to_string(Status status) {
   switch (status) {
-    case Status::Ok: return "ok";
-    case Status::NoGround: return "no_ground";
-    case Status::InsufficientDepth: return "insufficient_depth";
-    case Status::NoImu: return "no_imu";
-    case Status::StaleImu: return "stale_imu";
-    case Status::BadImu: return "bad_imu";
-    case Status::BadFrame: return "bad_frame";
-    case Status::SteepGround: return "steep_ground";
-    case Status::NotReady: return "not_ready";
+    case Status::Ok:
+      return "ok";
+    case Status::NoGround:
+      return "no_ground";
+    case Status::InsufficientDepth:
+      return "insufficient_depth";
+    case Status::NoImu:
+      return "no_imu";
+    case Status::StaleImu:
+      return "stale_imu";
+    case Status::BadImu:
+      return "bad_imu";
+    case Status::BadFrame:
+      return "bad_frame";
+    case Status::SteepGround:
+      return "steep_ground";
+    case Status::NotReady:
+      return "not_ready";
   }
   return "unknown";
 }
 
 const char* to_string(LogLevel level) {
   switch (level) {
-    case LogLevel::Debug: return "debug";
-    case LogLevel::Info: return "info";
-    case LogLevel::Warn: return "warn";
-    case LogLevel::Error: return "error";
+    case LogLevel::Debug:
+      return "debug";
+    case LogLevel::Info:
+      return "info";
+    case LogLevel::Warn:
+      return "warn";
+    case LogLevel::Error:
+      return "error";
   }
   return "?";
 }
 
 const char* to_string(HazardSource s) {
   switch (s) {
-    case HazardSource::Depth: return "depth";
-    case HazardSource::Stereo: return "stereo";
-    case HazardSource::Fused: return "fused";
+    case HazardSource::Depth:
+      return "depth";
+    case HazardSource::Stereo:
+      return "stereo";
+    case HazardSource::Fused:
+      return "fused";
   }
   return "?";
 }
 
 const char* to_string(HazardKind k) {
   switch (k) {
-    case HazardKind::Body: return "body";
-    case HazardKind::Head: return "head";
-    case HazardKind::Dropoff: return "dropoff";
+    case HazardKind::Body:
+      return "body";
+    case HazardKind::Head:
+      return "head";
+    case HazardKind::Dropoff:
+      return "dropoff";
   }
   return "?";
 }

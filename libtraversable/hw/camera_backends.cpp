@@ -8,8 +8,8 @@
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
-#include <string_view>
 #include <sstream>
+#include <string_view>
 #include <thread>
 
 #include <opencv2/imgcodecs.hpp>
@@ -27,7 +27,8 @@ namespace {
 namespace fs = std::filesystem;
 
 // Every camera scheme open_camera knows, compiled in or not.
-constexpr std::array<std::string_view, 4> kCameraSchemes = {"openni2", "uvc-stereo", "sbs", "realsense"};
+constexpr std::array<std::string_view, 4> kCameraSchemes = {"openni2", "uvc-stereo", "sbs",
+                                                            "realsense"};
 
 // Reads the options of one URI against the keys its backend knows; every problem is collected.
 class Options {
@@ -88,9 +89,11 @@ class Options {
 
 CameraStreams open_uvc(const CameraUri& u, const std::string& uri, LogSink* log) {
   Options o(u, uri, {"width", "height", "fps"});
-  const int width = o.integer("width", 1280), height = o.integer("height", 480), fps = o.integer("fps", 30);
+  const int width = o.integer("width", 1280), height = o.integer("height", 480),
+            fps = o.integer("fps", 30);
   if (width <= 0 || width % 2 != 0) {
-    o.add_problem("width = " + std::to_string(width) + ": the side-by-side frame width must be even and > 0");
+    o.add_problem("width = " + std::to_string(width) +
+                  ": the side-by-side frame width must be even and > 0");
   }
   if (u.target.empty()) o.add_problem("no device: expected uvc-stereo:/dev/videoN");
   o.check();
@@ -103,10 +106,10 @@ CameraStreams open_uvc(const CameraUri& u, const std::string& uri, LogSink* log)
   out.uri = uri;
   out.stereo = std::make_unique<UvcStereoSource>(p);
   out.stereo_hz = fps;
-  log_to(log, LogLevel::Info, "camera", "uvc-stereo: " + u.target + " " + std::to_string(width) + "x" +
-                                            std::to_string(height) + " side by side at " + std::to_string(fps) +
-                                            " fps requested (split into two " + std::to_string(width / 2) + "x" +
-                                            std::to_string(height) + " grey eyes)");
+  log_to(log, LogLevel::Info, "camera",
+         "uvc-stereo: " + u.target + " " + std::to_string(width) + "x" + std::to_string(height) +
+             " side by side at " + std::to_string(fps) + " fps requested (split into two " +
+             std::to_string(width / 2) + "x" + std::to_string(height) + " grey eyes)");
   return out;
 }
 
@@ -123,8 +126,9 @@ CameraStreams open_sbs(const CameraUri& u, const std::string& uri, LogSink* log)
   out.stereo = std::move(src);
   // Unpaced replay has no rate of its own; SensorSync needs one, so the UVC default is assumed.
   out.stereo_hz = p.fps > 0.0 ? p.fps : 15.0;
-  log_to(log, LogLevel::Info, "camera", "sbs: replaying " + u.target + " as " + std::to_string(size.width) + "x" +
-                                            std::to_string(size.height) + " stereo pairs");
+  log_to(log, LogLevel::Info, "camera",
+         "sbs: replaying " + u.target + " as " + std::to_string(size.width) + "x" +
+             std::to_string(size.height) + " stereo pairs");
   return out;
 }
 
@@ -151,16 +155,19 @@ CameraStreams open_openni2_uri(const CameraUri& u, const std::string& uri, LogSi
   log_to(log, LogLevel::Info, "camera", "openni2: opened " + s.uri);
   if (out.color && out.depth && !s.registered) {
     log_to(log, LogLevel::Warn, "camera",
-           "openni2: " + s.uri + (p.registration ? " has no hardware depth-to-colour registration"
-                                                 : ": hardware registration switched off") +
+           "openni2: " + s.uri +
+               (p.registration ? " has no hardware depth-to-colour registration"
+                               : ": hardware registration switched off") +
                "; depth must be registered in software (DepthRegistration)");
   }
   return out;
 #else
   (void)u;
   (void)log;
-  throw InputError(uri + ": this build of trav::hw has no OpenNI2 backend (pkg-config found no libopenni2 when it "
-                         "was configured; install libopenni2-dev and reconfigure)");
+  throw InputError(
+      uri +
+      ": this build of trav::hw has no OpenNI2 backend (pkg-config found no libopenni2 when it "
+      "was configured; install libopenni2-dev and reconfigure)");
 #endif
 }
 
@@ -189,15 +196,19 @@ CameraStreams open_realsense_uri(const CameraUri& u, const std::string& uri, Log
 #else
   (void)u;
   (void)log;
-  throw InputError(uri + ": this build of trav::hw has no RealSense backend (find_package(realsense2) found no "
-                         "librealsense2 when it was configured; see docs/hardware.md)");
+  throw InputError(
+      uri +
+      ": this build of trav::hw has no RealSense backend (find_package(realsense2) found no "
+      "librealsense2 when it was configured; see docs/hardware.md)");
 #endif
 }
 
 bool image_extension(const fs::path& p) {
   std::string e = p.extension().string();
-  std::transform(e.begin(), e.end(), e.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-  constexpr std::array<std::string_view, 8> kExt = {".png", ".jpg", ".jpeg", ".pgm", ".ppm", ".bmp", ".tif", ".tiff"};
+  std::transform(e.begin(), e.end(), e.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  constexpr std::array<std::string_view, 8> kExt = {".png", ".jpg", ".jpeg", ".pgm",
+                                                    ".ppm", ".bmp", ".tif",  ".tiff"};
   return std::find(kExt.begin(), kExt.end(), e) != kExt.end();
 }
 
@@ -240,7 +251,8 @@ void CameraStreams::move_into(SensorSet& set) {
   if (!taken.empty()) {
     std::string list;
     for (const std::string& t : taken) list += (list.empty() ? "" : ", ") + t;
-    throw ConfigError(uri + ": the sensor set already has a " + list + " stream (two devices for one role)");
+    throw ConfigError(uri + ": the sensor set already has a " + list +
+                      " stream (two devices for one role)");
   }
   if (color) set.color = std::move(color);
   if (depth) set.depth = std::move(depth);
@@ -263,12 +275,13 @@ CameraStreams open_camera(const std::string& uri, LogSink* log) {
   if (u.scheme == "realsense") return open_realsense_uri(u, uri, log);
   std::string list;
   for (const std::string& s : camera_schemes()) list += (list.empty() ? "" : ", ") + s;
-  throw ConfigError("camera '" + uri + "': unknown scheme '" + u.scheme + "' (this build has: " + list + ")");
+  throw ConfigError("camera '" + uri + "': unknown scheme '" + u.scheme +
+                    "' (this build has: " + list + ")");
 }
 
 std::unique_ptr<FrameSetSource> open_camera_source(const std::string& uri, const Calibration& calib,
-                                                   SensorSync::Params sync, std::unique_ptr<ImuSource> imu,
-                                                   LogSink* log) {
+                                                   SensorSync::Params sync,
+                                                   std::unique_ptr<ImuSource> imu, LogSink* log) {
   CameraStreams cam = open_camera(uri, log);
   if (cam.imu && imu) {
     throw ConfigError(uri + ": the camera has its own IMU and another one (" + imu->describe() +
@@ -280,7 +293,8 @@ std::unique_ptr<FrameSetSource> open_camera_source(const std::string& uri, const
   cam.apply_rates(sync);
   if (imu) {
     if (requested_imu_hz <= 0.0) {
-      throw ConfigError(uri + ": an IMU (" + imu->describe() + ") was given but SensorSync::Params::imu.rate_hz is 0");
+      throw ConfigError(uri + ": an IMU (" + imu->describe() +
+                        ") was given but SensorSync::Params::imu.rate_hz is 0");
     }
     sync.imu.rate_hz = requested_imu_hz;
   }
@@ -298,8 +312,8 @@ void depth_to_metres(const cv::Mat& raw, double metres_per_unit, cv::Mat& out) {
   }
   if (raw.empty() || raw.type() != CV_16UC1) {
     std::ostringstream os;
-    os << "depth_to_metres: raw depth " << raw.cols << "x" << raw.rows << " of OpenCV type " << raw.type()
-       << ": must be a non-empty CV_16UC1 image";
+    os << "depth_to_metres: raw depth " << raw.cols << "x" << raw.rows << " of OpenCV type "
+       << raw.type() << ": must be a non-empty CV_16UC1 image";
     throw InputError(os.str());
   }
   // A linear scale keeps 0 at 0, so "no measurement" survives the conversion.
@@ -347,7 +361,8 @@ SideBySideReplaySource::SideBySideReplaySource(Params params)
       if (e.is_regular_file(ec) && image_extension(e.path())) m.files_.push_back(e.path().string());
     }
     std::sort(m.files_.begin(), m.files_.end());
-    if (m.files_.empty()) throw InputError("sbs: " + m.params_.path + ": the folder holds no image files");
+    if (m.files_.empty())
+      throw InputError("sbs: " + m.params_.path + ": the folder holds no image files");
     m.count_ = m.files_.size();
   } else if (fs::is_regular_file(p, ec)) {
     if (!m.video_.open(m.params_.path, cv::CAP_ANY)) {
@@ -358,11 +373,13 @@ SideBySideReplaySource::SideBySideReplaySource(Params params)
   } else {
     throw InputError("sbs: " + m.params_.path + ": no such folder or file");
   }
-  if (!m.read_next(m.sbs_) || m.sbs_.empty()) throw InputError("sbs: " + m.params_.path + ": the first frame cannot be read");
+  if (!m.read_next(m.sbs_) || m.sbs_.empty())
+    throw InputError("sbs: " + m.params_.path + ": the first frame cannot be read");
   if (m.sbs_.cols % 2 != 0 || (m.sbs_.type() != CV_8UC1 && m.sbs_.type() != CV_8UC3)) {
     std::ostringstream os;
-    os << "sbs: " << m.params_.path << ": the first frame is " << m.sbs_.cols << "x" << m.sbs_.rows << " of OpenCV type "
-       << m.sbs_.type() << "; a side-by-side frame needs an even width and 8-bit grey or BGR";
+    os << "sbs: " << m.params_.path << ": the first frame is " << m.sbs_.cols << "x" << m.sbs_.rows
+       << " of OpenCV type " << m.sbs_.type()
+       << "; a side-by-side frame needs an even width and 8-bit grey or BGR";
     throw InputError(os.str());
   }
   m.size_ = cv::Size(m.sbs_.cols / 2, m.sbs_.rows);
@@ -394,17 +411,20 @@ std::size_t SideBySideReplaySource::frames() const { return impl_->count_; }
 SourceStatus SideBySideReplaySource::do_grab(StreamFrame& out, std::chrono::nanoseconds timeout) {
   Impl& m = *impl_;
   if (m.params_.fps > 0.0 && m.sequence_ > 0) {
-    const Timestamp due = m.start_ + static_cast<Timestamp>(std::llround(static_cast<double>(m.sequence_) * 1e9 / m.params_.fps));
+    const Timestamp due = m.start_ + static_cast<Timestamp>(std::llround(
+                                         static_cast<double>(m.sequence_) * 1e9 / m.params_.fps));
     Timestamp now = steady_now();
     if (now < due) {
-      std::this_thread::sleep_for(std::min<std::chrono::nanoseconds>(timeout, std::chrono::nanoseconds(due - now)));
+      std::this_thread::sleep_for(
+          std::min<std::chrono::nanoseconds>(timeout, std::chrono::nanoseconds(due - now)));
       now = steady_now();
       if (now < due) return SourceStatus::NotYet;
     }
   }
   if (!m.have_first_) {
     if (!m.read_next(m.sbs_)) {
-      set_error(describe() + ": end of the replay after " + std::to_string(m.sequence_) + " frames");
+      set_error(describe() + ": end of the replay after " + std::to_string(m.sequence_) +
+                " frames");
       return SourceStatus::Gone;
     }
     if (m.sbs_.empty()) {

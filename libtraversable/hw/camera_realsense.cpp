@@ -40,12 +40,13 @@ namespace {
 template <typename Pipe, typename = void>
 struct HasCallbackStart : std::false_type {};
 template <typename Pipe>
-struct HasCallbackStart<Pipe, std::void_t<decltype(std::declval<Pipe&>().start(
-                                  std::declval<const rs2::config&>(),
-                                  std::declval<void (*)(rs2::frame)>()))>> : std::true_type {};
+struct HasCallbackStart<
+    Pipe, std::void_t<decltype(std::declval<Pipe&>().start(std::declval<const rs2::config&>(),
+                                                           std::declval<void (*)(rs2::frame)>()))>>
+    : std::true_type {};
 
-constexpr std::size_t kVideoQueue = 4;    // frames per video stream; the oldest is dropped beyond
-constexpr std::size_t kImuQueue = 2048;   // samples, ~5 s of a 400 Hz gyro
+constexpr std::size_t kVideoQueue = 4;   // frames per video stream; the oldest is dropped beyond
+constexpr std::size_t kImuQueue = 2048;  // samples, ~5 s of a 400 Hz gyro
 enum Slot : std::size_t { kColor = 0, kDepth = 1, kStereo = 2 };
 
 // One frame (or IR pair) waiting to be grabbed.
@@ -200,10 +201,15 @@ cv::Mat wrap(const rs2::video_frame& f, int type) {
 
 class RealSenseStream final : public ImageStreamSource {
  public:
-  RealSenseStream(std::shared_ptr<Device> dev, std::shared_ptr<Shared> sh, Slot slot, StreamKind kind,
-                  cv::Size size, double depth_scale, std::string name)
-      : dev_(std::move(dev)), sh_(std::move(sh)), slot_(slot), kind_(kind), size_(size),
-        depth_scale_(depth_scale), name_(std::move(name)) {}
+  RealSenseStream(std::shared_ptr<Device> dev, std::shared_ptr<Shared> sh, Slot slot,
+                  StreamKind kind, cv::Size size, double depth_scale, std::string name)
+      : dev_(std::move(dev)),
+        sh_(std::move(sh)),
+        slot_(slot),
+        kind_(kind),
+        size_(size),
+        depth_scale_(depth_scale),
+        name_(std::move(name)) {}
   StreamKind kind() const override { return kind_; }
   cv::Size frame_size() const override { return size_; }
   std::string describe() const override { return name_ + "/" + to_string(kind_); }
@@ -230,8 +236,12 @@ class RealSenseStream final : public ImageStreamSource {
     try {
       const rs2::video_frame a = it.a.as<rs2::video_frame>();
       switch (kind_) {
-        case StreamKind::Depth: depth_to_metres(wrap(a, CV_16UC1), depth_scale_, out.image); break;
-        case StreamKind::Color: wrap(a, CV_8UC3).copyTo(out.image); break;
+        case StreamKind::Depth:
+          depth_to_metres(wrap(a, CV_16UC1), depth_scale_, out.image);
+          break;
+        case StreamKind::Color:
+          wrap(a, CV_8UC3).copyTo(out.image);
+          break;
         case StreamKind::Stereo:
           wrap(a, CV_8UC1).copyTo(out.image);
           wrap(it.b.as<rs2::video_frame>(), CV_8UC1).copyTo(out.right);
@@ -268,7 +278,8 @@ class RealSenseImu final : public ImuSource {
  protected:
   SourceStatus do_grab(std::vector<ImuSample>& out, std::chrono::nanoseconds timeout) override {
     std::unique_lock<std::mutex> lock(sh_->m);
-    if (!sh_->wait(lock, timeout, [&] { return !sh_->imu.empty() || sh_->gone; })) return SourceStatus::NotYet;
+    if (!sh_->wait(lock, timeout, [&] { return !sh_->imu.empty() || sh_->gone; }))
+      return SourceStatus::NotYet;
     if (sh_->imu.empty()) {
       set_error(describe() + ": " + sh_->gone_reason);
       return SourceStatus::Gone;
@@ -319,9 +330,12 @@ std::string mode_text(const RealSenseParams& p) {
 
 CameraStreams open_realsense(const RealSenseParams& p, LogSink* log) {
   std::vector<std::string> problems;
-  if (p.width <= 0 || p.height <= 0) problems.push_back("realsense: width x height = " + mode_text(p) + ": must be > 0");
-  if (p.fps <= 0 || p.fps > 300) problems.push_back("realsense: fps = " + std::to_string(p.fps) + ": must be in (0, 300]");
-  if (!p.color && !p.depth && !p.ir) problems.push_back("realsense: none of color, depth, ir requested");
+  if (p.width <= 0 || p.height <= 0)
+    problems.push_back("realsense: width x height = " + mode_text(p) + ": must be > 0");
+  if (p.fps <= 0 || p.fps > 300)
+    problems.push_back("realsense: fps = " + std::to_string(p.fps) + ": must be in (0, 300]");
+  if (!p.color && !p.depth && !p.ir)
+    problems.push_back("realsense: none of color, depth, ir requested");
   throw_if_problems("open_realsense", problems);
 
   auto dev = std::make_shared<Device>();
@@ -331,14 +345,18 @@ CameraStreams open_realsense(const RealSenseParams& p, LogSink* log) {
     const rs2::device_list list = dev->ctx.query_devices();
     const std::uint32_t n = list.size();
     if (n == 0) {
-      throw InputError("realsense: no device found (0 devices enumerated by librealsense2; check the USB 3 cable "
-                       "and the udev rules)");
+      throw InputError(
+          "realsense: no device found (0 devices enumerated by librealsense2; check the USB 3 "
+          "cable "
+          "and the udev rules)");
     }
     std::vector<std::string> serials;
     rs2::device chosen;
     for (std::uint32_t i = 0; i < n; ++i) {
       rs2::device d = list[i];
-      const std::string s = d.supports(RS2_CAMERA_INFO_SERIAL_NUMBER) ? d.get_info(RS2_CAMERA_INFO_SERIAL_NUMBER) : "";
+      const std::string s = d.supports(RS2_CAMERA_INFO_SERIAL_NUMBER)
+                                ? d.get_info(RS2_CAMERA_INFO_SERIAL_NUMBER)
+                                : "";
       serials.push_back(s);
       if (!chosen && (p.serial.empty() || s == p.serial)) chosen = d;
     }
@@ -348,17 +366,21 @@ CameraStreams open_realsense(const RealSenseParams& p, LogSink* log) {
       throw InputError("realsense: no device with serial " + p.serial + " (" + std::to_string(n) +
                        " devices enumerated:" + all + ")");
     }
-    serial = chosen.supports(RS2_CAMERA_INFO_SERIAL_NUMBER) ? chosen.get_info(RS2_CAMERA_INFO_SERIAL_NUMBER) : "";
+    serial = chosen.supports(RS2_CAMERA_INFO_SERIAL_NUMBER)
+                 ? chosen.get_info(RS2_CAMERA_INFO_SERIAL_NUMBER)
+                 : "";
     // A motion module is a sensor offering accel/gyro profiles (rs2::motion_sensor, the newer
     // way to ask, is not in 2.13).
     bool has_motion = false;
     for (const rs2::sensor& s : chosen.query_sensors()) {
       for (const rs2::stream_profile& sp : s.get_stream_profiles()) {
-        has_motion = has_motion || sp.stream_type() == RS2_STREAM_ACCEL || sp.stream_type() == RS2_STREAM_GYRO;
+        has_motion = has_motion || sp.stream_type() == RS2_STREAM_ACCEL ||
+                     sp.stream_type() == RS2_STREAM_GYRO;
       }
     }
     if (p.imu == RealSenseParams::Imu::Required && !has_motion) {
-      throw InputError("realsense:" + serial + ": imu=1 requested but this device has no motion module");
+      throw InputError("realsense:" + serial +
+                       ": imu=1 requested but this device has no motion module");
     }
     const bool imu = has_motion && p.imu != RealSenseParams::Imu::Off;
 
@@ -398,20 +420,26 @@ CameraStreams open_realsense(const RealSenseParams& p, LogSink* log) {
     const rs2::pipeline_profile profile = start_pipeline(dev->pipe, cfg, sh);
     dev->started = true;
 
-    const double scale = p.depth ? static_cast<double>(profile.get_device().first<rs2::depth_sensor>().get_depth_scale()) : 0.001;
+    const double scale =
+        p.depth
+            ? static_cast<double>(profile.get_device().first<rs2::depth_sensor>().get_depth_scale())
+            : 0.001;
     const std::string name = "realsense:" + serial;
     const cv::Size size(p.width, p.height);
     CameraStreams out;
     if (p.depth) {
-      out.depth = std::make_unique<RealSenseStream>(dev, sh, kDepth, StreamKind::Depth, size, scale, name);
+      out.depth =
+          std::make_unique<RealSenseStream>(dev, sh, kDepth, StreamKind::Depth, size, scale, name);
       out.depth_hz = p.fps;
     }
     if (p.color) {
-      out.color = std::make_unique<RealSenseStream>(dev, sh, kColor, StreamKind::Color, size, scale, name);
+      out.color =
+          std::make_unique<RealSenseStream>(dev, sh, kColor, StreamKind::Color, size, scale, name);
       out.color_hz = p.fps;
     }
     if (p.ir) {
-      out.stereo = std::make_unique<RealSenseStream>(dev, sh, kStereo, StreamKind::Stereo, size, scale, name);
+      out.stereo = std::make_unique<RealSenseStream>(dev, sh, kStereo, StreamKind::Stereo, size,
+                                                     scale, name);
       out.stereo_hz = p.fps;
     }
     if (imu) {
@@ -426,8 +454,8 @@ CameraStreams open_realsense(const RealSenseParams& p, LogSink* log) {
     log_to(log, LogLevel::Info, "camera", os.str());
     return out;
   } catch (const rs2::error& e) {
-    throw InputError("realsense:" + serial + ": " + e.get_failed_function() + "(" + e.get_failed_args() +
-                     "): " + e.what() + " (requested " + mode_text(p) + ")");
+    throw InputError("realsense:" + serial + ": " + e.get_failed_function() + "(" +
+                     e.get_failed_args() + "): " + e.what() + " (requested " + mode_text(p) + ")");
   }
 }
 

@@ -17,8 +17,8 @@ struct RealSenseParams {
   int fps = 30;        ///< frames per second of the video streams
   bool color = true;   ///< colour stream (BGR8)
   bool depth = true;   ///< depth stream (Z16 -> metres with the device's depth scale)
-  bool ir = false;     ///< left/right infrared pair (Y8) as the Stereo stream; rectified by the device
-  bool align = true;   ///< align depth to colour (rs2::align) when both are on
+  bool ir = false;  ///< left/right infrared pair (Y8) as the Stereo stream; rectified by the device
+  bool align = true;  ///< align depth to colour (rs2::align) when both are on
   enum class Imu { Off, IfPresent, Required } imu = Imu::IfPresent;  ///< accel + gyro of D435i/D455
 };
 

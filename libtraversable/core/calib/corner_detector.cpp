@@ -4,9 +4,9 @@
 #include <opencv2/imgproc.hpp>
 #include <sstream>
 
+#include "calib_text.hpp"
 #include "traversable/errors.hpp"
 #include "traversable/rig_calibration.hpp"
-#include "calib_text.hpp"
 
 namespace trav::calibration {
 

@@ -7,8 +7,9 @@
 // rotation and u together from the best direction (cv::LMSolver); (4) observability: the same
 // refinement from the best direction more than 20 deg away must come back to the first solution or
 // fit clearly worse, else a second rotation explains the readings as well and none is written.
-// The search and the model are hand-written: OpenCV and Eigen solve Wahba's problem for known vector
-// pairs, not with one unknown direction shared by all pairs; the refinement is OpenCV's LMSolver.
+// The search and the model are hand-written: OpenCV and Eigen solve Wahba's problem for known
+// vector pairs, not with one unknown direction shared by all pairs; the refinement is OpenCV's
+// LMSolver.
 
 #include <algorithm>
 #include <cmath>
@@ -77,7 +78,9 @@ class AlignmentCost : public cv::LMSolver::Callback {
     e1_ = cv::normalize(u0.cross(helper));
     e2_ = u0.cross(e1_);
   }
-  cv::Vec3d direction(const double* p) const { return cv::normalize(u0_ + p[3] * e1_ + p[4] * e2_); }
+  cv::Vec3d direction(const double* p) const {
+    return cv::normalize(u0_ + p[3] * e1_ + p[4] * e2_);
+  }
   static cv::Matx33d rotation(const double* p) {
     cv::Matx33d R;
     cv::Rodrigues(cv::Vec3d(p[0], p[1], p[2]), R);
@@ -110,7 +113,8 @@ class AlignmentCost : public cv::LMSolver::Callback {
         q[j] -= 2 * h;
         residuals(q, minus.data());
         for (int i = 0; i < m; ++i)
-          Jm.at<double>(i, j) = (plus[static_cast<std::size_t>(i)] - minus[static_cast<std::size_t>(i)]) / (2 * h);
+          Jm.at<double>(i, j) =
+              (plus[static_cast<std::size_t>(i)] - minus[static_cast<std::size_t>(i)]) / (2 * h);
       }
     }
     return true;
@@ -208,7 +212,8 @@ ImuAlignment align_imu_to_camera(const MonoCalibrator::Result& camera,
   out.residual_max_deg = fit.max_deg;
   for (std::size_t i = 0; i < pairs.size(); ++i) {
     for (std::size_t j = i + 1; j < pairs.size(); ++j) {
-      out.spread_deg = std::max(out.spread_deg, angle_deg(pairs[i].R_board * fit.u, pairs[j].R_board * fit.u));
+      out.spread_deg =
+          std::max(out.spread_deg, angle_deg(pairs[i].R_board * fit.u, pairs[j].R_board * fit.u));
     }
   }
   std::ostringstream os;

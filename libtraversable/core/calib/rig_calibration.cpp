@@ -6,8 +6,8 @@
 #include <set>
 #include <sstream>
 
-#include "traversable/errors.hpp"
 #include "calib_text.hpp"
+#include "traversable/errors.hpp"
 
 namespace trav::calibration {
 

@@ -16,7 +16,8 @@ namespace {
 double largest_motion(const std::vector<cv::Point2f>& a, const std::vector<cv::Point2f>& b) {
   if (a.empty() || a.size() != b.size()) return INFINITY;
   double m = 0.0;
-  for (std::size_t i = 0; i < a.size(); ++i) m = std::max(m, static_cast<double>(cv::norm(a[i] - b[i])));
+  for (std::size_t i = 0; i < a.size(); ++i)
+    m = std::max(m, static_cast<double>(cv::norm(a[i] - b[i])));
   return m;
 }
 
@@ -26,9 +27,11 @@ std::vector<std::string> ViewCollector::Params::validate() const {
   std::vector<std::string> p = detector.validate();
   for (const std::string& q : coverage.validate()) p.push_back(q);
   if (still_frames < 1 || still_frames > 300)
-    p.push_back(detail::kv("ViewCollector::Params::still_frames", still_frames) + ": must be in [1, 300]");
+    p.push_back(detail::kv("ViewCollector::Params::still_frames", still_frames) +
+                ": must be in [1, 300]");
   if (!(still_px > 0.0 && still_px <= 50.0))
-    p.push_back(detail::kv("ViewCollector::Params::still_px", still_px) + ": must be in (0, 50] px");
+    p.push_back(detail::kv("ViewCollector::Params::still_px", still_px) +
+                ": must be in (0, 50] px");
   return p;
 }
 

@@ -29,9 +29,9 @@ void check(const cv::Mat& m, int type, cv::Size size, const char* what) {
   if (m.empty()) return;
   if (m.type() != type || m.size() != size) {
     std::ostringstream os;
-    os << "DepthDisparityFusion: " << what << " must be " << (type == CV_32FC1 ? "CV_32FC1" : "CV_8UC1")
-       << " " << size.width << "x" << size.height << ", got type " << m.type() << " " << m.cols << "x"
-       << m.rows;
+    os << "DepthDisparityFusion: " << what << " must be "
+       << (type == CV_32FC1 ? "CV_32FC1" : "CV_8UC1") << " " << size.width << "x" << size.height
+       << ", got type " << m.type() << " " << m.cols << "x" << m.rows;
     throw InputError(os.str());
   }
 }
@@ -56,8 +56,10 @@ void DepthDisparityFusion::operator()(const Input& in, Result& out) const {
   for (int v = 0; v < size.height; ++v) {
     const float* a = in.sensor.empty() ? nullptr : in.sensor.ptr<float>(v);
     const float* b = in.stereo.empty() ? nullptr : in.stereo.ptr<float>(v);
-    const std::uint8_t* fa = in.sensor_filled.empty() ? nullptr : in.sensor_filled.ptr<std::uint8_t>(v);
-    const std::uint8_t* fb = in.stereo_filled.empty() ? nullptr : in.stereo_filled.ptr<std::uint8_t>(v);
+    const std::uint8_t* fa =
+        in.sensor_filled.empty() ? nullptr : in.sensor_filled.ptr<std::uint8_t>(v);
+    const std::uint8_t* fb =
+        in.stereo_filled.empty() ? nullptr : in.stereo_filled.ptr<std::uint8_t>(v);
     float* d = out.depth.ptr<float>(v);
     std::uint8_t* s = out.source.ptr<std::uint8_t>(v);
     for (int u = 0; u < size.width; ++u) {

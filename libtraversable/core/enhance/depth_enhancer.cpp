@@ -105,11 +105,13 @@ std::string clipped_eye(const cv::Mat& left, const cv::Mat& right, float max_fra
     std::ostringstream os;
     os.precision(3);
     if (fd > max_fraction) {
-      os << name << " stereo image is black: " << 100.0 * fd << " % of pixels <= 8 (covered lens or dead camera)";
+      os << name << " stereo image is black: " << 100.0 * fd
+         << " % of pixels <= 8 (covered lens or dead camera)";
       return os.str();
     }
     if (fb > max_fraction) {
-      os << name << " stereo image is saturated: " << 100.0 * fb << " % of pixels >= 247 (sun in the lens?)";
+      os << name << " stereo image is saturated: " << 100.0 * fb
+         << " % of pixels >= 247 (sun in the lens?)";
       return os.str();
     }
   }
@@ -140,13 +142,17 @@ StereoRectifier::StereoRectifier(const StereoCalibration& s) {
   const cv::Mat K1(s.left_raw.K()), K2(s.right_raw.K());
   cv::Rect roi1, roi2;
   cv::stereoRectify(K1, dist_of(s.left_raw), K2, dist_of(s.right_raw), input_size_, cv::Mat(R),
-                    cv::Mat(t), R1, R2, P1, P2, Q, cv::CALIB_ZERO_DISPARITY, 0.0, out_size, &roi1, &roi2);
+                    cv::Mat(t), R1, R2, P1, P2, Q, cv::CALIB_ZERO_DISPARITY, 0.0, out_size, &roi1,
+                    &roi2);
   // A raw calibration that cannot be rectified into a horizontal pair with overlapping views is a
   // configuration error: matching its images would give garbage disparity, never an honest "none".
   std::vector<std::string> problems;
-  if (!P1.empty() && !P2.empty() && std::abs(P2.at<double>(1, 3)) > 1e-6 * std::abs(P2.at<double>(0, 0)) &&
+  if (!P1.empty() && !P2.empty() &&
+      std::abs(P2.at<double>(1, 3)) > 1e-6 * std::abs(P2.at<double>(0, 0)) &&
       std::abs(P2.at<double>(1, 3)) > std::abs(P2.at<double>(0, 3))) {
-    problems.push_back("stereo: the raw pair is vertical (t_right_left mostly along y): only horizontal pairs are matched");
+    problems.push_back(
+        "stereo: the raw pair is vertical (t_right_left mostly along y): only horizontal pairs are "
+        "matched");
   }
   const double area = static_cast<double>(out_size.area());
   const double valid = std::min(roi1.area(), roi2.area()) / (area > 0 ? area : 1.0);
@@ -154,17 +160,22 @@ StereoRectifier::StereoRectifier(const StereoCalibration& s) {
     std::ostringstream os;
     os.precision(3);
     os << "stereo: rectification leaves " << 100.0 * valid
-       << " % of the image valid in both views (R_right_left / t_right_left do not describe overlapping cameras)";
+       << " % of the image valid in both views (R_right_left / t_right_left do not describe "
+          "overlapping cameras)";
     problems.push_back(os.str());
   }
   if (!(P1.at<double>(0, 0) > 0.0) || !std::isfinite(P1.at<double>(0, 0)) ||
       !(-P2.at<double>(0, 3) / P2.at<double>(0, 0) > 0.0)) {
-    problems.push_back("stereo: rectification gives no positive focal length and baseline (is the right camera on the right?)");
+    problems.push_back(
+        "stereo: rectification gives no positive focal length and baseline (is the right camera on "
+        "the right?)");
   }
   throw_if_problems("StereoRectifier", problems);
   // Fixed-point maps (CV_16SC2 + CV_16UC1): the fastest form for cv::remap.
-  cv::initUndistortRectifyMap(K1, dist_of(s.left_raw), R1, P1, out_size, CV_16SC2, map_l1_, map_l2_);
-  cv::initUndistortRectifyMap(K2, dist_of(s.right_raw), R2, P2, out_size, CV_16SC2, map_r1_, map_r2_);
+  cv::initUndistortRectifyMap(K1, dist_of(s.left_raw), R1, P1, out_size, CV_16SC2, map_l1_,
+                              map_l2_);
+  cv::initUndistortRectifyMap(K2, dist_of(s.right_raw), R2, P2, out_size, CV_16SC2, map_r1_,
+                              map_r2_);
   R1.copyTo(cv::Mat(R1_));
   rectified_.width = out_size.width;
   rectified_.height = out_size.height;
@@ -184,8 +195,10 @@ void StereoRectifier::operator()(const cv::Mat& left, const cv::Mat& right, cv::
     right_rect = right;
     return;
   }
-  cv::remap(left, left_rect, map_l1_, map_l2_, cv::INTER_LINEAR, cv::BORDER_CONSTANT, cv::Scalar(0));
-  cv::remap(right, right_rect, map_r1_, map_r2_, cv::INTER_LINEAR, cv::BORDER_CONSTANT, cv::Scalar(0));
+  cv::remap(left, left_rect, map_l1_, map_l2_, cv::INTER_LINEAR, cv::BORDER_CONSTANT,
+            cv::Scalar(0));
+  cv::remap(right, right_rect, map_r1_, map_r2_, cv::INTER_LINEAR, cv::BORDER_CONSTANT,
+            cv::Scalar(0));
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -193,9 +206,12 @@ void StereoRectifier::operator()(const cv::Mat& left, const cv::Mat& right, cv::
 
 const char* to_string(DepthEnhancer::Mode mode) {
   switch (mode) {
-    case DepthEnhancer::Mode::Sensor: return "sensor";
-    case DepthEnhancer::Mode::Stereo: return "stereo";
-    case DepthEnhancer::Mode::Dual: return "dual";
+    case DepthEnhancer::Mode::Sensor:
+      return "sensor";
+    case DepthEnhancer::Mode::Stereo:
+      return "stereo";
+    case DepthEnhancer::Mode::Dual:
+      return "dual";
   }
   return "?";
 }
@@ -204,7 +220,8 @@ DepthEnhancer::Mode depth_enhancer_mode(const std::string& name) {
   if (name == "sensor" || name == "structure") return DepthEnhancer::Mode::Sensor;
   if (name == "stereo") return DepthEnhancer::Mode::Stereo;
   if (name == "dual") return DepthEnhancer::Mode::Dual;
-  throw ConfigError("DepthEnhancer mode \"" + name + "\": must be one of sensor, structure, stereo, dual");
+  throw ConfigError("DepthEnhancer mode \"" + name +
+                    "\": must be one of sensor, structure, stereo, dual");
 }
 
 std::vector<std::string> DepthEnhancer::Params::validate() const {
@@ -279,14 +296,16 @@ void DepthEnhancer::init(const Calibration& calib) {
   if (params_.mode != Mode::Sensor) {
     const std::string mode = to_string(params_.mode);
     for (auto& s : check_stereo(calib.stereo)) problems.push_back(s + " (mode " + mode + ")");
-    if (matcher_ == nullptr) problems.push_back("mode " + mode + " needs a StereoMatcher, got none");
+    if (matcher_ == nullptr)
+      problems.push_back("mode " + mode + " needs a StereoMatcher, got none");
     throw_if_problems("DepthEnhancer", problems);
     rectifier_ = std::make_unique<StereoRectifier>(calib.stereo);
     const CameraIntrinsics& K = rectifier_->rectified();
     if (matcher_->max_disparity() >= K.width) {
       std::ostringstream os;
-      os << "matcher " << matcher_->name() << ": disparity range [" << matcher_->min_disparity() << ", "
-         << matcher_->max_disparity() << "] px does not fit the rectified width " << K.width << " px";
+      os << "matcher " << matcher_->name() << ": disparity range [" << matcher_->min_disparity()
+         << ", " << matcher_->max_disparity() << "] px does not fit the rectified width " << K.width
+         << " px";
       problems.push_back(os.str());
     }
     // T_color_left maps the rectified left camera to colour. With raw calibration it is taken to
@@ -323,7 +342,8 @@ void DepthEnhancer::operator()(const FrameSet& frame, Workspace& ws, Result& out
                                       ", calibration says " + std::to_string(csize.width) + "x" +
                                       std::to_string(csize.height) + " CV_8UC3");
   bool use_sensor = params_.mode != Mode::Stereo && !frame.depth.empty();
-  bool use_stereo = params_.mode != Mode::Sensor && !frame.ir_left.empty() && !frame.ir_right.empty();
+  bool use_stereo =
+      params_.mode != Mode::Sensor && !frame.ir_left.empty() && !frame.ir_right.empty();
   if (use_sensor && (frame.depth.type() != CV_32FC1 || frame.depth.size() != csize)) {
     if (params_.mode == Mode::Sensor)
       return fail(Status::BadFrame, "depth image is " + detail::mat_str(frame.depth) +
@@ -352,10 +372,13 @@ void DepthEnhancer::operator()(const FrameSet& frame, Workspace& ws, Result& out
       use_stereo = false;
     }
   }
-  if (params_.mode == Mode::Sensor && !use_sensor) return fail(Status::BadFrame, "no depth image (sensor mode)");
-  if (params_.mode == Mode::Stereo && !use_stereo) return fail(Status::BadFrame, "no stereo pair (stereo mode)");
+  if (params_.mode == Mode::Sensor && !use_sensor)
+    return fail(Status::BadFrame, "no depth image (sensor mode)");
+  if (params_.mode == Mode::Stereo && !use_stereo)
+    return fail(Status::BadFrame, "no stereo pair (stereo mode)");
   if (params_.mode == Mode::Dual) {
-    if (!use_sensor && !use_stereo) return fail(Status::BadFrame, "neither depth nor a stereo pair (dual mode)");
+    if (!use_sensor && !use_stereo)
+      return fail(Status::BadFrame, "neither depth nor a stereo pair (dual mode)");
     if (!use_sensor) note("no depth image: stereo only");
     if (!use_stereo) note("no stereo pair: sensor only");
   }
@@ -381,7 +404,8 @@ void DepthEnhancer::operator()(const FrameSet& frame, Workspace& ws, Result& out
         n_disp += ok;
       }
     }
-    out.density.stereo_left = static_cast<float>(n_disp) / static_cast<float>(out.disparity.total());
+    out.density.stereo_left =
+        static_cast<float>(n_disp) / static_cast<float>(out.disparity.total());
     if (identity_registration_) {
       stereo_depth = &ws.stereo_depth_left;
     } else {
@@ -402,8 +426,10 @@ void DepthEnhancer::operator()(const FrameSet& frame, Workspace& ws, Result& out
 
   // Guide: colour, else the left rectified grey image when it is the colour camera's grid.
   const cv::Mat* guide = nullptr;
-  if (has_color) guide = &frame.color;
-  else if (use_stereo && identity_registration_) guide = &ws.left_rect;
+  if (has_color)
+    guide = &frame.color;
+  else if (use_stereo && identity_registration_)
+    guide = &ws.left_rect;
   if (params_.densify && guide != nullptr) {
     densifier_({ws.fused.depth, *guide, ws.fused.source}, ws.densifier, ws.densified);
     cv::swap(out.depth, ws.densified.depth);

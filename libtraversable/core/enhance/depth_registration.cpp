@@ -11,8 +11,8 @@
 
 #include <opencv2/core/hal/intrin.hpp>
 
-#include "traversable/errors.hpp"
 #include "mat_util.hpp"
+#include "traversable/errors.hpp"
 
 namespace trav {
 
@@ -27,8 +27,8 @@ std::string field(const char* name, double value) {
 void check_intrinsics(const CameraIntrinsics& K, const char* which) {
   if (K.width <= 0 || K.height <= 0 || !(K.fx > 0.0) || !(K.fy > 0.0)) {
     std::ostringstream os;
-    os << "DepthRegistration: intrinsics " << which << " (" << K.width << "x" << K.height
-       << ", fx " << K.fx << ", fy " << K.fy << ") must have a positive size and focal lengths";
+    os << "DepthRegistration: intrinsics " << which << " (" << K.width << "x" << K.height << ", fx "
+       << K.fx << ", fy " << K.fy << ") must have a positive size and focal lengths";
     throw InputError(os.str());
   }
 }
@@ -61,8 +61,7 @@ void update_rays(const CameraIntrinsics& K, DepthRegistration::Workspace& ws) {
     for (int v = 0; v < ha; ++v) {
       auto* r = ws.rays.ptr<cv::Vec2f>(v);
       const float ry = static_cast<float>((v - K.cy) / K.fy);
-      for (int u = 0; u < wa; ++u)
-        r[u] = cv::Vec2f(static_cast<float>((u - K.cx) / K.fx), ry);
+      for (int u = 0; u < wa; ++u) r[u] = cv::Vec2f(static_cast<float>((u - K.cx) / K.fx), ry);
     }
     ws.rays_key = key;
     ws.rays_size = cv::Size(wa, ha);
@@ -101,8 +100,8 @@ int close_cracks(const cv::Mat& zbuf, float tol, cv::Mat& depth, cv::Mat& filled
       // Of the pairs that close the pixel (left/right, up/down, and the diagonals for where a
       // row crack crosses a column crack) the nearest wins, as in the z-buffer: a pair of
       // background points leaked through two cracks must not beat the foreground.
-      const float pairs[4][2] = {{mid[u - 1], mid[u + 1]}, {up[u], dn[u]},
-                                 {up[u - 1], dn[u + 1]}, {up[u + 1], dn[u - 1]}};
+      const float pairs[4][2] = {
+          {mid[u - 1], mid[u + 1]}, {up[u], dn[u]}, {up[u - 1], dn[u + 1]}, {up[u + 1], dn[u - 1]}};
       float best = 0.f;
       for (const auto& pr : pairs) {
         if (!closes(pr[0], pr[1], c)) continue;
@@ -123,7 +122,8 @@ int close_cracks(const cv::Mat& zbuf, float tol, cv::Mat& depth, cv::Mat& filled
 void DepthRegistration::operator()(const Input& in, Workspace& ws, Result& out) const {
   check_intrinsics(in.K_a, "K_a");
   check_intrinsics(in.K_b, "K_b");
-  if (in.depth.type() != CV_32FC1 || in.depth.cols != in.K_a.width || in.depth.rows != in.K_a.height) {
+  if (in.depth.type() != CV_32FC1 || in.depth.cols != in.K_a.width ||
+      in.depth.rows != in.K_a.height) {
     std::ostringstream os;
     os << "DepthRegistration: depth must be CV_32FC1 " << in.K_a.width << "x" << in.K_a.height
        << " (K_a), got type " << in.depth.type() << " " << in.depth.cols << "x" << in.depth.rows;

@@ -25,7 +25,8 @@ std::string field(const char* name, double value) {
 }
 
 // Channels of the product image whose box means the guided filter needs (He 2013, Eq. 19-21):
-// mean I (3), mean p_num, mean p_den, mean I I^T (6, upper triangle), mean I p_num (3), mean I p_den (3).
+// mean I (3), mean p_num, mean p_den, mean I I^T (6, upper triangle), mean I p_num (3), mean I
+// p_den (3).
 constexpr int kStats = 17;
 // Coefficients per window: a_num (3), b_num, a_den (3), b_den.
 constexpr int kCoef = 8;
@@ -34,19 +35,24 @@ constexpr int kCoef = 8;
 
 std::vector<std::string> GuidedDensifier::Params::validate() const {
   std::vector<std::string> p;
-  if (radius_px < 2 || radius_px > 128) p.push_back(field("radius_px", radius_px) + "must be in [2, 128]");
-  if (subsample < 1 || subsample > 8) p.push_back(field("subsample", subsample) + "must be in [1, 8]");
+  if (radius_px < 2 || radius_px > 128)
+    p.push_back(field("radius_px", radius_px) + "must be in [2, 128]");
+  if (subsample < 1 || subsample > 8)
+    p.push_back(field("subsample", subsample) + "must be in [1, 8]");
   else if (radius_px / subsample < 1)
-    p.push_back(field("radius_px", radius_px) + "must be >= subsample (" + std::to_string(subsample) + ")");
+    p.push_back(field("radius_px", radius_px) + "must be >= subsample (" +
+                std::to_string(subsample) + ")");
   if (!(eps > 0.f)) p.push_back(field("eps", eps) + "must be > 0");
   if (!(min_confidence > 0.f && min_confidence <= 1.f))
     p.push_back(field("min_confidence", min_confidence) + "must be in (0, 1]");
   if (!(edge_sigma >= 0.f)) p.push_back(field("edge_sigma", edge_sigma) + "must be >= 0");
   if (!(range_limit_m >= 0.f)) p.push_back(field("range_limit_m", range_limit_m) + "must be >= 0");
   if (!(range_guard_m >= 0.f)) p.push_back(field("range_guard_m", range_guard_m) + "must be >= 0");
-  if (max_fill_radius_px < 0) p.push_back(field("max_fill_radius_px", max_fill_radius_px) + "must be >= 0");
+  if (max_fill_radius_px < 0)
+    p.push_back(field("max_fill_radius_px", max_fill_radius_px) + "must be >= 0");
   if (!(min_depth_m > 0.f)) p.push_back(field("min_depth_m", min_depth_m) + "must be > 0");
-  if (!(max_depth_m > min_depth_m)) p.push_back(field("max_depth_m", max_depth_m) + "must be > min_depth_m");
+  if (!(max_depth_m > min_depth_m))
+    p.push_back(field("max_depth_m", max_depth_m) + "must be > min_depth_m");
   return p;
 }
 
@@ -102,10 +108,23 @@ void window_stats(int wl, int hl, Workspace& ws) {
     for (int x = 0; x < wl; ++x, st += kStats) {
       const float b = g[3 * x] * k255, gr = g[3 * x + 1] * k255, r = g[3 * x + 2] * k255;
       const float pn = p[2 * x], pd = p[2 * x + 1];
-      st[0] = r; st[1] = gr; st[2] = b; st[3] = pn; st[4] = pd;
-      st[5] = r * r; st[6] = r * gr; st[7] = r * b; st[8] = gr * gr; st[9] = gr * b; st[10] = b * b;
-      st[11] = r * pn; st[12] = gr * pn; st[13] = b * pn;
-      st[14] = r * pd; st[15] = gr * pd; st[16] = b * pd;
+      st[0] = r;
+      st[1] = gr;
+      st[2] = b;
+      st[3] = pn;
+      st[4] = pd;
+      st[5] = r * r;
+      st[6] = r * gr;
+      st[7] = r * b;
+      st[8] = gr * gr;
+      st[9] = gr * b;
+      st[10] = b * b;
+      st[11] = r * pn;
+      st[12] = gr * pn;
+      st[13] = b * pn;
+      st[14] = r * pd;
+      st[15] = gr * pd;
+      st[16] = b * pd;
     }
   }
 }
@@ -123,8 +142,10 @@ void window_coefficients(const Params& P, int wl, int hl, Workspace& ws) {
       const float srr = m[5] - mr * mr + eps, srg = m[6] - mr * mg, srb = m[7] - mr * mb;
       const float sgg = m[8] - mg * mg + eps, sgb = m[9] - mg * mb, sbb = m[10] - mb * mb + eps;
       // Symmetric 3x3 inverse by cofactors (positive definite thanks to eps).
-      const float i00 = sgg * sbb - sgb * sgb, i01 = srb * sgb - srg * sbb, i02 = srg * sgb - srb * sgg;
-      const float i11 = srr * sbb - srb * srb, i12 = srg * srb - srr * sgb, i22 = srr * sgg - srg * srg;
+      const float i00 = sgg * sbb - sgb * sgb, i01 = srb * sgb - srg * sbb,
+                  i02 = srg * sgb - srb * sgg;
+      const float i11 = srr * sbb - srb * srb, i12 = srg * srb - srr * sgb,
+                  i22 = srr * sgg - srg * srg;
       const float inv_det = 1.f / (srr * i00 + srg * i01 + srb * i02);
       const float cn0 = m[11] - mr * mpn, cn1 = m[12] - mg * mpn, cn2 = m[13] - mb * mpn;
       const float cd0 = m[14] - mr * mpd, cd1 = m[15] - mg * mpd, cd2 = m[16] - mb * mpd;
@@ -134,8 +155,14 @@ void window_coefficients(const Params& P, int wl, int hl, Workspace& ws) {
       const float ad0 = (i00 * cd0 + i01 * cd1 + i02 * cd2) * inv_det;
       const float ad1 = (i01 * cd0 + i11 * cd1 + i12 * cd2) * inv_det;
       const float ad2 = (i02 * cd0 + i12 * cd1 + i22 * cd2) * inv_det;
-      c[0] = an0; c[1] = an1; c[2] = an2; c[3] = mpn - (an0 * mr + an1 * mg + an2 * mb);
-      c[4] = ad0; c[5] = ad1; c[6] = ad2; c[7] = mpd - (ad0 * mr + ad1 * mg + ad2 * mb);
+      c[0] = an0;
+      c[1] = an1;
+      c[2] = an2;
+      c[3] = mpn - (an0 * mr + an1 * mg + an2 * mb);
+      c[4] = ad0;
+      c[5] = ad1;
+      c[6] = ad2;
+      c[7] = mpd - (ad0 * mr + ad1 * mg + ad2 * mb);
     }
   }
 }
@@ -167,14 +194,15 @@ void reach_and_bounds(const Params& P, int wl, int hl, int rl, Workspace& ws) {
       hi[x] = z;
     }
   }
-  if (ws.support_kernel.rows != 4 * rl + 1) ws.support_kernel = cv::Mat::ones(4 * rl + 1, 4 * rl + 1, CV_8UC1);
+  if (ws.support_kernel.rows != 4 * rl + 1)
+    ws.support_kernel = cv::Mat::ones(4 * rl + 1, 4 * rl + 1, CV_8UC1);
   cv::erode(ws.zmin_lo, ws.zmin_lo, ws.support_kernel, cv::Point(-1, -1), 1, cv::BORDER_REPLICATE);
   cv::dilate(ws.zmax_lo, ws.zmax_lo, ws.support_kernel, cv::Point(-1, -1), 1, cv::BORDER_REPLICATE);
 
   const int kr = (P.max_fill_radius_px + s - 1) / s;
   if (ws.kernel.rows != 2 * kr + 1) ws.kernel = cv::Mat::ones(2 * kr + 1, 2 * kr + 1, CV_8UC1);
-  cv::dilate(ws.any_lo, ws.reach, ws.kernel, cv::Point(-1, -1), 1, cv::BORDER_CONSTANT, cv::Scalar(0));
-
+  cv::dilate(ws.any_lo, ws.reach, ws.kernel, cv::Point(-1, -1), 1, cv::BORDER_CONSTANT,
+             cv::Scalar(0));
 }
 
 // 5. Holes filled (He & Sun 2015, Alg. 2: f_upsample): bilinear taps of the coefficient maps,
@@ -191,20 +219,21 @@ int fill_holes(const Params& P, const cv::Mat& guide_full, int wl, int hl, Works
   ws.x0.resize(static_cast<std::size_t>(W));
   ws.wx.resize(static_cast<std::size_t>(W));
   for (int u = 0; u < W; ++u) {
-    const float xf = std::clamp((static_cast<float>(u) + 0.5f) * sx - 0.5f, 0.f, static_cast<float>(wl - 1));
+    const float xf =
+        std::clamp((static_cast<float>(u) + 0.5f) * sx - 0.5f, 0.f, static_cast<float>(wl - 1));
     const int x0 = std::min(static_cast<int>(xf), std::max(0, wl - 2));
     ws.x0[static_cast<std::size_t>(u)] = x0;
     ws.wx[static_cast<std::size_t>(u)] = wl > 1 ? xf - static_cast<float>(x0) : 0.f;
   }
   const float min_conf = P.min_confidence;
-  const float far_guard = P.range_limit_m > 0.f ? P.range_limit_m - P.range_guard_m
-                                                      : std::numeric_limits<float>::max();
-  const float inv_sigma2 =
-      P.edge_sigma > 0.f ? 1.f / (P.edge_sigma * P.edge_sigma) : 0.f;
+  const float far_guard =
+      P.range_limit_m > 0.f ? P.range_limit_m - P.range_guard_m : std::numeric_limits<float>::max();
+  const float inv_sigma2 = P.edge_sigma > 0.f ? 1.f / (P.edge_sigma * P.edge_sigma) : 0.f;
   const int x1_off = wl > 1 ? kCoef : 0;
   int filled = 0, reachable = 0;
   for (int v = 0; v < H; ++v) {
-    const float yf = std::clamp((static_cast<float>(v) + 0.5f) * sy - 0.5f, 0.f, static_cast<float>(hl - 1));
+    const float yf =
+        std::clamp((static_cast<float>(v) + 0.5f) * sy - 0.5f, 0.f, static_cast<float>(hl - 1));
     const int y0 = std::min(static_cast<int>(yf), std::max(0, hl - 2));
     const int y1 = std::min(y0 + 1, hl - 1);
     const float wy = yf - static_cast<float>(y0);
@@ -244,7 +273,8 @@ int fill_holes(const Params& P, const cv::Mat& guide_full, int wl, int hl, Works
       const float* a10 = c1 + x0 * kCoef;
       float k[kCoef];
       for (int i = 0; i < kCoef; ++i)
-        k[i] = (w[0] * a00[i] + w[1] * a00[x1_off + i] + w[2] * a10[i] + w[3] * a10[x1_off + i]) / wsum;
+        k[i] = (w[0] * a00[i] + w[1] * a00[x1_off + i] + w[2] * a10[i] + w[3] * a10[x1_off + i]) /
+               wsum;
       const float num = k[0] * r + k[1] * gr + k[2] * b + k[3];
       const float den = k[4] * r + k[5] * gr + k[6] * b + k[7];
       if (!(den >= min_conf)) continue;
@@ -265,10 +295,12 @@ int fill_holes(const Params& P, const cv::Mat& guide_full, int wl, int hl, Works
 void GuidedDensifier::operator()(const Input& in, Workspace& ws, Result& out) const {
   if (in.depth.type() != CV_32FC1 || in.depth.empty())
     throw InputError("GuidedDensifier: depth must be a non-empty CV_32FC1 image");
-  if ((in.guide.type() != CV_8UC3 && in.guide.type() != CV_8UC1) || in.guide.size() != in.depth.size()) {
+  if ((in.guide.type() != CV_8UC3 && in.guide.type() != CV_8UC1) ||
+      in.guide.size() != in.depth.size()) {
     std::ostringstream os;
-    os << "GuidedDensifier: guide must be CV_8UC3 or CV_8UC1 of the depth size " << in.depth.cols << "x"
-       << in.depth.rows << ", got type " << in.guide.type() << " " << in.guide.cols << "x" << in.guide.rows;
+    os << "GuidedDensifier: guide must be CV_8UC3 or CV_8UC1 of the depth size " << in.depth.cols
+       << "x" << in.depth.rows << ", got type " << in.guide.type() << " " << in.guide.cols << "x"
+       << in.guide.rows;
     throw InputError(os.str());
   }
   if (!in.source.empty() && (in.source.type() != CV_8UC1 || in.source.size() != in.depth.size()))

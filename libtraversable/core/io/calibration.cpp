@@ -1,4 +1,5 @@
-// calib.yaml: reading (cv::FileStorage behind io/yaml_guard.hpp, which says why), validation, writing, presets. Format: docs/formats.md.
+// calib.yaml: reading (cv::FileStorage behind io/yaml_guard.hpp, which says why), validation,
+// writing, presets. Format: docs/formats.md.
 
 #include "traversable/calibration.hpp"
 
@@ -47,7 +48,8 @@ bool finite(double v) { return std::isfinite(v); }
 // Largest |R^T R - I| accepted for a rotation typed by hand with ~4 significant digits.
 constexpr double kRotationTolerance = 1e-3;
 
-void check_rotation(const Eigen::Matrix3d& R, const std::string& key, std::vector<std::string>& problems) {
+void check_rotation(const Eigen::Matrix3d& R, const std::string& key,
+                    std::vector<std::string>& problems) {
   if (!R.allFinite()) {
     problems.push_back(key + ": must be finite");
     return;
@@ -62,7 +64,8 @@ void check_rotation(const Eigen::Matrix3d& R, const std::string& key, std::vecto
   }
 }
 
-void check_rigid(const Eigen::Matrix4d& T, const std::string& key, std::vector<std::string>& problems) {
+void check_rigid(const Eigen::Matrix4d& T, const std::string& key,
+                 std::vector<std::string>& problems) {
   if (!T.allFinite()) {
     problems.push_back(key + ": must be finite");
     return;
@@ -73,7 +76,8 @@ void check_rigid(const Eigen::Matrix4d& T, const std::string& key, std::vector<s
   check_rotation(T.topLeftCorner<3, 3>(), key + " rotation part", problems);
 }
 
-void check_range(const std::array<double, 2>& range, const std::string& key, std::vector<std::string>& problems) {
+void check_range(const std::array<double, 2>& range, const std::string& key,
+                 std::vector<std::string>& problems) {
   if (!(range[0] > 0.0 && range[1] > range[0] && range[1] <= 100.0)) {
     std::ostringstream os;
     os.precision(10);
@@ -90,22 +94,27 @@ std::string kv(const std::string& key, T value) {
   return os.str();
 }
 
-void check_intrinsics(const CameraIntrinsics& c, const std::string& p, std::vector<std::string>& problems) {
+void check_intrinsics(const CameraIntrinsics& c, const std::string& p,
+                      std::vector<std::string>& problems) {
   const std::string side = ": must be in [1, " + std::to_string(kMaxImageSide) + "] px";
   if (c.width <= 0 || c.width > kMaxImageSide) problems.push_back(kv(p + ".width", c.width) + side);
-  if (c.height <= 0 || c.height > kMaxImageSide) problems.push_back(kv(p + ".height", c.height) + side);
+  if (c.height <= 0 || c.height > kMaxImageSide)
+    problems.push_back(kv(p + ".height", c.height) + side);
   if (!(c.fx > 0.0) || !finite(c.fx)) problems.push_back(kv(p + ".fx", c.fx) + ": must be > 0 px");
   if (!(c.fy > 0.0) || !finite(c.fy)) problems.push_back(kv(p + ".fy", c.fy) + ": must be > 0 px");
   // The principal point range is only meaningful for a valid size (a bad size is reported above).
   if (!finite(c.cx) || (c.width > 0 && (c.cx < 0.0 || c.cx > c.width))) {
-    problems.push_back(kv(p + ".cx", c.cx) + ": must be inside the image [0, " + std::to_string(c.width) + "] px");
+    problems.push_back(kv(p + ".cx", c.cx) + ": must be inside the image [0, " +
+                       std::to_string(c.width) + "] px");
   }
   if (!finite(c.cy) || (c.height > 0 && (c.cy < 0.0 || c.cy > c.height))) {
-    problems.push_back(kv(p + ".cy", c.cy) + ": must be inside the image [0, " + std::to_string(c.height) + "] px");
+    problems.push_back(kv(p + ".cy", c.cy) + ": must be inside the image [0, " +
+                       std::to_string(c.height) + "] px");
   }
   static const char* const kDist[5] = {"k1", "k2", "p1", "p2", "k3"};
   for (int i = 0; i < 5; ++i) {
-    if (!finite(c.dist[static_cast<std::size_t>(i)])) problems.push_back(p + "." + kDist[i] + ": must be finite");
+    if (!finite(c.dist[static_cast<std::size_t>(i)]))
+      problems.push_back(p + "." + kDist[i] + ": must be finite");
   }
 }
 
@@ -119,7 +128,8 @@ class Reader {
   std::set<std::string> bad;
 
   // Reports keys of `map` not in `allowed`, and duplicated keys.
-  void check_keys(const cv::FileNode& map, const std::string& prefix, std::initializer_list<const char*> allowed) {
+  void check_keys(const cv::FileNode& map, const std::string& prefix,
+                  std::initializer_list<const char*> allowed) {
     std::set<std::string> seen;
     for (const std::string& k : map.keys()) {
       const std::string full = prefix.empty() ? k : prefix + "." + k;
@@ -140,8 +150,8 @@ class Reader {
   }
 
   // A section that must be a map. Returns false (and reports) if present but not a map.
-  bool section(const cv::FileNode& parent, const std::string& prefix, const char* key, bool required,
-               cv::FileNode& out) {
+  bool section(const cv::FileNode& parent, const std::string& prefix, const char* key,
+               bool required, cv::FileNode& out) {
     const std::string full = prefix.empty() ? key : prefix + "." + key;
     out = parent[key];
     if (out.empty() || out.isNone()) {
@@ -155,8 +165,8 @@ class Reader {
     return true;
   }
 
-  bool get_double(const cv::FileNode& map, const std::string& prefix, const char* key, bool required,
-                  double& out) {
+  bool get_double(const cv::FileNode& map, const std::string& prefix, const char* key,
+                  bool required, double& out) {
     const std::string full = prefix + "." + key;
     const cv::FileNode n = map[key];
     if (n.empty() || n.isNone()) {
@@ -173,7 +183,8 @@ class Reader {
     return true;
   }
 
-  bool get_int(const cv::FileNode& map, const std::string& prefix, const char* key, bool required, int& out) {
+  bool get_int(const cv::FileNode& map, const std::string& prefix, const char* key, bool required,
+               int& out) {
     const std::string full = prefix + "." + key;
     const cv::FileNode n = map[key];
     if (n.empty() || n.isNone()) {
@@ -207,7 +218,8 @@ class Reader {
     return -1;
   }
 
-  bool get_bool(const cv::FileNode& map, const std::string& prefix, const char* key, bool required, bool& out) {
+  bool get_bool(const cv::FileNode& map, const std::string& prefix, const char* key, bool required,
+                bool& out) {
     const std::string full = prefix + "." + key;
     const cv::FileNode n = map[key];
     if (n.empty() || n.isNone()) {
@@ -228,8 +240,8 @@ class Reader {
   }
 
   // A flow or block sequence of exactly `count` numbers, row-major.
-  bool get_numbers(const cv::FileNode& map, const std::string& prefix, const char* key, bool required,
-                   std::size_t count, double* out) {
+  bool get_numbers(const cv::FileNode& map, const std::string& prefix, const char* key,
+                   bool required, std::size_t count, double* out) {
     const std::string full = prefix + "." + key;
     const cv::FileNode n = map[key];
     if (n.empty() || n.isNone()) {
@@ -324,17 +336,21 @@ Calibration parse_root(Reader& r, const cv::FileNode& root) {
   }
 
   if (r.section(root, "", "depth", true, n)) {
-    r.check_keys(n, "depth", {"scale", "registered_to_color", TRAV_INTRINSIC_KEYS, "T_color_depth", "range_m"});
+    r.check_keys(n, "depth",
+                 {"scale", "registered_to_color", TRAV_INTRINSIC_KEYS, "T_color_depth", "range_m"});
     r.get_double(n, "depth", "scale", true, c.depth.scale);
-    const bool have_reg = r.get_bool(n, "depth", "registered_to_color", true, c.depth.registered_to_color);
+    const bool have_reg =
+        r.get_bool(n, "depth", "registered_to_color", true, c.depth.registered_to_color);
     // Depth in its own camera needs that camera and where it sits; registered depth may carry them
     // (they are kept for the record) but does not need them.
     const bool need_own = have_reg && !c.depth.registered_to_color;
     read_intrinsics(r, n, "depth", need_own, c.depth.intrinsics);
     double T[16];
-    if (r.get_numbers(n, "depth", "T_color_depth", need_own, 16, T)) c.depth.T_color_depth = to_matrix4(T);
+    if (r.get_numbers(n, "depth", "T_color_depth", need_own, 16, T))
+      c.depth.T_color_depth = to_matrix4(T);
     double range[2];
-    if (r.get_numbers(n, "depth", "range_m", false, 2, range)) c.depth.range_m = {range[0], range[1]};
+    if (r.get_numbers(n, "depth", "range_m", false, 2, range))
+      c.depth.range_m = {range[0], range[1]};
   } else {
     r.bad.insert("depth");
   }
@@ -342,8 +358,9 @@ Calibration parse_root(Reader& r, const cv::FileNode& root) {
   if (r.section(root, "", "stereo", false, n)) {
     StereoCalibration& s = c.stereo;
     s.present = true;
-    r.check_keys(n, "stereo", {"baseline", "width", "height", "fx", "fy", "cx", "cy", "T_color_left", "left",
-                               "right", "R_right_left", "t_right_left", "range_m", "kind"});
+    r.check_keys(n, "stereo",
+                 {"baseline", "width", "height", "fx", "fy", "cx", "cy", "T_color_left", "left",
+                  "right", "R_right_left", "t_right_left", "range_m", "kind"});
     r.get_double(n, "stereo", "baseline", true, s.baseline);
     r.get_int(n, "stereo", "width", true, s.rectified.width);
     r.get_int(n, "stereo", "height", true, s.rectified.height);
@@ -356,7 +373,8 @@ Calibration parse_root(Reader& r, const cv::FileNode& root) {
     double range[2];
     if (r.get_numbers(n, "stereo", "range_m", false, 2, range)) s.range_m = {range[0], range[1]};
     const int kind = r.get_word(n, "stereo", "kind", {"active", "passive"});
-    if (kind >= 0) s.kind = kind == 0 ? StereoCalibration::Kind::Active : StereoCalibration::Kind::Passive;
+    if (kind >= 0)
+      s.kind = kind == 0 ? StereoCalibration::Kind::Active : StereoCalibration::Kind::Passive;
     // Raw calibration: all four keys or none.
     const char* const raw_keys[4] = {"left", "right", "R_right_left", "t_right_left"};
     int raw_count = 0;
@@ -379,7 +397,8 @@ Calibration parse_root(Reader& r, const cv::FileNode& root) {
       double R[9];
       if (r.get_numbers(n, "stereo", "R_right_left", true, 9, R)) s.R_right_left = to_matrix3(R);
       double t[3];
-      if (r.get_numbers(n, "stereo", "t_right_left", true, 3, t)) s.t_right_left = Eigen::Vector3d(t[0], t[1], t[2]);
+      if (r.get_numbers(n, "stereo", "t_right_left", true, 3, t))
+        s.t_right_left = Eigen::Vector3d(t[0], t[1], t[2]);
     }
   }
 
@@ -398,8 +417,8 @@ Calibration parse_root(Reader& r, const cv::FileNode& root) {
   return c;
 }
 
-// True when the validation message `p` is about a key the reader already reported (or a key inside a
-// section that could not be read at all).
+// True when the validation message `p` is about a key the reader already reported (or a key inside
+// a section that could not be read at all).
 bool already_reported(const std::string& p, const std::set<std::string>& bad) {
   for (const std::string& b : bad) {
     if (p.compare(0, b.size(), b) != 0) continue;
@@ -412,7 +431,8 @@ bool already_reported(const std::string& p, const std::set<std::string>& bad) {
 
 void emit_intrinsics(std::ostringstream& os, const CameraIntrinsics& c, bool with_size) {
   if (with_size) os << "width: " << c.width << ", height: " << c.height << ", ";
-  os << "fx: " << fmt(c.fx) << ", fy: " << fmt(c.fy) << ", cx: " << fmt(c.cx) << ", cy: " << fmt(c.cy);
+  os << "fx: " << fmt(c.fx) << ", fy: " << fmt(c.fy) << ", cx: " << fmt(c.cx)
+     << ", cy: " << fmt(c.cy);
   if (c.has_distortion()) {
     os << ", k1: " << fmt(c.dist[0]) << ", k2: " << fmt(c.dist[1]) << ", p1: " << fmt(c.dist[2])
        << ", p2: " << fmt(c.dist[3]) << ", k3: " << fmt(c.dist[4]);
@@ -420,8 +440,8 @@ void emit_intrinsics(std::ostringstream& os, const CameraIntrinsics& c, bool wit
 }
 
 bool same_intrinsics(const CameraIntrinsics& a, const CameraIntrinsics& b) {
-  return a.width == b.width && a.height == b.height && a.fx == b.fx && a.fy == b.fy && a.cx == b.cx &&
-         a.cy == b.cy && a.dist == b.dist;
+  return a.width == b.width && a.height == b.height && a.fx == b.fx && a.fy == b.fy &&
+         a.cx == b.cx && a.cy == b.cy && a.dist == b.dist;
 }
 
 CameraIntrinsics intrinsics(int w, int h, double fx, double fy, double cx, double cy,
@@ -439,25 +459,30 @@ CameraIntrinsics intrinsics(int w, int h, double fx, double fy, double cx, doubl
 
 }  // namespace
 
-bool operator==(const CameraIntrinsics& a, const CameraIntrinsics& b) { return same_intrinsics(a, b); }
+bool operator==(const CameraIntrinsics& a, const CameraIntrinsics& b) {
+  return same_intrinsics(a, b);
+}
 
 bool operator==(const Calibration& a, const Calibration& b) {
   if (!same_intrinsics(a.color, b.color)) return false;
-  if (a.depth.scale != b.depth.scale || a.depth.registered_to_color != b.depth.registered_to_color ||
-      !same_intrinsics(a.depth.intrinsics, b.depth.intrinsics) || a.depth.T_color_depth != b.depth.T_color_depth ||
-      a.depth.range_m != b.depth.range_m) {
+  if (a.depth.scale != b.depth.scale ||
+      a.depth.registered_to_color != b.depth.registered_to_color ||
+      !same_intrinsics(a.depth.intrinsics, b.depth.intrinsics) ||
+      a.depth.T_color_depth != b.depth.T_color_depth || a.depth.range_m != b.depth.range_m) {
     return false;
   }
   if (a.stereo.present != b.stereo.present) return false;
   if (a.stereo.present) {
     const StereoCalibration& s = a.stereo;
     const StereoCalibration& t = b.stereo;
-    if (s.baseline != t.baseline || !same_intrinsics(s.rectified, t.rectified) || s.T_color_left != t.T_color_left ||
-        s.has_raw != t.has_raw || s.range_m != t.range_m || s.kind != t.kind) {
+    if (s.baseline != t.baseline || !same_intrinsics(s.rectified, t.rectified) ||
+        s.T_color_left != t.T_color_left || s.has_raw != t.has_raw || s.range_m != t.range_m ||
+        s.kind != t.kind) {
       return false;
     }
-    if (s.has_raw && (!same_intrinsics(s.left_raw, t.left_raw) || !same_intrinsics(s.right_raw, t.right_raw) ||
-                      s.R_right_left != t.R_right_left || s.t_right_left != t.t_right_left)) {
+    if (s.has_raw &&
+        (!same_intrinsics(s.left_raw, t.left_raw) || !same_intrinsics(s.right_raw, t.right_raw) ||
+         s.R_right_left != t.R_right_left || s.t_right_left != t.t_right_left)) {
       return false;
     }
   }
@@ -470,7 +495,8 @@ std::vector<std::string> validate(const Calibration& calib) {
   check_intrinsics(calib.color, "color", problems);
 
   const DepthCalibration& d = calib.depth;
-  if (!(d.scale > 0.0 && d.scale <= 1.0)) problems.push_back(kv("depth.scale", d.scale) + ": must be in (0, 1] m per unit");
+  if (!(d.scale > 0.0 && d.scale <= 1.0))
+    problems.push_back(kv("depth.scale", d.scale) + ": must be in (0, 1] m per unit");
   if (!d.registered_to_color) {
     check_intrinsics(d.intrinsics, "depth", problems);
     check_rigid(d.T_color_depth, "depth.T_color_depth", problems);
@@ -483,7 +509,8 @@ std::vector<std::string> validate(const Calibration& calib) {
       problems.push_back(kv("stereo.baseline", s.baseline) + ": must be in (0, 2] m");
     }
     check_intrinsics(s.rectified, "stereo", problems);
-    if (s.rectified.has_distortion()) problems.push_back("stereo: rectified intrinsics must have no distortion");
+    if (s.rectified.has_distortion())
+      problems.push_back("stereo: rectified intrinsics must have no distortion");
     check_rigid(s.T_color_left, "stereo.T_color_left", problems);
     check_range(s.range_m, "stereo.range_m", problems);
     if (s.has_raw) {
@@ -515,7 +542,8 @@ Calibration parse_calibration(const std::string& yaml_text, const std::string& c
   try {
     fs.open(text, cv::FileStorage::READ | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_YAML);
   } catch (const cv::Exception& e) {
-    // OpenCV puts "(<line>): <reason>" of a parse error in `func`; otherwise its message is in `err`.
+    // OpenCV puts "(<line>): <reason>" of a parse error in `func`; otherwise its message is in
+    // `err`.
     std::string reason = !e.func.empty() && e.func[0] == '(' ? e.func : e.err;
     int line = 0;
     const auto res = std::from_chars(reason.data() + std::min<std::size_t>(1, reason.size()),
@@ -533,7 +561,8 @@ Calibration parse_calibration(const std::string& yaml_text, const std::string& c
   }
   if (!fs.isOpened()) throw ConfigError(context + ": malformed YAML: OpenCV could not parse it");
   const cv::FileNode root = fs.root();
-  if (!root.isMap()) throw ConfigError(context + ": malformed YAML: expected a map with color and depth sections");
+  if (!root.isMap())
+    throw ConfigError(context + ": malformed YAML: expected a map with color and depth sections");
 
   Reader r;
   Calibration c = parse_root(r, root);
@@ -549,17 +578,19 @@ Calibration load_calibration(const std::string& path) {
 }
 
 void save_calibration(const Calibration& calib, const std::string& path) {
-  // Written by hand rather than with cv::FileStorage so that numbers come out in their shortest exact
-  // form; the result is read back by cv::FileStorage (tested round trip).
+  // Written by hand rather than with cv::FileStorage so that numbers come out in their shortest
+  // exact form; the result is read back by cv::FileStorage (tested round trip).
   std::ostringstream os;
   os << "%YAML:1.0\n---\n";
-  os << "# libtraversable calibration (docs/formats.md). Pixels, metres; transforms are row-major 4x4.\n";
+  os << "# libtraversable calibration (docs/formats.md). Pixels, metres; transforms are row-major "
+        "4x4.\n";
   os << "color: { ";
   emit_intrinsics(os, calib.color, true);
   os << " }\n";
 
   const DepthCalibration& d = calib.depth;
-  os << "depth: { scale: " << fmt(d.scale) << ", registered_to_color: " << (d.registered_to_color ? 1 : 0);
+  os << "depth: { scale: " << fmt(d.scale)
+     << ", registered_to_color: " << (d.registered_to_color ? 1 : 0);
   if (!d.registered_to_color || !same_intrinsics(d.intrinsics, CameraIntrinsics{})) {
     os << ",\n         ";
     emit_intrinsics(os, d.intrinsics, true);
@@ -568,7 +599,8 @@ void save_calibration(const Calibration& calib, const std::string& path) {
     const Eigen::Matrix<double, 4, 4, Eigen::RowMajor> T = d.T_color_depth;
     os << ",\n         T_color_depth: " << fmt_matrix(T.data(), 16);
   }
-  if (d.range_m != DepthCalibration{}.range_m) os << ",\n         range_m: " << fmt_matrix(d.range_m.data(), 2);
+  if (d.range_m != DepthCalibration{}.range_m)
+    os << ",\n         range_m: " << fmt_matrix(d.range_m.data(), 2);
   os << " }\n";
 
   const StereoCalibration& s = calib.stereo;
@@ -577,9 +609,11 @@ void save_calibration(const Calibration& calib, const std::string& path) {
     emit_intrinsics(os, s.rectified, true);
     const Eigen::Matrix<double, 4, 4, Eigen::RowMajor> T = s.T_color_left;
     os << ",\n          T_color_left: " << fmt_matrix(T.data(), 16);
-    if (s.range_m != StereoCalibration{}.range_m) os << ",\n          range_m: " << fmt_matrix(s.range_m.data(), 2);
+    if (s.range_m != StereoCalibration{}.range_m)
+      os << ",\n          range_m: " << fmt_matrix(s.range_m.data(), 2);
     if (s.kind != StereoCalibration::Kind::Unknown) {
-      os << ",\n          kind: " << (s.kind == StereoCalibration::Kind::Active ? "active" : "passive");
+      os << ",\n          kind: "
+         << (s.kind == StereoCalibration::Kind::Active ? "active" : "passive");
     }
     if (s.has_raw) {
       os << ",\n          left: { ";
@@ -605,21 +639,24 @@ void save_calibration(const Calibration& calib, const std::string& path) {
   std::ofstream out(path, std::ios::binary | std::ios::trunc);
   if (!out) {
     const int e = errno;
-    throw InputError(path + ": cannot write calibration file (" + (e != 0 ? std::strerror(e) : "unknown reason") + ")");
+    throw InputError(path + ": cannot write calibration file (" +
+                     (e != 0 ? std::strerror(e) : "unknown reason") + ")");
   }
   out << os.str();
   out.flush();
   if (!out) throw InputError(path + ": error while writing calibration file");
 }
 
-std::vector<std::string> calibration_preset_names() { return {"tum-fr1", "tum-fr2", "tum-fr3", "sim"}; }
+std::vector<std::string> calibration_preset_names() {
+  return {"tum-fr1", "tum-fr2", "tum-fr3", "sim"};
+}
 
 Calibration calibration_preset(const std::string& name) {
   Calibration c;
   if (name.rfind("tum-", 0) == 0) {
-    // Published TUM RGB-D intrinsics of the colour camera (vision.in.tum.de "file formats" page; the
-    // full-precision values are those of the dataset's ROS camera_info). Depth is pre-registered by
-    // OpenNI and stored at 5000 units per metre.
+    // Published TUM RGB-D intrinsics of the colour camera (vision.in.tum.de "file formats" page;
+    // the full-precision values are those of the dataset's ROS camera_info). Depth is
+    // pre-registered by OpenNI and stored at 5000 units per metre.
     if (name == "tum-fr1") {
       c.color = intrinsics(640, 480, 517.306408, 516.469215, 318.643040, 255.313989,
                            {0.262383, -0.953104, -0.005358, 0.002628, 1.163314});
@@ -630,14 +667,15 @@ Calibration calibration_preset(const std::string& name) {
       // fr3 images were recorded with the factory calibration and are already undistorted.
       c.color = intrinsics(640, 480, 535.4, 539.2, 320.1, 247.6);
     } else {
-      throw_if_problems("calibration preset", {"unknown name \"" + name + "\"; known: tum-fr1, tum-fr2, tum-fr3, sim"});
+      throw_if_problems("calibration preset",
+                        {"unknown name \"" + name + "\"; known: tum-fr1, tum-fr2, tum-fr3, sim"});
     }
     c.depth.scale = 1.0 / 5000.0;
     c.depth.registered_to_color = true;
     c.depth.range_m = {0.5, 4.5};  // Kinect v1's documented depth range
     // The Kinect accelerometer logged by TUM reports specific force in axes x left, y up, z forward
-    // (fr1/desk, camera looking down at a desk, reads ~(-0.08, +7.24, -6.66) m/s^2): a half turn about
-    // the optical axis from the OpenCV camera frame. docs/formats.md explains the evidence.
+    // (fr1/desk, camera looking down at a desk, reads ~(-0.08, +7.24, -6.66) m/s^2): a half turn
+    // about the optical axis from the OpenCV camera frame. docs/formats.md explains the evidence.
     c.R_camera_imu = Eigen::Vector3d(-1.0, -1.0, 1.0).asDiagonal();
     return c;
   }
@@ -654,7 +692,8 @@ Calibration calibration_preset(const std::string& name) {
     c.camera_height = 1.5;
     return c;
   }
-  throw_if_problems("calibration preset", {"unknown name \"" + name + "\"; known: tum-fr1, tum-fr2, tum-fr3, sim"});
+  throw_if_problems("calibration preset",
+                    {"unknown name \"" + name + "\"; known: tum-fr1, tum-fr2, tum-fr3, sim"});
   return c;
 }
 

@@ -29,7 +29,8 @@ namespace fs = std::filesystem;
 std::vector<std::string> RecordingOptions::validate() const {
   std::vector<std::string> problems;
   io::check_options("RecordingOptions", max_association_dt_s, imu_window_s, problems);
-  if (max_association_dt_s == 0.0) problems.push_back("RecordingOptions::max_association_dt_s = 0: must be > 0");
+  if (max_association_dt_s == 0.0)
+    problems.push_back("RecordingOptions::max_association_dt_s = 0: must be > 0");
   return problems;
 }
 
@@ -38,8 +39,8 @@ struct RecordingSource::Impl {
   std::size_t next = 0;
 };
 
-RecordingSource::RecordingSource(const std::string& dir, const std::string& calib_override, LogSink* log,
-                                 RecordingOptions options)
+RecordingSource::RecordingSource(const std::string& dir, const std::string& calib_override,
+                                 LogSink* log, RecordingOptions options)
     : impl_(std::make_unique<Impl>()) {
   throw_if_problems("RecordingSource", options.validate());
   std::error_code ec;
@@ -55,7 +56,8 @@ RecordingSource::RecordingSource(const std::string& dir, const std::string& cali
   } else if (fs::exists(own_calib, ec)) {
     s.calib = load_calibration(own_calib);
   } else {
-    throw ConfigError("recording folder " + dir + " has no calib.yaml (every recording has one; --calib replaces it)");
+    throw ConfigError("recording folder " + dir +
+                      " has no calib.yaml (every recording has one; --calib replaces it)");
   }
   // Depth with depth.registered_to_color = 0 (a calibrated Structure-Sensor rig records it in the
   // IR camera) is registered to colour frame by frame (io::Sequence::read).
@@ -73,7 +75,8 @@ RecordingSource::RecordingSource(const std::string& dir, const std::string& cali
   list("depth.txt", s.depth);
   const bool have_left = list("ir_left.txt", s.ir_left);
   list("ir_right.txt", s.ir_right);
-  if (!have_rgb && !have_left) throw InputError("recording folder " + dir + " has neither rgb.txt nor ir_left.txt");
+  if (!have_rgb && !have_left)
+    throw InputError("recording folder " + dir + " has neither rgb.txt nor ir_left.txt");
   if (s.ref.empty() && !s.ir_left.empty()) {
     s.reference = io::Sequence::Reference::IrLeft;
     s.ref = s.ir_left;
@@ -82,9 +85,11 @@ RecordingSource::RecordingSource(const std::string& dir, const std::string& cali
   Timestamp max_dt = from_seconds(options.max_association_dt_s);
   const Timestamp period = io::median_period(s.ref);
   // A frame recorded without depth must not borrow its neighbour's, one period away.
-  if (period > 0) max_dt = std::min(max_dt, static_cast<Timestamp>(0.49 * static_cast<double>(period)));
+  if (period > 0)
+    max_dt = std::min(max_dt, static_cast<Timestamp>(0.49 * static_cast<double>(period)));
   s.depth_of = io::associate(s.ref, s.depth, max_dt);
-  if (s.reference == io::Sequence::Reference::Color) s.ir_left_of = io::associate(s.ref, s.ir_left, max_dt);
+  if (s.reference == io::Sequence::Reference::Color)
+    s.ir_left_of = io::associate(s.ref, s.ir_left, max_dt);
   s.ir_right_of = io::associate(s.ref, s.ir_right, max_dt);
 
   const std::string imu = (root / "imu.txt").string();
@@ -159,7 +164,8 @@ class ListFile {
     path_ = path;
     fd_ = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
     if (fd_ < 0) throw InputError(path + ": cannot create (" + errno_text(errno) + ")");
-    if (!write_all(fd_, header.data(), header.size())) throw InputError(path + ": write failed (" + errno_text(errno) + ")");
+    if (!write_all(fd_, header.data(), header.size()))
+      throw InputError(path + ": write failed (" + errno_text(errno) + ")");
   }
   // Lines of the current frame, written with one write() when committed.
   std::string pending;
@@ -210,19 +216,20 @@ std::string stamp_text(Timestamp t, const std::string& given) {
   return io::format_stamp(t);
 }
 
-const char* const kListHeader = "# file: 'libtraversable recording' (docs/formats.md)\n# timestamp filename\n";
+const char* const kListHeader =
+    "# file: 'libtraversable recording' (docs/formats.md)\n# timestamp filename\n";
 
 }  // namespace
 
 std::vector<std::string> RecordingWriter::Options::validate() const {
   std::vector<std::string> problems;
   if (sync_every_frames < 0) {
-    problems.push_back("RecordingWriter::Options::sync_every_frames = " + std::to_string(sync_every_frames) +
-                       ": must be >= 0");
+    problems.push_back("RecordingWriter::Options::sync_every_frames = " +
+                       std::to_string(sync_every_frames) + ": must be >= 0");
   }
   if (png_compression < 0 || png_compression > 9) {
-    problems.push_back("RecordingWriter::Options::png_compression = " + std::to_string(png_compression) +
-                       ": must be in [0, 9]");
+    problems.push_back("RecordingWriter::Options::png_compression = " +
+                       std::to_string(png_compression) + ": must be in [0, 9]");
   }
   return problems;
 }
@@ -264,7 +271,8 @@ struct RecordingWriter::Impl {
 
   void encode_and_write(const std::string& path, const cv::Mat& image) {
     try {
-      if (!cv::imencode(".png", image, png, png_params)) throw InputError(path + ": PNG encoding failed");
+      if (!cv::imencode(".png", image, png, png_params))
+        throw InputError(path + ": PNG encoding failed");
     } catch (const cv::Exception& e) {
       throw InputError(path + ": PNG encoding failed (" + e.err + ")");
     }
@@ -274,7 +282,7 @@ struct RecordingWriter::Impl {
   // Metres -> uint16 units of calib.depth.scale; NaN, inf and <= 0 -> 0 (none); saturates at 65535.
   void quantise_depth(const cv::Mat& metres) {
     metres.convertTo(units, CV_32F, 1.0 / calib.depth.scale);
-    cv::compare(metres, 0.0, valid, cv::CMP_GT);  // false for NaN
+    cv::compare(metres, 0.0, valid, cv::CMP_GT);        // false for NaN
     cv::compare(metres, FLT_MAX, scratch, cv::CMP_LE);  // false for +inf
     cv::bitwise_and(valid, scratch, valid);
     cv::compare(units, 65535.5, scratch, cv::CMP_GE);
@@ -300,14 +308,16 @@ RecordingWriter::RecordingWriter(const std::string& dir, const Calibration& cali
   // Depth in a FrameSet is registered to colour, so that is what the recording holds.
   m.calib.depth.registered_to_color = true;
   // Z_RLE after the PNG row filters: on the TUM frames ~20 % less CPU and ~14 % smaller files than
-  // zlib's default strategy at level 1 (OpenCV switches to the default strategy when a level is set).
+  // zlib's default strategy at level 1 (OpenCV switches to the default strategy when a level is
+  // set).
   m.png_params = {cv::IMWRITE_PNG_COMPRESSION, options.png_compression, cv::IMWRITE_PNG_STRATEGY,
                   cv::IMWRITE_PNG_STRATEGY_RLE};
 
   const fs::path root(dir);
   std::error_code ec;
   fs::create_directories(root, ec);
-  if (ec || !fs::is_directory(root, ec)) throw InputError("recording folder " + dir + ": cannot create (" + ec.message() + ")");
+  if (ec || !fs::is_directory(root, ec))
+    throw InputError("recording folder " + dir + ": cannot create (" + ec.message() + ")");
   for (const char* list : {"rgb.txt", "ir_left.txt"}) {
     if (fs::exists(root / list, ec) && !options.overwrite) {
       throw InputError("recording folder " + dir + " already holds a recording (" + list +
@@ -315,19 +325,22 @@ RecordingWriter::RecordingWriter(const std::string& dir, const Calibration& cali
     }
   }
   if (options.overwrite) {
-    for (const char* f : {"rgb.txt", "depth.txt", "ir_left.txt", "ir_right.txt", "imu.txt", "accelerometer.txt",
-                          "calib.yaml"}) {
+    for (const char* f : {"rgb.txt", "depth.txt", "ir_left.txt", "ir_right.txt", "imu.txt",
+                          "accelerometer.txt", "calib.yaml"}) {
       fs::remove(root / f, ec);
     }
-    for (const char* d : {"rgb", "depth", "ir_left", "ir_right", "gt"}) fs::remove_all(root / d, ec);
+    for (const char* d : {"rgb", "depth", "ir_left", "ir_right", "gt"})
+      fs::remove_all(root / d, ec);
   }
   save_calibration(m.calib, (root / "calib.yaml").string());
   m.dir_fd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
-  if (m.dir_fd < 0) throw InputError("recording folder " + dir + ": cannot open (" + errno_text(errno) + ")");
+  if (m.dir_fd < 0)
+    throw InputError("recording folder " + dir + ": cannot open (" + errno_text(errno) + ")");
   m.rgb.open((root / "rgb.txt").string(), std::string("# color images\n") + kListHeader);
   m.depth.open((root / "depth.txt").string(), std::string("# depth maps\n") + kListHeader);
   m.imu.open((root / "imu.txt").string(),
-             "# imu data: m/s^2 (specific force) and rad/s in the IMU frame; gyro columns only when measured\n"
+             "# imu data: m/s^2 (specific force) and rad/s in the IMU frame; gyro columns only "
+             "when measured\n"
              "# timestamp ax ay az [gx gy gz]\n");
 }
 
@@ -344,14 +357,15 @@ std::size_t RecordingWriter::clamped_depth_pixels() const { return impl_->clampe
 
 void RecordingWriter::write(const FrameSet& f) {
   Impl& m = *impl_;
-  const std::string where = "recording " + m.dir + ", frame " + (f.stamp_str.empty() ? std::to_string(f.stamp) : f.stamp_str);
+  const std::string where = "recording " + m.dir + ", frame " +
+                            (f.stamp_str.empty() ? std::to_string(f.stamp) : f.stamp_str);
   if (m.closed) throw InputError(where + ": the writer is closed");
 
   // Everything is checked before anything is written, so a rejected frame leaves no trace.
   const auto check = [&](const cv::Mat& img, int type, const char* name) {
     if (!img.empty() && img.type() != type) {
-      throw InputError(where + ": " + name + " has OpenCV type " + std::to_string(img.type()) + ", expected " +
-                       std::to_string(type));
+      throw InputError(where + ": " + name + " has OpenCV type " + std::to_string(img.type()) +
+                       ", expected " + std::to_string(type));
     }
   };
   check(f.color, CV_8UC3, "colour image");
@@ -361,22 +375,28 @@ void RecordingWriter::write(const FrameSet& f) {
   check(f.gt_mask, CV_8UC1, "ground-truth mask");
   if (f.stamp < 0) throw InputError(where + ": negative timestamp");
   if (m.have_last && f.stamp <= m.last_stamp) {
-    throw InputError(where + ": timestamp " + std::to_string(f.stamp) + " ns does not follow the previous frame's (" +
-                     std::to_string(m.last_stamp) + " ns)");
+    throw InputError(where + ": timestamp " + std::to_string(f.stamp) +
+                     " ns does not follow the previous frame's (" + std::to_string(m.last_stamp) +
+                     " ns)");
   }
   if (m.frames == 0) {
-    if (f.color.empty() && f.ir_left.empty()) throw InputError(where + ": frame has neither colour nor a stereo image");
+    if (f.color.empty() && f.ir_left.empty())
+      throw InputError(where + ": frame has neither colour nor a stereo image");
     m.reference_is_color = !f.color.empty();
   } else if (m.reference_is_color == f.color.empty()) {
-    throw InputError(where + (m.reference_is_color ? ": frame has no colour image, but the recording's reference "
-                                                     "stream is colour"
-                                                   : ": frame has a colour image, but the recording started without"));
+    throw InputError(where +
+                     (m.reference_is_color
+                          ? ": frame has no colour image, but the recording's reference "
+                            "stream is colour"
+                          : ": frame has a colour image, but the recording started without"));
   }
-  if (!m.reference_is_color && f.ir_left.empty()) throw InputError(where + ": stereo-only frame without its left image");
+  if (!m.reference_is_color && f.ir_left.empty())
+    throw InputError(where + ": stereo-only frame without its left image");
   const Timestamp depth_stamp = f.depth_stamp != 0 ? f.depth_stamp : f.stamp;
   const Timestamp stereo_stamp = f.stereo_stamp != 0 ? f.stereo_stamp : f.stamp;
   const bool new_depth = !f.depth.empty() && !(m.have_depth && depth_stamp == m.last_depth);
-  const bool new_stereo = (!f.ir_left.empty() || !f.ir_right.empty()) && !(m.have_stereo && stereo_stamp == m.last_stereo);
+  const bool new_stereo = (!f.ir_left.empty() || !f.ir_right.empty()) &&
+                          !(m.have_stereo && stereo_stamp == m.last_stereo);
   if (!m.reference_is_color && !new_stereo) {
     throw InputError(where + ": stereo-only frame repeats the previous stereo timestamp");
   }
@@ -390,7 +410,8 @@ void RecordingWriter::write(const FrameSet& f) {
   const std::string ref = stamp_text(f.stamp, f.stamp_str);
   const std::string dstr = depth_stamp == f.stamp ? ref : io::format_stamp(depth_stamp);
   const std::string sstr = stereo_stamp == f.stamp ? ref : io::format_stamp(stereo_stamp);
-  const bool sync = m.opt.sync_every_frames > 0 && (m.frames + 1) % static_cast<std::size_t>(m.opt.sync_every_frames) == 0;
+  const bool sync = m.opt.sync_every_frames > 0 &&
+                    (m.frames + 1) % static_cast<std::size_t>(m.opt.sync_every_frames) == 0;
 
   // 1. Image files. Not listed yet, so a crash here leaves at most unreferenced files.
   if (!f.color.empty()) {
@@ -403,12 +424,16 @@ void RecordingWriter::write(const FrameSet& f) {
     m.depth.pending += dstr + " depth/" + dstr + ".png\n";
   }
   if (new_stereo && !f.ir_left.empty()) {
-    if (!m.ir_left.is_open()) m.ir_left.open((fs::path(m.dir) / "ir_left.txt").string(), std::string("# left stereo images\n") + kListHeader);
+    if (!m.ir_left.is_open())
+      m.ir_left.open((fs::path(m.dir) / "ir_left.txt").string(),
+                     std::string("# left stereo images\n") + kListHeader);
     m.encode_and_write(m.subdir("ir_left") + "/" + sstr + ".png", f.ir_left);
     m.ir_left.pending += sstr + " ir_left/" + sstr + ".png\n";
   }
   if (new_stereo && !f.ir_right.empty()) {
-    if (!m.ir_right.is_open()) m.ir_right.open((fs::path(m.dir) / "ir_right.txt").string(), std::string("# right stereo images\n") + kListHeader);
+    if (!m.ir_right.is_open())
+      m.ir_right.open((fs::path(m.dir) / "ir_right.txt").string(),
+                      std::string("# right stereo images\n") + kListHeader);
     m.encode_and_write(m.subdir("ir_right") + "/" + sstr + ".png", f.ir_right);
     m.ir_right.pending += sstr + " ir_right/" + sstr + ".png\n";
   }
@@ -437,7 +462,8 @@ void RecordingWriter::write(const FrameSet& f) {
   // 2b. At a sync point the images become durable before any line that lists them: syncfs() writes
   // back the images of every frame since the last sync point in one device flush (fsync per image
   // costs ~8 ms each on this class of disk, see docs/formats.md).
-  if (sync && ::syncfs(m.dir_fd) != 0) throw InputError(where + ": syncfs failed (" + errno_text(errno) + ")");
+  if (sync && ::syncfs(m.dir_fd) != 0)
+    throw InputError(where + ": syncfs failed (" + errno_text(errno) + ")");
 
   // 3. List lines, the reference list last: a frame exists once its reference line is complete.
   m.imu.commit();

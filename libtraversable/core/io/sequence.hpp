@@ -54,14 +54,15 @@ std::string read_text_file(const std::string& path);
 /// Throws InputError "<path>:<line>: <reason>".
 std::vector<ImageEntry> read_image_list(const std::string& path, const ListRules& rules);
 /// "timestamp ax ay az" lines, or also "... gx gy gz" when `allow_gyro`; stamps non-decreasing.
-std::vector<ImuSample> read_imu_list(const std::string& path, bool allow_gyro, const ListRules& rules);
+std::vector<ImuSample> read_imu_list(const std::string& path, bool allow_gyro,
+                                     const ListRules& rules);
 /// groundtruth.txt: "timestamp tx ty tz qx qy qz qw"; stamps strictly increasing.
 std::vector<TumPose> read_pose_list(const std::string& path, const ListRules& rules);
 
 /// For every reference stamp, the index of the entry of `other` with the nearest stamp if it is
 /// within `max_dt` ns, else -1. `other` must be sorted by stamp.
-std::vector<int> associate(const std::vector<ImageEntry>& reference, const std::vector<ImageEntry>& other,
-                           Timestamp max_dt);
+std::vector<int> associate(const std::vector<ImageEntry>& reference,
+                           const std::vector<ImageEntry>& other, Timestamp max_dt);
 
 /// Index of the first entry with stamp >= t (entries.size() if none).
 std::size_t first_at_or_after(const std::vector<ImageEntry>& entries, Timestamp t);
@@ -80,12 +81,12 @@ class Sequence {
   std::string dir;
   Calibration calib;
   Reference reference = Reference::Color;
-  std::vector<ImageEntry> ref;                 // reference stream (rgb.txt or ir_left.txt)
+  std::vector<ImageEntry> ref;  // reference stream (rgb.txt or ir_left.txt)
   std::vector<ImageEntry> depth, ir_left, ir_right;
   std::vector<int> depth_of, ir_left_of, ir_right_of;  // per reference frame, -1 = none
   std::vector<ImuSample> imu;
-  Timestamp first_imu_window = 0;              // ns
-  std::set<std::string> gt_files;              // names in gt/ ("<stamp>.png")
+  Timestamp first_imu_window = 0;  // ns
+  std::set<std::string> gt_files;  // names in gt/ ("<stamp>.png")
   bool has_gt_dir = false;
 
   /// Lists gt/ once (no per-frame stat calls).
@@ -101,11 +102,12 @@ class Sequence {
   DepthRegistration::Workspace reg_ws_;
   DepthRegistration::Result reg_out_;
   cv::Mat depth_m_;
-  std::string read_image(const std::string& file, int flags, int type, int width, int height, const char* what,
-                         cv::Mat& out);
+  std::string read_image(const std::string& file, int flags, int type, int width, int height,
+                         const char* what, cv::Mat& out);
 };
 
 /// "TumOptions::field = value: must be ..." problems of the shared options.
-void check_options(const char* type, double max_dt, double imu_window, std::vector<std::string>& problems);
+void check_options(const char* type, double max_dt, double imu_window,
+                   std::vector<std::string>& problems);
 
 }  // namespace trav::io

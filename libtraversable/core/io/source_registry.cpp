@@ -10,14 +10,14 @@
 #include <memory>
 #include <sstream>
 #include <string>
-#include <vector>
 #include <utility>
+#include <vector>
 
 #include "io/sequence.hpp"
 #include "traversable/errors.hpp"
 #include "traversable/live_run.hpp"
-#include "traversable/sim_live.hpp"
 #include "traversable/recording.hpp"
+#include "traversable/sim_live.hpp"
 #include "traversable/simulator.hpp"
 #include "traversable/tum_source.hpp"
 
@@ -283,11 +283,11 @@ void UriOptions::throw_if_problems() const {
 
 SourceRegistry SourceRegistry::core() {
   SourceRegistry r;
-  r.add_playback(
-      "sim",
-      "sim:NAME[+NAME...][?frames=N&fps=F&seed=N&imu_rate=F&walking=0|1&stereo=0|1&passive=0|1&noise=0|1"
-      "&light=F&sun=F]",
-      open_sim, [](const SourceUri& u) { return sim_hints(u, ""); });
+  r.add_playback("sim",
+                 "sim:NAME[+NAME...][?frames=N&fps=F&seed=N&imu_rate=F&walking=0|1&stereo=0|1&"
+                 "passive=0|1&noise=0|1"
+                 "&light=F&sun=F]",
+                 open_sim, [](const SourceUri& u) { return sim_hints(u, ""); });
   r.add_playback("tum", "tum:DIR", open_tum);
   r.add_playback("rec", "rec:DIR", open_rec);
   r.add_live("sim-live",

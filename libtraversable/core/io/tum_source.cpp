@@ -24,7 +24,8 @@ struct TumSource::Impl {
   std::size_t with_depth = 0;
 };
 
-TumSource::TumSource(const std::string& dir, const std::string& calib_override, TumOptions options, LogSink* log)
+TumSource::TumSource(const std::string& dir, const std::string& calib_override, TumOptions options,
+                     LogSink* log)
     : impl_(std::make_unique<Impl>()) {
   throw_if_problems("TumSource", options.validate());
   std::error_code ec;
@@ -39,7 +40,8 @@ TumSource::TumSource(const std::string& dir, const std::string& calib_override, 
   } else if (fs::exists(own_calib, ec)) {
     s.calib = load_calibration(own_calib);
   } else {
-    throw ConfigError("TUM folder " + dir + " has no calib.yaml; pass --calib tum-fr1|tum-fr2|tum-fr3 or a calib.yaml");
+    throw ConfigError("TUM folder " + dir +
+                      " has no calib.yaml; pass --calib tum-fr1|tum-fr2|tum-fr3 or a calib.yaml");
   }
   // Depth with depth.registered_to_color = 0 is in its own camera (depth.intrinsics) and is
   // registered to colour frame by frame (io::Sequence::read).
@@ -56,7 +58,8 @@ TumSource::TumSource(const std::string& dir, const std::string& calib_override, 
   if (fs::exists(accel, ec)) {
     s.imu = io::read_imu_list(accel, /*allow_gyro=*/false, rules);
   } else {
-    log_to(log, LogLevel::Info, "tum", dir + " has no accelerometer.txt: frames carry no IMU samples");
+    log_to(log, LogLevel::Info, "tum",
+           dir + " has no accelerometer.txt: frames carry no IMU samples");
   }
   s.first_imu_window = from_seconds(options.imu_window_s);
 

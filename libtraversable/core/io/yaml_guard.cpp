@@ -36,14 +36,16 @@ bool is_key_line(const std::string& text, std::size_t i) {
   while (i < text.size() && (text[i] == ' ' || text[i] == '\t')) ++i;
   if (i >= text.size() || text[i] != ':') return false;
   ++i;
-  return i >= text.size() || text[i] == ' ' || text[i] == '\t' || text[i] == '\r' || text[i] == '\n';
+  return i >= text.size() || text[i] == ' ' || text[i] == '\t' || text[i] == '\r' ||
+         text[i] == '\n';
 }
 
 // "-" followed by a space, a tab or the end of the line (a block sequence item).
 bool is_item_line(const std::string& text, std::size_t i) {
   if (i >= text.size() || text[i] != '-') return false;
   ++i;
-  return i >= text.size() || text[i] == ' ' || text[i] == '\t' || text[i] == '\r' || text[i] == '\n';
+  return i >= text.size() || text[i] == ' ' || text[i] == '\t' || text[i] == '\r' ||
+         text[i] == '\n';
 }
 
 // YAML's indicators for anchors, aliases, tags, block scalars, complex keys and reserved

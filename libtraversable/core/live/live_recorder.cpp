@@ -31,7 +31,8 @@ double thread_cpu_s() {
   return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
 }
 
-constexpr std::size_t kMaxListedDrops = 4096;  // pending drop stamps kept between two writer wake-ups
+constexpr std::size_t kMaxListedDrops =
+    4096;  // pending drop stamps kept between two writer wake-ups
 
 // Deep copy into `dst`'s existing buffers (cv::Mat::copyTo reallocates only when the size or type
 // changes, i.e. never in a steady live run).
@@ -82,7 +83,14 @@ struct LiveRecorder::Impl {
 
   mutable std::mutex mutex;  // guards everything below (never held across disk I/O by offer())
   Stats stats;
-  enum class Why : std::uint8_t { QueueFull, WriterFailed, Unmatched, FrameError, SyncRingFull, Late };
+  enum class Why : std::uint8_t {
+    QueueFull,
+    WriterFailed,
+    Unmatched,
+    FrameError,
+    SyncRingFull,
+    Late
+  };
   std::vector<std::pair<Timestamp, Why>> drops_pending, drops_writing;
   std::uint64_t drops_unlisted = 0;  // dropped while drops_pending was full: counted, not listed
   bool finished = false;
@@ -101,14 +109,17 @@ struct LiveRecorder::Impl {
     const std::string path = (std::filesystem::path(dir) / "dropped.txt").string();
     dropped_fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_APPEND | O_CLOEXEC, 0644);
     if (dropped_fd < 0) {
-      throw InputError("recording " + dir + ": cannot create " + path + " (" + std::strerror(errno) +
-                       ")");
+      throw InputError("recording " + dir + ": cannot create " + path + " (" +
+                       std::strerror(errno) + ")");
     }
     const std::string header =
-        "# frames captured live but NOT recorded: queue_full (the writer could not keep up, queue of " +
+        "# frames captured live but NOT recorded: queue_full (the writer could not keep up, queue "
+        "of " +
         std::to_string(params.queue_capacity) +
-        " frames), writer_failed, unmatched (the sync could not complete the frame set), frame_error,\n"
-        "# sync_ring_full (pushed out of the sync's full ring before it was matched), late (refused by "
+        " frames), writer_failed, unmatched (the sync could not complete the frame set), "
+        "frame_error,\n"
+        "# sync_ring_full (pushed out of the sync's full ring before it was matched), late "
+        "(refused by "
         "the sync as late)\n"
         "# timestamp reason; no lines below = no frame was lost\n";
     append(header.data(), header.size());
@@ -171,7 +182,8 @@ struct LiveRecorder::Impl {
       lines += '\n';
     }
     if (unlisted > 0) {
-      lines += "# and " + std::to_string(unlisted) + " more dropped frame(s) whose stamps were not kept\n";
+      lines += "# and " + std::to_string(unlisted) +
+               " more dropped frame(s) whose stamps were not kept\n";
     }
     if (!lines.empty()) append(lines.data(), lines.size());
     drops_writing.clear();
@@ -300,7 +312,8 @@ void LiveRecorder::finish() {
   } catch (const std::exception& e) {
     std::lock_guard<std::mutex> lock(m.mutex);
     if (m.stats.error.empty()) m.stats.error = e.what();
-    log_to(m.log, LogLevel::Error, "LiveRecorder", std::string("closing the recording: ") + e.what());
+    log_to(m.log, LogLevel::Error, "LiveRecorder",
+           std::string("closing the recording: ") + e.what());
   }
   m.flush_drop_list();  // what note_unmatched() listed after the writer's last flush
   const Stats s = stats();

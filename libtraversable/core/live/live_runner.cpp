@@ -333,7 +333,8 @@ struct LiveRunner::Impl {
         keep(report.events, e);
         if (e.kind == DriverEvent::Kind::Lost) ++report.lost;
       }
-      if (e.kind == DriverEvent::Kind::Unmatched && recorder && e.stamp != 0) recorder->note_unmatched(e.stamp);
+      if (e.kind == DriverEvent::Kind::Unmatched && recorder && e.stamp != 0)
+        recorder->note_unmatched(e.stamp);
       if (e.kind == DriverEvent::Kind::Lost && recorder && e.stamp != 0) {
         recorder->note_lost(e.stamp, e.message.find("late") != std::string::npos);
       }
@@ -407,7 +408,6 @@ void LiveRunner::init(Params params, Pipeline& pipeline, SensorSync::Params sync
 LiveRunner::~LiveRunner() {
   if (impl_ && impl_->driver) impl_->driver->stop();
 }
-
 
 void LiveRunner::run(std::chrono::nanoseconds duration, const std::atomic<bool>* interrupt) {
   Impl& m = *impl_;

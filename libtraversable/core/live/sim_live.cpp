@@ -29,10 +29,14 @@ double SimLiveFault::end_s(double fps) const {
 
 const char* to_string(SimLiveFault::Kind kind) {
   switch (kind) {
-    case SimLiveFault::Kind::CameraStall: return "camera_stall";
-    case SimLiveFault::Kind::CameraGone: return "camera_gone";
-    case SimLiveFault::Kind::ImuStall: return "imu_stall";
-    case SimLiveFault::Kind::Burst: return "burst";
+    case SimLiveFault::Kind::CameraStall:
+      return "camera_stall";
+    case SimLiveFault::Kind::CameraGone:
+      return "camera_gone";
+    case SimLiveFault::Kind::ImuStall:
+      return "imu_stall";
+    case SimLiveFault::Kind::Burst:
+      return "burst";
   }
   return "?";
 }
@@ -50,10 +54,18 @@ SimLiveFaults SimLiveFaults::random(std::uint64_t seed, double seconds, double f
     q.kind = static_cast<SimLiveFault::Kind>(rng.below(4));
     q.at_s = t;
     switch (q.kind) {
-      case SimLiveFault::Kind::CameraStall: q.duration_s = uniform(0.3, 2.0); break;
-      case SimLiveFault::Kind::CameraGone: q.duration_s = uniform(0.5, 2.5); break;
-      case SimLiveFault::Kind::ImuStall: q.duration_s = uniform(0.5, 2.5); break;
-      case SimLiveFault::Kind::Burst: q.frames = 2 + static_cast<int>(rng.below(11)); break;
+      case SimLiveFault::Kind::CameraStall:
+        q.duration_s = uniform(0.3, 2.0);
+        break;
+      case SimLiveFault::Kind::CameraGone:
+        q.duration_s = uniform(0.5, 2.5);
+        break;
+      case SimLiveFault::Kind::ImuStall:
+        q.duration_s = uniform(0.5, 2.5);
+        break;
+      case SimLiveFault::Kind::Burst:
+        q.frames = 2 + static_cast<int>(rng.below(11));
+        break;
     }
     // A burst lasts frames / fps; 1 s bounds it for any rate >= 12 fps.
     const double end = q.kind == SimLiveFault::Kind::Burst ? t + 1.0 : t + q.duration_s;
@@ -132,7 +144,8 @@ class SimLiveImage final : public ImageStreamSource {
       bool skip = false;
       // Faults over before this frame are passed for good (frames come in time order), so a run
       // of hours does not scan its whole past schedule per frame.
-      while (fault_from_ < f.schedule.size() && f.schedule[fault_from_].end_s(clip_->fps) <= due_s) {
+      while (fault_from_ < f.schedule.size() &&
+             f.schedule[fault_from_].end_s(clip_->fps) <= due_s) {
         ++fault_from_;
       }
       for (std::size_t k = fault_from_; k < f.schedule.size(); ++k) {
@@ -224,7 +237,8 @@ class SimLiveImu final : public ImuSource {
           start_ + static_cast<Timestamp>(next_ / n) * clip_->loop + clip_->imu[next_ % n].stamp;
       const double due_s = to_seconds(due - start_);
       bool stalled = false;
-      while (fault_from_ < f.schedule.size() && f.schedule[fault_from_].end_s(clip_->fps) <= due_s) {
+      while (fault_from_ < f.schedule.size() &&
+             f.schedule[fault_from_].end_s(clip_->fps) <= due_s) {
         ++fault_from_;
       }
       for (std::size_t k = fault_from_; k < f.schedule.size(); ++k) {
@@ -314,18 +328,21 @@ std::vector<std::string> SimLiveRig::validate_faults(const SimLiveFaults& f) {
   }
   if (!f.schedule.empty() && (f.unplug_at_s >= 0.0 || f.imu_stall_at_s >= 0.0 ||
                               (f.late_burst_at_s >= 0.0 && f.late_burst_frames > 0))) {
-    p.push_back("SimLiveFaults::schedule: not together with the single faults (unplug_at_s, "
-                "imu_stall_at_s, late_burst_at_s)");
+    p.push_back(
+        "SimLiveFaults::schedule: not together with the single faults (unplug_at_s, "
+        "imu_stall_at_s, late_burst_at_s)");
   }
   for (std::size_t i = 0; i < f.schedule.size(); ++i) {
     const SimLiveFault& q = f.schedule[i];
     const std::string at = "SimLiveFaults::schedule[" + std::to_string(i) + "]";
-    if (!(q.at_s >= 0.0 && q.at_s <= 1e6)) p.push_back(violation(at + ".at_s", q.at_s, "in [0, 1e6]"));
+    if (!(q.at_s >= 0.0 && q.at_s <= 1e6))
+      p.push_back(violation(at + ".at_s", q.at_s, "in [0, 1e6]"));
     if (i > 0 && q.at_s < f.schedule[i - 1].at_s) {
       p.push_back(violation(at + ".at_s", q.at_s, ">= the previous fault's (sorted by time)"));
     }
     if (q.kind == SimLiveFault::Kind::Burst) {
-      if (q.frames < 1 || q.frames > 30) p.push_back(violation(at + ".frames", q.frames, "in [1, 30]"));
+      if (q.frames < 1 || q.frames > 30)
+        p.push_back(violation(at + ".frames", q.frames, "in [1, 30]"));
     } else if (!(q.duration_s > 0.0 && q.duration_s <= 3600.0)) {
       p.push_back(violation(at + ".duration_s", q.duration_s, "in (0, 3600]"));
     }
@@ -389,7 +406,8 @@ SensorSet SimLiveRig::reopen(Timestamp start, const SimLiveFaults& faults) const
   if (!faults.schedule.empty()) {
     const double now_s = to_seconds(now - start);
     for (const SimLiveFault& q : faults.schedule) {
-      if (q.kind == SimLiveFault::Kind::CameraGone && now_s >= q.at_s && now_s < q.end_s(clip_->fps)) {
+      if (q.kind == SimLiveFault::Kind::CameraGone && now_s >= q.at_s &&
+          now_s < q.end_s(clip_->fps)) {
         std::ostringstream os;
         os << "sim-live: camera not present (unplugged at " << q.at_s << " s, back at "
            << q.end_s(clip_->fps) << " s; now " << now_s << " s)";

@@ -12,7 +12,8 @@ namespace {
 
 // A GT frame must show at least this much traversable ground to count for the Detection Rate.
 constexpr double kMinGtFraction = 0.01;
-// A frame's detection is correct when its own precision and recall reach these (docs/evaluation.md).
+// A frame's detection is correct when its own precision and recall reach these
+// (docs/evaluation.md).
 constexpr double kDetectPrecision = 0.9;
 constexpr double kDetectRecall = 0.5;
 
@@ -24,7 +25,8 @@ void check_mask(const cv::Mat& m, const char* name, const cv::Mat& ref) {
   }
   if (m.size() != ref.size()) {
     std::ostringstream os;
-    os << name << " is " << m.cols << "x" << m.rows << ", ground truth is " << ref.cols << "x" << ref.rows;
+    os << name << " is " << m.cols << "x" << m.rows << ", ground truth is " << ref.cols << "x"
+       << ref.rows;
     throw InputError(os.str());
   }
 }
@@ -45,7 +47,8 @@ FrameScore score_frame(const cv::Mat& traversable, const cv::Mat& expanded, cons
   check_mask(expanded, "expanded mask", gt_mask);
   if (!depth.empty()) {
     if (depth.type() != CV_32FC1) throw InputError("depth for scoring must be CV_32FC1 metres");
-    if (depth.size() != gt_mask.size()) throw InputError("depth for scoring differs in size from the ground truth");
+    if (depth.size() != gt_mask.size())
+      throw InputError("depth for scoring differs in size from the ground truth");
   }
 
   long gt_px = 0;
@@ -104,18 +107,21 @@ double ScoreSummary::iou() const { return ratio(tp, tp + fp + fn, 0.0); }
 double ScoreSummary::precision() const { return ratio(tp, tp + fp, 0.0); }
 double ScoreSummary::recall() const { return ratio(tp, tp + fn, 0.0); }
 double ScoreSummary::recall_with_depth() const { return ratio(tp_with_depth, gt_with_depth, 0.0); }
-double ScoreSummary::recall_without_depth() const { return ratio(tp_without_depth, gt_without_depth, 0.0); }
+double ScoreSummary::recall_without_depth() const {
+  return ratio(tp_without_depth, gt_without_depth, 0.0);
+}
 
 std::string ScoreSummary::to_json() const {
   std::ostringstream os;
   os.precision(6);
-  os << "{\"frames\": " << frames << ", \"gt_frames\": " << gt_frames << ", \"detected_frames\": " << detected_frames
-     << ", \"detection_rate\": " << detection_rate() << ", \"expansion_error\": " << expansion_error()
-     << ", \"iou\": " << iou() << ", \"precision\": " << precision() << ", \"recall\": " << recall()
+  os << "{\"frames\": " << frames << ", \"gt_frames\": " << gt_frames
+     << ", \"detected_frames\": " << detected_frames << ", \"detection_rate\": " << detection_rate()
+     << ", \"expansion_error\": " << expansion_error() << ", \"iou\": " << iou()
+     << ", \"precision\": " << precision() << ", \"recall\": " << recall()
      << ", \"recall_with_depth\": " << recall_with_depth()
-     << ", \"recall_without_depth\": " << recall_without_depth() << ", \"tp\": " << tp << ", \"fp\": " << fp
-     << ", \"fn\": " << fn << ", \"gt_without_depth\": " << gt_without_depth << ", \"expanded\": " << expanded
-     << ", \"expanded_wrong\": " << expanded_wrong << "}";
+     << ", \"recall_without_depth\": " << recall_without_depth() << ", \"tp\": " << tp
+     << ", \"fp\": " << fp << ", \"fn\": " << fn << ", \"gt_without_depth\": " << gt_without_depth
+     << ", \"expanded\": " << expanded << ", \"expanded_wrong\": " << expanded_wrong << "}";
   return os.str();
 }
 
@@ -130,7 +136,8 @@ void check_scan(const VirtualScan& s, const char* name) {
     throw InputError(os.str());
   }
   if (n > 0 && !(s.bin_deg > 0.f)) {
-    throw InputError(std::string(name) + " scan has bin_deg = " + std::to_string(s.bin_deg) + ": must be > 0");
+    throw InputError(std::string(name) + " scan has bin_deg = " + std::to_string(s.bin_deg) +
+                     ": must be > 0");
   }
 }
 
@@ -244,14 +251,16 @@ std::string ScanScore::to_json() const {
       os << v;
     }
   };
-  os << "{\"frames\": " << frames << ", \"body_bins\": " << body_bins << ", \"body_within\": " << body_within
-     << ", \"body_farther\": " << body_farther << ", \"body_nearer\": " << body_nearer
-     << ", \"body_unknown\": " << body_unknown << ", \"head_bins\": " << head_bins
-     << ", \"head_detected\": " << head_detected << ", \"head_unknown\": " << head_unknown
-     << ", \"dropoff_bins\": " << dropoff_bins << ", \"dropoff_detected\": " << dropoff_detected
+  os << "{\"frames\": " << frames << ", \"body_bins\": " << body_bins
+     << ", \"body_within\": " << body_within << ", \"body_farther\": " << body_farther
+     << ", \"body_nearer\": " << body_nearer << ", \"body_unknown\": " << body_unknown
+     << ", \"head_bins\": " << head_bins << ", \"head_detected\": " << head_detected
+     << ", \"head_unknown\": " << head_unknown << ", \"dropoff_bins\": " << dropoff_bins
+     << ", \"dropoff_detected\": " << dropoff_detected
      << ", \"dropoff_unknown\": " << dropoff_unknown << ", \"known_bins\": " << known_bins
      << ", \"false_near_body\": " << false_near_body << ", \"false_near_head\": " << false_near_head
-     << ", \"false_near_dropoff\": " << false_near_dropoff << ", \"false_near_any\": " << false_near_any;
+     << ", \"false_near_dropoff\": " << false_near_dropoff
+     << ", \"false_near_any\": " << false_near_any;
   r("body_within_rate", body_within_rate());
   r("body_farther_rate", body_farther_rate());
   r("body_unknown_rate", body_unknown_rate());

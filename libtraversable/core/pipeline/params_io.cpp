@@ -214,10 +214,14 @@ std::vector<Section> sections(Pipeline::Params& p) {
 const char* type_name(T t) {
   switch (t) {
     case T::Float:
-    case T::Double: return "a number";
-    case T::Int: return "an integer";
-    case T::Bool: return "0/1 or true/false";
-    case T::U64: return "a non-negative integer";
+    case T::Double:
+      return "a number";
+    case T::Int:
+      return "an integer";
+    case T::Bool:
+      return "0/1 or true/false";
+    case T::U64:
+      return "a non-negative integer";
     case T::Enum:
       return "a name";
   }
@@ -232,8 +236,10 @@ std::string read_field(const cv::FileNode& node, const Field& f) {
       if (!node.isReal() && !node.isInt()) return std::string("must be ") + type_name(f.type);
       const double v = node.real();
       if (!std::isfinite(v)) return "must be finite";
-      if (f.type == T::Float) *static_cast<float*>(f.ptr) = static_cast<float>(v);
-      else *static_cast<double*>(f.ptr) = v;
+      if (f.type == T::Float)
+        *static_cast<float*>(f.ptr) = static_cast<float>(v);
+      else
+        *static_cast<double*>(f.ptr) = v;
       return {};
     }
     case T::Int: {
@@ -242,7 +248,8 @@ std::string read_field(const cv::FileNode& node, const Field& f) {
       return {};
     }
     case T::U64: {
-      if (!node.isInt() || static_cast<int>(node) < 0) return std::string("must be ") + type_name(f.type);
+      if (!node.isInt() || static_cast<int>(node) < 0)
+        return std::string("must be ") + type_name(f.type);
       *static_cast<std::uint64_t*>(f.ptr) = static_cast<std::uint64_t>(static_cast<int>(node));
       return {};
     }
@@ -304,7 +311,8 @@ Pipeline::Params load_pipeline_params(const std::string& path) {
   } catch (const std::exception& e) {
     throw ConfigError(path + ": malformed YAML: the parser failed (" + std::string(e.what()) + ")");
   }
-  if (!fs.isOpened()) throw ConfigError(path + ": not a readable OpenCV YAML file (does it start with %YAML:1.0?)");
+  if (!fs.isOpened())
+    throw ConfigError(path + ": not a readable OpenCV YAML file (does it start with %YAML:1.0?)");
 
   std::vector<std::string> problems;
   Pipeline::Params params;
@@ -312,21 +320,26 @@ Pipeline::Params load_pipeline_params(const std::string& path) {
   // Found by tests/fuzz/params_fuzz.cpp: an empty file (or one of comments only) has no map at
   // the root, and FileNode::keys() then threw cv::Exception, ending trav-run as an internal error.
   if (!root.isMap()) {
-    throw ConfigError(path + ": malformed YAML: expected a map of sections (preset, mode, ransac, ...), got " +
-                      (root.empty() || root.isNone() ? std::string("an empty document") : describe_node(root)));
+    throw ConfigError(
+        path + ": malformed YAML: expected a map of sections (preset, mode, ransac, ...), got " +
+        (root.empty() || root.isNone() ? std::string("an empty document") : describe_node(root)));
   }
   const cv::FileNode preset = root["preset"];
   if (!preset.empty()) {
     const std::string name = preset.isString() ? static_cast<std::string>(preset) : std::string();
-    if (name == "indoor") params = Pipeline::Params::indoor();
-    else if (name == "outdoor") params = Pipeline::Params::outdoor();
-    else problems.push_back("preset = " + describe_node(preset) + ": must be indoor or outdoor");
+    if (name == "indoor")
+      params = Pipeline::Params::indoor();
+    else if (name == "outdoor")
+      params = Pipeline::Params::outdoor();
+    else
+      problems.push_back("preset = " + describe_node(preset) + ": must be indoor or outdoor");
   }
 
   const cv::FileNode mode = root["mode"];
   if (!mode.empty()) {
     if (!mode.isString()) {
-      problems.push_back("mode = " + describe_node(mode) + ": must be structure, structure+densify, stereo or dual");
+      problems.push_back("mode = " + describe_node(mode) +
+                         ": must be structure, structure+densify, stereo or dual");
     } else {
       try {
         params.set_mode(static_cast<std::string>(mode));
@@ -345,19 +358,23 @@ Pipeline::Params load_pipeline_params(const std::string& path) {
     const cv::FileNode node = root[s.name];
     if (node.empty()) continue;
     if (!node.isMap()) {
-      problems.push_back(std::string(s.name) + " must be a map of parameters, got " + describe_node(node));
+      problems.push_back(std::string(s.name) + " must be a map of parameters, got " +
+                         describe_node(node));
       continue;
     }
     std::set<std::string> known;
     for (const Field& f : s.fields) known.insert(f.name);
     for (const std::string& key : node.keys()) {
-      if (known.count(key) == 0) problems.push_back(std::string("unknown key ") + s.name + "." + key);
+      if (known.count(key) == 0)
+        problems.push_back(std::string("unknown key ") + s.name + "." + key);
     }
     for (const Field& f : s.fields) {
       const cv::FileNode v = node[f.name];
       if (v.empty()) continue;
       const std::string why = read_field(v, f);
-      if (!why.empty()) problems.push_back(std::string(s.name) + "." + f.name + " = " + describe_node(v) + ": " + why);
+      if (!why.empty())
+        problems.push_back(std::string(s.name) + "." + f.name + " = " + describe_node(v) + ": " +
+                           why);
     }
   }
   // Then the ranges and cross-field rules of every section, with the same "section.key" labels: the
@@ -377,7 +394,7 @@ void save_pipeline_params(const Pipeline::Params& params, const std::string& pat
     throw InputError(path + ": cannot write parameter file (" + e.err + ")");
   }
   if (!fs.isOpened()) throw InputError(path + ": cannot write parameter file");
-  const char* mode = !copy.use_enhancer ? "structure"
+  const char* mode = !copy.use_enhancer                                  ? "structure"
                      : copy.enhancer.mode == DepthEnhancer::Mode::Sensor ? "structure+densify"
                      : copy.enhancer.mode == DepthEnhancer::Mode::Stereo ? "stereo"
                                                                          : "dual";
@@ -387,11 +404,21 @@ void save_pipeline_params(const Pipeline::Params& params, const std::string& pat
     for (const Field& f : s.fields) {
       fs << f.name;
       switch (f.type) {
-        case T::Float: fs << static_cast<double>(*static_cast<float*>(f.ptr)); break;
-        case T::Double: fs << *static_cast<double*>(f.ptr); break;
-        case T::Int: fs << *static_cast<int*>(f.ptr); break;
-        case T::Bool: fs << (*static_cast<bool*>(f.ptr) ? 1 : 0); break;
-        case T::U64: fs << static_cast<int>(*static_cast<std::uint64_t*>(f.ptr) & 0x7fffffffULL); break;
+        case T::Float:
+          fs << static_cast<double>(*static_cast<float*>(f.ptr));
+          break;
+        case T::Double:
+          fs << *static_cast<double*>(f.ptr);
+          break;
+        case T::Int:
+          fs << *static_cast<int*>(f.ptr);
+          break;
+        case T::Bool:
+          fs << (*static_cast<bool*>(f.ptr) ? 1 : 0);
+          break;
+        case T::U64:
+          fs << static_cast<int>(*static_cast<std::uint64_t*>(f.ptr) & 0x7fffffffULL);
+          break;
         case T::Enum:
           fs << f.print(f.ptr);
           break;

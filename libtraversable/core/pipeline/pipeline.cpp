@@ -120,26 +120,30 @@ Pipeline::Pipeline(const Calibration& calib, Params params, LogSink* log)
       doors_(params_.doors) {
   throw_if_problems("calibration", validate(calib_));
   if (params_.use_enhancer) {
-    enhancer_ = std::make_unique<DepthEnhancer>(params_.enhancer, calib_, params_.matcher, params_.stereo);
+    enhancer_ =
+        std::make_unique<DepthEnhancer>(params_.enhancer, calib_, params_.matcher, params_.stereo);
   }
   K_ = calib_.color;
-  // Height error of a stereo ground point at depth z: sigma_z * (h / z) with sigma_z = z^2 sigma_d / (f B),
-  // i.e. z sigma_d h / (f B); trusted while that is <= half the grower's ground tolerance.
+  // Height error of a stereo ground point at depth z: sigma_z * (h / z) with sigma_z = z^2 sigma_d
+  // / (f B), i.e. z sigma_d h / (f B); trusted while that is <= half the grower's ground tolerance.
   const float sigma_px = params_.effective_stereo_disparity_sigma_px();
   if (calib_.stereo.present && sigma_px > 0.f) {
-    stereo_trusted_depth_m_ = static_cast<float>(0.5 * params_.grow.ground_height_tol_m * calib_.stereo.rectified.fx *
-                                                 calib_.stereo.baseline / (sigma_px * calib_.camera_height));
+    stereo_trusted_depth_m_ =
+        static_cast<float>(0.5 * params_.grow.ground_height_tol_m * calib_.stereo.rectified.fx *
+                           calib_.stereo.baseline / (sigma_px * calib_.camera_height));
   }
   result_.cues.reserve(static_cast<std::size_t>(params_.sonify.sectors));
   // The depth the obstacle stage sees, its range and its noise model follow the mode.
   const DepthEnhancer::Mode mode = enhancer_ ? params_.enhancer.mode : DepthEnhancer::Mode::Sensor;
   range_m_ = calib_.depth.range_m;
   if (mode != DepthEnhancer::Mode::Sensor) {
-    hazard_source_ = mode == DepthEnhancer::Mode::Stereo ? HazardSource::Stereo : HazardSource::Fused;
-    range_m_ = mode == DepthEnhancer::Mode::Stereo
-                   ? calib_.stereo.range_m
-                   : std::array<double, 2>{std::min(calib_.depth.range_m[0], calib_.stereo.range_m[0]),
-                                           std::max(calib_.depth.range_m[1], calib_.stereo.range_m[1])};
+    hazard_source_ =
+        mode == DepthEnhancer::Mode::Stereo ? HazardSource::Stereo : HazardSource::Fused;
+    range_m_ =
+        mode == DepthEnhancer::Mode::Stereo
+            ? calib_.stereo.range_m
+            : std::array<double, 2>{std::min(calib_.depth.range_m[0], calib_.stereo.range_m[0]),
+                                    std::max(calib_.depth.range_m[1], calib_.stereo.range_m[1])};
     stereo_fB_ = static_cast<float>(calib_.stereo.rectified.fx * calib_.stereo.baseline);
   }
   result_.obstacles.reserve(2 * ObstacleDetector::kMaxObstacles);
@@ -172,8 +176,12 @@ float Pipeline::yaw_change_deg(const FrameSet& frame, const Eigen::Matrix3f& R_w
 void Pipeline::detect_obstacles(const FrameSet& frame, Status status) {
   FrameResult& r = result_;
   const auto t0 = Clock::now();
-  ObstacleDetector::Input in{world_.cloud, enhancer_ ? &enhanced_.source : nullptr, r.has_plane ? &r.plane : nullptr,
-                             r.encodable, K_, r.attitude.R_world_camera};
+  ObstacleDetector::Input in{world_.cloud,
+                             enhancer_ ? &enhanced_.source : nullptr,
+                             r.has_plane ? &r.plane : nullptr,
+                             r.encodable,
+                             K_,
+                             r.attitude.R_world_camera};
   in.camera_height_m = static_cast<float>(calib_.camera_height);
   in.kind = hazard_source_;
   in.status = status;
@@ -187,7 +195,8 @@ void Pipeline::detect_obstacles(const FrameSet& frame, Status status) {
   r.scan = obstacles_res_.scan;  // capacity reused
   r.obstacles.clear();
   if (status == Status::Ok)
-    r.obstacles.insert(r.obstacles.end(), obstacles_res_.obstacles.begin(), obstacles_res_.obstacles.end());
+    r.obstacles.insert(r.obstacles.end(), obstacles_res_.obstacles.begin(),
+                       obstacles_res_.obstacles.end());
   r.obstacle_barrier_px = status == Status::Ok ? obstacles_res_.barrier_px : 0;
   r.ms.obstacles += ms_since(t0);
 }
@@ -196,8 +205,10 @@ void Pipeline::detect_doors() {
   FrameResult& r = result_;
   const auto t0 = Clock::now();
   const float h = static_cast<float>(calib_.camera_height);
-  planes_({world_.cloud, enhancer_ ? &enhanced_.source : nullptr, &r.plane, h}, planes_ws_, planes_res_);
-  doors_({world_.cloud, planes_res_, params_.planes.sample_step, &r.plane, h}, doors_ws_, doors_state_, doors_res_);
+  planes_({world_.cloud, enhancer_ ? &enhanced_.source : nullptr, &r.plane, h}, planes_ws_,
+          planes_res_);
+  doors_({world_.cloud, planes_res_, params_.planes.sample_step, &r.plane, h}, doors_ws_,
+         doors_state_, doors_res_);
   r.doors.clear();
   r.doors.insert(r.doors.end(), doors_res_.doors.begin(), doors_res_.doors.end());
   r.doors_checked = true;
@@ -274,22 +285,27 @@ const Pipeline::FrameResult& Pipeline::process(const FrameSet& frame) {
     fail(Status::BadFrame, "frame has no colour image");
     return finish();
   }
-  if (frame.color.type() != CV_8UC3 || frame.color.cols != K_.width || frame.color.rows != K_.height) {
+  if (frame.color.type() != CV_8UC3 || frame.color.cols != K_.width ||
+      frame.color.rows != K_.height) {
     std::ostringstream os;
-    os << "colour image is " << frame.color.cols << "x" << frame.color.rows << " type " << frame.color.type()
-       << ", calibration expects " << K_.width << "x" << K_.height << " CV_8UC3";
+    os << "colour image is " << frame.color.cols << "x" << frame.color.rows << " type "
+       << frame.color.type() << ", calibration expects " << K_.width << "x" << K_.height
+       << " CV_8UC3";
     fail(Status::BadFrame, os.str());
     return finish();
   }
-  const bool needs_sensor_depth = !enhancer_ || params_.enhancer.mode == DepthEnhancer::Mode::Sensor;
+  const bool needs_sensor_depth =
+      !enhancer_ || params_.enhancer.mode == DepthEnhancer::Mode::Sensor;
   if (needs_sensor_depth && frame.depth.empty()) {
     fail(Status::InsufficientDepth, "frame has no depth image");
     return finish();
   }
-  if (!frame.depth.empty() && (frame.depth.type() != CV_32FC1 || frame.depth.size() != frame.color.size())) {
+  if (!frame.depth.empty() &&
+      (frame.depth.type() != CV_32FC1 || frame.depth.size() != frame.color.size())) {
     std::ostringstream os;
-    os << "depth image is " << frame.depth.cols << "x" << frame.depth.rows << " type " << frame.depth.type()
-       << ", expected " << frame.color.cols << "x" << frame.color.rows << " CV_32FC1 registered to colour";
+    os << "depth image is " << frame.depth.cols << "x" << frame.depth.rows << " type "
+       << frame.depth.type() << ", expected " << frame.color.cols << "x" << frame.color.rows
+       << " CV_32FC1 registered to colour";
     fail(Status::BadFrame, os.str());
     return finish();
   }
@@ -302,7 +318,8 @@ const Pipeline::FrameResult& Pipeline::process(const FrameSet& frame) {
   }
   {
     const auto te = Clock::now();
-    r.encodable = encodable_(K_, range_m_, r.attitude.R_world_camera, static_cast<float>(calib_.camera_height));
+    r.encodable = encodable_(K_, range_m_, r.attitude.R_world_camera,
+                             static_cast<float>(calib_.camera_height));
     r.ms.obstacles = ms_since(te);
   }
 
@@ -330,8 +347,9 @@ const Pipeline::FrameResult& Pipeline::process(const FrameSet& frame) {
       const std::uint8_t* kind = enhanced_.source.ptr<std::uint8_t>(v);
       float* dst = measured_depth_.ptr<float>(v);
       for (int u = 0; u < measured_depth_.cols; ++u) {
-        const bool keep = kind[u] == static_cast<std::uint8_t>(DepthSource::Sensor) ||
-                          (kind[u] == static_cast<std::uint8_t>(DepthSource::Stereo) && src[u] <= zmax);
+        const bool keep =
+            kind[u] == static_cast<std::uint8_t>(DepthSource::Sensor) ||
+            (kind[u] == static_cast<std::uint8_t>(DepthSource::Stereo) && src[u] <= zmax);
         dst[u] = keep ? src[u] : 0.f;
       }
     }
@@ -341,15 +359,18 @@ const Pipeline::FrameResult& Pipeline::process(const FrameSet& frame) {
 
   // 3. World-frame cloud.
   t0 = Clock::now();
-  transform_({*depth, K_, r.attitude.R_world_camera, static_cast<float>(calib_.camera_height)}, world_);
+  transform_({*depth, K_, r.attitude.R_world_camera, static_cast<float>(calib_.camera_height)},
+             world_);
   if (enhancer_) {
-    transform_({measured_depth_, K_, r.attitude.R_world_camera, static_cast<float>(calib_.camera_height)},
-               measured_world_);
+    transform_(
+        {measured_depth_, K_, r.attitude.R_world_camera, static_cast<float>(calib_.camera_height)},
+        measured_world_);
     ransac_cloud = &measured_world_.cloud;
   }
   r.ms.transform = ms_since(t0);
   r.valid_depth_px = world_.valid_px;
-  const double valid_fraction = static_cast<double>(world_.valid_px) / static_cast<double>(K_.width * K_.height);
+  const double valid_fraction =
+      static_cast<double>(world_.valid_px) / static_cast<double>(K_.width * K_.height);
   if (valid_fraction < params_.min_valid_depth_fraction) {
     std::ostringstream os;
     os << "only " << world_.valid_px << " valid depth pixels (" << valid_fraction * 100.0 << " %)";
@@ -359,7 +380,8 @@ const Pipeline::FrameResult& Pipeline::process(const FrameSet& frame) {
 
   // 4. Ground plane.
   t0 = Clock::now();
-  const bool use_prior = have_previous_plane_ && previous_plane_age_ <= params_.previous_plane_frames;
+  const bool use_prior =
+      have_previous_plane_ && previous_plane_age_ <= params_.previous_plane_frames;
   ransac_({*ransac_cloud, use_prior ? &previous_plane_ : nullptr}, ransac_ws_, ground_);
   r.ms.ransac = ms_since(t0);
   // The preliminary mask is shared by header (no copy); it is the RANSAC workspace's buffer.
@@ -389,16 +411,27 @@ const Pipeline::FrameResult& Pipeline::process(const FrameSet& frame) {
   const cv::Mat& grow_cloud = enhancer_ ? measured_world_.cloud : world_.cloud;
   const cv::Mat& grow_depth = enhancer_ ? measured_depth_ : *depth;
   t0 = Clock::now();
-  VerticalPlaneBarrier::Input walls_in{grow_cloud, grow_depth, ground_.plane, K_, r.attitude.R_world_camera,
-                                      static_cast<float>(calib_.camera_height)};
-  if (enhancer_) walls_in.all_cloud = &world_.cloud;  // far stereo can still veto a wall seen through
+  VerticalPlaneBarrier::Input walls_in{grow_cloud,
+                                       grow_depth,
+                                       ground_.plane,
+                                       K_,
+                                       r.attitude.R_world_camera,
+                                       static_cast<float>(calib_.camera_height)};
+  if (enhancer_)
+    walls_in.all_cloud = &world_.cloud;  // far stereo can still veto a wall seen through
   walls_(walls_in, walls_ws_, walls_res_);
   r.ms.walls = ms_since(t0);
   r.wall_barrier_px = walls_res_.barrier_px;
   r.walls = &walls_res_;
   t0 = Clock::now();
-  SeededRegionGrower::Input grow_in{frame.color, ground_.ground_mask, grow_cloud, grow_depth, ground_.plane, K_,
-                                    r.attitude.R_world_camera, static_cast<float>(calib_.camera_height)};
+  SeededRegionGrower::Input grow_in{frame.color,
+                                    ground_.ground_mask,
+                                    grow_cloud,
+                                    grow_depth,
+                                    ground_.plane,
+                                    K_,
+                                    r.attitude.R_world_camera,
+                                    static_cast<float>(calib_.camera_height)};
   // The grower's barrier: the walls beyond the depth range and the obstacles' and drop-offs' cells.
   const cv::Mat* barrier = nullptr;
   if (obstacles_res_.barrier_px > 0 && walls_res_.barrier_px > 0) {

@@ -37,7 +37,8 @@ Pipeline& ScenarioPipeline::pipeline_for(const Scenario& s) {
   e.scenario = s;
   e.params = params_.base;
   apply_scenario(s, params_.set_preset, e.params);
-  if (!params_.matcher.empty()) from_string(params_.matcher, e.params.matcher);  // checked in the constructor
+  if (!params_.matcher.empty())
+    from_string(params_.matcher, e.params.matcher);  // checked in the constructor
   e.pipeline = std::make_unique<Pipeline>(calib_, e.params, log_);
   log_to(log_, LogLevel::Info, "ScenarioPipeline",
          std::string("built the ") + to_string(s.env) + " " + s.mode + " pipeline");

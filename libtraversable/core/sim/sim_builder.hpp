@@ -1,7 +1,7 @@
 #pragma once
-// Scene authoring helpers of the simulator: materials in sRGB with a fluent interface, and a builder
-// that appends primitives with their derived fields (normals, bounding boxes, footprints). Used by
-// the built-in scenes (sim_scenes.cpp) and by tests that build hand-checkable scenes.
+// Scene authoring helpers of the simulator: materials in sRGB with a fluent interface, and a
+// builder that appends primitives with their derived fields (normals, bounding boxes, footprints).
+// Used by the built-in scenes (sim_scenes.cpp) and by tests that build hand-checkable scenes.
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -13,27 +13,50 @@
 namespace trav::sim {
 
 inline float srgb_to_linear(float c) { return std::pow(std::clamp(c, 0.f, 1.f), 2.2f); }
-inline Eigen::Vector3f lin(float r, float g, float b) { return {srgb_to_linear(r), srgb_to_linear(g), srgb_to_linear(b)}; }
+inline Eigen::Vector3f lin(float r, float g, float b) {
+  return {srgb_to_linear(r), srgb_to_linear(g), srgb_to_linear(b)};
+}
 
 // Fluent material authoring: M(sRGB).noise(...).tiles(...).ir(...).
 struct M {
   Material m;
   M(float r, float g, float b) { m.albedo = lin(r, g, b); }
   M& noise(float a0, float s0, float a1 = 0.f, float s1 = 1.f, float a2 = 0.f, float s2 = 1.f) {
-    m.amp[0] = a0; m.scale[0] = s0; m.amp[1] = a1; m.scale[1] = s1; m.amp[2] = a2; m.scale[2] = s2;
+    m.amp[0] = a0;
+    m.scale[0] = s0;
+    m.amp[1] = a1;
+    m.scale[1] = s1;
+    m.amp[2] = a2;
+    m.scale[2] = s2;
     return *this;
   }
   M& grain(float a, float coarsest, int octaves) {
-    m.grain_amp = a; m.grain_scale = coarsest; m.grain_octaves = octaves;
+    m.grain_amp = a;
+    m.grain_scale = coarsest;
+    m.grain_octaves = octaves;
     return *this;
   }
-  M& chroma(float a, float s) { m.chroma_amp = a; m.chroma_scale = s; return *this; }
+  M& chroma(float a, float s) {
+    m.chroma_amp = a;
+    m.chroma_scale = s;
+    return *this;
+  }
   M& tiles(float u, float v, float grout_w, float gr, float gg, float gb, float jitter) {
-    m.tile_u = u; m.tile_v = v; m.grout_w = grout_w; m.grout = lin(gr, gg, gb); m.tile_jitter = jitter;
+    m.tile_u = u;
+    m.tile_v = v;
+    m.grout_w = grout_w;
+    m.grout = lin(gr, gg, gb);
+    m.tile_jitter = jitter;
     return *this;
   }
-  M& ir(float a) { m.ir_albedo = a; return *this; }
-  M& spec(float s) { m.specular = s; return *this; }
+  M& ir(float a) {
+    m.ir_albedo = a;
+    return *this;
+  }
+  M& spec(float s) {
+    m.specular = s;
+    return *this;
+  }
 };
 
 class Builder {
@@ -116,14 +139,17 @@ class Builder {
     cylinder(x1 - e, y1 - e, r, 0.0, top_z - 0.04, leg_m);
   }
   // Closed room: four walls and a ceiling (indoor scenes).
-  void room(double x0, double x1, double y0, double y1, double z0, double z1, int wall_m, int ceiling_m) {
+  void room(double x0, double x1, double y0, double y1, double z0, double z1, int wall_m,
+            int ceiling_m) {
     wall(x0, y0, x0, y1, z0, z1, wall_m);
     wall(x1, y0, x1, y1, z0, z1, wall_m);
     wall(x0, y0, x1, y0, z0, z1, wall_m);
     wall(x0, y1, x1, y1, z0, z1, wall_m);
     rect({x0, y0, z1}, {x1 - x0, 0, 0}, {0, y1 - y0, 0}, ceiling_m, Kind::Wall);
   }
-  void light(double x, double y, double z, float intensity) { s_.lights.push_back({{x, y, z}, intensity}); }
+  void light(double x, double y, double z, float intensity) {
+    s_.lights.push_back({{x, y, z}, intensity});
+  }
 
  private:
   void add(Primitive p, bool footprint = false) {
@@ -153,6 +179,5 @@ class Builder {
 
   Scene& s_;
 };
-
 
 }  // namespace trav::sim

@@ -27,8 +27,8 @@ inline std::uint32_t hash32(std::uint32_t x) {
 // Lattice hash: one mixing round over a linear combination with odd constants (the texture
 // lattices are small, so this is free of visible repetition and half the cost of nesting).
 inline std::uint32_t hash2(std::int32_t i, std::int32_t j, std::uint32_t seed) {
-  return hash32(static_cast<std::uint32_t>(i) * 0x8da6b343U + static_cast<std::uint32_t>(j) * 0xd8163841U +
-                seed * 0xcb1ab31fU);
+  return hash32(static_cast<std::uint32_t>(i) * 0x8da6b343U +
+                static_cast<std::uint32_t>(j) * 0xd8163841U + seed * 0xcb1ab31fU);
 }
 
 // Key of one random stream of one frame.
@@ -36,10 +36,14 @@ inline std::uint64_t stream_key(std::uint64_t seed, std::uint64_t frame, std::ui
   return mix64(mix64(seed ^ 0x5851f42d4c957f2dULL) + mix64(frame * 0x9e3779b97f4a7c15ULL + stream));
 }
 
-inline double to_unit(std::uint64_t h) { return static_cast<double>(h >> 11) * (1.0 / 9007199254740992.0); }
+inline double to_unit(std::uint64_t h) {
+  return static_cast<double>(h >> 11) * (1.0 / 9007199254740992.0);
+}
 
 // Uniform in [0, 1) for item `i` of the stream `key`.
-inline double uniform(std::uint64_t key, std::uint64_t i) { return to_unit(mix64(key + i * 0x9e3779b97f4a7c15ULL)); }
+inline double uniform(std::uint64_t key, std::uint64_t i) {
+  return to_unit(mix64(key + i * 0x9e3779b97f4a7c15ULL));
+}
 
 // Standard normal (Box-Muller on two 32-bit halves of one hash).
 inline double gaussian(std::uint64_t key, std::uint64_t i) {
@@ -52,11 +56,13 @@ inline double gaussian(std::uint64_t key, std::uint64_t i) {
 // Cheap approximately normal value (Irwin-Hall sum of four 16-bit uniforms, unit variance, range
 // +-3.46): good enough for pixel sensor noise, three times cheaper than Box-Muller.
 inline float fast_gaussian(std::uint64_t h) {
-  const float s = static_cast<float>((h & 0xffff) + ((h >> 16) & 0xffff) + ((h >> 32) & 0xffff) + (h >> 48));
+  const float s =
+      static_cast<float>((h & 0xffff) + ((h >> 16) & 0xffff) + ((h >> 32) & 0xffff) + (h >> 48));
   return (s * (1.0f / 65536.0f) - 2.0f) * 1.7320508f;
 }
 
-// Smooth value noise in [-1, 1]: bilinear (smoothstep-weighted) interpolation of hashed lattice values.
+// Smooth value noise in [-1, 1]: bilinear (smoothstep-weighted) interpolation of hashed lattice
+// values.
 inline float value_noise(double x, double y, std::uint32_t seed) {
   const double fx = std::floor(x), fy = std::floor(y);
   const auto ix = static_cast<std::int32_t>(fx), iy = static_cast<std::int32_t>(fy);

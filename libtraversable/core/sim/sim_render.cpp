@@ -12,29 +12,34 @@ namespace trav::sim {
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
-constexpr double kMinT = 1e-4;           // m, ignore hits closer than this to the origin
-constexpr int kLutSize = 1024;           // display LUT entries over sqrt(radiance) in [0, 1]
-constexpr float kColorNoiseDn = 1.5f;    // colour sensor noise, DN (8-bit), per channel
-constexpr float kIrNoiseDn = 2.0f;       // IR sensor noise, DN
-// IR auto-exposure: a surface of IR albedo 0.5 lit by the ambient alone maps to this grey level (DN).
+constexpr double kMinT = 1e-4;         // m, ignore hits closer than this to the origin
+constexpr int kLutSize = 1024;         // display LUT entries over sqrt(radiance) in [0, 1]
+constexpr float kColorNoiseDn = 1.5f;  // colour sensor noise, DN (8-bit), per channel
+constexpr float kIrNoiseDn = 2.0f;     // IR sensor noise, DN
+// IR auto-exposure: a surface of IR albedo 0.5 lit by the ambient alone maps to this grey level
+// (DN).
 constexpr float kIrTargetIndoor = 45.f, kIrTargetOutdoor = 130.f;
-constexpr float kProjectorPower = 4.0f;  // dot irradiance at 1 m, normal incidence (indoor ambient: 0.15)
-constexpr double kDotCell = 3.0;         // px of the projector image per dot cell
-constexpr double kDotProbability = 0.35; // share of cells with a dot
-constexpr double kDotSigma = 0.7;        // px, Gaussian radius of a dot
-constexpr int kHoleCell = 12;            // px, one possible blob hole per cell
-constexpr double kEdgeJump = 0.04;       // relative depth jump counted as a discontinuity
-constexpr double kShadowEps = 0.05;      // px, tolerance of the shadow test on smooth surfaces
-constexpr double kAoRadius = 0.35;       // m, reach of the contact shadow at the base of a wall or obstacle
-constexpr double kAoStrength = 0.55;     // occlusion right at the base
+constexpr float kProjectorPower =
+    4.0f;                         // dot irradiance at 1 m, normal incidence (indoor ambient: 0.15)
+constexpr double kDotCell = 3.0;  // px of the projector image per dot cell
+constexpr double kDotProbability = 0.35;  // share of cells with a dot
+constexpr double kDotSigma = 0.7;         // px, Gaussian radius of a dot
+constexpr int kHoleCell = 12;             // px, one possible blob hole per cell
+constexpr double kEdgeJump = 0.04;        // relative depth jump counted as a discontinuity
+constexpr double kShadowEps = 0.05;       // px, tolerance of the shadow test on smooth surfaces
+constexpr double kAoRadius =
+    0.35;  // m, reach of the contact shadow at the base of a wall or obstacle
+constexpr double kAoStrength = 0.55;  // occlusion right at the base
 constexpr double kPi = 3.14159265358979323846;
-constexpr double kOverheadReach = 3.0;   // m: overhead slabs up to this far above a floor point shade it
+constexpr double kOverheadReach =
+    3.0;  // m: overhead slabs up to this far above a floor point shade it
 
 // Random streams of one frame.
 enum Stream : std::uint64_t { kColorNoise = 1, kDepthDrop, kDepthNoise, kHoles, kIrLeft, kIrRight };
 
 // Where a surface point lies in its texture: the two world axes closest to the surface's plane.
-inline void surface_coords(const Eigen::Vector3d& p, const Eigen::Vector3d& n, double& s, double& t) {
+inline void surface_coords(const Eigen::Vector3d& p, const Eigen::Vector3d& n, double& s,
+                           double& t) {
   const double ax = std::abs(n.x()), ay = std::abs(n.y()), az = std::abs(n.z());
   if (az >= ax && az >= ay) {
     s = p.x();
@@ -59,7 +64,9 @@ inline float lod(float scale, double footprint) {
 // texture at grazing incidence in both directions although only one is undersampled); the grain
 // fades with this, so that the horizontal texture a camera resolves on the ground ahead (and which
 // a stereo matcher, searching along rows, needs) survives to the range a real pavement shows it.
-inline double grain_footprint_of(double r, double fx, double c) { return r / (fx * std::sqrt(std::max(c, 0.04))); }
+inline double grain_footprint_of(double r, double fx, double c) {
+  return r / (fx * std::sqrt(std::max(c, 0.04)));
+}
 
 inline std::uint8_t clamp_u8(float x) {
   return static_cast<std::uint8_t>(std::clamp(x + 0.5f, 0.f, 255.f));
@@ -67,7 +74,8 @@ inline std::uint8_t clamp_u8(float x) {
 
 }  // namespace
 
-Renderer::Renderer(const Scene& scene, const CameraIntrinsics& intrinsics, const SimOptions& options)
+Renderer::Renderer(const Scene& scene, const CameraIntrinsics& intrinsics,
+                   const SimOptions& options)
     : scene_(scene), K_(intrinsics), opt_(options), threads_(std::max(1, options.num_threads)) {
   rows_.resize(static_cast<std::size_t>(threads_));
   const auto w = static_cast<std::size_t>(K_.width);
@@ -85,7 +93,8 @@ Renderer::Renderer(const Scene& scene, const CameraIntrinsics& intrinsics, const
   display_lut_.resize(kLutSize + 1);
   for (int i = 0; i <= kLutSize; ++i) {
     const double s = static_cast<double>(i) / kLutSize;
-    display_lut_[static_cast<std::size_t>(i)] = static_cast<float>(255.0 * std::pow(s * s, 1.0 / 2.2));
+    display_lut_[static_cast<std::size_t>(i)] =
+        static_cast<float>(255.0 * std::pow(s * s, 1.0 / 2.2));
   }
   for (View& v : views_) v.rects.resize(scene_.prims.size());
   // Outdoors the sunlit ambient is ~1.2x ir_ambient (0.4 + cos of a typical sun elevation).
@@ -104,7 +113,8 @@ bool Renderer::light_visible(const Eigen::Vector3d& p, const Eigen::Vector3d& li
     if (z <= p.z() + 1e-3 || z >= light.z()) continue;
     const double t = (z - p.z()) / (light.z() - p.z());
     const double x = p.x() + t * (light.x() - p.x()), y = p.y() + t * (light.y() - p.y());
-    if (x >= q.box_lo.x() && x <= q.box_hi.x() && y >= q.box_lo.y() && y <= q.box_hi.y()) return false;
+    if (x >= q.box_lo.x() && x <= q.box_hi.x() && y >= q.box_lo.y() && y <= q.box_hi.y())
+      return false;
   }
   return true;
 }
@@ -113,14 +123,18 @@ void Renderer::build_ao_grid() {
   overhead_.clear();
   for (std::size_t i = 0; i < scene_.prims.size(); ++i) {
     const Primitive& p = scene_.prims[i];
-    if (p.kind != Kind::Ground && p.shape == Shape::Box && p.box_lo.z() > 0.1) overhead_.push_back(static_cast<int>(i));
+    if (p.kind != Kind::Ground && p.shape == Shape::Box && p.box_lo.z() > 0.1)
+      overhead_.push_back(static_cast<int>(i));
   }
   std::vector<int> casters;
   double bx0 = kInf, by0 = kInf, bx1 = -kInf, by1 = -kInf;
   for (std::size_t i = 0; i < scene_.prims.size(); ++i) {
     const Primitive& p = scene_.prims[i];
-    const bool vertical_rect = p.shape == Shape::Rect && std::abs(p.n.z()) < 0.1 && std::abs(p.vh.z()) > 0.99;
-    if (p.kind == Kind::Ground || p.shape == Shape::Sphere || (p.shape == Shape::Rect && !vertical_rect)) continue;
+    const bool vertical_rect =
+        p.shape == Shape::Rect && std::abs(p.n.z()) < 0.1 && std::abs(p.vh.z()) > 0.99;
+    if (p.kind == Kind::Ground || p.shape == Shape::Sphere ||
+        (p.shape == Shape::Rect && !vertical_rect))
+      continue;
     casters.push_back(static_cast<int>(i));
     bx0 = std::min(bx0, p.box_lo.x() - kAoRadius);
     by0 = std::min(by0, p.box_lo.y() - kAoRadius);
@@ -134,7 +148,8 @@ void Renderer::build_ao_grid() {
   g.y0 = by0;
   g.nx = static_cast<int>(std::ceil((bx1 - bx0) / g.cell)) + 1;
   g.ny = static_cast<int>(std::ceil((by1 - by0) / g.cell)) + 1;
-  std::vector<std::vector<int>> cells(static_cast<std::size_t>(g.nx) * static_cast<std::size_t>(g.ny));
+  std::vector<std::vector<int>> cells(static_cast<std::size_t>(g.nx) *
+                                      static_cast<std::size_t>(g.ny));
   for (int c : casters) {
     const Primitive& p = scene_.prims[static_cast<std::size_t>(c)];
     const int i0 = static_cast<int>((p.box_lo.x() - kAoRadius - g.x0) / g.cell);
@@ -145,7 +160,8 @@ void Renderer::build_ao_grid() {
       for (int i = i0; i <= i1; ++i) cells[static_cast<std::size_t>(j) * g.nx + i].push_back(c);
   }
   g.start.assign(cells.size() + 1, 0);
-  for (std::size_t c = 0; c < cells.size(); ++c) g.start[c + 1] = g.start[c] + static_cast<int>(cells[c].size());
+  for (std::size_t c = 0; c < cells.size(); ++c)
+    g.start[c + 1] = g.start[c] + static_cast<int>(cells[c].size());
   g.items.reserve(static_cast<std::size_t>(g.start.back()));
   for (const std::vector<int>& c : cells) g.items.insert(g.items.end(), c.begin(), c.end());
 }
@@ -161,7 +177,8 @@ double corner_form_factor(double a, double b, double c) {
 }
 // Signed extent split: the rectangle [lo, hi] seen from x is [x, hi] minus [x, lo] (either may be
 // empty); the form factor of [lo, hi] is the sum over the sign combinations.
-double rect_form_factor(double x, double y, double lo_x, double hi_x, double lo_y, double hi_y, double c) {
+double rect_form_factor(double x, double y, double lo_x, double hi_x, double lo_y, double hi_y,
+                        double c) {
   double f = 0.0;
   const double ex[2] = {hi_x - x, lo_x - x}, ey[2] = {hi_y - y, lo_y - y};
   for (int i = 0; i < 2; ++i) {
@@ -177,7 +194,8 @@ double rect_form_factor(double x, double y, double lo_x, double hi_x, double lo_
 }  // namespace
 
 double Renderer::overhead_form_factor(const Eigen::Vector3d& p, const Primitive& q) const {
-  return rect_form_factor(p.x(), p.y(), q.box_lo.x(), q.box_hi.x(), q.box_lo.y(), q.box_hi.y(), q.box_lo.z() - p.z());
+  return rect_form_factor(p.x(), p.y(), q.box_lo.x(), q.box_hi.x(), q.box_lo.y(), q.box_hi.y(),
+                          q.box_lo.z() - p.z());
 }
 
 float Renderer::ambient_occlusion(const Eigen::Vector3d& p, const Eigen::Vector3d& n) const {
@@ -193,11 +211,13 @@ float Renderer::ambient_occlusion(const Eigen::Vector3d& p, const Eigen::Vector3
   const std::size_t c = static_cast<std::size_t>(j) * g.nx + i;
   double occ = 0.0, overhead = 0.0;
   for (int k = g.start[c]; k < g.start[c + 1]; ++k) {
-    const Primitive& q = scene_.prims[static_cast<std::size_t>(g.items[static_cast<std::size_t>(k)])];
-    if (q.shape == Shape::Box && q.box_lo.z() > p.z() + 0.05 && q.box_lo.z() < p.z() + kOverheadReach) {
-      // An overhead slab (a table top, a shelf) hides part of the ceiling / sky from the floor under
-      // it: the share of a uniform hemisphere's irradiance it blocks is its form factor seen from
-      // the point (a parallel rectangle: the standard closed form, summed over the four corner
+    const Primitive& q =
+        scene_.prims[static_cast<std::size_t>(g.items[static_cast<std::size_t>(k)])];
+    if (q.shape == Shape::Box && q.box_lo.z() > p.z() + 0.05 &&
+        q.box_lo.z() < p.z() + kOverheadReach) {
+      // An overhead slab (a table top, a shelf) hides part of the ceiling / sky from the floor
+      // under it: the share of a uniform hemisphere's irradiance it blocks is its form factor seen
+      // from the point (a parallel rectangle: the standard closed form, summed over the four corner
       // rectangles split at the foot point, signed when the point is outside).
       overhead += overhead_form_factor(p, q);
       continue;
@@ -242,7 +262,8 @@ void Renderer::build_shadow_grid() {
     if (p.kind == Kind::Ground) continue;
     Entry e{static_cast<int>(i), kInf, kInf, -kInf, -kInf};
     for (int c = 0; c < 8; ++c) {
-      const Eigen::Vector3d corner((c & 1) ? p.box_hi.x() : p.box_lo.x(), (c & 2) ? p.box_hi.y() : p.box_lo.y(),
+      const Eigen::Vector3d corner((c & 1) ? p.box_hi.x() : p.box_lo.x(),
+                                   (c & 2) ? p.box_hi.y() : p.box_lo.y(),
                                    (c & 4) ? p.box_hi.z() : p.box_lo.z());
       const Eigen::Vector3d q = corner - s * (corner.z() / s.z());
       e.x0 = std::min(e.x0, q.x());
@@ -264,15 +285,20 @@ void Renderer::build_shadow_grid() {
   g.y0 = by0;
   g.nx = static_cast<int>(std::ceil((bx1 - bx0) / g.cell)) + 1;
   g.ny = static_cast<int>(std::ceil((by1 - by0) / g.cell)) + 1;
-  std::vector<std::vector<int>> cells(static_cast<std::size_t>(g.nx) * static_cast<std::size_t>(g.ny));
+  std::vector<std::vector<int>> cells(static_cast<std::size_t>(g.nx) *
+                                      static_cast<std::size_t>(g.ny));
   for (const Entry& e : entries) {
-    const int i0 = static_cast<int>((e.x0 - g.x0) / g.cell), i1 = static_cast<int>((e.x1 - g.x0) / g.cell);
-    const int j0 = static_cast<int>((e.y0 - g.y0) / g.cell), j1 = static_cast<int>((e.y1 - g.y0) / g.cell);
+    const int i0 = static_cast<int>((e.x0 - g.x0) / g.cell),
+              i1 = static_cast<int>((e.x1 - g.x0) / g.cell);
+    const int j0 = static_cast<int>((e.y0 - g.y0) / g.cell),
+              j1 = static_cast<int>((e.y1 - g.y0) / g.cell);
     for (int j = j0; j <= j1; ++j)
-      for (int i = i0; i <= i1; ++i) cells[static_cast<std::size_t>(j) * g.nx + i].push_back(e.prim);
+      for (int i = i0; i <= i1; ++i)
+        cells[static_cast<std::size_t>(j) * g.nx + i].push_back(e.prim);
   }
   g.start.assign(cells.size() + 1, 0);
-  for (std::size_t c = 0; c < cells.size(); ++c) g.start[c + 1] = g.start[c] + static_cast<int>(cells[c].size());
+  for (std::size_t c = 0; c < cells.size(); ++c)
+    g.start[c + 1] = g.start[c] + static_cast<int>(cells[c].size());
   g.items.reserve(static_cast<std::size_t>(g.start.back()));
   for (const std::vector<int>& c : cells) g.items.insert(g.items.end(), c.begin(), c.end());
 }
@@ -299,13 +325,15 @@ float Renderer::to_display(float linear) const {
   const float s = std::sqrt(std::clamp(linear, 0.f, 1.f)) * kLutSize;
   const int i = std::min(static_cast<int>(s), kLutSize - 1);
   const float f = s - static_cast<float>(i);
-  return display_lut_[static_cast<std::size_t>(i)] * (1.f - f) + display_lut_[static_cast<std::size_t>(i + 1)] * f;
+  return display_lut_[static_cast<std::size_t>(i)] * (1.f - f) +
+         display_lut_[static_cast<std::size_t>(i + 1)] * f;
 }
 
 template <class Body>
 void Renderer::for_rows(const Body& body) {
-  // Rows are interleaved between the stripes (row v goes to stripe v % threads): the top of an image
-  // (walls, sky) is much cheaper than the bottom (ground, obstacles), so halves would be unbalanced.
+  // Rows are interleaved between the stripes (row v goes to stripe v % threads): the top of an
+  // image (walls, sky) is much cheaper than the bottom (ground, obstacles), so halves would be
+  // unbalanced.
   const int n = threads_;
   const int h = K_.height;
   auto run = [&](const cv::Range& range) {
@@ -331,7 +359,8 @@ void Renderer::cull(View& view) const {
     double umin = kInf, umax = -kInf, vmin = kInf, vmax = -kInf;
     int behind = 0, front = 0;
     for (int c = 0; c < 8; ++c) {
-      const Eigen::Vector3d corner((c & 1) ? p.box_hi.x() : p.box_lo.x(), (c & 2) ? p.box_hi.y() : p.box_lo.y(),
+      const Eigen::Vector3d corner((c & 1) ? p.box_hi.x() : p.box_lo.x(),
+                                   (c & 2) ? p.box_hi.y() : p.box_lo.y(),
                                    (c & 4) ? p.box_hi.z() : p.box_lo.z());
       const Eigen::Vector3d x = Rt * (corner - view.o);
       if (x.z() < 0.02) {
@@ -360,8 +389,9 @@ void Renderer::cull(View& view) const {
   }
 }
 
-bool Renderer::intersect(const Eigen::Vector3d& o, const Eigen::Vector3d& d, const Eigen::Vector3d& inv,
-                         const int* list, int n, int u, const std::vector<ScreenRect>& rects, Hit& hit) const {
+bool Renderer::intersect(const Eigen::Vector3d& o, const Eigen::Vector3d& d,
+                         const Eigen::Vector3d& inv, const int* list, int n, int u,
+                         const std::vector<ScreenRect>& rects, Hit& hit) const {
   double best = kInf;
   int best_prim = -1, best_face = 0;
   for (int k = 0; k < n; ++k) {
@@ -467,7 +497,8 @@ bool Renderer::intersect(const Eigen::Vector3d& o, const Eigen::Vector3d& d, con
 Eigen::Vector3d Renderer::normal(const Hit& hit, const Eigen::Vector3d& p) const {
   const Primitive& q = scene_.prims[static_cast<std::size_t>(hit.prim)];
   switch (q.shape) {
-    case Shape::Rect: return q.n;
+    case Shape::Rect:
+      return q.n;
     case Shape::Box: {
       Eigen::Vector3d n = Eigen::Vector3d::Zero();
       n[hit.face / 2] = (hit.face % 2 == 0) ? -1.0 : 1.0;
@@ -477,13 +508,15 @@ Eigen::Vector3d Renderer::normal(const Hit& hit, const Eigen::Vector3d& p) const
       if (hit.face == 1) return Eigen::Vector3d::UnitZ();
       if (hit.face == 2) return -Eigen::Vector3d::UnitZ();
       return Eigen::Vector3d(p.x() - q.lo.x(), p.y() - q.lo.y(), 0.0) / q.r;
-    case Shape::Sphere: return (p - q.lo) / q.r;
+    case Shape::Sphere:
+      return (p - q.lo) / q.r;
   }
   return Eigen::Vector3d::UnitZ();
 }
 
-Eigen::Vector3f Renderer::albedo(const Material& m, const Eigen::Vector3d& p, const Eigen::Vector3d& n,
-                                 double footprint, double grain_footprint) const {
+Eigen::Vector3f Renderer::albedo(const Material& m, const Eigen::Vector3d& p,
+                                 const Eigen::Vector3d& n, double footprint,
+                                 double grain_footprint) const {
   double s = 0.0, t = 0.0;
   surface_coords(p, n, s, t);
   float lum = 1.f;
@@ -491,13 +524,16 @@ Eigen::Vector3f Renderer::albedo(const Material& m, const Eigen::Vector3d& p, co
     if (m.amp[k] <= 0.f) continue;
     const float w = lod(m.scale[k], footprint);
     if (w <= 0.f) continue;
-    lum += m.amp[k] * w * value_noise(s / m.scale[k], t / m.scale[k], m.seed + 101u * static_cast<std::uint32_t>(k));
+    lum +=
+        m.amp[k] * w *
+        value_noise(s / m.scale[k], t / m.scale[k], m.seed + 101u * static_cast<std::uint32_t>(k));
   }
   float scale = m.grain_scale;
   for (int k = 0; k < m.grain_octaves; ++k, scale *= 0.5f) {
     const float w = lod(scale, grain_footprint);
     if (w <= 0.f) break;  // every finer octave is faded out too
-    lum += m.grain_amp * w * value_noise(s / scale, t / scale, m.seed + 977u + 131u * static_cast<std::uint32_t>(k));
+    lum += m.grain_amp * w *
+           value_noise(s / scale, t / scale, m.seed + 977u + 131u * static_cast<std::uint32_t>(k));
   }
   Eigen::Vector3f col = m.albedo * lum;
   if (m.chroma_amp > 0.f) {
@@ -513,7 +549,8 @@ Eigen::Vector3f Renderer::albedo(const Material& m, const Eigen::Vector3d& p, co
   if (m.tile_u > 0.f) {
     const double fu = s / m.tile_u, fv = t / m.tile_v;
     const double iu = std::floor(fu), iv = std::floor(fv);
-    const std::uint32_t h = hash2(static_cast<std::int32_t>(iu), static_cast<std::int32_t>(iv), m.seed ^ 0xa5a5a5u);
+    const std::uint32_t h =
+        hash2(static_cast<std::int32_t>(iu), static_cast<std::int32_t>(iv), m.seed ^ 0xa5a5a5u);
     col *= 1.f + m.tile_jitter * (static_cast<float>(h) * (2.f / 4294967296.f) - 1.f);
     const double du = std::min(fu - iu, 1.0 - (fu - iu)) * m.tile_u;
     const double dv = std::min(fv - iv, 1.0 - (fv - iv)) * m.tile_v;
@@ -531,14 +568,18 @@ Eigen::Vector3f Renderer::albedo(const Material& m, const Eigen::Vector3d& p, co
 
 float Renderer::ir_texture(const Material& m, const Eigen::Vector3d& p, const Eigen::Vector3d& n,
                            double footprint) const {
-  // The coarse luminance octaves only: in the IR image the projected dots dominate the fine texture.
+  // The coarse luminance octaves only: in the IR image the projected dots dominate the fine
+  // texture.
   double s = 0.0, t = 0.0;
   surface_coords(p, n, s, t);
   float lum = 1.f;
   for (int k = 0; k < 2; ++k) {
     if (m.amp[k] <= 0.f) continue;
     const float w = lod(m.scale[k], footprint);
-    if (w > 0.f) lum += m.amp[k] * w * value_noise(s / m.scale[k], t / m.scale[k], m.seed + 101u * static_cast<std::uint32_t>(k));
+    if (w > 0.f)
+      lum += m.amp[k] * w *
+             value_noise(s / m.scale[k], t / m.scale[k],
+                         m.seed + 101u * static_cast<std::uint32_t>(k));
   }
   return lum;
 }
@@ -556,7 +597,8 @@ Eigen::Vector3f Renderer::irradiance(const Eigen::Vector3d& p, const Eigen::Vect
     const Eigen::Vector3d to = l.pos - p;
     const double d2 = to.squaredNorm();
     const double c = n.dot(to) / std::sqrt(d2);
-    if (c > 0.0 && light_visible(p, l.pos)) lights += static_cast<float>(l.intensity * c / (1.0 + d2 / f2));
+    if (c > 0.0 && light_visible(p, l.pos))
+      lights += static_cast<float>(l.intensity * c / (1.0 + d2 / f2));
   }
   // The ceiling lights are wide sources: partly hidden by the same walls.
   return e + scene_.light_color * (lights * (0.5f + 0.5f * ao));
@@ -569,9 +611,11 @@ Eigen::Vector3f Renderer::sky(const Eigen::Vector3d& d) const {
   return scene_.sky_horizon * (1.f - w) + scene_.sky_zenith * w;
 }
 
-bool Renderer::traversable(const Hit& hit, const Eigen::Vector3d& p, const Eigen::Vector3d& cam) const {
+bool Renderer::traversable(const Hit& hit, const Eigen::Vector3d& p,
+                           const Eigen::Vector3d& cam) const {
   const Primitive& q = scene_.prims[static_cast<std::size_t>(hit.prim)];
-  const bool ground = q.kind == Kind::Ground || (q.top_is_ground && q.shape == Shape::Box && hit.face == 5);
+  const bool ground =
+      q.kind == Kind::Ground || (q.top_is_ground && q.shape == Shape::Box && hit.face == 5);
   if (!ground || q.level != 0) return false;
   const double dx = p.x() - cam.x(), dy = p.y() - cam.y();
   if (dx * dx + dy * dy > kGtHorizon * kGtHorizon) return false;
@@ -579,7 +623,8 @@ bool Renderer::traversable(const Hit& hit, const Eigen::Vector3d& p, const Eigen
     const Primitive& f = scene_.prims[static_cast<std::size_t>(fi)];
     if (f.box_hi.z() <= p.z() + 0.005 || f.box_lo.z() >= p.z() + kHeadClearance) continue;
     if (f.shape == Shape::Box) {
-      if (p.x() >= f.lo.x() && p.x() <= f.hi.x() && p.y() >= f.lo.y() && p.y() <= f.hi.y()) return false;
+      if (p.x() >= f.lo.x() && p.x() <= f.hi.x() && p.y() >= f.lo.y() && p.y() <= f.hi.y())
+        return false;
     } else {
       const double ex = p.x() - f.lo.x(), ey = p.y() - f.lo.y();
       if (ex * ex + ey * ey <= f.r * f.r) return false;
@@ -641,7 +686,8 @@ void Renderer::cast_row(const View& view, int v, Row& row, std::vector<Hit>& hit
 // from it iff some pixel of the same row between u and the far side has q' = fx*b/z' - u' beyond
 // q(u): the segment from the second centre to the point projects onto the row, and an occluder
 // must sit on it. One scan per row instead of a shadow ray per pixel.
-static void shadow_scan(const std::vector<Hit>& hits, double fx_b, std::vector<std::uint8_t>& hidden) {
+static void shadow_scan(const std::vector<Hit>& hits, double fx_b,
+                        std::vector<std::uint8_t>& hidden) {
   const int w = static_cast<int>(hits.size());
   if (fx_b > 0.0) {
     double run = -kInf;
@@ -662,8 +708,8 @@ static void shadow_scan(const std::vector<Hit>& hits, double fx_b, std::vector<s
   }
 }
 
-void Renderer::color_row(const View& view, int v, std::size_t frame, Row& row, cv::Mat& color, cv::Mat& depth,
-                         cv::Mat& gt_depth, cv::Mat& gt_mask) const {
+void Renderer::color_row(const View& view, int v, std::size_t frame, Row& row, cv::Mat& color,
+                         cv::Mat& depth, cv::Mat& gt_depth, cv::Mat& gt_mask) const {
   std::vector<Hit>& hits = row.hit[0];
   cast_row(view, v, row, hits);
   const int w = K_.width;
@@ -699,28 +745,33 @@ void Renderer::color_row(const View& view, int v, std::size_t frame, Row& row, c
       if (cos_inc > 0.0) n = -n;  // two-sided rectangles: face the viewer
       cos_inc = std::abs(cos_inc);
       const double footprint = h.t * len / (K_.fx * std::max(cos_inc, 0.2));
-      radiance = albedo(m, x, n, footprint, grain_footprint_of(h.t * len, K_.fx, cos_inc)).cwiseProduct(irradiance(x, n));
+      radiance = albedo(m, x, n, footprint, grain_footprint_of(h.t * len, K_.fx, cos_inc))
+                     .cwiseProduct(irradiance(x, n));
       g_row[u] = static_cast<float>(h.t);
       m_row[u] = traversable(h, x, view.o) ? 255 : 0;
       // Material part of the structured-light dropout: grazing incidence, dark (in IR) and shiny
       // surfaces return too little of the pattern.
       const SimDepthModel& dm = opt_.depth_model;
       float drop = m.specular;
-      if (cos_inc < dm.grazing_cos) drop += static_cast<float>((dm.grazing_cos - cos_inc) / dm.grazing_cos);
+      if (cos_inc < dm.grazing_cos)
+        drop += static_cast<float>((dm.grazing_cos - cos_inc) / dm.grazing_cos);
       if (m.ir_albedo < 0.2f) drop += (0.2f - m.ir_albedo) * 4.f;
       // SimOptions::sun_washout: sunlight drowns the projected pattern on sunlit surfaces.
       if (scene_.outdoor && opt_.sun_washout > 0.0 && scene_.sun > 0.f) {
         const double c_sun = n.dot(scene_.sun_dir);
-        if (c_sun > 0.0) drop += static_cast<float>(opt_.sun_washout * std::min(1.0, 1.5 * c_sun) * sun_visibility(x));
+        if (c_sun > 0.0)
+          drop +=
+              static_cast<float>(opt_.sun_washout * std::min(1.0, 1.5 * c_sun) * sun_visibility(x));
       }
       row.drop[static_cast<std::size_t>(u)] = drop;
     }
     // Exposure with vignetting (cos^4-like fall-off approximated by 1 - 0.2 r^2).
     const double dxu = u - K_.cx;
-    const float gain = scene_.exposure * light *
-                       static_cast<float>(1.0 - 0.2 * (dxu * dxu + dyv * dyv) / r2max);
+    const float gain =
+        scene_.exposure * light * static_cast<float>(1.0 - 0.2 * (dxu * dxu + dyv * dyv) / r2max);
     const std::uint64_t hn = mix64(k_color + static_cast<std::uint64_t>(v * w + u));
-    const float n0 = fast_gaussian(hn), n1 = fast_gaussian(mix64(hn + 1)), n2 = fast_gaussian(mix64(hn + 2));
+    const float n0 = fast_gaussian(hn), n1 = fast_gaussian(mix64(hn + 1)),
+                n2 = fast_gaussian(mix64(hn + 2));
     c_row[u] = cv::Vec3b(clamp_u8(to_display(radiance.z() * gain) + color_noise * n2),
                          clamp_u8(to_display(radiance.y() * gain) + color_noise * n1),
                          clamp_u8(to_display(radiance.x() * gain) + color_noise * n0));
@@ -755,11 +806,13 @@ void Renderer::color_row(const View& view, int v, std::size_t frame, Row& row, c
     if (!(z >= zmin && z <= zmax)) continue;
     if (row.hidden_a[su] || row.hidden_b[su]) continue;
     const int cu = u / kHoleCell;
-    const std::uint64_t cell = static_cast<std::uint64_t>(cell_v) * 4096u + static_cast<std::uint64_t>(cu);
+    const std::uint64_t cell =
+        static_cast<std::uint64_t>(cell_v) * 4096u + static_cast<std::uint64_t>(cu);
     if (uniform(k_holes, 4 * cell) < p_cell) {
       const double r = 2.0 + 4.0 * uniform(k_holes, 4 * cell + 1);
       const double hx = cu * kHoleCell + r + (kHoleCell - 2.0 * r) * uniform(k_holes, 4 * cell + 2);
-      const double hy = cell_v * kHoleCell + r + (kHoleCell - 2.0 * r) * uniform(k_holes, 4 * cell + 3);
+      const double hy =
+          cell_v * kHoleCell + r + (kHoleCell - 2.0 * r) * uniform(k_holes, 4 * cell + 3);
       if ((u - hx) * (u - hx) + (v - hy) * (v - hy) < r * r) continue;
     }
     double p = dm.random_dropout + row.drop[su];
@@ -781,8 +834,9 @@ void Renderer::color_row(const View& view, int v, std::size_t frame, Row& row, c
   }
 }
 
-void Renderer::stereo_row(const View& left, const View& right, const View& projector, int v, std::size_t frame,
-                          Row& row, cv::Mat& ir_left, cv::Mat& ir_right, cv::Mat& gt_disparity) const {
+void Renderer::stereo_row(const View& left, const View& right, const View& projector, int v,
+                          std::size_t frame, Row& row, cv::Mat& ir_left, cv::Mat& ir_right,
+                          cv::Mat& gt_disparity) const {
   const auto light = static_cast<float>(opt_.light);
   const int w = K_.width;
   cast_row(left, v, row, row.hit[0]);
@@ -816,7 +870,8 @@ void Renderer::stereo_row(const View& left, const View& right, const View& proje
           value = scene_.outdoor ? 0.6f * kIrTargetOutdoor : 2.f;
         } else {
           const Eigen::Vector3f s = sky(d) * (scene_.exposure * light);
-          value = 0.299f * to_display(s.x()) + 0.587f * to_display(s.y()) + 0.114f * to_display(s.z());
+          value =
+              0.299f * to_display(s.x()) + 0.587f * to_display(s.y()) + 0.114f * to_display(s.z());
         }
       } else {
         const Primitive& p = scene_.prims[static_cast<std::size_t>(h.prim)];
@@ -828,8 +883,8 @@ void Renderer::stereo_row(const View& left, const View& right, const View& proje
         if (cos_view > 0.0) n = -n;
         const double footprint = h.t * len / (K_.fx * std::max(std::abs(cos_view), 0.2));
         if (active) {
-          // Near-infrared: ambient (sunlight outdoors) on the surface's texture plus the projected dots,
-          // falling off with the square of the projector distance.
+          // Near-infrared: ambient (sunlight outdoors) on the surface's texture plus the projected
+          // dots, falling off with the square of the projector distance.
           const float texture = ir_texture(m, x, n, footprint);
           float e = scene_.ir_ambient * light;
           if (scene_.outdoor) {
@@ -842,19 +897,23 @@ void Renderer::stereo_row(const View& left, const View& right, const View& proje
             const double cos_p = std::abs(n.dot(to)) / std::sqrt(dist2);
             const Eigen::Vector3d xp = Rt * to;
             if (xp.z() > 1e-6) {
-              const float dot = dot_pattern(K_.fx * xp.x() / xp.z() + K_.cx, K_.fy * xp.y() / xp.z() + K_.cy);
+              const float dot =
+                  dot_pattern(K_.fx * xp.x() / xp.z() + K_.cx, K_.fy * xp.y() / xp.z() + K_.cy);
               e += kProjectorPower * static_cast<float>(cos_p / dist2) * dot;
             }
           }
           value = ir_gain_ * m.ir_albedo * texture * e;
         } else {
           const Eigen::Vector3f s =
-              albedo(m, x, n, footprint, grain_footprint_of(h.t * len, K_.fx, std::abs(cos_view))).cwiseProduct(irradiance(x, n)) *
+              albedo(m, x, n, footprint, grain_footprint_of(h.t * len, K_.fx, std::abs(cos_view)))
+                  .cwiseProduct(irradiance(x, n)) *
               (scene_.exposure * light);
-          value = 0.299f * to_display(s.x()) + 0.587f * to_display(s.y()) + 0.114f * to_display(s.z());
+          value =
+              0.299f * to_display(s.x()) + 0.587f * to_display(s.y()) + 0.114f * to_display(s.z());
         }
       }
-      out[u] = clamp_u8(value + kIrNoiseDn * fast_gaussian(mix64(key + static_cast<std::uint64_t>(v * w + u))));
+      out[u] = clamp_u8(
+          value + kIrNoiseDn * fast_gaussian(mix64(key + static_cast<std::uint64_t>(v * w + u))));
     }
   }
 }
@@ -869,7 +928,8 @@ void Renderer::render_color(const SimPose& pose, std::size_t frame, cv::Mat& col
   view.o = pose.position;
   view.R = pose.R_world_camera;
   cull(view);
-  for_rows([&](int v, Row& row) { color_row(view, v, frame, row, color, depth, gt_depth, gt_mask); });
+  for_rows(
+      [&](int v, Row& row) { color_row(view, v, frame, row, color, depth, gt_depth, gt_mask); });
 }
 
 void Renderer::render_stereo(const SimPose& pose, std::size_t frame, cv::Mat& left, cv::Mat& right,

@@ -31,9 +31,10 @@ struct ScreenRect {
 };
 
 struct Hit {
-  double t = 0.0;  // ray parameter = depth z along the optical axis (rays have unit z in the camera)
+  double t =
+      0.0;  // ray parameter = depth z along the optical axis (rays have unit z in the camera)
   int prim = -1;
-  int face = 0;    // Box: 2 * axis + (1 if the max side); Cylinder: 0 side, 1 top, 2 bottom
+  int face = 0;  // Box: 2 * axis + (1 if the max side); Cylinder: 0 side, 1 top, 2 bottom
 };
 
 class Renderer {
@@ -64,13 +65,16 @@ class Renderer {
   void cull(View& view) const;
   void cast_row(const View& view, int v, Row& row, std::vector<Hit>& hits) const;
   bool intersect(const Eigen::Vector3d& o, const Eigen::Vector3d& d, const Eigen::Vector3d& inv,
-                 const int* list, int n, int u, const std::vector<ScreenRect>& rects, Hit& hit) const;
+                 const int* list, int n, int u, const std::vector<ScreenRect>& rects,
+                 Hit& hit) const;
   Eigen::Vector3d normal(const Hit& hit, const Eigen::Vector3d& p) const;
   // `footprint`: the long axis of the pixel's footprint on the surface (m), which fades the
-  // octaves; `grain_footprint`: the side of a square of the footprint's area, which fades the grain.
+  // octaves; `grain_footprint`: the side of a square of the footprint's area, which fades the
+  // grain.
   Eigen::Vector3f albedo(const Material& m, const Eigen::Vector3d& p, const Eigen::Vector3d& n,
                          double footprint, double grain_footprint) const;
-  float ir_texture(const Material& m, const Eigen::Vector3d& p, const Eigen::Vector3d& n, double footprint) const;
+  float ir_texture(const Material& m, const Eigen::Vector3d& p, const Eigen::Vector3d& n,
+                   double footprint) const;
   Eigen::Vector3f irradiance(const Eigen::Vector3d& p, const Eigen::Vector3d& n) const;
   Eigen::Vector3f sky(const Eigen::Vector3d& d) const;
   bool traversable(const Hit& hit, const Eigen::Vector3d& p, const Eigen::Vector3d& cam) const;
@@ -86,10 +90,11 @@ class Renderer {
   void build_ao_grid();
   float to_display(float linear) const;
 
-  void color_row(const View& view, int v, std::size_t frame, Row& row, cv::Mat& color, cv::Mat& depth,
-                 cv::Mat& gt_depth, cv::Mat& gt_mask) const;
-  void stereo_row(const View& left, const View& right, const View& projector, int v, std::size_t frame,
-                  Row& row, cv::Mat& ir_left, cv::Mat& ir_right, cv::Mat& gt_disparity) const;
+  void color_row(const View& view, int v, std::size_t frame, Row& row, cv::Mat& color,
+                 cv::Mat& depth, cv::Mat& gt_depth, cv::Mat& gt_mask) const;
+  void stereo_row(const View& left, const View& right, const View& projector, int v,
+                  std::size_t frame, Row& row, cv::Mat& ir_left, cv::Mat& ir_right,
+                  cv::Mat& gt_disparity) const;
   template <class Body>
   void for_rows(const Body& body);
 

@@ -15,23 +15,23 @@ namespace trav::sim {
 // a real lens averages them.
 struct Material {
   Eigen::Vector3f albedo{0.5f, 0.5f, 0.5f};  // linear RGB reflectance
-  float amp[3] = {0.f, 0.f, 0.f};             // relative luminance noise per octave
-  float scale[3] = {1.f, 1.f, 1.f};           // m, wavelength of each octave
+  float amp[3] = {0.f, 0.f, 0.f};            // relative luminance noise per octave
+  float scale[3] = {1.f, 1.f, 1.f};          // m, wavelength of each octave
   // Grain: `grain_octaves` luminance octaves of equal amplitude `grain_amp`, wavelengths
   // grain_scale, grain_scale / 2, ... (aggregate in concrete and asphalt, rubber granules): the
   // centimetre-scale texture real pavements show at 2-10 m (docs/simulator.md, "Materials").
   float grain_amp = 0.f;
-  float grain_scale = 0.04f;                  // m, coarsest grain wavelength
+  float grain_scale = 0.04f;  // m, coarsest grain wavelength
   int grain_octaves = 0;
-  float chroma_amp = 0.f;                     // relative per-channel noise
-  float chroma_scale = 0.5f;                  // m
-  float tile_u = 0.f, tile_v = 0.f;           // m, tile period (0 = no tiles)
-  float grout_w = 0.f;                        // m, width of the joints
-  Eigen::Vector3f grout{0.3f, 0.3f, 0.3f};    // linear RGB of the joints
-  float tile_jitter = 0.f;                    // relative brightness variation between tiles
-  float ir_albedo = 0.5f;                     // reflectance in the projector's near-infrared
-  float specular = 0.f;                       // [0, 1]: extra depth dropout (shiny surfaces)
-  std::uint32_t seed = 0;                     // texture seed (per material)
+  float chroma_amp = 0.f;                   // relative per-channel noise
+  float chroma_scale = 0.5f;                // m
+  float tile_u = 0.f, tile_v = 0.f;         // m, tile period (0 = no tiles)
+  float grout_w = 0.f;                      // m, width of the joints
+  Eigen::Vector3f grout{0.3f, 0.3f, 0.3f};  // linear RGB of the joints
+  float tile_jitter = 0.f;                  // relative brightness variation between tiles
+  float ir_albedo = 0.5f;                   // reflectance in the projector's near-infrared
+  float specular = 0.f;                     // [0, 1]: extra depth dropout (shiny surfaces)
+  std::uint32_t seed = 0;                   // texture seed (per material)
 };
 
 enum class Shape : std::uint8_t { Rect, Box, Cylinder, Sphere };
@@ -51,10 +51,13 @@ struct Primitive {
   Eigen::Vector3d lo = Eigen::Vector3d::Zero(), hi = Eigen::Vector3d::Zero();
   double r = 0.0;
   // Rect: unit normal, plane offset, unit edges and lengths (precomputed by finalize()).
-  Eigen::Vector3d p0 = Eigen::Vector3d::Zero(), eu = Eigen::Vector3d::Zero(), ev = Eigen::Vector3d::Zero();
-  Eigen::Vector3d n = Eigen::Vector3d::UnitZ(), uh = Eigen::Vector3d::UnitX(), vh = Eigen::Vector3d::UnitY();
+  Eigen::Vector3d p0 = Eigen::Vector3d::Zero(), eu = Eigen::Vector3d::Zero(),
+                  ev = Eigen::Vector3d::Zero();
+  Eigen::Vector3d n = Eigen::Vector3d::UnitZ(), uh = Eigen::Vector3d::UnitX(),
+                  vh = Eigen::Vector3d::UnitY();
   double c = 0.0, ulen = 0.0, vlen = 0.0;
-  Eigen::Vector3d box_lo = Eigen::Vector3d::Zero(), box_hi = Eigen::Vector3d::Zero();  // bounding box
+  Eigen::Vector3d box_lo = Eigen::Vector3d::Zero(),
+                  box_hi = Eigen::Vector3d::Zero();  // bounding box
 };
 
 struct PointLight {
@@ -71,18 +74,18 @@ struct Scene {
   double pitch_var_deg = 4.0;  // amplitude of the slow pitch change while walking (~7 s period)
   double yaw_deg = 0.0;        // heading; 0 = walking along +y
   Eigen::Vector2d start{0.0, 0.0};  // m, x/y of the start position
-  double walk_length = 4.0;    // m walked before the walk starts over at `start`
+  double walk_length = 4.0;         // m walked before the walk starts over at `start`
   // Lighting and camera response.
   float ambient = 0.35f;
   Eigen::Vector3f ambient_color{1.f, 1.f, 1.f};
   Eigen::Vector3f light_color{1.f, 1.f, 1.f};
-  std::vector<PointLight> lights;  // indoor
-  float light_falloff = 2.5f;      // m
+  std::vector<PointLight> lights;             // indoor
+  float light_falloff = 2.5f;                 // m
   Eigen::Vector3d sun_dir{0.3, -0.4, 0.866};  // unit vector towards the sun (outdoor)
-  float sun = 0.f;                 // sun irradiance factor
+  float sun = 0.f;                            // sun irradiance factor
   float exposure = 1.f;
   Eigen::Vector3f sky_horizon{0.75f, 0.80f, 0.90f}, sky_zenith{0.25f, 0.45f, 0.85f};  // linear RGB
-  float ir_ambient = 0.15f;        // ambient near-infrared (sunlight outdoors is much stronger)
+  float ir_ambient = 0.15f;  // ambient near-infrared (sunlight outdoors is much stronger)
   std::vector<Material> materials;
   std::vector<Primitive> prims;
   // Indices of obstacles whose footprint makes the ground under them non-traversable.

@@ -31,7 +31,10 @@ void office(Scene& s) {
   s.light_color = {1.0f, 0.96f, 0.88f};
   s.exposure = 1.05f;
   Builder b(s);
-  const int carpet = b.mat(M(0.42f, 0.45f, 0.53f).noise(0.05f, 0.6f, 0.06f, 0.08f, 0.10f, 0.006f).chroma(0.03f, 0.3f).ir(0.45f));
+  const int carpet = b.mat(M(0.42f, 0.45f, 0.53f)
+                               .noise(0.05f, 0.6f, 0.06f, 0.08f, 0.10f, 0.006f)
+                               .chroma(0.03f, 0.3f)
+                               .ir(0.45f));
   const int wall = b.mat(M(0.86f, 0.85f, 0.80f).noise(0.02f, 1.0f, 0.02f, 0.05f).ir(0.7f));
   const int ceiling = b.mat(M(0.93f, 0.93f, 0.92f).noise(0.01f, 0.6f).ir(0.7f));
   const int wood = b.mat(M(0.58f, 0.40f, 0.24f).noise(0.08f, 0.25f, 0.05f, 0.03f).ir(0.45f));
@@ -40,7 +43,8 @@ void office(Scene& s) {
   const int black = b.mat(M(0.08f, 0.08f, 0.09f).noise(0.05f, 0.1f).ir(0.06f));
   const int cabinet = b.mat(M(0.60f, 0.62f, 0.63f).noise(0.02f, 0.4f).ir(0.5f).spec(0.2f));
   const int door = b.mat(M(0.52f, 0.34f, 0.20f).noise(0.06f, 0.3f, 0.03f, 0.02f).ir(0.4f));
-  const int books = b.mat(M(0.45f, 0.25f, 0.22f).noise(0.25f, 0.05f, 0.1f, 0.3f).chroma(0.3f, 0.04f).ir(0.4f));
+  const int books =
+      b.mat(M(0.45f, 0.25f, 0.22f).noise(0.25f, 0.05f, 0.1f, 0.3f).chroma(0.3f, 0.04f).ir(0.4f));
 
   b.ground(-3.5, 3.5, -1.5, 10.0, 0.0, carpet, 0);
   b.room(-3.5, 3.5, -1.5, 10.0, 0.0, 2.7, wall, ceiling);
@@ -52,7 +56,7 @@ void office(Scene& s) {
   b.box({2.85, 3.0, 0.25}, {2.9, 4.4, 0.70}, wood);  // modesty panel
   b.table(-2.9, -1.4, 5.5, 7.0, 0.74, wood, metal);
   b.box({-1.0, 4.6, 0.0}, {-0.5, 5.1, 0.45}, cardboard);
-  b.box({0.35, 5.6, 0.0}, {0.85, 6.1, 0.42}, carpet);  // ottoman covered in the floor's carpet
+  b.box({0.35, 5.6, 0.0}, {0.85, 6.1, 0.42}, carpet);   // ottoman covered in the floor's carpet
   b.cylinder(1.0, 3.7, 0.25, 0.0, 0.46, black);         // chair seat
   b.box({0.72, 3.85, 0.46}, {1.28, 3.95, 1.0}, black);  // chair back
   b.box({-3.5, 1.5, 0.0}, {-3.0, 3.0, 1.9}, cabinet);
@@ -71,14 +75,19 @@ void corridor(Scene& s) {
   s.light_color = {0.95f, 0.98f, 1.0f};
   s.exposure = 1.1f;
   Builder b(s);
-  const int vinyl = b.mat(M(0.56f, 0.56f, 0.55f).noise(0.03f, 1.5f, 0.04f, 0.1f, 0.06f, 0.01f)
-                              .tiles(0.6f, 0.6f, 0.004f, 0.46f, 0.46f, 0.45f, 0.02f).ir(0.5f).spec(0.1f));
+  const int vinyl = b.mat(M(0.56f, 0.56f, 0.55f)
+                              .noise(0.03f, 1.5f, 0.04f, 0.1f, 0.06f, 0.01f)
+                              .tiles(0.6f, 0.6f, 0.004f, 0.46f, 0.46f, 0.45f, 0.02f)
+                              .ir(0.5f)
+                              .spec(0.1f));
   const int wall = b.mat(M(0.80f, 0.80f, 0.76f).noise(0.02f, 0.8f, 0.02f, 0.04f).ir(0.7f));
-  const int ceiling = b.mat(M(0.90f, 0.90f, 0.90f).tiles(0.6f, 0.6f, 0.01f, 0.7f, 0.7f, 0.7f, 0.01f).ir(0.7f));
+  const int ceiling =
+      b.mat(M(0.90f, 0.90f, 0.90f).tiles(0.6f, 0.6f, 0.01f, 0.7f, 0.7f, 0.7f, 0.01f).ir(0.7f));
   const int skirting = b.mat(M(0.25f, 0.22f, 0.20f).noise(0.03f, 0.2f).ir(0.2f));
   const int door = b.mat(M(0.50f, 0.36f, 0.22f).noise(0.06f, 0.3f, 0.03f, 0.02f).ir(0.4f));
   const int metal = b.mat(M(0.62f, 0.62f, 0.64f).noise(0.02f, 0.1f).ir(0.5f).spec(0.6f));
-  const int bin = b.mat(M(0.55f, 0.55f, 0.54f).noise(0.02f, 0.2f).ir(0.5f));  // same grey as the floor
+  const int bin =
+      b.mat(M(0.55f, 0.55f, 0.54f).noise(0.02f, 0.2f).ir(0.5f));  // same grey as the floor
   const double len = 32.0, w = 1.1;
   b.ground(-w, w, -2.0, len, 0.0, vinyl, 0);
   b.room(-w, w, -2.0, len, 0.0, 2.6, wall, ceiling);
@@ -110,28 +119,43 @@ void school_road(Scene& s) {
   s.exposure = 1.0f;
   s.ir_ambient = 1.5f;
   Builder b(s);
-  const int concrete = b.mat(M(0.62f, 0.61f, 0.58f).noise(0.04f, 1.0f, 0.05f, 0.12f, 0.08f, 0.008f)
-                                 .tiles(0.5f, 0.5f, 0.008f, 0.45f, 0.44f, 0.42f, 0.04f).grain(kPavementGrain, 0.04f, 3).ir(0.5f));
+  const int concrete = b.mat(M(0.62f, 0.61f, 0.58f)
+                                 .noise(0.04f, 1.0f, 0.05f, 0.12f, 0.08f, 0.008f)
+                                 .tiles(0.5f, 0.5f, 0.008f, 0.45f, 0.44f, 0.42f, 0.04f)
+                                 .grain(kPavementGrain, 0.04f, 3)
+                                 .ir(0.5f));
   const int granite = b.mat(M(0.56f, 0.56f, 0.57f).noise(0.03f, 0.5f, 0.10f, 0.02f).ir(0.5f));
-  const int asphalt = b.mat(M(0.36f, 0.36f, 0.37f).noise(0.06f, 2.0f, 0.05f, 0.3f, 0.15f, 0.01f).grain(kPavementGrain, 0.04f, 3).ir(0.25f));
+  const int asphalt = b.mat(M(0.36f, 0.36f, 0.37f)
+                                .noise(0.06f, 2.0f, 0.05f, 0.3f, 0.15f, 0.01f)
+                                .grain(kPavementGrain, 0.04f, 3)
+                                .ir(0.25f));
   const int paint = b.mat(M(0.90f, 0.90f, 0.87f).noise(0.04f, 0.5f, 0.06f, 0.01f).ir(0.8f));
-  const int grass = b.mat(M(0.30f, 0.48f, 0.18f).noise(0.12f, 0.5f, 0.15f, 0.05f, 0.25f, 0.008f).chroma(0.08f, 0.4f).ir(0.6f));
-  const int brick = b.mat(M(0.66f, 0.40f, 0.30f).noise(0.04f, 1.0f, 0.05f, 0.02f)
-                              .tiles(0.25f, 0.08f, 0.01f, 0.70f, 0.68f, 0.64f, 0.08f).ir(0.5f));
+  const int grass = b.mat(M(0.30f, 0.48f, 0.18f)
+                              .noise(0.12f, 0.5f, 0.15f, 0.05f, 0.25f, 0.008f)
+                              .chroma(0.08f, 0.4f)
+                              .ir(0.6f));
+  const int brick = b.mat(M(0.66f, 0.40f, 0.30f)
+                              .noise(0.04f, 1.0f, 0.05f, 0.02f)
+                              .tiles(0.25f, 0.08f, 0.01f, 0.70f, 0.68f, 0.64f, 0.08f)
+                              .ir(0.5f));
   const int bark = b.mat(M(0.30f, 0.22f, 0.15f).noise(0.15f, 0.1f, 0.1f, 0.02f).ir(0.4f));
-  const int leaves = b.mat(M(0.20f, 0.38f, 0.15f).noise(0.2f, 0.3f, 0.2f, 0.05f).chroma(0.1f, 0.2f).ir(0.6f));
+  const int leaves =
+      b.mat(M(0.20f, 0.38f, 0.15f).noise(0.2f, 0.3f, 0.2f, 0.05f).chroma(0.1f, 0.2f).ir(0.6f));
   const int steel = b.mat(M(0.45f, 0.47f, 0.50f).noise(0.03f, 0.2f).ir(0.4f).spec(0.5f));
   const int bin = b.mat(M(0.15f, 0.40f, 0.20f).noise(0.03f, 0.2f).ir(0.3f));
-  const int far_house = b.mat(M(0.85f, 0.82f, 0.74f).noise(0.05f, 2.0f).tiles(1.5f, 1.2f, 0.3f, 0.3f, 0.35f, 0.45f, 0.0f).ir(0.5f));
+  const int far_house = b.mat(M(0.85f, 0.82f, 0.74f)
+                                  .noise(0.05f, 2.0f)
+                                  .tiles(1.5f, 1.2f, 0.3f, 0.3f, 0.35f, 0.45f, 0.0f)
+                                  .ir(0.5f));
   const double y0 = -5.0, y1 = 90.0;
-  b.ground(-1.3, 1.5, y0, y1, 0.0, concrete, 0);                    // sidewalk
-  b.ground_box({1.5, y0, -0.14}, {1.65, y1, 0.0}, granite, 0);      // curb (its top is walkable)
-  b.ground(1.65, 9.0, y0, y1, -0.14, asphalt, 2);                   // road, a step below
+  b.ground(-1.3, 1.5, y0, y1, 0.0, concrete, 0);                // sidewalk
+  b.ground_box({1.5, y0, -0.14}, {1.65, y1, 0.0}, granite, 0);  // curb (its top is walkable)
+  b.ground(1.65, 9.0, y0, y1, -0.14, asphalt, 2);               // road, a step below
   for (double y = 2.0; y < y1; y += 6.0) b.ground(5.26, 5.38, y, y + 3.0, -0.138, paint, 2);
-  b.ground_box({9.0, y0, -0.14}, {9.15, y1, 0.0}, granite, 3);      // far curb
-  b.ground(9.15, 13.0, y0, y1, 0.0, concrete, 3);                   // far sidewalk (not reachable)
-  b.ground(-6.0, -1.3, y0, y1, 0.0, grass, 0);                      // verge, same level as the sidewalk
-  b.wall(-6.0, y0, -6.0, y1, 0.0, 3.5, brick);                      // school building
+  b.ground_box({9.0, y0, -0.14}, {9.15, y1, 0.0}, granite, 3);  // far curb
+  b.ground(9.15, 13.0, y0, y1, 0.0, concrete, 3);               // far sidewalk (not reachable)
+  b.ground(-6.0, -1.3, y0, y1, 0.0, grass, 0);                  // verge, same level as the sidewalk
+  b.wall(-6.0, y0, -6.0, y1, 0.0, 3.5, brick);                  // school building
   b.wall(13.0, y0, 13.0, y1, 0.0, 6.0, far_house);
   for (double y = 6.0; y < 80.0; y += 9.0) {
     b.cylinder(-2.2, y, 0.15, 0.0, 2.6, bark);
@@ -158,16 +182,25 @@ void playground(Scene& s) {
   s.exposure = 0.95f;
   s.ir_ambient = 1.5f;
   Builder b(s);
-  const int rubber = b.mat(M(0.70f, 0.30f, 0.22f).noise(0.04f, 1.0f, 0.05f, 0.1f, 0.15f, 0.005f).grain(kPavementGrain, 0.04f, 3).chroma(0.03f, 0.5f).ir(0.4f));
+  const int rubber = b.mat(M(0.70f, 0.30f, 0.22f)
+                               .noise(0.04f, 1.0f, 0.05f, 0.1f, 0.15f, 0.005f)
+                               .grain(kPavementGrain, 0.04f, 3)
+                               .chroma(0.03f, 0.5f)
+                               .ir(0.4f));
   const int line = b.mat(M(0.92f, 0.92f, 0.90f).noise(0.03f, 0.3f, 0.05f, 0.005f).ir(0.8f));
-  const int grass = b.mat(M(0.32f, 0.50f, 0.19f).noise(0.12f, 0.5f, 0.15f, 0.05f, 0.25f, 0.008f).chroma(0.08f, 0.4f).ir(0.6f));
+  const int grass = b.mat(M(0.32f, 0.50f, 0.19f)
+                              .noise(0.12f, 0.5f, 0.15f, 0.05f, 0.25f, 0.008f)
+                              .chroma(0.08f, 0.4f)
+                              .ir(0.6f));
   const int wood = b.mat(M(0.55f, 0.40f, 0.25f).noise(0.08f, 0.2f, 0.04f, 0.02f).ir(0.45f));
   const int green_metal = b.mat(M(0.15f, 0.32f, 0.22f).noise(0.02f, 0.2f).ir(0.3f).spec(0.3f));
   const int blue = b.mat(M(0.20f, 0.35f, 0.70f).noise(0.02f, 0.3f).ir(0.4f).spec(0.3f));
   const int yellow = b.mat(M(0.85f, 0.70f, 0.15f).noise(0.02f, 0.3f).ir(0.6f));
-  const int ball = b.mat(M(0.70f, 0.30f, 0.22f).noise(0.02f, 0.1f).ir(0.4f));  // same colour as the track
+  const int ball =
+      b.mat(M(0.70f, 0.30f, 0.22f).noise(0.02f, 0.1f).ir(0.4f));  // same colour as the track
   const int bark = b.mat(M(0.30f, 0.22f, 0.15f).noise(0.15f, 0.1f, 0.1f, 0.02f).ir(0.4f));
-  const int leaves = b.mat(M(0.18f, 0.36f, 0.14f).noise(0.2f, 0.3f, 0.2f, 0.05f).chroma(0.1f, 0.2f).ir(0.6f));
+  const int leaves =
+      b.mat(M(0.18f, 0.36f, 0.14f).noise(0.2f, 0.3f, 0.2f, 0.05f).chroma(0.1f, 0.2f).ir(0.6f));
   const int fence = b.mat(M(0.40f, 0.42f, 0.40f).noise(0.05f, 0.5f).ir(0.4f));
   b.ground(-4.0, 4.0, -3.0, 25.0, 0.0, rubber, 0);
   for (double x : {-1.22, 1.22}) b.ground(x - 0.025, x + 0.025, -3.0, 25.0, 0.002, line, 0);
@@ -207,8 +240,10 @@ void dropoff(Scene& s) {
   s.light_color = {1.0f, 0.97f, 0.92f};
   s.exposure = 1.05f;
   Builder b(s);
-  const int tiles = b.mat(M(0.58f, 0.57f, 0.55f).noise(0.03f, 1.0f, 0.04f, 0.1f, 0.07f, 0.008f)
-                              .tiles(0.4f, 0.4f, 0.005f, 0.45f, 0.44f, 0.42f, 0.03f).ir(0.5f));
+  const int tiles = b.mat(M(0.58f, 0.57f, 0.55f)
+                              .noise(0.03f, 1.0f, 0.04f, 0.1f, 0.07f, 0.008f)
+                              .tiles(0.4f, 0.4f, 0.005f, 0.45f, 0.44f, 0.42f, 0.03f)
+                              .ir(0.5f));
   const int wall = b.mat(M(0.82f, 0.80f, 0.75f).noise(0.02f, 0.8f, 0.02f, 0.04f).ir(0.7f));
   const int ceiling = b.mat(M(0.90f, 0.90f, 0.90f).noise(0.01f, 0.5f).ir(0.7f));
   const int box = b.mat(M(0.30f, 0.45f, 0.60f).noise(0.03f, 0.3f).ir(0.5f));
@@ -217,8 +252,10 @@ void dropoff(Scene& s) {
   const double low = -riser * steps, low_y = edge + tread * steps;
   b.ground(-3.0, 3.0, -3.0, edge, 0.0, tiles, 0);
   for (int k = 1; k <= steps; ++k) {
-    // Step k down: tread top at -k * riser (same tiles as the floor: only geometry tells them apart).
-    b.ground_box({-3.0, edge + tread * (k - 1), low - 0.05}, {3.0, edge + tread * k, -riser * k}, tiles, -k);
+    // Step k down: tread top at -k * riser (same tiles as the floor: only geometry tells them
+    // apart).
+    b.ground_box({-3.0, edge + tread * (k - 1), low - 0.05}, {3.0, edge + tread * k, -riser * k},
+                 tiles, -k);
   }
   b.ground(-3.0, 3.0, low_y, 14.0, low, tiles, -steps - 1);
   b.room(-3.0, 3.0, -3.0, 14.0, low, 3.2, wall, ceiling);
@@ -241,14 +278,16 @@ void steps_scene(Scene& s) {
   s.ambient = 0.33f;
   s.exposure = 1.05f;
   Builder b(s);
-  const int stone = b.mat(M(0.62f, 0.60f, 0.56f).noise(0.04f, 1.0f, 0.05f, 0.1f, 0.08f, 0.008f).ir(0.5f));
+  const int stone =
+      b.mat(M(0.62f, 0.60f, 0.56f).noise(0.04f, 1.0f, 0.05f, 0.1f, 0.08f, 0.008f).ir(0.5f));
   const int wall = b.mat(M(0.80f, 0.78f, 0.74f).noise(0.02f, 0.8f).ir(0.7f));
   const int ceiling = b.mat(M(0.90f, 0.90f, 0.90f).ir(0.7f));
   const double start = 5.0, riser = 0.16, tread = 0.30;
   const int n = 5;
   b.ground(-2.0, 2.0, -2.0, start, 0.0, stone, 0);
   for (int k = 1; k <= n; ++k) {
-    b.ground_box({-2.0, start + tread * (k - 1), 0.0}, {2.0, start + tread * k, riser * k}, stone, k);
+    b.ground_box({-2.0, start + tread * (k - 1), 0.0}, {2.0, start + tread * k, riser * k}, stone,
+                 k);
   }
   b.ground_box({-2.0, start + tread * n, 0.0}, {2.0, 14.0, riser * n}, stone, n + 1);
   b.room(-2.0, 2.0, -2.0, 14.0, 0.0, 3.5, wall, ceiling);
@@ -271,8 +310,11 @@ void open_field(Scene& s) {
   s.sun_dir = Eigen::Vector3d(0.2, -0.5, 0.84).normalized();
   s.ir_ambient = 1.5f;
   Builder b(s);
-  const int plaza = b.mat(M(0.66f, 0.64f, 0.60f).noise(0.04f, 2.0f, 0.05f, 0.15f, 0.08f, 0.01f)
-                              .tiles(1.0f, 1.0f, 0.01f, 0.5f, 0.49f, 0.46f, 0.03f).grain(kPavementGrain, 0.04f, 3).ir(0.5f));
+  const int plaza = b.mat(M(0.66f, 0.64f, 0.60f)
+                              .noise(0.04f, 2.0f, 0.05f, 0.15f, 0.08f, 0.01f)
+                              .tiles(1.0f, 1.0f, 0.01f, 0.5f, 0.49f, 0.46f, 0.03f)
+                              .grain(kPavementGrain, 0.04f, 3)
+                              .ir(0.5f));
   const int planter = b.mat(M(0.50f, 0.50f, 0.52f).noise(0.03f, 0.3f).ir(0.5f));
   const int steel = b.mat(M(0.45f, 0.47f, 0.50f).noise(0.03f, 0.2f).ir(0.4f).spec(0.5f));
   b.ground(-40.0, 40.0, -10.0, 80.0, 0.0, plaza, 0);
@@ -281,7 +323,6 @@ void open_field(Scene& s) {
   b.cylinder(1.2, 11.0, 0.08, 0.0, 3.5, steel);
   b.cylinder(-6.0, 30.0, 0.08, 0.0, 3.5, steel);
 }
-
 
 // A furnished room full of the hazards a cane misses (issue 10): a sign hanging across the path at
 // head height, wall-mounted shelves and an upper cabinet with its door open, and floor clutter.
@@ -297,8 +338,10 @@ void hazard_room(Scene& s) {
   s.light_color = {1.0f, 0.96f, 0.90f};
   s.exposure = 1.05f;
   Builder b(s);
-  const int floor = b.mat(M(0.55f, 0.44f, 0.32f).noise(0.05f, 0.8f, 0.06f, 0.1f, 0.08f, 0.01f)
-                              .tiles(1.2f, 0.15f, 0.003f, 0.35f, 0.27f, 0.18f, 0.06f).ir(0.45f));  // parquet
+  const int floor = b.mat(M(0.55f, 0.44f, 0.32f)
+                              .noise(0.05f, 0.8f, 0.06f, 0.1f, 0.08f, 0.01f)
+                              .tiles(1.2f, 0.15f, 0.003f, 0.35f, 0.27f, 0.18f, 0.06f)
+                              .ir(0.45f));  // parquet
   const int wall = b.mat(M(0.84f, 0.83f, 0.78f).noise(0.02f, 1.0f, 0.02f, 0.05f).ir(0.7f));
   const int ceiling = b.mat(M(0.93f, 0.93f, 0.92f).noise(0.01f, 0.6f).ir(0.7f));
   const int wood = b.mat(M(0.60f, 0.43f, 0.27f).noise(0.08f, 0.25f, 0.05f, 0.03f).ir(0.45f));
@@ -306,9 +349,12 @@ void hazard_room(Scene& s) {
   const int metal = b.mat(M(0.25f, 0.25f, 0.27f).noise(0.02f, 0.2f).ir(0.25f).spec(0.4f));
   const int sign = b.mat(M(0.15f, 0.45f, 0.25f).noise(0.02f, 0.2f).ir(0.5f));
   const int cardboard = b.mat(M(0.64f, 0.49f, 0.31f).noise(0.04f, 0.3f, 0.04f, 0.02f).ir(0.6f));
-  const int fabric = b.mat(M(0.20f, 0.22f, 0.40f).noise(0.06f, 0.1f, 0.05f, 0.02f).chroma(0.05f, 0.1f).ir(0.35f));
-  const int poster = b.mat(M(0.80f, 0.30f, 0.20f).noise(0.3f, 0.15f, 0.2f, 0.04f).chroma(0.3f, 0.1f).ir(0.5f));
-  const int books = b.mat(M(0.45f, 0.25f, 0.22f).noise(0.25f, 0.05f, 0.1f, 0.3f).chroma(0.3f, 0.04f).ir(0.4f));
+  const int fabric =
+      b.mat(M(0.20f, 0.22f, 0.40f).noise(0.06f, 0.1f, 0.05f, 0.02f).chroma(0.05f, 0.1f).ir(0.35f));
+  const int poster =
+      b.mat(M(0.80f, 0.30f, 0.20f).noise(0.3f, 0.15f, 0.2f, 0.04f).chroma(0.3f, 0.1f).ir(0.5f));
+  const int books =
+      b.mat(M(0.45f, 0.25f, 0.22f).noise(0.25f, 0.05f, 0.1f, 0.3f).chroma(0.3f, 0.04f).ir(0.4f));
   const double w = 1.8;
   b.ground(-w, w, -1.5, 8.0, 0.0, floor, 0);
   b.room(-w, w, -1.5, 8.0, 0.0, 2.6, wall, ceiling);
@@ -324,8 +370,8 @@ void hazard_room(Scene& s) {
     for (double y : {1.22, 1.58}) b.cylinder(x, y, 0.015, 0.0, 0.45, metal);
   b.box({0.45, 1.2, 0.45}, {0.85, 1.6, 0.48}, fabric);
   b.box({0.82, 1.2, 0.48}, {0.85, 1.6, 0.90}, fabric);
-  // Floor clutter: a carton and a bag left near the path, a low pile of books (below the 0.15 m of a
-  // body obstacle: a trip, not a collision).
+  // Floor clutter: a carton and a bag left near the path, a low pile of books (below the 0.15 m of
+  // a body obstacle: a trip, not a collision).
   b.box({-0.55, 1.80, 0.0}, {-0.25, 2.05, 0.22}, cardboard);
   b.box({-0.95, 2.60, 0.0}, {-0.60, 2.76, 0.32}, fabric);
   b.box({-0.86, 2.66, 0.32}, {-0.69, 2.70, 0.42}, fabric);  // the bag's handle
@@ -364,22 +410,38 @@ void hazard_street(Scene& s) {
   s.sun_dir = Eigen::Vector3d(0.4, 0.3, 0.85).normalized();
   s.ir_ambient = 1.5f;
   Builder b(s);
-  const int paving = b.mat(M(0.64f, 0.62f, 0.58f).noise(0.04f, 1.0f, 0.05f, 0.12f, 0.08f, 0.008f)
-                               .tiles(0.4f, 0.4f, 0.006f, 0.46f, 0.45f, 0.42f, 0.05f).grain(kPavementGrain, 0.04f, 3).ir(0.5f));
+  const int paving = b.mat(M(0.64f, 0.62f, 0.58f)
+                               .noise(0.04f, 1.0f, 0.05f, 0.12f, 0.08f, 0.008f)
+                               .tiles(0.4f, 0.4f, 0.006f, 0.46f, 0.45f, 0.42f, 0.05f)
+                               .grain(kPavementGrain, 0.04f, 3)
+                               .ir(0.5f));
   const int granite = b.mat(M(0.52f, 0.52f, 0.54f).noise(0.03f, 0.5f, 0.10f, 0.02f).ir(0.5f));
-  const int asphalt = b.mat(M(0.34f, 0.34f, 0.35f).noise(0.06f, 2.0f, 0.05f, 0.3f, 0.15f, 0.01f).grain(kPavementGrain, 0.04f, 3).ir(0.25f));
+  const int asphalt = b.mat(M(0.34f, 0.34f, 0.35f)
+                                .noise(0.06f, 2.0f, 0.05f, 0.3f, 0.15f, 0.01f)
+                                .grain(kPavementGrain, 0.04f, 3)
+                                .ir(0.25f));
   const int paint = b.mat(M(0.90f, 0.90f, 0.87f).noise(0.04f, 0.5f, 0.06f, 0.01f).ir(0.8f));
-  const int shop = b.mat(M(0.78f, 0.70f, 0.58f).noise(0.04f, 1.0f, 0.04f, 0.05f).tiles(0.3f, 0.1f, 0.008f, 0.6f, 0.58f, 0.55f, 0.05f).ir(0.5f));
+  const int shop = b.mat(M(0.78f, 0.70f, 0.58f)
+                             .noise(0.04f, 1.0f, 0.04f, 0.05f)
+                             .tiles(0.3f, 0.1f, 0.008f, 0.6f, 0.58f, 0.55f, 0.05f)
+                             .ir(0.5f));
   const int glass = b.mat(M(0.20f, 0.24f, 0.28f).noise(0.02f, 0.5f).ir(0.15f).spec(0.6f));
-  const int canvas = b.mat(M(0.70f, 0.15f, 0.12f).noise(0.05f, 0.2f).tiles(0.25f, 10.0f, 0.125f, 0.9f, 0.88f, 0.85f, 0.0f).ir(0.5f));
+  const int canvas = b.mat(M(0.70f, 0.15f, 0.12f)
+                               .noise(0.05f, 0.2f)
+                               .tiles(0.25f, 10.0f, 0.125f, 0.9f, 0.88f, 0.85f, 0.0f)
+                               .ir(0.5f));
   const int steel = b.mat(M(0.40f, 0.42f, 0.45f).noise(0.03f, 0.2f).ir(0.4f).spec(0.5f));
   const int bollard = b.mat(M(0.18f, 0.18f, 0.20f).noise(0.03f, 0.2f).ir(0.3f));
   const int sign = b.mat(M(0.15f, 0.30f, 0.70f).noise(0.02f, 0.3f).ir(0.5f));
   const int bark = b.mat(M(0.30f, 0.22f, 0.15f).noise(0.15f, 0.1f, 0.1f, 0.02f).ir(0.4f));
-  const int leaves = b.mat(M(0.20f, 0.38f, 0.15f).noise(0.2f, 0.3f, 0.2f, 0.05f).chroma(0.1f, 0.2f).ir(0.6f));
+  const int leaves =
+      b.mat(M(0.20f, 0.38f, 0.15f).noise(0.2f, 0.3f, 0.2f, 0.05f).chroma(0.1f, 0.2f).ir(0.6f));
   const int car = b.mat(M(0.55f, 0.08f, 0.08f).noise(0.02f, 0.5f).ir(0.5f).spec(0.4f));
   const int tyre = b.mat(M(0.06f, 0.06f, 0.06f).noise(0.03f, 0.1f).ir(0.05f));
-  const int far_house = b.mat(M(0.85f, 0.82f, 0.74f).noise(0.05f, 2.0f).tiles(1.5f, 1.2f, 0.3f, 0.3f, 0.35f, 0.45f, 0.0f).ir(0.5f));
+  const int far_house = b.mat(M(0.85f, 0.82f, 0.74f)
+                                  .noise(0.05f, 2.0f)
+                                  .tiles(1.5f, 1.2f, 0.3f, 0.3f, 0.35f, 0.45f, 0.0f)
+                                  .ir(0.5f));
   const double kerb = -0.14, edge_x = 1.5, edge_y = 5.5;
   // Pavement (level 0) with granite kerb stones along the road and at the crossing ahead.
   b.ground(-2.5, edge_x - 0.15, -5.0, edge_y - 0.15, 0.0, paving, 0);
@@ -388,7 +450,8 @@ void hazard_street(Scene& s) {
   // The road a kerb below: along the right and across the path at the crossing.
   b.ground(edge_x, 9.0, -5.0, 40.0, kerb, asphalt, 2);
   b.ground(-12.0, edge_x, edge_y, 14.0, kerb, asphalt, 2);
-  for (double x = -2.0; x < 1.4; x += 1.0) b.ground(x, x + 0.5, edge_y + 0.5, edge_y + 4.5, kerb + 0.002, paint, 2);
+  for (double x = -2.0; x < 1.4; x += 1.0)
+    b.ground(x, x + 0.5, edge_y + 0.5, edge_y + 4.5, kerb + 0.002, paint, 2);
   b.ground_box({-12.0, 14.0, kerb}, {9.0, 14.15, 0.0}, granite, 3);
   b.ground(-12.0, 9.0, 14.15, 40.0, 0.0, paving, 3);  // the far pavement
   // Shop fronts on the left, closing the pavement; the building's corner at the crossing.
@@ -397,7 +460,8 @@ void hazard_street(Scene& s) {
   b.wall(-12.0, edge_y, -2.5, edge_y, 0.0, 4.0, shop);
   b.wall(-12.0, 40.0, 9.0, 40.0, 0.0, 8.0, far_house);
   b.wall(9.0, -5.0, 9.0, 40.0, 0.0, 6.0, far_house);
-  // A cafe awning over the shop window: canvas at 2.25 m with a valance hanging to 1.7 m, 1.6 m out.
+  // A cafe awning over the shop window: canvas at 2.25 m with a valance hanging to 1.7 m, 1.6 m
+  // out.
   b.box({-2.5, 2.6, 2.22}, {-0.9, 4.9, 2.26}, canvas);
   b.box({-0.92, 2.6, 1.70}, {-0.90, 4.9, 2.22}, canvas);
   // A tree at the kerb with a low branch reaching across the pavement at head height.
@@ -431,9 +495,14 @@ void hazard_stairs(Scene& s) {
   s.light_color = {1.0f, 0.97f, 0.92f};
   s.exposure = 1.05f;
   Builder b(s);
-  const int floor = b.mat(M(0.50f, 0.52f, 0.50f).noise(0.03f, 1.0f, 0.04f, 0.1f, 0.07f, 0.008f)
-                              .tiles(0.5f, 0.5f, 0.004f, 0.40f, 0.41f, 0.40f, 0.03f).ir(0.5f));
-  const int stage = b.mat(M(0.35f, 0.24f, 0.16f).noise(0.06f, 0.5f, 0.05f, 0.05f).tiles(2.0f, 0.12f, 0.003f, 0.2f, 0.14f, 0.1f, 0.05f).ir(0.4f));
+  const int floor = b.mat(M(0.50f, 0.52f, 0.50f)
+                              .noise(0.03f, 1.0f, 0.04f, 0.1f, 0.07f, 0.008f)
+                              .tiles(0.5f, 0.5f, 0.004f, 0.40f, 0.41f, 0.40f, 0.03f)
+                              .ir(0.5f));
+  const int stage = b.mat(M(0.35f, 0.24f, 0.16f)
+                              .noise(0.06f, 0.5f, 0.05f, 0.05f)
+                              .tiles(2.0f, 0.12f, 0.003f, 0.2f, 0.14f, 0.1f, 0.05f)
+                              .ir(0.4f));
   const int pit = b.mat(M(0.30f, 0.30f, 0.30f).noise(0.05f, 0.3f).ir(0.4f));
   const int wall = b.mat(M(0.82f, 0.80f, 0.75f).noise(0.02f, 0.8f, 0.02f, 0.04f).ir(0.7f));
   const int ceiling = b.mat(M(0.90f, 0.90f, 0.90f).noise(0.01f, 0.5f).ir(0.7f));
@@ -442,7 +511,8 @@ void hazard_stairs(Scene& s) {
   const int metal = b.mat(M(0.25f, 0.25f, 0.27f).noise(0.02f, 0.2f).ir(0.25f).spec(0.4f));
   const int seat = b.mat(M(0.55f, 0.20f, 0.15f).noise(0.04f, 0.1f).ir(0.4f));
   const double x0 = -2.5, x1 = 1.2, y0 = -2.0, edge = 4.2;
-  // Hall floor (level 0) around an open hatch of 0.6 x 0.6 m at x in [-0.95, -0.35], y in [2.0, 2.6].
+  // Hall floor (level 0) around an open hatch of 0.6 x 0.6 m at x in [-0.95, -0.35], y in
+  // [2.0, 2.6].
   const double hx0 = -0.95, hx1 = -0.35, hy0 = 2.0, hy1 = 2.6, depth = 0.9;
   b.ground(x0, x1, y0, hy0, 0.0, floor, 0);
   b.ground(x0, x1, hy1, edge - 0.05, 0.0, floor, 0);
@@ -460,10 +530,12 @@ void hazard_stairs(Scene& s) {
   const int steps = 8;
   const double low = -riser * steps;
   for (int k = 1; k <= steps; ++k) {
-    b.ground_box({x0, edge + tread * (k - 1), low - 0.05}, {x1, edge + tread * k, -riser * k}, floor, 10 + k);
+    b.ground_box({x0, edge + tread * (k - 1), low - 0.05}, {x1, edge + tread * k, -riser * k},
+                 floor, 10 + k);
     b.ground(x0, x1, edge + tread * k - 0.05, edge + tread * k, -riser * k + 0.001, nosing, 10 + k);
   }
-  b.ground(x0, x1, edge - 0.05, edge, 0.001, nosing, 0);  // the top edge's nosing, on the hall floor
+  b.ground(x0, x1, edge - 0.05, edge, 0.001, nosing,
+           0);  // the top edge's nosing, on the hall floor
   b.ground(x0, x1, edge + tread * steps, 12.0, low, floor, 30);
   b.room(x0, 4.0, y0, 12.0, low, 3.4, wall, ceiling);
   // Clutter: a waste bin and a chair on the hall floor.
@@ -480,23 +552,35 @@ void hazard_stairs(Scene& s) {
 }  // namespace
 
 std::vector<std::string> scene_names() {
-  return {"office", "corridor", "school_road", "playground", "dropoff", "steps", "open_field", "hazard_room", "hazard_street", "hazard_stairs"};
+  return {"office", "corridor",   "school_road", "playground",    "dropoff",
+          "steps",  "open_field", "hazard_room", "hazard_street", "hazard_stairs"};
 }
 
 bool build_scene(const std::string& name, Scene& scene) {
   scene = Scene{};
   scene.name = name;
-  if (name == "office") office(scene);
-  else if (name == "corridor") corridor(scene);
-  else if (name == "school_road") school_road(scene);
-  else if (name == "playground") playground(scene);
-  else if (name == "dropoff") dropoff(scene);
-  else if (name == "steps") steps_scene(scene);
-  else if (name == "open_field") open_field(scene);
-  else if (name == "hazard_room") hazard_room(scene);
-  else if (name == "hazard_street") hazard_street(scene);
-  else if (name == "hazard_stairs") hazard_stairs(scene);
-  else return false;
+  if (name == "office")
+    office(scene);
+  else if (name == "corridor")
+    corridor(scene);
+  else if (name == "school_road")
+    school_road(scene);
+  else if (name == "playground")
+    playground(scene);
+  else if (name == "dropoff")
+    dropoff(scene);
+  else if (name == "steps")
+    steps_scene(scene);
+  else if (name == "open_field")
+    open_field(scene);
+  else if (name == "hazard_room")
+    hazard_room(scene);
+  else if (name == "hazard_street")
+    hazard_street(scene);
+  else if (name == "hazard_stairs")
+    hazard_stairs(scene);
+  else
+    return false;
   return true;
 }
 

@@ -18,19 +18,19 @@ namespace {
 
 constexpr Timestamp kStart = kNanosPerSecond;  // first frame at 1 s
 constexpr double kDeg = M_PI / 180.0;
-constexpr double kWalkSpeed = 1.0;      // m/s
-constexpr double kStepHz = 1.8;         // steps per second (vertical bob frequency)
-constexpr double kBob = 0.015;          // m, vertical head bob amplitude
-constexpr double kSway = 0.01;          // m, lateral sway amplitude (at half the step frequency)
-constexpr double kRollDeg = 3.0;        // head roll amplitude (half the step frequency)
-constexpr double kPitchBobDeg = 2.0;    // head pitch amplitude (step frequency)
-constexpr double kYawSwayDeg = 1.5;     // head yaw amplitude (half the step frequency)
+constexpr double kWalkSpeed = 1.0;        // m/s
+constexpr double kStepHz = 1.8;           // steps per second (vertical bob frequency)
+constexpr double kBob = 0.015;            // m, vertical head bob amplitude
+constexpr double kSway = 0.01;            // m, lateral sway amplitude (at half the step frequency)
+constexpr double kRollDeg = 3.0;          // head roll amplitude (half the step frequency)
+constexpr double kPitchBobDeg = 2.0;      // head pitch amplitude (step frequency)
+constexpr double kYawSwayDeg = 1.5;       // head yaw amplitude (half the step frequency)
 constexpr double kSlowPitchPeriod = 7.0;  // s
 // IMU noise (MEMS class, e.g. MPU-6050 at 200 Hz).
-constexpr double kAccelNoise = 0.03;    // m/s^2 per sample, white
-constexpr double kAccelBias = 0.03;     // m/s^2, per-axis constant bias, up to
-constexpr double kGyroNoise = 0.003;    // rad/s per sample, white
-constexpr double kGyroBias = 0.005;     // rad/s, per-axis constant bias, up to
+constexpr double kAccelNoise = 0.03;  // m/s^2 per sample, white
+constexpr double kAccelBias = 0.03;   // m/s^2, per-axis constant bias, up to
+constexpr double kGyroNoise = 0.003;  // rad/s per sample, white
+constexpr double kGyroBias = 0.005;   // rad/s, per-axis constant bias, up to
 
 Calibration sim_calibration() {
   Calibration c;
@@ -67,37 +67,46 @@ std::vector<std::string> validate_options(const SimOptions& o) {
     os << x;
     return os.str();
   };
-  if (o.frames < 1) p.push_back("SimOptions::frames = " + std::to_string(o.frames) + ": must be >= 1");
-  if (!(o.fps > 0.0 && o.fps <= 1000.0)) p.push_back("SimOptions::fps = " + num(o.fps) + ": must be in (0, 1000]");
+  if (o.frames < 1)
+    p.push_back("SimOptions::frames = " + std::to_string(o.frames) + ": must be >= 1");
+  if (!(o.fps > 0.0 && o.fps <= 1000.0))
+    p.push_back("SimOptions::fps = " + num(o.fps) + ": must be in (0, 1000]");
   if (!(o.imu_rate_hz >= o.fps && o.imu_rate_hz <= 10000.0))
     p.push_back("SimOptions::imu_rate_hz = " + num(o.imu_rate_hz) + ": must be in [fps, 10000]");
   if (!(o.scan_bin_deg > 0.0 && o.scan_bin_deg <= 30.0))
     p.push_back("SimOptions::scan_bin_deg = " + num(o.scan_bin_deg) + ": must be in (0, 30]");
   if (!(o.d2_truth_m > 0.0 && o.d2_truth_m <= 100.0))
     p.push_back("SimOptions::d2_truth_m = " + num(o.d2_truth_m) + ": must be in (0, 100]");
-  if (!(o.light > 0.0 && o.light <= 1.0)) p.push_back("SimOptions::light = " + num(o.light) + ": must be in (0, 1]");
+  if (!(o.light > 0.0 && o.light <= 1.0))
+    p.push_back("SimOptions::light = " + num(o.light) + ": must be in (0, 1]");
   if (!(o.sun_washout >= 0.0 && o.sun_washout <= 1.0))
     p.push_back("SimOptions::sun_washout = " + num(o.sun_washout) + ": must be in [0, 1]");
   if (o.num_threads < 1 || o.num_threads > 16)
-    p.push_back("SimOptions::num_threads = " + std::to_string(o.num_threads) + ": must be in [1, 16]");
+    p.push_back("SimOptions::num_threads = " + std::to_string(o.num_threads) +
+                ": must be in [1, 16]");
   const SimDepthModel& m = o.depth_model;
   const std::string dm = "SimOptions::depth_model.";
   if (!(m.min_range_m > 0.0 && m.max_range_m > m.min_range_m))
-    p.push_back(dm + "min_range_m/max_range_m = " + num(m.min_range_m) + "/" + num(m.max_range_m) + ": must be 0 < min < max");
+    p.push_back(dm + "min_range_m/max_range_m = " + num(m.min_range_m) + "/" + num(m.max_range_m) +
+                ": must be 0 < min < max");
   if (!(m.outdoor_min_range_m > 0.0 && m.outdoor_max_range_m > m.outdoor_min_range_m))
-    p.push_back(dm + "outdoor_min_range_m/outdoor_max_range_m = " + num(m.outdoor_min_range_m) + "/" +
-                num(m.outdoor_max_range_m) + ": must be 0 < min < max");
-  if (!(m.sigma_z_coeff >= 0.0)) p.push_back(dm + "sigma_z_coeff = " + num(m.sigma_z_coeff) + ": must be >= 0");
-  if (!(m.disparity_step_px > 0.0)) p.push_back(dm + "disparity_step_px = " + num(m.disparity_step_px) + ": must be > 0");
+    p.push_back(dm + "outdoor_min_range_m/outdoor_max_range_m = " + num(m.outdoor_min_range_m) +
+                "/" + num(m.outdoor_max_range_m) + ": must be 0 < min < max");
+  if (!(m.sigma_z_coeff >= 0.0))
+    p.push_back(dm + "sigma_z_coeff = " + num(m.sigma_z_coeff) + ": must be >= 0");
+  if (!(m.disparity_step_px > 0.0))
+    p.push_back(dm + "disparity_step_px = " + num(m.disparity_step_px) + ": must be > 0");
   auto prob = [&](const char* name, double x, double hi) {
-    if (!(x >= 0.0 && x <= hi)) p.push_back(dm + name + " = " + num(x) + ": must be in [0, " + num(hi) + "]");
+    if (!(x >= 0.0 && x <= hi))
+      p.push_back(dm + name + " = " + num(x) + ": must be in [0, " + num(hi) + "]");
   };
   prob("random_dropout", m.random_dropout, 1.0);
   prob("blob_holes", m.blob_holes, 0.3);
   prob("range_dropout", m.range_dropout, 1.0);
   prob("outdoor_dropout", m.outdoor_dropout, 1.0);
   prob("edge_dropout", m.edge_dropout, 1.0);
-  if (!(m.grazing_cos >= 0.0 && m.grazing_cos < 1.0)) p.push_back(dm + "grazing_cos = " + num(m.grazing_cos) + ": must be in [0, 1)");
+  if (!(m.grazing_cos >= 0.0 && m.grazing_cos < 1.0))
+    p.push_back(dm + "grazing_cos = " + num(m.grazing_cos) + ": must be in [0, 1)");
   return p;
 }
 
@@ -173,7 +182,8 @@ struct SimSource::Impl {
     return kStart + static_cast<Timestamp>(std::llround(static_cast<double>(i) * 1e9 / opt.fps));
   }
   Timestamp imu_stamp(long long k) const {
-    return kStart + static_cast<Timestamp>(std::llround(static_cast<double>(k) * 1e9 / opt.imu_rate_hz));
+    return kStart +
+           static_cast<Timestamp>(std::llround(static_cast<double>(k) * 1e9 / opt.imu_rate_hz));
   }
 
   ImuSample imu_sample(long long k) const {
@@ -183,7 +193,8 @@ struct SimSource::Impl {
     const Eigen::Matrix3d R = rotation(t);
     // Specific force = R^T (a - g), g = (0, 0, -9.81): +9.81 along the camera's up at rest.
     const double h = 1e-3;
-    const Eigen::Vector3d a = (position(t + h, false) - 2.0 * position(t, false) + position(t - h, false)) / (h * h);
+    const Eigen::Vector3d a =
+        (position(t + h, false) - 2.0 * position(t, false) + position(t - h, false)) / (h * h);
     const Eigen::Vector3d f = R.transpose() * (a + Eigen::Vector3d(0.0, 0.0, kGravity));
     // Body rates: R(t - e)^T R(t + e) = exp([w] 2e).
     const double e = 1e-4;
@@ -203,10 +214,12 @@ struct SimSource::Impl {
   }
 };
 
-SimSource::SimSource(const std::string& scene, SimOptions options) : impl_(std::make_unique<Impl>()) {
+SimSource::SimSource(const std::string& scene, SimOptions options)
+    : impl_(std::make_unique<Impl>()) {
   std::vector<std::string> problems = validate_options(options);
   if (!sim::build_scene(scene, impl_->scene)) {
-    problems.insert(problems.begin(), "unknown scene \"" + scene + "\"; valid scenes: " + join(sim::scene_names()));
+    problems.insert(problems.begin(),
+                    "unknown scene \"" + scene + "\"; valid scenes: " + join(sim::scene_names()));
   }
   throw_if_problems("sim:" + scene, problems);
   impl_->opt = options;
@@ -214,19 +227,23 @@ SimSource::SimSource(const std::string& scene, SimOptions options) : impl_(std::
   // The depth range the calibration states is the one the sensor model renders (EncodableSpace,
   // ObstacleDetector: beyond it a missing return is the sensor's limit, not a drop-off).
   const SimDepthModel& dm = options.depth_model;
-  impl_->calib.depth.range_m = impl_->scene.outdoor ? std::array<double, 2>{dm.outdoor_min_range_m, dm.outdoor_max_range_m}
-                                                    : std::array<double, 2>{dm.min_range_m, dm.max_range_m};
+  impl_->calib.depth.range_m =
+      impl_->scene.outdoor ? std::array<double, 2>{dm.outdoor_min_range_m, dm.outdoor_max_range_m}
+                           : std::array<double, 2>{dm.min_range_m, dm.max_range_m};
   // The simulator knows where its scene is: recording metadata (rig.environment) that says so.
-  impl_->calib.environment = impl_->scene.outdoor ? RigEnvironment::Outdoor : RigEnvironment::Indoor;
+  impl_->calib.environment =
+      impl_->scene.outdoor ? RigEnvironment::Outdoor : RigEnvironment::Indoor;
   const std::uint64_t key = sim::stream_key(options.seed, 0x5eedULL, 99);
   for (int i = 0; i < 3; ++i) {
-    impl_->accel_bias[i] = kAccelBias * (2.0 * sim::uniform(key, static_cast<std::uint64_t>(i)) - 1.0);
-    impl_->gyro_bias[i] = kGyroBias * (2.0 * sim::uniform(key, 3u + static_cast<std::uint64_t>(i)) - 1.0);
+    impl_->accel_bias[i] =
+        kAccelBias * (2.0 * sim::uniform(key, static_cast<std::uint64_t>(i)) - 1.0);
+    impl_->gyro_bias[i] =
+        kGyroBias * (2.0 * sim::uniform(key, 3u + static_cast<std::uint64_t>(i)) - 1.0);
   }
   impl_->renderer = std::make_unique<sim::Renderer>(impl_->scene, impl_->calib.color, options);
   if (options.ground_truth_scan) {
-    impl_->truth = std::make_unique<sim::TruthScanner>(impl_->scene, impl_->calib.color, options.scan_bin_deg,
-                                                       options.d2_truth_m);
+    impl_->truth = std::make_unique<sim::TruthScanner>(impl_->scene, impl_->calib.color,
+                                                       options.scan_bin_deg, options.d2_truth_m);
   }
 }
 
@@ -234,7 +251,9 @@ SimSource::~SimSource() = default;
 
 const Calibration& SimSource::calibration() const { return impl_->calib; }
 std::string SimSource::describe() const { return "sim:" + impl_->scene.name; }
-std::optional<std::size_t> SimSource::size() const { return static_cast<std::size_t>(impl_->opt.frames); }
+std::optional<std::size_t> SimSource::size() const {
+  return static_cast<std::size_t>(impl_->opt.frames);
+}
 const SimOptions& SimSource::options() const { return impl_->opt; }
 Timestamp SimSource::stamp_of(std::size_t index) const { return impl_->stamp_of(index); }
 SimPose SimSource::pose_at(Timestamp stamp) const { return impl_->pose(stamp); }
@@ -276,7 +295,9 @@ FrameSetSource::Grab SimSource::do_grab(FrameSet& out) {
   // IMU samples with stamp in (previous frame, this frame]; frame 0 gets one frame period.
   const Timestamp prev = i == 0 ? out.stamp - (m.stamp_of(1) - m.stamp_of(0)) : m.stamp_of(i - 1);
   out.imu.clear();
-  long long k = static_cast<long long>(std::floor(static_cast<double>(prev - kStart) * 1e-9 * m.opt.imu_rate_hz)) - 1;
+  long long k = static_cast<long long>(
+                    std::floor(static_cast<double>(prev - kStart) * 1e-9 * m.opt.imu_rate_hz)) -
+                1;
   while (m.imu_stamp(k) <= prev) ++k;
   for (; m.imu_stamp(k) <= out.stamp; ++k) out.imu.push_back(m.imu_sample(k));
   return Grab::Ok;

@@ -12,9 +12,12 @@ namespace trav {
 
 const char* to_string(CueState s) {
   switch (s) {
-    case CueState::Ok: return "ok";
-    case CueState::Blocked: return "blocked";
-    case CueState::Unknown: return "unknown";
+    case CueState::Ok:
+      return "ok";
+    case CueState::Blocked:
+      return "blocked";
+    case CueState::Unknown:
+      return "unknown";
   }
   return "unknown";
 }
@@ -45,9 +48,10 @@ std::vector<std::string> DirectionSonifier::Params::validate() const {
         "in [20, 4000]");
   check(pr, p.pitch_octaves > 0.f && p.pitch_octaves <= 6.f, "pitch_octaves", p.pitch_octaves,
         "in (0, 6]");
-  check(pr, p.min_observed_fraction >= 0.f && p.min_observed_fraction <= 1.f, "min_observed_fraction",
-        p.min_observed_fraction, "in [0, 1]");
-  check(pr, p.smoothing_alpha > 0.f && p.smoothing_alpha <= 1.f, "smoothing_alpha", p.smoothing_alpha, "in (0, 1]");
+  check(pr, p.min_observed_fraction >= 0.f && p.min_observed_fraction <= 1.f,
+        "min_observed_fraction", p.min_observed_fraction, "in [0, 1]");
+  check(pr, p.smoothing_alpha > 0.f && p.smoothing_alpha <= 1.f, "smoothing_alpha",
+        p.smoothing_alpha, "in (0, 1]");
   check(pr, p.hysteresis_m >= 0.f && p.hysteresis_m <= 10.f, "hysteresis_m", p.hysteresis_m,
         "in [0, 10]");
   check(pr, p.unknown_after_frames >= 1 && p.unknown_after_frames <= 300, "unknown_after_frames",
@@ -59,8 +63,8 @@ std::vector<std::string> DirectionSonifier::Params::validate() const {
   check(pr, p.angle_bin_deg >= 0.25f && p.angle_bin_deg <= 10.f, "angle_bin_deg", p.angle_bin_deg,
         "in [0.25, 10]");
   check(pr, p.sample_step >= 1 && p.sample_step <= 16, "sample_step", p.sample_step, "in [1, 16]");
-  check(pr, p.min_bin_fraction > 0.f && p.min_bin_fraction <= 1.f, "min_bin_fraction", p.min_bin_fraction,
-        "in (0, 1]");
+  check(pr, p.min_bin_fraction > 0.f && p.min_bin_fraction <= 1.f, "min_bin_fraction",
+        p.min_bin_fraction, "in (0, 1]");
   check(pr, p.width_hysteresis_m >= 0.f && p.width_hysteresis_m <= 10.f, "width_hysteresis_m",
         p.width_hysteresis_m, "in [0, 10]");
   return pr;
@@ -97,16 +101,17 @@ void DirectionSonifier::operator()(const Input& in, Workspace& ws, State& state,
     require(!in.traversable.empty() && in.traversable.type() == CV_8UC1,
             [&] { return "traversable mask must be a non-empty CV_8UC1 image"; });
     require(in.cloud.type() == CV_32FC3 && in.cloud.size() == in.traversable.size(), [&] {
-      return "cloud must be CV_32FC3 of the mask size " + size_str(in.traversable.cols, in.traversable.rows) +
-             ", got " + size_str(in.cloud.cols, in.cloud.rows);
+      return "cloud must be CV_32FC3 of the mask size " +
+             size_str(in.traversable.cols, in.traversable.rows) + ", got " +
+             size_str(in.cloud.cols, in.cloud.rows);
     });
-    require(
-        in.K.width == in.traversable.cols && in.K.height == in.traversable.rows && in.K.fx > 0 && in.K.fy > 0,
-        [&] {
-          return "intrinsics " + size_str(in.K.width, in.K.height) +
-                 " (fx, fy > 0) must match the mask size " +
-                 size_str(in.traversable.cols, in.traversable.rows);
-        });
+    require(in.K.width == in.traversable.cols && in.K.height == in.traversable.rows &&
+                in.K.fx > 0 && in.K.fy > 0,
+            [&] {
+              return "intrinsics " + size_str(in.K.width, in.K.height) +
+                     " (fx, fy > 0) must match the mask size " +
+                     size_str(in.traversable.cols, in.traversable.rows);
+            });
   }
 
   // Sectors: S equal azimuth intervals over the symmetric horizontal FOV [-hfov/2, hfov/2].
@@ -124,7 +129,8 @@ void DirectionSonifier::operator()(const Input& in, Workspace& ws, State& state,
     // Polar grid: range bins x azimuth bins, uniform in tan(azimuth) so that binning needs one
     // division per sample and no atan2 (the per-sample cost is what the 0.2 ms budget allows).
     const int nr = static_cast<int>(std::ceil(P.max_range_m / P.range_bin_m));
-    const int na = std::max(S, static_cast<int>(std::ceil(2.f * half_fov * 180.f / kPi / P.angle_bin_deg)));
+    const int na =
+        std::max(S, static_cast<int>(std::ceil(2.f * half_fov * 180.f / kPi / P.angle_bin_deg)));
     const float t_max = std::tan(half_fov);
     const float dt = 2.f * t_max / static_cast<float>(na);
     const float inv_dt = 1.f / dt;
@@ -179,7 +185,8 @@ void DirectionSonifier::operator()(const Input& in, Workspace& ws, State& state,
     auto cell = [&](int rb, int a, int k) { return cells[(rb * na + a) * 3 + k]; };
     auto cell_free = [&](int rb, int a) {
       const int t = cell(rb, a, kTrav);
-      return t > 0 && static_cast<float>(t) >= f * static_cast<float>(t + cell(rb, a, kObstacle) + cell(rb, a, kUnjudged));
+      return t > 0 && static_cast<float>(t) >= f * static_cast<float>(t + cell(rb, a, kObstacle) +
+                                                                      cell(rb, a, kUnjudged));
     };
     auto cell_empty = [&](int rb, int a) {
       return cell(rb, a, kTrav) + cell(rb, a, kObstacle) + cell(rb, a, kUnjudged) == 0;
@@ -208,7 +215,8 @@ void DirectionSonifier::operator()(const Input& in, Workspace& ws, State& state,
           total += cell(rb, a, kTrav) + cell(rb, a, kObstacle) + cell(rb, a, kUnjudged);
         }
       }
-      if (total == 0 || static_cast<float>(judged) < P.min_observed_fraction * static_cast<float>(total)) {
+      if (total == 0 ||
+          static_cast<float>(judged) < P.min_observed_fraction * static_cast<float>(total)) {
         cues[s].state = CueState::Unknown;
         continue;
       }
@@ -280,7 +288,8 @@ void DirectionSonifier::operator()(const Input& in, Workspace& ws, State& state,
   // --- Temporal smoothing with hysteresis (State). Shrinking length/width beyond the hysteresis is
   // followed at once (a new obstacle must be heard now); growth is smoothed exponentially, so a
   // "clearer" answer needs several frames of evidence. Unknown is never smoothed into a value.
-  if (state.smoothed.size() != static_cast<std::size_t>(S) || state.unknown_run.size() != static_cast<std::size_t>(S)) {
+  if (state.smoothed.size() != static_cast<std::size_t>(S) ||
+      state.unknown_run.size() != static_cast<std::size_t>(S)) {
     state.smoothed.assign(static_cast<std::size_t>(S), Cue{});
     state.unknown_run.assign(static_cast<std::size_t>(S), 0);
   }
@@ -304,7 +313,8 @@ void DirectionSonifier::operator()(const Input& in, Workspace& ws, State& state,
       } else {
         // Grace frames: keep the last judged cue but shrink its length linearly to zero, so a stale
         // answer never stays as "clear" as it was.
-        const float keep = 1.f - static_cast<float>(run) / static_cast<float>(P.unknown_after_frames);
+        const float keep =
+            1.f - static_cast<float>(run) / static_cast<float>(P.unknown_after_frames);
         out = sm;
         out.length_m *= keep;
       }

@@ -24,7 +24,8 @@ constexpr IntKernel kKernel7{{2, 7, 14, 18, 14, 7, 2}, 3, 12};
 // These constants reproduce it for all 2^24 colours (checked exhaustively; the Q14 table of
 // OpenCV's documentation differs on 0.3 % of them).
 inline std::uint8_t grey_of(const std::uint8_t* bgr) {
-  return static_cast<std::uint8_t>((3735 * bgr[0] + 19235 * bgr[1] + 9798 * bgr[2] + (1 << 14)) >> 15);
+  return static_cast<std::uint8_t>((3735 * bgr[0] + 19235 * bgr[1] + 9798 * bgr[2] + (1 << 14)) >>
+                                   15);
 }
 
 // A row of grey values. The compiler does not vectorise the stride-3 reads; OpenCV's universal
@@ -63,8 +64,8 @@ void grey_row(const std::uint8_t* bgr, int W, std::uint8_t* gray) {
 // of the 3- and 5-tap kernels (max 255 * 16 * 16 = 65280), the 7-tap one needs 32 bits. Plain
 // loops over contiguous arrays: the compiler vectorises both passes.
 template <typename Acc, int R>
-void blur_row(const IntKernel& kern, const std::uint8_t* const* rows, int W, Acc* pad, std::uint8_t* out,
-              std::uint8_t* gray) {
+void blur_row(const IntKernel& kern, const std::uint8_t* const* rows, int W, Acc* pad,
+              std::uint8_t* out, std::uint8_t* gray) {
   const int n = 3 * W;
   Acc* v = pad + 3 * R;
   if constexpr (R == 1) {
@@ -92,10 +93,12 @@ void blur_row(const IntKernel& kern, const std::uint8_t* const* rows, int W, Acc
   const Acc half = static_cast<Acc>(1u << (kern.shift - 1));
   const int shift = kern.shift;
   if constexpr (R == 1) {
-    for (int e = 0; e < n; ++e) out[e] = static_cast<std::uint8_t>((pad[e] + 2 * pad[e + 3] + pad[e + 6] + half) >> shift);
+    for (int e = 0; e < n; ++e)
+      out[e] = static_cast<std::uint8_t>((pad[e] + 2 * pad[e + 3] + pad[e + 6] + half) >> shift);
   } else if constexpr (R == 2) {
     for (int e = 0; e < n; ++e) {
-      const Acc s = static_cast<Acc>(pad[e] + pad[e + 12] + 4 * (pad[e + 3] + pad[e + 9]) + 6 * pad[e + 6] + half);
+      const Acc s = static_cast<Acc>(pad[e] + pad[e + 12] + 4 * (pad[e + 3] + pad[e + 9]) +
+                                     6 * pad[e + 6] + half);
       out[e] = static_cast<std::uint8_t>(s >> shift);
     }
   } else {
@@ -111,7 +114,8 @@ void blur_row(const IntKernel& kern, const std::uint8_t* const* rows, int W, Acc
 
 }  // namespace
 
-void blur_bgr_rows(const cv::Mat& src, int ksize, int r0, int r1, cv::Mat& scratch, cv::Mat& dst, cv::Mat& gray) {
+void blur_bgr_rows(const cv::Mat& src, int ksize, int r0, int r1, cv::Mat& scratch, cv::Mat& dst,
+                   cv::Mat& gray) {
   const int W = src.cols, H = src.rows;
   CV_DbgAssert(blur_is_exact(ksize) && src.type() == CV_8UC3 && dst.size() == src.size());
   if (ksize == 1) {
@@ -128,21 +132,26 @@ void blur_bgr_rows(const cv::Mat& src, int ksize, int r0, int r1, cv::Mat& scrat
   scratch.create(1, pad_len, CV_32SC1);
   const std::uint8_t* rows[7];
   for (int r = r0; r < r1; ++r) {
-    for (int i = 0; i < 2 * R + 1; ++i) rows[i] = src.ptr<std::uint8_t>(cv::borderInterpolate(r - R + i, H, cv::BORDER_REFLECT_101));
+    for (int i = 0; i < 2 * R + 1; ++i)
+      rows[i] = src.ptr<std::uint8_t>(cv::borderInterpolate(r - R + i, H, cv::BORDER_REFLECT_101));
     std::uint8_t* out = dst.ptr<std::uint8_t>(r);
     std::uint8_t* g = gray.ptr<std::uint8_t>(r);
     if (R == 1) {
-      blur_row<std::uint16_t, 1>(kern, rows, W, reinterpret_cast<std::uint16_t*>(scratch.data), out, g);
+      blur_row<std::uint16_t, 1>(kern, rows, W, reinterpret_cast<std::uint16_t*>(scratch.data), out,
+                                 g);
     } else if (R == 2) {
-      blur_row<std::uint16_t, 2>(kern, rows, W, reinterpret_cast<std::uint16_t*>(scratch.data), out, g);
+      blur_row<std::uint16_t, 2>(kern, rows, W, reinterpret_cast<std::uint16_t*>(scratch.data), out,
+                                 g);
     } else {
-      blur_row<std::uint32_t, 3>(kern, rows, W, reinterpret_cast<std::uint32_t*>(scratch.data), out, g);
+      blur_row<std::uint32_t, 3>(kern, rows, W, reinterpret_cast<std::uint32_t*>(scratch.data), out,
+                                 g);
     }
   }
 }
 
 void grey_rows(const cv::Mat& bgr, int r0, int r1, cv::Mat& gray) {
-  for (int r = r0; r < r1; ++r) grey_row(bgr.ptr<std::uint8_t>(r), bgr.cols, gray.ptr<std::uint8_t>(r));
+  for (int r = r0; r < r1; ++r)
+    grey_row(bgr.ptr<std::uint8_t>(r), bgr.cols, gray.ptr<std::uint8_t>(r));
 }
 
 void canny_prepare_map(cv::Size image, cv::Mat& map) {
@@ -161,8 +170,8 @@ constexpr int kTan22 = 13573;  // round(tan(22.5 deg) * 2^15), as OpenCV
 
 // Sobel 3x3 of one image row (BORDER_REPLICATE in both directions) and its L1 magnitude. The
 // magnitude row has one zero on each side (OpenCV treats magnitudes outside the image as 0).
-void sobel_row(const cv::Mat& gray, int r, std::int16_t* s, std::int16_t* t, std::int16_t* dx, std::int16_t* dy,
-               std::int16_t* mag) {
+void sobel_row(const cv::Mat& gray, int r, std::int16_t* s, std::int16_t* t, std::int16_t* dx,
+               std::int16_t* dy, std::int16_t* mag) {
   const int W = gray.cols, H = gray.rows;
   const std::uint8_t* a = gray.ptr<std::uint8_t>(std::max(r - 1, 0));
   const std::uint8_t* b = gray.ptr<std::uint8_t>(r);
@@ -189,8 +198,8 @@ void sobel_row(const cv::Mat& gray, int r, std::int16_t* s, std::int16_t* t, std
 
 }  // namespace
 
-int canny_nms_rows(const cv::Mat& gray, int low, int high, int r0, int r1, cv::Mat& scratch, cv::Mat& map,
-                   std::int32_t* strong) {
+int canny_nms_rows(const cv::Mat& gray, int low, int high, int r0, int r1, cv::Mat& scratch,
+                   cv::Mat& map, std::int32_t* strong) {
   const int W = gray.cols, H = gray.rows;
   const int stride = W + 2;
   // Ring of 3 rows (previous, current, next) of dx, dy, magnitude, plus the s/t temporaries.
@@ -225,11 +234,11 @@ int canny_nms_rows(const cv::Mat& gray, int low, int high, int r0, int r1, cv::M
     const std::int16_t* gy = dy[c];
     std::uint8_t* out = map.ptr<std::uint8_t>(r + 1) + 1;
     // Non-maximum suppression with the same decisions as OpenCV: |dy| < tan(22.5) |dx| horizontal,
-    // |dy| > tan(67.5) |dx| vertical (tan 67.5 = 2 + tan 22.5; both in 15-bit fixed point), else the
-    // diagonal whose sign matches dx * dy. The first neighbour must be strictly smaller, the second
-    // smaller or equal (horizontal, vertical) or strictly smaller (diagonal). Written with OpenCV's
-    // universal intrinsics (SSE2 / NEON, 8 pixels per step): the compiler does not vectorise the
-    // data-dependent neighbour choice.
+    // |dy| > tan(67.5) |dx| vertical (tan 67.5 = 2 + tan 22.5; both in 15-bit fixed point), else
+    // the diagonal whose sign matches dx * dy. The first neighbour must be strictly smaller, the
+    // second smaller or equal (horizontal, vertical) or strictly smaller (diagonal). Written with
+    // OpenCV's universal intrinsics (SSE2 / NEON, 8 pixels per step): the compiler does not
+    // vectorise the data-dependent neighbour choice.
     const std::int32_t row_off = static_cast<std::int32_t>((r + 1) * mstep + 1);
     auto scalar = [&](int j) {
       const int m = mc[j];
@@ -266,7 +275,8 @@ int canny_nms_rows(const cv::Mat& gray, int low, int high, int r0, int r1, cv::M
       y0 = y0 << 15;
       y1 = y1 << 15;
       const v_int16x8 hor = v_pack(v_reinterpret_as_s32(y0 < t0), v_reinterpret_as_s32(y1 < t1));
-      const v_int16x8 ver = v_pack(v_reinterpret_as_s32(y0 > t0 + (x0 << 16)), v_reinterpret_as_s32(y1 > t1 + (x1 << 16)));
+      const v_int16x8 ver = v_pack(v_reinterpret_as_s32(y0 > t0 + (x0 << 16)),
+                                   v_reinterpret_as_s32(y1 > t1 + (x1 << 16)));
       const v_int16x8 neg = (xs ^ ys) < zero;
       const v_int16x8 d1 = v_select(neg, v_load(mp + j + 1), v_load(mp + j - 1));
       const v_int16x8 d2 = v_select(neg, v_load(mn + j - 1), v_load(mn + j + 1));
@@ -302,7 +312,8 @@ void canny_hysteresis(cv::Mat& map, std::int32_t* stack, int n) {
   }
 }
 
-int canny_hysteresis_band(cv::Mat& map, int r0, int r1, std::int32_t* stack, int n, std::int32_t* cross) {
+int canny_hysteresis_band(cv::Mat& map, int r0, int r1, std::int32_t* stack, int n,
+                          std::int32_t* cross) {
   std::uint8_t* m = map.ptr<std::uint8_t>();
   const int H = map.rows - 2;
   const std::ptrdiff_t st = static_cast<std::ptrdiff_t>(map.step[0]);
@@ -330,7 +341,8 @@ int canny_hysteresis_band(cv::Mat& map, int r0, int r1, std::int32_t* stack, int
   return nc;
 }
 
-void canny_hysteresis_cross(cv::Mat& map, const std::int32_t* cross, int n_cross, std::int32_t* stack, cv::Mat& edges) {
+void canny_hysteresis_cross(cv::Mat& map, const std::int32_t* cross, int n_cross,
+                            std::int32_t* stack, cv::Mat& edges) {
   std::uint8_t* m = map.ptr<std::uint8_t>();
   const std::ptrdiff_t st = static_cast<std::ptrdiff_t>(map.step[0]);
   const std::ptrdiff_t nb[8] = {-1, 1, -st - 1, -st, -st + 1, st - 1, st, st + 1};

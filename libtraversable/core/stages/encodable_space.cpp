@@ -133,9 +133,7 @@ bool usable_attitude(const Eigen::Matrix3f& R, float h) {
          R.determinant() > 0.f;
 }
 
-float to_float(double v) {
-  return std::isfinite(v) ? static_cast<float>(v) : kNone;
-}
+float to_float(double v) { return std::isfinite(v) ? static_cast<float>(v) : kNone; }
 
 }  // namespace
 
@@ -143,7 +141,8 @@ std::vector<std::string> EncodableSpace::Params::validate() const {
   std::vector<std::string> problems;
   const std::string p = "EncodableSpace::Params::";
   if (!(body_min_height_m > 0.f && body_min_height_m <= 1.f))
-    problems.push_back(p + "body_min_height_m = " + str(body_min_height_m) + ": must be in (0, 1] m");
+    problems.push_back(p + "body_min_height_m = " + str(body_min_height_m) +
+                       ": must be in (0, 1] m");
   if (!(body_above_camera_m >= 0.f && body_above_camera_m <= 1.f))
     problems.push_back(p + "body_above_camera_m = " + str(body_above_camera_m) +
                        ": must be in [0, 1] m");
@@ -168,7 +167,8 @@ float EncodableSpace::roll_deg(const Eigen::Matrix3f& R) {
   // R = Yaw * Pitch(tilt) * Rz(roll) (yaw about world up, the pitch about the camera's x, the roll
   // about the optical axis): the camera's x and y axes then have world-up components
   // -sin(roll) cos(tilt) and -cos(roll) cos(tilt).
-  return static_cast<float>(std::atan2(-static_cast<double>(R(2, 0)), -static_cast<double>(R(2, 1))) * kDeg);
+  return static_cast<float>(
+      std::atan2(-static_cast<double>(R(2, 0)), -static_cast<double>(R(2, 1))) * kDeg);
 }
 
 float EncodableSpace::ground_near_m(const CameraIntrinsics& K, const std::array<double, 2>& range_m,

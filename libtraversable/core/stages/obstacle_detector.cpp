@@ -189,8 +189,8 @@ class Frame {
  public:
   using Cell = ObstacleDetector::Cell;
   Frame(const ObstacleDetector::Params& P, const ObstacleDetector::Input& in,
-        ObstacleDetector::Workspace& ws, ObstacleDetector::State& st,
-        ObstacleDetector::Result& out, int nb, int nk, float from_deg);
+        ObstacleDetector::Workspace& ws, ObstacleDetector::State& st, ObstacleDetector::Result& out,
+        int nb, int nk, float from_deg);
 
   void build_thresholds();
   int sample_cloud();
@@ -269,7 +269,7 @@ Frame::Frame(const ObstacleDetector::Params& P_, const ObstacleDetector::Input& 
   head_bottom = c_height - P.head_below_camera_m;
   // Ray of a pixel without depth: R * ((u - cx) / fx, (v - cy) / fy, 1) (undistorted model; the
   // stage needs the cell, 0.1 m x 2 deg, not sub-pixel rays).
-  nR0 = R.transpose() * pl.n;  // n . (R e_i)
+  nR0 = R.transpose() * pl.n;    // n . (R e_i)
   plane_c = pl.n.dot(c) + pl.d;  // height of the camera centre above the plane
   ifx = static_cast<float>(1.0 / K.fx);
   ify = static_cast<float>(1.0 / K.fy);

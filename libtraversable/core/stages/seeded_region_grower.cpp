@@ -42,13 +42,16 @@ std::vector<std::string> SeededRegionGrower::Params::validate() const {
   const Params& p = *this;
   std::vector<std::string> pr;
   // NaN fails every comparison below, so a NaN parameter is always reported.
-  check(pr, p.hue_loose_deg > 0.f && p.hue_loose_deg <= 90.f, "hue_loose_deg", p.hue_loose_deg, "in (0, 90]");
-  check(pr, p.hue_strict_deg > 0.f && p.hue_strict_deg <= p.hue_loose_deg, "hue_strict_deg", p.hue_strict_deg,
-        "in (0, hue_loose_deg]");
-  check(pr, p.saturation_gate >= 0.f && p.saturation_gate <= 1.f, "saturation_gate", p.saturation_gate, "in [0, 1]");
+  check(pr, p.hue_loose_deg > 0.f && p.hue_loose_deg <= 90.f, "hue_loose_deg", p.hue_loose_deg,
+        "in (0, 90]");
+  check(pr, p.hue_strict_deg > 0.f && p.hue_strict_deg <= p.hue_loose_deg, "hue_strict_deg",
+        p.hue_strict_deg, "in (0, hue_loose_deg]");
+  check(pr, p.saturation_gate >= 0.f && p.saturation_gate <= 1.f, "saturation_gate",
+        p.saturation_gate, "in [0, 1]");
   check(pr, p.value_min >= 0.f && p.value_min <= 1.f, "value_min", p.value_min, "in [0, 1]");
   check(pr, p.grey_loose > 0.f && p.grey_loose <= 1.f, "grey_loose", p.grey_loose, "in (0, 1]");
-  check(pr, p.grey_strict > 0.f && p.grey_strict <= p.grey_loose, "grey_strict", p.grey_strict, "in (0, grey_loose]");
+  check(pr, p.grey_strict > 0.f && p.grey_strict <= p.grey_loose, "grey_strict", p.grey_strict,
+        "in (0, grey_loose]");
   // Canny on 8-bit images with a 3x3 Sobel: the L1 gradient never exceeds 2040, so 4096 is "no
   // edges" (tests use it) and still bounded.
   check(pr, p.canny_low >= 0.0 && p.canny_low <= 4096.0, "canny_low", p.canny_low, "in [0, 4096]");
@@ -62,23 +65,27 @@ std::vector<std::string> SeededRegionGrower::Params::validate() const {
         p.max_depth_step_ratio, "in (0, 1]");
   check(pr, p.max_range_m > 0.f && p.max_range_m <= 100.f, "max_range_m", p.max_range_m,
         "in (0, 100]");
-  check(pr, p.blur_ksize >= 1 && p.blur_ksize % 2 == 1 && p.blur_ksize <= 31, "blur_ksize", p.blur_ksize,
-        "odd and in [1, 31]");
+  check(pr, p.blur_ksize >= 1 && p.blur_ksize % 2 == 1 && p.blur_ksize <= 31, "blur_ksize",
+        p.blur_ksize, "odd and in [1, 31]");
   check(pr, p.num_threads >= 1 && p.num_threads <= 2, "num_threads", p.num_threads, "in [1, 2]");
-  check(pr, p.seed_model_min_fraction >= 0.f && p.seed_model_min_fraction <= 0.1f, "seed_model_min_fraction",
-        p.seed_model_min_fraction, "in [0, 0.1]");
-  check(pr, p.shadow_run_px >= 0 && p.shadow_run_px <= 64, "shadow_run_px", p.shadow_run_px, "in [0, 64]");
-  check(pr, p.soft_edge_value >= 0.f && p.soft_edge_value <= 1.f, "soft_edge_value", p.soft_edge_value, "in [0, 1]");
-  check(pr, p.soft_edge_span_px >= 2 && p.soft_edge_span_px <= 16 && p.soft_edge_span_px % 2 == 0, "soft_edge_span_px",
-        p.soft_edge_span_px, "even and in [2, 16]");
-  check(pr, p.overhang_min_height_m > p.ground_height_tol_m && p.overhang_min_height_m < 2.9f, "overhang_min_height_m",
-        p.overhang_min_height_m, "> ground_height_tol_m and < 2.9");
-  check(pr, p.head_clearance_m == 0.f || (p.head_clearance_m >= p.overhang_min_height_m + 0.1f && p.head_clearance_m <= 3.f),
+  check(pr, p.seed_model_min_fraction >= 0.f && p.seed_model_min_fraction <= 0.1f,
+        "seed_model_min_fraction", p.seed_model_min_fraction, "in [0, 0.1]");
+  check(pr, p.shadow_run_px >= 0 && p.shadow_run_px <= 64, "shadow_run_px", p.shadow_run_px,
+        "in [0, 64]");
+  check(pr, p.soft_edge_value >= 0.f && p.soft_edge_value <= 1.f, "soft_edge_value",
+        p.soft_edge_value, "in [0, 1]");
+  check(pr, p.soft_edge_span_px >= 2 && p.soft_edge_span_px <= 16 && p.soft_edge_span_px % 2 == 0,
+        "soft_edge_span_px", p.soft_edge_span_px, "even and in [2, 16]");
+  check(pr, p.overhang_min_height_m > p.ground_height_tol_m && p.overhang_min_height_m < 2.9f,
+        "overhang_min_height_m", p.overhang_min_height_m, "> ground_height_tol_m and < 2.9");
+  check(pr,
+        p.head_clearance_m == 0.f ||
+            (p.head_clearance_m >= p.overhang_min_height_m + 0.1f && p.head_clearance_m <= 3.f),
         "head_clearance_m", p.head_clearance_m, "0 (off) or in [overhang_min_height_m + 0.1, 3]");
-  check(pr, p.overhang_min_points >= 1 && p.overhang_min_points <= 1000, "overhang_min_points", p.overhang_min_points,
-        "in [1, 1000]");
-  check(pr, p.no_depth_min_range_m >= 0.f && p.no_depth_min_range_m < p.max_range_m, "no_depth_min_range_m",
-        p.no_depth_min_range_m, ">= 0 and < max_range_m");
+  check(pr, p.overhang_min_points >= 1 && p.overhang_min_points <= 1000, "overhang_min_points",
+        p.overhang_min_points, "in [1, 1000]");
+  check(pr, p.no_depth_min_range_m >= 0.f && p.no_depth_min_range_m < p.max_range_m,
+        "no_depth_min_range_m", p.no_depth_min_range_m, ">= 0 and < max_range_m");
   return pr;
 }
 
@@ -98,10 +105,12 @@ void check_input(const SeededRegionGrower::Input& in) {
            size_str(in.prelim_mask);
   });
   require(in.cloud.type() == CV_32FC3 && in.cloud.size() == sz, [&] {
-    return "cloud must be CV_32FC3 of the colour size " + size_str(in.color) + ", got " + size_str(in.cloud);
+    return "cloud must be CV_32FC3 of the colour size " + size_str(in.color) + ", got " +
+           size_str(in.cloud);
   });
   require(in.depth.type() == CV_32FC1 && in.depth.size() == sz, [&] {
-    return "depth must be CV_32FC1 of the colour size " + size_str(in.color) + ", got " + size_str(in.depth);
+    return "depth must be CV_32FC1 of the colour size " + size_str(in.color) + ", got " +
+           size_str(in.depth);
   });
   require(in.K.width == sz.width && in.K.height == sz.height && in.K.fx > 0 && in.K.fy > 0, [&] {
     return "intrinsics " + std::to_string(in.K.width) + "x" + std::to_string(in.K.height) +
@@ -136,8 +145,10 @@ void build_hue_lut(const std::array<int, SeededRegionGrower::kHueBins>& hist, in
 // Chebyshev dilation of the occupied (value, chroma) bins by `r` bins: two separable passes, each a
 // sliding count of occupied bins over the window (linear in the table size, whatever r).
 // Hand-written because the tables are 64x64 bytes; cv::dilate would allocate a kernel per call.
-void build_grey_lut(const std::array<int, SeededRegionGrower::kGreyBins * SeededRegionGrower::kGreyBins>& hist,
-                    int min_count, int r, std::array<std::uint8_t, 4096>& tmp, std::array<std::uint8_t, 4096>& lut) {
+void build_grey_lut(
+    const std::array<int, SeededRegionGrower::kGreyBins * SeededRegionGrower::kGreyBins>& hist,
+    int min_count, int r, std::array<std::uint8_t, 4096>& tmp,
+    std::array<std::uint8_t, 4096>& lut) {
   constexpr int n = SeededRegionGrower::kGreyBins;
   // Along c: occupied bins within [c - r, c + r] of row v.
   for (int v = 0; v < n; ++v) {
@@ -166,12 +177,13 @@ constexpr std::uint8_t kBarrier = 1;   // never grown into
 constexpr std::uint8_t kHasDepth = 2;  // has a world point (within the ground tolerance)
 constexpr std::uint8_t kVisited = 4;   // in the region (seed or grown)
 constexpr std::uint8_t kOverhung = 8;  // ground under overhead structure: barrier, and never a seed
-constexpr std::uint8_t kBlock = 16;    // no depth and next to a barrier: never grown into (barrier margin)
+constexpr std::uint8_t kBlock =
+    16;  // no depth and next to a barrier: never grown into (barrier margin)
 
-// Runs f(0) and f(1), on two threads of OpenCV's pool when asked, else one after the other: the same
-// split either way, so the result does not depend on the thread count. cv::parallel_for_ takes a
-// std::function: a lambda capturing one pointer fits its small-object buffer, a wider capture would
-// be heap-allocated on every call.
+// Runs f(0) and f(1), on two threads of OpenCV's pool when asked, else one after the other: the
+// same split either way, so the result does not depend on the thread count. cv::parallel_for_ takes
+// a std::function: a lambda capturing one pointer fits its small-object buffer, a wider capture
+// would be heap-allocated on every call.
 template <typename F>
 void two_tasks(int num_threads, const F& f) {
   if (num_threads < 2) {
@@ -266,7 +278,8 @@ namespace {
 using Scratch = SeededRegionGrower::Workspace::Scratch;
 
 constexpr std::uint8_t kCodeOverhung = 4;  // classification code flag: barrier by head clearance
-constexpr int kChunk = 32;  // rows blurred then converted to HSV: the blurred rows are still in cache
+constexpr int kChunk =
+    32;  // rows blurred then converted to HSV: the blurred rows are still in cache
 constexpr int GC = SeededRegionGrower::kOverhangCells;
 constexpr float kInvCell = 1.f / SeededRegionGrower::kOverhangCellM;
 constexpr float kGx0 = -0.5f * GC * SeededRegionGrower::kOverhangCellM;
@@ -576,15 +589,21 @@ void Frame::count_overhead(int t) {
       // point in the height band, and only the others are counted point by point (the band is
       // widened by 1 mm here so that the exact scalar test decides every point in it).
       using namespace cv;
-      const v_float32x4 vnx = v_setall_f32(n.x()), vny = v_setall_f32(n.y()), vnz = v_setall_f32(n.z());
-      const v_float32x4 vd = v_setall_f32(d), lo = v_setall_f32(tol - 1e-3f), hi = v_setall_f32(h_head + 1e-3f);
-      const v_uint32x4 even(0xffffffffu, 0u, 0xffffffffu, 0u);  // the 1-in-4 subsample: even columns
+      const v_float32x4 vnx = v_setall_f32(n.x()), vny = v_setall_f32(n.y()),
+                        vnz = v_setall_f32(n.z());
+      const v_float32x4 vd = v_setall_f32(d), lo = v_setall_f32(tol - 1e-3f),
+                        hi = v_setall_f32(h_head + 1e-3f);
+      const v_uint32x4 even(0xffffffffu, 0u, 0xffffffffu,
+                            0u);  // the 1-in-4 subsample: even columns
       for (; u + 8 <= W; u += 8) {
         v_float32x4 px, py, pz, qx, qy, qz;
         v_load_deinterleave(c + 3 * u, px, py, pz);
         v_load_deinterleave(c + 3 * u + 12, qx, qy, qz);
-        const v_float32x4 hp = vnx * px + vny * py + vnz * pz + vd, hq = vnx * qx + vny * qy + vnz * qz + vd;
-        const v_uint32x4 band = (v_reinterpret_as_u32((hp > lo) & (hp < hi)) | v_reinterpret_as_u32((hq > lo) & (hq < hi))) & even;
+        const v_float32x4 hp = vnx * px + vny * py + vnz * pz + vd,
+                          hq = vnx * qx + vny * qy + vnz * qz + vd;
+        const v_uint32x4 band = (v_reinterpret_as_u32((hp > lo) & (hp < hi)) |
+                                 v_reinterpret_as_u32((hq > lo) & (hq < hi))) &
+                                even;
         if (!v_check_any(band)) continue;
         for (int k = 0; k < 8; k += 2) count_point(c + 3 * (u + k));
       }
@@ -634,12 +653,15 @@ void Frame::flag_overhung_cells() {
 // allocation into a sized output).
 void Frame::prepare_band(int t) {
   const int r0 = band_end[t], r1 = band_end[t + 1];
-  std::memset(out.traversable.ptr(r0), 0, static_cast<std::size_t>(r1 - r0) * static_cast<std::size_t>(W));
-  std::memset(out.expanded.ptr(r0), 0, static_cast<std::size_t>(r1 - r0) * static_cast<std::size_t>(W));
+  std::memset(out.traversable.ptr(r0), 0,
+              static_cast<std::size_t>(r1 - r0) * static_cast<std::size_t>(W));
+  std::memset(out.expanded.ptr(r0), 0,
+              static_cast<std::size_t>(r1 - r0) * static_cast<std::size_t>(W));
   for (int r = r0; r < r1; r += kChunk) {
     const cv::Range rows(r, std::min(r + kChunk, r1));
     if (exact_blur) {
-      detail::blur_bgr_rows(in.color, P.blur_ksize, rows.start, rows.end, ws.blur_rows[t], ws.blurred, ws.gray);
+      detail::blur_bgr_rows(in.color, P.blur_ksize, rows.start, rows.end, ws.blur_rows[t],
+                            ws.blurred, ws.gray);
     } else {
       detail::grey_rows(ws.blurred, rows.start, rows.end, ws.gray);
     }
@@ -658,8 +680,10 @@ void Frame::prepare_band(int t) {
 #if CV_SIMD128
       using namespace cv;
       const v_uint8x16 sat_min = v_setall_u8(static_cast<std::uint8_t>(sat_gate));
-      const v_uint8x16 v_min = v_setall_u8(static_cast<std::uint8_t>(val_min)), one = v_setall_u8(1);
-      const v_uint16x8 c127 = v_setall_u16(127), magic = v_setall_u16(0x8081);  // x / 255 = x * 0x8081 >> 23
+      const v_uint8x16 v_min = v_setall_u8(static_cast<std::uint8_t>(val_min)),
+                       one = v_setall_u8(1);
+      const v_uint16x8 c127 = v_setall_u16(127),
+                       magic = v_setall_u16(0x8081);  // x / 255 = x * 0x8081 >> 23
       for (; x + 16 <= W; x += 16) {
         v_uint8x16 hh, ss, vv;
         v_load_deinterleave(hp + 3 * x, hh, ss, vv);
@@ -667,7 +691,8 @@ void Frame::prepare_band(int t) {
         v_uint16x8 s0, s1, v0, v1;
         v_expand(ss, s0, s1);
         v_expand(vv, v0, v1);
-        const v_uint8x16 cc = v_pack(v_shr<7>(v_mul_hi(s0 * v0 + c127, magic)), v_shr<7>(v_mul_hi(s1 * v1 + c127, magic)));
+        const v_uint8x16 cc = v_pack(v_shr<7>(v_mul_hi(s0 * v0 + c127, magic)),
+                                     v_shr<7>(v_mul_hi(s1 * v1 + c127, magic)));
         const v_uint8x16 def = (ss >= sat_min) & (vv >= v_min) & one;
         v_store_interleave(cw + 4 * x, hh, vv, cc, def);
       }
@@ -752,16 +777,19 @@ void Frame::classify(const float* c, float* h, int u, float nr0, const Eigen::Ve
   const float nr = nr0 + fu * dnr;
   const float rx = r0.x() + fu * du.x(), ry = r0.y() + fu * du.y();
   const float lhs = cam2 * (rx * rx + ry * ry), nr2 = nr * nr;
-  const bool ray_ok = camera_above && nr < -1e-6f && lhs <= max_range2 * nr2 && lhs >= min_range2 * nr2;
+  const bool ray_ok =
+      camera_above && nr < -1e-6f && lhs <= max_range2 * nr2 && lhs >= min_range2 * nr2;
   const bool valid = hu == hu;
   code[u] = static_cast<std::uint8_t>(valid ? (std::fabs(hu) > tol ? 3 : 2) : (ray_ok ? 0 : 1));
   if (any_overhung) {
     const float t = cam_above / -nr;  // ray parameter of the ground point (used where ray_ok)
-    over_row[u] = oh_flag[valid ? cell_or_none(c[3 * u], c[3 * u + 1]) : cell_or_none(t * rx, t * ry)];
+    over_row[u] =
+        oh_flag[valid ? cell_or_none(c[3 * u], c[3 * u + 1]) : cell_or_none(t * rx, t * ry)];
   }
 }
 
-void Frame::classify_row(const float* c, float* h, int u0, int u1, const Eigen::Vector3f& r0, float nr0) {
+void Frame::classify_row(const float* c, float* h, int u0, int u1, const Eigen::Vector3f& r0,
+                         float nr0) {
   std::uint8_t* const code_row = code;
   std::uint8_t* const over_px = over_row;
   const bool with_over = any_overhung;
@@ -769,20 +797,27 @@ void Frame::classify_row(const float* c, float* h, int u0, int u1, const Eigen::
 #if CV_SIMD128
   {
     using namespace cv;  // the universal intrinsics (cv::v_*)
-    const v_float32x4 vnx = v_setall_f32(n.x()), vny = v_setall_f32(n.y()), vnz = v_setall_f32(n.z());
+    const v_float32x4 vnx = v_setall_f32(n.x()), vny = v_setall_f32(n.y()),
+                      vnz = v_setall_f32(n.z());
     const v_float32x4 vd = v_setall_f32(d), vtol = v_setall_f32(tol), vnr0 = v_setall_f32(nr0);
-    const v_float32x4 vdnr = v_setall_f32(dnr), vr0x = v_setall_f32(r0.x()), vr0y = v_setall_f32(r0.y());
-    const v_float32x4 vdux = v_setall_f32(du.x()), vduy = v_setall_f32(du.y()), vcam2 = v_setall_f32(cam2);
+    const v_float32x4 vdnr = v_setall_f32(dnr), vr0x = v_setall_f32(r0.x()),
+                      vr0y = v_setall_f32(r0.y());
+    const v_float32x4 vdux = v_setall_f32(du.x()), vduy = v_setall_f32(du.y()),
+                      vcam2 = v_setall_f32(cam2);
     const v_float32x4 vmax2 = v_setall_f32(max_range2), vmin2 = v_setall_f32(min_range2);
     const v_float32x4 vhorizon = v_setall_f32(-1e-6f), vcam = v_setall_f32(cam_above);
-    const v_float32x4 vgx0 = v_setall_f32(kGx0), vinv = v_setall_f32(kInvCell), vzero = v_setzero_f32();
+    const v_float32x4 vgx0 = v_setall_f32(kGx0), vinv = v_setall_f32(kInvCell),
+                      vzero = v_setzero_f32();
     // A ground point's cell is in the box exactly when fx in [x0, x1) and fy in [y0, y1) (fx, fy
     // as in cell_of, truncated there): outside it the cell is never overhung.
-    const v_float32x4 bx0 = v_setall_f32(static_cast<float>(over_box[0])), bx1 = v_setall_f32(static_cast<float>(over_box[1]));
-    const v_float32x4 by0 = v_setall_f32(static_cast<float>(over_box[2])), by1 = v_setall_f32(static_cast<float>(over_box[3]));
-    const v_int32x4 iota(0, 1, 2, 3), zero = v_setzero_s32(), one = v_setall_s32(1), two = v_setall_s32(2),
-                    three = v_setall_s32(3), above = v_setall_s32(camera_above ? -1 : 0),
-                    none = v_setall_s32(GC * GC);
+    const v_float32x4 bx0 = v_setall_f32(static_cast<float>(over_box[0])),
+                      bx1 = v_setall_f32(static_cast<float>(over_box[1]));
+    const v_float32x4 by0 = v_setall_f32(static_cast<float>(over_box[2])),
+                      by1 = v_setall_f32(static_cast<float>(over_box[3]));
+    const v_int32x4 iota(0, 1, 2, 3), zero = v_setzero_s32(), one = v_setall_s32(1),
+                                      two = v_setall_s32(2), three = v_setall_s32(3),
+                                      above = v_setall_s32(camera_above ? -1 : 0),
+                                      none = v_setall_s32(GC * GC);
     for (; u + 8 <= u1; u += 8) {
       v_int32x4 codes[2];
       for (int k = 0; k < 2; ++k) {
@@ -795,7 +830,9 @@ void Frame::classify_row(const float* c, float* h, int u0, int u1, const Eigen::
         const v_float32x4 nr = vnr0 + fu * vdnr;
         const v_float32x4 rx = vr0x + fu * vdux, ry = vr0y + fu * vduy;
         const v_float32x4 lhs = vcam2 * (rx * rx + ry * ry), nr2 = nr * nr;
-        const v_int32x4 ray_ok = v_reinterpret_as_s32((nr < vhorizon) & (lhs <= vmax2 * nr2) & (lhs >= vmin2 * nr2)) & above;
+        const v_int32x4 ray_ok =
+            v_reinterpret_as_s32((nr < vhorizon) & (lhs <= vmax2 * nr2) & (lhs >= vmin2 * nr2)) &
+            above;
         const v_float32x4 valid_f = hu == hu;
         const v_int32x4 valid = v_reinterpret_as_s32(valid_f);
         const v_int32x4 off = v_reinterpret_as_s32(v_abs(hu) > vtol);
@@ -880,9 +917,11 @@ void Frame::label_row(std::uint8_t* lab, int u0, int u1) {
 #if CV_SIMD128
   {
     using namespace cv;  // the universal intrinsics (cv::v_*)
-    const v_uint8x16 zero = v_setzero_u8(), one = v_setall_u8(1), two = v_setall_u8(2), three = v_setall_u8(3);
+    const v_uint8x16 zero = v_setzero_u8(), one = v_setall_u8(1), two = v_setall_u8(2),
+                     three = v_setall_u8(3);
     const v_uint8x16 over_code = v_setall_u8(kCodeOverhung), over_bit = v_setall_u8(kOverhung);
-    const v_uint8x16 on_over = v_setall_u8(3 | kCodeOverhung), free_over = v_setall_u8(1 | kCodeOverhung);
+    const v_uint8x16 on_over = v_setall_u8(3 | kCodeOverhung),
+                     free_over = v_setall_u8(1 | kCodeOverhung);
     const v_uint8x16 s_run = v_setall_u8(static_cast<std::uint8_t>(std::min(S_run, 255u)));
     const v_uint8x16 track = v_setall_u8(S_run <= 255u ? 0xff : 0);  // shadow enabled
     for (; u + 16 <= u1; u += 16) {
@@ -941,7 +980,8 @@ void Frame::label_row(std::uint8_t* lab, int u0, int u1) {
     const unsigned g2 = on ? g + (g != 255u) : (valid ? 0u : g);
     obst_col[u] = static_cast<std::uint8_t>(o2);
     ground_col[u] = static_cast<std::uint8_t>(g2);
-    sh_col[u] = static_cast<std::uint8_t>((sh | (off & (o2 >= S_run))) & ~(on & (g2 >= S_run)) & 1u);
+    sh_col[u] =
+        static_cast<std::uint8_t>((sh | (off & (o2 >= S_run))) & ~(on & (g2 >= S_run)) & 1u);
   }
 }
 
@@ -963,8 +1003,9 @@ void Frame::edges_and_labels(int t) {
   std::int32_t* stack = ws.edge_stack.data() + band_end[t] * W;
   strong_n[t] = detail::canny_nms_rows(ws.gray, canny_lo, canny_hi, band_end[t], band_end[t + 1],
                                        ws.sobel_rows[t], ws.edge_map, stack);
-  edge_cross_n[t] = detail::canny_hysteresis_band(ws.edge_map, band_end[t], band_end[t + 1], stack,
-                                                  strong_n[t], ws.edge_stack.data() + N + t * 6 * W);
+  edge_cross_n[t] =
+      detail::canny_hysteresis_band(ws.edge_map, band_end[t], band_end[t + 1], stack, strong_n[t],
+                                    ws.edge_stack.data() + N + t * 6 * W);
   detail::canny_edges_rows(ws.edge_map, band_end[t], band_end[t + 1], ws.edges);
   label_columns(t == 0 ? 0 : u_split, t == 0 ? u_split : W);
 }
@@ -1000,8 +1041,9 @@ void Frame::edge_merge_cols(int c0, int c1) {
     // Scalar where a neighbour is outside the image.
     auto one_px = [&](int u) {
       const int i = v * W + u;
-      const unsigned near = (u > 0 ? final_barrier(i - 1) : 0u) | (u + 1 < W ? final_barrier(i + 1) : 0u) |
-                            (v > 0 ? final_barrier(i - W) : 0u) | (v + 1 < H ? final_barrier(i + W) : 0u);
+      const unsigned near =
+          (u > 0 ? final_barrier(i - 1) : 0u) | (u + 1 < W ? final_barrier(i + 1) : 0u) |
+          (v > 0 ? final_barrier(i - W) : 0u) | (v + 1 < H ? final_barrier(i + W) : 0u);
       const unsigned l = label[i] | (edges[i] & kBarrier);
       label[i] = static_cast<std::uint8_t>(l | ((near && !(l & kHasDepth)) ? kBlock : 0u));
     };
@@ -1010,7 +1052,8 @@ void Frame::edge_merge_cols(int c0, int c1) {
       if (u == 0 && u < c1) one_px(u++);
 #if CV_SIMD128
       using namespace cv;
-      const v_uint8x16 bar = v_setall_u8(kBarrier), dep = v_setall_u8(kHasDepth), blk = v_setall_u8(kBlock);
+      const v_uint8x16 bar = v_setall_u8(kBarrier), dep = v_setall_u8(kHasDepth),
+                       blk = v_setall_u8(kBlock);
       const v_uint8x16 zero = v_setzero_u8();
       for (; u + 16 <= c1 && u + 17 <= W; u += 16) {
         const std::uint8_t* l0 = lr + u;
@@ -1072,7 +1115,8 @@ void Frame::seed_half(int t) {
       const bool interior = inner_row && u > 0 && u + 1 < W &&
                             (prelim[i - 1] & prelim[i + 1] & prelim[i - W] & prelim[i + W]) != 0;
       if (!interior) q[nq++] = (v << 16) | u;
-      if (!edges[i]) model_px(cword + 4 * i);  // edge pixels carry blended colours: not in the model
+      if (!edges[i])
+        model_px(cword + 4 * i);  // edge pixels carry blended colours: not in the model
     };
     int u = c0;
 #if CV_SIMD128
@@ -1082,7 +1126,8 @@ void Frame::seed_half(int t) {
       // written lane by lane in raster order (the same as the scalar pass).
       using namespace cv;
       if (u == 0 && u < c1) seed_px(u++);
-      const v_uint8x16 zero = v_setzero_u8(), over = v_setall_u8(kOverhung), vis = v_setall_u8(kVisited);
+      const v_uint8x16 zero = v_setzero_u8(), over = v_setall_u8(kOverhung),
+                       vis = v_setall_u8(kVisited);
       alignas(16) std::uint8_t hue[16];
       alignas(16) std::uint16_t grey_bin[16];
       for (; u + 16 <= c1 && u + 17 <= W; u += 16) {
@@ -1096,9 +1141,10 @@ void Frame::seed_half(int t) {
         v_store(label + i, l | (seed & vis));
         v_store(trav + i, seed);
         ns += __builtin_popcount(static_cast<unsigned>(seed_bits));
-        const v_uint8x16 inner =
-            (v_load(prelim + i - 1) & v_load(prelim + i + 1) & v_load(prelim + i - W) & v_load(prelim + i + W)) > zero;
-        for (int bits = v_signmask(seed & ~inner); bits; bits &= bits - 1) q[nq++] = (v << 16) | (u + __builtin_ctz(bits));
+        const v_uint8x16 inner = (v_load(prelim + i - 1) & v_load(prelim + i + 1) &
+                                  v_load(prelim + i - W) & v_load(prelim + i + W)) > zero;
+        for (int bits = v_signmask(seed & ~inner); bits; bits &= bits - 1)
+          q[nq++] = (v << 16) | (u + __builtin_ctz(bits));
         const int model_bits = v_signmask(seed & (v_load(edges + i) == zero));
         if (!model_bits) continue;
         v_uint8x16 hh, vv, cc, def;
@@ -1108,10 +1154,12 @@ void Frame::seed_half(int t) {
         v_uint16x8 v0, v1, k0, k1;
         v_expand(vv, v0, v1);
         v_expand(cc, k0, k1);
-        v_store(grey_bin, v_shl<6>(v_shr<2>(v0)) + v_shr<2>(k0));  // (value >> 2) * kGreyBins + (chroma >> 2)
+        v_store(grey_bin,
+                v_shl<6>(v_shr<2>(v0)) + v_shr<2>(k0));  // (value >> 2) * kGreyBins + (chroma >> 2)
         v_store(grey_bin + 8, v_shl<6>(v_shr<2>(v1)) + v_shr<2>(k1));
         for (int bits = model_bits; bits; bits &= bits - 1) ++grey_h[grey_bin[__builtin_ctz(bits)]];
-        for (int bits = hue_bits; bits; bits &= bits - 1) ++hue_h[hue[__builtin_ctz(bits)] >> 1];  // * kHueBins / 256
+        for (int bits = hue_bits; bits; bits &= bits - 1)
+          ++hue_h[hue[__builtin_ctz(bits)] >> 1];  // * kHueBins / 256
         nm += __builtin_popcount(static_cast<unsigned>(model_bits));
         nh += __builtin_popcount(static_cast<unsigned>(hue_bits));
       }
@@ -1138,7 +1186,8 @@ void Frame::build_seed_model() {
   auto& grey_hist = ws.grey_hist[0];
   for (int b = 0; b < kHueBins; ++b) hue_hist[b] += ws.hue_hist[1][b];
   for (int b = 0; b < kGreyBins * kGreyBins; ++b) grey_hist[b] += ws.grey_hist[1][b];
-  const int min_grey = std::max(1, static_cast<int>(std::ceil(P.seed_model_min_fraction * n_model)));
+  const int min_grey =
+      std::max(1, static_cast<int>(std::ceil(P.seed_model_min_fraction * n_model)));
   const int min_hue = std::max(1, static_cast<int>(std::ceil(P.seed_model_min_fraction * n_hue)));
   build_hue_lut(hue_hist, min_hue, (hue_loose + 1) / 2, ws.hue_ok_loose);
   build_hue_lut(hue_hist, min_hue, (hue_strict + 1) / 2, ws.hue_ok_strict);
@@ -1194,7 +1243,8 @@ void Frame::grow_half(int t) {
       if (dh > (loose ? hue_l : hue_s)) return false;
       return (loose ? hue_ok_l : hue_ok_s)[b.hue] != 0;
     }
-    // Hue undefined on either side (grey floors, asphalt, dark pixels): value and chroma, Chebyshev.
+    // Hue undefined on either side (grey floors, asphalt, dark pixels): value and chroma,
+    // Chebyshev.
     const int dg = std::max(std::abs(a.value - b.value), std::abs(a.chroma - b.chroma));
     if (dg > (loose ? grey_l : grey_s)) return false;
     return (loose ? grey_ok_l : grey_ok_s)[(b.value >> 2) * kGreyBins + (b.chroma >> 2)] != 0;

@@ -2,8 +2,8 @@
 // compensate_roll -> accumulate_histogram -> find_row_peaks -> choose_line + refine_line ->
 // geometry and write_mask. Why the choices:
 //  - disparities are split linearly between their two neighbouring bins (weights in 1/16 px), so a
-//    row's peak has sub-pixel accuracy without a finer histogram (a noise-free plane would otherwise
-//    quantise every row to whole pixels);
+//    row's peak has sub-pixel accuracy without a finer histogram (a noise-free plane would
+//    otherwise quantise every row to whole pixels);
 //  - RANSAC runs on one peak per row (<= ~900 points), not on every histogram cell: the ground
 //    dominates the rows below the horizon, walls and boxes show up as vertical segments (constant
 //    disparity) whose slope the plausibility test rejects before counting;
@@ -43,7 +43,7 @@ struct Line {
 // Pitch (rad) and height of a line, through the header's formulas.
 bool geometry(const Line& l, const VDisparityGround::Camera& cam, double& pitch, double& height) {
   const double s = l.b + l.a * cam.cy;  // fx B sin(theta) / h
-  const double c = l.a * cam.fy;       // fx B cos(theta) / h
+  const double c = l.a * cam.fy;        // fx B cos(theta) / h
   const double r = std::hypot(s, c);
   if (!(l.a > 0.0) || !(r > 0.0)) return false;
   pitch = std::atan2(s, c);
@@ -51,12 +51,13 @@ bool geometry(const Line& l, const VDisparityGround::Camera& cam, double& pitch,
   return std::isfinite(pitch) && std::isfinite(height);
 }
 
-bool plausible(const Line& l, const VDisparityGround::Camera& cam, const VDisparityGround::Params& p,
-               float imu_pitch_deg) {
+bool plausible(const Line& l, const VDisparityGround::Camera& cam,
+               const VDisparityGround::Params& p, float imu_pitch_deg) {
   double pitch = 0.0, height = 0.0;
   if (!geometry(l, cam, pitch, height)) return false;
   const double deg = pitch * kDeg;
-  if (std::isfinite(imu_pitch_deg) && std::abs(deg - imu_pitch_deg) > p.max_pitch_error_deg) return false;
+  if (std::isfinite(imu_pitch_deg) && std::abs(deg - imu_pitch_deg) > p.max_pitch_error_deg)
+    return false;
   return deg >= p.min_pitch_deg && deg <= p.max_pitch_deg && height >= p.min_height_m &&
          height <= p.max_height_m;
 }
@@ -70,8 +71,8 @@ struct Tolerance {
 
 // The inlier score of a line over the row peaks; the tolerance's slope is hoisted out of the loop
 // (this runs once per RANSAC hypothesis).
-double score_line(const std::vector<float>& v, const std::vector<float>& d, const std::vector<float>& w,
-                  double a, double b, const Tolerance& tol) {
+double score_line(const std::vector<float>& v, const std::vector<float>& d,
+                  const std::vector<float>& w, double a, double b, const Tolerance& tol) {
   const float fa = static_cast<float>(a), fb = static_cast<float>(b);
   const float px = static_cast<float>(tol.px), slope = static_cast<float>(tol.height_m / tol.h);
   const float widen = static_cast<float>(tol.widen);
@@ -140,8 +141,8 @@ std::vector<std::string> VDisparityGround::Params::validate() const {
        "in (0, 1]");
   need(max_pitch_error_deg > 0.f && max_pitch_error_deg <= 45.f, "max_pitch_error_deg",
        max_pitch_error_deg, "in (0, 45]");
-  need(ransac_iterations >= 1 && ransac_iterations <= 100000, "ransac_iterations", ransac_iterations,
-       "in [1, 100000]");
+  need(ransac_iterations >= 1 && ransac_iterations <= 100000, "ransac_iterations",
+       ransac_iterations, "in [1, 100000]");
   need(min_inlier_rows >= 2 && min_inlier_rows <= 10000, "min_inlier_rows", min_inlier_rows,
        "in [2, 10000]");
   need(min_pitch_deg >= -30.f && min_pitch_deg < max_pitch_deg, "min_pitch_deg", min_pitch_deg,
@@ -161,7 +162,8 @@ VDisparityGround::VDisparityGround(Params params) : params_(params) {
 int VDisparityGround::row_offset(int image_width, int image_height) const {
   const double r = params_.max_roll_deg / kDeg;
   return static_cast<int>(std::ceil(0.5 * image_width * std::sin(r) +
-                                    0.5 * image_height * (1.0 - std::cos(r)))) + 2;
+                                    0.5 * image_height * (1.0 - std::cos(r)))) +
+         2;
 }
 
 void VDisparityGround::operator()(const Input& in, Workspace& ws, Result& out) const {
@@ -172,7 +174,8 @@ void VDisparityGround::operator()(const Input& in, Workspace& ws, Result& out) c
     throw InputError("VDisparityGround: disparity must be CV_32FC1, got type " + str(disp.type()));
   if (!(cam.fx > 0.0 && cam.fy > 0.0 && cam.baseline_m > 0.0) || !std::isfinite(cam.cx) ||
       !std::isfinite(cam.cy))
-    throw InputError("VDisparityGround: camera needs fx, fy, baseline > 0 and a finite principal point");
+    throw InputError(
+        "VDisparityGround: camera needs fx, fy, baseline > 0 and a finite principal point");
 
   out.roll_compensated = std::isfinite(in.roll_deg);
   out.roll_estimated = false;
@@ -195,8 +198,9 @@ void VDisparityGround::operator()(const Input& in, Workspace& ws, Result& out) c
       break;
   }
   // Estimate: fit as if level with the strict tolerances, then the plane d = alpha u + beta v + c
-  // through the ground pixels found; with the roll phi, d = a (fy/fx) sin(phi) u + a cos(phi) v + ...,
-  // so tan(phi) = alpha fx / (beta fy). Refit at that roll (clamped to max_uncompensated_roll_deg).
+  // through the ground pixels found; with the roll phi, d = a (fy/fx) sin(phi) u + a cos(phi) v +
+  // ..., so tan(phi) = alpha fx / (beta fy). Refit at that roll (clamped to
+  // max_uncompensated_roll_deg).
   fit(in, 0.f, false, ws, out);
   if (out.status != Status::Ok) return;
   double s[6] = {0, 0, 0, 0, 0, 0}, t[3] = {0, 0, 0};  // normal equations of [u v 1] x = d
@@ -206,9 +210,15 @@ void VDisparityGround::operator()(const Input& in, Workspace& ws, Result& out) c
     for (int u = 0; u < disp.cols; u += 2) {
       if (m[u] == 0) continue;
       const double d = row[u];
-      s[0] += double(u) * u; s[1] += double(u) * v; s[2] += u;
-      s[3] += double(v) * v; s[4] += v; s[5] += 1.0;
-      t[0] += u * d; t[1] += v * d; t[2] += d;
+      s[0] += double(u) * u;
+      s[1] += double(u) * v;
+      s[2] += u;
+      s[3] += double(v) * v;
+      s[4] += v;
+      s[5] += 1.0;
+      t[0] += u * d;
+      t[1] += v * d;
+      t[2] += d;
     }
   }
   Eigen::Matrix3d A;
@@ -216,7 +226,8 @@ void VDisparityGround::operator()(const Input& in, Workspace& ws, Result& out) c
   const Eigen::Vector3d x = A.ldlt().solve(Eigen::Vector3d(t[0], t[1], t[2]));
   if (!x.allFinite() || !(x[1] > 0.0)) return;  // keep the level fit
   const float phi = static_cast<float>(std::atan2(x[0] * cam.fx, x[1] * cam.fy) * kDeg);
-  fit(in, std::clamp(phi, -p.max_uncompensated_roll_deg, p.max_uncompensated_roll_deg), false, ws, out);
+  fit(in, std::clamp(phi, -p.max_uncompensated_roll_deg, p.max_uncompensated_roll_deg), false, ws,
+      out);
   out.roll_compensated = false;
   out.roll_estimated = true;
   if (out.status == Status::Ok) out.reason = "no IMU: roll estimated from the ground's disparity";
@@ -404,7 +415,9 @@ void refine_line(const Params& p, const Camera& cam, float imu_pitch, int W, boo
     tol.h = line_height(best, cam);
     collect_inliers(ws.peak_row, ws.peak_d, ws.peak_w, best, tol, &ws.inliers);
     Line l;
-    if (static_cast<int>(ws.inliers.size()) < 2 || !refit(ws.peak_row, ws.peak_d, ws.peak_w, ws.inliers, l)) break;
+    if (static_cast<int>(ws.inliers.size()) < 2 ||
+        !refit(ws.peak_row, ws.peak_d, ws.peak_w, ws.inliers, l))
+      break;
     if (!plausible(l, cam, p, imu_pitch)) break;
     best = l;
     if (widen) tol.widen = best.a * 0.5 * W * std::tan(p.max_uncompensated_roll_deg / kDeg);
@@ -420,10 +433,11 @@ int write_mask(const Params& p, const cv::Mat& disp, const Camera& cam, const Li
   const int W = disp.cols, H = disp.rows;
   const double mx = sr * cam.fy / cam.fx, my = cr;
   std::array<int, 2> ground_part{0, 0};
-  // Branch-free per row (the compiler vectorises it): expected disparity e = a v' + b with v' linear
-  // in u, tolerance max(px, e * tau / h) + widen.
+  // Branch-free per row (the compiler vectorises it): expected disparity e = a v' + b with v'
+  // linear in u, tolerance max(px, e * tau / h) + widen.
   const float fa = static_cast<float>(best.a), fb = static_cast<float>(best.b);
-  const float tpx = static_cast<float>(mask_tol.px), tslope = static_cast<float>(mask_tol.height_m / mask_tol.h);
+  const float tpx = static_cast<float>(mask_tol.px),
+              tslope = static_cast<float>(mask_tol.height_m / mask_tol.h);
   const float twiden = static_cast<float>(mask_tol.widen);
   auto mask_rows = [&](int part, int v0, int v1) {
     for (int v = v0; v < v1; ++v) {
@@ -473,7 +487,8 @@ int write_mask(const Params& p, const cv::Mat& disp, const Camera& cam, const Li
 
 }  // namespace
 
-void VDisparityGround::fit(const Input& in, float roll, bool widen, Workspace& ws, Result& out) const {
+void VDisparityGround::fit(const Input& in, float roll, bool widen, Workspace& ws,
+                           Result& out) const {
   const Params& p = params_;
   const cv::Mat& disp = in.disparity;
   const Camera& cam = in.camera;
@@ -516,7 +531,8 @@ void VDisparityGround::fit(const Input& in, float roll, bool widen, Workspace& w
     return;
   }
   // 4. Line.
-  Tolerance tol{p.inlier_tol_px, p.inlier_height_tol_m, 0.5 * (p.min_height_m + p.max_height_m), 0.0};
+  Tolerance tol{p.inlier_tol_px, p.inlier_height_tol_m, 0.5 * (p.min_height_m + p.max_height_m),
+                0.0};
   Line best;
   if (choose_line(p, cam, in.pitch_deg, rows, offset, ws, tol, best) <= 0.0) {
     out.status = Status::NoGround;

@@ -179,7 +179,8 @@ struct VerticalPlaneBarrier::Workspace::Scratch {
   std::vector<Eigen::Vector2f> pts;      ///< mean points of the vertical cells
   std::vector<Eigen::Vector2f> heights;  ///< (min, max) height of the vertical cells
   std::vector<std::uint8_t> used;        ///< vertical cell taken by a wall already
-  std::vector<std::int32_t> free_cells;  ///< vertical cells not taken yet (the RANSAC samples these)
+  std::vector<std::int32_t>
+      free_cells;  ///< vertical cells not taken yet (the RANSAC samples these)
   std::vector<std::pair<float, int>> order;  ///< (s, cell) of a line's inliers, sorted
   cv::Mat poly;  ///< CV_8UC1: the walls' image polygons (all-zero between frames)
   std::array<int, kReachBins> depth_hist{};

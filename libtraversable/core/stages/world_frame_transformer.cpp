@@ -114,19 +114,22 @@ void WorldFrameTransformer::operator()(const Input& in, Result& out) const {
   // A const char*, not a std::string: this runs every frame, and a string this long would allocate.
   const char* const ctx = "WorldFrameTransformer: ";
   if (in.depth.empty() || in.depth.type() != CV_32FC1)
-    throw InputError(std::string(ctx) + "depth must be a non-empty CV_32FC1 image in metres (got type " +
+    throw InputError(std::string(ctx) +
+                     "depth must be a non-empty CV_32FC1 image in metres (got type " +
                      cv::typeToString(in.depth.type()) + ", " + str(in.depth.cols) + "x" +
                      str(in.depth.rows) + ")");
   if (!(K.fx > 0 && K.fy > 0) || K.width <= 0 || K.height <= 0)
     throw InputError(std::string(ctx) + "intrinsics must have fx, fy > 0 and a positive size");
   if (in.depth.cols != K.width || in.depth.rows != K.height)
-    throw InputError(std::string(ctx) + "depth is " + str(in.depth.cols) + "x" + str(in.depth.rows) +
-                     " but the intrinsics are " + str(K.width) + "x" + str(K.height));
+    throw InputError(std::string(ctx) + "depth is " + str(in.depth.cols) + "x" +
+                     str(in.depth.rows) + " but the intrinsics are " + str(K.width) + "x" +
+                     str(K.height));
   const Eigen::Matrix3f& Rw = in.R_world_camera;
   if (!Rw.allFinite() ||
       (Rw.transpose() * Rw - Eigen::Matrix3f::Identity()).cwiseAbs().maxCoeff() > 1e-3f)
     throw InputError(std::string(ctx) + "R_world_camera is not a finite rotation matrix");
-  if (!std::isfinite(in.camera_height_m)) throw InputError(std::string(ctx) + "camera_height_m is not finite");
+  if (!std::isfinite(in.camera_height_m))
+    throw InputError(std::string(ctx) + "camera_height_m is not finite");
 
   out.cloud.create(K.height, K.width, CV_32FC3);
   out.height.create(K.height, K.width, CV_32FC1);

@@ -88,10 +88,10 @@ struct ElasScratch final : StereoMatcher::Workspace::Scratch {
     std::vector<std::uint64_t> mask;
     std::vector<int> list;
   } cand_l, cand_r;
-  cv::Mat disp_l, disp_r;       // CV_32F dense MAP disparities
-  cv::Mat claims;               // CV_16SC2 per right pixel: up to 2 disparities left pixels chose
-  cv::Mat d16;                  // 1/16 px fixed-point copy for the speckle filter, -16 = invalid
-  cv::Mat speckle_label;        // CV_32S: run of each pixel (index of its first pixel), -1 invalid
+  cv::Mat disp_l, disp_r;  // CV_32F dense MAP disparities
+  cv::Mat claims;          // CV_16SC2 per right pixel: up to 2 disparities left pixels chose
+  cv::Mat d16;             // 1/16 px fixed-point copy for the speckle filter, -16 = invalid
+  cv::Mat speckle_label;   // CV_32S: run of each pixel (index of its first pixel), -1 invalid
   std::vector<int> speckle_parent, speckle_size;  // union-find over runs, size valid at roots
   std::vector<int> gap_last;    // per column: last valid row (column pass of the gap filling)
   cv::Mat tmp;                  // CV_32F scratch of the adaptive mean
@@ -258,8 +258,8 @@ void descriptor_row(const cv::Mat& du, const cv::Mat& dv, cv::Mat& desc, cv::Mat
   std::fill(t + cols - kBorder, t + cols, std::uint16_t{0});
   const std::uint8_t* src[kDescBytes];
   for (int k = 0; k < kDescBytes; ++k) {
-    // The row table chosen through a pointer, not as an array-typed ?: subscripted directly: GCC 12's
-    // -fsanitize=bounds reports the latter out of bounds for valid indices (a false positive).
+    // The row table chosen through a pointer, not as an array-typed ?: subscripted directly: GCC
+    // 12's -fsanitize=bounds reports the latter out of bounds for valid indices (a false positive).
     const std::uint8_t* const* table = kPattern[k][0] != 0 ? rows_dv : rows_du;
     src[k] = table[kPattern[k][2] + 2] + kPattern[k][1];
   }
@@ -276,13 +276,11 @@ void descriptor_row(const cv::Mat& du, const cv::Mat& dv, cv::Mat& desc, cv::Mat
     for (int h = 0; h < 2; ++h)
       for (int i = 0; i < 4; ++i)
         cv::v_zip(cv::v_reinterpret_as_u16(y[8 * h + 2 * i]),
-                  cv::v_reinterpret_as_u16(y[8 * h + 2 * i + 1]), z[8 * h + i],
-                  z[8 * h + i + 4]);
+                  cv::v_reinterpret_as_u16(y[8 * h + 2 * i + 1]), z[8 * h + i], z[8 * h + i + 4]);
     for (int b = 0; b < 16; b += 4) {
       cv::v_uint32x4 lo0, hi0, lo1, hi1;
       cv::v_zip(cv::v_reinterpret_as_u32(z[b]), cv::v_reinterpret_as_u32(z[b + 1]), lo0, hi0);
-      cv::v_zip(cv::v_reinterpret_as_u32(z[b + 2]), cv::v_reinterpret_as_u32(z[b + 3]), lo1,
-                hi1);
+      cv::v_zip(cv::v_reinterpret_as_u32(z[b + 2]), cv::v_reinterpret_as_u32(z[b + 3]), lo1, hi1);
       w[b] = cv::v_reinterpret_as_u8(lo0);
       w[b + 1] = cv::v_reinterpret_as_u8(hi0);
       w[b + 2] = cv::v_reinterpret_as_u8(lo1);
@@ -327,8 +325,7 @@ void descriptors_for_support(const cv::Mat& img, cv::Mat& du, cv::Mat& dv, cv::M
 }
 
 // The descriptors of the remaining rows.
-void descriptors_rest(const cv::Mat& du, const cv::Mat& dv, cv::Mat& desc, cv::Mat& tex,
-                      int step) {
+void descriptors_rest(const cv::Mat& du, const cv::Mat& dv, cv::Mat& desc, cv::Mat& tex, int step) {
   for (int v = 0; v < du.rows; ++v)
     if (!is_support_row(v, step, du.rows)) descriptor_row(du, dv, desc, tex, v);
 }
@@ -491,8 +488,7 @@ void rasterise_triangle(const float x[3], const float y[3], const float d[3], cv
     for (; u <= u1 && u + 4 <= cols; u += 4) {
       const cv::v_float32x4 fu = cv::v_cvt_f32(cv::v_setall_s32(u) + lane);
       const cv::v_float32x4 old = cv::v_load(m + u);
-      const cv::v_float32x4 inside =
-          cv::v_reinterpret_as_f32(lane < cv::v_setall_s32(u1 - u + 1));
+      const cv::v_float32x4 inside = cv::v_reinterpret_as_f32(lane < cv::v_setall_s32(u1 - u + 1));
       cv::v_store(m + u, cv::v_select(inside, cv::v_max(va * fu + vc, old), old));
     }
 #endif
@@ -724,17 +720,16 @@ void score_group4(const std::uint8_t* self, const std::uint8_t* other, const flo
   const v_int32x4 idx(0, 1, 2, 3);
   const v_int32x4 u = cv::v_setall_s32(u0) + idx;
   const cv::v_float32x4 mu = cv::v_load(mu_row + u0);
-  v_int32x4 valid = (cv::v_setall_s32(n) > idx) &
-                    cv::v_reinterpret_as_s32(mu >= cv::v_setzero_f32()) &
-                    (cv::v_reinterpret_as_s32(cv::v_load_expand(t + u0)) >
-                     cv::v_setall_s32(c.match_texture - 1));
+  v_int32x4 valid =
+      (cv::v_setall_s32(n) > idx) & cv::v_reinterpret_as_s32(mu >= cv::v_setzero_f32()) &
+      (cv::v_reinterpret_as_s32(cv::v_load_expand(t + u0)) > cv::v_setall_s32(c.match_texture - 1));
   if (right) {
     const v_int32x4 cl = cv::v_load(reinterpret_cast<const int*>(claims + u0));
     valid = valid & (cv::v_shr<16>(cv::v_shl<16>(cl)) > cv::v_setall_s32(-1));
   }
-  const v_int32x4 d_hi = cv::v_min(
-      cv::v_setall_s32(c.dmax),
-      right ? cv::v_setall_s32(c.cols - kBorder - 1) - u : u - cv::v_setall_s32(kBorder));
+  const v_int32x4 d_hi =
+      cv::v_min(cv::v_setall_s32(c.dmax),
+                right ? cv::v_setall_s32(c.cols - kBorder - 1) - u : u - cv::v_setall_s32(kBorder));
   const v_int32x4 vdmin = cv::v_setall_s32(c.dmin);
   valid = valid & (d_hi > vdmin - cv::v_setall_s32(1));
   if (!cv::v_check_any(valid)) {
@@ -744,10 +739,10 @@ void score_group4(const std::uint8_t* self, const std::uint8_t* other, const flo
   const v_int32x4 imax = cv::v_setall_s32(INT_MAX), imin = cv::v_setall_s32(INT_MIN);
   const v_int32x4 muq = cv::v_select(
       valid,
-      cv::v_min(cv::v_max(cv::v_trunc(mu * cv::v_setall_f32(float(kPriorSteps)) +
-                                      cv::v_setall_f32(0.5f)),
-                          cv::v_setall_s32(c.mu_q_lo)),
-                cv::v_setall_s32(c.mu_q_hi)),
+      cv::v_min(
+          cv::v_max(cv::v_trunc(mu * cv::v_setall_f32(float(kPriorSteps)) + cv::v_setall_f32(0.5f)),
+                    cv::v_setall_s32(c.mu_q_lo)),
+          cv::v_setall_s32(c.mu_q_hi)),
       cv::v_setall_s32(c.mu_q_lo));
   const v_int32x4 dc = cv::v_trunc(mu + cv::v_setall_f32(0.5f));
   const v_int32x4 r = cv::v_setall_s32(c.radius);
@@ -803,9 +798,9 @@ void score_group4(const std::uint8_t* self, const std::uint8_t* other, const flo
       const int b = 64 * w + __builtin_ctzll(m), d = c.dmin + b;
       const int window_only = static_cast<int>(((list >> (b & 63)) & 1u) ^ 1u);
       const v_int32x4 vd = cv::v_setall_s32(d);
-      const v_int32x4 ok =
-          by_claims ? ((vd > lm1[1]) & (hp1[1] > vd)) | (vd == claim0) | (vd == claim1)
-                    : (vd > lm1[window_only]) & (hp1[window_only] > vd);
+      const v_int32x4 ok = by_claims
+                               ? ((vd > lm1[1]) & (hp1[1] > vd)) | (vd == claim0) | (vd == claim1)
+                               : (vd > lm1[window_only]) & (hp1[window_only] > vd);
       const v_int32x4 sad = sad4_lanes(a, base + d * stride);
       const int q = d * kPriorSteps;
       const v_int32x4 prior(pr[0][q], pr[1][q], pr[2][q], pr[3][q]);
@@ -865,13 +860,14 @@ __attribute__((target("avx2"))) void score_group8_avx2(
   if (right) {
     cl = _mm256_permutevar8x32_epi32(
         _mm256_loadu_si256(reinterpret_cast<const __m256i*>(claims + u0)), order);
-    valid = _mm256_and_si256(
-        valid, _mm256_cmpgt_epi32(_mm256_srai_epi32(_mm256_slli_epi32(cl, 16), 16),
-                                  _mm256_set1_epi32(-1)));
+    valid =
+        _mm256_and_si256(valid, _mm256_cmpgt_epi32(_mm256_srai_epi32(_mm256_slli_epi32(cl, 16), 16),
+                                                   _mm256_set1_epi32(-1)));
   }
-  const __m256i d_hi = _mm256_min_epi32(
-      _mm256_set1_epi32(c.dmax), right ? _mm256_sub_epi32(_mm256_set1_epi32(c.cols - kBorder - 1), u)
-                                       : _mm256_sub_epi32(u, _mm256_set1_epi32(kBorder)));
+  const __m256i d_hi =
+      _mm256_min_epi32(_mm256_set1_epi32(c.dmax),
+                       right ? _mm256_sub_epi32(_mm256_set1_epi32(c.cols - kBorder - 1), u)
+                             : _mm256_sub_epi32(u, _mm256_set1_epi32(kBorder)));
   const __m256i vdmin = _mm256_set1_epi32(c.dmin);
   valid = _mm256_and_si256(valid, _mm256_cmpgt_epi32(d_hi, _mm256_sub_epi32(vdmin, one)));
   if (_mm256_testz_si256(valid, valid)) {
@@ -880,12 +876,11 @@ __attribute__((target("avx2"))) void score_group8_avx2(
   }
   const __m256i muq = _mm256_blendv_epi8(
       _mm256_set1_epi32(c.mu_q_lo),
-      _mm256_min_epi32(
-          _mm256_max_epi32(_mm256_cvttps_epi32(_mm256_add_ps(
-                               _mm256_mul_ps(mu, _mm256_set1_ps(float(kPriorSteps))),
-                               _mm256_set1_ps(0.5f))),
-                           _mm256_set1_epi32(c.mu_q_lo)),
-          _mm256_set1_epi32(c.mu_q_hi)),
+      _mm256_min_epi32(_mm256_max_epi32(_mm256_cvttps_epi32(_mm256_add_ps(
+                                            _mm256_mul_ps(mu, _mm256_set1_ps(float(kPriorSteps))),
+                                            _mm256_set1_ps(0.5f))),
+                                        _mm256_set1_epi32(c.mu_q_lo)),
+                       _mm256_set1_epi32(c.mu_q_hi)),
       valid);
   const __m256i dc = _mm256_cvttps_epi32(_mm256_add_ps(mu, _mm256_set1_ps(0.5f)));
   const __m256i r = _mm256_set1_epi32(c.radius);
@@ -947,13 +942,13 @@ __attribute__((target("avx2"))) void score_group8_avx2(
       const int b = 64 * w + __builtin_ctzll(m), d = c.dmin + b;
       const int window_only = static_cast<int>(((list >> (b & 63)) & 1u) ^ 1u);
       const __m256i vd = _mm256_set1_epi32(d);
-      const __m256i ok =
-          by_claims
-              ? _mm256_or_si256(
-                    _mm256_and_si256(_mm256_cmpgt_epi32(vd, lm1[1]), _mm256_cmpgt_epi32(hp1[1], vd)),
-                    _mm256_or_si256(_mm256_cmpeq_epi32(vd, claim0), _mm256_cmpeq_epi32(vd, claim1)))
-              : _mm256_and_si256(_mm256_cmpgt_epi32(vd, lm1[window_only]),
-                                 _mm256_cmpgt_epi32(hp1[window_only], vd));
+      const __m256i ok = by_claims
+                             ? _mm256_or_si256(_mm256_and_si256(_mm256_cmpgt_epi32(vd, lm1[1]),
+                                                                _mm256_cmpgt_epi32(hp1[1], vd)),
+                                               _mm256_or_si256(_mm256_cmpeq_epi32(vd, claim0),
+                                                               _mm256_cmpeq_epi32(vd, claim1)))
+                             : _mm256_and_si256(_mm256_cmpgt_epi32(vd, lm1[window_only]),
+                                                _mm256_cmpgt_epi32(hp1[window_only], vd));
       const std::uint8_t* p = base + d * stride;
       const __m256i s0 =
           _mm256_sad_epu8(a[0], _mm256_loadu_si256(reinterpret_cast<const __m256i*>(p)));
@@ -993,8 +988,10 @@ __attribute__((target("avx2"))) void score_group8_avx2(
         const int d0 = bda[kBack[2 * k]], d1 = bda[kBack[2 * k + 1]];
         const std::uint8_t* q0 = base + 32 * k;
         const std::uint8_t* q1 = q0 + 16;
-        sm[k] = _mm256_sad_epu8(a[k], avx2_load_pair(q0 + (d0 - 1) * stride, q1 + (d1 - 1) * stride));
-        sp[k] = _mm256_sad_epu8(a[k], avx2_load_pair(q0 + (d0 + 1) * stride, q1 + (d1 + 1) * stride));
+        sm[k] =
+            _mm256_sad_epu8(a[k], avx2_load_pair(q0 + (d0 - 1) * stride, q1 + (d1 - 1) * stride));
+        sp[k] =
+            _mm256_sad_epu8(a[k], avx2_load_pair(q0 + (d0 + 1) * stride, q1 + (d1 + 1) * stride));
       }
       const __m256i q8 = _mm256_sub_epi32(_mm256_slli_epi32(bds, 3), muq);  // 8 d* - round(8 mu)
       const __m256i eight = _mm256_set1_epi32(kPriorSteps);
@@ -1034,8 +1031,7 @@ bool cpu_has_avx2() { return false; }
 // [r0, r1) of the map; disp and s.claims are created by the caller, and the left pass of a row
 // must precede its right pass (the right pass reads the row's claims of that row only).
 template <bool right>
-void dense_rows(const LargeScaleMatcher::Params& p, ElasScratch& s, cv::Mat& disp, int r0,
-                int r1) {
+void dense_rows(const LargeScaleMatcher::Params& p, ElasScratch& s, cv::Mat& disp, int r0, int r1) {
   const cv::Mat& desc_self = right ? s.desc_r : s.desc_l;
   const cv::Mat& desc_other = right ? s.desc_l : s.desc_r;
   const cv::Mat& tex = right ? s.tex_r : s.tex_l;
@@ -1128,11 +1124,11 @@ void dense_rows(const LargeScaleMatcher::Params& p, ElasScratch& s, cv::Mat& dis
           else
 #endif
               if (use_claims)
-            score_group4<right, right>(self, other, mu_row, t, claims, u0, n, prior_zero,
-                                       cell_mask, nw, gc, g);
+            score_group4<right, right>(self, other, mu_row, t, claims, u0, n, prior_zero, cell_mask,
+                                       nw, gc, g);
           else
-            score_group4<right, false>(self, other, mu_row, t, claims, u0, n, prior_zero,
-                                       cell_mask, nw, gc, g);
+            score_group4<right, false>(self, other, mu_row, t, claims, u0, n, prior_zero, cell_mask,
+                                       nw, gc, g);
           for (int i = 0; i < n; ++i) {
             if (g.best[i] == INT_MAX) continue;
             if (g.refined)
@@ -1346,8 +1342,8 @@ void speckle_link_bands(const LargeScaleMatcher::Params& p, ElasScratch& s, int 
 }
 
 // Pass 3, rows [r0, r1): invalidates the pixels of small regions.
-void speckle_apply(const LargeScaleMatcher::Params& p, const ElasScratch& s, cv::Mat& disp,
-                   int r0, int r1) {
+void speckle_apply(const LargeScaleMatcher::Params& p, const ElasScratch& s, cv::Mat& disp, int r0,
+                   int r1) {
   const int cols = disp.cols;
   for (int v = r0; v < r1; ++v) {
     float* d = disp.ptr<float>(v);
@@ -1455,14 +1451,14 @@ __attribute__((target("avx2"))) int adaptive_mean_avx2(const float* up, const fl
     for (const float* r : {up, mid, dn})
       for (int k = -1; k <= 1; ++k) {
         const __m256 x = _mm256_loadu_ps(r + u + k);
-        const __m256 m =
-            _mm256_and_ps(_mm256_cmp_ps(x, zero, _CMP_GE_OQ),
-                          _mm256_cmp_ps(_mm256_andnot_ps(sign, _mm256_sub_ps(x, c)), vb, _CMP_LE_OQ));
+        const __m256 m = _mm256_and_ps(
+            _mm256_cmp_ps(x, zero, _CMP_GE_OQ),
+            _mm256_cmp_ps(_mm256_andnot_ps(sign, _mm256_sub_ps(x, c)), vb, _CMP_LE_OQ));
         sum = _mm256_add_ps(sum, _mm256_and_ps(x, m));
         n = _mm256_add_ps(n, _mm256_and_ps(one, m));
       }
-    _mm256_storeu_ps(o + u, _mm256_blendv_ps(c, _mm256_div_ps(sum, n),
-                                             _mm256_cmp_ps(c, zero, _CMP_GE_OQ)));
+    _mm256_storeu_ps(
+        o + u, _mm256_blendv_ps(c, _mm256_div_ps(sum, n), _mm256_cmp_ps(c, zero, _CMP_GE_OQ)));
   }
   return u;
 }

@@ -20,9 +20,10 @@ using detail::mat_str;
 
 void StereoMatcher::check_input(const cv::Mat& left, const cv::Mat& right) const {
   const bool fits = !left.empty() && !right.empty() && left.type() == CV_8UC1 &&
-                   right.type() == CV_8UC1 && left.size() == right.size() &&
-                   max_disparity() < left.cols;
-  if (fits) return;  // the messages below are only built for bad input: a good frame allocates nothing
+                    right.type() == CV_8UC1 && left.size() == right.size() &&
+                    max_disparity() < left.cols;
+  if (fits)
+    return;  // the messages below are only built for bad input: a good frame allocates nothing
   const std::string who = "StereoMatcher(" + name() + ")";
   if (left.empty() || right.empty())
     throw InputError(who + ": " + (left.empty() ? "left" : "right") + " image is empty");

@@ -21,14 +21,22 @@ namespace trav {
 
 const char* to_string(DriverEvent::Kind kind) {
   switch (kind) {
-    case DriverEvent::Kind::NoData: return "no_data";
-    case DriverEvent::Kind::DataResumed: return "data_resumed";
-    case DriverEvent::Kind::SourceGone: return "source_gone";
-    case DriverEvent::Kind::SourceError: return "source_error";
-    case DriverEvent::Kind::Unmatched: return "unmatched";
-    case DriverEvent::Kind::ReopenFailed: return "reopen_failed";
-    case DriverEvent::Kind::Reopened: return "reopened";
-    case DriverEvent::Kind::Lost: return "lost";
+    case DriverEvent::Kind::NoData:
+      return "no_data";
+    case DriverEvent::Kind::DataResumed:
+      return "data_resumed";
+    case DriverEvent::Kind::SourceGone:
+      return "source_gone";
+    case DriverEvent::Kind::SourceError:
+      return "source_error";
+    case DriverEvent::Kind::Unmatched:
+      return "unmatched";
+    case DriverEvent::Kind::ReopenFailed:
+      return "reopen_failed";
+    case DriverEvent::Kind::Reopened:
+      return "reopened";
+    case DriverEvent::Kind::Lost:
+      return "lost";
   }
   return "?";
 }
@@ -71,7 +79,8 @@ std::vector<std::string> Driver::Params::validate() const {
     os.str("");
   }
   if (stale_after.count() + poll_period.count() > 200) {
-    os << "Driver::Params::stale_after + poll_period = " << stale_after.count() + poll_period.count()
+    os << "Driver::Params::stale_after + poll_period = "
+       << stale_after.count() + poll_period.count()
        << " ms: must be <= 200 (no data must be reported within 200 ms)";
     problems.push_back(os.str());
   }
@@ -98,7 +107,8 @@ struct Driver::Impl {
   std::unique_ptr<detail::SensorPump> pump;  // sequential mode
 
   std::atomic<bool> stop{false};
-  std::mutex drain_mutex;  // pop-from-sync + push-to-queue is one step, so FrameSets keep their order
+  std::mutex
+      drain_mutex;  // pop-from-sync + push-to-queue is one step, so FrameSets keep their order
   std::mutex event_mutex;  // callbacks for events never run concurrently
   Item drain_item;         // guarded by drain_mutex
   FrameSet& drain_set = drain_item.set;
@@ -124,7 +134,8 @@ struct Driver::Impl {
   std::mutex error_mutex;
   std::exception_ptr callback_error;  // first exception thrown by on_frame, rethrown by spin()
 
-  Impl(Driver& d, Params p, SensorSync& s, SensorSet sens, PeriodFrameCallback f, EventCallback e, Clock c)
+  Impl(Driver& d, Params p, SensorSync& s, SensorSet sens, PeriodFrameCallback f, EventCallback e,
+       Clock c)
       : self(d),
         params(p),
         sensors(std::move(sens)),
@@ -140,8 +151,8 @@ struct Driver::Impl {
     for (auto& a : last_arrival) a.store(now);
     for (auto& g : gone) g.store(false);
     for (auto& flag : stale_flag) flag.store(false);
-    const std::array<const SensorSync::StreamParams*, 3> cams{&sync.params().color, &sync.params().depth,
-                                                              &sync.params().stereo};
+    const std::array<const SensorSync::StreamParams*, 3> cams{
+        &sync.params().color, &sync.params().depth, &sync.params().stereo};
     for (std::size_t i = 0; i < cams.size(); ++i) {
       const double hz = cams[i]->rate_hz;
       nominal_period[i] = hz > 0.0 ? static_cast<Timestamp>(1e9 / hz) : 0;
@@ -152,7 +163,8 @@ struct Driver::Impl {
 
   // How long stream i may go without data before it is NoData, ns (Params::stale_periods).
   Timestamp stale_bound(std::size_t i) const {
-    const Timestamp cap = std::chrono::duration_cast<std::chrono::nanoseconds>(params.stale_after).count();
+    const Timestamp cap =
+        std::chrono::duration_cast<std::chrono::nanoseconds>(params.stale_after).count();
     if (params.lossless || params.stale_periods <= 0 || nominal_period[i] <= 0) return cap;
     const Timestamp learnt = static_cast<Timestamp>(params.stale_periods) * mean_interval[i].load();
     const Timestamp floor =
@@ -266,9 +278,11 @@ struct Driver::Impl {
         // Driver clock = steady_now(): the deadline maps directly; still wake every 100 ms at the
         // latest so that a stream with no deadline (all stale) is looked at now and then.
         const Timestamp now = steady_now();
-        const Timestamp wait = next == std::numeric_limits<Timestamp>::max() ? 100'000'000
-                                                                             : std::min<Timestamp>(next - now, 100'000'000);
-        until = std::chrono::steady_clock::now() + std::chrono::nanoseconds(std::max<Timestamp>(wait, 0));
+        const Timestamp wait = next == std::numeric_limits<Timestamp>::max()
+                                   ? 100'000'000
+                                   : std::min<Timestamp>(next - now, 100'000'000);
+        until = std::chrono::steady_clock::now() +
+                std::chrono::nanoseconds(std::max<Timestamp>(wait, 0));
       }
       watch_cv.wait_until(lock, until, [this] { return watch_poke || watch_end; });
       watch_poke = false;
@@ -284,7 +298,8 @@ struct Driver::Impl {
       // The measured frame period (Params::stale_periods): intervals up to stale_after count; a
       // longer gap is a fault, not the camera's pace.
       if (nominal_period[i] > 0 && interval > 0 &&
-          interval <= std::chrono::duration_cast<std::chrono::nanoseconds>(params.stale_after).count()) {
+          interval <=
+              std::chrono::duration_cast<std::chrono::nanoseconds>(params.stale_after).count()) {
         const Timestamp m = mean_interval[i].load();
         mean_interval[i].store(m + (interval - m) / 8);
       }
@@ -301,7 +316,9 @@ struct Driver::Impl {
   template <typename PushFn>
   void push_retry(StreamId id, PushFn push) {
     for (;;) {
-      if (push() != SensorSync::PushResult::Rejected || sync.params().overflow != OverflowPolicy::Block) return;
+      if (push() != SensorSync::PushResult::Rejected ||
+          sync.params().overflow != OverflowPolicy::Block)
+        return;
       if (stop.load()) return;
       drain(false);
       sync.wait_for_space(id, params.poll_period);
@@ -356,7 +373,8 @@ struct Driver::Impl {
     detail::SensorPump::Report r;
     r.id = id;
     while (!stop.load()) {
-      r.status = guarded_grab(r, [&] { return src->grab(f, params.poll_period); }, src->describe());
+      r.status = guarded_grab(
+          r, [&] { return src->grab(f, params.poll_period); }, src->describe());
       if (r.message.empty() && r.status != SourceStatus::Ok) r.message = src->last_error();
       if (r.status == SourceStatus::Ok) {
         const Timestamp arrival = clock();
@@ -388,7 +406,8 @@ struct Driver::Impl {
     detail::SensorPump::Report r;
     r.id = StreamId::Imu;
     while (!stop.load()) {
-      r.status = guarded_grab(r, [&] { return src->grab(batch, params.poll_period); }, src->describe());
+      r.status = guarded_grab(
+          r, [&] { return src->grab(batch, params.poll_period); }, src->describe());
       if (r.message.empty() && r.status != SourceStatus::Ok) r.message = src->last_error();
       if (r.status != SourceStatus::Ok && r.status != SourceStatus::Gone) batch.clear();
       const Timestamp arrival = clock();
@@ -421,8 +440,9 @@ struct Driver::Impl {
       rlimit lim{};
       getrlimit(RLIMIT_RTPRIO, &lim);
       os << "not granted: SCHED_FIFO priority " << params.realtime_priority << ": "
-         << std::strerror(err) << " (needs CAP_SYS_NICE or RLIMIT_RTPRIO >= "
-         << params.realtime_priority << "; this process's limit is "
+         << std::strerror(err)
+         << " (needs CAP_SYS_NICE or RLIMIT_RTPRIO >= " << params.realtime_priority
+         << "; this process's limit is "
          << (lim.rlim_cur == RLIM_INFINITY ? std::string("unlimited")
                                            : std::to_string(lim.rlim_cur))
          << ")";
@@ -445,10 +465,12 @@ struct Driver::Impl {
 
   void run_threaded() {
     std::vector<std::thread> captures;
-    const std::array<ImageStreamSource*, 3> images{sensors.color.get(), sensors.depth.get(), sensors.stereo.get()};
+    const std::array<ImageStreamSource*, 3> images{sensors.color.get(), sensors.depth.get(),
+                                                   sensors.stereo.get()};
     for (std::size_t i = 0; i < images.size(); ++i) {
       if (images[i] != nullptr) {
-        captures.emplace_back([this, i, src = images[i]] { capture_image(static_cast<StreamId>(i), src); });
+        captures.emplace_back(
+            [this, i, src = images[i]] { capture_image(static_cast<StreamId>(i), src); });
       }
     }
     if (sensors.imu) captures.emplace_back([this] { capture_imu(sensors.imu.get()); });
@@ -497,8 +519,8 @@ struct Driver::Impl {
 Driver::Driver(Params params, SensorSync::Params sync, SensorSet sensors, FrameCallback on_frame,
                EventCallback on_event, Clock clock)
     : Driver(params, sync, std::move(sensors),
-             on_frame ? PeriodFrameCallback([f = std::move(on_frame)](const FrameSet& fs,
-                                                                     const DepthPeriod&) { f(fs); })
+             on_frame ? PeriodFrameCallback([f = std::move(on_frame)](
+                                                const FrameSet& fs, const DepthPeriod&) { f(fs); })
                       : PeriodFrameCallback(),
              std::move(on_event), std::move(clock)) {}
 

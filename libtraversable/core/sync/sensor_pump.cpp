@@ -9,10 +9,14 @@ namespace {
 
 ImageStreamSource* image_source(SensorSet& s, std::size_t i) {
   switch (i) {
-    case 0: return s.color.get();
-    case 1: return s.depth.get();
-    case 2: return s.stereo.get();
-    default: return nullptr;
+    case 0:
+      return s.color.get();
+    case 1:
+      return s.depth.get();
+    case 2:
+      return s.stereo.get();
+    default:
+      return nullptr;
   }
 }
 
@@ -22,15 +26,17 @@ SensorPump::SensorPump(SensorSet& sensors, SensorSync& sync, std::chrono::nanose
     : sensors_(sensors), sync_(sync), poll_(poll) {
   std::vector<std::string> problems;
   const SensorSync::Params& p = sync.params();
-  const std::array<double, kStreamCount> rates{p.color.rate_hz, p.depth.rate_hz, p.stereo.rate_hz, p.imu.rate_hz};
+  const std::array<double, kStreamCount> rates{p.color.rate_hz, p.depth.rate_hz, p.stereo.rate_hz,
+                                               p.imu.rate_hz};
   const std::array<StreamKind, 3> kinds{StreamKind::Color, StreamKind::Depth, StreamKind::Stereo};
   for (std::size_t i = 0; i < kStreamCount; ++i) {
     const char* name = to_string(static_cast<StreamId>(i));
     present_[i] = i < 3 ? image_source(sensors, i) != nullptr : sensors.imu != nullptr;
     if (present_[i] != (rates[i] > 0.0)) {
       std::ostringstream os;
-      os << "stream " << name << ": " << (present_[i] ? "a source is given but the sync's rate_hz is 0"
-                                                      : "the sync expects it (rate_hz > 0) but no source is given");
+      os << "stream " << name << ": "
+         << (present_[i] ? "a source is given but the sync's rate_hz is 0"
+                         : "the sync expects it (rate_hz > 0) but no source is given");
       problems.push_back(os.str());
     }
     if (i < 3 && present_[i] && image_source(sensors, i)->kind() != kinds[i]) {

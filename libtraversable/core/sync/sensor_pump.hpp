@@ -1,7 +1,7 @@
 #pragma once
-// Private: reads a SensorSet into a SensorSync, one sample or batch per step, always from the stream
-// that lags furthest behind in time. Used by SyncedSource and by Driver's sequential mode, so both
-// feed the sync in the same order.
+// Private: reads a SensorSet into a SensorSync, one sample or batch per step, always from the
+// stream that lags furthest behind in time. Used by SyncedSource and by Driver's sequential mode,
+// so both feed the sync in the same order.
 
 #include <array>
 #include <chrono>

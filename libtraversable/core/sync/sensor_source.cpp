@@ -12,19 +12,26 @@ namespace trav {
 
 const char* to_string(SourceStatus status) {
   switch (status) {
-    case SourceStatus::Ok: return "ok";
-    case SourceStatus::NotYet: return "not_yet";
-    case SourceStatus::Gone: return "gone";
-    case SourceStatus::Error: return "error";
+    case SourceStatus::Ok:
+      return "ok";
+    case SourceStatus::NotYet:
+      return "not_yet";
+    case SourceStatus::Gone:
+      return "gone";
+    case SourceStatus::Error:
+      return "error";
   }
   return "?";
 }
 
 const char* to_string(StreamKind kind) {
   switch (kind) {
-    case StreamKind::Color: return "color";
-    case StreamKind::Depth: return "depth";
-    case StreamKind::Stereo: return "stereo";
+    case StreamKind::Color:
+      return "color";
+    case StreamKind::Depth:
+      return "depth";
+    case StreamKind::Stereo:
+      return "stereo";
   }
   return "?";
 }
@@ -33,9 +40,12 @@ namespace {
 
 int expected_type(StreamKind kind) {
   switch (kind) {
-    case StreamKind::Color: return CV_8UC3;
-    case StreamKind::Depth: return CV_32FC1;
-    case StreamKind::Stereo: return CV_8UC1;
+    case StreamKind::Color:
+      return CV_8UC3;
+    case StreamKind::Depth:
+      return CV_32FC1;
+    case StreamKind::Stereo:
+      return CV_8UC1;
   }
   return -1;
 }
@@ -67,15 +77,17 @@ SourceStatus ImageStreamSource::grab(StreamFrame& out, std::chrono::nanoseconds 
   if (out.image.empty()) {
     problem << "empty image";
   } else if (out.image.type() != type) {
-    problem << to_string(kind()) << " image has OpenCV type " << out.image.type() << ", expected " << type;
+    problem << to_string(kind()) << " image has OpenCV type " << out.image.type() << ", expected "
+            << type;
   } else if (!size.empty() && out.image.size() != size) {
-    problem << to_string(kind()) << " image is " << out.image.cols << "x" << out.image.rows << ", stream says "
-            << size.width << "x" << size.height;
+    problem << to_string(kind()) << " image is " << out.image.cols << "x" << out.image.rows
+            << ", stream says " << size.width << "x" << size.height;
   } else if (kind() == StreamKind::Stereo &&
              (out.right.type() != type || out.right.size() != out.image.size())) {
     problem << "right stereo image missing or differing from the left one in size or type";
   } else if (have_last_ && out.stamp <= last_stamp_) {
-    problem << "timestamp " << out.stamp << " ns does not follow the previous one (" << last_stamp_ << " ns)";
+    problem << "timestamp " << out.stamp << " ns does not follow the previous one (" << last_stamp_
+            << " ns)";
   }
   const std::string p = problem.str();
   if (!p.empty()) {
@@ -115,10 +127,12 @@ SourceStatus ImuSource::grab(std::vector<ImuSample>& out, std::chrono::nanosecon
   if (removed > 0) {
     rejected_ += removed;
     std::ostringstream os;
-    os << describe() << ": " << removed << " sample(s) with a non-increasing stamp or non-finite values removed";
+    os << describe() << ": " << removed
+       << " sample(s) with a non-increasing stamp or non-finite values removed";
     last_error_ = os.str();
   }
-  if (s == SourceStatus::Ok && kept == 0) return removed > 0 ? SourceStatus::Error : SourceStatus::NotYet;
+  if (s == SourceStatus::Ok && kept == 0)
+    return removed > 0 ? SourceStatus::Error : SourceStatus::NotYet;
   return s;
 }
 
@@ -146,8 +160,8 @@ DeviceClockMapper::DeviceClockMapper(Params params) : params_(params) {
                        ": must be in [1, 4096]");
   }
   if (params_.reset_after <= 0) {
-    problems.push_back("DeviceClockMapper::Params::reset_after = " + std::to_string(params_.reset_after) +
-                       ": must be > 0");
+    problems.push_back("DeviceClockMapper::Params::reset_after = " +
+                       std::to_string(params_.reset_after) + ": must be > 0");
   }
   throw_if_problems("DeviceClockMapper", problems);
   diffs_.assign(params_.window, 0);
@@ -171,16 +185,18 @@ Timestamp DeviceClockMapper::map(Timestamp device, Timestamp arrival) {
   // fixed and the code obvious.
   offset_ = *std::min_element(diffs_.begin(), diffs_.begin() + static_cast<std::ptrdiff_t>(count_));
   Timestamp out = sat_add(device, offset_);
-  if (last_out_ != 0 && out <= last_out_) out = last_out_ == kMaxTimestamp ? last_out_ : last_out_ + 1;
+  if (last_out_ != 0 && out <= last_out_)
+    out = last_out_ == kMaxTimestamp ? last_out_ : last_out_ + 1;
   last_out_ = out;
   return out;
 }
 
-MemoryImageStream::MemoryImageStream(StreamKind kind, cv::Size size, std::vector<StreamFrame> frames)
+MemoryImageStream::MemoryImageStream(StreamKind kind, cv::Size size,
+                                     std::vector<StreamFrame> frames)
     : MemoryImageStream(kind, size, std::move(frames), Params{}) {}
 
-MemoryImageStream::MemoryImageStream(StreamKind kind, cv::Size size, std::vector<StreamFrame> frames,
-                                     Params params)
+MemoryImageStream::MemoryImageStream(StreamKind kind, cv::Size size,
+                                     std::vector<StreamFrame> frames, Params params)
     : kind_(kind), size_(size), frames_(std::move(frames)), params_(params) {}
 
 std::string MemoryImageStream::describe() const { return std::string("mem:") + to_string(kind_); }
@@ -197,7 +213,8 @@ SourceStatus MemoryImageStream::do_grab(StreamFrame& out, std::chrono::nanosecon
   const StreamFrame& f = frames_[next_];
   if (params_.realtime) {
     if (wall_start_ == 0) wall_start_ = steady_now();
-    if (!pace_until(wall_start_ + (f.stamp - frames_.front().stamp), timeout)) return SourceStatus::NotYet;
+    if (!pace_until(wall_start_ + (f.stamp - frames_.front().stamp), timeout))
+      return SourceStatus::NotYet;
   }
   out.stamp = f.stamp;
   out.stamp_str = f.stamp_str;
@@ -222,7 +239,8 @@ MemoryImuSource::MemoryImuSource(std::vector<ImuSample> samples, Params params)
 
 bool MemoryImuSource::has_gyro() const { return !samples_.empty() && samples_.front().has_gyro; }
 
-SourceStatus MemoryImuSource::do_grab(std::vector<ImuSample>& out, std::chrono::nanoseconds timeout) {
+SourceStatus MemoryImuSource::do_grab(std::vector<ImuSample>& out,
+                                      std::chrono::nanoseconds timeout) {
   if (next_ >= samples_.size()) {
     if (params_.stall_at_end) {
       std::this_thread::sleep_for(timeout);

@@ -12,10 +12,14 @@ namespace trav {
 
 const char* to_string(StreamId id) {
   switch (id) {
-    case StreamId::Color: return "color";
-    case StreamId::Depth: return "depth";
-    case StreamId::Stereo: return "stereo";
-    case StreamId::Imu: return "imu";
+    case StreamId::Color:
+      return "color";
+    case StreamId::Depth:
+      return "depth";
+    case StreamId::Stereo:
+      return "stereo";
+    case StreamId::Imu:
+      return "imu";
   }
   return "?";
 }
@@ -34,7 +38,7 @@ struct SensorSync::Stream {
   StreamId id = StreamId::Color;
   StreamParams p;
   bool enabled = false;
-  Timestamp period = 0;  // ns
+  Timestamp period = 0;             // ns
   std::vector<StreamFrame> frames;  // image streams
   std::vector<ImuSample> samples;   // the IMU
   std::size_t cap = 0, head = 0, count = 0;
@@ -95,12 +99,14 @@ std::vector<std::string> SensorSync::Params::validate() const {
   auto check_stream = [&](const char* name, const StreamParams& s) {
     std::ostringstream os;
     if (s.rate_hz != 0.0 && !(s.rate_hz > 0.0 && s.rate_hz <= 2000.0)) {
-      os << "SensorSync::Params::" << name << ".rate_hz = " << s.rate_hz << ": must be 0 or in (0, 2000]";
+      os << "SensorSync::Params::" << name << ".rate_hz = " << s.rate_hz
+         << ": must be 0 or in (0, 2000]";
       problems.push_back(os.str());
       os.str("");
     }
     if (s.capacity < 2 || s.capacity > 65536) {
-      os << "SensorSync::Params::" << name << ".capacity = " << s.capacity << ": must be in [2, 65536]";
+      os << "SensorSync::Params::" << name << ".capacity = " << s.capacity
+         << ": must be in [2, 65536]";
       problems.push_back(os.str());
     }
   };
@@ -109,8 +115,9 @@ std::vector<std::string> SensorSync::Params::validate() const {
   check_stream("stereo", stereo);
   check_stream("imu", imu);
   if (color.rate_hz == 0.0 && depth.rate_hz == 0.0 && stereo.rate_hz == 0.0) {
-    problems.push_back("SensorSync::Params: no image stream enabled (color, depth and stereo rate_hz are 0): "
-                       "at least one is needed as the time reference");
+    problems.push_back(
+        "SensorSync::Params: no image stream enabled (color, depth and stereo rate_hz are 0): "
+        "at least one is needed as the time reference");
   }
   std::ostringstream os;
   if (!(tolerance > 0.0 && tolerance <= 0.5)) {
@@ -119,17 +126,20 @@ std::vector<std::string> SensorSync::Params::validate() const {
     os.str("");
   }
   if (stall_timeout != 0 && stall_timeout < 1'000'000) {
-    os << "SensorSync::Params::stall_timeout = " << stall_timeout << ": must be 0 or >= 1 ms (1000000 ns)";
+    os << "SensorSync::Params::stall_timeout = " << stall_timeout
+       << ": must be 0 or >= 1 ms (1000000 ns)";
     problems.push_back(os.str());
     os.str("");
   }
   if (!(imu_window_periods >= 1.0 && imu_window_periods <= 100.0)) {
-    os << "SensorSync::Params::imu_window_periods = " << imu_window_periods << ": must be in [1, 100]";
+    os << "SensorSync::Params::imu_window_periods = " << imu_window_periods
+       << ": must be in [1, 100]";
     problems.push_back(os.str());
     os.str("");
   }
   if (!(imu_reorder_periods >= 0.0 && imu_reorder_periods <= 10.0)) {
-    os << "SensorSync::Params::imu_reorder_periods = " << imu_reorder_periods << ": must be in [0, 10]";
+    os << "SensorSync::Params::imu_reorder_periods = " << imu_reorder_periods
+       << ": must be in [0, 10]";
     problems.push_back(os.str());
     os.str("");
   }
@@ -142,8 +152,8 @@ std::vector<std::string> SensorSync::Params::validate() const {
 
 SensorSync::SensorSync(Params params) : params_(params) {
   throw_if_problems("SensorSync", params_.validate());
-  const std::array<const StreamParams*, kStreamCount> sp{&params_.color, &params_.depth, &params_.stereo,
-                                                         &params_.imu};
+  const std::array<const StreamParams*, kStreamCount> sp{&params_.color, &params_.depth,
+                                                         &params_.stereo, &params_.imu};
   for (std::size_t i = 0; i < kStreamCount; ++i) {
     auto s = std::make_unique<Stream>();
     s->id = static_cast<StreamId>(i);
@@ -197,7 +207,8 @@ void SensorSync::note_sample(Stream& s, Timestamp t, Timestamp arrival) {
       } else {
         s.h.worst_jitter = std::max(s.h.worst_jitter, std::abs(ratio - 1.0));
       }
-      s.interval_ema = s.interval_ema == 0.0 ? static_cast<double>(dt) : 0.9 * s.interval_ema + 0.1 * dt;
+      s.interval_ema =
+          s.interval_ema == 0.0 ? static_cast<double>(dt) : 0.9 * s.interval_ema + 0.1 * dt;
       s.h.rate_hz = 1e9 / s.interval_ema;
     }
   }
@@ -362,7 +373,8 @@ SensorSync::Answer SensorSync::decide_locked(FrameSet& out, DepthPeriod* period)
     if (sp->enabled) sp->h.stalled = stalled(*sp);
   }
 
-  const Timestamp imu_window = static_cast<Timestamp>(params_.imu_window_periods * static_cast<double>(r.period));
+  const Timestamp imu_window =
+      static_cast<Timestamp>(params_.imu_window_periods * static_cast<double>(r.period));
   const Timestamp imu_lo = have_prev_ref_ ? std::max(prev_ref_, t - imu_window) : t - imu_window;
 
   // 1. Match every image stream's slots against what it has delivered so far, and wait while a
@@ -381,7 +393,8 @@ SensorSync::Answer SensorSync::decide_locked(FrameSet& out, DepthPeriod* period)
     if (s.is_imu()) {
       purge_locked(s, imu_lo + 1);  // samples <= imu_lo are behind every future window
       // A sample at t itself belongs to the window; the slack lets a neighbour arrive late.
-      const Timestamp slack = static_cast<Timestamp>(params_.imu_reorder_periods * static_cast<double>(s.period));
+      const Timestamp slack =
+          static_cast<Timestamp>(params_.imu_reorder_periods * static_cast<double>(s.period));
       const bool closed = s.h.gone || (s.have_latest && s.latest >= t + slack) || s.h.stalled;
       closed_all = closed_all && closed;
       continue;
@@ -389,8 +402,9 @@ SensorSync::Answer SensorSync::decide_locked(FrameSet& out, DepthPeriod* period)
     const Timestamp tol = static_cast<Timestamp>(params_.tolerance * static_cast<double>(s.period));
     const std::size_t k = std::min<std::size_t>(
         DepthPeriod::kMax + 1,
-        std::max<std::size_t>(1, static_cast<std::size_t>(std::llround(static_cast<double>(r.period) /
-                                                                        static_cast<double>(s.period)))));
+        std::max<std::size_t>(
+            1, static_cast<std::size_t>(
+                   std::llround(static_cast<double>(r.period) / static_cast<double>(s.period)))));
     slots[idx(s.id)] = k;
     purge_locked(s, t - static_cast<Timestamp>(k - 1) * s.period - tol);
     bool final_slots = true;
@@ -418,12 +432,15 @@ SensorSync::Answer SensorSync::decide_locked(FrameSet& out, DepthPeriod* period)
     Stream& s = *sp;
     if (!s.enabled || s.id == reference_ || s.is_imu()) continue;
     if (match[idx(s.id)][0] < 0 && s.p.required && reason.empty()) {
-      const Timestamp tol = static_cast<Timestamp>(params_.tolerance * static_cast<double>(s.period));
+      const Timestamp tol =
+          static_cast<Timestamp>(params_.tolerance * static_cast<double>(s.period));
       std::ostringstream os;
-      os << "no " << to_string(s.id) << " frame within +-" << tol / 1000000.0 << " ms of the " << to_string(reference_)
-         << " frame at " << format_stamp(t);
-      if (s.h.gone) os << " (stream gone)";
-      else if (s.h.stalled) os << " (stream stalled)";
+      os << "no " << to_string(s.id) << " frame within +-" << tol / 1000000.0 << " ms of the "
+         << to_string(reference_) << " frame at " << format_stamp(t);
+      if (s.h.gone)
+        os << " (stream gone)";
+      else if (s.h.stalled)
+        os << " (stream stalled)";
       reason = os.str();
       ++s.h.unmatched;
     }
@@ -437,8 +454,10 @@ SensorSync::Answer SensorSync::decide_locked(FrameSet& out, DepthPeriod* period)
     if (imu_end == imu_begin && imu.p.required && reason.empty()) {
       std::ostringstream os;
       os << "no IMU sample in the period ending at " << format_stamp(t);
-      if (imu.h.gone) os << " (stream gone)";
-      else if (imu.h.stalled) os << " (stream stalled)";
+      if (imu.h.gone)
+        os << " (stream gone)";
+      else if (imu.h.stalled)
+        os << " (stream stalled)";
       reason = os.str();
       ++imu.h.unmatched;
     }
@@ -491,7 +510,8 @@ SensorSync::Answer SensorSync::decide_locked(FrameSet& out, DepthPeriod* period)
         out.stereo_stamp = f.stamp;
         have_stereo = true;
         break;
-      case StreamId::Imu: break;
+      case StreamId::Imu:
+        break;
     }
   };
   take(reference_, rf);

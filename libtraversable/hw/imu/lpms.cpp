@@ -19,7 +19,8 @@ std::uint16_t u16(const std::uint8_t* p) { return static_cast<std::uint16_t>(p[0
 float f32(const std::uint8_t* p) {
   // LP-BUS floats are IEEE-754 little-endian, as is every host this targets.
   std::uint32_t bits = static_cast<std::uint32_t>(p[0]) | (static_cast<std::uint32_t>(p[1]) << 8) |
-                       (static_cast<std::uint32_t>(p[2]) << 16) | (static_cast<std::uint32_t>(p[3]) << 24);
+                       (static_cast<std::uint32_t>(p[2]) << 16) |
+                       (static_cast<std::uint32_t>(p[3]) << 24);
   float f;
   std::memcpy(&f, &bits, sizeof f);
   return f;
@@ -40,7 +41,8 @@ std::vector<std::uint8_t> LpBusParser::encode(std::uint16_t sensor_id, std::uint
   }
   std::copy(data.begin(), data.end(), f.begin() + static_cast<std::ptrdiff_t>(kHeader));
   std::uint16_t lrc = 0;
-  for (std::size_t i = 1; i < kHeader + data.size(); ++i) lrc = static_cast<std::uint16_t>(lrc + f[i]);
+  for (std::size_t i = 1; i < kHeader + data.size(); ++i)
+    lrc = static_cast<std::uint16_t>(lrc + f[i]);
   const std::size_t t = kHeader + data.size();
   f[t] = static_cast<std::uint8_t>(lrc & 0xFF);
   f[t + 1] = static_cast<std::uint8_t>(lrc >> 8);
@@ -144,20 +146,24 @@ SourceStatus LpmsSource::do_grab(std::vector<ImuSample>& out, std::chrono::nanos
     return SourceStatus::Error;
   }
   const Timestamp arrival = steady_now();
-  if (got > 0) parser_.feed(rx_.data(), got, packets_);
-  else packets_.clear();
+  if (got > 0)
+    parser_.feed(rx_.data(), got, packets_);
+  else
+    packets_.clear();
   const std::size_t expected = payload_size(params_.fields);
   const float deg = static_cast<float>(M_PI / 180.0);
   for (const LpBusPacket& p : packets_) {
-    if ((params_.sensor_id != 0xFFFF && p.sensor_id != params_.sensor_id) || p.command != kGetSensorData ||
-        p.data.size() != expected) {
+    if ((params_.sensor_id != 0xFFFF && p.sensor_id != params_.sensor_id) ||
+        p.command != kGetSensorData || p.data.size() != expected) {
       ++bad_layout_;
       continue;
     }
     const std::uint8_t* d = p.data.data();
-    const std::uint32_t tick = static_cast<std::uint32_t>(d[0]) | (static_cast<std::uint32_t>(d[1]) << 8) |
-                               (static_cast<std::uint32_t>(d[2]) << 16) | (static_cast<std::uint32_t>(d[3]) << 24);
-    if (have_tick_ && tick < last_tick_ && last_tick_ - tick > 0x80000000u) ++tick_epoch_;  // u32 wrap
+    const std::uint32_t tick =
+        static_cast<std::uint32_t>(d[0]) | (static_cast<std::uint32_t>(d[1]) << 8) |
+        (static_cast<std::uint32_t>(d[2]) << 16) | (static_cast<std::uint32_t>(d[3]) << 24);
+    if (have_tick_ && tick < last_tick_ && last_tick_ - tick > 0x80000000u)
+      ++tick_epoch_;  // u32 wrap
     have_tick_ = true;
     last_tick_ = tick;
     d += 4;
@@ -178,7 +184,8 @@ SourceStatus LpmsSource::do_grab(std::vector<ImuSample>& out, std::chrono::nanos
       last_q_ = Eigen::Quaternionf(f32(d), f32(d + 4), f32(d + 8), f32(d + 12));
       d += 16;
     }
-    const double device_s = (static_cast<double>(tick_epoch_) * 4294967296.0 + tick) * params_.timestamp_tick_s;
+    const double device_s =
+        (static_cast<double>(tick_epoch_) * 4294967296.0 + tick) * params_.timestamp_tick_s;
     s.stamp = params_.use_device_clock ? clock_.map(from_seconds(device_s), arrival) : arrival;
     // Several packets read at once share an arrival time; keep their order in the stamps.
     if (!out.empty() && s.stamp <= out.back().stamp) s.stamp = out.back().stamp + 1;

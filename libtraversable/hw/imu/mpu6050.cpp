@@ -16,7 +16,8 @@
 
 namespace trav::hw {
 
-I2cDevBus::I2cDevBus(const std::string& path, std::uint8_t address) : path_(path), address_(address) {
+I2cDevBus::I2cDevBus(const std::string& path, std::uint8_t address)
+    : path_(path), address_(address) {
   fd_ = ::open(path.c_str(), O_RDWR | O_CLOEXEC);
   if (fd_ < 0) throw InputError("cannot open I2C bus " + path + ": " + std::strerror(errno));
 }
@@ -66,8 +67,10 @@ std::vector<std::string> Mpu6050Source::Params::validate() const {
     problems.push_back(os.str());
     os.str("");
   }
-  if (gyro_range_dps != 250 && gyro_range_dps != 500 && gyro_range_dps != 1000 && gyro_range_dps != 2000) {
-    os << "Mpu6050Source::Params::gyro_range_dps = " << gyro_range_dps << ": must be 250, 500, 1000 or 2000";
+  if (gyro_range_dps != 250 && gyro_range_dps != 500 && gyro_range_dps != 1000 &&
+      gyro_range_dps != 2000) {
+    os << "Mpu6050Source::Params::gyro_range_dps = " << gyro_range_dps
+       << ": must be 250, 500, 1000 or 2000";
     problems.push_back(os.str());
     os.str("");
   }
@@ -98,35 +101,45 @@ Mpu6050Source::Mpu6050Source(std::unique_ptr<RegisterBus> bus, Params params)
   if (!bus_->read(r::kWhoAmI, &who, 1)) throw InputError(describe() + ": no answer to WHO_AM_I");
   if (who != r::kWhoAmIValue) {
     std::ostringstream os;
-    os << describe() << ": WHO_AM_I = 0x" << std::hex << static_cast<int>(who) << ", expected 0x68 (not an MPU-6050)";
+    os << describe() << ": WHO_AM_I = 0x" << std::hex << static_cast<int>(who)
+       << ", expected 0x68 (not an MPU-6050)";
     throw InputError(os.str());
   }
   // Register values from the register map: FS_SEL / AFS_SEL sit in bits 4:3.
-  const int afs = params_.accel_range_g == 2 ? 0 : params_.accel_range_g == 4 ? 1 : params_.accel_range_g == 8 ? 2 : 3;
-  const int fs = params_.gyro_range_dps == 250 ? 0 : params_.gyro_range_dps == 500 ? 1 : params_.gyro_range_dps == 1000 ? 2 : 3;
+  const int afs = params_.accel_range_g == 2   ? 0
+                  : params_.accel_range_g == 4 ? 1
+                  : params_.accel_range_g == 8 ? 2
+                                               : 3;
+  const int fs = params_.gyro_range_dps == 250    ? 0
+                 : params_.gyro_range_dps == 500  ? 1
+                 : params_.gyro_range_dps == 1000 ? 2
+                                                  : 3;
   accel_lsb_ = 16384.0 / static_cast<double>(1 << afs);
   static constexpr double kGyroLsb[4] = {131.0, 65.5, 32.8, 16.4};
   gyro_lsb_ = kGyroLsb[fs];
   period_ = kNanosPerSecond / params_.sample_rate_hz;
-  const bool ok = bus_->write(r::kPwrMgmt1, 0x01) &&  // wake, clock from the X gyro PLL
-                  bus_->write(r::kSmplrtDiv, static_cast<std::uint8_t>(1000 / params_.sample_rate_hz - 1)) &&
-                  bus_->write(r::kConfig, static_cast<std::uint8_t>(params_.dlpf)) &&
-                  bus_->write(r::kGyroConfig, static_cast<std::uint8_t>(fs << 3)) &&
-                  bus_->write(r::kAccelConfig, static_cast<std::uint8_t>(afs << 3)) &&
-                  bus_->write(r::kFifoEn, r::kFifoEnAccelGyro) && reset_fifo();
+  const bool ok =
+      bus_->write(r::kPwrMgmt1, 0x01) &&  // wake, clock from the X gyro PLL
+      bus_->write(r::kSmplrtDiv, static_cast<std::uint8_t>(1000 / params_.sample_rate_hz - 1)) &&
+      bus_->write(r::kConfig, static_cast<std::uint8_t>(params_.dlpf)) &&
+      bus_->write(r::kGyroConfig, static_cast<std::uint8_t>(fs << 3)) &&
+      bus_->write(r::kAccelConfig, static_cast<std::uint8_t>(afs << 3)) &&
+      bus_->write(r::kFifoEn, r::kFifoEnAccelGyro) && reset_fifo();
   if (!ok) throw InputError(describe() + ": configuration writes failed");
   fifo_.resize(r::kFifoSize);
 }
 
 bool Mpu6050Source::reset_fifo() {
   namespace r = mpu6050;
-  return bus_->write(r::kUserCtrl, r::kUserCtrlFifoReset) && bus_->write(r::kUserCtrl, r::kUserCtrlFifoEn);
+  return bus_->write(r::kUserCtrl, r::kUserCtrlFifoReset) &&
+         bus_->write(r::kUserCtrl, r::kUserCtrlFifoEn);
 }
 
 SourceStatus Mpu6050Source::bus_failure(const char* what) {
   ++bus_errors_;
   if (bus_errors_ >= params_.max_bus_errors) {
-    set_error(describe() + ": device lost (" + std::to_string(bus_errors_) + " bus errors in a row, last: " + what + ")");
+    set_error(describe() + ": device lost (" + std::to_string(bus_errors_) +
+              " bus errors in a row, last: " + what + ")");
     return SourceStatus::Gone;
   }
   set_error(describe() + ": bus error reading " + what);
@@ -153,7 +166,8 @@ SourceStatus Mpu6050Source::do_grab(std::vector<ImuSample>& out, std::chrono::na
   const std::size_t n = std::min(count, r::kFifoSize) / r::kBytesPerSample;
   if (n == 0) {
     // Nothing yet: wait about one sample period (bounded by the caller's timeout) before saying so.
-    std::this_thread::sleep_for(std::min<std::chrono::nanoseconds>(timeout, std::chrono::nanoseconds(period_)));
+    std::this_thread::sleep_for(
+        std::min<std::chrono::nanoseconds>(timeout, std::chrono::nanoseconds(period_)));
     return SourceStatus::NotYet;
   }
   const Timestamp arrival = steady_now();
@@ -169,7 +183,9 @@ SourceStatus Mpu6050Source::do_grab(std::vector<ImuSample>& out, std::chrono::na
   const float w = static_cast<float>(M_PI / 180.0 / gyro_lsb_);
   for (std::size_t k = 0; k < n; ++k) {
     const std::uint8_t* p = fifo_.data() + k * r::kBytesPerSample;
-    auto s16 = [&](int i) { return static_cast<float>(static_cast<std::int16_t>((p[i] << 8) | p[i + 1])); };
+    auto s16 = [&](int i) {
+      return static_cast<float>(static_cast<std::int16_t>((p[i] << 8) | p[i + 1]));
+    };
     ImuSample s;
     s.accel = Eigen::Vector3f(s16(0), s16(2), s16(4)) * g;
     s.gyro = Eigen::Vector3f(s16(6), s16(8), s16(10)) * w;

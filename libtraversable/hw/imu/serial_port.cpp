@@ -14,15 +14,32 @@ namespace {
 
 bool baud_constant(int baud, speed_t& out) {
   switch (baud) {
-    case 9600: out = B9600; return true;
-    case 19200: out = B19200; return true;
-    case 38400: out = B38400; return true;
-    case 57600: out = B57600; return true;
-    case 115200: out = B115200; return true;
-    case 230400: out = B230400; return true;
-    case 460800: out = B460800; return true;
-    case 921600: out = B921600; return true;
-    default: return false;
+    case 9600:
+      out = B9600;
+      return true;
+    case 19200:
+      out = B19200;
+      return true;
+    case 38400:
+      out = B38400;
+      return true;
+    case 57600:
+      out = B57600;
+      return true;
+    case 115200:
+      out = B115200;
+      return true;
+    case 230400:
+      out = B230400;
+      return true;
+    case 460800:
+      out = B460800;
+      return true;
+    case 921600:
+      out = B921600;
+      return true;
+    default:
+      return false;
   }
 }
 
@@ -35,7 +52,8 @@ SerialPort::SerialPort(const std::string& path, int baud) : path_(path) {
                       ": must be one of 9600, 19200, 38400, 57600, 115200, 230400, 460800, 921600");
   }
   fd_ = ::open(path.c_str(), O_RDWR | O_NOCTTY | O_NONBLOCK | O_CLOEXEC);
-  if (fd_ < 0 && errno == EACCES) fd_ = ::open(path.c_str(), O_RDONLY | O_NOCTTY | O_NONBLOCK | O_CLOEXEC);
+  if (fd_ < 0 && errno == EACCES)
+    fd_ = ::open(path.c_str(), O_RDONLY | O_NOCTTY | O_NONBLOCK | O_CLOEXEC);
   if (fd_ < 0) throw InputError("cannot open serial port " + path + ": " + std::strerror(errno));
   if (::isatty(fd_) == 1) {
     termios tio{};
@@ -68,7 +86,8 @@ SerialPort::Read SerialPort::read(std::uint8_t* buf, std::size_t capacity, std::
                                   std::chrono::nanoseconds timeout) {
   got = 0;
   pollfd p{fd_, POLLIN, 0};
-  const int ms = static_cast<int>(std::chrono::duration_cast<std::chrono::milliseconds>(timeout).count());
+  const int ms =
+      static_cast<int>(std::chrono::duration_cast<std::chrono::milliseconds>(timeout).count());
   const int r = ::poll(&p, 1, ms);
   if (r < 0) {
     if (errno == EINTR) return Read::Timeout;

@@ -11,8 +11,9 @@ namespace {
 
 constexpr Timestamp kMaxTextImuSeconds = 4'000'000'000;
 
-// Parses "[-]seconds[.fraction]" (|seconds| <= kMaxTextImuSeconds) exactly to nanoseconds: a double holds only ~0.2 us at today's
-// epoch seconds (1.3e9), which would make 10 ms steps come out as 9.99987 ms.
+// Parses "[-]seconds[.fraction]" (|seconds| <= kMaxTextImuSeconds) exactly to nanoseconds: a double
+// holds only ~0.2 us at today's epoch seconds (1.3e9), which would make 10 ms steps come out
+// as 9.99987 ms.
 bool parse_stamp(const char*& p, Timestamp& out) {
   while (*p == ' ' || *p == '\t') ++p;
   bool neg = false;
@@ -48,7 +49,8 @@ bool parse_stamp(const char*& p, Timestamp& out) {
 
 std::vector<std::string> TextImuSource::Params::validate() const { return {}; }
 
-TextImuSource::TextImuSource(const std::string& path, Params params) : params_(params), port_(path, params.baud) {
+TextImuSource::TextImuSource(const std::string& path, Params params)
+    : params_(params), port_(path, params.baud) {
   throw_if_problems("TextImuSource", params_.validate());
   rx_.resize(4096);
 }
@@ -72,9 +74,12 @@ bool TextImuSource::parse_line(const std::string& line, ImuSample& s) {
   while (*p == ' ' || *p == '\t' || *p == '\r') ++p;
   if (*p != '\0' || (k != 4 && k != 7)) return false;
   s.stamp = stamp;
-  s.accel = Eigen::Vector3f(static_cast<float>(v[1]), static_cast<float>(v[2]), static_cast<float>(v[3]));
+  s.accel =
+      Eigen::Vector3f(static_cast<float>(v[1]), static_cast<float>(v[2]), static_cast<float>(v[3]));
   s.has_gyro = k == 7;
-  if (s.has_gyro) s.gyro = Eigen::Vector3f(static_cast<float>(v[4]), static_cast<float>(v[5]), static_cast<float>(v[6]));
+  if (s.has_gyro)
+    s.gyro = Eigen::Vector3f(static_cast<float>(v[4]), static_cast<float>(v[5]),
+                             static_cast<float>(v[6]));
   return true;
 }
 

@@ -14,7 +14,8 @@ namespace {
 
 void initialize_once() {
   if (openni::OpenNI::initialize() != openni::STATUS_OK) {
-    throw InputError(std::string("openni2: initialisation failed: ") + openni::OpenNI::getExtendedError());
+    throw InputError(std::string("openni2: initialisation failed: ") +
+                     openni::OpenNI::getExtendedError());
   }
 }
 
@@ -31,8 +32,8 @@ class OpenNI2Stream final : public ImageStreamSource {
       : dev_(std::move(dev)), kind_(kind), uri_(uri) {
     const char* name = kind == StreamKind::Depth ? "depth" : "color";
     if (stream_.create(dev_->device, sensor) != openni::STATUS_OK) {
-      throw InputError("openni2:" + uri + ": cannot create the " + name + " stream: " +
-                       openni::OpenNI::getExtendedError());
+      throw InputError("openni2:" + uri + ": cannot create the " + name +
+                       " stream: " + openni::OpenNI::getExtendedError());
     }
     const openni::SensorInfo& info = stream_.getSensorInfo();
     const openni::PixelFormat want =
@@ -42,17 +43,17 @@ class OpenNI2Stream final : public ImageStreamSource {
     const auto& modes = info.getSupportedVideoModes();
     for (int i = 0; i < modes.getSize(); ++i) {
       const openni::VideoMode& m = modes[i];
-      offered << (i ? ", " : "") << m.getResolutionX() << "x" << m.getResolutionY() << "@" << m.getFps()
-              << " format " << static_cast<int>(m.getPixelFormat());
-      if (!found && m.getResolutionX() == p.width && m.getResolutionY() == p.height && m.getFps() == p.fps &&
-          m.getPixelFormat() == want) {
+      offered << (i ? ", " : "") << m.getResolutionX() << "x" << m.getResolutionY() << "@"
+              << m.getFps() << " format " << static_cast<int>(m.getPixelFormat());
+      if (!found && m.getResolutionX() == p.width && m.getResolutionY() == p.height &&
+          m.getFps() == p.fps && m.getPixelFormat() == want) {
         found = stream_.setVideoMode(m) == openni::STATUS_OK;
       }
     }
     if (!found) {
       std::ostringstream os;
-      os << "openni2:" << uri << ": the " << name << " stream offers no " << p.width << "x" << p.height << "@"
-         << p.fps << " mode in the needed format; offered: " << offered.str();
+      os << "openni2:" << uri << ": the " << name << " stream offers no " << p.width << "x"
+         << p.height << "@" << p.fps << " mode in the needed format; offered: " << offered.str();
       throw InputError(os.str());
     }
     // A worn camera must not mirror: the sonified left is the wearer's left.
@@ -77,10 +78,12 @@ class OpenNI2Stream final : public ImageStreamSource {
   SourceStatus do_grab(StreamFrame& out, std::chrono::nanoseconds timeout) override {
     openni::VideoStream* streams[1] = {&stream_};
     int ready = -1;
-    const int ms = static_cast<int>(std::chrono::duration_cast<std::chrono::milliseconds>(timeout).count());
+    const int ms =
+        static_cast<int>(std::chrono::duration_cast<std::chrono::milliseconds>(timeout).count());
     const openni::Status w = openni::OpenNI::waitForAnyStream(streams, 1, &ready, ms);
     if (w == openni::STATUS_TIME_OUT) return SourceStatus::NotYet;
-    if (w != openni::STATUS_OK || stream_.readFrame(&frame_) != openni::STATUS_OK || !frame_.isValid()) {
+    if (w != openni::STATUS_OK || stream_.readFrame(&frame_) != openni::STATUS_OK ||
+        !frame_.isValid()) {
       set_error(describe() + ": device lost: " + openni::OpenNI::getExtendedError());
       return SourceStatus::Gone;
     }
@@ -144,8 +147,10 @@ OpenNI2Streams open_openni2(const OpenNI2Params& params) {
   throw_if_problems("open_openni2", params.validate());
   const std::vector<std::string> uris = openni2_device_uris();
   if (uris.empty()) {
-    throw InputError("openni2: no device connected (OpenNI2 found no Structure Sensor, Xtion or Kinect; check the "
-                     "USB cable and the udev permissions)");
+    throw InputError(
+        "openni2: no device connected (OpenNI2 found no Structure Sensor, Xtion or Kinect; check "
+        "the "
+        "USB cable and the udev permissions)");
   }
   std::string uri = params.uri.empty() ? uris.front() : params.uri;
   if (!params.uri.empty() && std::find(uris.begin(), uris.end(), params.uri) == uris.end()) {
@@ -156,23 +161,26 @@ OpenNI2Streams open_openni2(const OpenNI2Params& params) {
   }
   auto dev = std::make_shared<DeviceHandle>();
   if (dev->device.open(uri.c_str()) != openni::STATUS_OK) {
-    throw InputError("openni2: cannot open device " + uri + ": " + openni::OpenNI::getExtendedError());
+    throw InputError("openni2: cannot open device " + uri + ": " +
+                     openni::OpenNI::getExtendedError());
   }
   OpenNI2Streams out;
   out.uri = uri;
   std::unique_ptr<OpenNI2Stream> depth, color;
   if (params.depth) {
-    depth = std::make_unique<OpenNI2Stream>(dev, openni::SENSOR_DEPTH, StreamKind::Depth, params, uri);
+    depth =
+        std::make_unique<OpenNI2Stream>(dev, openni::SENSOR_DEPTH, StreamKind::Depth, params, uri);
   }
   if (params.color) {
-    color = std::make_unique<OpenNI2Stream>(dev, openni::SENSOR_COLOR, StreamKind::Color, params, uri);
+    color =
+        std::make_unique<OpenNI2Stream>(dev, openni::SENSOR_COLOR, StreamKind::Color, params, uri);
   }
   if (depth && color) {
     dev->device.setDepthColorSyncEnabled(true);
     if (params.registration &&
         dev->device.isImageRegistrationModeSupported(openni::IMAGE_REGISTRATION_DEPTH_TO_COLOR)) {
-      out.registered =
-          dev->device.setImageRegistrationMode(openni::IMAGE_REGISTRATION_DEPTH_TO_COLOR) == openni::STATUS_OK;
+      out.registered = dev->device.setImageRegistrationMode(
+                           openni::IMAGE_REGISTRATION_DEPTH_TO_COLOR) == openni::STATUS_OK;
     }
   }
   if (depth) depth->start();

@@ -79,7 +79,9 @@ UvcStereoSource::UvcStereoSource(Params params) : impl_(std::make_unique<Impl>(s
 }
 
 UvcStereoSource::~UvcStereoSource() = default;
-cv::Size UvcStereoSource::frame_size() const { return {impl_->params_.width, impl_->params_.height}; }
+cv::Size UvcStereoSource::frame_size() const {
+  return {impl_->params_.width, impl_->params_.height};
+}
 std::string UvcStereoSource::describe() const { return "uvc-stereo:" + impl_->params_.device; }
 
 SourceStatus UvcStereoSource::do_grab(StreamFrame& out, std::chrono::nanoseconds) {

@@ -10,7 +10,8 @@ int main() {
   const Eigen::Vector3f up_c = R.transpose() * Eigen::Vector3f::UnitZ();
   for (int v = 0; v < depth.rows; ++v) {
     for (int u = 0; u < depth.cols; ++u) {
-      const Eigen::Vector3f ray((u - calib.color.cx) / calib.color.fx, (v - calib.color.cy) / calib.color.fy, 1.f);
+      const Eigen::Vector3f ray((u - calib.color.cx) / calib.color.fx,
+                                (v - calib.color.cy) / calib.color.fy, 1.f);
       const float down = -up_c.dot(ray);
       if (down > 1e-3f) depth.at<float>(v, u) = static_cast<float>(calib.camera_height) / down;
     }
@@ -22,8 +23,8 @@ int main() {
   trav::GroundRansac::Workspace ws;
   trav::GroundRansac::Result ground;
   ransac({world.cloud, nullptr}, ws, ground);
-  std::printf("status %s inclination %.3f deg d %.4f\n", trav::to_string(ground.status), ground.plane.inclination_deg(),
-              ground.plane.d);
+  std::printf("status %s inclination %.3f deg d %.4f\n", trav::to_string(ground.status),
+              ground.plane.inclination_deg(), ground.plane.d);
   const bool ok = ground.status == trav::Status::Ok && ground.plane.inclination_deg() < 0.5f &&
                   std::abs(ground.plane.d) < 0.01f;
   std::printf("%s\n", ok ? "consumer ok" : "consumer FAILED");
