@@ -95,11 +95,11 @@ class TRAV_EXPORT LiveRunner {
   /// `pipeline` must outlive the runner. Throws ConfigError (Params, Driver or SensorSync Params,
   /// or a SensorSet that does not match the sync's streams) and when `audio` is empty; InputError
   /// when the recording folder cannot be created. A Gone source is not reopened.
-  LiveRunner(Params params, Pipeline& pipeline, SensorSync::Params sync, SensorSet sensors,
+  LiveRunner(const Params& params, Pipeline& pipeline, SensorSync::Params sync, SensorSet sensors,
              AudioHook audio, ResultHook on_result = {}, EventHook on_event = {});
   /// As above, the sensors from `open` (called here first; its exceptions propagate), reopened
   /// after a camera stream reports Gone.
-  LiveRunner(Params params, Pipeline& pipeline, SensorSync::Params sync, SensorFactory open,
+  LiveRunner(const Params& params, Pipeline& pipeline, SensorSync::Params sync, SensorFactory open,
              AudioHook audio, ResultHook on_result = {}, EventHook on_event = {});
   ~LiveRunner();
   LiveRunner(const LiveRunner&) = delete;
@@ -159,7 +159,7 @@ class TRAV_EXPORT LiveRunner {
   const Driver& driver() const;
 
  private:
-  void init(Params params, Pipeline& pipeline, SensorSync::Params sync, AudioHook audio,
+  void init(const Params& params, Pipeline& pipeline, SensorSync::Params sync, AudioHook audio,
             ResultHook on_result, EventHook on_event);
   struct Impl;
   std::unique_ptr<Impl> impl_;

@@ -373,26 +373,24 @@ struct LiveRunner::Impl {
   }
 };
 
-LiveRunner::LiveRunner(Params params, Pipeline& pipeline, SensorSync::Params sync,
+LiveRunner::LiveRunner(const Params& params, Pipeline& pipeline, SensorSync::Params sync,
                        SensorSet sensors, AudioHook audio, ResultHook on_result,
                        EventHook on_event) {
-  init(std::move(params), pipeline, sync, std::move(audio), std::move(on_result),
-       std::move(on_event));
+  init(params, pipeline, sync, std::move(audio), std::move(on_result), std::move(on_event));
   impl_->driver = impl_->make_driver(std::move(sensors));
 }
 
-LiveRunner::LiveRunner(Params params, Pipeline& pipeline, SensorSync::Params sync,
+LiveRunner::LiveRunner(const Params& params, Pipeline& pipeline, SensorSync::Params sync,
                        SensorFactory open, AudioHook audio, ResultHook on_result,
                        EventHook on_event) {
   if (!open) throw ConfigError("LiveRunner: the sensor factory is empty");
-  init(std::move(params), pipeline, sync, std::move(audio), std::move(on_result),
-       std::move(on_event));
+  init(params, pipeline, sync, std::move(audio), std::move(on_result), std::move(on_event));
   impl_->factory = std::move(open);
   impl_->driver = impl_->make_driver(impl_->factory());
 }
 
-void LiveRunner::init(Params params, Pipeline& pipeline, SensorSync::Params sync, AudioHook audio,
-                      ResultHook on_result, EventHook on_event) {
+void LiveRunner::init(const Params& params, Pipeline& pipeline, SensorSync::Params sync,
+                      AudioHook audio, ResultHook on_result, EventHook on_event) {
   throw_if_problems("LiveRunner", params.validate());
   if (!audio) throw ConfigError("LiveRunner: the audio hook is empty");
   if (params.close_on_reach) sync.close_on_reach = true;

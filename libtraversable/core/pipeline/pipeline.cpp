@@ -2,6 +2,7 @@
 
 #include <chrono>
 #include <sstream>
+#include <utility>
 
 #include "mat_util.hpp"
 #include "problems.hpp"
@@ -24,7 +25,7 @@ AttitudeEstimator::Params attitude_params(const Calibration& calib, AttitudeEsti
 
 // The Params, or ConfigError listing every problem of every section: checked before any stage is
 // built, so a bad configuration is reported whole, not one stage at a time.
-const Pipeline::Params& validated(const Pipeline::Params& p) {
+Pipeline::Params validated(Pipeline::Params p) {
   throw_if_problems("Pipeline::Params", p.validate());
   return p;
 }
@@ -107,7 +108,7 @@ Pipeline::Params Pipeline::Params::outdoor() {
 
 Pipeline::Pipeline(const Calibration& calib, Params params, LogSink* log)
     : calib_(calib),
-      params_(validated(params)),
+      params_(validated(std::move(params))),
       log_(log),
       attitude_(attitude_params(calib, params_.attitude)),
       transform_(params_.transform),
@@ -228,6 +229,8 @@ void Pipeline::fail(Status status, std::string reason) {
   FrameResult& r = result_;
   r.status = status;
   r.reason = std::move(reason);
+  // Why a frame could not be judged, for whoever listens (a view of the reason: no allocation).
+  log_to(log_, LogLevel::Debug, "Pipeline", r.reason);
   // The scan says unknown in every bin and there are no obstacles (never empty-and-clear); the
   // detector ages its tracks.
   detect_obstacles(*frame_, status);

@@ -779,7 +779,7 @@ void Frame::classify(const float* c, float* h, int u, float nr0, const Eigen::Ve
   const float lhs = cam2 * (rx * rx + ry * ry), nr2 = nr * nr;
   const bool ray_ok =
       camera_above && nr < -1e-6f && lhs <= max_range2 * nr2 && lhs >= min_range2 * nr2;
-  const bool valid = hu == hu;
+  const bool valid = hu == hu;  // NOLINT(misc-redundant-expression): false for NaN, the test itself
   code[u] = static_cast<std::uint8_t>(valid ? (std::fabs(hu) > tol ? 3 : 2) : (ray_ok ? 0 : 1));
   if (any_overhung) {
     const float t = cam_above / -nr;  // ray parameter of the ground point (used where ray_ok)
@@ -833,7 +833,8 @@ void Frame::classify_row(const float* c, float* h, int u0, int u1, const Eigen::
         const v_int32x4 ray_ok =
             v_reinterpret_as_s32((nr < vhorizon) & (lhs <= vmax2 * nr2) & (lhs >= vmin2 * nr2)) &
             above;
-        const v_float32x4 valid_f = hu == hu;
+        const v_float32x4 valid_f =
+            hu == hu;  // NOLINT(misc-redundant-expression): lane-wise NaN test
         const v_int32x4 valid = v_reinterpret_as_s32(valid_f);
         const v_int32x4 off = v_reinterpret_as_s32(v_abs(hu) > vtol);
         codes[k] = v_select(valid, v_select(off, three, two), v_select(ray_ok, zero, one));
