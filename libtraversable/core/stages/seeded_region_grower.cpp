@@ -27,6 +27,7 @@
 #include <opencv2/core/utility.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "parallel.hpp"
 #include "problems.hpp"
 #include "stages/edge_detect.hpp"
 #include "traversable/errors.hpp"
@@ -180,25 +181,7 @@ constexpr std::uint8_t kOverhung = 8;  // ground under overhead structure: barri
 constexpr std::uint8_t kBlock =
     16;  // no depth and next to a barrier: never grown into (barrier margin)
 
-// Runs f(0) and f(1), on two threads of OpenCV's pool when asked, else one after the other: the
-// same split either way, so the result does not depend on the thread count. cv::parallel_for_ takes
-// a std::function: a lambda capturing one pointer fits its small-object buffer, a wider capture
-// would be heap-allocated on every call.
-template <typename F>
-void two_tasks(int num_threads, const F& f) {
-  if (num_threads < 2) {
-    f(0);
-    f(1);
-    return;
-  }
-  const F* fp = &f;
-  cv::parallel_for_(
-      cv::Range(0, 2),
-      [fp](const cv::Range& r) {
-        for (int i = r.start; i < r.end; ++i) (*fp)(i);
-      },
-      2);
-}
+using detail::two_tasks;  // core/parallel.hpp: the same split whatever the thread count
 
 // Chroma (max - min of RGB) on 0..255 from HSV: C = S * V / 255.
 inline int chroma(const std::uint8_t* hsv) { return (hsv[1] * hsv[2] + 127) / 255; }
