@@ -6,7 +6,10 @@
 // tests/CMakeLists.txt as target-not-met (they keep their assertions and print their figures).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <cstdlib>
 #include <iostream>
 #include <string>
 #include <utility>
@@ -18,26 +21,53 @@
 namespace trav {
 namespace {
 
-ScanScore run_scene(const std::string& scene, const std::string& mode, int frames, bool outdoor) {
+// One line per truth bin that is not scored "within" or correct (the per-bin dumps the docs cite).
+void dump_bins(int frame, const VirtualScan& p, const VirtualScan& t) {
+  for (int i = 0; i < t.bins(); ++i) {
+    const int j = p.bin_of(t.centre_deg(i));
+    if (j < 0) continue;
+    const auto ui = static_cast<std::size_t>(i), uj = static_cast<std::size_t>(j);
+    const bool bad_body =
+        t.body[ui] <= 4.f &&
+        (p.unknown[uj] || std::fabs(p.body[uj] - t.body[ui]) > std::max(0.15f, 0.1f * t.body[ui]));
+    const bool bad_drop = t.dropoff[ui] <= 3.f;
+    if (!bad_body && !bad_drop && !std::getenv("TRAV_SCAN_ALL")) continue;
+    std::cout << "bin f" << frame << " b" << i << " deg " << t.centre_deg(i) << " unk "
+              << int(p.unknown[uj]) << " body " << p.body[uj] << " / " << t.body[ui] << " head "
+              << p.head[uj] << " / " << t.head[ui] << " drop " << p.dropoff[uj] << " / "
+              << t.dropoff[ui] << "\n";
+  }
+}
+
+ScanScore run_scene(const std::string& scene, const std::string& mode, int frames, bool outdoor,
+                    std::uint64_t seed = 7, bool dump = false) {
   SimOptions o;
   o.frames = frames;
-  o.seed = 7;
+  o.seed = seed;
   o.render_stereo = mode != "structure";
   SimSource src(scene, o);
   Pipeline::Params p = outdoor ? Pipeline::Params::outdoor() : Pipeline::Params::indoor();
   p.set_mode(mode);
+  if (const char* off = std::getenv("TRAV_SCAN_OFF")) {  // switch the blind-zone rules off
+    const std::string which(off);
+    if (which.find('e') != std::string::npos) p.obstacles.edge_min_points = 0;
+    if (which.find('m') != std::string::npos) p.obstacles.blind_memory_frames = 0;
+  }
   Pipeline pipeline(src.calibration(), p);
   ScanScore total;
   FrameSet f;
   long ok = 0;
+  int frame = 0;
   while (src.grab(f) == FrameSetSource::Grab::Ok) {
     const Pipeline::FrameResult& r = pipeline.process(f);
     ok += r.status == Status::Ok;
+    ++frame;
     if (f.gt_scan.bins() == 0) continue;
     total.add(score_scan(r.scan, f.gt_scan));
+    if (dump) dump_bins(frame, r.scan, f.gt_scan);
   }
-  std::cout << "scan " << scene << " " << mode << " ok " << ok << "/" << frames << " "
-            << total.to_json() << "\n";  // the figures the notes quote
+  std::cout << "scan " << scene << " " << mode << " seed " << seed << " ok " << ok << "/" << frames
+            << " " << total.to_json() << "\n";  // the figures the notes quote
   return total;
 }
 
@@ -99,6 +129,18 @@ TEST(PipelineHazards, FalseNearStructure) {
     ASSERT_GT(s.known_bins, 100);
     EXPECT_LE(s.false_near_rate(), 0.05);
   }
+}
+
+// Per-bin dump of one run (not run by default): TRAV_SCAN_SCENE, TRAV_SCAN_MODE, TRAV_SCAN_SEED,
+// TRAV_SCAN_FRAMES; run with --gtest_also_run_disabled_tests.
+TEST(PipelineHazards, DISABLED_DumpBins) {
+  auto env = [](const char* k, const char* d) {
+    const char* v = std::getenv(k);
+    return std::string(v ? v : d);
+  };
+  const std::string scene = env("TRAV_SCAN_SCENE", "hazard_room");
+  run_scene(scene, env("TRAV_SCAN_MODE", "structure"), std::stoi(env("TRAV_SCAN_FRAMES", "30")),
+            scene == "hazard_street", std::stoull(env("TRAV_SCAN_SEED", "7")), true);
 }
 
 TEST(PipelineHazards, DangerousErrorEveryScene) {

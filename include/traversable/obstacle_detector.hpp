@@ -56,6 +56,7 @@
 
 #include <Eigen/Core>
 #include <cstdint>
+#include <memory>
 #include <opencv2/core.hpp>
 #include <string>
 #include <vector>
@@ -97,6 +98,10 @@ class TRAV_EXPORT ObstacleDetector {
     /// the view at its range (or in the image's two lowest sample rows) may reach nearer out of
     /// view: the bin keeps the distance seen and is unknown
     float cut_margin_m = 0.1f;
+    /// [0, min_points]: a cell with at least this many body points beside an occupied cell of the
+    /// next bin (range within one cell) is occupied too: an object's edge that only clips a bin
+    /// (0: off)
+    int edge_min_points = 3;
     /// m, (0, 1): the ground falls away by more than this at a drop-off
     /// (DESIGN.md: 0.10)
     float dropoff_depth_m = 0.10f;
@@ -153,6 +158,15 @@ class TRAV_EXPORT ObstacleDetector {
     int memory_frames = 20;          ///< 0..300: frames a memorised obstacle is kept (0 disables)
     float memory_seen_far_m = 1.0f;  ///< m, [0, 40]: memorised only when once measured this far
     float memory_margin_m = 0.5f;    ///< m, [0, 5]: ...and last seen this close to its blind limit
+    /// 0..300: frames a standing body that vanished below the lower edge of the view (last seen
+    /// within memory_margin_m of the range where the view's edge passes above its top: d1 of its
+    /// bearing x (1 - top / h)) keeps its bins unknown. Without odometry its distance is anywhere
+    /// nearer; the bins must not read clear (a carton walked into the blind zone below the view):
+    /// 45 = 1.5 s, the time a 1 m/s walker takes to pass an object seen last at 1.5 m
+    int blind_memory_frames = 45;
+    /// 1..100: ...when it was measured in at least this many frames (a one-frame phantom is not
+    /// remembered)
+    int blind_memory_min_seen = 3;
     /// Write the grower barrier (standing obstacles' cells and the ground
     /// beyond drop-offs).
     bool write_barrier = true;
@@ -191,16 +205,11 @@ class TRAV_EXPORT ObstacleDetector {
     float yaw_change_deg = 0.f;    ///< deg: heading turned right since the previous frame (IMU)
   };
 
-  struct Cell {
-    std::int32_t n_body = 0, n_low = 0, n_head = 0, n_ground = 0, n_below = 0, n_exp = 0,
-                 n_meas = 0, n_cut = 0;
-    float r_body = 0, r_head_min = 0, r_head_max = 0;
-    float z_body_min = 0, z_body_max = 0, z_upper_min = 0;
-    float r_ground_max = 0, r_below_min = 0, z_below_min = 0;
-  };
   struct Track {
-    Obstacle last;          ///< last report (age_frames counts frames since measured)
-    bool seen_far = false;  ///< once measured at >= memory_seen_far_m
+    Obstacle last;            ///< last report (age_frames counts frames since measured)
+    bool seen_far = false;    ///< once measured at >= memory_seen_far_m
+    bool below_view = false;  ///< memorised because it went below the view (bins unknown)
+    int seen_frames = 0;      ///< frames it was measured in
     bool matched = false;
   };
   /// Caller-owned tracking state (one per stream); reset() forgets every track.
@@ -212,17 +221,18 @@ class TRAV_EXPORT ObstacleDetector {
       next_id = 1;
     }
   };
-  struct Workspace {
-    std::vector<Cell> cells;                ///< bins x range bins
-    std::vector<std::int32_t> sample_cell;  ///< per sample: cell of its ground position, -1 none
-    std::vector<float> sample_t;            ///< per sample without depth: depth of its ground point
-    std::vector<std::int32_t> reach_hist;   ///< camera depths of the measured samples, 0.05 m bins
-    std::vector<std::uint8_t> flags;        ///< per cell: occupied / head / barrier bits
-    std::vector<std::int16_t> label;        ///< per cell: component
-    std::vector<std::int32_t> stack;
-    std::vector<float> thr;          ///< per range bin and source: thresholds
-    std::vector<float> drop_bottom;  ///< per bin: depth of the fall (m, < 0)
-    std::vector<Obstacle> found;     ///< this frame's measured obstacles
+  /// Scratch buffers reused over frames: one per thread, caller-owned. Opaque (like
+  /// StereoMatcher::Workspace): the polar histogram's cells and per-sample buffers are the stage's
+  /// own layout, created on the first frame and reused (no allocation after warm-up).
+  struct TRAV_EXPORT Workspace {
+    struct Buffers;
+    Workspace();
+    ~Workspace();
+    Workspace(Workspace&&) noexcept;
+    Workspace& operator=(Workspace&&) noexcept;
+    Workspace(const Workspace&) = delete;
+    Workspace& operator=(const Workspace&) = delete;
+    std::unique_ptr<Buffers> buffers;  ///< created by the detector on first use
   };
   struct Result {
     Status status = Status::NotReady;

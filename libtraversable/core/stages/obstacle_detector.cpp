@@ -20,6 +20,35 @@
 #include "traversable/errors.hpp"
 
 namespace trav {
+
+// One histogram cell (bearing bin x range bin): counts per height band and the extremes the bin's
+// judgement needs.
+struct ObstacleCell {
+  std::int32_t n_body = 0, n_low = 0, n_head = 0, n_ground = 0, n_below = 0, n_exp = 0, n_meas = 0,
+               n_cut = 0;
+  float r_body = 0, r_head_min = 0, r_head_max = 0;
+  float z_body_min = 0, z_body_max = 0, z_upper_min = 0;
+  float r_ground_max = 0, r_below_min = 0, z_below_min = 0;
+};
+
+struct ObstacleDetector::Workspace::Buffers {
+  std::vector<ObstacleCell> cells;        // bins x range bins
+  std::vector<std::int32_t> sample_cell;  // per sample: cell of its ground position, -1 none
+  std::vector<float> sample_t;            // per sample without depth: depth of its ground point
+  std::vector<std::int32_t> reach_hist;   // camera depths of the measured samples, 0.05 m bins
+  std::vector<std::uint8_t> flags;        // per cell: occupied / head / barrier bits
+  std::vector<std::int16_t> label;        // per cell: component
+  std::vector<std::int32_t> stack;
+  std::vector<float> thr;          // per range bin and source: thresholds
+  std::vector<float> drop_bottom;  // per bin: depth of the fall (m, < 0)
+  std::vector<Obstacle> found;     // this frame's measured obstacles
+};
+
+ObstacleDetector::Workspace::Workspace() = default;
+ObstacleDetector::Workspace::~Workspace() = default;
+ObstacleDetector::Workspace::Workspace(Workspace&&) noexcept = default;
+ObstacleDetector::Workspace& ObstacleDetector::Workspace::operator=(Workspace&&) noexcept = default;
+
 namespace {
 
 constexpr detail::Check check{"ObstacleDetector::Params::"};
@@ -36,6 +65,7 @@ constexpr std::uint8_t kOcc = 1;       // enough body points
 constexpr std::uint8_t kHeadCand = 2;  // head-band points with free space below
 constexpr std::uint8_t kHead = 4;      // part of an overhang
 constexpr std::uint8_t kBar = 8;       // bars the grower
+constexpr std::uint8_t kEdge = 16;     // weak cell beside an occupied one (widen_edges)
 
 // Threshold table layout per (source, range bin).
 constexpr int kThrBody = 0, kThrGround = 1, kThrBelow = 2, kThrSupport = 3, kThrSigmaZ = 4,
@@ -111,6 +141,10 @@ std::vector<std::string> ObstacleDetector::Params::validate() const {
   check(pr, track_gate_m > 0.f && track_gate_m <= 5.f, "track_gate_m", track_gate_m, "in (0, 5]");
   check(pr, memory_frames >= 0 && memory_frames <= 300, "memory_frames", memory_frames,
         "in [0, 300]");
+  check(pr, blind_memory_frames >= 0 && blind_memory_frames <= 300, "blind_memory_frames",
+        blind_memory_frames, "in [0, 300]");
+  check(pr, blind_memory_min_seen >= 1 && blind_memory_min_seen <= 100, "blind_memory_min_seen",
+        blind_memory_min_seen, "in [1, 100]");
   check(pr, memory_seen_far_m >= 0.f && memory_seen_far_m <= 40.f, "memory_seen_far_m",
         memory_seen_far_m, "in [0, 40]");
   check(pr, memory_margin_m >= 0.f && memory_margin_m <= 5.f, "memory_margin_m", memory_margin_m,
@@ -118,6 +152,8 @@ std::vector<std::string> ObstacleDetector::Params::validate() const {
   check(pr, barrier_support_factor >= 1.f && barrier_support_factor <= 100.f,
         "barrier_support_factor", barrier_support_factor, "in [1, 100]");
   check(pr, cut_margin_m >= 0.f && cut_margin_m <= 1.f, "cut_margin_m", cut_margin_m, "in [0, 1]");
+  check(pr, edge_min_points >= 0 && edge_min_points <= min_points, "edge_min_points",
+        edge_min_points, "in [0, min_points]");
   check(pr, barrier_max_bottom_m >= 0.f && barrier_max_bottom_m <= 3.f, "barrier_max_bottom_m",
         barrier_max_bottom_m, "in [0, 3]");
   return pr;
@@ -144,13 +180,31 @@ void age_tracks(const ObstacleDetector::Params& P, const ObstacleDetector::Input
       const bool keep = P.memory_frames > 0 && t.seen_far &&
                         t.last.distance_m <= blind + P.memory_margin_m &&
                         t.last.age_frames < P.memory_frames;
-      if (!keep) {
+      // A low standing body that went below the lower edge of the view: the range at which the
+      // view's edge passes above its top is d1 (of its bearing) x (1 - top / h).
+      bool below = t.below_view;
+      if (!keep && !below && t.last.kind == HazardKind::Body && in.limits.known && in.plane &&
+          t.last.age_frames == 0 && t.seen_frames >= P.blind_memory_min_seen) {
+        const float h = in.plane->height_of(Eigen::Vector3f(0.f, 0.f, in.camera_height_m));
+        const float d1_b = EncodableSpace::ground_near_m(
+            in.K, {in.sensor_min_range_m, std::max(in.limits.d2_m, in.sensor_min_range_m + 0.01f)},
+            in.R_world_camera, h, t.last.bearing_deg);
+        const float d1 = d1_b < kInf ? d1_b : in.limits.d1_m;
+        const float r_view = d1 * (1.f - std::max(0.f, t.last.top_m) / std::max(h, 0.1f));
+        below = t.last.top_m < h && t.last.distance_m <= r_view + P.memory_margin_m;
+      }
+      const bool keep_below =
+          below && P.blind_memory_frames > 0 && t.last.age_frames < P.blind_memory_frames;
+      if (!keep && !keep_below) {
         tr[i] = tr.back();
         tr.pop_back();
         continue;
       }
+      t.below_view = !keep;
       ++t.last.age_frames;
-      t.last.distance_m = std::min(t.last.distance_m, blind);
+      if (keep) t.last.distance_m = std::min(t.last.distance_m, blind);
+    } else {
+      t.below_view = false;
     }
     ++i;
   }
@@ -187,14 +241,16 @@ void check_input(const ObstacleDetector::Input& in) {
 // intrinsics) and the steps of operator() over the workspace.
 class Frame {
  public:
-  using Cell = ObstacleDetector::Cell;
+  using Cell = ObstacleCell;
   Frame(const ObstacleDetector::Params& P, const ObstacleDetector::Input& in,
-        ObstacleDetector::Workspace& ws, ObstacleDetector::State& st, ObstacleDetector::Result& out,
-        int nb, int nk, float from_deg);
+        ObstacleDetector::Workspace::Buffers& ws, ObstacleDetector::State& st,
+        ObstacleDetector::Result& out, int nb, int nk, float from_deg);
 
   void build_thresholds();
   int sample_cloud();
   void expected_returns();
+  void flag_cells(int b);
+  void widen_edges();
   void judge_bin(int b);
   void find_objects();
   void find_dropoffs();
@@ -216,7 +272,6 @@ class Frame {
     return ws.thr[static_cast<std::size_t>((s * nk + k) * kThrN + which)];
   }
   bool add_point(Cell& cl, float hgt, float r, const float* t, int bottom_rows) const;
-  void flag_cells(int b);
   void nearest_body(int b, float& body, float& head, int& k_body) const;
   bool body_cut(int b, float body, float d1_b) const;
   void dropoff(int b, int k_body, float& drop, float& drop_bottom) const;
@@ -225,7 +280,7 @@ class Frame {
 
   const ObstacleDetector::Params& P;
   const ObstacleDetector::Input& in;
-  ObstacleDetector::Workspace& ws;
+  ObstacleDetector::Workspace::Buffers& ws;
   ObstacleDetector::State& st;
   ObstacleDetector::Result& out;
   const CameraIntrinsics& K;
@@ -242,7 +297,7 @@ class Frame {
 };
 
 Frame::Frame(const ObstacleDetector::Params& P_, const ObstacleDetector::Input& in_,
-             ObstacleDetector::Workspace& ws_, ObstacleDetector::State& st_,
+             ObstacleDetector::Workspace::Buffers& ws_, ObstacleDetector::State& st_,
              ObstacleDetector::Result& out_, int nb_, int nk_, float from_deg_)
     : P(P_),
       in(in_),
@@ -498,6 +553,31 @@ void Frame::flag_cells(int b) {
   }
 }
 
+// Hysteresis across bin edges: a cell with a few body points (edge_min_points, fewer than the
+// support) beside an occupied standing-body cell of the next bin at about the same range is
+// occupied too. The truth of a bin is the nearest point of anything in its wedge, so an object
+// whose edge only clips a bin (a carton's corner: 7 points where 22 are needed) is in that bin;
+// without this the bin reported the wall behind it (hazard_room, seed 7: 60 of 183 "farther" bins).
+// One pass from the cells occupied on their own, so it widens an object by one bin at most.
+void Frame::widen_edges() {
+  for (int b = 0; b < nb; ++b) {
+    const Cell* col = &ws.cells[static_cast<std::size_t>(b * nk)];
+    std::uint8_t* fl = &ws.flags[static_cast<std::size_t>(b * nk)];
+    for (int k = 0; k < k_d2; ++k) {
+      if ((fl[k] & kOcc) || col[k].n_body < P.edge_min_points || col[k].r_body > d2) continue;
+      bool beside = false;
+      for (int bb = std::max(0, b - 1); bb <= std::min(nb - 1, b + 1) && !beside; bb += 2) {
+        const std::uint8_t* f2 = &ws.flags[static_cast<std::size_t>(bb * nk)];
+        for (int j = std::max(0, k - 1); j <= std::min(k_d2 - 1, k + 1); ++j)
+          beside |= (f2[j] & kOcc) && !(f2[j] & (kHead | kEdge));
+      }
+      if (beside) fl[k] |= kEdge;
+    }
+  }
+  for (std::size_t i = 0; i < ncells; ++i)
+    if (ws.flags[i] & kEdge) ws.flags[i] = static_cast<std::uint8_t>((ws.flags[i] & ~kEdge) | kOcc);
+}
+
 // Bin b's nearest body and head, and the first standing (non-overhang) body cell k_body: the view
 // of the floor ends there.
 void Frame::nearest_body(int b, float& body, float& head, int& k_body) const {
@@ -649,7 +729,6 @@ void Frame::flag_barrier(int b, float drop) {
 
 // Per bin: occupied cells, overhangs, nearest body / head / drop-off, unknown.
 void Frame::judge_bin(int b) {
-  flag_cells(b);
   float body, head;
   int k_body;
   nearest_body(b, body, head, k_body);
@@ -793,12 +872,14 @@ void Frame::track() {
       o.id = t.last.id;
       t.last = o;
       t.matched = true;
+      ++t.seen_frames;
       t.seen_far |= o.distance_m >= P.memory_seen_far_m;
     } else if (st.tracks.size() < static_cast<std::size_t>(kMaxObstacles)) {
       o.id = st.next_id++;
       ObstacleDetector::Track t;
       t.last = o;
       t.matched = true;
+      t.seen_frames = 1;
       t.seen_far = o.distance_m >= P.memory_seen_far_m;
       st.tracks.push_back(t);
     } else {
@@ -816,8 +897,19 @@ void Frame::remember() {
     const int b0 = std::max(0, out.scan.bin_of(std::max(t.last.from_deg, out.scan.from_deg)));
     const float to = std::min(t.last.to_deg, out.scan.from_deg + out.scan.bin_deg * nb - 1e-3f);
     const int b1 = out.scan.bin_of(to);
-    for (int b = b0; b1 >= 0 && b <= b1; ++b) {
+    if (b1 < 0) continue;
+    // A body below the view drifts outwards in bearing while the wearer walks on (it passes
+    // beside them), into bins where it was never seen: every bin from its span to the edge of the
+    // view on its side is unknown (its own bins keep the distance last seen).
+    const int e0 = t.below_view && t.last.bearing_deg < 0.f ? 0 : b0;
+    const int e1 = t.below_view && t.last.bearing_deg >= 0.f ? nb - 1 : b1;
+    for (int b = e0; b <= e1; ++b) {
       const std::size_t i = static_cast<std::size_t>(b);
+      if (t.below_view) {
+        out.scan.unknown[i] = 1;  // somewhere nearer than last seen, below the view
+        if (b >= b0 && b <= b1) out.scan.body[i] = std::min(out.scan.body[i], t.last.distance_m);
+        continue;
+      }
       float& slot = t.last.kind == HazardKind::Dropoff ? out.scan.dropoff[i]
                     : t.last.kind == HazardKind::Head  ? out.scan.head[i]
                                                        : out.scan.body[i];
@@ -884,16 +976,19 @@ void ObstacleDetector::operator()(const Input& in, Workspace& ws, State& st, Res
     age_tracks(P, in, st);
     return;
   }
-  Frame f(P, in, ws, st, out, nb, nk, br.from_deg);
+  if (!ws.buffers) ws.buffers = std::make_unique<Workspace::Buffers>();
+  Frame f(P, in, *ws.buffers, st, out, nb, nk, br.from_deg);
   // 1. Thresholds per range bin; 2. the sample grid into cells; 3. expected returns.
   f.build_thresholds();
   const int valid = f.sample_cloud();
   out.valid_samples = valid;
   f.expected_returns();
   // 4. Each bearing bin judged.
-  ws.flags.resize(static_cast<std::size_t>(nb * nk));
-  std::fill(ws.flags.begin(), ws.flags.end(), std::uint8_t{0});
-  ws.drop_bottom.resize(static_cast<std::size_t>(nb));
+  ws.buffers->flags.resize(static_cast<std::size_t>(nb * nk));
+  std::fill(ws.buffers->flags.begin(), ws.buffers->flags.end(), std::uint8_t{0});
+  ws.buffers->drop_bottom.resize(static_cast<std::size_t>(nb));
+  for (int b = 0; b < nb; ++b) f.flag_cells(b);
+  if (P.edge_min_points > 0) f.widen_edges();
   for (int b = 0; b < nb; ++b) f.judge_bin(b);
   // 5. Objects, drop-offs, tracking and memory.
   f.find_objects();

@@ -1,0 +1,66 @@
+# Issue 10 s3 at the WAV level, through trav-run: the hazard channel's sound in --wav, judged against
+# the obstacles trav-run wrote to frames.jsonl for the same frames (sim:hazard_room: the hanging
+# sign ahead comes within the 3 m warning distance after ~0.6 s and nearer to 0.9 m). The Head ping
+# is MIDI note 96 (2093 Hz, default "beacon" profile), far above the path cues (220-880 Hz).
+#  - presence: the 2093 Hz band carries >= 10x the energy per frame while a head hazard is within
+#    3 m than while none is;
+#  - bearing by interaural level: while only the sign (|bearing| < 5 deg) sounds, |L - R| < 3 dB in
+#    that band;
+#  - urgency: the pings repeat faster nearer (interval 700 ms at 3 m to 140 ms at 0.5 m): see below.
+source "$(dirname "$0")/lib.sh"
+"$BIN/trav-run" -q --source "sim:hazard_room?frames=90" --wav room.wav --out room > out.txt
+check "the WAV is written" test -s room.wav
+sox room.wav -b 16 -e signed-integer room16.wav
+check "hazard sound present, centred, faster nearer" python3 - <<'PY'
+import json, math, struct, sys, wave
+fps, note_hz, warn = 30.0, 2093.0, 3.0
+heads = []  # per frame: the head/dropoff hazards within the warning distance
+for line in open("room/frames.jsonl"):
+    j = json.loads(line)
+    heads.append([(o["distance_m"], o["bearing_deg"]) for o in (j.get("obstacles") or [])
+                  if o["kind"] in ("head", "dropoff") and o["distance_m"] <= warn])
+w = wave.open("room16.wav")
+rate, n = w.getframerate(), w.getnframes()
+pcm = struct.unpack("<%dh" % (2 * n), w.readframes(n))
+hop = rate // 100  # 10 ms windows
+coef = 2.0 * math.cos(2.0 * math.pi * note_hz / rate)
+def goertzel(ch, a, b):
+    s1 = s2 = 0.0
+    for i in range(a, b):
+        s0 = pcm[2 * i + ch] + coef * s1 - s2
+        s2, s1 = s1, s0
+    return s1 * s1 + s2 * s2 - coef * s1 * s2
+env = [(goertzel(0, a, a + hop), goertzel(1, a, a + hop)) for a in range(0, n - hop, hop)]
+def frame_of(k):  # the video frame a 10 ms window belongs to
+    return min(len(heads) - 1, int(k * 0.01 * fps))
+on = [l + r for k, (l, r) in enumerate(env) if heads[frame_of(k)]]
+off = [l + r for k, (l, r) in enumerate(env) if not heads[frame_of(k)]]
+ok = True
+if not on or not off:
+    print("need frames with and without a hazard: %d / %d windows" % (len(on), len(off))); sys.exit(1)
+ratio = (sum(on) / len(on)) / max(1e-9, sum(off) / len(off))
+print("presence: band energy with / without a hazard = %.1f" % ratio)
+ok &= ratio >= 10.0
+# Bearing: windows where only a centred hazard sounds.
+L = sum(l for k, (l, r) in enumerate(env) if len(heads[frame_of(k)]) == 1 and abs(heads[frame_of(k)][0][1]) < 5)
+R = sum(r for k, (l, r) in enumerate(env) if len(heads[frame_of(k)]) == 1 and abs(heads[frame_of(k)][0][1]) < 5)
+ild = 10.0 * math.log10(max(L, 1e-9) / max(R, 1e-9))
+print("bearing: centred sign, L - R = %.2f dB" % ild)
+ok &= L > 0 and abs(ild) < 3.0
+# Urgency: every ping of the "beacon" profile has the same level (urgency is its rate alone), so
+# the band's energy per second is proportional to the ping rate. While only the sign sounds beyond
+# 2.2 m (~650 ms apart) against the frames where the nearest hazard is nearer than 1.4 m (the sign
+# at 1.3-0.9 m, ~290 ms apart, plus the open cabinet door at 2.8-2.9 m, ~650 ms apart: alone it
+# would add as much as the far sign): >= 2.5x needs the near sign to ping >= 1.5x faster.
+far_w = [l + r for k, (l, r) in enumerate(env)
+         if len(heads[frame_of(k)]) == 1 and heads[frame_of(k)][0][0] > 2.2]
+near_w = [l + r for k, (l, r) in enumerate(env)
+          if heads[frame_of(k)] and min(h[0] for h in heads[frame_of(k)]) < 1.4]
+if len(far_w) < 50 or len(near_w) < 50:
+    print("too few windows: %d far, %d near" % (len(far_w), len(near_w))); sys.exit(1)
+urg = (sum(near_w) / len(near_w)) / (sum(far_w) / len(far_w))
+print("urgency: band energy per second nearer than 1.4 m / beyond 2.2 m = %.2f" % urg)
+ok &= urg >= 2.5
+sys.exit(0 if ok else 1)
+PY
+finish
