@@ -531,6 +531,48 @@ TEST(ObstacleDetector, TracksKeepIdsAndMemoriseWhatGoesNearerThanTheMinimumRange
   EXPECT_TRUE(gone.obstacles.empty()) << "kept for memory_frames only";
 }
 
+// A carton 0.25 m tall approached from 2.6 m: nearer than d1 (1 - 0.25 / h) ~ 1.07 m straight ahead
+// it is below the lower edge of the view. Once nothing of it is measured, its bins and those
+// outwards to the edge of the view on its side must be unknown (it is somewhere nearer, unseen),
+// never clear. With the memory off the same frames read clear (the control). (While it is still
+// partly seen, its bins already below the view are not covered: docs/stages/obstacles.md.)
+TEST(ObstacleDetector, LowBoxGoingBelowTheViewKeepsItsBinsUnknown) {
+  for (const int memory : {45, 0}) {
+    SCOPED_TRACE(memory);
+    ObstacleDetector::Params p;
+    p.blind_memory_frames = memory;
+    p.memory_frames = 0;  // the minimum-range memory is not what is tested
+    Detect run(p);
+    const float x0 = 0.25f, x1 = 0.55f;  // ~6-12 deg right at 2.6 m
+    int vanished = 0, clear = 0, unknown = 0, seen_frames = 0;
+    for (int i = 0; i <= 22; ++i) {
+      const float d = 2.6f - 0.1f * static_cast<float>(i);
+      Scene s;
+      s.boxes.push_back({{x0, d, 0.f}, {x1, d + 0.3f, 0.25f}});
+      const auto& r = run(render(s));
+      const int b0 = r.scan.bin_of(std::atan2(x0, d) * 180.f / static_cast<float>(M_PI));
+      ASSERT_GE(b0, 0);
+      bool seen = false;  // measured this frame (memorised obstacles have age_frames > 0)
+      for (const Obstacle& o : r.obstacles) seen |= o.age_frames == 0;
+      seen_frames += seen;
+      if (seen) continue;
+      ++vanished;
+      for (int b = b0 + 1; b < r.scan.bins(); ++b) {  // its bins and outwards to the right edge
+        unknown += r.scan.unknown[b] != 0;
+        clear += r.scan.unknown[b] == 0;
+      }
+    }
+    ASSERT_GE(seen_frames, 5) << "the box is seen while far";
+    ASSERT_GT(vanished, 2) << "the box must go below the view in this walk";
+    if (memory > 0) {
+      EXPECT_EQ(clear, 0) << "a bin read clear after the box went below the view";
+      EXPECT_GT(unknown, 0);
+    } else {
+      EXPECT_GT(clear, 0) << "without the memory its bins read clear (the control)";
+    }
+  }
+}
+
 TEST(ObstacleDetector, ObjectVanishingFarAwayIsNotMemorised) {
   Detect run;
   Scene s;
@@ -560,6 +602,10 @@ TEST(ObstacleDetector, EveryParameterHasBothBounds) {
                "in [0, 3]");
   expect_range(b, &P::memory_frames, "memory_frames", 0, -1, 300, 301, "in [0, 300]");
   expect_range(b, &P::sample_step, "sample_step", 1, 0, 4, 5, "in [1, 4]");
+  expect_range(b, &P::blind_memory_frames, "blind_memory_frames", 0, -1, 300, 301, "in [0, 300]");
+  expect_range(b, &P::blind_memory_min_seen, "blind_memory_min_seen", 1, 0, 100, 101,
+               "in [1, 100]");
+  expect_range(b, &P::edge_min_points, "edge_min_points", 0, -1, 6, 7, "in [0, min_points]");
 }
 
 }  // namespace
