@@ -100,7 +100,8 @@ class TRAV_EXPORT ObstacleDetector {
     float cut_margin_m = 0.1f;
     /// [0, min_points]: a cell with at least this many body points beside an occupied cell of the
     /// next bin (range within one cell) is occupied too: an object's edge that only clips a bin
-    /// (0: off)
+    /// (0: off). Sensor depth only (Input::kind Depth): with stereo noise such points beside an
+    /// object are as often mismatches
     int edge_min_points = 3;
     /// m, (0, 1): the ground falls away by more than this at a drop-off
     /// (DESIGN.md: 0.10)

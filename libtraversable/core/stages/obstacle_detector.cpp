@@ -988,7 +988,10 @@ void ObstacleDetector::operator()(const Input& in, Workspace& ws, State& st, Res
   std::fill(ws.buffers->flags.begin(), ws.buffers->flags.end(), std::uint8_t{0});
   ws.buffers->drop_bottom.resize(static_cast<std::size_t>(nb));
   for (int b = 0; b < nb; ++b) f.flag_cells(b);
-  if (P.edge_min_points > 0) f.widen_edges();
+  // Sensor depth only: with stereo noise a few body points beside an object are as often
+  // mismatches (hazard_stairs dual, 12 frames: false near 0.14 -> 0.20 with it; hazard_room stereo
+  // 0 -> 0.02).
+  if (P.edge_min_points > 0 && in.kind == HazardSource::Depth) f.widen_edges();
   for (int b = 0; b < nb; ++b) f.judge_bin(b);
   // 5. Objects, drop-offs, tracking and memory.
   f.find_objects();
