@@ -345,6 +345,7 @@ int main(int argc, char** argv) {
     // Images are read first (a corrupt one stops the run before any work), then detected on two
     // threads (the app owns them; the detector is const and shared).
     std::map<std::string, std::vector<tc::ViewDetection>> views;
+    tc::RigImages images;  // kept for the board-plane refinement of the corners
     cv::setNumThreads(2);
     for (const auto& [role, f] : files) {
       std::vector<cv::Mat> imgs;
@@ -353,6 +354,7 @@ int main(int argc, char** argv) {
         cv::Mat img = cv::imread(p.string(), cv::IMREAD_GRAYSCALE);
         if (img.empty())
           throw trav::InputError(p.string() + ": cannot read the image (missing or corrupt)");
+        images[role][v] = img;
         imgs.push_back(img);
         names.push_back(v);
       }
@@ -366,7 +368,7 @@ int main(int argc, char** argv) {
       });
     }
 
-    const tc::RigResult rig = tc::calibrate_rig(views, rp);
+    const tc::RigResult rig = tc::calibrate_rig(views, rp, &images);
     warnings.insert(warnings.end(), rig.warnings.begin(), rig.warnings.end());
 
     // calib.yaml: through save_calibration (the library's writer) into a temporary file, checked by
@@ -473,8 +475,13 @@ int main(int argc, char** argv) {
         std::cout << role << ": " << r.used_views.size() << " views, RMS " << r.rms_px << " px, fx "
                   << r.intrinsics.fx << " fy " << r.intrinsics.fy << " cx " << r.intrinsics.cx
                   << " cy " << r.intrinsics.cy << ", coverage x " << r.coverage[0] << " y "
-                  << r.coverage[1] << " size " << r.coverage[2] << " skew " << r.coverage[3]
-                  << "\n";
+                  << r.coverage[1] << " size " << r.coverage[2] << " skew " << r.coverage[3];
+        const auto refined = rig.refinement_rms_px.find(role);
+        if (refined != rig.refinement_rms_px.end()) {
+          std::cout << " (RMS " << refined->second.front() << " px before the board-plane "
+                    << "refinement)";
+        }
+        std::cout << "\n";
       }
       const auto pair = [](const tc::PairResult& p) {
         std::cout << p.a << "-" << p.b << ": " << p.views.size() << " views, RMS " << p.rms_px

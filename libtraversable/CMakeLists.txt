@@ -2,6 +2,7 @@
 # Sources are listed explicitly: a file is in the library because someone put it here, not because it
 # happens to sit in the folder.
 set(TRAV_CORE_SOURCES
+  core/calib/board_refinement.cpp
   core/calib/corner_detector.cpp
   core/calib/imu_alignment.cpp
   core/calib/rig_calibration.cpp

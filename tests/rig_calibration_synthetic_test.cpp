@@ -22,7 +22,9 @@ namespace tc = trav::calibration;
 
 namespace {
 
-constexpr int kSuper = 2;  // supersampling per axis
+// Supersampling per axis: with 2 the area average leaves the corners 0.15-0.2 px from the truth
+// (aliasing of the edges), with 4 about 0.08 px after the board-plane refinement (8: 0.06).
+constexpr int kSuper = 4;
 const cv::Size kImage(640, 480);
 
 struct TrueCamera {
@@ -165,6 +167,7 @@ struct Rig {
   std::vector<TrueCamera> cams;
   std::vector<Pose> poses;
   std::map<std::string, std::vector<tc::ViewDetection>> views;
+  tc::RigImages images;              // by role and view name, for the board-plane refinement
   std::vector<std::string> partial;  // views where the board leaves the left image
   double detect_s = 0.0, render_s = 0.0, rays_s = 0.0;
 };
@@ -268,6 +271,8 @@ const Rig& rig() {
       for (const Pose& p : g.poses) imgs.push_back(render(c, p, noise));
       const auto t1 = std::chrono::steady_clock::now();
       std::vector<tc::ViewDetection>& out = g.views[c.role];
+      for (std::size_t k = 0; k < imgs.size(); ++k)
+        g.images[c.role][view_name(static_cast<int>(k))] = imgs[k];
       out.resize(imgs.size());
       cv::parallel_for_(cv::Range(0, static_cast<int>(imgs.size())), [&](const cv::Range& range) {
         for (int k = range.start; k < range.end; ++k)
@@ -299,7 +304,7 @@ const tc::RigResult& solved() {
       for (int i = 0; i < 3; ++i) a[i] += noise.gaussian(0.02);
       p.gravity.push_back({view_name(static_cast<int>(k)), a});
     }
-    return tc::calibrate_rig(rig().views, p);
+    return tc::calibrate_rig(rig().views, p, &rig().images);
   }();
   return r;
 }
@@ -466,6 +471,13 @@ TEST(RigCalibrationSynthetic, DetectsSolvesAndWritesTheRigCloseToTheTruth) {
   }
   const TrueCamera& R = rig().cams[1];
   EXPECT_NEAR(r.left_right.baseline_m(), cv::norm(R.t_cam_left), 0.001);
+  // The board-plane refinement halves the reprojection error (measured 0.154 -> 0.077 px).
+  for (const auto& [role, rms] : r.refinement_rms_px) {
+    std::printf("%s: RMS before the board-plane refinement %.3f px, after %zu rounds %.3f px\n",
+                role.c_str(), rms.front(), rms.size() - 1, rms.back());
+    EXPECT_LT(rms.back(), 0.7 * rms.front()) << role;
+  }
+  EXPECT_EQ(r.refinement_rms_px.size(), 3u);
   std::printf("stereo RMS %.3f px, epipolar %.3f px, baseline %.2f mm (true %.2f mm)\n",
               r.left_right.rms_px, r.left_right.epipolar_px, 1000 * r.left_right.baseline_m(),
               1000 * cv::norm(R.t_cam_left));
@@ -509,6 +521,95 @@ TEST(RigCalibrationSynthetic, MeetsTheIssueTargets) {
   const cv::Vec3d t_ir = I.t_cam_left - R_ir * R.t_cam_left;
   EXPECT_LT(cv::norm(r.right_ir->t - t_ir), 0.001);
   EXPECT_LT(angle_deg(r.right_ir->R, R_ir), 0.1);
+}
+
+// BoardPlaneRefiner with the true model: the corners land on the truth, a corner the detector put
+// 1.5 px off included. Six left views (tilted 25-40 deg, one blurred, one pushed into an image
+// corner where the distortion is strongest).
+TEST(BoardPlaneRefiner, WithTheTrueModelPutsCornersOnTheTruth) {
+  TrueCamera L{"left",
+               {520.0, 0, 322.3, 0, 519.2, 241.7, 0, 0, 1},
+               {-0.28, 0.09, 0.0008, -0.0005, -0.012},
+               cv::Matx33d::eye(),
+               {0, 0, 0},
+               {}};
+  build_rays(L);
+  trav::CameraIntrinsics K;
+  K.width = kImage.width;
+  K.height = kImage.height;
+  K.fx = L.K(0, 0);
+  K.fy = L.K(1, 1);
+  K.cx = L.K(0, 2);
+  K.cy = L.K(1, 2);
+  for (int i = 0; i < 5; ++i) K.dist[static_cast<std::size_t>(i)] = L.D[i];
+  tc::CornerDetector::Params dp;
+  dp.board = board();
+  const tc::CornerDetector detect(dp);
+  tc::BoardPlaneRefiner::Params rp;
+  rp.board = board();
+  const tc::BoardPlaneRefiner refine(rp);
+  const double bw = (board().inner_corners.width - 1) * board().square_m;
+  const double bh = (board().inner_corners.height - 1) * board().square_m;
+  cv::RNG noise(5);
+  double before2 = 0.0, after2 = 0.0;
+  int n = 0;
+  for (int k = 0; k < 6; ++k) {
+    Pose p;
+    if (k == 5) {
+      p = place_in_corner(L, rot(25.0, -20.0, 5.0), 1.1, 1, -1, 6.0);
+    } else {
+      p.R = rot(k % 2 ? 35.0 : -25.0, k < 2 ? 30.0 : -40.0, 8.0 * k);
+      const double z = 1.0 + 0.15 * k;
+      p.t = z * (L.K.inv() * cv::Vec3d(250.0 + 35.0 * k, 200.0 + 20.0 * k, 1.0)) -
+            p.R * cv::Vec3d(bw / 2, bh / 2, 0);
+      p.blurred = k == 3;
+    }
+    const cv::Mat img = render(L, p, noise);
+    tc::ViewDetection d = detect(img, view_name(k));
+    ASSERT_TRUE(d.found) << k;
+    cv::Vec3d rv;
+    cv::Rodrigues(p.R, rv);
+    std::vector<cv::Point2f> truth;
+    cv::projectPoints(board().object_points(), rv, p.t, L.K, L.D, truth);
+    // Three corners put 1.5 px off, as the detectors occasionally do on tilted views.
+    for (std::size_t i : {0u, 20u, 53u}) d.corners[i] += cv::Point2f(1.2f, -0.9f);
+    std::vector<cv::Point2f> c = d.corners;
+    EXPECT_EQ(refine(img, K, rv, p.t, c), static_cast<int>(c.size())) << k;
+    for (std::size_t i = 0; i < c.size(); ++i) {
+      before2 += std::pow(cv::norm(d.corners[i] - truth[i]), 2);
+      after2 += std::pow(cv::norm(c[i] - truth[i]), 2);
+      // Worst measured 0.23 px, on the boards tilted 30-40 deg (squares foreshortened to ~60 %).
+      EXPECT_LT(cv::norm(c[i] - truth[i]), 0.3) << "view " << k << " corner " << i;
+    }
+    n += static_cast<int>(c.size());
+  }
+  const double before = std::sqrt(before2 / n), after = std::sqrt(after2 / n);
+  std::printf("corners vs truth: detected %.3f px RMS, refined with the true model %.3f px\n",
+              before, after);
+  // Measured 0.074 px from 0.43 (the remainder: the 4x supersampled render's aliasing and noise).
+  EXPECT_LT(after, 0.09);
+  EXPECT_LT(after, 0.5 * before);
+}
+
+TEST(BoardPlaneRefiner, RefusesWhatItCannotRefine) {
+  tc::BoardPlaneRefiner::Params rp;
+  rp.board = board();
+  const tc::BoardPlaneRefiner refine(rp);
+  trav::CameraIntrinsics K;
+  K.width = 640;
+  K.height = 480;
+  K.fx = K.fy = 500;
+  K.cx = 320;
+  K.cy = 240;
+  std::vector<cv::Point2f> few(10);
+  const cv::Mat grey(480, 640, CV_8UC1, cv::Scalar(128));
+  EXPECT_THROW(refine(grey, K, {0, 0, 0}, {0, 0, 1}, few), trav::InputError);
+  std::vector<cv::Point2f> all(board().object_points().size());
+  EXPECT_THROW(refine(cv::Mat(480, 640, CV_16UC1), K, {0, 0, 0}, {0, 0, 1}, all), trav::InputError);
+  // A board that projects outside the image: nothing moves.
+  EXPECT_EQ(refine(grey, K, {0, 0, 0}, {5, 5, 1}, all), 0);
+  rp.max_move_px = 0.0;
+  EXPECT_THROW(tc::BoardPlaneRefiner{rp}, trav::ConfigError);
 }
 
 // calib.yaml carries the IR camera as the depth camera and round-trips.

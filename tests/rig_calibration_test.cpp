@@ -210,6 +210,42 @@ TEST(RigCalibrationReal, StereoPairGivesRmsBaselineAndARectificationTheLoaderAcc
   EXPECT_TRUE(rig.rejected.empty());
 }
 
+// With the images, calibrate_rig refines the corners on the board plane (BoardPlaneRefiner):
+// measured on this set left RMS 0.265 -> 0.200 px, right 0.281 -> 0.199 px, stereo RMS 0.214 px,
+// epipolar 0.113 px (3 rounds). The intrinsics stay within OpenCV's own result's 1 %.
+TEST(RigCalibrationReal, BoardPlaneRefinementLowersTheErrorOnRealViews) {
+  tc::RigImages images;
+  for (const char* cam : {"left", "right"}) {
+    for (const char* name : kViews) images[cam][name] = read_view(cam, name);
+  }
+  tc::RigParams p;
+  p.mono = mono_params(0);
+  const tc::RigResult plain = tc::calibrate_rig(real_views(), p);
+  const tc::RigResult rig = tc::calibrate_rig(real_views(), p, &images);
+  for (const char* cam : {"left", "right"}) {
+    const std::vector<double>& rms = rig.refinement_rms_px.at(cam);
+    ASSERT_EQ(rms.size(), 4u) << cam;
+    EXPECT_DOUBLE_EQ(rms.front(), plain.cameras.at(cam).rms_px) << cam;
+    EXPECT_LT(rig.cameras.at(cam).rms_px, 0.85 * rms.front()) << cam;
+    EXPECT_LT(rig.cameras.at(cam).rms_px, 0.23) << cam;
+  }
+  const trav::CameraIntrinsics& L = rig.cameras.at("left").intrinsics;
+  EXPECT_NEAR(L.fx, 535.916, 0.01 * 535.916);
+  EXPECT_NEAR(L.cx, 342.283, 0.01 * 342.283);
+  EXPECT_LT(rig.left_right.rms_px, 0.85 * plain.left_right.rms_px);
+  EXPECT_LT(rig.left_right.epipolar_px, plain.left_right.epipolar_px);
+  EXPECT_NEAR(rig.left_right.baseline_m(), plain.left_right.baseline_m(), 0.002);
+  // Without an image for one found view, that camera is left as detected, with a warning.
+  tc::RigImages partial = images;
+  partial["right"].erase("05");
+  const tc::RigResult half = tc::calibrate_rig(real_views(), p, &partial);
+  EXPECT_EQ(half.refinement_rms_px.count("right"), 0u);
+  EXPECT_EQ(half.refinement_rms_px.count("left"), 1u);
+  bool warned = false;
+  for (const std::string& w : half.warnings) warned |= w.find("right view 05: no image") == 0;
+  EXPECT_TRUE(warned);
+}
+
 // ---------------------------------------------------------------------------------------------
 // Bad input: a clear error naming the camera and the reason.
 

@@ -85,6 +85,39 @@ class TRAV_EXPORT CornerDetector {
   Params params_;
 };
 
+/// Model-based corner refinement (Datta, Kim & Kanade 2009, "Accurate camera calibration using
+/// iterative refinement of control points"): with a camera's intrinsics and a view's board pose
+/// from a first solve, each corner's neighbourhood is resampled as the board looks from the front
+/// (fronto-parallel and undistorted: straight edges at right angles), the corner is refined there
+/// with cornerSubPix and mapped back through the same model. Image-space refiners are biased by the
+/// board's tilt and the lens's curvature; this one is not, so a few rounds of solve -> refine ->
+/// solve reduce the corner error (on the rendered views of rig_calibration_synthetic_test from
+/// ~0.14 px to the figures in docs/calibration.md). calibrate_rig does it when given the images.
+class TRAV_EXPORT BoardPlaneRefiner {
+ public:
+  struct Params {
+    Board board;
+    /// px: a refined corner farther than this from the model's prediction keeps its detected
+    /// position (a poor pose or intrinsics), in (0, 5].
+    double max_move_px = 1.0;
+    /// cornerSubPix half window as a fraction of a square of the patch, in (0.1, 0.45]: the
+    /// window stays inside the four squares around the corner.
+    double window_fraction = 0.35;
+    std::vector<std::string> validate() const;
+  };
+  explicit BoardPlaneRefiner(Params params);
+  const Params& params() const { return params_; }
+  /// Refines `corners` (row by row, the board's order) of `image` (CV_8UC1 or CV_8UC3) seen with
+  /// intrinsics `K` and board -> camera pose (rvec, tvec). Returns how many corners moved; those
+  /// whose patch leaves the image keep their position. Throws InputError for another image type
+  /// or a corner count that is not the board's.
+  int operator()(const cv::Mat& image, const CameraIntrinsics& K, const cv::Vec3d& rvec,
+                 const cv::Vec3d& tvec, std::vector<cv::Point2f>& corners) const;
+
+ private:
+  Params params_;
+};
+
 /// Coverage of a set of kept views, ROS camera_calibration's rule: a view is kept only if the L1
 /// distance of its ViewParams to every kept view's exceeds `min_distance`; progress per parameter
 /// is (max - min) / range with ranges x 0.7, y 0.7, size 0.4, skew 0.5 (size and skew measured from
@@ -256,8 +289,15 @@ struct RigParams {
   /// frame; without them it is written as identity and reported as not observed.
   std::vector<GravityReading> gravity;
   ImuAlignmentParams imu;
+  /// Rounds of solve -> BoardPlaneRefiner -> solve per camera when calibrate_rig is given the
+  /// images, in [0, 10]; 0 = the detectors' corners as they are.
+  int refine_rounds = 3;
   std::vector<std::string> validate() const;
 };
+
+/// Images by camera role and view name (the ViewDetection::view of their detections), for the
+/// board-plane refinement.
+using RigImages = std::map<std::string, std::map<std::string, cv::Mat>>;
 struct RigResult {
   std::map<std::string, MonoCalibrator::Result> cameras;  ///< by role
   PairResult left_right;
@@ -266,13 +306,19 @@ struct RigResult {
       imu;  ///< R_camera_imu there is the raw left camera's; calib's is colour's
   std::vector<Rejection> rejected;  ///< outliers and views without a board
   std::vector<std::string> warnings;
+  /// Per refined camera: the RMS reprojection error (px) of its solve before the board-plane
+  /// refinement, then after each round.
+  std::map<std::string, std::vector<double>> refinement_rms_px;
   Calibration calib;  ///< what calib.yaml holds; passes trav::validate
 };
 /// `views` by role ("left", "right" required; "ir", "color" optional). Mono solves, then
 /// left-right, left-ir, right-ir and left-color with fixed intrinsics, then cv::stereoRectify
 /// (CALIB_ZERO_DISPARITY, alpha 0: the call the pipeline's StereoRectifier makes) for the
-/// rectified keys. Throws InputError / ConfigError naming the camera and the reason.
+/// rectified keys. With `images` (every found view of a camera, else that camera is not
+/// refined), each camera's corners are refined on the board plane (BoardPlaneRefiner,
+/// RigParams::refine_rounds) before the pairs are solved. Throws InputError / ConfigError naming
+/// the camera and the reason.
 TRAV_EXPORT RigResult calibrate_rig(const std::map<std::string, std::vector<ViewDetection>>& views,
-                                    const RigParams& params);
+                                    const RigParams& params, const RigImages* images = nullptr);
 
 }  // namespace trav::calibration

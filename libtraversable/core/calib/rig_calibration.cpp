@@ -299,29 +299,82 @@ std::vector<std::string> RigParams::validate() const {
   if (!(camera_height > 0.0 && camera_height <= 3.0))
     p.push_back(kv("RigParams::camera_height", camera_height) + ": must be in (0, 3] m");
   for (const std::string& q : imu.validate()) p.push_back("RigParams::imu." + q);
+  if (refine_rounds < 0 || refine_rounds > 10)
+    p.push_back(kv("RigParams::refine_rounds", refine_rounds) + ": must be in [0, 10]");
   return p;
 }
 
-RigResult calibrate_rig(const std::map<std::string, std::vector<ViewDetection>>& views,
-                        const RigParams& params) {
+namespace {
+
+// The images of every found view of `v`, or why the camera cannot be refined.
+std::string missing_image(const std::string& role, const std::vector<ViewDetection>& v,
+                          const RigImages& images) {
+  const auto cam = images.find(role);
+  if (cam == images.end()) return role + ": no images given";
+  for (const ViewDetection& d : v) {
+    if (!d.found) continue;
+    const auto img = cam->second.find(d.view);
+    if (img == cam->second.end()) return role + " view " + d.view + ": no image given";
+    if (img->second.size() != d.image_size) {
+      return role + " view " + d.view + ": the image's size is not the detection's";
+    }
+  }
+  return "";
+}
+
+// Rounds of BoardPlaneRefiner over the views the last solve used (their poses), each followed by
+// a new solve (with its own outlier rejection); `r` ends as the last solve.
+void refine_camera(const std::string& role, const MonoCalibrator& mono, int rounds,
+                   const std::map<std::string, cv::Mat>& images, std::vector<ViewDetection>& v,
+                   MonoCalibrator::Result& r, std::vector<double>& rms) {
+  BoardPlaneRefiner::Params rp;
+  rp.board = mono.params().board;
+  const BoardPlaneRefiner refine(rp);
+  rms.push_back(r.rms_px);
+  for (int round = 0; round < rounds; ++round) {
+    for (std::size_t i = 0; i < r.used_views.size(); ++i) {
+      const auto d = std::find_if(
+          v.begin(), v.end(), [&](const ViewDetection& x) { return x.view == r.used_views[i]; });
+      refine(images.at(d->view), r.intrinsics, r.rvecs[i], r.tvecs[i], d->corners);
+    }
+    r = mono(role, v);
+    rms.push_back(r.rms_px);
+  }
+}
+
+}  // namespace
+
+RigResult calibrate_rig(const std::map<std::string, std::vector<ViewDetection>>& given,
+                        const RigParams& params, const RigImages* images) {
   throw_if_problems("calibrate_rig", params.validate());
-  for (const auto& [role, v] : views) {
+  for (const auto& [role, v] : given) {
     if (role != "left" && role != "right" && role != "ir" && role != "color") {
       throw ConfigError("calibrate_rig: unknown camera role \"" + role +
                         "\" (left, right, ir, color)");
     }
   }
-  if (views.count("left") == 0 || views.count("right") == 0) {
+  if (given.count("left") == 0 || given.count("right") == 0) {
     throw ConfigError("calibrate_rig: the left and the right camera are required");
   }
   RigResult out;
   const MonoCalibrator mono(params.mono);
-  for (const auto& [role, v] : views) {
+  // The refinement moves corners: the pairs are solved on the refined ones.
+  std::map<std::string, std::vector<ViewDetection>> views = given;
+  for (auto& [role, v] : views) {
     for (const ViewDetection& d : v) {
       if (!d.found) out.rejected.push_back({role, d.view, d.reason});
       if (d.found && d.blurred) out.warnings.push_back(role + " view " + d.view + ": " + d.reason);
     }
     MonoCalibrator::Result r = mono(role, v);
+    if (images != nullptr && params.refine_rounds > 0) {
+      const std::string why = missing_image(role, v, *images);
+      if (why.empty()) {
+        refine_camera(role, mono, params.refine_rounds, images->at(role), v, r,
+                      out.refinement_rms_px[role]);
+      } else {
+        out.warnings.push_back(why + " (its corners are not refined on the board plane)");
+      }
+    }
     out.rejected.insert(out.rejected.end(), r.rejected.begin(), r.rejected.end());
     out.cameras.emplace(role, std::move(r));
   }
