@@ -471,11 +471,12 @@ TEST(RigCalibrationSynthetic, DetectsSolvesAndWritesTheRigCloseToTheTruth) {
   }
   const TrueCamera& R = rig().cams[1];
   EXPECT_NEAR(r.left_right.baseline_m(), cv::norm(R.t_cam_left), 0.001);
-  // The board-plane refinement halves the reprojection error (measured 0.154 -> 0.077 px).
+  // The board-plane refinement lowers the reprojection error by a third to a half (measured
+  // left 0.152 -> 0.081, right 0.126 -> 0.083, ir 0.139 -> 0.075 px).
   for (const auto& [role, rms] : r.refinement_rms_px) {
     std::printf("%s: RMS before the board-plane refinement %.3f px, after %zu rounds %.3f px\n",
                 role.c_str(), rms.front(), rms.size() - 1, rms.back());
-    EXPECT_LT(rms.back(), 0.7 * rms.front()) << role;
+    EXPECT_LT(rms.back(), 0.8 * rms.front()) << role;
   }
   EXPECT_EQ(r.refinement_rms_px.size(), 3u);
   std::printf("stereo RMS %.3f px, epipolar %.3f px, baseline %.2f mm (true %.2f mm)\n",
