@@ -2,8 +2,10 @@
 //  - corner detection per image: ours (findChessboardCornersSB + classic fallback, canonical order,
 //    sharpness) beside the peers findChessboardCornersSB alone and OpenCV's calibration-sample path
 //    (findChessboardCorners + 11x11 cornerSubPix);
-//  - a 40-view stereo calibration end to end (80 detections, 2 mono solves with rejection, the
-//    stereo solve, rectification), the 13 real pairs repeated as 40 views.
+//  - a view with part of the board in it (nothing found: the cost of a miss);
+//  - a 40-view stereo calibration end to end (80 detections, 2 mono solves with rejection and
+//    three rounds of board-plane refinement, the stereo solve, rectification), the 13 real pairs
+//    repeated as 40 views.
 // Data folder: TRAV_DATA_DIR from the environment, else ../shared/data beside the source tree.
 #include <cstdlib>
 #include <map>
@@ -65,6 +67,28 @@ void BM_CornerDetect_Ours(benchmark::State& state) {
 }
 BENCHMARK(BM_CornerDetect_Ours)->Unit(benchmark::kMillisecond);
 
+// A view with part of the board in it (each real view with the right 45 % painted grey): no
+// board is found, after SB and the classic fallback have both tried. The classic detector with
+// adaptive threshold *and* image normalisation spent 4-5 s of CPU on such views.
+void BM_CornerDetect_Ours_PartBoard(benchmark::State& state) {
+  tc::CornerDetector::Params p;
+  p.board = board();
+  const tc::CornerDetector detect(p);
+  std::vector<cv::Mat> cut;
+  for (const cv::Mat& m : images().at("left")) {
+    cv::Mat c = m.clone();
+    c(cv::Rect(c.cols * 55 / 100, 0, c.cols - c.cols * 55 / 100, c.rows)).setTo(128);
+    cut.push_back(c);
+  }
+  std::size_t i = 0;
+  for (auto _ : state) {
+    tc::ViewDetection d = detect(cut[i++ % cut.size()], "v");
+    if (d.found) state.SkipWithError("a board was found in a view with part of one");
+    benchmark::DoNotOptimize(d.corners.data());
+  }
+}
+BENCHMARK(BM_CornerDetect_Ours_PartBoard)->Unit(benchmark::kMillisecond);
+
 void BM_CornerDetect_PeerSB(benchmark::State& state) {
   const auto& imgs = images().at("left");
   std::size_t i = 0;
@@ -100,13 +124,15 @@ void BM_StereoCalibration40Views(benchmark::State& state) {
   rp.mono.board = board();
   for (auto _ : state) {
     std::map<std::string, std::vector<tc::ViewDetection>> views;
+    tc::RigImages by_name;  // what trav-calibrate passes: the board-plane refinement runs
     for (const auto& [cam, imgs] : images()) {
       for (int k = 0; k < 40; ++k) {
-        views[cam].push_back(
-            detect(imgs[static_cast<std::size_t>(k) % imgs.size()], std::to_string(k)));
+        const cv::Mat& img = imgs[static_cast<std::size_t>(k) % imgs.size()];
+        views[cam].push_back(detect(img, std::to_string(k)));
+        by_name[cam][std::to_string(k)] = img;
       }
     }
-    const tc::RigResult r = tc::calibrate_rig(views, rp);
+    const tc::RigResult r = tc::calibrate_rig(views, rp, &by_name);
     benchmark::DoNotOptimize(r.left_right.rms_px);
   }
 }

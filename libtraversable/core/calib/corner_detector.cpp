@@ -195,7 +195,11 @@ ViewDetection CornerDetector::operator()(const cv::Mat& image, const std::string
   }
   if (d.method.empty() && params_.classic_fallback) {
     corners.clear();
-    const int flags = cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE;
+    // Adaptive threshold without CALIB_CB_NORMALIZE_IMAGE: together they cost 4-5 s of CPU on a
+    // 640x480 view with part of a board in it before failing (rendered views; FAST_CHECK does not
+    // stop it, the partial board passes the check), adaptive alone ~0.2 s; both find every board
+    // of OpenCV's sample set.
+    const int flags = cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_FAST_CHECK;
     if (cv::findChessboardCorners(grey, n, corners, flags) &&
         corners.size() == static_cast<std::size_t>(n.area())) {
       const int w = params_.subpix_half_window_px;
