@@ -1,8 +1,7 @@
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 set(TRAV_APP_COMMON
-  common/live_app.cpp
-  common/run_output.cpp)
+  common/live_app.cpp)
 add_library(trav_app_common STATIC ${TRAV_APP_COMMON})
 target_include_directories(trav_app_common PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(trav_app_common PUBLIC trav::traversable ${OpenCV_LIBS} CLI11::CLI11 nlohmann_json::nlohmann_json)

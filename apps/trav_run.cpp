@@ -4,7 +4,6 @@
 // With no arguments it runs the built-in simulator scene and prints where the results went.
 #include <unistd.h>
 
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -12,27 +11,22 @@
 #include <iostream>
 #include <memory>
 #include <optional>
-#include <thread>
 
 #include <CLI/CLI.hpp>
 
 #include "common/live_app.hpp"
-#include "common/run_output.hpp"
 #include "common/stderr_log.hpp"
 #include "traversable/errors.hpp"
-#include "traversable/evaluation.hpp"
 #include "traversable/frame_set_source.hpp"
 #include "traversable/pipeline.hpp"
-#include "traversable/recording.hpp"
-#include "traversable/scenario_pipeline.hpp"
-#include "traversable/tum_source.hpp"
+#include "traversable/run_loop.hpp"
+#include "traversable/run_outputs.hpp"
+#include "traversable/run_pipeline.hpp"
 #ifdef TRAV_HAVE_AUDIO
-#include "traversable/audio_renderer.hpp"
+#include "traversable/audio_out.hpp"
 #endif
 
 namespace {
-
-using Clock = std::chrono::steady_clock;
 
 void progress(std::size_t done, std::optional<std::size_t> total) {
   if (!total || *total == 0) {
@@ -165,7 +159,7 @@ int main(int argc, char** argv) {
     } else if (out_dir.empty()) {
       bad = "--out: must name a folder (an empty name would write into the current one)";
     } else {
-      bad = trav::app::overwrite_problem(out_dir, {config, calib}, wav_path, record_dir);
+      bad = trav::overwrite_problem(out_dir, {config, calib}, wav_path, record_dir);
     }
     if (!bad.empty()) {
       std::fprintf(stderr, "trav-run: error: %s\n", bad.c_str());
@@ -218,160 +212,63 @@ int main(int argc, char** argv) {
     ctx.calib = calib;
     ctx.log = &log;
     std::unique_ptr<trav::FrameSetSource> src = trav::app::sources().open_playback(uri, ctx);
-    trav::Pipeline::Params params;
+    trav::RunPipeline::Params pp;
     if (!config.empty()) {
-      params = trav::load_pipeline_params(config);
+      pp.base = trav::load_pipeline_params(config);
     } else {
-      params = outdoor ? trav::Pipeline::Params::outdoor() : trav::Pipeline::Params::indoor();
+      pp.base = outdoor ? trav::Pipeline::Params::outdoor() : trav::Pipeline::Params::indoor();
     }
     // params.yaml decides the mode unless the command line names one.
     if (!auto_mode && (config.empty() || app.count("--mode") > 0)) {
-      params.set_mode(mode, outdoor && uri.find("passive=1") != std::string::npos);
+      pp.base.set_mode(mode, outdoor && uri.find("passive=1") != std::string::npos);
     }
-    if (!matcher.empty()) trav::from_string(matcher, params.matcher);  // CLI checked the name
+    if (!matcher.empty()) trav::from_string(matcher, pp.base.matcher);  // CLI checked the name
     // --preset auto (without a params.yaml) and --mode auto: the ScenarioSelector decides from the
     // data and the calibration's rig.environment / stereo.kind; an explicit flag wins.
-    const bool auto_preset = preset == "auto" && config.empty();
-    std::unique_ptr<trav::ScenarioPipeline> scenario_pipeline;
-    std::unique_ptr<trav::Pipeline> fixed_pipeline;
-    if (auto_preset || auto_mode) {
-      trav::ScenarioPipeline::Params sp;
-      sp.base = params;
-      sp.set_preset = auto_preset;
-      trav::ScenarioSelector::Hints hints =
-          trav::ScenarioSelector::Hints::from_calibration(src->calibration());
-      if (preset != "auto") {
-        hints.env = preset == "outdoor" ? trav::SceneEnv::Outdoor : trav::SceneEnv::Indoor;
-        hints.env_source = "--preset";
-      }
-      if (!auto_mode) hints.mode = mode;  // --preset auto alone: the environment only
-      sp.matcher = matcher;
-      scenario_pipeline =
-          std::make_unique<trav::ScenarioPipeline>(src->calibration(), sp, hints, &log);
-    } else {
-      fixed_pipeline = std::make_unique<trav::Pipeline>(src->calibration(), params, &log);
+    pp.auto_preset = preset == "auto" && config.empty();
+    pp.auto_mode = auto_mode;
+    pp.matcher = matcher;
+    pp.hints = trav::ScenarioSelector::Hints::from_calibration(src->calibration());
+    if (preset != "auto") {
+      pp.hints.env = preset == "outdoor" ? trav::SceneEnv::Outdoor : trav::SceneEnv::Indoor;
+      pp.hints.env_source = "--preset";
     }
-    trav::app::RunOutputs outputs(out_dir, overlay, src->calibration().color, params, dump_depth);
-    std::unique_ptr<trav::RecordingWriter> recorder;
-    if (!record_dir.empty()) {
-      recorder = std::make_unique<trav::RecordingWriter>(record_dir, src->calibration());
-    }
+    if (!auto_mode) pp.hints.mode = mode;  // --preset auto alone: the environment only
+    trav::RunPipeline pipeline(src->calibration(), pp, &log);
 
+    trav::RunLoop::Params lp;
+    lp.outputs.dir = out_dir;
+    lp.outputs.overlay = overlay;
+    lp.outputs.dump_depth = dump_depth;
+    lp.record_dir = record_dir;
+    if (max_frames > 0) lp.max_frames = static_cast<std::size_t>(max_frames);
+    lp.realtime = realtime;
+    if (start_index >= 0) lp.start_index = static_cast<std::size_t>(start_index);
+    if (start_stamp >= 0.0) lp.start_stamp_s = start_stamp;
+    std::unique_ptr<trav::CueSink> audio;
 #ifdef TRAV_HAVE_AUDIO
-    // Offline audio: the audio timeline follows the frame stamps, so a recording sounds as it
-    // happened.
-    std::unique_ptr<trav::AudioRenderer> audio;
-    std::unique_ptr<trav::WavFileSink> wav;
-    std::vector<float> audio_buf;
-    trav::Timestamp last_audio_stamp = 0;
     if (!wav_path.empty()) {
-      // The instrument profile follows the sonifier's sector count (1..7); any other count is
-      // refused here, before the first frame, with the reason.
       try {
-        audio = std::make_unique<trav::AudioRenderer>(
-            trav::AudioRenderer::Params::for_sectors(params.sonify.sectors));
+        audio = std::make_unique<trav::OfflineAudio>(wav_path, pp.base.sonify.sectors);
       } catch (const trav::ConfigError& e) {
-        throw trav::ConfigError("--wav with sonify.sectors = " +
-                                std::to_string(params.sonify.sectors) + ": " + e.what());
+        throw trav::ConfigError(std::string("--wav with ") + e.what());
       }
-      wav = std::make_unique<trav::WavFileSink>(wav_path, audio->sample_rate_hz());
     }
 #endif
-    if (start_index >= 0 && !src->seek(static_cast<std::size_t>(start_index))) {
-      throw trav::ConfigError("--start-index " + std::to_string(start_index) + ": " +
-                              src->describe() +
-                              " cannot seek there (not seekable or out of range)");
-    }
-    if (start_stamp >= 0.0) {
-      const trav::Timestamp t = trav::from_seconds(start_stamp);
-      if (!src->seek_stamp(t)) {
-        throw trav::ConfigError("--start-stamp " + std::to_string(start_stamp) + ": " +
-                                src->describe() +
-                                " has no frame at or after it, or cannot seek by stamp");
-      }
-    }
-    // --realtime: frame k is processed no earlier than its stamp's offset from the first frame.
-    bool paced = false;
-    trav::Timestamp first_stamp = 0;
-    Clock::time_point first_wall{};
-    const std::optional<std::size_t> size = src->size();
-    std::optional<std::size_t> total = size;
-    if (max_frames > 0 && (!total || *total > static_cast<std::size_t>(max_frames))) {
-      total = static_cast<std::size_t>(max_frames);
-    }
-    const bool show_progress = !quiet && isatty(STDERR_FILENO);
-    trav::FrameSet frame;
-    std::size_t done = 0;
-    const auto t_run = Clock::now();
-    while (!total || done < *total) {
-      const auto t0 = Clock::now();
-      const trav::FrameSetSource::Grab g = src->grab(frame);
-      const double sync_ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-      if (g == trav::FrameSetSource::Grab::End) break;
-      if (realtime && g == trav::FrameSetSource::Grab::Ok) {
-        if (!paced) {
-          paced = true;
-          first_stamp = frame.stamp;
-          first_wall = Clock::now();
-        }
-        std::this_thread::sleep_until(first_wall +
-                                      std::chrono::nanoseconds(frame.stamp - first_stamp));
-      }
-      if (g == trav::FrameSetSource::Grab::FrameError) {
-        log_to(
-            &log, trav::LogLevel::Warn, "trav-run",
-            "frame " + std::to_string(frame.index) + " (" + frame.stamp_str + "): " + frame.error);
-        if (frame.error.empty()) frame.error = "frame could not be read";
-      } else if (recorder) {
-        recorder->write(frame);
-      }
-      const trav::Pipeline::FrameResult& r =
-          scenario_pipeline ? scenario_pipeline->process(frame) : fixed_pipeline->process(frame);
-      if (scenario_pipeline) {
-        const trav::ScenarioSelector::Result& sc = scenario_pipeline->scenario();
-        outputs.set_scenario(trav::to_json(sc.scenario, sc.why), sc.switched);
-      }
-      outputs.add(frame, r, sync_ms);
-#ifdef TRAV_HAVE_AUDIO
-      if (audio) {
-        // No data (the frame could not be read) sounds different from unknown (read, but not
-        // judgeable: an IMU stall gives Unknown cues, as in the live path; docs/live_run.md).
-        const bool no_data = r.status == trav::Status::BadFrame;
-        audio->update(r.cues, no_data);
-        audio->update_hazards(
-            r.obstacles);  // overhangs and drop-offs (none unless the frame is Ok)
-        const double dt = last_audio_stamp == 0 || frame.stamp <= last_audio_stamp
-                              ? 1.0 / 30.0
-                              : std::min(0.5, trav::to_seconds(frame.stamp - last_audio_stamp));
-        last_audio_stamp = frame.stamp;
-        const auto n = static_cast<std::size_t>(dt * audio->sample_rate_hz() + 0.5);
-        audio_buf.resize(2 * n);
-        audio->render(audio_buf.data(), n);
-        wav->write(audio_buf.data(), n);
-      }
-#endif
-      ++done;
-      if (show_progress) progress(done, total);
-    }
-    if (show_progress) std::fprintf(stderr, "\n");
-    if (recorder) recorder->close();
-#ifdef TRAV_HAVE_AUDIO
-    if (wav) wav->close();
-#endif
-    const double wall_s = std::chrono::duration<double>(Clock::now() - t_run).count();
+    trav::RunLoop loop(lp, pipeline, audio.get(), &log);
+    trav::RunLoop::Hooks hooks;
+    if (!quiet && isatty(STDERR_FILENO)) hooks.progress = progress;
+    const trav::RunLoop::Result res = loop.run(*src, hooks);
+    if (hooks.progress) std::fprintf(stderr, "\n");
 
-    // A scenario run's effective parameters are those of the last frame's scenario; frames.jsonl
-    // says which scenario each frame had.
-    if (scenario_pipeline) outputs.save_params(scenario_pipeline->pipeline_params());
-    outputs.write_summary(src->describe(), wall_s);
-    const trav::app::RunStats& stats = outputs.stats();
+    const trav::RunStats& stats = loop.outputs().stats();
     std::cout << "trav-run: " << src->describe() << "\n"
-              << stats.to_text(wall_s) << outputs.truth_text();
+              << stats.to_text(res.wall_s) << loop.outputs().truth_text();
     std::cout << "results: " << std::filesystem::absolute(out_dir).string()
               << " (masks/, frames.jsonl, summary.json" << (overlay ? ", overlay/" : "") << ")\n";
     if (!wav_path.empty())
       std::cout << "audio: " << std::filesystem::absolute(wav_path).string() << "\n";
-    if (recorder)
+    if (!record_dir.empty())
       std::cout << "recording: " << std::filesystem::absolute(record_dir).string() << "\n";
     if (stats.frames() == 0) {
       std::cerr << "trav-run: error: " << src->describe() << " delivered no frames\n";

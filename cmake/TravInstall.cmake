@@ -17,7 +17,7 @@ install(TARGETS ${TRAV_INSTALL_TARGETS}
 # Headers per target: an install without trav::hw or trav::audio has no header that includes their
 # missing export header (hw_export.hpp / audio_export.hpp) or their private dependencies.
 set(TRAV_HW_HEADERS camera_backends.hpp hw_sources.hpp imu_backends.hpp openni2_backend.hpp uvc_stereo.hpp)
-set(TRAV_AUDIO_HEADERS audio_renderer.hpp)
+set(TRAV_AUDIO_HEADERS audio_out.hpp audio_renderer.hpp)
 set(TRAV_PCL_HEADERS pcl_interop.hpp)
 # Listed explicitly, like the sources; configuring fails if a public header is in no list (it would
 # silently be missing from every install).
@@ -28,6 +28,7 @@ set(TRAV_CORE_HEADERS
   depth_disparity_fusion.hpp
   depth_enhancer.hpp
   depth_registration.hpp
+  cue_sink.hpp
   direction_sonifier.hpp
   door_detector.hpp
   driver.hpp
@@ -46,6 +47,9 @@ set(TRAV_CORE_HEADERS
   plane_segmenter.hpp
   recording.hpp
   rig_calibration.hpp
+  run_loop.hpp
+  run_outputs.hpp
+  run_pipeline.hpp
   scenario_hints.hpp
   scenario_pipeline.hpp
   scenario_selector.hpp

@@ -25,6 +25,10 @@ set(TRAV_CORE_SOURCES
   core/pipeline/params_io.cpp
   core/pipeline/pipeline.cpp
   core/pipeline/scenario_pipeline.cpp
+  core/run/run_loop.cpp
+  core/run/run_outputs.cpp
+  core/run/run_overlay.cpp
+  core/run/run_pipeline.cpp
   core/sim/sim_render.cpp
   core/sim/sim_scenes.cpp
   core/sim/sim_truth.cpp
@@ -67,9 +71,13 @@ target_include_directories(traversable
 # Public headers include only opencv2/core.hpp: opencv_core is PUBLIC, the modules the sources use
 # are PRIVATE (a static archive still carries them to the consumer's link line as link-only; the
 # package config finds them).
+# nlohmann_json (header-only) writes the run outputs' JSON (core/run/); no public header includes it,
+# so it is a build-time dependency only.
+find_package(nlohmann_json 3 REQUIRED)
 target_link_libraries(traversable
   PUBLIC Eigen3::Eigen opencv_core Threads::Threads
-  PRIVATE opencv_imgproc opencv_imgcodecs opencv_calib3d opencv_ximgproc)
+  PRIVATE opencv_imgproc opencv_imgcodecs opencv_calib3d opencv_ximgproc
+          $<BUILD_INTERFACE:nlohmann_json::nlohmann_json>)
 target_compile_features(traversable PUBLIC cxx_std_17)
 if(NOT BUILD_SHARED_LIBS)
   target_compile_definitions(traversable PUBLIC TRAV_STATIC_DEFINE)

@@ -1,33 +1,22 @@
+// trav-run's live mode: options to trav::RunLoop::run_live(), and its report printed.
 #include "common/live_app.hpp"
-
-#include "common/run_output.hpp"
-
-#include <pthread.h>
-#include <sched.h>
-#include <cmath>
 
 #include <algorithm>
 #include <atomic>
-#include <chrono>
-#include <cmath>
 #include <csignal>
 #include <cstdio>
-#include <cstring>
 #include <filesystem>
-#include <map>
 #include <memory>
-#include <mutex>
-#include <sstream>
-#include <thread>
-#include <vector>
+#include <string>
 
 #include "traversable/calibration.hpp"
 #include "traversable/errors.hpp"
 #include "traversable/live_run.hpp"
 #include "traversable/pipeline.hpp"
-#include "traversable/sim_live.hpp"
+#include "traversable/run_loop.hpp"
+#include "traversable/run_pipeline.hpp"
 #ifdef TRAV_HAVE_AUDIO
-#include "traversable/audio_renderer.hpp"
+#include "traversable/audio_out.hpp"
 #endif
 #include "traversable/source_registry.hpp"
 #ifdef TRAV_HAVE_HW
@@ -40,123 +29,6 @@ namespace {
 
 std::atomic<bool> g_interrupted{false};  // set by SIGINT/SIGTERM; a signal handler needs a global
 extern "C" void on_signal(int) { g_interrupted.store(true); }
-
-#ifdef TRAV_HAVE_AUDIO
-// The audio parameters set by the runner, rendered in real time on a thread of the app: to the
-// default device when there is one, and/or to a WAV file.
-class LiveAudio {
- public:
-  // The instrument profile follows the sonifier's sector count (Params::for_sectors: 1..7).
-  LiveAudio(const std::string& wav_path, int rt_priority, int sectors)
-      : renderer_(make_renderer(sectors)), rt_priority_(rt_priority) {
-    try {
-      DeviceSink::Params p;
-      p.sample_rate_hz = renderer_.sample_rate_hz();
-      device_ = std::make_unique<DeviceSink>(p);
-      std::printf("audio: %s\n", device_->device_name().c_str());
-    } catch (const InputError& e) {
-      std::printf("audio: no playback device (%s); %s\n", e.what(),
-                  wav_path.empty() ? "running silent" : ("writing " + wav_path + " only").c_str());
-    }
-    if (!wav_path.empty())
-      wav_ = std::make_unique<WavFileSink>(wav_path, renderer_.sample_rate_hz());
-    buffer_.resize(2 * kChunk);
-  }
-  ~LiveAudio() { stop(); }
-
-  static AudioRenderer make_renderer(int sectors) {
-    try {
-      return AudioRenderer(AudioRenderer::Params::for_sectors(sectors));
-    } catch (const ConfigError& e) {
-      throw ConfigError("sonify.sectors = " + std::to_string(sectors) + ": " + e.what());
-    }
-  }
-
-  void update(const std::vector<Cue>& cues, bool no_data) {
-    std::lock_guard<std::mutex> lock(mutex_);
-    renderer_.update(cues, no_data);
-  }
-  /// The hazard channel: after update(), every frame (an empty list silences it).
-  void update_hazards(const std::vector<Obstacle>& obstacles) {
-    std::lock_guard<std::mutex> lock(mutex_);
-    renderer_.update_hazards(obstacles);
-  }
-
-  void start() {
-    if (!device_ && !wav_) return;
-    running_.store(true);
-    thread_ = std::thread([this] { loop(); });
-  }
-  void stop() {
-    running_.store(false);
-    if (thread_.joinable()) thread_.join();
-    if (wav_) wav_->close();
-  }
-
-  static constexpr std::size_t kChunk = 1024;
-
-  // What came of the SCHED_FIFO request (after start(); empty when not asked).
-  std::string realtime_status() {
-    std::lock_guard<std::mutex> lock(mutex_);
-    return rt_status_;
-  }
-
- private:
-  void loop() {
-    if (rt_priority_ > 0) {
-      sched_param sp{};
-      sp.sched_priority = rt_priority_;
-      const int err = pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp);
-      std::lock_guard<std::mutex> lock(mutex_);
-      rt_status_ = err == 0 ? "SCHED_FIFO priority " + std::to_string(rt_priority_)
-                            : std::string("not granted: ") + std::strerror(err) +
-                                  " (needs CAP_SYS_NICE or an rtprio limit)";
-    }
-    const auto t0 = std::chrono::steady_clock::now();
-    std::int64_t rendered = 0;
-    while (running_.load()) {
-      std::this_thread::sleep_for(std::chrono::milliseconds(10));
-      const double elapsed =
-          std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-      std::int64_t due = static_cast<std::int64_t>(elapsed * renderer_.sample_rate_hz()) - rendered;
-      while (due > 0) {
-        std::size_t n = std::min<std::size_t>(kChunk, static_cast<std::size_t>(due));
-        if (device_) n = std::min(n, device_->writable_frames());
-        if (n == 0) break;
-        {
-          std::lock_guard<std::mutex> lock(mutex_);
-          renderer_.render(buffer_.data(), n);
-        }
-        if (device_) device_->write(buffer_.data(), n);
-        if (wav_) wav_->write(buffer_.data(), n);
-        rendered += static_cast<std::int64_t>(n);
-        due -= static_cast<std::int64_t>(n);
-      }
-    }
-  }
-
-  AudioRenderer renderer_;
-  std::mutex mutex_;
-  std::unique_ptr<DeviceSink> device_;
-  std::unique_ptr<WavFileSink> wav_;
-  std::vector<float> buffer_;
-  std::atomic<bool> running_{false};
-  std::thread thread_;
-  int rt_priority_ = 0;
-  std::string rt_status_;
-};
-#endif
-
-// One processed frame into the run's outputs; the first failure is kept and stops the writing.
-void add_output(RunOutputs& outputs, std::string& error, const FrameSet& f,
-                const Pipeline::FrameResult& r) {
-  if (!error.empty()) return;
-  try {
-    outputs.add(f, r, 0.0);
-  } catch (const std::exception& e) {
-    error = e.what();
-  }
-}
 
 }  // namespace
 
@@ -214,37 +86,43 @@ int run_live(const LiveOptions& o, LogSink* log) {
       sync.imu.rate_hz = i.rate_hz;
     }
 
-    // 2. Pipeline.
-    Pipeline::Params params = !o.config.empty() ? load_pipeline_params(o.config)
-                              : outdoor         ? Pipeline::Params::outdoor()
-                                                : Pipeline::Params::indoor();
-    Pipeline pipeline(calib, params, log);
-    // The outputs every run writes (run_output.hpp), fed from the pipeline thread. A write failure
-    // (disk full) stops the writing, not the run (the wearer keeps the audio); it is reported at
-    // the end and makes the exit code 2.
-    RunOutputs outputs(o.out_dir, o.overlay, calib.color, params);
-    std::string output_error;
+    // 2. Pipeline: --preset auto (without a params.yaml) lets the ScenarioSelector choose the
+    // environment per frame, with its hysteresis, as offline (the mode stays fixed).
+    RunPipeline::Params pp;
+    pp.base = !o.config.empty() ? load_pipeline_params(o.config)
+              : outdoor         ? Pipeline::Params::outdoor()
+                                : Pipeline::Params::indoor();
+    pp.auto_preset = o.preset == "auto" && o.config.empty();
+    pp.hints = ScenarioSelector::Hints::from_calibration(calib);
+    pp.hints.mode = "structure";  // the presets' mode (live runs take no --mode)
+    RunPipeline pipeline(calib, pp, log);
 
     // 3. Audio.
+    std::unique_ptr<CueSink> audio;
 #ifdef TRAV_HAVE_AUDIO
-    LiveAudio audio(o.wav_path, o.rt_priority, params.sonify.sectors);
-    LiveRunner::AudioHook hook = [&audio](const std::vector<Cue>& cues, bool no_data) {
-      audio.update(cues, no_data);
-    };
-    // The runner calls this after the audio hook, on the pipeline thread, with the frame's result:
-    // the overhangs and drop-offs of that frame (none when it is not Ok) drive the hazard channel.
-    LiveRunner::ResultHook result_hook = [&](const FrameSet& f, const Pipeline::FrameResult& r) {
-      audio.update_hazards(r.obstacles);
-      add_output(outputs, output_error, f, r);
-    };
+    auto live_audio =
+        std::make_unique<LiveAudio>(o.wav_path, o.rt_priority, pp.base.sonify.sectors);
+    std::printf("audio: %s%s\n", live_audio->device_status().c_str(),
+                live_audio->has_device() ? ""
+                : o.wav_path.empty()     ? "; running silent"
+                                         : ("; writing " + o.wav_path + " only").c_str());
+    LiveAudio* live_audio_ptr = live_audio.get();
+    audio = std::move(live_audio);
 #else
     std::printf("audio: this build has no trav::audio; running silent\n");
-    LiveRunner::AudioHook hook = [](const std::vector<Cue>&, bool) {};
-    LiveRunner::ResultHook result_hook = [&](const FrameSet& f, const Pipeline::FrameResult& r) {
-      add_output(outputs, output_error, f, r);
-    };
 #endif
-    LiveRunner::EventHook events = [&o](const DriverEvent& e) {
+    RunLoop::Params lp;
+    lp.outputs.dir = o.out_dir;
+    lp.outputs.overlay = o.overlay;
+    lp.record_dir = o.record_dir;
+    lp.live = runner_params;
+    lp.seconds = o.seconds;
+    lp.reopen = o.reopen;
+    // The outputs every run writes (RunOutputs), fed from the pipeline thread. A write failure
+    // (disk full) stops the writing, not the run; it is reported at the end (exit code 2).
+    RunLoop loop(lp, pipeline, audio.get(), log);
+    RunLoop::Hooks hooks;
+    hooks.on_event = [&o](const DriverEvent& e) {
       if (o.verbose || e.kind == DriverEvent::Kind::NoData ||
           e.kind == DriverEvent::Kind::DataResumed || e.kind == DriverEvent::Kind::SourceGone ||
           e.kind == DriverEvent::Kind::Reopened || e.kind == DriverEvent::Kind::ReopenFailed) {
@@ -252,12 +130,13 @@ int run_live(const LiveOptions& o, LogSink* log) {
                      e.message.c_str());
       }
     };
-    // The simulated sensors start now (plus a little), after the slow set-up above (sound font,
-    // pipeline), so that their first frames are not born late.
+    hooks.interrupt = &g_interrupted;
+    // Reopening: the first call hands over the set opened now (plus a little: the simulated
+    // sensors start after the slow set-up above, so that their first frames are not born late);
+    // later calls open the devices again (they throw while the device is away; LiveRunner retries
+    // with its backoff).
     SensorSet sensors = live.open(steady_now() + 50'000'000);
     if (imu) sensors.imu = std::move(imu);
-    // Reopening: the first call hands over the set opened above, later calls open the devices
-    // again (they throw while the device is away; LiveRunner retries with its backoff).
     auto first = std::make_shared<SensorSet>(std::move(sensors));
     LiveRunner::SensorFactory factory = [&, first]() -> SensorSet {
       if (first->color || first->depth || first->stereo || first->imu) return std::move(*first);
@@ -265,12 +144,6 @@ int run_live(const LiveOptions& o, LogSink* log) {
       if (!o.imu.empty()) set.imu = sources().open_imu(o.imu, ctx).source;
       return set;
     };
-    std::unique_ptr<LiveRunner> runner_ptr =
-        o.reopen ? std::make_unique<LiveRunner>(runner_params, pipeline, sync, factory, hook,
-                                                result_hook, events)
-                 : std::make_unique<LiveRunner>(runner_params, pipeline, sync, factory(), hook,
-                                                result_hook, events);
-    LiveRunner& runner = *runner_ptr;
     if (!o.record_dir.empty()) {
       std::printf("recording to %s (writer thread, queue of %d frames, PNG level %d)\n",
                   o.record_dir.c_str(), o.record_queue, o.record_png);
@@ -285,21 +158,11 @@ int run_live(const LiveOptions& o, LogSink* log) {
       std::printf("running live until Ctrl-C or every source is gone\n");
     }
     std::fflush(stdout);
-#ifdef TRAV_HAVE_AUDIO
-    audio.start();
-#endif
-    const auto t_run = std::chrono::steady_clock::now();
-    runner.run(std::chrono::nanoseconds(o.seconds > 0 ? from_seconds(o.seconds) : 0),
-               &g_interrupted);
-    const double wall_s =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - t_run).count();
-#ifdef TRAV_HAVE_AUDIO
-    audio.stop();
-#endif
+    const RunLoop::Result res = loop.run_live(o.source, sync, factory, hooks);
     std::signal(SIGINT, SIG_DFL);
     std::signal(SIGTERM, SIG_DFL);
 
-    const LiveRunner::Report r = runner.report();
+    const LiveRunner::Report& r = *res.live;
     std::printf("trav-run: %s live\n", o.source.c_str());
     std::printf("frames processed: %llu (ok %llu)\n", static_cast<unsigned long long>(r.processed),
                 static_cast<unsigned long long>(r.ok_frames));
@@ -315,7 +178,7 @@ int run_live(const LiveOptions& o, LogSink* log) {
     if (o.rt_priority > 0) {
       std::printf("real-time priority: pipeline thread %s\n", r.realtime.c_str());
 #ifdef TRAV_HAVE_AUDIO
-      const std::string a = audio.realtime_status();
+      const std::string a = live_audio_ptr->realtime_status();
       std::printf("real-time priority: audio thread %s\n",
                   a.empty() ? "not started (no audio output)" : a.c_str());
 #endif
@@ -338,16 +201,19 @@ int run_live(const LiveOptions& o, LogSink* log) {
         std::fprintf(stderr, "trav-run: recording failed: %s\n", rs.error.c_str());
     }
     if (!o.wav_path.empty()) std::printf("audio file: %s\n", o.wav_path.c_str());
+    if (const ScenarioSelector::Result* sc = pipeline.scenario()) {
+      std::printf("scenario: %d switch(es); last: %s\n", loop.outputs().scenario_switches(),
+                  sc->why.c_str());
+    }
     if (!o.out_dir.empty()) {
-      if (output_error.empty()) outputs.write_summary(o.source, wall_s);
-      std::printf("%s", outputs.truth_text().c_str());
+      std::printf("%s", loop.outputs().truth_text().c_str());
       std::printf("results: %s (masks/, frames.jsonl, summary.json%s)\n",
                   std::filesystem::absolute(o.out_dir).string().c_str(),
                   o.overlay ? ", overlay/" : "");
     }
-    if (!output_error.empty()) {
+    if (!res.output_error.empty()) {
       std::fprintf(stderr, "trav-run: error: %s (the per-frame outputs stopped there)\n",
-                   output_error.c_str());
+                   res.output_error.c_str());
       return 2;
     }
     if (r.processed == 0) {

@@ -32,6 +32,8 @@
 
 namespace trav {
 
+class RunPipeline;
+
 /// Driver + Pipeline + audio hook, with the wearer-facing policies:
 ///  - every processed frame's cues go to the audio hook at once (Pipeline statuses other than Ok
 ///    already make every cue Unknown, so an IMU stall is heard as *unknown*);
@@ -101,6 +103,15 @@ class TRAV_EXPORT LiveRunner {
   /// after a camera stream reports Gone.
   LiveRunner(const Params& params, Pipeline& pipeline, SensorSync::Params sync, SensorFactory open,
              AudioHook audio, ResultHook on_result = {}, EventHook on_event = {});
+  /// As the two above with a RunPipeline (run_pipeline.hpp): a fixed Pipeline or the
+  /// ScenarioSelector's choice per frame (trav::RunLoop's live run). `pipeline` must outlive the
+  /// runner.
+  LiveRunner(const Params& params, RunPipeline& pipeline, SensorSync::Params sync,
+             SensorSet sensors, AudioHook audio, ResultHook on_result = {},
+             EventHook on_event = {});
+  LiveRunner(const Params& params, RunPipeline& pipeline, SensorSync::Params sync,
+             SensorFactory open, AudioHook audio, ResultHook on_result = {},
+             EventHook on_event = {});
   ~LiveRunner();
   LiveRunner(const LiveRunner&) = delete;
   LiveRunner& operator=(const LiveRunner&) = delete;
@@ -159,7 +170,16 @@ class TRAV_EXPORT LiveRunner {
   const Driver& driver() const;
 
  private:
-  void init(const Params& params, Pipeline& pipeline, SensorSync::Params sync, AudioHook audio,
+  // The frame processing of the runner: Pipeline::process or RunPipeline::process, with the
+  // calibration and the cue count of every result.
+  struct Processor {
+    std::function<const Pipeline::FrameResult&(const FrameSet&)> process;
+    const Calibration* calibration = nullptr;
+    int sectors = 0;
+  };
+  static Processor processor_of(Pipeline& pipeline);
+  static Processor processor_of(RunPipeline& pipeline);
+  void init(const Params& params, Processor processor, SensorSync::Params sync, AudioHook audio,
             ResultHook on_result, EventHook on_event);
   struct Impl;
   std::unique_ptr<Impl> impl_;

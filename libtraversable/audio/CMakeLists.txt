@@ -7,6 +7,7 @@ pkg_check_modules(TRAV_OPENAL REQUIRED IMPORTED_TARGET openal>=1.19)
 pkg_check_modules(TRAV_SNDFILE REQUIRED IMPORTED_TARGET sndfile)
 
 set(TRAV_AUDIO_SOURCES
+  audio_out.cpp
   audio_renderer.cpp
   audio_sinks.cpp)
 add_library(traversable_audio ${TRAV_AUDIO_SOURCES})

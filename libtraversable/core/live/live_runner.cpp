@@ -12,6 +12,7 @@
 
 #include "traversable/errors.hpp"
 #include "traversable/live_run.hpp"
+#include "traversable/run_pipeline.hpp"
 
 namespace trav {
 
@@ -82,7 +83,7 @@ std::vector<std::string> LiveRunner::Params::validate() const {
 
 struct LiveRunner::Impl {
   Params params;
-  Pipeline& pipeline;
+  Processor pipeline;
   AudioHook audio;
   ResultHook on_result;
   EventHook on_event;
@@ -114,17 +115,17 @@ struct LiveRunner::Impl {
   std::mutex error_mutex;
   std::exception_ptr error;
 
-  Impl(Params p, Pipeline& pl, AudioHook a, ResultHook r, EventHook e, SensorSync::Params sync)
+  Impl(Params p, Processor pl, AudioHook a, ResultHook r, EventHook e, SensorSync::Params sync)
       : params(std::move(p)),
-        pipeline(pl),
+        pipeline(std::move(pl)),
         audio(std::move(a)),
         on_result(std::move(r)),
         on_event(std::move(e)),
         sync_params(sync) {
     // Until the first frame, every sector's direction is the centre of its equal share of the
     // horizontal FOV (the DirectionSonifier's sectors).
-    const int sectors = pipeline.params().sonify.sectors;
-    const double hfov = pipeline.calibration().color.hfov_deg();
+    const int sectors = pipeline.sectors;
+    const double hfov = pipeline.calibration->color.hfov_deg();
     unknown.resize(static_cast<std::size_t>(std::max(sectors, 1)));
     for (std::size_t s = 0; s < unknown.size(); ++s) {
       unknown[s].azimuth_deg = static_cast<float>(
@@ -373,10 +374,25 @@ struct LiveRunner::Impl {
   }
 };
 
+LiveRunner::Processor LiveRunner::processor_of(Pipeline& pipeline) {
+  return {[&pipeline](const FrameSet& fs) -> const Pipeline::FrameResult& {
+            return pipeline.process(fs);
+          },
+          &pipeline.calibration(), pipeline.params().sonify.sectors};
+}
+
+LiveRunner::Processor LiveRunner::processor_of(RunPipeline& pipeline) {
+  return {[&pipeline](const FrameSet& fs) -> const Pipeline::FrameResult& {
+            return pipeline.process(fs);
+          },
+          &pipeline.calibration(), pipeline.sectors()};
+}
+
 LiveRunner::LiveRunner(const Params& params, Pipeline& pipeline, SensorSync::Params sync,
                        SensorSet sensors, AudioHook audio, ResultHook on_result,
                        EventHook on_event) {
-  init(params, pipeline, sync, std::move(audio), std::move(on_result), std::move(on_event));
+  init(params, processor_of(pipeline), sync, std::move(audio), std::move(on_result),
+       std::move(on_event));
   impl_->driver = impl_->make_driver(std::move(sensors));
 }
 
@@ -384,21 +400,41 @@ LiveRunner::LiveRunner(const Params& params, Pipeline& pipeline, SensorSync::Par
                        SensorFactory open, AudioHook audio, ResultHook on_result,
                        EventHook on_event) {
   if (!open) throw ConfigError("LiveRunner: the sensor factory is empty");
-  init(params, pipeline, sync, std::move(audio), std::move(on_result), std::move(on_event));
+  init(params, processor_of(pipeline), sync, std::move(audio), std::move(on_result),
+       std::move(on_event));
   impl_->factory = std::move(open);
   impl_->driver = impl_->make_driver(impl_->factory());
 }
 
-void LiveRunner::init(const Params& params, Pipeline& pipeline, SensorSync::Params sync,
+LiveRunner::LiveRunner(const Params& params, RunPipeline& pipeline, SensorSync::Params sync,
+                       SensorSet sensors, AudioHook audio, ResultHook on_result,
+                       EventHook on_event) {
+  init(params, processor_of(pipeline), sync, std::move(audio), std::move(on_result),
+       std::move(on_event));
+  impl_->driver = impl_->make_driver(std::move(sensors));
+}
+
+LiveRunner::LiveRunner(const Params& params, RunPipeline& pipeline, SensorSync::Params sync,
+                       SensorFactory open, AudioHook audio, ResultHook on_result,
+                       EventHook on_event) {
+  if (!open) throw ConfigError("LiveRunner: the sensor factory is empty");
+  init(params, processor_of(pipeline), sync, std::move(audio), std::move(on_result),
+       std::move(on_event));
+  impl_->factory = std::move(open);
+  impl_->driver = impl_->make_driver(impl_->factory());
+}
+
+void LiveRunner::init(const Params& params, Processor processor, SensorSync::Params sync,
                       AudioHook audio, ResultHook on_result, EventHook on_event) {
   throw_if_problems("LiveRunner", params.validate());
   if (!audio) throw ConfigError("LiveRunner: the audio hook is empty");
   if (params.close_on_reach) sync.close_on_reach = true;
-  impl_ = std::make_unique<Impl>(params, pipeline, std::move(audio), std::move(on_result),
-                                 std::move(on_event), sync);
+  const Calibration& calib = *processor.calibration;
+  impl_ = std::make_unique<Impl>(params, std::move(processor), std::move(audio),
+                                 std::move(on_result), std::move(on_event), sync);
   if (!params.record_dir.empty()) {
-    impl_->recorder = std::make_unique<LiveRecorder>(params.record_dir, pipeline.calibration(),
-                                                     params.record, params.log);
+    impl_->recorder =
+        std::make_unique<LiveRecorder>(params.record_dir, calib, params.record, params.log);
     impl_->report.recording = true;
   }
 }

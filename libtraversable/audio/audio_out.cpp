@@ -1,0 +1,127 @@
+// OfflineAudio and LiveAudio (audio_out.hpp): the CueSinks of trav::RunLoop.
+#include "traversable/audio_out.hpp"
+
+#include <pthread.h>
+#include <sched.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdint>
+#include <cstring>
+
+#include "traversable/errors.hpp"
+
+namespace trav {
+namespace {
+
+AudioRenderer make_renderer(int sectors) {
+  try {
+    return AudioRenderer(AudioRenderer::Params::for_sectors(sectors));
+  } catch (const ConfigError& e) {
+    throw ConfigError("sonify.sectors = " + std::to_string(sectors) + ": " + e.what());
+  }
+}
+
+}  // namespace
+
+OfflineAudio::OfflineAudio(const std::string& wav_path, int sectors)
+    : renderer_(make_renderer(sectors)), wav_(wav_path, renderer_.sample_rate_hz()) {}
+
+OfflineAudio::~OfflineAudio() = default;
+
+void OfflineAudio::stop() { wav_.close(); }
+
+void OfflineAudio::update(const std::vector<Cue>& cues, bool no_data) {
+  renderer_.update(cues, no_data);
+}
+
+void OfflineAudio::update_hazards(const std::vector<Obstacle>& obstacles) {
+  renderer_.update_hazards(obstacles);
+}
+
+void OfflineAudio::advance(double seconds) {
+  const auto n = static_cast<std::size_t>(seconds * renderer_.sample_rate_hz() + 0.5);
+  buffer_.resize(2 * n);
+  renderer_.render(buffer_.data(), n);
+  wav_.write(buffer_.data(), n);
+}
+
+LiveAudio::LiveAudio(const std::string& wav_path, int rt_priority, int sectors)
+    : renderer_(make_renderer(sectors)), rt_priority_(rt_priority) {
+  try {
+    DeviceSink::Params p;
+    p.sample_rate_hz = renderer_.sample_rate_hz();
+    device_ = std::make_unique<DeviceSink>(p);
+    device_status_ = device_->device_name();
+  } catch (const InputError& e) {
+    device_status_ = std::string("no playback device (") + e.what() + ")";
+  }
+  if (!wav_path.empty()) wav_ = std::make_unique<WavFileSink>(wav_path, renderer_.sample_rate_hz());
+  buffer_.resize(2 * kChunk);
+}
+
+LiveAudio::~LiveAudio() { stop(); }
+
+void LiveAudio::update(const std::vector<Cue>& cues, bool no_data) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  renderer_.update(cues, no_data);
+}
+
+void LiveAudio::update_hazards(const std::vector<Obstacle>& obstacles) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  renderer_.update_hazards(obstacles);
+}
+
+void LiveAudio::start() {
+  if ((!device_ && !wav_) || running_.load()) return;
+  running_.store(true);
+  thread_ = std::thread([this] { loop(); });
+}
+
+void LiveAudio::stop() {
+  running_.store(false);
+  if (thread_.joinable()) thread_.join();
+  if (wav_) wav_->close();
+}
+
+std::string LiveAudio::realtime_status() {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return rt_status_;
+}
+
+void LiveAudio::loop() {
+  if (rt_priority_ > 0) {
+    sched_param sp{};
+    sp.sched_priority = rt_priority_;
+    const int err = pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp);
+    std::lock_guard<std::mutex> lock(mutex_);
+    rt_status_ = err == 0 ? "SCHED_FIFO priority " + std::to_string(rt_priority_)
+                          : std::string("not granted: ") + std::strerror(err) +
+                                " (needs CAP_SYS_NICE or an rtprio limit)";
+  }
+  // Rendered on the wall clock: every 10 ms, what is due since the start (at most kChunk frames a
+  // step, and never more than the device can take without dropping).
+  const auto t0 = std::chrono::steady_clock::now();
+  std::int64_t rendered = 0;
+  while (running_.load()) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    const double elapsed =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    std::int64_t due = static_cast<std::int64_t>(elapsed * renderer_.sample_rate_hz()) - rendered;
+    while (due > 0) {
+      std::size_t n = std::min<std::size_t>(kChunk, static_cast<std::size_t>(due));
+      if (device_) n = std::min(n, device_->writable_frames());
+      if (n == 0) break;
+      {
+        std::lock_guard<std::mutex> lock(mutex_);
+        renderer_.render(buffer_.data(), n);
+      }
+      if (device_) device_->write(buffer_.data(), n);
+      if (wav_) wav_->write(buffer_.data(), n);
+      rendered += static_cast<std::int64_t>(n);
+      due -= static_cast<std::int64_t>(n);
+    }
+  }
+}
+
+}  // namespace trav
