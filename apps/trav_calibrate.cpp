@@ -22,13 +22,12 @@
 #include <utility>
 #include <vector>
 
+#include "common/live_app.hpp"
 #include "traversable/calibration.hpp"
 #include "traversable/encodable_space.hpp"
 #include "traversable/errors.hpp"
 #include "traversable/rig_calibration.hpp"
-#ifdef TRAV_HAVE_HW
-#include "traversable/camera_backends.hpp"
-#endif
+#include "traversable/source_registry.hpp"
 
 namespace fs = std::filesystem;
 namespace tc = trav::calibration;
@@ -168,12 +167,16 @@ std::string bars(const std::array<double, 4>& p) {
 // folders), with the coverage bars on stdout. Ends when the coverage is good enough, the stream
 // ends, or after o.seconds. Returns the number of views kept.
 int capture_views(const CaptureOptions& o, const tc::Board& board) {
-#ifndef TRAV_HAVE_HW
-  (void)board;
-  throw trav::ConfigError("--source " + o.source +
-                          ": this build has no camera backends (trav::hw)");
-#else
-  trav::hw::CameraStreams cam = trav::hw::open_camera(o.source);
+  // Opened through the SourceRegistry like every source (trav-run's grammar and messages); the
+  // rig is being calibrated, so the camera needs no --calib here.
+  if (trav::app::sources().kind(o.source) != trav::SourceRegistry::Kind::Live) {
+    throw trav::ConfigError("--source " + o.source + ": not a live camera (" +
+                            trav::app::sources().usage(trav::SourceRegistry::Kind::Live) + ")");
+  }
+  trav::SourceRegistry::Context ctx;
+  ctx.calibrating = true;
+  trav::SourceRegistry::LiveSensors live = trav::app::sources().open_live(o.source, ctx);
+  trav::SensorSet cam = live.open(0);
   if (!cam.stereo) {
     throw trav::ConfigError(
         "--source " + o.source +
@@ -225,7 +228,6 @@ int capture_views(const CaptureOptions& o, const tc::Board& board) {
   if (!o.quiet)
     std::cout << "capture: " << frame << " frames, " << collect.kept() << " views kept\n";
   return static_cast<int>(collect.kept());
-#endif
 }
 
 }  // namespace

@@ -243,8 +243,6 @@ int main(int argc, char** argv) {
     lp.record_dir = record_dir;
     if (max_frames > 0) lp.max_frames = static_cast<std::size_t>(max_frames);
     lp.realtime = realtime;
-    if (start_index >= 0) lp.start_index = static_cast<std::size_t>(start_index);
-    if (start_stamp >= 0.0) lp.start_stamp_s = start_stamp;
     std::unique_ptr<trav::CueSink> audio;
 #ifdef TRAV_HAVE_AUDIO
     if (!wav_path.empty()) {
@@ -255,6 +253,16 @@ int main(int argc, char** argv) {
       }
     }
 #endif
+    if (start_index >= 0 && !src->seek(static_cast<std::size_t>(start_index))) {
+      throw trav::ConfigError("--start-index " + std::to_string(start_index) + ": " +
+                              src->describe() +
+                              " cannot seek there (not seekable or out of range)");
+    }
+    if (start_stamp >= 0.0 && !src->seek_stamp(trav::from_seconds(start_stamp))) {
+      throw trav::ConfigError("--start-stamp " + std::to_string(start_stamp) + ": " +
+                              src->describe() +
+                              " has no frame at or after it, or cannot seek by stamp");
+    }
     trav::RunLoop loop(lp, pipeline, audio.get(), &log);
     trav::RunLoop::Hooks hooks;
     if (!quiet && isatty(STDERR_FILENO)) hooks.progress = progress;

@@ -59,6 +59,7 @@ set(TRAV_TEST_SOURCES
   recording_test.cpp
   rig_calibration_synthetic_test.cpp
   rig_calibration_test.cpp
+  run_loop_test.cpp
   scenario_selector_test.cpp
   seeded_region_grower_test.cpp
   sensor_sync_test.cpp
@@ -103,7 +104,7 @@ set(TRAV_TARGET_NOT_MET
   pipeline_hazards_test:PipelineHazards.StairsDual
   pipeline_hazards_test:PipelineHazards.DangerousErrorEveryScene)
 
-set(TRAV_WALL_CLOCK_TESTS live_run_test live_soak_test)
+set(TRAV_WALL_CLOCK_TESTS live_run_test live_soak_test run_loop_test)
 # Long wall-clock runs (minutes): label `soak` instead of `unit` (still in the gating suite;
 # `ctest -L soak` runs them alone).
 set(TRAV_SOAK_TESTS live_soak_test)
@@ -182,6 +183,12 @@ endforeach()
 if(TARGET view_collector_test AND TARGET trav-calibrate AND TARGET trav::hw)
   target_compile_definitions(view_collector_test PRIVATE TRAV_TEST_HAVE_CALIBRATE_APP=1)
   add_dependencies(view_collector_test trav-calibrate)
+endif()
+
+# run_loop_test reads the frames.jsonl and summary.json the run loop wrote.
+if(TARGET run_loop_test)
+  find_package(nlohmann_json 3 REQUIRED)
+  target_link_libraries(run_loop_test PRIVATE nlohmann_json::nlohmann_json)
 endif()
 
 # middlebury_test reads the motorcycle ground truth from a numpy .npz (a zip of raw Deflate data).

@@ -54,8 +54,6 @@ class TRAV_EXPORT RunLoop {
     std::size_t max_frames = 0;  ///< process at most this many frames; 0 = until the source ends
     /// Pace frames by their stamps: frame k no earlier than its stamp's offset from the first.
     bool realtime = false;
-    std::optional<std::size_t> start_index;  ///< seek to this frame index first
-    std::optional<double> start_stamp_s;     ///< seek to the first frame at or after this stamp, s
     // ---- live (run_live())
     /// The runner's policies (record_dir is taken from above, not from here).
     LiveRunner::Params live;
@@ -84,8 +82,8 @@ class TRAV_EXPORT RunLoop {
   RunLoop(const RunLoop&) = delete;
   RunLoop& operator=(const RunLoop&) = delete;
 
-  /// Playback: seeks (start_index / start_stamp_s; ConfigError when the source cannot), then grabs,
-  /// records, processes, writes and sounds every frame until the source ends or max_frames. A frame
+  /// Playback from where the source stands (seek it first: FrameSetSource::seek / seek_stamp):
+  /// grabs, records, processes, writes and sounds every frame until it ends or max_frames. A frame
   /// the source could not read is processed as a BadFrame (the audio says no data) and is not
   /// recorded. Writes the summary (as `source.describe()`) at the end. Throws InputError when an
   /// output or the recording cannot be written.

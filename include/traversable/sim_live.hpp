@@ -87,7 +87,9 @@ struct SimLiveFaults {
 class TRAV_EXPORT SimLiveRig {
  public:
   struct Params {
-    std::string scene = "office";  ///< one of sim_scene_names()
+    /// One of sim_scene_names(), or several joined by '+' ("office+school_road"): the scenes back
+    /// to back in the loop, each an equal share of loop_frames (SimSequenceSource).
+    std::string scene = "office";
     /// Renderer options: fps (camera rate, Hz) and imu_rate_hz (Hz) set the pacing; `frames` is
     /// ignored (loop_frames decides). Stereo rendering is off: the live twin is structure mode.
     SimOptions sim = default_sim();

@@ -78,6 +78,9 @@ struct SourceContext {
   /// --calib: a calib.yaml path or a preset name replacing the source's own calibration
   /// (required by sources without one: a TUM folder without calib.yaml, a hardware camera).
   std::string calib;
+  /// The caller is calibrating the rig (trav-calibrate --source): a live camera that needs
+  /// `calib` opens without one (LiveSensors::calibration stays default, not to be used).
+  bool calibrating = false;
   LogSink* log = nullptr;
   /// Told before slow work starts (e.g. "sim-live:office: rendering 90 frames to replay
   /// live..."), so that a caller can say why nothing happens yet; may be empty.

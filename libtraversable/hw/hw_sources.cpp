@@ -42,11 +42,11 @@ SensorSet open_camera_set(const std::string& uri, LogSink* log, SensorSync::Para
 
 SourceRegistry::LiveSensors open_camera_live(const SourceUri& u,
                                              const SourceRegistry::Context& ctx) {
-  if (ctx.calib.empty()) {
+  if (ctx.calib.empty() && !ctx.calibrating) {
     throw ConfigError("source '" + u.uri + "': a live camera needs --calib (calib.yaml or preset)");
   }
   SourceRegistry::LiveSensors live;
-  live.calibration = calibration_from(ctx.calib);
+  if (!ctx.calib.empty()) live.calibration = calibration_from(ctx.calib);
   // Opened now: its rates decide the sync. open() hands this set over; reopen() opens the device
   // again (throwing while it is away).
   auto first = std::make_shared<SensorSet>(open_camera_set(u.uri, ctx.log, &live.sync));

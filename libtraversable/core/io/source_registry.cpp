@@ -132,7 +132,7 @@ SourceRegistry::LiveSensors open_sim_live(const SourceUri& u, const SourceRegist
   // that never ends and ignores --seconds) and int casts of 1e300 out.
   constexpr double kBound = 1e6;
   UriOptions opt(u, {"unplug", "replug", "gone", "imu_stall", "imu_resume", "burst_at",
-                     "burst_frames", "loop"});
+                     "burst_frames", "loop", "light", "sun"});
   SimLiveRig::Params rp;
   rp.scene = u.target.empty() ? "office" : u.target;
   SimLiveFaults f;
@@ -145,6 +145,9 @@ SourceRegistry::LiveSensors open_sim_live(const SourceUri& u, const SourceRegist
   f.late_burst_frames =
       static_cast<int>(opt.integer("burst_frames", f.late_burst_frames, -1'000'000, 1'000'000));
   rp.loop_frames = static_cast<int>(opt.integer("loop", rp.loop_frames, -1'000'000, 1'000'000));
+  // The renderer's light and sunlight, as sim: (a dim scene; the structured light drowned).
+  rp.sim.light = opt.number("light", rp.sim.light, 0.0, 1.0);
+  rp.sim.sun_washout = opt.number("sun", rp.sim.sun_washout, 0.0, 1.0);
   opt.throw_if_problems();
   throw_if_problems("source '" + u.uri + "'", SimLiveRig::validate_faults(f));
 
@@ -292,7 +295,7 @@ SourceRegistry SourceRegistry::core() {
   r.add_playback("rec", "rec:DIR", open_rec);
   r.add_live("sim-live",
              "sim-live:NAME[?unplug=S&replug=S&gone=0|1&imu_stall=S&imu_resume=S&burst_at=S&burst_"
-             "frames=N&loop=N]",
+             "frames=N&loop=N&light=F&sun=F]",
              open_sim_live, [](const SourceUri& u) { return sim_hints(u, "office"); });
   return r;
 }

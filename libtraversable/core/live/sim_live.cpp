@@ -1,12 +1,16 @@
 // Live twins of the simulator: pre-rendered loop, replayed on the steady clock with faults.
 #include <algorithm>
 #include <cmath>
+#include <memory>
 #include <sstream>
+#include <string>
 #include <thread>
+#include <vector>
 
 #include "rng.hpp"
 #include "traversable/errors.hpp"
 #include "traversable/sim_live.hpp"
+#include "traversable/simulator.hpp"
 
 namespace trav {
 
@@ -355,7 +359,23 @@ SimLiveRig::SimLiveRig(Params params) : params_(std::move(params)) {
   SimOptions o = params_.sim;
   o.render_stereo = false;
   o.frames = params_.loop_frames + 1;
-  SimSource sim(params_.scene, o);  // throws ConfigError for an unknown scene or bad options
+  // "office+school_road": the scenes back to back in the loop, each an equal share of it (walking
+  // out of a door while live); one scene: SimSource.
+  std::vector<std::string> scenes;
+  {
+    std::stringstream ss(params_.scene);
+    std::string part;
+    while (std::getline(ss, part, '+')) scenes.push_back(part);
+  }
+  std::unique_ptr<FrameSetSource> src;
+  if (scenes.size() > 1) {
+    o.frames = (params_.loop_frames + 1 + static_cast<int>(scenes.size()) - 1) /
+               static_cast<int>(scenes.size());
+    src = std::make_unique<SimSequenceSource>(scenes, o);
+  } else {
+    src = std::make_unique<SimSource>(params_.scene, o);  // ConfigError: unknown scene, bad options
+  }
+  FrameSetSource& sim = *src;
   auto clip = std::make_shared<Clip>();
   clip->calib = sim.calibration();
   clip->fps = o.fps;

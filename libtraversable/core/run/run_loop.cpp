@@ -5,11 +5,14 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <filesystem>
+#include <fstream>
 #include <memory>
 #include <sstream>
 #include <thread>
 #include <utility>
 
+#include "io/sequence.hpp"
 #include "traversable/errors.hpp"
 #include "traversable/recording.hpp"
 #include "traversable/scenario_selector.hpp"
@@ -32,14 +35,6 @@ std::vector<std::string> RunLoop::Params::validate() const {
     os << "RunLoop::Params::seconds = " << seconds << ": must be in [0, 1e7] (0 = no limit)";
     p.push_back(os.str());
   }
-  if (start_stamp_s &&
-      !(std::isfinite(*start_stamp_s) && *start_stamp_s >= 0.0 && *start_stamp_s <= 9e9)) {
-    std::ostringstream os;
-    os << "RunLoop::Params::start_stamp_s = " << *start_stamp_s << ": must be in [0, 9e9] s";
-    p.push_back(os.str());
-  }
-  if (start_index && start_stamp_s)
-    p.push_back("RunLoop::Params: start_index and start_stamp_s are both set (seek by one)");
   for (std::string& q : live.validate()) p.push_back(std::move(q));
   return p;
 }
@@ -70,19 +65,20 @@ void RunLoop::finish(const std::string& source, double wall_s) {
 }
 
 RunLoop::Result RunLoop::run(FrameSetSource& src, const Hooks& hooks) {
-  if (params_.start_index && !src.seek(*params_.start_index)) {
-    throw ConfigError("RunLoop::Params::start_index = " + std::to_string(*params_.start_index) +
-                      ": " + src.describe() + " cannot seek there (not seekable or out of range)");
-  }
-  if (params_.start_stamp_s && !src.seek_stamp(from_seconds(*params_.start_stamp_s))) {
-    std::ostringstream os;
-    os << "RunLoop::Params::start_stamp_s = " << *params_.start_stamp_s << ": " << src.describe()
-       << " has no frame at or after it, or cannot seek by stamp";
-    throw ConfigError(os.str());
-  }
+  // The recording: every frame read, on this thread. A frame the source could not read is listed
+  // in DIR/dropped.txt with its reason, as the live recorder lists what it could not record (the
+  // same file, so nothing read is lost silently and both recordings have the same files).
   std::unique_ptr<RecordingWriter> recorder;
-  if (!params_.record_dir.empty())
+  std::ofstream dropped;
+  if (!params_.record_dir.empty()) {
     recorder = std::make_unique<RecordingWriter>(params_.record_dir, src.calibration());
+    const std::string path = (std::filesystem::path(params_.record_dir) / "dropped.txt").string();
+    dropped.open(path, std::ios::out | std::ios::trunc);
+    dropped << "# frames read but NOT recorded: frame_error (the source could not read the frame)\n"
+               "# timestamp reason; no lines below = no frame was lost\n";
+    dropped.flush();
+    if (!dropped) throw InputError("recording " + params_.record_dir + ": cannot create " + path);
+  }
   std::optional<std::size_t> total = src.size();
   if (params_.max_frames > 0 && (!total || *total > params_.max_frames)) total = params_.max_frames;
   if (audio_ != nullptr) audio_->start();
@@ -113,6 +109,12 @@ RunLoop::Result RunLoop::run(FrameSetSource& src, const Hooks& hooks) {
       log_to(log_, LogLevel::Warn, "trav-run",
              "frame " + std::to_string(frame.index) + " (" + frame.stamp_str + "): " + frame.error);
       if (frame.error.empty()) frame.error = "frame could not be read";
+      if (recorder) {
+        dropped << io::format_stamp(frame.stamp) << " frame_error\n";
+        dropped.flush();
+        if (!dropped)
+          throw InputError("recording " + params_.record_dir + ": dropped.txt: write failed");
+      }
     } else if (recorder) {
       recorder->write(frame);
     }
