@@ -4,6 +4,7 @@
 
 #include "bench_util.hpp"
 #include "traversable/pipeline.hpp"
+#include "traversable/run_pipeline.hpp"
 #include "traversable/simulator.hpp"
 
 namespace {
@@ -49,6 +50,34 @@ void BM_PipelineStructureMode(benchmark::State& state, const std::string& scene,
       benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
   state.counters["ok_fraction"] = static_cast<double>(ok) / static_cast<double>(state.iterations());
 }
+
+// The run loop's pipeline with --preset auto (RunPipeline -> ScenarioPipeline): the
+// ScenarioSelector in front of the same structure-mode pipeline, beside the fixed one above on the
+// same frames, so the difference is what selecting per frame (offline and live) costs.
+void BM_RunPipelineAutoPreset(benchmark::State& state, const std::string& scene) {
+  const std::vector<trav::FrameSet> frames = frames_of(scene, 16);
+  trav::SimSource src(scene);
+  trav::RunPipeline::Params p;
+  p.base = trav::Pipeline::Params::indoor();
+  p.auto_preset = true;
+  p.hints = trav::ScenarioSelector::Hints::from_calibration(src.calibration());
+  p.hints.mode = "structure";
+  trav::RunPipeline pipeline(src.calibration(), p);
+  for (const auto& f : frames) pipeline.process(f);  // warm-up
+  std::size_t i = 0;
+  trav::bench::PageFaultCounter pf;
+  for (auto _ : state) {
+    const auto& r = pipeline.process(frames[i]);
+    benchmark::DoNotOptimize(r.trav_px);
+    i = (i + 1) % frames.size();
+  }
+  pf.report(state);
+  state.counters["fps"] =
+      benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
+}
+BENCHMARK_CAPTURE(BM_RunPipelineAutoPreset, office, std::string("office"))
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 
 // The presets (grower on one thread), then the grower on two
 // (SeededRegionGrower::Params::num_threads).

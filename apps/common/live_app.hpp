@@ -1,6 +1,8 @@
 #pragma once
-// trav-run's live mode (docs/live_run.md): live sensors -> trav::LiveRunner -> spatial audio on the
-// default device (or, when there is none, a WAV file written in real time, or silence).
+// trav-run's live mode (docs/live_run.md): the options of a live run handed to
+// trav::RunLoop::run_live() (live sensors -> LiveRunner -> RunPipeline -> outputs, and spatial
+// audio through trav::LiveAudio on the default device, a WAV file written in real time, or
+// silence), and its report printed. Also the registry every app opens its sources through.
 #include <string>
 
 #include "traversable/log.hpp"
@@ -46,7 +48,7 @@ const SourceRegistry& sources();
 /// True for the URIs run_live() handles: the registry's live schemes ("sim-live:...", cameras).
 bool is_live_source(const std::string& uri);
 
-/// Runs live and prints latency (median / p95 / max), drops and no-data switches. Exit code: 0 when
+/// Runs live (RunLoop::run_live) and prints latency (median / p95 / max), drops and no-data switches. Exit code: 0 when
 /// at least one frame was processed, 1 when none was, 2 for configuration or input errors.
 int run_live(const LiveOptions& options, LogSink* log);
 

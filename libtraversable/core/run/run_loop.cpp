@@ -50,7 +50,10 @@ RunLoop::RunLoop(Params params, RunPipeline& pipeline, CueSink* audio, LogSink* 
 RunLoop::~RunLoop() = default;
 
 void RunLoop::output(const FrameSet& frame, const Pipeline::FrameResult& r, double sync_ms) {
-  if (const ScenarioSelector::Result* sc = pipeline_.scenario()) {
+  const ScenarioSelector::Result* sc = pipeline_.scenario();
+  // Without a folder only the switches are counted: no JSON per frame (a firmware's live path
+  // allocates nothing for it after warm-up; a switch builds a Pipeline anyway).
+  if (sc != nullptr && (!outputs_->dir().empty() || sc->switched)) {
     scenario_json_ = to_json(sc->scenario, sc->why);
     outputs_->set_scenario(scenario_json_, sc->switched);
   }
