@@ -1,4 +1,4 @@
-# One run-output path for offline and live runs (apps/common/run_output.hpp RunOutputs): the same
+# One run-output path for offline and live runs (trav::RunLoop + RunOutputs, run_outputs.hpp): the same
 # frames.jsonl record keys, a mask per record, params.yaml and summary.json, whether the frames came
 # from sim:office (playback) or sim-live:office (live, LiveRunner's pipeline thread); a live run
 # without --out writes nothing; a registry error names the scheme.
@@ -10,12 +10,13 @@ check "live: frames.jsonl records for the frames processed" \
   test "$(wc -l < live/frames.jsonl)" -eq "$(sed -n 's/^frames processed: \([0-9]*\).*/\1/p' live.txt)"
 check "live: at least 10 frames in 1.5 s" test "$(wc -l < live/frames.jsonl)" -ge 10
 # Same keys in the same order for an ok frame (DESIGN.md fixes them; a frame that is not ok adds
-# "reason"), offline and live. "scenario" is left out: offline --preset auto runs the
-# ScenarioSelector, the live path does not run it yet (issue 11 §3).
-off_keys=$(jq -c -s '[.[] | select(.status == "ok")][0] | del(.scenario) | keys_unsorted' off/frames.jsonl)
-live_keys=$(jq -c -s '[.[] | select(.status == "ok")][0] | del(.scenario) | keys_unsorted' live/frames.jsonl)
+# "reason"), offline and live, "scenario" included: --preset auto runs the ScenarioSelector in both
+# (issue 11 §3).
+off_keys=$(jq -c -s '[.[] | select(.status == "ok")][0] | keys_unsorted' off/frames.jsonl)
+live_keys=$(jq -c -s '[.[] | select(.status == "ok")][0] | keys_unsorted' live/frames.jsonl)
 check "frames.jsonl keys of an ok frame are the same offline and live ($off_keys)" \
   test -n "$off_keys" -a "$off_keys" = "$live_keys"
+check "both records end with the scenario ($off_keys)" bash -c "echo '$off_keys' | grep -q ',\"scenario\"\]$'"
 check "live: one mask per record" test "$(ls live/masks | wc -l)" -eq "$(wc -l < live/frames.jsonl)"
 check "live: every record's mask exists" \
   bash -c 'jq -r .stamp live/frames.jsonl | while read -r s; do test -f "live/masks/$s.png" || exit 1; done'
