@@ -48,8 +48,9 @@ const SourceRegistry& sources();
 /// True for the URIs run_live() handles: the registry's live schemes ("sim-live:...", cameras).
 bool is_live_source(const std::string& uri);
 
-/// Runs live (RunLoop::run_live) and prints latency (median / p95 / max), drops and no-data switches. Exit code: 0 when
-/// at least one frame was processed, 1 when none was, 2 for configuration or input errors.
+/// Runs live (RunLoop::run_live) and prints latency (median / p95 / max), drops and no-data
+/// switches. Exit code: 0 when at least one frame was processed, 1 when none was, 2 for
+/// configuration or input errors.
 int run_live(const LiveOptions& options, LogSink* log);
 
 }  // namespace trav::app

@@ -11,8 +11,8 @@
 #include <sstream>
 #include <utility>
 
-#include <opencv2/imgcodecs.hpp>
 #include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
 
 #include "traversable/errors.hpp"
 #include "traversable/pipeline.hpp"
