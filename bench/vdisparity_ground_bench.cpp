@@ -79,7 +79,7 @@ void BM_HoughLinesOnHistogram(benchmark::State& state) {
   vd({f.disparity, f.camera, f.roll, f.pitch}, ws, r);
   std::vector<cv::Vec3f> lines;
   for (auto _ : state) {
-    cv::HoughLines(ws.hough_image, lines, 1.0, CV_PI / 720.0, vd.params().min_inlier_rows);
+    cv::HoughLines(ws.hough_image(), lines, 1.0, CV_PI / 720.0, vd.params().min_inlier_rows);
     benchmark::DoNotOptimize(lines.data());
   }
   state.counters["lines"] = static_cast<double>(lines.size());

@@ -51,6 +51,7 @@ set(TRAV_TEST_SOURCES
   obstacle_detector_test.cpp
   pcl_interop_test.cpp
   pipeline_doors_test.cpp
+  pipeline_ground_test.cpp
   pipeline_hazards_test.cpp
   pipeline_params_test.cpp
   pipeline_test.cpp

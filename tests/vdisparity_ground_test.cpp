@@ -146,6 +146,111 @@ TEST(VDisparityGround, RecoversPitchAndHeightOfALevelGround) {
   }
 }
 
+// A ground that is level up to `y0` m ahead and then rises at `slope_deg` (falls when negative),
+// or, with `step_m`, steps up by that much there (a kerb: the same slope, not a slope change).
+// `ground_px` marks both parts; `far_px` the part beyond y0. Returns the break row (the image row
+// of the ground point y0 ahead on the optical axis' vertical plane).
+struct RampScene {
+  cv::Mat disparity, ground_px, far_px;
+  double break_row = 0.0;
+};
+RampScene render_ramp(const CameraIntrinsics& K, const Eigen::Matrix3f& R, double h, double y0,
+                      double slope_deg, double step_m, double noise_px) {
+  RampScene s;
+  s.disparity.create(K.height, K.width, CV_32FC1);
+  s.ground_px = cv::Mat::zeros(K.height, K.width, CV_8UC1);
+  s.far_px = cv::Mat::zeros(K.height, K.width, CV_8UC1);
+  std::mt19937 rng(11);
+  std::normal_distribution<double> n(0.0, noise_px);
+  const double ta = std::tan(slope_deg * M_PI / 180.0);
+  for (int v = 0; v < K.height; ++v) {
+    for (int u = 0; u < K.width; ++u) {
+      const Eigen::Vector3d d =
+          R.cast<double>() * Eigen::Vector3d((u - K.cx) / K.fx, (v - K.cy) / K.fy, 1.0);
+      double z = -1.0;
+      bool far = false;
+      if (d.z() < 0.0 && (h / -d.z()) * d.y() < y0) {
+        z = h / -d.z();
+      } else {
+        // beyond y0: the plane z = step + (y - y0) tan(a) seen from (0, 0, h)
+        const double den = d.y() * ta - d.z();
+        const double t = den > 1e-9 ? (h - step_m + y0 * ta) / den : -1.0;
+        if (t > 0.0 && t * d.y() >= y0) {
+          z = t;
+          far = true;
+        }
+      }
+      float disp = -1.f;
+      if (z > 0.0 && z < 60.0) {
+        disp = static_cast<float>(K.fx * kB / z + n(rng));
+        s.ground_px.at<std::uint8_t>(v, u) = 255;
+        if (far) s.far_px.at<std::uint8_t>(v, u) = 255;
+      }
+      s.disparity.at<float>(v, u) = disp > 0.3f ? disp : -1.f;
+    }
+  }
+  const Eigen::Vector3d pc =
+      R.cast<double>().transpose() * (Eigen::Vector3d(0.0, y0, 0.0) - Eigen::Vector3d(0, 0, h));
+  s.break_row = K.cy + K.fy * pc.y() / pc.z();
+  return s;
+}
+
+// Issue 11: "the ground fitted as a line (or piecewise line for a changing slope)". The ground
+// changes slope at a known row: the piecewise fit finds the break within 3 rows, the slope change
+// within 0.5 deg, keeps the near segment's pitch and height, and its mask holds the ground on both
+// sides; with one line the far part is lost. A level ground and a kerb (a step, no slope change)
+// stay one segment, the line unchanged.
+TEST(VDisparityGround, PiecewiseLineFollowsAGroundThatChangesSlopeAtAKnownRow) {
+  const CameraIntrinsics K = camera();
+  const double pitch = 20.0, h = 1.5;
+  const Eigen::Matrix3f R = test::pitched_camera(static_cast<float>(pitch));
+  VDisparityGround::Params piecewise;
+  piecewise.piecewise = true;
+  for (const double slope : {8.0, -6.0}) {
+    SCOPED_TRACE(testing::Message() << "slope " << slope);
+    const RampScene s = render_ramp(K, R, h, 4.0, slope, 0.0, 0.1);
+    const VDisparityGround vd(piecewise);
+    VDisparityGround::Workspace ws;
+    VDisparityGround::Result r;
+    vd({s.disparity, vd_camera(K), 0.f, static_cast<float>(pitch)}, ws, r);
+    ASSERT_EQ(r.status, Status::Ok) << r.reason;
+    ASSERT_EQ(r.segments, 2);
+    EXPECT_NEAR(r.break_row, s.break_row, 3.0);
+    EXPECT_NEAR(r.slope_change_deg, slope, 0.5);
+    EXPECT_NEAR(r.pitch_deg, pitch, 0.3);
+    EXPECT_NEAR(r.camera_height_m, h, 0.02 * h);
+    EXPECT_GT(covered(r.ground_mask, s.ground_px), 0.95);
+    EXPECT_GT(covered(r.ground_mask, s.far_px), 0.90);
+    std::printf("slope %+.0f deg at row %.1f: break row %.1f, change %.2f deg, far part %.3f\n",
+                slope, s.break_row, r.break_row, r.slope_change_deg,
+                covered(r.ground_mask, s.far_px));
+    // One line: the near part only (the far part is off it by more than the tolerance).
+    const VDisparityGround::Result one = run({s.disparity, {}, {}, {}}, K, 0.f, {}, pitch);
+    ASSERT_EQ(one.status, Status::Ok) << one.reason;
+    EXPECT_EQ(one.segments, 1);
+    EXPECT_LT(covered(one.ground_mask, s.far_px), 0.6);
+  }
+  // A level ground and a 0.15 m kerb 4 m ahead: one segment.
+  for (const double step : {0.0, 0.15}) {
+    SCOPED_TRACE(testing::Message() << "step " << step);
+    const RampScene s = render_ramp(K, R, h, 4.0, 0.0, step, 0.1);
+    const VDisparityGround vd(piecewise);
+    VDisparityGround::Workspace ws;
+    VDisparityGround::Result r;
+    vd({s.disparity, vd_camera(K), 0.f, static_cast<float>(pitch)}, ws, r);
+    ASSERT_EQ(r.status, Status::Ok) << r.reason;
+    EXPECT_EQ(r.segments, 1);
+    // ... the same line as without the piecewise fit (on the kerb that line is pulled by the
+    // raised part's rows: pitch 20.8 deg; the kerb is the grower's and the obstacles' to judge).
+    const VDisparityGround::Result one = run({s.disparity, {}, {}, {}}, K, 0.f, {}, pitch);
+    EXPECT_EQ(r.slope, one.slope);
+    EXPECT_EQ(r.intercept, one.intercept);
+    if (step == 0.0) {
+      EXPECT_NEAR(r.pitch_deg, pitch, 0.3);
+    }
+  }
+}
+
 TEST(VDisparityGround, BothRollCompensationsRecoverTheGroundUpTo30Degrees) {
   const CameraIntrinsics K = camera();
   std::printf(
@@ -178,7 +283,7 @@ TEST(VDisparityGround, BothRollCompensationsRecoverTheGroundUpTo30Degrees) {
       spread[k] =
           m == Method::Exact || roll == 0.f
               ? ground_row_spread(clean.disparity, clean.ground_px, K, 20.0, 1.5, roll, false)
-              : ground_row_spread(ws.rotated, clean.ground_px, K, 20.0, 1.5, roll, true);
+              : ground_row_spread(ws.rotated(), clean.ground_px, K, 20.0, 1.5, roll, true);
       ++k;
     }
     std::printf("| %4.0f | %.3f | %.3f | %.3f | %.3f |\n", roll, spread[0], spread[1], perr[0],

@@ -15,6 +15,7 @@
 /// cue Unknown; nothing is ever reported traversable from data we do not have.
 
 #include <array>
+#include <cstdint>
 #include <limits>
 #include <memory>
 #include <string>
@@ -33,10 +34,25 @@
 #include "traversable/plane_segmenter.hpp"
 #include "traversable/seeded_region_grower.hpp"
 #include "traversable/types.hpp"
+#include "traversable/vdisparity_ground.hpp"
 #include "traversable/vertical_plane_barrier.hpp"
 #include "traversable/world_frame_transformer.hpp"
 
 namespace trav {
+
+/// Which stage finds the ground plane (params.yaml `ground.method`). VDisparity and CrossCheck need
+/// a disparity image: they apply in stereo and dual mode; the structure modes always use RANSAC
+/// (FrameResult::ground_check.method says which ran).
+enum class GroundMethod : std::uint8_t {
+  Ransac,      ///< GroundRansac on the world cloud of measured depth (every mode)
+  VDisparity,  ///< VDisparityGround on the stereo disparity, its plane turned into the world frame
+  /// both on the same frame; the frame is judged only when they agree (within
+  /// ground_check_max_angle_deg and ground_check_max_height_m), with RANSAC's plane; a
+  /// disagreement or a failure of either is Status::NoGround with the figures in `reason`.
+  CrossCheck,
+};
+TRAV_EXPORT const char* to_string(GroundMethod m);  ///< "ransac", "vdisparity", "cross-check"
+TRAV_EXPORT bool from_string(const std::string& text, GroundMethod& out);
 
 class TRAV_EXPORT Pipeline {
  public:
@@ -77,6 +93,17 @@ class TRAV_EXPORT Pipeline {
     float stereo_disparity_sigma_px = kAutoSigma;
     StereoKind matcher = StereoKind::Elas;  ///< ours (after Geiger 2010) or OpenCV's SGBM
     StereoParams stereo;                    ///< matcher parameters
+    /// The ground stage (params.yaml section `ground`). The choice of default:
+    /// docs/stages/vdisparity_ground.md ("In the pipeline").
+    GroundMethod ground_method = GroundMethod::Ransac;
+    /// VDisparityGround's parameters. max_disparity 0 (the default) = the matcher's range
+    /// (stereo.min_disparity + stereo.num_disparities, at most 512).
+    VDisparityGround::Params vdisparity = default_vdisparity();
+    /// CrossCheck: the two ground planes agree when their normals are within this angle, deg in
+    /// (0, 45], and the camera's height above them within this, m in (0, 1].
+    float ground_check_max_angle_deg = 3.f;
+    float ground_check_max_height_m = 0.10f;
+    static VDisparityGround::Params default_vdisparity();
 
     static Params indoor();
     static Params outdoor();
@@ -95,7 +122,7 @@ class TRAV_EXPORT Pipeline {
 
   /// Milliseconds per stage for one frame (steady clock). `walls` is the VerticalPlaneBarrier
   /// (trav-run's frames.jsonl counts it in "grow"); `obstacles` the EncodableSpace and the
-  /// ObstacleDetector.
+  /// ObstacleDetector; `ransac` the ground stage, whichever method (VDisparityGround too).
   struct StageTimes {
     double sync = 0, enhance = 0, transform = 0, ransac = 0, walls = 0, grow = 0, sonify = 0,
            obstacles = 0, doors = 0, total = 0;
@@ -138,6 +165,21 @@ class TRAV_EXPORT Pipeline {
     /// Doors (confirmed over frames); empty unless params.detect_doors and status is Ok.
     std::vector<Door> doors;
     bool doors_checked = false;  ///< the doors stage ran this frame (frames.jsonl: else null)
+    /// The ground stage's own account: `method` is the one that ran this frame (Ransac in the
+    /// structure modes, whatever ground_method says); the rest is filled when VDisparityGround ran.
+    struct GroundCheck {
+      GroundMethod method = GroundMethod::Ransac;
+      bool vdisparity_ran = false;
+      Status vdisparity_status = Status::NotReady;
+      const char* vdisparity_reason = "";  ///< static text, empty when Ok
+      bool roll_compensated = false;       ///< the IMU's roll was compensated (always, with an IMU)
+      float vdisparity_pitch_deg = 0.f, vdisparity_height_m = 0.f;
+      bool compared = false;  ///< CrossCheck: both stages found a plane and were compared
+      bool agree = false;
+      float angle_deg = 0.f;      ///< between the two planes' normals
+      float height_diff_m = 0.f;  ///< camera height above the v-disparity plane minus RANSAC's
+    };
+    GroundCheck ground_check;
     StageTimes ms;
   };
 
@@ -159,6 +201,19 @@ class TRAV_EXPORT Pipeline {
   void fail(Status status, std::string reason);
   void detect_obstacles(const FrameSet& frame, Status status);
   void detect_doors();
+  // The named steps of process(); each returns false when it failed the frame.
+  void begin_frame(const FrameSet& frame);
+  bool check_inputs(const FrameSet& frame);
+  bool estimate_attitude(const FrameSet& frame);
+  bool enhance_depth(const FrameSet& frame);
+  bool build_clouds();
+  bool find_ground();
+  // The ground stages: Ok, or the status that fails the frame and `why`.
+  Status fit_ransac_ground(std::string& why);
+  Status fit_vdisparity_ground(std::string& why);
+  Status cross_check(std::string& why);
+  Plane vdisparity_world_plane() const;
+  void grow_ground(const FrameSet& frame);
   float yaw_change_deg(const FrameSet& frame, const Eigen::Matrix3f& R_world_camera) const;
 
   Calibration calib_;
@@ -199,6 +254,14 @@ class TRAV_EXPORT Pipeline {
   WorldFrameTransformer::Result world_;
   GroundRansac::Workspace ransac_ws_;
   GroundRansac::Result ground_;
+  GroundMethod ground_method_ = GroundMethod::Ransac;  ///< the method that runs (mode permitting)
+  std::unique_ptr<VDisparityGround> vdisparity_;       ///< when ground_method_ is not Ransac
+  VDisparityGround::Camera vdisparity_camera_;
+  VDisparityGround::Workspace vdisparity_ws_;
+  VDisparityGround::Result vdisparity_res_;
+  cv::Mat vdisparity_mask_;  ///< the preliminary mask of the v-disparity plane (colour image)
+  const cv::Mat* ransac_cloud_ = nullptr;  ///< this frame's cloud for the ground stage
+  const cv::Mat* depth_ = nullptr;         ///< this frame's depth (enhanced when the enhancer ran)
   VerticalPlaneBarrier::Workspace walls_ws_;
   VerticalPlaneBarrier::Result walls_res_;
   SeededRegionGrower::Workspace grow_ws_;

@@ -31,6 +31,7 @@
 
 #include <cstdint>
 #include <limits>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -108,6 +109,14 @@ class TRAV_EXPORT VDisparityGround {
     /// m: plausible camera height above the ground, 0 < min < max <= 10.
     float min_height_m = 0.3f;
     float max_height_m = 3.0f;
+    /// Piecewise ground: after the main line, fit a second one through the row peaks it left out
+    /// on the far (or near) side; keep it when the two meet (a continuous ground whose slope
+    /// changes at the break row, not a kerb or a step) and the slope change is within [min, max]
+    /// deg, (0, 45]. Pitch, height and the plane are the near segment's (the ground underfoot);
+    /// the mask follows each segment on its side of the break.
+    bool piecewise = false;
+    float min_slope_change_deg = 2.f;
+    float max_slope_change_deg = 20.f;
     /// [1, 2]: threads for accumulation and the mask (cv::parallel_for_; the histogram is summed
     /// from per-thread parts in a fixed order, so 1 and 2 threads give identical results).
     int num_threads = 1;
@@ -145,21 +154,35 @@ class TRAV_EXPORT VDisparityGround {
     /// Ground plane in the (rolled) camera frame: normal_camera . X = camera_height_m for ground
     /// points; normal_camera is the unit normal pointing from the camera down to the ground.
     Eigen::Vector3f normal_camera = Eigen::Vector3f::UnitY();
+    /// Piecewise: 2 when a second segment was kept, else 1. The far segment is d = far_slope v'
+    /// + far_intercept for compensated rows v' < break_row; slope_change_deg is the far segment's
+    /// pitch minus the near one's (positive: the ground rises ahead).
+    int segments = 1;
+    float break_row = std::numeric_limits<float>::quiet_NaN();
+    float far_slope = 0.f, far_intercept = 0.f, slope_change_deg = 0.f;
     int rows_with_peak = 0;  ///< histogram rows with a supported peak
-    int inlier_rows = 0;     ///< of those, on the line
+    int inlier_rows = 0;     ///< of those, on the line (on either segment)
     int valid_px = 0;        ///< pixels with a disparity
     int ground_px = 0;       ///< pixels in ground_mask
     cv::Mat ground_mask;     ///< CV_8UC1 255 = ground, size of the disparity image
   };
 
-  /// Scratch reused between frames (no allocation after the first frame of a given size).
-  struct Workspace {
-    cv::Mat nan_disparity, rotated, rotation;  ///< Rotate mode
-    cv::Mat histogram;  ///< CV_32SC1 (rows x max_disparity) + per-thread parts
-    std::vector<float> peak_row, peak_d, peak_w;
-    std::vector<int> inliers;
-    cv::Mat hough_image;
-    std::vector<cv::Vec3f> hough_lines;
+  /// Scratch reused between frames (no allocation after the first frame of a given size). Its
+  /// buffers are private to the stage (libtraversable/core/stages/vdisparity_ground.cpp), so they
+  /// can change without changing the ABI; two views are public for measurement.
+  struct TRAV_EXPORT Workspace {
+    struct Buffers;
+    Workspace();
+    ~Workspace();
+    Workspace(Workspace&&) noexcept;
+    Workspace& operator=(Workspace&&) noexcept;
+    Workspace(const Workspace&) = delete;
+    Workspace& operator=(const Workspace&) = delete;
+    /// Rotate mode: the last frame's rotated disparity (empty before the first Rotate frame).
+    const cv::Mat& rotated() const;
+    /// Hough fit: the last frame's thresholded histogram image (empty before the first one).
+    const cv::Mat& hough_image() const;
+    std::unique_ptr<Buffers> buffers;
   };
 
   explicit VDisparityGround(Params params);
@@ -178,6 +201,14 @@ class TRAV_EXPORT VDisparityGround {
 
   Params params_;
 };
+
+/// params.yaml names: "exact" / "rotate", "ransac" / "hough", "estimate" / "widen" / "refuse".
+TRAV_EXPORT const char* to_string(VDisparityGround::RollCompensation v);
+TRAV_EXPORT const char* to_string(VDisparityGround::LineFit v);
+TRAV_EXPORT const char* to_string(VDisparityGround::NoRollPolicy v);
+TRAV_EXPORT bool from_string(const std::string& text, VDisparityGround::RollCompensation& out);
+TRAV_EXPORT bool from_string(const std::string& text, VDisparityGround::LineFit& out);
+TRAV_EXPORT bool from_string(const std::string& text, VDisparityGround::NoRollPolicy& out);
 
 /// Cross-check of the stereo ground against GroundRansac's world plane on the same frame.
 struct GroundAgreement {

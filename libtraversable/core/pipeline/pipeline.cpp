@@ -1,6 +1,8 @@
 #include "traversable/pipeline.hpp"
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <sstream>
 #include <utility>
 
@@ -31,6 +33,36 @@ Pipeline::Params validated(Pipeline::Params p) {
 }
 
 }  // namespace
+
+const char* to_string(GroundMethod m) {
+  switch (m) {
+    case GroundMethod::Ransac:
+      return "ransac";
+    case GroundMethod::VDisparity:
+      return "vdisparity";
+    case GroundMethod::CrossCheck:
+      return "cross-check";
+  }
+  return "?";
+}
+
+bool from_string(const std::string& text, GroundMethod& out) {
+  if (text == "ransac")
+    out = GroundMethod::Ransac;
+  else if (text == "vdisparity")
+    out = GroundMethod::VDisparity;
+  else if (text == "cross-check")
+    out = GroundMethod::CrossCheck;
+  else
+    return false;
+  return true;
+}
+
+VDisparityGround::Params Pipeline::Params::default_vdisparity() {
+  VDisparityGround::Params p;
+  p.max_disparity = 0;  // the matcher's range
+  return p;
+}
 
 void Pipeline::Params::set_mode(const std::string& mode, bool passive_stereo) {
   if (mode == "structure") {
@@ -87,6 +119,15 @@ std::vector<std::string> Pipeline::Params::validate() const {
   // Checked in every mode: a value out of range is a mistake even where this mode ignores it.
   append_section(pr, enhancer.validate(), "DepthEnhancer::Params::", "enhance");
   append_section(pr, stereo.validate(matcher), "StereoParams::", "stereo");
+  // max_disparity 0 = the matcher's range (resolved at construction); every other field as is.
+  VDisparityGround::Params vp = vdisparity;
+  if (vp.max_disparity == 0) vp.max_disparity = 64;
+  append_section(pr, vp.validate(), "VDisparityGround::Params::", "ground");
+  constexpr detail::Check gcheck{"ground."};
+  gcheck(pr, ground_check_max_angle_deg > 0.f && ground_check_max_angle_deg <= 45.f,
+         "check_max_angle_deg", ground_check_max_angle_deg, "in (0, 45]");
+  gcheck(pr, ground_check_max_height_m > 0.f && ground_check_max_height_m <= 1.f,
+         "check_max_height_m", ground_check_max_height_m, "in (0, 1]");
   return pr;
 }
 
@@ -149,6 +190,17 @@ Pipeline::Pipeline(const Calibration& calib, Params params, LogSink* log)
   }
   result_.obstacles.reserve(2 * ObstacleDetector::kMaxObstacles);
   result_.doors.reserve(DoorDetector::kMaxDoors);
+  // The v-disparity ground needs the disparity: stereo and dual mode only.
+  if (mode != DepthEnhancer::Mode::Sensor && params_.ground_method != GroundMethod::Ransac) {
+    ground_method_ = params_.ground_method;
+    VDisparityGround::Params vp = params_.vdisparity;
+    if (vp.max_disparity == 0)
+      vp.max_disparity =
+          std::min(512, params_.stereo.min_disparity + params_.stereo.num_disparities);
+    vdisparity_ = std::make_unique<VDisparityGround>(vp);
+    const CameraIntrinsics& R = calib_.stereo.rectified;
+    vdisparity_camera_ = {R.fx, R.fy, R.cx, R.cy, calib_.stereo.baseline};
+  }
 }
 
 // The IMU's heading change over the frame's samples, degrees, positive = turned right (for the
@@ -257,8 +309,7 @@ void Pipeline::fail(Status status, std::string reason) {
   r.ms.sonify = ms_since(t0);
 }
 
-const Pipeline::FrameResult& Pipeline::process(const FrameSet& frame) {
-  const auto t_start = Clock::now();
+void Pipeline::begin_frame(const FrameSet& frame) {
   FrameResult& r = result_;
   frame_ = &frame;
   r.ms = StageTimes{};
@@ -274,19 +325,20 @@ const Pipeline::FrameResult& Pipeline::process(const FrameSet& frame) {
   r.cloud = &world_.cloud;
   r.doors.clear();  // a frame that fails before the doors stage reports none (never the last ones)
   r.doors_checked = false;
+  r.ground_check = FrameResult::GroundCheck{};
+  r.ground_check.method = ground_method_;
+  depth_ = &frame.depth;
+  ransac_cloud_ = &world_.cloud;
+}
 
-  auto finish = [&]() -> const FrameResult& {
-    r.ms.total = ms_since(t_start);
-    return r;
-  };
-
+bool Pipeline::check_inputs(const FrameSet& frame) {
   if (!frame.error.empty()) {
     fail(Status::BadFrame, frame.error);
-    return finish();
+    return false;
   }
   if (frame.color.empty()) {
     fail(Status::BadFrame, "frame has no colour image");
-    return finish();
+    return false;
   }
   if (frame.color.type() != CV_8UC3 || frame.color.cols != K_.width ||
       frame.color.rows != K_.height) {
@@ -295,13 +347,13 @@ const Pipeline::FrameResult& Pipeline::process(const FrameSet& frame) {
        << frame.color.type() << ", calibration expects " << K_.width << "x" << K_.height
        << " CV_8UC3";
     fail(Status::BadFrame, os.str());
-    return finish();
+    return false;
   }
   const bool needs_sensor_depth =
       !enhancer_ || params_.enhancer.mode == DepthEnhancer::Mode::Sensor;
   if (needs_sensor_depth && frame.depth.empty()) {
     fail(Status::InsufficientDepth, "frame has no depth image");
-    return finish();
+    return false;
   }
   if (!frame.depth.empty() &&
       (frame.depth.type() != CV_32FC1 || frame.depth.size() != frame.color.size())) {
@@ -310,65 +362,72 @@ const Pipeline::FrameResult& Pipeline::process(const FrameSet& frame) {
        << frame.depth.type() << ", expected " << frame.color.cols << "x" << frame.color.rows
        << " CV_32FC1 registered to colour";
     fail(Status::BadFrame, os.str());
-    return finish();
+    return false;
   }
+  return true;
+}
 
-  // 1. Attitude from the IMU samples of the frame's period.
+// 1. Attitude from the IMU samples of the frame's period.
+bool Pipeline::estimate_attitude(const FrameSet& frame) {
+  FrameResult& r = result_;
   attitude_(frame.imu, frame.stamp, attitude_state_, r.attitude);
   if (r.attitude.status != Status::Ok) {
     fail(r.attitude.status, std::string("attitude: ") + to_string(r.attitude.status));
-    return finish();
+    return false;
   }
-  {
-    const auto te = Clock::now();
-    r.encodable = encodable_(K_, range_m_, r.attitude.R_world_camera,
-                             static_cast<float>(calib_.camera_height));
-    r.ms.obstacles = ms_since(te);
-  }
+  const auto te = Clock::now();
+  r.encodable =
+      encodable_(K_, range_m_, r.attitude.R_world_camera, static_cast<float>(calib_.camera_height));
+  r.ms.obstacles = ms_since(te);
+  return true;
+}
 
-  // 2. Depth enhancement (stereo / dual / densification), when configured.
-  auto t0 = Clock::now();
-  const cv::Mat* depth = &frame.depth;
-  const cv::Mat* ransac_cloud = &world_.cloud;
-  if (enhancer_) {
-    (*enhancer_)(frame, enhance_ws_, enhanced_);
-    r.ms.enhance = ms_since(t0);
-    r.density = enhanced_.density;
-    if (enhanced_.status != Status::Ok) {
-      fail(enhanced_.status, "depth enhancer: " + enhanced_.message);
-      return finish();
-    }
-    depth = &enhanced_.depth;
-    // RANSAC and the grower get measured depth only: filled pixels never decide where the ground
-    // is, and stereo depth only where its expected height error is within half the grower's ground
-    // tolerance (stereo_trusted_depth_m_, fixed at construction). Farther stereo pixels are left to
-    // colour, as beyond a depth sensor's range; the sonifier still uses all of it for distances.
-    measured_depth_.create(enhanced_.depth.size(), CV_32FC1);
-    const float zmax = stereo_trusted_depth_m_;
-    for (int v = 0; v < measured_depth_.rows; ++v) {
-      const float* src = enhanced_.depth.ptr<float>(v);
-      const std::uint8_t* kind = enhanced_.source.ptr<std::uint8_t>(v);
-      float* dst = measured_depth_.ptr<float>(v);
-      for (int u = 0; u < measured_depth_.cols; ++u) {
-        const bool keep =
-            kind[u] == static_cast<std::uint8_t>(DepthSource::Sensor) ||
-            (kind[u] == static_cast<std::uint8_t>(DepthSource::Stereo) && src[u] <= zmax);
-        dst[u] = keep ? src[u] : 0.f;
-      }
+// 2. Depth enhancement (stereo / dual / densification), when configured.
+bool Pipeline::enhance_depth(const FrameSet& frame) {
+  FrameResult& r = result_;
+  if (!enhancer_) return true;
+  const auto t0 = Clock::now();
+  (*enhancer_)(frame, enhance_ws_, enhanced_);
+  r.ms.enhance = ms_since(t0);
+  r.density = enhanced_.density;
+  if (enhanced_.status != Status::Ok) {
+    fail(enhanced_.status, "depth enhancer: " + enhanced_.message);
+    return false;
+  }
+  depth_ = &enhanced_.depth;
+  // RANSAC and the grower get measured depth only: filled pixels never decide where the ground
+  // is, and stereo depth only where its expected height error is within half the grower's ground
+  // tolerance (stereo_trusted_depth_m_, fixed at construction). Farther stereo pixels are left to
+  // colour, as beyond a depth sensor's range; the sonifier still uses all of it for distances.
+  measured_depth_.create(enhanced_.depth.size(), CV_32FC1);
+  const float zmax = stereo_trusted_depth_m_;
+  for (int v = 0; v < measured_depth_.rows; ++v) {
+    const float* src = enhanced_.depth.ptr<float>(v);
+    const std::uint8_t* kind = enhanced_.source.ptr<std::uint8_t>(v);
+    float* dst = measured_depth_.ptr<float>(v);
+    for (int u = 0; u < measured_depth_.cols; ++u) {
+      const bool keep =
+          kind[u] == static_cast<std::uint8_t>(DepthSource::Sensor) ||
+          (kind[u] == static_cast<std::uint8_t>(DepthSource::Stereo) && src[u] <= zmax);
+      dst[u] = keep ? src[u] : 0.f;
     }
   }
-  r.depth = depth;
-  if (enhancer_) r.depth_source = &enhanced_.source;
+  r.depth = depth_;
+  r.depth_source = &enhanced_.source;
+  return true;
+}
 
-  // 3. World-frame cloud.
-  t0 = Clock::now();
-  transform_({*depth, K_, r.attitude.R_world_camera, static_cast<float>(calib_.camera_height)},
+// 3. World-frame cloud (and the measured-depth cloud the ground stages see).
+bool Pipeline::build_clouds() {
+  FrameResult& r = result_;
+  const auto t0 = Clock::now();
+  transform_({*depth_, K_, r.attitude.R_world_camera, static_cast<float>(calib_.camera_height)},
              world_);
   if (enhancer_) {
     transform_(
         {measured_depth_, K_, r.attitude.R_world_camera, static_cast<float>(calib_.camera_height)},
         measured_world_);
-    ransac_cloud = &measured_world_.cloud;
+    ransac_cloud_ = &measured_world_.cloud;
   }
   r.ms.transform = ms_since(t0);
   r.valid_depth_px = world_.valid_px;
@@ -378,45 +437,170 @@ const Pipeline::FrameResult& Pipeline::process(const FrameSet& frame) {
     std::ostringstream os;
     os << "only " << world_.valid_px << " valid depth pixels (" << valid_fraction * 100.0 << " %)";
     fail(Status::InsufficientDepth, os.str());
-    return finish();
+    return false;
   }
+  return true;
+}
 
-  // 4. Ground plane.
-  t0 = Clock::now();
+// 4. Ground plane: RANSAC on the cloud, VDisparityGround on the disparity, or both cross-checked.
+// On success r.plane / r.prelim_mask / r.prelim_px hold the ground the later stages use.
+bool Pipeline::find_ground() {
+  FrameResult& r = result_;
+  const auto t0 = Clock::now();
+  Status status = Status::Ok;
+  std::string why;
+  switch (ground_method_) {
+    case GroundMethod::Ransac:
+      status = fit_ransac_ground(why);
+      break;
+    case GroundMethod::VDisparity:
+      status = fit_vdisparity_ground(why);
+      break;
+    case GroundMethod::CrossCheck:
+      status = fit_vdisparity_ground(why);
+      if (status == Status::Ok) status = fit_ransac_ground(why);
+      if (status == Status::Ok) status = cross_check(why);
+      break;
+  }
+  r.ms.ransac = ms_since(t0);
+  if (status != Status::Ok) {
+    ++previous_plane_age_;
+    fail(status, std::move(why));
+    return false;
+  }
+  r.has_plane = true;
+  previous_plane_ = r.plane;
+  have_previous_plane_ = true;
+  previous_plane_age_ = 0;
+  return true;
+}
+
+Status Pipeline::fit_ransac_ground(std::string& why) {
+  FrameResult& r = result_;
   const bool use_prior =
       have_previous_plane_ && previous_plane_age_ <= params_.previous_plane_frames;
-  ransac_({*ransac_cloud, use_prior ? &previous_plane_ : nullptr}, ransac_ws_, ground_);
-  r.ms.ransac = ms_since(t0);
+  ransac_({*ransac_cloud_, use_prior ? &previous_plane_ : nullptr}, ransac_ws_, ground_);
   // The preliminary mask is shared by header (no copy); it is the RANSAC workspace's buffer.
   r.prelim_mask = ground_.ground_mask;
   r.prelim_px = ground_.prelim_px;
   if (ground_.status != Status::Ok) {
-    ++previous_plane_age_;
-    fail(ground_.status, std::string("ground: ") + to_string(ground_.status));
-    return finish();
+    why = std::string("ground: ") + to_string(ground_.status);
+    return ground_.status;
   }
-  r.has_plane = true;
   r.plane = ground_.plane;
-  previous_plane_ = ground_.plane;
-  have_previous_plane_ = true;
-  previous_plane_age_ = 0;
+  return Status::Ok;
+}
 
-  // 5. Obstacles, overhangs and drop-offs on all the depth (filled pixels are never an obstacle by
+Status Pipeline::fit_vdisparity_ground(std::string& why) {
+  FrameResult& r = result_;
+  FrameResult::GroundCheck& g = r.ground_check;
+  // The disparity camera (left rectified) is rotated from the colour camera by T_color_left.
+  const Eigen::Matrix3f R_world_left =
+      r.attitude.R_world_camera * calib_.stereo.T_color_left.block<3, 3>(0, 0).cast<float>();
+  VDisparityGround::Input in{enhanced_.disparity, vdisparity_camera_,
+                             EncodableSpace::roll_deg(R_world_left),
+                             EncodableSpace::tilt_deg(R_world_left)};
+  (*vdisparity_)(in, vdisparity_ws_, vdisparity_res_);
+  g.vdisparity_ran = true;
+  g.vdisparity_status = vdisparity_res_.status;
+  g.vdisparity_reason = vdisparity_res_.reason;
+  g.roll_compensated = vdisparity_res_.roll_compensated;
+  g.vdisparity_pitch_deg = vdisparity_res_.pitch_deg;
+  g.vdisparity_height_m = vdisparity_res_.camera_height_m;
+  if (vdisparity_res_.status != Status::Ok) {
+    why = std::string("ground (v-disparity): ") + to_string(vdisparity_res_.status);
+    if (*vdisparity_res_.reason != '\0') why += std::string(", ") + vdisparity_res_.reason;
+    return vdisparity_res_.status;
+  }
+  const Plane plane = vdisparity_world_plane();
+  if (plane.inclination_deg() > params_.ransac.max_inclination_deg) {
+    std::ostringstream os;
+    os.precision(3);
+    os << "ground (v-disparity): " << to_string(Status::SteepGround) << ", "
+       << plane.inclination_deg() << " deg";
+    why = os.str();
+    return Status::SteepGround;
+  }
+  if (ground_method_ == GroundMethod::CrossCheck) return Status::Ok;  // RANSAC's mask
+  // The preliminary ground: measured pixels of the world cloud within RANSAC's inlier threshold
+  // of the v-disparity plane, in the colour image as the grower needs it.
+  const cv::Mat& cloud = *ransac_cloud_;
+  vdisparity_mask_.create(cloud.size(), CV_8UC1);
+  const float thr = params_.ransac.inlier_threshold_m;
+  int count = 0;
+  for (int v = 0; v < cloud.rows; ++v) {
+    const cv::Vec3f* p = cloud.ptr<cv::Vec3f>(v);
+    std::uint8_t* m = vdisparity_mask_.ptr<std::uint8_t>(v);
+    for (int u = 0; u < cloud.cols; ++u) {
+      // NaN for a pixel without a point: not ground.
+      const float h =
+          plane.n.x() * p[u][0] + plane.n.y() * p[u][1] + plane.n.z() * p[u][2] + plane.d;
+      const bool in_band = std::abs(h) < thr;
+      m[u] = in_band ? 255 : 0;
+      count += in_band ? 1 : 0;
+    }
+  }
+  r.prelim_mask = vdisparity_mask_;
+  r.prelim_px = count;
+  r.plane = plane;
+  return Status::Ok;
+}
+
+// CrossCheck: the two planes must agree; the frame then goes on with RANSAC's plane and mask.
+Status Pipeline::cross_check(std::string& why) {
+  FrameResult::GroundCheck& g = result_.ground_check;
+  g.compared = true;
+  const Plane vd = vdisparity_world_plane();
+  g.angle_deg = static_cast<float>(std::acos(std::clamp(vd.n.dot(ground_.plane.n), -1.f, 1.f)) *
+                                   180.0 / 3.14159265358979323846);
+  const Eigen::Vector3f camera(0.f, 0.f, static_cast<float>(calib_.camera_height));
+  g.height_diff_m = vd.height_of(camera) - ground_.plane.height_of(camera);
+  g.agree = g.angle_deg <= params_.ground_check_max_angle_deg &&
+            std::abs(g.height_diff_m) <= params_.ground_check_max_height_m;
+  if (g.agree) return Status::Ok;
+  std::ostringstream os;
+  os.precision(3);
+  os << "ground: v-disparity and RANSAC disagree (normals " << g.angle_deg
+     << " deg apart, camera heights " << g.height_diff_m << " m apart; at most "
+     << params_.ground_check_max_angle_deg << " deg and " << params_.ground_check_max_height_m
+     << " m)";
+  why = os.str();
+  return Status::NoGround;
+}
+
+// The v-disparity plane (left rectified camera frame: normal_camera . X = camera_height_m) in the
+// world frame: X_colour = R_cl X_left + t_cl, X_world = R_wc X_colour + (0, 0, camera_height).
+Plane Pipeline::vdisparity_world_plane() const {
+  const Eigen::Matrix3f R_cl = calib_.stereo.T_color_left.block<3, 3>(0, 0).cast<float>();
+  const Eigen::Vector3f t_cl = calib_.stereo.T_color_left.block<3, 1>(0, 3).cast<float>();
+  const Eigen::Vector3f down_colour = R_cl * vdisparity_res_.normal_camera.normalized();
+  const float h_colour = vdisparity_res_.camera_height_m + down_colour.dot(t_cl);
+  const Eigen::Vector3f down_world = result_.attitude.R_world_camera * down_colour;
+  Plane p;
+  p.n = -down_world;
+  p.d = h_colour + static_cast<float>(calib_.camera_height) * down_world.z();
+  return p;
+}
+
+// 5-6. Obstacles and doors on all the depth, walls beyond the depth range, then expansion by
+// seeded region growing on the plane and preliminary mask of find_ground().
+void Pipeline::grow_ground(const FrameSet& frame) {
+  FrameResult& r = result_;
+  // Obstacles, overhangs and drop-offs on all the depth (filled pixels are never an obstacle by
   // themselves; the detector reads the source map).
   detect_obstacles(frame, Status::Ok);
   if (params_.detect_doors) detect_doors();
 
-  // 6. Walls beyond the depth range, then expansion by seeded region growing.
   // The grower, like RANSAC, sees measured depth only (sensor or stereo): a filled pixel is an
   // interpolation and must neither confirm ground (loose colour threshold) nor act as a height
   // barrier; there colour decides, with the strict threshold, as beyond the depth range.
   // The wall stage sees the same depth: it bars exactly pixels the grower would judge by colour.
   const cv::Mat& grow_cloud = enhancer_ ? measured_world_.cloud : world_.cloud;
-  const cv::Mat& grow_depth = enhancer_ ? measured_depth_ : *depth;
-  t0 = Clock::now();
+  const cv::Mat& grow_depth = enhancer_ ? measured_depth_ : *depth_;
+  auto t0 = Clock::now();
   VerticalPlaneBarrier::Input walls_in{grow_cloud,
                                        grow_depth,
-                                       ground_.plane,
+                                       r.plane,
                                        K_,
                                        r.attitude.R_world_camera,
                                        static_cast<float>(calib_.camera_height)};
@@ -428,10 +612,10 @@ const Pipeline::FrameResult& Pipeline::process(const FrameSet& frame) {
   r.walls = &walls_res_;
   t0 = Clock::now();
   SeededRegionGrower::Input grow_in{frame.color,
-                                    ground_.ground_mask,
+                                    r.prelim_mask,
                                     grow_cloud,
                                     grow_depth,
-                                    ground_.plane,
+                                    r.plane,
                                     K_,
                                     r.attitude.R_world_camera,
                                     static_cast<float>(calib_.camera_height)};
@@ -462,12 +646,22 @@ const Pipeline::FrameResult& Pipeline::process(const FrameSet& frame) {
 
   // 7. Direction cues.
   t0 = Clock::now();
-  sonifier_({grown_.traversable, world_.cloud, ground_.plane, K_, r.attitude.R_world_camera,
+  sonifier_({grown_.traversable, world_.cloud, r.plane, K_, r.attitude.R_world_camera,
              static_cast<float>(calib_.camera_height), Status::Ok},
             sonify_ws_, sonify_state_, r.cues);
   r.ms.sonify = ms_since(t0);
-  r.status = Status::Ok;
-  return finish();
+}
+
+const Pipeline::FrameResult& Pipeline::process(const FrameSet& frame) {
+  const auto t_start = Clock::now();
+  begin_frame(frame);
+  if (check_inputs(frame) && estimate_attitude(frame) && enhance_depth(frame) && build_clouds() &&
+      find_ground()) {
+    grow_ground(frame);
+    result_.status = Status::Ok;
+  }
+  result_.ms.total = ms_since(t_start);
+  return result_;
 }
 
 }  // namespace trav

@@ -151,6 +151,10 @@ std::vector<std::string> VDisparityGround::Params::validate() const {
   need(min_height_m > 0.f && min_height_m < max_height_m, "min_height_m", min_height_m,
        "> 0 and < max_height_m");
   need(max_height_m <= 10.f, "max_height_m", max_height_m, "<= 10");
+  need(min_slope_change_deg > 0.f && min_slope_change_deg <= 45.f, "min_slope_change_deg",
+       min_slope_change_deg, "in (0, 45]");
+  need(max_slope_change_deg >= min_slope_change_deg && max_slope_change_deg <= 45.f,
+       "max_slope_change_deg", max_slope_change_deg, "in [min_slope_change_deg, 45]");
   need(num_threads >= 1 && num_threads <= 2, "num_threads", num_threads, "1 or 2");
   return problems;
 }
@@ -164,6 +168,59 @@ int VDisparityGround::row_offset(int image_width, int image_height) const {
   return static_cast<int>(std::ceil(0.5 * image_width * std::sin(r) +
                                     0.5 * image_height * (1.0 - std::cos(r)))) +
          2;
+}
+
+struct VDisparityGround::Workspace::Buffers {
+  cv::Mat nan_disparity, rotated, rotation;  ///< Rotate mode
+  cv::Mat histogram;                         ///< CV_32SC1 (rows x max_disparity) + per-thread parts
+  std::vector<float> peak_row, peak_d, peak_w;
+  std::vector<int> inliers;
+  std::vector<float> seg_row, seg_d, seg_w;  ///< piecewise: the peaks the main line left out
+  std::vector<int> seg_inliers;
+  std::vector<int> part[2];  ///< piecewise: the row peaks of each segment
+  cv::Mat hough_image;
+  std::vector<cv::Vec3f> hough_lines;
+};
+
+VDisparityGround::Workspace::Workspace() : buffers(std::make_unique<Buffers>()) {}
+VDisparityGround::Workspace::~Workspace() = default;
+VDisparityGround::Workspace::Workspace(Workspace&&) noexcept = default;
+VDisparityGround::Workspace& VDisparityGround::Workspace::operator=(Workspace&&) noexcept = default;
+const cv::Mat& VDisparityGround::Workspace::rotated() const { return buffers->rotated; }
+const cv::Mat& VDisparityGround::Workspace::hough_image() const { return buffers->hough_image; }
+
+namespace {
+template <typename E, std::size_t N>
+const char* enum_name(E v, const std::array<const char*, N>& names) {
+  const auto i = static_cast<std::size_t>(v);
+  return i < N ? names[i] : "?";
+}
+template <typename E, std::size_t N>
+bool enum_value(const std::string& text, E& out, const std::array<const char*, N>& names) {
+  for (std::size_t i = 0; i < N; ++i) {
+    if (text == names[i]) {
+      out = static_cast<E>(i);
+      return true;
+    }
+  }
+  return false;
+}
+constexpr std::array<const char*, 2> kRollNames{"exact", "rotate"};
+constexpr std::array<const char*, 2> kFitNames{"ransac", "hough"};
+constexpr std::array<const char*, 3> kNoRollNames{"estimate", "widen", "refuse"};
+}  // namespace
+
+const char* to_string(VDisparityGround::RollCompensation v) { return enum_name(v, kRollNames); }
+const char* to_string(VDisparityGround::LineFit v) { return enum_name(v, kFitNames); }
+const char* to_string(VDisparityGround::NoRollPolicy v) { return enum_name(v, kNoRollNames); }
+bool from_string(const std::string& text, VDisparityGround::RollCompensation& out) {
+  return enum_value(text, out, kRollNames);
+}
+bool from_string(const std::string& text, VDisparityGround::LineFit& out) {
+  return enum_value(text, out, kFitNames);
+}
+bool from_string(const std::string& text, VDisparityGround::NoRollPolicy& out) {
+  return enum_value(text, out, kNoRollNames);
 }
 
 void VDisparityGround::operator()(const Input& in, Workspace& ws, Result& out) const {
@@ -237,7 +294,7 @@ namespace {
 
 using Params = VDisparityGround::Params;
 using Camera = VDisparityGround::Camera;
-using Workspace = VDisparityGround::Workspace;
+using Workspace = VDisparityGround::Workspace::Buffers;
 
 // 1. Rotate mode: resample the image first (the paper's way), then accumulate it as if level.
 // Returns the image to accumulate; remap_rows is false when it is already rotated.
@@ -318,7 +375,7 @@ int accumulate_histogram(const Params& p, const cv::Mat& src, const Camera& cam,
 }
 
 // 3. Row peaks: per histogram row the dominant disparity (sub-bin centroid of the best bin and its
-// neighbours) when it has enough support; into ws.peak_row / peak_d / peak_w.
+// larger neighbour) when it has enough support; into ws.peak_row / peak_d / peak_w.
 void find_row_peaks(const Params& p, int rows, int offset, Workspace& ws) {
   const int D = p.max_disparity;
   ws.peak_row.clear();
@@ -332,7 +389,11 @@ void find_row_peaks(const Params& p, int rows, int offset, Workspace& ws) {
       total += h[b];
       if (h[b] > h[best]) best = b;
     }
-    const int lo = std::max(1, best - 1), hi = std::min(D - 1, best + 1);
+    // Each disparity is split between the two bins around it, so a row of one disparity fills the
+    // best bin and one neighbour: the centroid of that pair is exact, and what lies on the other
+    // side (the foot of a wall or a box, whose pixels in the row are nearer) does not pull it.
+    const int left = best > 1 ? h[best - 1] : -1, right = best + 1 < D ? h[best + 1] : -1;
+    const int lo = right >= left ? best : best - 1, hi = right >= left ? best + 1 : best;
     long support = 0;
     double moment = 0.0;
     for (int b = lo; b <= hi; ++b) {
@@ -485,10 +546,162 @@ int write_mask(const Params& p, const cv::Mat& disp, const Camera& cam, const Li
   return ground_part[0] + ground_part[1];
 }
 
+// 4c. Piecewise: a second line through the peaks the main line left out on one side (beyond its
+// farthest inlier row, or below its nearest), kept when the two lines meet between the segments
+// (a continuous ground, not a kerb or a step) and the slope change is in [min, max]. `near` and
+// `far` are the segments below and above the break row.
+struct Segments {
+  Line near, far;
+  double break_row = 0.0, slope_change_deg = 0.0;
+  int near_inliers = 0, far_inliers = 0;
+};
+bool second_segment(const Params& p, const Camera& cam, float imu_pitch, int W, int rows,
+                    int offset, bool widen, Workspace& ws, const Tolerance& tol0, const Line& first,
+                    Segments& out) {
+  const int n = static_cast<int>(ws.peak_row.size());
+  if (ws.inliers.empty()) return false;
+  float vmin = ws.peak_row[static_cast<std::size_t>(ws.inliers.front())], vmax = vmin;
+  for (const int i : ws.inliers) {
+    vmin = std::min(vmin, ws.peak_row[static_cast<std::size_t>(i)]);
+    vmax = std::max(vmax, ws.peak_row[static_cast<std::size_t>(i)]);
+  }
+  const int min_rows = std::max(8, p.min_inlier_rows / 2);
+  constexpr double kGapRows = 15.0;  // the segments may leave this many rows between them
+  Params p2 = p;
+  p2.fit = VDisparityGround::LineFit::Ransac;  // a Hough line of the histogram is the main line
+  bool found = false;
+  double best_score = 0.0;
+  for (const bool beyond : {true, false}) {
+    ws.seg_row.clear();
+    ws.seg_d.clear();
+    ws.seg_w.clear();
+    std::size_t k = 0;  // ws.inliers is ascending
+    for (int i = 0; i < n; ++i) {
+      if (k < ws.inliers.size() && ws.inliers[k] == i) {
+        ++k;
+        continue;
+      }
+      const float v = ws.peak_row[static_cast<std::size_t>(i)];
+      if (beyond ? v >= vmin : v <= vmax) continue;
+      ws.seg_row.push_back(v);
+      ws.seg_d.push_back(ws.peak_d[static_cast<std::size_t>(i)]);
+      ws.seg_w.push_back(ws.peak_w[static_cast<std::size_t>(i)]);
+    }
+    if (static_cast<int>(ws.seg_row.size()) < min_rows) continue;
+    // The RANSAC and refit steps work on ws.peak_* and ws.inliers: lend them the segment's peaks.
+    std::swap(ws.peak_row, ws.seg_row);
+    std::swap(ws.peak_d, ws.seg_d);
+    std::swap(ws.peak_w, ws.seg_w);
+    std::swap(ws.inliers, ws.seg_inliers);
+    Tolerance tol = tol0;
+    Line l;
+    const float no_pitch = std::numeric_limits<float>::quiet_NaN();
+    int count = 0;
+    if (choose_line(p2, cam, no_pitch, rows, offset, ws, tol, l) > 0.0) {
+      refine_line(p2, cam, no_pitch, W, widen, ws, tol, l);
+      count = static_cast<int>(ws.inliers.size());
+    }
+    std::swap(ws.peak_row, ws.seg_row);
+    std::swap(ws.peak_d, ws.seg_d);
+    std::swap(ws.peak_w, ws.seg_w);
+    std::swap(ws.inliers, ws.seg_inliers);
+    if (count < min_rows || std::abs(l.a - first.a) < 1e-9) continue;
+    // The main line took the rows next to the break that are within its tolerance: share every
+    // row peak between the two lines by the smaller residual (in tolerances) and refit both, a few
+    // times, so that the break settles where the lines meet.
+    Line lines[2] = {first, l};  // [0] main, [1] second
+    for (int it = 0; it < 4; ++it) {
+      Tolerance t[2] = {tol0, tol0};
+      t[0].h = line_height(lines[0], cam);
+      t[1].h = line_height(lines[1], cam);
+      ws.part[0].clear();
+      ws.part[1].clear();
+      for (int i = 0; i < n; ++i) {
+        const double v = ws.peak_row[static_cast<std::size_t>(i)];
+        const double d = ws.peak_d[static_cast<std::size_t>(i)];
+        const double r0 = std::abs(d - (lines[0].a * v + lines[0].b)) / t[0].at(d);
+        const double r1 = std::abs(d - (lines[1].a * v + lines[1].b)) / t[1].at(d);
+        if (r0 <= 1.0 || r1 <= 1.0) ws.part[r1 < r0 ? 1 : 0].push_back(i);
+      }
+      Line refitted[2];
+      if (!refit(ws.peak_row, ws.peak_d, ws.peak_w, ws.part[0], refitted[0]) ||
+          !refit(ws.peak_row, ws.peak_d, ws.peak_w, ws.part[1], refitted[1]))
+        break;
+      lines[0] = refitted[0];
+      lines[1] = refitted[1];
+    }
+    if (static_cast<int>(ws.part[0].size()) < min_rows ||
+        static_cast<int>(ws.part[1].size()) < min_rows || std::abs(lines[0].a - lines[1].a) < 1e-9)
+      continue;
+    auto row_range = [&](const std::vector<int>& idx, float& lo, float& hi) {
+      lo = hi = ws.peak_row[static_cast<std::size_t>(idx.front())];
+      for (const int i : idx) {
+        lo = std::min(lo, ws.peak_row[static_cast<std::size_t>(i)]);
+        hi = std::max(hi, ws.peak_row[static_cast<std::size_t>(i)]);
+      }
+    };
+    const int ni = beyond ? 0 : 1, fi = 1 - ni;  // near = below the break (larger rows)
+    const Line& near = lines[ni];
+    const Line& far = lines[fi];
+    if (!plausible(near, cam, p, imu_pitch)) continue;
+    double pn = 0.0, pf = 0.0, hh = 0.0;
+    if (!geometry(near, cam, pn, hh) || !geometry(far, cam, pf, hh)) continue;
+    const double change = (pf - pn) * kDeg;
+    if (std::abs(change) < p.min_slope_change_deg || std::abs(change) > p.max_slope_change_deg)
+      continue;
+    // Continuity: the lines meet between the far segment's nearest row and the near one's
+    // farthest (a kerb or a step leaves two parallel lines, or lines that meet elsewhere).
+    float near_lo = 0.f, near_hi = 0.f, far_lo = 0.f, far_hi = 0.f;
+    row_range(ws.part[ni], near_lo, near_hi);
+    row_range(ws.part[fi], far_lo, far_hi);
+    const double vb = (far.b - near.b) / (near.a - far.a);
+    if (!(vb >= far_hi - kGapRows && vb <= near_lo + kGapRows)) continue;
+    if (!(near.a * vb + near.b > 0.0)) continue;
+    const double score =
+        static_cast<double>(ws.part[0].size()) + static_cast<double>(ws.part[1].size());
+    if (found && score <= best_score) continue;
+    found = true;
+    best_score = score;
+    out.near = near;
+    out.far = far;
+    out.break_row = vb;
+    out.slope_change_deg = change;
+    out.far_inliers = static_cast<int>(ws.part[fi].size());
+    out.near_inliers = static_cast<int>(ws.part[ni].size());
+  }
+  return found;
+}
+
+// 5'. The mask of two segments: each pixel against the segment of its compensated row (scalar:
+// only piecewise frames with a kept second segment take this path).
+int write_mask_two(const cv::Mat& disp, const Camera& cam, const Segments& seg,
+                   const Tolerance& near_tol, const Tolerance& far_tol, double sr, double cr,
+                   cv::Mat& mask) {
+  const double mx = sr * cam.fy / cam.fx, my = cr;
+  int count = 0;
+  for (int v = 0; v < disp.rows; ++v) {
+    const float* row = disp.ptr<float>(v);
+    std::uint8_t* m = mask.ptr<std::uint8_t>(v);
+    const double v0 = cam.cy + my * (v - cam.cy) - mx * cam.cx;
+    for (int u = 0; u < disp.cols; ++u) {
+      const double vr = v0 + mx * u;
+      const bool near = vr >= seg.break_row;
+      const Line& l = near ? seg.near : seg.far;
+      const double e = l.a * vr + l.b;
+      const float d = row[u];
+      const bool in = d > 0.f && e > 0.0 && std::abs(d - e) <= (near ? near_tol : far_tol).at(e);
+      m[u] = in ? 255 : 0;
+      count += in ? 1 : 0;
+    }
+  }
+  return count;
+}
+
 }  // namespace
 
-void VDisparityGround::fit(const Input& in, float roll, bool widen, Workspace& ws,
+void VDisparityGround::fit(const Input& in, float roll, bool widen, Workspace& workspace,
                            Result& out) const {
+  Workspace::Buffers& ws = *workspace.buffers;
   const Params& p = params_;
   const cv::Mat& disp = in.disparity;
   const Camera& cam = in.camera;
@@ -497,6 +710,9 @@ void VDisparityGround::fit(const Input& in, float roll, bool widen, Workspace& w
   out.rows_with_peak = out.inlier_rows = out.valid_px = out.ground_px = 0;
   out.slope = out.intercept = out.pitch_deg = out.camera_height_m = out.horizon_row = 0.f;
   out.normal_camera = Eigen::Vector3f::UnitY();
+  out.segments = 1;
+  out.break_row = std::numeric_limits<float>::quiet_NaN();
+  out.far_slope = out.far_intercept = out.slope_change_deg = 0.f;
   if (disp.empty()) {
     out.ground_mask.release();
     out.status = Status::InsufficientDepth;
@@ -546,6 +762,17 @@ void VDisparityGround::fit(const Input& in, float roll, bool widen, Workspace& w
     out.reason = "too few histogram rows on the ground line";
     return;
   }
+  Segments seg;
+  if (p.piecewise &&
+      second_segment(p, cam, in.pitch_deg, W, rows, offset, widen, ws, tol, best, seg)) {
+    best = seg.near;
+    out.segments = 2;
+    out.break_row = static_cast<float>(seg.break_row);
+    out.far_slope = static_cast<float>(seg.far.a);
+    out.far_intercept = static_cast<float>(seg.far.b);
+    out.slope_change_deg = static_cast<float>(seg.slope_change_deg);
+    out.inlier_rows = seg.near_inliers + seg.far_inliers;
+  }
   // 5. Geometry and mask.
   double pitch = 0.0, height = 0.0;
   geometry(best, cam, pitch, height);
@@ -558,7 +785,14 @@ void VDisparityGround::fit(const Input& in, float roll, bool widen, Workspace& w
                                       static_cast<float>(cr * std::cos(pitch)),
                                       static_cast<float>(std::sin(pitch)));
   const Tolerance mask_tol{p.mask_tol_px, p.mask_height_tol_m, height, tol.widen};
-  out.ground_px = write_mask(p, disp, cam, best, mask_tol, sr, cr, out.ground_mask);
+  if (out.segments == 2) {
+    double far_pitch = 0.0, far_height = 0.0;
+    geometry(seg.far, cam, far_pitch, far_height);
+    const Tolerance far_tol{p.mask_tol_px, p.mask_height_tol_m, far_height, tol.widen};
+    out.ground_px = write_mask_two(disp, cam, seg, mask_tol, far_tol, sr, cr, out.ground_mask);
+  } else {
+    out.ground_px = write_mask(p, disp, cam, best, mask_tol, sr, cr, out.ground_mask);
+  }
   out.status = Status::Ok;
 }
 
