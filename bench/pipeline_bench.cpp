@@ -1,5 +1,7 @@
-// End-to-end structure-mode pipeline at 640x480 on simulator frames (pre-rendered, so the
-// simulator's own cost is not measured), 2 threads at most. Reports frames/s and faults/frame.
+// End-to-end pipeline at 640x480 on simulator frames (pre-rendered, so the simulator's own cost is
+// not measured), 2 threads at most: structure mode, and stereo mode with each ground method
+// (GroundRansac, VDisparityGround, both cross-checked) beside each other. Reports frames/s and
+// faults/frame.
 #include <vector>
 
 #include "bench_util.hpp"
@@ -75,6 +77,58 @@ BENCHMARK_CAPTURE(BM_PipelineStructureMode, office_grow2, std::string("office"),
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 BENCHMARK_CAPTURE(BM_PipelineStructureMode, school_road_grow2, std::string("school_road"), true, 2)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+
+// Stereo mode: the stereo pair only (matcher on 2 threads), the ground method as argument 0 =
+// ransac, 1 = vdisparity, 2 = cross-check.
+void BM_PipelineStereoMode(benchmark::State& state, const std::string& scene, bool outdoor) {
+  trav::SimOptions o;
+  o.frames = 16;
+  o.render_stereo = true;
+  o.passive_stereo = outdoor;
+  trav::SimSource src(scene, o);
+  std::vector<trav::FrameSet> frames;
+  trav::FrameSet f;
+  while (src.grab(f) == trav::FrameSetSource::Grab::Ok) {
+    trav::FrameSet c = f;
+    c.color = f.color.clone();
+    c.depth = f.depth.clone();
+    c.ir_left = f.ir_left.clone();
+    c.ir_right = f.ir_right.clone();
+    frames.push_back(std::move(c));
+  }
+  trav::Pipeline::Params params =
+      outdoor ? trav::Pipeline::Params::outdoor() : trav::Pipeline::Params::indoor();
+  params.set_mode("stereo", outdoor);
+  params.ground_method = static_cast<trav::GroundMethod>(state.range(0));
+  trav::Pipeline pipeline(src.calibration(), params);
+  for (const auto& fr : frames) pipeline.process(fr);  // warm-up
+  std::size_t i = 0;
+  long ok = 0;
+  double ground_ms = 0.0;
+  trav::bench::PageFaultCounter pf;
+  for (auto _ : state) {
+    const auto& r = pipeline.process(frames[i]);
+    ok += r.status == trav::Status::Ok;
+    ground_ms += r.ms.ransac;
+    benchmark::DoNotOptimize(r.trav_px);
+    i = (i + 1) % frames.size();
+  }
+  pf.report(state);
+  const double n = static_cast<double>(state.iterations());
+  state.counters["fps"] = benchmark::Counter(n, benchmark::Counter::kIsRate);
+  state.counters["ok_fraction"] = static_cast<double>(ok) / n;
+  state.counters["ground_ms"] = ground_ms / n;
+}
+BENCHMARK_CAPTURE(BM_PipelineStereoMode, school_road, std::string("school_road"), true)
+    ->DenseRange(0, 2)
+    ->ArgName("method")
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK_CAPTURE(BM_PipelineStereoMode, office, std::string("office"), false)
+    ->DenseRange(0, 2)
+    ->ArgName("method")
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include <gtest/gtest.h>
+#include <opencv2/imgproc.hpp>
 
 #include "traversable/evaluation.hpp"
 #include "traversable/pipeline.hpp"
@@ -151,6 +152,91 @@ TEST(PipelineGround, EachMethodOnTheStereoScenes) {
     // ... and the pixel figures within 0.01 of each other.
     EXPECT_NEAR(vd.s.precision(), rs.s.precision(), 0.01);
     EXPECT_NEAR(vd.s.recall(), rs.s.recall(), 0.02);
+  }
+}
+
+// A stereo calibration whose baseline is 15 % too long (a bad rig calibration): in dual mode the
+// sensor depth keeps RANSAC's plane right while the v-disparity height is 15 % too high. The
+// cross-check refuses every frame with a status and both figures, never choosing one silently; with
+// the true baseline it judges them all.
+TEST(PipelineGround, CrossCheckDisagreementIsAStatusNeverASilentChoice) {
+  const SceneCase c{"office", false, "dual"};
+  Frames f = render(c, 4, 3);
+  const Pipeline::Params p = params_for(c, GroundMethod::CrossCheck);
+  {
+    const MethodRun good = run(f, p);
+    EXPECT_EQ(good.ok, 4);
+    EXPECT_EQ(good.agreed, 4);
+  }
+  f.calib.stereo.baseline *= 1.15;
+  Pipeline pipeline(f.calib, p);
+  for (const FrameSet& frame : f.frames) {
+    const Pipeline::FrameResult& r = pipeline.process(frame);
+    EXPECT_EQ(r.status, Status::NoGround);
+    EXPECT_EQ(r.ground_check.method, GroundMethod::CrossCheck);
+    EXPECT_TRUE(r.ground_check.compared);
+    EXPECT_FALSE(r.ground_check.agree);
+    EXPECT_GT(r.ground_check.height_diff_m, 0.15f);  // 15 % of ~1.55 m
+    EXPECT_NE(r.reason.find("v-disparity and RANSAC disagree"), std::string::npos) << r.reason;
+    EXPECT_EQ(cv::countNonZero(r.traversable), 0);
+    for (const Cue& cue : r.cues) EXPECT_EQ(cue.state, CueState::Unknown);
+  }
+  // The same bad rig with the v-disparity ground alone is taken at its word (its height is the
+  // stage's): the cross-check is what catches a bad calibration.
+  Pipeline alone(f.calib, params_for(c, GroundMethod::VDisparity));
+  const Pipeline::FrameResult& r = alone.process(f.frames[0]);
+  EXPECT_EQ(r.status, Status::Ok) << r.reason;
+  EXPECT_GT(r.ground_check.vdisparity_height_m, 1.7f);
+}
+
+// Structure mode has no disparity: whatever ground.method says, RANSAC runs, and the frame says so.
+TEST(PipelineGround, StructureModeAlwaysUsesRansacAndSaysSo) {
+  SimOptions o;
+  o.frames = 2;
+  o.render_stereo = false;
+  SimSource src("office", o);
+  Pipeline::Params p = Pipeline::Params::indoor();
+  p.ground_method = GroundMethod::VDisparity;
+  Pipeline pipeline(src.calibration(), p);
+  FrameSet f;
+  ASSERT_EQ(src.grab(f), FrameSetSource::Grab::Ok);
+  const Pipeline::FrameResult& r = pipeline.process(f);
+  EXPECT_EQ(r.status, Status::Ok) << r.reason;
+  EXPECT_EQ(r.ground_check.method, GroundMethod::Ransac);
+  EXPECT_FALSE(r.ground_check.vdisparity_ran);
+}
+
+// Issue 11 sec. 6 through the pipeline with the v-disparity ground: a pair of different sizes, one
+// eye black or saturated: a status with the reason, nothing traversable, every cue unknown.
+TEST(PipelineGround, BadPairsGiveAStatusWithTheVDisparityGround) {
+  const SceneCase c{"school_road", true, "stereo"};
+  const Frames f = render(c, 1, 7);
+  for (const GroundMethod m : {GroundMethod::VDisparity, GroundMethod::CrossCheck}) {
+    Pipeline pipeline(f.calib, params_for(c, m));
+    struct Bad {
+      const char* what;
+      FrameSet frame;
+    };
+    std::vector<Bad> bad;
+    FrameSet small = f.frames[0];
+    cv::resize(f.frames[0].ir_right, small.ir_right, cv::Size(320, 240));
+    bad.push_back({"sizes differ", small});
+    for (const int value : {0, 255}) {
+      FrameSet eye = f.frames[0];
+      eye.ir_left = cv::Mat(f.frames[0].ir_left.size(), CV_8UC1, cv::Scalar(value));
+      bad.push_back({value == 0 ? "black" : "saturated", eye});
+    }
+    for (const Bad& b : bad) {
+      SCOPED_TRACE(std::string(to_string(m)) + " " + b.what);
+      const Pipeline::FrameResult& r = pipeline.process(b.frame);
+      EXPECT_NE(r.status, Status::Ok);
+      EXPECT_NE(r.reason.find(b.what), std::string::npos) << r.reason;
+      EXPECT_FALSE(r.ground_check.vdisparity_ran);  // never a ground from that disparity
+      EXPECT_EQ(cv::countNonZero(r.traversable), 0);
+      for (const Cue& cue : r.cues) EXPECT_EQ(cue.state, CueState::Unknown);
+    }
+    // The good frame after them is judged again.
+    EXPECT_EQ(pipeline.process(f.frames[0]).status, Status::Ok);
   }
 }
 

@@ -1,5 +1,8 @@
 #include <filesystem>
 #include <fstream>
+#include <string>
+
+#include <unistd.h>
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
@@ -49,6 +52,52 @@ TEST(PipelineParams, RoundTripKeepsEveryField) {
   EXPECT_FALSE(q.attitude.use_gyro);
   EXPECT_FLOAT_EQ(q.min_valid_depth_fraction, 0.125f);
   EXPECT_FLOAT_EQ(q.transform.max_depth_m, p.transform.max_depth_m);
+}
+
+// The `ground` section (issue 11): the method and VDisparityGround's fields round-trip, and each
+// problem is named with its key.
+TEST(PipelineParams, GroundSectionRoundTripsAndNamesItsProblems) {
+  Pipeline::Params p = Pipeline::Params::outdoor();
+  p.set_mode("stereo", true);
+  p.ground_method = GroundMethod::CrossCheck;
+  p.ground_check_max_angle_deg = 4.5f;
+  p.ground_check_max_height_m = 0.2f;
+  p.vdisparity.fit = VDisparityGround::LineFit::Hough;
+  p.vdisparity.roll_compensation = VDisparityGround::RollCompensation::Rotate;
+  p.vdisparity.no_roll = VDisparityGround::NoRollPolicy::Refuse;
+  p.vdisparity.piecewise = true;
+  p.vdisparity.max_disparity = 96;
+  const std::string path =
+      (fs::temp_directory_path() / ("trav_params_ground_" + std::to_string(::getpid()) + ".yaml"))
+          .string();
+  save_pipeline_params(p, path);
+  const Pipeline::Params q = load_pipeline_params(path);
+  fs::remove(path);
+  EXPECT_EQ(q.ground_method, GroundMethod::CrossCheck);
+  EXPECT_FLOAT_EQ(q.ground_check_max_angle_deg, 4.5f);
+  EXPECT_FLOAT_EQ(q.ground_check_max_height_m, 0.2f);
+  EXPECT_EQ(q.vdisparity.fit, VDisparityGround::LineFit::Hough);
+  EXPECT_EQ(q.vdisparity.roll_compensation, VDisparityGround::RollCompensation::Rotate);
+  EXPECT_EQ(q.vdisparity.no_roll, VDisparityGround::NoRollPolicy::Refuse);
+  EXPECT_TRUE(q.vdisparity.piecewise);
+  EXPECT_EQ(q.vdisparity.max_disparity, 96);
+  EXPECT_EQ(Pipeline::Params{}.ground_method, GroundMethod::Ransac);  // the measured default
+  EXPECT_EQ(Pipeline::Params{}.vdisparity.max_disparity, 0);          // the matcher's range
+
+  const std::string bad = write_temp("ground_bad.yaml",
+                                     "%YAML:1.0\nground:\n  method: lines\n"
+                                     "  check_max_angle_deg: 0\n  max_disparity: 4\n"
+                                     "  no_roll: maybe\n  max_slope_change_deg: 50\n");
+  const std::string msg = load_error(bad);
+  for (const char* want : {
+           "ground.method = \"lines\": must be ransac, vdisparity or cross-check",
+           "ground.check_max_angle_deg = 0: must be in (0, 45]",
+           "ground.max_disparity = 4: must be in [8, 512]",
+           "ground.no_roll = \"maybe\": must be estimate, widen or refuse",
+           "ground.max_slope_change_deg = 50: must be in [min_slope_change_deg, 45]",
+       }) {
+    EXPECT_THAT(msg, HasSubstr(want));
+  }
 }
 
 TEST(PipelineParams, PartialFileOverridesPreset) {

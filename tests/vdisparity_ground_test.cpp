@@ -3,14 +3,22 @@
 // bad input, the cross-check with GroundRansac, and real stereo (KITTI odometry, camera ~1.65 m).
 #include "traversable/vdisparity_ground.hpp"
 
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
+#include <fstream>
 #include <random>
+#include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
+#include <Eigen/Geometry>
+#include <Eigen/LU>
 #include <opencv2/imgcodecs.hpp>
 
 #include "synthetic_camera.hpp"
+#include "traversable/depth_enhancer.hpp"
 #include "traversable/encodable_space.hpp"
 #include "traversable/errors.hpp"
 #include "traversable/ground_ransac.hpp"
@@ -558,6 +566,124 @@ namespace {
 // The default (Exact) path. Rotate does not qualify: cv::warpAffine allocates its block buffers on
 // every call (about 300 allocations a frame at 640x480 in OpenCV 4.6); it is kept as the paper's
 // method, measured against Exact (docs/stages/vdisparity_ground.md).
+// EuRoC V1_01 (MAV standing on the floor of the Vicon room; raw cam0/cam1, radial-tangential,
+// rectified here; 200 Hz IMU): the roll and pitch of the rectified left camera come from the
+// accelerometer at rest (gravity in the IMU = body frame, through T_B_c0 and the rectification).
+// The floor fills about 60 % of the view (data README). Extrinsics from the two sensor.yaml (as in
+// depth_enhancer_test).
+StereoCalibration euroc_calibration() {
+  StereoCalibration st;
+  st.present = true;
+  st.has_raw = true;
+  auto cam = [](double fu, double fv, double cu, double cv, std::array<double, 5> d) {
+    CameraIntrinsics K;
+    K.width = 752;
+    K.height = 480;
+    K.fx = fu;
+    K.fy = fv;
+    K.cx = cu;
+    K.cy = cv;
+    K.dist = d;
+    return K;
+  };
+  st.left_raw = cam(458.654, 457.296, 367.215, 248.375,
+                    {-0.28340811, 0.07395907, 0.00019359, 1.76187114e-05, 0});
+  st.right_raw = cam(457.587, 456.134, 379.999, 255.238,
+                     {-0.28368365, 0.07451284, -0.00010473, -3.55590700e-05, 0});
+  Eigen::Matrix4d T_B_c0, T_B_c1;
+  T_B_c0 << 0.0148655429818, -0.999880929698, 0.00414029679422, -0.0216401454975, 0.999557249008,
+      0.0149672133247, 0.025715529948, -0.064676986768, -0.0257744366974, 0.00375618835797,
+      0.999660727178, 0.00981073058949, 0, 0, 0, 1;
+  T_B_c1 << 0.0125552670891, -0.999755099723, 0.0182237714554, -0.0198435579556, 0.999598781151,
+      0.0130119051815, 0.0251588363115, 0.0453689425024, -0.0253898008918, 0.0179005838253,
+      0.999517347078, 0.00786212447038, 0, 0, 0, 1;
+  const Eigen::Matrix4d T_c1_c0 = T_B_c1.inverse() * T_B_c0;
+  st.R_right_left = T_c1_c0.topLeftCorner<3, 3>();
+  st.t_right_left = T_c1_c0.topRightCorner<3, 1>();
+  st.baseline = st.t_right_left.norm();
+  st.T_color_left = T_B_c0;  // kept here for the IMU: body (= IMU) <- cam0
+  return st;
+}
+
+TEST(VDisparityGroundReal, EurocFloorHasAPlausibleHeightAndTheImusPitch) {
+  const std::string dir = std::string(TRAV_DATA_DIR) + "/stereo_imu_euroc_v1_01/mav0/";
+  StereoCalibration st = euroc_calibration();
+  const Eigen::Matrix3d R_B_c0 = st.T_color_left.topLeftCorner<3, 3>();
+  st.T_color_left = Eigen::Matrix4d::Identity();
+  const StereoRectifier rect(st);
+  Eigen::Matrix3d R1;
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) R1(i, j) = rect.R_rect_raw()(i, j);
+  // Gravity: the mean accelerometer reading over the 5 s (the MAV stands still).
+  std::ifstream imu(dir + "imu0/data.csv");
+  ASSERT_TRUE(imu.good());
+  std::string line;
+  Eigen::Vector3d acc = Eigen::Vector3d::Zero();
+  int n = 0;
+  while (std::getline(imu, line)) {
+    if (line.empty() || line[0] == '#') continue;
+    double v[7];
+    if (std::sscanf(line.c_str(), "%lf,%lf,%lf,%lf,%lf,%lf,%lf", &v[0], &v[1], &v[2], &v[3], &v[4],
+                    &v[5], &v[6]) != 7)
+      continue;
+    acc += Eigen::Vector3d(v[4], v[5], v[6]);
+    ++n;
+  }
+  ASSERT_GT(n, 500);
+  const Eigen::Vector3d up_rect = (R1 * R_B_c0.transpose() * (acc / n)).normalized();
+  // Any R_world_camera whose last row is the camera-frame up vector has this tilt and roll.
+  Eigen::Matrix3f R;
+  const Eigen::Vector3d x = Eigen::Vector3d::UnitX().cross(up_rect).cross(up_rect).normalized();
+  R.row(2) = up_rect.cast<float>().transpose();
+  R.row(0) = (-x).cast<float>().transpose();
+  R.row(1) = up_rect.cross(-x).cast<float>().transpose();
+  const float roll = EncodableSpace::roll_deg(R), pitch = EncodableSpace::tilt_deg(R);
+  const CameraIntrinsics& K = rect.rectified();
+  const VDisparityGround::Camera cam{K.fx, K.fy, K.cx, K.cy, rect.baseline()};
+  StereoParams sp;
+  sp.num_disparities = 64;
+  const auto matcher = make_stereo_matcher(StereoKind::Elas, sp);
+  VDisparityGround::Params p;
+  p.min_height_m = 0.05f;  // a MAV on its legs, not a wearer
+  const VDisparityGround vd(p);
+  std::vector<double> heights, pitches;
+  std::ifstream list(dir + "cam0/data.csv");
+  while (std::getline(list, line)) {
+    if (line.empty() || line[0] == '#') continue;
+    const std::string name = line.substr(line.find(',') + 1);
+    const cv::Mat l = cv::imread(dir + "cam0/data/" + name, cv::IMREAD_GRAYSCALE);
+    const cv::Mat r = cv::imread(dir + "cam1/data/" + name, cv::IMREAD_GRAYSCALE);
+    ASSERT_FALSE(l.empty() || r.empty()) << name;
+    cv::Mat lr, rr, disp;
+    rect(l, r, lr, rr);
+    StereoMatcher::Workspace mws;
+    matcher->compute(lr, rr, mws, disp);
+    VDisparityGround::Workspace ws;
+    VDisparityGround::Result res;
+    vd({disp, cam, roll, pitch}, ws, res);
+    ASSERT_EQ(res.status, Status::Ok) << name << ": " << res.reason;
+    EXPECT_TRUE(res.roll_compensated);
+    std::printf(
+        "EuRoC %s: IMU roll %.2f pitch %.2f deg; v-disparity pitch %.2f deg, height %.3f m, "
+        "ground %.0f %%\n",
+        name.c_str(), roll, pitch, res.pitch_deg, res.camera_height_m,
+        100.0 * res.ground_px / static_cast<double>(disp.total()));
+    heights.push_back(res.camera_height_m);
+    pitches.push_back(res.pitch_deg);
+    EXPECT_NEAR(res.pitch_deg, pitch, 2.0);  // the floor's pitch is the IMU's
+    EXPECT_GT(res.ground_px, 0.3 * static_cast<double>(disp.total()));
+  }
+  ASSERT_EQ(heights.size(), 6u);
+  const auto [lo, hi] = std::minmax_element(heights.begin(), heights.end());
+  EXPECT_LT(*hi - *lo, 0.02);  // the MAV does not move
+  // Measured 0.945-0.949 m, pitch 0.5-0.7 deg more than the IMU's 21.8. The data README says the
+  // MAV rests on the floor, but the floor at the bottom row is seen at 45 px of disparity (h 0.95
+  // m); at 0.15 m it would be at ~280 px, far outside the 64 searched, and no consistent floor line
+  // could be found: the MAV stands on something about 0.8 m high. Plausible: 0.6-1.5 m.
+  EXPECT_GT(*lo, 0.6);
+  EXPECT_LT(*hi, 1.5);
+}
+
 TEST(VDisparityGround, SteadyStateAllocatesNothing) {
   const CameraIntrinsics K = camera();
   const Scene s = render(K, test::rolled_camera(20.f, 6.f), 1.5, 0.15, 5.0);

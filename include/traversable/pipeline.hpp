@@ -276,7 +276,7 @@ class TRAV_EXPORT Pipeline {
 };
 
 /// Reads a params.yaml (OpenCV FileStorage YAML) over `base`: sections `attitude`, `transform`,
-/// `ransac`, `walls`, `grow`, `sonify`, `obstacles`, `pipeline` (and `enhance`, `stereo`), each
+/// `ransac`, `ground`, `walls`, `grow`, `sonify`, `obstacles`, `pipeline` (and `enhance`, `stereo`), each
 /// with the Params field names. Unknown sections or keys and wrong types are errors; all problems
 /// are listed in one ConfigError naming the file. `preset: indoor|outdoor` at top level selects the
 /// base.

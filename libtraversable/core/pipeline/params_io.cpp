@@ -267,6 +267,9 @@ Section ground_section(Pipeline::Params& p) {
            {"max_pitch_deg", T::Float, &v.max_pitch_deg},
            {"min_height_m", T::Float, &v.min_height_m},
            {"max_height_m", T::Float, &v.max_height_m},
+           {"piecewise", T::Bool, &v.piecewise},
+           {"min_slope_change_deg", T::Float, &v.min_slope_change_deg},
+           {"max_slope_change_deg", T::Float, &v.max_slope_change_deg},
            {"num_threads", T::Int, &v.num_threads}}};
 }
 
