@@ -2,7 +2,7 @@
 // (with its walking head's roll), beside the peer in the same binary: cv::HoughLines on the same
 // thresholded v-disparity histogram (what a Hough-based v-disparity spends on the line alone).
 // Arguments: {variant, threads}; variant 0 = Exact roll remap + RANSAC (default), 1 = Rotate (cubic
-// warpAffine, the paper's) + RANSAC, 2 = Exact + Hough.
+// warpAffine, the paper's) + RANSAC, 2 = Exact + Hough, 3 = Exact + RANSAC + the piecewise search.
 #include <cmath>
 
 #include <opencv2/imgproc.hpp>
@@ -45,6 +45,7 @@ trav::VDisparityGround::Params params_for(int variant, int threads) {
   p.num_threads = threads;
   if (variant == 1) p.roll_compensation = trav::VDisparityGround::RollCompensation::Rotate;
   if (variant == 2) p.fit = trav::VDisparityGround::LineFit::Hough;
+  if (variant == 3) p.piecewise = true;
   return p;
 }
 
@@ -66,7 +67,7 @@ void BM_VDisparityGround(benchmark::State& state) {
   state.counters["height_m"] = r.camera_height_m;
 }
 BENCHMARK(BM_VDisparityGround)
-    ->ArgsProduct({{0, 1, 2}, {1, 2}})
+    ->ArgsProduct({{0, 1, 2, 3}, {1, 2}})
     ->ArgNames({"variant", "threads"})
     ->Unit(benchmark::kMillisecond);
 
