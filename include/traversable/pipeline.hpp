@@ -276,10 +276,10 @@ class TRAV_EXPORT Pipeline {
 };
 
 /// Reads a params.yaml (OpenCV FileStorage YAML) over `base`: sections `attitude`, `transform`,
-/// `ransac`, `ground`, `walls`, `grow`, `sonify`, `obstacles`, `pipeline` (and `enhance`, `stereo`), each
-/// with the Params field names. Unknown sections or keys and wrong types are errors; all problems
-/// are listed in one ConfigError naming the file. `preset: indoor|outdoor` at top level selects the
-/// base.
+/// `ransac`, `ground`, `walls`, `grow`, `sonify`, `obstacles`, `pipeline` (and `enhance`,
+/// `stereo`), each with the Params field names. Unknown sections or keys and wrong types are
+/// errors; all problems are listed in one ConfigError naming the file. `preset: indoor|outdoor` at
+/// top level selects the base.
 TRAV_EXPORT Pipeline::Params load_pipeline_params(const std::string& path);
 /// Writes every field (the effective configuration) as params.yaml.
 TRAV_EXPORT void save_pipeline_params(const Pipeline::Params& params, const std::string& path);
