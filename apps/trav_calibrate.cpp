@@ -22,13 +22,12 @@
 #include <utility>
 #include <vector>
 
+#include "common/live_app.hpp"
 #include "traversable/calibration.hpp"
 #include "traversable/encodable_space.hpp"
 #include "traversable/errors.hpp"
 #include "traversable/rig_calibration.hpp"
-#ifdef TRAV_HAVE_HW
-#include "traversable/camera_backends.hpp"
-#endif
+#include "traversable/source_registry.hpp"
 
 namespace fs = std::filesystem;
 namespace tc = trav::calibration;
@@ -168,12 +167,16 @@ std::string bars(const std::array<double, 4>& p) {
 // folders), with the coverage bars on stdout. Ends when the coverage is good enough, the stream
 // ends, or after o.seconds. Returns the number of views kept.
 int capture_views(const CaptureOptions& o, const tc::Board& board) {
-#ifndef TRAV_HAVE_HW
-  (void)board;
-  throw trav::ConfigError("--source " + o.source +
-                          ": this build has no camera backends (trav::hw)");
-#else
-  trav::hw::CameraStreams cam = trav::hw::open_camera(o.source);
+  // Opened through the SourceRegistry like every source (trav-run's grammar and messages); the
+  // rig is being calibrated, so the camera needs no --calib here.
+  if (trav::app::sources().kind(o.source) != trav::SourceRegistry::Kind::Live) {
+    throw trav::ConfigError("--source " + o.source + ": not a live camera (" +
+                            trav::app::sources().usage(trav::SourceRegistry::Kind::Live) + ")");
+  }
+  trav::SourceRegistry::Context ctx;
+  ctx.calibrating = true;
+  trav::SourceRegistry::LiveSensors live = trav::app::sources().open_live(o.source, ctx);
+  trav::SensorSet cam = live.open(0);
   if (!cam.stereo) {
     throw trav::ConfigError(
         "--source " + o.source +
@@ -225,7 +228,6 @@ int capture_views(const CaptureOptions& o, const tc::Board& board) {
   if (!o.quiet)
     std::cout << "capture: " << frame << " frames, " << collect.kept() << " views kept\n";
   return static_cast<int>(collect.kept());
-#endif
 }
 
 }  // namespace
@@ -345,6 +347,7 @@ int main(int argc, char** argv) {
     // Images are read first (a corrupt one stops the run before any work), then detected on two
     // threads (the app owns them; the detector is const and shared).
     std::map<std::string, std::vector<tc::ViewDetection>> views;
+    tc::RigImages images;  // kept for the board-plane refinement of the corners
     cv::setNumThreads(2);
     for (const auto& [role, f] : files) {
       std::vector<cv::Mat> imgs;
@@ -353,6 +356,7 @@ int main(int argc, char** argv) {
         cv::Mat img = cv::imread(p.string(), cv::IMREAD_GRAYSCALE);
         if (img.empty())
           throw trav::InputError(p.string() + ": cannot read the image (missing or corrupt)");
+        images[role][v] = img;
         imgs.push_back(img);
         names.push_back(v);
       }
@@ -366,7 +370,7 @@ int main(int argc, char** argv) {
       });
     }
 
-    const tc::RigResult rig = tc::calibrate_rig(views, rp);
+    const tc::RigResult rig = tc::calibrate_rig(views, rp, &images);
     warnings.insert(warnings.end(), rig.warnings.begin(), rig.warnings.end());
 
     // calib.yaml: through save_calibration (the library's writer) into a temporary file, checked by
@@ -473,8 +477,13 @@ int main(int argc, char** argv) {
         std::cout << role << ": " << r.used_views.size() << " views, RMS " << r.rms_px << " px, fx "
                   << r.intrinsics.fx << " fy " << r.intrinsics.fy << " cx " << r.intrinsics.cx
                   << " cy " << r.intrinsics.cy << ", coverage x " << r.coverage[0] << " y "
-                  << r.coverage[1] << " size " << r.coverage[2] << " skew " << r.coverage[3]
-                  << "\n";
+                  << r.coverage[1] << " size " << r.coverage[2] << " skew " << r.coverage[3];
+        const auto refined = rig.refinement_rms_px.find(role);
+        if (refined != rig.refinement_rms_px.end()) {
+          std::cout << " (RMS " << refined->second.front() << " px before the board-plane "
+                    << "refinement)";
+        }
+        std::cout << "\n";
       }
       const auto pair = [](const tc::PairResult& p) {
         std::cout << p.a << "-" << p.b << ": " << p.views.size() << " views, RMS " << p.rms_px

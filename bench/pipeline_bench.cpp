@@ -1,9 +1,12 @@
-// End-to-end structure-mode pipeline at 640x480 on simulator frames (pre-rendered, so the
-// simulator's own cost is not measured), 2 threads at most. Reports frames/s and faults/frame.
+// End-to-end pipeline at 640x480 on simulator frames (pre-rendered, so the simulator's own cost is
+// not measured), 2 threads at most: structure mode, and stereo mode with each ground method
+// (GroundRansac, VDisparityGround, both cross-checked) beside each other. Reports frames/s and
+// faults/frame.
 #include <vector>
 
 #include "bench_util.hpp"
 #include "traversable/pipeline.hpp"
+#include "traversable/run_pipeline.hpp"
 #include "traversable/simulator.hpp"
 
 namespace {
@@ -50,6 +53,34 @@ void BM_PipelineStructureMode(benchmark::State& state, const std::string& scene,
   state.counters["ok_fraction"] = static_cast<double>(ok) / static_cast<double>(state.iterations());
 }
 
+// The run loop's pipeline with --preset auto (RunPipeline -> ScenarioPipeline): the
+// ScenarioSelector in front of the same structure-mode pipeline, beside the fixed one above on the
+// same frames, so the difference is what selecting per frame (offline and live) costs.
+void BM_RunPipelineAutoPreset(benchmark::State& state, const std::string& scene) {
+  const std::vector<trav::FrameSet> frames = frames_of(scene, 16);
+  trav::SimSource src(scene);
+  trav::RunPipeline::Params p;
+  p.base = trav::Pipeline::Params::indoor();
+  p.auto_preset = true;
+  p.hints = trav::ScenarioSelector::Hints::from_calibration(src.calibration());
+  p.hints.mode = "structure";
+  trav::RunPipeline pipeline(src.calibration(), p);
+  for (const auto& f : frames) pipeline.process(f);  // warm-up
+  std::size_t i = 0;
+  trav::bench::PageFaultCounter pf;
+  for (auto _ : state) {
+    const auto& r = pipeline.process(frames[i]);
+    benchmark::DoNotOptimize(r.trav_px);
+    i = (i + 1) % frames.size();
+  }
+  pf.report(state);
+  state.counters["fps"] =
+      benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
+}
+BENCHMARK_CAPTURE(BM_RunPipelineAutoPreset, office, std::string("office"))
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+
 // The presets (grower on one thread), then the grower on two
 // (SeededRegionGrower::Params::num_threads).
 BENCHMARK_CAPTURE(BM_PipelineStructureMode, office, std::string("office"), false, 1)
@@ -75,6 +106,58 @@ BENCHMARK_CAPTURE(BM_PipelineStructureMode, office_grow2, std::string("office"),
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 BENCHMARK_CAPTURE(BM_PipelineStructureMode, school_road_grow2, std::string("school_road"), true, 2)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+
+// Stereo mode: the stereo pair only (matcher on 2 threads), the ground method as argument 0 =
+// ransac, 1 = vdisparity, 2 = cross-check.
+void BM_PipelineStereoMode(benchmark::State& state, const std::string& scene, bool outdoor) {
+  trav::SimOptions o;
+  o.frames = 16;
+  o.render_stereo = true;
+  o.passive_stereo = outdoor;
+  trav::SimSource src(scene, o);
+  std::vector<trav::FrameSet> frames;
+  trav::FrameSet f;
+  while (src.grab(f) == trav::FrameSetSource::Grab::Ok) {
+    trav::FrameSet c = f;
+    c.color = f.color.clone();
+    c.depth = f.depth.clone();
+    c.ir_left = f.ir_left.clone();
+    c.ir_right = f.ir_right.clone();
+    frames.push_back(std::move(c));
+  }
+  trav::Pipeline::Params params =
+      outdoor ? trav::Pipeline::Params::outdoor() : trav::Pipeline::Params::indoor();
+  params.set_mode("stereo", outdoor);
+  params.ground_method = static_cast<trav::GroundMethod>(state.range(0));
+  trav::Pipeline pipeline(src.calibration(), params);
+  for (const auto& fr : frames) pipeline.process(fr);  // warm-up
+  std::size_t i = 0;
+  long ok = 0;
+  double ground_ms = 0.0;
+  trav::bench::PageFaultCounter pf;
+  for (auto _ : state) {
+    const auto& r = pipeline.process(frames[i]);
+    ok += r.status == trav::Status::Ok;
+    ground_ms += r.ms.ransac;
+    benchmark::DoNotOptimize(r.trav_px);
+    i = (i + 1) % frames.size();
+  }
+  pf.report(state);
+  const double n = static_cast<double>(state.iterations());
+  state.counters["fps"] = benchmark::Counter(n, benchmark::Counter::kIsRate);
+  state.counters["ok_fraction"] = static_cast<double>(ok) / n;
+  state.counters["ground_ms"] = ground_ms / n;
+}
+BENCHMARK_CAPTURE(BM_PipelineStereoMode, school_road, std::string("school_road"), true)
+    ->DenseRange(0, 2)
+    ->ArgName("method")
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK_CAPTURE(BM_PipelineStereoMode, office, std::string("office"), false)
+    ->DenseRange(0, 2)
+    ->ArgName("method")
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 
