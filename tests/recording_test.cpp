@@ -11,6 +11,8 @@
 #include <string>
 #include <vector>
 
+#include <unistd.h>
+
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 #include <opencv2/imgcodecs.hpp>
@@ -28,10 +30,12 @@ namespace fs = std::filesystem;
 
 const std::string kData = TRAV_DATA_DIR;
 
+// Per test and per process (two builds' suites may run at once on one machine).
 fs::path fresh_dir(const std::string& tag) {
   const fs::path p =
       fs::temp_directory_path() / ("trav_rec_test_" + tag + "_" +
-                                   ::testing::UnitTest::GetInstance()->current_test_info()->name());
+                                   ::testing::UnitTest::GetInstance()->current_test_info()->name() +
+                                   "_" + std::to_string(::getpid()));
   fs::remove_all(p);
   return p;
 }
@@ -452,8 +456,9 @@ TEST(Recording, WriterRejectsBadOptionsAndCalibration) {
   RecordingWriter::Options o;
   o.png_compression = 12;
   o.sync_every_frames = -1;
+  const std::string unused = fresh_dir("unused").string();
   try {
-    RecordingWriter w("/tmp/unused_trav_rec", calibration_preset("sim"), o);
+    RecordingWriter w(unused, calibration_preset("sim"), o);
     FAIL() << "no error";
   } catch (const ConfigError& e) {
     EXPECT_THAT(e.what(),
@@ -462,8 +467,8 @@ TEST(Recording, WriterRejectsBadOptionsAndCalibration) {
   }
   Calibration c = calibration_preset("sim");
   c.camera_height = -1;
-  EXPECT_THROW(RecordingWriter("/tmp/unused_trav_rec", c), ConfigError);
-  EXPECT_FALSE(fs::exists("/tmp/unused_trav_rec"));
+  EXPECT_THROW(RecordingWriter(unused, c), ConfigError);
+  EXPECT_FALSE(fs::exists(unused));
   EXPECT_THROW(RecordingWriter("/proc/trav_rec_cannot_exist", calibration_preset("sim")),
                InputError);
 }

@@ -11,6 +11,8 @@
 #include <opencv2/imgcodecs.hpp>
 #include <string>
 
+#include <unistd.h>
+
 #include "traversable/recording.hpp"
 #include "traversable/tum_source.hpp"
 
@@ -31,7 +33,9 @@ void write_text(const fs::path& p, const std::string& text) {
 class UnregisteredDepth : public ::testing::TestWithParam<std::string> {
  protected:
   void SetUp() override {
-    dir_ = fs::temp_directory_path() / ("trav_unreg_" + GetParam());
+    // Per parameter and per process (two builds' suites may run at once on one machine).
+    dir_ =
+        fs::temp_directory_path() / ("trav_unreg_" + GetParam() + "_" + std::to_string(::getpid()));
     fs::remove_all(dir_);
     fs::create_directories(dir_ / "rgb");
     fs::create_directories(dir_ / "depth");
