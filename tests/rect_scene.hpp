@@ -45,20 +45,35 @@ inline cv::Mat render_rects(const std::vector<Rect>& scene, unsigned seed, float
   cv::Mat cloud(480, 640, CV_32FC3);
   if (camera) camera->create(480, 640, CV_32FC3);
   cv::RNG rng(seed);
+  // What does not depend on the pixel, once per rectangle (the same expressions as per pixel, so
+  // the same floats): the ray cast is pixels x rectangles, and under the sanitizer builds (-O1,
+  // Eigen not inlined) recomputing these per pixel made this loop most of the door tests' time.
+  struct Pre {
+    Eigen::Vector3f n;  // e1 x e2
+    float n_oc;         // n . (o - c)
+    float e1_sq, e2_sq;
+  };
+  std::vector<Pre> pre;
+  pre.reserve(scene.size());
+  for (const Rect& q : scene) {
+    const Eigen::Vector3f n = q.e1.cross(q.e2);
+    pre.push_back({n, n.dot(q.o - c), q.e1.squaredNorm(), q.e2.squaredNorm()});
+  }
   for (int v = 0; v < 480; ++v) {
     for (int u = 0; u < 640; ++u) {
       const Eigen::Vector3f rc(static_cast<float>((u - K.cx) / K.fx),
                                static_cast<float>((v - K.cy) / K.fy), 1.f);
       const Eigen::Vector3f r = R * rc;
       float best = std::numeric_limits<float>::infinity();
-      for (const Rect& q : scene) {
-        const Eigen::Vector3f n = q.e1.cross(q.e2);
-        const float den = n.dot(r);
+      for (std::size_t i = 0; i < scene.size(); ++i) {
+        const Rect& q = scene[i];
+        const Pre& w = pre[i];
+        const float den = w.n.dot(r);
         if (std::abs(den) < 1e-9f) continue;
-        const float t = n.dot(q.o - c) / den;
+        const float t = w.n_oc / den;
         if (!(t > 0.05f) || t >= best) continue;
         const Eigen::Vector3f p = c + t * r - q.o;
-        const float a = p.dot(q.e1) / q.e1.squaredNorm(), b = p.dot(q.e2) / q.e2.squaredNorm();
+        const float a = p.dot(q.e1) / w.e1_sq, b = p.dot(q.e2) / w.e2_sq;
         if (a >= 0.f && a <= 1.f && b >= 0.f && b <= 1.f) best = t;
       }
       auto& px = cloud.at<cv::Vec3f>(v, u);
