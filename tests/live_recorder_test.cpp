@@ -16,6 +16,9 @@
 #include <thread>
 #include <vector>
 
+#include <unistd.h>
+
+#include "sanitizer_build.hpp"
 #include "traversable/errors.hpp"
 #include "traversable/recording.hpp"
 #include "traversable/simulator.hpp"
@@ -26,7 +29,9 @@ namespace fs = std::filesystem;
 using trav::Timestamp;
 
 fs::path fresh_dir(const std::string& name) {
-  const fs::path d = fs::temp_directory_path() / ("trav_live_recorder_" + name);
+  // Per process too (two builds' suites may run at once on one machine).
+  const fs::path d =
+      fs::temp_directory_path() / ("trav_live_recorder_" + name + "_" + std::to_string(::getpid()));
   fs::remove_all(d);
   return d;
 }
@@ -158,8 +163,12 @@ TEST_F(LiveRecorderTest, DiskThatCannotKeepUpDropsFramesExplicitlyAndNeverBlocks
   EXPECT_GE(s.written, 4u) << "at least the queue's worth is recorded";
   EXPECT_LE(s.max_queued, 4u);
   // Offering all 60 took a fraction of the time the writer needed for the frames it kept: the
-  // caller never waited for the disk (a blocking offer would take >= written x 20 ms).
-  EXPECT_LT(offer_ms, 0.5 * total_ms);
+  // caller never waited for the disk (a blocking offer would take >= written x 20 ms). A ratio of
+  // CPU costs, so release builds only: under ThreadSanitizer the offer's 1.5 MB copy is an
+  // instrumented memcpy (shadow memory updated per byte) while the writer's PNG encoding runs in
+  // uninstrumented zlib, and offering measured 2651 ms against 3872 ms of writing (no report, no
+  // blocking: the worst single offer waited for a core on a loaded machine, not for the writer).
+  if (!trav::test::kSanitizerBuild) EXPECT_LT(offer_ms, 0.5 * total_ms);
   // dropped.txt lists exactly the stamps that are missing from the recording.
   const std::vector<std::string> dropped = data_lines(dir / "dropped.txt");
   ASSERT_EQ(dropped.size(), s.dropped);
