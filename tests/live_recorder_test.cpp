@@ -168,7 +168,9 @@ TEST_F(LiveRecorderTest, DiskThatCannotKeepUpDropsFramesExplicitlyAndNeverBlocks
   // instrumented memcpy (shadow memory updated per byte) while the writer's PNG encoding runs in
   // uninstrumented zlib, and offering measured 2651 ms against 3872 ms of writing (no report, no
   // blocking: the worst single offer waited for a core on a loaded machine, not for the writer).
-  if (!trav::test::kSanitizerBuild) EXPECT_LT(offer_ms, 0.5 * total_ms);
+  if (!trav::test::kSanitizerBuild) {
+    EXPECT_LT(offer_ms, 0.5 * total_ms);
+  }
   // dropped.txt lists exactly the stamps that are missing from the recording.
   const std::vector<std::string> dropped = data_lines(dir / "dropped.txt");
   ASSERT_EQ(dropped.size(), s.dropped);

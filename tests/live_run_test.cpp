@@ -459,7 +459,9 @@ TEST_F(LiveRun, RecordingWhileLiveAccountsForEveryCompletedFrame) {
   ASSERT_TRUE(r.recording);
   // Real time (tests/sanitizer_build.hpp): under ThreadSanitizer the twins' capture threads copy
   // every image through instrumented code and delivered 32 frames in 4 s at load 11.
-  if (!trav::test::kSanitizerBuild) EXPECT_GE(run.captured, 110u) << "4 s at 30 fps";
+  if (!trav::test::kSanitizerBuild) {
+    EXPECT_GE(run.captured, 110u) << "4 s at 30 fps";
+  }
   EXPECT_GT(run.captured, 0u);
   EXPECT_EQ(r.recorder.offered, r.completed) << "the tap sees every completed frame set";
   EXPECT_EQ(r.recorder.written + r.recorder.dropped, r.completed);
