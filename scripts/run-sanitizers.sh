@@ -7,7 +7,7 @@
 #      audio_renderer_test: no audio test starts a thread (AudioRenderer runs on its caller's
 #      thread; the only other threads are FluidSynth's OpenMP pool while a SoundFont loads, which
 #      every AudioRenderer construction exercises, tests/sanitizers/tsan.supp), so audio_hazards_test
-#      and audio_fairness_test add no thread to judge; under TSan they cost ~650 s of test time at
+#      and audio_fairness_test add no thread to judge; under TSan they cost ~750 s of test time at
 #      load 19 (rendering seconds of audio through instrumented loops) and run under ASan + UBSan.
 # Any sanitizer report fails its test (halt_on_error, -fno-sanitize-recover); suppressions are only for
 # named third-party libraries, in tests/sanitizers/*.supp. Fails when any build or test fails; prints
