@@ -623,6 +623,34 @@ TEST(DeviceSink, NamedDeviceThatDoesNotExistIsAClearError) {
   EXPECT_THROW(DeviceSink s(p), ConfigError);
 }
 
+TEST(DeviceSink, ValidateNamesEveryBadField) {
+  DeviceSink::Params p;
+  EXPECT_TRUE(p.validate().empty());
+  p.sample_rate_hz = 7999;
+  p.buffer_frames = 16385;
+  p.buffers = 1;
+  const std::vector<std::string> pr = p.validate();
+  ASSERT_EQ(pr.size(), 3u);
+  EXPECT_EQ(pr[0], "DeviceSink::Params::sample_rate_hz = 7999: must be in [8000, 192000]");
+  EXPECT_EQ(pr[1], "DeviceSink::Params::buffer_frames = 16385: must be in [64, 16384]");
+  EXPECT_EQ(pr[2], "DeviceSink::Params::buffers = 1: must be in [2, 16]");
+  p = {};
+  p.sample_rate_hz = 192001;
+  p.buffer_frames = 63;
+  p.buffers = 17;
+  EXPECT_EQ(p.validate().size(), 3u);
+  p = {};
+  p.sample_rate_hz = 8000;
+  p.buffer_frames = 64;
+  p.buffers = 16;
+  EXPECT_TRUE(p.validate().empty());
+  // The constructor checks before opening any device, so this holds on a machine without one.
+  p.buffers = 1;
+  EXPECT_THAT([&] { DeviceSink s(p); },
+              ::testing::ThrowsMessage<ConfigError>(
+                  ::testing::HasSubstr("DeviceSink::Params::buffers = 1: must be in [2, 16]")));
+}
+
 // OpenAL Soft reads its configuration when the library loads, so each configuration runs in a
 // re-executed child (gtest's "threadsafe" death-test style execs the binary with our environment).
 void write_file(const std::string& path, const std::string& text) { std::ofstream(path) << text; }

@@ -351,6 +351,38 @@ TEST(ScenarioPipeline, RunsThePipelineOfTheDecision) {
   EXPECT_GE(ok_out, 10);
 }
 
+// Every field of ScenarioPipeline::Params is checked, each problem names its field, and all of
+// them come together in one ConfigError from the constructor (no selector error first).
+TEST(ScenarioPipeline, ValidateListsEveryProblemByField) {
+  EXPECT_TRUE(ScenarioPipeline::Params{}.validate().empty());
+  ScenarioPipeline::Params p;
+  p.matcher = "bm";
+  p.selector.grid_step = 0;
+  p.base.ransac.iterations = 0;
+  p.base.min_valid_depth_fraction = 2.f;
+  const std::vector<std::string> pr = p.validate();
+  ASSERT_EQ(pr.size(), 4u);
+  EXPECT_EQ(pr[0], "ScenarioPipeline::Params::matcher = \"bm\": must be elas or sgbm");
+  EXPECT_EQ(pr[1], "ScenarioPipeline::Params::selector.grid_step = 0: must be in [1, 32]");
+  EXPECT_EQ(pr[2], "ScenarioPipeline::Params::base.ransac.iterations = 0: must be in [1, 10000]");
+  EXPECT_EQ(pr[3],
+            "ScenarioPipeline::Params::base.pipeline.min_valid_depth_fraction = 2: must be in "
+            "[0, 1]");
+  for (const char* m : {"", "elas", "sgbm"}) {
+    ScenarioPipeline::Params q;
+    q.matcher = m;
+    EXPECT_TRUE(q.validate().empty()) << m;
+  }
+  const Calibration calib = calibration_preset("sim");
+  try {
+    ScenarioPipeline pipe(calib, p, ScenarioSelector::Hints::from_calibration(calib));
+    FAIL() << "invalid Params accepted";
+  } catch (const ConfigError& e) {
+    const std::string what = e.what();
+    for (const std::string& problem : pr) EXPECT_NE(what.find(problem), std::string::npos) << what;
+  }
+}
+
 // Real frames the thresholds were not tuned on: indoor RGB-D (TUM, NYU, SUN RGB-D; Kinect-class
 // sensors) read as indoors in normal light, a KITTI road image (colour, no depth) as outdoors.
 TEST(ScenarioSelector, RealFrames) {

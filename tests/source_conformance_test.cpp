@@ -470,5 +470,56 @@ TEST(OpenNI2Backend, WithoutADeviceOpeningSaysSoClearly) {
 }
 #endif
 
+// The Params of the clock mapper and the in-memory sources: validate() names each bad field, and
+// the constructor throws ConfigError with the same message.
+TEST(SourceParams, ValidateNamesEveryBadField) {
+  EXPECT_TRUE(DeviceClockMapper::Params{}.validate().empty());
+  DeviceClockMapper::Params c;
+  c.window = 0;
+  c.reset_after = -5;
+  const std::vector<std::string> cp = c.validate();
+  ASSERT_EQ(cp.size(), 2u);
+  EXPECT_EQ(cp[0], "DeviceClockMapper::Params::window = 0: must be in [1, 4096]");
+  EXPECT_EQ(cp[1], "DeviceClockMapper::Params::reset_after = -5: must be > 0");
+  c = {};
+  c.window = 4097;
+  ASSERT_EQ(c.validate().size(), 1u);
+  EXPECT_EQ(c.validate()[0], "DeviceClockMapper::Params::window = 4097: must be in [1, 4096]");
+  c.window = 4096;
+  c.reset_after = 1;
+  EXPECT_TRUE(c.validate().empty());
+  c.reset_after = 0;
+  EXPECT_THROW(DeviceClockMapper{c}, ConfigError);
+
+  MemoryImuSource::Params m;
+  EXPECT_TRUE(m.validate().empty());
+  m.batch = 0;
+  ASSERT_EQ(m.validate().size(), 1u);
+  EXPECT_EQ(m.validate()[0], "MemoryImuSource::Params::batch = 0: must be in [1, 1048576]");
+  m.batch = static_cast<std::size_t>(-1);  // a negative count through size_t
+  ASSERT_EQ(m.validate().size(), 1u);
+  EXPECT_NE(m.validate()[0].find("MemoryImuSource::Params::batch = 18446744073709551615"),
+            std::string::npos);
+  m.batch = 1 << 20;
+  EXPECT_TRUE(m.validate().empty());
+  m.batch = 0;
+  try {
+    MemoryImuSource src({}, m);
+    FAIL() << "batch = 0 accepted";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("MemoryImuSource::Params::batch = 0"), std::string::npos);
+  }
+
+  // Two flags: every combination is valid.
+  for (bool stall : {false, true}) {
+    for (bool realtime : {false, true}) {
+      MemoryImageStream::Params ip;
+      ip.stall_at_end = stall;
+      ip.realtime = realtime;
+      EXPECT_TRUE(ip.validate().empty());
+    }
+  }
+}
+
 }  // namespace
 }  // namespace trav

@@ -341,6 +341,9 @@ class TRAV_AUDIO_EXPORT DeviceSink final : public AudioSink {
     int sample_rate_hz = 48000;  ///< Hz, [8000, 192000]: rate of the frames given to write()
     int buffer_frames = 480;     ///< frames per queued buffer, [64, 16384]
     int buffers = 4;             ///< queued buffers, [2, 16]; latency ~ buffers * buffer_frames
+    /// Every problem, one message each ("DeviceSink::Params::<field> = <value>: must be ...");
+    /// empty when valid. The device name is checked when opening (it names a device, not a rule).
+    std::vector<std::string> validate() const;
   };
   /// Throws InputError naming the device when there is no playback device (as on a headless
   /// machine), ConfigError for invalid Params.

@@ -9,6 +9,7 @@
 /// from before is carried into a different sensor setup.
 
 #include <memory>
+#include <string>
 #include <vector>
 
 #include "traversable/calibration.hpp"
@@ -31,9 +32,15 @@ class TRAV_EXPORT ScenarioPipeline {
     ScenarioSelector::Params selector;
     /// Non-empty ("elas" | "sgbm"): the matcher of every scenario (--matcher).
     std::string matcher;
+    /// Every problem, each labelled with its field: "ScenarioPipeline::Params::matcher = ...",
+    /// "ScenarioPipeline::Params::selector.<field> = ...", "ScenarioPipeline::Params::base.<key>
+    /// = ..." (the base's params.yaml keys, as Pipeline::Params::validate() words them). Empty
+    /// when valid.
+    std::vector<std::string> validate() const;
   };
 
-  /// Throws ConfigError when the selector's Params or the base are invalid.
+  /// Throws ConfigError listing every problem of validate() (and, after that, when the base does
+  /// not fit the calibration).
   ScenarioPipeline(const Calibration& calib, Params params, ScenarioSelector::Hints hints,
                    LogSink* log = nullptr);
 

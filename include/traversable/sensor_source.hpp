@@ -134,6 +134,9 @@ class TRAV_EXPORT DeviceClockMapper {
   struct Params {
     std::size_t window = 256;                 ///< samples in the min-filter, [1, 4096]
     Timestamp reset_after = kNanosPerSecond;  ///< ns, device-clock backward jump that restarts, > 0
+    /// Every problem ("DeviceClockMapper::Params::<field> = <value>: must be ..."); empty when
+    /// valid. The constructor throws ConfigError listing them.
+    std::vector<std::string> validate() const;
   };
   DeviceClockMapper();
   explicit DeviceClockMapper(Params params);
@@ -168,6 +171,8 @@ class TRAV_EXPORT MemoryImageStream final : public ImageStreamSource {
   struct Params {
     bool stall_at_end = false;
     bool realtime = false;
+    /// Every problem; two flags have none, so always empty (kept so every Params answers alike).
+    std::vector<std::string> validate() const;
   };
   MemoryImageStream(StreamKind kind, cv::Size size, std::vector<StreamFrame> frames);
   MemoryImageStream(StreamKind kind, cv::Size size, std::vector<StreamFrame> frames, Params params);
@@ -192,9 +197,12 @@ class TRAV_EXPORT MemoryImageStream final : public ImageStreamSource {
 class TRAV_EXPORT MemoryImuSource final : public ImuSource {
  public:
   struct Params {
-    std::size_t batch = 4;  ///< samples per grab, >= 1
+    std::size_t batch = 4;  ///< samples per grab, [1, 1 << 20]
     bool stall_at_end = false;
     bool realtime = false;
+    /// Every problem ("MemoryImuSource::Params::batch = 0: must be in [1, 1048576]"); empty when
+    /// valid. The constructor throws ConfigError listing them.
+    std::vector<std::string> validate() const;
   };
   explicit MemoryImuSource(std::vector<ImuSample> samples);
   MemoryImuSource(std::vector<ImuSample> samples, Params params);

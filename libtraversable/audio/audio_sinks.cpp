@@ -7,6 +7,7 @@
 #include <sstream>
 #include <vector>
 
+#include "../core/problems.hpp"
 #include "openal_scope.hpp"
 #include "traversable/audio_renderer.hpp"
 #include "traversable/errors.hpp"
@@ -142,19 +143,20 @@ struct DeviceSink::Impl {
   }
 };
 
+std::vector<std::string> DeviceSink::Params::validate() const {
+  constexpr detail::Check check{"DeviceSink::Params::"};
+  std::vector<std::string> pr;
+  check(pr, detail::in_range(sample_rate_hz, 8000, 192000), "sample_rate_hz", sample_rate_hz,
+        "in [8000, 192000]");
+  check(pr, detail::in_range(buffer_frames, 64, 16384), "buffer_frames", buffer_frames,
+        "in [64, 16384]");
+  check(pr, detail::in_range(buffers, 2, 16), "buffers", buffers, "in [2, 16]");
+  return pr;
+}
+
 DeviceSink::DeviceSink(Params params)
     : AudioSink(params.sample_rate_hz), impl_(std::make_unique<Impl>()) {
-  std::vector<std::string> problems;
-  if (params.sample_rate_hz < 8000 || params.sample_rate_hz > 192000)
-    problems.push_back("DeviceSink::Params::sample_rate_hz = " + str(params.sample_rate_hz) +
-                       ": must be in [8000, 192000]");
-  if (params.buffer_frames < 64 || params.buffer_frames > 16384)
-    problems.push_back("DeviceSink::Params::buffer_frames = " + str(params.buffer_frames) +
-                       ": must be in [64, 16384]");
-  if (params.buffers < 2 || params.buffers > 16)
-    problems.push_back("DeviceSink::Params::buffers = " + str(params.buffers) +
-                       ": must be in [2, 16]");
-  throw_if_problems("DeviceSink", problems);
+  throw_if_problems("DeviceSink", params.validate());
 
   Impl& m = *impl_;
   m.params = std::move(params);

@@ -2,24 +2,45 @@
 
 #include <utility>
 
+#include "problems.hpp"
 #include "traversable/errors.hpp"
 #include "traversable/stereo_matcher.hpp"
 
 namespace trav {
 
+namespace {
+
+ScenarioPipeline::Params checked(ScenarioPipeline::Params p) {
+  throw_if_problems("ScenarioPipeline", p.validate());
+  return p;
+}
+
+}  // namespace
+
+std::vector<std::string> ScenarioPipeline::Params::validate() const {
+  using detail::append_section;
+  std::vector<std::string> pr;
+  StereoKind kind{};
+  if (!matcher.empty() && !from_string(matcher, kind)) {
+    pr.push_back("ScenarioPipeline::Params::matcher = \"" + matcher + "\": must be elas or sgbm");
+  }
+  append_section(pr, selector.validate(),
+                 "ScenarioSelector::Params::", "ScenarioPipeline::Params::selector");
+  // Pipeline::Params words its problems with params.yaml keys ("ransac.iterations = ..."): all
+  // of each message follows the "base." prefix.
+  append_section(pr, base.validate(), "", "ScenarioPipeline::Params::base");
+  return pr;
+}
+
 ScenarioPipeline::ScenarioPipeline(const Calibration& calib, Params params,
                                    ScenarioSelector::Hints hints, LogSink* log)
     : calib_(calib),
-      params_(std::move(params)),
+      params_(checked(std::move(params))),
       hints_(std::move(hints)),
       log_(log),
       selector_(params_.selector) {
-  // Every scenario's pipeline is checked here, not at its first frame: a bad base fails at once.
-  StereoKind kind{};
-  if (!params_.matcher.empty() && !from_string(params_.matcher, kind)) {
-    throw ConfigError("ScenarioPipeline::Params::matcher = \"" + params_.matcher +
-                      "\": must be elas or sgbm");
-  }
+  // Every scenario's pipeline is checked here, not at its first frame: a base that does not fit
+  // the calibration fails at once.
   Pipeline check(calib_, params_.base, log_);
   (void)check;
   pipelines_.reserve(8);

@@ -6,6 +6,7 @@
 #include <sstream>
 #include <thread>
 
+#include "problems.hpp"
 #include "traversable/errors.hpp"
 
 namespace trav {
@@ -153,17 +154,16 @@ Timestamp sat_add(Timestamp a, Timestamp b) {
 
 DeviceClockMapper::DeviceClockMapper() : DeviceClockMapper(Params{}) {}
 
+std::vector<std::string> DeviceClockMapper::Params::validate() const {
+  constexpr detail::Check check{"DeviceClockMapper::Params::"};
+  std::vector<std::string> pr;
+  check(pr, detail::in_range<std::size_t>(window, 1, 4096), "window", window, "in [1, 4096]");
+  check(pr, reset_after > 0, "reset_after", reset_after, "> 0");
+  return pr;
+}
+
 DeviceClockMapper::DeviceClockMapper(Params params) : params_(params) {
-  std::vector<std::string> problems;
-  if (params_.window < 1 || params_.window > 4096) {
-    problems.push_back("DeviceClockMapper::Params::window = " + std::to_string(params_.window) +
-                       ": must be in [1, 4096]");
-  }
-  if (params_.reset_after <= 0) {
-    problems.push_back("DeviceClockMapper::Params::reset_after = " +
-                       std::to_string(params_.reset_after) + ": must be > 0");
-  }
-  throw_if_problems("DeviceClockMapper", problems);
+  throw_if_problems("DeviceClockMapper", params_.validate());
   diffs_.assign(params_.window, 0);
 }
 
@@ -197,7 +197,11 @@ MemoryImageStream::MemoryImageStream(StreamKind kind, cv::Size size,
 
 MemoryImageStream::MemoryImageStream(StreamKind kind, cv::Size size,
                                      std::vector<StreamFrame> frames, Params params)
-    : kind_(kind), size_(size), frames_(std::move(frames)), params_(params) {}
+    : kind_(kind), size_(size), frames_(std::move(frames)), params_(params) {
+  throw_if_problems("MemoryImageStream", params_.validate());
+}
+
+std::vector<std::string> MemoryImageStream::Params::validate() const { return {}; }
 
 std::string MemoryImageStream::describe() const { return std::string("mem:") + to_string(kind_); }
 
@@ -234,7 +238,16 @@ MemoryImuSource::MemoryImuSource(std::vector<ImuSample> samples)
 
 MemoryImuSource::MemoryImuSource(std::vector<ImuSample> samples, Params params)
     : samples_(std::move(samples)), params_(params) {
-  if (params_.batch < 1) throw ConfigError("MemoryImuSource::Params::batch = 0: must be >= 1");
+  throw_if_problems("MemoryImuSource", params_.validate());
+}
+
+std::vector<std::string> MemoryImuSource::Params::validate() const {
+  constexpr detail::Check check{"MemoryImuSource::Params::"};
+  std::vector<std::string> pr;
+  // The upper bound keeps a typo (a negative number through size_t) from meaning "everything".
+  check(pr, detail::in_range<std::size_t>(batch, 1, std::size_t{1} << 20), "batch", batch,
+        "in [1, 1048576]");
+  return pr;
 }
 
 bool MemoryImuSource::has_gyro() const { return !samples_.empty() && samples_.front().has_gyro; }
