@@ -57,7 +57,7 @@ TRAV_EXPORT SourceUri parse_source_uri(const std::string& uri);
 class TRAV_EXPORT UriOptions {
  public:
   /// Checks `u`'s keys against `known` (unknown ones are problems).
-  UriOptions(const SourceUri& u, std::vector<std::string> known);
+  UriOptions(const SourceUri& u, const std::vector<std::string>& known);
   /// A finite number in [lo, hi]; `fallback` when absent.
   double number(const std::string& key, double fallback, double lo, double hi);
   /// An integer in [lo, hi]; `fallback` when absent.

@@ -224,7 +224,7 @@ SourceUri parse_source_uri(const std::string& uri) {
   return u;
 }
 
-UriOptions::UriOptions(const SourceUri& u, std::vector<std::string> known)
+UriOptions::UriOptions(const SourceUri& u, const std::vector<std::string>& known)
     : u_(u), problems_(u.unknown_options(known)) {}
 
 double UriOptions::number(const std::string& key, double fallback, double lo, double hi) {

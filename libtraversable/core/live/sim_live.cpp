@@ -58,8 +58,6 @@ SimLiveFaults SimLiveFaults::random(std::uint64_t seed, double seconds, double f
         q.duration_s = uniform(0.3, 2.0);
         break;
       case SimLiveFault::Kind::CameraGone:
-        q.duration_s = uniform(0.5, 2.5);
-        break;
       case SimLiveFault::Kind::ImuStall:
         q.duration_s = uniform(0.5, 2.5);
         break;

@@ -17,8 +17,6 @@ constexpr float kRadToDeg = 180.f / static_cast<float>(M_PI);
 
 bool finite(const Eigen::Vector3f& v) { return v.allFinite(); }
 
-using detail::str;
-
 // Up in the camera frame is the third row of R_world_camera (world z expressed in camera axes).
 Eigen::Vector3f up_of(const Eigen::Matrix3f& R_world_camera) {
   return R_world_camera.row(2).transpose();

@@ -226,14 +226,11 @@ Scenario ScenarioSelector::table_ii(SceneEnv env, SceneLight light, bool has_dep
   s.light = light;
   if (depth_works && stereo_works) {
     s.mode = "dual";
-  } else if (stereo_works) {
+  } else if (stereo_works || (has_stereo && !depth_works)) {
+    // (the second case: nothing works well, the pair is the only depth there is; why says so)
     s.mode = "stereo";
-  } else if (depth_works) {
-    s.mode = "structure";
-  } else if (has_stereo) {
-    s.mode = "stereo";  // nothing works well: the pair is the only depth there is (why says so)
   } else {
-    s.mode = "structure";
+    s.mode = "structure";  // the sensor works, or there is nothing else
   }
   // The projector is drowned by sunlight outdoors: the pair sees texture only.
   s.passive_stereo = s.mode != "structure" && (daylight_outdoors || kind == Kind::Passive);
@@ -306,8 +303,15 @@ void ScenarioSelector::operator()(const FrameSet& frame, const Hints& hints, Sta
   const Scenario& s = state.current;
   char buf[512];
   int k = 0;
+  // Every caller passes a literal format; text without arguments goes through "%s", so no
+  // instantiation has a format string the compiler cannot see.
   auto put = [&](const char* fmt, auto... args) {
-    if (k < static_cast<int>(sizeof buf)) k += std::snprintf(buf + k, sizeof buf - k, fmt, args...);
+    if (k >= static_cast<int>(sizeof buf)) return;
+    if constexpr (sizeof...(args) == 0) {
+      k += std::snprintf(buf + k, sizeof buf - k, "%s", fmt);
+    } else {
+      k += std::snprintf(buf + k, sizeof buf - k, fmt, args...);
+    }
   };
   if (hints.env) {
     put("%s: %s", to_string(s.env), hints.env_source.empty() ? "stated" : hints.env_source.c_str());
@@ -327,9 +331,9 @@ void ScenarioSelector::operator()(const FrameSet& frame, const Hints& hints, Sta
     put("; %s: --mode", s.mode.c_str());
   } else {
     const bool sees_depth = m.has_depth, sees_pair = m.has_stereo && hints.stereo_calibrated;
-    put("; %s%s: Table II (%s%s%s)", s.mode.c_str(), s.passive_stereo ? " passive" : "",
+    put("; %s%s: Table II (%s%s)", s.mode.c_str(), s.passive_stereo ? " passive" : "",
         sees_depth ? "depth sensor" : "no depth sensor",
-        sees_pair ? ", stereo pair" : ", no stereo pair", !sees_depth && !sees_pair ? "" : "");
+        sees_pair ? ", stereo pair" : ", no stereo pair");
     if (s.mode == "stereo" && s.light == SceneLight::Low && s.passive_stereo)
       put(", passive pair in low light: unreliable");
   }

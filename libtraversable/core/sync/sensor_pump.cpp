@@ -67,11 +67,7 @@ int SensorPump::choose() const {
     }
     const auto b = static_cast<std::size_t>(best);
     // A stream not read yet goes first; then the smallest newest stamp (ties: lower index).
-    if (!have_last_[i] && have_last_[b]) {
-      best = static_cast<int>(i);
-    } else if (have_last_[i] && have_last_[b] && last_[i] < last_[b]) {
-      best = static_cast<int>(i);
-    }
+    if (have_last_[b] && (!have_last_[i] || last_[i] < last_[b])) best = static_cast<int>(i);
   }
   if (best < 0 && skip_ >= 0 && present_[static_cast<std::size_t>(skip_)] &&
       !gone_[static_cast<std::size_t>(skip_)]) {

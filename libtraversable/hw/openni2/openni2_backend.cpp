@@ -139,6 +139,7 @@ std::vector<std::string> openni2_device_uris() {
   openni::Array<openni::DeviceInfo> list;
   openni::OpenNI::enumerateDevices(&list);
   std::vector<std::string> uris;
+  uris.reserve(static_cast<std::size_t>(list.getSize()));
   for (int i = 0; i < list.getSize(); ++i) uris.emplace_back(list[i].getUri());
   return uris;
 }
