@@ -14,6 +14,8 @@
 #include "params_range.hpp"
 #include "synthetic_camera.hpp"
 #include "traversable/errors.hpp"
+// Last: it defines malloc and friends (see the header).
+#include "malloc_counter.hpp"
 
 namespace trav {
 namespace {
@@ -296,12 +298,13 @@ TEST(DirectionSonifier, SteadyStateReusesItsBuffers) {
   const Frame f = render(c);
   Sonify s(DirectionSonifier::Params{});
   s(f);
-  const void* cells = s.ws.cells.data();
-  const void* bins = s.ws.bins.data();
   const void* cues = s.cues.data();
-  for (int i = 0; i < 3; ++i) s(f);
-  EXPECT_EQ(s.ws.cells.data(), cells);
-  EXPECT_EQ(s.ws.bins.data(), bins);
+  {
+    // The workspace's buffers are private: that they are reused shows as no allocation at all.
+    test::CountAllocations count;
+    for (int i = 0; i < 3; ++i) s(f);
+    EXPECT_EQ(count.count(), 0);
+  }
   EXPECT_EQ(s.cues.data(), cues);
 }
 

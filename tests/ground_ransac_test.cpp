@@ -16,6 +16,8 @@
 #include "traversable/attitude_estimator.hpp"
 #include "traversable/errors.hpp"
 #include "traversable/world_frame_transformer.hpp"
+// Last: it defines malloc and friends (see the header).
+#include "malloc_counter.hpp"
 
 namespace trav {
 namespace {
@@ -454,11 +456,15 @@ TEST(GroundRansac, SteadyStateReusesBuffers) {
   s.add_floor();
   const Eigen::Matrix3f R = AttitudeEstimator::from_pitch_roll(30.f, 0.f);
   const cv::Mat cloud = world_cloud(render(s, K, R).depth, K, R, 1.5f);
-  const GroundRansac r(GroundRansac::indoor());
+  // One thread: a second thread's start allocates, and is not what this test is about.
+  GroundRansac::Params P = GroundRansac::indoor();
+  P.num_threads = 1;
+  const GroundRansac r(P);
   GroundRansac::Workspace ws;
   GroundRansac::Result out;
   // First a frame with the right half missing, then the full one: more candidates and hypotheses
-  // than before must still fit the buffers sized on the first frame.
+  // than before must still fit the buffers sized on the first frame (the workspace's buffers are
+  // private: that they are reused shows as no allocation at all).
   cv::Mat half = cloud.clone();
   const float nan = std::numeric_limits<float>::quiet_NaN();
   half(cv::Rect(320, 0, 320, 480)).setTo(cv::Scalar(nan, nan, nan));
@@ -466,15 +472,14 @@ TEST(GroundRansac, SteadyStateReusesBuffers) {
   ASSERT_EQ(out.status, Status::Ok);
   const int first_candidates = out.candidates;
   const uchar* mask = out.ground_mask.data;
-  const Eigen::Vector3f* cand = ws.candidates.data();
-  const float* cx = ws.cx.data();
-  const int* scores = ws.scores.data();
-  r({cloud, &out.plane}, ws, out);
+  const Plane previous = out.plane;
+  {
+    test::CountAllocations count;
+    r({cloud, &previous}, ws, out);
+    EXPECT_EQ(count.count(), 0);
+  }
   EXPECT_GT(out.candidates, first_candidates);
-  EXPECT_EQ(ws.scores.data(), scores);
   EXPECT_EQ(out.ground_mask.data, mask);
-  EXPECT_EQ(ws.candidates.data(), cand);
-  EXPECT_EQ(ws.cx.data(), cx);
   EXPECT_EQ(out.status, Status::Ok);
 }
 

@@ -16,6 +16,7 @@
 
 #include <array>
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -89,12 +90,21 @@ class TRAV_EXPORT DirectionSonifier {
       unknown_run.clear();
     }
   };
-  struct Workspace {
-    std::vector<float> bins;  ///< sectors x range bins: per-bin widths (m) for the median
-    /// range bins x azimuth bins x {traversable, obstacle (depth, not traversable),
-    /// unjudged (no depth, not traversable)} sample counts
-    std::vector<std::int32_t> cells;
-    std::vector<float> bin_edge_rad;  ///< azimuth bin edges, rad (azimuth bins + 1)
+  /// Scratch buffers, reused across frames: give each thread its own. Their layout is private
+  /// (direction_sonifier.cpp); the first frame allocates them, later frames of the same
+  /// intrinsics nothing.
+  struct TRAV_EXPORT Workspace {
+    Workspace();
+    ~Workspace();
+    Workspace(Workspace&&) noexcept;
+    Workspace& operator=(Workspace&&) noexcept;
+    Workspace(const Workspace&) = delete;
+    Workspace& operator=(const Workspace&) = delete;
+    struct Scratch;  ///< defined in direction_sonifier.cpp
+
+   private:
+    friend class DirectionSonifier;
+    std::unique_ptr<Scratch> scratch_;
   };
 
   explicit DirectionSonifier(Params params);

@@ -31,6 +31,7 @@
 #include <Eigen/Core>
 #include <array>
 #include <cstdint>
+#include <memory>
 #include <opencv2/core.hpp>
 #include <string>
 #include <vector>
@@ -91,14 +92,20 @@ class TRAV_EXPORT DoorDetector {
     float camera_height_m = 1.5f;          ///< camera centre (0, 0, h)
   };
 
-  struct Bin {
-    std::int32_t wall = 0, through = 0, leaf = 0, deep = 0, low_through = 0;
-    float wall_min_a = 0, wall_max_a = 0, thru_min_a = 0, thru_max_a = 0;
-    float lintel = 0;  ///< m, lowest wall above band_high_m (the lintel's underside), inf none
-  };
-  struct Workspace {
-    std::vector<Bin> bins;
-    std::vector<Door> found;
+  /// Scratch buffers, reused across frames: give each thread its own. Their layout is private
+  /// (door_detector.cpp); the first frame allocates them, later frames nothing.
+  struct TRAV_EXPORT Workspace {
+    Workspace();
+    ~Workspace();
+    Workspace(Workspace&&) noexcept;
+    Workspace& operator=(Workspace&&) noexcept;
+    Workspace(const Workspace&) = delete;
+    Workspace& operator=(const Workspace&) = delete;
+    struct Scratch;  ///< defined in door_detector.cpp
+
+   private:
+    friend class DoorDetector;
+    std::unique_ptr<Scratch> scratch_;
   };
   struct Track {
     Door last;

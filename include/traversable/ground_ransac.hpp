@@ -17,6 +17,7 @@
 /// unless Ok. Algorithm, parameters and measurements: docs/stages/geometry.md.
 
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -78,13 +79,20 @@ class TRAV_EXPORT GroundRansac {
     bool used_previous = false;  ///< the previous plane won over every sampled hypothesis
   };
   /// Scratch reused between frames (no allocation after the first frame of a given size).
-  struct Workspace {
-    std::vector<Eigen::Vector3f> candidates;
-    std::vector<int> inlier_idx;  ///< candidate indices of the best hypothesis' inliers
-    std::vector<float> cx, cy,
-        cz;  ///< the candidates again as structure of arrays (vectorised counting)
-    std::vector<Eigen::Vector4f> hypotheses;  ///< (n, d) of the accepted hypotheses
-    std::vector<int> scores;                  ///< inlier count per accepted hypothesis
+  /// Scratch buffers, reused across frames: give each thread its own. Their layout is private
+  /// (ground_ransac.cpp); the first frame of a size allocates them, later frames nothing.
+  struct TRAV_EXPORT Workspace {
+    Workspace();
+    ~Workspace();
+    Workspace(Workspace&&) noexcept;
+    Workspace& operator=(Workspace&&) noexcept;
+    Workspace(const Workspace&) = delete;
+    Workspace& operator=(const Workspace&) = delete;
+    struct Scratch;  ///< defined in ground_ransac.cpp
+
+   private:
+    friend class GroundRansac;
+    std::unique_ptr<Scratch> scratch_;
   };
 
   explicit GroundRansac(Params params);

@@ -37,6 +37,7 @@
 
 #include <Eigen/Core>
 #include <cstdint>
+#include <memory>
 #include <opencv2/core.hpp>
 #include <string>
 #include <vector>
@@ -127,26 +128,20 @@ class TRAV_EXPORT PlaneSegmenter {
     float camera_height_m = 1.5f;   ///< camera centre is (0, 0, camera_height_m)
   };
 
-  struct Region {
-    // Moments of the region's points, relative to `origin` (numerically safe in float).
-    Eigen::Vector3d origin = Eigen::Vector3d::Zero();
-    Eigen::Vector3d s1 = Eigen::Vector3d::Zero();
-    Eigen::Matrix3d s2 = Eigen::Matrix3d::Zero();
-    int count = 0;
-    int refit_at = 0;
-    Eigen::Vector3f n = Eigen::Vector3f::UnitZ();
-    Eigen::Vector3f c = Eigen::Vector3f::Zero();
-    int parent = 0;  ///< union-find when merging
-    int out = -1;    ///< index in Result::planes, -1 none
-  };
-  struct Workspace {
-    std::vector<Eigen::Vector3f> pts;      ///< per sample: world point (NaN none)
-    std::vector<Eigen::Vector3f> normals;  ///< per sample: unit normal (NaN none)
-    std::vector<float> range;              ///< per sample: distance from the camera
-    std::vector<std::int32_t> region;      ///< per sample: region, -1 none
-    std::vector<std::int32_t> queue;
-    std::vector<Region> regions;
-    std::vector<std::int32_t> big;  ///< regions with >= min_samples
+  /// Scratch buffers, reused across frames: give each thread its own. Their layout is private
+  /// (plane_segmenter.cpp); the first frame of a size allocates them, later frames nothing.
+  struct TRAV_EXPORT Workspace {
+    Workspace();
+    ~Workspace();
+    Workspace(Workspace&&) noexcept;
+    Workspace& operator=(Workspace&&) noexcept;
+    Workspace(const Workspace&) = delete;
+    Workspace& operator=(const Workspace&) = delete;
+    struct Scratch;  ///< defined in plane_segmenter.cpp
+
+   private:
+    friend class PlaneSegmenter;
+    std::unique_ptr<Scratch> scratch_;
   };
   struct Result {
     Status status = Status::NotReady;   ///< Ok, or InsufficientDepth when no sample has a point

@@ -1,7 +1,16 @@
+// DirectionSonifier (direction_sonifier.hpp has the method). operator() runs these steps over
+// the workspace's private Scratch (one function each below):
+//   check_input     -- mask, cloud and intrinsics agree (only for a frame that is judged);
+//   bin_samples     -- every sample_step-th pixel into the polar grid (range x tan(azimuth)),
+//                      counted as traversable, obstacle (depth) or unjudged (no depth);
+//   measure_sector  -- per sector: observed enough?, length walked outwards, median width
+//                      (free_width at each free range bin);
+//   smooth_and_map  -- temporal smoothing with hysteresis (State), then gain and pitch curves.
 #include "traversable/direction_sonifier.hpp"
 
 #include <algorithm>
 #include <cmath>
+#include <memory>
 #include <sstream>
 #include <string>
 
@@ -92,202 +101,224 @@ DirectionSonifier::DirectionSonifier(Params params) : params_(params) {
   throw_if_problems("DirectionSonifier", params_.validate());
 }
 
-void DirectionSonifier::operator()(const Input& in, Workspace& ws, State& state,
-                                   std::vector<Cue>& cues) const {
-  const Params& P = params_;
-  const int S = P.sectors;
-  const bool ok_frame = usable(in.frame_status);
-  if (ok_frame) {
-    require(!in.traversable.empty() && in.traversable.type() == CV_8UC1,
-            [&] { return "traversable mask must be a non-empty CV_8UC1 image"; });
-    require(in.cloud.type() == CV_32FC3 && in.cloud.size() == in.traversable.size(), [&] {
-      return "cloud must be CV_32FC3 of the mask size " +
-             size_str(in.traversable.cols, in.traversable.rows) + ", got " +
-             size_str(in.cloud.cols, in.cloud.rows);
-    });
-    require(in.K.width == in.traversable.cols && in.K.height == in.traversable.rows &&
-                in.K.fx > 0 && in.K.fy > 0,
-            [&] {
-              return "intrinsics " + size_str(in.K.width, in.K.height) +
-                     " (fx, fy > 0) must match the mask size " +
-                     size_str(in.traversable.cols, in.traversable.rows);
-            });
+struct DirectionSonifier::Workspace::Scratch {
+  std::vector<float> bins;  // per range bin: free width (m), for the median
+  // range bins x azimuth bins x {traversable, obstacle (depth, not traversable), unjudged (no
+  // depth, not traversable)} sample counts
+  std::vector<std::int32_t> cells;
+  std::vector<float> bin_edge_rad;  // azimuth bin edges, rad (azimuth bins + 1)
+};
+
+DirectionSonifier::Workspace::Workspace() = default;
+DirectionSonifier::Workspace::~Workspace() = default;
+DirectionSonifier::Workspace::Workspace(Workspace&&) noexcept = default;
+DirectionSonifier::Workspace& DirectionSonifier::Workspace::operator=(Workspace&&) noexcept =
+    default;
+
+namespace {
+
+using Scratch = DirectionSonifier::Workspace::Scratch;
+
+void check_input(const DirectionSonifier::Input& in) {
+  require(!in.traversable.empty() && in.traversable.type() == CV_8UC1,
+          [&] { return "traversable mask must be a non-empty CV_8UC1 image"; });
+  require(in.cloud.type() == CV_32FC3 && in.cloud.size() == in.traversable.size(), [&] {
+    return "cloud must be CV_32FC3 of the mask size " +
+           size_str(in.traversable.cols, in.traversable.rows) + ", got " +
+           size_str(in.cloud.cols, in.cloud.rows);
+  });
+  require(in.K.width == in.traversable.cols && in.K.height == in.traversable.rows && in.K.fx > 0 &&
+              in.K.fy > 0,
+          [&] {
+            return "intrinsics " + size_str(in.K.width, in.K.height) +
+                   " (fx, fy > 0) must match the mask size " +
+                   size_str(in.traversable.cols, in.traversable.rows);
+          });
+}
+
+// The polar grid of one frame: nr range bins x na azimuth bins, uniform in tan(azimuth) so that
+// binning needs one division per sample and no atan2 (the per-sample cost is what the 0.2 ms
+// budget allows); S sectors of sector_w over [-half_fov, half_fov].
+struct Grid {
+  int nr = 0, na = 0;
+  float half_fov = 0, sector_w = 0, t_max = 0, dt = 0;
+  const std::int32_t* cells = nullptr;
+  int cell(int rb, int a, int k) const { return cells[(rb * na + a) * 3 + k]; }
+  int total(int rb, int a) const {
+    return cell(rb, a, kTrav) + cell(rb, a, kObstacle) + cell(rb, a, kUnjudged);
   }
-
-  // Sectors: S equal azimuth intervals over the symmetric horizontal FOV [-hfov/2, hfov/2].
-  const float half_fov = static_cast<float>(ok_frame ? in.K.hfov_deg() : 60.0) * 0.5f * kPi / 180.f;
-  const float sector_w = 2.f * half_fov / static_cast<float>(S);
-  auto sector_centre = [&](int s) { return -half_fov + (static_cast<float>(s) + 0.5f) * sector_w; };
-
-  cues.resize(static_cast<std::size_t>(S));
-  for (int s = 0; s < S; ++s) {
-    cues[s] = Cue{};
-    cues[s].azimuth_deg = sector_centre(s) * 180.f / kPi;
+  bool free(int rb, int a, float f) const {
+    const int t = cell(rb, a, kTrav);
+    return t > 0 && static_cast<float>(t) >=
+                        f * static_cast<float>(t + cell(rb, a, kObstacle) + cell(rb, a, kUnjudged));
   }
+  bool empty(int rb, int a) const { return total(rb, a) == 0; }
+  float sector_centre(int s) const { return -half_fov + (static_cast<float>(s) + 0.5f) * sector_w; }
+};
 
-  if (ok_frame) {
-    // Polar grid: range bins x azimuth bins, uniform in tan(azimuth) so that binning needs one
-    // division per sample and no atan2 (the per-sample cost is what the 0.2 ms budget allows).
-    const int nr = static_cast<int>(std::ceil(P.max_range_m / P.range_bin_m));
-    const int na =
-        std::max(S, static_cast<int>(std::ceil(2.f * half_fov * 180.f / kPi / P.angle_bin_deg)));
-    const float t_max = std::tan(half_fov);
-    const float dt = 2.f * t_max / static_cast<float>(na);
-    const float inv_dt = 1.f / dt;
-    const float inv_rb = 1.f / P.range_bin_m;
-    ws.cells.assign(static_cast<std::size_t>(nr) * na * 3, 0);
-    ws.bin_edge_rad.resize(static_cast<std::size_t>(na) + 1);
-    for (int a = 0; a <= na; ++a) ws.bin_edge_rad[a] = std::atan(-t_max + a * dt);
-    ws.bins.resize(static_cast<std::size_t>(nr));
-    std::int32_t* cells = ws.cells.data();
+// Sizes and clears the grid, then counts every sample_step-th pixel into it: a pixel with depth
+// at its world point, one without along its camera ray down to the ground plane (unjudged unless
+// the mask says traversable).
+void bin_samples(const DirectionSonifier::Params& P, const DirectionSonifier::Input& in,
+                 Scratch& ws, Grid& g) {
+  g.nr = static_cast<int>(std::ceil(P.max_range_m / P.range_bin_m));
+  g.na = std::max(P.sectors,
+                  static_cast<int>(std::ceil(2.f * g.half_fov * 180.f / kPi / P.angle_bin_deg)));
+  const int nr = g.nr, na = g.na;
+  g.t_max = std::tan(g.half_fov);
+  g.dt = 2.f * g.t_max / static_cast<float>(na);
+  const float t_max = g.t_max, dt = g.dt;
+  const float inv_dt = 1.f / dt;
+  const float inv_rb = 1.f / P.range_bin_m;
+  ws.cells.assign(static_cast<std::size_t>(nr) * na * 3, 0);
+  ws.bin_edge_rad.resize(static_cast<std::size_t>(na) + 1);
+  for (int a = 0; a <= na; ++a) ws.bin_edge_rad[a] = std::atan(-t_max + a * dt);
+  ws.bins.resize(static_cast<std::size_t>(nr));
+  std::int32_t* cells = ws.cells.data();
+  g.cells = cells;
 
-    const Eigen::Vector3f n = in.plane.n;
-    const float cam_above = n.z() * in.camera_height_m + in.plane.d;
-    const Eigen::Matrix3f& R = in.R_world_camera;
-    const float ifx = static_cast<float>(1.0 / in.K.fx), ify = static_cast<float>(1.0 / in.K.fy);
-    const float cx = static_cast<float>(in.K.cx), cy = static_cast<float>(in.K.cy);
-    const float max_r2 = P.max_range_m * P.max_range_m;
-    const int step = P.sample_step;
-    const Eigen::Vector3f du = R.col(0) * (ifx * static_cast<float>(step));
+  const Eigen::Vector3f n = in.plane.n;
+  const float cam_above = n.z() * in.camera_height_m + in.plane.d;
+  const Eigen::Matrix3f& R = in.R_world_camera;
+  const float ifx = static_cast<float>(1.0 / in.K.fx), ify = static_cast<float>(1.0 / in.K.fy);
+  const float cx = static_cast<float>(in.K.cx), cy = static_cast<float>(in.K.cy);
+  const float max_r2 = P.max_range_m * P.max_range_m;
+  const int step = P.sample_step;
+  const Eigen::Vector3f du = R.col(0) * (ifx * static_cast<float>(step));
 
-    for (int v = step / 2; v < in.traversable.rows; v += step) {
-      const std::uint8_t* m = in.traversable.ptr<std::uint8_t>(v);
-      const float* c = in.cloud.ptr<float>(v);
-      const int u0 = step / 2;
-      // Camera ray of (u0, v) in the world frame; it advances by `du` per sample.
-      Eigen::Vector3f ray = R * Eigen::Vector3f((u0 - cx) * ifx, (v - cy) * ify, 1.f);
-      for (int u = u0; u < in.traversable.cols; u += step, ray += du) {
-        const float* p = c + 3 * u;
-        float gx, gy;
-        const bool has_depth = p[0] == p[0];
-        if (has_depth) {
-          gx = p[0];
-          gy = p[1];
-        } else {
-          const float nr_dot = n.dot(ray);
-          if (!(nr_dot < -1e-6f) || !(cam_above > 0.f)) continue;  // at or above the horizon
-          const float t = cam_above / -nr_dot;
-          gx = t * ray.x();
-          gy = t * ray.y();
-        }
-        if (!(gy > 1e-3f)) continue;  // behind or below the user
-        const float r2 = gx * gx + gy * gy;
-        if (!(r2 < max_r2)) continue;
-        const int a = static_cast<int>((gx / gy + t_max) * inv_dt);
-        if (a < 0 || a >= na) continue;  // outside the FOV sectors (near corners of a tilted view)
-        const int rb = std::min(nr - 1, static_cast<int>(std::sqrt(r2) * inv_rb));
-        const int kind = m[u] ? kTrav : (has_depth ? kObstacle : kUnjudged);
-        ++cells[(rb * na + a) * 3 + kind];
-      }
-    }
-
-    const float f = P.min_bin_fraction;
-    auto cell = [&](int rb, int a, int k) { return cells[(rb * na + a) * 3 + k]; };
-    auto cell_free = [&](int rb, int a) {
-      const int t = cell(rb, a, kTrav);
-      return t > 0 && static_cast<float>(t) >= f * static_cast<float>(t + cell(rb, a, kObstacle) +
-                                                                      cell(rb, a, kUnjudged));
-    };
-    auto cell_empty = [&](int rb, int a) {
-      return cell(rb, a, kTrav) + cell(rb, a, kObstacle) + cell(rb, a, kUnjudged) == 0;
-    };
-
-    for (int s = 0; s < S; ++s) {
-      const float ac = sector_centre(s);
-      // Azimuth cells whose centre lies in the sector.
-      int a0 = na, a1 = -1;
-      for (int a = 0; a < na; ++a) {
-        const float centre = 0.5f * (ws.bin_edge_rad[a] + ws.bin_edge_rad[a + 1]);
-        if (centre >= -half_fov + s * sector_w && centre < -half_fov + (s + 1) * sector_w) {
-          a0 = std::min(a0, a);
-          a1 = std::max(a1, a);
-        }
-      }
-      Measure mm;
-      if (a1 < a0) {
-        cues[s].state = CueState::Unknown;
-        continue;
-      }
-      long judged = 0, total = 0;
-      for (int rb = 0; rb < nr; ++rb) {
-        for (int a = a0; a <= a1; ++a) {
-          judged += cell(rb, a, kTrav) + cell(rb, a, kObstacle);
-          total += cell(rb, a, kTrav) + cell(rb, a, kObstacle) + cell(rb, a, kUnjudged);
-        }
-      }
-      if (total == 0 ||
-          static_cast<float>(judged) < P.min_observed_fraction * static_cast<float>(total)) {
-        cues[s].state = CueState::Unknown;
-        continue;
-      }
-      // Length: walk outwards from the nearest range bin with any sample.
-      int first = -1, last_free = -1;
-      float gap = 0.f;
-      int n_width = 0;
-      for (int rb = 0; rb < nr; ++rb) {
-        int t = 0, o = 0, u = 0;
-        for (int a = a0; a <= a1; ++a) {
-          t += cell(rb, a, kTrav);
-          o += cell(rb, a, kObstacle);
-          u += cell(rb, a, kUnjudged);
-        }
-        if (first < 0) {
-          if (t + o + u == 0) continue;
-          first = rb;
-        }
-        const bool free_bin = t > 0 && static_cast<float>(t) >= f * static_cast<float>(t + o + u);
-        if (free_bin) {
-          last_free = rb;
-          gap = 0.f;
-          // Width at this range: the run of free (or sample-less) azimuth cells through the
-          // sector's most traversable cell, edges trimmed to free cells.
-          int best = -1, best_t = 0;
-          for (int a = a0; a <= a1; ++a) {
-            if (cell_free(rb, a) && cell(rb, a, kTrav) > best_t) {
-              best_t = cell(rb, a, kTrav);
-              best = a;
-            }
-          }
-          if (best >= 0) {
-            int lo = best, hi = best;
-            for (int a = best - 1; a >= 0 && (cell_free(rb, a) || cell_empty(rb, a)); --a) {
-              if (cell_free(rb, a)) lo = a;
-            }
-            for (int a = best + 1; a < na && (cell_free(rb, a) || cell_empty(rb, a)); ++a) {
-              if (cell_free(rb, a)) hi = a;
-            }
-            const float r = (static_cast<float>(rb) + 0.5f) * P.range_bin_m;
-            ws.bins[n_width++] =
-                r * (std::sin(ws.bin_edge_rad[hi + 1] - ac) - std::sin(ws.bin_edge_rad[lo] - ac));
-          }
-          continue;
-        }
-        if (o > t) break;  // depth-confirmed obstacle across the sector at this range
-        gap += P.range_bin_m;
-        if (gap > P.max_gap_m) break;
-      }
-      if (last_free < 0) {
-        mm.state = CueState::Blocked;
+  for (int v = step / 2; v < in.traversable.rows; v += step) {
+    const std::uint8_t* m = in.traversable.ptr<std::uint8_t>(v);
+    const float* c = in.cloud.ptr<float>(v);
+    const int u0 = step / 2;
+    // Camera ray of (u0, v) in the world frame; it advances by `du` per sample.
+    Eigen::Vector3f ray = R * Eigen::Vector3f((u0 - cx) * ifx, (v - cy) * ify, 1.f);
+    for (int u = u0; u < in.traversable.cols; u += step, ray += du) {
+      const float* p = c + 3 * u;
+      float gx, gy;
+      const bool has_depth = p[0] == p[0];
+      if (has_depth) {
+        gx = p[0];
+        gy = p[1];
       } else {
-        mm.state = CueState::Ok;
-        mm.length = static_cast<float>(last_free + 1) * P.range_bin_m;
-        if (n_width > 0) {
-          auto mid = ws.bins.begin() + n_width / 2;
-          std::nth_element(ws.bins.begin(), mid, ws.bins.begin() + n_width);
-          mm.width = *mid;
-        }
+        const float nr_dot = n.dot(ray);
+        if (!(nr_dot < -1e-6f) || !(cam_above > 0.f)) continue;  // at or above the horizon
+        const float t = cam_above / -nr_dot;
+        gx = t * ray.x();
+        gy = t * ray.y();
       }
-      cues[s].state = mm.state;
-      cues[s].length_m = mm.length;
-      cues[s].width_m = mm.width;
+      if (!(gy > 1e-3f)) continue;  // behind or below the user
+      const float r2 = gx * gx + gy * gy;
+      if (!(r2 < max_r2)) continue;
+      const int a = static_cast<int>((gx / gy + t_max) * inv_dt);
+      if (a < 0 || a >= na) continue;  // outside the FOV sectors (near corners of a tilted view)
+      const int rb = std::min(nr - 1, static_cast<int>(std::sqrt(r2) * inv_rb));
+      const int kind = m[u] ? kTrav : (has_depth ? kObstacle : kUnjudged);
+      ++cells[(rb * na + a) * 3 + kind];
     }
-  } else {
-    for (auto& c : cues) c.state = CueState::Unknown;
   }
+}
 
-  // --- Temporal smoothing with hysteresis (State). Shrinking length/width beyond the hysteresis is
-  // followed at once (a new obstacle must be heard now); growth is smoothed exponentially, so a
-  // "clearer" answer needs several frames of evidence. Unknown is never smoothed into a value.
+// Width at range bin rb of the sector [a0, a1] centred at ac: the run of free (or sample-less)
+// azimuth cells through the sector's most traversable cell, edges trimmed to free cells. Returns
+// false when no cell of the sector is free.
+bool free_width(const DirectionSonifier::Params& P, const Scratch& ws, const Grid& g, int rb,
+                int a0, int a1, float ac, float& width) {
+  const float f = P.min_bin_fraction;
+  int best = -1, best_t = 0;
+  for (int a = a0; a <= a1; ++a) {
+    if (g.free(rb, a, f) && g.cell(rb, a, kTrav) > best_t) {
+      best_t = g.cell(rb, a, kTrav);
+      best = a;
+    }
+  }
+  if (best < 0) return false;
+  int lo = best, hi = best;
+  for (int a = best - 1; a >= 0 && (g.free(rb, a, f) || g.empty(rb, a)); --a) {
+    if (g.free(rb, a, f)) lo = a;
+  }
+  for (int a = best + 1; a < g.na && (g.free(rb, a, f) || g.empty(rb, a)); ++a) {
+    if (g.free(rb, a, f)) hi = a;
+  }
+  const float r = (static_cast<float>(rb) + 0.5f) * P.range_bin_m;
+  width = r * (std::sin(ws.bin_edge_rad[hi + 1] - ac) - std::sin(ws.bin_edge_rad[lo] - ac));
+  return true;
+}
+
+// Sector s of this frame: Unknown when it holds too few judged samples, else its free length
+// (walking outwards from the nearest range bin with a sample until a depth-confirmed obstacle or
+// a gap longer than max_gap_m) and the median of its free widths; Blocked when nothing is free.
+Measure measure_sector(const DirectionSonifier::Params& P, Scratch& ws, const Grid& g, int s) {
+  const int nr = g.nr, na = g.na;
+  const float ac = g.sector_centre(s);
+  // Azimuth cells whose centre lies in the sector.
+  int a0 = na, a1 = -1;
+  for (int a = 0; a < na; ++a) {
+    const float centre = 0.5f * (ws.bin_edge_rad[a] + ws.bin_edge_rad[a + 1]);
+    if (centre >= -g.half_fov + s * g.sector_w && centre < -g.half_fov + (s + 1) * g.sector_w) {
+      a0 = std::min(a0, a);
+      a1 = std::max(a1, a);
+    }
+  }
+  Measure mm;
+  if (a1 < a0) return mm;
+  long judged = 0, total = 0;
+  for (int rb = 0; rb < nr; ++rb) {
+    for (int a = a0; a <= a1; ++a) {
+      judged += g.cell(rb, a, kTrav) + g.cell(rb, a, kObstacle);
+      total += g.total(rb, a);
+    }
+  }
+  if (total == 0 ||
+      static_cast<float>(judged) < P.min_observed_fraction * static_cast<float>(total))
+    return mm;
+  const float f = P.min_bin_fraction;
+  int first = -1, last_free = -1;
+  float gap = 0.f;
+  int n_width = 0;
+  for (int rb = 0; rb < nr; ++rb) {
+    int t = 0, o = 0, u = 0;
+    for (int a = a0; a <= a1; ++a) {
+      t += g.cell(rb, a, kTrav);
+      o += g.cell(rb, a, kObstacle);
+      u += g.cell(rb, a, kUnjudged);
+    }
+    if (first < 0) {
+      if (t + o + u == 0) continue;
+      first = rb;
+    }
+    const bool free_bin = t > 0 && static_cast<float>(t) >= f * static_cast<float>(t + o + u);
+    if (free_bin) {
+      last_free = rb;
+      gap = 0.f;
+      float w = 0.f;
+      if (free_width(P, ws, g, rb, a0, a1, ac, w)) ws.bins[n_width++] = w;
+      continue;
+    }
+    if (o > t) break;  // depth-confirmed obstacle across the sector at this range
+    gap += P.range_bin_m;
+    if (gap > P.max_gap_m) break;
+  }
+  if (last_free < 0) {
+    mm.state = CueState::Blocked;
+  } else {
+    mm.state = CueState::Ok;
+    mm.length = static_cast<float>(last_free + 1) * P.range_bin_m;
+    if (n_width > 0) {
+      auto mid = ws.bins.begin() + n_width / 2;
+      std::nth_element(ws.bins.begin(), mid, ws.bins.begin() + n_width);
+      mm.width = *mid;
+    }
+  }
+  return mm;
+}
+
+// Temporal smoothing with hysteresis (State). Shrinking length/width beyond the hysteresis is
+// followed at once (a new obstacle must be heard now); growth is smoothed exponentially, so a
+// "clearer" answer needs several frames of evidence. Unknown is never smoothed into a value. Then
+// the curves (Yang 2016, Sec. 4: louder = longer, higher = wider).
+void smooth_and_map(const DirectionSonifier::Params& P, DirectionSonifier::State& state,
+                    std::vector<Cue>& cues) {
+  const int S = P.sectors;
   if (state.smoothed.size() != static_cast<std::size_t>(S) ||
       state.unknown_run.size() != static_cast<std::size_t>(S)) {
     state.smoothed.assign(static_cast<std::size_t>(S), Cue{});
@@ -335,7 +366,6 @@ void DirectionSonifier::operator()(const Input& in, Workspace& ws, State& state,
       sm.azimuth_deg = out.azimuth_deg;
       out = sm;
     }
-    // Curves (Yang 2016, Sec. 4: louder = longer, higher = wider).
     if (out.state == CueState::Ok) {
       const float l = std::min(out.length_m, P.max_length_m) / P.max_length_m;
       const float w = std::min(out.width_m, P.max_width_m) / P.max_width_m;
@@ -349,6 +379,42 @@ void DirectionSonifier::operator()(const Input& in, Workspace& ws, State& state,
       out.pitch_hz = 0.f;
     }
   }
+}
+
+}  // namespace
+
+void DirectionSonifier::operator()(const Input& in, Workspace& wsp, State& state,
+                                   std::vector<Cue>& cues) const {
+  const Params& P = params_;
+  const int S = P.sectors;
+  const bool ok_frame = usable(in.frame_status);
+  if (ok_frame) check_input(in);
+  if (!wsp.scratch_) wsp.scratch_ = std::make_unique<Workspace::Scratch>();
+  Scratch& ws = *wsp.scratch_;
+
+  // Sectors: S equal azimuth intervals over the symmetric horizontal FOV [-hfov/2, hfov/2].
+  Grid g;
+  g.half_fov = static_cast<float>(ok_frame ? in.K.hfov_deg() : 60.0) * 0.5f * kPi / 180.f;
+  g.sector_w = 2.f * g.half_fov / static_cast<float>(S);
+  cues.resize(static_cast<std::size_t>(S));
+  for (int s = 0; s < S; ++s) {
+    cues[s] = Cue{};
+    cues[s].azimuth_deg = g.sector_centre(s) * 180.f / kPi;
+  }
+
+  if (ok_frame) {
+    bin_samples(P, in, ws, g);
+    for (int s = 0; s < S; ++s) {
+      const Measure mm = measure_sector(P, ws, g, s);
+      cues[s].state = mm.state;
+      if (mm.state == CueState::Unknown) continue;
+      cues[s].length_m = mm.length;
+      cues[s].width_m = mm.width;
+    }
+  } else {
+    for (auto& c : cues) c.state = CueState::Unknown;
+  }
+  smooth_and_map(P, state, cues);
 }
 
 }  // namespace trav

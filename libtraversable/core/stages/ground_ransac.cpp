@@ -1,9 +1,18 @@
+// GroundRansac (ground_ransac.hpp has the method). operator() runs these steps over the
+// workspace's private Scratch (one function each below):
+//   usable_previous     -- the previous plane, when it is finite and near the rig-height prior;
+//   collect_candidates  -- 1. height pre-filter on the grid subsample;
+//   sample_hypotheses   -- 2. 3-point planes (the previous one first), steep ones rejected;
+//   score_hypotheses    -- 3. inlier counts on the subsample (two threads), the best kept;
+//   refit               -- 4. least-squares refits on the full-resolution inliers;
+// and 5., the preliminary ground mask (mask_rows, two threads).
 #include "traversable/ground_ransac.hpp"
 
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <memory>
 #include <opencv2/core/hal/intrin.hpp>
 #include <opencv2/core/utility.hpp>
 #include <sstream>
@@ -256,28 +265,33 @@ GroundRansac::Params GroundRansac::outdoor() {
   return P;
 }
 
-void GroundRansac::operator()(const Input& in, Workspace& ws, Result& out) const {
-  const Params& P = params_;
-  const cv::Mat& cloud = in.cloud;
-  if (cloud.empty() || cloud.type() != CV_32FC3)
-    throw InputError("GroundRansac: cloud must be a non-empty CV_32FC3 world cloud (got type " +
-                     cv::typeToString(cloud.type()) + ", " + detail::size_str(cloud) + ")");
-  {
-    const cv::Mat keep = out.ground_mask;  // keep the mask buffer, reset every other field
-    out = Result{};
-    out.ground_mask = keep;
-  }
-  out.ground_mask.create(cloud.rows, cloud.cols, CV_8UC1);
-  detail::zero(out.ground_mask);
-  out.status = Status::NotReady;
+struct GroundRansac::Workspace::Scratch {
+  std::vector<Eigen::Vector3f> candidates;
+  std::vector<int> inlier_idx;    // candidate indices of the best hypothesis' inliers
+  std::vector<float> cx, cy, cz;  // the candidates again as structure of arrays (vectorised count)
+  std::vector<Eigen::Vector4f> hypotheses;  // (n, d) of the accepted hypotheses
+  std::vector<int> scores;                  // inlier count per accepted hypothesis
+};
 
-  // A non-finite or upside-down previous plane is treated as absent rather than as an input error:
-  // it comes from our own last frame, and the frame can still be judged without it.
+GroundRansac::Workspace::Workspace() = default;
+GroundRansac::Workspace::~Workspace() = default;
+GroundRansac::Workspace::Workspace(Workspace&&) noexcept = default;
+GroundRansac::Workspace& GroundRansac::Workspace::operator=(Workspace&&) noexcept = default;
+
+namespace {
+
+using Scratch = GroundRansac::Workspace::Scratch;
+
+// A non-finite or upside-down previous plane is treated as absent rather than as an input error:
+// it comes from our own last frame, and the frame can still be judged without it. `prior` is the
+// band reference: the previous plane, else world z = 0 (ground at the rig height).
+const Plane* usable_previous(const GroundRansac::Params& P, const GroundRansac::Input& in,
+                             Plane& prior) {
   const Plane* prev = nullptr;
   if (P.use_previous_plane && in.previous != nullptr && in.previous->n.allFinite() &&
       std::isfinite(in.previous->d) && in.previous->n.norm() > 0.5f)
     prev = in.previous;
-  Plane prior;  // band reference: the previous plane, else world z = 0 (ground at the rig height)
+  prior = Plane{};
   if (prev) {
     prior.n = prev->n.normalized();
     prior.d = prev->d / prev->n.norm();
@@ -293,9 +307,13 @@ void GroundRansac::operator()(const Input& in, Workspace& ws, Result& out) const
       prior = Plane{};
     }
   }
+  return prev;
+}
 
-  // 1. Height pre-filter on the grid subsample (Yang 2016, Sec. 3.2: ground candidates lie near the
-  //    expected ground height).
+// 1. Height pre-filter on the grid subsample (Yang 2016, Sec. 3.2: ground candidates lie near the
+//    expected ground height). Returns the number of subsampled points with a finite point.
+int collect_candidates(const GroundRansac::Params& P, const cv::Mat& cloud, const Plane& prior,
+                       Scratch& ws) {
   const int step = P.subsample_step;
   // Capacity for the largest possible grid and hypothesis count, so that a frame with more
   // candidates than the last never reallocates (reserve is a no-op once the capacity is there).
@@ -327,29 +345,22 @@ void GroundRansac::operator()(const Input& in, Workspace& ws, Result& out) const
       ws.cz.push_back(p.z());
     }
   }
-  const int n = static_cast<int>(ws.candidates.size());
-  out.valid_subsampled = valid;
-  out.candidates = n;
-  if (valid < P.min_candidates) {
-    out.status = Status::InsufficientDepth;
-    return;
-  }
-  if (n < P.min_candidates) {
-    out.status = Status::NoGround;  // depth exists, but nothing at ground height
-    return;
-  }
+  return valid;
+}
 
-  // 2. Hypotheses. Yang 2016: the sampled plane's normal angle to gravity is tested first, so steep
-  //    planes (walls, people, furniture sides) never pay for an inlier count.
+// 2. Hypotheses. Yang 2016: the sampled plane's normal angle to gravity is tested first, so steep
+//    planes (walls, people, furniture sides) never pay for an inlier count. The previous plane,
+//    when given and not too steep, is hypothesis 0; returns whether it is.
+bool sample_hypotheses(const GroundRansac::Params& P, const Plane* prev, const Plane& prior,
+                       Scratch& ws, GroundRansac::Result& out) {
   const float cos_max =
       std::cos(std::min(P.max_inclination_deg + P.sample_inclination_margin_deg, 89.f) * kDegToRad);
-  const float thr = P.inlier_threshold_m;
   ws.hypotheses.clear();
   if (prev && prior.n.z() >= cos_max)
     ws.hypotheses.emplace_back(prior.n.x(), prior.n.y(), prior.n.z(), prior.d);
   const bool have_prev_hypothesis = !ws.hypotheses.empty();
   SplitMix64 rng{P.seed};
-  const std::uint32_t un = static_cast<std::uint32_t>(n);
+  const std::uint32_t un = static_cast<std::uint32_t>(ws.candidates.size());
   for (int it = 0; it < P.iterations; ++it) {
     const std::uint32_t i0 = rng.below(un);
     std::uint32_t i1 = rng.below(un - 1);
@@ -375,13 +386,15 @@ void GroundRansac::operator()(const Input& in, Workspace& ws, Result& out) const
     }
     ws.hypotheses.emplace_back(nn.x(), nn.y(), nn.z(), -nn.dot(a));
   }
-  const int nh = static_cast<int>(ws.hypotheses.size());
-  if (nh == 0) {
-    out.status = Status::NoGround;
-    return;
-  }
+  return have_prev_hypothesis;
+}
 
-  // 3. Inliers on the subsample, hypotheses split in two halves (one per thread).
+// 3. Inliers on the subsample, hypotheses split in two halves (one per thread). Returns the index
+//    of the best (the first of the highest count).
+int score_hypotheses(const GroundRansac::Params& P, Scratch& ws) {
+  const int nh = static_cast<int>(ws.hypotheses.size());
+  const int n = static_cast<int>(ws.candidates.size());
+  const float thr = P.inlier_threshold_m;
   ws.scores.assign(static_cast<std::size_t>(nh), 0);
   two_tasks(P.num_threads, [&](int part) {
     const int h0 = part == 0 ? 0 : nh / 2, h1 = part == 0 ? nh / 2 : nh;
@@ -394,33 +407,21 @@ void GroundRansac::operator()(const Input& in, Workspace& ws, Result& out) const
   for (int h = 1; h < nh; ++h)
     if (ws.scores[static_cast<std::size_t>(h)] > ws.scores[static_cast<std::size_t>(best)])
       best = h;
-  const Eigen::Vector4f& bh = ws.hypotheses[static_cast<std::size_t>(best)];
-  out.inliers = ws.scores[static_cast<std::size_t>(best)];
-  out.inlier_ratio = static_cast<float>(out.inliers) / static_cast<float>(n);
-  out.used_previous = have_prev_hypothesis && best == 0;
-  Plane plane;
-  plane.n = bh.head<3>();
-  plane.d = bh[3];
-  out.plane = plane;
-  if (out.inliers < P.min_inliers ||
-      static_cast<float>(out.inliers) < P.min_inlier_fraction * static_cast<float>(valid)) {
-    out.status = Status::NoGround;
-    return;
-  }
+  return best;
+}
 
-  // 4. Least-squares refits on every full-resolution inlier of the previous fit. They start from a
-  // fit
-  //    to the subsample inliers (cheap, and already much better than a 3-point plane), so the first
-  //    full-resolution pass selects its inliers with a good plane.
+// 4. Least-squares refits on every full-resolution inlier of the previous fit. They start from a
+//    fit to the subsample inliers (cheap, and already much better than a 3-point plane), so the
+//    first full-resolution pass selects its inliers with a good plane.
+Plane refit(const GroundRansac::Params& P, const cv::Mat& cloud, Scratch& ws, Plane plane) {
+  const float thr = P.inlier_threshold_m;
+  const int n = static_cast<int>(ws.candidates.size());
   Eigen::Vector3f ref = Eigen::Vector3f::Zero();
-  {
-    ws.inlier_idx.clear();
-    for (int i = 0; i < n; ++i)
-      if (std::abs(plane.height_of(ws.candidates[static_cast<std::size_t>(i)])) < thr)
-        ws.inlier_idx.push_back(i);
-    if (!ws.inlier_idx.empty())
-      ref = ws.candidates[static_cast<std::size_t>(ws.inlier_idx.front())];
-  }
+  ws.inlier_idx.clear();
+  for (int i = 0; i < n; ++i)
+    if (std::abs(plane.height_of(ws.candidates[static_cast<std::size_t>(i)])) < thr)
+      ws.inlier_idx.push_back(i);
+  if (!ws.inlier_idx.empty()) ref = ws.candidates[static_cast<std::size_t>(ws.inlier_idx.front())];
   if (P.refit_iterations > 0) {
     Moments m;
     for (int i : ws.inlier_idx) {
@@ -453,6 +454,65 @@ void GroundRansac::operator()(const Input& in, Workspace& ws, Result& out) const
     if (!fit_plane(m, ref, fitted)) break;
     plane = fitted;
   }
+  return plane;
+}
+
+}  // namespace
+
+void GroundRansac::operator()(const Input& in, Workspace& wsp, Result& out) const {
+  const Params& P = params_;
+  const cv::Mat& cloud = in.cloud;
+  if (cloud.empty() || cloud.type() != CV_32FC3)
+    throw InputError("GroundRansac: cloud must be a non-empty CV_32FC3 world cloud (got type " +
+                     cv::typeToString(cloud.type()) + ", " + detail::size_str(cloud) + ")");
+  if (!wsp.scratch_) wsp.scratch_ = std::make_unique<Workspace::Scratch>();
+  Scratch& ws = *wsp.scratch_;
+  {
+    const cv::Mat keep = out.ground_mask;  // keep the mask buffer, reset every other field
+    out = Result{};
+    out.ground_mask = keep;
+  }
+  out.ground_mask.create(cloud.rows, cloud.cols, CV_8UC1);
+  detail::zero(out.ground_mask);
+  out.status = Status::NotReady;
+
+  Plane prior;
+  const Plane* prev = usable_previous(P, in, prior);
+  const int valid = collect_candidates(P, cloud, prior, ws);
+  const int n = static_cast<int>(ws.candidates.size());
+  out.valid_subsampled = valid;
+  out.candidates = n;
+  if (valid < P.min_candidates) {
+    out.status = Status::InsufficientDepth;
+    return;
+  }
+  if (n < P.min_candidates) {
+    out.status = Status::NoGround;  // depth exists, but nothing at ground height
+    return;
+  }
+
+  const bool have_prev_hypothesis = sample_hypotheses(P, prev, prior, ws, out);
+  if (ws.hypotheses.empty()) {
+    out.status = Status::NoGround;
+    return;
+  }
+
+  const int best = score_hypotheses(P, ws);
+  const Eigen::Vector4f& bh = ws.hypotheses[static_cast<std::size_t>(best)];
+  out.inliers = ws.scores[static_cast<std::size_t>(best)];
+  out.inlier_ratio = static_cast<float>(out.inliers) / static_cast<float>(n);
+  out.used_previous = have_prev_hypothesis && best == 0;
+  Plane plane;
+  plane.n = bh.head<3>();
+  plane.d = bh[3];
+  out.plane = plane;
+  if (out.inliers < P.min_inliers ||
+      static_cast<float>(out.inliers) < P.min_inlier_fraction * static_cast<float>(valid)) {
+    out.status = Status::NoGround;
+    return;
+  }
+
+  plane = refit(P, cloud, ws, plane);
   out.plane = plane;
   if (plane.inclination_deg() > P.max_inclination_deg) {
     out.status = Status::SteepGround;
@@ -460,6 +520,8 @@ void GroundRansac::operator()(const Input& in, Workspace& ws, Result& out) const
   }
 
   // 5. Preliminary ground mask at full resolution.
+  const float thr = P.inlier_threshold_m;
+  const int half = cloud.rows / 2;
   std::array<int, 2> counts{0, 0};
   two_tasks(P.num_threads, [&](int part) {
     counts[static_cast<std::size_t>(part)] =
