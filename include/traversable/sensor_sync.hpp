@@ -180,8 +180,13 @@ class TRAV_EXPORT SensorSync {
 
  private:
   struct Stream;
+  struct Decision;  // one reference frame's matches (sensor_sync.cpp)
   void note_sample(Stream& s, Timestamp t, Timestamp arrival);
   Answer decide_locked(FrameSet& out, DepthPeriod* period);
+  void mark_stalls_locked(Timestamp t);
+  bool match_locked(Decision& d);
+  std::string missing_locked(Decision& d);
+  void fill_locked(const Decision& d, FrameSet& out, DepthPeriod* period);
   void purge_locked(Stream& s, Timestamp before);
 
   Params params_;

@@ -1,9 +1,16 @@
+// SensorSync (sensor_sync.hpp has the rules). pop() -> decide_locked answers for the oldest
+// reference frame in these steps (one member function each below):
+//   mark_stalls_locked -- which streams have stalled, measured on the data's own clock;
+//   match_locked       -- 1. every image stream's slots matched; wait while one could change;
+//   missing_locked     -- 2. a required stream (or IMU) without data: the frame is impossible;
+//   fill_locked        -- 3. the FrameSet filled by exchanging buffers with the rings.
 #include "traversable/sensor_sync.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <sstream>
+#include <string>
 
 #include "io/sequence.hpp"
 #include "traversable/errors.hpp"
@@ -350,17 +357,16 @@ SensorSync::Answer SensorSync::pop(FrameSet& out, DepthPeriod* period) {
   return a;
 }
 
-SensorSync::Answer SensorSync::decide_locked(FrameSet& out, DepthPeriod* period) {
-  Stream& r = *streams_[idx(reference_)];
-  if (r.count == 0) {
-    if (r.h.gone) {
-      out.stamp_str.clear();
-      out.error = std::string("reference stream ") + to_string(reference_) + " is gone";
-      return Answer::Never;
-    }
-    return Answer::NotYet;
-  }
-  const Timestamp t = r.stamp_at(0);
+// One reference frame's matches and IMU window, handed from step to step of decide_locked.
+struct SensorSync::Decision {
+  Timestamp t = 0;       // the reference frame's stamp
+  Timestamp imu_lo = 0;  // the IMU window is (imu_lo, t]
+  std::array<std::array<std::ptrdiff_t, DepthPeriod::kMax + 1>, kStreamCount> match{};
+  std::array<std::size_t, kStreamCount> slots{};
+  std::size_t imu_begin = 0, imu_end = 0;  // ring positions of the IMU window
+};
+
+void SensorSync::mark_stalls_locked(Timestamp t) {
   Timestamp data_now = t;
   for (const auto& sp : streams_) {
     if (sp->enabled && sp->have_latest) data_now = std::max(data_now, sp->latest);
@@ -372,26 +378,25 @@ SensorSync::Answer SensorSync::decide_locked(FrameSet& out, DepthPeriod* period)
   for (auto& sp : streams_) {
     if (sp->enabled) sp->h.stalled = stalled(*sp);
   }
+}
 
-  const Timestamp imu_window =
-      static_cast<Timestamp>(params_.imu_window_periods * static_cast<double>(r.period));
-  const Timestamp imu_lo = have_prev_ref_ ? std::max(prev_ref_, t - imu_window) : t - imu_window;
-
-  // 1. Match every image stream's slots against what it has delivered so far, and wait while a
-  // match could still change. Each stream delivers in stamp order, so once its newest sample is
-  // at least as far past a slot's centre as the best candidate is from it, no later sample can be
-  // nearer: the slot is final. That closes a slot as soon as a frame at or after its centre has
-  // arrived, instead of waiting a whole period for the next frame; and the answer is the same
-  // whatever the arrival timing, because it only depends on which prefix of the stream is known.
-  std::array<std::array<std::ptrdiff_t, DepthPeriod::kMax + 1>, kStreamCount> match{};
-  std::array<std::size_t, kStreamCount> slots{};
-  for (auto& m : match) m.fill(-1);
+// 1. Match every image stream's slots against what it has delivered so far, and wait while a
+// match could still change. Each stream delivers in stamp order, so once its newest sample is
+// at least as far past a slot's centre as the best candidate is from it, no later sample can be
+// nearer: the slot is final. That closes a slot as soon as a frame at or after its centre has
+// arrived, instead of waiting a whole period for the next frame; and the answer is the same
+// whatever the arrival timing, because it only depends on which prefix of the stream is known.
+// Returns whether every stream is closed for this frame.
+bool SensorSync::match_locked(Decision& d) {
+  const Stream& r = *streams_[idx(reference_)];
+  const Timestamp t = d.t;
+  for (auto& m : d.match) m.fill(-1);
   bool closed_all = true;
   for (auto& sp : streams_) {
     Stream& s = *sp;
     if (!s.enabled || s.id == reference_) continue;
     if (s.is_imu()) {
-      purge_locked(s, imu_lo + 1);  // samples <= imu_lo are behind every future window
+      purge_locked(s, d.imu_lo + 1);  // samples <= imu_lo are behind every future window
       // A sample at t itself belongs to the window; the slack lets a neighbour arrive late.
       const Timestamp slack =
           static_cast<Timestamp>(params_.imu_reorder_periods * static_cast<double>(s.period));
@@ -405,33 +410,38 @@ SensorSync::Answer SensorSync::decide_locked(FrameSet& out, DepthPeriod* period)
         std::max<std::size_t>(
             1, static_cast<std::size_t>(
                    std::llround(static_cast<double>(r.period) / static_cast<double>(s.period)))));
-    slots[idx(s.id)] = k;
+    d.slots[idx(s.id)] = k;
     purge_locked(s, t - static_cast<Timestamp>(k - 1) * s.period - tol);
     bool final_slots = true;
     for (std::size_t j = 0; j < k; ++j) {
       const Timestamp c = t - static_cast<Timestamp>(j) * s.period;
       Timestamp best = tol + 1;
       for (std::size_t i = 0; i < s.count; ++i) {
-        const Timestamp d = std::abs(s.stamp_at(i) - c);
-        if (d < best) {  // ties keep the earlier frame, so a later equal one never changes it
-          best = d;
-          match[idx(s.id)][j] = static_cast<std::ptrdiff_t>(i);
+        const Timestamp dist = std::abs(s.stamp_at(i) - c);
+        if (dist < best) {  // ties keep the earlier frame, so a later equal one never changes it
+          best = dist;
+          d.match[idx(s.id)][j] = static_cast<std::ptrdiff_t>(i);
         }
       }
-      const Timestamp bound = match[idx(s.id)][j] < 0 || !params_.close_on_reach ? tol + 1 : best;
+      const Timestamp bound = d.match[idx(s.id)][j] < 0 || !params_.close_on_reach ? tol + 1 : best;
       final_slots = final_slots && s.have_latest && s.latest - c >= bound;
     }
     const bool closed = s.h.gone || s.h.stalled || final_slots;
     closed_all = closed_all && closed;
   }
-  if (!closed_all) return Answer::NotYet;
+  return closed_all;
+}
 
-  // 2. A required stream without a frame for slot 0 makes this reference frame impossible.
+// 2. A required stream without a frame for slot 0 (or a required IMU without a sample in the
+// window) makes this reference frame impossible: returns why (the first such stream), counted
+// as unmatched on it; empty when the frame can be filled. Sets the IMU window.
+std::string SensorSync::missing_locked(Decision& d) {
+  const Timestamp t = d.t;
   std::string reason;
   for (auto& sp : streams_) {
     Stream& s = *sp;
     if (!s.enabled || s.id == reference_ || s.is_imu()) continue;
-    if (match[idx(s.id)][0] < 0 && s.p.required && reason.empty()) {
+    if (d.match[idx(s.id)][0] < 0 && s.p.required && reason.empty()) {
       const Timestamp tol =
           static_cast<Timestamp>(params_.tolerance * static_cast<double>(s.period));
       std::ostringstream os;
@@ -446,12 +456,12 @@ SensorSync::Answer SensorSync::decide_locked(FrameSet& out, DepthPeriod* period)
     }
   }
   Stream& imu = *streams_[idx(StreamId::Imu)];
-  std::size_t imu_begin = 0, imu_end = 0;
+  d.imu_begin = d.imu_end = 0;
   if (imu.enabled) {
-    while (imu_begin < imu.count && imu.stamp_at(imu_begin) <= imu_lo) ++imu_begin;
-    imu_end = imu_begin;
-    while (imu_end < imu.count && imu.stamp_at(imu_end) <= t) ++imu_end;
-    if (imu_end == imu_begin && imu.p.required && reason.empty()) {
+    while (d.imu_begin < imu.count && imu.stamp_at(d.imu_begin) <= d.imu_lo) ++d.imu_begin;
+    d.imu_end = d.imu_begin;
+    while (d.imu_end < imu.count && imu.stamp_at(d.imu_end) <= t) ++d.imu_end;
+    if (d.imu_end == d.imu_begin && imu.p.required && reason.empty()) {
       std::ostringstream os;
       os << "no IMU sample in the period ending at " << format_stamp(t);
       if (imu.h.gone)
@@ -462,32 +472,15 @@ SensorSync::Answer SensorSync::decide_locked(FrameSet& out, DepthPeriod* period)
       ++imu.h.unmatched;
     }
   }
+  return reason;
+}
 
+// 3. Fill the FrameSet by exchanging buffers with the rings: the reference frame, each stream's
+// slot-0 match, the earlier depth slots into `period`, the IMU window. The reference frame is
+// already the ring's front (and is popped here).
+void SensorSync::fill_locked(const Decision& d, FrameSet& out, DepthPeriod* period) {
+  Stream& r = *streams_[idx(reference_)];
   StreamFrame& rf = r.frames[r.phys(0)];
-  out.index = static_cast<std::size_t>(decided_);
-  out.stamp = t;
-  out.stamp_str = rf.stamp_str.empty() ? format_stamp(t) : rf.stamp_str;
-  ++decided_;
-  have_prev_ref_ = true;
-  prev_ref_ = t;
-  r.have_horizon = true;
-  r.horizon = t;
-
-  auto consume_imu = [&] {
-    if (!imu.enabled) return;
-    purge_locked(imu, t + 1);
-    imu.have_horizon = true;
-    imu.horizon = std::max(imu.horizon, t);
-  };
-
-  if (!reason.empty()) {
-    out.error = reason;
-    r.pop_front();
-    consume_imu();
-    return Answer::Never;
-  }
-
-  // 3. Fill the FrameSet by exchanging buffers with the rings.
   out.error.clear();
   out.gt_mask.release();
   out.gt_depth.release();
@@ -522,8 +515,8 @@ SensorSync::Answer SensorSync::decide_locked(FrameSet& out, DepthPeriod* period)
     if (!s.enabled || s.id == reference_ || s.is_imu()) continue;
     Timestamp newest_used = 0;
     bool used = false;
-    for (std::size_t j = 0; j < slots[idx(s.id)]; ++j) {
-      const std::ptrdiff_t m = match[idx(s.id)][j];
+    for (std::size_t j = 0; j < d.slots[idx(s.id)]; ++j) {
+      const std::ptrdiff_t m = d.match[idx(s.id)][j];
       if (m < 0) continue;
       StreamFrame& f = s.frames[s.phys(static_cast<std::size_t>(m))];
       if (j == 0) {
@@ -549,8 +542,55 @@ SensorSync::Answer SensorSync::decide_locked(FrameSet& out, DepthPeriod* period)
     out.ir_right.release();
     out.stereo_stamp = 0;
   }
+  const Stream& imu = *streams_[idx(StreamId::Imu)];
   out.imu.clear();
-  for (std::size_t i = imu_begin; i < imu_end; ++i) out.imu.push_back(imu.samples[imu.phys(i)]);
+  for (std::size_t i = d.imu_begin; i < d.imu_end; ++i) out.imu.push_back(imu.samples[imu.phys(i)]);
+}
+
+SensorSync::Answer SensorSync::decide_locked(FrameSet& out, DepthPeriod* period) {
+  Stream& r = *streams_[idx(reference_)];
+  if (r.count == 0) {
+    if (r.h.gone) {
+      out.stamp_str.clear();
+      out.error = std::string("reference stream ") + to_string(reference_) + " is gone";
+      return Answer::Never;
+    }
+    return Answer::NotYet;
+  }
+  Decision d;
+  d.t = r.stamp_at(0);
+  const Timestamp t = d.t;
+  mark_stalls_locked(t);
+  const Timestamp imu_window =
+      static_cast<Timestamp>(params_.imu_window_periods * static_cast<double>(r.period));
+  d.imu_lo = have_prev_ref_ ? std::max(prev_ref_, t - imu_window) : t - imu_window;
+  if (!match_locked(d)) return Answer::NotYet;
+  const std::string reason = missing_locked(d);
+
+  const StreamFrame& rf = r.frames[r.phys(0)];
+  out.index = static_cast<std::size_t>(decided_);
+  out.stamp = t;
+  out.stamp_str = rf.stamp_str.empty() ? format_stamp(t) : rf.stamp_str;
+  ++decided_;
+  have_prev_ref_ = true;
+  prev_ref_ = t;
+  r.have_horizon = true;
+  r.horizon = t;
+
+  Stream& imu = *streams_[idx(StreamId::Imu)];
+  auto consume_imu = [&] {
+    if (!imu.enabled) return;
+    purge_locked(imu, t + 1);
+    imu.have_horizon = true;
+    imu.horizon = std::max(imu.horizon, t);
+  };
+  if (!reason.empty()) {
+    out.error = reason;
+    r.pop_front();
+    consume_imu();
+    return Answer::Never;
+  }
+  fill_locked(d, out, period);
   consume_imu();
   return Answer::Ready;
 }
