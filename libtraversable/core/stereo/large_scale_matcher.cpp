@@ -839,6 +839,73 @@ __attribute__((target("avx2"))) inline __m256i avx2_load_pair(const std::uint8_t
       _mm_loadu_si128(reinterpret_cast<const __m128i*>(hi)), 1);
 }
 
+// by_claims lanes: the (up to two) disparities the left map claims for each pixel, kept where
+// they lie in [dmin, d_hi] of a valid lane (-1 otherwise), and as a bit set over the disparities.
+__attribute__((target("avx2"))) inline void avx2_claims(__m256i cl, __m256i valid, __m256i vdmin,
+                                                        __m256i d_hi, int dmin, __m256i& claim0,
+                                                        __m256i& claim1,
+                                                        std::uint64_t* claim_bits) {
+  const __m256i one = _mm256_set1_epi32(1);
+  const __m256i c0 = _mm256_srai_epi32(_mm256_slli_epi32(cl, 16), 16);
+  const __m256i c1 = _mm256_srai_epi32(cl, 16);
+  const __m256i lo_ok = _mm256_sub_epi32(vdmin, one), hi_ok = _mm256_add_epi32(d_hi, one);
+  const __m256i ok0 = _mm256_and_si256(
+      valid, _mm256_and_si256(_mm256_cmpgt_epi32(c0, lo_ok), _mm256_cmpgt_epi32(hi_ok, c0)));
+  const __m256i ok1 = _mm256_and_si256(
+      valid, _mm256_and_si256(_mm256_cmpgt_epi32(c1, lo_ok), _mm256_cmpgt_epi32(hi_ok, c1)));
+  claim0 = _mm256_blendv_epi8(claim0, c0, ok0);
+  claim1 = _mm256_blendv_epi8(claim1, c1, ok1);
+  alignas(32) int cs[16];
+  _mm256_store_si256(reinterpret_cast<__m256i*>(cs), claim0);
+  _mm256_store_si256(reinterpret_cast<__m256i*>(cs + 8), claim1);
+  for (int k = 0; k < 16; ++k)
+    if (cs[k] >= 0) claim_bits[(cs[k] - dmin) >> 6] |= std::uint64_t{1} << ((cs[k] - dmin) & 63);
+}
+
+// Sub-pixel fit in lanes: the parabola through E(d*-1), E(d*), E(d*+1), with the same float
+// operations in the same order as the scalar finish() (so the same result to the bit). `a` holds
+// the group's descriptors, `base` the partner row at disparity 0, `best` the packed argmin keys,
+// `bd` their disparities, `has` the lanes with one; returns `result` with the offsets added.
+__attribute__((target("avx2"))) inline __m256 avx2_subpixel(
+    const __m256i* a, const std::uint8_t* base, int stride, const int* prior_zero, __m256i best,
+    __m256i bd, __m256i has, __m256i vdmin, __m256i d_hi, __m256i muq, __m256 result) {
+  const __m256i one = _mm256_set1_epi32(1);
+  const __m256i need = _mm256_and_si256(
+      has, _mm256_and_si256(_mm256_cmpgt_epi32(bd, vdmin), _mm256_cmpgt_epi32(d_hi, bd)));
+  if (!_mm256_testz_si256(need, need)) {
+    // Lanes without a fit read at dmin + 1 +- 1, which every lane may read.
+    const __m256i bds = _mm256_blendv_epi8(_mm256_add_epi32(vdmin, one), bd, need);
+    alignas(32) int bda[8];
+    _mm256_store_si256(reinterpret_cast<__m256i*>(bda), bds);
+    constexpr int kBack[8] = {0, 4, 1, 5, 2, 6, 3, 7};  // = back
+    __m256i sm[4], sp[4];
+    for (int k = 0; k < 4; ++k) {
+      const int d0 = bda[kBack[2 * k]], d1 = bda[kBack[2 * k + 1]];
+      const std::uint8_t* q0 = base + 32 * k;
+      const std::uint8_t* q1 = q0 + 16;
+      sm[k] = _mm256_sad_epu8(a[k], avx2_load_pair(q0 + (d0 - 1) * stride, q1 + (d1 - 1) * stride));
+      sp[k] = _mm256_sad_epu8(a[k], avx2_load_pair(q0 + (d0 + 1) * stride, q1 + (d1 + 1) * stride));
+    }
+    const __m256i q8 = _mm256_sub_epi32(_mm256_slli_epi32(bds, 3), muq);  // 8 d* - round(8 mu)
+    const __m256i eight = _mm256_set1_epi32(kPriorSteps);
+    const __m256i cm = _mm256_add_epi32(
+        avx2_fold_sads(sm), _mm256_i32gather_epi32(prior_zero, _mm256_sub_epi32(q8, eight), 4));
+    const __m256i cp = _mm256_add_epi32(
+        avx2_fold_sads(sp), _mm256_i32gather_epi32(prior_zero, _mm256_add_epi32(q8, eight), 4));
+    const __m256i bc = _mm256_srai_epi32(best, kKeyBits);
+    const __m256i denom = _mm256_add_epi32(_mm256_sub_epi32(cm, _mm256_slli_epi32(bc, 1)), cp);
+    const __m256 off = _mm256_min_ps(
+        _mm256_max_ps(_mm256_div_ps(_mm256_mul_ps(_mm256_set1_ps(0.5f),
+                                                  _mm256_cvtepi32_ps(_mm256_sub_epi32(cm, cp))),
+                                    _mm256_cvtepi32_ps(denom)),
+                      _mm256_set1_ps(-0.5f)),
+        _mm256_set1_ps(0.5f));
+    const __m256i apply = _mm256_and_si256(need, _mm256_cmpgt_epi32(denom, _mm256_setzero_si256()));
+    result = _mm256_blendv_ps(result, _mm256_add_ps(result, off), _mm256_castsi256_ps(apply));
+  }
+  return result;
+}
+
 template <bool right, bool by_claims>
 __attribute__((target("avx2"))) void score_group8_avx2(
     const std::uint8_t* self, const std::uint8_t* other, const float* mu_row,
@@ -910,21 +977,7 @@ __attribute__((target("avx2"))) void score_group8_avx2(
   __m256i claim0 = _mm256_set1_epi32(-1), claim1 = claim0;
   std::uint64_t claim_bits[kMaxMaskWords] = {};
   if (by_claims) {
-    const __m256i c0 = _mm256_srai_epi32(_mm256_slli_epi32(cl, 16), 16);
-    const __m256i c1 = _mm256_srai_epi32(cl, 16);
-    const __m256i lo_ok = _mm256_sub_epi32(vdmin, one), hi_ok = _mm256_add_epi32(d_hi, one);
-    const __m256i ok0 = _mm256_and_si256(
-        valid, _mm256_and_si256(_mm256_cmpgt_epi32(c0, lo_ok), _mm256_cmpgt_epi32(hi_ok, c0)));
-    const __m256i ok1 = _mm256_and_si256(
-        valid, _mm256_and_si256(_mm256_cmpgt_epi32(c1, lo_ok), _mm256_cmpgt_epi32(hi_ok, c1)));
-    claim0 = _mm256_blendv_epi8(claim0, c0, ok0);
-    claim1 = _mm256_blendv_epi8(claim1, c1, ok1);
-    alignas(32) int cs[16];
-    _mm256_store_si256(reinterpret_cast<__m256i*>(cs), claim0);
-    _mm256_store_si256(reinterpret_cast<__m256i*>(cs + 8), claim1);
-    for (int k = 0; k < 16; ++k)
-      if (cs[k] >= 0)
-        claim_bits[(cs[k] - c.dmin) >> 6] |= std::uint64_t{1} << ((cs[k] - c.dmin) & 63);
+    avx2_claims(cl, valid, vdmin, d_hi, c.dmin, claim0, claim1, claim_bits);
     cell_mask = claim_bits;
   }
   _mm256_store_si256(reinterpret_cast<__m256i*>(out.d_hi), _mm256_permutevar8x32_epi32(d_hi, back));
@@ -969,49 +1022,12 @@ __attribute__((target("avx2"))) void score_group8_avx2(
   }
   best = _mm256_blendv_epi8(imax, best, valid);
   _mm256_store_si256(reinterpret_cast<__m256i*>(out.best), _mm256_permutevar8x32_epi32(best, back));
-  // Sub-pixel fit in lanes too: the parabola through E(d*-1), E(d*), E(d*+1), with the same float
-  // operations in the same order as the scalar finish() (so the same result to the bit).
+  // Sub-pixel fit in lanes too (avx2_subpixel).
   const __m256i has = _mm256_cmpgt_epi32(imax, best);
   const __m256i bd = _mm256_and_si256(best, _mm256_set1_epi32((1 << kKeyBits) - 1));
   __m256 result = _mm256_cvtepi32_ps(bd);
-  if (c.subpixel && !right) {
-    const __m256i need = _mm256_and_si256(
-        has, _mm256_and_si256(_mm256_cmpgt_epi32(bd, vdmin), _mm256_cmpgt_epi32(d_hi, bd)));
-    if (!_mm256_testz_si256(need, need)) {
-      // Lanes without a fit read at dmin + 1 +- 1, which every lane may read.
-      const __m256i bds = _mm256_blendv_epi8(_mm256_add_epi32(vdmin, one), bd, need);
-      alignas(32) int bda[8];
-      _mm256_store_si256(reinterpret_cast<__m256i*>(bda), bds);
-      constexpr int kBack[8] = {0, 4, 1, 5, 2, 6, 3, 7};  // = back
-      __m256i sm[4], sp[4];
-      for (int k = 0; k < 4; ++k) {
-        const int d0 = bda[kBack[2 * k]], d1 = bda[kBack[2 * k + 1]];
-        const std::uint8_t* q0 = base + 32 * k;
-        const std::uint8_t* q1 = q0 + 16;
-        sm[k] =
-            _mm256_sad_epu8(a[k], avx2_load_pair(q0 + (d0 - 1) * stride, q1 + (d1 - 1) * stride));
-        sp[k] =
-            _mm256_sad_epu8(a[k], avx2_load_pair(q0 + (d0 + 1) * stride, q1 + (d1 + 1) * stride));
-      }
-      const __m256i q8 = _mm256_sub_epi32(_mm256_slli_epi32(bds, 3), muq);  // 8 d* - round(8 mu)
-      const __m256i eight = _mm256_set1_epi32(kPriorSteps);
-      const __m256i cm = _mm256_add_epi32(
-          avx2_fold_sads(sm), _mm256_i32gather_epi32(prior_zero, _mm256_sub_epi32(q8, eight), 4));
-      const __m256i cp = _mm256_add_epi32(
-          avx2_fold_sads(sp), _mm256_i32gather_epi32(prior_zero, _mm256_add_epi32(q8, eight), 4));
-      const __m256i bc = _mm256_srai_epi32(best, kKeyBits);
-      const __m256i denom = _mm256_add_epi32(_mm256_sub_epi32(cm, _mm256_slli_epi32(bc, 1)), cp);
-      const __m256 off = _mm256_min_ps(
-          _mm256_max_ps(_mm256_div_ps(_mm256_mul_ps(_mm256_set1_ps(0.5f),
-                                                    _mm256_cvtepi32_ps(_mm256_sub_epi32(cm, cp))),
-                                      _mm256_cvtepi32_ps(denom)),
-                        _mm256_set1_ps(-0.5f)),
-          _mm256_set1_ps(0.5f));
-      const __m256i apply =
-          _mm256_and_si256(need, _mm256_cmpgt_epi32(denom, _mm256_setzero_si256()));
-      result = _mm256_blendv_ps(result, _mm256_add_ps(result, off), _mm256_castsi256_ps(apply));
-    }
-  }
+  if (c.subpixel && !right)
+    result = avx2_subpixel(a, base, stride, prior_zero, best, bd, has, vdmin, d_hi, muq, result);
   _mm256_store_ps(out.disp, _mm256_permutevar8x32_ps(result, back));
   out.refined = true;
 }
@@ -1031,186 +1047,243 @@ bool cpu_has_avx2() { return false; }
 // [r0, r1) of the map; disp and s.claims are created by the caller, and the left pass of a row
 // must precede its right pass (the right pass reads the row's claims of that row only).
 template <bool right>
+struct DenseRow {
+  static constexpr int dir = right ? +1 : -1;
+  static constexpr int stride = dir * kDescBytes;
+  // The matcher's constants.
+  const LargeScaleMatcher::Params& p;
+  const ElasScratch::Candidates& cand;
+  int cols = 0, dmin = 0, dmax = 0, gs = 1, nw = 1, ls = 0, radius = 0;
+  bool use_claims = false;
+  int mu_q_lo = 0, mu_q_hi = 0;
+  const int* prior_zero = nullptr;
+  int lanes = 0;  // pixels per group of the vectorised path (0 = per-pixel loop only)
+  GroupConsts gc{};
+  // The row's buffers.
+  float* out = nullptr;
+  const std::uint8_t* self = nullptr;
+  const std::uint8_t* other = nullptr;
+  const std::uint16_t* t = nullptr;
+  const float* mu_row = nullptr;
+  std::size_t cell_row = 0;
+  cv::Vec2s* claims = nullptr;
+
+  // Output and claims of a scored pixel. The left pass records, per right pixel x = u - round(d),
+  // up to two distinct disparities that left pixels assign to it (two surfaces meet there at an
+  // occlusion boundary); the right pass only visits these pixels and, with lr_full_search =
+  // false, searches these disparities.
+  void record(int u, float result) {
+    out[u] = result;
+    if (!right) {
+      // Rounded as the left-right check rounds, so the pixel it reads is the one claimed.
+      const int rd = static_cast<int>(result + 0.5f);
+      if (u - rd >= 0) {
+        cv::Vec2s& c = claims[u - rd];
+        if (c[0] < 0) {
+          c[0] = static_cast<short>(rd);
+        } else if (c[0] != rd && c[1] < 0) {
+          c[1] = static_cast<short>(rd);
+        }
+      }
+    }
+  }
+
+  // Sub-pixel refinement, then record() (both paths below).
+  void finish(int u, int best_key, int d_hi, int mu_q) {
+    const int best_d = best_key & ((1 << kKeyBits) - 1);
+    const int best = best_key >> kKeyBits;
+    float result = static_cast<float>(best_d);
+    // The right map only feeds the left-right check (tolerance >= 1 px): integer disparities do.
+    if (p.subpixel && !right && best_d > dmin && best_d < d_hi) {
+      // Parabola through the costs at d - 1, d, d + 1.
+      const DescReg a = load_desc(self + u * kDescBytes);
+      const std::uint8_t* base = other + u * kDescBytes;
+      const int* prior = prior_zero - mu_q;
+      auto cost = [&](int d) { return sad16(a, base + d * stride) + prior[d * kPriorSteps]; };
+      const int cm = cost(best_d - 1), cp = cost(best_d + 1);
+      const int denom = cm - 2 * best + cp;
+      if (denom > 0) result += std::clamp(0.5f * float(cm - cp) / float(denom), -0.5f, 0.5f);
+    }
+    record(u, result);
+  }
+
+  // One group of n <= lanes pixels from u0 with the widest kernel the CPU has.
+  void score_group(int u0, int n, const std::uint64_t* cell_mask, GroupResult& g) const {
+#if TRAV_ELAS_AVX2
+    if (lanes == 8) {
+      if constexpr (right) {
+        if (use_claims) {
+          score_group8_avx2<true, true>(self, other, mu_row, t, claims, u0, n, prior_zero,
+                                        cell_mask, nw, gc, g);
+          return;
+        }
+      }
+      score_group8_avx2<right, false>(self, other, mu_row, t, claims, u0, n, prior_zero, cell_mask,
+                                      nw, gc, g);
+      return;
+    }
+#endif
+    if constexpr (right) {
+      if (use_claims) {
+        score_group4<true, true>(self, other, mu_row, t, claims, u0, n, prior_zero, cell_mask, nw,
+                                 gc, g);
+        return;
+      }
+    }
+    score_group4<right, false>(self, other, mu_row, t, claims, u0, n, prior_zero, cell_mask, nw, gc,
+                               g);
+  }
+
+  // The vectorised path: groups of `lanes` pixels inside one grid cell (see score_group4).
+  // Descriptor rows are one continuous buffer and v is at least kBorder rows from the top and
+  // bottom, so the loads of a group that reach past the row ends stay inside the buffer; those
+  // lanes are masked.
+  void score_groups() {
+    for (int cs = 0; cs < cols; cs += gs) {
+      const int ce = std::min(cols, cs + gs);
+      const std::uint64_t* cell_mask =
+          use_claims ? nullptr
+                     : cand.mask.data() + (cell_row + static_cast<std::size_t>(cs / gs)) * nw;
+      for (int u0 = cs; u0 < ce; u0 += lanes) {
+        const int n = std::min(lanes, ce - u0);
+        GroupResult g;
+        score_group(u0, n, cell_mask, g);
+        for (int i = 0; i < n; ++i) {
+          if (g.best[i] == INT_MAX) continue;
+          if (g.refined)
+            record(u0 + i, g.disp[i]);
+          else
+            finish(u0 + i, g.best[i], g.d_hi[i], g.muq[i]);
+        }
+      }
+    }
+  }
+
+  // The per-pixel path for pixel u (not on a border row).
+  void score_pixel(int u) {
+    out[u] = kInvalidDisparity;
+    const float mu = mu_row[u];
+    if (mu < 0.f || t[u] < p.match_texture) return;
+    if (right && claims[u][0] < 0) return;
+    // Disparities whose partner pixel has a descriptor: x = u + dir * d in [kBorder, cols -
+    // kBorder).
+    const int d_hi = std::min(dmax, right ? cols - kBorder - 1 - u : u - kBorder);
+    if (d_hi < dmin) return;
+    const int mu_q = std::clamp(static_cast<int>(mu * kPriorSteps + 0.5f), mu_q_lo, mu_q_hi);
+    const int* prior = prior_zero - mu_q;  // prior[d * kPriorSteps] = prior(|d - mu|)
+    const int dc = static_cast<int>(mu + 0.5f);
+    const int lo = std::max(dmin, dc - radius), hi = std::min(d_hi, dc + radius);
+    const DescReg a = load_desc(self + u * kDescBytes);
+    const std::uint8_t* base = other + u * kDescBytes;
+    // Branch-free argmin: cost and disparity packed into one key (cost in the high bits), so
+    // the minimum key is the best disparity (ties go to the smaller one); the candidate set is
+    // the grid vector (or the claims) united with the prior window, each disparity once.
+    int best_key = INT_MAX;
+    auto cost = [&](int d) { return sad16(a, base + d * stride) + prior[d * kPriorSteps]; };
+    auto score = [&](int d) { best_key = std::min(best_key, (cost(d) << kKeyBits) | d); };
+    if (use_claims) {
+      const cv::Vec2s c = claims[u];
+      for (int k = 0; k < 2; ++k)
+        if (c[k] >= dmin && c[k] <= d_hi && (c[k] < lo || c[k] > hi)) score(c[k]);
+      for (int d = lo; d <= hi; ++d) score(d);
+    } else {
+      const std::size_t cell = cell_row + static_cast<std::size_t>(u / gs);
+      const std::uint64_t* cell_mask = cand.mask.data() + cell * nw;
+      const int* cl = cand.list.data() + cell * ls;
+      const int* q = cl + 1;
+      int n = cl[0];
+      while (n > 0 && q[n - 1] > d_hi) --n;  // sorted: only pixels near the border cut it
+      int k = 0;
+#if CV_SIMD128
+      // An uncut list is padded with repeats of its last entry: score whole groups of four
+      // (a repeat gives the same key again and cannot change the minimum).
+      const int n4 = n == cl[0] ? (n + 3) & ~3 : n & ~3;
+      // Grid vector four disparities at a time (SAD, prior, key and min in vector lanes): the
+      // dense step is most of the frame time.
+      cv::v_int32x4 best4 = cv::v_setall_s32(INT_MAX);
+      for (; k < n4; k += 4) {
+        const cv::v_int32x4 sad = sad4(a, base + q[k] * stride, base + q[k + 1] * stride,
+                                       base + q[k + 2] * stride, base + q[k + 3] * stride);
+        const cv::v_int32x4 pr(prior[q[k] * kPriorSteps], prior[q[k + 1] * kPriorSteps],
+                               prior[q[k + 2] * kPriorSteps], prior[q[k + 3] * kPriorSteps]);
+        best4 = cv::v_min(best4, cv::v_shl<kKeyBits>(sad + pr) | cv::v_load(q + k));
+      }
+      best_key = cv::v_reduce_min(best4);
+#endif
+      for (; k < n; ++k) score(q[k]);
+      // Window disparities not already in the grid vector (as a bit set when the range fits
+      // one word, the usual case).
+      if (nw == 1) {
+        if (lo <= hi) {
+          const std::uint64_t window = ((std::uint64_t{2} << (hi - lo)) - 1) << (lo - dmin);
+          for (std::uint64_t m = window & ~cell_mask[0]; m != 0; m &= m - 1)
+            score(dmin + __builtin_ctzll(m));
+        }
+      } else {
+        for (int d = lo; d <= hi; ++d) {
+          const int b = d - dmin;
+          if (((cell_mask[b >> 6] >> (b & 63)) & 1u) == 0) score(d);
+        }
+      }
+    }
+    if (best_key != INT_MAX) finish(u, best_key, d_hi, mu_q);
+  }
+};
+
+// --- Step 5: MAP disparity per pixel (energy (E)): argmin_d  SAD(f_l, f_r(d)) + prior(|d - mu|) /
+// beta, over d in round(mu) +- prior_radius and the cell's grid vector. For the right image
+// (`right`), the candidates are either its own grid vector (p.lr_full_search, as in the paper) or
+// the disparities the left map proposes for that right pixel (s.claims). Right pixels that no left
+// pixel maps to are never read by the left-right check and are skipped.
+// The side is a template parameter so that the partner offset (+-16 bytes per disparity) and the
+// side-specific branches are compile-time constants in the per-candidate code (DenseRow). Computes
+// rows [r0, r1) of the map; disp and s.claims are created by the caller, and the left pass of a
+// row must precede its right pass (the right pass reads the row's claims of that row only).
+template <bool right>
 void dense_rows(const LargeScaleMatcher::Params& p, ElasScratch& s, cv::Mat& disp, int r0, int r1) {
   const cv::Mat& desc_self = right ? s.desc_r : s.desc_l;
   const cv::Mat& desc_other = right ? s.desc_l : s.desc_r;
   const cv::Mat& tex = right ? s.tex_r : s.tex_l;
   const cv::Mat& mu_img = right ? s.mu_r : s.mu_l;
-  const ElasScratch::Candidates& cand = right ? s.cand_r : s.cand_l;
+  DenseRow<right> row{p, right ? s.cand_r : s.cand_l};
   const int rows = desc_self.rows, cols = tex.cols;
-  constexpr int dir = right ? +1 : -1;
-  const int dmin = p.min_disparity, dmax = p.min_disparity + p.num_disparities - 1;
-  const int gs = p.grid_size, cw = (cols + gs - 1) / gs, nw = mask_words(p), ls = list_stride(p);
-  const int radius = p.prior_radius;
-  const bool use_claims = right && !p.lr_full_search;
+  row.cols = cols;
+  row.dmin = p.min_disparity;
+  row.dmax = p.min_disparity + p.num_disparities - 1;
+  row.gs = p.grid_size;
+  const int cw = (cols + row.gs - 1) / row.gs;
+  row.nw = mask_words(p);
+  row.ls = list_stride(p);
+  row.radius = p.prior_radius;
+  row.use_claims = right && !p.lr_full_search;
   // mu_q is clamped to where the mirrored prior table reaches; the planar prior interpolates
   // support disparities, so mu lies in [dmin, dmax] and the clamp never changes a value.
-  const int mu_q_lo = dmin * kPriorSteps - 2 * kPriorSteps;
-  const int mu_q_hi = dmax * kPriorSteps + 2 * kPriorSteps;
-  const int* prior_zero = s.prior_signed.data() + s.prior_zero;
-  // Pixels per group of the vectorised path (0 = per-pixel loop only).
-  const int lanes = s.lanes;
-  const GroupConsts gc{dmin, dmax, cols, radius, p.match_texture, mu_q_lo, mu_q_hi, p.subpixel};
+  row.mu_q_lo = row.dmin * kPriorSteps - 2 * kPriorSteps;
+  row.mu_q_hi = row.dmax * kPriorSteps + 2 * kPriorSteps;
+  row.prior_zero = s.prior_signed.data() + s.prior_zero;
+  row.lanes = s.lanes;
+  row.gc = GroupConsts{row.dmin,        row.dmax,    cols,        row.radius,
+                       p.match_texture, row.mu_q_lo, row.mu_q_hi, p.subpixel};
   for (int v = r0; v < r1; ++v) {
-    float* out = disp.ptr<float>(v);
-    const std::uint8_t* self = desc_self.ptr<std::uint8_t>(v);
-    const std::uint8_t* other = desc_other.ptr<std::uint8_t>(v);
-    const std::uint16_t* t = tex.ptr<std::uint16_t>(v);
-    const float* mu_row = mu_img.ptr<float>(v);
-    const std::size_t cell_row = static_cast<std::size_t>(v / gs) * cw;
-    // The left pass records, per right pixel x = u - round(d), up to two distinct disparities
-    // that left pixels assign to it (two surfaces meet there at an occlusion boundary); the right
-    // pass only visits these pixels and, with lr_full_search = false, searches these disparities.
-    cv::Vec2s* claims = s.claims.ptr<cv::Vec2s>(v);
-    if (!right) std::fill(claims, claims + cols, cv::Vec2s(-1, -1));
+    row.out = disp.ptr<float>(v);
+    row.self = desc_self.ptr<std::uint8_t>(v);
+    row.other = desc_other.ptr<std::uint8_t>(v);
+    row.t = tex.ptr<std::uint16_t>(v);
+    row.mu_row = mu_img.ptr<float>(v);
+    row.cell_row = static_cast<std::size_t>(v / row.gs) * cw;
+    row.claims = s.claims.ptr<cv::Vec2s>(v);
+    if (!right) std::fill(row.claims, row.claims + cols, cv::Vec2s(-1, -1));
     const bool border_row = v < kBorder || v >= rows - kBorder;
-    // Output and claims of a scored pixel.
-    auto record = [&](int u, float result) {
-      out[u] = result;
-      if (!right) {
-        // Rounded as the left-right check rounds, so the pixel it reads is the one claimed.
-        const int rd = static_cast<int>(result + 0.5f);
-        if (u - rd >= 0) {
-          cv::Vec2s& c = claims[u - rd];
-          if (c[0] < 0) {
-            c[0] = static_cast<short>(rd);
-          } else if (c[0] != rd && c[1] < 0) {
-            c[1] = static_cast<short>(rd);
-          }
-        }
-      }
-    };
-    // Sub-pixel refinement, then record() (both paths below).
-    auto finish = [&](int u, int best_key, int d_hi, int mu_q) {
-      const int best_d = best_key & ((1 << kKeyBits) - 1);
-      const int best = best_key >> kKeyBits;
-      float result = static_cast<float>(best_d);
-      // The right map only feeds the left-right check (tolerance >= 1 px): integer disparities
-      // do.
-      if (p.subpixel && !right && best_d > dmin && best_d < d_hi) {
-        // Parabola through the costs at d - 1, d, d + 1.
-        const DescReg a = load_desc(self + u * kDescBytes);
-        const std::uint8_t* base = other + u * kDescBytes;
-        const int* prior = prior_zero - mu_q;
-        constexpr int stride = dir * kDescBytes;
-        auto cost = [&](int d) { return sad16(a, base + d * stride) + prior[d * kPriorSteps]; };
-        const int cm = cost(best_d - 1), cp = cost(best_d + 1);
-        const int denom = cm - 2 * best + cp;
-        if (denom > 0) result += std::clamp(0.5f * float(cm - cp) / float(denom), -0.5f, 0.5f);
-      }
-      record(u, result);
-    };
-    if (lanes > 0) {
-      std::fill(out, out + cols, kInvalidDisparity);
-      if (border_row) continue;
-      // Groups of `lanes` pixels inside one grid cell (see score_group4). Descriptor rows are one
-      // continuous buffer and v is at least kBorder rows from the top and bottom, so the loads
-      // of a group that reach past the row ends stay inside the buffer; those lanes are masked.
-      for (int cs = 0; cs < cols; cs += gs) {
-        const int ce = std::min(cols, cs + gs);
-        const std::uint64_t* cell_mask =
-            use_claims ? nullptr
-                       : cand.mask.data() + (cell_row + static_cast<std::size_t>(cs / gs)) * nw;
-        for (int u0 = cs; u0 < ce; u0 += lanes) {
-          const int n = std::min(lanes, ce - u0);
-          GroupResult g;
-#if TRAV_ELAS_AVX2
-          if (lanes == 8 && use_claims)
-            score_group8_avx2<right, right>(self, other, mu_row, t, claims, u0, n, prior_zero,
-                                            cell_mask, nw, gc, g);
-          else if (lanes == 8)
-            score_group8_avx2<right, false>(self, other, mu_row, t, claims, u0, n, prior_zero,
-                                            cell_mask, nw, gc, g);
-          else
-#endif
-              if (use_claims)
-            score_group4<right, right>(self, other, mu_row, t, claims, u0, n, prior_zero, cell_mask,
-                                       nw, gc, g);
-          else
-            score_group4<right, false>(self, other, mu_row, t, claims, u0, n, prior_zero, cell_mask,
-                                       nw, gc, g);
-          for (int i = 0; i < n; ++i) {
-            if (g.best[i] == INT_MAX) continue;
-            if (g.refined)
-              record(u0 + i, g.disp[i]);
-            else
-              finish(u0 + i, g.best[i], g.d_hi[i], g.muq[i]);
-          }
-        }
-      }
+    if (row.lanes > 0) {
+      std::fill(row.out, row.out + cols, kInvalidDisparity);
+      if (!border_row) row.score_groups();
       continue;
     }
-    for (int u = 0; u < cols; ++u) {
-      out[u] = kInvalidDisparity;
-      const float mu = mu_row[u];
-      if (mu < 0.f || t[u] < p.match_texture || border_row) continue;
-      if (right && claims[u][0] < 0) continue;
-      // Disparities whose partner pixel has a descriptor: x = u + dir * d in [kBorder, cols -
-      // kBorder).
-      const int d_hi = std::min(dmax, right ? cols - kBorder - 1 - u : u - kBorder);
-      if (d_hi < dmin) continue;
-      const int mu_q = std::clamp(static_cast<int>(mu * kPriorSteps + 0.5f), mu_q_lo, mu_q_hi);
-      const int* prior = prior_zero - mu_q;  // prior[d * kPriorSteps] = prior(|d - mu|)
-      const int dc = static_cast<int>(mu + 0.5f);
-      const int lo = std::max(dmin, dc - radius), hi = std::min(d_hi, dc + radius);
-      const DescReg a = load_desc(self + u * kDescBytes);
-      const std::uint8_t* base = other + u * kDescBytes;
-      constexpr int stride = dir * kDescBytes;
-      // Branch-free argmin: cost and disparity packed into one key (cost in the high bits), so
-      // the minimum key is the best disparity (ties go to the smaller one); the candidate set is
-      // the grid vector (or the claims) united with the prior window, each disparity once.
-      int best_key = INT_MAX;
-      auto cost = [&](int d) { return sad16(a, base + d * stride) + prior[d * kPriorSteps]; };
-      auto score = [&](int d) { best_key = std::min(best_key, (cost(d) << kKeyBits) | d); };
-      const std::uint64_t* cell_mask = nullptr;
-      if (use_claims) {
-        const cv::Vec2s c = claims[u];
-        for (int k = 0; k < 2; ++k)
-          if (c[k] >= dmin && c[k] <= d_hi && (c[k] < lo || c[k] > hi)) score(c[k]);
-      } else {
-        const std::size_t cell = cell_row + static_cast<std::size_t>(u / gs);
-        cell_mask = cand.mask.data() + cell * nw;
-        const int* cl = cand.list.data() + cell * ls;
-        const int* q = cl + 1;
-        int n = cl[0];
-        while (n > 0 && q[n - 1] > d_hi) --n;  // sorted: only pixels near the border cut it
-        int k = 0;
-#if CV_SIMD128
-        // An uncut list is padded with repeats of its last entry: score whole groups of four
-        // (a repeat gives the same key again and cannot change the minimum).
-        const int n4 = n == cl[0] ? (n + 3) & ~3 : n & ~3;
-        // Grid vector four disparities at a time (SAD, prior, key and min in vector lanes): the
-        // dense step is most of the frame time.
-        cv::v_int32x4 best4 = cv::v_setall_s32(INT_MAX);
-        for (; k < n4; k += 4) {
-          const cv::v_int32x4 sad = sad4(a, base + q[k] * stride, base + q[k + 1] * stride,
-                                         base + q[k + 2] * stride, base + q[k + 3] * stride);
-          const cv::v_int32x4 pr(prior[q[k] * kPriorSteps], prior[q[k + 1] * kPriorSteps],
-                                 prior[q[k + 2] * kPriorSteps], prior[q[k + 3] * kPriorSteps]);
-          best4 = cv::v_min(best4, cv::v_shl<kKeyBits>(sad + pr) | cv::v_load(q + k));
-        }
-        best_key = cv::v_reduce_min(best4);
-#endif
-        for (; k < n; ++k) score(q[k]);
-        // Window disparities not already in the grid vector (as a bit set when the range fits
-        // one word, the usual case).
-        if (nw == 1) {
-          if (lo <= hi) {
-            const std::uint64_t window = ((std::uint64_t{2} << (hi - lo)) - 1) << (lo - dmin);
-            for (std::uint64_t m = window & ~cell_mask[0]; m != 0; m &= m - 1)
-              score(dmin + __builtin_ctzll(m));
-          }
-        } else {
-          for (int d = lo; d <= hi; ++d) {
-            const int b = d - dmin;
-            if (((cell_mask[b >> 6] >> (b & 63)) & 1u) == 0) score(d);
-          }
-        }
-      }
-      if (use_claims)
-        for (int d = lo; d <= hi; ++d) score(d);
-      if (best_key != INT_MAX) finish(u, best_key, d_hi, mu_q);
+    if (border_row) {
+      std::fill(row.out, row.out + cols, kInvalidDisparity);
+      continue;
     }
+    for (int u = 0; u < cols; ++u) row.score_pixel(u);
   }
 }
 
