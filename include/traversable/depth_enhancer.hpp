@@ -116,15 +116,20 @@ class TRAV_EXPORT DepthEnhancer {
     Density density;
     bool used_sensor = false, used_stereo = false;
   };
-  /// Everything reused between frames (move-only because of the matcher's scratch).
-  struct Workspace {
-    cv::Mat left_rect, right_rect, stereo_depth_left, guide_grey;
-    StereoMatcher::Workspace matcher;
-    DepthRegistration::Workspace registration;
-    DepthRegistration::Result registered;
-    DepthDisparityFusion::Result fused;
-    GuidedDensifier::Workspace densifier;
-    GuidedDensifier::Result densified;
+  /// Everything reused between frames (the stages' workspaces and intermediate images): give
+  /// each thread its own. Its layout is private (depth_enhancer.cpp); move-only.
+  struct TRAV_EXPORT Workspace {
+    Workspace();
+    ~Workspace();
+    Workspace(Workspace&&) noexcept;
+    Workspace& operator=(Workspace&&) noexcept;
+    Workspace(const Workspace&) = delete;
+    Workspace& operator=(const Workspace&) = delete;
+    struct Scratch;  ///< defined in depth_enhancer.cpp
+
+   private:
+    friend class DepthEnhancer;
+    std::unique_ptr<Scratch> scratch_;
   };
 
   /// Borrows `matcher` (may be null in Sensor mode); it must outlive the enhancer.

@@ -20,6 +20,7 @@
 /// treat them as filled, not measured. Cost: one pass over A (the projection loop vectorises) plus
 /// one pass over B.
 
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -56,12 +57,20 @@ class TRAV_EXPORT DepthRegistration {
     int dropped_px = 0;  ///< valid source pixels that fell behind B, out of range or outside B
   };
   /// Scratch reused between frames: the back-projection rays of A, cached for the last K_a.
-  struct Workspace {
-    cv::Mat rays;          ///< CV_32FC2 (x/z, y/z) per pixel of A
-    cv::Vec4d rays_key{};  ///< fx, fy, cx, cy the rays were built for
-    cv::Size rays_size;
-    std::vector<float> row_u, row_v, row_z;  ///< one row of projections
-    cv::Mat zbuf;                            ///< CV_32FC1 z-buffer before crack closing
+  /// Scratch buffers, reused across frames: give each thread its own. Their layout is private
+  /// (depth_registration.cpp); the first frame of a size allocates them, later frames nothing.
+  struct TRAV_EXPORT Workspace {
+    Workspace();
+    ~Workspace();
+    Workspace(Workspace&&) noexcept;
+    Workspace& operator=(Workspace&&) noexcept;
+    Workspace(const Workspace&) = delete;
+    Workspace& operator=(const Workspace&) = delete;
+    struct Scratch;  ///< defined in depth_registration.cpp
+
+   private:
+    friend class DepthRegistration;
+    std::unique_ptr<Scratch> scratch_;
   };
 
   explicit DepthRegistration(Params params);

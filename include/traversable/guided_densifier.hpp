@@ -32,6 +32,7 @@
 /// as estimated, never measured.
 
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -86,22 +87,20 @@ class TRAV_EXPORT GuidedDensifier {
     float density_in_range = 0.f;
   };
   /// Scratch of the subsampled filter, reused between frames.
-  struct Workspace {
-    cv::Mat guide3;            ///< CV_8UC3 copy of a grey guide
-    cv::Mat dv_full;           ///< CV_32FC2 (D*V, V) at full resolution
-    cv::Mat guide_lo;          ///< CV_8UC3 subsampled guide
-    cv::Mat dv_lo;             ///< CV_32FC2 subsampled (D*V, V)
-    cv::Mat stats;             ///< CV_32FC(16) products before box filtering
-    cv::Mat stats_mean;        ///< box-filtered products
-    cv::Mat coef;              ///< CV_32FC(8) (a_num rgb, b_num, a_den rgb, b_den)
-    cv::Mat coef_mean;         ///< box-filtered coefficients
-    cv::Mat reach;             ///< CV_8UC1 subsampled: a measurement within the fill radius
-    cv::Mat any_lo;            ///< CV_8UC1 subsampled: cell holds a measurement
-    cv::Mat kernel;            ///< dilation kernel of the reach
-    cv::Mat zmin_lo, zmax_lo;  ///< CV_32FC1 subsampled bounds of measured depth in the support
-    cv::Mat support_kernel;    ///< min/max kernel of the filter support
-    std::vector<int> x0;       ///< per full-res column: left subsampled column of the bilinear tap
-    std::vector<float> wx;     ///< per full-res column: weight of the right tap
+  /// Scratch buffers, reused across frames: give each thread its own. Their layout is private
+  /// (guided_densifier.cpp); the first frame of a size allocates them, later frames nothing.
+  struct TRAV_EXPORT Workspace {
+    Workspace();
+    ~Workspace();
+    Workspace(Workspace&&) noexcept;
+    Workspace& operator=(Workspace&&) noexcept;
+    Workspace(const Workspace&) = delete;
+    Workspace& operator=(const Workspace&) = delete;
+    struct Scratch;  ///< defined in guided_densifier.cpp
+
+   private:
+    friend class GuidedDensifier;
+    std::unique_ptr<Scratch> scratch_;
   };
 
   explicit GuidedDensifier(Params params);

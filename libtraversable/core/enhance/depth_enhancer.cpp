@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <memory>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -319,7 +320,24 @@ void DepthEnhancer::init(const Calibration& calib) {
   throw_if_problems("DepthEnhancer", problems);
 }
 
-void DepthEnhancer::operator()(const FrameSet& frame, Workspace& ws, Result& out) const {
+struct DepthEnhancer::Workspace::Scratch {
+  cv::Mat left_rect, right_rect, stereo_depth_left, guide_grey;
+  StereoMatcher::Workspace matcher;
+  DepthRegistration::Workspace registration;
+  DepthRegistration::Result registered;
+  DepthDisparityFusion::Result fused;
+  GuidedDensifier::Workspace densifier;
+  GuidedDensifier::Result densified;
+};
+
+DepthEnhancer::Workspace::Workspace() = default;
+DepthEnhancer::Workspace::~Workspace() = default;
+DepthEnhancer::Workspace::Workspace(Workspace&&) noexcept = default;
+DepthEnhancer::Workspace& DepthEnhancer::Workspace::operator=(Workspace&&) noexcept = default;
+
+void DepthEnhancer::operator()(const FrameSet& frame, Workspace& wsp, Result& out) const {
+  if (!wsp.scratch_) wsp.scratch_ = std::make_unique<Workspace::Scratch>();
+  Workspace::Scratch& ws = *wsp.scratch_;
   out.message.clear();
   out.density = Density{};
   out.used_sensor = out.used_stereo = false;

@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <memory>
 #include <sstream>
 
 #include <opencv2/core/hal/intrin.hpp>
@@ -49,11 +50,27 @@ DepthRegistration::DepthRegistration(Params params) : params_(params) {
   throw_if_problems("DepthRegistration", params_.validate());
 }
 
+struct DepthRegistration::Workspace::Scratch {
+  cv::Mat rays;          // CV_32FC2 (x/z, y/z) per pixel of A
+  cv::Vec4d rays_key{};  // fx, fy, cx, cy the rays were built for
+  cv::Size rays_size;
+  std::vector<float> row_u, row_v, row_z;  // one row of projections
+  cv::Mat zbuf;                            // CV_32FC1 z-buffer before crack closing
+};
+
+DepthRegistration::Workspace::Workspace() = default;
+DepthRegistration::Workspace::~Workspace() = default;
+DepthRegistration::Workspace::Workspace(Workspace&&) noexcept = default;
+DepthRegistration::Workspace& DepthRegistration::Workspace::operator=(Workspace&&) noexcept =
+    default;
+
 namespace {
+
+using Scratch = DepthRegistration::Workspace::Scratch;
 
 // Back-projection rays ((u - cx) / fx, (v - cy) / fy) of camera a: they depend only on K_a, so they
 // are built once per intrinsics and reused every frame.
-void update_rays(const CameraIntrinsics& K, DepthRegistration::Workspace& ws) {
+void update_rays(const CameraIntrinsics& K, Scratch& ws) {
   const int wa = K.width, ha = K.height;
   const cv::Vec4d key(K.fx, K.fy, K.cx, K.cy);
   if (ws.rays.empty() || ws.rays_key != key || ws.rays_size != cv::Size(wa, ha)) {
@@ -119,7 +136,7 @@ int close_cracks(const cv::Mat& zbuf, float tol, cv::Mat& depth, cv::Mat& filled
 
 }  // namespace
 
-void DepthRegistration::operator()(const Input& in, Workspace& ws, Result& out) const {
+void DepthRegistration::operator()(const Input& in, Workspace& wsp, Result& out) const {
   check_intrinsics(in.K_a, "K_a");
   check_intrinsics(in.K_b, "K_b");
   if (in.depth.type() != CV_32FC1 || in.depth.cols != in.K_a.width ||
@@ -132,6 +149,8 @@ void DepthRegistration::operator()(const Input& in, Workspace& ws, Result& out) 
   const int wa = in.K_a.width, ha = in.K_a.height;
   const int wb = in.K_b.width, hb = in.K_b.height;
 
+  if (!wsp.scratch_) wsp.scratch_ = std::make_unique<Workspace::Scratch>();
+  Scratch& ws = *wsp.scratch_;
   update_rays(in.K_a, ws);
   ws.row_u.resize(static_cast<std::size_t>(wa));
   ws.row_v.resize(static_cast<std::size_t>(wa));

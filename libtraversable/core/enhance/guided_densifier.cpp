@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <memory>
 #include <sstream>
 
 #include <opencv2/imgproc.hpp>
@@ -60,10 +61,33 @@ GuidedDensifier::GuidedDensifier(Params params) : params_(params) {
   throw_if_problems("GuidedDensifier", params_.validate());
 }
 
+struct GuidedDensifier::Workspace::Scratch {
+  cv::Mat guide3;            // CV_8UC3 copy of a grey guide
+  cv::Mat dv_full;           // CV_32FC2 (D*V, V) at full resolution
+  cv::Mat guide_lo;          // CV_8UC3 subsampled guide
+  cv::Mat dv_lo;             // CV_32FC2 subsampled (D*V, V)
+  cv::Mat stats;             // CV_32FC(16) products before box filtering
+  cv::Mat stats_mean;        // box-filtered products
+  cv::Mat coef;              // CV_32FC(8) (a_num rgb, b_num, a_den rgb, b_den)
+  cv::Mat coef_mean;         // box-filtered coefficients
+  cv::Mat reach;             // CV_8UC1 subsampled: a measurement within the fill radius
+  cv::Mat any_lo;            // CV_8UC1 subsampled: cell holds a measurement
+  cv::Mat kernel;            // dilation kernel of the reach
+  cv::Mat zmin_lo, zmax_lo;  // CV_32FC1 subsampled bounds of measured depth in the support
+  cv::Mat support_kernel;    // min/max kernel of the filter support
+  std::vector<int> x0;       // per full-res column: left subsampled column of the bilinear tap
+  std::vector<float> wx;     // per full-res column: weight of the right tap
+};
+
+GuidedDensifier::Workspace::Workspace() = default;
+GuidedDensifier::Workspace::~Workspace() = default;
+GuidedDensifier::Workspace::Workspace(Workspace&&) noexcept = default;
+GuidedDensifier::Workspace& GuidedDensifier::Workspace::operator=(Workspace&&) noexcept = default;
+
 namespace {
 
 using Params = GuidedDensifier::Params;
-using Workspace = GuidedDensifier::Workspace;
+using Scratch = GuidedDensifier::Workspace::Scratch;
 constexpr float k255 = 1.f / 255.f;
 
 // 1. Full resolution: (V/D, V), the output's measured pixels and their source codes. The filter
@@ -71,7 +95,7 @@ constexpr float k255 = 1.f / 255.f;
 // exact to first order at the window's centroid, while a mean of z itself is biased on a floor
 // whose depth grows quadratically towards the horizon (measured: 3.1 % -> see docs).
 // Returns the measured pixels.
-int copy_measured(const Params& P, const GuidedDensifier::Input& in, Workspace& ws,
+int copy_measured(const Params& P, const GuidedDensifier::Input& in, Scratch& ws,
                   GuidedDensifier::Result& out) {
   const int W = in.depth.cols, H = in.depth.rows;
   const float zmin = P.min_depth_m, zmax = P.max_depth_m;
@@ -99,7 +123,7 @@ int copy_measured(const Params& P, const GuidedDensifier::Input& in, Workspace& 
 }
 
 // 2. The products of the subsampled guide I and inputs p whose box means the filter needs.
-void window_stats(int wl, int hl, Workspace& ws) {
+void window_stats(int wl, int hl, Scratch& ws) {
   ws.stats.create(hl, wl, CV_32FC(kStats));
   for (int y = 0; y < hl; ++y) {
     const std::uint8_t* g = ws.guide_lo.ptr<std::uint8_t>(y);
@@ -131,7 +155,7 @@ void window_stats(int wl, int hl, Workspace& ws) {
 
 // 3. Per-window linear coefficients, He 2013 Eq. 19-20 with a colour guide:
 // a = (Sigma + eps U)^-1 cov(I, p), b = mean(p) - a . mean(I).
-void window_coefficients(const Params& P, int wl, int hl, Workspace& ws) {
+void window_coefficients(const Params& P, int wl, int hl, Scratch& ws) {
   ws.coef.create(hl, wl, CV_32FC(kCoef));
   const float eps = P.eps;
   for (int y = 0; y < hl; ++y) {
@@ -169,7 +193,7 @@ void window_coefficients(const Params& P, int wl, int hl, Workspace& ws) {
 
 // 4. Reach of the measurements on the subsampled grid: a cell within ceil(R / s) cells of a cell
 // with at least one measurement; and the depth bounds within the filter's support.
-void reach_and_bounds(const Params& P, int wl, int hl, int rl, Workspace& ws) {
+void reach_and_bounds(const Params& P, int wl, int hl, int rl, Scratch& ws) {
   const int s = P.subsample;
   ws.any_lo.create(hl, wl, CV_8UC1);
   for (int y = 0; y < hl; ++y) {
@@ -208,7 +232,7 @@ void reach_and_bounds(const Params& P, int wl, int hl, int rl, Workspace& ws) {
 // 5. Holes filled (He & Sun 2015, Alg. 2: f_upsample): bilinear taps of the coefficient maps,
 // full-res columns, weighted by colour (joint-bilateral), within reach and the depth bounds.
 // Returns the filled pixels; `reachable` the holes within reach.
-int fill_holes(const Params& P, const cv::Mat& guide_full, int wl, int hl, Workspace& ws,
+int fill_holes(const Params& P, const cv::Mat& guide_full, int wl, int hl, Scratch& ws,
                GuidedDensifier::Result& out, int& reachable_out) {
   const int W = out.depth.cols, H = out.depth.rows;
   const float zmin = P.min_depth_m, zmax = P.max_depth_m;
@@ -292,7 +316,7 @@ int fill_holes(const Params& P, const cv::Mat& guide_full, int wl, int hl, Works
 
 }  // namespace
 
-void GuidedDensifier::operator()(const Input& in, Workspace& ws, Result& out) const {
+void GuidedDensifier::operator()(const Input& in, Workspace& wsp, Result& out) const {
   if (in.depth.type() != CV_32FC1 || in.depth.empty())
     throw InputError("GuidedDensifier: depth must be a non-empty CV_32FC1 image");
   if ((in.guide.type() != CV_8UC3 && in.guide.type() != CV_8UC1) ||
@@ -306,6 +330,8 @@ void GuidedDensifier::operator()(const Input& in, Workspace& ws, Result& out) co
   if (!in.source.empty() && (in.source.type() != CV_8UC1 || in.source.size() != in.depth.size()))
     throw InputError("GuidedDensifier: source map must be empty or CV_8UC1 of the depth size");
 
+  if (!wsp.scratch_) wsp.scratch_ = std::make_unique<Workspace::Scratch>();
+  Scratch& ws = *wsp.scratch_;
   const int W = in.depth.cols, H = in.depth.rows;
   const int s = params_.subsample;
   const int wl = std::max(1, (W + s / 2) / s), hl = std::max(1, (H + s / 2) / s);
