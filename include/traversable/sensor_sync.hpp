@@ -179,21 +179,22 @@ class TRAV_EXPORT SensorSync {
   bool finished() const;
 
  private:
-  struct Stream;
-  struct Decision;  // one reference frame's matches (sensor_sync.cpp)
-  void note_sample(Stream& s, Timestamp t, Timestamp arrival);
+  struct StreamRing;  // one stream's ring buffer and state (not "Stream": OpenCV forward-declares
+                      // cv::cuda::Stream, and clang-tidy's forward-declaration check pairs them)
+  struct Decision;    // one reference frame's matches (sensor_sync.cpp)
+  void note_sample(StreamRing& s, Timestamp t, Timestamp arrival);
   Answer decide_locked(FrameSet& out, DepthPeriod* period);
   void mark_stalls_locked(Timestamp t);
   bool match_locked(Decision& d);
   std::string missing_locked(Decision& d);
   void fill_locked(const Decision& d, FrameSet& out, DepthPeriod* period);
-  void purge_locked(Stream& s, Timestamp before);
+  void purge_locked(StreamRing& s, Timestamp before);
 
   Params params_;
   StreamId reference_ = StreamId::Color;
   mutable std::mutex mutex_;
   std::condition_variable space_;
-  std::array<std::unique_ptr<Stream>, kStreamCount> streams_;
+  std::array<std::unique_ptr<StreamRing>, kStreamCount> streams_;
   bool have_prev_ref_ = false;
   Timestamp prev_ref_ = 0;
   Timestamp first_stamp_ = 0;  // origin of stall measurement: first stamp, moved by forward steps

@@ -41,7 +41,7 @@ std::string format_stamp(Timestamp t) { return io::format_stamp(t, 6); }
 }  // namespace
 
 // One stream: a fixed-capacity ring kept sorted by stamp, plus its decision state and health.
-struct SensorSync::Stream {
+struct SensorSync::StreamRing {
   StreamId id = StreamId::Color;
   StreamParams p;
   bool enabled = false;
@@ -162,7 +162,7 @@ SensorSync::SensorSync(Params params) : params_(params) {
   const std::array<const StreamParams*, kStreamCount> sp{&params_.color, &params_.depth,
                                                          &params_.stereo, &params_.imu};
   for (std::size_t i = 0; i < kStreamCount; ++i) {
-    auto s = std::make_unique<Stream>();
+    auto s = std::make_unique<StreamRing>();
     s->id = static_cast<StreamId>(i);
     s->p = *sp[i];
     s->enabled = s->p.rate_hz > 0.0;
@@ -183,7 +183,7 @@ SensorSync::SensorSync(Params params) : params_(params) {
   const std::array<StreamId, 3> order{StreamId::Stereo, StreamId::Color, StreamId::Depth};
   double slowest = 0.0;
   for (StreamId id : order) {
-    const Stream& s = *streams_[idx(id)];
+    const StreamRing& s = *streams_[idx(id)];
     if (s.enabled && (slowest == 0.0 || s.p.rate_hz < slowest)) {
       slowest = s.p.rate_hz;
       reference_ = id;
@@ -195,7 +195,7 @@ SensorSync::~SensorSync() = default;
 
 // Health of a stream after a sample at `t` was stored (called with the mutex held): intervals only
 // from in-order samples; clock steps, missed periods, jitter and the rate estimate.
-void SensorSync::note_sample(Stream& s, Timestamp t, Timestamp arrival) {
+void SensorSync::note_sample(StreamRing& s, Timestamp t, Timestamp arrival) {
   if (!have_first_) {
     have_first_ = true;
     first_stamp_ = t;
@@ -232,7 +232,7 @@ SensorSync::PushResult SensorSync::push(StreamId id, const StreamFrame& frame, T
                                         Timestamp* dropped_stamp) {
   TRAV_ASSERT(id != StreamId::Imu, "image push on the IMU stream");
   std::lock_guard<std::mutex> lock(mutex_);
-  Stream& s = *streams_[idx(id)];
+  StreamRing& s = *streams_[idx(id)];
   if (!s.enabled || s.is_imu()) return PushResult::Disabled;
   const Timestamp t = frame.stamp;
   // Shared bookkeeping for both push() overloads is inlined here and in the IMU overload; the
@@ -286,7 +286,7 @@ SensorSync::PushResult SensorSync::push(StreamId id, const StreamFrame& frame, T
 
 SensorSync::PushResult SensorSync::push(const ImuSample& sample, Timestamp arrival) {
   std::lock_guard<std::mutex> lock(mutex_);
-  Stream& s = *streams_[idx(StreamId::Imu)];
+  StreamRing& s = *streams_[idx(StreamId::Imu)];
   if (!s.enabled) return PushResult::Disabled;
   const Timestamp t = sample.stamp;
   if (s.have_latest && t < s.latest - params_.clock_step) {
@@ -336,7 +336,7 @@ void SensorSync::mark_gone(StreamId id) {
   space_.notify_all();
 }
 
-void SensorSync::purge_locked(Stream& s, Timestamp before) {
+void SensorSync::purge_locked(StreamRing& s, Timestamp before) {
   while (s.count > 0 && s.stamp_at(0) < before) {
     const Timestamp t = s.stamp_at(0);
     if (!s.have_horizon || t > s.horizon) {
@@ -371,7 +371,7 @@ void SensorSync::mark_stalls_locked(Timestamp t) {
   for (const auto& sp : streams_) {
     if (sp->enabled && sp->have_latest) data_now = std::max(data_now, sp->latest);
   }
-  auto stalled = [&](const Stream& s) {
+  auto stalled = [&](const StreamRing& s) {
     const Timestamp eff = s.have_latest ? std::max(s.latest, first_stamp_) : first_stamp_;
     return params_.stall_timeout > 0 && data_now - eff > params_.stall_timeout;
   };
@@ -388,12 +388,12 @@ void SensorSync::mark_stalls_locked(Timestamp t) {
 // whatever the arrival timing, because it only depends on which prefix of the stream is known.
 // Returns whether every stream is closed for this frame.
 bool SensorSync::match_locked(Decision& d) {
-  const Stream& r = *streams_[idx(reference_)];
+  const StreamRing& r = *streams_[idx(reference_)];
   const Timestamp t = d.t;
   for (auto& m : d.match) m.fill(-1);
   bool closed_all = true;
   for (auto& sp : streams_) {
-    Stream& s = *sp;
+    StreamRing& s = *sp;
     if (!s.enabled || s.id == reference_) continue;
     if (s.is_imu()) {
       purge_locked(s, d.imu_lo + 1);  // samples <= imu_lo are behind every future window
@@ -439,7 +439,7 @@ std::string SensorSync::missing_locked(Decision& d) {
   const Timestamp t = d.t;
   std::string reason;
   for (auto& sp : streams_) {
-    Stream& s = *sp;
+    StreamRing& s = *sp;
     if (!s.enabled || s.id == reference_ || s.is_imu()) continue;
     if (d.match[idx(s.id)][0] < 0 && s.p.required && reason.empty()) {
       const Timestamp tol =
@@ -455,7 +455,7 @@ std::string SensorSync::missing_locked(Decision& d) {
       ++s.h.unmatched;
     }
   }
-  Stream& imu = *streams_[idx(StreamId::Imu)];
+  StreamRing& imu = *streams_[idx(StreamId::Imu)];
   d.imu_begin = d.imu_end = 0;
   if (imu.enabled) {
     while (d.imu_begin < imu.count && imu.stamp_at(d.imu_begin) <= d.imu_lo) ++d.imu_begin;
@@ -479,7 +479,7 @@ std::string SensorSync::missing_locked(Decision& d) {
 // slot-0 match, the earlier depth slots into `period`, the IMU window. The reference frame is
 // already the ring's front (and is popped here).
 void SensorSync::fill_locked(const Decision& d, FrameSet& out, DepthPeriod* period) {
-  Stream& r = *streams_[idx(reference_)];
+  StreamRing& r = *streams_[idx(reference_)];
   StreamFrame& rf = r.frames[r.phys(0)];
   out.error.clear();
   out.gt_mask.release();
@@ -511,7 +511,7 @@ void SensorSync::fill_locked(const Decision& d, FrameSet& out, DepthPeriod* peri
   r.pop_front();
   if (period != nullptr) period->count = 0;
   for (auto& sp : streams_) {
-    Stream& s = *sp;
+    StreamRing& s = *sp;
     if (!s.enabled || s.id == reference_ || s.is_imu()) continue;
     Timestamp newest_used = 0;
     bool used = false;
@@ -542,13 +542,13 @@ void SensorSync::fill_locked(const Decision& d, FrameSet& out, DepthPeriod* peri
     out.ir_right.release();
     out.stereo_stamp = 0;
   }
-  const Stream& imu = *streams_[idx(StreamId::Imu)];
+  const StreamRing& imu = *streams_[idx(StreamId::Imu)];
   out.imu.clear();
   for (std::size_t i = d.imu_begin; i < d.imu_end; ++i) out.imu.push_back(imu.samples[imu.phys(i)]);
 }
 
 SensorSync::Answer SensorSync::decide_locked(FrameSet& out, DepthPeriod* period) {
-  Stream& r = *streams_[idx(reference_)];
+  StreamRing& r = *streams_[idx(reference_)];
   if (r.count == 0) {
     if (r.h.gone) {
       out.stamp_str.clear();
@@ -577,7 +577,7 @@ SensorSync::Answer SensorSync::decide_locked(FrameSet& out, DepthPeriod* period)
   r.have_horizon = true;
   r.horizon = t;
 
-  Stream& imu = *streams_[idx(StreamId::Imu)];
+  StreamRing& imu = *streams_[idx(StreamId::Imu)];
   auto consume_imu = [&] {
     if (!imu.enabled) return;
     purge_locked(imu, t + 1);
@@ -597,7 +597,7 @@ SensorSync::Answer SensorSync::decide_locked(FrameSet& out, DepthPeriod* period)
 
 bool SensorSync::wait_for_space(StreamId id, std::chrono::nanoseconds timeout) {
   std::unique_lock<std::mutex> lock(mutex_);
-  const Stream& s = *streams_[idx(id)];
+  const StreamRing& s = *streams_[idx(id)];
   return space_.wait_for(lock, timeout, [&] { return s.count < s.cap || s.h.gone; });
 }
 
@@ -613,7 +613,7 @@ std::size_t SensorSync::held(StreamId id) const {
 
 bool SensorSync::finished() const {
   std::lock_guard<std::mutex> lock(mutex_);
-  const Stream& r = *streams_[idx(reference_)];
+  const StreamRing& r = *streams_[idx(reference_)];
   return r.h.gone && r.count == 0;
 }
 
