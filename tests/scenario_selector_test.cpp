@@ -283,12 +283,15 @@ TEST(ScenarioSelector, Hysteresis) {
 // door.
 TEST(ScenarioSelector, WalkingOutOfADoorSwitchesOnce) {
   SimOptions o;
-  o.frames = 75;  // 2.5 s per part
+  // 2.5 s per part at 15 fps (the selector smooths and holds in seconds, not frames; half the
+  // frames of 30 fps keep this test at ~2 min under ASan instead of ~4).
+  o.fps = 15.0;
+  o.frames = 38;
   o.render_stereo = true;
   o.sun_washout = 1.0;
   o.ground_truth_scan = false;
   SimSequenceSource src({"office", "school_road"}, o);
-  ASSERT_EQ(src.size().value(), 150u);
+  ASSERT_EQ(src.size().value(), 76u);
   const ScenarioSelector sel;
   ScenarioSelector::State st;
   ScenarioSelector::Result r;
@@ -299,18 +302,18 @@ TEST(ScenarioSelector, WalkingOutOfADoorSwitchesOnce) {
     sel(f, h, st, r);
     const bool truth_outdoor = src.part_of(f.index).outdoor();
     if (r.switched) switched_at = static_cast<int>(f.index);
-    if (f.index < 75) {
+    if (f.index < 38) {
       EXPECT_FALSE(truth_outdoor);
       EXPECT_EQ(r.scenario.env, SceneEnv::Indoor) << f.index << ": " << r.why;
       EXPECT_EQ(r.scenario.mode, "dual") << f.index;
     }
-    if (f.index == 5 || f.index == 80 || f.index == 140)
+    if (f.index == 3 || f.index == 40 || f.index == 70)
       std::printf("frame %zu: %s\n", f.index, r.why.c_str());
   }
   EXPECT_EQ(st.switches, 1);
-  EXPECT_GE(switched_at, 75);
-  EXPECT_LE(switched_at, 75 + 30);  // 0.84 s of smoothing lag for a step to 0.8 evidence
-  std::printf("door at frame 75, switch at frame %d\n", switched_at);
+  EXPECT_GE(switched_at, 38);
+  EXPECT_LE(switched_at, 38 + 15);  // 0.84 s of smoothing lag for a step to 0.8 evidence
+  std::printf("door at frame 38, switch at frame %d\n", switched_at);
   EXPECT_EQ(r.scenario.env, SceneEnv::Outdoor) << r.why;
   EXPECT_EQ(r.scenario.mode, "stereo");
   EXPECT_TRUE(r.scenario.passive_stereo);

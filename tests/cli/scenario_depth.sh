@@ -11,4 +11,13 @@ check "depth_source/ has one 8-bit PNG per frame" test "$(file ra/depth_source/*
 "$BIN/trav-run" -q --source "sim:office?frames=1" --out rs > /dev/null
 check "without --dump-depth no depth/ folder" test ! -e rs/depth
 check "structure mode has no density key" bash -c "! grep -q '\"density\"' rs/frames.jsonl"
+# ground.method cross-check: every stereo line says what the v-disparity ground found and whether it
+# agreed with RANSAC's plane (it does on this scene: within 1.3 deg / 4 cm, pipeline_ground_test).
+"$BIN/trav-run" -q --source "sim:office?frames=2" --mode stereo --out rg > /dev/null
+sed "s/^   method: ransac/   method: cross-check/" rg/params.yaml > cross.yaml
+check "the params.yaml names the ground method" grep -q "^   method: cross-check" cross.yaml
+"$BIN/trav-run" -q --source "sim:office?frames=2&stereo=1" --config cross.yaml --out rc > /dev/null
+check "cross-check lines carry ground_check, agreeing" \
+  test "$(grep -c '"ground_check":{"method":"cross-check","vdisparity_status":"ok","roll_compensated":true,.*"compared":true,"agree":true' rc/frames.jsonl)" -eq 2
+check "RANSAC-only lines have no ground_check" bash -c "! grep -q ground_check rg/frames.jsonl"
 finish

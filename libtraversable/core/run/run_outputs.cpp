@@ -82,6 +82,24 @@ nlohmann::ordered_json frame_record(const std::string& stamp, const Pipeline::Fr
     d["in_range"] = round3(r.density.in_range);
     j["density"] = std::move(d);
   }
+  if (r.ground_check.vdisparity_ran) {
+    // ground.method vdisparity or cross-check (stereo and dual modes): what the v-disparity stage
+    // found and, for cross-check, how far it was from GroundRansac's plane (docs/formats.md).
+    const Pipeline::FrameResult::GroundCheck& g = r.ground_check;
+    nlohmann::ordered_json gc;
+    gc["method"] = to_string(g.method);
+    gc["vdisparity_status"] = to_string(g.vdisparity_status);
+    gc["roll_compensated"] = g.roll_compensated;
+    gc["pitch_deg"] = round3(g.vdisparity_pitch_deg);
+    gc["height_m"] = round3(g.vdisparity_height_m);
+    gc["compared"] = g.compared;
+    if (g.compared) {
+      gc["agree"] = g.agree;
+      gc["angle_deg"] = round3(g.angle_deg);
+      gc["height_diff_m"] = round3(g.height_diff_m);
+    }
+    j["ground_check"] = std::move(gc);
+  }
   j["expanded_px"] = r.expanded_px;
   j["valid_depth_px"] = r.valid_depth_px;
   // DESIGN.md, "Contracts for what comes after the ground": null for unknown limits and kNone.
