@@ -9,6 +9,7 @@
 /// The instrument profile follows the sonifier's sector count (AudioRenderer::Params::for_sectors:
 /// 1..7); any other count is refused at construction with the reason.
 #include <atomic>
+#include <condition_variable>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -65,6 +66,11 @@ class TRAV_AUDIO_EXPORT LiveAudio final : public CueSink {
 
   AudioRenderer renderer_;
   std::mutex mutex_;  // guards renderer_ between the run's threads and the render thread
+  // Wakes the render thread when the no-data state changes (or on stop), so an alarm is rendered
+  // on the event, not at the next 10 ms step.
+  std::condition_variable wake_;
+  bool no_data_ = false;
+  bool changed_ = false;
   std::unique_ptr<DeviceSink> device_;
   std::unique_ptr<WavFileSink> wav_;
   std::string device_status_;

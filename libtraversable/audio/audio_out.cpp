@@ -63,8 +63,17 @@ LiveAudio::LiveAudio(const std::string& wav_path, int rt_priority, int sectors)
 LiveAudio::~LiveAudio() { stop(); }
 
 void LiveAudio::update(const std::vector<Cue>& cues, bool no_data) {
-  std::lock_guard<std::mutex> lock(mutex_);
-  renderer_.update(cues, no_data);
+  bool wake = false;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    renderer_.update(cues, no_data);
+    if (no_data != no_data_) {
+      no_data_ = no_data;
+      changed_ = true;
+      wake = true;
+    }
+  }
+  if (wake) wake_.notify_one();
 }
 
 void LiveAudio::update_hazards(const std::vector<Obstacle>& obstacles) {
@@ -79,7 +88,11 @@ void LiveAudio::start() {
 }
 
 void LiveAudio::stop() {
-  running_.store(false);
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    running_.store(false);
+  }
+  wake_.notify_one();
   if (thread_.joinable()) thread_.join();
   if (wav_) wav_->close();
 }
@@ -100,11 +113,17 @@ void LiveAudio::loop() {
                                 " (needs CAP_SYS_NICE or an rtprio limit)";
   }
   // Rendered on the wall clock: every 10 ms, what is due since the start (at most kChunk frames a
-  // step, and never more than the device can take without dropping).
+  // step, and never more than the device can take without dropping); a change of the no-data
+  // state wakes the thread at once (issue 14: no data must be heard within 200 ms of the event).
   const auto t0 = std::chrono::steady_clock::now();
   std::int64_t rendered = 0;
   while (running_.load()) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    {
+      std::unique_lock<std::mutex> lock(mutex_);
+      wake_.wait_for(lock, std::chrono::milliseconds(10),
+                     [this] { return changed_ || !running_.load(); });
+      changed_ = false;
+    }
     const double elapsed =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     std::int64_t due = static_cast<std::int64_t>(elapsed * renderer_.sample_rate_hz()) - rendered;
