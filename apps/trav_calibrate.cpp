@@ -34,51 +34,6 @@ namespace tc = trav::calibration;
 
 namespace {
 
-std::string lower(std::string s) {
-  std::transform(s.begin(), s.end(), s.begin(),
-                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-  return s;
-}
-
-bool is_image(const fs::path& p) {
-  static const std::set<std::string> ext{".png", ".jpg", ".jpeg", ".bmp",
-                                         ".pgm", ".ppm", ".tif",  ".tiff"};
-  return ext.count(lower(p.extension().string())) != 0;
-}
-
-// The images of one camera, by view name. Views are paired across folders by file stem; when some
-// stems start with the role ("left01.jpg", "ir_7.png"), only those are this camera's and the prefix
-// (and a following '_' or '-') is dropped, so one folder can hold several cameras' views.
-std::map<std::string, fs::path> list_views(const std::string& role, const std::string& dir) {
-  std::error_code ec;
-  if (!fs::is_directory(dir, ec))
-    throw trav::InputError("--" + role + " " + dir + ": not a folder");
-  std::vector<fs::path> files;
-  for (const auto& e : fs::directory_iterator(dir, ec)) {
-    if (e.is_regular_file() && is_image(e.path())) files.push_back(e.path());
-  }
-  const bool prefixed = std::any_of(files.begin(), files.end(), [&](const fs::path& p) {
-    return lower(p.stem().string()).rfind(role, 0) == 0;
-  });
-  std::map<std::string, fs::path> out;
-  for (const fs::path& p : files) {
-    std::string stem = p.stem().string();
-    if (prefixed) {
-      if (lower(stem).rfind(role, 0) != 0) continue;
-      stem = stem.substr(role.size());
-      if (!stem.empty() && (stem[0] == '_' || stem[0] == '-')) stem = stem.substr(1);
-    }
-    if (stem.empty()) continue;
-    if (!out.emplace(stem, p).second) {
-      throw trav::InputError("--" + role + " " + dir + ": two images for view " + stem + " (" +
-                             out[stem].filename().string() + ", " + p.filename().string() + ")");
-    }
-  }
-  if (out.empty())
-    throw trav::InputError("--" + role + " " + dir + ": no images (.png, .jpg, ...)");
-  return out;
-}
-
 // Writes `text` to `path` through a temporary file renamed into place: a failed run leaves no
 // half-written file, and an existing file is only replaced by a complete one.
 void write_atomically(const std::string& path, const std::string& text) {
@@ -182,52 +137,22 @@ int capture_views(const CaptureOptions& o, const tc::Board& board) {
         "--source " + o.source +
         ": the camera has no stereo stream (calibration needs the left/right pair)");
   }
-  for (const char* role : {"left", "right"}) {
-    const fs::path d = fs::path(o.dir) / role;
-    std::error_code ec;
-    fs::create_directories(d, ec);
-    if (ec)
-      throw trav::InputError("--capture " + o.dir + ": cannot create " + d.string() + " (" +
-                             ec.message() + ")");
-    if (!fs::is_empty(d, ec)) {
-      throw trav::InputError("--capture " + d.string() +
-                             ": not empty (the views of an earlier capture would be mixed in)");
-    }
-  }
   tc::ViewCollector::Params vp;
   vp.detector.board = board;
   vp.still_frames = o.still_frames;
   tc::ViewCollector collect(vp);
-  trav::StreamFrame f;
-  const auto start = std::chrono::steady_clock::now();
-  int frame = 0;
-  while (std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() <
-         o.seconds) {
-    const trav::SourceStatus st = cam.stereo->grab(f, std::chrono::milliseconds(500));
-    if (st == trav::SourceStatus::Gone) break;
-    if (st != trav::SourceStatus::Ok) continue;
-    ++frame;
-    char name[16];
-    std::snprintf(name, sizeof name, "%02zu", collect.kept() + 1);
-    const tc::ViewCollector::Decision d = collect.offer(f.image, f.right, name);
-    if (d.kept) {
-      for (const auto& [role, img] : {std::pair<const char*, const cv::Mat&>{"left", f.image},
-                                      std::pair<const char*, const cv::Mat&>{"right", f.right}}) {
-        const std::string path = (fs::path(o.dir) / role / (std::string(name) + ".png")).string();
-        if (!cv::imwrite(path, img)) throw trav::InputError(path + ": cannot write the view");
-      }
-      if (!o.quiet)
-        std::cout << "view " << name << " kept (frame " << frame << ")  " << bars(d.progress)
-                  << "\n";
-    }
-    if (d.good_enough) {
-      if (!o.quiet) std::cout << "coverage good enough after " << collect.kept() << " views\n";
-      break;
-    }
-  }
-  if (!o.quiet)
-    std::cout << "capture: " << frame << " frames, " << collect.kept() << " views kept\n";
-  return static_cast<int>(collect.kept());
+  const tc::CaptureResult r = tc::capture_views(
+      *cam.stereo, collect, o.dir, o.seconds,
+      [&](const std::string& name, int frame, const tc::ViewCollector::Decision& d) {
+        if (o.quiet) return;
+        if (d.kept)
+          std::cout << "view " << name << " kept (frame " << frame << ")  " << bars(d.progress)
+                    << "\n";
+        if (d.good_enough)
+          std::cout << "coverage good enough after " << collect.kept() << " views\n";
+      });
+  if (!o.quiet) std::cout << "capture: " << r.frames << " frames, " << r.kept << " views kept\n";
+  return static_cast<int>(r.kept);
 }
 
 }  // namespace
@@ -312,65 +237,11 @@ int main(int argc, char** argv) {
       dirs["left"] = (fs::path(cap.dir) / "left").string();
       dirs["right"] = (fs::path(cap.dir) / "right").string();
     }
-    std::map<std::string, std::map<std::string, fs::path>> files;
-    for (const auto& [role, dir] : dirs) {
-      if (!dir.empty()) files[role] = list_views(role, dir);
-    }
-    std::vector<std::string> warnings;
-    // Views are paired by name: say which a camera lacks.
-    const auto& left = files.at("left");
-    for (const auto& [role, f] : files) {
-      if (role == "left") continue;
-      std::vector<std::string> missing, extra;
-      for (const auto& [v, p] : left)
-        if (f.count(v) == 0) missing.push_back(v);
-      for (const auto& [v, p] : f)
-        if (left.count(v) == 0) extra.push_back(v);
-      const auto join = [](const std::vector<std::string>& v) {
-        std::string s;
-        for (const auto& x : v) s += (s.empty() ? "" : ", ") + x;
-        return s;
-      };
-      if (!missing.empty()) {
-        warnings.push_back(role + ": no image for view(s) " + join(missing) +
-                           " of the left folder; "
-                           "those views calibrate the left camera only");
-      }
-      if (!extra.empty()) {
-        warnings.push_back(role + ": view(s) " + join(extra) +
-                           " have no left image; they calibrate "
-                           "the " +
-                           role + " camera only");
-      }
-    }
-
-    // Images are read first (a corrupt one stops the run before any work), then detected on two
-    // threads (the app owns them; the detector is const and shared).
-    std::map<std::string, std::vector<tc::ViewDetection>> views;
-    tc::RigImages images;  // kept for the board-plane refinement of the corners
+    // Listed, paired by name, read and detected by the library (detection on two threads).
     cv::setNumThreads(2);
-    for (const auto& [role, f] : files) {
-      std::vector<cv::Mat> imgs;
-      std::vector<std::string> names;
-      for (const auto& [v, p] : f) {
-        cv::Mat img = cv::imread(p.string(), cv::IMREAD_GRAYSCALE);
-        if (img.empty())
-          throw trav::InputError(p.string() + ": cannot read the image (missing or corrupt)");
-        images[role][v] = img;
-        imgs.push_back(img);
-        names.push_back(v);
-      }
-      std::vector<tc::ViewDetection>& out = views[role];
-      out.resize(imgs.size());
-      cv::parallel_for_(cv::Range(0, static_cast<int>(imgs.size())), [&](const cv::Range& r) {
-        for (int i = r.start; i < r.end; ++i) {
-          const std::size_t k = static_cast<std::size_t>(i);
-          out[k] = detect(imgs[k], names[k]);
-        }
-      });
-    }
-
-    const tc::RigResult rig = tc::calibrate_rig(views, rp, &images);
+    const tc::FolderViews folders = tc::detect_folder_views(dirs, detect);
+    std::vector<std::string> warnings = folders.warnings;
+    const tc::RigResult rig = tc::calibrate_rig(folders.views, rp, &folders.images);
     warnings.insert(warnings.end(), rig.warnings.begin(), rig.warnings.end());
 
     // calib.yaml: through save_calibration (the library's writer) into a temporary file, checked by

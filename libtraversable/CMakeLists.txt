@@ -7,6 +7,7 @@ set(TRAV_CORE_SOURCES
   core/calib/imu_alignment.cpp
   core/calib/rig_calibration.cpp
   core/calib/view_collector.cpp
+  core/calib/view_folders.cpp
   core/enhance/depth_disparity_fusion.cpp
   core/enhance/depth_enhancer.cpp
   core/enhance/depth_registration.cpp

@@ -4,7 +4,11 @@
 
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
 #include <cmath>
+#include <filesystem>
+#include <fstream>
 #include <functional>
 #include <map>
 #include <opencv2/calib3d.hpp>
@@ -244,6 +248,54 @@ TEST(RigCalibrationReal, BoardPlaneRefinementLowersTheErrorOnRealViews) {
   bool warned = false;
   for (const std::string& w : half.warnings) warned |= w.find("right view 05: no image") == 0;
   EXPECT_TRUE(warned);
+}
+
+// detect_folder_views (trav-calibrate's folder input) on OpenCV's folder, which holds both
+// cameras' views: "left01.jpg" and "right01.jpg" are told apart by their prefix and paired by the
+// rest of the name; a right folder lacking views gets a warning naming them.
+TEST(RigCalibrationFolders, PairsViewsByNameAndSaysWhichOneCameraLacks) {
+  tc::CornerDetector::Params p;
+  p.board = opencv_board();
+  const tc::CornerDetector detect(p);
+  const std::string d = data("calib_opencv_chessboard");
+  const tc::FolderViews all = tc::detect_folder_views({{"left", d}, {"right", d}}, detect);
+  ASSERT_EQ(all.views.at("left").size(), 13u);
+  ASSERT_EQ(all.views.at("right").size(), 13u);
+  EXPECT_EQ(all.views.at("left").front().view, "01");
+  EXPECT_EQ(all.views.at("right").back().view, "14");
+  EXPECT_EQ(all.images.at("right").count("02"), 1u);
+  EXPECT_TRUE(all.warnings.empty());
+  for (const tc::ViewDetection& v : all.views.at("left")) EXPECT_TRUE(v.found) << v.view;
+  // A right folder with four views removed.
+  const std::string few = ::testing::TempDir() + "trav_folder_views_" + std::to_string(::getpid());
+  std::filesystem::create_directories(few);
+  for (const char* v : {"01", "03", "04", "05", "06", "07", "08", "09", "11"}) {
+    std::filesystem::copy_file(d + "/right" + v + ".jpg", few + "/right" + v + ".jpg",
+                               std::filesystem::copy_options::overwrite_existing);
+  }
+  const tc::FolderViews some = tc::detect_folder_views({{"left", d}, {"right", few}}, detect);
+  ASSERT_EQ(some.warnings.size(), 1u);
+  EXPECT_EQ(some.warnings[0].rfind("right: no image for view(s) 02, 12, 13, 14", 0), 0u)
+      << some.warnings[0];
+  // Not a folder, no images, a corrupt image: InputError naming it.
+  const auto error_of = [&](const std::map<std::string, std::string>& dirs) {
+    try {
+      tc::detect_folder_views(dirs, detect);
+    } catch (const trav::InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_NE(error_of({{"left", d}, {"right", "/nonexistent"}}).find("/nonexistent: not a folder"),
+            std::string::npos);
+  const std::string empty = few + "_empty";
+  std::filesystem::create_directories(empty);
+  EXPECT_NE(error_of({{"left", empty}}).find("no images"), std::string::npos);
+  { std::ofstream(few + "/right12.jpg") << "not a jpeg"; }
+  EXPECT_NE(error_of({{"left", d}, {"right", few}}).find("right12.jpg: cannot read the image"),
+            std::string::npos);
+  std::filesystem::remove_all(few);
+  std::filesystem::remove_all(empty);
 }
 
 // ---------------------------------------------------------------------------------------------

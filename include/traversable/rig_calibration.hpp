@@ -13,6 +13,7 @@
 /// camera `b`: p_b = R p_a + t (cv::stereoCalibrate's convention with a = first camera).
 
 #include <array>
+#include <functional>
 #include <map>
 #include <opencv2/core.hpp>
 #include <optional>
@@ -21,6 +22,10 @@
 
 #include "traversable/calibration.hpp"
 #include "traversable/export.hpp"
+
+namespace trav {
+class ImageStreamSource;
+}
 
 namespace trav::calibration {
 
@@ -180,6 +185,42 @@ class TRAV_EXPORT ViewCollector {
   int still_ = 0;
 };
 
+/// Images by camera role and view name (the ViewDetection::view of their detections), for the
+/// board-plane refinement.
+using RigImages = std::map<std::string, std::map<std::string, cv::Mat>>;
+
+/// Views of a rig read from image folders (trav-calibrate's input; docs/calibration.md).
+struct FolderViews {
+  std::map<std::string, std::vector<ViewDetection>> views;  ///< by role, views ordered by name
+  RigImages images;                   ///< the same images, for calibrate_rig's refinement
+  std::vector<std::string> warnings;  ///< views one camera has and the left one lacks, or back
+};
+/// `dirs`: folder by role ("left" required; empty entries are skipped). Views are paired across
+/// folders by file stem; when some stems start with the role ("left01.jpg", "ir_7.png") only
+/// those are that camera's and the prefix is dropped, so one folder can hold several cameras.
+/// Every image is read before any detection; detection runs on OpenCV's worker threads
+/// (cv::setNumThreads governs them). Throws InputError naming the folder or file and the reason:
+/// not a folder, no images, two images for one view, an image that cannot be read.
+TRAV_EXPORT FolderViews detect_folder_views(const std::map<std::string, std::string>& dirs,
+                                            const CornerDetector& detect);
+
+/// Live capture (trav-calibrate --source): every stereo frame of `stereo` is offered to `collect`;
+/// each kept pair is written to DIR/left/NN.png and DIR/right/NN.png, so the run can be replayed
+/// from those folders by detect_folder_views. Ends when the coverage is good enough, the stream is
+/// gone, or after `seconds`. `on_frame` (optional) sees each frame's decision and the name the
+/// next kept view gets (for progress output). Throws InputError when DIR/left or DIR/right cannot
+/// be created or is not empty, or a view cannot be written.
+struct CaptureResult {
+  int frames = 0;            ///< stereo frames read
+  std::size_t kept = 0;      ///< views kept and written
+  bool good_enough = false;  ///< the coverage was good enough (ended early)
+};
+using CaptureHook =
+    std::function<void(const std::string& view, int frame, const ViewCollector::Decision&)>;
+TRAV_EXPORT CaptureResult capture_views(ImageStreamSource& stereo, ViewCollector& collect,
+                                        const std::string& dir, double seconds,
+                                        const CaptureHook& on_frame = {});
+
 /// A view left out of a solve, and why.
 struct Rejection {
   std::string camera, view, reason;
@@ -295,9 +336,6 @@ struct RigParams {
   std::vector<std::string> validate() const;
 };
 
-/// Images by camera role and view name (the ViewDetection::view of their detections), for the
-/// board-plane refinement.
-using RigImages = std::map<std::string, std::map<std::string, cv::Mat>>;
 struct RigResult {
   std::map<std::string, MonoCalibrator::Result> cameras;  ///< by role
   PairResult left_right;
