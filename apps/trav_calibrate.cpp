@@ -289,6 +289,7 @@ int main(int argc, char** argv) {
       sensors.push_back({"depth", rig.calib.depth.intrinsics, rig.calib.depth.range_m});
     }
     std::vector<double> vfovs;
+    vfovs.reserve(sensors.size());
     for (const Sensor& s : sensors) vfovs.push_back(s.K.vfov_deg());
     const double recommended = trav::EncodableSpace::recommended_tilt_deg(vfovs);
     const trav::EncodableSpace space;
