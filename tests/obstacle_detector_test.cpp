@@ -130,7 +130,8 @@ struct Detect {
   ObstacleDetector::Workspace ws;
   ObstacleDetector::State st;
   ObstacleDetector::Result res;
-  Plane plane;  // z = 0
+  Plane plane;               // z = 0
+  float sensor_max_m = 0.f;  // Input::sensor_max_range_m (fused depth)
   explicit Detect(ObstacleDetector::Params p = {}) : det(p) {}
   const ObstacleDetector::Result& operator()(const Frame& f, const EncodableLimits& L = limits(),
                                              const Plane* pl = nullptr,
@@ -142,6 +143,7 @@ struct Detect {
     in.yaw_change_deg = yaw;
     in.kind = kind;
     in.stereo_fB = fB;
+    in.sensor_max_range_m = sensor_max_m;
     det(in, ws, st, res);
     return res;
   }
@@ -573,6 +575,134 @@ TEST(ObstacleDetector, LowBoxGoingBelowTheViewKeepsItsBinsUnknown) {
   }
 }
 
+// A low box beside the path leaves the view through its side (walking straight on, its bearing
+// grows past the scan's edge): it is beside the wearer, in no bin, so the memory of bodies below
+// the view holds its bins unknown only for the frames the walk takes to carry it out of the scan's
+// bearings (d sin(E - inner) / sin E at walk_frames_per_m), not blind_memory_frames (hazard_stairs:
+// a waste bin that left through the right edge held the two outer bins unknown for 45 frames while
+// the stage's edge behind them was in view). The same box ahead keeps its bins unknown throughout.
+TEST(ObstacleDetector, BoxLeavingThroughTheSideOfTheViewIsNotHeldBelowIt) {
+  for (const float x0 : {0.60f, -0.15f}) {
+    SCOPED_TRACE(x0);
+    ObstacleDetector::Params p;
+    p.memory_frames = 0;       // the minimum-range memory is not what is tested
+    p.walk_frames_per_m = 10;  // the walk below: 0.1 m a frame
+    Detect run(p);
+    const float x1 = x0 + 0.3f;
+    int vanished = 0, held = 0, first_vanished = -1;
+    for (int i = 0; i <= 30; ++i) {
+      const float d = 2.0f - 0.1f * static_cast<float>(i);
+      Scene s;
+      s.boxes.push_back({{x0, d, 0.f}, {x1, d + 0.3f, 0.6f}});
+      const auto& r = run(render(s));
+      bool seen = false;
+      for (const Obstacle& o : r.obstacles) seen |= o.age_frames == 0;
+      if (seen || i < 3) continue;
+      if (first_vanished < 0) first_vanished = i;
+      ++vanished;
+      held += r.scan.unknown[static_cast<std::size_t>(r.scan.bins() - (x0 > 0.f ? 1 : 16))] != 0;
+    }
+    ASSERT_GT(vanished, 5) << "the box must vanish in this walk";
+    if (x0 > 0.f) {
+      // At ~1.0 m it is last seen at 29-31 deg: its inner edge leaves the 32.6 deg scan edge
+      // within ~0.1 m of walk, 1-2 frames; the outermost bin is judged again after that.
+      EXPECT_LE(held, 3) << "bins held unknown for a box that left through the side";
+      EXPECT_GE(held, 1) << "...but not released at once (it may still be in the edge bin)";
+    } else {
+      EXPECT_EQ(held, vanished) << "a box ahead below the view keeps its bins unknown";
+    }
+  }
+}
+
+// A step down approached until its edge is below the view (nearer than d1 = 1.28 m): the bins see
+// only the lower floor. They are judged (a drop-off at most d1 away), not unknown, and the edge
+// comes nearer at the assumed pace from where it was last seen (walk_frames_per_m: here the walk's
+// own 0.1 m a frame), never farther than d1; the truth is within max(0.15 m, 10 %) of what is said.
+TEST(ObstacleDetector, DropoffEdgeBelowTheViewIsJudgedAndComesNearer) {
+  for (const int memory : {20, 0}) {
+    SCOPED_TRACE(memory);
+    ObstacleDetector::Params p;
+    p.walk_frames_per_m = 10;
+    p.memory_frames = memory;
+    Detect run(p);
+    int below = 0, off = 0;
+    for (int i = 0; i <= 12; ++i) {
+      const float edge = 1.9f - 0.1f * static_cast<float>(i);
+      Scene s;
+      s.drop_y = edge;
+      s.drop_z = -0.3f;
+      const auto& r = run(render(s));
+      if (edge > 1.15f) continue;  // seen (or at the lower edge of the view)
+      ++below;
+      for (int b : bins_within(r.scan, -8.f, 8.f)) {
+        SCOPED_TRACE("edge " + std::to_string(edge) + " bin " + std::to_string(b));
+        const auto ub = static_cast<std::size_t>(b);
+        const float truth =
+            edge / std::cos(r.scan.centre_deg(b) * static_cast<float>(M_PI) / 180.f);
+        EXPECT_EQ(r.scan.unknown[ub], 0);
+        EXPECT_LE(r.scan.dropoff[ub], limits().d1_m + 1e-3f);
+        const bool within = std::fabs(r.scan.dropoff[ub] - truth) <= std::max(0.15f, 0.1f * truth);
+        if (memory > 0) {
+          EXPECT_TRUE(within) << r.scan.dropoff[ub] << " for " << truth;
+        }
+        off += !within;
+      }
+    }
+    EXPECT_EQ(below, 5);
+    if (memory == 0) {
+      EXPECT_GT(off, 10) << "control: without the memory the edge stays at d1";
+    }
+  }
+}
+
+// Fused depth (dual mode): stereo fills the sensor's holes. Where the sensor returned nothing at
+// all around a stereo point nearer than its range, a surface there would have returned sensor
+// depth: the point is contradicted and not counted (hazard_stairs dual: the matcher put the far
+// steps of the stairwell 1-2 m too near, "bodies" 0.5-0.8 m above the floor, false near 0.14).
+// The same stereo surface with sensor depth around it (a hole the stereo fills) is an obstacle,
+// and without the sensor's range given nothing is judged against it (the control).
+TEST(ObstacleDetector, FusedStereoWhereTheSensorSawNothingInRangeIsNoObstacle) {
+  Scene s;
+  s.boxes.push_back({{-0.4f, 2.5f, 0.f}, {0.4f, 2.8f, 0.8f}});  // 2.5-3.4 m camera depth
+  const Frame f = render(s);
+  // Sensor depth everywhere but (a) the box's rows and above (the sensor saw nothing there, like
+  // the stairwell) or (b) the box alone, with sensor depth around it (a hole fill).
+  auto source_map = [&](bool whole_rows) {
+    cv::Mat src(f.K.height, f.K.width, CV_8UC1, cv::Scalar(1));
+    for (int v = 0; v < f.K.height; ++v) {
+      for (int u = 0; u < f.K.width; ++u) {
+        const cv::Vec3f p = f.cloud.at<cv::Vec3f>(v, u);
+        const bool on_box = std::isfinite(p[0]) && p[2] > 0.05f && std::fabs(p[0]) <= 0.45f;
+        if (on_box) src.at<std::uint8_t>(v, u) = 2;
+      }
+    }
+    if (whole_rows) {
+      int v_box = 0;  // lowest row of the box
+      for (int v = 0; v < f.K.height; ++v)
+        for (int u = 0; u < f.K.width; ++u) v_box = src.at<std::uint8_t>(v, u) == 2 ? v : v_box;
+      src.rowRange(0, v_box + 1).setTo(2);
+    }
+    return src;
+  };
+  constexpr float kFB = 525.f * 0.07f;
+  auto body_ahead = [&](const cv::Mat& src, float sensor_max) {
+    Detect run;
+    run.sensor_max_m = sensor_max;
+    const auto& r = run(f, limits(), nullptr, &src, 0.f, HazardSource::Fused, kFB);
+    int n = 0;
+    for (int b : bins_within(r.scan, -6.f, 6.f))
+      n += r.scan.body[static_cast<std::size_t>(b)] < 3.f;
+    return n;
+  };
+  const cv::Mat unseen = source_map(true), hole = source_map(false);
+  EXPECT_EQ(body_ahead(unseen, 4.f), 0) << "stereo within the sensor's range where it saw nothing";
+  EXPECT_GE(body_ahead(hole, 4.f), 5) << "stereo filling a hole of the sensor's on the box";
+  EXPECT_GE(body_ahead(unseen, 0.f), 5) << "control: no sensor range, nothing to check against";
+  // Beyond the sensor's range its silence says nothing: the box is unvouched, 1/4 of its support,
+  // and with hundreds of points a cell it stays an obstacle.
+  EXPECT_GE(body_ahead(unseen, 2.5f), 5) << "a stereo surface beyond the sensor's range";
+}
+
 TEST(ObstacleDetector, ObjectVanishingFarAwayIsNotMemorised) {
   Detect run;
   Scene s;
@@ -606,6 +736,13 @@ TEST(ObstacleDetector, EveryParameterHasBothBounds) {
   expect_range(b, &P::blind_memory_min_seen, "blind_memory_min_seen", 1, 0, 100, 101,
                "in [1, 100]");
   expect_range(b, &P::edge_min_points, "edge_min_points", 0, -1, 6, 7, "in [0, min_points]");
+  expect_range(b, &P::walk_frames_per_m, "walk_frames_per_m", 1.f, 0.5f, 300.f, above(300.f),
+               "in [1, 300]");
+  expect_range(b, &P::fused_sensor_block_px, "fused_sensor_block_px", 4, 3, 64, 65, "in [4, 64]");
+  expect_range(b, &P::fused_min_sensor_fraction, "fused_min_sensor_fraction", 0.f, -1e-3f, 0.5f,
+               1.f, "in [0, 1)");
+  expect_range(b, &P::fused_weak_support_factor, "fused_weak_support_factor", 1.f, 0.5f, 100.f,
+               above(100.f), "in [1, 100]");
 }
 
 }  // namespace

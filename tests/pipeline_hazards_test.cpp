@@ -119,6 +119,34 @@ TEST(PipelineHazards, StairsDual) {
   const ScanScore s = run_scene("hazard_stairs", "dual", 12, false);
   expect_figures(s, true, false, true);
 }
+// Issue 10's drop-off figure on the stairs (regression, gating): 0.575 before the fixes of
+// docs/stages/obstacles.md ("Drop-offs"), 0.860 with them (seed 7). The waste bin that leaves
+// through the right edge of the view no longer holds the outer bins unknown for 45 frames
+// (frames 12-30), the stair edge below the view is judged and comes nearer from where it was last
+// seen (frames 22-30), and the hatch's corners and sides are in their bins (below-ground points
+// where their rays cross the floor's level, edge hysteresis). 30 frames: the edge goes below the
+// view only after frame 22.
+TEST(PipelineHazards, StairsDropoffsStructure) {
+  const ScanScore s = run_scene("hazard_stairs", "structure", 30, false);
+  SCOPED_TRACE(s.to_json());
+  ASSERT_GT(s.dropoff_bins, 400);
+  EXPECT_GE(s.dropoff_detection_rate(), 0.85);
+  EXPECT_LE(s.body_farther_rate(), 0.02);
+  EXPECT_LE(s.false_near_rate(), 0.01);  // 0.005: the edge at d1 when the head pitches down
+}
+// Dual mode on the stairs (regression, gating): stereo put the far steps of the stairwell 1-2 m too
+// near, as "bodies" above the floor where the depth sensor returned nothing within its 4 m range:
+// false near 0.150 -> 0.006 (6 frames, seed 7), drop-off 0.553 -> 0.682 (the bins left are the
+// waste bin's, cut by the view with the stage's edge behind it, and the hatch's corner bins).
+TEST(PipelineHazards, StairsDualFalseNear) {
+  const ScanScore s = run_scene("hazard_stairs", "dual", 6, false);
+  SCOPED_TRACE(s.to_json());
+  ASSERT_GT(s.known_bins, 100);
+  EXPECT_LE(s.false_near_rate(), 0.05);
+  EXPECT_GE(s.dropoff_detection_rate(), 0.65);
+  EXPECT_LE(s.body_farther_rate(), 0.02);
+}
+
 // False "near" (a hazard reported where there is none, nearer than the truth) in structure mode.
 TEST(PipelineHazards, FalseNearStructure) {
   for (const auto& [scene, outdoor] : {std::pair<const char*, bool>{"hazard_room", false},

@@ -168,6 +168,28 @@ class TRAV_EXPORT ObstacleDetector {
     /// 1..100: ...when it was measured in at least this many frames (a one-frame phantom is not
     /// remembered)
     int blind_memory_min_seen = 3;
+    /// frames per metre, [1, 300]: the walking pace the memories assume (no odometry), 30 = 1 m/s
+    /// at 30 fps, the pace blind_memory_frames' 45 frames assume (1.5 m). A body below the view is
+    /// remembered at most for the frames a walker takes to carry it out of the scan's bearings
+    /// (walking straight on, its inner edge reaches the outermost bin's edge after
+    /// d sin(E - |inner|) / sin(E) m, E that edge's bearing: an object that left through the side
+    /// of the view is beside the wearer, in no bin). A drop-off edge that went below the view is
+    /// reported at min(the bound d1, its distance last seen - frames since / walk_frames_per_m)
+    /// for memory_frames (a slower walker is warned nearer than the edge is, never farther)
+    float walk_frames_per_m = 30.f;
+    /// px, 4..64: fused depth: the sensor's coverage is judged in blocks of this size, over the
+    /// 3 x 3 blocks around a stereo point
+    int fused_sensor_block_px = 16;
+    /// [0, 1): ...a stereo point within the sensor's range is contradicted where fewer than this
+    /// fraction of the samples of those blocks have sensor depth (the sensor's holes on a surface
+    /// it sees are small; where it returned nothing in range, there is nothing in range: the
+    /// stairwell of hazard_stairs, whose far steps stereo put 1-2 m too near, 0.5-0.8 m above the
+    /// floor; an IR-dark surface is then unseen, and its bins unknown, not clear)
+    float fused_min_sensor_fraction = 0.1f;
+    /// [1, 100]: ...and beyond the sensor's range such a stereo point is unvouched: it counts
+    /// 1 / this towards a cell's support (4: a real surface fills its cells with tens of times the
+    /// support, a patch of mismatches just passes it)
+    float fused_weak_support_factor = 4.f;
     /// Write the grower barrier (standing obstacles' cells and the ground
     /// beyond drop-offs).
     bool write_barrier = true;
@@ -200,6 +222,10 @@ class TRAV_EXPORT ObstacleDetector {
     HazardSource kind = HazardSource::Depth;  ///< reported as each obstacle's source
     Status status = Status::Ok;               ///< the frame's status so far; not Ok -> all unknown
     float sensor_min_range_m = 0.4f;          ///< m: the depth sensor's nearest range (memorising)
+    /// m: fused depth (kind Fused): the depth sensor's far limit (camera depth), 0 = not given.
+    /// A stereo point nearer than it by 3 stereo sigmas, where the sensor returned (almost)
+    /// nothing around it (fused_sensor_block_px), is contradicted by the sensor: not counted
+    float sensor_max_range_m = 0.f;
     /// px*m: f * B of the stereo pair for the stereo noise model (0: no stereo)
     float stereo_fB = 0.f;
     float stereo_sigma_px = 0.2f;  ///< px: disparity noise of the matcher
@@ -210,16 +236,28 @@ class TRAV_EXPORT ObstacleDetector {
     Obstacle last;            ///< last report (age_frames counts frames since measured)
     bool seen_far = false;    ///< once measured at >= memory_seen_far_m
     bool below_view = false;  ///< memorised because it went below the view (bins unknown)
-    int seen_frames = 0;      ///< frames it was measured in
+    /// frames a below-view track is kept (blind_memory_frames, or fewer when it leaves the scan's
+    /// bearings sooner)
+    int below_frames = 0;
+    float far_m = 0.f;    ///< m: the far end of what was last measured (its farthest cell)
+    int seen_frames = 0;  ///< frames it was measured in
     bool matched = false;
   };
   /// Caller-owned tracking state (one per stream); reset() forgets every track.
   struct State {
     std::vector<Track> tracks;
     int next_id = 1;
+    /// per scan bin: the drop-off edge's distance when last seen (m, inf none) and frames since,
+    /// shifted with the yaw (yaw_residual_deg: the turn not yet a whole bin)
+    std::vector<float> edge_seen_m;
+    std::vector<std::int32_t> edge_age;
+    float yaw_residual_deg = 0.f;
     void reset() {
       tracks.clear();
       next_id = 1;
+      edge_seen_m.clear();
+      edge_age.clear();
+      yaw_residual_deg = 0.f;
     }
   };
   /// Scratch buffers reused over frames: one per thread, caller-owned. Opaque (like

@@ -194,6 +194,10 @@ Section obstacles_section(Pipeline::Params& p) {
            {"edge_min_points", T::Int, &o.edge_min_points},
            {"blind_memory_frames", T::Int, &o.blind_memory_frames},
            {"blind_memory_min_seen", T::Int, &o.blind_memory_min_seen},
+           {"walk_frames_per_m", T::Float, &o.walk_frames_per_m},
+           {"fused_sensor_block_px", T::Int, &o.fused_sensor_block_px},
+           {"fused_min_sensor_fraction", T::Float, &o.fused_min_sensor_fraction},
+           {"fused_weak_support_factor", T::Float, &o.fused_weak_support_factor},
            {"cut_margin_m", T::Float, &o.cut_margin_m},
            {"barrier_max_bottom_m", T::Float, &o.barrier_max_bottom_m},
            {"barrier_support_factor", T::Float, &o.barrier_support_factor}}};

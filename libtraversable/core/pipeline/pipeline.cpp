@@ -239,6 +239,10 @@ void Pipeline::detect_obstacles(const FrameSet& frame, Status status) {
   in.kind = hazard_source_;
   in.status = status;
   in.sensor_min_range_m = static_cast<float>(range_m_[0]);
+  // Fused depth: the sensor's own far limit, against which stereo is checked where the sensor
+  // returned nothing (ObstacleDetector::Input::sensor_max_range_m).
+  if (hazard_source_ == HazardSource::Fused)
+    in.sensor_max_range_m = static_cast<float>(calib_.depth.range_m[1]);
   in.stereo_fB = stereo_fB_;
   in.stereo_sigma_px = params_.effective_stereo_disparity_sigma_px();
   in.yaw_change_deg = status == Status::Ok || r.attitude.status == Status::Ok

@@ -26,8 +26,11 @@ namespace trav {
 struct ObstacleCell {
   std::int32_t n_body = 0, n_low = 0, n_head = 0, n_ground = 0, n_below = 0, n_exp = 0, n_meas = 0,
                n_cut = 0;
+  std::int32_t n_weak = 0, n_weak_low = 0;  // fused depth: body points of unvouched stereo
   float r_body = 0, r_head_min = 0, r_head_max = 0;
   float z_body_min = 0, z_body_max = 0, z_upper_min = 0;
+  // Below-ground points are counted in the cell where their ray crossed the plane's level (where
+  // the ground the wearer stands on is missing), r_below_min is the nearest such crossing.
   float r_ground_max = 0, r_below_min = 0, z_below_min = 0;
 };
 
@@ -36,12 +39,15 @@ struct ObstacleDetector::Workspace::Buffers {
   std::vector<std::int32_t> sample_cell;  // per sample: cell of its ground position, -1 none
   std::vector<float> sample_t;            // per sample without depth: depth of its ground point
   std::vector<std::int32_t> reach_hist;   // camera depths of the measured samples, 0.05 m bins
+  std::vector<std::int32_t> blocks;       // fused depth: per image block, samples and sensor ones
   std::vector<std::uint8_t> flags;        // per cell: occupied / head / barrier bits
   std::vector<std::int16_t> label;        // per cell: component
   std::vector<std::int32_t> stack;
   std::vector<float> thr;          // per range bin and source: thresholds
   std::vector<float> drop_bottom;  // per bin: depth of the fall (m, < 0)
+  std::vector<std::int32_t> fall;  // per bin: first supported below-ground cell, -1 none
   std::vector<Obstacle> found;     // this frame's measured obstacles
+  std::vector<float> found_far;    // ...and the far end of each (m: its farthest cell's far edge)
 };
 
 ObstacleDetector::Workspace::Workspace() = default;
@@ -145,6 +151,8 @@ std::vector<std::string> ObstacleDetector::Params::validate() const {
         blind_memory_frames, "in [0, 300]");
   check(pr, blind_memory_min_seen >= 1 && blind_memory_min_seen <= 100, "blind_memory_min_seen",
         blind_memory_min_seen, "in [1, 100]");
+  check(pr, walk_frames_per_m >= 1.f && walk_frames_per_m <= 300.f, "walk_frames_per_m",
+        walk_frames_per_m, "in [1, 300]");
   check(pr, memory_seen_far_m >= 0.f && memory_seen_far_m <= 40.f, "memory_seen_far_m",
         memory_seen_far_m, "in [0, 40]");
   check(pr, memory_margin_m >= 0.f && memory_margin_m <= 5.f, "memory_margin_m", memory_margin_m,
@@ -154,6 +162,12 @@ std::vector<std::string> ObstacleDetector::Params::validate() const {
   check(pr, cut_margin_m >= 0.f && cut_margin_m <= 1.f, "cut_margin_m", cut_margin_m, "in [0, 1]");
   check(pr, edge_min_points >= 0 && edge_min_points <= min_points, "edge_min_points",
         edge_min_points, "in [0, min_points]");
+  check(pr, fused_sensor_block_px >= 4 && fused_sensor_block_px <= 64, "fused_sensor_block_px",
+        fused_sensor_block_px, "in [4, 64]");
+  check(pr, fused_min_sensor_fraction >= 0.f && fused_min_sensor_fraction < 1.f,
+        "fused_min_sensor_fraction", fused_min_sensor_fraction, "in [0, 1)");
+  check(pr, fused_weak_support_factor >= 1.f && fused_weak_support_factor <= 100.f,
+        "fused_weak_support_factor", fused_weak_support_factor, "in [1, 100]");
   check(pr, barrier_max_bottom_m >= 0.f && barrier_max_bottom_m <= 3.f, "barrier_max_bottom_m",
         barrier_max_bottom_m, "in [0, 3]");
   return pr;
@@ -164,6 +178,62 @@ ObstacleDetector::ObstacleDetector(Params params) : params_(std::move(params)) {
 }
 
 namespace {
+
+// Frames a body that went below the view is remembered: blind_memory_frames, or the frames a
+// walker going straight on takes to carry its inner edge out of the scan's bearings (it passes
+// beside the wearer outside every bin; hazard_stairs: the waste bin leaves through the right edge
+// of the view at 1.04 m and held the two outer bins unknown for 45 frames while the stage's edge
+// behind it was in view). Bearing θ = atan(x / y) with x fixed and y falling reaches the edge E
+// after y - |x| / tan E = d sin(E - |θ|) / sin E metres.
+int blind_frames(const ObstacleDetector::Params& P, const CameraIntrinsics& K,
+                 const ObstacleDetector::Track& t) {
+  const Obstacle& o = t.last;
+  const BearingRange br = nominal_bearings(K.fx, K.cx, K.width);
+  const int nb = std::min(ObstacleDetector::kMaxBins,
+                          static_cast<int>(std::ceil((br.to_deg - br.from_deg) / P.bin_deg)));
+  const float right = br.from_deg + static_cast<float>(nb) * P.bin_deg;  // outer edge of the scan
+  const bool on_right = o.bearing_deg >= 0.f;
+  const float inner = on_right ? o.from_deg : -o.to_deg;  // |bearing| of its edge nearest ahead
+  const float edge = on_right ? right : -br.from_deg;
+  if (!(inner > 0.f) || !(edge > inner) || edge >= 89.f) return P.blind_memory_frames;
+  // Its farthest part seen, at its inner edge's bearing: the last of it to leave (an object long
+  // in the walking direction, a cabinet along the wall, stays in the outer bins until its far end
+  // has passed: hazard_room, 14 frames from its near corner, the truth had it there 16 frames on).
+  const float walk = std::max(0.f, std::max(o.distance_m, t.far_m)) *
+                     std::sin((edge - inner) / kRadToDeg) / std::sin(edge / kRadToDeg);
+  const float frames = std::ceil(walk * P.walk_frames_per_m);
+  return frames >= static_cast<float>(P.blind_memory_frames) ? P.blind_memory_frames
+                                                             : static_cast<int>(frames);
+}
+
+// The per-bin memory of drop-off edges: one frame older, turned with the heading (a right turn
+// moves what was in bin b + s into bin b).
+void age_edges(const ObstacleDetector::Params& P, const ObstacleDetector::Input& in, int nb,
+               ObstacleDetector::State& st) {
+  if (st.edge_seen_m.size() != static_cast<std::size_t>(nb)) {
+    st.edge_seen_m.assign(static_cast<std::size_t>(nb), kInf);
+    st.edge_age.assign(static_cast<std::size_t>(nb), 0);
+    st.yaw_residual_deg = 0.f;
+  }
+  st.yaw_residual_deg += std::isfinite(in.yaw_change_deg) ? in.yaw_change_deg : 0.f;
+  const int s = static_cast<int>(std::lround(st.yaw_residual_deg / P.bin_deg));
+  st.yaw_residual_deg -= static_cast<float>(s) * P.bin_deg;
+  auto at = [&](int b) { return static_cast<std::size_t>(b); };
+  if (s > 0) {
+    for (int b = 0; b < nb; ++b) {
+      const bool in_range = b + s < nb;
+      st.edge_seen_m[at(b)] = in_range ? st.edge_seen_m[at(b + s)] : kInf;
+      st.edge_age[at(b)] = in_range ? st.edge_age[at(b + s)] : 0;
+    }
+  } else if (s < 0) {
+    for (int b = nb - 1; b >= 0; --b) {
+      const bool in_range = b + s >= 0;
+      st.edge_seen_m[at(b)] = in_range ? st.edge_seen_m[at(b + s)] : kInf;
+      st.edge_age[at(b)] = in_range ? st.edge_age[at(b + s)] : 0;
+    }
+  }
+  for (std::int32_t& a : st.edge_age) a = a < 1000000 ? a + 1 : a;
+}
 
 // Ages every track by one frame and keeps only those the memorising rule keeps
 // (no measurement matched them this frame). Bearings turn with the heading (IMU
@@ -192,9 +262,9 @@ void age_tracks(const ObstacleDetector::Params& P, const ObstacleDetector::Input
         const float d1 = d1_b < kInf ? d1_b : in.limits.d1_m;
         const float r_view = d1 * (1.f - std::max(0.f, t.last.top_m) / std::max(h, 0.1f));
         below = t.last.top_m < h && t.last.distance_m <= r_view + P.memory_margin_m;
+        if (below) t.below_frames = blind_frames(P, in.K, t);
       }
-      const bool keep_below =
-          below && P.blind_memory_frames > 0 && t.last.age_frames < P.blind_memory_frames;
+      const bool keep_below = below && t.last.age_frames < t.below_frames;
       if (!keep && !keep_below) {
         tr[i] = tr.back();
         tr.pop_back();
@@ -247,10 +317,13 @@ class Frame {
         ObstacleDetector::Result& out, int nb, int nk, float from_deg);
 
   void build_thresholds();
+  void sensor_blocks();
+  int fused_check(int u, int v, float zc) const;
   int sample_cloud();
   void expected_returns();
   void flag_cells(int b);
   void widen_edges();
+  void find_falls(bool widen);
   void judge_bin(int b);
   void find_objects();
   void find_dropoffs();
@@ -271,10 +344,11 @@ class Frame {
   float thr(int s, int k, int which) const {
     return ws.thr[static_cast<std::size_t>((s * nk + k) * kThrN + which)];
   }
-  bool add_point(Cell& cl, float hgt, float r, const float* t, int bottom_rows) const;
+  bool add_point(Cell* col, int k, float hgt, float r, const float* t, int bottom_rows,
+                 bool weak) const;
   void nearest_body(int b, float& body, float& head, int& k_body) const;
   bool body_cut(int b, float body, float d1_b) const;
-  void dropoff(int b, int k_body, float& drop, float& drop_bottom) const;
+  void dropoff(int b, int k_body, float& drop, float& drop_bottom, bool& edge_unseen) const;
   bool judged_free(int b, float drop, float d1_b) const;
   void flag_barrier(int b, float drop);
 
@@ -286,13 +360,15 @@ class Frame {
   const CameraIntrinsics& K;
   const int nb, nk;
   const float from_deg;
+  bool widen_falls = false;
   const Plane& pl;
   const Eigen::Vector3f c;
   const Eigen::Matrix3f& R;
   float c_height, d1, d2, d2_expect, dr, inv_dr, inv_bin, body_top, head_bottom;
   Eigen::Vector3f nR0;
   float plane_c, ifx, ify, cx, cy;
-  int step, k_d2, gap_bins;
+  int step, k_d2, gap_bins, nbu = 0, nbv = 0;
+  bool check_fused = false;
   std::size_t ncells;
 };
 
@@ -361,9 +437,13 @@ void Frame::build_thresholds() {
 // A measured point of height hgt at range r into its cell (thresholds t). True for a ground point:
 // it is (within a few cm) where its own ray meets the plane, so it is counted there as an expected
 // and measured return, without a second bearing and range (most samples are ground).
-bool Frame::add_point(Cell& cl, float hgt, float r, const float* t, int bottom_rows) const {
+bool Frame::add_point(Cell* col, int k, float hgt, float r, const float* t, int bottom_rows,
+                      bool weak) const {
+  Cell& cl = col[k];
   if (hgt >= t[kThrBody] && hgt <= body_top) {
     cl.n_cut += bottom_rows;
+    cl.n_weak += weak;
+    cl.n_weak_low += weak && hgt < P.head_free_below_m;
     if (cl.n_body++ == 0) {
       cl.r_body = r;
       cl.z_body_min = cl.z_body_max = hgt;
@@ -392,15 +472,65 @@ bool Frame::add_point(Cell& cl, float hgt, float r, const float* t, int bottom_r
     ++cl.n_meas;
     return true;
   } else if (hgt < -t[kThrBelow]) {
-    if (cl.n_below++ == 0) {
-      cl.r_below_min = r;
-      cl.z_below_min = hgt;
+    // Its ray passed the plane's level at r h / (h - hgt): the ground the wearer stands on is
+    // missing there, so the fall's edge on this bearing is at most that far. Counted in that
+    // cell: the point itself lies farther out (a hole 0.9 m deep seen from 1.55 m puts it at
+    // 1.6 x that range), behind what stands beyond the edge and away from the fall of the next
+    // bin, whose edge is at the same range (hazard_stairs: the hatch's corners were missed).
+    const float r0 = r * c_height / (c_height - hgt);
+    Cell& c0 = col[std::min(k, static_cast<int>(r0 * inv_dr))];
+    if (c0.n_below++ == 0) {
+      c0.r_below_min = r0;
+      c0.z_below_min = hgt;
     } else {
-      cl.r_below_min = std::min(cl.r_below_min, r);
-      cl.z_below_min = std::min(cl.z_below_min, hgt);
+      c0.r_below_min = std::min(c0.r_below_min, r0);
+      c0.z_below_min = std::min(c0.z_below_min, hgt);
     }
   }
   return false;
+}
+
+// Fused depth: per block of fused_sensor_block_px, the samples (any or no depth) and those with
+// sensor depth; a stereo point is judged against the 3 x 3 blocks around it (contradicted()).
+void Frame::sensor_blocks() {
+  check_fused = in.kind == HazardSource::Fused && in.sensor_max_range_m > 0.f && in.source &&
+                in.stereo_fB > 0.f;
+  if (!check_fused) return;
+  const int bp = P.fused_sensor_block_px;
+  nbu = (K.width + bp - 1) / bp;
+  nbv = (K.height + bp - 1) / bp;
+  ws.blocks.resize(static_cast<std::size_t>(2 * nbu * nbv));
+  std::fill(ws.blocks.begin(), ws.blocks.end(), 0);
+  const std::uint8_t kSensorSrc = static_cast<std::uint8_t>(DepthSource::Sensor);
+  for (int v = 0; v < K.height; v += step) {
+    const std::uint8_t* srow = in.source->ptr<std::uint8_t>(v);
+    std::int32_t* brow = &ws.blocks[static_cast<std::size_t>(2 * (v / bp) * nbu)];
+    for (int u = 0; u < K.width; u += step) {
+      std::int32_t* bl = brow + 2 * (u / bp);
+      ++bl[0];
+      bl[1] += srow[u] == kSensorSrc;
+    }
+  }
+}
+
+// A stereo point of camera depth zc at (u, v) against the depth sensor: 0 with sensor depth
+// around it (a hole the stereo fills), else 2 (contradicted) when nearer than the sensor's far
+// limit by 3 stereo sigmas -- within its range the sensor's holes on a surface it sees are small,
+// a region without any sensor return has nothing in range -- and 1 (unvouched) beyond it.
+int Frame::fused_check(int u, int v, float zc) const {
+  const int bp = P.fused_sensor_block_px;
+  const int bu = u / bp, bv = v / bp;
+  std::int32_t all = 0, sensor = 0;
+  for (int j = std::max(0, bv - 1); j <= std::min(nbv - 1, bv + 1); ++j) {
+    for (int i = std::max(0, bu - 1); i <= std::min(nbu - 1, bu + 1); ++i) {
+      const std::int32_t* bl = &ws.blocks[static_cast<std::size_t>(2 * (j * nbu + i))];
+      all += bl[0];
+      sensor += bl[1];
+    }
+  }
+  if (static_cast<float>(sensor) >= P.fused_min_sensor_fraction * static_cast<float>(all)) return 0;
+  const float sigma = zc * zc * in.stereo_sigma_px / in.stereo_fB;
+  return zc + 3.f * sigma < in.sensor_max_range_m ? 2 : 1;
 }
 
 // The sample grid (every step-th pixel): measured points into their cells and the depth reach
@@ -434,10 +564,13 @@ int Frame::sample_cloud() {
       const std::uint8_t src = srow ? srow[u] : static_cast<std::uint8_t>(DepthSource::Sensor);
       *sc = -1;
       *stp = -1.f;
-      if (std::isfinite(p[0]) && src != kFilled && src != kNoneSrc) {
+      const bool measured = std::isfinite(p[0]) && src != kFilled && src != kNoneSrc;
+      const float zc =
+          measured ? axis.x() * p[0] + axis.y() * p[1] + axis.z() * (p[2] - c.z()) : 0.f;
+      const int fused = check_fused && measured && src == kStereoSrc ? fused_check(u, v, zc) : 0;
+      if (measured && fused != 2) {
         ++valid;
         {
-          const float zc = axis.x() * p[0] + axis.y() * p[1] + axis.z() * (p[2] - c.z());
           const int hb = std::min(kReachBins - 1, std::max(0, static_cast<int>(zc * kReachInvBin)));
           ++ws.reach_hist[static_cast<std::size_t>(hb)];
         }
@@ -449,7 +582,9 @@ int Frame::sample_cloud() {
           const float* t =
               &ws.thr[static_cast<std::size_t>(((src == kStereoSrc) * nk + k) * kThrN)];
           const float hgt = pl.n.x() * p[0] + pl.n.y() * p[1] + pl.n.z() * p[2] + pl.d;
-          if (add_point(ws.cells[static_cast<std::size_t>(ci)], hgt, r, t, bottom_rows)) continue;
+          if (add_point(&ws.cells[static_cast<std::size_t>(ci - k)], k, hgt, r, t, bottom_rows,
+                        fused == 1))
+            continue;
         }
         // Where its ray meets the ground plane: a return was expected there, and came.
         const float dx = p[0], dy = p[1], dz = p[2] - c.z();
@@ -507,15 +642,21 @@ void Frame::flag_cells(int b) {
   for (int k = 0; k < k_d2; ++k) {
     const float support = ws.thr[static_cast<std::size_t>(k * kThrN + kThrSupport)];
     const Cell& cl = col[k];
-    const float low = static_cast<float>(cl.n_low);
-    const float low_all = static_cast<float>(cl.n_low + cl.n_ground + cl.n_below);
+    // Unvouched stereo points (fused depth, where the sensor returned nothing around them, beyond
+    // its range) count 1 / fused_weak_support_factor: a real surface there fills its cells, a
+    // patch of mismatches does not (hazard_stairs dual: 10-20 points a cell at 3.6-3.9 m above
+    // the stairwell, where a 0.3 m-tall obstacle puts ~180).
+    const float wk = 1.f - 1.f / P.fused_weak_support_factor;
+    const float low = static_cast<float>(cl.n_low) - wk * static_cast<float>(cl.n_weak_low);
+    const float upper = static_cast<float>(cl.n_body - cl.n_low) -
+                        wk * static_cast<float>(cl.n_weak - cl.n_weak_low);
+    const float low_all = low + static_cast<float>(cl.n_ground + cl.n_below);
     // Points above head_free_below_m are out of reach of ground noise: min_points suffices (the
     // top of a shelf seen at a grazing angle spreads few samples over many cells). The low band
     // needs the range-scaled support and must fill a fair part of its cell.
     const float min_pts = static_cast<float>(P.min_points);
     const bool occupied =
-        static_cast<float>(cl.n_body - cl.n_low) >= min_pts ||
-        (static_cast<float>(cl.n_low) >= support && low >= P.min_body_fraction * low_all);
+        upper >= min_pts || (low >= support && low >= P.min_body_fraction * low_all);
     if (occupied && cl.r_body <= d2) {
       fl[k] |= kOcc;
       if (static_cast<float>(cl.n_head) >= min_pts && cl.z_upper_min >= head_bottom - 1e-3f)
@@ -576,6 +717,27 @@ void Frame::widen_edges() {
   }
   for (std::size_t i = 0; i < ncells; ++i)
     if (ws.flags[i] & kEdge) ws.flags[i] = static_cast<std::uint8_t>((ws.flags[i] & ~kEdge) | kOcc);
+}
+
+// Per bin, the first cell before its first standing body whose below-ground points have the
+// support: the fall that dropoff() starts from, and that widens a fall into the next bins.
+void Frame::find_falls(bool widen) {
+  widen_falls = widen;
+  ws.fall.resize(static_cast<std::size_t>(nb));
+  for (int b = 0; b < nb; ++b) {
+    const Cell* col = &ws.cells[static_cast<std::size_t>(b * nk)];
+    const std::uint8_t* fl = &ws.flags[static_cast<std::size_t>(b * nk)];
+    std::int32_t k_fall = -1;
+    for (int k = 0; k < k_d2; ++k) {
+      if ((fl[k] & kOcc) && !(fl[k] & kHead)) break;
+      const float support = ws.thr[static_cast<std::size_t>(k * kThrN + kThrSupport)];
+      if (static_cast<float>(col[k].n_below) >= support) {
+        k_fall = k;
+        break;
+      }
+    }
+    ws.fall[static_cast<std::size_t>(b)] = k_fall;
+  }
 }
 
 // Bin b's nearest body and head, and the first standing (non-overhang) body cell k_body: the view
@@ -644,18 +806,39 @@ bool Frame::body_cut(int b, float body, float d1_b) const {
 
 // Drop-off: ground points below the plane after measured ground, or measured ground followed by a
 // run of missing returns inside the depth range (before the first standing body k_body).
-void Frame::dropoff(int b, int k_body, float& drop, float& drop_bottom) const {
+void Frame::dropoff(int b, int k_body, float& drop, float& drop_bottom, bool& edge_unseen) const {
   const Cell* col = &ws.cells[static_cast<std::size_t>(b * nk)];
   drop = kInf;
+  edge_unseen = false;
   drop_bottom = -P.dropoff_depth_m;
   float g_last = -1.f;
   int run_exp = 0, run_meas = 0;
   bool ending_broken = false;
+  // A few below-ground points (edge_min_points) within dropoff_merge_m of a neighbouring bin's
+  // fall: a fall whose edge only clips this bin (a hatch's corner, the side of a hole running
+  // across the bin) leaves a few here where the support needs many, and the bin read the ground
+  // beside it as going on (the edge hysteresis of widen_edges, for drop-offs; the same range
+  // window that makes adjacent bins' edges one drop-off object; hazard_stairs, the hatch: its
+  // edge was missed or reported 0.15-0.25 m too far in the bins of its corners and sides).
+  const int merge_cells = static_cast<int>(std::ceil(P.dropoff_merge_m * inv_dr - 1e-4f));
+  auto beside_fall = [&](int k) {
+    if (!widen_falls || col[k].n_below < P.edge_min_points) return false;
+    for (int bb = std::max(0, b - 1); bb <= std::min(nb - 1, b + 1); bb += 2) {
+      const int kf = ws.fall[static_cast<std::size_t>(bb)];
+      if (kf >= 0 && std::abs(kf - k) <= merge_cells) return true;
+    }
+    return false;
+  };
   for (int k = 0; k < k_body; ++k) {
     const Cell& cl = col[k];
     const float support = ws.thr[static_cast<std::size_t>(k * kThrN + kThrSupport)];
-    if (static_cast<float>(cl.n_below) >= support) {
-      drop = (g_last > 0.f && g_last < cl.r_below_min) ? g_last : std::min(cl.r_below_min, d1);
+    if (static_cast<float>(cl.n_below) >= support || beside_fall(k)) {
+      // The edge: the last ground before the fall, or nearer where a below-ground point's ray
+      // crossed the plane's level nearer (a hole's edge runs across the bin: the ground beside it
+      // went on in the bin past its nearest point); with no ground seen before the fall, at most
+      // d1 (the edge is below the view).
+      edge_unseen = !(g_last > 0.f && g_last < cl.r_below_min);
+      drop = std::min(cl.r_below_min, edge_unseen ? d1 : g_last);
       drop_bottom = cl.z_below_min;
       break;
     }
@@ -740,9 +923,26 @@ void Frame::judge_bin(int b) {
   const float d1_b = d1_bin < kInf ? d1_bin : d1;
   const bool cut = body_cut(b, body, d1_b);
   float drop, drop_bottom;
-  dropoff(b, k_body, drop, drop_bottom);
-  // Judged? Something measured within d2 is; otherwise the ground must vouch for the bin.
-  const bool known = body < kInf || judged_free(b, drop, d1_b);
+  bool edge_unseen;
+  dropoff(b, k_body, drop, drop_bottom, edge_unseen);
+  // Judged? Something measured within d2 is; otherwise the ground must vouch for the bin. A fall
+  // seen with no ground of the wearer's level before it (the edge is at or nearer than the lower
+  // edge of the view) is judged too: the drop-off is reported at min(nearest fall, d1), the
+  // farthest its edge can be; the stretch judged_free would check (d1 to the edge) is empty.
+  // Without this the bins of a stair edge just below the view were unknown in every frame the
+  // walker needs the warning most (hazard_stairs, frames 23-30: 58 drop-off bins).
+  const bool known = body < kInf || edge_unseen || judged_free(b, drop, d1_b);
+  // The edge's memory: seen, it is remembered; below the view, the walker has come nearer to it
+  // since (without odometry: at the assumed pace; hazard_stairs frames 27-30: the stair edge
+  // 1.1-1.2 m away was reported at d1, 1.36 m).
+  const std::size_t ub = static_cast<std::size_t>(b);
+  if (drop < kInf && !edge_unseen) {
+    st.edge_seen_m[ub] = drop;
+    st.edge_age[ub] = 0;
+  } else if (drop < kInf && st.edge_seen_m[ub] < kInf && st.edge_age[ub] <= P.memory_frames) {
+    const float walked = static_cast<float>(st.edge_age[ub]) / P.walk_frames_per_m;
+    drop = std::min(drop, std::max(0.f, st.edge_seen_m[ub] - walked));
+  }
   out.scan.body[static_cast<std::size_t>(b)] = body;
   out.scan.head[static_cast<std::size_t>(b)] = head;
   out.scan.dropoff[static_cast<std::size_t>(b)] = drop;
@@ -755,6 +955,8 @@ void Frame::judge_bin(int b) {
 void Frame::find_objects() {
   ws.found.clear();
   ws.found.reserve(kMaxObstacles);
+  ws.found_far.clear();
+  ws.found_far.reserve(kMaxObstacles);
   ws.label.resize(ncells);
   std::fill(ws.label.begin(), ws.label.end(), std::int16_t{0});
   ws.stack.reserve(ncells);
@@ -769,7 +971,7 @@ void Frame::find_objects() {
       ws.stack.clear();
       ws.stack.push_back(static_cast<std::int32_t>(seed));
       ws.label[seed] = 1;
-      int b_min = nb, b_max = -1;
+      int b_min = nb, b_max = -1, k_max = 0;
       float r_min = kInf, z_min = kInf, z_max = -kInf;
       while (!ws.stack.empty()) {
         const int ci = ws.stack.back();
@@ -778,6 +980,7 @@ void Frame::find_objects() {
         const Cell& cl = ws.cells[static_cast<std::size_t>(ci)];
         b_min = std::min(b_min, b);
         b_max = std::max(b_max, b);
+        k_max = std::max(k_max, k);
         r_min = std::min(r_min, heads ? cl.r_head_min : cl.r_body);
         z_min = std::min(z_min, heads ? cl.z_upper_min : cl.z_body_min);
         z_max = std::max(z_max, cl.z_body_max);
@@ -806,6 +1009,7 @@ void Frame::find_objects() {
       o.top_m = z_max;
       o.source = in.kind;
       ws.found.push_back(o);
+      ws.found_far.push_back(static_cast<float>(k_max + 1) * dr);
     }
   }
 }
@@ -841,16 +1045,28 @@ void Frame::find_dropoffs() {
       o.top_m = 0.f;
       o.source = in.kind;
       ws.found.push_back(o);
+      ws.found_far.push_back(dmin);
     }
     b = b_end + 1;
   }
-  std::sort(ws.found.begin(), ws.found.end(),
-            [](const Obstacle& a, const Obstacle& b) { return a.distance_m < b.distance_m; });
+  // Nearest first (insertion sort of both lists: at most kMaxObstacles, no allocation).
+  for (std::size_t i = 1; i < ws.found.size(); ++i) {
+    const Obstacle o = ws.found[i];
+    const float f = ws.found_far[i];
+    std::size_t j = i;
+    for (; j > 0 && ws.found[j - 1].distance_m > o.distance_m; --j) {
+      ws.found[j] = ws.found[j - 1];
+      ws.found_far[j] = ws.found_far[j - 1];
+    }
+    ws.found[j] = o;
+    ws.found_far[j] = f;
+  }
 }
 
 // Tracking: nearest obstacles first take the closest track of their kind within the gates.
 void Frame::track() {
-  for (Obstacle& o : ws.found) {
+  for (std::size_t i = 0; i < ws.found.size(); ++i) {
+    Obstacle& o = ws.found[i];
     int best = -1;
     float best_cost = kInf;
     for (std::size_t j = 0; j < st.tracks.size(); ++j) {
@@ -871,6 +1087,7 @@ void Frame::track() {
       ObstacleDetector::Track& t = st.tracks[static_cast<std::size_t>(best)];
       o.id = t.last.id;
       t.last = o;
+      t.far_m = ws.found_far[i];
       t.matched = true;
       ++t.seen_frames;
       t.seen_far |= o.distance_m >= P.memory_seen_far_m;
@@ -878,6 +1095,7 @@ void Frame::track() {
       o.id = st.next_id++;
       ObstacleDetector::Track t;
       t.last = o;
+      t.far_m = ws.found_far[i];
       t.matched = true;
       t.seen_frames = 1;
       t.seen_far = o.distance_m >= P.memory_seen_far_m;
@@ -968,6 +1186,7 @@ void ObstacleDetector::operator()(const Input& in, Workspace& ws, State& st, Res
     t.last.from_deg -= in.yaw_change_deg;
     t.last.to_deg -= in.yaw_change_deg;
   }
+  age_edges(P, in, nb, st);
   // Frames that cannot be judged: every bin unknown, no obstacles (tracks age).
   if (in.status != Status::Ok || in.plane == nullptr || !in.limits.known) {
     out.status = in.status != Status::Ok ? in.status
@@ -980,6 +1199,7 @@ void ObstacleDetector::operator()(const Input& in, Workspace& ws, State& st, Res
   Frame f(P, in, *ws.buffers, st, out, nb, nk, br.from_deg);
   // 1. Thresholds per range bin; 2. the sample grid into cells; 3. expected returns.
   f.build_thresholds();
+  f.sensor_blocks();
   const int valid = f.sample_cloud();
   out.valid_samples = valid;
   f.expected_returns();
@@ -992,6 +1212,7 @@ void ObstacleDetector::operator()(const Input& in, Workspace& ws, State& st, Res
   // mismatches (hazard_stairs dual, 12 frames: false near 0.14 -> 0.20 with it; hazard_room stereo
   // 0 -> 0.02).
   if (P.edge_min_points > 0 && in.kind == HazardSource::Depth) f.widen_edges();
+  f.find_falls(P.edge_min_points > 0);
   for (int b = 0; b < nb; ++b) f.judge_bin(b);
   // 5. Objects, drop-offs, tracking and memory.
   f.find_objects();
