@@ -22,6 +22,8 @@
 #include <vector>
 
 #include "audio_test_util.hpp"
+#include "sanitizer_build.hpp"
+#include "traversable/audio_out.hpp"
 #include "traversable/errors.hpp"
 
 #include "new_counter.hpp"
@@ -734,6 +736,163 @@ TEST(DeviceSinkDeathTest, PlaysStereoUnchangedThroughAnOpenALDevice) {
   ASSERT_GT(frames, std::size_t{kRate / 4});
   EXPECT_NEAR(rms(s, 0, 0, frames) / rms(s, 1, 0, frames), 2.0, 0.01);
   EXPECT_GT(rms(s, 0, 0, frames), 0.1);
+}
+
+// The stereo a wave-backend device played, as interleaved floats (empty when unreadable).
+Stereo device_output(const std::string& path) {
+  const Wav w = read_wav(path);
+  if (w.channels != 2 || w.bits != 32) return {};
+  Stereo s(w.data.size() / 4);
+  std::memcpy(s.data(), w.data.data(), s.size() * 4);
+  return s;
+}
+
+// A wave-backend OpenAL configuration with a 5 ms mixing period (256 frames at 48 kHz), so that
+// what the device plays is placed in time to within one period.
+std::string wave_device_conf(const std::string& name, const std::string& out) {
+  const std::string conf = temp_path(name);
+  write_file(conf, "[general]\ndrivers = wave\nperiod_size = 256\n[wave]\nfile = " + out + "\n");
+  std::remove(out.c_str());
+  return conf;
+}
+
+// discard_queued() drops what was written and not played: a full queue of a stale tone (40 ms,
+// peak 0.5) dropped at once is heard for at most a mixing period or two before the next tone
+// (peak 0.2) -- and heard whole without the discard (the control run).
+TEST(DeviceSinkDeathTest, DiscardQueuedDropsWhatWasNotPlayed) {
+  GTEST_FLAG_SET(death_test_style, "threadsafe");
+  const auto run = [](bool discard, const std::string& tag) {
+    const std::string out = temp_path("discard_" + tag + ".wav"),
+                      stats = temp_path("discard_" + tag + ".txt");
+    setenv("ALSOFT_CONF", wave_device_conf("discard_" + tag + ".conf", out).c_str(), 1);
+    EXPECT_EXIT(
+        {
+          auto s = std::make_unique<DeviceSink>(DeviceSink::Params{});  // 4 x 480 frames
+          const auto tone = [](float peak, std::size_t n) {
+            std::vector<float> t(2 * n);
+            for (std::size_t i = 0; i < n; ++i)
+              t[2 * i] = t[2 * i + 1] =
+                  peak * static_cast<float>(std::sin(2.0 * CV_PI * 1000.0 * double(i) / kRate));
+            return t;
+          };
+          const std::size_t queue = s->writable_frames();
+          const std::vector<float> stale = tone(0.5f, queue);
+          const std::vector<float> fresh = tone(0.2f, kRate / 4);
+          s->write(stale.data(), queue);
+          const std::size_t queued = s->queued_frames();
+          const std::int64_t dropped = discard ? s->discard_queued() : 0;
+          const std::size_t after = s->queued_frames();
+          const std::size_t room = s->writable_frames();
+          std::size_t done = 0;
+          const std::size_t total = fresh.size() / 2;
+          const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(5);
+          while (done < total && std::chrono::steady_clock::now() < deadline) {
+            const std::size_t n = std::min(s->writable_frames(), total - done);
+            s->write(fresh.data() + 2 * done, n);
+            done += n;
+            std::this_thread::sleep_for(std::chrono::milliseconds(2));
+          }
+          std::this_thread::sleep_for(std::chrono::milliseconds(100));
+          std::ofstream(stats) << queue << " " << queued << " " << dropped << " " << after << " "
+                               << room << " " << s->discarded_frames() << "\n";
+          s.reset();
+          std::_Exit(0);
+        },
+        ::testing::ExitedWithCode(0), "");
+    unsetenv("ALSOFT_CONF");
+    std::ifstream in(stats);
+    std::size_t queue = 0, queued = 0, after = 0, room = 0;
+    std::int64_t dropped = 0, discarded = 0;
+    in >> queue >> queued >> dropped >> after >> room >> discarded;
+    EXPECT_EQ(queue, 1920u);  // 4 buffers of 480 frames, all free
+    // Between the write and the count the device may have started the first buffer.
+    EXPECT_LE(queued, queue);
+    EXPECT_GE(queued, queue - 480);
+    if (discard) {
+      EXPECT_LE(dropped, static_cast<std::int64_t>(queued));
+      EXPECT_GE(dropped, static_cast<std::int64_t>(queued) - 480);
+      EXPECT_EQ(after, 0u);
+      EXPECT_EQ(room, queue);
+      EXPECT_EQ(discarded, dropped);
+    } else {
+      EXPECT_EQ(after, queued);
+    }
+    // Frames of the stale tone heard: from its first to its last sample above 0.3.
+    const Stereo played = device_output(out);
+    std::size_t first = played.size(), last = 0;
+    for (std::size_t i = 0; i < played.size() / 2; ++i)
+      if (std::abs(played[2 * i]) > 0.3f) {
+        first = std::min(first, i);
+        last = i;
+      }
+    // The fresh tone's peak after the stale one (and OpenAL's short fade-out of a stopped source:
+    // 50 ms later).
+    float fresh_peak = 0.f;
+    for (std::size_t i = last + kRate / 20; i < played.size() / 2; ++i)
+      fresh_peak = std::max(fresh_peak, std::abs(played[2 * i]));
+    EXPECT_NEAR(fresh_peak, 0.2f, 0.005f);  // the next tone is played, unchanged
+    return first < played.size() ? last - first + 1 : std::size_t{0};
+  };
+  const std::size_t with = run(true, "on"), without = run(false, "off");
+  std::printf("stale frames heard: %zu with the discard, %zu without\n", with, without);
+  EXPECT_LE(with, 2u * 256u);       // at most two 5 ms mixing periods were already mixed
+  EXPECT_GE(without, 1920u - 48u);  // the whole queue (less the tone's last zero crossings)
+}
+
+// No data is heard on the event, not behind the queue: LiveAudio playing silence (every cue
+// Blocked) through a real OpenAL device (the wave backend: it mixes in real time and appends what
+// it plays to its file), then the no-data state. The delay from update(..., true) to the alarm's
+// first sample in what the device played -- the render thread's wake-up, the discarded queue, the
+// renderer's own latency, OpenAL's mixing period -- is measured on the device's clock: the file's
+// length when update() is called is where the device was then, less what its stdio buffer still
+// held (<= 4 KiB, 10.7 ms), so the figure is an upper bound. Release: <= 61 ms, the budget
+// docs/live_run.md ("No data within 200 ms") gives this path.
+TEST(LiveAudioDeathTest, NoDataIsHeardOnTheEventNotBehindTheQueue) {
+  GTEST_FLAG_SET(death_test_style, "threadsafe");
+  const std::string out = temp_path("live_nodata.wav"), stats = temp_path("live_nodata.txt");
+  setenv("ALSOFT_CONF", wave_device_conf("live_nodata.conf", out).c_str(), 1);
+  EXPECT_EXIT(
+      {
+        auto a = std::make_unique<LiveAudio>("", 0, 5);
+        if (!a->has_device()) std::_Exit(5);
+        a->update(scene(CueState::Blocked), false);
+        a->start();
+        std::this_thread::sleep_for(std::chrono::milliseconds(400));
+        std::ifstream device_file(out, std::ios::binary | std::ios::ate);
+        const auto bytes_at_event = static_cast<long long>(device_file.tellg());
+        a->update(scene(CueState::Blocked), true);
+        std::this_thread::sleep_for(std::chrono::milliseconds(300));
+        a->stop();
+        std::ofstream(stats) << bytes_at_event << " " << a->discarded_frames() << "\n";
+        a.reset();
+        std::_Exit(0);
+      },
+      ::testing::ExitedWithCode(0), "");
+  unsetenv("ALSOFT_CONF");
+  long long bytes_at_event = -1;
+  std::int64_t discarded = -1;
+  std::ifstream(stats) >> bytes_at_event >> discarded;
+  const Stereo played = device_output(out);
+  ASSERT_GT(played.size(), std::size_t{2 * kRate / 2});
+  std::ifstream device_file(out, std::ios::binary | std::ios::ate);
+  const long long header = static_cast<long long>(device_file.tellg()) -
+                           static_cast<long long>(played.size() * sizeof(float));
+  ASSERT_GT(bytes_at_event, header);
+  const auto at_event = static_cast<std::size_t>((bytes_at_event - header) / 8);
+  std::size_t onset = 0;
+  while (onset < played.size() / 2 && played[2 * onset] == 0.f && played[2 * onset + 1] == 0.f)
+    ++onset;
+  ASSERT_LT(onset, played.size() / 2) << "the alarm was never played";
+  const double delay_ms = 1000.0 * (double(onset) - double(at_event)) / kRate;
+  std::printf(
+      "no data heard <= %.1f ms after the event on the device's clock, %lld frames of "
+      "queue discarded\n",
+      delay_ms, static_cast<long long>(discarded));
+  // The queue held the lead (LiveAudio::kLeadFrames) and the partly filled buffer: dropped.
+  EXPECT_GT(discarded, 0);
+  EXPECT_GT(delay_ms, 0.0);  // the device played nothing of the alarm before the event
+  TRAV_SKIP_REAL_TIME_ASSERTIONS_UNDER_SANITIZERS();
+  EXPECT_LE(delay_ms, 61.0);
 }
 
 }  // namespace

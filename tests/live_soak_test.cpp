@@ -45,9 +45,10 @@ using namespace std::chrono_literals;
 using trav::SimLiveFault;
 using trav::Timestamp;
 
-// Unplug -> *no data* at the audio hook. trav-run's audio path adds at most 10 ms (its render
-// loop) + 10.7 ms (AudioRenderer's lead, 2 x 256 frames at 48 kHz) + 40 ms (DeviceSink's queue,
-// 4 x 480 frames): 61 ms, so the 200 ms promise leaves 139 ms here.
+// Unplug -> *no data* at the audio hook. trav-run's audio path (LiveAudio woken by the change,
+// the device's queue dropped, AudioRenderer's latency, OpenAL's mixing period) is held to 61 ms
+// and measured at 14-42 ms on a device (LiveAudioDeathTest in audio_renderer_test), so the 200 ms
+// promise leaves 139 ms here.
 constexpr double kNoDataHookBudgetMs = 135.0;
 
 double env_or(const char* name, double fallback) {

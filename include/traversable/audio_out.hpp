@@ -10,6 +10,7 @@
 /// 1..7); any other count is refused at construction with the reason.
 #include <atomic>
 #include <condition_variable>
+#include <cstdint>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -60,6 +61,11 @@ class TRAV_AUDIO_EXPORT LiveAudio final : public CueSink {
   /// What came of the SCHED_FIFO request (after start(); empty when not asked or not started).
   std::string realtime_status();
   static constexpr std::size_t kChunk = 1024;  ///< frames rendered per step at most
+  /// Frames rendered ahead of the wall clock when playing to a device (20 ms at 48 kHz: two of
+  /// DeviceSink's 480-frame buffers), so the device does not run dry between the 10 ms steps.
+  static constexpr std::int64_t kLeadFrames = 960;
+  /// Frames dropped from the device's queue at no-data changes so far (0 without a device).
+  std::int64_t discarded_frames() const { return discarded_.load(); }
 
  private:
   void loop();
@@ -76,6 +82,7 @@ class TRAV_AUDIO_EXPORT LiveAudio final : public CueSink {
   std::string device_status_;
   std::vector<float> buffer_;
   std::atomic<bool> running_{false};
+  std::atomic<std::int64_t> discarded_{0};
   std::thread thread_;
   int rt_priority_ = 0;
   std::string rt_status_;

@@ -353,6 +353,17 @@ class TRAV_AUDIO_EXPORT DeviceSink final : public AudioSink {
   std::int64_t dropped_frames() const;
   /// Times playback ran dry and was restarted (the caller wrote too slowly).
   std::int64_t underruns() const;
+  /// Frames written but not yet played: queued buffers (less what the device has played of the
+  /// first) and the partly filled one.
+  std::size_t queued_frames() const;
+  /// Drops every frame written but not yet played, so that what is written next is heard next;
+  /// returns how many were dropped. LiveAudio calls it when the no-data state changes: the queue
+  /// holds up to buffers x buffer_frames of cues rendered from data the run no longer has, and an
+  /// alarm queued behind them would be heard that much later (docs/live_run.md, "No data within
+  /// 200 ms"). The restart that follows is not counted as an underrun.
+  std::int64_t discard_queued();
+  /// Frames dropped by discard_queued(), in total.
+  std::int64_t discarded_frames() const;
   /// The name OpenAL reports for the opened device.
   const std::string& device_name() const;
 

@@ -113,20 +113,33 @@ void LiveAudio::loop() {
                                 " (needs CAP_SYS_NICE or an rtprio limit)";
   }
   // Rendered on the wall clock: every 10 ms, what is due since the start (at most kChunk frames a
-  // step, and never more than the device can take without dropping); a change of the no-data
-  // state wakes the thread at once (issue 14: no data must be heard within 200 ms of the event).
+  // step, and never more than the device can take without dropping), kept kLeadFrames ahead of
+  // the clock when there is a device so that it does not run dry between steps.
+  // A change of the no-data state wakes the thread at once and is heard at once (issue 14: no data
+  // must be heard within 200 ms of the event): the device's queue -- up to 40 ms of cues rendered
+  // from data the run no longer has, and all of it after the render thread was starved -- is
+  // dropped, the backlog of frames not rendered while starved is forgotten, and the new state is
+  // rendered into the empty queue. The WAV file keeps every rendered frame.
+  const std::int64_t lead = device_ ? kLeadFrames : 0;
   const auto t0 = std::chrono::steady_clock::now();
   std::int64_t rendered = 0;
   while (running_.load()) {
+    bool changed = false;
     {
       std::unique_lock<std::mutex> lock(mutex_);
       wake_.wait_for(lock, std::chrono::milliseconds(10),
                      [this] { return changed_ || !running_.load(); });
+      changed = changed_;
       changed_ = false;
     }
     const double elapsed =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    std::int64_t due = static_cast<std::int64_t>(elapsed * renderer_.sample_rate_hz()) - rendered;
+    const auto now = static_cast<std::int64_t>(elapsed * renderer_.sample_rate_hz());
+    if (changed && device_) {
+      discarded_.fetch_add(device_->discard_queued());
+      rendered = std::max(rendered, now);
+    }
+    std::int64_t due = now + lead - rendered;
     while (due > 0) {
       std::size_t n = std::min<std::size_t>(kChunk, static_cast<std::size_t>(due));
       if (device_) n = std::min(n, device_->writable_frames());

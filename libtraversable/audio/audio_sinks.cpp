@@ -91,6 +91,7 @@ struct DeviceSink::Impl {
   bool started = false;
   std::int64_t dropped = 0;
   std::int64_t underruns = 0;
+  std::int64_t discarded = 0;
   std::string name;
 
   ~Impl() {
@@ -205,6 +206,35 @@ DeviceSink::~DeviceSink() = default;
 
 std::int64_t DeviceSink::dropped_frames() const { return impl_->dropped; }
 std::int64_t DeviceSink::underruns() const { return impl_->underruns; }
+std::int64_t DeviceSink::discarded_frames() const { return impl_->discarded; }
+
+std::size_t DeviceSink::queued_frames() const {
+  Impl& m = *impl_;
+  audio_detail::ContextScope scope(m.context);
+  m.reclaim();
+  const std::size_t buffers = m.all_buffers.size() - m.free_buffers.size();
+  ALint offset = 0;  // frames of the first queued buffer already played
+  if (buffers > 0) alGetSourcei(m.source, AL_SAMPLE_OFFSET, &offset);
+  const std::size_t queued = buffers * static_cast<std::size_t>(m.params.buffer_frames);
+  return queued - std::min(queued, static_cast<std::size_t>(std::max(offset, 0))) + m.staged;
+}
+
+std::int64_t DeviceSink::discard_queued() {
+  const auto frames = static_cast<std::int64_t>(queued_frames());
+  Impl& m = *impl_;
+  audio_detail::ContextScope scope(m.context);
+  // A stopped source has played all it holds: detaching its buffers (AL_BUFFER 0, allowed on a
+  // stopped source) hands every one back. started = false: the next submit starts playback
+  // without counting an underrun.
+  alSourceStop(m.source);
+  alSourcei(m.source, AL_BUFFER, 0);
+  m.free_buffers.assign(m.all_buffers.begin(),
+                        m.all_buffers.end());  // capacity reserved: no allocation
+  m.staged = 0;
+  m.started = false;
+  m.discarded += frames;
+  return frames;
+}
 const std::string& DeviceSink::device_name() const { return impl_->name; }
 
 void DeviceSink::do_write(const float* interleaved_stereo, std::size_t frames) {
