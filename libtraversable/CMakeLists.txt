@@ -59,6 +59,17 @@ set(TRAV_CORE_SOURCES
 )
 add_library(traversable ${TRAV_CORE_SOURCES})
 add_library(trav::traversable ALIAS traversable)
+if(TRAV_SANITIZE MATCHES "address" AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  # The simulator's ray caster is the input generator of most tests and casts ~10^8 rays per
+  # sanitizer run through small Eigen temporaries, which at -O1 all live on the stack. ASan's stack
+  # redzones around them made it 3.6x slower than the rest of ASan + UBSan (16.1 s -> 4.5 s of CPU
+  # for Simulator.EverySceneRendersWithTheCalibratedSizesAndTypes; it was ~85 % of the CPU of
+  # PipelineGround.EachMethodOnTheStereoScenes, 267 s). In this one file they are off: every heap
+  # and global load and store stays checked, and UBSan is unchanged; stack-buffer overflows and
+  # stack use-after-return in it are the checks given up (its stack arrays are fixed-size Eigen
+  # vectors indexed by loop constants).
+  set_source_files_properties(core/sim/sim_render.cpp PROPERTIES COMPILE_OPTIONS "--param;asan-stack=0")
+endif()
 
 include(GenerateExportHeader)
 generate_export_header(traversable

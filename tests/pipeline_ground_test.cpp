@@ -12,6 +12,7 @@
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
 
+#include "sanitizer_build.hpp"
 #include "traversable/evaluation.hpp"
 #include "traversable/pipeline.hpp"
 #include "traversable/simulator.hpp"
@@ -111,7 +112,7 @@ const SceneCase kCases[] = {
 // The figures docs/stages/vdisparity_ground.md ("In the pipeline") quotes: per scene, mode and
 // method, frames with ground, detection rate, pixel precision, far recall (ground without depth).
 TEST(PipelineGround, EachMethodOnTheStereoScenes) {
-  constexpr int kFrames = 15;
+  constexpr int kFrames = test::frames_for_build(15, 4);
   const GroundMethod methods[] = {GroundMethod::Ransac, GroundMethod::VDisparity,
                                   GroundMethod::CrossCheck};
   for (const SceneCase& c : kCases) {

@@ -41,6 +41,14 @@ inline constexpr bool kSanitizerBuild = false;
 inline constexpr const char* kSanitizerName = "none";
 #endif
 
+// Frames for a test that measures figures over a rendered sequence: all of them in a release build
+// (the figures the docs quote and the assertions hold to), the first `sanitizer_frames` in a
+// sanitizer build, which runs the same code on every frame at ~10x the cost and judges memory and
+// undefined behaviour, not the figures (the assertions still apply, to the shorter sequence).
+constexpr int frames_for_build(int release_frames, int sanitizer_frames) {
+  return kSanitizerBuild ? sanitizer_frames : release_frames;
+}
+
 }  // namespace trav::test
 
 // In a test body, after a live run and before its real-time assertions (see the top of this file).
