@@ -34,7 +34,9 @@
 /// Per bin: nearest body (any occupied body cell), nearest overhang (a run of
 /// head cells, not just behind a body cell of the same bin -- the top of a tall
 /// box seen from above is no overhang -- at least head_min_depth_m deep),
-/// nearest drop-off edge (the last ground before the fall). Objects:
+/// nearest drop-off edge (the last ground before the fall, below-ground points
+/// counted where their ray crosses the plane's level; an edge below the view is
+/// at most d1 away and comes nearer from where it was last seen). Objects:
 /// 8-connected components of the occupied cells (body and head separately),
 /// drop-offs as runs of adjacent bins with edges at similar distance. Tracking
 /// over frames (caller-owned State): stable ids by kind, bearing and distance
@@ -48,7 +50,10 @@
 /// plane is missing or whose encodable limits are unknown (stale IMU); else a
 /// bin without an obstacle is unknown unless at least min_coverage of the
 /// samples expected on the ground between d1 and d2 (or the drop-off) returned
-/// depth. Nothing outside the encodable space is ever reported free.
+/// depth. Nothing outside the encodable space is ever reported free. Fused
+/// depth: a stereo point where the depth sensor returned nothing around it is
+/// not counted within the sensor's range (the sensor would have seen it) and
+/// weighs less beyond it.
 ///
 /// The stage also writes a barrier mask for the SeededRegionGrower: samples
 /// whose ground position lies in a standing obstacle's cell, or beyond a
