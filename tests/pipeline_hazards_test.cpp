@@ -122,10 +122,10 @@ TEST(PipelineHazards, StairsDual) {
 // Issue 10's drop-off figure on the stairs (regression, gating): 0.575 before the fixes of
 // docs/stages/obstacles.md ("Drop-offs"), 0.860 with them (seed 7). The waste bin that leaves
 // through the right edge of the view no longer holds the outer bins unknown for 45 frames
-// (frames 12-30), the stair edge below the view is judged and comes nearer from where it was last
-// seen (frames 22-30), and the hatch's corners and sides are in their bins (below-ground points
-// where their rays cross the floor's level, edge hysteresis). 30 frames: the edge goes below the
-// view only after frame 22.
+// (frames 12-30), the floor hatch's near edge below the view is judged and comes nearer from where
+// it was last seen (frames 22-30), and the hatch's corners and sides are in their bins
+// (below-ground points where their rays cross the floor's level, edge hysteresis). 30 frames: the
+// edge goes below the view only after frame 22.
 TEST(PipelineHazards, StairsDropoffsStructure) {
   const ScanScore s = run_scene("hazard_stairs", "structure", 30, false);
   SCOPED_TRACE(s.to_json());

@@ -929,12 +929,12 @@ void Frame::judge_bin(int b) {
   // seen with no ground of the wearer's level before it (the edge is at or nearer than the lower
   // edge of the view) is judged too: the drop-off is reported at min(nearest fall, d1), the
   // farthest its edge can be; the stretch judged_free would check (d1 to the edge) is empty.
-  // Without this the bins of a stair edge just below the view were unknown in every frame the
-  // walker needs the warning most (hazard_stairs, frames 23-30: 58 drop-off bins).
+  // Without this the bins of an edge just below the view were unknown in every frame the walker
+  // needs the warning most (hazard_stairs, frames 23-30: the floor hatch's near edge, 58 bins).
   const bool known = body < kInf || edge_unseen || judged_free(b, drop, d1_b);
   // The edge's memory: seen, it is remembered; below the view, the walker has come nearer to it
-  // since (without odometry: at the assumed pace; hazard_stairs frames 27-30: the stair edge
-  // 1.1-1.2 m away was reported at d1, 1.36 m).
+  // since (without odometry: at the assumed pace; hazard_stairs frames 27-30: the hatch's near
+  // edge 1.1-1.2 m away was reported at d1, 1.36 m).
   const std::size_t ub = static_cast<std::size_t>(b);
   if (drop < kInf && !edge_unseen) {
     st.edge_seen_m[ub] = drop;
