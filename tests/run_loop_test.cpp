@@ -351,3 +351,63 @@ TEST(RunLoop, LiveScenarioSwitchesOnceAtTheDoor) {
   EXPECT_EQ(summary["scenario"]["switches"], 1);
   EXPECT_EQ(summary["scenario"]["env"], "outdoor");
 }
+
+// Issue 11 §6: the structured-light projector fails in the middle of a live run, across the
+// scenario switch of the walk out of the door (sim-live:office+school_road, projector off
+// 1.0-2.0 s, door at 1.5 s): every frame whose depth came without the projector has a status that
+// says so and every cue Unknown -- never a ground from the missing depth, never the last Ok
+// answer -- the selector switches at most once and never before the failure, and the run goes on
+// to its end.
+TEST(RunLoop, LiveProjectorFailureAcrossTheDoorIsUnknownNeverGround) {
+  TempDir dir("projector");
+  const trav::SourceRegistry reg = trav::SourceRegistry::core();
+  constexpr int kLoop = 90;  // 3 s at 30 fps: office 0-1.5 s, street 1.5-3 s
+  constexpr double kOff = 1.0, kOn = 2.0;
+  Live live{reg.open_live("sim-live:office+school_road?sun=1&loop=" + std::to_string(kLoop) +
+                          "&projector_off=1&projector_on=2")};
+  RunPipeline pipe(live.sensors.calibration, auto_preset(live.sensors.calibration));
+  RunLoop::Params lp = live_params(2.9);  // ends before the loop wraps back to the office
+  lp.outputs.dir = (dir / "out").string();
+  RunLoop loop(lp, pipe);
+  const RunLoop::Result res =
+      loop.run_live("sim-live:office+school_road", live.sensors.sync, live.factory());
+  ASSERT_TRUE(res.output_error.empty()) << res.output_error;
+  const auto recs = read_records(dir / "out" / "frames.jsonl");
+  ASSERT_GE(recs.size(), 40u);
+  const double start_s = trav::to_seconds(live.start);
+  int blind = 0, ok_before = 0, switches = 0;
+  double switched_s = -1, last_s = 0;
+  std::map<std::string, int> blind_status;
+  std::string prev;
+  for (const auto& r : recs) {
+    // The frame's capture time in the loop: its depth came without the projector in [kOff, kOn).
+    const double t = std::stod(r["stamp"].get<std::string>()) - start_s;
+    last_s = t;
+    const std::string status = r["status"];
+    const std::string env = r["scenario"]["env"];
+    if (!prev.empty() && env != prev) {
+      ++switches;
+      switched_s = t;
+    }
+    prev = env;
+    if (t < kOff - 0.05 && status == "ok") ++ok_before;
+    if (t < kOff + 0.01 || t >= kOn - 0.01) continue;
+    ++blind;
+    ++blind_status[status];
+    EXPECT_NE(status, "ok") << "frame at " << t << " s";
+    EXPECT_TRUE(r.contains("reason")) << "frame at " << t << " s: " << status;
+    for (const auto& c : r["cues"]) EXPECT_EQ(c["state"], "unknown") << "frame at " << t << " s";
+  }
+  std::printf("projector off %.1f-%.1f s: %d frames, statuses:", kOff, kOn, blind);
+  for (const auto& [k, n] : blind_status) std::printf(" %s %d", k.c_str(), n);
+  std::printf("; %d ok frames before; %d switch(es), at %.2f s; last frame %.2f s\n", ok_before,
+              switches, switched_s, last_s);
+  EXPECT_GE(blind, 10);     // the failure was seen (30 fps for 1 s, less what a busy core drops)
+  EXPECT_GE(ok_before, 5);  // and the ground was found before it
+  EXPECT_LE(switches, 1);
+  if (switches == 1) {
+    EXPECT_GE(switched_s, kOff);
+  }
+  EXPECT_GT(last_s, kOn + 0.5);  // the run went on past the failure
+  EXPECT_LT(last_s, kLoop / 30.0);
+}

@@ -2,8 +2,8 @@
 /// \file sim_live.hpp
 /// The simulator's live twin (docs/live_run.md): the simulator's frames as live sensors, paced in
 /// real time on the steady clock, with injectable faults (unplug/replug, IMU stall, a clump of late
-/// frames, or a seeded random schedule of them for the soak). It gives a SensorSet for
-/// trav::LiveRunner (live_run.hpp) or a trav::Driver.
+/// frames, a failing projector, or a seeded random schedule of them for the soak). It gives a
+/// SensorSet for trav::LiveRunner (live_run.hpp) or a trav::Driver.
 
 #include <cstdint>
 #include <memory>
@@ -34,6 +34,10 @@ struct SimLiveFault {
     /// The camera frames due in [at_s, at_s + frames periods) are held back, then delivered at
     /// once with their capture stamps (a clump after a USB hiccup).
     Burst,
+    /// The structured-light projector fails in [at_s, at_s + duration_s) (a broken emitter, or
+    /// sunlight drowning it): the depth stream goes on delivering frames in time, with no valid
+    /// depth in them (every pixel 0); colour and IMU are unaffected. Not drawn by random().
+    ProjectorOff,
   };
   Kind kind = Kind::CameraStall;
   double at_s = 0.0;        ///< s, >= 0
@@ -66,6 +70,10 @@ struct SimLiveFaults {
   /// ... this many of them, [0, 30], then all are delivered at once (a clump) with their original
   /// capture stamps, as after a USB hiccup.
   int late_burst_frames = 0;
+  /// s: the structured-light projector fails (SimLiveFault::Kind::ProjectorOff) ...
+  double projector_off_at_s = -1.0;
+  /// ... s, > projector_off_at_s: until here (negative: for good).
+  double projector_on_at_s = -1.0;
   /// Any number of faults, sorted by at_s (the soak, tests/live_soak_test.cpp). Not combined with
   /// the single faults above (validate_faults() refuses both at once).
   std::vector<SimLiveFault> schedule;

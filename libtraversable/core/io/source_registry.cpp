@@ -126,13 +126,14 @@ std::unique_ptr<FrameSetSource> open_rec(const SourceUri& u, const SourceRegistr
   return std::make_unique<RecordingSource>(u.target, ctx.calib, ctx.log);
 }
 
-// sim-live:NAME[?unplug=S&replug=S&gone=1&imu_stall=S&imu_resume=S&burst_at=S&burst_frames=N&loop=N]
+// sim-live:NAME[?unplug=S&replug=S&gone=1&imu_stall=S&imu_resume=S&burst_at=S&burst_frames=N&
+//               projector_off=S&projector_on=S&loop=N]
 SourceRegistry::LiveSensors open_sim_live(const SourceUri& u, const SourceRegistry::Context& ctx) {
   // Fault times are seconds into the run and counts are small: the bound keeps "replug=inf" (a run
   // that never ends and ignores --seconds) and int casts of 1e300 out.
   constexpr double kBound = 1e6;
   UriOptions opt(u, {"unplug", "replug", "gone", "imu_stall", "imu_resume", "burst_at",
-                     "burst_frames", "loop", "light", "sun"});
+                     "burst_frames", "projector_off", "projector_on", "loop", "light", "sun"});
   SimLiveRig::Params rp;
   rp.scene = u.target.empty() ? "office" : u.target;
   SimLiveFaults f;
@@ -144,6 +145,8 @@ SourceRegistry::LiveSensors open_sim_live(const SourceUri& u, const SourceRegist
   f.late_burst_at_s = opt.number("burst_at", f.late_burst_at_s, -kBound, kBound);
   f.late_burst_frames =
       static_cast<int>(opt.integer("burst_frames", f.late_burst_frames, -1'000'000, 1'000'000));
+  f.projector_off_at_s = opt.number("projector_off", f.projector_off_at_s, -kBound, kBound);
+  f.projector_on_at_s = opt.number("projector_on", f.projector_on_at_s, -kBound, kBound);
   rp.loop_frames = static_cast<int>(opt.integer("loop", rp.loop_frames, -1'000'000, 1'000'000));
   // The renderer's light and sunlight, as sim: (a dim scene; the structured light drowned).
   rp.sim.light = opt.number("light", rp.sim.light, 0.0, 1.0);
@@ -295,7 +298,7 @@ SourceRegistry SourceRegistry::core() {
   r.add_playback("rec", "rec:DIR", open_rec);
   r.add_live("sim-live",
              "sim-live:NAME[?unplug=S&replug=S&gone=0|1&imu_stall=S&imu_resume=S&burst_at=S&burst_"
-             "frames=N&loop=N&light=F&sun=F]",
+             "frames=N&projector_off=S&projector_on=S&loop=N&light=F&sun=F]",
              open_sim_live, [](const SourceUri& u) { return sim_hints(u, "office"); });
   return r;
 }

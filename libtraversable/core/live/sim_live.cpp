@@ -41,6 +41,8 @@ const char* to_string(SimLiveFault::Kind kind) {
       return "imu_stall";
     case SimLiveFault::Kind::Burst:
       return "burst";
+    case SimLiveFault::Kind::ProjectorOff:
+      return "projector_off";
   }
   return "?";
 }
@@ -68,6 +70,8 @@ SimLiveFaults SimLiveFaults::random(std::uint64_t seed, double seconds, double f
       case SimLiveFault::Kind::Burst:
         q.frames = 2 + static_cast<int>(rng.below(11));
         break;
+      case SimLiveFault::Kind::ProjectorOff:  // not drawn: rng.below(4) covers the four above
+        break;
     }
     // A burst lasts frames / fps; 1 s bounds it for any rate >= 12 fps.
     const double end = q.kind == SimLiveFault::Kind::Burst ? t + 1.0 : t + q.duration_s;
@@ -83,6 +87,7 @@ struct SimLiveRig::Clip {
   double fps = 30.0;
   Timestamp period = 0;               // ns, camera
   std::vector<cv::Mat> color, depth;  // loop_frames each
+  cv::Mat no_depth;                   // what the depth stream gives while the projector is off
   std::vector<ImuSample> imu;         // stamps are offsets in (0, loop] from the loop's start
   Timestamp loop = 0;                 // ns, loop_frames * period
 };
@@ -189,7 +194,9 @@ class SimLiveImage final : public ImageStreamSource {
       sleep_until_ns(release);
       const std::size_t i = static_cast<std::size_t>(next_ % clip_->color.size());
       // Read-only headers of the loop: SensorSync copies the pixels into its ring on push.
-      out.image = kind_ == StreamKind::Color ? clip_->color[i] : clip_->depth[i];
+      out.image = kind_ == StreamKind::Color ? clip_->color[i]
+                  : projector_off(due_s)     ? clip_->no_depth
+                                             : clip_->depth[i];
       out.right = cv::Mat();
       out.stamp = due;
       out.stamp_str.clear();
@@ -200,6 +207,17 @@ class SimLiveImage final : public ImageStreamSource {
   }
 
  private:
+  bool projector_off(double due_s) const {
+    const SimLiveFaults& f = faults_;
+    if (in_window(due_s, f.projector_off_at_s, f.projector_on_at_s)) return true;
+    for (std::size_t k = fault_from_; k < f.schedule.size(); ++k) {
+      const SimLiveFault& q = f.schedule[k];
+      if (q.at_s > due_s) break;
+      if (q.kind == SimLiveFault::Kind::ProjectorOff && due_s < q.at_s + q.duration_s) return true;
+    }
+    return false;
+  }
+
   std::shared_ptr<const ClipT> clip_;
   StreamKind kind_;
   Timestamp start_;
@@ -325,14 +343,20 @@ std::vector<std::string> SimLiveRig::validate_faults(const SimLiveFaults& f) {
     p.push_back(violation("SimLiveFaults::imu_resume_at_s", f.imu_resume_at_s,
                           "> imu_stall_at_s (a stall first)"));
   }
+  if (f.projector_on_at_s >= 0.0 &&
+      !(f.projector_off_at_s >= 0.0 && f.projector_on_at_s > f.projector_off_at_s)) {
+    p.push_back(violation("SimLiveFaults::projector_on_at_s", f.projector_on_at_s,
+                          "> projector_off_at_s (a failure first)"));
+  }
   if (f.late_burst_frames < 0 || f.late_burst_frames > 30) {
     p.push_back(violation("SimLiveFaults::late_burst_frames", f.late_burst_frames, "in [0, 30]"));
   }
-  if (!f.schedule.empty() && (f.unplug_at_s >= 0.0 || f.imu_stall_at_s >= 0.0 ||
-                              (f.late_burst_at_s >= 0.0 && f.late_burst_frames > 0))) {
+  if (!f.schedule.empty() &&
+      (f.unplug_at_s >= 0.0 || f.imu_stall_at_s >= 0.0 || f.projector_off_at_s >= 0.0 ||
+       (f.late_burst_at_s >= 0.0 && f.late_burst_frames > 0))) {
     p.push_back(
         "SimLiveFaults::schedule: not together with the single faults (unplug_at_s, "
-        "imu_stall_at_s, late_burst_at_s)");
+        "imu_stall_at_s, late_burst_at_s, projector_off_at_s)");
   }
   for (std::size_t i = 0; i < f.schedule.size(); ++i) {
     const SimLiveFault& q = f.schedule[i];
@@ -403,6 +427,7 @@ SimLiveRig::SimLiveRig(Params params) : params_(std::move(params)) {
     }
   }
   if (clip->imu.empty()) throw InputError("SimLiveRig: the simulator gave no IMU samples");
+  clip->no_depth = cv::Mat::zeros(clip->depth.front().size(), clip->depth.front().type());
   clip_ = std::move(clip);
 }
 
