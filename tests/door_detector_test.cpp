@@ -1,7 +1,8 @@
 // DoorDetector: ray-cast walls with doors (open, ajar, closed) and distractors (window, niche,
-// corridor corner, gap beside a pillar, wide passage, cabinet) seen by a camera 1.5 m high looking
-// nearly level (tests/door_scene.hpp), with the depth sensor's noise. Known doors in, the `doors`
-// list out: bearing, distance, clear width, height, state.
+// corridor corner, gap beside a pillar, wide passage, cabinet, wardrobe, poster, lift) seen in
+// depth and colour by a camera 1.5 m high looking nearly level (tests/door_scene.hpp), with the
+// depth sensor's and the colour camera's noise. Known doors in, the `doors` list out: bearing,
+// distance, clear width, height, state.
 #include "traversable/door_detector.hpp"
 
 #include <gtest/gtest.h>
@@ -36,17 +37,26 @@ struct Runner {
   DoorDetector::State state;
   DoorDetector::Result doors;
   Plane ground;
-  // Runs `frames` noisy frames of the view (seeds seed, seed + 1, ...) and returns the last result.
-  const DoorDetector::Result& run(const DoorView& v, unsigned seed, int frames = 3) {
+  cv::Mat color;
+  // Runs `frames` noisy frames of the view (seeds seed, seed + 1, ...; one ray cast) with the
+  // colour image (or without: low light) and returns the last result.
+  const DoorDetector::Result& run(const DoorView& v, unsigned seed, int frames = 2,
+                                  bool with_color = true) {
     state.reset();
+    const test::RectCast cast = test::cast_rects(v.rects, test::kDoorPitchDeg);
     for (int f = 0; f < frames; ++f) {
-      const cv::Mat cloud = test::render_rects(v.rects, seed + static_cast<unsigned>(f), 1.f,
-                                               nullptr, test::kDoorPitchDeg);
-      seg({cloud, nullptr, &ground, test::kSceneCameraHeight}, sws, planes);
-      det({cloud, planes, seg.params().sample_step, &ground, test::kSceneCameraHeight}, dws, state,
-          doors);
+      const cv::Mat cloud =
+          test::shade_cast(cast, v.rects, seed + static_cast<unsigned>(f), 1.f, nullptr, &color);
+      step(cloud, with_color);
     }
     return doors;
+  }
+  void step(const cv::Mat& cloud, bool with_color = true) {
+    seg({cloud, nullptr, &ground, test::kSceneCameraHeight}, sws, planes);
+    DoorDetector::Input in{cloud, planes, seg.params().sample_step, &ground,
+                           test::kSceneCameraHeight};
+    if (with_color) in.color = &color;
+    det(in, dws, state, doors);
   }
 };
 
@@ -77,17 +87,63 @@ TEST(DoorDetector, AjarDoorOnATurnedWall) {
   EXPECT_NEAR(d.distance_m, 3.5f, 0.2f);
 }
 
+// A closed door: a wood leaf 1 cm behind the wall's face, 8 mm gaps, a handle; in depth it is
+// the wall, in colour its jambs, lintel gap and leaf.
+TEST(DoorDetector, ClosedDoorFromColour) {
+  Runner r;
+  test::DoorLook look;
+  const DoorView v = door_view(Opening::Closed, 3.f, -5.f, 15.f, 0.85f, 2.05f, 50.f, look);
+  ASSERT_TRUE(test::fully_in_view(v.doors[0]));
+  const auto& res = r.run(v, 11);
+  ASSERT_EQ(res.doors.size(), 1u);
+  const Door& d = res.doors[0];
+  EXPECT_EQ(d.state, DoorState::Closed);
+  EXPECT_NEAR(d.width_m, 0.85f, 0.05f);
+  EXPECT_NEAR(d.height_m, 2.05f, 0.08f);
+  EXPECT_NEAR(d.distance_m, v.doors[0].distance_m(), 0.1f);
+  EXPECT_NEAR(d.bearing_deg, v.doors[0].bearing_deg(), 1.5f);
+  // Without colour (low light) the same leaf is wall: no door, and no guess.
+  EXPECT_TRUE(r.run(v, 11, 2, false).candidates.empty());
+}
+
+// A leaf in the wall's own shade, 15 % darker, with 6 mm gaps and the handle on the left.
+TEST(DoorDetector, ClosedDoorInTheWallsShade) {
+  Runner r;
+  test::DoorLook look;
+  look.palette = 3 * 3 + 1;  // beige wall, leaf 15 % darker
+  look.gap_m = 0.006f;
+  look.handle_right = false;
+  const DoorView v = door_view(Opening::Closed, 3.2f, 6.f, -25.f, 1.0f, 2.1f, 50.f, look);
+  ASSERT_TRUE(test::fully_in_view(v.doors[0]));
+  const auto& res = r.run(v, 12);
+  ASSERT_EQ(res.doors.size(), 1u);
+  EXPECT_EQ(res.doors[0].state, DoorState::Closed);
+  EXPECT_NEAR(res.doors[0].width_m, 1.0f, 0.05f);
+  EXPECT_NEAR(res.doors[0].height_m, 2.1f, 0.08f);
+}
+
 TEST(DoorDetector, DistractorsAreNoDoors) {
   Runner r;
-  for (const Opening k : {Opening::Window, Opening::Niche, Opening::Corner, Opening::PillarGap,
-                          Opening::Passage, Opening::Cabinet}) {
+  for (const Opening k :
+       {Opening::Window, Opening::Niche, Opening::Corner, Opening::PillarGap, Opening::Passage,
+        Opening::Cabinet, Opening::Wardrobe, Opening::Poster, Opening::Lift}) {
     for (const float yaw : {0.f, 25.f}) {
-      const float w = k == Opening::Passage ? 2.0f : 0.9f;
+      const float w = k == Opening::Passage ? 2.0f : k == Opening::Wardrobe ? 1.3f : 0.9f;
       const auto& res = r.run(door_view(k, 3.5f, 0.f, yaw, w), 3);
-      EXPECT_TRUE(res.doors.empty()) << "distractor " << static_cast<int>(k) << " yaw " << yaw;
-      EXPECT_TRUE(res.candidates.empty()) << "distractor " << static_cast<int>(k) << " yaw " << yaw;
+      EXPECT_TRUE(res.doors.empty()) << "distractor " << test::name_of(k) << " yaw " << yaw;
+      EXPECT_TRUE(res.candidates.empty()) << "distractor " << test::name_of(k) << " yaw " << yaw;
     }
   }
+}
+
+// A niche only 0.1 m deep is within the through margin at 3.5 m (depth calls it wall) and has a
+// door's lines in colour: the leaf's mean offset behind the wall tells it from a closed door.
+TEST(DoorDetector, ShallowNicheIsNoClosedDoor) {
+  Runner r;
+  test::DoorLook look;
+  look.niche_depth_m = 0.1f;
+  const auto& res = r.run(door_view(Opening::Niche, 3.5f, 0.f, 10.f, 0.9f, 2.05f, 50.f, look), 5);
+  EXPECT_TRUE(res.candidates.empty());
 }
 
 TEST(DoorDetector, ConfirmedOnlyAfterConsecutiveFramesAndHeld) {
@@ -118,108 +174,160 @@ TEST(DoorDetector, BadInputAndConfigAreNamed) {
   PlaneSegmenter::Result wrong;
   wrong.labels.create(10, 10, CV_8UC1);
   EXPECT_THROW(r.det({cloud, wrong, 4, nullptr, 1.5f}, r.dws, r.state, r.doors), InputError);
+  // A colour image that is not registered to the cloud (another size) or not 8-bit BGR.
+  r.seg({cloud, nullptr, &r.ground, 1.5f}, r.sws, r.planes);
+  const cv::Mat small(240, 320, CV_8UC3, cv::Scalar::all(0));
+  const cv::Mat grey(480, 640, CV_8UC1, cv::Scalar::all(0));
+  DoorDetector::Input in{cloud, r.planes, 4, nullptr, 1.5f};
+  in.color = &small;
+  try {
+    r.det(in, r.dws, r.state, r.doors);
+    ADD_FAILURE() << "a 320x240 colour image for a 640x480 cloud was accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("colour image (320x240"), std::string::npos) << e.what();
+  }
+  in.color = &grey;
+  EXPECT_THROW(r.det(in, r.dws, r.state, r.doors), InputError);
   DoorDetector::Params p;
   p.max_width_m = 0.5f;
   p.confirm_frames = 0;
+  p.edge_threshold = 0;
   const auto problems = p.validate();
-  ASSERT_EQ(problems.size(), 2u);
+  ASSERT_EQ(problems.size(), 3u);
+  EXPECT_NE(problems[2].find("edge_threshold = 0"), std::string::npos) << problems[2];
   EXPECT_NE(problems[0].find("DoorDetector::Params::max_width_m = 0.5"), std::string::npos);
   EXPECT_THROW(DoorDetector{p}, ConfigError);
 }
 
+// Steady state with the colour pass: a closed door (colour cells, jamb lines, a candidate every
+// frame) and, in the same frames, depth's bins.
 TEST(DoorDetector, SteadyStateAllocatesNothing) {
   Runner r;
-  const DoorView v = door_view(Opening::Ajar, 3.5f, 0.f, 0.f, 0.9f);
-  const cv::Mat a = test::render_rects(v.rects, 7, 1.f, nullptr, test::kDoorPitchDeg);
-  const cv::Mat b = test::render_rects(v.rects, 8, 1.f, nullptr, test::kDoorPitchDeg);
-  for (int k = 0; k < 3; ++k) {
-    r.seg({k % 2 ? a : b, nullptr, &r.ground, 1.5f}, r.sws, r.planes);
-    r.det({k % 2 ? a : b, r.planes, 4, &r.ground, 1.5f}, r.dws, r.state, r.doors);
-  }
+  const DoorView v = door_view(Opening::Closed, 3.5f, 0.f, 10.f, 0.9f);
+  const test::RectCast cast = test::cast_rects(v.rects, test::kDoorPitchDeg);
+  cv::Mat ca, cb;
+  const cv::Mat a = test::shade_cast(cast, v.rects, 7, 1.f, nullptr, &ca);
+  const cv::Mat b = test::shade_cast(cast, v.rects, 8, 1.f, nullptr, &cb);
+  const auto run = [&](int k) {
+    r.color = k % 2 ? ca : cb;  // shares the buffer: no copy
+    r.step(k % 2 ? a : b);
+  };
+  for (int k = 0; k < 3; ++k) run(k);
   test::CountAllocations count;
-  for (int k = 0; k < 6; ++k) {
-    r.seg({k % 2 ? a : b, nullptr, &r.ground, 1.5f}, r.sws, r.planes);
-    r.det({k % 2 ? a : b, r.planes, 4, &r.ground, 1.5f}, r.dws, r.state, r.doors);
-  }
+  for (int k = 0; k < 6; ++k) run(k);
   EXPECT_EQ(count.count(), 0);
-  EXPECT_EQ(r.doors.doors.size(), 1u);
+  ASSERT_EQ(r.doors.doors.size(), 1u);
+  EXPECT_EQ(r.doors.doors[0].state, DoorState::Closed);
 }
 
-// The issue's figures over many views: doors 0.6-1.3 m wide, open or ajar, seen from 2-6 m at
-// bearings within +-15 deg and walls turned by up to +-40 deg, plus every distractor; 3 frames per
-// view. Precision >= 0.95 and recall >= 0.85 for doors within 5 m whose opening is fully in view,
-// median width error <= 0.08 m. Closed doors are scored apart (depth cannot see a flush leaf).
+// The issue's figures over many views: doors 0.6-1.3 m wide, open, ajar (30-70 deg) or closed
+// (gaps 5-10 mm, four leaf colours), seen from 2-6 m at bearings within +-15 deg and walls
+// turned by up to +-40 deg, and as many views of each distractor; 2 frames per view (a door is
+// confirmed on its second). Precision >= 0.95 and recall >= 0.85 for doors within 5 m whose
+// opening is fully in view, closed doors included, median width error <= 0.08 m. Figures per
+// state and per distractor are printed (docs/stages/doors.md has them).
 TEST(DoorDetectorSim, MeetsTheIssueTargets) {
   Runner r;
-  int tp = 0, fp = 0, fn = 0, closed_found = 0, closed_n = 0, state_ok = 0;
+  constexpr int kKinds = 12;
+  const Opening kinds[kKinds] = {Opening::Open,      Opening::Ajar,    Opening::Closed,
+                                 Opening::Window,    Opening::Niche,   Opening::Corner,
+                                 Opening::PillarGap, Opening::Passage, Opening::Cabinet,
+                                 Opening::Wardrobe,  Opening::Poster,  Opening::Lift};
+  // Per kind: views, scored doors, found (scored), state right, views with a false door.
+  int views[kKinds] = {}, scored_n[kKinds] = {}, found[kKinds] = {}, state_ok[kKinds] = {},
+      false_views[kKinds] = {};
+  int tp = 0, fp = 0, fn = 0;
   std::vector<float> werr;
-  const Opening kinds[] = {Opening::Open,      Opening::Ajar,    Opening::Open,   Opening::Ajar,
-                           Opening::Closed,    Opening::Window,  Opening::Niche,  Opening::Corner,
-                           Opening::PillarGap, Opening::Passage, Opening::Cabinet};
-  // Three seeds of views (2026 was looked at while writing the stage; 7 and 99 were not).
+  // Three seeds of views (2026 was looked at while writing the stage; 7 and 99 were not); closed
+  // doors twice as often as the other kinds.
   cv::RNG rng(2026);
-  for (int view = 0; view < 165; ++view) {
-    if (view == 55) rng = cv::RNG(7);
-    if (view == 110) rng = cv::RNG(99);
-    const Opening k = kinds[view % 11];
+  constexpr int kViews = 3 * 64;
+  for (int view = 0; view < kViews; ++view) {
+    if (view == kViews / 3) rng = cv::RNG(7);
+    if (view == 2 * kViews / 3) rng = cv::RNG(99);
+    const int slot = view % 16;
+    const int ki = slot >= 12 ? (slot == 15 ? 2 : slot - 12) : slot;
+    const Opening k = kinds[ki];
     const float dist = static_cast<float>(rng.uniform(2.0, 6.0));
     const float bearing = static_cast<float>(rng.uniform(-15.0, 15.0));
     const float yaw = static_cast<float>(rng.uniform(-40.0, 40.0));
-    const float width = k == Opening::Passage ? static_cast<float>(rng.uniform(1.6, 2.4))
-                                              : static_cast<float>(rng.uniform(0.6, 1.3));
+    float width = static_cast<float>(rng.uniform(0.6, 1.3));
+    if (k == Opening::Passage) width = static_cast<float>(rng.uniform(1.6, 2.4));
+    if (k == Opening::Wardrobe) width = static_cast<float>(rng.uniform(1.0, 1.6));
+    if (k == Opening::Lift) width = static_cast<float>(rng.uniform(0.8, 1.1));
+    const float height = static_cast<float>(rng.uniform(1.95, 2.2));
     const float ajar = static_cast<float>(rng.uniform(30.0, 70.0));
-    const DoorView v = door_view(k, dist, bearing, yaw, width, 2.05f, ajar);
+    test::DoorLook look;
+    look.palette = rng.uniform(0, 12);
+    look.gap_m = static_cast<float>(rng.uniform(0.005, 0.010));
+    look.niche_depth_m = static_cast<float>(rng.uniform(0.1, 0.4));
+    look.handle_right = rng.uniform(0, 2) == 1;
+    const DoorView v = door_view(k, dist, bearing, yaw, width, height, ajar, look);
     const auto& res = r.run(v, 100u + 3u * static_cast<unsigned>(view));
+    ++views[ki];
     std::vector<bool> used(res.doors.size(), false);
+    const auto near = [](const Door& d, const test::DoorTruth& t) {
+      return std::abs(d.bearing_deg - t.bearing_deg()) < 5.f &&
+             std::abs(d.distance_m - t.distance_m()) < 0.4f;
+    };
     for (const auto& t : v.doors) {
       const bool scored = t.distance_m() <= 5.f && test::fully_in_view(t);
       int hit = -1;
       for (std::size_t i = 0; i < res.doors.size(); ++i)
-        if (!used[i] && std::abs(res.doors[i].bearing_deg - t.bearing_deg()) < 5.f &&
-            std::abs(res.doors[i].distance_m - t.distance_m()) < 0.4f)
-          hit = static_cast<int>(i);
+        if (!used[i] && near(res.doors[i], t)) hit = static_cast<int>(i);
       if (hit >= 0) used[static_cast<std::size_t>(hit)] = true;
-      if (t.state == DoorState::Closed) {
-        if (scored) {
-          ++closed_n;
-          closed_found += hit >= 0;
-        }
-        continue;
-      }
       if (!scored) continue;
+      ++scored_n[ki];
       if (hit < 0) {
         ++fn;
         continue;
       }
       ++tp;
-      werr.push_back(std::abs(res.doors[static_cast<std::size_t>(hit)].width_m - t.width_m));
-      state_ok += res.doors[static_cast<std::size_t>(hit)].state == t.state;
+      ++found[ki];
+      const Door& d = res.doors[static_cast<std::size_t>(hit)];
+      werr.push_back(std::abs(d.width_m - t.width_m));
+      state_ok[ki] += d.state == t.state;
     }
+    bool false_door = false;
     for (std::size_t i = 0; i < res.doors.size(); ++i) {
       if (used[i]) continue;
       // A report of an unscored real door (beyond 5 m or cut by the image) is neither.
       bool real = false;
-      for (const auto& t : v.doors)
-        real |= std::abs(res.doors[i].bearing_deg - t.bearing_deg()) < 5.f &&
-                std::abs(res.doors[i].distance_m - t.distance_m()) < 0.4f;
-      if (!real) ++fp;
+      for (const auto& t : v.doors) real |= near(res.doors[i], t);
+      if (!real) {
+        ++fp;
+        false_door = true;
+        std::cout << "  false door on " << test::name_of(k) << " (" << dist << " m, " << bearing
+                  << " deg, wall " << yaw << " deg, " << width << " m, palette " << look.palette
+                  << "): " << to_string(res.doors[i].state) << " at " << res.doors[i].bearing_deg
+                  << " deg " << res.doors[i].distance_m << " m, " << res.doors[i].width_m
+                  << " m wide\n";
+      }
     }
+    false_views[ki] += false_door;
   }
   std::sort(werr.begin(), werr.end());
   const float precision = tp + fp ? static_cast<float>(tp) / static_cast<float>(tp + fp) : 0.f;
   const float recall = tp + fn ? static_cast<float>(tp) / static_cast<float>(tp + fn) : 0.f;
   const float med = werr.empty() ? 1e9f : werr[werr.size() / 2];
   std::cout << "doors sim: tp " << tp << " fp " << fp << " fn " << fn << " precision " << precision
-            << " recall " << recall << " median width error " << med << " m, state correct "
-            << state_ok << "/" << tp << ", closed found " << closed_found << "/" << closed_n
-            << "\n";
+            << " recall " << recall << " median width error " << med << " m\n";
+  for (int ki = 0; ki < kKinds; ++ki)
+    std::cout << "  " << test::name_of(kinds[ki]) << ": views " << views[ki] << ", scored "
+              << scored_n[ki] << ", found " << found[ki] << ", state right " << state_ok[ki]
+              << ", views with a false door " << false_views[ki] << "\n";
   RecordProperty("precision", std::to_string(precision));
   RecordProperty("recall", std::to_string(recall));
   RecordProperty("median_width_error_m", std::to_string(med));
-  EXPECT_GE(tp + fn, 20);
+  EXPECT_GE(tp + fn, 40);
+  EXPECT_GE(scored_n[2], 15) << "closed doors scored";
   EXPECT_GE(precision, 0.95f);
   EXPECT_GE(recall, 0.85f);
   EXPECT_LE(med, 0.08f);
+  const float closed_recall =
+      scored_n[2] ? static_cast<float>(found[2]) / static_cast<float>(scored_n[2]) : 0.f;
+  EXPECT_GE(closed_recall, 0.85f);
+  EXPECT_GE(state_ok[2], found[2] - 1) << "closed doors reported in another state";
 }
 
 }  // namespace

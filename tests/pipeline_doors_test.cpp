@@ -1,9 +1,10 @@
 // The doors stage inside the Pipeline (params.detect_doors): it runs on Ok frames only, reports
 // nothing on frames it did not judge, is off by default, and its params.yaml section round-trips
 // (steady-state allocation with it on: allocation_test's PipelineSteadyStateDoors).
-// sim:corridor's doors are closed leaves 2 cm proud of the walls: depth alone does not tell them
-// from the wall (DoorDetector reports open and ajar doors only), so the corridor -- walls,
-// skirting, a pillar, a bin -- must give no door at all.
+// sim:corridor's doors are closed leaves 2 cm proud of the side walls; the colour model needs the
+// lintel line and wall above it, which the walk (camera pitched 12-20 deg down, 1.45 m high) never
+// has in view within 5 m, so the corridor -- walls, skirting, a pillar, a bin -- must give no door
+// at all. The colour path runs on every Ok frame (the frame's colour image is passed).
 #include <gtest/gtest.h>
 
 #include <cstdio>

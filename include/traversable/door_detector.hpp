@@ -17,9 +17,26 @@
 /// State from what is seen through the opening: **ajar** when a vertical plane at 15..80 deg to the
 /// wall fills at least `leaf_fraction` of the opening (a leaf turned on its hinge), **open** when
 /// the median depth beyond the wall plane is at least `min_open_depth_m`; a shallower recess is a
-/// niche or an open cabinet, not a door. A **closed** door (a leaf flush with the wall, a few cm
-/// recessed at most) is not told from the wall by depth at the sensor's noise (0.03 m at 3 m) and
-/// needs the colour image's lines: this stage does not report closed doors.
+/// niche or an open cabinet, not a door.
+///
+/// **Closed** doors (a leaf within `closed_max_offset_m` of the wall plane, which depth alone does
+/// not tell from the wall at the sensor's noise) come from the depth-registered colour image when
+/// one is given (`Input::color`): every pixel of every `color_row_step`-th row that lies on a wall
+/// (within the through margin of its plane) is placed on the wall by its viewing ray -- exact,
+/// since depth noise is along the ray -- into cells of 0.02 m along the axis x 0.05 m of height,
+/// which count the pixels with a colour edge across the wall's vertical (a jamb, the leaf's side
+/// gap) and along it (the lintel gap). A closed door is a pair of neighbouring *jamb lines* (an
+/// edge in at least `jamb_line_fraction` of the cells from 0.1 m to 1.85 m and in half of those
+/// below 0.45 m: it stands on the floor), min_width_m..max_width_m apart, with no jamb line between
+/// them (two leaves: a wardrobe, a lift's centre-opening doors) and the same wall colour beside
+/// both (within `max_wall_colour_step` in every channel: beyond the middle line of two leaves is
+/// the other leaf) and a colour step of at least `min_leaf_colour_step` across each jamb (wall to
+/// leaf; none across two like leaves' middle line), a *lintel line* (an edge in half
+/// of the cells across at one height in min_height_m..max_height_m), wall seen above that line
+/// and beside both jambs (a wardrobe up to the ceiling, a corridor corner or a cabinet's front
+/// have none), and the leaf between them seen on the wall plane at a mean offset of at most
+/// `closed_max_offset_m` (a niche is deeper) with no depth through it (an opening is depth's).
+/// Without colour (low light) the depth model above still runs.
 ///
 /// Distances and bearings follow hazards.hpp: bearing atan2(x, y) of the opening's centre on the
 /// wall plane at half its height, distance horizontal from the point below the camera.
@@ -59,7 +76,8 @@ class TRAV_EXPORT DoorDetector {
  public:
   static constexpr int kMaxBins = 512;  ///< axis bins per wall (20 m at 0.04 m)
   static constexpr int kMaxDoors = 16;
-  static constexpr int kHistory = 5;  ///< detections a track keeps for its medians
+  static constexpr int kHistory = 5;        ///< detections a track keeps for its medians
+  static constexpr int kMaxColorWalls = 6;  ///< walls examined in colour per frame (largest first)
 
   struct Params {
     float min_width_m = 0.6f;        ///< m, > 0: narrowest clear width of a door
@@ -79,6 +97,16 @@ class TRAV_EXPORT DoorDetector {
     int hold_frames = 3;            ///< 0..30: frames a door is kept without a detection
     float track_gate_deg = 6.f;     ///< deg, > 0
     float track_gate_m = 0.5f;      ///< m, > 0
+    // Closed doors from the colour image (Input::color).
+    int color_row_step = 4;             ///< px, 1..8: every this-many-th row is examined
+    int edge_threshold = 24;            ///< 1..255: colour edge when a channel steps this much
+    float jamb_line_fraction = 0.7f;    ///< (0, 1]: a jamb line has an edge in this many cells
+    float closed_max_offset_m = 0.05f;  ///< m, > 0: the leaf's mean offset from the wall plane
+    float max_wall_colour_step = 40.f;  ///< > 0: the walls beside both jambs differ less
+    /// m, > 0: closed doors farther than this are not reported: a 1 cm gap (a lift's middle line)
+    /// is one pixel there, and a lift's two leaves become one
+    float closed_max_range_m = 5.f;
+    float min_leaf_colour_step = 12.f;  ///< >= 0: the colour steps this much across a jamb
 
     /// Lists every violated rule (empty when valid).
     std::vector<std::string> validate() const;
@@ -90,6 +118,8 @@ class TRAV_EXPORT DoorDetector {
     int sample_step = 4;                   ///< the PlaneSegmenter's sample_step
     const Plane* ground = nullptr;         ///< ground plane, nullptr: world z = 0
     float camera_height_m = 1.5f;          ///< camera centre (0, 0, h)
+    /// CV_8UC3 colour image registered to the cloud (same size), or nullptr: no closed doors
+    const cv::Mat* color = nullptr;
   };
 
   /// Scratch buffers, reused across frames: give each thread its own. Their layout is private

@@ -200,7 +200,7 @@ class TRAV_EXPORT Pipeline {
  private:
   void fail(Status status, std::string reason);
   void detect_obstacles(const FrameSet& frame, Status status);
-  void detect_doors();
+  void detect_doors(const FrameSet& frame);
   // The named steps of process(); each returns false when it failed the frame.
   void begin_frame(const FrameSet& frame);
   bool check_inputs(const FrameSet& frame);

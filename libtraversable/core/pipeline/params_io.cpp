@@ -212,6 +212,8 @@ Section doors_section(Pipeline::Params& p) {
            {"max_height_m", T::Float, &p.doors.max_height_m},
            {"max_sill_m", T::Float, &p.doors.max_sill_m},
            {"min_open_depth_m", T::Float, &p.doors.min_open_depth_m},
+           {"edge_threshold", T::Int, &p.doors.edge_threshold},
+           {"closed_max_range_m", T::Float, &p.doors.closed_max_range_m},
            {"confirm_frames", T::Int, &p.doors.confirm_frames},
            {"hold_frames", T::Int, &p.doors.hold_frames}}};
 }

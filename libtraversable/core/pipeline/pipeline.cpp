@@ -254,14 +254,17 @@ void Pipeline::detect_obstacles(const FrameSet& frame, Status status) {
   r.ms.obstacles += ms_since(t0);
 }
 
-void Pipeline::detect_doors() {
+void Pipeline::detect_doors(const FrameSet& frame) {
   FrameResult& r = result_;
   const auto t0 = Clock::now();
   const float h = static_cast<float>(calib_.camera_height);
   planes_({world_.cloud, enhancer_ ? &enhanced_.source : nullptr, &r.plane, h}, planes_ws_,
           planes_res_);
-  doors_({world_.cloud, planes_res_, params_.planes.sample_step, &r.plane, h}, doors_ws_,
-         doors_state_, doors_res_);
+  // The colour image is registered to the cloud (check_inputs: same size as the depth): closed
+  // doors come from its lines.
+  DoorDetector::Input din{world_.cloud, planes_res_, params_.planes.sample_step, &r.plane, h};
+  din.color = &frame.color;
+  doors_(din, doors_ws_, doors_state_, doors_res_);
   r.doors.clear();
   r.doors.insert(r.doors.end(), doors_res_.doors.begin(), doors_res_.doors.end());
   r.doors_checked = true;
@@ -589,7 +592,7 @@ void Pipeline::grow_ground(const FrameSet& frame) {
   // Obstacles, overhangs and drop-offs on all the depth (filled pixels are never an obstacle by
   // themselves; the detector reads the source map).
   detect_obstacles(frame, Status::Ok);
-  if (params_.detect_doors) detect_doors();
+  if (params_.detect_doors) detect_doors(frame);
 
   // The grower, like RANSAC, sees measured depth only (sensor or stereo): a filled pixel is an
   // interpolation and must neither confirm ground (loose colour threshold) nor act as a height

@@ -3,6 +3,8 @@
 //   bin_wall       -- the samples seen on or through the wall, binned along its axis;
 //   find_openings  -- runs of "through" bins with a jamb of wall on each side (measure_opening
 //                     checks one run's width, sill, lintel and state and makes the candidate);
+//   find_closed    -- with a colour image: jamb and lintel lines on the wall (the cells filled
+//                     by color_pass, once per frame before the walls) around a leaf on the plane;
 // then, once per frame:
 //   track_doors    -- match the candidates to the tracks within the gates, age the rest;
 //   report_doors   -- the confirmed tracks, with median width and height, nearest first.
@@ -10,7 +12,9 @@
 
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 #include <memory>
 #include <string>
@@ -39,6 +43,11 @@ namespace {
 constexpr float kInf = std::numeric_limits<float>::infinity();
 constexpr float kDeg = 57.29577951308232f;
 constexpr float kBinM = 0.04f;
+constexpr float kFineM = 0.02f;   // colour cells along the wall's axis
+constexpr float kCellHM = 0.05f;  // colour cells' height
+constexpr int kHCells = 56;       // 0..2.8 m
+constexpr int kMaxFine = 1000;    // 20 m of wall
+constexpr int kMaxJambs = 64;
 
 enum class BinKind { Empty, Wall, Through };
 
@@ -86,6 +95,14 @@ std::vector<std::string> DoorDetector::Params::validate() const {
   check(pr, p.hold_frames >= 0 && p.hold_frames <= 30, "hold_frames", p.hold_frames, "in [0, 30]");
   check(pr, p.track_gate_deg > 0.f, "track_gate_deg", p.track_gate_deg, "> 0");
   check(pr, p.track_gate_m > 0.f, "track_gate_m", p.track_gate_m, "> 0");
+  check(pr, p.color_row_step >= 1 && p.color_row_step <= 8, "color_row_step", p.color_row_step,
+        "in [1, 8]");
+  check(pr, p.edge_threshold >= 1 && p.edge_threshold <= 255, "edge_threshold", p.edge_threshold,
+        "in [1, 255]");
+  check(pr, p.jamb_line_fraction > 0.f && p.jamb_line_fraction <= 1.f, "jamb_line_fraction",
+        p.jamb_line_fraction, "in (0, 1]");
+  check(pr, p.closed_max_offset_m > 0.f && p.closed_max_offset_m <= 0.5f, "closed_max_offset_m",
+        p.closed_max_offset_m, "in (0, 0.5]");
   return pr;
 }
 
@@ -101,6 +118,27 @@ struct DoorDetector::Workspace::Scratch {
   };
   std::vector<Bin> bins;
   std::vector<Door> found;
+  // Colour: per examined wall, kMaxFine x kHCells cells (axis-major) and kMaxFine columns.
+  struct Cell {
+    std::uint16_t n = 0, ev = 0, eh = 0;  // wall pixels, with an edge across / along the vertical
+  };
+  struct Column {
+    std::int32_t n = 0;          // wall pixels in the height band
+    float behind = 0.f;          // m, sum of their offsets behind the wall plane
+    std::array<float, 3> bgr{};  // sum of their colours
+  };
+  struct ColorWall {
+    std::size_t plane = 0;
+    float a0 = 0.f, nc = 0.f;  // axis origin; the camera's distance in front of the plane
+    int nf = 0;                // fine bins used
+  };
+  std::vector<Cell> cells;
+  std::vector<Column> columns;
+  std::array<std::int8_t, 256> slot_of{};  // label -> colour wall slot, -1 none
+  std::array<ColorWall, DoorDetector::kMaxColorWalls> cw{};
+  int n_cw = 0;
+  std::array<float, kMaxJambs> jamb_a{};
+  std::array<int, kMaxJambs> jamb_i{};
 };
 
 DoorDetector::Workspace::Workspace() = default;
@@ -115,6 +153,7 @@ using Bin = Scratch::Bin;
 constexpr int kMaxBins = DoorDetector::kMaxBins;
 constexpr int kMaxDoors = DoorDetector::kMaxDoors;
 constexpr int kHistory = DoorDetector::kHistory;
+constexpr int kMaxColorWalls = DoorDetector::kMaxColorWalls;
 
 // One frame's inputs and the wall being examined.
 struct Frame {
@@ -300,6 +339,240 @@ void find_openings(Frame& f, const PlanarSurface& W, int nb) {
   }
 }
 
+// The colour pass: every wall pixel of every color_row_step-th row, placed on its wall where its
+// viewing ray crosses the plane, counted into that wall's cells with its colour edges. Hand-written
+// rather than cv::ximgproc::FastLineDetector's segments: the model needs lines *on a known plane*
+// (vertical in the wall, at heights above the ground), which this gets by projecting every pixel
+// on the plane -- broken, low-contrast and slanted lines add up in the same cell -- while FLD's
+// image segments would each still be mapped to the wall and re-joined, and FLD allocates its
+// edge map and segment lists on every call (it is the peer in bench/door_detector_bench).
+void color_pass(Frame& f) {
+  const DoorDetector::Params& P = f.P;
+  Scratch& ws = f.ws;
+  const cv::Mat& C = *f.in.color;
+  const cv::Mat& cloud = f.in.cloud;
+  const int rows = cloud.rows, cols = cloud.cols, T = P.edge_threshold;
+  for (int v = 2; v < rows - 2; v += P.color_row_step) {
+    const int r = v / f.s;
+    if (r >= f.gh) break;
+    const auto* prow = cloud.ptr<cv::Vec3f>(v);
+    const std::uint8_t* lab = f.in.planes.labels.ptr<std::uint8_t>(r);
+    const cv::Vec3b* c0 = C.ptr<cv::Vec3b>(v);
+    const cv::Vec3b* cm[5] = {C.ptr<cv::Vec3b>(v - 2), C.ptr<cv::Vec3b>(v - 1), c0,
+                              C.ptr<cv::Vec3b>(v + 1), C.ptr<cv::Vec3b>(v + 2)};
+    for (int u = 1; u < cols - 1; ++u) {
+      const int sl = ws.slot_of[lab[u / f.s]];
+      if (sl < 0) continue;
+      const cv::Vec3f& pv = prow[u];
+      const Eigen::Vector3f p(pv[0], pv[1], pv[2]);
+      if (!std::isfinite(p.x()) || !std::isfinite(p.y()) || !std::isfinite(p.z())) continue;
+      const Scratch::ColorWall& cw = ws.cw[static_cast<std::size_t>(sl)];
+      const PlanarSurface& W = f.in.planes.planes[cw.plane];
+      const Eigen::Vector3f ray = p - f.cam;
+      const float den = W.n.dot(ray);
+      if (!(den < -1e-6f)) continue;
+      const float behind = -(W.n.dot(p) + W.d);
+      const float rng = ray.norm();
+      const float sigma = P.depth_noise_a_m + P.depth_noise_b_per_m * rng * rng;
+      if (std::abs(behind) > P.through_margin_m + 3.f * sigma) continue;
+      const Eigen::Vector3f q = f.cam + (-cw.nc / den) * ray;
+      const int i = static_cast<int>((W.axis.dot(q) - cw.a0) / kFineM);
+      const float h = f.height(q);
+      const int k = static_cast<int>(h / kCellHM);
+      if (i < 0 || i >= cw.nf || h < 0.f || k >= kHCells) continue;
+      const std::size_t base = static_cast<std::size_t>(sl) * kMaxFine;
+      Scratch::Cell& cell =
+          ws.cells[(base + static_cast<std::size_t>(i)) * kHCells + static_cast<std::size_t>(k)];
+      ++cell.n;
+      int gx = 0, gy = 0;
+      for (int ch = 0; ch < 3; ++ch) {
+        gx = std::max(gx, std::abs(c0[u + 1][ch] - c0[u - 1][ch]));
+        for (int j = 0; j < 4; ++j) gy = std::max(gy, std::abs(cm[j + 1][u][ch] - cm[j][u][ch]));
+      }
+      cell.ev = static_cast<std::uint16_t>(cell.ev + (gx > T));
+      cell.eh = static_cast<std::uint16_t>(cell.eh + (gy > T));
+      if (h >= P.band_low_m && h <= P.band_high_m) {
+        Scratch::Column& col = ws.columns[base + static_cast<std::size_t>(i)];
+        ++col.n;
+        col.behind += behind;
+        for (int ch = 0; ch < 3; ++ch) col.bgr[static_cast<std::size_t>(ch)] += c0[u][ch];
+      }
+    }
+  }
+}
+
+// Closed doors on colour wall slot `sl` (the depth bins of the same wall are in ws.bins): pairs of
+// neighbouring jamb lines around a leaf on the wall plane, under a lintel line, with wall above and
+// beside (door_detector.hpp has the model).
+void find_closed(Frame& f, int sl) {
+  const DoorDetector::Params& P = f.P;
+  Scratch& ws = f.ws;
+  const Scratch::ColorWall& cw = ws.cw[static_cast<std::size_t>(sl)];
+  const PlanarSurface& W = f.in.planes.planes[cw.plane];
+  const int nf = cw.nf;
+  const std::size_t base = static_cast<std::size_t>(sl) * kMaxFine;
+  const auto cell = [&](int i, int k) -> const Scratch::Cell& {
+    return ws.cells[(base + static_cast<std::size_t>(i)) * kHCells + static_cast<std::size_t>(k)];
+  };
+  constexpr int kb0 = 2, kb1 = 37, kbot = 9;  // jamb band 0.1..1.85 m, its bottom to 0.45 m
+  // Jamb lines: bins whose 3-bin column has an edge in most seen cells of the band.
+  int nj = 0, run_best = -1;
+  float run_v = 0.f;
+  const auto close_run = [&] {
+    if (run_best >= 0 && nj < kMaxJambs) {
+      ws.jamb_i[static_cast<std::size_t>(nj)] = run_best;
+      ws.jamb_a[static_cast<std::size_t>(nj)] = (static_cast<float>(run_best) + 0.5f) * kFineM;
+      ++nj;
+    }
+    run_best = -1;
+    run_v = 0.f;
+  };
+  int last_ok = -100;
+  for (int i = 1; i + 1 < nf; ++i) {
+    int seen = 0, edge = 0, bseen = 0, bedge = 0;
+    for (int k = kb0; k < kb1; ++k) {
+      int n = 0, e = 0;
+      for (int d = -1; d <= 1; ++d) {
+        n += cell(i + d, k).n;
+        e += cell(i + d, k).ev;
+      }
+      seen += n > 0;
+      edge += e > 0;
+      if (k < kbot) {
+        bseen += n > 0;
+        bedge += e > 0;
+      }
+    }
+    const float v = seen > 0 ? static_cast<float>(edge) / static_cast<float>(seen) : 0.f;
+    const bool ok = 10 * seen >= 6 * (kb1 - kb0) && v >= P.jamb_line_fraction && bseen >= 3 &&
+                    2 * bedge >= bseen;
+    if (!ok) continue;
+    if (i - last_ok > 3) close_run();  // a new line (the side gap's two edges are one line)
+    last_ok = i;
+    if (v > run_v) {
+      run_v = v;
+      run_best = i;
+    }
+  }
+  close_run();
+  const int kl0 = std::max(0, static_cast<int>(P.min_height_m / kCellHM) - 1);
+  const int kl1 = std::min(kHCells - 3, static_cast<int>(P.max_height_m / kCellHM));
+  for (int j = 0; j + 1 < nj; ++j) {
+    const int il = ws.jamb_i[static_cast<std::size_t>(j)];
+    const int ir = ws.jamb_i[static_cast<std::size_t>(j + 1)];
+    const float width =
+        ws.jamb_a[static_cast<std::size_t>(j + 1)] - ws.jamb_a[static_cast<std::size_t>(j)];
+    if (width < P.min_width_m || width > P.max_width_m) continue;
+    const int i0 = il + 3, i1 = ir - 3, ni = i1 - i0 + 1;
+    if (ni < 3) continue;
+    // The leaf: seen over most of the band, on the plane (mean offset), no depth through it.
+    int seen = 0;
+    std::int64_t npx = 0;
+    double off = 0.0;
+    for (int i = i0; i <= i1; ++i) {
+      for (int k = kb0; k < kb1; ++k) seen += cell(i, k).n > 0;
+      npx += ws.columns[base + static_cast<std::size_t>(i)].n;
+      off += static_cast<double>(ws.columns[base + static_cast<std::size_t>(i)].behind);
+    }
+    if (10 * seen < 7 * ni * (kb1 - kb0) || npx == 0) continue;
+    if (std::abs(off / static_cast<double>(npx)) > static_cast<double>(P.closed_max_offset_m))
+      continue;  // a niche, or something standing in front
+    std::int32_t thru = 0, wall = 0;
+    const int b0 = std::max(0, static_cast<int>(static_cast<float>(il) * kFineM / kBinM));
+    const int b1 =
+        std::min(kMaxBins - 1, static_cast<int>(static_cast<float>(ir) * kFineM / kBinM));
+    for (int b = b0; b <= b1; ++b) {
+      thru += ws.bins[static_cast<std::size_t>(b)].through;
+      wall += ws.bins[static_cast<std::size_t>(b)].wall;
+    }
+    if (4 * thru > thru + wall) continue;  // depth sees through: an opening, not a leaf
+    // The lintel line: the lowest run of heights with an edge across half of the leaf, in two
+    // cells (a line on a cell boundary spreads over both); its height the edges' centroid.
+    int kt0 = -1, kt1 = -1;
+    for (int k = kl0; k <= kl1; ++k) {
+      int s = 0, e = 0;
+      for (int i = i0; i <= i1; ++i) {
+        s += cell(i, k).n > 0 || cell(i, k + 1).n > 0;
+        e += cell(i, k).eh > 0 || cell(i, k + 1).eh > 0;
+      }
+      const bool line = 2 * s >= ni && 2 * e >= ni;
+      if (line && kt0 < 0) kt0 = k;
+      if (line) kt1 = k;
+      if (!line && kt0 >= 0) break;
+    }
+    if (kt0 < 0) continue;
+    ++kt1;  // the run's cells are kt0..kt1
+    float wsum = 0.f, hsum = 0.f;
+    for (int k = kt0; k <= kt1; ++k) {
+      int e = 0;
+      for (int i = i0; i <= i1; ++i) e += cell(i, k).eh > 0;
+      wsum += static_cast<float>(e);
+      hsum += static_cast<float>(e) * (static_cast<float>(k) + 0.5f) * kCellHM;
+    }
+    const float top = wsum > 0.f ? hsum / wsum : static_cast<float>(kt0) * kCellHM;
+    if (top < P.min_height_m - kCellHM || top > P.max_height_m) continue;
+    // Wall above the lintel (a wardrobe up to the ceiling has none) and beside both jambs (a
+    // corridor corner, a cabinet's front edge have none).
+    int above = 0;
+    for (int i = i0; i <= i1; ++i)
+      above += (kt1 + 2 < kHCells && cell(i, kt1 + 2).n > 0) ||
+               (kt1 + 3 < kHCells && cell(i, kt1 + 3).n > 0);
+    if (2 * above < ni) continue;
+    const auto beside = [&](int from, int to) {
+      int s = 0, n = 0;
+      for (int i = std::max(0, from); i <= std::min(nf - 1, to); ++i)
+        for (int k = kb0; k < kb1; ++k) {
+          ++n;
+          s += cell(i, k).n > 0;
+        }
+      return n > 0 && 2 * s >= (to - from + 1) * (kb1 - kb0);
+    };
+    const int jb = std::max(2, static_cast<int>(std::ceil(P.min_jamb_m / kFineM)));
+    if (!beside(il - 2 - jb, il - 3) || !beside(ir + 3, ir + 2 + jb)) continue;
+    // ... and the same wall on both sides: beyond the middle line of two leaves (a lift's doors,
+    // a wardrobe's) is the other leaf.
+    const auto mean_colour = [&](int from, int to) {
+      std::array<float, 3> m{};
+      std::int32_t n = 0;
+      for (int i = std::max(0, from); i <= std::min(nf - 1, to); ++i) {
+        const Scratch::Column& c = ws.columns[base + static_cast<std::size_t>(i)];
+        n += c.n;
+        for (std::size_t ch = 0; ch < 3; ++ch) m[ch] += c.bgr[ch];
+      }
+      for (float& x : m) x /= static_cast<float>(std::max(1, n));
+      return m;
+    };
+    const std::array<float, 3> cl = mean_colour(il - 2 - jb, il - 3),
+                               cr = mean_colour(ir + 3, ir + 2 + jb);
+    float dc = 0.f;
+    for (std::size_t ch = 0; ch < 3; ++ch) dc = std::max(dc, std::abs(cl[ch] - cr[ch]));
+    if (dc > P.max_wall_colour_step) continue;
+    // Each jamb is an edge between wall and leaf: the colour steps across it (it does not across
+    // the middle line of two like leaves).
+    const auto step_across = [&](int line) {
+      const std::array<float, 3> a = mean_colour(line - 6, line - 2),
+                                 b = mean_colour(line + 2, line + 6);
+      float m = 0.f;
+      for (std::size_t ch = 0; ch < 3; ++ch) m = std::max(m, std::abs(a[ch] - b[ch]));
+      return m;
+    };
+    if (step_across(il) < P.min_leaf_colour_step || step_across(ir) < P.min_leaf_colour_step)
+      continue;
+    if (ws.found.size() >= static_cast<std::size_t>(kMaxDoors)) return;
+    const float ac = cw.a0 + 0.5f * (ws.jamb_a[static_cast<std::size_t>(j)] +
+                                     ws.jamb_a[static_cast<std::size_t>(j + 1)]);
+    const Eigen::Vector3f centre = W.centroid + (ac - W.axis.dot(W.centroid)) * W.axis;
+    Door d;
+    d.distance_m = std::hypot(centre.x(), centre.y());
+    if (d.distance_m > P.closed_max_range_m) continue;
+    d.bearing_deg = std::atan2(centre.x(), centre.y()) * kDeg;
+    d.width_m = width;
+    d.height_m = top;
+    d.state = DoorState::Closed;
+    ws.found.push_back(d);
+  }
+}
+
 // Tracking: match each detection to the nearest track within the gates; a track not matched
 // ages, and goes after hold_frames misses (or at once when it was never confirmed).
 void track_doors(const DoorDetector::Params& P, const std::vector<Door>& found,
@@ -375,6 +648,12 @@ void DoorDetector::operator()(const Input& in, Workspace& wsp, State& state, Res
     throw InputError("DoorDetector: the plane labels (" + std::to_string(in.planes.labels.cols) +
                      "x" + std::to_string(in.planes.labels.rows) +
                      ") are not the sample grid of the cloud at sample_step " + std::to_string(s));
+  const bool colour = in.color != nullptr && !in.color->empty();
+  if (colour && (in.color->type() != CV_8UC3 || in.color->size() != in.cloud.size()))
+    throw InputError("DoorDetector: the colour image (" + std::to_string(in.color->cols) + "x" +
+                     std::to_string(in.color->rows) + ", type " + std::to_string(in.color->type()) +
+                     ") must be CV_8UC3 and registered to the cloud (" +
+                     std::to_string(in.cloud.cols) + "x" + std::to_string(in.cloud.rows) + ")");
   if (!wsp.scratch_) wsp.scratch_ = std::make_unique<Workspace::Scratch>();
   Scratch& ws = *wsp.scratch_;
   if (ws.bins.size() < static_cast<std::size_t>(kMaxBins))
@@ -385,6 +664,10 @@ void DoorDetector::operator()(const Input& in, Workspace& wsp, State& state, Res
     out.candidates.reserve(kMaxDoors);
   if (state.tracks.capacity() < static_cast<std::size_t>(kMaxDoors))
     state.tracks.reserve(kMaxDoors);
+  if (colour && ws.cells.empty()) {
+    ws.cells.resize(static_cast<std::size_t>(kMaxColorWalls) * kMaxFine * kHCells);
+    ws.columns.resize(static_cast<std::size_t>(kMaxColorWalls) * kMaxFine);
+  }
   ws.found.clear();
   out.status = in.planes.status;
 
@@ -394,6 +677,29 @@ void DoorDetector::operator()(const Input& in, Workspace& wsp, State& state, Res
   f.cos80 = std::cos(80.f / kDeg);
   f.gw = in.planes.labels.cols;
   f.gh = in.planes.labels.rows;
+  // The walls examined in colour (largest first), their cells cleared, and the colour pass.
+  ws.slot_of.fill(-1);
+  ws.n_cw = 0;
+  if (colour && out.status == Status::Ok) {
+    for (std::size_t w = 0; w < in.planes.planes.size() && w < 255 && ws.n_cw < kMaxColorWalls;
+         ++w) {
+      const PlanarSurface& W = in.planes.planes[w];
+      const float nc = W.n.dot(f.cam) + W.d;
+      if (W.role != PlaneRole::Wall || !(nc > 0.f)) continue;
+      Scratch::ColorWall& cw = ws.cw[static_cast<std::size_t>(ws.n_cw)];
+      cw.plane = w;
+      cw.a0 = W.axis_min_m;
+      cw.nc = nc;
+      cw.nf = std::min(kMaxFine, static_cast<int>((W.axis_max_m - W.axis_min_m) / kFineM) + 1);
+      const std::size_t base = static_cast<std::size_t>(ws.n_cw) * kMaxFine;
+      std::fill_n(ws.cells.begin() + static_cast<std::ptrdiff_t>(base * kHCells),
+                  static_cast<std::size_t>(cw.nf) * kHCells, Scratch::Cell{});
+      std::fill_n(ws.columns.begin() + static_cast<std::ptrdiff_t>(base),
+                  static_cast<std::size_t>(cw.nf), Scratch::Column{});
+      ws.slot_of[w + 1] = static_cast<std::int8_t>(ws.n_cw++);
+    }
+    if (ws.n_cw > 0) color_pass(f);
+  }
   for (std::size_t w = 0; out.status == Status::Ok && w < in.planes.planes.size(); ++w) {
     const PlanarSurface& W = in.planes.planes[w];
     if (W.role != PlaneRole::Wall) continue;
@@ -401,6 +707,7 @@ void DoorDetector::operator()(const Input& in, Workspace& wsp, State& state, Res
     if (nb < 3) continue;
     if (!bin_wall(f, w, nb)) continue;
     find_openings(f, W, nb);
+    if (w + 1 < ws.slot_of.size() && ws.slot_of[w + 1] >= 0) find_closed(f, ws.slot_of[w + 1]);
   }
   out.candidates.clear();
   for (const Door& d : ws.found) out.candidates.push_back(d);
