@@ -237,7 +237,7 @@ TEST(DoorDetectorSim, MeetsTheIssueTargets) {
   int views[kKinds] = {}, scored_n[kKinds] = {}, found[kKinds] = {}, state_ok[kKinds] = {},
       false_views[kKinds] = {};
   int tp = 0, fp = 0, fn = 0;
-  std::vector<float> werr;
+  std::vector<float> werr, werr_k[kKinds];
   // Three seeds of views (2026 was looked at while writing the stage; 7 and 99 were not); closed
   // doors twice as often as the other kinds.
   cv::RNG rng(2026);
@@ -286,6 +286,7 @@ TEST(DoorDetectorSim, MeetsTheIssueTargets) {
       ++found[ki];
       const Door& d = res.doors[static_cast<std::size_t>(hit)];
       werr.push_back(std::abs(d.width_m - t.width_m));
+      werr_k[ki].push_back(werr.back());
       state_ok[ki] += d.state == t.state;
     }
     bool false_door = false;
@@ -312,10 +313,15 @@ TEST(DoorDetectorSim, MeetsTheIssueTargets) {
   const float med = werr.empty() ? 1e9f : werr[werr.size() / 2];
   std::cout << "doors sim: tp " << tp << " fp " << fp << " fn " << fn << " precision " << precision
             << " recall " << recall << " median width error " << med << " m\n";
-  for (int ki = 0; ki < kKinds; ++ki)
+  for (int ki = 0; ki < kKinds; ++ki) {
+    std::vector<float>& e = werr_k[ki];
+    std::sort(e.begin(), e.end());
     std::cout << "  " << test::name_of(kinds[ki]) << ": views " << views[ki] << ", scored "
               << scored_n[ki] << ", found " << found[ki] << ", state right " << state_ok[ki]
-              << ", views with a false door " << false_views[ki] << "\n";
+              << ", views with a false door " << false_views[ki];
+    if (!e.empty()) std::cout << ", median width error " << e[e.size() / 2] << " m";
+    std::cout << "\n";
+  }
   RecordProperty("precision", std::to_string(precision));
   RecordProperty("recall", std::to_string(recall));
   RecordProperty("median_width_error_m", std::to_string(med));

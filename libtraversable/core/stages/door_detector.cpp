@@ -118,7 +118,8 @@ struct DoorDetector::Workspace::Scratch {
   };
   std::vector<Bin> bins;
   std::vector<Door> found;
-  // Colour: per examined wall, kMaxFine x kHCells cells (axis-major) and kMaxFine columns.
+  // Colour: per examined wall, kHCells x kMaxFine cells (height-major: a row of pixels walks along
+  // the axis) and kMaxFine columns.
   struct Cell {
     std::uint16_t n = 0, ev = 0, eh = 0;  // wall pixels, with an edge across / along the vertical
   };
@@ -352,6 +353,7 @@ void color_pass(Frame& f) {
   const cv::Mat& C = *f.in.color;
   const cv::Mat& cloud = f.in.cloud;
   const int rows = cloud.rows, cols = cloud.cols, T = P.edge_threshold;
+  const int k_lintel = std::max(0, static_cast<int>(P.min_height_m / kCellHM) - 1);
   for (int v = 2; v < rows - 2; v += P.color_row_step) {
     const int r = v / f.s;
     if (r >= f.gh) break;
@@ -360,42 +362,66 @@ void color_pass(Frame& f) {
     const cv::Vec3b* c0 = C.ptr<cv::Vec3b>(v);
     const cv::Vec3b* cm[5] = {C.ptr<cv::Vec3b>(v - 2), C.ptr<cv::Vec3b>(v - 1), c0,
                               C.ptr<cv::Vec3b>(v + 1), C.ptr<cv::Vec3b>(v + 2)};
-    for (int u = 1; u < cols - 1; ++u) {
-      const int sl = ws.slot_of[lab[u / f.s]];
+    // Block by block of the label grid: the wall (or none) is looked up once per block, and where
+    // the block's first pixel and the next block's are both on the wall, the pixels between are
+    // placed by interpolating the two (over 4 px the plane's projective map is linear to well
+    // under a millimetre); elsewhere pixel by pixel.
+    for (int c = 0; c < f.gw; ++c) {
+      const int sl = ws.slot_of[lab[c]];
       if (sl < 0) continue;
-      const cv::Vec3f& pv = prow[u];
-      const Eigen::Vector3f p(pv[0], pv[1], pv[2]);
-      if (!std::isfinite(p.x()) || !std::isfinite(p.y()) || !std::isfinite(p.z())) continue;
       const Scratch::ColorWall& cw = ws.cw[static_cast<std::size_t>(sl)];
       const PlanarSurface& W = f.in.planes.planes[cw.plane];
-      const Eigen::Vector3f ray = p - f.cam;
-      const float den = W.n.dot(ray);
-      if (!(den < -1e-6f)) continue;
-      const float behind = -(W.n.dot(p) + W.d);
-      const float rng = ray.norm();
-      const float sigma = P.depth_noise_a_m + P.depth_noise_b_per_m * rng * rng;
-      if (std::abs(behind) > P.through_margin_m + 3.f * sigma) continue;
-      const Eigen::Vector3f q = f.cam + (-cw.nc / den) * ray;
-      const int i = static_cast<int>((W.axis.dot(q) - cw.a0) / kFineM);
-      const float h = f.height(q);
-      const int k = static_cast<int>(h / kCellHM);
-      if (i < 0 || i >= cw.nf || h < 0.f || k >= kHCells) continue;
       const std::size_t base = static_cast<std::size_t>(sl) * kMaxFine;
-      Scratch::Cell& cell =
-          ws.cells[(base + static_cast<std::size_t>(i)) * kHCells + static_cast<std::size_t>(k)];
-      ++cell.n;
-      int gx = 0, gy = 0;
-      for (int ch = 0; ch < 3; ++ch) {
-        gx = std::max(gx, std::abs(c0[u + 1][ch] - c0[u - 1][ch]));
-        for (int j = 0; j < 4; ++j) gy = std::max(gy, std::abs(cm[j + 1][u][ch] - cm[j][u][ch]));
-      }
-      cell.ev = static_cast<std::uint16_t>(cell.ev + (gx > T));
-      cell.eh = static_cast<std::uint16_t>(cell.eh + (gy > T));
-      if (h >= P.band_low_m && h <= P.band_high_m) {
-        Scratch::Column& col = ws.columns[base + static_cast<std::size_t>(i)];
-        ++col.n;
-        col.behind += behind;
-        for (int ch = 0; ch < 3; ++ch) col.bgr[static_cast<std::size_t>(ch)] += c0[u][ch];
+      // Pixel u on the wall: its axis position (from a0), height and offset behind the plane.
+      const auto place = [&](int u, float& a, float& h, float& behind) {
+        const cv::Vec3f& pv = prow[u];
+        const Eigen::Vector3f p(pv[0], pv[1], pv[2]);
+        if (!std::isfinite(p.x()) || !std::isfinite(p.y()) || !std::isfinite(p.z())) return false;
+        const Eigen::Vector3f ray = p - f.cam;
+        const float den = W.n.dot(ray);
+        if (!(den < -1e-6f)) return false;
+        behind = -(W.n.dot(p) + W.d);
+        const float sigma = P.depth_noise_a_m + P.depth_noise_b_per_m * ray.squaredNorm();
+        if (std::abs(behind) > P.through_margin_m + 3.f * sigma) return false;
+        const Eigen::Vector3f q = f.cam + (-cw.nc / den) * ray;
+        a = W.axis.dot(q) - cw.a0;
+        h = f.height(q);
+        return true;
+      };
+      const int u0 = std::max(1, c * f.s), u1 = std::min(cols - 2, (c + 1) * f.s);
+      float a0 = 0, h0 = 0, b0 = 0, a1 = 0, h1 = 0, b1 = 0;
+      const bool lerp = u1 > u0 && place(u0, a0, h0, b0) && place(u1, a1, h1, b1);
+      const float du = lerp ? 1.f / static_cast<float>(u1 - u0) : 0.f;
+      for (int u = u0; u < std::min(cols - 1, (c + 1) * f.s); ++u) {
+        float a, h, behind;
+        if (lerp) {
+          const float t = static_cast<float>(u - u0) * du;
+          a = a0 + t * (a1 - a0);
+          h = h0 + t * (h1 - h0);
+          behind = b0 + t * (b1 - b0);
+        } else if (!place(u, a, h, behind)) {
+          continue;
+        }
+        const int i = static_cast<int>(a * (1.f / kFineM));
+        const int k = static_cast<int>(h * (1.f / kCellHM));
+        if (a < 0.f || i >= cw.nf || h < 0.f || k >= kHCells) continue;
+        Scratch::Cell& cell = ws.cells[base * kHCells + static_cast<std::size_t>(k) * kMaxFine +
+                                       static_cast<std::size_t>(i)];
+        ++cell.n;
+        int gx = 0, gy = 0;
+        for (int ch = 0; ch < 3; ++ch) gx = std::max(gx, std::abs(c0[u + 1][ch] - c0[u - 1][ch]));
+        if (k >= k_lintel)  // lines along the wall's horizontal only count at lintel heights
+          for (int ch = 0; ch < 3; ++ch)
+            for (int j = 0; j < 4; ++j)
+              gy = std::max(gy, std::abs(cm[j + 1][u][ch] - cm[j][u][ch]));
+        cell.ev = static_cast<std::uint16_t>(cell.ev + (gx > T));
+        cell.eh = static_cast<std::uint16_t>(cell.eh + (gy > T));
+        if (h >= P.band_low_m && h <= P.band_high_m) {
+          Scratch::Column& col = ws.columns[base + static_cast<std::size_t>(i)];
+          ++col.n;
+          col.behind += behind;
+          for (int ch = 0; ch < 3; ++ch) col.bgr[static_cast<std::size_t>(ch)] += c0[u][ch];
+        }
       }
     }
   }
@@ -412,7 +438,8 @@ void find_closed(Frame& f, int sl) {
   const int nf = cw.nf;
   const std::size_t base = static_cast<std::size_t>(sl) * kMaxFine;
   const auto cell = [&](int i, int k) -> const Scratch::Cell& {
-    return ws.cells[(base + static_cast<std::size_t>(i)) * kHCells + static_cast<std::size_t>(k)];
+    return ws.cells[base * kHCells + static_cast<std::size_t>(k) * kMaxFine +
+                    static_cast<std::size_t>(i)];
   };
   constexpr int kb0 = 2, kb1 = 37, kbot = 9;  // jamb band 0.1..1.85 m, its bottom to 0.45 m
   // Jamb lines: bins whose 3-bin column has an edge in most seen cells of the band.
@@ -692,8 +719,10 @@ void DoorDetector::operator()(const Input& in, Workspace& wsp, State& state, Res
       cw.nc = nc;
       cw.nf = std::min(kMaxFine, static_cast<int>((W.axis_max_m - W.axis_min_m) / kFineM) + 1);
       const std::size_t base = static_cast<std::size_t>(ws.n_cw) * kMaxFine;
-      std::fill_n(ws.cells.begin() + static_cast<std::ptrdiff_t>(base * kHCells),
-                  static_cast<std::size_t>(cw.nf) * kHCells, Scratch::Cell{});
+      for (int k = 0; k < kHCells; ++k)
+        std::fill_n(ws.cells.begin() + static_cast<std::ptrdiff_t>(
+                                           base * kHCells + static_cast<std::size_t>(k) * kMaxFine),
+                    static_cast<std::size_t>(cw.nf), Scratch::Cell{});
       std::fill_n(ws.columns.begin() + static_cast<std::ptrdiff_t>(base),
                   static_cast<std::size_t>(cw.nf), Scratch::Column{});
       ws.slot_of[w + 1] = static_cast<std::int8_t>(ws.n_cw++);
