@@ -1,7 +1,7 @@
 #pragma once
 /// \file door_detector.hpp
-/// Doorways in walls from depth (Sound of Vision's indoor scenario), as the `doors` list of
-/// DESIGN.md ("Contracts for what comes after the ground").
+/// Doorways in walls from depth and colour (Sound of Vision's indoor scenario), as the `doors` list
+/// of DESIGN.md ("Contracts for what comes after the ground").
 ///
 /// Physical model: a door is an opening in a wall plane (PlaneSegmenter's `Wall` surfaces),
 /// bounded by two jambs `min_width_m`..`max_width_m` apart, standing on the ground and reaching at
