@@ -154,7 +154,6 @@ using Bin = Scratch::Bin;
 constexpr int kMaxBins = DoorDetector::kMaxBins;
 constexpr int kMaxDoors = DoorDetector::kMaxDoors;
 constexpr int kHistory = DoorDetector::kHistory;
-constexpr int kMaxColorWalls = DoorDetector::kMaxColorWalls;
 
 // One frame's inputs and the wall being examined.
 struct Frame {
