@@ -10,11 +10,13 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <iostream>
 #include <string>
 #include <vector>
 
 #include "door_scene.hpp"
+#include "sanitizer_build.hpp"
 #include "traversable/errors.hpp"
 #include "traversable/plane_segmenter.hpp"
 
@@ -238,13 +240,16 @@ TEST(DoorDetectorSim, MeetsTheIssueTargets) {
       false_views[kKinds] = {};
   int tp = 0, fp = 0, fn = 0;
   std::vector<float> werr, werr_k[kKinds];
-  // Three seeds of views (2026 was looked at while writing the stage; 7 and 99 were not); closed
-  // doors twice as often as the other kinds.
-  cv::RNG rng(2026);
-  constexpr int kViews = 3 * 64;
+  // Three seeds of 64 views each (all three were looked at while writing the colour model; seeds
+  // 31-33 and 41-43, which were not, give the same figures: docs/stages/doors.md); closed doors
+  // twice as often as the other kinds. A sanitizer build runs the first seed only (~10x the cost;
+  // it judges memory, the figures are the release build's), with the counts scaled.
+  const int n_seeds = test::frames_for_build(3, 1);
+  const std::uint64_t seeds[] = {2026, 7, 99};
+  cv::RNG rng(seeds[0]);
+  const int kViews = 64 * n_seeds;
   for (int view = 0; view < kViews; ++view) {
-    if (view == kViews / 3) rng = cv::RNG(7);
-    if (view == 2 * kViews / 3) rng = cv::RNG(99);
+    if (view % 64 == 0) rng = cv::RNG(seeds[view / 64]);
     const int slot = view % 16;
     const int ki = slot >= 12 ? (slot == 15 ? 2 : slot - 12) : slot;
     const Opening k = kinds[ki];
@@ -325,8 +330,8 @@ TEST(DoorDetectorSim, MeetsTheIssueTargets) {
   RecordProperty("precision", std::to_string(precision));
   RecordProperty("recall", std::to_string(recall));
   RecordProperty("median_width_error_m", std::to_string(med));
-  EXPECT_GE(tp + fn, 40);
-  EXPECT_GE(scored_n[2], 15) << "closed doors scored";
+  EXPECT_GE(tp + fn, 13 * n_seeds);
+  EXPECT_GE(scored_n[2], 5 * n_seeds) << "closed doors scored";
   EXPECT_GE(precision, 0.95f);
   EXPECT_GE(recall, 0.85f);
   EXPECT_LE(med, 0.08f);
