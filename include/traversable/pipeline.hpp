@@ -91,6 +91,18 @@ class TRAV_EXPORT Pipeline {
     /// passive preset gets the passive figure; see effective_stereo_disparity_sigma_px().
     static constexpr float kAutoSigma = -1.f;
     float stereo_disparity_sigma_px = kAutoSigma;
+    /// Per-pixel stereo noise (docs/stages/depth_enhancer.md, "Which enhanced depth the ground
+    /// stages see"). The sigma above holds on good ground; on grass, on a road beside a kerb and
+    /// at steps the matcher's robust disparity error is 3-5x larger (0.5-1.1 px on the simulator's
+    /// verge_street, median still ~0), and the height test cannot tell a 0.12 m verge from the
+    /// pavement. Each stereo pixel's own noise is estimated as stereo_noise_gain x the RMS, over a
+    /// stereo_noise_window_px square, of the disparity's residual from its local mean (zero on a
+    /// plane seen in a rectified pair, whose disparity is linear in the image); the pixel is used
+    /// to find and grow the ground only while z * max(sigma, that) * camera_height / (f B) <= half
+    /// the grower's ground tolerance, and with at least one stereo pixel per window row.
+    /// stereo_noise_gain 0 turns the per-pixel test off (the depth limit above stays).
+    int stereo_noise_window_px = 9;         ///< px, odd, [3, 31]
+    float stereo_noise_gain = 1.5f;         ///< [0, 10]; 0 = off
     StereoKind matcher = StereoKind::Elas;  ///< ours (after Geiger 2010) or OpenCV's SGBM
     StereoParams stereo;                    ///< matcher parameters
     /// The ground stage (params.yaml section `ground`). The choice of default:
@@ -206,6 +218,7 @@ class TRAV_EXPORT Pipeline {
   bool check_inputs(const FrameSet& frame);
   bool estimate_attitude(const FrameSet& frame);
   bool enhance_depth(const FrameSet& frame);
+  void estimate_stereo_noise();
   bool build_clouds();
   bool find_ground();
   // The ground stages: Ok, or the status that fails the frame and `why`.
@@ -228,6 +241,10 @@ class TRAV_EXPORT Pipeline {
   DepthEnhancer::Workspace enhance_ws_;
   DepthEnhancer::Result enhanced_;
   cv::Mat measured_depth_;
+  /// Per-pixel stereo noise (Params::stereo_noise_*): the disparity f B / z of the stereo pixels
+  /// and its validity, their box sums, the residuals' squares and their box sums, a row buffer.
+  cv::Mat noise_disp_, noise_valid_, noise_sum_, noise_count_, noise_sq_, noise_sq_sum_;
+  std::vector<double> noise_cols_;
   float stereo_trusted_depth_m_ = std::numeric_limits<float>::infinity();
   WorldFrameTransformer::Result measured_world_;
   DirectionSonifier sonifier_;

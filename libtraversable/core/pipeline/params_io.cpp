@@ -221,6 +221,8 @@ Section pipeline_section(Pipeline::Params& p) {
           {{"min_valid_depth_fraction", T::Float, &p.min_valid_depth_fraction},
            {"previous_plane_frames", T::Int, &p.previous_plane_frames},
            {"stereo_disparity_sigma_px", T::Float, &p.stereo_disparity_sigma_px},
+           {"stereo_noise_window_px", T::Int, &p.stereo_noise_window_px},
+           {"stereo_noise_gain", T::Float, &p.stereo_noise_gain},
            enum_field("matcher", &p.matcher, "elas or sgbm")}};
 }
 

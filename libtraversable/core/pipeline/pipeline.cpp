@@ -32,6 +32,44 @@ Pipeline::Params validated(Pipeline::Params p) {
   return p;
 }
 
+// Box sums of a CV_32FC1 image over (2r+1)^2 squares, zero outside the image, into `dst`
+// (CV_32FC1, same size): a horizontal running sum per row, then running column sums in `cols`
+// (doubles, so the sliding sums do not drift). Hand-written: cv::boxFilter builds a filter engine
+// (heap allocations) on every call, and this runs every stereo frame.
+void box_sums(const cv::Mat& src, int r, cv::Mat& tmp, std::vector<double>& cols, cv::Mat& dst) {
+  const int W = src.cols, H = src.rows;
+  tmp.create(src.size(), CV_32FC1);
+  dst.create(src.size(), CV_32FC1);
+  for (int v = 0; v < H; ++v) {
+    const float* s = src.ptr<float>(v);
+    float* t = tmp.ptr<float>(v);
+    double acc = 0.0;
+    for (int u = 0; u < std::min(r, W); ++u) acc += s[u];
+    for (int u = 0; u < W; ++u) {
+      if (u + r < W) acc += s[u + r];
+      if (u - r - 1 >= 0) acc -= s[u - r - 1];
+      t[u] = static_cast<float>(acc);
+    }
+  }
+  cols.assign(static_cast<std::size_t>(W), 0.0);
+  for (int v = 0; v < std::min(r, H); ++v) {
+    const float* t = tmp.ptr<float>(v);
+    for (int u = 0; u < W; ++u) cols[static_cast<std::size_t>(u)] += t[u];
+  }
+  for (int v = 0; v < H; ++v) {
+    if (v + r < H) {
+      const float* t = tmp.ptr<float>(v + r);
+      for (int u = 0; u < W; ++u) cols[static_cast<std::size_t>(u)] += t[u];
+    }
+    if (v - r - 1 >= 0) {
+      const float* t = tmp.ptr<float>(v - r - 1);
+      for (int u = 0; u < W; ++u) cols[static_cast<std::size_t>(u)] -= t[u];
+    }
+    float* d = dst.ptr<float>(v);
+    for (int u = 0; u < W; ++u) d[u] = static_cast<float>(cols[static_cast<std::size_t>(u)]);
+  }
+}
+
 }  // namespace
 
 const char* to_string(GroundMethod m) {
@@ -116,6 +154,12 @@ std::vector<std::string> Pipeline::Params::validate() const {
             (stereo_disparity_sigma_px >= 0.f && stereo_disparity_sigma_px <= 10.f),
         "stereo_disparity_sigma_px", stereo_disparity_sigma_px,
         "in [0, 10], or -1 for automatic (from stereo.preset)");
+  check(pr,
+        stereo_noise_window_px >= 3 && stereo_noise_window_px <= 31 &&
+            stereo_noise_window_px % 2 == 1,
+        "stereo_noise_window_px", stereo_noise_window_px, "odd, in [3, 31]");
+  check(pr, stereo_noise_gain >= 0.f && stereo_noise_gain <= 10.f, "stereo_noise_gain",
+        stereo_noise_gain, "in [0, 10] (0 = off)");
   // Checked in every mode: a value out of range is a mistake even where this mode ignores it.
   append_section(pr, enhancer.validate(), "DepthEnhancer::Params::", "enhance");
   append_section(pr, stereo.validate(matcher), "StereoParams::", "stereo");
@@ -401,20 +445,77 @@ bool Pipeline::enhance_depth(const FrameSet& frame) {
   // colour, as beyond a depth sensor's range; the sonifier still uses all of it for distances.
   measured_depth_.create(enhanced_.depth.size(), CV_32FC1);
   const float zmax = stereo_trusted_depth_m_;
+  constexpr auto kStereo = static_cast<std::uint8_t>(DepthSource::Stereo);
+  constexpr auto kSensor = static_cast<std::uint8_t>(DepthSource::Sensor);
+  const bool per_pixel = params_.stereo_noise_gain > 0.f && stereo_fB_ > 0.f &&
+                         std::isfinite(zmax) &&
+                         params_.enhancer.mode != DepthEnhancer::Mode::Sensor;
+  if (per_pixel) estimate_stereo_noise();
+  // z * sigma_d * h / (f B) <= tol / 2, i.e. z * sigma_d <= zmax * sigma (the depth limit's own
+  // product), with sigma_d the pixel's own noise estimate, never below the global figure.
+  const float sigma = params_.effective_stereo_disparity_sigma_px();
+  const float budget = zmax * sigma;
+  const float gain = params_.stereo_noise_gain;
+  const float min_count = static_cast<float>(params_.stereo_noise_window_px);
   for (int v = 0; v < measured_depth_.rows; ++v) {
     const float* src = enhanced_.depth.ptr<float>(v);
     const std::uint8_t* kind = enhanced_.source.ptr<std::uint8_t>(v);
     float* dst = measured_depth_.ptr<float>(v);
+    const float* sq = per_pixel ? noise_sq_sum_.ptr<float>(v) : nullptr;
+    const float* cnt = per_pixel ? noise_count_.ptr<float>(v) : nullptr;
     for (int u = 0; u < measured_depth_.cols; ++u) {
-      const bool keep =
-          kind[u] == static_cast<std::uint8_t>(DepthSource::Sensor) ||
-          (kind[u] == static_cast<std::uint8_t>(DepthSource::Stereo) && src[u] <= zmax);
+      bool keep = kind[u] == kSensor || (kind[u] == kStereo && src[u] <= zmax);
+      if (keep && per_pixel && kind[u] == kStereo) {
+        const float rough = cnt[u] >= min_count ? std::sqrt(std::max(0.f, sq[u]) / cnt[u]) : 0.f;
+        keep = cnt[u] >= min_count && src[u] * std::max(sigma, gain * rough) <= budget;
+      }
       dst[u] = keep ? src[u] : 0.f;
     }
   }
   r.depth = depth_;
   r.depth_source = &enhanced_.source;
   return true;
+}
+
+// 2a. Each stereo pixel's disparity noise: the RMS over the window of the residual of the
+// disparity f B / z from its local mean (the mean over the window centred on that pixel, so a
+// disparity linear in the image -- any plane -- has no residual). Into noise_sq_sum_ (sum of the
+// squared residuals) and noise_count_ (stereo pixels in the window). Measured on the simulator's
+// verge_street (9 px, 4 frames): median 0.16 px on the pavement, 0.50 on the raised grass verge
+// and 0.39 on the road beyond the kerb, against a robust disparity error of 0.18-0.24 / 0.72-1.12
+// / 0.53-0.60 px (docs/stages/depth_enhancer.md).
+void Pipeline::estimate_stereo_noise() {
+  const cv::Mat& depth = enhanced_.depth;
+  const cv::Mat& source = enhanced_.source;
+  const int r = params_.stereo_noise_window_px / 2;
+  noise_disp_.create(depth.size(), CV_32FC1);
+  noise_valid_.create(depth.size(), CV_32FC1);
+  constexpr auto kStereo = static_cast<std::uint8_t>(DepthSource::Stereo);
+  for (int v = 0; v < depth.rows; ++v) {
+    const float* z = depth.ptr<float>(v);
+    const std::uint8_t* kind = source.ptr<std::uint8_t>(v);
+    float* d = noise_disp_.ptr<float>(v);
+    float* m = noise_valid_.ptr<float>(v);
+    for (int u = 0; u < depth.cols; ++u) {
+      const bool ok = kind[u] == kStereo && z[u] > 0.f;
+      d[u] = ok ? stereo_fB_ / z[u] : 0.f;
+      m[u] = ok ? 1.f : 0.f;
+    }
+  }
+  box_sums(noise_disp_, r, noise_sq_, noise_cols_, noise_sum_);
+  box_sums(noise_valid_, r, noise_sq_, noise_cols_, noise_count_);
+  // Residuals squared (noise_disp_ is reused for them), then their sums.
+  for (int v = 0; v < depth.rows; ++v) {
+    float* d = noise_disp_.ptr<float>(v);
+    const float* m = noise_valid_.ptr<float>(v);
+    const float* s = noise_sum_.ptr<float>(v);
+    const float* c = noise_count_.ptr<float>(v);
+    for (int u = 0; u < depth.cols; ++u) {
+      const float e = m[u] > 0.f ? d[u] - s[u] / std::max(c[u], 1.f) : 0.f;
+      d[u] = e * e;
+    }
+  }
+  box_sums(noise_disp_, r, noise_sq_, noise_cols_, noise_sq_sum_);
 }
 
 // 3. World-frame cloud (and the measured-depth cloud the ground stages see).

@@ -549,11 +549,85 @@ void hazard_stairs(Scene& s) {
   b.light(0.0, 8.0, 3.3, 1.6f);
 }
 
+// Issue 11's sunlit street: a pavement between a raised grass verge (0.12 m above it, not
+// walkable: a step up onto soft ground) on the left and a kerb down to a road with parked cars on
+// the right. The verge runs beside the whole walk, so the wearer always sees it from 2 m to beyond
+// 10 m ahead: the case where passive stereo's height noise at range meets the grower's height test.
+void verge_street(Scene& s) {
+  s.outdoor = true;
+  s.camera_height = 1.60;
+  s.pitch_deg = 15.0;
+  s.pitch_var_deg = 3.0;
+  s.yaw_deg = -1.5;
+  s.start = {0.0, 0.0};
+  s.walk_length = 6.0;
+  s.ambient = 0.40f;
+  s.ambient_color = {0.92f, 0.96f, 1.06f};
+  s.light_color = {1.0f, 0.97f, 0.90f};
+  s.sun = 0.80f;
+  s.sun_dir = Eigen::Vector3d(-0.35, 0.40, 0.85).normalized();
+  s.ir_ambient = 1.5f;
+  Builder b(s);
+  const int paving = b.mat(M(0.63f, 0.62f, 0.59f)
+                               .noise(0.04f, 1.0f, 0.05f, 0.12f, 0.08f, 0.008f)
+                               .tiles(0.6f, 0.3f, 0.006f, 0.47f, 0.46f, 0.43f, 0.05f)
+                               .grain(kPavementGrain, 0.04f, 3)
+                               .ir(0.5f));
+  const int granite = b.mat(M(0.55f, 0.55f, 0.56f).noise(0.03f, 0.5f, 0.10f, 0.02f).ir(0.5f));
+  const int asphalt = b.mat(M(0.35f, 0.35f, 0.36f)
+                                .noise(0.06f, 2.0f, 0.05f, 0.3f, 0.15f, 0.01f)
+                                .grain(kPavementGrain, 0.04f, 3)
+                                .ir(0.25f));
+  const int paint = b.mat(M(0.90f, 0.90f, 0.87f).noise(0.04f, 0.5f, 0.06f, 0.01f).ir(0.8f));
+  const int grass = b.mat(M(0.34f, 0.50f, 0.20f)
+                              .noise(0.12f, 0.5f, 0.15f, 0.05f, 0.25f, 0.008f)
+                              .chroma(0.08f, 0.4f)
+                              .ir(0.6f));
+  const int hedge =
+      b.mat(M(0.16f, 0.30f, 0.12f).noise(0.2f, 0.3f, 0.2f, 0.05f).chroma(0.1f, 0.2f).ir(0.6f));
+  const int bark = b.mat(M(0.30f, 0.22f, 0.15f).noise(0.15f, 0.1f, 0.1f, 0.02f).ir(0.4f));
+  const int leaves =
+      b.mat(M(0.20f, 0.38f, 0.15f).noise(0.2f, 0.3f, 0.2f, 0.05f).chroma(0.1f, 0.2f).ir(0.6f));
+  const int steel = b.mat(M(0.45f, 0.47f, 0.50f).noise(0.03f, 0.2f).ir(0.4f).spec(0.5f));
+  const int car_blue = b.mat(M(0.15f, 0.25f, 0.55f).noise(0.02f, 0.5f).ir(0.5f).spec(0.4f));
+  const int car_white = b.mat(M(0.85f, 0.85f, 0.83f).noise(0.02f, 0.5f).ir(0.6f).spec(0.4f));
+  const int glass = b.mat(M(0.20f, 0.24f, 0.28f).noise(0.02f, 0.5f).ir(0.15f).spec(0.6f));
+  const int tyre = b.mat(M(0.06f, 0.06f, 0.06f).noise(0.03f, 0.1f).ir(0.05f));
+  const int house = b.mat(M(0.80f, 0.74f, 0.64f)
+                              .noise(0.05f, 2.0f)
+                              .tiles(1.5f, 1.2f, 0.3f, 0.3f, 0.35f, 0.45f, 0.0f)
+                              .ir(0.5f));
+  const double y0 = -5.0, y1 = 90.0, verge = 0.12, kerb = -0.12;
+  b.ground(-1.2, 1.3, y0, y1, 0.0, paving, 0);                   // pavement
+  b.ground_box({-3.7, y0, -0.05}, {-1.2, y1, verge}, grass, 1);  // raised verge, not walkable
+  b.ground_box({1.3, y0, kerb}, {1.45, y1, 0.0}, granite, 0);    // kerb (its top is walkable)
+  b.ground(1.45, 8.5, y0, y1, kerb, asphalt, 2);                 // road, a kerb below
+  for (double y = 1.0; y < y1; y += 6.0) b.ground(4.9, 5.02, y, y + 3.0, kerb + 0.002, paint, 2);
+  b.wall(-3.7, y0, -3.7, y1, verge, 1.1, hedge);  // garden hedges behind it
+  b.wall(-6.0, y0, -6.0, y1, 0.0, 7.0, house);
+  b.wall(12.0, y0, 12.0, y1, 0.0, 7.0, house);
+  for (double y = 9.0; y < 80.0; y += 12.0) {  // trees on the verge
+    b.cylinder(-2.6, y, 0.15, verge, 2.7, bark);
+    b.sphere(-2.6, y, 3.6, 1.3, leaves, false);
+  }
+  for (double y = 4.0; y < 85.0; y += 16.0) b.cylinder(1.15, y, 0.07, 0.0, 4.5, steel);
+  // Cars parked at the kerb (body, cabin, wheels).
+  int k = 0;
+  for (double y = 6.0; y < 60.0; y += 6.5, ++k) {
+    const int body = k % 2 == 0 ? car_blue : car_white;
+    b.box({1.75, y, kerb + 0.28}, {3.5, y + 4.3, kerb + 0.95}, body);
+    b.box({1.85, y + 1.0, kerb + 0.95}, {3.4, y + 3.2, kerb + 1.45}, glass);
+    for (double wy : {y + 0.6, y + 3.6})
+      for (double x : {1.75, 3.25})
+        b.box({x, wy - 0.32, kerb}, {x + 0.25, wy + 0.32, kerb + 0.28}, tyre);
+  }
+}
+
 }  // namespace
 
 std::vector<std::string> scene_names() {
-  return {"office", "corridor",   "school_road", "playground",    "dropoff",
-          "steps",  "open_field", "hazard_room", "hazard_street", "hazard_stairs"};
+  return {"office",     "corridor",    "school_road",   "playground",    "dropoff",     "steps",
+          "open_field", "hazard_room", "hazard_street", "hazard_stairs", "verge_street"};
 }
 
 bool build_scene(const std::string& name, Scene& scene) {
@@ -579,6 +653,8 @@ bool build_scene(const std::string& name, Scene& scene) {
     hazard_street(scene);
   else if (name == "hazard_stairs")
     hazard_stairs(scene);
+  else if (name == "verge_street")
+    verge_street(scene);
   else
     return false;
   return true;
