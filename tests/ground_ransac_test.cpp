@@ -157,6 +157,66 @@ GroundRansac::Result run(const GroundRansac::Params& P, const cv::Mat& cloud,
   return out;
 }
 
+// Issue 11: a street of three levels side by side -- a raised verge 0.12 m above the pavement on
+// the left, the road 0.12 m below it on the right (sim:verge_street) -- has a plane rolled by ~2.7
+// deg that cuts the middle strip of all three and holds more points within the 5 cm band than the
+// level pavement does. Counting inliers chose it in every frame of sim:verge_street (structure
+// mode precision 0.73: verge and road grown); MSAC, whose vote falls with the residual, keeps the
+// pavement's plane.
+TEST(GroundRansac, SteppedStreetKeepsTheLevelPavementNotARolledPlane) {
+  const CameraIntrinsics K = vga();
+  Scene s;
+  s.cam_h = 1.6;
+  const double inf = 1e9;
+  s.planes.push_back({Eigen::Vector3d::UnitZ(), -0.12, {-3.7, -inf, -inf}, {-1.2, inf, inf}, kBox});
+  s.planes.push_back({Eigen::Vector3d::UnitZ(), 0.0, {-1.2, -inf, -inf}, {1.3, inf, inf}, kFloor});
+  s.planes.push_back({Eigen::Vector3d::UnitZ(), 0.12, {1.3, -inf, -inf}, {8.5, inf, inf}, kRamp});
+  s.noise_b = 0.0015;
+  const Eigen::Matrix3f R = AttitudeEstimator::from_pitch_roll(15.f, 0.f);
+  const Rendered sc = render(s, K, R);
+  const cv::Mat cloud = world_cloud(sc.depth, K, R, 1.6f);
+  const GroundRansac::Params P = GroundRansac::outdoor();
+  // The trap: some rolled plane through (0, 0, 0) has more points within the band than z = 0.
+  auto inliers = [&](const Plane& pl) {
+    int n = 0;
+    for (int v = 0; v < cloud.rows; v += 4)
+      for (int u = 0; u < cloud.cols; u += 4) {
+        const cv::Vec3f q = cloud.at<cv::Vec3f>(v, u);
+        n += std::abs(pl.height_of({q[0], q[1], q[2]})) < P.inlier_threshold_m;
+      }
+    return n;
+  };
+  Plane level;
+  level.n = Eigen::Vector3f::UnitZ();
+  level.d = 0.f;
+  int rolled_best = 0;
+  for (float roll = 1.5f; roll <= 3.5f; roll += 0.25f) {
+    Plane pl;
+    pl.n = Eigen::Vector3f(std::sin(roll * kDeg), 0.f, std::cos(roll * kDeg));
+    pl.d = 0.f;
+    rolled_best = std::max(rolled_best, inliers(pl));
+  }
+  EXPECT_GT(rolled_best, inliers(level));
+  const GroundRansac::Result out = run(P, cloud);
+  ASSERT_EQ(out.status, Status::Ok);
+  EXPECT_LT(out.plane.inclination_deg(), 0.3f);
+  EXPECT_NEAR(out.plane.d / out.plane.n.z(), 0.f, 0.01f);
+  // The verge and the road are outside the preliminary mask; the pavement is in it.
+  int verge = 0, verge_in = 0, road = 0, road_in = 0, pave = 0, pave_in = 0;
+  for (int v = 0; v < K.height; ++v)
+    for (int u = 0; u < K.width; ++u) {
+      const int id = sc.label.at<uchar>(v, u);
+      const bool in = out.ground_mask.at<uchar>(v, u) != 0;
+      (id == kBox ? verge : id == kRamp ? road : pave) += id != kNone;
+      (id == kBox ? verge_in : id == kRamp ? road_in : pave_in) += id != kNone && in;
+    }
+  ASSERT_GT(verge, 5000);
+  ASSERT_GT(road, 5000);
+  EXPECT_LT(double(verge_in) / verge, 0.01);
+  EXPECT_LT(double(road_in) / road, 0.01);
+  EXPECT_GT(double(pave_in) / pave, 0.95);
+}
+
 TEST(GroundRansac, FloorAtKnownTiltAndHeight) {
   const CameraIntrinsics K = vga();
   for (auto [pitch, roll, h_true] : {std::tuple{30.f, 3.f, 1.42f}, std::tuple{50.f, -6.f, 1.62f},

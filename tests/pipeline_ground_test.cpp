@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <iostream>
 #include <string>
 #include <vector>
@@ -152,6 +153,30 @@ TEST(PipelineGround, EachMethodOnTheStereoScenes) {
     // ... and the pixel figures within 0.01 of each other.
     EXPECT_NEAR(vd.s.precision(), rs.s.precision(), 0.01);
     EXPECT_NEAR(vd.s.recall(), rs.s.recall(), 0.02);
+  }
+}
+
+// Issue 11 sec. 2's acceptance table (docs/stages/depth_enhancer.md, "Stereo and dual mode on the
+// simulator"): DR, precision and far recall per scene in structure, stereo and dual mode, on the
+// same frames. Slow (11 scenes x 15 frames x 3 modes, ~2 min in Release), so not in the gating
+// suite: run it with --gtest_also_run_disabled_tests --gtest_filter='*AcceptanceTable*', and
+// TRAV_SEED=N for another seed. Every frame of every scene must find its ground.
+TEST(PipelineGround, DISABLED_AcceptanceTable) {
+  constexpr int kFrames = 15;
+  const char* env = std::getenv("TRAV_SEED");
+  const std::uint64_t seed = env ? std::strtoull(env, nullptr, 10) : 7;
+  for (const char* scene :
+       {"school_road", "playground", "hazard_street", "open_field", "verge_street", "office",
+        "corridor", "hazard_room", "dropoff", "steps", "hazard_stairs"}) {
+    const bool outdoor = sim_scene_info(scene)->outdoor;
+    const Frames f = render({scene, outdoor, "stereo"}, kFrames, seed);
+    for (const char* mode : {"structure", "stereo", "dual"}) {
+      const MethodRun m = run(f, params_for({scene, outdoor, mode}, GroundMethod::Ransac));
+      std::printf("acceptance seed %llu %-13s %-9s DR %.3f precision %.4f far recall %.3f\n",
+                  static_cast<unsigned long long>(seed), scene, mode, m.s.detection_rate(),
+                  m.s.precision(), m.s.recall_without_depth());
+      EXPECT_EQ(m.ok, kFrames) << scene << " " << mode;
+    }
   }
 }
 

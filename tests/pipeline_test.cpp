@@ -3,6 +3,7 @@
 #include <cmath>
 #include <iostream>
 #include <limits>
+#include <vector>
 
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
@@ -224,8 +225,12 @@ ScoreSummary run_stereo_outdoor(const std::string& scene, int frames, float sigm
   EXPECT_FLOAT_EQ(p.effective_stereo_disparity_sigma_px(), 0.3f)
       << "a passive pair gets the passive figure";
   p.stereo_disparity_sigma_px = sigma_px;
-  // The control isolates the depth rule: the obstacle barrier alone lifts its precision to 0.98.
-  if (sigma_px != Pipeline::Params::kAutoSigma) p.obstacles.write_barrier = false;
+  // The control isolates the depth rule: the obstacle barrier alone lifts its precision to 0.98,
+  // and the per-pixel noise test (next test) to 0.99.
+  if (sigma_px != Pipeline::Params::kAutoSigma) {
+    p.obstacles.write_barrier = false;
+    p.stereo_noise_gain = 0.f;
+  }
   return score_source(src, p);
 }
 
@@ -245,6 +250,78 @@ TEST(PipelineModes, StereoModeFindsOutdoorGroundOnThePassivePair) {
   const ScoreSummary control = run_stereo_outdoor("school_road", 15, 0.2f);
   SCOPED_TRACE("control " + control.to_json());
   EXPECT_LT(control.precision(), 0.96);
+}
+
+// Issue 11 sec. 2: a raised grass verge (0.12 m, sim:verge_street) beside the pavement was grown
+// as ground from passive stereo depth. The matcher's disparity on the grass is unbiased but its
+// robust error is 0.7-1.1 px (0.2 px on the pavement), so 16-26 % of the verge's stereo pixels at
+// 2-3.5 m pass the 8 cm height test and RANSAC's 5 cm band; they seed grass into the colour model
+// and colour grows the verge beyond. Each stereo pixel's own noise estimate now keeps them out.
+// Measured (4 frames, seed 7): verge top traversable 2.1 % (one frame 8.5 %, three 0.0 %) with the
+// test, 10.0 % without; precision 0.966 against 0.878.
+TEST(PipelineModes, StereoHeightsOfARaisedVergeNeedTheirOwnNoise) {
+  SimOptions o;
+  o.frames = 4;
+  o.seed = 7;
+  o.render_stereo = true;
+  o.passive_stereo = true;
+  SimSource src("verge_street", o);
+  std::vector<FrameSet> frames;
+  std::vector<SimPose> poses;
+  FrameSet f;
+  while (src.grab(f) == FrameSetSource::Grab::Ok) {
+    FrameSet copy = f;
+    for (cv::Mat* m :
+         {&copy.color, &copy.depth, &copy.ir_left, &copy.ir_right, &copy.gt_mask, &copy.gt_depth})
+      *m = m->clone();
+    frames.push_back(std::move(copy));
+    poses.push_back(src.pose_at(f.stamp));
+  }
+  ASSERT_EQ(frames.size(), 4u);
+  struct Run {
+    ScoreSummary s;
+    long verge = 0, verge_trav = 0;
+  };
+  auto run = [&](float gain) {
+    Pipeline::Params p = Pipeline::Params::outdoor();
+    p.set_mode("stereo", true);
+    p.stereo_noise_gain = gain;
+    Pipeline pipeline(src.calibration(), p);
+    const CameraIntrinsics& K = src.calibration().color;
+    Run out;
+    for (std::size_t i = 0; i < frames.size(); ++i) {
+      const FrameSet& fr = frames[i];
+      const Pipeline::FrameResult& r = pipeline.process(fr);
+      EXPECT_EQ(r.status, Status::Ok) << r.reason;
+      out.s.add(score_frame(r.traversable, r.expanded, fr.gt_mask, fr.depth, r.status));
+      // The verge's top face: true height 0.12 m (from the true depth and pose).
+      for (int v = 0; v < fr.gt_depth.rows; ++v)
+        for (int u = 0; u < fr.gt_depth.cols; ++u) {
+          const double z = fr.gt_depth.at<float>(v, u);
+          if (!(z > 0.0)) continue;
+          const Eigen::Vector3d x =
+              poses[i].R_world_camera *
+                  Eigen::Vector3d((u - K.cx) / K.fx * z, (v - K.cy) / K.fy * z, z) +
+              poses[i].position;
+          if (std::abs(x.z() - 0.12) > 0.005) continue;
+          ++out.verge;
+          out.verge_trav += r.traversable.at<std::uint8_t>(v, u) != 0;
+        }
+    }
+    return out;
+  };
+  const Run with_test = run(1.5f), without = run(0.f);
+  const double share = double(with_test.verge_trav) / double(with_test.verge);
+  const double share0 = double(without.verge_trav) / double(without.verge);
+  std::cout << "verge_street stereo: verge top traversable " << share << " (without the test "
+            << share0 << "), precision " << with_test.s.precision() << " (" << without.s.precision()
+            << ")\n";
+  EXPECT_GT(with_test.verge, 100000);  // the verge is in view in every frame
+  EXPECT_LT(share, 0.04);
+  EXPECT_GT(share0, 0.07);
+  EXPECT_GE(with_test.s.precision(), 0.95);
+  EXPECT_LT(without.s.precision(), 0.90);
+  EXPECT_GE(with_test.s.recall_without_depth(), 0.9);
 }
 
 TEST(PipelineDeterminism, SameInputSameOutput) {

@@ -5,8 +5,10 @@
 ///     (world z = 0, or the previous plane), on a grid subsample of the organised cloud;
 ///  2. RANSAC: sample 3 candidates, compute the plane normal and reject it by inclination against
 ///     world up *before* counting inliers (Yang 2016, Eq. for the normal angle);
-///  3. count inliers on the subsample; keep the best; optionally also score the previous frame's
-///  plane;
+///  3. score each hypothesis on the subsample by MSAC (sum of max(0, thr^2 - r^2): a point's vote
+///     falls with its height above the plane, so a plane rolled through a stepped street does not
+///     outvote the level ground it cuts); keep the best; optionally also score the previous
+///     frame's plane;
 ///  4. least-squares refit on all inliers of the full-resolution cloud; preliminary ground mask =
 ///     pixels within `inlier_threshold_m` of the refitted plane.
 /// Deterministic for a given seed. Reports NoGround rather than guessing.

@@ -3,7 +3,7 @@
 //   usable_previous     -- the previous plane, when it is finite and near the rig-height prior;
 //   collect_candidates  -- 1. height pre-filter on the grid subsample;
 //   sample_hypotheses   -- 2. 3-point planes (the previous one first), steep ones rejected;
-//   score_hypotheses    -- 3. inlier counts on the subsample (two threads), the best kept;
+//   score_hypotheses    -- 3. MSAC scores on the subsample (two threads), the best kept;
 //   refit               -- 4. least-squares refits on the full-resolution inliers;
 // and 5., the preliminary ground mask (mask_rows, two threads).
 #include "traversable/ground_ransac.hpp"
@@ -206,6 +206,42 @@ int count_inliers(const float* x, const float* y, const float* z, int n, const E
   return count;
 }
 
+// MSAC score of one hypothesis (Torr & Zisserman 2000): sum over the candidates of
+// max(0, thr^2 - r^2), r the height above the plane. Counting inliers gives every point within the
+// band the same vote, so a plane rolled by a few degrees through a stepped street (a verge 0.12 m
+// up on one side, the road 0.12 m down on the other) collects the middle strip of all three levels
+// and outvotes the level pavement: on sim:verge_street (structure mode) it won every frame, rolled
+// 2.2-2.8 deg, with 23.3 k inliers at 5 cm against the true plane's 21.9 k, while the true plane's
+// residuals are near zero and the rolled one's spread over the band (MSAC, pixel grid: 21.2 k
+// against 16.2 k). Float lanes (universal intrinsics, fixed order: deterministic) because the
+// compiler does not vectorise a float reduction by itself.
+float msac_score(const float* x, const float* y, const float* z, int n, const Eigen::Vector4f& h,
+                 float thr) {
+  const float a = h[0], b = h[1], c = h[2], d = h[3], t2 = thr * thr;
+  float score = 0.f;
+  int i = 0;
+#if CV_SIMD128
+  {
+    using cv::v_float32x4;
+    const v_float32x4 va = cv::v_setall_f32(a), vb = cv::v_setall_f32(b), vc = cv::v_setall_f32(c),
+                      vd = cv::v_setall_f32(d), vt2 = cv::v_setall_f32(t2),
+                      zero = cv::v_setzero_f32();
+    v_float32x4 acc = zero;
+    for (; i + 4 <= n; i += 4) {
+      const v_float32x4 r =
+          va * cv::v_load(x + i) + vb * cv::v_load(y + i) + vc * cv::v_load(z + i) + vd;
+      acc += cv::v_max(zero, vt2 - r * r);
+    }
+    score = cv::v_reduce_sum(acc);
+  }
+#endif
+  for (; i < n; ++i) {
+    const float r = a * x[i] + b * y[i] + c * z[i] + d;
+    score += std::max(0.f, t2 - r * r);
+  }
+  return score;
+}
+
 using detail::two_tasks;
 
 }  // namespace
@@ -270,7 +306,7 @@ struct GroundRansac::Workspace::Scratch {
   std::vector<int> inlier_idx;    // candidate indices of the best hypothesis' inliers
   std::vector<float> cx, cy, cz;  // the candidates again as structure of arrays (vectorised count)
   std::vector<Eigen::Vector4f> hypotheses;  // (n, d) of the accepted hypotheses
-  std::vector<int> scores;                  // inlier count per accepted hypothesis
+  std::vector<float> scores;                // MSAC score per accepted hypothesis
 };
 
 GroundRansac::Workspace::Workspace() = default;
@@ -389,19 +425,19 @@ bool sample_hypotheses(const GroundRansac::Params& P, const Plane* prev, const P
   return have_prev_hypothesis;
 }
 
-// 3. Inliers on the subsample, hypotheses split in two halves (one per thread). Returns the index
-//    of the best (the first of the highest count).
+// 3. MSAC scores on the subsample, hypotheses split in two halves (one per thread). Returns the
+//    index of the best (the first of the highest score).
 int score_hypotheses(const GroundRansac::Params& P, Scratch& ws) {
   const int nh = static_cast<int>(ws.hypotheses.size());
   const int n = static_cast<int>(ws.candidates.size());
   const float thr = P.inlier_threshold_m;
-  ws.scores.assign(static_cast<std::size_t>(nh), 0);
+  ws.scores.assign(static_cast<std::size_t>(nh), 0.f);
   two_tasks(P.num_threads, [&](int part) {
     const int h0 = part == 0 ? 0 : nh / 2, h1 = part == 0 ? nh / 2 : nh;
     for (int h = h0; h < h1; ++h)
       ws.scores[static_cast<std::size_t>(h)] =
-          count_inliers(ws.cx.data(), ws.cy.data(), ws.cz.data(), n,
-                        ws.hypotheses[static_cast<std::size_t>(h)], thr);
+          msac_score(ws.cx.data(), ws.cy.data(), ws.cz.data(), n,
+                     ws.hypotheses[static_cast<std::size_t>(h)], thr);
   });
   int best = 0;
   for (int h = 1; h < nh; ++h)
@@ -499,7 +535,8 @@ void GroundRansac::operator()(const Input& in, Workspace& wsp, Result& out) cons
 
   const int best = score_hypotheses(P, ws);
   const Eigen::Vector4f& bh = ws.hypotheses[static_cast<std::size_t>(best)];
-  out.inliers = ws.scores[static_cast<std::size_t>(best)];
+  out.inliers =
+      count_inliers(ws.cx.data(), ws.cy.data(), ws.cz.data(), n, bh, P.inlier_threshold_m);
   out.inlier_ratio = static_cast<float>(out.inliers) / static_cast<float>(n);
   out.used_previous = have_prev_hypothesis && best == 0;
   Plane plane;
