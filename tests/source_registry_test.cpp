@@ -340,7 +340,7 @@ TEST(ScenarioHintsFromTheRegistry, SceneMetadataMatchesTheRenderedSceneForEveryS
     EXPECT_EQ(info->outdoor, SimSource(name, o).outdoor()) << name;
     outdoor += info->outdoor ? 1 : 0;
   }
-  EXPECT_EQ(outdoor, 4);  // school_road, playground, open_field, hazard_street
+  EXPECT_EQ(outdoor, 5);  // school_road, playground, open_field, hazard_street, verge_street
   EXPECT_FALSE(sim_scene_info("moon").has_value());
   EXPECT_TRUE(sim_scene_info("hazard_street")->outdoor);
 }
