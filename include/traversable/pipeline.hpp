@@ -242,9 +242,9 @@ class TRAV_EXPORT Pipeline {
   DepthEnhancer::Result enhanced_;
   cv::Mat measured_depth_;
   /// Per-pixel stereo noise (Params::stereo_noise_*): the disparity f B / z of the stereo pixels
-  /// and its validity, their box sums, the residuals' squares and their box sums, a row buffer.
+  /// and its validity, their box sums, the residuals' squares and their box sums, a padded row.
   cv::Mat noise_disp_, noise_valid_, noise_sum_, noise_count_, noise_sq_, noise_sq_sum_;
-  std::vector<double> noise_cols_;
+  std::vector<float> noise_cols_;
   float stereo_trusted_depth_m_ = std::numeric_limits<float>::infinity();
   WorldFrameTransformer::Result measured_world_;
   DirectionSonifier sonifier_;

@@ -33,40 +33,31 @@ Pipeline::Params validated(Pipeline::Params p) {
 }
 
 // Box sums of a CV_32FC1 image over (2r+1)^2 squares, zero outside the image, into `dst`
-// (CV_32FC1, same size): a horizontal running sum per row, then running column sums in `cols`
-// (doubles, so the sliding sums do not drift). Hand-written: cv::boxFilter builds a filter engine
-// (heap allocations) on every call, and this runs every stereo frame.
-void box_sums(const cv::Mat& src, int r, cv::Mat& tmp, std::vector<double>& cols, cv::Mat& dst) {
-  const int W = src.cols, H = src.rows;
+// (CV_32FC1, same size). Each sum is taken whole, 2r+1 taps a pass (horizontal through a
+// zero-padded row `pad`, then vertical over `tmp`), not as a sliding sum: the loops have no
+// dependency from one column to the next, so the compiler vectorises them, and there is no drift
+// to accumulate in float. Hand-written: cv::boxFilter builds a filter engine (heap allocations) on
+// every call, and this runs every stereo frame.
+void box_sums(const cv::Mat& src, int r, cv::Mat& tmp, std::vector<float>& pad, cv::Mat& dst) {
+  const int W = src.cols, H = src.rows, taps = 2 * r + 1;
   tmp.create(src.size(), CV_32FC1);
   dst.create(src.size(), CV_32FC1);
+  pad.assign(static_cast<std::size_t>(W + 2 * r), 0.f);
   for (int v = 0; v < H; ++v) {
-    const float* s = src.ptr<float>(v);
+    std::copy_n(src.ptr<float>(v), W, pad.data() + r);
     float* t = tmp.ptr<float>(v);
-    double acc = 0.0;
-    for (int u = 0; u < std::min(r, W); ++u) acc += s[u];
-    for (int u = 0; u < W; ++u) {
-      if (u + r < W) acc += s[u + r];
-      if (u - r - 1 >= 0) acc -= s[u - r - 1];
-      t[u] = static_cast<float>(acc);
-    }
-  }
-  cols.assign(static_cast<std::size_t>(W), 0.0);
-  for (int v = 0; v < std::min(r, H); ++v) {
-    const float* t = tmp.ptr<float>(v);
-    for (int u = 0; u < W; ++u) cols[static_cast<std::size_t>(u)] += t[u];
+    const float* p = pad.data();
+    std::fill_n(t, W, 0.f);
+    for (int k = 0; k < taps; ++k)
+      for (int u = 0; u < W; ++u) t[u] += p[u + k];
   }
   for (int v = 0; v < H; ++v) {
-    if (v + r < H) {
-      const float* t = tmp.ptr<float>(v + r);
-      for (int u = 0; u < W; ++u) cols[static_cast<std::size_t>(u)] += t[u];
-    }
-    if (v - r - 1 >= 0) {
-      const float* t = tmp.ptr<float>(v - r - 1);
-      for (int u = 0; u < W; ++u) cols[static_cast<std::size_t>(u)] -= t[u];
-    }
     float* d = dst.ptr<float>(v);
-    for (int u = 0; u < W; ++u) d[u] = static_cast<float>(cols[static_cast<std::size_t>(u)]);
+    std::fill_n(d, W, 0.f);
+    for (int y = std::max(0, v - r); y <= std::min(H - 1, v + r); ++y) {
+      const float* t = tmp.ptr<float>(y);
+      for (int u = 0; u < W; ++u) d[u] += t[u];
+    }
   }
 }
 
