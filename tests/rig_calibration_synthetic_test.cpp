@@ -1,13 +1,14 @@
-// trav::calibration against a known truth: chessboard views rendered here (analytic ray casting
-// through the true lens model into a 3x supersampled grid, averaged down, then blur and noise) for
-// a left/right/IR rig with known intrinsics, distortion and extrinsics. Projections are compared,
-// not coefficients (k1..k3 trade off against each other).
+// trav::calibration against a known truth: chessboard views rendered here (each pixel the exact
+// area average of the board seen through the true lens model, then the lens's point spread, noise
+// and 8-bit quantisation) for a left/right/IR rig with known intrinsics, distortion and extrinsics.
+// Projections are compared, not coefficients (k1..k3 trade off against each other).
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <map>
 #include <opencv2/calib3d.hpp>
@@ -22,10 +23,11 @@ namespace tc = trav::calibration;
 
 namespace {
 
-// Supersampling per axis: with 2 the area average leaves the corners 0.15-0.2 px from the truth
-// (aliasing of the edges), with 4 about 0.08 px after the board-plane refinement (8: 0.06).
-constexpr int kSuper = 4;
 const cv::Size kImage(640, 480);
+// The lens's point spread, a Gaussian of this sigma (px) on top of the pixel's own box: a sharp
+// edge's 10-90 % width is then ~1.7 px; with 0.7 px a board tilted 50 deg already measures above
+// CornerDetector's 3 px blur limit (its edge width is taken across the foreshortened squares).
+constexpr double kPsfSigma = 0.6;
 
 struct TrueCamera {
   std::string role;
@@ -33,7 +35,10 @@ struct TrueCamera {
   cv::Vec<double, 5> D;
   cv::Matx33d R_cam_left;  // p_cam = R p_left + t
   cv::Vec3d t_cam_left;
-  cv::Mat rays;  // CV_32FC2: undistorted normalised (x, y) of every supersampled pixel centre
+  // CV_64FC2, (height + 1) x (width + 1): undistorted normalised (x, y) of every pixel corner;
+  // pixel (i, j) covers [i - 0.5, i + 0.5] x [j - 0.5, j + 0.5] (OpenCV's convention: integer
+  // coordinates at pixel centres), so its corners are entries (i, j) .. (i + 1, j + 1).
+  cv::Mat rays;
 };
 
 cv::Matx33d rot(double rx_deg, double ry_deg, double rz_deg) {
@@ -44,22 +49,15 @@ cv::Matx33d rot(double rx_deg, double ry_deg, double rz_deg) {
 }
 
 void build_rays(TrueCamera& c) {
-  std::vector<cv::Point2f> px;
-  px.reserve(static_cast<std::size_t>(kImage.area() * kSuper * kSuper));
-  // Supersampled pixel (i, j) has its centre at ((i + 0.5) / s - 0.5, ...) in image pixels, the
-  // OpenCV convention (integer coordinates at pixel centres), so INTER_AREA's s x s block average
-  // lands exactly on the image pixel centre.
-  for (int j = 0; j < kImage.height * kSuper; ++j) {
-    for (int i = 0; i < kImage.width * kSuper; ++i) {
-      px.emplace_back(static_cast<float>((i + 0.5) / kSuper - 0.5),
-                      static_cast<float>((j + 0.5) / kSuper - 0.5));
-    }
-  }
-  std::vector<cv::Point2f> und;
+  std::vector<cv::Point2d> px;
+  px.reserve(static_cast<std::size_t>((kImage.width + 1) * (kImage.height + 1)));
+  for (int j = 0; j <= kImage.height; ++j)
+    for (int i = 0; i <= kImage.width; ++i) px.emplace_back(i - 0.5, j - 0.5);
+  std::vector<cv::Point2d> und;
   cv::undistortPoints(px, und, c.K, c.D, cv::noArray(), cv::noArray(),
-                      cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 40, 1e-10));
-  c.rays = cv::Mat(kImage.height * kSuper, kImage.width * kSuper, CV_32FC2);
-  std::memcpy(c.rays.data, und.data(), und.size() * sizeof(cv::Point2f));
+                      cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 40, 1e-12));
+  c.rays = cv::Mat(kImage.height + 1, kImage.width + 1, CV_64FC2);
+  std::memcpy(c.rays.data, und.data(), und.size() * sizeof(cv::Point2d));
 }
 
 struct Pose {
@@ -78,9 +76,6 @@ const tc::Board& board() {
   return b;
 }
 
-// Renders the board seen by camera c, the board at `pose` in the left camera's frame. Only the
-// board's bounding box (from its projected outline, with a margin) is ray-cast; the rest is the
-// background. Rows are split over OpenCV's worker threads.
 // Bounding box in camera c's image (pixels) of the board's outline with its white margin, projected
 // through the true lens and sampled along the edges.
 cv::Rect2d outline_box(const TrueCamera& c, const Pose& pose) {
@@ -111,54 +106,137 @@ cv::Rect2d outline_box(const TrueCamera& c, const Pose& pose) {
   return {u0, v0, u1 - u0, v1 - v0};
 }
 
-cv::Mat render(const TrueCamera& c, const Pose& pose, cv::RNG& rng) {
+// Grey level of cell (ix, iy) of the board plane (square units, corner 0 at the origin): the
+// (cols + 1) x (rows + 1) squares, one square of white margin around them, background beyond.
+double cell_grey(int ix, int iy) {
+  const int cols = board().inner_corners.width, rows = board().inner_corners.height;
+  if (ix < -2 || ix > cols || iy < -2 || iy > rows) return 110.0;
+  const bool black =
+      ix >= -1 && ix <= cols - 1 && iy >= -1 && iy <= rows - 1 && ((ix + iy) & 1) == 0;
+  return black ? 20.0 : 235.0;
+}
+
+// Polygon (at most 4 + 4 vertices: a convex quadrilateral clipped by 4 half-planes) clipped to
+// the half-plane where coordinate `axis` is >= v (sign +1) or <= v (sign -1): Sutherland-Hodgman.
+int clip(const cv::Point2d* in, int n, int axis, double v, double sign, cv::Point2d* out) {
+  int m = 0;
+  for (int k = 0; k < n; ++k) {
+    const cv::Point2d& a = in[k];
+    const cv::Point2d& b = in[(k + 1) % n];
+    const double da = sign * ((axis == 0 ? a.x : a.y) - v);
+    const double db = sign * ((axis == 0 ? b.x : b.y) - v);
+    if (da >= 0) out[m++] = a;
+    if ((da >= 0) != (db >= 0)) out[m++] = a + (b - a) * (da / (da - db));
+  }
+  return m;
+}
+
+// Renders the board seen by camera c, the board at `pose` in the left camera's frame, the way a
+// sensor integrates it: each pixel's value is the exact area average of the board's pattern over
+// the pixel's square (no supersampling, so no aliasing), then the lens's point spread (a Gaussian
+// of kPsfSigma px, of 1.5 px for a blurred view), noise and 8-bit quantisation.
+// Per pixel: its four corners are cast through the true lens onto the board plane; lines stay
+// lines under the plane's projective map, so the pixel's footprint is the quadrilateral of those
+// four points (the lens's curvature within one pixel, ~1e-5 px, is neglected), and a projective
+// map H sends the footprint back onto the unit pixel. A footprint inside one cell takes that
+// cell's grey; one crossing cells is clipped to each cell and the pieces' areas measured after H
+// (in the image, where the pixel integrates). Only the board's bounding box (its projected outline
+// with a margin) is cast; rows are split over OpenCV's worker threads.
+cv::Mat render(const TrueCamera& c, const Pose& pose, cv::RNG& rng, double psf_sigma = kPsfSigma,
+               double noise_sigma = 2.0) {
   const cv::Matx33d R = c.R_cam_left * pose.R;
   const cv::Vec3d t = c.R_cam_left * pose.t + c.t_cam_left;
   const cv::Vec3d n(R(0, 2), R(1, 2), R(2, 2));
   const double nt = n.dot(t);
   const double sq = board().square_m;
-  const int cols = board().inner_corners.width, rows = board().inner_corners.height;
   const cv::Rect2d outline = outline_box(c, pose);
-  cv::Rect box;
-  {
-    const cv::Rect all(0, 0, kImage.width * kSuper, kImage.height * kSuper);
-    box = cv::Rect(cv::Point(static_cast<int>((outline.x - 3) * kSuper),
-                             static_cast<int>((outline.y - 3) * kSuper)),
-                   cv::Point(static_cast<int>((outline.br().x + 4) * kSuper),
-                             static_cast<int>((outline.br().y + 4) * kSuper))) &
-          all;
-  }
-  cv::Mat hi(c.rays.size(), CV_8UC1, cv::Scalar(110));  // background
-  const cv::Matx33f Rt = cv::Matx33f(R.t());
-  const cv::Vec3f tf(t), nf(n);
-  const float ntf = static_cast<float>(nt), sqf = static_cast<float>(sq);
+  const cv::Rect box =
+      cv::Rect(
+          cv::Point(static_cast<int>(outline.x - 3), static_cast<int>(outline.y - 3)),
+          cv::Point(static_cast<int>(outline.br().x + 4), static_cast<int>(outline.br().y + 4))) &
+      cv::Rect(0, 0, kImage.width, kImage.height);
+  cv::Mat f(kImage, CV_64FC1, cv::Scalar(110.0));  // background
+  const cv::Matx33d Rt = R.t();
+  // Board-plane point (square units) of pixel corner (i, j); false if the ray misses the plane.
+  const auto on_board = [&](int i, int j, cv::Point2d& q) {
+    const cv::Vec2d r = c.rays.at<cv::Vec2d>(j, i);
+    const cv::Vec3d d(r[0], r[1], 1.0);
+    const double nd = n.dot(d);
+    if (std::abs(nd) < 1e-12 || nt / nd <= 0.0) return false;
+    const cv::Vec3d b = Rt * ((nt / nd) * d - t);
+    q = cv::Point2d(b[0] / sq, b[1] / sq);
+    return true;
+  };
   cv::parallel_for_(cv::Range(box.y, box.y + box.height), [&](const cv::Range& range) {
     for (int j = range.start; j < range.end; ++j) {
-      const cv::Vec2f* ray = c.rays.ptr<cv::Vec2f>(j);
-      uchar* out = hi.ptr<uchar>(j);
+      double* out = f.ptr<double>(j);
       for (int i = box.x; i < box.x + box.width; ++i) {
-        const cv::Vec3f d(ray[i][0], ray[i][1], 1.f);
-        const float nd = nf.dot(d);
-        if (std::abs(nd) < 1e-9f) continue;
-        const float s = ntf / nd;
-        if (s <= 0.f) continue;
-        const cv::Vec3f q = Rt * (s * d - tf);
-        const float bx = q[0] / sqf, by = q[1] / sqf;
-        if (bx < -2.f || bx > cols + 1.f || by < -2.f || by > rows + 1.f) continue;
-        const int ix = static_cast<int>(std::floor(bx)), iy = static_cast<int>(std::floor(by));
-        const bool black =
-            ix >= -1 && ix <= cols - 1 && iy >= -1 && iy <= rows - 1 && ((ix + iy) & 1) == 0;
-        out[i] = black ? 20 : 235;
+        // Footprint corners in the pixel's order (0,0), (1,0), (1,1), (0,1).
+        cv::Point2d q[4];
+        if (!on_board(i, j, q[0]) || !on_board(i + 1, j, q[1]) || !on_board(i + 1, j + 1, q[2]) ||
+            !on_board(i, j + 1, q[3]))
+          continue;
+        double x0 = q[0].x, x1 = q[0].x, y0 = q[0].y, y1 = q[0].y;
+        for (const cv::Point2d& p : q) {
+          x0 = std::min(x0, p.x);
+          x1 = std::max(x1, p.x);
+          y0 = std::min(y0, p.y);
+          y1 = std::max(y1, p.y);
+        }
+        const int cx0 = static_cast<int>(std::floor(x0)), cx1 = static_cast<int>(std::floor(x1));
+        const int cy0 = static_cast<int>(std::floor(y0)), cy1 = static_cast<int>(std::floor(y1));
+        if (cx0 == cx1 && cy0 == cy1) {
+          out[i] = cell_grey(cx0, cy0);
+          continue;
+        }
+        // H: unit pixel (u, v) -> board, the square-to-quadrilateral map (Heckbert 1989); its
+        // inverse by the adjugate.
+        const double sx = q[0].x - q[1].x + q[2].x - q[3].x, sy = q[0].y - q[1].y + q[2].y - q[3].y;
+        const double dx1 = q[1].x - q[2].x, dx2 = q[3].x - q[2].x;
+        const double dy1 = q[1].y - q[2].y, dy2 = q[3].y - q[2].y;
+        const double den = dx1 * dy2 - dx2 * dy1;
+        const double g = (sx * dy2 - dx2 * sy) / den, h = (dx1 * sy - sx * dy1) / den;
+        const cv::Matx33d H(q[1].x - q[0].x + g * q[1].x, q[3].x - q[0].x + h * q[3].x, q[0].x,
+                            q[1].y - q[0].y + g * q[1].y, q[3].y - q[0].y + h * q[3].y, q[0].y, g,
+                            h, 1.0);
+        const cv::Matx33d Hinv = H.inv();
+        // Only the board's cells are clipped (a pixel near the plane's horizon covers thousands
+        // of cells); the rest of the unit pixel is background.
+        const int cols = board().inner_corners.width, rows = board().inner_corners.height;
+        double area = 0.0, grey = 0.0;
+        for (int cy = std::max(cy0, -2); cy <= std::min(cy1, rows); ++cy) {
+          for (int cx = std::max(cx0, -2); cx <= std::min(cx1, cols); ++cx) {
+            cv::Point2d a[12], b[12];
+            int m = clip(q, 4, 0, cx, 1.0, a);
+            m = clip(a, m, 0, cx + 1, -1.0, b);
+            m = clip(b, m, 1, cy, 1.0, a);
+            m = clip(a, m, 1, cy + 1, -1.0, b);
+            if (m < 3) continue;
+            double s = 0.0;
+            cv::Point2d prev;
+            for (int k = 0; k <= m; ++k) {
+              const cv::Point2d& p = b[k % m];
+              const cv::Vec3d w = Hinv * cv::Vec3d(p.x, p.y, 1.0);
+              const cv::Point2d uv(w[0] / w[2], w[1] / w[2]);
+              if (k > 0) s += prev.x * uv.y - uv.x * prev.y;
+              prev = uv;
+            }
+            area += 0.5 * std::abs(s);
+            grey += 0.5 * std::abs(s) * cell_grey(cx, cy);
+          }
+        }
+        out[i] = grey + std::max(0.0, 1.0 - area) * cell_grey(-3, -3);
       }
     }
   });
-  cv::Mat lo, f;
-  cv::resize(hi, lo, kImage, 0, 0, cv::INTER_AREA);
-  lo.convertTo(f, CV_32F);
-  if (pose.blurred) cv::GaussianBlur(f, f, cv::Size(0, 0), 1.5);
-  cv::Mat noise(f.size(), CV_32F);
-  rng.fill(noise, cv::RNG::NORMAL, 0.0, 2.0);
-  f += noise;
+  const double sigma = pose.blurred ? 1.5 : psf_sigma;
+  if (sigma > 0.0) cv::GaussianBlur(f, f, cv::Size(0, 0), sigma);
+  if (noise_sigma > 0.0) {
+    cv::Mat noise(f.size(), CV_64F);
+    rng.fill(noise, cv::RNG::NORMAL, 0.0, noise_sigma);
+    f += noise;
+  }
+  cv::Mat lo;
   f.convertTo(lo, CV_8U);
   return lo;
 }
@@ -201,9 +279,45 @@ Pose place_in_corner(const TrueCamera& c, const cv::Matx33d& R, double z, int sx
   return p;
 }
 
-// 36 views: 16 pushed into the image corners (two per corner of the left image, one per corner of
-// the right and of the IR image), 16 over the FOV at 0.8-2.2 m tilted up to ~40 deg (3 of them
-// blurred), and 4 with the board partly outside the left image.
+// The board (rotation R in the left camera) with its centre at pixel (u, v) of camera c at depth
+// z, then shifted so that its white margin lies `margin` px inside the image (margin < 0: left
+// where it is).
+Pose place_at(const TrueCamera& c, const cv::Matx33d& R, double z, double u, double v,
+              double margin) {
+  const double bw = (board().inner_corners.width - 1) * board().square_m;
+  const double bh = (board().inner_corners.height - 1) * board().square_m;
+  const cv::Matx33d Kinv = c.K.inv();
+  Pose p;
+  p.R = R;
+  for (int it = 0; it < 12; ++it) {
+    const cv::Vec3d centre = c.R_cam_left.t() * (z * (Kinv * cv::Vec3d(u, v, 1.0)) - c.t_cam_left);
+    p.t = centre - R * cv::Vec3d(bw / 2, bh / 2, 0);
+    if (margin < 0) break;
+    const cv::Rect2d b = outline_box(c, p);
+    const double W = kImage.width - 1 - margin, H = kImage.height - 1 - margin;
+    u += b.x < margin ? margin - b.x : (b.br().x > W ? W - b.br().x : 0.0);
+    v += b.y < margin ? margin - b.y : (b.br().y > H ? H - b.br().y : 0.0);
+  }
+  return p;
+}
+
+// The seeds' offset: TRAV_RIG_SEED=n renders and solves another draw of the same kind of views
+// (poses, noise, IMU readings), for measuring the spread of the figures; 0 by default.
+int seed() {
+  static const int s = [] {
+    const char* e = std::getenv("TRAV_RIG_SEED");
+    return e != nullptr ? std::atoi(e) : 0;
+  }();
+  return s;
+}
+
+// 36 views a user can capture with a hand-held 9x6 board of 60 mm squares (docs/calibration.md,
+// "Capture procedure"): 16 pushed into the image corners at 0.6-1.0 m (two per corner of the left
+// image, one per corner of the right and of the IR image), 16 over the FOV at 0.5-1.2 m shifted
+// to lie wholly inside the left image (3 of them blurred), and 4 with the board partly outside the
+// left image. Every board is tilted 20-50 deg about a random axis in the image plane (the partial
+// ones 0-50) and turned up to 20 deg in its plane. Closer views matter more than anything else:
+// at 0.8-2.2 m and tilts to 40 deg the projection error over the FOV was ~8x the corner noise.
 const Rig& rig() {
   static const Rig r = [] {
     Rig g;
@@ -230,32 +344,36 @@ const Rig& rig() {
     for (TrueCamera& c : g.cams) build_rays(c);
     g.rays_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - r0).count();
 
-    cv::RNG rng(20261223);
-    const double bw = (board().inner_corners.width - 1) * board().square_m;
-    const double bh = (board().inner_corners.height - 1) * board().square_m;
-    const cv::Matx33d Kinv = L.K.inv();
+    cv::RNG rng(20261223 + seed());
+    // A tilt of `deg` about an axis in the image plane at `axis_deg` from x, then a turn of
+    // `roll_deg` in the board's plane.
+    const auto tilted = [](double deg, double axis_deg, double roll_deg) {
+      const double d = CV_PI / 180.0;
+      cv::Matx33d T, Z;
+      cv::Rodrigues(deg * d * cv::Vec3d(std::cos(axis_deg * d), std::sin(axis_deg * d), 0.0), T);
+      cv::Rodrigues(cv::Vec3d(0.0, 0.0, roll_deg * d), Z);
+      return T * Z;
+    };
     for (int k = 0; k < 16; ++k) {
       // Views 0-7 for the left camera's corners, 8-11 the right's, 12-15 the IR camera's.
       const TrueCamera& c = g.cams[k < 8 ? 0 : (k < 12 ? 1 : 2)];
       const int corner = k % 4;
-      const double z = rng.uniform(0.9, 1.8);
+      const double z = rng.uniform(0.6, 1.0);
       const cv::Matx33d R =
-          rot(rng.uniform(-30.0, 30.0), rng.uniform(-30.0, 30.0), rng.uniform(-15.0, 15.0));
+          tilted(rng.uniform(20.0, 50.0), rng.uniform(0.0, 360.0), rng.uniform(-20.0, 20.0));
       g.poses.push_back(place_in_corner(c, R, z, corner % 2 ? 1 : -1, corner / 2 ? 1 : -1, 4.0));
     }
     for (int k = 16; k < 36; ++k) {
       const bool partial = k >= 32;
-      const double z = rng.uniform(0.8, 2.2);
-      // Board centre at a pixel spread over the image (beyond its edge for the partial views).
+      const double z = rng.uniform(0.5, 1.2);
+      // Board centre at a pixel spread over the image (beyond its edge for the partial views);
+      // the whole board is then shifted into the image (the partial views excepted).
       const int m = k - 16;
       const double u = partial ? (k % 2 ? -20.0 : 660.0) : 80.0 + 480.0 * ((m * 7) % 16) / 15.0;
       const double v = partial ? 100.0 + 90.0 * (k - 32) : 70.0 + 340.0 * ((m * 11) % 16) / 15.0;
-      const cv::Vec3d centre = z * (Kinv * cv::Vec3d(u, v, 1.0));
-      const cv::Matx33d R =
-          rot(rng.uniform(-40.0, 40.0), rng.uniform(-40.0, 40.0), rng.uniform(-20.0, 20.0));
-      Pose p;
-      p.R = R;
-      p.t = centre - R * cv::Vec3d(bw / 2, bh / 2, 0);
+      const cv::Matx33d R = tilted(rng.uniform(partial ? 0.0 : 20.0, 50.0), rng.uniform(0.0, 360.0),
+                                   rng.uniform(-20.0, 20.0));
+      Pose p = place_at(L, R, z, u, v, partial ? -1.0 : 4.0);
       p.blurred = !partial && m % 6 == 1;
       g.poses.push_back(p);
       if (partial) g.partial.push_back(view_name(k));
@@ -263,7 +381,7 @@ const Rig& rig() {
     tc::CornerDetector::Params dp;
     dp.board = board();
     const tc::CornerDetector detect(dp);
-    cv::RNG noise(7);
+    cv::RNG noise(7 + seed());
     // Rendered one after the other (the noise generator is sequential), detected on two threads.
     for (const TrueCamera& c : g.cams) {
       std::vector<cv::Mat> imgs;
@@ -298,7 +416,7 @@ const tc::RigResult& solved() {
     tc::RigParams p;
     p.mono.board = board();
     // An accelerometer reading at rest per view, 0.02 m/s^2 of noise per axis.
-    cv::RNG noise(11);
+    cv::RNG noise(11 + seed());
     for (std::size_t k = 0; k < rig().poses.size(); ++k) {
       cv::Vec3d a = kLeftImu.t() * (rig().poses[k].R * kUpInBoard) * 9.80665;
       for (int i = 0; i < 3; ++i) a[i] += noise.gaussian(0.02);
@@ -363,11 +481,28 @@ void projection_error(const TrueCamera& c, const trav::CameraIntrinsics& est, cv
 
 static void check_calib_yaml();
 
-// Partly visible boards are not found, blurred ones are measured as such.
+// Partly visible boards are not found, blurred ones are flagged as such (CornerDetector's 4 px edge
+// width): a Gaussian of sigma 1.5 px measures 4.2 px; a sharp one (the 0.6 px point spread)
+// 1.7-3.9 px, the widest on the boards tilted ~50 deg (the width is taken across foreshortened
+// squares; measured over TRAV_RIG_SEED 0-4).
 static void check_detections() {
   const Rig& g = rig();
   std::printf("%zu views x 3 cameras: lens maps %.1f s, rendering %.1f s, detection %.1f s\n",
               g.poses.size(), g.rays_s, g.render_s, g.detect_s);
+  for (const TrueCamera& c : g.cams) {
+    double sharp_max = 0.0, blurred_min = 1e9;
+    for (const tc::ViewDetection& v : g.views.at(c.role)) {
+      if (!v.found) continue;
+      const bool blurred = g.poses[static_cast<std::size_t>(std::stoi(v.view))].blurred;
+      EXPECT_EQ(v.blurred, blurred)
+          << c.role << " view " << v.view << ": edge width " << v.edge_width_px << " px";
+      (blurred ? blurred_min : sharp_max) =
+          blurred ? std::min(blurred_min, v.edge_width_px) : std::max(sharp_max, v.edge_width_px);
+    }
+    std::printf(
+        "%s: edge width of the sharp views up to %.2f px, of the blurred ones from %.2f px\n",
+        c.role.c_str(), sharp_max, blurred_min);
+  }
   int found = 0, blurred_flags = 0;
   for (const tc::ViewDetection& v : g.views.at("left")) {
     const bool partial = std::find(g.partial.begin(), g.partial.end(), v.view) != g.partial.end();
@@ -375,15 +510,6 @@ static void check_detections() {
       EXPECT_FALSE(v.found) << v.view;
     }
     found += v.found ? 1 : 0;
-    const bool blurred = g.poses[static_cast<std::size_t>(std::stoi(v.view))].blurred;
-    if (v.found) {
-      // A Gaussian of sigma 1.5 px widens the 10-90 % edge to ~3.8 px, a sharp edge stays ~1.5-2.5.
-      if (blurred) {
-        EXPECT_GT(v.edge_width_px, 3.0) << v.view;
-      } else {
-        EXPECT_LT(v.edge_width_px, 3.0) << v.view;
-      }
-    }
     blurred_flags += v.blurred ? 1 : 0;
   }
   EXPECT_GE(found, 25);
@@ -451,38 +577,61 @@ const std::vector<Accuracy>& accuracy() {
 
 }  // namespace
 
-// The gate: what the solve must reach on these renders (36 views, corners 0.05-0.12 px from the
-// truth). The intrinsics must agree with the truth within 4 of the standard deviations the solve
-// reports (an unbiased solve; a biased renderer, corner order or model would fail it), the pair
-// extrinsics within 5 mm / 0.3 deg, the baseline within 1 mm.
-// One test case for the rendering and the solve (ctest runs every case in its own process, and
-// rendering + detection is the expensive part).
+// right -> ir from the truth: p_ir = R_il R_rl^T (p_r - t_rl) + t_il.
+static void true_right_ir(cv::Matx33d& R_ir, cv::Vec3d& t_ir) {
+  const TrueCamera& R = rig().cams[1];
+  const TrueCamera& I = rig().cams[2];
+  R_ir = I.R_cam_left * R.R_cam_left.t();
+  t_ir = I.t_cam_left - R_ir * R.t_cam_left;
+}
+
+// The gate: what the solve must reach on these renders (36 views at 0.5-1.2 m tilted 20-50 deg,
+// corners ~0.03 px from the truth after the refinement). The bounds are about 1.5 x the worst of
+// TRAV_RIG_SEED 0-5 (docs/calibration.md, "Accuracy against a known truth"): RMS 0.023-0.036 px,
+// projections over the FOV mean up to 0.34 px, max up to 0.50 px, pair translations within
+// 0.27 mm and rotations within 0.034 deg (issue 12's 1 mm and 0.1 deg are asserted here), the
+// baseline within 0.02 mm (bound 0.05), epipolar 0.019-0.029 px. The intrinsics must agree with the
+// truth within 4 of the standard deviations the solve reports (an unbiased solve; a biased
+// renderer, corner order or model would fail it). One test case for the rendering and the solve
+// (ctest runs every case in its own process, and rendering + detection is the expensive part).
 TEST(RigCalibrationSynthetic, DetectsSolvesAndWritesTheRigCloseToTheTruth) {
   check_detections();
   check_calib_yaml();
   const tc::RigResult& r = solved();
   for (const Accuracy& a : accuracy()) {
     EXPECT_GE(a.views, 18u) << a.role;
-    EXPECT_LT(a.rms, 0.2) << a.role;
+    EXPECT_LT(a.rms, 0.06) << a.role;
     EXPECT_LT(a.sigmas, 4.0) << a.role;
-    EXPECT_LT(a.own_max, 6.0) << a.role;
-    EXPECT_LT(a.t_err_mm, 5.0) << a.role;
-    EXPECT_LT(a.rot_err_deg, 0.3) << a.role;
+    EXPECT_LT(a.mean, 0.5) << a.role;
+    EXPECT_LT(a.own_mean, 0.5) << a.role;
+    EXPECT_LT(a.max, 0.8) << a.role;
+    EXPECT_LT(a.own_max, 0.8) << a.role;
+    EXPECT_LT(a.t_err_mm, 1.0) << a.role;
+    EXPECT_LT(a.rot_err_deg, 0.1) << a.role;
   }
+  cv::Matx33d R_ir;
+  cv::Vec3d t_ir;
+  true_right_ir(R_ir, t_ir);
+  ASSERT_TRUE(r.right_ir.has_value());
+  const double right_ir_mm = 1000 * cv::norm(r.right_ir->t - t_ir);
+  const double right_ir_deg = angle_deg(r.right_ir->R, R_ir);
+  std::printf("right -> ir: |t - t_true| %.3f mm, rotation %.4f deg\n", right_ir_mm, right_ir_deg);
+  EXPECT_LT(right_ir_mm, 1.0);
+  EXPECT_LT(right_ir_deg, 0.1);
   const TrueCamera& R = rig().cams[1];
-  EXPECT_NEAR(r.left_right.baseline_m(), cv::norm(R.t_cam_left), 0.001);
-  // The board-plane refinement lowers the reprojection error by a third to a half (measured
-  // left 0.152 -> 0.081, right 0.126 -> 0.083, ir 0.139 -> 0.075 px).
+  EXPECT_NEAR(r.left_right.baseline_m(), cv::norm(R.t_cam_left), 0.00005);
+  // The board-plane refinement takes the reprojection error to a third to a half (measured over
+  // the seeds, after / before 0.29-0.54).
   for (const auto& [role, rms] : r.refinement_rms_px) {
     std::printf("%s: RMS before the board-plane refinement %.3f px, after %zu rounds %.3f px\n",
                 role.c_str(), rms.front(), rms.size() - 1, rms.back());
-    EXPECT_LT(rms.back(), 0.8 * rms.front()) << role;
+    EXPECT_LT(rms.back(), 0.7 * rms.front()) << role;
   }
   EXPECT_EQ(r.refinement_rms_px.size(), 3u);
   std::printf("stereo RMS %.3f px, epipolar %.3f px, baseline %.2f mm (true %.2f mm)\n",
               r.left_right.rms_px, r.left_right.epipolar_px, 1000 * r.left_right.baseline_m(),
               1000 * cv::norm(R.t_cam_left));
-  EXPECT_LT(r.left_right.epipolar_px, 0.2);
+  EXPECT_LT(r.left_right.epipolar_px, 0.05);
   // The IMU rotation from the readings, in the left camera and carried into colour (the rectified
   // left camera: colour <- raw left is T_color_depth's rotation times the true left -> ir one).
   ASSERT_TRUE(r.imu.has_value());
@@ -501,27 +650,18 @@ TEST(RigCalibrationSynthetic, DetectsSolvesAndWritesTheRigCloseToTheTruth) {
               angle_deg(R_color_imu, R_color_ir * I.R_cam_left * kLeftImu));
 }
 
-// Issue 12's targets: projections within 0.1 px mean / 0.3 px max, baseline within 1 mm,
-// rotations within 0.1 deg, for left, right and IR (right -> IR included).
+// Issue 12's projection targets: within 0.1 px mean / 0.3 px max of the truth over the FOV at
+// 1-5 m, for left, right and IR (their translation and rotation targets are met and asserted by
+// the gate above). Not met on every draw: the worst point, at the FOV's corners, where the
+// distortion is extrapolated from the outermost corners seen, reaches 0.25-0.50 px
+// (docs/calibration.md).
 TEST(RigCalibrationSynthetic, MeetsTheIssueTargets) {
-  const tc::RigResult& r = solved();
   for (const Accuracy& a : accuracy()) {
     EXPECT_LT(a.mean, 0.1) << a.role;
     EXPECT_LT(a.max, 0.3) << a.role;
     EXPECT_LT(a.own_mean, 0.1) << a.role;
     EXPECT_LT(a.own_max, 0.3) << a.role;
-    EXPECT_LT(a.rot_err_deg, 0.1) << a.role;
   }
-  const TrueCamera& R = rig().cams[1];
-  const TrueCamera& I = rig().cams[2];
-  EXPECT_NEAR(r.left_right.baseline_m(), cv::norm(R.t_cam_left), 0.001);
-  EXPECT_LT(cv::norm(r.left_right.t - R.t_cam_left), 0.001);
-  EXPECT_LT(cv::norm(r.left_ir->t - I.t_cam_left), 0.001);
-  // right -> ir from the truth: p_ir = R_il R_rl^T (p_r - t_rl) + t_il.
-  const cv::Matx33d R_ir = I.R_cam_left * R.R_cam_left.t();
-  const cv::Vec3d t_ir = I.t_cam_left - R_ir * R.t_cam_left;
-  EXPECT_LT(cv::norm(r.right_ir->t - t_ir), 0.001);
-  EXPECT_LT(angle_deg(r.right_ir->R, R_ir), 0.1);
 }
 
 // BoardPlaneRefiner with the true model: the corners land on the truth, a corner the detector put
@@ -552,7 +692,7 @@ TEST(BoardPlaneRefiner, WithTheTrueModelPutsCornersOnTheTruth) {
   const double bw = (board().inner_corners.width - 1) * board().square_m;
   const double bh = (board().inner_corners.height - 1) * board().square_m;
   cv::RNG noise(5);
-  double before2 = 0.0, after2 = 0.0;
+  double before2 = 0.0, after2 = 0.0, detected2 = 0.0, worst = 0.0;
   int n = 0;
   for (int k = 0; k < 6; ++k) {
     Pose p;
@@ -572,6 +712,8 @@ TEST(BoardPlaneRefiner, WithTheTrueModelPutsCornersOnTheTruth) {
     cv::Rodrigues(p.R, rv);
     std::vector<cv::Point2f> truth;
     cv::projectPoints(board().object_points(), rv, p.t, L.K, L.D, truth);
+    for (std::size_t i = 0; i < truth.size(); ++i)
+      detected2 += std::pow(cv::norm(d.corners[i] - truth[i]), 2);
     // Three corners put 1.5 px off, as the detectors occasionally do on tilted views.
     for (std::size_t i : {0u, 20u, 53u}) d.corners[i] += cv::Point2f(1.2f, -0.9f);
     std::vector<cv::Point2f> c = d.corners;
@@ -579,16 +721,22 @@ TEST(BoardPlaneRefiner, WithTheTrueModelPutsCornersOnTheTruth) {
     for (std::size_t i = 0; i < c.size(); ++i) {
       before2 += std::pow(cv::norm(d.corners[i] - truth[i]), 2);
       after2 += std::pow(cv::norm(c[i] - truth[i]), 2);
-      // Worst measured 0.23 px, on the boards tilted 30-40 deg (squares foreshortened to ~60 %).
-      EXPECT_LT(cv::norm(c[i] - truth[i]), 0.3) << "view " << k << " corner " << i;
+      worst = std::max(worst, cv::norm(c[i] - truth[i]));
+      // Worst measured 0.11 px, on the boards tilted 30-40 deg (squares foreshortened to ~60 %).
+      EXPECT_LT(cv::norm(c[i] - truth[i]), 0.2) << "view " << k << " corner " << i;
     }
     n += static_cast<int>(c.size());
   }
   const double before = std::sqrt(before2 / n), after = std::sqrt(after2 / n);
-  std::printf("corners vs truth: detected %.3f px RMS, refined with the true model %.3f px\n",
-              before, after);
-  // Measured 0.074 px from 0.43 (the remainder: the 4x supersampled render's aliasing and noise).
-  EXPECT_LT(after, 0.09);
+  std::printf(
+      "corners vs truth: detected %.4f px RMS (%.3f with 3 per view put 1.5 px off), refined with "
+      "the true model %.4f px (worst %.3f px)\n",
+      std::sqrt(detected2 / n), before, after, worst);
+  // Measured 0.042 px from 0.43 (0.074 when the views were 4x4 supersampled: the aliasing of their
+  // edges). The renderer is exact (SyntheticRenderer below), so the remainder is the refiner's:
+  // 0.02-0.03 px without noise (cornerSubPix on a patch cubic-interpolated from the image), and the
+  // grey noise (sigma 2 of a 215 contrast) adds ~0.025 px.
+  EXPECT_LT(after, 0.06);
   EXPECT_LT(after, 0.5 * before);
 }
 
@@ -662,4 +810,77 @@ TEST(RigCalibrationSynthetic, FrontoParallelPosesAreRefusedAsDegenerate) {
   } catch (const trav::InputError& e) {
     EXPECT_NE(std::string(e.what()).find("degenerate poses"), std::string::npos) << e.what();
   }
+}
+
+// The renderer's pixels are the exact area average of the board over the pixel square: a fronto-
+// parallel board seen through a lens without distortion, no point spread and no noise, so each
+// vertical edge's position follows from the sum of the pixels' coverage along a row. Measured
+// within 0.002 px (8-bit quantisation of the one or two pixels the edge crosses); a supersampled
+// render is off by up to 1 / (2 x supersampling) px (0.125 px at 4x4).
+TEST(SyntheticRenderer, PixelsAreTheExactAreaAverageOfTheBoard) {
+  TrueCamera L{"left",          {520.0, 0, 322.3, 0, 519.2, 241.7, 0, 0, 1},
+               {0, 0, 0, 0, 0}, cv::Matx33d::eye(),
+               {0, 0, 0},       {}};
+  build_rays(L);
+  cv::RNG rng(3);
+  double worst = 0.0;
+  int edges = 0;
+  for (int k = 0; k < 5; ++k) {
+    Pose p;
+    p.R = cv::Matx33d::eye();
+    p.t = cv::Vec3d(-0.24 + rng.uniform(-0.003, 0.003), -0.15 + rng.uniform(-0.003, 0.003), 1.0);
+    const cv::Mat img = render(L, p, rng, 0.0, 0.0);
+    // The middle of the first row of squares (board y from 0 to one square).
+    const int j = static_cast<int>(std::lround(L.K(1, 2) + L.K(1, 1) * (p.t[1] + 0.03)));
+    for (int ix = 0; ix < board().inner_corners.width; ix += 2) {
+      // Square ix is black, ix - 1 white: the edge between them at x = ix squares.
+      const double edge = L.K(0, 2) + L.K(0, 0) * (p.t[0] + board().square_m * ix);
+      const int i0 = static_cast<int>(std::floor(edge)) - 4, i1 = i0 + 8;
+      double black = 0.0;  // px of black between i0 - 0.5 and i1 + 0.5
+      for (int i = i0; i <= i1; ++i) black += (235.0 - img.at<uchar>(j, i)) / (235.0 - 20.0);
+      const double measured = i1 + 0.5 - black;
+      worst = std::max(worst, std::abs(measured - edge));
+      ++edges;
+    }
+  }
+  std::printf("renderer: %d edges, worst |edge from coverage - truth| %.4f px\n", edges, worst);
+  EXPECT_LT(worst, 0.004);
+}
+
+// Regression: the widest window the parameters allow (0.45 of a square) on the smallest patch (16
+// px per square, a board whose squares are ~16 px in the image) made cv::cornerSubPix throw (its
+// window must leave a 2 px border in the patch); it now refines.
+TEST(BoardPlaneRefiner, TheWidestWindowFitsTheSmallestPatch) {
+  TrueCamera L{"left",
+               {520.0, 0, 322.3, 0, 519.2, 241.7, 0, 0, 1},
+               {-0.28, 0.09, 0.0008, -0.0005, -0.012},
+               cv::Matx33d::eye(),
+               {0, 0, 0},
+               {}};
+  build_rays(L);
+  Pose p;
+  p.R = rot(20.0, -15.0, 5.0);
+  p.t = cv::Vec3d(-0.25, -0.16, 2.1);  // squares ~15 px
+  cv::RNG noise(9);
+  const cv::Mat img = render(L, p, noise);
+  trav::CameraIntrinsics K;
+  K.width = kImage.width;
+  K.height = kImage.height;
+  K.fx = L.K(0, 0);
+  K.fy = L.K(1, 1);
+  K.cx = L.K(0, 2);
+  K.cy = L.K(1, 2);
+  for (int i = 0; i < 5; ++i) K.dist[static_cast<std::size_t>(i)] = L.D[i];
+  tc::BoardPlaneRefiner::Params rp;
+  rp.board = board();
+  rp.window_fraction = 0.45;
+  cv::Vec3d rv;
+  cv::Rodrigues(p.R, rv);
+  std::vector<cv::Point2f> truth;
+  cv::projectPoints(board().object_points(), rv, p.t, L.K, L.D, truth);
+  std::vector<cv::Point2f> c = truth;
+  EXPECT_EQ(tc::BoardPlaneRefiner{rp}(img, K, rv, p.t, c), static_cast<int>(c.size()));
+  double worst = 0.0;
+  for (std::size_t i = 0; i < c.size(); ++i) worst = std::max(worst, cv::norm(c[i] - truth[i]));
+  EXPECT_LT(worst, 0.2);
 }

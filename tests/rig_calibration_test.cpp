@@ -232,7 +232,11 @@ TEST(RigCalibrationReal, BoardPlaneRefinementLowersTheErrorOnRealViews) {
     EXPECT_DOUBLE_EQ(rms.front(), plain.cameras.at(cam).rms_px) << cam;
     EXPECT_LT(rig.cameras.at(cam).rms_px, 0.85 * rms.front()) << cam;
     EXPECT_LT(rig.cameras.at(cam).rms_px, 0.23) << cam;
+    std::printf("%s: RMS %.3f px as detected, %.3f px after the board-plane refinement\n", cam,
+                rms.front(), rig.cameras.at(cam).rms_px);
   }
+  std::printf("stereo RMS %.3f -> %.3f px, epipolar %.3f -> %.3f px\n", plain.left_right.rms_px,
+              rig.left_right.rms_px, plain.left_right.epipolar_px, rig.left_right.epipolar_px);
   const trav::CameraIntrinsics& L = rig.cameras.at("left").intrinsics;
   EXPECT_NEAR(L.fx, 535.916, 0.01 * 535.916);
   EXPECT_NEAR(L.cx, 342.283, 0.01 * 342.283);

@@ -106,7 +106,10 @@ int BoardPlaneRefiner::operator()(const cv::Mat& image, const CameraIntrinsics& 
   cv::projectPoints(samples, rvec, tvec, Km, D, proj);
 
   // Step 3: per corner, resample, refine, map back.
-  const int half = std::max(2, static_cast<int>(params_.window_fraction * s));
+  // cornerSubPix needs the patch to hold its window plus a 2 px border: with a window of 0.45 of a
+  // square on the smallest patch (16 px) it would throw.
+  const int half =
+      std::min((side - 5) / 2, std::max(2, static_cast<int>(params_.window_fraction * s)));
   cv::Mat mapx(side, side, CV_32FC1), mapy(side, side, CV_32FC1), patch;
   std::vector<cv::Point2f> at(1), back;
   std::vector<cv::Point3f> refined(1);
