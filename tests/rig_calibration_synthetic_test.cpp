@@ -137,11 +137,12 @@ int clip(const cv::Point2d* in, int n, int axis, double v, double sign, cv::Poin
 // of kPsfSigma px, of 1.5 px for a blurred view), noise and 8-bit quantisation.
 // Per pixel: its four corners are cast through the true lens onto the board plane; lines stay
 // lines under the plane's projective map, so the pixel's footprint is the quadrilateral of those
-// four points (the lens's curvature within one pixel, ~1e-5 px, is neglected), and a projective
-// map H sends the footprint back onto the unit pixel. A footprint inside one cell takes that
-// cell's grey; one crossing cells is clipped to each cell and the pieces' areas measured after H
-// (in the image, where the pixel integrates). Only the board's bounding box (its projected outline
-// with a margin) is cast; rows are split over OpenCV's worker threads.
+// four points (the lens's curvature within one pixel, < 0.0005 px at the image corners with k1
+// -0.28, is neglected), and a projective map H sends the footprint back onto the unit pixel. A
+// footprint inside one cell takes that cell's grey; one crossing cells is clipped to each cell and
+// the pieces' areas measured after H (in the image, where the pixel integrates). Only the board's
+// bounding box (its projected outline with a margin) is cast; rows are split over OpenCV's worker
+// threads.
 cv::Mat render(const TrueCamera& c, const Pose& pose, cv::RNG& rng, double psf_sigma = kPsfSigma,
                double noise_sigma = 2.0) {
   const cv::Matx33d R = c.R_cam_left * pose.R;
@@ -189,12 +190,15 @@ cv::Mat render(const TrueCamera& c, const Pose& pose, cv::RNG& rng, double psf_s
           out[i] = cell_grey(cx0, cy0);
           continue;
         }
-        // H: unit pixel (u, v) -> board, the square-to-quadrilateral map (Heckbert 1989); its
-        // inverse by the adjugate.
+        // H: unit pixel (u, v) -> board, the square-to-quadrilateral map (Heckbert 1989).
         const double sx = q[0].x - q[1].x + q[2].x - q[3].x, sy = q[0].y - q[1].y + q[2].y - q[3].y;
         const double dx1 = q[1].x - q[2].x, dx2 = q[3].x - q[2].x;
         const double dy1 = q[1].y - q[2].y, dy2 = q[3].y - q[2].y;
         const double den = dx1 * dy2 - dx2 * dy1;
+        if (!(std::abs(den) > 1e-15)) {  // a footprint collapsed to a line: the plane edge-on
+          out[i] = cell_grey(cx0, cy0);
+          continue;
+        }
         const double g = (sx * dy2 - dx2 * sy) / den, h = (dx1 * sy - sx * dy1) / den;
         const cv::Matx33d H(q[1].x - q[0].x + g * q[1].x, q[3].x - q[0].x + h * q[3].x, q[0].x,
                             q[1].y - q[0].y + g * q[1].y, q[3].y - q[0].y + h * q[3].y, q[0].y, g,
