@@ -38,11 +38,11 @@ if(TRAV_SANITIZE)
   endif()
   add_compile_options(${trav_sanitize_flags})
   add_link_options(-fsanitize=${TRAV_SANITIZE})
-  # GCC's sanitizer link leaves every shared library named on the link line NEEDED (the test
-  # binaries named 78, loading 373 with VTK and Qt through PCL's link interface; release binaries
-  # need 6): 0.6 s of CPU and ~1.5 s of wall per test process at start-up, over ~570 test
-  # processes. --as-needed keeps only the libraries a binary uses (8), 0.09 s.
-  add_link_options(LINKER:--as-needed)
+  # Not --as-needed, although GCC's sanitizer link leaves every shared library named on the link
+  # line NEEDED (78 in a test binary, 373 loaded with VTK and Qt through PCL's link interface:
+  # 0.6 s of CPU per test process at start-up, 0.09 s with it): with it, LeakSanitizer's exit scan
+  # crashes on a bogus dynamic-TLS range in rig_calibration_test ("Tracer caught signal 11",
+  # GCC 12's libasan).
 endif()
 
 list(APPEND CMAKE_MODULE_PATH ${PROJECT_SOURCE_DIR}/cmake)

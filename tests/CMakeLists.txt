@@ -179,7 +179,9 @@ foreach(script ${TRAV_CLI_TESTS})
   get_filename_component(name ${script} NAME_WE)
   add_test(NAME cli.${name}
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/${script} $<TARGET_FILE_DIR:trav-run> ${TRAV_DATA_DIR} ${CMAKE_CURRENT_BINARY_DIR}/cli-${name})
-  set_tests_properties(cli.${name} PROPERTIES TIMEOUT 600)
+  # TRAV_SANITIZE tells a script it runs in a sanitizer build (no real-time figures there:
+  # tests/sanitizer_build.hpp).
+  set_tests_properties(cli.${name} PROPERTIES TIMEOUT 600 ENVIRONMENT "TRAV_SANITIZE=${TRAV_SANITIZE}")
 endforeach()
 
 # view_collector_test runs trav-calibrate --source on the stereo camera's replay twin (trav::hw).

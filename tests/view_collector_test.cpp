@@ -2,6 +2,8 @@
 // calib_opencv_chessboard, 9x6 inner corners): a board held still for N frames is kept once, a
 // moving one or one missing from an eye is not; and trav-calibrate --source on the side-by-side
 // replay twin of the UVC stereo camera captures, writes and calibrates from the same views.
+#include <unistd.h>
+
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
@@ -98,7 +100,9 @@ TEST(ViewCollector, ParametersAreValidated) {
 // The whole live path on the UVC camera's twin: side-by-side frames (each view held for 3 frames)
 // replayed from a folder, captured, written, calibrated.
 TEST(ViewCollector, TravCalibrateCapturesFromTheStereoCameraTwin) {
-  const fs::path dir = fs::path(::testing::TempDir()) / "trav_capture_test";
+  // Per process: two worktrees' suites running at once shared the fixed name and clashed.
+  const fs::path dir =
+      fs::path(::testing::TempDir()) / ("trav_capture_test_" + std::to_string(::getpid()));
   fs::remove_all(dir);
   fs::create_directories(dir / "sbs");
   int n = 0;
@@ -137,5 +141,6 @@ TEST(ViewCollector, TravCalibrateCapturesFromTheStereoCameraTwin) {
   std::stringstream err;
   err << std::ifstream(dir / "err.txt").rdbuf();
   EXPECT_THAT(err.str(), HasSubstr("not empty"));
+  if (!HasFailure()) fs::remove_all(dir);  // kept for a look when the test failed
 }
 #endif

@@ -8,7 +8,13 @@ source "$(dirname "$0")/lib.sh"
 check "offline: 3 frames.jsonl records" test "$(wc -l < off/frames.jsonl)" -eq 3
 check "live: frames.jsonl records for the frames processed" \
   test "$(wc -l < live/frames.jsonl)" -eq "$(sed -n 's/^frames processed: \([0-9]*\).*/\1/p' live.txt)"
-check "live: at least 10 frames in 1.5 s" test "$(wc -l < live/frames.jsonl)" -ge 10
+# A real-time figure: release builds only (under a sanitizer a live frame costs ~80 ms of CPU).
+if [ -z "${TRAV_SANITIZE:-}" ]; then
+  check "live: at least 10 frames in 1.5 s" test "$(wc -l < live/frames.jsonl)" -ge 10
+else
+  check "live: frames processed ($TRAV_SANITIZE build: no real-time figure)" \
+    test "$(wc -l < live/frames.jsonl)" -ge 1
+fi
 # Same keys in the same order for an ok frame (DESIGN.md fixes them; a frame that is not ok adds
 # "reason"), offline and live, "scenario" included: --preset auto runs the ScenarioSelector in both
 # (issue 11 §3).
