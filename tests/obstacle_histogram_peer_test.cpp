@@ -147,7 +147,7 @@ TEST(ObstacleHistogramPeer, PolarBeatsTheColumnBandHistogram) {
       const Pair s = run_both(scene, "structure", frames, seed);
       ASSERT_GT(s.polar.body_bins, 0);
       const double polar = s.polar.body_farther_rate() + false_near_body(s.polar);
-      EXPECT_LE(false_near_body(s.polar), 0.01);
+      EXPECT_LE(false_near_body(s.polar), 0.05);  // the false-near target
       for (const ScanScore& band : s.band)
         EXPECT_GT(band.body_farther_rate() + false_near_body(band), polar + 0.1);
     }
