@@ -112,6 +112,34 @@ RunLoop::Params live_params(double seconds) {
   return p;
 }
 
+// The walk out of the door while live: sim-live:office+school_road in sunlight, `loop` frames and
+// `options` (more URI options), run through RunLoop with --preset auto for `seconds` into dir/out.
+struct DoorWalk {
+  std::vector<nlohmann::ordered_json> records;  // frames.jsonl
+  double start_s = 0;                           // the sources' time zero
+  int switches = 0;                             // RunOutputs::scenario_switches()
+  bool hints_unknown = false;                   // the registry claimed no environment
+};
+DoorWalk walk_out_of_the_door(const TempDir& dir, int loop_frames, const std::string& options,
+                              double seconds) {
+  const trav::SourceRegistry reg = trav::SourceRegistry::core();
+  Live live{reg.open_live("sim-live:office+school_road?sun=1&loop=" + std::to_string(loop_frames) +
+                          options)};
+  DoorWalk w;
+  w.hints_unknown = live.sensors.hints.environment == trav::ScenarioHints::Environment::Unknown;
+  RunPipeline pipe(live.sensors.calibration, auto_preset(live.sensors.calibration));
+  RunLoop::Params lp = live_params(seconds);
+  lp.outputs.dir = (dir / "out").string();
+  RunLoop loop(lp, pipe);
+  const RunLoop::Result res =
+      loop.run_live("sim-live:office+school_road", live.sensors.sync, live.factory());
+  EXPECT_TRUE(res.output_error.empty()) << res.output_error;
+  w.records = read_records(dir / "out" / "frames.jsonl");
+  w.start_s = trav::to_seconds(live.start);
+  w.switches = loop.outputs().scenario_switches();
+  return w;
+}
+
 }  // namespace
 
 // Playback: every frame processed, written and sounded once; the audio timeline follows the
@@ -309,21 +337,14 @@ TEST(RunLoop, OfflineAndLiveRecordingsHaveTheSameFiles) {
 // change for 3 s (ScenarioSelector::Params::min_switch_interval_s).
 TEST(RunLoop, LiveScenarioSwitchesOnceAtTheDoor) {
   TempDir dir("door");
-  const trav::SourceRegistry reg = trav::SourceRegistry::core();
   constexpr int kLoop = 150;  // 5 s at 30 fps: office 0-2.5 s, street 2.5-5 s
-  Live live{reg.open_live("sim-live:office+school_road?sun=1&loop=" + std::to_string(kLoop))};
-  EXPECT_EQ(live.sensors.hints.environment, trav::ScenarioHints::Environment::Unknown);
-  RunPipeline pipe(live.sensors.calibration, auto_preset(live.sensors.calibration));
-  RunLoop::Params lp = live_params(4.5);  // ends before the loop wraps back to the office
-  lp.outputs.dir = (dir / "out").string();
-  RunLoop loop(lp, pipe);
-  const RunLoop::Result res =
-      loop.run_live("sim-live:office+school_road", live.sensors.sync, live.factory());
-  ASSERT_TRUE(res.output_error.empty()) << res.output_error;
-  const auto recs = read_records(dir / "out" / "frames.jsonl");
+  // 4.5 s: ends before the loop wraps back to the office.
+  const DoorWalk walk = walk_out_of_the_door(dir, kLoop, "", 4.5);
+  EXPECT_TRUE(walk.hints_unknown);
+  const auto& recs = walk.records;
   ASSERT_GE(recs.size(), 60u);
   const double period_s = 1.0 / 30.0;
-  const double start_s = trav::to_seconds(live.start);
+  const double start_s = walk.start_s;
   int switches = 0, switched_at = -1;
   std::string prev;
   for (const auto& r : recs) {
@@ -346,7 +367,7 @@ TEST(RunLoop, LiveScenarioSwitchesOnceAtTheDoor) {
   EXPECT_LE(switched_at, kLoop / 2 + 30);
   std::printf("door at frame %d, live switch at frame %d (%zu frames processed)\n", kLoop / 2,
               switched_at, recs.size());
-  EXPECT_EQ(loop.outputs().scenario_switches(), 1);
+  EXPECT_EQ(walk.switches, 1);
   const nlohmann::json summary = nlohmann::json::parse(std::ifstream(dir / "out" / "summary.json"));
   EXPECT_EQ(summary["scenario"]["switches"], 1);
   EXPECT_EQ(summary["scenario"]["env"], "outdoor");
@@ -360,21 +381,13 @@ TEST(RunLoop, LiveScenarioSwitchesOnceAtTheDoor) {
 // to its end.
 TEST(RunLoop, LiveProjectorFailureAcrossTheDoorIsUnknownNeverGround) {
   TempDir dir("projector");
-  const trav::SourceRegistry reg = trav::SourceRegistry::core();
   constexpr int kLoop = 90;  // 3 s at 30 fps: office 0-1.5 s, street 1.5-3 s
   constexpr double kOff = 1.0, kOn = 2.0;
-  Live live{reg.open_live("sim-live:office+school_road?sun=1&loop=" + std::to_string(kLoop) +
-                          "&projector_off=1&projector_on=2")};
-  RunPipeline pipe(live.sensors.calibration, auto_preset(live.sensors.calibration));
-  RunLoop::Params lp = live_params(2.9);  // ends before the loop wraps back to the office
-  lp.outputs.dir = (dir / "out").string();
-  RunLoop loop(lp, pipe);
-  const RunLoop::Result res =
-      loop.run_live("sim-live:office+school_road", live.sensors.sync, live.factory());
-  ASSERT_TRUE(res.output_error.empty()) << res.output_error;
-  const auto recs = read_records(dir / "out" / "frames.jsonl");
+  // 2.9 s: ends before the loop wraps back to the office.
+  const DoorWalk walk = walk_out_of_the_door(dir, kLoop, "&projector_off=1&projector_on=2", 2.9);
+  const auto& recs = walk.records;
   ASSERT_GE(recs.size(), 40u);
-  const double start_s = trav::to_seconds(live.start);
+  const double start_s = walk.start_s;
   int blind = 0, ok_before = 0, switches = 0;
   double switched_s = -1, last_s = 0;
   std::map<std::string, int> blind_status;
