@@ -170,6 +170,55 @@ TEST(DoorDetector, ConfirmedOnlyAfterConsecutiveFramesAndHeld) {
   EXPECT_TRUE(r.doors.doors.empty());
 }
 
+// Ids: a door keeps its id over consecutive frames; a second door (a new track) gets another; a
+// track that ends and a reset never hand an id out again.
+TEST(DoorDetector, TrackedDoorKeepsItsIdAndASecondDoorGetsAnother) {
+  Runner r;
+  const DoorView a = door_view(Opening::Open, 3.f, -12.f, 0.f, 0.9f);
+  const DoorView b = door_view(Opening::Open, 3.f, 14.f, 0.f, 0.9f);
+  const test::RectCast cast_a = test::cast_rects(a.rects, test::kDoorPitchDeg);
+  const test::RectCast cast_b = test::cast_rects(b.rects, test::kDoorPitchDeg);
+  const auto frame = [&](const test::RectCast& cast, const DoorView& v, unsigned seed) {
+    r.step(test::shade_cast(cast, v.rects, seed, 1.f, nullptr, &r.color));
+  };
+  frame(cast_a, a, 20);
+  ASSERT_EQ(r.doors.candidates.size(), 1u);
+  EXPECT_EQ(r.doors.candidates[0].id, 0);  // not a track yet
+  int id_a = 0;
+  for (unsigned f = 1; f < 6; ++f) {
+    frame(cast_a, a, 20 + f);
+    ASSERT_EQ(r.doors.doors.size(), 1u) << "frame " << f;
+    if (id_a == 0) id_a = r.doors.doors[0].id;
+    EXPECT_GE(id_a, 1);
+    EXPECT_EQ(r.doors.doors[0].id, id_a) << "frame " << f;
+    EXPECT_NEAR(r.doors.doors[0].bearing_deg, -12.f, 2.f);
+  }
+  // The other door, 26 deg away (beyond the 6 deg gate): a new track with a new id, while the
+  // first is held; once the first is dropped, the second keeps its id.
+  int id_b = 0;
+  for (unsigned f = 0; f < 8; ++f) {
+    frame(cast_b, b, 40 + f);
+    for (const Door& d : r.doors.doors) {
+      if (std::abs(d.bearing_deg - 14.f) > 3.f) {
+        EXPECT_EQ(d.id, id_a) << "held frame " << f;
+        continue;
+      }
+      if (id_b == 0) id_b = d.id;
+      EXPECT_EQ(d.id, id_b) << "frame " << f;
+    }
+  }
+  EXPECT_GE(id_b, 1);
+  EXPECT_NE(id_b, id_a);
+  ASSERT_EQ(r.doors.doors.size(), 1u);  // the first door's hold is over
+  EXPECT_EQ(r.doors.doors[0].id, id_b);
+  // After a reset the same door is a new track: a new id, never an old one.
+  r.state.reset();
+  frame(cast_a, a, 70);
+  frame(cast_a, a, 71);
+  ASSERT_EQ(r.doors.doors.size(), 1u);
+  EXPECT_GT(r.doors.doors[0].id, std::max(id_a, id_b));
+}
+
 TEST(DoorDetector, BadInputAndConfigAreNamed) {
   Runner r;
   const cv::Mat cloud(480, 640, CV_32FC3, cv::Scalar(0, 1, 0));

@@ -42,7 +42,9 @@
 /// wall plane at half its height, distance horizontal from the point below the camera.
 /// Tracking (caller-owned State): a door is reported once it was found in `confirm_frames`
 /// consecutive frames (gated by bearing and distance), its width and height the median of its last
-/// detections, and kept for `hold_frames` frames without a detection.
+/// detections, and kept for `hold_frames` frames without a detection. Each track has an id (1, 2,
+/// ...) that its door keeps for as long as it is tracked; a new track never reuses one (not even
+/// after State::reset()), so the audio interface can announce a door once per id.
 /// Deterministic; no allocation per frame after warm-up. docs/stages/doors.md.
 
 #include <Eigen/Core>
@@ -62,8 +64,11 @@ namespace trav {
 enum class DoorState : std::uint8_t { Open, Closed, Ajar, Unknown };
 TRAV_EXPORT const char* to_string(DoorState s);  ///< "open" | "closed" | "ajar" | "unknown"
 
-/// One door ("doors" in frames.jsonl).
+/// One door ("doors" in frames.jsonl; `id` is C++ only: DESIGN.md's keys are fixed).
 struct Door {
+  /// Track identity, >= 1, stable while the door is tracked (DoorDetector::State); 0 for a
+  /// detection not (yet) tracked (Result::candidates).
+  int id = 0;
   float bearing_deg = 0.f;  ///< deg, centre of the opening (positive = right)
   float distance_m =
       0.f;               ///< m, horizontal distance to the centre of the opening in the wall plane
@@ -138,6 +143,7 @@ class TRAV_EXPORT DoorDetector {
     std::unique_ptr<Scratch> scratch_;
   };
   struct Track {
+    int id = 0;  ///< the door's id, given when the track starts
     Door last;
     std::array<float, kHistory> widths{}, heights{};
     int n_hist = 0, hits = 0, misses = 0;
@@ -145,12 +151,15 @@ class TRAV_EXPORT DoorDetector {
   };
   struct State {
     std::vector<Track> tracks;
+    int next_id = 1;  ///< id of the next new track
+    /// Forgets the tracks; ids go on counting, so a door seen after a reset is never taken for
+    /// one announced before it.
     void reset() { tracks.clear(); }
   };
   struct Result {
     Status status = Status::NotReady;  ///< the planes' status
     std::vector<Door> doors;           ///< confirmed doors, nearest first
-    std::vector<Door> candidates;      ///< this frame's detections (before confirmation)
+    std::vector<Door> candidates;      ///< this frame's detections (before confirmation; id 0)
   };
 
   explicit DoorDetector(Params params);

@@ -623,6 +623,9 @@ void track_doors(const DoorDetector::Params& P, const std::vector<Door>& found,
       if (state.tracks.size() >= static_cast<std::size_t>(kMaxDoors)) continue;
       state.tracks.emplace_back();
       best = &state.tracks.back();
+      // Wraps only after 2^31 tracks (years at 30 fps); ids stay >= 1.
+      best->id = state.next_id;
+      state.next_id = state.next_id == std::numeric_limits<int>::max() ? 1 : state.next_id + 1;
     }
     Track& t = *best;
     t.matched = true;
@@ -652,6 +655,7 @@ void report_doors(const DoorDetector::Params& P, const DoorDetector::State& stat
   for (const DoorDetector::Track& t : state.tracks) {
     if (t.hits < P.confirm_frames) continue;
     Door d = t.last;
+    d.id = t.id;
     const int n = std::min(t.n_hist, kHistory);
     d.width_m = median_of(t.widths, n);
     d.height_m = median_of(t.heights, n);
