@@ -30,6 +30,7 @@ set(TRAV_CORE_HEADERS
   depth_registration.hpp
   cue_sink.hpp
   direction_sonifier.hpp
+  door_announcer.hpp
   door_detector.hpp
   driver.hpp
   encodable_space.hpp

@@ -37,6 +37,7 @@ set(TRAV_CORE_SOURCES
   core/sim/simulator.cpp
   core/stages/attitude_estimator.cpp
   core/stages/direction_sonifier.cpp
+  core/stages/door_announcer.cpp
   core/stages/door_detector.cpp
   core/stages/edge_detect.cpp
   core/stages/encodable_space.cpp

@@ -25,6 +25,7 @@
 #include "traversable/calibration.hpp"
 #include "traversable/depth_enhancer.hpp"
 #include "traversable/direction_sonifier.hpp"
+#include "traversable/door_announcer.hpp"
 #include "traversable/door_detector.hpp"
 #include "traversable/encodable_space.hpp"
 #include "traversable/export.hpp"
@@ -72,6 +73,9 @@ class TRAV_EXPORT Pipeline {
     bool detect_doors = false;
     PlaneSegmenter::Params planes;
     DoorDetector::Params doors;
+    /// When the audio interface announces a door (params.yaml section `announce`). The Pipeline
+    /// does not use it: RunLoop's DoorAnnouncer does, after each frame (docs/audio.md, "Doors").
+    DoorAnnouncer::Params announce;
     /// [0, 1]: a frame with a smaller fraction of valid depth pixels is InsufficientDepth.
     float min_valid_depth_fraction = 0.02f;
     /// [0, 300]: frames a plane may be carried as the RANSAC prior (10 s at 30 fps); 0 disables it.
@@ -293,10 +297,10 @@ class TRAV_EXPORT Pipeline {
 };
 
 /// Reads a params.yaml (OpenCV FileStorage YAML) over `base`: sections `attitude`, `transform`,
-/// `ransac`, `ground`, `walls`, `grow`, `sonify`, `obstacles`, `pipeline` (and `enhance`,
-/// `stereo`), each with the Params field names. Unknown sections or keys and wrong types are
-/// errors; all problems are listed in one ConfigError naming the file. `preset: indoor|outdoor` at
-/// top level selects the base.
+/// `ransac`, `ground`, `walls`, `grow`, `sonify`, `obstacles`, `doors`, `announce`, `pipeline` (and
+/// `enhance`, `stereo`), each with the Params field names. Unknown sections or keys and wrong types
+/// are errors; all problems are listed in one ConfigError naming the file. `preset: indoor|outdoor`
+/// at top level selects the base.
 TRAV_EXPORT Pipeline::Params load_pipeline_params(const std::string& path);
 /// Writes every field (the effective configuration) as params.yaml.
 TRAV_EXPORT void save_pipeline_params(const Pipeline::Params& params, const std::string& path);

@@ -7,6 +7,7 @@
 #include "traversable/attitude_estimator.hpp"
 #include "traversable/calibration.hpp"
 #include "traversable/direction_sonifier.hpp"
+#include "traversable/door_announcer.hpp"
 #include "traversable/encodable_space.hpp"
 #include "traversable/errors.hpp"
 #include "traversable/evaluation.hpp"

@@ -222,6 +222,16 @@ Section doors_section(Pipeline::Params& p) {
            {"hold_frames", T::Int, &p.doors.hold_frames}}};
 }
 
+Section announce_section(Pipeline::Params& p) {
+  auto& a = p.announce;
+  return {"announce",
+          {enum_field("mode", &a.mode, "off, on_request, path or both"),
+           {"path_distance_m", T::Float, &a.path_distance_m},
+           {"path_sector_deg", T::Float, &a.path_sector_deg},
+           {"repeat_s", T::Float, &a.repeat_s},
+           {"min_interval_s", T::Float, &a.min_interval_s}}};
+}
+
 Section pipeline_section(Pipeline::Params& p) {
   return {"pipeline",
           {{"min_valid_depth_fraction", T::Float, &p.min_valid_depth_fraction},
@@ -285,9 +295,10 @@ Section ground_section(Pipeline::Params& p) {
 }
 
 std::vector<Section> sections(Pipeline::Params& p) {
-  return {attitude_section(p), transform_section(p), ransac_section(p),  ground_section(p),
-          grow_section(p),     walls_section(p),     sonify_section(p),  obstacles_section(p),
-          doors_section(p),    pipeline_section(p),  enhance_section(p), stereo_section(p)};
+  return {attitude_section(p), transform_section(p), ransac_section(p),   ground_section(p),
+          grow_section(p),     walls_section(p),     sonify_section(p),   obstacles_section(p),
+          doors_section(p),    announce_section(p),  pipeline_section(p), enhance_section(p),
+          stereo_section(p)};
 }
 
 const char* type_name(T t) {

@@ -135,6 +135,7 @@ std::vector<std::string> Pipeline::Params::validate() const {
   append_section(pr, walls.validate(), "VerticalPlaneBarrier::Params::", "walls");
   append_section(pr, sonify.validate(), "DirectionSonifier::Params::", "sonify");
   append_section(pr, obstacles.validate(), "ObstacleDetector::Params::", "obstacles");
+  append_section(pr, announce.validate(), "DoorAnnouncer::Params::", "announce");
   constexpr detail::Check check{"pipeline."};
   check(pr, min_valid_depth_fraction >= 0.f && min_valid_depth_fraction <= 1.f,
         "min_valid_depth_fraction", min_valid_depth_fraction, "in [0, 1]");
