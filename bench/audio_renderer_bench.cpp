@@ -26,7 +26,8 @@ std::vector<Cue> scene(int kind) {
 
 // range(0): layout (0 shared, 1 per sector); range(1): block_frames; range(2): scene (0 five Ok
 // tones, 1 five Unknown, 2 no data, 3 five Ok tones + two hazards approaching, update_hazards()
-// every call).
+// every call, 4 five Ok tones + an ajar door announced every second: its three-note motif
+// sounds 0.92 s of each second).
 void BM_UpdateRender10ms(benchmark::State& state) {
   AudioRenderer::Params p;
   p.synth_layout = state.range(0) == 0 ? AudioRenderer::SynthLayout::SharedSynth
@@ -43,11 +44,17 @@ void BM_UpdateRender10ms(benchmark::State& state) {
     obstacles[i].distance_m = 2.f;
   }
   const bool no_data = kind == 2;
+  trav::Door door;
+  door.id = 1;
+  door.bearing_deg = -25.f;
+  door.distance_m = 3.f;
+  door.state = trav::DoorState::Ajar;
   constexpr std::size_t kFrames = 480;
   std::vector<float> out(2 * kFrames);
   for (int warm = 0; warm < 100; ++warm) {  // one second: every buffer and voice in use once
     r.update(cues, no_data);
     r.update_hazards(obstacles);
+    if (kind == 4 && warm % 50 == 0) r.announce_door(door);
     r.render(out.data(), kFrames);
   }
   int k = 0;
@@ -58,6 +65,7 @@ void BM_UpdateRender10ms(benchmark::State& state) {
     ++k;
     r.update(cues, no_data);
     r.update_hazards(obstacles);
+    if (kind == 4 && k % 100 == 0) r.announce_door(door);
     r.render(out.data(), kFrames);
     benchmark::DoNotOptimize(out.data());
   }
@@ -69,7 +77,8 @@ void BM_UpdateRender10ms(benchmark::State& state) {
                  (kind == 0   ? "5 ok tones"
                   : kind == 1 ? "5 unknown"
                   : kind == 2 ? "no data"
-                              : "5 ok tones + 2 hazards"));
+                  : kind == 3 ? "5 ok tones + 2 hazards"
+                              : "5 ok tones + a door per second"));
 }
 BENCHMARK(BM_UpdateRender10ms)
     ->ArgNames({"layout", "block", "scene"})
@@ -80,6 +89,7 @@ BENCHMARK(BM_UpdateRender10ms)
     ->Args({0, 256, 1})
     ->Args({0, 256, 2})
     ->Args({0, 256, 3})
+    ->Args({0, 256, 4})
     ->Unit(benchmark::kMicrosecond)
     ->Repetitions(5)
     ->ReportAggregatesOnly(true);

@@ -23,6 +23,7 @@ endif()
 set(TRAV_TEST_SOURCES
   allocation_test.cpp
   attitude_estimator_test.cpp
+  audio_doors_test.cpp
   audio_fairness_test.cpp
   audio_hazards_test.cpp
   audio_renderer_test.cpp

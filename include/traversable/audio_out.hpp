@@ -32,14 +32,18 @@ class TRAV_AUDIO_EXPORT OfflineAudio final : public CueSink {
   void stop() override;
   void update(const std::vector<Cue>& cues, bool no_data) override;
   void update_hazards(const std::vector<Obstacle>& obstacles) override;
+  void announce_door(const Door& door) override;
   /// Renders round(seconds * rate) frames and writes them (the buffer is reused).
   void advance(double seconds) override;
   int sample_rate_hz() const { return renderer_.sample_rate_hz(); }
+  /// Door announcements started so far (announce_door() calls the renderer did not refuse).
+  int doors_announced() const { return doors_announced_; }
 
  private:
   AudioRenderer renderer_;
   WavFileSink wav_;
   std::vector<float> buffer_;
+  int doors_announced_ = 0;
 };
 
 class TRAV_AUDIO_EXPORT LiveAudio final : public CueSink {
@@ -55,6 +59,7 @@ class TRAV_AUDIO_EXPORT LiveAudio final : public CueSink {
   void stop() override;
   void update(const std::vector<Cue>& cues, bool no_data) override;
   void update_hazards(const std::vector<Obstacle>& obstacles) override;
+  void announce_door(const Door& door) override;
   /// The opened device's name, or why there is none (e.g. "no playback device (...)").
   const std::string& device_status() const { return device_status_; }
   bool has_device() const { return device_ != nullptr; }

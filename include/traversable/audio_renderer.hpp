@@ -27,6 +27,11 @@
 ///    gets a bell ping (head: one high note; drop-off: a falling pair) at its bearing, above the
 ///    cues' pitch range, repeated faster the nearer it is; the path instruments duck while a hazard
 ///    sounds.
+///  - Doors (announce_door()): a short "doorbell" motif played ONCE per call at the door's bearing
+///    -- two (ajar: three) vibraphone notes a major third apart, rising for an open door, falling
+///    ("ding-dong") for a closed one, the upper note twice when the state is unknown; the time
+///    between the notes grows with the distance (DoorParams). The path cues duck under it. When
+///    to call it is DoorAnnouncer's decision (door_announcer.hpp).
 ///  - Loudness: each sector's instrument is equalised per note (BS.1770 K-weighted loudness of a
 ///    calibration note rendered offline at construction), so equal gain = equal loudness in every
 ///    direction.
@@ -44,6 +49,7 @@
 
 #include "traversable/audio_export.hpp"
 #include "traversable/direction_sonifier.hpp"
+#include "traversable/door_detector.hpp"
 #include "traversable/hazards.hpp"
 
 namespace trav {
@@ -119,6 +125,36 @@ class TRAV_AUDIO_EXPORT AudioRenderer {
       h.duck_db = 24.f;
       return h;
     }
+  };
+
+  /// How a door announcement sounds (announce_door(); docs/audio.md, "Doors"). A motif heard once:
+  /// a timbre (vibraphone: struck, ringing, mellow) none of the other sounds has, notes of
+  /// note_ms whose onsets are gap_ms apart -- slower than any pattern of the cues (period_ms),
+  /// the hazards' pings and the no-data trill -- and never repeated by itself.
+  struct DoorParams {
+    /// GM program of the motif ([0, 127]; 11 = Vibraphone).
+    int program = 11;
+    /// MIDI note of the motif's upper note, [12, 127] (76 = E5, 659 Hz).
+    int upper_note = 76;
+    /// semitones, [1, 12]: the lower note is upper_note - this (4: a major third, C5).
+    int interval_semitones = 4;
+    /// ms, [60, gap_near_ms - 50]: each note is held this long, then rings out; the >= 50 ms of
+    /// release before the next note gives every note its own onset (held to the next one, the bar's
+    /// sustain hid the second note's attack: 1 onset measured for 2 notes).
+    float note_ms = 120.f;
+    /// ms: onset-to-onset time of the notes at near_m ([150, gap_far_ms]) and at far_m
+    /// ([gap_near_ms, 800]), linear in the distance between, clamped outside: "ding - dong" is
+    /// slower the farther the door is.
+    float gap_near_ms = 250.f;
+    float gap_far_ms = 500.f;
+    /// m: distances of gap_near_ms ([0, far_m)) and gap_far_ms ((near_m, 10]).
+    float near_m = 1.f;
+    float far_m = 5.f;
+    /// [0, 1]: amplitude (times master_gain).
+    float level = 0.8f;
+    /// dB, [0, 40]: attenuation of the path cues while the motif sounds (the hazards' duck, when
+    /// larger, wins).
+    float duck_db = 12.f;
   };
 
   /// The "profile": instruments, mappings, update rate, levels. Defaults = Params::yang2016().
@@ -207,6 +243,8 @@ class TRAV_AUDIO_EXPORT AudioRenderer {
     float equalise_target_lufs = -16.f;
     /// The hazard channel (update_hazards()); a profile.
     HazardParams hazards;
+    /// The door announcement (announce_door()).
+    DoorParams door;
     /// Frames rendered per internal step, multiple of 64 in [64, 4096]. Sets the latency:
     /// latency_frames() = 2 * block_frames (+ frames of a block not yet handed out).
     int block_frames = 256;
@@ -258,6 +296,16 @@ class TRAV_AUDIO_EXPORT AudioRenderer {
   /// no-data sound on, hazards are silent and the list is dropped (it is as stale as the cues):
   /// call update_hazards() after update() every frame.
   void update_hazards(const std::vector<Obstacle>& obstacles);
+
+  /// Announces `door` once from the next rendered block: the motif of its state at its bearing
+  /// (times azimuth_scale, clamped to +-90 deg), its note gap from its distance. A motif still
+  /// playing is cut off by the new one. Returns false (and plays nothing) while the no-data sound
+  /// is on: announcements are as stale as the cues then (and update(..., true) also silences a
+  /// motif playing). A non-finite bearing or a negative or non-finite distance is an InputError.
+  /// No allocation.
+  bool announce_door(const Door& door);
+  /// True from announce_door() until the motif's last note is released.
+  bool door_announcing() const;
 
   /// Loudness equalisation applied to `sector`'s tone at MIDI `note`, dB (0 with
   /// equalise_loudness off); throws std::out_of_range outside [0, sectors) x [0, 127].

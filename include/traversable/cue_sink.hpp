@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "traversable/direction_sonifier.hpp"
+#include "traversable/door_detector.hpp"
 #include "traversable/export.hpp"
 #include "traversable/hazards.hpp"
 
@@ -24,6 +25,9 @@ class TRAV_EXPORT CueSink {
   virtual void update(const std::vector<Cue>& cues, bool no_data) = 0;
   /// After update() for a processed frame: its overhangs and drop-offs (empty silences them).
   virtual void update_hazards(const std::vector<Obstacle>& obstacles) = 0;
+  /// After update_hazards() for a processed frame whose DoorAnnouncer chose `door`: announce it
+  /// once (AudioRenderer::announce_door). A sink without a door sound ignores it.
+  virtual void announce_door(const Door& door) { (void)door; }
   /// Offline: render `seconds` of audio for the frame just given (the audio timeline follows the
   /// frame stamps, so a recording sounds as it happened). A live sink renders on the wall clock
   /// and ignores it.

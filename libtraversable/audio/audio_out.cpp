@@ -39,6 +39,10 @@ void OfflineAudio::update_hazards(const std::vector<Obstacle>& obstacles) {
   renderer_.update_hazards(obstacles);
 }
 
+void OfflineAudio::announce_door(const Door& door) {
+  if (renderer_.announce_door(door)) ++doors_announced_;
+}
+
 void OfflineAudio::advance(double seconds) {
   const auto n = static_cast<std::size_t>(seconds * renderer_.sample_rate_hz() + 0.5);
   buffer_.resize(2 * n);
@@ -79,6 +83,11 @@ void LiveAudio::update(const std::vector<Cue>& cues, bool no_data) {
 void LiveAudio::update_hazards(const std::vector<Obstacle>& obstacles) {
   std::lock_guard<std::mutex> lock(mutex_);
   renderer_.update_hazards(obstacles);
+}
+
+void LiveAudio::announce_door(const Door& door) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  renderer_.announce_door(door);
 }
 
 void LiveAudio::start() {

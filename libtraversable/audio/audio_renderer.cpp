@@ -31,8 +31,8 @@ constexpr int kLeadBlocks = 2;
 constexpr int kBuffersPerSource = kLeadBlocks + 2;
 constexpr int kMaxSectors = 7;
 constexpr int kMaxHazards = 3;
-// Shared synth: groups = sectors + 1 + hazards (<= 11) tone channels plus one tick channel per
-// sector: <= 18 MIDI channels, so two 16-channel ports.
+// Shared synth: groups = sectors + 1 + hazards + 1 (<= 12) tone channels plus one tick channel
+// per sector: <= 19 MIDI channels, so two 16-channel ports.
 constexpr int kMidiChannels = 32;
 // Longest release tail rendered for a calibration note (TimGM6mb's melodic presets fall below
 // -60 dB well within it; the render stops earlier when FluidSynth has no voice left).
@@ -51,7 +51,7 @@ int quanta_for_ms(double ms, int rate) {
   return std::max(1, q) * kQuantum;
 }
 
-enum class Kind : std::uint8_t { Silent, OkTone, BlockedTone, Ticks, Trill, Hazard };
+enum class Kind : std::uint8_t { Silent, OkTone, BlockedTone, Ticks, Trill, Hazard, Door };
 
 struct Synth {
   fluid_settings_t* settings = nullptr;
@@ -84,6 +84,10 @@ struct Voice {
   std::int64_t hazard_next_onset = 0;  // frame of the next ping onset
   std::int64_t hazard_onset = -1;      // frame of the last onset
   int hazard_note = 0;                 // first note of the figure now sounding
+  // The door voice: the motif's notes, their count and onset spacing (frames).
+  std::array<int, 3> door_notes{};
+  int door_count = 0;
+  int door_gap_q = 0;
   int ramp_left = 0;
   float azimuth_deg = std::numeric_limits<float>::quiet_NaN();
   ALuint source = 0;
@@ -187,6 +191,22 @@ std::vector<std::string> AudioRenderer::Params::validate() const {
                                    {"hazards.body_note", h.body_note},
                                    {"hazards.dropoff_note", h.dropoff_note}})
     if (note < 0 || note > 108) bad(name, str(note), "in [0, 108]");
+  const DoorParams& dp = door;
+  if (dp.program < 0 || dp.program > 127) bad("door.program", str(dp.program), "in [0, 127]");
+  if (dp.upper_note < 12 || dp.upper_note > 127)
+    bad("door.upper_note", str(dp.upper_note), "in [12, 127]");
+  if (dp.interval_semitones < 1 || dp.interval_semitones > 12)
+    bad("door.interval_semitones", str(dp.interval_semitones), "in [1, 12]");
+  if (!in(dp.note_ms, 60, dp.gap_near_ms - 50))
+    bad("door.note_ms", str(dp.note_ms), "in [60, gap_near_ms - 50]");
+  if (!in(dp.gap_near_ms, 150, 800)) bad("door.gap_near_ms", str(dp.gap_near_ms), "in [150, 800]");
+  if (!in(dp.gap_far_ms, std::max(150.f, dp.gap_near_ms), 800))
+    bad("door.gap_far_ms", str(dp.gap_far_ms), "in [gap_near_ms, 800]");
+  if (!(dp.near_m >= 0) || !(dp.near_m < 10)) bad("door.near_m", str(dp.near_m), "in [0, far_m)");
+  if (!(dp.far_m > dp.near_m) || !(dp.far_m <= 10))
+    bad("door.far_m", str(dp.far_m), "in (near_m, 10]");
+  if (!in(dp.level, 0, 1)) bad("door.level", str(dp.level), "in [0, 1]");
+  if (!in(dp.duck_db, 0, 40)) bad("door.duck_db", str(dp.duck_db), "in [0, 40]");
   if (block_frames < kQuantum || block_frames > 4096 || block_frames % kQuantum != 0)
     bad("block_frames", str(block_frames), "a multiple of 64 in [64, 4096]");
   return p;
@@ -233,9 +253,11 @@ struct AudioRenderer::Impl {
   int period_q = 0, note_q = 0, tick_spacing_q = 0, tick_len_q = 0;
   int trill_q = 0, trill_len_q = 0;  // no-data pulse spacing and length
   int ping_q = 0;                    // hazard ping length
+  int door_note_q = 0;               // door motif note length
   int ramp_frames = 0;
-  int n = 5;  // sectors; voices[n] = no data, voices[n + 1 ...] = hazards
+  int n = 5;  // sectors; voices[n] = no data, voices[n + 1 ...] = hazards, then the door voice
   int hazards = 2;
+  int door_voice = 8;  // n + 1 + hazards
   bool no_data = false;
   float duck = 1.f;  // amplitude factor of the sector voices (< 1 while a hazard sounds)
   // Loudness equalisation, per sector x 128 MIDI notes: amplitude factor and measured LUFS.
@@ -279,6 +301,7 @@ struct AudioRenderer::Impl {
   void calibrate();
   void apply_level(Voice& v) const;
   void set_duck();
+  void door_events(Voice& v, std::int64_t t);
   int hazard_interval_q(float urgency) const;
   void release(Voice& v) const;
   void step();
@@ -297,12 +320,17 @@ void AudioRenderer::Impl::setup() {
   trill_q = quanta_for_ms(params.no_data_pulse_ms, rate);
   trill_len_q = std::max(kQuantum, (trill_q / 2) / kQuantum * kQuantum);
   ping_q = quanta_for_ms(params.hazards.ping_ms, rate);
+  door_note_q = quanta_for_ms(params.door.note_ms, rate);
   ramp_frames = frames_for_ms(params.gain_ramp_ms, rate);
 
   n = params.sectors;
   hazards = params.hazards.max_hazards;
-  groups = n + 1 + hazards;
+  door_voice = n + 1 + hazards;
+  groups = door_voice + 1;
   voices.resize(static_cast<std::size_t>(groups));
+  // Silent until announce_door(), at its level from the start: the first motif needs no ramp.
+  Voice& dv = voices[static_cast<std::size_t>(door_voice)];
+  dv.level = dv.amp = dv.target = params.master_gain * params.door.level;
   group_buffers.assign(static_cast<std::size_t>(groups) * 2 * block, 0.f);
   out_ptrs.assign(static_cast<std::size_t>(groups) * 2, nullptr);
   mono.assign(static_cast<std::size_t>(block), 0.f);
@@ -429,8 +457,11 @@ void AudioRenderer::Impl::setup_synths() {
       select(sy, v.tick_channel, params.unknown_program, "unknown_program");
     } else {
       v.tone_channel = shared ? i : 0;
-      select(sy, v.tone_channel, i == n ? params.no_data_program : params.hazards.program,
-             i == n ? "no_data_program" : "hazards.program");
+      if (i == door_voice)
+        select(sy, v.tone_channel, params.door.program, "door.program");
+      else
+        select(sy, v.tone_channel, i == n ? params.no_data_program : params.hazards.program,
+               i == n ? "no_data_program" : "hazards.program");
     }
   }
   throw_if_problems("AudioRenderer", problems);
@@ -669,7 +700,10 @@ void AudioRenderer::Impl::set_duck() {
   bool any = false;
   for (int h = 0; h < hazards; ++h)
     any = any || voices[static_cast<std::size_t>(n + 1 + h)].kind == Kind::Hazard;
-  const float d = any ? static_cast<float>(std::pow(10.0, -params.hazards.duck_db / 20.0)) : 1.f;
+  const bool door = voices[static_cast<std::size_t>(door_voice)].kind == Kind::Door;
+  const double duck_db = std::max(any ? double(params.hazards.duck_db) : 0.0,
+                                  door ? double(params.door.duck_db) : 0.0);
+  const float d = duck_db > 0.0 ? static_cast<float>(std::pow(10.0, -duck_db / 20.0)) : 1.f;
   if (d == duck) return;
   duck = d;
   for (int i = 0; i < n; ++i) apply_level(voices[static_cast<std::size_t>(i)]);
@@ -769,6 +803,9 @@ void AudioRenderer::Impl::run_events(Voice& v, std::int64_t t) {
       }
       break;
     }
+    case Kind::Door:
+      door_events(v, t);
+      break;
     case Kind::Hazard: {
       const HazardParams& h = params.hazards;
       if (t >= v.hazard_next_onset) {
@@ -793,6 +830,33 @@ void AudioRenderer::Impl::run_events(Voice& v, std::int64_t t) {
         }
       }
       break;
+    }
+  }
+}
+
+// The door motif: door_count notes door_gap_q apart from pattern_start, each held door_note_q (or
+// until the next onset); after the last one's release the voice is silent again (its ring decays
+// by itself) and the cues come back up.
+void AudioRenderer::Impl::door_events(Voice& v, std::int64_t t) {
+  const std::int64_t since = t - v.pattern_start;
+  const std::int64_t gap = v.door_gap_q, held = door_note_q;
+  const auto off = [&] {
+    if (v.tone_on >= 0) fluid_synth_noteoff(v.synth, v.tone_channel, v.tone_on);
+    v.tone_on = -1;
+  };
+  for (int k = 0; k < v.door_count; ++k) {
+    const std::int64_t on = k * gap;
+    if (since == on) {
+      off();  // a note held to the next onset is released by it
+      const int note = v.door_notes[static_cast<std::size_t>(k)];
+      fluid_synth_noteon(v.synth, v.tone_channel, note, 127);
+      v.tone_on = note;
+    } else if (since == on + held && (held < gap || k + 1 == v.door_count)) {
+      off();
+      if (k + 1 == v.door_count) {
+        v.kind = Kind::Silent;
+        set_duck();
+      }
     }
   }
 }
@@ -1057,6 +1121,53 @@ float AudioRenderer::measured_loudness_lufs(int sector, int note) const {
     throw std::out_of_range("AudioRenderer::measured_loudness_lufs: sector " + str(sector) +
                             ", note " + str(note));
   return impl_->eq_lufs[static_cast<std::size_t>(sector) * 128 + static_cast<std::size_t>(note)];
+}
+
+bool AudioRenderer::announce_door(const Door& door) {
+  Impl& m = *impl_;
+  const Params& p = m.params;
+  if (!std::isfinite(door.bearing_deg) || !std::isfinite(door.distance_m) || door.distance_m < 0.f)
+    throw InputError("AudioRenderer::announce_door: door " + str(door.id) + " (bearing " +
+                     str(door.bearing_deg) + " deg, distance " + str(door.distance_m) +
+                     " m): needs a finite bearing and a finite, non-negative distance");
+  if (m.no_data) return false;
+  audio_detail::ContextScope scope(m.context);
+  const DoorParams& dp = p.door;
+  Voice& v = m.voices[static_cast<std::size_t>(m.door_voice)];
+  const int hi = dp.upper_note, lo = dp.upper_note - dp.interval_semitones;
+  switch (door.state) {
+    case DoorState::Open:  // rising: the way through
+      v.door_notes = {lo, hi, hi};
+      v.door_count = 2;
+      break;
+    case DoorState::Closed:  // falling: a door bell's "ding-dong"
+      v.door_notes = {hi, lo, lo};
+      v.door_count = 2;
+      break;
+    case DoorState::Ajar:  // rising, the upper note again
+      v.door_notes = {lo, hi, hi};
+      v.door_count = 3;
+      break;
+    case DoorState::Unknown:
+      v.door_notes = {hi, hi, hi};
+      v.door_count = 2;
+      break;
+  }
+  const double x =
+      std::clamp((double(door.distance_m) - dp.near_m) / (double(dp.far_m) - dp.near_m), 0.0, 1.0);
+  v.door_gap_q = quanta_for_ms(dp.gap_near_ms + (dp.gap_far_ms - dp.gap_near_ms) * x, m.rate);
+  v.kind = Kind::Door;
+  v.restart = true;
+  v.level = p.master_gain * dp.level;
+  m.apply_level(v);
+  const float limit = 90.f / p.azimuth_scale;
+  m.place(v, std::clamp(door.bearing_deg, -limit, limit));
+  m.set_duck();
+  return true;
+}
+
+bool AudioRenderer::door_announcing() const {
+  return impl_->voices[static_cast<std::size_t>(impl_->door_voice)].kind == Kind::Door;
 }
 
 int AudioRenderer::active_hazards() const {
