@@ -267,6 +267,7 @@ int main(int argc, char** argv) {
     if (!quiet && isatty(STDERR_FILENO)) hooks.progress = progress;
     const trav::RunLoop::Result res = loop.run(*src, hooks);
     if (hooks.progress) std::fprintf(stderr, "\n");
+    if (pp.base.detect_doors) std::cout << "doors announced: " << res.doors_announced << "\n";
 
     const trav::RunStats& stats = loop.outputs().stats();
     std::cout << "trav-run: " << src->describe() << "\n"

@@ -9,6 +9,8 @@
 #include <memory>
 #include <string>
 
+#include <unistd.h>
+
 #include "traversable/calibration.hpp"
 #include "traversable/errors.hpp"
 #include "traversable/live_run.hpp"
@@ -29,6 +31,11 @@ namespace {
 
 std::atomic<bool> g_interrupted{false};  // set by SIGINT/SIGTERM; a signal handler needs a global
 extern "C" void on_signal(int) { g_interrupted.store(true); }
+// SIGUSR1: announce the nearest door (RunLoop::Hooks::door_request). trav-run has no other input
+// channel while live (stdin is not read): a wearable's button daemon or `kill -USR1 <pid>` sends
+// it.
+std::atomic<bool> g_door_request{false};
+extern "C" void on_door_request(int) { g_door_request.store(true); }
 
 }  // namespace
 
@@ -131,6 +138,7 @@ int run_live(const LiveOptions& o, LogSink* log) {
       }
     };
     hooks.interrupt = &g_interrupted;
+    hooks.door_request = &g_door_request;
     // Reopening: the first call hands over the set opened now (plus a little: the simulated
     // sensors start after the slow set-up above, so that their first frames are not born late);
     // later calls open the devices again (they throw while the device is away; LiveRunner retries
@@ -152,6 +160,13 @@ int run_live(const LiveOptions& o, LogSink* log) {
     // 4. Run.
     std::signal(SIGINT, on_signal);
     std::signal(SIGTERM, on_signal);
+    std::signal(SIGUSR1, on_door_request);
+    const DoorAnnouncer::Mode announce = pp.base.announce.mode;
+    if (pp.base.detect_doors &&
+        (announce == DoorAnnouncer::Mode::OnRequest || announce == DoorAnnouncer::Mode::Both)) {
+      std::printf("doors: SIGUSR1 (kill -USR1 %ld) announces the nearest door\n",
+                  static_cast<long>(getpid()));
+    }
     if (o.seconds > 0) {
       std::printf("running live for %.1f s (Ctrl-C stops)\n", o.seconds);
     } else {
@@ -161,11 +176,13 @@ int run_live(const LiveOptions& o, LogSink* log) {
     const RunLoop::Result res = loop.run_live(o.source, sync, factory, hooks);
     std::signal(SIGINT, SIG_DFL);
     std::signal(SIGTERM, SIG_DFL);
+    std::signal(SIGUSR1, SIG_DFL);
 
     const LiveRunner::Report& r = *res.live;
     std::printf("trav-run: %s live\n", o.source.c_str());
     std::printf("frames processed: %llu (ok %llu)\n", static_cast<unsigned long long>(r.processed),
                 static_cast<unsigned long long>(r.ok_frames));
+    if (pp.base.detect_doors) std::printf("doors announced: %d\n", res.doors_announced);
     std::printf("latency capture -> audio parameters: median %.1f ms, p95 %.1f ms, max %.1f ms\n",
                 r.median_ms(), r.p95_ms(), r.max_ms());
     std::printf("drops: queue %llu, sync rings %llu, unmatched frames %llu, late samples %llu\n",

@@ -9,7 +9,9 @@
 ///    a RecordingWriter; live every frame set the sync completes, through LiveRunner's LiveRecorder
 ///    (the same RecordingWriter on a writer thread, before the driver queue);
 ///  - the audio (a CueSink: trav::audio's OfflineAudio on the frame timeline, LiveAudio on the wall
-///    clock, or a firmware's own).
+///    clock, or a firmware's own): the cues, the hazards, and the doors the DoorAnnouncer
+///    (params.yaml `announce`) picks -- on request (Hooks::door_request) or when the path leads
+///    into one.
 /// run() takes a playback FrameSetSource and loops on the caller's thread; run_live() takes the
 /// live sensor set and runs a LiveRunner (its capture threads, sync, one-slot queue, pipeline
 /// thread, watchdog and reopening) until the time is up, the interrupt flag is set, or every
@@ -23,6 +25,7 @@
 #include <vector>
 
 #include "traversable/cue_sink.hpp"
+#include "traversable/door_announcer.hpp"
 #include "traversable/export.hpp"
 #include "traversable/frame_set_source.hpp"
 #include "traversable/live_run.hpp"
@@ -42,6 +45,10 @@ struct RunLoopHooks {
   LiveRunner::EventHook on_event;
   /// Live: the run stops when this becomes true (a signal handler's flag); may be null.
   const std::atomic<bool>* interrupt = nullptr;
+  /// A request to announce the nearest door (DoorAnnouncer, mode on_request or both): set it true
+  /// from any thread or a signal handler; the loop takes it (sets it false) at the next processed
+  /// frame, which answers it. May be null.
+  std::atomic<bool>* door_request = nullptr;
 };
 
 class TRAV_EXPORT RunLoop {
@@ -68,6 +75,8 @@ class TRAV_EXPORT RunLoop {
   struct Result {
     std::size_t frames = 0;  ///< frames processed (and given to the outputs)
     double wall_s = 0.0;     ///< wall time of the loop
+    /// Door announcements handed to the audio sink (every one the DoorAnnouncer made).
+    int doors_announced = 0;
     /// Live only: the runner's report (latency, drops, no-data switches, reopen, recording).
     std::optional<LiveRunner::Report> live;
     /// Live only: the first failure writing the per-frame outputs (disk full): the writing
@@ -102,12 +111,17 @@ class TRAV_EXPORT RunLoop {
   // One processed frame into the outputs (scenario first) -- the same call offline and live.
   void output(const FrameSet& frame, const Pipeline::FrameResult& r, double sync_ms);
   void finish(const std::string& source, double wall_s);
+  // The frame's door announcement, if any, to the audio sink; returns whether one was made.
+  bool announce(const FrameSet& frame, const Pipeline::FrameResult& r,
+                std::atomic<bool>* door_request);
 
   Params params_;
   RunPipeline& pipeline_;
   CueSink* audio_;
   LogSink* log_;
   std::unique_ptr<RunOutputs> outputs_;
+  DoorAnnouncer announcer_;
+  DoorAnnouncer::State announce_state_;
   std::string scenario_json_;  // reused: the selector's decision as JSON, per frame
 };
 

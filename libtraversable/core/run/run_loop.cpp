@@ -40,7 +40,11 @@ std::vector<std::string> RunLoop::Params::validate() const {
 }
 
 RunLoop::RunLoop(Params params, RunPipeline& pipeline, CueSink* audio, LogSink* log)
-    : params_(std::move(params)), pipeline_(pipeline), audio_(audio), log_(log) {
+    : params_(std::move(params)),
+      pipeline_(pipeline),
+      audio_(audio),
+      log_(log),
+      announcer_(pipeline.params().announce) {
   throw_if_problems("RunLoop", params_.validate());
   outputs_ = std::make_unique<RunOutputs>(params_.outputs, pipeline_.calibration().color,
                                           pipeline_.params());
@@ -58,6 +62,24 @@ void RunLoop::output(const FrameSet& frame, const Pipeline::FrameResult& r, doub
     outputs_->set_scenario(scenario_json_, sc->switched);
   }
   outputs_->add(frame, r, sync_ms);
+}
+
+bool RunLoop::announce(const FrameSet& frame, const Pipeline::FrameResult& r,
+                       std::atomic<bool>* door_request) {
+  // A scenario switch builds a new Pipeline, whose door ids start again at 1.
+  const ScenarioSelector::Result* sc = pipeline_.scenario();
+  if (sc != nullptr && sc->switched) announce_state_.reset();
+  DoorAnnouncer::Input in;
+  in.stamp = frame.stamp;
+  in.status = r.status;
+  in.doors = &r.doors;
+  in.encodable = &r.encodable;
+  in.cues = &r.cues;
+  in.requested = door_request != nullptr && door_request->exchange(false);
+  const DoorAnnouncer::Result a = announcer_(in, announce_state_);
+  if (!a.announce()) return false;
+  if (audio_ != nullptr) audio_->announce_door(a.door);
+  return true;
 }
 
 void RunLoop::finish(const std::string& source, double wall_s) {
@@ -128,6 +150,9 @@ RunLoop::Result RunLoop::run(FrameSetSource& src, const Hooks& hooks) {
       // judgeable: an IMU stall gives Unknown cues, as in the live path; docs/live_run.md).
       audio_->update(r.cues, r.status == Status::BadFrame);
       audio_->update_hazards(r.obstacles);  // overhangs and drop-offs (none unless the frame is Ok)
+    }
+    if (announce(frame, r, hooks.door_request)) ++res.doors_announced;
+    if (audio_ != nullptr) {
       // The audio timeline follows the frame stamps, so a recording sounds as it happened.
       const double dt = last_audio_stamp == 0 || frame.stamp <= last_audio_stamp
                             ? 1.0 / 30.0
@@ -159,9 +184,13 @@ RunLoop::Result RunLoop::run_live(const std::string& name, const SensorSync::Par
   // The outputs, fed from the pipeline thread. A write failure (disk full) stops the writing, not
   // the run (the wearer keeps the audio); it is reported in the Result.
   std::string output_error;
-  LiveRunner::ResultHook on_result = [this, &output_error](const FrameSet& f,
-                                                           const Pipeline::FrameResult& r) {
+  // Door announcements, counted on the pipeline thread (read after the runner has joined it).
+  int doors_announced = 0;
+  std::atomic<bool>* door_request = hooks.door_request;
+  LiveRunner::ResultHook on_result = [this, &output_error, &doors_announced, door_request](
+                                         const FrameSet& f, const Pipeline::FrameResult& r) {
     if (audio_ != nullptr) audio_->update_hazards(r.obstacles);
+    if (announce(f, r, door_request)) ++doors_announced;
     if (!output_error.empty()) return;
     try {
       output(f, r, 0.0);
@@ -188,6 +217,7 @@ RunLoop::Result RunLoop::run_live(const std::string& name, const SensorSync::Par
   if (audio_ != nullptr) audio_->stop();
   res.live = runner->report();
   res.frames = static_cast<std::size_t>(res.live->processed);
+  res.doors_announced = doors_announced;
   res.output_error = output_error;
   if (output_error.empty()) finish(name, res.wall_s);
   return res;
