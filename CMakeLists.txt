@@ -39,10 +39,11 @@ if(TRAV_SANITIZE)
   add_compile_options(${trav_sanitize_flags})
   add_link_options(-fsanitize=${TRAV_SANITIZE})
   # Not --as-needed, although GCC's sanitizer link leaves every shared library named on the link
-  # line NEEDED (78 in a test binary, 373 loaded with VTK and Qt through PCL's link interface:
-  # 0.6 s of CPU per test process at start-up, 0.09 s with it): with it, LeakSanitizer's exit scan
-  # crashes on a bogus dynamic-TLS range in rig_calibration_test ("Tracer caught signal 11",
-  # GCC 12's libasan).
+  # line NEEDED: with it, LeakSanitizer's exit scan crashed on a bogus dynamic-TLS range in
+  # rig_calibration_test ("Tracer caught signal 11", GCC 12's libasan). What is named is kept small
+  # instead: tests link only the optional targets they include (cmake/TravOptionalTargets.cmake) and
+  # the apps only the OpenCV modules they call, so a test process loads 149 shared libraries, not
+  # 373 (VTK and Qt through PCL's link interface), and starts in 0.25 s of CPU under ASan, not 0.65 s.
 endif()
 
 list(APPEND CMAKE_MODULE_PATH ${PROJECT_SOURCE_DIR}/cmake)
@@ -52,7 +53,7 @@ include(GNUInstallDirs)
 include(TravWarnings)
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
-find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs calib3d ximgproc videoio highgui)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs calib3d ximgproc videoio)
 find_package(Threads REQUIRED)
 if(TRAV_WITH_PCL OR TRAV_BUILD_BENCH)
   # Debian's VTK (pulled in by PCL's config) names MPI::MPI_C in its link interface without finding

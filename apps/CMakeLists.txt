@@ -4,7 +4,10 @@ set(TRAV_APP_COMMON
   common/live_app.cpp)
 add_library(trav_app_common STATIC ${TRAV_APP_COMMON})
 target_include_directories(trav_app_common PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(trav_app_common PUBLIC trav::traversable ${OpenCV_LIBS} CLI11::CLI11 nlohmann_json::nlohmann_json)
+# The OpenCV modules the apps call, not ${OpenCV_LIBS}: a module linked and unused (highgui, with Qt
+# behind it) is still loaded at every start under the sanitizers' --no-as-needed link.
+target_link_libraries(trav_app_common PUBLIC trav::traversable opencv_core opencv_imgproc opencv_imgcodecs
+                                             opencv_calib3d CLI11::CLI11 nlohmann_json::nlohmann_json)
 foreach(t trav::audio trav::hw)
   if(TARGET ${t})
     target_link_libraries(trav_app_common PUBLIC ${t})

@@ -14,11 +14,8 @@ install(TARGETS ${TRAV_INSTALL_TARGETS}
         RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR}
         INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 
-# Headers per target: an install without trav::hw or trav::audio has no header that includes their
-# missing export header (hw_export.hpp / audio_export.hpp) or their private dependencies.
-set(TRAV_HW_HEADERS camera_backends.hpp hw_sources.hpp imu_backends.hpp openni2_backend.hpp uvc_stereo.hpp)
-set(TRAV_AUDIO_HEADERS audio_out.hpp audio_renderer.hpp)
-set(TRAV_PCL_HEADERS pcl_interop.hpp)
+# Headers per target (TRAV_HW_HEADERS, TRAV_AUDIO_HEADERS, TRAV_PCL_HEADERS: cmake/TravOptionalTargets.cmake).
+include(TravOptionalTargets)
 # Listed explicitly, like the sources; configuring fails if a public header is in no list (it would
 # silently be missing from every install).
 set(TRAV_CORE_HEADERS

@@ -76,12 +76,10 @@ set(TRAV_TEST_SOURCES
   vdisparity_ground_test.cpp
   vertical_plane_barrier_test.cpp
   world_frame_transformer_test.cpp)
-set(TRAV_TEST_LIBS trav::traversable ${OpenCV_LIBS})
-foreach(t trav::pcl trav::audio trav::hw)
-  if(TARGET ${t})
-    list(APPEND TRAV_TEST_LIBS ${t})
-  endif()
-endforeach()
+# Each test links the core, the OpenCV modules the tests call, and only the optional targets whose
+# headers it includes (trav_required_targets, cmake/TravOptionalTargets.cmake): every test linking
+# trav::pcl, trav::audio and trav::hw loaded 373 shared libraries per test process.
+set(TRAV_TEST_LIBS trav::traversable opencv_core opencv_imgproc opencv_imgcodecs opencv_calib3d)
 
 add_library(trav_test_support INTERFACE)
 target_include_directories(trav_test_support INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}
@@ -126,7 +124,9 @@ foreach(src ${TRAV_TEST_SOURCES})
   if(TRAV_SANITIZE MATCHES "thread")
     target_sources(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/sanitizers/opencv_serial.cpp)
   endif()
-  target_link_libraries(${name} PRIVATE ${TRAV_TEST_LIBS} trav_test_support GTest::gmock GTest::gtest_main)
+  trav_required_targets(${src} optional_targets)
+  target_link_libraries(${name} PRIVATE ${TRAV_TEST_LIBS} ${optional_targets} trav_test_support GTest::gmock
+                                        GTest::gtest_main)
   trav_set_warnings(${name})
   # Tests that judge wall-clock latency of live runs (threads, sleeps, 30 fps sources) run alone:
   # with ctest's 2 jobs on 2 cores another test's CPU load made them fail at random (a 402 ms
