@@ -20,6 +20,7 @@
 #include <string>
 #include <vector>
 
+#include "sanitizer_build.hpp"
 #include "traversable/errors.hpp"
 #include "traversable/frame_set_source.hpp"
 #include "traversable/run_outputs.hpp"
@@ -231,7 +232,9 @@ TEST(RunLoop, OfflineAndLiveWriteTheSameRecordKeysWithScenario) {
   const RunLoop::Result res = on.run_live("sim-live:office", live.sensors.sync, live.factory());
   ASSERT_TRUE(res.live.has_value());
   EXPECT_TRUE(res.output_error.empty()) << res.output_error;
-  EXPECT_GE(res.frames, 10u);
+  // 1.5 s at 30 fps: ~40 frames in release; a sanitizer build at ~80 ms of CPU a frame processed 9
+  // at load 5 (the keys need only one ok frame, checked below).
+  EXPECT_GE(res.frames, trav::test::kSanitizerBuild ? 3u : 10u);
 
   const auto off_recs = read_records(dir / "off" / "frames.jsonl");
   const auto live_recs = read_records(dir / "live" / "frames.jsonl");
