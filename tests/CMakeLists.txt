@@ -32,6 +32,7 @@ set(TRAV_TEST_SOURCES
   depth_enhancer_test.cpp
   depth_registration_test.cpp
   direction_sonifier_test.cpp
+  door_detector_real_test.cpp
   door_detector_test.cpp
   driver_test.cpp
   edge_detect_test.cpp

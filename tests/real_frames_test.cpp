@@ -1,9 +1,8 @@
 // Regression tests on real RGB-D frames from ../shared/data (see its README for provenance).
 // These frames come without an IMU log, so each test builds the accelerometer samples a head-worn
-// IMU would have reported: gravity is taken from a least-squares plane fitted to a floor region
-// picked by hand in the image (named below; looked at in overlays), with 0.05 m/s^2 of
-// deterministic noise. The pipeline itself gets only colour, depth, intrinsics and those samples,
-// and must find the floor, keep the picked floor regions traversable and the picked obstacles not.
+// IMU would have reported from a floor region picked by hand in the image (named below; looked at
+// in overlays; tests/real_frame.hpp). The pipeline must find the floor, keep the picked floor
+// regions traversable and the picked obstacles not.
 //
 // Set TRAV_TEST_DUMP_DIR to write an overlay per frame for a person to look at.
 #include <gtest/gtest.h>
@@ -13,8 +12,8 @@
 #include <filesystem>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
-#include <random>
 
+#include "real_frame.hpp"
 #include "traversable/pipeline.hpp"
 
 namespace trav {
@@ -32,37 +31,9 @@ struct RealFrame {
   std::vector<cv::Rect> under_desk = {};  // floor under a desk top: must be <= 8 % traversable
 };
 
-std::string data(const std::string& rel) { return std::string(TRAV_DATA_DIR) + "/" + rel; }
+using test::fit_floor;
 
-// Plane through the valid depth pixels of `roi`: returns the unit normal pointing towards the
-// camera
-// (= world up in the camera frame) and the camera's height above the plane.
-bool fit_floor(const cv::Mat& depth, const CameraIntrinsics& K, const std::vector<cv::Rect>& rois,
-               Eigen::Vector3f& up, float& height) {
-  std::vector<Eigen::Vector3f> pts;
-  for (const cv::Rect& roi : rois)
-    for (int v = roi.y; v < roi.y + roi.height; ++v) {
-      for (int u = roi.x; u < roi.x + roi.width; ++u) {
-        const float z = depth.at<float>(v, u);
-        if (z > 0.f) {
-          pts.emplace_back(static_cast<float>((u - K.cx) / K.fx) * z,
-                           static_cast<float>((v - K.cy) / K.fy) * z, z);
-        }
-      }
-    }
-  if (pts.size() < 200) return false;
-  Eigen::Vector3f c = Eigen::Vector3f::Zero();
-  for (const auto& p : pts) c += p;
-  c /= static_cast<float>(pts.size());
-  Eigen::Matrix3f cov = Eigen::Matrix3f::Zero();
-  for (const auto& p : pts) cov += (p - c) * (p - c).transpose();
-  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3f> es(cov);
-  Eigen::Vector3f n = es.eigenvectors().col(0);
-  if (n.dot(-c) < 0.f) n = -n;  // towards the camera
-  up = n;
-  height = n.dot(-c);
-  return true;
-}
+std::string data(const std::string& rel) { return test::data_path(rel); }
 
 double fraction_in(const cv::Mat& mask, const cv::Rect& r) {
   return static_cast<double>(cv::countNonZero(mask(r))) / static_cast<double>(r.area());
@@ -94,14 +65,7 @@ void run_real_frame(const RealFrame& rf) {
   f.stamp_str = "10.000000";
   f.color = color;
   f.depth = depth;
-  std::mt19937 rng(7);
-  std::normal_distribution<float> noise(0.f, 0.05f);
-  for (int i = 0; i < 7; ++i) {
-    ImuSample s;
-    s.stamp = f.stamp - (30 - 5 * i) * 1'000'000;  // 200 Hz over the last 30 ms
-    s.accel = up * kGravity + Eigen::Vector3f(noise(rng), noise(rng), noise(rng));
-    f.imu.push_back(s);
-  }
+  test::add_still_imu(f, up);
 
   Pipeline pipeline(calib, Pipeline::Params::indoor());
   const Pipeline::FrameResult& r = pipeline.process(f);
