@@ -174,6 +174,9 @@ int main(int argc, char** argv) {
     lo.calib = calib;
     lo.config = config;
     lo.preset = preset;
+    lo.mode = mode;
+    lo.mode_given = app.count("--mode") > 0;
+    lo.matcher = matcher;
     lo.wav_path = wav_path;
     if (app.count("--out") > 0)
       lo.out_dir = out_dir;  // live writes per-frame outputs only when asked

@@ -167,6 +167,7 @@ set(TRAV_CLI_TESTS
   cli/default_run.sh
   cli/hazard_keys.sh
   cli/hazard_wav.sh
+  cli/live_modes.sh
   cli/live_record.sh
   cli/live_rt.sh
   cli/playback.sh

@@ -20,6 +20,7 @@
 #include <string>
 #include <vector>
 
+#include "sanitizer_build.hpp"
 #include "traversable/errors.hpp"
 #include "traversable/frame_set_source.hpp"
 #include "traversable/run_outputs.hpp"
@@ -113,7 +114,8 @@ RunLoop::Params live_params(double seconds) {
 }
 
 // The walk out of the door while live: sim-live:office+school_road in sunlight, `loop` frames and
-// `options` (more URI options), run through RunLoop with --preset auto for `seconds` into dir/out.
+// `options` (more URI options), run through RunLoop with --preset auto (and --mode auto when
+// `auto_mode`) for `seconds` into dir/out.
 struct DoorWalk {
   std::vector<nlohmann::ordered_json> records;  // frames.jsonl
   double start_s = 0;                           // the sources' time zero
@@ -121,13 +123,16 @@ struct DoorWalk {
   bool hints_unknown = false;                   // the registry claimed no environment
 };
 DoorWalk walk_out_of_the_door(const TempDir& dir, int loop_frames, const std::string& options,
-                              double seconds) {
+                              double seconds, bool auto_mode = false) {
   const trav::SourceRegistry reg = trav::SourceRegistry::core();
   Live live{reg.open_live("sim-live:office+school_road?sun=1&loop=" + std::to_string(loop_frames) +
                           options)};
   DoorWalk w;
   w.hints_unknown = live.sensors.hints.environment == trav::ScenarioHints::Environment::Unknown;
-  RunPipeline pipe(live.sensors.calibration, auto_preset(live.sensors.calibration));
+  RunPipeline::Params pp = auto_preset(live.sensors.calibration);
+  pp.auto_mode = auto_mode;
+  if (auto_mode) pp.hints.mode.clear();  // not fixed: the selector's (as trav-run --mode auto)
+  RunPipeline pipe(live.sensors.calibration, pp);
   RunLoop::Params lp = live_params(seconds);
   lp.outputs.dir = (dir / "out").string();
   RunLoop loop(lp, pipe);
@@ -371,6 +376,60 @@ TEST(RunLoop, LiveScenarioSwitchesOnceAtTheDoor) {
   const nlohmann::json summary = nlohmann::json::parse(std::ifstream(dir / "out" / "summary.json"));
   EXPECT_EQ(summary["scenario"]["switches"], 1);
   EXPECT_EQ(summary["scenario"]["env"], "outdoor");
+}
+
+// --mode auto while live (issue 11 §3): the rig with its stereo camera (sim-live ?stereo=1) walks
+// out of the door into sunlight. Table II: indoors both depth sources work (dual), outdoors the
+// projected light drowns (passive stereo). Every frame's mode is one the rig can run; the mode
+// switches once, after the door, and the depth of the outdoor frames comes from the pair.
+TEST(RunLoop, LiveAutoModeGoesFromDualToStereoAtTheDoor) {
+  TempDir dir("automode");
+  // 5 s at 30 fps: office 0-2.5 s, street 2.5-5 s (2 s under the sanitizers: the loop with its
+  // stereo pairs is rendered before the run, ~4x slower there).
+  constexpr int kLoop = trav::test::frames_for_build(150, 60);
+  const DoorWalk walk = walk_out_of_the_door(dir, kLoop, "&stereo=1", kLoop * 0.03, true);
+  const auto& recs = walk.records;
+  // Dual and stereo frames cost ~35 ms of CPU each in release (docs/performance.md), ~10x that
+  // under the sanitizers: the driver drops what the pipeline cannot take, so a sanitizer build
+  // sees a handful of frames and checks only what every frame must satisfy.
+  ASSERT_GE(recs.size(), trav::test::kSanitizerBuild ? 3u : 30u);
+  const double period_s = 1.0 / 30.0;
+  int switches = 0, switched_at = -1, stereo_ok = 0, indoor_dual = 0;
+  std::string prev;
+  for (const auto& r : recs) {
+    const double t = std::stod(r["stamp"].get<std::string>()) - walk.start_s;
+    const int clip = static_cast<int>(std::lround(t / period_s));
+    ASSERT_LT(clip, kLoop) << "the run reached the loop's end";
+    const std::string mode = r["scenario"]["mode"];
+    EXPECT_TRUE(mode == "dual" || mode == "stereo") << "frame " << clip << ": " << r["scenario"];
+    if (!prev.empty() && mode != prev) {
+      ++switches;
+      switched_at = clip;
+    }
+    prev = mode;
+    if (clip < kLoop / 2) {
+      EXPECT_EQ(mode, "dual") << "frame " << clip << ": " << r["scenario"];
+      indoor_dual += mode == "dual";
+    }
+    if (mode == "stereo" && r["status"] == "ok") {
+      ++stereo_ok;
+      // The depth the stages used is the pair's (frames.jsonl "density": pixels per source).
+      ASSERT_TRUE(r.contains("density")) << "frame " << clip;
+      EXPECT_GT(r["density"]["stereo"].get<double>(), 0.3) << "frame " << clip;
+    }
+  }
+  std::printf(
+      "live --mode auto: %zu frames, %d indoors in dual, switch at frame %d (door at %d), "
+      "%d ok in stereo\n",
+      recs.size(), indoor_dual, switched_at, kLoop / 2, stereo_ok);
+  EXPECT_LE(switches, 1);
+  if (trav::test::kSanitizerBuild) return;
+  EXPECT_EQ(switches, 1);
+  EXPECT_EQ(prev, "stereo");
+  EXPECT_GE(switched_at, kLoop / 2);
+  EXPECT_LE(switched_at, kLoop / 2 + 30);
+  EXPECT_GE(indoor_dual, 10);
+  EXPECT_GE(stereo_ok, 5);
 }
 
 // Issue 11 §6: the structured-light projector fails in the middle of a live run, across the

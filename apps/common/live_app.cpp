@@ -27,6 +27,42 @@ namespace trav::app {
 
 namespace {
 
+// The mode a params.yaml's parameters run in (trav-run's --mode names).
+const char* mode_of(const Pipeline::Params& p) {
+  if (!p.use_enhancer) return "structure";
+  switch (p.enhancer.mode) {
+    case DepthEnhancer::Mode::Sensor:
+      return "structure+densify";
+    case DepthEnhancer::Mode::Stereo:
+      return "stereo";
+    case DepthEnhancer::Mode::Dual:
+      return "dual";
+  }
+  return "structure";
+}
+
+// The mode this live run can honour: `mode` when the source has the streams it needs, else a
+// ConfigError naming what is missing (never a quiet fall-back to another mode). `chosen`: the
+// mode came from --mode or a params.yaml; if not, a source with a stereo pair and no depth sensor
+// (a stereo camera alone) runs stereo.
+std::string live_mode(std::string mode, bool chosen, const std::string& source,
+                      const SensorSync::Params& sync) {
+  const bool pair = sync.stereo.rate_hz > 0.0;
+  const bool depth = sync.depth.rate_hz > 0.0;
+  if (!chosen && pair && !depth) mode = "stereo";
+  const bool sim = source.rfind("sim-live:", 0) == 0;
+  if ((mode == "stereo" || mode == "dual") && !pair) {
+    throw ConfigError(
+        "mode " + mode + ": the live source '" + source + "' gives no stereo pair" +
+        (sim ? " (sim-live: add ?stereo=1)" : " (a camera with one: uvc-stereo:, realsense)"));
+  }
+  if ((mode == "dual" || mode == "structure" || mode == "structure+densify") && !depth) {
+    throw ConfigError("mode " + mode + ": the live source '" + source +
+                      "' gives no depth (a stereo camera alone: --mode stereo)");
+  }
+  return mode;
+}
+
 std::atomic<bool> g_interrupted{false};  // set by SIGINT/SIGTERM; a signal handler needs a global
 extern "C" void on_signal(int) { g_interrupted.store(true); }
 
@@ -75,7 +111,14 @@ int run_live(const LiveOptions& o, LogSink* log) {
       std::printf("%s\n", what.c_str());
       std::fflush(stdout);
     };
-    SourceRegistry::LiveSensors live = sources().open_live(o.source, ctx);
+    const bool wants_pair = o.mode == "stereo" || o.mode == "dual" || o.mode == "auto";
+    std::string source = o.source;
+    if (wants_pair && source.rfind("sim-live:", 0) == 0 &&
+        source.find("stereo=") == std::string::npos) {
+      // The simulator renders its stereo pair only on request (as sim: offline).
+      source += source.find('?') == std::string::npos ? "?stereo=1" : "&stereo=1";
+    }
+    SourceRegistry::LiveSensors live = sources().open_live(source, ctx);
     SensorSync::Params sync = live.sync;
     const Calibration& calib = live.calibration;
     const bool outdoor = o.preset == "outdoor" || (o.preset == "auto" && live.hints.outdoor());
@@ -87,14 +130,33 @@ int run_live(const LiveOptions& o, LogSink* log) {
     }
 
     // 2. Pipeline: --preset auto (without a params.yaml) lets the ScenarioSelector choose the
-    // environment per frame, with its hysteresis, as offline (the mode stays fixed).
+    // environment per frame, with its hysteresis, as offline.
     RunPipeline::Params pp;
     pp.base = !o.config.empty() ? load_pipeline_params(o.config)
               : outdoor         ? Pipeline::Params::outdoor()
                                 : Pipeline::Params::indoor();
+    // The mode as offline: params.yaml decides unless --mode names one; --mode auto lets the
+    // ScenarioSelector choose it (Table II) from the data, again while the run goes on.
+    const bool from_flag = o.config.empty() || o.mode_given;
+    const std::string mode = live_mode(from_flag ? o.mode : std::string(mode_of(pp.base)),
+                                       o.mode_given || !o.config.empty(), source, sync);
+    const bool auto_mode = mode == "auto";
+    if (!auto_mode && from_flag) {
+      const bool passive = calib.stereo.kind == StereoCalibration::Kind::Passive ||
+                           source.find("passive=1") != std::string::npos ||
+                           (outdoor && source.rfind("sim-live:", 0) == 0);
+      pp.base.set_mode(mode, passive);
+    }
+    if (!o.matcher.empty()) from_string(o.matcher, pp.base.matcher);  // CLI checked the name
     pp.auto_preset = o.preset == "auto" && o.config.empty();
+    pp.auto_mode = auto_mode;
+    pp.matcher = o.matcher;
     pp.hints = ScenarioSelector::Hints::from_calibration(calib);
-    pp.hints.mode = "structure";  // the presets' mode (live runs take no --mode)
+    if (o.preset != "auto") {
+      pp.hints.env = o.preset == "outdoor" ? SceneEnv::Outdoor : SceneEnv::Indoor;
+      pp.hints.env_source = "--preset";
+    }
+    if (!auto_mode) pp.hints.mode = mode;
     RunPipeline pipeline(calib, pp, log);
 
     // 3. Audio.

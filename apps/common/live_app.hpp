@@ -11,15 +11,20 @@
 namespace trav::app {
 
 struct LiveOptions {
-  /// sim-live:NAME[?unplug=S&replug=S&gone=1&imu_stall=S&imu_resume=S&burst_at=S&burst_frames=N&loop=N]
-  /// or a camera URI of trav::hw (openni2[:URI], uvc-stereo:/dev/videoN, realsense, ...).
+  /// sim-live:NAME[?unplug=S&replug=S&...&stereo=1] (docs/formats.md "Source URIs") or a camera
+  /// URI of trav::hw (openni2[:URI], uvc-stereo:/dev/videoN, realsense, ...).
   std::string source;
   /// lpms:PATH | mpu6050:PATH | text:PATH; empty = the source's own IMU (sim-live, RealSense).
   std::string imu;
   std::string calib;   ///< calib.yaml or preset; required for hardware cameras
   std::string config;  ///< params.yaml, else the indoor/outdoor preset
   std::string preset = "auto";
-  std::string wav_path;  ///< also write the audio, in real time, to this WAV file
+  /// structure | structure+densify | stereo | dual | auto (--mode). Stereo, dual and auto need a
+  /// source with a stereo camera (sim-live renders its pair on request, as sim: offline).
+  std::string mode = "structure";
+  bool mode_given = false;  ///< --mode was on the command line (else params.yaml or the default)
+  std::string matcher;      ///< elas | sgbm; empty = the preset's
+  std::string wav_path;     ///< also write the audio, in real time, to this WAV file
   /// --out given: the per-frame outputs of every run (RunOutputs: frames.jsonl, masks/, overlay/,
   /// params.yaml, summary.json), written on the pipeline thread; empty = none (live default).
   std::string out_dir;

@@ -99,8 +99,14 @@ class TRAV_EXPORT SimLiveRig {
     /// to back in the loop, each an equal share of loop_frames (SimSequenceSource).
     std::string scene = "office";
     /// Renderer options: fps (camera rate, Hz) and imu_rate_hz (Hz) set the pacing; `frames` is
-    /// ignored (loop_frames decides). Stereo rendering is off: the live twin is structure mode.
+    /// ignored (loop_frames decides); render_stereo is set from `stereo` below.
     SimOptions sim = default_sim();
+    /// Also a stereo camera (the rectified pair the simulator renders, an active IR pair, passive
+    /// outdoors; sim.passive_stereo forces passive): a third image stream at the camera rate, for
+    /// stereo, dual and auto mode. Like the depth sensor it belongs to the one simulated device, so
+    /// it sees the same camera faults; a failing projector leaves the pair as it is (Sound of
+    /// Vision's structured-light sensor and stereo camera are separate devices).
+    bool stereo = false;
     int loop_frames = 30;  ///< frames rendered before the run and replayed in a loop, [2, 300]
     /// Every violated rule, "SimLiveRig::Params::field = value: must be ..."; empty when valid.
     std::vector<std::string> validate() const;

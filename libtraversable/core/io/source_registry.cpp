@@ -127,13 +127,14 @@ std::unique_ptr<FrameSetSource> open_rec(const SourceUri& u, const SourceRegistr
 }
 
 // sim-live:NAME[?unplug=S&replug=S&gone=1&imu_stall=S&imu_resume=S&burst_at=S&burst_frames=N&
-//               projector_off=S&projector_on=S&loop=N]
+//               projector_off=S&projector_on=S&loop=N&light=F&sun=F&stereo=0|1&passive=0|1]
 SourceRegistry::LiveSensors open_sim_live(const SourceUri& u, const SourceRegistry::Context& ctx) {
   // Fault times are seconds into the run and counts are small: the bound keeps "replug=inf" (a run
   // that never ends and ignores --seconds) and int casts of 1e300 out.
   constexpr double kBound = 1e6;
-  UriOptions opt(u, {"unplug", "replug", "gone", "imu_stall", "imu_resume", "burst_at",
-                     "burst_frames", "projector_off", "projector_on", "loop", "light", "sun"});
+  UriOptions opt(u,
+                 {"unplug", "replug", "gone", "imu_stall", "imu_resume", "burst_at", "burst_frames",
+                  "projector_off", "projector_on", "loop", "light", "sun", "stereo", "passive"});
   SimLiveRig::Params rp;
   rp.scene = u.target.empty() ? "office" : u.target;
   SimLiveFaults f;
@@ -151,12 +152,15 @@ SourceRegistry::LiveSensors open_sim_live(const SourceUri& u, const SourceRegist
   // The renderer's light and sunlight, as sim: (a dim scene; the structured light drowned).
   rp.sim.light = opt.number("light", rp.sim.light, 0.0, 1.0);
   rp.sim.sun_washout = opt.number("sun", rp.sim.sun_washout, 0.0, 1.0);
+  // A stereo camera beside the depth sensor (stereo, dual and auto mode); passive: no dots.
+  rp.stereo = opt.flag("stereo", rp.stereo);
+  rp.sim.passive_stereo = opt.flag("passive", rp.sim.passive_stereo);
   opt.throw_if_problems();
   throw_if_problems("source '" + u.uri + "'", SimLiveRig::validate_faults(f));
 
   if (ctx.progress) {
     ctx.progress("sim-live:" + rp.scene + ": rendering " + std::to_string(rp.loop_frames) +
-                 " frames to replay live...");
+                 (rp.stereo ? " frames (with the stereo pair)" : " frames") + " to replay live...");
   }
   auto rig = std::make_shared<const SimLiveRig>(rp);
   SourceRegistry::LiveSensors live;
@@ -298,7 +302,7 @@ SourceRegistry SourceRegistry::core() {
   r.add_playback("rec", "rec:DIR", open_rec);
   r.add_live("sim-live",
              "sim-live:NAME[?unplug=S&replug=S&gone=0|1&imu_stall=S&imu_resume=S&burst_at=S&burst_"
-             "frames=N&projector_off=S&projector_on=S&loop=N&light=F&sun=F]",
+             "frames=N&projector_off=S&projector_on=S&loop=N&light=F&sun=F&stereo=0|1&passive=0|1]",
              open_sim_live, [](const SourceUri& u) { return sim_hints(u, "office"); });
   return r;
 }

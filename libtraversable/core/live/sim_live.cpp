@@ -87,9 +87,10 @@ struct SimLiveRig::Clip {
   double fps = 30.0;
   Timestamp period = 0;               // ns, camera
   std::vector<cv::Mat> color, depth;  // loop_frames each
-  cv::Mat no_depth;                   // what the depth stream gives while the projector is off
-  std::vector<ImuSample> imu;         // stamps are offsets in (0, loop] from the loop's start
-  Timestamp loop = 0;                 // ns, loop_frames * period
+  std::vector<cv::Mat> left, right;  // loop_frames each when the rig has a stereo camera, else none
+  cv::Mat no_depth;                  // what the depth stream gives while the projector is off
+  std::vector<ImuSample> imu;        // stamps are offsets in (0, loop] from the loop's start
+  Timestamp loop = 0;                // ns, loop_frames * period
 };
 
 namespace {
@@ -111,10 +112,14 @@ class SimLiveImage final : public ImageStreamSource {
   }
   StreamKind kind() const override { return kind_; }
   cv::Size frame_size() const override {
-    return {clip_->calib.color.width, clip_->calib.color.height};
+    const CameraIntrinsics& k =
+        kind_ == StreamKind::Stereo ? clip_->calib.stereo.rectified : clip_->calib.color;
+    return {k.width, k.height};
   }
   std::string describe() const override {
-    return kind_ == StreamKind::Color ? "sim-live:color" : "sim-live:depth";
+    return kind_ == StreamKind::Color   ? "sim-live:color"
+           : kind_ == StreamKind::Depth ? "sim-live:depth"
+                                        : "sim-live:stereo";
   }
 
  protected:
@@ -194,10 +199,11 @@ class SimLiveImage final : public ImageStreamSource {
       sleep_until_ns(release);
       const std::size_t i = static_cast<std::size_t>(next_ % clip_->color.size());
       // Read-only headers of the loop: SensorSync copies the pixels into its ring on push.
-      out.image = kind_ == StreamKind::Color ? clip_->color[i]
-                  : projector_off(due_s)     ? clip_->no_depth
-                                             : clip_->depth[i];
-      out.right = cv::Mat();
+      out.image = kind_ == StreamKind::Color    ? clip_->color[i]
+                  : kind_ == StreamKind::Stereo ? clip_->left[i]
+                  : projector_off(due_s)        ? clip_->no_depth
+                                                : clip_->depth[i];
+      out.right = kind_ == StreamKind::Stereo ? clip_->right[i] : cv::Mat();
       out.stamp = due;
       out.stamp_str.clear();
       out.sequence = next_ + 1;
@@ -379,7 +385,7 @@ std::vector<std::string> SimLiveRig::validate_faults(const SimLiveFaults& f) {
 SimLiveRig::SimLiveRig(Params params) : params_(std::move(params)) {
   throw_if_problems("SimLiveRig", params_.validate());
   SimOptions o = params_.sim;
-  o.render_stereo = false;
+  o.render_stereo = params_.stereo;
   o.frames = params_.loop_frames + 1;
   // "office+school_road": the scenes back to back in the loop, each an equal share of it (walking
   // out of a door while live); one scene: SimSource.
@@ -396,6 +402,12 @@ SimLiveRig::SimLiveRig(Params params) : params_(std::move(params)) {
     src = std::make_unique<SimSequenceSource>(scenes, o);
   } else {
     src = std::make_unique<SimSource>(params_.scene, o);  // ConfigError: unknown scene, bad options
+    // As in a sequence (SimSequenceSource): outdoors the projected dots are lost in sunlight.
+    auto* one = static_cast<SimSource*>(src.get());
+    if (o.render_stereo && !o.passive_stereo && one->outdoor()) {
+      o.passive_stereo = true;
+      src = std::make_unique<SimSource>(params_.scene, o);
+    }
   }
   FrameSetSource& sim = *src;
   auto clip = std::make_shared<Clip>();
@@ -424,6 +436,14 @@ SimLiveRig::SimLiveRig(Params params) : params_(std::move(params)) {
     if (i < params_.loop_frames) {
       clip->color.push_back(fs.color.clone());
       clip->depth.push_back(fs.depth.clone());
+      if (params_.stereo) {
+        if (fs.ir_left.empty() || fs.ir_right.empty()) {
+          throw InputError("SimLiveRig: sim:" + params_.scene + " frame " + std::to_string(i) +
+                           ": the simulator rendered no stereo pair");
+        }
+        clip->left.push_back(fs.ir_left.clone());
+        clip->right.push_back(fs.ir_right.clone());
+      }
     }
   }
   if (clip->imu.empty()) throw InputError("SimLiveRig: the simulator gave no IMU samples");
@@ -439,6 +459,9 @@ SensorSet SimLiveRig::open(Timestamp start, const SimLiveFaults& faults) const {
   SensorSet set;
   set.color = std::make_unique<SimLiveImage<Clip>>(clip_, StreamKind::Color, start, faults);
   set.depth = std::make_unique<SimLiveImage<Clip>>(clip_, StreamKind::Depth, start, faults);
+  if (!clip_->left.empty()) {
+    set.stereo = std::make_unique<SimLiveImage<Clip>>(clip_, StreamKind::Stereo, start, faults);
+  }
   set.imu = std::make_unique<SimLiveImu<Clip>>(clip_, start, faults);
   return set;
 }
@@ -461,6 +484,10 @@ SensorSet SimLiveRig::reopen(Timestamp start, const SimLiveFaults& faults) const
     SensorSet set;
     set.color = std::make_unique<SimLiveImage<Clip>>(clip_, StreamKind::Color, start, faults, now);
     set.depth = std::make_unique<SimLiveImage<Clip>>(clip_, StreamKind::Depth, start, faults, now);
+    if (!clip_->left.empty()) {
+      set.stereo =
+          std::make_unique<SimLiveImage<Clip>>(clip_, StreamKind::Stereo, start, faults, now);
+    }
     set.imu = std::make_unique<SimLiveImu<Clip>>(clip_, start, faults, now);
     return set;
   }
@@ -482,6 +509,9 @@ SensorSync::Params SimLiveRig::sync_params() const {
   SensorSync::Params p = SensorSync::Params::structure();
   p.color.rate_hz = clip_->fps;
   p.depth.rate_hz = clip_->fps;
+  // The pair at the camera rate: with all three at one rate the stereo stream is the reference
+  // (SensorSync: ties go to stereo), and each frame set gets one depth frame (dual mode's period).
+  if (!clip_->left.empty()) p.stereo.rate_hz = clip_->fps;
   p.imu.rate_hz = params_.sim.imu_rate_hz;
   // A ring must hold the IMU samples of a stall_timeout plus a camera period with room to spare.
   p.imu.capacity =
