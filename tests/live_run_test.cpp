@@ -633,4 +633,48 @@ TEST(LiveRunParams, FaultsAndParamsAreValidated) {
   EXPECT_THROW(trav::SimLiveRig{rp}, trav::ConfigError);
 }
 
+// The live twin's stereo camera (SimLiveRig::Params::stereo, sim-live ?stereo=1): a rectified
+// grey pair of the calibration's size at the camera rate, in step with colour (the same capture
+// instants), the reference of its sync; an unplug that is Gone takes it with the device.
+TEST(SimLiveRigStereo, PairAtTheCameraRateGoneWithTheDevice) {
+  trav::SimLiveRig::Params p;
+  p.scene = "office";
+  p.loop_frames = 4;
+  p.stereo = true;
+  const trav::SimLiveRig rig(p);
+  const trav::Calibration& c = rig.calibration();
+  ASSERT_TRUE(c.stereo.present);
+  EXPECT_EQ(rig.sync_params().stereo.rate_hz, 30.0);
+  trav::SimLiveFaults faults;
+  faults.unplug_at_s = 0.21;
+  faults.unplug_is_gone = true;
+  trav::SensorSet set = rig.open(0, faults);
+  ASSERT_NE(set.stereo, nullptr);
+  EXPECT_EQ(set.stereo->kind(), trav::StreamKind::Stereo);
+  EXPECT_EQ(set.stereo->frame_size(),
+            cv::Size(c.stereo.rectified.width, c.stereo.rectified.height));
+  trav::StreamFrame s, col;
+  std::vector<Timestamp> stamps;
+  trav::SourceStatus st = trav::SourceStatus::Ok;
+  for (int i = 0; i < 12 && st != trav::SourceStatus::Gone; ++i) {
+    st = set.stereo->grab(s, 500ms);
+    if (st != trav::SourceStatus::Ok) continue;
+    ASSERT_EQ(set.color->grab(col, 500ms), trav::SourceStatus::Ok);
+    EXPECT_EQ(s.stamp, col.stamp);  // one device, one capture instant
+    EXPECT_EQ(s.image.type(), CV_8UC1);
+    EXPECT_EQ(s.right.type(), CV_8UC1);
+    EXPECT_EQ(s.image.size(), s.right.size());
+    EXPECT_GT(cv::norm(s.image, s.right, cv::NORM_L1), 0.0);  // two viewpoints, not one image
+    stamps.push_back(s.stamp);
+  }
+  EXPECT_EQ(st, trav::SourceStatus::Gone);  // unplugged at 0.21 s: frames 0..6, then gone
+  ASSERT_EQ(stamps.size(), 7u);
+  for (std::size_t i = 1; i < stamps.size(); ++i) {
+    EXPECT_NEAR(static_cast<double>(stamps[i] - stamps[i - 1]), 1e9 / 30.0, 1.0);
+  }
+  // Without the option the rig has no stereo stream (structure mode only).
+  p.stereo = false;
+  EXPECT_TRUE(trav::SimLiveRig(p).open().stereo == nullptr);
+}
+
 }  // namespace
