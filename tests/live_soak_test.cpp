@@ -9,8 +9,9 @@
 //  - the recording complete: every captured colour frame is in rgb.txt or listed in dropped.txt,
 //    exactly once.
 // Printed: a table per window (RSS, latency percentiles, CPU per frame, faults) for
-// docs/live_run.md. Duration: TRAV_SOAK_SECONDS (default 120), window TRAV_SOAK_WINDOW_S
-// (default 30; 60 for runs of 10 minutes or more), seed TRAV_SOAK_SEED (default 14).
+// docs/live_run.md. Duration: TRAV_SOAK_SECONDS (default 120; 60 under sanitizers), window
+// TRAV_SOAK_WINDOW_S (default 30; 60 for runs of 10 minutes or more), seed TRAV_SOAK_SEED (default
+// 14).
 //   TRAV_SOAK_SECONDS=3600 nice -n 19 build/release/tests/live_soak_test
 #include <gtest/gtest.h>
 #include <malloc.h>
@@ -154,7 +155,11 @@ struct WindowRow {
 };
 
 TEST(LiveSoak, RandomFaultsNoGrowthEveryFaultHeardRecordingComplete) {
-  const double seconds = std::clamp(env_or("TRAV_SOAK_SECONDS", 120.0), 40.0, 86400.0);
+  // 2 minutes; 1 minute in a sanitizer build, which judges memory errors and the recording over
+  // the faults (the first window has one of each kind) and skips the growth and timing checks below
+  // (the test runs alone: another minute there kept CI's other core idle).
+  const double seconds = std::clamp(
+      env_or("TRAV_SOAK_SECONDS", trav::test::kSanitizerBuild ? 60.0 : 120.0), 40.0, 86400.0);
   // Whole windows only: the run is cut into n equal windows of about the asked length.
   const double asked_window_s =
       std::clamp(env_or("TRAV_SOAK_WINDOW_S", seconds >= 600.0 ? 60.0 : 30.0), 10.0, seconds / 3.0);
