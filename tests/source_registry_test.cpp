@@ -306,7 +306,8 @@ TEST(SourceRegistryCore, SimLiveRefusesBadFaultsBeforeRendering) {
               HasSubstr("option replug=inf must be finite, in [-1000000, 1000000]"));
   EXPECT_THAT(config_error([&] { r.open_live("sim-live:office?lag=1", ctx); }),
               HasSubstr("unknown option 'lag' (known: unplug, replug, gone, imu_stall, imu_resume, "
-                        "burst_at, burst_frames, projector_off, projector_on, loop, light, sun)"));
+                        "burst_at, burst_frames, projector_off, projector_on, loop, light, sun, "
+                        "stereo, passive)"));
   EXPECT_THAT(config_error([&] { r.open_live("sim-live:office?unplug=2&replug=1", ctx); }),
               HasSubstr("replug_at_s"));
   EXPECT_THAT(config_error([&] { r.open_live("sim-live:office?projector_on=1", ctx); }),
