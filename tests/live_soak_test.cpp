@@ -12,7 +12,7 @@
 // docs/live_run.md. Duration: TRAV_SOAK_SECONDS (default 120; 60 under sanitizers), window
 // TRAV_SOAK_WINDOW_S (default 30; 60 for runs of 10 minutes or more), seed TRAV_SOAK_SEED (default
 // 14).
-//   TRAV_SOAK_SECONDS=3600 nice -n 19 build/release/tests/live_soak_test
+//   TRAV_SOAK_SECONDS=3600 build/release/tests/live_soak_test
 #include <gtest/gtest.h>
 #include <malloc.h>
 #include <time.h>
