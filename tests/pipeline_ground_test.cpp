@@ -6,11 +6,15 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <iostream>
+#include <map>
+#include <sstream>
 #include <string>
 #include <vector>
 
 #include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "sanitizer_build.hpp"
@@ -51,6 +55,7 @@ Frames render(const SceneCase& c, int n, std::uint64_t seed) {
     copy.ir_left = f.ir_left.clone();
     copy.ir_right = f.ir_right.clone();
     copy.gt_mask = f.gt_mask.clone();
+    copy.gt_depth = f.gt_depth.clone();
     out.frames.push_back(std::move(copy));
     out.poses.push_back(src.pose_at(f.stamp));
   }
@@ -181,6 +186,197 @@ TEST(PipelineGround, DISABLED_AcceptanceTable) {
                   m.s.precision(), m.s.recall_without_depth());
       EXPECT_EQ(m.ok, kFrames) << scene << " " << mode;
     }
+  }
+}
+
+// Issue 11 sec. 2 on the two scenes where stereo mode still misses the targets, held at the
+// figures they reach so that a regression fails (seed 11, not the seed 7 the stages were tuned on;
+// 15 frames; docs/stages/depth_enhancer.md, "Stereo and dual mode on the simulator"). The targets
+// (DR >= 0.97, stereo precision >= 0.97, dual within 0.01 of structure, far recall >= 0.7) are
+// not all met: the bounds below are the present figures less a margin, not the targets.
+TEST(PipelineGround, StereoAndDualOnTheVergeAndTheClutteredRoom) {
+  if (test::kSanitizerBuild) GTEST_SKIP() << "figures need the whole sequence (release)";
+  struct Bound {
+    const char* scene;
+    const char* mode;
+    double dr, precision, far_recall;
+  };
+  // Measured (seed 11): verge_street structure 1.00 / 0.975 / 0.970, stereo 0.87 / 0.956 / 0.979,
+  // dual 1.00 / 0.975 / 0.982; hazard_room structure 1.00 / 0.965 / 0.748, stereo 1.00 / 0.953 /
+  // 0.642, dual 1.00 / 0.968 / 0.699 (DR / precision / far recall).
+  const Bound bounds[] = {
+      {"verge_street", "structure", 0.99, 0.970, 0.95},
+      {"verge_street", "stereo", 0.86, 0.950, 0.96},
+      {"verge_street", "dual", 0.99, 0.970, 0.96},
+      {"hazard_room", "structure", 0.99, 0.960, 0.73},
+      {"hazard_room", "stereo", 0.99, 0.947, 0.62},
+      {"hazard_room", "dual", 0.99, 0.963, 0.68},
+  };
+  double structure_precision = 0.0;
+  for (const char* scene : {"verge_street", "hazard_room"}) {
+    const bool outdoor = sim_scene_info(scene)->outdoor;
+    const Frames f = render({scene, outdoor, "stereo"}, 15, 11);
+    for (const Bound& b : bounds) {
+      if (std::string(b.scene) != scene) continue;
+      const MethodRun m = run(f, params_for({scene, outdoor, b.mode}, GroundMethod::Ransac));
+      SCOPED_TRACE(std::string(scene) + " " + b.mode + " " + m.s.to_json());
+      std::printf("seed 11 %-13s %-9s DR %.3f precision %.4f far recall %.3f\n", scene, b.mode,
+                  m.s.detection_rate(), m.s.precision(), m.s.recall_without_depth());
+      EXPECT_EQ(m.ok, 15);
+      EXPECT_GE(m.s.detection_rate(), b.dr);
+      EXPECT_GE(m.s.precision(), b.precision);
+      EXPECT_GE(m.s.recall_without_depth(), b.far_recall);
+      if (std::string(b.mode) == "structure") structure_precision = m.s.precision();
+      // Dual mode's precision within 0.01 of structure mode's on the same frames (met).
+      if (std::string(b.mode) == "dual") {
+        EXPECT_GE(m.s.precision(), structure_precision - 0.01);
+      }
+    }
+  }
+}
+
+// Where the false positives of a mode come from (issue 11 sec. 2; docs/stages/depth_enhancer.md,
+// "Where stereo mode's false ground was"): every traversable pixel the truth says is not, by the
+// true height of what it sees (from gt_depth and the true pose; scene z = 0 is the user's level),
+// its horizontal distance, and how the grower took it: a seed (RANSAC inlier), grown with measured
+// depth (the depth the ground stages saw), grown where only untrusted stereo depth was, where depth
+// was filled, or where there was none (colour only). TRAV_SCENES (comma list; default verge_street
+// and hazard_room), TRAV_MODE (stereo), TRAV_SEED (7), TRAV_FRAMES (15); TRAV_DUMP_DIR writes an
+// overlay per frame (green TP, blue FN; FP: magenta seed, red grown with depth, yellow grown on
+// untrusted stereo, orange filled, white colour only). It also prints the true height of a sample
+// of the true positives (0 when the back-projection is right). A diagnostic: asserts nothing.
+TEST(PipelineGround, DISABLED_FalsePositiveBreakdown) {
+  auto env = [](const char* k, const char* d) {
+    const char* v = std::getenv(k);
+    return std::string(v != nullptr ? v : d);
+  };
+  const std::uint64_t seed = std::strtoull(env("TRAV_SEED", "7").c_str(), nullptr, 10);
+  const int n = std::atoi(env("TRAV_FRAMES", "15").c_str());
+  const std::string mode = env("TRAV_MODE", "stereo"), dump = env("TRAV_DUMP_DIR", "");
+  std::stringstream scenes(env("TRAV_SCENES", "verge_street,hazard_room"));
+  const char* kHow[] = {"seed", "grown+measured", "grown+stereo", "grown+filled", "grown+none"};
+  const char* kHeight[] = {"< -0.05",    "-0.05..-0.02", "level", "0.02..0.08",
+                           "0.08..0.15", "0.15..0.5",    "> 0.5", "sky"};
+  const double kRange[] = {2.0, 3.5, 6.0, 10.0, 1e9};
+  const char* kRangeName[] = {"0-2", "2-3.5", "3.5-6", "6-10", ">10"};
+  for (std::string scene; std::getline(scenes, scene, ',');) {
+    const bool outdoor = sim_scene_info(scene)->outdoor;
+    const Frames f = render({scene.c_str(), outdoor, "stereo"}, n, seed);
+    Pipeline pipeline(f.calib,
+                      params_for({scene.c_str(), outdoor, mode.c_str()}, GroundMethod::Ransac));
+    const CameraIntrinsics& K = f.calib.color;
+    long count[5][8][5] = {};
+    std::map<std::pair<int, int>, long> where;  // FP per 0.5 m cell of the scene (x, y)
+    long tp = 0, fp = 0;
+    std::vector<double> tp_height;  // true heights of a subsample of the true positives (check)
+    ScoreSummary sum;
+    for (std::size_t i = 0; i < f.frames.size(); ++i) {
+      const FrameSet& fr = f.frames[i];
+      const Pipeline::FrameResult& r = pipeline.process(fr);
+      sum.add(score_frame(r.traversable, r.expanded, fr.gt_mask, fr.depth, r.status));
+      if (r.status != Status::Ok) {
+        std::printf("frame %zu: %s\n", i, r.reason.c_str());
+        continue;
+      }
+      cv::Mat overlay;
+      if (!dump.empty()) overlay = fr.color.clone();
+      long frame_fp = 0;
+      for (int v = 0; v < fr.gt_mask.rows; ++v)
+        for (int u = 0; u < fr.gt_mask.cols; ++u) {
+          const bool t = r.traversable.at<std::uint8_t>(v, u) != 0;
+          const bool g = fr.gt_mask.at<std::uint8_t>(v, u) != 0;
+          cv::Vec3b* px = overlay.empty() ? nullptr : &overlay.at<cv::Vec3b>(v, u);
+          auto tint = [&](cv::Vec3b c, float a) {
+            if (px != nullptr)
+              for (int k = 0; k < 3; ++k)
+                (*px)[k] = cv::saturate_cast<std::uint8_t>((1 - a) * (*px)[k] + a * c[k]);
+          };
+          if (t && g) {
+            ++tp;
+            tint({0, 255, 0}, 0.35f);
+          }
+          if (!t && g) tint({255, 0, 0}, 0.35f);
+          if (t && g && fr.gt_depth.at<float>(v, u) > 0.f && (u % 16) == 0 && (v % 16) == 0) {
+            const double zz = fr.gt_depth.at<float>(v, u);
+            const Eigen::Vector3d x =
+                f.poses[i].R_world_camera *
+                    Eigen::Vector3d((u - K.cx) / K.fx * zz, (v - K.cy) / K.fy * zz, zz) +
+                f.poses[i].position;
+            tp_height.push_back(x.z());
+          }
+          if (!t || g) continue;
+          ++fp;
+          ++frame_fp;
+          int how = 0;
+          if (r.prelim_mask.at<std::uint8_t>(v, u) == 0) {
+            const std::uint8_t src =
+                r.depth_source != nullptr ? r.depth_source->at<std::uint8_t>(v, u) : 1;
+            const bool measured =
+                r.measured_depth != nullptr ? r.measured_depth->at<float>(v, u) > 0.f : src != 0;
+            how = measured ? 1 : src == 2 ? 2 : src == 3 ? 3 : 4;
+          }
+          const cv::Vec3b kColour[] = {
+              {255, 0, 255}, {0, 0, 255}, {0, 255, 255}, {0, 140, 255}, {255, 255, 255}};
+          tint(kColour[how], 0.8f);
+          const double z = fr.gt_depth.at<float>(v, u);
+          int hb = 7, rb = 4;
+          if (z > 0.0) {
+            const Eigen::Vector3d cam((u - K.cx) / K.fx * z, (v - K.cy) / K.fy * z, z);
+            const Eigen::Vector3d x = f.poses[i].R_world_camera * cam + f.poses[i].position;
+            const double hz = x.z();
+            ++where[{static_cast<int>(std::floor(x.x() / 0.5)),
+                     static_cast<int>(std::floor(x.y() / 0.5))}];
+            hb = hz < -0.05   ? 0
+                 : hz < -0.02 ? 1
+                 : hz <= 0.02 ? 2
+                 : hz < 0.08  ? 3
+                 : hz < 0.15  ? 4
+                 : hz < 0.5   ? 5
+                              : 6;
+            const double range =
+                std::hypot(x.x() - f.poses[i].position.x(), x.y() - f.poses[i].position.y());
+            rb = 0;
+            while (range > kRange[rb]) ++rb;
+          }
+          ++count[how][hb][rb];
+        }
+      std::printf("%s %s seed %llu frame %2zu: FP %6ld\n", scene.c_str(), mode.c_str(),
+                  static_cast<unsigned long long>(seed), i, frame_fp);
+      if (!overlay.empty()) {
+        std::filesystem::create_directories(dump);
+        char name[64];
+        std::snprintf(name, sizeof name, "/%s_%s_s%llu_%02zu.png", scene.c_str(), mode.c_str(),
+                      static_cast<unsigned long long>(seed), i);
+        cv::imwrite(dump + name, overlay);
+      }
+    }
+    std::printf("%s %s seed %llu: DR %.3f precision %.4f far recall %.3f (TP %ld FP %ld)\n",
+                scene.c_str(), mode.c_str(), static_cast<unsigned long long>(seed),
+                sum.detection_rate(), sum.precision(), sum.recall_without_depth(), tp, fp);
+    std::sort(tp_height.begin(), tp_height.end());
+    if (!tp_height.empty())
+      std::printf("  true height of true positives: 1%% %.3f, median %.3f, 99%% %.3f m\n",
+                  tp_height[tp_height.size() / 100], tp_height[tp_height.size() / 2],
+                  tp_height[tp_height.size() * 99 / 100]);
+    std::printf("  %-15s %-13s %8s %8s %8s %8s %8s %6s\n", "how", "true height", kRangeName[0],
+                kRangeName[1], kRangeName[2], kRangeName[3], kRangeName[4], "% FP");
+    for (int h = 0; h < 5; ++h)
+      for (int b = 0; b < 8; ++b) {
+        long row = 0;
+        for (int k = 0; k < 5; ++k) row += count[h][b][k];
+        if (row == 0) continue;
+        std::printf("  %-15s %-13s %8ld %8ld %8ld %8ld %8ld %6.1f\n", kHow[h], kHeight[b],
+                    count[h][b][0], count[h][b][1], count[h][b][2], count[h][b][3], count[h][b][4],
+                    100.0 * double(row) / double(std::max(fp, 1L)));
+      }
+    std::vector<std::pair<long, std::pair<int, int>>> cells;
+    for (const auto& [cell, k] : where) cells.push_back({k, cell});
+    std::sort(cells.rbegin(), cells.rend());
+    std::printf("  FP by scene cell (x, y in 0.5 m):");
+    for (std::size_t k = 0; k < std::min<std::size_t>(cells.size(), 14); ++k)
+      std::printf(" [%.1f,%.1f) %ld", 0.5 * cells[k].second.first, 0.5 * cells[k].second.second,
+                  cells[k].first);
+    std::printf("\n");
   }
 }
 

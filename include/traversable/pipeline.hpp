@@ -152,6 +152,11 @@ class TRAV_EXPORT Pipeline {
     /// CV_8UC1 DepthSource code of each pixel of *depth (0 none, 1 sensor, 2 stereo, 3 filled) when
     /// the enhancer ran; nullptr otherwise (then every pixel with depth is the sensor's).
     const cv::Mat* depth_source = nullptr;
+    /// The depth RANSAC and the grower saw when the enhancer ran (CV_32FC1, 0 = none): sensor
+    /// pixels and the stereo pixels that passed the depth limit and the per-pixel noise test
+    /// (Params::stereo_disparity_sigma_px, stereo_noise_*), never filled ones; nullptr otherwise
+    /// (then they saw *depth). For diagnostics (tests, the acceptance breakdown).
+    const cv::Mat* measured_depth = nullptr;
     DepthEnhancer::Density density;  ///< when the enhancer ran
     int prelim_px = 0;
     int trav_px = 0;

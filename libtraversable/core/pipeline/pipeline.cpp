@@ -362,6 +362,7 @@ void Pipeline::begin_frame(const FrameSet& frame) {
   r.walls = nullptr;
   r.depth = &frame.depth;
   r.depth_source = nullptr;
+  r.measured_depth = nullptr;
   r.density = DepthEnhancer::Density{};
   r.prelim_mask = cv::Mat();
   r.cloud = &world_.cloud;
@@ -472,6 +473,7 @@ bool Pipeline::enhance_depth(const FrameSet& frame) {
   }
   r.depth = depth_;
   r.depth_source = &enhanced_.source;
+  r.measured_depth = &measured_depth_;
   return true;
 }
 
