@@ -291,6 +291,10 @@ TEST(RunLoop, OfflineAndLiveRecordingsHaveTheSameFiles) {
   RunPipeline live_pipe(live.sensors.calibration, pp);
   RunLoop::Params lp = live_params(1.0);
   lp.record_dir = (dir / "rec_live").string();
+  // A queue that holds the whole second (30 frame sets): this test compares the recordings'
+  // layout, not the writer's speed (live_recorder_test, LiveSoak), and with the default 16 a
+  // writer starved at load 10 dropped 2 frames (dropped.txt then appears in the live recording).
+  lp.live.record.queue_capacity = 64;
   RunLoop on(lp, live_pipe);
   const RunLoop::Result res = on.run_live("sim-live:office", live.sensors.sync, live.factory());
   ASSERT_TRUE(res.live->recording);
