@@ -5,7 +5,10 @@
 //  - PCL: the points between 0.15 m and h + 0.3 m above the plane at the same sampling (every 2nd
 //    pixel), a KdTree and EuclideanClusterExtraction at 0.1 m tolerance (our cell size), at least
 //    20 points a cluster: it only segments (no scan, no overhang or drop-off test).
-// Counters: obstacles (ours) / clusters (PCL), faults/frame.
+//  - ours with planes: the stage given PlaneSegmenter's surfaces of the frame (use_planes: walls,
+//    table tops and treads folded into the scan and the objects), the segmenter run once before
+//    the loop (the folding alone), and BM_PlanesAndObstacles, both stages per frame.
+// Counters: obstacles (ours) / clusters (PCL), plane_objects, faults/frame.
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
 #include <pcl/search/kdtree.h>
@@ -19,6 +22,7 @@
 #include "traversable/obstacle_detector.hpp"
 #include "traversable/pcl_interop.hpp"  // PCL builds only (the peer): left out without trav::pcl
 #include "traversable/pipeline.hpp"
+#include "traversable/plane_segmenter.hpp"
 #include "traversable/simulator.hpp"
 
 namespace {
@@ -76,6 +80,53 @@ void BM_ObstacleDetector(benchmark::State& state, const std::string& scene, bool
   state.counters["obstacles"] = static_cast<double>(res.obstacles.size());
 }
 
+// The stage with the frame's planar surfaces; with segment_each_frame, PlaneSegmenter runs in the
+// loop too (the cost the pipeline pays with use_planes and doors off).
+void run_with_planes(benchmark::State& state, const std::string& scene, bool outdoor,
+                     bool segment_each_frame) {
+  const Input in = input_of(scene, outdoor);
+  if (in.cloud.empty()) {
+    state.SkipWithError("no Ok frame");
+    return;
+  }
+  trav::ObstacleDetector::Params p;
+  p.use_planes = true;
+  const trav::ObstacleDetector det(p);
+  const trav::PlaneSegmenter seg(trav::PlaneSegmenter::Params{});
+  trav::PlaneSegmenter::Workspace sws;
+  trav::PlaneSegmenter::Result planes;
+  trav::ObstacleDetector::Workspace ws;
+  trav::ObstacleDetector::State st;
+  trav::ObstacleDetector::Result res;
+  trav::ObstacleDetector::Input di{in.cloud, nullptr, &in.plane, in.limits, in.calib.color, in.R};
+  di.camera_height_m = in.h;
+  di.planes = &planes;
+  di.planes_step = seg.params().sample_step;
+  const trav::PlaneSegmenter::Input si{in.cloud, nullptr, &in.plane, in.h};
+  for (int i = 0; i < 3; ++i) {
+    seg(si, sws, planes);
+    det(di, ws, st, res);
+  }
+  trav::bench::PageFaultCounter pf;
+  for (auto _ : state) {
+    if (segment_each_frame) seg(si, sws, planes);
+    det(di, ws, st, res);
+    benchmark::DoNotOptimize(res.scan.body.data());
+  }
+  pf.report(state);
+  state.counters["obstacles"] = static_cast<double>(res.obstacles.size());
+  state.counters["plane_objects"] = static_cast<double>(res.plane_objects);
+}
+
+void BM_ObstacleDetectorWithPlanes(benchmark::State& state, const std::string& scene,
+                                   bool outdoor) {
+  run_with_planes(state, scene, outdoor, false);
+}
+
+void BM_PlanesAndObstacles(benchmark::State& state, const std::string& scene, bool outdoor) {
+  run_with_planes(state, scene, outdoor, true);
+}
+
 void BM_PclEuclideanClusters(benchmark::State& state, const std::string& scene, bool outdoor) {
   const Input in = input_of(scene, outdoor);
   if (in.cloud.empty()) {
@@ -122,16 +173,34 @@ BENCHMARK_CAPTURE(BM_ObstacleDetector, office, std::string("office"), false)
 BENCHMARK_CAPTURE(BM_PclEuclideanClusters, office, std::string("office"), false)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
+BENCHMARK_CAPTURE(BM_ObstacleDetectorWithPlanes, office, std::string("office"), false)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK_CAPTURE(BM_PlanesAndObstacles, office, std::string("office"), false)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 BENCHMARK_CAPTURE(BM_ObstacleDetector, steps, std::string("steps"), false)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 BENCHMARK_CAPTURE(BM_PclEuclideanClusters, steps, std::string("steps"), false)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
+BENCHMARK_CAPTURE(BM_ObstacleDetectorWithPlanes, steps, std::string("steps"), false)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK_CAPTURE(BM_PlanesAndObstacles, steps, std::string("steps"), false)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 BENCHMARK_CAPTURE(BM_ObstacleDetector, school_road, std::string("school_road"), true)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 BENCHMARK_CAPTURE(BM_PclEuclideanClusters, school_road, std::string("school_road"), true)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK_CAPTURE(BM_ObstacleDetectorWithPlanes, school_road, std::string("school_road"), true)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK_CAPTURE(BM_PlanesAndObstacles, school_road, std::string("school_road"), true)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 

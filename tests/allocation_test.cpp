@@ -226,6 +226,14 @@ TEST(Allocation, PipelineSteadyStateDoors) {
   expect_no_steady_state_allocation("corridor", p);
 }
 
+// The obstacles with PlaneSegmenter's surfaces folded in (walls, the steps' treads and the
+// drop-off of sim:steps).
+TEST(Allocation, PipelineSteadyStatePlaneObstacles) {
+  Pipeline::Params p = Pipeline::Params::indoor();
+  p.obstacles.use_planes = true;
+  expect_no_steady_state_allocation("steps", p);
+}
+
 TEST(Allocation, PipelineSteadyStateOutdoor) {
   expect_no_steady_state_allocation("school_road", Pipeline::Params::outdoor());
 }

@@ -14,6 +14,7 @@
 #include "synthetic_camera.hpp"
 #include "traversable/depth_disparity_fusion.hpp"
 #include "traversable/errors.hpp"
+#include "traversable/plane_segmenter.hpp"
 #include "traversable/world_frame_transformer.hpp"
 
 namespace trav {
@@ -743,6 +744,282 @@ TEST(ObstacleDetector, EveryParameterHasBothBounds) {
                1.f, "in [0, 1)");
   expect_range(b, &P::fused_weak_support_factor, "fused_weak_support_factor", 1.f, 0.5f, 100.f,
                above(100.f), "in [1, 100]");
+  expect_range(b, &P::plane_max_rms_m, "plane_max_rms_m", 1e-4f, 0.f, 0.2f, above(0.2f),
+               "in (0, 0.2]");
+}
+
+// --- Planar surfaces (PlaneSegmenter) folded into the objects and the scan (issue 13 section 1).
+
+// Runs PlaneSegmenter on the frame, then the detector with the planes and, as the control, a second
+// detector without them on the same frame.
+struct PlaneDetect {
+  PlaneSegmenter seg{PlaneSegmenter::Params{}};
+  PlaneSegmenter::Workspace seg_ws;
+  PlaneSegmenter::Result planes;
+  Detect with, without;
+  static ObstacleDetector::Params on() {
+    ObstacleDetector::Params p;
+    p.use_planes = true;
+    return p;
+  }
+  PlaneDetect() : with(on()) {}
+  const ObstacleDetector::Result& operator()(const Frame& f, const Plane* pl = nullptr,
+                                             const Plane* seg_plane = nullptr) {
+    static const Plane z0{};
+    seg({f.cloud, nullptr, seg_plane ? seg_plane : &z0, kH}, seg_ws, planes);
+    const EncodableLimits L = limits();
+    ObstacleDetector::Input in{f.cloud, nullptr, pl, L, f.K, f.R};
+    in.camera_height_m = kH;
+    in.planes = &planes;
+    in.planes_step = seg.params().sample_step;
+    with.det(in, with.ws, with.st, with.res);
+    in.planes = nullptr;
+    without.det(in, without.ws, without.st, without.res);
+    // Planes only lower distances and never make a bin known.
+    for (int i = 0; i < with.res.scan.bins(); ++i) {
+      EXPECT_GE(with.res.scan.unknown[i], without.res.scan.unknown[i]) << "bin " << i;
+      EXPECT_LE(with.res.scan.body[i], without.res.scan.body[i]) << "bin " << i;
+      EXPECT_LE(with.res.scan.dropoff[i], without.res.scan.dropoff[i]) << "bin " << i;
+    }
+    return with.res;
+  }
+  const ObstacleDetector::Result& run(const Frame& f) {
+    static const Plane z0{};
+    return (*this)(f, &z0);
+  }
+  int planes_of(PlaneRole role) const {
+    int n = 0;
+    for (const PlanarSurface& s : planes.planes) n += s.role == role;
+    return n;
+  }
+};
+
+const Noise kSensorNoise{0.002f, 0.0014f, 0.f, 0.f, 0.f, 3};
+
+float deg_to_rad(float d) { return d * static_cast<float>(M_PI) / 180.f; }
+
+TEST(ObstacleDetectorPlanes, WallAheadIsOneBodyObstacleWithTheWallsExtent) {
+  // A wall 3 m ahead, 3 m wide (bearings +-26.6 deg, inside the +-31.3 deg HFOV), 2.5 m tall: the
+  // view sees it from the floor up to 1.48 m (upper ray 0.4 deg below the horizon).
+  Scene s;
+  s.boxes.push_back({{-1.5f, 3.0f, 0.f}, {1.5f, 3.1f, 2.5f}});
+  PlaneDetect run;
+  const auto& r = run.run(render(s, kSensorNoise));
+  ASSERT_EQ(r.status, Status::Ok);
+  ASSERT_GE(run.planes_of(PlaneRole::Front) + run.planes_of(PlaneRole::Wall), 1);
+  EXPECT_GE(r.plane_objects, 1);
+  // One object: the wall's surface and the histogram's cells of it are the same thing.
+  ASSERT_EQ(r.obstacles.size(), 1u);
+  const Obstacle& o = r.obstacles[0];
+  EXPECT_EQ(o.kind, HazardKind::Body);
+  // The object's nearest point: the histogram's nearest single point of its cells (depth sigma
+  // 0.015 m at 3 m, the nearest of thousands lies ~3.5 sigma in front), the surface's samples on
+  // their fitted plane.
+  EXPECT_NEAR(o.distance_m, 3.0f, 0.07f);
+  const float edge_deg = std::atan2(1.5f, 3.0f) * 180.f / static_cast<float>(M_PI);  // 26.57
+  // Bearings: the histogram object's span is whole 2 deg bins, the surface's its samples' bearings
+  // (every 4th pixel: 0.44 deg); the union is within one bin of the wall's edges.
+  EXPECT_NEAR(o.from_deg, -edge_deg, 2.f);
+  EXPECT_NEAR(o.to_deg, edge_deg, 2.f);
+  EXPECT_NEAR(o.width_m, 3.0f, 0.25f);
+  EXPECT_LE(o.bottom_m, 0.16f);  // it stands on the floor (the histogram's band starts at 0.15)
+  EXPECT_NEAR(o.top_m, 1.48f, 0.08f);  // the top seen
+  // Each bin inside the wall: its nearest point, 3 / cos of the bin's edge nearer the axis.
+  for (int i : bins_within(r.scan, -24.f, 24.f)) {
+    const float lo = r.scan.from_deg + i * r.scan.bin_deg;
+    const float near_deg = std::min(std::fabs(lo), std::fabs(lo + r.scan.bin_deg));
+    const float truth =
+        lo < 0.f && lo + r.scan.bin_deg > 0.f ? 3.f : 3.f / std::cos(deg_to_rad(near_deg));
+    EXPECT_EQ(r.scan.unknown[i], 0) << i;
+    EXPECT_NEAR(r.scan.body[i], truth, 0.06f) << "bin " << i;
+  }
+  // Tracked: the same id on the next frame.
+  const int id = o.id;
+  const auto& r2 = run.run(render(s, kSensorNoise));
+  ASSERT_EQ(r2.obstacles.size(), 1u);
+  EXPECT_EQ(r2.obstacles[0].id, id);
+}
+
+TEST(ObstacleDetectorPlanes, AWallCutByADoorwayIsOneObjectAndTheOpeningStaysClear) {
+  // A wall 3 m ahead with a 1 m doorway in the middle (bearings +-9.5 deg), a far wall at 4.8 m
+  // seen through it. The histogram sees the two wall pieces as two objects; the segmenter merges
+  // coplanar regions across the image, so with the planes the wall is one object (its extent
+  // spanning the doorway) and the far wall another. The scan still has the opening.
+  Scene s;
+  s.boxes.push_back({{-2.f, 3.0f, 0.f}, {-0.5f, 3.1f, 2.5f}});
+  s.boxes.push_back({{0.5f, 3.0f, 0.f}, {2.f, 3.1f, 2.5f}});
+  s.boxes.push_back({{-3.f, 4.8f, 0.f}, {3.f, 4.9f, 2.5f}});
+  PlaneDetect run;
+  const auto& r = run.run(render(s, kSensorNoise));
+  auto at_wall = [](const std::vector<Obstacle>& obs) {
+    std::vector<Obstacle> out;
+    for (const Obstacle& o : obs)
+      if (o.kind == HazardKind::Body && std::fabs(o.distance_m - 3.f) < 0.15f) out.push_back(o);
+    return out;
+  };
+  ASSERT_EQ(at_wall(run.without.res.obstacles).size(), 2u) << "control: two pieces without planes";
+  const std::vector<Obstacle> wall = at_wall(r.obstacles);
+  ASSERT_EQ(wall.size(), 1u);
+  EXPECT_LT(wall[0].from_deg, -25.f);  // the view's edge (-31.3 deg) cuts the wall (-33.7 deg)
+  EXPECT_GT(wall[0].to_deg, 25.f);
+  for (int i : bins_within(r.scan, -7.f, 7.f)) {
+    EXPECT_NEAR(r.scan.body[i], 4.8f, 0.1f) << "bin " << i << ": the doorway shows the far wall";
+    EXPECT_EQ(r.scan.unknown[i], 0) << i;
+  }
+}
+
+TEST(ObstacleDetectorPlanes, TableTopAtTableHeightIsABodyAndAFreeCounterInTheHeadBandIsHead) {
+  {
+    // A table top at 0.75 m (no legs: the surface alone), 2 m ahead: below the head band
+    // (h - 0.5 = 1.0 m), so a body by the contract, at its front edge.
+    Scene s;
+    s.boxes.push_back({{-0.5f, 2.0f, 0.72f}, {0.5f, 2.8f, 0.75f}});
+    PlaneDetect run;
+    const auto& r = run.run(render(s, kSensorNoise));
+    ASSERT_EQ(run.planes_of(PlaneRole::TableTop), 1);
+    EXPECT_GE(r.plane_objects, 1);
+    ASSERT_EQ(r.obstacles.size(), 1u) << "the table top once, not once per stage";
+    EXPECT_EQ(r.obstacles[0].kind, HazardKind::Body);
+    EXPECT_NEAR(r.obstacles[0].distance_m, 2.0f, 0.06f);
+    EXPECT_NEAR(r.obstacles[0].top_m, 0.75f, 0.04f);
+    for (int i = 0; i < r.scan.bins(); ++i) EXPECT_EQ(r.scan.head[i], VirtualScan::kNone) << i;
+    for (int i : bins_within(r.scan, -10.f, 10.f)) EXPECT_NEAR(r.scan.body[i], 2.0f, 0.08f) << i;
+  }
+  {
+    // A counter top at 1.15 m, 0.6 m deep, nothing below it: the cane passes under it (underside
+    // free down to 0.5 m, >= 0.15 m deep): head.
+    Scene s;
+    s.boxes.push_back({{-0.4f, 2.0f, 1.12f}, {0.4f, 2.6f, 1.15f}});
+    PlaneDetect run;
+    const auto& r = run.run(render(s, kSensorNoise));
+    ASSERT_FALSE(r.obstacles.empty());
+    EXPECT_EQ(r.obstacles.size(), 1u);
+    EXPECT_EQ(r.obstacles[0].kind, HazardKind::Head);
+    for (int i : bins_within(r.scan, -8.f, 8.f)) EXPECT_NEAR(r.scan.head[i], 2.0f, 0.1f) << i;
+  }
+  {
+    // The same top on a cabinet (a counter): something stands below it, no overhang.
+    Scene s;
+    s.boxes.push_back({{-0.4f, 2.0f, 0.f}, {0.4f, 2.6f, 1.15f}});
+    PlaneDetect run;
+    const auto& r = run.run(render(s, kSensorNoise));
+    for (int i = 0; i < r.scan.bins(); ++i) EXPECT_EQ(r.scan.head[i], VirtualScan::kNone) << i;
+    for (const Obstacle& o : r.obstacles) EXPECT_EQ(o.kind, HazardKind::Body);
+  }
+}
+
+TEST(ObstacleDetectorPlanes, StepDownIsADropoffAtTheEdgeAndAStepUpIsABody) {
+  {
+    // A step down of 0.17 m (a stair riser) 2 m ahead: the lower floor is a StepDown surface and
+    // the drop-off is at the edge (+-0.1 m), not where the lower floor is first seen.
+    Scene s;
+    s.drop_y = 2.0f;
+    s.drop_z = -0.17f;
+    PlaneDetect run;
+    const auto& r = run.run(render(s, kSensorNoise));
+    ASSERT_GE(run.planes_of(PlaneRole::StepDown), 1);
+    const auto centre = bins_within(r.scan, -20.f, 20.f);
+    ASSERT_GE(centre.size(), 16u);
+    for (int i : centre) {
+      const float edge = 2.0f / std::cos(deg_to_rad(r.scan.centre_deg(i)));
+      EXPECT_EQ(r.scan.unknown[i], 0) << i;
+      EXPECT_NEAR(r.scan.dropoff[i], edge, 0.1f) << "bin " << i;
+      EXPECT_EQ(r.scan.body[i], VirtualScan::kNone) << i;
+    }
+    int drops = 0;
+    for (const Obstacle& o : r.obstacles) {
+      EXPECT_EQ(o.kind, HazardKind::Dropoff);
+      drops += o.kind == HazardKind::Dropoff;
+      EXPECT_NEAR(o.distance_m, 2.0f, 0.1f);
+      EXPECT_NEAR(o.bottom_m, -0.17f, 0.05f);
+    }
+    EXPECT_EQ(drops, 1);
+  }
+  {
+    // A step up of 0.17 m 2 m ahead (a platform): a body at its front edge, no drop-off.
+    Scene s;
+    s.boxes.push_back({{-4.f, 2.0f, 0.f}, {4.f, 8.f, 0.17f}});
+    PlaneDetect run;
+    const auto& r = run.run(render(s, kSensorNoise));
+    ASSERT_EQ(run.planes_of(PlaneRole::StepUp), 1);
+    EXPECT_EQ(run.planes_of(PlaneRole::StepDown), 0);
+    for (int i : bins_within(r.scan, -20.f, 20.f)) {
+      const float edge = 2.0f / std::cos(deg_to_rad(r.scan.centre_deg(i)));
+      EXPECT_NEAR(r.scan.body[i], edge, 0.1f) << "bin " << i;
+      EXPECT_EQ(r.scan.dropoff[i], VirtualScan::kNone) << i;
+    }
+    ASSERT_FALSE(r.obstacles.empty());
+    for (const Obstacle& o : r.obstacles) EXPECT_EQ(o.kind, HazardKind::Body);
+    EXPECT_NEAR(r.obstacles[0].distance_m, 2.0f, 0.1f);
+  }
+}
+
+TEST(ObstacleDetectorPlanes, PosterOnAWallIsNoOverhang) {
+  Scene s;
+  s.boxes.push_back({{1.5f, 1.0f, 0.f}, {1.6f, 6.f, 2.5f}});     // a wall on the right
+  s.boxes.push_back({{1.45f, 2.5f, 1.1f}, {1.5f, 3.2f, 1.6f}});  // a poster on it, 5 cm proud
+  s.boxes.push_back({{-3.f, 3.5f, 0.f}, {3.f, 3.6f, 2.5f}});     // and a wall ahead
+  PlaneDetect run;
+  const auto& r = run.run(render(s, kSensorNoise));
+  EXPECT_GE(r.plane_objects, 1);
+  for (int i = 0; i < r.scan.bins(); ++i) EXPECT_EQ(r.scan.head[i], VirtualScan::kNone) << i;
+  for (const Obstacle& o : r.obstacles) EXPECT_NE(o.kind, HazardKind::Head);
+}
+
+TEST(ObstacleDetectorPlanes, NoDepthOrALostGroundPlaneIsNeverFree) {
+  Scene s;
+  s.boxes.push_back({{-1.5f, 3.0f, 0.f}, {1.5f, 3.1f, 2.5f}});
+  Frame f = render(s, kSensorNoise);
+  {
+    // The left half of the image without depth (NaN points and zero depth): its bins stay unknown
+    // with the wall's surface on the right (PlaneDetect checks every bin against the control).
+    Frame half = f;
+    half.cloud = f.cloud.clone();
+    half.cloud(cv::Rect(0, 0, 320, 480)).setTo(cv::Scalar::all(std::nan("")));
+    PlaneDetect run;
+    const auto& r = run.run(half);
+    ASSERT_EQ(r.status, Status::Ok);
+    for (int i : bins_within(r.scan, -31.f, -3.f)) EXPECT_EQ(r.scan.unknown[i], 1) << i;
+  }
+  {
+    // No depth at all: the segmenter finds nothing, every bin is unknown.
+    Frame none = f;
+    none.cloud = cv::Mat(f.cloud.size(), CV_32FC3, cv::Scalar::all(std::nan("")));
+    PlaneDetect run;
+    const auto& r = run.run(none);
+    EXPECT_EQ(run.planes.status, Status::InsufficientDepth);
+    EXPECT_EQ(r.status, Status::InsufficientDepth);
+    for (int i = 0; i < r.scan.bins(); ++i) EXPECT_EQ(r.scan.unknown[i], 1) << i;
+    EXPECT_TRUE(r.obstacles.empty());
+  }
+  {
+    // The ground plane lost (planes segmented against z = 0 all the same): all unknown, nothing.
+    PlaneDetect run;
+    const auto& r = run(f, nullptr);
+    ASSERT_FALSE(run.planes.planes.empty());
+    EXPECT_EQ(r.status, Status::NoGround);
+    for (int i = 0; i < r.scan.bins(); ++i) EXPECT_EQ(r.scan.unknown[i], 1) << i;
+    EXPECT_TRUE(r.obstacles.empty());
+  }
+}
+
+TEST(ObstacleDetectorPlanes, APlaneLabelGridOfTheWrongSizeIsAnInputError) {
+  Scene s;
+  s.boxes.push_back({{-1.5f, 3.0f, 0.f}, {1.5f, 3.1f, 2.5f}});
+  const Frame f = render(s);
+  PlaneDetect run;
+  run.run(f);
+  const Plane z0{};
+  const EncodableLimits L = limits();
+  ObstacleDetector::Input in{f.cloud, nullptr, &z0, L, f.K, f.R};
+  in.planes = &run.planes;
+  in.planes_step = 8;  // the grid is of step 4
+  try {
+    run.with.det(in, run.with.ws, run.with.st, run.with.res);
+    FAIL() << "no InputError";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("plane label grid"), std::string::npos) << e.what();
+  }
 }
 
 }  // namespace

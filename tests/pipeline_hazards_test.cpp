@@ -10,12 +10,16 @@
 #include <cmath>
 #include <cstdint>
 #include <cstdlib>
+#include <iomanip>
 #include <iostream>
+#include <set>
 #include <string>
 #include <utility>
+#include <vector>
 
 #include "traversable/evaluation.hpp"
 #include "traversable/pipeline.hpp"
+#include "traversable/plane_segmenter.hpp"
 #include "traversable/simulator.hpp"
 
 namespace trav {
@@ -169,6 +173,136 @@ TEST(PipelineHazards, DISABLED_DumpBins) {
   const std::string scene = env("TRAV_SCAN_SCENE", "hazard_room");
   run_scene(scene, env("TRAV_SCAN_MODE", "structure"), std::stoi(env("TRAV_SCAN_FRAMES", "30")),
             scene == "hazard_street", std::stoull(env("TRAV_SCAN_SEED", "7")), true);
+}
+
+// The planar surfaces (ObstacleDetector::Params::use_planes) against the histogram alone, on the
+// same rendered frames: two pipelines, one with the planes folded in. Step classification: each
+// StepUp / StepDown surface is matched to the scene's known horizontal levels (hazard_stairs: the
+// treads at -0.17 k, the stage at -0.45 m, the hatch's bottom at -0.9 m; steps: the treads at
+// +0.16 k) by its centroid's world height (within 0.06 m), and is right when its role has the
+// level's sign.
+struct PlanePair {
+  ScanScore off, on;
+  int step_right = 0, step_wrong = 0, step_unmatched = 0;
+  long objects_off = 0, objects_on = 0;  // measured obstacles (age 0), summed over the frames
+  std::set<int> ids_off, ids_on;         // distinct ids of the measured obstacles
+};
+
+PlanePair run_plane_pair(const std::string& scene, const std::string& mode, int frames,
+                         bool outdoor, std::uint64_t seed) {
+  SimOptions o;
+  o.frames = frames;
+  o.seed = seed;
+  o.render_stereo = mode != "structure";
+  SimSource src(scene, o);
+  Pipeline::Params p = outdoor ? Pipeline::Params::outdoor() : Pipeline::Params::indoor();
+  p.set_mode(mode);
+  p.obstacles.use_planes = false;
+  Pipeline off(src.calibration(), p);
+  p.obstacles.use_planes = true;
+  if (const char* rms = std::getenv("TRAV_PLANE_RMS")) p.obstacles.plane_max_rms_m = std::stof(rms);
+  Pipeline on(src.calibration(), p);
+  std::vector<float> levels;
+  if (scene == "hazard_stairs") {
+    for (int k = 1; k <= 8; ++k) levels.push_back(-0.17f * static_cast<float>(k));
+    levels.push_back(-0.45f);
+    levels.push_back(-0.9f);
+  } else if (scene == "steps") {
+    for (int k = 1; k <= 8; ++k) levels.push_back(0.16f * static_cast<float>(k));
+  }
+  PlaneSegmenter seg(p.planes);
+  PlaneSegmenter::Workspace seg_ws;
+  PlaneSegmenter::Result planes;
+  PlanePair out;
+  FrameSet f;
+  while (src.grab(f) == FrameSetSource::Grab::Ok) {
+    const Pipeline::FrameResult& r0 = off.process(f);
+    out.off.add(score_scan(r0.scan, f.gt_scan));
+    for (const Obstacle& ob : r0.obstacles) {
+      if (ob.age_frames > 0) continue;
+      ++out.objects_off;
+      out.ids_off.insert(ob.id);
+    }
+    const Pipeline::FrameResult& r = on.process(f);
+    out.on.add(score_scan(r.scan, f.gt_scan));
+    for (const Obstacle& ob : r.obstacles) {
+      if (ob.age_frames > 0) continue;
+      ++out.objects_on;
+      out.ids_on.insert(ob.id);
+    }
+    if (levels.empty() || r.status != Status::Ok || !r.cloud) continue;
+    seg({*r.cloud, r.depth_source, &r.plane, static_cast<float>(src.calibration().camera_height)},
+        seg_ws, planes);
+    for (const PlanarSurface& ps : planes.planes) {
+      if (ps.role != PlaneRole::StepUp && ps.role != PlaneRole::StepDown) continue;
+      float best = 1e9f, level = 0.f;
+      for (float l : levels)
+        if (std::fabs(ps.centroid.z() - l) < best) best = std::fabs(ps.centroid.z() - l), level = l;
+      if (best > 0.06f) {
+        ++out.step_unmatched;
+        continue;
+      }
+      const bool right = (level < 0.f) == (ps.role == PlaneRole::StepDown);
+      ++(right ? out.step_right : out.step_wrong);
+    }
+  }
+  return out;
+}
+
+void print_rates(const ScanScore& s) {
+  std::cout << std::fixed << std::setprecision(3) << s.body_within_rate() << " | "
+            << s.body_farther_rate() << " | " << s.false_near_rate() << " | "
+            << s.dropoff_detection_rate() << " (" << s.dropoff_bins << ") | "
+            << s.head_detection_rate() << " (" << s.head_bins << ")";
+}
+
+// The figures of docs/stages/obstacles.md, "Planar surfaces" (not run by default: ~4 min on the
+// shared machine). TRAV_PLANE_SEEDS (default "7,3,11"), TRAV_PLANE_SCENES (default the four),
+// TRAV_PLANE_MODES (default "structure,dual"; 30 frames in structure mode, 12 in the others),
+// TRAV_PLANE_RMS (obstacles.plane_max_rms_m of the pipeline with planes).
+TEST(PipelineHazards, DISABLED_PlaneFigures) {
+  auto env = [](const char* k, const char* d) {
+    const char* v = std::getenv(k);
+    return std::string(v ? v : d);
+  };
+  auto split = [](const std::string& t) {
+    std::vector<std::string> out;
+    std::size_t a = 0;
+    while (a <= t.size()) {
+      const std::size_t b = std::min(t.find(',', a), t.size());
+      if (b > a) out.push_back(t.substr(a, b - a));
+      a = b + 1;
+    }
+    return out;
+  };
+  std::cout << "| scene | mode | seed | frames | planes | body within | farther | false near | "
+               "drop-off (bins) | head (bins) | objects | ids |\n"
+               "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+  for (const std::string& scene :
+       split(env("TRAV_PLANE_SCENES", "hazard_room,hazard_street,hazard_stairs,office"))) {
+    for (const std::string& mode : split(env("TRAV_PLANE_MODES", "structure,dual"))) {
+      for (const std::string& seed : split(env("TRAV_PLANE_SEEDS", "7,3,11"))) {
+        const int frames = mode == "structure" ? 30 : 12;
+        const PlanePair pp =
+            run_plane_pair(scene, mode, frames, scene == "hazard_street", std::stoull(seed));
+        for (int on = 0; on < 2; ++on) {
+          std::cout << "| " << scene << " | " << mode << " | " << seed << " | " << frames << " | "
+                    << (on ? "on" : "off") << " | ";
+          print_rates(on ? pp.on : pp.off);
+          std::cout << " | " << (on ? pp.objects_on : pp.objects_off) << " | "
+                    << (on ? pp.ids_on : pp.ids_off).size() << " |\n";
+        }
+        if (pp.step_right + pp.step_wrong + pp.step_unmatched > 0)
+          std::cout << "steps " << scene << " " << mode << " seed " << seed << ": right "
+                    << pp.step_right << " wrong " << pp.step_wrong << " unmatched "
+                    << pp.step_unmatched << "\n";
+        std::cout << std::flush;
+      }
+    }
+  }
+  const PlanePair st = run_plane_pair("steps", "structure", 30, false, 7);
+  std::cout << "steps steps structure seed 7: right " << st.step_right << " wrong " << st.step_wrong
+            << " unmatched " << st.step_unmatched << "\n";
 }
 
 TEST(PipelineHazards, DangerousErrorEveryScene) {

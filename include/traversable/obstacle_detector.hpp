@@ -55,6 +55,28 @@
 /// not counted within the sensor's range (the sensor would have seen it) and
 /// weighs less beyond it.
 ///
+/// Planar surfaces (optional, Input::planes from PlaneSegmenter on the same cloud and ground; Sound
+/// of Vision's indoor "planar-surface detection and combination into objects"), each sample
+/// projected onto its fitted plane along its ray (the fit removes the depth noise):
+///  - vertical surfaces (walls, cabinet fronts, door leaves) are body: their samples between
+///    body_min_height_m and h + body_above_camera_m give each bin's nearest body;
+///  - horizontal surfaces between body_min_height_m and h + body_above_camera_m (a step up of at
+///    least 0.15 m, table tops, shelves) are body; one in the head band is a head overhang when
+///    it is at least head_min_depth_m deep and the space below most of its samples is seen free:
+///    the floor below them returned depth (what is not seen is not free: a cabinet below a
+///    counter hides it) and no body point lies between head_free_below_m and the surface within
+///    head_min_depth_m in range;
+///  - horizontal surfaces wholly below the ground by more than dropoff_depth_m (a tread down, the
+///    bottom of a hole, a sunken floor) are a drop-off: the edge on a bearing is where the ray to
+///    the surface's nearest sample crossed the ground's level (the edge occludes the surface's
+///    near part), before the bin's first standing body.
+/// They only lower the scan's distances (never turn an unknown bin known). A body or head surface
+/// whose samples lie mostly (>= 1/2) in the cells of histogram objects is merged into them (the one
+/// holding most takes its extent and absorbs the others holding >= 1/10 of it: one wall, one
+/// object), else it is an object of its own; both are tracked like the others. Drop-off surfaces
+/// become drop-off objects through the scan's edges. Step ups lower than body_min_height_m are no
+/// body by the contract and are not reported.
+///
 /// The stage also writes a barrier mask for the SeededRegionGrower: samples
 /// whose ground position lies in a standing obstacle's cell, or beyond a
 /// drop-off edge. docs/stages/obstacles.md.
@@ -69,6 +91,7 @@
 #include "traversable/calibration.hpp"
 #include "traversable/export.hpp"
 #include "traversable/hazards.hpp"
+#include "traversable/plane_segmenter.hpp"
 #include "traversable/types.hpp"
 
 namespace trav {
@@ -208,6 +231,13 @@ class TRAV_EXPORT ObstacleDetector {
     /// recall without depth 0.83 with 1, 0.89 with 4, 0.92 without the barrier; expansion error
     /// 0.011 with either factor, 0.034 without; docs/stages/obstacles.md)
     float barrier_support_factor = 4.f;
+    /// Fold the planar surfaces of Input::planes into the objects and the scan (the Pipeline runs
+    /// PlaneSegmenter for it when true; Pipeline::Params::set_mode turns it on in stereo and dual
+    /// mode, where it was measured to help)
+    bool use_planes = false;
+    /// m, (0, 0.2]: a surface whose rms residual exceeds this is not used (a noisy fit of stereo
+    /// mismatches or of clutter is no evidence of a surface)
+    float plane_max_rms_m = 0.03f;
 
     /// Lists every violated rule (empty when valid).
     std::vector<std::string> validate() const;
@@ -235,6 +265,11 @@ class TRAV_EXPORT ObstacleDetector {
     float stereo_fB = 0.f;
     float stereo_sigma_px = 0.2f;  ///< px: disparity noise of the matcher
     float yaw_change_deg = 0.f;    ///< deg: heading turned right since the previous frame (IMU)
+    /// Planar surfaces of this frame (PlaneSegmenter on the same cloud, source map and ground
+    /// plane), or nullptr: used when Params::use_planes. Their label grid must have the size
+    /// ceil(H / planes_step) x ceil(W / planes_step)
+    const PlaneSegmenter::Result* planes = nullptr;
+    int planes_step = 4;  ///< px: the PlaneSegmenter's sample_step (its label grid's spacing)
   };
 
   struct Track {
@@ -282,7 +317,8 @@ class TRAV_EXPORT ObstacleDetector {
     Status status = Status::NotReady;
     std::vector<Obstacle> obstacles;  ///< measured and memorised, nearest first
     VirtualScan scan;
-    cv::Mat barrier;  ///< CV_8UC1 255 = never grown into (colour size)
+    int plane_objects = 0;  ///< objects from planar surfaces this frame (merged or on their own)
+    cv::Mat barrier;        ///< CV_8UC1 255 = never grown into (colour size)
     int barrier_px = 0;
     int valid_samples = 0;      ///< samples with measured (not filled) depth
     float depth_reach_m = 0.f;  ///< m: camera depth the frame's farthest measurements reach

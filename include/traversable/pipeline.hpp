@@ -119,9 +119,10 @@ class TRAV_EXPORT Pipeline {
 
     static Params indoor();
     static Params outdoor();
-    /// `mode`: "structure", "structure+densify", "stereo" or "dual"; sets use_enhancer/enhancer
-    /// and, for passive outdoor pairs, the matcher preset "passive" (whose automatic
-    /// stereo_disparity_sigma_px is 0.3). Throws ConfigError for an unknown mode.
+    /// `mode`: "structure", "structure+densify", "stereo" or "dual"; sets use_enhancer/enhancer,
+    /// obstacles.use_planes (on in stereo and dual mode) and, for passive outdoor pairs, the
+    /// matcher preset "passive" (whose automatic stereo_disparity_sigma_px is 0.3). Throws
+    /// ConfigError for an unknown mode.
     void set_mode(const std::string& mode, bool passive_stereo = false);
     /// stereo_disparity_sigma_px with kAutoSigma resolved from stereo.preset.
     float effective_stereo_disparity_sigma_px() const;
@@ -213,6 +214,7 @@ class TRAV_EXPORT Pipeline {
   void fail(Status status, std::string reason);
   void detect_obstacles(const FrameSet& frame, Status status);
   void detect_doors(const FrameSet& frame);
+  void segment_planes();
   // The named steps of process(); each returns false when it failed the frame.
   void begin_frame(const FrameSet& frame);
   bool check_inputs(const FrameSet& frame);
@@ -257,6 +259,7 @@ class TRAV_EXPORT Pipeline {
   PlaneSegmenter planes_;
   PlaneSegmenter::Workspace planes_ws_;
   PlaneSegmenter::Result planes_res_;
+  bool planes_ready_ = false;  ///< planes_res_ is this frame's (segment_planes ran)
   DoorDetector doors_;
   DoorDetector::Workspace doors_ws_;
   DoorDetector::State doors_state_;

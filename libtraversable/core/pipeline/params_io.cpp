@@ -200,7 +200,9 @@ Section obstacles_section(Pipeline::Params& p) {
            {"fused_weak_support_factor", T::Float, &o.fused_weak_support_factor},
            {"cut_margin_m", T::Float, &o.cut_margin_m},
            {"barrier_max_bottom_m", T::Float, &o.barrier_max_bottom_m},
-           {"barrier_support_factor", T::Float, &o.barrier_support_factor}}};
+           {"barrier_support_factor", T::Float, &o.barrier_support_factor},
+           {"use_planes", T::Bool, &o.use_planes},
+           {"plane_max_rms_m", T::Float, &o.plane_max_rms_m}}};
 }
 
 Section doors_section(Pipeline::Params& p) {

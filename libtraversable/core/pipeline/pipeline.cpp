@@ -108,6 +108,12 @@ void Pipeline::Params::set_mode(const std::string& mode, bool passive_stereo) {
   } else {
     throw ConfigError("mode '" + mode + "': must be structure, structure+densify, stereo or dual");
   }
+  // PlaneSegmenter's surfaces in the obstacles where stereo depth is in play: on hazard_room, dual
+  // mode, 12 frames, they cut the dangerous "farther" error from 0.044-0.050 to 0.003-0.006 (seeds
+  // 7, 3, 11), stereo 0.044-0.047 to 0.037-0.044; in structure mode the gain is <= 0.003 and the
+  // segmenter's ~1.7 ms would take the pipeline below its 120 fps (docs/stages/obstacles.md,
+  // "Planar surfaces").
+  obstacles.use_planes = mode == "stereo" || mode == "dual";
   if (passive_stereo) {
     stereo.preset = ElasPreset::Passive;
     stereo_disparity_sigma_px = kAutoSigma;  // resolves to the passive figure, 0.3
@@ -283,6 +289,11 @@ void Pipeline::detect_obstacles(const FrameSet& frame, Status status) {
   in.yaw_change_deg = status == Status::Ok || r.attitude.status == Status::Ok
                           ? yaw_change_deg(frame, r.attitude.R_world_camera)
                           : 0.f;
+  // This frame's planar surfaces, when they were segmented for the obstacles (segment_planes).
+  if (status == Status::Ok && planes_ready_ && params_.obstacles.use_planes) {
+    in.planes = &planes_res_;
+    in.planes_step = params_.planes.sample_step;
+  }
   obstacles_(in, obstacles_ws_, obstacles_state_, obstacles_res_);
   r.scan = obstacles_res_.scan;  // capacity reused
   r.obstacles.clear();
@@ -293,12 +304,22 @@ void Pipeline::detect_obstacles(const FrameSet& frame, Status status) {
   r.ms.obstacles += ms_since(t0);
 }
 
-void Pipeline::detect_doors(const FrameSet& frame) {
+// Planar surfaces on all the depth (filled pixels are never a surface), for the obstacles
+// (ObstacleDetector::Params::use_planes: timed with them) and the doors (timed with those).
+void Pipeline::segment_planes() {
   FrameResult& r = result_;
   const auto t0 = Clock::now();
   const float h = static_cast<float>(calib_.camera_height);
   planes_({world_.cloud, enhancer_ ? &enhanced_.source : nullptr, &r.plane, h}, planes_ws_,
           planes_res_);
+  planes_ready_ = true;
+  (params_.obstacles.use_planes ? r.ms.obstacles : r.ms.doors) += ms_since(t0);
+}
+
+void Pipeline::detect_doors(const FrameSet& frame) {
+  FrameResult& r = result_;
+  const auto t0 = Clock::now();
+  const float h = static_cast<float>(calib_.camera_height);
   // The colour image is registered to the cloud (check_inputs: same size as the depth): closed
   // doors come from its lines.
   DoorDetector::Input din{world_.cloud, planes_res_, params_.planes.sample_step, &r.plane, h};
@@ -307,7 +328,7 @@ void Pipeline::detect_doors(const FrameSet& frame) {
   r.doors.clear();
   r.doors.insert(r.doors.end(), doors_res_.doors.begin(), doors_res_.doors.end());
   r.doors_checked = true;
-  r.ms.doors = ms_since(t0);
+  r.ms.doors += ms_since(t0);
 }
 
 void Pipeline::reset() {
@@ -366,6 +387,7 @@ void Pipeline::begin_frame(const FrameSet& frame) {
   r.prelim_mask = cv::Mat();
   r.cloud = &world_.cloud;
   r.doors.clear();  // a frame that fails before the doors stage reports none (never the last ones)
+  planes_ready_ = false;
   r.doors_checked = false;
   r.ground_check = FrameResult::GroundCheck{};
   r.ground_check.method = ground_method_;
@@ -687,6 +709,7 @@ void Pipeline::grow_ground(const FrameSet& frame) {
   FrameResult& r = result_;
   // Obstacles, overhangs and drop-offs on all the depth (filled pixels are never an obstacle by
   // themselves; the detector reads the source map).
+  if (params_.detect_doors || params_.obstacles.use_planes) segment_planes();
   detect_obstacles(frame, Status::Ok);
   if (params_.detect_doors) detect_doors(frame);
 

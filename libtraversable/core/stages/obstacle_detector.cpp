@@ -2,13 +2,15 @@
 // constants over the workspace): build_thresholds (per range bin and depth source), sample_cloud
 // (the sample grid into bearing x range cells, ground hits as expected returns), expected_returns
 // (the frame's depth reach), judge_bin per bearing bin (flag_cells, nearest_body, body_cut,
-// dropoff, judged_free, flag_barrier), find_objects and find_dropoffs, track and remember (the
-// tracks), write_barrier (the grower's barrier).
+// dropoff, judged_free, flag_barrier), find_objects, fold_planes (the planar surfaces into the scan
+// and the objects) and find_dropoffs, track and remember (the tracks), write_barrier (the grower's
+// barrier).
 #include "traversable/obstacle_detector.hpp"
 
 #include "traversable/encodable_space.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <sstream>
@@ -34,6 +36,15 @@ struct ObstacleCell {
   float r_ground_max = 0, r_below_min = 0, z_below_min = 0;
 };
 
+// One planar surface's contribution (fold_planes).
+struct PlaneAccumulator {
+  std::uint8_t kind = 0;  // 0 unused, else kPlaneBody / kPlaneHeadCand / kPlaneHead / kPlaneDrop
+  int n = 0, n_free = 0;  // samples used; of a head candidate, those with nothing below
+  float r_min = 0, r_max = 0, z_min = 0, z_max = 0;
+  float from = 0, to = 0;                // deg, bearings of its left- and right-most samples
+  float xl = 0, yl = 0, xr = 0, yr = 0;  // m, those samples' horizontal positions
+};
+
 struct ObstacleDetector::Workspace::Buffers {
   std::vector<ObstacleCell> cells;        // bins x range bins
   std::vector<std::int32_t> sample_cell;  // per sample: cell of its ground position, -1 none
@@ -48,6 +59,12 @@ struct ObstacleDetector::Workspace::Buffers {
   std::vector<std::int32_t> fall;  // per bin: first supported below-ground cell, -1 none
   std::vector<Obstacle> found;     // this frame's measured obstacles
   std::vector<float> found_far;    // ...and the far end of each (m: its farthest cell's far edge)
+  // Planar surfaces (fold_planes): per surface, its accumulator and its samples in the cells of
+  // each histogram object (votes, kMaxPlanes x kMaxObstacles); per bin, their nearest body, head
+  // and drop-off edge (and the height of the fall there).
+  std::vector<PlaneAccumulator> plane_acc;
+  std::vector<std::int32_t> plane_votes;
+  std::vector<float> plane_body, plane_head, plane_drop, plane_drop_z;
 };
 
 ObstacleDetector::Workspace::Workspace() = default;
@@ -76,6 +93,18 @@ constexpr std::uint8_t kEdge = 16;     // weak cell beside an occupied one (wide
 // Threshold table layout per (source, range bin).
 constexpr int kThrBody = 0, kThrGround = 1, kThrBelow = 2, kThrSupport = 3, kThrSigmaZ = 4,
               kThrN = 5;
+
+// What a planar surface is to the scan (PlaneAccumulator::kind).
+constexpr std::uint8_t kPlaneBody = 1, kPlaneHeadCand = 2, kPlaneHead = 3, kPlaneDrop = 4;
+// A head-band surface is an overhang when at least this fraction of its samples has nothing
+// standing below it (the back of a wall shelf lies over the wall below it: the front is free).
+constexpr float kPlaneFreeFraction = 0.5f;
+// m: "below" an overhang's sample means at least this much lower (its own points' noise is not).
+constexpr float kPlaneBelowMargin = 0.1f;
+// Histogram objects holding this share of a surface's samples together are that surface; each with
+// at least kPlaneJoinShare of them is merged into the one holding most.
+constexpr float kPlaneSameShare = 0.5f;
+constexpr float kPlaneJoinShare = 0.1f;
 
 // atan2 in degrees with a minimax polynomial (max error 0.0006 deg). std::atan2
 // costs ~20 ns per call; the stage calls it for ~77 000 samples a frame, which
@@ -170,6 +199,8 @@ std::vector<std::string> ObstacleDetector::Params::validate() const {
         "fused_weak_support_factor", fused_weak_support_factor, "in [1, 100]");
   check(pr, barrier_max_bottom_m >= 0.f && barrier_max_bottom_m <= 3.f, "barrier_max_bottom_m",
         barrier_max_bottom_m, "in [0, 3]");
+  check(pr, plane_max_rms_m > 0.f && plane_max_rms_m <= 0.2f, "plane_max_rms_m", plane_max_rms_m,
+        "in (0, 0.2]");
   return pr;
 }
 
@@ -287,9 +318,24 @@ namespace {
 constexpr int kMaxObstacles = ObstacleDetector::kMaxObstacles;
 
 // The input checks (a frame already judged unusable may come without a cloud: it is not read then).
-void check_input(const ObstacleDetector::Input& in) {
+void check_input(const ObstacleDetector::Params& P, const ObstacleDetector::Input& in) {
   const CameraIntrinsics& K = in.K;
   const bool judged = in.status == Status::Ok;
+  if (judged && P.use_planes && in.planes) {
+    const int s = in.planes_step;
+    const cv::Mat& lab = in.planes->labels;
+    const bool step_ok = s >= 1 && s <= 8;
+    if (!step_ok || (!lab.empty() && (lab.type() != CV_8UC1 || lab.rows != (K.height + s - 1) / s ||
+                                      lab.cols != (K.width + s - 1) / s))) {
+      std::ostringstream os;
+      os << "ObstacleDetector: plane label grid is " << lab.cols << "x" << lab.rows << " type "
+         << lab.type() << " with planes_step " << s << ", expected CV_8UC1 "
+         << (step_ok ? (K.width + s - 1) / s : 0) << "x" << (step_ok ? (K.height + s - 1) / s : 0)
+         << " (planes_step in [1, 8], the segmenter's sample_step on the " << K.width << "x"
+         << K.height << " cloud)";
+      throw InputError(os.str());
+    }
+  }
   if (judged &&
       (in.cloud.type() != CV_32FC3 || in.cloud.cols != K.width || in.cloud.rows != K.height)) {
     std::ostringstream os;
@@ -326,6 +372,7 @@ class Frame {
   void find_falls(bool widen);
   void judge_bin(int b);
   void find_objects();
+  void fold_planes();
   void find_dropoffs();
   void track();
   void remember();
@@ -351,6 +398,11 @@ class Frame {
   void dropoff(int b, int k_body, float& drop, float& drop_bottom, bool& edge_unseen) const;
   bool judged_free(int b, float drop, float d1_b) const;
   void flag_barrier(int b, float drop);
+  bool classify_planes();
+  template <class F>
+  void for_plane_samples(F&& visit) const;
+  bool free_below(int b, int k, float hgt) const;
+  void plane_objects(int n_hist);
 
   const ObstacleDetector::Params& P;
   const ObstacleDetector::Input& in;
@@ -970,7 +1022,12 @@ void Frame::find_objects() {
       if (ws.label[seed] != 0 || !is_type(seed)) continue;
       ws.stack.clear();
       ws.stack.push_back(static_cast<std::int32_t>(seed));
-      ws.label[seed] = 1;
+      // The label is the object's index in `found` + 1 (-1: not kept, the list is full), which
+      // fold_planes reads to tell which object a surface's samples fall in.
+      const std::int16_t id = ws.found.size() < static_cast<std::size_t>(kMaxObstacles)
+                                  ? static_cast<std::int16_t>(ws.found.size() + 1)
+                                  : std::int16_t{-1};
+      ws.label[seed] = id;
       int b_min = nb, b_max = -1, k_max = 0;
       float r_min = kInf, z_min = kInf, z_max = -kInf;
       while (!ws.stack.empty()) {
@@ -992,7 +1049,7 @@ void Frame::find_objects() {
             if (kk < 0 || kk >= nk) continue;
             const std::size_t ni = static_cast<std::size_t>(bb * nk + kk);
             if (ws.label[ni] != 0 || !is_type(ni)) continue;
-            ws.label[ni] = 1;
+            ws.label[ni] = id;
             ws.stack.push_back(static_cast<std::int32_t>(ni));
           }
         }
@@ -1012,6 +1069,303 @@ void Frame::find_objects() {
       ws.found_far.push_back(static_cast<float>(k_max + 1) * dr);
     }
   }
+}
+
+// Planar surfaces (PlaneSegmenter) into the scan and the objects (the header has the rules). What
+// each surface is to the walker, from its role and height; false when none is used.
+bool Frame::classify_planes() {
+  const PlaneSegmenter::Result& pr = *in.planes;
+  ws.plane_acc.resize(static_cast<std::size_t>(PlaneSegmenter::kMaxPlanes));
+  const int np = std::min(static_cast<int>(pr.planes.size()), PlaneSegmenter::kMaxPlanes);
+  bool any = false;
+  for (int o = 0; o < PlaneSegmenter::kMaxPlanes; ++o) {
+    PlaneAccumulator& a = ws.plane_acc[static_cast<std::size_t>(o)];
+    a = PlaneAccumulator{};
+    a.r_min = a.z_min = a.from = kInf;
+    a.r_max = a.z_max = a.to = -kInf;
+    if (o >= np) continue;
+    const PlanarSurface& ps = pr.planes[static_cast<std::size_t>(o)];
+    if (!(ps.rms_m <= P.plane_max_rms_m)) continue;
+    switch (ps.role) {
+      case PlaneRole::Wall:
+      case PlaneRole::Front:
+        // Its samples in the body band are body (a cabinet front, a riser, a door leaf).
+        if (ps.top_m >= P.body_min_height_m && ps.bottom_m <= body_top) a.kind = kPlaneBody;
+        break;
+      case PlaneRole::StepUp:
+      case PlaneRole::TableTop:
+      case PlaneRole::HighShelf:
+        // A step up lower than the body band is no body by the contract (a trip, not a collision).
+        if (ps.height_m >= P.body_min_height_m && ps.height_m <= body_top)
+          a.kind = ps.height_m >= head_bottom && ps.width_m >= P.head_min_depth_m ? kPlaneHeadCand
+                                                                                  : kPlaneBody;
+        break;
+      case PlaneRole::StepDown:
+        // Wholly below the ground's level by more than a drop-off's depth (a tread down, a hole's
+        // bottom): a fall, not a slightly lower floor or a floor tilted by a wrong ground plane.
+        if (ps.height_m < -P.dropoff_depth_m && ps.top_m < -0.5f * P.dropoff_depth_m)
+          a.kind = kPlaneDrop;
+        break;
+      case PlaneRole::Floor:
+      case PlaneRole::Slope:
+        break;
+    }
+    any |= a.kind != 0;
+  }
+  return any;
+}
+
+// Calls visit(plane index, point, bin, range bin, horizontal range, height) for every
+// labelled sample of a used surface that lies on its plane (a flying pixel at its border does not),
+// measured (never filled; on fused depth not contradicted or unvouched by the sensor), projected
+// onto the plane along its ray where the ray meets it at more than ~11 deg.
+template <class F>
+void Frame::for_plane_samples(F&& visit) const {
+  const PlaneSegmenter::Result& pr = *in.planes;
+  const cv::Mat& lab = pr.labels;
+  const int ps = in.planes_step;
+  const std::uint8_t kFilled = static_cast<std::uint8_t>(DepthSource::Filled);
+  const std::uint8_t kNoneSrc = static_cast<std::uint8_t>(DepthSource::None);
+  const std::uint8_t kStereoSrc = static_cast<std::uint8_t>(DepthSource::Stereo);
+  const Eigen::Vector3f axis = R.col(2);
+  const int np = std::min(static_cast<int>(pr.planes.size()), PlaneSegmenter::kMaxPlanes);
+  for (int r = 0; r < lab.rows; ++r) {
+    const int v = r * ps;
+    const std::uint8_t* lrow = lab.ptr<std::uint8_t>(r);
+    const cv::Vec3f* row = in.cloud.ptr<cv::Vec3f>(v);
+    const std::uint8_t* srow = in.source ? in.source->ptr<std::uint8_t>(v) : nullptr;
+    for (int cidx = 0; cidx < lab.cols; ++cidx) {
+      const int L = lrow[cidx];
+      if (L == 0 || L > np) continue;
+      const PlaneAccumulator& a = ws.plane_acc[static_cast<std::size_t>(L - 1)];
+      if (a.kind == 0) continue;
+      const int u = cidx * ps;
+      const cv::Vec3f& q = row[u];
+      const std::uint8_t src = srow ? srow[u] : static_cast<std::uint8_t>(DepthSource::Sensor);
+      if (src == kFilled || src == kNoneSrc || !std::isfinite(q[0]) || !std::isfinite(q[1]) ||
+          !std::isfinite(q[2]))
+        continue;
+      Eigen::Vector3f p(q[0], q[1], q[2]);
+      const Eigen::Vector3f ray = p - c;
+      const float len = ray.norm();
+      if (!(len > 0.f)) continue;
+      if (check_fused && src == kStereoSrc && fused_check(u, v, axis.dot(ray)) != 0) continue;
+      const PlanarSurface& s = pr.planes[static_cast<std::size_t>(L - 1)];
+      float range;
+      int ci = cell_of(p.x(), p.y(), &range);
+      if (ci < 0) continue;
+      const float sz = thr(src == kStereoSrc && in.stereo_fB > 0.f ? 1 : 0, ci % nk, kThrSigmaZ);
+      const float res = s.n.dot(p) + s.d;
+      if (std::fabs(res) > std::max(3.f * s.rms_m, P.noise_sigmas * sz) + 0.01f) continue;
+      const float rn = s.n.dot(ray);
+      if (std::fabs(rn) >= 0.2f * len) {
+        p = c + (-(s.n.dot(c) + s.d) / rn) * ray;
+        ci = cell_of(p.x(), p.y(), &range);
+        if (ci < 0) continue;
+      }
+      const float hgt = pl.n.dot(p) + pl.d;
+      visit(L - 1, p, ci / nk, ci % nk, range, hgt);
+    }
+  }
+}
+
+// Whether the space below a head-band surface's sample at (b, k), height hgt, is seen free: the
+// floor below it returned (the rays under a free counter's front edge reach it; a cabinet below
+// hides it, and what is not seen is not free) and no body point lies between head_free_below_m
+// and its underside within head_min_depth_m in range (the cells' z_upper_min: the lowest body
+// point above head_free_below_m).
+bool Frame::free_below(int b, int k, float hgt) const {
+  const Cell* col = &ws.cells[static_cast<std::size_t>(b * nk)];
+  if (col[k].n_ground < P.min_points) return false;
+  const int behind = std::max(1, static_cast<int>(std::ceil(P.head_min_depth_m * inv_dr - 1e-4f)));
+  for (int j = std::max(0, k - behind); j <= std::min(nk - 1, k + behind); ++j) {
+    const Cell& cl = col[j];
+    if (cl.n_body - cl.n_low >= P.min_points && cl.z_upper_min < hgt - kPlaneBelowMargin)
+      return false;
+  }
+  return true;
+}
+
+void Frame::fold_planes() {
+  out.plane_objects = 0;
+  if (!P.use_planes || !in.planes || in.planes->status != Status::Ok || in.planes->planes.empty() ||
+      in.planes->labels.empty() || !classify_planes())
+    return;
+  const std::size_t unb = static_cast<std::size_t>(nb);
+  ws.plane_body.assign(unb, kInf);
+  ws.plane_head.assign(unb, kInf);
+  ws.plane_drop.assign(unb, kInf);
+  ws.plane_drop_z.assign(unb, 0.f);
+  ws.plane_votes.assign(static_cast<std::size_t>(PlaneSegmenter::kMaxPlanes * kMaxObstacles), 0);
+  bool head_cand = false;
+  for_plane_samples([&](int o, const Eigen::Vector3f& p, int b, int k, float range, float hgt) {
+    PlaneAccumulator& a = ws.plane_acc[static_cast<std::size_t>(o)];
+    const std::size_t ub = static_cast<std::size_t>(b);
+    if (a.kind == kPlaneDrop) {
+      if (!(hgt < -P.dropoff_depth_m)) return;
+      // The surface's near part is hidden by the edge: the ray to a sample crossed the ground's
+      // level at range x h / (h - hgt), and the nearest such crossing is the edge (at most: where
+      // the view's lower edge or a body hides more of it, the crossing lies farther).
+      const float edge = range * c_height / (c_height - hgt);
+      if (edge > d2) return;
+      if (edge < ws.plane_drop[ub]) {
+        ws.plane_drop[ub] = edge;
+        ws.plane_drop_z[ub] = hgt;
+      }
+    } else {
+      if (hgt < P.body_min_height_m || hgt > body_top || range > d2) return;
+      ws.plane_body[ub] = std::min(ws.plane_body[ub], range);
+      if (a.kind == kPlaneHeadCand) {
+        head_cand = true;
+        a.n_free += free_below(b, k, hgt);
+      }
+      const std::int16_t lab = ws.label[static_cast<std::size_t>(b * nk + k)];
+      if (lab > 0) ++ws.plane_votes[static_cast<std::size_t>(o * kMaxObstacles + lab - 1)];
+    }
+    ++a.n;
+    a.r_min = std::min(a.r_min, range);
+    a.r_max = std::max(a.r_max, range);
+    a.z_min = std::min(a.z_min, hgt);
+    a.z_max = std::max(a.z_max, hgt);
+    const float bearing = atan2_deg(p.x(), p.y());
+    if (bearing < a.from) {
+      a.from = bearing;
+      a.xl = p.x();
+      a.yl = p.y();
+    }
+    if (bearing > a.to) {
+      a.to = bearing;
+      a.xr = p.x();
+      a.yr = p.y();
+    }
+  });
+  if (head_cand) {
+    // Overhangs: the nearest sample per bin with nothing below it, of the surfaces that are mostly
+    // free below.
+    bool any_head = false;
+    for (PlaneAccumulator& a : ws.plane_acc) {
+      if (a.kind != kPlaneHeadCand) continue;
+      const bool head =
+          a.n > 0 && static_cast<float>(a.n_free) >= kPlaneFreeFraction * static_cast<float>(a.n);
+      a.kind = head ? kPlaneHead : kPlaneBody;
+      any_head |= head;
+    }
+    if (any_head)
+      for_plane_samples([&](int o, const Eigen::Vector3f&, int b, int k, float range, float hgt) {
+        if (ws.plane_acc[static_cast<std::size_t>(o)].kind != kPlaneHead) return;
+        if (hgt < head_bottom || hgt > body_top || !free_below(b, k, hgt)) return;
+        float& h = ws.plane_head[static_cast<std::size_t>(b)];
+        h = std::min(h, range);
+      });
+  }
+  // The scan: distances only come nearer, and an unknown bin stays unknown (a surface says nothing
+  // about what its segmentation missed). A drop-off edge only before the bin's nearest body (the
+  // rays to a fall behind it cross the ground's level beyond the body: no edge distance).
+  for (std::size_t b = 0; b < unb; ++b) {
+    out.scan.body[b] = std::min(out.scan.body[b], ws.plane_body[b]);
+    out.scan.head[b] = std::min(out.scan.head[b], ws.plane_head[b]);
+    if (ws.plane_drop[b] < out.scan.dropoff[b] && ws.plane_drop[b] < out.scan.body[b]) {
+      out.scan.dropoff[b] = ws.plane_drop[b];
+      ws.drop_bottom[b] = std::min(ws.drop_bottom[b], ws.plane_drop_z[b]);
+    }
+  }
+  plane_objects(static_cast<int>(ws.found.size()));
+}
+
+// Body and head surfaces as objects: merged into the histogram objects their samples lie in (the
+// same thing is reported once: a wall the histogram cut in two at a door frame is one), else an
+// object of their own. Drop-off surfaces are in the scan's drop-off edges, from which
+// find_dropoffs makes the drop-off objects.
+void Frame::plane_objects(int n_hist) {
+  // alias[j] == j: object j stands; else it was merged into alias[j] (a chain ends at one that
+  // stands).
+  std::array<int, kMaxObstacles> alias{};
+  for (int j = 0; j < kMaxObstacles; ++j) alias[static_cast<std::size_t>(j)] = j;
+  const int np = std::min(static_cast<int>(in.planes->planes.size()), PlaneSegmenter::kMaxPlanes);
+  for (int o = 0; o < np; ++o) {
+    const PlaneAccumulator& a = ws.plane_acc[static_cast<std::size_t>(o)];
+    if (a.kind == 0 || a.kind == kPlaneDrop || a.n < P.min_points) continue;
+    const PlanarSurface& s = in.planes->planes[static_cast<std::size_t>(o)];
+    Obstacle ob;
+    ob.kind = a.kind == kPlaneHead ? HazardKind::Head : HazardKind::Body;
+    ob.from_deg = a.from;
+    ob.to_deg = a.to;
+    ob.bearing_deg = 0.5f * (a.from + a.to);
+    ob.distance_m = a.r_min;
+    ob.width_m = std::hypot(a.xr - a.xl, a.yr - a.yl);
+    // A step up stands on the ground (its riser); a wall or front spans its own heights, cut to
+    // the body band's top; a table top or a shelf is the surface itself.
+    ob.bottom_m = s.role == PlaneRole::StepUp                   ? 0.f
+                  : s.orientation == PlaneOrientation::Vertical ? std::max(0.f, s.bottom_m)
+                                                                : a.z_min;
+    ob.top_m = std::min(
+        body_top,
+        std::max(a.z_max, s.orientation == PlaneOrientation::Vertical ? s.top_m : a.z_max));
+    ob.source = in.kind;
+    // The histogram objects that hold this surface's samples (an object merged into another by an
+    // earlier surface votes for that one).
+    const std::int32_t* votes = &ws.plane_votes[static_cast<std::size_t>(o * kMaxObstacles)];
+    std::array<std::int32_t, kMaxObstacles> share{};
+    for (int j = 0; j < n_hist; ++j) {
+      int root = j;
+      while (alias[static_cast<std::size_t>(root)] != root)
+        root = alias[static_cast<std::size_t>(root)];
+      share[static_cast<std::size_t>(root)] += votes[j];
+    }
+    int total = 0, best = -1;
+    for (int j = 0; j < n_hist; ++j) {
+      const std::int32_t v = share[static_cast<std::size_t>(j)];
+      if (static_cast<float>(v) < kPlaneJoinShare * static_cast<float>(a.n)) continue;
+      total += v;
+      if (best < 0 || v > share[static_cast<std::size_t>(best)]) best = j;
+    }
+    ++out.plane_objects;
+    if (best >= 0 && static_cast<float>(total) >= kPlaneSameShare * static_cast<float>(a.n)) {
+      // The same thing: the object keeps its kind (the histogram's cells judged it) and takes the
+      // surface's extent and the other objects of its kind holding it.
+      Obstacle& t = ws.found[static_cast<std::size_t>(best)];
+      float far = std::max(ws.found_far[static_cast<std::size_t>(best)], a.r_max);
+      for (int j = 0; j < n_hist; ++j) {
+        if (j == best || static_cast<float>(share[static_cast<std::size_t>(j)]) <
+                             kPlaneJoinShare * static_cast<float>(a.n))
+          continue;
+        const Obstacle& m = ws.found[static_cast<std::size_t>(j)];
+        if (m.kind != t.kind) continue;
+        t.from_deg = std::min(t.from_deg, m.from_deg);
+        t.to_deg = std::max(t.to_deg, m.to_deg);
+        t.distance_m = std::min(t.distance_m, m.distance_m);
+        t.width_m = std::max(t.width_m, m.width_m);
+        t.bottom_m = std::min(t.bottom_m, m.bottom_m);
+        t.top_m = std::max(t.top_m, m.top_m);
+        far = std::max(far, ws.found_far[static_cast<std::size_t>(j)]);
+        alias[static_cast<std::size_t>(j)] = best;
+      }
+      const float w0 = t.width_m;
+      t.from_deg = std::min(t.from_deg, ob.from_deg);
+      t.to_deg = std::max(t.to_deg, ob.to_deg);
+      t.bearing_deg = 0.5f * (t.from_deg + t.to_deg);
+      t.distance_m = std::min(t.distance_m, ob.distance_m);
+      t.width_m =
+          std::max({w0, ob.width_m,
+                    2.f * t.distance_m * std::tan(0.5f * (t.to_deg - t.from_deg) / kRadToDeg)});
+      t.bottom_m = std::min(t.bottom_m, ob.bottom_m);
+      t.top_m = std::max(t.top_m, ob.top_m);
+      ws.found_far[static_cast<std::size_t>(best)] = far;
+    } else if (ws.found.size() < static_cast<std::size_t>(kMaxObstacles)) {
+      ws.found.push_back(ob);
+      ws.found_far.push_back(a.r_max);
+    }
+  }
+  // Drop the merged objects (order kept: find_dropoffs sorts).
+  std::size_t w = 0;
+  for (std::size_t i = 0; i < ws.found.size(); ++i) {
+    if (i < static_cast<std::size_t>(n_hist) && alias[i] != static_cast<int>(i)) continue;
+    ws.found[w] = ws.found[i];
+    ws.found_far[w] = ws.found_far[i];
+    ++w;
+  }
+  ws.found.resize(w);
+  ws.found_far.resize(w);
 }
 
 // Drop-offs: runs of adjacent bins whose edges lie at similar distances; then every object found,
@@ -1162,7 +1516,7 @@ void Frame::write_barrier() {
 void ObstacleDetector::operator()(const Input& in, Workspace& ws, State& st, Result& out) const {
   const Params& P = params_;
   const CameraIntrinsics& K = in.K;
-  check_input(in);
+  check_input(P, in);
   // Scan geometry from the intrinsics.
   const BearingRange br = nominal_bearings(K.fx, K.cx, K.width);
   const int nb =
@@ -1174,6 +1528,7 @@ void ObstacleDetector::operator()(const Input& in, Workspace& ws, State& st, Res
   out.obstacles.reserve(2 * kMaxObstacles);
   out.barrier_px = 0;
   out.valid_samples = 0;
+  out.plane_objects = 0;
   if (P.write_barrier) {
     out.barrier.create(K.height, K.width, CV_8UC1);
     detail::zero(out.barrier);
@@ -1216,6 +1571,7 @@ void ObstacleDetector::operator()(const Input& in, Workspace& ws, State& st, Res
   for (int b = 0; b < nb; ++b) f.judge_bin(b);
   // 5. Objects, drop-offs, tracking and memory.
   f.find_objects();
+  f.fold_planes();
   f.find_dropoffs();
   f.track();
   age_tracks(P, in, st);
