@@ -151,6 +151,18 @@ TEST(PipelineHazards, StairsDualFalseNear) {
   EXPECT_LE(s.body_farther_rate(), 0.02);
 }
 
+// Dual mode in the cluttered room with PlaneSegmenter's surfaces in the obstacles (set_mode's
+// default there; regression, gating): the dangerous "farther" error 0.050 without them, 0.006 with
+// them (seed 7; 0.044 -> 0.006 and 0.047 -> 0.003 on seeds 3 and 11), false near 0 -> 0.008.
+TEST(PipelineHazards, RoomDualWithPlanes) {
+  const ScanScore s = run_scene("hazard_room", "dual", 12, false);
+  SCOPED_TRACE(s.to_json());
+  ASSERT_GT(s.body_bins, 200);
+  EXPECT_LE(s.body_farther_rate(), 0.02);
+  EXPECT_GE(s.body_within_rate(), 0.68);  // 0.657 without the planes
+  EXPECT_LE(s.false_near_rate(), 0.05);
+}
+
 // False "near" (a hazard reported where there is none, nearer than the truth) in structure mode.
 TEST(PipelineHazards, FalseNearStructure) {
   for (const auto& [scene, outdoor] : {std::pair<const char*, bool>{"hazard_room", false},

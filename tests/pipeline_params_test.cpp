@@ -289,6 +289,32 @@ TEST(PipelineParams, UpperBoundsAreChecked) {
               HasSubstr("pipeline.previous_plane_frames = 1000000: must be in [0, 300]"));
 }
 
+// The planar surfaces in the obstacles: on with stereo depth (stereo, dual), off in the structure
+// modes (docs/stages/obstacles.md, "Planar surfaces"); the file's `obstacles` section overrides the
+// mode's choice.
+TEST(PipelineParams, ModeChoosesPlaneObstaclesAndTheFileOverridesIt) {
+  Pipeline::Params p = Pipeline::Params::indoor();
+  EXPECT_FALSE(p.obstacles.use_planes);
+  for (const char* m : {"stereo", "dual"}) {
+    p.set_mode(m);
+    EXPECT_TRUE(p.obstacles.use_planes) << m;
+  }
+  for (const char* m : {"structure", "structure+densify"}) {
+    p.set_mode(m);
+    EXPECT_FALSE(p.obstacles.use_planes) << m;
+  }
+  EXPECT_TRUE(load_pipeline_params(write_temp("planes_dual.yaml", "%YAML:1.0\nmode: dual\n"))
+                  .obstacles.use_planes);
+  const Pipeline::Params q = load_pipeline_params(
+      write_temp("planes_off.yaml",
+                 "%YAML:1.0\nmode: dual\nobstacles:\n  use_planes: 0\n  plane_max_rms_m: 0.05\n"));
+  EXPECT_FALSE(q.obstacles.use_planes);
+  EXPECT_FLOAT_EQ(q.obstacles.plane_max_rms_m, 0.05f);
+  EXPECT_THAT(
+      load_error(write_temp("planes_bad.yaml", "%YAML:1.0\nobstacles:\n  plane_max_rms_m: 0.5\n")),
+      HasSubstr("plane_max_rms_m = 0.5: must be in (0, 0.2]"));
+}
+
 // Found by the params fuzzer (tests/fuzz/params_fuzz.cpp): cv::FileNode::keys() asserted on an
 // empty document and the cv::Exception escaped as an internal error.
 TEST(PipelineParams, AnEmptyFileIsAMalformedYamlError) {
