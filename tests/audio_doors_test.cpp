@@ -32,18 +32,6 @@ namespace {
 
 using namespace audio_test;
 
-std::vector<Cue> cues(CueState state, float gain = 1.f) {
-  std::vector<Cue> c(5);
-  for (int i = 0; i < 5; ++i) {
-    Cue& q = c[static_cast<std::size_t>(i)];
-    q.azimuth_deg = -30.f + 15.f * static_cast<float>(i);
-    q.state = state;
-    q.gain = gain;
-    q.pitch_hz = 330.f + 110.f * static_cast<float>(i);
-  }
-  return c;
-}
-
 Door door(float bearing_deg, float distance_m, DoorState state = DoorState::Open, int id = 1) {
   Door d;
   d.id = id;
@@ -53,18 +41,6 @@ Door door(float bearing_deg, float distance_m, DoorState state = DoorState::Open
   d.height_m = 2.05f;
   d.state = state;
   return d;
-}
-
-Obstacle obstacle(HazardKind kind, float bearing_deg, float distance_m) {
-  Obstacle o;
-  o.id = 1;
-  o.kind = kind;
-  o.bearing_deg = o.from_deg = o.to_deg = bearing_deg;
-  o.distance_m = distance_m;
-  o.width_m = 0.5f;
-  o.bottom_m = kind == HazardKind::Dropoff ? -0.2f : 1.6f;
-  o.top_m = kind == HazardKind::Dropoff ? 0.f : 1.9f;
-  return o;
 }
 
 // `seconds` of the announcement of `d` over cues of `state` (Blocked: silent), from its first

@@ -22,30 +22,6 @@ namespace {
 
 using namespace audio_test;
 
-std::vector<Cue> cues(CueState state, float gain = 1.f) {
-  std::vector<Cue> c(5);
-  for (int i = 0; i < 5; ++i) {
-    Cue& q = c[static_cast<std::size_t>(i)];
-    q.azimuth_deg = -30.f + 15.f * static_cast<float>(i);
-    q.state = state;
-    q.gain = gain;
-    q.pitch_hz = 330.f + 110.f * static_cast<float>(i);
-  }
-  return c;
-}
-
-Obstacle obstacle(HazardKind kind, float bearing_deg, float distance_m, int id = 1) {
-  Obstacle o;
-  o.id = id;
-  o.kind = kind;
-  o.bearing_deg = o.from_deg = o.to_deg = bearing_deg;
-  o.distance_m = distance_m;
-  o.width_m = 0.5f;
-  o.bottom_m = kind == HazardKind::Dropoff ? -0.2f : 1.6f;
-  o.top_m = kind == HazardKind::Dropoff ? 0.f : 1.9f;
-  return o;
-}
-
 // Scene of blocked (silent) cues plus `obs`; `seconds` rendered after the latency.
 Stereo hazard_render(const std::vector<Obstacle>& obs, double seconds,
                      AudioRenderer::Params p = AudioRenderer::Params{},

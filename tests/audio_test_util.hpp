@@ -134,6 +134,33 @@ inline std::vector<float> mono(const Stereo &s) {
 
 inline double midi_hz(int note) { return 440.0 * std::pow(2.0, (note - 69) / 12.0); }
 
+// Five cues across +-30 deg (15 deg apart) in `state` at `gain`, pitches 330-770 Hz.
+inline std::vector<Cue> cues(CueState state, float gain = 1.f) {
+  std::vector<Cue> c(5);
+  for (int i = 0; i < 5; ++i) {
+    Cue &q = c[static_cast<std::size_t>(i)];
+    q.azimuth_deg = -30.f + 15.f * static_cast<float>(i);
+    q.state = state;
+    q.gain = gain;
+    q.pitch_hz = 330.f + 110.f * static_cast<float>(i);
+  }
+  return c;
+}
+
+// A 0.5 m wide obstacle of `kind` at one bearing: a head-level overhang 1.6-1.9 m up, or a
+// drop-off 0.2 m down.
+inline Obstacle obstacle(HazardKind kind, float bearing_deg, float distance_m, int id = 1) {
+  Obstacle o;
+  o.id = id;
+  o.kind = kind;
+  o.bearing_deg = o.from_deg = o.to_deg = bearing_deg;
+  o.distance_m = distance_m;
+  o.width_m = 0.5f;
+  o.bottom_m = kind == HazardKind::Dropoff ? -0.2f : 1.6f;
+  o.top_m = kind == HazardKind::Dropoff ? 0.f : 1.9f;
+  return o;
+}
+
 }  // namespace trav::audio_test
 
 namespace trav::audio_test {
