@@ -296,6 +296,27 @@ TEST(Calibration, SaveLoadRoundTripsExactly) {
   fs::remove_all(dir);
 }
 
+TEST(Calibration, SaveLoadRoundTripsHugeIntegralValues) {
+  // Regression (calibration_fuzz): a focal length of 8.128e18 px was written as the bare digits
+  // "8128496927445148672", which the reader took for an out-of-range int and refused.
+  const fs::path dir = temp_dir("roundtrip_huge");
+  Calibration c = calibration_preset("sim");
+  c.color.fx = 8128496927445148672.0;
+  c.color.fy = 2147483648.0;  // the first integral value beyond int32
+  ASSERT_TRUE(validate(c).empty());
+  const std::string path = (dir / "calib.yaml").string();
+  save_calibration(c, path);
+  std::ifstream in(path);
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  EXPECT_THAT(text, HasSubstr("fx: 8.128496927445149e+18"));
+  EXPECT_THAT(text, HasSubstr("fy: 2.147483648e+09"));
+  const Calibration back = parse_calibration(text, "calib.yaml");
+  EXPECT_EQ(back.color.fx, c.color.fx);
+  EXPECT_EQ(back.color.fy, c.color.fy);
+  EXPECT_TRUE(back == c);
+  fs::remove_all(dir);
+}
+
 TEST(Calibration, SaveToUnwritablePathThrowsInputError) {
   EXPECT_THROW(save_calibration(calibration_preset("sim"), "/nonexistent/dir/calib.yaml"),
                InputError);

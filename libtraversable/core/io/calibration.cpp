@@ -11,6 +11,7 @@
 #include <fstream>
 #include <set>
 #include <sstream>
+#include <string_view>
 
 #include <Eigen/LU>
 
@@ -26,8 +27,15 @@ namespace {
 std::string fmt(double v) {
   // Shortest text that reads back to the same double (std::to_chars round-trip guarantee): it keeps
   // save_calibration exact while staying readable ("517.306408", not "5.1730640800000005e+02").
+  // A large integral value comes out as bare digits ("8128496927445148672"), which OpenCV's reader
+  // would take for an int and our guard rejects as out of int32 range; those are written in
+  // scientific form, which reads back as the same double.
   char buf[64];
-  const auto r = std::to_chars(buf, buf + sizeof buf, v);
+  auto r = std::to_chars(buf, buf + sizeof buf, v);
+  if (std::fabs(v) > 2147483647.0 &&
+      std::string_view(buf, r.ptr - buf).find_first_of(".e") == std::string_view::npos) {
+    r = std::to_chars(buf, buf + sizeof buf, v, std::chars_format::scientific);
+  }
   return std::string(buf, r.ptr);
 }
 
