@@ -99,7 +99,6 @@ include(TravOptionalTargets)
 set(TRAV_TARGET_NOT_MET
   live_run_test:LiveRun.RawLatencyUnder50msAt30fps
   live_run_test:LiveRun.RecordingWhileLiveDropsNothingAtDefaultSettings
-  rig_calibration_synthetic_test:RigCalibrationSynthetic.MeetsTheIssueTargets
   pipeline_hazards_test:PipelineHazards.RoomStructure
   pipeline_hazards_test:PipelineHazards.StreetStructure
   pipeline_hazards_test:PipelineHazards.StairsStructure

@@ -322,8 +322,11 @@ int seed() {
 // left image. Every board is tilted 20-50 deg about a random axis in the image plane (the partial
 // ones 0-50) and turned up to 20 deg in its plane. Closer views matter more than anything else:
 // at 0.8-2.2 m and tilts to 40 deg the projection error over the FOV was ~8x the corner noise.
-const Rig& rig() {
-  static const Rig r = [] {
+const Rig& rig(int draw) {
+  static std::map<int, Rig> cache;  // by draw: each is rendered once per process
+  const auto hit = cache.find(draw);
+  if (hit != cache.end()) return hit->second;
+  Rig r = [draw] {
     Rig g;
     TrueCamera L{"left",
                  {520.0, 0, 322.3, 0, 519.2, 241.7, 0, 0, 1},
@@ -348,7 +351,7 @@ const Rig& rig() {
     for (TrueCamera& c : g.cams) build_rays(c);
     g.rays_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - r0).count();
 
-    cv::RNG rng(20261223 + seed());
+    cv::RNG rng(20261223 + draw);
     // A tilt of `deg` about an axis in the image plane at `axis_deg` from x, then a turn of
     // `roll_deg` in the board's plane.
     const auto tilted = [](double deg, double axis_deg, double roll_deg) {
@@ -385,7 +388,7 @@ const Rig& rig() {
     tc::CornerDetector::Params dp;
     dp.board = board();
     const tc::CornerDetector detect(dp);
-    cv::RNG noise(7 + seed());
+    cv::RNG noise(7 + draw);
     // Rendered one after the other (the noise generator is sequential), detected on two threads.
     for (const TrueCamera& c : g.cams) {
       std::vector<cv::Mat> imgs;
@@ -407,29 +410,35 @@ const Rig& rig() {
     }
     return g;
   }();
-  return r;
+  return cache.emplace(draw, std::move(r)).first->second;
 }
+const Rig& rig() { return rig(seed()); }
 
 // The IMU on the rig (p_left = R p_imu), and world up in the board frame (the board hung on a wall,
 // its y axis pointing down it, leaning back a little).
 const cv::Matx33d kLeftImu = rot(2.0, -3.0, 91.0);
 const cv::Vec3d kUpInBoard = cv::normalize(cv::Vec3d(0.05, -0.99, 0.08));
 
-const tc::RigResult& solved() {
-  static const tc::RigResult r = [] {
+const tc::RigResult& solved(int draw) {
+  static std::map<int, tc::RigResult> cache;
+  const auto hit = cache.find(draw);
+  if (hit != cache.end()) return hit->second;
+  tc::RigResult r = [draw] {
     tc::RigParams p;
     p.mono.board = board();
     // An accelerometer reading at rest per view, 0.02 m/s^2 of noise per axis.
-    cv::RNG noise(11 + seed());
-    for (std::size_t k = 0; k < rig().poses.size(); ++k) {
-      cv::Vec3d a = kLeftImu.t() * (rig().poses[k].R * kUpInBoard) * 9.80665;
+    cv::RNG noise(11 + draw);
+    const Rig& g = rig(draw);
+    for (std::size_t k = 0; k < g.poses.size(); ++k) {
+      cv::Vec3d a = kLeftImu.t() * (g.poses[k].R * kUpInBoard) * 9.80665;
       for (int i = 0; i < 3; ++i) a[i] += noise.gaussian(0.02);
       p.gravity.push_back({view_name(static_cast<int>(k)), a});
     }
-    return tc::calibrate_rig(rig().views, p, &rig().images);
+    return tc::calibrate_rig(g.views, p, &g.images);
   }();
-  return r;
+  return cache.emplace(draw, std::move(r)).first->second;
 }
+const tc::RigResult& solved() { return solved(seed()); }
 
 double angle_deg(const cv::Matx33d& A, const cv::Matx33d& B) {
   cv::Vec3d w;
@@ -532,10 +541,13 @@ struct Accuracy {
 
 // Per camera: projections of points over the left FOV at 1-5 m through the solved intrinsics and
 // left -> camera extrinsics, and over the camera's own FOV (intrinsics alone), against the truth.
-const std::vector<Accuracy>& accuracy() {
-  static const std::vector<Accuracy> acc = [] {
-    const Rig& g = rig();
-    const tc::RigResult& r = solved();
+const std::vector<Accuracy>& accuracy(int draw) {
+  static std::map<int, std::vector<Accuracy>> cache;
+  const auto hit = cache.find(draw);
+  if (hit != cache.end()) return hit->second;
+  std::vector<Accuracy> acc = [draw] {
+    const Rig& g = rig(draw);
+    const tc::RigResult& r = solved(draw);
     std::vector<Accuracy> out;
     for (const TrueCamera& c : g.cams) {
       const tc::MonoCalibrator::Result& m = r.cameras.at(c.role);
@@ -564,20 +576,22 @@ const std::vector<Accuracy>& accuracy() {
             a.sigmas, std::abs(est[i] - tru[i]) / m.focal_centre_std[static_cast<std::size_t>(i)]);
       }
       std::printf(
-          "%s: %zu views, RMS %.3f px, fx %.2f (true %.2f) cx %.2f (%.2f) cy %.2f (%.2f); points "
+          "[draw %d] %s: %zu views, RMS %.3f px, fx %.2f (true %.2f) cx %.2f (%.2f) cy %.2f "
+          "(%.2f); points "
           "over the "
           "left FOV at 1-5 m (%d): mean %.3f px, max %.3f px; own FOV: mean %.3f px, max %.3f px; "
           "|t - t_true| %.3f mm, rotation %.4f deg; sd fx %.2f cx %.2f cy %.2f px, worst %.1f sd\n",
-          c.role.c_str(), a.views, a.rms, m.intrinsics.fx, c.K(0, 0), m.intrinsics.cx, c.K(0, 2),
-          m.intrinsics.cy, c.K(1, 2), n, a.mean, a.max, a.own_mean, a.own_max, a.t_err_mm,
-          a.rot_err_deg, m.focal_centre_std[1], m.focal_centre_std[2], m.focal_centre_std[3],
-          a.sigmas);
+          draw, c.role.c_str(), a.views, a.rms, m.intrinsics.fx, c.K(0, 0), m.intrinsics.cx,
+          c.K(0, 2), m.intrinsics.cy, c.K(1, 2), n, a.mean, a.max, a.own_mean, a.own_max,
+          a.t_err_mm, a.rot_err_deg, m.focal_centre_std[1], m.focal_centre_std[2],
+          m.focal_centre_std[3], a.sigmas);
       out.push_back(a);
     }
     return out;
   }();
-  return acc;
+  return cache.emplace(draw, std::move(acc)).first->second;
 }
+const std::vector<Accuracy>& accuracy() { return accuracy(seed()); }
 
 }  // namespace
 
@@ -655,48 +669,91 @@ TEST(RigCalibrationSynthetic, DetectsSolvesAndWritesTheRigCloseToTheTruth) {
 }
 
 // Issue 12's projection targets: within 0.1 px mean / 0.3 px max of the truth over the FOV at
-// 1-5 m, for left, right and IR (their translation and rotation targets are met and asserted by
-// the gate above). Not met on every draw: the worst point, at the FOV's corners, where the
-// distortion is extrapolated from the outermost corners seen, reaches 0.25-0.50 px
-// (docs/calibration.md).
+// 1-5 m, for left, right and IR (their translation and rotation targets are asserted by the gate
+// above), on three draws of views (TRAV_RIG_SEED = n asserts draws n, n + 1, n + 2). Over draws
+// 0-9 the means are at most 0.04 px and the maxima 0.12 px (docs/calibration.md).
 TEST(RigCalibrationSynthetic, MeetsTheIssueTargets) {
-  for (const Accuracy& a : accuracy()) {
-    EXPECT_LT(a.mean, 0.1) << a.role;
-    EXPECT_LT(a.max, 0.3) << a.role;
-    EXPECT_LT(a.own_mean, 0.1) << a.role;
-    EXPECT_LT(a.own_max, 0.3) << a.role;
+  for (int draw = seed(); draw < seed() + 3; ++draw) {
+    for (const Accuracy& a : accuracy(draw)) {
+      EXPECT_LT(a.mean, 0.1) << "draw " << draw << " " << a.role;
+      EXPECT_LT(a.max, 0.3) << "draw " << draw << " " << a.role;
+      EXPECT_LT(a.own_mean, 0.1) << "draw " << draw << " " << a.role;
+      EXPECT_LT(a.own_max, 0.3) << "draw " << draw << " " << a.role;
+    }
   }
+}
+
+// The rig's left camera with its lens map, and its intrinsics as the library holds them.
+static const TrueCamera& true_left() {
+  static const TrueCamera L = [] {
+    TrueCamera c{"left",
+                 {520.0, 0, 322.3, 0, 519.2, 241.7, 0, 0, 1},
+                 {-0.28, 0.09, 0.0008, -0.0005, -0.012},
+                 cv::Matx33d::eye(),
+                 {0, 0, 0},
+                 {}};
+    build_rays(c);
+    return c;
+  }();
+  return L;
+}
+
+static trav::CameraIntrinsics intrinsics_of(const TrueCamera& c) {
+  trav::CameraIntrinsics K;
+  K.width = kImage.width;
+  K.height = kImage.height;
+  K.fx = c.K(0, 0);
+  K.fy = c.K(1, 1);
+  K.cx = c.K(0, 2);
+  K.cy = c.K(1, 2);
+  for (int i = 0; i < 5; ++i) K.dist[static_cast<std::size_t>(i)] = c.D[i];
+  return K;
+}
+
+// The board's true corners in camera c's image for a board at `p` (in the left camera).
+static std::vector<cv::Point2f> true_corners(const TrueCamera& c, const Pose& p) {
+  cv::Vec3d rv;
+  cv::Rodrigues(c.R_cam_left * p.R, rv);
+  std::vector<cv::Point2f> truth;
+  cv::projectPoints(board().object_points(), rv, c.R_cam_left * p.t + c.t_cam_left, c.K, c.D,
+                    truth);
+  return truth;
+}
+
+static double rms_to(const std::vector<cv::Point2f>& a, const std::vector<cv::Point2f>& b,
+                     double* worst = nullptr) {
+  double e2 = 0.0;
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    const double e = cv::norm(a[i] - b[i]);
+    e2 += e * e;
+    if (worst != nullptr) *worst = std::max(*worst, e);
+  }
+  return std::sqrt(e2 / static_cast<double>(a.size()));
 }
 
 // BoardPlaneRefiner with the true model: the corners land on the truth, a corner the detector put
 // 1.5 px off included. Six left views (tilted 25-40 deg, one blurred, one pushed into an image
-// corner where the distortion is strongest).
+// corner where the distortion is strongest), each rendered with the rig's grey noise (sigma 2)
+// and without noise; the refiner with its edge-model fit against cornerSubPix on the resampled
+// patch alone (edge_fit off), which it starts from.
 TEST(BoardPlaneRefiner, WithTheTrueModelPutsCornersOnTheTruth) {
-  TrueCamera L{"left",
-               {520.0, 0, 322.3, 0, 519.2, 241.7, 0, 0, 1},
-               {-0.28, 0.09, 0.0008, -0.0005, -0.012},
-               cv::Matx33d::eye(),
-               {0, 0, 0},
-               {}};
-  build_rays(L);
-  trav::CameraIntrinsics K;
-  K.width = kImage.width;
-  K.height = kImage.height;
-  K.fx = L.K(0, 0);
-  K.fy = L.K(1, 1);
-  K.cx = L.K(0, 2);
-  K.cy = L.K(1, 2);
-  for (int i = 0; i < 5; ++i) K.dist[static_cast<std::size_t>(i)] = L.D[i];
+  const TrueCamera& L = true_left();
+  const trav::CameraIntrinsics K = intrinsics_of(L);
   tc::CornerDetector::Params dp;
   dp.board = board();
   const tc::CornerDetector detect(dp);
   tc::BoardPlaneRefiner::Params rp;
   rp.board = board();
   const tc::BoardPlaneRefiner refine(rp);
+  rp.edge_fit = false;
+  const tc::BoardPlaneRefiner subpix(rp);
   const double bw = (board().inner_corners.width - 1) * board().square_m;
   const double bh = (board().inner_corners.height - 1) * board().square_m;
   cv::RNG noise(5);
-  double before2 = 0.0, after2 = 0.0, detected2 = 0.0, worst = 0.0;
+  // Sums of squared errors: detected, detected with 3 put off, fit, cornerSubPix alone, fit and
+  // cornerSubPix without noise; the blurred view's fit with noise.
+  double detected2 = 0, before2 = 0, fit2 = 0, sub2 = 0, clean_fit2 = 0, clean_sub2 = 0;
+  double blurred_fit = 0, worst = 0;
   int n = 0;
   for (int k = 0; k < 6; ++k) {
     Pose p;
@@ -710,38 +767,132 @@ TEST(BoardPlaneRefiner, WithTheTrueModelPutsCornersOnTheTruth) {
       p.blurred = k == 3;
     }
     const cv::Mat img = render(L, p, noise);
+    const cv::Mat clean = render(L, p, noise, kPsfSigma, 0.0);
     tc::ViewDetection d = detect(img, view_name(k));
     ASSERT_TRUE(d.found) << k;
     cv::Vec3d rv;
     cv::Rodrigues(p.R, rv);
-    std::vector<cv::Point2f> truth;
-    cv::projectPoints(board().object_points(), rv, p.t, L.K, L.D, truth);
-    for (std::size_t i = 0; i < truth.size(); ++i)
-      detected2 += std::pow(cv::norm(d.corners[i] - truth[i]), 2);
+    const std::vector<cv::Point2f> truth = true_corners(L, p);
+    const double m = static_cast<double>(truth.size());
+    detected2 += m * std::pow(rms_to(d.corners, truth), 2);
     // Three corners put 1.5 px off, as the detectors occasionally do on tilted views.
     for (std::size_t i : {0u, 20u, 53u}) d.corners[i] += cv::Point2f(1.2f, -0.9f);
-    std::vector<cv::Point2f> c = d.corners;
-    EXPECT_EQ(refine(img, K, rv, p.t, c), static_cast<int>(c.size())) << k;
-    for (std::size_t i = 0; i < c.size(); ++i) {
-      before2 += std::pow(cv::norm(d.corners[i] - truth[i]), 2);
-      after2 += std::pow(cv::norm(c[i] - truth[i]), 2);
-      worst = std::max(worst, cv::norm(c[i] - truth[i]));
-      // Worst measured 0.11 px, on the boards tilted 30-40 deg (squares foreshortened to ~60 %).
-      EXPECT_LT(cv::norm(c[i] - truth[i]), 0.2) << "view " << k << " corner " << i;
-    }
-    n += static_cast<int>(c.size());
+    before2 += m * std::pow(rms_to(d.corners, truth), 2);
+    std::vector<cv::Point2f> c = d.corners, s = d.corners, cc = d.corners, cs = d.corners;
+    const tc::BoardPlaneRefiner::Stats st = refine.refine(img, K, rv, p.t, c);
+    EXPECT_EQ(st.moved, static_cast<int>(c.size())) << k;
+    EXPECT_EQ(st.fitted, st.moved) << k;
+    EXPECT_EQ(st.fit_rejected, 0) << k;
+    EXPECT_EQ(subpix(img, K, rv, p.t, s), static_cast<int>(s.size())) << k;
+    refine(clean, K, rv, p.t, cc);
+    subpix(clean, K, rv, p.t, cs);
+    const double e = rms_to(c, truth, &worst);
+    fit2 += m * e * e;
+    if (p.blurred) blurred_fit = e;
+    sub2 += m * std::pow(rms_to(s, truth), 2);
+    clean_fit2 += m * std::pow(rms_to(cc, truth), 2);
+    clean_sub2 += m * std::pow(rms_to(cs, truth), 2);
+    n += static_cast<int>(m);
   }
-  const double before = std::sqrt(before2 / n), after = std::sqrt(after2 / n);
+  const auto r = [n](double e2) { return std::sqrt(e2 / n); };
   std::printf(
       "corners vs truth: detected %.4f px RMS (%.3f with 3 per view put 1.5 px off), refined with "
-      "the true model %.4f px (worst %.3f px)\n",
-      std::sqrt(detected2 / n), before, after, worst);
-  // Measured 0.042 px from 0.43 (0.074 when the views were 4x4 supersampled: the aliasing of their
-  // edges). The renderer is exact (SyntheticRenderer below), so the remainder is the refiner's:
-  // 0.02-0.03 px without noise (cornerSubPix on a patch cubic-interpolated from the image), and the
-  // grey noise (sigma 2 of a 215 contrast) adds ~0.025 px.
-  EXPECT_LT(after, 0.06);
-  EXPECT_LT(after, 0.5 * before);
+      "the true model: edge fit %.4f px (worst %.3f, blurred view %.4f), cornerSubPix alone %.4f "
+      "px; without noise: edge fit %.4f px, cornerSubPix alone %.4f px\n",
+      r(detected2), r(before2), r(fit2), worst, blurred_fit, r(sub2), r(clean_fit2), r(clean_sub2));
+  // Measured: edge fit 0.0106 px (worst corner 0.046 px, the blurred view 0.018 px), cornerSubPix
+  // on the cubic-resampled patch 0.042 px; without noise 0.0079 and 0.034 px. The renderer is
+  // exact (SyntheticRenderer below), so what is left without noise is the model's: the erf
+  // product is not the exact profile of a pixel-integrated, Gaussian-blurred X.
+  EXPECT_LT(r(fit2), 0.016);
+  EXPECT_LT(worst, 0.07);
+  EXPECT_LT(blurred_fit, 0.027);
+  EXPECT_LT(r(clean_fit2), 0.012);
+  EXPECT_LT(r(fit2), 0.4 * r(sub2));
+  EXPECT_LT(r(clean_fit2), 0.4 * r(clean_sub2));
+  EXPECT_LT(r(sub2), 0.06);
+}
+
+// A corner whose resampled patch would leave the image (here the board is pushed past each image
+// corner so that its outer corners lie a few px from the edges) cannot be refined with
+// cornerSubPix on the patch; the edge fit starts from the detected position and uses the pixels
+// of its window that are in the image. Regression: such corners kept the detector's position, up
+// to 0.83 px off on the rig's views, which put the worst projection over the FOV at 0.34 px.
+TEST(BoardPlaneRefiner, FitsCornersNearTheImageEdge) {
+  const TrueCamera& L = true_left();
+  const trav::CameraIntrinsics K = intrinsics_of(L);
+  tc::BoardPlaneRefiner::Params rp;
+  rp.board = board();
+  const tc::BoardPlaneRefiner refine(rp);
+  rp.edge_fit = false;
+  const tc::BoardPlaneRefiner subpix(rp);
+  cv::RNG noise(13);
+  int near = 0, fitted = 0;
+  double worst = 0.0;
+  for (int corner = 0; corner < 4; ++corner) {
+    const int sx = corner % 2 ? 1 : -1, sy = corner / 2 ? 1 : -1;
+    const Pose p = place_in_corner(L, rot(20.0 * sy, -25.0 * sx, 4.0), 0.8, sx, sy, -62.0);
+    const cv::Mat img = render(L, p, noise);
+    const std::vector<cv::Point2f> truth = true_corners(L, p);
+    cv::Vec3d rv;
+    cv::Rodrigues(p.R, rv);
+    // The detectors' error near the edge (0.4-0.8 px measured on the rig's views).
+    std::vector<cv::Point2f> start = truth;
+    for (cv::Point2f& q : start) q += cv::Point2f(0.45f, -0.4f);
+    std::vector<cv::Point2f> c = start, s = start;
+    const tc::BoardPlaneRefiner::Stats st = refine.refine(img, K, rv, p.t, c);
+    subpix(img, K, rv, p.t, s);
+    fitted += st.fitted;
+    for (std::size_t i = 0; i < truth.size(); ++i) {
+      const cv::Point2f q = truth[i];
+      const double edge =
+          std::min({q.x + 0.5, q.y + 0.5, kImage.width - 0.5 - q.x, kImage.height - 0.5 - q.y});
+      if (edge < 3.0) continue;
+      const double e = cv::norm(c[i] - q);
+      EXPECT_LT(e, 0.08) << "corner " << corner << " board corner " << i << " " << edge
+                         << " px from the edge";
+      // Those cornerSubPix on the patch leaves where they started: their patch leaves the image.
+      if (s[i] != start[i]) continue;
+      ++near;
+      worst = std::max(worst, e);
+    }
+  }
+  std::printf(
+      "corners whose patch leaves the image: %d, worst %.4f px from the truth (%d fitted in all)\n",
+      near, worst, fitted);
+  EXPECT_GE(near, 12);
+}
+
+// Where the image holds no X-junction (a corner painted over with a uniform grey disc: a
+// reflection, a finger), the fit is rejected and counted, and the corner keeps cornerSubPix's
+// position; the other corners of the view are fitted.
+TEST(BoardPlaneRefiner, RejectsTheFitWhereThereIsNoJunction) {
+  const TrueCamera& L = true_left();
+  const trav::CameraIntrinsics K = intrinsics_of(L);
+  tc::BoardPlaneRefiner::Params rp;
+  rp.board = board();
+  const tc::BoardPlaneRefiner refine(rp);
+  Pose p;
+  p.R = rot(25.0, -20.0, 6.0);
+  p.t = cv::Vec3d(-0.24, -0.15, 1.0);
+  cv::RNG noise(17);
+  cv::Mat img = render(L, p, noise);
+  const std::vector<cv::Point2f> truth = true_corners(L, p);
+  const std::size_t hidden = 22;
+  cv::circle(img, cv::Point(cvRound(truth[hidden].x), cvRound(truth[hidden].y)), 14,
+             cv::Scalar(128), cv::FILLED);
+  cv::Vec3d rv;
+  cv::Rodrigues(p.R, rv);
+  std::vector<cv::Point2f> c = truth;
+  const tc::BoardPlaneRefiner::Stats st = refine.refine(img, K, rv, p.t, c);
+  EXPECT_EQ(st.fit_rejected, 1);
+  EXPECT_EQ(st.fitted, static_cast<int>(c.size()) - 1);
+  // The hidden corner is not put farther than max_move_px from the model's prediction.
+  EXPECT_LE(cv::norm(c[hidden] - truth[hidden]), rp.max_move_px + 1e-3);
+  double worst = 0.0;
+  for (std::size_t i = 0; i < c.size(); ++i)
+    if (i != hidden) worst = std::max(worst, cv::norm(c[i] - truth[i]));
+  EXPECT_LT(worst, 0.06);
 }
 
 TEST(BoardPlaneRefiner, RefusesWhatItCannotRefine) {
@@ -762,6 +913,12 @@ TEST(BoardPlaneRefiner, RefusesWhatItCannotRefine) {
   // A board that projects outside the image: nothing moves.
   EXPECT_EQ(refine(grey, K, {0, 0, 0}, {5, 5, 1}, all), 0);
   rp.max_move_px = 0.0;
+  EXPECT_THROW(tc::BoardPlaneRefiner{rp}, trav::ConfigError);
+  rp.max_move_px = 1.0;
+  rp.fit_window_fraction = 0.5;  // would reach the neighbouring corners' edges
+  EXPECT_THROW(tc::BoardPlaneRefiner{rp}, trav::ConfigError);
+  rp.fit_window_fraction = 0.4;
+  rp.max_fit_move_px = -1.0;
   EXPECT_THROW(tc::BoardPlaneRefiner{rp}, trav::ConfigError);
 }
 

@@ -232,8 +232,11 @@ TEST(RigCalibrationReal, BoardPlaneRefinementLowersTheErrorOnRealViews) {
     EXPECT_DOUBLE_EQ(rms.front(), plain.cameras.at(cam).rms_px) << cam;
     EXPECT_LT(rig.cameras.at(cam).rms_px, 0.85 * rms.front()) << cam;
     EXPECT_LT(rig.cameras.at(cam).rms_px, 0.23) << cam;
-    std::printf("%s: RMS %.3f px as detected, %.3f px after the board-plane refinement\n", cam,
-                rms.front(), rig.cameras.at(cam).rms_px);
+    const tc::BoardPlaneRefiner::Stats& st = rig.refinement_stats.at(cam);
+    std::printf(
+        "%s: RMS %.3f px as detected, %.3f px after the board-plane refinement; last round: %d "
+        "corners moved, %d by the edge fit, %d fits rejected\n",
+        cam, rms.front(), rig.cameras.at(cam).rms_px, st.moved, st.fitted, st.fit_rejected);
   }
   std::printf("stereo RMS %.3f -> %.3f px, epipolar %.3f -> %.3f px\n", plain.left_right.rms_px,
               rig.left_right.rms_px, plain.left_right.epipolar_px, rig.left_right.epipolar_px);

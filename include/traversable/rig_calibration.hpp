@@ -96,8 +96,12 @@ class TRAV_EXPORT CornerDetector {
 /// (fronto-parallel and undistorted: straight edges at right angles), the corner is refined there
 /// with cornerSubPix and mapped back through the same model. Image-space refiners are biased by the
 /// board's tilt and the lens's curvature; this one is not, so a few rounds of solve -> refine ->
-/// solve reduce the corner error (on the rendered views of rig_calibration_synthetic_test from
-/// ~0.14 px to the figures in docs/calibration.md). calibrate_rig does it when given the images.
+/// solve reduce the corner error. Then (Params::edge_fit) an X-junction model, two blurred straight
+/// edges of the board through the corner seen through the same local model, is fitted by least
+/// squares to the image's own pixels around it: on the rendered views of
+/// rig_calibration_synthetic_test with the true model, corners 0.042 px RMS from the truth with
+/// cornerSubPix alone, 0.011 px with the fit (docs/calibration.md). calibrate_rig does it when
+/// given the images.
 class TRAV_EXPORT BoardPlaneRefiner {
  public:
   struct Params {
@@ -108,7 +112,22 @@ class TRAV_EXPORT BoardPlaneRefiner {
     /// cornerSubPix half window as a fraction of a square of the patch, in (0.1, 0.45]: the
     /// window stays inside the four squares around the corner.
     double window_fraction = 0.35;
+    /// Then fit an X-junction model to the image's own pixels around each corner (two edges
+    /// through the corner, each a blurred step, dark and bright levels and a linear illumination
+    /// gradient), starting from cornerSubPix's position; a fit that diverges, has a poor residual
+    /// or moves the corner more than max_fit_move_px keeps cornerSubPix's position.
+    bool edge_fit = true;
+    /// Half side of the fit's window on the board, as a fraction of a square, in [0.2, 0.45].
+    double fit_window_fraction = 0.4;
+    /// px: a fitted corner farther than this from cornerSubPix's position is rejected, in (0, 2].
+    double max_fit_move_px = 0.5;
     std::vector<std::string> validate() const;
+  };
+  /// What one call did.
+  struct Stats {
+    int moved = 0;         ///< corners given a refined position
+    int fitted = 0;        ///< of those, placed by the edge-model fit
+    int fit_rejected = 0;  ///< edge fits rejected (cornerSubPix's position kept)
   };
   explicit BoardPlaneRefiner(Params params);
   const Params& params() const { return params_; }
@@ -117,7 +136,12 @@ class TRAV_EXPORT BoardPlaneRefiner {
   /// whose patch leaves the image keep their position. Throws InputError for another image type
   /// or a corner count that is not the board's.
   int operator()(const cv::Mat& image, const CameraIntrinsics& K, const cv::Vec3d& rvec,
-                 const cv::Vec3d& tvec, std::vector<cv::Point2f>& corners) const;
+                 const cv::Vec3d& tvec, std::vector<cv::Point2f>& corners) const {
+    return refine(image, K, rvec, tvec, corners).moved;
+  }
+  /// The same, with the counts of what happened.
+  Stats refine(const cv::Mat& image, const CameraIntrinsics& K, const cv::Vec3d& rvec,
+               const cv::Vec3d& tvec, std::vector<cv::Point2f>& corners) const;
 
  private:
   Params params_;
@@ -347,6 +371,8 @@ struct RigResult {
   /// Per refined camera: the RMS reprojection error (px) of its solve before the board-plane
   /// refinement, then after each round.
   std::map<std::string, std::vector<double>> refinement_rms_px;
+  /// Per refined camera, the last round's BoardPlaneRefiner counts summed over its views.
+  std::map<std::string, BoardPlaneRefiner::Stats> refinement_stats;
   Calibration calib;  ///< what calib.yaml holds; passes trav::validate
 };
 /// `views` by role ("left", "right" required; "ir", "color" optional). Mono solves, then

@@ -326,16 +326,22 @@ std::string missing_image(const std::string& role, const std::vector<ViewDetecti
 // a new solve (with its own outlier rejection); `r` ends as the last solve.
 void refine_camera(const std::string& role, const MonoCalibrator& mono, int rounds,
                    const std::map<std::string, cv::Mat>& images, std::vector<ViewDetection>& v,
-                   MonoCalibrator::Result& r, std::vector<double>& rms) {
+                   MonoCalibrator::Result& r, std::vector<double>& rms,
+                   BoardPlaneRefiner::Stats& last) {
   BoardPlaneRefiner::Params rp;
   rp.board = mono.params().board;
   const BoardPlaneRefiner refine(rp);
   rms.push_back(r.rms_px);
   for (int round = 0; round < rounds; ++round) {
+    last = BoardPlaneRefiner::Stats{};
     for (std::size_t i = 0; i < r.used_views.size(); ++i) {
       const auto d = std::find_if(
           v.begin(), v.end(), [&](const ViewDetection& x) { return x.view == r.used_views[i]; });
-      refine(images.at(d->view), r.intrinsics, r.rvecs[i], r.tvecs[i], d->corners);
+      const BoardPlaneRefiner::Stats st =
+          refine.refine(images.at(d->view), r.intrinsics, r.rvecs[i], r.tvecs[i], d->corners);
+      last.moved += st.moved;
+      last.fitted += st.fitted;
+      last.fit_rejected += st.fit_rejected;
     }
     r = mono(role, v);
     rms.push_back(r.rms_px);
@@ -370,7 +376,7 @@ RigResult calibrate_rig(const std::map<std::string, std::vector<ViewDetection>>&
       const std::string why = missing_image(role, v, *images);
       if (why.empty()) {
         refine_camera(role, mono, params.refine_rounds, images->at(role), v, r,
-                      out.refinement_rms_px[role]);
+                      out.refinement_rms_px[role], out.refinement_stats[role]);
       } else {
         out.warnings.push_back(why + " (its corners are not refined on the board plane)");
       }
