@@ -3,10 +3,12 @@
 //    sharpness) beside the peers findChessboardCornersSB alone and OpenCV's calibration-sample path
 //    (findChessboardCorners + 11x11 cornerSubPix);
 //  - a view with part of the board in it (nothing found: the cost of a miss);
+//  - BoardPlaneRefiner per view, with its edge-model fit beside cornerSubPix on the patch alone;
 //  - a 40-view stereo calibration end to end (80 detections, 2 mono solves with rejection and
 //    three rounds of board-plane refinement, the stereo solve, rectification), the 13 real pairs
 //    repeated as 40 views.
 // Data folder: TRAV_DATA_DIR from the environment, else ../shared/data beside the source tree.
+#include <algorithm>
 #include <cstdlib>
 #include <map>
 #include <opencv2/calib3d.hpp>
@@ -115,6 +117,44 @@ void BM_CornerDetect_PeerClassicSubPix(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_CornerDetect_PeerClassicSubPix)->Unit(benchmark::kMillisecond);
+
+// BoardPlaneRefiner on one real left view (54 corners) with the left camera's solve and the
+// view's pose: with the edge-model fit (the default) beside cornerSubPix on the patch alone.
+void board_plane_refine(benchmark::State& state, bool edge_fit) {
+  static const auto solve = [] {
+    tc::CornerDetector::Params dp;
+    dp.board = board();
+    const tc::CornerDetector detect(dp);
+    std::vector<tc::ViewDetection> views;
+    for (std::size_t k = 0; k < images().at("left").size(); ++k)
+      views.push_back(detect(images().at("left")[k], kViews[k]));
+    tc::MonoCalibrator::Params mp;
+    mp.board = board();
+    return std::make_pair(views, tc::MonoCalibrator(mp)("left", views));
+  }();
+  const auto& [views, r] = solve;
+  tc::BoardPlaneRefiner::Params rp;
+  rp.board = board();
+  rp.edge_fit = edge_fit;
+  const tc::BoardPlaneRefiner refine(rp);
+  std::size_t i = 0;
+  for (auto _ : state) {
+    const std::size_t v = i++ % r.used_views.size();
+    const auto d = std::find_if(views.begin(), views.end(), [&](const tc::ViewDetection& x) {
+      return x.view == r.used_views[v];
+    });
+    const std::size_t k = static_cast<std::size_t>(d - views.begin());
+    std::vector<cv::Point2f> c = d->corners;
+    benchmark::DoNotOptimize(
+        refine(images().at("left")[k], r.intrinsics, r.rvecs[v], r.tvecs[v], c));
+  }
+}
+void BM_BoardPlaneRefine_EdgeFit(benchmark::State& state) { board_plane_refine(state, true); }
+BENCHMARK(BM_BoardPlaneRefine_EdgeFit)->Unit(benchmark::kMillisecond);
+void BM_BoardPlaneRefine_PeerSubPixOnly(benchmark::State& state) {
+  board_plane_refine(state, false);
+}
+BENCHMARK(BM_BoardPlaneRefine_PeerSubPixOnly)->Unit(benchmark::kMillisecond);
 
 void BM_StereoCalibration40Views(benchmark::State& state) {
   tc::CornerDetector::Params dp;

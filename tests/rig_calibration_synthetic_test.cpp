@@ -604,28 +604,29 @@ static void true_right_ir(cv::Matx33d& R_ir, cv::Vec3d& t_ir) {
 }
 
 // The gate: what the solve must reach on these renders (36 views at 0.5-1.2 m tilted 20-50 deg,
-// corners ~0.03 px from the truth after the refinement). The bounds are about 1.5 x the worst of
-// TRAV_RIG_SEED 0-5 (docs/calibration.md, "Accuracy against a known truth"): RMS 0.023-0.036 px,
-// projections over the FOV mean up to 0.34 px, max up to 0.50 px, pair translations within
-// 0.27 mm and rotations within 0.034 deg (issue 12's 1 mm and 0.1 deg are asserted here), the
-// baseline within 0.02 mm (bound 0.05), epipolar 0.019-0.029 px. The intrinsics must agree with the
-// truth within 4 of the standard deviations the solve reports (an unbiased solve; a biased
-// renderer, corner order or model would fail it). One test case for the rendering and the solve
-// (ctest runs every case in its own process, and rendering + detection is the expensive part).
+// corners ~0.01 px from the truth after the refinement). The bounds are about 1.5 x the worst of
+// TRAV_RIG_SEED 0-9 (docs/calibration.md, "Accuracy against a known truth"): RMS 0.006-0.008 px,
+// projections over the FOV mean up to 0.038 px, max up to 0.118 px, pair translations within
+// 0.06 mm and rotations within 0.004 deg (well inside issue 12's 1 mm and 0.1 deg), the baseline
+// within 0.01 mm (bound 0.03), epipolar 0.005-0.007 px. The intrinsics must agree with the truth
+// within 4 of the standard deviations the solve reports (an unbiased solve; a biased renderer,
+// corner order or model would fail it; measured up to 1.7). One test case for the rendering and the
+// solve (ctest runs every case in its own process, and rendering + detection is the expensive
+// part).
 TEST(RigCalibrationSynthetic, DetectsSolvesAndWritesTheRigCloseToTheTruth) {
   check_detections();
   check_calib_yaml();
   const tc::RigResult& r = solved();
   for (const Accuracy& a : accuracy()) {
     EXPECT_GE(a.views, 18u) << a.role;
-    EXPECT_LT(a.rms, 0.06) << a.role;
+    EXPECT_LT(a.rms, 0.012) << a.role;
     EXPECT_LT(a.sigmas, 4.0) << a.role;
-    EXPECT_LT(a.mean, 0.5) << a.role;
-    EXPECT_LT(a.own_mean, 0.5) << a.role;
-    EXPECT_LT(a.max, 0.8) << a.role;
-    EXPECT_LT(a.own_max, 0.8) << a.role;
-    EXPECT_LT(a.t_err_mm, 1.0) << a.role;
-    EXPECT_LT(a.rot_err_deg, 0.1) << a.role;
+    EXPECT_LT(a.mean, 0.06) << a.role;
+    EXPECT_LT(a.own_mean, 0.06) << a.role;
+    EXPECT_LT(a.max, 0.18) << a.role;
+    EXPECT_LT(a.own_max, 0.18) << a.role;
+    EXPECT_LT(a.t_err_mm, 0.1) << a.role;
+    EXPECT_LT(a.rot_err_deg, 0.01) << a.role;
   }
   cv::Matx33d R_ir;
   cv::Vec3d t_ir;
@@ -634,22 +635,28 @@ TEST(RigCalibrationSynthetic, DetectsSolvesAndWritesTheRigCloseToTheTruth) {
   const double right_ir_mm = 1000 * cv::norm(r.right_ir->t - t_ir);
   const double right_ir_deg = angle_deg(r.right_ir->R, R_ir);
   std::printf("right -> ir: |t - t_true| %.3f mm, rotation %.4f deg\n", right_ir_mm, right_ir_deg);
-  EXPECT_LT(right_ir_mm, 1.0);
-  EXPECT_LT(right_ir_deg, 0.1);
+  EXPECT_LT(right_ir_mm, 0.06);
+  EXPECT_LT(right_ir_deg, 0.01);
   const TrueCamera& R = rig().cams[1];
-  EXPECT_NEAR(r.left_right.baseline_m(), cv::norm(R.t_cam_left), 0.00005);
-  // The board-plane refinement takes the reprojection error to a quarter to two thirds (measured
-  // over the seeds, after / before 0.24-0.70).
+  EXPECT_NEAR(r.left_right.baseline_m(), cv::norm(R.t_cam_left), 0.00003);
+  // The board-plane refinement with its edge fit takes the reprojection error to a tenth (measured
+  // over the seeds 0-9, after / before 0.06-0.16; 0.24-0.70 with cornerSubPix alone).
   for (const auto& [role, rms] : r.refinement_rms_px) {
     std::printf("%s: RMS before the board-plane refinement %.3f px, after %zu rounds %.3f px\n",
                 role.c_str(), rms.front(), rms.size() - 1, rms.back());
-    EXPECT_LT(rms.back(), 0.8 * rms.front()) << role;
+    EXPECT_LT(rms.back(), 0.25 * rms.front()) << role;
+    // Edge fits rejected in the last round (cornerSubPix's position kept): none measured.
+    const tc::BoardPlaneRefiner::Stats& st = r.refinement_stats.at(role);
+    std::printf("%s: last round %d corners moved, %d by the edge fit, %d fits rejected\n",
+                role.c_str(), st.moved, st.fitted, st.fit_rejected);
+    EXPECT_LE(st.fit_rejected, st.moved / 100) << role;
+    EXPECT_GE(st.fitted, st.moved - st.moved / 100) << role;
   }
   EXPECT_EQ(r.refinement_rms_px.size(), 3u);
   std::printf("stereo RMS %.3f px, epipolar %.3f px, baseline %.2f mm (true %.2f mm)\n",
               r.left_right.rms_px, r.left_right.epipolar_px, 1000 * r.left_right.baseline_m(),
               1000 * cv::norm(R.t_cam_left));
-  EXPECT_LT(r.left_right.epipolar_px, 0.05);
+  EXPECT_LT(r.left_right.epipolar_px, 0.011);
   // The IMU rotation from the readings, in the left camera and carried into colour (the rectified
   // left camera: colour <- raw left is T_color_depth's rotation times the true left -> ir one).
   ASSERT_TRUE(r.imu.has_value());
