@@ -10,6 +10,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "bench_util.hpp"
+#include "io/png_stored.hpp"
 #include "traversable/recording.hpp"
 
 namespace {
@@ -78,6 +79,34 @@ BENCHMARK(BM_RecordingWrite)
     ->Args({30, 1, 1})
     ->Unit(benchmark::kMillisecond)
     ->MinTime(3.0);
+
+// One image's PNG encoding, 640x480: arg 0 = the colour (0) or the 16-bit depth image (1); arg 1 =
+// the encoder: 0 our stored-block writer (the recorder at level 0), 1 cv::imencode at level 0,
+// 2 cv::imencode at level 1 with Z_RLE (the recorder at level 1).
+void BM_PngEncode(benchmark::State& state) {
+  const trav::FrameSet f = make_frame(false);
+  cv::Mat depth16;
+  f.depth.convertTo(depth16, CV_16U, 1000.0);
+  const cv::Mat& img = state.range(0) == 0 ? f.color : depth16;
+  const int encoder = static_cast<int>(state.range(1));
+  const std::vector<int> params = {cv::IMWRITE_PNG_COMPRESSION, encoder == 1 ? 0 : 1,
+                                   cv::IMWRITE_PNG_STRATEGY, cv::IMWRITE_PNG_STRATEGY_RLE};
+  std::vector<std::uint8_t> out, scratch;
+  for (auto _ : state) {
+    if (encoder == 0) {
+      trav::io::encode_png_stored(img, out, scratch);
+    } else if (!cv::imencode(".png", img, out, params)) {
+      state.SkipWithError("imencode failed");
+    }
+    benchmark::DoNotOptimize(out.data());
+  }
+  state.counters["MB"] = static_cast<double>(out.size()) / 1e6;
+}
+BENCHMARK(BM_PngEncode)
+    ->ArgNames({"depth", "encoder"})
+    ->ArgsProduct({{0, 1}, {0, 1, 2}})
+    ->Unit(benchmark::kMillisecond)
+    ->MinTime(1.0);
 
 void BM_RecordingRead(benchmark::State& state) {
   const fs::path dir = bench_dir();

@@ -15,6 +15,7 @@ set(TRAV_CORE_SOURCES
   core/errors.cpp
   core/frame_set_source.cpp
   core/io/calibration.cpp
+  core/io/png_stored.cpp
   core/io/recording.cpp
   core/io/sequence.cpp
   core/io/source_registry.cpp

@@ -60,6 +60,7 @@ set(TRAV_TEST_SOURCES
   pipeline_params_test.cpp
   pipeline_test.cpp
   plane_segmenter_test.cpp
+  png_stored_test.cpp
   real_frames_test.cpp
   recording_test.cpp
   rig_calibration_synthetic_test.cpp
@@ -98,7 +99,6 @@ include(TravOptionalTargets)
 # Each is named in its issue's note; when its target is met it leaves this list.
 set(TRAV_TARGET_NOT_MET
   live_run_test:LiveRun.RawLatencyUnder50msAt30fps
-  live_run_test:LiveRun.RecordingWhileLiveDropsNothingAtDefaultSettings
   rig_calibration_synthetic_test:RigCalibrationSynthetic.MeetsTheIssueTargets
   pipeline_hazards_test:PipelineHazards.RoomStructure
   pipeline_hazards_test:PipelineHazards.StreetStructure

@@ -129,7 +129,8 @@ TEST_F(LiveRecorderTest, DiskThatCannotKeepUpDropsFramesExplicitlyAndNeverBlocks
   const fs::path dir = fresh_dir("flood");
   trav::LiveRecorder::Params p;
   p.queue_capacity = 4;
-  p.writer.sync_every_frames = 1;  // the slowest writer: a flush per frame
+  p.writer.sync_every_frames = 1;  // the slowest writer: a flush per frame,
+  p.writer.png_compression = 1;    // and zlib (the level-0 default writes in ~1.5 ms a frame)
   trav::LiveRecorder rec(dir.string(), calib_, p);
   rec.start();
   // 60 frames offered back to back: each write costs >= 20 ms of CPU (PNG) plus a flush, each

@@ -491,16 +491,18 @@ TEST_F(LiveRun, RecordingWhileLiveAccountsForEveryCompletedFrame) {
 }
 
 // The policy as stated: no frame dropped under normal load, at the live default (PNG level
-// 0: ~17 ms of CPU per frame, ~0.5 of a core at 30 fps). Measured with trav-run at load average 8:
-// 179 of 179 frames written, twice (level 1: 23-42 % dropped). Label target-not-met (shown, not
-// gating) while it depends on how loaded this shared machine is (docs/live_run.md).
+// 0, our stored-block encoder: ~2 ms of CPU per frame, ~0.06 of a core at 30 fps). Measured at load
+// average 8.5: 121 of 121 written twice here, 180 of 180 three times with trav-run, at most 2 of
+// the queue's 16 slots in use (with libpng's level 0, ~17 ms a frame, 4-19 frames were dropped in 2
+// of 5 runs and it could not gate). Real time: a sanitizer build writes too slowly to judge it.
 TEST_F(LiveRun, RecordingWhileLiveDropsNothingAtDefaultSettings) {
   const RecordRun run = record_live(*rig_, "record-default", -1);
   const trav::LiveRunner::Report& r = run.report;
+  std::filesystem::remove_all(run.dir);
+  TRAV_SKIP_REAL_TIME_ASSERTIONS_UNDER_SANITIZERS();
   EXPECT_EQ(r.recorder.dropped, 0u);
   EXPECT_EQ(r.recorder.written, r.completed);
   EXPECT_GE(r.completed + 2, run.captured);
-  std::filesystem::remove_all(run.dir);
 }
 
 // A camera that reports Gone (unplugged for good, from those source objects) is reopened with a

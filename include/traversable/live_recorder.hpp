@@ -42,8 +42,8 @@ class TRAV_EXPORT LiveRecorder {
     std::size_t queue_capacity = 16;
     /// RecordingWriter options; live default PNG level 0 (stored), see default_writer().
     RecordingWriter::Options writer = default_writer();
-    /// RecordingWriter's defaults with png_compression = 0: ~17 ms of CPU per 640x480 colour +
-    /// depth frame instead of 26-32 ms at level 1 (measured live, docs/live_run.md), i.e. ~0.5
+    /// RecordingWriter's defaults with png_compression = 0: ~2 ms of CPU per 640x480 colour +
+    /// depth frame instead of 26-32 ms at level 1 (measured live, docs/live_run.md), i.e. ~0.06
     /// instead of ~0.9 of a core at 30 fps, next to the pipeline on 2 cores; the price is ~2.7x the
     /// bytes (1.47 MB per frame, ~44 MB/s). Level 1 for storage slower than that.
     static RecordingWriter::Options default_writer();

@@ -82,7 +82,7 @@ class TRAV_EXPORT RecordingWriter {
     /// (docs/formats.md); 1 = strict, at ~+30 ms per frame measured here.
     int sync_every_frames = 30;
     /// zlib level for PNGs, 0..9, with the RLE strategy. Level 1: ~23 ms CPU and ~0.57 MB per
-    /// colour + depth frame measured here; level 0 (stored): ~13 ms and 1.5 MB.
+    /// colour + depth frame measured here; level 0 (stored, by our own encoder): ~3 ms and 1.5 MB.
     int png_compression = 1;
     /// Allow writing into a folder that already holds a recording (its lists are replaced).
     bool overwrite = false;

@@ -16,6 +16,7 @@
 
 #include <opencv2/imgcodecs.hpp>
 
+#include "io/png_stored.hpp"
 #include "io/sequence.hpp"
 #include "traversable/errors.hpp"
 
@@ -253,7 +254,7 @@ struct RecordingWriter::Impl {
   Timestamp last_stereo = 0;
   // Reused between frames.
   std::vector<int> png_params;
-  std::vector<uchar> png;
+  std::vector<uchar> png, png_scratch;
   cv::Mat units, depth16, valid, scratch;
   int dir_fd = -1;  // for syncfs() and the final fsync of the folder
 
@@ -270,11 +271,17 @@ struct RecordingWriter::Impl {
   }
 
   void encode_and_write(const std::string& path, const cv::Mat& image) {
-    try {
-      if (!cv::imencode(".png", image, png, png_params))
-        throw InputError(path + ": PNG encoding failed");
-    } catch (const cv::Exception& e) {
-      throw InputError(path + ": PNG encoding failed (" + e.err + ")");
+    if (opt.png_compression == 0 && io::png_stored_supports(image)) {
+      // Level 0 (the live default): our own stored-block encoder, ~10x less CPU than libpng's at
+      // level 0 (io/png_stored.hpp).
+      io::encode_png_stored(image, png, png_scratch);
+    } else {
+      try {
+        if (!cv::imencode(".png", image, png, png_params))
+          throw InputError(path + ": PNG encoding failed");
+      } catch (const cv::Exception& e) {
+        throw InputError(path + ": PNG encoding failed (" + e.err + ")");
+      }
     }
     write_file(path, png);
   }
