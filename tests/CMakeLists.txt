@@ -53,6 +53,7 @@ set(TRAV_TEST_SOURCES
   obstacle_detector_real_test.cpp
   obstacle_detector_test.cpp
   obstacle_histogram_peer_test.cpp
+  obstacle_scan_real_test.cpp
   pcl_interop_test.cpp
   pipeline_doors_test.cpp
   pipeline_ground_test.cpp
