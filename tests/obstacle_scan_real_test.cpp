@@ -47,12 +47,16 @@ struct Open {
 
 struct LabelledFrame {
   std::string name, color_path, depth_path;
+  double depth_scale;  // metres per depth unit
+  CameraIntrinsics K;
   std::vector<cv::Rect> fit_floor;
   std::vector<Thing> bodies;
   std::vector<Open> open;
 };
 
 const CameraIntrinsics kNyuHome{640, 480, 518.0, 519.0, 325.5, 253.5, {}};
+const CameraIntrinsics kTumFr1{640, 480, 535.4, 539.2, 320.1, 247.6, {}};  // Open3D's sample
+const CameraIntrinsics kTumFr2{640, 480, 520.9, 521.0, 325.1, 249.7, {}};  // slambook's desk
 
 // The measured points in `r` as world-frame bearings (deg) and horizontal distances (m).
 struct LabelPoints {
@@ -112,14 +116,14 @@ void check_frame(const LabelledFrame& lf, Tally& total) {
   ASSERT_FALSE(color.empty()) << lf.color_path;
   ASSERT_EQ(raw.type(), CV_16UC1) << lf.depth_path;
   cv::Mat depth;
-  raw.convertTo(depth, CV_32FC1, 1e-3);
+  raw.convertTo(depth, CV_32FC1, lf.depth_scale);
   Eigen::Vector3f up;
   float height = 0.f;
-  ASSERT_TRUE(test::fit_floor(depth, kNyuHome, lf.fit_floor, up, height));
+  ASSERT_TRUE(test::fit_floor(depth, lf.K, lf.fit_floor, up, height));
   const Eigen::Matrix3f R = AttitudeEstimator::from_up_in_camera(up);
 
   Calibration calib;
-  calib.color = kNyuHome;
+  calib.color = lf.K;
   calib.camera_height = std::round(height * 10.f) / 10.f;
   Pipeline pipeline(calib, Pipeline::Params::indoor());
   Pipeline::FrameResult r;
@@ -138,7 +142,7 @@ void check_frame(const LabelledFrame& lf, Tally& total) {
 
   std::vector<LabelPoints> labels;
   for (const Thing& t : lf.bodies) {
-    labels.push_back(points_of(depth, kNyuHome, R, t.rect));
+    labels.push_back(points_of(depth, lf.K, R, t.rect));
     ASSERT_TRUE(labels.back().ok) << t.what << ": too few measured points in its rectangle";
   }
   std::printf("%s: camera %.2f m above the floor, %zu obstacles\n", lf.name.c_str(), height,
@@ -186,8 +190,8 @@ void check_frame(const LabelledFrame& lf, Tally& total) {
     std::printf("\n");
   }
   for (const Open& o : lf.open) {
-    const float b0 = std::atan2(o.u0 - kNyuHome.cx, kNyuHome.fx) * 180.f / static_cast<float>(M_PI);
-    const float b1 = std::atan2(o.u1 - kNyuHome.cx, kNyuHome.fx) * 180.f / static_cast<float>(M_PI);
+    const float b0 = std::atan2(o.u0 - lf.K.cx, lf.K.fx) * 180.f / static_cast<float>(M_PI);
+    const float b1 = std::atan2(o.u1 - lf.K.cx, lf.K.fx) * 180.f / static_cast<float>(M_PI);
     std::printf("  open %-29s %6.1f..%6.1f deg, to %.1f m:", o.what, b0, b1, o.open_to_m);
     for (int i = 0; i < scan.bins(); ++i) {
       const float c = scan.centre_deg(i);
@@ -224,7 +228,7 @@ void check_frame(const LabelledFrame& lf, Tally& total) {
     for (int i = 0; i < scan.bins(); ++i) {
       const std::size_t ii = static_cast<std::size_t>(i);
       const int u =
-          static_cast<int>(kNyuHome.cx + kNyuHome.fx * std::tan(scan.centre_deg(i) * M_PI / 180.0));
+          static_cast<int>(lf.K.cx + lf.K.fx * std::tan(scan.centre_deg(i) * M_PI / 180.0));
       if (u < 0 || u >= vis.cols) continue;
       const std::string txt = scan.unknown[ii]               ? "?"
                               : std::isfinite(scan.body[ii]) ? cv::format("%.1f", scan.body[ii])
@@ -236,11 +240,24 @@ void check_frame(const LabelledFrame& lf, Tally& total) {
   }
 }
 
+Tally run_frames(const std::vector<LabelledFrame>& frames) {
+  Tally total;
+  for (const LabelledFrame& lf : frames) check_frame(lf, total);
+  std::printf(
+      "all frames: %d labelled bins, within %d, nearer (another object) %d, unknown %d, "
+      "farther %d, false near %d; %d open bins\n",
+      total.bins, total.within, total.nearer_other, total.unknown, total.farther, total.false_near,
+      total.open_bins);
+  return total;
+}
+
 TEST(ObstacleScanReal, NyuHomeFurnitureIsWhereTheDepthSaysAndNeverFarther) {
   const std::vector<LabelledFrame> frames = {
       {"nyu_home_1",
        "rgbd_slambook_nyu_home/color/1.png",
        "rgbd_slambook_nyu_home/depth/1.pgm",
+       1e-3,
+       kNyuHome,
        {cv::Rect(30, 380, 170, 80)},
        {{cv::Rect(360, 275, 130, 140), "chair back, nearest"},
         {cv::Rect(240, 245, 85, 150), "chair back, left of the table"},
@@ -252,6 +269,8 @@ TEST(ObstacleScanReal, NyuHomeFurnitureIsWhereTheDepthSaysAndNeverFarther) {
       {"nyu_home_2",
        "rgbd_slambook_nyu_home/color/2.png",
        "rgbd_slambook_nyu_home/depth/2.pgm",
+       1e-3,
+       kNyuHome,
        {cv::Rect(310, 300, 130, 90)},
        {{cv::Rect(200, 215, 95, 170), "sideboard"},
         {cv::Rect(378, 145, 75, 140), "wing armchair"},
@@ -262,6 +281,8 @@ TEST(ObstacleScanReal, NyuHomeFurnitureIsWhereTheDepthSaysAndNeverFarther) {
       {"nyu_home_3",
        "rgbd_slambook_nyu_home/color/3.png",
        "rgbd_slambook_nyu_home/depth/3.pgm",
+       1e-3,
+       kNyuHome,
        {cv::Rect(260, 330, 180, 100)},
        {{cv::Rect(90, 220, 150, 245), "sideboard"},
         {cv::Rect(335, 140, 115, 170), "wing armchair"},
@@ -271,6 +292,8 @@ TEST(ObstacleScanReal, NyuHomeFurnitureIsWhereTheDepthSaysAndNeverFarther) {
       {"nyu_home_4",
        "rgbd_slambook_nyu_home/color/4.png",
        "rgbd_slambook_nyu_home/depth/4.pgm",
+       1e-3,
+       kNyuHome,
        {cv::Rect(180, 380, 250, 80)},
        {{cv::Rect(280, 130, 155, 215), "wing armchair"},
         {cv::Rect(12, 235, 165, 230), "sideboard"},
@@ -280,21 +303,48 @@ TEST(ObstacleScanReal, NyuHomeFurnitureIsWhereTheDepthSaysAndNeverFarther) {
       {"nyu_home_5",
        "rgbd_slambook_nyu_home/color/5.png",
        "rgbd_slambook_nyu_home/depth/5.pgm",
+       1e-3,
+       kNyuHome,
        {cv::Rect(240, 390, 90, 70), cv::Rect(360, 400, 200, 60)},
        {{cv::Rect(310, 110, 175, 235), "wing armchair"},
         {cv::Rect(12, 235, 205, 230), "sideboard"},
         {cv::Rect(462, 135, 165, 120), "sofa"}},
        {{225, 295, 2.8f, "floor to the chest of drawers"}}},
   };
-  Tally total;
-  for (const LabelledFrame& lf : frames) check_frame(lf, total);
-  std::printf(
-      "all frames: %d labelled bins, within %d, nearer (another object) %d, unknown %d, "
-      "farther %d, false near %d; %d open bins\n",
-      total.bins, total.within, total.nearer_other, total.unknown, total.farther, total.false_near,
-      total.open_bins);
+  const Tally total = run_frames(frames);
   EXPECT_EQ(total.farther, 0);
   ASSERT_GT(total.bins, 60);
+  const int known = total.bins - total.unknown;
+  EXPECT_GE(total.within + total.nearer_other, 0.85 * known);
+  EXPECT_LE(total.unknown, 0.4 * total.bins);
+}
+
+// TUM (Kinect v1, other rooms, other intrinsics): the fr1 office's desk with a red office chair
+// and a yellow stool in front of it; the fr2 hall's desk seen from behind it, close up.
+TEST(ObstacleScanReal, TumDesksAndChairs) {
+  const std::vector<LabelledFrame> frames = {
+      {"tum_office",
+       "rgbd_open3d_samples/tum/TUM_color.png",
+       "rgbd_open3d_samples/tum/TUM_depth.png",
+       1.0 / 5000.0,
+       kTumFr1,
+       {cv::Rect(250, 400, 120, 70), cv::Rect(560, 380, 70, 80)},
+       {{cv::Rect(10, 270, 215, 140), "red office chair"},
+        {cv::Rect(400, 235, 125, 90), "yellow stool"},
+        {cv::Rect(40, 222, 580, 26), "desk's front edge"}},
+       {}},
+      {"tum_desk",
+       "rgbd_slambook_tum_desk/1.png",
+       "rgbd_slambook_tum_desk/1_depth.png",
+       1.0 / 5000.0,
+       kTumFr2,
+       {cv::Rect(500, 110, 120, 80)},
+       {{cv::Rect(10, 365, 620, 35), "desk's front edge"}},
+       {}},
+  };
+  const Tally total = run_frames(frames);
+  EXPECT_EQ(total.farther, 0);
+  ASSERT_GT(total.bins, 15);
   const int known = total.bins - total.unknown;
   EXPECT_GE(total.within + total.nearer_other, 0.85 * known);
   EXPECT_LE(total.unknown, 0.4 * total.bins);
