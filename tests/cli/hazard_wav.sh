@@ -7,6 +7,10 @@
 #  - bearing by interaural level: while only the sign (|bearing| < 5 deg) sounds, |L - R| < 3 dB in
 #    that band;
 #  - urgency: the pings repeat faster nearer (interval 700 ms at 3 m to 140 ms at 0.5 m): see below.
+# Then sim:hazard_signs (a sign 0.7 m to the left of the path, passed, then one 0.7 m to the right):
+#  - lateral bearing by interaural level: while only the left sign is within 3 m (bearing -11 to
+#    -29 deg) L - R > 3 dB in the ping's band, while only the right one is (+9 to +22 deg) L - R <
+#    -3 dB (the renderer's own test measures +3.4 / +7 dB at 20 / 40 deg on rendered stereo).
 source "$(dirname "$0")/lib.sh"
 "$BIN/trav-run" -q --source "sim:hazard_room?frames=90" --wav room.wav --out room > out.txt
 check "the WAV is written" test -s room.wav
@@ -61,6 +65,43 @@ if len(far_w) < 50 or len(near_w) < 50:
 urg = (sum(near_w) / len(near_w)) / (sum(far_w) / len(far_w))
 print("urgency: band energy per second nearer than 1.4 m / beyond 2.2 m = %.2f" % urg)
 ok &= urg >= 2.5
+sys.exit(0 if ok else 1)
+PY
+"$BIN/trav-run" -q --source "sim:hazard_signs?frames=160" --wav signs.wav --out signs > out_signs.txt
+check "the second WAV is written" test -s signs.wav
+sox signs.wav -b 16 -e signed-integer signs16.wav
+check "a sign on the left is heard on the left, one on the right on the right" python3 - <<'PY'
+import json, math, struct, sys, wave
+fps, note_hz, warn = 30.0, 2093.0, 3.0
+heads = []
+for line in open("signs/frames.jsonl"):
+    j = json.loads(line)
+    heads.append([(o["distance_m"], o["bearing_deg"]) for o in (j.get("obstacles") or [])
+                  if o["kind"] in ("head", "dropoff") and o["distance_m"] <= warn])
+w = wave.open("signs16.wav")
+rate, n = w.getframerate(), w.getnframes()
+pcm = struct.unpack("<%dh" % (2 * n), w.readframes(n))
+hop = rate // 100
+coef = 2.0 * math.cos(2.0 * math.pi * note_hz / rate)
+def goertzel(ch, a, b):
+    s1 = s2 = 0.0
+    for i in range(a, b):
+        s0 = pcm[2 * i + ch] + coef * s1 - s2
+        s2, s1 = s1, s0
+    return s1 * s1 + s2 * s2 - coef * s1 * s2
+env = [(goertzel(0, a, a + hop), goertzel(1, a, a + hop)) for a in range(0, n - hop, hop)]
+def frame_of(k):
+    return min(len(heads) - 1, int(k * 0.01 * fps))
+ok = True
+for side, sel in (("left", lambda b: b < -8.0), ("right", lambda b: b > 8.0)):
+    wins = [e for k, e in enumerate(env)
+            if len(heads[frame_of(k)]) == 1 and sel(heads[frame_of(k)][0][1])]
+    L, R = sum(l for l, r in wins), sum(r for l, r in wins)
+    if len(wins) < 100 or L <= 0 or R <= 0:
+        print("%s: too few windows or silence: %d windows" % (side, len(wins))); sys.exit(1)
+    ild = 10.0 * math.log10(L / R)
+    print("bearing: the %s sign alone, %d windows, L - R = %+.2f dB" % (side, len(wins), ild))
+    ok &= ild > 3.0 if side == "left" else ild < -3.0
 sys.exit(0 if ok else 1)
 PY
 finish

@@ -392,6 +392,46 @@ void hazard_room(Scene& s) {
   b.box({w - 0.04, 6.12, 2.05}, {w, 7.18, 2.12}, white, Kind::Wall);
 }
 
+// Two signs hanging at head height beside the path (issue 10 §3, the hazard sound's bearing heard
+// in a WAV): one on the left, passed first, then one on the right, each 0.7 m off the walking line,
+// so that only one is within the 3 m warning distance at a time and each is heard from its side.
+// Nothing else stands in the room within 3 m of the path.
+void hazard_signs(Scene& s) {
+  s.outdoor = false;
+  s.camera_height = 1.60;
+  s.pitch_deg = 15.0;
+  s.pitch_var_deg = 2.0;
+  s.yaw_deg = 0.0;
+  s.start = {0.0, 0.0};
+  s.walk_length = 5.5;
+  s.ambient = 0.32f;
+  s.light_color = {1.0f, 0.96f, 0.90f};
+  s.exposure = 1.05f;
+  Builder b(s);
+  const int floor = b.mat(M(0.55f, 0.44f, 0.32f)
+                              .noise(0.05f, 0.8f, 0.06f, 0.1f, 0.08f, 0.01f)
+                              .tiles(1.2f, 0.15f, 0.003f, 0.35f, 0.27f, 0.18f, 0.06f)
+                              .ir(0.45f));  // parquet
+  const int wall = b.mat(M(0.84f, 0.83f, 0.78f).noise(0.02f, 1.0f, 0.02f, 0.05f).ir(0.7f));
+  const int ceiling = b.mat(M(0.93f, 0.93f, 0.92f).noise(0.01f, 0.6f).ir(0.7f));
+  const int metal = b.mat(M(0.25f, 0.25f, 0.27f).noise(0.02f, 0.2f).ir(0.25f).spec(0.4f));
+  const int green = b.mat(M(0.15f, 0.45f, 0.25f).noise(0.02f, 0.2f).ir(0.5f));
+  const int blue = b.mat(M(0.18f, 0.28f, 0.55f).noise(0.02f, 0.2f).ir(0.5f));
+  const double w = 2.2;
+  b.ground(-w, w, -1.5, 11.0, 0.0, floor, 0);
+  b.room(-w, w, -1.5, 11.0, 0.0, 2.6, wall, ceiling);
+  for (double y : {1.0, 4.0, 7.0, 10.0}) b.light(0.0, y, 2.55, 1.2f);
+  // Each sign 0.6 m wide, its bottom 0.2 m below the camera, on two rods from the ceiling.
+  const struct {
+    double x, y;
+    int mat;
+  } signs[] = {{-0.7, 3.5, green}, {0.7, 6.5, blue}};
+  for (const auto& g : signs) {
+    b.box({g.x - 0.3, g.y, 1.40}, {g.x + 0.3, g.y + 0.03, 1.70}, g.mat);
+    for (double dx : {-0.25, 0.25}) b.cylinder(g.x + dx, g.y + 0.015, 0.005, 1.70, 2.6, metal);
+  }
+}
+
 // A shopping street (issue 10): a lamp post, a sign post and bollards on the pavement, a shop
 // awning and a low branch at head height, a kerb down along the road and across the path at the
 // crossing ahead, a car parked at the kerb.
@@ -626,8 +666,9 @@ void verge_street(Scene& s) {
 }  // namespace
 
 std::vector<std::string> scene_names() {
-  return {"office",     "corridor",    "school_road",   "playground",    "dropoff",     "steps",
-          "open_field", "hazard_room", "hazard_street", "hazard_stairs", "verge_street"};
+  return {"office",        "corridor",      "school_road",  "playground",
+          "dropoff",       "steps",         "open_field",   "hazard_room",
+          "hazard_street", "hazard_stairs", "verge_street", "hazard_signs"};
 }
 
 bool build_scene(const std::string& name, Scene& scene) {
@@ -655,6 +696,8 @@ bool build_scene(const std::string& name, Scene& scene) {
     hazard_stairs(scene);
   else if (name == "verge_street")
     verge_street(scene);
+  else if (name == "hazard_signs")
+    hazard_signs(scene);
   else
     return false;
   return true;
