@@ -231,12 +231,15 @@ TEST(RigCalibrationReal, BoardPlaneRefinementLowersTheErrorOnRealViews) {
     ASSERT_EQ(rms.size(), 4u) << cam;
     EXPECT_DOUBLE_EQ(rms.front(), plain.cameras.at(cam).rms_px) << cam;
     EXPECT_LT(rig.cameras.at(cam).rms_px, 0.85 * rms.front()) << cam;
-    EXPECT_LT(rig.cameras.at(cam).rms_px, 0.23) << cam;
+    // Measured 0.158 (left) and 0.155 px (right) with the edge fit, 0.198 and 0.199 px with
+    // cornerSubPix on the board plane alone; no fit rejected.
+    EXPECT_LT(rig.cameras.at(cam).rms_px, 0.18) << cam;
     const tc::BoardPlaneRefiner::Stats& st = rig.refinement_stats.at(cam);
     std::printf(
         "%s: RMS %.3f px as detected, %.3f px after the board-plane refinement; last round: %d "
         "corners moved, %d by the edge fit, %d fits rejected\n",
         cam, rms.front(), rig.cameras.at(cam).rms_px, st.moved, st.fitted, st.fit_rejected);
+    EXPECT_LE(st.fit_rejected, st.moved / 100) << cam;
   }
   std::printf("stereo RMS %.3f -> %.3f px, epipolar %.3f -> %.3f px\n", plain.left_right.rms_px,
               rig.left_right.rms_px, plain.left_right.epipolar_px, rig.left_right.epipolar_px);

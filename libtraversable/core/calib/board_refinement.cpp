@@ -11,10 +11,11 @@
 //   2. one cv::projectPoints call for every patch sample of every corner (board plane -> image);
 //   3. per corner: cv::remap (cubic) of the image into the patch, cv::cornerSubPix at its centre
 //      with a window inside one square, the refined board-plane point projected back to the image;
-//      a corner whose patch leaves the image, or whose refined position lies more than max_move_px
-//      from the model's prediction, keeps its position.
-//   4. (Params::edge_fit) from cornerSubPix's position, a least-squares fit of an X-junction model
-//      to the image's own pixels in a window around the corner (fit_edge_model below).
+//      a corner whose refined position lies more than max_move_px from the model's prediction
+//      keeps its position, and so does one whose patch leaves the image (without the edge fit);
+//   4. (Params::edge_fit) from cornerSubPix's position, or from the detected one where the patch
+//      leaves the image, a least-squares fit of an X-junction model to the image's own pixels in
+//      a window around the corner (EdgeModelFit below).
 // Hand-written around OpenCV's pieces because OpenCV has no model-based corner refinement:
 // cv::cornerSubPix is a gradient-orthogonality solver (the corner is the point every gradient in
 // the window is orthogonal to the ray to), and here it runs on a patch cubic-interpolated from the
@@ -58,10 +59,10 @@ int patch_scale(const std::vector<cv::Point2f>& c, cv::Size n) {
 // Geometry. The patch samples of step 2 give, for board offsets (u, v) from the corner's
 // predicted position (patch px, board-aligned), their image positions. A cubic polynomial fitted
 // to them maps image offsets (x, y) from the predicted image point to (u, v): the local image ->
-// board map with the lens's distortion and the board's perspective (a quadratic would leave
-// ~0.05 px of the perspective's third-order term on a strongly tilted board; the cubic's residual
-// on the samples is reported as map_rms). The board's two edge lines through the corner (uc, vc),
-// turned by small slopes t1, t2 (the first solve's model is not exact), are
+// board map with the lens's distortion and the board's perspective (a quadratic would leave the
+// perspective's third-order term, estimated at a few hundredths of a px at the window's rim on a
+// board tilted 50 deg: as much as the corner error sought). The board's two edge lines through the
+// corner (uc, vc), turned by small slopes t1, t2 (the first solve's model is not exact), are
 //   g1 = (u - uc) - t1 (v - vc) = 0,   g2 = (v - vc) - t2 (u - uc) = 0,
 // curved in the image as the map makes them; d_i = g_i / |grad g_i| is the signed distance of a
 // pixel to each line in image px (the gradient taken at the window's centre).
@@ -78,7 +79,8 @@ int patch_scale(const std::vector<cv::Point2f>& c, cv::Size n) {
 // fitted sigma (by ~1/12 px^2 of variance) and does not shift the edge.
 //
 // Solver: Levenberg-Marquardt (Marquardt's diagonal scaling) on the 9 parameters, analytic
-// Jacobian, normal equations with Eigen. A few hundred pixels per corner, 4-10 iterations.
+// Jacobian, normal equations with Eigen; 200-1000 pixels per corner at 16-40 px per square.
+
 // erf(x) and exp(-x^2) with one exp (Abramowitz & Stegun 7.1.26, |error| < 1.5e-7, i.e. < 4e-5
 // grey levels on a chessboard's contrast): the fit's inner loop needs both, and std::erf computes
 // its own exponential.
@@ -102,7 +104,7 @@ struct FitSample {
 struct EdgeFitResult {
   bool ok = false;
   double uc = 0.0, vc = 0.0;  // patch px from the predicted position
-  double sigma = 0.0, contrast = 0.0, rms = 0.0, map_rms = 0.0;
+  double sigma = 0.0, contrast = 0.0, rms = 0.0;
   cv::Point2d image_shift;  // image px from the start
 };
 
@@ -152,16 +154,6 @@ class EdgeModelFit {
     const Eigen::LDLT<Eigen::Matrix<double, 10, 10>> ldlt(A);  // reads the lower triangle
     if (ldlt.info() != Eigen::Success) return out;
     const Eigen::Matrix<double, 10, 2> M = ldlt.solve(rhs);
-    double m2 = 0.0;
-    for (int y = centre - reach; y <= centre + reach; y += step) {
-      for (int x = centre - reach; x <= centre + reach; x += step) {
-        const cv::Point2f q = p[y * side + x];
-        const Eigen::Matrix<double, 1, 2> uv =
-            basis((q.x - o.x) / L, (q.y - o.y) / L).transpose() * M;
-        m2 += std::pow(uv(0) - (x - centre), 2) + std::pow(uv(1) - (y - centre), 2);
-      }
-    }
-    out.map_rms = std::sqrt(m2 / ns);
     // Jacobian of the map at the origin (patch px per image px).
     J_ << M(1, 0) / L, M(2, 0) / L, M(1, 1) / L, M(2, 1) / L;
     n1_ = std::hypot(J_(0, 0), J_(0, 1));
