@@ -16,6 +16,7 @@
 #include <string>
 #include <vector>
 
+#include "sanitizer_build.hpp"
 #include "traversable/errors.hpp"
 #include "traversable/rig_calibration.hpp"
 
@@ -680,6 +681,9 @@ TEST(RigCalibrationSynthetic, DetectsSolvesAndWritesTheRigCloseToTheTruth) {
 // above), on three draws of views (TRAV_RIG_SEED = n asserts draws n, n + 1, n + 2). Over draws
 // 0-9 the means are at most 0.04 px and the maxima 0.12 px (docs/calibration.md).
 TEST(RigCalibrationSynthetic, MeetsTheIssueTargets) {
+  // Three full calibrations: ~70 s each in release at load 12, several times that under a
+  // sanitizer, where the gate above runs the same code on the first draw.
+  if (trav::test::kSanitizerBuild) GTEST_SKIP() << "three draws need a release build";
   for (int draw = seed(); draw < seed() + 3; ++draw) {
     for (const Accuracy& a : accuracy(draw)) {
       EXPECT_LT(a.mean, 0.1) << "draw " << draw << " " << a.role;
