@@ -69,6 +69,7 @@ set(TRAV_TEST_SOURCES
   seeded_region_grower_test.cpp
   sensor_sync_test.cpp
   sim_hazards_test.cpp
+  sim_doors_test.cpp
   simulator_test.cpp
   source_conformance_test.cpp
   source_registry_test.cpp

@@ -27,6 +27,7 @@
 #include <Eigen/Core>
 
 #include "traversable/calibration.hpp"
+#include "traversable/door_detector.hpp"
 #include "traversable/export.hpp"
 #include "traversable/frame_set_source.hpp"
 #include "traversable/types.hpp"
@@ -99,6 +100,24 @@ struct SimPose {
   Eigen::Vector3d position = Eigen::Vector3d::Zero();            ///< m, camera centre in the scene
 };
 
+/// Ground truth of a door scene's doors and door-like things at one instant
+/// (SimSource::door_truth; docs/simulator.md, "Door scenes").
+struct SimDoorTruth {
+  /// "open", "ajar", "closed"; look-alikes: "wardrobe", "niche", "cabinet"
+  std::string kind;
+  bool is_door = false;                  ///< false: a look-alike, never to be reported as a door
+  DoorState state = DoorState::Unknown;  ///< a door's state; Unknown for a look-alike
+  float width_m = 0.f;                   ///< m, clear width of the opening (or the thing's front)
+  float height_m = 0.f;                  ///< m, floor to lintel (or the thing's top)
+  /// deg and m: the centre of the opening on the wall's face at half its height, in the frame of
+  /// DoorDetector and the ground-truth scan (origin below the camera, y the horizontal projection
+  /// of the optical axis, bearing positive to the right, distance horizontal)
+  float bearing_deg = 0.f, distance_m = 0.f;
+  /// the opening's four corners (floor and lintel at both jambs) project into the colour image
+  /// with a 2 px margin and in front of the camera
+  bool in_view = false;
+};
+
 /// The built-in scene names: office, corridor, school_road, playground, dropoff, steps, open_field,
 /// and the hazard scenes (docs/simulator.md).
 TRAV_EXPORT std::vector<std::string> sim_scene_names();
@@ -135,6 +154,9 @@ class TRAV_EXPORT SimSource : public FrameSetSource {
   double true_camera_height() const;
   /// True when the scene is outdoors (sky, sunlight, outdoor depth range).
   bool outdoor() const;
+  /// The scene's doors and door-like things as seen at `stamp` (the true pose); empty for a scene
+  /// without any (only `doors` and `door_lookalikes` have them). Allocates the returned vector.
+  std::vector<SimDoorTruth> door_truth(Timestamp stamp) const;
 
  protected:
   Grab do_grab(FrameSet& out) override;

@@ -65,6 +65,17 @@ struct PointLight {
   float intensity = 1.f;  // irradiance factor at 1 m, before the (1 + (d / falloff)^2) law
 };
 
+// A door or a door-like thing in a wall, for the ground truth of the door scenes
+// (SimSource::door_truth): the floor point at the middle of its opening on the wall's face, the
+// unit direction along the wall, and its clear width and height.
+struct SceneDoor {
+  std::string kind;  // "open", "ajar", "closed"; look-alikes: "wardrobe", "niche", "cabinet"
+  bool is_door = true;
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+  Eigen::Vector3d u = Eigen::Vector3d::UnitX();
+  double width = 0.9, height = 2.05;
+};
+
 struct Scene {
   std::string name;
   bool outdoor = false;
@@ -90,6 +101,8 @@ struct Scene {
   std::vector<Primitive> prims;
   // Indices of obstacles whose footprint makes the ground under them non-traversable.
   std::vector<int> footprints;
+  // Doors and door-like things (ground truth only: their geometry is in prims).
+  std::vector<SceneDoor> doors;
 };
 
 std::vector<std::string> scene_names();

@@ -1,6 +1,7 @@
 // The built-in scenes of the simulator (docs/simulator.md describes each one).
 #include <algorithm>
 #include <cmath>
+#include <vector>
 
 #include <Eigen/Geometry>
 
@@ -623,11 +624,182 @@ void verge_street(Scene& s) {
   }
 }
 
+// ---- Door scenes (issue 13): doors as they are built, in a wall the walker approaches.
+
+// An opening in a wall from the floor to `h` (h >= the wall's top: floor to ceiling), between x0
+// and x1, its reveals and soffit in `reveal_m`.
+struct Hole {
+  double x0, x1, h;
+  int reveal_m;
+};
+
+// A wall along x, its face at y (towards -y), from xa to xb and up to `top`, with `holes` (sorted,
+// disjoint). th > 0: a wall of that thickness (a back face at y + th, the reveals and soffits of
+// the openings); th = 0: the face only.
+void holed_wall(Builder& b, double xa, double xb, double y, double th, double top,
+                const std::vector<Hole>& holes, int m) {
+  std::vector<double> faces{y};
+  if (th > 0.0) faces.push_back(y + th);
+  double x = xa;
+  for (const Hole& o : holes) {
+    for (double f : faces) {
+      b.wall(x, f, o.x0, f, 0.0, top, m);
+      if (o.h < top) b.wall(o.x0, f, o.x1, f, o.h, top, m);
+    }
+    if (th > 0.0) {
+      b.wall(o.x0, y, o.x0, y + th, 0.0, std::min(o.h, top), o.reveal_m);
+      b.wall(o.x1, y, o.x1, y + th, 0.0, std::min(o.h, top), o.reveal_m);
+      if (o.h < top) b.rect({o.x0, y, o.h}, {o.x1 - o.x0, 0, 0}, {0, th, 0}, o.reveal_m);
+    }
+    x = o.x1;
+  }
+  for (double f : faces) b.wall(x, f, xb, f, 0.0, top, m);
+}
+
+// A lever handle on a leaf whose face is at y (towards -y): a rose and a 12 cm lever at 1.0 m,
+// 5 cm proud, pointing from the latch edge x_edge towards the hinge (dir = -1: towards -x).
+void lever_handle(Builder& b, double x_edge, double dir, double y, int metal) {
+  const double xr = x_edge + dir * 0.06;
+  b.box({xr - 0.012, y - 0.035, 0.975}, {xr + 0.012, y, 1.045}, metal, Kind::Wall, false);
+  const double xl = xr + dir * 0.12;
+  b.box({std::min(xr, xl), y - 0.055, 1.0}, {std::max(xr, xl), y - 0.035, 1.022}, metal, Kind::Wall,
+        false);
+}
+
+// A closed door hung in the opening [x0, x1] x [0, h] of a wall whose face is at y: the frame's
+// rebate 4 cm behind the face, seen through the leaf's `gap` at both sides and the top; the leaf
+// 1 cm behind the face, 8 mm above the floor; a lever handle on the latch side.
+void closed_door(Builder& b, double x0, double x1, double h, double y, double gap,
+                 bool handle_right, int leaf, int frame, int metal) {
+  b.wall(x0, y + 0.04, x1, y + 0.04, 0.0, h, frame);
+  b.wall(x0 + gap, y + 0.01, x1 - gap, y + 0.01, 0.008, h - gap, leaf);
+  lever_handle(b, handle_right ? x1 - gap : x0 + gap, handle_right ? -1.0 : 1.0, y + 0.01, metal);
+}
+
+// The lobby both door scenes share: floor, walls and ceiling of x in [-w, w], y in [-1, y_end],
+// the ceiling lights, and the materials the doors are made of.
+struct DoorMaterials {
+  int floor, wall, ceiling, wood, painted, frame, metal, laminate, dark;
+};
+DoorMaterials door_lobby(Scene& s, Builder& b, double w, double y_end) {
+  s.outdoor = false;
+  // A walker looking ahead for a door: the head pitched 7.5 deg down keeps the floor and the
+  // lintel with the wall above it in view from 2.7 m to the end of the depth range.
+  s.camera_height = 1.55;
+  s.pitch_deg = 7.5;
+  s.pitch_var_deg = 1.5;
+  s.yaw_deg = 0.0;
+  s.start = {0.05, 1.0};  // 4.0 m from the wall ahead
+  s.walk_length = 1.8;    // to 2.2 m from it
+  s.ambient = 0.34f;
+  s.light_color = {1.0f, 0.97f, 0.92f};
+  s.exposure = 1.05f;
+  DoorMaterials m{};
+  m.floor = b.mat(M(0.50f, 0.50f, 0.48f)
+                      .noise(0.04f, 1.2f, 0.05f, 0.1f, 0.06f, 0.01f)
+                      .tiles(0.5f, 0.5f, 0.004f, 0.40f, 0.40f, 0.39f, 0.03f)
+                      .ir(0.5f)
+                      .spec(0.05f));
+  m.wall = b.mat(M(0.86f, 0.85f, 0.80f).noise(0.02f, 1.0f, 0.02f, 0.05f).ir(0.7f));
+  m.ceiling = b.mat(M(0.92f, 0.92f, 0.91f).noise(0.01f, 0.6f).ir(0.7f));
+  m.wood = b.mat(M(0.56f, 0.39f, 0.23f).noise(0.06f, 0.3f, 0.03f, 0.02f).ir(0.45f));
+  m.painted = b.mat(M(0.45f, 0.55f, 0.62f).noise(0.02f, 0.5f).ir(0.55f));  // grey-blue leaf
+  m.frame = b.mat(M(0.30f, 0.25f, 0.20f).noise(0.03f, 0.2f).ir(0.35f));    // stained timber
+  m.metal = b.mat(M(0.70f, 0.70f, 0.72f).noise(0.02f, 0.1f).ir(0.5f).spec(0.5f));
+  m.laminate = b.mat(M(0.62f, 0.48f, 0.33f).noise(0.03f, 0.4f, 0.02f, 0.03f).ir(0.5f));
+  m.dark = b.mat(M(0.12f, 0.12f, 0.13f).ir(0.2f));
+  b.ground(-w, w, -1.0, y_end, 0.0, m.floor, 0);
+  b.wall(-w, -1.0, -w, y_end, 0.0, 2.6, m.wall);
+  b.wall(w, -1.0, w, y_end, 0.0, 2.6, m.wall);
+  b.wall(-w, -1.0, w, -1.0, 0.0, 2.6, m.wall);
+  b.rect({-w, -1.0, 2.6}, {2.0 * w, 0, 0}, {0, y_end + 1.0, 0}, m.ceiling, Kind::Wall);
+  b.light(0.0, 1.8, 2.55, 1.1f);
+  b.light(0.0, 4.0, 2.55, 1.0f);
+  return m;
+}
+
+SceneDoor truth_of(const char* kind, bool is_door, double x0, double x1, double y, double h) {
+  SceneDoor d;
+  d.kind = kind;
+  d.is_door = is_door;
+  d.centre = {0.5 * (x0 + x1), y, 0.0};
+  d.u = Eigen::Vector3d::UnitX();
+  d.width = x1 - x0;
+  d.height = h;
+  return d;
+}
+
+// Three doors in a 0.1 m wall 4.0 m ahead of the start (walked up to 2.2 m), a 1.2 m service
+// corridor behind it: a closed wood door (0.8 x 2.05 m, handle right) on the left, an open door
+// (1.0 x 2.10 m, its grey-blue leaf swung 90 deg against the corridor's side) in the middle, a
+// door ajar (0.7 x 2.00 m, a painted leaf hinged on the left, 45 deg open) on the right.
+void doors_scene(Scene& s) {
+  Builder b(s);
+  const double w = 2.6, Y = 5.0, th = 0.1, back = 6.3;
+  const DoorMaterials m = door_lobby(s, b, w, back);
+  const Hole closed{-1.65, -0.85, 2.05, m.frame}, open{-0.50, 0.50, 2.10, m.frame},
+      ajar{0.80, 1.50, 2.00, m.frame};
+  holed_wall(b, -w, w, Y, th, 2.6, {closed, open, ajar}, m.wall);
+  closed_door(b, closed.x0, closed.x1, closed.h, Y, 0.008, true, m.wood, m.frame, m.metal);
+  const double gap = 0.008;
+  // The open door's leaf, hinged at the right jamb on the corridor side, swung through 90 deg.
+  b.wall(open.x1 - 0.02, Y + th, open.x1 - 0.02, Y + th + (open.x1 - open.x0 - 2 * gap), 0.008,
+         open.h - gap, m.painted);
+  // The ajar leaf, hinged on the left jamb at the rebate, 45 deg open into the corridor.
+  const double a = 45.0 * M_PI / 180.0, lw = ajar.x1 - ajar.x0 - 2 * gap;
+  b.wall(ajar.x0 + gap, Y + 0.04, ajar.x0 + gap + lw * std::cos(a), Y + 0.04 + lw * std::sin(a),
+         0.008, ajar.h - gap, m.painted);
+  // The service corridor behind: its far wall, its ends, a light.
+  b.wall(-w, back, w, back, 0.0, 2.6, m.wall);
+  b.light(-1.0, 5.7, 2.55, 0.8f);
+  b.light(1.2, 5.7, 2.55, 0.8f);
+  s.doors.push_back(truth_of("closed", true, closed.x0, closed.x1, Y, closed.h));
+  s.doors.push_back(truth_of("open", true, open.x0, open.x1, Y, open.h));
+  s.doors.push_back(truth_of("ajar", true, ajar.x0, ajar.x1, Y, ajar.h));
+}
+
+// The same lobby, its end wall 4.0 m ahead with what a door detector must not call a door: a
+// built-in wardrobe (two flush wood-laminate leaves floor to ceiling, 1.2 m, 6 mm gaps, bar
+// handles), a niche 0.8 x 2.05 m and 0.3 m deep, and a free-standing two-leaf cabinet
+// (0.9 x 2.0 m, 0.5 m deep) in front of the plain wall.
+void door_lookalikes(Scene& s) {
+  Builder b(s);
+  const double w = 2.6, Y = 5.0;
+  const DoorMaterials m = door_lobby(s, b, w, Y);
+  const double g = 0.006;
+  const Hole wardrobe{-1.8, -0.6, 2.6, m.frame}, niche{-0.30, 0.50, 2.05, m.wall};
+  holed_wall(b, -w, w, Y, 0.0, 2.6, {wardrobe, niche}, m.wall);
+  b.wall(wardrobe.x0, Y + 0.04, wardrobe.x1, Y + 0.04, 0.0, 2.6, m.dark);
+  const double mid = 0.5 * (wardrobe.x0 + wardrobe.x1);
+  b.wall(wardrobe.x0 + g, Y + 0.01, mid - 0.5 * g, Y + 0.01, 0.02, 2.6, m.laminate);
+  b.wall(mid + 0.5 * g, Y + 0.01, wardrobe.x1 - g, Y + 0.01, 0.02, 2.6, m.laminate);
+  for (double x : {mid - 0.06, mid + 0.04})
+    b.box({x, Y - 0.02, 0.95}, {x + 0.02, Y + 0.01, 1.35}, m.metal, Kind::Wall, false);
+  // The niche: back, sides and top (a lighter shadowed plaster).
+  const double dn = 0.3;
+  b.ground(niche.x0, niche.x1, Y, Y + dn, 0.0, m.floor, 0);
+  b.wall(niche.x0, Y + dn, niche.x1, Y + dn, 0.0, niche.h, m.wall);
+  b.wall(niche.x0, Y, niche.x0, Y + dn, 0.0, niche.h, m.wall);
+  b.wall(niche.x1, Y, niche.x1, Y + dn, 0.0, niche.h, m.wall);
+  b.rect({niche.x0, Y, niche.h}, {niche.x1 - niche.x0, 0, 0}, {0, dn, 0}, m.wall);
+  // The cabinet, its leaves' middle gap and two knobs on its front.
+  const double c0 = 0.8, c1 = 1.7, cy = Y - 0.5;
+  b.box({c0, cy, 0.0}, {c1, Y, 2.0}, m.wood);
+  const double cm = 0.5 * (c0 + c1);
+  b.rect({cm - 0.003, cy - 0.001, 0.02}, {0.006, 0, 0}, {0, 0, 1.96}, m.dark);
+  for (double x : {cm - 0.07, cm + 0.05})
+    b.box({x, cy - 0.03, 1.0}, {x + 0.02, cy, 1.02}, m.metal, Kind::Wall, false);
+  s.doors.push_back(truth_of("wardrobe", false, wardrobe.x0, wardrobe.x1, Y, 2.6));
+  s.doors.push_back(truth_of("niche", false, niche.x0, niche.x1, Y, niche.h));
+  s.doors.push_back(truth_of("cabinet", false, c0, c1, cy, 2.0));
+}
+
 }  // namespace
 
 std::vector<std::string> scene_names() {
-  return {"office",     "corridor",    "school_road",   "playground",    "dropoff",     "steps",
-          "open_field", "hazard_room", "hazard_street", "hazard_stairs", "verge_street"};
+  return {"office",       "corridor",   "school_road",    "playground",    "dropoff",
+          "steps",        "open_field", "hazard_room",    "hazard_street", "hazard_stairs",
+          "verge_street", "doors",      "door_lookalikes"};
 }
 
 bool build_scene(const std::string& name, Scene& scene) {
@@ -655,6 +827,10 @@ bool build_scene(const std::string& name, Scene& scene) {
     hazard_stairs(scene);
   else if (name == "verge_street")
     verge_street(scene);
+  else if (name == "doors")
+    doors_scene(scene);
+  else if (name == "door_lookalikes")
+    door_lookalikes(scene);
   else
     return false;
   return true;

@@ -258,6 +258,46 @@ const SimOptions& SimSource::options() const { return impl_->opt; }
 Timestamp SimSource::stamp_of(std::size_t index) const { return impl_->stamp_of(index); }
 SimPose SimSource::pose_at(Timestamp stamp) const { return impl_->pose(stamp); }
 double SimSource::true_camera_height() const { return impl_->scene.camera_height; }
+
+std::vector<SimDoorTruth> SimSource::door_truth(Timestamp stamp) const {
+  const SimPose pose = impl_->pose(stamp);
+  const CameraIntrinsics& K = impl_->calib.color;
+  // The scan's horizontal frame (sim_truth.cpp): origin below the camera, y forward, x right.
+  const Eigen::Vector3d axis = pose.R_world_camera.col(2);
+  const Eigen::Vector2d fwd = Eigen::Vector2d(axis.x(), axis.y()).normalized();
+  const Eigen::Vector2d right(fwd.y(), -fwd.x());
+  std::vector<SimDoorTruth> out;
+  for (const sim::SceneDoor& d : impl_->scene.doors) {
+    SimDoorTruth t;
+    t.kind = d.kind;
+    t.is_door = d.is_door;
+    t.state = !d.is_door           ? DoorState::Unknown
+              : d.kind == "open"   ? DoorState::Open
+              : d.kind == "ajar"   ? DoorState::Ajar
+              : d.kind == "closed" ? DoorState::Closed
+                                   : DoorState::Unknown;
+    t.width_m = static_cast<float>(d.width);
+    t.height_m = static_cast<float>(d.height);
+    const Eigen::Vector2d rel(d.centre.x() - pose.position.x(), d.centre.y() - pose.position.y());
+    const double x = rel.dot(right), y = rel.dot(fwd);
+    t.bearing_deg = static_cast<float>(std::atan2(x, y) / kDeg);
+    t.distance_m = static_cast<float>(std::hypot(x, y));
+    t.in_view = true;
+    for (int k = 0; k < 4; ++k) {
+      const Eigen::Vector3d p = d.centre + ((k & 1) ? 0.5 : -0.5) * d.width * d.u +
+                                ((k & 2) ? d.height : 0.0) * Eigen::Vector3d::UnitZ();
+      const Eigen::Vector3d q = pose.R_world_camera.transpose() * (p - pose.position);
+      if (q.z() <= 0.1) {
+        t.in_view = false;
+        break;
+      }
+      const double u = K.fx * q.x() / q.z() + K.cx, v = K.fy * q.y() / q.z() + K.cy;
+      if (u < 2.0 || u > K.width - 3.0 || v < 2.0 || v > K.height - 3.0) t.in_view = false;
+    }
+    out.push_back(t);
+  }
+  return out;
+}
 bool SimSource::outdoor() const { return impl_->scene.outdoor; }
 
 bool SimSource::seek(std::size_t index) {
