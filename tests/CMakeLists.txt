@@ -169,6 +169,8 @@ set(TRAV_CLI_TESTS
   cli/bad_inputs.sh
   cli/calibrate.sh
   cli/default_run.sh
+  cli/door_live.sh
+  cli/door_walk.sh
   cli/hazard_keys.sh
   cli/hazard_wav.sh
   cli/live_modes.sh
