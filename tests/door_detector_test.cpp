@@ -40,6 +40,9 @@ struct Runner {
   DoorDetector::Result doors;
   Plane ground;
   cv::Mat color;
+  // Low light: the colour image scaled by `dim` with Gaussian noise of `noise` levels added (a
+  // camera at high gain), cv::RNG seeded by the frame's seed.
+  float dim = 1.f, noise = 0.f;
   // Runs `frames` noisy frames of the view (seeds seed, seed + 1, ...; one ray cast) with the
   // colour image (or without: low light) and returns the last result.
   const DoorDetector::Result& run(const DoorView& v, unsigned seed, int frames = 2,
@@ -49,6 +52,14 @@ struct Runner {
     for (int f = 0; f < frames; ++f) {
       const cv::Mat cloud =
           test::shade_cast(cast, v.rects, seed + static_cast<unsigned>(f), 1.f, nullptr, &color);
+      if (dim != 1.f || noise > 0.f) {
+        cv::Mat c, n(color.size(), CV_32FC3);
+        color.convertTo(c, CV_32FC3, dim);
+        cv::RNG rng(seed * 7919u + static_cast<unsigned>(f));
+        rng.fill(n, cv::RNG::NORMAL, 0.0, noise);
+        c += n;
+        c.convertTo(color, CV_8UC3);  // saturating
+      }
       step(cloud, with_color);
     }
     return doors;
@@ -146,6 +157,65 @@ TEST(DoorDetector, ShallowNicheIsNoClosedDoor) {
   look.niche_depth_m = 0.1f;
   const auto& res = r.run(door_view(Opening::Niche, 3.5f, 0.f, 10.f, 0.9f, 2.05f, 50.f, look), 5);
   EXPECT_TRUE(res.candidates.empty());
+}
+
+// Low light switches the colour path off by itself (docs/stages/doors.md, "Low light"): in the
+// scenes' own light the walls' luma and noise are measured (the colour noise is sigma 2 levels)
+// and the colour pass runs; a dim image (x 0.1: a tenth of the luma, under min_color_luma) or a
+// noisy one (sigma 8 added: sqrt(2^2 + 8^2) = 8.2 levels, over max_color_noise) makes the
+// detector run depth-only and say so: the closed door is not reported, not even as a candidate,
+// while an open door is still found from depth.
+TEST(DoorDetector, LowLightRunsDepthOnlyAndSaysSo) {
+  const DoorView closed = door_view(Opening::Closed, 3.f, -5.f, 15.f, 0.85f);
+  const DoorView open = door_view(Opening::Open, 3.5f, 0.f, 0.f, 0.9f);
+  Runner r;
+  const auto& lit = r.run(closed, 11);
+  ASSERT_EQ(lit.doors.size(), 1u);
+  EXPECT_TRUE(lit.color_used);
+  EXPECT_FALSE(lit.low_light);
+  EXPECT_GT(lit.wall_luma, 150.f);  // the (215, 215, 210) wall, shaded
+  EXPECT_NEAR(lit.color_noise, 2.f, 0.4f);
+  const float lit_luma = lit.wall_luma;
+  struct Dark {
+    const char* what;
+    float dim, noise;
+  };
+  for (const Dark& d :
+       {Dark{"dim", 0.1f, 0.f}, Dark{"noisy", 1.f, 8.f}, Dark{"dusk", 0.12f, 7.f}}) {
+    SCOPED_TRACE(d.what);
+    r.dim = d.dim;
+    r.noise = d.noise;
+    const auto& dark = r.run(closed, 11);
+    EXPECT_TRUE(dark.low_light);
+    EXPECT_FALSE(dark.color_used);
+    EXPECT_TRUE(dark.doors.empty());
+    EXPECT_TRUE(dark.candidates.empty());
+    std::printf("%s: wall luma %.1f, noise %.1f levels\n", d.what, dark.wall_luma,
+                dark.color_noise);
+    EXPECT_NEAR(dark.wall_luma, d.dim * lit_luma, 1.5f);
+    if (d.noise > 0.f) {
+      EXPECT_NEAR(dark.color_noise, std::hypot(2.f * d.dim, d.noise), 0.8f);
+    }
+    const auto& o = r.run(open, 1);
+    EXPECT_TRUE(o.low_light);
+    ASSERT_EQ(o.doors.size(), 1u);
+    EXPECT_EQ(o.doors[0].state, DoorState::Open);
+    EXPECT_NEAR(o.doors[0].width_m, 0.9f, 0.08f);
+  }
+  // Without a colour image it is not low light: there is nothing to judge.
+  r.dim = 1.f;
+  r.noise = 0.f;
+  const auto& none = r.run(open, 1, 2, false);
+  EXPECT_FALSE(none.low_light);
+  EXPECT_FALSE(none.color_used);
+  EXPECT_EQ(none.doors.size(), 1u);
+  DoorDetector::Params p;
+  p.max_color_noise = 0.f;
+  p.min_color_luma = 300.f;
+  const auto problems = p.validate();
+  ASSERT_EQ(problems.size(), 2u);
+  EXPECT_NE(problems[0].find("min_color_luma"), std::string::npos);
+  EXPECT_NE(problems[1].find("max_color_noise"), std::string::npos);
 }
 
 TEST(DoorDetector, ConfirmedOnlyAfterConsecutiveFramesAndHeld) {

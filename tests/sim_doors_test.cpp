@@ -31,6 +31,7 @@ struct Walk {
   };
   std::vector<PerDoor> doors;
   int ok_frames = 0, false_doors = 0, on_lookalike = 0;
+  int low_light = 0;  // Ok frames the doors stage ran depth-only (colour too dark or too noisy)
 };
 
 // A reported door is that truth's when its bearing is within 5 deg and its distance within 0.4 m.
@@ -39,14 +40,20 @@ bool matches(const Door& d, const SimDoorTruth& t) {
          std::abs(d.distance_m - t.distance_m) < 0.4f;
 }
 
-Walk walk(const std::string& scene, std::uint64_t seed, int frames, bool verbose = false) {
+Walk walk(const std::string& scene, std::uint64_t seed, int frames, bool verbose = false,
+          double light = 1.0, bool gate = true) {
   SimOptions o;
+  o.light = light;
   o.frames = frames;
   o.seed = seed;
   o.render_stereo = false;
   SimSource src(scene, o);
   Pipeline::Params p = Pipeline::Params::indoor();
   p.detect_doors = true;
+  if (!gate) {
+    p.doors.min_color_luma = 0.f;
+    p.doors.max_color_noise = 255.f;
+  }
   Pipeline pipeline(src.calibration(), p);
   Walk w;
   const char* dump = std::getenv("TRAV_TEST_DUMP_DIR");
@@ -68,6 +75,7 @@ Walk walk(const std::string& scene, std::uint64_t seed, int frames, bool verbose
       continue;
     }
     ++w.ok_frames;
+    w.low_light += r.doors_low_light;
     if (verbose) {
       std::printf("%s %zu:", scene.c_str(), f.index);
       for (const auto& t : truth)
@@ -196,6 +204,31 @@ TEST(SimDoors, PipelineReportsEveryDoorAndNoLookalike) {
     EXPECT_LE(max_of(d.dist_err), 0.15f) << d.kind;
     EXPECT_LE(max_of(d.bearing_err), 2.f) << d.kind;
   }
+}
+
+// Low light on the walk (SimOptions::light: the camera's noise 1.5 / sqrt(light) levels): at 0.10
+// (noise ~4.7) the colour model still finds the closed door on every frame it did in full light;
+// at 0.05 (~6.7, over max_color_noise; without the rule colour found it on 4 of those 15 frames,
+// at 0.03 on none) the detector runs depth-only by itself on every frame whose walls it examines,
+// says so, reports no closed door, and still finds the open and the ajar door from depth.
+TEST(SimDoors, LowLightWalkRunsDepthOnlyBySelf) {
+  const Walk lit = walk("doors", 1, 54);
+  const Walk dusk = walk("doors", 1, 54, false, 0.10);
+  const Walk dark = walk("doors", 1, 54, false, 0.05);
+  std::printf(
+      "light 1 / 0.10 / 0.05: depth-only frames %d / %d / %d; closed found %d / %d / %d, "
+      "open %d / %d / %d, ajar %d / %d / %d\n",
+      lit.low_light, dusk.low_light, dark.low_light, lit.doors[0].found, dusk.doors[0].found,
+      dark.doors[0].found, lit.doors[1].found, dusk.doors[1].found, dark.doors[1].found,
+      lit.doors[2].found, dusk.doors[2].found, dark.doors[2].found);
+  EXPECT_EQ(lit.low_light, 0);
+  EXPECT_EQ(dusk.low_light, 0);
+  EXPECT_EQ(dusk.doors[0].found, lit.doors[0].found);
+  EXPECT_GE(dark.low_light, 45);  // of 54: a frame without a wall plane examines none in colour
+  EXPECT_EQ(dark.doors[0].found, 0);
+  EXPECT_EQ(dark.false_doors, 0);
+  EXPECT_EQ(dark.doors[1].found, lit.doors[1].found);
+  EXPECT_EQ(dark.doors[2].found, lit.doors[2].found);
 }
 
 // The sink RunLoop gives the announcements to: every door it was handed, with the frame.

@@ -36,7 +36,9 @@
 /// and beside both jambs (a wardrobe up to the ceiling, a corridor corner or a cabinet's front
 /// have none), and the leaf between them seen on the wall plane at a mean offset of at most
 /// `closed_max_offset_m` (a niche is deeper) with no depth through it (an opening is depth's).
-/// Without colour (low light) the depth model above still runs.
+/// Without colour the depth model above still runs; with a colour image too dark or too noisy for
+/// the edge threshold (mean luma of the walls' pixels below `min_color_luma`, or their noise above
+/// `max_color_noise`) the detector runs depth-only by itself and says so (Result::low_light).
 ///
 /// Distances and bearings follow hazards.hpp: bearing atan2(x, y) of the opening's centre on the
 /// wall plane at half its height, distance horizontal from the point below the camera.
@@ -112,6 +114,15 @@ class TRAV_EXPORT DoorDetector {
     /// is one pixel there, and a lift's two leaves become one
     float closed_max_range_m = 5.f;
     float min_leaf_colour_step = 12.f;  ///< >= 0: the colour steps this much across a jamb
+    /// Low light (docs/stages/doors.md, "Low light"): the colour pass runs only when the walls'
+    /// pixels are bright enough and quiet enough for the edge threshold. [0, 255]: their mean
+    /// luma (BT.601, 0..255) is at least this ...
+    float min_color_luma = 30.f;
+    /// ... (0, 255]: and their noise, levels of one channel (sigma estimated from the median
+    /// |difference| of horizontal neighbours), at most this. Calibrated on sim:doors: the colour
+    /// model found its closed door on every frame up to noise ~5.7 (light 0.07) and on 4 of 15
+    /// at ~6.7 (light 0.05); the edge threshold (24) is then 2.7 sigmas of a neighbour difference
+    float max_color_noise = 6.2f;
 
     /// Lists every violated rule (empty when valid).
     std::vector<std::string> validate() const;
@@ -160,6 +171,13 @@ class TRAV_EXPORT DoorDetector {
     Status status = Status::NotReady;  ///< the planes' status
     std::vector<Door> doors;           ///< confirmed doors, nearest first
     std::vector<Door> candidates;      ///< this frame's detections (before confirmation; id 0)
+    /// The colour pass ran (a colour image, walls, light enough): closed doors can be found.
+    bool color_used = false;
+    /// A colour image was given but too dark or too noisy (min_color_luma, max_color_noise): the
+    /// detector ran depth-only (open and ajar doors, no closed ones).
+    bool low_light = false;
+    float wall_luma = 0.f;    ///< mean luma of the walls' pixels (0 when not measured)
+    float color_noise = 0.f;  ///< their noise sigma, levels of the green channel
   };
 
   explicit DoorDetector(Params params);

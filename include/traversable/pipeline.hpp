@@ -187,6 +187,9 @@ class TRAV_EXPORT Pipeline {
     /// Doors (confirmed over frames); empty unless params.detect_doors and status is Ok.
     std::vector<Door> doors;
     bool doors_checked = false;  ///< the doors stage ran this frame (frames.jsonl: else null)
+    /// The doors stage ran depth-only because the colour image was too dark or too noisy
+    /// (DoorDetector::Result::low_light): no closed doors this frame.
+    bool doors_low_light = false;
     /// The ground stage's own account: `method` is the one that ran this frame (Ransac in the
     /// structure modes, whatever ground_method says); the rest is filled when VDisparityGround ran.
     struct GroundCheck {

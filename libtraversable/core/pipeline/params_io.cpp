@@ -220,6 +220,8 @@ Section doors_section(Pipeline::Params& p) {
            {"min_open_depth_m", T::Float, &p.doors.min_open_depth_m},
            {"edge_threshold", T::Int, &p.doors.edge_threshold},
            {"closed_max_range_m", T::Float, &p.doors.closed_max_range_m},
+           {"min_color_luma", T::Float, &p.doors.min_color_luma},
+           {"max_color_noise", T::Float, &p.doors.max_color_noise},
            {"confirm_frames", T::Int, &p.doors.confirm_frames},
            {"hold_frames", T::Int, &p.doors.hold_frames}}};
 }

@@ -329,6 +329,7 @@ void Pipeline::detect_doors(const FrameSet& frame) {
   r.doors.clear();
   r.doors.insert(r.doors.end(), doors_res_.doors.begin(), doors_res_.doors.end());
   r.doors_checked = true;
+  r.doors_low_light = doors_res_.low_light;
   r.ms.doors += ms_since(t0);
 }
 
@@ -391,6 +392,7 @@ void Pipeline::begin_frame(const FrameSet& frame) {
   r.doors.clear();  // a frame that fails before the doors stage reports none (never the last ones)
   planes_ready_ = false;
   r.doors_checked = false;
+  r.doors_low_light = false;
   r.ground_check = FrameResult::GroundCheck{};
   r.ground_check.method = ground_method_;
   depth_ = &frame.depth;

@@ -103,6 +103,10 @@ std::vector<std::string> DoorDetector::Params::validate() const {
         p.jamb_line_fraction, "in (0, 1]");
   check(pr, p.closed_max_offset_m > 0.f && p.closed_max_offset_m <= 0.5f, "closed_max_offset_m",
         p.closed_max_offset_m, "in (0, 0.5]");
+  check(pr, p.min_color_luma >= 0.f && p.min_color_luma <= 255.f, "min_color_luma",
+        p.min_color_luma, "in [0, 255]");
+  check(pr, p.max_color_noise > 0.f && p.max_color_noise <= 255.f, "max_color_noise",
+        p.max_color_noise, "in (0, 255]");
   return pr;
 }
 
@@ -665,6 +669,47 @@ void report_doors(const DoorDetector::Params& P, const DoorDetector::State& stat
             [](const Door& a, const Door& b) { return a.distance_m < b.distance_m; });
 }
 
+// Light on the colour walls: the mean luma (BT.601) of the pixels at their labelled grid samples
+// and the noise of one channel (green), sigma from the median |G(u+1) - G(u)| of those pixels (a
+// difference of two independent Gaussian samples has median |d| = 0.6745 sqrt(2) sigma = 0.954
+// sigma; the walls' own texture is far below the noise at which this matters). Interpolated
+// within the integer histogram bin, so sigma ~1 is not rounded to 0 or 2. No allocation.
+void color_light(const Frame& f, float& luma, float& noise) {
+  const cv::Mat& img = *f.in.color;
+  std::array<int, 256> hist{};
+  double sum = 0.0;
+  int n = 0;
+  for (int gv = 0; gv < f.gh; ++gv) {
+    const std::uint8_t* lab = f.in.planes.labels.ptr<std::uint8_t>(gv);
+    const int v = gv * f.s;
+    if (v >= img.rows) break;
+    const cv::Vec3b* row = img.ptr<cv::Vec3b>(v);
+    for (int gu = 0; gu < f.gw; ++gu) {
+      if (f.ws.slot_of[lab[gu]] < 0) continue;
+      const int u = gu * f.s;
+      if (u + 1 >= img.cols) break;
+      const cv::Vec3b& c = row[u];
+      sum += (29 * c[0] + 150 * c[1] + 77 * c[2]) / 256.0;
+      ++hist[static_cast<std::size_t>(std::abs(int(row[u + 1][1]) - int(c[1])))];
+      ++n;
+    }
+  }
+  luma = n > 0 ? static_cast<float>(sum / n) : 0.f;
+  noise = 0.f;
+  if (n == 0) return;
+  const float half = 0.5f * static_cast<float>(n);
+  int cum = 0;
+  for (int k = 0; k < 256; ++k) {
+    const int c = hist[static_cast<std::size_t>(k)];
+    if (static_cast<float>(cum + c) >= half && c > 0) {
+      const float lo = k == 0 ? 0.f : k - 0.5f, width = k == 0 ? 0.5f : 1.f;
+      noise = (lo + width * (half - static_cast<float>(cum)) / static_cast<float>(c)) / 0.954f;
+      return;
+    }
+    cum += c;
+  }
+}
+
 }  // namespace
 
 void DoorDetector::operator()(const Input& in, Workspace& wsp, State& state, Result& out) const {
@@ -700,6 +745,8 @@ void DoorDetector::operator()(const Input& in, Workspace& wsp, State& state, Res
   }
   ws.found.clear();
   out.status = in.planes.status;
+  out.color_used = out.low_light = false;
+  out.wall_luma = out.color_noise = 0.f;
 
   Frame f{P, in, ws, Eigen::Vector3f(0.f, 0.f, in.camera_height_m)};
   f.s = s;
@@ -730,7 +777,17 @@ void DoorDetector::operator()(const Input& in, Workspace& wsp, State& state, Res
                   static_cast<std::size_t>(cw.nf), Scratch::Column{});
       ws.slot_of[w + 1] = static_cast<std::int8_t>(ws.n_cw++);
     }
-    if (ws.n_cw > 0) color_pass(f);
+    if (ws.n_cw > 0) {
+      color_light(f, out.wall_luma, out.color_noise);
+      out.low_light = out.wall_luma < P.min_color_luma || out.color_noise > P.max_color_noise;
+      if (out.low_light) {  // depth-only: no wall is examined in colour
+        ws.slot_of.fill(-1);
+        ws.n_cw = 0;
+      } else {
+        color_pass(f);
+        out.color_used = true;
+      }
+    }
   }
   for (std::size_t w = 0; out.status == Status::Ok && w < in.planes.planes.size(); ++w) {
     const PlanarSurface& W = in.planes.planes[w];
