@@ -119,7 +119,7 @@ struct SimDoorTruth {
 };
 
 /// The built-in scene names: office, corridor, school_road, playground, dropoff, steps, open_field,
-/// and the hazard scenes (docs/simulator.md).
+/// the hazard scenes and the door scenes `doors` and `door_lookalikes` (docs/simulator.md).
 TRAV_EXPORT std::vector<std::string> sim_scene_names();
 
 /// What a built-in scene is, without rendering it: the metadata parameter selection reads
