@@ -71,6 +71,7 @@ set(TRAV_TEST_SOURCES
   seeded_region_grower_test.cpp
   sensor_sync_test.cpp
   sim_hazards_test.cpp
+  sim_doors_test.cpp
   simulator_test.cpp
   source_conformance_test.cpp
   source_registry_test.cpp
@@ -168,6 +169,8 @@ set(TRAV_CLI_TESTS
   cli/bad_inputs.sh
   cli/calibrate.sh
   cli/default_run.sh
+  cli/door_live.sh
+  cli/door_walk.sh
   cli/hazard_keys.sh
   cli/hazard_wav.sh
   cli/live_modes.sh
