@@ -126,6 +126,26 @@ class TRAV_EXPORT ObstacleDetector {
     /// the view at its range (or in the image's two lowest sample rows) may reach nearer out of
     /// view: the bin keeps the distance seen and is unknown
     float cut_margin_m = 0.1f;
+    /// m, [0, 1]: a cut body (cut_margin_m) is reported after all, at its distance seen less the
+    /// lean margin below, when its face is seen to rise vertically at least this far from its
+    /// lowest point seen: every 0.05 m height slice up to here holds points (the third nearest of
+    /// the bin's points in the slice) no farther than the lowest slice's + the lean allowance. A
+    /// vertical face (a bin, a cabinet, a pole) whose lowest part is out of view comes no nearer
+    /// below it; a horizontal surface (a chair seat, a table top, a carton's top) spans one slice
+    /// and stays unknown. 0: off (every cut body unknown)
+    float cut_face_min_m = 0.2f;
+    /// m, [0, 0.2]: the lean allowance of a cut face (widened to 2 depth sigmas of its range): the
+    /// lowest slice may lie this much nearer than the slices above it over cut_face_min_m. The
+    /// face is extrapolated at that lean down to body_min_height_m: the report comes nearer by
+    /// lean x (lowest height seen - body_min_height_m) / cut_face_min_m
+    float cut_face_lean_m = 0.03f;
+    /// m, [0, 1]: ...a cut face whose extrapolated margin exceeds this stays unknown
+    float cut_face_max_margin_m = 0.1f;
+    /// 0..300: a cut face is not reported in a bin whose nearest body receded (was measured
+    /// nearer by more than max(0.1 m, 3 depth sigmas) in one of the 3 frames before, or vanished)
+    /// in the last this-many frames: what was nearer may have gone below the view (the seat of a
+    /// chair in front of its back, the near part of a carton). 45 = blind_memory_frames' 1.5 s
+    int cut_recede_frames = 45;
     /// [0, min_points]: a cell with at least this many body points beside an occupied cell of the
     /// next bin (range within one cell) is occupied too: an object's edge that only clips a bin
     /// (0: off). Sensor depth only (Input::kind Depth): with stereo noise such points beside an
@@ -291,12 +311,19 @@ class TRAV_EXPORT ObstacleDetector {
     /// shifted with the yaw (yaw_residual_deg: the turn not yet a whole bin)
     std::vector<float> edge_seen_m;
     std::vector<std::int32_t> edge_age;
+    /// per scan bin, shifted with the yaw like the edges: the nearest body measured (m, inf none)
+    /// and frames since, and frames since that body receded (cut_recede_frames)
+    std::vector<float> body_seen_m;
+    std::vector<std::int32_t> body_seen_age, body_recede_age;
     float yaw_residual_deg = 0.f;
     void reset() {
       tracks.clear();
       next_id = 1;
       edge_seen_m.clear();
       edge_age.clear();
+      body_seen_m.clear();
+      body_seen_age.clear();
+      body_recede_age.clear();
       yaw_residual_deg = 0.f;
     }
   };

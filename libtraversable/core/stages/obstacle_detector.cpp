@@ -56,6 +56,7 @@ struct ObstacleDetector::Workspace::Buffers {
   std::vector<std::int32_t> stack;
   std::vector<float> thr;          // per range bin and source: thresholds
   std::vector<float> drop_bottom;  // per bin: depth of the fall (m, < 0)
+  std::vector<float> face;         // per bin x height slice: kFaceRanks nearest ranges, ascending
   std::vector<std::int32_t> fall;  // per bin: first supported below-ground cell, -1 none
   std::vector<Obstacle> found;     // this frame's measured obstacles
   std::vector<float> found_far;    // ...and the far end of each (m: its farthest cell's far edge)
@@ -82,6 +83,14 @@ constexpr float kInf = std::numeric_limits<float>::infinity();
 constexpr int kReachBins = 800;
 constexpr float kReachInvBin = 20.f;
 constexpr int kReachSamples = 16;
+// Frame counts of the per-bin memories saturate here ("never").
+constexpr std::int32_t kNeverAge = 1000000;
+// A cut body's face (cut_face_min_m): per bin and 0.05 m height slice, the kFaceRanks nearest
+// ranges of its body points; the last of them is the slice's range (one or two stray points, a
+// flying pixel at a silhouette, do not make a face).
+constexpr float kFaceSlice = 0.05f;
+constexpr int kFaceSlices = 64;  // 3.2 m: body_top of any rig height the parameters allow
+constexpr int kFaceRanks = 3;
 
 // Cell flags.
 constexpr std::uint8_t kOcc = 1;       // enough body points
@@ -189,6 +198,14 @@ std::vector<std::string> ObstacleDetector::Params::validate() const {
   check(pr, barrier_support_factor >= 1.f && barrier_support_factor <= 100.f,
         "barrier_support_factor", barrier_support_factor, "in [1, 100]");
   check(pr, cut_margin_m >= 0.f && cut_margin_m <= 1.f, "cut_margin_m", cut_margin_m, "in [0, 1]");
+  check(pr, cut_face_min_m >= 0.f && cut_face_min_m <= 1.f, "cut_face_min_m", cut_face_min_m,
+        "in [0, 1]");
+  check(pr, cut_face_lean_m >= 0.f && cut_face_lean_m <= 0.2f, "cut_face_lean_m", cut_face_lean_m,
+        "in [0, 0.2]");
+  check(pr, cut_face_max_margin_m >= 0.f && cut_face_max_margin_m <= 1.f, "cut_face_max_margin_m",
+        cut_face_max_margin_m, "in [0, 1]");
+  check(pr, cut_recede_frames >= 0 && cut_recede_frames <= 300, "cut_recede_frames",
+        cut_recede_frames, "in [0, 300]");
   check(pr, edge_min_points >= 0 && edge_min_points <= min_points, "edge_min_points",
         edge_min_points, "in [0, min_points]");
   check(pr, fused_sensor_block_px >= 4 && fused_sensor_block_px <= 64, "fused_sensor_block_px",
@@ -241,9 +258,13 @@ int blind_frames(const ObstacleDetector::Params& P, const CameraIntrinsics& K,
 // moves what was in bin b + s into bin b).
 void age_edges(const ObstacleDetector::Params& P, const ObstacleDetector::Input& in, int nb,
                ObstacleDetector::State& st) {
-  if (st.edge_seen_m.size() != static_cast<std::size_t>(nb)) {
+  if (st.edge_seen_m.size() != static_cast<std::size_t>(nb) ||
+      st.body_seen_m.size() != static_cast<std::size_t>(nb)) {
     st.edge_seen_m.assign(static_cast<std::size_t>(nb), kInf);
     st.edge_age.assign(static_cast<std::size_t>(nb), 0);
+    st.body_seen_m.assign(static_cast<std::size_t>(nb), kInf);
+    st.body_seen_age.assign(static_cast<std::size_t>(nb), kNeverAge);
+    st.body_recede_age.assign(static_cast<std::size_t>(nb), kNeverAge);
     st.yaw_residual_deg = 0.f;
   }
   st.yaw_residual_deg += std::isfinite(in.yaw_change_deg) ? in.yaw_change_deg : 0.f;
@@ -255,15 +276,23 @@ void age_edges(const ObstacleDetector::Params& P, const ObstacleDetector::Input&
       const bool in_range = b + s < nb;
       st.edge_seen_m[at(b)] = in_range ? st.edge_seen_m[at(b + s)] : kInf;
       st.edge_age[at(b)] = in_range ? st.edge_age[at(b + s)] : 0;
+      st.body_seen_m[at(b)] = in_range ? st.body_seen_m[at(b + s)] : kInf;
+      st.body_seen_age[at(b)] = in_range ? st.body_seen_age[at(b + s)] : kNeverAge;
+      st.body_recede_age[at(b)] = in_range ? st.body_recede_age[at(b + s)] : kNeverAge;
     }
   } else if (s < 0) {
     for (int b = nb - 1; b >= 0; --b) {
       const bool in_range = b + s >= 0;
       st.edge_seen_m[at(b)] = in_range ? st.edge_seen_m[at(b + s)] : kInf;
       st.edge_age[at(b)] = in_range ? st.edge_age[at(b + s)] : 0;
+      st.body_seen_m[at(b)] = in_range ? st.body_seen_m[at(b + s)] : kInf;
+      st.body_seen_age[at(b)] = in_range ? st.body_seen_age[at(b + s)] : kNeverAge;
+      st.body_recede_age[at(b)] = in_range ? st.body_recede_age[at(b + s)] : kNeverAge;
     }
   }
-  for (std::int32_t& a : st.edge_age) a = a < 1000000 ? a + 1 : a;
+  for (std::int32_t& a : st.edge_age) a = a < kNeverAge ? a + 1 : a;
+  for (std::int32_t& a : st.body_seen_age) a = a < kNeverAge ? a + 1 : a;
+  for (std::int32_t& a : st.body_recede_age) a = a < kNeverAge ? a + 1 : a;
 }
 
 // Ages every track by one frame and keeps only those the memorising rule keeps
@@ -391,10 +420,12 @@ class Frame {
   float thr(int s, int k, int which) const {
     return ws.thr[static_cast<std::size_t>((s * nk + k) * kThrN + which)];
   }
-  bool add_point(Cell* col, int k, float hgt, float r, const float* t, int bottom_rows,
+  bool add_point(Cell* col, float* face, int k, float hgt, float r, const float* t, int bottom_rows,
                  bool weak) const;
   void nearest_body(int b, float& body, float& head, int& k_body) const;
   bool body_cut(int b, float body, float d1_b) const;
+  float cut_face(int b, float body) const;
+  bool body_receded(int b, float body);
   void dropoff(int b, int k_body, float& drop, float& drop_bottom, bool& edge_unseen) const;
   bool judged_free(int b, float drop, float d1_b) const;
   void flag_barrier(int b, float drop);
@@ -489,10 +520,20 @@ void Frame::build_thresholds() {
 // A measured point of height hgt at range r into its cell (thresholds t). True for a ground point:
 // it is (within a few cm) where its own ray meets the plane, so it is counted there as an expected
 // and measured return, without a second bearing and range (most samples are ground).
-bool Frame::add_point(Cell* col, int k, float hgt, float r, const float* t, int bottom_rows,
-                      bool weak) const {
+bool Frame::add_point(Cell* col, float* face, int k, float hgt, float r, const float* t,
+                      int bottom_rows, bool weak) const {
   Cell& cl = col[k];
   if (hgt >= t[kThrBody] && hgt <= body_top) {
+    if (!weak) {
+      // The face profile: insert r into the slice's kFaceRanks nearest (ascending).
+      float* fr =
+          face + std::min(kFaceSlices - 1, static_cast<int>(hgt * (1.f / kFaceSlice))) * kFaceRanks;
+      if (r < fr[kFaceRanks - 1]) {
+        int j = kFaceRanks - 1;
+        for (; j > 0 && fr[j - 1] > r; --j) fr[j] = fr[j - 1];
+        fr[j] = r;
+      }
+    }
     cl.n_cut += bottom_rows;
     cl.n_weak += weak;
     cl.n_weak_low += weak && hgt < P.head_free_below_m;
@@ -592,6 +633,8 @@ int Frame::fused_check(int u, int v, float zc) const {
 int Frame::sample_cloud() {
   if (ws.cells.size() != ncells) ws.cells.resize(ncells);
   std::fill(ws.cells.begin(), ws.cells.end(), Cell{});
+  ws.face.resize(static_cast<std::size_t>(nb * kFaceSlices * kFaceRanks));
+  std::fill(ws.face.begin(), ws.face.end(), kInf);
   const int su = (K.width + step - 1) / step, sv = (K.height + step - 1) / step;
   ws.sample_cell.resize(static_cast<std::size_t>(su * sv));
   const std::uint8_t kFilled = static_cast<std::uint8_t>(DepthSource::Filled);
@@ -634,8 +677,9 @@ int Frame::sample_cloud() {
           const float* t =
               &ws.thr[static_cast<std::size_t>(((src == kStereoSrc) * nk + k) * kThrN)];
           const float hgt = pl.n.x() * p[0] + pl.n.y() * p[1] + pl.n.z() * p[2] + pl.d;
-          if (add_point(&ws.cells[static_cast<std::size_t>(ci - k)], k, hgt, r, t, bottom_rows,
-                        fused == 1))
+          if (add_point(&ws.cells[static_cast<std::size_t>(ci - k)],
+                        &ws.face[static_cast<std::size_t>((ci / nk) * kFaceSlices * kFaceRanks)], k,
+                        hgt, r, t, bottom_rows, fused == 1))
             continue;
         }
         // Where its ray meets the ground plane: a return was expected there, and came.
@@ -856,6 +900,55 @@ bool Frame::body_cut(int b, float body, float d1_b) const {
   return cut;
 }
 
+// A cut body whose face is seen to rise vertically from its lowest point seen (cut_face_min_m): the
+// distance to report (its distance seen, less the margin of the lean allowed, extrapolated down to
+// the lowest body height), or inf (not a vertical face: unknown). Geometry: the lower edge of the
+// view passes at height z_lo at the body's range; anything of the same object nearer than it
+// would have to lie below that ray. A vertical face seen over cut_face_min_m does not come
+// nearer there, unless it leans; a horizontal surface (a seat, a table top, a carton's top) is
+// seen in one height slice, and its near edge may lie anywhere below the view.
+float Frame::cut_face(int b, float body) const {
+  const float* fr = &ws.face[static_cast<std::size_t>(b * kFaceSlices * kFaceRanks)];
+  auto range = [&](int j) { return fr[j * kFaceRanks + kFaceRanks - 1]; };
+  const int sigma_src = in.kind == HazardSource::Stereo && in.stereo_fB > 0.f ? 1 : 0;
+  const int kb = std::min(nk - 1, static_cast<int>(body * inv_dr));
+  const float lean = std::max(P.cut_face_lean_m, 2.f * thr(sigma_src, kb, kThrSigmaZ));
+  int s0 = -1;
+  for (int j = 0; j < kFaceSlices && s0 < 0; ++j)
+    if (range(j) <= body + lean) s0 = j;
+  const int n = static_cast<int>(std::ceil(P.cut_face_min_m / kFaceSlice - 1e-4f));
+  if (s0 < 0 || s0 + n > kFaceSlices) return kInf;
+  const float r0 = range(s0);
+  for (int j = s0 + 1; j < s0 + n; ++j)
+    if (!(range(j) <= r0 + lean)) return kInf;
+  // The face's lowest point seen is at most the top of its lowest slice; below it the face may
+  // lean towards the wearer by the allowance, down to the lowest body height.
+  const float hidden =
+      std::max(0.f, static_cast<float>(s0 + 1) * kFaceSlice - thr(sigma_src, kb, kThrBody));
+  const float margin = lean * hidden / P.cut_face_min_m;
+  if (margin > P.cut_face_max_margin_m) return kInf;
+  return std::max(0.f, std::min(body, r0) - margin);
+}
+
+// The recession guard of cut faces: true when the bin's nearest body came farther than it was
+// measured in one of the 3 frames before (by max(0.1 m, 3 depth sigmas)) or vanished, within
+// cut_recede_frames. Updates the bin's memory with this frame's nearest body.
+bool Frame::body_receded(int b, float body) {
+  const std::size_t ub = static_cast<std::size_t>(b);
+  const float prev = st.body_seen_m[ub];
+  if (prev < kInf && st.body_seen_age[ub] <= 3) {
+    const int sigma_src = in.kind == HazardSource::Stereo && in.stereo_fB > 0.f ? 1 : 0;
+    const int kp = std::min(nk - 1, static_cast<int>(prev * inv_dr));
+    const float eps = std::max(0.1f, 3.f * thr(sigma_src, kp, kThrSigmaZ));
+    if (!(body <= prev + eps)) st.body_recede_age[ub] = 0;
+  }
+  if (body < kInf || st.body_seen_age[ub] > 3) {
+    st.body_seen_m[ub] = body;
+    st.body_seen_age[ub] = 0;
+  }
+  return st.body_recede_age[ub] <= P.cut_recede_frames;
+}
+
 // Drop-off: ground points below the plane after measured ground, or measured ground followed by a
 // run of missing returns inside the depth range (before the first standing body k_body).
 void Frame::dropoff(int b, int k_body, float& drop, float& drop_bottom, bool& edge_unseen) const {
@@ -973,7 +1066,18 @@ void Frame::judge_bin(int b) {
       in.K, {in.sensor_min_range_m, std::max(d2, in.sensor_min_range_m + 0.01f)}, in.R_world_camera,
       c_height, out.scan.centre_deg(b));
   const float d1_b = d1_bin < kInf ? d1_bin : d1;
-  const bool cut = body_cut(b, body, d1_b);
+  bool cut = body_cut(b, body, d1_b);
+  // A cut body with a vertical face, in a bin whose nearest body did not recede lately, is
+  // reported at its face's distance (less the lean margin).
+  const bool receded = body_receded(b, body);
+  float body_report = body;
+  if (cut && P.cut_face_min_m > 0.f && !receded) {
+    const float r = cut_face(b, body);
+    if (r < kInf) {
+      body_report = r;
+      cut = false;
+    }
+  }
   float drop, drop_bottom;
   bool edge_unseen;
   dropoff(b, k_body, drop, drop_bottom, edge_unseen);
@@ -995,7 +1099,7 @@ void Frame::judge_bin(int b) {
     const float walked = static_cast<float>(st.edge_age[ub]) / P.walk_frames_per_m;
     drop = std::min(drop, std::max(0.f, st.edge_seen_m[ub] - walked));
   }
-  out.scan.body[static_cast<std::size_t>(b)] = body;
+  out.scan.body[static_cast<std::size_t>(b)] = body_report;
   out.scan.head[static_cast<std::size_t>(b)] = head;
   out.scan.dropoff[static_cast<std::size_t>(b)] = drop;
   out.scan.unknown[static_cast<std::size_t>(b)] = known && !cut ? 0 : 1;
