@@ -151,6 +151,10 @@ class TRAV_EXPORT ObstacleDetector {
     /// (0: off). Sensor depth only (Input::kind Depth): with stereo noise such points beside an
     /// object are as often mismatches
     int edge_min_points = 3;
+    /// Look for a drop-off behind the bin's first standing body too (up to the next), where ground
+    /// of the wearer's level is seen again behind it before the fall (a waste bin in front of a
+    /// stage's edge); the edge itself is never reported hidden behind the body
+    bool dropoff_beyond_body = true;
     /// m, (0, 1): the ground falls away by more than this at a drop-off
     /// (DESIGN.md: 0.10)
     float dropoff_depth_m = 0.10f;

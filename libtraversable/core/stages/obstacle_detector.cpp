@@ -974,37 +974,59 @@ void Frame::dropoff(int b, int k_body, float& drop, float& drop_bottom, bool& ed
     }
     return false;
   };
-  for (int k = 0; k < k_body; ++k) {
-    const Cell& cl = col[k];
-    const float support = ws.thr[static_cast<std::size_t>(k * kThrN + kThrSupport)];
-    if (static_cast<float>(cl.n_below) >= support || beside_fall(k)) {
-      // The edge: the last ground before the fall, or nearer where a below-ground point's ray
-      // crossed the plane's level nearer (a hole's edge runs across the bin: the ground beside it
-      // went on in the bin past its nearest point); with no ground seen before the fall, at most
-      // d1 (the edge is below the view).
-      edge_unseen = !(g_last > 0.f && g_last < cl.r_below_min);
-      drop = std::min(cl.r_below_min, edge_unseen ? d1 : g_last);
-      drop_bottom = cl.z_below_min;
-      break;
-    }
-    if (static_cast<float>(cl.n_ground) >= support) {
-      g_last = cl.r_ground_max;
+  // Two stretches: from the wearer to the first standing body (k_body), and from behind that body's
+  // cells to the next standing body (dropoff_beyond_body). Behind a body the fall counts only after
+  // ground of the wearer's level is seen again there: an edge hidden right behind the body is not
+  // known to be anywhere (hazard_stairs: the stage's edge 1.1-1.6 m behind the waste bin).
+  const std::uint8_t* fl = &ws.flags[static_cast<std::size_t>(b * nk)];
+  auto standing = [&](int k) { return (fl[k] & kOcc) && !(fl[k] & kHead); };
+  int k_from = 0, k_to = k_body;
+  for (int stretch = 0; stretch < 2 && !(drop < kInf); ++stretch) {
+    if (stretch == 1) {
+      if (!P.dropoff_beyond_body) break;
+      k_from = k_body;
+      while (k_from < k_d2 && standing(k_from)) ++k_from;
+      k_to = k_from;
+      while (k_to < k_d2 && !standing(k_to)) ++k_to;
+      g_last = -1.f;
       run_exp = run_meas = 0;
       ending_broken = false;
-      continue;
     }
-    if (g_last > 0.f && !ending_broken) {
-      run_exp += cl.n_exp;
-      run_meas += cl.n_meas;
-      const float run_len = static_cast<float>(k + 1) * dr - g_last;
-      if (run_len >= P.ground_end_gap_m && run_exp >= P.min_expected &&
-          static_cast<float>(run_meas) <= P.ground_end_max_coverage * static_cast<float>(run_exp)) {
-        drop = g_last;
+    for (int k = k_from; k < k_to; ++k) {
+      const Cell& cl = col[k];
+      const float support = ws.thr[static_cast<std::size_t>(k * kThrN + kThrSupport)];
+      if (static_cast<float>(cl.n_below) >= support || beside_fall(k)) {
+        // The edge: the last ground before the fall, or nearer where a below-ground point's ray
+        // crossed the plane's level nearer (a hole's edge runs across the bin: the ground beside it
+        // went on in the bin past its nearest point); with no ground seen before the fall, at most
+        // d1 (the edge is below the view).
+        const bool unseen = !(g_last > 0.f && g_last < cl.r_below_min);
+        if (stretch == 1 && unseen) break;
+        edge_unseen = unseen;
+        drop = std::min(cl.r_below_min, edge_unseen ? d1 : g_last);
+        drop_bottom = cl.z_below_min;
         break;
       }
-      // Returns that are not ground (low clutter, a slightly lower floor) right after the ground:
-      // the ground did not end there (only a new stretch of ground re-opens the rule).
-      if (cl.n_exp >= 2 && cl.n_meas * 2 >= cl.n_exp) ending_broken = true;
+      if (static_cast<float>(cl.n_ground) >= support) {
+        g_last = cl.r_ground_max;
+        run_exp = run_meas = 0;
+        ending_broken = false;
+        continue;
+      }
+      if (g_last > 0.f && !ending_broken) {
+        run_exp += cl.n_exp;
+        run_meas += cl.n_meas;
+        const float run_len = static_cast<float>(k + 1) * dr - g_last;
+        if (run_len >= P.ground_end_gap_m && run_exp >= P.min_expected &&
+            static_cast<float>(run_meas) <=
+                P.ground_end_max_coverage * static_cast<float>(run_exp)) {
+          drop = g_last;
+          break;
+        }
+        // Returns that are not ground (low clutter, a slightly lower floor) right after the ground:
+        // the ground did not end there (only a new stretch of ground re-opens the rule).
+        if (cl.n_exp >= 2 && cl.n_meas * 2 >= cl.n_exp) ending_broken = true;
+      }
     }
   }
 }
