@@ -146,6 +146,17 @@ class TRAV_EXPORT ObstacleDetector {
     /// in the last this-many frames: what was nearer may have gone below the view (the seat of a
     /// chair in front of its back, the near part of a carton). 45 = blind_memory_frames' 1.5 s
     int cut_recede_frames = 45;
+    /// m, [0, 1]: a bin's nearest body whose top was at most this far above the lower edge of the
+    /// view at its range, and that receded (as for cut_recede_frames), went below the view: the
+    /// bin is unknown (keeping the distance last seen) for as long as the body memory of
+    /// blind_memory_frames would hold it, per bin: a walker at walk_frames_per_m takes
+    /// d sin(E - |bearing|) / sin(E) m to carry it out of the scan. The per-bin form of the blind
+    /// memory, for an object whose track does not vanish (its outer bins sink below the view
+    /// while its inner ones are measured) or does not survive to vanish. 0: off (the default:
+    /// with 0.15 hazard_room's dangerous error falls 0.038 -> 0.012, but the hanging sign's head
+    /// bins behind the sunken carton go unknown with it, head detected 0.98 -> 0.81;
+    /// docs/stages/obstacles.md)
+    float recede_clearance_m = 0.f;
     /// [0, min_points]: a cell with at least this many body points beside an occupied cell of the
     /// next bin (range within one cell) is occupied too: an object's edge that only clips a bin
     /// (0: off). Sensor depth only (Input::kind Depth): with stereo noise such points beside an
@@ -315,10 +326,12 @@ class TRAV_EXPORT ObstacleDetector {
     /// shifted with the yaw (yaw_residual_deg: the turn not yet a whole bin)
     std::vector<float> edge_seen_m;
     std::vector<std::int32_t> edge_age;
-    /// per scan bin, shifted with the yaw like the edges: the nearest body measured (m, inf none)
-    /// and frames since, and frames since that body receded (cut_recede_frames)
-    std::vector<float> body_seen_m;
-    std::vector<std::int32_t> body_seen_age, body_recede_age;
+    /// per scan bin, shifted with the yaw like the edges: the nearest body measured (m, inf none),
+    /// its top's height above the lower edge of the view there (m) and frames since, frames since
+    /// that body receded (cut_recede_frames); a body that receded below the view
+    /// (recede_clearance_m): its distance last seen and the frames its bin stays unknown
+    std::vector<float> body_seen_m, body_seen_clear_m, body_below_m;
+    std::vector<std::int32_t> body_seen_age, body_recede_age, body_below_left;
     float yaw_residual_deg = 0.f;
     void reset() {
       tracks.clear();
@@ -326,8 +339,11 @@ class TRAV_EXPORT ObstacleDetector {
       edge_seen_m.clear();
       edge_age.clear();
       body_seen_m.clear();
+      body_seen_clear_m.clear();
+      body_below_m.clear();
       body_seen_age.clear();
       body_recede_age.clear();
+      body_below_left.clear();
       yaw_residual_deg = 0.f;
     }
   };

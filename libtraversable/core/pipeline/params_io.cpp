@@ -203,6 +203,7 @@ Section obstacles_section(Pipeline::Params& p) {
            {"cut_face_lean_m", T::Float, &o.cut_face_lean_m},
            {"cut_face_max_margin_m", T::Float, &o.cut_face_max_margin_m},
            {"cut_recede_frames", T::Int, &o.cut_recede_frames},
+           {"recede_clearance_m", T::Float, &o.recede_clearance_m},
            {"dropoff_beyond_body", T::Bool, &o.dropoff_beyond_body},
            {"barrier_max_bottom_m", T::Float, &o.barrier_max_bottom_m},
            {"barrier_support_factor", T::Float, &o.barrier_support_factor},

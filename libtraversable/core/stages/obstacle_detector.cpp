@@ -57,9 +57,10 @@ struct ObstacleDetector::Workspace::Buffers {
   std::vector<float> thr;          // per range bin and source: thresholds
   std::vector<float> drop_bottom;  // per bin: depth of the fall (m, < 0)
   std::vector<float> face;         // per bin x height slice: kFaceRanks nearest ranges, ascending
-  std::vector<std::int32_t> fall;  // per bin: first supported below-ground cell, -1 none
-  std::vector<Obstacle> found;     // this frame's measured obstacles
-  std::vector<float> found_far;    // ...and the far end of each (m: its farthest cell's far edge)
+  std::vector<std::uint8_t> below_new;  // per bin: its nearest body receded below the view now
+  std::vector<std::int32_t> fall;       // per bin: first supported below-ground cell, -1 none
+  std::vector<Obstacle> found;          // this frame's measured obstacles
+  std::vector<float> found_far;  // ...and the far end of each (m: its farthest cell's far edge)
   // Planar surfaces (fold_planes): per surface, its accumulator and its samples in the cells of
   // each histogram object (votes, kMaxPlanes x kMaxObstacles); per bin, their nearest body, head
   // and drop-off edge (and the height of the fall there).
@@ -206,6 +207,8 @@ std::vector<std::string> ObstacleDetector::Params::validate() const {
         cut_face_max_margin_m, "in [0, 1]");
   check(pr, cut_recede_frames >= 0 && cut_recede_frames <= 300, "cut_recede_frames",
         cut_recede_frames, "in [0, 300]");
+  check(pr, recede_clearance_m >= 0.f && recede_clearance_m <= 1.f, "recede_clearance_m",
+        recede_clearance_m, "in [0, 1]");
   check(pr, edge_min_points >= 0 && edge_min_points <= min_points, "edge_min_points",
         edge_min_points, "in [0, min_points]");
   check(pr, fused_sensor_block_px >= 4 && fused_sensor_block_px <= 64, "fused_sensor_block_px",
@@ -254,45 +257,49 @@ int blind_frames(const ObstacleDetector::Params& P, const CameraIntrinsics& K,
                                                              : static_cast<int>(frames);
 }
 
-// The per-bin memory of drop-off edges: one frame older, turned with the heading (a right turn
-// moves what was in bin b + s into bin b).
+// Shifts a per-bin memory by s bins (a right turn moves what was in bin b + s into bin b); bins
+// turned in from outside the scan get `none`.
+template <class T>
+void shift_bins(std::vector<T>& v, int s, T none) {
+  const int nb = static_cast<int>(v.size());
+  auto at = [](int b) { return static_cast<std::size_t>(b); };
+  if (s > 0) {
+    for (int b = 0; b < nb; ++b) v[at(b)] = b + s < nb ? v[at(b + s)] : none;
+  } else if (s < 0) {
+    for (int b = nb - 1; b >= 0; --b) v[at(b)] = b + s >= 0 ? v[at(b + s)] : none;
+  }
+}
+
+// The per-bin memories (drop-off edges, nearest bodies): one frame older, turned with the heading.
 void age_edges(const ObstacleDetector::Params& P, const ObstacleDetector::Input& in, int nb,
                ObstacleDetector::State& st) {
-  if (st.edge_seen_m.size() != static_cast<std::size_t>(nb) ||
-      st.body_seen_m.size() != static_cast<std::size_t>(nb)) {
-    st.edge_seen_m.assign(static_cast<std::size_t>(nb), kInf);
-    st.edge_age.assign(static_cast<std::size_t>(nb), 0);
-    st.body_seen_m.assign(static_cast<std::size_t>(nb), kInf);
-    st.body_seen_age.assign(static_cast<std::size_t>(nb), kNeverAge);
-    st.body_recede_age.assign(static_cast<std::size_t>(nb), kNeverAge);
+  const std::size_t n = static_cast<std::size_t>(nb);
+  if (st.edge_seen_m.size() != n || st.body_seen_m.size() != n) {
+    st.edge_seen_m.assign(n, kInf);
+    st.edge_age.assign(n, 0);
+    st.body_seen_m.assign(n, kInf);
+    st.body_seen_clear_m.assign(n, kInf);
+    st.body_seen_age.assign(n, kNeverAge);
+    st.body_recede_age.assign(n, kNeverAge);
+    st.body_below_m.assign(n, kInf);
+    st.body_below_left.assign(n, 0);
     st.yaw_residual_deg = 0.f;
   }
   st.yaw_residual_deg += std::isfinite(in.yaw_change_deg) ? in.yaw_change_deg : 0.f;
   const int s = static_cast<int>(std::lround(st.yaw_residual_deg / P.bin_deg));
   st.yaw_residual_deg -= static_cast<float>(s) * P.bin_deg;
-  auto at = [&](int b) { return static_cast<std::size_t>(b); };
-  if (s > 0) {
-    for (int b = 0; b < nb; ++b) {
-      const bool in_range = b + s < nb;
-      st.edge_seen_m[at(b)] = in_range ? st.edge_seen_m[at(b + s)] : kInf;
-      st.edge_age[at(b)] = in_range ? st.edge_age[at(b + s)] : 0;
-      st.body_seen_m[at(b)] = in_range ? st.body_seen_m[at(b + s)] : kInf;
-      st.body_seen_age[at(b)] = in_range ? st.body_seen_age[at(b + s)] : kNeverAge;
-      st.body_recede_age[at(b)] = in_range ? st.body_recede_age[at(b + s)] : kNeverAge;
-    }
-  } else if (s < 0) {
-    for (int b = nb - 1; b >= 0; --b) {
-      const bool in_range = b + s >= 0;
-      st.edge_seen_m[at(b)] = in_range ? st.edge_seen_m[at(b + s)] : kInf;
-      st.edge_age[at(b)] = in_range ? st.edge_age[at(b + s)] : 0;
-      st.body_seen_m[at(b)] = in_range ? st.body_seen_m[at(b + s)] : kInf;
-      st.body_seen_age[at(b)] = in_range ? st.body_seen_age[at(b + s)] : kNeverAge;
-      st.body_recede_age[at(b)] = in_range ? st.body_recede_age[at(b + s)] : kNeverAge;
-    }
-  }
+  shift_bins(st.edge_seen_m, s, kInf);
+  shift_bins(st.edge_age, s, std::int32_t{0});
+  shift_bins(st.body_seen_m, s, kInf);
+  shift_bins(st.body_seen_clear_m, s, kInf);
+  shift_bins(st.body_seen_age, s, kNeverAge);
+  shift_bins(st.body_recede_age, s, kNeverAge);
+  shift_bins(st.body_below_m, s, kInf);
+  shift_bins(st.body_below_left, s, std::int32_t{0});
   for (std::int32_t& a : st.edge_age) a = a < kNeverAge ? a + 1 : a;
   for (std::int32_t& a : st.body_seen_age) a = a < kNeverAge ? a + 1 : a;
   for (std::int32_t& a : st.body_recede_age) a = a < kNeverAge ? a + 1 : a;
+  for (std::int32_t& a : st.body_below_left) a = a > 0 ? a - 1 : 0;
 }
 
 // Ages every track by one frame and keeps only those the memorising rule keeps
@@ -400,6 +407,7 @@ class Frame {
   void widen_edges();
   void find_falls(bool widen);
   void judge_bin(int b);
+  void hold_below();
   void find_objects();
   void fold_planes();
   void find_dropoffs();
@@ -425,7 +433,8 @@ class Frame {
   void nearest_body(int b, float& body, float& head, int& k_body) const;
   bool body_cut(int b, float body, float d1_b) const;
   float cut_face(int b, float body) const;
-  bool body_receded(int b, float body);
+  bool body_receded(int b, float body, float clearance, float d1_b);
+  float body_clearance(int b, float body, float d1_b) const;
   void dropoff(int b, int k_body, float& drop, float& drop_bottom, bool& edge_unseen) const;
   bool judged_free(int b, float drop, float d1_b) const;
   void flag_barrier(int b, float drop);
@@ -900,6 +909,20 @@ bool Frame::body_cut(int b, float body, float d1_b) const {
   return cut;
 }
 
+// The height of the nearest body's top (its cells within 0.2 m of its distance) above the lower
+// edge of the view at its range (d1_b: this bin's d1); inf without a body.
+float Frame::body_clearance(int b, float body, float d1_b) const {
+  if (!(body < kInf)) return kInf;
+  const Cell* col = &ws.cells[static_cast<std::size_t>(b * nk)];
+  const std::uint8_t* fl = &ws.flags[static_cast<std::size_t>(b * nk)];
+  const int k0 = static_cast<int>(body * inv_dr);
+  float top = -kInf;
+  for (int k = std::max(0, k0); k < std::min(k_d2, k0 + 2); ++k)
+    if (fl[k] & kOcc) top = std::max(top, col[k].z_body_max);
+  const float z_view = c_height * (1.f - body / std::max(d1_b, 0.1f));
+  return top - z_view;
+}
+
 // A cut body whose face is seen to rise vertically from its lowest point seen (cut_face_min_m): the
 // distance to report (its distance seen, less the margin of the lean allowed, extrapolated down to
 // the lowest body height), or inf (not a vertical face: unknown). Geometry: the lower edge of the
@@ -930,20 +953,33 @@ float Frame::cut_face(int b, float body) const {
   return std::max(0.f, std::min(body, r0) - margin);
 }
 
-// The recession guard of cut faces: true when the bin's nearest body came farther than it was
-// measured in one of the 3 frames before (by max(0.1 m, 3 depth sigmas)) or vanished, within
-// cut_recede_frames. Updates the bin's memory with this frame's nearest body.
-bool Frame::body_receded(int b, float body) {
+// The bin's nearest body against the last frames': it receded when it came farther than it was
+// measured in one of the 3 frames before (by max(0.1 m, 3 depth sigmas)) or vanished. Returns
+// true while a recession is within cut_recede_frames (the guard of cut faces). A body that
+// receded with its top within recede_clearance_m of the lower edge of the view went below it: the
+// bin is held unknown (st.body_below_*). Updates the bin's memory with this frame's nearest body
+// (its top's height above the view's lower edge: clearance).
+bool Frame::body_receded(int b, float body, float clearance, float d1_b) {
   const std::size_t ub = static_cast<std::size_t>(b);
+  const int sigma_src = in.kind == HazardSource::Stereo && in.stereo_fB > 0.f ? 1 : 0;
   const float prev = st.body_seen_m[ub];
   if (prev < kInf && st.body_seen_age[ub] <= 3) {
-    const int sigma_src = in.kind == HazardSource::Stereo && in.stereo_fB > 0.f ? 1 : 0;
     const int kp = std::min(nk - 1, static_cast<int>(prev * inv_dr));
     const float eps = std::max(0.1f, 3.f * thr(sigma_src, kp, kThrSigmaZ));
-    if (!(body <= prev + eps)) st.body_recede_age[ub] = 0;
+    if (!(body <= prev + eps)) {
+      st.body_recede_age[ub] = 0;
+      if (P.recede_clearance_m > 0.f && st.body_seen_clear_m[ub] <= P.recede_clearance_m &&
+          prev <= d1_b + P.memory_margin_m && P.blind_memory_frames > 0) {
+        ws.below_new[ub] = 1;  // held by hold_below
+        st.body_below_m[ub] = prev;
+      }
+    }
   }
+  // Seen again where it was (or nearer): not below the view.
+  if (st.body_below_left[ub] > 0 && body <= st.body_below_m[ub] + 0.1f) st.body_below_left[ub] = 0;
   if (body < kInf || st.body_seen_age[ub] > 3) {
     st.body_seen_m[ub] = body;
+    st.body_seen_clear_m[ub] = clearance;
     st.body_seen_age[ub] = 0;
   }
   return st.body_recede_age[ub] <= P.cut_recede_frames;
@@ -1091,7 +1127,7 @@ void Frame::judge_bin(int b) {
   bool cut = body_cut(b, body, d1_b);
   // A cut body with a vertical face, in a bin whose nearest body did not recede lately, is
   // reported at its face's distance (less the lean margin).
-  const bool receded = body_receded(b, body);
+  const bool receded = body_receded(b, body, body_clearance(b, body, d1_b), d1_b);
   float body_report = body;
   if (cut && P.cut_face_min_m > 0.f && !receded) {
     const float r = cut_face(b, body);
@@ -1125,8 +1161,58 @@ void Frame::judge_bin(int b) {
   out.scan.head[static_cast<std::size_t>(b)] = head;
   out.scan.dropoff[static_cast<std::size_t>(b)] = drop;
   out.scan.unknown[static_cast<std::size_t>(b)] = known && !cut ? 0 : 1;
+
   ws.drop_bottom[static_cast<std::size_t>(b)] = drop_bottom;
   if (P.write_barrier) flag_barrier(b, drop);
+}
+
+// Bins whose nearest body receded below the view (body_receded) are unknown, keeping the distance
+// last seen, while a walker going straight on at walk_frames_per_m carries it out of them: each run
+// of adjacent such bins is an object whose innermost part (the inner edge of its innermost bin, at
+// its distance last seen p) drifts outwards in bearing; it passes a bin's outer edge theta_o after
+// p cos(theta_i) - p sin(theta_i) / tan(theta_o) metres. Every bin from the run outwards to the
+// edge of the scan is held that long (at most blind_memory_frames), as the blind memory holds a
+// vanished track's bins (the object passes through them beside the wearer).
+void Frame::hold_below() {
+  const float half = 0.5f * P.bin_deg;
+  for (int b0 = 0; b0 < nb;) {
+    if (!ws.below_new[static_cast<std::size_t>(b0)]) {
+      ++b0;
+      continue;
+    }
+    int b1 = b0;
+    while (b1 + 1 < nb && ws.below_new[static_cast<std::size_t>(b1 + 1)]) ++b1;
+    const float c0 = out.scan.centre_deg(b0), c1 = out.scan.centre_deg(b1);
+    const bool ahead = c0 - half <= 0.f && c1 + half >= 0.f;
+    const bool right = ahead ? (c0 + c1 >= 0.f) : c0 > 0.f;
+    const int inner = right ? b0 : b1;
+    const float theta_i = ahead ? 0.f : std::fabs(out.scan.centre_deg(inner)) - half;  // deg, >= 0
+    const float p = st.body_below_m[static_cast<std::size_t>(inner)];
+    const int from = right ? b0 : 0, to = right ? nb - 1 : b1;
+    for (int b = from; b <= to; ++b) {
+      const float theta_o = std::fabs(out.scan.centre_deg(b)) + half;
+      float walk = p;  // straight ahead: until it is passed
+      if (theta_o < 89.f && theta_o > theta_i)
+        walk = p * std::cos(theta_i / kRadToDeg) -
+               p * std::sin(theta_i / kRadToDeg) / std::tan(theta_o / kRadToDeg);
+      const float frames = std::ceil(std::max(0.f, walk) * P.walk_frames_per_m);
+      const std::int32_t n = frames >= static_cast<float>(P.blind_memory_frames)
+                                 ? P.blind_memory_frames
+                                 : static_cast<std::int32_t>(frames);
+      const std::size_t ub = static_cast<std::size_t>(b);
+      if (n > st.body_below_left[ub]) {
+        st.body_below_left[ub] = n;
+        st.body_below_m[ub] = std::min(p, ws.below_new[ub] ? st.body_below_m[ub] : p);
+      }
+    }
+    b0 = b1 + 1;
+  }
+  for (int b = 0; b < nb; ++b) {
+    const std::size_t ub = static_cast<std::size_t>(b);
+    if (st.body_below_left[ub] <= 0) continue;
+    out.scan.unknown[ub] = 1;  // somewhere nearer than last seen, below the view
+    out.scan.body[ub] = std::min(out.scan.body[ub], st.body_below_m[ub]);
+  }
 }
 
 // Objects: connected components of standing-body cells and of overhang cells.
@@ -1694,7 +1780,9 @@ void ObstacleDetector::operator()(const Input& in, Workspace& ws, State& st, Res
   // 0 -> 0.02).
   if (P.edge_min_points > 0 && in.kind == HazardSource::Depth) f.widen_edges();
   f.find_falls(P.edge_min_points > 0);
+  ws.buffers->below_new.assign(static_cast<std::size_t>(nb), std::uint8_t{0});
   for (int b = 0; b < nb; ++b) f.judge_bin(b);
+  f.hold_below();
   // 5. Objects, drop-offs, tracking and memory.
   f.find_objects();
   f.fold_planes();
