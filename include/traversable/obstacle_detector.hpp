@@ -143,8 +143,9 @@ class TRAV_EXPORT ObstacleDetector {
     float cut_face_max_margin_m = 0.1f;
     /// 0..300: a cut face is not reported in a bin whose nearest body receded (was measured
     /// nearer by more than max(0.1 m, 3 depth sigmas) in one of the 3 frames before, or vanished)
-    /// in the last this-many frames: what was nearer may have gone below the view (the seat of a
-    /// chair in front of its back, the near part of a carton). 45 = blind_memory_frames' 1.5 s
+    /// or was a cut body that is no vertical face, in the last this-many frames: what was nearer
+    /// may have gone below the view (the seat of a chair in front of its back, the near part of a
+    /// carton). 45 = blind_memory_frames' 1.5 s
     int cut_recede_frames = 45;
     /// m, [0, 1]: a bin's nearest body whose top was at most this far above the lower edge of the
     /// view at its range, and that receded (as for cut_recede_frames), went below the view: the

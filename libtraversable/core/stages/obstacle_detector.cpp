@@ -1129,11 +1129,16 @@ void Frame::judge_bin(int b) {
   // reported at its face's distance (less the lean margin).
   const bool receded = body_receded(b, body, body_clearance(b, body, d1_b), d1_b);
   float body_report = body;
-  if (cut && P.cut_face_min_m > 0.f && !receded) {
-    const float r = cut_face(b, body);
+  if (cut && P.cut_face_min_m > 0.f) {
+    const float r = receded ? kInf : cut_face(b, body);
     if (r < kInf) {
       body_report = r;
       cut = false;
+    } else {
+      // A cut body that is no vertical face (a seat, a table top: its near part below the view)
+      // guards the bin like a recession: when it has sunk below the view, what rises behind it (the
+      // chair's back) is seen as a cut face no farther than it was, while the seat reaches nearer.
+      st.body_recede_age[static_cast<std::size_t>(b)] = 0;
     }
   }
   float drop, drop_bottom;
