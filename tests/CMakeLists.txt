@@ -102,9 +102,7 @@ set(TRAV_TARGET_NOT_MET
   rig_calibration_synthetic_test:RigCalibrationSynthetic.MeetsTheIssueTargets
   pipeline_hazards_test:PipelineHazards.RoomStructure
   pipeline_hazards_test:PipelineHazards.StreetStructure
-  pipeline_hazards_test:PipelineHazards.StairsStructure
   pipeline_hazards_test:PipelineHazards.RoomStereo
-  pipeline_hazards_test:PipelineHazards.StairsDual
   pipeline_hazards_test:PipelineHazards.DangerousErrorEveryScene)
 
 set(TRAV_WALL_CLOCK_TESTS live_run_test live_soak_test run_loop_test)

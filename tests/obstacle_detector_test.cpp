@@ -282,6 +282,46 @@ TEST(ObstacleDetector, StepDownIsADropoffAtItsEdge) {
   EXPECT_GT(r.barrier_px, 0) << "the ground beyond a drop-off edge bars the grower";
 }
 
+// A step down 2.8 m ahead behind a box 0.4 m tall at 1.4-1.6 m (a waste bin in front of a stage's
+// edge): the rays over the box reach the floor from 2.2 m on, so the ground resumes behind the box
+// before the fall, and the edge is in the box's bins too (hazard_stairs: the bins of the waste bin
+// missed the stage's edge behind it). A step down right behind the box (its edge hidden by it) is
+// not reported there: the edge could be anywhere behind the box.
+TEST(ObstacleDetector, DropoffBehindABodyIsFoundWhereTheGroundResumesBeforeIt) {
+  for (const bool beyond : {true, false}) {
+    SCOPED_TRACE(beyond);
+    ObstacleDetector::Params p;
+    p.dropoff_beyond_body = beyond;
+    Scene s;
+    s.boxes.push_back({{-0.2f, 1.4f, 0.f}, {0.2f, 1.6f, 0.4f}});
+    s.drop_y = 2.8f;
+    s.drop_z = -0.3f;
+    Detect run(p);
+    const auto& r = run(render(s));
+    const auto box_bins = bins_within(r.scan, -6.f, 6.f);
+    ASSERT_GE(box_bins.size(), 4u);
+    for (int i : box_bins) {
+      EXPECT_NEAR(r.scan.body[i], 1.4f, 0.1f) << "bin " << i;
+      EXPECT_EQ(r.scan.unknown[i], 0) << "bin " << i;
+      const float edge = 2.8f / std::cos(r.scan.centre_deg(i) * static_cast<float>(M_PI) / 180.f);
+      if (beyond)
+        EXPECT_NEAR(r.scan.dropoff[i], edge, 0.15f) << "bin " << i;
+      else
+        EXPECT_EQ(r.scan.dropoff[i], VirtualScan::kNone) << "bin " << i << " (the control)";
+    }
+  }
+  // The fall right behind the box: no ground of the wearer's level is seen between them.
+  Scene s;
+  s.boxes.push_back({{-0.2f, 1.4f, 0.f}, {0.2f, 1.6f, 0.4f}});
+  s.drop_y = 1.6f;
+  s.drop_z = -0.3f;
+  Detect run;
+  const auto& r = run(render(s));
+  for (int i : bins_within(r.scan, -4.f, 4.f))
+    EXPECT_EQ(r.scan.dropoff[i], VirtualScan::kNone)
+        << "bin " << i << ": an edge hidden by the box";
+}
+
 TEST(ObstacleDetector, KerbDownOf12cmIsFoundAndA6cmStepIsNot) {
   for (float fall : {0.12f, 0.06f}) {
     Scene s;
@@ -576,6 +616,69 @@ TEST(ObstacleDetector, LowBoxGoingBelowTheViewKeepsItsBinsUnknown) {
   }
 }
 
+// A body cut by the lower edge of the view (issue 10 section 4): at 1.5 m and 25 deg pitch the
+// view's lower edge meets the ground at d1 = 1.28 m and passes 1.5 (1 - r / 1.28) m above it at
+// range r. A box 0.7 m tall whose front is 1.0 m ahead is seen from 0.33 m up: its face rises
+// vertically 0.37 m from its lowest point seen, so nothing of it is nearer below the view unless it
+// leans; the bin is reported at the face less the lean margin (0.03 x (0.35 - 0.15) / 0.2 m). A
+// chair facing the wearer, its seat (0.42-0.46 m) 0.45-0.85 m ahead and its back rising behind
+// it, is seen only from the back (the seat is below the view): walked into from 1.6 m, the seat
+// is seen first, cut by the view, as a horizontal surface; once it has sunk the back is a vertical
+// cut face no farther than the seat was, and must not be reported (the seat reaches 0.4 m nearer).
+TEST(ObstacleDetector, CutBodyWithAVerticalFaceIsReportedAndAChairSeatIsNot) {
+  const std::vector<int> ahead_bins = [] {
+    ObstacleDetector::Params p;
+    Detect run(p);
+    return bins_within(run(render(Scene{})).scan, -8.f, 8.f);
+  }();
+  ASSERT_GE(ahead_bins.size(), 6u);
+  for (const float face : {0.2f, 0.f}) {
+    SCOPED_TRACE(face);
+    ObstacleDetector::Params p;
+    p.cut_face_min_m = face;
+    Detect run(p);
+    Scene s;
+    s.boxes.push_back({{-0.3f, 1.0f, 0.f}, {0.3f, 1.3f, 0.7f}});
+    const auto& r = run(render(s));
+    for (int b : ahead_bins) {
+      if (face > 0.f) {
+        EXPECT_EQ(r.scan.unknown[b], 0) << "bin " << b;
+        EXPECT_NEAR(r.scan.body[b], 0.98f, 0.04f) << "bin " << b;  // its face at 1.0-1.02 m
+        EXPECT_LE(r.scan.body[b], 1.02f) << "bin " << b;           // never farther
+      } else {
+        EXPECT_EQ(r.scan.unknown[b], 1) << "bin " << b << ": off, every cut body is unknown";
+      }
+    }
+  }
+  // The chair, walked into in 0.05 m steps (as at 1.5 m/s, 30 fps) from 1.6 m to 0.2 m; the
+  // control without the guard (cut_recede_frames 0) reports the back.
+  for (const int guard : {45, 0}) {
+    SCOPED_TRACE(guard);
+    ObstacleDetector::Params p;
+    p.memory_frames = 0;
+    p.blind_memory_frames = 0;  // the track memory is not what is tested
+    p.cut_recede_frames = guard;
+    Detect run(p);
+    int reported_farther = 0, back_only_frames = 0;
+    for (int i = 0; i <= 28; ++i) {
+      const float y = 1.6f - 0.05f * static_cast<float>(i);  // the seat's front
+      Scene s;
+      s.boxes.push_back({{-0.3f, y, 0.42f}, {0.3f, y + 0.4f, 0.46f}});         // seat
+      s.boxes.push_back({{-0.3f, y + 0.4f, 0.42f}, {0.3f, y + 0.43f, 1.0f}});  // back
+      const auto& r = run(render(s));
+      // The seat's far end lies below the view nearer than 1.28 (1 - 0.46 / 1.5) = 0.887 m.
+      back_only_frames += y + 0.4f < 0.88f;
+      for (int b : ahead_bins)
+        reported_farther += r.scan.unknown[b] == 0 && r.scan.body[b] > y + 0.15f;
+    }
+    ASSERT_GE(back_only_frames, 4) << "the seat must sink below the view in this walk";
+    if (guard > 0)
+      EXPECT_EQ(reported_farther, 0) << "a bin was reported beyond the chair's seat";
+    else
+      EXPECT_GT(reported_farther, 0) << "without the guard the back is reported (the control)";
+  }
+}
+
 // A low box beside the path leaves the view through its side (walking straight on, its bearing
 // grows past the scan's edge): it is beside the wearer, in no bin, so the memory of bodies below
 // the view holds its bins unknown only for the frames the walk takes to carry it out of the scan's
@@ -746,6 +849,14 @@ TEST(ObstacleDetector, EveryParameterHasBothBounds) {
                above(100.f), "in [1, 100]");
   expect_range(b, &P::plane_max_rms_m, "plane_max_rms_m", 1e-4f, 0.f, 0.2f, above(0.2f),
                "in (0, 0.2]");
+  expect_range(b, &P::cut_face_min_m, "cut_face_min_m", 0.f, -1e-3f, 1.f, above(1.f), "in [0, 1]");
+  expect_range(b, &P::cut_face_lean_m, "cut_face_lean_m", 0.f, -1e-3f, 0.2f, above(0.2f),
+               "in [0, 0.2]");
+  expect_range(b, &P::cut_face_max_margin_m, "cut_face_max_margin_m", 0.f, -1e-3f, 1.f, above(1.f),
+               "in [0, 1]");
+  expect_range(b, &P::cut_recede_frames, "cut_recede_frames", 0, -1, 300, 301, "in [0, 300]");
+  expect_range(b, &P::recede_clearance_m, "recede_clearance_m", 0.f, -1e-3f, 1.f, above(1.f),
+               "in [0, 1]");
 }
 
 // --- Planar surfaces (PlaneSegmenter) folded into the objects and the scan (issue 13 section 1).

@@ -17,6 +17,7 @@
 #include <utility>
 #include <vector>
 
+#include "sanitizer_build.hpp"
 #include "traversable/evaluation.hpp"
 #include "traversable/pipeline.hpp"
 #include "traversable/plane_segmenter.hpp"
@@ -52,11 +53,18 @@ ScanScore run_scene(const std::string& scene, const std::string& mode, int frame
   SimSource src(scene, o);
   Pipeline::Params p = outdoor ? Pipeline::Params::outdoor() : Pipeline::Params::indoor();
   p.set_mode(mode);
-  if (const char* off = std::getenv("TRAV_SCAN_OFF")) {  // switch the blind-zone rules off
+  // Switch rules off for the before/after figures of docs/stages/obstacles.md: e edge hysteresis,
+  // m blind-zone memory, c cut faces, b drop-offs behind the first body.
+  if (const char* off = std::getenv("TRAV_SCAN_OFF")) {
     const std::string which(off);
     if (which.find('e') != std::string::npos) p.obstacles.edge_min_points = 0;
     if (which.find('m') != std::string::npos) p.obstacles.blind_memory_frames = 0;
+    if (which.find('c') != std::string::npos) p.obstacles.cut_face_min_m = 0.f;
+    if (which.find('b') != std::string::npos) p.obstacles.dropoff_beyond_body = false;
   }
+  // The per-bin memory of bodies receding below the view (off by default: see the docs).
+  if (const char* v = std::getenv("TRAV_SCAN_RECEDE"))
+    p.obstacles.recede_clearance_m = std::stof(v);
   Pipeline pipeline(src.calibration(), p);
   ScanScore total;
   FrameSet f;
@@ -119,8 +127,14 @@ TEST(PipelineHazards, RoomStereo) {
   const ScanScore s = run_scene("hazard_room", "stereo", 12, false);
   expect_figures(s, true, false, false);  // the sign is not within 3 m in the first 12 frames
 }
+// Dual mode over the same 30 frames as structure mode (release: ~10 s; the fair comparison, the
+// drop-off bins of frames 13-30 are the nearer ones). Skipped under sanitizers, which judge memory,
+// not figures, at ~10x the cost.
 TEST(PipelineHazards, StairsDual) {
-  const ScanScore s = run_scene("hazard_stairs", "dual", 12, false);
+  if (test::kSanitizerBuild)
+    GTEST_SKIP() << "30 rendered stereo frames under " << test::kSanitizerName
+                 << "; the figures are a release build's";
+  const ScanScore s = run_scene("hazard_stairs", "dual", 30, false);
   expect_figures(s, true, false, true);
 }
 // Issue 10's drop-off figure on the stairs (regression, gating): 0.575 before the fixes of
@@ -128,8 +142,9 @@ TEST(PipelineHazards, StairsDual) {
 // through the right edge of the view no longer holds the outer bins unknown for 45 frames
 // (frames 12-30), the floor hatch's near edge below the view is judged and comes nearer from where
 // it was last seen (frames 22-30), and the hatch's corners and sides are in their bins
-// (below-ground points where their rays cross the floor's level, edge hysteresis). 30 frames: the
-// edge goes below the view only after frame 22.
+// (below-ground points where their rays cross the floor's level, edge hysteresis); 0.893 with the
+// fall looked for behind the waste bin as well (dropoff_beyond_body). 30 frames: the edge goes
+// below the view only after frame 22.
 TEST(PipelineHazards, StairsDropoffsStructure) {
   const ScanScore s = run_scene("hazard_stairs", "structure", 30, false);
   SCOPED_TRACE(s.to_json());
