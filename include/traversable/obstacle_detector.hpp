@@ -126,11 +126,47 @@ class TRAV_EXPORT ObstacleDetector {
     /// the view at its range (or in the image's two lowest sample rows) may reach nearer out of
     /// view: the bin keeps the distance seen and is unknown
     float cut_margin_m = 0.1f;
+    /// m, [0, 1]: a cut body (cut_margin_m) is reported after all, at its distance seen less the
+    /// lean margin below, when its face is seen to rise vertically at least this far from its
+    /// lowest point seen: every 0.05 m height slice up to here holds points (the third nearest of
+    /// the bin's points in the slice) no farther than the lowest slice's + the lean allowance. A
+    /// vertical face (a bin, a cabinet, a pole) whose lowest part is out of view comes no nearer
+    /// below it; a horizontal surface (a chair seat, a table top, a carton's top) spans one slice
+    /// and stays unknown. 0: off (every cut body unknown)
+    float cut_face_min_m = 0.2f;
+    /// m, [0, 0.2]: the lean allowance of a cut face (widened to 2 depth sigmas of its range): the
+    /// lowest slice may lie this much nearer than the slices above it over cut_face_min_m. The
+    /// face is extrapolated at that lean down to body_min_height_m: the report comes nearer by
+    /// lean x (lowest height seen - body_min_height_m) / cut_face_min_m
+    float cut_face_lean_m = 0.03f;
+    /// m, [0, 1]: ...a cut face whose extrapolated margin exceeds this stays unknown
+    float cut_face_max_margin_m = 0.1f;
+    /// 0..300: a cut face is not reported in a bin whose nearest body receded (was measured
+    /// nearer by more than max(0.1 m, 3 depth sigmas) in one of the 3 frames before, or vanished)
+    /// or was a cut body that is no vertical face, in the last this-many frames: what was nearer
+    /// may have gone below the view (the seat of a chair in front of its back, the near part of a
+    /// carton). 45 = blind_memory_frames' 1.5 s
+    int cut_recede_frames = 45;
+    /// m, [0, 1]: a bin's nearest body whose top was at most this far above the lower edge of the
+    /// view at its range, and that receded (as for cut_recede_frames), went below the view: the
+    /// bin is unknown (keeping the distance last seen) for as long as the body memory of
+    /// blind_memory_frames would hold it, per bin: a walker at walk_frames_per_m takes
+    /// d sin(E - |bearing|) / sin(E) m to carry it out of the scan. The per-bin form of the blind
+    /// memory, for an object whose track does not vanish (its outer bins sink below the view
+    /// while its inner ones are measured) or does not survive to vanish. 0: off (the default:
+    /// with 0.15 hazard_room's dangerous error falls 0.038 -> 0.012, but the hanging sign's head
+    /// bins behind the sunken carton go unknown with it, head detected 0.98 -> 0.81;
+    /// docs/stages/obstacles.md)
+    float recede_clearance_m = 0.f;
     /// [0, min_points]: a cell with at least this many body points beside an occupied cell of the
     /// next bin (range within one cell) is occupied too: an object's edge that only clips a bin
     /// (0: off). Sensor depth only (Input::kind Depth): with stereo noise such points beside an
     /// object are as often mismatches
     int edge_min_points = 3;
+    /// Look for a drop-off behind the bin's first standing body too (up to the next), where ground
+    /// of the wearer's level is seen again behind it before the fall (a waste bin in front of a
+    /// stage's edge); the edge itself is never reported hidden behind the body
+    bool dropoff_beyond_body = true;
     /// m, (0, 1): the ground falls away by more than this at a drop-off
     /// (DESIGN.md: 0.10)
     float dropoff_depth_m = 0.10f;
@@ -291,12 +327,24 @@ class TRAV_EXPORT ObstacleDetector {
     /// shifted with the yaw (yaw_residual_deg: the turn not yet a whole bin)
     std::vector<float> edge_seen_m;
     std::vector<std::int32_t> edge_age;
+    /// per scan bin, shifted with the yaw like the edges: the nearest body measured (m, inf none),
+    /// its top's height above the lower edge of the view there (m) and frames since, frames since
+    /// that body receded (cut_recede_frames); a body that receded below the view
+    /// (recede_clearance_m): its distance last seen and the frames its bin stays unknown
+    std::vector<float> body_seen_m, body_seen_clear_m, body_below_m;
+    std::vector<std::int32_t> body_seen_age, body_recede_age, body_below_left;
     float yaw_residual_deg = 0.f;
     void reset() {
       tracks.clear();
       next_id = 1;
       edge_seen_m.clear();
       edge_age.clear();
+      body_seen_m.clear();
+      body_seen_clear_m.clear();
+      body_below_m.clear();
+      body_seen_age.clear();
+      body_recede_age.clear();
+      body_below_left.clear();
       yaw_residual_deg = 0.f;
     }
   };
