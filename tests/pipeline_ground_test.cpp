@@ -269,6 +269,9 @@ TEST(PipelineGround, DISABLED_FalsePositiveBreakdown) {
     std::map<std::pair<int, int>, long> where;  // FP per 0.5 m cell of the scene (x, y)
     long tp = 0, fp = 0;
     std::vector<double> tp_height;  // true heights of a subsample of the true positives (check)
+    // Mean height above the estimated plane of the true ground's stereo pixels, by their depth:
+    // the bias of the stereo heights (off-plane stereo, Params::stereo_offplane_bias_px).
+    double ground_h[5] = {}, ground_n[5] = {};
     ScoreSummary sum;
     for (std::size_t i = 0; i < f.frames.size(); ++i) {
       const FrameSet& fr = f.frames[i];
@@ -303,6 +306,16 @@ TEST(PipelineGround, DISABLED_FalsePositiveBreakdown) {
                     Eigen::Vector3d((u - K.cx) / K.fx * zz, (v - K.cy) / K.fy * zz, zz) +
                 f.poses[i].position;
             tp_height.push_back(x.z());
+          }
+          if (g && r.depth_source != nullptr && r.depth_source->at<std::uint8_t>(v, u) == 2) {
+            const cv::Vec3f q = r.cloud->at<cv::Vec3f>(v, u);
+            const double zs = r.depth->at<float>(v, u);
+            if (std::isfinite(q[0]) && zs > 0.0) {
+              int b = 0;
+              while (zs > kRange[b]) ++b;
+              ground_h[b] += r.plane.height_of(Eigen::Vector3f(q[0], q[1], q[2]));
+              ground_n[b] += 1.0;
+            }
           }
           if (!t || g) continue;
           ++fp;
@@ -353,6 +366,11 @@ TEST(PipelineGround, DISABLED_FalsePositiveBreakdown) {
     std::printf("%s %s seed %llu: DR %.3f precision %.4f far recall %.3f (TP %ld FP %ld)\n",
                 scene.c_str(), mode.c_str(), static_cast<unsigned long long>(seed),
                 sum.detection_rate(), sum.precision(), sum.recall_without_depth(), tp, fp);
+    std::printf("  true ground's stereo heights above the plane, mean by stereo depth:");
+    for (int b = 0; b < 5; ++b)
+      std::printf(" %s m %.3f (%.0f px)", kRangeName[b],
+                  ground_n[b] > 0 ? ground_h[b] / ground_n[b] : 0.0, ground_n[b]);
+    std::printf("\n");
     std::sort(tp_height.begin(), tp_height.end());
     if (!tp_height.empty())
       std::printf("  true height of true positives: 1%% %.3f, median %.3f, 99%% %.3f m\n",

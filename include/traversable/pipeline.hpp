@@ -105,10 +105,27 @@ class TRAV_EXPORT Pipeline {
     /// to find and grow the ground only while z * max(sigma, that) * camera_height / (f B) <= half
     /// the grower's ground tolerance, and with at least one stereo pixel per window row.
     /// stereo_noise_gain 0 turns the per-pixel test off (the depth limit above stays).
-    int stereo_noise_window_px = 9;         ///< px, odd, [3, 31]
-    float stereo_noise_gain = 1.5f;         ///< [0, 10]; 0 = off
-    StereoKind matcher = StereoKind::Elas;  ///< ours (after Geiger 2010) or OpenCV's SGBM
-    StereoParams stereo;                    ///< matcher parameters
+    int stereo_noise_window_px = 9;  ///< px, odd, [3, 31]
+    float stereo_noise_gain = 1.5f;  ///< [0, 10]; 0 = off
+    /// Off-plane stereo (docs/stages/depth_enhancer.md, "Off-plane stereo bars colour-only
+    /// growth"): stereo depth too noisy for a per-pixel height still tells, averaged, a verge 0.12
+    /// m up or a road 0.12 m down from the ground. The colour image is cut into square cells of
+    /// stereo_offplane_cell_px; over each cell and its 8 neighbours the mean height above the plane
+    /// of the stereo and filled pixels is taken, and where it is farther from the plane than
+    /// stereo_offplane_height_m and than stereo_offplane_sigmas standard errors (the heights'
+    /// spread over the window, counting one independent sample per stereo_offplane_support_px
+    /// square: the matcher's error is correlated over its support), the cell's pixels without
+    /// measured depth bar the grower (colour never grows there). The window needs stereo or filled
+    /// depth on a quarter of its pixels, and its mean depth within stereo_offplane_depth_factor x
+    /// the trusted stereo depth above (farther, whole windows of stereo are off by 0.5 px).
+    /// stereo_offplane_cell_px 0 turns it off. It only ever removes ground.
+    int stereo_offplane_cell_px = 8;            ///< px, 0 (off) or [4, 32]
+    float stereo_offplane_height_m = 0.06f;     ///< m, (0, 1]
+    float stereo_offplane_sigmas = 3.f;         ///< [0, 10]
+    int stereo_offplane_support_px = 5;         ///< px, [1, 31]
+    float stereo_offplane_depth_factor = 1.5f;  ///< (0, 10], x the trusted stereo depth
+    StereoKind matcher = StereoKind::Elas;      ///< ours (after Geiger 2010) or OpenCV's SGBM
+    StereoParams stereo;                        ///< matcher parameters
     /// The ground stage (params.yaml section `ground`). The choice of default:
     /// docs/stages/vdisparity_ground.md ("In the pipeline").
     GroundMethod ground_method = GroundMethod::Ransac;
@@ -168,6 +185,9 @@ class TRAV_EXPORT Pipeline {
     int expanded_px = 0;
     int expanded_no_depth_px = 0;
     int wall_barrier_px = 0;  ///< no-depth pixels barred as walls beyond the depth range
+    /// Pixels without measured depth barred because their neighbourhood's stereo and filled depth
+    /// is off the plane on average (Params::stereo_offplane_*; stereo and dual mode).
+    int offplane_barrier_px = 0;
     /// The VerticalPlaneBarrier's walls and mask of this frame (owned by the pipeline); nullptr
     /// unless the frame got as far as growing.
     const VerticalPlaneBarrier::Result* walls = nullptr;
@@ -230,6 +250,8 @@ class TRAV_EXPORT Pipeline {
   bool estimate_attitude(const FrameSet& frame);
   bool enhance_depth(const FrameSet& frame);
   void estimate_stereo_noise();
+  /// Params::stereo_offplane_*: the pixels of offplane_ (255) that bar the grower; their count.
+  int offplane_barrier();
   bool build_clouds();
   bool find_ground();
   // The ground stages: Ok, or the status that fails the frame and `why`.
@@ -256,6 +278,11 @@ class TRAV_EXPORT Pipeline {
   /// and its validity, their box sums, the residuals' squares and their box sums, a padded row.
   cv::Mat noise_disp_, noise_valid_, noise_sum_, noise_count_, noise_sq_, noise_sq_sum_;
   std::vector<float> noise_cols_;
+  /// Off-plane stereo: per cell the count, sum and sum of squares of the heights; the barrier.
+  std::vector<float> cell_n_, cell_s_, cell_s2_, cell_z_;
+  std::vector<std::uint8_t> offplane_cells_;  ///< 1 = the cell's window is off the plane
+  cv::Mat offplane_;
+  bool use_offplane_ = false;  ///< stereo or dual mode with stereo_offplane_cell_px > 0
   float stereo_trusted_depth_m_ = std::numeric_limits<float>::infinity();
   WorldFrameTransformer::Result measured_world_;
   DirectionSonifier sonifier_;

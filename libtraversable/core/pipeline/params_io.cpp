@@ -241,6 +241,11 @@ Section pipeline_section(Pipeline::Params& p) {
            {"stereo_disparity_sigma_px", T::Float, &p.stereo_disparity_sigma_px},
            {"stereo_noise_window_px", T::Int, &p.stereo_noise_window_px},
            {"stereo_noise_gain", T::Float, &p.stereo_noise_gain},
+           {"stereo_offplane_cell_px", T::Int, &p.stereo_offplane_cell_px},
+           {"stereo_offplane_height_m", T::Float, &p.stereo_offplane_height_m},
+           {"stereo_offplane_sigmas", T::Float, &p.stereo_offplane_sigmas},
+           {"stereo_offplane_support_px", T::Int, &p.stereo_offplane_support_px},
+           {"stereo_offplane_depth_factor", T::Float, &p.stereo_offplane_depth_factor},
            enum_field("matcher", &p.matcher, "elas or sgbm")}};
 }
 

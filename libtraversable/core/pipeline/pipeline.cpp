@@ -158,6 +158,18 @@ std::vector<std::string> Pipeline::Params::validate() const {
         "stereo_noise_window_px", stereo_noise_window_px, "odd, in [3, 31]");
   check(pr, stereo_noise_gain >= 0.f && stereo_noise_gain <= 10.f, "stereo_noise_gain",
         stereo_noise_gain, "in [0, 10] (0 = off)");
+  check(pr,
+        stereo_offplane_cell_px == 0 ||
+            (stereo_offplane_cell_px >= 4 && stereo_offplane_cell_px <= 32),
+        "stereo_offplane_cell_px", stereo_offplane_cell_px, "0 (off) or in [4, 32]");
+  check(pr, stereo_offplane_height_m > 0.f && stereo_offplane_height_m <= 1.f,
+        "stereo_offplane_height_m", stereo_offplane_height_m, "in (0, 1]");
+  check(pr, stereo_offplane_sigmas >= 0.f && stereo_offplane_sigmas <= 10.f,
+        "stereo_offplane_sigmas", stereo_offplane_sigmas, "in [0, 10]");
+  check(pr, stereo_offplane_depth_factor > 0.f && stereo_offplane_depth_factor <= 10.f,
+        "stereo_offplane_depth_factor", stereo_offplane_depth_factor, "in (0, 10]");
+  check(pr, stereo_offplane_support_px >= 1 && stereo_offplane_support_px <= 31,
+        "stereo_offplane_support_px", stereo_offplane_support_px, "in [1, 31]");
   // Checked in every mode: a value out of range is a mistake even where this mode ignores it.
   append_section(pr, enhancer.validate(), "DepthEnhancer::Params::", "enhance");
   append_section(pr, stereo.validate(matcher), "StereoParams::", "stereo");
@@ -229,6 +241,7 @@ Pipeline::Pipeline(const Calibration& calib, Params params, LogSink* log)
             : std::array<double, 2>{std::min(calib_.depth.range_m[0], calib_.stereo.range_m[0]),
                                     std::max(calib_.depth.range_m[1], calib_.stereo.range_m[1])};
     stereo_fB_ = static_cast<float>(calib_.stereo.rectified.fx * calib_.stereo.baseline);
+    use_offplane_ = params_.stereo_offplane_cell_px > 0;
   }
   result_.obstacles.reserve(2 * ObstacleDetector::kMaxObstacles);
   result_.doors.reserve(DoorDetector::kMaxDoors);
@@ -380,7 +393,7 @@ void Pipeline::begin_frame(const FrameSet& frame) {
   r.reason.clear();
   r.encodable = EncodableLimits{};  // unknown until the attitude is
   r.has_plane = false;
-  r.valid_depth_px = r.prelim_px = r.wall_barrier_px = 0;
+  r.valid_depth_px = r.prelim_px = r.wall_barrier_px = r.offplane_barrier_px = 0;
   r.walls = nullptr;
   r.depth = &frame.depth;
   r.depth_source = nullptr;
@@ -706,6 +719,96 @@ Plane Pipeline::vdisparity_world_plane() const {
   return p;
 }
 
+// 5a. Off-plane stereo (Params::stereo_offplane_*): the pixels without measured depth whose
+// neighbourhood's stereo and filled depth lies, on average, clearly off the ground plane bar
+// colour-only growth. On verge_street the noise test (estimate_stereo_noise) takes away the stereo
+// heights of the grass verge (0.12 m up) and of the road beyond the kerb (0.12 m down), whose
+// disparity error is 0.5-1.1 px but unbiased; colour then grew into both (76 % of stereo mode's
+// false ground). Their mean height over a 24 x 24 px window is still clear of the plane.
+// Cells of stereo_offplane_cell_px: counts and sums per cell in one pass, the 3 x 3-cell window per
+// cell, then the mask. A hand-written cell grid, not cv::boxFilter (it builds a filter engine per
+// call) nor a per-pixel box (the decision is per cell; the cost is one pass over the image).
+int Pipeline::offplane_barrier() {
+  const int c = params_.stereo_offplane_cell_px;
+  const cv::Mat& cloud = world_.cloud;
+  const int W = cloud.cols, H = cloud.rows;
+  const int cw = (W + c - 1) / c, ch = (H + c - 1) / c;
+  const std::size_t cells = static_cast<std::size_t>(cw) * static_cast<std::size_t>(ch);
+  cell_n_.assign(cells, 0.f);
+  cell_s_.assign(cells, 0.f);
+  cell_s2_.assign(cells, 0.f);
+  cell_z_.assign(cells, 0.f);
+  const Plane& plane = result_.plane;
+  // A height beyond +-0.5 m (a car body, a table top) counts as 0.5 m: the window is off the plane
+  // either way, and a few such pixels should not decide a window that is otherwise ground.
+  constexpr float kClamp = 0.5f;
+  for (int v = 0; v < H; ++v) {
+    const cv::Vec3f* p = cloud.ptr<cv::Vec3f>(v);
+    const float* depth = depth_->ptr<float>(v);
+    float* sz = cell_z_.data() + static_cast<std::size_t>(v / c) * cw;
+    float* n = cell_n_.data() + static_cast<std::size_t>(v / c) * cw;
+    float* s = cell_s_.data() + static_cast<std::size_t>(v / c) * cw;
+    float* s2 = cell_s2_.data() + static_cast<std::size_t>(v / c) * cw;
+    for (int u = 0; u < W; ++u) {
+      const float h =
+          plane.n.x() * p[u][0] + plane.n.y() * p[u][1] + plane.n.z() * p[u][2] + plane.d;
+      if (!std::isfinite(h)) continue;  // no point
+      const float hc = std::clamp(h, -kClamp, kClamp);
+      const int k = u / c;
+      n[k] += 1.f;
+      s[k] += hc;
+      s2[k] += hc * hc;
+      sz[k] += depth[u];
+    }
+  }
+  // The decision per cell, written into cell_n_ (1 = bar) once all three sums are read: the
+  // window sums of a cell read its neighbours' raw sums, so the decisions go to a second pass.
+  const float min_n = 0.25f * 9.f * static_cast<float>(c * c);
+  const float support =
+      static_cast<float>(params_.stereo_offplane_support_px * params_.stereo_offplane_support_px);
+  const float thr = params_.stereo_offplane_height_m, k_sig = params_.stereo_offplane_sigmas;
+  const float zcap = params_.stereo_offplane_depth_factor * stereo_trusted_depth_m_;
+  offplane_cells_.assign(cells, 0);
+  int barred_cells = 0;
+  for (int y = 0; y < ch; ++y)
+    for (int x = 0; x < cw; ++x) {
+      float n = 0.f, s = 0.f, s2 = 0.f, sz = 0.f;
+      for (int yy = std::max(0, y - 1); yy <= std::min(ch - 1, y + 1); ++yy)
+        for (int xx = std::max(0, x - 1); xx <= std::min(cw - 1, x + 1); ++xx) {
+          const std::size_t i = static_cast<std::size_t>(yy) * cw + xx;
+          n += cell_n_[i];
+          s += cell_s_[i];
+          s2 += cell_s2_[i];
+          sz += cell_z_[i];
+        }
+      if (n < min_n) continue;
+      const float mean = s / n;
+      const float var = std::max(0.f, s2 / n - mean * mean);
+      const float se = std::sqrt(var * support / n);
+      // Farther, the matcher's error is no longer zero on average over a window (verge_street,
+      // 8-10 m: whole windows of pavement 0.3-0.45 m "up", 0.5-0.6 px of disparity).
+      if (sz > zcap * n) continue;
+      if (std::abs(mean) > thr && std::abs(mean) > k_sig * se) {
+        offplane_cells_[static_cast<std::size_t>(y) * cw + x] = 1;
+        ++barred_cells;
+      }
+    }
+  offplane_.create(cloud.size(), CV_8UC1);
+  if (barred_cells == 0) return 0;
+  int count = 0;
+  for (int v = 0; v < H; ++v) {
+    const float* z = measured_depth_.ptr<float>(v);
+    const std::uint8_t* cell = offplane_cells_.data() + static_cast<std::size_t>(v / c) * cw;
+    std::uint8_t* o = offplane_.ptr<std::uint8_t>(v);
+    for (int u = 0; u < W; ++u) {
+      const bool bar = cell[u / c] != 0 && !(z[u] > 0.f);
+      o[u] = bar ? 255 : 0;
+      count += bar ? 1 : 0;
+    }
+  }
+  return count;
+}
+
 // 5-6. Obstacles and doors on all the depth, walls beyond the depth range, then expansion by
 // seeded region growing on the plane and preliminary mask of find_ground().
 void Pipeline::grow_ground(const FrameSet& frame) {
@@ -759,6 +862,18 @@ void Pipeline::grow_ground(const FrameSet& frame) {
     barrier = &obstacles_res_.barrier;
   } else if (walls_res_.barrier_px > 0) {
     barrier = &walls_res_.barrier;
+  }
+  // Off-plane stereo joins the barrier (it only ever takes ground away).
+  const int offplane_px = use_offplane_ ? offplane_barrier() : 0;
+  r.offplane_barrier_px = offplane_px;
+  if (offplane_px > 0) {
+    if (barrier == nullptr) {
+      barrier = &offplane_;
+    } else {
+      if (barrier != &barrier_) barrier->copyTo(barrier_);
+      cv::bitwise_or(barrier_, offplane_, barrier_);
+      barrier = &barrier_;
+    }
   }
   grow_in.barrier = barrier;
   grower_(grow_in, grow_ws_, grown_);
