@@ -266,7 +266,8 @@ TEST(PipelineGround, DISABLED_FalsePositiveBreakdown) {
                       params_for({scene.c_str(), outdoor, mode.c_str()}, GroundMethod::Ransac));
     const CameraIntrinsics& K = f.calib.color;
     long count[5][8][5] = {};
-    std::map<std::pair<int, int>, long> where;  // FP per 0.5 m cell of the scene (x, y)
+    std::map<std::pair<int, int>, long> where;       // FP per 0.5 m cell of the scene (x, y)
+    std::map<std::pair<int, int>, long> far_missed;  // missed ground without sensor depth, per cell
     long tp = 0, fp = 0;
     std::vector<double> tp_height;  // true heights of a subsample of the true positives (check)
     // Mean height above the estimated plane of the true ground's stereo pixels, by their depth:
@@ -298,7 +299,20 @@ TEST(PipelineGround, DISABLED_FalsePositiveBreakdown) {
             ++tp;
             tint({0, 255, 0}, 0.35f);
           }
-          if (!t && g) tint({255, 0, 0}, 0.35f);
+          if (!t && g) {
+            const bool barred =
+                r.offplane_barrier != nullptr && r.offplane_barrier->at<std::uint8_t>(v, u) != 0;
+            tint(barred ? cv::Vec3b{128, 0, 64} : cv::Vec3b{255, 0, 0}, barred ? 0.6f : 0.35f);
+          }
+          if (!t && g && !(fr.depth.at<float>(v, u) > 0.f) && fr.gt_depth.at<float>(v, u) > 0.f) {
+            const double zz = fr.gt_depth.at<float>(v, u);
+            const Eigen::Vector3d x =
+                f.poses[i].R_world_camera *
+                    Eigen::Vector3d((u - K.cx) / K.fx * zz, (v - K.cy) / K.fy * zz, zz) +
+                f.poses[i].position;
+            ++far_missed[{static_cast<int>(std::floor(x.x() / 0.5)),
+                          static_cast<int>(std::floor(x.y() / 0.5))}];
+          }
           if (t && g && fr.gt_depth.at<float>(v, u) > 0.f && (u % 16) == 0 && (v % 16) == 0) {
             const double zz = fr.gt_depth.at<float>(v, u);
             const Eigen::Vector3d x =
@@ -392,6 +406,14 @@ TEST(PipelineGround, DISABLED_FalsePositiveBreakdown) {
     std::sort(cells.rbegin(), cells.rend());
     std::printf("  FP by scene cell (x, y in 0.5 m):");
     for (std::size_t k = 0; k < std::min<std::size_t>(cells.size(), 14); ++k)
+      std::printf(" [%.1f,%.1f) %ld", 0.5 * cells[k].second.first, 0.5 * cells[k].second.second,
+                  cells[k].first);
+    std::printf("\n");
+    cells.clear();
+    for (const auto& [cell, k] : far_missed) cells.push_back({k, cell});
+    std::sort(cells.rbegin(), cells.rend());
+    std::printf("  missed ground without sensor depth by scene cell:");
+    for (std::size_t k = 0; k < std::min<std::size_t>(cells.size(), 200); ++k)
       std::printf(" [%.1f,%.1f) %ld", 0.5 * cells[k].second.first, 0.5 * cells[k].second.second,
                   cells[k].first);
     std::printf("\n");

@@ -54,6 +54,40 @@ TEST(PipelineParams, RoundTripKeepsEveryField) {
   EXPECT_FLOAT_EQ(q.transform.max_depth_m, p.transform.max_depth_m);
 }
 
+// Off-plane stereo's fields (pipeline section) round-trip, and each range problem names its key.
+TEST(PipelineParams, OffPlaneStereoFieldsRoundTripAndNameTheirProblems) {
+  Pipeline::Params p = Pipeline::Params::outdoor();
+  p.stereo_offplane_cell_px = 12;
+  p.stereo_offplane_height_m = 0.07f;
+  p.stereo_offplane_sigmas = 2.5f;
+  p.stereo_offplane_support_px = 7;
+  p.stereo_offplane_depth_factor = 1.5f;
+  const std::string path = write_temp("offplane_roundtrip.yaml", "");
+  save_pipeline_params(p, path);
+  const Pipeline::Params q = load_pipeline_params(path);
+  EXPECT_EQ(q.stereo_offplane_cell_px, 12);
+  EXPECT_FLOAT_EQ(q.stereo_offplane_height_m, 0.07f);
+  EXPECT_FLOAT_EQ(q.stereo_offplane_sigmas, 2.5f);
+  EXPECT_EQ(q.stereo_offplane_support_px, 7);
+  EXPECT_FLOAT_EQ(q.stereo_offplane_depth_factor, 1.5f);
+  const std::string bad = write_temp("offplane_bad.yaml",
+                                     "%YAML:1.0\npipeline:\n  stereo_offplane_cell_px: 2\n"
+                                     "  stereo_offplane_height_m: 0\n"
+                                     "  stereo_offplane_sigmas: -1\n"
+                                     "  stereo_offplane_support_px: 40\n"
+                                     "  stereo_offplane_depth_factor: 0\n");
+  const std::string msg = load_error(bad);
+  for (const char* want : {
+           "pipeline.stereo_offplane_cell_px = 2: must be 0 (off) or in [4, 32]",
+           "pipeline.stereo_offplane_height_m = 0: must be in (0, 1]",
+           "pipeline.stereo_offplane_sigmas = -1: must be in [0, 10]",
+           "pipeline.stereo_offplane_support_px = 40: must be in [1, 31]",
+           "pipeline.stereo_offplane_depth_factor = 0: must be in (0, 10]",
+       }) {
+    EXPECT_THAT(msg, HasSubstr(want));
+  }
+}
+
 // The `ground` section (issue 11): the method and VDisparityGround's fields round-trip, and each
 // problem is named with its key.
 TEST(PipelineParams, GroundSectionRoundTripsAndNamesItsProblems) {

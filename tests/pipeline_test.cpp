@@ -8,6 +8,7 @@
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
 
+#include "sanitizer_build.hpp"
 #include "traversable/errors.hpp"
 #include "traversable/evaluation.hpp"
 #include "traversable/pipeline.hpp"
@@ -230,6 +231,7 @@ ScoreSummary run_stereo_outdoor(const std::string& scene, int frames, float sigm
   if (sigma_px != Pipeline::Params::kAutoSigma) {
     p.obstacles.write_barrier = false;
     p.stereo_noise_gain = 0.f;
+    p.stereo_offplane_cell_px = 0;
   }
   return score_source(src, p);
 }
@@ -286,6 +288,7 @@ TEST(PipelineModes, StereoHeightsOfARaisedVergeNeedTheirOwnNoise) {
     Pipeline::Params p = Pipeline::Params::outdoor();
     p.set_mode("stereo", true);
     p.stereo_noise_gain = gain;
+    p.stereo_offplane_cell_px = 0;  // the noise test alone (the off-plane test: next test)
     Pipeline pipeline(src.calibration(), p);
     const CameraIntrinsics& K = src.calibration().color;
     Run out;
@@ -322,6 +325,70 @@ TEST(PipelineModes, StereoHeightsOfARaisedVergeNeedTheirOwnNoise) {
   EXPECT_GE(with_test.s.precision(), 0.95);
   EXPECT_LT(without.s.precision(), 0.90);
   EXPECT_GE(with_test.s.recall_without_depth(), 0.9);
+}
+
+// Off-plane stereo (Params::stereo_offplane_*): after the noise test, 76 % of verge_street's false
+// ground in stereo mode was grown by colour alone over pixels whose stereo the test took away --
+// the verge's edge and the road 0.12 m down beside the parked cars, frames 9, 11 and 14 losing the
+// Detection Rate to it. Their stereo, averaged over 24 x 24 px, is still clearly off the plane and
+// now bars colour there. It only ever takes ground away: every traversable pixel with the test is
+// traversable without it (same seeds, same colour model, more barrier). Measured (15 frames, seed
+// 7): precision 0.983 / DR 1.00 / far recall 0.976, without 0.944 / 0.87 / 0.978; dual mode does
+// not use it.
+TEST(PipelineModes, OffPlaneStereoKeepsColourOffTheVergeAndTheRoad) {
+  if (test::kSanitizerBuild) GTEST_SKIP() << "figures need the whole sequence (release)";
+  SimOptions o;
+  o.frames = 15;
+  o.seed = 7;
+  o.render_stereo = true;
+  o.passive_stereo = true;
+  SimSource src("verge_street", o);
+  std::vector<FrameSet> frames;
+  FrameSet f;
+  while (src.grab(f) == FrameSetSource::Grab::Ok) {
+    FrameSet copy = f;
+    for (cv::Mat* m :
+         {&copy.color, &copy.depth, &copy.ir_left, &copy.ir_right, &copy.gt_mask, &copy.gt_depth})
+      *m = m->clone();
+    frames.push_back(std::move(copy));
+  }
+  ASSERT_EQ(frames.size(), 15u);
+  auto params = [](const char* mode, int cell) {
+    Pipeline::Params p = Pipeline::Params::outdoor();
+    p.set_mode(mode, true);
+    p.stereo_offplane_cell_px = cell;
+    return p;
+  };
+  Pipeline with(src.calibration(), params("stereo", 8)),
+      without(src.calibration(), params("stereo", 0)), dual(src.calibration(), params("dual", 8));
+  ScoreSummary s_with, s_without;
+  long barred = 0, added = 0;
+  for (const FrameSet& fr : frames) {
+    const Pipeline::FrameResult& a = with.process(fr);
+    ASSERT_EQ(a.status, Status::Ok) << a.reason;
+    s_with.add(score_frame(a.traversable, a.expanded, fr.gt_mask, fr.depth, a.status));
+    barred += a.offplane_barrier_px;
+    ASSERT_EQ(a.offplane_barrier != nullptr, a.offplane_barrier_px > 0);
+    const cv::Mat trav_with = a.traversable.clone();
+    const Pipeline::FrameResult& b = without.process(fr);
+    ASSERT_EQ(b.status, Status::Ok) << b.reason;
+    EXPECT_EQ(b.offplane_barrier_px, 0);
+    s_without.add(score_frame(b.traversable, b.expanded, fr.gt_mask, fr.depth, b.status));
+    cv::Mat more;
+    cv::bitwise_and(trav_with, ~b.traversable, more);
+    added += cv::countNonZero(more);
+    const Pipeline::FrameResult& d = dual.process(fr);
+    EXPECT_EQ(d.offplane_barrier_px, 0) << "dual mode does not use the test";
+  }
+  std::cout << "verge_street stereo, off-plane stereo test: " << s_with.to_json()
+            << "\nwithout: " << s_without.to_json() << "\n";
+  EXPECT_EQ(added, 0) << "the test made pixels traversable";
+  EXPECT_GT(barred, 15 * 5000);  // the verge's edge and the road beyond the kerb in every frame
+  EXPECT_GE(s_with.precision(), 0.975);
+  EXPECT_GE(s_with.detection_rate(), 0.999);
+  EXPECT_GE(s_with.recall_without_depth(), s_without.recall_without_depth() - 0.01);
+  EXPECT_LT(s_without.precision(), 0.95);
+  EXPECT_LT(s_without.detection_rate(), 0.9);
 }
 
 TEST(PipelineDeterminism, SameInputSameOutput) {

@@ -117,15 +117,15 @@ class TRAV_EXPORT Pipeline {
     /// square: the matcher's error is correlated over its support), the cell's pixels without
     /// measured depth bar the grower (colour never grows there). The window needs stereo or filled
     /// depth on a quarter of its pixels, and its mean depth within stereo_offplane_depth_factor x
-    /// the trusted stereo depth above (farther, whole windows of stereo are off by 0.5 px).
-    /// stereo_offplane_cell_px 0 turns it off. It only ever removes ground.
-    int stereo_offplane_cell_px = 8;            ///< px, 0 (off) or [4, 32]
-    float stereo_offplane_height_m = 0.06f;     ///< m, (0, 1]
-    float stereo_offplane_sigmas = 3.f;         ///< [0, 10]
-    int stereo_offplane_support_px = 5;         ///< px, [1, 31]
-    float stereo_offplane_depth_factor = 1.5f;  ///< (0, 10], x the trusted stereo depth
-    StereoKind matcher = StereoKind::Elas;      ///< ours (after Geiger 2010) or OpenCV's SGBM
-    StereoParams stereo;                        ///< matcher parameters
+    /// the trusted stereo depth above (farther, whole windows of passive stereo are off by 0.3-0.6
+    /// px). Stereo mode only; stereo_offplane_cell_px 0 turns it off. It only ever removes ground.
+    int stereo_offplane_cell_px = 8;             ///< px, 0 (off) or [4, 32]
+    float stereo_offplane_height_m = 0.06f;      ///< m, (0, 1]
+    float stereo_offplane_sigmas = 3.f;          ///< [0, 10]
+    int stereo_offplane_support_px = 5;          ///< px, [1, 31]
+    float stereo_offplane_depth_factor = 1.25f;  ///< (0, 10], x the trusted stereo depth
+    StereoKind matcher = StereoKind::Elas;       ///< ours (after Geiger 2010) or OpenCV's SGBM
+    StereoParams stereo;                         ///< matcher parameters
     /// The ground stage (params.yaml section `ground`). The choice of default:
     /// docs/stages/vdisparity_ground.md ("In the pipeline").
     GroundMethod ground_method = GroundMethod::Ransac;
@@ -186,8 +186,10 @@ class TRAV_EXPORT Pipeline {
     int expanded_no_depth_px = 0;
     int wall_barrier_px = 0;  ///< no-depth pixels barred as walls beyond the depth range
     /// Pixels without measured depth barred because their neighbourhood's stereo and filled depth
-    /// is off the plane on average (Params::stereo_offplane_*; stereo and dual mode).
+    /// is off the plane on average (Params::stereo_offplane_*; stereo mode).
     int offplane_barrier_px = 0;
+    /// CV_8UC1 255 = barred as off-plane stereo (owned by the pipeline); nullptr when none.
+    const cv::Mat* offplane_barrier = nullptr;
     /// The VerticalPlaneBarrier's walls and mask of this frame (owned by the pipeline); nullptr
     /// unless the frame got as far as growing.
     const VerticalPlaneBarrier::Result* walls = nullptr;
@@ -282,7 +284,7 @@ class TRAV_EXPORT Pipeline {
   std::vector<float> cell_n_, cell_s_, cell_s2_, cell_z_;
   std::vector<std::uint8_t> offplane_cells_;  ///< 1 = the cell's window is off the plane
   cv::Mat offplane_;
-  bool use_offplane_ = false;  ///< stereo or dual mode with stereo_offplane_cell_px > 0
+  bool use_offplane_ = false;  ///< stereo mode with stereo_offplane_cell_px > 0
   float stereo_trusted_depth_m_ = std::numeric_limits<float>::infinity();
   WorldFrameTransformer::Result measured_world_;
   DirectionSonifier sonifier_;

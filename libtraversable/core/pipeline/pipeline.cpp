@@ -241,7 +241,7 @@ Pipeline::Pipeline(const Calibration& calib, Params params, LogSink* log)
             : std::array<double, 2>{std::min(calib_.depth.range_m[0], calib_.stereo.range_m[0]),
                                     std::max(calib_.depth.range_m[1], calib_.stereo.range_m[1])};
     stereo_fB_ = static_cast<float>(calib_.stereo.rectified.fx * calib_.stereo.baseline);
-    use_offplane_ = params_.stereo_offplane_cell_px > 0;
+    use_offplane_ = params_.stereo_offplane_cell_px > 0 && mode == DepthEnhancer::Mode::Stereo;
   }
   result_.obstacles.reserve(2 * ObstacleDetector::kMaxObstacles);
   result_.doors.reserve(DoorDetector::kMaxDoors);
@@ -395,6 +395,7 @@ void Pipeline::begin_frame(const FrameSet& frame) {
   r.has_plane = false;
   r.valid_depth_px = r.prelim_px = r.wall_barrier_px = r.offplane_barrier_px = 0;
   r.walls = nullptr;
+  r.offplane_barrier = nullptr;
   r.depth = &frame.depth;
   r.depth_source = nullptr;
   r.measured_depth = nullptr;
@@ -724,7 +725,9 @@ Plane Pipeline::vdisparity_world_plane() const {
 // colour-only growth. On verge_street the noise test (estimate_stereo_noise) takes away the stereo
 // heights of the grass verge (0.12 m up) and of the road beyond the kerb (0.12 m down), whose
 // disparity error is 0.5-1.1 px but unbiased; colour then grew into both (76 % of stereo mode's
-// false ground). Their mean height over a 24 x 24 px window is still clear of the plane.
+// false ground). Their mean height over a 24 x 24 px window is still clear of the plane. Stereo
+// mode only: in dual mode the sensor's depth covers the near ground, and the test cost far
+// recall there (school_road 0.95 -> 0.91, hazard_room 0.68 -> 0.67) for no precision needed.
 // Cells of stereo_offplane_cell_px: counts and sums per cell in one pass, the 3 x 3-cell window per
 // cell, then the mask. A hand-written cell grid, not cv::boxFilter (it builds a filter engine per
 // call) nor a per-pixel box (the decision is per cell; the cost is one pass over the image).
@@ -761,8 +764,8 @@ int Pipeline::offplane_barrier() {
       sz[k] += depth[u];
     }
   }
-  // The decision per cell, written into cell_n_ (1 = bar) once all three sums are read: the
-  // window sums of a cell read its neighbours' raw sums, so the decisions go to a second pass.
+  // The decision per cell into offplane_cells_ (1 = bar): a cell's window sums read its
+  // neighbours' raw sums, so the sums are not overwritten.
   const float min_n = 0.25f * 9.f * static_cast<float>(c * c);
   const float support =
       static_cast<float>(params_.stereo_offplane_support_px * params_.stereo_offplane_support_px);
@@ -786,7 +789,8 @@ int Pipeline::offplane_barrier() {
       const float var = std::max(0.f, s2 / n - mean * mean);
       const float se = std::sqrt(var * support / n);
       // Farther, the matcher's error is no longer zero on average over a window (verge_street,
-      // 8-10 m: whole windows of pavement 0.3-0.45 m "up", 0.5-0.6 px of disparity).
+      // 8-10 m: whole windows of pavement 0.3-0.45 m "up", 0.5-0.6 px of disparity; school_road's
+      // level grass at 4.5-5 m 0.1-0.19 m "up"), and the test would bar true ground.
       if (sz > zcap * n) continue;
       if (std::abs(mean) > thr && std::abs(mean) > k_sig * se) {
         offplane_cells_[static_cast<std::size_t>(y) * cw + x] = 1;
@@ -825,6 +829,10 @@ void Pipeline::grow_ground(const FrameSet& frame) {
   // The wall stage sees the same depth: it bars exactly pixels the grower would judge by colour.
   const cv::Mat& grow_cloud = enhancer_ ? measured_world_.cloud : world_.cloud;
   const cv::Mat& grow_depth = enhancer_ ? measured_depth_ : *depth_;
+  // Off-plane stereo (it only ever takes ground away): its barrier joins the grower's below.
+  const int offplane_px = use_offplane_ ? offplane_barrier() : 0;
+  r.offplane_barrier_px = offplane_px;
+  r.offplane_barrier = offplane_px > 0 ? &offplane_ : nullptr;
   auto t0 = Clock::now();
   VerticalPlaneBarrier::Input walls_in{grow_cloud,
                                        grow_depth,
@@ -863,9 +871,6 @@ void Pipeline::grow_ground(const FrameSet& frame) {
   } else if (walls_res_.barrier_px > 0) {
     barrier = &walls_res_.barrier;
   }
-  // Off-plane stereo joins the barrier (it only ever takes ground away).
-  const int offplane_px = use_offplane_ ? offplane_barrier() : 0;
-  r.offplane_barrier_px = offplane_px;
   if (offplane_px > 0) {
     if (barrier == nullptr) {
       barrier = &offplane_;
