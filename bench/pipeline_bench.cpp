@@ -111,7 +111,10 @@ BENCHMARK_CAPTURE(BM_PipelineStructureMode, school_road_grow2, std::string("scho
 
 // Stereo mode: the stereo pair only (matcher on 2 threads), the ground method as argument 0 =
 // ransac, 1 = vdisparity, 2 = cross-check.
-void BM_PipelineStereoMode(benchmark::State& state, const std::string& scene, bool outdoor) {
+// offplane = false: Params::stereo_offplane_cell_px 0, the peer that shows the off-plane stereo
+// test's cost (docs/performance.md).
+void BM_PipelineStereoMode(benchmark::State& state, const std::string& scene, bool outdoor,
+                           bool offplane = true) {
   trav::SimOptions o;
   o.frames = 16;
   o.render_stereo = true;
@@ -131,6 +134,7 @@ void BM_PipelineStereoMode(benchmark::State& state, const std::string& scene, bo
       outdoor ? trav::Pipeline::Params::outdoor() : trav::Pipeline::Params::indoor();
   params.set_mode("stereo", outdoor);
   params.ground_method = static_cast<trav::GroundMethod>(state.range(0));
+  if (!offplane) params.stereo_offplane_cell_px = 0;
   trav::Pipeline pipeline(src.calibration(), params);
   for (const auto& fr : frames) pipeline.process(fr);  // warm-up
   std::size_t i = 0;
@@ -152,6 +156,12 @@ void BM_PipelineStereoMode(benchmark::State& state, const std::string& scene, bo
 }
 BENCHMARK_CAPTURE(BM_PipelineStereoMode, school_road, std::string("school_road"), true)
     ->DenseRange(0, 2)
+    ->ArgName("method")
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK_CAPTURE(BM_PipelineStereoMode, school_road_without_offplane, std::string("school_road"),
+                  true, false)
+    ->Arg(0)
     ->ArgName("method")
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();

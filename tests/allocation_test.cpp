@@ -238,5 +238,51 @@ TEST(Allocation, PipelineSteadyStateOutdoor) {
   expect_no_steady_state_allocation("school_road", Pipeline::Params::outdoor());
 }
 
+// Stereo mode (passive pair, verge_street): the off-plane stereo test (Params::stereo_offplane_*,
+// whose cell sums and barrier live in the pipeline) allocates nothing after warm-up. Stereo mode
+// as a whole is not yet allocation-free (328 allocations in 8 steady-state frames, with or
+// without the test: the enhancer's side, not examined here), so the test's count is the
+// difference from the same run without it.
+long stereo_mode_allocations(int offplane_cell_px) {
+  SimOptions o;
+  o.frames = 16;
+  o.render_stereo = true;
+  o.passive_stereo = true;
+  SimSource src("verge_street", o);
+  std::vector<FrameSet> frames;
+  FrameSet f;
+  while (src.grab(f) == FrameSetSource::Grab::Ok) {
+    FrameSet c = f;
+    for (cv::Mat* m : {&c.color, &c.depth, &c.ir_left, &c.ir_right, &c.gt_mask}) *m = m->clone();
+    frames.push_back(std::move(c));
+  }
+  EXPECT_EQ(frames.size(), 16u);
+  Pipeline::Params p = Pipeline::Params::outdoor();
+  p.set_mode("stereo", true);
+  p.stereo_offplane_cell_px = offplane_cell_px;
+  Pipeline pipeline(src.calibration(), p);
+  for (int i = 0; i < 8; ++i) pipeline.process(frames[static_cast<std::size_t>(i)]);
+  long ok = 0, barred = 0;
+  CountAllocations c;
+  for (int i = 8; i < 16; ++i) {
+    const Pipeline::FrameResult& r = pipeline.process(frames[static_cast<std::size_t>(i)]);
+    ok += r.status == Status::Ok;
+    barred += r.offplane_barrier_px;
+  }
+  const long n = c.count();
+  EXPECT_EQ(ok, 8) << "steady-state frames must be judged for the test to mean anything";
+  if (offplane_cell_px > 0) {
+    EXPECT_GT(barred, 0) << "the off-plane test must run for the count to mean anything";
+  }
+  return n;
+}
+
+TEST(Allocation, PipelineSteadyStateStereoOffPlane) {
+  const long with = stereo_mode_allocations(8), without = stereo_mode_allocations(0);
+  EXPECT_EQ(with, without)
+      << "allocations in 8 steady-state stereo frames with the off-plane test, "
+         "against the same run without it";
+}
+
 }  // namespace
 }  // namespace trav

@@ -189,11 +189,13 @@ TEST(PipelineGround, DISABLED_AcceptanceTable) {
   }
 }
 
-// Issue 11 sec. 2 on the two scenes where stereo mode still misses the targets, held at the
-// figures they reach so that a regression fails (seed 11, not the seed 7 the stages were tuned on;
-// 15 frames; docs/stages/depth_enhancer.md, "Stereo and dual mode on the simulator"). The targets
-// (DR >= 0.97, stereo precision >= 0.97, dual within 0.01 of structure, far recall >= 0.7) are
-// not all met: the bounds below are the present figures less a margin, not the targets.
+// Issue 11 sec. 2 on the two scenes that were hardest for stereo mode, held at the figures they
+// reach so that a regression fails (seed 11, not the seed 7 the stages were tuned on; 15 frames;
+// docs/stages/depth_enhancer.md, "Stereo and dual mode on the simulator"). verge_street meets the
+// targets in every mode (DR >= 0.97, stereo precision >= 0.97, dual within 0.01 of structure, far
+// recall >= 0.7), asserted as such; hazard_room's stereo precision and stereo and dual far recall
+// do not: there the bounds are the present figures less a margin (0.005 in precision, 0.02 in far
+// recall), not the targets.
 TEST(PipelineGround, StereoAndDualOnTheVergeAndTheClutteredRoom) {
   if (test::kSanitizerBuild) GTEST_SKIP() << "figures need the whole sequence (release)";
   struct Bound {
@@ -201,15 +203,16 @@ TEST(PipelineGround, StereoAndDualOnTheVergeAndTheClutteredRoom) {
     const char* mode;
     double dr, precision, far_recall;
   };
-  // Measured (seed 11): verge_street structure 1.00 / 0.975 / 0.970, stereo 0.87 / 0.956 / 0.979,
-  // dual 1.00 / 0.975 / 0.982; hazard_room structure 1.00 / 0.965 / 0.748, stereo 1.00 / 0.953 /
-  // 0.642, dual 1.00 / 0.968 / 0.699 (DR / precision / far recall).
+  // Measured (seed 11): verge_street structure 1.00 / 0.975 / 0.970, stereo 1.00 / 0.985 / 0.977
+  // (0.87 / 0.956 / 0.979 before the off-plane stereo test), dual 1.00 / 0.975 / 0.982;
+  // hazard_room structure 1.00 / 0.965 / 0.748, stereo 1.00 / 0.961 / 0.631 (0.953 / 0.642
+  // before), dual 1.00 / 0.968 / 0.699 (DR / precision / far recall).
   const Bound bounds[] = {
       {"verge_street", "structure", 0.99, 0.970, 0.95},
-      {"verge_street", "stereo", 0.86, 0.950, 0.96},
+      {"verge_street", "stereo", 0.99, 0.979, 0.955},
       {"verge_street", "dual", 0.99, 0.970, 0.96},
       {"hazard_room", "structure", 0.99, 0.960, 0.73},
-      {"hazard_room", "stereo", 0.99, 0.947, 0.62},
+      {"hazard_room", "stereo", 0.99, 0.956, 0.61},
       {"hazard_room", "dual", 0.99, 0.963, 0.68},
   };
   double structure_precision = 0.0;
@@ -226,6 +229,13 @@ TEST(PipelineGround, StereoAndDualOnTheVergeAndTheClutteredRoom) {
       EXPECT_GE(m.s.detection_rate(), b.dr);
       EXPECT_GE(m.s.precision(), b.precision);
       EXPECT_GE(m.s.recall_without_depth(), b.far_recall);
+      if (std::string(scene) == "verge_street") {  // the issue's targets, met
+        EXPECT_GE(m.s.detection_rate(), 0.97);
+        if (std::string(b.mode) == "stereo") {
+          EXPECT_GE(m.s.precision(), 0.97);
+        }
+        EXPECT_GE(m.s.recall_without_depth(), 0.7);
+      }
       if (std::string(b.mode) == "structure") structure_precision = m.s.precision();
       // Dual mode's precision within 0.01 of structure mode's on the same frames (met).
       if (std::string(b.mode) == "dual") {
