@@ -423,7 +423,7 @@ TEST(PipelineGround, DISABLED_FalsePositiveBreakdown) {
     for (const auto& [cell, k] : far_missed) cells.push_back({k, cell});
     std::sort(cells.rbegin(), cells.rend());
     std::printf("  missed ground without sensor depth by scene cell:");
-    for (std::size_t k = 0; k < std::min<std::size_t>(cells.size(), 200); ++k)
+    for (std::size_t k = 0; k < std::min<std::size_t>(cells.size(), 14); ++k)
       std::printf(" [%.1f,%.1f) %ld", 0.5 * cells[k].second.first, 0.5 * cells[k].second.second,
                   cells[k].first);
     std::printf("\n");
