@@ -53,6 +53,7 @@ set(TRAV_TEST_SOURCES
   obstacle_detector_real_test.cpp
   obstacle_detector_test.cpp
   obstacle_histogram_peer_test.cpp
+  obstacle_scan_real_test.cpp
   pcl_interop_test.cpp
   pipeline_doors_test.cpp
   pipeline_ground_test.cpp
@@ -60,6 +61,7 @@ set(TRAV_TEST_SOURCES
   pipeline_params_test.cpp
   pipeline_test.cpp
   plane_segmenter_test.cpp
+  png_stored_test.cpp
   real_frames_test.cpp
   recording_test.cpp
   rig_calibration_synthetic_test.cpp
@@ -98,7 +100,6 @@ include(TravOptionalTargets)
 # Each is named in its issue's note; when its target is met it leaves this list.
 set(TRAV_TARGET_NOT_MET
   live_run_test:LiveRun.RawLatencyUnder50msAt30fps
-  live_run_test:LiveRun.RecordingWhileLiveDropsNothingAtDefaultSettings
   rig_calibration_synthetic_test:RigCalibrationSynthetic.MeetsTheIssueTargets
   pipeline_hazards_test:PipelineHazards.RoomStructure
   pipeline_hazards_test:PipelineHazards.StreetStructure
