@@ -189,11 +189,13 @@ TEST(PipelineGround, DISABLED_AcceptanceTable) {
   }
 }
 
-// Issue 11 sec. 2 on the two scenes where stereo mode still misses the targets, held at the
-// figures they reach so that a regression fails (seed 11, not the seed 7 the stages were tuned on;
-// 15 frames; docs/stages/depth_enhancer.md, "Stereo and dual mode on the simulator"). The targets
-// (DR >= 0.97, stereo precision >= 0.97, dual within 0.01 of structure, far recall >= 0.7) are
-// not all met: the bounds below are the present figures less a margin, not the targets.
+// Issue 11 sec. 2 on the two scenes that were hardest for stereo mode, held at the figures they
+// reach so that a regression fails (seed 11, not the seed 7 the stages were tuned on; 15 frames;
+// docs/stages/depth_enhancer.md, "Stereo and dual mode on the simulator"). verge_street meets the
+// targets in every mode (DR >= 0.97, stereo precision >= 0.97, dual within 0.01 of structure, far
+// recall >= 0.7), asserted as such; hazard_room's stereo precision and stereo and dual far recall
+// do not: there the bounds are the present figures less a margin (0.005 in precision, 0.02 in far
+// recall), not the targets.
 TEST(PipelineGround, StereoAndDualOnTheVergeAndTheClutteredRoom) {
   if (test::kSanitizerBuild) GTEST_SKIP() << "figures need the whole sequence (release)";
   struct Bound {
@@ -201,15 +203,16 @@ TEST(PipelineGround, StereoAndDualOnTheVergeAndTheClutteredRoom) {
     const char* mode;
     double dr, precision, far_recall;
   };
-  // Measured (seed 11): verge_street structure 1.00 / 0.975 / 0.970, stereo 0.87 / 0.956 / 0.979,
-  // dual 1.00 / 0.975 / 0.982; hazard_room structure 1.00 / 0.965 / 0.748, stereo 1.00 / 0.953 /
-  // 0.642, dual 1.00 / 0.968 / 0.699 (DR / precision / far recall).
+  // Measured (seed 11): verge_street structure 1.00 / 0.975 / 0.970, stereo 1.00 / 0.985 / 0.977
+  // (0.87 / 0.956 / 0.979 before the off-plane stereo test), dual 1.00 / 0.975 / 0.982;
+  // hazard_room structure 1.00 / 0.965 / 0.748, stereo 1.00 / 0.961 / 0.631 (0.953 / 0.642
+  // before), dual 1.00 / 0.968 / 0.699 (DR / precision / far recall).
   const Bound bounds[] = {
       {"verge_street", "structure", 0.99, 0.970, 0.95},
-      {"verge_street", "stereo", 0.86, 0.950, 0.96},
+      {"verge_street", "stereo", 0.99, 0.979, 0.955},
       {"verge_street", "dual", 0.99, 0.970, 0.96},
       {"hazard_room", "structure", 0.99, 0.960, 0.73},
-      {"hazard_room", "stereo", 0.99, 0.947, 0.62},
+      {"hazard_room", "stereo", 0.99, 0.956, 0.61},
       {"hazard_room", "dual", 0.99, 0.963, 0.68},
   };
   double structure_precision = 0.0;
@@ -226,6 +229,13 @@ TEST(PipelineGround, StereoAndDualOnTheVergeAndTheClutteredRoom) {
       EXPECT_GE(m.s.detection_rate(), b.dr);
       EXPECT_GE(m.s.precision(), b.precision);
       EXPECT_GE(m.s.recall_without_depth(), b.far_recall);
+      if (std::string(scene) == "verge_street") {  // the issue's targets, met
+        EXPECT_GE(m.s.detection_rate(), 0.97);
+        if (std::string(b.mode) == "stereo") {
+          EXPECT_GE(m.s.precision(), 0.97);
+        }
+        EXPECT_GE(m.s.recall_without_depth(), 0.7);
+      }
       if (std::string(b.mode) == "structure") structure_precision = m.s.precision();
       // Dual mode's precision within 0.01 of structure mode's on the same frames (met).
       if (std::string(b.mode) == "dual") {
@@ -266,9 +276,13 @@ TEST(PipelineGround, DISABLED_FalsePositiveBreakdown) {
                       params_for({scene.c_str(), outdoor, mode.c_str()}, GroundMethod::Ransac));
     const CameraIntrinsics& K = f.calib.color;
     long count[5][8][5] = {};
-    std::map<std::pair<int, int>, long> where;  // FP per 0.5 m cell of the scene (x, y)
+    std::map<std::pair<int, int>, long> where;       // FP per 0.5 m cell of the scene (x, y)
+    std::map<std::pair<int, int>, long> far_missed;  // missed ground without sensor depth, per cell
     long tp = 0, fp = 0;
     std::vector<double> tp_height;  // true heights of a subsample of the true positives (check)
+    // Mean height above the estimated plane of the true ground's stereo pixels, by their depth:
+    // the bias of the stereo heights (off-plane stereo, Params::stereo_offplane_bias_px).
+    double ground_h[5] = {}, ground_n[5] = {};
     ScoreSummary sum;
     for (std::size_t i = 0; i < f.frames.size(); ++i) {
       const FrameSet& fr = f.frames[i];
@@ -295,7 +309,20 @@ TEST(PipelineGround, DISABLED_FalsePositiveBreakdown) {
             ++tp;
             tint({0, 255, 0}, 0.35f);
           }
-          if (!t && g) tint({255, 0, 0}, 0.35f);
+          if (!t && g) {
+            const bool barred =
+                r.offplane_barrier != nullptr && r.offplane_barrier->at<std::uint8_t>(v, u) != 0;
+            tint(barred ? cv::Vec3b{128, 0, 64} : cv::Vec3b{255, 0, 0}, barred ? 0.6f : 0.35f);
+          }
+          if (!t && g && !(fr.depth.at<float>(v, u) > 0.f) && fr.gt_depth.at<float>(v, u) > 0.f) {
+            const double zz = fr.gt_depth.at<float>(v, u);
+            const Eigen::Vector3d x =
+                f.poses[i].R_world_camera *
+                    Eigen::Vector3d((u - K.cx) / K.fx * zz, (v - K.cy) / K.fy * zz, zz) +
+                f.poses[i].position;
+            ++far_missed[{static_cast<int>(std::floor(x.x() / 0.5)),
+                          static_cast<int>(std::floor(x.y() / 0.5))}];
+          }
           if (t && g && fr.gt_depth.at<float>(v, u) > 0.f && (u % 16) == 0 && (v % 16) == 0) {
             const double zz = fr.gt_depth.at<float>(v, u);
             const Eigen::Vector3d x =
@@ -303,6 +330,16 @@ TEST(PipelineGround, DISABLED_FalsePositiveBreakdown) {
                     Eigen::Vector3d((u - K.cx) / K.fx * zz, (v - K.cy) / K.fy * zz, zz) +
                 f.poses[i].position;
             tp_height.push_back(x.z());
+          }
+          if (g && r.depth_source != nullptr && r.depth_source->at<std::uint8_t>(v, u) == 2) {
+            const cv::Vec3f q = r.cloud->at<cv::Vec3f>(v, u);
+            const double zs = r.depth->at<float>(v, u);
+            if (std::isfinite(q[0]) && zs > 0.0) {
+              int b = 0;
+              while (zs > kRange[b]) ++b;
+              ground_h[b] += r.plane.height_of(Eigen::Vector3f(q[0], q[1], q[2]));
+              ground_n[b] += 1.0;
+            }
           }
           if (!t || g) continue;
           ++fp;
@@ -353,6 +390,11 @@ TEST(PipelineGround, DISABLED_FalsePositiveBreakdown) {
     std::printf("%s %s seed %llu: DR %.3f precision %.4f far recall %.3f (TP %ld FP %ld)\n",
                 scene.c_str(), mode.c_str(), static_cast<unsigned long long>(seed),
                 sum.detection_rate(), sum.precision(), sum.recall_without_depth(), tp, fp);
+    std::printf("  true ground's stereo heights above the plane, mean by stereo depth:");
+    for (int b = 0; b < 5; ++b)
+      std::printf(" %s m %.3f (%.0f px)", kRangeName[b],
+                  ground_n[b] > 0 ? ground_h[b] / ground_n[b] : 0.0, ground_n[b]);
+    std::printf("\n");
     std::sort(tp_height.begin(), tp_height.end());
     if (!tp_height.empty())
       std::printf("  true height of true positives: 1%% %.3f, median %.3f, 99%% %.3f m\n",
@@ -373,6 +415,14 @@ TEST(PipelineGround, DISABLED_FalsePositiveBreakdown) {
     for (const auto& [cell, k] : where) cells.push_back({k, cell});
     std::sort(cells.rbegin(), cells.rend());
     std::printf("  FP by scene cell (x, y in 0.5 m):");
+    for (std::size_t k = 0; k < std::min<std::size_t>(cells.size(), 14); ++k)
+      std::printf(" [%.1f,%.1f) %ld", 0.5 * cells[k].second.first, 0.5 * cells[k].second.second,
+                  cells[k].first);
+    std::printf("\n");
+    cells.clear();
+    for (const auto& [cell, k] : far_missed) cells.push_back({k, cell});
+    std::sort(cells.rbegin(), cells.rend());
+    std::printf("  missed ground without sensor depth by scene cell:");
     for (std::size_t k = 0; k < std::min<std::size_t>(cells.size(), 14); ++k)
       std::printf(" [%.1f,%.1f) %ld", 0.5 * cells[k].second.first, 0.5 * cells[k].second.second,
                   cells[k].first);
