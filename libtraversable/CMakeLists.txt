@@ -11,6 +11,7 @@ set(TRAV_CORE_SOURCES
   core/enhance/depth_disparity_fusion.cpp
   core/enhance/depth_enhancer.cpp
   core/enhance/depth_registration.cpp
+  core/enhance/grid_filters.cpp
   core/enhance/guided_densifier.cpp
   core/errors.cpp
   core/frame_set_source.cpp

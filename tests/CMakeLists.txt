@@ -41,6 +41,7 @@ set(TRAV_TEST_SOURCES
   encodable_space_test.cpp
   evaluation_test.cpp
   frame_set_source_test.cpp
+  grid_filters_test.cpp
   ground_ransac_test.cpp
   guided_densifier_test.cpp
   hw_sources_test.cpp

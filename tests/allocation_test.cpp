@@ -1,6 +1,7 @@
 // Steady-state frames allocate nothing: malloc and friends are interposed in this executable
 // (glibc resolves the library's and OpenCV's calls to these definitions too), and the pipeline is
 // run over simulator frames after a warm-up with counting switched on.
+#include <string>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -238,17 +239,17 @@ TEST(Allocation, PipelineSteadyStateOutdoor) {
   expect_no_steady_state_allocation("school_road", Pipeline::Params::outdoor());
 }
 
-// Stereo mode (passive pair, verge_street): the off-plane stereo test (Params::stereo_offplane_*,
-// whose cell sums and barrier live in the pipeline) allocates nothing after warm-up. Stereo mode
-// as a whole is not yet allocation-free (328 allocations in 8 steady-state frames, with or
-// without the test: the enhancer's side, not examined here), so the test's count is the
-// difference from the same run without it.
-long stereo_mode_allocations(int offplane_cell_px) {
+// Stereo and dual mode: the DepthEnhancer (matcher, registration, the GuidedDensifier's grid
+// filters, fusion) and the off-plane stereo test (Params::stereo_offplane_*) allocate nothing after
+// warm-up. Before the densifier's own grid filters (enhance/grid_filters.hpp) OpenCV's resize,
+// boxFilter, erode and dilate made 41 allocations per frame here.
+long enhanced_mode_allocations(const char* scene, bool passive, const char* mode,
+                               int offplane_cell_px) {
   SimOptions o;
   o.frames = 16;
   o.render_stereo = true;
-  o.passive_stereo = true;
-  SimSource src("verge_street", o);
+  o.passive_stereo = passive;
+  SimSource src(scene, o);
   std::vector<FrameSet> frames;
   FrameSet f;
   while (src.grab(f) == FrameSetSource::Grab::Ok) {
@@ -257,8 +258,8 @@ long stereo_mode_allocations(int offplane_cell_px) {
     frames.push_back(std::move(c));
   }
   EXPECT_EQ(frames.size(), 16u);
-  Pipeline::Params p = Pipeline::Params::outdoor();
-  p.set_mode("stereo", true);
+  Pipeline::Params p = passive ? Pipeline::Params::outdoor() : Pipeline::Params::indoor();
+  p.set_mode(mode, true);
   p.stereo_offplane_cell_px = offplane_cell_px;
   Pipeline pipeline(src.calibration(), p);
   for (int i = 0; i < 8; ++i) pipeline.process(frames[static_cast<std::size_t>(i)]);
@@ -271,17 +272,24 @@ long stereo_mode_allocations(int offplane_cell_px) {
   }
   const long n = c.count();
   EXPECT_EQ(ok, 8) << "steady-state frames must be judged for the test to mean anything";
-  if (offplane_cell_px > 0) {
+  if (offplane_cell_px > 0 && passive && std::string(mode) == "stereo") {  // the verge
     EXPECT_GT(barred, 0) << "the off-plane test must run for the count to mean anything";
   }
   return n;
 }
 
 TEST(Allocation, PipelineSteadyStateStereoOffPlane) {
-  const long with = stereo_mode_allocations(8), without = stereo_mode_allocations(0);
-  EXPECT_EQ(with, without)
-      << "allocations in 8 steady-state stereo frames with the off-plane test, "
-         "against the same run without it";
+  EXPECT_EQ(enhanced_mode_allocations("verge_street", true, "stereo", 8), 0)
+      << "allocations in 8 steady-state stereo frames (passive pair) with the off-plane test";
+  EXPECT_EQ(enhanced_mode_allocations("verge_street", true, "stereo", 0), 0)
+      << "allocations in 8 steady-state stereo frames (passive pair) without it";
+}
+
+TEST(Allocation, PipelineSteadyStateDualAndActiveStereo) {
+  EXPECT_EQ(enhanced_mode_allocations("office", false, "dual", 8), 0)
+      << "allocations in 8 steady-state dual-mode frames (active pair)";
+  EXPECT_EQ(enhanced_mode_allocations("office", false, "stereo", 8), 0)
+      << "allocations in 8 steady-state stereo frames (active pair)";
 }
 
 }  // namespace

@@ -13,6 +13,7 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include "enhance/grid_filters.hpp"
 #include "traversable/errors.hpp"
 
 namespace trav {
@@ -72,11 +73,11 @@ struct GuidedDensifier::Workspace::Scratch {
   cv::Mat coef_mean;         // box-filtered coefficients
   cv::Mat reach;             // CV_8UC1 subsampled: a measurement within the fill radius
   cv::Mat any_lo;            // CV_8UC1 subsampled: cell holds a measurement
-  cv::Mat kernel;            // dilation kernel of the reach
   cv::Mat zmin_lo, zmax_lo;  // CV_32FC1 subsampled bounds of measured depth in the support
-  cv::Mat support_kernel;    // min/max kernel of the filter support
-  std::vector<int> x0;       // per full-res column: left subsampled column of the bilinear tap
-  std::vector<float> wx;     // per full-res column: weight of the right tap
+  // Scratch of the grid filters (enhance/grid_filters.hpp), one per type so none is recreated.
+  cv::Mat guide_acc, dv_acc, stats_rows, coef_rows, stats_acc, coef_acc, tmp_f32, tmp_u8;
+  std::vector<int> x0;    // per full-res column: left subsampled column of the bilinear tap
+  std::vector<float> wx;  // per full-res column: weight of the right tap
 };
 
 GuidedDensifier::Workspace::Workspace() = default;
@@ -218,15 +219,11 @@ void reach_and_bounds(const Params& P, int wl, int hl, int rl, Scratch& ws) {
       hi[x] = z;
     }
   }
-  if (ws.support_kernel.rows != 4 * rl + 1)
-    ws.support_kernel = cv::Mat::ones(4 * rl + 1, 4 * rl + 1, CV_8UC1);
-  cv::erode(ws.zmin_lo, ws.zmin_lo, ws.support_kernel, cv::Point(-1, -1), 1, cv::BORDER_REPLICATE);
-  cv::dilate(ws.zmax_lo, ws.zmax_lo, ws.support_kernel, cv::Point(-1, -1), 1, cv::BORDER_REPLICATE);
+  detail::min_filter_replicate(ws.zmin_lo, 2 * rl, ws.tmp_f32);
+  detail::max_filter_replicate(ws.zmax_lo, 2 * rl, ws.tmp_f32);
 
   const int kr = (P.max_fill_radius_px + s - 1) / s;
-  if (ws.kernel.rows != 2 * kr + 1) ws.kernel = cv::Mat::ones(2 * kr + 1, 2 * kr + 1, CV_8UC1);
-  cv::dilate(ws.any_lo, ws.reach, ws.kernel, cv::Point(-1, -1), 1, cv::BORDER_CONSTANT,
-             cv::Scalar(0));
+  detail::max_filter_zero(ws.any_lo, kr, ws.tmp_u8, ws.reach);
 }
 
 // 5. Holes filled (He & Sun 2015, Alg. 2: f_upsample): bilinear taps of the coefficient maps,
@@ -353,17 +350,23 @@ void GuidedDensifier::operator()(const Input& in, Workspace& wsp, Result& out) c
 
   // Subsampled guide and inputs (He & Sun 2015, Alg. 2: f_subsample). INTER_AREA gives cell means:
   // mean(V/D) and mean(V), so their ratio is the mean measured inverse depth of the cell.
-  cv::resize(*guide, ws.guide_lo, cv::Size(wl, hl), 0, 0, cv::INTER_AREA);
-  cv::resize(ws.dv_full, ws.dv_lo, cv::Size(wl, hl), 0, 0, cv::INTER_AREA);
+  // A frame whose size is a multiple of s (640x480) takes the allocation-free area mean; other
+  // sizes (KITTI's 1241x376) OpenCV's general area resampling, which allocates.
+  if (W == wl * s && H == hl * s) {
+    detail::area_mean(*guide, s, ws.guide_acc, ws.guide_lo);
+    detail::area_mean(ws.dv_full, s, ws.dv_acc, ws.dv_lo);
+  } else {
+    cv::resize(*guide, ws.guide_lo, cv::Size(wl, hl), 0, 0, cv::INTER_AREA);
+    cv::resize(ws.dv_full, ws.dv_lo, cv::Size(wl, hl), 0, 0, cv::INTER_AREA);
+  }
 
   window_stats(wl, hl, ws);
   const int rl = std::max(1, params_.radius_px / s);
-  const cv::Size box(2 * rl + 1, 2 * rl + 1);
-  cv::boxFilter(ws.stats, ws.stats_mean, -1, box, cv::Point(-1, -1), true, cv::BORDER_REFLECT);
+  detail::box_mean_reflect(ws.stats, rl, ws.stats_rows, ws.stats_acc, ws.stats_mean);
 
   window_coefficients(params_, wl, hl, ws);
   // He 2013 Eq. 21: average the coefficients of all windows covering a pixel.
-  cv::boxFilter(ws.coef, ws.coef_mean, -1, box, cv::Point(-1, -1), true, cv::BORDER_REFLECT);
+  detail::box_mean_reflect(ws.coef, rl, ws.coef_rows, ws.coef_acc, ws.coef_mean);
 
   reach_and_bounds(params_, wl, hl, rl, ws);
   int reachable = 0;
