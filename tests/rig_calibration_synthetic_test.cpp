@@ -14,6 +14,7 @@
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "sanitizer_build.hpp"
@@ -323,11 +324,12 @@ int seed() {
 // left image. Every board is tilted 20-50 deg about a random axis in the image plane (the partial
 // ones 0-50) and turned up to 20 deg in its plane. Closer views matter more than anything else:
 // at 0.8-2.2 m and tilts to 40 deg the projection error over the FOV was ~8x the corner noise.
-const Rig& rig(int draw) {
-  static std::map<int, Rig> cache;  // by draw: each is rendered once per process
-  const auto hit = cache.find(draw);
+// With `colour`, the third camera is a separate colour camera (role "color") instead of the IR one.
+const Rig& rig(int draw, bool colour = false) {
+  static std::map<std::pair<int, bool>, Rig> cache;  // by draw: each is rendered once per process
+  const auto hit = cache.find({draw, colour});
   if (hit != cache.end()) return hit->second;
-  Rig r = [draw] {
+  Rig r = [draw, colour] {
     Rig g;
     TrueCamera L{"left",
                  {520.0, 0, 322.3, 0, 519.2, 241.7, 0, 0, 1},
@@ -347,7 +349,15 @@ const Rig& rig(int draw) {
                  rot(1.0, 0.6, -0.7),
                  {-0.0405, -0.0195, 0.0021},
                  {}};
-    g.cams = {L, Rr, I};
+    // A colour camera of its own (a Structure-Sensor rig's RGB module): longer focal length,
+    // milder distortion, 6 cm beside the left camera and turned a little.
+    TrueCamera C{"color",
+                 {610.0, 0, 318.5, 0, 609.1, 236.4, 0, 0, 1},
+                 {0.08, -0.15, 0.0003, -0.0002, 0.05},
+                 rot(-0.8, 0.4, 0.5),
+                 {-0.0602, 0.0251, -0.0038},
+                 {}};
+    g.cams = {L, Rr, colour ? C : I};
     const auto r0 = std::chrono::steady_clock::now();
     for (TrueCamera& c : g.cams) build_rays(c);
     g.rays_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - r0).count();
@@ -363,7 +373,8 @@ const Rig& rig(int draw) {
       return T * Z;
     };
     for (int k = 0; k < 16; ++k) {
-      // Views 0-7 for the left camera's corners, 8-11 the right's, 12-15 the IR camera's.
+      // Views 0-7 for the left camera's corners, 8-11 the right's, 12-15 the IR (or colour)
+      // camera's.
       const TrueCamera& c = g.cams[k < 8 ? 0 : (k < 12 ? 1 : 2)];
       const int corner = k % 4;
       const double z = rng.uniform(0.6, 1.0);
@@ -411,7 +422,7 @@ const Rig& rig(int draw) {
     }
     return g;
   }();
-  return cache.emplace(draw, std::move(r)).first->second;
+  return cache.emplace(std::make_pair(draw, colour), std::move(r)).first->second;
 }
 const Rig& rig() { return rig(seed()); }
 
@@ -420,16 +431,16 @@ const Rig& rig() { return rig(seed()); }
 const cv::Matx33d kLeftImu = rot(2.0, -3.0, 91.0);
 const cv::Vec3d kUpInBoard = cv::normalize(cv::Vec3d(0.05, -0.99, 0.08));
 
-const tc::RigResult& solved(int draw) {
-  static std::map<int, tc::RigResult> cache;
-  const auto hit = cache.find(draw);
+const tc::RigResult& solved(int draw, bool colour = false) {
+  static std::map<std::pair<int, bool>, tc::RigResult> cache;
+  const auto hit = cache.find({draw, colour});
   if (hit != cache.end()) return hit->second;
-  tc::RigResult r = [draw] {
+  tc::RigResult r = [draw, colour] {
     tc::RigParams p;
     p.mono.board = board();
     // An accelerometer reading at rest per view, 0.02 m/s^2 of noise per axis.
     cv::RNG noise(11 + draw);
-    const Rig& g = rig(draw);
+    const Rig& g = rig(draw, colour);
     for (std::size_t k = 0; k < g.poses.size(); ++k) {
       cv::Vec3d a = kLeftImu.t() * (g.poses[k].R * kUpInBoard) * 9.80665;
       for (int i = 0; i < 3; ++i) a[i] += noise.gaussian(0.02);
@@ -437,7 +448,7 @@ const tc::RigResult& solved(int draw) {
     }
     return tc::calibrate_rig(g.views, p, &g.images);
   }();
-  return cache.emplace(draw, std::move(r)).first->second;
+  return cache.emplace(std::make_pair(draw, colour), std::move(r)).first->second;
 }
 const tc::RigResult& solved() { return solved(seed()); }
 
@@ -542,13 +553,13 @@ struct Accuracy {
 
 // Per camera: projections of points over the left FOV at 1-5 m through the solved intrinsics and
 // left -> camera extrinsics, and over the camera's own FOV (intrinsics alone), against the truth.
-const std::vector<Accuracy>& accuracy(int draw) {
-  static std::map<int, std::vector<Accuracy>> cache;
-  const auto hit = cache.find(draw);
+const std::vector<Accuracy>& accuracy(int draw, bool colour = false) {
+  static std::map<std::pair<int, bool>, std::vector<Accuracy>> cache;
+  const auto hit = cache.find({draw, colour});
   if (hit != cache.end()) return hit->second;
-  std::vector<Accuracy> acc = [draw] {
-    const Rig& g = rig(draw);
-    const tc::RigResult& r = solved(draw);
+  std::vector<Accuracy> acc = [draw, colour] {
+    const Rig& g = rig(draw, colour);
+    const tc::RigResult& r = solved(draw, colour);
     std::vector<Accuracy> out;
     for (const TrueCamera& c : g.cams) {
       const tc::MonoCalibrator::Result& m = r.cameras.at(c.role);
@@ -560,6 +571,9 @@ const std::vector<Accuracy>& accuracy(int draw) {
       } else if (c.role == "ir") {
         R = r.left_ir->R;
         t = r.left_ir->t;
+      } else if (c.role == "color") {
+        R = r.left_color->R;
+        t = r.left_color->t;
       }
       Accuracy a;
       a.role = c.role;
@@ -590,7 +604,7 @@ const std::vector<Accuracy>& accuracy(int draw) {
     }
     return out;
   }();
-  return cache.emplace(draw, std::move(acc)).first->second;
+  return cache.emplace(std::make_pair(draw, colour), std::move(acc)).first->second;
 }
 const std::vector<Accuracy>& accuracy() { return accuracy(seed()); }
 
@@ -692,6 +706,39 @@ TEST(RigCalibrationSynthetic, MeetsTheIssueTargets) {
       EXPECT_LT(a.own_max, 0.3) << "draw " << draw << " " << a.role;
     }
   }
+}
+
+// A colour camera of its own (`--color`): the same 36 kinds of views with the third camera a colour
+// camera instead of the IR one. Issue 12's targets hold for it as for the others (projections over
+// the FOV within 0.1 px mean / 0.3 px max, left -> colour within 1 mm and 0.1 deg), and calib.yaml
+// takes its intrinsics for `color` and its pose for `stereo.T_color_left`.
+TEST(RigCalibrationSynthetic, SeparateColourCameraMeetsTheTargets) {
+  // A full render and solve: ~15 s in release, ~65 s under a sanitizer, where the gate above runs
+  // the same code (calibrate_pair) for the IR camera.
+  if (trav::test::kSanitizerBuild) GTEST_SKIP() << "a second full solve needs a release build";
+  const int draw = seed();
+  for (const Accuracy& a : accuracy(draw, true)) {
+    EXPECT_LT(a.mean, 0.1) << a.role;
+    EXPECT_LT(a.max, 0.3) << a.role;
+    EXPECT_LT(a.own_mean, 0.1) << a.role;
+    EXPECT_LT(a.own_max, 0.3) << a.role;
+    if (a.role != "left") {
+      EXPECT_LT(a.t_err_mm, 1.0) << a.role;
+      EXPECT_LT(a.rot_err_deg, 0.1) << a.role;
+    }
+  }
+  const tc::RigResult& r = solved(draw, true);
+  ASSERT_TRUE(r.left_color.has_value());
+  EXPECT_FALSE(r.left_ir.has_value());
+  const trav::Calibration& c = r.calib;
+  EXPECT_EQ(c.color, r.cameras.at("color").intrinsics);
+  EXPECT_TRUE(c.depth.registered_to_color);  // no IR camera in this rig
+  // T_color_left maps the rectified left camera into the colour camera; rectification only turns
+  // the left camera, so its translation is the colour camera's offset from the left one.
+  const double t_norm = c.stereo.T_color_left.block<3, 1>(0, 3).norm();
+  const double t_true = cv::norm(rig(draw, true).cams[2].t_cam_left);
+  EXPECT_NEAR(t_norm, t_true, 0.001);
+  std::printf("colour: |t_color_left| %.4f m (true %.4f)\n", t_norm, t_true);
 }
 
 // The rig's left camera with its lens map, and its intrinsics as the library holds them.
