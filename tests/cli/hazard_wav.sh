@@ -12,31 +12,40 @@
 #    -29 deg) L - R > 3 dB in the ping's band, while only the right one is (+9 to +22 deg) L - R <
 #    -3 dB (the renderer's own test measures +3.4 / +7 dB at 20 / 40 deg on rendered stereo).
 source "$(dirname "$0")/lib.sh"
+# Shared by both checks: per video frame the head/drop-off hazards within the warning distance (from
+# frames.jsonl), per 10 ms window of the WAV the Head ping band's energy (Goertzel) in each ear.
+cat > hazard_band.py <<'PY'
+import json, math, struct, wave
+FPS, NOTE_HZ, WARN = 30.0, 2093.0, 3.0
+def band(frames_jsonl, wav16):
+    heads = []
+    for line in open(frames_jsonl):
+        j = json.loads(line)
+        heads.append([(o["distance_m"], o["bearing_deg"]) for o in (j.get("obstacles") or [])
+                      if o["kind"] in ("head", "dropoff") and o["distance_m"] <= WARN])
+    w = wave.open(wav16)
+    rate, n = w.getframerate(), w.getnframes()
+    pcm = struct.unpack("<%dh" % (2 * n), w.readframes(n))
+    hop = rate // 100
+    coef = 2.0 * math.cos(2.0 * math.pi * NOTE_HZ / rate)
+    def goertzel(ch, a, b):
+        s1 = s2 = 0.0
+        for i in range(a, b):
+            s0 = pcm[2 * i + ch] + coef * s1 - s2
+            s2, s1 = s1, s0
+        return s1 * s1 + s2 * s2 - coef * s1 * s2
+    env = [(goertzel(0, a, a + hop), goertzel(1, a, a + hop)) for a in range(0, n - hop, hop)]
+    def frame_of(k):  # the video frame a 10 ms window belongs to
+        return min(len(heads) - 1, int(k * 0.01 * FPS))
+    return heads, env, frame_of
+PY
 "$BIN/trav-run" -q --source "sim:hazard_room?frames=90" --wav room.wav --out room > out.txt
 check "the WAV is written" test -s room.wav
 sox room.wav -b 16 -e signed-integer room16.wav
 check "hazard sound present, centred, faster nearer" python3 - <<'PY'
-import json, math, struct, sys, wave
-fps, note_hz, warn = 30.0, 2093.0, 3.0
-heads = []  # per frame: the head/dropoff hazards within the warning distance
-for line in open("room/frames.jsonl"):
-    j = json.loads(line)
-    heads.append([(o["distance_m"], o["bearing_deg"]) for o in (j.get("obstacles") or [])
-                  if o["kind"] in ("head", "dropoff") and o["distance_m"] <= warn])
-w = wave.open("room16.wav")
-rate, n = w.getframerate(), w.getnframes()
-pcm = struct.unpack("<%dh" % (2 * n), w.readframes(n))
-hop = rate // 100  # 10 ms windows
-coef = 2.0 * math.cos(2.0 * math.pi * note_hz / rate)
-def goertzel(ch, a, b):
-    s1 = s2 = 0.0
-    for i in range(a, b):
-        s0 = pcm[2 * i + ch] + coef * s1 - s2
-        s2, s1 = s1, s0
-    return s1 * s1 + s2 * s2 - coef * s1 * s2
-env = [(goertzel(0, a, a + hop), goertzel(1, a, a + hop)) for a in range(0, n - hop, hop)]
-def frame_of(k):  # the video frame a 10 ms window belongs to
-    return min(len(heads) - 1, int(k * 0.01 * fps))
+import math, sys
+from hazard_band import band
+heads, env, frame_of = band("room/frames.jsonl", "room16.wav")
 on = [l + r for k, (l, r) in enumerate(env) if heads[frame_of(k)]]
 off = [l + r for k, (l, r) in enumerate(env) if not heads[frame_of(k)]]
 ok = True
@@ -71,27 +80,9 @@ PY
 check "the second WAV is written" test -s signs.wav
 sox signs.wav -b 16 -e signed-integer signs16.wav
 check "a sign on the left is heard on the left, one on the right on the right" python3 - <<'PY'
-import json, math, struct, sys, wave
-fps, note_hz, warn = 30.0, 2093.0, 3.0
-heads = []
-for line in open("signs/frames.jsonl"):
-    j = json.loads(line)
-    heads.append([(o["distance_m"], o["bearing_deg"]) for o in (j.get("obstacles") or [])
-                  if o["kind"] in ("head", "dropoff") and o["distance_m"] <= warn])
-w = wave.open("signs16.wav")
-rate, n = w.getframerate(), w.getnframes()
-pcm = struct.unpack("<%dh" % (2 * n), w.readframes(n))
-hop = rate // 100
-coef = 2.0 * math.cos(2.0 * math.pi * note_hz / rate)
-def goertzel(ch, a, b):
-    s1 = s2 = 0.0
-    for i in range(a, b):
-        s0 = pcm[2 * i + ch] + coef * s1 - s2
-        s2, s1 = s1, s0
-    return s1 * s1 + s2 * s2 - coef * s1 * s2
-env = [(goertzel(0, a, a + hop), goertzel(1, a, a + hop)) for a in range(0, n - hop, hop)]
-def frame_of(k):
-    return min(len(heads) - 1, int(k * 0.01 * fps))
+import math, sys
+from hazard_band import band
+heads, env, frame_of = band("signs/frames.jsonl", "signs16.wav")
 ok = True
 for side, sel in (("left", lambda b: b < -8.0), ("right", lambda b: b > 8.0)):
     wins = [e for k, e in enumerate(env)
