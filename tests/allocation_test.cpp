@@ -6,6 +6,7 @@
 
 #include <gtest/gtest.h>
 
+#include "sim_frames.hpp"
 #include "traversable/pipeline.hpp"
 #include "traversable/simulator.hpp"
 // Last: it defines malloc and friends.
@@ -250,13 +251,7 @@ long enhanced_mode_allocations(const char* scene, bool passive, const char* mode
   o.render_stereo = true;
   o.passive_stereo = passive;
   SimSource src(scene, o);
-  std::vector<FrameSet> frames;
-  FrameSet f;
-  while (src.grab(f) == FrameSetSource::Grab::Ok) {
-    FrameSet c = f;
-    for (cv::Mat* m : {&c.color, &c.depth, &c.ir_left, &c.ir_right, &c.gt_mask}) *m = m->clone();
-    frames.push_back(std::move(c));
-  }
+  const std::vector<FrameSet> frames = test::own_frames(src);
   EXPECT_EQ(frames.size(), 16u);
   Pipeline::Params p = passive ? Pipeline::Params::outdoor() : Pipeline::Params::indoor();
   p.set_mode(mode, true);

@@ -9,6 +9,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "sanitizer_build.hpp"
+#include "sim_frames.hpp"
 #include "traversable/errors.hpp"
 #include "traversable/evaluation.hpp"
 #include "traversable/pipeline.hpp"
@@ -268,17 +269,8 @@ TEST(PipelineModes, StereoHeightsOfARaisedVergeNeedTheirOwnNoise) {
   o.render_stereo = true;
   o.passive_stereo = true;
   SimSource src("verge_street", o);
-  std::vector<FrameSet> frames;
   std::vector<SimPose> poses;
-  FrameSet f;
-  while (src.grab(f) == FrameSetSource::Grab::Ok) {
-    FrameSet copy = f;
-    for (cv::Mat* m :
-         {&copy.color, &copy.depth, &copy.ir_left, &copy.ir_right, &copy.gt_mask, &copy.gt_depth})
-      *m = m->clone();
-    frames.push_back(std::move(copy));
-    poses.push_back(src.pose_at(f.stamp));
-  }
+  const std::vector<FrameSet> frames = test::own_frames(src, &poses);
   ASSERT_EQ(frames.size(), 4u);
   struct Run {
     ScoreSummary s;
@@ -343,15 +335,7 @@ TEST(PipelineModes, OffPlaneStereoKeepsColourOffTheVergeAndTheRoad) {
   o.render_stereo = true;
   o.passive_stereo = true;
   SimSource src("verge_street", o);
-  std::vector<FrameSet> frames;
-  FrameSet f;
-  while (src.grab(f) == FrameSetSource::Grab::Ok) {
-    FrameSet copy = f;
-    for (cv::Mat* m :
-         {&copy.color, &copy.depth, &copy.ir_left, &copy.ir_right, &copy.gt_mask, &copy.gt_depth})
-      *m = m->clone();
-    frames.push_back(std::move(copy));
-  }
+  const std::vector<FrameSet> frames = test::own_frames(src);
   ASSERT_EQ(frames.size(), 15u);
   auto params = [](const char* mode, int cell) {
     Pipeline::Params p = Pipeline::Params::outdoor();
