@@ -139,12 +139,17 @@ void BM_PipelineStereoMode(benchmark::State& state, const std::string& scene, bo
   for (const auto& fr : frames) pipeline.process(fr);  // warm-up
   std::size_t i = 0;
   long ok = 0;
-  double ground_ms = 0.0;
+  trav::Pipeline::StageTimes sum;
   trav::bench::PageFaultCounter pf;
   for (auto _ : state) {
     const auto& r = pipeline.process(frames[i]);
     ok += r.status == trav::Status::Ok;
-    ground_ms += r.ms.ransac;
+    sum.enhance += r.ms.enhance;
+    sum.transform += r.ms.transform;
+    sum.ransac += r.ms.ransac;
+    sum.walls += r.ms.walls;
+    sum.grow += r.ms.grow;
+    sum.obstacles += r.ms.obstacles;
     benchmark::DoNotOptimize(r.trav_px);
     i = (i + 1) % frames.size();
   }
@@ -152,7 +157,13 @@ void BM_PipelineStereoMode(benchmark::State& state, const std::string& scene, bo
   const double n = static_cast<double>(state.iterations());
   state.counters["fps"] = benchmark::Counter(n, benchmark::Counter::kIsRate);
   state.counters["ok_fraction"] = static_cast<double>(ok) / n;
-  state.counters["ground_ms"] = ground_ms / n;
+  // Per-stage wall time (Pipeline::StageTimes), so the end-to-end figure can be split.
+  state.counters["enhance_ms"] = sum.enhance / n;
+  state.counters["transform_ms"] = sum.transform / n;
+  state.counters["ground_ms"] = sum.ransac / n;
+  state.counters["walls_ms"] = sum.walls / n;
+  state.counters["grow_ms"] = sum.grow / n;
+  state.counters["obstacles_ms"] = sum.obstacles / n;
 }
 BENCHMARK_CAPTURE(BM_PipelineStereoMode, school_road, std::string("school_road"), true)
     ->DenseRange(0, 2)
