@@ -112,9 +112,10 @@ BENCHMARK_CAPTURE(BM_PipelineStructureMode, school_road_grow2, std::string("scho
 // Stereo mode: the stereo pair only (matcher on 2 threads), the ground method as argument 0 =
 // ransac, 1 = vdisparity, 2 = cross-check.
 // offplane = false: Params::stereo_offplane_cell_px 0, the peer that shows the off-plane stereo
-// test's cost (docs/performance.md).
+// test's cost (docs/performance.md); far_stereo = false: Params::stereo_shadow_clear_sigmas 0, the
+// peer that shows the cost of far stereo in the grower (shadow marks and far head clearance).
 void BM_PipelineStereoMode(benchmark::State& state, const std::string& scene, bool outdoor,
-                           bool offplane = true) {
+                           bool offplane = true, bool far_stereo = true) {
   trav::SimOptions o;
   o.frames = 16;
   o.render_stereo = true;
@@ -135,6 +136,7 @@ void BM_PipelineStereoMode(benchmark::State& state, const std::string& scene, bo
   params.set_mode("stereo", outdoor);
   params.ground_method = static_cast<trav::GroundMethod>(state.range(0));
   if (!offplane) params.stereo_offplane_cell_px = 0;
+  if (!far_stereo) params.stereo_shadow_clear_sigmas = 0.f;
   trav::Pipeline pipeline(src.calibration(), params);
   for (const auto& fr : frames) pipeline.process(fr);  // warm-up
   std::size_t i = 0;
@@ -178,6 +180,18 @@ BENCHMARK_CAPTURE(BM_PipelineStereoMode, school_road_without_offplane, std::stri
     ->UseRealTime();
 BENCHMARK_CAPTURE(BM_PipelineStereoMode, office, std::string("office"), false)
     ->DenseRange(0, 2)
+    ->ArgName("method")
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+// The cluttered room, where the far head clearance finds overhung cells (the table, the cabinet).
+BENCHMARK_CAPTURE(BM_PipelineStereoMode, hazard_room, std::string("hazard_room"), false)
+    ->Arg(0)
+    ->ArgName("method")
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK_CAPTURE(BM_PipelineStereoMode, hazard_room_without_far_stereo, std::string("hazard_room"),
+                  false, true, false)
+    ->Arg(0)
     ->ArgName("method")
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();

@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <functional>
 #include <iostream>
 #include <map>
 #include <sstream>
@@ -193,9 +194,11 @@ TEST(PipelineGround, DISABLED_AcceptanceTable) {
 // reach so that a regression fails (seed 11, not the seed 7 the stages were tuned on; 15 frames;
 // docs/stages/depth_enhancer.md, "Stereo and dual mode on the simulator"). verge_street meets the
 // targets in every mode (DR >= 0.97, stereo precision >= 0.97, dual within 0.01 of structure, far
-// recall >= 0.7), asserted as such; hazard_room's stereo precision and stereo and dual far recall
-// do not: there the bounds are the present figures less a margin (0.005 in precision, 0.02 in far
-// recall), not the targets.
+// recall >= 0.7), asserted as such; on hazard_room far recall meets it in stereo and dual mode
+// (since far stereo ends the occlusion shadows, Pipeline::Params::stereo_shadow_clear_*), asserted
+// too, and stereo precision does not: there the bound is the present figure less 0.005, not the
+// target. The other bounds are the present figures less a margin (0.005 in precision, 0.02 in far
+// recall).
 TEST(PipelineGround, StereoAndDualOnTheVergeAndTheClutteredRoom) {
   if (test::kSanitizerBuild) GTEST_SKIP() << "figures need the whole sequence (release)";
   struct Bound {
@@ -205,15 +208,16 @@ TEST(PipelineGround, StereoAndDualOnTheVergeAndTheClutteredRoom) {
   };
   // Measured (seed 11): verge_street structure 1.00 / 0.975 / 0.970, stereo 1.00 / 0.985 / 0.977
   // (0.87 / 0.956 / 0.979 before the off-plane stereo test), dual 1.00 / 0.975 / 0.982;
-  // hazard_room structure 1.00 / 0.965 / 0.748, stereo 1.00 / 0.961 / 0.631 (0.953 / 0.642
-  // before), dual 1.00 / 0.968 / 0.699 (DR / precision / far recall).
+  // hazard_room structure 1.00 / 0.965 / 0.748, stereo 1.00 / 0.9616 / 0.742 (0.9611 / 0.630
+  // before far stereo ended the shadows, 0.953 / 0.642 before the off-plane stereo test), dual
+  // 1.00 / 0.9708 / 0.764 (0.9680 / 0.698 before) (DR / precision / far recall).
   const Bound bounds[] = {
       {"verge_street", "structure", 0.99, 0.970, 0.95},
       {"verge_street", "stereo", 0.99, 0.979, 0.955},
       {"verge_street", "dual", 0.99, 0.970, 0.96},
       {"hazard_room", "structure", 0.99, 0.960, 0.73},
-      {"hazard_room", "stereo", 0.99, 0.956, 0.61},
-      {"hazard_room", "dual", 0.99, 0.963, 0.68},
+      {"hazard_room", "stereo", 0.99, 0.956, 0.72},
+      {"hazard_room", "dual", 0.99, 0.965, 0.74},
   };
   double structure_precision = 0.0;
   for (const char* scene : {"verge_street", "hazard_room"}) {
@@ -229,6 +233,9 @@ TEST(PipelineGround, StereoAndDualOnTheVergeAndTheClutteredRoom) {
       EXPECT_GE(m.s.detection_rate(), b.dr);
       EXPECT_GE(m.s.precision(), b.precision);
       EXPECT_GE(m.s.recall_without_depth(), b.far_recall);
+      if (std::string(scene) == "hazard_room" && std::string(b.mode) != "structure") {
+        EXPECT_GE(m.s.recall_without_depth(), 0.7);  // the issue's far-recall target, met
+      }
       if (std::string(scene) == "verge_street") {  // the issue's targets, met
         EXPECT_GE(m.s.detection_rate(), 0.97);
         if (std::string(b.mode) == "stereo") {
@@ -242,6 +249,41 @@ TEST(PipelineGround, StereoAndDualOnTheVergeAndTheClutteredRoom) {
         EXPECT_GE(m.s.precision(), structure_precision - 0.01);
       }
     }
+  }
+}
+
+// Far stereo in the grower (Pipeline::Params::stereo_shadow_clear_*, stereo_far_head_clearance;
+// docs/stages/grower_and_sonifier.md, "Far stereo ends the occlusion shadow"), on hazard_room
+// (seed 11, 15 frames), each rule against its control. Measured: stereo mode precision / far
+// recall 0.9611 / 0.630 with neither, 0.9594 / 0.757 with the shadow rule alone, 0.9616 / 0.742
+// with both; dual mode 0.9680 / 0.698, 0.9690 / 0.777, 0.9708 / 0.764. The shadow rule is what
+// reaches the far floor beyond the carton, the bag and the table; alone it also reaches floor under
+// overhangs seen only in far stereo (the table's far half, the upper cabinet), which the far head
+// clearance takes away again, so that together precision is above where it was.
+TEST(PipelineGround, FarStereoEndsShadowsAndBarsTheFloorUnderFarOverhangs) {
+  if (test::kSanitizerBuild) GTEST_SKIP() << "figures need the whole sequence (release)";
+  const Frames f = render({"hazard_room", false, "stereo"}, 15, 11);
+  for (const char* mode : {"stereo", "dual"}) {
+    SCOPED_TRACE(mode);
+    const Pipeline::Params p = params_for({"hazard_room", false, mode}, GroundMethod::Ransac);
+    Pipeline::Params neither = p, shadow_only = p;
+    neither.stereo_shadow_clear_sigmas = 0.f;
+    shadow_only.stereo_far_head_clearance = false;
+    const MethodRun both_on = run(f, p), off = run(f, neither), alone = run(f, shadow_only);
+    std::printf(
+        "far stereo %s: neither %.4f / %.3f, shadow rule alone %.4f / %.3f, both %.4f / "
+        "%.3f (precision / far recall)\n",
+        mode, off.s.precision(), off.s.recall_without_depth(), alone.s.precision(),
+        alone.s.recall_without_depth(), both_on.s.precision(), both_on.s.recall_without_depth());
+    EXPECT_EQ(both_on.ok, 15);
+    EXPECT_GE(both_on.s.detection_rate(), 0.99);
+    // The shadow rule: far recall up by > 0.05 (measured +0.112 stereo, +0.066 dual).
+    EXPECT_GT(both_on.s.recall_without_depth(), off.s.recall_without_depth() + 0.05);
+    EXPECT_GT(alone.s.recall_without_depth(), off.s.recall_without_depth() + 0.05);
+    // The far head clearance: precision up by > 0.001 against the shadow rule alone (measured
+    // +0.0022, +0.0018), and at least where it was without either.
+    EXPECT_GT(both_on.s.precision(), alone.s.precision() + 0.001);
+    EXPECT_GE(both_on.s.precision(), off.s.precision());
   }
 }
 
@@ -427,6 +469,86 @@ TEST(PipelineGround, DISABLED_FalsePositiveBreakdown) {
       std::printf(" [%.1f,%.1f) %ld", 0.5 * cells[k].second.first, 0.5 * cells[k].second.second,
                   cells[k].first);
     std::printf("\n");
+  }
+}
+
+// What stops the growth of the ground without sensor depth (issue 11 sec. 2, hazard_room's far
+// recall): the scene in a mode (TRAV_SCENES, TRAV_MODE, TRAV_SEED as above) with one barrier or
+// threshold of the grower taken away at a time, and what that does to far recall and precision.
+// A diagnostic: asserts nothing.
+TEST(PipelineGround, DISABLED_FarRecallAblation) {
+  auto env = [](const char* k, const char* d) {
+    const char* v = std::getenv(k);
+    return std::string(v != nullptr ? v : d);
+  };
+  const std::uint64_t seed = std::strtoull(env("TRAV_SEED", "7").c_str(), nullptr, 10);
+  const std::string mode = env("TRAV_MODE", "dual");
+  std::stringstream scenes(env("TRAV_SCENES", "hazard_room"));
+  for (std::string scene; std::getline(scenes, scene, ',');) {
+    const bool outdoor = sim_scene_info(scene)->outdoor;
+    const Frames f = render({scene.c_str(), outdoor, "stereo"}, 15, seed);
+    const Pipeline::Params base =
+        params_for({scene.c_str(), outdoor, mode.c_str()}, GroundMethod::Ransac);
+    struct Variant {
+      const char* name;
+      std::function<void(Pipeline::Params&)> change;
+    };
+    const Variant variants[] = {
+        {"as is", [](Pipeline::Params&) {}},
+        {"no shadow clear", [](Pipeline::Params& p) { p.stereo_shadow_clear_sigmas = 0.f; }},
+        {"no far head clearance", [](Pipeline::Params& p) { p.stereo_far_head_clearance = false; }},
+        {"2 sigma", [](Pipeline::Params& p) { p.stereo_shadow_clear_sigmas = 2.f; }},
+        {"clear 1.5 sigma", [](Pipeline::Params& p) { p.stereo_shadow_clear_sigmas = 1.5f; }},
+        {"clear 1.5 sigma cap 0.08",
+         [](Pipeline::Params& p) {
+           p.stereo_shadow_clear_sigmas = 1.5f;
+           p.stereo_shadow_clear_max_m = 0.08f;
+         }},
+        {"clear 2 sigma cap 0.08",
+         [](Pipeline::Params& p) { p.stereo_shadow_clear_max_m = 0.08f; }},
+        {"clear 1 sigma cap 0.04",
+         [](Pipeline::Params& p) {
+           p.stereo_shadow_clear_sigmas = 1.f;
+           p.stereo_shadow_clear_max_m = 0.04f;
+         }},
+        {"clear 1 sigma", [](Pipeline::Params& p) { p.stereo_shadow_clear_sigmas = 1.f; }},
+        {"no walls", [](Pipeline::Params& p) { p.walls.max_planes = 0; }},
+        {"no obstacle barrier", [](Pipeline::Params& p) { p.obstacles.write_barrier = false; }},
+        {"no offplane", [](Pipeline::Params& p) { p.stereo_offplane_cell_px = 0; }},
+        {"no shadow", [](Pipeline::Params& p) { p.grow.shadow_run_px = 0; }},
+        {"no soft edge", [](Pipeline::Params& p) { p.grow.soft_edge_value = 0.f; }},
+        {"no barrier margin",
+         [](Pipeline::Params& p) { p.grow.colour_only_barrier_margin = false; }},
+        {"no head clearance", [](Pipeline::Params& p) { p.grow.head_clearance_m = 0.f; }},
+        {"strict = loose colour",
+         [](Pipeline::Params& p) {
+           p.grow.hue_strict_deg = p.grow.hue_loose_deg;
+           p.grow.grey_strict = p.grow.grey_loose;
+         }},
+        {"canny x2",
+         [](Pipeline::Params& p) {
+           p.grow.canny_low *= 2;
+           p.grow.canny_high *= 2;
+         }},
+        {"no noise test", [](Pipeline::Params& p) { p.stereo_noise_gain = 0.f; }},
+        {"no stereo for grower", [](Pipeline::Params& p) { p.stereo_disparity_sigma_px = 10.f; }},
+        {"height tol x2", [](Pipeline::Params& p) { p.grow.ground_height_tol_m *= 2; }},
+        {"steps x2",
+         [](Pipeline::Params& p) {
+           p.grow.max_height_step_m *= 2;
+           p.grow.max_depth_step_ratio *= 2;
+         }},
+    };
+    for (const Variant& var : variants) {
+      Pipeline::Params p = base;
+      var.change(p);
+      const MethodRun m = run(f, p);
+      std::printf(
+          "%s %s seed %llu %-22s DR %.3f precision %.4f far recall %.3f (far TP %ld of %ld)\n",
+          scene.c_str(), mode.c_str(), static_cast<unsigned long long>(seed), var.name,
+          m.s.detection_rate(), m.s.precision(), m.s.recall_without_depth(), m.s.tp_without_depth,
+          m.s.gt_without_depth);
+    }
   }
 }
 

@@ -88,6 +88,26 @@ TEST(PipelineParams, OffPlaneStereoFieldsRoundTripAndNameTheirProblems) {
   }
 }
 
+// Far stereo in the grower (pipeline section): the fields round-trip, each range problem is named.
+TEST(PipelineParams, FarStereoShadowFieldsRoundTripAndNameTheirProblems) {
+  Pipeline::Params p = Pipeline::Params::indoor();
+  p.stereo_shadow_clear_sigmas = 2.5f;
+  p.stereo_shadow_clear_max_m = 0.08f;
+  p.stereo_far_head_clearance = false;
+  const std::string path = write_temp("shadow_clear_roundtrip.yaml", "");
+  save_pipeline_params(p, path);
+  const Pipeline::Params q = load_pipeline_params(path);
+  EXPECT_FLOAT_EQ(q.stereo_shadow_clear_sigmas, 2.5f);
+  EXPECT_FLOAT_EQ(q.stereo_shadow_clear_max_m, 0.08f);
+  EXPECT_FALSE(q.stereo_far_head_clearance);
+  const std::string bad = write_temp("shadow_clear_bad.yaml",
+                                     "%YAML:1.0\npipeline:\n  stereo_shadow_clear_sigmas: 11\n"
+                                     "  stereo_shadow_clear_max_m: 0.2\n");
+  const std::string msg = load_error(bad);
+  EXPECT_THAT(msg, HasSubstr("pipeline.stereo_shadow_clear_sigmas = 11: must be in [0, 10]"));
+  EXPECT_THAT(msg, HasSubstr("pipeline.stereo_shadow_clear_max_m = 0.2: must be in (0, 0.15]"));
+}
+
 // The `ground` section (issue 11): the method and VDisparityGround's fields round-trip, and each
 // problem is named with its key.
 TEST(PipelineParams, GroundSectionRoundTripsAndNamesItsProblems) {

@@ -406,6 +406,64 @@ TEST(SeededRegionGrower, PlatformTopBeyondDepthRangeIsInTheOcclusionShadow) {
   EXPECT_GT(count(r, no_shadow.res.traversable, kBox, DepthSel::Without).frac(), 0.5);
 }
 
+// Input::shadow_clear: the same platform, and depth the grower is not given (far stereo, as the
+// pipeline marks it) saying where the floor behind the platform lies on the plane (255) and where
+// the platform's far top is off it (1). Those floor pixels end the platform's shadow in their
+// columns, so the floor behind it grows by colour; the platform top, marked off the plane, stays in
+// the shadow and is never grown. The control without the mask leaves the floor behind it barred.
+TEST(SeededRegionGrower, FarGroundMarksEndTheOcclusionShadowOnlyWhereTheyLie) {
+  Scene sc;
+  sc.boxes.push_back({-1.f, 1.f, 3.2f, 6.f, 0.3f, sc.floor_bgr, kBox});
+  sc.wall_y = 12.f;
+  const Rendered r = render(sc);
+  cv::Mat clear(r.depth.size(), CV_8UC1, cv::Scalar(0));
+  for (int v = 0; v < clear.rows; ++v)
+    for (int u = 0; u < clear.cols; ++u) {
+      if (r.depth.at<float>(v, u) > 0.f) continue;
+      const std::uint8_t id = r.surface.at<std::uint8_t>(v, u);
+      clear.at<std::uint8_t>(v, u) = id == kFloor ? 255 : id == kBox ? 1 : 0;
+    }
+  const auto p = SeededRegionGrower::indoor();
+  const Grown without = grow(r, p);
+  Grown with;
+  SeededRegionGrower g(p);
+  SeededRegionGrower::Input in{r.color, r.prelim, r.cloud, r.depth,
+                               r.plane, r.K,      r.R,     r.camera_height};
+  in.shadow_clear = &clear;
+  g(in, with.ws, with.res);
+  const Count behind_without = count_floor_in(r, without.res.traversable, -0.9f, 0.9f, 6.5f, 11.f);
+  const Count behind_with = count_floor_in(r, with.res.traversable, -0.9f, 0.9f, 6.5f, 11.f);
+  ASSERT_GT(behind_with.total, 2000);
+  EXPECT_LT(behind_without.frac(), 0.05);  // the shadow bars it
+  EXPECT_GT(behind_with.frac(), 0.8);      // marked ground ends the shadow (measured 0.87)
+  EXPECT_EQ(count(r, with.res.traversable, kBox, DepthSel::Without).grown, 0);
+  // Of the platform's pixels with depth only the foot of its front face (within the ground
+  // tolerance of the floor, ground by the height test) may be grown, as without the mask.
+  int high_grown = 0;
+  for (int v = 0; v < r.cloud.rows; ++v)
+    for (int u = 0; u < r.cloud.cols; ++u)
+      high_grown += r.surface.at<std::uint8_t>(v, u) == kBox &&
+                    r.cloud.at<cv::Vec3f>(v, u)[2] > p.ground_height_tol_m &&
+                    with.res.traversable.at<std::uint8_t>(v, u) != 0;
+  EXPECT_EQ(high_grown, 0);
+  // Marks on pixels with depth change nothing: there the depth decides (same mask, bit for bit).
+  cv::Mat with_depth_marked = clear.clone();
+  with_depth_marked.setTo(255, r.depth > 0.f);
+  in.shadow_clear = &with_depth_marked;
+  Grown everywhere;
+  g(in, everywhere.ws, everywhere.res);
+  EXPECT_EQ(cv::countNonZero(everywhere.res.traversable != with.res.traversable), 0);
+  // A mask of the wrong size is an input error naming it.
+  cv::Mat small(10, 10, CV_8UC1, cv::Scalar(0));
+  in.shadow_clear = &small;
+  try {
+    g(in, everywhere.ws, everywhere.res);
+    ADD_FAILURE() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("shadow_clear"), std::string::npos) << e.what();
+  }
+}
+
 TEST(SeededRegionGrower, GreyLowSaturationFloorGrowsWhereHueOnlyFails) {
   Scene sc;
   sc.floor_bgr = cv::Vec3b(118, 120, 123);  // concrete grey: saturation ~ 4 %

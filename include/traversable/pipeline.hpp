@@ -124,8 +124,23 @@ class TRAV_EXPORT Pipeline {
     float stereo_offplane_sigmas = 3.f;          ///< [0, 10]
     int stereo_offplane_support_px = 5;          ///< px, [1, 31]
     float stereo_offplane_depth_factor = 1.25f;  ///< (0, 10], x the trusted stereo depth
-    StereoKind matcher = StereoKind::Elas;       ///< ours (after Geiger 2010) or OpenCV's SGBM
-    StereoParams stereo;                         ///< matcher parameters
+    /// Far stereo in the grower (docs/stages/grower_and_sonifier.md, "Far stereo ends the
+    /// occlusion shadow"). A stereo pixel the grower is not given (beyond the trusted depth, or
+    /// rough) is "quiet" when stereo_shadow_clear_sigmas x its own height noise, z * max(sigma,
+    /// stereo_noise_gain x its RMS) * camera_height / (f B), is at most stereo_shadow_clear_max_m.
+    /// A quiet pixel within that tolerance of the plane counts as ground for the grower's
+    /// occlusion shadow (SeededRegionGrower::Input::shadow_clear), one off it keeps the shadow:
+    /// floor seen beyond a carton or a table is no longer barred for colour growth by the obstacle
+    /// in front of it. With stereo_far_head_clearance, the quiet pixels also fill a head-clearance
+    /// grid (the grower's rule: overhead points in a 0.1 m cell and few low ones), and the pixels
+    /// without the grower's depth whose ray meets the ground in an overhung cell bar the grower
+    /// (the far half of a table, an upper cabinet seen only in far stereo). Stereo and dual mode;
+    /// stereo_shadow_clear_sigmas 0 turns both off. They never add depth the grower decides on.
+    float stereo_shadow_clear_sigmas = 1.5f;  ///< [0, 10]; 0 = off
+    float stereo_shadow_clear_max_m = 0.06f;  ///< m, (0, 0.15]
+    bool stereo_far_head_clearance = true;
+    StereoKind matcher = StereoKind::Elas;  ///< ours (after Geiger 2010) or OpenCV's SGBM
+    StereoParams stereo;                    ///< matcher parameters
     /// The ground stage (params.yaml section `ground`). The choice of default:
     /// docs/stages/vdisparity_ground.md ("In the pipeline").
     GroundMethod ground_method = GroundMethod::Ransac;
@@ -257,6 +272,9 @@ class TRAV_EXPORT Pipeline {
   void estimate_stereo_noise();
   /// Params::stereo_offplane_*: the pixels of offplane_ (255) that bar the grower; their count.
   int offplane_barrier();
+  /// Params::stereo_shadow_clear_*: shadow_clear_ (255 = quiet far stereo on the plane, 1 = off
+  /// it) and, with stereo_far_head_clearance, far_overhang_; the count of quiet pixels.
+  int shadow_clear();
   bool build_clouds();
   bool find_ground();
   // The ground stages: Ok, or the status that fails the frame and `why`.
@@ -287,7 +305,14 @@ class TRAV_EXPORT Pipeline {
   std::vector<float> cell_n_, cell_s_, cell_s2_, cell_z_;
   std::vector<std::uint8_t> offplane_cells_;  ///< 1 = the cell's window is off the plane
   cv::Mat offplane_;
-  bool use_offplane_ = false;  ///< stereo mode with stereo_offplane_cell_px > 0
+  bool use_offplane_ = false;      ///< stereo mode with stereo_offplane_cell_px > 0
+  cv::Mat shadow_clear_;           ///< far stereo on the plane (Params::stereo_shadow_clear_*)
+  bool use_shadow_clear_ = false;  ///< stereo or dual mode with stereo_shadow_clear_sigmas > 0
+  /// Far head clearance: per 0.1 m ground cell the far stereo points overhead / low; the barrier.
+  std::vector<std::uint16_t> far_high_, far_low_;
+  std::vector<std::uint8_t> far_flag_;
+  cv::Mat far_overhang_;
+  int far_overhang_px_ = 0;
   float stereo_trusted_depth_m_ = std::numeric_limits<float>::infinity();
   WorldFrameTransformer::Result measured_world_;
   DirectionSonifier sonifier_;

@@ -113,6 +113,13 @@ class TRAV_EXPORT SeededRegionGrower {
     /// barrier, barrier margin included; seeds stay seeds): VerticalPlaneBarrier's walls beyond the
     /// depth range. nullptr: none.
     const cv::Mat* barrier = nullptr;
+    /// Optional CV_8UC1 of the colour size, 255 = the pixel's ray is known to meet the ground
+    /// from depth the grower is not given (far stereo on the plane within its noise, beyond the
+    /// depth it trusts for heights). Such pixels (only those without `depth`) count as ground for
+    /// the occlusion shadow (Params::shadow_run_px): a run of them ends the shadow of an obstacle
+    /// in the column as measured ground would. They are never seeds, never depth for the height
+    /// test, and colour alone (strict threshold) still decides whether they grow. nullptr: none.
+    const cv::Mat* shadow_clear = nullptr;
   };
   struct Result {
     cv::Mat traversable;  ///< CV_8UC1 255 = traversable (prelim + expanded)

@@ -254,6 +254,9 @@ Section pipeline_section(Pipeline::Params& p) {
            {"stereo_offplane_sigmas", T::Float, &p.stereo_offplane_sigmas},
            {"stereo_offplane_support_px", T::Int, &p.stereo_offplane_support_px},
            {"stereo_offplane_depth_factor", T::Float, &p.stereo_offplane_depth_factor},
+           {"stereo_shadow_clear_sigmas", T::Float, &p.stereo_shadow_clear_sigmas},
+           {"stereo_shadow_clear_max_m", T::Float, &p.stereo_shadow_clear_max_m},
+           {"stereo_far_head_clearance", T::Bool, &p.stereo_far_head_clearance},
            enum_field("matcher", &p.matcher, "elas or sgbm")}};
 }
 

@@ -170,6 +170,10 @@ std::vector<std::string> Pipeline::Params::validate() const {
         "stereo_offplane_depth_factor", stereo_offplane_depth_factor, "in (0, 10]");
   check(pr, stereo_offplane_support_px >= 1 && stereo_offplane_support_px <= 31,
         "stereo_offplane_support_px", stereo_offplane_support_px, "in [1, 31]");
+  check(pr, stereo_shadow_clear_sigmas >= 0.f && stereo_shadow_clear_sigmas <= 10.f,
+        "stereo_shadow_clear_sigmas", stereo_shadow_clear_sigmas, "in [0, 10] (0 = off)");
+  check(pr, stereo_shadow_clear_max_m > 0.f && stereo_shadow_clear_max_m <= 0.15f,
+        "stereo_shadow_clear_max_m", stereo_shadow_clear_max_m, "in (0, 0.15]");
   // Checked in every mode: a value out of range is a mistake even where this mode ignores it.
   append_section(pr, enhancer.validate(), "DepthEnhancer::Params::", "enhance");
   append_section(pr, stereo.validate(matcher), "StereoParams::", "stereo");
@@ -242,6 +246,8 @@ Pipeline::Pipeline(const Calibration& calib, Params params, LogSink* log)
                                     std::max(calib_.depth.range_m[1], calib_.stereo.range_m[1])};
     stereo_fB_ = static_cast<float>(calib_.stereo.rectified.fx * calib_.stereo.baseline);
     use_offplane_ = params_.stereo_offplane_cell_px > 0 && mode == DepthEnhancer::Mode::Stereo;
+    use_shadow_clear_ = params_.stereo_shadow_clear_sigmas > 0.f && stereo_fB_ > 0.f &&
+                        params_.grow.shadow_run_px > 0;
   }
   result_.obstacles.reserve(2 * ObstacleDetector::kMaxObstacles);
   result_.doors.reserve(DoorDetector::kMaxDoors);
@@ -816,6 +822,125 @@ int Pipeline::offplane_barrier() {
 }
 
 // 5-6. Obstacles and doors on all the depth, walls beyond the depth range, then expansion by
+// 5b. Far stereo in the grower (Params::stereo_shadow_clear_*, stereo_far_head_clearance). The
+// grower bars colour growth in a column above an obstacle's depth until measured ground follows;
+// beyond the depth the grower is given there is none, so on hazard_room (seed 7, dual mode) the
+// floor beyond the carton, the bag and the table stayed barred: without the occlusion shadow far
+// recall is 0.81 instead of 0.68 (no other barrier or threshold costs more than 0.07). The stereo
+// the grower is not given still measures that floor, with a known noise: a "quiet" pixel of it
+// (tolerance stereo_shadow_clear_sigmas x its height noise, at most stereo_shadow_clear_max_m) is
+// marked 255 within that tolerance of the plane, 1 off it; filled pixels never are. Marks only end
+// or keep shadows: colour still decides every pixel, and a marked pixel is never depth for the
+// height test. The quiet pixels' overhead points (a table top, a cabinet) also fill a
+// head-clearance grid as the grower's own (its thresholds x 4: every pixel here, a 1-in-4
+// subsample there), whose cells bar the pixels without the grower's depth whose ray meets the
+// ground in them (far_overhang_): without it the floor the shadow rule reaches includes floor
+// under the table's far half and the upper cabinet, and stereo precision falls 0.9611 -> 0.9594
+// (seed 11); with it 0.9616.
+int Pipeline::shadow_clear() {
+  const cv::Mat& cloud = world_.cloud;
+  shadow_clear_.create(cloud.size(), CV_8UC1);
+  const float sigma = params_.effective_stereo_disparity_sigma_px();
+  const float k = params_.stereo_shadow_clear_sigmas, cap = params_.stereo_shadow_clear_max_m;
+  // Height noise per unit depth and disparity noise: camera_height / (f B).
+  const float h_per = static_cast<float>(calib_.camera_height) / stereo_fB_;
+  const bool rough = params_.stereo_noise_gain > 0.f && !noise_count_.empty() &&
+                     noise_count_.size() == cloud.size();
+  const float gain = params_.stereo_noise_gain;
+  const float min_count = static_cast<float>(params_.stereo_noise_window_px);
+  const Eigen::Vector3f n = result_.plane.n;
+  const float d = result_.plane.d;
+  constexpr auto kStereo = static_cast<std::uint8_t>(DepthSource::Stereo);
+  constexpr int GC = SeededRegionGrower::kOverhangCells;
+  constexpr float kCell = SeededRegionGrower::kOverhangCellM, kX0 = -0.5f * GC * kCell;
+  const bool far_head = params_.stereo_far_head_clearance && params_.grow.head_clearance_m > 0.f;
+  const float h_over = params_.grow.overhang_min_height_m, h_head = params_.grow.head_clearance_m;
+  const float tol_ground = params_.grow.ground_height_tol_m;
+  if (far_head) {
+    far_high_.assign(static_cast<std::size_t>(GC * GC), 0);
+    far_low_.assign(static_cast<std::size_t>(GC * GC), 0);
+  }
+  auto cell_of = [&](float x, float y) {
+    const float fx = (x - kX0) / kCell, fy = y / kCell;
+    if (!(fx >= 0.f && fy >= 0.f && fx < float(GC) && fy < float(GC))) return -1;
+    return static_cast<int>(fy) * GC + static_cast<int>(fx);
+  };
+  int count = 0;
+  for (int v = 0; v < cloud.rows; ++v) {
+    const cv::Vec3f* c = cloud.ptr<cv::Vec3f>(v);
+    const std::uint8_t* kind = enhanced_.source.ptr<std::uint8_t>(v);
+    const float* z = enhanced_.depth.ptr<float>(v);
+    const float* used = measured_depth_.ptr<float>(v);
+    const float* sq = rough ? noise_sq_sum_.ptr<float>(v) : nullptr;
+    const float* cnt = rough ? noise_count_.ptr<float>(v) : nullptr;
+    std::uint8_t* o = shadow_clear_.ptr<std::uint8_t>(v);
+    for (int u = 0; u < cloud.cols; ++u) {
+      bool on = false, quiet = false;
+      if (kind[u] == kStereo && !(used[u] > 0.f) && z[u] > 0.f) {
+        float s = sigma;
+        if (sq != nullptr) {
+          // Too few stereo pixels around it for a noise figure: not used.
+          s = cnt[u] >= min_count ? std::max(sigma, gain * std::sqrt(std::max(0.f, sq[u]) / cnt[u]))
+                                  : std::numeric_limits<float>::infinity();
+        }
+        const float tol = k * z[u] * s * h_per;
+        const float h = n.x() * c[u][0] + n.y() * c[u][1] + n.z() * c[u][2] + d;
+        quiet = tol <= cap && h == h;  // NOLINT(misc-redundant-expression): NaN test
+        on = quiet && std::fabs(h) <= tol;
+      }
+      o[u] = on ? 255 : quiet ? 1 : 0;
+      count += quiet;
+      if (far_head && quiet) {
+        const float h = n.x() * c[u][0] + n.y() * c[u][1] + n.z() * c[u][2] + d;
+        if (h > std::max(tol_ground, 2.f * cap) && h < h_head) {
+          const int cell = cell_of(c[u][0], c[u][1]);
+          if (cell >= 0) {
+            std::uint16_t& kk =
+                (h >= h_over ? far_high_ : far_low_)[static_cast<std::size_t>(cell)];
+            if (kk < 65535) ++kk;
+          }
+        }
+      }
+    }
+  }
+  far_overhang_px_ = 0;
+  if (!far_head) return count;
+  // Cells with enough far points overhead and few low ones (the grower's rule, its thresholds x 4:
+  // every pixel here, a 1-in-4 subsample there).
+  far_flag_.assign(static_cast<std::size_t>(GC * GC), 0);
+  bool any = false;
+  const int min_pts = 4 * params_.grow.overhang_min_points;
+  for (std::size_t i = 0; i < far_flag_.size(); ++i) {
+    far_flag_[i] = far_high_[i] >= min_pts && 8 * int(far_low_[i]) <= int(far_high_[i]);
+    any |= far_flag_[i] != 0;
+  }
+  if (!any) return count;
+  // Pixels without the grower's depth whose ray meets the ground in such a cell bar the grower.
+  const Eigen::Matrix3f& R = result_.attitude.R_world_camera;
+  const float cam_above = n.z() * static_cast<float>(calib_.camera_height) + d;
+  far_overhang_.create(cloud.size(), CV_8UC1);
+  for (int v = 0; v < cloud.rows; ++v) {
+    const float* used = measured_depth_.ptr<float>(v);
+    std::uint8_t* o = far_overhang_.ptr<std::uint8_t>(v);
+    const Eigen::Vector3f r0 = R * Eigen::Vector3f(-K_.cx / K_.fx, (v - K_.cy) / K_.fy, 1.f);
+    const Eigen::Vector3f du = R.col(0) / static_cast<float>(K_.fx);
+    for (int u = 0; u < cloud.cols; ++u) {
+      o[u] = 0;
+      if (used[u] > 0.f) continue;
+      const Eigen::Vector3f r = r0 + static_cast<float>(u) * du;
+      const float nr = n.dot(r);
+      if (!(cam_above > 0.f && nr < -1e-6f)) continue;
+      const float t = cam_above / -nr;
+      const int cell = cell_of(t * r.x(), t * r.y());
+      if (cell >= 0 && far_flag_[static_cast<std::size_t>(cell)]) {
+        o[u] = 255;
+        ++far_overhang_px_;
+      }
+    }
+  }
+  return count;
+}
+
 // seeded region growing on the plane and preliminary mask of find_ground().
 void Pipeline::grow_ground(const FrameSet& frame) {
   FrameResult& r = result_;
@@ -873,12 +998,17 @@ void Pipeline::grow_ground(const FrameSet& frame) {
   } else if (walls_res_.barrier_px > 0) {
     barrier = &walls_res_.barrier;
   }
-  if (offplane_px > 0) {
+  // Far stereo (Params::stereo_shadow_clear_*): ends occlusion shadows; its overhead cells bar.
+  if (use_shadow_clear_ && shadow_clear() > 0) grow_in.shadow_clear = &shadow_clear_;
+  for (const auto& [mask, px] :
+       {std::pair<const cv::Mat*, int>{&offplane_, offplane_px},
+        std::pair<const cv::Mat*, int>{&far_overhang_, far_overhang_px_}}) {
+    if (px == 0) continue;
     if (barrier == nullptr) {
-      barrier = &offplane_;
+      barrier = mask;
     } else {
       if (barrier != &barrier_) barrier->copyTo(barrier_);
-      cv::bitwise_or(barrier_, offplane_, barrier_);
+      cv::bitwise_or(barrier_, *mask, barrier_);
       barrier = &barrier_;
     }
   }

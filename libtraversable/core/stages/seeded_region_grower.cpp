@@ -122,6 +122,12 @@ void check_input(const SeededRegionGrower::Input& in) {
   require(in.color.isContinuous() && in.prelim_mask.isContinuous() && in.cloud.isContinuous() &&
               in.depth.isContinuous(),
           [&] { return "images must be continuous (no ROI views)"; });
+  if (in.shadow_clear) {
+    require(in.shadow_clear->type() == CV_8UC1 && in.shadow_clear->size() == sz, [&] {
+      return "shadow_clear mask must be CV_8UC1 of the colour size " + size_str(in.color) +
+             ", got " + size_str(*in.shadow_clear);
+    });
+  }
   if (in.barrier) {
     require(in.barrier->type() == CV_8UC1 && in.barrier->size() == sz, [&] {
       return "barrier mask must be CV_8UC1 of the colour size " + size_str(in.color) + ", got " +
@@ -338,7 +344,7 @@ class Frame {
   void classify(const float* c, float* h, int u, float nr0, const Eigen::Vector3f& r0);
   void soft_edge_row(int v, int u0, int u1);
   bool soft_edge(int u, int v) const;
-  void label_row(std::uint8_t* lab, int u0, int u1);
+  void label_row(std::uint8_t* lab, const std::uint8_t* clear, int u0, int u1);
   void edge_merge_cols(int c0, int c1);
 
   const SeededRegionGrower::Params& P;
@@ -886,7 +892,7 @@ void Frame::soft_edge_row(int v, int u0, int u1) {
 
 // The byte loop of a row: head clearance and soft edges applied to the codes, the label written,
 // the per-column shadow state advanced.
-void Frame::label_row(std::uint8_t* lab, int u0, int u1) {
+void Frame::label_row(std::uint8_t* lab, const std::uint8_t* clear, int u0, int u1) {
   // Local copies: through `this` the compiler would reload them after every byte store.
   const std::uint8_t* const code_row = code;
   const std::uint8_t* const over_px = over_row;
@@ -926,13 +932,18 @@ void Frame::label_row(std::uint8_t* lab, int u0, int u1) {
       const v_uint8x16 valid = k > one, off = k == three, on = k == two;
       const v_uint8x16 barrier = off | ((sh | (k == one)) & ~valid);
       v_store(lab + u, (barrier & one) | (valid & two) | (over & over_bit));
+      // Input::shadow_clear: a pixel without (grower) depth whose far stereo lies on the plane
+      // counts as ground for the runs, never as depth for its own label.
+      const v_uint8x16 cm = clear != nullptr ? v_load(clear + u) : zero;
+      const v_uint8x16 on_run = on | ((cm == v_setall_u8(255)) & ~valid);
+      const v_uint8x16 seen = valid | (cm > zero);
       const v_uint8x16 o = v_load(obst_col + u), g = v_load(ground_col + u);
-      const v_uint8x16 o2 = v_select(off, o + one, o & ~valid);  // + saturates at 255
-      const v_uint8x16 g2 = v_select(on, g + one, g & ~valid);
+      const v_uint8x16 o2 = v_select(off, o + one, o & ~seen);  // + saturates at 255
+      const v_uint8x16 g2 = v_select(on_run, g + one, g & ~seen);
       v_store(obst_col + u, o2);
       v_store(ground_col + u, g2);
-      const v_uint8x16 set = off & (o2 >= s_run) & track, clear = on & (g2 >= s_run) & track;
-      v_store(sh_col + u, (sh | set) & ~clear & one);
+      const v_uint8x16 set = off & (o2 >= s_run) & track, lift = on_run & (g2 >= s_run) & track;
+      v_store(sh_col + u, (sh | set) & ~lift & one);
     }
   }
 #endif
@@ -959,13 +970,17 @@ void Frame::label_row(std::uint8_t* lab, int u0, int u1) {
                                        ((kc & kCodeOverhung) ? kOverhung : 0));
     // Depth on the plane resets the obstacle run and extends the ground run, off it the other
     // way round; a run of S takes the column out of / into the shadow (runs saturate at 255).
+    // Input::shadow_clear: far stereo on the plane counts as ground for the runs.
+    const unsigned cm = clear != nullptr ? clear[u] : 0u;
+    const unsigned on_run = on | ((cm == 255u) & (valid ^ 1u));
+    const unsigned seen = valid | (cm != 0u);
     const unsigned o = obst_col[u], g = ground_col[u];
-    const unsigned o2 = off ? o + (o != 255u) : (valid ? 0u : o);
-    const unsigned g2 = on ? g + (g != 255u) : (valid ? 0u : g);
+    const unsigned o2 = off ? o + (o != 255u) : (seen ? 0u : o);
+    const unsigned g2 = on_run ? g + (g != 255u) : (seen ? 0u : g);
     obst_col[u] = static_cast<std::uint8_t>(o2);
     ground_col[u] = static_cast<std::uint8_t>(g2);
     sh_col[u] =
-        static_cast<std::uint8_t>((sh | (off & (o2 >= S_run))) & ~(on & (g2 >= S_run)) & 1u);
+        static_cast<std::uint8_t>((sh | (off & (o2 >= S_run))) & ~(on_run & (g2 >= S_run)) & 1u);
   }
 }
 
@@ -975,7 +990,8 @@ void Frame::label_columns(int u0, int u1) {
     const Eigen::Vector3f r0 = R * Eigen::Vector3f(-cx * ifx, (v - cy) * ify, 1.f);
     classify_row(in.cloud.ptr<float>(v), ws.height_above.ptr<float>(v), u0, u1, r0, n.dot(r0));
     if (soft > 0) soft_edge_row(v, u0, u1);
-    label_row(ws.label.ptr<std::uint8_t>(v), u0, u1);
+    label_row(ws.label.ptr<std::uint8_t>(v),
+              in.shadow_clear ? in.shadow_clear->ptr<std::uint8_t>(v) : nullptr, u0, u1);
   }
 }
 
