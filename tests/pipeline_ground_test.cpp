@@ -208,7 +208,7 @@ TEST(PipelineGround, StereoAndDualOnTheVergeAndTheClutteredRoom) {
   };
   // Measured (seed 11): verge_street structure 1.00 / 0.975 / 0.970, stereo 1.00 / 0.985 / 0.977
   // (0.87 / 0.956 / 0.979 before the off-plane stereo test), dual 1.00 / 0.975 / 0.982;
-  // hazard_room structure 1.00 / 0.965 / 0.748, stereo 1.00 / 0.9616 / 0.742 (0.9611 / 0.630
+  // hazard_room structure 1.00 / 0.965 / 0.748, stereo 1.00 / 0.9617 / 0.741 (0.9611 / 0.630
   // before far stereo ended the shadows, 0.953 / 0.642 before the off-plane stereo test), dual
   // 1.00 / 0.9708 / 0.764 (0.9680 / 0.698 before) (DR / precision / far recall).
   const Bound bounds[] = {
@@ -255,7 +255,7 @@ TEST(PipelineGround, StereoAndDualOnTheVergeAndTheClutteredRoom) {
 // Far stereo in the grower (Pipeline::Params::stereo_shadow_clear_*, stereo_far_head_clearance;
 // docs/stages/grower_and_sonifier.md, "Far stereo ends the occlusion shadow"), on hazard_room
 // (seed 11, 15 frames), each rule against its control. Measured: stereo mode precision / far
-// recall 0.9611 / 0.630 with neither, 0.9594 / 0.757 with the shadow rule alone, 0.9616 / 0.742
+// recall 0.9611 / 0.630 with neither, 0.9594 / 0.757 with the shadow rule alone, 0.9617 / 0.741
 // with both; dual mode 0.9680 / 0.698, 0.9690 / 0.777, 0.9708 / 0.764. The shadow rule is what
 // reaches the far floor beyond the carton, the bag and the table; alone it also reaches floor under
 // overhangs seen only in far stereo (the table's far half, the upper cabinet), which the far head
@@ -277,11 +277,11 @@ TEST(PipelineGround, FarStereoEndsShadowsAndBarsTheFloorUnderFarOverhangs) {
         alone.s.recall_without_depth(), both_on.s.precision(), both_on.s.recall_without_depth());
     EXPECT_EQ(both_on.ok, 15);
     EXPECT_GE(both_on.s.detection_rate(), 0.99);
-    // The shadow rule: far recall up by > 0.05 (measured +0.112 stereo, +0.066 dual).
+    // The shadow rule: far recall up by > 0.05 (measured +0.111 stereo, +0.066 dual).
     EXPECT_GT(both_on.s.recall_without_depth(), off.s.recall_without_depth() + 0.05);
     EXPECT_GT(alone.s.recall_without_depth(), off.s.recall_without_depth() + 0.05);
     // The far head clearance: precision up by > 0.001 against the shadow rule alone (measured
-    // +0.0022, +0.0018), and at least where it was without either.
+    // +0.0023, +0.0018), and at least where it was without either.
     EXPECT_GT(both_on.s.precision(), alone.s.precision() + 0.001);
     EXPECT_GE(both_on.s.precision(), off.s.precision());
   }

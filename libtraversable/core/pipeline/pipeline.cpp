@@ -3,8 +3,11 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <sstream>
 #include <utility>
+
+#include <opencv2/core/hal/intrin.hpp>
 
 #include "mat_util.hpp"
 #include "problems.hpp"
@@ -248,6 +251,15 @@ Pipeline::Pipeline(const Calibration& calib, Params params, LogSink* log)
     use_offplane_ = params_.stereo_offplane_cell_px > 0 && mode == DepthEnhancer::Mode::Stereo;
     use_shadow_clear_ = params_.stereo_shadow_clear_sigmas > 0.f && stereo_fB_ > 0.f &&
                         params_.grow.shadow_run_px > 0;
+    if (use_shadow_clear_) {  // sized here: the first frame that needs them may be any frame
+      constexpr auto kCells = static_cast<std::size_t>(SeededRegionGrower::kOverhangCells *
+                                                       SeededRegionGrower::kOverhangCells);
+      shadow_clear_.create(K_.height, K_.width, CV_8UC1);
+      far_overhang_.create(K_.height, K_.width, CV_8UC1);
+      far_high_.assign(kCells, 0);
+      far_low_.assign(kCells, 0);
+      far_flag_.assign(kCells, 0);
+    }
   }
   result_.obstacles.reserve(2 * ObstacleDetector::kMaxObstacles);
   result_.doors.reserve(DoorDetector::kMaxDoors);
@@ -832,112 +844,205 @@ int Pipeline::offplane_barrier() {
 // marked 255 within that tolerance of the plane, 1 off it; filled pixels never are. Marks only end
 // or keep shadows: colour still decides every pixel, and a marked pixel is never depth for the
 // height test. The quiet pixels' overhead points (a table top, a cabinet) also fill a
-// head-clearance grid as the grower's own (its thresholds x 4: every pixel here, a 1-in-4
-// subsample there), whose cells bar the pixels without the grower's depth whose ray meets the
-// ground in them (far_overhang_): without it the floor the shadow rule reaches includes floor
-// under the table's far half and the upper cabinet, and stereo precision falls 0.9611 -> 0.9594
-// (seed 11); with it 0.9616.
+// head-clearance grid by the grower's own rule (its 1-in-4 subsample and thresholds), whose cells
+// bar the pixels without the grower's depth whose ray meets the ground in them (far_overhang_: the
+// cells' ground squares projected into the image and filled): without it the floor the shadow rule
+// reaches includes floor under the table's far half and the upper cabinet, and stereo precision
+// falls 0.9611 -> 0.9594 (seed 11); with it 0.9617.
 int Pipeline::shadow_clear() {
   const cv::Mat& cloud = world_.cloud;
   shadow_clear_.create(cloud.size(), CV_8UC1);
   const float sigma = params_.effective_stereo_disparity_sigma_px();
   const float k = params_.stereo_shadow_clear_sigmas, cap = params_.stereo_shadow_clear_max_m;
-  // Height noise per unit depth and disparity noise: camera_height / (f B).
-  const float h_per = static_cast<float>(calib_.camera_height) / stereo_fB_;
+  // The tolerance per unit of disparity noise at depth z is a z with a = k camera_height / (f B);
+  // the pixel's noise is max(sigma, gain sqrt(sq / cnt)). Squared and multiplied through by cnt,
+  // "tolerance <= cap" and "|h| <= tolerance" need neither a root nor a division per pixel.
+  const float a = k * static_cast<float>(calib_.camera_height) / stereo_fB_;
   const bool rough = params_.stereo_noise_gain > 0.f && !noise_count_.empty() &&
                      noise_count_.size() == cloud.size();
-  const float gain = params_.stereo_noise_gain;
-  const float min_count = static_cast<float>(params_.stereo_noise_window_px);
+  const float g2 = params_.stereo_noise_gain * params_.stereo_noise_gain;
+  const float s2 = sigma * sigma, cap2 = cap * cap;
+  const float min_count = rough ? static_cast<float>(params_.stereo_noise_window_px) : 0.f;
   const Eigen::Vector3f n = result_.plane.n;
   const float d = result_.plane.d;
   constexpr auto kStereo = static_cast<std::uint8_t>(DepthSource::Stereo);
-  constexpr int GC = SeededRegionGrower::kOverhangCells;
-  constexpr float kCell = SeededRegionGrower::kOverhangCellM, kX0 = -0.5f * GC * kCell;
-  const bool far_head = params_.stereo_far_head_clearance && params_.grow.head_clearance_m > 0.f;
-  const float h_over = params_.grow.overhang_min_height_m, h_head = params_.grow.head_clearance_m;
-  const float tol_ground = params_.grow.ground_height_tol_m;
-  if (far_head) {
-    far_high_.assign(static_cast<std::size_t>(GC * GC), 0);
-    far_low_.assign(static_cast<std::size_t>(GC * GC), 0);
-  }
-  auto cell_of = [&](float x, float y) {
-    const float fx = (x - kX0) / kCell, fy = y / kCell;
-    if (!(fx >= 0.f && fy >= 0.f && fx < float(GC) && fy < float(GC))) return -1;
-    return static_cast<int>(fy) * GC + static_cast<int>(fx);
-  };
+  const int W = cloud.cols;
   int count = 0;
+  // One pixel (the vector loop below makes the same decisions with the same operations).
+  auto mark = [&](const float* c, const std::uint8_t* kind, const float* z, const float* used,
+                  const float* sq, const float* cnt, int u) {
+    const float h = n.x() * c[3 * u] + n.y() * c[3 * u + 1] + n.z() * c[3 * u + 2] + d;
+    const float az = a * z[u], az2 = az * az, h2 = h * h;
+    const float q = sq != nullptr ? std::max(0.f, sq[u]) : 0.f, m = cnt != nullptr ? cnt[u] : 1.f;
+    const bool cand = kind[u] == kStereo && !(used[u] > 0.f) && z[u] > 0.f && m >= min_count &&
+                      h == h;  // NOLINT(misc-redundant-expression): NaN test
+    const bool quiet = cand && az2 * s2 <= cap2 && az2 * g2 * q <= cap2 * m;
+    const bool on = quiet && (h2 <= az2 * s2 || h2 * m <= az2 * g2 * q);
+    return static_cast<std::uint8_t>(on ? 255 : quiet ? 1 : 0);
+  };
   for (int v = 0; v < cloud.rows; ++v) {
-    const cv::Vec3f* c = cloud.ptr<cv::Vec3f>(v);
+    const float* c = cloud.ptr<float>(v);
     const std::uint8_t* kind = enhanced_.source.ptr<std::uint8_t>(v);
     const float* z = enhanced_.depth.ptr<float>(v);
     const float* used = measured_depth_.ptr<float>(v);
     const float* sq = rough ? noise_sq_sum_.ptr<float>(v) : nullptr;
     const float* cnt = rough ? noise_count_.ptr<float>(v) : nullptr;
     std::uint8_t* o = shadow_clear_.ptr<std::uint8_t>(v);
-    for (int u = 0; u < cloud.cols; ++u) {
-      bool on = false, quiet = false;
-      if (kind[u] == kStereo && !(used[u] > 0.f) && z[u] > 0.f) {
-        float s = sigma;
-        if (sq != nullptr) {
-          // Too few stereo pixels around it for a noise figure: not used.
-          s = cnt[u] >= min_count ? std::max(sigma, gain * std::sqrt(std::max(0.f, sq[u]) / cnt[u]))
-                                  : std::numeric_limits<float>::infinity();
+    int u = 0;
+#if CV_SIMD128
+    {
+      // OpenCV's universal intrinsics: the compiler does not vectorise the 3-channel cloud reads
+      // together with the byte output (as in the grower's label pass).
+      using namespace cv;
+      const v_float32x4 vnx = v_setall_f32(n.x()), vny = v_setall_f32(n.y()),
+                        vnz = v_setall_f32(n.z()), vd = v_setall_f32(d), va = v_setall_f32(a);
+      const v_float32x4 vs2 = v_setall_f32(s2), vcap2 = v_setall_f32(cap2), vg2 = v_setall_f32(g2);
+      const v_float32x4 vmin = v_setall_f32(min_count), zero = v_setzero_f32(),
+                        one_f = v_setall_f32(1.f);
+      const v_uint32x4 stereo = v_setall_u32(kStereo);
+      const v_int32x4 c255 = v_setall_s32(255), c1 = v_setall_s32(1), c0 = v_setzero_s32();
+      v_int32x4 quiet_n = v_setzero_s32();
+      for (; u + 8 <= W; u += 8) {
+        v_int32x4 codes[2];
+        for (int g = 0; g < 2; ++g) {
+          const int uk = u + 4 * g;
+          v_float32x4 px, py, pz;
+          v_load_deinterleave(c + 3 * uk, px, py, pz);
+          const v_float32x4 h = vnx * px + vny * py + vnz * pz + vd;
+          const v_float32x4 zz = v_load(z + uk), us = v_load(used + uk);
+          const v_float32x4 q = sq != nullptr ? v_max(zero, v_load(sq + uk)) : zero;
+          const v_float32x4 m = cnt != nullptr ? v_load(cnt + uk) : one_f;
+          const v_float32x4 az = va * zz, az2 = az * az, h2 = h * h;
+          const v_float32x4 is_stereo = v_reinterpret_as_f32(v_load_expand_q(kind + uk) == stereo);
+          const v_float32x4 cand = is_stereo & ~(us > zero) & (zz > zero) & (m >= vmin) &
+                                   (h == h);  // NOLINT(misc-redundant-expression): NaN test
+          const v_float32x4 quiet = cand & (az2 * vs2 <= vcap2) & (az2 * vg2 * q <= vcap2 * m);
+          const v_float32x4 on = quiet & ((h2 <= az2 * vs2) | (h2 * m <= az2 * vg2 * q));
+          const v_int32x4 qi = v_reinterpret_as_s32(quiet), oi = v_reinterpret_as_s32(on);
+          codes[g] = v_select(oi, c255, v_select(qi, c1, c0));
+          quiet_n -= qi;  // a true lane is -1
         }
-        const float tol = k * z[u] * s * h_per;
-        const float h = n.x() * c[u][0] + n.y() * c[u][1] + n.z() * c[u][2] + d;
-        quiet = tol <= cap && h == h;  // NOLINT(misc-redundant-expression): NaN test
-        on = quiet && std::fabs(h) <= tol;
+        v_pack_u_store(o + u, v_pack(codes[0], codes[1]));
       }
-      o[u] = on ? 255 : quiet ? 1 : 0;
-      count += quiet;
-      if (far_head && quiet) {
-        const float h = n.x() * c[u][0] + n.y() * c[u][1] + n.z() * c[u][2] + d;
-        if (h > std::max(tol_ground, 2.f * cap) && h < h_head) {
-          const int cell = cell_of(c[u][0], c[u][1]);
-          if (cell >= 0) {
-            std::uint16_t& kk =
-                (h >= h_over ? far_high_ : far_low_)[static_cast<std::size_t>(cell)];
-            if (kk < 65535) ++kk;
-          }
-        }
-      }
+      count += v_reduce_sum(quiet_n);
+    }
+#endif
+    for (; u < W; ++u) {
+      o[u] = mark(c, kind, z, used, sq, cnt, u);
+      count += o[u] != 0;
     }
   }
   far_overhang_px_ = 0;
-  if (!far_head) return count;
-  // Cells with enough far points overhead and few low ones (the grower's rule, its thresholds x 4:
-  // every pixel here, a 1-in-4 subsample there).
-  far_flag_.assign(static_cast<std::size_t>(GC * GC), 0);
-  bool any = false;
-  const int min_pts = 4 * params_.grow.overhang_min_points;
-  for (std::size_t i = 0; i < far_flag_.size(); ++i) {
-    far_flag_[i] = far_high_[i] >= min_pts && 8 * int(far_low_[i]) <= int(far_high_[i]);
-    any |= far_flag_[i] != 0;
-  }
-  if (!any) return count;
-  // Pixels without the grower's depth whose ray meets the ground in such a cell bar the grower.
-  const Eigen::Matrix3f& R = result_.attitude.R_world_camera;
-  const float cam_above = n.z() * static_cast<float>(calib_.camera_height) + d;
-  far_overhang_.create(cloud.size(), CV_8UC1);
-  for (int v = 0; v < cloud.rows; ++v) {
-    const float* used = measured_depth_.ptr<float>(v);
-    std::uint8_t* o = far_overhang_.ptr<std::uint8_t>(v);
-    const Eigen::Vector3f r0 = R * Eigen::Vector3f(-K_.cx / K_.fx, (v - K_.cy) / K_.fy, 1.f);
-    const Eigen::Vector3f du = R.col(0) / static_cast<float>(K_.fx);
-    for (int u = 0; u < cloud.cols; ++u) {
-      o[u] = 0;
-      if (used[u] > 0.f) continue;
-      const Eigen::Vector3f r = r0 + static_cast<float>(u) * du;
-      const float nr = n.dot(r);
-      if (!(cam_above > 0.f && nr < -1e-6f)) continue;
-      const float t = cam_above / -nr;
-      const int cell = cell_of(t * r.x(), t * r.y());
-      if (cell >= 0 && far_flag_[static_cast<std::size_t>(cell)]) {
-        o[u] = 255;
-        ++far_overhang_px_;
-      }
+  if (!params_.stereo_far_head_clearance || !(params_.grow.head_clearance_m > 0.f)) return count;
+  // Far head clearance: the quiet pixels off the plane (1), on the grower's 1-in-4 subsample,
+  // counted per 0.1 m ground cell as overhead (overhang_min_height_m .. head_clearance_m) or low
+  // (from 0.12 m, clear of the quiet pixels' own tolerance, to overhang_min_height_m); a cell is
+  // overhung by the grower's rule (overhang_min_points overhead, at most one low in eight).
+  constexpr int GC = SeededRegionGrower::kOverhangCells;
+  constexpr float kCell = SeededRegionGrower::kOverhangCellM, kX0 = -0.5f * GC * kCell;
+  auto cell_of = [&](float x, float y) {
+    const float fx = (x - kX0) / kCell, fy = y / kCell;
+    if (!(fx >= 0.f && fy >= 0.f && fx < float(GC) && fy < float(GC))) return -1;
+    return static_cast<int>(fy) * GC + static_cast<int>(fx);
+  };
+  const float h_over = params_.grow.overhang_min_height_m, h_head = params_.grow.head_clearance_m;
+  const float h_low = std::max(params_.grow.ground_height_tol_m, 2.f * cap);
+  far_high_.assign(static_cast<std::size_t>(GC * GC), 0);
+  far_low_.assign(static_cast<std::size_t>(GC * GC), 0);
+  for (int v = 0; v < cloud.rows; v += 2) {
+    const cv::Vec3f* c = cloud.ptr<cv::Vec3f>(v);
+    const std::uint8_t* o = shadow_clear_.ptr<std::uint8_t>(v);
+    for (int u = 0; u < W; u += 2) {
+      if (o[u] != 1) continue;
+      const float h = n.x() * c[u][0] + n.y() * c[u][1] + n.z() * c[u][2] + d;
+      if (!(h > h_low && h < h_head)) continue;
+      const int cell = cell_of(c[u][0], c[u][1]);
+      if (cell < 0) continue;
+      std::uint16_t& kk = (h >= h_over ? far_high_ : far_low_)[static_cast<std::size_t>(cell)];
+      if (kk < 65535) ++kk;
     }
   }
+  far_flag_.assign(static_cast<std::size_t>(GC * GC), 0);
+  const int min_pts = params_.grow.overhang_min_points;
+  int bx0 = GC, bx1 = -1, by0 = GC, by1 = -1;  // the overhung cells' bounding box
+  for (int i = 0; i < GC * GC; ++i) {
+    const auto ii = static_cast<std::size_t>(i);
+    if (!(far_high_[ii] >= min_pts && 8 * int(far_low_[ii]) <= int(far_high_[ii]))) continue;
+    far_flag_[ii] = 1;
+    bx0 = std::min(bx0, i % GC);
+    bx1 = std::max(bx1, i % GC);
+    by0 = std::min(by0, i / GC);
+    by1 = std::max(by1, i / GC);
+  }
+  if (bx1 < 0) return count;
+  // Pixels without the grower's depth whose ray meets the ground in such a cell bar the grower:
+  // each overhung cell's ground square projected into the colour image and filled (the image of a
+  // planar quadrilateral is the quadrilateral of its corners' images), then the pixels with the
+  // grower's depth cleared. Cells with a corner less than 0.1 m in front of the camera are left
+  // out (their image is unbounded; they are under the wearer, not ahead).
+  const Eigen::Matrix3f Rt = result_.attitude.R_world_camera.transpose();
+  const Eigen::Vector3f cam(0.f, 0.f, static_cast<float>(calib_.camera_height));
+  const float fx = static_cast<float>(K_.fx), fy = static_cast<float>(K_.fy);
+  const float cx = static_cast<float>(K_.cx), cy = static_cast<float>(K_.cy);
+  // The plane's height at (x, y): the ground point of the cell's corner lies on the fitted plane.
+  const bool level = std::fabs(n.z()) > 1e-3f;
+  if (!level) return count;
+  far_overhang_.create(cloud.size(), CV_8UC1);
+  for (int v = 0; v < far_overhang_.rows; ++v)
+    std::memset(far_overhang_.ptr<std::uint8_t>(v), 0, static_cast<std::size_t>(W));
+  int row0 = cloud.rows, row1 = -1;  // the rows the filled quadrilaterals touch
+  for (int y = by0; y <= by1; ++y)
+    for (int x = bx0; x <= bx1; ++x) {
+      if (!far_flag_[static_cast<std::size_t>(y * GC + x)]) continue;
+      float qx[4], qy[4];
+      bool ok = true;
+      const float xs[4] = {kX0 + kCell * x, kX0 + kCell * (x + 1), kX0 + kCell * (x + 1),
+                           kX0 + kCell * x};
+      const float ys[4] = {kCell * y, kCell * y, kCell * (y + 1), kCell * (y + 1)};
+      for (int q = 0; q < 4 && ok; ++q) {
+        const float zg = -(n.x() * xs[q] + n.y() * ys[q] + d) / n.z();
+        const Eigen::Vector3f pc = Rt * (Eigen::Vector3f(xs[q], ys[q], zg) - cam);
+        ok = pc.z() > 0.1f;
+        qx[q] = fx * pc.x() / pc.z() + cx;
+        qy[q] = fy * pc.y() / pc.z() + cy;
+      }
+      if (!ok) continue;
+      // Scan conversion of the convex quadrilateral: the pixels whose centres lie inside it (by
+      // hand, not cv::fillConvexPoly, which allocates per call).
+      const float ymin = std::min({qy[0], qy[1], qy[2], qy[3]});
+      const float ymax = std::max({qy[0], qy[1], qy[2], qy[3]});
+      const int v0 = std::max(0, static_cast<int>(std::ceil(ymin)));
+      const int v1 = std::min(cloud.rows - 1, static_cast<int>(std::floor(ymax)));
+      for (int v = v0; v <= v1; ++v) {
+        float xl = std::numeric_limits<float>::infinity(), xr = -xl;
+        const float fv = static_cast<float>(v);
+        for (int e = 0; e < 4; ++e) {
+          const int f = (e + 1) % 4;
+          const float ya = qy[e], yb = qy[f];
+          if ((fv < ya && fv < yb) || (fv > ya && fv > yb)) continue;
+          const float xv = ya == yb ? qx[e] : qx[e] + (fv - ya) * (qx[f] - qx[e]) / (yb - ya);
+          xl = std::min(xl, ya == yb ? std::min(qx[e], qx[f]) : xv);
+          xr = std::max(xr, ya == yb ? std::max(qx[e], qx[f]) : xv);
+        }
+        const int u0 = std::max(0, static_cast<int>(std::ceil(xl)));
+        const int u1 = std::min(W - 1, static_cast<int>(std::floor(xr)));
+        if (u0 > u1) continue;
+        std::memset(far_overhang_.ptr<std::uint8_t>(v) + u0, 255,
+                    static_cast<std::size_t>(u1 - u0 + 1));
+        row0 = std::min(row0, v);
+        row1 = std::max(row1, v);
+      }
+    }
+  int barred = 0;
+  for (int v = std::max(0, row0); v <= std::min(row1, cloud.rows - 1); ++v) {
+    const float* used = measured_depth_.ptr<float>(v);
+    std::uint8_t* o = far_overhang_.ptr<std::uint8_t>(v);
+    for (int u = 0; u < W; ++u) {
+      o[u] = used[u] > 0.f ? 0 : o[u];
+      barred += o[u] != 0;
+    }
+  }
+  far_overhang_px_ = barred;
   return count;
 }
 
