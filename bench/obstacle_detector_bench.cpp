@@ -8,16 +8,21 @@
 //  - ours with planes: the stage given PlaneSegmenter's surfaces of the frame (use_planes: walls,
 //    table tops and treads folded into the scan and the objects), the segmenter run once before
 //    the loop (the folding alone), and BM_PlanesAndObstacles, both stages per frame.
+//  - ours on passive stereo depth (the same cloud marked stereo, Input::stereo_passive: the unseen
+//    head band rule), beside the same with the rule off.
 // Counters: obstacles (ours) / clusters (PCL), plane_objects, faults/frame.
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
 #include <pcl/search/kdtree.h>
 #include <pcl/segmentation/extract_clusters.h>
 
+#include <cmath>
+#include <cstdint>
 #include <string>
 #include <vector>
 
 #include "bench_util.hpp"
+#include "traversable/depth_disparity_fusion.hpp"
 #include "traversable/encodable_space.hpp"
 #include "traversable/obstacle_detector.hpp"
 #include "traversable/pcl_interop.hpp"  // PCL builds only (the peer): left out without trav::pcl
@@ -70,6 +75,42 @@ void BM_ObstacleDetector(benchmark::State& state, const std::string& scene, bool
   trav::ObstacleDetector::Result res;
   trav::ObstacleDetector::Input di{in.cloud, nullptr, &in.plane, in.limits, in.calib.color, in.R};
   di.camera_height_m = in.h;
+  for (int i = 0; i < 3; ++i) det(di, ws, st, res);
+  trav::bench::PageFaultCounter pf;
+  for (auto _ : state) {
+    det(di, ws, st, res);
+    benchmark::DoNotOptimize(res.scan.body.data());
+  }
+  pf.report(state);
+  state.counters["obstacles"] = static_cast<double>(res.obstacles.size());
+}
+
+// The stage on passive stereo depth (Input::kind Stereo, stereo_passive: the head band check of
+// every sample's ray, Params::head_unseen_max_fraction): the same cloud, every point marked stereo.
+void BM_ObstacleDetectorPassiveStereo(benchmark::State& state, const std::string& scene,
+                                      bool outdoor, bool head_band) {
+  const Input in = input_of(scene, outdoor);
+  if (in.cloud.empty()) {
+    state.SkipWithError("no Ok frame");
+    return;
+  }
+  cv::Mat source(in.cloud.size(), CV_8UC1);
+  for (int v = 0; v < in.cloud.rows; ++v)
+    for (int u = 0; u < in.cloud.cols; ++u)
+      source.at<std::uint8_t>(v, u) = static_cast<std::uint8_t>(
+          std::isfinite(in.cloud.at<cv::Vec3f>(v, u)[0]) ? trav::DepthSource::Stereo
+                                                         : trav::DepthSource::None);
+  trav::ObstacleDetector::Params p;
+  if (!head_band) p.head_unseen_max_fraction = 1.f;  // the rule off: its cost beside it
+  const trav::ObstacleDetector det(p);
+  trav::ObstacleDetector::Workspace ws;
+  trav::ObstacleDetector::State st;
+  trav::ObstacleDetector::Result res;
+  trav::ObstacleDetector::Input di{in.cloud, &source, &in.plane, in.limits, in.calib.color, in.R};
+  di.camera_height_m = in.h;
+  di.kind = trav::HazardSource::Stereo;
+  di.stereo_fB = 525.f * 0.05f;
+  di.stereo_passive = true;
   for (int i = 0; i < 3; ++i) det(di, ws, st, res);
   trav::bench::PageFaultCounter pf;
   for (auto _ : state) {
@@ -192,6 +233,14 @@ BENCHMARK_CAPTURE(BM_PlanesAndObstacles, steps, std::string("steps"), false)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 BENCHMARK_CAPTURE(BM_ObstacleDetector, school_road, std::string("school_road"), true)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK_CAPTURE(BM_ObstacleDetectorPassiveStereo, school_road, std::string("school_road"), true,
+                  true)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK_CAPTURE(BM_ObstacleDetectorPassiveStereo, school_road_band_off,
+                  std::string("school_road"), true, false)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 BENCHMARK_CAPTURE(BM_PclEuclideanClusters, school_road, std::string("school_road"), true)

@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 #include <random>
 #include <vector>
 
@@ -133,6 +134,7 @@ struct Detect {
   ObstacleDetector::Result res;
   Plane plane;               // z = 0
   float sensor_max_m = 0.f;  // Input::sensor_max_range_m (fused depth)
+  bool passive = false;      // Input::stereo_passive
   explicit Detect(ObstacleDetector::Params p = {}) : det(p) {}
   const ObstacleDetector::Result& operator()(const Frame& f, const EncodableLimits& L = limits(),
                                              const Plane* pl = nullptr,
@@ -145,6 +147,7 @@ struct Detect {
     in.kind = kind;
     in.stereo_fB = fB;
     in.sensor_max_range_m = sensor_max_m;
+    in.stereo_passive = passive;
     det(in, ws, st, res);
     return res;
   }
@@ -402,6 +405,72 @@ TEST(ObstacleDetector, StereoNoiseGrowingWithZSquaredMakesNoPhantoms) {
       EXPECT_NEAR(rb.scan.body[i], 4.0f, 0.4f) << "seed " << seed << " bin " << i;
     ASSERT_FALSE(rb.obstacles.empty());
     EXPECT_EQ(rb.obstacles[0].source, HazardSource::Stereo);
+  }
+}
+
+// Passive stereo depth: a bar at head height (1.2-1.35 m, camera 1.5 m) 3 m ahead in front of a
+// wall at 6 m, the bar and the wall above 1 m without stereo depth (a thin, weakly textured object
+// against a textureless background: hazard_street's branch at 3.3 m, passive pair). The ground up
+// to the wall and the wall's lower part are measured, so without the head band rule the bins are
+// judged and report the wall at 6 m -- twice as far as the bar (the dangerous error). With it they
+// are unknown. Controls: the same frame as sensor depth and as an active pair's (whose dots texture
+// everything in range: no return is nothing there), and the bar and wall measured by stereo (the
+// rule does not fire where the head band is seen).
+TEST(ObstacleDetector, PassiveStereoHeadBandWithoutDepthLeavesTheBinUnknown) {
+  Scene s;
+  s.boxes.push_back({{-6.f, 6.f, 0.f}, {6.f, 6.2f, 3.f}});
+  s.boxes.push_back({{-0.5f, 3.f, 1.2f}, {0.5f, 3.1f, 1.35f}});
+  const Frame seen = render(s, {}, 8.f);
+  Frame blank = seen;
+  blank.cloud = seen.cloud.clone();
+  cv::Mat src(seen.depth.size(), CV_8UC1, cv::Scalar(static_cast<int>(DepthSource::Stereo)));
+  cv::Mat src_blank = src.clone();
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  int blanked = 0;
+  for (int v = 0; v < blank.cloud.rows; ++v)
+    for (int u = 0; u < blank.cloud.cols; ++u) {
+      cv::Vec3f& p = blank.cloud.at<cv::Vec3f>(v, u);
+      if (!std::isfinite(p[0]) || !((p[1] < 3.2f && p[2] > 1.1f) || (p[1] > 5.9f && p[2] > 1.f)))
+        continue;
+      p = cv::Vec3f(nan, nan, nan);
+      src_blank.at<std::uint8_t>(v, u) = static_cast<std::uint8_t>(DepthSource::None);
+      ++blanked;
+    }
+  ASSERT_GT(blanked, 1000);
+  const float fB = 525.f * 0.05f;
+  const auto inside_of = [](const VirtualScan& sc) { return bins_within(sc, -8.f, 8.f); };
+
+  Detect with;
+  with.passive = true;
+  const auto& r = with(blank, limits(8.f), nullptr, &src_blank, 0.f, HazardSource::Stereo, fB);
+  ASSERT_EQ(r.status, Status::Ok);
+  const auto inside = inside_of(r.scan);
+  ASSERT_GE(inside.size(), 6u);
+  for (int i : inside) EXPECT_EQ(r.scan.unknown[i], 1) << "bin " << i;
+
+  ObstacleDetector::Params off;
+  off.head_unseen_max_fraction = 1.f;
+  Detect without(off);
+  without.passive = true;
+  const auto& r0 = without(blank, limits(8.f), nullptr, &src_blank, 0.f, HazardSource::Stereo, fB);
+  for (int i : inside) {
+    EXPECT_EQ(r0.scan.unknown[i], 0) << "bin " << i << ": the control judges the bin";
+    EXPECT_NEAR(r0.scan.body[i], 6.f, 0.2f) << "bin " << i << ": ...and reports the wall";
+  }
+
+  Detect sensor;
+  const auto& rs = sensor(blank, limits(8.f), nullptr, nullptr);
+  for (int i : inside) EXPECT_EQ(rs.scan.unknown[i], 0) << "bin " << i << ": sensor depth";
+  Detect active;
+  const auto& ra = active(blank, limits(8.f), nullptr, &src_blank, 0.f, HazardSource::Stereo, fB);
+  for (int i : inside) EXPECT_EQ(ra.scan.unknown[i], 0) << "bin " << i << ": an active pair";
+
+  Detect measured;
+  measured.passive = true;
+  const auto& rm = measured(seen, limits(8.f), nullptr, &src, 0.f, HazardSource::Stereo, fB);
+  for (int i : inside) {
+    EXPECT_EQ(rm.scan.unknown[i], 0) << "bin " << i << ": the bar seen by stereo";
+    EXPECT_NEAR(rm.scan.body[i], 3.f, 0.15f) << "bin " << i;
   }
 }
 
@@ -857,6 +926,8 @@ TEST(ObstacleDetector, EveryParameterHasBothBounds) {
   expect_range(b, &P::cut_recede_frames, "cut_recede_frames", 0, -1, 300, 301, "in [0, 300]");
   expect_range(b, &P::recede_clearance_m, "recede_clearance_m", 0.f, -1e-3f, 1.f, above(1.f),
                "in [0, 1]");
+  expect_range(b, &P::head_unseen_max_fraction, "head_unseen_max_fraction", 1e-4f, 0.f, 1.f,
+               above(1.f), "in (0, 1]");
 }
 
 // --- Planar surfaces (PlaneSegmenter) folded into the objects and the scan (issue 13 section 1).

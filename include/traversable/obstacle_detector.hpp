@@ -254,6 +254,15 @@ class TRAV_EXPORT ObstacleDetector {
     /// 1 / this towards a cell's support (4: a real surface fills its cells with tens of times the
     /// support, a patch of mismatches just passes it)
     float fused_weak_support_factor = 4.f;
+    /// (0, 1]: passive stereo depth only (Input::kind Stereo, Input::stereo_passive): a bin is
+    /// unknown (keeping its distances) when, in a range cell nearer than its nearest body (or d2)
+    /// by more than 2 range cells, at least min_expected of the samples whose rays cross the head
+    /// band there (h - head_below_camera_m to h + body_above_camera_m) returned no measured depth
+    /// and they are more than this fraction of all such rays. A stereo matcher returns nothing on a
+    /// thin, weakly textured object at head height (hazard_street, passive pair: the branch at 3.3
+    /// m, 80-90 of ~85 samples per bin without depth); the ground then vouches for the bin and it
+    /// reported what stands behind (farther 0.51). 1: off
+    float head_unseen_max_fraction = 0.7f;
     /// Write the grower barrier (standing obstacles' cells and the ground
     /// beyond drop-offs).
     bool write_barrier = true;
@@ -300,7 +309,11 @@ class TRAV_EXPORT ObstacleDetector {
     /// px*m: f * B of the stereo pair for the stereo noise model (0: no stereo)
     float stereo_fB = 0.f;
     float stereo_sigma_px = 0.2f;  ///< px: disparity noise of the matcher
-    float yaw_change_deg = 0.f;    ///< deg: heading turned right since the previous frame (IMU)
+    /// The stereo pair is passive (no projected pattern: the matcher returns nothing on weakly
+    /// textured surfaces at any range, so a missing stereo return is no evidence of free space;
+    /// Params::head_unseen_max_fraction). An active pair's dots texture everything in its range
+    bool stereo_passive = false;
+    float yaw_change_deg = 0.f;  ///< deg: heading turned right since the previous frame (IMU)
     /// Planar surfaces of this frame (PlaneSegmenter on the same cloud, source map and ground
     /// plane), or nullptr: used when Params::use_planes. Their label grid must have the size
     /// ceil(H / planes_step) x ceil(W / planes_step)

@@ -198,6 +198,7 @@ Section obstacles_section(Pipeline::Params& p) {
            {"fused_sensor_block_px", T::Int, &o.fused_sensor_block_px},
            {"fused_min_sensor_fraction", T::Float, &o.fused_min_sensor_fraction},
            {"fused_weak_support_factor", T::Float, &o.fused_weak_support_factor},
+           {"head_unseen_max_fraction", T::Float, &o.head_unseen_max_fraction},
            {"cut_margin_m", T::Float, &o.cut_margin_m},
            {"cut_face_min_m", T::Float, &o.cut_face_min_m},
            {"cut_face_lean_m", T::Float, &o.cut_face_lean_m},

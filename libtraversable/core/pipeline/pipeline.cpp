@@ -300,6 +300,7 @@ void Pipeline::detect_obstacles(const FrameSet& frame, Status status) {
     in.sensor_max_range_m = static_cast<float>(calib_.depth.range_m[1]);
   in.stereo_fB = stereo_fB_;
   in.stereo_sigma_px = params_.effective_stereo_disparity_sigma_px();
+  in.stereo_passive = params_.stereo.preset == ElasPreset::Passive;
   in.yaw_change_deg = status == Status::Ok || r.attitude.status == Status::Ok
                           ? yaw_change_deg(frame, r.attitude.R_world_camera)
                           : 0.f;

@@ -59,7 +59,10 @@ struct ObstacleDetector::Workspace::Buffers {
   std::vector<float> face;         // per bin x height slice: kFaceRanks nearest ranges, ascending
   std::vector<std::uint8_t> below_new;  // per bin: its nearest body receded below the view now
   std::vector<std::int32_t> fall;       // per bin: first supported below-ground cell, -1 none
-  std::vector<Obstacle> found;          // this frame's measured obstacles
+  // Stereo depth (head_unseen_max_fraction): per bin x (range bins + 1), the difference arrays of
+  // the rays crossing the head band with measured depth (seen) and without (unseen).
+  std::vector<std::int32_t> band_seen, band_unseen;
+  std::vector<Obstacle> found;   // this frame's measured obstacles
   std::vector<float> found_far;  // ...and the far end of each (m: its farthest cell's far edge)
   // Planar surfaces (fold_planes): per surface, its accumulator and its samples in the cells of
   // each histogram object (votes, kMaxPlanes x kMaxObstacles); per bin, their nearest body, head
@@ -217,6 +220,8 @@ std::vector<std::string> ObstacleDetector::Params::validate() const {
         "fused_min_sensor_fraction", fused_min_sensor_fraction, "in [0, 1)");
   check(pr, fused_weak_support_factor >= 1.f && fused_weak_support_factor <= 100.f,
         "fused_weak_support_factor", fused_weak_support_factor, "in [1, 100]");
+  check(pr, head_unseen_max_fraction > 0.f && head_unseen_max_fraction <= 1.f,
+        "head_unseen_max_fraction", head_unseen_max_fraction, "in (0, 1]");
   check(pr, barrier_max_bottom_m >= 0.f && barrier_max_bottom_m <= 3.f, "barrier_max_bottom_m",
         barrier_max_bottom_m, "in [0, 3]");
   check(pr, plane_max_rms_m > 0.f && plane_max_rms_m <= 0.2f, "plane_max_rms_m", plane_max_rms_m,
@@ -438,6 +443,8 @@ class Frame {
   void dropoff(int b, int k_body, float& drop, float& drop_bottom, bool& edge_unseen) const;
   bool judged_free(int b, float drop, float d1_b) const;
   void flag_barrier(int b, float drop);
+  void band_ray(int b, float x, float y, float s_hi, bool seen);
+  bool head_band_unseen(int b, float report) const;
   bool classify_planes();
   template <class F>
   void for_plane_samples(F&& visit) const;
@@ -461,6 +468,7 @@ class Frame {
   float plane_c, ifx, ify, cx, cy;
   int step, k_d2, gap_bins, nbu = 0, nbv = 0;
   bool check_fused = false;
+  bool check_band = false;  // head_unseen_max_fraction applies (passive stereo depth)
   std::size_t ncells;
 };
 
@@ -640,6 +648,15 @@ int Frame::fused_check(int u, int v, float zc) const {
 // remember the cell and depth of their ground point (expected_returns). Returns the measured
 // samples.
 int Frame::sample_cloud() {
+  check_band =
+      in.kind == HazardSource::Stereo && in.stereo_passive && P.head_unseen_max_fraction < 1.f;
+  if (check_band) {
+    const std::size_t nband = static_cast<std::size_t>(nb * (nk + 1));
+    ws.band_seen.resize(nband);
+    ws.band_unseen.resize(nband);
+    std::fill(ws.band_seen.begin(), ws.band_seen.end(), 0);
+    std::fill(ws.band_unseen.begin(), ws.band_unseen.end(), 0);
+  }
   if (ws.cells.size() != ncells) ws.cells.resize(ncells);
   std::fill(ws.cells.begin(), ws.cells.end(), Cell{});
   ws.face.resize(static_cast<std::size_t>(nb * kFaceSlices * kFaceRanks));
@@ -663,7 +680,11 @@ int Frame::sample_cloud() {
     // The two lowest sample rows: a body seen there is cut by the image's lower edge and may
     // reach nearer than it is seen.
     const int bottom_rows = v + 2 * step >= K.height ? 1 : 0;
+    // The head band (passive stereo) is judged on every second sample in u and v: a quarter of
+    // the rays give its coverage, and its cost (a division per ray) stays within the budget.
+    const bool band_row = check_band && (v / step) % 2 == 0;
     for (int u = 0; u < K.width; u += step, ++sc, ++stp) {
+      const bool band = band_row && (u / step) % 2 == 0;
       const cv::Vec3f& p = row[u];
       const std::uint8_t src = srow ? srow[u] : static_cast<std::uint8_t>(DepthSource::Sensor);
       *sc = -1;
@@ -681,6 +702,14 @@ int Frame::sample_cloud() {
         float r;
         const int ci = cell_of(p[0], p[1], &r);
         *sc = ci;
+        if (band) {
+          // In the head band up to the point, or to where its ray (straight from the camera at
+          // c_height) leaves the band.
+          const float hgt = pl.n.x() * p[0] + pl.n.y() * p[1] + pl.n.z() * p[2] + pl.d;
+          const float edge = hgt > body_top ? body_top : hgt < head_bottom ? head_bottom : hgt;
+          const float s_hi = edge == hgt ? r : r * (edge - c_height) / (hgt - c_height);
+          band_ray(ci >= 0 ? ci / nk : -1, p[0], p[1], s_hi, true);
+        }
         if (ci >= 0) {
           const int k = ci % nk;
           const float* t =
@@ -706,20 +735,76 @@ int Frame::sample_cloud() {
       } else {
         const float xn = (static_cast<float>(u) - cx) * ifx;
         const float den = nR0.x() * xn + nR0.y() * yn + nR0.z();
+        float wx = 0.f, wy = 0.f;  // the ray per unit camera depth, horizontal
+        if (band) {
+          wx = R(0, 0) * xn + R(0, 1) * yn + R(0, 2);
+          wy = R(1, 0) * xn + R(1, 1) * yn + R(1, 2);
+        }
         if (den < 0.f) {
           const float tt = -plane_c / den;  // camera depth of the ground point (ray z = 1)
           if (tt <= d2_expect) {
-            const float wx = tt * (R(0, 0) * xn + R(0, 1) * yn + R(0, 2));
-            const float wy = tt * (R(1, 0) * xn + R(1, 1) * yn + R(1, 2));
+            const float gx = tt * (R(0, 0) * xn + R(0, 1) * yn + R(0, 2));
+            const float gy = tt * (R(1, 0) * xn + R(1, 1) * yn + R(1, 2));
             float rh;
-            *sc = cell_of(wx, wy, &rh);
+            *sc = cell_of(gx, gy, &rh);
             *stp = tt;  // counted as expected once the frame's depth reach is known
           }
+        }
+        if (band) {
+          // Without a return: in the head band (height plane_c + den t at camera depth t) until
+          // it leaves the band, or to d2.
+          const float rho = std::sqrt(wx * wx + wy * wy);
+          const float t_hi = den > 0.f   ? (body_top - plane_c) / den
+                             : den < 0.f ? (head_bottom - plane_c) / den
+                                         : kInf;
+          band_ray(*sc >= 0 ? *sc / nk : -1, wx, wy, t_hi * rho, false);
         }
       }
     }
   }
   return valid;
+}
+
+// Passive stereo depth (head_unseen_max_fraction): the ray of a sample in bin b (-1: from its
+// horizontal bearing (x, y)) is in the head band (head_bottom to body_top; the camera is inside it)
+// from the sensor's nearest range to s_hi (where it leaves the band, returned or reached d2: the
+// caller's). That stretch of its bin is counted as seen or unseen (difference arrays: +1 where it
+// starts, -1 where it ends).
+void Frame::band_ray(int b, float x, float y, float s_hi, bool seen) {
+  if (b < 0) {
+    const float fb = (atan2_deg(x, y) - from_deg) * inv_bin;
+    if (!(fb >= 0.f) || fb >= static_cast<float>(nb)) return;
+    b = static_cast<int>(fb);
+  }
+  const int k_lo = static_cast<int>(in.sensor_min_range_m * inv_dr);
+  const int k_hi = std::min(nk, static_cast<int>(std::min(s_hi, d2) * inv_dr));
+  if (k_hi <= k_lo) return;
+  std::int32_t* d =
+      (seen ? ws.band_seen : ws.band_unseen).data() + static_cast<std::size_t>(b * (nk + 1));
+  ++d[k_lo];
+  --d[k_hi];
+}
+
+// Passive stereo depth: whether a range cell of bin b nearer than report by more than two cells has
+// its head band unseen: at least min_expected rays crossing it there returned no measured depth,
+// more than head_unseen_max_fraction of all that cross it. A matcher on a passive pair returns
+// nothing on a thin, weakly textured object at head height (a branch, a sign's edge) or on what
+// lies behind it, while the ground below vouches for the bin: what it reports then stands behind
+// that object. (An active pair's dots texture every surface in its range: there, as with a depth
+// sensor, no return means nothing in range.)
+bool Frame::head_band_unseen(int b, float report) const {
+  const std::int32_t* sd = &ws.band_seen[static_cast<std::size_t>(b * (nk + 1))];
+  const std::int32_t* ud = &ws.band_unseen[static_cast<std::size_t>(b * (nk + 1))];
+  const int k_end = std::min(nk, static_cast<int>((report - 2.f * dr) * inv_dr));
+  std::int32_t seen = 0, unseen = 0;
+  for (int k = 0; k < k_end; ++k) {
+    seen += sd[k];
+    unseen += ud[k];
+    if (unseen >= P.min_expected &&
+        static_cast<float>(unseen) > P.head_unseen_max_fraction * static_cast<float>(seen + unseen))
+      return true;
+  }
+  return false;
 }
 
 // The frame's depth reach: the camera depth that kReachSamples measured samples reach or exceed
@@ -1165,7 +1250,10 @@ void Frame::judge_bin(int b) {
   out.scan.body[static_cast<std::size_t>(b)] = body_report;
   out.scan.head[static_cast<std::size_t>(b)] = head;
   out.scan.dropoff[static_cast<std::size_t>(b)] = drop;
-  out.scan.unknown[static_cast<std::size_t>(b)] = known && !cut ? 0 : 1;
+  // Passive stereo: a head band mostly unseen nearer than what the bin reports leaves it unjudged.
+  const bool unseen = check_band && known && !cut &&
+                      head_band_unseen(b, std::min(body_report < kInf ? body_report : d2, d2));
+  out.scan.unknown[static_cast<std::size_t>(b)] = known && !cut && !unseen ? 0 : 1;
 
   ws.drop_bottom[static_cast<std::size_t>(b)] = drop_bottom;
   if (P.write_barrier) flag_barrier(b, drop);
