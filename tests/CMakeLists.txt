@@ -105,6 +105,8 @@ set(TRAV_TARGET_NOT_MET
   pipeline_hazards_test:PipelineHazards.RoomStructure
   pipeline_hazards_test:PipelineHazards.StreetStructure
   pipeline_hazards_test:PipelineHazards.RoomStereo
+  pipeline_hazards_test:PipelineHazards.StreetStereo
+  pipeline_hazards_test:PipelineHazards.StreetDual
   pipeline_hazards_test:PipelineHazards.DangerousErrorEveryScene)
 
 set(TRAV_WALL_CLOCK_TESTS live_run_test live_soak_test run_loop_test)

@@ -50,13 +50,17 @@ ScanScore run_scene(const std::string& scene, const std::string& mode, int frame
   o.frames = frames;
   o.seed = seed;
   o.render_stereo = mode != "structure";
+  // Outdoors the projected IR dots are lost in sunlight: the pair is passive, matched with the
+  // passive preset (as trav-run and SimSequenceSource do for an outdoor scene).
+  o.passive_stereo = outdoor && o.render_stereo;
   SimSource src(scene, o);
   Pipeline::Params p = outdoor ? Pipeline::Params::outdoor() : Pipeline::Params::indoor();
-  p.set_mode(mode);
+  p.set_mode(mode, o.passive_stereo);
   // Switch rules off for the before/after figures of docs/stages/obstacles.md: e edge hysteresis,
-  // m blind-zone memory, c cut faces, b drop-offs behind the first body.
+  // m blind-zone memory, c cut faces, b drop-offs behind the first body, u the unseen head band.
   if (const char* off = std::getenv("TRAV_SCAN_OFF")) {
     const std::string which(off);
+    if (which.find('u') != std::string::npos) p.obstacles.head_unseen_max_fraction = 1.f;
     if (which.find('e') != std::string::npos) p.obstacles.edge_min_points = 0;
     if (which.find('m') != std::string::npos) p.obstacles.blind_memory_frames = 0;
     if (which.find('c') != std::string::npos) p.obstacles.cut_face_min_m = 0.f;
@@ -176,6 +180,49 @@ TEST(PipelineHazards, RoomDualWithPlanes) {
   EXPECT_LE(s.body_farther_rate(), 0.02);
   EXPECT_GE(s.body_within_rate(), 0.68);  // 0.657 without the planes
   EXPECT_LE(s.false_near_rate(), 0.05);
+}
+
+// The street in stereo and dual mode with the passive pair an outdoor rig has (the projected dots
+// are lost in sunlight; run_scene renders and matches it as trav-run does). Passive stereo returns
+// no depth on the branch across the pavement at head height (3.0-3.4 m, 8 cm of dark bark against
+// the far house: 78-92 of ~85 samples per bin without depth, seed 7) while the ground below it is
+// seen, so the ground vouched for the bins and they reported the bollards or the houses behind:
+// farther 0.512 / 0.500 / 0.480 (seeds 7 / 11 / 3). With the head band rule
+// (head_unseen_max_fraction) those bins are unknown: farther 0.000 / 0.023 / 0.000, body within
+// 0.348 / 0.316 / 0.352 -> 0.258 / 0.219 / 0.258 (what the rule costs: bins judged before whose
+// head band is as unseen), false near 41 -> 24 bins (rate 0.110 -> 0.156 of fewer known bins).
+// Regression, gating (seed 7).
+TEST(PipelineHazards, StreetStereoDangerousError) {
+  const ScanScore s = run_scene("hazard_street", "stereo", 12, true);
+  SCOPED_TRACE(s.to_json());
+  ASSERT_GT(s.body_bins, 200);
+  ASSERT_GT(s.known_bins, 100);
+  EXPECT_LE(s.body_farther_rate(), 0.02);
+  EXPECT_GE(s.body_within_rate(), 0.22);
+  EXPECT_LE(s.false_near_rate(), 0.20);
+}
+// Dual mode on the street with the passive pair (regression, gating): the depth sensor sees the
+// branch; body within 0.922 / 0.930 / 0.914, farther 0.012 (seeds 7 / 11 / 3), false near 0.082 /
+// 0.087 / 0.090 (seed 7: 29 body bins, stereo points where the sensor returned nothing, 0.7-0.9 of
+// the true depth on the right (tree, car) and 0.13-0.3 of it beside the lamp and sign posts),
+// head 0.553 / 0.632 / 0.526 (seed 7, 17 of 38 missed: 7 reported as a body within the tolerance
+// but not as an overhang, 7 unknown).
+TEST(PipelineHazards, StreetDualPassive) {
+  const ScanScore s = run_scene("hazard_street", "dual", 12, true);
+  SCOPED_TRACE(s.to_json());
+  ASSERT_GT(s.body_bins, 200);
+  EXPECT_GE(s.body_within_rate(), 0.90);
+  EXPECT_LE(s.body_farther_rate(), 0.02);
+  EXPECT_LE(s.false_near_rate(), 0.10);
+  EXPECT_GE(s.head_detection_rate(), 0.50);
+}
+// Issue 10's full figures on the street in stereo and dual mode (target-not-met: see the two tests
+// above for what is reached).
+TEST(PipelineHazards, StreetStereo) {
+  expect_figures(run_scene("hazard_street", "stereo", 12, true), true, true, false);
+}
+TEST(PipelineHazards, StreetDual) {
+  expect_figures(run_scene("hazard_street", "dual", 12, true), true, true, false);
 }
 
 // False "near" (a hazard reported where there is none, nearer than the truth) in structure mode.
