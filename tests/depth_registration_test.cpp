@@ -204,6 +204,46 @@ TEST(DepthRegistration, CrackClosingFillsMagnificationCracksAndMarksThem) {
   EXPECT_EQ(cv::countNonZero(unmarked_diff), 0);
 }
 
+// Two threads (Params::num_threads) give exactly one thread's output. Each task projects every
+// other row of A into its own z-buffer. B's grid is far coarser than A's (f 250 against 570), so
+// points of both tasks land on the same pixels of B and the merge of the two z-buffers decides
+// there (checked: > 10 000 such pixels). With B finer (f 700) cracks are everywhere, and crack
+// closing runs across the boundary of its two bands.
+TEST(DepthRegistration, TwoThreadsGiveOneThreadsOutput) {
+  const CameraIntrinsics Ka = make_K(640, 480, 570.0);
+  for (const double fb : {250.0, 700.0}) {  // coarser (merge conflicts), finer (cracks everywhere)
+    SCOPED_TRACE(fb);
+    const CameraIntrinsics Kb = make_K(640, 480, fb);
+    const Eigen::Matrix4d T_b_a = pose_b_a();
+    cv::Mat da, boxa;
+    render(Ka, Eigen::Matrix4d::Identity(), da, boxa);
+    DepthRegistration::Params p;
+    DepthRegistration::Workspace ws1, ws2;
+    DepthRegistration::Result one, two;
+    DepthRegistration{p}({da, Ka, Kb, T_b_a}, ws1, one);
+    p.num_threads = 2;
+    DepthRegistration{p}({da, Ka, Kb, T_b_a}, ws2, two);
+    DepthRegistration{p}({da, Ka, Kb, T_b_a}, ws2, two);  // a reused workspace too
+    if (fb < 525.0) {
+      // How many pixels of B both tasks reach (A's even and odd rows registered alone).
+      cv::Mat even = da.clone(), odd = da.clone();
+      for (int v = 0; v < da.rows; ++v) (v % 2 ? even : odd).row(v).setTo(0.f);
+      DepthRegistration::Result re, ro;
+      DepthRegistration{p}({even, Ka, Kb, T_b_a}, ws1, re);
+      DepthRegistration{p}({odd, Ka, Kb, T_b_a}, ws1, ro);
+      EXPECT_GT(cv::countNonZero((re.depth > 0.f) & (ro.depth > 0.f)), 10000);
+    } else {
+      EXPECT_GT(one.filled_px, 10000);
+    }
+    EXPECT_EQ(cv::countNonZero(one.depth != two.depth), 0);
+    EXPECT_EQ(cv::countNonZero(one.filled != two.filled), 0);
+    EXPECT_EQ(one.valid_px, two.valid_px);
+    EXPECT_EQ(one.filled_px, two.filled_px);
+    EXPECT_EQ(one.dropped_px, two.dropped_px);
+    EXPECT_GT(one.valid_px, 50000);
+  }
+}
+
 TEST(DepthRegistration, SimilarCamerasCloseOnePixelCracks) {
   // Same focal length, B nearer to the scene by 0.25 m: ~10 % magnification leaves isolated
   // 1-px cracks, which crack closing must remove almost entirely.
@@ -272,6 +312,7 @@ TEST(DepthRegistration, RejectsBadParamsAndInput) {
   DepthRegistration::Params p;
   p.min_depth_m = -1.f;
   p.crack_depth_tol = 2.f;
+  p.num_threads = 0;
   try {
     DepthRegistration r(p);
     FAIL() << "expected ConfigError";
@@ -280,6 +321,9 @@ TEST(DepthRegistration, RejectsBadParamsAndInput) {
     EXPECT_NE(m.find("DepthRegistration::Params::min_depth_m = -1: must be > 0"), std::string::npos)
         << m;
     EXPECT_NE(m.find("crack_depth_tol = 2"), std::string::npos) << m;
+    EXPECT_NE(m.find("DepthRegistration::Params::num_threads = 0: must be 1 or 2"),
+              std::string::npos)
+        << m;
   }
   const DepthRegistration reg{DepthRegistration::Params{}};
   const CameraIntrinsics K = make_K(160, 120, 140.0);

@@ -221,11 +221,41 @@ TEST(GuidedDensifier, KeepsSourceCodesAndAcceptsAGreyGuide) {
   EXPECT_LT(mx, 0.03);  // one-sided windows at the border, see the first test
 }
 
+// Two threads (Params::num_threads) give exactly one thread's output: on the colour-edge scene
+// (640x480: two bands of rows, the grid's two chains) and on a size that is not a multiple of the
+// subsampling (642x481: one band, OpenCV's area resampling).
+TEST(GuidedDensifier, TwoThreadsGiveOneThreadsOutput) {
+  const EdgeScene e = edge_scene();
+  const cv::Rect odd(0, 0, 642 - 2, 481 - 1);  // filled in below to 642x481
+  cv::Mat sparse_odd, guide_odd;
+  cv::copyMakeBorder(e.sparse(odd), sparse_odd, 0, 1, 0, 2, cv::BORDER_REFLECT);
+  cv::copyMakeBorder(e.guide(odd), guide_odd, 0, 1, 0, 2, cv::BORDER_REFLECT);
+  const cv::Mat none;
+  for (const auto& [sparse, guide] :
+       {std::pair<cv::Mat, cv::Mat>{e.sparse, e.guide}, {sparse_odd, guide_odd}}) {
+    SCOPED_TRACE(std::to_string(sparse.cols) + "x" + std::to_string(sparse.rows));
+    GuidedDensifier::Params p;
+    GuidedDensifier::Workspace ws1, ws2;
+    GuidedDensifier::Result one, two;
+    GuidedDensifier{p}({sparse, guide, none}, ws1, one);
+    p.num_threads = 2;
+    GuidedDensifier{p}({sparse, guide, none}, ws2, two);
+    GuidedDensifier{p}({sparse, guide, none}, ws2, two);  // a reused workspace too
+    ASSERT_GT(one.filled_px, 20000);
+    EXPECT_EQ(cv::countNonZero(one.depth != two.depth), 0);
+    EXPECT_EQ(cv::countNonZero(one.source != two.source), 0);
+    EXPECT_EQ(one.filled_px, two.filled_px);
+    EXPECT_EQ(one.input_valid_px, two.input_valid_px);
+    EXPECT_EQ(one.reachable_holes_px, two.reachable_holes_px);
+  }
+}
+
 TEST(GuidedDensifier, RejectsBadParamsAndInput) {
   GuidedDensifier::Params p;
   p.radius_px = 1;
   p.eps = 0.f;
   p.min_confidence = 1.5f;
+  p.num_threads = 3;
   try {
     GuidedDensifier g(p);
     FAIL() << "expected ConfigError";
@@ -236,6 +266,8 @@ TEST(GuidedDensifier, RejectsBadParamsAndInput) {
         << m;
     EXPECT_NE(m.find("GuidedDensifier::Params::eps = 0: must be > 0"), std::string::npos) << m;
     EXPECT_NE(m.find("min_confidence = 1.5"), std::string::npos) << m;
+    EXPECT_NE(m.find("GuidedDensifier::Params::num_threads = 3: must be 1 or 2"), std::string::npos)
+        << m;
   }
   const GuidedDensifier g{GuidedDensifier::Params{}};
   GuidedDensifier::Workspace ws;

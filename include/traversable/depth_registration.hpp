@@ -40,6 +40,9 @@ class TRAV_EXPORT DepthRegistration {
     bool close_cracks = true;       ///< fill 1-px forward-warping cracks (marked in Result::filled)
     float crack_depth_tol = 0.03f;  ///< relative, (0, 1): the two neighbours that close a crack
                                     ///< must agree within this fraction of their depth
+    /// 1..2: 2 projects the two halves of A's rows, merges and closes cracks as two parallel
+    /// tasks on OpenCV's pool (the same output as 1; docs/stages/depth_enhancer.md).
+    int num_threads = 1;
     /// Every violated rule, "DepthRegistration::Params::field = value: must be ...".
     std::vector<std::string> validate() const;
   };

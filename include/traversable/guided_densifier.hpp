@@ -65,6 +65,9 @@ class TRAV_EXPORT GuidedDensifier {
     /// returns nothing, so such a hole is probably beyond the measurable range, not a dropout.
     float range_limit_m = 0.f;
     float range_guard_m = 0.3f;  ///< m, >= 0: see range_limit_m
+    /// 1..2: 2 runs each step as two parallel tasks on OpenCV's pool (two bands of rows at full
+    /// resolution; the coefficients beside the reach on the subsampled grid); the same output as 1.
+    int num_threads = 1;
     /// Every violated rule, "GuidedDensifier::Params::field = value: must be ...".
     std::vector<std::string> validate() const;
   };

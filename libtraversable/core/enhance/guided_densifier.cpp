@@ -14,6 +14,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "enhance/grid_filters.hpp"
+#include "parallel.hpp"
 #include "traversable/errors.hpp"
 
 namespace trav {
@@ -50,6 +51,8 @@ std::vector<std::string> GuidedDensifier::Params::validate() const {
   if (!(edge_sigma >= 0.f)) p.push_back(field("edge_sigma", edge_sigma) + "must be >= 0");
   if (!(range_limit_m >= 0.f)) p.push_back(field("range_limit_m", range_limit_m) + "must be >= 0");
   if (!(range_guard_m >= 0.f)) p.push_back(field("range_guard_m", range_guard_m) + "must be >= 0");
+  if (num_threads < 1 || num_threads > 2)
+    p.push_back(field("num_threads", num_threads) + "must be 1 or 2");
   if (max_fill_radius_px < 0)
     p.push_back(field("max_fill_radius_px", max_fill_radius_px) + "must be >= 0");
   if (!(min_depth_m > 0.f)) p.push_back(field("min_depth_m", min_depth_m) + "must be > 0");
@@ -75,9 +78,11 @@ struct GuidedDensifier::Workspace::Scratch {
   cv::Mat any_lo;            // CV_8UC1 subsampled: cell holds a measurement
   cv::Mat zmin_lo, zmax_lo;  // CV_32FC1 subsampled bounds of measured depth in the support
   // Scratch of the grid filters (enhance/grid_filters.hpp), one per type so none is recreated.
-  cv::Mat guide_acc, dv_acc, stats_rows, coef_rows, stats_acc, coef_acc, tmp_f32, tmp_u8;
-  std::vector<int> x0;    // per full-res column: left subsampled column of the bilinear tap
-  std::vector<float> wx;  // per full-res column: weight of the right tap
+  cv::Mat guide_acc[2], dv_acc[2], stats_rows, coef_rows, stats_acc, coef_acc, tmp_f32, tmp_u8;
+  int count[2] = {0, 0};      // per task: measured pixels, then filled pixels
+  int reachable[2] = {0, 0};  // per task: holes within reach
+  std::vector<int> x0;        // per full-res column: left subsampled column of the bilinear tap
+  std::vector<float> wx;      // per full-res column: weight of the right tap
 };
 
 GuidedDensifier::Workspace::Workspace() = default;
@@ -96,16 +101,14 @@ constexpr float k255 = 1.f / 255.f;
 // exact to first order at the window's centroid, while a mean of z itself is biased on a floor
 // whose depth grows quadratically towards the horizon (measured: 3.1 % -> see docs).
 // Returns the measured pixels.
-int copy_measured(const Params& P, const GuidedDensifier::Input& in, Scratch& ws,
+// Rows [v0, v1); the caller has created dv_full, out.depth and out.source.
+int copy_measured(const Params& P, const GuidedDensifier::Input& in, int v0, int v1, Scratch& ws,
                   GuidedDensifier::Result& out) {
-  const int W = in.depth.cols, H = in.depth.rows;
+  const int W = in.depth.cols;
   const float zmin = P.min_depth_m, zmax = P.max_depth_m;
-  ws.dv_full.create(H, W, CV_32FC2);
-  out.depth.create(H, W, CV_32FC1);
-  out.source.create(H, W, CV_8UC1);
   const auto kSensor = static_cast<std::uint8_t>(DepthSource::Sensor);
   int n_valid = 0;
-  for (int v = 0; v < H; ++v) {
+  for (int v = v0; v < v1; ++v) {
     const float* d = in.depth.ptr<float>(v);
     const std::uint8_t* src = in.source.empty() ? nullptr : in.source.ptr<std::uint8_t>(v);
     float* dv = ws.dv_full.ptr<float>(v);
@@ -229,14 +232,9 @@ void reach_and_bounds(const Params& P, int wl, int hl, int rl, Scratch& ws) {
 // 5. Holes filled (He & Sun 2015, Alg. 2: f_upsample): bilinear taps of the coefficient maps,
 // full-res columns, weighted by colour (joint-bilateral), within reach and the depth bounds.
 // Returns the filled pixels; `reachable` the holes within reach.
-int fill_holes(const Params& P, const cv::Mat& guide_full, int wl, int hl, Scratch& ws,
-               GuidedDensifier::Result& out, int& reachable_out) {
-  const int W = out.depth.cols, H = out.depth.rows;
-  const float zmin = P.min_depth_m, zmax = P.max_depth_m;
-  const cv::Mat* guide = &guide_full;
-  const auto kFilled = static_cast<std::uint8_t>(DepthSource::Filled);
+// The bilinear taps' left column and right weight per full-res column (fill_holes reads them).
+void tap_columns(int W, int wl, Scratch& ws) {
   const float sx = static_cast<float>(wl) / static_cast<float>(W);
-  const float sy = static_cast<float>(hl) / static_cast<float>(H);
   ws.x0.resize(static_cast<std::size_t>(W));
   ws.wx.resize(static_cast<std::size_t>(W));
   for (int u = 0; u < W; ++u) {
@@ -246,13 +244,23 @@ int fill_holes(const Params& P, const cv::Mat& guide_full, int wl, int hl, Scrat
     ws.x0[static_cast<std::size_t>(u)] = x0;
     ws.wx[static_cast<std::size_t>(u)] = wl > 1 ? xf - static_cast<float>(x0) : 0.f;
   }
+}
+
+// Rows v0, v0 + step, ... of the output (tap_columns has run).
+int fill_holes(const Params& P, const cv::Mat& guide_full, int wl, int hl, int v0, int step,
+               const Scratch& ws, GuidedDensifier::Result& out, int& reachable_out) {
+  const int W = out.depth.cols, H = out.depth.rows;
+  const float zmin = P.min_depth_m, zmax = P.max_depth_m;
+  const cv::Mat* guide = &guide_full;
+  const auto kFilled = static_cast<std::uint8_t>(DepthSource::Filled);
+  const float sy = static_cast<float>(hl) / static_cast<float>(H);
   const float min_conf = P.min_confidence;
   const float far_guard =
       P.range_limit_m > 0.f ? P.range_limit_m - P.range_guard_m : std::numeric_limits<float>::max();
   const float inv_sigma2 = P.edge_sigma > 0.f ? 1.f / (P.edge_sigma * P.edge_sigma) : 0.f;
   const int x1_off = wl > 1 ? kCoef : 0;
   int filled = 0, reachable = 0;
-  for (int v = 0; v < H; ++v) {
+  for (int v = v0; v < H; v += step) {
     const float yf =
         std::clamp((static_cast<float>(v) + 0.5f) * sy - 0.5f, 0.f, static_cast<float>(hl - 1));
     const int y0 = std::min(static_cast<int>(yf), std::max(0, hl - 2));
@@ -338,7 +346,34 @@ void GuidedDensifier::operator()(const Input& in, Workspace& wsp, Result& out) c
     guide = &ws.guide3;
   }
 
-  const int n_valid = copy_measured(params_, in, ws, out);
+  // Every step runs as two tasks (Params::num_threads; one after the other on one thread): the
+  // full-resolution ones on two sets of rows, the subsampled grid's as two independent chains.
+  // Each task writes only its own rows or buffers, so the output is the same for 1 and 2 threads.
+  // A frame whose size is a multiple of 2 s (640x480) is banded and takes the allocation-free
+  // area mean; other sizes (KITTI's 1241x376) are copied in one task and resampled by OpenCV's
+  // general area resampling, which allocates.
+  const bool grid = W == wl * s && H == hl * s && hl >= 2;
+  const int band_lo = grid ? (hl / 2) : 0;  // subsampled rows of the first band
+  const int band = grid ? band_lo * s : H;  // full-resolution rows of the first band
+  ws.dv_full.create(H, W, CV_32FC2);
+  out.depth.create(H, W, CV_32FC1);
+  out.source.create(H, W, CV_8UC1);
+  if (grid) {
+    ws.guide_lo.create(hl, wl, guide->type());
+    ws.dv_lo.create(hl, wl, CV_32FC2);
+  }
+  // 1 + subsampling (He & Sun 2015, Alg. 2: f_subsample). The area mean gives cell means:
+  // mean(V/D) and mean(V), so their ratio is the mean measured inverse depth of the cell.
+  detail::two_tasks(params_.num_threads, [&](int t) {
+    const int v0 = t == 0 ? 0 : band, v1 = t == 0 ? band : H;
+    ws.count[t] = copy_measured(params_, in, v0, v1, ws, out);
+    if (!grid || v1 <= v0) return;
+    const cv::Range rows(v0, v1), lo(v0 / s, v1 / s);
+    cv::Mat guide_lo = ws.guide_lo.rowRange(lo), dv_lo = ws.dv_lo.rowRange(lo);
+    detail::area_mean((*guide)(rows, cv::Range::all()), s, ws.guide_acc[t], guide_lo);
+    detail::area_mean(ws.dv_full.rowRange(rows), s, ws.dv_acc[t], dv_lo);
+  });
+  const int n_valid = ws.count[0] + ws.count[1];
   out.input_valid_px = n_valid;
   out.filled_px = 0;
   out.reachable_holes_px = 0;
@@ -347,30 +382,34 @@ void GuidedDensifier::operator()(const Input& in, Workspace& wsp, Result& out) c
     out.density_in_range = n_valid > 0 ? 1.f : 0.f;
     return;
   }
-
-  // Subsampled guide and inputs (He & Sun 2015, Alg. 2: f_subsample). INTER_AREA gives cell means:
-  // mean(V/D) and mean(V), so their ratio is the mean measured inverse depth of the cell.
-  // A frame whose size is a multiple of s (640x480) takes the allocation-free area mean; other
-  // sizes (KITTI's 1241x376) OpenCV's general area resampling, which allocates.
-  if (W == wl * s && H == hl * s) {
-    detail::area_mean(*guide, s, ws.guide_acc, ws.guide_lo);
-    detail::area_mean(ws.dv_full, s, ws.dv_acc, ws.dv_lo);
-  } else {
+  if (!grid) {
     cv::resize(*guide, ws.guide_lo, cv::Size(wl, hl), 0, 0, cv::INTER_AREA);
     cv::resize(ws.dv_full, ws.dv_lo, cv::Size(wl, hl), 0, 0, cv::INTER_AREA);
   }
 
-  window_stats(wl, hl, ws);
+  // 2-4 on the subsampled grid: the coefficients (2, 3) and the reach and bounds (4) are
+  // independent chains.
   const int rl = std::max(1, params_.radius_px / s);
-  detail::box_mean_reflect(ws.stats, rl, ws.stats_rows, ws.stats_acc, ws.stats_mean);
+  detail::two_tasks(params_.num_threads, [&](int t) {
+    if (t == 1) {
+      reach_and_bounds(params_, wl, hl, rl, ws);
+      tap_columns(W, wl, ws);
+      return;
+    }
+    window_stats(wl, hl, ws);
+    detail::box_mean_reflect(ws.stats, rl, ws.stats_rows, ws.stats_acc, ws.stats_mean);
+    window_coefficients(params_, wl, hl, ws);
+    // He 2013 Eq. 21: average the coefficients of all windows covering a pixel.
+    detail::box_mean_reflect(ws.coef, rl, ws.coef_rows, ws.coef_acc, ws.coef_mean);
+  });
 
-  window_coefficients(params_, wl, hl, ws);
-  // He 2013 Eq. 21: average the coefficients of all windows covering a pixel.
-  detail::box_mean_reflect(ws.coef, rl, ws.coef_rows, ws.coef_acc, ws.coef_mean);
-
-  reach_and_bounds(params_, wl, hl, rl, ws);
-  int reachable = 0;
-  const int filled = fill_holes(params_, *guide, wl, hl, ws, out, reachable);
+  // 5 on every other row (even, odd): the holes are not spread evenly over the image (a sky's
+  // are out of reach), but they are over alternate rows.
+  detail::two_tasks(params_.num_threads, [&](int t) {
+    ws.count[t] = fill_holes(params_, *guide, wl, hl, t, 2, ws, out, ws.reachable[t]);
+  });
+  const int filled = ws.count[0] + ws.count[1];
+  const int reachable = ws.reachable[0] + ws.reachable[1];
   out.filled_px = filled;
   out.reachable_holes_px = reachable;
   out.valid_px = n_valid + filled;
