@@ -49,7 +49,9 @@ const Input& input() {
 
 void BM_Densify_Ours(benchmark::State& state) {
   const Input& in = input();
-  const GuidedDensifier densify{GuidedDensifier::Params{}};
+  GuidedDensifier::Params params;
+  params.num_threads = static_cast<int>(state.range(0));
+  const GuidedDensifier densify{params};
   GuidedDensifier::Workspace ws;
   GuidedDensifier::Result out;
   densify({in.fused_depth, in.frame.color, in.fused_source}, ws, out);  // warm-up
@@ -61,7 +63,14 @@ void BM_Densify_Ours(benchmark::State& state) {
   pf.report(state);
   state.counters["filled_px"] = static_cast<double>(out.filled_px);
 }
-BENCHMARK(BM_Densify_Ours)->Unit(benchmark::kMillisecond)->MinTime(1.0)->MeasureProcessCPUTime();
+// Argument: GuidedDensifier::Params::num_threads.
+BENCHMARK(BM_Densify_Ours)
+    ->Arg(1)
+    ->Arg(2)
+    ->Unit(benchmark::kMillisecond)
+    ->MinTime(1.0)
+    ->UseRealTime()
+    ->MeasureProcessCPUTime();
 
 // Peer: the same normalised convolution, GF(V/D) / GF(V), with ximgproc's full-resolution colour
 // guided filter (radius 16, eps 1e-3 on [0,1] colour = 65 on 8-bit), both inputs in one 2-channel
@@ -108,7 +117,9 @@ void BM_Registration_LeftToColour(benchmark::State& state) {
       const float d = in.frame.gt_disparity.at<float>(v, u);
       if (d > 0.f) depth.at<float>(v, u) = static_cast<float>(fb / d);
     }
-  const DepthRegistration reg{DepthRegistration::Params{}};
+  DepthRegistration::Params params;
+  params.num_threads = static_cast<int>(state.range(0));
+  const DepthRegistration reg{params};
   DepthRegistration::Workspace ws;
   DepthRegistration::Result out;
   const DepthRegistration::Input ri{depth, in.calib.stereo.rectified, in.calib.color,
@@ -122,7 +133,14 @@ void BM_Registration_LeftToColour(benchmark::State& state) {
   pf.report(state);
   state.counters["filled_px"] = static_cast<double>(out.filled_px);
 }
-BENCHMARK(BM_Registration_LeftToColour)->Unit(benchmark::kMillisecond)->MinTime(1.0);
+// Argument: DepthRegistration::Params::num_threads.
+BENCHMARK(BM_Registration_LeftToColour)
+    ->Arg(1)
+    ->Arg(2)
+    ->Unit(benchmark::kMillisecond)
+    ->MinTime(1.0)
+    ->UseRealTime()
+    ->MeasureProcessCPUTime();
 
 // Whole enhancer. Arg 0: matcher (0 = elas, 1 = sgbm 3-way); arg 1: mode (0 = dual, 1 = stereo).
 void BM_DepthEnhancer(benchmark::State& state) {
@@ -130,6 +148,7 @@ void BM_DepthEnhancer(benchmark::State& state) {
   const StereoKind kind = state.range(0) == 0 ? StereoKind::Elas : StereoKind::Sgbm;
   DepthEnhancer::Params p =
       state.range(1) == 0 ? DepthEnhancer::Params::dual() : DepthEnhancer::Params::stereo_only();
+  p.num_threads = static_cast<int>(state.range(2));  // registration and densifier; matcher: 2
   const DepthEnhancer enh(p, in.calib, kind);
   DepthEnhancer::Workspace ws;
   DepthEnhancer::Result out;
@@ -143,17 +162,22 @@ void BM_DepthEnhancer(benchmark::State& state) {
   pf.report(state);
   state.counters["fps"] =
       benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
-  state.SetLabel(
-      std::string(to_string(kind)) + (state.range(1) == 0 ? " dual" : " stereo") + ", density " +
-      std::to_string(static_cast<int>(100.f * out.density.final + 0.5f)) + " %" +
-      (out.status == Status::Ok ? ""
-                                : std::string(", ") + to_string(out.status) + ": " + out.message));
+  state.SetLabel(std::string(to_string(kind)) + (state.range(1) == 0 ? " dual" : " stereo") +
+                 (state.range(2) == 1 ? ", own steps on 1 thread" : "") + ", density " +
+                 std::to_string(static_cast<int>(100.f * out.density.final + 0.5f)) + " %" +
+                 (out.status == Status::Ok
+                      ? ""
+                      : std::string(", ") + to_string(out.status) + ": " + out.message));
 }
+// Arguments: matcher (0 elas, 1 sgbm), mode (0 dual, 1 stereo), DepthEnhancer::Params::num_threads
+// (the presets' 2, and 1 as the peer that shows what the second thread saves).
 BENCHMARK(BM_DepthEnhancer)
-    ->Args({0, 0})
-    ->Args({1, 0})
-    ->Args({0, 1})
-    ->Args({1, 1})
+    ->Args({0, 0, 2})
+    ->Args({1, 0, 2})
+    ->Args({0, 1, 2})
+    ->Args({1, 1, 2})
+    ->Args({0, 0, 1})
+    ->Args({0, 1, 1})
     ->Unit(benchmark::kMillisecond)
     ->MinTime(2.0)
     ->UseRealTime()

@@ -349,6 +349,33 @@ TEST(PipelineParams, ModeChoosesPlaneObstaclesAndTheFileOverridesIt) {
       HasSubstr("plane_max_rms_m = 0.5: must be in (0, 0.2]"));
 }
 
+// The thread counts of stereo and dual mode (docs/performance.md): set by the mode, overridden by
+// the file's keys, and bounded.
+TEST(PipelineParams, StereoModesRunOnTwoThreadsAndTheFileCanSayOne) {
+  for (const char* m : {"stereo", "dual"}) {
+    Pipeline::Params p = Pipeline::Params::indoor();
+    p.set_mode(m);
+    EXPECT_EQ(p.num_threads, 2) << m;
+    EXPECT_EQ(p.enhancer.num_threads, 2) << m;
+    EXPECT_EQ(p.grow.num_threads, 2) << m;
+    EXPECT_EQ(p.ransac.num_threads, 2) << m;
+  }
+  const Pipeline::Params s = Pipeline::Params::indoor();
+  EXPECT_EQ(s.num_threads, 1);  // structure mode: one core
+  EXPECT_EQ(s.grow.num_threads, 1);
+  const Pipeline::Params q = load_pipeline_params(
+      write_temp("threads_one.yaml",
+                 "%YAML:1.0\nmode: stereo\npipeline:\n  num_threads: 1\nenhance:\n"
+                 "  num_threads: 1\n"));
+  EXPECT_EQ(q.num_threads, 1);
+  EXPECT_EQ(q.enhancer.num_threads, 1);
+  EXPECT_EQ(q.grow.num_threads, 2);
+  const std::string msg = load_error(write_temp(
+      "threads_bad.yaml", "%YAML:1.0\npipeline:\n  num_threads: 3\nenhance:\n  num_threads: 0\n"));
+  EXPECT_THAT(msg, HasSubstr("pipeline.num_threads = 3: must be 1 or 2"));
+  EXPECT_THAT(msg, HasSubstr("num_threads = 0: must be 1 or 2"));
+}
+
 // Found by the params fuzzer (tests/fuzz/params_fuzz.cpp): cv::FileNode::keys() asserted on an
 // empty document and the cv::Exception escaped as an internal error.
 TEST(PipelineParams, AnEmptyFileIsAMalformedYamlError) {

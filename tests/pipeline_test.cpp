@@ -395,6 +395,59 @@ TEST(PipelineDeterminism, SameInputSameOutput) {
   }
 }
 
+// Stereo and dual mode on two threads (set_mode's pipeline steps, grower, RANSAC and the
+// enhancer's own steps) give exactly what every stage gives on one: the depth and its sources, the
+// measured depth, the plane, the masks and the scan. Passive (the verge) and active (the cluttered
+// room) pairs, 4 frames each.
+TEST(PipelineDeterminism, StereoModesGiveTheSameOutputOnOneAndTwoThreads) {
+  for (const auto& [scene, passive] :
+       {std::pair<const char*, bool>{"verge_street", true}, {"hazard_room", false}}) {
+    SimOptions o;
+    o.frames = 4;
+    o.render_stereo = true;
+    o.passive_stereo = passive;
+    SimSource src(scene, o);
+    const std::vector<FrameSet> frames = test::own_frames(src);
+    for (const char* mode : {"stereo", "dual"}) {
+      SCOPED_TRACE(std::string(scene) + " " + mode);
+      Pipeline::Params two = passive ? Pipeline::Params::outdoor() : Pipeline::Params::indoor();
+      two.set_mode(mode, passive);
+      ASSERT_EQ(two.num_threads, 2);
+      ASSERT_EQ(two.grow.num_threads, 2);
+      ASSERT_EQ(two.ransac.num_threads, 2);
+      ASSERT_EQ(two.enhancer.num_threads, 2);
+      Pipeline::Params one = two;
+      one.num_threads = one.grow.num_threads = one.ransac.num_threads = one.enhancer.num_threads =
+          1;
+      Pipeline p1(src.calibration(), one), p2(src.calibration(), two);
+      for (const FrameSet& f : frames) {
+        const Pipeline::FrameResult& a = p1.process(f);
+        const cv::Mat depth = a.depth ? a.depth->clone() : cv::Mat();
+        const cv::Mat source = a.depth_source ? a.depth_source->clone() : cv::Mat();
+        const cv::Mat measured = a.measured_depth ? a.measured_depth->clone() : cv::Mat();
+        const cv::Mat trav = a.traversable.clone(), expanded = a.expanded.clone();
+        const Status status = a.status;
+        const float d = a.plane.d;
+        const VirtualScan scan = a.scan;
+        const Pipeline::FrameResult& b = p2.process(f);
+        ASSERT_EQ(status, Status::Ok) << a.reason;
+        ASSERT_EQ(b.status, status) << b.reason;
+        ASSERT_TRUE(b.depth && b.depth_source && b.measured_depth);
+        EXPECT_EQ(cv::countNonZero(depth != *b.depth), 0);
+        EXPECT_EQ(cv::countNonZero(source != *b.depth_source), 0);
+        EXPECT_EQ(cv::countNonZero(measured != *b.measured_depth), 0);
+        EXPECT_EQ(d, b.plane.d);
+        EXPECT_EQ(cv::countNonZero(trav != b.traversable), 0);
+        EXPECT_EQ(cv::countNonZero(expanded != b.expanded), 0);
+        EXPECT_EQ(scan.body, b.scan.body);
+        EXPECT_EQ(scan.head, b.scan.head);
+        EXPECT_EQ(scan.dropoff, b.scan.dropoff);
+        EXPECT_EQ(scan.unknown, b.scan.unknown);
+      }
+    }
+  }
+}
+
 // --- Bad input: never a crash, never "traversable" from data we do not have. ---
 
 class PipelineBadInput : public ::testing::Test {

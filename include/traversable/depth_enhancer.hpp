@@ -87,6 +87,11 @@ class TRAV_EXPORT DepthEnhancer {
     /// stereo mode gives BadFrame with the reason, dual mode falls back to the sensor and says so.
     /// Real active-IR images in the dark are mostly dim, not black; 1 disables the check.
     float max_clipped_fraction = 0.8f;
+    /// 1..2: the enhancer's own steps (disparity to depth, registration to colour, the
+    /// densifier) as two parallel tasks on OpenCV's pool, the same output as 1 (the matcher has
+    /// its own StereoParams::num_threads). 2 in the stereo_only() and dual() presets: in stereo
+    /// mode the second core otherwise idles through them (docs/performance.md).
+    int num_threads = 1;
     DepthRegistration::Params registration;  ///< stereo depth -> colour (its range is overridden
                                              ///< by min/max_depth_m)
     GuidedDensifier::Params densifier;       ///< its range is overridden by min/max_depth_m

@@ -80,6 +80,12 @@ class TRAV_EXPORT Pipeline {
     float min_valid_depth_fraction = 0.02f;
     /// [0, 300]: frames a plane may be carried as the RANSAC prior (10 s at 30 fps); 0 disables it.
     int previous_plane_frames = 5;
+    /// 1..2: the Pipeline's own steps on two threads of OpenCV's pool: the measured depth's
+    /// per-pixel noise test on two bands of rows, the world cloud beside the measured-depth cloud,
+    /// and after the ground the obstacles (with their planar surfaces) beside the off-plane stereo
+    /// test and the wall barrier. The same result as 1. set_mode makes it 2 in stereo and dual
+    /// mode (docs/performance.md).
+    int num_threads = 1;
     /// Put the DepthEnhancer in front of the transformer (stereo/dual modes need it).
     bool use_enhancer = false;
     DepthEnhancer::Params enhancer;
@@ -141,8 +147,9 @@ class TRAV_EXPORT Pipeline {
     static Params indoor();
     static Params outdoor();
     /// `mode`: "structure", "structure+densify", "stereo" or "dual"; sets use_enhancer/enhancer,
-    /// obstacles.use_planes (on in stereo and dual mode) and, for passive outdoor pairs, the
-    /// matcher preset "passive" (whose automatic stereo_disparity_sigma_px is 0.3). Throws
+    /// obstacles.use_planes (on in stereo and dual mode), grow.num_threads and
+    /// transform.num_threads (2 in stereo and dual mode, else left) and, for passive outdoor pairs,
+    /// the matcher preset "passive" (whose automatic stereo_disparity_sigma_px is 0.3). Throws
     /// ConfigError for an unknown mode.
     void set_mode(const std::string& mode, bool passive_stereo = false);
     /// stereo_disparity_sigma_px with kAutoSigma resolved from stereo.preset.
@@ -254,7 +261,7 @@ class TRAV_EXPORT Pipeline {
   bool check_inputs(const FrameSet& frame);
   bool estimate_attitude(const FrameSet& frame);
   bool enhance_depth(const FrameSet& frame);
-  void estimate_stereo_noise();
+  void measure_depth(bool per_pixel);
   /// Params::stereo_offplane_*: the pixels of offplane_ (255) that bar the grower; their count.
   int offplane_barrier();
   bool build_clouds();
@@ -280,9 +287,11 @@ class TRAV_EXPORT Pipeline {
   DepthEnhancer::Result enhanced_;
   cv::Mat measured_depth_;
   /// Per-pixel stereo noise (Params::stereo_noise_*): the disparity f B / z of the stereo pixels
-  /// and its validity, their box sums, the residuals' squares and their box sums, a padded row.
-  cv::Mat noise_disp_, noise_valid_, noise_sum_, noise_count_, noise_sq_, noise_sq_sum_;
-  std::vector<float> noise_cols_;
+  /// and its validity, their box sums, the residuals' squares and their box sums; the horizontal
+  /// sums of each (noise_h*_), a padded row per task.
+  cv::Mat noise_disp_, noise_valid_, noise_sum_, noise_count_, noise_sq_sum_;
+  cv::Mat noise_hd_, noise_hv_, noise_he_;
+  std::vector<float> noise_cols_[2];
   /// Off-plane stereo: per cell the count, sum and sum of squares of the heights; the barrier.
   std::vector<float> cell_n_, cell_s_, cell_s2_, cell_z_;
   std::vector<std::uint8_t> offplane_cells_;  ///< 1 = the cell's window is off the plane

@@ -11,6 +11,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "mat_util.hpp"
+#include "parallel.hpp"
 #include "problems.hpp"
 #include "traversable/errors.hpp"
 
@@ -54,6 +55,7 @@ std::vector<std::string> check_stereo(const StereoCalibration& s) {
 
 DepthRegistration::Params reg_params(const DepthEnhancer::Params& p) {
   DepthRegistration::Params r = p.registration;
+  r.num_threads = p.num_threads;
   r.min_depth_m = p.min_depth_m;
   r.max_depth_m = p.max_depth_m;
   return r;
@@ -66,6 +68,7 @@ DepthDisparityFusion::Params fusion_params(const DepthEnhancer::Params& p) {
 }
 GuidedDensifier::Params dens_params(const DepthEnhancer::Params& p) {
   GuidedDensifier::Params d = p.densifier;
+  d.num_threads = p.num_threads;
   d.min_depth_m = p.min_depth_m;
   d.max_depth_m = p.max_depth_m;
   // With stereo the far range is measured by the matcher; only sensor-only filling needs the guard.
@@ -238,6 +241,7 @@ std::vector<std::string> DepthEnhancer::Params::validate() const {
   check(p, min_density >= 0.f && min_density <= 1.f, "min_density", min_density, "in [0, 1]");
   check(p, max_clipped_fraction > 0.f && max_clipped_fraction <= 1.f, "max_clipped_fraction",
         max_clipped_fraction, "in (0, 1]");
+  check(p, num_threads >= 1 && num_threads <= 2, "num_threads", num_threads, "1 or 2");
   // Nested stages with the range this enhancer gives them.
   if (p.empty()) {
     for (auto& s : reg_params(*this).validate()) p.push_back("registration: " + s);
@@ -255,11 +259,13 @@ DepthEnhancer::Params DepthEnhancer::Params::sensor_only() {
 DepthEnhancer::Params DepthEnhancer::Params::stereo_only() {
   Params p;
   p.mode = Mode::Stereo;
+  p.num_threads = 2;
   return p;
 }
 DepthEnhancer::Params DepthEnhancer::Params::dual() {
   Params p;
   p.mode = Mode::Dual;
+  p.num_threads = 2;
   return p;
 }
 
@@ -328,6 +334,7 @@ struct DepthEnhancer::Workspace::Scratch {
   DepthDisparityFusion::Result fused;
   GuidedDensifier::Workspace densifier;
   GuidedDensifier::Result densified;
+  int n_disp[2] = {0, 0};  // valid disparities per band of rows
 };
 
 DepthEnhancer::Workspace::Workspace() = default;
@@ -412,18 +419,22 @@ void DepthEnhancer::operator()(const FrameSet& frame, Workspace& wsp, Result& ou
     const float fb = static_cast<float>(K.fx * rectifier_->baseline());
     const float dmin = fb / params_.max_depth_m;
     ws.stereo_depth_left.create(out.disparity.size(), CV_32FC1);
-    int n_disp = 0;
-    for (int v = 0; v < out.disparity.rows; ++v) {
-      const float* d = out.disparity.ptr<float>(v);
-      float* z = ws.stereo_depth_left.ptr<float>(v);
-      for (int u = 0; u < out.disparity.cols; ++u) {
-        const bool ok = d[u] >= dmin;
-        z[u] = ok ? fb / d[u] : 0.f;
-        n_disp += ok;
+    const int rows = out.disparity.rows, half = rows / 2;
+    detail::two_tasks(params_.num_threads, [&](int t) {  // two bands of rows, counts per band
+      int n = 0;
+      for (int v = t == 0 ? 0 : half; v < (t == 0 ? half : rows); ++v) {
+        const float* d = out.disparity.ptr<float>(v);
+        float* z = ws.stereo_depth_left.ptr<float>(v);
+        for (int u = 0; u < out.disparity.cols; ++u) {
+          const bool ok = d[u] >= dmin;
+          z[u] = ok ? fb / d[u] : 0.f;
+          n += ok;
+        }
       }
-    }
+      ws.n_disp[t] = n;
+    });
     out.density.stereo_left =
-        static_cast<float>(n_disp) / static_cast<float>(out.disparity.total());
+        static_cast<float>(ws.n_disp[0] + ws.n_disp[1]) / static_cast<float>(out.disparity.total());
     if (identity_registration_) {
       stereo_depth = &ws.stereo_depth_left;
     } else {

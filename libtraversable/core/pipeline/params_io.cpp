@@ -246,6 +246,7 @@ Section pipeline_section(Pipeline::Params& p) {
   return {"pipeline",
           {{"min_valid_depth_fraction", T::Float, &p.min_valid_depth_fraction},
            {"previous_plane_frames", T::Int, &p.previous_plane_frames},
+           {"num_threads", T::Int, &p.num_threads},
            {"stereo_disparity_sigma_px", T::Float, &p.stereo_disparity_sigma_px},
            {"stereo_noise_window_px", T::Int, &p.stereo_noise_window_px},
            {"stereo_noise_gain", T::Float, &p.stereo_noise_gain},
@@ -264,7 +265,8 @@ Section enhance_section(Pipeline::Params& p) {
            {"max_depth_m", T::Float, &p.enhancer.max_depth_m},
            {"sensor_max_range_m", T::Float, &p.enhancer.sensor_max_range_m},
            {"min_density", T::Float, &p.enhancer.min_density},
-           {"max_clipped_fraction", T::Float, &p.enhancer.max_clipped_fraction}}};
+           {"max_clipped_fraction", T::Float, &p.enhancer.max_clipped_fraction},
+           {"num_threads", T::Int, &p.enhancer.num_threads}}};
 }
 
 Section stereo_section(Pipeline::Params& p) {

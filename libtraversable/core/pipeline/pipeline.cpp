@@ -7,6 +7,7 @@
 #include <utility>
 
 #include "mat_util.hpp"
+#include "parallel.hpp"
 #include "problems.hpp"
 #include "traversable/errors.hpp"
 
@@ -32,18 +33,18 @@ Pipeline::Params validated(Pipeline::Params p) {
   return p;
 }
 
-// Box sums of a CV_32FC1 image over (2r+1)^2 squares, zero outside the image, into `dst`
-// (CV_32FC1, same size). Each sum is taken whole, 2r+1 taps a pass (horizontal through a
-// zero-padded row `pad`, then vertical over `tmp`), not as a sliding sum: the loops have no
-// dependency from one column to the next, so the compiler vectorises them, and there is no drift
-// to accumulate in float. Hand-written: cv::boxFilter builds a filter engine (heap allocations) on
-// every call, and this runs every stereo frame.
-void box_sums(const cv::Mat& src, int r, cv::Mat& tmp, std::vector<float>& pad, cv::Mat& dst) {
-  const int W = src.cols, H = src.rows, taps = 2 * r + 1;
-  tmp.create(src.size(), CV_32FC1);
-  dst.create(src.size(), CV_32FC1);
+// Box sums of a CV_32FC1 image over (2r+1)^2 squares, zero outside the image, in two passes:
+// box_rows the horizontal sums of rows [v0, v1) into `tmp` (through a zero-padded row `pad`),
+// box_cols the vertical sums of those into rows [v0, v1) of `dst` (it reads r rows beyond the
+// band, so every row's horizontal sums must be done first). Each sum is taken whole, 2r+1 taps a
+// pass, not as a sliding sum: the loops have no dependency from one column to the next, so the
+// compiler vectorises them, and there is no drift to accumulate in float. Hand-written:
+// cv::boxFilter builds a filter engine (heap allocations) on every call, and this runs every
+// stereo frame, on two bands of rows.
+void box_rows(const cv::Mat& src, int r, int v0, int v1, std::vector<float>& pad, cv::Mat& tmp) {
+  const int W = src.cols, taps = 2 * r + 1;
   pad.assign(static_cast<std::size_t>(W + 2 * r), 0.f);
-  for (int v = 0; v < H; ++v) {
+  for (int v = v0; v < v1; ++v) {
     std::copy_n(src.ptr<float>(v), W, pad.data() + r);
     float* t = tmp.ptr<float>(v);
     const float* p = pad.data();
@@ -51,7 +52,10 @@ void box_sums(const cv::Mat& src, int r, cv::Mat& tmp, std::vector<float>& pad, 
     for (int k = 0; k < taps; ++k)
       for (int u = 0; u < W; ++u) t[u] += p[u + k];
   }
-  for (int v = 0; v < H; ++v) {
+}
+void box_cols(const cv::Mat& tmp, int r, int v0, int v1, cv::Mat& dst) {
+  const int W = tmp.cols, H = tmp.rows;
+  for (int v = v0; v < v1; ++v) {
     float* d = dst.ptr<float>(v);
     std::fill_n(d, W, 0.f);
     for (int y = std::max(0, v - r); y <= std::min(H - 1, v + r); ++y) {
@@ -114,6 +118,17 @@ void Pipeline::Params::set_mode(const std::string& mode, bool passive_stereo) {
   // segmenter's ~1.7 ms would take the pipeline below its 120 fps (docs/stages/obstacles.md,
   // "Planar surfaces").
   obstacles.use_planes = mode == "stereo" || mode == "dual";
+  // The stereo modes run the Pipeline's own steps, the grower and the world transform on two
+  // threads, as the matcher and the enhancer's own steps (DepthEnhancer::Params::num_threads, 2 in
+  // its stereo presets): a
+  // stereo frame has no core to spare for anything else, and on one thread the rest of the frame
+  // kept stereo mode below its 40 fps (docs/performance.md). Both give the same masks and clouds
+  // on 1 and 2 threads. Structure mode keeps 1 (its budget is met on one core).
+  if (mode == "stereo" || mode == "dual") {
+    num_threads = 2;
+    grow.num_threads = 2;
+    ransac.num_threads = 2;
+  }
   if (passive_stereo) {
     stereo.preset = ElasPreset::Passive;
     stereo_disparity_sigma_px = kAutoSigma;  // resolves to the passive figure, 0.3
@@ -147,6 +162,7 @@ std::vector<std::string> Pipeline::Params::validate() const {
         "min_valid_depth_fraction", min_valid_depth_fraction, "in [0, 1]");
   check(pr, previous_plane_frames >= 0 && previous_plane_frames <= 300, "previous_plane_frames",
         previous_plane_frames, "in [0, 300]");
+  check(pr, num_threads >= 1 && num_threads <= 2, "num_threads", num_threads, "1 or 2");
   check(pr,
         stereo_disparity_sigma_px == kAutoSigma ||
             (stereo_disparity_sigma_px >= 0.f && stereo_disparity_sigma_px <= 10.f),
@@ -477,97 +493,130 @@ bool Pipeline::enhance_depth(const FrameSet& frame) {
     return false;
   }
   depth_ = &enhanced_.depth;
-  // RANSAC and the grower get measured depth only: filled pixels never decide where the ground
-  // is, and stereo depth only where its expected height error is within half the grower's ground
-  // tolerance (stereo_trusted_depth_m_, fixed at construction). Farther stereo pixels are left to
-  // colour, as beyond a depth sensor's range; the sonifier still uses all of it for distances.
-  measured_depth_.create(enhanced_.depth.size(), CV_32FC1);
-  const float zmax = stereo_trusted_depth_m_;
-  constexpr auto kStereo = static_cast<std::uint8_t>(DepthSource::Stereo);
-  constexpr auto kSensor = static_cast<std::uint8_t>(DepthSource::Sensor);
   const bool per_pixel = params_.stereo_noise_gain > 0.f && stereo_fB_ > 0.f &&
-                         std::isfinite(zmax) &&
+                         std::isfinite(stereo_trusted_depth_m_) &&
                          params_.enhancer.mode != DepthEnhancer::Mode::Sensor;
-  if (per_pixel) estimate_stereo_noise();
-  // z * sigma_d * h / (f B) <= tol / 2, i.e. z * sigma_d <= zmax * sigma (the depth limit's own
-  // product), with sigma_d the pixel's own noise estimate, never below the global figure.
-  const float sigma = params_.effective_stereo_disparity_sigma_px();
-  const float budget = zmax * sigma;
-  const float gain = params_.stereo_noise_gain;
-  const float min_count = static_cast<float>(params_.stereo_noise_window_px);
-  for (int v = 0; v < measured_depth_.rows; ++v) {
-    const float* src = enhanced_.depth.ptr<float>(v);
-    const std::uint8_t* kind = enhanced_.source.ptr<std::uint8_t>(v);
-    float* dst = measured_depth_.ptr<float>(v);
-    const float* sq = per_pixel ? noise_sq_sum_.ptr<float>(v) : nullptr;
-    const float* cnt = per_pixel ? noise_count_.ptr<float>(v) : nullptr;
-    for (int u = 0; u < measured_depth_.cols; ++u) {
-      bool keep = kind[u] == kSensor || (kind[u] == kStereo && src[u] <= zmax);
-      if (keep && per_pixel && kind[u] == kStereo) {
-        const float rough = cnt[u] >= min_count ? std::sqrt(std::max(0.f, sq[u]) / cnt[u]) : 0.f;
-        keep = cnt[u] >= min_count && src[u] * std::max(sigma, gain * rough) <= budget;
-      }
-      dst[u] = keep ? src[u] : 0.f;
-    }
-  }
+  measure_depth(per_pixel);
+  r.ms.enhance = ms_since(t0);  // the measured depth's noise test included
   r.depth = depth_;
   r.depth_source = &enhanced_.source;
   r.measured_depth = &measured_depth_;
   return true;
 }
 
-// 2a. Each stereo pixel's disparity noise: the RMS over the window of the residual of the
-// disparity f B / z from its local mean (the mean over the window centred on that pixel, so a
-// disparity linear in the image -- any plane -- has no residual). Into noise_sq_sum_ (sum of the
-// squared residuals) and noise_count_ (stereo pixels in the window). Measured on the simulator's
-// verge_street (9 px, 4 frames): median 0.16 px on the pavement, 0.50 on the raised grass verge
-// and 0.39 on the road beyond the kerb, against a robust disparity error of 0.18-0.24 / 0.72-1.12
-// / 0.53-0.60 px (docs/stages/depth_enhancer.md).
-void Pipeline::estimate_stereo_noise() {
+// 2a. measured_depth_: the sensor pixels, and the stereo pixels within the trusted depth whose
+// own noise passes (per_pixel). Each stereo pixel's disparity noise is the RMS over the window of
+// the residual of the disparity f B / z from its local mean (the mean over the window centred on
+// that pixel, so a disparity linear in the image -- any plane -- has no residual): noise_sq_sum_
+// (sum of the squared residuals) and noise_count_ (stereo pixels in the window). Measured on the
+// simulator's verge_street (9 px, 4 frames): median 0.16 px on the pavement, 0.50 on the raised
+// grass verge and 0.39 on the road beyond the kerb, against a robust disparity error of
+// 0.18-0.24 / 0.72-1.12 / 0.53-0.60 px (docs/stages/depth_enhancer.md).
+// Two bands of rows (DepthEnhancer::Params::num_threads), three steps whose box sums read r rows
+// beyond their band: each task writes only its own rows, so the result is the same for 1 and 2.
+void Pipeline::measure_depth(bool per_pixel) {
   const cv::Mat& depth = enhanced_.depth;
   const cv::Mat& source = enhanced_.source;
+  const int H = depth.rows, W = depth.cols, half = H / 2;
   const int r = params_.stereo_noise_window_px / 2;
-  noise_disp_.create(depth.size(), CV_32FC1);
-  noise_valid_.create(depth.size(), CV_32FC1);
+  const int threads = params_.num_threads;
   constexpr auto kStereo = static_cast<std::uint8_t>(DepthSource::Stereo);
-  for (int v = 0; v < depth.rows; ++v) {
-    const float* z = depth.ptr<float>(v);
-    const std::uint8_t* kind = source.ptr<std::uint8_t>(v);
-    float* d = noise_disp_.ptr<float>(v);
-    float* m = noise_valid_.ptr<float>(v);
-    for (int u = 0; u < depth.cols; ++u) {
-      const bool ok = kind[u] == kStereo && z[u] > 0.f;
-      d[u] = ok ? stereo_fB_ / z[u] : 0.f;
-      m[u] = ok ? 1.f : 0.f;
+  constexpr auto kSensor = static_cast<std::uint8_t>(DepthSource::Sensor);
+  measured_depth_.create(depth.size(), CV_32FC1);
+  // RANSAC and the grower get measured depth only: filled pixels never decide where the ground
+  // is, and stereo depth only where its expected height error is within half the grower's ground
+  // tolerance (stereo_trusted_depth_m_, fixed at construction). Farther stereo pixels are left to
+  // colour, as beyond a depth sensor's range; the sonifier still uses all of it for distances.
+  // z * sigma_d * h / (f B) <= tol / 2, i.e. z * sigma_d <= zmax * sigma (the depth limit's own
+  // product), with sigma_d the pixel's own noise estimate, never below the global figure.
+  const float zmax = stereo_trusted_depth_m_;
+  const float sigma = params_.effective_stereo_disparity_sigma_px();
+  const float budget = zmax * sigma;
+  const float gain = params_.stereo_noise_gain;
+  const float min_count = static_cast<float>(params_.stereo_noise_window_px);
+  auto measured_rows = [&](int v0, int v1) {
+    for (int v = v0; v < v1; ++v) {
+      const float* src = depth.ptr<float>(v);
+      const std::uint8_t* kind = source.ptr<std::uint8_t>(v);
+      float* dst = measured_depth_.ptr<float>(v);
+      const float* sq = per_pixel ? noise_sq_sum_.ptr<float>(v) : nullptr;
+      const float* cnt = per_pixel ? noise_count_.ptr<float>(v) : nullptr;
+      for (int u = 0; u < W; ++u) {
+        bool keep = kind[u] == kSensor || (kind[u] == kStereo && src[u] <= zmax);
+        if (keep && per_pixel && kind[u] == kStereo) {
+          const float rough = cnt[u] >= min_count ? std::sqrt(std::max(0.f, sq[u]) / cnt[u]) : 0.f;
+          keep = cnt[u] >= min_count && src[u] * std::max(sigma, gain * rough) <= budget;
+        }
+        dst[u] = keep ? src[u] : 0.f;
+      }
     }
+  };
+  if (!per_pixel) {
+    detail::two_tasks(threads, [&](int t) { measured_rows(t == 0 ? 0 : half, t == 0 ? half : H); });
+    return;
   }
-  box_sums(noise_disp_, r, noise_sq_, noise_cols_, noise_sum_);
-  box_sums(noise_valid_, r, noise_sq_, noise_cols_, noise_count_);
-  // Residuals squared (noise_disp_ is reused for them), then their sums.
-  for (int v = 0; v < depth.rows; ++v) {
-    float* d = noise_disp_.ptr<float>(v);
-    const float* m = noise_valid_.ptr<float>(v);
-    const float* s = noise_sum_.ptr<float>(v);
-    const float* c = noise_count_.ptr<float>(v);
-    for (int u = 0; u < depth.cols; ++u) {
-      const float e = m[u] > 0.f ? d[u] - s[u] / std::max(c[u], 1.f) : 0.f;
-      d[u] = e * e;
+  for (cv::Mat* m : {&noise_disp_, &noise_valid_, &noise_hd_, &noise_hv_, &noise_sum_,
+                     &noise_count_, &noise_he_, &noise_sq_sum_})
+    m->create(depth.size(), CV_32FC1);
+  // The disparities and their validity, and their horizontal sums.
+  detail::two_tasks(threads, [&](int t) {
+    const int v0 = t == 0 ? 0 : half, v1 = t == 0 ? half : H;
+    for (int v = v0; v < v1; ++v) {
+      const float* z = depth.ptr<float>(v);
+      const std::uint8_t* kind = source.ptr<std::uint8_t>(v);
+      float* d = noise_disp_.ptr<float>(v);
+      float* m = noise_valid_.ptr<float>(v);
+      for (int u = 0; u < W; ++u) {
+        const bool ok = kind[u] == kStereo && z[u] > 0.f;
+        d[u] = ok ? stereo_fB_ / z[u] : 0.f;
+        m[u] = ok ? 1.f : 0.f;
+      }
     }
-  }
-  box_sums(noise_disp_, r, noise_sq_, noise_cols_, noise_sq_sum_);
+    box_rows(noise_disp_, r, v0, v1, noise_cols_[t], noise_hd_);
+    box_rows(noise_valid_, r, v0, v1, noise_cols_[t], noise_hv_);
+  });
+  // Their box sums; the residuals squared (noise_disp_ is reused for them) and their horizontal
+  // sums.
+  detail::two_tasks(threads, [&](int t) {
+    const int v0 = t == 0 ? 0 : half, v1 = t == 0 ? half : H;
+    box_cols(noise_hd_, r, v0, v1, noise_sum_);
+    box_cols(noise_hv_, r, v0, v1, noise_count_);
+    for (int v = v0; v < v1; ++v) {
+      float* d = noise_disp_.ptr<float>(v);
+      const float* m = noise_valid_.ptr<float>(v);
+      const float* s = noise_sum_.ptr<float>(v);
+      const float* c = noise_count_.ptr<float>(v);
+      for (int u = 0; u < W; ++u) {
+        const float e = m[u] > 0.f ? d[u] - s[u] / std::max(c[u], 1.f) : 0.f;
+        d[u] = e * e;
+      }
+    }
+    box_rows(noise_disp_, r, v0, v1, noise_cols_[t], noise_he_);
+  });
+  // The residuals' box sums, then the measured depth of the same rows.
+  detail::two_tasks(threads, [&](int t) {
+    const int v0 = t == 0 ? 0 : half, v1 = t == 0 ? half : H;
+    box_cols(noise_he_, r, v0, v1, noise_sq_sum_);
+    measured_rows(v0, v1);
+  });
 }
 
 // 3. World-frame cloud (and the measured-depth cloud the ground stages see).
 bool Pipeline::build_clouds() {
   FrameResult& r = result_;
   const auto t0 = Clock::now();
-  transform_({*depth_, K_, r.attitude.R_world_camera, static_cast<float>(calib_.camera_height)},
-             world_);
+  const float h = static_cast<float>(calib_.camera_height);
   if (enhancer_) {
-    transform_(
-        {measured_depth_, K_, r.attitude.R_world_camera, static_cast<float>(calib_.camera_height)},
-        measured_world_);
+    // The two clouds as two tasks (Params::num_threads), each on transform.num_threads.
+    detail::two_tasks(params_.num_threads, [&](int task) {
+      if (task == 0)
+        transform_({*depth_, K_, r.attitude.R_world_camera, h}, world_);
+      else
+        transform_({measured_depth_, K_, r.attitude.R_world_camera, h}, measured_world_);
+    });
     ransac_cloud_ = &measured_world_.cloud;
+  } else {
+    transform_({*depth_, K_, r.attitude.R_world_camera, h}, world_);
   }
   r.ms.transform = ms_since(t0);
   r.valid_depth_px = world_.valid_px;
@@ -821,34 +870,42 @@ void Pipeline::grow_ground(const FrameSet& frame) {
   FrameResult& r = result_;
   // Obstacles, overhangs and drop-offs on all the depth (filled pixels are never an obstacle by
   // themselves; the detector reads the source map).
-  if (params_.detect_doors || params_.obstacles.use_planes) segment_planes();
-  detect_obstacles(frame, Status::Ok);
-  if (params_.detect_doors) detect_doors(frame);
-
   // The grower, like RANSAC, sees measured depth only (sensor or stereo): a filled pixel is an
   // interpolation and must neither confirm ground (loose colour threshold) nor act as a height
   // barrier; there colour decides, with the strict threshold, as beyond the depth range.
   // The wall stage sees the same depth: it bars exactly pixels the grower would judge by colour.
   const cv::Mat& grow_cloud = enhancer_ ? measured_world_.cloud : world_.cloud;
   const cv::Mat& grow_depth = enhancer_ ? measured_depth_ : *depth_;
-  // Off-plane stereo (it only ever takes ground away): its barrier joins the grower's below.
-  const int offplane_px = use_offplane_ ? offplane_barrier() : 0;
+  // Two independent tasks (Params::num_threads): the obstacles (task 0) and the off-plane stereo
+  // test and the walls (task 1) read the same clouds and plane and write only their own results;
+  // the doors and the grower need both.
+  int offplane_px = 0;
+  detail::two_tasks(params_.num_threads, [&](int task) {
+    if (task == 0) {
+      if (params_.detect_doors || params_.obstacles.use_planes) segment_planes();
+      detect_obstacles(frame, Status::Ok);
+      return;
+    }
+    // Off-plane stereo (it only ever takes ground away): its barrier joins the grower's below.
+    offplane_px = use_offplane_ ? offplane_barrier() : 0;
+    const auto tw = Clock::now();
+    VerticalPlaneBarrier::Input walls_in{grow_cloud,
+                                         grow_depth,
+                                         r.plane,
+                                         K_,
+                                         r.attitude.R_world_camera,
+                                         static_cast<float>(calib_.camera_height)};
+    if (enhancer_)
+      walls_in.all_cloud = &world_.cloud;  // far stereo can still veto a wall seen through
+    walls_(walls_in, walls_ws_, walls_res_);
+    r.ms.walls = ms_since(tw);
+  });
+  if (params_.detect_doors) detect_doors(frame);
   r.offplane_barrier_px = offplane_px;
   r.offplane_barrier = offplane_px > 0 ? &offplane_ : nullptr;
-  auto t0 = Clock::now();
-  VerticalPlaneBarrier::Input walls_in{grow_cloud,
-                                       grow_depth,
-                                       r.plane,
-                                       K_,
-                                       r.attitude.R_world_camera,
-                                       static_cast<float>(calib_.camera_height)};
-  if (enhancer_)
-    walls_in.all_cloud = &world_.cloud;  // far stereo can still veto a wall seen through
-  walls_(walls_in, walls_ws_, walls_res_);
-  r.ms.walls = ms_since(t0);
   r.wall_barrier_px = walls_res_.barrier_px;
   r.walls = &walls_res_;
-  t0 = Clock::now();
+  auto t0 = Clock::now();
   SeededRegionGrower::Input grow_in{frame.color,
                                     r.prelim_mask,
                                     grow_cloud,
