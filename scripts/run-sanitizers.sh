@@ -3,7 +3,8 @@
 #   1. the `sanitize` preset (GCC, -O1, AddressSanitizer + LeakSanitizer + UndefinedBehaviorSanitizer):
 #      everything built instrumented, the whole gating suite (`ctest --preset sanitize`);
 #   2. the `tsan` preset (GCC, -O1, ThreadSanitizer): the threaded tests alone (driver and bounded
-#      queue, live runner, live recorder, audio), `ctest --preset tsan`. Of the audio tests only
+#      queue, live runner, live recorder, audio, and the two-task stages on OpenCV's pool:
+#      registration and densifier), `ctest --preset tsan`. Of the audio tests only
 #      audio_renderer_test: no audio test starts a thread (AudioRenderer runs on its caller's
 #      thread; the only other threads are FluidSynth's OpenMP pool while a SoundFont loads, which
 #      every AudioRenderer construction exercises, tests/sanitizers/tsan.supp), so audio_hazards_test
