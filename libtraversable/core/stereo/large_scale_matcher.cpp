@@ -1729,7 +1729,11 @@ void LargeScaleMatcher::compute(const cv::Mat& left, const cv::Mat& right, Works
     s->speckle_parent.resize(n);  // no reallocation after the first frame of this size
     s->speckle_size.resize(n);
   }
-  const int bands = std::max(1, std::min(p.num_threads, rows));
+  // Four bands per thread, taken by the pool's threads as each finishes one: a frame's work is
+  // not spread evenly over its rows (a sky's pixels have few candidates, the ground's many), and
+  // with one band per thread the first half's thread waited for the second's. Every step gives
+  // the same disparities for any number of bands (test: DeterministicAcrossThreadCounts...).
+  const int bands = p.num_threads > 1 ? std::max(1, std::min(4 * p.num_threads, rows)) : 1;
   // Steps 5 (left, then right map), 6 and the first speckle pass read and write only the rows of
   // their band: one parallel region, so each band's work is balanced over the sum of the steps
   // and there is one join instead of four.
