@@ -250,6 +250,32 @@ TEST(ObstacleDetector, OverhangAtHeadHeightIsHead) {
       << "the floor under an overhang is the grower's head-clearance business";
 }
 
+// A thin pole in front of a bollard and a hanging sign behind both: the pole is the bin's nearest
+// body, and the sign is still the bin's nearest overhang (the truth's: a 6 cm pole hides a sliver
+// of a 2 deg wedge, not the sign across it). Before, the search for a head stopped at the first
+// standing body more than two cells behind the nearest one (here the bollard; hazard_street: the
+// awning's valance behind the sign post, 7 of the 17 head bins dual mode missed, seed 7).
+TEST(ObstacleDetector, OverhangBehindAPoleAndABollardIsStillTheBinsHead) {
+  Scene s;
+  s.boxes.push_back({{-0.03f, 1.5f, 0.f}, {0.03f, 1.56f, 1.8f}});  // pole
+  s.boxes.push_back({{-0.3f, 2.0f, 0.f}, {0.3f, 2.1f, 0.9f}});     // bollard
+  s.boxes.push_back({{-0.5f, 2.5f, 1.1f}, {0.5f, 2.53f, 1.4f}});   // sign
+  Detect run;
+  const auto& r = run(render(s));
+  const int b = r.scan.bin_of(0.f);
+  ASSERT_GE(b, 0);
+  EXPECT_EQ(r.scan.unknown[b], 0);
+  EXPECT_NEAR(r.scan.body[b], 1.5f, 0.1f) << "the pole";
+  EXPECT_NEAR(r.scan.head[b], 2.5f, 0.1f) << "the sign behind the pole and the bollard";
+  // The bins beside the pole: the bollard is their body, the sign their head.
+  const auto beside = bins_within(r.scan, 2.f, 8.f);
+  ASSERT_GE(beside.size(), 2u);
+  for (int i : beside) {
+    EXPECT_NEAR(r.scan.body[i], 2.0f, 0.1f) << "bin " << i;
+    EXPECT_NEAR(r.scan.head[i], 2.5f, 0.1f) << "bin " << i;
+  }
+}
+
 TEST(ObstacleDetector, TallBoxTopAndWallPosterAreNoOverhang) {
   Scene s;
   s.boxes.push_back({{-0.4f, 2.0f, 0.f}, {0.4f, 2.8f, 1.2f}});   // a counter seen from above

@@ -205,8 +205,8 @@ TEST(PipelineHazards, StreetStereoDangerousError) {
 // branch; body within 0.922 / 0.930 / 0.914, farther 0.012 (seeds 7 / 11 / 3), false near 0.082 /
 // 0.087 / 0.090 (seed 7: 29 body bins, stereo points where the sensor returned nothing, 0.7-0.9 of
 // the true depth on the right (tree, car) and 0.13-0.3 of it beside the lamp and sign posts),
-// head 0.553 / 0.632 / 0.526 (seed 7, 17 of 38 missed: 7 reported as a body within the tolerance
-// but not as an overhang, 7 unknown).
+// head 0.737 / 0.789 / 0.711 (0.553 / 0.632 / 0.526 when the search for the overhang stopped at
+// the bodies in front of it: the awning's valance behind the sign post).
 TEST(PipelineHazards, StreetDualPassive) {
   const ScanScore s = run_scene("hazard_street", "dual", 12, true);
   SCOPED_TRACE(s.to_json());
@@ -214,7 +214,7 @@ TEST(PipelineHazards, StreetDualPassive) {
   EXPECT_GE(s.body_within_rate(), 0.90);
   EXPECT_LE(s.body_farther_rate(), 0.02);
   EXPECT_LE(s.false_near_rate(), 0.10);
-  EXPECT_GE(s.head_detection_rate(), 0.50);
+  EXPECT_GE(s.head_detection_rate(), 0.70);
 }
 // Issue 10's full figures on the street in stereo and dual mode (target-not-met: see the two tests
 // above for what is reached).

@@ -970,8 +970,11 @@ void Frame::nearest_body(int b, float& body, float& head, int& k_body) const {
     } else if (k_body == k_d2) {
       k_body = k;
     }
+    // The nearest overhang is looked for behind the nearest body too, up to d2: a pole or a
+    // bollard hides a sliver of the bin's wedge, not a sign or an awning across it (the truth's
+    // head is the nearest overhang in the wedge; hazard_street dual: the awning's valance behind
+    // the sign post, head detected 0.553 -> 0.737, seed 7).
     if (body < kInf && head < kInf) break;
-    if (body < kInf && k > k_body + 2) break;  // the nearest body is found; heads behind it hide
   }
 }
 
