@@ -35,22 +35,28 @@ TEST(DepthDisparityFusion, ValidSensorDepthOverridesStereo) {
                     0.f, 4.0f, 4.5f, -1.f);
   cv::Mat sensor_filled = (cv::Mat_<std::uint8_t>(3, 4) << 0, 0, 0, 0, 0, 0, 0, 0, 255, 0, 255, 0);
   cv::Mat stereo_filled = (cv::Mat_<std::uint8_t>(3, 4) << 0, 0, 0, 0, 0, 0, 0, 0, 0, 255, 0, 0);
-  const DepthDisparityFusion fuse{DepthDisparityFusion::Params{}};
-  DepthDisparityFusion::Result out;
-  fuse({sensor, stereo, sensor_filled, stereo_filled}, out);
+  // One thread, and two (Params::num_threads: row 0 in one band, rows 1-2 in the other).
+  for (const int threads : {1, 2}) {
+    SCOPED_TRACE(threads);
+    DepthDisparityFusion::Params params;
+    params.num_threads = threads;
+    const DepthDisparityFusion fuse{params};
+    DepthDisparityFusion::Result out;
+    fuse({sensor, stereo, sensor_filled, stereo_filled}, out);
 
-  const float want_d[3][4] = {
-      {1.0f, 1.1f, 1.2f, 1.3f}, {3.0f, 3.1f, 3.2f, 3.3f}, {2.0f, 4.0f, 4.5f, 0.f}};
-  const std::uint8_t want_s[3][4] = {{1, 1, 1, 1}, {2, 2, 2, 2}, {3, 3, 2, 0}};
-  for (int v = 0; v < 3; ++v)
-    for (int u = 0; u < 4; ++u) {
-      EXPECT_FLOAT_EQ(out.depth.at<float>(v, u), want_d[v][u]) << v << "," << u;
-      EXPECT_EQ(out.source.at<std::uint8_t>(v, u), want_s[v][u]) << v << "," << u;
-    }
-  EXPECT_EQ(out.sensor_px, 4);
-  EXPECT_EQ(out.stereo_px, 5);
-  EXPECT_EQ(out.filled_px, 2);
-  EXPECT_EQ(out.valid_px, 11);
+    const float want_d[3][4] = {
+        {1.0f, 1.1f, 1.2f, 1.3f}, {3.0f, 3.1f, 3.2f, 3.3f}, {2.0f, 4.0f, 4.5f, 0.f}};
+    const std::uint8_t want_s[3][4] = {{1, 1, 1, 1}, {2, 2, 2, 2}, {3, 3, 2, 0}};
+    for (int v = 0; v < 3; ++v)
+      for (int u = 0; u < 4; ++u) {
+        EXPECT_FLOAT_EQ(out.depth.at<float>(v, u), want_d[v][u]) << v << "," << u;
+        EXPECT_EQ(out.source.at<std::uint8_t>(v, u), want_s[v][u]) << v << "," << u;
+      }
+    EXPECT_EQ(out.sensor_px, 4);
+    EXPECT_EQ(out.stereo_px, 5);
+    EXPECT_EQ(out.filled_px, 2);
+    EXPECT_EQ(out.valid_px, 11);
+  }
 }
 
 TEST(DepthDisparityFusion, OneInputAlone) {
@@ -72,6 +78,10 @@ TEST(DepthDisparityFusion, RejectsBadParamsAndInput) {
   DepthDisparityFusion::Params p;
   p.max_depth_m = 0.05f;
   EXPECT_THROW(DepthDisparityFusion{p}, ConfigError);
+  p = DepthDisparityFusion::Params{};
+  p.num_threads = 3;
+  EXPECT_EQ(p.validate(), std::vector<std::string>{
+                              "DepthDisparityFusion::Params::num_threads = 3: must be 1 or 2"});
   const DepthDisparityFusion fuse{DepthDisparityFusion::Params{}};
   DepthDisparityFusion::Result out;
   const cv::Mat none;

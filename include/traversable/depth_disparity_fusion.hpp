@@ -31,6 +31,8 @@ class TRAV_EXPORT DepthDisparityFusion {
   struct Params {
     float min_depth_m = 0.1f;   ///< m, > 0: nearer depth (either input) is no measurement
     float max_depth_m = 40.0f;  ///< m, > min_depth_m: farther depth is no measurement
+    /// 1..2: 2 fuses two bands of rows as two parallel tasks on OpenCV's pool (the same output).
+    int num_threads = 1;
     /// Every violated rule, "DepthDisparityFusion::Params::field = value: must be ...".
     std::vector<std::string> validate() const;
   };

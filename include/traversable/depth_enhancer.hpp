@@ -87,7 +87,7 @@ class TRAV_EXPORT DepthEnhancer {
     /// stereo mode gives BadFrame with the reason, dual mode falls back to the sensor and says so.
     /// Real active-IR images in the dark are mostly dim, not black; 1 disables the check.
     float max_clipped_fraction = 0.8f;
-    /// 1..2: the enhancer's own steps (disparity to depth, registration to colour, the
+    /// 1..2: the enhancer's own steps (disparity to depth, registration to colour, fusion, the
     /// densifier) as two parallel tasks on OpenCV's pool, the same output as 1 (the matcher has
     /// its own StereoParams::num_threads). 2 in the stereo_only() and dual() presets: in stereo
     /// mode the second core otherwise idles through them (docs/performance.md).

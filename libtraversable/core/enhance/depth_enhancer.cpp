@@ -62,6 +62,7 @@ DepthRegistration::Params reg_params(const DepthEnhancer::Params& p) {
 }
 DepthDisparityFusion::Params fusion_params(const DepthEnhancer::Params& p) {
   DepthDisparityFusion::Params f;
+  f.num_threads = p.num_threads;
   f.min_depth_m = p.min_depth_m;
   f.max_depth_m = p.max_depth_m;
   return f;
