@@ -198,6 +198,7 @@ Section obstacles_section(Pipeline::Params& p) {
            {"fused_sensor_block_px", T::Int, &o.fused_sensor_block_px},
            {"fused_min_sensor_fraction", T::Float, &o.fused_min_sensor_fraction},
            {"fused_weak_support_factor", T::Float, &o.fused_weak_support_factor},
+           {"head_unseen_max_fraction", T::Float, &o.head_unseen_max_fraction},
            {"cut_margin_m", T::Float, &o.cut_margin_m},
            {"cut_face_min_m", T::Float, &o.cut_face_min_m},
            {"cut_face_lean_m", T::Float, &o.cut_face_lean_m},
@@ -246,6 +247,7 @@ Section pipeline_section(Pipeline::Params& p) {
   return {"pipeline",
           {{"min_valid_depth_fraction", T::Float, &p.min_valid_depth_fraction},
            {"previous_plane_frames", T::Int, &p.previous_plane_frames},
+           {"num_threads", T::Int, &p.num_threads},
            {"stereo_disparity_sigma_px", T::Float, &p.stereo_disparity_sigma_px},
            {"stereo_noise_window_px", T::Int, &p.stereo_noise_window_px},
            {"stereo_noise_gain", T::Float, &p.stereo_noise_gain},
@@ -267,7 +269,8 @@ Section enhance_section(Pipeline::Params& p) {
            {"max_depth_m", T::Float, &p.enhancer.max_depth_m},
            {"sensor_max_range_m", T::Float, &p.enhancer.sensor_max_range_m},
            {"min_density", T::Float, &p.enhancer.min_density},
-           {"max_clipped_fraction", T::Float, &p.enhancer.max_clipped_fraction}}};
+           {"max_clipped_fraction", T::Float, &p.enhancer.max_clipped_fraction},
+           {"num_threads", T::Int, &p.enhancer.num_threads}}};
 }
 
 Section stereo_section(Pipeline::Params& p) {
