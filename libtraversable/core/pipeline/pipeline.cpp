@@ -956,15 +956,22 @@ int Pipeline::shadow_clear() {
         v_int32x4 codes[2];
         for (int g = 0; g < 2; ++g) {
           const int uk = u + 4 * g;
+          // Most pixels are not stereo the grower lacks: their cloud is never read.
+          const v_float32x4 us = v_load(used + uk);
+          const v_float32x4 pre =
+              v_reinterpret_as_f32(v_load_expand_q(kind + uk) == stereo) & ~(us > zero);
+          if (!v_check_any(pre)) {
+            codes[g] = c0;
+            continue;
+          }
           v_float32x4 px, py, pz;
           v_load_deinterleave(c + 3 * uk, px, py, pz);
           const v_float32x4 h = vnx * px + vny * py + vnz * pz + vd;
-          const v_float32x4 zz = v_load(z + uk), us = v_load(used + uk);
+          const v_float32x4 zz = v_load(z + uk);
           const v_float32x4 q = sq != nullptr ? v_max(zero, v_load(sq + uk)) : zero;
           const v_float32x4 m = cnt != nullptr ? v_load(cnt + uk) : one_f;
           const v_float32x4 az = va * zz, az2 = az * az, h2 = h * h;
-          const v_float32x4 is_stereo = v_reinterpret_as_f32(v_load_expand_q(kind + uk) == stereo);
-          const v_float32x4 cand = is_stereo & ~(us > zero) & (zz > zero) & (m >= vmin) &
+          const v_float32x4 cand = pre & (zz > zero) & (m >= vmin) &
                                    (h == h);  // NOLINT(misc-redundant-expression): NaN test
           const v_float32x4 quiet = cand & (az2 * vs2 <= vcap2) & (az2 * vg2 * q <= vcap2 * m);
           const v_float32x4 on = quiet & ((h2 <= az2 * vs2) | (h2 * m <= az2 * vg2 * q));
