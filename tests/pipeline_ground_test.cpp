@@ -208,15 +208,15 @@ TEST(PipelineGround, StereoAndDualOnTheVergeAndTheClutteredRoom) {
   };
   // Measured (seed 11): verge_street structure 1.00 / 0.975 / 0.970, stereo 1.00 / 0.985 / 0.977
   // (0.87 / 0.956 / 0.979 before the off-plane stereo test), dual 1.00 / 0.975 / 0.982;
-  // hazard_room structure 1.00 / 0.965 / 0.748, stereo 1.00 / 0.9617 / 0.741 (0.9611 / 0.630
+  // hazard_room structure 1.00 / 0.965 / 0.748, stereo 1.00 / 0.9646 / 0.741 (0.9611 / 0.630
   // before far stereo ended the shadows, 0.953 / 0.642 before the off-plane stereo test), dual
-  // 1.00 / 0.9708 / 0.764 (0.9680 / 0.698 before) (DR / precision / far recall).
+  // 1.00 / 0.9709 / 0.764 (0.9680 / 0.698 before) (DR / precision / far recall).
   const Bound bounds[] = {
       {"verge_street", "structure", 0.99, 0.970, 0.95},
       {"verge_street", "stereo", 0.99, 0.979, 0.955},
       {"verge_street", "dual", 0.99, 0.970, 0.96},
       {"hazard_room", "structure", 0.99, 0.960, 0.73},
-      {"hazard_room", "stereo", 0.99, 0.956, 0.72},
+      {"hazard_room", "stereo", 0.99, 0.959, 0.72},
       {"hazard_room", "dual", 0.99, 0.965, 0.74},
   };
   double structure_precision = 0.0;
@@ -255,11 +255,12 @@ TEST(PipelineGround, StereoAndDualOnTheVergeAndTheClutteredRoom) {
 // Far stereo in the grower (Pipeline::Params::stereo_shadow_clear_*, stereo_far_head_clearance;
 // docs/stages/grower_and_sonifier.md, "Far stereo ends the occlusion shadow"), on hazard_room
 // (seed 11, 15 frames), each rule against its control. Measured: stereo mode precision / far
-// recall 0.9611 / 0.630 with neither, 0.9594 / 0.757 with the shadow rule alone, 0.9617 / 0.741
-// with both; dual mode 0.9680 / 0.698, 0.9690 / 0.777, 0.9708 / 0.764. The shadow rule is what
+// recall 0.9611 / 0.630 with neither, 0.9594 / 0.757 with the shadow rule alone, 0.9646 / 0.741
+// with both; dual mode 0.9680 / 0.698, 0.9690 / 0.777, 0.9709 / 0.764. The shadow rule is what
 // reaches the far floor beyond the carton, the bag and the table; alone it also reaches floor under
 // overhangs seen only in far stereo (the table's far half, the upper cabinet), which the far head
-// clearance takes away again, so that together precision is above where it was.
+// clearance takes away again, with the seeds under them, so that together precision is above
+// where it was.
 TEST(PipelineGround, FarStereoEndsShadowsAndBarsTheFloorUnderFarOverhangs) {
   if (test::kSanitizerBuild) GTEST_SKIP() << "figures need the whole sequence (release)";
   const Frames f = render({"hazard_room", false, "stereo"}, 15, 11);
@@ -281,9 +282,9 @@ TEST(PipelineGround, FarStereoEndsShadowsAndBarsTheFloorUnderFarOverhangs) {
     EXPECT_GT(both_on.s.recall_without_depth(), off.s.recall_without_depth() + 0.05);
     EXPECT_GT(alone.s.recall_without_depth(), off.s.recall_without_depth() + 0.05);
     // The far head clearance: precision up by > 0.001 against the shadow rule alone (measured
-    // +0.0023, +0.0018), and at least where it was without either.
+    // +0.0052 stereo, +0.0019 dual), and above where it was without either (+0.0035, +0.0029).
     EXPECT_GT(both_on.s.precision(), alone.s.precision() + 0.001);
-    EXPECT_GE(both_on.s.precision(), off.s.precision());
+    EXPECT_GT(both_on.s.precision(), off.s.precision() + 0.001);
   }
 }
 

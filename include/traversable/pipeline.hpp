@@ -139,9 +139,10 @@ class TRAV_EXPORT Pipeline {
     /// floor seen beyond a carton or a table is no longer barred for colour growth by the obstacle
     /// in front of it. With stereo_far_head_clearance, the quiet pixels also fill a head-clearance
     /// grid (the grower's rule: overhead points in a 0.1 m cell and few low ones), and the pixels
-    /// without the grower's depth whose ray meets the ground in an overhung cell bar the grower
-    /// (the far half of a table, an upper cabinet seen only in far stereo). Stereo and dual mode;
-    /// stereo_shadow_clear_sigmas 0 turns both off. They never add depth the grower decides on.
+    /// whose ray meets the ground in an overhung cell bar the grower and are no seeds (the far
+    /// half of a table, an upper cabinet seen only in far stereo). Stereo and dual mode;
+    /// stereo_shadow_clear_sigmas 0 turns both off. They never add depth the grower decides on,
+    /// and only ever take ground away where they are not ending a shadow.
     float stereo_shadow_clear_sigmas = 1.5f;  ///< [0, 10]; 0 = off
     float stereo_shadow_clear_max_m = 0.06f;  ///< m, (0, 0.15]
     bool stereo_far_head_clearance = true;

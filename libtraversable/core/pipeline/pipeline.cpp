@@ -895,10 +895,12 @@ int Pipeline::offplane_barrier() {
 // or keep shadows: colour still decides every pixel, and a marked pixel is never depth for the
 // height test. The quiet pixels' overhead points (a table top, a cabinet) also fill a
 // head-clearance grid by the grower's own rule (its 1-in-4 subsample and thresholds), whose cells
-// bar the pixels without the grower's depth whose ray meets the ground in them (far_overhang_: the
+// bar the pixels whose ray meets the ground in them and take away their seeds (far_overhang_: the
 // cells' ground squares projected into the image and filled): without it the floor the shadow rule
 // reaches includes floor under the table's far half and the upper cabinet, and stereo precision
-// falls 0.9611 -> 0.9594 (seed 11); with it 0.9617.
+// falls 0.9611 -> 0.9594 (seed 11); with it 0.9646 (0.9617 barring only pixels without the
+// grower's depth: the RANSAC seeds under the table's far half were most of stereo mode's false
+// ground).
 int Pipeline::shadow_clear() {
   const cv::Mat& cloud = world_.cloud;
   shadow_clear_.create(cloud.size(), CV_8UC1);
@@ -1090,16 +1092,20 @@ int Pipeline::shadow_clear() {
         row1 = std::max(row1, v);
       }
     }
-  int barred = 0;
+  int barred = 0, unseeded = 0;
   for (int v = std::max(0, row0); v <= std::min(row1, cloud.rows - 1); ++v) {
-    const float* used = measured_depth_.ptr<float>(v);
-    std::uint8_t* o = far_overhang_.ptr<std::uint8_t>(v);
+    const std::uint8_t* o = far_overhang_.ptr<std::uint8_t>(v);
+    std::uint8_t* pm = result_.prelim_mask.ptr<std::uint8_t>(v);
     for (int u = 0; u < W; ++u) {
-      o[u] = used[u] > 0.f ? 0 : o[u];
+      // Under a far overhang the floor is barred with depth too: its seeds are taken away (the
+      // mask is this frame's, rebuilt by the ground stage every frame) and it joins the barrier.
+      unseeded += o[u] != 0 && pm[u] != 0;
+      pm[u] = o[u] != 0 ? 0 : pm[u];
       barred += o[u] != 0;
     }
   }
   far_overhang_px_ = barred;
+  result_.prelim_px -= unseeded;
   return count;
 }
 
