@@ -244,6 +244,63 @@ TEST(DepthRegistration, TwoThreadsGiveOneThreadsOutput) {
   }
 }
 
+// Crack closing on noisy depth with holes (like passive stereo's: +-5 % noise, 25 % holes, far
+// pixels behind near ones), against the rule written out here: a pixel between two agreeing
+// neighbours (left/right, up/down, the diagonals; both > 0, within crack_depth_tol of the nearer)
+// that are nearer than what it holds (or it holds nothing) takes the nearest such pair's mean.
+// Registered onto itself (identity, same intrinsics), the z-buffer is the input, so what changes
+// is crack closing alone; the vectorised loop must give the rule's pixels and values exactly.
+TEST(DepthRegistration, CrackClosingOnNoisyDepthFollowsItsRuleExactly) {
+  const CameraIntrinsics K = make_K(640, 480, 525.0);
+  cv::Mat depth(480, 640, CV_32FC1);
+  cv::RNG rng(11);
+  for (int v = 0; v < 480; ++v)
+    for (int u = 0; u < 640; ++u) {
+      const double base = u < 320 ? 2.0 : 6.0;  // a near and a far surface
+      const double z = base * (1.0 + rng.uniform(-0.05, 0.05));
+      depth.at<float>(v, u) = rng.uniform(0.0, 1.0) < 0.25 ? 0.f : static_cast<float>(z);
+    }
+  DepthRegistration::Params p;
+  const Eigen::Matrix4d I = Eigen::Matrix4d::Identity();
+  DepthRegistration::Workspace ws;
+  DepthRegistration::Result out;
+  DepthRegistration{p}({depth, K, K, I}, ws, out);
+  const float tol = p.crack_depth_tol;
+  auto closes = [tol](float a, float b, float c) {
+    if (a <= 0.f || b <= 0.f) return false;
+    const float lo = std::min(a, b), hi = std::max(a, b);
+    return hi - lo <= tol * lo && (c == 0.f || c > hi * (1.f + tol));
+  };
+  int want_filled = 0, mismatches = 0;
+  for (int v = 0; v < 480; ++v)
+    for (int u = 0; u < 640; ++u) {
+      const float c = depth.at<float>(v, u);
+      float want = c;
+      if (v > 0 && v < 479 && u > 0 && u < 639) {
+        auto at = [&](int dv, int du) { return depth.at<float>(v + dv, u + du); };
+        const float pairs[4][2] = {{at(0, -1), at(0, 1)},
+                                   {at(-1, 0), at(1, 0)},
+                                   {at(-1, -1), at(1, 1)},
+                                   {at(-1, 1), at(1, -1)}};
+        float best = 0.f;
+        for (const auto& pr : pairs)
+          if (closes(pr[0], pr[1], c)) {
+            const float m = 0.5f * (pr[0] + pr[1]);
+            if (best == 0.f || m < best) best = m;
+          }
+        if (best > 0.f) {
+          want = best;
+          ++want_filled;
+        }
+      }
+      const bool filled = out.filled.at<std::uint8_t>(v, u) != 0;
+      if (out.depth.at<float>(v, u) != want || filled != (want != c)) ++mismatches;
+    }
+  EXPECT_GT(want_filled, 20000);  // holes between agreeing neighbours, far pixels between near
+  EXPECT_EQ(out.filled_px, want_filled);
+  EXPECT_EQ(mismatches, 0);
+}
+
 TEST(DepthRegistration, SimilarCamerasCloseOnePixelCracks) {
   // Same focal length, B nearer to the scene by 0.25 m: ~10 % magnification leaves isolated
   // 1-px cracks, which crack closing must remove almost entirely.

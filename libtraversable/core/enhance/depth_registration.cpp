@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <sstream>
 
@@ -96,7 +97,7 @@ void update_rays(const CameraIntrinsics& K, Scratch& ws) {
 // Returns their number.
 int close_cracks(const cv::Mat& zbuf, float tol, int v0, int v1, cv::Mat& depth, cv::Mat& filled) {
   const int wb = zbuf.cols, hb = zbuf.rows;
-  int n = 0;
+  int n_found = 0;
   // A neighbour pair closes the pixel when both exist, agree, and are nearer than what the pixel
   // holds (empty, or a background point seen through the crack).
   auto closes = [tol](float a, float b, float c) {
@@ -111,7 +112,52 @@ int close_cracks(const cv::Mat& zbuf, float tol, int v0, int v1, cv::Mat& depth,
     const float* dn = zbuf.ptr<float>(v + 1);
     float* o = depth.ptr<float>(v);
     std::uint8_t* f = filled.ptr<std::uint8_t>(v);
-    for (int u = 1; u + 1 < wb; ++u) {
+    int u = 1;
+#if CV_SIMD128
+    // Four pixels a step, without branches: the same comparisons and arithmetic as the scalar
+    // loop below (fast path included), so the same pixels and values. By hand because noisy
+    // stereo depth sends most pixels past the fast path, and there the scalar loop's branches
+    // cost ~1.9 ms a frame on school_road's passive stereo (0.23 ms on noise-free depth).
+    {
+      using cv::v_float32x4;
+      const v_float32x4 zero = cv::v_setzero_f32(), half = cv::v_setall_f32(0.5f);
+      const v_float32x4 vtol = cv::v_setall_f32(tol), one_tol = cv::v_setall_f32(1.f + tol);
+      const v_float32x4 inf = cv::v_setall_f32(std::numeric_limits<float>::infinity());
+      float best_l[4], found_l[4];
+      for (; u + 4 < wb; u += 4) {
+        const v_float32x4 c = cv::v_load(mid + u);
+        const v_float32x4 lim = c / one_tol;
+        const v_float32x4 l = cv::v_load(mid + u - 1), r = cv::v_load(mid + u + 1);
+        const v_float32x4 n = cv::v_load(up + u), s_ = cv::v_load(dn + u);
+        const v_float32x4 nw = cv::v_load(up + u - 1), se = cv::v_load(dn + u + 1);
+        const v_float32x4 ne = cv::v_load(up + u + 1), sw = cv::v_load(dn + u - 1);
+        const v_float32x4 skip = (c > zero) & (l >= lim) & (n >= lim) & (nw >= lim) & (ne >= lim);
+        const v_float32x4 c_open = c == zero;
+        v_float32x4 best = inf;
+        auto pair = [&](const v_float32x4& a, const v_float32x4& b) {
+          const v_float32x4 lo = cv::v_min(a, b), hi = cv::v_max(a, b);
+          const v_float32x4 ok =
+              (a > zero) & (b > zero) & ((hi - lo) <= vtol * lo) & (c_open | (c > hi * one_tol));
+          best = cv::v_select(ok, cv::v_min(best, half * (a + b)), best);
+        };
+        pair(l, r);
+        pair(n, s_);
+        pair(nw, se);
+        pair(ne, sw);
+        const v_float32x4 found = (best < inf) & ~skip;
+        if (!cv::v_check_any(found)) continue;
+        cv::v_store(best_l, best);
+        cv::v_store(found_l, cv::v_select(found, cv::v_setall_f32(1.f), zero));
+        for (int i = 0; i < 4; ++i) {
+          if (found_l[i] == 0.f) continue;
+          o[u + i] = best_l[i];
+          f[u + i] = 255;
+          ++n_found;
+        }
+      }
+    }
+#endif
+    for (; u + 1 < wb; ++u) {
       const float c = mid[u];
       // Fast path for the common case, a measured pixel no farther than its neighbours: every
       // pair needs c > (1 + tol) * (its farther member), so one near-enough neighbour per pair
@@ -134,10 +180,10 @@ int close_cracks(const cv::Mat& zbuf, float tol, int v0, int v1, cv::Mat& depth,
       if (best == 0.f) continue;
       o[u] = best;
       f[u] = 255;
-      ++n;
+      ++n_found;
     }
   }
-  return n;
+  return n_found;
 }
 
 }  // namespace
