@@ -113,8 +113,10 @@ BENCHMARK_CAPTURE(BM_PipelineStructureMode, school_road_grow2, std::string("scho
 // ransac, 1 = vdisparity, 2 = cross-check.
 // offplane = false: Params::stereo_offplane_cell_px 0, the peer that shows the off-plane stereo
 // test's cost (docs/performance.md).
+// serial = true: every stage but the matcher on one thread (Params::num_threads, the enhancer's,
+// the grower's and RANSAC's 1), the peer that shows what set_mode's second thread gives.
 void BM_PipelineStereoMode(benchmark::State& state, const std::string& scene, bool outdoor,
-                           bool offplane = true) {
+                           bool offplane = true, bool serial = false) {
   trav::SimOptions o;
   o.frames = 16;
   o.render_stereo = true;
@@ -135,6 +137,9 @@ void BM_PipelineStereoMode(benchmark::State& state, const std::string& scene, bo
   params.set_mode("stereo", outdoor);
   params.ground_method = static_cast<trav::GroundMethod>(state.range(0));
   if (!offplane) params.stereo_offplane_cell_px = 0;
+  if (serial)
+    params.num_threads = params.enhancer.num_threads = params.grow.num_threads =
+        params.ransac.num_threads = 1;
   trav::Pipeline pipeline(src.calibration(), params);
   for (const auto& fr : frames) pipeline.process(fr);  // warm-up
   std::size_t i = 0;
@@ -172,6 +177,12 @@ BENCHMARK_CAPTURE(BM_PipelineStereoMode, school_road, std::string("school_road")
     ->UseRealTime();
 BENCHMARK_CAPTURE(BM_PipelineStereoMode, school_road_without_offplane, std::string("school_road"),
                   true, false)
+    ->Arg(0)
+    ->ArgName("method")
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK_CAPTURE(BM_PipelineStereoMode, school_road_serial, std::string("school_road"), true, true,
+                  true)
     ->Arg(0)
     ->ArgName("method")
     ->Unit(benchmark::kMillisecond)

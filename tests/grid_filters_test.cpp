@@ -61,6 +61,11 @@ TEST(GridFilters, BoxMeanIsOpenCvsBoxFilterWithinFloatRounding) {
         // Sums of up to 19 x 19 values in [-2, 5]: float rounding of the result ~5e-7.
         EXPECT_LT(max_abs_diff(ours, theirs), 2e-6)
             << "r " << r << " channels " << cn << " " << size.width << "x" << size.height;
+        // Two tasks (bands of rows, halves of the columns' sums): the same values exactly.
+        cv::Mat two;
+        box_mean_reflect(src, r, rows, acc, two, 2);
+        EXPECT_EQ(max_abs_diff(ours, two), 0.0)
+            << "r " << r << " channels " << cn << " " << size.width << "x" << size.height;
       }
     }
   }

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cstdint>
 
+#include "parallel.hpp"
+
 namespace trav::detail {
 namespace {
 
@@ -101,51 +103,58 @@ void area_mean(const cv::Mat& src, int s, cv::Mat& acc_row, cv::Mat& dst) {
   }
 }
 
-void box_mean_reflect(const cv::Mat& src, int r, cv::Mat& rows, cv::Mat& acc_row, cv::Mat& dst) {
+void box_mean_reflect(const cv::Mat& src, int r, cv::Mat& rows, cv::Mat& acc_row, cv::Mat& dst,
+                      int num_threads) {
   CV_Assert(src.depth() == CV_32F && r >= 0);
   const int cn = src.channels(), W = src.cols, H = src.rows, k = 2 * r + 1;
   rows.create(H, W, CV_64FC(cn));
   dst.create(H, W, src.type());
   // Horizontal running sums, all channels of a pixel together; the reflected index only near the
-  // edges.
-  for (int y = 0; y < H; ++y) {
-    const float* s = src.ptr<float>(y);
-    double* d = rows.ptr<double>(y);
-    for (int c = 0; c < cn; ++c) d[c] = 0.0;
-    for (int i = -r; i <= r; ++i) {
-      const float* p = s + reflect(i, W) * cn;
-      for (int c = 0; c < cn; ++c) d[c] += p[c];
+  // edges. Two tasks: two bands of rows (each row is independent).
+  two_tasks(num_threads, [&](int t) {
+    for (int y = t == 0 ? 0 : H / 2; y < (t == 0 ? H / 2 : H); ++y) {
+      const float* s = src.ptr<float>(y);
+      double* d = rows.ptr<double>(y);
+      for (int c = 0; c < cn; ++c) d[c] = 0.0;
+      for (int i = -r; i <= r; ++i) {
+        const float* p = s + reflect(i, W) * cn;
+        for (int c = 0; c < cn; ++c) d[c] += p[c];
+      }
+      for (int x = 1; x < W; ++x) {
+        const int xa = x + r < W ? x + r : reflect(x + r, W);
+        const int xs = x - r - 1 >= 0 ? x - r - 1 : reflect(x - r - 1, W);
+        const float* pa = s + xa * cn;
+        const float* ps = s + xs * cn;
+        const double* prev = d + (x - 1) * cn;
+        double* cur = d + x * cn;
+        for (int c = 0; c < cn; ++c)
+          cur[c] = prev[c] + (static_cast<double>(pa[c]) - static_cast<double>(ps[c]));
+      }
     }
-    for (int x = 1; x < W; ++x) {
-      const int xa = x + r < W ? x + r : reflect(x + r, W);
-      const int xs = x - r - 1 >= 0 ? x - r - 1 : reflect(x - r - 1, W);
-      const float* pa = s + xa * cn;
-      const float* ps = s + xs * cn;
-      const double* prev = d + (x - 1) * cn;
-      double* cur = d + x * cn;
-      for (int c = 0; c < cn; ++c)
-        cur[c] = prev[c] + (static_cast<double>(pa[c]) - static_cast<double>(ps[c]));
-    }
-  }
-  // Vertical running sums, scaled.
+  });
+  // Vertical running sums, scaled. Two tasks: two halves of the row's values (each column of
+  // values has its own running sum, so the split changes no sum).
   const double scale = 1.0 / (static_cast<double>(k) * static_cast<double>(k));
   const int n = W * cn;
   acc_row.create(1, n, CV_64FC1);
-  double* acc = acc_row.ptr<double>(0);
-  std::fill(acc, acc + n, 0.0);
-  for (int i = -r; i <= r; ++i) {
-    const double* s = rows.ptr<double>(reflect(i, H));
-    for (int j = 0; j < n; ++j) acc[j] += s[j];
-  }
-  for (int y = 0; y < H; ++y) {
-    if (y > 0) {
-      const double* add = rows.ptr<double>(reflect(y + r, H));
-      const double* sub = rows.ptr<double>(reflect(y - r - 1, H));
-      for (int j = 0; j < n; ++j) acc[j] += add[j] - sub[j];
+  two_tasks(num_threads, [&](int t) {
+    const int j0 = t == 0 ? 0 : n / 2, j1 = t == 0 ? n / 2 : n;
+    double* acc = acc_row.ptr<double>(0);
+    std::fill(acc + j0, acc + j1, 0.0);
+    for (int i = -r; i <= r; ++i) {
+      const double* s = rows.ptr<double>(reflect(i, H));
+      for (int j = j0; j < j1; ++j) acc[j] += s[j];
     }
-    float* d = dst.ptr<float>(y);
-    for (int j = 0; j < n; ++j) d[j] = static_cast<float>(acc[j] * scale);
-  }
+    for (int y = 0; y < H; ++y) {
+      if (y > 0) {
+        const double* add = rows.ptr<double>(reflect(y + r, H));
+        const double* sub = rows.ptr<double>(reflect(y - r - 1, H));
+        for (int j = j0; j < j1; ++j) acc[j] += add[j] - sub[j];
+      }
+      float* d = dst.ptr<float>(y);
+      for (int j = j0; j < j1; ++j) d[j] = static_cast<float>(acc[j] * scale);
+    }
+  });
 }
 
 void min_filter_replicate(cv::Mat& img, int r, cv::Mat& tmp) {

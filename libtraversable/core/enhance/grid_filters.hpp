@@ -21,8 +21,11 @@ namespace trav::detail {
 void area_mean(const cv::Mat& src, int s, cv::Mat& acc_row, cv::Mat& dst);
 
 /// cv::boxFilter(src, dst, -1, {2r+1, 2r+1}, {-1, -1}, true, BORDER_REFLECT) for CV_32FC(n):
-/// running sums in double. `rows` (CV_64FC(n) of src's size) and `acc_row` are scratch.
-void box_mean_reflect(const cv::Mat& src, int r, cv::Mat& rows, cv::Mat& acc_row, cv::Mat& dst);
+/// running sums in double. `rows` (CV_64FC(n) of src's size) and `acc_row` are scratch. With
+/// num_threads 2 each pass runs as two tasks (bands of rows, then halves of the columns' sums):
+/// the same values as 1.
+void box_mean_reflect(const cv::Mat& src, int r, cv::Mat& rows, cv::Mat& acc_row, cv::Mat& dst,
+                      int num_threads = 1);
 
 /// cv::erode / cv::dilate of CV_32FC1 with a (2r+1) x (2r+1) square of ones, BORDER_REPLICATE,
 /// in place; `tmp` is scratch.

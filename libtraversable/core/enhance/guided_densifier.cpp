@@ -159,10 +159,10 @@ void window_stats(int wl, int hl, Scratch& ws) {
 
 // 3. Per-window linear coefficients, He 2013 Eq. 19-20 with a colour guide:
 // a = (Sigma + eps U)^-1 cov(I, p), b = mean(p) - a . mean(I).
-void window_coefficients(const Params& P, int wl, int hl, Scratch& ws) {
-  ws.coef.create(hl, wl, CV_32FC(kCoef));
+// Rows [y0, y1); the caller has created ws.coef.
+void window_coefficients(const Params& P, int wl, int y0, int y1, Scratch& ws) {
   const float eps = P.eps;
-  for (int y = 0; y < hl; ++y) {
+  for (int y = y0; y < y1; ++y) {
     const float* m = ws.stats_mean.ptr<float>(y);
     float* c = ws.coef.ptr<float>(y);
     for (int x = 0; x < wl; ++x, m += kStats, c += kCoef) {
@@ -387,21 +387,25 @@ void GuidedDensifier::operator()(const Input& in, Workspace& wsp, Result& out) c
     cv::resize(ws.dv_full, ws.dv_lo, cv::Size(wl, hl), 0, 0, cv::INTER_AREA);
   }
 
-  // 2-4 on the subsampled grid: the coefficients (2, 3) and the reach and bounds (4) are
-  // independent chains.
+  // 2-4 on the subsampled grid: the products (2) beside the reach and bounds (4), then the box
+  // means and the coefficients (3) each split in two.
   const int rl = std::max(1, params_.radius_px / s);
-  detail::two_tasks(params_.num_threads, [&](int t) {
+  const int threads = params_.num_threads;
+  detail::two_tasks(threads, [&](int t) {
     if (t == 1) {
       reach_and_bounds(params_, wl, hl, rl, ws);
       tap_columns(W, wl, ws);
       return;
     }
     window_stats(wl, hl, ws);
-    detail::box_mean_reflect(ws.stats, rl, ws.stats_rows, ws.stats_acc, ws.stats_mean);
-    window_coefficients(params_, wl, hl, ws);
-    // He 2013 Eq. 21: average the coefficients of all windows covering a pixel.
-    detail::box_mean_reflect(ws.coef, rl, ws.coef_rows, ws.coef_acc, ws.coef_mean);
   });
+  detail::box_mean_reflect(ws.stats, rl, ws.stats_rows, ws.stats_acc, ws.stats_mean, threads);
+  ws.coef.create(hl, wl, CV_32FC(kCoef));
+  detail::two_tasks(threads, [&](int t) {
+    window_coefficients(params_, wl, t == 0 ? 0 : hl / 2, t == 0 ? hl / 2 : hl, ws);
+  });
+  // He 2013 Eq. 21: average the coefficients of all windows covering a pixel.
+  detail::box_mean_reflect(ws.coef, rl, ws.coef_rows, ws.coef_acc, ws.coef_mean, threads);
 
   // 5 on every other row (even, odd): the holes are not spread evenly over the image (a sky's
   // are out of reach), but they are over alternate rows.
