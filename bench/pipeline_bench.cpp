@@ -114,8 +114,10 @@ BENCHMARK_CAPTURE(BM_PipelineStructureMode, school_road_grow2, std::string("scho
 // offplane = false: Params::stereo_offplane_cell_px 0, the peer that shows the off-plane stereo
 // test's cost (docs/performance.md); far_stereo = false: Params::stereo_shadow_clear_sigmas 0, the
 // peer that shows the cost of far stereo in the grower (shadow marks and far head clearance).
+// serial = true: every stage but the matcher on one thread (Params::num_threads, the enhancer's,
+// the grower's and RANSAC's 1), the peer that shows what set_mode's second thread gives.
 void BM_PipelineStereoMode(benchmark::State& state, const std::string& scene, bool outdoor,
-                           bool offplane = true, bool far_stereo = true) {
+                           bool offplane = true, bool serial = false, bool far_stereo = true) {
   trav::SimOptions o;
   o.frames = 16;
   o.render_stereo = true;
@@ -137,6 +139,9 @@ void BM_PipelineStereoMode(benchmark::State& state, const std::string& scene, bo
   params.ground_method = static_cast<trav::GroundMethod>(state.range(0));
   if (!offplane) params.stereo_offplane_cell_px = 0;
   if (!far_stereo) params.stereo_shadow_clear_sigmas = 0.f;
+  if (serial)
+    params.num_threads = params.enhancer.num_threads = params.grow.num_threads =
+        params.ransac.num_threads = 1;
   trav::Pipeline pipeline(src.calibration(), params);
   for (const auto& fr : frames) pipeline.process(fr);  // warm-up
   std::size_t i = 0;
@@ -178,6 +183,12 @@ BENCHMARK_CAPTURE(BM_PipelineStereoMode, school_road_without_offplane, std::stri
     ->ArgName("method")
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
+BENCHMARK_CAPTURE(BM_PipelineStereoMode, school_road_serial, std::string("school_road"), true, true,
+                  true)
+    ->Arg(0)
+    ->ArgName("method")
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 BENCHMARK_CAPTURE(BM_PipelineStereoMode, office, std::string("office"), false)
     ->DenseRange(0, 2)
     ->ArgName("method")
@@ -190,7 +201,7 @@ BENCHMARK_CAPTURE(BM_PipelineStereoMode, hazard_room, std::string("hazard_room")
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 BENCHMARK_CAPTURE(BM_PipelineStereoMode, hazard_room_without_far_stereo, std::string("hazard_room"),
-                  false, true, false)
+                  false, true, false, false)
     ->Arg(0)
     ->ArgName("method")
     ->Unit(benchmark::kMillisecond)
