@@ -1120,10 +1120,11 @@ void Pipeline::grow_ground(const FrameSet& frame) {
   // The wall stage sees the same depth: it bars exactly pixels the grower would judge by colour.
   const cv::Mat& grow_cloud = enhancer_ ? measured_world_.cloud : world_.cloud;
   const cv::Mat& grow_depth = enhancer_ ? measured_depth_ : *depth_;
-  // Two independent tasks (Params::num_threads): the obstacles (task 0) and the off-plane stereo
-  // test and the walls (task 1) read the same clouds and plane and write only their own results;
-  // the doors and the grower need both.
-  int offplane_px = 0;
+  // Two independent tasks (Params::num_threads): the obstacles (task 0), and the off-plane stereo
+  // test, the walls and the far stereo marks (task 1) read the same clouds and plane and write only
+  // their own results (the marks also take seeds from the preliminary mask, which no stage of task
+  // 0 reads); the doors and the grower need both.
+  int offplane_px = 0, shadow_px = 0;
   detail::two_tasks(params_.num_threads, [&](int task) {
     if (task == 0) {
       if (params_.detect_doors || params_.obstacles.use_planes) segment_planes();
@@ -1143,6 +1144,8 @@ void Pipeline::grow_ground(const FrameSet& frame) {
       walls_in.all_cloud = &world_.cloud;  // far stereo can still veto a wall seen through
     walls_(walls_in, walls_ws_, walls_res_);
     r.ms.walls = ms_since(tw);
+    // Far stereo (Params::stereo_shadow_clear_*): ends occlusion shadows; its overhead cells bar.
+    if (use_shadow_clear_) shadow_px = shadow_clear();
   });
   if (params_.detect_doors) detect_doors(frame);
   r.offplane_barrier_px = offplane_px;
@@ -1174,8 +1177,7 @@ void Pipeline::grow_ground(const FrameSet& frame) {
   } else if (walls_res_.barrier_px > 0) {
     barrier = &walls_res_.barrier;
   }
-  // Far stereo (Params::stereo_shadow_clear_*): ends occlusion shadows; its overhead cells bar.
-  if (use_shadow_clear_ && shadow_clear() > 0) grow_in.shadow_clear = &shadow_clear_;
+  if (shadow_px > 0) grow_in.shadow_clear = &shadow_clear_;
   for (const auto& [mask, px] :
        {std::pair<const cv::Mat*, int>{&offplane_, offplane_px},
         std::pair<const cv::Mat*, int>{&far_overhang_, far_overhang_px_}}) {
