@@ -63,18 +63,12 @@ Input input_of(const std::string& scene, bool outdoor) {
   return in;
 }
 
-void BM_ObstacleDetector(benchmark::State& state, const std::string& scene, bool outdoor) {
-  const Input in = input_of(scene, outdoor);
-  if (in.cloud.empty()) {
-    state.SkipWithError("no Ok frame");
-    return;
-  }
-  const trav::ObstacleDetector det(trav::ObstacleDetector::Params{});
+// The timed loop of the detector benchmarks: 3 warm-up frames, then one frame per iteration.
+void time_detector(benchmark::State& state, const trav::ObstacleDetector& det,
+                   const trav::ObstacleDetector::Input& di) {
   trav::ObstacleDetector::Workspace ws;
   trav::ObstacleDetector::State st;
   trav::ObstacleDetector::Result res;
-  trav::ObstacleDetector::Input di{in.cloud, nullptr, &in.plane, in.limits, in.calib.color, in.R};
-  di.camera_height_m = in.h;
   for (int i = 0; i < 3; ++i) det(di, ws, st, res);
   trav::bench::PageFaultCounter pf;
   for (auto _ : state) {
@@ -83,6 +77,18 @@ void BM_ObstacleDetector(benchmark::State& state, const std::string& scene, bool
   }
   pf.report(state);
   state.counters["obstacles"] = static_cast<double>(res.obstacles.size());
+}
+
+void BM_ObstacleDetector(benchmark::State& state, const std::string& scene, bool outdoor) {
+  const Input in = input_of(scene, outdoor);
+  if (in.cloud.empty()) {
+    state.SkipWithError("no Ok frame");
+    return;
+  }
+  const trav::ObstacleDetector det(trav::ObstacleDetector::Params{});
+  trav::ObstacleDetector::Input di{in.cloud, nullptr, &in.plane, in.limits, in.calib.color, in.R};
+  di.camera_height_m = in.h;
+  time_detector(state, det, di);
 }
 
 // The stage on passive stereo depth (Input::kind Stereo, stereo_passive: the head band check of
@@ -103,22 +109,12 @@ void BM_ObstacleDetectorPassiveStereo(benchmark::State& state, const std::string
   trav::ObstacleDetector::Params p;
   if (!head_band) p.head_unseen_max_fraction = 1.f;  // the rule off: its cost beside it
   const trav::ObstacleDetector det(p);
-  trav::ObstacleDetector::Workspace ws;
-  trav::ObstacleDetector::State st;
-  trav::ObstacleDetector::Result res;
   trav::ObstacleDetector::Input di{in.cloud, &source, &in.plane, in.limits, in.calib.color, in.R};
   di.camera_height_m = in.h;
   di.kind = trav::HazardSource::Stereo;
   di.stereo_fB = 525.f * 0.05f;
   di.stereo_passive = true;
-  for (int i = 0; i < 3; ++i) det(di, ws, st, res);
-  trav::bench::PageFaultCounter pf;
-  for (auto _ : state) {
-    det(di, ws, st, res);
-    benchmark::DoNotOptimize(res.scan.body.data());
-  }
-  pf.report(state);
-  state.counters["obstacles"] = static_cast<double>(res.obstacles.size());
+  time_detector(state, det, di);
 }
 
 // The stage with the frame's planar surfaces; with segment_each_frame, PlaneSegmenter runs in the
