@@ -106,8 +106,7 @@ set(TRAV_TARGET_NOT_MET
   pipeline_hazards_test:PipelineHazards.StreetStructure
   pipeline_hazards_test:PipelineHazards.RoomStereo
   pipeline_hazards_test:PipelineHazards.StreetStereo
-  pipeline_hazards_test:PipelineHazards.StreetDual
-  pipeline_hazards_test:PipelineHazards.DangerousErrorEveryScene)
+  pipeline_hazards_test:PipelineHazards.StreetDual)
 
 set(TRAV_WALL_CLOCK_TESTS live_run_test live_soak_test run_loop_test)
 # Long wall-clock runs (minutes): label `soak` instead of `unit` (still in the gating suite;

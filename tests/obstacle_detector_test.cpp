@@ -276,6 +276,42 @@ TEST(ObstacleDetector, OverhangBehindAPoleAndABollardIsStillTheBinsHead) {
   }
 }
 
+// Lateral spill (Params::edge_spill_samples): a box 2 m ahead whose right edge passes the edge of
+// its bin by 2 mm, a quarter of the 7.6 mm between samples there (2 px at fx 525), leaves no point
+// in the next bin, whose floor is seen: without the rule that bin reads clear although the box is
+// in its wedge (the truth's rule), the dangerous error; with it, the box's distance. A box ending
+// 5 mm before the edge (0.66 of a sample step) does not spill, and inside the box the bins keep
+// their own distance.
+TEST(ObstacleDetector, ObjectEdgeEnteringTheNextBinByLessThanASampleIsReportedThere) {
+  Detect probe;
+  const VirtualScan& s0 = probe(render({})).scan;
+  const int bin = s0.bin_of(0.9f);  // the bin right of the box
+  ASSERT_GE(bin, 1);
+  const float edge_deg = s0.from_deg + static_cast<float>(bin) * s0.bin_deg;
+  const float x_edge = 2.0f * std::tan(edge_deg * 3.14159265f / 180.f);
+  auto run = [&](float past_m, float spill) {
+    Scene s;
+    s.boxes.push_back({{x_edge + past_m - 0.4f, 2.0f, 0.f}, {x_edge + past_m, 2.5f, 0.8f}});
+    ObstacleDetector::Params p;
+    p.edge_spill_samples = spill;
+    Detect det(p);
+    return det(render(s)).scan;
+  };
+  const VirtualScan off = run(0.002f, 0.f), on = run(0.002f, 1.f);
+  EXPECT_EQ(off.unknown[bin], 0);
+  EXPECT_EQ(off.body[bin], VirtualScan::kNone) << "no point of the box in the bin (the control)";
+  EXPECT_EQ(on.unknown[bin], 0);
+  EXPECT_NEAR(on.body[bin], 2.0f, 0.05f);
+  for (int i = bin - 4; i < bin; ++i) {
+    EXPECT_NEAR(off.body[i], 2.0f, 0.06f) << "bin " << i;
+    EXPECT_EQ(on.body[i], off.body[i]) << "inside the box, bin " << i;
+  }
+  const VirtualScan short_of = run(-0.005f, 1.f);
+  EXPECT_EQ(short_of.unknown[bin], 0);
+  EXPECT_EQ(short_of.body[bin], VirtualScan::kNone) << "a box ending before the edge stays out";
+  EXPECT_NEAR(short_of.body[bin - 1], 2.0f, 0.06f);
+}
+
 TEST(ObstacleDetector, TallBoxTopAndWallPosterAreNoOverhang) {
   Scene s;
   s.boxes.push_back({{-0.4f, 2.0f, 0.f}, {0.4f, 2.8f, 1.2f}});   // a counter seen from above
@@ -935,6 +971,8 @@ TEST(ObstacleDetector, EveryParameterHasBothBounds) {
   expect_range(b, &P::blind_memory_min_seen, "blind_memory_min_seen", 1, 0, 100, 101,
                "in [1, 100]");
   expect_range(b, &P::edge_min_points, "edge_min_points", 0, -1, 6, 7, "in [0, min_points]");
+  expect_range(b, &P::edge_spill_samples, "edge_spill_samples", 0.f, -1e-3f, 4.f, above(4.f),
+               "in [0, 4]");
   expect_range(b, &P::walk_frames_per_m, "walk_frames_per_m", 1.f, 0.5f, 300.f, above(300.f),
                "in [1, 300]");
   expect_range(b, &P::fused_sensor_block_px, "fused_sensor_block_px", 4, 3, 64, 65, "in [4, 64]");

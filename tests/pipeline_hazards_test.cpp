@@ -57,11 +57,13 @@ ScanScore run_scene(const std::string& scene, const std::string& mode, int frame
   Pipeline::Params p = outdoor ? Pipeline::Params::outdoor() : Pipeline::Params::indoor();
   p.set_mode(mode, o.passive_stereo);
   // Switch rules off for the before/after figures of docs/stages/obstacles.md: e edge hysteresis,
-  // m blind-zone memory, c cut faces, b drop-offs behind the first body, u the unseen head band.
+  // s lateral spill, m blind-zone memory, c cut faces, b drop-offs behind the first body, u the
+  // unseen head band.
   if (const char* off = std::getenv("TRAV_SCAN_OFF")) {
     const std::string which(off);
     if (which.find('u') != std::string::npos) p.obstacles.head_unseen_max_fraction = 1.f;
     if (which.find('e') != std::string::npos) p.obstacles.edge_min_points = 0;
+    if (which.find('s') != std::string::npos) p.obstacles.edge_spill_samples = 0.f;
     if (which.find('m') != std::string::npos) p.obstacles.blind_memory_frames = 0;
     if (which.find('c') != std::string::npos) p.obstacles.cut_face_min_m = 0.f;
     if (which.find('b') != std::string::npos) p.obstacles.dropoff_beyond_body = false;
@@ -122,6 +124,12 @@ TEST(PipelineHazards, StreetStructure) {
   // The kerb is 5.5 m ahead: in these 30 frames it is not within the 3 m of the drop-off figure.
   const ScanScore s = run_scene("hazard_street", "structure", 30, true);
   expect_figures(s, true, true, false);
+}
+// trav-run's built-in default input (sim:office, structure mode, 90 frames, seed 7). Without the
+// lateral spill (TRAV_SCAN_OFF=s) its dangerous error was 0.030 (39 of 1288 bins: 20 objects'
+// edges entering a bin by less than a sample, 19 low objects beyond the sensor's range).
+TEST(PipelineHazards, OfficeStructure) {
+  expect_figures(run_scene("office", "structure", 90, false), true, false, false);
 }
 TEST(PipelineHazards, StairsStructure) {
   const ScanScore s = run_scene("hazard_stairs", "structure", 30, false);

@@ -163,6 +163,11 @@ class TRAV_EXPORT ObstacleDetector {
     /// (0: off). Sensor depth only (Input::kind Depth): with stereo noise such points beside an
     /// object are as often mismatches
     int edge_min_points = 3;
+    /// samples, [0, 4]: a standing body whose points come within this many sample steps
+    /// (sample_step / fx rad each) of its bin's edge may reach into the next bin, leaving no point
+    /// there: a judged next bin reports no farther than that body's nearest point in the cell
+    /// (lateral spill; 0: off). Sensor depth only (Input::kind Depth), like edge_min_points
+    float edge_spill_samples = 1.f;
     /// Look for a drop-off behind the bin's first standing body too (up to the next), where ground
     /// of the wearer's level is seen again behind it before the fall (a waste bin in front of a
     /// stage's edge); the edge itself is never reported hidden behind the body

@@ -31,6 +31,8 @@ struct ObstacleCell {
   std::int32_t n_weak = 0, n_weak_low = 0;  // fused depth: body points of unvouched stereo
   float r_body = 0, r_head_min = 0, r_head_max = 0;
   float z_body_min = 0, z_body_max = 0, z_upper_min = 0;
+  // Bearings of the leftmost and rightmost body points, as fractions of the bin [0, 1).
+  float u_body_lo = 0, u_body_hi = 0;
   // Below-ground points are counted in the cell where their ray crossed the plane's level (where
   // the ground the wearer stands on is missing), r_below_min is the nearest such crossing.
   float r_ground_max = 0, r_below_min = 0, z_below_min = 0;
@@ -214,6 +216,8 @@ std::vector<std::string> ObstacleDetector::Params::validate() const {
         recede_clearance_m, "in [0, 1]");
   check(pr, edge_min_points >= 0 && edge_min_points <= min_points, "edge_min_points",
         edge_min_points, "in [0, min_points]");
+  check(pr, edge_spill_samples >= 0.f && edge_spill_samples <= 4.f, "edge_spill_samples",
+        edge_spill_samples, "in [0, 4]");
   check(pr, fused_sensor_block_px >= 4 && fused_sensor_block_px <= 64, "fused_sensor_block_px",
         fused_sensor_block_px, "in [4, 64]");
   check(pr, fused_min_sensor_fraction >= 0.f && fused_min_sensor_fraction < 1.f,
@@ -421,11 +425,12 @@ class Frame {
   void write_barrier();
 
  private:
-  int cell_of(float x, float y, float* range) const {
+  int cell_of(float x, float y, float* range, float* frac = nullptr) const {
     const float r = std::sqrt(x * x + y * y);
     *range = r;
     const float fb = (atan2_deg(x, y) - from_deg) * inv_bin;
     if (!(fb >= 0.f) || fb >= static_cast<float>(nb)) return -1;
+    if (frac != nullptr) *frac = fb - std::floor(fb);
     const int k = static_cast<int>(r * inv_dr);
     if (k >= nk) return -1;
     return static_cast<int>(fb) * nk + k;
@@ -433,9 +438,10 @@ class Frame {
   float thr(int s, int k, int which) const {
     return ws.thr[static_cast<std::size_t>((s * nk + k) * kThrN + which)];
   }
-  bool add_point(Cell* col, float* face, int k, float hgt, float r, const float* t, int bottom_rows,
-                 bool weak) const;
+  bool add_point(Cell* col, float* face, int k, float hgt, float r, float u, const float* t,
+                 int bottom_rows, bool weak) const;
   void nearest_body(int b, float& body, float& head, int& k_body) const;
+  float lateral_spill(int b) const;
   bool body_cut(int b, float body, float d1_b) const;
   float cut_face(int b, float body) const;
   bool body_receded(int b, float body, float clearance, float d1_b);
@@ -464,6 +470,7 @@ class Frame {
   const Eigen::Vector3f c;
   const Eigen::Matrix3f& R;
   float c_height, d1, d2, d2_expect, dr, inv_dr, inv_bin, body_top, head_bottom;
+  float spill_frac = 0.f;  // edge_spill_samples as a fraction of a bin (0: off)
   Eigen::Vector3f nR0;
   float plane_c, ifx, ify, cx, cy;
   int step, k_d2, gap_bins, nbu = 0, nbv = 0;
@@ -496,6 +503,11 @@ Frame::Frame(const ObstacleDetector::Params& P_, const ObstacleDetector::Input& 
   dr = P.range_bin_m;
   inv_dr = 1.f / dr;
   inv_bin = 1.f / P.bin_deg;
+  // Sensor depth only, like the edge hysteresis: stereo noise beside an object is as often a
+  // mismatch as its edge.
+  if (in.kind == HazardSource::Depth && in.K.fx > 0.0)
+    spill_frac = P.edge_spill_samples * static_cast<float>(P.sample_step) /
+                 static_cast<float>(in.K.fx) * kRadToDeg * inv_bin;
   body_top = c_height + P.body_above_camera_m;
   head_bottom = c_height - P.head_below_camera_m;
   // Ray of a pixel without depth: R * ((u - cx) / fx, (v - cy) / fy, 1) (undistorted model; the
@@ -537,7 +549,7 @@ void Frame::build_thresholds() {
 // A measured point of height hgt at range r into its cell (thresholds t). True for a ground point:
 // it is (within a few cm) where its own ray meets the plane, so it is counted there as an expected
 // and measured return, without a second bearing and range (most samples are ground).
-bool Frame::add_point(Cell* col, float* face, int k, float hgt, float r, const float* t,
+bool Frame::add_point(Cell* col, float* face, int k, float hgt, float r, float u, const float* t,
                       int bottom_rows, bool weak) const {
   Cell& cl = col[k];
   if (hgt >= t[kThrBody] && hgt <= body_top) {
@@ -558,10 +570,13 @@ bool Frame::add_point(Cell* col, float* face, int k, float hgt, float r, const f
       cl.r_body = r;
       cl.z_body_min = cl.z_body_max = hgt;
       cl.z_upper_min = kInf;
+      cl.u_body_lo = cl.u_body_hi = u;
     } else {
       cl.r_body = std::min(cl.r_body, r);
       cl.z_body_min = std::min(cl.z_body_min, hgt);
       cl.z_body_max = std::max(cl.z_body_max, hgt);
+      cl.u_body_lo = std::min(cl.u_body_lo, u);
+      cl.u_body_hi = std::max(cl.u_body_hi, u);
     }
     if (hgt >= P.head_free_below_m) {
       cl.z_upper_min = std::min(cl.z_upper_min, hgt);
@@ -699,8 +714,8 @@ int Frame::sample_cloud() {
           const int hb = std::min(kReachBins - 1, std::max(0, static_cast<int>(zc * kReachInvBin)));
           ++ws.reach_hist[static_cast<std::size_t>(hb)];
         }
-        float r;
-        const int ci = cell_of(p[0], p[1], &r);
+        float r, u_frac = 0.f;
+        const int ci = cell_of(p[0], p[1], &r, &u_frac);
         *sc = ci;
         if (band) {
           // In the head band up to the point, or to where its ray (straight from the camera at
@@ -717,7 +732,7 @@ int Frame::sample_cloud() {
           const float hgt = pl.n.x() * p[0] + pl.n.y() * p[1] + pl.n.z() * p[2] + pl.d;
           if (add_point(&ws.cells[static_cast<std::size_t>(ci - k)],
                         &ws.face[static_cast<std::size_t>((ci / nk) * kFaceSlices * kFaceRanks)], k,
-                        hgt, r, t, bottom_rows, fused == 1))
+                        hgt, r, u_frac, t, bottom_rows, fused == 1))
             continue;
         }
         // Where its ray meets the ground plane: a return was expected there, and came.
@@ -1201,6 +1216,33 @@ void Frame::flag_barrier(int b, float drop) {
   }
 }
 
+// Lateral spill (edge_spill_samples): the nearest range of a standing body in the next bins whose
+// points come within spill_frac (of a bin) of the edge shared with bin b; inf when none does. The
+// truth of a bin is anything in its wedge, and an object's edge seen in its last sample may reach
+// up to a sample step farther, into bin b, leaving no point there while the ground seen beside it
+// vouches for the bin (office, seed 7: a chair back's sliver 3.4 m away, a carton's far corner,
+// an ottoman's edge: 20 of 39 "farther" bins in 90 frames).
+float Frame::lateral_spill(int b) const {
+  float spill = kInf;
+  for (int side = 0; side < 2; ++side) {
+    const int bb = side == 0 ? b - 1 : b + 1;
+    if (bb < 0 || bb >= nb) continue;
+    const Cell* col = &ws.cells[static_cast<std::size_t>(bb * nk)];
+    const std::uint8_t* fl = &ws.flags[static_cast<std::size_t>(bb * nk)];
+    for (int k = 0; k < k_d2; ++k) {
+      if ((fl[k] & (kOcc | kHead)) != kOcc || col[k].n_body == 0) continue;
+      // Bin bb lies left of b (side 0): its points near its right edge spill into b.
+      const bool touches =
+          side == 0 ? col[k].u_body_hi >= 1.f - spill_frac : col[k].u_body_lo <= spill_frac;
+      if (touches) {
+        spill = std::min(spill, col[k].r_body);
+        break;
+      }
+    }
+  }
+  return spill;
+}
+
 // Per bin: occupied cells, overhangs, nearest body / head / drop-off, unknown.
 void Frame::judge_bin(int b) {
   float body, head;
@@ -1239,6 +1281,17 @@ void Frame::judge_bin(int b) {
   // Without this the bins of an edge just below the view were unknown in every frame the walker
   // needs the warning most (hazard_stairs, frames 23-30: the floor hatch's near edge, 58 bins).
   const bool known = body < kInf || edge_unseen || judged_free(b, drop, d1_b);
+  // An edge of the next bin's body that may reach into this one, where this bin reports farther
+  // by more than a cell and the noise of the nearest-body window (inside an object the bin's own
+  // distance stands). Judged bins only: the spill says where the nearest may be, not that nothing
+  // is nearer.
+  if (spill_frac > 0.f && known && !cut) {
+    const float spill = lateral_spill(b);
+    if (spill < kInf) {
+      const int ks = std::min(nk - 1, static_cast<int>(spill * inv_dr));
+      if (spill + 4.f * thr(0, ks, kThrSigmaZ) + dr < body_report) body_report = spill;
+    }
+  }
   // The edge's memory: seen, it is remembered; below the view, the walker has come nearer to it
   // since (without odometry: at the assumed pace; hazard_stairs frames 27-30: the hatch's near
   // edge 1.1-1.2 m away was reported at d1, 1.36 m).
