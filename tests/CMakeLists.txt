@@ -103,7 +103,6 @@ include(TravOptionalTargets)
 set(TRAV_TARGET_NOT_MET
   live_run_test:LiveRun.RawLatencyUnder50msAt30fps
   pipeline_hazards_test:PipelineHazards.RoomStructure
-  pipeline_hazards_test:PipelineHazards.StreetStructure
   pipeline_hazards_test:PipelineHazards.RoomStereo
   pipeline_hazards_test:PipelineHazards.StreetStereo
   pipeline_hazards_test:PipelineHazards.StreetDual)

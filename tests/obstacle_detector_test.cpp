@@ -289,9 +289,9 @@ TEST(ObstacleDetector, ObjectEdgeEnteringTheNextBinByLessThanASampleIsReportedTh
   ASSERT_GE(bin, 1);
   const float edge_deg = s0.from_deg + static_cast<float>(bin) * s0.bin_deg;
   const float x_edge = 2.0f * std::tan(edge_deg * 3.14159265f / 180.f);
-  auto run = [&](float past_m, float spill) {
+  auto run = [&](float past_m, float spill, float z0 = 0.f, float z1 = 0.8f) {
     Scene s;
-    s.boxes.push_back({{x_edge + past_m - 0.4f, 2.0f, 0.f}, {x_edge + past_m, 2.5f, 0.8f}});
+    s.boxes.push_back({{x_edge + past_m - 0.4f, 2.0f, z0}, {x_edge + past_m, 2.5f, z1}});
     ObstacleDetector::Params p;
     p.edge_spill_samples = spill;
     Detect det(p);
@@ -310,6 +310,17 @@ TEST(ObstacleDetector, ObjectEdgeEnteringTheNextBinByLessThanASampleIsReportedTh
   EXPECT_EQ(short_of.unknown[bin], 0);
   EXPECT_EQ(short_of.body[bin], VirtualScan::kNone) << "a box ending before the edge stays out";
   EXPECT_NEAR(short_of.body[bin - 1], 2.0f, 0.06f);
+  // An overhang (a shelf at 1.2-1.4 m, free below) is a body of its bins too, and its end spills
+  // as a body; the overhang itself is not spilled. This one ends 2 mm before the edge, its last
+  // samples within a step of it: the rule cannot tell it from one that enters the next bin, and
+  // reports it there (the cost of the rule, a false near, the price of the farther it removes).
+  const VirtualScan shelf_off = run(-0.002f, 0.f, 1.2f, 1.4f);
+  const VirtualScan shelf_on = run(-0.002f, 1.f, 1.2f, 1.4f);
+  EXPECT_NEAR(shelf_off.head[bin - 1], 2.0f, 0.06f) << "the shelf is an overhang";
+  EXPECT_EQ(shelf_off.body[bin], VirtualScan::kNone);
+  EXPECT_EQ(shelf_off.unknown[bin], 0);
+  EXPECT_NEAR(shelf_on.body[bin], 2.0f, 0.06f);
+  EXPECT_EQ(shelf_on.head[bin], VirtualScan::kNone);
 }
 
 TEST(ObstacleDetector, TallBoxTopAndWallPosterAreNoOverhang) {

@@ -1216,12 +1216,14 @@ void Frame::flag_barrier(int b, float drop) {
   }
 }
 
-// Lateral spill (edge_spill_samples): the nearest range of a standing body in the next bins whose
-// points come within spill_frac (of a bin) of the edge shared with bin b; inf when none does. The
-// truth of a bin is anything in its wedge, and an object's edge seen in its last sample may reach
-// up to a sample step farther, into bin b, leaving no point there while the ground seen beside it
-// vouches for the bin (office, seed 7: a chair back's sliver 3.4 m away, a carton's far corner,
-// an ottoman's edge: 20 of 39 "farther" bins in 90 frames).
+// Lateral spill (edge_spill_samples): the nearest range of a body (any occupied cell, overhangs
+// included, as in nearest_body) in the next bins whose points come within spill_frac (of a bin) of
+// the edge shared with bin b; inf when none does. The truth of a bin is anything in its wedge, and
+// an object's edge seen in its last sample may reach up to a sample step farther, into bin b,
+// leaving no point there while the ground seen beside it vouches for the bin (office, seed 7: a
+// chair back's sliver 3.4 m away, a carton's far corner, an ottoman's side: 20 of 39 "farther"
+// bins in 90 frames; hazard_street: the branch's end). Overhangs are not spilled as overhangs:
+// that doubled the street's false near (0.022 -> 0.039) for 0.013 of head detection.
 float Frame::lateral_spill(int b) const {
   float spill = kInf;
   for (int side = 0; side < 2; ++side) {
@@ -1230,11 +1232,9 @@ float Frame::lateral_spill(int b) const {
     const Cell* col = &ws.cells[static_cast<std::size_t>(bb * nk)];
     const std::uint8_t* fl = &ws.flags[static_cast<std::size_t>(bb * nk)];
     for (int k = 0; k < k_d2; ++k) {
-      if ((fl[k] & (kOcc | kHead)) != kOcc || col[k].n_body == 0) continue;
+      if (!(fl[k] & kOcc) || col[k].n_body == 0) continue;
       // Bin bb lies left of b (side 0): its points near its right edge spill into b.
-      const bool touches =
-          side == 0 ? col[k].u_body_hi >= 1.f - spill_frac : col[k].u_body_lo <= spill_frac;
-      if (touches) {
+      if (side == 0 ? col[k].u_body_hi >= 1.f - spill_frac : col[k].u_body_lo <= spill_frac) {
         spill = std::min(spill, col[k].r_body);
         break;
       }
