@@ -149,6 +149,14 @@ class TRAV_EXPORT SeededRegionGrower {
     /// 255 = edge; a view of the workspace's buffer (valid until the next frame); empty before the
     /// first frame. For diagnostics and tests.
     cv::Mat edges() const;
+    /// The last frame's head-clearance grid (kOverhangCells^2 cells of kOverhangCellM, x from
+    /// -kOverhangCells / 2 cells, row-major by forward distance): 1 = overhung (Params::
+    /// head_clearance_m), and the lowest overhead point's height above the plane per cell in cm
+    /// (255: none, or 2.55 m and higher; meaningful where overhung). Views of the workspace's
+    /// buffers, valid until the next frame; nullptr before the first frame or with head clearance
+    /// off. The Pipeline's head-clearance memory reads them (Pipeline::Params::head_memory_frames).
+    const std::uint8_t* overhung_cells() const;
+    const std::uint8_t* overhang_height_cm() const;
     struct Scratch;  ///< defined in seeded_region_grower.cpp
 
    private:

@@ -241,6 +241,9 @@ struct SeededRegionGrower::Workspace::Scratch {
   /// Head-clearance grid over the ground ahead, kOverhangCells^2 cells of kOverhangCellM: counts of
   /// overhead points (high) and of low obstacle points (low) per cell, one half per task.
   std::vector<std::uint16_t> overhang_high, overhang_low;
+  /// ...and the lowest overhead point's height per cell, cm (255: none or higher), one half per
+  /// task (half 0 holds the minimum of both after the flag pass)
+  std::vector<std::uint8_t> overhang_low_cm;
   std::vector<std::uint8_t> overhang_flag;  ///< per cell: 1 = overhung (+ one never-overhung cell)
   /// Growth queue: W*H entries, one segment per column half, then 2 H for the crossing lists
   std::vector<std::int32_t> queue;
@@ -260,6 +263,20 @@ SeededRegionGrower::Workspace& SeededRegionGrower::Workspace::operator=(Workspac
 
 cv::Mat SeededRegionGrower::Workspace::edges() const {
   return scratch_ ? scratch_->edges : cv::Mat();
+}
+
+const std::uint8_t* SeededRegionGrower::Workspace::overhung_cells() const {
+  return scratch_ &&
+                 scratch_->overhang_flag.size() == std::size_t{kOverhangCells * kOverhangCells + 1}
+             ? scratch_->overhang_flag.data()
+             : nullptr;
+}
+
+const std::uint8_t* SeededRegionGrower::Workspace::overhang_height_cm() const {
+  return scratch_ && scratch_->overhang_low_cm.size() ==
+                         std::size_t{2 * kOverhangCells * kOverhangCells}
+             ? scratch_->overhang_low_cm.data()
+             : nullptr;
 }
 
 namespace {
@@ -493,6 +510,7 @@ void Frame::size_buffers() {
   if (clearance && ws.overhang_high.size() != static_cast<std::size_t>(2 * GC * GC)) {
     ws.overhang_high.assign(static_cast<std::size_t>(2 * GC * GC), 0);
     ws.overhang_low.assign(static_cast<std::size_t>(2 * GC * GC), 0);
+    ws.overhang_low_cm.assign(static_cast<std::size_t>(2 * GC * GC), 255);
   }
   if (clearance && ws.overhang_flag.size() != static_cast<std::size_t>(GC * GC + 1))
     ws.overhang_flag.assign(static_cast<std::size_t>(GC * GC + 1), 0);
@@ -557,8 +575,10 @@ void Frame::count_overhead(int t) {
   if (!clearance) return;
   std::uint16_t* high = ws.overhang_high.data() + t * GC * GC;
   std::uint16_t* low = ws.overhang_low.data() + t * GC * GC;
+  std::uint8_t* low_cm = ws.overhang_low_cm.data() + t * GC * GC;
   std::fill(high, high + GC * GC, std::uint16_t{0});
   std::fill(low, low + GC * GC, std::uint16_t{0});
+  std::fill(low_cm, low_cm + GC * GC, std::uint8_t{255});
   const float h_over = P.overhang_min_height_m, h_head = P.head_clearance_m;
   auto count_point = [&](const float* pt) {
     const float hu = n.x() * pt[0] + n.y() * pt[1] + n.z() * pt[2] + d;
@@ -567,6 +587,8 @@ void Frame::count_overhead(int t) {
     if (cell < 0) return;
     std::uint16_t& k = hu >= h_over ? high[cell] : low[cell];
     if (k < 65535) ++k;
+    if (hu >= h_over)
+      low_cm[cell] = std::min(low_cm[cell], static_cast<std::uint8_t>(std::min(255.f, hu * 100.f)));
   };
   const int v_end = t == 0 ? H / 2 : H;
   for (int v = t == 0 ? 0 : (H / 2 + 1) / 2 * 2; v < v_end; v += 2) {  // even rows of the band
@@ -612,12 +634,15 @@ void Frame::flag_overhung_cells() {
   std::uint16_t* lo = ws.overhang_low.data();
   const std::uint16_t* hi1 = hi + GC * GC;
   const std::uint16_t* lo1 = lo + GC * GC;
+  std::uint8_t* low_cm = ws.overhang_low_cm.data();
+  const std::uint8_t* low_cm1 = low_cm + GC * GC;
   std::uint8_t* flag = ws.overhang_flag.data();
   for (int y = 0; y < GC; ++y) {
     unsigned row_any = 0;
     for (int x = y * GC; x < (y + 1) * GC; ++x) {
       hi[x] = static_cast<std::uint16_t>(std::min(65535, hi[x] + hi1[x]));
       lo[x] = static_cast<std::uint16_t>(std::min(65535, lo[x] + lo1[x]));
+      low_cm[x] = std::min(low_cm[x], low_cm1[x]);
       const unsigned f = (hi[x] >= oh_min) & (8 * static_cast<int>(lo[x]) <= hi[x]);
       flag[x] = static_cast<std::uint8_t>(f);
       row_any |= f;
