@@ -26,6 +26,7 @@ set(TRAV_CORE_SOURCES
   core/live/live_runner.cpp
   core/live/sim_live.cpp
   core/pipeline/evaluation.cpp
+  core/pipeline/head_memory.cpp
   core/pipeline/params_io.cpp
   core/pipeline/pipeline.cpp
   core/pipeline/scenario_pipeline.cpp

@@ -44,6 +44,7 @@ set(TRAV_TEST_SOURCES
   grid_filters_test.cpp
   ground_ransac_test.cpp
   guided_densifier_test.cpp
+  head_memory_test.cpp
   hw_sources_test.cpp
   imu_alignment_test.cpp
   imu_backends_test.cpp

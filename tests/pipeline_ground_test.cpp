@@ -195,10 +195,10 @@ TEST(PipelineGround, DISABLED_AcceptanceTable) {
 // docs/stages/depth_enhancer.md, "Stereo and dual mode on the simulator"). verge_street meets the
 // targets in every mode (DR >= 0.97, stereo precision >= 0.97, dual within 0.01 of structure, far
 // recall >= 0.7), asserted as such; on hazard_room far recall meets it in stereo and dual mode
-// (since far stereo ends the occlusion shadows, Pipeline::Params::stereo_shadow_clear_*), asserted
-// too, and stereo precision does not: there the bound is the present figure less 0.005, not the
-// target. The other bounds are the present figures less a margin (0.005 in precision, 0.02 in far
-// recall).
+// (since far stereo ends the occlusion shadows, Pipeline::Params::stereo_shadow_clear_*) and so
+// does stereo precision (since the head-clearance memory, Pipeline::Params::head_memory_frames),
+// asserted too. The other bounds are the present figures less a margin (0.005 in precision, 0.02
+// in far recall).
 TEST(PipelineGround, StereoAndDualOnTheVergeAndTheClutteredRoom) {
   if (test::kSanitizerBuild) GTEST_SKIP() << "figures need the whole sequence (release)";
   struct Bound {
@@ -208,16 +208,17 @@ TEST(PipelineGround, StereoAndDualOnTheVergeAndTheClutteredRoom) {
   };
   // Measured (seed 11): verge_street structure 1.00 / 0.975 / 0.970, stereo 1.00 / 0.985 / 0.977
   // (0.87 / 0.956 / 0.979 before the off-plane stereo test), dual 1.00 / 0.975 / 0.982;
-  // hazard_room structure 1.00 / 0.965 / 0.748, stereo 1.00 / 0.9646 / 0.741 (0.9611 / 0.630
-  // before far stereo ended the shadows, 0.953 / 0.642 before the off-plane stereo test), dual
-  // 1.00 / 0.9709 / 0.764 (0.9680 / 0.698 before) (DR / precision / far recall).
+  // hazard_room structure 1.00 / 0.965 / 0.748, stereo 1.00 / 0.9791 / 0.739 (0.9646 / 0.741
+  // before the head-clearance memory, 0.9611 / 0.630 before far stereo ended the shadows, 0.953 /
+  // 0.642 before the off-plane stereo test), dual 1.00 / 0.9793 / 0.763 (0.9709 / 0.764 before
+  // the memory, 0.9680 / 0.698 before far stereo) (DR / precision / far recall).
   const Bound bounds[] = {
       {"verge_street", "structure", 0.99, 0.970, 0.95},
       {"verge_street", "stereo", 0.99, 0.979, 0.955},
       {"verge_street", "dual", 0.99, 0.970, 0.96},
       {"hazard_room", "structure", 0.99, 0.960, 0.73},
-      {"hazard_room", "stereo", 0.99, 0.959, 0.72},
-      {"hazard_room", "dual", 0.99, 0.965, 0.74},
+      {"hazard_room", "stereo", 0.99, 0.974, 0.72},
+      {"hazard_room", "dual", 0.99, 0.974, 0.74},
   };
   double structure_precision = 0.0;
   for (const char* scene : {"verge_street", "hazard_room"}) {
@@ -235,6 +236,9 @@ TEST(PipelineGround, StereoAndDualOnTheVergeAndTheClutteredRoom) {
       EXPECT_GE(m.s.recall_without_depth(), b.far_recall);
       if (std::string(scene) == "hazard_room" && std::string(b.mode) != "structure") {
         EXPECT_GE(m.s.recall_without_depth(), 0.7);  // the far-recall target, met
+        if (std::string(b.mode) == "stereo") {
+          EXPECT_GE(m.s.precision(), 0.97);  // the stereo precision target, met
+        }
       }
       if (std::string(scene) == "verge_street") {  // the targets, met
         EXPECT_GE(m.s.detection_rate(), 0.97);
@@ -266,7 +270,10 @@ TEST(PipelineGround, FarStereoEndsShadowsAndBarsTheFloorUnderFarOverhangs) {
   const Frames f = render({"hazard_room", false, "stereo"}, 15, 11);
   for (const char* mode : {"stereo", "dual"}) {
     SCOPED_TRACE(mode);
-    const Pipeline::Params p = params_for({"hazard_room", false, mode}, GroundMethod::Ransac);
+    // The far stereo rules alone: the head-clearance memory, which builds on the far head
+    // clearance, is measured by HeadMemoryBarsTheFloorUnderATableTopOutOfView.
+    Pipeline::Params p = params_for({"hazard_room", false, mode}, GroundMethod::Ransac);
+    p.head_memory_frames = 0;
     Pipeline::Params neither = p, shadow_only = p;
     neither.stereo_shadow_clear_sigmas = 0.f;
     shadow_only.stereo_far_head_clearance = false;
@@ -285,6 +292,65 @@ TEST(PipelineGround, FarStereoEndsShadowsAndBarsTheFloorUnderFarOverhangs) {
     // +0.0052 stereo, +0.0019 dual), and above where it was without either (+0.0035, +0.0029).
     EXPECT_GT(both_on.s.precision(), alone.s.precision() + 0.001);
     EXPECT_GT(both_on.s.precision(), off.s.precision() + 0.001);
+  }
+}
+
+// The head-clearance memory (Pipeline::Params::head_memory_frames; docs/stages/
+// grower_and_sonifier.md, "Head-clearance memory") on hazard_room (seed 11, 15 frames), against
+// the same pipeline without it. The table (top 0.74 m, 2.0-2.9 m ahead, 0.5-1.5 m right) passes
+// out of the image's right side as the walker nears it, and part of its top is seen only in stereo
+// the noise test takes away: RANSAC then seeded the floor under it in every frame. Remembered, the
+// cells bar that floor: stereo precision 0.9646 -> 0.9791, dual 0.9709 -> 0.9793, far recall
+// 0.741 -> 0.739 and 0.764 -> 0.763; of the pixels it takes away, about three in four are false
+// ground.
+TEST(PipelineGround, HeadMemoryBarsTheFloorUnderATableTopOutOfView) {
+  if (test::kSanitizerBuild) GTEST_SKIP() << "figures need the whole sequence (release)";
+  const Frames f = render({"hazard_room", false, "stereo"}, 15, 11);
+  for (const char* mode : {"stereo", "dual"}) {
+    SCOPED_TRACE(mode);
+    const Pipeline::Params p = params_for({"hazard_room", false, mode}, GroundMethod::Ransac);
+    ASSERT_GT(p.head_memory_frames, 0);  // on by default
+    Pipeline::Params off = p;
+    off.head_memory_frames = 0;
+    Pipeline with(f.calib, p), without(f.calib, off);
+    ScoreSummary s_with, s_without;
+    long taken_false = 0, taken_true = 0, recalled_frames = 0;
+    for (const FrameSet& frame : f.frames) {
+      const Pipeline::FrameResult& a = without.process(frame);
+      ASSERT_EQ(a.status, Status::Ok);
+      EXPECT_EQ(a.head_memory_cells, 0);
+      s_without.add(score_frame(a.traversable, a.expanded, frame.gt_mask, frame.depth, a.status));
+      const cv::Mat trav_without = a.traversable.clone();
+      const Pipeline::FrameResult& b = with.process(frame);
+      ASSERT_EQ(b.status, Status::Ok);
+      s_with.add(score_frame(b.traversable, b.expanded, frame.gt_mask, frame.depth, b.status));
+      recalled_frames += b.head_memory_cells > 0;
+      for (int v = 0; v < frame.gt_mask.rows; ++v)
+        for (int u = 0; u < frame.gt_mask.cols; ++u) {
+          if (trav_without.at<std::uint8_t>(v, u) == 0 || b.traversable.at<std::uint8_t>(v, u))
+            continue;
+          (frame.gt_mask.at<std::uint8_t>(v, u) ? taken_true : taken_false) += 1;
+        }
+    }
+    std::printf(
+        "head memory %s: precision %.4f -> %.4f, far recall %.3f -> %.3f, DR %.3f -> %.3f; taken "
+        "away %ld false, %ld true ground pixels; recalled in %ld of 15 frames\n",
+        mode, s_without.precision(), s_with.precision(), s_without.recall_without_depth(),
+        s_with.recall_without_depth(), s_without.detection_rate(), s_with.detection_rate(),
+        taken_false, taken_true, recalled_frames);
+    // A cell is recalled once found overhung in two frames (head_memory_min_seen): from the third
+    // frame on, every frame recalls cells.
+    EXPECT_EQ(recalled_frames, 13);
+    EXPECT_EQ(s_with.detection_rate(), s_without.detection_rate());
+    // Precision up by > 0.01 in stereo mode (measured +0.0145) to the target, > 0.005 in
+    // dual mode (measured +0.0084); far recall within 0.005 (measured -0.002, -0.001).
+    const double gain = std::string(mode) == "stereo" ? 0.01 : 0.005;
+    EXPECT_GT(s_with.precision(), s_without.precision() + gain);
+    EXPECT_GE(s_with.precision(), 0.97);
+    EXPECT_GT(s_with.recall_without_depth(), s_without.recall_without_depth() - 0.005);
+    // What it takes away is mostly false ground (measured 0.76 and 0.72 of it: 22.7 k false, 7.3 k
+    // true pixels in stereo mode, 14.3 k and 5.5 k in dual mode).
+    EXPECT_GT(double(taken_false), 2.0 / 3.0 * double(taken_false + taken_true));
   }
 }
 

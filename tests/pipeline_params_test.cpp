@@ -108,6 +108,26 @@ TEST(PipelineParams, FarStereoShadowFieldsRoundTripAndNameTheirProblems) {
   EXPECT_THAT(msg, HasSubstr("pipeline.stereo_shadow_clear_max_m = 0.2: must be in (0, 0.15]"));
 }
 
+// The head-clearance memory (pipeline section): the fields round-trip, each range problem is named.
+TEST(PipelineParams, HeadMemoryFieldsRoundTripAndNameTheirProblems) {
+  Pipeline::Params p = Pipeline::Params::indoor();
+  EXPECT_EQ(p.head_memory_frames, 30);
+  EXPECT_EQ(p.head_memory_min_seen, 2);
+  p.head_memory_frames = 12;
+  p.head_memory_min_seen = 3;
+  const std::string path = write_temp("head_memory_roundtrip.yaml", "");
+  save_pipeline_params(p, path);
+  const Pipeline::Params q = load_pipeline_params(path);
+  EXPECT_EQ(q.head_memory_frames, 12);
+  EXPECT_EQ(q.head_memory_min_seen, 3);
+  const std::string bad = write_temp("head_memory_bad.yaml",
+                                     "%YAML:1.0\npipeline:\n  head_memory_frames: 301\n"
+                                     "  head_memory_min_seen: 0\n");
+  const std::string msg = load_error(bad);
+  EXPECT_THAT(msg, HasSubstr("pipeline.head_memory_frames = 301: must be in [0, 300] (0 = off)"));
+  EXPECT_THAT(msg, HasSubstr("pipeline.head_memory_min_seen = 0: must be in [1, 100]"));
+}
+
 // The `ground` section (issue 11): the method and VDisparityGround's fields round-trip, and each
 // problem is named with its key.
 TEST(PipelineParams, GroundSectionRoundTripsAndNamesItsProblems) {

@@ -398,7 +398,7 @@ TEST(PipelineDeterminism, SameInputSameOutput) {
 // Stereo and dual mode on two threads (set_mode's pipeline steps, grower, RANSAC and the
 // enhancer's own steps) give exactly what every stage gives on one: the depth and its sources, the
 // measured depth, the plane, the masks and the scan. Passive (the verge) and active (the cluttered
-// room) pairs, 4 frames each.
+// room) pairs, 4 frames each (the room's last two recall its table from the head-clearance memory).
 TEST(PipelineDeterminism, StereoModesGiveTheSameOutputOnOneAndTwoThreads) {
   for (const auto& [scene, passive] :
        {std::pair<const char*, bool>{"verge_street", true}, {"hazard_room", false}}) {
@@ -420,6 +420,7 @@ TEST(PipelineDeterminism, StereoModesGiveTheSameOutputOnOneAndTwoThreads) {
       one.num_threads = one.grow.num_threads = one.ransac.num_threads = one.enhancer.num_threads =
           1;
       Pipeline p1(src.calibration(), one), p2(src.calibration(), two);
+      long recalled = 0;  // cells of the head-clearance memory (hazard_room's table)
       for (const FrameSet& f : frames) {
         const Pipeline::FrameResult& a = p1.process(f);
         const cv::Mat depth = a.depth ? a.depth->clone() : cv::Mat();
@@ -429,7 +430,10 @@ TEST(PipelineDeterminism, StereoModesGiveTheSameOutputOnOneAndTwoThreads) {
         const Status status = a.status;
         const float d = a.plane.d;
         const VirtualScan scan = a.scan;
+        const int memory_cells = a.head_memory_cells;
         const Pipeline::FrameResult& b = p2.process(f);
+        EXPECT_EQ(memory_cells, b.head_memory_cells);
+        recalled += memory_cells;
         ASSERT_EQ(status, Status::Ok) << a.reason;
         ASSERT_EQ(b.status, status) << b.reason;
         ASSERT_TRUE(b.depth && b.depth_source && b.measured_depth);
@@ -443,6 +447,9 @@ TEST(PipelineDeterminism, StereoModesGiveTheSameOutputOnOneAndTwoThreads) {
         EXPECT_EQ(scan.head, b.scan.head);
         EXPECT_EQ(scan.dropoff, b.scan.dropoff);
         EXPECT_EQ(scan.unknown, b.scan.unknown);
+      }
+      if (!passive) {
+        EXPECT_GT(recalled, 0);  // the memory ran in the frames compared
       }
     }
   }

@@ -40,6 +40,9 @@
 #include "traversable/world_frame_transformer.hpp"
 
 namespace trav {
+namespace detail {
+class HeadMemory;
+}
 
 /// Which stage finds the ground plane (params.yaml `ground.method`). VDisparity and CrossCheck need
 /// a disparity image: they apply in stereo and dual mode; the structure modes always use RANSAC
@@ -146,6 +149,24 @@ class TRAV_EXPORT Pipeline {
     float stereo_shadow_clear_sigmas = 1.5f;  ///< [0, 10]; 0 = off
     float stereo_shadow_clear_max_m = 0.06f;  ///< m, (0, 0.15]
     bool stereo_far_head_clearance = true;
+    /// 0..300 frames: head-clearance memory (docs/stages/grower_and_sonifier.md, "Head-clearance
+    /// memory"). A 0.1 m ground cell found overhung (the grower's head clearance on the measured
+    /// depth, or the far head clearance above) is remembered for this many frames, fixed in a
+    /// frame dead-reckoned from the IMU's heading and the walking pace the obstacle memories
+    /// assume (obstacles.walk_frames_per_m), with the height of its lowest overhead point. In a
+    /// later frame that does not find it overhung, a remembered cell bars the floor under it (and
+    /// takes its seeds) as the far head clearance does, within the depth the grower trusts and only
+    /// where the frame cannot judge that overhead point itself: it lies outside the colour image
+    /// or behind the camera, or on a pixel without the grower's depth whose other depth (stereo
+    /// the noise test took away, filled) is within 0.1 m + 15 % of the point's (a table top seen
+    /// only in rejected stereo). Where the frame has the grower's depth there, its own head
+    /// clearance decides; where it has none, or depth well beyond or before the point, nothing is
+    /// recalled. A frame without a ground plane ends the memory. Stereo and dual mode, with
+    /// stereo_far_head_clearance; 0 = off.
+    int head_memory_frames = 30;
+    /// 1..100: ...a cell is recalled only once found overhung in at least this many frames of the
+    /// memory (the points of a thin sign smeared along their rays flag other cells in each frame)
+    int head_memory_min_seen = 2;
     StereoKind matcher = StereoKind::Elas;  ///< ours (after Geiger 2010) or OpenCV's SGBM
     StereoParams stereo;                    ///< matcher parameters
     /// The ground stage (params.yaml section `ground`). The choice of default:
@@ -211,6 +232,8 @@ class TRAV_EXPORT Pipeline {
     /// Pixels without measured depth barred because their neighbourhood's stereo and filled depth
     /// is off the plane on average (Params::stereo_offplane_*; stereo mode).
     int offplane_barrier_px = 0;
+    /// Ground cells barred by the head-clearance memory alone (Params::head_memory_frames).
+    int head_memory_cells = 0;
     /// CV_8UC1 255 = barred as off-plane stereo (owned by the pipeline); nullptr when none.
     const cv::Mat* offplane_barrier = nullptr;
     /// The VerticalPlaneBarrier's walls and mask of this frame (owned by the pipeline); nullptr
@@ -256,6 +279,9 @@ class TRAV_EXPORT Pipeline {
   /// Throws ConfigError when the calibration is invalid, or listing every problem of
   /// params.validate().
   Pipeline(const Calibration& calib, Params params, LogSink* log = nullptr);
+  ~Pipeline();
+  Pipeline(Pipeline&&) noexcept;
+  Pipeline& operator=(Pipeline&&) noexcept;
 
   /// Processes one frame. The returned reference stays valid until the next call; its buffers are
   /// reused (no allocation after the first frames of a given size).
@@ -283,6 +309,11 @@ class TRAV_EXPORT Pipeline {
   /// Params::stereo_shadow_clear_*: shadow_clear_ (255 = quiet far stereo on the plane, 1 = off
   /// it) and, with stereo_far_head_clearance, far_overhang_; the count of quiet pixels.
   int shadow_clear();
+  /// Params::head_memory_frames: remembered overhung cells that this frame cannot see marked 2 in
+  /// far_flag_ (the bounding box widened to hold them); after the grower, this frame's overhung
+  /// cells remembered.
+  void recall_overhangs(int& bx0, int& bx1, int& by0, int& by1);
+  void remember_overhangs();
   bool build_clouds();
   bool find_ground();
   // The ground stages: Ok, or the status that fails the frame and `why`.
@@ -320,7 +351,11 @@ class TRAV_EXPORT Pipeline {
   bool use_shadow_clear_ = false;  ///< stereo or dual mode with stereo_shadow_clear_sigmas > 0
   /// Far head clearance: per 0.1 m ground cell the far stereo points overhead / low; the barrier.
   std::vector<std::uint16_t> far_high_, far_low_;
-  std::vector<std::uint8_t> far_flag_;
+  std::vector<std::uint8_t> far_flag_;    ///< 1 = overhung in far stereo, 2 = remembered only
+  std::vector<std::uint8_t> far_low_cm_;  ///< per cell: lowest far overhead point, cm (255 none)
+  /// Head-clearance memory (Params::head_memory_frames; pipeline/head_memory.hpp).
+  std::unique_ptr<detail::HeadMemory> memory_;
+  bool memory_ran_ = false;  ///< recall_overhangs ran this frame (the pose is this frame's)
   cv::Mat far_overhang_;
   int far_overhang_px_ = 0;
   float stereo_trusted_depth_m_ = std::numeric_limits<float>::infinity();

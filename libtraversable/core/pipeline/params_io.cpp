@@ -259,6 +259,8 @@ Section pipeline_section(Pipeline::Params& p) {
            {"stereo_shadow_clear_sigmas", T::Float, &p.stereo_shadow_clear_sigmas},
            {"stereo_shadow_clear_max_m", T::Float, &p.stereo_shadow_clear_max_m},
            {"stereo_far_head_clearance", T::Bool, &p.stereo_far_head_clearance},
+           {"head_memory_frames", T::Int, &p.head_memory_frames},
+           {"head_memory_min_seen", T::Int, &p.head_memory_min_seen},
            enum_field("matcher", &p.matcher, "elas or sgbm")}};
 }
 

@@ -1,5 +1,7 @@
 #include "traversable/pipeline.hpp"
 
+#include "pipeline/head_memory.hpp"
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -193,6 +195,10 @@ std::vector<std::string> Pipeline::Params::validate() const {
         "stereo_shadow_clear_sigmas", stereo_shadow_clear_sigmas, "in [0, 10] (0 = off)");
   check(pr, stereo_shadow_clear_max_m > 0.f && stereo_shadow_clear_max_m <= 0.15f,
         "stereo_shadow_clear_max_m", stereo_shadow_clear_max_m, "in (0, 0.15]");
+  check(pr, head_memory_frames >= 0 && head_memory_frames <= 300, "head_memory_frames",
+        head_memory_frames, "in [0, 300] (0 = off)");
+  check(pr, head_memory_min_seen >= 1 && head_memory_min_seen <= 100, "head_memory_min_seen",
+        head_memory_min_seen, "in [1, 100]");
   // Checked in every mode: a value out of range is a mistake even where this mode ignores it.
   append_section(pr, enhancer.validate(), "DepthEnhancer::Params::", "enhance");
   append_section(pr, stereo.validate(matcher), "StereoParams::", "stereo");
@@ -207,6 +213,10 @@ std::vector<std::string> Pipeline::Params::validate() const {
          "check_max_height_m", ground_check_max_height_m, "in (0, 1]");
   return pr;
 }
+
+Pipeline::~Pipeline() = default;
+Pipeline::Pipeline(Pipeline&&) noexcept = default;
+Pipeline& Pipeline::operator=(Pipeline&&) noexcept = default;
 
 Pipeline::Params Pipeline::Params::indoor() {
   Params p;
@@ -271,10 +281,18 @@ Pipeline::Pipeline(const Calibration& calib, Params params, LogSink* log)
       constexpr auto kCells = static_cast<std::size_t>(SeededRegionGrower::kOverhangCells *
                                                        SeededRegionGrower::kOverhangCells);
       shadow_clear_.create(K_.height, K_.width, CV_8UC1);
+      // The far (and remembered) overhangs join the grower's barrier in barrier_ in whichever
+      // frame first has one.
+      barrier_.create(K_.height, K_.width, CV_8UC1);
       far_overhang_.create(K_.height, K_.width, CV_8UC1);
       far_high_.assign(kCells, 0);
       far_low_.assign(kCells, 0);
       far_flag_.assign(kCells, 0);
+      far_low_cm_.assign(kCells, 255);
+      if (params_.head_memory_frames > 0 && params_.stereo_far_head_clearance) {
+        memory_ = std::make_unique<detail::HeadMemory>();
+        memory_->configure(params_.head_memory_frames, params_.head_memory_min_seen);
+      }
     }
   }
   result_.obstacles.reserve(2 * ObstacleDetector::kMaxObstacles);
@@ -430,6 +448,8 @@ void Pipeline::begin_frame(const FrameSet& frame) {
   r.encodable = EncodableLimits{};  // unknown until the attitude is
   r.has_plane = false;
   r.valid_depth_px = r.prelim_px = r.wall_barrier_px = r.offplane_barrier_px = 0;
+  r.head_memory_cells = 0;
+  memory_ran_ = false;
   r.walls = nullptr;
   r.offplane_barrier = nullptr;
   r.depth = &frame.depth;
@@ -1008,6 +1028,7 @@ int Pipeline::shadow_clear() {
   const float h_low = std::max(params_.grow.ground_height_tol_m, 2.f * cap);
   far_high_.assign(static_cast<std::size_t>(GC * GC), 0);
   far_low_.assign(static_cast<std::size_t>(GC * GC), 0);
+  far_low_cm_.assign(static_cast<std::size_t>(GC * GC), 255);
   for (int v = 0; v < cloud.rows; v += 2) {
     const cv::Vec3f* c = cloud.ptr<cv::Vec3f>(v);
     const std::uint8_t* o = shadow_clear_.ptr<std::uint8_t>(v);
@@ -1019,6 +1040,8 @@ int Pipeline::shadow_clear() {
       if (cell < 0) continue;
       std::uint16_t& kk = (h >= h_over ? far_high_ : far_low_)[static_cast<std::size_t>(cell)];
       if (kk < 65535) ++kk;
+      std::uint8_t& cm = far_low_cm_[static_cast<std::size_t>(cell)];
+      if (h >= h_over) cm = std::min(cm, static_cast<std::uint8_t>(std::min(255.f, h * 100.f)));
     }
   }
   far_flag_.assign(static_cast<std::size_t>(GC * GC), 0);
@@ -1033,6 +1056,7 @@ int Pipeline::shadow_clear() {
     by0 = std::min(by0, i / GC);
     by1 = std::max(by1, i / GC);
   }
+  if (memory_) recall_overhangs(bx0, bx1, by0, by1);
   if (bx1 < 0) return count;
   // Pixels without the grower's depth whose ray meets the ground in such a cell bar the grower:
   // each overhung cell's ground square projected into the colour image and filled (the image of a
@@ -1107,6 +1131,96 @@ int Pipeline::shadow_clear() {
   far_overhang_px_ = barred;
   result_.prelim_px -= unseeded;
   return count;
+}
+
+// 5c. Head-clearance memory (Params::head_memory_frames). A table top seen overhead in one frame
+// leaves the view as the walker nears it (the camera looks down; the top passes out of the image's
+// side or bottom before the floor under it does), or is seen only in stereo the noise test takes
+// away: then nothing in the frame says that the floor under it lacks head clearance, and RANSAC
+// seeds it (hazard_room, stereo mode, seed 11: 20 k of the 54 k false-positive pixels were seeds
+// on the floor under the table, 8.6 k of them where the top above was outside the image and 10 k
+// where it was on a pixel without the grower's depth). The cells found overhung are kept in a
+// grid fixed in a frame dead-reckoned from the IMU's heading and the assumed walking pace
+// (obstacles.walk_frames_per_m: the pace every memory of the pipeline assumes, no odometry), and
+// barred again in later frames where the frame cannot see their overhead point.
+void Pipeline::recall_overhangs(int& bx0, int& bx1, int& by0, int& by1) {
+  using detail::HeadMemory;
+  constexpr int GC = HeadMemory::kCells;
+  constexpr float kCell = HeadMemory::kCellM, kX0 = HeadMemory::kX0;
+  memory_->begin(static_cast<double>(yaw_change_deg(*frame_, result_.attitude.R_world_camera)) *
+                     (3.14159265358979323846 / 180.0),
+                 1.0 / static_cast<double>(params_.obstacles.walk_frames_per_m));
+  memory_ran_ = true;
+  const Eigen::Vector3f n = result_.plane.n;
+  const float d = result_.plane.d;
+  if (!(std::fabs(n.z()) > 1e-3f)) return;
+  const Eigen::Matrix3f Rt = result_.attitude.R_world_camera.transpose();
+  const Eigen::Vector3f cam(0.f, 0.f, static_cast<float>(calib_.camera_height));
+  const float fx = static_cast<float>(K_.fx), fy = static_cast<float>(K_.fy);
+  const float cx = static_cast<float>(K_.cx), cy = static_cast<float>(K_.cy);
+  const int W = K_.width, H = K_.height;
+  const cv::Mat& measured = enhancer_ ? measured_depth_ : *depth_;
+  // A surface at the remembered point: depth within this of the point's (m, and fraction of its
+  // depth: the noise of the stereo the noise test rejected, 0.16 m mean on the table top pixels it
+  // took away; a point 4 cm off a table top seen at 20 deg lands 0.12 m along the ray from it).
+  constexpr float kNearM = 0.1f, kNearFraction = 0.15f;
+  // Only the ground within the depth the grower trusts (where RANSAC seeds and height decides);
+  // farther, the far head clearance of this frame decides alone.
+  const float max_range = std::min(stereo_trusted_depth_m_, static_cast<float>(range_m_[1]));
+  const float max_range2 = max_range * max_range;
+  int cells = 0;
+  for (int y = 0; y < HeadMemory::kSpanY; ++y)
+    for (int x = GC / 2 - HeadMemory::kSpanX; x < GC / 2 + HeadMemory::kSpanX; ++x) {
+      const auto i = static_cast<std::size_t>(y * GC + x);
+      if (far_flag_[i]) continue;
+      const float xc = kX0 + kCell * (static_cast<float>(x) + 0.5f);
+      const float yc = kCell * (static_cast<float>(y) + 0.5f);
+      float h = 0.f;
+      if (xc * xc + yc * yc > max_range2 || !memory_->recall(x, y, h)) continue;
+      // Its lowest overhead point now: outside the image (or behind the camera), the cell is
+      // recalled. On a pixel with the grower's depth this frame's own head clearance decides. On
+      // one without, it is recalled only where the depth the grower was not given (stereo the
+      // noise test took away, filled) puts a surface at the point; not where there is no depth,
+      // nor where the depth lies well beyond or before it (seen through, under or past what was
+      // remembered: a sign's or a branch's points smeared along their rays).
+      const float zg = -(n.x() * xc + n.y() * yc + d) / n.z();
+      const Eigen::Vector3f pc = Rt * (Eigen::Vector3f(xc, yc, zg + h) - cam);
+      if (pc.z() > 0.1f) {
+        const float u = fx * pc.x() / pc.z() + cx, v = fy * pc.y() / pc.z() + cy;
+        if (u >= 0.f && v >= 0.f && u < static_cast<float>(W) && v < static_cast<float>(H)) {
+          const int iu = static_cast<int>(u), iv = static_cast<int>(v);
+          if (measured.at<float>(iv, iu) > 0.f) continue;
+          if (!(std::fabs(depth_->at<float>(iv, iu) - pc.z()) <= pc.z() * kNearFraction + kNearM))
+            continue;
+        }
+      }
+      far_flag_[i] = 2;
+      ++cells;
+      bx0 = std::min(bx0, x);
+      bx1 = std::max(bx1, x);
+      by0 = std::min(by0, y);
+      by1 = std::max(by1, y);
+    }
+  result_.head_memory_cells = cells;
+}
+
+// After the grower: the cells overhung in this frame (the grower's own head clearance and the far
+// head clearance, not the remembered ones) are remembered with their lowest overhead point.
+void Pipeline::remember_overhangs() {
+  using detail::HeadMemory;
+  constexpr int GC = HeadMemory::kCells;
+  const std::uint8_t* flag = grow_ws_.overhung_cells();
+  const std::uint8_t* low_cm = grow_ws_.overhang_height_cm();
+  for (int y = 0; y < HeadMemory::kSpanY; ++y)
+    for (int x = GC / 2 - HeadMemory::kSpanX; x < GC / 2 + HeadMemory::kSpanX; ++x) {
+      const auto i = static_cast<std::size_t>(y * GC + x);
+      const bool grown = flag != nullptr && low_cm != nullptr && flag[i] != 0;
+      const bool far = far_flag_[i] == 1;
+      if (!grown && !far) continue;
+      memory_->remember(x, y,
+                        std::min(grown ? low_cm[i] : std::uint8_t{255},
+                                 far ? far_low_cm_[i] : std::uint8_t{255}));
+    }
 }
 
 // seeded region growing on the plane and preliminary mask of find_ground().
@@ -1192,6 +1306,7 @@ void Pipeline::grow_ground(const FrameSet& frame) {
   }
   grow_in.barrier = barrier;
   grower_(grow_in, grow_ws_, grown_);
+  if (memory_ran_) remember_overhangs();
   r.ms.grow = ms_since(t0);
   r.traversable = grown_.traversable;
   r.expanded = grown_.expanded;
@@ -1215,6 +1330,7 @@ const Pipeline::FrameResult& Pipeline::process(const FrameSet& frame) {
     grow_ground(frame);
     result_.status = Status::Ok;
   }
+  if (result_.status != Status::Ok && memory_) memory_->reset();  // no ground: the memory ends
   result_.ms.total = ms_since(t_start);
   return result_;
 }
