@@ -116,8 +116,11 @@ BENCHMARK_CAPTURE(BM_PipelineStructureMode, school_road_grow2, std::string("scho
 // peer that shows the cost of far stereo in the grower (shadow marks and far head clearance).
 // serial = true: every stage but the matcher on one thread (Params::num_threads, the enhancer's,
 // the grower's and RANSAC's 1), the peer that shows what set_mode's second thread gives.
+// head_memory = false: Params::head_memory_frames 0, the peer that shows the head-clearance
+// memory's cost.
 void BM_PipelineStereoMode(benchmark::State& state, const std::string& scene, bool outdoor,
-                           bool offplane = true, bool serial = false, bool far_stereo = true) {
+                           bool offplane = true, bool serial = false, bool far_stereo = true,
+                           bool head_memory = true) {
   trav::SimOptions o;
   o.frames = 16;
   o.render_stereo = true;
@@ -139,6 +142,7 @@ void BM_PipelineStereoMode(benchmark::State& state, const std::string& scene, bo
   params.ground_method = static_cast<trav::GroundMethod>(state.range(0));
   if (!offplane) params.stereo_offplane_cell_px = 0;
   if (!far_stereo) params.stereo_shadow_clear_sigmas = 0.f;
+  if (!head_memory) params.head_memory_frames = 0;
   if (serial)
     params.num_threads = params.enhancer.num_threads = params.grow.num_threads =
         params.ransac.num_threads = 1;
@@ -202,6 +206,12 @@ BENCHMARK_CAPTURE(BM_PipelineStereoMode, hazard_room, std::string("hazard_room")
     ->UseRealTime();
 BENCHMARK_CAPTURE(BM_PipelineStereoMode, hazard_room_without_far_stereo, std::string("hazard_room"),
                   false, true, false, false)
+    ->Arg(0)
+    ->ArgName("method")
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK_CAPTURE(BM_PipelineStereoMode, hazard_room_without_head_memory,
+                  std::string("hazard_room"), false, true, false, true, false)
     ->Arg(0)
     ->ArgName("method")
     ->Unit(benchmark::kMillisecond)
