@@ -34,6 +34,13 @@ std::string load_error(const std::string& path) {
   return "no error";
 }
 
+// p saved to a temporary file `name` and loaded back.
+Pipeline::Params round_trip(const Pipeline::Params& p, const std::string& name) {
+  const std::string path = write_temp(name, "");
+  save_pipeline_params(p, path);
+  return load_pipeline_params(path);
+}
+
 TEST(PipelineParams, RoundTripKeepsEveryField) {
   Pipeline::Params p = Pipeline::Params::outdoor();
   p.ransac.iterations = 77;
@@ -62,9 +69,7 @@ TEST(PipelineParams, OffPlaneStereoFieldsRoundTripAndNameTheirProblems) {
   p.stereo_offplane_sigmas = 2.5f;
   p.stereo_offplane_support_px = 7;
   p.stereo_offplane_depth_factor = 1.5f;
-  const std::string path = write_temp("offplane_roundtrip.yaml", "");
-  save_pipeline_params(p, path);
-  const Pipeline::Params q = load_pipeline_params(path);
+  const Pipeline::Params q = round_trip(p, "offplane_roundtrip.yaml");
   EXPECT_EQ(q.stereo_offplane_cell_px, 12);
   EXPECT_FLOAT_EQ(q.stereo_offplane_height_m, 0.07f);
   EXPECT_FLOAT_EQ(q.stereo_offplane_sigmas, 2.5f);
@@ -94,9 +99,7 @@ TEST(PipelineParams, FarStereoShadowFieldsRoundTripAndNameTheirProblems) {
   p.stereo_shadow_clear_sigmas = 2.5f;
   p.stereo_shadow_clear_max_m = 0.08f;
   p.stereo_far_head_clearance = false;
-  const std::string path = write_temp("shadow_clear_roundtrip.yaml", "");
-  save_pipeline_params(p, path);
-  const Pipeline::Params q = load_pipeline_params(path);
+  const Pipeline::Params q = round_trip(p, "shadow_clear_roundtrip.yaml");
   EXPECT_FLOAT_EQ(q.stereo_shadow_clear_sigmas, 2.5f);
   EXPECT_FLOAT_EQ(q.stereo_shadow_clear_max_m, 0.08f);
   EXPECT_FALSE(q.stereo_far_head_clearance);
@@ -115,9 +118,7 @@ TEST(PipelineParams, HeadMemoryFieldsRoundTripAndNameTheirProblems) {
   EXPECT_EQ(p.head_memory_min_seen, 2);
   p.head_memory_frames = 12;
   p.head_memory_min_seen = 3;
-  const std::string path = write_temp("head_memory_roundtrip.yaml", "");
-  save_pipeline_params(p, path);
-  const Pipeline::Params q = load_pipeline_params(path);
+  const Pipeline::Params q = round_trip(p, "head_memory_roundtrip.yaml");
   EXPECT_EQ(q.head_memory_frames, 12);
   EXPECT_EQ(q.head_memory_min_seen, 3);
   const std::string bad = write_temp("head_memory_bad.yaml",
