@@ -23,7 +23,6 @@
 #include <string>
 #include <vector>
 
-#include "sanitizer_build.hpp"
 #include "traversable/evaluation.hpp"
 #include "traversable/pipeline.hpp"
 #include "traversable/simulator.hpp"
@@ -140,7 +139,10 @@ double false_near_body(const ScanScore& s) {
 // by more than 0.1 for both. ObstacleDetector keeps the polar histogram
 // (docs/stages/obstacle_detector.md).
 TEST(ObstacleHistogramPeer, PolarBeatsTheColumnBandHistogram) {
-  const int frames = test::frames_for_build(10, 3);
+  // Ten frames in every build (~13 s under ASan): the margins below are measured over ten frames.
+  // Three leave 90 known bins on the street, where the five false-near bins of its first frames
+  // (three of them the lateral spill's) read as 0.056 against the 0.05 target.
+  const int frames = 10;
   for (const char* scene : {"hazard_room", "hazard_street"}) {
     for (const std::uint64_t seed : {7ull, 3ull}) {
       SCOPED_TRACE(std::string(scene) + " seed " + std::to_string(seed));
