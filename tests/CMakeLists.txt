@@ -57,6 +57,7 @@ set(TRAV_TEST_SOURCES
   obstacle_histogram_peer_test.cpp
   obstacle_scan_real_test.cpp
   pcl_interop_test.cpp
+  pipeline_cues_test.cpp
   pipeline_doors_test.cpp
   pipeline_ground_test.cpp
   pipeline_hazards_test.cpp

@@ -3,7 +3,9 @@
 // (HFOV 62.7 deg); depth exists up to 5 m of camera depth, beyond it only the ray-plane geometry.
 #include "traversable/direction_sonifier.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 #include <string>
 #include <vector>
@@ -14,6 +16,7 @@
 #include "params_range.hpp"
 #include "synthetic_camera.hpp"
 #include "traversable/errors.hpp"
+#include "traversable/hazards.hpp"
 // Last: it defines malloc and friends (see the header).
 #include "malloc_counter.hpp"
 
@@ -387,6 +390,130 @@ TEST(DirectionSonifier, EveryParameterHasBothBounds) {
                "in (0, 1]");
   expect_range(b, &P::width_hysteresis_m, "width_hysteresis_m", 0.f, -1e-3f, 10.f, above(10.f),
                "in [0, 10]");
+  expect_range(b, &P::max_unknown_scan_fraction, "max_unknown_scan_fraction", 0.f, -1e-3f, 1.f,
+               above(1.f), "in [0, 1]");
+}
+
+// A scan of 2 deg bins over the frame's nominal FOV, every bin known and clear.
+VirtualScan clear_scan(const Frame& f) {
+  const float hfov = static_cast<float>(f.K.hfov_deg());
+  const int n = static_cast<int>(std::ceil(hfov / 2.f));
+  VirtualScan scan;
+  scan.reset(n, -0.5f * hfov, 2.f);
+  std::fill(scan.unknown.begin(), scan.unknown.end(), std::uint8_t{0});
+  return scan;
+}
+
+// Bins whose centre lies in sector s of S (the sonifier's sectors over the same FOV).
+std::vector<int> sector_bins(const VirtualScan& scan, const Frame& f, int S, int s) {
+  const float hfov = static_cast<float>(f.K.hfov_deg()), w = hfov / static_cast<float>(S);
+  const float lo = -0.5f * hfov + static_cast<float>(s) * w;
+  std::vector<int> bins;
+  for (int i = 0; i < scan.bins(); ++i)
+    if (scan.centre_deg(i) >= lo && scan.centre_deg(i) < lo + w) bins.push_back(i);
+  return bins;
+}
+
+// The floor is free under an overhang; the scan knows it is there. Open floor to a wall 8 m ahead,
+// a branch at 2.3 m across the centre sector: its cue ends at 2.3 m (the branch's distance, not
+// a range bin's edge), the others keep the 8 m or more their floor shows. With one bin in three of
+// the sector clear the way stays open (min_bin_fraction 0.3 needs 2 of its 6); one in six is not.
+TEST(DirectionSonifier, ScanHazardsEndTheSectorsPathWhereItsFloorCannotShowThem) {
+  Corridor c;
+  c.end_y = 8.f;
+  const Frame f = render(c);
+  Sonify s(no_smoothing());
+  VirtualScan scan = clear_scan(f);
+  const std::vector<int> centre = sector_bins(scan, f, 5, 2);
+  ASSERT_EQ(centre.size(), 6u);  // 63.4 deg FOV / 5 sectors / 2 deg bins
+  for (const int i : centre) scan.head[static_cast<std::size_t>(i)] = 2.3f;
+  s.sonifier({f.mask, f.cloud, f.plane, f.K, f.R, f.camera_height, Status::Ok, &scan}, s.ws,
+             s.state, s.cues);
+  EXPECT_EQ(s.cues[2].state, CueState::Ok);
+  EXPECT_NEAR(s.cues[2].length_m, 2.3f, 1e-4f);
+  // the others see floor to the end wall (obliquely in the outer sectors: farther than 8 m)
+  for (const int k : {0, 1, 3, 4}) EXPECT_GT(s.cues[k].length_m, 7.75f) << k;
+
+  // Two of six bins clear: the path goes on to the floor's 8 m; one of six: it ends at 2.3 m.
+  scan.head[static_cast<std::size_t>(centre[0])] = VirtualScan::kNone;
+  scan.head[static_cast<std::size_t>(centre[5])] = VirtualScan::kNone;
+  Sonify s2(no_smoothing());
+  s2.sonifier({f.mask, f.cloud, f.plane, f.K, f.R, f.camera_height, Status::Ok, &scan}, s2.ws,
+              s2.state, s2.cues);
+  EXPECT_NEAR(s2.cues[2].length_m, 8.f, 0.25f);
+  scan.head[static_cast<std::size_t>(centre[0])] = 2.3f;
+  Sonify s3(no_smoothing());
+  s3.sonifier({f.mask, f.cloud, f.plane, f.K, f.R, f.camera_height, Status::Ok, &scan}, s3.ws,
+              s3.state, s3.cues);
+  EXPECT_NEAR(s3.cues[2].length_m, 2.3f, 1e-4f);
+
+  // A body or a drop-off edge ends it the same way; one nearer than a range bin blocks it.
+  VirtualScan drop = clear_scan(f);
+  for (const int i : centre) drop.dropoff[static_cast<std::size_t>(i)] = 3.1f;
+  drop.body[static_cast<std::size_t>(centre[2])] = 0.2f;
+  Sonify s4(no_smoothing());
+  s4.sonifier({f.mask, f.cloud, f.plane, f.K, f.R, f.camera_height, Status::Ok, &drop}, s4.ws,
+              s4.state, s4.cues);
+  EXPECT_NEAR(s4.cues[2].length_m, 3.1f, 1e-4f);
+  for (const int i : centre) drop.body[static_cast<std::size_t>(i)] = 0.2f;
+  Sonify s5(no_smoothing());
+  s5.sonifier({f.mask, f.cloud, f.plane, f.K, f.R, f.camera_height, Status::Ok, &drop}, s5.ws,
+              s5.state, s5.cues);
+  EXPECT_EQ(s5.cues[2].state, CueState::Blocked);
+  EXPECT_EQ(s5.cues[2].gain, 0.f);
+
+  // Switched off, the floor alone decides.
+  DirectionSonifier::Params off = no_smoothing();
+  off.scan_caps_length = false;
+  Sonify s6(off);
+  s6.sonifier({f.mask, f.cloud, f.plane, f.K, f.R, f.camera_height, Status::Ok, &scan}, s6.ws,
+              s6.state, s6.cues);
+  EXPECT_NEAR(s6.cues[2].length_m, 8.f, 0.25f);
+}
+
+// Where the scan cannot judge most of a sector, its cue is Unknown however clear its floor looks;
+// a Blocked sector stays Blocked (a verdict from data), and half a sector unknown is not most of
+// it: the path then ends where the known half is barred (an unknown bin is never free).
+TEST(DirectionSonifier, ScanUnknownInMostOfASectorMakesItsClearCueUnknownNeverBlockedOnes) {
+  Corridor c;
+  c.left_x = -0.3f;  // the left sector is Blocked by a wall
+  c.end_y = 8.f;
+  const Frame f = render(c);
+  VirtualScan scan = clear_scan(f);
+  std::fill(scan.unknown.begin(), scan.unknown.end(), std::uint8_t{1});
+  Sonify s(no_smoothing());
+  s.sonifier({f.mask, f.cloud, f.plane, f.K, f.R, f.camera_height, Status::Ok, &scan}, s.ws,
+             s.state, s.cues);
+  EXPECT_EQ(s.cues[0].state, CueState::Blocked);
+  for (const int k : {2, 3, 4}) EXPECT_EQ(s.cues[k].state, CueState::Unknown) << k;
+
+  VirtualScan half = clear_scan(f);
+  const std::vector<int> centre = sector_bins(half, f, 5, 2);
+  for (std::size_t j = 0; j < centre.size(); ++j) {
+    const auto i = static_cast<std::size_t>(centre[j]);
+    if (j < 3)
+      half.unknown[i] = 1;
+    else
+      half.body[i] = 4.f;
+  }
+  Sonify s2(no_smoothing());
+  s2.sonifier({f.mask, f.cloud, f.plane, f.K, f.R, f.camera_height, Status::Ok, &half}, s2.ws,
+              s2.state, s2.cues);
+  EXPECT_EQ(s2.cues[2].state, CueState::Ok);
+  EXPECT_NEAR(s2.cues[2].length_m, 4.f, 1e-4f);
+  half.unknown[static_cast<std::size_t>(centre[3])] = 1;  // 4 of 6
+  Sonify s3(no_smoothing());
+  s3.sonifier({f.mask, f.cloud, f.plane, f.K, f.R, f.camera_height, Status::Ok, &half}, s3.ws,
+              s3.state, s3.cues);
+  EXPECT_EQ(s3.cues[2].state, CueState::Unknown);
+
+  DirectionSonifier::Params off = no_smoothing();
+  off.max_unknown_scan_fraction = 1.f;
+  off.scan_caps_length = false;
+  Sonify s4(off);
+  s4.sonifier({f.mask, f.cloud, f.plane, f.K, f.R, f.camera_height, Status::Ok, &scan}, s4.ws,
+              s4.state, s4.cues);
+  for (const int k : {2, 3, 4}) EXPECT_EQ(s4.cues[k].state, CueState::Ok) << k;
 }
 
 }  // namespace

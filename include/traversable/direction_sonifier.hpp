@@ -29,6 +29,8 @@
 
 namespace trav {
 
+struct VirtualScan;
+
 enum class CueState : std::uint8_t { Ok, Blocked, Unknown };
 TRAV_EXPORT const char* to_string(CueState s);
 
@@ -69,6 +71,15 @@ class TRAV_EXPORT DirectionSonifier {
     /// outnumber its traversable ones.
     float min_bin_fraction = 0.3f;
     float width_hysteresis_m = 0.15f;  ///< m, [0, 10]: width change smaller than this is ignored
+    /// [0, 1]: with Input::scan, an Ok sector whose scan bins (those whose centre lies in it) are
+    /// unknown in more than this fraction says Unknown whatever its ground shows: the floor can be
+    /// free under what the scan could not judge (an overhang passive stereo does not see, a body
+    /// remembered below the view). Blocked stays Blocked. 1 switches the rule off.
+    float max_unknown_scan_fraction = 0.5f;
+    /// With Input::scan, an Ok sector's length ends where fewer than min_bin_fraction of its scan
+    /// bins are free of a body, an overhang or a drop-off edge: the floor under a branch at head
+    /// height is free, the way is not. Blocked when that is nearer than range_bin_m.
+    bool scan_caps_length = true;
     /// Every violated rule, one message each ("DirectionSonifier::Params::<field> = <value>: must
     /// be <rule>"); empty when valid. The constructor throws ConfigError listing them all.
     std::vector<std::string> validate() const;
@@ -81,6 +92,10 @@ class TRAV_EXPORT DirectionSonifier {
     const Eigen::Matrix3f& R_world_camera;
     float camera_height_m;
     Status frame_status;  ///< not Ok -> every cue Unknown
+    /// The frame's virtual scan (ObstacleDetector), or null: its unknown bins make sectors Unknown
+    /// (Params::max_unknown_scan_fraction), its hazards end their paths
+    /// (Params::scan_caps_length). Bearings as the sectors' (positive = right).
+    const VirtualScan* scan = nullptr;
   };
   struct State {
     std::vector<Cue> smoothed;

@@ -153,7 +153,9 @@ Section sonify_section(Pipeline::Params& p) {
            {"angle_bin_deg", T::Float, &s.angle_bin_deg},
            {"sample_step", T::Int, &s.sample_step},
            {"min_bin_fraction", T::Float, &s.min_bin_fraction},
-           {"width_hysteresis_m", T::Float, &s.width_hysteresis_m}}};
+           {"width_hysteresis_m", T::Float, &s.width_hysteresis_m},
+           {"max_unknown_scan_fraction", T::Float, &s.max_unknown_scan_fraction},
+           {"scan_caps_length", T::Bool, &s.scan_caps_length}}};
 }
 
 Section obstacles_section(Pipeline::Params& p) {

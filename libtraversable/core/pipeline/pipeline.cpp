@@ -1316,9 +1316,12 @@ void Pipeline::grow_ground(const FrameSet& frame) {
 
   // 7. Direction cues.
   t0 = Clock::now();
-  sonifier_({grown_.traversable, world_.cloud, r.plane, K_, r.attitude.R_world_camera,
-             static_cast<float>(calib_.camera_height), Status::Ok},
-            sonify_ws_, sonify_state_, r.cues);
+  // The scan's unknown bins make their sectors Unknown (an overhang or a body the ground cannot
+  // show); without obstacle detection the scan has no bins and decides nothing.
+  sonifier_(
+      {grown_.traversable, world_.cloud, r.plane, K_, r.attitude.R_world_camera,
+       static_cast<float>(calib_.camera_height), Status::Ok, r.scan.bins() > 0 ? &r.scan : nullptr},
+      sonify_ws_, sonify_state_, r.cues);
   r.ms.sonify = ms_since(t0);
 }
 

@@ -16,6 +16,7 @@
 
 #include "problems.hpp"
 #include "traversable/errors.hpp"
+#include "traversable/hazards.hpp"
 
 namespace trav {
 
@@ -76,6 +77,8 @@ std::vector<std::string> DirectionSonifier::Params::validate() const {
         p.min_bin_fraction, "in (0, 1]");
   check(pr, p.width_hysteresis_m >= 0.f && p.width_hysteresis_m <= 10.f, "width_hysteresis_m",
         p.width_hysteresis_m, "in [0, 10]");
+  check(pr, p.max_unknown_scan_fraction >= 0.f && p.max_unknown_scan_fraction <= 1.f,
+        "max_unknown_scan_fraction", p.max_unknown_scan_fraction, "in [0, 1]");
   return pr;
 }
 
@@ -107,6 +110,7 @@ struct DirectionSonifier::Workspace::Scratch {
   // depth, not traversable)} sample counts
   std::vector<std::int32_t> cells;
   std::vector<float> bin_edge_rad;  // azimuth bin edges, rad (azimuth bins + 1)
+  std::vector<float> scan_near;     // per scan bin of a sector: its nearest hazard, m (unknown: 0)
 };
 
 DirectionSonifier::Workspace::Workspace() = default;
@@ -312,6 +316,55 @@ Measure measure_sector(const DirectionSonifier::Params& P, Scratch& ws, const Gr
   return mm;
 }
 
+// What the scan says of sector s's Ok measurement: Unknown when more than
+// max_unknown_scan_fraction of the bins whose centre lies in the sector are unknown; else, with
+// scan_caps_length, the length no farther than the distance beyond which fewer than
+// min_bin_fraction of the sector's bins are free of a body, an overhang or a drop-off edge (the
+// sonifier's own rule for a range bin of ground samples, applied to bins; an unknown bin is never
+// free), Blocked when that is less than one range bin. A scan without bins in the sector (another
+// FOV) changes nothing.
+void apply_scan(const DirectionSonifier::Params& P, const VirtualScan& scan, const Grid& g, int s,
+                Scratch& ws, Measure& mm) {
+  if (!(scan.bin_deg > 0.f) || mm.state != CueState::Ok) return;
+  const float lo = (-g.half_fov + static_cast<float>(s) * g.sector_w) * 180.f / kPi;
+  const float hi = lo + g.sector_w * 180.f / kPi;
+  int inside = 0, unknown = 0;
+  ws.scan_near.resize(static_cast<std::size_t>(scan.bins()));
+  for (int i = 0; i < scan.bins(); ++i) {
+    const float c = scan.centre_deg(i);
+    if (c < lo || c >= hi) continue;
+    ++inside;
+    const auto ui = static_cast<std::size_t>(i);
+    // An unknown bin is never free: its hazard is taken at 0 m.
+    const bool unk = scan.unknown[ui] != 0;
+    unknown += unk ? 1 : 0;
+    ws.scan_near[static_cast<std::size_t>(inside - 1)] =
+        unk ? 0.f : std::min({scan.body[ui], scan.head[ui], scan.dropoff[ui]});
+  }
+  if (inside == 0) return;
+  if (P.max_unknown_scan_fraction < 1.f &&
+      static_cast<float>(unknown) > P.max_unknown_scan_fraction * static_cast<float>(inside)) {
+    mm = Measure{};  // Unknown
+    return;
+  }
+  if (!P.scan_caps_length) return;
+  // The (inside - need_free)-th nearest hazard (0-based): beyond it fewer than need_free bins,
+  // min_bin_fraction of the sector's, are free.
+  const int need_free =
+      std::max(1, static_cast<int>(std::ceil(P.min_bin_fraction * static_cast<float>(inside))));
+  auto kth = ws.scan_near.begin() + (inside - need_free);
+  std::nth_element(ws.scan_near.begin(), kth, ws.scan_near.begin() + inside);
+  const float cap = *kth;
+  if (!(cap < mm.length)) return;
+  if (cap < P.range_bin_m) {
+    mm.state = CueState::Blocked;
+    mm.length = 0.f;
+    mm.width = 0.f;
+  } else {
+    mm.length = cap;
+  }
+}
+
 // Temporal smoothing with hysteresis (State). Shrinking length/width beyond the hysteresis is
 // followed at once (a new obstacle must be heard now); growth is smoothed exponentially, so a
 // "clearer" answer needs several frames of evidence. Unknown is never smoothed into a value. Then
@@ -405,7 +458,8 @@ void DirectionSonifier::operator()(const Input& in, Workspace& wsp, State& state
   if (ok_frame) {
     bin_samples(P, in, ws, g);
     for (int s = 0; s < S; ++s) {
-      const Measure mm = measure_sector(P, ws, g, s);
+      Measure mm = measure_sector(P, ws, g, s);
+      if (in.scan != nullptr) apply_scan(P, *in.scan, g, s, ws, mm);
       cues[s].state = mm.state;
       if (mm.state == CueState::Unknown) continue;
       cues[s].length_m = mm.length;
