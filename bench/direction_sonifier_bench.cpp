@@ -1,12 +1,15 @@
 // DirectionSonifier at 640x480: a 1.6 m x 8 m corridor ray-cast analytically (camera 1.5 m high,
 // pitched 20 deg down, f = 525 px), depth up to 5 m, the rest through the ray-plane geometry.
-// Reported per sample_step (default 3), with faults/frame.
+// Reported per sample_step (default 3), with faults/frame; at the default step also with the
+// frame's virtual scan (2 deg bins, an overhang across the centre sector, a quarter of the bins
+// unknown), as the pipeline passes it.
 #include <cmath>
 #include <limits>
 #include <vector>
 
 #include "bench_util.hpp"
 #include "traversable/direction_sonifier.hpp"
+#include "traversable/hazards.hpp"
 
 namespace {
 
@@ -72,8 +75,17 @@ void BM_DirectionSonifier(benchmark::State& state) {
   trav::DirectionSonifier::Workspace ws;
   trav::DirectionSonifier::State st;
   std::vector<trav::Cue> cues;
-  const trav::DirectionSonifier::Input in{f.mask, f.cloud, f.plane,         f.K,
-                                          f.R,    1.5f,    trav::Status::Ok};
+  trav::VirtualScan scan;
+  const float hfov = static_cast<float>(f.K.hfov_deg());
+  scan.reset(static_cast<int>(std::ceil(hfov / 2.f)), -0.5f * hfov, 2.f);
+  for (int i = 0; i < scan.bins(); ++i) {
+    const auto ui = static_cast<std::size_t>(i);
+    scan.unknown[ui] = i % 4 == 0 ? 1 : 0;
+    if (std::fabs(scan.centre_deg(i)) < 6.f) scan.head[ui] = 2.3f;
+  }
+  const trav::DirectionSonifier::Input in{
+      f.mask, f.cloud, f.plane,          f.K,
+      f.R,    1.5f,    trav::Status::Ok, state.range(1) != 0 ? &scan : nullptr};
   sonifier(in, ws, st, cues);  // warm-up: buffers sized
   trav::bench::PageFaultCounter pf;
   for (auto _ : state) {
@@ -85,10 +97,12 @@ void BM_DirectionSonifier(benchmark::State& state) {
   state.counters["centre_width_m"] = cues[2].width_m;
 }
 BENCHMARK(BM_DirectionSonifier)
-    ->Arg(1)
-    ->Arg(2)
-    ->Arg(3)
-    ->Arg(4)
+    ->ArgNames({"step", "scan"})
+    ->Args({1, 0})
+    ->Args({2, 0})
+    ->Args({3, 0})
+    ->Args({3, 1})
+    ->Args({4, 0})
     ->MeasureProcessCPUTime()
     ->Unit(benchmark::kMicrosecond)
     ->MinTime(0.5);

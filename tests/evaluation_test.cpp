@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <opencv2/imgproc.hpp>
+#include <string>
 #include <vector>
 
 #include "traversable/errors.hpp"
@@ -236,6 +237,60 @@ TEST(ScanScore, MalformedScansAreInputErrors) {
   bad = t;
   bad.bin_deg = 0.f;
   EXPECT_THROW(score_scan(bad, t), InputError);
+}
+
+// Cue scoring (docs/evaluation.md, "Direction cues"): 2 sectors over a 20 deg FOV, a truth of 10
+// bins of 2 deg (5 per sector).
+Cue ok_cue(float length) {
+  Cue c;
+  c.state = CueState::Ok;
+  c.length_m = length;
+  return c;
+}
+
+TEST(CueScore, AnOkCuePastMostOfItsSectorsHazardsIsAFalseClear) {
+  // Left sector (bins 0-4): hazards at 2 m in 4 of 5 bins (a body, an overhang, a drop-off edge,
+  // a body), the fifth clear. Right sector (5-9): 2 m in 3 of 5.
+  const VirtualScan truth = make_scan(
+      {2.f, kN, kN, 2.f, kN, 2.f, 2.f, 2.f, kN, kN}, {kN, 2.f, kN, kN, kN, kN, kN, kN, kN, kN},
+      {kN, kN, 2.f, kN, kN, kN, kN, kN, kN, kN}, std::vector<std::uint8_t>(10, 0));
+  // Margin max(0.3, 10 %): 2.3 m is not yet past 2 m, 2.35 m is.
+  CueScore s = score_cues({ok_cue(2.3f), ok_cue(9.f)}, truth, 20.f);
+  EXPECT_EQ(s.ok, 2);
+  EXPECT_EQ(s.false_clear, 0);  // left: not past; right: 3 of 5 < three quarters
+  s = score_cues({ok_cue(2.35f), ok_cue(9.f)}, truth, 20.f);
+  EXPECT_EQ(s.false_clear, 1);
+  EXPECT_DOUBLE_EQ(s.false_clear_rate(), 0.5);
+  // Hazards beyond kScanBodyRange (4 m) are not judged: the truth moved to 4.5 m.
+  VirtualScan far = truth;
+  for (auto* v : {&far.body, &far.head, &far.dropoff})
+    for (float& d : *v)
+      if (d < kN) d = 4.5f;
+  EXPECT_EQ(score_cues({ok_cue(9.f), ok_cue(9.f)}, far, 20.f).false_clear, 0);
+  // Blocked and Unknown cues are counted, never as false clears.
+  Cue blocked, unknown;
+  blocked.state = CueState::Blocked;
+  unknown.state = CueState::Unknown;
+  s = score_cues({blocked, unknown}, truth, 20.f);
+  EXPECT_EQ(s.ok, 0);
+  EXPECT_EQ(s.blocked, 1);
+  EXPECT_EQ(s.unknown, 1);
+  EXPECT_TRUE(std::isnan(s.false_clear_rate()));
+  EXPECT_DOUBLE_EQ(s.unknown_rate(), 0.5);
+  s.add(score_cues({ok_cue(2.35f), ok_cue(9.f)}, truth, 20.f));
+  EXPECT_EQ(s.frames, 2);
+  EXPECT_DOUBLE_EQ(s.false_clear_rate(), 0.5);
+  EXPECT_NE(s.to_json().find("\"false_clear\": 1"), std::string::npos) << s.to_json();
+}
+
+TEST(CueScore, BadTruthOrFovAreInputErrors) {
+  const VirtualScan t = truth10();
+  EXPECT_THROW(score_cues({ok_cue(1.f)}, VirtualScan{}, 20.f), InputError);
+  EXPECT_THROW(score_cues({ok_cue(1.f)}, t, 0.f), InputError);
+  EXPECT_THROW(score_cues({ok_cue(1.f)}, t, 180.f), InputError);
+  VirtualScan bad = t;
+  bad.head.pop_back();
+  EXPECT_THROW(score_cues({ok_cue(1.f)}, bad, 20.f), InputError);
 }
 
 }  // namespace

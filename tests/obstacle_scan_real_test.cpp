@@ -13,7 +13,8 @@
 // than the truth by more than max(0.15 m, 10 %) (the dangerous error); over all frames, of the
 // bins that are known, >= 85 % within that tolerance (or nearer where another labelled object is
 // nearer in the bin), and at most 40 % of the labelled bins unknown (bodies cut by the lower edge
-// of the view are honestly unknown); over the open sectors, no body nearer than the sector is open.
+// of the view are honestly unknown); over the open sectors, no body nearer than the sector is open;
+// no direction cue Ok past labelled furniture (false_clears).
 // Set TRAV_TEST_DUMP_DIR to write each frame with its labels and the scan drawn on it.
 #include <gtest/gtest.h>
 
@@ -25,6 +26,8 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <string>
+#include <tuple>
+#include <utility>
 #include <vector>
 
 #include "real_frame.hpp"
@@ -107,7 +110,46 @@ float tolerance(float d) { return std::max(0.15f, 0.1f * d); }
 struct Tally {
   int bins = 0, within = 0, nearer_other = 0, unknown = 0, farther = 0, false_near = 0,
       open_bins = 0;
+  // Ok cues, and those that are false clears (below), with the scan's cue rules and without
+  int ok_cues = 0, false_clear = 0, ok_cues_off = 0, false_clear_off = 0;
 };
+
+// The labels' truth in scan bin [b0, b1): the nearest of the labels' nearest there, < 0 if none.
+float labelled_nearest(const std::vector<LabelPoints>& labels, float b0, float b1) {
+  float best = -1.f;
+  for (const LabelPoints& lp : labels) {
+    const float t = lp.nearest_in(b0, b1);
+    if (t > 0.f && (best < 0.f || t < best)) best = t;
+  }
+  return best;
+}
+
+// Ok cues that run past labelled furniture: at least three quarters of the scan bins of the
+// cue's sector hold a label nearer than length - max(0.3 m, 10 %) and than kJudgedToM (as
+// tests/pipeline_cues_test.cpp judges the simulator's). Returns {Ok cues, false clears}.
+std::pair<int, int> false_clears(const std::vector<Cue>& cues, const VirtualScan& scan,
+                                 const std::vector<LabelPoints>& labels, float hfov_deg) {
+  const int S = static_cast<int>(cues.size());
+  const float w = hfov_deg / static_cast<float>(S);
+  int ok = 0, bad = 0;
+  for (int k = 0; k < S; ++k) {
+    const Cue& c = cues[static_cast<std::size_t>(k)];
+    if (c.state != CueState::Ok) continue;
+    ++ok;
+    const float lo = -0.5f * hfov_deg + static_cast<float>(k) * w;
+    const float limit = std::min(kJudgedToM, c.length_m - std::max(0.3f, 0.1f * c.length_m));
+    int inside = 0, near = 0;
+    for (int i = 0; i < scan.bins(); ++i) {
+      const float cc = scan.centre_deg(i);
+      if (cc < lo || cc >= lo + w) continue;
+      ++inside;
+      const float t = labelled_nearest(labels, cc - 0.5f * scan.bin_deg, cc + 0.5f * scan.bin_deg);
+      near += t > 0.f && t < limit ? 1 : 0;
+    }
+    bad += inside > 0 && 4 * near >= 3 * inside ? 1 : 0;
+  }
+  return {ok, bad};
+}
 
 void check_frame(const LabelledFrame& lf, Tally& total) {
   SCOPED_TRACE(lf.name);
@@ -126,7 +168,14 @@ void check_frame(const LabelledFrame& lf, Tally& total) {
   calib.color = lf.K;
   calib.camera_height = std::round(height * 10.f) / 10.f;
   Pipeline pipeline(calib, Pipeline::Params::indoor());
+  // The same without the scan's cue rules (DirectionSonifier::Params::scan_caps_length and
+  // max_unknown_scan_fraction), for the cue figures' "off" column.
+  Pipeline::Params off_params = Pipeline::Params::indoor();
+  off_params.sonify.scan_caps_length = false;
+  off_params.sonify.max_unknown_scan_fraction = 1.f;
+  Pipeline pipeline_off(calib, off_params);
   Pipeline::FrameResult r;
+  std::vector<Cue> cues_off;
   for (int i = 0; i < 4; ++i) {  // a still wearer: the same frame four times at 30 fps
     FrameSet f;
     f.stamp = 10 * kNanosPerSecond + i * kNanosPerSecond / 30;
@@ -136,6 +185,7 @@ void check_frame(const LabelledFrame& lf, Tally& total) {
     test::add_still_imu(f, up);
     r = pipeline.process(f);
     ASSERT_EQ(r.status, Status::Ok) << r.reason;
+    cues_off = pipeline_off.process(f).cues;
   }
   const VirtualScan& scan = r.scan;
   ASSERT_GT(scan.bins(), 0);
@@ -208,10 +258,24 @@ void check_frame(const LabelledFrame& lf, Tally& total) {
     std::printf("\n");
   }
   EXPECT_EQ(t.farther, 0);
+  const float hfov = static_cast<float>(lf.K.hfov_deg());
+  std::tie(t.ok_cues, t.false_clear) = false_clears(r.cues, scan, labels, hfov);
+  std::tie(t.ok_cues_off, t.false_clear_off) = false_clears(cues_off, scan, labels, hfov);
   std::printf(
       "  bins %d: within %d, nearer (another object) %d, unknown %d, farther %d, false "
-      "near %d\n",
+      "near %d; cues (length m, U unknown, B blocked):",
       t.bins, t.within, t.nearer_other, t.unknown, t.farther, t.false_near);
+  for (std::size_t k = 0; k < r.cues.size(); ++k) {
+    const Cue& c = r.cues[k];
+    if (c.state == CueState::Ok) {
+      std::printf(" %.2f", c.length_m);
+    } else {
+      std::printf(" %s", c.state == CueState::Unknown ? "U" : "B");
+    }
+    std::printf(cues_off[k].state == CueState::Ok ? " (%.2f)" : " (-)", cues_off[k].length_m);
+  }
+  std::printf("; false clear %d of %d Ok (without the scan's rules %d of %d)\n", t.false_clear,
+              t.ok_cues, t.false_clear_off, t.ok_cues_off);
   total.bins += t.bins;
   total.within += t.within;
   total.nearer_other += t.nearer_other;
@@ -219,6 +283,10 @@ void check_frame(const LabelledFrame& lf, Tally& total) {
   total.farther += t.farther;
   total.false_near += t.false_near;
   total.open_bins += t.open_bins;
+  total.ok_cues += t.ok_cues;
+  total.false_clear += t.false_clear;
+  total.ok_cues_off += t.ok_cues_off;
+  total.false_clear_off += t.false_clear_off;
 
   if (const char* dir = std::getenv("TRAV_TEST_DUMP_DIR")) {
     cv::Mat vis = color.clone();
@@ -245,9 +313,10 @@ Tally run_frames(const std::vector<LabelledFrame>& frames) {
   for (const LabelledFrame& lf : frames) check_frame(lf, total);
   std::printf(
       "all frames: %d labelled bins, within %d, nearer (another object) %d, unknown %d, "
-      "farther %d, false near %d; %d open bins\n",
+      "farther %d, false near %d; %d open bins; cues: %d false clear of %d Ok (without the "
+      "scan's rules %d of %d)\n",
       total.bins, total.within, total.nearer_other, total.unknown, total.farther, total.false_near,
-      total.open_bins);
+      total.open_bins, total.false_clear, total.ok_cues, total.false_clear_off, total.ok_cues_off);
   return total;
 }
 
@@ -317,6 +386,7 @@ TEST(ObstacleScanReal, NyuHomeFurnitureIsWhereTheDepthSaysAndNeverFarther) {
   const int known = total.bins - total.unknown;
   EXPECT_GE(total.within + total.nearer_other, 0.85 * known);
   EXPECT_LE(total.unknown, 0.4 * total.bins);
+  EXPECT_EQ(total.false_clear, 0);
 }
 
 // TUM (Kinect v1, other rooms, other intrinsics): the fr1 office's desk with a red office chair
@@ -348,6 +418,7 @@ TEST(ObstacleScanReal, TumDesksAndChairs) {
   const int known = total.bins - total.unknown;
   EXPECT_GE(total.within + total.nearer_other, 0.85 * known);
   EXPECT_LE(total.unknown, 0.4 * total.bins);
+  EXPECT_EQ(total.false_clear, 0);
 }
 
 }  // namespace

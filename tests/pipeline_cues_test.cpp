@@ -1,12 +1,12 @@
-// The direction cues against the simulator's ground-truth scans: an Ok cue says its sector's ground
-// is clear to length_m, so a cue is a **false clear** when most of its sector holds a hazard (a
-// body, an overhang or a drop-off edge of FrameSet::gt_scan) well nearer than that. The scan's
+// The direction cues against the simulator's ground-truth scans (score_cues, docs/evaluation.md):
+// an Ok cue says its sector's ground is clear to length_m, so a cue is a **false clear** when most
+// of its sector holds a hazard (a body, an overhang or a drop-off edge of FrameSet::gt_scan) well
+// nearer than that. The scan's
 // unknown bins make their sectors Unknown (DirectionSonifier::Params::max_unknown_scan_fraction):
 // on the scenes where the scan cannot judge (passive stereo under the street's branch, the room's
 // bodies remembered below the view) the floor alone would read "clear".
 #include <gtest/gtest.h>
 
-#include <algorithm>
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
@@ -15,49 +15,15 @@
 
 #include "sanitizer_build.hpp"
 #include "traversable/direction_sonifier.hpp"
-#include "traversable/hazards.hpp"
+#include "traversable/evaluation.hpp"
 #include "traversable/pipeline.hpp"
 #include "traversable/simulator.hpp"
 
 namespace trav {
 namespace {
 
-struct CueFigures {
-  long ok = 0, blocked = 0, unknown = 0;
-  long false_clear = 0;  // Ok cues whose sector is mostly barred nearer than their length
-  double false_clear_rate() const { return ok ? double(false_clear) / double(ok) : 0.0; }
-  double unknown_rate() const {
-    const long n = ok + blocked + unknown;
-    return n ? double(unknown) / double(n) : 0.0;
-  }
-};
-
-// Hazards beyond it are not counted: the scan figures stop at 4 m (the sensor's reach in
-// the simulator; the cues' farther metres come from colour alone, DESIGN.md's expansion).
-constexpr float kReachM = 4.f;
-
-// Sector s of S over [-hfov/2, hfov/2] (the sonifier's sectors) is barred nearer than `length`
-// when at least three quarters of the truth bins whose centre lies in it hold a body, overhang or
-// drop-off edge nearer than length - max(0.3 m, 10 %) and than kReachM: no walker-wide path is left
-// through a quarter of a 12 deg sector (~0.2 m at 1 m). The margin is the cue's range bin (0.25 m)
-// plus the truth's own discretisation.
-bool barred(const VirtualScan& t, float hfov_deg, int S, int s, float length) {
-  const float w = hfov_deg / static_cast<float>(S);
-  const float lo = -0.5f * hfov_deg + static_cast<float>(s) * w, hi = lo + w;
-  const float limit = std::min(kReachM, length - std::max(0.3f, 0.1f * length));
-  int inside = 0, near = 0;
-  for (int i = 0; i < t.bins(); ++i) {
-    const float c = t.centre_deg(i);
-    if (c < lo || c >= hi) continue;
-    ++inside;
-    const auto ui = static_cast<std::size_t>(i);
-    if (std::min(t.body[ui], t.dropoff[ui]) < limit) ++near;
-  }
-  return inside > 0 && 4 * near >= 3 * inside;
-}
-
-CueFigures run(const std::string& scene, const std::string& mode, int frames, std::uint64_t seed,
-               bool scan_rules) {
+CueScore run(const std::string& scene, const std::string& mode, int frames, std::uint64_t seed,
+             bool scan_rules) {
   const bool outdoor = scene == "hazard_street";
   SimOptions o;
   o.frames = frames;
@@ -72,24 +38,12 @@ CueFigures run(const std::string& scene, const std::string& mode, int frames, st
     p.sonify.scan_caps_length = false;
   }
   Pipeline pipeline(src.calibration(), p);
-  const float hfov = static_cast<float>(src.calibration().color.hfov_deg());
-  CueFigures fig;
+  const auto hfov = static_cast<float>(src.calibration().color.hfov_deg());
+  CueScore fig;
   FrameSet f;
   while (src.grab(f) == FrameSetSource::Grab::Ok) {
     const Pipeline::FrameResult& r = pipeline.process(f);
-    if (f.gt_scan.bins() == 0) continue;
-    const int S = static_cast<int>(r.cues.size());
-    for (int s = 0; s < S; ++s) {
-      const Cue& c = r.cues[static_cast<std::size_t>(s)];
-      if (c.state == CueState::Unknown) {
-        ++fig.unknown;
-      } else if (c.state == CueState::Blocked) {
-        ++fig.blocked;
-      } else {
-        ++fig.ok;
-        fig.false_clear += barred(f.gt_scan, hfov, S, s, c.length_m) ? 1 : 0;
-      }
-    }
+    if (f.gt_scan.bins() > 0) fig.add(score_cues(r.cues, f.gt_scan, hfov));
   }
   std::printf(
       "cues %-13s %-9s seed %2llu scan rules %-3s: ok %ld blocked %ld unknown %ld, false "
@@ -107,32 +61,32 @@ CueFigures run(const std::string& scene, const std::string& mode, int frames, st
 // default input (sim:office, 90 frames) keeps every cue judged.
 TEST(PipelineCues, ScanEndsPathsAtOverhangsAndSaysUnknownWhereItCannotJudge) {
   if (test::kSanitizerBuild) GTEST_SKIP() << "figures need the whole sequence (release)";
-  const CueFigures street_off = run("hazard_street", "structure", 30, 7, false);
-  const CueFigures street = run("hazard_street", "structure", 30, 7, true);
+  const CueScore street_off = run("hazard_street", "structure", 30, 7, false);
+  const CueScore street = run("hazard_street", "structure", 30, 7, true);
   EXPECT_GE(street_off.false_clear_rate(), 0.3);
   EXPECT_LE(street.false_clear_rate(), 0.02);
   EXPECT_EQ(street.unknown, 0);
 
-  const CueFigures passive_off = run("hazard_street", "stereo", 12, 7, false);
-  const CueFigures passive = run("hazard_street", "stereo", 12, 7, true);
+  const CueScore passive_off = run("hazard_street", "stereo", 12, 7, false);
+  const CueScore passive = run("hazard_street", "stereo", 12, 7, true);
   EXPECT_GE(passive_off.false_clear_rate(), 0.3);
   EXPECT_LE(passive.false_clear_rate(), 0.02);
   EXPECT_GE(passive.unknown_rate(), 0.3);
   EXPECT_LE(passive.unknown_rate(), 0.6);  // the rest of the street is still judged
 
-  const CueFigures room_off = run("hazard_room", "structure", 30, 3, false);
-  const CueFigures room = run("hazard_room", "structure", 30, 3, true);
+  const CueScore room_off = run("hazard_room", "structure", 30, 3, false);
+  const CueScore room = run("hazard_room", "structure", 30, 3, true);
   EXPECT_GE(room_off.false_clear_rate(), 0.1);
   EXPECT_LE(room.false_clear_rate(), 0.02);
 
-  const CueFigures office = run("office", "structure", 90, 7, true);
+  const CueScore office = run("office", "structure", 90, 7, true);
   EXPECT_LE(office.false_clear_rate(), 0.01);
   EXPECT_EQ(office.unknown, 0);
   EXPECT_GE(office.ok, 440);  // of 450 cue-frames
 }
 
-// The figures of docs/stages/grower_and_sonifier.md ("The scan's unknown bins"): every scene and
-// mode, the scan's rules off and on (the defaults). TRAV_CUE_SEED picks the seed.
+// The figures of docs/stages/grower_and_sonifier.md ("What the scan says, measured"): every scene
+// and mode, the scan's rules off and on (the defaults). TRAV_CUE_SEED picks the seed.
 TEST(PipelineCues, DISABLED_FalseClearTable) {
   const char* seed_env = std::getenv("TRAV_CUE_SEED");
   const std::uint64_t seed = seed_env ? std::strtoull(seed_env, nullptr, 10) : 7;

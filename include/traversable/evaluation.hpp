@@ -16,9 +16,11 @@
 ///  - IoU = TP / (TP + FP + FN), precision = TP / (TP + FP), recall = TP / (TP + FN).
 
 #include <string>
+#include <vector>
 
 #include <opencv2/core.hpp>
 
+#include "traversable/direction_sonifier.hpp"
 #include "traversable/export.hpp"
 #include "traversable/hazards.hpp"
 #include "traversable/types.hpp"
@@ -102,5 +104,30 @@ struct TRAV_EXPORT ScanScore {
 /// Scores one frame's predicted scan against its truth. Throws InputError when either scan's
 /// vectors differ in length, its bin width is not > 0, or the truth has no bins.
 TRAV_EXPORT ScanScore score_scan(const VirtualScan& predicted, const VirtualScan& truth);
+
+/// The direction cues against a ground-truth scan (docs/evaluation.md, "Direction cues"). An Ok
+/// cue says its sector's ground is clear to length_m L; it is a **false clear** when at least
+/// three quarters of the truth bins whose centre lies in its sector (S equal sectors over
+/// [-hfov/2, hfov/2], as DirectionSonifier's) hold a body, overhang or drop-off edge nearer than
+/// min(L - max(kCueTolAbs, kCueTolRel L), kScanBodyRange): no walker-wide way is left through the
+/// rest (a quarter of a 12.7 deg sector is 0.06 m per metre of range).
+constexpr float kCueTolAbs = 0.3f;   ///< m: the cue's range bin (0.25 m) and the truth's own
+constexpr float kCueTolRel = 0.10f;  ///< of the cue's length
+
+struct TRAV_EXPORT CueScore {
+  long frames = 0;
+  long ok = 0, blocked = 0, unknown = 0;  ///< cue-frames by state
+  long false_clear = 0;                   ///< Ok cue-frames that are false clears
+  void add(const CueScore& s);
+  double false_clear_rate() const;  ///< false_clear / ok; NaN when no cue was Ok
+  double unknown_rate() const;      ///< unknown / all cue-frames; NaN when none
+  /// One JSON object with every count and rate (NaN rates as null).
+  std::string to_json() const;
+};
+
+/// Scores one frame's cues against its truth scan. Throws InputError when the truth has no bins
+/// or its bin width is not > 0, or hfov_deg is not in (0, 180).
+TRAV_EXPORT CueScore score_cues(const std::vector<Cue>& cues, const VirtualScan& truth,
+                                float hfov_deg);
 
 }  // namespace trav

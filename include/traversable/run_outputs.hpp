@@ -87,8 +87,8 @@ class TRAV_EXPORT RunOutputs {
   /// DIR/summary.json: the source, the run statistics, the evaluations when there was truth, the
   /// last scenario and its switch count. Nothing without a folder.
   void write_summary(const std::string& source, double wall_s) const;
-  /// The "ground truth: ..." and "scan vs truth: ..." lines (each ending in a newline) for the
-  /// frames that had truth; empty when none had.
+  /// The "ground truth: ...", "scan vs truth: ..." and "cues vs truth: ..." lines (each ending in
+  /// a newline) for the frames that had truth; empty when none had.
   std::string truth_text() const;
   const RunStats& stats() const { return stats_; }
   const std::string& dir() const { return dir_; }
@@ -103,6 +103,7 @@ class TRAV_EXPORT RunOutputs {
   ScoreSummary scores_;
   bool have_gt_ = false;
   ScanScore scan_scores_;  // issue 10's scan figures, when the source has a true scan
+  CueScore cue_scores_;    // the cues against the same truth
   bool have_gt_scan_ = false;
   std::string scenario_json_;  // the last decision; empty without a ScenarioSelector
   int scenario_switches_ = 0;

@@ -7,6 +7,8 @@ check "overlay written" test "$(ls run/overlay | wc -l)" -eq 30
 "$BIN/trav-run" --source sim:hazard_room -n 4 -o room > room.txt 2>&1
 check "the summary reports the scan figures against the truth" grep -q "^scan vs truth: body within" room.txt
 check "summary.json has scan_evaluation" python3 -c "import json,sys; j=json.load(open('room/summary.json')); assert j['scan_evaluation']['body_bins'] > 0"
+check "the summary reports the cues against the truth" grep -q "^cues vs truth: false clear" room.txt
+check "summary.json has cue_evaluation: 4 frames of 5 cues" python3 -c "import json,sys; c=json.load(open('room/summary.json'))['cue_evaluation']; assert c['frames'] == 4 and c['ok'] + c['blocked'] + c['unknown'] == 20, c"
 check "encodable/scan/obstacles keys as DESIGN.md fixes them" python3 - run <<'PY'
 import json, math, os, sys
 out = sys.argv[1]

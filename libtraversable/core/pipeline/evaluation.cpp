@@ -4,6 +4,8 @@
 #include <cmath>
 #include <limits>
 #include <sstream>
+#include <string>
+#include <vector>
 
 #include "traversable/errors.hpp"
 
@@ -269,6 +271,81 @@ std::string ScanScore::to_json() const {
   r("false_near_rate", false_near_rate());
   os << "}";
   return os.str();
+}
+
+void CueScore::add(const CueScore& s) {
+  frames += s.frames;
+  ok += s.ok;
+  blocked += s.blocked;
+  unknown += s.unknown;
+  false_clear += s.false_clear;
+}
+
+double CueScore::false_clear_rate() const {
+  return ok > 0 ? static_cast<double>(false_clear) / static_cast<double>(ok)
+                : std::numeric_limits<double>::quiet_NaN();
+}
+
+double CueScore::unknown_rate() const {
+  const long n = ok + blocked + unknown;
+  return n > 0 ? static_cast<double>(unknown) / static_cast<double>(n)
+               : std::numeric_limits<double>::quiet_NaN();
+}
+
+std::string CueScore::to_json() const {
+  std::ostringstream os;
+  os.precision(6);
+  auto r = [&os](const char* key, double v) {
+    os << ", \"" << key << "\": ";
+    if (std::isnan(v)) {
+      os << "null";
+    } else {
+      os << v;
+    }
+  };
+  os << "{\"frames\": " << frames << ", \"ok\": " << ok << ", \"blocked\": " << blocked
+     << ", \"unknown\": " << unknown << ", \"false_clear\": " << false_clear;
+  r("false_clear_rate", false_clear_rate());
+  r("unknown_rate", unknown_rate());
+  os << "}";
+  return os.str();
+}
+
+CueScore score_cues(const std::vector<Cue>& cues, const VirtualScan& truth, float hfov_deg) {
+  check_scan(truth, "ground-truth");
+  if (truth.bins() == 0) throw InputError("ground-truth scan has no bins");
+  if (!(hfov_deg > 0.f && hfov_deg < 180.f))
+    throw InputError("score_cues: hfov_deg = " + std::to_string(hfov_deg) +
+                     ": must be in (0, 180)");
+  CueScore s;
+  s.frames = 1;
+  const int S = static_cast<int>(cues.size());
+  const float w = S > 0 ? hfov_deg / static_cast<float>(S) : 0.f;
+  for (int k = 0; k < S; ++k) {
+    const Cue& c = cues[static_cast<std::size_t>(k)];
+    if (c.state == CueState::Unknown) {
+      ++s.unknown;
+      continue;
+    }
+    if (c.state == CueState::Blocked) {
+      ++s.blocked;
+      continue;
+    }
+    ++s.ok;
+    const float lo = -0.5f * hfov_deg + static_cast<float>(k) * w;
+    const float limit =
+        std::min(kScanBodyRange, c.length_m - std::max(kCueTolAbs, kCueTolRel * c.length_m));
+    int inside = 0, near = 0;
+    for (int i = 0; i < truth.bins(); ++i) {
+      const float centre = truth.centre_deg(i);
+      if (centre < lo || centre >= lo + w) continue;
+      ++inside;
+      const auto ui = static_cast<std::size_t>(i);
+      near += std::min({truth.body[ui], truth.head[ui], truth.dropoff[ui]}) < limit ? 1 : 0;
+    }
+    s.false_clear += inside > 0 && 4 * near >= 3 * inside ? 1 : 0;
+  }
+  return s;
 }
 
 }  // namespace trav

@@ -378,6 +378,8 @@ void RunOutputs::add(const FrameSet& frame, const Pipeline::FrameResult& r, doub
   if (frame.gt_scan.bins() > 0 && r.scan.bins() > 0) {
     have_gt_scan_ = true;
     scan_scores_.add(score_scan(r.scan, frame.gt_scan));
+    const auto hfov = static_cast<float>(K_.hfov_deg());
+    if (hfov > 0.f && hfov < 180.f) cue_scores_.add(score_cues(r.cues, frame.gt_scan, hfov));
   }
 }
 
@@ -387,8 +389,10 @@ void RunOutputs::write_summary(const std::string& source, double wall_s) const {
   summary["source"] = source;
   summary["run"] = nlohmann::ordered_json::parse(stats_.to_json(wall_s));
   if (have_gt_) summary["evaluation"] = nlohmann::ordered_json::parse(scores_.to_json());
-  if (have_gt_scan_)
+  if (have_gt_scan_) {
     summary["scan_evaluation"] = nlohmann::ordered_json::parse(scan_scores_.to_json());
+    summary["cue_evaluation"] = nlohmann::ordered_json::parse(cue_scores_.to_json());
+  }
   if (!scenario_json_.empty()) {
     summary["scenario"] = nlohmann::ordered_json::parse(scenario_json_);
     summary["scenario"]["switches"] = scenario_switches_;
@@ -421,6 +425,11 @@ std::string RunOutputs::truth_text() const {
         scan_scores_.body_within_rate(), scan_scores_.body_farther_rate(),
         scan_scores_.body_unknown_rate(), scan_scores_.head_detection_rate(),
         scan_scores_.dropoff_detection_rate(), scan_scores_.false_near_rate());
+    out += line;
+    std::snprintf(line, sizeof line,
+                  "cues vs truth: false clear %.3f of %ld Ok  unknown %.3f of %ld\n",
+                  cue_scores_.false_clear_rate(), cue_scores_.ok, cue_scores_.unknown_rate(),
+                  cue_scores_.ok + cue_scores_.blocked + cue_scores_.unknown);
     out += line;
   }
   return out;
