@@ -266,6 +266,7 @@ TEST(RunLoop, OfflineAndLiveWriteTheSameRecordKeysWithScenario) {
   EXPECT_EQ(off_summary.count("evaluation"), 1u);
   off_summary.erase("evaluation");
   off_summary.erase("scan_evaluation");
+  off_summary.erase("cue_evaluation");
   EXPECT_EQ(keys_of(off_summary), keys_of(summary("live")));
   EXPECT_EQ(keys_of(summary("off")["run"]), keys_of(summary("live")["run"]));
   EXPECT_EQ(summary("live")["scenario"]["switches"], 0);
