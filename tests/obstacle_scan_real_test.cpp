@@ -14,24 +14,24 @@
 // bins that are known, >= 85 % within that tolerance (or nearer where another labelled object is
 // nearer in the bin), and at most 40 % of the labelled bins unknown (bodies cut by the lower edge
 // of the view are honestly unknown); over the open sectors, no body nearer than the sector is open;
-// no direction cue Ok past labelled furniture (false_clears).
+// no direction cue Ok past labelled furniture (score_cues on the labels as truth).
 // Set TRAV_TEST_DUMP_DIR to write each frame with its labels and the scan drawn on it.
 #include <gtest/gtest.h>
 
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <cstdlib>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <string>
-#include <tuple>
-#include <utility>
 #include <vector>
 
 #include "real_frame.hpp"
 #include "traversable/attitude_estimator.hpp"
+#include "traversable/evaluation.hpp"
 #include "traversable/pipeline.hpp"
 
 namespace trav {
@@ -124,31 +124,19 @@ float labelled_nearest(const std::vector<LabelPoints>& labels, float b0, float b
   return best;
 }
 
-// Ok cues that run past labelled furniture: at least three quarters of the scan bins of the
-// cue's sector hold a label nearer than length - max(0.3 m, 10 %) and than kJudgedToM (as
-// tests/pipeline_cues_test.cpp judges the simulator's). Returns {Ok cues, false clears}.
-std::pair<int, int> false_clears(const std::vector<Cue>& cues, const VirtualScan& scan,
-                                 const std::vector<LabelPoints>& labels, float hfov_deg) {
-  const int S = static_cast<int>(cues.size());
-  const float w = hfov_deg / static_cast<float>(S);
-  int ok = 0, bad = 0;
-  for (int k = 0; k < S; ++k) {
-    const Cue& c = cues[static_cast<std::size_t>(k)];
-    if (c.state != CueState::Ok) continue;
-    ++ok;
-    const float lo = -0.5f * hfov_deg + static_cast<float>(k) * w;
-    const float limit = std::min(kJudgedToM, c.length_m - std::max(0.3f, 0.1f * c.length_m));
-    int inside = 0, near = 0;
-    for (int i = 0; i < scan.bins(); ++i) {
-      const float cc = scan.centre_deg(i);
-      if (cc < lo || cc >= lo + w) continue;
-      ++inside;
-      const float t = labelled_nearest(labels, cc - 0.5f * scan.bin_deg, cc + 0.5f * scan.bin_deg);
-      near += t > 0.f && t < limit ? 1 : 0;
-    }
-    bad += inside > 0 && 4 * near >= 3 * inside ? 1 : 0;
+// The labels as a truth scan in the pipeline scan's bins (a body where a label holds points,
+// nothing elsewhere), for score_cues: an Ok cue is a false clear where three quarters of its
+// sector's bins hold a label nearer than its length (docs/evaluation.md, "Direction cues").
+VirtualScan labelled_truth(const VirtualScan& scan, const std::vector<LabelPoints>& labels) {
+  VirtualScan truth;
+  truth.reset(scan.bins(), scan.from_deg, scan.bin_deg);
+  std::fill(truth.unknown.begin(), truth.unknown.end(), std::uint8_t{0});
+  for (int i = 0; i < scan.bins(); ++i) {
+    const float c = scan.centre_deg(i);
+    const float t = labelled_nearest(labels, c - 0.5f * scan.bin_deg, c + 0.5f * scan.bin_deg);
+    if (t > 0.f) truth.body[static_cast<std::size_t>(i)] = t;
   }
-  return {ok, bad};
+  return truth;
 }
 
 void check_frame(const LabelledFrame& lf, Tally& total) {
@@ -259,8 +247,12 @@ void check_frame(const LabelledFrame& lf, Tally& total) {
   }
   EXPECT_EQ(t.farther, 0);
   const float hfov = static_cast<float>(lf.K.hfov_deg());
-  std::tie(t.ok_cues, t.false_clear) = false_clears(r.cues, scan, labels, hfov);
-  std::tie(t.ok_cues_off, t.false_clear_off) = false_clears(cues_off, scan, labels, hfov);
+  const VirtualScan truth = labelled_truth(scan, labels);
+  const CueScore on = score_cues(r.cues, truth, hfov), off = score_cues(cues_off, truth, hfov);
+  t.ok_cues = static_cast<int>(on.ok);
+  t.false_clear = static_cast<int>(on.false_clear);
+  t.ok_cues_off = static_cast<int>(off.ok);
+  t.false_clear_off = static_cast<int>(off.false_clear);
   std::printf(
       "  bins %d: within %d, nearer (another object) %d, unknown %d, farther %d, false "
       "near %d; cues (length m, U unknown, B blocked):",

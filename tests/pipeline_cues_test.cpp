@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "hazard_setup.hpp"
 #include "sanitizer_build.hpp"
 #include "traversable/direction_sonifier.hpp"
 #include "traversable/evaluation.hpp"
@@ -25,14 +26,9 @@ namespace {
 CueScore run(const std::string& scene, const std::string& mode, int frames, std::uint64_t seed,
              bool scan_rules) {
   const bool outdoor = scene == "hazard_street";
-  SimOptions o;
-  o.frames = frames;
-  o.seed = seed;
-  o.render_stereo = mode != "structure";
-  o.passive_stereo = outdoor && o.render_stereo;
-  SimSource src(scene, o);
-  Pipeline::Params p = outdoor ? Pipeline::Params::outdoor() : Pipeline::Params::indoor();
-  p.set_mode(mode, o.passive_stereo);
+  test::HazardSetup h = test::hazard_setup(mode, frames, seed, outdoor);
+  SimSource src(scene, h.sim);
+  Pipeline::Params& p = h.params;
   if (!scan_rules) {
     p.sonify.max_unknown_scan_fraction = 1.f;
     p.sonify.scan_caps_length = false;

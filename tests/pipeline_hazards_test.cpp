@@ -17,6 +17,7 @@
 #include <utility>
 #include <vector>
 
+#include "hazard_setup.hpp"
 #include "sanitizer_build.hpp"
 #include "traversable/evaluation.hpp"
 #include "traversable/pipeline.hpp"
@@ -46,16 +47,9 @@ void dump_bins(int frame, const VirtualScan& p, const VirtualScan& t) {
 
 ScanScore run_scene(const std::string& scene, const std::string& mode, int frames, bool outdoor,
                     std::uint64_t seed = 7, bool dump = false) {
-  SimOptions o;
-  o.frames = frames;
-  o.seed = seed;
-  o.render_stereo = mode != "structure";
-  // Outdoors the projected IR dots are lost in sunlight: the pair is passive, matched with the
-  // passive preset (as trav-run and SimSequenceSource do for an outdoor scene).
-  o.passive_stereo = outdoor && o.render_stereo;
-  SimSource src(scene, o);
-  Pipeline::Params p = outdoor ? Pipeline::Params::outdoor() : Pipeline::Params::indoor();
-  p.set_mode(mode, o.passive_stereo);
+  test::HazardSetup h = test::hazard_setup(mode, frames, seed, outdoor);
+  SimSource src(scene, h.sim);
+  Pipeline::Params& p = h.params;
   // Switch rules off for the before/after figures of docs/stages/obstacles.md: e edge hysteresis,
   // s lateral spill, m blind-zone memory, c cut faces, b drop-offs behind the first body, u the
   // unseen head band.

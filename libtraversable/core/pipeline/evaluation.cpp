@@ -143,6 +143,16 @@ void check_scan(const VirtualScan& s, const char* name) {
   }
 }
 
+// `, "key": v` with NaN as null (the to_json of the scores).
+void json_rate(std::ostringstream& os, const char* key, double v) {
+  os << ", \"" << key << "\": ";
+  if (std::isnan(v)) {
+    os << "null";
+  } else {
+    os << v;
+  }
+}
+
 double rate(long num, long den) {
   return den > 0 ? static_cast<double>(num) / static_cast<double>(den)
                  : std::numeric_limits<double>::quiet_NaN();
@@ -245,14 +255,7 @@ double ScanScore::false_near_rate() const { return rate(false_near_any, known_bi
 std::string ScanScore::to_json() const {
   std::ostringstream os;
   os.precision(6);
-  auto r = [&os](const char* key, double v) {
-    os << ", \"" << key << "\": ";
-    if (std::isnan(v)) {
-      os << "null";
-    } else {
-      os << v;
-    }
-  };
+  const auto r = [&os](const char* key, double v) { json_rate(os, key, v); };
   os << "{\"frames\": " << frames << ", \"body_bins\": " << body_bins
      << ", \"body_within\": " << body_within << ", \"body_farther\": " << body_farther
      << ", \"body_nearer\": " << body_nearer << ", \"body_unknown\": " << body_unknown
@@ -281,28 +284,13 @@ void CueScore::add(const CueScore& s) {
   false_clear += s.false_clear;
 }
 
-double CueScore::false_clear_rate() const {
-  return ok > 0 ? static_cast<double>(false_clear) / static_cast<double>(ok)
-                : std::numeric_limits<double>::quiet_NaN();
-}
-
-double CueScore::unknown_rate() const {
-  const long n = ok + blocked + unknown;
-  return n > 0 ? static_cast<double>(unknown) / static_cast<double>(n)
-               : std::numeric_limits<double>::quiet_NaN();
-}
+double CueScore::false_clear_rate() const { return rate(false_clear, ok); }
+double CueScore::unknown_rate() const { return rate(unknown, ok + blocked + unknown); }
 
 std::string CueScore::to_json() const {
   std::ostringstream os;
   os.precision(6);
-  auto r = [&os](const char* key, double v) {
-    os << ", \"" << key << "\": ";
-    if (std::isnan(v)) {
-      os << "null";
-    } else {
-      os << v;
-    }
-  };
+  const auto r = [&os](const char* key, double v) { json_rate(os, key, v); };
   os << "{\"frames\": " << frames << ", \"ok\": " << ok << ", \"blocked\": " << blocked
      << ", \"unknown\": " << unknown << ", \"false_clear\": " << false_clear;
   r("false_clear_rate", false_clear_rate());
