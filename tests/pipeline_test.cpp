@@ -1,6 +1,8 @@
 // End-to-end behaviour of the structure-mode pipeline on simulator scenes (acceptance figures of
 // issue 2) and on bad input.
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <iostream>
 #include <limits>
 #include <vector>
@@ -373,6 +375,52 @@ TEST(PipelineModes, OffPlaneStereoKeepsColourOffTheVergeAndTheRoad) {
   EXPECT_GE(s_with.recall_without_depth(), s_without.recall_without_depth() - 0.01);
   EXPECT_LT(s_without.precision(), 0.95);
   EXPECT_LT(s_without.detection_rate(), 0.9);
+}
+
+// The heading change the obstacle tracks turn by is the world frame's: its forward axis is the
+// optical axis' horizontal projection, which the simulator's head roll (3 deg at half the step
+// frequency) swings by up to 0.3 deg a frame while the camera is pitched down. The gyro's vertical
+// rate alone (what the tracks turned by before) misses that swing; the whole rotation over the
+// frame does not. Truth: the heading of each frame's true optical axis.
+TEST(PipelineHeading, FollowsTheWorldFramesTurnWhileThePitchedHeadRolls) {
+  SimOptions o;
+  o.frames = 40;
+  o.render_stereo = false;
+  SimSource src("hazard_room", o);
+  Pipeline pipeline(src.calibration(), Pipeline::Params::indoor());
+  const Eigen::Matrix3d R_ci = src.calibration().R_camera_imu;
+  FrameSet f;
+  double prev_heading = 0.0, worst = 0.0, worst_vertical = 0.0, swing = 0.0;
+  int n = 0;
+  while (src.grab(f) == FrameSetSource::Grab::Ok) {
+    const Pipeline::FrameResult& r = pipeline.process(f);
+    const SimPose pose = src.pose_at(f.stamp);
+    const Eigen::Vector3d axis = pose.R_world_camera.col(2);
+    const double heading = std::atan2(axis.x(), axis.y()) * 180.0 / M_PI;  // right > 0
+    if (n > 0 && r.attitude.status == Status::Ok) {
+      const double truth = heading - prev_heading;
+      worst = std::max(worst, std::abs(r.heading_change_deg - truth));
+      swing = std::max(swing, std::abs(truth));
+      // The gyro's rate about the vertical alone, over the same samples.
+      const Eigen::Vector3d up_imu =
+          (r.attitude.R_world_camera.cast<double>() * R_ci).transpose() * Eigen::Vector3d::UnitZ();
+      double vertical = 0.0;
+      for (std::size_t i = 1; i < f.imu.size(); ++i)
+        vertical += up_imu.dot(f.imu[i].gyro.cast<double>()) *
+                    to_seconds(f.imu[i].stamp - f.imu[i - 1].stamp);
+      vertical *= static_cast<double>(f.imu.size()) / static_cast<double>(f.imu.size() - 1);
+      worst_vertical = std::max(worst_vertical, std::abs(-vertical * 180.0 / M_PI - truth));
+    }
+    prev_heading = heading;
+    ++n;
+  }
+  std::printf("heading change: true swing up to %.3f deg a frame; error %.4f deg (vertical rate "
+              "alone %.4f)\n",
+              swing, worst, worst_vertical);
+  EXPECT_GT(swing, 0.15);           // the sway is there to be followed
+  EXPECT_GT(worst_vertical, 0.1);   // ...and the vertical rate alone does not follow it
+  // Measured 0.039 deg (the filtered attitude's own roll error moves the estimated forward axis).
+  EXPECT_LT(worst, 0.06);
 }
 
 TEST(PipelineDeterminism, SameInputSameOutput) {

@@ -252,6 +252,11 @@ class TRAV_EXPORT Pipeline {
     /// Obstacles, overhangs and drop-offs (measured and memorised); empty unless status is Ok.
     std::vector<Obstacle> obstacles;
     int obstacle_barrier_px = 0;  ///< pixels the obstacles and drop-offs bar for the grower
+    /// deg, right > 0: the world frame's heading change since the previous frame, from the gyro
+    /// (0 without one, or when the attitude is not known): the obstacle tracks turn by it. The
+    /// world's forward axis is the optical axis' horizontal projection, so a roll of the pitched
+    /// camera turns it too
+    float heading_change_deg = 0.f;
     /// Doors (confirmed over frames); empty unless params.detect_doors and status is Ok.
     std::vector<Door> doors;
     bool doors_checked = false;  ///< the doors stage ran this frame (frames.jsonl: else null)

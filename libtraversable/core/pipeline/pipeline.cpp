@@ -310,27 +310,46 @@ Pipeline::Pipeline(const Calibration& calib, Params params, LogSink* log)
   }
 }
 
-// The IMU's heading change over the frame's samples, degrees, positive = turned right (for the
-// obstacle tracks' bearings): gyro rotated into the world, its vertical component integrated.
+// The heading change of the world frame since the previous frame, degrees, positive = turned right
+// (for the obstacle tracks' bearings and the head memory). The world frame's forward axis is the
+// horizontal projection of the optical axis (AttitudeEstimator), so its heading turns with the
+// camera's rotation about the vertical *and* with a roll of the pitched camera (the optical axis
+// swings sideways when a camera pitched down by 20 deg rolls: sim:office's head sway, up to 0.3 deg
+// a frame the gyro's vertical rate alone does not see). Hence the gyro's rotation over the frame,
+// dR (camera of the previous frame -> camera of this one), carries the previous optical axis into
+// this frame's world, b = R_world_camera dR^T z, and the turn is the angle from b's heading to this
+// frame's forward axis.
 float Pipeline::yaw_change_deg(const FrameSet& frame, const Eigen::Matrix3f& R_world_camera) const {
   const std::vector<ImuSample>& imu = frame.imu;
   if (imu.size() < 2) return 0.f;
-  const Eigen::Vector3f up_in_imu =
-      (R_world_camera * calib_.R_camera_imu.cast<float>()).transpose() * Eigen::Vector3f::UnitZ();
-  double yaw = 0.0;
+  const Eigen::Matrix3d R_ci = calib_.R_camera_imu;
+  Eigen::Matrix3d dR = Eigen::Matrix3d::Identity();  // previous camera -> this camera
+  double total = 0.0;
   int n = 0;
+  auto step = [&](const Eigen::Vector3f& gyro, double dt) {
+    const Eigen::Vector3d w = R_ci * gyro.cast<double>() * dt;  // camera axes
+    const double a = w.norm();
+    if (a > 0.0) dR = dR * Eigen::AngleAxisd(a, w / a).toRotationMatrix();
+  };
   for (std::size_t i = 1; i < imu.size(); ++i) {
     if (!imu[i].has_gyro) continue;
     const double dt = to_seconds(imu[i].stamp - imu[i - 1].stamp);
     if (!(dt > 0.0 && dt < 0.1)) continue;
-    yaw += static_cast<double>(up_in_imu.dot(imu[i].gyro)) * dt;
+    step(imu[i].gyro, dt);
+    total += dt;
     ++n;
   }
   if (n == 0) return 0.f;
   // The first sample's interval (from the previous frame's last sample) is not in this frame's set:
-  // scale by the mean interval.
-  yaw *= static_cast<double>(n + 1) / static_cast<double>(n);
-  return static_cast<float>(-yaw * 180.0 / 3.14159265358979323846);  // counter-clockwise = left
+  // at the first sample's rate over the mean interval.
+  if (imu[0].has_gyro) step(imu[0].gyro, total / n);
+  // dR is the rotation of this camera relative to the previous one; dR^T z is the previous optical
+  // axis in this camera's axes.
+  const Eigen::Vector3d b =
+      R_world_camera.cast<double>() * (dR.transpose() * Eigen::Vector3d::UnitZ());
+  if (!(std::hypot(b.x(), b.y()) > 1e-6)) return 0.f;
+  // Turned right by psi: the previous forward axis lies psi to the left of this one's (+y).
+  return static_cast<float>(-std::atan2(b.x(), b.y()) * 180.0 / 3.14159265358979323846);
 }
 
 void Pipeline::detect_obstacles(const FrameSet& frame, Status status) {
@@ -356,6 +375,7 @@ void Pipeline::detect_obstacles(const FrameSet& frame, Status status) {
   in.yaw_change_deg = status == Status::Ok || r.attitude.status == Status::Ok
                           ? yaw_change_deg(frame, r.attitude.R_world_camera)
                           : 0.f;
+  r.heading_change_deg = in.yaw_change_deg;
   // This frame's planar surfaces, when they were segmented for the obstacles (segment_planes).
   if (status == Status::Ok && planes_ready_ && params_.obstacles.use_planes) {
     in.planes = &planes_res_;
