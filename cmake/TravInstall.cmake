@@ -24,6 +24,7 @@ set(TRAV_CORE_HEADERS
   calibration.hpp
   depth_disparity_fusion.hpp
   depth_enhancer.hpp
+  depth_odometry.hpp
   depth_registration.hpp
   cue_sink.hpp
   direction_sonifier.hpp

@@ -51,6 +51,7 @@ set(TRAV_CORE_SOURCES
   core/stages/seeded_region_grower.cpp
   core/stages/vdisparity_ground.cpp
   core/stages/vertical_plane_barrier.cpp
+  core/stages/depth_odometry.cpp
   core/stages/world_frame_transformer.cpp
   core/stereo/large_scale_matcher.cpp
   core/stereo/stereo_matcher.cpp

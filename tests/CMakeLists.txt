@@ -31,6 +31,7 @@ set(TRAV_TEST_SOURCES
   camera_backends_test.cpp
   depth_disparity_fusion_test.cpp
   depth_enhancer_test.cpp
+  depth_odometry_test.cpp
   depth_registration_test.cpp
   direction_sonifier_test.cpp
   door_announcer_test.cpp

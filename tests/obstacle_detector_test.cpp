@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <random>
 #include <vector>
@@ -132,9 +133,10 @@ struct Detect {
   ObstacleDetector::Workspace ws;
   ObstacleDetector::State st;
   ObstacleDetector::Result res;
-  Plane plane;               // z = 0
-  float sensor_max_m = 0.f;  // Input::sensor_max_range_m (fused depth)
-  bool passive = false;      // Input::stereo_passive
+  Plane plane;                                    // z = 0
+  float sensor_max_m = 0.f;                       // Input::sensor_max_range_m (fused depth)
+  bool passive = false;                           // Input::stereo_passive
+  const DepthOdometry::Result* motion = nullptr;  // Input::motion
   explicit Detect(ObstacleDetector::Params p = {}) : det(p) {}
   const ObstacleDetector::Result& operator()(const Frame& f, const EncodableLimits& L = limits(),
                                              const Plane* pl = nullptr,
@@ -148,6 +150,7 @@ struct Detect {
     in.stereo_fB = fB;
     in.sensor_max_range_m = sensor_max_m;
     in.stereo_passive = passive;
+    in.motion = motion;
     det(in, ws, st, res);
     return res;
   }
@@ -758,6 +761,62 @@ TEST(ObstacleDetector, LowBoxGoingBelowTheViewKeepsItsBinsUnknown) {
   }
 }
 
+// The same walk with the motion known (DepthOdometry's result: 0.1 m forward a frame): once the box
+// has gone below the view, the bins its front face crosses report it where the walk carried it,
+// judged, within the scan's tolerance of its true distance and never farther; without the motion
+// they stay unknown (the test above). A frame without a known motion forgets the memory.
+TEST(ObstacleDetector, LowBoxBelowTheViewIsReportedWhereTheKnownMotionMovedIt) {
+  ObstacleDetector::Params p;
+  p.memory_frames = 0;
+  Detect run(p);
+  DepthOdometry::Result step;
+  step.known = true;
+  step.status = Status::Ok;
+  step.translation_m = Eigen::Vector3f(0.f, 0.1f, 0.f);
+  const float x0 = 0.25f, x1 = 0.55f;
+  int vanished = 0, candidates = 0, judged = 0, within = 0, farther = 0, unknown_after_loss = 0;
+  for (int i = 0; i <= 22; ++i) {
+    const float d = 2.6f - 0.1f * static_cast<float>(i);
+    Scene s;
+    s.boxes.push_back({{x0, d, 0.f}, {x1, d + 0.3f, 0.25f}});
+    run.motion = i > 0 ? &step : nullptr;
+    const auto& r = run(render(s));
+    bool seen = false;
+    for (const Obstacle& o : r.obstacles) seen |= o.age_frames == 0;
+    if (seen) continue;
+    ++vanished;
+    // Bins whose centre ray meets the box's front face (y = d, x in [x0, x1]).
+    for (int b = 0; b < r.scan.bins(); ++b) {
+      const float x = d * std::tan(r.scan.centre_deg(b) * static_cast<float>(M_PI) / 180.f);
+      if (x < x0 + 0.02f || x > x1 - 0.02f) continue;
+      const float truth = std::hypot(x, d);
+      const float tol = std::max(0.15f, 0.1f * truth);
+      ++candidates;
+      if (r.scan.unknown[b]) continue;
+      ++judged;
+      within += std::fabs(r.scan.body[b] - truth) <= tol;
+      farther += r.scan.body[b] > truth + tol;
+    }
+  }
+  ASSERT_GT(vanished, 2) << "the box must go below the view in this walk";
+  std::printf("box below the view: %d frames, %d of %d bins judged, %d within\n", vanished, judged,
+              candidates, within);
+  EXPECT_GE(judged, candidates * 3 / 4) << "its bins are judged from the memory";
+  EXPECT_EQ(within, judged);
+  EXPECT_EQ(farther, 0);
+  // The motion lost: the memory is forgotten and the blind memory's unknown holds again.
+  run.motion = nullptr;
+  Scene s;
+  s.boxes.push_back({{x0, 0.55f, 0.f}, {x1, 0.85f, 0.25f}});
+  const auto& r = run(render(s));
+  for (int b = 0; b < r.scan.bins(); ++b) {
+    const float x = 0.55f * std::tan(r.scan.centre_deg(b) * static_cast<float>(M_PI) / 180.f);
+    if (x >= x0 + 0.02f && x <= x1 - 0.02f) unknown_after_loss += r.scan.unknown[b] != 0;
+  }
+  EXPECT_GT(unknown_after_loss, 0);
+  EXPECT_TRUE(run.st.remembered.empty());
+}
+
 // A body cut by the lower edge of the view (issue 10 section 4): at 1.5 m and 25 deg pitch the
 // view's lower edge meets the ground at d1 = 1.28 m and passes 1.5 (1 - r / 1.28) m above it at
 // range r. A box 0.7 m tall whose front is 1.0 m ahead is seen from 0.33 m up: its face rises
@@ -1003,6 +1062,9 @@ TEST(ObstacleDetector, EveryParameterHasBothBounds) {
                "in [0, 1]");
   expect_range(b, &P::head_unseen_max_fraction, "head_unseen_max_fraction", 1e-4f, 0.f, 1.f,
                above(1.f), "in (0, 1]");
+  expect_range(b, &P::moved_memory_frames, "moved_memory_frames", 0, -1, 300, 301, "in [0, 300]");
+  expect_range(b, &P::moved_drift_m, "moved_drift_m", 0.f, -1e-4f, 0.1f, above(0.1f),
+               "in [0, 0.1]");
 }
 
 // --- Planar surfaces (PlaneSegmenter) folded into the objects and the scan (issue 13 section 1).

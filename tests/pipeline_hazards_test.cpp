@@ -61,6 +61,7 @@ ScanScore run_scene(const std::string& scene, const std::string& mode, int frame
     if (which.find('m') != std::string::npos) p.obstacles.blind_memory_frames = 0;
     if (which.find('c') != std::string::npos) p.obstacles.cut_face_min_m = 0.f;
     if (which.find('b') != std::string::npos) p.obstacles.dropoff_beyond_body = false;
+    if (which.find('o') != std::string::npos) p.obstacles.moved_memory_frames = 0;
   }
   // The per-bin memory of bodies receding below the view (off by default: see the docs).
   if (const char* v = std::getenv("TRAV_SCAN_RECEDE"))

@@ -414,11 +414,12 @@ TEST(PipelineHeading, FollowsTheWorldFramesTurnWhileThePitchedHeadRolls) {
     prev_heading = heading;
     ++n;
   }
-  std::printf("heading change: true swing up to %.3f deg a frame; error %.4f deg (vertical rate "
-              "alone %.4f)\n",
-              swing, worst, worst_vertical);
-  EXPECT_GT(swing, 0.15);           // the sway is there to be followed
-  EXPECT_GT(worst_vertical, 0.1);   // ...and the vertical rate alone does not follow it
+  std::printf(
+      "heading change: true swing up to %.3f deg a frame; error %.4f deg (vertical rate "
+      "alone %.4f)\n",
+      swing, worst, worst_vertical);
+  EXPECT_GT(swing, 0.15);          // the sway is there to be followed
+  EXPECT_GT(worst_vertical, 0.1);  // ...and the vertical rate alone does not follow it
   // Measured 0.039 deg (the filtered attitude's own roll error moves the estimated forward axis).
   EXPECT_LT(worst, 0.06);
 }

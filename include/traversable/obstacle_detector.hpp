@@ -89,6 +89,7 @@
 #include <vector>
 
 #include "traversable/calibration.hpp"
+#include "traversable/depth_odometry.hpp"
 #include "traversable/export.hpp"
 #include "traversable/hazards.hpp"
 #include "traversable/plane_segmenter.hpp"
@@ -246,6 +247,16 @@ class TRAV_EXPORT ObstacleDetector {
     /// reported at min(the bound d1, its distance last seen - frames since / walk_frames_per_m)
     /// for memory_frames (a slower walker is warned nearer than the edge is, never farther)
     float walk_frames_per_m = 30.f;
+    /// 0..300: frames a body measured in a judged bin is remembered, moved each frame with the
+    /// odometry (Input::motion), once it has gone below the lower edge of the view (or nearer than
+    /// the sensor's minimum range): its bins report it at its moved distance, as known, instead
+    /// of unknown-somewhere-nearer (the blind memory's rule, which still applies whenever the
+    /// motion is not known). A frame without a known motion forgets it all. 0: off
+    int moved_memory_frames = 45;
+    /// m per frame, [0, 0.1]: a remembered body is reported this much nearer for every frame since
+    /// it was measured (the odometry's error adds up: 1.8 mm a frame median, 4-9 mm at the 90th
+    /// percentile on the structure sensor, sim:hazard_room and hazard_street)
+    float moved_drift_m = 0.003f;
     /// px, 4..64: fused depth: the sensor's coverage is judged in blocks of this size, over the
     /// 3 x 3 blocks around a stereo point
     int fused_sensor_block_px = 16;
@@ -319,6 +330,10 @@ class TRAV_EXPORT ObstacleDetector {
     /// Params::head_unseen_max_fraction). An active pair's dots texture everything in its range
     bool stereo_passive = false;
     float yaw_change_deg = 0.f;  ///< deg: heading turned right since the previous frame (IMU)
+    /// The motion since the previous frame (DepthOdometry, known), or nullptr when it is not
+    /// known: the memory of bodies below the view (Params::moved_memory_frames) is moved with it,
+    /// and forgotten without it
+    const DepthOdometry::Result* motion = nullptr;
     /// Planar surfaces of this frame (PlaneSegmenter on the same cloud, source map and ground
     /// plane), or nullptr: used when Params::use_planes. Their label grid must have the size
     /// ceil(H / planes_step) x ceil(W / planes_step)
@@ -337,8 +352,22 @@ class TRAV_EXPORT ObstacleDetector {
     int seen_frames = 0;  ///< frames it was measured in
     bool matched = false;
   };
+  /// A body remembered by its nearest face in one scan bin: the chord across the bin at its
+  /// distance, in the current frame's world ground coordinates (x right, y forward, m).
+  struct Remembered {
+    float x0 = 0.f, y0 = 0.f, x1 = 0.f, y1 = 0.f;
+    float top_m = 0.f;     ///< m: its top above the ground
+    std::int32_t age = 0;  ///< frames since it was measured
+    /// seen cut by the lower edge of the view: it reached at least this near (its bins become
+    /// unknown, never judged, by it)
+    bool bound = false;
+  };
+  static constexpr int kMaxRemembered = kMaxBins * 48;  ///< capacity of State::remembered
   /// Caller-owned tracking state (one per stream); reset() forgets every track.
   struct State {
+    /// bodies measured, moved with the odometry (Params::moved_memory_frames)
+    std::vector<Remembered> remembered;
+    std::int32_t moved_frames = 0;  ///< frames the motion has been known in a row
     std::vector<Track> tracks;
     int next_id = 1;
     /// per scan bin: the drop-off edge's distance when last seen (m, inf none) and frames since,
@@ -355,6 +384,8 @@ class TRAV_EXPORT ObstacleDetector {
     void reset() {
       tracks.clear();
       next_id = 1;
+      remembered.clear();
+      moved_frames = 0;
       edge_seen_m.clear();
       edge_age.clear();
       body_seen_m.clear();

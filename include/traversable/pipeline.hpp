@@ -24,6 +24,7 @@
 #include "traversable/attitude_estimator.hpp"
 #include "traversable/calibration.hpp"
 #include "traversable/depth_enhancer.hpp"
+#include "traversable/depth_odometry.hpp"
 #include "traversable/direction_sonifier.hpp"
 #include "traversable/door_announcer.hpp"
 #include "traversable/door_detector.hpp"
@@ -71,6 +72,9 @@ class TRAV_EXPORT Pipeline {
     /// Obstacles, overhangs and drop-offs (params.yaml section `obstacles`); their cells bar the
     /// grower (write_barrier).
     ObstacleDetector::Params obstacles;
+    /// How far the wearer walked since the previous frame (params.yaml section `odometry`): the
+    /// ObstacleDetector moves its memory of bodies below the view with it (Input::motion).
+    DepthOdometry::Params odometry;
     /// Planar surfaces and doors (params.yaml section `doors`): off by default. Depth only: open
     /// and ajar doors, no closed ones (docs/stages/doors.md); costs ~1.7 ms of CPU a frame.
     bool detect_doors = false;
@@ -257,6 +261,9 @@ class TRAV_EXPORT Pipeline {
     /// world's forward axis is the optical axis' horizontal projection, so a roll of the pitched
     /// camera turns it too
     float heading_change_deg = 0.f;
+    /// The motion since the previous frame (DepthOdometry), timed with the obstacles; unknown
+    /// unless this frame and the one before got as far as the obstacles.
+    DepthOdometry::Result odometry;
     /// Doors (confirmed over frames); empty unless params.detect_doors and status is Ok.
     std::vector<Door> doors;
     bool doors_checked = false;  ///< the doors stage ran this frame (frames.jsonl: else null)
@@ -370,6 +377,8 @@ class TRAV_EXPORT Pipeline {
   ObstacleDetector obstacles_;
   ObstacleDetector::Workspace obstacles_ws_;
   ObstacleDetector::State obstacles_state_;
+  DepthOdometry odometry_;
+  DepthOdometry::State odometry_state_;
   ObstacleDetector::Result obstacles_res_;
   cv::Mat barrier_;  ///< walls | obstacles, the grower's barrier
   PlaneSegmenter planes_;

@@ -198,6 +198,8 @@ Section obstacles_section(Pipeline::Params& p) {
            {"blind_memory_frames", T::Int, &o.blind_memory_frames},
            {"blind_memory_min_seen", T::Int, &o.blind_memory_min_seen},
            {"walk_frames_per_m", T::Float, &o.walk_frames_per_m},
+           {"moved_memory_frames", T::Int, &o.moved_memory_frames},
+           {"moved_drift_m", T::Float, &o.moved_drift_m},
            {"fused_sensor_block_px", T::Int, &o.fused_sensor_block_px},
            {"fused_min_sensor_fraction", T::Float, &o.fused_min_sensor_fraction},
            {"fused_weak_support_factor", T::Float, &o.fused_weak_support_factor},
@@ -213,6 +215,21 @@ Section obstacles_section(Pipeline::Params& p) {
            {"barrier_support_factor", T::Float, &o.barrier_support_factor},
            {"use_planes", T::Bool, &o.use_planes},
            {"plane_max_rms_m", T::Float, &o.plane_max_rms_m}}};
+}
+
+Section odometry_section(Pipeline::Params& p) {
+  DepthOdometry::Params& d = p.odometry;
+  return {"odometry",
+          {{"enabled", T::Bool, &d.enabled},
+           {"sample_step", T::Int, &d.sample_step},
+           {"iterations", T::Int, &d.iterations},
+           {"max_range_m", T::Float, &d.max_range_m},
+           {"huber_m", T::Float, &d.huber_m},
+           {"pair_gate_m", T::Float, &d.pair_gate_m},
+           {"max_step_m", T::Float, &d.max_step_m},
+           {"min_pairs", T::Int, &d.min_pairs},
+           {"max_horizontal_sigma_m", T::Float, &d.max_horizontal_sigma_m},
+           {"max_rms_m", T::Float, &d.max_rms_m}}};
 }
 
 Section doors_section(Pipeline::Params& p) {
@@ -323,8 +340,8 @@ Section ground_section(Pipeline::Params& p) {
 std::vector<Section> sections(Pipeline::Params& p) {
   return {attitude_section(p), transform_section(p), ransac_section(p),   ground_section(p),
           grow_section(p),     walls_section(p),     sonify_section(p),   obstacles_section(p),
-          doors_section(p),    announce_section(p),  pipeline_section(p), enhance_section(p),
-          stereo_section(p)};
+          odometry_section(p), doors_section(p),     announce_section(p), pipeline_section(p),
+          enhance_section(p),  stereo_section(p)};
 }
 
 const char* type_name(T t) {

@@ -161,6 +161,7 @@ std::vector<std::string> Pipeline::Params::validate() const {
   append_section(pr, walls.validate(), "VerticalPlaneBarrier::Params::", "walls");
   append_section(pr, sonify.validate(), "DirectionSonifier::Params::", "sonify");
   append_section(pr, obstacles.validate(), "ObstacleDetector::Params::", "obstacles");
+  append_section(pr, odometry.validate(), "DepthOdometry::Params::", "odometry");
   append_section(pr, announce.validate(), "DoorAnnouncer::Params::", "announce");
   constexpr detail::Check check{"pipeline."};
   check(pr, min_valid_depth_fraction >= 0.f && min_valid_depth_fraction <= 1.f,
@@ -245,6 +246,7 @@ Pipeline::Pipeline(const Calibration& calib, Params params, LogSink* log)
       walls_(params_.walls),
       sonifier_(params_.sonify),
       obstacles_(params_.obstacles),
+      odometry_(params_.odometry),
       planes_(params_.planes),
       doors_(params_.doors) {
   throw_if_problems("calibration", validate(calib_));
@@ -376,6 +378,12 @@ void Pipeline::detect_obstacles(const FrameSet& frame, Status status) {
                           ? yaw_change_deg(frame, r.attitude.R_world_camera)
                           : 0.f;
   r.heading_change_deg = in.yaw_change_deg;
+  // The motion since the previous frame, on the same cloud (a frame not judged breaks the chain).
+  const float h = static_cast<float>(calib_.camera_height);
+  odometry_({world_.cloud, enhancer_ ? &enhanced_.source : nullptr, K_, r.attitude.R_world_camera,
+             h, in.yaw_change_deg, status},
+            odometry_state_, r.odometry);
+  if (r.odometry.known) in.motion = &r.odometry;
   // This frame's planar surfaces, when they were segmented for the obstacles (segment_planes).
   if (status == Status::Ok && planes_ready_ && params_.obstacles.use_planes) {
     in.planes = &planes_res_;
@@ -422,6 +430,7 @@ void Pipeline::detect_doors(const FrameSet& frame) {
 void Pipeline::reset() {
   attitude_state_.reset();
   obstacles_state_.reset();
+  odometry_state_.reset();
   doors_state_.reset();
   sonify_state_.reset();
   have_previous_plane_ = false;

@@ -60,7 +60,15 @@ struct ObstacleDetector::Workspace::Buffers {
   std::vector<float> drop_bottom;  // per bin: depth of the fall (m, < 0)
   std::vector<float> face;         // per bin x height slice: kFaceRanks nearest ranges, ascending
   std::vector<std::uint8_t> below_new;  // per bin: its nearest body receded below the view now
-  std::vector<std::int32_t> fall;       // per bin: first supported below-ground cell, -1 none
+  // Per bin, for the moved memory (recall_moved): the body judge_bin measured (m, inf none), its
+  // top's height above the ground, the bin's d1, and how it was judged (kBinJudged, kBinCut:
+  // unknown because its body is cut by the view's lower edge, kBinUnknown otherwise).
+  std::vector<float> bin_body, bin_top, bin_d1;
+  std::vector<float> bin_u0, bin_u1;  // ...and the bin fraction its nearest cell's points span
+  std::vector<std::uint8_t> bin_state;
+  std::vector<std::uint8_t> bin_recalled;  // per bin: a remembered body below the view is in it
+  std::vector<float> bin_recall_near, bin_bound;  // ...the nearest such (whole; seen cut), m
+  std::vector<std::int32_t> fall;  // per bin: first supported below-ground cell, -1 none
   // Stereo depth (head_unseen_max_fraction): per bin x (range bins + 1), the difference arrays of
   // the rays crossing the head band with measured depth (seen) and without (unseen).
   std::vector<std::int32_t> band_seen, band_unseen;
@@ -97,6 +105,11 @@ constexpr std::int32_t kNeverAge = 1000000;
 constexpr float kFaceSlice = 0.05f;
 constexpr int kFaceSlices = 64;  // 3.2 m: body_top of any rig height the parameters allow
 constexpr int kFaceRanks = 3;
+
+// How judge_bin judged a bin (Buffers::bin_state).
+constexpr std::uint8_t kBinJudged = 0, kBinCut = 1, kBinUnknown = 2;
+// m: a remembered body whose top is this much above the lower edge of the view is in view.
+constexpr float kInViewMarginM = 0.05f;
 
 // Cell flags.
 constexpr std::uint8_t kOcc = 1;       // enough body points
@@ -218,6 +231,10 @@ std::vector<std::string> ObstacleDetector::Params::validate() const {
         edge_min_points, "in [0, min_points]");
   check(pr, edge_spill_samples >= 0.f && edge_spill_samples <= 4.f, "edge_spill_samples",
         edge_spill_samples, "in [0, 4]");
+  check(pr, moved_memory_frames >= 0 && moved_memory_frames <= 300, "moved_memory_frames",
+        moved_memory_frames, "in [0, 300]");
+  check(pr, moved_drift_m >= 0.f && moved_drift_m <= 0.1f, "moved_drift_m", moved_drift_m,
+        "in [0, 0.1]");
   check(pr, fused_sensor_block_px >= 4 && fused_sensor_block_px <= 64, "fused_sensor_block_px",
         fused_sensor_block_px, "in [4, 64]");
   check(pr, fused_min_sensor_fraction >= 0.f && fused_min_sensor_fraction < 1.f,
@@ -309,6 +326,40 @@ void age_edges(const ObstacleDetector::Params& P, const ObstacleDetector::Input&
   for (std::int32_t& a : st.body_seen_age) a = a < kNeverAge ? a + 1 : a;
   for (std::int32_t& a : st.body_recede_age) a = a < kNeverAge ? a + 1 : a;
   for (std::int32_t& a : st.body_below_left) a = a > 0 ? a - 1 : 0;
+}
+
+// The moved memory (Params::moved_memory_frames) into this frame's ground coordinates: a point of
+// the previous frame lies at Rz(psi) p - t in this one (DepthOdometry: p_prev = Rz(-psi) (p + t),
+// psi turned right, t the camera's step in this frame's axes). Without a known motion it is
+// forgotten: nothing can say where it went.
+void move_remembered(const ObstacleDetector::Params& P, const ObstacleDetector::Input& in,
+                     ObstacleDetector::State& st) {
+  auto& mem = st.remembered;
+  if (mem.capacity() < static_cast<std::size_t>(ObstacleDetector::kMaxRemembered))
+    mem.reserve(ObstacleDetector::kMaxRemembered);
+  if (in.motion == nullptr || !in.motion->known || P.moved_memory_frames == 0) {
+    mem.clear();
+    st.moved_frames = 0;
+    return;
+  }
+  ++st.moved_frames;
+  const float psi = in.motion->yaw_change_deg / kRadToDeg;
+  const float c = std::cos(psi), s = std::sin(psi);
+  const float tx = in.motion->translation_m.x(), ty = in.motion->translation_m.y();
+  auto move = [&](float& x, float& y) {
+    const float nx = c * x - s * y - tx, ny = s * x + c * y - ty;
+    x = nx;
+    y = ny;
+  };
+  std::size_t n = 0;
+  for (ObstacleDetector::Remembered m : mem) {
+    if (++m.age > P.moved_memory_frames) continue;
+    move(m.x0, m.y0);
+    move(m.x1, m.y1);
+    if (m.y0 <= 0.f && m.y1 <= 0.f) continue;  // passed
+    mem[n++] = m;
+  }
+  mem.resize(n);
 }
 
 // Ages every track by one frame and keeps only those the memorising rule keeps
@@ -417,6 +468,7 @@ class Frame {
   void find_falls(bool widen);
   void judge_bin(int b);
   void hold_below();
+  void recall_moved();
   void find_objects();
   void fold_planes();
   void find_dropoffs();
@@ -1257,7 +1309,8 @@ void Frame::judge_bin(int b) {
   bool cut = body_cut(b, body, d1_b);
   // A cut body with a vertical face, in a bin whose nearest body did not recede lately, is
   // reported at its face's distance (less the lean margin).
-  const bool receded = body_receded(b, body, body_clearance(b, body, d1_b), d1_b);
+  const float clearance = body_clearance(b, body, d1_b);
+  const bool receded = body_receded(b, body, clearance, d1_b);
   float body_report = body;
   if (cut && P.cut_face_min_m > 0.f) {
     const float r = receded ? kInf : cut_face(b, body);
@@ -1310,6 +1363,24 @@ void Frame::judge_bin(int b) {
   const bool unseen = check_band && known && !cut &&
                       head_band_unseen(b, std::min(body_report < kInf ? body_report : d2, d2));
   out.scan.unknown[static_cast<std::size_t>(b)] = known && !cut && !unseen ? 0 : 1;
+  ws.bin_body[ub] = body_report;
+  ws.bin_top[ub] =
+      clearance < kInf ? clearance + c_height * (1.f - body / std::max(d1_b, 0.1f)) : 0.f;
+  ws.bin_d1[ub] = d1_b;
+  // The lateral extent of the nearest body's points in the bin (its first occupied cell).
+  ws.bin_u0[ub] = 0.f;
+  ws.bin_u1[ub] = 1.f;
+  if (body < kInf) {
+    const Cell* col = &ws.cells[static_cast<std::size_t>(b * nk)];
+    const std::uint8_t* fl = &ws.flags[static_cast<std::size_t>(b * nk)];
+    for (int k = std::max(0, static_cast<int>(body * inv_dr) - 1); k < k_d2; ++k) {
+      if (!(fl[k] & kOcc) || col[k].n_body == 0) continue;
+      ws.bin_u0[ub] = col[k].u_body_lo;
+      ws.bin_u1[ub] = col[k].u_body_hi;
+      break;
+    }
+  }
+  ws.bin_state[ub] = known && !cut && !unseen ? kBinJudged : cut ? kBinCut : kBinUnknown;
 
   ws.drop_bottom[static_cast<std::size_t>(b)] = drop_bottom;
   if (P.write_barrier) flag_barrier(b, drop);
@@ -1361,6 +1432,91 @@ void Frame::hold_below() {
     if (st.body_below_left[ub] <= 0) continue;
     out.scan.unknown[ub] = 1;  // somewhere nearer than last seen, below the view
     out.scan.body[ub] = std::min(out.scan.body[ub], st.body_below_m[ub]);
+  }
+}
+
+// The moved memory (Params::moved_memory_frames). Each body remembered from an earlier frame (the
+// chord across its bin at its distance, moved with the odometry since) is looked up in the bins
+// it now spans:
+//  - in view (its top above the lower edge of the view at its range, beyond the sensor's minimum)
+//    in a judged bin: this frame measured there; the memory is dropped (what is still there is
+//    remembered afresh below);
+//  - below the view (or nearer than the sensor sees): the bin reports it no farther than its
+//    moved distance less moved_drift_m per frame since measured; a judged bin stays judged, and a
+//    bin unknown only because its body is cut by the view's lower edge becomes judged when the
+//    memory is no farther than what it sees (the chair's seat whose front went below the view);
+//  - any other unknown bin only comes nearer.
+//  - one seen cut (a bound: at least that near) makes a bin below the view unknown, never known.
+// Then every judged bin's body is remembered for the next frames, and every cut one as a bound.
+void Frame::recall_moved() {
+  auto& mem = st.remembered;
+  if (P.moved_memory_frames == 0) return;
+  const float from = out.scan.from_deg, to = from + out.scan.bin_deg * static_cast<float>(nb);
+  std::size_t kept = 0;
+  for (std::size_t i = 0; i < mem.size(); ++i) {
+    const ObstacleDetector::Remembered m = mem[i];
+    const float r0 = std::hypot(m.x0, m.y0), r1 = std::hypot(m.x1, m.y1);
+    float a0 = atan2_deg(m.x0, m.y0), a1 = atan2_deg(m.x1, m.y1);
+    if (a0 > a1) std::swap(a0, a1);
+    if (a1 < from || a0 >= to || a1 - a0 > 90.f) continue;  // out of the scan: beside the wearer
+    const int b0 = std::max(0, static_cast<int>((a0 - from) * inv_bin));
+    const int b1 = std::min(nb - 1, static_cast<int>((a1 - from) * inv_bin));
+    const float near = std::min(r0, r1);
+    const float report = std::max(0.f, near - P.moved_drift_m * static_cast<float>(m.age));
+    const int bm = (b0 + b1) / 2;
+    const float z_view =
+        c_height * (1.f - near / std::max(ws.bin_d1[static_cast<std::size_t>(bm)], 0.1f));
+    const bool in_view = near >= in.sensor_min_range_m && m.top_m > z_view + kInViewMarginM;
+    if (in_view && ws.bin_state[static_cast<std::size_t>(bm)] == kBinJudged) continue;
+    for (int b = b0; b <= b1; ++b) {
+      const std::size_t ub = static_cast<std::size_t>(b);
+      if (in_view && ws.bin_state[ub] == kBinJudged) continue;
+      out.scan.body[ub] = std::min(out.scan.body[ub], report);
+      if (m.bound) {
+        if (!in_view) ws.bin_bound[ub] = std::min(ws.bin_bound[ub], report);
+        continue;
+      }
+      if (!in_view) {
+        ws.bin_recalled[ub] = 1;
+        ws.bin_recall_near[ub] = std::min(ws.bin_recall_near[ub], report);
+      }
+      if (ws.bin_state[ub] == kBinCut && !in_view &&
+          report <=
+              ws.bin_body[ub] +
+                  thr(0, std::min(nk - 1, static_cast<int>(report * inv_dr)), kThrSigmaZ) * 3.f +
+                  dr)
+        out.scan.unknown[ub] = 0;
+    }
+    mem[kept++] = m;
+  }
+  mem.resize(kept);
+  // A body seen cut reached at least as near as its bound, maybe nearer: a bin where it lies below
+  // the view is not judged unless a body remembered whole is there too, no farther (the same
+  // object, measured before its lower part went out of view).
+  for (int b = 0; b < nb; ++b) {
+    const std::size_t ub = static_cast<std::size_t>(b);
+    const float bound = ws.bin_bound[ub];
+    if (!(bound < kInf)) continue;
+    const float whole = ws.bin_recall_near[ub];
+    const float tol =
+        3.f * thr(0, std::min(nk - 1, static_cast<int>(bound * inv_dr)), kThrSigmaZ) + dr;
+    if (!(whole <= bound + tol)) out.scan.unknown[ub] = 1;
+  }
+  for (int b = 0; b < nb && mem.size() < mem.capacity(); ++b) {
+    const std::size_t ub = static_cast<std::size_t>(b);
+    const float r = ws.bin_body[ub];
+    if (ws.bin_state[ub] == kBinUnknown || !(r < kInf)) continue;
+    // The chord across the part of the bin its nearest cell's points span.
+    const float lo = out.scan.from_deg + (static_cast<float>(b) + ws.bin_u0[ub]) * P.bin_deg;
+    const float hi = out.scan.from_deg + (static_cast<float>(b) + ws.bin_u1[ub]) * P.bin_deg;
+    ObstacleDetector::Remembered m;
+    m.x0 = r * std::sin(lo / kRadToDeg);
+    m.y0 = r * std::cos(lo / kRadToDeg);
+    m.x1 = r * std::sin(hi / kRadToDeg);
+    m.y1 = r * std::cos(hi / kRadToDeg);
+    m.top_m = ws.bin_top[ub];
+    m.bound = ws.bin_state[ub] == kBinCut;
+    mem.push_back(m);
   }
 }
 
@@ -1834,11 +1990,16 @@ void Frame::remember() {
     // A body below the view drifts outwards in bearing while the wearer walks on (it passes
     // beside them), into bins where it was never seen: every bin from its span to the edge of the
     // view on its side is unknown (its own bins keep the distance last seen).
+    // With the motion known since before it was last measured, the moved memory holds it where it
+    // went (recall_moved): the bins a remembered body below the view reports in need not be
+    // unknown; the others are (it may have been cut, never judged, and so not remembered).
+    const bool moved = t.below_view && st.moved_frames > t.last.age_frames;
     const int e0 = t.below_view && t.last.bearing_deg < 0.f ? 0 : b0;
     const int e1 = t.below_view && t.last.bearing_deg >= 0.f ? nb - 1 : b1;
     for (int b = e0; b <= e1; ++b) {
       const std::size_t i = static_cast<std::size_t>(b);
       if (t.below_view) {
+        if (moved && ws.bin_recalled[i]) continue;
         out.scan.unknown[i] = 1;  // somewhere nearer than last seen, below the view
         if (b >= b0 && b <= b1) out.scan.body[i] = std::min(out.scan.body[i], t.last.distance_m);
         continue;
@@ -1903,6 +2064,7 @@ void ObstacleDetector::operator()(const Input& in, Workspace& ws, State& st, Res
     t.last.to_deg -= in.yaw_change_deg;
   }
   age_edges(P, in, nb, st);
+  move_remembered(P, in, st);
   // Frames that cannot be judged: every bin unknown, no obstacles (tracks age).
   if (in.status != Status::Ok || in.plane == nullptr || !in.limits.known) {
     out.status = in.status != Status::Ok ? in.status
@@ -1930,7 +2092,15 @@ void ObstacleDetector::operator()(const Input& in, Workspace& ws, State& st, Res
   if (P.edge_min_points > 0 && in.kind == HazardSource::Depth) f.widen_edges();
   f.find_falls(P.edge_min_points > 0);
   ws.buffers->below_new.assign(static_cast<std::size_t>(nb), std::uint8_t{0});
+  for (std::vector<float>* v : {&ws.buffers->bin_body, &ws.buffers->bin_top, &ws.buffers->bin_d1,
+                                &ws.buffers->bin_u0, &ws.buffers->bin_u1})
+    v->resize(static_cast<std::size_t>(nb));
+  ws.buffers->bin_state.resize(static_cast<std::size_t>(nb));
+  ws.buffers->bin_recalled.assign(static_cast<std::size_t>(nb), std::uint8_t{0});
+  ws.buffers->bin_recall_near.assign(static_cast<std::size_t>(nb), kInf);
+  ws.buffers->bin_bound.assign(static_cast<std::size_t>(nb), kInf);
   for (int b = 0; b < nb; ++b) f.judge_bin(b);
+  f.recall_moved();
   f.hold_below();
   // 5. Objects, drop-offs, tracking and memory.
   f.find_objects();
