@@ -231,14 +231,17 @@ class TRAV_EXPORT ObstacleDetector {
     float memory_margin_m = 0.5f;    ///< m, [0, 5]: ...and last seen this close to its blind limit
     /// 0..300: frames a standing body that vanished below the lower edge of the view (last seen
     /// within memory_margin_m of the range where the view's edge passes above its top: d1 of its
-    /// bearing x (1 - top / h)) keeps its bins unknown. Without odometry its distance is anywhere
-    /// nearer; the bins must not read clear (a carton walked into the blind zone below the view):
-    /// 45 = 1.5 s, the time a 1 m/s walker takes to pass an object seen last at 1.5 m
+    /// bearing x (1 - top / h)) keeps its bins unknown. Without a known motion its distance is
+    /// anywhere nearer; the bins must not read clear (a carton walked into the blind zone below
+    /// the view): 45 = 1.5 s, the time a 1 m/s walker takes to pass an object seen last at 1.5 m.
+    /// Not applied where the motion has been known since it was last measured (the moved memory
+    /// holds it: moved_memory_frames)
     int blind_memory_frames = 45;
     /// 1..100: ...when it was measured in at least this many frames (a one-frame phantom is not
     /// remembered)
     int blind_memory_min_seen = 3;
-    /// frames per metre, [1, 300]: the walking pace the memories assume (no odometry), 30 = 1 m/s
+    /// frames per metre, [1, 300]: the walking pace the memories assume without a known motion
+    /// (the drop-off edges' memory always: it is not moved by the odometry yet), 30 = 1 m/s
     /// at 30 fps, the pace blind_memory_frames' 45 frames assume (1.5 m). A body below the view is
     /// remembered at most for the frames a walker takes to carry it out of the scan's bearings
     /// (walking straight on, its inner edge reaches the outermost bin's edge after

@@ -66,8 +66,8 @@ struct ObstacleDetector::Workspace::Buffers {
   std::vector<float> bin_body, bin_top, bin_d1;
   std::vector<float> bin_u0, bin_u1;  // ...and the bin fraction its nearest cell's points span
   std::vector<std::uint8_t> bin_state;
-  std::vector<std::uint8_t> bin_recalled;  // per bin: a remembered body below the view is in it
-  std::vector<float> bin_recall_near, bin_bound;  // ...the nearest such (whole; seen cut), m
+  // per bin: the nearest remembered body below the view in it (whole; seen cut as a bound), m
+  std::vector<float> bin_recall_near, bin_bound;
   std::vector<std::int32_t> fall;  // per bin: first supported below-ground cell, -1 none
   // Stereo depth (head_unseen_max_fraction): per bin x (range bins + 1), the difference arrays of
   // the rays crossing the head band with measured depth (seen) and without (unseen).
@@ -1476,10 +1476,7 @@ void Frame::recall_moved() {
         if (!in_view) ws.bin_bound[ub] = std::min(ws.bin_bound[ub], report);
         continue;
       }
-      if (!in_view) {
-        ws.bin_recalled[ub] = 1;
-        ws.bin_recall_near[ub] = std::min(ws.bin_recall_near[ub], report);
-      }
+      if (!in_view) ws.bin_recall_near[ub] = std::min(ws.bin_recall_near[ub], report);
       if (ws.bin_state[ub] == kBinCut && !in_view &&
           report <=
               ws.bin_body[ub] +
@@ -1991,15 +1988,16 @@ void Frame::remember() {
     // beside them), into bins where it was never seen: every bin from its span to the edge of the
     // view on its side is unknown (its own bins keep the distance last seen).
     // With the motion known since before it was last measured, the moved memory holds it where it
-    // went (recall_moved): the bins a remembered body below the view reports in need not be
-    // unknown; the others are (it may have been cut, never judged, and so not remembered).
-    const bool moved = t.below_view && st.moved_frames > t.last.age_frames;
+    // went (recall_moved: judged bins as bodies, cut ones as bounds that keep their bins unknown):
+    // its bins are not held unknown-somewhere-nearer. Holding those the memory did not reach too
+    // (the bins outwards of it) cost hazard_room 0.04 of body within for no change in farther
+    // (seeds 7 / 11 / 3: 0.005 / 0.010 / 0.010 either way).
+    if (t.below_view && st.moved_frames > t.last.age_frames) continue;
     const int e0 = t.below_view && t.last.bearing_deg < 0.f ? 0 : b0;
     const int e1 = t.below_view && t.last.bearing_deg >= 0.f ? nb - 1 : b1;
     for (int b = e0; b <= e1; ++b) {
       const std::size_t i = static_cast<std::size_t>(b);
       if (t.below_view) {
-        if (moved && ws.bin_recalled[i]) continue;
         out.scan.unknown[i] = 1;  // somewhere nearer than last seen, below the view
         if (b >= b0 && b <= b1) out.scan.body[i] = std::min(out.scan.body[i], t.last.distance_m);
         continue;
@@ -2096,7 +2094,6 @@ void ObstacleDetector::operator()(const Input& in, Workspace& ws, State& st, Res
                                 &ws.buffers->bin_u0, &ws.buffers->bin_u1})
     v->resize(static_cast<std::size_t>(nb));
   ws.buffers->bin_state.resize(static_cast<std::size_t>(nb));
-  ws.buffers->bin_recalled.assign(static_cast<std::size_t>(nb), std::uint8_t{0});
   ws.buffers->bin_recall_near.assign(static_cast<std::size_t>(nb), kInf);
   ws.buffers->bin_bound.assign(static_cast<std::size_t>(nb), kInf);
   for (int b = 0; b < nb; ++b) f.judge_bin(b);
