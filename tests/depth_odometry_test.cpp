@@ -40,7 +40,8 @@ CameraIntrinsics vga() {
 Eigen::Matrix3f attitude(float pitch_deg) {
   Eigen::Matrix3f base;
   base << 1, 0, 0, 0, 0, 1, 0, -1, 0;
-  return base * Eigen::AngleAxisf(-pitch_deg * kPi / 180.f, Eigen::Vector3f::UnitX()).toRotationMatrix();
+  return base *
+         Eigen::AngleAxisf(-pitch_deg * kPi / 180.f, Eigen::Vector3f::UnitX()).toRotationMatrix();
 }
 
 // Ray-casts a box room (floor z = 0, walls x = +-wx, y = wy, optional box on the floor) from a
@@ -81,8 +82,8 @@ cv::Mat render(const Room& room, const CameraIntrinsics& K, const Eigen::Matrix3
         plane(1, room.wy, 0.f, 3.f, -room.wx, room.wx);  // a0 = z, a1 = x
       }
       if (room.box) {
-        plane(1, 2.75f, 0.f, 0.6f, 0.35f, 0.85f);  // front face
-        plane(0, 0.35f, 2.75f, 3.25f, 0.f, 0.6f);  // left face
+        plane(1, 2.75f, 0.f, 0.6f, 0.35f, 0.85f);    // front face
+        plane(0, 0.35f, 2.75f, 3.25f, 0.f, 0.6f);    // left face
         plane(2, 0.6f, 0.35f, 0.85f, 2.75f, 3.25f);  // top
       }
       if (best > 1e8f || best * rc.norm() > 20.f) continue;
@@ -220,8 +221,8 @@ Eigen::Vector3f true_step(const SimPose& prev, const SimPose& pose) {
 
 struct WalkFigures {
   int frames = 0, known = 0;
-  std::vector<float> err_m;                  // per known frame: horizontal |t - t_true|
-  std::vector<Eigen::Vector2f> est, truth;   // per known frame
+  std::vector<float> err_m;                 // per known frame: horizontal |t - t_true|
+  std::vector<Eigen::Vector2f> est, truth;  // per known frame
   float median_m = NAN, max_m = 0.f;
   float window_err_m = 0.f;  // worst |sum est - sum truth| over 15 consecutive known frames
   void finish() {
@@ -246,9 +247,10 @@ struct WalkFigures {
     truth.push_back(true_t.head<2>());
   }
   void print(const char* what) const {
-    std::printf("odometry %-32s known %2d of %2d, horizontal error median %.4f max %.4f m, "
-                "15-frame window %.4f m\n",
-                what, known, frames, median_m, max_m, window_err_m);
+    std::printf(
+        "odometry %-32s known %2d of %2d, horizontal error median %.4f max %.4f m, "
+        "15-frame window %.4f m\n",
+        what, known, frames, median_m, max_m, window_err_m);
   }
 };
 

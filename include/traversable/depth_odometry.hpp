@@ -93,9 +93,12 @@ class TRAV_EXPORT DepthOdometry {
     std::vector<std::int32_t> aligned;  ///< this frame's samples aligned (grid indices)
     Eigen::Matrix3f R_world_camera = Eigen::Matrix3f::Identity();  ///< previous frame's
     float camera_height_m = 0.f;
-    bool valid = false;                           ///< a previous frame is held
+    bool valid = false;                                ///< a previous frame is held
     Eigen::Vector3f last_t = Eigen::Vector3f::Zero();  ///< the last known step (the next seed)
-    void reset() { valid = false; last_t.setZero(); }
+    void reset() {
+      valid = false;
+      last_t.setZero();
+    }
   };
 
   struct Result {

@@ -267,8 +267,8 @@ void DepthOdometry::operator()(const Input& in, State& st, Result& out) const {
   out.pairs = pairs;
   out.rms_m = pairs > 0 ? static_cast<float>(std::sqrt(sse / pairs)) : 0.f;
   const float info = horizontal_information(H);
-  out.horizontal_sigma_m = info > 0.f ? out.rms_m / std::sqrt(info)
-                                      : std::numeric_limits<float>::infinity();
+  out.horizontal_sigma_m =
+      info > 0.f ? out.rms_m / std::sqrt(info) : std::numeric_limits<float>::infinity();
   if (pairs < P.min_pairs) return finish("too few pairs");
   if (!t.allFinite() || out.translation_m.norm() > P.max_step_m)
     return finish("a step longer than a walker's");
