@@ -3,6 +3,7 @@ find_package(benchmark REQUIRED)
 set(TRAV_BENCH_SOURCES
   audio_renderer_bench.cpp
   depth_enhancer_bench.cpp
+  depth_odometry_bench.cpp
   direction_sonifier_bench.cpp
   door_detector_bench.cpp
   encodable_space_bench.cpp
@@ -52,8 +53,9 @@ foreach(src ${TRAV_BENCH_SOURCES})
     target_include_directories(${name} SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
     target_link_libraries(${name} PRIVATE ${PCL_LIBRARIES})
   endif()
-  if(name STREQUAL "plane_segmenter_bench")
-    target_link_libraries(${name} PRIVATE opencv_rgbd)  # the peer cv::rgbd::RgbdPlane (contrib)
+  if(name STREQUAL "plane_segmenter_bench" OR name STREQUAL "depth_odometry_bench")
+    # the peers cv::rgbd::RgbdPlane and cv::rgbd::ICPOdometry (contrib)
+    target_link_libraries(${name} PRIVATE opencv_rgbd)
   endif()
   target_compile_definitions(${name} PRIVATE TRAV_DATA_DIR="${trav_bench_data_dir}")
 endforeach()

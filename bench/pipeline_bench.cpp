@@ -28,22 +28,25 @@ std::vector<trav::FrameSet> frames_of(const std::string& scene, int n) {
 }
 
 void BM_PipelineStructureMode(benchmark::State& state, const std::string& scene, bool outdoor,
-                              int grow_threads, bool walls = true) {
+                              int grow_threads, bool walls = true, bool odometry = true) {
   const std::vector<trav::FrameSet> frames = frames_of(scene, 16);
   trav::SimSource src(scene);
   trav::Pipeline::Params params =
       outdoor ? trav::Pipeline::Params::outdoor() : trav::Pipeline::Params::indoor();
   params.grow.num_threads = grow_threads;
   if (!walls)
-    params.walls.max_planes = 0;  // VerticalPlaneBarrier off: its cost, paired in this binary
+    params.walls.max_planes = 0;       // VerticalPlaneBarrier off: its cost, paired in this binary
+  params.odometry.enabled = odometry;  // DepthOdometry (and so the moved memory) off: its cost
   trav::Pipeline pipeline(src.calibration(), params);
   for (const auto& f : frames) pipeline.process(f);  // warm-up: buffers sized, filters converged
   std::size_t i = 0;
   long ok = 0;
+  double obstacles_ms = 0.0;
   trav::bench::PageFaultCounter pf;
   for (auto _ : state) {
     const auto& r = pipeline.process(frames[i]);
     ok += r.status == trav::Status::Ok;
+    obstacles_ms += r.ms.obstacles;
     benchmark::DoNotOptimize(r.trav_px);
     i = (i + 1) % frames.size();
   }
@@ -51,6 +54,8 @@ void BM_PipelineStructureMode(benchmark::State& state, const std::string& scene,
   state.counters["fps"] =
       benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
   state.counters["ok_fraction"] = static_cast<double>(ok) / static_cast<double>(state.iterations());
+  // The obstacle stage's own wall time (EncodableSpace, DepthOdometry, ObstacleDetector).
+  state.counters["obstacles_ms"] = obstacles_ms / static_cast<double>(state.iterations());
 }
 
 // The run loop's pipeline with --preset auto (RunPipeline -> ScenarioPipeline): the
@@ -100,6 +105,19 @@ BENCHMARK_CAPTURE(BM_PipelineStructureMode, office_walls_off, std::string("offic
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 BENCHMARK_CAPTURE(BM_PipelineStructureMode, steps_walls_off, std::string("steps"), false, 1, false)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+// DepthOdometry's cost, paired: the office (it runs, and finds nothing to fix the walk on) and
+// hazard_room (known every frame but the 16-frame loop's jump back: the moved memory in use).
+BENCHMARK_CAPTURE(BM_PipelineStructureMode, office_odometry_off, std::string("office"), false, 1,
+                  true, false)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK_CAPTURE(BM_PipelineStructureMode, hazard_room, std::string("hazard_room"), false, 1)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK_CAPTURE(BM_PipelineStructureMode, hazard_room_odometry_off, std::string("hazard_room"),
+                  false, 1, true, false)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 BENCHMARK_CAPTURE(BM_PipelineStructureMode, office_grow2, std::string("office"), false, 2)

@@ -214,6 +214,12 @@ TEST(Allocation, ObstacleDetectorSteadyState) {
   EXPECT_EQ(c.count(), 0) << "ObstacleDetector allocates in steady state";
 }
 
+// The moved memory in use: hazard_room, where DepthOdometry knows the step in every frame and the
+// memory holds the carton and the chair below the view (the steady-state frames 12-23 are those).
+TEST(Allocation, PipelineSteadyStateMovedMemory) {
+  expect_no_steady_state_allocation("hazard_room", Pipeline::Params::indoor());
+}
+
 TEST(Allocation, PipelineSteadyStateSteps) {
   expect_no_steady_state_allocation("steps", Pipeline::Params::indoor());
 }
