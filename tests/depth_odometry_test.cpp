@@ -180,6 +180,12 @@ TEST(DepthOdometry, BadInputNamesTheThingAndAFrameNotUsableBreaksTheChain) {
   EXPECT_FALSE(out.known);
   odo({c0, nullptr, K, R, 1.5f, 0.f, Status::Ok}, st, out);
   EXPECT_STREQ(out.why, "no previous frame");
+  // No gyro: the turn is not known, and neither is the step.
+  odo({c0, nullptr, K, R, 1.5f, 0.f, Status::Ok, false}, st, out);
+  EXPECT_FALSE(out.known);
+  EXPECT_STREQ(out.why, "no heading change (no gyro)");
+  odo({c0, nullptr, K, R, 1.5f, 0.f, Status::Ok}, st, out);
+  EXPECT_STREQ(out.why, "no previous frame");
   // NaN everywhere: too few pairs, never a motion.
   const cv::Mat nan(K.height, K.width, CV_32FC3, cv::Scalar::all(std::nanf("")));
   odo({nan, nullptr, K, R, 1.5f, 0.f, Status::Ok}, st, out);

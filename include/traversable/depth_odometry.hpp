@@ -81,6 +81,9 @@ class TRAV_EXPORT DepthOdometry {
     float camera_height_m = 1.5f;  ///< the cloud's camera centre z
     float yaw_change_deg = 0.f;    ///< IMU heading change since the previous frame (right > 0)
     Status status = Status::Ok;    ///< not Ok: unknown, and the next frame has no previous one
+    /// The heading change was measured (a gyro). Without one the turn is not known (not zero: a
+    /// turn taken for none would be read as a sideways step): unknown, like a frame not Ok
+    bool heading_known = true;
   };
 
   /// Caller-owned, one per stream: the previous frame's samples (world points and normals).

@@ -379,9 +379,14 @@ void Pipeline::detect_obstacles(const FrameSet& frame, Status status) {
                           : 0.f;
   r.heading_change_deg = in.yaw_change_deg;
   // The motion since the previous frame, on the same cloud (a frame not judged breaks the chain).
+  // It needs the gyro's heading change: without a gyro (an accelerometer-only recording such as
+  // TUM's) the turn is not known, not zero, and a turn taken for none would be read as a sideways
+  // step; the odometry is then not run (unknown, every frame).
+  const bool gyro = std::any_of(frame.imu.begin(), frame.imu.end(),
+                                [](const ImuSample& s) { return s.has_gyro; });
   const float h = static_cast<float>(calib_.camera_height);
   odometry_({world_.cloud, enhancer_ ? &enhanced_.source : nullptr, K_, r.attitude.R_world_camera,
-             h, in.yaw_change_deg, status},
+             h, in.yaw_change_deg, status, gyro},
             odometry_state_, r.odometry);
   if (r.odometry.known) in.motion = &r.odometry;
   // This frame's planar surfaces, when they were segmented for the obstacles (segment_planes).

@@ -182,6 +182,12 @@ void DepthOdometry::operator()(const Input& in, State& st, Result& out) const {
     st.reset();
     return;
   }
+  if (!in.heading_known) {
+    out.status = Status::BadImu;
+    out.why = "no heading change (no gyro)";
+    st.reset();
+    return;
+  }
   const int pstep = P.sample_step / 2;
   sample_grid(in, pstep, P.max_range_m, st);
   auto finish = [&](const char* why) {
