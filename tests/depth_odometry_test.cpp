@@ -15,6 +15,7 @@
 #include "hazard_setup.hpp"
 #include "params_range.hpp"
 #include "sanitizer_build.hpp"
+#include "synthetic_camera.hpp"
 #include "traversable/errors.hpp"
 #include "traversable/pipeline.hpp"
 #include "traversable/simulator.hpp"
@@ -24,25 +25,6 @@ namespace trav {
 namespace {
 
 constexpr float kPi = 3.14159265358979323846f;
-
-CameraIntrinsics vga() {
-  CameraIntrinsics K;
-  K.width = 640;
-  K.height = 480;
-  K.fx = K.fy = 525.0;
-  K.cx = 319.5;
-  K.cy = 239.5;
-  return K;
-}
-
-// Camera pitched down by `pitch_deg`: camera (x right, y down, z forward) -> world (x right,
-// y forward, z up).
-Eigen::Matrix3f attitude(float pitch_deg) {
-  Eigen::Matrix3f base;
-  base << 1, 0, 0, 0, 0, 1, 0, -1, 0;
-  return base *
-         Eigen::AngleAxisf(-pitch_deg * kPi / 180.f, Eigen::Vector3f::UnitX()).toRotationMatrix();
-}
 
 // Ray-casts a box room (floor z = 0, walls x = +-wx, y = wy, optional box on the floor) from a
 // camera at `pos` (world of the start), heading `heading_deg` (turned right), into the world
@@ -97,8 +79,8 @@ cv::Mat render(const Room& room, const CameraIntrinsics& K, const Eigen::Matrix3
 
 DepthOdometry::Result two_frames(const Room& room, const Eigen::Vector3f& p0, float a0,
                                  const Eigen::Vector3f& p1, float a1, float imu_yaw) {
-  const CameraIntrinsics K = vga();
-  const Eigen::Matrix3f R = attitude(20.f);
+  const CameraIntrinsics K = test::vga_intrinsics();
+  const Eigen::Matrix3f R = test::pitched_camera(20.f);
   const DepthOdometry odo({});
   DepthOdometry::State st;
   DepthOdometry::Result out;
@@ -155,8 +137,8 @@ TEST(DepthOdometry, AJumpIsUnknown) {
 }
 
 TEST(DepthOdometry, BadInputNamesTheThingAndAFrameNotUsableBreaksTheChain) {
-  const CameraIntrinsics K = vga();
-  const Eigen::Matrix3f R = attitude(20.f);
+  const CameraIntrinsics K = test::vga_intrinsics();
+  const Eigen::Matrix3f R = test::pitched_camera(20.f);
   const DepthOdometry odo({});
   DepthOdometry::State st;
   DepthOdometry::Result out;
@@ -216,13 +198,21 @@ TEST(DepthOdometry, EveryParameterHasBothBounds) {
 
 // The simulator's walks. Truth: the camera's true displacement between the two frames' stamps, in
 // the later frame's world axes (x right, y the optical axis' horizontal projection, z up).
-Eigen::Vector3f true_step(const SimPose& prev, const SimPose& pose) {
+// The world frame's axes at a true pose, as rows in the scene: x right, y the optical axis'
+// horizontal projection, z up (WorldFrameTransformer's frame, origin below the camera).
+Eigen::Matrix3d world_axes(const SimPose& pose) {
   const Eigen::Vector3d axis = pose.R_world_camera.col(2);
   Eigen::Vector3d fwd(axis.x(), axis.y(), 0.0);
   fwd.normalize();
-  const Eigen::Vector3d right = fwd.cross(Eigen::Vector3d::UnitZ());
-  const Eigen::Vector3d d = pose.position - prev.position;
-  return Eigen::Vector3d(d.dot(right), d.dot(fwd), d.z()).cast<float>();
+  Eigen::Matrix3d B;
+  B.row(0) = fwd.cross(Eigen::Vector3d::UnitZ()).transpose();
+  B.row(1) = fwd.transpose();
+  B.row(2) = Eigen::Vector3d::UnitZ().transpose();
+  return B;
+}
+
+Eigen::Vector3f true_step(const SimPose& prev, const SimPose& pose) {
+  return (world_axes(pose) * (pose.position - prev.position)).cast<float>();
 }
 
 struct WalkFigures {
@@ -302,13 +292,7 @@ WalkFigures exact_walk(const std::string& scene, int frames) {
   while (src.grab(f) == FrameSetSource::Grab::Ok) {
     const SimPose pose = src.pose_at(f.stamp);
     const Eigen::Vector3d axis = pose.R_world_camera.col(2);
-    Eigen::Vector3d fwd(axis.x(), axis.y(), 0.0);
-    fwd.normalize();
-    Eigen::Matrix3d B;
-    B.row(0) = fwd.cross(Eigen::Vector3d::UnitZ()).transpose();
-    B.row(1) = fwd.transpose();
-    B.row(2) = Eigen::Vector3d::UnitZ().transpose();
-    const Eigen::Matrix3f R = (B * pose.R_world_camera).cast<float>();
+    const Eigen::Matrix3f R = (world_axes(pose) * pose.R_world_camera).cast<float>();
     const double heading = std::atan2(axis.x(), axis.y()) * 180.0 / M_PI;
     const auto h = static_cast<float>(pose.position.z());
     wft({f.gt_depth, K, R, h}, world);
