@@ -335,6 +335,9 @@ class TRAV_EXPORT Pipeline {
   Plane vdisparity_world_plane() const;
   void grow_ground(const FrameSet& frame);
   float yaw_change_deg(const FrameSet& frame, const Eigen::Matrix3f& R_world_camera) const;
+  /// FrameResult::heading_change_deg of this frame, computed once (the obstacles and the head
+  /// memory read it from the two tasks after the attitude, which computes it first).
+  float heading_change(const FrameSet& frame);
 
   Calibration calib_;
   Params params_;
@@ -367,7 +370,8 @@ class TRAV_EXPORT Pipeline {
   std::vector<std::uint8_t> far_low_cm_;  ///< per cell: lowest far overhead point, cm (255 none)
   /// Head-clearance memory (Params::head_memory_frames; pipeline/head_memory.hpp).
   std::unique_ptr<detail::HeadMemory> memory_;
-  bool memory_ran_ = false;  ///< recall_overhangs ran this frame (the pose is this frame's)
+  bool memory_ran_ = false;     ///< recall_overhangs ran this frame (the pose is this frame's)
+  bool heading_ready_ = false;  ///< result_.heading_change_deg is this frame's
   cv::Mat far_overhang_;
   int far_overhang_px_ = 0;
   float stereo_trusted_depth_m_ = std::numeric_limits<float>::infinity();

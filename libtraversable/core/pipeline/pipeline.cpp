@@ -354,6 +354,16 @@ float Pipeline::yaw_change_deg(const FrameSet& frame, const Eigen::Matrix3f& R_w
   return static_cast<float>(-std::atan2(b.x(), b.y()) * 180.0 / 3.14159265358979323846);
 }
 
+float Pipeline::heading_change(const FrameSet& frame) {
+  FrameResult& r = result_;
+  if (!heading_ready_) {
+    r.heading_change_deg =
+        r.attitude.status == Status::Ok ? yaw_change_deg(frame, r.attitude.R_world_camera) : 0.f;
+    heading_ready_ = true;
+  }
+  return r.heading_change_deg;
+}
+
 void Pipeline::detect_obstacles(const FrameSet& frame, Status status) {
   FrameResult& r = result_;
   const auto t0 = Clock::now();
@@ -374,10 +384,7 @@ void Pipeline::detect_obstacles(const FrameSet& frame, Status status) {
   in.stereo_fB = stereo_fB_;
   in.stereo_sigma_px = params_.effective_stereo_disparity_sigma_px();
   in.stereo_passive = params_.stereo.preset == ElasPreset::Passive;
-  in.yaw_change_deg = status == Status::Ok || r.attitude.status == Status::Ok
-                          ? yaw_change_deg(frame, r.attitude.R_world_camera)
-                          : 0.f;
-  r.heading_change_deg = in.yaw_change_deg;
+  in.yaw_change_deg = heading_change(frame);
   // The motion since the previous frame, on the same cloud (a frame not judged breaks the chain).
   // It needs the gyro's heading change: without a gyro (an accelerometer-only recording such as
   // TUM's) the turn is not known, not zero, and a turn taken for none would be read as a sideways
@@ -484,6 +491,8 @@ void Pipeline::begin_frame(const FrameSet& frame) {
   r.valid_depth_px = r.prelim_px = r.wall_barrier_px = r.offplane_barrier_px = 0;
   r.head_memory_cells = 0;
   memory_ran_ = false;
+  heading_ready_ = false;
+  r.heading_change_deg = 0.f;
   r.walls = nullptr;
   r.offplane_barrier = nullptr;
   r.depth = &frame.depth;
@@ -546,6 +555,7 @@ bool Pipeline::estimate_attitude(const FrameSet& frame) {
     fail(r.attitude.status, std::string("attitude: ") + to_string(r.attitude.status));
     return false;
   }
+  heading_change(frame);  // before the two tasks that read it
   const auto te = Clock::now();
   r.encodable =
       encodable_(K_, range_m_, r.attitude.R_world_camera, static_cast<float>(calib_.camera_height));
@@ -1181,8 +1191,7 @@ void Pipeline::recall_overhangs(int& bx0, int& bx1, int& by0, int& by1) {
   using detail::HeadMemory;
   constexpr int GC = HeadMemory::kCells;
   constexpr float kCell = HeadMemory::kCellM, kX0 = HeadMemory::kX0;
-  memory_->begin(static_cast<double>(yaw_change_deg(*frame_, result_.attitude.R_world_camera)) *
-                     (3.14159265358979323846 / 180.0),
+  memory_->begin(static_cast<double>(result_.heading_change_deg) * (3.14159265358979323846 / 180.0),
                  1.0 / static_cast<double>(params_.obstacles.walk_frames_per_m));
   memory_ran_ = true;
   const Eigen::Vector3f n = result_.plane.n;

@@ -1445,13 +1445,17 @@ void Frame::hold_below() {
 //    moved distance less moved_drift_m per frame since measured; a judged bin stays judged, and a
 //    bin unknown only because its body is cut by the view's lower edge becomes judged when the
 //    memory is no farther than what it sees (the chair's seat whose front went below the view);
-//  - any other unknown bin only comes nearer.
+//  - any other unknown bin only comes nearer;
 //  - one seen cut (a bound: at least that near) makes a bin below the view unknown, never known.
 // Then every judged bin's body is remembered for the next frames, and every cut one as a bound.
 void Frame::recall_moved() {
   auto& mem = st.remembered;
   if (P.moved_memory_frames == 0) return;
   const float from = out.scan.from_deg, to = from + out.scan.bin_deg * static_cast<float>(nb);
+  // Two distances at range r are the same body within 3 sensor depth sigmas and a range cell.
+  auto same_tol = [&](float r) {
+    return 3.f * thr(0, std::min(nk - 1, static_cast<int>(r * inv_dr)), kThrSigmaZ) + dr;
+  };
   std::size_t kept = 0;
   for (std::size_t i = 0; i < mem.size(); ++i) {
     const ObstacleDetector::Remembered m = mem[i];
@@ -1477,11 +1481,7 @@ void Frame::recall_moved() {
         continue;
       }
       if (!in_view) ws.bin_recall_near[ub] = std::min(ws.bin_recall_near[ub], report);
-      if (ws.bin_state[ub] == kBinCut && !in_view &&
-          report <=
-              ws.bin_body[ub] +
-                  thr(0, std::min(nk - 1, static_cast<int>(report * inv_dr)), kThrSigmaZ) * 3.f +
-                  dr)
+      if (ws.bin_state[ub] == kBinCut && !in_view && report <= ws.bin_body[ub] + same_tol(report))
         out.scan.unknown[ub] = 0;
     }
     mem[kept++] = m;
@@ -1494,10 +1494,7 @@ void Frame::recall_moved() {
     const std::size_t ub = static_cast<std::size_t>(b);
     const float bound = ws.bin_bound[ub];
     if (!(bound < kInf)) continue;
-    const float whole = ws.bin_recall_near[ub];
-    const float tol =
-        3.f * thr(0, std::min(nk - 1, static_cast<int>(bound * inv_dr)), kThrSigmaZ) + dr;
-    if (!(whole <= bound + tol)) out.scan.unknown[ub] = 1;
+    if (!(ws.bin_recall_near[ub] <= bound + same_tol(bound))) out.scan.unknown[ub] = 1;
   }
   for (int b = 0; b < nb && mem.size() < mem.capacity(); ++b) {
     const std::size_t ub = static_cast<std::size_t>(b);
