@@ -326,6 +326,49 @@ TEST(ObstacleDetector, ObjectEdgeEnteringTheNextBinByLessThanASampleIsReportedTh
   EXPECT_EQ(shelf_on.head[bin], VirtualScan::kNone);
 }
 
+// Edge doubt (Params::edge_doubt_samples), stereo depth: the same box, its right edge 2 mm past
+// its bin's edge. On stereo depth its few points beside an object are as often mismatches as its
+// edge, so the spill does not apply (a near report made of them would be a false near): the next
+// bin reads clear without the rule (the dangerous error, hazard_room stereo: 0.04), and is unknown
+// with it. A box ending 1.5 sample steps before the edge leaves the bin judged (the rule reaches
+// one step), and inside the box the bins keep their distance.
+TEST(ObstacleDetector, StereoObjectEdgeAtItsBinsEdgeLeavesTheNextBinUnknown) {
+  Detect probe;
+  const VirtualScan& s0 = probe(render({})).scan;
+  const int bin = s0.bin_of(0.9f);
+  ASSERT_GE(bin, 1);
+  const float edge_deg = s0.from_deg + static_cast<float>(bin) * s0.bin_deg;
+  const float x_edge = 2.0f * std::tan(edge_deg * 3.14159265f / 180.f);
+  const float fB = 525.f * 0.05f;
+  auto run = [&](float past_m, float doubt, HazardSource kind) {
+    Scene s;
+    s.boxes.push_back({{x_edge + past_m - 0.4f, 2.0f, 0.f}, {x_edge + past_m, 2.5f, 0.8f}});
+    const Frame f = render(s);
+    cv::Mat src(f.depth.size(), CV_8UC1, cv::Scalar(static_cast<int>(DepthSource::Stereo)));
+    ObstacleDetector::Params p;
+    p.edge_doubt_samples = doubt;
+    Detect det(p);
+    return det(f, limits(), nullptr, &src, 0.f, kind, fB).scan;
+  };
+  const VirtualScan off = run(0.002f, 0.f, HazardSource::Stereo);
+  const VirtualScan on = run(0.002f, 1.f, HazardSource::Stereo);
+  EXPECT_EQ(off.unknown[bin], 0);
+  EXPECT_EQ(off.body[bin], VirtualScan::kNone) << "the control: no point of the box in the bin";
+  EXPECT_EQ(on.unknown[bin], 1) << "its edge may reach into the bin: not clear";
+  for (int i = bin - 4; i < bin; ++i) {
+    EXPECT_EQ(on.unknown[i], 0) << "inside the box, bin " << i;
+    EXPECT_NEAR(on.body[i], 2.0f, 0.06f) << "inside the box, bin " << i;
+  }
+  // 1.5 steps short of the edge (a step is 7.6 mm at 2 m, 2 px at fx 525): outside the doubt.
+  const VirtualScan short_of = run(-0.0114f, 1.f, HazardSource::Stereo);
+  EXPECT_EQ(short_of.unknown[bin], 0);
+  EXPECT_EQ(short_of.body[bin], VirtualScan::kNone);
+  // Sensor depth places the edge: there the spill reports it, and the doubt does not apply.
+  const VirtualScan depth = run(0.002f, 1.f, HazardSource::Depth);
+  EXPECT_EQ(depth.unknown[bin], 0);
+  EXPECT_NEAR(depth.body[bin], 2.0f, 0.05f);
+}
+
 TEST(ObstacleDetector, TallBoxTopAndWallPosterAreNoOverhang) {
   Scene s;
   s.boxes.push_back({{-0.4f, 2.0f, 0.f}, {0.4f, 2.8f, 1.2f}});   // a counter seen from above
@@ -1043,6 +1086,8 @@ TEST(ObstacleDetector, EveryParameterHasBothBounds) {
   expect_range(b, &P::edge_min_points, "edge_min_points", 0, -1, 6, 7, "in [0, min_points]");
   expect_range(b, &P::edge_spill_samples, "edge_spill_samples", 0.f, -1e-3f, 4.f, above(4.f),
                "in [0, 4]");
+  expect_range(b, &P::edge_doubt_samples, "edge_doubt_samples", 0.f, -1e-3f, 16.f, above(16.f),
+               "in [0, 16]");
   expect_range(b, &P::walk_frames_per_m, "walk_frames_per_m", 1.f, 0.5f, 300.f, above(300.f),
                "in [1, 300]");
   expect_range(b, &P::fused_sensor_block_px, "fused_sensor_block_px", 4, 3, 64, 65, "in [4, 64]");

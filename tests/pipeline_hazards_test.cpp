@@ -52,7 +52,7 @@ ScanScore run_scene(const std::string& scene, const std::string& mode, int frame
   Pipeline::Params& p = h.params;
   // Switch rules off for the before/after figures of docs/stages/obstacles.md: e edge hysteresis,
   // s lateral spill, m blind-zone memory, c cut faces, b drop-offs behind the first body, u the
-  // unseen head band.
+  // unseen head band, o the moved memory, d the edge doubt on matched depth.
   if (const char* off = std::getenv("TRAV_SCAN_OFF")) {
     const std::string which(off);
     if (which.find('u') != std::string::npos) p.obstacles.head_unseen_max_fraction = 1.f;
@@ -62,7 +62,9 @@ ScanScore run_scene(const std::string& scene, const std::string& mode, int frame
     if (which.find('c') != std::string::npos) p.obstacles.cut_face_min_m = 0.f;
     if (which.find('b') != std::string::npos) p.obstacles.dropoff_beyond_body = false;
     if (which.find('o') != std::string::npos) p.obstacles.moved_memory_frames = 0;
+    if (which.find('d') != std::string::npos) p.obstacles.edge_doubt_samples = 0.f;
   }
+  if (const char* v = std::getenv("TRAV_SCAN_DOUBT")) p.obstacles.edge_doubt_samples = std::stof(v);
   // The per-bin memory of bodies receding below the view (off by default: see the docs).
   if (const char* v = std::getenv("TRAV_SCAN_RECEDE"))
     p.obstacles.recede_clearance_m = std::stof(v);
@@ -203,6 +205,20 @@ TEST(PipelineHazards, StreetStereoDangerousError) {
   EXPECT_LE(s.body_farther_rate(), 0.02);
   EXPECT_GE(s.body_within_rate(), 0.22);
   EXPECT_LE(s.false_near_rate(), 0.20);
+}
+// The room in stereo mode (regression, gating): objects' edges read what lies behind them (the
+// carton's, the bag's and the table's: farther 0.044 / 0.037 / 0.037, seeds 7 / 11 / 3) until the
+// edge doubt left those bins unknown (0 / 0 / 0; body within 0.617 / 0.639 / 0.632). Seeds 7 and 3:
+// the rule was set on 7.
+TEST(PipelineHazards, RoomStereoDangerousError) {
+  for (const std::uint64_t seed : {7u, 3u}) {
+    const ScanScore s = run_scene("hazard_room", "stereo", 12, false, seed);
+    SCOPED_TRACE(s.to_json());
+    ASSERT_GT(s.body_bins, 250);
+    EXPECT_LE(s.body_farther_rate(), 0.02);
+    EXPECT_GE(s.body_within_rate(), 0.58);
+    EXPECT_LE(s.false_near_rate(), 0.05);
+  }
 }
 // Dual mode on the street with the passive pair (regression, gating): the depth sensor sees the
 // branch; body within 0.922 / 0.930 / 0.914, farther 0.012 (seeds 7 / 11 / 3), false near 0.082 /

@@ -169,6 +169,12 @@ class TRAV_EXPORT ObstacleDetector {
     /// there: a judged next bin reports no farther than that body's nearest point in the cell
     /// (lateral spill; 0: off). Sensor depth only (Input::kind Depth), like edge_min_points
     float edge_spill_samples = 1.f;
+    /// samples, [0, 16]: on stereo depth (Input::kind Stereo), a body whose points come within
+    /// this many sample steps of its bin's edge, beside a judged bin that reads farther by more
+    /// than a cell and four depth sigmas, leaves that bin unknown (edge doubt): the edge's place
+    /// is as uncertain as the matcher's support, and the few points beside it are as often
+    /// mismatches (so they do not report it near, as the lateral spill does; 0: off)
+    float edge_doubt_samples = 1.f;
     /// Look for a drop-off behind the bin's first standing body too (up to the next), where ground
     /// of the wearer's level is seen again behind it before the fall (a waste bin in front of a
     /// stage's edge); the edge itself is never reported hidden behind the body

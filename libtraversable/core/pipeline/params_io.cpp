@@ -195,6 +195,7 @@ Section obstacles_section(Pipeline::Params& p) {
            {"write_barrier", T::Bool, &o.write_barrier},
            {"edge_min_points", T::Int, &o.edge_min_points},
            {"edge_spill_samples", T::Float, &o.edge_spill_samples},
+           {"edge_doubt_samples", T::Float, &o.edge_doubt_samples},
            {"blind_memory_frames", T::Int, &o.blind_memory_frames},
            {"blind_memory_min_seen", T::Int, &o.blind_memory_min_seen},
            {"walk_frames_per_m", T::Float, &o.walk_frames_per_m},

@@ -231,6 +231,8 @@ std::vector<std::string> ObstacleDetector::Params::validate() const {
         edge_min_points, "in [0, min_points]");
   check(pr, edge_spill_samples >= 0.f && edge_spill_samples <= 4.f, "edge_spill_samples",
         edge_spill_samples, "in [0, 4]");
+  check(pr, edge_doubt_samples >= 0.f && edge_doubt_samples <= 16.f, "edge_doubt_samples",
+        edge_doubt_samples, "in [0, 16]");
   check(pr, moved_memory_frames >= 0 && moved_memory_frames <= 300, "moved_memory_frames",
         moved_memory_frames, "in [0, 300]");
   check(pr, moved_drift_m >= 0.f && moved_drift_m <= 0.1f, "moved_drift_m", moved_drift_m,
@@ -493,7 +495,7 @@ class Frame {
   bool add_point(Cell* col, float* face, int k, float hgt, float r, float u, const float* t,
                  int bottom_rows, bool weak) const;
   void nearest_body(int b, float& body, float& head, int& k_body) const;
-  float lateral_spill(int b) const;
+  float lateral_spill(int b, float frac) const;
   bool body_cut(int b, float body, float d1_b) const;
   float cut_face(int b, float body) const;
   bool body_receded(int b, float body, float clearance, float d1_b);
@@ -523,6 +525,7 @@ class Frame {
   const Eigen::Matrix3f& R;
   float c_height, d1, d2, d2_expect, dr, inv_dr, inv_bin, body_top, head_bottom;
   float spill_frac = 0.f;  // edge_spill_samples as a fraction of a bin (0: off)
+  float doubt_frac = 0.f;  // edge_doubt_samples as a fraction of a bin (0: off)
   Eigen::Vector3f nR0;
   float plane_c, ifx, ify, cx, cy;
   int step, k_d2, gap_bins, nbu = 0, nbv = 0;
@@ -560,6 +563,11 @@ Frame::Frame(const ObstacleDetector::Params& P_, const ObstacleDetector::Input& 
   if (in.kind == HazardSource::Depth && in.K.fx > 0.0)
     spill_frac = P.edge_spill_samples * static_cast<float>(P.sample_step) /
                  static_cast<float>(in.K.fx) * kRadToDeg * inv_bin;
+  // Stereo depth: an edge's place is as uncertain as the matcher's support. Not on fused depth,
+  // where the sensor's points place most edges (hazard_stairs dual: body within 0.98 -> 0.90).
+  if (in.kind == HazardSource::Stereo && in.K.fx > 0.0)
+    doubt_frac = std::min(0.5f, P.edge_doubt_samples * static_cast<float>(P.sample_step) /
+                                    static_cast<float>(in.K.fx) * kRadToDeg * inv_bin);
   body_top = c_height + P.body_above_camera_m;
   head_bottom = c_height - P.head_below_camera_m;
   // Ray of a pixel without depth: R * ((u - cx) / fx, (v - cy) / fy, 1) (undistorted model; the
@@ -1276,7 +1284,7 @@ void Frame::flag_barrier(int b, float drop) {
 // chair back's sliver 3.4 m away, a carton's far corner, an ottoman's side: 20 of 39 "farther"
 // bins in 90 frames; hazard_street: the branch's end). Overhangs are not spilled as overhangs:
 // that doubled the street's false near (0.022 -> 0.039) for 0.013 of head detection.
-float Frame::lateral_spill(int b) const {
+float Frame::lateral_spill(int b, float frac) const {
   float spill = kInf;
   for (int side = 0; side < 2; ++side) {
     const int bb = side == 0 ? b - 1 : b + 1;
@@ -1286,7 +1294,7 @@ float Frame::lateral_spill(int b) const {
     for (int k = 0; k < k_d2; ++k) {
       if (!(fl[k] & kOcc) || col[k].n_body == 0) continue;
       // Bin bb lies left of b (side 0): its points near its right edge spill into b.
-      if (side == 0 ? col[k].u_body_hi >= 1.f - spill_frac : col[k].u_body_lo <= spill_frac) {
+      if (side == 0 ? col[k].u_body_hi >= 1.f - frac : col[k].u_body_lo <= frac) {
         spill = std::min(spill, col[k].r_body);
         break;
       }
@@ -1339,10 +1347,26 @@ void Frame::judge_bin(int b) {
   // distance stands). Judged bins only: the spill says where the nearest may be, not that nothing
   // is nearer.
   if (spill_frac > 0.f && known && !cut) {
-    const float spill = lateral_spill(b);
+    const float spill = lateral_spill(b, spill_frac);
     if (spill < kInf) {
       const int ks = std::min(nk - 1, static_cast<int>(spill * inv_dr));
       if (spill + 4.f * thr(0, ks, kThrSigmaZ) + dr < body_report) body_report = spill;
+    }
+  }
+  // Stereo depth: such an edge, within the matcher's uncertainty of the shared edge, leaves the bin
+  // unjudged instead (its few points beside an object are as often mismatches as its edge, so they
+  // cannot say how near; but the far reading cannot be trusted either: hazard_room, stereo, 12
+  // frames, seeds 7 / 11 / 3: farther 0.044 / 0.037 / 0.037 -> 0, the carton's, the bag's and the
+  // table's edges).
+  bool doubt = false;
+  if (doubt_frac > 0.f && known && !cut) {
+    const float spill = lateral_spill(b, doubt_frac);
+    if (spill < kInf) {
+      const int ks = std::min(nk - 1, static_cast<int>(spill * inv_dr));
+      // A drop-off or an overhang this bin reports before that edge is met first: the bin stays
+      // judged (hazard_stairs stereo, seed 7: drop-off detected 0.82 -> 0.69 without this).
+      doubt = spill + 4.f * thr(in.stereo_fB > 0.f ? 1 : 0, ks, kThrSigmaZ) + dr < body_report &&
+              spill < std::min(drop, head);
     }
   }
   // The edge's memory: seen, it is remembered; below the view, the walker has come nearer to it
@@ -1360,8 +1384,9 @@ void Frame::judge_bin(int b) {
   out.scan.head[static_cast<std::size_t>(b)] = head;
   out.scan.dropoff[static_cast<std::size_t>(b)] = drop;
   // Passive stereo: a head band mostly unseen nearer than what the bin reports leaves it unjudged.
-  const bool unseen = check_band && known && !cut &&
-                      head_band_unseen(b, std::min(body_report < kInf ? body_report : d2, d2));
+  const bool unseen =
+      doubt || (check_band && known && !cut &&
+                head_band_unseen(b, std::min(body_report < kInf ? body_report : d2, d2)));
   out.scan.unknown[static_cast<std::size_t>(b)] = known && !cut && !unseen ? 0 : 1;
   ws.bin_body[ub] = body_report;
   ws.bin_top[ub] =
