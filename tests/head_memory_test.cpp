@@ -46,6 +46,27 @@ TEST(HeadMemory, WalkingStraightOnBringsATableTopNearer) {
   EXPECT_FALSE(recalled(m, 1.25, 2.05));
 }
 
+// A known motion (the depth odometry's step, right and forward of the new heading): a table top's
+// cell 0.55 m right, 2.05 m ahead; the wearer steps 0.3 m right and 0.2 m forward, then turns 90
+// deg right on the spot: the cell is 0.25 m right, 1.85 m ahead after the step, and after the turn
+// 1.85 m to the left (x -1.85), 0.25 m ahead.
+TEST(HeadMemory, AKnownSidewaysStepMovesItTheOtherWay) {
+  HeadMemory m;
+  m.configure(30, 1);
+  m.begin(0.0, 0.0, 0.0);
+  m.remember(cx(0.55), cy(2.05), 90);
+  m.begin(0.0, 0.3, 0.2);
+  EXPECT_TRUE(recalled(m, 0.25, 1.85));
+  EXPECT_FALSE(recalled(m, 0.55, 2.05));
+  EXPECT_FALSE(recalled(m, 0.55, 1.85)) << "a forward step alone would leave it here";
+  m.begin(M_PI / 2, 0.0, 0.0);
+  EXPECT_TRUE(recalled(m, -1.85, 0.25));
+  // ...and a step along the new heading (forward, now the old right) of 0.1 m, with 0.1 m left.
+  m.begin(0.0, -0.1, 0.1);
+  EXPECT_TRUE(recalled(m, -1.75, 0.15));
+  EXPECT_FALSE(recalled(m, -1.85, 0.25));
+}
+
 // The centres of the frame cells recalled (over the span the Pipeline looks at).
 std::vector<std::pair<double, double>> recalled_cells(const HeadMemory& m) {
   std::vector<std::pair<double, double>> out;

@@ -1003,6 +1003,51 @@ TEST(ObstacleDetector, DropoffEdgeBelowTheViewIsJudgedAndComesNearer) {
   }
 }
 
+// The same step down, walked at 0.1 m a frame (3 m/s at 30 fps: faster than the 1 m/s pace
+// assumed, walk_frames_per_m 30). With the known motion (Input::motion, the depth odometry's step)
+// the edge below the view comes nearer by the steps walked towards each bin's bearing, within
+// max(0.15 m, 10 %) of the truth in every bin and frame; at the pace alone (the control) it lags
+// behind the walker and is reported farther than it is (the dangerous error) in most of them.
+TEST(ObstacleDetector, DropoffEdgeBelowTheViewComesNearerByTheKnownMotion) {
+  for (const bool known : {true, false}) {
+    SCOPED_TRACE(known ? "known motion" : "the pace alone");
+    ObstacleDetector::Params p;
+    p.walk_frames_per_m = 30;
+    Detect run(p);
+    DepthOdometry::Result step;
+    step.status = Status::Ok;
+    step.known = true;
+    step.translation_m = Eigen::Vector3f(0.f, 0.1f, 0.f);
+    int below = 0, within = 0, farther = 0;
+    for (int i = 0; i <= 12; ++i) {
+      const float edge = 1.9f - 0.1f * static_cast<float>(i);
+      Scene s;
+      s.drop_y = edge;
+      s.drop_z = -0.3f;
+      run.motion = known && i > 0 ? &step : nullptr;
+      const auto& r = run(render(s));
+      if (edge > 1.15f) continue;
+      ++below;
+      for (int b : bins_within(r.scan, -8.f, 8.f)) {
+        const auto ub = static_cast<std::size_t>(b);
+        const float truth =
+            edge / std::cos(r.scan.centre_deg(b) * static_cast<float>(M_PI) / 180.f);
+        EXPECT_EQ(r.scan.unknown[ub], 0);
+        const float tol = std::max(0.15f, 0.1f * truth);
+        within += std::fabs(r.scan.dropoff[ub] - truth) <= tol;
+        farther += r.scan.dropoff[ub] > truth + tol;
+        if (known) {
+          EXPECT_NEAR(r.scan.dropoff[ub], truth, tol) << "edge " << edge << " bin " << b;
+        }
+      }
+    }
+    EXPECT_EQ(below, 5);
+    if (!known) {
+      EXPECT_GT(farther, within) << "control: at the pace the edge lags behind the walker";
+    }
+  }
+}
+
 // Fused depth (dual mode): stereo fills the sensor's holes. Where the sensor returned nothing at
 // all around a stereo point nearer than its range, a surface there would have returned sensor
 // depth: the point is contradicted and not counted (hazard_stairs dual: the matcher put the far

@@ -247,14 +247,16 @@ class TRAV_EXPORT ObstacleDetector {
     /// remembered)
     int blind_memory_min_seen = 3;
     /// frames per metre, [1, 300]: the walking pace the memories assume without a known motion
-    /// (the drop-off edges' memory always: it is not moved by the odometry yet), 30 = 1 m/s
-    /// at 30 fps, the pace blind_memory_frames' 45 frames assume (1.5 m). A body below the view is
-    /// remembered at most for the frames a walker takes to carry it out of the scan's bearings
-    /// (walking straight on, its inner edge reaches the outermost bin's edge after
-    /// d sin(E - |inner|) / sin(E) m, E that edge's bearing: an object that left through the side
-    /// of the view is beside the wearer, in no bin). A drop-off edge that went below the view is
-    /// reported at min(the bound d1, its distance last seen - frames since / walk_frames_per_m)
-    /// for memory_frames (a slower walker is warned nearer than the edge is, never farther)
+    /// (in a frame whose Input::motion is unknown), 30 = 1 m/s at 30 fps, the pace
+    /// blind_memory_frames' 45 frames assume (1.5 m). A body below the view is remembered at most
+    /// for the frames a walker takes to carry it out of the scan's bearings (walking straight on,
+    /// its inner edge reaches the outermost bin's edge after d sin(E - |inner|) / sin(E) m, E that
+    /// edge's bearing: an object that left through the side of the view is beside the wearer, in no
+    /// bin). A drop-off edge that went below the view is reported at min(the bound d1, its distance
+    /// last seen - the distance walked towards its bearing since) for memory_frames: per frame the
+    /// known motion's step along the bearing (never less than 0) plus moved_drift_m, or 1 /
+    /// walk_frames_per_m where the motion is not known (a slower walker is warned nearer than the
+    /// edge is, never farther)
     float walk_frames_per_m = 30.f;
     /// 0..300: frames a body measured in a judged bin is remembered, moved each frame with the
     /// odometry (Input::motion), once it has gone below the lower edge of the view (or nearer than
@@ -262,9 +264,10 @@ class TRAV_EXPORT ObstacleDetector {
     /// of unknown-somewhere-nearer (the blind memory's rule, which still applies whenever the
     /// motion is not known). A frame without a known motion forgets it all. 0: off
     int moved_memory_frames = 45;
-    /// m per frame, [0, 0.1]: a remembered body is reported this much nearer for every frame since
-    /// it was measured (the odometry's error adds up: 1.8 mm a frame median, 4-9 mm at the 90th
-    /// percentile on the structure sensor, sim:hazard_room and hazard_street)
+    /// m per frame, [0, 0.1]: a remembered body (and a drop-off edge below the view) is reported
+    /// this much nearer for every frame since it was measured (the odometry's error adds up: 1.8 mm
+    /// a frame median, 4-9 mm at the 90th percentile on the structure sensor, sim:hazard_room and
+    /// hazard_street)
     float moved_drift_m = 0.003f;
     /// px, 4..64: fused depth: the sensor's coverage is judged in blocks of this size, over the
     /// 3 x 3 blocks around a stereo point
@@ -383,6 +386,8 @@ class TRAV_EXPORT ObstacleDetector {
     /// shifted with the yaw (yaw_residual_deg: the turn not yet a whole bin)
     std::vector<float> edge_seen_m;
     std::vector<std::int32_t> edge_age;
+    /// per scan bin: the distance walked towards its bearing since the edge was last seen (m)
+    std::vector<float> edge_walked_m;
     /// per scan bin, shifted with the yaw like the edges: the nearest body measured (m, inf none),
     /// its top's height above the lower edge of the view there (m) and frames since, frames since
     /// that body receded (cut_recede_frames); a body that receded below the view
@@ -397,6 +402,7 @@ class TRAV_EXPORT ObstacleDetector {
       moved_frames = 0;
       edge_seen_m.clear();
       edge_age.clear();
+      edge_walked_m.clear();
       body_seen_m.clear();
       body_seen_clear_m.clear();
       body_below_m.clear();

@@ -73,7 +73,8 @@ class TRAV_EXPORT Pipeline {
     /// grower (write_barrier).
     ObstacleDetector::Params obstacles;
     /// How far the wearer walked since the previous frame (params.yaml section `odometry`): the
-    /// ObstacleDetector moves its memory of bodies below the view with it (Input::motion).
+    /// ObstacleDetector moves its memory of bodies and drop-off edges below the view with it
+    /// (Input::motion), and the head-clearance memory steps with it.
     DepthOdometry::Params odometry;
     /// Planar surfaces and doors (params.yaml section `doors`): off by default. Depth only: open
     /// and ajar doors, no closed ones (docs/stages/doors.md); costs ~1.7 ms of CPU a frame.
@@ -156,8 +157,9 @@ class TRAV_EXPORT Pipeline {
     /// 0..300 frames: head-clearance memory (docs/stages/grower_and_sonifier.md, "Head-clearance
     /// memory"). A 0.1 m ground cell found overhung (the grower's head clearance on the measured
     /// depth, or the far head clearance above) is remembered for this many frames, fixed in a
-    /// frame dead-reckoned from the IMU's heading and the walking pace the obstacle memories
-    /// assume (obstacles.walk_frames_per_m), with the height of its lowest overhead point. In a
+    /// frame dead-reckoned from the IMU's heading and the depth odometry's step (FrameResult::
+    /// odometry; where it is not known, as in stereo mode, the walking pace the obstacle memories
+    /// assume, obstacles.walk_frames_per_m), with the height of its lowest overhead point. In a
     /// later frame that does not find it overhung, a remembered cell bars the floor under it (and
     /// takes its seeds) as the far head clearance does, within the depth the grower trusts and only
     /// where the frame cannot judge that overhead point itself: it lies outside the colour image
@@ -308,6 +310,9 @@ class TRAV_EXPORT Pipeline {
  private:
   void fail(Status status, std::string reason);
   void detect_obstacles(const FrameSet& frame, Status status);
+  /// FrameResult::odometry of this frame, computed once (by the obstacles, or before the two
+  /// tasks when the head memory, in the other task, needs it too).
+  void estimate_motion(const FrameSet& frame, Status status);
   void detect_doors(const FrameSet& frame);
   void segment_planes();
   // The named steps of process(); each returns false when it failed the frame.
@@ -372,6 +377,7 @@ class TRAV_EXPORT Pipeline {
   std::unique_ptr<detail::HeadMemory> memory_;
   bool memory_ran_ = false;     ///< recall_overhangs ran this frame (the pose is this frame's)
   bool heading_ready_ = false;  ///< result_.heading_change_deg is this frame's
+  bool motion_ready_ = false;   ///< result_.odometry is this frame's
   cv::Mat far_overhang_;
   int far_overhang_px_ = 0;
   float stereo_trusted_depth_m_ = std::numeric_limits<float>::infinity();

@@ -15,7 +15,7 @@ void HeadMemory::configure(int frames, int min_seen) {
   reset_ = true;
 }
 
-void HeadMemory::begin(double yaw_change_rad, double step_m) {
+void HeadMemory::begin(double yaw_change_rad, double right_m, double forward_m) {
   if (!enabled()) return;
   if (reset_) {
     start_ = now_;
@@ -24,10 +24,11 @@ void HeadMemory::begin(double yaw_change_rad, double step_m) {
   }
   ++now_;
   heading_ += yaw_change_rad;
-  x_ += step_m * std::sin(heading_);
-  y_ += step_m * std::cos(heading_);
-  cos_ = static_cast<float>(std::cos(heading_));
-  sin_ = static_cast<float>(std::sin(heading_));
+  const double c = std::cos(heading_), sn = std::sin(heading_);
+  x_ += right_m * c + forward_m * sn;
+  y_ += -right_m * sn + forward_m * c;
+  cos_ = static_cast<float>(c);
+  sin_ = static_cast<float>(sn);
 }
 
 // A point of frame cell (x, y) (offsets from its centre in cells; x right, y forward of the

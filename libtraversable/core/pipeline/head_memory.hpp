@@ -2,7 +2,8 @@
 // The Pipeline's head-clearance memory (Pipeline::Params::head_memory_frames,
 // docs/stages/grower_and_sonifier.md "Head-clearance memory"): the ground cells found overhung
 // (a table top, a shelf), kept over frames in a frame dead-reckoned from the IMU's heading change
-// and an assumed walking pace (no odometry), with the height of their lowest overhead point.
+// and the depth odometry's step (an assumed walking pace where it is not known), with the height of
+// their lowest overhead point.
 //
 // Cells are those of the grower's head-clearance grid (SeededRegionGrower::kOverhangCells^2 cells
 // of kOverhangCellM in the frame's world: x right from -kOverhangCells / 2 cells, y forward from
@@ -35,7 +36,10 @@ class HeadMemory {
   void reset() { reset_ = true; }
   /// A new frame: the wearer turned right by yaw_change_rad and walked step_m along the new
   /// heading since the last one.
-  void begin(double yaw_change_rad, double step_m);
+  void begin(double yaw_change_rad, double step_m) { begin(yaw_change_rad, 0.0, step_m); }
+  /// A new frame: the wearer turned right by yaw_change_rad and stepped right_m to the right and
+  /// forward_m forward of the new heading (a known motion: DepthOdometry's translation).
+  void begin(double yaw_change_rad, double right_m, double forward_m);
   /// Cell (x, y) of this frame's grid: remembered (found overhung in at least min_seen frames of
   /// the last `frames`, not counting this one) and its lowest overhead height, m.
   bool recall(int x, int y, float& height_m) const;

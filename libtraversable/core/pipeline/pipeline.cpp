@@ -364,6 +364,22 @@ float Pipeline::heading_change(const FrameSet& frame) {
   return r.heading_change_deg;
 }
 
+// The motion since the previous frame, on the same cloud (a frame not judged breaks the chain). It
+// needs the gyro's heading change: without a gyro (an accelerometer-only recording such as TUM's)
+// the turn is not known, not zero, and a turn taken for none would be read as a sideways step; the
+// odometry is then not run (unknown, every frame).
+void Pipeline::estimate_motion(const FrameSet& frame, Status status) {
+  if (motion_ready_) return;
+  FrameResult& r = result_;
+  const bool gyro = std::any_of(frame.imu.begin(), frame.imu.end(),
+                                [](const ImuSample& s) { return s.has_gyro; });
+  const float h = static_cast<float>(calib_.camera_height);
+  odometry_({world_.cloud, enhancer_ ? &enhanced_.source : nullptr, K_, r.attitude.R_world_camera,
+             h, heading_change(frame), status, gyro},
+            odometry_state_, r.odometry);
+  motion_ready_ = true;
+}
+
 void Pipeline::detect_obstacles(const FrameSet& frame, Status status) {
   FrameResult& r = result_;
   const auto t0 = Clock::now();
@@ -385,16 +401,7 @@ void Pipeline::detect_obstacles(const FrameSet& frame, Status status) {
   in.stereo_sigma_px = params_.effective_stereo_disparity_sigma_px();
   in.stereo_passive = params_.stereo.preset == ElasPreset::Passive;
   in.yaw_change_deg = heading_change(frame);
-  // The motion since the previous frame, on the same cloud (a frame not judged breaks the chain).
-  // It needs the gyro's heading change: without a gyro (an accelerometer-only recording such as
-  // TUM's) the turn is not known, not zero, and a turn taken for none would be read as a sideways
-  // step; the odometry is then not run (unknown, every frame).
-  const bool gyro = std::any_of(frame.imu.begin(), frame.imu.end(),
-                                [](const ImuSample& s) { return s.has_gyro; });
-  const float h = static_cast<float>(calib_.camera_height);
-  odometry_({world_.cloud, enhancer_ ? &enhanced_.source : nullptr, K_, r.attitude.R_world_camera,
-             h, in.yaw_change_deg, status, gyro},
-            odometry_state_, r.odometry);
+  estimate_motion(frame, status);
   if (r.odometry.known) in.motion = &r.odometry;
   // This frame's planar surfaces, when they were segmented for the obstacles (segment_planes).
   if (status == Status::Ok && planes_ready_ && params_.obstacles.use_planes) {
@@ -492,6 +499,7 @@ void Pipeline::begin_frame(const FrameSet& frame) {
   r.head_memory_cells = 0;
   memory_ran_ = false;
   heading_ready_ = false;
+  motion_ready_ = false;
   r.heading_change_deg = 0.f;
   r.walls = nullptr;
   r.offplane_barrier = nullptr;
@@ -1184,15 +1192,23 @@ int Pipeline::shadow_clear() {
 // seeds it (hazard_room, stereo mode, seed 11: 20 k of the 54 k false-positive pixels were seeds
 // on the floor under the table, 8.6 k of them where the top above was outside the image and 10 k
 // where it was on a pixel without the grower's depth). The cells found overhung are kept in a
-// grid fixed in a frame dead-reckoned from the IMU's heading and the assumed walking pace
-// (obstacles.walk_frames_per_m: the pace every memory of the pipeline assumes, no odometry), and
-// barred again in later frames where the frame cannot see their overhead point.
+// grid fixed in a frame dead-reckoned from the IMU's heading and the depth odometry's step (where
+// it is not known, as in stereo mode: obstacles.walk_frames_per_m, the pace the obstacles'
+// memories assume then), and barred again in later frames where the frame cannot see their
+// overhead point.
 void Pipeline::recall_overhangs(int& bx0, int& bx1, int& by0, int& by1) {
   using detail::HeadMemory;
   constexpr int GC = HeadMemory::kCells;
   constexpr float kCell = HeadMemory::kCellM, kX0 = HeadMemory::kX0;
-  memory_->begin(static_cast<double>(result_.heading_change_deg) * (3.14159265358979323846 / 180.0),
-                 1.0 / static_cast<double>(params_.obstacles.walk_frames_per_m));
+  // The step: the odometry's where known (estimate_motion ran before the two tasks), else the
+  // pace the obstacles' memories assume.
+  const double yaw =
+      static_cast<double>(result_.heading_change_deg) * (3.14159265358979323846 / 180.0);
+  if (result_.odometry.known)
+    memory_->begin(yaw, static_cast<double>(result_.odometry.translation_m.x()),
+                   static_cast<double>(result_.odometry.translation_m.y()));
+  else
+    memory_->begin(yaw, 1.0 / static_cast<double>(params_.obstacles.walk_frames_per_m));
   memory_ran_ = true;
   const Eigen::Vector3f n = result_.plane.n;
   const float d = result_.plane.d;
@@ -1282,6 +1298,12 @@ void Pipeline::grow_ground(const FrameSet& frame) {
   // their own results (the marks also take seeds from the preliminary mask, which no stage of task
   // 0 reads); the doors and the grower need both.
   int offplane_px = 0, shadow_px = 0;
+  // The head memory (task 1, in shadow_clear) moves with this frame's step: found first.
+  if (memory_ && use_shadow_clear_) {
+    const auto tm = Clock::now();
+    estimate_motion(frame, Status::Ok);
+    r.ms.obstacles += ms_since(tm);
+  }
   detail::two_tasks(params_.num_threads, [&](int task) {
     if (task == 0) {
       if (params_.detect_doors || params_.obstacles.use_planes) segment_planes();

@@ -298,13 +298,16 @@ void shift_bins(std::vector<T>& v, int s, T none) {
   }
 }
 
-// The per-bin memories (drop-off edges, nearest bodies): one frame older, turned with the heading.
+// The per-bin memories (drop-off edges, nearest bodies): one frame older, turned with the heading;
+// the edges' walked distance grows by this frame's step towards each bin's bearing (from_deg: the
+// scan's first bin edge).
 void age_edges(const ObstacleDetector::Params& P, const ObstacleDetector::Input& in, int nb,
-               ObstacleDetector::State& st) {
+               float from_deg, ObstacleDetector::State& st) {
   const std::size_t n = static_cast<std::size_t>(nb);
-  if (st.edge_seen_m.size() != n || st.body_seen_m.size() != n) {
+  if (st.edge_seen_m.size() != n || st.edge_walked_m.size() != n || st.body_seen_m.size() != n) {
     st.edge_seen_m.assign(n, kInf);
     st.edge_age.assign(n, 0);
+    st.edge_walked_m.assign(n, 0.f);
     st.body_seen_m.assign(n, kInf);
     st.body_seen_clear_m.assign(n, kInf);
     st.body_seen_age.assign(n, kNeverAge);
@@ -318,6 +321,7 @@ void age_edges(const ObstacleDetector::Params& P, const ObstacleDetector::Input&
   st.yaw_residual_deg -= static_cast<float>(s) * P.bin_deg;
   shift_bins(st.edge_seen_m, s, kInf);
   shift_bins(st.edge_age, s, std::int32_t{0});
+  shift_bins(st.edge_walked_m, s, 0.f);
   shift_bins(st.body_seen_m, s, kInf);
   shift_bins(st.body_seen_clear_m, s, kInf);
   shift_bins(st.body_seen_age, s, kNeverAge);
@@ -325,6 +329,19 @@ void age_edges(const ObstacleDetector::Params& P, const ObstacleDetector::Input&
   shift_bins(st.body_below_m, s, kInf);
   shift_bins(st.body_below_left, s, std::int32_t{0});
   for (std::int32_t& a : st.edge_age) a = a < kNeverAge ? a + 1 : a;
+  // Walked towards the bin's bearing: the known step's component along it (never less than 0: an
+  // edge stepped back from is reported where it was) plus the drift allowance, else the pace.
+  const bool moved = in.motion != nullptr && in.motion->known;
+  const float tx = moved ? in.motion->translation_m.x() : 0.f;
+  const float ty = moved ? in.motion->translation_m.y() : 0.f;
+  for (int b = 0; b < nb; ++b) {
+    float step = 1.f / P.walk_frames_per_m;
+    if (moved) {
+      const float a = (from_deg + (static_cast<float>(b) + 0.5f) * P.bin_deg) / kRadToDeg;
+      step = std::max(0.f, tx * std::sin(a) + ty * std::cos(a)) + P.moved_drift_m;
+    }
+    st.edge_walked_m[static_cast<std::size_t>(b)] += step;
+  }
   for (std::int32_t& a : st.body_seen_age) a = a < kNeverAge ? a + 1 : a;
   for (std::int32_t& a : st.body_recede_age) a = a < kNeverAge ? a + 1 : a;
   for (std::int32_t& a : st.body_below_left) a = a > 0 ? a - 1 : 0;
@@ -1370,15 +1387,16 @@ void Frame::judge_bin(int b) {
     }
   }
   // The edge's memory: seen, it is remembered; below the view, the walker has come nearer to it
-  // since (without odometry: at the assumed pace; hazard_stairs frames 27-30: the hatch's near
-  // edge 1.1-1.2 m away was reported at d1, 1.36 m).
+  // since by the steps walked towards its bearing (age_edges: the odometry's, or the assumed pace
+  // where it is not known; hazard_stairs frames 27-30: the hatch's near edge 1.1-1.2 m away was
+  // reported at d1, 1.36 m).
   const std::size_t ub = static_cast<std::size_t>(b);
   if (drop < kInf && !edge_unseen) {
     st.edge_seen_m[ub] = drop;
     st.edge_age[ub] = 0;
+    st.edge_walked_m[ub] = 0.f;
   } else if (drop < kInf && st.edge_seen_m[ub] < kInf && st.edge_age[ub] <= P.memory_frames) {
-    const float walked = static_cast<float>(st.edge_age[ub]) / P.walk_frames_per_m;
-    drop = std::min(drop, std::max(0.f, st.edge_seen_m[ub] - walked));
+    drop = std::min(drop, std::max(0.f, st.edge_seen_m[ub] - st.edge_walked_m[ub]));
   }
   out.scan.body[static_cast<std::size_t>(b)] = body_report;
   out.scan.head[static_cast<std::size_t>(b)] = head;
@@ -2083,7 +2101,7 @@ void ObstacleDetector::operator()(const Input& in, Workspace& ws, State& st, Res
     t.last.from_deg -= in.yaw_change_deg;
     t.last.to_deg -= in.yaw_change_deg;
   }
-  age_edges(P, in, nb, st);
+  age_edges(P, in, nb, br.from_deg, st);
   move_remembered(P, in, st);
   // Frames that cannot be judged: every bin unknown, no obstacles (tracks age).
   if (in.status != Status::Ok || in.plane == nullptr || !in.limits.known) {
