@@ -135,10 +135,11 @@ BENCHMARK_CAPTURE(BM_PipelineStructureMode, school_road_grow2, std::string("scho
 // serial = true: every stage but the matcher on one thread (Params::num_threads, the enhancer's,
 // the grower's and RANSAC's 1), the peer that shows what set_mode's second thread gives.
 // head_memory = false: Params::head_memory_frames 0, the peer that shows the head-clearance
-// memory's cost.
+// memory's cost. dual = true: dual mode (the depth sensor and the pair, fused), where the head
+// memory steps with the depth odometry, run before the two tasks.
 void BM_PipelineStereoMode(benchmark::State& state, const std::string& scene, bool outdoor,
                            bool offplane = true, bool serial = false, bool far_stereo = true,
-                           bool head_memory = true) {
+                           bool head_memory = true, bool dual = false) {
   trav::SimOptions o;
   o.frames = 16;
   o.render_stereo = true;
@@ -156,7 +157,7 @@ void BM_PipelineStereoMode(benchmark::State& state, const std::string& scene, bo
   }
   trav::Pipeline::Params params =
       outdoor ? trav::Pipeline::Params::outdoor() : trav::Pipeline::Params::indoor();
-  params.set_mode("stereo", outdoor);
+  params.set_mode(dual ? "dual" : "stereo", outdoor);
   params.ground_method = static_cast<trav::GroundMethod>(state.range(0));
   if (!offplane) params.stereo_offplane_cell_px = 0;
   if (!far_stereo) params.stereo_shadow_clear_sigmas = 0.f;
@@ -230,6 +231,18 @@ BENCHMARK_CAPTURE(BM_PipelineStereoMode, hazard_room_without_far_stereo, std::st
     ->UseRealTime();
 BENCHMARK_CAPTURE(BM_PipelineStereoMode, hazard_room_without_head_memory,
                   std::string("hazard_room"), false, true, false, true, false)
+    ->Arg(0)
+    ->ArgName("method")
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK_CAPTURE(BM_PipelineStereoMode, hazard_room_dual, std::string("hazard_room"), false, true,
+                  false, true, true, true)
+    ->Arg(0)
+    ->ArgName("method")
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK_CAPTURE(BM_PipelineStereoMode, hazard_room_dual_without_head_memory,
+                  std::string("hazard_room"), false, true, false, true, false, true)
     ->Arg(0)
     ->ArgName("method")
     ->Unit(benchmark::kMillisecond)
