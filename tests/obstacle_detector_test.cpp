@@ -369,6 +369,44 @@ TEST(ObstacleDetector, StereoObjectEdgeAtItsBinsEdgeLeavesTheNextBinUnknown) {
   EXPECT_NEAR(depth.body[bin], 2.0f, 0.05f);
 }
 
+// ...but a surface that goes on across a bin's edge is no object's end: a wall along the walk
+// 0.8 m to the right, seen obliquely in stereo noise (0.5 px, f B = 525 x 0.05 m), lies in each
+// bin nearer at its outer edge than at its inner one, and the bin's distance (the near quantile of
+// its points) lies farther than its neighbour's nearest point at the shared edge. Every bin of it
+// stays judged, at the wall's distance give or take the noise (sim:corridor, stereo: body within
+// 1.000 -> 0.884 when the rule did not look at the bin's own points at that edge; here, 1-3 of the
+// wall's bins of these four noise seeds went unknown).
+TEST(ObstacleDetector, StereoWallAlongTheWalkIsNoObjectsEdge) {
+  Noise n;
+  n.stereo_fB = 525.f * 0.05f;
+  n.stereo_sigma_px = 0.5f;
+  for (unsigned seed : {4u, 5u, 6u, 7u}) {
+    SCOPED_TRACE(seed);
+    n.seed = seed;
+    Scene s;
+    constexpr float X = 0.8f;
+    s.boxes.push_back({{X, 1.0f, 0.f}, {X + 0.05f, 6.5f, 1.5f}});
+    const Frame f = render(s, n, 8.f);
+    cv::Mat src(f.depth.size(), CV_8UC1, cv::Scalar(static_cast<int>(DepthSource::Stereo)));
+    Detect run;
+    const auto& r = run(f, limits(8.f), nullptr, &src, 0.f, HazardSource::Stereo, n.stereo_fB);
+    int wall_bins = 0;
+    for (int i = 0; i < r.scan.bins(); ++i) {
+      const float a = r.scan.centre_deg(i) * static_cast<float>(M_PI) / 180.f;
+      const float outer = a + 0.5f * r.scan.bin_deg * static_cast<float>(M_PI) / 180.f;
+      const float range = X / std::sin(outer);  // the wall's nearest point in the bin
+      if (!(a > 0.f) || range > 4.f || range * std::cos(outer) < 1.6f) continue;  // in view, 4 m
+      ++wall_bins;
+      EXPECT_EQ(r.scan.unknown[i], 0) << "bin " << i << " at " << r.scan.centre_deg(i) << " deg";
+      // Within the scan's tolerance and two stereo sigmas (the near quantile of the noise).
+      const float sigma = range * range * n.stereo_sigma_px / n.stereo_fB;
+      EXPECT_NEAR(r.scan.body[i], range, std::max(0.15f, 0.1f * range) + 2.f * sigma)
+          << "bin " << i;
+    }
+    EXPECT_GE(wall_bins, 4);
+  }
+}
+
 TEST(ObstacleDetector, TallBoxTopAndWallPosterAreNoOverhang) {
   Scene s;
   s.boxes.push_back({{-0.4f, 2.0f, 0.f}, {0.4f, 2.8f, 1.2f}});   // a counter seen from above

@@ -208,7 +208,7 @@ TEST(PipelineHazards, StreetStereoDangerousError) {
 }
 // The room in stereo mode (regression, gating): objects' edges read what lies behind them (the
 // carton's, the bag's and the table's: farther 0.044 / 0.037 / 0.037, seeds 7 / 11 / 3) until the
-// edge doubt left those bins unknown (0 / 0 / 0; body within 0.617 / 0.639 / 0.632). Seeds 7 and 3:
+// edge doubt left those bins unknown (0 / 0 / 0; body within 0.626 / 0.639 / 0.632). Seeds 7 and 3:
 // the rule was set on 7.
 TEST(PipelineHazards, RoomStereoDangerousError) {
   for (const std::uint64_t seed : {7u, 3u}) {

@@ -173,7 +173,9 @@ class TRAV_EXPORT ObstacleDetector {
     /// this many sample steps of its bin's edge, beside a judged bin that reads farther by more
     /// than a cell and four depth sigmas, leaves that bin unknown (edge doubt): the edge's place
     /// is as uncertain as the matcher's support, and the few points beside it are as often
-    /// mismatches (so they do not report it near, as the lateral spill does; 0: off)
+    /// mismatches (so they do not report it near, as the lateral spill does). Not where that bin's
+    /// own body reaches the shared edge as near (a surface going on across it), nor where its
+    /// drop-off or overhang is nearer than the edge (0: off)
     float edge_doubt_samples = 1.f;
     /// Look for a drop-off behind the bin's first standing body too (up to the next), where ground
     /// of the wearer's level is seen again behind it before the fall (a waste bin in front of a

@@ -513,6 +513,9 @@ class Frame {
                  int bottom_rows, bool weak) const;
   void nearest_body(int b, float& body, float& head, int& k_body) const;
   float lateral_spill(int b, float frac) const;
+  float edge_body(int b, int side, float frac) const;
+  template <class Margin>
+  bool edge_doubt(int b, float body_report, float before, Margin margin) const;
   bool body_cut(int b, float body, float d1_b) const;
   float cut_face(int b, float body) const;
   bool body_receded(int b, float body, float clearance, float d1_b);
@@ -1303,21 +1306,39 @@ void Frame::flag_barrier(int b, float drop) {
 // that doubled the street's false near (0.022 -> 0.039) for 0.013 of head detection.
 float Frame::lateral_spill(int b, float frac) const {
   float spill = kInf;
-  for (int side = 0; side < 2; ++side) {
-    const int bb = side == 0 ? b - 1 : b + 1;
-    if (bb < 0 || bb >= nb) continue;
-    const Cell* col = &ws.cells[static_cast<std::size_t>(bb * nk)];
-    const std::uint8_t* fl = &ws.flags[static_cast<std::size_t>(bb * nk)];
-    for (int k = 0; k < k_d2; ++k) {
-      if (!(fl[k] & kOcc) || col[k].n_body == 0) continue;
-      // Bin bb lies left of b (side 0): its points near its right edge spill into b.
-      if (side == 0 ? col[k].u_body_hi >= 1.f - frac : col[k].u_body_lo <= frac) {
-        spill = std::min(spill, col[k].r_body);
-        break;
-      }
-    }
-  }
+  // Bin b - 1 lies left of b: its points near its right edge spill into b; b + 1's near its left.
+  if (b > 0) spill = std::min(spill, edge_body(b - 1, 1, frac));
+  if (b + 1 < nb) spill = std::min(spill, edge_body(b + 1, 0, frac));
   return spill;
+}
+
+// The nearest range of a body (any occupied cell) of bin b whose points come within frac (of a
+// bin) of its left (side 0) or right (side 1) edge; inf when none does.
+float Frame::edge_body(int b, int side, float frac) const {
+  const Cell* col = &ws.cells[static_cast<std::size_t>(b * nk)];
+  const std::uint8_t* fl = &ws.flags[static_cast<std::size_t>(b * nk)];
+  for (int k = 0; k < k_d2; ++k) {
+    if (!(fl[k] & kOcc) || col[k].n_body == 0) continue;
+    if (side == 0 ? col[k].u_body_lo <= frac : col[k].u_body_hi >= 1.f - frac) return col[k].r_body;
+  }
+  return kInf;
+}
+
+// Edge doubt (edge_doubt_samples, stereo depth): a neighbour's body within doubt_frac of the edge
+// shared with bin b, nearer by more than margin(range) than what b reports and than b's own body
+// at that edge (a surface that goes on across the edge, a wall along the walk, is no object's
+// end), and nearer than b's drop-off and overhang (met first: those keep the bin judged).
+template <class Margin>
+bool Frame::edge_doubt(int b, float body_report, float before, Margin margin) const {
+  for (int side = 0; side < 2; ++side) {
+    const int nbh = side == 0 ? b - 1 : b + 1;
+    if (nbh < 0 || nbh >= nb) continue;
+    const float spill = edge_body(nbh, 1 - side, doubt_frac);
+    if (!(spill < before)) continue;
+    const float m = margin(spill);
+    if (spill + m < body_report && spill + m < edge_body(b, side, doubt_frac)) return true;
+  }
+  return false;
 }
 
 // Per bin: occupied cells, overhangs, nearest body / head / drop-off, unknown.
@@ -1375,17 +1396,15 @@ void Frame::judge_bin(int b) {
   // cannot say how near; but the far reading cannot be trusted either: hazard_room, stereo, 12
   // frames, seeds 7 / 11 / 3: farther 0.044 / 0.037 / 0.037 -> 0, the carton's, the bag's and the
   // table's edges).
-  bool doubt = false;
-  if (doubt_frac > 0.f && known && !cut) {
-    const float spill = lateral_spill(b, doubt_frac);
-    if (spill < kInf) {
-      const int ks = std::min(nk - 1, static_cast<int>(spill * inv_dr));
-      // A drop-off or an overhang this bin reports before that edge is met first: the bin stays
-      // judged (hazard_stairs stereo, seed 7: drop-off detected 0.82 -> 0.69 without this).
-      doubt = spill + 4.f * thr(in.stereo_fB > 0.f ? 1 : 0, ks, kThrSigmaZ) + dr < body_report &&
-              spill < std::min(drop, head);
-    }
-  }
+  // A drop-off or an overhang this bin reports before that edge is met first: the bin stays judged
+  // (hazard_stairs stereo, seed 7: drop-off detected 0.82 -> 0.69 without this); so does a bin
+  // whose own body reaches the shared edge as near (sim:corridor stereo, its walls along the walk:
+  // body within 1.000 -> 0.884 without this, seed 11).
+  const bool doubt = doubt_frac > 0.f && known && !cut &&
+                     edge_doubt(b, body_report, std::min(drop, head), [&](float spill) {
+                       const int ks = std::min(nk - 1, static_cast<int>(spill * inv_dr));
+                       return 4.f * thr(in.stereo_fB > 0.f ? 1 : 0, ks, kThrSigmaZ) + dr;
+                     });
   // The edge's memory: seen, it is remembered; below the view, the walker has come nearer to it
   // since by the steps walked towards its bearing (age_edges: the odometry's, or the assumed pace
   // where it is not known; hazard_stairs frames 27-30: the hatch's near edge 1.1-1.2 m away was
