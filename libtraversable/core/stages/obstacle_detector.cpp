@@ -512,10 +512,10 @@ class Frame {
   bool add_point(Cell* col, float* face, int k, float hgt, float r, float u, const float* t,
                  int bottom_rows, bool weak) const;
   void nearest_body(int b, float& body, float& head, int& k_body) const;
-  float lateral_spill(int b, float frac) const;
+  float lateral_spill(int b) const;
   float edge_body(int b, int side, float frac) const;
-  template <class Margin>
-  bool edge_doubt(int b, float body_report, float before, Margin margin) const;
+  float edge_margin(float r, int src) const;
+  bool edge_doubt(int b, float body_report, float before) const;
   bool body_cut(int b, float body, float d1_b) const;
   float cut_face(int b, float body) const;
   bool body_receded(int b, float body, float clearance, float d1_b);
@@ -1304,11 +1304,11 @@ void Frame::flag_barrier(int b, float drop) {
 // chair back's sliver 3.4 m away, a carton's far corner, an ottoman's side: 20 of 39 "farther"
 // bins in 90 frames; hazard_street: the branch's end). Overhangs are not spilled as overhangs:
 // that doubled the street's false near (0.022 -> 0.039) for 0.013 of head detection.
-float Frame::lateral_spill(int b, float frac) const {
+float Frame::lateral_spill(int b) const {
   float spill = kInf;
   // Bin b - 1 lies left of b: its points near its right edge spill into b; b + 1's near its left.
-  if (b > 0) spill = std::min(spill, edge_body(b - 1, 1, frac));
-  if (b + 1 < nb) spill = std::min(spill, edge_body(b + 1, 0, frac));
+  if (b > 0) spill = std::min(spill, edge_body(b - 1, 1, spill_frac));
+  if (b + 1 < nb) spill = std::min(spill, edge_body(b + 1, 0, spill_frac));
   return spill;
 }
 
@@ -1324,18 +1324,26 @@ float Frame::edge_body(int b, int side, float frac) const {
   return kInf;
 }
 
+// How much farther than a neighbour's edge at range r a bin must read for that edge to matter: a
+// range cell and four depth sigmas of source src (0 sensor, 1 stereo) there, the noise of the
+// nearest-body window (inside an object the bins keep their own distance).
+float Frame::edge_margin(float r, int src) const {
+  const int k = std::min(nk - 1, static_cast<int>(r * inv_dr));
+  return 4.f * thr(src, k, kThrSigmaZ) + dr;
+}
+
 // Edge doubt (edge_doubt_samples, stereo depth): a neighbour's body within doubt_frac of the edge
 // shared with bin b, nearer by more than margin(range) than what b reports and than b's own body
 // at that edge (a surface that goes on across the edge, a wall along the walk, is no object's
 // end), and nearer than b's drop-off and overhang (met first: those keep the bin judged).
-template <class Margin>
-bool Frame::edge_doubt(int b, float body_report, float before, Margin margin) const {
+bool Frame::edge_doubt(int b, float body_report, float before) const {
+  const int src = in.stereo_fB > 0.f ? 1 : 0;
   for (int side = 0; side < 2; ++side) {
     const int nbh = side == 0 ? b - 1 : b + 1;
     if (nbh < 0 || nbh >= nb) continue;
     const float spill = edge_body(nbh, 1 - side, doubt_frac);
     if (!(spill < before)) continue;
-    const float m = margin(spill);
+    const float m = edge_margin(spill, src);
     if (spill + m < body_report && spill + m < edge_body(b, side, doubt_frac)) return true;
   }
   return false;
@@ -1385,26 +1393,19 @@ void Frame::judge_bin(int b) {
   // distance stands). Judged bins only: the spill says where the nearest may be, not that nothing
   // is nearer.
   if (spill_frac > 0.f && known && !cut) {
-    const float spill = lateral_spill(b, spill_frac);
-    if (spill < kInf) {
-      const int ks = std::min(nk - 1, static_cast<int>(spill * inv_dr));
-      if (spill + 4.f * thr(0, ks, kThrSigmaZ) + dr < body_report) body_report = spill;
-    }
+    const float spill = lateral_spill(b);
+    if (spill < kInf && spill + edge_margin(spill, 0) < body_report) body_report = spill;
   }
   // Stereo depth: such an edge, within the matcher's uncertainty of the shared edge, leaves the bin
   // unjudged instead (its few points beside an object are as often mismatches as its edge, so they
   // cannot say how near; but the far reading cannot be trusted either: hazard_room, stereo, 12
   // frames, seeds 7 / 11 / 3: farther 0.044 / 0.037 / 0.037 -> 0, the carton's, the bag's and the
-  // table's edges).
-  // A drop-off or an overhang this bin reports before that edge is met first: the bin stays judged
-  // (hazard_stairs stereo, seed 7: drop-off detected 0.82 -> 0.69 without this); so does a bin
-  // whose own body reaches the shared edge as near (sim:corridor stereo, its walls along the walk:
-  // body within 1.000 -> 0.884 without this, seed 11).
-  const bool doubt = doubt_frac > 0.f && known && !cut &&
-                     edge_doubt(b, body_report, std::min(drop, head), [&](float spill) {
-                       const int ks = std::min(nk - 1, static_cast<int>(spill * inv_dr));
-                       return 4.f * thr(in.stereo_fB > 0.f ? 1 : 0, ks, kThrSigmaZ) + dr;
-                     });
+  // table's edges). A drop-off or an overhang this bin reports before that edge is met first: the
+  // bin stays judged (hazard_stairs stereo, seed 7: drop-off detected 0.82 -> 0.69 without this);
+  // so does a bin whose own body reaches the shared edge as near (sim:corridor stereo, its walls
+  // along the walk: body within 1.000 -> 0.884 without this, seed 11).
+  const bool doubt =
+      doubt_frac > 0.f && known && !cut && edge_doubt(b, body_report, std::min(drop, head));
   // The edge's memory: seen, it is remembered; below the view, the walker has come nearer to it
   // since by the steps walked towards its bearing (age_edges: the odometry's, or the assumed pace
   // where it is not known; hazard_stairs frames 27-30: the hatch's near edge 1.1-1.2 m away was
@@ -1421,10 +1422,10 @@ void Frame::judge_bin(int b) {
   out.scan.head[static_cast<std::size_t>(b)] = head;
   out.scan.dropoff[static_cast<std::size_t>(b)] = drop;
   // Passive stereo: a head band mostly unseen nearer than what the bin reports leaves it unjudged.
-  const bool unseen =
-      doubt || (check_band && known && !cut &&
-                head_band_unseen(b, std::min(body_report < kInf ? body_report : d2, d2)));
-  out.scan.unknown[static_cast<std::size_t>(b)] = known && !cut && !unseen ? 0 : 1;
+  const bool unseen = check_band && known && !cut &&
+                      head_band_unseen(b, std::min(body_report < kInf ? body_report : d2, d2));
+  const bool judged = known && !cut && !unseen && !doubt;
+  out.scan.unknown[static_cast<std::size_t>(b)] = judged ? 0 : 1;
   ws.bin_body[ub] = body_report;
   ws.bin_top[ub] =
       clearance < kInf ? clearance + c_height * (1.f - body / std::max(d1_b, 0.1f)) : 0.f;
@@ -1442,7 +1443,7 @@ void Frame::judge_bin(int b) {
       break;
     }
   }
-  ws.bin_state[ub] = known && !cut && !unseen ? kBinJudged : cut ? kBinCut : kBinUnknown;
+  ws.bin_state[ub] = judged ? kBinJudged : cut ? kBinCut : kBinUnknown;
 
   ws.drop_bottom[static_cast<std::size_t>(b)] = drop_bottom;
   if (P.write_barrier) flag_barrier(b, drop);
