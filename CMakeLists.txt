@@ -26,10 +26,14 @@ set(CMAKE_CXX_VISIBILITY_PRESET hidden)
 set(CMAKE_VISIBILITY_INLINES_HIDDEN ON)
 
 # Sanitizer builds (the `sanitize` and `tsan` presets, scripts/run-sanitizers.sh): every target of
-# the project, tests and apps included, is compiled and linked with -fsanitize=<list>. Tests read the
-# kind of build from the compiler's own macros (tests/sanitizer_build.hpp) to scale wall-clock bounds.
+# the project -- the library, the apps and (unless TRAV_SANITIZE_TEST_CODE is OFF) the tests -- is
+# compiled and linked with -fsanitize=<list>. Tests read the kind of build from the compiler's own
+# macros or a definition (tests/sanitizer_build.hpp) to scale wall-clock bounds.
 set(TRAV_SANITIZE "" CACHE STRING
     "Build with these sanitizers, e.g. address,undefined or thread (empty: none)")
+# OFF (the `sanitize` preset): the tests' own code is compiled without the sanitizers' instrumentation
+# and linked with their runtime (tests/CMakeLists.txt says why).
+option(TRAV_SANITIZE_TEST_CODE "In a sanitizer build, instrument the tests' own code too" ON)
 if(TRAV_SANITIZE)
   set(trav_sanitize_flags -fsanitize=${TRAV_SANITIZE} -fno-omit-frame-pointer)
   if(TRAV_SANITIZE MATCHES "undefined")

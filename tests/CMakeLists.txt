@@ -99,6 +99,30 @@ target_compile_definitions(trav_test_support INTERFACE
   TRAV_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   TRAV_BINARY_DIR="${PROJECT_BINARY_DIR}")
 
+# ASan + UBSan judge the library and the apps: with TRAV_SANITIZE_TEST_CODE OFF (the `sanitize`
+# preset) the tests' own code -- the harness, like GoogleTest and the system libraries beside it -- is
+# compiled without the instrumentation and linked with the runtime, so every heap allocation of the
+# process stays in ASan's allocator and every load, store and UB check inside the library and the
+# apps stays. Measured on 2 cores: a test file compiled 30 s (obstacle_detector_test.cpp) instrumented
+# and 8 s at -O1 without, and the 65 test files took ~1800 CPU-s of the sanitize build's ~3300
+# (the CI budget, .ci/run). What is given up: checks of the tests' own loops, and of library inline
+# header code where the linker kept a test's copy. TSan keeps the tests instrumented: a race is only
+# seen when both sides of it are.
+if(TRAV_SANITIZE AND NOT TRAV_SANITIZE_TEST_CODE)
+  get_directory_property(trav_test_options COMPILE_OPTIONS)
+  list(REMOVE_ITEM trav_test_options -fsanitize=${TRAV_SANITIZE} -fno-sanitize-recover=undefined)
+  set_directory_properties(PROPERTIES COMPILE_OPTIONS "${trav_test_options}")
+  if(TRAV_SANITIZE MATCHES "address")
+    # Eigen picks its aligned allocator by __SANITIZE_ADDRESS__ (Eigen/src/Core/util/Memory.h): the
+    # instrumented library's handmade one, offset into a malloc'ed block, must be the tests' too, or
+    # a cloud the library resized is freed by a test's plain free() (PclInterop caught it).
+    target_compile_definitions(trav_test_support INTERFACE TRAV_TEST_ASAN=1 EIGEN_MALLOC_ALREADY_ALIGNED=0)
+  endif()
+  if(TRAV_SANITIZE MATCHES "thread")
+    target_compile_definitions(trav_test_support INTERFACE TRAV_TEST_TSAN=1)
+  endif()
+endif()
+
 include(TravOptionalTargets)
 # Tests that measure an issue's target which the code does not reach yet: they keep their real
 # assertions and run in CI (which prints their result, label `target-not-met`), but do not gate it.

@@ -1,7 +1,9 @@
 #pragma once
 // What kind of build the tests run in, from the compiler's own macros (GCC defines
-// __SANITIZE_ADDRESS__ / __SANITIZE_THREAD__, clang answers __has_feature): the `sanitize` preset
-// (ASan + UBSan) and the `tsan` preset, scripts/run-sanitizers.sh.
+// __SANITIZE_ADDRESS__ / __SANITIZE_THREAD__, clang answers __has_feature) or, where the tests' own
+// code is not instrumented but linked with a sanitizer's runtime (the `sanitize` preset's
+// TRAV_SANITIZE_TEST_CODE OFF, tests/CMakeLists.txt), from the TRAV_TEST_ASAN / TRAV_TEST_TSAN it
+// defines: the `sanitize` preset (ASan + UBSan) and the `tsan` preset, scripts/run-sanitizers.sh.
 //
 // Sanitizers make the pipeline several times slower: under ASan + UBSan a live-run frame takes
 // ~80 ms of CPU (release: ~11-17 ms), so a 30 fps live run cannot be served in real time and its

@@ -14,6 +14,7 @@
 
 #include <opencv2/imgcodecs.hpp>
 
+#include "sanitizer_build.hpp"
 #include "traversable/cue_sink.hpp"
 #include "traversable/pipeline.hpp"
 #include "traversable/run_loop.hpp"
@@ -162,10 +163,15 @@ TEST(SimDoors, TruthFollowsTheScene) {
 // the physics allows (docs/simulator.md, "Door scenes"): the wall needs depth (the sensor's 4 m),
 // an open door's view through needs the corridor behind within that range (from 2.95 m), the ajar
 // leaf from 3.1 m; closed doors come from colour as soon as the wall has depth.
+//
+// A sanitizer build walks seed 1 alone (the same code on every frame, at ~5x the cost: CI's time
+// budget, tests/sanitizer_build.hpp) and holds it to a third of the three seeds' counts.
 TEST(SimDoors, PipelineReportsEveryDoorAndNoLookalike) {
+  const int n_seeds = test::frames_for_build(3, 1);
   std::vector<Walk::PerDoor> all(3);
   int false_doors = 0, on_lookalike = 0, look_ok = 0;
-  for (std::uint64_t seed : {1u, 2u, 3u}) {
+  for (int s = 1; s <= n_seeds; ++s) {
+    const auto seed = static_cast<std::uint64_t>(s);
     const Walk w = walk("doors", seed, 54);
     const Walk l = walk("door_lookalikes", seed, 54);
     EXPECT_EQ(w.ok_frames, 54) << "seed " << seed;
@@ -184,8 +190,8 @@ TEST(SimDoors, PipelineReportsEveryDoorAndNoLookalike) {
     }
   }
   std::printf(
-      "3 seeds x 54 frames: false doors %d (lookalike frames judged %d), on a look-alike %d\n",
-      false_doors, look_ok, on_lookalike);
+      "%d seed(s) x 54 frames: false doors %d (lookalike frames judged %d), on a look-alike %d\n",
+      n_seeds, false_doors, look_ok, on_lookalike);
   for (const auto& d : all)
     std::printf(
         "  %-6s found %2d / %2d frames in view within 5 m, state right %d, width error median "
@@ -194,11 +200,12 @@ TEST(SimDoors, PipelineReportsEveryDoorAndNoLookalike) {
         max_of(d.dist_err), max_of(d.bearing_err));
   EXPECT_EQ(false_doors, 0);
   EXPECT_EQ(on_lookalike, 0);
-  EXPECT_GE(look_ok, 120);  // the look-alikes were judged (no_ground only on the last metre)
-  const int min_found[] = {36, 18, 6};  // closed, open, ajar over the three seeds
+  EXPECT_GE(look_ok,
+            40 * n_seeds);  // the look-alikes were judged (no_ground only on the last metre)
+  const int min_found[] = {12, 6, 2};  // closed, open, ajar per seed
   for (std::size_t k = 0; k < 3; ++k) {
     const Walk::PerDoor& d = all[k];
-    EXPECT_GE(d.found, min_found[k]) << d.kind;
+    EXPECT_GE(d.found, min_found[k] * n_seeds) << d.kind;
     EXPECT_EQ(d.state_right, d.found) << d.kind;
     EXPECT_LE(max_of(d.width_err), 0.08f) << d.kind;
     EXPECT_LE(max_of(d.dist_err), 0.15f) << d.kind;
