@@ -73,7 +73,14 @@ if(TRAV_SANITIZE MATCHES "address" AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
   # and global load and store stays checked, and UBSan is unchanged; stack-buffer overflows and
   # stack use-after-return in it are the checks given up (its stack arrays are fixed-size Eigen
   # vectors indexed by loop constants).
-  set_source_files_properties(core/sim/sim_render.cpp PROPERTIES COMPILE_OPTIONS "--param;asan-stack=0")
+  # UBSan's null, alignment, object-size, pointer-overflow and vptr checks, which guard every member
+  # access and reference binding of those Eigen temporaries, were then half of the CPU of a
+  # simulator-fed test (PipelineHazards.StairsStructure: 15.3 -> 8.8 CPU-s without them; all of UBSan
+  # off: 8.3; release: 3.6) and are off in this file too: the heap and global accesses they would
+  # catch going wrong ASan still checks; integer overflow, shifts, bounds, bool and enum values and
+  # the rest of UBSan stay.
+  set_source_files_properties(core/sim/sim_render.cpp PROPERTIES COMPILE_OPTIONS
+    "--param;asan-stack=0;-fno-sanitize=null,alignment,object-size,pointer-overflow,vptr")
 endif()
 
 include(GenerateExportHeader)
