@@ -123,6 +123,15 @@ if(TRAV_SANITIZE AND NOT TRAV_SANITIZE_TEST_CODE)
   endif()
 endif()
 
+# In a Release build the tests' own code -- the harness: scenes set up, figures scored, assertions
+# -- is compiled at -O1. The library, the apps and the benchmarks keep -O3: what the tests judge,
+# and what they time, is unchanged. Measured on 2 cores: obstacle_detector_test.cpp compiles in 14 s
+# at -O3 and 7.6 s at -O1, and the 65 test files are ~57 % of the Release build's CPU (the CI
+# budget, .ci/run).
+if(CMAKE_BUILD_TYPE STREQUAL "Release" AND NOT TRAV_SANITIZE)
+  add_compile_options(-O1)
+endif()
+
 include(TravOptionalTargets)
 # Tests that measure an issue's target which the code does not reach yet: they keep their real
 # assertions and run in CI (which prints their result, label `target-not-met`), but do not gate it.
