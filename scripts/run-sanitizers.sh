@@ -10,6 +10,10 @@
 #      every AudioRenderer construction exercises, tests/sanitizers/tsan.supp), so audio_hazards_test
 #      and audio_fairness_test add no thread to judge; under TSan they cost ~750 s of test time at
 #      load 19 (rendering seconds of audio through instrumented loops) and run under ASan + UBSan.
+#      For the same reason the tsan test preset leaves out audio_renderer_test's three tests that
+#      render seconds of audio on one thread (NoClicksAtCueChanges, LoudnessFollowsGain,
+#      SynthPerSectorMatchesSharedSynth: 63 s of its 292 s in .ci/run); its other tests construct
+#      renderers, which is where FluidSynth's pool runs.
 # Any sanitizer report fails its test (halt_on_error, -fno-sanitize-recover); suppressions are only for
 # named third-party libraries, in tests/sanitizers/*.supp. Fails when any build or test fails; prints
 # the time of each step.  SANITIZERS="asan tsan" (default) or one of them.

@@ -76,6 +76,14 @@ print("urgency: band energy per second nearer than 1.4 m / beyond 2.2 m = %.2f" 
 ok &= urg >= 2.5
 sys.exit(0 if ok else 1)
 PY
+# A sanitizer build stops here: the walk below runs the same trav-run --wav path as the room's, for
+# 160 more frames (~40 s of CPU under ASan + UBSan, of CI's budget), and what it adds is the WAV's
+# analysis; the release suite runs it.
+if [ -n "${TRAV_SANITIZE:-}" ]; then
+  echo "skip - the left/right sign walk ($TRAV_SANITIZE build: the same path as above, release only)"
+  finish
+  exit
+fi
 "$BIN/trav-run" -q --source "sim:hazard_signs?frames=160" --wav signs.wav --out signs > out_signs.txt
 check "the second WAV is written" test -s signs.wav
 sox signs.wav -b 16 -e signed-integer signs16.wav
