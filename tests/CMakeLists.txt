@@ -144,6 +144,13 @@ set(TRAV_TARGET_NOT_MET
   pipeline_hazards_test:PipelineHazards.StreetDual)
 
 set(TRAV_WALL_CLOCK_TESTS live_run_test live_soak_test run_loop_test)
+# In a sanitizer build live_run_test skips its real-time assertions (tests/sanitizer_build.hpp) and
+# what it still asserts was written for a loaded machine (load 11 under TSan), so there it runs
+# beside the others: its 13 runs of ~18 s under TSan were one at a time (~2 min of CI's budget,
+# .ci/run). run_loop_test and live_soak_test still count the frames a live run processed.
+if(TRAV_SANITIZE)
+  set(TRAV_WALL_CLOCK_TESTS live_soak_test run_loop_test)
+endif()
 # Long wall-clock runs (minutes): label `soak` instead of `unit` (still in the gating suite;
 # `ctest -L soak` runs them alone).
 set(TRAV_SOAK_TESTS live_soak_test)
@@ -170,13 +177,8 @@ foreach(src ${TRAV_TEST_SOURCES})
   # Tests that judge wall-clock latency of live runs (threads, sleeps, 30 fps sources) run alone:
   # with ctest's 2 jobs on 2 cores another test's CPU load made them fail at random (a 402 ms
   # latency against 400 ms, a replug seen late) while they passed every time run by themselves.
-  # In a sanitizer build live_run_test skips its real-time assertions (tests/sanitizer_build.hpp) and
-  # what it still asserts was written for a loaded machine (load 11 under TSan): it runs beside the
-  # others there, which saved ~2 min of CI's budget (.ci/run: its 13 runs of ~18 s under TSan were one
-  # at a time). run_loop_test and live_soak_test still count frames a live run processed, and stay
-  # alone.
   set(serial "")
-  if(name IN_LIST TRAV_WALL_CLOCK_TESTS AND NOT (TRAV_SANITIZE AND name STREQUAL "live_run_test"))
+  if(name IN_LIST TRAV_WALL_CLOCK_TESTS)
     set(serial RUN_SERIAL TRUE)
   endif()
   set(gap "")
